@@ -1,0 +1,18 @@
+//! flexsweep: lockstep sweeps of a flexible spacecraft (rigid hub + two Euler-Bernoulli beams)
+//! under prescribed-performance boundary control, on the GPU or on its CPU mirror.
+//!
+//! Data flows one way: parameters -> instances -> (GPU buffers | mirror inputs) -> kernels that step
+//! and accumulate metrics -> rows. Physics lives in [`truth`] and [`scheme`] only; [`gpu`] moves
+//! bytes and never knows what a beam is.
+
+pub mod cli;
+pub mod control;
+pub mod engine;
+pub mod envelope;
+pub mod metrics;
+pub mod noise;
+pub mod output;
+pub mod params;
+pub mod real;
+pub mod scheme;
+pub mod truth;

@@ -1,0 +1,179 @@
+//! The `flexsweep` command line: thin, one function per command.
+
+use clap::{Parser, Subcommand};
+use flexsweep::cli::{InstanceArgs, NumericsArgs};
+use flexsweep::output::{metrics_csv, trajectory_csv, write_atomic};
+use flexsweep::params::Plant;
+use flexsweep::truth::{modes_table, simulate_truth, TruthOptions};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(name = "flexsweep", version, about = "Sweeps of a flexible spacecraft (hub + two Euler-Bernoulli beams) under prescribed-performance boundary control")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Natural frequencies of the uncontrolled system: analytic roots of the frequency equation
+    /// beside the Hermite FEM ones.
+    Modes(ModesArgs),
+    /// One run of one instance: writes DIR/trajectory.csv and DIR/metrics.csv.
+    Simulate(SimulateArgs),
+}
+
+#[derive(clap::Args)]
+struct ModesArgs {
+    /// Plant preset: `table1` (the paper's nominal plant) or `und` (its "true" plant).
+    #[arg(long, default_value = "table1")]
+    plant: String,
+    /// Beam length l, m.
+    #[arg(long)]
+    l: Option<f64>,
+    /// Hub radius r, m.
+    #[arg(long)]
+    r: Option<f64>,
+    /// Flexural rigidity EI, N m^2.
+    #[arg(long)]
+    ei: Option<f64>,
+    /// Beam mass per length rho_m, kg/m.
+    #[arg(long)]
+    rho_m: Option<f64>,
+    /// Hub inertia Ih, kg m^2.
+    #[arg(long)]
+    ih: Option<f64>,
+    /// Number of flexible modes.
+    #[arg(long, default_value_t = 5)]
+    count: usize,
+    /// Hermite elements of the FEM model (default: enough for 1e-6 relative on the listed modes).
+    #[arg(long)]
+    elements: Option<usize>,
+    /// Print CSV (header `mode,analytic_rad_s,fem_rad_s,rel_error,analytic_hz`) instead of a table.
+    #[arg(long)]
+    csv: bool,
+}
+
+#[derive(clap::Args)]
+struct SimulateArgs {
+    #[command(flatten)]
+    instance: InstanceArgs,
+    #[command(flatten)]
+    numerics: NumericsArgs,
+    /// `truth`: Hermite FEM + RK4 (f64, CPU), the converged reference. `kernel`: the sweep kernels'
+    /// scheme (FD + velocity Verlet) on the chosen backend.
+    #[arg(long, default_value = "truth", value_parser = ["truth", "kernel"])]
+    tier: String,
+    /// Backend of the kernel tier: `auto` (GPU if an adapter exists, else CPU), `gpu`, `cpu`.
+    #[arg(long, default_value = "auto", value_parser = ["auto", "gpu", "cpu"])]
+    backend: String,
+    /// Precision of the kernel tier.
+    #[arg(long, default_value = "f64", value_parser = ["f64", "f32"])]
+    precision: String,
+    /// Output folder (created).
+    #[arg(long)]
+    out: PathBuf,
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Modes(a) => cmd_modes(a),
+        Command::Simulate(a) => cmd_simulate(a),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn cmd_modes(a: ModesArgs) -> Result<(), String> {
+    let mut plant = Plant::preset(&a.plant)
+        .ok_or_else(|| format!("unknown plant preset `{}` (expected `table1` or `und`)", a.plant))?;
+    for (dst, src) in [(&mut plant.l, a.l), (&mut plant.r, a.r), (&mut plant.ei, a.ei), (&mut plant.rho_m, a.rho_m), (&mut plant.ih, a.ih)] {
+        if let Some(v) = src {
+            *dst = v;
+        }
+    }
+    plant.validate().map_err(|e| e.to_string())?;
+    if a.count == 0 || a.count > 40 {
+        return Err(format!("--count {} must be in 1..=40", a.count));
+    }
+    // Hermite FEM converges at O(h^4); ~6 elements per mode plus a base keeps mode `count` < 1e-6.
+    let elements = a.elements.unwrap_or((6 * a.count + 8).min(256));
+    let rows = modes_table(&plant, a.count, elements);
+    if a.csv {
+        println!("mode,analytic_rad_s,fem_rad_s,rel_error,analytic_hz");
+        for r in &rows {
+            println!(
+                "{},{:.12e},{:.12e},{:.3e},{:.12e}",
+                r.mode, r.analytic_rad_s, r.fem_rad_s, r.rel_error,
+                r.analytic_rad_s / std::f64::consts::TAU
+            );
+        }
+    } else {
+        println!(
+            "plant: l = {} m, r = {} m, EI = {} N m^2, rho_m = {} kg/m, Ih = {} kg m^2; FEM: {} Hermite elements",
+            plant.l, plant.r, plant.ei, plant.rho_m, plant.ih, elements
+        );
+        println!("{:>4}  {:>18}  {:>18}  {:>10}  {:>12}", "mode", "analytic rad/s", "FEM rad/s", "rel error", "analytic Hz");
+        for r in &rows {
+            println!(
+                "{:>4}  {:>18.10}  {:>18.10}  {:>10.2e}  {:>12.6}",
+                r.mode, r.analytic_rad_s, r.fem_rad_s, r.rel_error, r.analytic_rad_s / std::f64::consts::TAU
+            );
+        }
+    }
+    Ok(())
+}
+
+fn cmd_simulate(a: SimulateArgs) -> Result<(), String> {
+    let inst = a.instance.instance()?;
+    let (numerics, truth_elements) = a.numerics.numerics()?;
+    std::fs::create_dir_all(&a.out).map_err(|e| format!("cannot create {}: {e}", a.out.display()))?;
+    let start = std::time::Instant::now();
+    let (metrics, trajectory, context) = match a.tier.as_str() {
+        "truth" => {
+            let opts = TruthOptions { elements: truth_elements, ..Default::default() };
+            let run = simulate_truth(&inst, &numerics, &opts, 0).map_err(|e| e.to_string())?;
+            let ctx = vec![
+                ("tier", "truth".to_string()),
+                ("backend", "cpu".to_string()),
+                ("precision", "f64".to_string()),
+                ("elements", run.elements.to_string()),
+                ("dt_s", format!("{:e}", run.dt)),
+                ("steps", run.steps.to_string()),
+            ];
+            (run.metrics, run.trajectory, ctx)
+        }
+        _ => flexsweep::engine::simulate_kernel(&inst, &numerics, &a.backend, &a.precision)?,
+    };
+    let dir = &a.out;
+    write_atomic(&dir.join("trajectory.csv"), &trajectory_csv(&trajectory)).map_err(|e| e.to_string())?;
+    write_atomic(&dir.join("metrics.csv"), &metrics_csv(&metrics, &context)).map_err(|e| e.to_string())?;
+    let m = &metrics;
+    println!(
+        "{} law, {} tier ({}): {:.2} s wall",
+        inst.law.name(),
+        a.tier,
+        context.iter().map(|(k, v)| format!("{k}={v}")).collect::<Vec<_>>().join(" "),
+        start.elapsed().as_secs_f64()
+    );
+    println!(
+        "  max |e|/rho = {:.4}  first violation: {}  settling time = {:.2} s  e(T) = {:.3e} rad",
+        m.max_e_over_rho,
+        m.first_violation_s.map(|t| format!("{t:.3} s")).unwrap_or_else(|| "none".into()),
+        m.settling_time_s,
+        m.e_final_rad
+    );
+    println!(
+        "  tip w(l) in [{:.4e}, {:.4e}] m, residual {:.3e} m; max |tau| = {:.3} N m, max |f| = {:.4} N; clamped steps {}; diverged {}",
+        m.tip_min_m, m.tip_max_m, m.tip_residual_m, m.tau_max_nm, m.f_max_n, m.clamped_steps, m.diverged
+    );
+    println!("  wrote {} and {}", dir.join("trajectory.csv").display(), dir.join("metrics.csv").display());
+    Ok(())
+}

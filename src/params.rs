@@ -1,0 +1,376 @@
+//! Parameters of one simulation instance: plant, envelope, control law, UND (uncertainty, noise,
+//! delay) and numerics. One struct each, SI units throughout, defaults and presets from
+//! Ma, Wen & Jin (2019), Table 1 (see `shared/DESIGN.md` §3).
+//!
+//! Every struct has a `validate` that refuses values the model cannot run, naming the field.
+
+use thiserror::Error;
+
+/// A parameter that cannot be used, with the field that holds it.
+#[derive(Debug, Clone, PartialEq, Error)]
+#[error("invalid parameter `{field}` = {value}: {why}")]
+pub struct ParamError {
+    /// Field name as written in sweep files and on the command line, e.g. `plant.l`.
+    pub field: String,
+    /// The offending value.
+    pub value: f64,
+    /// What was expected.
+    pub why: String,
+}
+
+fn check(field: &str, value: f64, ok: bool, why: &str) -> Result<(), ParamError> {
+    if ok && value.is_finite() {
+        Ok(())
+    } else {
+        Err(ParamError { field: field.to_string(), value, why: why.to_string() })
+    }
+}
+
+fn positive(field: &str, value: f64) -> Result<(), ParamError> {
+    check(field, value, value > 0.0, "must be a finite number > 0")
+}
+
+fn non_negative(field: &str, value: f64) -> Result<(), ParamError> {
+    check(field, value, value >= 0.0, "must be a finite number >= 0")
+}
+
+/// The flexible spacecraft: a rigid hub and two identical Euler-Bernoulli beams clamped to it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Plant {
+    /// Beam length `l`, m (Table 1: 5).
+    pub l: f64,
+    /// Hub radius `r`, m: the beams are clamped at `x = 0`, a distance `r` from the hub axis (Table 1: 0.5).
+    pub r: f64,
+    /// Flexural rigidity `EI`, N m^2 (Table 1: 120).
+    pub ei: f64,
+    /// Beam mass per unit length `rho_m`, kg/m (Table 1: 20).
+    pub rho_m: f64,
+    /// Hub moment of inertia about its axis `Ih`, kg m^2 (Table 1: 400).
+    pub ih: f64,
+}
+
+impl Plant {
+    /// The nominal plant of the paper's Table 1.
+    pub fn table1() -> Self {
+        Self { l: 5.0, r: 0.5, ei: 120.0, rho_m: 20.0, ih: 400.0 }
+    }
+
+    /// The "true" plant of the paper's UND runs: l = 6 m, EI = 144 N m^2, Ih = 320 kg m^2,
+    /// rho_m and r as in Table 1.
+    pub fn und() -> Self {
+        Self { l: 6.0, ei: 144.0, ih: 320.0, ..Self::table1() }
+    }
+
+    /// Looks up a plant preset by name (`table1`, `und`).
+    pub fn preset(name: &str) -> Option<Self> {
+        match name {
+            "table1" | "nominal" => Some(Self::table1()),
+            "und" | "true" => Some(Self::und()),
+            _ => None,
+        }
+    }
+
+    pub fn validate(&self) -> Result<(), ParamError> {
+        positive("plant.l", self.l)?;
+        non_negative("plant.r", self.r)?;
+        positive("plant.ei", self.ei)?;
+        positive("plant.rho_m", self.rho_m)?;
+        non_negative("plant.ih", self.ih)?;
+        Ok(())
+    }
+
+    /// Wave-speed-like constant `sqrt(EI / rho_m)`, m^2/s.
+    pub fn beam_c(&self) -> f64 {
+        (self.ei / self.rho_m).sqrt()
+    }
+}
+
+impl Default for Plant {
+    fn default() -> Self {
+        Self::table1()
+    }
+}
+
+/// Prescribed performance envelope `rho(t) = (rho_0 - rho_inf) exp(-beta t) + rho_inf` and the
+/// set point it is measured against.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Envelope {
+    /// Initial envelope half-width `rho_0`, rad (default 0.6). Must exceed `|e(0)| = |theta_d|`.
+    pub rho_0: f64,
+    /// Final envelope half-width `rho_inf`, rad (default 0.02); `0 < rho_inf < rho_0`.
+    pub rho_inf: f64,
+    /// Decay rate `beta`, 1/s (default 0.05).
+    pub beta: f64,
+    /// Desired attitude `theta_d`, rad (default 0.5). The run starts at rest, undeformed, at
+    /// `theta = 0`, so `e(0) = -theta_d`.
+    pub theta_d: f64,
+}
+
+impl Default for Envelope {
+    fn default() -> Self {
+        Self { rho_0: 0.6, rho_inf: 0.02, beta: 0.05, theta_d: 0.5 }
+    }
+}
+
+impl Envelope {
+    pub fn validate(&self) -> Result<(), ParamError> {
+        positive("envelope.rho_0", self.rho_0)?;
+        positive("envelope.rho_inf", self.rho_inf)?;
+        check("envelope.rho_inf", self.rho_inf, self.rho_inf < self.rho_0, "must be < envelope.rho_0")?;
+        positive("envelope.beta", self.beta)?;
+        check("envelope.theta_d", self.theta_d, self.theta_d.is_finite(), "must be finite")?;
+        check(
+            "envelope.theta_d",
+            self.theta_d,
+            self.theta_d.abs() < self.rho_0,
+            "|e(0)| = |theta_d| must be < envelope.rho_0, or the run starts outside the envelope",
+        )?;
+        Ok(())
+    }
+}
+
+/// Gains of the proposed boundary controller (paper eqs. 41-42):
+/// `tau = -k1 e - k2 rho eps / (rho^2 - e^2) - k3 e_t`, `f = -k4 z_t(l, t)`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PpcGains {
+    /// Proportional gain `k1`, N m/rad.
+    pub k1: f64,
+    /// Barrier gain `k2`, N m rad (multiplies `rho eps / (rho^2 - e^2)`, which has units 1/rad).
+    pub k2: f64,
+    /// Rate gain `k3`, N m s/rad.
+    pub k3: f64,
+    /// Tip velocity feedback `k4`, N s/m.
+    pub k4: f64,
+}
+
+/// Gains of the PID baseline: `tau = -kp e - kd e_t - ki int_0^t e dt`, `f = 0`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PidGains {
+    /// Proportional gain `kp`, N m/rad.
+    pub kp: f64,
+    /// Derivative gain `kd`, N m s/rad.
+    pub kd: f64,
+    /// Integral gain `ki`, N m/(rad s).
+    pub ki: f64,
+}
+
+/// The control law of one instance with its gains.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Law {
+    Ppc(PpcGains),
+    Pid(PidGains),
+}
+
+impl Law {
+    /// The paper's gains for `case` (1 or 2) and the law named `ppc` or `pid`.
+    pub fn preset(case: u32, law: &str) -> Option<Self> {
+        match (case, law) {
+            (1, "ppc") => Some(Law::Ppc(PpcGains { k1: 20.0, k2: 0.1, k3: 250.0, k4: 1.0 })),
+            (2, "ppc") => Some(Law::Ppc(PpcGains { k1: 25.0, k2: 0.1, k3: 400.0, k4: 1.0 })),
+            (1, "pid") => Some(Law::Pid(PidGains { kp: 25.0, kd: 115.0, ki: 0.5 })),
+            (2, "pid") => Some(Law::Pid(PidGains { kp: 25.0, kd: 750.0, ki: 1.0 })),
+            _ => None,
+        }
+    }
+
+    /// `ppc` or `pid`.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Law::Ppc(_) => "ppc",
+            Law::Pid(_) => "pid",
+        }
+    }
+
+    pub fn validate(&self) -> Result<(), ParamError> {
+        match self {
+            Law::Ppc(g) => {
+                non_negative("law.k1", g.k1)?;
+                non_negative("law.k2", g.k2)?;
+                non_negative("law.k3", g.k3)?;
+                non_negative("law.k4", g.k4)?;
+            }
+            Law::Pid(g) => {
+                non_negative("law.kp", g.kp)?;
+                non_negative("law.kd", g.kd)?;
+                non_negative("law.ki", g.ki)?;
+            }
+        }
+        Ok(())
+    }
+}
+
+impl Default for Law {
+    fn default() -> Self {
+        Law::preset(1, "ppc").unwrap()
+    }
+}
+
+/// Sensor noise added to the measured angle: `theta_meas = theta + n(t)`, with
+/// `n(t) = sine_amp sin(sine_freq t) + random(t)`. The rate `theta_t` is measured without noise
+/// (a rate gyro), and the tip velocity too.
+///
+/// `random(t)` is seeded and deterministic: at the knots `t_k = k random_interval_s` it takes
+/// independent zero-mean values of standard deviation `random_std` (Irwin-Hall sum of four
+/// uniforms from a counter-based hash of `(seed, instance, k)`), and it is linear in between, so it
+/// is a proper function of time, independent of the integration step and identical on every
+/// backend.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Noise {
+    /// Amplitude of the sine, rad (paper UND: 0.001; default 0).
+    pub sine_amp: f64,
+    /// Angular frequency of the sine, rad/s (paper UND: 0.1).
+    pub sine_freq: f64,
+    /// Standard deviation of the random noise at its knots, rad (default 0: off).
+    pub random_std: f64,
+    /// Spacing of the random noise knots, s (default 0.1).
+    pub random_interval_s: f64,
+    /// Seed of the random noise (default 1). Each instance mixes in its own index.
+    pub seed: u32,
+}
+
+impl Default for Noise {
+    fn default() -> Self {
+        Self { sine_amp: 0.0, sine_freq: 0.1, random_std: 0.0, random_interval_s: 0.1, seed: 1 }
+    }
+}
+
+impl Noise {
+    /// The paper's UND sensor noise: `0.001 sin(0.1 t)` rad.
+    pub fn paper() -> Self {
+        Self { sine_amp: 0.001, sine_freq: 0.1, ..Self::default() }
+    }
+
+    pub fn validate(&self) -> Result<(), ParamError> {
+        check("und.noise_sine_amp", self.sine_amp, self.sine_amp.is_finite(), "must be finite")?;
+        non_negative("und.noise_sine_freq", self.sine_freq)?;
+        non_negative("und.noise_random_std", self.random_std)?;
+        positive("und.noise_random_interval_s", self.random_interval_s)?;
+        Ok(())
+    }
+}
+
+/// Noise and delay of one instance (the uncertainty part of UND is the plant itself: the
+/// controller never uses plant parameters).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Und {
+    pub noise: Noise,
+    /// Hub torque delay, s (paper UND: 0.1; default 0): `tau_applied(t) = 0` for `t < delay`,
+    /// `tau_cmd(t - delay)` after. The tip force is not delayed.
+    pub torque_delay_s: f64,
+}
+
+impl Und {
+    /// The paper's UND noise and delay (pair it with `Plant::und()`).
+    pub fn paper() -> Self {
+        Self { noise: Noise::paper(), torque_delay_s: 0.1 }
+    }
+
+    pub fn validate(&self) -> Result<(), ParamError> {
+        self.noise.validate()?;
+        non_negative("und.torque_delay_s", self.torque_delay_s)?;
+        check("und.torque_delay_s", self.torque_delay_s, self.torque_delay_s <= 60.0, "must be <= 60 s")?;
+        Ok(())
+    }
+}
+
+/// Numerical settings shared by every tier.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Numerics {
+    /// Number of beam elements (truth tier: Hermite elements; kernel tier: FD intervals). Default 16.
+    pub elements: usize,
+    /// Time step, s. `None` (default): chosen automatically from the plant's highest discrete
+    /// frequency with a safety margin. A given step larger than the stable one is refused.
+    pub dt: Option<f64>,
+    /// Simulated time, s (paper: 200).
+    pub horizon_s: f64,
+    /// Barrier clamp `delta`: `e / rho` is clamped to `+-(1 - delta)` before `atanh`. Default 1e-6
+    /// (then `|eps| <= 7.6`).
+    pub clamp_delta: f64,
+    /// Settling tolerance on `|e|`, rad: the settling time is the last time `|e| > settle_tol_rad`.
+    /// Default 0.01.
+    pub settle_tol_rad: f64,
+    /// Sample interval of written trajectories, s (default 0.1).
+    pub sample_interval_s: f64,
+}
+
+impl Default for Numerics {
+    fn default() -> Self {
+        Self {
+            elements: 16,
+            dt: None,
+            horizon_s: 200.0,
+            clamp_delta: 1e-6,
+            settle_tol_rad: 0.01,
+            sample_interval_s: 0.1,
+        }
+    }
+}
+
+impl Numerics {
+    pub fn validate(&self) -> Result<(), ParamError> {
+        check(
+            "numerics.elements",
+            self.elements as f64,
+            (2..=64).contains(&self.elements),
+            "must be an integer in 2..=64",
+        )?;
+        if let Some(dt) = self.dt {
+            positive("numerics.dt", dt)?;
+        }
+        positive("numerics.horizon_s", self.horizon_s)?;
+        check(
+            "numerics.clamp_delta",
+            self.clamp_delta,
+            self.clamp_delta > 0.0 && self.clamp_delta < 0.5,
+            "must be in (0, 0.5)",
+        )?;
+        positive("numerics.settle_tol_rad", self.settle_tol_rad)?;
+        positive("numerics.sample_interval_s", self.sample_interval_s)?;
+        Ok(())
+    }
+}
+
+/// Everything that defines one simulation instance.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Instance {
+    pub plant: Plant,
+    pub envelope: Envelope,
+    pub law: Law,
+    pub und: Und,
+}
+
+impl Instance {
+    /// One of the paper's eight runs: `case` 1 or 2, `law` `ppc` or `pid`, with or without UND.
+    pub fn paper(case: u32, law: &str, und: bool) -> Option<Self> {
+        Some(Self {
+            plant: if und { Plant::und() } else { Plant::table1() },
+            envelope: Envelope::default(),
+            law: Law::preset(case, law)?,
+            und: if und { Und::paper() } else { Und::default() },
+        })
+    }
+
+    pub fn validate(&self) -> Result<(), ParamError> {
+        self.plant.validate()?;
+        self.envelope.validate()?;
+        self.law.validate()?;
+        self.und.validate()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn presets_are_valid() {
+        for case in [1, 2] {
+            for law in ["ppc", "pid"] {
+                for und in [false, true] {
+                    Instance::paper(case, law, und).unwrap().validate().unwrap();
+                }
+            }
+        }
+        Numerics::default().validate().unwrap();
+    }
+}

@@ -1,0 +1,225 @@
+//! From instances to the kernel's tables: the batch-wide step (stability-safe for every instance)
+//! and one parameter row per instance. Shared by the GPU engine and the CPU mirror, so both step
+//! exactly the same numbers.
+
+use super::layout::{p, u, NO_TRAJECTORY};
+use super::{hub_inertia, omega_bound, DEFAULT_CFL};
+use crate::control::AffineLaw;
+use crate::metrics::DIVERGED_TIP_PER_L;
+use crate::noise::noise_key;
+use crate::params::{Instance, Numerics};
+use thiserror::Error;
+
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum SchemeError {
+    #[error("numerics.dt = {dt} s is above the stable step {stable:.6e} s of instance {instance} (l = {l} m, EI = {ei} N m^2, rho_m = {rho_m} kg/m, {nodes} nodes): velocity Verlet needs dt * omega_max < 2; leave dt unset for an automatic step")]
+    UnstableStep { dt: f64, stable: f64, instance: usize, l: f64, ei: f64, rho_m: f64, nodes: usize },
+    #[error("instance {instance}: hub inertia Ih + rho_m h r^2 is zero (Ih = 0 and r = 0): the kernel scheme needs a hub with inertia")]
+    NoHubInertia { instance: usize },
+    #[error("the run needs {steps} steps, more than the kernel's u32 step counter allows; shorten numerics.horizon_s")]
+    TooManySteps { steps: f64 },
+    #[error("an empty batch")]
+    Empty,
+}
+
+/// Batch-wide settings: one step and one grid for every instance of the batch.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BatchSetup {
+    /// FD intervals N (nodes 1..=N carry state).
+    pub nodes: usize,
+    /// Time step, s.
+    pub dt: f64,
+    /// Number of steps; samples are taken at n = 0..=steps, the last at t = steps * dt.
+    pub steps: u32,
+    /// First sample of the tip-residual window (last 20 % of the horizon).
+    pub residual_start: u32,
+    /// Trajectory decimation: every `decimate`-th sample is captured.
+    pub decimate: u32,
+    /// Captured samples per trajectory.
+    pub traj_samples: u32,
+    /// Slots of the per-instance delayed-torque ring buffer (0 when no instance is delayed).
+    pub ring_slots: u32,
+    /// Highest bound of omega_max over the batch, rad/s, and the step it allows (2 / omega), s.
+    pub omega_max: f64,
+    pub dt_stable: f64,
+}
+
+/// Everything the kernels need: the setup and the per-instance tables (f64, array-of-structs on the
+/// host; cast to the kernel precision and transposed to struct-of-arrays for the GPU).
+#[derive(Debug, Clone)]
+pub struct KernelBatch {
+    pub setup: BatchSetup,
+    /// `n * p::COUNT`, row per instance.
+    pub params: Vec<f64>,
+    /// `n * u::COUNT`, row per instance.
+    pub uparams: Vec<u32>,
+    /// theta_d per instance (initial state e(0) = -theta_d).
+    pub theta_d: Vec<f64>,
+    /// Number of instances with a captured trajectory.
+    pub traj_count: usize,
+}
+
+impl KernelBatch {
+    pub fn len(&self) -> usize {
+        self.theta_d.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.theta_d.is_empty()
+    }
+}
+
+/// Builds the kernel tables for `instances` (with their global ids, which seed the noise), capturing
+/// trajectories of those whose position in `instances` is listed in `capture`.
+pub fn prepare_batch(
+    instances: &[(u32, Instance)],
+    numerics: &Numerics,
+    capture: &[usize],
+) -> Result<KernelBatch, SchemeError> {
+    if instances.is_empty() {
+        return Err(SchemeError::Empty);
+    }
+    let nodes = numerics.elements;
+    // The stability-safe step: the smallest over the batch.
+    let mut omega_max: f64 = 0.0;
+    let mut worst = 0;
+    for (k, (_, inst)) in instances.iter().enumerate() {
+        if hub_inertia(&inst.plant, nodes) <= 0.0 {
+            return Err(SchemeError::NoHubInertia { instance: k });
+        }
+        let w = omega_bound(&inst.plant, nodes, AffineLaw::from(&inst.law).k_p);
+        if w > omega_max {
+            omega_max = w;
+            worst = k;
+        }
+    }
+    let dt_stable = 2.0 / omega_max;
+    let dt_target = match numerics.dt {
+        Some(dt) if dt > dt_stable => {
+            let pl = instances[worst].1.plant;
+            return Err(SchemeError::UnstableStep {
+                dt,
+                stable: dt_stable,
+                instance: worst,
+                l: pl.l,
+                ei: pl.ei,
+                rho_m: pl.rho_m,
+                nodes,
+            });
+        }
+        Some(dt) => dt,
+        None => DEFAULT_CFL * dt_stable,
+    };
+    let horizon = numerics.horizon_s;
+    let steps_f = (horizon / dt_target - 1e-9).ceil().max(1.0);
+    if steps_f > (u32::MAX / 2) as f64 {
+        return Err(SchemeError::TooManySteps { steps: steps_f });
+    }
+    let mut steps = steps_f as u32;
+    let mut dt = horizon / steps as f64;
+    // A common delay that falls on the grid keeps the scheme second order (no interpolation across
+    // the jump of the delayed torque at t = delay).
+    let d0 = instances[0].1.und.torque_delay_s;
+    if d0 > 0.0 && instances.iter().all(|(_, i)| i.und.torque_delay_s == d0) {
+        let k = (d0 / dt_target - 1e-9).ceil().max(1.0);
+        let dt_d = d0 / k;
+        let n = horizon / dt_d;
+        if (n - n.round()).abs() < 1e-9 * n && n.round() <= (u32::MAX / 2) as f64 {
+            dt = dt_d;
+            steps = n.round() as u32;
+        }
+    }
+    let residual_start = (0.8 * steps as f64).ceil() as u32;
+    let decimate = ((numerics.sample_interval_s / dt).round() as u32).max(1);
+    let traj_samples = steps / decimate + 1;
+
+    let h = |l: f64| l / nodes as f64;
+    let mut params = vec![0.0; instances.len() * p::COUNT];
+    let mut uparams = vec![0u32; instances.len() * u::COUNT];
+    let mut theta_d = Vec::with_capacity(instances.len());
+    let mut ring_slots = 0u32;
+    for (k, (id, inst)) in instances.iter().enumerate() {
+        let pl = &inst.plant;
+        let hh = h(pl.l);
+        let j0 = hub_inertia(pl, nodes);
+        let law = AffineLaw::from(&inst.law);
+        let env = &inst.envelope;
+        let noise = &inst.und.noise;
+        let delay = inst.und.torque_delay_s;
+        let (m, phi) = if delay > 0.0 {
+            let x = delay / dt;
+            let m = (x + 1e-9).floor();
+            let phi = (x - m).max(0.0);
+            (m as u32, if phi < 1e-9 { 0.0 } else { phi })
+        } else {
+            (0, 0.0)
+        };
+        let c_cur = if m == 0 { 1.0 - phi } else { 0.0 };
+        if delay > 0.0 {
+            ring_slots = ring_slots.max(m + 2);
+        }
+        let inv_tip_mass = 1.0 / (pl.rho_m * hh);
+        let steps_per_knot = ((noise.random_interval_s / dt).round() as u32).max(1);
+        let row = &mut params[k * p::COUNT..(k + 1) * p::COUNT];
+        row[p::DT] = dt;
+        row[p::HALF_DT] = 0.5 * dt;
+        row[p::H] = hh;
+        row[p::INV_H2] = 1.0 / (hh * hh);
+        row[p::EI2_OVER_H] = 2.0 * pl.ei / hh;
+        row[p::R_HUB] = pl.r;
+        row[p::L_PLUS_R] = pl.l + pl.r;
+        row[p::INV_J0] = 1.0 / j0;
+        row[p::INV_NODE_MASS] = 1.0 / (2.0 * pl.rho_m * hh);
+        row[p::INV_TIP_MASS] = inv_tip_mass;
+        row[p::THETA_D] = env.theta_d;
+        row[p::RHO_INF] = env.rho_inf;
+        row[p::RHO_SPAN] = env.rho_0 - env.rho_inf;
+        row[p::RHO_Q] = (-env.beta * dt).exp();
+        row[p::NEG_BETA_DT] = -env.beta * dt;
+        row[p::K_P] = law.k_p;
+        row[p::K_B] = law.k_b;
+        row[p::K_RATE] = law.k_rate;
+        row[p::K_I] = law.k_i;
+        row[p::K_TIP] = law.k_tip;
+        row[p::CLAMP_DELTA] = numerics.clamp_delta;
+        row[p::SINE_AMP] = noise.sine_amp;
+        row[p::SINE_CD] = (noise.sine_freq * dt).cos();
+        row[p::SINE_SD] = (noise.sine_freq * dt).sin();
+        row[p::SINE_W_DT] = noise.sine_freq * dt;
+        row[p::RANDOM_SCALE] = noise.random_std * 3f64.sqrt();
+        row[p::INV_STEPS_PER_KNOT] = 1.0 / steps_per_knot as f64;
+        row[p::DELAY_PHI] = phi;
+        row[p::DELAY_C_CUR] = c_cur;
+        row[p::HUB_IMPLICIT] = 1.0 / (1.0 + 0.5 * dt * c_cur * law.k_rate / j0);
+        row[p::TIP_IMPLICIT] = 1.0 / (1.0 + dt * law.k_tip * inv_tip_mass);
+        row[p::SETTLE_TOL] = numerics.settle_tol_rad;
+        row[p::TIP_BOUND] = DIVERGED_TIP_PER_L * pl.l;
+        let urow = &mut uparams[k * u::COUNT..(k + 1) * u::COUNT];
+        urow[u::NOISE_KEY] = noise_key(noise.seed, *id);
+        urow[u::STEPS_PER_KNOT] = steps_per_knot;
+        urow[u::RANDOM_ON] = (noise.random_std > 0.0) as u32;
+        urow[u::DELAY_M] = m;
+        urow[u::DELAY_ON] = (delay > 0.0) as u32;
+        urow[u::TRAJ_SLOT] = NO_TRAJECTORY;
+        theta_d.push(env.theta_d);
+    }
+    for (slot, &k) in capture.iter().enumerate() {
+        uparams[k * u::COUNT + u::TRAJ_SLOT] = slot as u32;
+    }
+    Ok(KernelBatch {
+        setup: BatchSetup {
+            nodes,
+            dt,
+            steps,
+            residual_start,
+            decimate,
+            traj_samples,
+            ring_slots,
+            omega_max,
+            dt_stable,
+        },
+        params,
+        uparams,
+        theta_d,
+        traj_count: capture.len(),
+    })
+}
