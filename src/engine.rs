@@ -1,8 +1,10 @@
-//! Running batches on a backend: the GPU when asked for (or available, for `auto`), else the CPU
-//! mirror. The choice is always said on screen by the callers.
+//! Running kernel batches on a backend: the GPU, or the CPU mirror. `auto` takes the GPU when an
+//! adapter exists and falls back to the CPU otherwise; callers say on screen which one ran.
 
+use crate::gpu::{self, GpuContext};
 use crate::metrics::Metrics;
 use crate::params::{Instance, Numerics};
+use crate::real::Real;
 use crate::scheme::mirror::{run_mirror, BatchResult};
 use crate::scheme::{prepare_batch, KernelBatch};
 
@@ -29,12 +31,102 @@ impl Precision {
     }
 }
 
-/// Runs a prepared batch on the CPU mirror.
-pub fn run_cpu(batch: &KernelBatch, precision: Precision, progress: &(dyn Fn(u64) + Sync)) -> BatchResult {
-    match precision {
-        Precision::F64 => run_mirror::<f64>(batch, progress),
-        Precision::F32 => run_mirror::<f32>(batch, progress),
+/// Where kernels run.
+pub enum Backend {
+    Gpu(Box<GpuContext>),
+    Cpu,
+}
+
+impl Backend {
+    /// Opens the backend named `auto`, `gpu` or `cpu`. For `auto`, the second value says why the
+    /// CPU was chosen when it was.
+    pub fn open(choice: &str) -> Result<(Backend, Option<String>), String> {
+        match choice {
+            "cpu" => Ok((Backend::Cpu, None)),
+            "gpu" => GpuContext::new().map(|c| (Backend::Gpu(Box::new(c)), None)).map_err(|e| e.to_string()),
+            "auto" => match GpuContext::new() {
+                Ok(c) => Ok((Backend::Gpu(Box::new(c)), None)),
+                Err(e) => Ok((Backend::Cpu, Some(format!("{e}; using the CPU backend")))),
+            },
+            other => Err(format!("unknown backend `{other}` (expected auto, gpu or cpu)")),
+        }
     }
+
+    /// `gpu` or `cpu`.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Backend::Gpu(_) => "gpu",
+            Backend::Cpu => "cpu",
+        }
+    }
+
+    /// The adapter (GPU) or the CPU's thread count.
+    pub fn describe(&self) -> String {
+        match self {
+            Backend::Gpu(c) => c.describe(),
+            Backend::Cpu => format!("CPU mirror, {} threads", rayon::current_num_threads()),
+        }
+    }
+
+    /// Whether this backend can run `precision`.
+    pub fn supports(&self, precision: Precision) -> bool {
+        match self {
+            Backend::Gpu(c) => precision == Precision::F32 || c.shader_f64,
+            Backend::Cpu => true,
+        }
+    }
+
+    /// Runs a prepared batch, splitting it to the adapter's limits on the GPU. `progress` gets the
+    /// fraction done.
+    pub fn run(&self, batch: &KernelBatch, precision: Precision, progress: &(dyn Fn(f64) + Sync)) -> Result<BatchResult, String> {
+        match self {
+            Backend::Cpu => {
+                let n = batch.len().max(1) as f64;
+                let cb = |d: u64| progress(d as f64 / n);
+                Ok(match precision {
+                    Precision::F64 => run_mirror::<f64>(batch, &cb),
+                    Precision::F32 => run_mirror::<f32>(batch, &cb),
+                })
+            }
+            Backend::Gpu(ctx) => match precision {
+                Precision::F64 => run_gpu::<f64>(ctx, batch, progress),
+                Precision::F32 => run_gpu::<f32>(ctx, batch, progress),
+            },
+        }
+    }
+}
+
+/// Largest number of instances per GPU batch on `ctx` for this setup.
+pub fn gpu_batch_capacity<R: Real>(ctx: &GpuContext, batch: &KernelBatch) -> usize {
+    let row = gpu::largest_row_bytes::<R>(batch.setup.nodes, batch.setup.ring_slots);
+    let by_binding = ctx.limits.max_storage_buffer_binding_size / row;
+    let by_dispatch = ctx.limits.max_compute_workgroups_per_dimension as u64 * gpu::WORKGROUP_SIZE as u64;
+    // Keep one batch's buffers under 1 GiB in all, whatever the adapter allows.
+    let by_memory = (1u64 << 30) / (row * 5);
+    by_binding.min(by_dispatch).min(by_memory).max(1) as usize
+}
+
+fn run_gpu<R: Real>(ctx: &GpuContext, batch: &KernelBatch, progress: &(dyn Fn(f64) + Sync)) -> Result<BatchResult, String> {
+    let cap = gpu_batch_capacity::<R>(ctx, batch);
+    let n = batch.len();
+    let mut out = BatchResult { metrics: Vec::with_capacity(n), raw_metrics: Vec::with_capacity(n), trajectories: vec![Vec::new(); batch.traj_count] };
+    let mut start = 0;
+    let mut index = 0;
+    while start < n {
+        let end = (start + cap).min(n);
+        let (sub, slots) = batch.sub_batch(start..end);
+        let done_before = start as f64 / n as f64;
+        let frac = (end - start) as f64 / n as f64;
+        let r = gpu::run_batch::<R>(ctx, &sub, index, &|f| progress(done_before + f * frac)).map_err(|e| e.to_string())?;
+        out.metrics.extend(r.metrics);
+        out.raw_metrics.extend(r.raw_metrics);
+        for (k, t) in r.trajectories.into_iter().enumerate() {
+            out.trajectories[slots[k]] = t;
+        }
+        start = end;
+        index += 1;
+    }
+    Ok(out)
 }
 
 /// `simulate --tier kernel`: one instance through the kernel scheme.
@@ -47,14 +139,23 @@ pub fn simulate_kernel(
 ) -> Result<(Metrics, Vec<[f64; 8]>, Vec<(&'static str, String)>), String> {
     let precision = Precision::parse(precision)?;
     let batch = prepare_batch(&[(0, *inst)], numerics, &[0]).map_err(|e| e.to_string())?;
-    let (result, backend_name) = match backend {
-        "cpu" | "auto" => (run_cpu(&batch, precision, &|_| {}), "cpu".to_string()),
-        other => return Err(format!("backend `{other}` is not available in this build")),
-    };
+    let (mut be, note) = Backend::open(backend)?;
+    if let Some(why) = note {
+        eprintln!("note: {why}");
+    }
+    if !be.supports(precision) {
+        if backend == "gpu" {
+            return Err(format!("{}: no SHADER_F64 on this adapter; use --precision f32 or --backend cpu", be.describe()));
+        }
+        eprintln!("note: {} has no SHADER_F64; running f64 on the CPU backend", be.describe());
+        be = Backend::Cpu;
+    }
+    eprintln!("kernel tier on the {} backend: {}", be.name(), be.describe());
+    let result = be.run(&batch, precision, &|_| {})?;
     let setup = batch.setup;
     let ctx = vec![
         ("tier", "kernel".to_string()),
-        ("backend", backend_name),
+        ("backend", be.name().to_string()),
         ("precision", precision.name().to_string()),
         ("elements", setup.nodes.to_string()),
         ("dt_s", format!("{:e}", setup.dt)),

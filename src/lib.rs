@@ -9,6 +9,7 @@ pub mod cli;
 pub mod control;
 pub mod engine;
 pub mod envelope;
+pub mod gpu;
 pub mod metrics;
 pub mod noise;
 pub mod output;

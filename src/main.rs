@@ -103,8 +103,9 @@ fn cmd_modes(a: ModesArgs) -> Result<(), String> {
     if a.count == 0 || a.count > 40 {
         return Err(format!("--count {} must be in 1..=40", a.count));
     }
-    // Hermite FEM converges at O(h^4); ~6 elements per mode plus a base keeps mode `count` < 1e-6.
-    let elements = a.elements.unwrap_or((6 * a.count + 8).min(256));
+    // Hermite FEM converges at O(h^4) in (beta h): 73 elements put mode 5 of Table 1 below 1e-6
+    // (tests/frequencies.rs), and beta_k grows linearly with k, so 15 elements per mode.
+    let elements = a.elements.unwrap_or((15 * a.count).max(16));
     let rows = modes_table(&plant, a.count, elements);
     if a.csv {
         println!("mode,analytic_rad_s,fem_rad_s,rel_error,analytic_hz");

@@ -42,9 +42,12 @@ pub mod slot {
     /// Internal: |e| - rho and |e| - settle_tol at the previous sample (for interpolation).
     pub const PREV_VIOLATION_GAP: usize = 16;
     pub const PREV_SETTLE_GAP: usize = 17;
+    /// Number of samples folded in (a finished run has `steps + 1`, a diverged one fewer). Lets the
+    /// host tell a completed GPU run from zeros read back.
+    pub const SAMPLES: usize = 18;
     /// Internal: the two previous values of each peak-tracked quantity, for the parabolic peak
     /// refinement (see [`super::refine_peak`]), two slots per quantity in [`super::PEAKS`] order.
-    pub const PEAK_PREV: usize = 18;
+    pub const PEAK_PREV: usize = 19;
     /// Number of slots.
     pub const COUNT: usize = PEAK_PREV + 2 * 7;
 }
@@ -205,6 +208,7 @@ pub fn metrics_update<R: Real>(m: &mut [R; slot::COUNT], s: &Sample<R>, c: &Metr
     m[EFFORT_F] += weight * s.f * s.f;
     m[PREV_VIOLATION_GAP] = violation_gap;
     m[PREV_SETTLE_GAP] = settle_gap;
+    m[SAMPLES] += R::one();
     true
 }
 

@@ -143,6 +143,7 @@ pub fn wgsl_constants() -> String {
         ("M_CLAMPED", m::CLAMPED), ("M_DIVERGED", m::DIVERGED), ("M_DIVERGED_AT", m::DIVERGED_AT),
         ("M_EFFORT_TAU", m::EFFORT_TAU), ("M_EFFORT_F", m::EFFORT_F),
         ("M_PREV_VIOLATION_GAP", m::PREV_VIOLATION_GAP), ("M_PREV_SETTLE_GAP", m::PREV_SETTLE_GAP),
+        ("M_SAMPLES", m::SAMPLES), ("M_PEAK_PREV", m::PEAK_PREV),
         ("M_COUNT", m::COUNT), ("TRAJ_COLS", TRAJ_COLUMNS.len()),
     ] {
         c(name, v);

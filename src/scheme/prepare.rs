@@ -223,3 +223,26 @@ pub fn prepare_batch(
         traj_count: capture.len(),
     })
 }
+
+impl KernelBatch {
+    /// The instances `range` of this batch as a batch of their own (same step and grid), with the
+    /// captured trajectories renumbered from 0; also returns, per new slot, the slot it had here.
+    pub fn sub_batch(&self, range: std::ops::Range<usize>) -> (KernelBatch, Vec<usize>) {
+        let mut uparams = self.uparams[range.start * u::COUNT..range.end * u::COUNT].to_vec();
+        let mut slots = Vec::new();
+        for row in uparams.chunks_exact_mut(u::COUNT) {
+            if row[u::TRAJ_SLOT] != NO_TRAJECTORY {
+                slots.push(row[u::TRAJ_SLOT] as usize);
+                row[u::TRAJ_SLOT] = (slots.len() - 1) as u32;
+            }
+        }
+        let batch = KernelBatch {
+            setup: self.setup,
+            params: self.params[range.start * p::COUNT..range.end * p::COUNT].to_vec(),
+            uparams,
+            theta_d: self.theta_d[range.clone()].to_vec(),
+            traj_count: slots.len(),
+        };
+        (batch, slots)
+    }
+}

@@ -1,0 +1,139 @@
+//! Adapter and device selection.
+//!
+//! The adapter is the best one present (discrete > integrated > virtual > software such as Mesa's
+//! lavapipe), or the first whose name contains `FLEXSWEEP_ADAPTER` when that variable is set.
+//! `SHADER_F64` is requested whenever the adapter has it; the device gets the adapter's own
+//! limits (lavapipe's storage buffers stop at 128 MiB; the engine sizes batches to the limits).
+
+use std::sync::{Arc, Mutex};
+use thiserror::Error;
+
+#[derive(Debug, Clone, Error)]
+pub enum GpuError {
+    #[error("no GPU adapter found (no Vulkan/Metal/DX12 device; on Linux install a Vulkan driver, e.g. mesa-vulkan-drivers for the lavapipe software device)")]
+    NoAdapter,
+    #[error("no adapter matches FLEXSWEEP_ADAPTER = `{0}`; `flexsweep devices` lists them")]
+    NoMatchingAdapter(String),
+    #[error("adapter `{0}` has no SHADER_F64: run with --precision f32, or --backend cpu")]
+    NoF64(String),
+    #[error("device request failed on `{adapter}`: {why}")]
+    Device { adapter: String, why: String },
+    #[error("kernel `{kernel}`, batch {batch}: {why}")]
+    Kernel { kernel: String, batch: usize, why: String },
+    #[error("kernel `{kernel}`, batch {batch}: GPU device lost ({why})")]
+    DeviceLost { kernel: String, batch: usize, why: String },
+}
+
+/// What `flexsweep devices` prints of an adapter.
+#[derive(Debug, Clone)]
+pub struct AdapterSummary {
+    pub name: String,
+    pub backend: String,
+    pub device_type: String,
+    pub driver: String,
+    pub shader_f64: bool,
+    pub max_storage_buffer_binding_size: u64,
+    pub max_buffer_size: u64,
+    pub max_compute_workgroups_per_dimension: u32,
+    pub max_storage_buffers_per_shader_stage: u32,
+}
+
+fn instance() -> wgpu::Instance {
+    let mut desc = wgpu::InstanceDescriptor::new_without_display_handle();
+    desc.backends = wgpu::Backends::PRIMARY;
+    wgpu::Instance::new(desc)
+}
+
+fn summary(a: &wgpu::Adapter) -> AdapterSummary {
+    let info = a.get_info();
+    let limits = a.limits();
+    AdapterSummary {
+        name: info.name.clone(),
+        backend: format!("{:?}", info.backend),
+        device_type: format!("{:?}", info.device_type),
+        driver: format!("{} {}", info.driver, info.driver_info).trim().to_string(),
+        shader_f64: a.features().contains(wgpu::Features::SHADER_F64),
+        max_storage_buffer_binding_size: limits.max_storage_buffer_binding_size as u64,
+        max_buffer_size: limits.max_buffer_size,
+        max_compute_workgroups_per_dimension: limits.max_compute_workgroups_per_dimension,
+        max_storage_buffers_per_shader_stage: limits.max_storage_buffers_per_shader_stage,
+    }
+}
+
+fn rank(t: wgpu::DeviceType) -> u32 {
+    match t {
+        wgpu::DeviceType::DiscreteGpu => 0,
+        wgpu::DeviceType::IntegratedGpu => 1,
+        wgpu::DeviceType::VirtualGpu => 2,
+        wgpu::DeviceType::Cpu => 3,
+        wgpu::DeviceType::Other => 4,
+    }
+}
+
+/// Every adapter the engine could use, best first.
+pub fn list_adapters() -> Vec<AdapterSummary> {
+    let mut adapters = pollster::block_on(instance().enumerate_adapters(wgpu::Backends::PRIMARY));
+    adapters.sort_by_key(|a| rank(a.get_info().device_type));
+    adapters.iter().map(summary).collect()
+}
+
+/// An open device, ready for kernels.
+pub struct GpuContext {
+    pub device: wgpu::Device,
+    pub queue: wgpu::Queue,
+    pub adapter: AdapterSummary,
+    /// Whether f64 kernels can run.
+    pub shader_f64: bool,
+    pub limits: wgpu::Limits,
+    /// Set by the device-lost callback.
+    pub(crate) lost: Arc<Mutex<Option<String>>>,
+    /// Compiled step pipelines by (precision, nodes): built once per sweep.
+    pub(crate) pipelines: Mutex<std::collections::HashMap<(String, usize), wgpu::ComputePipeline>>,
+}
+
+impl GpuContext {
+    /// Opens the best adapter (or the one named by `FLEXSWEEP_ADAPTER`).
+    pub fn new() -> Result<Self, GpuError> {
+        let inst = instance();
+        let mut adapters = pollster::block_on(inst.enumerate_adapters(wgpu::Backends::PRIMARY));
+        if adapters.is_empty() {
+            return Err(GpuError::NoAdapter);
+        }
+        adapters.sort_by_key(|a| rank(a.get_info().device_type));
+        let adapter = match std::env::var("FLEXSWEEP_ADAPTER") {
+            Ok(want) if !want.is_empty() => {
+                let w = want.to_lowercase();
+                adapters
+                    .into_iter()
+                    .find(|a| a.get_info().name.to_lowercase().contains(&w))
+                    .ok_or(GpuError::NoMatchingAdapter(want))?
+            }
+            _ => adapters.into_iter().next().unwrap(),
+        };
+        let summary = summary(&adapter);
+        let shader_f64 = summary.shader_f64;
+        let features = if shader_f64 { wgpu::Features::SHADER_F64 } else { wgpu::Features::empty() };
+        let limits = adapter.limits();
+        let desc = wgpu::DeviceDescriptor {
+            label: Some("flexsweep"),
+            required_features: features,
+            required_limits: limits.clone(),
+            experimental_features: wgpu::ExperimentalFeatures::disabled(),
+            memory_hints: wgpu::MemoryHints::Performance,
+            trace: wgpu::Trace::Off,
+        };
+        let (device, queue) = pollster::block_on(adapter.request_device(&desc))
+            .map_err(|e| GpuError::Device { adapter: summary.name.clone(), why: e.to_string() })?;
+        let lost = Arc::new(Mutex::new(None));
+        let lost_cb = lost.clone();
+        device.set_device_lost_callback(move |reason, msg| {
+            *lost_cb.lock().unwrap() = Some(format!("{reason:?}: {msg}"));
+        });
+        Ok(Self { device, queue, adapter: summary, shader_f64, limits, lost, pipelines: Mutex::new(Default::default()) })
+    }
+
+    /// A one-line description for screens and reports.
+    pub fn describe(&self) -> String {
+        format!("{} ({}, {})", self.adapter.name, self.adapter.backend, self.adapter.device_type)
+    }
+}

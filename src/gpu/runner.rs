@@ -1,0 +1,286 @@
+//! One batch on the GPU: kernel source, pipeline (built once per precision and node count),
+//! struct-of-arrays buffers, the time loop chunked over dispatches, readback of metrics and of
+//! the captured trajectories only.
+
+use super::context::{GpuContext, GpuError};
+use crate::metrics::{metrics_init, slot};
+use crate::real::Real;
+use crate::scheme::layout::{p, s, u, wgsl_constants, TRAJ_COLUMNS};
+use crate::scheme::mirror::BatchResult;
+use crate::scheme::KernelBatch;
+use crate::metrics::Metrics;
+use wgpu::util::DeviceExt;
+
+/// Entry point of `shaders/step.wgsl`.
+pub const KERNEL_NAME: &str = "step_main";
+/// Threads per workgroup (`@workgroup_size` in the shader).
+pub const WORKGROUP_SIZE: u32 = 64;
+/// Instance-steps per dispatch: long enough to amortise a submit, short enough that no driver
+/// watchdog fires (about 1 s on lavapipe with 2 cores, milliseconds on a data-centre GPU).
+const INSTANCE_STEPS_PER_DISPATCH: u64 = 1 << 24;
+
+/// The kernel's uniform block (`struct Dispatch` in `shaders/step.wgsl`); layout checked against
+/// the WGSL by naga reflection in `tests/gpu_layout.rs`.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct StepUniforms {
+    pub n_instances: u32,
+    pub step0: u32,
+    pub step_count: u32,
+    pub last_step: u32,
+    pub residual_start: u32,
+    pub decimate: u32,
+    pub traj_samples: u32,
+    pub ring_slots: u32,
+}
+
+/// The complete WGSL source of the step kernel for precision `R` and `nodes` FD nodes.
+pub fn kernel_source<R: Real>(nodes: usize) -> String {
+    let prelude = if R::NAME == "f64" {
+        include_str!("../../shaders/shared/prelude_f64.wgsl")
+    } else {
+        include_str!("../../shaders/shared/prelude_f32.wgsl")
+    };
+    let mut src = wgsl_constants();
+    src.push_str(&format!("const NODES: u32 = {nodes}u;\n"));
+    for part in [
+        prelude,
+        include_str!("../../shaders/shared/noise.wgsl"),
+        include_str!("../../shaders/shared/envelope.wgsl"),
+        include_str!("../../shaders/shared/control.wgsl"),
+        include_str!("../../shaders/shared/metrics.wgsl"),
+        include_str!("../../shaders/step.wgsl"),
+    ] {
+        src.push('\n');
+        src.push_str(part);
+    }
+    src
+}
+
+/// Bytes per instance of the largest per-instance buffer, for batch sizing.
+pub(crate) fn largest_row_bytes<R: Real>(nodes: usize, ring_slots: u32) -> u64 {
+    let b = R::BYTES as u64;
+    [p::COUNT as u64 * b, u::COUNT as u64 * 4, s::count(nodes) as u64 * b, slot::COUNT as u64 * b, ring_slots as u64 * b]
+        .into_iter()
+        .max()
+        .unwrap()
+}
+
+fn soa<T: Copy + Default>(rows: &[T], width: usize, n: usize, f: impl Fn(T) -> T) -> Vec<T> {
+    let mut out = vec![T::default(); width * n];
+    for i in 0..n {
+        for k in 0..width {
+            out[k * n + i] = f(rows[i * width + k]);
+        }
+    }
+    out
+}
+
+fn pipeline(ctx: &GpuContext, precision: &str, nodes: usize, source: &str, batch: usize) -> Result<wgpu::ComputePipeline, GpuError> {
+    let key = (precision.to_string(), nodes);
+    if let Some(p) = ctx.pipelines.lock().unwrap().get(&key) {
+        return Ok(p.clone());
+    }
+    let scope = ctx.device.push_error_scope(wgpu::ErrorFilter::Validation);
+    let module = ctx.device.create_shader_module(wgpu::ShaderModuleDescriptor {
+        label: Some("step.wgsl"),
+        source: wgpu::ShaderSource::Wgsl(source.into()),
+    });
+    let pipe = ctx.device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+        label: Some(KERNEL_NAME),
+        layout: None,
+        module: &module,
+        entry_point: Some(KERNEL_NAME),
+        compilation_options: Default::default(),
+        cache: None,
+    });
+    if let Some(err) = pollster::block_on(scope.pop()) {
+        return Err(GpuError::Kernel { kernel: KERNEL_NAME.into(), batch, why: format!("pipeline creation failed: {err}") });
+    }
+    ctx.pipelines.lock().unwrap().insert(key, pipe.clone());
+    Ok(pipe)
+}
+
+fn read_back<T: bytemuck::Pod>(ctx: &GpuContext, src: &wgpu::Buffer, bytes: u64, batch: usize) -> Result<Vec<T>, GpuError> {
+    let staging = ctx.device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("readback"),
+        size: bytes,
+        usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+        mapped_at_creation: false,
+    });
+    let mut enc = ctx.device.create_command_encoder(&Default::default());
+    enc.copy_buffer_to_buffer(src, 0, &staging, 0, bytes);
+    ctx.queue.submit([enc.finish()]);
+    let (tx, rx) = std::sync::mpsc::channel();
+    staging.map_async(wgpu::MapMode::Read, .., move |r| {
+        let _ = tx.send(r);
+    });
+    wait(ctx, batch)?;
+    let kernel_err = |why: String| GpuError::Kernel { kernel: KERNEL_NAME.into(), batch, why };
+    rx.recv()
+        .map_err(|e| kernel_err(format!("readback never completed: {e}")))?
+        .map_err(|e| kernel_err(format!("readback failed: {e}")))?;
+    let view = staging.get_mapped_range(..).map_err(|e| kernel_err(format!("readback mapping failed: {e}")))?;
+    let out = bytemuck::cast_slice::<u8, T>(&view).to_vec();
+    drop(view);
+    staging.unmap();
+    Ok(out)
+}
+
+fn wait(ctx: &GpuContext, batch: usize) -> Result<(), GpuError> {
+    let r = ctx.device.poll(wgpu::PollType::Wait { submission_index: None, timeout: None });
+    if let Some(why) = ctx.lost.lock().unwrap().clone() {
+        return Err(GpuError::DeviceLost { kernel: KERNEL_NAME.into(), batch, why });
+    }
+    r.map_err(|e| GpuError::Kernel { kernel: KERNEL_NAME.into(), batch, why: format!("device poll failed: {e}") })?;
+    Ok(())
+}
+
+/// Runs one prepared batch (already sized to the adapter's limits) in precision `R`.
+/// `batch_index` names the batch in errors; `progress` gets the fraction of steps done.
+pub fn run_batch<R: Real>(
+    ctx: &GpuContext,
+    batch: &KernelBatch,
+    batch_index: usize,
+    progress: &dyn Fn(f64),
+) -> Result<BatchResult, GpuError> {
+    if R::NAME == "f64" && !ctx.shader_f64 {
+        return Err(GpuError::NoF64(ctx.adapter.name.clone()));
+    }
+    let setup = batch.setup;
+    let n = batch.len();
+    let nodes = setup.nodes;
+    let limit = ctx.limits.max_storage_buffer_binding_size;
+    let row = largest_row_bytes::<R>(nodes, setup.ring_slots);
+    let traj_len = (batch.traj_count.max(1) * setup.traj_samples as usize * TRAJ_COLUMNS.len()) as u64;
+    if row * n as u64 > limit || traj_len * R::BYTES as u64 > limit {
+        return Err(GpuError::Kernel {
+            kernel: KERNEL_NAME.into(),
+            batch: batch_index,
+            why: format!("batch of {n} instances needs {} bytes in one binding, above the adapter's {limit}", (row * n as u64).max(traj_len * R::BYTES as u64)),
+        });
+    }
+    let groups = (n as u32).div_ceil(WORKGROUP_SIZE);
+    if groups > ctx.limits.max_compute_workgroups_per_dimension {
+        return Err(GpuError::Kernel { kernel: KERNEL_NAME.into(), batch: batch_index, why: format!("{groups} workgroups exceed the adapter's per-dimension limit") });
+    }
+    let source = kernel_source::<R>(nodes);
+    let pipe = pipeline(ctx, R::NAME, nodes, &source, batch_index)?;
+
+    // Struct-of-arrays uploads, cast to the kernel precision like the mirror's `param_row`.
+    let params: Vec<R> = soa(&batch.params, p::COUNT, n, |x| x).into_iter().map(R::from_f64).collect();
+    let uparams: Vec<u32> = soa(&batch.uparams, u::COUNT, n, |x| x);
+    let width = s::count(nodes);
+    let mut state = vec![R::zero(); width * n];
+    for (i, &td) in batch.theta_d.iter().enumerate() {
+        state[s::E * n + i] = R::from_f64(-td);
+        state[s::RHO_P * n + i] = R::one();
+        state[s::SINE_C * n + i] = R::one();
+    }
+    let m0 = metrics_init::<R>();
+    let mut metrics = vec![R::zero(); slot::COUNT * n];
+    for k in 0..slot::COUNT {
+        metrics[k * n..(k + 1) * n].fill(m0[k]);
+    }
+    let ring = vec![R::zero(); (setup.ring_slots as usize * n).max(1)];
+    let traj = vec![R::zero(); traj_len as usize];
+
+    let dev = &ctx.device;
+    let storage = |label: &str, bytes: &[u8], rw: bool| {
+        let mut usage = wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC;
+        if rw {
+            usage |= wgpu::BufferUsages::COPY_DST;
+        }
+        dev.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some(label), contents: bytes, usage })
+    };
+    let scope = dev.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
+    let b_params = storage("params", bytemuck::cast_slice(&params), false);
+    let b_uparams = storage("uparams", bytemuck::cast_slice(&uparams), false);
+    let b_state = storage("state", bytemuck::cast_slice(&state), true);
+    let b_metrics = storage("metrics", bytemuck::cast_slice(&metrics), true);
+    let b_ring = storage("ring", bytemuck::cast_slice(&ring), true);
+    let b_traj = storage("traj", bytemuck::cast_slice(&traj), true);
+    let b_uniform = dev.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("dispatch"),
+        size: std::mem::size_of::<StepUniforms>() as u64,
+        usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+        mapped_at_creation: false,
+    });
+    if let Some(err) = pollster::block_on(scope.pop()) {
+        return Err(GpuError::Kernel { kernel: KERNEL_NAME.into(), batch: batch_index, why: format!("buffer allocation failed: {err}") });
+    }
+    drop((params, uparams, state, metrics, ring, traj));
+    let layout = pipe.get_bind_group_layout(0);
+    let entries: Vec<wgpu::BindGroupEntry> = [&b_uniform, &b_params, &b_uparams, &b_state, &b_metrics, &b_ring, &b_traj]
+        .iter()
+        .enumerate()
+        .map(|(i, b)| wgpu::BindGroupEntry { binding: i as u32, resource: b.as_entire_binding() })
+        .collect();
+    let bind = dev.create_bind_group(&wgpu::BindGroupDescriptor { label: Some("step"), layout: &layout, entries: &entries });
+
+    let total = setup.steps as u64 + 1; // samples n = 0..=steps
+    let chunk = (INSTANCE_STEPS_PER_DISPATCH / n as u64).clamp(1, total) as u32;
+    let mut step0 = 0u32;
+    while (step0 as u64) < total {
+        let count = chunk.min((total - step0 as u64) as u32);
+        let uni = StepUniforms {
+            n_instances: n as u32,
+            step0,
+            step_count: count,
+            last_step: setup.steps,
+            residual_start: setup.residual_start,
+            decimate: setup.decimate,
+            traj_samples: setup.traj_samples,
+            ring_slots: setup.ring_slots,
+        };
+        let scope = dev.push_error_scope(wgpu::ErrorFilter::Validation);
+        ctx.queue.write_buffer(&b_uniform, 0, bytemuck::bytes_of(&uni));
+        let mut enc = dev.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("step chunk") });
+        {
+            let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some(KERNEL_NAME), timestamp_writes: None });
+            pass.set_pipeline(&pipe);
+            pass.set_bind_group(0, &bind, &[]);
+            pass.dispatch_workgroups(groups, 1, 1);
+        }
+        ctx.queue.submit([enc.finish()]);
+        if let Some(err) = pollster::block_on(scope.pop()) {
+            return Err(GpuError::Kernel { kernel: KERNEL_NAME.into(), batch: batch_index, why: format!("dispatch at step {step0} failed validation: {err}") });
+        }
+        wait(ctx, batch_index)?;
+        step0 += count;
+        progress(step0 as f64 / total as f64);
+    }
+
+    let raw: Vec<R> = read_back(ctx, &b_metrics, (slot::COUNT * n * R::BYTES) as u64, batch_index)?;
+    let mut raw_metrics = Vec::with_capacity(n);
+    for i in 0..n {
+        let m: Vec<f64> = (0..slot::COUNT).map(|k| raw[k * n + i].to_f64()).collect();
+        // A finished instance has folded steps + 1 samples; a diverged one stopped early. Anything
+        // else (zeros read back, a dispatch that never ran) is an engine failure, not a result.
+        let samples = m[slot::SAMPLES];
+        let diverged = m[slot::DIVERGED] > 0.5;
+        if !(samples == total as f64 || (diverged && samples < total as f64)) {
+            return Err(GpuError::Kernel {
+                kernel: KERNEL_NAME.into(),
+                batch: batch_index,
+                why: format!("instance {i} of the batch folded {samples} of {total} samples and is not flagged diverged: the kernel did not run to completion"),
+            });
+        }
+        raw_metrics.push(m);
+    }
+    let mut trajectories = Vec::new();
+    if batch.traj_count > 0 {
+        let t: Vec<R> = read_back(ctx, &b_traj, traj_len * R::BYTES as u64, batch_index)?;
+        let per = setup.traj_samples as usize * TRAJ_COLUMNS.len();
+        for slot_i in 0..batch.traj_count {
+            trajectories.push(
+                t[slot_i * per..(slot_i + 1) * per]
+                    .chunks_exact(TRAJ_COLUMNS.len())
+                    .map(|c| std::array::from_fn(|k| c[k].to_f64()))
+                    .collect(),
+            );
+        }
+    }
+    let metrics = raw_metrics.iter().map(|m| Metrics::from_slots(m)).collect();
+    Ok(BatchResult { metrics, raw_metrics, trajectories })
+}
