@@ -5,7 +5,9 @@
 //! and accumulate metrics -> rows. Physics lives in [`truth`] and [`scheme`] only; [`gpu`] moves
 //! bytes and never knows what a beam is.
 
+pub mod bench;
 pub mod cli;
+pub mod conform;
 pub mod control;
 pub mod engine;
 pub mod envelope;
@@ -14,6 +16,8 @@ pub mod metrics;
 pub mod noise;
 pub mod output;
 pub mod params;
+pub mod portable;
 pub mod real;
+pub mod sampling;
 pub mod scheme;
 pub mod truth;

@@ -22,6 +22,52 @@ enum Command {
     Modes(ModesArgs),
     /// One run of one instance: writes DIR/trajectory.csv and DIR/metrics.csv.
     Simulate(SimulateArgs),
+    /// GPU adapters and the features and limits that matter to the engine.
+    Devices,
+    /// Random instances on the GPU and on the CPU mirror, compared quantity by quantity; exit
+    /// status 1 on FAIL.
+    Conform(ConformArgs),
+    /// The same sweep (Case 1 gains over random plants) on each backend and precision: a table.
+    Bench(BenchArgs),
+}
+
+#[derive(clap::Args)]
+struct ConformArgs {
+    /// Number of random instances.
+    #[arg(long, default_value_t = 512)]
+    instances: usize,
+    /// Seed of the instance draw.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Precision(s) to check.
+    #[arg(long, default_value = "both", value_parser = ["f64", "f32", "both"])]
+    precision: String,
+    /// Simulated time per instance, s.
+    #[arg(long, default_value_t = 20.0)]
+    horizon: f64,
+}
+
+#[derive(clap::Args)]
+struct BenchArgs {
+    /// Instance counts, comma-separated.
+    #[arg(long, default_value = "1000,10000,100000", value_delimiter = ',')]
+    instances: Vec<usize>,
+    /// Simulated time per instance, s.
+    #[arg(long, default_value_t = 2.0)]
+    horizon: f64,
+    /// FD intervals.
+    #[arg(long, default_value_t = 16)]
+    elements: usize,
+    /// Backends to measure, comma-separated (`gpu`, `cpu`).
+    #[arg(long, default_value = "gpu,cpu", value_delimiter = ',')]
+    backends: Vec<String>,
+    /// Precisions to measure, comma-separated.
+    #[arg(long, default_value = "f64,f32", value_delimiter = ',')]
+    precisions: Vec<String>,
+    /// Largest instance count the CPU mirror is timed at (larger counts are extrapolated from the
+    /// largest measured CPU rate, and marked so); 0 for no limit.
+    #[arg(long, default_value_t = 10000)]
+    cpu_max_instances: usize,
 }
 
 #[derive(clap::Args)]
@@ -81,6 +127,11 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Modes(a) => cmd_modes(a),
         Command::Simulate(a) => cmd_simulate(a),
+        Command::Devices => cmd_devices(),
+        Command::Conform(a) => cmd_conform(a),
+        Command::Bench(a) => flexsweep::bench::run_bench_table(
+            &a.instances, a.horizon, a.elements, &a.backends, &a.precisions, a.cpu_max_instances,
+        ),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -177,4 +228,56 @@ fn cmd_simulate(a: SimulateArgs) -> Result<(), String> {
     );
     println!("  wrote {} and {}", dir.join("trajectory.csv").display(), dir.join("metrics.csv").display());
     Ok(())
+}
+
+fn cmd_devices() -> Result<(), String> {
+    let adapters = flexsweep::gpu::list_adapters();
+    if adapters.is_empty() {
+        println!("no GPU adapter found; flexsweep will use the CPU backend");
+        return Ok(());
+    }
+    for (i, a) in adapters.iter().enumerate() {
+        println!("[{i}] {} ({}, {})", a.name, a.backend, a.device_type);
+        println!("    driver: {}", a.driver);
+        println!("    SHADER_F64: {}", if a.shader_f64 { "yes (f64 kernels)" } else { "no (f32 kernels only)" });
+        println!("    max storage buffer binding: {} MiB", a.max_storage_buffer_binding_size >> 20);
+        println!("    max buffer size: {} MiB", a.max_buffer_size >> 20);
+        println!("    max workgroups per dimension: {}", a.max_compute_workgroups_per_dimension);
+        println!("    max storage buffers per stage: {}", a.max_storage_buffers_per_shader_stage);
+    }
+    println!("the first one is used by default; set FLEXSWEEP_ADAPTER=<part of a name> to choose");
+    Ok(())
+}
+
+fn cmd_conform(a: ConformArgs) -> Result<(), String> {
+    use flexsweep::engine::{Backend, Precision};
+    if a.instances == 0 {
+        return Err("--instances must be at least 1".into());
+    }
+    let (gpu, _) = Backend::open("gpu").map_err(|e| format!("conformance needs a GPU adapter: {e}"))?;
+    let precisions = match a.precision.as_str() {
+        "both" => vec![Precision::F64, Precision::F32],
+        p => vec![Precision::parse(p)?],
+    };
+    let mut summary = Vec::new();
+    let mut all_pass = true;
+    for p in precisions {
+        if !gpu.supports(p) {
+            println!("precision {}: skipped, {} has no SHADER_F64", p.name(), gpu.describe());
+            summary.push(format!("{}: not supported by the adapter", p.name()));
+            all_pass = false;
+            continue;
+        }
+        let r = flexsweep::conform::run_conformance(&gpu, a.instances, a.seed, p, a.horizon)?;
+        print!("{}", flexsweep::conform::format_report(&r, &gpu.describe()));
+        let total: usize = r.quantities.iter().map(|q| q.compared).sum();
+        summary.push(format!("{}: {} of {} comparisons out of tolerance", p.name(), r.failures(), total));
+        all_pass &= r.passed();
+    }
+    println!("conformance: {} ({} instances, seed {}; {})", if all_pass { "PASS" } else { "FAIL" }, a.instances, a.seed, summary.join("; "));
+    if all_pass {
+        Ok(())
+    } else {
+        std::process::exit(1);
+    }
 }

@@ -3,7 +3,7 @@
 //! The CPU mirror is generic over [`Real`] so that one Rust function mirrors the WGSL kernel in
 //! both precisions. Only operations that WGSL has for both `f32` and `f64` with IEEE semantics are
 //! used in the step itself (+, -, *, /, sqrt, abs, min, max, select). Transcendentals are confined
-//! to [`Real::time_functions_native`], which only the f32 kernel uses (see `shaders/shared/`).
+//! to [`crate::portable`] (f32 time functions) and `envelope::atanh`, built from those operations.
 
 use std::fmt::Debug;
 use std::ops::{Add, AddAssign, Div, Mul, MulAssign, Neg, Sub, SubAssign};
@@ -30,20 +30,21 @@ pub trait Real:
     const NAME: &'static str;
     /// Bytes per scalar.
     const BYTES: usize;
-    /// Whether time functions (rho(t), the noise sine) come from native `exp`/`sin` (f32) or from
-    /// recurrences (f64, whose WGSL transcendentals are unreliable: DESIGN.md §4).
+    /// Whether time functions (rho(t), the noise sine) are evaluated afresh at each step with the
+    /// portable `exp`/`sin` of [`crate::portable`] (f32: a recurrence would drift by n ulp over
+    /// 1e5 steps) or carried by recurrences (f64, where that drift is negligible and WGSL's own
+    /// transcendentals are unreliable: DESIGN.md §4).
     const NATIVE_TIME_FUNCTIONS: bool;
     fn from_f64(x: f64) -> Self;
     fn to_f64(self) -> f64;
     fn sqrt(self) -> Self;
     fn abs(self) -> Self;
     fn is_finite(self) -> bool;
-    /// exp(x); used by the f32 path only.
-    fn exp(self) -> Self;
-    /// sin(x); used by the f32 path only.
-    fn sin(self) -> Self;
-    fn cos(self) -> Self;
     fn floor(self) -> Self;
+    /// Smallest k with 2^k a normal number of this precision.
+    const MIN_EXP2: i32;
+    /// 2^k for k in [MIN_EXP2, max exponent], built from the exponent bits (exact).
+    fn pow2i(k: i32) -> Self;
     #[inline]
     fn zero() -> Self {
         Self::from_f64(0.0)
@@ -74,6 +75,11 @@ impl Real for f64 {
     const NAME: &'static str = "f64";
     const BYTES: usize = 8;
     const NATIVE_TIME_FUNCTIONS: bool = false;
+    const MIN_EXP2: i32 = -1022;
+    #[inline]
+    fn pow2i(k: i32) -> Self {
+        f64::from_bits(((k + 1023) as u64) << 52)
+    }
     #[inline]
     fn from_f64(x: f64) -> Self {
         x
@@ -95,18 +101,6 @@ impl Real for f64 {
         f64::is_finite(self)
     }
     #[inline]
-    fn exp(self) -> Self {
-        f64::exp(self)
-    }
-    #[inline]
-    fn sin(self) -> Self {
-        f64::sin(self)
-    }
-    #[inline]
-    fn cos(self) -> Self {
-        f64::cos(self)
-    }
-    #[inline]
     fn floor(self) -> Self {
         f64::floor(self)
     }
@@ -116,6 +110,11 @@ impl Real for f32 {
     const NAME: &'static str = "f32";
     const BYTES: usize = 4;
     const NATIVE_TIME_FUNCTIONS: bool = true;
+    const MIN_EXP2: i32 = -126;
+    #[inline]
+    fn pow2i(k: i32) -> Self {
+        f32::from_bits(((k + 127) as u32) << 23)
+    }
     #[inline]
     fn from_f64(x: f64) -> Self {
         x as f32
@@ -135,18 +134,6 @@ impl Real for f32 {
     #[inline]
     fn is_finite(self) -> bool {
         f32::is_finite(self)
-    }
-    #[inline]
-    fn exp(self) -> Self {
-        f32::exp(self)
-    }
-    #[inline]
-    fn sin(self) -> Self {
-        f32::sin(self)
-    }
-    #[inline]
-    fn cos(self) -> Self {
-        f32::cos(self)
     }
     #[inline]
     fn floor(self) -> Self {

@@ -1,23 +1,596 @@
-use flexsweep::params::{Instance, Numerics};
-use flexsweep::truth::{simulate_truth, TruthOptions};
+//! The truth tier (Hermite FEM + RK4) validated against theory: its own step convergence, the
+//! balance laws of DESIGN.md §1 (angular momentum and energy), the closed-form initial torque of
+//! §3, the barrier rule of §2 on a trajectory forced out of the envelope (also on the kernel tier),
+//! and a regression check on the paper's claim 3.
+//!
+//! Every tolerance says where it comes from. Horizons are as short as each property allows (the
+//! truth integrator steps at ~6.7e-4 s, ~3e4 steps per 20 s).
+
+use flexsweep::control::ppc_initial_torque_closed_form;
+use flexsweep::engine::simulate_kernel;
+use flexsweep::metrics::Metrics;
+use flexsweep::params::{Instance, Law, Numerics, PpcGains};
+use flexsweep::truth::{simulate_truth, simulate_truth_observed, FemModel, TruthOptions, TruthRun, TruthSample};
+use nalgebra::{DMatrix, DVector};
+
+const EPS: f64 = f64::EPSILON;
+
+fn paper(case: u32, law: &str, und: bool) -> Instance {
+    Instance::paper(case, law, und).expect("paper preset")
+}
+
+fn truth(inst: &Instance, num: &Numerics) -> TruthRun {
+    simulate_truth(inst, num, &TruthOptions::default(), 0).expect("valid instance")
+}
+
+/// The twelve metrics of the step-convergence check, by name.
+fn metric_list(m: &Metrics) -> [(&'static str, f64); 12] {
+    [
+        ("max_e_over_rho", m.max_e_over_rho),
+        ("violation_time_s", m.violation_time_s),
+        ("settling_time_s", m.settling_time_s),
+        ("e_final_rad", m.e_final_rad),
+        ("theta_max_rad", m.theta_max_rad),
+        ("tip_min_m", m.tip_min_m),
+        ("tip_max_m", m.tip_max_m),
+        ("tip_residual_m", m.tip_residual_m),
+        ("tau_max_nm", m.tau_max_nm),
+        ("f_max_n", m.f_max_n),
+        ("effort_tau", m.effort_tau),
+        ("effort_f", m.effort_f),
+    ]
+}
+
+// ---------------------------------------------------------------------------------------------
+// 1. Step convergence
+// ---------------------------------------------------------------------------------------------
+
+/// Runs `inst` over the paper's 200 s at the default step and at half of it; every metric must
+/// move by less than 1e-6 relative (the claim of `src/truth/integrate.rs`, which sets the default
+/// step with it: a 4th-order scheme whose halving changes results by < 1e-6 has an error of
+/// about 1e-6 / 15 at the default step).
+fn step_halving(inst: &Instance) {
+    let num = Numerics::default();
+    let a = truth(inst, &num);
+    let b = truth(inst, &Numerics { dt: Some(a.dt / 2.0), ..num });
+    // The halved run really runs at half the step, on the same grid (and, when delayed, on the
+    // delay grid: the delay is an integer number of steps).
+    assert!((b.dt - a.dt / 2.0).abs() <= 4.0 * EPS * a.dt, "dt {} -> {}", a.dt, b.dt);
+    assert_eq!(b.steps, 2 * a.steps, "steps");
+    let d = inst.und.torque_delay_s;
+    if d > 0.0 {
+        let m = d / a.dt;
+        // Integer to round-off (m ~ 100: a few ulps of m).
+        assert!((m - m.round()).abs() < 1e-9, "delay / dt = {m} is not an integer");
+    }
+    // Inside the envelope in both: the violation time is exactly 0 (absolute, not relative: the
+    // only metric that is ~0 here), no first violation, nothing clamped or diverged.
+    for r in [&a, &b] {
+        assert_eq!(r.metrics.violation_time_s, 0.0);
+        assert!(r.metrics.first_violation_s.is_none() && r.metrics.clamped_steps == 0 && !r.metrics.diverged);
+    }
+    let mut worst = Vec::new();
+    for ((name, x), (_, y)) in metric_list(&a.metrics).into_iter().zip(metric_list(&b.metrics)) {
+        assert!(x.is_finite() && y.is_finite(), "{name} not finite");
+        let rel = if y == 0.0 && x == 0.0 { 0.0 } else { (x - y).abs() / y.abs() };
+        eprintln!("  {name:>18}: dt {x:.12e}  dt/2 {y:.12e}  rel change {rel:.2e}");
+        if !(rel < 1e-6) {
+            worst.push(format!("{name}: {x:e} -> {y:e} (rel {rel:.2e})"));
+        }
+    }
+    assert!(
+        worst.is_empty(),
+        "halving the truth step (dt = {:e} s) moved metrics by more than 1e-6 relative: {}",
+        a.dt,
+        worst.join("; ")
+    );
+}
 
 #[test]
-fn explore_step() {
-    let base = Instance::paper(1, "ppc", true).unwrap();
-    let mut nodelay = base; nodelay.und.torque_delay_s = 0.0;
-    let mut nonoise = base; nonoise.und.noise.sine_amp = 0.0;
-    let mut nom_delay = Instance::paper(1, "ppc", false).unwrap(); nom_delay.und.torque_delay_s = 0.1;
-    for (label, inst) in [("und", base), ("und-no-delay", nodelay), ("und-no-noise", nonoise), ("nominal+delay", nom_delay)] {
-        let num = Numerics { horizon_s: 200.0, ..Numerics::default() };
-        let a = simulate_truth(&inst, &num, &TruthOptions::default(), 0).unwrap();
-        let b = simulate_truth(&inst, &Numerics { dt: Some(a.dt / 2.0), ..num }, &TruthOptions::default(), 0).unwrap();
-        let c = simulate_truth(&inst, &Numerics { dt: Some(a.dt / 4.0), ..num }, &TruthOptions::default(), 0).unwrap();
-        eprintln!("{label} dt {} {} {}", a.dt, b.dt, c.dt);
-        for name in ["max_e_over_rho", "settling_time_s", "e_final_rad", "tip_min_m", "tip_max_m", "tau_max_nm", "f_max_n", "effort_tau_n2m2s"] {
-            let x = a.metrics.value(name).unwrap();
-            let y = b.metrics.value(name).unwrap();
-            let z = c.metrics.value(name).unwrap();
-            eprintln!("  {name:>20} {z:.12e} d1 {:.3e} d2 {:.3e} ratio {:.2}", (x - y).abs() / y.abs(), (y-z).abs()/z.abs(), (x-y).abs()/(y-z).abs());
+fn truth_step_halving_case1_ppc() {
+    eprintln!("case 1 ppc, 200 s:");
+    step_halving(&paper(1, "ppc", false));
+}
+
+/// UND: delay (0.1 s, the step is put on the delay grid) and noise. This FAILS on the current
+/// code: the delayed truth run converges at first order only (differences halve with the step:
+/// measured 1.6e-5 -> 8.2e-6 on e_final_rad, 3.7e-5 -> 1.8e-5 on tau_max_nm for dt, dt/2, dt/4),
+/// because the RK4 stage 4 of the step ending at t = delay uses the delayed command cmd(0)
+/// instead of the left limit 0 (see `balance_laws_with_torque_delay`, which measures the impulse
+/// error exactly). The same run without the delay converges at high order.
+#[test]
+fn truth_step_halving_case1_ppc_und() {
+    eprintln!("case 1 ppc UND, 200 s:");
+    step_halving(&paper(1, "ppc", true));
+}
+
+// ---------------------------------------------------------------------------------------------
+// 2. Balance laws
+// ---------------------------------------------------------------------------------------------
+
+/// One recorded truth sample.
+#[derive(Clone, Copy)]
+struct Rec {
+    t: f64,
+    /// Angular momentum, kg m^2/s, and its rate tau + 2 (l + r) f, N m.
+    l: f64,
+    q_moment: f64,
+    /// Energy, J, and the power tau theta_t + 2 f z_t(l), W.
+    h: f64,
+    power: f64,
+    tau: f64,
+    f: f64,
+    /// theta_t, rad/s.
+    omega: f64,
+    /// PID integral state I and the error e = theta - theta_d (no noise in these runs).
+    integral: f64,
+    e: f64,
+}
+
+/// Corrected trapezoid (Euler-Maclaurin end correction, i.e. Gregory's rule of order 4):
+/// `int_a^b g = T - dt^2/12 (g'(b) - g'(a)) + O(dt^4)`, the end derivatives from second-order
+/// one-sided 3-point differences (their O(dt^2) error enters multiplied by dt^2). `g` holds the
+/// samples of one smooth piece; needs `g.len() >= 3`.
+fn corrected_trapezoid(g: &[f64], dt: f64) -> f64 {
+    let k = g.len() - 1;
+    let sum: f64 = g.iter().sum::<f64>() - 0.5 * (g[0] + g[k]);
+    let d0 = (-3.0 * g[0] + 4.0 * g[1] - g[2]) / (2.0 * dt);
+    let dk = (3.0 * g[k] - 4.0 * g[k - 1] + g[k - 2]) / (2.0 * dt);
+    dt * sum - dt * dt / 12.0 * (dk - d0)
+}
+
+/// Max over check times of |X(t_k) - X(0) - int_0^{t_k} rate dt|, the integral by the corrected
+/// trapezoid of the samples. `jump`: (index j, left-limit value of the rate at t_j) of a jump of
+/// the rate at a grid time (the delayed torque switching on); the pieces [0, t_j] (with the left
+/// limit) and [t_j, t_k] (with the sampled right limit) are integrated separately. Check times:
+/// every 50th sample and the last, each piece at least 2 intervals long.
+fn balance_mismatch(
+    recs: &[Rec],
+    dt: f64,
+    x: impl Fn(&Rec) -> f64,
+    rate: impl Fn(&Rec) -> f64,
+    jump: Option<(usize, f64)>,
+) -> (f64, f64) {
+    let g: Vec<f64> = recs.iter().map(&rate).collect();
+    let n = recs.len() - 1;
+    let mut worst: f64 = 0.0;
+    let mut worst_t = 0.0;
+    let mut ks: Vec<usize> = (2..=n).step_by(50).collect();
+    ks.push(n);
+    for k in ks {
+        let integral = match jump {
+            Some((j, left)) if k > j => {
+                if k < j + 2 || j < 2 {
+                    continue;
+                }
+                let mut first = g[..=j].to_vec();
+                first[j] = left;
+                corrected_trapezoid(&first, dt) + corrected_trapezoid(&g[j..=k], dt)
+            }
+            Some((j, left)) if k == j => {
+                let mut first = g[..=j].to_vec();
+                first[j] = left;
+                corrected_trapezoid(&first, dt)
+            }
+            _ => corrected_trapezoid(&g[..=k], dt),
+        };
+        let m = (x(&recs[k]) - x(&recs[0]) - integral).abs();
+        if m > worst {
+            worst = m;
+            worst_t = recs[k].t;
+        }
+    }
+    (worst, worst_t)
+}
+
+/// Plain trapezoid mismatch at the last sample (reported only: its O(dt^2) size shows what the
+/// corrected rule removes).
+fn plain_trapezoid_mismatch(recs: &[Rec], dt: f64, x: impl Fn(&Rec) -> f64, rate: impl Fn(&Rec) -> f64) -> f64 {
+    let n = recs.len() - 1;
+    let s: f64 = recs.iter().map(&rate).sum::<f64>() - 0.5 * (rate(&recs[0]) + rate(&recs[n]));
+    (x(&recs[n]) - x(&recs[0]) - dt * s).abs()
+}
+
+/// Runs `inst` with an observer that checks the state layout at every sample and records the
+/// balance-law quantities. Returns the records and the run.
+fn observed(inst: &Instance, horizon: f64) -> (Vec<Rec>, TruthRun) {
+    let num = Numerics { horizon_s: horizon, ..Numerics::default() };
+    let opts = TruthOptions::default();
+    let mut recs = Vec::new();
+    let mut layout_rows: Vec<(f64, f64, f64, f64)> = Vec::new();
+    let k_tip = match inst.law {
+        Law::Ppc(g) => g.k4,
+        Law::Pid(_) => 0.0,
+    };
+    let run = simulate_truth_observed(inst, &num, &opts, 0, &mut |fem: &FemModel, s: &TruthSample| {
+        let n = fem.dofs();
+        // Documented layout: q = [theta, w_1, w_x1, ..., w_N, w_xN] (n = 2N + 1), y = [q, q', I].
+        assert_eq!(n, 2 * opts.elements + 1, "dofs");
+        assert_eq!(s.y.len(), 2 * n + 1, "state length");
+        assert_eq!(fem.theta_index(), Some(0));
+        assert_eq!(fem.tip_w_index(), fem.w_index(opts.elements));
+        assert_eq!(fem.w_index(opts.elements), 2 * opts.elements - 1);
+        let q = DVector::from_column_slice(&s.y[..n]);
+        let qd = DVector::from_column_slice(&s.y[n..2 * n]);
+        let lr = fem.plant.l + fem.plant.r;
+        let zt = fem.tip_velocity(&qd);
+        // z_t(l) = (l + r) theta_t + w_t(l) read off the layout directly (round-off: 2 ulps).
+        let zt_layout = lr * s.y[n] + s.y[n + 2 * opts.elements - 1];
+        assert!((zt - zt_layout).abs() <= 4.0 * EPS * (lr * s.y[n].abs() + s.y[n + 2 * opts.elements - 1].abs()));
+        // The law's tip force f = -k4 z_t(l), not delayed (exact: one multiplication).
+        assert!((s.f - (-k_tip * zt)).abs() <= 2.0 * EPS * (k_tip * zt).abs(), "f at t = {}", s.t);
+        recs.push(Rec {
+            t: s.t,
+            l: fem.angular_momentum(&qd),
+            q_moment: s.tau + 2.0 * lr * s.f,
+            h: fem.energy(&q, &qd),
+            power: s.tau * qd[0] + 2.0 * s.f * zt,
+            tau: s.tau,
+            f: s.f,
+            omega: qd[0],
+            integral: s.y[2 * n],
+            e: s.y[0] - inst.envelope.theta_d,
+        });
+        layout_rows.push((s.t, s.y[0], s.y[n], s.y[fem.tip_w_index()]));
+    })
+    .expect("valid instance");
+    assert_eq!(recs.len() as u32, run.steps + 1, "one observer call per sample");
+    // The decimated trajectory [t, theta, omega, e, rho, w_tip, tau, f] holds exactly the
+    // observed y[0], y[n], y[tip] of its samples (same numbers, no arithmetic in between).
+    let dec = ((num.sample_interval_s / run.dt).round() as usize).max(1);
+    for (i, row) in run.trajectory.iter().enumerate() {
+        let (t, th, om, wt) = layout_rows[i * dec];
+        assert_eq!((row[0], row[1], row[2], row[5]), (t, th, om, wt), "trajectory row {i}");
+        assert_eq!(row[3], th - inst.envelope.theta_d);
+    }
+    (recs, run)
+}
+
+/// Checks both balance laws on a recorded run. Returns (L mismatch, H mismatch).
+fn check_balances(label: &str, recs: &[Rec], run: &TruthRun, jump: Option<(usize, f64)>) -> (f64, f64) {
+    let dt = run.dt;
+    let n = recs.len() as f64;
+    let max_l = recs.iter().map(|r| r.l.abs()).fold(0.0, f64::max);
+    let max_h = recs.iter().map(|r| r.h.abs()).fold(0.0, f64::max);
+    let int_q: f64 = recs.iter().map(|r| r.q_moment.abs()).sum::<f64>() * dt;
+    let int_p: f64 = recs.iter().map(|r| r.power.abs()).sum::<f64>() * dt;
+    let (ml, tl) = balance_mismatch(recs, dt, |r| r.l, |r| r.q_moment, jump);
+    let (mh, th) = balance_mismatch(recs, dt, |r| r.h, |r| r.power, jump.map(|(j, _)| (j, recs[j].power - recs[j].tau * recs[j].omega)));
+    let pl = plain_trapezoid_mismatch(recs, dt, |r| r.l, |r| r.q_moment);
+    let ph = plain_trapezoid_mismatch(recs, dt, |r| r.h, |r| r.power);
+    eprintln!(
+        "{label}: dt {dt:.4e} s, {} steps; L: max|L| {max_l:.3e}, int|Q| {int_q:.3e}, mismatch {ml:.3e} (at t = {tl:.2} s; plain trapezoid {pl:.2e}); \
+         H: max|H| {max_h:.3e}, int|P| {int_p:.3e}, mismatch {mh:.3e} (at t = {th:.2} s; plain trapezoid {ph:.2e})",
+        run.steps
+    );
+    // Tolerance: the round-off floor. Each RK4 step rounds the state, hence L and H, by a few ulps
+    // of their scale (max |X| plus the integrated |rate|); linear worst-case accumulation over n
+    // steps with a factor 8 for the operations per step: 8 n eps scale (5e-11 relative at
+    // n = 3e4). The truncation errors, O(dt^4) for both RK4 (L is linear in the state, so RK4
+    // integrates dL/dt = Q as a 4th-order quadrature along its stages) and the corrected trapezoid,
+    // are below it at this step: measured 1.9e-10 (L) and 5.4e-12 (H) for case 1 ppc, against the
+    // plain trapezoid's O(dt^2) 3.3e-7 and 1.4e-8.
+    let tol_l = 8.0 * n * EPS * (max_l + int_q);
+    let tol_h = 8.0 * n * EPS * (max_h + int_p);
+    assert!(ml <= tol_l, "{label}: angular momentum balance off by {ml:e} at t = {tl} s (tolerance {tol_l:e})");
+    assert!(mh <= tol_h, "{label}: energy balance off by {mh:e} at t = {th} s (tolerance {tol_h:e})");
+    (ml, mh)
+}
+
+/// (a) Control, torque only: the proposed law with k4 = 0 (f = 0 identically).
+#[test]
+fn balance_laws_ppc_torque_only() {
+    let mut inst = paper(1, "ppc", false);
+    if let Law::Ppc(g) = &mut inst.law {
+        g.k4 = 0.0;
+    }
+    let (recs, run) = observed(&inst, 20.0);
+    assert!(recs.iter().all(|r| r.f == 0.0));
+    // Something happens: the hub is driven (tau(0) ~ 10.65 N m).
+    assert!(recs.iter().map(|r| r.tau.abs()).fold(0.0, f64::max) > 1.0);
+    check_balances("ppc k4 = 0", &recs, &run, None);
+}
+
+/// (b) Control and tip force: the paper's proposed law (k4 = 1, f = -z_t(l) != 0).
+#[test]
+fn balance_laws_ppc_with_tip_force() {
+    let (recs, run) = observed(&paper(1, "ppc", false), 20.0);
+    let fmax = recs.iter().map(|r| r.f.abs()).fold(0.0, f64::max);
+    // The tip force matters: its peak 0.169 N times the arm 2 (l + r) = 11 m is ~0.17 of tau(0).
+    assert!(fmax > 0.1, "tip force peak {fmax}");
+    check_balances("ppc", &recs, &run, None);
+}
+
+/// (c) PID: torque only (f = 0); the observer also checks the integral state I = int e dt.
+#[test]
+fn balance_laws_pid() {
+    let (recs, run) = observed(&paper(1, "pid", false), 20.0);
+    assert!(recs.iter().all(|r| r.f == 0.0), "PID is torque only");
+    check_balances("pid", &recs, &run, None);
+    // I(t) = int_0^t e dt (no noise): RK4 integrates it to 4th order like any state; the same
+    // corrected trapezoid and the same round-off floor 8 n eps (max|I| + int|e|).
+    let n = recs.len() as f64;
+    let scale = recs.iter().map(|r| r.integral.abs()).fold(0.0, f64::max) + recs.iter().map(|r| r.e.abs()).sum::<f64>() * run.dt;
+    let (mi, ti) = balance_mismatch(&recs, run.dt, |r| r.integral, |r| r.e, None);
+    eprintln!("pid: integral state mismatch {mi:.3e} at t = {ti:.2} s (scale {scale:.3e})");
+    assert!(mi <= 8.0 * n * EPS * scale, "I = int e dt off by {mi:e}");
+}
+
+/// With the paper's 0.1 s torque delay (nominal plant, no noise): the applied torque is 0 on
+/// [0, 0.1) and jumps to cmd(0) = 10.65 N m at t = 0.1, a grid time; the quadrature takes the jump
+/// into account (left limit 0 on [0, 0.1], right limit after).
+///
+/// This FAILS on the current code by exactly dt/6 * tau(0.1+) in L (measured ratio printed): RK4's
+/// stage 4 of the step [0.1 - dt, 0.1] evaluates the delayed torque at its end point with the
+/// right limit cmd(0) (src/truth/integrate.rs, the `stage(&tmp, t + dt, base + 2, ..)` call, and
+/// `delayed` returning hist[0] for index 0) instead of the left limit 0 that holds on the whole
+/// step. The spurious impulse dt/6 * cmd(0) is an O(dt) error: it is why the delayed truth run is
+/// only first order (`truth_step_halving_case1_ppc_und`).
+#[test]
+fn balance_laws_with_torque_delay() {
+    let mut inst = paper(1, "ppc", false);
+    inst.und.torque_delay_s = 0.1;
+    let (recs, run) = observed(&inst, 5.0);
+    let j = (0.1 / run.dt).round() as usize;
+    assert!((recs[j].t - 0.1).abs() < 1e-12, "delay on the grid");
+    assert!(recs[..j].iter().all(|r| r.tau == 0.0), "no torque before the delay");
+    let tau_on = recs[j].tau;
+    assert!(tau_on > 10.0, "the delayed torque switches on at t = 0.1 with cmd(0) = {tau_on}");
+    // Left limit of tau + 2 (l + r) f at t_j: the tip force part only (f is continuous).
+    let lr = inst.plant.l + inst.plant.r;
+    let left = 2.0 * lr * recs[j].f;
+    let (ml, _) = balance_mismatch(&recs, run.dt, |r| r.l, |r| r.q_moment, Some((j, left)));
+    eprintln!(
+        "delay: L mismatch {ml:.4e} = {:.6} * dt tau(0.1+) / 6 (dt = {:.4e} s, tau(0.1+) = {tau_on:.4} N m)",
+        ml / (run.dt * tau_on / 6.0),
+        run.dt
+    );
+    check_balances("ppc, 0.1 s delay", &recs, &run, Some((j, left)));
+}
+
+/// (d) Free vibration of the FEM model itself (no control: through the API a run starts at rest,
+/// so with zero gains nothing would move). `M q'' + K q = 0` from a deflected, moving initial
+/// state, integrated here with classical RK4 at the truth tier's step 0.25 / omega_max.
+///
+/// Theory: L = (M q')_theta is a linear invariant (K's theta row is zero), which RK4 preserves
+/// exactly; the energy of each mode k is multiplied by |R(i omega_k dt)|^2 = 1 - y^6/72 + y^8/576
+/// (y = omega_k dt) every step, exactly (the modal RK4 matrix is normal, its two eigenvalues are
+/// conjugate). So H_n = sum_k E_k |R_k|^(2n): compared to round-off, and bounded
+/// 0 <= H_0 - H_n <= H_0 (1 - |R(i omega_max dt)|^(2n)).
+#[test]
+fn free_vibration_conserves_momentum_and_loses_energy_as_rk4_predicts() {
+    let plant = flexsweep::params::Plant::table1();
+    let ne = 8;
+    let fem = FemModel::assemble(&plant, ne);
+    let n = fem.dofs();
+    let h = plant.l / ne as f64;
+    // q0: w = a x^2 (exactly representable, not a mode: all modes excited), theta = 0.
+    // q0': theta_t = 0.02 rad/s, w_t = b x^3 (also exact in the cubic space).
+    let (a, b) = (0.01, 0.002);
+    let mut q = DVector::<f64>::zeros(n);
+    let mut v = DVector::<f64>::zeros(n);
+    v[0] = 0.02;
+    for k in 1..=ne {
+        let x = k as f64 * h;
+        q[fem.w_index(k)] = a * x * x;
+        q[fem.w_index(k) + 1] = 2.0 * a * x;
+        v[fem.w_index(k)] = b * x * x * x;
+        v[fem.w_index(k) + 1] = 3.0 * b * x * x;
+    }
+    // Independent modal decomposition: M = C C^T, A = C^-1 K C^-T = U diag(lambda) U^T.
+    let chol = fem.mass.clone().cholesky().expect("M SPD");
+    let c = chol.l();
+    let ci = c.clone().try_inverse().expect("C invertible");
+    let a_mat = &ci * &fem.stiffness * ci.transpose();
+    let a_mat = (&a_mat + a_mat.transpose()) * 0.5;
+    let eig = a_mat.symmetric_eigen();
+    let lambda: Vec<f64> = eig.eigenvalues.iter().map(|&l| l.max(0.0)).collect();
+    let u = eig.eigenvectors;
+    let eta = u.transpose() * (c.transpose() * &q);
+    let eta_d = u.transpose() * (c.transpose() * &v);
+    let e_modes: Vec<f64> = (0..n).map(|k| 0.5 * (eta_d[k] * eta_d[k] + lambda[k] * eta[k] * eta[k])).collect();
+    let omega_max = lambda.iter().cloned().fold(0.0, f64::max).sqrt();
+    // The independent top frequency agrees with the model's own (both accurate at the top).
+    assert!((omega_max - fem.max_frequency()).abs() < 1e-10 * omega_max);
+    let dt = 0.25 / omega_max;
+    let damp = |l: f64| {
+        let y = l.sqrt() * dt;
+        1.0 - y.powi(6) / 72.0 + y.powi(8) / 576.0
+    };
+    let minv_k: DMatrix<f64> = chol.solve(&fem.stiffness);
+    let acc = |q: &DVector<f64>| -(&minv_k * q);
+    let l0 = fem.angular_momentum(&v);
+    let h0 = fem.energy(&q, &v);
+    assert!((h0 - e_modes.iter().sum::<f64>()).abs() < 1e-12 * h0, "modal energies sum to H");
+    assert!(l0.abs() > 1.0, "a moving state: L0 = {l0}");
+    let steps = 4000;
+    let (mut worst_l, mut worst_pred): (f64, f64) = (0.0, 0.0);
+    let mut h_prev = h0;
+    let l_scale = fem.mass.row(0).iter().zip(v.iter()).map(|(m, x)| (m * x).abs()).sum::<f64>();
+    for step in 1..=steps {
+        let k1q = v.clone();
+        let k1v = acc(&q);
+        let k2q = &v + &k1v * (0.5 * dt);
+        let k2v = acc(&(&q + &k1q * (0.5 * dt)));
+        let k3q = &v + &k2v * (0.5 * dt);
+        let k3v = acc(&(&q + &k2q * (0.5 * dt)));
+        let k4q = &v + &k3v * dt;
+        let k4v = acc(&(&q + &k3q * dt));
+        q += (&k1q + &k2q * 2.0 + &k3q * 2.0 + &k4q) * (dt / 6.0);
+        v += (&k1v + &k2v * 2.0 + &k3v * 2.0 + &k4v) * (dt / 6.0);
+        let l = fem.angular_momentum(&v);
+        let hn = fem.energy(&q, &v);
+        worst_l = worst_l.max((l - l0).abs());
+        let pred: f64 = (0..n).map(|k| e_modes[k] * damp(lambda[k]).powi(step)).sum();
+        worst_pred = worst_pred.max((hn - pred).abs());
+        // Energy never increases (every |R_k| <= 1 for y <= 0.25), up to round-off (1e-13 H0,
+        // ~100 eps: the quadratic forms over 17 dofs).
+        assert!(hn <= h_prev + 1e-13 * h0, "energy grew at step {step}: {h_prev} -> {hn}");
+        h_prev = hn;
+        if step == steps {
+            let bound = h0 * (1.0 - damp(omega_max * omega_max).powi(step));
+            eprintln!(
+                "free vibration: {steps} steps of dt = {dt:.4e} s: |L - L0| max {worst_l:.2e} (L0 = {l0:.4e}); \
+                 H0 - H = {:.3e} (bound {bound:.3e}); |H - modal prediction| max {worst_pred:.2e} (H0 = {h0:.4e})",
+                h0 - hn
+            );
+            assert!(h0 - hn >= -1e-13 * h0 && h0 - hn <= bound * (1.0 + 1e-9) + 1e-13 * h0, "energy loss outside RK4's bound");
+        }
+    }
+    // L: RK4 keeps linear invariants exactly; round-off of the 17-term dot product and the
+    // updates, accumulated linearly over the steps: 8 n_steps eps times the sum of |terms|.
+    assert!(worst_l <= 8.0 * steps as f64 * EPS * l_scale, "L drifted by {worst_l:e}");
+    // H against the exact modal prediction: round-off only. The modal energies carry the
+    // eigensolver's error ~eps lambda_max / lambda_k relative per mode and the state rounds by a few
+    // ulps per step: 8 n_steps eps H0 (7e-12 H0).
+    assert!(worst_pred <= 8.0 * steps as f64 * EPS * h0, "H off the modal prediction by {worst_pred:e}");
+}
+
+// ---------------------------------------------------------------------------------------------
+// 3. tau(0)
+// ---------------------------------------------------------------------------------------------
+
+#[test]
+fn initial_torque_is_the_closed_form() {
+    // DESIGN.md §3: tau(0) = 0.5 k1 + k2 rho_0 |eps_0| / (rho_0^2 - 0.25), eps_0 = atanh(-0.5/0.6),
+    // with Table 1's gains written out here.
+    for (case, k1, k2) in [(1u32, 20.0f64, 0.1f64), (2, 25.0, 0.1)] {
+        let rho0 = 0.6f64;
+        let eps0 = (-0.5f64 / 0.6).atanh();
+        let want = 0.5 * k1 + k2 * rho0 * eps0.abs() / (rho0 * rho0 - 0.25);
+        let inst = paper(case, "ppc", false);
+        let run = truth(&inst, &Numerics { horizon_s: 1.0, ..Numerics::default() });
+        let row = run.trajectory[0];
+        assert_eq!((row[0], row[1], row[2], row[5]), (0.0, 0.0, 0.0, 0.0), "starts at rest, undeformed");
+        assert_eq!(row[3], -0.5);
+        assert_eq!(row[7], 0.0, "f(0) = -k4 z_t(l) = 0 at rest");
+        // Round-off: the code's atanh is a series accurate to ~1e-14 relative (its unit test), the
+        // rest a few operations: 1e-13 relative.
+        let got = row[6];
+        eprintln!("case {case}: tau(0) = {got:.15} N m, closed form {want:.15}");
+        assert!((got - want).abs() <= 1e-13 * want, "case {case}: tau(0) = {got} vs {want}");
+        let lib = ppc_initial_torque_closed_form(k1, k2, rho0, 0.5);
+        assert!((lib - want).abs() <= 1e-14 * want, "case {case}: control::ppc_initial_torque_closed_form = {lib} vs {want}");
+        // Under UND the applied torque is delayed: tau(0) = 0 exactly.
+        let und = truth(&paper(case, "ppc", true), &Numerics { horizon_s: 1.0, ..Numerics::default() });
+        assert_eq!(und.trajectory[0][6], 0.0, "UND: delayed torque is 0 at t = 0");
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// 4. Barrier rule on a trajectory forced out of the envelope
+// ---------------------------------------------------------------------------------------------
+
+/// Tiny gains: the hub barely moves, e stays ~ -0.5 while rho(t) decays through 0.5 at
+/// t* = ln((rho_0 - rho_inf) / (0.5 - rho_inf)) / beta = 3.7848 s.
+fn forced_out() -> Instance {
+    let mut inst = paper(1, "ppc", false);
+    inst.law = Law::Ppc(PpcGains { k1: 1e-6, k2: 1e-9, k3: 0.0, k4: 0.0 });
+    inst
+}
+
+/// The analytic crossing time and |rho'(t*)|.
+fn t_star(inst: &Instance) -> (f64, f64) {
+    let env = inst.envelope;
+    let ts = ((env.rho_0 - env.rho_inf) / (env.theta_d - env.rho_inf)).ln() / env.beta;
+    (ts, env.beta * (env.theta_d - env.rho_inf))
+}
+
+/// Checks the barrier metrics of a run of step `dt` over `horizon`. `shift` bounds how far the
+/// small motion (and the precision of rho) moves the crossing away from t*.
+fn check_forced_out(label: &str, m: &Metrics, dt: f64, horizon: f64, t_s: f64, shift: f64) {
+    eprintln!(
+        "{label}: dt {dt:.4e}: first violation {:?} (t* = {t_s:.9}), violation time {:.6} (T - t* = {:.6}), clamped {} ((T - t*)/dt = {:.1}), max e/rho {:.4}",
+        m.first_violation_s,
+        m.violation_time_s,
+        horizon - t_s,
+        m.clamped_steps,
+        (horizon - t_s) / dt,
+        m.max_e_over_rho
+    );
+    assert!(!m.diverged && m.diverged_at_s.is_none(), "{label}: a violation is a result, not a divergence");
+    for (name, x) in metric_list(m) {
+        assert!(x.is_finite(), "{label}: {name} = {x}");
+    }
+    let fv = m.first_violation_s.unwrap_or_else(|| panic!("{label}: no violation recorded"));
+    // The recorded crossing interpolates |e| - rho linearly between samples: error <=
+    // dt^2 max|rho''| / (8 |rho'|) (< 1e-7 s here), plus the shift of the crossing itself.
+    // rho'' = beta |rho'|, so the bound is dt^2 beta / 8.
+    let interp = dt * dt * forced_out().envelope.beta / 8.0;
+    assert!((fv - t_s).abs() <= shift + interp + 1e-9, "{label}: first violation {fv} vs t* {t_s} (allowed {:e})", shift + interp);
+    // Violation time: samples from the first one at or after the crossing to T, trapezoid
+    // weights: T - t_first + dt/2 with t_first in [t_v, t_v + dt): within dt/2 of T - t_v.
+    let want = horizon - t_s;
+    assert!((m.violation_time_s - want).abs() <= 0.5 * dt + shift + 1e-9, "{label}: violation time {} vs {want}", m.violation_time_s);
+    // Clamped samples: every sample from the clamp onset (|e_m| / rho >= 1 - delta: delta 1e-6 makes
+    // it 2e-5 s before the crossing, a fraction of a step) to T: (T - t*) / dt + 1 within 2 (the
+    // rounding at both ends plus the onset's fraction of a step).
+    let want_c = want / dt + 1.0;
+    assert!(
+        (m.clamped_steps as f64 - want_c).abs() <= 2.0 + shift / dt,
+        "{label}: clamped steps {} vs {want_c}",
+        m.clamped_steps
+    );
+    assert!(m.max_e_over_rho > 1.0);
+}
+
+#[test]
+fn barrier_rule_on_a_trajectory_forced_out_of_the_envelope() {
+    let inst = forced_out();
+    let horizon = 20.0; // rho(20) = 0.233: well outside by then; 20 s keeps the run short.
+    let num = Numerics { horizon_s: horizon, ..Numerics::default() };
+    let (t_s, drho) = t_star(&inst);
+    assert!((t_s - 3.784_8).abs() < 1e-4, "t* = {t_s}");
+    let run = truth(&inst, &num);
+    // The motion: max |e + theta_d| over the samples (0.1 s apart) up to t* + 0.2 s bounds how far
+    // e has moved from -0.5 when rho reaches it; it must be small for the analytic t* to apply.
+    let moved = run.trajectory.iter().filter(|r| r[0] <= t_s + 0.2).map(|r| (r[3] + 0.5).abs()).fold(0.0, f64::max);
+    assert!(moved < 1e-6, "e moved by {moved} before t*: gains not tiny enough");
+    // |e| - rho crosses zero with slope |rho'(t*)| = 0.024 rad/s, so the crossing moves by at
+    // most moved / 0.024; factor 2 for motion between samples.
+    let shift = 2.0 * moved / drho;
+    // Outside from t* on until T (so the violation time and clamp count formulas apply).
+    for r in run.trajectory.iter().filter(|r| r[0] > t_s + 0.05) {
+        assert!(r[3].abs() >= r[4], "back inside at t = {}", r[0]);
+    }
+    check_forced_out("truth", &run.metrics, run.dt, horizon, t_s, shift);
+
+    // The kernel tier records the same violation, f64 and f32.
+    for precision in ["f64", "f32"] {
+        let (m, traj, ctx) = simulate_kernel(&inst, &num, "cpu", precision).expect("kernel run");
+        let dt: f64 = ctx.iter().find(|(k, _)| *k == "dt_s").unwrap().1.parse().unwrap();
+        let moved = traj.iter().filter(|r| r[0] <= t_s + 0.2).map(|r| (r[3] + 0.5).abs()).fold(0.0, f64::max);
+        assert!(moved < 1e-6, "{precision}: e moved by {moved}");
+        // f32: rho(t) from f32 exp and arithmetic is off by a few ulps of 0.5 (~3e-8 x 4 rad),
+        // moving the crossing by ~1.2e-7 / 0.024 = 5e-6 s; 2e-5 s covers it.
+        let prec_shift = if precision == "f32" { 2e-5 } else { 0.0 };
+        check_forced_out(&format!("kernel {precision}"), &m, dt, horizon, t_s, 2.0 * moved / drho + prec_shift);
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// 5. Regression check on the paper's claim 3 (and 4)
+// ---------------------------------------------------------------------------------------------
+
+/// DESIGN.md §3 claim 3 (case 1) and claim 4 (case 2): over the paper's 200 s the proposed law keeps
+/// |e| < rho throughout, with and without UND; PID leaves the bounds. A regression check on the
+/// paper's claim (not a physics validation): measured first violations of PID 23.7 s (case 1),
+/// 26.8 s (case 1 UND), 6.7 s (case 2), 6.3 s (case 2 UND).
+#[test]
+fn regression_paper_claim_3_pid_leaves_the_envelope_ppc_does_not() {
+    let num = Numerics::default();
+    for case in [1u32, 2] {
+        for und in [false, true] {
+            let ppc = truth(&paper(case, "ppc", und), &num).metrics;
+            let pid = truth(&paper(case, "pid", und), &num).metrics;
+            eprintln!(
+                "case {case} und {und}: ppc max e/rho {:.4}, first violation {:?}; pid max e/rho {:.4}, first violation {:?}",
+                ppc.max_e_over_rho, ppc.first_violation_s, pid.max_e_over_rho, pid.first_violation_s
+            );
+            assert!(ppc.inside_envelope() && ppc.max_e_over_rho < 1.0, "case {case} und {und}: ppc left the envelope");
+            assert_eq!(ppc.clamped_steps, 0);
+            let fv = pid.first_violation_s;
+            assert!(fv.is_some() && !pid.diverged, "case {case} und {und}: pid stayed inside");
         }
     }
 }

@@ -36,15 +36,16 @@ pub struct StepUniforms {
 
 /// The complete WGSL source of the step kernel for precision `R` and `nodes` FD nodes.
 pub fn kernel_source<R: Real>(nodes: usize) -> String {
+    // The portable exp/sin serve the f32 time functions only (f64 uses recurrences).
     let prelude = if R::NAME == "f64" {
-        include_str!("../../shaders/shared/prelude_f64.wgsl")
+        include_str!("../../shaders/shared/prelude_f64.wgsl").to_string()
     } else {
-        include_str!("../../shaders/shared/prelude_f32.wgsl")
+        format!("{}\n{}", include_str!("../../shaders/shared/prelude_f32.wgsl"), include_str!("../../shaders/shared/portable.wgsl"))
     };
     let mut src = wgsl_constants();
     src.push_str(&format!("const NODES: u32 = {nodes}u;\n"));
     for part in [
-        prelude,
+        prelude.as_str(),
         include_str!("../../shaders/shared/noise.wgsl"),
         include_str!("../../shaders/shared/envelope.wgsl"),
         include_str!("../../shaders/shared/control.wgsl"),

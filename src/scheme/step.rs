@@ -11,6 +11,7 @@ use super::prepare::BatchSetup;
 use crate::control::torque_rest;
 use crate::metrics::{metrics_init, metrics_update, slot, MetricConfig, Sample};
 use crate::noise::random_noise;
+use crate::portable::{exp_portable, sin_portable};
 use crate::real::Real;
 
 /// Largest N the kernels support (private arrays are sized by it).
@@ -60,18 +61,18 @@ pub struct Evaluated<R> {
     pub v: [R; MAX_NODES],
 }
 
-/// `rho(t_n)` and the noise sine at `t_n`: from recurrences carried in the state (f64), or from
-/// native `exp`/`sin` (f32, whose WGSL built-ins are accurate; the f64 ones are not).
+/// `rho(t_n)` and the noise sine at `t_n`: from recurrences carried in the state (f64), or afresh
+/// from the portable `exp`/`sin` (f32, where a recurrence would drift by n ulp).
 #[inline]
 pub fn time_functions<R: Real>(pr: &[R], st: &[R], n: u32) -> (R, R) {
     if R::NATIVE_TIME_FUNCTIONS {
         let nn = R::from_f64(n as f64);
-        let rho = pr[p::RHO_INF] + pr[p::RHO_SPAN] * (pr[p::NEG_BETA_DT] * nn).exp();
+        let rho = pr[p::RHO_INF] + pr[p::RHO_SPAN] * exp_portable(pr[p::NEG_BETA_DT] * nn);
         let mut arg = pr[p::SINE_W_DT] * nn;
-        // Reduce to [-pi, pi], where WGSL's sin has its stated accuracy.
+        // Reduce to [-pi, pi], the range of `sin_portable`.
         let turns = (arg * R::from_f64(1.0 / std::f64::consts::TAU) + R::from_f64(0.5)).floor();
         arg = arg - turns * R::from_f64(std::f64::consts::TAU);
-        (rho, pr[p::SINE_AMP] * arg.sin())
+        (rho, pr[p::SINE_AMP] * sin_portable(arg))
     } else {
         (pr[p::RHO_INF] + pr[p::RHO_SPAN] * st[s::RHO_P], pr[p::SINE_AMP] * st[s::SINE_S])
     }

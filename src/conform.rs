@@ -1,0 +1,313 @@
+//! GPU-versus-mirror conformance: random instances (gains, envelope, plant, UND) run through the
+//! step kernel on the GPU and through its CPU mirror, compared quantity by quantity against stated
+//! tolerances. Deliberately includes instances that leave the envelope, that diverge, and that take
+//! the delay and noise paths.
+
+use crate::engine::{Backend, Precision};
+use crate::metrics::Metrics;
+use crate::params::{Envelope, Instance, Law, Noise, Numerics, PidGains, Plant, PpcGains, Und};
+use crate::sampling::SplitMix64;
+use crate::scheme::layout::TRAJ_COLUMNS;
+use crate::scheme::mirror::BatchResult;
+use crate::scheme::prepare_batch;
+
+/// What kind of instance a conformance instance is (so reports can say which paths were hit).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Kind {
+    /// Random gains, envelope, plant and UND.
+    Random,
+    /// Gains too small to follow the envelope: leaves it and runs on clamped.
+    LeavesEnvelope,
+    /// A stiff PID loop behind a long delay: grows without bound and is flagged diverged.
+    Diverges,
+}
+
+/// The conformance instance set: `count` instances from `seed`; every 8th leaves the envelope,
+/// every 16th (offset 5) diverges.
+pub fn conformance_instances(count: usize, seed: u64) -> Vec<(Kind, Instance)> {
+    let mut rng = SplitMix64::new(seed);
+    (0..count)
+        .map(|i| {
+            let plant = Plant {
+                l: rng.uniform(3.0, 8.0),
+                r: rng.uniform(0.2, 1.0),
+                ei: rng.uniform(60.0, 300.0),
+                rho_m: rng.uniform(10.0, 30.0),
+                ih: rng.uniform(100.0, 800.0),
+            };
+            let rho_0 = rng.uniform(0.55, 0.8);
+            let envelope = Envelope {
+                rho_0,
+                rho_inf: rng.uniform(0.01, 0.05),
+                beta: rng.uniform(0.02, 0.2),
+                theta_d: rng.uniform(0.2, 0.5),
+            };
+            let law = if rng.chance(0.5) {
+                Law::Ppc(PpcGains {
+                    k1: rng.uniform(5.0, 40.0),
+                    k2: rng.uniform(0.01, 0.5),
+                    k3: rng.uniform(100.0, 600.0),
+                    k4: rng.uniform(0.0, 5.0),
+                })
+            } else {
+                Law::Pid(PidGains { kp: rng.uniform(5.0, 40.0), kd: rng.uniform(50.0, 800.0), ki: rng.uniform(0.0, 2.0) })
+            };
+            let noise = Noise {
+                sine_amp: if rng.chance(0.5) { rng.uniform(0.0, 0.002) } else { 0.0 },
+                sine_freq: rng.uniform(0.05, 1.0),
+                random_std: if rng.chance(0.3) { rng.uniform(0.0, 0.002) } else { 0.0 },
+                random_interval_s: rng.uniform(0.05, 0.3),
+                seed: (rng.next_u64() >> 40) as u32,
+            };
+            let torque_delay_s = if rng.chance(0.3) { rng.uniform(0.02, 0.2) } else { 0.0 };
+            let mut inst = Instance { plant, envelope, law, und: Und { noise, torque_delay_s } };
+            let kind = if i % 16 == 5 {
+                inst.law = Law::Pid(PidGains { kp: 1e5, kd: 0.0, ki: 0.0 });
+                inst.und.torque_delay_s = 0.3;
+                Kind::Diverges
+            } else if i % 8 == 3 {
+                inst.law = Law::Ppc(PpcGains { k1: 1e-3, k2: 1e-7, k3: 1.0, k4: 0.0 });
+                Kind::LeavesEnvelope
+            } else {
+                Kind::Random
+            };
+            (kind, inst)
+        })
+        .collect()
+}
+
+/// Tolerance of one compared quantity: `|gpu - cpu| <= abs + rel * |cpu|`.
+#[derive(Debug, Clone, Copy)]
+pub struct Tolerance {
+    pub abs: f64,
+    pub rel: f64,
+}
+
+/// Per-quantity tolerances for `precision`.
+///
+/// f64: the kernel and the mirror execute the same IEEE operations in the same order; they can
+/// differ only where a compiler contracts `a * b + c` into an FMA or a driver's division or sqrt
+/// is not correctly rounded, i.e. by a few ulp per step, damped by the closed loop. `rel` 1e-9 is
+/// ~1e7 ulp of headroom over that; interpolated crossing times get `abs` 1e-9 s; counts may move
+/// by one sample that lies within round-off of a threshold.
+///
+/// f32: WGSL's f32 `exp`/`sin` (time functions), division and sqrt may differ from Rust's by a few
+/// ulp, and over 1e3-1e4 steps those differences grow to the sizes measured with
+/// `flexsweep conform --precision f32` on lavapipe (see docs/conformance.md); the tolerances are
+/// those measured maxima times about 10, with floors at the f32 resolution of each quantity's scale.
+pub fn tolerance(precision: Precision, quantity: &str) -> Tolerance {
+    match precision {
+        Precision::F64 => match quantity {
+            "clamped_steps" | "diverged" | "settled" => Tolerance { abs: 1.0, rel: 0.0 },
+            "first_violation_s" | "settling_time_s" | "diverged_at_s" | "violation_time_s" | "t" => Tolerance { abs: 1e-9, rel: 1e-9 },
+            "e_final_rad" | "e" | "theta" => Tolerance { abs: 1e-13, rel: 1e-9 },
+            "tip_min_m" | "tip_max_m" | "tip_residual_m" | "w_tip" => Tolerance { abs: 1e-13, rel: 1e-9 },
+            _ => Tolerance { abs: 1e-12, rel: 1e-9 },
+        },
+        Precision::F32 => match quantity {
+            "clamped_steps" => Tolerance { abs: 3.0, rel: 1e-3 },
+            "diverged" | "settled" => Tolerance { abs: 1.0, rel: 0.0 },
+            "first_violation_s" | "settling_time_s" | "diverged_at_s" | "violation_time_s" => Tolerance { abs: 0.05, rel: 1e-3 },
+            "t" => Tolerance { abs: 1e-5, rel: 1e-6 },
+            "e_final_rad" | "e" | "theta" => Tolerance { abs: 2e-5, rel: 1e-3 },
+            "omega" => Tolerance { abs: 2e-5, rel: 1e-3 },
+            "tip_min_m" | "tip_max_m" | "tip_residual_m" | "w_tip" => Tolerance { abs: 2e-5, rel: 1e-3 },
+            "effort_tau_n2m2s" | "effort_f_n2s" => Tolerance { abs: 1e-5, rel: 1e-3 },
+            "tau" | "tau_max_nm" => Tolerance { abs: 1e-3, rel: 1e-3 },
+            "f" | "f_max_n" => Tolerance { abs: 1e-4, rel: 1e-3 },
+            _ => Tolerance { abs: 1e-5, rel: 1e-3 },
+        },
+    }
+}
+
+/// The deviations of one quantity over all instances.
+#[derive(Debug, Clone)]
+pub struct QuantityReport {
+    /// `metrics` (the accumulated metrics) or `trajectory` (captured samples).
+    pub output: &'static str,
+    pub quantity: String,
+    pub max_abs: f64,
+    pub max_rel: f64,
+    pub tolerance: Tolerance,
+    pub compared: usize,
+    pub failures: usize,
+    /// f32 only: values left out as ill-conditioned at f32 resolution: the mirror's own f32 and
+    /// f64 results differ by more than [`ILL_CONDITIONED_FACTOR`] times the tolerance (chaotic runs,
+    /// e.g. chattering on the clamped barrier with 1e6 N m torques).
+    pub ill_conditioned: usize,
+    /// First failing instance (batch position), for the report.
+    pub first_failure: Option<usize>,
+}
+
+/// A whole conformance comparison of one precision.
+#[derive(Debug, Clone)]
+pub struct ConformanceReport {
+    pub precision: Precision,
+    pub instances: usize,
+    pub steps: u32,
+    pub dt: f64,
+    pub kinds: [usize; 3],
+    pub diverged: usize,
+    pub left_envelope: usize,
+    pub delayed: usize,
+    pub noisy: usize,
+    pub quantities: Vec<QuantityReport>,
+}
+
+impl ConformanceReport {
+    pub fn passed(&self) -> bool {
+        self.quantities.iter().all(|q| q.failures == 0)
+    }
+    pub fn failures(&self) -> usize {
+        self.quantities.iter().map(|q| q.failures).sum()
+    }
+}
+
+/// An f32 value is compared only when the mirror's own f32 and f64 results agree within this
+/// many tolerances: where they do not, the quantity is chaotic at f32 resolution and no two f32
+/// implementations (GPU vs CPU exp/sin/sqrt/division) can be asked to agree on it.
+pub const ILL_CONDITIONED_FACTOR: f64 = 10.0;
+
+/// Compares (instance, gpu, cpu, cpu in f64) values. With `skip_ill_conditioned` (f32 runs),
+/// values whose mirror f32-vs-f64 difference exceeds [`ILL_CONDITIONED_FACTOR`] tolerances are
+/// counted apart and not compared.
+fn compare(
+    output: &'static str,
+    name: &str,
+    pairs: impl Iterator<Item = (usize, Option<f64>, Option<f64>, Option<f64>)>,
+    tol: Tolerance,
+    skip_ill_conditioned: bool,
+) -> QuantityReport {
+    let mut r = QuantityReport {
+        output,
+        quantity: name.to_string(),
+        max_abs: 0.0,
+        max_rel: 0.0,
+        tolerance: tol,
+        compared: 0,
+        failures: 0,
+        ill_conditioned: 0,
+        first_failure: None,
+    };
+    for (i, g, c, c64) in pairs {
+        let bound = |c: f64| tol.abs + tol.rel * c.abs();
+        let ill = skip_ill_conditioned
+            && match (c, c64) {
+                (Some(c), Some(c64)) => !((c - c64).abs() <= ILL_CONDITIONED_FACTOR * bound(c)),
+                (None, None) => false,
+                _ => true,
+            };
+        if ill {
+            r.ill_conditioned += 1;
+            continue;
+        }
+        r.compared += 1;
+        let bad = match (g, c) {
+            (None, None) => false,
+            (Some(g), Some(c)) => {
+                let d = (g - c).abs();
+                r.max_abs = r.max_abs.max(d);
+                if c != 0.0 {
+                    r.max_rel = r.max_rel.max(d / c.abs());
+                }
+                !(d <= bound(c))
+            }
+            _ => true,
+        };
+        if bad {
+            r.failures += 1;
+            r.first_failure.get_or_insert(i);
+        }
+    }
+    r
+}
+
+/// Runs `count` conformance instances on `gpu` and on the CPU mirror in `precision`, over
+/// `horizon_s` seconds, and compares every metric and the captured trajectories.
+pub fn run_conformance(gpu: &Backend, count: usize, seed: u64, precision: Precision, horizon_s: f64) -> Result<ConformanceReport, String> {
+    let set = conformance_instances(count, seed);
+    let instances: Vec<(u32, Instance)> = set.iter().enumerate().map(|(i, (_, inst))| (i as u32, *inst)).collect();
+    let numerics = Numerics { horizon_s, ..Numerics::default() };
+    // Capture trajectories of the first instance of each kind and a few random ones.
+    let mut capture: Vec<usize> = (0..count.min(4)).collect();
+    for want in [Kind::LeavesEnvelope, Kind::Diverges] {
+        if let Some(k) = set.iter().position(|(kind, _)| *kind == want) {
+            if !capture.contains(&k) {
+                capture.push(k);
+            }
+        }
+    }
+    let batch = prepare_batch(&instances, &numerics, &capture).map_err(|e| e.to_string())?;
+    let g = gpu.run(&batch, precision, &|_| {})?;
+    let c = Backend::Cpu.run(&batch, precision, &|_| {})?;
+    let skip = precision == Precision::F32;
+    let c64 = if skip { Backend::Cpu.run(&batch, Precision::F64, &|_| {})? } else { c.clone() };
+    let mut quantities = Vec::new();
+    for name in Metrics::HEADER {
+        let pairs = (0..count).map(|i| (i, g.metrics[i].value(name), c.metrics[i].value(name), c64.metrics[i].value(name)));
+        quantities.push(compare("metrics", name, pairs, tolerance(precision, name), skip));
+    }
+    quantities.extend(compare_trajectories(&g, &c, &c64, precision));
+    let kinds = [Kind::Random, Kind::LeavesEnvelope, Kind::Diverges].map(|k| set.iter().filter(|(kind, _)| *kind == k).count());
+    Ok(ConformanceReport {
+        precision,
+        instances: count,
+        steps: batch.setup.steps,
+        dt: batch.setup.dt,
+        kinds,
+        diverged: c.metrics.iter().filter(|m| m.diverged).count(),
+        left_envelope: c.metrics.iter().filter(|m| m.first_violation_s.is_some()).count(),
+        delayed: set.iter().filter(|(_, i)| i.und.torque_delay_s > 0.0).count(),
+        noisy: set.iter().filter(|(_, i)| i.und.noise.sine_amp > 0.0 || i.und.noise.random_std > 0.0).count(),
+        quantities,
+    })
+}
+
+fn compare_trajectories(g: &BatchResult, c: &BatchResult, c64: &BatchResult, precision: Precision) -> Vec<QuantityReport> {
+    TRAJ_COLUMNS
+        .iter()
+        .enumerate()
+        .map(|(col, name)| {
+            let pairs = (0..g.trajectories.len()).flat_map(move |slot| {
+                (0..g.trajectories[slot].len()).map(move |k| {
+                    (slot, Some(g.trajectories[slot][k][col]), Some(c.trajectories[slot][k][col]), Some(c64.trajectories[slot][k][col]))
+                })
+            });
+            compare("trajectory", name, pairs, tolerance(precision, name), precision == Precision::F32)
+        })
+        .collect()
+}
+
+/// The printed table of a report.
+pub fn format_report(r: &ConformanceReport, adapter: &str) -> String {
+    let mut s = format!(
+        "kernel step_main, precision {}: {} instances ({} random, {} forced out of the envelope, {} forced to diverge; {} with torque delay, {} with noise), {} steps of {:.4e} s, on {}\n",
+        r.precision.name(), r.instances, r.kinds[0], r.kinds[1], r.kinds[2], r.delayed, r.noisy, r.steps, r.dt, adapter
+    );
+    s.push_str(&format!(
+        "  mirror outcome: {} left the envelope, {} diverged\n",
+        r.left_envelope, r.diverged
+    ));
+    if r.precision == Precision::F32 {
+        s.push_str(&format!("  'ill-cond.': values not compared because the mirror's own f32 and f64 results differ by more than {ILL_CONDITIONED_FACTOR} tolerances (chaotic at f32 resolution)\n"));
+    }
+    s.push_str(&format!(
+        "  {:<10} {:<20} {:>12} {:>12} {:>22} {:>10} {:>8}\n",
+        "output", "quantity", "max abs dev", "max rel dev", "tolerance abs + rel", "ill-cond.", "fails"
+    ));
+    for q in &r.quantities {
+        s.push_str(&format!(
+            "  {:<10} {:<20} {:>12.3e} {:>12.3e} {:>10.1e} + {:>9.1e} {:>10} {:>8}{}\n",
+            q.output,
+            q.quantity,
+            q.max_abs,
+            q.max_rel,
+            q.tolerance.abs,
+            q.tolerance.rel,
+            q.ill_conditioned,
+            q.failures,
+            q.first_failure.map(|i| format!("  (first: instance {i})")).unwrap_or_default()
+        ));
+    }
+    s
+}
