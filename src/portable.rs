@@ -33,7 +33,7 @@ pub fn exp_portable<R: Real>(x: R) -> R {
 }
 
 /// sin(x) for |x| <= pi (callers reduce first): quadrant reduction to |r| <= pi/4, then odd/even
-/// Taylor polynomials to r^11 / r^12 (truncation < 2e-9).
+/// Taylor polynomials to r^11 / r^12 (truncation < 7e-12, far below f32 resolution).
 pub fn sin_portable<R: Real>(x: R) -> R {
     let qf = (x * R::from_f64(FRAC_2_PI) + R::from_f64(0.5)).floor();
     let r = (x - qf * R::from_f64(PI_2_HI)) - qf * R::from_f64(PI_2_LO);
@@ -86,8 +86,8 @@ mod tests {
     fn sin_matches_std_on_minus_pi_to_pi() {
         let mut x = -std::f64::consts::PI;
         while x <= std::f64::consts::PI {
-            // f64: truncation after r^11 leaves (pi/4)^13/13! = 6.6e-13.
-            assert!((sin_portable(x) - x.sin()).abs() <= 7e-13, "x={x}");
+            // f64: truncation after r^11 leaves (pi/4)^13/13! = 6.9e-12.
+            assert!((sin_portable(x) - x.sin()).abs() <= 1e-11, "x={x}");
             // f32: a few ulp.
             let got = sin_portable(x as f32) as f64;
             assert!((got - (x as f32 as f64).sin()).abs() <= 3.0 * f32::EPSILON as f64, "x={x}");

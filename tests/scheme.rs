@@ -138,3 +138,25 @@ fn explore_nodelay_diffs() {
         }
     }
 }
+
+#[test]
+fn explore_n8_time() {
+    let und = Instance::paper(1,"ppc",true).unwrap();
+    let mut nod = und; nod.und.torque_delay_s = 0.0;
+    let nom = Instance::paper(1,"ppc",false).unwrap();
+    let mut nomd = nom; nomd.und.torque_delay_s = 0.1;
+    let names = ["max_e_over_rho", "effort_tau_n2m2s", "effort_f_n2s", "e_final_rad", "tip_min_m", "theta_max_rad"];
+    for n in [8usize, 16] {
+    for (label, inst) in [("und-nodelay", nod), ("nom", nom), ("und", und), ("nom+delay", nomd)] {
+        let base = Numerics { horizon_s: 40.0, elements: n, ..Numerics::default() };
+        let dt0 = prepare_batch(&[(0, inst)], &base, &[]).unwrap().setup.dt;
+        let ms: Vec<_> = [0.25, 0.125, 0.0625, 0.03125].iter().map(|f| simulate_kernel(&inst, &Numerics { dt: Some(dt0 * f), ..base }, "cpu", "f64").unwrap()).collect();
+        eprint!("N{n} {label:>12}");
+        for nm in names {
+            let v: Vec<f64> = ms.iter().map(|m| m.0.value(nm).unwrap()).collect();
+            let d: Vec<f64> = v.windows(2).map(|w| w[0]-w[1]).collect();
+            eprint!(" {nm} {:.2} {:.2}", (d[0]/d[1]).abs(), (d[1]/d[2]).abs());
+        }
+        eprintln!();
+    }}
+}
