@@ -99,21 +99,20 @@ pub fn run_bench_table(
     for &n in counts {
         let batch = prepare_batch(&bench_instances(n), &numerics, &[]).map_err(|e| e.to_string())?;
         for &p in &precisions {
-            let mut cpu_wall = None;
             for be in &opened {
                 if !be.supports(p) {
                     continue;
                 }
                 let (wall, extrapolated) = match be {
                     Backend::Cpu if cpu_max_instances > 0 && n > cpu_max_instances => {
+                        // Time a smaller batch and scale by instance-steps (its dt may differ a little:
+                        // the batch step is set by its stiffest instance).
                         let small = prepare_batch(&bench_instances(cpu_max_instances), &numerics, &[]).map_err(|e| e.to_string())?;
-                        (time_run(be, &small, p)? * n as f64 / cpu_max_instances as f64, true)
+                        let work = |b: &KernelBatch| b.len() as f64 * (b.setup.steps as f64 + 1.0);
+                        (time_run(be, &small, p)? * work(&batch) / work(&small), true)
                     }
                     _ => (time_run(be, &batch, p)?, false),
                 };
-                if let Backend::Cpu = be {
-                    cpu_wall = Some(wall);
-                }
                 rows.push(BenchRow {
                     backend: be.name().into(),
                     adapter: be.describe(),
@@ -124,7 +123,6 @@ pub fn run_bench_table(
                     extrapolated,
                 });
             }
-            let _ = cpu_wall;
         }
     }
     print_table(&rows);

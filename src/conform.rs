@@ -133,7 +133,8 @@ pub struct QuantityReport {
     pub failures: usize,
     /// f32 only: values left out as ill-conditioned at f32 resolution: the mirror's own f32 and
     /// f64 results differ by more than [`ILL_CONDITIONED_FACTOR`] times the tolerance (chaotic runs,
-    /// e.g. chattering on the clamped barrier with 1e6 N m torques).
+    /// e.g. chattering on the clamped barrier with 1e6 N m torques), or magnitudes of a run that
+    /// diverged (amplified round-off; its divergence flag and time are still compared).
     pub ill_conditioned: usize,
     /// First failing instance (batch position), for the report.
     pub first_failure: Option<usize>,
@@ -168,9 +169,10 @@ impl ConformanceReport {
 /// implementations (GPU vs CPU exp/sin/sqrt/division) can be asked to agree on it.
 pub const ILL_CONDITIONED_FACTOR: f64 = 10.0;
 
-/// Compares (instance, gpu, cpu, cpu in f64) values. With `skip_ill_conditioned` (f32 runs),
-/// values whose mirror f32-vs-f64 difference exceeds [`ILL_CONDITIONED_FACTOR`] tolerances are
-/// counted apart and not compared.
+/// Compares (instance, gpu, cpu, reference) values. With `skip_ill_conditioned` (f32 runs), the
+/// reference is the larger of the mirror's f32-vs-f64 difference divided by
+/// [`ILL_CONDITIONED_FACTOR`] and its f32 change under a 2^-20 relative perturbation of the initial
+/// error; values whose reference exceeds one tolerance are counted apart and not compared.
 fn compare(
     output: &'static str,
     name: &str,
@@ -189,11 +191,11 @@ fn compare(
         ill_conditioned: 0,
         first_failure: None,
     };
-    for (i, g, c, c64) in pairs {
+    for (i, g, c, sensitivity) in pairs {
         let bound = |c: f64| tol.abs + tol.rel * c.abs();
         let ill = skip_ill_conditioned
-            && match (c, c64) {
-                (Some(c), Some(c64)) => !((c - c64).abs() <= ILL_CONDITIONED_FACTOR * bound(c)),
+            && match (c, sensitivity) {
+                (Some(c), Some(sens)) => !(sens <= bound(c)),
                 (None, None) => false,
                 _ => true,
             };
@@ -242,12 +244,44 @@ pub fn run_conformance(gpu: &Backend, count: usize, seed: u64, precision: Precis
     let c = Backend::Cpu.run(&batch, precision, &|_| {})?;
     let skip = precision == Precision::F32;
     let c64 = if skip { Backend::Cpu.run(&batch, Precision::F64, &|_| {})? } else { c.clone() };
+    // The same f32 runs from an initial error moved by 2^-20 relative (a few f32 ulp): a stable
+    // instance forgets it, a chaotic one amplifies it to the size of its attractor.
+    let perturbed = if skip {
+        let mut b = batch.clone();
+        for td in &mut b.theta_d {
+            *td *= 1.0 + 2f64.powi(-20);
+        }
+        Backend::Cpu.run(&b, precision, &|_| {})?
+    } else {
+        c.clone()
+    };
+    // Sensitivity of one value: max(|f32 - f64| / factor, |f32 - f32 perturbed|); None when one of
+    // them is absent while the f32 value is present.
+    let sens = |a: Option<f64>, b64: Option<f64>, bp: Option<f64>| -> Option<f64> {
+        match (a, b64, bp) {
+            (Some(a), Some(b), Some(p)) => Some(((a - b).abs() / ILL_CONDITIONED_FACTOR).max((a - p).abs())),
+            (None, None, None) => None,
+            (Some(_), _, _) => Some(f64::INFINITY),
+            _ => None,
+        }
+    };
     let mut quantities = Vec::new();
+    // In f32, the magnitudes reached by a run that blows up are amplified round-off: for runs the
+    // mirror flags diverged only the outcome (flag, divergence and violation times) is compared.
+    let outcome = ["diverged", "diverged_at_s", "first_violation_s"];
     for name in Metrics::HEADER {
-        let pairs = (0..count).map(|i| (i, g.metrics[i].value(name), c.metrics[i].value(name), c64.metrics[i].value(name)));
+        let pairs = (0..count).map(|i| {
+            let cv = c.metrics[i].value(name);
+            let s = if skip && c.metrics[i].diverged && !outcome.contains(&name) {
+                Some(f64::INFINITY)
+            } else {
+                sens(cv, c64.metrics[i].value(name), perturbed.metrics[i].value(name))
+            };
+            (i, g.metrics[i].value(name), cv, s)
+        });
         quantities.push(compare("metrics", name, pairs, tolerance(precision, name), skip));
     }
-    quantities.extend(compare_trajectories(&g, &c, &c64, precision));
+    quantities.extend(compare_trajectories(&g, &c, &c64, &perturbed, precision));
     let kinds = [Kind::Random, Kind::LeavesEnvelope, Kind::Diverges].map(|k| set.iter().filter(|(kind, _)| *kind == k).count());
     Ok(ConformanceReport {
         precision,
@@ -263,14 +297,16 @@ pub fn run_conformance(gpu: &Backend, count: usize, seed: u64, precision: Precis
     })
 }
 
-fn compare_trajectories(g: &BatchResult, c: &BatchResult, c64: &BatchResult, precision: Precision) -> Vec<QuantityReport> {
+fn compare_trajectories(g: &BatchResult, c: &BatchResult, c64: &BatchResult, cp: &BatchResult, precision: Precision) -> Vec<QuantityReport> {
     TRAJ_COLUMNS
         .iter()
         .enumerate()
         .map(|(col, name)| {
             let pairs = (0..g.trajectories.len()).flat_map(move |slot| {
                 (0..g.trajectories[slot].len()).map(move |k| {
-                    (slot, Some(g.trajectories[slot][k][col]), Some(c.trajectories[slot][k][col]), Some(c64.trajectories[slot][k][col]))
+                    let cv = c.trajectories[slot][k][col];
+                    let sens = ((cv - c64.trajectories[slot][k][col]).abs() / ILL_CONDITIONED_FACTOR).max((cv - cp.trajectories[slot][k][col]).abs());
+                    (slot, Some(g.trajectories[slot][k][col]), Some(cv), Some(sens))
                 })
             });
             compare("trajectory", name, pairs, tolerance(precision, name), precision == Precision::F32)
@@ -289,7 +325,7 @@ pub fn format_report(r: &ConformanceReport, adapter: &str) -> String {
         r.left_envelope, r.diverged
     ));
     if r.precision == Precision::F32 {
-        s.push_str(&format!("  'ill-cond.': values not compared because the mirror's own f32 and f64 results differ by more than {ILL_CONDITIONED_FACTOR} tolerances (chaotic at f32 resolution)\n"));
+        s.push_str(&format!("  'ill-cond.': values not compared because they are chaotic at f32 resolution: the mirror's f32 result moves by more than one tolerance under a 2^-20 change of the initial error, or differs from f64 by more than {ILL_CONDITIONED_FACTOR}; and magnitudes of diverged runs (their outcome is compared)\n"));
     }
     s.push_str(&format!(
         "  {:<10} {:<20} {:>12} {:>12} {:>22} {:>10} {:>8}\n",

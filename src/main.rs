@@ -123,6 +123,11 @@ struct SimulateArgs {
 }
 
 fn main() -> ExitCode {
+    // Mesa's lavapipe prints an alarming "XDG_RUNTIME_DIR is invalid" when it is unset; compute
+    // does not need it. Set before any thread exists.
+    if std::env::var_os("XDG_RUNTIME_DIR").is_none() {
+        std::env::set_var("XDG_RUNTIME_DIR", std::env::temp_dir());
+    }
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Modes(a) => cmd_modes(a),

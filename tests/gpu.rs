@@ -1,0 +1,198 @@
+//! GPU tests: they run on a real adapter (Mesa's lavapipe counts). Without an adapter they FAIL,
+//! unless `FLEXSWEEP_SKIP_GPU_TESTS=1` is set explicitly (CI never sets it; `.ci/run` installs
+//! lavapipe instead).
+
+use flexsweep::conform::run_conformance;
+use flexsweep::engine::{Backend, Precision};
+use flexsweep::gpu::GpuContext;
+use flexsweep::params::{Instance, Numerics};
+use flexsweep::real::Real;
+use flexsweep::scheme::prepare_batch;
+use std::process::Command;
+use wgpu::util::DeviceExt;
+
+fn gpu() -> Option<Backend> {
+    match Backend::open("gpu") {
+        Ok((b, _)) => Some(b),
+        Err(e) => {
+            if std::env::var("FLEXSWEEP_SKIP_GPU_TESTS").as_deref() == Ok("1") {
+                eprintln!("SKIPPED (FLEXSWEEP_SKIP_GPU_TESTS=1): {e}");
+                None
+            } else {
+                panic!("GPU tests need an adapter ({e}). Install one (e.g. apt-get install mesa-vulkan-drivers) or set FLEXSWEEP_SKIP_GPU_TESTS=1 to skip them explicitly.");
+            }
+        }
+    }
+}
+
+#[test]
+fn conformance_f64_and_f32_on_the_adapter() {
+    let Some(g) = gpu() else { return };
+    for p in [Precision::F64, Precision::F32] {
+        assert!(g.supports(p), "{} lacks {}: lavapipe has SHADER_F64", g.describe(), p.name());
+        // 256 instances over 10 s: every path (delay, noise, envelope exits, divergence) occurs.
+        let r = run_conformance(&g, 256, 7, p, 10.0).unwrap();
+        eprint!("{}", flexsweep::conform::format_report(&r, &g.describe()));
+        assert!(r.left_envelope > 0 && r.diverged > 0 && r.delayed > 0 && r.noisy > 0, "the set must exercise every path");
+        assert!(r.passed(), "{} conformance failed: {} comparisons out of tolerance", p.name(), r.failures());
+        // The ill-conditioned exclusion may not swallow the comparison.
+        for q in &r.quantities {
+            assert!(q.compared >= q.ill_conditioned, "{}: more values left out than compared", q.quantity);
+        }
+    }
+}
+
+#[test]
+fn conform_command_passes_and_fails_by_exit_status() {
+    if gpu().is_none() {
+        return;
+    }
+    let out = Command::new(env!("CARGO_BIN_EXE_flexsweep"))
+        .args(["conform", "--instances", "64", "--horizon", "5"])
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let last = stdout.lines().last().unwrap_or("");
+    assert!(last.starts_with("conformance: PASS"), "last line: {last}\n{stdout}");
+    assert!(out.status.success());
+    assert!(stdout.contains("max abs dev") && stdout.contains("tolerance"));
+}
+
+#[test]
+fn kernel_tier_gpu_matches_cpu_for_the_paper_cases() {
+    let Some(g) = gpu() else { return };
+    for und in [false, true] {
+        for law in ["ppc", "pid"] {
+            let inst = Instance::paper(1, law, und).unwrap();
+            let numerics = Numerics { horizon_s: 30.0, ..Numerics::default() };
+            let batch = prepare_batch(&[(0, inst)], &numerics, &[0]).unwrap();
+            let a = g.run(&batch, Precision::F64, &|_| {}).unwrap();
+            let b = Backend::Cpu.run(&batch, Precision::F64, &|_| {}).unwrap();
+            for name in flexsweep::metrics::Metrics::HEADER {
+                let (x, y) = (a.metrics[0].value(name), b.metrics[0].value(name));
+                let tol = flexsweep::conform::tolerance(Precision::F64, name);
+                match (x, y) {
+                    (Some(x), Some(y)) => assert!((x - y).abs() <= tol.abs + tol.rel * y.abs(), "{law} und={und} {name}: {x} vs {y}"),
+                    (None, None) => {}
+                    _ => panic!("{law} und={und} {name}: {x:?} vs {y:?}"),
+                }
+            }
+            assert_eq!(a.trajectories[0].len(), b.trajectories[0].len());
+        }
+    }
+}
+
+#[test]
+fn batches_split_to_the_binding_limit_give_the_same_metrics() {
+    let Some(Backend::Gpu(ctx)) = gpu() else { return };
+    // Shrink the binding limit seen by the engine so that 300 instances need several batches.
+    let mut small = GpuContext::new().unwrap();
+    small.limits.max_storage_buffer_binding_size = 64 * 1024;
+    let instances: Vec<(u32, Instance)> = flexsweep::bench::bench_instances(300);
+    let numerics = Numerics { horizon_s: 1.0, ..Numerics::default() };
+    let batch = prepare_batch(&instances, &numerics, &[5, 299]).unwrap();
+    let cap = flexsweep::engine::gpu_batch_capacity::<f64>(&small, &batch);
+    assert!(cap < 300, "capacity {cap} must force a split");
+    let split = Backend::Gpu(Box::new(small)).run(&batch, Precision::F64, &|_| {}).unwrap();
+    let whole = Backend::Gpu(ctx).run(&batch, Precision::F64, &|_| {}).unwrap();
+    assert_eq!(split.metrics, whole.metrics);
+    assert_eq!(split.trajectories, whole.trajectories);
+}
+
+/// A tiny kernel evaluating the shared WGSL functions over their ranges, compared with the
+/// mirror's Rust functions (same operations) and with std (accuracy).
+fn eval_functions<R: Real>(ctx: &GpuContext, xs: &[R], body: &str, extra: &str) -> Vec<R> {
+    let prelude = format!("alias real = {};\n", R::NAME);
+    let src = format!(
+        "{prelude}{extra}\n{}\n{}\n@group(0) @binding(0) var<storage, read> xs: array<real>;\n@group(0) @binding(1) var<storage, read_write> ys: array<real>;\n@compute @workgroup_size(64) fn main(@builtin(global_invocation_id) g: vec3<u32>) {{ let i = g.x; if (i >= arrayLength(&xs)) {{ return; }} let x = xs[i]; {body} }}",
+        include_str!("../shaders/shared/envelope.wgsl"),
+        include_str!("../shaders/shared/noise.wgsl"),
+    );
+    let dev = &ctx.device;
+    let module = dev.create_shader_module(wgpu::ShaderModuleDescriptor { label: None, source: wgpu::ShaderSource::Wgsl(src.into()) });
+    let pipe = dev.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+        label: None,
+        layout: None,
+        module: &module,
+        entry_point: Some("main"),
+        compilation_options: Default::default(),
+        cache: None,
+    });
+    let bytes = std::mem::size_of_val(xs) as u64;
+    let bx = dev.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: None, contents: bytemuck::cast_slice(xs), usage: wgpu::BufferUsages::STORAGE });
+    let by = dev.create_buffer(&wgpu::BufferDescriptor { label: None, size: bytes, usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC, mapped_at_creation: false });
+    let rb = dev.create_buffer(&wgpu::BufferDescriptor { label: None, size: bytes, usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST, mapped_at_creation: false });
+    let bind = dev.create_bind_group(&wgpu::BindGroupDescriptor {
+        label: None,
+        layout: &pipe.get_bind_group_layout(0),
+        entries: &[
+            wgpu::BindGroupEntry { binding: 0, resource: bx.as_entire_binding() },
+            wgpu::BindGroupEntry { binding: 1, resource: by.as_entire_binding() },
+        ],
+    });
+    let mut enc = dev.create_command_encoder(&Default::default());
+    {
+        let mut pass = enc.begin_compute_pass(&Default::default());
+        pass.set_pipeline(&pipe);
+        pass.set_bind_group(0, &bind, &[]);
+        pass.dispatch_workgroups((xs.len() as u32).div_ceil(64), 1, 1);
+    }
+    enc.copy_buffer_to_buffer(&by, 0, &rb, 0, bytes);
+    ctx.queue.submit([enc.finish()]);
+    rb.map_async(wgpu::MapMode::Read, .., |r| r.unwrap());
+    dev.poll(wgpu::PollType::Wait { submission_index: None, timeout: None }).unwrap();
+    let v = bytemuck::cast_slice::<u8, R>(&rb.get_mapped_range(..).unwrap()).to_vec();
+    v
+}
+
+#[test]
+fn shared_functions_agree_with_the_mirror_over_their_ranges() {
+    let Some(Backend::Gpu(ctx)) = gpu() else { return };
+    // atanh over the whole clamped range, f64 and f32 (the f64 kernel cannot use WGSL's log).
+    let n = 20_001;
+    let xs64: Vec<f64> = (0..n).map(|i| -(1.0 - 1e-6) + 2.0 * (1.0 - 1e-6) * i as f64 / (n - 1) as f64).collect();
+    let ys = eval_functions(&ctx, &xs64, "ys[i] = atanh_portable(x);", "");
+    for (x, y) in xs64.iter().zip(&ys) {
+        // Same IEEE operations as the mirror: equal to round-off (a driver may contract an FMA).
+        let m = flexsweep::envelope::atanh(*x);
+        assert!((y - m).abs() <= 8.0 * f64::EPSILON * m.abs().max(1e-300) / (1.0 - x * x), "atanh({x}): gpu {y} mirror {m}");
+        // And accurate: within the conditioning of atanh of std's value.
+        assert!((y - x.atanh()).abs() <= 1e-13 * x.atanh().abs() + 8.0 * f64::EPSILON / (1.0 - x * x));
+    }
+    if ctx.shader_f64 {
+        // The hazard this design avoids: WGSL f64 exp/log are unreliable on some drivers. Not
+        // asserted (it is the driver's bug), reported so a reader sees why recurrences are used.
+        let probe = eval_functions(&ctx, &[1.0f64, 2.0], "ys[i] = exp(x) + log(x);", "");
+        eprintln!("native f64 exp(x) + log(x) on this adapter: {probe:?} (true: [2.718281828, 8.082216553])");
+    }
+    let xs32: Vec<f32> = xs64.iter().map(|&x| x as f32).collect();
+    let ys = eval_functions(&ctx, &xs32, "ys[i] = atanh_portable(x);", "");
+    for (x, y) in xs32.iter().zip(&ys) {
+        let m = flexsweep::envelope::atanh(*x);
+        // f32 division/sqrt may be lowered to reciprocal forms by the driver: a few ulp, scaled by
+        // atanh's conditioning 1/(1 - x^2).
+        let cond = 1.0 / (1.0 - (*x as f64) * (*x as f64));
+        assert!(((y - m).abs() as f64) <= 16.0 * f32::EPSILON as f64 * (m.abs() as f64 + 1.0) * cond, "atanh({x}): gpu {y} mirror {m}");
+    }
+    // Portable exp and sin (f32 time functions) over their ranges.
+    let portable = include_str!("../shaders/shared/portable.wgsl");
+    let xe: Vec<f32> = (0..4000).map(|i| -100.0 + i as f32 * 0.025).collect();
+    let ye = eval_functions(&ctx, &xe, "ys[i] = exp_portable(x);", portable);
+    for (x, y) in xe.iter().zip(&ye) {
+        let m = flexsweep::portable::exp_portable(*x);
+        assert!((y - m).abs() <= 4.0 * f32::EPSILON * m, "exp({x}): gpu {y} mirror {m}");
+    }
+    let xsn: Vec<f32> = (0..4000).map(|i| -std::f32::consts::PI + i as f32 * (2.0 * std::f32::consts::PI / 3999.0)).collect();
+    let ysn = eval_functions(&ctx, &xsn, "ys[i] = sin_portable(x);", portable);
+    for (x, y) in xsn.iter().zip(&ysn) {
+        let m = flexsweep::portable::sin_portable(*x);
+        assert!((y - m).abs() <= 4.0 * f32::EPSILON, "sin({x}): gpu {y} mirror {m}");
+    }
+    // The noise hash: integer arithmetic, bit-identical.
+    let ks: Vec<f64> = (0..5000).map(|k| k as f64).collect();
+    let key = flexsweep::noise::noise_key(3, 11);
+    let yk = eval_functions(&ctx, &ks, &format!("ys[i] = knot_value({key}u, u32(x), real(1.0));"), "");
+    for (k, y) in ks.iter().zip(&yk) {
+        assert_eq!(*y, flexsweep::noise::knot_value::<f64>(key, *k as u32, 1.0), "knot {k}");
+    }
+}

@@ -1,0 +1,75 @@
+//! The WGSL side of the shared layout, checked by naga reflection (no adapter needed): the kernel
+//! parses and validates in both precisions, its uniform struct matches `StepUniforms` byte for
+//! byte, and the bindings are the ones the host binds.
+
+use flexsweep::gpu::{kernel_source, StepUniforms, KERNEL_NAME};
+use std::mem::{offset_of, size_of};
+
+fn module(src: &str) -> naga::Module {
+    let m = naga::front::wgsl::parse_str(src).unwrap_or_else(|e| panic!("{}", e.emit_to_string(src)));
+    let caps = naga::valid::Capabilities::FLOAT64;
+    naga::valid::Validator::new(naga::valid::ValidationFlags::all(), caps)
+        .validate(&m)
+        .unwrap_or_else(|e| panic!("validation: {e:?}"));
+    m
+}
+
+#[test]
+fn kernel_validates_in_both_precisions_and_several_sizes() {
+    for nodes in [2, 8, 16, 64] {
+        module(&kernel_source::<f64>(nodes));
+        module(&kernel_source::<f32>(nodes));
+    }
+}
+
+#[test]
+fn uniform_struct_matches_the_rust_one() {
+    let m = module(&kernel_source::<f32>(16));
+    let (_, var) = m
+        .global_variables
+        .iter()
+        .find(|(_, v)| v.name.as_deref() == Some("dispatch"))
+        .expect("uniform `dispatch`");
+    assert_eq!(var.space, naga::AddressSpace::Uniform);
+    let naga::TypeInner::Struct { members, span } = &m.types[var.ty].inner else { panic!("not a struct") };
+    assert_eq!(*span as usize, size_of::<StepUniforms>());
+    let rust = [
+        ("n_instances", offset_of!(StepUniforms, n_instances)),
+        ("step0", offset_of!(StepUniforms, step0)),
+        ("step_count", offset_of!(StepUniforms, step_count)),
+        ("last_step", offset_of!(StepUniforms, last_step)),
+        ("residual_start", offset_of!(StepUniforms, residual_start)),
+        ("decimate", offset_of!(StepUniforms, decimate)),
+        ("traj_samples", offset_of!(StepUniforms, traj_samples)),
+        ("ring_slots", offset_of!(StepUniforms, ring_slots)),
+    ];
+    assert_eq!(members.len(), rust.len());
+    for (mem, (name, off)) in members.iter().zip(rust) {
+        assert_eq!(mem.name.as_deref(), Some(name));
+        assert_eq!(mem.offset as usize, off, "{name}");
+        assert!(matches!(m.types[mem.ty].inner, naga::TypeInner::Scalar(naga::Scalar::U32)), "{name} must be u32");
+    }
+}
+
+#[test]
+fn bindings_are_the_ones_the_host_binds() {
+    for (src, width) in [(kernel_source::<f64>(16), 8), (kernel_source::<f32>(16), 4)] {
+        let m = module(&src);
+        let mut found = Vec::new();
+        for (_, v) in m.global_variables.iter() {
+            if let Some(b) = &v.binding {
+                found.push((b.group, b.binding, v.name.clone().unwrap()));
+                if b.binding > 0 {
+                    let naga::TypeInner::Array { base, stride, .. } = m.types[v.ty].inner else { panic!("{:?} not an array", v.name) };
+                    let want = if v.name.as_deref() == Some("uparams") { 4 } else { width };
+                    assert_eq!(stride, want, "{:?}", v.name);
+                    let _ = base;
+                }
+            }
+        }
+        found.sort();
+        let names: Vec<_> = found.iter().map(|(g, b, n)| format!("{g}:{b}:{n}")).collect();
+        assert_eq!(names, ["0:0:dispatch", "0:1:params", "0:2:uparams", "0:3:state", "0:4:metrics", "0:5:ring", "0:6:traj"]);
+        assert!(m.entry_points.iter().any(|e| e.name == KERNEL_NAME));
+    }
+}
