@@ -48,6 +48,7 @@ struct Evaluated {
     e_m: real,
     edot: real,
     tau: real,
+    tau_left: real,
     tau_cmd: real,
     f: real,
     clamped: bool,
@@ -124,6 +125,12 @@ fn evaluate(n: u32) -> Evaluated {
     let moment = elastic_forces();
     let rest = torque_rest(pr[P_K_P], pr[P_K_B], pr[P_K_I], e_m, rho, integral, pr[P_CLAMP_DELTA]);
     let tau_past = delayed_torque(n);
+    // Left limit 0 for the half-kick arriving at the delayed torque's switch-on (see the mirror).
+    let switch_on = ur[U_DELAY_ON] != 0u && n == ur[U_DELAY_M] && pr[P_DELAY_PHI] == real(0.0);
+    var tau_past_left = tau_past;
+    if (switch_on) {
+        tau_past_left = real(0.0);
+    }
     let c_cur = pr[P_DELAY_C_CUR];
     let inv_j0 = pr[P_INV_J0];
     let inv_tip_mass = pr[P_INV_TIP_MASS];
@@ -135,14 +142,16 @@ fn evaluate(n: u32) -> Evaluated {
         edot = st[S_EDOT];
         u_tip = l_plus_r * st[S_EDOT] + v[NODES - 1u];
     } else {
-        edot = (st[S_EDOT] + half_dt * ((c_cur * rest.tau_rest + tau_past + moment) * inv_j0)) * pr[P_HUB_IMPLICIT];
+        edot = (st[S_EDOT] + half_dt * ((c_cur * rest.tau_rest + tau_past_left + moment) * inv_j0)) * pr[P_HUB_IMPLICIT];
         let u_half = l_plus_r * st[S_EDOT] + v[NODES - 1u];
         u_tip = (u_half + half_dt * f_tip * inv_tip_mass) * pr[P_TIP_IMPLICIT];
     }
     let tau_cmd = rest.tau_rest - pr[P_K_RATE] * edot;
     let tau = c_cur * tau_cmd + tau_past;
+    let tau_left = c_cur * tau_cmd + tau_past_left;
     let f = -(pr[P_K_TIP] * u_tip);
     let theta_dd = (tau + moment) * inv_j0;
+    let theta_dd_left = (tau_left + moment) * inv_j0;
     let h = pr[P_H];
     let r = pr[P_R_HUB];
     let inv_node_mass = pr[P_INV_NODE_MASS];
@@ -158,11 +167,11 @@ fn evaluate(n: u32) -> Evaluated {
         if (n == 0u) {
             v_n[j - 1u] = v[j - 1u];
         } else {
-            v_n[j - 1u] = v[j - 1u] + half_dt * w_dd[j - 1u];
+            v_n[j - 1u] = v[j - 1u] + half_dt * (a_abs - arm * theta_dd_left);
         }
     }
     st[S_INTEGRAL] = integral;
-    return Evaluated(t, rho, e_m, edot, tau, tau_cmd, f, rest.clamped, theta_dd);
+    return Evaluated(t, rho, e_m, edot, tau, tau_left, tau_cmd, f, rest.clamped, theta_dd);
 }
 
 fn advance(ev: Evaluated) {
@@ -188,7 +197,7 @@ fn run_steps(n0: u32, n1: u32) {
         let ev = evaluate(n);
         let e = st[S_E];
         let w_tip = w[NODES - 1u];
-        let sample = Sample(n, ev.t, e, ev.rho, w_tip, ev.tau, ev.f, ev.clamped);
+        let sample = Sample(n, ev.t, e, ev.rho, w_tip, ev.tau, ev.tau_left, ev.f, ev.clamped);
         if (!metrics_update(sample)) {
             return;
         }

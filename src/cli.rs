@@ -21,65 +21,65 @@ pub struct InstanceArgs {
     #[arg(long)]
     pub plant: Option<String>,
     /// Beam length l, m.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub l: Option<f64>,
     /// Hub radius r, m.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub r: Option<f64>,
     /// Flexural rigidity EI, N m^2.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub ei: Option<f64>,
     /// Beam mass per length rho_m, kg/m.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub rho_m: Option<f64>,
     /// Hub inertia Ih, kg m^2.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub ih: Option<f64>,
     /// Envelope rho_0, rad (default 0.6).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub rho_0: Option<f64>,
     /// Envelope rho_inf, rad (default 0.02).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub rho_inf: Option<f64>,
     /// Envelope decay rate beta, 1/s (default 0.05).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub beta: Option<f64>,
     /// Desired angle theta_d, rad (default 0.5).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub theta_d: Option<f64>,
     /// Proposed law gains (override the case's).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub k1: Option<f64>,
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub k2: Option<f64>,
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub k3: Option<f64>,
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub k4: Option<f64>,
     /// PID gains (override the case's).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub kp: Option<f64>,
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub kd: Option<f64>,
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub ki: Option<f64>,
     /// Angle noise sine amplitude, rad.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub noise_sine_amp: Option<f64>,
     /// Angle noise sine frequency, rad/s.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub noise_sine_freq: Option<f64>,
     /// Seeded random angle noise: standard deviation, rad (0: off).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub noise_random_std: Option<f64>,
     /// Seeded random angle noise: knot spacing, s (default 0.1).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub noise_random_interval_s: Option<f64>,
     /// Seed of the random noise (default 1).
     #[arg(long)]
     pub seed: Option<u32>,
     /// Hub torque delay, s.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub torque_delay_s: Option<f64>,
 }
 
@@ -94,19 +94,19 @@ pub struct NumericsArgs {
     #[arg(long)]
     pub truth_elements: Option<usize>,
     /// Time step, s (default: automatic and stability-safe).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub dt: Option<f64>,
     /// Simulated time, s (default 200).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub horizon: Option<f64>,
     /// Settling tolerance on |e|, rad (default 0.01).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub settle_tol: Option<f64>,
     /// Barrier clamp delta: e/rho is clamped to +-(1 - delta) (default 1e-6).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub clamp_delta: Option<f64>,
     /// Trajectory sample interval, s (default 0.1).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub sample_interval: Option<f64>,
 }
 

@@ -43,7 +43,7 @@ struct ConformArgs {
     #[arg(long, default_value = "both", value_parser = ["f64", "f32", "both"])]
     precision: String,
     /// Simulated time per instance, s.
-    #[arg(long, default_value_t = 20.0)]
+    #[arg(long, default_value_t = 20.0, allow_negative_numbers = true)]
     horizon: f64,
 }
 
@@ -53,7 +53,7 @@ struct BenchArgs {
     #[arg(long, default_value = "1000,10000,100000", value_delimiter = ',')]
     instances: Vec<usize>,
     /// Simulated time per instance, s.
-    #[arg(long, default_value_t = 2.0)]
+    #[arg(long, default_value_t = 2.0, allow_negative_numbers = true)]
     horizon: f64,
     /// FD intervals.
     #[arg(long, default_value_t = 16)]
@@ -76,19 +76,19 @@ struct ModesArgs {
     #[arg(long, default_value = "table1")]
     plant: String,
     /// Beam length l, m.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     l: Option<f64>,
     /// Hub radius r, m.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     r: Option<f64>,
     /// Flexural rigidity EI, N m^2.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     ei: Option<f64>,
     /// Beam mass per length rho_m, kg/m.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     rho_m: Option<f64>,
     /// Hub inertia Ih, kg m^2.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     ih: Option<f64>,
     /// Number of flexible modes.
     #[arg(long, default_value_t = 5)]

@@ -104,8 +104,11 @@ pub struct Sample<R> {
     pub rho: R,
     /// Tip deflection w(l, t), m.
     pub w_tip: R,
-    /// Applied hub torque, N m; tip force, N.
+    /// Applied hub torque, N m (right limit at t); tip force, N.
     pub tau: R,
+    /// Applied torque's left limit at t (differs from `tau` only where the delayed torque switches
+    /// on), N m: the effort integral takes the half interval before t with it.
+    pub tau_left: R,
     pub f: R,
     /// Whether the controller's barrier clamp was active at this sample.
     pub clamped: bool,
@@ -204,7 +207,12 @@ pub fn metrics_update<R: Real>(m: &mut [R; slot::COUNT], s: &Sample<R>, c: &Metr
     if s.clamped {
         m[CLAMPED] += R::one();
     }
-    m[EFFORT_TAU] += weight * s.tau * s.tau;
+    // Trapezoid halves: the half interval before the sample with the left limit, the one after
+    // with the right limit, so a jump on a sample costs no O(dt) error.
+    let half = c.dt * R::from_f64(0.5);
+    let w_before = if s.n == 0 { zero } else { half };
+    let w_after = if s.n == c.last_step { zero } else { half };
+    m[EFFORT_TAU] += w_before * s.tau_left * s.tau_left + w_after * s.tau * s.tau;
     m[EFFORT_F] += weight * s.f * s.f;
     m[PREV_VIOLATION_GAP] = violation_gap;
     m[PREV_SETTLE_GAP] = settle_gap;
@@ -355,7 +363,7 @@ mod tests {
         // e rises linearly from 0 to 1 over the run; rho = 0.45 constant: crossing at e = 0.45, t = 0.45.
         for n in 0..=10u32 {
             let t = n as f64 * 0.1;
-            let s = Sample { n, t, e: t, rho: 0.45, w_tip: 0.0, tau: 1.0, f: 0.0, clamped: false };
+            let s = Sample { n, t, e: t, rho: 0.45, w_tip: 0.0, tau: 1.0, tau_left: 1.0, f: 0.0, clamped: false };
             assert!(metrics_update(&mut m, &s, &c));
         }
         let r = Metrics::from_slots(&m);
@@ -370,7 +378,7 @@ mod tests {
     fn divergence_is_recorded_not_propagated() {
         let c = cfg();
         let mut m = metrics_init::<f64>();
-        let s = Sample { n: 0, t: 0.0, e: -0.5, rho: 0.6, w_tip: 0.0, tau: 1.0, f: 0.0, clamped: false };
+        let s = Sample { n: 0, t: 0.0, e: -0.5, rho: 0.6, w_tip: 0.0, tau: 1.0, tau_left: 1.0, f: 0.0, clamped: false };
         assert!(metrics_update(&mut m, &s, &c));
         let s = Sample { n: 1, t: 0.1, e: f64::NAN, ..s };
         assert!(!metrics_update(&mut m, &s, &c));

@@ -118,13 +118,14 @@ fn modes_analytic_and_fem_agree_with_enough_elements() {
     }
 }
 
-/// The brief's check on the default output: analytic and FEM agree to 1e-6 relative, as
-/// `modes --help` promises ("default: enough for 1e-6 relative on the listed modes").
+/// The default output: analytic and FEM agree to 1e-6 relative, as `modes --help` promises
+/// ("default: enough for 1e-6 relative on the listed modes").
 ///
-/// FAILS on the current code: the default element count in src/main.rs, `6 * count + 8` (38 for 5
-/// modes, 26 for 3), is far too small for a cubic element's O(h^4) error; measured rel errors for
-/// table1 at the default: mode 3 1.3e-6, mode 4 4.8e-6, mode 5 1.3e-5 (and 5.8e-6 on UND mode 3 with
-/// --count 3). tests/frequencies.rs measures 73 elements as the minimum for mode 5.
+/// Regression check: this failed on the skeleton (commit b1f46ef), whose default element count
+/// `6 * count + 8` (38 for 5 modes, 26 for 3) was far too small for the cubic element's O(h^4)
+/// error: measured rel errors for table1 at that default were 1.3e-6 (mode 3), 4.8e-6 (mode 4),
+/// 1.3e-5 (mode 5), and 5.8e-6 on UND mode 3 with --count 3 (tests/frequencies.rs: 73 elements
+/// are needed for mode 5). The default is now `max(15 * count, 16)` in src/main.rs.
 #[test]
 fn modes_default_elements_give_1e6_agreement() {
     let mut bad = Vec::new();
@@ -299,11 +300,9 @@ fn bad_values_are_refused_naming_the_field() {
 /// The brief's spelling `--l -1` / `--dt -1` (a space, not `=`): the value must reach validation
 /// and be refused naming the field.
 ///
-/// FAILS on the current code: clap takes `-1` for an unknown short flag ("error: unexpected
-/// argument '-1' found") because no argument allows negative numbers (src/cli.rs / src/main.rs:
-/// the numeric options lack `allow_negative_numbers = true`, or `allow_hyphen_values`). The run is
-/// refused (exit 2) but the message does not say which field is wrong, and a legitimately
-/// negative value (e.g. `--theta-d -0.3`) cannot be given this way at all.
+/// Regression: clap used to take `-1` for an unknown short flag ("unexpected argument '-1'"), so
+/// the message never named the field and `--theta-d -0.3` could not be given at all; the numeric
+/// options now allow negative numbers.
 #[test]
 fn negative_values_with_a_space_reach_validation() {
     let mut bad = Vec::new();

@@ -58,7 +58,8 @@ fn drive(
 // 1. Discrete angular momentum balance
 // ---------------------------------------------------------------------------------------------
 
-/// `L_{n+1} - L_n = dt/2 (Q_n + Q_{n+1})` at every step (an exact identity of the scheme: the
+/// `L_{n+1} - L_n = dt/2 (Q_n + Q_{n+1})` at every step (at a delayed torque's switch-on with the
+/// left limit of Q_{n+1}) (an exact identity of the scheme: the
 /// hub is driven by the moment of the nodal forces, and the kicks are trapezoidal in Q), so the
 /// residual is round-off: relative to |L| + dt |Q|, at most a small multiple of eps times the
 /// number of nodes (the sums over nodes in L and in the hub moment). Returns the worst
@@ -72,9 +73,9 @@ fn momentum_residual(label: &str, inst: &Instance) -> f64 {
     let mut max_l: f64 = 0.0;
     let mut fmax: f64 = 0.0;
     drive(&batch, 0, |_| {}, |_| {}, setup.steps, |_, _, ev, pr| {
-        let (l, q) = momentum_and_moment(pr, &setup, ev);
+        let (l, q, q_left) = momentum_and_moment(pr, &setup, ev);
         if let Some((l0, q0)) = prev {
-            let r = (l - l0 - 0.5 * setup.dt * (q0 + q)).abs();
+            let r = (l - l0 - 0.5 * setup.dt * (q0 + q_left)).abs();
             let scale = l.abs().max(l0.abs()) + setup.dt * q.abs().max(q0.abs());
             worst = worst.max(r / (scale * EPS));
             worst_abs = worst_abs.max(r);
@@ -299,12 +300,11 @@ fn second_order_in_time_without_delay() {
     assert_time_order_two("case 1 ppc UND plant + noise, no delay", &und_no_delay);
 }
 
-/// FAILS on the current code: with the paper's 0.1 s torque delay (on the grid) the scheme is
-/// first order in time (measured orders 1.00 for every metric, UND and nominal plant alike),
-/// although `src/scheme/prepare.rs` states that a delay on the grid keeps it second order. Cause:
-/// `delayed_torque` (src/scheme/step.rs) applies the full cmd(0) at the switch-on sample n = m,
-/// and velocity Verlet uses that one torque for both half-kicks around t = delay, so the
-/// half-step [delay - dt/2, delay] before the switch-on gets a spurious impulse dt/2 cmd(0).
+/// With the paper's 0.1 s torque delay on the grid. Regression: the scheme used to be first order
+/// in time here (measured 1.00): `delayed_torque` applied the full cmd(0) at the switch-on sample
+/// and velocity Verlet used it for both half-kicks around t = delay (a spurious dt/2 cmd(0)
+/// impulse); `evaluate` now gives the arriving half-kick the left limit, and the effort integral
+/// takes the half interval before a sample with the left limit.
 #[test]
 fn second_order_in_time_with_torque_delay() {
     let mut nominal_delay = paper(1, "ppc", false);
@@ -379,11 +379,12 @@ fn discrete_system(plant: &Plant, pr: &[f64], nodes: usize, k_p: f64) -> (DMatri
     for c in 0..nodes {
         let mut w = vec![0.0; nodes];
         w[c] = 1.0;
-        let moment = elastic_forces(pr, &w, nodes, &mut force);
+        // The returned hub moment is not needed: in (theta, w) coordinates the hub row of K is
+        // the control stiffness only (a rigid rotation strains nothing).
+        let _ = elastic_forces(pr, &w, nodes, &mut force);
         for r in 0..nodes {
             k[(r + 1, c + 1)] = -force[r];
         }
-        let _ = moment;
     }
     (m, k)
 }

@@ -92,12 +92,10 @@ fn truth_step_halving_case1_ppc() {
     step_halving(&paper(1, "ppc", false));
 }
 
-/// UND: delay (0.1 s, the step is put on the delay grid) and noise. This FAILS on the current
-/// code: the delayed truth run converges at first order only (differences halve with the step:
-/// measured 1.6e-5 -> 8.2e-6 on e_final_rad, 3.7e-5 -> 1.8e-5 on tau_max_nm for dt, dt/2, dt/4),
-/// because the RK4 stage 4 of the step ending at t = delay uses the delayed command cmd(0)
-/// instead of the left limit 0 (see `balance_laws_with_torque_delay`, which measures the impulse
-/// error exactly). The same run without the delay converges at high order.
+/// UND: delay (0.1 s, the step is put on the delay grid) and noise. Regression: the delayed truth
+/// run used to converge at first order only (differences halved with the step: 1.6e-5 -> 8.2e-6
+/// on e_final_rad), because RK4's stage 4 of the step ending at t = delay took the delayed command
+/// cmd(0) instead of the left limit 0 (see `balance_laws_with_torque_delay`).
 #[test]
 fn truth_step_halving_case1_ppc_und() {
     eprintln!("case 1 ppc UND, 200 s:");
@@ -149,31 +147,33 @@ fn balance_mismatch(
     dt: f64,
     x: impl Fn(&Rec) -> f64,
     rate: impl Fn(&Rec) -> f64,
-    jump: Option<(usize, f64)>,
+    breaks: &[(usize, f64)],
 ) -> (f64, f64) {
+    // The corrected trapezoid is 4th order on smooth pieces only: it is applied piecewise between
+    // `breaks` (sample index, left limit of the rate there). A torque delay d puts a jump at d and
+    // kinks (then jumps of higher derivatives) at 2d, 3d, ...: the delayed copy of the first.
     let g: Vec<f64> = recs.iter().map(&rate).collect();
     let n = recs.len() - 1;
     let mut worst: f64 = 0.0;
     let mut worst_t = 0.0;
     let mut ks: Vec<usize> = (2..=n).step_by(50).collect();
     ks.push(n);
-    for k in ks {
-        let integral = match jump {
-            Some((j, left)) if k > j => {
-                if k < j + 2 || j < 2 {
-                    continue;
-                }
-                let mut first = g[..=j].to_vec();
-                first[j] = left;
-                corrected_trapezoid(&first, dt) + corrected_trapezoid(&g[j..=k], dt)
+    'k: for k in ks {
+        let mut integral = 0.0;
+        let mut start = 0;
+        for &(j, left) in breaks.iter().filter(|(j, _)| *j < k) {
+            if j < start + 2 {
+                continue 'k;
             }
-            Some((j, left)) if k == j => {
-                let mut first = g[..=j].to_vec();
-                first[j] = left;
-                corrected_trapezoid(&first, dt)
-            }
-            _ => corrected_trapezoid(&g[..=k], dt),
-        };
+            let mut piece = g[start..=j].to_vec();
+            *piece.last_mut().unwrap() = left;
+            integral += corrected_trapezoid(&piece, dt);
+            start = j;
+        }
+        if k < start + 2 {
+            continue;
+        }
+        integral += corrected_trapezoid(&g[start..=k], dt);
         let m = (x(&recs[k]) - x(&recs[0]) - integral).abs();
         if m > worst {
             worst = m;
@@ -247,15 +247,15 @@ fn observed(inst: &Instance, horizon: f64) -> (Vec<Rec>, TruthRun) {
 }
 
 /// Checks both balance laws on a recorded run. Returns (L mismatch, H mismatch).
-fn check_balances(label: &str, recs: &[Rec], run: &TruthRun, jump: Option<(usize, f64)>) -> (f64, f64) {
+fn check_balances(label: &str, recs: &[Rec], run: &TruthRun, breaks_l: &[(usize, f64)], breaks_h: &[(usize, f64)]) -> (f64, f64) {
     let dt = run.dt;
     let n = recs.len() as f64;
     let max_l = recs.iter().map(|r| r.l.abs()).fold(0.0, f64::max);
     let max_h = recs.iter().map(|r| r.h.abs()).fold(0.0, f64::max);
     let int_q: f64 = recs.iter().map(|r| r.q_moment.abs()).sum::<f64>() * dt;
     let int_p: f64 = recs.iter().map(|r| r.power.abs()).sum::<f64>() * dt;
-    let (ml, tl) = balance_mismatch(recs, dt, |r| r.l, |r| r.q_moment, jump);
-    let (mh, th) = balance_mismatch(recs, dt, |r| r.h, |r| r.power, jump.map(|(j, _)| (j, recs[j].power - recs[j].tau * recs[j].omega)));
+    let (ml, tl) = balance_mismatch(recs, dt, |r| r.l, |r| r.q_moment, breaks_l);
+    let (mh, th) = balance_mismatch(recs, dt, |r| r.h, |r| r.power, breaks_h);
     let pl = plain_trapezoid_mismatch(recs, dt, |r| r.l, |r| r.q_moment);
     let ph = plain_trapezoid_mismatch(recs, dt, |r| r.h, |r| r.power);
     eprintln!(
@@ -288,7 +288,7 @@ fn balance_laws_ppc_torque_only() {
     assert!(recs.iter().all(|r| r.f == 0.0));
     // Something happens: the hub is driven (tau(0) ~ 10.65 N m).
     assert!(recs.iter().map(|r| r.tau.abs()).fold(0.0, f64::max) > 1.0);
-    check_balances("ppc k4 = 0", &recs, &run, None);
+    check_balances("ppc k4 = 0", &recs, &run, &[], &[]);
 }
 
 /// (b) Control and tip force: the paper's proposed law (k4 = 1, f = -z_t(l) != 0).
@@ -298,7 +298,7 @@ fn balance_laws_ppc_with_tip_force() {
     let fmax = recs.iter().map(|r| r.f.abs()).fold(0.0, f64::max);
     // The tip force matters: its peak 0.169 N times the arm 2 (l + r) = 11 m is ~0.17 of tau(0).
     assert!(fmax > 0.1, "tip force peak {fmax}");
-    check_balances("ppc", &recs, &run, None);
+    check_balances("ppc", &recs, &run, &[], &[]);
 }
 
 /// (c) PID: torque only (f = 0); the observer also checks the integral state I = int e dt.
@@ -306,12 +306,12 @@ fn balance_laws_ppc_with_tip_force() {
 fn balance_laws_pid() {
     let (recs, run) = observed(&paper(1, "pid", false), 20.0);
     assert!(recs.iter().all(|r| r.f == 0.0), "PID is torque only");
-    check_balances("pid", &recs, &run, None);
+    check_balances("pid", &recs, &run, &[], &[]);
     // I(t) = int_0^t e dt (no noise): RK4 integrates it to 4th order like any state; the same
     // corrected trapezoid and the same round-off floor 8 n eps (max|I| + int|e|).
     let n = recs.len() as f64;
     let scale = recs.iter().map(|r| r.integral.abs()).fold(0.0, f64::max) + recs.iter().map(|r| r.e.abs()).sum::<f64>() * run.dt;
-    let (mi, ti) = balance_mismatch(&recs, run.dt, |r| r.integral, |r| r.e, None);
+    let (mi, ti) = balance_mismatch(&recs, run.dt, |r| r.integral, |r| r.e, &[]);
     eprintln!("pid: integral state mismatch {mi:.3e} at t = {ti:.2} s (scale {scale:.3e})");
     assert!(mi <= 8.0 * n * EPS * scale, "I = int e dt off by {mi:e}");
 }
@@ -320,12 +320,9 @@ fn balance_laws_pid() {
 /// [0, 0.1) and jumps to cmd(0) = 10.65 N m at t = 0.1, a grid time; the quadrature takes the jump
 /// into account (left limit 0 on [0, 0.1], right limit after).
 ///
-/// This FAILS on the current code by exactly dt/6 * tau(0.1+) in L (measured ratio printed): RK4's
-/// stage 4 of the step [0.1 - dt, 0.1] evaluates the delayed torque at its end point with the
-/// right limit cmd(0) (src/truth/integrate.rs, the `stage(&tmp, t + dt, base + 2, ..)` call, and
-/// `delayed` returning hist[0] for index 0) instead of the left limit 0 that holds on the whole
-/// step. The spurious impulse dt/6 * cmd(0) is an O(dt) error: it is why the delayed truth run is
-/// only first order (`truth_step_halving_case1_ppc_und`).
+/// Regression: this used to fail by exactly dt/6 * tau(0.1+) in L: RK4's stage 4 of the step
+/// [0.1 - dt, 0.1] evaluated the delayed torque at its end point with the right limit cmd(0)
+/// instead of the left limit 0 that holds on the whole step (an O(dt) impulse).
 #[test]
 fn balance_laws_with_torque_delay() {
     let mut inst = paper(1, "ppc", false);
@@ -339,13 +336,20 @@ fn balance_laws_with_torque_delay() {
     // Left limit of tau + 2 (l + r) f at t_j: the tip force part only (f is continuous).
     let lr = inst.plant.l + inst.plant.r;
     let left = 2.0 * lr * recs[j].f;
-    let (ml, _) = balance_mismatch(&recs, run.dt, |r| r.l, |r| r.q_moment, Some((j, left)));
+    // Breaks: the jump at d (left limit: the tip-force part only), then the kinks at 2d and 3d.
+    let breaks_l = [(j, left), (2 * j, recs[2 * j].q_moment), (3 * j, recs[3 * j].q_moment)];
+    let breaks_h = [
+        (j, recs[j].power - recs[j].tau * recs[j].omega),
+        (2 * j, recs[2 * j].power),
+        (3 * j, recs[3 * j].power),
+    ];
+    let (ml, _) = balance_mismatch(&recs, run.dt, |r| r.l, |r| r.q_moment, &breaks_l);
     eprintln!(
         "delay: L mismatch {ml:.4e} = {:.6} * dt tau(0.1+) / 6 (dt = {:.4e} s, tau(0.1+) = {tau_on:.4} N m)",
         ml / (run.dt * tau_on / 6.0),
         run.dt
     );
-    check_balances("ppc, 0.1 s delay", &recs, &run, Some((j, left)));
+    check_balances("ppc, 0.1 s delay", &recs, &run, &breaks_l, &breaks_h);
 }
 
 /// (d) Free vibration of the FEM model itself (no control: through the API a run starts at rest,

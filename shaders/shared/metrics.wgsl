@@ -28,6 +28,7 @@ struct Sample {
     rho: real,
     w_tip: real,
     tau: real,
+    tau_left: real,
     f: real,
     clamped: bool,
 }
@@ -95,7 +96,16 @@ fn metrics_update(s: Sample) -> bool {
     if (s.clamped) {
         m[M_CLAMPED] = m[M_CLAMPED] + real(1.0);
     }
-    m[M_EFFORT_TAU] = m[M_EFFORT_TAU] + weight * s.tau * s.tau;
+    let half = dt * real(0.5);
+    var w_before = half;
+    if (s.n == 0u) {
+        w_before = zero;
+    }
+    var w_after = half;
+    if (s.n == dispatch.last_step) {
+        w_after = zero;
+    }
+    m[M_EFFORT_TAU] = m[M_EFFORT_TAU] + (w_before * s.tau_left * s.tau_left + w_after * s.tau * s.tau);
     m[M_EFFORT_F] = m[M_EFFORT_F] + weight * s.f * s.f;
     m[M_PREV_VIOLATION_GAP] = violation_gap;
     m[M_PREV_SETTLE_GAP] = settle_gap;

@@ -116,8 +116,9 @@ pub fn prepare_batch(
     }
     let mut steps = steps_f as u32;
     let mut dt = horizon / steps as f64;
-    // A common delay that falls on the grid keeps the scheme second order (no interpolation across
-    // the jump of the delayed torque at t = delay).
+    // A common delay that falls on the grid keeps the scheme second order: the jump of the delayed
+    // torque at t = delay is then a step point, split into left and right limits by `evaluate`
+    // (a jump inside a step, with interpolation across it, costs an O(dt) impulse).
     let d0 = instances[0].1.und.torque_delay_s;
     if d0 > 0.0 && instances.iter().all(|(_, i)| i.und.torque_delay_s == d0) {
         let k = (d0 / dt_target - 1e-9).ceil().max(1.0);

@@ -48,14 +48,18 @@ pub struct Evaluated<R> {
     pub e_m: R,
     /// e_t at t_n, rad/s.
     pub edot: R,
-    /// Applied torque, N m; commanded torque (what enters the delay line), N m; tip force, N.
+    /// Applied torque, N m (right limit at t_n); commanded torque (what enters the delay line),
+    /// N m; tip force, N.
     pub tau: R,
+    /// Applied torque seen by the half-kick arriving at t_n (differs from `tau` only at the
+    /// delayed torque's switch-on), N m.
+    pub tau_left: R,
     pub tau_cmd: R,
     pub f: R,
     pub clamped: bool,
-    /// theta_tt, rad/s^2.
+    /// theta_tt (right limit), rad/s^2.
     pub theta_dd: R,
-    /// w_j_tt, j = 1..=N at index j - 1, m/s^2.
+    /// w_j_tt (right limit), j = 1..=N at index j - 1, m/s^2.
     pub w_dd: [R; MAX_NODES],
     /// w_j_t at t_n, m/s.
     pub v: [R; MAX_NODES],
@@ -154,6 +158,11 @@ pub fn evaluate<R: Real>(pr: &[R], ur: &[u32], st: &mut InstanceState<R>, setup:
     let moment = elastic_forces(pr, w, nodes, &mut force);
     let rest = torque_rest(pr[p::K_P], pr[p::K_B], pr[p::K_I], e_m, rho, integral, pr[p::CLAMP_DELTA]);
     let tau_past = delayed_torque(pr, ur, &st.ring, n);
+    // The delayed torque jumps from 0 to cmd(0) at t = delay. When that falls on this sample
+    // (integer m, phi = 0), the half-kick arriving here sees the left limit (0) and the one leaving
+    // sees the right limit; one value for both would be an O(dt) impulse (first order).
+    let switch_on = ur[u::DELAY_ON] != 0 && n == ur[u::DELAY_M] && pr[p::DELAY_PHI] == R::zero();
+    let tau_past_left = if switch_on { R::zero() } else { tau_past };
     let c_cur = pr[p::DELAY_C_CUR];
     let inv_j0 = pr[p::INV_J0];
     let inv_tip_mass = pr[p::INV_TIP_MASS];
@@ -162,15 +171,17 @@ pub fn evaluate<R: Real>(pr: &[R], ur: &[u32], st: &mut InstanceState<R>, setup:
     let (edot, u_tip) = if n == 0 {
         (x[s::EDOT], l_plus_r * x[s::EDOT] + v_stored[nodes - 1])
     } else {
-        let edot = (x[s::EDOT] + half_dt * ((c_cur * rest.tau_rest + tau_past + moment) * inv_j0)) * pr[p::HUB_IMPLICIT];
+        let edot = (x[s::EDOT] + half_dt * ((c_cur * rest.tau_rest + tau_past_left + moment) * inv_j0)) * pr[p::HUB_IMPLICIT];
         let u_half = l_plus_r * x[s::EDOT] + v_stored[nodes - 1];
         let u_tip = (u_half + half_dt * f_tip * inv_tip_mass) * pr[p::TIP_IMPLICIT];
         (edot, u_tip)
     };
     let tau_cmd = rest.tau_rest - pr[p::K_RATE] * edot;
     let tau = c_cur * tau_cmd + tau_past;
+    let tau_left = c_cur * tau_cmd + tau_past_left;
     let f = -(pr[p::K_TIP] * u_tip);
     let theta_dd = (tau + moment) * inv_j0;
+    let theta_dd_left = (tau_left + moment) * inv_j0;
     let h = pr[p::H];
     let r = pr[p::R_HUB];
     let inv_node_mass = pr[p::INV_NODE_MASS];
@@ -184,10 +195,10 @@ pub fn evaluate<R: Real>(pr: &[R], ur: &[u32], st: &mut InstanceState<R>, setup:
             force[j - 1] * inv_node_mass
         };
         w_dd[j - 1] = a_abs - arm * theta_dd;
-        v[j - 1] = if n == 0 { v_stored[j - 1] } else { v_stored[j - 1] + half_dt * w_dd[j - 1] };
+        v[j - 1] = if n == 0 { v_stored[j - 1] } else { v_stored[j - 1] + half_dt * (a_abs - arm * theta_dd_left) };
     }
     st.state[s::INTEGRAL] = integral;
-    Evaluated { t, rho, e_m, edot, tau, tau_cmd, f, clamped: rest.clamped, theta_dd, w_dd, v }
+    Evaluated { t, rho, e_m, edot, tau, tau_left, tau_cmd, f, clamped: rest.clamped, theta_dd, w_dd, v }
 }
 
 /// Kick to v_{n+1/2}, drift to q_{n+1}, and advance the f64 recurrences.
@@ -243,7 +254,7 @@ pub fn run_steps<R: Real>(
         let ev = evaluate(pr, ur, st, setup, n);
         let e = st.state[s::E];
         let w_tip = st.state[s::W0 + nodes - 1];
-        let sample = Sample { n, t: ev.t, e, rho: ev.rho, w_tip, tau: ev.tau, f: ev.f, clamped: ev.clamped };
+        let sample = Sample { n, t: ev.t, e, rho: ev.rho, w_tip, tau: ev.tau, tau_left: ev.tau_left, f: ev.f, clamped: ev.clamped };
         if !metrics_update(&mut st.metrics, &sample, &cfg) {
             return;
         }
@@ -263,8 +274,9 @@ pub fn run_steps<R: Real>(
 }
 
 /// Discrete angular momentum `L = J0 e_t + sum M_j (x_j + r) z_j_t` at t_n from an evaluation, and the
-/// applied moment `Q = tau + 2 (l + r) f` (f64, for balance checks).
-pub fn momentum_and_moment(pr: &[f64], setup: &BatchSetup, ev: &Evaluated<f64>) -> (f64, f64) {
+/// applied moment `Q = tau + 2 (l + r) f` as right and left limits (they differ only at a delayed
+/// torque's switch-on): `L_{n+1} - L_n = dt/2 (Q_n^right + Q_{n+1}^left)` (f64, for balance checks).
+pub fn momentum_and_moment(pr: &[f64], setup: &BatchSetup, ev: &Evaluated<f64>) -> (f64, f64, f64) {
     let nodes = setup.nodes;
     let j0 = 1.0 / pr[p::INV_J0];
     let mut l = j0 * ev.edot;
@@ -273,7 +285,8 @@ pub fn momentum_and_moment(pr: &[f64], setup: &BatchSetup, ev: &Evaluated<f64>) 
         let mass = if j == nodes { 1.0 / pr[p::INV_TIP_MASS] } else { 1.0 / pr[p::INV_NODE_MASS] };
         l += mass * arm * (arm * ev.edot + ev.v[j - 1]);
     }
-    (l, ev.tau + 2.0 * pr[p::L_PLUS_R] * ev.f)
+    let tip = 2.0 * pr[p::L_PLUS_R] * ev.f;
+    (l, ev.tau + tip, ev.tau_left + tip)
 }
 
 /// Discrete energy `H = 1/2 J0 e_t^2 + sum 1/2 M_j z_j_t^2 + V` at t_n, and the power input

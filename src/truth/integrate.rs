@@ -212,8 +212,16 @@ pub fn simulate_truth_observed(
         if delay > 0.0 {
             // Complete the delay line: the midpoint of the previous step from the Hermite interpolant.
             if step > 0 {
+                // The interpolant of the step ending here needs the left-limit derivative: at the
+                // switch-on (t = delay) the acceleration jumps, so it is recomputed with tau = 0.
+                let f_end: &[f64] = if step as usize == delay_steps {
+                    rhs(&sys, &lp, &y, t, 0.0, f, &mut tmp);
+                    &tmp
+                } else {
+                    &k1
+                };
                 for i in 0..dim {
-                    mid[i] = 0.5 * (y_prev[i] + y[i]) + dt / 8.0 * (k1_prev[i] - k1[i]);
+                    mid[i] = 0.5 * (y_prev[i] + y[i]) + dt / 8.0 * (k1_prev[i] - f_end[i]);
                 }
                 let (cmd_mid, _) = lp.command(&sys, &mid, t - 0.5 * dt);
                 hist.push(cmd_mid);
@@ -222,7 +230,9 @@ pub fn simulate_truth_observed(
         }
         let e = y[0] - inst.envelope.theta_d;
         let w_tip = y[sys.tip];
-        let sample = Sample { n: step, t, e, rho: rho(&inst.envelope, t), w_tip, tau, f, clamped };
+        // Left limit of the applied torque: 0 where the delayed torque switches on.
+        let tau_left = if delay > 0.0 && step as usize == delay_steps { 0.0 } else { tau };
+        let sample = Sample { n: step, t, e, rho: rho(&inst.envelope, t), w_tip, tau, tau_left, f, clamped };
         if !metrics_update(&mut metrics, &sample, &cfg) {
             break;
         }
@@ -251,7 +261,10 @@ pub fn simulate_truth_observed(
         for i in 0..dim {
             tmp[i] = y[i] + dt * k3[i];
         }
-        stage(&tmp, t + dt, base + 2, &mut k4, &hist);
+        // The delayed torque jumps from 0 to cmd(0) at t = delay, a step point: the step that ends
+        // there must see the left limit (0) at its end, not cmd(0), or RK4 drops to first order.
+        let end_index = if base + 2 <= 0 { -1 } else { base + 2 };
+        stage(&tmp, t + dt, end_index, &mut k4, &hist);
         y_prev.copy_from_slice(&y);
         k1_prev.copy_from_slice(&k1);
         for i in 0..dim {
