@@ -554,3 +554,28 @@ fn a_user_step_above_the_stable_step_is_refused_naming_the_instance() {
     let ok = prepare_batch(&insts, &Numerics { dt: Some(auto.dt_stable * 0.99), ..Numerics::default() }, &[]).unwrap();
     assert!(ok.setup.dt <= auto.dt_stable * 0.99 * (1.0 + 1e-12));
 }
+
+// ---------------------------------------------------------------------------------------------
+// 5. The f32 precision trap (DESIGN.md §4)
+// ---------------------------------------------------------------------------------------------
+
+/// In f32 a scheme that integrates theta stalls near theta_d = 0.5 rad (its increments fall below
+/// theta's resolution, 3e-8 rad) and reports e(200 s) = 0 exactly. The kernel integrates e instead:
+/// the f32 e(200 s) must be nonzero and close to the f64 one. Tolerance 1e-2 relative: measured
+/// 4e-4 (8.5587e-6 vs 8.5552e-6 rad) for Case 1; a stalled scheme is off by 100 %.
+#[test]
+fn f32_kernel_does_not_stall_near_the_set_point() {
+    let inst = paper(1, "ppc", false);
+    let num = Numerics::default();
+    let (m64, _, _) = simulate_kernel(&inst, &num, "cpu", "f64").unwrap();
+    let (m32, _, _) = simulate_kernel(&inst, &num, "cpu", "f32").unwrap();
+    eprintln!("e(200 s): f64 {:.6e} rad, f32 {:.6e} rad", m64.e_final_rad, m32.e_final_rad);
+    assert!(m64.e_final_rad.abs() > 1e-6, "the reference itself must be measurably nonzero");
+    assert!(m32.e_final_rad != 0.0);
+    assert!((m32.e_final_rad - m64.e_final_rad).abs() <= 1e-2 * m64.e_final_rad.abs());
+    // And the set point itself cannot resolve that error in f32: theta = 0.5 + e rounds to 0.5
+    // plus a multiple of 2^-25 ~ 3e-8, i.e. a relative error of e of ~0.4 %, ten times the kernel's.
+    let theta32 = 0.5f32 + m64.e_final_rad as f32;
+    let e_from_theta = (theta32 - 0.5f32) as f64;
+    assert!((e_from_theta - m64.e_final_rad).abs() > (m32.e_final_rad - m64.e_final_rad).abs());
+}
