@@ -20,4 +20,5 @@ pub mod portable;
 pub mod real;
 pub mod sampling;
 pub mod scheme;
+pub mod sweep;
 pub mod truth;

@@ -22,6 +22,11 @@ enum Command {
     Modes(ModesArgs),
     /// One run of one instance: writes DIR/trajectory.csv and DIR/metrics.csv.
     Simulate(SimulateArgs),
+    /// Run a sweep file: DIR/metrics.csv (one row per instance), DIR/summary.md, trajectories of
+    /// the instances it selects. Resumable (--resume) and shardable (--shard K/N).
+    Run(RunArgs),
+    /// Join shard folders into the folder an unsharded run would have written.
+    Merge(MergeArgs),
     /// GPU adapters and the features and limits that matter to the engine.
     Devices,
     /// Random instances on the GPU and on the CPU mirror, compared quantity by quantity; exit
@@ -29,6 +34,40 @@ enum Command {
     Conform(ConformArgs),
     /// The same sweep (Case 1 gains over random plants) on each backend and precision: a table.
     Bench(BenchArgs),
+}
+
+#[derive(clap::Args)]
+struct RunArgs {
+    /// The sweep file (TOML; see sweeps/README.md).
+    sweep: PathBuf,
+    /// Output folder.
+    #[arg(long)]
+    out: PathBuf,
+    /// `auto` (GPU if an adapter exists, else CPU), `gpu` or `cpu`.
+    #[arg(long, default_value = "auto", value_parser = ["auto", "gpu", "cpu"])]
+    backend: String,
+    /// Kernel precision.
+    #[arg(long, default_value = "f64", value_parser = ["f64", "f32"])]
+    precision: String,
+    /// Continue an interrupted run in --out (completed batches are kept).
+    #[arg(long)]
+    resume: bool,
+    /// Run the K-th of N deterministic shares of the instances (instance id mod N = K - 1).
+    #[arg(long)]
+    shard: Option<String>,
+    /// No progress line.
+    #[arg(long)]
+    quiet: bool,
+}
+
+#[derive(clap::Args)]
+struct MergeArgs {
+    /// Shard result folders.
+    #[arg(required = true)]
+    dirs: Vec<PathBuf>,
+    /// Output folder.
+    #[arg(long)]
+    out: PathBuf,
 }
 
 #[derive(clap::Args)]
@@ -132,6 +171,10 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Modes(a) => cmd_modes(a),
         Command::Simulate(a) => cmd_simulate(a),
+        Command::Run(a) => cmd_run(a),
+        Command::Merge(a) => flexsweep::sweep::merge(&a.dirs, &a.out).map(|n| {
+            println!("merged {n} instances from {} folders into {}", a.dirs.len(), a.out.display());
+        }),
         Command::Devices => cmd_devices(),
         Command::Conform(a) => cmd_conform(a),
         Command::Bench(a) => flexsweep::bench::run_bench_table(
@@ -232,6 +275,34 @@ fn cmd_simulate(a: SimulateArgs) -> Result<(), String> {
         m.tip_min_m, m.tip_max_m, m.tip_residual_m, m.tau_max_nm, m.f_max_n, m.clamped_steps, m.diverged
     );
     println!("  wrote {} and {}", dir.join("trajectory.csv").display(), dir.join("metrics.csv").display());
+    Ok(())
+}
+
+fn cmd_run(a: RunArgs) -> Result<(), String> {
+    use flexsweep::sweep::{load, run_sweep, RunOptions, Shard};
+    let spec = load(&a.sweep).map_err(|e| e.to_string())?;
+    let shard = a.shard.as_deref().map(Shard::parse).transpose()?.unwrap_or(Shard::all());
+    let opts = RunOptions {
+        out: a.out.clone(),
+        backend: a.backend,
+        precision: flexsweep::engine::Precision::parse(&a.precision)?,
+        resume: a.resume,
+        shard,
+        quiet: a.quiet,
+    };
+    if !a.quiet {
+        eprintln!("sweep `{}`: {} instances, horizon {} s, N = {}", spec.name, spec.instances.len(), spec.numerics.horizon_s, spec.numerics.elements);
+    }
+    let r = run_sweep(&spec, &opts)?;
+    println!(
+        "{} instances ({} batches run, {} already on disk) in {:.2} s on {}: {}",
+        r.instances,
+        r.batches_run,
+        r.batches_skipped,
+        r.wall_s,
+        r.backend,
+        a.out.join("summary.md").display()
+    );
     Ok(())
 }
 

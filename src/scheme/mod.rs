@@ -46,7 +46,7 @@ pub mod prepare;
 pub mod mirror;
 pub mod step;
 
-pub use prepare::{prepare_batch, BatchSetup, KernelBatch, SchemeError};
+pub use prepare::{plan_setup, prepare_batch, prepare_rows, BatchSetup, KernelBatch, SchemeError};
 
 /// Fraction of the Verlet stability limit used by the automatic step (default 0.8).
 pub const DEFAULT_CFL: f64 = 0.8;

@@ -75,6 +75,15 @@ pub fn prepare_batch(
     numerics: &Numerics,
     capture: &[usize],
 ) -> Result<KernelBatch, SchemeError> {
+    let list: Vec<Instance> = instances.iter().map(|(_, i)| *i).collect();
+    let setup = plan_setup(&list, numerics)?;
+    Ok(prepare_rows(instances, &setup, numerics, capture))
+}
+
+/// The batch-wide step and grid for a whole set of instances: stability-safe for every one of
+/// them. A sweep plans once over all its instances, then prepares its batches with
+/// [`prepare_rows`], so every instance gets the same step whatever the batch size or shard.
+pub fn plan_setup(instances: &[Instance], numerics: &Numerics) -> Result<BatchSetup, SchemeError> {
     if instances.is_empty() {
         return Err(SchemeError::Empty);
     }
@@ -82,7 +91,7 @@ pub fn prepare_batch(
     // The stability-safe step: the smallest over the batch.
     let mut omega_max: f64 = 0.0;
     let mut worst = 0;
-    for (k, (_, inst)) in instances.iter().enumerate() {
+    for (k, inst) in instances.iter().enumerate() {
         if hub_inertia(&inst.plant, nodes) <= 0.0 {
             return Err(SchemeError::NoHubInertia { instance: k });
         }
@@ -95,7 +104,7 @@ pub fn prepare_batch(
     let dt_stable = 2.0 / omega_max;
     let dt_target = match numerics.dt {
         Some(dt) if dt > dt_stable => {
-            let pl = instances[worst].1.plant;
+            let pl = instances[worst].plant;
             return Err(SchemeError::UnstableStep {
                 dt,
                 stable: dt_stable,
@@ -119,8 +128,9 @@ pub fn prepare_batch(
     // A common delay that falls on the grid keeps the scheme second order: the jump of the delayed
     // torque at t = delay is then a step point, split into left and right limits by `evaluate`
     // (a jump inside a step, with interpolation across it, costs an O(dt) impulse).
-    let d0 = instances[0].1.und.torque_delay_s;
-    if d0 > 0.0 && instances.iter().all(|(_, i)| i.und.torque_delay_s == d0) {
+    // Instances without delay do not care about the grid, so only the delayed ones must agree.
+    let d0 = instances.iter().map(|i| i.und.torque_delay_s).find(|&d| d > 0.0).unwrap_or(0.0);
+    if d0 > 0.0 && instances.iter().all(|i| i.und.torque_delay_s == d0 || i.und.torque_delay_s == 0.0) {
         let k = (d0 / dt_target - 1e-9).ceil().max(1.0);
         let dt_d = d0 / k;
         let n = horizon / dt_d;
@@ -132,12 +142,27 @@ pub fn prepare_batch(
     let residual_start = (0.8 * steps as f64).ceil() as u32;
     let decimate = ((numerics.sample_interval_s / dt).round() as u32).max(1);
     let traj_samples = steps / decimate + 1;
+    // Ring slots for the largest delay of the whole set.
+    let mut ring_slots = 0u32;
+    for inst in instances {
+        let delay = inst.und.torque_delay_s;
+        if delay > 0.0 {
+            let m = (delay / dt + 1e-9).floor() as u32;
+            ring_slots = ring_slots.max(m + 2);
+        }
+    }
+    Ok(BatchSetup { nodes, dt, steps, residual_start, decimate, traj_samples, ring_slots, omega_max, dt_stable })
+}
 
+/// Parameter rows of `instances` for a planned `setup` (which must come from a set containing
+/// them: [`plan_setup`]).
+pub fn prepare_rows(instances: &[(u32, Instance)], setup: &BatchSetup, numerics: &Numerics, capture: &[usize]) -> KernelBatch {
+    let nodes = setup.nodes;
+    let dt = setup.dt;
     let h = |l: f64| l / nodes as f64;
     let mut params = vec![0.0; instances.len() * p::COUNT];
     let mut uparams = vec![0u32; instances.len() * u::COUNT];
     let mut theta_d = Vec::with_capacity(instances.len());
-    let mut ring_slots = 0u32;
     for (k, (id, inst)) in instances.iter().enumerate() {
         let pl = &inst.plant;
         let hh = h(pl.l);
@@ -155,9 +180,7 @@ pub fn prepare_batch(
             (0, 0.0)
         };
         let c_cur = if m == 0 { 1.0 - phi } else { 0.0 };
-        if delay > 0.0 {
-            ring_slots = ring_slots.max(m + 2);
-        }
+        debug_assert!(delay == 0.0 || m + 2 <= setup.ring_slots, "setup not planned for this instance");
         let inv_tip_mass = 1.0 / (pl.rho_m * hh);
         let steps_per_knot = ((noise.random_interval_s / dt).round() as u32).max(1);
         let row = &mut params[k * p::COUNT..(k + 1) * p::COUNT];
@@ -206,23 +229,7 @@ pub fn prepare_batch(
     for (slot, &k) in capture.iter().enumerate() {
         uparams[k * u::COUNT + u::TRAJ_SLOT] = slot as u32;
     }
-    Ok(KernelBatch {
-        setup: BatchSetup {
-            nodes,
-            dt,
-            steps,
-            residual_start,
-            decimate,
-            traj_samples,
-            ring_slots,
-            omega_max,
-            dt_stable,
-        },
-        params,
-        uparams,
-        theta_d,
-        traj_count: capture.len(),
-    })
+    KernelBatch { setup: *setup, params, uparams, theta_d, traj_count: capture.len() }
 }
 
 impl KernelBatch {

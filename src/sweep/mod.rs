@@ -1,0 +1,12 @@
+//! Sweeps: definition files, sampling, the instance table, runs written batch by batch (resumable,
+//! shardable) and their summaries. Data flows one way: a sweep file becomes an instance table, the
+//! table becomes kernel batches, batches become rows.
+
+pub mod keys;
+pub mod run;
+pub mod sample;
+pub mod spec;
+pub mod summary;
+
+pub use run::{merge, run_sweep, RunOptions, Shard};
+pub use spec::{load, SweepError, SweepSpec};

@@ -1,0 +1,319 @@
+//! Running a sweep: batches written as they complete (atomic renames), resumable, shardable.
+//!
+//! Output folder:
+//!
+//! ```text
+//! DIR/sweep.toml        the sweep file, copied
+//! DIR/version.txt       the program version
+//! DIR/plan.txt          what the results depend on (checked by --resume and merge)
+//! DIR/parts/batch-NNNNNN.csv  one completed batch each (instance rows)
+//! DIR/trajectories/instance-N.csv
+//! DIR/metrics.csv       every row, by instance id (assembled from the parts at the end)
+//! DIR/summary.md
+//! ```
+//!
+//! The step is planned over the whole sweep (all shards), so an instance's numbers do not depend
+//! on the batch size, the shard count or the thread count; only on the backend and precision.
+
+use super::keys;
+use super::spec::SweepSpec;
+use super::summary::write_summary;
+use crate::engine::{Backend, Precision};
+use crate::metrics::Metrics;
+use crate::output::{trajectory_csv, write_atomic};
+use crate::scheme::{plan_setup, prepare_rows};
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// Which share of the instances a run takes: instances with `id % count == index`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Shard {
+    /// 0-based.
+    pub index: usize,
+    pub count: usize,
+}
+
+impl Shard {
+    /// Parses `K/N` (1-based K).
+    pub fn parse(s: &str) -> Result<Self, String> {
+        let (k, n) = s.split_once('/').ok_or_else(|| format!("--shard `{s}`: expected K/N, e.g. 2/8"))?;
+        let k: usize = k.trim().parse().map_err(|_| format!("--shard `{s}`: K must be an integer"))?;
+        let n: usize = n.trim().parse().map_err(|_| format!("--shard `{s}`: N must be an integer"))?;
+        if n == 0 || k == 0 || k > n {
+            return Err(format!("--shard `{s}`: expected 1 <= K <= N"));
+        }
+        Ok(Self { index: k - 1, count: n })
+    }
+    pub fn all() -> Self {
+        Self { index: 0, count: 1 }
+    }
+}
+
+/// Options of one run.
+pub struct RunOptions {
+    pub out: PathBuf,
+    pub backend: String,
+    pub precision: Precision,
+    pub resume: bool,
+    pub shard: Shard,
+    pub quiet: bool,
+}
+
+/// What a finished run reports.
+pub struct RunReport {
+    pub instances: usize,
+    pub batches_run: usize,
+    pub batches_skipped: usize,
+    pub wall_s: f64,
+    pub backend: String,
+}
+
+/// The header of `metrics.csv`.
+pub fn header() -> Vec<String> {
+    let mut h = vec!["instance".to_string()];
+    h.extend(keys::column_names().into_iter().map(String::from));
+    h.extend(Metrics::HEADER.iter().map(|s| s.to_string()));
+    h
+}
+
+fn csv_line(fields: &[String]) -> String {
+    let mut w = csv::WriterBuilder::new().has_headers(false).from_writer(Vec::new());
+    w.write_record(fields).unwrap();
+    String::from_utf8(w.into_inner().unwrap()).unwrap()
+}
+
+/// What the results depend on; a resumed run or a merge must match it.
+fn plan_text(spec: &SweepSpec, o: &RunOptions, backend: &str) -> String {
+    format!(
+        "flexsweep {}\nsweep-hash {:016x}\ninstances {}\nshard {}/{}\nbatch-size {}\nbackend {}\nprecision {}\n",
+        env!("CARGO_PKG_VERSION"),
+        fnv1a(spec.text.as_bytes()),
+        spec.instances.len(),
+        o.shard.index + 1,
+        o.shard.count,
+        spec.batch_size,
+        backend,
+        o.precision.name()
+    )
+}
+
+/// FNV-1a, 64 bit: a stable fingerprint of the sweep file.
+pub fn fnv1a(bytes: &[u8]) -> u64 {
+    let mut h = 0xcbf2_9ce4_8422_2325u64;
+    for b in bytes {
+        h ^= *b as u64;
+        h = h.wrapping_mul(0x100_0000_01b3);
+    }
+    h
+}
+
+/// A terminal progress line on stderr (instances done, rate, time left); silent when stderr is not
+/// a terminal or when quiet.
+pub struct Progress {
+    enabled: bool,
+    start: Instant,
+    last: std::sync::Mutex<f64>,
+    total: usize,
+    done_before: usize,
+}
+
+impl Progress {
+    pub fn new(total: usize, done_before: usize, quiet: bool) -> Self {
+        Self { enabled: !quiet && std::io::stderr().is_terminal(), start: Instant::now(), last: std::sync::Mutex::new(-1.0), total, done_before }
+    }
+    /// `done` instances finished in all (this session and earlier ones).
+    pub fn update(&self, done: f64) {
+        if !self.enabled {
+            return;
+        }
+        let el = self.start.elapsed().as_secs_f64();
+        {
+            let mut last = self.last.lock().unwrap();
+            if el - *last < 0.2 && done < self.total as f64 {
+                return;
+            }
+            *last = el;
+        }
+        let new = (done - self.done_before as f64).max(0.0);
+        let rate = if el > 0.0 { new / el } else { 0.0 };
+        let left = if rate > 0.0 { (self.total as f64 - done) / rate } else { f64::NAN };
+        eprint!(
+            "\r  {:.0} / {} instances ({:.1} %), {:.0} instances/s, ~{} left   ",
+            done,
+            self.total,
+            100.0 * done / self.total.max(1) as f64,
+            rate,
+            if left.is_finite() { format!("{:.0} s", left) } else { "?".into() }
+        );
+    }
+    pub fn finish(&self) {
+        if self.enabled {
+            eprintln!();
+        }
+    }
+}
+
+/// Runs (or resumes) a sweep into `o.out`.
+pub fn run_sweep(spec: &SweepSpec, o: &RunOptions) -> Result<RunReport, String> {
+    let started = Instant::now();
+    let (mut be, note) = Backend::open(&o.backend)?;
+    if let Some(n) = note {
+        eprintln!("note: {n}");
+    }
+    if !be.supports(o.precision) {
+        if o.backend == "gpu" {
+            return Err(format!("{} has no SHADER_F64: use --precision f32 or --backend cpu", be.describe()));
+        }
+        eprintln!("note: {} has no SHADER_F64; running f64 on the CPU backend", be.describe());
+        be = Backend::Cpu;
+    }
+    if !o.quiet {
+        eprintln!("backend: {} ({}), precision {}", be.name(), be.describe(), o.precision.name());
+    }
+    let dir = &o.out;
+    let parts = dir.join("parts");
+    let plan = plan_text(spec, o, be.name());
+    let plan_path = dir.join("plan.txt");
+    if plan_path.exists() {
+        if !o.resume {
+            return Err(format!("{} already holds a run: add --resume to continue it, or choose another --out", dir.display()));
+        }
+        let old = std::fs::read_to_string(&plan_path).map_err(|e| e.to_string())?;
+        if old != plan {
+            return Err(format!(
+                "cannot resume {}: it was started with a different sweep file, shard, batch size, backend or precision.\nthen:\n{old}now:\n{plan}",
+                dir.display()
+            ));
+        }
+    } else {
+        std::fs::create_dir_all(&parts).map_err(|e| format!("cannot create {}: {e}", parts.display()))?;
+        write_atomic(&dir.join("sweep.toml"), spec.text.as_bytes()).map_err(|e| e.to_string())?;
+        write_atomic(&dir.join("version.txt"), format!("flexsweep {}\n", env!("CARGO_PKG_VERSION")).as_bytes()).map_err(|e| e.to_string())?;
+        write_atomic(&plan_path, plan.as_bytes()).map_err(|e| e.to_string())?;
+    }
+    std::fs::create_dir_all(&parts).map_err(|e| e.to_string())?;
+
+    // One step for the whole sweep, whatever the shard or batch.
+    let setup = plan_setup(&spec.instances, &spec.numerics).map_err(|e| e.to_string())?;
+    let ids: Vec<usize> = (0..spec.instances.len()).filter(|i| i % o.shard.count == o.shard.index).collect();
+    let batches: Vec<&[usize]> = ids.chunks(spec.batch_size).collect();
+    let part_path = |b: usize| parts.join(format!("batch-{b:06}.csv"));
+    let done_before: usize = batches.iter().enumerate().filter(|(b, _)| part_path(*b).exists()).map(|(_, c)| c.len()).sum();
+    let progress = Progress::new(ids.len(), done_before, o.quiet);
+    let mut done = done_before;
+    let (mut ran, mut skipped) = (0, 0);
+    if !spec.trajectories.is_empty() {
+        std::fs::create_dir_all(dir.join("trajectories")).map_err(|e| e.to_string())?;
+    }
+    for (b, chunk) in batches.iter().enumerate() {
+        if part_path(b).exists() {
+            skipped += 1;
+            continue;
+        }
+        let rows: Vec<(u32, crate::params::Instance)> = chunk.iter().map(|&i| (i as u32, spec.instances[i])).collect();
+        let capture: Vec<usize> = chunk.iter().enumerate().filter(|(_, i)| spec.trajectories.binary_search(i).is_ok()).map(|(k, _)| k).collect();
+        let batch = prepare_rows(&rows, &setup, &spec.numerics, &capture);
+        let n = chunk.len() as f64;
+        let result = be.run(&batch, o.precision, &|f| progress.update(done as f64 + f * n)).map_err(|e| format!("batch {b}: {e}"))?;
+        // Trajectories first: a batch counts as done only once its part file exists.
+        for (slot, &k) in capture.iter().enumerate() {
+            let id = chunk[k];
+            write_atomic(&dir.join("trajectories").join(format!("instance-{id}.csv")), &trajectory_csv(&result.trajectories[slot])).map_err(|e| e.to_string())?;
+        }
+        let mut text = String::new();
+        for (k, &id) in chunk.iter().enumerate() {
+            let mut fields = vec![id.to_string()];
+            fields.extend(keys::columns(&spec.instances[id]));
+            fields.extend(result.metrics[k].fields());
+            text.push_str(&csv_line(&fields));
+        }
+        write_atomic(&part_path(b), text.as_bytes()).map_err(|e| format!("cannot write {}: {e}", part_path(b).display()))?;
+        done += chunk.len();
+        ran += 1;
+        progress.update(done as f64);
+    }
+    progress.finish();
+
+    // Assemble metrics.csv from the parts, in batch (= instance id) order.
+    let mut all = csv_line(&header());
+    for b in 0..batches.len() {
+        let t = std::fs::read_to_string(part_path(b)).map_err(|e| format!("cannot read {}: {e}", part_path(b).display()))?;
+        all.push_str(&t);
+    }
+    write_atomic(&dir.join("metrics.csv"), all.as_bytes()).map_err(|e| e.to_string())?;
+    let wall = started.elapsed().as_secs_f64();
+    let context = format!(
+        "backend {} ({}), precision {}; step {:.4e} s x {} steps, N = {}; shard {}/{}; wall time of this session {:.2} s ({} batches run, {} resumed from disk)",
+        be.name(),
+        be.describe(),
+        o.precision.name(),
+        setup.dt,
+        setup.steps,
+        setup.nodes,
+        o.shard.index + 1,
+        o.shard.count,
+        wall,
+        ran,
+        skipped
+    );
+    write_summary(dir, &spec.name, &all, &context)?;
+    Ok(RunReport { instances: ids.len(), batches_run: ran, batches_skipped: skipped, wall_s: wall, backend: be.name().into() })
+}
+
+/// Joins shard folders into the folder an unsharded run would have written: `metrics.csv` rows
+/// sorted by instance id (byte-identical to the unsharded file for the same backend and
+/// precision), trajectories copied, the sweep file and version copied, a new summary.
+pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<usize, String> {
+    if dirs.is_empty() {
+        return Err("merge needs at least one shard folder".into());
+    }
+    let read = |p: &Path| std::fs::read_to_string(p).map_err(|e| format!("cannot read {}: {e}", p.display()));
+    let sweep0 = read(&dirs[0].join("sweep.toml"))?;
+    let mut rows: Vec<(usize, String)> = Vec::new();
+    let head = csv_line(&header());
+    let mut shards_seen = Vec::new();
+    for d in dirs {
+        if read(&d.join("sweep.toml"))? != sweep0 {
+            return Err(format!("{} was run from a different sweep file than {}", d.display(), dirs[0].display()));
+        }
+        let plan = read(&d.join("plan.txt"))?;
+        let shard = plan.lines().find_map(|l| l.strip_prefix("shard ")).unwrap_or("?").to_string();
+        if shards_seen.contains(&shard) {
+            return Err(format!("shard {shard} given twice ({})", d.display()));
+        }
+        shards_seen.push(shard);
+        let text = read(&d.join("metrics.csv"))?;
+        let mut lines = text.split_inclusive('\n');
+        if lines.next() != Some(head.as_str()) {
+            return Err(format!("{}: metrics.csv header differs from this version's", d.display()));
+        }
+        for l in lines {
+            let id: usize = l.split(',').next().and_then(|x| x.parse().ok()).ok_or_else(|| format!("{}: bad row `{}`", d.display(), l.trim()))?;
+            rows.push((id, l.to_string()));
+        }
+        if let Ok(entries) = std::fs::read_dir(d.join("trajectories")) {
+            std::fs::create_dir_all(out.join("trajectories")).map_err(|e| e.to_string())?;
+            for e in entries.flatten() {
+                std::fs::copy(e.path(), out.join("trajectories").join(e.file_name())).map_err(|e| e.to_string())?;
+            }
+        }
+    }
+    rows.sort_by_key(|(id, _)| *id);
+    for w in rows.windows(2) {
+        if w[0].0 == w[1].0 {
+            return Err(format!("instance {} appears in two shards", w[0].0));
+        }
+    }
+    std::fs::create_dir_all(out).map_err(|e| e.to_string())?;
+    let mut all = head;
+    for (_, l) in &rows {
+        all.push_str(l);
+    }
+    write_atomic(&out.join("metrics.csv"), all.as_bytes()).map_err(|e| e.to_string())?;
+    write_atomic(&out.join("sweep.toml"), sweep0.as_bytes()).map_err(|e| e.to_string())?;
+    write_atomic(&out.join("version.txt"), read(&dirs[0].join("version.txt"))?.as_bytes()).map_err(|e| e.to_string())?;
+    let name = crate::sweep::spec::parse(&sweep0, &dirs[0].join("sweep.toml")).map(|s| s.name).unwrap_or_else(|_| "sweep".into());
+    write_summary(out, &name, &all, &format!("merged from {} shard folders ({})", dirs.len(), shards_seen.join(", ")))?;
+    Ok(rows.len())
+}

@@ -1,0 +1,219 @@
+//! Sweeps as a user runs them: the example files, broken files and their messages, results,
+//! determinism across batch sizes, shards and threads, and a real run killed and resumed.
+//! CPU backend throughout (same numbers on every machine); GPU runs of sweeps are covered by the
+//! engine's conformance tests.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_flexsweep"))
+}
+
+fn repo(p: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join(p)
+}
+
+fn run_ok(args: &[&str]) -> String {
+    let out = bin().args(args).output().unwrap();
+    assert!(out.status.success(), "flexsweep {args:?} failed:\n{}", String::from_utf8_lossy(&out.stderr));
+    String::from_utf8_lossy(&out.stdout).to_string()
+}
+
+fn run_err(args: &[&str]) -> String {
+    let out = bin().args(args).output().unwrap();
+    assert!(!out.status.success(), "flexsweep {args:?} should have failed");
+    String::from_utf8_lossy(&out.stderr).to_string()
+}
+
+#[test]
+fn example_sweeps_expand_to_the_documented_sizes() {
+    for (file, n) in [("paper.toml", 8), ("gains_k1_k3.toml", 48), ("envelope_beta_rhoinf.toml", 30), ("robust_mc.toml", 10_000)] {
+        let spec = flexsweep::sweep::load(&repo(&format!("sweeps/{file}"))).unwrap();
+        assert_eq!(spec.instances.len(), n, "{file}");
+    }
+    // paper.toml: ids in expansion order, last axis (und) fastest.
+    let spec = flexsweep::sweep::load(&repo("sweeps/paper.toml")).unwrap();
+    let p = &spec.instances;
+    assert_eq!(p[0], flexsweep::params::Instance { und: Default::default(), ..flexsweep::params::Instance::paper(1, "ppc", false).unwrap() });
+    assert_eq!(p[1].plant, flexsweep::params::Plant::und());
+    assert_eq!(p[2].law.name(), "pid");
+    assert_eq!(p[7], { let mut i = flexsweep::params::Instance::paper(2, "pid", true).unwrap(); i.und.noise.seed = 1; i });
+}
+
+fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+#[test]
+fn broken_files_say_file_line_key_and_what_was_expected() {
+    let d = tempfile::tempdir().unwrap();
+    let cases: [(&str, &str, &[&str]); 9] = [
+        ("[sweep]\nname = \"x\"\n[axes]\n\"law.k1\" = { linspac = [1.0, 2.0, 3] }\n", "bad.toml:4", &["axes.law.k1", "linspace"]),
+        ("[axes]\n\"plant.lenght\" = [1.0]\n", "bad.toml:2", &["plant.lenght", "unknown parameter", "plant.l"]),
+        ("[base]\n\"plant.l\" = -5.0\n", "bad.toml:2", &["plant.l", "> 0"]),
+        ("[base]\n\"plant.l\" = 5.0\n[axes]\n\"plant.l\" = [1.0, 2.0]\n", "bad.toml:4", &["already set in [base]"]),
+        ("[axes]\n\"envelope.rho_inf\" = [0.01, 0.7]\n", "bad.toml:2", &["instance 1", "envelope.rho_inf", "rho_0"]),
+        ("[random]\n\"plant.l\" = { uniform = [5.0, 4.0] }\nsamples = 3\n", "bad.toml:2", &["random.plant.l"]),
+        ("[sweep]\ncombine = \"zip\"\n[axes]\n\"law.k1\" = [1.0, 2.0]\n\"law.k3\" = [1.0]\n", "bad.toml:5", &["zip", "one length"]),
+        ("[numerics]\nhorizon_s = \"long\"\n", "bad.toml:2", &["numerics.horizon_s", "expected a number"]),
+        ("[axes]\nlaw = [\"pid\"]\n\"law.k1\" = [1.0]\n", "bad.toml:3", &["law.k1", "pid"]),
+    ];
+    for (text, at, wants) in cases {
+        let p = write(d.path(), "bad.toml", text);
+        let err = run_err(&["run", p.to_str().unwrap(), "--out", d.path().join("o").to_str().unwrap(), "--backend", "cpu"]);
+        assert!(err.contains(at), "for\n{text}\nexpected `{at}` in: {err}");
+        for w in wants {
+            assert!(err.contains(w), "for\n{text}\nexpected `{w}` in: {err}");
+        }
+        assert!(!d.path().join("o").exists(), "nothing may be written for a refused file");
+    }
+    // TOML syntax errors carry a line too.
+    let p = write(d.path(), "syntax.toml", "[axes]\n\"law.k1\" = [1.0, \n");
+    let err = run_err(&["run", p.to_str().unwrap(), "--out", d.path().join("o").to_str().unwrap()]);
+    assert!(err.contains("syntax.toml:") && err.contains("not valid TOML"), "{err}");
+    // CSV instance lists: file, line, column.
+    write(d.path(), "plants.csv", "plant.l,plant.ei\n5.0,120\n4.0,abc\n");
+    let p = write(d.path(), "csv.toml", "[instances]\ncsv = \"plants.csv\"\n");
+    let err = run_err(&["run", p.to_str().unwrap(), "--out", d.path().join("o").to_str().unwrap()]);
+    assert!(err.contains("plants.csv:3") && err.contains("plant.ei") && err.contains("expected a number"), "{err}");
+}
+
+/// A small sweep (48 instances, 20 s) for the determinism checks.
+fn small_sweep(dir: &Path, batch_size: usize) -> PathBuf {
+    write(
+        dir,
+        &format!("small-{batch_size}.toml"),
+        &format!(
+            "[sweep]\nname = \"small\"\nbatch_size = {batch_size}\ntrajectories = [3, 40]\n[base]\nlaw = \"ppc\"\n\"und.noise_random_std\" = 0.001\n[numerics]\nhorizon_s = 20.0\n[axes]\n\"law.k1\" = {{ linspace = [5.0, 40.0, 8] }}\n\"law.k3\" = {{ linspace = [100.0, 600.0, 3] }}\n[random]\nsamples = 2\n\"plant.l\" = {{ uniform = [4.5, 5.5] }}\n"
+        ),
+    )
+}
+
+fn read(p: &Path) -> String {
+    std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+}
+
+#[test]
+fn run_writes_rows_summary_trajectories_and_copies() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("paper");
+    run_ok(&["run", repo("sweeps/paper.toml").to_str().unwrap(), "--out", out.to_str().unwrap(), "--backend", "cpu", "--quiet"]);
+    let m = read(&out.join("metrics.csv"));
+    let mut lines = m.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    assert_eq!(header[0], "instance");
+    for col in ["law", "plant.l", "envelope.rho_inf", "law.k1", "law.kp", "und.torque_delay_s", "max_e_over_rho", "first_violation_s", "settling_time_s", "tip_residual_m", "diverged"] {
+        assert!(header.contains(&col), "missing column {col}");
+    }
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    assert_eq!(rows.len(), 8);
+    let c = |n: &str| header.iter().position(|h| *h == n).unwrap();
+    for (i, r) in rows.iter().enumerate() {
+        assert_eq!(r[0], i.to_string());
+        assert_eq!(r.len(), header.len());
+    }
+    // The paper's claim 3, read off the sweep: ppc rows stay inside, pid rows leave.
+    for r in &rows {
+        let left = !r[c("first_violation_s")].is_empty();
+        assert_eq!(left, r[c("law")] == "pid", "row {:?}", r[0]);
+    }
+    let s = read(&out.join("summary.md"));
+    assert!(s.contains("instances: 8") && s.contains("inside the envelope throughout (|e| < rho, not diverged): 4 (50.0 %)"), "{s}");
+    assert!(s.contains("backend cpu") && s.contains("wall time"));
+    assert_eq!(read(&out.join("sweep.toml")), read(&repo("sweeps/paper.toml")));
+    assert!(read(&out.join("version.txt")).contains(env!("CARGO_PKG_VERSION")));
+    for i in 0..8 {
+        let t = read(&out.join("trajectories").join(format!("instance-{i}.csv")));
+        assert!(t.starts_with("t,theta,omega,e,rho,w_tip,tau,f\n"));
+        assert_eq!(t.lines().count(), 2002, "200 s at 0.1 s: 2001 samples + header");
+    }
+    // A second run into the same folder is refused without --resume.
+    let err = run_err(&["run", repo("sweeps/paper.toml").to_str().unwrap(), "--out", out.to_str().unwrap(), "--backend", "cpu"]);
+    assert!(err.contains("--resume"), "{err}");
+    // Resuming a finished run changes nothing.
+    let before = read(&out.join("metrics.csv"));
+    run_ok(&["run", repo("sweeps/paper.toml").to_str().unwrap(), "--out", out.to_str().unwrap(), "--backend", "cpu", "--resume", "--quiet"]);
+    assert_eq!(read(&out.join("metrics.csv")), before);
+    // Resuming with another file is refused.
+    let other = small_sweep(d.path(), 7);
+    let err = run_err(&["run", other.to_str().unwrap(), "--out", out.to_str().unwrap(), "--backend", "cpu", "--resume"]);
+    assert!(err.contains("cannot resume"), "{err}");
+}
+
+#[test]
+fn same_metrics_whatever_the_batch_size_shards_or_threads() {
+    let d = tempfile::tempdir().unwrap();
+    let run = |sweep: &Path, out: &str, extra: &[&str], threads: &str| {
+        let o = d.path().join(out);
+        let mut args = vec!["run", sweep.to_str().unwrap(), "--out", o.to_str().unwrap(), "--backend", "cpu", "--quiet"];
+        args.extend_from_slice(extra);
+        let st = bin().args(&args).env("RAYON_NUM_THREADS", threads).output().unwrap();
+        assert!(st.status.success(), "{}", String::from_utf8_lossy(&st.stderr));
+        o
+    };
+    // The batch size is part of the file; the metric rows must not depend on it. (The copied
+    // sweep file differs, so compare metrics.csv only.)
+    let a = run(&small_sweep(d.path(), 48), "a", &[], "2");
+    let b = run(&small_sweep(d.path(), 5), "b", &[], "1");
+    let ma = read(&a.join("metrics.csv"));
+    assert_eq!(ma.lines().count(), 49);
+    assert_eq!(ma, read(&b.join("metrics.csv")), "batch size 48/2 threads vs 5/1 thread");
+    assert_eq!(read(&a.join("trajectories/instance-40.csv")), read(&b.join("trajectories/instance-40.csv")));
+    // Shards, then merge: byte-identical to the unsharded file.
+    let sweep = small_sweep(d.path(), 48);
+    let shards: Vec<PathBuf> = (1..=3).map(|k| run(&sweep, &format!("s{k}"), &["--shard", &format!("{k}/3")], "2")).collect();
+    let sizes: Vec<usize> = shards.iter().map(|s| read(&s.join("metrics.csv")).lines().count() - 1).collect();
+    assert_eq!(sizes, [16, 16, 16]);
+    let merged = d.path().join("merged");
+    let mut args = vec!["merge".to_string()];
+    args.extend(shards.iter().rev().map(|s| s.display().to_string()));
+    args.extend(["--out".to_string(), merged.display().to_string()]);
+    let st = bin().args(&args).output().unwrap();
+    assert!(st.status.success(), "{}", String::from_utf8_lossy(&st.stderr));
+    assert_eq!(read(&merged.join("metrics.csv")), ma, "merged shards vs unsharded run");
+    assert!(merged.join("trajectories/instance-3.csv").exists() && merged.join("summary.md").exists());
+    // A shard given twice is refused.
+    let st = bin().args(["merge", shards[0].to_str().unwrap(), shards[0].to_str().unwrap(), "--out", d.path().join("m2").to_str().unwrap()]).output().unwrap();
+    assert!(!st.status.success());
+}
+
+#[test]
+fn a_killed_run_resumes_to_the_same_metrics() {
+    let d = tempfile::tempdir().unwrap();
+    // 6000 instances in batches of 25 (240 batches, a few seconds on 2 cores).
+    let sweep = write(
+        d.path(),
+        "long.toml",
+        "[sweep]\nbatch_size = 25\n[base]\nlaw = \"ppc\"\n[numerics]\nhorizon_s = 20.0\n[random]\nsamples = 6000\n\"plant.l\" = { uniform = [4.0, 6.0] }\n\"plant.ih\" = { uniform = [300.0, 500.0] }\n",
+    );
+    let full = d.path().join("full");
+    run_ok(&["run", sweep.to_str().unwrap(), "--out", full.to_str().unwrap(), "--backend", "cpu", "--quiet"]);
+    let cut = d.path().join("cut");
+    let mut child = bin()
+        .args(["run", sweep.to_str().unwrap(), "--out", cut.to_str().unwrap(), "--backend", "cpu", "--quiet"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let parts = cut.join("parts");
+    let t0 = std::time::Instant::now();
+    loop {
+        let n = std::fs::read_dir(&parts).map(|r| r.filter(|e| e.as_ref().is_ok_and(|e| e.file_name().to_string_lossy().ends_with(".csv"))).count()).unwrap_or(0);
+        if n >= 3 {
+            break;
+        }
+        assert!(t0.elapsed().as_secs() < 60, "the run wrote no batches");
+        std::thread::sleep(std::time::Duration::from_millis(2));
+    }
+    child.kill().unwrap(); // SIGKILL: no chance to clean up
+    child.wait().unwrap();
+    assert!(!cut.join("metrics.csv").exists(), "the run finished before it could be killed: make it longer");
+    let done = std::fs::read_dir(&parts).unwrap().count();
+    assert!(done < 240, "killed after {done} of 240 batches");
+    let out = run_ok(&["run", sweep.to_str().unwrap(), "--out", cut.to_str().unwrap(), "--backend", "cpu", "--resume", "--quiet"]);
+    assert!(out.contains("already on disk"), "{out}");
+    assert_eq!(read(&cut.join("metrics.csv")), read(&full.join("metrics.csv")));
+}
