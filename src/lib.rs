@@ -20,5 +20,6 @@ pub mod portable;
 pub mod real;
 pub mod sampling;
 pub mod scheme;
+pub mod search;
 pub mod sweep;
 pub mod truth;

@@ -27,6 +27,9 @@ enum Command {
     Run(RunArgs),
     /// Join shard folders into the folder an unsharded run would have written.
     Merge(MergeArgs),
+    /// Search a box of gains for ones that keep e(t) inside rho(t) on every plant of an
+    /// uncertainty set, and the best of them for an objective.
+    Search(SearchArgs),
     /// GPU adapters and the features and limits that matter to the engine.
     Devices,
     /// Random instances on the GPU and on the CPU mirror, compared quantity by quantity; exit
@@ -56,6 +59,24 @@ struct RunArgs {
     #[arg(long)]
     shard: Option<String>,
     /// No progress line.
+    #[arg(long)]
+    quiet: bool,
+}
+
+#[derive(clap::Args)]
+struct SearchArgs {
+    /// The search file (TOML; see sweeps/README.md, "Search files").
+    spec: PathBuf,
+    /// Output folder.
+    #[arg(long)]
+    out: PathBuf,
+    /// `auto` (GPU if an adapter exists, else CPU), `gpu` or `cpu`.
+    #[arg(long, default_value = "auto", value_parser = ["auto", "gpu", "cpu"])]
+    backend: String,
+    /// Kernel precision.
+    #[arg(long, default_value = "f64", value_parser = ["f64", "f32"])]
+    precision: String,
+    /// No per-generation lines.
     #[arg(long)]
     quiet: bool,
 }
@@ -175,6 +196,7 @@ fn main() -> ExitCode {
         Command::Merge(a) => flexsweep::sweep::merge(&a.dirs, &a.out).map(|n| {
             println!("merged {n} instances from {} folders into {}", a.dirs.len(), a.out.display());
         }),
+        Command::Search(a) => cmd_search(a),
         Command::Devices => cmd_devices(),
         Command::Conform(a) => cmd_conform(a),
         Command::Bench(a) => flexsweep::bench::run_bench_table(
@@ -303,6 +325,26 @@ fn cmd_run(a: RunArgs) -> Result<(), String> {
         r.backend,
         a.out.join("summary.md").display()
     );
+    Ok(())
+}
+
+fn cmd_search(a: SearchArgs) -> Result<(), String> {
+    let spec = flexsweep::search::load_search(&a.spec).map_err(|e| e.to_string())?;
+    let p = flexsweep::engine::Precision::parse(&a.precision)?;
+    let r = flexsweep::search::run_search(&spec, &a.out, &a.backend, p, a.quiet)?;
+    match &r.best {
+        Some(b) => println!(
+            "best robustly feasible gains: {} (worst max |e|/rho {:.4}); {} instance-runs; {}",
+            spec.gains.iter().zip(&b.gains).map(|(g, x)| format!("{} = {x:.5}", g.key)).collect::<Vec<_>>().join(", "),
+            b.worst.max_e_over_rho,
+            r.instance_runs,
+            a.out.join("search.md").display()
+        ),
+        None => println!("no robustly feasible gains found in {} instance-runs; {}", r.instance_runs, a.out.join("search.md").display()),
+    }
+    if let Some(v) = &r.verification {
+        println!("truth-tier verification on {} fresh samples: {} inside the envelope", v.samples, v.inside);
+    }
     Ok(())
 }
 

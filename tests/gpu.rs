@@ -196,3 +196,25 @@ fn shared_functions_agree_with_the_mirror_over_their_ranges() {
         assert_eq!(*y, flexsweep::noise::knot_value::<f64>(key, *k as u32, 1.0), "knot {k}");
     }
 }
+
+/// Regression: lavapipe silently dropped single dispatches of ~0.5 s (64 instances x 20001 steps
+/// came back with no sample folded). Dispatches are now sized by measured time; the run must
+/// complete and agree with the mirror.
+#[test]
+fn long_runs_complete_in_time_sized_dispatches() {
+    let Some(g) = gpu() else { return };
+    let mut instances = flexsweep::bench::bench_instances(64);
+    for (_, inst) in &mut instances {
+        inst.und.torque_delay_s = 0.1;
+    }
+    let numerics = Numerics { horizon_s: 200.0, ..Numerics::default() };
+    let batch = prepare_batch(&instances, &numerics, &[]).unwrap();
+    assert!(batch.setup.steps >= 20000);
+    let a = g.run(&batch, Precision::F64, &|_| {}).unwrap();
+    let b = Backend::Cpu.run(&batch, Precision::F64, &|_| {}).unwrap();
+    for (x, y) in a.metrics.iter().zip(&b.metrics) {
+        let tol = flexsweep::conform::tolerance(Precision::F64, "max_e_over_rho");
+        assert!((x.max_e_over_rho - y.max_e_over_rho).abs() <= tol.abs + tol.rel * y.max_e_over_rho);
+        assert_eq!(x.diverged, y.diverged);
+    }
+}

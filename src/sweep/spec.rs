@@ -45,13 +45,15 @@ pub struct SweepSpec {
     pub instances: Vec<Instance>,
 }
 
-struct Ctx<'a> {
-    file: String,
-    text: &'a str,
+/// A file being read: its name and text, for located errors.
+pub(crate) struct Ctx<'a> {
+    pub(crate) file: String,
+    pub(crate) text: &'a str,
 }
 
 impl Ctx<'_> {
-    fn err(&self, section: &str, key: Option<&str>, msg: impl Into<String>) -> SweepError {
+    /// An error at `key` of `[section]` (its line found in the text), or at the section.
+    pub(crate) fn err(&self, section: &str, key: Option<&str>, msg: impl Into<String>) -> SweepError {
         let line = key.and_then(|k| locate(self.text, section, k)).or_else(|| locate_section(self.text, section));
         SweepError {
             file: self.file.clone(),
@@ -92,7 +94,7 @@ fn locate_section(text: &str, section: &str) -> Option<usize> {
     text.lines().position(|l| l.trim().trim_matches(|c| c == '[' || c == ']').trim() == section && l.trim().starts_with('[')).map(|i| i + 1)
 }
 
-fn to_value(v: &toml::Value) -> Option<Value> {
+pub(crate) fn to_value(v: &toml::Value) -> Option<Value> {
     Some(match v {
         toml::Value::Float(x) => Value::Number(*x),
         toml::Value::Integer(i) => Value::Integer(*i),
@@ -102,7 +104,7 @@ fn to_value(v: &toml::Value) -> Option<Value> {
     })
 }
 
-fn number(v: &toml::Value) -> Option<f64> {
+pub(crate) fn number(v: &toml::Value) -> Option<f64> {
     match v {
         toml::Value::Float(x) => Some(*x),
         toml::Value::Integer(i) => Some(*i as f64),
@@ -165,46 +167,10 @@ pub fn parse(text: &str, path: &Path) -> Result<SweepSpec, SweepError> {
     }
 
     // [numerics]
-    let mut numerics = Numerics::default();
-    for (k, v) in &table("numerics")? {
-        let x = number(v);
-        match (k.as_str(), x) {
-            ("horizon_s", Some(x)) => numerics.horizon_s = x,
-            ("dt", Some(x)) => numerics.dt = Some(x),
-            ("clamp_delta", Some(x)) => numerics.clamp_delta = x,
-            ("settle_tol_rad", Some(x)) => numerics.settle_tol_rad = x,
-            ("sample_interval_s", Some(x)) => numerics.sample_interval_s = x,
-            ("elements", _) => match v {
-                toml::Value::Integer(i) if *i >= 0 => numerics.elements = *i as usize,
-                _ => return Err(cx.err("numerics", Some(k), "expected an integer in 2..=64")),
-            },
-            ("horizon_s" | "dt" | "clamp_delta" | "settle_tol_rad" | "sample_interval_s", None) => {
-                return Err(cx.err("numerics", Some(k), "expected a number"))
-            }
-            _ => {
-                return Err(cx.err(
-                    "numerics",
-                    Some(k),
-                    "unknown key; expected horizon_s, elements, dt, clamp_delta, settle_tol_rad or sample_interval_s (numerics are sweep-wide: instances step in lockstep)",
-                ))
-            }
-        }
-    }
-    numerics.validate().map_err(|e| {
-        let key = e.field.trim_start_matches("numerics.").to_string();
-        cx.err("numerics", Some(&key), format!("{} = {}: {}", e.field, e.value, e.why))
-    })?;
+    let numerics = parse_numerics(&cx, &table("numerics")?)?;
 
     // [base]: fixed values.
-    let base_t = table("base")?;
-    let mut base: Vec<(String, Value)> = Vec::new();
-    for (k, v) in &base_t {
-        if !is_known(k) {
-            return Err(cx.err("base", Some(k), unknown_key_msg()));
-        }
-        let val = to_value(v).ok_or_else(|| cx.err("base", Some(k), "expected a number, string or boolean"))?;
-        base.push((k.clone(), val));
-    }
+    let base = parse_base(&cx, &table("base")?)?;
 
     // [axes]: lists of values.
     let mut seen: Vec<(String, &'static str)> = base.iter().map(|(k, _)| (k.clone(), "base")).collect();
@@ -261,7 +227,7 @@ pub fn parse(text: &str, path: &Path) -> Result<SweepSpec, SweepError> {
                         return Err(cx.err("random", Some(k), format!("already set in [{s}]; a key may be given in one place only")));
                     }
                     seen.push((k.clone(), "random"));
-                    let d = distribution(&cx, k, v)?;
+                    let d = distribution(&cx, "random", k, v)?;
                     random_keys.push(k.clone());
                     dists.push(d);
                 }
@@ -323,7 +289,6 @@ pub fn parse(text: &str, path: &Path) -> Result<SweepSpec, SweepError> {
     if total > 100_000_000 {
         return Err(cx.err("", None, format!("the sweep expands to {total} instances; at most 100000000")));
     }
-    let get_base = |key: &str, default: Value| base.iter().find(|(k, _)| k == key).map(|(_, v)| v.clone()).unwrap_or(default);
     let mut instances = Vec::with_capacity(total);
     for pt in &axis_points {
         for r in 0..n_random {
@@ -347,31 +312,7 @@ pub fn parse(text: &str, path: &Path) -> Result<SweepSpec, SweepError> {
                         assign.push(("instances", k, csv_rows[c][d].clone()));
                     }
                 }
-                let preset = |key: &str, default: Value| {
-                    assign.iter().rev().find(|(_, k, _)| *k == key).map(|(s, _, v)| (*s, v.clone())).unwrap_or(("base", get_base(key, default)))
-                };
-                let (cs, case) = preset("case", Value::Integer(1));
-                let (ls, law) = preset("law", Value::Text("ppc".into()));
-                let (us, und) = preset("und", Value::Bool(false));
-                let mut inst = keys::preset_instance(&case, &law, &und).map_err(|(k, msg)| {
-                    let section = match k {
-                        "case" => cs,
-                        "law" => ls,
-                        _ => us,
-                    };
-                    cx.err(section, Some(k), format!("instance {id}: {msg}"))
-                })?;
-                inst.und.noise.seed = seed as u32;
-                for (section, k, v) in &assign {
-                    if keys::PRESET_KEYS.contains(k) {
-                        continue;
-                    }
-                    keys::set(&mut inst, k, v).map_err(|msg| cx.err(section, Some(k), format!("instance {id}: {msg}")))?;
-                }
-                inst.validate().map_err(|e| {
-                    let section = assign.iter().rev().find(|(_, k, _)| *k == e.field).map(|(s, _, _)| *s).unwrap_or("base");
-                    cx.err(section, Some(&e.field), format!("instance {id}: {} = {} {}", e.field, e.value, e.why))
-                })?;
+                let inst = build_instance(&cx, &assign, id, seed)?;
                 instances.push(inst);
             }
         }
@@ -403,6 +344,85 @@ pub fn parse(text: &str, path: &Path) -> Result<SweepSpec, SweepError> {
     crate::scheme::plan_setup(&instances, &numerics).map_err(|e| cx.err("numerics", Some("dt"), e.to_string()))?;
 
     Ok(SweepSpec { path: path.to_path_buf(), text: text.to_string(), name, seed, batch_size, trajectories, numerics, instances })
+}
+
+/// `[numerics]`: sweep-wide numerical settings, validated.
+pub(crate) fn parse_numerics(cx: &Ctx, t: &toml::Table) -> Result<Numerics, SweepError> {
+    let mut numerics = Numerics::default();
+    for (k, v) in t {
+        let x = number(v);
+        match (k.as_str(), x) {
+            ("horizon_s", Some(x)) => numerics.horizon_s = x,
+            ("dt", Some(x)) => numerics.dt = Some(x),
+            ("clamp_delta", Some(x)) => numerics.clamp_delta = x,
+            ("settle_tol_rad", Some(x)) => numerics.settle_tol_rad = x,
+            ("sample_interval_s", Some(x)) => numerics.sample_interval_s = x,
+            ("elements", _) => match v {
+                toml::Value::Integer(i) if *i >= 0 => numerics.elements = *i as usize,
+                _ => return Err(cx.err("numerics", Some(k), "expected an integer in 2..=64")),
+            },
+            ("horizon_s" | "dt" | "clamp_delta" | "settle_tol_rad" | "sample_interval_s", None) => {
+                return Err(cx.err("numerics", Some(k), "expected a number"))
+            }
+            _ => {
+                return Err(cx.err(
+                    "numerics",
+                    Some(k),
+                    "unknown key; expected horizon_s, elements, dt, clamp_delta, settle_tol_rad or sample_interval_s (numerics are sweep-wide: instances step in lockstep)",
+                ))
+            }
+        }
+    }
+    numerics.validate().map_err(|e| {
+        let key = e.field.trim_start_matches("numerics.").to_string();
+        cx.err("numerics", Some(&key), format!("{} = {}: {}", e.field, e.value, e.why))
+    })?;
+    Ok(numerics)
+}
+
+/// `[base]`: fixed parameter values (any key of `sweeps/README.md`), in file order.
+pub(crate) fn parse_base(cx: &Ctx, t: &toml::Table) -> Result<Vec<(String, Value)>, SweepError> {
+    let mut base: Vec<(String, Value)> = Vec::new();
+    for (k, v) in t {
+        if !is_known(k) {
+            return Err(cx.err("base", Some(k), unknown_key_msg()));
+        }
+        let val = to_value(v).ok_or_else(|| cx.err("base", Some(k), "expected a number, string or boolean"))?;
+        base.push((k.clone(), val));
+    }
+    Ok(base)
+}
+
+/// The instance of one assignment: presets (`case`, `law`, `und`: the last assignment wins,
+/// defaults 1, ppc, false), then every other key in order, then validation. `assign` holds
+/// (section, key, value); `id` names the instance in errors; `seed` is the default noise seed.
+pub(crate) fn build_instance(cx: &Ctx, assign: &[(&str, &str, Value)], id: usize, seed: u64) -> Result<Instance, SweepError> {
+    let preset = |key: &str, default: Value| {
+        assign.iter().rev().find(|(_, k, _)| *k == key).map(|(s, _, v)| (*s, v.clone())).unwrap_or(("base", default))
+    };
+    let (cs, case) = preset("case", Value::Integer(1));
+    let (ls, law) = preset("law", Value::Text("ppc".into()));
+    let (us, und) = preset("und", Value::Bool(false));
+    let mut inst = keys::preset_instance(&case, &law, &und).map_err(|(k, msg)| {
+        let section = match k {
+            "case" => cs,
+            "law" => ls,
+            _ => us,
+        };
+        cx.err(section, Some(k), format!("instance {id}: {msg}"))
+    })?;
+    inst.und.noise.seed = seed as u32;
+    for (section, k, v) in assign {
+        if keys::PRESET_KEYS.contains(k) {
+            continue;
+        }
+        keys::set(&mut inst, k, v).map_err(|msg| cx.err(section, Some(k), format!("instance {id}: {msg}")))?;
+    }
+    inst.validate().map_err(|e| {
+        let section = assign.iter().rev().find(|(_, k, _)| *k == e.field).map(|(s, _, _)| *s).unwrap_or("base");
+        cx.err(section, Some(&e.field), format!("instance {id}: {} = {} {}", e.field, e.value, e.why))
+    })?;
+    Ok(inst)
 }
 
 fn unknown_key_msg() -> String {
@@ -453,11 +473,11 @@ fn axis_values(cx: &Ctx, key: &str, v: &toml::Value) -> Result<Vec<Value>, Sweep
 
 /// A distribution: `{ uniform = [min, max] }`, `{ normal = [mean, std] }`,
 /// `{ log_uniform = [min, max] }`, `{ truncated_normal = [mean, std, min, max] }`.
-fn distribution(cx: &Ctx, key: &str, v: &toml::Value) -> Result<Distribution, SweepError> {
+pub(crate) fn distribution(cx: &Ctx, section: &str, key: &str, v: &toml::Value) -> Result<Distribution, SweepError> {
     let expected = "expected { uniform = [min, max] }, { normal = [mean, std] }, { log_uniform = [min, max] } or { truncated_normal = [mean, std, min, max] }";
-    let toml::Value::Table(t) = v else { return Err(cx.err("random", Some(key), expected)) };
+    let toml::Value::Table(t) = v else { return Err(cx.err(section, Some(key), expected)) };
     if t.len() != 1 {
-        return Err(cx.err("random", Some(key), expected));
+        return Err(cx.err(section, Some(key), expected));
     }
     let (kind, arg) = t.iter().next().unwrap();
     let nums: Option<Vec<f64>> = arg.as_array().map(|a| a.iter().filter_map(number).collect::<Vec<_>>()).filter(|n| Some(n.len()) == arg.as_array().map(|a| a.len()));
@@ -466,9 +486,9 @@ fn distribution(cx: &Ctx, key: &str, v: &toml::Value) -> Result<Distribution, Sw
         ("normal", Some(&[mean, std])) => Distribution::Normal { mean, std },
         ("log_uniform", Some(&[min, max])) => Distribution::LogUniform { min, max },
         ("truncated_normal", Some(&[mean, std, min, max])) => Distribution::TruncatedNormal { mean, std, min, max },
-        _ => return Err(cx.err("random", Some(key), expected)),
+        _ => return Err(cx.err(section, Some(key), expected)),
     };
-    d.validate().map_err(|m| cx.err("random", Some(key), m))?;
+    d.validate().map_err(|m| cx.err(section, Some(key), m))?;
     Ok(d)
 }
 

@@ -1,0 +1,141 @@
+//! `flexsweep search` on a small set (CPU backend, short horizon): outputs, their consistency
+//! (feasibility, best, Pareto front), best.toml usable as a sweep, verification, determinism, and
+//! located errors.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_flexsweep"))
+}
+
+const SMALL: &str = r#"
+[search]
+name = "small"
+seed = 3
+generations = 2
+population = 8
+map = ["law.k1", "law.k3"]
+map_cells = 3
+
+[gains]
+"law.k1" = [1.0, 40.0]
+"law.k3" = [5.0, 600.0]
+
+[base]
+case = 1
+law = "ppc"
+"und.torque_delay_s" = 0.1
+
+[uncertainty]
+samples = 3
+corners = true
+verify_samples = 4
+"plant.l" = { uniform = [4.5, 5.5] }
+
+[constraints]
+tau_max_nm = 40.0
+
+[objective]
+settling_time_s = 1.0
+
+[numerics]
+horizon_s = 30.0
+"#;
+
+fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+fn rows(p: &Path) -> (Vec<String>, Vec<Vec<String>>) {
+    let mut r = csv::Reader::from_path(p).unwrap();
+    let h = r.headers().unwrap().iter().map(String::from).collect();
+    (h, r.records().map(|x| x.unwrap().iter().map(String::from).collect()).collect())
+}
+
+#[test]
+fn example_spec_loads() {
+    let s = flexsweep::search::load_search(&Path::new(env!("CARGO_MANIFEST_DIR")).join("sweeps/search_case1_robust.toml")).unwrap();
+    assert_eq!(s.gains.len(), 4);
+    assert_eq!(s.samples.len(), 16 + 8, "16 Monte Carlo plants + 2^3 corners");
+}
+
+#[test]
+fn small_search_outputs_are_consistent_and_deterministic() {
+    let d = tempfile::tempdir().unwrap();
+    let spec = write(d.path(), "small.toml", SMALL);
+    let run = |out: &str| {
+        let o = d.path().join(out);
+        let st = bin().args(["search", spec.to_str().unwrap(), "--out", o.to_str().unwrap(), "--backend", "cpu", "--quiet"]).output().unwrap();
+        assert!(st.status.success(), "{}", String::from_utf8_lossy(&st.stderr));
+        o
+    };
+    let o = run("a");
+    let (h, cands) = rows(&o.join("candidates.csv"));
+    assert_eq!(cands.len(), 16, "2 generations x 8 candidates");
+    let c = |n: &str| h.iter().position(|x| x == n).unwrap_or_else(|| panic!("column {n}"));
+    let f = |r: &Vec<String>, n: &str| r[c(n)].parse::<f64>().unwrap();
+    // Feasible means: no sample left the envelope or diverged, and the torque limit held.
+    for r in &cands {
+        let feasible = r[c("feasible")] == "1";
+        let ok = f(r, "worst_samples_violating") == 0.0 && f(r, "worst_samples_diverged") == 0.0 && f(r, "worst_tau_max_nm") <= 40.0 && f(r, "worst_max_e_over_rho") < 1.0;
+        assert_eq!(feasible, ok, "candidate {}", r[0]);
+    }
+    // The box includes hopeless corners (k1 = 1, k3 = 5 cannot follow the envelope) and good ones.
+    let nf = cands.iter().filter(|r| r[c("feasible")] == "1").count();
+    assert!(nf > 0 && nf < cands.len(), "{nf} feasible of {}", cands.len());
+    // best.toml holds the feasible candidate of least objective, and is a sweep file.
+    let best = cands.iter().filter(|r| r[c("feasible")] == "1").min_by(|a, b| f(a, "objective").total_cmp(&f(b, "objective"))).unwrap();
+    let sweep = flexsweep::sweep::load(&o.join("best.toml")).unwrap();
+    assert_eq!(sweep.instances.len(), 3, "the Monte Carlo part of the set, drawn again");
+    match sweep.instances[0].law {
+        flexsweep::params::Law::Ppc(g) => {
+            assert_eq!(g.k1, f(best, "law.k1"));
+            assert_eq!(g.k3, f(best, "law.k3"));
+        }
+        _ => panic!("law"),
+    }
+    // The Pareto front: feasible, mutually non-dominated in (settling, effort).
+    let (_, front) = rows(&o.join("pareto.csv"));
+    assert!(!front.is_empty());
+    for a in &front {
+        assert_eq!(a[c("feasible")], "1");
+        for b in &front {
+            let dom = f(b, "worst_settling_time_s") <= f(a, "worst_settling_time_s")
+                && f(b, "worst_effort_tau_n2m2s") <= f(a, "worst_effort_tau_n2m2s")
+                && (f(b, "worst_settling_time_s") < f(a, "worst_settling_time_s") || f(b, "worst_effort_tau_n2m2s") < f(a, "worst_effort_tau_n2m2s"));
+            assert!(!dom, "front point {} dominated by {}", a[0], b[0]);
+        }
+    }
+    let (_, map) = rows(&o.join("feasible_region.csv"));
+    assert_eq!(map.len(), 9);
+    let md = std::fs::read_to_string(o.join("search.md")).unwrap();
+    assert!(md.contains("instance-runs") && md.contains("Verification on the truth tier") && md.contains("fresh samples"), "{md}");
+    // (2 x 8 candidates + 9 map cells) x (3 + 2 corners) samples.
+    assert!(md.contains(&format!("{} instance-runs", (16 + 9) * 5)), "{md}");
+    // Same file, same seed: same candidates.
+    let o2 = run("b");
+    assert_eq!(std::fs::read_to_string(o.join("candidates.csv")).unwrap(), std::fs::read_to_string(o2.join("candidates.csv")).unwrap());
+}
+
+#[test]
+fn bad_search_files_are_located() {
+    let d = tempfile::tempdir().unwrap();
+    for (from, to, want) in [
+        ("\"law.k3\" = [5.0, 600.0]", "\"law.k9\" = [5.0, 600.0]", "law.k9"),
+        ("\"law.k1\" = [1.0, 40.0]", "\"law.k1\" = [40.0, 1.0]", "min < max"),
+        ("settling_time_s = 1.0", "speed = 1.0", "settling_time_s"),
+        ("map = [\"law.k1\", \"law.k3\"]", "map = [\"law.k1\", \"law.k2\"]", "not a searched gain"),
+    ] {
+        let bad = SMALL.replace(from, to);
+        // The line of the edited key, counted here independently of the program.
+        let at = bad.lines().position(|l| l.trim() == to).unwrap() + 1;
+        let p = write(d.path(), "bad.toml", &bad);
+        let st = bin().args(["search", p.to_str().unwrap(), "--out", d.path().join("o").to_str().unwrap(), "--backend", "cpu"]).output().unwrap();
+        assert!(!st.status.success());
+        let err = String::from_utf8_lossy(&st.stderr);
+        assert!(err.contains(&format!("bad.toml:{at}")) && err.contains(want), "expected line {at} and `{want}` in: {err}");
+    }
+}
