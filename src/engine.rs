@@ -52,6 +52,27 @@ impl Backend {
         }
     }
 
+    /// Opens `choice` for kernels in `precision`, saying on stderr what runs where: the reason
+    /// when `auto` falls back to the CPU, and the fallback when the adapter has no SHADER_F64
+    /// (an error when the GPU was asked for explicitly). Unless `quiet`, names the backend.
+    pub fn open_for(choice: &str, precision: Precision, quiet: bool) -> Result<Backend, String> {
+        let (mut be, note) = Backend::open(choice)?;
+        if let Some(n) = note {
+            eprintln!("note: {n}");
+        }
+        if !be.supports(precision) {
+            if choice == "gpu" {
+                return Err(format!("{} has no SHADER_F64: use --precision f32 or --backend cpu", be.describe()));
+            }
+            eprintln!("note: {} has no SHADER_F64; running f64 on the CPU backend", be.describe());
+            be = Backend::Cpu;
+        }
+        if !quiet {
+            eprintln!("backend: {} ({}), precision {}", be.name(), be.describe(), precision.name());
+        }
+        Ok(be)
+    }
+
     /// `gpu` or `cpu`.
     pub fn name(&self) -> &'static str {
         match self {
@@ -139,18 +160,7 @@ pub fn simulate_kernel(
 ) -> Result<(Metrics, Vec<[f64; 8]>, Vec<(&'static str, String)>), String> {
     let precision = Precision::parse(precision)?;
     let batch = prepare_batch(&[(0, *inst)], numerics, &[0]).map_err(|e| e.to_string())?;
-    let (mut be, note) = Backend::open(backend)?;
-    if let Some(why) = note {
-        eprintln!("note: {why}");
-    }
-    if !be.supports(precision) {
-        if backend == "gpu" {
-            return Err(format!("{}: no SHADER_F64 on this adapter; use --precision f32 or --backend cpu", be.describe()));
-        }
-        eprintln!("note: {} has no SHADER_F64; running f64 on the CPU backend", be.describe());
-        be = Backend::Cpu;
-    }
-    eprintln!("kernel tier on the {} backend: {}", be.name(), be.describe());
+    let be = Backend::open_for(backend, precision, false)?;
     let result = be.run(&batch, precision, &|_| {})?;
     let setup = batch.setup;
     let ctx = vec![

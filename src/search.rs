@@ -415,11 +415,7 @@ pub struct Verification {
 /// Runs the search and writes its outputs into `out`.
 pub fn run_search(spec: &SearchSpec, out: &Path, backend: &str, precision: Precision, quiet: bool) -> Result<SearchReport, String> {
     let start = std::time::Instant::now();
-    let (be, note) = Backend::open(backend)?;
-    if let Some(n) = note {
-        eprintln!("note: {n}");
-    }
-    let be = if be.supports(precision) { be } else { Backend::Cpu };
+    let be = Backend::open_for(backend, precision, quiet)?;
     if !quiet {
         eprintln!("search `{}`: {} gains, {} samples ({} Monte Carlo + {} corners), {} generations x {} candidates on {} ({})",
             spec.name, spec.gains.len(), spec.samples.len(), spec.monte_carlo, spec.corners, spec.generations, spec.population, be.name(), be.describe());

@@ -157,20 +157,7 @@ impl Progress {
 /// Runs (or resumes) a sweep into `o.out`.
 pub fn run_sweep(spec: &SweepSpec, o: &RunOptions) -> Result<RunReport, String> {
     let started = Instant::now();
-    let (mut be, note) = Backend::open(&o.backend)?;
-    if let Some(n) = note {
-        eprintln!("note: {n}");
-    }
-    if !be.supports(o.precision) {
-        if o.backend == "gpu" {
-            return Err(format!("{} has no SHADER_F64: use --precision f32 or --backend cpu", be.describe()));
-        }
-        eprintln!("note: {} has no SHADER_F64; running f64 on the CPU backend", be.describe());
-        be = Backend::Cpu;
-    }
-    if !o.quiet {
-        eprintln!("backend: {} ({}), precision {}", be.name(), be.describe(), o.precision.name());
-    }
+    let be = Backend::open_for(&o.backend, o.precision, o.quiet)?;
     let dir = &o.out;
     let parts = dir.join("parts");
     let plan = plan_text(spec, o, be.name());
