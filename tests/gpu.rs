@@ -218,3 +218,23 @@ fn long_runs_complete_in_time_sized_dispatches() {
         assert_eq!(x.diverged, y.diverged);
     }
 }
+
+/// Regression: on lavapipe a single long dispatch through a violently clamped barrier (beta = 0.2,
+/// rho_inf = 0.005, 200 s) came back with no sample folded; steps per dispatch are now bounded.
+/// The GPU must complete it and agree with the mirror on the outcome.
+#[test]
+fn a_wild_clamped_instance_completes_on_the_gpu() {
+    let Some(g) = gpu() else { return };
+    let mut inst = Instance::paper(1, "ppc", false).unwrap();
+    inst.envelope.beta = 0.2;
+    inst.envelope.rho_inf = 0.005;
+    let batch = prepare_batch(&[(0, inst)], &Numerics::default(), &[]).unwrap();
+    let a = g.run(&batch, Precision::F64, &|_| {}).unwrap();
+    let b = Backend::Cpu.run(&batch, Precision::F64, &|_| {}).unwrap();
+    let tol = flexsweep::conform::tolerance(Precision::F64, "first_violation_s");
+    match (a.metrics[0].first_violation_s, b.metrics[0].first_violation_s) {
+        (Some(x), Some(y)) => assert!((x - y).abs() <= tol.abs + tol.rel * y),
+        (x, y) => assert_eq!(x, y),
+    }
+    assert_eq!(a.metrics[0].diverged, b.metrics[0].diverged);
+}

@@ -20,6 +20,8 @@ pub enum GpuError {
     Device { adapter: String, why: String },
     #[error("kernel `{kernel}`, batch {batch}: {why}")]
     Kernel { kernel: String, batch: usize, why: String },
+    #[error("kernel `{kernel}`, batch {batch}: {why}")]
+    Incomplete { kernel: String, batch: usize, why: String },
     #[error("kernel `{kernel}`, batch {batch}: GPU device lost ({why})")]
     DeviceLost { kernel: String, batch: usize, why: String },
 }

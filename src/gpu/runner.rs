@@ -26,6 +26,13 @@ const FIRST_DISPATCH_INSTANCE_STEPS: u64 = 1 << 18;
 const DISPATCH_TARGET_S: f64 = 0.1;
 /// Upper bound of instance-steps per dispatch whatever the timing says.
 const MAX_DISPATCH_INSTANCE_STEPS: u64 = 1 << 24;
+/// Upper bound of steps per dispatch. Seen on lavapipe (Mesa 22.3): a single-instance dispatch of
+/// 12543 steps through a violently clamped barrier (beta = 0.2, rho_inf = 0.005) folded no sample
+/// at all, while the same run in dispatches of 1024 steps completed and matched the mirror bit for
+/// bit. Short dispatches cost nothing measurable; a batch that still comes back incomplete is
+/// retried once with [`RETRY_STEPS_PER_DISPATCH`] before it is reported as an error.
+const MAX_STEPS_PER_DISPATCH: u32 = 1024;
+const RETRY_STEPS_PER_DISPATCH: u32 = 64;
 
 /// The kernel's uniform block (`struct Dispatch` in `shaders/step.wgsl`); layout checked against
 /// the WGSL by naga reflection in `tests/gpu_layout.rs`.
@@ -153,6 +160,22 @@ pub fn run_batch<R: Real>(
     batch_index: usize,
     progress: &dyn Fn(f64),
 ) -> Result<BatchResult, GpuError> {
+    match run_batch_with::<R>(ctx, batch, batch_index, progress, MAX_STEPS_PER_DISPATCH) {
+        Err(GpuError::Incomplete { why, .. }) => {
+            eprintln!("warning: kernel `{KERNEL_NAME}`, batch {batch_index}: {why}; retrying with {RETRY_STEPS_PER_DISPATCH} steps per dispatch");
+            run_batch_with::<R>(ctx, batch, batch_index, progress, RETRY_STEPS_PER_DISPATCH)
+        }
+        other => other,
+    }
+}
+
+fn run_batch_with<R: Real>(
+    ctx: &GpuContext,
+    batch: &KernelBatch,
+    batch_index: usize,
+    progress: &dyn Fn(f64),
+    max_steps_per_dispatch: u32,
+) -> Result<BatchResult, GpuError> {
     if R::NAME == "f64" && !ctx.shader_f64 {
         return Err(GpuError::NoF64(ctx.adapter.name.clone()));
     }
@@ -228,8 +251,8 @@ pub fn run_batch<R: Real>(
     let bind = dev.create_bind_group(&wgpu::BindGroupDescriptor { label: Some("step"), layout: &layout, entries: &entries });
 
     let total = setup.steps as u64 + 1; // samples n = 0..=steps
-    let mut chunk = (FIRST_DISPATCH_INSTANCE_STEPS / n as u64).clamp(1, total) as u32;
-    let max_chunk = (MAX_DISPATCH_INSTANCE_STEPS / n as u64).clamp(1, total) as u32;
+    let mut chunk = ((FIRST_DISPATCH_INSTANCE_STEPS / n as u64).clamp(1, total) as u32).min(max_steps_per_dispatch);
+    let max_chunk = ((MAX_DISPATCH_INSTANCE_STEPS / n as u64).clamp(1, total) as u32).min(max_steps_per_dispatch);
     let mut step0 = 0u32;
     while (step0 as u64) < total {
         let count = chunk.min((total - step0 as u64) as u32);
@@ -275,7 +298,7 @@ pub fn run_batch<R: Real>(
         let samples = m[slot::SAMPLES];
         let diverged = m[slot::DIVERGED] > 0.5;
         if !(samples == total as f64 || (diverged && samples < total as f64)) {
-            return Err(GpuError::Kernel {
+            return Err(GpuError::Incomplete {
                 kernel: KERNEL_NAME.into(),
                 batch: batch_index,
                 why: format!("instance {i} of the batch folded {samples} of {total} samples and is not flagged diverged: the kernel did not run to completion"),
