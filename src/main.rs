@@ -37,6 +37,40 @@ enum Command {
     Conform(ConformArgs),
     /// The same sweep (Case 1 gains over random plants) on each backend and precision: a table.
     Bench(BenchArgs),
+    /// The paper's eight runs, its figures 3-12 (PNG and SVG), DIR/metrics.csv and DIR/report.md
+    /// with each of its four claims decided (PASS/FAIL) from the computed numbers.
+    Paper(PaperArgs),
+    /// Figures of a sweep's results folder: a heat map of a metric over two grid axes with the
+    /// envelope-feasible cells outlined, histograms over random draws, selected trajectories.
+    Plot(PlotArgs),
+}
+
+#[derive(clap::Args)]
+struct PaperArgs {
+    /// Output folder (created).
+    #[arg(long)]
+    out: PathBuf,
+    /// `auto` (GPU if an adapter exists, else CPU), `gpu` or `cpu`.
+    #[arg(long, default_value = "auto", value_parser = ["auto", "gpu", "cpu"])]
+    backend: String,
+    /// Kernel precision.
+    #[arg(long, default_value = "f64", value_parser = ["f64", "f32"])]
+    precision: String,
+}
+
+#[derive(clap::Args)]
+struct PlotArgs {
+    /// A results folder of `flexsweep run` (holds metrics.csv, trajectories/).
+    dir: PathBuf,
+    /// Where the figures go (default DIR/plots).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Metric of the heat map (a metrics.csv column, e.g. settling_time_s).
+    #[arg(long, default_value = "max_e_over_rho")]
+    metric: String,
+    /// Most trajectory figures drawn.
+    #[arg(long, default_value_t = 24)]
+    max_trajectories: usize,
 }
 
 #[derive(clap::Args)]
@@ -61,6 +95,9 @@ struct RunArgs {
     /// No progress line.
     #[arg(long)]
     quiet: bool,
+    /// Draw the results' figures into DIR/plots afterwards (as `flexsweep plot DIR`).
+    #[arg(long)]
+    plot: bool,
 }
 
 #[derive(clap::Args)]
@@ -197,6 +234,8 @@ fn main() -> ExitCode {
             println!("merged {n} instances from {} folders into {}", a.dirs.len(), a.out.display());
         }),
         Command::Search(a) => cmd_search(a),
+        Command::Paper(a) => cmd_paper(a),
+        Command::Plot(a) => cmd_plot(a),
         Command::Devices => cmd_devices(),
         Command::Conform(a) => cmd_conform(a),
         Command::Bench(a) => flexsweep::bench::run_bench_table(
@@ -325,6 +364,42 @@ fn cmd_run(a: RunArgs) -> Result<(), String> {
         r.backend,
         a.out.join("summary.md").display()
     );
+    if a.plot {
+        cmd_plot(PlotArgs { dir: a.out.clone(), out: None, metric: "max_e_over_rho".into(), max_trajectories: 24 })?;
+    }
+    Ok(())
+}
+
+fn cmd_paper(a: PaperArgs) -> Result<(), String> {
+    let mut opts = flexsweep::paper::PaperOptions::new(&a.out);
+    opts.backend = a.backend;
+    opts.precision = flexsweep::engine::Precision::parse(&a.precision)?;
+    let r = flexsweep::paper::run_paper(&opts)?;
+    for c in &r.claims {
+        println!("claim {}: {}  {}", c.number, if c.pass { "PASS" } else { "FAIL" }, c.statement);
+    }
+    println!(
+        "8 runs on the {} backend ({}) in {:.2} s; {} figures (PNG + SVG) in {}; report: {}",
+        r.run.backend,
+        r.run.adapter,
+        r.run.wall_s,
+        r.figures.len(),
+        a.out.join("figures").display(),
+        r.report.display()
+    );
+    Ok(())
+}
+
+fn cmd_plot(a: PlotArgs) -> Result<(), String> {
+    let mut opts = flexsweep::plot::PlotOptions::new(&a.dir);
+    opts.out = a.out;
+    opts.metric = a.metric;
+    opts.max_trajectories = a.max_trajectories;
+    let r = flexsweep::plot::plot_results(&opts)?;
+    for n in &r.notes {
+        println!("  {n}");
+    }
+    println!("{} figures (PNG + SVG) in {}: {}", r.figures.len(), r.out.display(), r.out.join("index.md").display());
     Ok(())
 }
 

@@ -41,6 +41,7 @@
 //!
 //! `step.rs` is the CPU mirror of `shaders/step.wgsl`: same names, same operation order.
 
+pub mod field;
 pub mod layout;
 pub mod prepare;
 pub mod mirror;

@@ -1,0 +1,249 @@
+//! Line charts: several series over one x axis, optional shaded bands (the `±rho(t)` envelope),
+//! a legend.
+
+use super::{color, err, fmt_tick, font};
+use plotters::coord::Shift;
+use plotters::element::DashedPathElement;
+use plotters::prelude::*;
+
+/// Most points drawn per series; longer series are thinned by an even stride (a 200 s trajectory
+/// at 0.1 s has 2001).
+pub const MAX_POINTS: usize = 6000;
+
+/// One curve.
+#[derive(Debug, Clone)]
+pub struct Series {
+    /// Legend entry (none: not in the legend).
+    pub label: Option<String>,
+    /// (x, y) in data units; non-finite points are skipped.
+    pub points: Vec<(f64, f64)>,
+    pub color: RGBColor,
+    /// Stroke width, px.
+    pub width: u32,
+    pub dashed: bool,
+}
+
+impl Series {
+    /// A solid 2 px line.
+    pub fn line(label: &str, points: Vec<(f64, f64)>, color: RGBColor) -> Self {
+        Self { label: Some(label.to_string()), points, color, width: 2, dashed: false }
+    }
+
+    /// A dashed 2 px line.
+    pub fn dashed(label: &str, points: Vec<(f64, f64)>, color: RGBColor) -> Self {
+        Self { dashed: true, ..Self::line(label, points, color) }
+    }
+}
+
+/// A shaded region between `lo(x)` and `hi(x)`, with its edges drawn dashed in `color`.
+#[derive(Debug, Clone)]
+pub struct Band {
+    /// Legend entry of the edges.
+    pub label: Option<String>,
+    /// (x, lo, hi) in data units.
+    pub points: Vec<(f64, f64, f64)>,
+    pub color: RGBColor,
+}
+
+/// Where the legend goes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Legend {
+    UpperRight,
+    LowerRight,
+    UpperLeft,
+    LowerLeft,
+    None,
+}
+
+/// A line chart.
+#[derive(Debug, Clone)]
+pub struct LineChart {
+    pub title: String,
+    /// Axis labels, with units.
+    pub x_label: String,
+    pub y_label: String,
+    pub series: Vec<Series>,
+    pub bands: Vec<Band>,
+    /// Axis ranges (default: the data's, y padded by 6 %).
+    pub x_range: Option<(f64, f64)>,
+    pub y_range: Option<(f64, f64)>,
+    pub legend: Legend,
+}
+
+impl LineChart {
+    pub fn new(title: &str, x_label: &str, y_label: &str) -> Self {
+        Self {
+            title: title.to_string(),
+            x_label: x_label.to_string(),
+            y_label: y_label.to_string(),
+            series: Vec::new(),
+            bands: Vec::new(),
+            x_range: None,
+            y_range: None,
+            legend: Legend::UpperRight,
+        }
+    }
+
+    pub fn with_series(mut self, s: Series) -> Self {
+        self.series.push(s);
+        self
+    }
+
+    /// Adds the prescribed-performance envelope `-rho(t) < e < rho(t)` from `(t, rho)` samples: a
+    /// light red band with red dashed edges (the paper's Figs. 6 and 11), legend `±ρ(t)`.
+    pub fn with_envelope(mut self, t_rho: &[(f64, f64)]) -> Self {
+        self.bands.push(Band {
+            label: Some("±ρ(t)".into()),
+            points: t_rho.iter().map(|&(t, r)| (t, -r, r)).collect(),
+            color: color::RED,
+        });
+        self
+    }
+
+    pub fn with_legend(mut self, l: Legend) -> Self {
+        self.legend = l;
+        self
+    }
+
+    pub fn with_y_range(mut self, lo: f64, hi: f64) -> Self {
+        self.y_range = Some((lo, hi));
+        self
+    }
+
+    /// The x and y ranges the chart will use.
+    pub fn ranges(&self) -> ((f64, f64), (f64, f64)) {
+        let mut xs = (f64::INFINITY, f64::NEG_INFINITY);
+        let mut ys = (f64::INFINITY, f64::NEG_INFINITY);
+        let mut add = |x: f64, y: f64| {
+            if x.is_finite() && y.is_finite() {
+                xs = (xs.0.min(x), xs.1.max(x));
+                ys = (ys.0.min(y), ys.1.max(y));
+            }
+        };
+        for s in &self.series {
+            for &(x, y) in &s.points {
+                add(x, y);
+            }
+        }
+        for b in &self.bands {
+            for &(x, lo, hi) in &b.points {
+                add(x, lo);
+                add(x, hi);
+            }
+        }
+        if !xs.0.is_finite() {
+            xs = (0.0, 1.0);
+            ys = (0.0, 1.0);
+        }
+        let x = self.x_range.unwrap_or(widen(xs, 0.0));
+        let y = self.y_range.unwrap_or(widen(ys, 0.06));
+        (x, y)
+    }
+
+    pub(crate) fn draw<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>) -> Result<(), String> {
+        let ((x0, x1), (y0, y1)) = self.ranges();
+        let mut chart = ChartBuilder::on(area)
+            .caption(&self.title, font(21.0))
+            .margin(10)
+            .margin_right(26)
+            .x_label_area_size(54)
+            .y_label_area_size(76)
+            .build_cartesian_2d(x0..x1, y0..y1)
+            .map_err(err)?;
+        chart
+            .configure_mesh()
+            .x_desc(self.x_label.as_str())
+            .y_desc(self.y_label.as_str())
+            .label_style(font(16.0))
+            .axis_desc_style(font(17.0))
+            .x_label_formatter(&|v| fmt_tick(*v))
+            .y_label_formatter(&|v| fmt_tick(*v))
+            .x_labels(10)
+            .y_labels(8)
+            .bold_line_style(RGBColor(218, 218, 218))
+            .light_line_style(TRANSPARENT)
+            .draw()
+            .map_err(err)?;
+        for b in &self.bands {
+            let pts = thin(&b.points);
+            let mut poly: Vec<(f64, f64)> = pts.iter().map(|&(x, _, hi)| (x, hi)).collect();
+            poly.extend(pts.iter().rev().map(|&(x, lo, _)| (x, lo)));
+            chart.draw_series(std::iter::once(Polygon::new(poly, b.color.mix(0.10).filled()))).map_err(err)?;
+            let style = b.color.stroke_width(2);
+            for (k, edge) in [pts.iter().map(|&(x, _, hi)| (x, hi)).collect::<Vec<_>>(), pts.iter().map(|&(x, lo, _)| (x, lo)).collect()].into_iter().enumerate() {
+                let drawn = chart.draw_series(DashedLineSeries::new(edge, 9, 6, style)).map_err(err)?;
+                if k == 0 {
+                    if let Some(l) = &b.label {
+                        drawn.label(l.as_str()).legend(move |(x, y)| {
+                            DashedPathElement::new(vec![(x, y), (x + 26, y)], 7, 4, style)
+                        });
+                    }
+                }
+            }
+        }
+        for s in &self.series {
+            let pts: Vec<(f64, f64)> = thin(&s.points).into_iter().filter(|(x, y)| x.is_finite() && y.is_finite()).collect();
+            let style = s.color.stroke_width(s.width);
+            let drawn = if s.dashed {
+                chart.draw_series(DashedLineSeries::new(pts, 9, 6, style)).map_err(err)?
+            } else {
+                chart.draw_series(LineSeries::new(pts, style)).map_err(err)?
+            };
+            if let Some(l) = &s.label {
+                let dashed = s.dashed;
+                drawn.label(l.as_str()).legend(move |(x, y)| {
+                    let pts = vec![(x, y), (x + 26, y)];
+                    if dashed {
+                        DashedPathElement::new(pts, 7, 4, style)
+                    } else {
+                        DashedPathElement::new(pts, 26, 0, style)
+                    }
+                });
+            }
+        }
+        let pos = match self.legend {
+            Legend::UpperRight => SeriesLabelPosition::UpperRight,
+            Legend::LowerRight => SeriesLabelPosition::LowerRight,
+            Legend::UpperLeft => SeriesLabelPosition::UpperLeft,
+            Legend::LowerLeft => SeriesLabelPosition::LowerLeft,
+            Legend::None => return Ok(()),
+        };
+        let any_label = self.series.iter().any(|s| s.label.is_some()) || self.bands.iter().any(|b| b.label.is_some());
+        if any_label {
+            chart
+                .configure_series_labels()
+                .position(pos)
+                .margin(10)
+                .legend_area_size(34)
+                .label_font(font(15.0))
+                .background_style(WHITE.mix(0.88))
+                .border_style(RGBColor(170, 170, 170))
+                .draw()
+                .map_err(err)?;
+        }
+        Ok(())
+    }
+}
+
+/// `(lo, hi)` widened by `pad` of its span on each side (a degenerate range by a little).
+pub(crate) fn widen((lo, hi): (f64, f64), pad: f64) -> (f64, f64) {
+    let span = hi - lo;
+    if span <= 0.0 || !span.is_finite() {
+        let d = lo.abs() * 0.1 + 1e-9;
+        return (lo - d, hi + d);
+    }
+    (lo - pad * span, hi + pad * span)
+}
+
+/// Every k-th point so that at most [`MAX_POINTS`] remain (the last one always kept).
+fn thin<T: Copy>(pts: &[T]) -> Vec<T> {
+    if pts.len() <= MAX_POINTS {
+        return pts.to_vec();
+    }
+    let stride = pts.len().div_ceil(MAX_POINTS);
+    let mut out: Vec<T> = pts.iter().step_by(stride).copied().collect();
+    if !(pts.len() - 1).is_multiple_of(stride) {
+        out.push(pts[pts.len() - 1]);
+    }
+    out
+}

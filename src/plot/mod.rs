@@ -1,0 +1,218 @@
+//! Figures: line charts with several series (optionally the `±rho(t)` envelope band), heat maps
+//! with an outlined region, histograms. Each figure is written twice, `NAME.png` (bitmap) and
+//! `NAME.svg` (vector), from the same drawing code.
+//!
+//! Pure Rust only: plotters' bitmap and SVG backends, and the DejaVu Sans font embedded in the
+//! binary (the `dejavu` crate) and registered with plotters' ab_glyph text renderer, so figures need
+//! no system fonts (CI machines have none). SVG text names the family `sans-serif`.
+//!
+//! A [`Figure`] is a grid of [`Panel`]s of one size each, with an optional overall title:
+//!
+//! ```no_run
+//! use flexsweep::plot::{Figure, LineChart, Panel, Series, color};
+//! let chart = LineChart::new("e(t)", "time t (s)", "tracking error e (rad)")
+//!     .with_series(Series::line("e(t)", vec![(0.0, -0.5), (1.0, -0.2)], color::BLUE));
+//! Figure::single(Panel::Line(chart)).save("out".as_ref(), "error").unwrap();
+//! ```
+//!
+//! Sweep-specific figures (from a results folder) are in [`results`].
+
+pub mod color;
+pub mod heatmap;
+pub mod histogram;
+pub mod labels;
+pub mod line;
+pub mod raster;
+pub mod results;
+pub mod trajectory;
+
+pub use heatmap::{ColorMap, HeatMap, Scale};
+pub use histogram::Histogram;
+pub use line::{Band, Legend, LineChart, Series};
+pub use results::{plot_results, PlotOptions, PlotReport};
+
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use std::path::{Path, PathBuf};
+
+/// The font family every figure uses (DejaVu Sans, embedded).
+pub const FONT: &str = "sans-serif";
+
+/// Registers the embedded DejaVu Sans (regular and bold) as [`FONT`]; idempotent, called by
+/// [`Figure::save`].
+pub fn register_fonts() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        let ok = plotters::style::register_font(FONT, FontStyle::Normal, dejavu::sans::regular()).is_ok()
+            && plotters::style::register_font(FONT, FontStyle::Bold, dejavu::sans::bold()).is_ok();
+        assert!(ok, "the embedded DejaVu Sans font did not load");
+    });
+}
+
+/// A text style of `size` px in [`FONT`].
+pub(crate) fn font(size: f64) -> TextStyle<'static> {
+    (FONT, size).into_font().into()
+}
+
+/// Tick label of a value: up to 4 significant digits, trailing zeros dropped, scientific notation
+/// outside `[1e-3, 1e5)`.
+pub fn fmt_tick(v: f64) -> String {
+    if !v.is_finite() {
+        return format!("{v}");
+    }
+    let a = v.abs();
+    if a < 1e-12 {
+        return "0".into();
+    }
+    if !(1e-3..1e5).contains(&a) {
+        let s = format!("{v:.2e}");
+        // 1.50e-4 -> 1.5e-4
+        return match s.split_once('e') {
+            Some((m, e)) => {
+                let m = if m.contains('.') { m.trim_end_matches('0').trim_end_matches('.') } else { m };
+                format!("{m}e{e}")
+            }
+            None => s,
+        };
+    }
+    let decimals = (3 - a.log10().floor() as i32).clamp(0, 6) as usize;
+    let s = format!("{v:.decimals$}");
+    if s.contains('.') {
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        s
+    }
+}
+
+/// Error of a drawing call as text.
+pub(crate) fn err<E: std::fmt::Display>(e: E) -> String {
+    format!("drawing failed: {e}")
+}
+
+/// One chart of a figure.
+#[derive(Debug, Clone)]
+pub enum Panel {
+    Line(LineChart),
+    Heat(HeatMap),
+    Hist(Histogram),
+}
+
+impl Panel {
+    fn draw<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>) -> Result<(), String> {
+        match self {
+            Panel::Line(c) => c.draw(area),
+            Panel::Heat(c) => c.draw(area),
+            Panel::Hist(c) => c.draw(area),
+        }
+    }
+}
+
+/// A grid of panels (row by row), each `panel_size` px, under an optional title.
+#[derive(Debug, Clone)]
+pub struct Figure {
+    pub title: Option<String>,
+    pub rows: usize,
+    pub cols: usize,
+    /// Width and height of one panel, px.
+    pub panel_size: (u32, u32),
+    pub panels: Vec<Panel>,
+}
+
+/// Height of the figure title strip, px.
+const TITLE_HEIGHT: u32 = 44;
+
+/// Default panel size, px: readable when shown at half size on a page.
+pub const PANEL_SIZE: (u32, u32) = (760, 500);
+
+/// Files written for one figure.
+#[derive(Debug, Clone)]
+pub struct Written {
+    pub png: PathBuf,
+    pub svg: PathBuf,
+    /// Width and height, px (PNG) or user units (SVG).
+    pub size: (u32, u32),
+}
+
+impl Figure {
+    /// One panel of the default size, no overall title.
+    pub fn single(panel: Panel) -> Self {
+        Self { title: None, rows: 1, cols: 1, panel_size: PANEL_SIZE, panels: vec![panel] }
+    }
+
+    /// Panels side by side in one row, the default size each, under `title`.
+    pub fn row(title: &str, panels: Vec<Panel>) -> Self {
+        Self { title: Some(title.to_string()), rows: 1, cols: panels.len().max(1), panel_size: PANEL_SIZE, panels }
+    }
+
+    /// Panels in a grid of `cols` columns, the default size each, under `title`.
+    pub fn grid(title: &str, cols: usize, panels: Vec<Panel>) -> Self {
+        let cols = cols.clamp(1, panels.len().max(1));
+        let rows = panels.len().div_ceil(cols).max(1);
+        Self { title: Some(title.to_string()), rows, cols, panel_size: PANEL_SIZE, panels }
+    }
+
+    /// Total size, px.
+    pub fn size(&self) -> (u32, u32) {
+        let title = if self.title.is_some() { TITLE_HEIGHT } else { 0 };
+        (self.panel_size.0 * self.cols as u32, self.panel_size.1 * self.rows as u32 + title)
+    }
+
+    /// Writes `dir/name.png` and `dir/name.svg` (creating `dir`).
+    pub fn save(&self, dir: &Path, name: &str) -> Result<Written, String> {
+        register_fonts();
+        std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+        let size = self.size();
+        let png = dir.join(format!("{name}.png"));
+        let svg = dir.join(format!("{name}.svg"));
+        {
+            let root = raster::PngBackend::new(&png, size).into_drawing_area();
+            self.draw_on(&root).map_err(|e| format!("{}: {e}", png.display()))?;
+            root.present().map_err(|e| format!("cannot write {}: {e}", png.display()))?;
+        }
+        {
+            let root = SVGBackend::new(&svg, size).into_drawing_area();
+            self.draw_on(&root).map_err(|e| format!("{}: {e}", svg.display()))?;
+            root.present().map_err(|e| format!("cannot write {}: {e}", svg.display()))?;
+        }
+        Ok(Written { png, svg, size })
+    }
+
+    fn draw_on<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
+        root.fill(&WHITE).map_err(err)?;
+        let body = match &self.title {
+            Some(t) => {
+                let (top, rest) = root.split_vertically(TITLE_HEIGHT);
+                let style = font(26.0).pos(plotters::style::text_anchor::Pos::new(
+                    plotters::style::text_anchor::HPos::Center,
+                    plotters::style::text_anchor::VPos::Center,
+                ));
+                let (w, _) = top.dim_in_pixel();
+                top.draw_text(t, &style, ((w / 2) as i32, (TITLE_HEIGHT / 2) as i32)).map_err(err)?;
+                rest
+            }
+            None => root.clone(),
+        };
+        let cells = body.split_evenly((self.rows, self.cols));
+        for (panel, area) in self.panels.iter().zip(cells.iter()) {
+            panel.draw(area)?;
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::fmt_tick;
+
+    #[test]
+    fn tick_labels() {
+        assert_eq!(fmt_tick(0.0), "0");
+        assert_eq!(fmt_tick(40.0), "40");
+        assert_eq!(fmt_tick(0.25), "0.25");
+        assert_eq!(fmt_tick(0.1 + 0.2), "0.3");
+        assert_eq!(fmt_tick(-0.02), "-0.02");
+        assert_eq!(fmt_tick(1.5e-4), "1.5e-4");
+        assert_eq!(fmt_tick(123456.0), "1.23e5");
+        assert_eq!(fmt_tick(1234.0), "1234");
+    }
+}

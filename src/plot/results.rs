@@ -1,0 +1,376 @@
+//! Figures of a sweep's results folder (`flexsweep plot DIR`, `flexsweep run --plot`).
+//!
+//! From `DIR/metrics.csv` (columns `instance`, `law`, the parameter keys, the metrics) it finds
+//! which parameters vary and how:
+//! - **grid axes**: numeric parameter columns with repeated values; the first pair of them whose
+//!   value pairs form a full grid gives a heat map of a metric (default `max_e_over_rho`) over the
+//!   two, with the cells that stay inside the envelope (no violation, not diverged) outlined. Other
+//!   parameters varying within a cell are folded into it (the largest value; inside only if every
+//!   instance is). One heat map per law when the law varies.
+//! - **random draws**: numeric columns whose values are all distinct and not evenly spaced
+//!   (Monte Carlo / Latin hypercube): histograms of the main metrics over the instances.
+//! - **trajectories**: each `DIR/trajectories/instance-N.csv` (up to a limit): theta(t), e(t) in
+//!   its envelope, the tip deflection and the torque.
+//!
+//! Figures go to `DIR/plots/` (or another folder), each as PNG and SVG, with `index.md` listing
+//! them.
+
+use super::heatmap::{edges_from_centers, evenly_spaced, log_evenly_spaced, ColorMap, HeatMap, Scale};
+use super::histogram::Histogram;
+use super::line::{Legend, LineChart, Series};
+use super::trajectory::{col, read_trajectory, series};
+use super::{color, labels, Figure, Panel, Written};
+use crate::metrics::Metrics;
+use crate::sweep::keys;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// Options of [`plot_results`].
+#[derive(Debug, Clone)]
+pub struct PlotOptions {
+    /// The results folder (holds `metrics.csv`).
+    pub dir: PathBuf,
+    /// Where figures go (default `DIR/plots`).
+    pub out: Option<PathBuf>,
+    /// Metric of the heat map: a column of `metrics.csv` (see the main README).
+    pub metric: String,
+    /// Most trajectory figures drawn (in instance order).
+    pub max_trajectories: usize,
+}
+
+impl PlotOptions {
+    /// Defaults: `DIR/plots`, `max_e_over_rho`, 24 trajectories.
+    pub fn new(dir: &Path) -> Self {
+        Self { dir: dir.to_path_buf(), out: None, metric: "max_e_over_rho".into(), max_trajectories: 24 }
+    }
+}
+
+/// What [`plot_results`] drew.
+#[derive(Debug, Clone)]
+pub struct PlotReport {
+    pub out: PathBuf,
+    pub figures: Vec<Written>,
+    /// What was found and drawn, or why something was not (one line each).
+    pub notes: Vec<String>,
+}
+
+/// A parsed `metrics.csv`.
+struct Table {
+    header: Vec<String>,
+    rows: Vec<Vec<String>>,
+}
+
+impl Table {
+    fn read(path: &Path) -> Result<Self, String> {
+        let mut rdr = csv::Reader::from_path(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+        let header = rdr.headers().map_err(|e| format!("{}: {e}", path.display()))?.iter().map(String::from).collect();
+        let rows = rdr
+            .records()
+            .map(|r| r.map(|r| r.iter().map(String::from).collect()))
+            .collect::<Result<Vec<Vec<String>>, _>>()
+            .map_err(|e| format!("{}: {e}", path.display()))?;
+        Ok(Self { header, rows })
+    }
+    fn col(&self, name: &str) -> Option<usize> {
+        self.header.iter().position(|h| h == name)
+    }
+    fn num(&self, row: usize, c: usize) -> Option<f64> {
+        self.rows[row][c].trim().parse::<f64>().ok()
+    }
+    /// Inside the envelope throughout and not diverged.
+    fn inside(&self, row: usize) -> bool {
+        let fv = self.col("first_violation_s").map(|c| self.rows[row][c].trim().is_empty()).unwrap_or(false);
+        let dv = self.col("diverged").map(|c| self.rows[row][c].trim() != "1").unwrap_or(false);
+        fv && dv
+    }
+}
+
+/// How a numeric parameter column varies.
+#[derive(Debug, Clone, PartialEq)]
+enum Variation {
+    /// Repeated values: a grid axis with these sorted distinct values.
+    Axis(Vec<f64>),
+    /// All distinct and not evenly spaced: random draws.
+    Random,
+}
+
+fn classify(values: &[f64]) -> Option<Variation> {
+    let mut d: Vec<f64> = values.to_vec();
+    d.sort_by(f64::total_cmp);
+    d.dedup();
+    if d.len() < 2 {
+        return None;
+    }
+    if d.len() < values.len() {
+        return Some(Variation::Axis(d));
+    }
+    // All distinct: a one-instance-per-value axis (linspace/logspace) or random draws.
+    if d.len() >= 3 && !evenly_spaced(&d) && !log_evenly_spaced(&d) {
+        Some(Variation::Random)
+    } else {
+        Some(Variation::Axis(d))
+    }
+}
+
+/// Draws the figures of results folder `o.dir`.
+pub fn plot_results(o: &PlotOptions) -> Result<PlotReport, String> {
+    let table = Table::read(&o.dir.join("metrics.csv"))?;
+    if !Metrics::HEADER.contains(&o.metric.as_str()) {
+        return Err(format!("unknown metric `{}`: expected one of {}", o.metric, Metrics::HEADER.join(", ")));
+    }
+    if table.col(&o.metric).is_none() || table.col("instance").is_none() {
+        return Err(format!("{}: not a sweep's metrics.csv (no `instance` or `{}` column)", o.dir.join("metrics.csv").display(), o.metric));
+    }
+    let out = o.out.clone().unwrap_or_else(|| o.dir.join("plots"));
+    std::fs::create_dir_all(&out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
+    let mut report = PlotReport { out: out.clone(), figures: Vec::new(), notes: Vec::new() };
+    let n = table.rows.len();
+    report.notes.push(format!("{n} instances in {}", o.dir.join("metrics.csv").display()));
+
+    // Which numeric parameters vary, and how.
+    let mut axes: Vec<(&str, Vec<f64>)> = Vec::new();
+    let mut random: Vec<&str> = Vec::new();
+    for key in keys::NUMERIC_KEYS {
+        let Some(c) = table.col(key) else { continue };
+        let vals: Option<Vec<f64>> = (0..n).map(|r| table.num(r, c)).collect();
+        let Some(vals) = vals else { continue }; // empty for some rows (gains of the other law)
+        match classify(&vals) {
+            Some(Variation::Axis(d)) => axes.push((key, d)),
+            Some(Variation::Random) => random.push(key),
+            None => {}
+        }
+    }
+    // Axes in the order of the sweep file's [axes] (the first across, the second up), others after.
+    let order = sweep_axes_order(&o.dir);
+    axes.sort_by_key(|(k, _)| order.iter().position(|o| o == k).unwrap_or(usize::MAX));
+    let laws: Vec<String> = match table.col("law") {
+        Some(c) => {
+            let mut l: Vec<String> = table.rows.iter().map(|r| r[c].clone()).collect();
+            l.sort();
+            l.dedup();
+            l
+        }
+        None => vec![String::new()],
+    };
+
+    // Heat map over the first pair of axes that forms a full grid.
+    let grid = (0..axes.len())
+        .flat_map(|i| (i + 1..axes.len()).map(move |j| (i, j)))
+        .find(|&(i, j)| {
+            let (ci, cj) = (table.col(axes[i].0).unwrap(), table.col(axes[j].0).unwrap());
+            let mut pairs: Vec<(u64, u64)> = (0..n).map(|r| (table.num(r, ci).unwrap().to_bits(), table.num(r, cj).unwrap().to_bits())).collect();
+            pairs.sort();
+            pairs.dedup();
+            pairs.len() == axes[i].1.len() * axes[j].1.len()
+        });
+    match grid {
+        Some((i, j)) => {
+            for law in &laws {
+                let fig = heat_map(&table, &axes[i], &axes[j], &o.metric, law, laws.len() > 1)?;
+                let name = if laws.len() > 1 { format!("heatmap-{}-{law}", o.metric) } else { format!("heatmap-{}", o.metric) };
+                report.figures.push(fig.save(&out, &name)?);
+            }
+            report.notes.push(format!("grid: {} x {} ({} x {} values): heat map of {}", axes[i].0, axes[j].0, axes[i].1.len(), axes[j].1.len(), o.metric));
+        }
+        None => report.notes.push(format!(
+            "no heat map: no two parameters vary on a full grid (grid-like: {})",
+            if axes.is_empty() { "none".to_string() } else { axes.iter().map(|a| a.0).collect::<Vec<_>>().join(", ") }
+        )),
+    }
+
+    // Histograms over random draws.
+    if !random.is_empty() {
+        report.figures.push(histograms(&table, &random)?.save(&out, "histograms")?);
+        report.notes.push(format!("random draws in {}: histograms of the main metrics", random.join(", ")));
+    }
+
+    // Trajectories.
+    let mut trajs: Vec<(usize, PathBuf)> = std::fs::read_dir(o.dir.join("trajectories"))
+        .map(|rd| {
+            rd.flatten()
+                .filter_map(|e| {
+                    let name = e.file_name().into_string().ok()?;
+                    let id = name.strip_prefix("instance-")?.strip_suffix(".csv")?.parse().ok()?;
+                    Some((id, e.path()))
+                })
+                .collect()
+        })
+        .unwrap_or_default();
+    trajs.sort();
+    let total = trajs.len();
+    for (id, path) in trajs.iter().take(o.max_trajectories) {
+        let traj = read_trajectory(path)?;
+        let row = table.col("instance").and_then(|c| table.rows.iter().position(|r| r[c] == id.to_string()));
+        let fig = trajectory_figure(&table, row, *id, &traj, &axes, &random);
+        report.figures.push(fig.save(&out, &format!("trajectory-instance-{id}"))?);
+    }
+    if total > 0 {
+        report.notes.push(format!("trajectories: {} of {} drawn", total.min(o.max_trajectories), total));
+    }
+    write_index(&out, &report)?;
+    Ok(report)
+}
+
+/// Keys of `[axes]` in `DIR/sweep.toml`, in file order (empty when there is none).
+fn sweep_axes_order(dir: &Path) -> Vec<String> {
+    std::fs::read_to_string(dir.join("sweep.toml"))
+        .ok()
+        .and_then(|t| t.parse::<toml::Table>().ok())
+        .and_then(|t| t.get("axes").and_then(|a| a.as_table()).map(|a| a.keys().cloned().collect()))
+        .unwrap_or_default()
+}
+
+fn heat_map(table: &Table, a: &(&str, Vec<f64>), b: &(&str, Vec<f64>), metric: &str, law: &str, per_law: bool) -> Result<Figure, String> {
+    let (ca, cb, cm) = (table.col(a.0).unwrap(), table.col(b.0).unwrap(), table.col(metric).unwrap());
+    let c_law = table.col("law");
+    let (nx, ny) = (a.1.len(), b.1.len());
+    let mut z = vec![vec![None::<f64>; nx]; ny];
+    let mut inside = vec![vec![true; nx]; ny];
+    let mut count = vec![vec![0usize; nx]; ny];
+    for r in 0..table.rows.len() {
+        if per_law && c_law.map(|c| table.rows[r][c] != law).unwrap_or(false) {
+            continue;
+        }
+        let ix = a.1.iter().position(|&v| v == table.num(r, ca).unwrap()).unwrap();
+        let iy = b.1.iter().position(|&v| v == table.num(r, cb).unwrap()).unwrap();
+        count[iy][ix] += 1;
+        if let Some(v) = table.num(r, cm) {
+            z[iy][ix] = Some(z[iy][ix].map_or(v, |old: f64| old.max(v)));
+        }
+        inside[iy][ix] &= table.inside(r);
+    }
+    for iy in 0..ny {
+        for ix in 0..nx {
+            inside[iy][ix] &= count[iy][ix] > 0;
+        }
+    }
+    let per_cell = count.iter().flatten().copied().max().unwrap_or(0);
+    let vals: Vec<f64> = z.iter().flatten().flatten().copied().filter(|v| v.is_finite()).collect();
+    let positive = !vals.is_empty() && vals.iter().all(|&v| v > 0.0);
+    let (lo, hi) = vals.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &v| (l.min(v), h.max(v)));
+    let z_scale = if positive && hi / lo > 20.0 { Scale::Log } else { Scale::Linear };
+    let (xs, ys) = (Scale::detect(&a.1), Scale::detect(&b.1));
+    let feasible = inside.iter().flatten().filter(|&&x| x).count();
+    let law_txt = if law.is_empty() { String::new() } else { format!(", law {law}") };
+    let title = format!("{} over {} × {}{law_txt}", labels::metric_title(metric), labels::symbol(a.0), labels::symbol(b.0));
+    let map = HeatMap {
+        title,
+        x_label: labels::parameter(a.0),
+        y_label: labels::parameter(b.0),
+        z_label: labels::metric(metric),
+        x_edges: edges_from_centers(&a.1, xs),
+        y_edges: edges_from_centers(&b.1, ys),
+        x_scale: xs,
+        y_scale: ys,
+        z,
+        color_map: ColorMap::Viridis,
+        z_scale,
+        z_range: None,
+        outline: Some(inside),
+        outline_label: Some(format!(
+            "outlined: inside the envelope |e| < ρ(t) throughout, not diverged ({feasible} of {} cells){}",
+            nx * ny,
+            if per_cell > 1 { format!("; worst of {per_cell} instances per cell") } else { String::new() }
+        )),
+        annotate: nx * ny <= 160,
+        x_ticks: Some(a.1.clone()),
+        y_ticks: Some(b.1.clone()),
+    };
+    let mut fig = Figure::single(Panel::Heat(map));
+    fig.panel_size = (980, 640);
+    Ok(fig)
+}
+
+/// Metrics histogrammed over random draws.
+const HISTOGRAM_METRICS: [&str; 6] = ["max_e_over_rho", "settling_time_s", "tip_residual_m", "tau_max_nm", "f_max_n", "e_final_rad"];
+
+fn histograms(table: &Table, random: &[&str]) -> Result<Figure, String> {
+    let c_div = table.col("diverged");
+    let ok: Vec<usize> = (0..table.rows.len()).filter(|&r| c_div.map(|c| table.rows[r][c].trim() != "1").unwrap_or(true)).collect();
+    let diverged = table.rows.len() - ok.len();
+    let inside = ok.iter().filter(|&&r| table.inside(r)).count();
+    let mut panels = Vec::new();
+    for m in HISTOGRAM_METRICS {
+        let Some(c) = table.col(m) else { continue };
+        let values: Vec<f64> = ok.iter().filter_map(|&r| table.num(r, c)).collect();
+        let mut h = Histogram::new(&labels::metric_title(m), &labels::metric(m), values);
+        if m == "max_e_over_rho" {
+            h = h.with_marker(1.0, "envelope boundary |e| = ρ");
+        }
+        panels.push(Panel::Hist(h));
+    }
+    let title = format!(
+        "Metrics over {} instances (random: {}); inside the envelope: {inside} ({:.1} %){}",
+        table.rows.len(),
+        random.iter().map(|k| labels::symbol(k)).collect::<Vec<_>>().join(", "),
+        100.0 * inside as f64 / table.rows.len().max(1) as f64,
+        if diverged > 0 { format!("; {diverged} diverged, not shown") } else { String::new() }
+    );
+    Ok(Figure::grid(&title, 3, panels))
+}
+
+fn trajectory_figure(table: &Table, row: Option<usize>, id: usize, traj: &[[f64; 8]], axes: &[(&str, Vec<f64>)], random: &[&str]) -> Figure {
+    let mut desc = vec![format!("instance {id}")];
+    let mut theta_d = None;
+    if let Some(r) = row {
+        if let Some(c) = table.col("law") {
+            desc.push(format!("law {}", table.rows[r][c]));
+        }
+        for key in axes.iter().map(|a| a.0).chain(random.iter().copied()) {
+            if let Some(v) = table.col(key).and_then(|c| table.num(r, c)) {
+                desc.push(format!("{} = {}", labels::symbol(key), super::fmt_tick(v)));
+            }
+        }
+        theta_d = table.col("envelope.theta_d").and_then(|c| table.num(r, c));
+        if let Some(m) = table.col("max_e_over_rho").and_then(|c| table.num(r, c)) {
+            let verdict = if table.inside(r) { "inside the envelope" } else { "leaves the envelope" };
+            desc.push(format!("{verdict} (max |e|/ρ = {})", super::fmt_tick(m)));
+        }
+    }
+    let t_end = traj.last().map(|r| r[col::T]).unwrap_or(1.0);
+    let mut theta = LineChart::new("attitude θ(t)", labels::TIME, labels::THETA).with_legend(Legend::LowerRight);
+    if let Some(td) = theta_d {
+        theta = theta.with_series(Series::dashed("θ_d", vec![(0.0, td), (t_end, td)], color::BLACK));
+    }
+    theta = theta.with_series(Series::line("θ(t)", series(traj, col::THETA), color::BLUE));
+    let rho = series(traj, col::RHO);
+    let error = LineChart::new("tracking error e(t) in its envelope", labels::TIME, labels::ERROR)
+        .with_envelope(&rho)
+        .with_series(Series::line("e(t)", series(traj, col::E), color::BLUE));
+    let tip = LineChart::new("tip deflection w(l, t)", labels::TIME, labels::TIP).with_series(Series::line("w(l, t)", series(traj, col::W_TIP), color::GREEN));
+    let torque = LineChart::new("hub torque τ(t)", labels::TIME, labels::TORQUE).with_series(Series::line("τ(t)", series(traj, col::TAU), color::PURPLE));
+    Figure::grid(&desc.join(", "), 2, vec![Panel::Line(theta), Panel::Line(error), Panel::Line(tip), Panel::Line(torque)])
+}
+
+fn write_index(out: &Path, report: &PlotReport) -> Result<(), String> {
+    let mut s = String::from("# Figures\n\n");
+    for n in &report.notes {
+        s.push_str(&format!("- {n}\n"));
+    }
+    s.push('\n');
+    let mut groups: BTreeMap<String, Vec<&Written>> = BTreeMap::new();
+    for w in &report.figures {
+        let name = w.png.file_stem().and_then(|s| s.to_str()).unwrap_or("").to_string();
+        let group = name.split('-').next().unwrap_or("").to_string();
+        groups.entry(group).or_default().push(w);
+    }
+    for w in groups.values().flatten() {
+        let file = w.png.file_name().and_then(|s| s.to_str()).unwrap_or("");
+        s.push_str(&format!("![{file}]({file})\n\n"));
+    }
+    crate::output::write_atomic(&out.join("index.md"), s.as_bytes()).map_err(|e| e.to_string())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn variations() {
+        assert_eq!(classify(&[1.0, 1.0]), None);
+        assert_eq!(classify(&[1.0, 2.0, 1.0, 2.0]), Some(Variation::Axis(vec![1.0, 2.0])));
+        assert_eq!(classify(&[5.0, 10.0, 15.0]), Some(Variation::Axis(vec![5.0, 10.0, 15.0])));
+        assert_eq!(classify(&[0.01, 0.1, 1.0]), Some(Variation::Axis(vec![0.01, 0.1, 1.0])));
+        assert_eq!(classify(&[4.7, 5.2, 4.9, 5.6]), Some(Variation::Random));
+    }
+}

@@ -1,0 +1,75 @@
+//! Trajectories as the kernels capture them (rows of [`TRAJ_COLUMNS`]): reading them back from
+//! CSV, and taking one column as an `(t, y)` series.
+
+use crate::scheme::layout::TRAJ_COLUMNS;
+use std::path::Path;
+
+/// Column indices of a trajectory row (`t, theta, omega, e, rho, w_tip, tau, f`).
+pub mod col {
+    /// Time, s.
+    pub const T: usize = 0;
+    /// Attitude angle theta, rad.
+    pub const THETA: usize = 1;
+    /// Angular velocity theta_t, rad/s.
+    pub const OMEGA: usize = 2;
+    /// Tracking error e = theta - theta_d, rad.
+    pub const E: usize = 3;
+    /// Envelope rho(t), rad.
+    pub const RHO: usize = 4;
+    /// Tip deflection w(l, t), m.
+    pub const W_TIP: usize = 5;
+    /// Applied hub torque, N m.
+    pub const TAU: usize = 6;
+    /// Tip force, N.
+    pub const F: usize = 7;
+}
+
+/// A trajectory: rows of the 8 columns above.
+pub type Trajectory = Vec<[f64; 8]>;
+
+/// `(t, row[c])` for every row. Rows past a divergence (all zero after t = 0) are dropped.
+pub fn series(traj: &[[f64; 8]], c: usize) -> Vec<(f64, f64)> {
+    valid(traj).iter().map(|r| (r[col::T], r[c])).collect()
+}
+
+/// The rows up to the last one actually written (the kernels leave rows past a divergence zero).
+pub fn valid(traj: &[[f64; 8]]) -> &[[f64; 8]] {
+    let end = traj.iter().rposition(|r| r[col::T] > 0.0 || r[col::RHO] > 0.0).map(|k| k + 1).unwrap_or(0);
+    &traj[..end]
+}
+
+/// Reads a trajectory CSV (header [`TRAJ_COLUMNS`]).
+pub fn read_trajectory(path: &Path) -> Result<Trajectory, String> {
+    let mut rdr = csv::Reader::from_path(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    let head: Vec<String> = rdr.headers().map_err(|e| format!("{}: {e}", path.display()))?.iter().map(String::from).collect();
+    if head != TRAJ_COLUMNS {
+        return Err(format!("{}: header {:?}, expected {:?}", path.display(), head, TRAJ_COLUMNS));
+    }
+    let mut out = Vec::new();
+    for (k, rec) in rdr.records().enumerate() {
+        let rec = rec.map_err(|e| format!("{}: {e}", path.display()))?;
+        let mut row = [0.0; 8];
+        for (i, v) in rec.iter().enumerate().take(8) {
+            row[i] = v.trim().parse().map_err(|_| format!("{}:{}: `{v}` is not a number", path.display(), k + 2))?;
+        }
+        out.push(row);
+    }
+    Ok(out)
+}
+
+/// Largest `|row[c]|` over rows with `t >= t0`; `None` when there are none.
+pub fn max_abs_after(traj: &[[f64; 8]], c: usize, t0: f64) -> Option<f64> {
+    valid(traj).iter().filter(|r| r[col::T] >= t0 - 1e-9).map(|r| r[c].abs()).reduce(f64::max)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn column_indices_match_the_layout() {
+        for (i, name) in [(col::T, "t"), (col::THETA, "theta"), (col::OMEGA, "omega"), (col::E, "e"), (col::RHO, "rho"), (col::W_TIP, "w_tip"), (col::TAU, "tau"), (col::F, "f")] {
+            assert_eq!(TRAJ_COLUMNS[i], name);
+        }
+    }
+}

@@ -1,0 +1,76 @@
+//! The beam's deformation field `w(x, t)` of one instance, from the CPU mirror of the kernel scheme.
+//!
+//! The GPU kernels read back only metrics and the decimated trajectory (`TRAJ_COLUMNS`), never the
+//! nodal state. Where a figure needs the whole beam (the paper's Figs. 7 and 12), this steps the same
+//! instance through the mirror's [`run_steps`](super::step::run_steps) (f64, the same scheme, step
+//! and operation order as the kernels) and records `w` at every node every `every` steps.
+
+use super::layout::{p, s, u};
+use super::mirror::param_row;
+use super::prepare::KernelBatch;
+use super::step::{run_steps, InstanceState};
+use crate::metrics::{slot, Metrics};
+
+/// `w(x_j, t_k)` on the scheme's grid.
+#[derive(Debug, Clone)]
+pub struct Field {
+    /// Node positions `x_j = j h`, `j = 0..=N`, m, measured from the hub surface (`x_0 = 0` is the
+    /// clamp, where `w = 0`; `x_N = l` is the tip).
+    pub x: Vec<f64>,
+    /// Sample times `t_k = k every dt`, s, up to the horizon (or the divergence).
+    pub t: Vec<f64>,
+    /// `w[k][j]`: deflection at `x_j` and `t_k`, m (`w[k][0] = 0`).
+    pub w: Vec<Vec<f64>>,
+    /// The instance's metrics from this same run (equal to the CPU backend's for the batch).
+    pub metrics: Metrics,
+}
+
+/// Steps instance `k` of `batch` through the f64 CPU mirror, recording the field every `every`
+/// steps (`every >= 1`; sample 0 is the initial state, and the last step is always included when
+/// it falls on the grid of `every`).
+pub fn capture_field(batch: &KernelBatch, k: usize, every: u32) -> Field {
+    let setup = batch.setup;
+    let nodes = setup.nodes;
+    let every = every.max(1);
+    let pr = param_row::<f64>(batch, k);
+    let ur = &batch.uparams[k * u::COUNT..(k + 1) * u::COUNT];
+    let mut st = InstanceState::<f64>::initial(&setup, batch.theta_d[k]);
+    let h = pr[p::H];
+    let x: Vec<f64> = (0..=nodes).map(|j| j as f64 * h).collect();
+    let (mut t, mut w) = (Vec::new(), Vec::new());
+    for n in 0..=setup.steps {
+        if st.metrics[slot::DIVERGED] > 0.0 {
+            break;
+        }
+        if n % every == 0 {
+            t.push(n as f64 * setup.dt);
+            let mut row = Vec::with_capacity(nodes + 1);
+            row.push(0.0);
+            row.extend_from_slice(&st.state[s::W0..s::W0 + nodes]);
+            w.push(row);
+        }
+        run_steps(&pr, ur, &mut st, &setup, n, n + 1, None);
+    }
+    Field { x, t, w, metrics: Metrics::from_slots(&st.metrics) }
+}
+
+impl Field {
+    /// The field as CSV: header `t,x=0,x=<x_1>,...` (m), one row per sample time.
+    pub fn to_csv(&self) -> Vec<u8> {
+        let mut out = csv::Writer::from_writer(Vec::new());
+        let mut head = vec!["t".to_string()];
+        head.extend(self.x.iter().map(|x| format!("x={x}")));
+        out.write_record(&head).unwrap();
+        for (t, row) in self.t.iter().zip(&self.w) {
+            let mut rec = vec![format!("{t:.9e}")];
+            rec.extend(row.iter().map(|v| format!("{v:.9e}")));
+            out.write_record(&rec).unwrap();
+        }
+        out.into_inner().unwrap()
+    }
+
+    /// Largest |w| over the field, m.
+    pub fn max_abs(&self) -> f64 {
+        self.w.iter().flatten().fold(0.0, |m: f64, v| m.max(v.abs()))
+    }
+}

@@ -1,0 +1,163 @@
+//! Figures: the generic figure functions (line chart with an envelope band, heat map with an
+//! outline, histogram), and `flexsweep plot` / `run --plot` on a grid sweep (a short-horizon copy
+//! of sweeps/gains_k1_k3.toml) and on a small random sweep. CPU backend, short horizons.
+
+mod figcheck;
+
+use figcheck::{assert_png, assert_svg, read_csv};
+use flexsweep::plot::{color, ColorMap, Figure, HeatMap, Histogram, LineChart, Panel, Scale, Series};
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn flexsweep(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_flexsweep")).args(args).output().unwrap()
+}
+
+fn ok(args: &[&str]) -> String {
+    let o = flexsweep(args);
+    assert!(o.status.success(), "flexsweep {args:?} failed:\n{}\n{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+/// Writes a copy of a sweep file with a shorter horizon and extra `[sweep]` lines.
+fn sweep_copy(dir: &Path, src: &str, horizon_s: f64, extra: &str) -> PathBuf {
+    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join(src)).unwrap();
+    assert!(text.contains("horizon_s = 200.0"));
+    let text = text.replace("horizon_s = 200.0", &format!("horizon_s = {horizon_s:?}")).replace("[sweep]\n", &format!("[sweep]\n{extra}\n"));
+    let path = dir.join(Path::new(src).file_name().unwrap());
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+#[test]
+fn figure_functions_write_png_and_svg_of_the_stated_size() {
+    let tmp = tempfile::tempdir().unwrap();
+    let t: Vec<f64> = (0..=400).map(|k| k as f64 * 0.5).collect();
+    let rho: Vec<(f64, f64)> = t.iter().map(|&t| (t, 0.58 * (-0.05 * t).exp() + 0.02)).collect();
+    let e: Vec<(f64, f64)> = t.iter().map(|&t| (t, -0.5 * (-0.06 * t).exp() * (0.1 * t).cos())).collect();
+    let line = LineChart::new("e(t) in ±ρ(t)", "time t (s)", "tracking error e (rad)").with_envelope(&rho).with_series(Series::line("e(t)", e, color::BLUE));
+    let cells: Vec<Vec<Option<f64>>> = (0..3).map(|iy| (0..4).map(|ix| if ix == 3 && iy == 0 { None } else { Some(0.8 + 0.1 * (ix + iy) as f64) }).collect()).collect();
+    let heat = HeatMap {
+        title: "a heat map".into(),
+        x_label: "k1 (N m/rad)".into(),
+        y_label: "k3 (N m s/rad)".into(),
+        z_label: "max |e|/ρ (–)".into(),
+        x_edges: vec![0.0, 1.0, 2.0, 3.0, 4.0],
+        y_edges: vec![10.0, 20.0, 40.0, 80.0],
+        x_scale: Scale::Linear,
+        y_scale: Scale::Log,
+        z: cells.clone(),
+        color_map: ColorMap::Viridis,
+        z_scale: Scale::Linear,
+        z_range: None,
+        outline: Some(cells.iter().map(|r| r.iter().map(|v| v.map(|v| v < 1.0).unwrap_or(false)).collect()).collect()),
+        outline_label: Some("outlined: feasible".into()),
+        annotate: true,
+        x_ticks: Some(vec![0.5, 1.5, 2.5, 3.5]),
+        y_ticks: None,
+    };
+    let hist = Histogram::new("a histogram", "max |e|/ρ (–)", (0..200).map(|k| 0.8 + 0.002 * k as f64).collect()).with_marker(1.0, "|e| = ρ");
+    let fig = Figure::grid("three panels", 2, vec![Panel::Line(line), Panel::Heat(heat), Panel::Hist(hist)]);
+    assert_eq!(fig.size(), (2 * 760, 2 * 500 + 44));
+    let w = fig.save(tmp.path(), "three").unwrap();
+    assert_eq!(w.size, fig.size());
+    assert_png(&w.png, fig.size());
+    // Cell annotations (3 significant digits, "–" for no value), the outline legend, the ticks.
+    assert_svg(&w.svg, fig.size(), 10_000, &["three panels", "±ρ(t)", "0.800", "1.30", "–", "outlined: feasible", "|e| = ρ", "n = 200", "3.5", "k3 (N m s/rad)"]);
+    // One panel on its own: the default size.
+    let one = Figure::single(Panel::Line(LineChart::new("empty", "x (m)", "y (m)"))).save(tmp.path(), "empty").unwrap();
+    assert_png(&one.png, (760, 500));
+}
+
+#[test]
+fn run_plot_draws_a_heat_map_over_the_grid_with_the_feasible_cells_outlined() {
+    let tmp = tempfile::tempdir().unwrap();
+    let file = sweep_copy(tmp.path(), "sweeps/gains_k1_k3.toml", 30.0, "trajectories = [0, 47]");
+    let dir = tmp.path().join("gains");
+    let stdout = ok(&["run", s(&file), "--out", s(&dir), "--backend", "cpu", "--quiet", "--plot"]);
+    assert!(stdout.contains("grid: law.k1 x law.k3 (8 x 6 values)"), "{stdout}");
+    let plots = dir.join("plots");
+    // The number of feasible cells, from metrics.csv, is the one the figure states.
+    let (h, rows) = read_csv(&dir.join("metrics.csv"));
+    let c = |n: &str| h.iter().position(|x| x == n).unwrap();
+    let feasible = rows.iter().filter(|r| r[c("first_violation_s")].is_empty() && r[c("diverged")] == "0").count();
+    assert_png(&plots.join("heatmap-max_e_over_rho.png"), (980, 640));
+    let svg = assert_svg(
+        &plots.join("heatmap-max_e_over_rho.svg"),
+        (980, 640),
+        20_000,
+        &["k1 (N m/rad)", "k3 (N m s/rad)", "max |e|/ρ (–)", &format!("({feasible} of 48 cells)")],
+    );
+    // Every cell is drawn with its value (3 significant digits) at the axis values.
+    for r in &rows {
+        let v: f64 = r[c("max_e_over_rho")].parse().unwrap();
+        let txt = if v < 1.0 { format!("{v:.3}") } else if v < 10.0 { format!("{v:.2}") } else if v < 100.0 { format!("{v:.1}") } else { format!("{v:.0}") };
+        assert!(svg.contains(&format!(">\n{txt}\n<")) || svg.contains(&format!(">{txt}<")), "cell value {txt} not drawn");
+    }
+    for k1 in ["5", "10", "40"] {
+        assert!(svg.contains(&format!("\n{k1}\n")), "tick {k1} missing");
+    }
+    // The two selected trajectories, each theta, e in its envelope, tip and torque.
+    for id in [0, 47] {
+        assert_png(&plots.join(format!("trajectory-instance-{id}.png")), (1520, 1044));
+        assert_svg(&plots.join(format!("trajectory-instance-{id}.svg")), (1520, 1044), 20_000, &["±ρ(t)", "θ_d", "tip deflection w(l, t) (m)", "hub torque τ (N m)", &format!("instance {id}, law ppc")]);
+    }
+    let index = std::fs::read_to_string(plots.join("index.md")).unwrap();
+    assert!(index.contains("(heatmap-max_e_over_rho.png)") && index.contains("(trajectory-instance-47.png)"));
+    assert!(!plots.join("histograms.png").exists(), "a grid has no random draws");
+
+    // `flexsweep plot` on the same folder, another metric, another folder.
+    let other = tmp.path().join("other");
+    let out = ok(&["plot", s(&dir), "--metric", "settling_time_s", "--out", s(&other), "--max-trajectories", "1"]);
+    assert!(out.contains("trajectories: 1 of 2 drawn"), "{out}");
+    assert_png(&other.join("heatmap-settling_time_s.png"), (980, 640));
+    assert_svg(&other.join("heatmap-settling_time_s.svg"), (980, 640), 20_000, &["settling time, |e| ≤ tol (s)"]);
+    assert!(other.join("trajectory-instance-0.png").exists() && !other.join("trajectory-instance-47.png").exists());
+}
+
+#[test]
+fn plot_draws_histograms_of_a_random_sweep() {
+    let tmp = tempfile::tempdir().unwrap();
+    let file = tmp.path().join("mc.toml");
+    std::fs::write(
+        &file,
+        "[sweep]\nname = \"mc\"\nseed = 3\ntrajectories = [2]\n\n[base]\ncase = 1\nlaw = \"ppc\"\n\n[numerics]\nhorizon_s = 10.0\n\n\
+         [random]\nsamples = 40\n\"plant.l\" = { uniform = [4.0, 6.0] }\n\"plant.ih\" = { log_uniform = [250.0, 550.0] }\n",
+    )
+    .unwrap();
+    let dir = tmp.path().join("mc");
+    ok(&["run", s(&file), "--out", s(&dir), "--backend", "cpu", "--quiet"]);
+    let out = ok(&["plot", s(&dir)]);
+    assert!(out.contains("random draws in plant.l, plant.ih"), "{out}");
+    assert!(out.contains("no heat map"), "{out}");
+    let plots = dir.join("plots");
+    let (h, rows) = read_csv(&dir.join("metrics.csv"));
+    let div = h.iter().position(|x| x == "diverged").unwrap();
+    let shown = rows.iter().filter(|r| r[div] == "0").count();
+    assert_png(&plots.join("histograms.png"), (3 * 760, 2 * 500 + 44));
+    assert_svg(
+        &plots.join("histograms.svg"),
+        (3 * 760, 2 * 500 + 44),
+        10_000,
+        &["Metrics over 40 instances (random: l, I_h)", &format!("n = {shown},"), "envelope boundary |e| = ρ", "instances", "max |τ| (N m)"],
+    );
+    assert_png(&plots.join("trajectory-instance-2.png"), (1520, 1044));
+    assert_eq!(std::fs::read_dir(&plots).unwrap().filter(|e| e.as_ref().unwrap().path().extension().is_some_and(|x| x == "png")).count(), 2);
+}
+
+#[test]
+fn plot_refuses_what_it_cannot_draw() {
+    let tmp = tempfile::tempdir().unwrap();
+    let o = flexsweep(&["plot", s(tmp.path())]);
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("metrics.csv"));
+    std::fs::write(tmp.path().join("metrics.csv"), "instance,law,max_e_over_rho\n0,ppc,0.9\n").unwrap();
+    let o = flexsweep(&["plot", s(tmp.path()), "--metric", "nonsense"]);
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("unknown metric `nonsense`") && err.contains("max_e_over_rho"), "{err}");
+}
