@@ -582,6 +582,7 @@ fn write_outputs(
         write_atomic(&out.join("feasible_region.csv"), &csv_bytes(&h, &rows)).map_err(io)?;
     }
     write_atomic(&out.join("search.toml"), spec.text.as_bytes()).map_err(io)?;
+    let figures = draw_figures(spec, out, all, &front, map_rows)?;
 
     // best.toml: usable as a sweep file.
     if let Some(b) = best {
@@ -675,6 +676,9 @@ fn write_outputs(
         let nf = map_rows.iter().filter(|r| r.3).count();
         s.push_str(&format!("Feasible region map: {nf} of {} cells feasible (`feasible_region.csv`).\n\n", map_rows.len()));
     }
+    for f in &figures {
+        s.push_str(&format!("![{f}](figures/{f}.png)\n\n"));
+    }
     s.push_str("## Verification on the truth tier\n\n");
     match ver {
         Some(v) => s.push_str(&format!(
@@ -689,6 +693,66 @@ fn write_outputs(
         None => s.push_str("Not run: no feasible gains.\n"),
     }
     write_atomic(&out.join("search.md"), s.as_bytes()).map_err(io)
+}
+
+/// The Pareto figure (all feasible candidates, the front joined) and the feasible-region map, in
+/// `out/figures/`. Returns the figure names.
+fn draw_figures(spec: &SearchSpec, out: &Path, all: &[Candidate], front: &[&Candidate], map_rows: &[(f64, f64, f64, bool, f64)]) -> Result<Vec<String>, String> {
+    use crate::plot::heatmap::{edges_from_centers, ColorMap, HeatMap, Scale};
+    use crate::plot::line::{LineChart, Series};
+    use crate::plot::{color, labels, Figure, Panel};
+    let dir = out.join("figures");
+    let mut names = Vec::new();
+    let feasible: Vec<(f64, f64)> = all.iter().filter(|c| c.feasible).map(|c| (c.worst.settling_time_s, c.worst.effort_tau_n2m2s)).collect();
+    if !feasible.is_empty() {
+        let front_pts: Vec<(f64, f64)> = front.iter().map(|c| (c.worst.settling_time_s, c.worst.effort_tau_n2m2s)).collect();
+        let chart = LineChart::new(
+            &format!("Pareto front of `{}`: worst case over {} plants", spec.name, spec.samples.len()),
+            "worst settling time (s)",
+            "worst ∫ τ² dt (N² m² s)",
+        )
+        .with_series(Series::dots("feasible candidates", feasible, color::GRAY))
+        .with_series(Series::line("Pareto front", front_pts.clone(), color::RED))
+        .with_series(Series::dots("front points", front_pts, color::RED));
+        Figure::single(Panel::Line(chart)).save(&dir, "pareto")?;
+        names.push("pareto".to_string());
+    }
+    if let (Some((ia, ib)), false) = (spec.map, map_rows.is_empty()) {
+        let m = spec.map_cells;
+        let xs: Vec<f64> = (0..m).map(|i| map_rows[i * m].0).collect();
+        let ys: Vec<f64> = (0..m).map(|j| map_rows[j].1).collect();
+        let scale = |g: &GainAxis| if g.log { Scale::Log } else { Scale::Linear };
+        let (sx, sy) = (scale(&spec.gains[ia]), scale(&spec.gains[ib]));
+        // z[iy][ix]: map row c = ix * m + iy.
+        let z: Vec<Vec<Option<f64>>> = (0..m).map(|iy| (0..m).map(|ix| Some(map_rows[ix * m + iy].2)).collect()).collect();
+        let inside: Vec<Vec<bool>> = (0..m).map(|iy| (0..m).map(|ix| map_rows[ix * m + iy].3).collect()).collect();
+        let nf = map_rows.iter().filter(|r| r.3).count();
+        let hi = map_rows.iter().map(|r| r.2).fold(0.0f64, f64::max);
+        let map = HeatMap {
+            title: format!("Robust feasibility of `{}` over {} × {}", spec.name, labels::symbol(&spec.gains[ia].key), labels::symbol(&spec.gains[ib].key)),
+            x_label: labels::parameter(&spec.gains[ia].key),
+            y_label: labels::parameter(&spec.gains[ib].key),
+            z_label: "worst max |e|/ρ over the set".into(),
+            x_edges: edges_from_centers(&xs, sx),
+            y_edges: edges_from_centers(&ys, sy),
+            x_scale: sx,
+            y_scale: sy,
+            z,
+            color_map: ColorMap::Viridis,
+            z_scale: if hi > 20.0 { Scale::Log } else { Scale::Linear },
+            z_range: None,
+            outline: Some(inside),
+            outline_label: Some(format!("outlined: robustly feasible (every plant inside the envelope, constraints met): {nf} of {} cells; other gains at the best candidate's", m * m)),
+            annotate: m * m <= 160,
+            x_ticks: Some(xs),
+            y_ticks: Some(ys),
+        };
+        let mut fig = Figure::single(Panel::Heat(map));
+        fig.panel_size = (980, 640);
+        fig.save(&dir, "feasible_region")?;
+        names.push("feasible_region".to_string());
+    }
+    Ok(names)
 }
 
 fn toml_value(v: &Value) -> String {

@@ -115,6 +115,16 @@ fn small_search_outputs_are_consistent_and_deterministic() {
     assert!(md.contains("instance-runs") && md.contains("Verification on the truth tier") && md.contains("fresh samples"), "{md}");
     // (2 x 8 candidates + 9 map cells) x (3 + 2 corners) samples.
     assert!(md.contains(&format!("{} instance-runs", (16 + 9) * 5)), "{md}");
+    // The Pareto and feasible-region figures, PNG and SVG.
+    for f in ["pareto", "feasible_region"] {
+        let png = std::fs::read(o.join("figures").join(format!("{f}.png"))).unwrap();
+        assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n", "{f}.png is a PNG");
+        let w = u32::from_be_bytes(png[16..20].try_into().unwrap());
+        assert!(w >= 700, "{f}.png is {w} px wide");
+        let svg = std::fs::read_to_string(o.join("figures").join(format!("{f}.svg"))).unwrap();
+        assert!(svg.contains("<svg") && svg.len() > 2000);
+    }
+    assert!(md.contains("figures/pareto.png"));
     // Same file, same seed: same candidates.
     let o2 = run("b");
     assert_eq!(std::fs::read_to_string(o.join("candidates.csv")).unwrap(), std::fs::read_to_string(o2.join("candidates.csv")).unwrap());

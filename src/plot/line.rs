@@ -21,12 +21,19 @@ pub struct Series {
     /// Stroke width, px.
     pub width: u32,
     pub dashed: bool,
+    /// Draw the points as dots instead of joining them (a scatter).
+    pub markers: bool,
 }
 
 impl Series {
     /// A solid 2 px line.
     pub fn line(label: &str, points: Vec<(f64, f64)>, color: RGBColor) -> Self {
-        Self { label: Some(label.to_string()), points, color, width: 2, dashed: false }
+        Self { label: Some(label.to_string()), points, color, width: 2, dashed: false, markers: false }
+    }
+
+    /// Dots, 4 px radius (a scatter).
+    pub fn dots(label: &str, points: Vec<(f64, f64)>, color: RGBColor) -> Self {
+        Self { markers: true, ..Self::line(label, points, color) }
     }
 
     /// A dashed 2 px line.
@@ -184,7 +191,9 @@ impl LineChart {
         for s in &self.series {
             let pts: Vec<(f64, f64)> = thin(&s.points).into_iter().filter(|(x, y)| x.is_finite() && y.is_finite()).collect();
             let style = s.color.stroke_width(s.width);
-            let drawn = if s.dashed {
+            let drawn = if s.markers {
+                chart.draw_series(pts.into_iter().map(|p| Circle::new(p, 4, s.color.filled()))).map_err(err)?
+            } else if s.dashed {
                 chart.draw_series(DashedLineSeries::new(pts, 9, 6, style)).map_err(err)?
             } else {
                 chart.draw_series(LineSeries::new(pts, style)).map_err(err)?
