@@ -50,12 +50,8 @@ struct PaperArgs {
     /// Output folder (created).
     #[arg(long)]
     out: PathBuf,
-    /// `auto` (GPU if an adapter exists, else CPU), `gpu` or `cpu`.
-    #[arg(long, default_value = "auto", value_parser = ["auto", "gpu", "cpu"])]
-    backend: String,
-    /// Kernel precision.
-    #[arg(long, default_value = "f64", value_parser = ["f64", "f32"])]
-    precision: String,
+    #[command(flatten)]
+    exec: BackendArgs,
 }
 
 #[derive(clap::Args)]
@@ -73,6 +69,23 @@ struct PlotArgs {
     max_trajectories: usize,
 }
 
+/// Where and in what precision kernels run (shared by every command that runs them).
+#[derive(clap::Args)]
+struct BackendArgs {
+    /// `auto` (GPU if an adapter exists, else CPU, said on screen), `gpu` or `cpu`.
+    #[arg(long, default_value = "auto", value_parser = ["auto", "gpu", "cpu"])]
+    backend: String,
+    /// Kernel precision.
+    #[arg(long, default_value = "f64", value_parser = ["f64", "f32"])]
+    precision: String,
+}
+
+impl BackendArgs {
+    fn precision(&self) -> Result<flexsweep::engine::Precision, String> {
+        flexsweep::engine::Precision::parse(&self.precision)
+    }
+}
+
 #[derive(clap::Args)]
 struct RunArgs {
     /// The sweep file (TOML; see sweeps/README.md).
@@ -80,12 +93,8 @@ struct RunArgs {
     /// Output folder.
     #[arg(long)]
     out: PathBuf,
-    /// `auto` (GPU if an adapter exists, else CPU), `gpu` or `cpu`.
-    #[arg(long, default_value = "auto", value_parser = ["auto", "gpu", "cpu"])]
-    backend: String,
-    /// Kernel precision.
-    #[arg(long, default_value = "f64", value_parser = ["f64", "f32"])]
-    precision: String,
+    #[command(flatten)]
+    exec: BackendArgs,
     /// Continue an interrupted run in --out (completed batches are kept).
     #[arg(long)]
     resume: bool,
@@ -107,12 +116,8 @@ struct SearchArgs {
     /// Output folder.
     #[arg(long)]
     out: PathBuf,
-    /// `auto` (GPU if an adapter exists, else CPU), `gpu` or `cpu`.
-    #[arg(long, default_value = "auto", value_parser = ["auto", "gpu", "cpu"])]
-    backend: String,
-    /// Kernel precision.
-    #[arg(long, default_value = "f64", value_parser = ["f64", "f32"])]
-    precision: String,
+    #[command(flatten)]
+    exec: BackendArgs,
     /// No per-generation lines.
     #[arg(long)]
     quiet: bool,
@@ -208,12 +213,8 @@ struct SimulateArgs {
     /// scheme (FD + velocity Verlet) on the chosen backend.
     #[arg(long, default_value = "truth", value_parser = ["truth", "kernel"])]
     tier: String,
-    /// Backend of the kernel tier: `auto` (GPU if an adapter exists, else CPU), `gpu`, `cpu`.
-    #[arg(long, default_value = "auto", value_parser = ["auto", "gpu", "cpu"])]
-    backend: String,
-    /// Precision of the kernel tier.
-    #[arg(long, default_value = "f64", value_parser = ["f64", "f32"])]
-    precision: String,
+    #[command(flatten)]
+    exec: BackendArgs,
     /// Output folder (created).
     #[arg(long)]
     out: PathBuf,
@@ -311,7 +312,7 @@ fn cmd_simulate(a: SimulateArgs) -> Result<(), String> {
             ];
             (run.metrics, run.trajectory, ctx)
         }
-        _ => flexsweep::engine::simulate_kernel(&inst, &numerics, &a.backend, &a.precision)?,
+        _ => flexsweep::engine::simulate_kernel(&inst, &numerics, &a.exec.backend, &a.exec.precision)?,
     };
     let dir = &a.out;
     write_atomic(&dir.join("trajectory.csv"), &trajectory_csv(&trajectory)).map_err(|e| e.to_string())?;
@@ -345,8 +346,8 @@ fn cmd_run(a: RunArgs) -> Result<(), String> {
     let shard = a.shard.as_deref().map(Shard::parse).transpose()?.unwrap_or(Shard::all());
     let opts = RunOptions {
         out: a.out.clone(),
-        backend: a.backend,
-        precision: flexsweep::engine::Precision::parse(&a.precision)?,
+        precision: a.exec.precision()?,
+        backend: a.exec.backend,
         resume: a.resume,
         shard,
         quiet: a.quiet,
@@ -372,8 +373,8 @@ fn cmd_run(a: RunArgs) -> Result<(), String> {
 
 fn cmd_paper(a: PaperArgs) -> Result<(), String> {
     let mut opts = flexsweep::paper::PaperOptions::new(&a.out);
-    opts.backend = a.backend;
-    opts.precision = flexsweep::engine::Precision::parse(&a.precision)?;
+    opts.precision = a.exec.precision()?;
+    opts.backend = a.exec.backend;
     let r = flexsweep::paper::run_paper(&opts)?;
     for c in &r.claims {
         println!("claim {}: {}  {}", c.number, if c.pass { "PASS" } else { "FAIL" }, c.statement);
@@ -405,8 +406,8 @@ fn cmd_plot(a: PlotArgs) -> Result<(), String> {
 
 fn cmd_search(a: SearchArgs) -> Result<(), String> {
     let spec = flexsweep::search::load_search(&a.spec).map_err(|e| e.to_string())?;
-    let p = flexsweep::engine::Precision::parse(&a.precision)?;
-    let r = flexsweep::search::run_search(&spec, &a.out, &a.backend, p, a.quiet)?;
+    let p = a.exec.precision()?;
+    let r = flexsweep::search::run_search(&spec, &a.out, &a.exec.backend, p, a.quiet)?;
     match &r.best {
         Some(b) => println!(
             "best robustly feasible gains: {} (worst max |e|/rho {:.4}); {} instance-runs; {}",
