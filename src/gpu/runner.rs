@@ -15,21 +15,15 @@ use wgpu::util::DeviceExt;
 pub const KERNEL_NAME: &str = "step_main";
 /// Threads per workgroup (`@workgroup_size` in the shader).
 pub const WORKGROUP_SIZE: u32 = 64;
-/// Instance-steps of the first dispatch of a batch; later dispatches are sized from the measured
-/// time of the previous one to about [`DISPATCH_TARGET_S`].
-const FIRST_DISPATCH_INSTANCE_STEPS: u64 = 1 << 18;
-/// Wall time one dispatch should take, s: long enough to amortise a submit, short enough that no
-/// driver drops it. Seen on lavapipe (Mesa 22.3): a dispatch of ~0.5 s or more (64 instances x
-/// 20001 steps) silently did not run (its metrics came back untouched), while the same work in
-/// 0.1 s dispatches completed; the completion check in [`run_batch`] turns any such loss into an
-/// error instead of zeros.
-const DISPATCH_TARGET_S: f64 = 0.1;
-/// Upper bound of instance-steps per dispatch whatever the timing says.
-const MAX_DISPATCH_INSTANCE_STEPS: u64 = 1 << 24;
-/// Upper bound of steps per dispatch. Seen on lavapipe (Mesa 22.3): a single-instance dispatch of
-/// 12543 steps through a violently clamped barrier (beta = 0.2, rho_inf = 0.005) folded no sample
-/// at all, while the same run in dispatches of 1024 steps completed and matched the mirror bit for
-/// bit. Short dispatches cost nothing measurable; a batch that still comes back incomplete is
+/// Instance-steps per dispatch: enough to amortise a submit and the state's load and store.
+/// (A time-based controller was tried and dropped: on lavapipe a dispatch's time is dominated by
+/// the state traffic when it has few steps, and the controller shrank to 1 step per dispatch.)
+const INSTANCE_STEPS_PER_DISPATCH: u64 = 1 << 24;
+/// Upper bound of steps per dispatch (each thread loops over them). Seen on lavapipe (Mesa 22.3):
+/// dispatches of 12543-20001 steps per thread silently did not run (64 instances x 20001 steps of
+/// the nominal plant; one instance through a violently clamped barrier, beta = 0.2,
+/// rho_inf = 0.005), while the same runs in dispatches of 1024 steps completed and matched the
+/// mirror bit for bit; 1,000,000 instances x 16 steps per dispatch ran fine. Short dispatches cost nothing measurable; a batch that still comes back incomplete is
 /// retried once with [`RETRY_STEPS_PER_DISPATCH`] before it is reported as an error.
 const MAX_STEPS_PER_DISPATCH: u32 = 1024;
 const RETRY_STEPS_PER_DISPATCH: u32 = 64;
@@ -251,12 +245,10 @@ fn run_batch_with<R: Real>(
     let bind = dev.create_bind_group(&wgpu::BindGroupDescriptor { label: Some("step"), layout: &layout, entries: &entries });
 
     let total = setup.steps as u64 + 1; // samples n = 0..=steps
-    let mut chunk = ((FIRST_DISPATCH_INSTANCE_STEPS / n as u64).clamp(1, total) as u32).min(max_steps_per_dispatch);
-    let max_chunk = ((MAX_DISPATCH_INSTANCE_STEPS / n as u64).clamp(1, total) as u32).min(max_steps_per_dispatch);
+    let chunk = ((INSTANCE_STEPS_PER_DISPATCH / n as u64).clamp(1, total) as u32).min(max_steps_per_dispatch);
     let mut step0 = 0u32;
     while (step0 as u64) < total {
         let count = chunk.min((total - step0 as u64) as u32);
-        let t_dispatch = std::time::Instant::now();
         let uni = StepUniforms {
             n_instances: n as u32,
             step0,
@@ -281,10 +273,6 @@ fn run_batch_with<R: Real>(
             return Err(GpuError::Kernel { kernel: KERNEL_NAME.into(), batch: batch_index, why: format!("dispatch at step {step0} failed validation: {err}") });
         }
         wait(ctx, batch_index)?;
-        // Size the next dispatch to the target time (at most x4 growth, /2 shrink per step).
-        let took = t_dispatch.elapsed().as_secs_f64().max(1e-6);
-        let scaled = (count as f64 * DISPATCH_TARGET_S / took).clamp(count as f64 / 2.0, count as f64 * 4.0);
-        chunk = (scaled as u32).clamp(1, max_chunk);
         step0 += count;
         progress(step0 as f64 / total as f64);
     }
