@@ -4,25 +4,8 @@
 use crate::scheme::layout::TRAJ_COLUMNS;
 use std::path::Path;
 
-/// Column indices of a trajectory row (`t, theta, omega, e, rho, w_tip, tau, f`).
-pub mod col {
-    /// Time, s.
-    pub const T: usize = 0;
-    /// Attitude angle theta, rad.
-    pub const THETA: usize = 1;
-    /// Angular velocity theta_t, rad/s.
-    pub const OMEGA: usize = 2;
-    /// Tracking error e = theta - theta_d, rad.
-    pub const E: usize = 3;
-    /// Envelope rho(t), rad.
-    pub const RHO: usize = 4;
-    /// Tip deflection w(l, t), m.
-    pub const W_TIP: usize = 5;
-    /// Applied hub torque, N m.
-    pub const TAU: usize = 6;
-    /// Tip force, N.
-    pub const F: usize = 7;
-}
+/// Column indices of a trajectory row, defined beside [`TRAJ_COLUMNS`].
+pub use crate::scheme::layout::traj_col as col;
 
 /// A trajectory: rows of the 8 columns above.
 pub type Trajectory = Vec<[f64; 8]>;

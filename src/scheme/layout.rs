@@ -112,6 +112,27 @@ pub mod s {
 /// Columns of a captured trajectory sample.
 pub const TRAJ_COLUMNS: [&str; 8] = ["t", "theta", "omega", "e", "rho", "w_tip", "tau", "f"];
 
+/// Column indices of a trajectory row (`t, theta, omega, e, rho, w_tip, tau, f`).
+pub mod traj_col {
+    /// Time, s.
+    pub const T: usize = 0;
+    /// Attitude angle theta, rad.
+    pub const THETA: usize = 1;
+    /// Angular velocity theta_t, rad/s.
+    pub const OMEGA: usize = 2;
+    /// Tracking error e = theta - theta_d, rad.
+    pub const E: usize = 3;
+    /// Envelope rho(t), rad.
+    pub const RHO: usize = 4;
+    /// Tip deflection w(l, t), m.
+    pub const W_TIP: usize = 5;
+    /// Applied hub torque, N m.
+    pub const TAU: usize = 6;
+    /// Tip force, N.
+    pub const F: usize = 7;
+}
+
+
 /// Marks an instance whose trajectory is not captured.
 pub const NO_TRAJECTORY: u32 = u32::MAX;
 
@@ -151,4 +172,18 @@ pub fn wgsl_constants() -> String {
     out.push_str(&format!("const NO_TRAJECTORY: u32 = {}u;\n", NO_TRAJECTORY));
     out.push_str(&format!("const DIVERGED_E_RAD: f32 = {:?};\n", crate::metrics::DIVERGED_E_RAD as f32));
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn trajectory_column_indices_name_their_columns() {
+        use traj_col::*;
+        let pairs = [(T, "t"), (THETA, "theta"), (OMEGA, "omega"), (E, "e"), (RHO, "rho"), (W_TIP, "w_tip"), (TAU, "tau"), (F, "f")];
+        for (i, name) in pairs {
+            assert_eq!(TRAJ_COLUMNS[i], name);
+        }
+    }
 }
