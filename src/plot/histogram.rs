@@ -167,17 +167,7 @@ impl Histogram {
                 .label(label.as_str())
                 .legend(move |(x, y)| DashedPathElement::new(vec![(x, y), (x + 26, y)], 7, 4, style));
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .margin(10)
-            .legend_area_size(34)
-            .label_font(font(15.0))
-            .background_style(WHITE.mix(0.88))
-            .border_style(RGBColor(170, 170, 170))
-            .draw()
-            .map_err(err)?;
-        Ok(())
+        super::draw_legend(&mut chart, SeriesLabelPosition::UpperRight)
     }
 }
 

@@ -219,16 +219,7 @@ impl LineChart {
         };
         let any_label = self.series.iter().any(|s| s.label.is_some()) || self.bands.iter().any(|b| b.label.is_some());
         if any_label {
-            chart
-                .configure_series_labels()
-                .position(pos)
-                .margin(10)
-                .legend_area_size(34)
-                .label_font(font(15.0))
-                .background_style(WHITE.mix(0.88))
-                .border_style(RGBColor(170, 170, 170))
-                .draw()
-                .map_err(err)?;
+            super::draw_legend(&mut chart, pos)?;
         }
         Ok(())
     }

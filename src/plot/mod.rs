@@ -84,6 +84,28 @@ pub fn fmt_tick(v: f64) -> String {
     }
 }
 
+/// Draws the series legend in the one style every chart uses.
+pub(crate) fn draw_legend<'a, DB, X, Y>(
+    chart: &mut ChartContext<'a, DB, Cartesian2d<X, Y>>,
+    position: SeriesLabelPosition,
+) -> Result<(), String>
+where
+    DB: DrawingBackend + 'a,
+    X: plotters::coord::ranged1d::Ranged,
+    Y: plotters::coord::ranged1d::Ranged,
+{
+    chart
+        .configure_series_labels()
+        .position(position)
+        .margin(10)
+        .legend_area_size(34)
+        .label_font(font(15.0))
+        .background_style(WHITE.mix(0.88))
+        .border_style(RGBColor(170, 170, 170))
+        .draw()
+        .map_err(err)
+}
+
 /// Error of a drawing call as text.
 pub(crate) fn err<E: std::fmt::Display>(e: E) -> String {
     format!("drawing failed: {e}")
