@@ -86,7 +86,7 @@ pub struct InstanceArgs {
 /// Numerical settings on the command line.
 #[derive(Debug, Clone, Args)]
 pub struct NumericsArgs {
-    /// Beam discretisation: FD intervals of the kernel tier (default 16); the truth tier uses
+    /// FD intervals of the kernel tier's `fd` scheme (default 16); the truth tier uses
     /// --truth-elements Hermite elements.
     #[arg(long)]
     pub elements: Option<usize>,
@@ -108,6 +108,16 @@ pub struct NumericsArgs {
     /// Trajectory sample interval, s (default 0.1).
     #[arg(long, allow_negative_numbers = true)]
     pub sample_interval: Option<f64>,
+    /// Kernel-tier scheme: `modal` (default: exact modal propagation, implicit barrier) or `fd`
+    /// (finite differences + Verlet, an independent second check).
+    #[arg(long, value_parser = ["modal", "fd"])]
+    pub scheme: Option<String>,
+    /// Elastic modes of the modal kernel (default: automatic from the truncation target).
+    #[arg(long)]
+    pub modes: Option<usize>,
+    /// Local error tolerance of the truth tier's error-controlled steps (default 1e-9).
+    #[arg(long, allow_negative_numbers = true)]
+    pub truth_tol: Option<f64>,
 }
 
 impl InstanceArgs {
@@ -194,6 +204,15 @@ impl NumericsArgs {
         }
         if let Some(v) = self.sample_interval {
             n.sample_interval_s = v;
+        }
+        if let Some(v) = &self.scheme {
+            n.scheme = crate::params::KernelScheme::parse(v).ok_or_else(|| format!("unknown scheme `{v}` (expected modal or fd)"))?;
+        }
+        if let Some(v) = self.modes {
+            n.modes = Some(v);
+        }
+        if let Some(v) = self.truth_tol {
+            n.truth_tol = v;
         }
         n.validate().map_err(|e| e.to_string())?;
         let te = self.truth_elements.unwrap_or(crate::truth::TRUTH_ELEMENTS);

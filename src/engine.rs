@@ -119,7 +119,7 @@ impl Backend {
 
 /// Largest number of instances per GPU batch on `ctx` for this setup.
 pub fn gpu_batch_capacity<R: Real>(ctx: &GpuContext, batch: &KernelBatch) -> usize {
-    let row = gpu::largest_row_bytes::<R>(batch.setup.nodes, batch.setup.ring_slots);
+    let row = gpu::largest_row_bytes::<R>(&batch.setup);
     let by_binding = ctx.limits.max_storage_buffer_binding_size / row;
     let by_dispatch = ctx.limits.max_compute_workgroups_per_dimension as u64 * gpu::WORKGROUP_SIZE as u64;
     // Keep one batch's buffers under 1 GiB in all, whatever the adapter allows.
@@ -163,14 +163,9 @@ pub fn simulate_kernel(
     let be = Backend::open_for(backend, precision, false)?;
     let result = be.run(&batch, precision, &|_| {})?;
     let setup = batch.setup;
-    let ctx = vec![
-        ("tier", "kernel".to_string()),
-        ("backend", be.name().to_string()),
-        ("precision", precision.name().to_string()),
-        ("elements", setup.nodes.to_string()),
-        ("dt_s", format!("{:e}", setup.dt)),
-        ("steps", setup.steps.to_string()),
-    ];
+    let mut ctx = vec![("tier", "kernel".to_string()), ("backend", be.name().to_string()), ("precision", precision.name().to_string())];
+    ctx.extend(setup.discretisation_columns());
+    ctx.extend([("dt_s", format!("{:e}", setup.dt)), ("steps", setup.steps.to_string())]);
     let traj = result.trajectories.into_iter().next().unwrap_or_default();
     Ok((result.metrics[0], traj, ctx))
 }

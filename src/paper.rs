@@ -139,7 +139,7 @@ pub fn simulate_paper(o: &PaperOptions) -> Result<PaperRun, String> {
         .iter()
         .enumerate()
         .filter(|(_, c)| !c.und)
-        .map(|(k, _)| (k, capture_field(&batch, k, every)))
+        .map(|(k, c)| (k, capture_field(&batch, k, &c.instance().plant, every)))
         .collect();
     Ok(PaperRun {
         cases,
@@ -351,7 +351,7 @@ pub struct PaperOutcome {
 pub fn metrics_header() -> Vec<&'static str> {
     let mut h = vec!["case", "law", "und"];
     h.extend(Metrics::HEADER);
-    h.extend(["tier", "backend", "precision", "elements", "dt_s", "steps"]);
+    h.extend(["tier", "backend", "precision", "scheme", "modes", "elements", "dt_s", "steps"]);
     h
 }
 
@@ -376,7 +376,9 @@ pub fn run_paper(o: &PaperOptions) -> Result<PaperOutcome, String> {
             "kernel".to_string(),
             run.backend.clone(),
             run.precision.name().to_string(),
-            run.setup.nodes.to_string(),
+        ]);
+        row.extend(run.setup.discretisation_columns().into_iter().map(|(_, v)| v));
+        row.extend([
             format!("{:e}", run.setup.dt),
             run.setup.steps.to_string(),
         ]);
@@ -570,11 +572,11 @@ fn report_markdown(run: &PaperRun, claims: &[Claim], figures: &[Written]) -> Str
     s.push_str(&format!(
         "Ma, Wen & Jin (2019), \"PDE model-based boundary control of a spacecraft with double flexible appendages under prescribed performance\": \
          the eight runs of DESIGN.md §3 (cases 1 and 2 × proposed law and PID × without and with UND), horizon {} s, \
-         computed by flexsweep {} through the kernel tier (finite differences, N = {} intervals, velocity Verlet, dt = {:.4e} s, {} steps) \
+         computed by flexsweep {} through the kernel tier ({}, dt = {:.4e} s, {} steps) \
          as one batch on the **{} backend** ({}), precision {}, in {:.2} s.\n\n",
         run.numerics.horizon_s,
         env!("CARGO_PKG_VERSION"),
-        run.setup.nodes,
+        run.setup.describe(),
         run.setup.dt,
         run.setup.steps,
         run.backend,

@@ -273,13 +273,45 @@ impl Und {
     }
 }
 
+/// The kernel tier's discretisation.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum KernelScheme {
+    /// Mass-normalised modes of the hub + two-beam system, each propagated exactly, with the
+    /// end-of-step torque solved implicitly (the default; `scheme::modal`).
+    #[default]
+    Modal,
+    /// Finite differences + velocity Verlet (`scheme::step`): an independent second check.
+    Fd,
+}
+
+impl KernelScheme {
+    /// `modal` or `fd`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Modal => "modal",
+            Self::Fd => "fd",
+        }
+    }
+    /// Parses `modal` or `fd`.
+    pub fn parse(s: &str) -> Option<Self> {
+        match s {
+            "modal" => Some(Self::Modal),
+            "fd" => Some(Self::Fd),
+            _ => None,
+        }
+    }
+}
+
 /// Numerical settings shared by every tier.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Numerics {
-    /// Number of beam elements (truth tier: Hermite elements; kernel tier: FD intervals). Default 16.
+    /// The kernel tier's scheme (default modal).
+    pub scheme: KernelScheme,
+    /// FD intervals of the kernel tier's `fd` scheme. Default 16.
     pub elements: usize,
-    /// Time step, s. `None` (default): chosen automatically from the plant's highest discrete
-    /// frequency with a safety margin. A given step larger than the stable one is refused.
+    /// Time step, s. `None` (default): chosen automatically (modal: from accuracy, see
+    /// `scheme::modal::prepare`; fd: from the highest discrete frequency with a safety margin, and a
+    /// given step larger than the stable one is refused).
     pub dt: Option<f64>,
     /// Simulated time, s (paper: 200).
     pub horizon_s: f64,
@@ -291,17 +323,29 @@ pub struct Numerics {
     pub settle_tol_rad: f64,
     /// Sample interval of written trajectories, s (default 0.1).
     pub sample_interval_s: f64,
+    /// Elastic modes of the modal kernel scheme (the rigid mode comes on top). `None` (default):
+    /// chosen per batch from the truncation target `scheme::modal::MODE_TRUNCATION_TARGET`.
+    pub modes: Option<usize>,
+    /// Local error tolerance of the truth tier's error-controlled steps (relative to the state's
+    /// scale; see `truth::integrate`). Default [`DEFAULT_TRUTH_TOL`].
+    pub truth_tol: f64,
 }
+
+/// Default local error tolerance of the truth tier (see `truth::integrate`).
+pub const DEFAULT_TRUTH_TOL: f64 = 1e-9;
 
 impl Default for Numerics {
     fn default() -> Self {
         Self {
+            scheme: KernelScheme::Modal,
             elements: 16,
             dt: None,
             horizon_s: 200.0,
             clamp_delta: 1e-6,
             settle_tol_rad: 0.01,
             sample_interval_s: 0.1,
+            modes: None,
+            truth_tol: DEFAULT_TRUTH_TOL,
         }
     }
 }
@@ -326,6 +370,10 @@ impl Numerics {
         )?;
         positive("numerics.settle_tol_rad", self.settle_tol_rad)?;
         positive("numerics.sample_interval_s", self.sample_interval_s)?;
+        if let Some(m) = self.modes {
+            check("numerics.modes", m as f64, (1..=crate::scheme::modal::MAX_MODES).contains(&m), "must be an integer in 1..=12")?;
+        }
+        check("numerics.truth_tol", self.truth_tol, self.truth_tol > 0.0 && self.truth_tol <= 1e-2, "must be in (0, 1e-2]")?;
         Ok(())
     }
 }

@@ -41,6 +41,8 @@ pub trait Real:
     fn abs(self) -> Self;
     fn is_finite(self) -> bool;
     fn floor(self) -> Self;
+    /// Machine epsilon of this precision (2^-52 or 2^-23).
+    const EPSILON: f64;
     /// Smallest k with 2^k a normal number of this precision.
     const MIN_EXP2: i32;
     /// 2^k for k in [MIN_EXP2, max exponent], built from the exponent bits (exact).
@@ -75,6 +77,7 @@ impl Real for f64 {
     const NAME: &'static str = "f64";
     const BYTES: usize = 8;
     const NATIVE_TIME_FUNCTIONS: bool = false;
+    const EPSILON: f64 = f64::EPSILON;
     const MIN_EXP2: i32 = -1022;
     #[inline]
     fn pow2i(k: i32) -> Self {
@@ -110,6 +113,7 @@ impl Real for f32 {
     const NAME: &'static str = "f32";
     const BYTES: usize = 4;
     const NATIVE_TIME_FUNCTIONS: bool = true;
+    const EPSILON: f64 = f32::EPSILON as f64;
     const MIN_EXP2: i32 = -126;
     #[inline]
     fn pow2i(k: i32) -> Self {

@@ -78,7 +78,7 @@ fn paper_writes_every_figure_and_a_report_whose_verdicts_follow_from_its_numbers
     let (h, rows) = read_csv(&dir.join("metrics.csv"));
     let mut expected: Vec<String> = ["case", "law", "und"].iter().map(|s| s.to_string()).collect();
     expected.extend(flexsweep::metrics::Metrics::HEADER.iter().map(|s| s.to_string()));
-    expected.extend(["tier", "backend", "precision", "elements", "dt_s", "steps"].iter().map(|s| s.to_string()));
+    expected.extend(["tier", "backend", "precision", "scheme", "modes", "elements", "dt_s", "steps"].iter().map(|s| s.to_string()));
     assert_eq!(h, expected);
     assert_eq!(rows.len(), 8);
     let m = metric_rows(&dir);
@@ -205,7 +205,7 @@ fn the_deformation_field_is_the_kernel_scheme_on_every_node() {
     let numerics = flexsweep::params::Numerics { horizon_s: 30.0, ..Default::default() };
     let batch = prepare_batch(&[(0, inst)], &numerics, &[0]).unwrap();
     let r = flexsweep::engine::Backend::Cpu.run(&batch, Precision::F64, &|_| {}).unwrap();
-    let f = capture_field(&batch, 0, batch.setup.decimate);
+    let f = capture_field(&batch, 0, &inst.plant, batch.setup.decimate);
     // Sampled with the trajectory: the same times, the tip column equal to w_tip, the same metrics.
     assert_eq!(f.t.len(), r.trajectories[0].len());
     for (k, row) in r.trajectories[0].iter().enumerate() {

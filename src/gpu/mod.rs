@@ -6,5 +6,5 @@ mod context;
 mod runner;
 
 pub use context::{list_adapters, AdapterSummary, GpuContext, GpuError};
-pub use runner::{kernel_source, run_batch, StepUniforms, KERNEL_NAME, WORKGROUP_SIZE};
+pub use runner::{batch_kernel, kernel_source, modal_kernel_source, run_batch, StepUniforms, KERNEL_NAME, MODAL_KERNEL_NAME, WORKGROUP_SIZE};
 pub(crate) use runner::largest_row_bytes;

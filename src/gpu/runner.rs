@@ -5,14 +5,16 @@
 use super::context::{GpuContext, GpuError};
 use crate::metrics::{metrics_init, slot};
 use crate::real::Real;
-use crate::scheme::layout::{p, s, u, wgsl_constants, TRAJ_COLUMNS};
+use crate::scheme::layout::{wgsl_constants, TRAJ_COLUMNS};
 use crate::scheme::mirror::BatchResult;
-use crate::scheme::KernelBatch;
+use crate::scheme::{BatchSetup, KernelBatch, KernelScheme};
 use crate::metrics::Metrics;
 use wgpu::util::DeviceExt;
 
-/// Entry point of `shaders/step.wgsl`.
+/// Entry point of `shaders/step.wgsl` (FD).
 pub const KERNEL_NAME: &str = "step_main";
+/// Entry point of `shaders/modal.wgsl`.
+pub const MODAL_KERNEL_NAME: &str = "modal_main";
 /// Threads per workgroup (`@workgroup_size` in the shader).
 pub const WORKGROUP_SIZE: u32 = 64;
 /// Instance-steps per dispatch: enough to amortise a submit and the state's load and store.
@@ -43,34 +45,70 @@ pub struct StepUniforms {
     pub ring_slots: u32,
 }
 
-/// The complete WGSL source of the step kernel for precision `R` and `nodes` FD nodes.
+/// The complete WGSL source of the FD step kernel for precision `R` and `nodes` FD nodes.
 pub fn kernel_source<R: Real>(nodes: usize) -> String {
-    // The portable exp/sin serve the f32 time functions only (f64 uses recurrences).
-    let prelude = if R::NAME == "f64" {
-        include_str!("../../shaders/shared/prelude_f64.wgsl").to_string()
-    } else {
-        format!("{}\n{}", include_str!("../../shaders/shared/prelude_f32.wgsl"), include_str!("../../shaders/shared/portable.wgsl"))
-    };
     let mut src = wgsl_constants();
     src.push_str(&format!("const NODES: u32 = {nodes}u;\n"));
-    for part in [
-        prelude.as_str(),
-        include_str!("../../shaders/shared/noise.wgsl"),
-        include_str!("../../shaders/shared/envelope.wgsl"),
-        include_str!("../../shaders/shared/control.wgsl"),
-        include_str!("../../shaders/shared/metrics.wgsl"),
-        include_str!("../../shaders/step.wgsl"),
-    ] {
+    for part in [precision_prelude::<R>().as_str(), SHARED_PARTS, include_str!("../../shaders/step.wgsl")] {
         src.push('\n');
         src.push_str(part);
     }
     src
 }
 
+/// The complete WGSL source of the modal kernel for precision `R` and `slots` mode slots.
+pub fn modal_kernel_source<R: Real>(slots: usize) -> String {
+    use crate::scheme::modal::step::{newton_tolerances, NEWTON_MAX_ITER};
+    let mut src = crate::scheme::modal::layout::wgsl_constants(slots);
+    let (rel, abs) = newton_tolerances::<R>();
+    src.push_str(&format!("const NEWTON_MAX_ITER: u32 = {NEWTON_MAX_ITER}u;\n"));
+    let lit = |x: R| if R::BYTES == 8 { format!("{:?}lf", x.to_f64()) } else { format!("{:?}f", x.to_f64() as f32) };
+    let sub_time = if R::BYTES == 8 {
+        include_str!("../../shaders/shared/modal_time_f64.wgsl")
+    } else {
+        include_str!("../../shaders/shared/modal_time_f32.wgsl")
+    };
+    for part in [precision_prelude::<R>().as_str(), sub_time, SHARED_PARTS, include_str!("../../shaders/modal.wgsl")] {
+        src.push('\n');
+        src.push_str(part);
+    }
+    src.push_str(&format!("\nconst NEWTON_REL: real = {};\nconst NEWTON_ABS: real = {};\n", lit(rel), lit(abs)));
+    src
+}
+
+/// The shared WGSL parts every kernel uses, in dependency order.
+const SHARED_PARTS: &str = concat!(
+    include_str!("../../shaders/shared/noise.wgsl"),
+    "\n",
+    include_str!("../../shaders/shared/envelope.wgsl"),
+    "\n",
+    include_str!("../../shaders/shared/control.wgsl"),
+    "\n",
+    include_str!("../../shaders/shared/metrics.wgsl"),
+);
+
+/// The precision prelude: the scalar type and the time functions (the portable exp/sin serve the
+/// f32 time functions only; f64 uses recurrences).
+fn precision_prelude<R: Real>() -> String {
+    if R::BYTES == 8 {
+        include_str!("../../shaders/shared/prelude_f64.wgsl").to_string()
+    } else {
+        format!("{}\n{}", include_str!("../../shaders/shared/prelude_f32.wgsl"), include_str!("../../shaders/shared/portable.wgsl"))
+    }
+}
+
+/// Kernel source and entry point for a batch's scheme.
+pub fn batch_kernel<R: Real>(setup: &BatchSetup) -> (String, &'static str) {
+    match setup.scheme {
+        KernelScheme::Fd => (kernel_source::<R>(setup.nodes), KERNEL_NAME),
+        KernelScheme::Modal => (modal_kernel_source::<R>(setup.slots), MODAL_KERNEL_NAME),
+    }
+}
+
 /// Bytes per instance of the largest per-instance buffer, for batch sizing.
-pub(crate) fn largest_row_bytes<R: Real>(nodes: usize, ring_slots: u32) -> u64 {
+pub(crate) fn largest_row_bytes<R: Real>(setup: &BatchSetup) -> u64 {
     let b = R::BYTES as u64;
-    [p::COUNT as u64 * b, u::COUNT as u64 * 4, s::count(nodes) as u64 * b, slot::COUNT as u64 * b, ring_slots as u64 * b]
+    [setup.param_count() as u64 * b, setup.uparam_count() as u64 * 4, setup.state_count() as u64 * b, slot::COUNT as u64 * b, setup.ring_slots as u64 * b]
         .into_iter()
         .max()
         .unwrap()
@@ -86,32 +124,32 @@ fn soa<T: Copy + Default>(rows: &[T], width: usize, n: usize, f: impl Fn(T) -> T
     out
 }
 
-fn pipeline(ctx: &GpuContext, precision: &str, nodes: usize, source: &str, batch: usize) -> Result<wgpu::ComputePipeline, GpuError> {
-    let key = (precision.to_string(), nodes);
+fn pipeline(ctx: &GpuContext, setup: &BatchSetup, precision: &str, source: &str, entry: &'static str, batch: usize) -> Result<wgpu::ComputePipeline, GpuError> {
+    let key = (format!("{}-{precision}", setup.scheme.name()), setup.nodes.max(setup.slots));
     if let Some(p) = ctx.pipelines.lock().unwrap().get(&key) {
         return Ok(p.clone());
     }
     let scope = ctx.device.push_error_scope(wgpu::ErrorFilter::Validation);
     let module = ctx.device.create_shader_module(wgpu::ShaderModuleDescriptor {
-        label: Some("step.wgsl"),
+        label: Some(entry),
         source: wgpu::ShaderSource::Wgsl(source.into()),
     });
     let pipe = ctx.device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-        label: Some(KERNEL_NAME),
+        label: Some(entry),
         layout: None,
         module: &module,
-        entry_point: Some(KERNEL_NAME),
+        entry_point: Some(entry),
         compilation_options: Default::default(),
         cache: None,
     });
     if let Some(err) = pollster::block_on(scope.pop()) {
-        return Err(GpuError::Kernel { kernel: KERNEL_NAME.into(), batch, why: format!("pipeline creation failed: {err}") });
+        return Err(GpuError::Kernel { kernel: entry.into(), batch, why: format!("pipeline creation failed: {err}") });
     }
     ctx.pipelines.lock().unwrap().insert(key, pipe.clone());
     Ok(pipe)
 }
 
-fn read_back<T: bytemuck::Pod>(ctx: &GpuContext, src: &wgpu::Buffer, bytes: u64, batch: usize) -> Result<Vec<T>, GpuError> {
+fn read_back<T: bytemuck::Pod>(ctx: &GpuContext, src: &wgpu::Buffer, bytes: u64, kernel: &str, batch: usize) -> Result<Vec<T>, GpuError> {
     let staging = ctx.device.create_buffer(&wgpu::BufferDescriptor {
         label: Some("readback"),
         size: bytes,
@@ -125,8 +163,8 @@ fn read_back<T: bytemuck::Pod>(ctx: &GpuContext, src: &wgpu::Buffer, bytes: u64,
     staging.map_async(wgpu::MapMode::Read, .., move |r| {
         let _ = tx.send(r);
     });
-    wait(ctx, batch)?;
-    let kernel_err = |why: String| GpuError::Kernel { kernel: KERNEL_NAME.into(), batch, why };
+    wait(ctx, kernel, batch)?;
+    let kernel_err = |why: String| GpuError::Kernel { kernel: kernel.into(), batch, why };
     rx.recv()
         .map_err(|e| kernel_err(format!("readback never completed: {e}")))?
         .map_err(|e| kernel_err(format!("readback failed: {e}")))?;
@@ -137,12 +175,12 @@ fn read_back<T: bytemuck::Pod>(ctx: &GpuContext, src: &wgpu::Buffer, bytes: u64,
     Ok(out)
 }
 
-fn wait(ctx: &GpuContext, batch: usize) -> Result<(), GpuError> {
+fn wait(ctx: &GpuContext, kernel: &str, batch: usize) -> Result<(), GpuError> {
     let r = ctx.device.poll(wgpu::PollType::Wait { submission_index: None, timeout: None });
     if let Some(why) = ctx.lost.lock().unwrap().clone() {
-        return Err(GpuError::DeviceLost { kernel: KERNEL_NAME.into(), batch, why });
+        return Err(GpuError::DeviceLost { kernel: kernel.into(), batch, why });
     }
-    r.map_err(|e| GpuError::Kernel { kernel: KERNEL_NAME.into(), batch, why: format!("device poll failed: {e}") })?;
+    r.map_err(|e| GpuError::Kernel { kernel: kernel.into(), batch, why: format!("device poll failed: {e}") })?;
     Ok(())
 }
 
@@ -156,7 +194,7 @@ pub fn run_batch<R: Real>(
 ) -> Result<BatchResult, GpuError> {
     match run_batch_with::<R>(ctx, batch, batch_index, progress, MAX_STEPS_PER_DISPATCH) {
         Err(GpuError::Incomplete { why, .. }) => {
-            eprintln!("warning: kernel `{KERNEL_NAME}`, batch {batch_index}: {why}; retrying with {RETRY_STEPS_PER_DISPATCH} steps per dispatch");
+            eprintln!("warning: kernel `{}`, batch {batch_index}: {why}; retrying with {RETRY_STEPS_PER_DISPATCH} steps per dispatch", batch_kernel::<R>(&batch.setup).1);
             run_batch_with::<R>(ctx, batch, batch_index, progress, RETRY_STEPS_PER_DISPATCH)
         }
         other => other,
@@ -170,39 +208,35 @@ fn run_batch_with<R: Real>(
     progress: &dyn Fn(f64),
     max_steps_per_dispatch: u32,
 ) -> Result<BatchResult, GpuError> {
-    if R::NAME == "f64" && !ctx.shader_f64 {
+    if R::BYTES == 8 && !ctx.shader_f64 {
         return Err(GpuError::NoF64(ctx.adapter.name.clone()));
     }
     let setup = batch.setup;
     let n = batch.len();
-    let nodes = setup.nodes;
+    let (source, entry) = batch_kernel::<R>(&setup);
     let limit = ctx.limits.max_storage_buffer_binding_size;
-    let row = largest_row_bytes::<R>(nodes, setup.ring_slots);
+    let row = largest_row_bytes::<R>(&setup);
     let traj_len = (batch.traj_count.max(1) * setup.traj_samples as usize * TRAJ_COLUMNS.len()) as u64;
     if row * n as u64 > limit || traj_len * R::BYTES as u64 > limit {
         return Err(GpuError::Kernel {
-            kernel: KERNEL_NAME.into(),
+            kernel: entry.into(),
             batch: batch_index,
             why: format!("batch of {n} instances needs {} bytes in one binding, above the adapter's {limit}", (row * n as u64).max(traj_len * R::BYTES as u64)),
         });
     }
     let groups = (n as u32).div_ceil(WORKGROUP_SIZE);
     if groups > ctx.limits.max_compute_workgroups_per_dimension {
-        return Err(GpuError::Kernel { kernel: KERNEL_NAME.into(), batch: batch_index, why: format!("{groups} workgroups exceed the adapter's per-dimension limit") });
+        return Err(GpuError::Kernel { kernel: entry.into(), batch: batch_index, why: format!("{groups} workgroups exceed the adapter's per-dimension limit") });
     }
-    let source = kernel_source::<R>(nodes);
-    let pipe = pipeline(ctx, R::NAME, nodes, &source, batch_index)?;
+    let pipe = pipeline(ctx, &setup, R::NAME, &source, entry, batch_index)?;
 
-    // Struct-of-arrays uploads, cast to the kernel precision like the mirror's `param_row`.
-    let params: Vec<R> = soa(&batch.params, p::COUNT, n, |x| x).into_iter().map(R::from_f64).collect();
-    let uparams: Vec<u32> = soa(&batch.uparams, u::COUNT, n, |x| x);
-    let width = s::count(nodes);
-    let mut state = vec![R::zero(); width * n];
-    for (i, &td) in batch.theta_d.iter().enumerate() {
-        state[s::E * n + i] = R::from_f64(-td);
-        state[s::RHO_P * n + i] = R::one();
-        state[s::SINE_C * n + i] = R::one();
-    }
+    // Struct-of-arrays uploads, cast to the kernel precision like the mirror's `param_row`; the
+    // initial state is the scheme's own (`BatchSetup::initial_state`), as the mirror starts from.
+    let params: Vec<R> = soa(&batch.params, setup.param_count(), n, |x| x).into_iter().map(R::from_f64).collect();
+    let uparams: Vec<u32> = soa(&batch.uparams, setup.uparam_count(), n, |x| x);
+    let width = setup.state_count();
+    let rows: Vec<f64> = batch.theta_d.iter().flat_map(|&td| setup.initial_state(td)).collect();
+    let state: Vec<R> = soa(&rows, width, n, |x| x).into_iter().map(R::from_f64).collect();
     let m0 = metrics_init::<R>();
     let mut metrics = vec![R::zero(); slot::COUNT * n];
     for k in 0..slot::COUNT {
@@ -233,7 +267,7 @@ fn run_batch_with<R: Real>(
         mapped_at_creation: false,
     });
     if let Some(err) = pollster::block_on(scope.pop()) {
-        return Err(GpuError::Kernel { kernel: KERNEL_NAME.into(), batch: batch_index, why: format!("buffer allocation failed: {err}") });
+        return Err(GpuError::Kernel { kernel: entry.into(), batch: batch_index, why: format!("buffer allocation failed: {err}") });
     }
     drop((params, uparams, state, metrics, ring, traj));
     let layout = pipe.get_bind_group_layout(0);
@@ -263,21 +297,21 @@ fn run_batch_with<R: Real>(
         ctx.queue.write_buffer(&b_uniform, 0, bytemuck::bytes_of(&uni));
         let mut enc = dev.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("step chunk") });
         {
-            let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some(KERNEL_NAME), timestamp_writes: None });
+            let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some(entry), timestamp_writes: None });
             pass.set_pipeline(&pipe);
             pass.set_bind_group(0, &bind, &[]);
             pass.dispatch_workgroups(groups, 1, 1);
         }
         ctx.queue.submit([enc.finish()]);
         if let Some(err) = pollster::block_on(scope.pop()) {
-            return Err(GpuError::Kernel { kernel: KERNEL_NAME.into(), batch: batch_index, why: format!("dispatch at step {step0} failed validation: {err}") });
+            return Err(GpuError::Kernel { kernel: entry.into(), batch: batch_index, why: format!("dispatch at step {step0} failed validation: {err}") });
         }
-        wait(ctx, batch_index)?;
+        wait(ctx, entry, batch_index)?;
         step0 += count;
         progress(step0 as f64 / total as f64);
     }
 
-    let raw: Vec<R> = read_back(ctx, &b_metrics, (slot::COUNT * n * R::BYTES) as u64, batch_index)?;
+    let raw: Vec<R> = read_back(ctx, &b_metrics, (slot::COUNT * n * R::BYTES) as u64, entry, batch_index)?;
     let mut raw_metrics = Vec::with_capacity(n);
     for i in 0..n {
         let m: Vec<f64> = (0..slot::COUNT).map(|k| raw[k * n + i].to_f64()).collect();
@@ -287,7 +321,7 @@ fn run_batch_with<R: Real>(
         let diverged = m[slot::DIVERGED] > 0.5;
         if !(samples == total as f64 || (diverged && samples < total as f64)) {
             return Err(GpuError::Incomplete {
-                kernel: KERNEL_NAME.into(),
+                kernel: entry.into(),
                 batch: batch_index,
                 why: format!("instance {i} of the batch folded {samples} of {total} samples and is not flagged diverged: the kernel did not run to completion"),
             });
@@ -296,7 +330,7 @@ fn run_batch_with<R: Real>(
     }
     let mut trajectories = Vec::new();
     if batch.traj_count > 0 {
-        let t: Vec<R> = read_back(ctx, &b_traj, traj_len * R::BYTES as u64, batch_index)?;
+        let t: Vec<R> = read_back(ctx, &b_traj, traj_len * R::BYTES as u64, entry, batch_index)?;
         let per = setup.traj_samples as usize * TRAJ_COLUMNS.len();
         for slot_i in 0..batch.traj_count {
             trajectories.push(

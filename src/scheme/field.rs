@@ -1,4 +1,5 @@
-//! The beam's deformation field `w(x, t)` of one instance, from the CPU mirror of the kernel scheme.
+//! The beam's deformation field `w(x, t)` of one instance, from the CPU mirror of the kernel scheme
+//! (FD: the nodal deflections; modal: the sum of the mode shapes times their coordinates).
 //!
 //! The GPU kernels read back only metrics and the decimated trajectory (`TRAJ_COLUMNS`), never the
 //! nodal state. Where a figure needs the whole beam (the paper's Figs. 7 and 12), this steps the same
@@ -10,6 +11,8 @@ use super::mirror::param_row;
 use super::prepare::KernelBatch;
 use super::step::{run_steps, InstanceState};
 use crate::metrics::{slot, Metrics};
+use crate::params::Plant;
+use super::KernelScheme;
 
 /// `w(x_j, t_k)` on the scheme's grid.
 #[derive(Debug, Clone)]
@@ -28,7 +31,46 @@ pub struct Field {
 /// Steps instance `k` of `batch` through the f64 CPU mirror, recording the field every `every`
 /// steps (`every >= 1`; sample 0 is the initial state, and the last step is always included when
 /// it falls on the grid of `every`).
-pub fn capture_field(batch: &KernelBatch, k: usize, every: u32) -> Field {
+/// `plant` is the instance's plant (the modal scheme evaluates its mode shapes on 16 intervals).
+pub fn capture_field(batch: &KernelBatch, k: usize, plant: &Plant, every: u32) -> Field {
+    match batch.setup.scheme {
+        KernelScheme::Fd => capture_fd(batch, k, every),
+        KernelScheme::Modal => capture_modal(batch, k, plant, every),
+    }
+}
+
+/// Intervals of the modal field's grid.
+const MODAL_FIELD_INTERVALS: usize = 16;
+
+fn capture_modal(batch: &KernelBatch, k: usize, plant: &Plant, every: u32) -> Field {
+    use super::modal::layout::s as ms;
+    use super::modal::modes::deflection_shapes;
+    use super::modal::step::{run_steps, ModalState};
+    let setup = batch.setup;
+    let every = every.max(1);
+    let pr = param_row::<f64>(batch, k);
+    let uw = setup.uparam_count();
+    let ur = &batch.uparams[k * uw..(k + 1) * uw];
+    let mut st = ModalState::<f64>::initial(&setup, batch.theta_d[k]);
+    let x: Vec<f64> = (0..=MODAL_FIELD_INTERVALS).map(|j| j as f64 * plant.l / MODAL_FIELD_INTERVALS as f64).collect();
+    let shapes = deflection_shapes(plant, setup.slots - 1, &x);
+    let (mut t, mut w) = (Vec::new(), Vec::new());
+    for n in 0..=setup.steps {
+        run_steps(&pr, ur, &mut st, &setup, n, n + 1, None);
+        if st.metrics[slot::DIVERGED] > 0.0 {
+            break;
+        }
+        if n % every == 0 {
+            t.push(n as f64 * setup.dt);
+            // Mode 0 (rigid) has no deflection; elastic mode k + 1 has shape k.
+            let row = (0..x.len()).map(|j| shapes.iter().enumerate().map(|(m, sh)| sh[j] * st.state[ms::X0 + 1 + m]).sum()).collect();
+            w.push(row);
+        }
+    }
+    Field { x, t, w, metrics: Metrics::from_slots(&st.metrics) }
+}
+
+fn capture_fd(batch: &KernelBatch, k: usize, every: u32) -> Field {
     let setup = batch.setup;
     let nodes = setup.nodes;
     let every = every.max(1);

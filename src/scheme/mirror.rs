@@ -2,7 +2,9 @@
 //! task on a rayon pool. It is the reference the GPU is checked against, and the backend used when
 //! no adapter exists.
 
-use super::layout::{p, u, TRAJ_COLUMNS};
+use super::layout::TRAJ_COLUMNS;
+use super::modal::step::{run_steps as modal_run_steps, ModalState};
+use super::KernelScheme;
 use super::prepare::KernelBatch;
 use super::step::{run_steps, InstanceState};
 use crate::metrics::Metrics;
@@ -24,7 +26,31 @@ pub struct BatchResult {
 
 /// Casts one instance's parameter row to the kernel precision, as the GPU upload does.
 pub fn param_row<R: Real>(batch: &KernelBatch, k: usize) -> Vec<R> {
-    batch.params[k * p::COUNT..(k + 1) * p::COUNT].iter().map(|&x| R::from_f64(x)).collect()
+    let w = batch.setup.param_count();
+    batch.params[k * w..(k + 1) * w].iter().map(|&x| R::from_f64(x)).collect()
+}
+
+/// Runs one instance of the batch through its scheme's mirror: (raw metrics, trajectory).
+fn run_instance<R: Real>(batch: &KernelBatch, k: usize, samples: usize) -> ([R; crate::metrics::slot::COUNT], Option<(usize, Vec<R>)>) {
+    let setup = batch.setup;
+    let pr = param_row::<R>(batch, k);
+    let uw = setup.uparam_count();
+    let ur = &batch.uparams[k * uw..(k + 1) * uw];
+    let slot = ur[setup.traj_slot_index()];
+    let mut traj = (slot != super::layout::NO_TRAJECTORY).then(|| vec![R::zero(); samples]);
+    let metrics = match setup.scheme {
+        KernelScheme::Fd => {
+            let mut st = InstanceState::<R>::initial(&setup, batch.theta_d[k]);
+            run_steps(&pr, ur, &mut st, &setup, 0, setup.steps + 1, traj.as_deref_mut());
+            st.metrics
+        }
+        KernelScheme::Modal => {
+            let mut st = ModalState::<R>::initial(&setup, batch.theta_d[k]);
+            modal_run_steps(&pr, ur, &mut st, &setup, 0, setup.steps + 1, traj.as_deref_mut());
+            st.metrics
+        }
+    };
+    (metrics, traj.map(|t| (slot as usize, t)))
 }
 
 /// Runs the batch on the CPU mirror in precision `R`. `progress` is called with the number of
@@ -36,17 +62,12 @@ pub fn run_mirror<R: Real>(batch: &KernelBatch, progress: &(dyn Fn(u64) + Sync))
     let per_instance: Vec<(Vec<f64>, Option<(usize, Vec<R>)>)> = (0..batch.len())
         .into_par_iter()
         .map(|k| {
-            let pr = param_row::<R>(batch, k);
-            let ur = &batch.uparams[k * u::COUNT..(k + 1) * u::COUNT];
-            let mut st = InstanceState::<R>::initial(&setup, batch.theta_d[k]);
-            let slot = ur[u::TRAJ_SLOT];
-            let mut traj = (slot != super::layout::NO_TRAJECTORY).then(|| vec![R::zero(); samples]);
-            run_steps(&pr, ur, &mut st, &setup, 0, setup.steps + 1, traj.as_deref_mut());
+            let (metrics, traj) = run_instance::<R>(batch, k, samples);
             let d = done.fetch_add(1, Ordering::Relaxed) + 1;
             if d % 256 == 0 {
                 progress(d);
             }
-            (st.metrics.iter().map(|x| x.to_f64()).collect(), traj.map(|t| (slot as usize, t)))
+            (metrics.iter().map(|x| x.to_f64()).collect(), traj)
         })
         .collect();
     progress(batch.len() as u64);

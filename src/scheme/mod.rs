@@ -45,8 +45,10 @@ pub mod field;
 pub mod layout;
 pub mod prepare;
 pub mod mirror;
+pub mod modal;
 pub mod step;
 
+pub use crate::params::KernelScheme;
 pub use prepare::{plan_setup, prepare_batch, prepare_rows, BatchSetup, KernelBatch, SchemeError};
 
 /// Fraction of the Verlet stability limit used by the automatic step (default 0.8).

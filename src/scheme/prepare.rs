@@ -7,7 +7,7 @@ use super::{hub_inertia, omega_bound, DEFAULT_CFL};
 use crate::control::AffineLaw;
 use crate::metrics::DIVERGED_TIP_PER_L;
 use crate::noise::noise_key;
-use crate::params::{Instance, Numerics};
+use crate::params::{Instance, KernelScheme, Numerics};
 use thiserror::Error;
 
 #[derive(Debug, Clone, PartialEq, Error)]
@@ -20,13 +20,21 @@ pub enum SchemeError {
     TooManySteps { steps: f64 },
     #[error("an empty batch")]
     Empty,
+    #[error("numerics.dt = {dt} s is longer than the shortest torque delay {delay} s: the modal kernel needs the delay to span at least one step (leave dt unset for an automatic step)")]
+    StepAboveDelay { dt: f64, delay: f64 },
 }
 
 /// Batch-wide settings: one step and one grid for every instance of the batch.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct BatchSetup {
-    /// FD intervals N (nodes 1..=N carry state).
+    /// The scheme these tables are for.
+    pub scheme: KernelScheme,
+    /// FD intervals N (nodes 1..=N carry state); 0 for the modal scheme.
     pub nodes: usize,
+    /// Modal scheme: mode slots (the rigid mode + the elastic modes); 0 for FD.
+    pub slots: usize,
+    /// Modal scheme: sub-steps of a stiff step; 0 for FD.
+    pub substeps: u32,
     /// Time step, s.
     pub dt: f64,
     /// Number of steps; samples are taken at n = 0..=steps, the last at t = steps * dt.
@@ -39,9 +47,77 @@ pub struct BatchSetup {
     pub traj_samples: u32,
     /// Slots of the per-instance delayed-torque ring buffer (0 when no instance is delayed).
     pub ring_slots: u32,
-    /// Highest bound of omega_max over the batch, rad/s, and the step it allows (2 / omega), s.
+    /// FD: highest bound of omega_max over the batch, rad/s, and the step it allows (2 / omega), s
+    /// (modal: 0 and infinity, no stability limit).
     pub omega_max: f64,
     pub dt_stable: f64,
+}
+
+impl BatchSetup {
+    /// Scalars per instance in the parameter table.
+    pub fn param_count(&self) -> usize {
+        match self.scheme {
+            KernelScheme::Modal => super::modal::layout::p::count(self.slots),
+            KernelScheme::Fd => p::COUNT,
+        }
+    }
+    /// u32 entries per instance.
+    pub fn uparam_count(&self) -> usize {
+        match self.scheme {
+            KernelScheme::Modal => super::modal::layout::u::COUNT,
+            KernelScheme::Fd => u::COUNT,
+        }
+    }
+    /// State scalars per instance.
+    pub fn state_count(&self) -> usize {
+        match self.scheme {
+            KernelScheme::Modal => super::modal::layout::s::count(self.slots),
+            KernelScheme::Fd => super::layout::s::count(self.nodes),
+        }
+    }
+    /// Index of the trajectory slot in the u32 row.
+    pub fn traj_slot_index(&self) -> usize {
+        match self.scheme {
+            KernelScheme::Modal => super::modal::layout::u::TRAJ_SLOT,
+            KernelScheme::Fd => u::TRAJ_SLOT,
+        }
+    }
+    /// One instance's initial state row (f64; cast to the kernel precision by the backends): at
+    /// rest, undeformed, theta = 0, so e(0) = -theta_d.
+    pub fn initial_state(&self, theta_d: f64) -> Vec<f64> {
+        let mut row = vec![0.0; self.state_count()];
+        match self.scheme {
+            KernelScheme::Modal => {
+                use super::modal::layout::s;
+                row[s::X0] = -theta_d;
+                row[s::RHO_P] = 1.0;
+                row[s::SINE_C] = 1.0;
+            }
+            KernelScheme::Fd => {
+                use super::layout::s;
+                row[s::E] = -theta_d;
+                row[s::RHO_P] = 1.0;
+                row[s::SINE_C] = 1.0;
+            }
+        }
+        row
+    }
+    /// Context columns naming the discretisation: `scheme`, `modes` (elastic modes, modal),
+    /// `elements` (FD intervals, fd); the one that does not apply is empty.
+    pub fn discretisation_columns(&self) -> [(&'static str, String); 3] {
+        let (modes, elements) = match self.scheme {
+            KernelScheme::Modal => ((self.slots - 1).to_string(), String::new()),
+            KernelScheme::Fd => (String::new(), self.nodes.to_string()),
+        };
+        [("scheme", self.scheme.name().to_string()), ("modes", modes), ("elements", elements)]
+    }
+    /// The discretisation in words: `modal, rigid + 5 modes` / `fd, N = 16`.
+    pub fn describe(&self) -> String {
+        match self.scheme {
+            KernelScheme::Modal => format!("modal, rigid + {} elastic modes", self.slots - 1),
+            KernelScheme::Fd => format!("fd, N = {}", self.nodes),
+        }
+    }
 }
 
 /// Everything the kernels need: the setup and the per-instance tables (f64, array-of-structs on the
@@ -84,6 +160,13 @@ pub fn prepare_batch(
 /// them. A sweep plans once over all its instances, then prepares its batches with
 /// [`prepare_rows`], so every instance gets the same step whatever the batch size or shard.
 pub fn plan_setup(instances: &[Instance], numerics: &Numerics) -> Result<BatchSetup, SchemeError> {
+    match numerics.scheme {
+        KernelScheme::Modal => super::modal::prepare::plan_modal(instances, numerics),
+        KernelScheme::Fd => plan_fd(instances, numerics),
+    }
+}
+
+fn plan_fd(instances: &[Instance], numerics: &Numerics) -> Result<BatchSetup, SchemeError> {
     if instances.is_empty() {
         return Err(SchemeError::Empty);
     }
@@ -151,12 +234,19 @@ pub fn plan_setup(instances: &[Instance], numerics: &Numerics) -> Result<BatchSe
             ring_slots = ring_slots.max(m + 2);
         }
     }
-    Ok(BatchSetup { nodes, dt, steps, residual_start, decimate, traj_samples, ring_slots, omega_max, dt_stable })
+    Ok(BatchSetup { scheme: KernelScheme::Fd, nodes, slots: 0, substeps: 0, dt, steps, residual_start, decimate, traj_samples, ring_slots, omega_max, dt_stable })
 }
 
 /// Parameter rows of `instances` for a planned `setup` (which must come from a set containing
 /// them: [`plan_setup`]).
 pub fn prepare_rows(instances: &[(u32, Instance)], setup: &BatchSetup, numerics: &Numerics, capture: &[usize]) -> KernelBatch {
+    match setup.scheme {
+        KernelScheme::Modal => super::modal::prepare::modal_rows(instances, setup, numerics, capture),
+        KernelScheme::Fd => fd_rows(instances, setup, numerics, capture),
+    }
+}
+
+fn fd_rows(instances: &[(u32, Instance)], setup: &BatchSetup, numerics: &Numerics, capture: &[usize]) -> KernelBatch {
     let nodes = setup.nodes;
     let dt = setup.dt;
     let h = |l: f64| l / nodes as f64;
@@ -236,17 +326,18 @@ impl KernelBatch {
     /// The instances `range` of this batch as a batch of their own (same step and grid), with the
     /// captured trajectories renumbered from 0; also returns, per new slot, the slot it had here.
     pub fn sub_batch(&self, range: std::ops::Range<usize>) -> (KernelBatch, Vec<usize>) {
-        let mut uparams = self.uparams[range.start * u::COUNT..range.end * u::COUNT].to_vec();
+        let (pw, uw, traj_slot) = (self.setup.param_count(), self.setup.uparam_count(), self.setup.traj_slot_index());
+        let mut uparams = self.uparams[range.start * uw..range.end * uw].to_vec();
         let mut slots = Vec::new();
-        for row in uparams.chunks_exact_mut(u::COUNT) {
-            if row[u::TRAJ_SLOT] != NO_TRAJECTORY {
-                slots.push(row[u::TRAJ_SLOT] as usize);
-                row[u::TRAJ_SLOT] = (slots.len() - 1) as u32;
+        for row in uparams.chunks_exact_mut(uw) {
+            if row[traj_slot] != NO_TRAJECTORY {
+                slots.push(row[traj_slot] as usize);
+                row[traj_slot] = (slots.len() - 1) as u32;
             }
         }
         let batch = KernelBatch {
             setup: self.setup,
-            params: self.params[range.start * p::COUNT..range.end * p::COUNT].to_vec(),
+            params: self.params[range.start * pw..range.end * pw].to_vec(),
             uparams,
             theta_d: self.theta_d[range.clone()].to_vec(),
             traj_count: slots.len(),

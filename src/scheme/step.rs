@@ -31,10 +31,7 @@ pub struct InstanceState<R> {
 impl<R: Real> InstanceState<R> {
     /// At rest, undeformed, theta = 0: e = -theta_d.
     pub fn initial(setup: &BatchSetup, theta_d: f64) -> Self {
-        let mut state = vec![R::zero(); s::count(setup.nodes)];
-        state[s::E] = R::from_f64(-theta_d);
-        state[s::RHO_P] = R::one();
-        state[s::SINE_C] = R::one();
+        let state = setup.initial_state(theta_d).into_iter().map(R::from_f64).collect();
         Self { state, metrics: metrics_init(), ring: vec![R::zero(); setup.ring_slots as usize] }
     }
 }

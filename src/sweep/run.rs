@@ -231,13 +231,13 @@ pub fn run_sweep(spec: &SweepSpec, o: &RunOptions) -> Result<RunReport, String> 
     write_atomic(&dir.join("metrics.csv"), all.as_bytes()).map_err(|e| e.to_string())?;
     let wall = started.elapsed().as_secs_f64();
     let context = format!(
-        "backend {} ({}), precision {}; step {:.4e} s x {} steps, N = {}; shard {}/{}; wall time of this session {:.2} s ({} batches run, {} resumed from disk)",
+        "backend {} ({}), precision {}; step {:.4e} s x {} steps, {}; shard {}/{}; wall time of this session {:.2} s ({} batches run, {} resumed from disk)",
         be.name(),
         be.describe(),
         o.precision.name(),
         setup.dt,
         setup.steps,
-        setup.nodes,
+        setup.describe(),
         o.shard.index + 1,
         o.shard.count,
         wall,

@@ -357,18 +357,27 @@ pub(crate) fn parse_numerics(cx: &Ctx, t: &toml::Table) -> Result<Numerics, Swee
             ("clamp_delta", Some(x)) => numerics.clamp_delta = x,
             ("settle_tol_rad", Some(x)) => numerics.settle_tol_rad = x,
             ("sample_interval_s", Some(x)) => numerics.sample_interval_s = x,
+            ("truth_tol", Some(x)) => numerics.truth_tol = x,
             ("elements", _) => match v {
                 toml::Value::Integer(i) if *i >= 0 => numerics.elements = *i as usize,
                 _ => return Err(cx.err("numerics", Some(k), "expected an integer in 2..=64")),
             },
-            ("horizon_s" | "dt" | "clamp_delta" | "settle_tol_rad" | "sample_interval_s", None) => {
+            ("scheme", _) => match v.as_str().and_then(crate::params::KernelScheme::parse) {
+                Some(sc) => numerics.scheme = sc,
+                None => return Err(cx.err("numerics", Some(k), "expected \"modal\" or \"fd\"")),
+            },
+            ("modes", _) => match v {
+                toml::Value::Integer(i) if *i >= 0 => numerics.modes = Some(*i as usize),
+                _ => return Err(cx.err("numerics", Some(k), "expected an integer in 1..=12")),
+            },
+            ("horizon_s" | "dt" | "clamp_delta" | "settle_tol_rad" | "sample_interval_s" | "truth_tol", None) => {
                 return Err(cx.err("numerics", Some(k), "expected a number"))
             }
             _ => {
                 return Err(cx.err(
                     "numerics",
                     Some(k),
-                    "unknown key; expected horizon_s, elements, dt, clamp_delta, settle_tol_rad or sample_interval_s (numerics are sweep-wide: instances step in lockstep)",
+                    "unknown key; expected horizon_s, dt, scheme, modes, elements, clamp_delta, settle_tol_rad, sample_interval_s or truth_tol (numerics are sweep-wide: instances step in lockstep)",
                 ))
             }
         }

@@ -1,0 +1,464 @@
+// The modal sweep kernel: one thread per instance, `dispatch.step_count` samples from
+// `dispatch.step0`: the plant in mass-normalised modes, each propagated exactly over a step, the
+// end-of-step torque solved implicitly (undelayed) or known history (delayed), metrics accumulated
+// as it goes and decimated trajectory samples for the instances that have a trajectory slot.
+//
+// CPU mirror: src/scheme/modal/step.rs. Same functions in the same order: time_functions
+// (prelude), sub_time_functions (modal_time_*.wgsl), measured_noise, outputs, propagate, finish,
+// law_stiffness, solve_torque, explicit_command, delayed_torque, implicit_step, delayed_step,
+// initial_sample, run_steps.
+// The host prepends the generated layout constants (src/scheme/modal/layout.rs), the precision
+// prelude and the shared files.
+//
+// Buffers are struct-of-arrays: entry k of instance i lives at k * dispatch.n_instances + i.
+
+struct Dispatch {
+    n_instances: u32,
+    step0: u32,
+    step_count: u32,
+    last_step: u32,
+    residual_start: u32,
+    decimate: u32,
+    traj_samples: u32,
+    ring_slots: u32,
+}
+
+@group(0) @binding(0) var<uniform> dispatch: Dispatch;
+@group(0) @binding(1) var<storage, read> params: array<real>;
+@group(0) @binding(2) var<storage, read> uparams: array<u32>;
+@group(0) @binding(3) var<storage, read_write> state: array<real>;
+@group(0) @binding(4) var<storage, read_write> metrics: array<real>;
+@group(0) @binding(5) var<storage, read_write> ring: array<real>;
+@group(0) @binding(6) var<storage, read_write> traj: array<real>;
+
+var<private> pr: array<real, P_COUNT>;
+var<private> ur: array<u32, U_COUNT>;
+var<private> st: array<real, S_X0>;
+var<private> x: array<real, MODE_SLOTS>;
+var<private> v: array<real, MODE_SLOTS>;
+var<private> m: array<real, M_COUNT>;
+var<private> inst: u32;
+
+fn measured_noise(sine: real, n: u32, frac_steps: real) -> real {
+    var noise = sine;
+    if (ur[U_RANDOM_ON] != 0u) {
+        let spk = ur[U_STEPS_PER_KNOT];
+        let frac = (real(n % spk) + frac_steps) * pr[P_INV_STEPS_PER_KNOT];
+        noise = noise + random_noise(ur[U_NOISE_KEY], n / spk, frac, pr[P_RANDOM_SCALE]);
+    }
+    return noise;
+}
+
+// (e, e_t, z_t(l), w(l)) of the modal state.
+fn outputs() -> vec4<real> {
+    var e = real(0.0);
+    var edot = real(0.0);
+    var z = real(0.0);
+    var w = real(0.0);
+    for (var k = 0u; k < MODE_SLOTS; k = k + 1u) {
+        let b = P_MODE0 + k * MC;
+        e = e + pr[b + C_OE] * x[k];
+        edot = edot + pr[b + C_OE] * v[k];
+        z = z + pr[b + C_OZ] * v[k];
+        w = w + pr[b + C_OW] * x[k];
+    }
+    return vec4<real>(e, edot, z, w);
+}
+
+fn propagate(sub: bool, tau_weight: real, tau_start: real, f_start: real, tau_end_known: real, tail: real) -> vec3<real> {
+    var off = 0u;
+    if (sub) {
+        off = C_CS - C_C;
+    }
+    var e = real(0.0);
+    var edot = real(0.0);
+    var z = real(0.0);
+    for (var k = 0u; k < MODE_SLOTS; k = k + 1u) {
+        let b = P_MODE0 + k * MC;
+        let c = pr[b + C_C + off];
+        let u0 = tau_weight * pr[b + C_GT] * tau_start + pr[b + C_GF] * f_start;
+        let u1 = pr[b + C_GT] * tau_end_known;
+        let ut = pr[b + C_GT] * tail;
+        let xn = c * x[k] + pr[b + C_SW + off] * v[k] + pr[b + C_P0 + off] * u0 + pr[b + C_P1 + off] * u1 + pr[b + C_PT] * ut;
+        let vn = c * v[k] - pr[b + C_WS + off] * x[k] + pr[b + C_V0 + off] * u0 + pr[b + C_V1 + off] * u1 + pr[b + C_VT] * ut;
+        x[k] = xn;
+        v[k] = vn;
+        e = e + pr[b + C_OE] * xn;
+        edot = edot + pr[b + C_OE] * vn;
+        z = z + pr[b + C_OZ] * vn;
+    }
+    return vec3<real>(e, edot, z);
+}
+
+fn finish(sub: bool, zoh: bool, tau_end: real, f_end: real) {
+    var off = 0u;
+    if (sub) {
+        off = C_CS - C_C;
+    }
+    for (var k = 0u; k < MODE_SLOTS; k = k + 1u) {
+        let b = P_MODE0 + k * MC;
+        let p1 = pr[b + C_P1 + off];
+        let v1 = pr[b + C_V1 + off];
+        var pt = p1;
+        var vt = v1;
+        if (zoh) {
+            pt = pr[b + C_P0 + off] + p1;
+            vt = pr[b + C_V0 + off] + v1;
+        }
+        let ut = pr[b + C_GT] * tau_end;
+        let uf = pr[b + C_GF] * f_end;
+        x[k] = x[k] + pt * ut + p1 * uf;
+        v[k] = v[k] + vt * ut + v1 * uf;
+    }
+}
+
+fn law_stiffness(d_barrier: real, rho: real) -> real {
+    return pr[P_K_P] + pr[P_K_B] * d_barrier / (rho * rho);
+}
+
+struct Solved {
+    tau: real,
+    f: real,
+    e_m: real,
+    clamped: bool,
+    k_law: real,
+}
+
+fn solve_torque(aff: u32, pred: vec3<real>, rho: real, nu: real, integral: real, em_prev: real, hh: real, tau_start: real) -> Solved {
+    let one = real(1.0);
+    let half = real(0.5);
+    let es = pred.x;
+    let eds = pred.y;
+    let zs = pred.z;
+    let e1 = pr[aff + A_E1];
+    let d1 = pr[aff + A_D1];
+    let e0 = es - pr[aff + A_KAPPA_AEF] * zs;
+    let d0 = eds - pr[aff + A_KAPPA_ADF] * zs;
+    let kp = pr[P_K_P];
+    let kb = pr[P_K_B];
+    let kr = pr[P_K_RATE];
+    let ki = pr[P_K_I];
+    let g = one + kr * d1;
+    let k1 = kp + ki * hh * half;
+    let c0 = kr * d0 + ki * (integral + hh * half * em_prev);
+    let em_free = e0 + nu;
+    let slope = g + k1 * e1;
+    let offset = k1 * em_free + c0;
+    var clamped = false;
+    var k_law = kp;
+    var tau: real;
+    if (kb > real(0.0)) {
+        let gamma = kb / rho;
+        let ul = pr[P_U_CLAMP];
+        let bc = pr[P_BARRIER_AT_CLAMP];
+        let tau_hi = (ul * rho - em_free) / e1;
+        let tau_lo = (-(ul * rho) - em_free) / e1;
+        let r_hi = slope * tau_hi + offset + gamma * bc;
+        let r_lo = slope * tau_lo + offset - gamma * bc;
+        if (r_hi < real(0.0)) {
+            tau = -(offset + gamma * bc) / slope;
+            clamped = true;
+            k_law = law_stiffness(pr[P_DBARRIER_AT_CLAMP], rho);
+        } else if (r_lo > real(0.0)) {
+            tau = (gamma * bc - offset) / slope;
+            clamped = true;
+            k_law = law_stiffness(pr[P_DBARRIER_AT_CLAMP], rho);
+        } else {
+            var lo = tau_lo;
+            var hi = tau_hi;
+            var t = min(max(tau_start, lo), hi);
+            var d_barrier = real(0.0);
+            for (var it = 0u; it < NEWTON_MAX_ITER; it = it + 1u) {
+                let uu = (em_free + e1 * t) / rho;
+                let at = atanh_portable(uu);
+                let inv_q = one / ((one - uu) * (one + uu));
+                d_barrier = (one + real(2.0) * uu * at) * inv_q * inv_q;
+                let r = slope * t + offset + gamma * at * inv_q;
+                if (r == real(0.0)) {
+                    break;
+                }
+                if (r > real(0.0)) {
+                    hi = t;
+                } else {
+                    lo = t;
+                }
+                var tn = t - r / (slope + gamma * d_barrier * e1 / rho);
+                if (!(tn >= lo && tn <= hi)) {
+                    tn = half * (lo + hi);
+                }
+                let step = abs(tn - t);
+                t = tn;
+                let du = step * e1 / rho;
+                if (du <= NEWTON_REL * (one - abs((em_free + e1 * t) / rho)) || step <= NEWTON_ABS * abs(t)) {
+                    break;
+                }
+            }
+            tau = t;
+            k_law = law_stiffness(d_barrier, rho);
+        }
+    } else {
+        tau = -offset / slope;
+    }
+    let e_m = em_free + e1 * tau;
+    let f = -(pr[aff + A_KAPPA] * zs) - pr[aff + A_KAPPA_AZT] * tau;
+    return Solved(tau, f, e_m, clamped, k_law);
+}
+
+struct Command {
+    cmd: real,
+    clamped: bool,
+    k_law: real,
+}
+
+fn explicit_command(e_m: real, rho: real, integral: real, edot: real) -> Command {
+    let rest = torque_rest(pr[P_K_P], pr[P_K_B], pr[P_K_I], e_m, rho, integral, pr[P_CLAMP_DELTA]);
+    var k_law = pr[P_K_P];
+    if (pr[P_K_B] > real(0.0)) {
+        let one = real(1.0);
+        let uu = min(max(e_m / rho, -pr[P_U_CLAMP]), pr[P_U_CLAMP]);
+        let at = atanh_portable(uu);
+        let inv_q = one / ((one - uu) * (one + uu));
+        k_law = law_stiffness((one + real(2.0) * uu * at) * inv_q * inv_q, rho);
+    }
+    return Command(rest.tau_rest - pr[P_K_RATE] * edot, rest.clamped, k_law);
+}
+
+fn ring_at(k: u32) -> real {
+    return ring[(k % dispatch.ring_slots) * dispatch.n_instances + inst];
+}
+
+// (left limit, right limit) of the delayed torque at sample j.
+fn delayed_torque(j: u32) -> vec2<real> {
+    let dm = ur[U_DELAY_M];
+    let phi = pr[P_DELAY_PHI];
+    if (phi == real(0.0)) {
+        if (j < dm) {
+            return vec2<real>(real(0.0), real(0.0));
+        } else if (j == dm) {
+            return vec2<real>(real(0.0), ring_at(0u));
+        }
+        let val = ring_at(j - dm);
+        return vec2<real>(val, val);
+    } else if (j <= dm) {
+        return vec2<real>(real(0.0), real(0.0));
+    }
+    let val = (real(1.0) - phi) * ring_at(j - dm) + phi * ring_at(j - dm - 1u);
+    return vec2<real>(val, val);
+}
+
+struct StepOut {
+    tau: real,
+    tau_left: real,
+    f: real,
+    clamped: bool,
+    rho: real,
+}
+
+fn implicit_step(n: u32) -> StepOut {
+    let half = real(0.5);
+    var rec = vec3<real>(st[S_RHO_P], st[S_SINE_C], st[S_SINE_S]);
+    advance_time_functions();
+    let tf1 = time_functions(n + 1u);
+    let rho1 = tf1.x;
+    let sine1 = tf1.y;
+    let nu1 = measured_noise(sine1, n + 1u, real(0.0));
+    let tau0 = st[S_TAU];
+    let f0 = st[S_F];
+    let integral0 = st[S_INTEGRAL];
+    let em0 = st[S_EM_PREV];
+    var x_save: array<real, MODE_SLOTS>;
+    var v_save: array<real, MODE_SLOTS>;
+    for (var k = 0u; k < MODE_SLOTS; k = k + 1u) {
+        x_save[k] = x[k];
+        v_save[k] = v[k];
+    }
+    let h = pr[P_DT];
+    var done = false;
+    var out = Solved(tau0, f0, em0, false, st[S_K_LAW]);
+    var integral1 = integral0;
+    if (!(st[S_K_LAW] > pr[P_K_STIFF])) {
+        let pred = propagate(false, real(1.0), tau0, f0, real(0.0), real(0.0));
+        let sv = solve_torque(P_SET_FOH, pred, rho1, nu1, integral0, em0, h, tau0);
+        if (!(sv.k_law > pr[P_K_STIFF])) {
+            finish(false, false, sv.tau, sv.f);
+            integral1 = integral0 + h * half * (em0 + sv.e_m);
+            out = sv;
+            done = true;
+        } else {
+            for (var k = 0u; k < MODE_SLOTS; k = k + 1u) {
+                x[k] = x_save[k];
+                v[k] = v_save[k];
+            }
+        }
+    }
+    if (!done) {
+        let hs = pr[P_H_SUB];
+        let nsub = ur[U_SUBSTEPS];
+        var tau_s = tau0;
+        var f_s = f0;
+        var em_s = em0;
+        var k_s = st[S_K_LAW];
+        var int_s = integral0;
+        var clamped = false;
+        for (var j = 0u; j < nsub; j = j + 1u) {
+            var tfj = sub_time_functions(&rec, n, j);
+            var nu_j: real;
+            if (j + 1u == nsub) {
+                tfj = vec2<real>(rho1, sine1);
+                nu_j = nu1;
+            } else {
+                nu_j = measured_noise(tfj.y, n, real(j + 1u) * pr[P_INV_SUBSTEPS]);
+            }
+            let zoh = k_s > pr[P_K_STIFF_SUB];
+            var w = real(1.0);
+            var aff = P_SET_FOH_SUB;
+            if (zoh) {
+                w = real(0.0);
+                aff = P_SET_ZOH_SUB;
+            }
+            let pred = propagate(true, w, tau_s, f_s, real(0.0), real(0.0));
+            let sv = solve_torque(aff, pred, tfj.x, nu_j, int_s, em_s, hs, tau_s);
+            finish(true, zoh, sv.tau, sv.f);
+            int_s = int_s + hs * half * (em_s + sv.e_m);
+            tau_s = sv.tau;
+            f_s = sv.f;
+            em_s = sv.e_m;
+            k_s = sv.k_law;
+            clamped = clamped || sv.clamped;
+        }
+        out = Solved(tau_s, f_s, em_s, clamped, k_s);
+        integral1 = int_s;
+    }
+    st[S_TAU] = out.tau;
+    st[S_F] = out.f;
+    st[S_K_LAW] = out.k_law;
+    st[S_INTEGRAL] = integral1;
+    st[S_EM_PREV] = out.e_m;
+    return StepOut(out.tau, out.tau, out.f, out.clamped, rho1);
+}
+
+fn delayed_step(n: u32) -> StepOut {
+    let half = real(0.5);
+    advance_time_functions();
+    let tf1 = time_functions(n + 1u);
+    let rho1 = tf1.x;
+    let nu1 = measured_noise(tf1.y, n + 1u, real(0.0));
+    let switch_on = n == ur[U_SWITCH_STEP];
+    let tau_end_left = delayed_torque(n + 1u).x;
+    var tau_start = st[S_TAU];
+    var tau_end = tau_end_left;
+    var tail = real(0.0);
+    if (switch_on) {
+        tau_start = real(0.0);
+        tau_end = real(0.0);
+        tail = ring_at(0u);
+    }
+    let pred = propagate(false, real(1.0), tau_start, st[S_F], tau_end, tail);
+    let f1 = -(pr[P_SET_FOH + A_KAPPA] * pred.z);
+    finish(false, false, real(0.0), f1);
+    let o = outputs();
+    let em1 = o.x + nu1;
+    let integral1 = st[S_INTEGRAL] + pr[P_DT] * half * (st[S_EM_PREV] + em1);
+    let c = explicit_command(em1, rho1, integral1, o.y);
+    ring[((n + 1u) % dispatch.ring_slots) * dispatch.n_instances + inst] = c.cmd;
+    let lr = delayed_torque(n + 1u);
+    st[S_TAU] = lr.y;
+    st[S_F] = f1;
+    st[S_K_LAW] = c.k_law;
+    st[S_INTEGRAL] = integral1;
+    st[S_EM_PREV] = em1;
+    return StepOut(lr.y, lr.x, f1, c.clamped, rho1);
+}
+
+fn initial_sample() -> StepOut {
+    let tf0 = time_functions(0u);
+    let nu0 = measured_noise(tf0.y, 0u, real(0.0));
+    let o = outputs();
+    let em0 = o.x + nu0;
+    let c = explicit_command(em0, tf0.x, real(0.0), o.y);
+    let f0 = -(pr[P_K_TIP] * o.z);
+    var tau = c.cmd;
+    if (ur[U_DELAY_ON] != 0u) {
+        ring[inst] = c.cmd;
+        tau = real(0.0);
+    }
+    st[S_TAU] = tau;
+    st[S_F] = f0;
+    st[S_K_LAW] = c.k_law;
+    st[S_EM_PREV] = em0;
+    return StepOut(tau, tau, f0, c.clamped, tf0.x);
+}
+
+fn run_steps(n0: u32, n1: u32) {
+    for (var n = n0; n < n1; n = n + 1u) {
+        if (m[M_DIVERGED] > real(0.0)) {
+            return;
+        }
+        var out: StepOut;
+        if (n == 0u) {
+            out = initial_sample();
+        } else if (ur[U_DELAY_ON] != 0u) {
+            out = delayed_step(n - 1u);
+        } else {
+            out = implicit_step(n - 1u);
+        }
+        let o = outputs();
+        let e = o.x;
+        let w_tip = o.w;
+        let t = real(n) * pr[P_DT];
+        let sample = Sample(n, t, e, out.rho, w_tip, out.tau, out.tau_left, out.f, out.clamped);
+        if (!metrics_update(sample)) {
+            return;
+        }
+        let slot = ur[U_TRAJ_SLOT];
+        if (slot != NO_TRAJECTORY && n % dispatch.decimate == 0u) {
+            let base = (slot * dispatch.traj_samples + n / dispatch.decimate) * TRAJ_COLS;
+            traj[base + 0u] = t;
+            traj[base + 1u] = e + pr[P_THETA_D];
+            traj[base + 2u] = o.y;
+            traj[base + 3u] = e;
+            traj[base + 4u] = out.rho;
+            traj[base + 5u] = w_tip;
+            traj[base + 6u] = out.tau;
+            traj[base + 7u] = out.f;
+        }
+    }
+}
+
+@compute @workgroup_size(64)
+fn modal_main(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let i = gid.x;
+    let count = dispatch.n_instances;
+    if (i >= count) {
+        return;
+    }
+    inst = i;
+    for (var k = 0u; k < P_COUNT; k = k + 1u) {
+        pr[k] = params[k * count + i];
+    }
+    for (var k = 0u; k < U_COUNT; k = k + 1u) {
+        ur[k] = uparams[k * count + i];
+    }
+    for (var k = 0u; k < S_X0; k = k + 1u) {
+        st[k] = state[k * count + i];
+    }
+    for (var k = 0u; k < MODE_SLOTS; k = k + 1u) {
+        x[k] = state[(S_X0 + k) * count + i];
+        v[k] = state[(S_X0 + MODE_SLOTS + k) * count + i];
+    }
+    for (var k = 0u; k < M_COUNT; k = k + 1u) {
+        m[k] = metrics[k * count + i];
+    }
+    let n1 = min(dispatch.step0 + dispatch.step_count, dispatch.last_step + 1u);
+    run_steps(dispatch.step0, n1);
+    for (var k = 0u; k < S_X0; k = k + 1u) {
+        state[k * count + i] = st[k];
+    }
+    for (var k = 0u; k < MODE_SLOTS; k = k + 1u) {
+        state[(S_X0 + k) * count + i] = x[k];
+        state[(S_X0 + MODE_SLOTS + k) * count + i] = v[k];
+    }
+    for (var k = 0u; k < M_COUNT; k = k + 1u) {
+        metrics[k * count + i] = m[k];
+    }
+}

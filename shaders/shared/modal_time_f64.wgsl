@@ -1,0 +1,12 @@
+// Modal kernel, f64: time functions at the end of sub-step j of step n by local recurrences
+// (rec = exp(-beta t), cos and sin of omega_n t). Mirror: `sub_time_functions` in
+// src/scheme/modal/step.rs, `Real::NATIVE_TIME_FUNCTIONS = false`.
+
+fn sub_time_functions(rec: ptr<function, vec3<real>>, n: u32, j: u32) -> vec2<real> {
+    (*rec).x = (*rec).x * pr[P_RHO_Q_SUB];
+    let c = (*rec).y;
+    let sn = (*rec).z;
+    (*rec).z = sn * pr[P_SINE_CD_SUB] + c * pr[P_SINE_SD_SUB];
+    (*rec).y = c * pr[P_SINE_CD_SUB] - sn * pr[P_SINE_SD_SUB];
+    return vec2<real>(pr[P_RHO_INF] + pr[P_RHO_SPAN] * (*rec).x, pr[P_SINE_AMP] * (*rec).z);
+}

@@ -1,0 +1,204 @@
+//! The binding layout of `shaders/modal.wgsl` and its CPU mirror (`step.rs`): indices into the
+//! per-instance parameter table, the u32 table and the state. The WGSL constants are generated from
+//! these ([`wgsl_constants`]). Names shared with the FD kernel's layout (`P_DT`, `P_RHO_INF`,
+//! `S_RHO_P`, ...) mean the same quantity, so the shared WGSL parts (precision preludes, metrics)
+//! serve both kernels.
+//!
+//! Buffers are struct-of-arrays: entry `k` of instance `i` lives at `k * n_instances + i`.
+
+/// Scalars (kernel precision), host-computed in f64.
+pub mod p {
+    /// Grid step h, s; h / 2.
+    pub const DT: usize = 0;
+    pub const HALF_DT: usize = 1;
+    /// Stiff-zone sub-step h_s = h / substeps, s; h_s / 2.
+    pub const H_SUB: usize = 2;
+    pub const HALF_H_SUB: usize = 3;
+    /// theta_d, rad.
+    pub const THETA_D: usize = 4;
+    /// rho_inf, rad; rho_0 - rho_inf, rad; exp(-beta h) (f64 recurrence); -beta h (f32).
+    pub const RHO_INF: usize = 5;
+    pub const RHO_SPAN: usize = 6;
+    pub const RHO_Q: usize = 7;
+    pub const NEG_BETA_DT: usize = 8;
+    /// exp(-beta h_s); -beta h_s.
+    pub const RHO_Q_SUB: usize = 9;
+    pub const NEG_BETA_H_SUB: usize = 10;
+    /// Affine law gains (see `control.rs`).
+    pub const K_P: usize = 11;
+    pub const K_B: usize = 12;
+    pub const K_RATE: usize = 13;
+    pub const K_I: usize = 14;
+    pub const K_TIP: usize = 15;
+    /// Barrier clamp delta, 1 - delta, and atanh(1 - delta) / (1 - (1 - delta)^2).
+    pub const CLAMP_DELTA: usize = 16;
+    pub const U_CLAMP: usize = 17;
+    pub const BARRIER_AT_CLAMP: usize = 18;
+    /// Noise sine: amplitude, rad; cos, sin of omega_n h (f64 rotation); omega_n h (f32); the same for h_s.
+    pub const SINE_AMP: usize = 19;
+    pub const SINE_CD: usize = 20;
+    pub const SINE_SD: usize = 21;
+    pub const SINE_W_DT: usize = 22;
+    pub const SINE_CD_SUB: usize = 23;
+    pub const SINE_SD_SUB: usize = 24;
+    pub const SINE_W_H_SUB: usize = 25;
+    /// random_std * sqrt(3), rad; 1 / steps_per_knot; 1 / substeps.
+    pub const RANDOM_SCALE: usize = 26;
+    pub const INV_STEPS_PER_KNOT: usize = 27;
+    pub const INV_SUBSTEPS: usize = 28;
+    /// Settling tolerance, rad; divergence bound on |w(l)|, m.
+    pub const SETTLE_TOL: usize = 29;
+    pub const TIP_BOUND: usize = 30;
+    /// Law stiffness (N m/rad) above which a grid step (resp. a sub-step) is stiff:
+    /// `Z_STIFF J / h^2` (resp. `/ h_s^2`).
+    pub const K_STIFF: usize = 31;
+    pub const K_STIFF_SUB: usize = 32;
+    /// Delay: fractional part phi of delay / h (0 when the delay lies on the grid).
+    pub const DELAY_PHI: usize = 33;
+    /// d/du of the barrier function at the clamp, `(1 + 2 u atanh u) / (1 - u^2)^2` at u = 1 - delta.
+    pub const DBARRIER_AT_CLAMP: usize = 34;
+    /// First of the three affine sets (FOH at h, FOH at h_s, ZOH-torque at h_s), [`AFFINE_WIDTH`] each.
+    pub const AFFINE0: usize = 35;
+    /// First per-mode coefficient: mode k's coefficient c lives at `MODE0 + k * MC + c`.
+    pub const MODE0: usize = AFFINE0 + 3 * AFFINE_WIDTH;
+    /// Parameter count for `slots` modes (rigid + elastic).
+    pub const fn count(slots: usize) -> usize {
+        MODE0 + slots * MC
+    }
+
+    /// Entries of one affine set: `e = E0 + E1 tau`, `e_t = D0 + D1 tau` after the tip force
+    /// `f = -KAPPA z* - KAPPA_AZT tau` is eliminated, with `E0 = e* - KAPPA_AEF z*`,
+    /// `D0 = e_t* - KAPPA_ADF z*` (see `step.rs`).
+    pub const AFFINE_WIDTH: usize = 6;
+    pub const A_E1: usize = 0;
+    pub const A_D1: usize = 1;
+    pub const A_KAPPA: usize = 2;
+    pub const A_KAPPA_AEF: usize = 3;
+    pub const A_KAPPA_ADF: usize = 4;
+    pub const A_KAPPA_AZT: usize = 5;
+    /// The three sets.
+    pub const SET_FOH: usize = AFFINE0;
+    pub const SET_FOH_SUB: usize = AFFINE0 + AFFINE_WIDTH;
+    pub const SET_ZOH_SUB: usize = AFFINE0 + 2 * AFFINE_WIDTH;
+
+    /// Per-mode coefficients.
+    pub const MC: usize = 21;
+    /// Input gains: torque, tip force (modal force per N m, per N).
+    pub const GT: usize = 0;
+    pub const GF: usize = 1;
+    /// Output gains: e (and e_t) per coordinate, z_t(l) per velocity, w(l) per coordinate.
+    pub const OE: usize = 2;
+    pub const OZ: usize = 3;
+    pub const OW: usize = 4;
+    /// Free propagation over h: cos(omega h), sin(omega h) / omega, omega sin(omega h).
+    pub const C: usize = 5;
+    pub const SW: usize = 6;
+    pub const WS: usize = 7;
+    /// Input response over h for a first-order hold: position from the start and end values, velocity likewise.
+    pub const P0: usize = 8;
+    pub const P1: usize = 9;
+    pub const V0: usize = 10;
+    pub const V1: usize = 11;
+    /// The same seven over h_s.
+    pub const CS: usize = 12;
+    pub const SWS: usize = 13;
+    pub const WSS: usize = 14;
+    pub const P0S: usize = 15;
+    pub const P1S: usize = 16;
+    pub const V0S: usize = 17;
+    pub const V1S: usize = 18;
+    /// Response at the step's end to a unit input held over its tail after the delayed torque's
+    /// switch-on (position, velocity).
+    pub const PT: usize = 19;
+    pub const VT: usize = 20;
+}
+
+/// u32 table.
+pub mod u {
+    /// Noise hash key; steps between random knots; 1 when random noise is on.
+    pub const NOISE_KEY: usize = 0;
+    pub const STEPS_PER_KNOT: usize = 1;
+    pub const RANDOM_ON: usize = 2;
+    /// Integer part m >= 1 of delay / h; 1 when the torque is delayed.
+    pub const DELAY_M: usize = 3;
+    pub const DELAY_ON: usize = 4;
+    /// Trajectory slot, or [`crate::scheme::layout::NO_TRAJECTORY`].
+    pub const TRAJ_SLOT: usize = 5;
+    /// Sub-steps of a stiff grid step.
+    pub const SUBSTEPS: usize = 6;
+    /// The step n whose interval (t_n, t_{n+1}) holds the delayed torque's switch-on (delay not on the
+    /// grid), else u32::MAX.
+    pub const SWITCH_STEP: usize = 7;
+    pub const COUNT: usize = 8;
+}
+
+/// State (kernel precision), at sample n.
+pub mod s {
+    /// int e_m dt, rad s (PID).
+    pub const INTEGRAL: usize = 0;
+    /// Measured error at t_n, rad.
+    pub const EM_PREV: usize = 1;
+    /// Applied torque at t_n (right limit), N m; tip force at t_n, N.
+    pub const TAU: usize = 2;
+    pub const F: usize = 3;
+    /// Law stiffness d tau / d e at t_n, N m/rad (selects the stiff treatment of the next step).
+    pub const K_LAW: usize = 4;
+    /// exp(-beta t) by recurrence; cos, sin of omega_n t by rotation (f64 kernel).
+    pub const RHO_P: usize = 5;
+    pub const SINE_C: usize = 6;
+    pub const SINE_S: usize = 7;
+    /// First modal coordinate; `slots` coordinates follow, then `slots` velocities. Mode 0 is the
+    /// rigid mode, in the units of e (rad): its coordinate is the rigid part of e.
+    pub const X0: usize = 8;
+    pub const fn count(slots: usize) -> usize {
+        X0 + 2 * slots
+    }
+}
+
+/// The layout as WGSL `const` declarations.
+pub fn wgsl_constants(slots: usize) -> String {
+    use crate::metrics::slot as m;
+    let mut out = String::from("// Generated from src/scheme/modal/layout.rs and src/metrics.rs: do not edit.\n");
+    let mut c = |name: &str, v: usize| out.push_str(&format!("const {name}: u32 = {v}u;\n"));
+    for (name, v) in [
+        ("P_DT", p::DT), ("P_HALF_DT", p::HALF_DT), ("P_H_SUB", p::H_SUB), ("P_HALF_H_SUB", p::HALF_H_SUB),
+        ("P_THETA_D", p::THETA_D), ("P_RHO_INF", p::RHO_INF), ("P_RHO_SPAN", p::RHO_SPAN), ("P_RHO_Q", p::RHO_Q),
+        ("P_NEG_BETA_DT", p::NEG_BETA_DT), ("P_RHO_Q_SUB", p::RHO_Q_SUB), ("P_NEG_BETA_H_SUB", p::NEG_BETA_H_SUB),
+        ("P_K_P", p::K_P), ("P_K_B", p::K_B), ("P_K_RATE", p::K_RATE), ("P_K_I", p::K_I), ("P_K_TIP", p::K_TIP),
+        ("P_CLAMP_DELTA", p::CLAMP_DELTA), ("P_U_CLAMP", p::U_CLAMP), ("P_BARRIER_AT_CLAMP", p::BARRIER_AT_CLAMP),
+        ("P_SINE_AMP", p::SINE_AMP), ("P_SINE_CD", p::SINE_CD), ("P_SINE_SD", p::SINE_SD), ("P_SINE_W_DT", p::SINE_W_DT),
+        ("P_SINE_CD_SUB", p::SINE_CD_SUB), ("P_SINE_SD_SUB", p::SINE_SD_SUB), ("P_SINE_W_H_SUB", p::SINE_W_H_SUB),
+        ("P_RANDOM_SCALE", p::RANDOM_SCALE), ("P_INV_STEPS_PER_KNOT", p::INV_STEPS_PER_KNOT), ("P_INV_SUBSTEPS", p::INV_SUBSTEPS),
+        ("P_SETTLE_TOL", p::SETTLE_TOL), ("P_TIP_BOUND", p::TIP_BOUND), ("P_K_STIFF", p::K_STIFF),
+        ("P_K_STIFF_SUB", p::K_STIFF_SUB), ("P_DELAY_PHI", p::DELAY_PHI), ("P_DBARRIER_AT_CLAMP", p::DBARRIER_AT_CLAMP),
+        ("P_SET_FOH", p::SET_FOH), ("P_SET_FOH_SUB", p::SET_FOH_SUB), ("P_SET_ZOH_SUB", p::SET_ZOH_SUB),
+        ("A_E1", p::A_E1), ("A_D1", p::A_D1), ("A_KAPPA", p::A_KAPPA), ("A_KAPPA_AEF", p::A_KAPPA_AEF),
+        ("A_KAPPA_ADF", p::A_KAPPA_ADF), ("A_KAPPA_AZT", p::A_KAPPA_AZT),
+        ("P_MODE0", p::MODE0), ("MC", p::MC),
+        ("C_GT", p::GT), ("C_GF", p::GF), ("C_OE", p::OE), ("C_OZ", p::OZ), ("C_OW", p::OW), ("C_C", p::C),
+        ("C_SW", p::SW), ("C_WS", p::WS), ("C_P0", p::P0), ("C_P1", p::P1), ("C_V0", p::V0), ("C_V1", p::V1),
+        ("C_CS", p::CS), ("C_SWS", p::SWS), ("C_WSS", p::WSS), ("C_P0S", p::P0S), ("C_P1S", p::P1S),
+        ("C_V0S", p::V0S), ("C_V1S", p::V1S), ("C_PT", p::PT), ("C_VT", p::VT),
+        ("P_COUNT", p::count(slots)),
+        ("U_NOISE_KEY", u::NOISE_KEY), ("U_STEPS_PER_KNOT", u::STEPS_PER_KNOT), ("U_RANDOM_ON", u::RANDOM_ON),
+        ("U_DELAY_M", u::DELAY_M), ("U_DELAY_ON", u::DELAY_ON), ("U_TRAJ_SLOT", u::TRAJ_SLOT),
+        ("U_SUBSTEPS", u::SUBSTEPS), ("U_SWITCH_STEP", u::SWITCH_STEP), ("U_COUNT", u::COUNT),
+        ("S_INTEGRAL", s::INTEGRAL), ("S_EM_PREV", s::EM_PREV), ("S_TAU", s::TAU), ("S_F", s::F),
+        ("S_K_LAW", s::K_LAW), ("S_RHO_P", s::RHO_P), ("S_SINE_C", s::SINE_C), ("S_SINE_S", s::SINE_S),
+        ("S_X0", s::X0), ("MODE_SLOTS", slots),
+        ("M_MAX_E_OVER_RHO", m::MAX_E_OVER_RHO), ("M_FIRST_VIOLATION", m::FIRST_VIOLATION),
+        ("M_VIOLATION_TIME", m::VIOLATION_TIME), ("M_SETTLING_TIME", m::SETTLING_TIME), ("M_E_FINAL", m::E_FINAL),
+        ("M_THETA_MAX", m::THETA_MAX), ("M_TIP_MIN", m::TIP_MIN), ("M_TIP_MAX", m::TIP_MAX),
+        ("M_TIP_RESIDUAL", m::TIP_RESIDUAL), ("M_TAU_MAX", m::TAU_MAX), ("M_F_MAX", m::F_MAX),
+        ("M_CLAMPED", m::CLAMPED), ("M_DIVERGED", m::DIVERGED), ("M_DIVERGED_AT", m::DIVERGED_AT),
+        ("M_EFFORT_TAU", m::EFFORT_TAU), ("M_EFFORT_F", m::EFFORT_F),
+        ("M_PREV_VIOLATION_GAP", m::PREV_VIOLATION_GAP), ("M_PREV_SETTLE_GAP", m::PREV_SETTLE_GAP),
+        ("M_SAMPLES", m::SAMPLES), ("M_PEAK_PREV", m::PEAK_PREV),
+        ("M_COUNT", m::COUNT), ("TRAJ_COLS", crate::scheme::layout::TRAJ_COLUMNS.len()),
+    ] {
+        c(name, v);
+    }
+    out.push_str(&format!("const NO_TRAJECTORY: u32 = {}u;\n", crate::scheme::layout::NO_TRAJECTORY));
+    out.push_str(&format!("const DIVERGED_E_RAD: f32 = {:?};\n", crate::metrics::DIVERGED_E_RAD as f32));
+    out
+}

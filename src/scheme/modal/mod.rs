@@ -1,0 +1,18 @@
+//! The modal kernel scheme (the default of the kernel tier; DESIGN.md §7): the plant in the
+//! mass-normalised modes of the hub + two-beam system, rigid mode included (`modes.rs`, closed form),
+//! truncated to a mode count chosen from a stated error target, every mode propagated exactly over
+//! a step (`prepare.rs`), and the end-of-step torque solved implicitly from a monotone scalar
+//! equation so that a step cannot jump through the envelope the continuous law keeps (`step.rs`).
+//!
+//! `step.rs` is the CPU mirror of `shaders/modal.wgsl`: same names, same operation order.
+
+pub mod layout;
+pub mod modes;
+pub mod prepare;
+pub mod step;
+
+pub use modes::MAX_MODES;
+pub use prepare::MODE_TRUNCATION_TARGET;
+
+/// The batch setup of a modal batch (the shared [`crate::scheme::BatchSetup`], with `slots` and `substeps`).
+pub type ModalSetup = crate::scheme::BatchSetup;

@@ -1,0 +1,311 @@
+//! From instances to the modal kernel's tables: the batch-wide step and mode count, and one
+//! parameter row per instance (modes, exact propagation coefficients, the affine end-of-step
+//! relations), all computed on the host in f64 and cast to the kernel precision at upload.
+//!
+//! ## The step, chosen from accuracy
+//! The modes are propagated exactly, so the beam sets no stability limit; the step only has to
+//! resolve the inputs, which are held linear (torque, tip force) over it:
+//! `h = min(DT_MAX, BANDWIDTH_DT / omega_c, interval/2 of the random noise, 0.2 / omega_noise, delay)`
+//! over the batch, with `omega_c = max(sqrt(k_p / J), k_rate / J, (k_i / J)^(1/3))` the rigid loop's
+//! fastest rate (`J` the whole craft's inertia). A delay must span at least one step (`h <= d`), so
+//! the delayed torque is always known history; a common delay is put on the grid. Where the barrier
+//! is stiff the step is sub-divided (`substeps`), see `step.rs`.
+
+use super::layout::{p, u};
+use super::modes::{modes, modes_for_target, Mode};
+use crate::control::AffineLaw;
+use crate::envelope::atanh;
+use crate::metrics::DIVERGED_TIP_PER_L;
+use crate::noise::noise_key;
+use crate::params::{Instance, Numerics};
+use crate::scheme::layout::NO_TRAJECTORY;
+use crate::scheme::prepare::{BatchSetup, KernelBatch, SchemeError};
+use crate::scheme::KernelScheme;
+
+/// Largest automatic step, s (measured: at 0.02 s every metric is within a quarter of the accuracy
+/// targets of `docs/convergence.md` on the random instances).
+pub const DT_MAX: f64 = 0.02;
+/// Step per unit of the loop's fastest rate, `h <= BANDWIDTH_DT / omega_c`.
+pub const BANDWIDTH_DT: f64 = 0.1;
+/// Default target of the modal truncation: the fraction of the elastic quasi-static tip compliance
+/// carried by the dropped modes (see `modes::truncation_tail`). 5e-4 keeps 5 elastic modes of the
+/// Table 1 plant.
+pub const MODE_TRUNCATION_TARGET: f64 = 2.5e-3;
+/// Sub-steps of a stiff grid step.
+pub const STIFF_SUBSTEPS: u32 = 8;
+/// `K h^2 / J` above which the law is stiff for a (sub-)step (the FOH is unstable past 12).
+pub const Z_STIFF: f64 = 0.25;
+/// At most this many instances are sampled to choose the batch's mode count.
+const MODE_COUNT_SAMPLES: usize = 256;
+
+/// The whole craft's inertia about the hub axis, kg m^2.
+pub fn total_inertia(inst: &Instance) -> f64 {
+    let pl = &inst.plant;
+    pl.ih + 2.0 * pl.rho_m * ((pl.l + pl.r).powi(3) - pl.r.powi(3)) / 3.0
+}
+
+/// The modal batch setup for a whole set of instances.
+pub fn plan_modal(instances: &[Instance], numerics: &Numerics) -> Result<BatchSetup, SchemeError> {
+    if instances.is_empty() {
+        return Err(SchemeError::Empty);
+    }
+    let modes_count = match numerics.modes {
+        Some(m) => m,
+        None => {
+            let stride = instances.len().div_ceil(MODE_COUNT_SAMPLES).max(1);
+            instances.iter().step_by(stride).map(|i| modes_for_target(&i.plant, MODE_TRUNCATION_TARGET)).max().unwrap_or(1)
+        }
+    };
+    let mut dt_target = DT_MAX;
+    let mut d_min = f64::INFINITY;
+    for inst in instances {
+        let j = total_inertia(inst);
+        let law = AffineLaw::from(&inst.law);
+        let wc = (law.k_p / j).sqrt().max(law.k_rate / j).max((law.k_i / j).cbrt());
+        if wc > 0.0 {
+            dt_target = dt_target.min(BANDWIDTH_DT / wc);
+        }
+        let nz = &inst.und.noise;
+        if nz.random_std > 0.0 {
+            dt_target = dt_target.min(0.5 * nz.random_interval_s);
+        }
+        if nz.sine_amp != 0.0 && nz.sine_freq > 0.0 {
+            dt_target = dt_target.min(0.2 / nz.sine_freq);
+        }
+        if inst.und.torque_delay_s > 0.0 {
+            d_min = d_min.min(inst.und.torque_delay_s);
+        }
+    }
+    dt_target = dt_target.min(d_min);
+    if let Some(dt) = numerics.dt {
+        if dt > d_min * (1.0 + 1e-12) {
+            return Err(SchemeError::StepAboveDelay { dt, delay: d_min });
+        }
+        dt_target = dt;
+    }
+    let horizon = numerics.horizon_s;
+    let steps_f = (horizon / dt_target - 1e-9).ceil().max(1.0);
+    if steps_f > (u32::MAX / 2) as f64 {
+        return Err(SchemeError::TooManySteps { steps: steps_f });
+    }
+    let mut steps = steps_f as u32;
+    let mut dt = horizon / steps as f64;
+    // A common delay on the grid: its switch-on is then a sample (exact left and right limits).
+    let d0 = instances.iter().map(|i| i.und.torque_delay_s).find(|&d| d > 0.0).unwrap_or(0.0);
+    if d0 > 0.0 && instances.iter().all(|i| i.und.torque_delay_s == d0 || i.und.torque_delay_s == 0.0) {
+        let k = (d0 / dt_target - 1e-9).ceil().max(1.0);
+        let dt_d = d0 / k;
+        let n = horizon / dt_d;
+        if (n - n.round()).abs() < 1e-9 * n && n.round() <= (u32::MAX / 2) as f64 {
+            dt = dt_d;
+            steps = n.round() as u32;
+        }
+    }
+    if dt > d_min * (1.0 + 1e-9) {
+        // Rounding to the horizon made the step longer than the shortest delay.
+        steps += 1;
+        dt = horizon / steps as f64;
+    }
+    let residual_start = (0.8 * steps as f64).ceil() as u32;
+    let decimate = ((numerics.sample_interval_s / dt).round() as u32).max(1);
+    let traj_samples = steps / decimate + 1;
+    let mut ring_slots = 0u32;
+    for inst in instances {
+        let delay = inst.und.torque_delay_s;
+        if delay > 0.0 {
+            let m = (delay / dt + 1e-9).floor() as u32;
+            ring_slots = ring_slots.max(m + 2);
+        }
+    }
+    Ok(BatchSetup {
+        scheme: KernelScheme::Modal,
+        nodes: 0,
+        slots: modes_count + 1,
+        substeps: STIFF_SUBSTEPS,
+        dt,
+        steps,
+        residual_start,
+        decimate,
+        traj_samples,
+        ring_slots,
+        omega_max: 0.0,
+        dt_stable: f64::INFINITY,
+    })
+}
+
+/// Exact propagation of `x'' + omega^2 x = u` over `h`: `[cos, sin/omega, omega sin, P0, P1, V0, V1]`
+/// (input linear from u_0 to u_1; see `layout::p`). Series where `omega h` is small (no cancellation).
+pub fn oscillator_coefficients(omega: f64, h: f64) -> [f64; 7] {
+    let x = omega * h;
+    let (sn, cs) = x.sin_cos();
+    let sw = if omega == 0.0 { h } else { sn / omega };
+    let ws = omega * sn;
+    let half = (0.5 * x).sin();
+    let pz = if omega == 0.0 { 0.5 * h * h } else { 2.0 * half * half / (omega * omega) };
+    let x2 = x * x;
+    // P1 = (x - sin x) / (omega^3 h) = h^2 (1/6 - x^2/120 + x^4/5040 - x^6/362880 + ...).
+    let p1 = if x < 0.1 {
+        h * h * (1.0 / 6.0 - x2 / 120.0 + x2 * x2 / 5040.0 - x2 * x2 * x2 / 362880.0)
+    } else {
+        (x - sn) / (omega * omega * omega * h)
+    };
+    let v1 = pz / h;
+    [cs, sw, ws, pz - p1, p1, sw - v1, v1]
+}
+
+/// Response at the end of a step to a unit input held over its last `tail` seconds: (position, velocity).
+pub fn tail_coefficients(omega: f64, tail: f64) -> (f64, f64) {
+    if omega == 0.0 {
+        return (0.5 * tail * tail, tail);
+    }
+    let half = (0.5 * omega * tail).sin();
+    (2.0 * half * half / (omega * omega), (omega * tail).sin() / omega)
+}
+
+/// Per-mode gains: (GT, GF, OE, OZ, OW). The rigid mode's coordinate is in units of e.
+fn mode_gains(mode: &Mode, k: usize, j_total: f64, l_plus_r: f64) -> [f64; 5] {
+    if k == 0 {
+        [1.0 / j_total, 2.0 * l_plus_r / j_total, 1.0, l_plus_r, 0.0]
+    } else {
+        [mode.theta, 2.0 * mode.z_tip, mode.theta, mode.z_tip, mode.w_tip]
+    }
+}
+
+/// Fills one affine set from the rows' mode coefficients: `base` selects h (C..V1) or h_s (CS..V1S),
+/// `zoh` the torque's hold.
+fn affine_set(row: &mut [f64], slots: usize, set: usize, base: usize, zoh: bool, k_tip: f64) {
+    let (mut aet, mut aef, mut adt, mut adf, mut azt, mut azf) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+    for k in 0..slots {
+        let b = p::MODE0 + k * p::MC;
+        let (p0, p1, v0, v1) = (row[b + base + 3], row[b + base + 4], row[b + base + 5], row[b + base + 6]);
+        let (pt, vt) = if zoh { (p0 + p1, v0 + v1) } else { (p1, v1) };
+        let (gt, gf, oe, oz) = (row[b + p::GT], row[b + p::GF], row[b + p::OE], row[b + p::OZ]);
+        aet += oe * pt * gt;
+        aef += oe * p1 * gf;
+        adt += oe * vt * gt;
+        adf += oe * v1 * gf;
+        azt += oz * vt * gt;
+        azf += oz * v1 * gf;
+    }
+    let kappa = k_tip / (1.0 + k_tip * azf);
+    row[set + p::A_E1] = aet - aef * kappa * azt;
+    row[set + p::A_D1] = adt - adf * kappa * azt;
+    row[set + p::A_KAPPA] = kappa;
+    row[set + p::A_KAPPA_AEF] = kappa * aef;
+    row[set + p::A_KAPPA_ADF] = kappa * adf;
+    row[set + p::A_KAPPA_AZT] = kappa * azt;
+}
+
+/// One instance's parameter row (f64) for `setup`.
+pub fn modal_row(inst: &Instance, setup: &BatchSetup, numerics: &Numerics) -> Vec<f64> {
+    let slots = setup.slots;
+    let dt = setup.dt;
+    let hs = dt / setup.substeps as f64;
+    let mut row = vec![0.0; p::count(slots)];
+    let pl = &inst.plant;
+    let j_total = total_inertia(inst);
+    let law = AffineLaw::from(&inst.law);
+    let env = &inst.envelope;
+    let noise = &inst.und.noise;
+    let delta = numerics.clamp_delta;
+    let ul = 1.0 - delta;
+    let steps_per_knot = ((noise.random_interval_s / dt).round() as u32).max(1);
+    row[p::DT] = dt;
+    row[p::HALF_DT] = 0.5 * dt;
+    row[p::H_SUB] = hs;
+    row[p::HALF_H_SUB] = 0.5 * hs;
+    row[p::THETA_D] = env.theta_d;
+    row[p::RHO_INF] = env.rho_inf;
+    row[p::RHO_SPAN] = env.rho_0 - env.rho_inf;
+    row[p::RHO_Q] = (-env.beta * dt).exp();
+    row[p::NEG_BETA_DT] = -env.beta * dt;
+    row[p::RHO_Q_SUB] = (-env.beta * hs).exp();
+    row[p::NEG_BETA_H_SUB] = -env.beta * hs;
+    row[p::K_P] = law.k_p;
+    row[p::K_B] = law.k_b;
+    row[p::K_RATE] = law.k_rate;
+    row[p::K_I] = law.k_i;
+    row[p::K_TIP] = law.k_tip;
+    row[p::CLAMP_DELTA] = delta;
+    row[p::U_CLAMP] = ul;
+    let at = atanh(ul);
+    let q = delta * (2.0 - delta);
+    row[p::BARRIER_AT_CLAMP] = at / q;
+    row[p::DBARRIER_AT_CLAMP] = (1.0 + 2.0 * ul * at) / (q * q);
+    row[p::SINE_AMP] = noise.sine_amp;
+    row[p::SINE_CD] = (noise.sine_freq * dt).cos();
+    row[p::SINE_SD] = (noise.sine_freq * dt).sin();
+    row[p::SINE_W_DT] = noise.sine_freq * dt;
+    row[p::SINE_CD_SUB] = (noise.sine_freq * hs).cos();
+    row[p::SINE_SD_SUB] = (noise.sine_freq * hs).sin();
+    row[p::SINE_W_H_SUB] = noise.sine_freq * hs;
+    row[p::RANDOM_SCALE] = noise.random_std * 3f64.sqrt();
+    row[p::INV_STEPS_PER_KNOT] = 1.0 / steps_per_knot as f64;
+    row[p::INV_SUBSTEPS] = 1.0 / setup.substeps as f64;
+    row[p::SETTLE_TOL] = numerics.settle_tol_rad;
+    row[p::TIP_BOUND] = DIVERGED_TIP_PER_L * pl.l;
+    row[p::K_STIFF] = Z_STIFF * j_total / (dt * dt);
+    row[p::K_STIFF_SUB] = Z_STIFF * j_total / (hs * hs);
+    let delay = inst.und.torque_delay_s;
+    let mut tail = 0.0;
+    if delay > 0.0 {
+        let xq = delay / dt;
+        let m = (xq + 1e-9).floor();
+        let phi = (xq - m).max(0.0);
+        let phi = if phi < 1e-9 { 0.0 } else { phi };
+        row[p::DELAY_PHI] = phi;
+        tail = (1.0 - phi) * dt;
+    }
+    let ms = modes(pl, slots - 1);
+    for (k, mode) in ms.iter().enumerate() {
+        let b = p::MODE0 + k * p::MC;
+        let g = mode_gains(mode, k, j_total, pl.l + pl.r);
+        row[b..b + 5].copy_from_slice(&g);
+        row[b + p::C..b + p::C + 7].copy_from_slice(&oscillator_coefficients(mode.omega, dt));
+        row[b + p::CS..b + p::CS + 7].copy_from_slice(&oscillator_coefficients(mode.omega, hs));
+        let (pt, vt) = if delay > 0.0 { tail_coefficients(mode.omega, tail) } else { (0.0, 0.0) };
+        row[b + p::PT] = pt;
+        row[b + p::VT] = vt;
+    }
+    affine_set(&mut row, slots, p::SET_FOH, p::C, false, law.k_tip);
+    affine_set(&mut row, slots, p::SET_FOH_SUB, p::CS, false, law.k_tip);
+    affine_set(&mut row, slots, p::SET_ZOH_SUB, p::CS, true, law.k_tip);
+    row
+}
+
+/// Parameter rows of `instances` for a planned modal `setup`.
+pub fn modal_rows(instances: &[(u32, Instance)], setup: &BatchSetup, numerics: &Numerics, capture: &[usize]) -> KernelBatch {
+    use rayon::prelude::*;
+    let width = p::count(setup.slots);
+    let rows: Vec<Vec<f64>> = instances.par_iter().map(|(_, inst)| modal_row(inst, setup, numerics)).collect();
+    let mut params = Vec::with_capacity(instances.len() * width);
+    for r in rows {
+        params.extend_from_slice(&r);
+    }
+    let mut uparams = vec![0u32; instances.len() * u::COUNT];
+    let mut theta_d = Vec::with_capacity(instances.len());
+    for (k, (id, inst)) in instances.iter().enumerate() {
+        let noise = &inst.und.noise;
+        let delay = inst.und.torque_delay_s;
+        let urow = &mut uparams[k * u::COUNT..(k + 1) * u::COUNT];
+        urow[u::NOISE_KEY] = noise_key(noise.seed, *id);
+        urow[u::STEPS_PER_KNOT] = ((noise.random_interval_s / setup.dt).round() as u32).max(1);
+        urow[u::RANDOM_ON] = (noise.random_std > 0.0) as u32;
+        urow[u::SUBSTEPS] = setup.substeps;
+        urow[u::SWITCH_STEP] = u32::MAX;
+        if delay > 0.0 {
+            let m = (delay / setup.dt + 1e-9).floor() as u32;
+            urow[u::DELAY_M] = m;
+            urow[u::DELAY_ON] = 1;
+            if params[k * width + p::DELAY_PHI] > 0.0 {
+                urow[u::SWITCH_STEP] = m;
+            }
+        }
+        urow[u::TRAJ_SLOT] = NO_TRAJECTORY;
+        theta_d.push(inst.envelope.theta_d);
+    }
+    for (slot, &k) in capture.iter().enumerate() {
+        uparams[k * u::COUNT + u::TRAJ_SLOT] = slot as u32;
+    }
+    KernelBatch { setup: *setup, params, uparams, theta_d, traj_count: capture.len() }
+}

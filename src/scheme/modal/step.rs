@@ -1,0 +1,517 @@
+//! CPU mirror of `shaders/modal.wgsl`: one instance, the same functions in the same order
+//! (`time_functions`, `sub_time_functions`, `measured_noise`, `outputs`, `propagate`, `finish`,
+//! `law_stiffness`, `solve_torque`, `explicit_command`, `delayed_torque`, `implicit_step`,
+//! `delayed_step`, `initial_sample`, `run_steps`), generic over the precision.
+//!
+//! ## One grid step, t_n -> t_{n+1}
+//! Every mode is propagated exactly over the step for inputs that are linear in time over it (a
+//! first-order hold, FOH) or held at their end value (ZOH): `x_{n+1} = C x + SW v + P0 u_n + P1 u_{n+1}`,
+//! `v_{n+1} = -WS x + C v + V0 u_n + V1 u_{n+1}` with the modal input `u = GT tau + GF f`. The beam
+//! sets no stability limit. The outputs at t_{n+1} (e, e_t, z_t(l)) are then affine in the end
+//! values (tau_{n+1}, f_{n+1}); the tip force `f = -k_tip z_t(l)` is eliminated linearly (the
+//! trapezoidal rule for the velocity feedback), which leaves e and e_t affine in tau_{n+1}.
+//!
+//! **Without delay** the end torque is the law at the end state: with `u = e_m / rho` the unknown,
+//! `R(u) = alpha u + gamma atanh(u) / (1 - u^2) + beta0` is strictly increasing on (-1, 1) (every gain
+//! >= 0), so it has one root, found by Newton safeguarded by bisection ([`solve_torque`]); the root
+//! keeps |u| < 1 by construction. Where the law is stiff (its stiffness `d tau / d e` above
+//! `Z_STIFF J / h^2`, where an FOH of the torque is no longer accurate and beyond 12 J / h^2 not even
+//! stable for the double integrator), the step is redone as `substeps` sub-steps, each FOH while it
+//! is smooth at the sub-step and ZOH of the end torque (backward-Euler-like: L-stable, first order)
+//! where even the sub-step is stiff.
+//!
+//! **With a delay** `d = (m + phi) h`, `m >= 1` (the planner keeps h <= d), the applied torque is known
+//! history, interpolated linearly between command samples: the step is explicit, the command at
+//! t_{n+1} is the law at the new state (with the barrier clamp), stored in the ring. A switch-on inside
+//! a step (phi > 0) is integrated exactly as zero before `d` and `cmd(0)` held after it.
+
+use super::layout::{p, s, u};
+use super::ModalSetup;
+use crate::control::torque_rest;
+use crate::envelope::atanh;
+use crate::metrics::{metrics_init, metrics_update, slot, MetricConfig, Sample};
+use crate::noise::random_noise;
+use crate::portable::{exp_portable, sin_portable};
+use crate::real::Real;
+use crate::scheme::layout::{NO_TRAJECTORY, TRAJ_COLUMNS};
+
+/// Largest mode slot count (rigid + elastic) the kernels support.
+pub const MAX_SLOTS: usize = super::modes::MAX_MODES + 1;
+
+/// Newton iterations at most (bisection guarantees progress; about 2-3 are used).
+pub const NEWTON_MAX_ITER: u32 = 60;
+
+/// The per-instance state the kernel keeps between chunks.
+#[derive(Debug, Clone)]
+pub struct ModalState<R> {
+    /// `s::count(slots)` entries, see [`super::layout::s`].
+    pub state: Vec<R>,
+    pub metrics: [R; slot::COUNT],
+    /// Delayed-command ring buffer.
+    pub ring: Vec<R>,
+}
+
+impl<R: Real> ModalState<R> {
+    /// At rest, undeformed, theta = 0: the rigid coordinate (in units of e) is -theta_d.
+    pub fn initial(setup: &ModalSetup, theta_d: f64) -> Self {
+        let state = setup.initial_state(theta_d).into_iter().map(R::from_f64).collect();
+        Self { state, metrics: metrics_init(), ring: vec![R::zero(); setup.ring_slots as usize] }
+    }
+}
+
+/// Newton's relative tolerance: `|du| <= sqrt(eps) (1 - |u|)` leaves, by quadratic convergence, an
+/// error of order `eps (1 - |u|)`; and its absolute floor, a few ulp of u.
+#[inline]
+pub fn newton_tolerances<R: Real>() -> (R, R) {
+    (R::from_f64(R::EPSILON.sqrt()), R::from_f64(4.0 * R::EPSILON))
+}
+
+/// `rho(t_n)` and the noise sine at t_n (f64: recurrences in the state; f32: afresh).
+#[inline]
+pub fn time_functions<R: Real>(pr: &[R], st: &[R], n: u32) -> (R, R) {
+    if R::NATIVE_TIME_FUNCTIONS {
+        let nn = R::from_f64(n as f64);
+        let rho = pr[p::RHO_INF] + pr[p::RHO_SPAN] * exp_portable(pr[p::NEG_BETA_DT] * nn);
+        (rho, pr[p::SINE_AMP] * sin_reduced(pr[p::SINE_W_DT] * nn))
+    } else {
+        (pr[p::RHO_INF] + pr[p::RHO_SPAN] * st[s::RHO_P], pr[p::SINE_AMP] * st[s::SINE_S])
+    }
+}
+
+/// sin(x) for any x through the portable sine on [-pi, pi].
+#[inline]
+fn sin_reduced<R: Real>(x: R) -> R {
+    let turns = (x * R::from_f64(1.0 / std::f64::consts::TAU) + R::from_f64(0.5)).floor();
+    sin_portable(x - turns * R::from_f64(std::f64::consts::TAU))
+}
+
+/// Advances the f64 recurrences from t_n to t_{n+1}.
+#[inline]
+pub fn advance_time_functions<R: Real>(pr: &[R], st: &mut [R]) {
+    if !R::NATIVE_TIME_FUNCTIONS {
+        st[s::RHO_P] = st[s::RHO_P] * pr[p::RHO_Q];
+        let c = st[s::SINE_C];
+        let sn = st[s::SINE_S];
+        st[s::SINE_S] = sn * pr[p::SINE_CD] + c * pr[p::SINE_SD];
+        st[s::SINE_C] = c * pr[p::SINE_CD] - sn * pr[p::SINE_SD];
+    }
+}
+
+/// Local time functions for sub-steps: `rec` = (exp(-beta t), cos, sin of omega_n t) at the current
+/// sub-step (f64), advanced here by one sub-step; f32 evaluates afresh at `t_n + j h_s`.
+/// Returns (rho, sine) at the end of sub-step `j` (0-based).
+#[inline]
+pub fn sub_time_functions<R: Real>(pr: &[R], rec: &mut [R; 3], n: u32, j: u32) -> (R, R) {
+    if R::NATIVE_TIME_FUNCTIONS {
+        let arg_b = pr[p::NEG_BETA_DT] * R::from_f64(n as f64) + pr[p::NEG_BETA_H_SUB] * R::from_f64((j + 1) as f64);
+        let rho = pr[p::RHO_INF] + pr[p::RHO_SPAN] * exp_portable(arg_b);
+        let arg_s = pr[p::SINE_W_DT] * R::from_f64(n as f64) + pr[p::SINE_W_H_SUB] * R::from_f64((j + 1) as f64);
+        (rho, pr[p::SINE_AMP] * sin_reduced(arg_s))
+    } else {
+        rec[0] = rec[0] * pr[p::RHO_Q_SUB];
+        let c = rec[1];
+        let sn = rec[2];
+        rec[2] = sn * pr[p::SINE_CD_SUB] + c * pr[p::SINE_SD_SUB];
+        rec[1] = c * pr[p::SINE_CD_SUB] - sn * pr[p::SINE_SD_SUB];
+        (pr[p::RHO_INF] + pr[p::RHO_SPAN] * rec[0], pr[p::SINE_AMP] * rec[2])
+    }
+}
+
+/// Sensor noise on the angle at `n + frac_steps` steps (0 <= frac_steps <= 1), rad.
+#[inline]
+pub fn measured_noise<R: Real>(pr: &[R], ur: &[u32], sine: R, n: u32, frac_steps: R) -> R {
+    let mut noise = sine;
+    if ur[u::RANDOM_ON] != 0 {
+        let spk = ur[u::STEPS_PER_KNOT];
+        let frac = (R::from_f64((n % spk) as f64) + frac_steps) * pr[p::INV_STEPS_PER_KNOT];
+        noise = noise + random_noise(ur[u::NOISE_KEY], n / spk, frac, pr[p::RANDOM_SCALE]);
+    }
+    noise
+}
+
+/// Outputs of the modal state: (e, e_t, z_t(l), w(l)).
+#[inline]
+pub fn outputs<R: Real>(pr: &[R], x: &[R], v: &[R], slots: usize) -> (R, R, R, R) {
+    let (mut e, mut edot, mut z, mut w) = (R::zero(), R::zero(), R::zero(), R::zero());
+    for k in 0..slots {
+        let b = p::MODE0 + k * p::MC;
+        e = e + pr[b + p::OE] * x[k];
+        edot = edot + pr[b + p::OE] * v[k];
+        z = z + pr[b + p::OZ] * v[k];
+        w = w + pr[b + p::OW] * x[k];
+    }
+    (e, edot, z, w)
+}
+
+/// Free propagation over a step (`sub`: a sub-step) with the known inputs: the start torque with
+/// weight `tau_weight` (1 for an FOH of the torque, 0 for a ZOH of its end value), the start tip
+/// force, the known end torque `tau_end_known` (delayed steps; 0 otherwise), and `tail` torque held
+/// over the step's tail after a switch-on (0 otherwise). Overwrites x, v with the predictions and
+/// returns (e*, e_t*, z*).
+#[allow(clippy::too_many_arguments)]
+#[inline]
+pub fn propagate<R: Real>(pr: &[R], x: &mut [R], v: &mut [R], slots: usize, sub: bool, tau_weight: R, tau_start: R, f_start: R, tau_end_known: R, tail: R) -> (R, R, R) {
+    let off = if sub { p::CS - p::C } else { 0 };
+    let (mut e, mut edot, mut z) = (R::zero(), R::zero(), R::zero());
+    for k in 0..slots {
+        let b = p::MODE0 + k * p::MC;
+        let c = pr[b + p::C + off];
+        let u0 = tau_weight * pr[b + p::GT] * tau_start + pr[b + p::GF] * f_start;
+        let u1 = pr[b + p::GT] * tau_end_known;
+        let ut = pr[b + p::GT] * tail;
+        let xn = c * x[k] + pr[b + p::SW + off] * v[k] + pr[b + p::P0 + off] * u0 + pr[b + p::P1 + off] * u1 + pr[b + p::PT] * ut;
+        let vn = c * v[k] - pr[b + p::WS + off] * x[k] + pr[b + p::V0 + off] * u0 + pr[b + p::V1 + off] * u1 + pr[b + p::VT] * ut;
+        x[k] = xn;
+        v[k] = vn;
+        e = e + pr[b + p::OE] * xn;
+        edot = edot + pr[b + p::OE] * vn;
+        z = z + pr[b + p::OZ] * vn;
+    }
+    (e, edot, z)
+}
+
+/// Adds the response to the end values: torque `tau_end` (FOH weight, or ZOH = both weights) and
+/// tip force `f_end` (FOH).
+#[allow(clippy::too_many_arguments)]
+#[inline]
+pub fn finish<R: Real>(pr: &[R], x: &mut [R], v: &mut [R], slots: usize, sub: bool, zoh: bool, tau_end: R, f_end: R) {
+    let off = if sub { p::CS - p::C } else { 0 };
+    for k in 0..slots {
+        let b = p::MODE0 + k * p::MC;
+        let p1 = pr[b + p::P1 + off];
+        let v1 = pr[b + p::V1 + off];
+        let (pt, vt) = if zoh { (pr[b + p::P0 + off] + p1, pr[b + p::V0 + off] + v1) } else { (p1, v1) };
+        let ut = pr[b + p::GT] * tau_end;
+        let uf = pr[b + p::GF] * f_end;
+        x[k] = x[k] + pt * ut + p1 * uf;
+        v[k] = v[k] + vt * ut + v1 * uf;
+    }
+}
+
+/// The law's stiffness `d tau / d e` (N m/rad) where the barrier function has derivative `d_barrier`
+/// (`(1 + 2 u atanh u) / (1 - u^2)^2`).
+#[inline]
+pub fn law_stiffness<R: Real>(pr: &[R], d_barrier: R, rho: R) -> R {
+    pr[p::K_P] + pr[p::K_B] * d_barrier / (rho * rho)
+}
+
+/// What the end-of-step solve produces.
+#[derive(Debug, Clone, Copy)]
+pub struct Solved<R> {
+    /// Applied torque at the end, N m; tip force, N.
+    pub tau: R,
+    pub f: R,
+    /// Measured error at the end, rad.
+    pub e_m: R,
+    /// Whether the barrier clamp decided the torque (the root lay beyond +-(1 - delta)).
+    pub clamped: bool,
+    /// Law stiffness at the end, N m/rad.
+    pub k_law: R,
+}
+
+/// Solves the end-of-step torque of an undelayed step from the predictions (e*, e_t*, z*), the
+/// affine set at `aff`, the envelope `rho` and noise `nu` at the end, the integral and measured
+/// error at the start, the (sub-)step `hh`, and the start torque (the initial guess).
+///
+/// The unknown is the torque itself (its residual has no large cancelling terms, so it comes out
+/// to relative round-off even where the torque is tiny against `rho / E1`): with
+/// `e_m(tau) = E0 + nu + E1 tau`, `u = e_m / rho`, the residual
+/// `R(tau) = g tau + K1 e_m + C + gamma atanh(u) / (1 - u^2)` (`g = 1 + k_rate D1`, `K1 = k_p + k_i hh/2`,
+/// `C = k_rate D0 + k_i (I + hh/2 e_m,prev)`, `gamma = k_b / rho`) is strictly increasing; its root
+/// lies where |u| < 1 - delta unless R has one sign there, and then the clamped law decides.
+#[allow(clippy::too_many_arguments)]
+pub fn solve_torque<R: Real>(pr: &[R], aff: usize, pred: (R, R, R), rho: R, nu: R, integral: R, em_prev: R, hh: R, tau_start: R) -> Solved<R> {
+    let one = R::one();
+    let half = R::from_f64(0.5);
+    let (es, eds, zs) = pred;
+    let e1 = pr[aff + p::A_E1];
+    let d1 = pr[aff + p::A_D1];
+    let e0 = es - pr[aff + p::A_KAPPA_AEF] * zs;
+    let d0 = eds - pr[aff + p::A_KAPPA_ADF] * zs;
+    let (kp, kb, kr, ki) = (pr[p::K_P], pr[p::K_B], pr[p::K_RATE], pr[p::K_I]);
+    let g = one + kr * d1;
+    let k1 = kp + ki * hh * half;
+    let c0 = kr * d0 + ki * (integral + hh * half * em_prev);
+    let em_free = e0 + nu;
+    // The linear part L(tau) = slope tau + offset.
+    let slope = g + k1 * e1;
+    let offset = k1 * em_free + c0;
+    let mut clamped = false;
+    let mut k_law = kp;
+    let tau;
+    if kb > R::zero() {
+        let gamma = kb / rho;
+        let ul = pr[p::U_CLAMP];
+        let bc = pr[p::BARRIER_AT_CLAMP];
+        let tau_hi = (ul * rho - em_free) / e1;
+        let tau_lo = (-(ul * rho) - em_free) / e1;
+        let r_hi = slope * tau_hi + offset + gamma * bc;
+        let r_lo = slope * tau_lo + offset - gamma * bc;
+        if r_hi < R::zero() {
+            tau = -(offset + gamma * bc) / slope;
+            clamped = true;
+            k_law = law_stiffness(pr, pr[p::DBARRIER_AT_CLAMP], rho);
+        } else if r_lo > R::zero() {
+            tau = (gamma * bc - offset) / slope;
+            clamped = true;
+            k_law = law_stiffness(pr, pr[p::DBARRIER_AT_CLAMP], rho);
+        } else {
+            let (tol_rel, tol_abs) = newton_tolerances::<R>();
+            let mut lo = tau_lo;
+            let mut hi = tau_hi;
+            let mut t = tau_start.max(lo).min(hi);
+            let mut d_barrier = R::zero();
+            for _ in 0..NEWTON_MAX_ITER {
+                let uu = (em_free + e1 * t) / rho;
+                let at = atanh(uu);
+                let inv_q = one / ((one - uu) * (one + uu));
+                d_barrier = (one + R::from_f64(2.0) * uu * at) * inv_q * inv_q;
+                let r = slope * t + offset + gamma * at * inv_q;
+                if r == R::zero() {
+                    break;
+                }
+                if r > R::zero() {
+                    hi = t;
+                } else {
+                    lo = t;
+                }
+                let mut tn = t - r / (slope + gamma * d_barrier * e1 / rho);
+                // Bisect when Newton leaves the bracket (equality: a step lost to round-off).
+                if !(tn >= lo && tn <= hi) {
+                    tn = half * (lo + hi);
+                }
+                let step = (tn - t).abs();
+                t = tn;
+                let du = step * e1 / rho;
+                if du <= tol_rel * (one - ((em_free + e1 * t) / rho).abs()) || step <= tol_abs * t.abs() {
+                    break;
+                }
+            }
+            tau = t;
+            k_law = law_stiffness(pr, d_barrier, rho);
+        }
+    } else {
+        tau = -offset / slope;
+    }
+    let e_m = em_free + e1 * tau;
+    let f = -(pr[aff + p::A_KAPPA] * zs) - pr[aff + p::A_KAPPA_AZT] * tau;
+    Solved { tau, f, e_m, clamped, k_law }
+}
+
+/// The commanded torque at a sample from the measured error, the envelope, the integral and e_t
+/// (explicit: the delayed law and the first sample), with the barrier clamp; and its stiffness.
+#[inline]
+pub fn explicit_command<R: Real>(pr: &[R], e_m: R, rho: R, integral: R, edot: R) -> (R, bool, R) {
+    let rest = torque_rest(pr[p::K_P], pr[p::K_B], pr[p::K_I], e_m, rho, integral, pr[p::CLAMP_DELTA]);
+    let mut k_law = pr[p::K_P];
+    if pr[p::K_B] > R::zero() {
+        let one = R::one();
+        let uu = (e_m / rho).max(-pr[p::U_CLAMP]).min(pr[p::U_CLAMP]);
+        let at = atanh(uu);
+        let inv_q = one / ((one - uu) * (one + uu));
+        k_law = law_stiffness(pr, (one + R::from_f64(2.0) * uu * at) * inv_q * inv_q, rho);
+    }
+    (rest.tau_rest - pr[p::K_RATE] * edot, rest.clamped, k_law)
+}
+
+/// The delayed torque at sample j: (left limit, right limit), from the command ring.
+#[inline]
+pub fn delayed_torque<R: Real>(pr: &[R], ur: &[u32], ring: &[R], j: u32) -> (R, R) {
+    let m = ur[u::DELAY_M];
+    let phi = pr[p::DELAY_PHI];
+    let slots = ring.len() as u32;
+    let at = |k: u32| ring[(k % slots) as usize];
+    if phi == R::zero() {
+        if j < m {
+            (R::zero(), R::zero())
+        } else if j == m {
+            (R::zero(), at(0))
+        } else {
+            let v = at(j - m);
+            (v, v)
+        }
+    } else if j <= m {
+        (R::zero(), R::zero())
+    } else {
+        let v = (R::one() - phi) * at(j - m) + phi * at(j - m - 1);
+        (v, v)
+    }
+}
+
+/// The sample at t_{n+1} that a step hands to the metrics and the trajectory.
+#[derive(Debug, Clone, Copy)]
+pub struct StepOut<R> {
+    pub tau: R,
+    pub tau_left: R,
+    pub f: R,
+    pub clamped: bool,
+    pub rho: R,
+}
+
+/// Undelayed step n -> n+1: FOH with the implicit end torque, redone in sub-steps where stiff.
+pub fn implicit_step<R: Real>(pr: &[R], ur: &[u32], st: &mut [R], slots: usize, n: u32) -> StepOut<R> {
+    let half = R::from_f64(0.5);
+    let mut rec = [st[s::RHO_P], st[s::SINE_C], st[s::SINE_S]];
+    advance_time_functions(pr, st);
+    let (rho1, sine1) = time_functions(pr, st, n + 1);
+    let nu1 = measured_noise(pr, ur, sine1, n + 1, R::zero());
+    let tau0 = st[s::TAU];
+    let f0 = st[s::F];
+    let integral0 = st[s::INTEGRAL];
+    let em0 = st[s::EM_PREV];
+    let mut x = [R::zero(); MAX_SLOTS];
+    let mut v = [R::zero(); MAX_SLOTS];
+    x[..slots].copy_from_slice(&st[s::X0..s::X0 + slots]);
+    v[..slots].copy_from_slice(&st[s::X0 + slots..s::X0 + 2 * slots]);
+    let h = pr[p::DT];
+    let mut done = false;
+    let mut out = Solved { tau: tau0, f: f0, e_m: em0, clamped: false, k_law: st[s::K_LAW] };
+    let mut integral1 = integral0;
+    if !(st[s::K_LAW] > pr[p::K_STIFF]) {
+        let pred = propagate(pr, &mut x[..slots], &mut v[..slots], slots, false, R::one(), tau0, f0, R::zero(), R::zero());
+        let sv = solve_torque(pr, p::SET_FOH, pred, rho1, nu1, integral0, em0, h, tau0);
+        if !(sv.k_law > pr[p::K_STIFF]) {
+            finish(pr, &mut x[..slots], &mut v[..slots], slots, false, false, sv.tau, sv.f);
+            integral1 = integral0 + h * half * (em0 + sv.e_m);
+            out = sv;
+            done = true;
+        } else {
+            x[..slots].copy_from_slice(&st[s::X0..s::X0 + slots]);
+            v[..slots].copy_from_slice(&st[s::X0 + slots..s::X0 + 2 * slots]);
+        }
+    }
+    if !done {
+        let hs = pr[p::H_SUB];
+        let nsub = ur[u::SUBSTEPS];
+        let (mut tau_s, mut f_s, mut em_s, mut k_s, mut int_s) = (tau0, f0, em0, st[s::K_LAW], integral0);
+        let mut clamped = false;
+        for j in 0..nsub {
+            let (rho_j, sine_j) = if j + 1 == nsub { let _ = sub_time_functions(pr, &mut rec, n, j); (rho1, sine1) } else { sub_time_functions(pr, &mut rec, n, j) };
+            let nu_j = if j + 1 == nsub { nu1 } else { measured_noise(pr, ur, sine_j, n, R::from_f64((j + 1) as f64) * pr[p::INV_SUBSTEPS]) };
+            let zoh = k_s > pr[p::K_STIFF_SUB];
+            let w = if zoh { R::zero() } else { R::one() };
+            let aff = if zoh { p::SET_ZOH_SUB } else { p::SET_FOH_SUB };
+            let pred = propagate(pr, &mut x[..slots], &mut v[..slots], slots, true, w, tau_s, f_s, R::zero(), R::zero());
+            let sv = solve_torque(pr, aff, pred, rho_j, nu_j, int_s, em_s, hs, tau_s);
+            finish(pr, &mut x[..slots], &mut v[..slots], slots, true, zoh, sv.tau, sv.f);
+            int_s = int_s + hs * half * (em_s + sv.e_m);
+            tau_s = sv.tau;
+            f_s = sv.f;
+            em_s = sv.e_m;
+            k_s = sv.k_law;
+            clamped = clamped || sv.clamped;
+        }
+        out = Solved { tau: tau_s, f: f_s, e_m: em_s, clamped, k_law: k_s };
+        integral1 = int_s;
+    }
+    st[s::X0..s::X0 + slots].copy_from_slice(&x[..slots]);
+    st[s::X0 + slots..s::X0 + 2 * slots].copy_from_slice(&v[..slots]);
+    st[s::TAU] = out.tau;
+    st[s::F] = out.f;
+    st[s::K_LAW] = out.k_law;
+    st[s::INTEGRAL] = integral1;
+    st[s::EM_PREV] = out.e_m;
+    StepOut { tau: out.tau, tau_left: out.tau, f: out.f, clamped: out.clamped, rho: rho1 }
+}
+
+/// Delayed step n -> n+1: the applied torque is known history; the new command goes to the ring.
+pub fn delayed_step<R: Real>(pr: &[R], ur: &[u32], st: &mut [R], ring: &mut [R], slots: usize, n: u32) -> StepOut<R> {
+    let half = R::from_f64(0.5);
+    advance_time_functions(pr, st);
+    let (rho1, sine1) = time_functions(pr, st, n + 1);
+    let nu1 = measured_noise(pr, ur, sine1, n + 1, R::zero());
+    let mut x = [R::zero(); MAX_SLOTS];
+    let mut v = [R::zero(); MAX_SLOTS];
+    x[..slots].copy_from_slice(&st[s::X0..s::X0 + slots]);
+    v[..slots].copy_from_slice(&st[s::X0 + slots..s::X0 + 2 * slots]);
+    let switch = n == ur[u::SWITCH_STEP];
+    // In the switch-on step the torque is 0 then cmd(0) over the tail; else an FOH between samples.
+    let (tau_end_left, _) = delayed_torque(pr, ur, ring, n + 1);
+    let (tau_start, tau_end, tail) = if switch { (R::zero(), R::zero(), ring[0]) } else { (st[s::TAU], tau_end_left, R::zero()) };
+    let pred = propagate(pr, &mut x[..slots], &mut v[..slots], slots, false, R::one(), tau_start, st[s::F], tau_end, tail);
+    let f1 = -(pr[p::SET_FOH + p::A_KAPPA] * pred.2);
+    finish(pr, &mut x[..slots], &mut v[..slots], slots, false, false, R::zero(), f1);
+    let (e1, edot1, _, _) = outputs(pr, &x[..slots], &v[..slots], slots);
+    let em1 = e1 + nu1;
+    let integral1 = st[s::INTEGRAL] + pr[p::DT] * half * (st[s::EM_PREV] + em1);
+    let (cmd, clamped, k_law) = explicit_command(pr, em1, rho1, integral1, edot1);
+    let rs = ring.len() as u32;
+    ring[((n + 1) % rs) as usize] = cmd;
+    let (tau_left, tau_right) = delayed_torque(pr, ur, ring, n + 1);
+    st[s::X0..s::X0 + slots].copy_from_slice(&x[..slots]);
+    st[s::X0 + slots..s::X0 + 2 * slots].copy_from_slice(&v[..slots]);
+    st[s::TAU] = tau_right;
+    st[s::F] = f1;
+    st[s::K_LAW] = k_law;
+    st[s::INTEGRAL] = integral1;
+    st[s::EM_PREV] = em1;
+    StepOut { tau: tau_right, tau_left, f: f1, clamped, rho: rho1 }
+}
+
+/// The first sample: the law at rest (explicit), the applied torque (0 when delayed).
+pub fn initial_sample<R: Real>(pr: &[R], ur: &[u32], st: &mut [R], ring: &mut [R], slots: usize) -> StepOut<R> {
+    let (rho0, sine0) = time_functions(pr, st, 0);
+    let nu0 = measured_noise(pr, ur, sine0, 0, R::zero());
+    let (e0, edot0, z0, _) = {
+        let (x, rest) = st[s::X0..].split_at(slots);
+        outputs(pr, x, &rest[..slots], slots)
+    };
+    let em0 = e0 + nu0;
+    let (cmd, clamped, k_law) = explicit_command(pr, em0, rho0, R::zero(), edot0);
+    let f0 = -(pr[p::K_TIP] * z0);
+    let tau = if ur[u::DELAY_ON] != 0 {
+        ring[0] = cmd;
+        R::zero()
+    } else {
+        cmd
+    };
+    st[s::TAU] = tau;
+    st[s::F] = f0;
+    st[s::K_LAW] = k_law;
+    st[s::EM_PREV] = em0;
+    StepOut { tau, tau_left: tau, f: f0, clamped, rho: rho0 }
+}
+
+/// Runs samples `n0..n1` (exclusive) of one instance: sample 0 from the initial state, sample n > 0
+/// after the step from n - 1; metrics and the trajectory at every sample. A diverged instance is
+/// frozen. `traj` is the instance's trajectory (`traj_samples * 8` scalars) when it is captured.
+#[allow(clippy::too_many_arguments)]
+pub fn run_steps<R: Real>(pr: &[R], ur: &[u32], ms: &mut ModalState<R>, setup: &ModalSetup, n0: u32, n1: u32, mut traj: Option<&mut [R]>) {
+    let cfg = MetricConfig {
+        dt: pr[p::DT],
+        last_step: setup.steps,
+        residual_start: setup.residual_start,
+        settle_tol: pr[p::SETTLE_TOL],
+        theta_d: pr[p::THETA_D],
+        tip_bound: pr[p::TIP_BOUND],
+    };
+    let slots = setup.slots;
+    for n in n0..n1 {
+        if ms.metrics[slot::DIVERGED] > R::zero() {
+            return;
+        }
+        let out = if n == 0 {
+            initial_sample(pr, ur, &mut ms.state, &mut ms.ring, slots)
+        } else if ur[u::DELAY_ON] != 0 {
+            delayed_step(pr, ur, &mut ms.state, &mut ms.ring, slots, n - 1)
+        } else {
+            implicit_step(pr, ur, &mut ms.state, slots, n - 1)
+        };
+        let (e, edot, _, w_tip) = {
+            let (x, rest) = ms.state[s::X0..].split_at(slots);
+            outputs(pr, x, &rest[..slots], slots)
+        };
+        let t = R::from_f64(n as f64) * pr[p::DT];
+        let sample = Sample { n, t, e, rho: out.rho, w_tip, tau: out.tau, tau_left: out.tau_left, f: out.f, clamped: out.clamped };
+        if !metrics_update(&mut ms.metrics, &sample, &cfg) {
+            return;
+        }
+        if ur[u::TRAJ_SLOT] != NO_TRAJECTORY && n % setup.decimate == 0 {
+            if let Some(tr) = traj.as_deref_mut() {
+                let base = (n / setup.decimate) as usize * TRAJ_COLUMNS.len();
+                let row = [t, e + pr[p::THETA_D], edot, e, out.rho, w_tip, out.tau, out.f];
+                tr[base..base + TRAJ_COLUMNS.len()].copy_from_slice(&row);
+            }
+        }
+    }
+}
