@@ -5,7 +5,7 @@
 
 use crate::engine::{Backend, Precision};
 use crate::metrics::Metrics;
-use crate::params::{Envelope, Instance, Law, Noise, Numerics, PidGains, Plant, PpcGains, Und};
+use crate::params::{Envelope, Instance, KernelScheme, Law, Noise, Numerics, PidGains, Plant, PpcGains, Und};
 use crate::sampling::SplitMix64;
 use crate::scheme::layout::TRAJ_COLUMNS;
 use crate::scheme::mirror::BatchResult;
@@ -143,6 +143,8 @@ pub struct QuantityReport {
 /// A whole conformance comparison of one precision.
 #[derive(Debug, Clone)]
 pub struct ConformanceReport {
+    /// Entry point and discretisation of the kernel checked.
+    pub kernel: String,
     pub precision: Precision,
     pub instances: usize,
     pub steps: u32,
@@ -226,10 +228,10 @@ fn compare(
 
 /// Runs `count` conformance instances on `gpu` and on the CPU mirror in `precision`, over
 /// `horizon_s` seconds, and compares every metric and the captured trajectories.
-pub fn run_conformance(gpu: &Backend, count: usize, seed: u64, precision: Precision, horizon_s: f64) -> Result<ConformanceReport, String> {
+pub fn run_conformance(gpu: &Backend, scheme: KernelScheme, count: usize, seed: u64, precision: Precision, horizon_s: f64) -> Result<ConformanceReport, String> {
     let set = conformance_instances(count, seed);
     let instances: Vec<(u32, Instance)> = set.iter().enumerate().map(|(i, (_, inst))| (i as u32, *inst)).collect();
-    let numerics = Numerics { horizon_s, ..Numerics::default() };
+    let numerics = Numerics { horizon_s, scheme, ..Numerics::default() };
     // Capture trajectories of the first instance of each kind and a few random ones.
     let mut capture: Vec<usize> = (0..count.min(4)).collect();
     for want in [Kind::LeavesEnvelope, Kind::Diverges] {
@@ -284,6 +286,7 @@ pub fn run_conformance(gpu: &Backend, count: usize, seed: u64, precision: Precis
     quantities.extend(compare_trajectories(&g, &c, &c64, &perturbed, precision));
     let kinds = [Kind::Random, Kind::LeavesEnvelope, Kind::Diverges].map(|k| set.iter().filter(|(kind, _)| *kind == k).count());
     Ok(ConformanceReport {
+        kernel: format!("{} ({})", crate::gpu::batch_kernel::<f32>(&batch.setup).1, batch.setup.describe()),
         precision,
         instances: count,
         steps: batch.setup.steps,
@@ -317,8 +320,8 @@ fn compare_trajectories(g: &BatchResult, c: &BatchResult, c64: &BatchResult, cp:
 /// The printed table of a report.
 pub fn format_report(r: &ConformanceReport, adapter: &str) -> String {
     let mut s = format!(
-        "kernel step_main, precision {}: {} instances ({} random, {} forced out of the envelope, {} forced to diverge; {} with torque delay, {} with noise), {} steps of {:.4e} s, on {}\n",
-        r.precision.name(), r.instances, r.kinds[0], r.kinds[1], r.kinds[2], r.delayed, r.noisy, r.steps, r.dt, adapter
+        "kernel {}, precision {}: {} instances ({} random, {} forced out of the envelope, {} forced to diverge; {} with torque delay, {} with noise), {} steps of {:.4e} s, on {}\n",
+        r.kernel, r.precision.name(), r.instances, r.kinds[0], r.kinds[1], r.kinds[2], r.delayed, r.noisy, r.steps, r.dt, adapter
     );
     s.push_str(&format!(
         "  mirror outcome: {} left the envelope, {} diverged\n",

@@ -214,6 +214,15 @@ pub fn metrics_update<R: Real>(m: &mut [R; slot::COUNT], s: &Sample<R>, c: &Metr
     let w_after = if s.n == c.last_step { zero } else { half };
     m[EFFORT_TAU] += w_before * s.tau_left * s.tau_left + w_after * s.tau * s.tau;
     m[EFFORT_F] += weight * s.f * s.f;
+    // One verdict: max |e|/rho >= 1 exactly when a violation was recorded. The parabola through
+    // three samples inside the envelope may overshoot 1 (it is an estimate between samples), and a
+    // ratio at a violating sample may round below 1; neither may contradict the samples' verdict.
+    let one_below = R::one() - R::from_f64(0.5 * R::EPSILON);
+    if m[FIRST_VIOLATION] >= zero {
+        m[MAX_E_OVER_RHO] = m[MAX_E_OVER_RHO].max(R::one());
+    } else {
+        m[MAX_E_OVER_RHO] = m[MAX_E_OVER_RHO].min(one_below);
+    }
     m[PREV_VIOLATION_GAP] = violation_gap;
     m[PREV_SETTLE_GAP] = settle_gap;
     m[SAMPLES] += R::one();

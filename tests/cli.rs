@@ -293,8 +293,12 @@ fn bad_values_are_refused_naming_the_field() {
         let err = refused(&args);
         assert!(err.contains(field), "{args:?}: stderr does not name {field}: {err}");
     }
-    let err = refused(&["--tier", "kernel", "--dt", "1"]);
+    // The FD scheme has a stability limit (the modal one propagates every mode exactly: none).
+    let err = refused(&["--tier", "kernel", "--scheme", "fd", "--dt", "1"]);
     assert!(err.contains("dt") && err.contains("stable"), "unstable step: {err}");
+    // A modal step longer than the torque delay is refused: the delayed torque must be history.
+    let err = refused(&["--tier", "kernel", "--torque-delay-s", "0.05", "--dt", "0.1"]);
+    assert!(err.contains("numerics.dt") && err.contains("delay"), "step above the delay: {err}");
 }
 
 /// The brief's spelling `--l -1` / `--dt -1` (a space, not `=`): the value must reach validation

@@ -5,7 +5,7 @@
 use flexsweep::conform::run_conformance;
 use flexsweep::engine::{Backend, Precision};
 use flexsweep::gpu::GpuContext;
-use flexsweep::params::{Instance, Numerics};
+use flexsweep::params::{Instance, KernelScheme, Numerics};
 use flexsweep::real::Real;
 use flexsweep::scheme::prepare_batch;
 use std::process::Command;
@@ -28,10 +28,10 @@ fn gpu() -> Option<Backend> {
 #[test]
 fn conformance_f64_and_f32_on_the_adapter() {
     let Some(g) = gpu() else { return };
-    for p in [Precision::F64, Precision::F32] {
+    for (scheme, p) in [(KernelScheme::Modal, Precision::F64), (KernelScheme::Modal, Precision::F32), (KernelScheme::Fd, Precision::F64), (KernelScheme::Fd, Precision::F32)] {
         assert!(g.supports(p), "{} lacks {}: lavapipe has SHADER_F64", g.describe(), p.name());
         // 256 instances over 10 s: every path (delay, noise, envelope exits, divergence) occurs.
-        let r = run_conformance(&g, 256, 7, p, 10.0).unwrap();
+        let r = run_conformance(&g, scheme, 256, 7, p, 10.0).unwrap();
         eprint!("{}", flexsweep::conform::format_report(&r, &g.describe()));
         assert!(r.left_envelope > 0 && r.diverged > 0 && r.delayed > 0 && r.noisy > 0, "the set must exercise every path");
         assert!(r.passed(), "{} conformance failed: {} comparisons out of tolerance", p.name(), r.failures());
@@ -207,7 +207,7 @@ fn long_runs_complete_in_time_sized_dispatches() {
     for (_, inst) in &mut instances {
         inst.und.torque_delay_s = 0.1;
     }
-    let numerics = Numerics { horizon_s: 200.0, ..Numerics::default() };
+    let numerics = Numerics { horizon_s: 200.0, dt: Some(0.01), ..Numerics::default() };
     let batch = prepare_batch(&instances, &numerics, &[]).unwrap();
     assert!(batch.setup.steps >= 20000);
     let a = g.run(&batch, Precision::F64, &|_| {}).unwrap();

@@ -8,7 +8,7 @@
 
 use flexsweep::engine::simulate_kernel;
 use flexsweep::metrics::Metrics;
-use flexsweep::params::{Instance, Law, Numerics, PidGains, Plant, PpcGains};
+use flexsweep::params::{Instance, KernelScheme, Law, Numerics, PidGains, Plant, PpcGains};
 use flexsweep::scheme::layout::{p, s, u};
 use flexsweep::scheme::mirror::{param_row, run_mirror};
 use flexsweep::scheme::step::{
@@ -65,7 +65,7 @@ fn drive(
 /// number of nodes (the sums over nodes in L and in the hub moment). Returns the worst
 /// residual in units of eps (|L| + dt |Q|).
 fn momentum_residual(label: &str, inst: &Instance) -> f64 {
-    let batch = prepare_batch(&[(0, *inst)], &Numerics::default(), &[]).unwrap();
+    let batch = prepare_batch(&[(0, *inst)], &Numerics { scheme: KernelScheme::Fd, ..Numerics::default() }, &[]).unwrap();
     let setup = batch.setup;
     let mut prev: Option<(f64, f64)> = None;
     let mut worst: f64 = 0.0;
@@ -118,7 +118,7 @@ fn discrete_momentum_balance_und_delay_and_noise() {
 
 /// max_n |H_n - H_0 - trapezoid_0^n P| over a 40 s run at step `dt` (None: automatic).
 fn energy_mismatch(inst: &Instance, dt: Option<f64>) -> (f64, f64) {
-    let num = Numerics { horizon_s: 40.0, dt, ..Numerics::default() };
+    let num = Numerics { horizon_s: 40.0, dt, ..Numerics { scheme: KernelScheme::Fd, ..Numerics::default() } };
     let batch = prepare_batch(&[(0, *inst)], &num, &[]).unwrap();
     let setup = batch.setup;
     let (mut h0, mut int_p, mut p_prev, mut worst) = (0.0, 0.0, 0.0, 0.0f64);
@@ -188,7 +188,7 @@ fn energy_balance_is_second_order_und() {
 fn kernel_converges_to_truth_at_second_order_in_space() {
     let inst = paper(1, "ppc", false);
     let horizon = 40.0;
-    let num = Numerics { horizon_s: horizon, ..Numerics::default() };
+    let num = Numerics { horizon_s: horizon, ..Numerics { scheme: KernelScheme::Fd, ..Numerics::default() } };
     let truth16 = simulate_truth(&inst, &num, &TruthOptions { elements: 16, ..Default::default() }, 0).unwrap().metrics;
     let truth8 = simulate_truth(&inst, &num, &TruthOptions { elements: 8, ..Default::default() }, 0).unwrap().metrics;
     let ns = [8usize, 16, 32, 64];
@@ -262,7 +262,7 @@ fn kernel_converges_to_truth_at_second_order_in_space() {
 /// step, omega_max dt ~ 1.3-1.6 and the top modes, excited by the tip force, are not in the
 /// asymptotic range).
 fn time_orders(inst: &Instance) -> Vec<(&'static str, f64)> {
-    let base = Numerics { horizon_s: 40.0, elements: 8, ..Numerics::default() };
+    let base = Numerics { horizon_s: 40.0, elements: 8, ..Numerics { scheme: KernelScheme::Fd, ..Numerics::default() } };
     let auto = prepare_batch(&[(0, *inst)], &base, &[]).unwrap().setup.dt;
     let ms: Vec<Metrics> = [8.0, 16.0, 32.0]
         .iter()
@@ -405,7 +405,7 @@ fn omega_bound_bounds_the_true_discrete_spectrum() {
         let mut loosest: f64 = 0.0;
         for plant in plants() {
             let inst = small_gains(plant);
-            let batch = prepare_batch(&[(0, inst)], &Numerics { elements: nodes, ..Numerics::default() }, &[]).unwrap();
+            let batch = prepare_batch(&[(0, inst)], &Numerics { elements: nodes, ..Numerics { scheme: KernelScheme::Fd, ..Numerics::default() } }, &[]).unwrap();
             let pr = param_row::<f64>(&batch, 0);
             let (m, k) = discrete_system(&plant, &pr, nodes, 1e-3);
             let omega_true = max_eigenvalue(&m, &k).sqrt();
@@ -413,7 +413,7 @@ fn omega_bound_bounds_the_true_discrete_spectrum() {
             // with zero velocities returns the accelerations -M^-1 K q. PID with kp only (no rate,
             // no barrier, no tip force), unit displacement per coordinate.
             let pid = Instance { plant, law: Law::Pid(PidGains { kp: 1e-3, kd: 0.0, ki: 0.0 }), ..Instance::default() };
-            let bp = prepare_batch(&[(0, pid)], &Numerics { elements: nodes, ..Numerics::default() }, &[]).unwrap();
+            let bp = prepare_batch(&[(0, pid)], &Numerics { elements: nodes, ..Numerics { scheme: KernelScheme::Fd, ..Numerics::default() } }, &[]).unwrap();
             let ppr = param_row::<f64>(&bp, 0);
             let ur = &bp.uparams[..u::COUNT];
             let minv_k = m.clone().cholesky().unwrap().solve(&k);
@@ -447,7 +447,7 @@ fn omega_bound_bounds_the_true_discrete_spectrum() {
 /// The discrete energy of the uncontrolled scheme (zero gains) from a random deflected, moving
 /// state, over `steps` steps at the step of `pr`; returns (H_0, min H, max H, y = omega_true dt).
 fn free_run(inst: &Instance, nodes: usize, dt_override: Option<f64>, steps: u32, seed: u64) -> (f64, f64, f64, f64) {
-    let batch = prepare_batch(&[(0, *inst)], &Numerics { elements: nodes, ..Numerics::default() }, &[]).unwrap();
+    let batch = prepare_batch(&[(0, *inst)], &Numerics { elements: nodes, ..Numerics { scheme: KernelScheme::Fd, ..Numerics::default() } }, &[]).unwrap();
     let pr0 = param_row::<f64>(&batch, 0);
     let (m, k) = discrete_system(&inst.plant, &pr0, nodes, 0.0);
     let omega_true = max_eigenvalue(&m, &k).sqrt();
@@ -506,7 +506,7 @@ fn automatic_step_is_stable_for_a_batch_of_different_plants() {
     // Negative control: the same check fails just above the true limit (the check can fail, and
     // 2 / omega_true is the limit that matters).
     let plant = plants()[0];
-    let batch = prepare_batch(&[(0, zero(plant))], &Numerics { elements: nodes, ..Numerics::default() }, &[]).unwrap();
+    let batch = prepare_batch(&[(0, zero(plant))], &Numerics { elements: nodes, ..Numerics { scheme: KernelScheme::Fd, ..Numerics::default() } }, &[]).unwrap();
     let (m, k) = discrete_system(&plant, &param_row::<f64>(&batch, 0), nodes, 0.0);
     let omega_true = max_eigenvalue(&m, &k).sqrt();
     let (h0, _, hmax, y) = free_run(&zero(plant), nodes, Some(2.02 / omega_true), 2_000, 3);
@@ -516,7 +516,7 @@ fn automatic_step_is_stable_for_a_batch_of_different_plants() {
     // rest, 50 s (8e4 steps of the stiffest instance's step): one common step, safe for the
     // stiffest; nothing diverges, everything finite.
     let insts: Vec<(u32, Instance)> = plants().into_iter().enumerate().map(|(i, p)| (i as u32, small_gains(p))).collect();
-    let batch = prepare_batch(&insts, &Numerics { elements: nodes, horizon_s: 50.0, ..Numerics::default() }, &[]).unwrap();
+    let batch = prepare_batch(&insts, &Numerics { elements: nodes, horizon_s: 50.0, ..Numerics { scheme: KernelScheme::Fd, ..Numerics::default() } }, &[]).unwrap();
     let worst = insts.iter().map(|(_, i)| omega_bound(&i.plant, nodes, 1e-3)).fold(0.0, f64::max);
     assert_eq!(batch.setup.omega_max, worst, "the batch step is set by its stiffest instance");
     assert!(batch.setup.dt <= 0.8 * 2.0 / worst * (1.0 + 1e-12));
@@ -537,8 +537,8 @@ fn a_user_step_above_the_stable_step_is_refused_naming_the_instance() {
     let mut ps = plants();
     ps.swap(0, 3);
     let insts: Vec<(u32, Instance)> = ps.iter().enumerate().map(|(i, p)| (i as u32, small_gains(*p))).collect();
-    let auto = prepare_batch(&insts, &Numerics::default(), &[]).unwrap().setup;
-    let err = prepare_batch(&insts, &Numerics { dt: Some(auto.dt_stable * 1.01), ..Numerics::default() }, &[]).unwrap_err();
+    let auto = prepare_batch(&insts, &Numerics { scheme: KernelScheme::Fd, ..Numerics::default() }, &[]).unwrap().setup;
+    let err = prepare_batch(&insts, &Numerics { dt: Some(auto.dt_stable * 1.01), ..Numerics { scheme: KernelScheme::Fd, ..Numerics::default() } }, &[]).unwrap_err();
     match &err {
         SchemeError::UnstableStep { instance, dt, stable, l, ei, rho_m, .. } => {
             assert_eq!(*instance, 3, "names the stiffest instance");
@@ -551,7 +551,7 @@ fn a_user_step_above_the_stable_step_is_refused_naming_the_instance() {
     let msg = err.to_string();
     assert!(msg.contains("numerics.dt") && msg.contains("instance 3"), "{msg}");
     // Just below the limit is accepted and used (up to landing on the horizon).
-    let ok = prepare_batch(&insts, &Numerics { dt: Some(auto.dt_stable * 0.99), ..Numerics::default() }, &[]).unwrap();
+    let ok = prepare_batch(&insts, &Numerics { dt: Some(auto.dt_stable * 0.99), ..Numerics { scheme: KernelScheme::Fd, ..Numerics::default() } }, &[]).unwrap();
     assert!(ok.setup.dt <= auto.dt_stable * 0.99 * (1.0 + 1e-12));
 }
 
@@ -566,7 +566,7 @@ fn a_user_step_above_the_stable_step_is_refused_naming_the_instance() {
 #[test]
 fn f32_kernel_does_not_stall_near_the_set_point() {
     let inst = paper(1, "ppc", false);
-    let num = Numerics::default();
+    let num = Numerics { scheme: KernelScheme::Fd, ..Numerics::default() };
     let (m64, _, _) = simulate_kernel(&inst, &num, "cpu", "f64").unwrap();
     let (m32, _, _) = simulate_kernel(&inst, &num, "cpu", "f32").unwrap();
     eprintln!("e(200 s): f64 {:.6e} rad, f32 {:.6e} rad", m64.e_final_rad, m32.e_final_rad);

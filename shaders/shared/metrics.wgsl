@@ -5,6 +5,10 @@ fn rmax(a: real, b: real) -> real {
     return select(a, b, b > a);
 }
 
+fn rmin(a: real, b: real) -> real {
+    return select(a, b, b < a);
+}
+
 fn refine_peak(max_slot: u32, prev: u32, x: real, n: u32, refine: bool) {
     let p1 = m[prev];
     let p2 = m[prev + 1u];
@@ -107,6 +111,12 @@ fn metrics_update(s: Sample) -> bool {
     }
     m[M_EFFORT_TAU] = m[M_EFFORT_TAU] + (w_before * s.tau_left * s.tau_left + w_after * s.tau * s.tau);
     m[M_EFFORT_F] = m[M_EFFORT_F] + weight * s.f * s.f;
+    // One verdict: max |e|/rho >= 1 exactly when a violation was recorded (see the mirror).
+    if (m[M_FIRST_VIOLATION] >= zero) {
+        m[M_MAX_E_OVER_RHO] = rmax(m[M_MAX_E_OVER_RHO], real(1.0));
+    } else {
+        m[M_MAX_E_OVER_RHO] = rmin(m[M_MAX_E_OVER_RHO], ONE_BELOW);
+    }
     m[M_PREV_VIOLATION_GAP] = violation_gap;
     m[M_PREV_SETTLE_GAP] = settle_gap;
     m[M_SAMPLES] = m[M_SAMPLES] + real(1.0);

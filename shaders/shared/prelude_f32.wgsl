@@ -3,6 +3,7 @@
 // GPU and the mirror do the same IEEE operations.
 // Mirror: `time_functions` in src/scheme/step.rs, `Real::NATIVE_TIME_FUNCTIONS = true`.
 alias real = f32;
+const ONE_BELOW: real = 0.99999994f; // 1 - 2^-24, the largest f32 below 1
 
 fn time_functions(n: u32) -> vec2<real> {
     let nn = real(n);

@@ -3,6 +3,7 @@
 // rho(t) and the noise sine come from state carried step to step (DESIGN.md section 4).
 // Mirror: `time_functions` in src/scheme/step.rs, `Real::NATIVE_TIME_FUNCTIONS = false`.
 alias real = f64;
+const ONE_BELOW: real = 0.9999999999999999lf; // 1 - 2^-53, the largest f64 below 1
 
 fn time_functions(n: u32) -> vec2<real> {
     let rho = pr[P_RHO_INF] + pr[P_RHO_SPAN] * st[S_RHO_P];

@@ -62,8 +62,12 @@ fn capture_modal(batch: &KernelBatch, k: usize, plant: &Plant, every: u32) -> Fi
         }
         if n % every == 0 {
             t.push(n as f64 * setup.dt);
-            // Mode 0 (rigid) has no deflection; elastic mode k + 1 has shape k.
-            let row = (0..x.len()).map(|j| shapes.iter().enumerate().map(|(m, sh)| sh[j] * st.state[ms::X0 + 1 + m]).sum()).collect();
+            // Mode 0 (rigid) has no deflection; elastic mode k + 1 has shape k. The clamp is exactly
+            // 0 and the tip is the kernel's own output (its tip gains), as in the trajectory.
+            let mut row: Vec<f64> = (0..x.len()).map(|j| shapes.iter().enumerate().map(|(m, sh)| sh[j] * st.state[ms::X0 + 1 + m]).sum()).collect();
+            row[0] = 0.0;
+            let (xs, rest) = st.state[ms::X0..].split_at(setup.slots);
+            row[MODAL_FIELD_INTERVALS] = super::modal::step::outputs(&pr, xs, &rest[..setup.slots], setup.slots).3;
             w.push(row);
         }
     }
