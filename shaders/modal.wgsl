@@ -42,9 +42,9 @@ var<private> inst: u32;
 fn measured_noise(sine: real, n: u32, frac_steps: real) -> real {
     var noise = sine;
     if (ur[U_RANDOM_ON] != 0u) {
-        let spk = ur[U_STEPS_PER_KNOT];
-        let frac = (real(n % spk) + frac_steps) * pr[P_INV_STEPS_PER_KNOT];
-        noise = noise + random_noise(ur[U_NOISE_KEY], n / spk, frac, pr[P_RANDOM_SCALE]);
+        let xk = (real(n) + frac_steps) * pr[P_STEP_IN_KNOTS];
+        let kf = floor(xk);
+        noise = noise + random_noise(ur[U_NOISE_KEY], u32(kf), xk - kf, pr[P_RANDOM_SCALE]);
     }
     return noise;
 }

@@ -1,4 +1,5 @@
-//! `flexsweep bench`: the same sweep on each backend and precision, timed in one run, as a table.
+//! `flexsweep bench`: the same sweep with each kernel scheme on each backend and precision, timed
+//! in one run, as a table, with each scheme's accuracy against the truth tier beside its time.
 //!
 //! The sweep: the paper's Case 1 proposed-law gains over random plants (each of l, EI, rho_m, Ih
 //! drawn uniformly within +-20 % of Table 1), with the paper's noise and delay on every other
@@ -6,7 +7,9 @@
 //! is compiled by a warm-up run first (compile time is reported separately).
 
 use crate::engine::{Backend, Precision};
-use crate::params::{Instance, Numerics, Plant, Und};
+use crate::metrics::Metrics;
+use crate::params::{Instance, KernelScheme, Numerics, Plant, Und};
+use crate::truth::{simulate_truth, TruthOptions};
 use crate::sampling::SplitMix64;
 use crate::scheme::{prepare_batch, KernelBatch};
 use std::time::Instant;
@@ -36,23 +39,38 @@ pub fn bench_instances(n: usize) -> Vec<(u32, Instance)> {
 /// One measured row.
 #[derive(Debug, Clone)]
 pub struct BenchRow {
+    pub scheme: KernelScheme,
+    /// The discretisation in words (`modal, rigid + 5 elastic modes`, `fd, N = 16`).
+    pub discretisation: String,
     pub backend: String,
     pub adapter: String,
     pub precision: Precision,
     pub instances: usize,
     pub steps: u32,
+    pub dt: f64,
+    /// Kernel run, s (upload, dispatches, readback on the GPU).
     pub wall_s: f64,
+    /// Host-side preparation of the tables (the modal setup: roots, shapes, coefficients), s.
+    pub setup_s: f64,
     /// Whether `wall_s` was extrapolated from a smaller measured CPU run.
     pub extrapolated: bool,
+    /// Worst relative deviation from the truth tier over the accuracy sample: max |e|/rho, tips.
+    pub err_e_over_rho: f64,
+    pub err_tip: f64,
 }
 
 impl BenchRow {
+    /// Instance-steps per wall second (kernel run).
     pub fn rate(&self) -> f64 {
         self.instances as f64 * (self.steps as f64 + 1.0) / self.wall_s
     }
+    /// Simulated instance-seconds per wall second (setup included).
+    pub fn sim_rate(&self) -> f64 {
+        self.instances as f64 * self.steps as f64 * self.dt / (self.wall_s + self.setup_s)
+    }
 }
 
-fn time_run(be: &Backend, batch: &KernelBatch, p: Precision) -> Result<f64, String> {
+fn time_run(be: &Backend, batch: &KernelBatch, p: Precision) -> Result<(f64, Vec<Metrics>), String> {
     let t = Instant::now();
     let r = be.run(batch, p, &|_| {})?;
     let wall = t.elapsed().as_secs_f64();
@@ -60,20 +78,55 @@ fn time_run(be: &Backend, batch: &KernelBatch, p: Precision) -> Result<f64, Stri
     if r.metrics.len() != batch.len() {
         return Err("a backend returned fewer metric rows than instances".into());
     }
-    Ok(wall)
+    Ok((wall, r.metrics))
 }
 
-/// Measures and prints the table; returns the rows.
+/// Instances of the accuracy sample (the first of the set), compared with the truth tier.
+pub const ACCURACY_SAMPLE: usize = 4;
+
+/// Truth-tier metrics of the accuracy sample (16 Hermite elements, error-controlled steps).
+fn truth_sample(numerics: &Numerics) -> Vec<Metrics> {
+    use rayon::prelude::*;
+    let opts = TruthOptions { elements: 16, ..Default::default() };
+    bench_instances(ACCURACY_SAMPLE)
+        .par_iter()
+        .map(|(id, inst)| simulate_truth(inst, numerics, &opts, *id).map(|r| r.metrics).unwrap_or_else(|_| metrics_nan()))
+        .collect()
+}
+
+fn metrics_nan() -> Metrics {
+    Metrics::from_slots(&vec![f64::NAN; crate::metrics::slot::COUNT])
+}
+
+/// Worst relative deviation of `got` from `truth` on max |e|/rho and on the tips (those over 1 mm).
+fn deviation(got: &[Metrics], truth: &[Metrics]) -> (f64, f64) {
+    let rel = |a: f64, b: f64| ((b - a) / a).abs();
+    let mut e = 0.0f64;
+    let mut tip = 0.0f64;
+    for (t, g) in truth.iter().zip(got) {
+        e = e.max(rel(t.max_e_over_rho, g.max_e_over_rho));
+        for (a, b) in [(t.tip_min_m, g.tip_min_m), (t.tip_max_m, g.tip_max_m)] {
+            if a.abs() > 1e-3 {
+                tip = tip.max(rel(a, b));
+            }
+        }
+    }
+    (e, tip)
+}
+
+/// Measures and prints the table: every scheme on every backend and precision, the same instances.
+#[allow(clippy::too_many_arguments)]
 pub fn run_bench_table(
     counts: &[usize],
     horizon_s: f64,
     elements: usize,
+    schemes: &[KernelScheme],
     backends: &[String],
     precisions: &[String],
     cpu_max_instances: usize,
 ) -> Result<(), String> {
-    let numerics = Numerics { horizon_s, elements, ..Numerics::default() };
-    numerics.validate().map_err(|e| e.to_string())?;
+    let base = Numerics { horizon_s, elements, ..Numerics::default() };
+    base.validate().map_err(|e| e.to_string())?;
     let precisions: Vec<Precision> = precisions.iter().map(|p| Precision::parse(p)).collect::<Result<_, _>>()?;
     let mut opened = Vec::new();
     for b in backends {
@@ -81,47 +134,68 @@ pub fn run_bench_table(
         opened.push(be);
     }
     let machine = format!("{} CPU threads", rayon::current_num_threads());
-    println!("flexsweep bench: Case 1 gains, random plants (+-20 % around Table 1), UND on every other instance; horizon {horizon_s} s, N = {elements}; {machine}");
-    // Warm-up: compile each GPU pipeline on a small batch.
-    for be in &opened {
-        if let Backend::Gpu(_) = be {
-            for &p in &precisions {
-                if be.supports(p) {
-                    let warm = prepare_batch(&bench_instances(64), &Numerics { horizon_s: 0.05, ..numerics }, &[]).map_err(|e| e.to_string())?;
-                    let t = Instant::now();
-                    be.run(&warm, p, &|_| {})?;
-                    println!("  {} pipeline compile + warm-up ({}): {:.2} s", p.name(), be.describe(), t.elapsed().as_secs_f64());
+    println!("flexsweep bench: Case 1 gains, random plants (+-20 % around Table 1), UND on every other instance; horizon {horizon_s} s; {machine}");
+    let t = Instant::now();
+    let truth = truth_sample(&base);
+    println!("  accuracy: the first {ACCURACY_SAMPLE} instances against the truth tier (16 Hermite elements, {:.1} s)", t.elapsed().as_secs_f64());
+    let mut rows = Vec::new();
+    for &scheme in schemes {
+        let numerics = Numerics { scheme, ..base };
+        // Warm-up: compile each GPU pipeline on a small batch.
+        for be in &opened {
+            if let Backend::Gpu(_) = be {
+                for &p in &precisions {
+                    if be.supports(p) {
+                        let warm = prepare_batch(&bench_instances(64), &Numerics { horizon_s: 0.05, ..numerics }, &[]).map_err(|e| e.to_string())?;
+                        let t = Instant::now();
+                        be.run(&warm, p, &|_| {})?;
+                        println!("  {} {} pipeline compile + warm-up ({}): {:.2} s", scheme.name(), p.name(), be.describe(), t.elapsed().as_secs_f64());
+                    }
                 }
             }
         }
-    }
-    let mut rows = Vec::new();
-    for &n in counts {
-        let batch = prepare_batch(&bench_instances(n), &numerics, &[]).map_err(|e| e.to_string())?;
-        for &p in &precisions {
-            for be in &opened {
-                if !be.supports(p) {
-                    continue;
-                }
-                let (wall, extrapolated) = match be {
-                    Backend::Cpu if cpu_max_instances > 0 && n > cpu_max_instances => {
-                        // Time a smaller batch and scale by instance-steps (its dt may differ a little:
-                        // the batch step is set by its stiffest instance).
-                        let small = prepare_batch(&bench_instances(cpu_max_instances), &numerics, &[]).map_err(|e| e.to_string())?;
-                        let work = |b: &KernelBatch| b.len() as f64 * (b.setup.steps as f64 + 1.0);
-                        (time_run(be, &small, p)? * work(&batch) / work(&small), true)
+        for &n in counts {
+            let t = Instant::now();
+            let batch = prepare_batch(&bench_instances(n), &numerics, &[]).map_err(|e| e.to_string())?;
+            let setup_s = t.elapsed().as_secs_f64();
+            for &p in &precisions {
+                for be in &opened {
+                    if !be.supports(p) {
+                        continue;
                     }
-                    _ => (time_run(be, &batch, p)?, false),
-                };
-                rows.push(BenchRow {
-                    backend: be.name().into(),
-                    adapter: be.describe(),
-                    precision: p,
-                    instances: n,
-                    steps: batch.setup.steps,
-                    wall_s: wall,
-                    extrapolated,
-                });
+                    let (wall, setup, extrapolated, metrics) = match be {
+                        Backend::Cpu if cpu_max_instances > 0 && n > cpu_max_instances => {
+                            // Time a smaller batch and scale by instance-steps.
+                            let t = Instant::now();
+                            let small = prepare_batch(&bench_instances(cpu_max_instances), &numerics, &[]).map_err(|e| e.to_string())?;
+                            let small_setup = t.elapsed().as_secs_f64();
+                            let work = |b: &KernelBatch| b.len() as f64 * (b.setup.steps as f64 + 1.0);
+                            let (w, m) = time_run(be, &small, p)?;
+                            let scale = work(&batch) / work(&small);
+                            (w * scale, small_setup * scale, true, m)
+                        }
+                        _ => {
+                            let (w, m) = time_run(be, &batch, p)?;
+                            (w, setup_s, false, m)
+                        }
+                    };
+                    let (err_e_over_rho, err_tip) = deviation(&metrics[..ACCURACY_SAMPLE.min(metrics.len())], &truth);
+                    rows.push(BenchRow {
+                        scheme,
+                        discretisation: batch.setup.describe(),
+                        backend: be.name().into(),
+                        adapter: be.describe(),
+                        precision: p,
+                        instances: n,
+                        steps: batch.setup.steps,
+                        dt: batch.setup.dt,
+                        wall_s: wall,
+                        setup_s: setup,
+                        extrapolated,
+                        err_e_over_rho,
+                        err_tip,
+                    });
+                }
             }
         }
     }
@@ -129,26 +203,30 @@ pub fn run_bench_table(
     Ok(())
 }
 
-/// Prints rows with the ratio to the CPU mirror of the same count and precision.
+/// Prints rows with the speed-up over the FD scheme on the same backend, count and precision.
 pub fn print_table(rows: &[BenchRow]) {
-    println!(
-        "| backend | adapter | precision | instances | steps | wall s | instance-steps/s | vs CPU mirror |"
-    );
-    println!("|---|---|---|---:|---:|---:|---:|---:|");
+    println!("| scheme | backend | adapter | precision | instances | steps x dt | setup s | run s | instance-steps/s | sim s / wall s | vs fd | max e/rho err | tip err |");
+    println!("|---|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
     for r in rows {
-        let cpu = rows.iter().find(|c| c.backend == "cpu" && c.instances == r.instances && c.precision == r.precision);
-        let ratio = cpu.map(|c| format!("{:.2}x{}", c.wall_s / r.wall_s, if c.extrapolated { " (CPU extrapolated)" } else { "" })).unwrap_or_else(|| "-".into());
+        let fd = rows.iter().find(|c| c.scheme == KernelScheme::Fd && c.backend == r.backend && c.instances == r.instances && c.precision == r.precision);
+        let ratio = fd.map(|c| format!("{:.2}x", (c.wall_s + c.setup_s) / (r.wall_s + r.setup_s))).unwrap_or_else(|| "-".into());
+        let approx = if r.extrapolated { "~" } else { "" };
         println!(
-            "| {} | {} | {} | {} | {} | {}{:.3} | {:.3e} | {} |",
+            "| {} | {} | {} | {} | {} | {} x {:.3e} | {approx}{:.3} | {approx}{:.3} | {:.3e} | {:.3e} | {} | {:.1e} | {:.1e} |",
+            r.discretisation,
             r.backend,
             r.adapter,
             r.precision.name(),
             r.instances,
             r.steps,
-            if r.extrapolated { "~" } else { "" },
+            r.dt,
+            r.setup_s,
             r.wall_s,
             r.rate(),
-            ratio
+            r.sim_rate(),
+            ratio,
+            r.err_e_over_rho,
+            r.err_tip
         );
     }
 }

@@ -155,12 +155,15 @@ struct ConformArgs {
 #[derive(clap::Args)]
 struct BenchArgs {
     /// Instance counts, comma-separated.
-    #[arg(long, default_value = "1000,10000,100000", value_delimiter = ',')]
+    #[arg(long, default_value = "1000", value_delimiter = ',')]
     instances: Vec<usize>,
     /// Simulated time per instance, s.
-    #[arg(long, default_value_t = 2.0, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = 200.0, allow_negative_numbers = true)]
     horizon: f64,
-    /// FD intervals.
+    /// Kernel schemes to measure, comma-separated (`modal`, the default kernel; `fd`).
+    #[arg(long, default_value = "modal,fd", value_delimiter = ',')]
+    schemes: Vec<String>,
+    /// FD intervals of the fd scheme.
     #[arg(long, default_value_t = 16)]
     elements: usize,
     /// Backends to measure, comma-separated (`gpu`, `cpu`).
@@ -242,9 +245,14 @@ fn main() -> ExitCode {
         Command::Plot(a) => cmd_plot(a),
         Command::Devices => cmd_devices(),
         Command::Conform(a) => cmd_conform(a),
-        Command::Bench(a) => flexsweep::bench::run_bench_table(
-            &a.instances, a.horizon, a.elements, &a.backends, &a.precisions, a.cpu_max_instances,
-        ),
+        Command::Bench(a) => {
+            let schemes: Result<Vec<_>, String> = a
+                .schemes
+                .iter()
+                .map(|s| flexsweep::params::KernelScheme::parse(s).ok_or_else(|| format!("unknown scheme `{s}` (expected modal or fd)")))
+                .collect();
+            schemes.and_then(|sc| flexsweep::bench::run_bench_table(&a.instances, a.horizon, a.elements, &sc, &a.backends, &a.precisions, a.cpu_max_instances))
+        }
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -312,6 +320,9 @@ fn cmd_simulate(a: SimulateArgs) -> Result<(), String> {
                 ("elements", run.elements.to_string()),
                 ("dt_s", format!("{:e}", run.dt)),
                 ("steps", run.steps.to_string()),
+                ("truth_tol", format!("{:e}", run.tol)),
+                ("substeps", run.substeps.to_string()),
+                ("min_substep_s", format!("{:e}", run.min_substep)),
             ];
             (run.metrics, run.trajectory, ctx)
         }

@@ -1,16 +1,17 @@
 //! The truth tier (Hermite FEM + RK4) validated against theory: its own step convergence, the
 //! balance laws of DESIGN.md §1 (angular momentum and energy), the closed-form initial torque of
 //! §3, the barrier rule of §2 on a trajectory forced out of the envelope (also on the kernel tier),
-//! and a regression check on the paper's claim 3.
+//! a regression check on the paper's claim 3, and the error-controlled sub-steps: tight envelopes
+//! stay inside (DESIGN.md §7) and converge in the tolerance; a user `dt` is honoured.
 //!
 //! Every tolerance says where it comes from. Horizons are as short as each property allows (the
-//! truth integrator steps at ~6.7e-4 s, ~3e4 steps per 20 s).
+//! truth integrator samples at ~6.7e-4 s, ~3e4 steps per 20 s, with sub-steps where needed).
 
 use flexsweep::control::ppc_initial_torque_closed_form;
 use flexsweep::engine::simulate_kernel;
 use flexsweep::metrics::Metrics;
 use flexsweep::params::{Instance, Law, Numerics, PpcGains};
-use flexsweep::truth::{simulate_truth, simulate_truth_observed, FemModel, TruthOptions, TruthRun, TruthSample};
+use flexsweep::truth::{simulate_truth, simulate_truth_observed, FemModel, TruthOptions, TruthRun, TruthSample, TRUTH_OMEGA_DT};
 use nalgebra::{DMatrix, DVector};
 
 const EPS: f64 = f64::EPSILON;
@@ -45,10 +46,10 @@ fn metric_list(m: &Metrics) -> [(&'static str, f64); 12] {
 // 1. Step convergence
 // ---------------------------------------------------------------------------------------------
 
-/// Runs `inst` over the paper's 200 s at the default step and at half of it; every metric must
-/// move by less than 1e-6 relative (the claim of `src/truth/integrate.rs`, which sets the default
-/// step with it: a 4th-order scheme whose halving changes results by < 1e-6 has an error of
-/// about 1e-6 / 15 at the default step).
+/// Runs `inst` over the paper's 200 s at the default step and at half of it (grid step and with it
+/// the sub-step cap); every metric must move by less than 1e-6 relative (the claim of
+/// `src/truth/integrate.rs`, which sets the default step with it: a 4th-order scheme whose halving
+/// changes results by < 1e-6 has an error of about 1e-6 / 15 at the default step).
 fn step_halving(inst: &Instance) {
     let num = Numerics::default();
     let a = truth(inst, &num);
@@ -249,7 +250,8 @@ fn observed(inst: &Instance, horizon: f64) -> (Vec<Rec>, TruthRun) {
 /// Checks both balance laws on a recorded run. Returns (L mismatch, H mismatch).
 fn check_balances(label: &str, recs: &[Rec], run: &TruthRun, breaks_l: &[(usize, f64)], breaks_h: &[(usize, f64)]) -> (f64, f64) {
     let dt = run.dt;
-    let n = recs.len() as f64;
+    // Round-off accumulates per RK4 sub-step (>= one per sample).
+    let n = (recs.len() as f64).max(run.substeps as f64);
     let max_l = recs.iter().map(|r| r.l.abs()).fold(0.0, f64::max);
     let max_h = recs.iter().map(|r| r.h.abs()).fold(0.0, f64::max);
     let int_q: f64 = recs.iter().map(|r| r.q_moment.abs()).sum::<f64>() * dt;
@@ -263,9 +265,9 @@ fn check_balances(label: &str, recs: &[Rec], run: &TruthRun, breaks_l: &[(usize,
          H: max|H| {max_h:.3e}, int|P| {int_p:.3e}, mismatch {mh:.3e} (at t = {th:.2} s; plain trapezoid {ph:.2e})",
         run.steps
     );
-    // Tolerance: the round-off floor. Each RK4 step rounds the state, hence L and H, by a few ulps
-    // of their scale (max |X| plus the integrated |rate|); linear worst-case accumulation over n
-    // steps with a factor 8 for the operations per step: 8 n eps scale (5e-11 relative at
+    // Tolerance: the round-off floor. Each RK4 sub-step rounds the state, hence L and H, by a few
+    // ulps of their scale (max |X| plus the integrated |rate|); linear worst-case accumulation over
+    // n sub-steps with a factor 8 for the operations per step: 8 n eps scale (5e-11 relative at
     // n = 3e4). The truncation errors, O(dt^4) for both RK4 (L is linear in the state, so RK4
     // integrates dL/dt = Q as a 4th-order quadrature along its stages) and the corrected trapezoid,
     // are below it at this step: measured 1.9e-10 (L) and 5.4e-12 (H) for case 1 ppc, against the
@@ -596,5 +598,163 @@ fn regression_paper_claim_3_pid_leaves_the_envelope_ppc_does_not() {
             let fv = pid.first_violation_s;
             assert!(fv.is_some() && !pid.diverged, "case {case} und {und}: pid stayed inside");
         }
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// 6. Error-controlled sub-steps at the envelope boundary
+// ---------------------------------------------------------------------------------------------
+
+/// SplitMix64: a fixed, dependency-free stream for drawing test instances.
+struct SplitMix(u64);
+
+impl SplitMix {
+    fn uniform(&mut self, a: f64, b: f64) -> f64 {
+        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^= z >> 31;
+        a + (b - a) * ((z >> 11) as f64 / (1u64 << 53) as f64)
+    }
+}
+
+/// A tight envelope: plant +-20 % around Table 1, Case 1 gains each scaled by a factor in
+/// [0.5, 2], rho_inf in [0.004, 0.02] rad, beta in [0.08, 0.25] 1/s (rho_0 0.6, theta_d 0.5), no
+/// noise, no delay. The envelope decays faster than the closed loop's own ~0.05 1/s, so the
+/// barrier does the work and the trajectories run close to |e| = rho.
+fn tight_instance(rng: &mut SplitMix) -> Instance {
+    let t1 = flexsweep::params::Plant::table1();
+    let mut s = |x: f64| x * rng.uniform(0.8, 1.2);
+    let plant = flexsweep::params::Plant { l: s(t1.l), r: s(t1.r), ei: s(t1.ei), rho_m: s(t1.rho_m), ih: s(t1.ih) };
+    let mut g = |x: f64| x * rng.uniform(0.5, 2.0);
+    let law = Law::Ppc(PpcGains { k1: g(20.0), k2: g(0.1), k3: g(250.0), k4: g(1.0) });
+    let envelope = flexsweep::params::Envelope { rho_0: 0.6, rho_inf: rng.uniform(0.004, 0.02), beta: rng.uniform(0.08, 0.25), theta_d: 0.5 };
+    Instance { plant, envelope, law, und: flexsweep::params::Und::default() }
+}
+
+/// DESIGN.md §7: without delay the proposed law cannot leave the envelope (its barrier potential is
+/// infinite at |e| = rho), and a fixed explicit step can step through it. On 24 tight envelopes
+/// (seed 1, 25 s; before the error-controlled sub-steps, draws 12, 16 and 21 left the envelope
+/// and blew up at the fixed step 6.7e-4 s) the truth tier
+///   - keeps every one inside: no violation, no clamped sample, no divergence (the theorem);
+///   - comes close to the boundary (so the check has teeth): max |e|/rho > 0.999 in at least 10,
+///     > 0.99999 in at least 2 (measured: 12 and 2, the closest 1 - 2.9e-6);
+///   - is converged in its tolerance: halving `numerics.truth_tol` moves max |e|/rho by less than
+///     1e-10 absolute and 1e-5 of the gap 1 - max |e|/rho (how well the distance to the boundary
+///     is known). Measured at the default tolerance: see the printed table and README.md;
+///     the bounds leave a margin of > 30x.
+#[test]
+fn tight_envelopes_stay_inside_and_converge_in_the_tolerance() {
+    let num = Numerics { horizon_s: 25.0, ..Numerics::default() };
+    let mut rng = SplitMix(1);
+    let start = std::time::Instant::now();
+    let (mut above_999, mut above_99999) = (0, 0);
+    let (mut worst_abs, mut worst_gap): (f64, f64) = (0.0, 0.0);
+    let mut closest: f64 = 0.0;
+    for i in 0..24 {
+        let inst = tight_instance(&mut rng);
+        let a = truth(&inst, &num);
+        let b = truth(&inst, &Numerics { truth_tol: num.truth_tol / 2.0, ..num });
+        assert_eq!((a.tol, b.tol), (num.truth_tol, num.truth_tol / 2.0), "the tolerance used is recorded");
+        for (r, which) in [(&a, "tol"), (&b, "tol/2")] {
+            let m = &r.metrics;
+            assert!(
+                m.first_violation_s.is_none() && m.clamped_steps == 0 && !m.diverged && m.max_e_over_rho < 1.0,
+                "draw {i} ({which}): left the envelope: max |e|/rho {}, first violation {:?}, clamped {}, diverged {}",
+                m.max_e_over_rho,
+                m.first_violation_s,
+                m.clamped_steps,
+                m.diverged
+            );
+            assert!(r.substeps >= r.steps as u64 && r.min_substep > 0.0 && r.min_substep <= r.max_substep);
+        }
+        let (ua, ub) = (a.metrics.max_e_over_rho, b.metrics.max_e_over_rho);
+        let gap = 1.0 - ub;
+        let d = (ua - ub).abs();
+        eprintln!(
+            "draw {i:2}: rho_inf {:.4} beta {:.3}: max|e|/rho {ub:.9} (1 - u = {gap:.2e}); tol halving moves it by {d:.2e} ({:.2e} of the gap); \
+             sub-steps {} / {} grid steps (tol/2: {}), smallest {:.2e} s, {} rejected",
+            inst.envelope.rho_inf,
+            inst.envelope.beta,
+            d / gap,
+            a.substeps,
+            a.steps,
+            b.substeps,
+            a.min_substep,
+            a.rejected
+        );
+        above_999 += (ub > 0.999) as u32;
+        above_99999 += (ub > 0.99999) as u32;
+        worst_abs = worst_abs.max(d);
+        worst_gap = worst_gap.max(d / gap);
+        closest = closest.max(ub);
+    }
+    eprintln!(
+        "24 tight envelopes: {above_999} above 0.999, {above_99999} above 0.99999, closest 1 - {:.2e}; tol halving: max change {worst_abs:.2e} \
+         absolute, {worst_gap:.2e} of the gap; {:.1} s",
+        1.0 - closest,
+        start.elapsed().as_secs_f64()
+    );
+    assert!(above_999 >= 10 && above_99999 >= 2, "the draws do not come close to the boundary: {above_999} > 0.999, {above_99999} > 0.99999");
+    assert!(worst_abs < 1e-10, "halving the tolerance moved max |e|/rho by {worst_abs:e}");
+    assert!(worst_gap < 1e-5, "halving the tolerance moved max |e|/rho by {worst_gap:e} of the gap to the boundary");
+}
+
+/// A user step is the grid step (rounded to a whole number of steps over the horizon, or onto
+/// the delay grid), never ignored; the sub-steps under it stay at the automatic cap, so a coarse
+/// grid carries the same state. A step that needs more than 1e9 sub-steps is refused up front.
+#[test]
+fn user_dt_is_honoured_and_a_bad_one_refused() {
+    let inst = paper(1, "ppc", false);
+    let cap = TRUTH_OMEGA_DT / FemModel::assemble(&inst.plant, TruthOptions::default().elements).max_frequency();
+    let auto = truth(&inst, &Numerics { horizon_s: 2.0, ..Numerics::default() });
+    // The default grid step is the cap, shortened to a whole number of steps over the horizon.
+    assert!(auto.dt <= cap && auto.dt > cap * (1.0 - 1e-3) && auto.max_substep == auto.dt, "default grid step {} vs cap {cap}", auto.dt);
+    // 1e-3 s and 5e-3 s: both above the automatic step (6.66e-4 s), which used to win.
+    let mut states = Vec::new();
+    for dt in [1e-3, 5e-3] {
+        let run = truth(&inst, &Numerics { horizon_s: 2.0, dt: Some(dt), ..Numerics::default() });
+        // 2 / (2 / dt) is dt to the last bit for these dt (correctly rounded division).
+        assert_eq!(run.dt, dt, "requested dt");
+        assert_eq!(run.steps, (2.0 / dt).round() as u32);
+        assert_eq!(run.max_substep, cap, "sub-step cap");
+        // Each grid step needs ceil(dt / cap) sub-steps at least: 2 and 8.
+        let per = (dt / cap).ceil() as u64;
+        assert!(run.substeps >= per * run.steps as u64, "{} sub-steps for {} grid steps of {dt}", run.substeps, run.steps);
+        eprintln!("dt {dt}: {} grid steps, {} sub-steps (cap {:.4e} s), smallest {:.4e} s", run.steps, run.substeps, run.max_substep, run.min_substep);
+        states.push(run.trajectory.clone());
+    }
+    // Same state at the common samples (every 0.1 s): the grids differ, the sub-steps are both
+    // under the cap (5e-4 s vs 6.7e-4 and 2.8e-4 s), so the two differ by RK4's error at that
+    // size. Measured, relative to each column's largest value: theta 1.1e-11, theta_t 1.7e-9, e
+    // 5.6e-13, w(l) 1.4e-10, tau 7.0e-10; the tip force 3.7e-7 (it carries the top FEM modes, resolved by the cap to the
+    // tier's documented ~1e-6). Bounds: 1e-8, and 1e-6 for f.
+    let (a, b) = (&states[0], &states[1]);
+    assert_eq!(a.len(), b.len());
+    for (c, bound) in [(1, 1e-8), (2, 1e-8), (3, 1e-8), (5, 1e-8), (6, 1e-8), (7, 1e-6)] {
+        let scale = a.iter().map(|r| r[c].abs()).fold(0.0, f64::max);
+        let mut worst: f64 = 0.0;
+        for (ra, rb) in a.iter().zip(b) {
+            assert_eq!(ra[0], rb[0], "sample times");
+            let d = (ra[c] - rb[c]).abs() / scale;
+            worst = worst.max(d);
+            assert!(d <= bound, "t = {}: column {c}: {} vs {} ({d:.2e} of the column's scale)", ra[0], ra[c], rb[c]);
+        }
+        eprintln!("dt 1e-3 vs 5e-3: column {c} agrees to {worst:.2e} of its scale {scale:.3e}");
+    }
+    // With a delay the step lands on the delay grid: 0.1 / 100.
+    let und = paper(1, "ppc", true);
+    let run = truth(&und, &Numerics { horizon_s: 1.0, dt: Some(1e-3), ..Numerics::default() });
+    assert!((run.dt - 1e-3).abs() <= 4.0 * EPS * 1e-3 && run.steps == 1000, "delayed: dt {} steps {}", run.dt, run.steps);
+    // Refused, naming the field, without running: 2e9 and 2e10 grid steps.
+    for dt in [1e-7, 1e-8] {
+        let t0 = std::time::Instant::now();
+        let err = simulate_truth(&inst, &Numerics { dt: Some(dt), ..Numerics::default() }, &TruthOptions::default(), 0)
+            .expect_err("a dt needing > 1e9 sub-steps is refused");
+        assert_eq!(err.field, "numerics.dt", "{err}");
+        assert_eq!(err.value, dt);
+        assert!(t0.elapsed().as_secs_f64() < 1.0, "refused up front");
+        eprintln!("dt {dt}: {err}");
     }
 }

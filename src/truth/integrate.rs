@@ -1,15 +1,78 @@
 //! The truth tier's integrator: classical RK4 on the Hermite FEM model
-//! `M q'' + K q = b_tau tau + b_f f`, with the PID integral `I' = e_m` as one more state.
+//! `M q'' + K q = b_tau tau + b_f f`, with the PID integral `I' = e_m` as one more state, under
+//! local error control.
 //!
-//! The control is evaluated at every stage from the stage state and the stage time (continuous-time
-//! control, no sample-and-hold), so the scheme keeps its fourth order. A torque delay `d` is put on
-//! the grid (`dt = d / m`): the delayed command is then needed at past step points and past
-//! midpoints only; midpoint commands come from the cubic Hermite interpolant of the accepted states
-//! (fourth-order accurate, like RK4 itself).
+//! # Grid and sub-steps
 //!
-//! The step is a small fraction of the FEM model's highest frequency ([`TRUTH_OMEGA_DT`]), so even
-//! the stiff top of the FEM spectrum is resolved; `tests/truth.rs` shows that halving it changes
-//! the metrics by less than 1e-6 relative.
+//! Samples (metrics accumulator, observer, trajectory) lie on a uniform grid `t_n = n dt`. Inside
+//! each grid step the state is carried by RK4 sub-steps of adaptive size `h <= h_max`, with
+//! `h_max = min(dt, omega_dt / omega_max)` (`omega_dt` = [`TRUTH_OMEGA_DT`] = 0.25, a ninth of
+//! RK4's stability limit 2.83 on the imaginary axis, so every FEM mode, the stiff top included, is
+//! resolved whatever the user's `dt`). The default grid step is `h_max` itself: where the error
+//! allows, each grid step is one accepted sub-step and the scheme is the fixed-step RK4 the tier
+//! had before. The control is evaluated at every stage from the stage state and time (continuous-time
+//! control, no sample-and-hold).
+//!
+//! # Error estimate: RK4 with its FSAL 3rd-order companion
+//!
+//! With `k5 = f(t + h, y_{n+1})` (the next sub-step's first stage, "first same as last"), the
+//! weights `(1/6, 1/3, 1/3, 0, 1/6)` on `(k1, k2, k3, k4, k5)` form a third-order method (all
+//! four order-3 conditions hold; `sum b a c^2 = 7/72 != 1/12` so not 4th). The difference to
+//! RK4 is `err = h/6 (k4 - k5)`, `O(h^4)`; the 4th-order RK4 solution is propagated (local
+//! extrapolation). Chosen over step doubling (11 evaluations per step instead of 4, i.e. ~2.75x the
+//! cost of every smooth step) and over an embedded 5(4) pair (6-7 evaluations, and a different
+//! scheme from the one the tier's balance-law and convergence evidence was built on): the estimate
+//! is free, and where no grid step is refined the cost and the results are those of the fixed-step
+//! RK4 the tier had before (case 1 ppc, 200 s, default tolerance: 319,695 sub-steps for 300,372
+//! grid steps, the extra ones where the top FEM modes ring in the first 40 s). Its blind spot:
+//! a forcing that is a pure function of time (rho(t), noise, the delayed torque) is integrated by
+//! the same Simpson quadrature in both methods, so its error is not seen; those functions are smooth
+//! inside a step except the random noise's knots (piecewise linear, kinks every
+//! `random_interval_s`), which the tier resolves only at `h_max`.
+//!
+//! Norm: max over components of `|err_i| / (tol (1 + max(|y_i|, |y_{n+1,i}|)))` (absolute and
+//! relative tolerance both `tol` = `numerics.truth_tol`; units rad, m, rad/s, m/s, rad s). A step
+//! is accepted when the norm is <= 1; the next `h` is `h * min(4, max(0.2, 0.9 norm^(-1/4)))`,
+//! capped at `h_max`; the last sub-step of a grid step is cut to land on `t_{n+1}` exactly (when
+//! the remainder is less than 2 h, it is halved, so no sliver step is left).
+//!
+//! # Barrier rule
+//!
+//! Near `|e| = rho` the barrier `-k2 rho eps / (rho^2 - e^2)` is stiff like
+//! `k2 / (J rho^2 (1 - u^2)^2)` (`u = e_m / rho`, `J` the hub's total inertia); an explicit step
+//! can jump over the pole, where the clamp of `torque_cmd` turns the infinite barrier into a finite
+//! one. Without a torque delay the continuous law never leaves the envelope (DESIGN.md §7), so for
+//! such an instance with a barrier (`k_b > 0`) a sub-step that starts unclamped and has any stage
+//! (including `k5`) with a clamped command is rejected and halved, down to the floor `h_max` x
+//! [`SUBSTEP_FLOOR_REL`]. At the floor the sub-step is accepted (counted in
+//! [`TruthRun::floor_accepts`]) and its clamped stage marks the grid sample that ends it as
+//! clamped, so the clamp count records it: the trajectory of the *clamped* law really reaches
+//! `|u| = 1 - delta` there (measured: one of 48 tight 80 s envelopes, at t = 0.84 s, where the
+//! envelope overtakes the still slow hub), which the unclamped law of the theorem may also do.
+//! The same rule rejects a sub-step that starts clamped and has an unclamped stage: the clamp's
+//! switch (a kink of the torque, invisible to the error estimate) is located to the floor in both
+//! directions. Without it the clamped run above moved max |e|/rho by 1e-5 between tolerances
+//! 1e-9 and 1e-11; with it by 5e-9. A sub-step whose five evaluations are all clamped (a law too
+//! weak to hold the envelope rides the clamp) is accepted on its error alone.
+//!
+//! # Torque delay
+//!
+//! A delay `d` is put on the grid (`dt = d / m`, `m` integer), as before: the delayed torque
+//! switches on at a grid point `t_m = d`, so no sub-step straddles the jump, and a sub-step ending
+//! there sees the left limit 0. The delayed command is needed at `t - d` for every stage time `t`
+//! of grid step `n`, i.e. inside past grid step `n - m` at the same offset. The history keeps, for
+//! every accepted sub-step end of the last `m + 1` grid steps, the three state components the law
+//! reads (`theta`, `theta_t`, `I`) and their derivatives (left and right limits: they differ at
+//! `t = d`); the command at a past offset is the law applied to the cubic Hermite interpolant of
+//! those values on the past sub-step containing it (4th-order accurate, like RK4; at a node it is
+//! the node itself). On a smooth run (one sub-step per grid step) this is exactly the old scheme:
+//! commands at past grid points from the accepted states, at past midpoints from the Hermite
+//! midpoint `(y_0 + y_1)/2 + dt/8 (f_0 - f_1)`. The delayed torque is history, not a function of
+//! the stage state: the barrier rule does not apply, and nothing keeps |e| < rho.
+//!
+//! `tests/truth.rs` shows that halving the step (grid and sub-step cap) changes the paper runs'
+//! metrics by < 1e-6 relative, and that halving the tolerance on tight envelopes moves max |e|/rho
+//! by a measured, bounded amount.
 
 use super::fem::FemModel;
 use crate::control::{tip_force, torque_cmd, AffineLaw};
@@ -18,15 +81,26 @@ use crate::metrics::{metrics_init, metrics_update, MetricConfig, Metrics, Sample
 use crate::noise::{noise_key, random_noise_at};
 use crate::params::{Instance, Numerics, ParamError};
 use nalgebra::DMatrix;
+use std::collections::VecDeque;
 
-/// Default `omega_max * dt` of the truth step. RK4's stability limit is 2.8; at 0.25 even the top
-/// FEM modes, which carry the tip-force peaks, are resolved well enough that halving the step
-/// changes every metric by < 1e-6 relative (at 0.5, `f_max_n` still moved by 5e-6).
+/// Default `omega_max * h` cap of the truth sub-step, and `omega_max * dt` of the default grid step.
+/// RK4's stability limit is 2.8; at 0.25 even the top FEM modes, which carry the tip-force peaks,
+/// are resolved well enough that halving the step changes every metric by < 1e-6 relative (at 0.5,
+/// `f_max_n` still moved by 5e-6).
 pub const TRUTH_OMEGA_DT: f64 = 0.25;
 
 /// Default number of Hermite elements of the truth tier (frequencies of the first five modes
 /// converged to < 1e-7 relative; see `tests/frequencies.rs`).
 pub const TRUTH_ELEMENTS: usize = 8;
+
+/// Most sub-steps a run may take in all (accepted and rejected). A `numerics.dt` (or horizon)
+/// that needs more is refused up front; a run that needs more as it goes stops with an error naming
+/// `numerics.truth_tol`.
+pub const MAX_SUBSTEPS: f64 = 1e9;
+
+/// The smallest sub-step, relative to the cap `h_max` (2^-24: ~4e-11 s at the default cap, far
+/// below the ~1e-6 s the barrier needs at the clamp, |u| = 1 - 1e-6, with rho = 0.004).
+pub const SUBSTEP_FLOOR_REL: f64 = 1.0 / 16_777_216.0;
 
 /// One truth run.
 #[derive(Debug, Clone)]
@@ -34,10 +108,25 @@ pub struct TruthRun {
     pub metrics: Metrics,
     /// Decimated samples: [`crate::scheme::layout::TRAJ_COLUMNS`].
     pub trajectory: Vec<[f64; 8]>,
-    /// Step, s, and number of steps.
+    /// Grid (sample) step, s, and number of grid steps.
     pub dt: f64,
     pub steps: u32,
     pub elements: usize,
+    /// Local error tolerance used (`numerics.truth_tol`).
+    pub tol: f64,
+    /// Sub-step cap `h_max = min(dt, omega_dt / omega_max)`, s.
+    pub max_substep: f64,
+    /// Accepted sub-steps in all (`>= steps`; `== steps` when no grid step was refined).
+    pub substeps: u64,
+    /// Rejected sub-step tries (error above tolerance, or the barrier rule).
+    pub rejected: u64,
+    /// Of the rejections, those by the barrier rule (the evaluations of a sub-step on both sides of
+    /// the clamp).
+    pub rejected_clamp: u64,
+    /// Smallest accepted sub-step, s (the cut last sub-steps of grid steps included).
+    pub min_substep: f64,
+    /// Sub-steps accepted at the floor although the error or the barrier rule was not met.
+    pub floor_accepts: u64,
 }
 
 /// Settings of the truth integrator.
@@ -45,7 +134,8 @@ pub struct TruthRun {
 pub struct TruthOptions {
     /// Hermite elements.
     pub elements: usize,
-    /// `omega_max dt` target; the step is `TRUTH_OMEGA_DT / omega_max` unless `numerics.dt` is smaller.
+    /// `omega_max h` cap of the sub-steps; the default grid step is `omega_dt / omega_max` unless
+    /// `numerics.dt` is given.
     pub omega_dt: f64,
 }
 
@@ -101,11 +191,14 @@ impl Loop {
         let nz = &self.inst.und.noise;
         nz.sine_amp * (nz.sine_freq * t).sin() + random_noise_at(self.key, t, nz.random_interval_s, nz.random_std)
     }
+    /// Commanded torque at time t from (theta, theta_t, I); and whether it was clamped.
+    fn command_of(&self, theta: f64, theta_t: f64, integral: f64, t: f64) -> (f64, bool) {
+        let e_m = theta - self.inst.envelope.theta_d + self.noise(t);
+        torque_cmd(&self.law, e_m, theta_t, rho(&self.inst.envelope, t), integral, self.delta)
+    }
     /// Commanded torque at time t from the state y = [q, qd, I]; and whether it was clamped.
     fn command(&self, sys: &System, y: &[f64], t: f64) -> (f64, bool) {
-        let e = y[0] - self.inst.envelope.theta_d;
-        let e_m = e + self.noise(t);
-        torque_cmd(&self.law, e_m, y[sys.n], rho(&self.inst.envelope, t), y[2 * sys.n], self.delta)
+        self.command_of(y[0], y[sys.n], y[2 * sys.n], t)
     }
     fn tip_velocity(&self, sys: &System, y: &[f64]) -> f64 {
         sys.l_plus_r * y[sys.n] + y[sys.n + sys.tip]
@@ -127,6 +220,61 @@ fn rhs(sys: &System, lp: &Loop, y: &[f64], t: f64, tau: f64, f: f64, out: &mut [
     out[2 * n] = y[0] - lp.inst.envelope.theta_d + lp.noise(t);
 }
 
+/// A node of the delay line: the end (or start) of an accepted sub-step at offset `off` inside grid
+/// step `k`, with (theta, theta_t, I) and their time derivatives, left and right limits.
+struct Node {
+    k: i64,
+    off: f64,
+    v: [f64; 3],
+    d_left: [f64; 3],
+    d_right: [f64; 3],
+}
+
+/// The delay line: nodes of the last `m + 1` grid steps, in time order.
+struct History {
+    nodes: VecDeque<Node>,
+}
+
+impl History {
+    fn pick(sys: &System, y: &[f64]) -> [f64; 3] {
+        [y[0], y[sys.n], y[2 * sys.n]]
+    }
+    fn push(&mut self, sys: &System, k: i64, off: f64, y: &[f64], d_left: &[f64], d_right: &[f64]) {
+        self.nodes.push_back(Node { k, off, v: Self::pick(sys, y), d_left: Self::pick(sys, d_left), d_right: Self::pick(sys, d_right) });
+    }
+    /// Drops the nodes of grid steps before `k`.
+    fn prune(&mut self, k: i64) {
+        while self.nodes.front().is_some_and(|nd| nd.k < k) {
+            self.nodes.pop_front();
+        }
+    }
+    /// The command at offset `off` in past grid step `k` (time `k dt + off`); 0 before t = 0. The
+    /// offset `dt` of step `k` is the left limit at `t_{k+1}`, offset 0 of step `k + 1` the right
+    /// limit.
+    fn command(&self, lp: &Loop, k: i64, off: f64, dt: f64) -> f64 {
+        if k < 0 {
+            return 0.0;
+        }
+        // The last node of step k at or before `off` (step k's first node has offset 0).
+        let after = self.nodes.partition_point(|nd| nd.k < k || (nd.k == k && nd.off <= off));
+        assert!(after > 0 && self.nodes[after - 1].k == k, "truth delay line: no history for grid step {k}");
+        let j = after - 1;
+        let t = k as f64 * dt + off;
+        let a = &self.nodes[j];
+        if a.off == off || j + 1 >= self.nodes.len() || self.nodes[j + 1].k != k {
+            return lp.command_of(a.v[0], a.v[1], a.v[2], t).0;
+        }
+        let b = &self.nodes[j + 1];
+        let h = b.off - a.off;
+        let s = (off - a.off) / h;
+        let s2 = s * s;
+        let s3 = s2 * s;
+        let (h00, h10, h01, h11) = (2.0 * s3 - 3.0 * s2 + 1.0, s3 - 2.0 * s2 + s, 3.0 * s2 - 2.0 * s3, s3 - s2);
+        let x: [f64; 3] = std::array::from_fn(|i| h00 * a.v[i] + h10 * h * a.d_right[i] + h01 * b.v[i] + h11 * h * b.d_left[i]);
+        lp.command_of(x[0], x[1], x[2], t).0
+    }
+}
+
 /// One accepted sample of a truth run, for checks: time, the state `y = [q, q', I]`, the applied
 /// torque and the tip force.
 pub struct TruthSample<'a> {
@@ -144,6 +292,44 @@ pub fn simulate_truth(
     instance_id: u32,
 ) -> Result<TruthRun, ParamError> {
     simulate_truth_observed(inst, numerics, opts, instance_id, &mut |_: &FemModel, _: &TruthSample| {})
+}
+
+/// The grid: (dt, steps, delay steps m), and the sub-step cap. A requested `numerics.dt` is the
+/// grid step, rounded so that the horizon is a whole number of steps or, with a delay, down onto
+/// the delay grid (`dt = d / m`, the horizon then rounded to a whole number of steps).
+fn grid(inst: &Instance, numerics: &Numerics, h_cap: f64) -> Result<(f64, u32, usize, f64), ParamError> {
+    let horizon = numerics.horizon_s;
+    let delay = inst.und.torque_delay_s;
+    let target = numerics.dt.unwrap_or(h_cap);
+    let field = if numerics.dt.is_some() { "numerics.dt" } else { "numerics.horizon_s" };
+    let refuse = |steps: f64| ParamError {
+        field: field.to_string(),
+        value: if numerics.dt.is_some() { target } else { horizon },
+        why: format!(
+            "the truth tier would need {steps:.3e} steps over {horizon} s (at most {MAX_SUBSTEPS:e} sub-steps in all)"
+        ),
+    };
+    let (dt, steps, m) = if delay > 0.0 {
+        let m = (delay / target - 1e-9).ceil().max(1.0);
+        let dt = delay / m;
+        let steps = (horizon / dt).round().max(1.0);
+        if steps > MAX_SUBSTEPS || m > MAX_SUBSTEPS {
+            return Err(refuse(steps.max(m)));
+        }
+        (dt, steps, m as usize)
+    } else {
+        let steps = if numerics.dt.is_some() { (horizon / target).round() } else { (horizon / target - 1e-9).ceil() }.max(1.0);
+        if steps > MAX_SUBSTEPS {
+            return Err(refuse(steps));
+        }
+        (horizon / steps, steps, 0)
+    };
+    let h_max = h_cap.min(dt);
+    let least = (steps * dt / h_max).max(steps);
+    if least > MAX_SUBSTEPS {
+        return Err(refuse(least));
+    }
+    Ok((dt, steps as u32, m, h_max))
 }
 
 /// [`simulate_truth`] with an observer called at every sample (balance-law tests use it).
@@ -164,25 +350,16 @@ pub fn simulate_truth_observed(
         delta: numerics.clamp_delta,
         key: noise_key(inst.und.noise.seed, instance_id),
     };
-    // The step: resolve the top FEM mode; land on the delay grid and on the horizon.
-    let mut dt_max = opts.omega_dt / fem.max_frequency();
-    if let Some(dt) = numerics.dt {
-        dt_max = dt_max.min(dt);
-    }
-    let horizon = numerics.horizon_s;
+    let (dt, steps, delay_steps, h_max) = grid(inst, numerics, opts.omega_dt / fem.max_frequency())?;
+    let tol = numerics.truth_tol;
+    let h_floor = h_max * SUBSTEP_FLOOR_REL;
     let delay = inst.und.torque_delay_s;
-    let (dt, steps, delay_steps) = if delay > 0.0 {
-        let m = (delay / dt_max - 1e-9).ceil().max(1.0);
-        let dt = delay / m;
-        (dt, (horizon / dt).round().max(1.0) as u32, m as usize)
-    } else {
-        let steps = (horizon / dt_max - 1e-9).ceil().max(1.0);
-        (horizon / steps, steps as u32, 0)
-    };
+    let delayed = delay > 0.0;
+    let rule = !delayed && lp.law.k_b > 0.0;
     let n = sys.n;
     let dim = 2 * n + 1;
-    let mut y = vec![0.0; dim];
     // theta = 0 at rest and undeformed: all zero.
+    let mut y = vec![0.0; dim];
     let cfg = MetricConfig {
         dt,
         last_step: steps,
@@ -194,82 +371,152 @@ pub fn simulate_truth_observed(
     let decimate = ((numerics.sample_interval_s / dt).round() as u32).max(1);
     let mut metrics = metrics_init::<f64>();
     let mut trajectory = Vec::with_capacity((steps / decimate + 1) as usize);
-    // Delay line on the half-step grid: hist[2k] = cmd(t_k), hist[2k + 1] = cmd(t_k + dt/2).
-    let mut hist: Vec<f64> = Vec::new();
-    let delayed = |hist: &Vec<f64>, idx: isize| if idx < 0 { 0.0 } else { hist[idx as usize] };
-    let (mut k1, mut k2, mut k3, mut k4) = (vec![0.0; dim], vec![0.0; dim], vec![0.0; dim], vec![0.0; dim]);
+    let mut hist = History { nodes: VecDeque::new() };
+
+    // One stage: applied torque (the law at the stage state, or the delay line at offset `off` of
+    // grid step `step`), tip force, dy/dt into `out`; returns (tau, f, clamped).
+    let stage = |yy: &[f64], step: u32, off: f64, hist: &History, out: &mut [f64]| -> (f64, f64, bool) {
+        let ts = step as f64 * dt + off;
+        let (tau, clamped) = if delayed {
+            (hist.command(&lp, step as i64 - delay_steps as i64, off, dt), false)
+        } else {
+            lp.command(&sys, yy, ts)
+        };
+        let f = tip_force(&lp.law, lp.tip_velocity(&sys, yy));
+        rhs(&sys, &lp, yy, ts, tau, f, out);
+        (tau, f, clamped)
+    };
+
+    let (mut k1, mut k2, mut k3, mut k4, mut k5) = (vec![0.0; dim], vec![0.0; dim], vec![0.0; dim], vec![0.0; dim], vec![0.0; dim]);
     let mut tmp = vec![0.0; dim];
-    let mut y_prev = vec![0.0; dim];
-    let mut k1_prev = vec![0.0; dim];
-    let mut mid = vec![0.0; dim];
+    let mut y_new = vec![0.0; dim];
+    // First stage at t = 0; later first stages are the last stage of the sub-step before (FSAL).
+    let (mut tau1, mut f1, mut clamped1) = stage(&y, 0, 0.0, &hist, &mut k1);
+    let mut tau_left = tau1;
+    let mut clamped_in_step = false;
+    let mut h = h_max;
+    let (mut substeps, mut rejected, mut rejected_clamp, mut floor_accepts) = (0u64, 0u64, 0u64, 0u64);
+    let mut min_substep = f64::INFINITY;
     for step in 0..=steps {
         let t = step as f64 * dt;
-        // Stage 1 at t_n (also the sample of the metrics).
-        let (cmd, clamped) = lp.command(&sys, &y, t);
-        let tau = if delay > 0.0 { delayed(&hist, 2 * (step as isize - delay_steps as isize)) } else { cmd };
-        let f = tip_force(&lp.law, lp.tip_velocity(&sys, &y));
-        rhs(&sys, &lp, &y, t, tau, f, &mut k1);
-        if delay > 0.0 {
-            // Complete the delay line: the midpoint of the previous step from the Hermite interpolant.
-            if step > 0 {
-                // The interpolant of the step ending here needs the left-limit derivative: at the
-                // switch-on (t = delay) the acceleration jumps, so it is recomputed with tau = 0.
-                let f_end: &[f64] = if step as usize == delay_steps {
-                    rhs(&sys, &lp, &y, t, 0.0, f, &mut tmp);
-                    &tmp
-                } else {
-                    &k1
-                };
-                for i in 0..dim {
-                    mid[i] = 0.5 * (y_prev[i] + y[i]) + dt / 8.0 * (k1_prev[i] - f_end[i]);
-                }
-                let (cmd_mid, _) = lp.command(&sys, &mid, t - 0.5 * dt);
-                hist.push(cmd_mid);
-            }
-            hist.push(cmd);
+        if delayed && step as usize == delay_steps && step > 0 {
+            // The delayed torque switches on here: the first stage takes its right limit cmd(0).
+            (tau1, f1, _) = stage(&y, step, 0.0, &hist, &mut k1);
         }
+        // The sample. Without delay the command of the first stage is the law at this state; with a
+        // delay the clamp flag is the law's at this state (the command entering the delay line).
+        let clamped = if delayed { lp.command(&sys, &y, t).1 } else { clamped1 || clamped_in_step };
         let e = y[0] - inst.envelope.theta_d;
         let w_tip = y[sys.tip];
-        // Left limit of the applied torque: 0 where the delayed torque switches on.
-        let tau_left = if delay > 0.0 && step as usize == delay_steps { 0.0 } else { tau };
-        let sample = Sample { n: step, t, e, rho: rho(&inst.envelope, t), w_tip, tau, tau_left, f, clamped };
+        let sample = Sample { n: step, t, e, rho: rho(&inst.envelope, t), w_tip, tau: tau1, tau_left, f: f1, clamped };
         if !metrics_update(&mut metrics, &sample, &cfg) {
             break;
         }
-        observer(&fem, &TruthSample { t, y: &y, tau, f });
+        observer(&fem, &TruthSample { t, y: &y, tau: tau1, f: f1 });
         if step % decimate == 0 {
-            trajectory.push([t, y[0], y[n], e, sample.rho, w_tip, tau, f]);
+            trajectory.push([t, y[0], y[n], e, sample.rho, w_tip, tau1, f1]);
         }
         if step == steps {
             break;
         }
-        // Stages 2-4.
-        let stage = |yy: &[f64], ts: f64, half_index: isize, out: &mut [f64], hist: &Vec<f64>| {
-            let tau_s = if delay > 0.0 { delayed(hist, half_index) } else { lp.command(&sys, yy, ts).0 };
-            let f_s = tip_force(&lp.law, lp.tip_velocity(&sys, yy));
-            rhs(&sys, &lp, yy, ts, tau_s, f_s, out);
-        };
-        let base = 2 * (step as isize - delay_steps as isize);
-        for i in 0..dim {
-            tmp[i] = y[i] + 0.5 * dt * k1[i];
+        if delayed {
+            hist.prune(step as i64 - delay_steps as i64);
+            hist.push(&sys, step as i64, 0.0, &y, &k1, &k1);
         }
-        stage(&tmp, t + 0.5 * dt, base + 1, &mut k2, &hist);
-        for i in 0..dim {
-            tmp[i] = y[i] + 0.5 * dt * k2[i];
-        }
-        stage(&tmp, t + 0.5 * dt, base + 1, &mut k3, &hist);
-        for i in 0..dim {
-            tmp[i] = y[i] + dt * k3[i];
-        }
-        // The delayed torque jumps from 0 to cmd(0) at t = delay, a step point: the step that ends
-        // there must see the left limit (0) at its end, not cmd(0), or RK4 drops to first order.
-        let end_index = if base + 2 <= 0 { -1 } else { base + 2 };
-        stage(&tmp, t + dt, end_index, &mut k4, &hist);
-        y_prev.copy_from_slice(&y);
-        k1_prev.copy_from_slice(&k1);
-        for i in 0..dim {
-            y[i] += dt / 6.0 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]);
+        // Grid step [t_n, t_n + dt] by adaptive sub-steps.
+        clamped_in_step = false;
+        let mut s = 0.0;
+        loop {
+            let rem = dt - s;
+            let (hh, last) = if h >= rem * (1.0 - 1e-12) {
+                (rem, true)
+            } else if 2.0 * h > rem {
+                (0.5 * rem, false)
+            } else {
+                (h, false)
+            };
+            let end = if last { dt } else { s + hh };
+            for i in 0..dim {
+                tmp[i] = y[i] + 0.5 * hh * k1[i];
+            }
+            let (_, _, c2) = stage(&tmp, step, s + 0.5 * hh, &hist, &mut k2);
+            for i in 0..dim {
+                tmp[i] = y[i] + 0.5 * hh * k2[i];
+            }
+            let (_, _, c3) = stage(&tmp, step, s + 0.5 * hh, &hist, &mut k3);
+            for i in 0..dim {
+                tmp[i] = y[i] + hh * k3[i];
+            }
+            let (_, _, c4) = stage(&tmp, step, end, &hist, &mut k4);
+            for i in 0..dim {
+                y_new[i] = y[i] + hh / 6.0 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]);
+            }
+            let (tau5, f5, c5) = stage(&y_new, step, end, &hist, &mut k5);
+            let mut err: f64 = 0.0;
+            for i in 0..dim {
+                let sc = tol * (1.0 + y[i].abs().max(y_new[i].abs()));
+                let ei = (hh / 6.0 * (k4[i] - k5[i])).abs() / sc;
+                err = if ei.is_nan() { f64::INFINITY } else { err.max(ei) };
+            }
+            let stage_clamped = c2 || c3 || c4 || c5;
+            // The barrier rule: all five evaluations on the same side of the clamp.
+            let clamp_hit = rule && (clamped1 || stage_clamped) && !(clamped1 && c2 && c3 && c4 && c5);
+            let ok = !clamp_hit && err <= 1.0;
+            if !ok && hh > h_floor {
+                rejected += 1;
+                if clamp_hit {
+                    rejected_clamp += 1;
+                    h = 0.5 * hh;
+                } else {
+                    h = hh * (0.9 * err.powf(-0.25)).max(0.2);
+                }
+                h = h.max(h_floor);
+                if (substeps + rejected) as f64 > MAX_SUBSTEPS {
+                    return Err(ParamError {
+                        field: "numerics.truth_tol".to_string(),
+                        value: tol,
+                        why: format!("the truth run needed more than {MAX_SUBSTEPS:e} sub-steps (stopped at t = {:.6} s)", t + s),
+                    });
+                }
+                continue;
+            }
+            if !ok {
+                floor_accepts += 1;
+            }
+            substeps += 1;
+            min_substep = min_substep.min(hh);
+            clamped_in_step |= stage_clamped;
+            std::mem::swap(&mut y, &mut y_new);
+            std::mem::swap(&mut k1, &mut k5);
+            (tau_left, f1, clamped1) = (tau5, f5, c5);
+            tau1 = tau5;
+            s = end;
+            if delayed {
+                hist.push(&sys, step as i64, end, &y, &k1, &k1);
+            }
+            // Next sub-step size; a cut last sub-step does not shrink it.
+            let fac = if err > 0.0 { (0.9 * err.powf(-0.25)).min(4.0) } else { 4.0 };
+            let proposed = if ok { hh * fac } else { hh };
+            h = if hh < h && fac >= 1.0 { h.max(proposed) } else { proposed }.clamp(h_floor, h_max);
+            if last || !err.is_finite() {
+                // (A non-finite state, accepted at the floor, ends the grid step: its sample
+                // flags the divergence.)
+                break;
+            }
         }
     }
-    Ok(TruthRun { metrics: Metrics::from_slots(&metrics), trajectory, dt, steps, elements: opts.elements })
+    Ok(TruthRun {
+        metrics: Metrics::from_slots(&metrics),
+        trajectory,
+        dt,
+        steps,
+        elements: opts.elements,
+        tol,
+        max_substep: h_max,
+        substeps,
+        rejected,
+        rejected_clamp,
+        min_substep,
+        floor_accepts,
+    })
 }

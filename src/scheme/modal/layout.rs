@@ -42,9 +42,10 @@ pub mod p {
     pub const SINE_CD_SUB: usize = 23;
     pub const SINE_SD_SUB: usize = 24;
     pub const SINE_W_H_SUB: usize = 25;
-    /// random_std * sqrt(3), rad; 1 / steps_per_knot; 1 / substeps.
+    /// random_std * sqrt(3), rad; h / knot interval (the random noise is a function of time, as on
+    /// the truth tier: knot k at t = k interval); 1 / substeps.
     pub const RANDOM_SCALE: usize = 26;
-    pub const INV_STEPS_PER_KNOT: usize = 27;
+    pub const STEP_IN_KNOTS: usize = 27;
     pub const INV_SUBSTEPS: usize = 28;
     /// Settling tolerance, rad; divergence bound on |w(l)|, m.
     pub const SETTLE_TOL: usize = 29;
@@ -115,21 +116,20 @@ pub mod p {
 
 /// u32 table.
 pub mod u {
-    /// Noise hash key; steps between random knots; 1 when random noise is on.
+    /// Noise hash key; 1 when random noise is on.
     pub const NOISE_KEY: usize = 0;
-    pub const STEPS_PER_KNOT: usize = 1;
-    pub const RANDOM_ON: usize = 2;
+    pub const RANDOM_ON: usize = 1;
     /// Integer part m >= 1 of delay / h; 1 when the torque is delayed.
-    pub const DELAY_M: usize = 3;
-    pub const DELAY_ON: usize = 4;
+    pub const DELAY_M: usize = 2;
+    pub const DELAY_ON: usize = 3;
     /// Trajectory slot, or [`crate::scheme::layout::NO_TRAJECTORY`].
-    pub const TRAJ_SLOT: usize = 5;
+    pub const TRAJ_SLOT: usize = 4;
     /// Sub-steps of a stiff grid step.
-    pub const SUBSTEPS: usize = 6;
+    pub const SUBSTEPS: usize = 5;
     /// The step n whose interval (t_n, t_{n+1}) holds the delayed torque's switch-on (delay not on the
     /// grid), else u32::MAX.
-    pub const SWITCH_STEP: usize = 7;
-    pub const COUNT: usize = 8;
+    pub const SWITCH_STEP: usize = 6;
+    pub const COUNT: usize = 7;
 }
 
 /// State (kernel precision), at sample n.
@@ -168,7 +168,7 @@ pub fn wgsl_constants(slots: usize) -> String {
         ("P_CLAMP_DELTA", p::CLAMP_DELTA), ("P_U_CLAMP", p::U_CLAMP), ("P_BARRIER_AT_CLAMP", p::BARRIER_AT_CLAMP),
         ("P_SINE_AMP", p::SINE_AMP), ("P_SINE_CD", p::SINE_CD), ("P_SINE_SD", p::SINE_SD), ("P_SINE_W_DT", p::SINE_W_DT),
         ("P_SINE_CD_SUB", p::SINE_CD_SUB), ("P_SINE_SD_SUB", p::SINE_SD_SUB), ("P_SINE_W_H_SUB", p::SINE_W_H_SUB),
-        ("P_RANDOM_SCALE", p::RANDOM_SCALE), ("P_INV_STEPS_PER_KNOT", p::INV_STEPS_PER_KNOT), ("P_INV_SUBSTEPS", p::INV_SUBSTEPS),
+        ("P_RANDOM_SCALE", p::RANDOM_SCALE), ("P_STEP_IN_KNOTS", p::STEP_IN_KNOTS), ("P_INV_SUBSTEPS", p::INV_SUBSTEPS),
         ("P_SETTLE_TOL", p::SETTLE_TOL), ("P_TIP_BOUND", p::TIP_BOUND), ("P_K_STIFF", p::K_STIFF),
         ("P_K_STIFF_SUB", p::K_STIFF_SUB), ("P_DELAY_PHI", p::DELAY_PHI), ("P_DBARRIER_AT_CLAMP", p::DBARRIER_AT_CLAMP),
         ("P_SET_FOH", p::SET_FOH), ("P_SET_FOH_SUB", p::SET_FOH_SUB), ("P_SET_ZOH_SUB", p::SET_ZOH_SUB),
@@ -180,7 +180,7 @@ pub fn wgsl_constants(slots: usize) -> String {
         ("C_CS", p::CS), ("C_SWS", p::SWS), ("C_WSS", p::WSS), ("C_P0S", p::P0S), ("C_P1S", p::P1S),
         ("C_V0S", p::V0S), ("C_V1S", p::V1S), ("C_PT", p::PT), ("C_VT", p::VT),
         ("P_COUNT", p::count(slots)),
-        ("U_NOISE_KEY", u::NOISE_KEY), ("U_STEPS_PER_KNOT", u::STEPS_PER_KNOT), ("U_RANDOM_ON", u::RANDOM_ON),
+        ("U_NOISE_KEY", u::NOISE_KEY), ("U_RANDOM_ON", u::RANDOM_ON),
         ("U_DELAY_M", u::DELAY_M), ("U_DELAY_ON", u::DELAY_ON), ("U_TRAJ_SLOT", u::TRAJ_SLOT),
         ("U_SUBSTEPS", u::SUBSTEPS), ("U_SWITCH_STEP", u::SWITCH_STEP), ("U_COUNT", u::COUNT),
         ("S_INTEGRAL", s::INTEGRAL), ("S_EM_PREV", s::EM_PREV), ("S_TAU", s::TAU), ("S_F", s::F),

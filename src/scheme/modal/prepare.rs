@@ -67,6 +67,7 @@ pub fn plan_modal(instances: &[Instance], numerics: &Numerics) -> Result<BatchSe
         }
         let nz = &inst.und.noise;
         if nz.random_std > 0.0 {
+            // Resolve the noise's kinks: at least two steps per knot interval.
             dt_target = dt_target.min(0.5 * nz.random_interval_s);
         }
         if nz.sine_amp != 0.0 && nz.sine_freq > 0.0 {
@@ -209,7 +210,6 @@ pub fn modal_row(inst: &Instance, setup: &BatchSetup, numerics: &Numerics) -> Ve
     let noise = &inst.und.noise;
     let delta = numerics.clamp_delta;
     let ul = 1.0 - delta;
-    let steps_per_knot = ((noise.random_interval_s / dt).round() as u32).max(1);
     row[p::DT] = dt;
     row[p::HALF_DT] = 0.5 * dt;
     row[p::H_SUB] = hs;
@@ -240,7 +240,7 @@ pub fn modal_row(inst: &Instance, setup: &BatchSetup, numerics: &Numerics) -> Ve
     row[p::SINE_SD_SUB] = (noise.sine_freq * hs).sin();
     row[p::SINE_W_H_SUB] = noise.sine_freq * hs;
     row[p::RANDOM_SCALE] = noise.random_std * 3f64.sqrt();
-    row[p::INV_STEPS_PER_KNOT] = 1.0 / steps_per_knot as f64;
+    row[p::STEP_IN_KNOTS] = dt / noise.random_interval_s;
     row[p::INV_SUBSTEPS] = 1.0 / setup.substeps as f64;
     row[p::SETTLE_TOL] = numerics.settle_tol_rad;
     row[p::TIP_BOUND] = DIVERGED_TIP_PER_L * pl.l;
@@ -289,7 +289,6 @@ pub fn modal_rows(instances: &[(u32, Instance)], setup: &BatchSetup, numerics: &
         let delay = inst.und.torque_delay_s;
         let urow = &mut uparams[k * u::COUNT..(k + 1) * u::COUNT];
         urow[u::NOISE_KEY] = noise_key(noise.seed, *id);
-        urow[u::STEPS_PER_KNOT] = ((noise.random_interval_s / setup.dt).round() as u32).max(1);
         urow[u::RANDOM_ON] = (noise.random_std > 0.0) as u32;
         urow[u::SUBSTEPS] = setup.substeps;
         urow[u::SWITCH_STEP] = u32::MAX;

@@ -117,14 +117,15 @@ pub fn sub_time_functions<R: Real>(pr: &[R], rec: &mut [R; 3], n: u32, j: u32) -
     }
 }
 
-/// Sensor noise on the angle at `n + frac_steps` steps (0 <= frac_steps <= 1), rad.
+/// Sensor noise on the angle at `n + frac_steps` steps (0 <= frac_steps <= 1), rad. The random part
+/// is a function of time: knot `k` at `t = k interval`, linear in between (as on the truth tier).
 #[inline]
 pub fn measured_noise<R: Real>(pr: &[R], ur: &[u32], sine: R, n: u32, frac_steps: R) -> R {
     let mut noise = sine;
     if ur[u::RANDOM_ON] != 0 {
-        let spk = ur[u::STEPS_PER_KNOT];
-        let frac = (R::from_f64((n % spk) as f64) + frac_steps) * pr[p::INV_STEPS_PER_KNOT];
-        noise = noise + random_noise(ur[u::NOISE_KEY], n / spk, frac, pr[p::RANDOM_SCALE]);
+        let x = (R::from_f64(n as f64) + frac_steps) * pr[p::STEP_IN_KNOTS];
+        let kf = x.floor();
+        noise = noise + random_noise(ur[u::NOISE_KEY], kf.to_f64() as u32, x - kf, pr[p::RANDOM_SCALE]);
     }
     noise
 }
