@@ -5,7 +5,7 @@
 //
 // CPU mirror: src/scheme/modal/step.rs. Same functions in the same order: time_functions
 // (prelude), sub_time_functions (modal_time_*.wgsl), measured_noise, outputs, propagate, finish,
-// law_stiffness, solve_torque, explicit_command, delayed_torque, implicit_step, delayed_step,
+// law_stiffness, affine_at, affine_sub, solve_torque, explicit_command, delayed_torque, implicit_step, delayed_step,
 // initial_sample, run_steps.
 // The host prepends the generated layout constants (src/scheme/modal/layout.rs), the precision
 // prelude and the shared files.
@@ -66,21 +66,24 @@ fn outputs() -> vec4<real> {
 }
 
 fn propagate(sub: bool, tau_weight: real, tau_start: real, f_start: real, tau_end_known: real, tail: real) -> vec3<real> {
-    var off = 0u;
-    if (sub) {
-        off = C_CS - C_C;
-    }
+    // Constant indices chosen by select (a dynamic index would keep `pr` out of registers).
     var e = real(0.0);
     var edot = real(0.0);
     var z = real(0.0);
     for (var k = 0u; k < MODE_SLOTS; k = k + 1u) {
         let b = P_MODE0 + k * MC;
-        let c = pr[b + C_C + off];
+        let c = select(pr[b + C_C], pr[b + C_CS], sub);
+        let sw = select(pr[b + C_SW], pr[b + C_SWS], sub);
+        let ws = select(pr[b + C_WS], pr[b + C_WSS], sub);
+        let p0 = select(pr[b + C_P0], pr[b + C_P0S], sub);
+        let p1 = select(pr[b + C_P1], pr[b + C_P1S], sub);
+        let v0 = select(pr[b + C_V0], pr[b + C_V0S], sub);
+        let v1 = select(pr[b + C_V1], pr[b + C_V1S], sub);
         let u0 = tau_weight * pr[b + C_GT] * tau_start + pr[b + C_GF] * f_start;
         let u1 = pr[b + C_GT] * tau_end_known;
         let ut = pr[b + C_GT] * tail;
-        let xn = c * x[k] + pr[b + C_SW + off] * v[k] + pr[b + C_P0 + off] * u0 + pr[b + C_P1 + off] * u1 + pr[b + C_PT] * ut;
-        let vn = c * v[k] - pr[b + C_WS + off] * x[k] + pr[b + C_V0 + off] * u0 + pr[b + C_V1 + off] * u1 + pr[b + C_VT] * ut;
+        let xn = c * x[k] + sw * v[k] + p0 * u0 + p1 * u1 + pr[b + C_PT] * ut;
+        let vn = c * v[k] - ws * x[k] + v0 * u0 + v1 * u1 + pr[b + C_VT] * ut;
         x[k] = xn;
         v[k] = vn;
         e = e + pr[b + C_OE] * xn;
@@ -91,20 +94,14 @@ fn propagate(sub: bool, tau_weight: real, tau_start: real, f_start: real, tau_en
 }
 
 fn finish(sub: bool, zoh: bool, tau_end: real, f_end: real) {
-    var off = 0u;
-    if (sub) {
-        off = C_CS - C_C;
-    }
     for (var k = 0u; k < MODE_SLOTS; k = k + 1u) {
         let b = P_MODE0 + k * MC;
-        let p1 = pr[b + C_P1 + off];
-        let v1 = pr[b + C_V1 + off];
-        var pt = p1;
-        var vt = v1;
-        if (zoh) {
-            pt = pr[b + C_P0 + off] + p1;
-            vt = pr[b + C_V0 + off] + v1;
-        }
+        let p1 = select(pr[b + C_P1], pr[b + C_P1S], sub);
+        let v1 = select(pr[b + C_V1], pr[b + C_V1S], sub);
+        let p0 = select(pr[b + C_P0], pr[b + C_P0S], sub);
+        let v0 = select(pr[b + C_V0], pr[b + C_V0S], sub);
+        let pt = select(p1, p0 + p1, zoh);
+        let vt = select(v1, v0 + v1, zoh);
         let ut = pr[b + C_GT] * tau_end;
         let uf = pr[b + C_GF] * f_end;
         x[k] = x[k] + pt * ut + p1 * uf;
@@ -124,16 +121,38 @@ struct Solved {
     k_law: real,
 }
 
-fn solve_torque(aff: u32, pred: vec3<real>, rho: real, nu: real, integral: real, em_prev: real, hh: real, tau_start: real) -> Solved {
+// One affine set (see src/scheme/modal/layout.rs), loaded with constant indices.
+struct Affine {
+    e1: real,
+    d1: real,
+    kappa: real,
+    kappa_aef: real,
+    kappa_adf: real,
+    kappa_azt: real,
+}
+
+fn affine_at(a0: u32) -> Affine {
+    return Affine(pr[a0 + A_E1], pr[a0 + A_D1], pr[a0 + A_KAPPA], pr[a0 + A_KAPPA_AEF], pr[a0 + A_KAPPA_ADF], pr[a0 + A_KAPPA_AZT]);
+}
+
+// The sub-step set: ZOH of the torque where `zoh`, else FOH.
+fn affine_sub(zoh: bool) -> Affine {
+    let f = affine_at(P_SET_FOH_SUB);
+    let z = affine_at(P_SET_ZOH_SUB);
+    return Affine(select(f.e1, z.e1, zoh), select(f.d1, z.d1, zoh), select(f.kappa, z.kappa, zoh),
+                  select(f.kappa_aef, z.kappa_aef, zoh), select(f.kappa_adf, z.kappa_adf, zoh), select(f.kappa_azt, z.kappa_azt, zoh));
+}
+
+fn solve_torque(aff: Affine, pred: vec3<real>, rho: real, nu: real, integral: real, em_prev: real, hh: real, tau_start: real) -> Solved {
     let one = real(1.0);
     let half = real(0.5);
     let es = pred.x;
     let eds = pred.y;
     let zs = pred.z;
-    let e1 = pr[aff + A_E1];
-    let d1 = pr[aff + A_D1];
-    let e0 = es - pr[aff + A_KAPPA_AEF] * zs;
-    let d0 = eds - pr[aff + A_KAPPA_ADF] * zs;
+    let e1 = aff.e1;
+    let d1 = aff.d1;
+    let e0 = es - aff.kappa_aef * zs;
+    let d0 = eds - aff.kappa_adf * zs;
     let kp = pr[P_K_P];
     let kb = pr[P_K_B];
     let kr = pr[P_K_RATE];
@@ -200,7 +219,7 @@ fn solve_torque(aff: u32, pred: vec3<real>, rho: real, nu: real, integral: real,
         tau = -offset / slope;
     }
     let e_m = em_free + e1 * tau;
-    let f = -(pr[aff + A_KAPPA] * zs) - pr[aff + A_KAPPA_AZT] * tau;
+    let f = -(aff.kappa * zs) - aff.kappa_azt * tau;
     return Solved(tau, f, e_m, clamped, k_law);
 }
 
@@ -247,6 +266,7 @@ fn delayed_torque(j: u32) -> vec2<real> {
 }
 
 struct StepOut {
+    sub_peak: real,
     tau: real,
     tau_left: real,
     f: real,
@@ -276,9 +296,10 @@ fn implicit_step(n: u32) -> StepOut {
     var done = false;
     var out = Solved(tau0, f0, em0, false, st[S_K_LAW]);
     var integral1 = integral0;
+    var sub_peak = real(0.0);
     if (!(st[S_K_LAW] > pr[P_K_STIFF])) {
         let pred = propagate(false, real(1.0), tau0, f0, real(0.0), real(0.0));
-        let sv = solve_torque(P_SET_FOH, pred, rho1, nu1, integral0, em0, h, tau0);
+        let sv = solve_torque(affine_at(P_SET_FOH), pred, rho1, nu1, integral0, em0, h, tau0);
         if (!(sv.k_law > pr[P_K_STIFF])) {
             finish(false, false, sv.tau, sv.f);
             integral1 = integral0 + h * half * (em0 + sv.e_m);
@@ -310,14 +331,9 @@ fn implicit_step(n: u32) -> StepOut {
                 nu_j = measured_noise(tfj.y, n, real(j + 1u) * pr[P_INV_SUBSTEPS]);
             }
             let zoh = k_s > pr[P_K_STIFF_SUB];
-            var w = real(1.0);
-            var aff = P_SET_FOH_SUB;
-            if (zoh) {
-                w = real(0.0);
-                aff = P_SET_ZOH_SUB;
-            }
+            let w = select(real(1.0), real(0.0), zoh);
             let pred = propagate(true, w, tau_s, f_s, real(0.0), real(0.0));
-            let sv = solve_torque(aff, pred, tfj.x, nu_j, int_s, em_s, hs, tau_s);
+            let sv = solve_torque(affine_sub(zoh), pred, tfj.x, nu_j, int_s, em_s, hs, tau_s);
             finish(true, zoh, sv.tau, sv.f);
             int_s = int_s + hs * half * (em_s + sv.e_m);
             tau_s = sv.tau;
@@ -325,6 +341,7 @@ fn implicit_step(n: u32) -> StepOut {
             em_s = sv.e_m;
             k_s = sv.k_law;
             clamped = clamped || sv.clamped;
+            sub_peak = rmax(sub_peak, abs(sv.e_m - nu_j) / tfj.x);
         }
         out = Solved(tau_s, f_s, em_s, clamped, k_s);
         integral1 = int_s;
@@ -334,7 +351,7 @@ fn implicit_step(n: u32) -> StepOut {
     st[S_K_LAW] = out.k_law;
     st[S_INTEGRAL] = integral1;
     st[S_EM_PREV] = out.e_m;
-    return StepOut(out.tau, out.tau, out.f, out.clamped, rho1);
+    return StepOut(sub_peak, out.tau, out.tau, out.f, out.clamped, rho1);
 }
 
 fn delayed_step(n: u32) -> StepOut {
@@ -367,7 +384,7 @@ fn delayed_step(n: u32) -> StepOut {
     st[S_K_LAW] = c.k_law;
     st[S_INTEGRAL] = integral1;
     st[S_EM_PREV] = em1;
-    return StepOut(lr.y, lr.x, f1, c.clamped, rho1);
+    return StepOut(real(0.0), lr.y, lr.x, f1, c.clamped, rho1);
 }
 
 fn initial_sample() -> StepOut {
@@ -386,7 +403,7 @@ fn initial_sample() -> StepOut {
     st[S_F] = f0;
     st[S_K_LAW] = c.k_law;
     st[S_EM_PREV] = em0;
-    return StepOut(tau, tau, f0, c.clamped, tf0.x);
+    return StepOut(real(0.0), tau, tau, f0, c.clamped, tf0.x);
 }
 
 fn run_steps(n0: u32, n1: u32) {
@@ -407,6 +424,10 @@ fn run_steps(n0: u32, n1: u32) {
         let w_tip = o.w;
         let t = real(n) * pr[P_DT];
         let sample = Sample(n, t, e, out.rho, w_tip, out.tau, out.tau_left, out.f, out.clamped);
+        // Peaks between samples (stiff sub-steps) count too; metrics_update keeps the verdict rule.
+        if (n > 0u) {
+            m[M_MAX_E_OVER_RHO] = rmax(m[M_MAX_E_OVER_RHO], out.sub_peak);
+        }
         if (!metrics_update(sample)) {
             return;
         }

@@ -120,12 +120,13 @@ pub fn run_bench_table(
     counts: &[usize],
     horizon_s: f64,
     elements: usize,
+    modes: Option<usize>,
     schemes: &[KernelScheme],
     backends: &[String],
     precisions: &[String],
     cpu_max_instances: usize,
 ) -> Result<(), String> {
-    let base = Numerics { horizon_s, elements, ..Numerics::default() };
+    let base = Numerics { horizon_s, elements, modes, ..Numerics::default() };
     base.validate().map_err(|e| e.to_string())?;
     let precisions: Vec<Precision> = precisions.iter().map(|p| Precision::parse(p)).collect::<Result<_, _>>()?;
     let mut opened = Vec::new();

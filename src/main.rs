@@ -166,6 +166,9 @@ struct BenchArgs {
     /// FD intervals of the fd scheme.
     #[arg(long, default_value_t = 16)]
     elements: usize,
+    /// Elastic modes of the modal scheme (default: automatic).
+    #[arg(long)]
+    modes: Option<usize>,
     /// Backends to measure, comma-separated (`gpu`, `cpu`).
     #[arg(long, default_value = "gpu,cpu", value_delimiter = ',')]
     backends: Vec<String>,
@@ -251,7 +254,7 @@ fn main() -> ExitCode {
                 .iter()
                 .map(|s| flexsweep::params::KernelScheme::parse(s).ok_or_else(|| format!("unknown scheme `{s}` (expected modal or fd)")))
                 .collect();
-            schemes.and_then(|sc| flexsweep::bench::run_bench_table(&a.instances, a.horizon, a.elements, &sc, &a.backends, &a.precisions, a.cpu_max_instances))
+            schemes.and_then(|sc| flexsweep::bench::run_bench_table(&a.instances, a.horizon, a.elements, a.modes, &sc, &a.backends, &a.precisions, a.cpu_max_instances))
         }
     };
     match result {

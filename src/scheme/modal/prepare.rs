@@ -24,17 +24,19 @@ use crate::scheme::KernelScheme;
 
 /// Largest automatic step, s (measured: at 0.02 s every metric is within a quarter of the accuracy
 /// targets of `docs/convergence.md` on the random instances).
-pub const DT_MAX: f64 = 0.02;
+pub const DT_MAX: f64 = 0.04;
 /// Step per unit of the loop's fastest rate, `h <= BANDWIDTH_DT / omega_c`.
 pub const BANDWIDTH_DT: f64 = 0.1;
 /// Default target of the modal truncation: the fraction of the elastic quasi-static tip compliance
 /// carried by the dropped modes (see `modes::truncation_tail`). 5e-4 keeps 5 elastic modes of the
 /// Table 1 plant.
 pub const MODE_TRUNCATION_TARGET: f64 = 2.5e-3;
-/// Sub-steps of a stiff grid step.
-pub const STIFF_SUBSTEPS: u32 = 8;
-/// `K h^2 / J` above which the law is stiff for a (sub-)step (the FOH is unstable past 12).
-pub const Z_STIFF: f64 = 0.25;
+/// Longest sub-step of a stiff grid step, s: `substeps = ceil(h / H_SUB_MAX)` (measured: the ZOH
+/// sub-steps are first order, 0.16 h_s relative on the peak of |e|/rho of tight envelopes).
+pub const H_SUB_MAX: f64 = 0.0025;
+/// `K h^2 / J` above which the law is stiff for a (sub-)step (the FOH is unstable past 12; measured:
+/// 0.25 / 0.05 / 0.01 leave 7e-4 / 2e-4 / 7e-5 on the peak of |e|/rho of tight envelopes at h = 0.04 s).
+pub const Z_STIFF: f64 = 0.01;
 /// At most this many instances are sampled to choose the batch's mode count.
 const MODE_COUNT_SAMPLES: usize = 256;
 
@@ -122,7 +124,7 @@ pub fn plan_modal(instances: &[Instance], numerics: &Numerics) -> Result<BatchSe
         scheme: KernelScheme::Modal,
         nodes: 0,
         slots: modes_count + 1,
-        substeps: STIFF_SUBSTEPS,
+        substeps: ((dt / H_SUB_MAX) * (1.0 - 1e-12)).ceil().max(1.0) as u32,
         dt,
         steps,
         residual_start,

@@ -1,6 +1,6 @@
 //! CPU mirror of `shaders/modal.wgsl`: one instance, the same functions in the same order
 //! (`time_functions`, `sub_time_functions`, `measured_noise`, `outputs`, `propagate`, `finish`,
-//! `law_stiffness`, `solve_torque`, `explicit_command`, `delayed_torque`, `implicit_step`,
+//! `law_stiffness`, `affine_at`, `affine_sub`, `solve_torque`, `explicit_command`, `delayed_torque`, `implicit_step`,
 //! `delayed_step`, `initial_sample`, `run_steps`), generic over the precision.
 //!
 //! ## One grid step, t_n -> t_{n+1}
@@ -210,6 +210,29 @@ pub struct Solved<R> {
     pub k_law: R,
 }
 
+/// One affine set of the parameter table (see `layout::p::AFFINE_WIDTH`).
+#[derive(Debug, Clone, Copy)]
+pub struct Affine<R> {
+    pub e1: R,
+    pub d1: R,
+    pub kappa: R,
+    pub kappa_aef: R,
+    pub kappa_adf: R,
+    pub kappa_azt: R,
+}
+
+/// The affine set starting at `a0`.
+#[inline]
+pub fn affine_at<R: Real>(pr: &[R], a0: usize) -> Affine<R> {
+    Affine { e1: pr[a0 + p::A_E1], d1: pr[a0 + p::A_D1], kappa: pr[a0 + p::A_KAPPA], kappa_aef: pr[a0 + p::A_KAPPA_AEF], kappa_adf: pr[a0 + p::A_KAPPA_ADF], kappa_azt: pr[a0 + p::A_KAPPA_AZT] }
+}
+
+/// The sub-step set: ZOH of the torque where `zoh`, else FOH.
+#[inline]
+pub fn affine_sub<R: Real>(pr: &[R], zoh: bool) -> Affine<R> {
+    affine_at(pr, if zoh { p::SET_ZOH_SUB } else { p::SET_FOH_SUB })
+}
+
 /// Solves the end-of-step torque of an undelayed step from the predictions (e*, e_t*, z*), the
 /// affine set at `aff`, the envelope `rho` and noise `nu` at the end, the integral and measured
 /// error at the start, the (sub-)step `hh`, and the start torque (the initial guess).
@@ -221,14 +244,14 @@ pub struct Solved<R> {
 /// `C = k_rate D0 + k_i (I + hh/2 e_m,prev)`, `gamma = k_b / rho`) is strictly increasing; its root
 /// lies where |u| < 1 - delta unless R has one sign there, and then the clamped law decides.
 #[allow(clippy::too_many_arguments)]
-pub fn solve_torque<R: Real>(pr: &[R], aff: usize, pred: (R, R, R), rho: R, nu: R, integral: R, em_prev: R, hh: R, tau_start: R) -> Solved<R> {
+pub fn solve_torque<R: Real>(pr: &[R], aff: Affine<R>, pred: (R, R, R), rho: R, nu: R, integral: R, em_prev: R, hh: R, tau_start: R) -> Solved<R> {
     let one = R::one();
     let half = R::from_f64(0.5);
     let (es, eds, zs) = pred;
-    let e1 = pr[aff + p::A_E1];
-    let d1 = pr[aff + p::A_D1];
-    let e0 = es - pr[aff + p::A_KAPPA_AEF] * zs;
-    let d0 = eds - pr[aff + p::A_KAPPA_ADF] * zs;
+    let e1 = aff.e1;
+    let d1 = aff.d1;
+    let e0 = es - aff.kappa_aef * zs;
+    let d0 = eds - aff.kappa_adf * zs;
     let (kp, kb, kr, ki) = (pr[p::K_P], pr[p::K_B], pr[p::K_RATE], pr[p::K_I]);
     let g = one + kr * d1;
     let k1 = kp + ki * hh * half;
@@ -295,7 +318,7 @@ pub fn solve_torque<R: Real>(pr: &[R], aff: usize, pred: (R, R, R), rho: R, nu: 
         tau = -offset / slope;
     }
     let e_m = em_free + e1 * tau;
-    let f = -(pr[aff + p::A_KAPPA] * zs) - pr[aff + p::A_KAPPA_AZT] * tau;
+    let f = -(aff.kappa * zs) - aff.kappa_azt * tau;
     Solved { tau, f, e_m, clamped, k_law }
 }
 
@@ -342,6 +365,9 @@ pub fn delayed_torque<R: Real>(pr: &[R], ur: &[u32], ring: &[R], j: u32) -> (R, 
 /// The sample at t_{n+1} that a step hands to the metrics and the trajectory.
 #[derive(Debug, Clone, Copy)]
 pub struct StepOut<R> {
+    /// Largest |e| / rho at the ends of stiff sub-steps inside the step (0 when none): the
+    /// barrier's peaks can fall between samples there.
+    pub sub_peak: R,
     pub tau: R,
     pub tau_left: R,
     pub f: R,
@@ -368,9 +394,10 @@ pub fn implicit_step<R: Real>(pr: &[R], ur: &[u32], st: &mut [R], slots: usize, 
     let mut done = false;
     let mut out = Solved { tau: tau0, f: f0, e_m: em0, clamped: false, k_law: st[s::K_LAW] };
     let mut integral1 = integral0;
+    let mut sub_peak = R::zero();
     if !(st[s::K_LAW] > pr[p::K_STIFF]) {
         let pred = propagate(pr, &mut x[..slots], &mut v[..slots], slots, false, R::one(), tau0, f0, R::zero(), R::zero());
-        let sv = solve_torque(pr, p::SET_FOH, pred, rho1, nu1, integral0, em0, h, tau0);
+        let sv = solve_torque(pr, affine_at(pr, p::SET_FOH), pred, rho1, nu1, integral0, em0, h, tau0);
         if !(sv.k_law > pr[p::K_STIFF]) {
             finish(pr, &mut x[..slots], &mut v[..slots], slots, false, false, sv.tau, sv.f);
             integral1 = integral0 + h * half * (em0 + sv.e_m);
@@ -391,9 +418,8 @@ pub fn implicit_step<R: Real>(pr: &[R], ur: &[u32], st: &mut [R], slots: usize, 
             let nu_j = if j + 1 == nsub { nu1 } else { measured_noise(pr, ur, sine_j, n, R::from_f64((j + 1) as f64) * pr[p::INV_SUBSTEPS]) };
             let zoh = k_s > pr[p::K_STIFF_SUB];
             let w = if zoh { R::zero() } else { R::one() };
-            let aff = if zoh { p::SET_ZOH_SUB } else { p::SET_FOH_SUB };
             let pred = propagate(pr, &mut x[..slots], &mut v[..slots], slots, true, w, tau_s, f_s, R::zero(), R::zero());
-            let sv = solve_torque(pr, aff, pred, rho_j, nu_j, int_s, em_s, hs, tau_s);
+            let sv = solve_torque(pr, affine_sub(pr, zoh), pred, rho_j, nu_j, int_s, em_s, hs, tau_s);
             finish(pr, &mut x[..slots], &mut v[..slots], slots, true, zoh, sv.tau, sv.f);
             int_s = int_s + hs * half * (em_s + sv.e_m);
             tau_s = sv.tau;
@@ -401,6 +427,7 @@ pub fn implicit_step<R: Real>(pr: &[R], ur: &[u32], st: &mut [R], slots: usize, 
             em_s = sv.e_m;
             k_s = sv.k_law;
             clamped = clamped || sv.clamped;
+            sub_peak = sub_peak.max((sv.e_m - nu_j).abs() / rho_j);
         }
         out = Solved { tau: tau_s, f: f_s, e_m: em_s, clamped, k_law: k_s };
         integral1 = int_s;
@@ -412,7 +439,7 @@ pub fn implicit_step<R: Real>(pr: &[R], ur: &[u32], st: &mut [R], slots: usize, 
     st[s::K_LAW] = out.k_law;
     st[s::INTEGRAL] = integral1;
     st[s::EM_PREV] = out.e_m;
-    StepOut { tau: out.tau, tau_left: out.tau, f: out.f, clamped: out.clamped, rho: rho1 }
+    StepOut { sub_peak, tau: out.tau, tau_left: out.tau, f: out.f, clamped: out.clamped, rho: rho1 }
 }
 
 /// Delayed step n -> n+1: the applied torque is known history; the new command goes to the ring.
@@ -446,7 +473,7 @@ pub fn delayed_step<R: Real>(pr: &[R], ur: &[u32], st: &mut [R], ring: &mut [R],
     st[s::K_LAW] = k_law;
     st[s::INTEGRAL] = integral1;
     st[s::EM_PREV] = em1;
-    StepOut { tau: tau_right, tau_left, f: f1, clamped, rho: rho1 }
+    StepOut { sub_peak: R::zero(), tau: tau_right, tau_left, f: f1, clamped, rho: rho1 }
 }
 
 /// The first sample: the law at rest (explicit), the applied torque (0 when delayed).
@@ -470,7 +497,7 @@ pub fn initial_sample<R: Real>(pr: &[R], ur: &[u32], st: &mut [R], ring: &mut [R
     st[s::F] = f0;
     st[s::K_LAW] = k_law;
     st[s::EM_PREV] = em0;
-    StepOut { tau, tau_left: tau, f: f0, clamped, rho: rho0 }
+    StepOut { sub_peak: R::zero(), tau, tau_left: tau, f: f0, clamped, rho: rho0 }
 }
 
 /// Runs samples `n0..n1` (exclusive) of one instance: sample 0 from the initial state, sample n > 0
@@ -504,6 +531,10 @@ pub fn run_steps<R: Real>(pr: &[R], ur: &[u32], ms: &mut ModalState<R>, setup: &
         };
         let t = R::from_f64(n as f64) * pr[p::DT];
         let sample = Sample { n, t, e, rho: out.rho, w_tip, tau: out.tau, tau_left: out.tau_left, f: out.f, clamped: out.clamped };
+        // Peaks between samples (stiff sub-steps) count too; metrics_update keeps the verdict rule.
+        if n > 0 {
+            ms.metrics[slot::MAX_E_OVER_RHO] = ms.metrics[slot::MAX_E_OVER_RHO].max(out.sub_peak);
+        }
         if !metrics_update(&mut ms.metrics, &sample, &cfg) {
             return;
         }
