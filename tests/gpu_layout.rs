@@ -2,7 +2,7 @@
 //! parses and validates in both precisions, its uniform struct matches `StepUniforms` byte for
 //! byte, and the bindings are the ones the host binds.
 
-use flexsweep::gpu::{kernel_source, StepUniforms, KERNEL_NAME};
+use flexsweep::gpu::{kernel_source, modal_kernel_source, StepUniforms, KERNEL_NAME, MODAL_KERNEL_NAME};
 use std::mem::{offset_of, size_of};
 
 fn module(src: &str) -> naga::Module {
@@ -20,11 +20,22 @@ fn kernel_validates_in_both_precisions_and_several_sizes() {
         module(&kernel_source::<f64>(nodes));
         module(&kernel_source::<f32>(nodes));
     }
+    // The modal kernel from 1 to the largest mode count (rigid mode included in the slots).
+    for slots in [2, 5, 7, flexsweep::scheme::modal::MAX_MODES + 1] {
+        module(&modal_kernel_source::<f64>(slots));
+        module(&modal_kernel_source::<f32>(slots));
+    }
 }
 
 #[test]
 fn uniform_struct_matches_the_rust_one() {
-    let m = module(&kernel_source::<f32>(16));
+    for src in [kernel_source::<f32>(16), modal_kernel_source::<f64>(7)] {
+        uniform_matches(&src);
+    }
+}
+
+fn uniform_matches(src: &str) {
+    let m = module(src);
     let (_, var) = m
         .global_variables
         .iter()
@@ -53,7 +64,12 @@ fn uniform_struct_matches_the_rust_one() {
 
 #[test]
 fn bindings_are_the_ones_the_host_binds() {
-    for (src, width) in [(kernel_source::<f64>(16), 8), (kernel_source::<f32>(16), 4)] {
+    for (src, width, entry) in [
+        (kernel_source::<f64>(16), 8, KERNEL_NAME),
+        (kernel_source::<f32>(16), 4, KERNEL_NAME),
+        (modal_kernel_source::<f64>(7), 8, MODAL_KERNEL_NAME),
+        (modal_kernel_source::<f32>(7), 4, MODAL_KERNEL_NAME),
+    ] {
         let m = module(&src);
         let mut found = Vec::new();
         for (_, v) in m.global_variables.iter() {
@@ -70,6 +86,6 @@ fn bindings_are_the_ones_the_host_binds() {
         found.sort();
         let names: Vec<_> = found.iter().map(|(g, b, n)| format!("{g}:{b}:{n}")).collect();
         assert_eq!(names, ["0:0:dispatch", "0:1:params", "0:2:uparams", "0:3:state", "0:4:metrics", "0:5:ring", "0:6:traj"]);
-        assert!(m.entry_points.iter().any(|e| e.name == KERNEL_NAME));
+        assert!(m.entry_points.iter().any(|e| e.name == entry));
     }
 }

@@ -125,12 +125,18 @@ fn bracketed_root(mut lo: f64, mut hi: f64, mu: f64, rho_r: f64) -> f64 {
     let mut side = 0;
     let mut x = 0.5 * (lo + hi);
     for _ in 0..200 {
+        let prev = x;
         x = (lo * fhi - hi * flo) / (fhi - flo);
         if !(x > lo && x < hi) {
             x = 0.5 * (lo + hi);
         }
+        // Converged when the iterate stops moving (Illinois converges superlinearly; the bracket
+        // itself need not shrink to round-off from both sides).
+        if (x - prev).abs() <= 4e-16 * x || (hi - lo) < 4e-16 * hi {
+            break;
+        }
         let fx = frequency_function(x, mu, rho_r);
-        if fx == 0.0 || (hi - lo) < 4e-16 * hi {
+        if fx == 0.0 {
             break;
         }
         if (fx > 0.0) == (fhi > 0.0) {

@@ -1,0 +1,24 @@
+#!/usr/bin/env bash
+# The test command (README, and CI through .ci/run): installs what the tests need on a fresh
+# Debian/Ubuntu machine, then runs `cargo test --release`. The GPU tests run on Mesa's lavapipe
+# (a real Vulkan device on the CPU) when no other Vulkan driver is present; they fail without an
+# adapter unless FLEXSWEEP_SKIP_GPU_TESTS=1 is set explicitly (CI never sets it).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+have_icd() {
+  ls /usr/share/vulkan/icd.d/*.json >/dev/null 2>&1 || ls /etc/vulkan/icd.d/*.json >/dev/null 2>&1
+}
+# (no grep -q: with pipefail, an early exit would SIGPIPE ldconfig and read as failure)
+if ! have_icd || ! ldconfig -p | grep 'libvulkan.so.1' >/dev/null; then
+  echo "test: installing the Vulkan loader and Mesa's software Vulkan device (lavapipe)"
+  SUDO=""
+  if [ "$(id -u)" != 0 ]; then SUDO="sudo"; fi
+  export DEBIAN_FRONTEND=noninteractive
+  $SUDO apt-get update -qq
+  $SUDO apt-get install -y -qq libvulkan1 mesa-vulkan-drivers >/dev/null
+fi
+# lavapipe's window-system layer complains when this is unset; compute does not need it.
+export XDG_RUNTIME_DIR="${XDG_RUNTIME_DIR:-$(mktemp -d)}"
+
+cargo test --release "$@"
