@@ -5,8 +5,8 @@
 //
 // CPU mirror: src/scheme/modal/step.rs. Same functions in the same order: time_functions
 // (prelude), sub_time_functions (modal_time_*.wgsl), measured_noise, outputs, propagate, finish,
-// law_stiffness, affine_at, affine_sub, solve_torque, explicit_command, delayed_torque, implicit_step, delayed_step,
-// initial_sample, run_steps.
+// law_stiffness, affine_at, affine_sub, solve_torque, explicit_command, delayed_torque, advance_step, initial_sample,
+// run_steps.
 // The host prepends the generated layout constants (src/scheme/modal/layout.rs), the precision
 // prelude and the shared files.
 //
@@ -226,20 +226,11 @@ fn solve_torque(aff: Affine, pred: vec3<real>, rho: real, nu: real, integral: re
 struct Command {
     cmd: real,
     clamped: bool,
-    k_law: real,
 }
 
 fn explicit_command(e_m: real, rho: real, integral: real, edot: real) -> Command {
     let rest = torque_rest(pr[P_K_P], pr[P_K_B], pr[P_K_I], e_m, rho, integral, pr[P_CLAMP_DELTA]);
-    var k_law = pr[P_K_P];
-    if (pr[P_K_B] > real(0.0)) {
-        let one = real(1.0);
-        let uu = min(max(e_m / rho, -pr[P_U_CLAMP]), pr[P_U_CLAMP]);
-        let at = atanh_portable(uu);
-        let inv_q = one / ((one - uu) * (one + uu));
-        k_law = law_stiffness((one + real(2.0) * uu * at) * inv_q * inv_q, rho);
-    }
-    return Command(rest.tau_rest - pr[P_K_RATE] * edot, rest.clamped, k_law);
+    return Command(rest.tau_rest - pr[P_K_RATE] * edot, rest.clamped);
 }
 
 fn ring_at(k: u32) -> real {
@@ -274,117 +265,110 @@ struct StepOut {
     rho: real,
 }
 
-fn implicit_step(n: u32) -> StepOut {
+// One grid step n -> n+1, every kind in one loop (one copy of the propagation and the solve keeps
+// the kernel small): a first pass over the whole step, redone in sub-steps where stiff.
+fn advance_step(n: u32) -> StepOut {
     let half = real(0.5);
-    var rec = vec3<real>(st[S_RHO_P], st[S_SINE_C], st[S_SINE_S]);
+    let rec0 = vec3<real>(st[S_RHO_P], st[S_SINE_C], st[S_SINE_S]);
     advance_time_functions();
     let tf1 = time_functions(n + 1u);
     let rho1 = tf1.x;
     let sine1 = tf1.y;
     let nu1 = measured_noise(sine1, n + 1u, real(0.0));
-    let tau0 = st[S_TAU];
-    let f0 = st[S_F];
-    let integral0 = st[S_INTEGRAL];
-    let em0 = st[S_EM_PREV];
+    let delayed = ur[U_DELAY_ON] != 0u;
+    var tau_start = st[S_TAU];
+    var tau_end_known = real(0.0);
+    var tail = real(0.0);
+    if (delayed) {
+        if (n == ur[U_SWITCH_STEP]) {
+            tau_start = real(0.0);
+            tail = ring_at(0u);
+        } else {
+            tau_end_known = delayed_torque(n + 1u).x;
+        }
+    }
     var x_save: array<real, MODE_SLOTS>;
     var v_save: array<real, MODE_SLOTS>;
     for (var k = 0u; k < MODE_SLOTS; k = k + 1u) {
         x_save[k] = x[k];
         v_save[k] = v[k];
     }
-    let h = pr[P_DT];
-    var done = false;
-    var out = Solved(tau0, f0, em0, false, st[S_K_LAW]);
-    var integral1 = integral0;
-    var sub_peak = real(0.0);
-    if (!(st[S_K_LAW] > pr[P_K_STIFF])) {
-        let pred = propagate(false, real(1.0), tau0, f0, real(0.0), real(0.0));
-        let sv = solve_torque(affine_at(P_SET_FOH), pred, rho1, nu1, integral0, em0, h, tau0);
-        if (!(sv.k_law > pr[P_K_STIFF])) {
-            finish(false, false, sv.tau, sv.f);
-            integral1 = integral0 + h * half * (em0 + sv.e_m);
-            out = sv;
-            done = true;
-        } else {
-            for (var k = 0u; k < MODE_SLOTS; k = k + 1u) {
-                x[k] = x_save[k];
-                v[k] = v_save[k];
-            }
+    var sub = !delayed && st[S_K_LAW] > pr[P_K_STIFF];
+    var out = StepOut(real(0.0), tau_start, tau_start, st[S_F], false, rho1);
+    var em_s = st[S_EM_PREV];
+    var k_s = st[S_K_LAW];
+    var int_s = st[S_INTEGRAL];
+    for (var attempt = 0u; attempt < 2u; attempt = attempt + 1u) {
+        for (var k = 0u; k < MODE_SLOTS; k = k + 1u) {
+            x[k] = x_save[k];
+            v[k] = v_save[k];
         }
-    }
-    if (!done) {
-        let hs = pr[P_H_SUB];
-        let nsub = ur[U_SUBSTEPS];
-        var tau_s = tau0;
-        var f_s = f0;
-        var em_s = em0;
-        var k_s = st[S_K_LAW];
-        var int_s = integral0;
-        var clamped = false;
+        var nsub = 1u;
+        var hh = pr[P_DT];
+        if (sub) {
+            nsub = ur[U_SUBSTEPS];
+            hh = pr[P_H_SUB];
+        }
+        var rec = rec0;
+        out = StepOut(real(0.0), tau_start, tau_start, st[S_F], false, rho1);
+        em_s = st[S_EM_PREV];
+        k_s = st[S_K_LAW];
+        int_s = st[S_INTEGRAL];
+        var redo = false;
         for (var j = 0u; j < nsub; j = j + 1u) {
-            var tfj = sub_time_functions(&rec, n, j);
-            var nu_j: real;
-            if (j + 1u == nsub) {
-                tfj = vec2<real>(rho1, sine1);
-                nu_j = nu1;
-            } else {
+            var rho_j = rho1;
+            var nu_j = nu1;
+            if (j + 1u < nsub) {
+                let tfj = sub_time_functions(&rec, n, j);
+                rho_j = tfj.x;
                 nu_j = measured_noise(tfj.y, n, real(j + 1u) * pr[P_INV_SUBSTEPS]);
             }
-            let zoh = k_s > pr[P_K_STIFF_SUB];
+            let zoh = sub && k_s > pr[P_K_STIFF_SUB];
             let w = select(real(1.0), real(0.0), zoh);
-            let pred = propagate(true, w, tau_s, f_s, real(0.0), real(0.0));
-            let sv = solve_torque(affine_sub(zoh), pred, tfj.x, nu_j, int_s, em_s, hs, tau_s);
-            finish(true, zoh, sv.tau, sv.f);
-            int_s = int_s + hs * half * (em_s + sv.e_m);
-            tau_s = sv.tau;
-            f_s = sv.f;
-            em_s = sv.e_m;
-            k_s = sv.k_law;
-            clamped = clamped || sv.clamped;
-            sub_peak = rmax(sub_peak, abs(sv.e_m - nu_j) / tfj.x);
+            let pred = propagate(sub, w, out.tau, out.f, tau_end_known, tail);
+            if (delayed) {
+                let f1 = -(pr[P_SET_FOH + A_KAPPA] * pred.z);
+                finish(false, false, real(0.0), f1);
+                let o = outputs();
+                let em1 = o.x + nu1;
+                int_s = int_s + hh * half * (em_s + em1);
+                let c = explicit_command(em1, rho1, int_s, o.y);
+                ring[((n + 1u) % dispatch.ring_slots) * dispatch.n_instances + inst] = c.cmd;
+                let lr = delayed_torque(n + 1u);
+                out = StepOut(real(0.0), lr.y, lr.x, f1, c.clamped, rho1);
+                em_s = em1;
+            } else {
+                var aff = affine_at(P_SET_FOH);
+                if (sub) {
+                    aff = affine_sub(zoh);
+                }
+                let sv = solve_torque(aff, pred, rho_j, nu_j, int_s, em_s, hh, out.tau);
+                if (!sub && sv.k_law > pr[P_K_STIFF]) {
+                    redo = true;
+                    break;
+                }
+                finish(sub, zoh, sv.tau, sv.f);
+                int_s = int_s + hh * half * (em_s + sv.e_m);
+                var peak = out.sub_peak;
+                if (sub) {
+                    peak = rmax(out.sub_peak, abs(sv.e_m - nu_j) / rho_j);
+                }
+                out = StepOut(peak, sv.tau, sv.tau, sv.f, out.clamped || sv.clamped, rho1);
+                em_s = sv.e_m;
+                k_s = sv.k_law;
+            }
         }
-        out = Solved(tau_s, f_s, em_s, clamped, k_s);
-        integral1 = int_s;
+        if (!redo) {
+            break;
+        }
+        sub = true;
     }
     st[S_TAU] = out.tau;
     st[S_F] = out.f;
-    st[S_K_LAW] = out.k_law;
-    st[S_INTEGRAL] = integral1;
-    st[S_EM_PREV] = out.e_m;
-    return StepOut(sub_peak, out.tau, out.tau, out.f, out.clamped, rho1);
-}
-
-fn delayed_step(n: u32) -> StepOut {
-    let half = real(0.5);
-    advance_time_functions();
-    let tf1 = time_functions(n + 1u);
-    let rho1 = tf1.x;
-    let nu1 = measured_noise(tf1.y, n + 1u, real(0.0));
-    let switch_on = n == ur[U_SWITCH_STEP];
-    let tau_end_left = delayed_torque(n + 1u).x;
-    var tau_start = st[S_TAU];
-    var tau_end = tau_end_left;
-    var tail = real(0.0);
-    if (switch_on) {
-        tau_start = real(0.0);
-        tau_end = real(0.0);
-        tail = ring_at(0u);
-    }
-    let pred = propagate(false, real(1.0), tau_start, st[S_F], tau_end, tail);
-    let f1 = -(pr[P_SET_FOH + A_KAPPA] * pred.z);
-    finish(false, false, real(0.0), f1);
-    let o = outputs();
-    let em1 = o.x + nu1;
-    let integral1 = st[S_INTEGRAL] + pr[P_DT] * half * (st[S_EM_PREV] + em1);
-    let c = explicit_command(em1, rho1, integral1, o.y);
-    ring[((n + 1u) % dispatch.ring_slots) * dispatch.n_instances + inst] = c.cmd;
-    let lr = delayed_torque(n + 1u);
-    st[S_TAU] = lr.y;
-    st[S_F] = f1;
-    st[S_K_LAW] = c.k_law;
-    st[S_INTEGRAL] = integral1;
-    st[S_EM_PREV] = em1;
-    return StepOut(real(0.0), lr.y, lr.x, f1, c.clamped, rho1);
+    st[S_K_LAW] = k_s;
+    st[S_INTEGRAL] = int_s;
+    st[S_EM_PREV] = em_s;
+    return out;
 }
 
 fn initial_sample() -> StepOut {
@@ -401,7 +385,8 @@ fn initial_sample() -> StepOut {
     }
     st[S_TAU] = tau;
     st[S_F] = f0;
-    st[S_K_LAW] = c.k_law;
+    // The law's stiffness at the start: its proportional part (see the mirror).
+    st[S_K_LAW] = pr[P_K_P];
     st[S_EM_PREV] = em0;
     return StepOut(real(0.0), tau, tau, f0, c.clamped, tf0.x);
 }
@@ -414,10 +399,8 @@ fn run_steps(n0: u32, n1: u32) {
         var out: StepOut;
         if (n == 0u) {
             out = initial_sample();
-        } else if (ur[U_DELAY_ON] != 0u) {
-            out = delayed_step(n - 1u);
         } else {
-            out = implicit_step(n - 1u);
+            out = advance_step(n - 1u);
         }
         let o = outputs();
         let e = o.x;

@@ -1,7 +1,7 @@
 //! CPU mirror of `shaders/modal.wgsl`: one instance, the same functions in the same order
 //! (`time_functions`, `sub_time_functions`, `measured_noise`, `outputs`, `propagate`, `finish`,
-//! `law_stiffness`, `affine_at`, `affine_sub`, `solve_torque`, `explicit_command`, `delayed_torque`, `implicit_step`,
-//! `delayed_step`, `initial_sample`, `run_steps`), generic over the precision.
+//! `law_stiffness`, `affine_at`, `affine_sub`, `solve_torque`, `explicit_command`, `delayed_torque`, `advance_step`, `initial_sample`,
+//! `run_steps`), generic over the precision.
 //!
 //! ## One grid step, t_n -> t_{n+1}
 //! Every mode is propagated exactly over the step for inputs that are linear in time over it (a
@@ -323,19 +323,11 @@ pub fn solve_torque<R: Real>(pr: &[R], aff: Affine<R>, pred: (R, R, R), rho: R, 
 }
 
 /// The commanded torque at a sample from the measured error, the envelope, the integral and e_t
-/// (explicit: the delayed law and the first sample), with the barrier clamp; and its stiffness.
+/// (explicit: the delayed law and the first sample), with the barrier clamp.
 #[inline]
-pub fn explicit_command<R: Real>(pr: &[R], e_m: R, rho: R, integral: R, edot: R) -> (R, bool, R) {
+pub fn explicit_command<R: Real>(pr: &[R], e_m: R, rho: R, integral: R, edot: R) -> (R, bool) {
     let rest = torque_rest(pr[p::K_P], pr[p::K_B], pr[p::K_I], e_m, rho, integral, pr[p::CLAMP_DELTA]);
-    let mut k_law = pr[p::K_P];
-    if pr[p::K_B] > R::zero() {
-        let one = R::one();
-        let uu = (e_m / rho).max(-pr[p::U_CLAMP]).min(pr[p::U_CLAMP]);
-        let at = atanh(uu);
-        let inv_q = one / ((one - uu) * (one + uu));
-        k_law = law_stiffness(pr, (one + R::from_f64(2.0) * uu * at) * inv_q * inv_q, rho);
-    }
-    (rest.tau_rest - pr[p::K_RATE] * edot, rest.clamped, k_law)
+    (rest.tau_rest - pr[p::K_RATE] * edot, rest.clamped)
 }
 
 /// The delayed torque at sample j: (left limit, right limit), from the command ring.
@@ -375,105 +367,97 @@ pub struct StepOut<R> {
     pub rho: R,
 }
 
-/// Undelayed step n -> n+1: FOH with the implicit end torque, redone in sub-steps where stiff.
-pub fn implicit_step<R: Real>(pr: &[R], ur: &[u32], st: &mut [R], slots: usize, n: u32) -> StepOut<R> {
+/// One grid step n -> n+1, every kind in one loop (one copy of the propagation and of the solve,
+/// which keeps the GPU kernel small): a first pass over the whole step (FOH; delayed: known torque
+/// and the explicit law after it), redone as `substeps` sub-steps when the law is stiff at its
+/// start or turns out stiff at its end (undelayed only).
+pub fn advance_step<R: Real>(pr: &[R], ur: &[u32], st: &mut [R], ring: &mut [R], slots: usize, n: u32) -> StepOut<R> {
     let half = R::from_f64(0.5);
-    let mut rec = [st[s::RHO_P], st[s::SINE_C], st[s::SINE_S]];
+    let rec0 = [st[s::RHO_P], st[s::SINE_C], st[s::SINE_S]];
     advance_time_functions(pr, st);
     let (rho1, sine1) = time_functions(pr, st, n + 1);
     let nu1 = measured_noise(pr, ur, sine1, n + 1, R::zero());
-    let tau0 = st[s::TAU];
-    let f0 = st[s::F];
-    let integral0 = st[s::INTEGRAL];
-    let em0 = st[s::EM_PREV];
-    let mut x = [R::zero(); MAX_SLOTS];
-    let mut v = [R::zero(); MAX_SLOTS];
-    x[..slots].copy_from_slice(&st[s::X0..s::X0 + slots]);
-    v[..slots].copy_from_slice(&st[s::X0 + slots..s::X0 + 2 * slots]);
-    let h = pr[p::DT];
-    let mut done = false;
-    let mut out = Solved { tau: tau0, f: f0, e_m: em0, clamped: false, k_law: st[s::K_LAW] };
-    let mut integral1 = integral0;
-    let mut sub_peak = R::zero();
-    if !(st[s::K_LAW] > pr[p::K_STIFF]) {
-        let pred = propagate(pr, &mut x[..slots], &mut v[..slots], slots, false, R::one(), tau0, f0, R::zero(), R::zero());
-        let sv = solve_torque(pr, affine_at(pr, p::SET_FOH), pred, rho1, nu1, integral0, em0, h, tau0);
-        if !(sv.k_law > pr[p::K_STIFF]) {
-            finish(pr, &mut x[..slots], &mut v[..slots], slots, false, false, sv.tau, sv.f);
-            integral1 = integral0 + h * half * (em0 + sv.e_m);
-            out = sv;
-            done = true;
+    let delayed = ur[u::DELAY_ON] != 0;
+    // A delayed step's torque is known: 0 then cmd(0) held over the tail at the switch-on, else an
+    // FOH between the applied samples.
+    let mut tau_start = st[s::TAU];
+    let mut tau_end_known = R::zero();
+    let mut tail = R::zero();
+    if delayed {
+        if n == ur[u::SWITCH_STEP] {
+            tau_start = R::zero();
+            tail = ring[0];
         } else {
-            x[..slots].copy_from_slice(&st[s::X0..s::X0 + slots]);
-            v[..slots].copy_from_slice(&st[s::X0 + slots..s::X0 + 2 * slots]);
+            tau_end_known = delayed_torque(pr, ur, ring, n + 1).0;
         }
     }
-    if !done {
-        let hs = pr[p::H_SUB];
-        let nsub = ur[u::SUBSTEPS];
-        let (mut tau_s, mut f_s, mut em_s, mut k_s, mut int_s) = (tau0, f0, em0, st[s::K_LAW], integral0);
-        let mut clamped = false;
+    let mut x = [R::zero(); MAX_SLOTS];
+    let mut v = [R::zero(); MAX_SLOTS];
+    let mut sub = !delayed && st[s::K_LAW] > pr[p::K_STIFF];
+    let mut out = StepOut { sub_peak: R::zero(), tau: tau_start, tau_left: tau_start, f: st[s::F], clamped: false, rho: rho1 };
+    let (mut em_s, mut k_s, mut int_s) = (st[s::EM_PREV], st[s::K_LAW], st[s::INTEGRAL]);
+    for _attempt in 0..2 {
+        x[..slots].copy_from_slice(&st[s::X0..s::X0 + slots]);
+        v[..slots].copy_from_slice(&st[s::X0 + slots..s::X0 + 2 * slots]);
+        let nsub = if sub { ur[u::SUBSTEPS] } else { 1 };
+        let hh = if sub { pr[p::H_SUB] } else { pr[p::DT] };
+        let mut rec = rec0;
+        out = StepOut { sub_peak: R::zero(), tau: tau_start, tau_left: tau_start, f: st[s::F], clamped: false, rho: rho1 };
+        em_s = st[s::EM_PREV];
+        k_s = st[s::K_LAW];
+        int_s = st[s::INTEGRAL];
+        let mut redo = false;
         for j in 0..nsub {
-            let (rho_j, sine_j) = if j + 1 == nsub { let _ = sub_time_functions(pr, &mut rec, n, j); (rho1, sine1) } else { sub_time_functions(pr, &mut rec, n, j) };
-            let nu_j = if j + 1 == nsub { nu1 } else { measured_noise(pr, ur, sine_j, n, R::from_f64((j + 1) as f64) * pr[p::INV_SUBSTEPS]) };
-            let zoh = k_s > pr[p::K_STIFF_SUB];
+            // The last (or only) sub-step ends on the grid: the sample's own time functions.
+            let (mut rho_j, mut nu_j) = (rho1, nu1);
+            if j + 1 < nsub {
+                let (r, sine_j) = sub_time_functions(pr, &mut rec, n, j);
+                rho_j = r;
+                nu_j = measured_noise(pr, ur, sine_j, n, R::from_f64((j + 1) as f64) * pr[p::INV_SUBSTEPS]);
+            }
+            let zoh = sub && k_s > pr[p::K_STIFF_SUB];
             let w = if zoh { R::zero() } else { R::one() };
-            let pred = propagate(pr, &mut x[..slots], &mut v[..slots], slots, true, w, tau_s, f_s, R::zero(), R::zero());
-            let sv = solve_torque(pr, affine_sub(pr, zoh), pred, rho_j, nu_j, int_s, em_s, hs, tau_s);
-            finish(pr, &mut x[..slots], &mut v[..slots], slots, true, zoh, sv.tau, sv.f);
-            int_s = int_s + hs * half * (em_s + sv.e_m);
-            tau_s = sv.tau;
-            f_s = sv.f;
-            em_s = sv.e_m;
-            k_s = sv.k_law;
-            clamped = clamped || sv.clamped;
-            sub_peak = sub_peak.max((sv.e_m - nu_j).abs() / rho_j);
+            let pred = propagate(pr, &mut x[..slots], &mut v[..slots], slots, sub, w, out.tau, out.f, tau_end_known, tail);
+            if delayed {
+                let f1 = -(pr[p::SET_FOH + p::A_KAPPA] * pred.2);
+                finish(pr, &mut x[..slots], &mut v[..slots], slots, false, false, R::zero(), f1);
+                let (e1, edot1, _, _) = outputs(pr, &x[..slots], &v[..slots], slots);
+                let em1 = e1 + nu1;
+                int_s = int_s + hh * half * (em_s + em1);
+                let (cmd, clamped) = explicit_command(pr, em1, rho1, int_s, edot1);
+                let rs = ring.len() as u32;
+                ring[((n + 1) % rs) as usize] = cmd;
+                let (tau_left, tau_right) = delayed_torque(pr, ur, ring, n + 1);
+                out = StepOut { sub_peak: R::zero(), tau: tau_right, tau_left, f: f1, clamped, rho: rho1 };
+                em_s = em1;
+            } else {
+                let aff = if sub { affine_sub(pr, zoh) } else { affine_at(pr, p::SET_FOH) };
+                let sv = solve_torque(pr, aff, pred, rho_j, nu_j, int_s, em_s, hh, out.tau);
+                if !sub && sv.k_law > pr[p::K_STIFF] {
+                    redo = true;
+                    break;
+                }
+                finish(pr, &mut x[..slots], &mut v[..slots], slots, sub, zoh, sv.tau, sv.f);
+                int_s = int_s + hh * half * (em_s + sv.e_m);
+                let peak = if sub { out.sub_peak.max((sv.e_m - nu_j).abs() / rho_j) } else { out.sub_peak };
+                out = StepOut { sub_peak: peak, tau: sv.tau, tau_left: sv.tau, f: sv.f, clamped: out.clamped || sv.clamped, rho: rho1 };
+                em_s = sv.e_m;
+                k_s = sv.k_law;
+            }
         }
-        out = Solved { tau: tau_s, f: f_s, e_m: em_s, clamped, k_law: k_s };
-        integral1 = int_s;
+        if !redo {
+            break;
+        }
+        sub = true;
     }
     st[s::X0..s::X0 + slots].copy_from_slice(&x[..slots]);
     st[s::X0 + slots..s::X0 + 2 * slots].copy_from_slice(&v[..slots]);
     st[s::TAU] = out.tau;
     st[s::F] = out.f;
-    st[s::K_LAW] = out.k_law;
-    st[s::INTEGRAL] = integral1;
-    st[s::EM_PREV] = out.e_m;
-    StepOut { sub_peak, tau: out.tau, tau_left: out.tau, f: out.f, clamped: out.clamped, rho: rho1 }
-}
-
-/// Delayed step n -> n+1: the applied torque is known history; the new command goes to the ring.
-pub fn delayed_step<R: Real>(pr: &[R], ur: &[u32], st: &mut [R], ring: &mut [R], slots: usize, n: u32) -> StepOut<R> {
-    let half = R::from_f64(0.5);
-    advance_time_functions(pr, st);
-    let (rho1, sine1) = time_functions(pr, st, n + 1);
-    let nu1 = measured_noise(pr, ur, sine1, n + 1, R::zero());
-    let mut x = [R::zero(); MAX_SLOTS];
-    let mut v = [R::zero(); MAX_SLOTS];
-    x[..slots].copy_from_slice(&st[s::X0..s::X0 + slots]);
-    v[..slots].copy_from_slice(&st[s::X0 + slots..s::X0 + 2 * slots]);
-    let switch = n == ur[u::SWITCH_STEP];
-    // In the switch-on step the torque is 0 then cmd(0) over the tail; else an FOH between samples.
-    let (tau_end_left, _) = delayed_torque(pr, ur, ring, n + 1);
-    let (tau_start, tau_end, tail) = if switch { (R::zero(), R::zero(), ring[0]) } else { (st[s::TAU], tau_end_left, R::zero()) };
-    let pred = propagate(pr, &mut x[..slots], &mut v[..slots], slots, false, R::one(), tau_start, st[s::F], tau_end, tail);
-    let f1 = -(pr[p::SET_FOH + p::A_KAPPA] * pred.2);
-    finish(pr, &mut x[..slots], &mut v[..slots], slots, false, false, R::zero(), f1);
-    let (e1, edot1, _, _) = outputs(pr, &x[..slots], &v[..slots], slots);
-    let em1 = e1 + nu1;
-    let integral1 = st[s::INTEGRAL] + pr[p::DT] * half * (st[s::EM_PREV] + em1);
-    let (cmd, clamped, k_law) = explicit_command(pr, em1, rho1, integral1, edot1);
-    let rs = ring.len() as u32;
-    ring[((n + 1) % rs) as usize] = cmd;
-    let (tau_left, tau_right) = delayed_torque(pr, ur, ring, n + 1);
-    st[s::X0..s::X0 + slots].copy_from_slice(&x[..slots]);
-    st[s::X0 + slots..s::X0 + 2 * slots].copy_from_slice(&v[..slots]);
-    st[s::TAU] = tau_right;
-    st[s::F] = f1;
-    st[s::K_LAW] = k_law;
-    st[s::INTEGRAL] = integral1;
-    st[s::EM_PREV] = em1;
-    StepOut { sub_peak: R::zero(), tau: tau_right, tau_left, f: f1, clamped, rho: rho1 }
+    st[s::K_LAW] = k_s;
+    st[s::INTEGRAL] = int_s;
+    st[s::EM_PREV] = em_s;
+    out
 }
 
 /// The first sample: the law at rest (explicit), the applied torque (0 when delayed).
@@ -485,7 +469,7 @@ pub fn initial_sample<R: Real>(pr: &[R], ur: &[u32], st: &mut [R], ring: &mut [R
         outputs(pr, x, &rest[..slots], slots)
     };
     let em0 = e0 + nu0;
-    let (cmd, clamped, k_law) = explicit_command(pr, em0, rho0, R::zero(), edot0);
+    let (cmd, clamped) = explicit_command(pr, em0, rho0, R::zero(), edot0);
     let f0 = -(pr[p::K_TIP] * z0);
     let tau = if ur[u::DELAY_ON] != 0 {
         ring[0] = cmd;
@@ -495,7 +479,9 @@ pub fn initial_sample<R: Real>(pr: &[R], ur: &[u32], st: &mut [R], ring: &mut [R
     };
     st[s::TAU] = tau;
     st[s::F] = f0;
-    st[s::K_LAW] = k_law;
+    // The law's stiffness at the start: its proportional part (a stiff start is caught by the
+    // first step's end-of-step check and redone in sub-steps).
+    st[s::K_LAW] = pr[p::K_P];
     st[s::EM_PREV] = em0;
     StepOut { sub_peak: R::zero(), tau, tau_left: tau, f: f0, clamped, rho: rho0 }
 }
@@ -518,13 +504,7 @@ pub fn run_steps<R: Real>(pr: &[R], ur: &[u32], ms: &mut ModalState<R>, setup: &
         if ms.metrics[slot::DIVERGED] > R::zero() {
             return;
         }
-        let out = if n == 0 {
-            initial_sample(pr, ur, &mut ms.state, &mut ms.ring, slots)
-        } else if ur[u::DELAY_ON] != 0 {
-            delayed_step(pr, ur, &mut ms.state, &mut ms.ring, slots, n - 1)
-        } else {
-            implicit_step(pr, ur, &mut ms.state, slots, n - 1)
-        };
+        let out = if n == 0 { initial_sample(pr, ur, &mut ms.state, &mut ms.ring, slots) } else { advance_step(pr, ur, &mut ms.state, &mut ms.ring, slots, n - 1) };
         let (e, edot, _, w_tip) = {
             let (x, rest) = ms.state[s::X0..].split_at(slots);
             outputs(pr, x, &rest[..slots], slots)
