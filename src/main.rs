@@ -370,7 +370,7 @@ fn cmd_run(a: RunArgs) -> Result<(), String> {
         quiet: a.quiet,
     };
     if !a.quiet {
-        eprintln!("sweep `{}`: {} instances, horizon {} s, N = {}", spec.name, spec.instances.len(), spec.numerics.horizon_s, spec.numerics.elements);
+        eprintln!("sweep `{}`: {} instances, horizon {} s, kernel {}", spec.name, spec.instances.len(), spec.numerics.horizon_s, spec.numerics.kernel_description());
     }
     let r = run_sweep(&spec, &opts)?;
     println!(

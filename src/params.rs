@@ -351,6 +351,16 @@ impl Default for Numerics {
 }
 
 impl Numerics {
+    /// The kernel discretisation asked for, in words: `modal, automatic modes` / `modal, 4 modes` /
+    /// `fd, N = 16`.
+    pub fn kernel_description(&self) -> String {
+        match (self.scheme, self.modes) {
+            (KernelScheme::Modal, None) => "modal, automatic modes".into(),
+            (KernelScheme::Modal, Some(m)) => format!("modal, {m} elastic modes"),
+            (KernelScheme::Fd, _) => format!("fd, N = {}", self.elements),
+        }
+    }
+
     pub fn validate(&self) -> Result<(), ParamError> {
         check(
             "numerics.elements",

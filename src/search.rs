@@ -637,8 +637,8 @@ fn write_outputs(
     ));
     s.push_str(&format!("- objective: minimise {} (worst case over the set)\n", spec.objective.iter().map(|(k, w)| format!("{w} x {k}")).collect::<Vec<_>>().join(" + ")));
     s.push_str(&format!(
-        "- method: cross-entropy, {} generations x {} candidates, elite {:.0} %, seed {}; horizon {} s, N = {}; backend {} ({})\n\n",
-        spec.generations, spec.population, 100.0 * spec.elite_fraction, spec.seed, spec.numerics.horizon_s, spec.numerics.elements, be.name(), be.describe()
+        "- method: cross-entropy, {} generations x {} candidates, elite {:.0} %, seed {}; horizon {} s, kernel {}; backend {} ({})\n\n",
+        spec.generations, spec.population, 100.0 * spec.elite_fraction, spec.seed, spec.numerics.horizon_s, spec.numerics.kernel_description(), be.name(), be.describe()
     ));
     s.push_str("| generation | candidates | feasible | best objective so far | best gains so far |\n|---:|---:|---:|---:|---|\n");
     for l in gen_lines {
