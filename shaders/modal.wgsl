@@ -31,7 +31,10 @@ struct Dispatch {
 @group(0) @binding(5) var<storage, read_write> ring: array<real>;
 @group(0) @binding(6) var<storage, read_write> traj: array<real>;
 
-var<private> pr: array<real, P_COUNT>;
+// The scalars (always indexed by constants, so they can live in registers) apart from the
+// per-mode coefficients (indexed by the mode loop).
+var<private> pr: array<real, P_MODE0>;
+var<private> mc: array<real, MODE_SLOTS * MC>;
 var<private> ur: array<u32, U_COUNT>;
 var<private> st: array<real, S_X0>;
 var<private> x: array<real, MODE_SLOTS>;
@@ -56,11 +59,11 @@ fn outputs() -> vec4<real> {
     var z = real(0.0);
     var w = real(0.0);
     for (var k = 0u; k < MODE_SLOTS; k = k + 1u) {
-        let b = P_MODE0 + k * MC;
-        e = e + pr[b + C_OE] * x[k];
-        edot = edot + pr[b + C_OE] * v[k];
-        z = z + pr[b + C_OZ] * v[k];
-        w = w + pr[b + C_OW] * x[k];
+        let b = k * MC;
+        e = e + mc[b + C_OE] * x[k];
+        edot = edot + mc[b + C_OE] * v[k];
+        z = z + mc[b + C_OZ] * v[k];
+        w = w + mc[b + C_OW] * x[k];
     }
     return vec4<real>(e, edot, z, w);
 }
@@ -71,39 +74,39 @@ fn propagate(sub: bool, tau_weight: real, tau_start: real, f_start: real, tau_en
     var edot = real(0.0);
     var z = real(0.0);
     for (var k = 0u; k < MODE_SLOTS; k = k + 1u) {
-        let b = P_MODE0 + k * MC;
-        let c = select(pr[b + C_C], pr[b + C_CS], sub);
-        let sw = select(pr[b + C_SW], pr[b + C_SWS], sub);
-        let ws = select(pr[b + C_WS], pr[b + C_WSS], sub);
-        let p0 = select(pr[b + C_P0], pr[b + C_P0S], sub);
-        let p1 = select(pr[b + C_P1], pr[b + C_P1S], sub);
-        let v0 = select(pr[b + C_V0], pr[b + C_V0S], sub);
-        let v1 = select(pr[b + C_V1], pr[b + C_V1S], sub);
-        let u0 = tau_weight * pr[b + C_GT] * tau_start + pr[b + C_GF] * f_start;
-        let u1 = pr[b + C_GT] * tau_end_known;
-        let ut = pr[b + C_GT] * tail;
-        let xn = c * x[k] + sw * v[k] + p0 * u0 + p1 * u1 + pr[b + C_PT] * ut;
-        let vn = c * v[k] - ws * x[k] + v0 * u0 + v1 * u1 + pr[b + C_VT] * ut;
+        let b = k * MC;
+        let c = select(mc[b + C_C], mc[b + C_CS], sub);
+        let sw = select(mc[b + C_SW], mc[b + C_SWS], sub);
+        let ws = select(mc[b + C_WS], mc[b + C_WSS], sub);
+        let p0 = select(mc[b + C_P0], mc[b + C_P0S], sub);
+        let p1 = select(mc[b + C_P1], mc[b + C_P1S], sub);
+        let v0 = select(mc[b + C_V0], mc[b + C_V0S], sub);
+        let v1 = select(mc[b + C_V1], mc[b + C_V1S], sub);
+        let u0 = tau_weight * mc[b + C_GT] * tau_start + mc[b + C_GF] * f_start;
+        let u1 = mc[b + C_GT] * tau_end_known;
+        let ut = mc[b + C_GT] * tail;
+        let xn = c * x[k] + sw * v[k] + p0 * u0 + p1 * u1 + mc[b + C_PT] * ut;
+        let vn = c * v[k] - ws * x[k] + v0 * u0 + v1 * u1 + mc[b + C_VT] * ut;
         x[k] = xn;
         v[k] = vn;
-        e = e + pr[b + C_OE] * xn;
-        edot = edot + pr[b + C_OE] * vn;
-        z = z + pr[b + C_OZ] * vn;
+        e = e + mc[b + C_OE] * xn;
+        edot = edot + mc[b + C_OE] * vn;
+        z = z + mc[b + C_OZ] * vn;
     }
     return vec3<real>(e, edot, z);
 }
 
 fn finish(sub: bool, zoh: bool, tau_end: real, f_end: real) {
     for (var k = 0u; k < MODE_SLOTS; k = k + 1u) {
-        let b = P_MODE0 + k * MC;
-        let p1 = select(pr[b + C_P1], pr[b + C_P1S], sub);
-        let v1 = select(pr[b + C_V1], pr[b + C_V1S], sub);
-        let p0 = select(pr[b + C_P0], pr[b + C_P0S], sub);
-        let v0 = select(pr[b + C_V0], pr[b + C_V0S], sub);
+        let b = k * MC;
+        let p1 = select(mc[b + C_P1], mc[b + C_P1S], sub);
+        let v1 = select(mc[b + C_V1], mc[b + C_V1S], sub);
+        let p0 = select(mc[b + C_P0], mc[b + C_P0S], sub);
+        let v0 = select(mc[b + C_V0], mc[b + C_V0S], sub);
         let pt = select(p1, p0 + p1, zoh);
         let vt = select(v1, v0 + v1, zoh);
-        let ut = pr[b + C_GT] * tau_end;
-        let uf = pr[b + C_GF] * f_end;
+        let ut = mc[b + C_GT] * tau_end;
+        let uf = mc[b + C_GF] * f_end;
         x[k] = x[k] + pt * ut + p1 * uf;
         v[k] = v[k] + vt * ut + v1 * uf;
     }
@@ -437,8 +440,11 @@ fn modal_main(@builtin(global_invocation_id) gid: vec3<u32>) {
         return;
     }
     inst = i;
-    for (var k = 0u; k < P_COUNT; k = k + 1u) {
+    for (var k = 0u; k < P_MODE0; k = k + 1u) {
         pr[k] = params[k * count + i];
+    }
+    for (var k = 0u; k < MODE_SLOTS * MC; k = k + 1u) {
+        mc[k] = params[(P_MODE0 + k) * count + i];
     }
     for (var k = 0u; k < U_COUNT; k = k + 1u) {
         ur[k] = uparams[k * count + i];
