@@ -68,7 +68,7 @@ fn outputs() -> vec4<real> {
     return vec4<real>(e, edot, z, w);
 }
 
-fn propagate(sub: bool, tau_weight: real, tau_start: real, f_start: real, tau_end_known: real, tail: real) -> vec3<real> {
+fn propagate(sub: bool, tau_weight: real, tau_start: real, f_start: real, tau_end_known: real, tail0: real, tail1: real) -> vec3<real> {
     // Constant indices chosen by select (a dynamic index would keep `pr` out of registers).
     var e = real(0.0);
     var edot = real(0.0);
@@ -84,9 +84,10 @@ fn propagate(sub: bool, tau_weight: real, tau_start: real, f_start: real, tau_en
         let v1 = select(mc[b + C_V1], mc[b + C_V1S], sub);
         let u0 = tau_weight * mc[b + C_GT] * tau_start + mc[b + C_GF] * f_start;
         let u1 = mc[b + C_GT] * tau_end_known;
-        let ut = mc[b + C_GT] * tail;
-        let xn = c * x[k] + sw * v[k] + p0 * u0 + p1 * u1 + mc[b + C_PT] * ut;
-        let vn = c * v[k] - ws * x[k] + v0 * u0 + v1 * u1 + mc[b + C_VT] * ut;
+        let ut0 = mc[b + C_GT] * tail0;
+        let ut1 = mc[b + C_GT] * tail1;
+        let xn = c * x[k] + sw * v[k] + p0 * u0 + p1 * u1 + (mc[b + C_PT0] * ut0 + mc[b + C_PT1] * ut1);
+        let vn = c * v[k] - ws * x[k] + v0 * u0 + v1 * u1 + (mc[b + C_VT0] * ut0 + mc[b + C_VT1] * ut1);
         x[k] = xn;
         v[k] = vn;
         e = e + mc[b + C_OE] * xn;
@@ -281,13 +282,16 @@ fn advance_step(n: u32) -> StepOut {
     let delayed = ur[U_DELAY_ON] != 0u;
     var tau_start = st[S_TAU];
     var tau_end_known = real(0.0);
-    var tail = real(0.0);
+    var tail0 = real(0.0);
+    var tail1 = real(0.0);
     if (delayed) {
+        let end = delayed_torque(n + 1u).x;
         if (n == ur[U_SWITCH_STEP]) {
             tau_start = real(0.0);
-            tail = ring_at(0u);
+            tail0 = ring_at(0u);
+            tail1 = end;
         } else {
-            tau_end_known = delayed_torque(n + 1u).x;
+            tau_end_known = end;
         }
     }
     var x_save: array<real, MODE_SLOTS>;
@@ -328,7 +332,7 @@ fn advance_step(n: u32) -> StepOut {
             }
             let zoh = sub && k_s > pr[P_K_STIFF_SUB];
             let w = select(real(1.0), real(0.0), zoh);
-            let pred = propagate(sub, w, out.tau, out.f, tau_end_known, tail);
+            let pred = propagate(sub, w, out.tau, out.f, tau_end_known, tail0, tail1);
             if (delayed) {
                 let f1 = -(pr[P_SET_FOH + A_KAPPA] * pred.z);
                 finish(false, false, real(0.0), f1);

@@ -279,7 +279,11 @@ fn run_batch_with<R: Real>(
     let bind = dev.create_bind_group(&wgpu::BindGroupDescriptor { label: Some("step"), layout: &layout, entries: &entries });
 
     let total = setup.steps as u64 + 1; // samples n = 0..=steps
-    let chunk = ((INSTANCE_STEPS_PER_DISPATCH / n as u64).clamp(1, total) as u32).min(max_steps_per_dispatch);
+    // A modal step may run `substeps` sub-steps where the barrier is stiff: budget for them (seen on
+    // lavapipe: 512 instances x 1024 modal steps of 3 sub-steps came back incomplete).
+    let per_step = setup.substeps.max(1);
+    let cap = (max_steps_per_dispatch / per_step).max(16).min(max_steps_per_dispatch);
+    let chunk = ((INSTANCE_STEPS_PER_DISPATCH / (n as u64 * per_step as u64)).clamp(1, total) as u32).min(cap);
     let mut step0 = 0u32;
     while (step0 as u64) < total {
         let count = chunk.min((total - step0 as u64) as u32);

@@ -83,7 +83,7 @@ pub mod p {
     pub const SET_ZOH_SUB: usize = AFFINE0 + 2 * AFFINE_WIDTH;
 
     /// Per-mode coefficients.
-    pub const MC: usize = 21;
+    pub const MC: usize = 23;
     /// Input gains: torque, tip force (modal force per N m, per N).
     pub const GT: usize = 0;
     pub const GF: usize = 1;
@@ -108,10 +108,13 @@ pub mod p {
     pub const P1S: usize = 16;
     pub const V0S: usize = 17;
     pub const V1S: usize = 18;
-    /// Response at the step's end to a unit input held over its tail after the delayed torque's
-    /// switch-on (position, velocity).
-    pub const PT: usize = 19;
-    pub const VT: usize = 20;
+    /// Response at the step's end to an input linear over its tail after the delayed torque's
+    /// switch-on (from its value at the switch-on to its value at the end): position from the
+    /// start and end values, velocity likewise.
+    pub const PT0: usize = 19;
+    pub const PT1: usize = 20;
+    pub const VT0: usize = 21;
+    pub const VT1: usize = 22;
 }
 
 /// u32 table.
@@ -178,7 +181,7 @@ pub fn wgsl_constants(slots: usize) -> String {
         ("C_GT", p::GT), ("C_GF", p::GF), ("C_OE", p::OE), ("C_OZ", p::OZ), ("C_OW", p::OW), ("C_C", p::C),
         ("C_SW", p::SW), ("C_WS", p::WS), ("C_P0", p::P0), ("C_P1", p::P1), ("C_V0", p::V0), ("C_V1", p::V1),
         ("C_CS", p::CS), ("C_SWS", p::SWS), ("C_WSS", p::WSS), ("C_P0S", p::P0S), ("C_P1S", p::P1S),
-        ("C_V0S", p::V0S), ("C_V1S", p::V1S), ("C_PT", p::PT), ("C_VT", p::VT),
+        ("C_V0S", p::V0S), ("C_V1S", p::V1S), ("C_PT0", p::PT0), ("C_PT1", p::PT1), ("C_VT0", p::VT0), ("C_VT1", p::VT1),
         ("P_COUNT", p::count(slots)),
         ("U_NOISE_KEY", u::NOISE_KEY), ("U_RANDOM_ON", u::RANDOM_ON),
         ("U_DELAY_M", u::DELAY_M), ("U_DELAY_ON", u::DELAY_ON), ("U_TRAJ_SLOT", u::TRAJ_SLOT),

@@ -6,7 +6,8 @@
 //! The modes are propagated exactly, so the beam sets no stability limit; the step only has to
 //! resolve the inputs, which are held linear (torque, tip force) over it:
 //! `h = min(DT_MAX, BANDWIDTH_DT / omega_c, interval/2 of the random noise, 0.2 / omega_noise, delay)`
-//! over the batch, with `omega_c = max(sqrt(k_p / J), k_rate / J, (k_i / J)^(1/3))` the rigid loop's
+//! over the batch (and at most `DT_MAX_OFF_GRID_DELAY` where the delays differ, so that they cannot
+//! all lie on the grid), with `omega_c = max(sqrt(k_p / J), k_rate / J, (k_i / J)^(1/3))` the rigid loop's
 //! fastest rate (`J` the whole craft's inertia). A delay must span at least one step (`h <= d`), so
 //! the delayed torque is always known history; a common delay is put on the grid. Where the barrier
 //! is stiff the step is sub-divided (`substeps`), see `step.rs`.
@@ -22,15 +23,21 @@ use crate::scheme::layout::NO_TRAJECTORY;
 use crate::scheme::prepare::{BatchSetup, KernelBatch, SchemeError};
 use crate::scheme::KernelScheme;
 
-/// Largest automatic step, s (measured: at 0.02 s every metric is within a quarter of the accuracy
-/// targets of `docs/convergence.md` on the random instances).
+/// Largest automatic step, s (measured, docs/convergence.md: at 0.04 s the random instances' worst
+/// deviations from the truth tier are within half of the accuracy targets; below 0.02 s the
+/// deviation is set by the mode truncation, not by the step).
 pub const DT_MAX: f64 = 0.04;
+/// Largest automatic step where the delays cannot all lie on the grid, s: the delayed torque is
+/// then interpolated between command samples, which carry the elastic modes' rates through the
+/// law's rate term (measured: a 1.3 mm tip rebound 2.8e-3 off at 0.036 s, 2.6e-5 at 0.02 s).
+pub const DT_MAX_OFF_GRID_DELAY: f64 = 0.02;
 /// Step per unit of the loop's fastest rate, `h <= BANDWIDTH_DT / omega_c`.
 pub const BANDWIDTH_DT: f64 = 0.1;
 /// Default target of the modal truncation: the fraction of the elastic quasi-static tip compliance
-/// carried by the dropped modes (see `modes::truncation_tail`). 5e-4 keeps 5 elastic modes of the
-/// Table 1 plant.
-pub const MODE_TRUNCATION_TARGET: f64 = 2.5e-3;
+/// carried by the dropped modes (see `modes::truncation_tail`). 1e-3 keeps 7 elastic modes of the
+/// Table 1 plant; the tip peaks are what the mode count decides (docs/convergence.md: worst tip
+/// deviation 3e-3 at 4 modes, 1.5e-3 at 5-6, 8e-4 at 8).
+pub const MODE_TRUNCATION_TARGET: f64 = 1e-3;
 /// Longest sub-step of a stiff grid step, s: `substeps = ceil(h / H_SUB_MAX)` (measured: the ZOH
 /// sub-steps are first order, 0.16 h_s relative on the peak of |e|/rho of tight envelopes).
 pub const H_SUB_MAX: f64 = 0.0025;
@@ -95,7 +102,13 @@ pub fn plan_modal(instances: &[Instance], numerics: &Numerics) -> Result<BatchSe
     let mut dt = horizon / steps as f64;
     // A common delay on the grid: its switch-on is then a sample (exact left and right limits).
     let d0 = instances.iter().map(|i| i.und.torque_delay_s).find(|&d| d > 0.0).unwrap_or(0.0);
-    if d0 > 0.0 && instances.iter().all(|i| i.und.torque_delay_s == d0 || i.und.torque_delay_s == 0.0) {
+    let common_delay = instances.iter().all(|i| i.und.torque_delay_s == d0 || i.und.torque_delay_s == 0.0);
+    if d0 > 0.0 && !common_delay && numerics.dt.is_none() && dt_target > DT_MAX_OFF_GRID_DELAY {
+        dt_target = DT_MAX_OFF_GRID_DELAY;
+        steps = (horizon / dt_target - 1e-9).ceil().max(1.0) as u32;
+        dt = horizon / steps as f64;
+    }
+    if d0 > 0.0 && common_delay {
         let k = (d0 / dt_target - 1e-9).ceil().max(1.0);
         let dt_d = d0 / k;
         let n = horizon / dt_d;
@@ -154,15 +167,6 @@ pub fn oscillator_coefficients(omega: f64, h: f64) -> [f64; 7] {
     };
     let v1 = pz / h;
     [cs, sw, ws, pz - p1, p1, sw - v1, v1]
-}
-
-/// Response at the end of a step to a unit input held over its last `tail` seconds: (position, velocity).
-pub fn tail_coefficients(omega: f64, tail: f64) -> (f64, f64) {
-    if omega == 0.0 {
-        return (0.5 * tail * tail, tail);
-    }
-    let half = (0.5 * omega * tail).sin();
-    (2.0 * half * half / (omega * omega), (omega * tail).sin() / omega)
 }
 
 /// Per-mode gains: (GT, GF, OE, OZ, OW). The rigid mode's coordinate is in units of e.
@@ -265,9 +269,14 @@ pub fn modal_row(inst: &Instance, setup: &BatchSetup, numerics: &Numerics) -> Ve
         row[b..b + 5].copy_from_slice(&g);
         row[b + p::C..b + p::C + 7].copy_from_slice(&oscillator_coefficients(mode.omega, dt));
         row[b + p::CS..b + p::CS + 7].copy_from_slice(&oscillator_coefficients(mode.omega, hs));
-        let (pt, vt) = if delay > 0.0 { tail_coefficients(mode.omega, tail) } else { (0.0, 0.0) };
-        row[b + p::PT] = pt;
-        row[b + p::VT] = vt;
+        if delay > 0.0 && tail > 0.0 {
+            // The tail is an input linear over the last `tail` seconds: the FOH response over it.
+            let c = oscillator_coefficients(mode.omega, tail);
+            row[b + p::PT0] = c[3];
+            row[b + p::PT1] = c[4];
+            row[b + p::VT0] = c[5];
+            row[b + p::VT1] = c[6];
+        }
     }
     affine_set(&mut row, slots, p::SET_FOH, p::C, false, law.k_tip);
     affine_set(&mut row, slots, p::SET_FOH_SUB, p::CS, false, law.k_tip);

@@ -23,7 +23,7 @@
 //! **With a delay** `d = (m + phi) h`, `m >= 1` (the planner keeps h <= d), the applied torque is known
 //! history, interpolated linearly between command samples: the step is explicit, the command at
 //! t_{n+1} is the law at the new state (with the barrier clamp), stored in the ring. A switch-on inside
-//! a step (phi > 0) is integrated exactly as zero before `d` and `cmd(0)` held after it.
+//! a step (phi > 0) is integrated exactly as zero before `d` and linear from `cmd(0)` after it.
 
 use super::layout::{p, s, u};
 use super::ModalSetup;
@@ -146,12 +146,12 @@ pub fn outputs<R: Real>(pr: &[R], x: &[R], v: &[R], slots: usize) -> (R, R, R, R
 
 /// Free propagation over a step (`sub`: a sub-step) with the known inputs: the start torque with
 /// weight `tau_weight` (1 for an FOH of the torque, 0 for a ZOH of its end value), the start tip
-/// force, the known end torque `tau_end_known` (delayed steps; 0 otherwise), and `tail` torque held
-/// over the step's tail after a switch-on (0 otherwise). Overwrites x, v with the predictions and
-/// returns (e*, e_t*, z*).
+/// force, the known end torque `tau_end_known` (delayed steps; 0 otherwise), and the torque linear
+/// over the step's tail after a switch-on, from `tail0` to `tail1` (0 otherwise). Overwrites x, v
+/// with the predictions and returns (e*, e_t*, z*).
 #[allow(clippy::too_many_arguments)]
 #[inline]
-pub fn propagate<R: Real>(pr: &[R], x: &mut [R], v: &mut [R], slots: usize, sub: bool, tau_weight: R, tau_start: R, f_start: R, tau_end_known: R, tail: R) -> (R, R, R) {
+pub fn propagate<R: Real>(pr: &[R], x: &mut [R], v: &mut [R], slots: usize, sub: bool, tau_weight: R, tau_start: R, f_start: R, tau_end_known: R, tail0: R, tail1: R) -> (R, R, R) {
     let off = if sub { p::CS - p::C } else { 0 };
     let (mut e, mut edot, mut z) = (R::zero(), R::zero(), R::zero());
     for k in 0..slots {
@@ -159,9 +159,10 @@ pub fn propagate<R: Real>(pr: &[R], x: &mut [R], v: &mut [R], slots: usize, sub:
         let c = pr[b + p::C + off];
         let u0 = tau_weight * pr[b + p::GT] * tau_start + pr[b + p::GF] * f_start;
         let u1 = pr[b + p::GT] * tau_end_known;
-        let ut = pr[b + p::GT] * tail;
-        let xn = c * x[k] + pr[b + p::SW + off] * v[k] + pr[b + p::P0 + off] * u0 + pr[b + p::P1 + off] * u1 + pr[b + p::PT] * ut;
-        let vn = c * v[k] - pr[b + p::WS + off] * x[k] + pr[b + p::V0 + off] * u0 + pr[b + p::V1 + off] * u1 + pr[b + p::VT] * ut;
+        let ut0 = pr[b + p::GT] * tail0;
+        let ut1 = pr[b + p::GT] * tail1;
+        let xn = c * x[k] + pr[b + p::SW + off] * v[k] + pr[b + p::P0 + off] * u0 + pr[b + p::P1 + off] * u1 + (pr[b + p::PT0] * ut0 + pr[b + p::PT1] * ut1);
+        let vn = c * v[k] - pr[b + p::WS + off] * x[k] + pr[b + p::V0 + off] * u0 + pr[b + p::V1 + off] * u1 + (pr[b + p::VT0] * ut0 + pr[b + p::VT1] * ut1);
         x[k] = xn;
         v[k] = vn;
         e = e + pr[b + p::OE] * xn;
@@ -378,17 +379,20 @@ pub fn advance_step<R: Real>(pr: &[R], ur: &[u32], st: &mut [R], ring: &mut [R],
     let (rho1, sine1) = time_functions(pr, st, n + 1);
     let nu1 = measured_noise(pr, ur, sine1, n + 1, R::zero());
     let delayed = ur[u::DELAY_ON] != 0;
-    // A delayed step's torque is known: 0 then cmd(0) held over the tail at the switch-on, else an
-    // FOH between the applied samples.
+    // A delayed step's torque is known: at the switch-on, 0 then linear from cmd(0) to the end's
+    // applied torque over the tail; else an FOH between the applied samples.
     let mut tau_start = st[s::TAU];
     let mut tau_end_known = R::zero();
-    let mut tail = R::zero();
+    let mut tail0 = R::zero();
+    let mut tail1 = R::zero();
     if delayed {
+        let end = delayed_torque(pr, ur, ring, n + 1).0;
         if n == ur[u::SWITCH_STEP] {
             tau_start = R::zero();
-            tail = ring[0];
+            tail0 = ring[0];
+            tail1 = end;
         } else {
-            tau_end_known = delayed_torque(pr, ur, ring, n + 1).0;
+            tau_end_known = end;
         }
     }
     let mut x = [R::zero(); MAX_SLOTS];
@@ -417,7 +421,7 @@ pub fn advance_step<R: Real>(pr: &[R], ur: &[u32], st: &mut [R], ring: &mut [R],
             }
             let zoh = sub && k_s > pr[p::K_STIFF_SUB];
             let w = if zoh { R::zero() } else { R::one() };
-            let pred = propagate(pr, &mut x[..slots], &mut v[..slots], slots, sub, w, out.tau, out.f, tau_end_known, tail);
+            let pred = propagate(pr, &mut x[..slots], &mut v[..slots], slots, sub, w, out.tau, out.f, tau_end_known, tail0, tail1);
             if delayed {
                 let f1 = -(pr[p::SET_FOH + p::A_KAPPA] * pred.2);
                 finish(pr, &mut x[..slots], &mut v[..slots], slots, false, false, R::zero(), f1);
