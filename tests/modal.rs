@@ -181,7 +181,7 @@ fn default_kernel_matches_the_truth_tier_on_random_instances() {
 /// The theorem (DESIGN.md §7): without delay the proposed law never leaves the envelope. On tight
 /// envelopes (rho_inf 0.004-0.02, beta 0.08-0.25) the implicit barrier step keeps every run inside,
 /// with no clamped sample, and its peak max |e|/rho matches the truth tier's within the acceptance
-/// bound of 0.15 % (measured worst 7.1e-5 over 48 such instances at 80 s, docs/convergence.md).
+/// bound of 0.15 % (measured worst 8.9e-5 over 48 such instances at 80 s, docs/convergence.md).
 #[test]
 fn tight_envelopes_never_leave_and_match_the_truth_peak() {
     let mut rng = SplitMix64::new(77);
