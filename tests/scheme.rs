@@ -90,7 +90,7 @@ fn momentum_residual(label: &str, inst: &Instance) -> f64 {
         setup.steps, setup.dt, setup.nodes
     );
     // Tolerance: 4 (N + 1) eps (|L| + dt |Q|): one rounding per term of the N + 1 term sums, a
-    // factor 4 for the kicks and the implicit solves. Measured up to 19.7 eps at N = 16 (bound 68).
+    // factor 4 for the kicks and the implicit solves. Measured up to 12.8 eps at N = 16 (bound 68).
     let tol = 4.0 * (setup.nodes as f64 + 1.0);
     assert!(worst <= tol, "{label}: momentum residual {worst:.1} eps > {tol} eps");
     worst
