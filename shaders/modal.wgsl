@@ -8,7 +8,9 @@
 // law_stiffness, affine_at, affine_sub, solve_torque, explicit_command, delayed_torque, advance_step, initial_sample,
 // run_steps.
 // The host prepends the generated layout constants (src/scheme/modal/layout.rs), the precision
-// prelude and the shared files.
+// prelude and the shared files, and unrolls every `for (var k = 0u; k < MODE_SLOTS; ...)` loop
+// (`unroll_mode_loops` in src/gpu/runner.rs: constant indices keep the per-mode arrays in
+// registers; keep that header exactly as written).
 //
 // Buffers are struct-of-arrays: entry k of instance i lives at k * dispatch.n_instances + i.
 

@@ -73,7 +73,43 @@ pub fn modal_kernel_source<R: Real>(slots: usize) -> String {
         src.push_str(part);
     }
     src.push_str(&format!("\nconst NEWTON_REL: real = {};\nconst NEWTON_ABS: real = {};\n", lit(rel), lit(abs)));
-    src
+    unroll_mode_loops(&src, slots)
+}
+
+/// The loop header over the modes in `shaders/modal.wgsl`.
+const MODE_LOOP: &str = "for (var k = 0u; k < MODE_SLOTS; k = k + 1u) {";
+
+/// Unrolls every loop over the modes into `slots` blocks `{ let k = Nu; ... }`: with constant
+/// indices the per-mode arrays stay in registers on drivers that keep dynamically indexed private
+/// arrays in memory (lavapipe: the modal kernel ran 1.6-2x faster unrolled). Same operations in the
+/// same order, so the mirror's loop is still its mirror.
+fn unroll_mode_loops(src: &str, slots: usize) -> String {
+    let mut out = String::with_capacity(src.len() * 2);
+    let mut rest = src;
+    while let Some(start) = rest.find(MODE_LOOP) {
+        out.push_str(&rest[..start]);
+        let body_start = start + MODE_LOOP.len();
+        let mut depth = 1usize;
+        let mut end = body_start;
+        for (i, ch) in rest[body_start..].char_indices() {
+            match ch {
+                '{' => depth += 1,
+                '}' => depth -= 1,
+                _ => {}
+            }
+            if depth == 0 {
+                end = body_start + i;
+                break;
+            }
+        }
+        let body = &rest[body_start..end];
+        for k in 0..slots {
+            out.push_str(&format!("{{ let k = {k}u;{body}}}\n"));
+        }
+        rest = &rest[end + 1..];
+    }
+    out.push_str(rest);
+    out
 }
 
 /// The shared WGSL parts every kernel uses, in dependency order.
