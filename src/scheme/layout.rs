@@ -138,7 +138,6 @@ pub const NO_TRAJECTORY: u32 = u32::MAX;
 
 /// The layout as WGSL `const` declarations, prepended to the kernel source.
 pub fn wgsl_constants() -> String {
-    use crate::metrics::slot as m;
     let mut out = String::from("// Generated from src/scheme/layout.rs and src/metrics.rs: do not edit.\n");
     let mut c = |name: &str, v: usize| out.push_str(&format!("const {name}: u32 = {v}u;\n"));
     for (name, v) in [
@@ -157,6 +156,18 @@ pub fn wgsl_constants() -> String {
         ("U_DELAY_M", u::DELAY_M), ("U_DELAY_ON", u::DELAY_ON), ("U_TRAJ_SLOT", u::TRAJ_SLOT), ("U_COUNT", u::COUNT),
         ("S_E", s::E), ("S_EDOT", s::EDOT), ("S_INTEGRAL", s::INTEGRAL), ("S_EM_PREV", s::EM_PREV),
         ("S_RHO_P", s::RHO_P), ("S_SINE_C", s::SINE_C), ("S_SINE_S", s::SINE_S), ("S_W0", s::W0),
+    ] {
+        c(name, v);
+    }
+    out.push_str(&shared_wgsl_constants());
+    out
+}
+
+/// The constants every kernel shares (metric slots, trajectory columns, markers), as WGSL.
+pub fn shared_wgsl_constants() -> String {
+    use crate::metrics::slot as m;
+    let mut out = String::new();
+    for (name, v) in [
         ("M_MAX_E_OVER_RHO", m::MAX_E_OVER_RHO), ("M_FIRST_VIOLATION", m::FIRST_VIOLATION),
         ("M_VIOLATION_TIME", m::VIOLATION_TIME), ("M_SETTLING_TIME", m::SETTLING_TIME), ("M_E_FINAL", m::E_FINAL),
         ("M_THETA_MAX", m::THETA_MAX), ("M_TIP_MIN", m::TIP_MIN), ("M_TIP_MAX", m::TIP_MAX),
@@ -167,7 +178,7 @@ pub fn wgsl_constants() -> String {
         ("M_SAMPLES", m::SAMPLES), ("M_PEAK_PREV", m::PEAK_PREV),
         ("M_COUNT", m::COUNT), ("TRAJ_COLS", TRAJ_COLUMNS.len()),
     ] {
-        c(name, v);
+        out.push_str(&format!("const {name}: u32 = {v}u;\n"));
     }
     out.push_str(&format!("const NO_TRAJECTORY: u32 = {}u;\n", NO_TRAJECTORY));
     out.push_str(&format!("const DIVERGED_E_RAD: f32 = {:?};\n", crate::metrics::DIVERGED_E_RAD as f32));

@@ -212,15 +212,9 @@ fn plan_fd(instances: &[Instance], numerics: &Numerics) -> Result<BatchSetup, Sc
     // torque at t = delay is then a step point, split into left and right limits by `evaluate`
     // (a jump inside a step, with interpolation across it, costs an O(dt) impulse).
     // Instances without delay do not care about the grid, so only the delayed ones must agree.
-    let d0 = instances.iter().map(|i| i.und.torque_delay_s).find(|&d| d > 0.0).unwrap_or(0.0);
-    if d0 > 0.0 && instances.iter().all(|i| i.und.torque_delay_s == d0 || i.und.torque_delay_s == 0.0) {
-        let k = (d0 / dt_target - 1e-9).ceil().max(1.0);
-        let dt_d = d0 / k;
-        let n = horizon / dt_d;
-        if (n - n.round()).abs() < 1e-9 * n && n.round() <= (u32::MAX / 2) as f64 {
-            dt = dt_d;
-            steps = n.round() as u32;
-        }
+    if let Some((d, n)) = common_delay_grid(instances, horizon, dt_target) {
+        dt = d;
+        steps = n;
     }
     let residual_start = (0.8 * steps as f64).ceil() as u32;
     let decimate = ((numerics.sample_interval_s / dt).round() as u32).max(1);
@@ -235,6 +229,24 @@ fn plan_fd(instances: &[Instance], numerics: &Numerics) -> Result<BatchSetup, Sc
         }
     }
     Ok(BatchSetup { scheme: KernelScheme::Fd, nodes, slots: 0, substeps: 0, dt, steps, residual_start, decimate, traj_samples, ring_slots, omega_max, dt_stable })
+}
+
+/// The delay shared by every delayed instance, if there is one: `None` when no instance is delayed
+/// or the delays differ.
+pub(crate) fn common_delay(instances: &[Instance]) -> Option<f64> {
+    let d0 = instances.iter().map(|i| i.und.torque_delay_s).find(|&d| d > 0.0)?;
+    instances.iter().all(|i| i.und.torque_delay_s == d0 || i.und.torque_delay_s == 0.0).then_some(d0)
+}
+
+/// A grid with a common delay on it (its switch-on is then a sample: exact left and right limits):
+/// the step `delay / k` nearest below `dt_target`, when the horizon is a whole number of such steps.
+/// Returns (step, steps).
+pub(crate) fn common_delay_grid(instances: &[Instance], horizon: f64, dt_target: f64) -> Option<(f64, u32)> {
+    let d0 = common_delay(instances)?;
+    let k = (d0 / dt_target - 1e-9).ceil().max(1.0);
+    let dt_d = d0 / k;
+    let n = horizon / dt_d;
+    ((n - n.round()).abs() < 1e-9 * n && n.round() <= (u32::MAX / 2) as f64).then(|| (dt_d, n.round() as u32))
 }
 
 /// Parameter rows of `instances` for a planned `setup` (which must come from a set containing

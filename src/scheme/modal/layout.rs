@@ -160,7 +160,6 @@ pub mod s {
 
 /// The layout as WGSL `const` declarations.
 pub fn wgsl_constants(slots: usize) -> String {
-    use crate::metrics::slot as m;
     let mut out = String::from("// Generated from src/scheme/modal/layout.rs and src/metrics.rs: do not edit.\n");
     let mut c = |name: &str, v: usize| out.push_str(&format!("const {name}: u32 = {v}u;\n"));
     for (name, v) in [
@@ -189,19 +188,9 @@ pub fn wgsl_constants(slots: usize) -> String {
         ("S_INTEGRAL", s::INTEGRAL), ("S_EM_PREV", s::EM_PREV), ("S_TAU", s::TAU), ("S_F", s::F),
         ("S_K_LAW", s::K_LAW), ("S_RHO_P", s::RHO_P), ("S_SINE_C", s::SINE_C), ("S_SINE_S", s::SINE_S),
         ("S_X0", s::X0), ("MODE_SLOTS", slots),
-        ("M_MAX_E_OVER_RHO", m::MAX_E_OVER_RHO), ("M_FIRST_VIOLATION", m::FIRST_VIOLATION),
-        ("M_VIOLATION_TIME", m::VIOLATION_TIME), ("M_SETTLING_TIME", m::SETTLING_TIME), ("M_E_FINAL", m::E_FINAL),
-        ("M_THETA_MAX", m::THETA_MAX), ("M_TIP_MIN", m::TIP_MIN), ("M_TIP_MAX", m::TIP_MAX),
-        ("M_TIP_RESIDUAL", m::TIP_RESIDUAL), ("M_TAU_MAX", m::TAU_MAX), ("M_F_MAX", m::F_MAX),
-        ("M_CLAMPED", m::CLAMPED), ("M_DIVERGED", m::DIVERGED), ("M_DIVERGED_AT", m::DIVERGED_AT),
-        ("M_EFFORT_TAU", m::EFFORT_TAU), ("M_EFFORT_F", m::EFFORT_F),
-        ("M_PREV_VIOLATION_GAP", m::PREV_VIOLATION_GAP), ("M_PREV_SETTLE_GAP", m::PREV_SETTLE_GAP),
-        ("M_SAMPLES", m::SAMPLES), ("M_PEAK_PREV", m::PEAK_PREV),
-        ("M_COUNT", m::COUNT), ("TRAJ_COLS", crate::scheme::layout::TRAJ_COLUMNS.len()),
     ] {
         c(name, v);
     }
-    out.push_str(&format!("const NO_TRAJECTORY: u32 = {}u;\n", crate::scheme::layout::NO_TRAJECTORY));
-    out.push_str(&format!("const DIVERGED_E_RAD: f32 = {:?};\n", crate::metrics::DIVERGED_E_RAD as f32));
+    out.push_str(&crate::scheme::layout::shared_wgsl_constants());
     out
 }

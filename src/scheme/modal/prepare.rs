@@ -20,7 +20,7 @@ use crate::metrics::DIVERGED_TIP_PER_L;
 use crate::noise::noise_key;
 use crate::params::{Instance, Numerics};
 use crate::scheme::layout::NO_TRAJECTORY;
-use crate::scheme::prepare::{BatchSetup, KernelBatch, SchemeError};
+use crate::scheme::prepare::{common_delay, common_delay_grid, BatchSetup, KernelBatch, SchemeError};
 use crate::scheme::KernelScheme;
 
 /// Largest automatic step, s (measured, docs/convergence.md: at 0.04 s the random instances' worst
@@ -100,22 +100,16 @@ pub fn plan_modal(instances: &[Instance], numerics: &Numerics) -> Result<BatchSe
     }
     let mut steps = steps_f as u32;
     let mut dt = horizon / steps as f64;
-    // A common delay on the grid: its switch-on is then a sample (exact left and right limits).
-    let d0 = instances.iter().map(|i| i.und.torque_delay_s).find(|&d| d > 0.0).unwrap_or(0.0);
-    let common_delay = instances.iter().all(|i| i.und.torque_delay_s == d0 || i.und.torque_delay_s == 0.0);
-    if d0 > 0.0 && !common_delay && numerics.dt.is_none() && dt_target > DT_MAX_OFF_GRID_DELAY {
+    // Delays that differ cannot all lie on the grid: a shorter step for the interpolated torque.
+    let any_delay = instances.iter().any(|i| i.und.torque_delay_s > 0.0);
+    if any_delay && common_delay(instances).is_none() && numerics.dt.is_none() && dt_target > DT_MAX_OFF_GRID_DELAY {
         dt_target = DT_MAX_OFF_GRID_DELAY;
         steps = (horizon / dt_target - 1e-9).ceil().max(1.0) as u32;
         dt = horizon / steps as f64;
     }
-    if d0 > 0.0 && common_delay {
-        let k = (d0 / dt_target - 1e-9).ceil().max(1.0);
-        let dt_d = d0 / k;
-        let n = horizon / dt_d;
-        if (n - n.round()).abs() < 1e-9 * n && n.round() <= (u32::MAX / 2) as f64 {
-            dt = dt_d;
-            steps = n.round() as u32;
-        }
+    if let Some((d, n)) = common_delay_grid(instances, horizon, dt_target) {
+        dt = d;
+        steps = n;
     }
     if dt > d_min * (1.0 + 1e-9) {
         // Rounding to the horizon made the step longer than the shortest delay.
