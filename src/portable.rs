@@ -34,6 +34,14 @@ pub fn exp_portable<R: Real>(x: R) -> R {
 
 /// sin(x) for |x| <= pi (callers reduce first): quadrant reduction to |r| <= pi/4, then odd/even
 /// Taylor polynomials to r^11 / r^12 (truncation < 7e-12, far below f32 resolution).
+/// sin(x) for any x: reduced to [-pi, pi] by whole turns, then [`sin_portable`]. Mirror:
+/// `sin_reduced` in `shaders/shared/portable.wgsl`.
+#[inline]
+pub fn sin_reduced<R: Real>(x: R) -> R {
+    let turns = (x * R::from_f64(1.0 / std::f64::consts::TAU) + R::from_f64(0.5)).floor();
+    sin_portable(x - turns * R::from_f64(std::f64::consts::TAU))
+}
+
 pub fn sin_portable<R: Real>(x: R) -> R {
     let qf = (x * R::from_f64(FRAC_2_PI) + R::from_f64(0.5)).floor();
     let r = (x - qf * R::from_f64(PI_2_HI)) - qf * R::from_f64(PI_2_LO);

@@ -1,11 +1,6 @@
 // Modal kernel, f32: time functions at the end of sub-step j of step n, afresh with the portable
 // exp/sin. Mirror: `sub_time_functions` in src/scheme/modal/step.rs, `Real::NATIVE_TIME_FUNCTIONS = true`.
 
-fn sin_reduced(x: real) -> real {
-    let turns = floor(x * real(0.15915494309189535) + real(0.5));
-    return sin_portable(x - turns * real(6.283185307179586));
-}
-
 fn sub_time_functions(rec: ptr<function, vec3<real>>, n: u32, j: u32) -> vec2<real> {
     let arg_b = pr[P_NEG_BETA_DT] * real(n) + pr[P_NEG_BETA_H_SUB] * real(j + 1u);
     let rho = pr[P_RHO_INF] + pr[P_RHO_SPAN] * exp_portable(arg_b);

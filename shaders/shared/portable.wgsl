@@ -41,3 +41,9 @@ fn sin_portable(x: real) -> real {
     }
     return -c;
 }
+
+// sin(x) for any x: reduced to [-pi, pi] by whole turns. Mirror: `sin_reduced` in src/portable.rs.
+fn sin_reduced(x: real) -> real {
+    let turns = floor(x * real(0.15915494309189535) + real(0.5));
+    return sin_portable(x - turns * real(6.283185307179586));
+}

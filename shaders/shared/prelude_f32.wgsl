@@ -8,11 +8,7 @@ const ONE_BELOW: real = 0.99999994f; // 1 - 2^-24, the largest f32 below 1
 fn time_functions(n: u32) -> vec2<real> {
     let nn = real(n);
     let rho = pr[P_RHO_INF] + pr[P_RHO_SPAN] * exp_portable(pr[P_NEG_BETA_DT] * nn);
-    var arg = pr[P_SINE_W_DT] * nn;
-    // Reduce to [-pi, pi], the range of sin_portable.
-    let turns = floor(arg * real(0.15915494309189535) + real(0.5));
-    arg = arg - turns * real(6.283185307179586);
-    return vec2<real>(rho, pr[P_SINE_AMP] * sin_portable(arg));
+    return vec2<real>(rho, pr[P_SINE_AMP] * sin_reduced(pr[P_SINE_W_DT] * nn));
 }
 
 fn advance_time_functions() {}

@@ -45,13 +45,13 @@ const MODAL_FIELD_INTERVALS: usize = 16;
 fn capture_modal(batch: &KernelBatch, k: usize, plant: &Plant, every: u32) -> Field {
     use super::modal::layout::s as ms;
     use super::modal::modes::deflection_shapes;
-    use super::modal::step::{run_steps, ModalState};
+    use super::modal::step::run_steps;
     let setup = batch.setup;
     let every = every.max(1);
     let pr = param_row::<f64>(batch, k);
     let uw = setup.uparam_count();
     let ur = &batch.uparams[k * uw..(k + 1) * uw];
-    let mut st = ModalState::<f64>::initial(&setup, batch.theta_d[k]);
+    let mut st = InstanceState::<f64>::initial(&setup, batch.theta_d[k]);
     let x: Vec<f64> = (0..=MODAL_FIELD_INTERVALS).map(|j| j as f64 * plant.l / MODAL_FIELD_INTERVALS as f64).collect();
     let shapes = deflection_shapes(plant, setup.slots - 1, &x);
     let (mut t, mut w) = (Vec::new(), Vec::new());

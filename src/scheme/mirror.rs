@@ -3,14 +3,34 @@
 //! no adapter exists.
 
 use super::layout::TRAJ_COLUMNS;
-use super::modal::step::{run_steps as modal_run_steps, ModalState};
+use super::modal::step::run_steps as modal_run_steps;
 use super::KernelScheme;
 use super::prepare::KernelBatch;
-use super::step::{run_steps, InstanceState};
+use super::step::run_steps;
 use crate::metrics::Metrics;
 use crate::real::Real;
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicU64, Ordering};
+
+/// The per-instance state a kernel keeps between chunks, whichever scheme (the GPU keeps the same
+/// in its struct-of-arrays buffers).
+#[derive(Debug, Clone)]
+pub struct InstanceState<R> {
+    /// `setup.state_count()` slots, laid out by the scheme's `layout::s`.
+    pub state: Vec<R>,
+    /// Metric accumulator.
+    pub metrics: [R; crate::metrics::slot::COUNT],
+    /// Delayed-command ring buffer (`ring_slots` entries).
+    pub ring: Vec<R>,
+}
+
+impl<R: Real> InstanceState<R> {
+    /// At rest, undeformed, theta = 0: e(0) = -theta_d (the scheme's own initial state).
+    pub fn initial(setup: &super::BatchSetup, theta_d: f64) -> Self {
+        let state = setup.initial_state(theta_d).into_iter().map(R::from_f64).collect();
+        Self { state, metrics: crate::metrics::metrics_init(), ring: vec![R::zero(); setup.ring_slots as usize] }
+    }
+}
 
 /// Results of one batch, whichever backend ran it.
 #[derive(Debug, Clone)]
@@ -38,19 +58,12 @@ fn run_instance<R: Real>(batch: &KernelBatch, k: usize, samples: usize) -> ([R; 
     let ur = &batch.uparams[k * uw..(k + 1) * uw];
     let slot = ur[setup.traj_slot_index()];
     let mut traj = (slot != super::layout::NO_TRAJECTORY).then(|| vec![R::zero(); samples]);
-    let metrics = match setup.scheme {
-        KernelScheme::Fd => {
-            let mut st = InstanceState::<R>::initial(&setup, batch.theta_d[k]);
-            run_steps(&pr, ur, &mut st, &setup, 0, setup.steps + 1, traj.as_deref_mut());
-            st.metrics
-        }
-        KernelScheme::Modal => {
-            let mut st = ModalState::<R>::initial(&setup, batch.theta_d[k]);
-            modal_run_steps(&pr, ur, &mut st, &setup, 0, setup.steps + 1, traj.as_deref_mut());
-            st.metrics
-        }
-    };
-    (metrics, traj.map(|t| (slot as usize, t)))
+    let mut st = InstanceState::<R>::initial(&setup, batch.theta_d[k]);
+    match setup.scheme {
+        KernelScheme::Fd => run_steps(&pr, ur, &mut st, &setup, 0, setup.steps + 1, traj.as_deref_mut()),
+        KernelScheme::Modal => modal_run_steps(&pr, ur, &mut st, &setup, 0, setup.steps + 1, traj.as_deref_mut()),
+    }
+    (st.metrics, traj.map(|t| (slot as usize, t)))
 }
 
 /// Runs the batch on the CPU mirror in precision `R`. `progress` is called with the number of

@@ -216,19 +216,31 @@ fn plan_fd(instances: &[Instance], numerics: &Numerics) -> Result<BatchSetup, Sc
         dt = d;
         steps = n;
     }
+    let GridDerived { residual_start, decimate, traj_samples, ring_slots } = grid_derived(instances, numerics, dt, steps);
+    Ok(BatchSetup { scheme: KernelScheme::Fd, nodes, slots: 0, substeps: 0, dt, steps, residual_start, decimate, traj_samples, ring_slots, omega_max, dt_stable })
+}
+
+/// What follows from a grid (step `dt`, `steps` steps) for a set of instances.
+pub(crate) struct GridDerived {
+    /// First sample of the tip-residual window (last 20 % of the horizon).
+    pub residual_start: u32,
+    /// Trajectory decimation and captured samples per trajectory.
+    pub decimate: u32,
+    pub traj_samples: u32,
+    /// Ring slots for the largest delay of the whole set (0 when none is delayed).
+    pub ring_slots: u32,
+}
+
+pub(crate) fn grid_derived(instances: &[Instance], numerics: &Numerics, dt: f64, steps: u32) -> GridDerived {
     let residual_start = (0.8 * steps as f64).ceil() as u32;
     let decimate = ((numerics.sample_interval_s / dt).round() as u32).max(1);
-    let traj_samples = steps / decimate + 1;
-    // Ring slots for the largest delay of the whole set.
-    let mut ring_slots = 0u32;
-    for inst in instances {
-        let delay = inst.und.torque_delay_s;
-        if delay > 0.0 {
-            let m = (delay / dt + 1e-9).floor() as u32;
-            ring_slots = ring_slots.max(m + 2);
-        }
-    }
-    Ok(BatchSetup { scheme: KernelScheme::Fd, nodes, slots: 0, substeps: 0, dt, steps, residual_start, decimate, traj_samples, ring_slots, omega_max, dt_stable })
+    let ring_slots = instances
+        .iter()
+        .filter(|i| i.und.torque_delay_s > 0.0)
+        .map(|i| (i.und.torque_delay_s / dt + 1e-9).floor() as u32 + 2)
+        .max()
+        .unwrap_or(0);
+    GridDerived { residual_start, decimate, traj_samples: steps / decimate + 1, ring_slots }
 }
 
 /// The delay shared by every delayed instance, if there is one: `None` when no instance is delayed

@@ -9,32 +9,15 @@
 use super::layout::{p, s, u, NO_TRAJECTORY, TRAJ_COLUMNS};
 use super::prepare::BatchSetup;
 use crate::control::torque_rest;
-use crate::metrics::{metrics_init, metrics_update, slot, MetricConfig, Sample};
+use crate::metrics::{metrics_update, slot, MetricConfig, Sample};
 use crate::noise::random_noise;
-use crate::portable::{exp_portable, sin_portable};
+use crate::portable::{exp_portable, sin_reduced};
 use crate::real::Real;
 
 /// Largest N the kernels support (private arrays are sized by it).
 pub const MAX_NODES: usize = 64;
 
-/// The per-instance state the kernel keeps between chunks.
-#[derive(Debug, Clone)]
-pub struct InstanceState<R> {
-    /// `s::count(N)` slots, see [`super::layout::s`].
-    pub state: Vec<R>,
-    /// Metric accumulator.
-    pub metrics: [R; slot::COUNT],
-    /// Delayed-command ring buffer (`ring_slots` entries).
-    pub ring: Vec<R>,
-}
-
-impl<R: Real> InstanceState<R> {
-    /// At rest, undeformed, theta = 0: e = -theta_d.
-    pub fn initial(setup: &BatchSetup, theta_d: f64) -> Self {
-        let state = setup.initial_state(theta_d).into_iter().map(R::from_f64).collect();
-        Self { state, metrics: metrics_init(), ring: vec![R::zero(); setup.ring_slots as usize] }
-    }
-}
+pub use super::mirror::InstanceState;
 
 /// What one evaluation at `t_n` produces: the sample and the accelerations for the kicks.
 #[derive(Debug, Clone, Copy)]
@@ -69,11 +52,7 @@ pub fn time_functions<R: Real>(pr: &[R], st: &[R], n: u32) -> (R, R) {
     if R::NATIVE_TIME_FUNCTIONS {
         let nn = R::from_f64(n as f64);
         let rho = pr[p::RHO_INF] + pr[p::RHO_SPAN] * exp_portable(pr[p::NEG_BETA_DT] * nn);
-        let mut arg = pr[p::SINE_W_DT] * nn;
-        // Reduce to [-pi, pi], the range of `sin_portable`.
-        let turns = (arg * R::from_f64(1.0 / std::f64::consts::TAU) + R::from_f64(0.5)).floor();
-        arg = arg - turns * R::from_f64(std::f64::consts::TAU);
-        (rho, pr[p::SINE_AMP] * sin_portable(arg))
+        (rho, pr[p::SINE_AMP] * sin_reduced(pr[p::SINE_W_DT] * nn))
     } else {
         (pr[p::RHO_INF] + pr[p::RHO_SPAN] * st[s::RHO_P], pr[p::SINE_AMP] * st[s::SINE_S])
     }

@@ -20,7 +20,7 @@ use crate::metrics::DIVERGED_TIP_PER_L;
 use crate::noise::noise_key;
 use crate::params::{Instance, Numerics};
 use crate::scheme::layout::NO_TRAJECTORY;
-use crate::scheme::prepare::{common_delay, common_delay_grid, BatchSetup, KernelBatch, SchemeError};
+use crate::scheme::prepare::{common_delay, common_delay_grid, grid_derived, BatchSetup, GridDerived, KernelBatch, SchemeError};
 use crate::scheme::KernelScheme;
 
 /// Largest automatic step, s (measured, docs/convergence.md: at 0.04 s the random instances' worst
@@ -116,17 +116,7 @@ pub fn plan_modal(instances: &[Instance], numerics: &Numerics) -> Result<BatchSe
         steps += 1;
         dt = horizon / steps as f64;
     }
-    let residual_start = (0.8 * steps as f64).ceil() as u32;
-    let decimate = ((numerics.sample_interval_s / dt).round() as u32).max(1);
-    let traj_samples = steps / decimate + 1;
-    let mut ring_slots = 0u32;
-    for inst in instances {
-        let delay = inst.und.torque_delay_s;
-        if delay > 0.0 {
-            let m = (delay / dt + 1e-9).floor() as u32;
-            ring_slots = ring_slots.max(m + 2);
-        }
-    }
+    let GridDerived { residual_start, decimate, traj_samples, ring_slots } = grid_derived(instances, numerics, dt, steps);
     Ok(BatchSetup {
         scheme: KernelScheme::Modal,
         nodes: 0,

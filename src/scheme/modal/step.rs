@@ -29,35 +29,18 @@ use super::layout::{p, s, u};
 use super::ModalSetup;
 use crate::control::torque_rest;
 use crate::envelope::atanh;
-use crate::metrics::{metrics_init, metrics_update, slot, MetricConfig, Sample};
+use crate::metrics::{metrics_update, slot, MetricConfig, Sample};
 use crate::noise::random_noise;
-use crate::portable::{exp_portable, sin_portable};
+use crate::portable::{exp_portable, sin_reduced};
 use crate::real::Real;
 use crate::scheme::layout::{NO_TRAJECTORY, TRAJ_COLUMNS};
+use crate::scheme::mirror::InstanceState;
 
 /// Largest mode slot count (rigid + elastic) the kernels support.
 pub const MAX_SLOTS: usize = super::modes::MAX_MODES + 1;
 
 /// Newton iterations at most (bisection guarantees progress; about 2-3 are used).
 pub const NEWTON_MAX_ITER: u32 = 60;
-
-/// The per-instance state the kernel keeps between chunks.
-#[derive(Debug, Clone)]
-pub struct ModalState<R> {
-    /// `s::count(slots)` entries, see [`super::layout::s`].
-    pub state: Vec<R>,
-    pub metrics: [R; slot::COUNT],
-    /// Delayed-command ring buffer.
-    pub ring: Vec<R>,
-}
-
-impl<R: Real> ModalState<R> {
-    /// At rest, undeformed, theta = 0: the rigid coordinate (in units of e) is -theta_d.
-    pub fn initial(setup: &ModalSetup, theta_d: f64) -> Self {
-        let state = setup.initial_state(theta_d).into_iter().map(R::from_f64).collect();
-        Self { state, metrics: metrics_init(), ring: vec![R::zero(); setup.ring_slots as usize] }
-    }
-}
 
 /// Newton's relative tolerance: `|du| <= sqrt(eps) (1 - |u|)` leaves, by quadratic convergence, an
 /// error of order `eps (1 - |u|)`; and its absolute floor, a few ulp of u.
@@ -76,13 +59,6 @@ pub fn time_functions<R: Real>(pr: &[R], st: &[R], n: u32) -> (R, R) {
     } else {
         (pr[p::RHO_INF] + pr[p::RHO_SPAN] * st[s::RHO_P], pr[p::SINE_AMP] * st[s::SINE_S])
     }
-}
-
-/// sin(x) for any x through the portable sine on [-pi, pi].
-#[inline]
-fn sin_reduced<R: Real>(x: R) -> R {
-    let turns = (x * R::from_f64(1.0 / std::f64::consts::TAU) + R::from_f64(0.5)).floor();
-    sin_portable(x - turns * R::from_f64(std::f64::consts::TAU))
 }
 
 /// Advances the f64 recurrences from t_n to t_{n+1}.
@@ -494,7 +470,7 @@ pub fn initial_sample<R: Real>(pr: &[R], ur: &[u32], st: &mut [R], ring: &mut [R
 /// after the step from n - 1; metrics and the trajectory at every sample. A diverged instance is
 /// frozen. `traj` is the instance's trajectory (`traj_samples * 8` scalars) when it is captured.
 #[allow(clippy::too_many_arguments)]
-pub fn run_steps<R: Real>(pr: &[R], ur: &[u32], ms: &mut ModalState<R>, setup: &ModalSetup, n0: u32, n1: u32, mut traj: Option<&mut [R]>) {
+pub fn run_steps<R: Real>(pr: &[R], ur: &[u32], ms: &mut InstanceState<R>, setup: &ModalSetup, n0: u32, n1: u32, mut traj: Option<&mut [R]>) {
     let cfg = MetricConfig {
         dt: pr[p::DT],
         last_step: setup.steps,
