@@ -243,9 +243,9 @@ pub fn run_conformance(gpu: &Backend, scheme: KernelScheme, count: usize, seed: 
     }
     let batch = prepare_batch(&instances, &numerics, &capture).map_err(|e| e.to_string())?;
     let g = gpu.run(&batch, precision, &|_| {})?;
-    let c = Backend::Cpu.run(&batch, precision, &|_| {})?;
+    let c = Backend::CpuMirror.run(&batch, precision, &|_| {})?;
     let skip = precision == Precision::F32;
-    let c64 = if skip { Backend::Cpu.run(&batch, Precision::F64, &|_| {})? } else { c.clone() };
+    let c64 = if skip { Backend::CpuMirror.run(&batch, Precision::F64, &|_| {})? } else { c.clone() };
     // The same f32 runs from an initial error moved by 2^-20 relative (a few f32 ulp): a stable
     // instance forgets it, a chaotic one amplifies it to the size of its attractor.
     let perturbed = if skip {
@@ -253,7 +253,7 @@ pub fn run_conformance(gpu: &Backend, scheme: KernelScheme, count: usize, seed: 
         for td in &mut b.theta_d {
             *td *= 1.0 + 2f64.powi(-20);
         }
-        Backend::Cpu.run(&b, precision, &|_| {})?
+        Backend::CpuMirror.run(&b, precision, &|_| {})?
     } else {
         c.clone()
     };

@@ -5,7 +5,7 @@ use crate::gpu::{self, GpuContext};
 use crate::metrics::Metrics;
 use crate::params::{Instance, Numerics};
 use crate::real::Real;
-use crate::scheme::mirror::{run_mirror, BatchResult};
+use crate::scheme::mirror::{run_cpu, run_mirror, BatchResult};
 use crate::scheme::{prepare_batch, KernelBatch};
 
 /// Kernel precision.
@@ -34,21 +34,40 @@ impl Precision {
 /// Where kernels run.
 pub enum Backend {
     Gpu(Box<GpuContext>),
+    /// The CPU backend: the modal scheme in SIMD lane groups, FD on the scalar mirror.
     Cpu,
+    /// The scalar CPU mirror, one instance per task (`bench --backends cpu-mirror`: the reference
+    /// the lane engine and the GPU are checked against, timed for comparison).
+    CpuMirror,
 }
 
 impl Backend {
-    /// Opens the backend named `auto`, `gpu` or `cpu`. For `auto`, the second value says why the
-    /// CPU was chosen when it was.
+    /// Opens the backend named `auto`, `gpu` or `cpu`. The second value says what `auto` chose
+    /// and why.
+    ///
+    /// `auto` chooses by expected speed: a hardware adapter (discrete, integrated or virtual GPU)
+    /// when there is one; otherwise the CPU backend. A software adapter (device type `Cpu`, such
+    /// as Mesa's lavapipe) runs the kernel on the same cores as the CPU backend, through a shader
+    /// compiler that executes every branch of the kernel under a mask: measured on a 2-core
+    /// machine, the CPU backend ran the default sweep 1.4x faster (README, benchmark), and 8
+    /// instances 10x faster (no pipeline compile). `--backend gpu` still runs on it.
     pub fn open(choice: &str) -> Result<(Backend, Option<String>), String> {
         match choice {
             "cpu" => Ok((Backend::Cpu, None)),
+            "cpu-mirror" => Ok((Backend::CpuMirror, None)),
             "gpu" => GpuContext::new().map(|c| (Backend::Gpu(Box::new(c)), None)).map_err(|e| e.to_string()),
             "auto" => match GpuContext::new() {
-                Ok(c) => Ok((Backend::Gpu(Box::new(c)), None)),
+                Ok(c) if c.is_software() => Ok((
+                    Backend::Cpu,
+                    Some(format!("the only GPU adapter, {}, is a software renderer on these CPU cores; the CPU backend is faster, so auto uses it (--backend gpu runs on the adapter)", c.describe())),
+                )),
+                Ok(c) => {
+                    let why = format!("auto chose the hardware adapter {}", c.describe());
+                    Ok((Backend::Gpu(Box::new(c)), Some(why)))
+                }
                 Err(e) => Ok((Backend::Cpu, Some(format!("{e}; using the CPU backend")))),
             },
-            other => Err(format!("unknown backend `{other}` (expected auto, gpu or cpu)")),
+            other => Err(format!("unknown backend `{other}` (expected auto, gpu, cpu or cpu-mirror)")),
         }
     }
 
@@ -78,6 +97,7 @@ impl Backend {
         match self {
             Backend::Gpu(_) => "gpu",
             Backend::Cpu => "cpu",
+            Backend::CpuMirror => "cpu-mirror",
         }
     }
 
@@ -85,7 +105,17 @@ impl Backend {
     pub fn describe(&self) -> String {
         match self {
             Backend::Gpu(c) => c.describe(),
-            Backend::Cpu => format!("CPU mirror, {} threads", rayon::current_num_threads()),
+            Backend::Cpu => format!("CPU, {} threads, modal in {} lanes", rayon::current_num_threads(), crate::scheme::modal::lanes::lane_isa()),
+            Backend::CpuMirror => format!("CPU mirror (scalar), {} threads", rayon::current_num_threads()),
+        }
+    }
+
+    /// Whether the backend computes on this machine's CPU cores (the CPU backend, or a software
+    /// adapter such as lavapipe).
+    pub fn on_host_cpu(&self) -> bool {
+        match self {
+            Backend::Gpu(c) => c.is_software(),
+            Backend::Cpu | Backend::CpuMirror => true,
         }
     }
 
@@ -93,7 +123,7 @@ impl Backend {
     pub fn supports(&self, precision: Precision) -> bool {
         match self {
             Backend::Gpu(c) => precision == Precision::F32 || c.shader_f64,
-            Backend::Cpu => true,
+            Backend::Cpu | Backend::CpuMirror => true,
         }
     }
 
@@ -101,12 +131,15 @@ impl Backend {
     /// fraction done.
     pub fn run(&self, batch: &KernelBatch, precision: Precision, progress: &(dyn Fn(f64) + Sync)) -> Result<BatchResult, String> {
         match self {
-            Backend::Cpu => {
+            Backend::Cpu | Backend::CpuMirror => {
                 let n = batch.len().max(1) as f64;
                 let cb = |d: u64| progress(d as f64 / n);
-                Ok(match precision {
-                    Precision::F64 => run_mirror::<f64>(batch, &cb),
-                    Precision::F32 => run_mirror::<f32>(batch, &cb),
+                let scalar = matches!(self, Backend::CpuMirror);
+                Ok(match (precision, scalar) {
+                    (Precision::F64, false) => run_cpu::<f64>(batch, &cb),
+                    (Precision::F32, false) => run_cpu::<f32>(batch, &cb),
+                    (Precision::F64, true) => run_mirror::<f64>(batch, &cb),
+                    (Precision::F32, true) => run_mirror::<f32>(batch, &cb),
                 })
             }
             Backend::Gpu(ctx) => match precision {

@@ -456,7 +456,7 @@ fn cmd_devices() -> Result<(), String> {
         println!("    max workgroups per dimension: {}", a.max_compute_workgroups_per_dimension);
         println!("    max storage buffers per stage: {}", a.max_storage_buffers_per_shader_stage);
     }
-    println!("the first one is used by default; set FLEXSWEEP_ADAPTER=<part of a name> to choose");
+    println!("--backend gpu uses the first (set FLEXSWEEP_ADAPTER=<part of a name> to choose); --backend auto uses it only when it is a hardware GPU (device type other than Cpu), else the CPU backend");
     Ok(())
 }
 

@@ -324,3 +324,29 @@ fn negative_values_with_a_space_reach_validation() {
     }
     assert!(bad.is_empty(), "negative numbers are not parsed as values: {}", bad.join("; "));
 }
+
+/// `auto` chooses by expected speed: a software adapter (device type `Cpu`, e.g. lavapipe) is not
+/// preferred over the CPU backend, and what was chosen and why is said on screen.
+#[test]
+fn auto_does_not_prefer_a_software_adapter() {
+    let devices = stdout(&ok(&["devices"]));
+    let adapters: Vec<&str> = devices.lines().filter(|l| l.starts_with('[')).collect();
+    let only_software = adapters.iter().all(|l| l.trim_end().ends_with(", Cpu)"));
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("k");
+    let o = ok(&["simulate", "--tier", "kernel", "--horizon", "2", "--out", out.to_str().unwrap()]);
+    let err = stderr(&o);
+    if only_software {
+        assert!(err.contains("backend: cpu"), "auto with only a software adapter (or none) must run on the CPU backend:\n{err}");
+        if !adapters.is_empty() {
+            assert!(err.contains("software renderer"), "auto must say why it did not take the software adapter:\n{err}");
+        }
+    } else {
+        assert!(err.contains("backend: gpu") && err.contains("hardware adapter"), "auto with a hardware adapter must take it and say so:\n{err}");
+    }
+    // Asked for explicitly, the software adapter still runs.
+    if !adapters.is_empty() && only_software {
+        let o = ok(&["simulate", "--tier", "kernel", "--horizon", "2", "--backend", "gpu", "--out", dir.path().join("g").to_str().unwrap()]);
+        assert!(stderr(&o).contains("backend: gpu"), "{}", stderr(&o));
+    }
+}

@@ -87,6 +87,10 @@ pub struct GpuContext {
     /// Whether f64 kernels can run.
     pub shader_f64: bool,
     pub limits: wgpu::Limits,
+    /// The adapter's device type (decides `auto` and the dispatch sizing).
+    pub device_type: wgpu::DeviceType,
+    /// How batches are cut into dispatches and submissions on this adapter.
+    pub dispatch_plan: super::runner::DispatchPlan,
     /// Set by the device-lost callback.
     pub(crate) lost: Arc<Mutex<Option<String>>>,
     /// Compiled step pipelines by (precision, nodes): built once per sweep.
@@ -113,6 +117,7 @@ impl GpuContext {
             _ => adapters.into_iter().next().unwrap(),
         };
         let summary = summary(&adapter);
+        let device_type = adapter.get_info().device_type;
         let shader_f64 = summary.shader_f64;
         let features = if shader_f64 { wgpu::Features::SHADER_F64 } else { wgpu::Features::empty() };
         let limits = adapter.limits();
@@ -131,7 +136,14 @@ impl GpuContext {
         device.set_device_lost_callback(move |reason, msg| {
             *lost_cb.lock().unwrap() = Some(format!("{reason:?}: {msg}"));
         });
-        Ok(Self { device, queue, adapter: summary, shader_f64, limits, lost, pipelines: Mutex::new(Default::default()) })
+        let dispatch_plan = super::runner::DispatchPlan::for_adapter(&summary.name, device_type == wgpu::DeviceType::Cpu);
+        Ok(Self { device, queue, adapter: summary, shader_f64, limits, device_type, dispatch_plan, lost, pipelines: Mutex::new(Default::default()) })
+    }
+
+    /// Whether the adapter is a software renderer on the host's CPU (device type `Cpu`: Mesa's
+    /// lavapipe/llvmpipe, SwiftShader, WARP).
+    pub fn is_software(&self) -> bool {
+        self.device_type == wgpu::DeviceType::Cpu
     }
 
     /// A one-line description for screens and reports.

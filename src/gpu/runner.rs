@@ -1,6 +1,6 @@
 //! One batch on the GPU: kernel source, pipeline (built once per precision and node count),
-//! struct-of-arrays buffers, the time loop chunked over dispatches, readback of metrics and of
-//! the captured trajectories only.
+//! struct-of-arrays buffers, the time loop chunked over dispatches and submissions (see
+//! [`DispatchPlan`]), readback of metrics and of the captured trajectories only.
 
 use super::context::{GpuContext, GpuError};
 use crate::metrics::{metrics_init, slot};
@@ -17,18 +17,46 @@ pub const KERNEL_NAME: &str = "step_main";
 pub const MODAL_KERNEL_NAME: &str = "modal_main";
 /// Threads per workgroup (`@workgroup_size` in the shader).
 pub const WORKGROUP_SIZE: u32 = 64;
-/// Instance-steps per dispatch: enough to amortise a submit and the state's load and store.
-/// (A time-based controller was tried and dropped: on lavapipe a dispatch's time is dominated by
-/// the state traffic when it has few steps, and the controller shrank to 1 step per dispatch.)
-const INSTANCE_STEPS_PER_DISPATCH: u64 = 1 << 24;
-/// Upper bound of steps per dispatch (each thread loops over them). Seen on lavapipe (Mesa 22.3):
-/// dispatches of 12543-20001 steps per thread silently did not run (64 instances x 20001 steps of
-/// the nominal plant; one instance through a violently clamped barrier, beta = 0.2,
-/// rho_inf = 0.005), while the same runs in dispatches of 1024 steps completed and matched the
-/// mirror bit for bit; 1,000,000 instances x 16 steps per dispatch ran fine. Short dispatches cost nothing measurable; a batch that still comes back incomplete is
-/// retried once with [`RETRY_STEPS_PER_DISPATCH`] before it is reported as an error.
-const MAX_STEPS_PER_DISPATCH: u32 = 1024;
-const RETRY_STEPS_PER_DISPATCH: u32 = 64;
+/// How a batch's time loop is cut into dispatches and submissions on an adapter.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DispatchPlan {
+    /// Instance-steps per dispatch: enough to amortise the state's load and store per dispatch.
+    pub instance_steps_per_dispatch: u64,
+    /// Upper bound of steps per dispatch (each thread loops over them).
+    pub max_steps_per_dispatch: u32,
+    /// Steps per dispatch of the one retry of a batch that came back incomplete.
+    pub retry_steps_per_dispatch: u32,
+    /// Most dispatches recorded into one submission (one uniform slot and bind group each).
+    pub max_dispatches_per_submit: u32,
+    /// Target wall time of one submission, s: the host checks completion (and reports progress)
+    /// once per submission, with the next one already queued, so the device never waits on it.
+    pub submit_target_s: f64,
+}
+
+impl DispatchPlan {
+    /// The plan for an adapter. lavapipe (Mesa's llvmpipe, matched by name) keeps the workaround
+    /// it needs; a hardware adapter gets long dispatches and long submissions.
+    ///
+    /// lavapipe, seen with Mesa 22.3: dispatches of 12543-20001 steps per thread silently did not
+    /// run (64 instances x 20001 steps of the nominal plant; one instance through a violently
+    /// clamped barrier, beta = 0.2, rho_inf = 0.005), while the same runs in dispatches of 1024
+    /// steps completed and matched the mirror bit for bit; 1,000,000 instances x 16 steps per
+    /// dispatch ran fine. A batch that still comes back incomplete is retried once with
+    /// `retry_steps_per_dispatch`. (A time-based dispatch controller was tried there and dropped:
+    /// a dispatch's time is dominated by the state traffic when it has few steps, and the
+    /// controller shrank to 1 step per dispatch.)
+    pub fn for_adapter(name: &str, software: bool) -> Self {
+        let lavapipe = name.to_lowercase().contains("llvmpipe");
+        if lavapipe || software {
+            Self { instance_steps_per_dispatch: 1 << 24, max_steps_per_dispatch: 1024, retry_steps_per_dispatch: 64, max_dispatches_per_submit: 16, submit_target_s: 0.25 }
+        } else {
+            // Sized from an estimate, not a measurement (no hardware GPU was available): at
+            // 1e9-1e10 instance-steps/s, 2^28 per dispatch is 0.03-0.3 s, short of any watchdog;
+            // the submission size adapts to the measured time anyway.
+            Self { instance_steps_per_dispatch: 1 << 28, max_steps_per_dispatch: 8192, retry_steps_per_dispatch: 256, max_dispatches_per_submit: 64, submit_target_s: 0.25 }
+        }
+    }
+}
 
 /// The kernel's uniform block (`struct Dispatch` in `shaders/step.wgsl`); layout checked against
 /// the WGSL by naga reflection in `tests/gpu_layout.rs`.
@@ -212,7 +240,15 @@ fn read_back<T: bytemuck::Pod>(ctx: &GpuContext, src: &wgpu::Buffer, bytes: u64,
 }
 
 fn wait(ctx: &GpuContext, kernel: &str, batch: usize) -> Result<(), GpuError> {
-    let r = ctx.device.poll(wgpu::PollType::Wait { submission_index: None, timeout: None });
+    wait_until(ctx, None, kernel, batch)
+}
+
+fn wait_for(ctx: &GpuContext, index: wgpu::SubmissionIndex, kernel: &str, batch: usize) -> Result<(), GpuError> {
+    wait_until(ctx, Some(index), kernel, batch)
+}
+
+fn wait_until(ctx: &GpuContext, index: Option<wgpu::SubmissionIndex>, kernel: &str, batch: usize) -> Result<(), GpuError> {
+    let r = ctx.device.poll(wgpu::PollType::Wait { submission_index: index, timeout: None });
     if let Some(why) = ctx.lost.lock().unwrap().clone() {
         return Err(GpuError::DeviceLost { kernel: kernel.into(), batch, why });
     }
@@ -228,10 +264,11 @@ pub fn run_batch<R: Real>(
     batch_index: usize,
     progress: &dyn Fn(f64),
 ) -> Result<BatchResult, GpuError> {
-    match run_batch_with::<R>(ctx, batch, batch_index, progress, MAX_STEPS_PER_DISPATCH) {
+    let plan = ctx.dispatch_plan;
+    match run_batch_with::<R>(ctx, batch, batch_index, progress, plan.max_steps_per_dispatch) {
         Err(GpuError::Incomplete { why, .. }) => {
-            eprintln!("warning: kernel `{}`, batch {batch_index}: {why}; retrying with {RETRY_STEPS_PER_DISPATCH} steps per dispatch", batch_kernel::<R>(&batch.setup).1);
-            run_batch_with::<R>(ctx, batch, batch_index, progress, RETRY_STEPS_PER_DISPATCH)
+            eprintln!("warning: kernel `{}`, batch {batch_index}: {why}; retrying with {} steps per dispatch", batch_kernel::<R>(&batch.setup).1, plan.retry_steps_per_dispatch);
+            run_batch_with::<R>(ctx, batch, batch_index, progress, plan.retry_steps_per_dispatch)
         }
         other => other,
     }
@@ -296,9 +333,16 @@ fn run_batch_with<R: Real>(
     let b_metrics = storage("metrics", bytemuck::cast_slice(&metrics), true);
     let b_ring = storage("ring", bytemuck::cast_slice(&ring), true);
     let b_traj = storage("traj", bytemuck::cast_slice(&traj), true);
+    // One uniform slot per dispatch of a submission, each with its own bind group (the pipeline's
+    // layout is derived from the shader, so per-dispatch offsets are static bindings). A slot is
+    // rewritten only for a later submission: `write_buffer` is ordered on the queue after the
+    // submissions already made, so the one in flight keeps its values.
+    let plan = ctx.dispatch_plan;
+    let align = (ctx.limits.min_uniform_buffer_offset_alignment as u64).max(std::mem::size_of::<StepUniforms>() as u64);
+    let slots = plan.max_dispatches_per_submit.max(1) as u64;
     let b_uniform = dev.create_buffer(&wgpu::BufferDescriptor {
         label: Some("dispatch"),
-        size: std::mem::size_of::<StepUniforms>() as u64,
+        size: align * slots,
         usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
         mapped_at_creation: false,
     });
@@ -307,48 +351,83 @@ fn run_batch_with<R: Real>(
     }
     drop((params, uparams, state, metrics, ring, traj));
     let layout = pipe.get_bind_group_layout(0);
-    let entries: Vec<wgpu::BindGroupEntry> = [&b_uniform, &b_params, &b_uparams, &b_state, &b_metrics, &b_ring, &b_traj]
-        .iter()
-        .enumerate()
-        .map(|(i, b)| wgpu::BindGroupEntry { binding: i as u32, resource: b.as_entire_binding() })
+    let binds: Vec<wgpu::BindGroup> = (0..slots)
+        .map(|k| {
+            let uniform = wgpu::BufferBinding { buffer: &b_uniform, offset: k * align, size: wgpu::BufferSize::new(std::mem::size_of::<StepUniforms>() as u64) };
+            let mut entries = vec![wgpu::BindGroupEntry { binding: 0, resource: wgpu::BindingResource::Buffer(uniform) }];
+            for (i, b) in [&b_params, &b_uparams, &b_state, &b_metrics, &b_ring, &b_traj].iter().enumerate() {
+                entries.push(wgpu::BindGroupEntry { binding: i as u32 + 1, resource: b.as_entire_binding() });
+            }
+            dev.create_bind_group(&wgpu::BindGroupDescriptor { label: Some("step"), layout: &layout, entries: &entries })
+        })
         .collect();
-    let bind = dev.create_bind_group(&wgpu::BindGroupDescriptor { label: Some("step"), layout: &layout, entries: &entries });
 
     let total = setup.steps as u64 + 1; // samples n = 0..=steps
     // A modal step may run `substeps` sub-steps where the barrier is stiff: budget for them (seen on
     // lavapipe: 512 instances x 1024 modal steps of 3 sub-steps came back incomplete).
     let per_step = setup.substeps.max(1);
     let cap = (max_steps_per_dispatch / per_step).max(16).min(max_steps_per_dispatch);
-    let chunk = ((INSTANCE_STEPS_PER_DISPATCH / (n as u64 * per_step as u64)).clamp(1, total) as u32).min(cap);
+    let chunk = ((plan.instance_steps_per_dispatch / (n as u64 * per_step as u64)).clamp(1, total) as u32).min(cap);
     let mut step0 = 0u32;
-    while (step0 as u64) < total {
-        let count = chunk.min((total - step0 as u64) as u32);
-        let uni = StepUniforms {
-            n_instances: n as u32,
-            step0,
-            step_count: count,
-            last_step: setup.steps,
-            residual_start: setup.residual_start,
-            decimate: setup.decimate,
-            traj_samples: setup.traj_samples,
-            ring_slots: setup.ring_slots,
-        };
-        let scope = dev.push_error_scope(wgpu::ErrorFilter::Validation);
-        ctx.queue.write_buffer(&b_uniform, 0, bytemuck::bytes_of(&uni));
-        let mut enc = dev.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("step chunk") });
-        {
-            let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some(entry), timestamp_writes: None });
-            pass.set_pipeline(&pipe);
-            pass.set_bind_group(0, &bind, &[]);
-            pass.dispatch_workgroups(groups, 1, 1);
+    // Dispatches per submission: starts at 1 and grows toward `submit_target_s` from the measured
+    // time of the submissions so far; at most two submissions are in flight.
+    let mut per_submit = 1u32;
+    let mut in_flight: Option<(wgpu::SubmissionIndex, u32, std::time::Instant)> = None;
+    while (step0 as u64) < total || in_flight.is_some() {
+        let mut next = None;
+        if (step0 as u64) < total {
+            let scope = dev.push_error_scope(wgpu::ErrorFilter::Validation);
+            let first = step0;
+            let mut enc = dev.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("step chunks") });
+            {
+                let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some(entry), timestamp_writes: None });
+                pass.set_pipeline(&pipe);
+                for (k, bind) in binds.iter().enumerate().take(per_submit as usize) {
+                    if (step0 as u64) >= total {
+                        break;
+                    }
+                    let count = chunk.min((total - step0 as u64) as u32);
+                    let uni = StepUniforms {
+                        n_instances: n as u32,
+                        step0,
+                        step_count: count,
+                        last_step: setup.steps,
+                        residual_start: setup.residual_start,
+                        decimate: setup.decimate,
+                        traj_samples: setup.traj_samples,
+                        ring_slots: setup.ring_slots,
+                    };
+                    ctx.queue.write_buffer(&b_uniform, k as u64 * align, bytemuck::bytes_of(&uni));
+                    pass.set_bind_group(0, bind, &[]);
+                    pass.dispatch_workgroups(groups, 1, 1);
+                    step0 += count;
+                }
+            }
+            let index = ctx.queue.submit([enc.finish()]);
+            if let Some(err) = pollster::block_on(scope.pop()) {
+                return Err(GpuError::Kernel { kernel: entry.into(), batch: batch_index, why: format!("dispatches from step {first} failed validation: {err}") });
+            }
+            next = Some((index, step0, std::time::Instant::now()));
         }
-        ctx.queue.submit([enc.finish()]);
-        if let Some(err) = pollster::block_on(scope.pop()) {
-            return Err(GpuError::Kernel { kernel: entry.into(), batch: batch_index, why: format!("dispatch at step {step0} failed validation: {err}") });
+        // Wait for the older submission (the new one keeps the device busy meanwhile).
+        if let Some((index, done, started)) = in_flight.take() {
+            wait_for(ctx, index, entry, batch_index)?;
+            let took = started.elapsed().as_secs_f64();
+            progress(done as f64 / total as f64);
+            if took < plan.submit_target_s / 2.0 {
+                per_submit = (per_submit * 2).min(plan.max_dispatches_per_submit);
+            }
         }
-        wait(ctx, entry, batch_index)?;
-        step0 += count;
-        progress(step0 as f64 / total as f64);
+        in_flight = next;
+        if in_flight.is_none() {
+            break;
+        }
+        if (step0 as u64) >= total {
+            // The last submission: wait for it here.
+            let (index, done, _) = in_flight.take().unwrap();
+            wait_for(ctx, index, entry, batch_index)?;
+            progress(done as f64 / total as f64);
+        }
     }
 
     let raw: Vec<R> = read_back(ctx, &b_metrics, (slot::COUNT * n * R::BYTES) as u64, entry, batch_index)?;

@@ -1,8 +1,11 @@
-//! The CPU backend: runs a [`KernelBatch`] through the mirror of the kernels, one instance per
-//! task on a rayon pool. It is the reference the GPU is checked against, and the backend used when
-//! no adapter exists.
+//! The CPU backend: runs a [`KernelBatch`] on a rayon pool. [`run_mirror`] is the scalar mirror of
+//! the kernels, one instance per task: the reference the GPU is checked against. [`run_cpu`] is
+//! the CPU backend users run: the modal scheme through the lane engine (`modal/lanes.rs`, the same
+//! operations on 8 f64 or 16 f32 instances at once, bit-identical to the mirror), the FD scheme
+//! through the scalar mirror.
 
 use super::layout::TRAJ_COLUMNS;
+use super::modal::lanes::{lanes_for, run_lane_group, LaneResult};
 use super::modal::step::run_steps as modal_run_steps;
 use super::KernelScheme;
 use super::prepare::KernelBatch;
@@ -66,13 +69,44 @@ fn run_instance<R: Real>(batch: &KernelBatch, k: usize, samples: usize) -> ([R; 
     (st.metrics, traj.map(|t| (slot as usize, t)))
 }
 
-/// Runs the batch on the CPU mirror in precision `R`. `progress` is called with the number of
+/// Runs the batch on the CPU backend in precision `R`: the modal scheme in lane groups (see the
+/// module docs), the FD scheme on the scalar mirror. `progress` is called with the number of
+/// instances finished so far.
+pub fn run_cpu<R: Real>(batch: &KernelBatch, progress: &(dyn Fn(u64) + Sync)) -> BatchResult {
+    match (batch.setup.scheme, R::BYTES) {
+        (KernelScheme::Modal, 8) => run_lanes::<R, { lanes_for(8) }>(batch, progress),
+        (KernelScheme::Modal, _) => run_lanes::<R, { lanes_for(4) }>(batch, progress),
+        (KernelScheme::Fd, _) => run_mirror::<R>(batch, progress),
+    }
+}
+
+fn run_lanes<R: Real, const W: usize>(batch: &KernelBatch, progress: &(dyn Fn(u64) + Sync)) -> BatchResult {
+    let setup = batch.setup;
+    let done = AtomicU64::new(0);
+    let samples = setup.traj_samples as usize * TRAJ_COLUMNS.len();
+    let ks: Vec<usize> = (0..batch.len()).collect();
+    let per_group: Vec<Vec<LaneResult<R>>> = ks
+        .par_chunks(W)
+        .map(|group| {
+            let r = run_lane_group::<R, W>(batch, group, samples);
+            let d = done.fetch_add(group.len() as u64, Ordering::Relaxed) + group.len() as u64;
+            if d % 256 < group.len() as u64 {
+                progress(d);
+            }
+            r
+        })
+        .collect();
+    progress(batch.len() as u64);
+    collect_results(batch, per_group.into_iter().flatten())
+}
+
+/// Runs the batch on the scalar CPU mirror in precision `R`. `progress` is called with the number of
 /// instances finished so far.
 pub fn run_mirror<R: Real>(batch: &KernelBatch, progress: &(dyn Fn(u64) + Sync)) -> BatchResult {
     let setup = batch.setup;
     let done = AtomicU64::new(0);
     let samples = setup.traj_samples as usize * TRAJ_COLUMNS.len();
-    let per_instance: Vec<(Vec<f64>, Option<(usize, Vec<R>)>)> = (0..batch.len())
+    let per_instance: Vec<LaneResult<R>> = (0..batch.len())
         .into_par_iter()
         .map(|k| {
             let (metrics, traj) = run_instance::<R>(batch, k, samples);
@@ -80,10 +114,15 @@ pub fn run_mirror<R: Real>(batch: &KernelBatch, progress: &(dyn Fn(u64) + Sync))
             if d % 256 == 0 {
                 progress(d);
             }
-            (metrics.iter().map(|x| x.to_f64()).collect(), traj)
+            (metrics, traj)
         })
         .collect();
     progress(batch.len() as u64);
+    collect_results(batch, per_instance.into_iter())
+}
+
+/// Per-instance raw metrics and captured trajectories, in batch order, into a [`BatchResult`].
+fn collect_results<R: Real>(batch: &KernelBatch, per_instance: impl Iterator<Item = LaneResult<R>>) -> BatchResult {
     let mut trajectories = vec![Vec::new(); batch.traj_count];
     let mut raw_metrics = Vec::with_capacity(batch.len());
     for (m, traj) in per_instance {
@@ -93,8 +132,8 @@ pub fn run_mirror<R: Real>(batch: &KernelBatch, progress: &(dyn Fn(u64) + Sync))
                 .map(|c| std::array::from_fn(|i| c[i].to_f64()))
                 .collect();
         }
-        raw_metrics.push(m);
+        raw_metrics.push(m.iter().map(|x| x.to_f64()).collect());
     }
-    let metrics = raw_metrics.iter().map(|m| Metrics::from_slots(m)).collect();
+    let metrics = raw_metrics.iter().map(|m: &Vec<f64>| Metrics::from_slots(m)).collect();
     BatchResult { metrics, raw_metrics, trajectories }
 }

@@ -5,7 +5,9 @@
 //! equation so that a step cannot jump through the envelope the continuous law keeps (`step.rs`).
 //!
 //! `step.rs` is the CPU mirror of `shaders/modal.wgsl`: same names, same operation order.
+//! `lanes.rs` runs the same operations on many instances per core at once (the CPU backend).
 
+pub mod lanes;
 pub mod layout;
 pub mod modes;
 pub mod prepare;

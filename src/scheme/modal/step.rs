@@ -1,6 +1,7 @@
 //! CPU mirror of `shaders/modal.wgsl`: one instance, the same functions in the same order
 //! (`time_functions`, `sub_time_functions`, `measured_noise`, `outputs`, `propagate`, `finish`,
-//! `law_stiffness`, `affine_at`, `affine_sub`, `solve_torque`, `explicit_command`, `delayed_torque`, `advance_step`, `initial_sample`,
+//! `law_stiffness`, `affine_at`, `affine_sub`, `solve_torque`, `explicit_command`, `delayed_torque`, `advance_step` (here split into
+//! `step_knowns` and `advance_step_from`), `initial_sample`,
 //! `run_steps`), generic over the precision.
 //!
 //! ## One grid step, t_n -> t_{n+1}
@@ -344,12 +345,30 @@ pub struct StepOut<R> {
     pub rho: R,
 }
 
-/// One grid step n -> n+1, every kind in one loop (one copy of the propagation and of the solve,
-/// which keeps the GPU kernel small): a first pass over the whole step (FOH; delayed: known torque
-/// and the explicit law after it), redone as `substeps` sub-steps when the law is stiff at its
-/// start or turns out stiff at its end (undelayed only).
-pub fn advance_step<R: Real>(pr: &[R], ur: &[u32], st: &mut [R], ring: &mut [R], slots: usize, n: u32) -> StepOut<R> {
-    let half = R::from_f64(0.5);
+/// What a step knows before it propagates: the time functions and noise at its end, and the
+/// known torques (see [`step_knowns`]).
+#[derive(Debug, Clone, Copy)]
+pub struct Knowns<R> {
+    /// The sub-step recurrences at the step's start (f64: exp(-beta t), cos, sin).
+    pub rec0: [R; 3],
+    /// rho and the measured noise at t_{n+1}.
+    pub rho1: R,
+    pub nu1: R,
+    pub delayed: bool,
+    /// Applied torque at the start (0 at a delayed switch-on), the known end torque (delayed),
+    /// and the switch-on tail's torques (0 otherwise), N m.
+    pub tau_start: R,
+    pub tau_end_known: R,
+    pub tail0: R,
+    pub tail1: R,
+    /// Whether the law is stiff at the start (undelayed only): the step runs as sub-steps.
+    pub sub: bool,
+}
+
+/// The first part of [`advance_step`]: advances the f64 grid recurrences and returns what the
+/// step knows before it propagates.
+#[inline]
+pub fn step_knowns<R: Real>(pr: &[R], ur: &[u32], st: &mut [R], ring: &[R], n: u32) -> Knowns<R> {
     let rec0 = [st[s::RHO_P], st[s::SINE_C], st[s::SINE_S]];
     advance_time_functions(pr, st);
     let (rho1, sine1) = time_functions(pr, st, n + 1);
@@ -371,9 +390,27 @@ pub fn advance_step<R: Real>(pr: &[R], ur: &[u32], st: &mut [R], ring: &mut [R],
             tau_end_known = end;
         }
     }
+    let sub = !delayed && st[s::K_LAW] > pr[p::K_STIFF];
+    Knowns { rec0, rho1, nu1, delayed, tau_start, tau_end_known, tail0, tail1, sub }
+}
+
+/// One grid step n -> n+1, every kind in one loop (one copy of the propagation and of the solve,
+/// which keeps the GPU kernel small): a first pass over the whole step (FOH; delayed: known torque
+/// and the explicit law after it), redone as `substeps` sub-steps when the law is stiff at its
+/// start or turns out stiff at its end (undelayed only).
+pub fn advance_step<R: Real>(pr: &[R], ur: &[u32], st: &mut [R], ring: &mut [R], slots: usize, n: u32) -> StepOut<R> {
+    let kn = step_knowns(pr, ur, st, ring, n);
+    advance_step_from(pr, ur, st, ring, slots, n, &kn)
+}
+
+/// The rest of [`advance_step`], from the step's knowns (the CPU lane engine calls it for a lane
+/// whose step runs as sub-steps).
+pub fn advance_step_from<R: Real>(pr: &[R], ur: &[u32], st: &mut [R], ring: &mut [R], slots: usize, n: u32, kn: &Knowns<R>) -> StepOut<R> {
+    let half = R::from_f64(0.5);
+    let Knowns { rec0, rho1, nu1, delayed, tau_start, tau_end_known, tail0, tail1, sub } = *kn;
+    let mut sub = sub;
     let mut x = [R::zero(); MAX_SLOTS];
     let mut v = [R::zero(); MAX_SLOTS];
-    let mut sub = !delayed && st[s::K_LAW] > pr[p::K_STIFF];
     let mut out = StepOut { sub_peak: R::zero(), tau: tau_start, tau_left: tau_start, f: st[s::F], clamped: false, rho: rho1 };
     let (mut em_s, mut k_s, mut int_s) = (st[s::EM_PREV], st[s::K_LAW], st[s::INTEGRAL]);
     for _attempt in 0..2 {
@@ -466,19 +503,50 @@ pub fn initial_sample<R: Real>(pr: &[R], ur: &[u32], st: &mut [R], ring: &mut [R
     StepOut { sub_peak: R::zero(), tau, tau_left: tau, f: f0, clamped, rho: rho0 }
 }
 
-/// Runs samples `n0..n1` (exclusive) of one instance: sample 0 from the initial state, sample n > 0
-/// after the step from n - 1; metrics and the trajectory at every sample. A diverged instance is
-/// frozen. `traj` is the instance's trajectory (`traj_samples * 8` scalars) when it is captured.
-#[allow(clippy::too_many_arguments)]
-pub fn run_steps<R: Real>(pr: &[R], ur: &[u32], ms: &mut InstanceState<R>, setup: &ModalSetup, n0: u32, n1: u32, mut traj: Option<&mut [R]>) {
-    let cfg = MetricConfig {
+/// The metric configuration of an instance (its parameter row and the batch setup).
+#[inline]
+pub fn metric_config<R: Real>(pr: &[R], setup: &ModalSetup) -> MetricConfig<R> {
+    MetricConfig {
         dt: pr[p::DT],
         last_step: setup.steps,
         residual_start: setup.residual_start,
         settle_tol: pr[p::SETTLE_TOL],
         theta_d: pr[p::THETA_D],
         tip_bound: pr[p::TIP_BOUND],
-    };
+    }
+}
+
+/// Folds the sample at step `n` (the step's `out` and the state's outputs `(e, e_t, w(l))`) into
+/// the metrics and the trajectory. Returns false when the instance diverged.
+#[allow(clippy::too_many_arguments)]
+#[inline]
+pub fn record_sample<R: Real>(pr: &[R], ur: &[u32], metrics: &mut [R; slot::COUNT], cfg: &MetricConfig<R>, decimate: u32, n: u32, out: &StepOut<R>, o: (R, R, R), traj: Option<&mut [R]>) -> bool {
+    let (e, edot, w_tip) = o;
+    let t = R::from_f64(n as f64) * pr[p::DT];
+    let sample = Sample { n, t, e, rho: out.rho, w_tip, tau: out.tau, tau_left: out.tau_left, f: out.f, clamped: out.clamped };
+    // Peaks between samples (stiff sub-steps) count too; metrics_update keeps the verdict rule.
+    if n > 0 {
+        metrics[slot::MAX_E_OVER_RHO] = metrics[slot::MAX_E_OVER_RHO].max(out.sub_peak);
+    }
+    if !metrics_update(metrics, &sample, cfg) {
+        return false;
+    }
+    if ur[u::TRAJ_SLOT] != NO_TRAJECTORY && n % decimate == 0 {
+        if let Some(tr) = traj {
+            let base = (n / decimate) as usize * TRAJ_COLUMNS.len();
+            let row = [t, e + pr[p::THETA_D], edot, e, out.rho, w_tip, out.tau, out.f];
+            tr[base..base + TRAJ_COLUMNS.len()].copy_from_slice(&row);
+        }
+    }
+    true
+}
+
+/// Runs samples `n0..n1` (exclusive) of one instance: sample 0 from the initial state, sample n > 0
+/// after the step from n - 1; metrics and the trajectory at every sample. A diverged instance is
+/// frozen. `traj` is the instance's trajectory (`traj_samples * 8` scalars) when it is captured.
+#[allow(clippy::too_many_arguments)]
+pub fn run_steps<R: Real>(pr: &[R], ur: &[u32], ms: &mut InstanceState<R>, setup: &ModalSetup, n0: u32, n1: u32, mut traj: Option<&mut [R]>) {
+    let cfg = metric_config(pr, setup);
     let slots = setup.slots;
     for n in n0..n1 {
         if ms.metrics[slot::DIVERGED] > R::zero() {
@@ -489,21 +557,8 @@ pub fn run_steps<R: Real>(pr: &[R], ur: &[u32], ms: &mut InstanceState<R>, setup
             let (x, rest) = ms.state[s::X0..].split_at(slots);
             outputs(pr, x, &rest[..slots], slots)
         };
-        let t = R::from_f64(n as f64) * pr[p::DT];
-        let sample = Sample { n, t, e, rho: out.rho, w_tip, tau: out.tau, tau_left: out.tau_left, f: out.f, clamped: out.clamped };
-        // Peaks between samples (stiff sub-steps) count too; metrics_update keeps the verdict rule.
-        if n > 0 {
-            ms.metrics[slot::MAX_E_OVER_RHO] = ms.metrics[slot::MAX_E_OVER_RHO].max(out.sub_peak);
-        }
-        if !metrics_update(&mut ms.metrics, &sample, &cfg) {
+        if !record_sample(pr, ur, &mut ms.metrics, &cfg, setup.decimate, n, &out, (e, edot, w_tip), traj.as_deref_mut()) {
             return;
-        }
-        if ur[u::TRAJ_SLOT] != NO_TRAJECTORY && n % setup.decimate == 0 {
-            if let Some(tr) = traj.as_deref_mut() {
-                let base = (n / setup.decimate) as usize * TRAJ_COLUMNS.len();
-                let row = [t, e + pr[p::THETA_D], edot, e, out.rho, w_tip, out.tau, out.f];
-                tr[base..base + TRAJ_COLUMNS.len()].copy_from_slice(&row);
-            }
         }
     }
 }

@@ -14,6 +14,9 @@ use crate::sampling::SplitMix64;
 use crate::scheme::{prepare_batch, KernelBatch};
 use std::time::Instant;
 
+pub mod flops;
+use flops::{count_flops, f64_peak_gflops, FlopCount};
+
 /// The benchmark's instance set of size `n` (seeded: the same on every run).
 pub fn bench_instances(n: usize) -> Vec<(u32, Instance)> {
     let mut rng = SplitMix64::new(2019);
@@ -54,6 +57,11 @@ pub struct BenchRow {
     pub setup_s: f64,
     /// Whether `wall_s` was extrapolated from a smaller measured CPU run.
     pub extrapolated: bool,
+    /// Counted operations per instance-step of this scheme and precision (`flops.rs`).
+    pub flops: FlopCount,
+    /// Whether the backend computes on this machine's CPU cores (the CPU backend, a software
+    /// adapter), so that the CPU's f64 peak is the right yardstick.
+    pub on_host_cpu: bool,
     /// Worst relative deviation from the truth tier over the accuracy sample: max |e|/rho, tips.
     pub err_e_over_rho: f64,
     pub err_tip: f64,
@@ -63,6 +71,10 @@ impl BenchRow {
     /// Instance-steps per wall second (kernel run).
     pub fn rate(&self) -> f64 {
         self.instances as f64 * (self.steps as f64 + 1.0) / self.wall_s
+    }
+    /// Counted floating-point operations per wall second of the kernel run, GFLOP/s.
+    pub fn gflops(&self) -> f64 {
+        self.rate() * self.flops.flops_per_step * 1e-9
     }
     /// Simulated instance-seconds per wall second (setup included).
     pub fn sim_rate(&self) -> f64 {
@@ -80,6 +92,9 @@ fn time_run(be: &Backend, batch: &KernelBatch, p: Precision) -> Result<(f64, Vec
     }
     Ok((wall, r.metrics))
 }
+
+/// Instances whose operations are counted for the flops/step column.
+pub const FLOP_COUNT_INSTANCES: usize = 32;
 
 /// Instances of the accuracy sample (the first of the set), compared with the truth tier.
 pub const ACCURACY_SAMPLE: usize = 4;
@@ -155,17 +170,26 @@ pub fn run_bench_table(
                 }
             }
         }
+        // Operations per step, counted on the CPU mirror (the same operations on every backend).
+        let mut counted = Vec::new();
+        for &p in &precisions {
+            let probe = prepare_batch(&bench_instances(FLOP_COUNT_INSTANCES), &numerics, &[]).map_err(|e| e.to_string())?;
+            counted.push(match p {
+                Precision::F64 => count_flops::<f64>(&probe),
+                Precision::F32 => count_flops::<f32>(&probe),
+            });
+        }
         for &n in counts {
             let t = Instant::now();
             let batch = prepare_batch(&bench_instances(n), &numerics, &[]).map_err(|e| e.to_string())?;
             let setup_s = t.elapsed().as_secs_f64();
-            for &p in &precisions {
+            for (pi, &p) in precisions.iter().enumerate() {
                 for be in &opened {
                     if !be.supports(p) {
                         continue;
                     }
                     let (wall, setup, extrapolated, metrics) = match be {
-                        Backend::Cpu if cpu_max_instances > 0 && n > cpu_max_instances => {
+                        Backend::Cpu | Backend::CpuMirror if cpu_max_instances > 0 && n > cpu_max_instances => {
                             // Time a smaller batch and scale by instance-steps.
                             let t = Instant::now();
                             let small = prepare_batch(&bench_instances(cpu_max_instances), &numerics, &[]).map_err(|e| e.to_string())?;
@@ -193,6 +217,8 @@ pub fn run_bench_table(
                         wall_s: wall,
                         setup_s: setup,
                         extrapolated,
+                        flops: counted[pi],
+                        on_host_cpu: be.on_host_cpu(),
                         err_e_over_rho,
                         err_tip,
                     });
@@ -201,19 +227,29 @@ pub fn run_bench_table(
         }
     }
     print_table(&rows);
+    let threads = rayon::current_num_threads();
+    match f64_peak_gflops(threads) {
+        Some((peak, how)) => {
+            println!();
+            println!("flops/step: counted on the CPU mirror over {FLOP_COUNT_INSTANCES} instances (+ - * / neg sqrt; of which divisions and square roots in brackets).");
+            println!("% peak: of this machine's nominal f64 peak, {peak:.0} GFLOP/s ({how}); only for backends computing on these cores.");
+        }
+        None => println!("flops/step: counted on the CPU mirror; this machine's f64 peak is unknown (no /proc/cpuinfo)."),
+    }
     Ok(())
 }
 
 /// Prints rows with the speed-up over the FD scheme on the same backend, count and precision.
 pub fn print_table(rows: &[BenchRow]) {
-    println!("| scheme | backend | adapter | precision | instances | steps x dt | setup s | run s | instance-steps/s | sim s / wall s | vs fd | max e/rho err | tip err |");
-    println!("|---|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
+    let peak = f64_peak_gflops(rayon::current_num_threads()).map(|p| p.0);
+    println!("| scheme | backend | adapter | precision | instances | steps x dt | setup s | run s | instance-steps/s | sim s / wall s | flops/step | GFLOP/s | % peak | vs fd | max e/rho err | tip err |");
+    println!("|---|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
     for r in rows {
         let fd = rows.iter().find(|c| c.scheme == KernelScheme::Fd && c.backend == r.backend && c.instances == r.instances && c.precision == r.precision);
         let ratio = fd.map(|c| format!("{:.2}x", (c.wall_s + c.setup_s) / (r.wall_s + r.setup_s))).unwrap_or_else(|| "-".into());
         let approx = if r.extrapolated { "~" } else { "" };
         println!(
-            "| {} | {} | {} | {} | {} | {} x {:.3e} | {approx}{:.3} | {approx}{:.3} | {:.3e} | {:.3e} | {} | {:.1e} | {:.1e} |",
+            "| {} | {} | {} | {} | {} | {} x {:.3e} | {approx}{:.3} | {approx}{:.3} | {:.3e} | {:.3e} | {:.0} ({:.1}) | {:.2} | {} | {} | {:.1e} | {:.1e} |",
             r.discretisation,
             r.backend,
             r.adapter,
@@ -225,6 +261,13 @@ pub fn print_table(rows: &[BenchRow]) {
             r.wall_s,
             r.rate(),
             r.sim_rate(),
+            r.flops.flops_per_step,
+            r.flops.divs_per_step,
+            r.gflops(),
+            match peak {
+                Some(pk) if r.on_host_cpu => format!("{:.1} %", 100.0 * r.gflops() / pk),
+                _ => "-".into(),
+            },
             ratio,
             r.err_e_over_rho,
             r.err_tip

@@ -1,0 +1,79 @@
+//! The CPU lane engine (`scheme/modal/lanes.rs`) against the scalar CPU mirror
+//! (`scheme/modal/step.rs`): the same operations in the same order, so every raw metric slot and
+//! every trajectory sample must be bit-identical, in f64 and in f32. The instance set takes every
+//! path of the step: the conformance set (random gains and plants, noise, common and differing
+//! delays, instances that leave the envelope and instances that diverge) plus tight envelopes
+//! whose barrier turns stiff (the lanes' fallback to the mirror's sub-steps), in batches whose size
+//! is not a multiple of the lane width (padding lanes).
+
+use flexsweep::conform::conformance_instances;
+use flexsweep::engine::{Backend, Precision};
+use flexsweep::params::*;
+use flexsweep::sampling::SplitMix64;
+use flexsweep::scheme::mirror::BatchResult;
+use flexsweep::scheme::prepare_batch;
+
+fn tight_instances(n: usize, seed: u64) -> Vec<Instance> {
+    let mut rng = SplitMix64::new(seed);
+    (0..n)
+        .map(|_| {
+            let mut inst = Instance::paper(1, "ppc", false).unwrap();
+            inst.plant.l *= rng.uniform(0.8, 1.2);
+            inst.plant.ei *= rng.uniform(0.8, 1.2);
+            inst.envelope.rho_inf = rng.uniform(0.004, 0.02);
+            inst.envelope.beta = rng.uniform(0.08, 0.25);
+            inst.law = Law::Ppc(PpcGains { k1: rng.uniform(10.0, 40.0), k2: rng.uniform(0.05, 0.3), k3: rng.uniform(150.0, 500.0), k4: rng.uniform(0.3, 3.0) });
+            inst
+        })
+        .collect()
+}
+
+fn assert_identical(name: &str, a: &BatchResult, b: &BatchResult) {
+    assert_eq!(a.raw_metrics.len(), b.raw_metrics.len());
+    for (i, (x, y)) in a.raw_metrics.iter().zip(&b.raw_metrics).enumerate() {
+        for (k, (p, q)) in x.iter().zip(y).enumerate() {
+            assert!(p.to_bits() == q.to_bits(), "{name}: instance {i}, metric slot {k}: lanes {q:e} vs mirror {p:e}");
+        }
+    }
+    assert_eq!(a.trajectories.len(), b.trajectories.len());
+    for (s, (x, y)) in a.trajectories.iter().zip(&b.trajectories).enumerate() {
+        assert_eq!(x.len(), y.len());
+        for (r, (p, q)) in x.iter().zip(y).enumerate() {
+            for c in 0..8 {
+                assert!(p[c].to_bits() == q[c].to_bits(), "{name}: trajectory {s}, row {r}, column {c}: lanes {:e} vs mirror {:e}", q[c], p[c]);
+            }
+        }
+    }
+}
+
+fn check(name: &str, insts: &[Instance], horizon: f64, capture: &[usize]) {
+    let rows: Vec<(u32, Instance)> = insts.iter().enumerate().map(|(i, x)| (i as u32, *x)).collect();
+    let batch = prepare_batch(&rows, &Numerics { horizon_s: horizon, ..Numerics::default() }, capture).unwrap();
+    for p in [Precision::F64, Precision::F32] {
+        let mirror = Backend::CpuMirror.run(&batch, p, &|_| {}).unwrap();
+        let lanes = Backend::Cpu.run(&batch, p, &|_| {}).unwrap();
+        assert_identical(&format!("{name}, {}", p.name()), &mirror, &lanes);
+    }
+}
+
+#[test]
+fn lanes_match_the_mirror_bit_for_bit_on_the_conformance_set() {
+    // 45 instances: 5 full groups of 8 f64 lanes and a partial one; differing delays.
+    let insts: Vec<Instance> = conformance_instances(45, 11).into_iter().map(|(_, i)| i).collect();
+    check("conformance set", &insts, 20.0, &[0, 5, 44]);
+}
+
+#[test]
+fn lanes_match_the_mirror_on_a_common_delay_and_on_stiff_barriers() {
+    // One common delay (put on the grid: the switch-on and ring paths at phi = 0).
+    let mut insts = tight_instances(12, 3);
+    for (i, inst) in insts.iter_mut().enumerate() {
+        if i % 3 == 0 {
+            inst.und = Und::paper();
+        }
+    }
+    check("common delay", &insts, 30.0, &[1]);
+    // Tight envelopes, no delay: the barrier turns stiff and lanes fall back to sub-steps.
+    let insts = tight_instances(19, 5);
+    check("tight envelopes", &insts, 60.0, &[2, 18]);
+}
