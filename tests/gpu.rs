@@ -85,7 +85,8 @@ fn kernel_tier_gpu_matches_cpu_for_the_paper_cases() {
 #[test]
 fn batches_split_to_the_binding_limit_give_the_same_metrics() {
     let Some(Backend::Gpu(ctx)) = gpu() else { return };
-    // Shrink the binding limit seen by the engine so that 300 instances need several batches.
+    // Shrink the binding limit seen by the engine so that 300 instances need several batches (of
+    // one size, which reuse one set of buffers, and a last smaller one).
     let mut small = GpuContext::new().unwrap();
     small.limits.max_storage_buffer_binding_size = 64 * 1024;
     let instances: Vec<(u32, Instance)> = flexsweep::bench::bench_instances(300);

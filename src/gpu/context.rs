@@ -93,6 +93,8 @@ pub struct GpuContext {
     pub dispatch_plan: super::runner::DispatchPlan,
     /// Set by the device-lost callback.
     pub(crate) lost: Arc<Mutex<Option<String>>>,
+    /// The last batch's buffers and bind groups, reused by the next batch of the same sizes.
+    pub(crate) buffers: Mutex<Option<super::runner::BatchBuffers>>,
     /// Compiled step pipelines by (precision, nodes): built once per sweep.
     pub(crate) pipelines: Mutex<std::collections::HashMap<(String, usize), wgpu::ComputePipeline>>,
 }
@@ -137,7 +139,7 @@ impl GpuContext {
             *lost_cb.lock().unwrap() = Some(format!("{reason:?}: {msg}"));
         });
         let dispatch_plan = super::runner::DispatchPlan::for_adapter(&summary.name, device_type == wgpu::DeviceType::Cpu);
-        Ok(Self { device, queue, adapter: summary, shader_f64, limits, device_type, dispatch_plan, lost, pipelines: Mutex::new(Default::default()) })
+        Ok(Self { device, queue, adapter: summary, shader_f64, limits, device_type, dispatch_plan, buffers: Mutex::new(None), lost, pipelines: Mutex::new(Default::default()) })
     }
 
     /// Whether the adapter is a software renderer on the host's CPU (device type `Cpu`: Mesa's

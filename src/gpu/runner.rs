@@ -9,7 +9,6 @@ use crate::scheme::layout::{wgsl_constants, TRAJ_COLUMNS};
 use crate::scheme::mirror::BatchResult;
 use crate::scheme::{BatchSetup, KernelBatch, KernelScheme};
 use crate::metrics::Metrics;
-use wgpu::util::DeviceExt;
 
 /// Entry point of `shaders/step.wgsl` (FD).
 pub const KERNEL_NAME: &str = "step_main";
@@ -188,8 +187,78 @@ fn soa<T: Copy + Default>(rows: &[T], width: usize, n: usize, f: impl Fn(T) -> T
     out
 }
 
+/// The key a pipeline is cached under: scheme and precision, and its node or mode-slot count.
+fn pipeline_key(setup: &BatchSetup, precision: &str) -> (String, usize) {
+    (format!("{}-{precision}", setup.scheme.name()), setup.nodes.max(setup.slots))
+}
+
+/// What decides whether a batch can reuse the previous batch's buffers.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct BufferSizes {
+    pipeline: (String, usize),
+    /// Bytes of params, uparams, state, metrics, ring, traj.
+    bytes: [u64; 6],
+    uniform_slots: u64,
+}
+
+/// One batch's device buffers and bind groups, owned by the [`GpuContext`] and kept for the next
+/// batch of the same sizes.
+pub(crate) struct BatchBuffers {
+    sizes: BufferSizes,
+    /// params, uparams, state, metrics, ring, traj (bindings 1-6).
+    storage: [wgpu::Buffer; 6],
+    /// One uniform slot per dispatch of a submission, `align` bytes apart (binding 0).
+    uniform: wgpu::Buffer,
+    align: u64,
+    /// One bind group per uniform slot.
+    binds: Vec<wgpu::BindGroup>,
+}
+
+impl BatchBuffers {
+    fn new(ctx: &GpuContext, pipe: &wgpu::ComputePipeline, sizes: BufferSizes, entry: &str, batch: usize) -> Result<Self, GpuError> {
+        let dev = &ctx.device;
+        let scope = dev.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
+        let labels = ["params", "uparams", "state", "metrics", "ring", "traj"];
+        let storage = std::array::from_fn(|k| {
+            dev.create_buffer(&wgpu::BufferDescriptor {
+                label: Some(labels[k]),
+                // wgpu needs a size that is a multiple of 4 and not 0.
+                size: sizes.bytes[k].max(4).next_multiple_of(4),
+                usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::COPY_DST,
+                mapped_at_creation: false,
+            })
+        });
+        // One uniform slot per dispatch of a submission, each with its own bind group (the
+        // pipeline's layout is derived from the shader, so per-dispatch offsets are static
+        // bindings). A slot is rewritten only for a later submission: `write_buffer` is ordered on
+        // the queue after the submissions already made, so the one in flight keeps its values.
+        let align = (ctx.limits.min_uniform_buffer_offset_alignment as u64).max(std::mem::size_of::<StepUniforms>() as u64);
+        let uniform = dev.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("dispatch"),
+            size: align * sizes.uniform_slots,
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        if let Some(err) = pollster::block_on(scope.pop()) {
+            return Err(GpuError::Kernel { kernel: entry.into(), batch, why: format!("buffer allocation failed: {err}") });
+        }
+        let layout = pipe.get_bind_group_layout(0);
+        let binds = (0..sizes.uniform_slots)
+            .map(|k| {
+                let slot = wgpu::BufferBinding { buffer: &uniform, offset: k * align, size: wgpu::BufferSize::new(std::mem::size_of::<StepUniforms>() as u64) };
+                let mut entries = vec![wgpu::BindGroupEntry { binding: 0, resource: wgpu::BindingResource::Buffer(slot) }];
+                for (i, b) in storage.iter().enumerate() {
+                    entries.push(wgpu::BindGroupEntry { binding: i as u32 + 1, resource: b.as_entire_binding() });
+                }
+                dev.create_bind_group(&wgpu::BindGroupDescriptor { label: Some("step"), layout: &layout, entries: &entries })
+            })
+            .collect();
+        Ok(Self { sizes, storage, uniform, align, binds })
+    }
+}
+
 fn pipeline(ctx: &GpuContext, setup: &BatchSetup, precision: &str, source: &str, entry: &'static str, batch: usize) -> Result<wgpu::ComputePipeline, GpuError> {
-    let key = (format!("{}-{precision}", setup.scheme.name()), setup.nodes.max(setup.slots));
+    let key = pipeline_key(setup, precision);
     if let Some(p) = ctx.pipelines.lock().unwrap().get(&key) {
         return Ok(p.clone());
     }
@@ -319,48 +388,27 @@ fn run_batch_with<R: Real>(
     let traj = vec![R::zero(); traj_len as usize];
 
     let dev = &ctx.device;
-    let storage = |label: &str, bytes: &[u8], rw: bool| {
-        let mut usage = wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC;
-        if rw {
-            usage |= wgpu::BufferUsages::COPY_DST;
-        }
-        dev.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some(label), contents: bytes, usage })
-    };
-    let scope = dev.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
-    let b_params = storage("params", bytemuck::cast_slice(&params), false);
-    let b_uparams = storage("uparams", bytemuck::cast_slice(&uparams), false);
-    let b_state = storage("state", bytemuck::cast_slice(&state), true);
-    let b_metrics = storage("metrics", bytemuck::cast_slice(&metrics), true);
-    let b_ring = storage("ring", bytemuck::cast_slice(&ring), true);
-    let b_traj = storage("traj", bytemuck::cast_slice(&traj), true);
-    // One uniform slot per dispatch of a submission, each with its own bind group (the pipeline's
-    // layout is derived from the shader, so per-dispatch offsets are static bindings). A slot is
-    // rewritten only for a later submission: `write_buffer` is ordered on the queue after the
-    // submissions already made, so the one in flight keeps its values.
     let plan = ctx.dispatch_plan;
-    let align = (ctx.limits.min_uniform_buffer_offset_alignment as u64).max(std::mem::size_of::<StepUniforms>() as u64);
-    let slots = plan.max_dispatches_per_submit.max(1) as u64;
-    let b_uniform = dev.create_buffer(&wgpu::BufferDescriptor {
-        label: Some("dispatch"),
-        size: align * slots,
-        usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
-        mapped_at_creation: false,
-    });
-    if let Some(err) = pollster::block_on(scope.pop()) {
-        return Err(GpuError::Kernel { kernel: entry.into(), batch: batch_index, why: format!("buffer allocation failed: {err}") });
+    let sizes = BufferSizes {
+        pipeline: pipeline_key(&setup, R::NAME),
+        bytes: [params.len() * R::BYTES, uparams.len() * 4, state.len() * R::BYTES, metrics.len() * R::BYTES, ring.len() * R::BYTES, traj.len() * R::BYTES].map(|b| b as u64),
+        uniform_slots: plan.max_dispatches_per_submit.max(1) as u64,
+    };
+    // The buffers and bind groups of the previous batch are reused when this batch has the same
+    // sizes and pipeline (every batch of a sweep but its last): only their contents are written.
+    let mut cache = ctx.buffers.lock().unwrap();
+    let reuse = cache.as_ref().is_some_and(|b| b.sizes == sizes);
+    if !reuse {
+        *cache = None; // free the old set before allocating the new one
+        *cache = Some(BatchBuffers::new(ctx, &pipe, sizes, entry, batch_index)?);
+    }
+    let bufs = cache.as_ref().expect("buffers were just made");
+    for (buffer, bytes) in bufs.storage.iter().zip([bytemuck::cast_slice::<R, u8>(&params), bytemuck::cast_slice(&uparams), bytemuck::cast_slice(&state), bytemuck::cast_slice(&metrics), bytemuck::cast_slice(&ring), bytemuck::cast_slice(&traj)]) {
+        ctx.queue.write_buffer(buffer, 0, bytes);
     }
     drop((params, uparams, state, metrics, ring, traj));
-    let layout = pipe.get_bind_group_layout(0);
-    let binds: Vec<wgpu::BindGroup> = (0..slots)
-        .map(|k| {
-            let uniform = wgpu::BufferBinding { buffer: &b_uniform, offset: k * align, size: wgpu::BufferSize::new(std::mem::size_of::<StepUniforms>() as u64) };
-            let mut entries = vec![wgpu::BindGroupEntry { binding: 0, resource: wgpu::BindingResource::Buffer(uniform) }];
-            for (i, b) in [&b_params, &b_uparams, &b_state, &b_metrics, &b_ring, &b_traj].iter().enumerate() {
-                entries.push(wgpu::BindGroupEntry { binding: i as u32 + 1, resource: b.as_entire_binding() });
-            }
-            dev.create_bind_group(&wgpu::BindGroupDescriptor { label: Some("step"), layout: &layout, entries: &entries })
-        })
-        .collect();
+    let [_, _, _, b_metrics, _, b_traj] = &bufs.storage;
+    let (b_uniform, binds, align) = (&bufs.uniform, &bufs.binds, bufs.align);
 
     let total = setup.steps as u64 + 1; // samples n = 0..=steps
     // A modal step may run `substeps` sub-steps where the barrier is stiff: budget for them (seen on
@@ -397,7 +445,7 @@ fn run_batch_with<R: Real>(
                         traj_samples: setup.traj_samples,
                         ring_slots: setup.ring_slots,
                     };
-                    ctx.queue.write_buffer(&b_uniform, k as u64 * align, bytemuck::bytes_of(&uni));
+                    ctx.queue.write_buffer(b_uniform, k as u64 * align, bytemuck::bytes_of(&uni));
                     pass.set_bind_group(0, bind, &[]);
                     pass.dispatch_workgroups(groups, 1, 1);
                     step0 += count;
@@ -430,7 +478,7 @@ fn run_batch_with<R: Real>(
         }
     }
 
-    let raw: Vec<R> = read_back(ctx, &b_metrics, (slot::COUNT * n * R::BYTES) as u64, entry, batch_index)?;
+    let raw: Vec<R> = read_back(ctx, b_metrics, (slot::COUNT * n * R::BYTES) as u64, entry, batch_index)?;
     let mut raw_metrics = Vec::with_capacity(n);
     for i in 0..n {
         let m: Vec<f64> = (0..slot::COUNT).map(|k| raw[k * n + i].to_f64()).collect();
@@ -449,7 +497,7 @@ fn run_batch_with<R: Real>(
     }
     let mut trajectories = Vec::new();
     if batch.traj_count > 0 {
-        let t: Vec<R> = read_back(ctx, &b_traj, traj_len * R::BYTES as u64, entry, batch_index)?;
+        let t: Vec<R> = read_back(ctx, b_traj, traj_len * R::BYTES as u64, entry, batch_index)?;
         let per = setup.traj_samples as usize * TRAJ_COLUMNS.len();
         for slot_i in 0..batch.traj_count {
             trajectories.push(
