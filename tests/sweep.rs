@@ -115,6 +115,12 @@ fn run_writes_rows_summary_trajectories_and_copies() {
         assert_eq!(r[0], i.to_string());
         assert_eq!(r.len(), header.len());
     }
+    // Its axes are columns: case and und (expansion order: case slowest, und fastest).
+    assert_eq!(&header[1..4], &["case", "und", "law"], "{header:?}");
+    for (i, r) in rows.iter().enumerate() {
+        assert_eq!(r[c("case")], if i < 4 { "1" } else { "2" }, "row {i}");
+        assert_eq!(r[c("und")], if i % 2 == 1 { "true" } else { "false" }, "row {i}");
+    }
     // The paper's claim 3, read off the sweep: ppc rows stay inside, pid rows leave.
     for r in &rows {
         let left = !r[c("first_violation_s")].is_empty();
@@ -137,8 +143,11 @@ fn run_writes_rows_summary_trajectories_and_copies() {
     let before = read(&out.join("metrics.csv"));
     run_ok(&["run", repo("sweeps/paper.toml").to_str().unwrap(), "--out", out.to_str().unwrap(), "--backend", "cpu", "--resume", "--quiet"]);
     assert_eq!(read(&out.join("metrics.csv")), before);
-    // Resuming with another file is refused.
+    // A sweep that sets neither preset has no such columns.
     let other = small_sweep(d.path(), 7);
+    let spec = flexsweep::sweep::load(&other).unwrap();
+    assert!(spec.preset_columns.is_empty());
+    // Resuming with another file is refused.
     let err = run_err(&["run", other.to_str().unwrap(), "--out", out.to_str().unwrap(), "--backend", "cpu", "--resume"]);
     assert!(err.contains("cannot resume"), "{err}");
 }

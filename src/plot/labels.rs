@@ -4,6 +4,8 @@
 /// Label of a parameter key (`plant.l`, `law.k1`, ...), with its unit.
 pub fn parameter(key: &str) -> String {
     match key {
+        "case" => "paper gain case (1, 2)",
+        "und" => "paper UND (0 off, 1 on)",
         "plant.l" => "beam length l (m)",
         "plant.r" => "hub radius r (m)",
         "plant.ei" => "flexural rigidity EI (N m²)",

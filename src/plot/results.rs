@@ -74,8 +74,13 @@ impl Table {
     fn col(&self, name: &str) -> Option<usize> {
         self.header.iter().position(|h| h == name)
     }
+    /// A cell as a number (`und`'s true/false as 1/0, so the paper presets can be axes too).
     fn num(&self, row: usize, c: usize) -> Option<f64> {
-        self.rows[row][c].trim().parse::<f64>().ok()
+        match self.rows[row][c].trim() {
+            "true" => Some(1.0),
+            "false" => Some(0.0),
+            v => v.parse::<f64>().ok(),
+        }
     }
     /// Inside the envelope throughout and not diverged.
     fn inside(&self, row: usize) -> bool {
@@ -130,7 +135,7 @@ pub fn plot_results(o: &PlotOptions) -> Result<PlotReport, String> {
     // Which numeric parameters vary, and how.
     let mut axes: Vec<(&str, Vec<f64>)> = Vec::new();
     let mut random: Vec<&str> = Vec::new();
-    for key in keys::NUMERIC_KEYS {
+    for key in ["case", "und"].into_iter().chain(keys::NUMERIC_KEYS) {
         let Some(c) = table.col(key) else { continue };
         let vals: Option<Vec<f64>> = (0..n).map(|r| table.num(r, c)).collect();
         let Some(vals) = vals else { continue }; // empty for some rows (gains of the other law)

@@ -69,9 +69,11 @@ pub struct RunReport {
     pub backend: String,
 }
 
-/// The header of `metrics.csv`.
-pub fn header() -> Vec<String> {
+/// The header of `metrics.csv` of a sweep: `instance`, the presets the file sets (`case`, `und`),
+/// every parameter, every metric.
+pub fn header(spec: &SweepSpec) -> Vec<String> {
     let mut h = vec!["instance".to_string()];
+    h.extend(spec.preset_columns.iter().map(|s| s.to_string()));
     h.extend(keys::column_names().into_iter().map(String::from));
     h.extend(Metrics::HEADER.iter().map(|s| s.to_string()));
     h
@@ -211,6 +213,7 @@ pub fn run_sweep(spec: &SweepSpec, o: &RunOptions) -> Result<RunReport, String> 
         let mut text = String::new();
         for (k, &id) in chunk.iter().enumerate() {
             let mut fields = vec![id.to_string()];
+            fields.extend(spec.preset_fields(id));
             fields.extend(keys::columns(&spec.instances[id]));
             fields.extend(result.metrics[k].fields());
             text.push_str(&csv_line(&fields));
@@ -223,7 +226,7 @@ pub fn run_sweep(spec: &SweepSpec, o: &RunOptions) -> Result<RunReport, String> 
     progress.finish();
 
     // Assemble metrics.csv from the parts, in batch (= instance id) order.
-    let mut all = csv_line(&header());
+    let mut all = csv_line(&header(spec));
     for b in 0..batches.len() {
         let t = std::fs::read_to_string(part_path(b)).map_err(|e| format!("cannot read {}: {e}", part_path(b).display()))?;
         all.push_str(&t);
@@ -257,8 +260,14 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<usize, String> {
     }
     let read = |p: &Path| std::fs::read_to_string(p).map_err(|e| format!("cannot read {}: {e}", p.display()));
     let sweep0 = read(&dirs[0].join("sweep.toml"))?;
+    // The header this version writes for that sweep file; where the copy cannot be parsed on its
+    // own (an instance CSV it names is not beside it), the first shard's header.
+    let spec0 = crate::sweep::spec::parse(&sweep0, &dirs[0].join("sweep.toml")).ok();
     let mut rows: Vec<(usize, String)> = Vec::new();
-    let head = csv_line(&header());
+    let head = match &spec0 {
+        Some(sp) => csv_line(&header(sp)),
+        None => read(&dirs[0].join("metrics.csv"))?.split_inclusive('\n').next().unwrap_or_default().to_string(),
+    };
     let mut shards_seen = Vec::new();
     for d in dirs {
         if read(&d.join("sweep.toml"))? != sweep0 {
@@ -300,7 +309,7 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<usize, String> {
     write_atomic(&out.join("metrics.csv"), all.as_bytes()).map_err(|e| e.to_string())?;
     write_atomic(&out.join("sweep.toml"), sweep0.as_bytes()).map_err(|e| e.to_string())?;
     write_atomic(&out.join("version.txt"), read(&dirs[0].join("version.txt"))?.as_bytes()).map_err(|e| e.to_string())?;
-    let name = crate::sweep::spec::parse(&sweep0, &dirs[0].join("sweep.toml")).map(|s| s.name).unwrap_or_else(|_| "sweep".into());
+    let name = spec0.map(|s| s.name).unwrap_or_else(|| "sweep".into());
     write_summary(out, &name, &all, &format!("merged from {} shard folders ({})", dirs.len(), shards_seen.join(", ")))?;
     Ok(rows.len())
 }

@@ -43,6 +43,45 @@ pub struct SweepSpec {
     pub numerics: Numerics,
     /// The expanded instance table, id = position.
     pub instances: Vec<Instance>,
+    /// The paper presets the file sets (`case`, `und`, in that order; empty when it sets neither):
+    /// they become columns of `metrics.csv` beside `law`.
+    pub preset_columns: Vec<&'static str>,
+    /// Per instance (when `preset_columns` is not empty): the preset it was built from, the values
+    /// of `preset_columns` as written to `metrics.csv`.
+    pub presets: Vec<Preset>,
+}
+
+/// The paper preset an instance was built from (DESIGN.md: the gain cases and UND).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Preset {
+    /// Gain case, 1 or 2.
+    pub case: u8,
+    /// Whether the paper's UND (plant, noise, delay) was applied.
+    pub und: bool,
+}
+
+impl SweepSpec {
+    /// The values of [`SweepSpec::preset_columns`] for instance `id`.
+    pub fn preset_fields(&self, id: usize) -> Vec<String> {
+        self.preset_columns
+            .iter()
+            .map(|c| match *c {
+                "case" => self.presets[id].case.to_string(),
+                _ => self.presets[id].und.to_string(),
+            })
+            .collect()
+    }
+}
+
+/// The preset of one assignment (the last `case` and `und` assigned; defaults 1 and false).
+fn preset_of(assign: &[(&str, &str, Value)]) -> Preset {
+    let last = |key: &str| assign.iter().rev().find(|(_, k, _)| *k == key).map(|(_, _, v)| v.clone());
+    let case = match last("case") {
+        Some(Value::Integer(c)) => c as u8,
+        _ => 1,
+    };
+    let und = matches!(last("und"), Some(Value::Bool(true)));
+    Preset { case, und }
 }
 
 /// A file being read: its name and text, for located errors.
@@ -290,6 +329,10 @@ pub fn parse(text: &str, path: &Path) -> Result<SweepSpec, SweepError> {
         return Err(cx.err("", None, format!("the sweep expands to {total} instances; at most 100000000")));
     }
     let mut instances = Vec::with_capacity(total);
+    // `case` and `und` become columns where the file sets them (in [base], [axes] or the CSV).
+    let sets = |key: &str| base.iter().any(|(k, _)| k == key) || axes.iter().any(|(k, _)| k == key) || csv_keys.iter().any(|k| k == key);
+    let preset_columns: Vec<&'static str> = ["case", "und"].into_iter().filter(|k| sets(k)).collect();
+    let mut presets = Vec::new();
     for pt in &axis_points {
         for r in 0..n_random {
             for c in 0..n_csv {
@@ -314,6 +357,9 @@ pub fn parse(text: &str, path: &Path) -> Result<SweepSpec, SweepError> {
                 }
                 let inst = build_instance(&cx, &assign, id, seed)?;
                 instances.push(inst);
+                if !preset_columns.is_empty() {
+                    presets.push(preset_of(&assign));
+                }
             }
         }
     }
@@ -343,7 +389,7 @@ pub fn parse(text: &str, path: &Path) -> Result<SweepSpec, SweepError> {
     // The step must be stable for every instance: check now, before anything runs.
     crate::scheme::plan_setup(&instances, &numerics).map_err(|e| cx.err("numerics", Some("dt"), e.to_string()))?;
 
-    Ok(SweepSpec { path: path.to_path_buf(), text: text.to_string(), name, seed, batch_size, trajectories, numerics, instances })
+    Ok(SweepSpec { path: path.to_path_buf(), text: text.to_string(), name, seed, batch_size, trajectories, numerics, instances, preset_columns, presets })
 }
 
 /// `[numerics]`: sweep-wide numerical settings, validated.
