@@ -25,6 +25,9 @@ enum Command {
     /// Run a sweep file: DIR/metrics.csv (one row per instance), DIR/summary.md, trajectories of
     /// the instances it selects. Resumable (--resume) and shardable (--shard K/N).
     Run(RunArgs),
+    /// Validate a sweep file without running it: instance count, kernel, step and steps, memory
+    /// and disk, and an estimated wall time on the backend `run` would pick; exit 1 on any error.
+    Check(CheckArgs),
     /// Join shard folders into the folder an unsharded run would have written.
     Merge(MergeArgs),
     /// Search a box of gains for ones that keep e(t) inside rho(t) on every plant of an
@@ -107,6 +110,14 @@ struct RunArgs {
     /// Draw the results' figures into DIR/plots afterwards (as `flexsweep plot DIR`).
     #[arg(long)]
     plot: bool,
+}
+
+#[derive(clap::Args)]
+struct CheckArgs {
+    /// The sweep file (TOML; see sweeps/README.md).
+    sweep: PathBuf,
+    #[command(flatten)]
+    exec: BackendArgs,
 }
 
 #[derive(clap::Args)]
@@ -240,6 +251,7 @@ fn main() -> ExitCode {
         Command::Modes(a) => cmd_modes(a),
         Command::Simulate(a) => cmd_simulate(a),
         Command::Run(a) => cmd_run(a),
+        Command::Check(a) => cmd_check(a),
         Command::Merge(a) => flexsweep::sweep::merge(&a.dirs, &a.out).map(|n| {
             println!("merged {n} instances from {} folders into {}", a.dirs.len(), a.out.display());
         }),
@@ -385,6 +397,13 @@ fn cmd_run(a: RunArgs) -> Result<(), String> {
     if a.plot {
         cmd_plot(PlotArgs { dir: a.out.clone(), out: None, metric: "max_e_over_rho".into(), max_trajectories: 24 })?;
     }
+    Ok(())
+}
+
+fn cmd_check(a: CheckArgs) -> Result<(), String> {
+    let spec = flexsweep::sweep::load(&a.sweep).map_err(|e| e.to_string())?;
+    let r = flexsweep::sweep::check::check_sweep(&spec, &a.exec.backend, a.exec.precision()?)?;
+    print!("{}", r.render(&spec));
     Ok(())
 }
 

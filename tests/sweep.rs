@@ -226,3 +226,17 @@ fn a_killed_run_resumes_to_the_same_metrics() {
     assert!(out.contains("already on disk"), "{out}");
     assert_eq!(read(&cut.join("metrics.csv")), read(&full.join("metrics.csv")));
 }
+
+/// `check` says what `run` would do without running it, and fails on a broken file.
+#[test]
+fn check_reports_count_step_and_an_estimate_and_fails_on_errors() {
+    let out = run_ok(&["check", repo("sweeps/robust_mc.toml").to_str().unwrap(), "--backend", "cpu"]);
+    assert!(out.contains("instances        10000"), "{out}");
+    assert!(out.contains("kernel           modal"), "{out}");
+    assert!(out.contains("x 6000 steps (horizon 200 s)"), "{out}");
+    assert!(out.contains("estimated time") && out.contains("instance-steps/s"), "{out}");
+    let d = tempfile::tempdir().unwrap();
+    let bad = write(d.path(), "bad.toml", "[sweep]\nname = \"x\"\n[axes]\n\"law.k1\" = { linspace = [5.0, 40.0, 0] }\n");
+    let err = run_err(&["check", bad.to_str().unwrap(), "--backend", "cpu"]);
+    assert!(err.contains("bad.toml:4") && err.contains("count must be an integer >= 1"), "{err}");
+}

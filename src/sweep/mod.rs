@@ -2,6 +2,7 @@
 //! shardable) and their summaries. Data flows one way: a sweep file becomes an instance table, the
 //! table becomes kernel batches, batches become rows.
 
+pub mod check;
 pub mod keys;
 pub mod run;
 pub mod sample;
