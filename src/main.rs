@@ -75,17 +75,23 @@ struct PlotArgs {
 /// Where and in what precision kernels run (shared by every command that runs them).
 #[derive(clap::Args)]
 struct BackendArgs {
-    /// `auto` (GPU if an adapter exists, else CPU, said on screen), `gpu` or `cpu`.
-    #[arg(long, default_value = "auto", value_parser = ["auto", "gpu", "cpu"])]
-    backend: String,
-    /// Kernel precision.
-    #[arg(long, default_value = "f64", value_parser = ["f64", "f32"])]
-    precision: String,
+    /// `auto` (default: a hardware GPU if there is one, else the CPU backend, said on screen),
+    /// `gpu` or `cpu`.
+    #[arg(long, value_parser = ["auto", "gpu", "cpu"])]
+    backend: Option<String>,
+    /// Kernel precision (default f64).
+    #[arg(long, value_parser = ["f64", "f32"])]
+    precision: Option<String>,
 }
 
 impl BackendArgs {
+    /// The backend asked for, `auto` when none was.
+    fn backend(&self) -> String {
+        self.backend.clone().unwrap_or_else(|| "auto".into())
+    }
+    /// The precision asked for, f64 when none was.
     fn precision(&self) -> Result<flexsweep::engine::Precision, String> {
-        flexsweep::engine::Precision::parse(&self.precision)
+        flexsweep::engine::Precision::parse(self.precision.as_deref().unwrap_or("f64"))
     }
 }
 
@@ -235,6 +241,16 @@ struct SimulateArgs {
     tier: String,
     #[command(flatten)]
     exec: BackendArgs,
+    /// Re-run one instance of a sweep's results folder DIR: its parameters from DIR/sweep.toml,
+    /// the sweep's step and mode count, and (kernel tier) the run's backend and precision from
+    /// DIR/plan.txt unless --backend/--precision say otherwise. The kernel tier then reproduces
+    /// the instance's row of DIR/metrics.csv, and says whether it does. Instance and numerics
+    /// flags are ignored with it.
+    #[arg(long, requires = "instance_id", value_name = "DIR")]
+    from: Option<PathBuf>,
+    /// The instance to re-run with --from (the `instance` column of DIR/metrics.csv).
+    #[arg(long = "instance", requires = "from", value_name = "ID")]
+    instance_id: Option<usize>,
     /// Output folder (created).
     #[arg(long)]
     out: PathBuf,
@@ -320,6 +336,9 @@ fn cmd_modes(a: ModesArgs) -> Result<(), String> {
 }
 
 fn cmd_simulate(a: SimulateArgs) -> Result<(), String> {
+    if let Some(dir) = &a.from {
+        return cmd_simulate_from(&a, dir, a.instance_id.expect("clap requires --instance with --from"));
+    }
     let inst = a.instance.instance()?;
     let (numerics, truth_elements) = a.numerics.numerics()?;
     std::fs::create_dir_all(&a.out).map_err(|e| format!("cannot create {}: {e}", a.out.display()))?;
@@ -341,9 +360,13 @@ fn cmd_simulate(a: SimulateArgs) -> Result<(), String> {
             ];
             (run.metrics, run.trajectory, ctx)
         }
-        _ => flexsweep::engine::simulate_kernel(&inst, &numerics, &a.exec.backend, &a.exec.precision)?,
+        _ => flexsweep::engine::simulate_kernel(&inst, &numerics, &a.exec.backend(), a.exec.precision()?.name())?,
     };
     let dir = &a.out;
+    // The instance's parameters too (the columns of a sweep's metrics.csv), so the folder says
+    // what ran and `plot` can title its figure.
+    let mut context = context;
+    context.extend(flexsweep::sweep::keys::column_names().into_iter().zip(flexsweep::sweep::keys::columns(&inst)));
     write_atomic(&dir.join("trajectory.csv"), &trajectory_csv(&trajectory)).map_err(|e| e.to_string())?;
     write_atomic(&dir.join("metrics.csv"), &metrics_csv(&metrics, &context)).map_err(|e| e.to_string())?;
     let m = &metrics;
@@ -369,6 +392,75 @@ fn cmd_simulate(a: SimulateArgs) -> Result<(), String> {
     Ok(())
 }
 
+/// `simulate --from DIR --instance ID`: one instance of a sweep's results, re-run exactly.
+fn cmd_simulate_from(a: &SimulateArgs, dir: &std::path::Path, id: usize) -> Result<(), String> {
+    use flexsweep::engine::{Backend, Precision};
+    use flexsweep::metrics::Metrics;
+    use flexsweep::sweep::keys;
+    let spec = flexsweep::sweep::load(&dir.join("sweep.toml")).map_err(|e| e.to_string())?;
+    let inst = *spec.instances.get(id).ok_or_else(|| format!("--instance {id}: {} has instances 0..{}", dir.join("sweep.toml").display(), spec.instances.len()))?;
+    let plan = std::fs::read_to_string(dir.join("plan.txt")).unwrap_or_default();
+    let planned = |key: &str| plan.lines().find_map(|l| l.strip_prefix(key).map(|v| v.trim().to_string()));
+    std::fs::create_dir_all(&a.out).map_err(|e| format!("cannot create {}: {e}", a.out.display()))?;
+    let start = std::time::Instant::now();
+    let mut context: Vec<(&str, String)> = vec![("from", dir.display().to_string()), ("from_instance", id.to_string())];
+    let (metrics, trajectory) = if a.tier == "truth" {
+        let run = simulate_truth(&inst, &spec.numerics, &TruthOptions::default(), id as u32).map_err(|e| e.to_string())?;
+        context.extend([("tier", "truth".to_string()), ("backend", "cpu".into()), ("precision", "f64".into()), ("elements", run.elements.to_string()), ("dt_s", format!("{:e}", run.dt))]);
+        (run.metrics, run.trajectory)
+    } else {
+        // The sweep's own step and mode count (planned over all its instances), its noise key.
+        let backend = a.exec.backend.clone().or_else(|| planned("backend ")).unwrap_or_else(|| "auto".into());
+        let precision = match &a.exec.precision {
+            Some(p) => Precision::parse(p)?,
+            None => Precision::parse(&planned("precision ").unwrap_or_else(|| "f64".into()))?,
+        };
+        let setup = flexsweep::scheme::plan_setup(&spec.instances, &spec.numerics).map_err(|e| e.to_string())?;
+        let batch = flexsweep::scheme::prepare_rows(&[(id as u32, inst)], &setup, &spec.numerics, &[0]);
+        let be = Backend::open_for(&backend, precision, false)?;
+        let r = be.run(&batch, precision, &|_| {})?;
+        context.extend([("tier", "kernel".to_string()), ("backend", be.name().to_string()), ("precision", precision.name().to_string())]);
+        context.extend(setup.discretisation_columns());
+        context.extend([("dt_s", format!("{:e}", setup.dt)), ("steps", setup.steps.to_string())]);
+        (r.metrics[0], r.trajectories.into_iter().next().unwrap_or_default())
+    };
+    let params = keys::columns(&inst);
+    for (k, v) in keys::column_names().into_iter().zip(params) {
+        context.push((k, v));
+    }
+    write_atomic(&a.out.join("trajectory.csv"), &trajectory_csv(&trajectory)).map_err(|e| e.to_string())?;
+    write_atomic(&a.out.join("metrics.csv"), &metrics_csv(&metrics, &context)).map_err(|e| e.to_string())?;
+    println!("instance {id} of {} ({} tier): {:.2} s wall; wrote {}", dir.display(), a.tier, start.elapsed().as_secs_f64(), a.out.display());
+    // Compare with the sweep's row.
+    let table = std::fs::read_to_string(dir.join("metrics.csv")).map_err(|e| format!("cannot read {}: {e}", dir.join("metrics.csv").display()))?;
+    let mut rdr = csv::Reader::from_reader(table.as_bytes());
+    let header: Vec<String> = rdr.headers().map_err(|e| e.to_string())?.iter().map(String::from).collect();
+    let row = rdr.records().flatten().find(|r| r.get(0) == Some(id.to_string().as_str()));
+    match row {
+        None => println!("  the sweep's metrics.csv has no row for instance {id} (not run yet, or another shard)"),
+        Some(row) => {
+            let mine = metrics.fields();
+            let differ: Vec<String> = Metrics::HEADER
+                .iter()
+                .zip(&mine)
+                .filter_map(|(k, v)| {
+                    let theirs = header.iter().position(|h| h == k).and_then(|c| row.get(c))?;
+                    (theirs != v).then(|| format!("{k}: sweep {theirs}, now {v}"))
+                })
+                .collect();
+            if differ.is_empty() {
+                println!("  reproduces the sweep's row exactly (all {} metrics)", Metrics::HEADER.len());
+            } else {
+                println!("  differs from the sweep's row in {} of {} metrics{}:", differ.len(), Metrics::HEADER.len(), if a.tier == "truth" { " (the truth tier is the converged reference; the sweep ran the kernel tier)" } else { "" });
+                for d in differ {
+                    println!("    {d}");
+                }
+            }
+        }
+    }
+    cmd_plot(PlotArgs { dir: a.out.clone(), out: None, metric: "max_e_over_rho".into(), max_trajectories: 1 })
+}
+
 fn cmd_run(a: RunArgs) -> Result<(), String> {
     use flexsweep::sweep::{load, run_sweep, RunOptions, Shard};
     let spec = load(&a.sweep).map_err(|e| e.to_string())?;
@@ -376,7 +468,7 @@ fn cmd_run(a: RunArgs) -> Result<(), String> {
     let opts = RunOptions {
         out: a.out.clone(),
         precision: a.exec.precision()?,
-        backend: a.exec.backend,
+        backend: a.exec.backend(),
         resume: a.resume,
         shard,
         quiet: a.quiet,
@@ -402,7 +494,7 @@ fn cmd_run(a: RunArgs) -> Result<(), String> {
 
 fn cmd_check(a: CheckArgs) -> Result<(), String> {
     let spec = flexsweep::sweep::load(&a.sweep).map_err(|e| e.to_string())?;
-    let r = flexsweep::sweep::check::check_sweep(&spec, &a.exec.backend, a.exec.precision()?)?;
+    let r = flexsweep::sweep::check::check_sweep(&spec, &a.exec.backend(), a.exec.precision()?)?;
     print!("{}", r.render(&spec));
     Ok(())
 }
@@ -410,7 +502,7 @@ fn cmd_check(a: CheckArgs) -> Result<(), String> {
 fn cmd_paper(a: PaperArgs) -> Result<(), String> {
     let mut opts = flexsweep::paper::PaperOptions::new(&a.out);
     opts.precision = a.exec.precision()?;
-    opts.backend = a.exec.backend;
+    opts.backend = a.exec.backend();
     let r = flexsweep::paper::run_paper(&opts)?;
     for c in &r.claims {
         println!("claim {}: {}  {}", c.number, if c.pass { "PASS" } else { "FAIL" }, c.statement);
@@ -443,7 +535,7 @@ fn cmd_plot(a: PlotArgs) -> Result<(), String> {
 fn cmd_search(a: SearchArgs) -> Result<(), String> {
     let spec = flexsweep::search::load_search(&a.spec).map_err(|e| e.to_string())?;
     let p = a.exec.precision()?;
-    let r = flexsweep::search::run_search(&spec, &a.out, &a.exec.backend, p, a.quiet)?;
+    let r = flexsweep::search::run_search(&spec, &a.out, &a.exec.backend(), p, a.quiet)?;
     match &r.best {
         Some(b) => println!(
             "best robustly feasible gains: {} (worst max |e|/rho {:.4}); {} instance-runs; {}",

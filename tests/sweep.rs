@@ -136,6 +136,19 @@ fn run_writes_rows_summary_trajectories_and_copies() {
         assert!(t.starts_with("t,theta,omega,e,rho,w_tip,tau,f\n"));
         assert_eq!(t.lines().count(), 2002, "200 s at 0.1 s: 2001 samples + header");
     }
+    // One instance pulled out of the sweep reproduces its row, with its trajectory and figure.
+    let one = d.path().join("one");
+    let said = run_ok(&["simulate", "--from", out.to_str().unwrap(), "--instance", "3", "--tier", "kernel", "--out", one.to_str().unwrap()]);
+    assert!(said.contains("reproduces the sweep's row exactly"), "{said}");
+    let single = read(&one.join("metrics.csv"));
+    let (sh, sr) = { let mut l = single.lines(); (l.next().unwrap().split(',').collect::<Vec<_>>(), l.next().unwrap().split(',').collect::<Vec<_>>()) };
+    for col in ["max_e_over_rho", "tip_min_m", "settling_time_s", "effort_tau_n2m2s"] {
+        let k = sh.iter().position(|h| *h == col).unwrap();
+        assert_eq!(sr[k], rows[3][c(col)], "{col}");
+    }
+    assert_eq!(sr[sh.iter().position(|h| *h == "law").unwrap()], "pid");
+    assert_eq!(read(&one.join("trajectory.csv")), read(&out.join("trajectories").join("instance-3.csv")));
+    assert!(one.join("plots").join("trajectory.png").exists());
     // A second run into the same folder is refused without --resume.
     let err = run_err(&["run", repo("sweeps/paper.toml").to_str().unwrap(), "--out", out.to_str().unwrap(), "--backend", "cpu"]);
     assert!(err.contains("--resume"), "{err}");

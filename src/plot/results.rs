@@ -123,6 +123,9 @@ pub fn plot_results(o: &PlotOptions) -> Result<PlotReport, String> {
     if !Metrics::HEADER.contains(&o.metric.as_str()) {
         return Err(format!("unknown metric `{}`: expected one of {}", o.metric, Metrics::HEADER.join(", ")));
     }
+    if table.col("instance").is_none() && o.dir.join("trajectory.csv").exists() {
+        return plot_simulate_folder(o, &table);
+    }
     if table.col(&o.metric).is_none() || table.col("instance").is_none() {
         return Err(format!("{}: not a sweep's metrics.csv (no `instance` or `{}` column)", o.dir.join("metrics.csv").display(), o.metric));
     }
@@ -212,6 +215,25 @@ pub fn plot_results(o: &PlotOptions) -> Result<PlotReport, String> {
     if total > 0 {
         report.notes.push(format!("trajectories: {} of {} drawn", total.min(o.max_trajectories), total));
     }
+    write_index(&out, &report)?;
+    Ok(report)
+}
+
+/// A `simulate` folder (`trajectory.csv`, a one-row `metrics.csv` with the instance's
+/// parameters): its trajectory figure, titled with the law's gains and the envelope.
+fn plot_simulate_folder(o: &PlotOptions, table: &Table) -> Result<PlotReport, String> {
+    let out = o.out.clone().unwrap_or_else(|| o.dir.join("plots"));
+    std::fs::create_dir_all(&out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
+    let mut report = PlotReport { out: out.clone(), figures: Vec::new(), notes: vec![format!("one run (a simulate folder): {}", o.dir.display())] };
+    let traj = read_trajectory(&o.dir.join("trajectory.csv"))?;
+    // The parameters that define the run: the law's gains and the envelope (those present).
+    let shown: Vec<&str> = ["law.k1", "law.k2", "law.k3", "law.k4", "law.kp", "law.kd", "law.ki", "envelope.rho_inf", "envelope.beta"]
+        .into_iter()
+        .filter(|k| table.col(k).and_then(|c| table.num(0, c)).is_some())
+        .collect();
+    let id = table.col("from_instance").and_then(|c| table.num(0, c)).map(|v| v as usize).unwrap_or(0);
+    let fig = trajectory_figure(table, (!table.rows.is_empty()).then_some(0), id, &traj, &[], &shown);
+    report.figures.push(fig.save(&out, "trajectory")?);
     write_index(&out, &report)?;
     Ok(report)
 }
