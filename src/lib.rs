@@ -12,6 +12,7 @@ pub mod control;
 pub mod engine;
 pub mod envelope;
 pub mod gpu;
+pub mod interrupt;
 pub mod metrics;
 pub mod noise;
 pub mod output;

@@ -476,7 +476,17 @@ fn cmd_run(a: RunArgs) -> Result<(), String> {
     if !a.quiet {
         eprintln!("sweep `{}`: {} instances, horizon {} s, kernel {}", spec.name, spec.instances.len(), spec.numerics.horizon_s, spec.numerics.kernel_description());
     }
+    flexsweep::interrupt::install();
     let r = run_sweep(&spec, &opts)?;
+    if r.interrupted {
+        eprintln!(
+            "interrupted: {} of {} instances are saved in {}; run the same command with --resume to continue",
+            r.saved,
+            r.instances,
+            a.out.join("parts").display()
+        );
+        std::process::exit(130);
+    }
     println!(
         "{} instances ({} batches run, {} already on disk) in {:.2} s on {}: {}",
         r.instances,

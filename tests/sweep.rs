@@ -253,3 +253,47 @@ fn check_reports_count_step_and_an_estimate_and_fails_on_errors() {
     let err = run_err(&["check", bad.to_str().unwrap(), "--backend", "cpu"]);
     assert!(err.contains("bad.toml:4") && err.contains("count must be an integer >= 1"), "{err}");
 }
+
+/// Ctrl-C (SIGINT) in a long CPU run: it stops within a few seconds, says what is saved and that
+/// --resume continues, and the resumed run ends with the metrics of an uninterrupted one. The
+/// batch size is large (the default 4096), so it is the run's own chunking (about 5 s of work)
+/// that keeps the loss small.
+#[test]
+fn ctrl_c_keeps_the_work_done_and_resume_completes_it() {
+    let d = tempfile::tempdir().unwrap();
+    let sweep = write(
+        d.path(),
+        "long.toml",
+        "[base]\nlaw = \"ppc\"\n[numerics]\nhorizon_s = 100.0\n[random]\nsamples = 40000\n\"plant.l\" = { uniform = [4.0, 6.0] }\n",
+    );
+    let cut = d.path().join("cut");
+    let child = bin()
+        .args(["run", sweep.to_str().unwrap(), "--out", cut.to_str().unwrap(), "--backend", "cpu", "--quiet"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Wait for the first chunk on disk, then interrupt.
+    let t0 = std::time::Instant::now();
+    while std::fs::read_dir(cut.join("parts")).map(|r| r.count()).unwrap_or(0) == 0 {
+        assert!(t0.elapsed().as_secs() < 60, "no chunk written");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let sent = std::time::Instant::now();
+    let st = Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap();
+    assert!(st.success());
+    let out = child.wait_with_output().unwrap();
+    let stopped_after = sent.elapsed().as_secs_f64();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(130), "{err}");
+    assert!(stopped_after < 15.0, "stopped {stopped_after:.1} s after the interrupt");
+    assert!(err.contains("instances are saved") && err.contains("--resume"), "{err}");
+    assert!(!cut.join("metrics.csv").exists());
+    let saved: usize = std::fs::read_dir(cut.join("parts")).unwrap().flatten().map(|e| read(&e.path()).lines().count()).sum();
+    assert!(saved > 0 && saved < 40000, "saved {saved}");
+    assert!(err.contains(&format!("{saved} of 40000")), "{err}");
+    run_ok(&["run", sweep.to_str().unwrap(), "--out", cut.to_str().unwrap(), "--backend", "cpu", "--resume", "--quiet"]);
+    let full = d.path().join("full");
+    run_ok(&["run", sweep.to_str().unwrap(), "--out", full.to_str().unwrap(), "--backend", "cpu", "--quiet"]);
+    assert_eq!(read(&cut.join("metrics.csv")), read(&full.join("metrics.csv")));
+}

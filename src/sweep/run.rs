@@ -6,14 +6,18 @@
 //! DIR/sweep.toml        the sweep file, copied
 //! DIR/version.txt       the program version
 //! DIR/plan.txt          what the results depend on (checked by --resume and merge)
-//! DIR/parts/batch-NNNNNN.csv  one completed batch each (instance rows)
+//! DIR/parts/part-AAAAAAAAA-BBBBBBBBB.csv  one completed chunk each: rows of the shard's
+//!                       instances at positions A..B (exclusive) of its id list
 //! DIR/trajectories/instance-N.csv
 //! DIR/metrics.csv       every row, by instance id (assembled from the parts at the end)
 //! DIR/summary.md
 //! ```
 //!
 //! The step is planned over the whole sweep (all shards), so an instance's numbers do not depend
-//! on the batch size, the shard count or the thread count; only on the backend and precision.
+//! on the batch size, the chunking, the shard count or the thread count; only on the backend and
+//! precision. Chunks are sized from the measured rate to about [`CHECKPOINT_S`] of work each (at
+//! most `batch_size` instances), so an interruption loses at most that much whatever the batch
+//! size; `--resume` runs the positions no part covers.
 
 use super::keys;
 use super::spec::SweepSpec;
@@ -60,9 +64,18 @@ pub struct RunOptions {
     pub quiet: bool,
 }
 
-/// What a finished run reports.
+/// Seconds of work per checkpointed chunk (the most an interruption loses).
+pub const CHECKPOINT_S: f64 = 5.0;
+/// Instances of the first chunk, before any rate is measured (at most `batch_size`).
+const FIRST_CHUNK: usize = 64;
+
+/// What a finished (or interrupted) run reports.
 pub struct RunReport {
     pub instances: usize,
+    /// Instances with results on disk at the end of this session (all of them unless interrupted).
+    pub saved: usize,
+    /// Whether a stop was asked for (SIGINT/SIGTERM) before every instance ran.
+    pub interrupted: bool,
     pub batches_run: usize,
     pub batches_skipped: usize,
     pub wall_s: f64,
@@ -88,13 +101,12 @@ fn csv_line(fields: &[String]) -> String {
 /// What the results depend on; a resumed run or a merge must match it.
 fn plan_text(spec: &SweepSpec, o: &RunOptions, backend: &str) -> String {
     format!(
-        "flexsweep {}\nsweep-hash {:016x}\ninstances {}\nshard {}/{}\nbatch-size {}\nbackend {}\nprecision {}\n",
+        "flexsweep {}\nsweep-hash {:016x}\ninstances {}\nshard {}/{}\nbackend {}\nprecision {}\n",
         env!("CARGO_PKG_VERSION"),
         fnv1a(spec.text.as_bytes()),
         spec.instances.len(),
         o.shard.index + 1,
         o.shard.count,
-        spec.batch_size,
         backend,
         o.precision.name()
     )
@@ -171,7 +183,7 @@ pub fn run_sweep(spec: &SweepSpec, o: &RunOptions) -> Result<RunReport, String> 
         let old = std::fs::read_to_string(&plan_path).map_err(|e| e.to_string())?;
         if old != plan {
             return Err(format!(
-                "cannot resume {}: it was started with a different sweep file, shard, batch size, backend or precision.\nthen:\n{old}now:\n{plan}",
+                "cannot resume {}: it was started with a different sweep file, shard, backend or precision.\nthen:\n{old}now:\n{plan}",
                 dir.display()
             ));
         }
@@ -186,55 +198,115 @@ pub fn run_sweep(spec: &SweepSpec, o: &RunOptions) -> Result<RunReport, String> 
     // One step for the whole sweep, whatever the shard or batch.
     let setup = plan_setup(&spec.instances, &spec.numerics).map_err(|e| e.to_string())?;
     let ids: Vec<usize> = (0..spec.instances.len()).filter(|i| i % o.shard.count == o.shard.index).collect();
-    let batches: Vec<&[usize]> = ids.chunks(spec.batch_size).collect();
-    let part_path = |b: usize| parts.join(format!("batch-{b:06}.csv"));
-    let done_before: usize = batches.iter().enumerate().filter(|(b, _)| part_path(*b).exists()).map(|(_, c)| c.len()).sum();
+    let part_path = |a: usize, b: usize| parts.join(format!("part-{a:09}-{b:09}.csv"));
+    // Positions of `ids` already on disk, from the part names.
+    let mut on_disk: Vec<(usize, usize)> = std::fs::read_dir(&parts)
+        .map_err(|e| format!("cannot read {}: {e}", parts.display()))?
+        .flatten()
+        .filter_map(|e| {
+            let name = e.file_name().into_string().ok()?;
+            let (a, b) = name.strip_prefix("part-")?.strip_suffix(".csv")?.split_once('-')?;
+            Some((a.parse().ok()?, b.parse().ok()?))
+        })
+        .filter(|&(a, b): &(usize, usize)| a < b && b <= ids.len())
+        .collect();
+    on_disk.sort_unstable();
+    // The positions no part covers.
+    let mut missing: Vec<(usize, usize)> = Vec::new();
+    let mut at = 0;
+    for &(a, b) in &on_disk {
+        if a > at {
+            missing.push((at, a));
+        }
+        at = at.max(b);
+    }
+    if at < ids.len() {
+        missing.push((at, ids.len()));
+    }
+    let done_before = ids.len() - missing.iter().map(|(a, b)| b - a).sum::<usize>();
     let progress = Progress::new(ids.len(), done_before, o.quiet);
     let mut done = done_before;
-    let (mut ran, mut skipped) = (0, 0);
+    let (mut ran, skipped) = (0, on_disk.len());
     if !spec.trajectories.is_empty() {
         std::fs::create_dir_all(dir.join("trajectories")).map_err(|e| e.to_string())?;
     }
-    for (b, chunk) in batches.iter().enumerate() {
-        if part_path(b).exists() {
-            skipped += 1;
-            continue;
+    let mut chunk_len = FIRST_CHUNK.min(spec.batch_size).max(1);
+    let mut interrupted = false;
+    'ranges: for &(a0, b0) in &missing {
+        let mut a = a0;
+        while a < b0 {
+            if crate::interrupt::requested() {
+                interrupted = true;
+                break 'ranges;
+            }
+            let b = (a + chunk_len).min(b0);
+            let chunk = &ids[a..b];
+            let t_chunk = Instant::now();
+            let rows: Vec<(u32, crate::params::Instance)> = chunk.iter().map(|&i| (i as u32, spec.instances[i])).collect();
+            let capture: Vec<usize> = chunk.iter().enumerate().filter(|(_, i)| spec.trajectories.binary_search(i).is_ok()).map(|(k, _)| k).collect();
+            let batch = prepare_rows(&rows, &setup, &spec.numerics, &capture);
+            let n = chunk.len() as f64;
+            let result = be.run(&batch, o.precision, &|f| progress.update(done as f64 + f * n)).map_err(|e| format!("instances {}..={}: {e}", chunk[0], chunk[chunk.len() - 1]))?;
+            // Trajectories first: a chunk counts as done only once its part file exists.
+            for (slot, &k) in capture.iter().enumerate() {
+                let id = chunk[k];
+                let p = dir.join("trajectories").join(format!("instance-{id}.csv"));
+                write_atomic(&p, &trajectory_csv(&result.trajectories[slot])).map_err(|e| format!("cannot write {}: {e}", p.display()))?;
+            }
+            let mut text = String::new();
+            for (k, &id) in chunk.iter().enumerate() {
+                let mut fields = vec![id.to_string()];
+                fields.extend(spec.preset_fields(id));
+                fields.extend(keys::columns(&spec.instances[id]));
+                fields.extend(result.metrics[k].fields());
+                text.push_str(&csv_line(&fields));
+            }
+            write_atomic(&part_path(a, b), text.as_bytes()).map_err(|e| format!("cannot write {}: {e}", part_path(a, b).display()))?;
+            done += chunk.len();
+            ran += 1;
+            progress.update(done as f64);
+            // Next chunk: about CHECKPOINT_S of work at the rate just measured.
+            let rate = n / t_chunk.elapsed().as_secs_f64().max(1e-3);
+            chunk_len = ((rate * CHECKPOINT_S) as usize).clamp(1, spec.batch_size.max(1));
+            a = b;
         }
-        let rows: Vec<(u32, crate::params::Instance)> = chunk.iter().map(|&i| (i as u32, spec.instances[i])).collect();
-        let capture: Vec<usize> = chunk.iter().enumerate().filter(|(_, i)| spec.trajectories.binary_search(i).is_ok()).map(|(k, _)| k).collect();
-        let batch = prepare_rows(&rows, &setup, &spec.numerics, &capture);
-        let n = chunk.len() as f64;
-        let result = be.run(&batch, o.precision, &|f| progress.update(done as f64 + f * n)).map_err(|e| format!("batch {b}: {e}"))?;
-        // Trajectories first: a batch counts as done only once its part file exists.
-        for (slot, &k) in capture.iter().enumerate() {
-            let id = chunk[k];
-            write_atomic(&dir.join("trajectories").join(format!("instance-{id}.csv")), &trajectory_csv(&result.trajectories[slot])).map_err(|e| e.to_string())?;
-        }
-        let mut text = String::new();
-        for (k, &id) in chunk.iter().enumerate() {
-            let mut fields = vec![id.to_string()];
-            fields.extend(spec.preset_fields(id));
-            fields.extend(keys::columns(&spec.instances[id]));
-            fields.extend(result.metrics[k].fields());
-            text.push_str(&csv_line(&fields));
-        }
-        write_atomic(&part_path(b), text.as_bytes()).map_err(|e| format!("cannot write {}: {e}", part_path(b).display()))?;
-        done += chunk.len();
-        ran += 1;
-        progress.update(done as f64);
     }
     progress.finish();
-
-    // Assemble metrics.csv from the parts, in batch (= instance id) order.
-    let mut all = csv_line(&header(spec));
-    for b in 0..batches.len() {
-        let t = std::fs::read_to_string(part_path(b)).map_err(|e| format!("cannot read {}: {e}", part_path(b).display()))?;
-        all.push_str(&t);
+    if interrupted {
+        return Ok(RunReport { instances: ids.len(), saved: done, interrupted: true, batches_run: ran, batches_skipped: skipped, wall_s: started.elapsed().as_secs_f64(), backend: be.name().into() });
     }
-    write_atomic(&dir.join("metrics.csv"), all.as_bytes()).map_err(|e| e.to_string())?;
+
+    // Assemble metrics.csv from the parts, in position (= instance id) order.
+    let mut parts_now: Vec<(usize, usize)> = std::fs::read_dir(&parts)
+        .map_err(|e| format!("cannot read {}: {e}", parts.display()))?
+        .flatten()
+        .filter_map(|e| {
+            let name = e.file_name().into_string().ok()?;
+            let (a, b) = name.strip_prefix("part-")?.strip_suffix(".csv")?.split_once('-')?;
+            Some((a.parse().ok()?, b.parse().ok()?))
+        })
+        .collect();
+    parts_now.sort_unstable();
+    let mut all = csv_line(&header(spec));
+    let mut next = 0;
+    for (a, b) in parts_now {
+        if b > ids.len() {
+            continue; // not a part of this plan (the plan check makes this unreachable)
+        }
+        if a != next {
+            return Err(format!("{}: no results for instance positions {next}..{a}; run again with --resume", parts.display()));
+        }
+        let t = std::fs::read_to_string(part_path(a, b)).map_err(|e| format!("cannot read {}: {e}", part_path(a, b).display()))?;
+        all.push_str(&t);
+        next = b;
+    }
+    if next != ids.len() {
+        return Err(format!("{}: no results for instance positions {next}..{}; run again with --resume", parts.display(), ids.len()));
+    }
+    write_atomic(&dir.join("metrics.csv"), all.as_bytes()).map_err(|e| format!("cannot write {}: {e}", dir.join("metrics.csv").display()))?;
     let wall = started.elapsed().as_secs_f64();
     let context = format!(
-        "backend {} ({}), precision {}; step {:.4e} s x {} steps, {}; shard {}/{}; wall time of this session {:.2} s ({} batches run, {} resumed from disk)",
+        "backend {} ({}), precision {}; step {:.4e} s x {} steps, {}; shard {}/{}; wall time of this session {:.2} s ({} chunks run, {} resumed from disk)",
         be.name(),
         be.describe(),
         o.precision.name(),
@@ -248,7 +320,7 @@ pub fn run_sweep(spec: &SweepSpec, o: &RunOptions) -> Result<RunReport, String> 
         skipped
     );
     write_summary(dir, &spec.name, &all, &context)?;
-    Ok(RunReport { instances: ids.len(), batches_run: ran, batches_skipped: skipped, wall_s: wall, backend: be.name().into() })
+    Ok(RunReport { instances: ids.len(), saved: ids.len(), interrupted: false, batches_run: ran, batches_skipped: skipped, wall_s: wall, backend: be.name().into() })
 }
 
 /// Joins shard folders into the folder an unsharded run would have written: `metrics.csv` rows
