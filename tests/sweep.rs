@@ -127,7 +127,14 @@ fn run_writes_rows_summary_trajectories_and_copies() {
         assert_eq!(left, r[c("law")] == "pid", "row {:?}", r[0]);
     }
     let s = read(&out.join("summary.md"));
-    assert!(s.contains("instances: 8") && s.contains("inside the envelope throughout (|e| < rho, not diverged): 4 (50.0 %)"), "{s}");
+    assert!(s.contains("**8 instances**: 4 inside the envelope throughout (50.0 %), 4 left it (50.0 %), 0 diverged (0.0 %); 6 of 8 settled"), "{s}");
+    // The instances that left are listed with the parameters that tell them apart, in plain numbers.
+    assert!(s.contains("| #3 (case 1, und true, law pid,") && s.contains("| 16.14 |"), "{s}");
+    // Rows that do not discriminate are not ranked (no clamped sample anywhere), and max |f| is
+    // judged over the proposed law only (PID applies none: its 0 is no "best").
+    assert!(s.contains("The same for every instance it applies to: clamped samples 0."), "{s}");
+    let f_row = s.lines().find(|l| l.starts_with("| max \\|f\\| (proposed law)")).expect("max |f| row");
+    assert!(!f_row.contains("law pid"), "{f_row}");
     assert!(s.contains("backend cpu") && s.contains("wall time"));
     assert_eq!(read(&out.join("sweep.toml")), read(&repo("sweeps/paper.toml")));
     assert!(read(&out.join("version.txt")).contains(env!("CARGO_PKG_VERSION")));
