@@ -55,6 +55,10 @@ struct PaperArgs {
     out: PathBuf,
     #[command(flatten)]
     exec: BackendArgs,
+    /// Write into --out even when it holds files flexsweep did not write there (they may be
+    /// replaced); without it such a folder is refused.
+    #[arg(long)]
+    overwrite: bool,
 }
 
 #[derive(clap::Args)]
@@ -116,6 +120,10 @@ struct RunArgs {
     /// Draw the results' figures into DIR/plots afterwards (as `flexsweep plot DIR`).
     #[arg(long)]
     plot: bool,
+    /// Start afresh in --out: replaces a run there (without --resume, one is refused), or writes
+    /// into a folder holding files flexsweep did not write.
+    #[arg(long, conflicts_with = "resume")]
+    overwrite: bool,
 }
 
 #[derive(clap::Args)]
@@ -138,6 +146,10 @@ struct SearchArgs {
     /// No per-generation lines.
     #[arg(long)]
     quiet: bool,
+    /// Write into --out even when it holds files flexsweep did not write there (they may be
+    /// replaced); without it such a folder is refused.
+    #[arg(long)]
+    overwrite: bool,
 }
 
 #[derive(clap::Args)]
@@ -145,9 +157,13 @@ struct MergeArgs {
     /// Shard result folders.
     #[arg(required = true)]
     dirs: Vec<PathBuf>,
-    /// Output folder.
+    /// Output folder (never one of the shard folders).
     #[arg(long)]
     out: PathBuf,
+    /// Write into --out even when it holds files flexsweep did not write there (they may be
+    /// replaced); without it such a folder is refused.
+    #[arg(long)]
+    overwrite: bool,
 }
 
 #[derive(clap::Args)]
@@ -254,6 +270,10 @@ struct SimulateArgs {
     /// Output folder (created).
     #[arg(long)]
     out: PathBuf,
+    /// Write into --out even when it holds files flexsweep did not write there (they may be
+    /// replaced); without it such a folder is refused.
+    #[arg(long)]
+    overwrite: bool,
 }
 
 fn main() -> ExitCode {
@@ -268,7 +288,7 @@ fn main() -> ExitCode {
         Command::Simulate(a) => cmd_simulate(a),
         Command::Run(a) => cmd_run(a),
         Command::Check(a) => cmd_check(a),
-        Command::Merge(a) => flexsweep::sweep::merge(&a.dirs, &a.out).map(|n| {
+        Command::Merge(a) => flexsweep::sweep::merge(&a.dirs, &a.out, a.overwrite).map(|n| {
             println!("merged {n} instances from {} folders into {}", a.dirs.len(), a.out.display());
         }),
         Command::Search(a) => cmd_search(a),
@@ -341,7 +361,7 @@ fn cmd_simulate(a: SimulateArgs) -> Result<(), String> {
     }
     let inst = a.instance.instance()?;
     let (numerics, truth_elements) = a.numerics.numerics()?;
-    std::fs::create_dir_all(&a.out).map_err(|e| format!("cannot create {}: {e}", a.out.display()))?;
+    flexsweep::output::claim_out_dir(&a.out, "simulate", a.overwrite)?;
     let start = std::time::Instant::now();
     let (metrics, trajectory, context) = match a.tier.as_str() {
         "truth" => {
@@ -401,7 +421,7 @@ fn cmd_simulate_from(a: &SimulateArgs, dir: &std::path::Path, id: usize) -> Resu
     let inst = *spec.instances.get(id).ok_or_else(|| format!("--instance {id}: {} has instances 0..{}", dir.join("sweep.toml").display(), spec.instances.len()))?;
     let plan = std::fs::read_to_string(dir.join("plan.txt")).unwrap_or_default();
     let planned = |key: &str| plan.lines().find_map(|l| l.strip_prefix(key).map(|v| v.trim().to_string()));
-    std::fs::create_dir_all(&a.out).map_err(|e| format!("cannot create {}: {e}", a.out.display()))?;
+    flexsweep::output::claim_out_dir(&a.out, "simulate", a.overwrite)?;
     let start = std::time::Instant::now();
     let mut context: Vec<(&str, String)> = vec![("from", dir.display().to_string()), ("from_instance", id.to_string())];
     let (metrics, trajectory) = if a.tier == "truth" {
@@ -470,6 +490,7 @@ fn cmd_run(a: RunArgs) -> Result<(), String> {
         precision: a.exec.precision()?,
         backend: a.exec.backend(),
         resume: a.resume,
+        overwrite: a.overwrite,
         shard,
         quiet: a.quiet,
     };
@@ -513,6 +534,7 @@ fn cmd_paper(a: PaperArgs) -> Result<(), String> {
     let mut opts = flexsweep::paper::PaperOptions::new(&a.out);
     opts.precision = a.exec.precision()?;
     opts.backend = a.exec.backend();
+    opts.overwrite = a.overwrite;
     let r = flexsweep::paper::run_paper(&opts)?;
     for c in &r.claims {
         println!("claim {}: {}  {}", c.number, if c.pass { "PASS" } else { "FAIL" }, c.statement);
@@ -545,6 +567,7 @@ fn cmd_plot(a: PlotArgs) -> Result<(), String> {
 fn cmd_search(a: SearchArgs) -> Result<(), String> {
     let spec = flexsweep::search::load_search(&a.spec).map_err(|e| e.to_string())?;
     let p = a.exec.precision()?;
+    flexsweep::output::claim_out_dir(&a.out, "search", a.overwrite)?;
     let r = flexsweep::search::run_search(&spec, &a.out, &a.exec.backend(), p, a.quiet)?;
     match &r.best {
         Some(b) => println!(

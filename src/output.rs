@@ -6,6 +6,34 @@ use crate::scheme::layout::TRAJ_COLUMNS;
 use std::io::Write;
 use std::path::Path;
 
+/// The marker file that says which flexsweep command wrote a results folder.
+pub const MARKER: &str = ".flexsweep";
+
+/// Claims `dir` as the output folder of `command`, by one rule for every command that writes a
+/// folder: a missing or empty folder is created and marked; a folder this command wrote before
+/// (its marker names `command`) is accepted (the caller decides what continuing means: `run`
+/// needs `--resume`); any other non-empty folder is refused unless `overwrite`, so a user's own
+/// files are never replaced by accident. Returns whether the folder was already this command's.
+pub fn claim_out_dir(dir: &Path, command: &str, overwrite: bool) -> Result<bool, String> {
+    let marker = dir.join(MARKER);
+    let ours = std::fs::read_to_string(&marker).map(|t| t.trim() == command).unwrap_or(false);
+    let empty = match std::fs::read_dir(dir) {
+        Ok(mut rd) => rd.next().is_none(),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => true,
+        Err(e) => return Err(format!("cannot read {}: {e}", dir.display())),
+    };
+    if !empty && !ours && !overwrite {
+        let by = std::fs::read_to_string(&marker).ok().map(|t| format!(" (written by flexsweep {})", t.trim())).unwrap_or_default();
+        return Err(format!(
+            "{} is not empty and was not written by flexsweep {command}{by}: choose another --out, or add --overwrite to write into it",
+            dir.display()
+        ));
+    }
+    std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+    write_atomic(&marker, format!("{command}\n").as_bytes()).map_err(|e| format!("cannot write {}: {e}", marker.display()))?;
+    Ok(ours)
+}
+
 /// Writes `bytes` to `path` atomically (temporary file in the same folder, then rename).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     let tmp = path.with_extension(format!(

@@ -91,15 +91,17 @@ pub struct PaperOptions {
     /// `auto`, `gpu` or `cpu`.
     pub backend: String,
     pub precision: Precision,
-    /// The paper's: `Numerics::default()` (200 s, N = 16, automatic step, samples every 0.1 s).
+    /// The paper's: `Numerics::default()` (200 s, modal kernel, automatic step, samples every 0.1 s).
     pub numerics: Numerics,
     /// Spacing of the deformation field's samples, s (rounded to a multiple of the trajectory's).
     pub field_interval_s: f64,
+    /// Write into `out` even when it holds files flexsweep did not write there (default false).
+    pub overwrite: bool,
 }
 
 impl PaperOptions {
     pub fn new(out: &Path) -> Self {
-        Self { out: out.to_path_buf(), backend: "auto".into(), precision: Precision::F64, numerics: Numerics::default(), field_interval_s: 0.5 }
+        Self { out: out.to_path_buf(), backend: "auto".into(), precision: Precision::F64, numerics: Numerics::default(), field_interval_s: 0.5, overwrite: false }
     }
 }
 
@@ -358,9 +360,8 @@ pub fn metrics_header() -> Vec<&'static str> {
 /// Runs the eight cases and writes everything into `o.out` (see the module docs).
 pub fn run_paper(o: &PaperOptions) -> Result<PaperOutcome, String> {
     let dir = &o.out;
-    if dir.join("plan.txt").exists() {
-        return Err(format!("{} holds a sweep run (`flexsweep run`): choose another --out for the paper's report", dir.display()));
-    }
+    // Never into a folder of someone else's (a sweep run, the user's files) unless asked.
+    crate::output::claim_out_dir(dir, "paper", o.overwrite)?;
     let run = simulate_paper(o)?;
     let io = |e: std::io::Error| e.to_string();
     for sub in ["trajectories", "fields", "figures"] {

@@ -227,6 +227,6 @@ fn paper_refuses_to_write_into_a_sweep_folder() {
     std::fs::write(tmp.path().join("plan.txt"), "flexsweep\n").unwrap();
     let o = Command::new(env!("CARGO_BIN_EXE_flexsweep")).args(["paper", "--backend", "cpu", "--out"]).arg(tmp.path()).output().unwrap();
     assert!(!o.status.success());
-    assert!(String::from_utf8_lossy(&o.stderr).contains("holds a sweep run"));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("is not empty and was not written by flexsweep paper"), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(!tmp.path().join("report.md").exists());
 }

@@ -304,3 +304,60 @@ fn ctrl_c_keeps_the_work_done_and_resume_completes_it() {
     run_ok(&["run", sweep.to_str().unwrap(), "--out", full.to_str().unwrap(), "--backend", "cpu", "--quiet"]);
     assert_eq!(read(&cut.join("metrics.csv")), read(&full.join("metrics.csv")));
 }
+
+/// One rule for every command that writes a folder: a folder holding files flexsweep did not
+/// write is refused (naming it) unless --overwrite; a folder the same command wrote is accepted;
+/// one writer per run folder; merge checks one complete plan and never writes into an input.
+#[test]
+fn output_folders_are_never_overwritten_by_accident() {
+    let d = tempfile::tempdir().unwrap();
+    let mine = d.path().join("mine");
+    std::fs::create_dir_all(&mine).unwrap();
+    std::fs::write(mine.join("summary.md"), "my notes\n").unwrap();
+    std::fs::write(mine.join("metrics.csv"), "a,b\n1,2\n").unwrap();
+    let paper = repo("sweeps/paper.toml");
+    let err = run_err(&["run", paper.to_str().unwrap(), "--out", mine.to_str().unwrap(), "--backend", "cpu"]);
+    assert!(err.contains("is not empty and was not written by flexsweep run") && err.contains("--overwrite"), "{err}");
+    assert_eq!(read(&mine.join("summary.md")), "my notes\n");
+    let err = run_err(&["simulate", "--horizon", "1", "--out", mine.to_str().unwrap()]);
+    assert!(err.contains("not written by flexsweep simulate"), "{err}");
+    assert_eq!(read(&mine.join("metrics.csv")), "a,b\n1,2\n");
+    run_ok(&["simulate", "--horizon", "1", "--out", mine.to_str().unwrap(), "--overwrite"]);
+    // A folder simulate wrote is simulate's: writing it again is fine; run still refuses it.
+    run_ok(&["simulate", "--horizon", "1", "--out", mine.to_str().unwrap()]);
+    let err = run_err(&["run", paper.to_str().unwrap(), "--out", mine.to_str().unwrap(), "--backend", "cpu"]);
+    assert!(err.contains("(written by flexsweep simulate)"), "{err}");
+
+    // A second writer on one run folder fails at once, naming the folder.
+    let out = d.path().join("run");
+    run_ok(&["run", paper.to_str().unwrap(), "--out", out.to_str().unwrap(), "--backend", "cpu", "--quiet"]);
+    std::fs::write(out.join(".lock"), format!("{}\n", std::process::id())).unwrap(); // this live process
+    let err = run_err(&["run", paper.to_str().unwrap(), "--out", out.to_str().unwrap(), "--backend", "cpu", "--resume"]);
+    assert!(err.contains("is being written by another flexsweep run") && err.contains(&out.display().to_string()), "{err}");
+    std::fs::write(out.join(".lock"), "999999999\n").unwrap(); // a process that is gone: taken over
+    run_ok(&["run", paper.to_str().unwrap(), "--out", out.to_str().unwrap(), "--backend", "cpu", "--resume", "--quiet"]);
+    // --overwrite starts afresh.
+    run_ok(&["run", paper.to_str().unwrap(), "--out", out.to_str().unwrap(), "--backend", "cpu", "--overwrite", "--quiet"]);
+
+    // Merge: every shard, one plan, never into an input.
+    let shard = |k: usize, extra: &[&str]| {
+        let o = d.path().join(format!("s{k}{}", extra.join("")));
+        let mut args = vec!["run", paper.to_str().unwrap(), "--out", o.to_str().unwrap(), "--backend", "cpu", "--quiet"];
+        let sh = format!("{k}/3");
+        args.extend(["--shard", &sh]);
+        args.extend(extra);
+        run_ok(&args);
+        o
+    };
+    let (s1, s2, s3) = (shard(1, &[]), shard(2, &[]), shard(3, &[]));
+    let m = d.path().join("m");
+    let err = run_err(&["merge", s1.to_str().unwrap(), s3.to_str().unwrap(), "--out", m.to_str().unwrap()]);
+    assert!(err.contains("missing 2/3"), "{err}");
+    let s2f = shard(2, &["--precision", "f32"]);
+    let err = run_err(&["merge", s1.to_str().unwrap(), s2f.to_str().unwrap(), s3.to_str().unwrap(), "--out", m.to_str().unwrap()]);
+    assert!(err.contains("different plans"), "{err}");
+    let err = run_err(&["merge", s1.to_str().unwrap(), s2.to_str().unwrap(), s3.to_str().unwrap(), "--out", s1.to_str().unwrap()]);
+    assert!(err.contains("is one of the shard folders"), "{err}");
+    run_ok(&["merge", s1.to_str().unwrap(), s2.to_str().unwrap(), s3.to_str().unwrap(), "--out", m.to_str().unwrap()]);
+    assert_eq!(read(&m.join("metrics.csv")), read(&out.join("metrics.csv")));
+}

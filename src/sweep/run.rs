@@ -60,6 +60,8 @@ pub struct RunOptions {
     pub backend: String,
     pub precision: Precision,
     pub resume: bool,
+    /// Start afresh: replace a run in `out`, or write into a folder flexsweep did not write.
+    pub overwrite: bool,
     pub shard: Shard,
     pub quiet: bool,
 }
@@ -168,6 +170,49 @@ impl Progress {
     }
 }
 
+/// One writer per results folder: `DIR/.lock` holds the writer's process id while it runs. A
+/// second run on the same folder fails at once, naming the folder and the process; a lock left by
+/// a process that no longer exists (killed) is taken over.
+struct RunLock {
+    path: PathBuf,
+}
+
+impl RunLock {
+    fn take(dir: &Path) -> Result<Self, String> {
+        let path = dir.join(".lock");
+        for _ in 0..2 {
+            match std::fs::OpenOptions::new().write(true).create_new(true).open(&path) {
+                Ok(mut f) => {
+                    use std::io::Write;
+                    let _ = writeln!(f, "{}", std::process::id());
+                    return Ok(Self { path });
+                }
+                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
+                    let pid: Option<u32> = std::fs::read_to_string(&path).ok().and_then(|t| t.trim().parse().ok());
+                    let alive = pid.is_some_and(|p| Path::new(&format!("/proc/{p}")).exists() || !Path::new("/proc/self").exists());
+                    if alive {
+                        return Err(format!(
+                            "{} is being written by another flexsweep run (process {}); wait for it, or remove {} if that process is gone",
+                            dir.display(),
+                            pid.unwrap(),
+                            path.display()
+                        ));
+                    }
+                    let _ = std::fs::remove_file(&path); // stale: its process is gone
+                }
+                Err(e) => return Err(format!("cannot create {}: {e}", path.display())),
+            }
+        }
+        Err(format!("cannot take the lock {}", path.display()))
+    }
+}
+
+impl Drop for RunLock {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.path);
+    }
+}
+
 /// Runs (or resumes) a sweep into `o.out`.
 pub fn run_sweep(spec: &SweepSpec, o: &RunOptions) -> Result<RunReport, String> {
     let started = Instant::now();
@@ -176,6 +221,16 @@ pub fn run_sweep(spec: &SweepSpec, o: &RunOptions) -> Result<RunReport, String> 
     let parts = dir.join("parts");
     let plan = plan_text(spec, o, be.name());
     let plan_path = dir.join("plan.txt");
+    crate::output::claim_out_dir(dir, "run", o.overwrite)?;
+    let _lock = RunLock::take(dir)?;
+    if o.overwrite && plan_path.exists() {
+        // Start afresh: the previous run's results go.
+        for f in ["plan.txt", "metrics.csv", "summary.md"] {
+            let _ = std::fs::remove_file(dir.join(f));
+        }
+        let _ = std::fs::remove_dir_all(&parts);
+        let _ = std::fs::remove_dir_all(dir.join("trajectories"));
+    }
     if plan_path.exists() {
         if !o.resume {
             return Err(format!("{} already holds a run: add --resume to continue it, or choose another --out", dir.display()));
@@ -326,10 +381,16 @@ pub fn run_sweep(spec: &SweepSpec, o: &RunOptions) -> Result<RunReport, String> 
 /// Joins shard folders into the folder an unsharded run would have written: `metrics.csv` rows
 /// sorted by instance id (byte-identical to the unsharded file for the same backend and
 /// precision), trajectories copied, the sweep file and version copied, a new summary.
-pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<usize, String> {
+pub fn merge(dirs: &[PathBuf], out: &Path, overwrite: bool) -> Result<usize, String> {
     if dirs.is_empty() {
         return Err("merge needs at least one shard folder".into());
     }
+    // Never write into an input.
+    let canon = |p: &Path| std::fs::canonicalize(p).unwrap_or_else(|_| p.to_path_buf());
+    if let Some(d) = dirs.iter().find(|d| canon(d) == canon(out)) {
+        return Err(format!("--out {} is one of the shard folders being merged ({}): choose a new folder", out.display(), d.display()));
+    }
+    crate::output::claim_out_dir(out, "merge", overwrite)?;
     let read = |p: &Path| std::fs::read_to_string(p).map_err(|e| format!("cannot read {}: {e}", p.display()));
     let sweep0 = read(&dirs[0].join("sweep.toml"))?;
     // The header this version writes for that sweep file; where the copy cannot be parsed on its
@@ -341,6 +402,7 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<usize, String> {
         None => read(&dirs[0].join("metrics.csv"))?.split_inclusive('\n').next().unwrap_or_default().to_string(),
     };
     let mut shards_seen = Vec::new();
+    let mut plan0: Option<(String, PathBuf)> = None;
     for d in dirs {
         if read(&d.join("sweep.toml"))? != sweep0 {
             return Err(format!("{} was run from a different sweep file than {}", d.display(), dirs[0].display()));
@@ -349,6 +411,15 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<usize, String> {
         let shard = plan.lines().find_map(|l| l.strip_prefix("shard ")).unwrap_or("?").to_string();
         if shards_seen.contains(&shard) {
             return Err(format!("shard {shard} given twice ({})", d.display()));
+        }
+        // One plan: everything but the shard line must match the first folder's.
+        let rest: String = plan.lines().filter(|l| !l.starts_with("shard ")).map(|l| format!("{l}\n")).collect();
+        match &plan0 {
+            None => plan0 = Some((rest, d.clone())),
+            Some((p0, d0)) if *p0 != rest => {
+                return Err(format!("{} and {} were run with different plans (sweep, version, backend or precision):\n{}:\n{p0}{}:\n{rest}", d0.display(), d.display(), d0.display(), d.display()))
+            }
+            _ => {}
         }
         shards_seen.push(shard);
         let text = read(&d.join("metrics.csv"))?;
@@ -365,6 +436,14 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<usize, String> {
             for e in entries.flatten() {
                 std::fs::copy(e.path(), out.join("trajectories").join(e.file_name())).map_err(|e| e.to_string())?;
             }
+        }
+    }
+    // Every shard of the plan, each once.
+    let count: Option<usize> = shards_seen.first().and_then(|s| s.split_once('/')).and_then(|(_, n)| n.parse().ok());
+    if let Some(n) = count {
+        let missing: Vec<String> = (1..=n).map(|k| format!("{k}/{n}")).filter(|k| !shards_seen.contains(k)).collect();
+        if !missing.is_empty() {
+            return Err(format!("merge needs every shard of the run: missing {} (given {})", missing.join(", "), shards_seen.join(", ")));
         }
     }
     rows.sort_by_key(|(id, _)| *id);
