@@ -361,3 +361,41 @@ fn output_folders_are_never_overwritten_by_accident() {
     run_ok(&["merge", s1.to_str().unwrap(), s2.to_str().unwrap(), s3.to_str().unwrap(), "--out", m.to_str().unwrap()]);
     assert_eq!(read(&m.join("metrics.csv")), read(&out.join("metrics.csv")));
 }
+
+/// `{ rel_uniform = r }` draws within +-r of the value the instance has without the draw (its
+/// preset, [base] or axis value), so "+-20 % around the paper's plant" needs no hand-made bounds.
+#[test]
+fn relative_draws_are_around_the_base_value() {
+    let d = tempfile::tempdir().unwrap();
+    let f = write(
+        d.path(),
+        "rel.toml",
+        "[base]\ncase = 2\n\"plant.ih\" = 300.0\n[axes]\nund = [false, true]\n[random]\nsamples = 400\n\"plant.l\" = { rel_uniform = 0.2 }\n\"plant.ih\" = 1.0\n",
+    );
+    // plant.ih is set twice (base and random): refused, naming the place.
+    let err = flexsweep::sweep::load(&f).unwrap_err().to_string();
+    assert!(err.contains("already set in [base]"), "{err}");
+    let f = write(d.path(), "rel.toml", "[base]\ncase = 2\n[axes]\nund = [false, true]\n[random]\nsamples = 400\n\"plant.l\" = { rel_uniform = 0.2 }\n\"law.k1\" = { rel_uniform = 0.1 }\n");
+    let spec = flexsweep::sweep::load(&f).unwrap();
+    for (i, inst) in spec.instances.iter().enumerate() {
+        // und = false: l = 5 m (Table 1); und = true: the UND plant's 6 m. Case 2's k1 = 25.
+        let base_l = if spec.presets[i].und { 6.0 } else { 5.0 };
+        assert!((inst.plant.l / base_l - 1.0).abs() <= 0.2, "instance {i}: l = {}", inst.plant.l);
+        let flexsweep::params::Law::Ppc(g) = inst.law else { panic!() };
+        assert!((g.k1 / 25.0 - 1.0).abs() <= 0.1, "instance {i}: k1 = {}", g.k1);
+    }
+    let mean = |und: bool| {
+        let v: Vec<f64> = spec.instances.iter().zip(&spec.presets).filter(|(_, p)| p.und == und).map(|(x, _)| x.plant.l).collect();
+        v.iter().sum::<f64>() / v.len() as f64
+    };
+    // 400 uniform draws of +-20 %: the mean is within 4 standard errors (0.2 / sqrt(3 * 400) = 0.58 %) of the base.
+    assert!((mean(false) / 5.0 - 1.0).abs() < 4.0 * 0.2 / (3.0f64 * 400.0).sqrt(), "{}", mean(false));
+    assert!((mean(true) / 6.0 - 1.0).abs() < 4.0 * 0.2 / (3.0f64 * 400.0).sqrt(), "{}", mean(true));
+    // A gain of the other law has nothing to draw around; a fraction outside (0, 1) is refused.
+    let f = write(d.path(), "bad.toml", "[base]\nlaw = \"pid\"\n[random]\nsamples = 4\n\"law.k1\" = { rel_uniform = 0.1 }\n");
+    let err = flexsweep::sweep::load(&f).unwrap_err().to_string();
+    assert!(err.contains("bad.toml:5") && err.contains("no value on a `pid` instance"), "{err}");
+    let f = write(d.path(), "bad2.toml", "[random]\nsamples = 4\n\"plant.l\" = { rel_uniform = 20 }\n");
+    let err = flexsweep::sweep::load(&f).unwrap_err().to_string();
+    assert!(err.contains("bad2.toml:3") && err.contains("fraction in (0, 1)"), "{err}");
+}

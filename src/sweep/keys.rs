@@ -48,6 +48,8 @@ pub enum Value {
     Integer(i64),
     Text(String),
     Bool(bool),
+    /// A factor on the value the instance has so far (a relative draw: `1 + u`).
+    Scale(f64),
 }
 
 impl Value {
@@ -57,6 +59,7 @@ impl Value {
             Value::Integer(x) => format!("{x}"),
             Value::Text(s) => format!("\"{s}\""),
             Value::Bool(b) => format!("{b}"),
+            Value::Scale(f) => format!("x {f}"),
         }
     }
     fn number(&self) -> Option<f64> {
@@ -97,7 +100,11 @@ pub fn set(inst: &mut Instance, key: &str, value: &Value) -> Result<(), String> 
             v => Err(format!("expected an integer in 0..=4294967295, found {}", v.describe())),
         };
     }
-    let x = value.number().ok_or_else(|| format!("expected a number, found {}", value.describe()))?;
+    let x = match value {
+        // Relative to the value so far (the preset, [base] or an axis): a gain of the other law has none.
+        Value::Scale(f) => get(inst, key).ok_or_else(|| format!("`{key}` has no value on a `{}` instance to draw around", inst.law.name()))? * f,
+        _ => value.number().ok_or_else(|| format!("expected a number, found {}", value.describe()))?,
+    };
     let law_name = inst.law.name();
     let wrong_law = || format!("`{key}` is a gain of the {} law, but this instance uses `{law_name}`", if key.starts_with("law.k") && key.len() == 6 { "proposed (ppc)" } else { "PID" });
     match key {
@@ -142,44 +149,48 @@ pub fn set(inst: &mut Instance, key: &str, value: &Value) -> Result<(), String> 
 pub fn columns(inst: &Instance) -> Vec<String> {
     let mut out = vec![inst.law.name().to_string()];
     for key in NUMERIC_KEYS {
-        let v = match key {
-            "plant.l" => Some(inst.plant.l),
-            "plant.r" => Some(inst.plant.r),
-            "plant.ei" => Some(inst.plant.ei),
-            "plant.rho_m" => Some(inst.plant.rho_m),
-            "plant.ih" => Some(inst.plant.ih),
-            "envelope.rho_0" => Some(inst.envelope.rho_0),
-            "envelope.rho_inf" => Some(inst.envelope.rho_inf),
-            "envelope.beta" => Some(inst.envelope.beta),
-            "envelope.theta_d" => Some(inst.envelope.theta_d),
-            "law.k1" | "law.k2" | "law.k3" | "law.k4" => match inst.law {
-                Law::Ppc(g) => Some(match key {
-                    "law.k1" => g.k1,
-                    "law.k2" => g.k2,
-                    "law.k3" => g.k3,
-                    _ => g.k4,
-                }),
-                Law::Pid(_) => None,
-            },
-            "law.kp" | "law.kd" | "law.ki" => match inst.law {
-                Law::Pid(g) => Some(match key {
-                    "law.kp" => g.kp,
-                    "law.kd" => g.kd,
-                    _ => g.ki,
-                }),
-                Law::Ppc(_) => None,
-            },
-            "und.noise_sine_amp" => Some(inst.und.noise.sine_amp),
-            "und.noise_sine_freq" => Some(inst.und.noise.sine_freq),
-            "und.noise_random_std" => Some(inst.und.noise.random_std),
-            "und.noise_random_interval_s" => Some(inst.und.noise.random_interval_s),
-            "und.torque_delay_s" => Some(inst.und.torque_delay_s),
-            _ => unreachable!(),
-        };
-        out.push(v.map(|x| format!("{x}")).unwrap_or_default());
+        out.push(get(inst, key).map(|x| format!("{x}")).unwrap_or_default());
     }
     out.push(inst.und.noise.seed.to_string());
     out
+}
+
+/// The value of numeric parameter `key` of an instance (None for a gain of the other law).
+pub fn get(inst: &Instance, key: &str) -> Option<f64> {
+    match key {
+        "plant.l" => Some(inst.plant.l),
+        "plant.r" => Some(inst.plant.r),
+        "plant.ei" => Some(inst.plant.ei),
+        "plant.rho_m" => Some(inst.plant.rho_m),
+        "plant.ih" => Some(inst.plant.ih),
+        "envelope.rho_0" => Some(inst.envelope.rho_0),
+        "envelope.rho_inf" => Some(inst.envelope.rho_inf),
+        "envelope.beta" => Some(inst.envelope.beta),
+        "envelope.theta_d" => Some(inst.envelope.theta_d),
+        "law.k1" | "law.k2" | "law.k3" | "law.k4" => match inst.law {
+            Law::Ppc(g) => Some(match key {
+                "law.k1" => g.k1,
+                "law.k2" => g.k2,
+                "law.k3" => g.k3,
+                _ => g.k4,
+            }),
+            Law::Pid(_) => None,
+        },
+        "law.kp" | "law.kd" | "law.ki" => match inst.law {
+            Law::Pid(g) => Some(match key {
+                "law.kp" => g.kp,
+                "law.kd" => g.kd,
+                _ => g.ki,
+            }),
+            Law::Ppc(_) => None,
+        },
+        "und.noise_sine_amp" => Some(inst.und.noise.sine_amp),
+        "und.noise_sine_freq" => Some(inst.und.noise.sine_freq),
+        "und.noise_random_std" => Some(inst.und.noise.random_std),
+        "und.noise_random_interval_s" => Some(inst.und.noise.random_interval_s),
+        "und.torque_delay_s" => Some(inst.und.torque_delay_s),
+        _ => None,
+    }
 }
 
 /// Header of [`columns`].

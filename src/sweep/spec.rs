@@ -237,6 +237,7 @@ pub fn parse(text: &str, path: &Path) -> Result<SweepSpec, SweepError> {
     // [random]: jointly drawn samples.
     let random_t = table("random")?;
     let mut random_keys: Vec<String> = Vec::new();
+    let mut relative: Vec<bool> = Vec::new();
     let mut random_rows: Vec<Vec<f64>> = Vec::new();
     if !random_t.is_empty() {
         let mut samples: Option<usize> = None;
@@ -266,7 +267,22 @@ pub fn parse(text: &str, path: &Path) -> Result<SweepSpec, SweepError> {
                         return Err(cx.err("random", Some(k), format!("already set in [{s}]; a key may be given in one place only")));
                     }
                     seen.push((k.clone(), "random"));
-                    let d = distribution(&cx, "random", k, v)?;
+                    // `{ rel_uniform = r }`: uniform within +-r (a fraction, 0 < r < 1) of the
+                    // value the instance has without the draw (its preset, [base] or axis value).
+                    let rel = v.as_table().filter(|t| t.len() == 1).and_then(|t| t.get("rel_uniform"));
+                    let d = match rel {
+                        Some(r) => match number(r) {
+                            Some(r) if r > 0.0 && r < 1.0 => {
+                                relative.push(true);
+                                Distribution::Uniform { min: -r, max: r }
+                            }
+                            _ => return Err(cx.err("random", Some(k), format!("rel_uniform = r: r must be a fraction in (0, 1) (0.2 for +-20 %), found {r}"))),
+                        },
+                        None => {
+                            relative.push(false);
+                            distribution(&cx, "random", k, v)?
+                        }
+                    };
                     random_keys.push(k.clone());
                     dists.push(d);
                 }
@@ -347,7 +363,8 @@ pub fn parse(text: &str, path: &Path) -> Result<SweepSpec, SweepError> {
                 }
                 if !random_rows.is_empty() {
                     for (d, k) in random_keys.iter().enumerate() {
-                        assign.push(("random", k, Value::Number(random_rows[r][d])));
+                        let x = random_rows[r][d];
+                        assign.push(("random", k, if relative[d] { Value::Scale(1.0 + x) } else { Value::Number(x) }));
                     }
                 }
                 if !csv_rows.is_empty() {
