@@ -399,3 +399,22 @@ fn relative_draws_are_around_the_base_value() {
     let err = flexsweep::sweep::load(&f).unwrap_err().to_string();
     assert!(err.contains("bad2.toml:3") && err.contains("fraction in (0, 1)"), "{err}");
 }
+
+/// A dotted key written without quotes (TOML reads it as a table) is named as such, on its own
+/// line, in every section.
+#[test]
+fn unquoted_dotted_keys_are_explained_on_their_line() {
+    let d = tempfile::tempdir().unwrap();
+    for (section, body, key) in [
+        ("base", "plant.l = 5.5", "plant.l"),
+        ("base", "law.kp = 5.0", "law.kp"),
+        ("axes", "law.k1 = [5.0, 6.0]", "law.k1"),
+        ("random", "samples = 3\nplant.l = { uniform = [4.0, 5.0] }", "plant.l"),
+    ] {
+        let text = format!("# a comment\n[{section}]\n{body}\n");
+        let line = text.lines().position(|l| l.starts_with(key)).unwrap() + 1;
+        let f = write(d.path(), "q.toml", &text);
+        let err = flexsweep::sweep::load(&f).unwrap_err().to_string();
+        assert!(err.contains(&format!("q.toml:{line}:")) && err.contains(&format!("write \"{key}\" =")), "[{section}] {body}: {err}");
+    }
+}

@@ -117,7 +117,9 @@ pub fn locate(text: &str, section: &str, key: &str) -> Option<usize> {
         }
         for form in [key.to_string(), format!("\"{key}\""), format!("'{key}'")] {
             if let Some(rest) = line.strip_prefix(&form) {
-                if rest.trim_start().starts_with('=') {
+                // `key = ...`, or `key.sub = ...` (a dotted key written without quotes).
+                let rest = rest.trim_start();
+                if rest.starts_with('=') || (rest.starts_with('.') && rest.contains('=')) {
                     return Some(i + 1);
                 }
             }
@@ -215,8 +217,8 @@ pub fn parse(text: &str, path: &Path) -> Result<SweepSpec, SweepError> {
     let mut seen: Vec<(String, &'static str)> = base.iter().map(|(k, _)| (k.clone(), "base")).collect();
     let mut axes: Vec<(String, Vec<Value>)> = Vec::new();
     for (k, v) in &table("axes")? {
-        if !is_known(k) {
-            return Err(cx.err("axes", Some(k), unknown_key_msg()));
+        if !is_known(k) || unquoted(k, v).is_some() {
+            return Err(cx.err("axes", Some(k), unquoted_or_unknown(k, v)));
         }
         if let Some((_, s)) = seen.iter().find(|(s, _)| s == k) {
             return Err(cx.err("axes", Some(k), format!("already set in [{s}]; a key may be given in one place only")));
@@ -260,6 +262,9 @@ pub fn parse(text: &str, path: &Path) -> Result<SweepSpec, SweepError> {
                     _ => return Err(cx.err("random", Some(k), "expected a non-negative integer")),
                 },
                 _ => {
+                    if let Some(sub) = unquoted(k, v) {
+                        return Err(cx.err("random", Some(k), format!("`{sub}` must be quoted in TOML: write \"{sub}\" = {{ ... }}")));
+                    }
                     if !keys::NUMERIC_KEYS.contains(&k.as_str()) {
                         return Err(cx.err("random", Some(k), format!("expected samples, method, seed, or a numeric parameter key ({})", keys::NUMERIC_KEYS.join(", "))));
                     }
@@ -456,8 +461,8 @@ pub(crate) fn parse_numerics(cx: &Ctx, t: &toml::Table) -> Result<Numerics, Swee
 pub(crate) fn parse_base(cx: &Ctx, t: &toml::Table) -> Result<Vec<(String, Value)>, SweepError> {
     let mut base: Vec<(String, Value)> = Vec::new();
     for (k, v) in t {
-        if !is_known(k) {
-            return Err(cx.err("base", Some(k), unknown_key_msg()));
+        if !is_known(k) || unquoted(k, v).is_some() {
+            return Err(cx.err("base", Some(k), unquoted_or_unknown(k, v)));
         }
         let val = to_value(v).ok_or_else(|| cx.err("base", Some(k), "expected a number, string or boolean"))?;
         base.push((k.clone(), val));
@@ -495,6 +500,21 @@ pub(crate) fn build_instance(cx: &Ctx, assign: &[(&str, &str, Value)], id: usize
         cx.err(section, Some(&e.field), format!("instance {id}: {} = {} {}", e.field, e.value, e.why))
     })?;
     Ok(inst)
+}
+
+/// The message for an unknown key `k`: a dotted key written without quotes (TOML reads
+/// `plant.l = 5` as a table `plant` holding `l`) is named as such, with the fix.
+fn unquoted_or_unknown(k: &str, v: &toml::Value) -> String {
+    match unquoted(k, v) {
+        Some(sub) => format!("`{sub}` must be quoted in TOML: write \"{sub}\" = ... (unquoted, {sub} = ... means a table `{k}`)"),
+        None => unknown_key_msg(),
+    }
+}
+
+/// The flexsweep key a TOML table `k = { sub = ... }` stands for when it is a dotted key written
+/// without quotes.
+fn unquoted(k: &str, v: &toml::Value) -> Option<String> {
+    v.as_table()?.keys().map(|s| format!("{k}.{s}")).find(|full| is_known(full))
 }
 
 fn unknown_key_msg() -> String {
