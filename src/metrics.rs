@@ -253,6 +253,28 @@ pub struct Metrics {
     pub effort_f: f64,
 }
 
+/// The unit of every metric column (`DIR/run.toml`'s `[units]`; "1": dimensionless, "flag": 0/1,
+/// "count": a number of samples).
+pub const COLUMN_UNITS: [(&str, &str); 17] = [
+    ("max_e_over_rho", "1"),
+    ("first_violation_s", "s"),
+    ("violation_time_s", "s"),
+    ("settling_time_s", "s"),
+    ("settled", "flag"),
+    ("e_final_rad", "rad"),
+    ("theta_max_rad", "rad"),
+    ("tip_min_m", "m"),
+    ("tip_max_m", "m"),
+    ("tip_residual_m", "m"),
+    ("tau_max_nm", "N m"),
+    ("f_max_n", "N"),
+    ("clamped_steps", "count"),
+    ("diverged", "flag"),
+    ("diverged_at_s", "s"),
+    ("effort_tau_n2m2s", "N^2 m^2 s"),
+    ("effort_f_n2s", "N^2 s"),
+];
+
 impl Metrics {
     /// Column names, in order. The first fifteen are the contract of `simulate`.
     pub const HEADER: [&'static str; 17] = [

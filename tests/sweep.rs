@@ -115,6 +115,18 @@ fn run_writes_rows_summary_trajectories_and_copies() {
         assert_eq!(r[0], i.to_string());
         assert_eq!(r.len(), header.len());
     }
+    // run.toml says how, machine-readably, with the unit of every column.
+    let run: toml::Table = read(&out.join("run.toml")).parse().unwrap();
+    assert_eq!(run["run"]["backend"].as_str(), Some("cpu"));
+    assert_eq!(run["kernel"]["scheme"].as_str(), Some("modal"));
+    assert_eq!(run["kernel"]["steps"].as_integer(), Some(6000));
+    let units = run["units"].as_table().unwrap();
+    for col in header.iter().filter(|h| **h != "instance") {
+        assert!(units.contains_key(*col), "no unit for column {col}");
+    }
+    for col in ["t", "theta", "omega", "e", "rho", "w_tip", "tau", "f"] {
+        assert!(units.contains_key(&format!("trajectory.{col}")), "no unit for trajectory column {col}");
+    }
     // Its axes are columns: case and und (expansion order: case slowest, und fastest).
     assert_eq!(&header[1..4], &["case", "und", "law"], "{header:?}");
     for (i, r) in rows.iter().enumerate() {

@@ -111,6 +111,8 @@ pub mod s {
 
 /// Columns of a captured trajectory sample.
 pub const TRAJ_COLUMNS: [&str; 8] = ["t", "theta", "omega", "e", "rho", "w_tip", "tau", "f"];
+/// Units of [`TRAJ_COLUMNS`].
+pub const TRAJ_UNITS: [&str; 8] = ["s", "rad", "rad/s", "rad", "rad", "m", "N m", "N"];
 
 /// Column indices of a trajectory row (`t, theta, omega, e, rho, w_tip, tau, f`).
 pub mod traj_col {

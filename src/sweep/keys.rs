@@ -29,6 +29,35 @@ pub const NUMERIC_KEYS: [&str; 21] = [
     "und.torque_delay_s",
 ];
 
+/// The unit of every parameter column of `metrics.csv` (`DIR/run.toml`'s `[units]`).
+pub const UNITS: [(&str, &str); 25] = [
+    ("case", "1 or 2"),
+    ("und", "true/false"),
+    ("law", "ppc/pid"),
+    ("plant.l", "m"),
+    ("plant.r", "m"),
+    ("plant.ei", "N m^2"),
+    ("plant.rho_m", "kg/m"),
+    ("plant.ih", "kg m^2"),
+    ("envelope.rho_0", "rad"),
+    ("envelope.rho_inf", "rad"),
+    ("envelope.beta", "1/s"),
+    ("envelope.theta_d", "rad"),
+    ("law.k1", "N m/rad"),
+    ("law.k2", "N m rad"),
+    ("law.k3", "N m s/rad"),
+    ("law.k4", "N s/m"),
+    ("law.kp", "N m/rad"),
+    ("law.kd", "N m s/rad"),
+    ("law.ki", "N m/(rad s)"),
+    ("und.noise_sine_amp", "rad"),
+    ("und.noise_sine_freq", "rad/s"),
+    ("und.noise_random_std", "rad"),
+    ("und.noise_random_interval_s", "s"),
+    ("und.torque_delay_s", "s"),
+    ("und.noise_seed", "integer"),
+];
+
 /// Integer keys.
 pub const INTEGER_KEYS: [&str; 1] = ["und.noise_seed"];
 

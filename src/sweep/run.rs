@@ -375,7 +375,51 @@ pub fn run_sweep(spec: &SweepSpec, o: &RunOptions) -> Result<RunReport, String> 
         skipped
     );
     write_summary(dir, &spec.name, &all, &context)?;
+    write_run_record(dir, spec, o, &be, &setup, wall)?;
     Ok(RunReport { instances: ids.len(), saved: ids.len(), interrupted: false, batches_run: ran, batches_skipped: skipped, wall_s: wall, backend: be.name().into() })
+}
+
+/// `DIR/run.toml`: how the results were computed, once per results folder, machine-readable
+/// (`[run]`: program, backend, adapter, precision, shard; `[kernel]`: scheme, modes or elements,
+/// step, steps, horizon; `[units]`: the unit of every column of metrics.csv and of the trajectory
+/// files).
+fn write_run_record(dir: &Path, spec: &SweepSpec, o: &RunOptions, be: &Backend, setup: &crate::scheme::BatchSetup, wall_s: f64) -> Result<(), String> {
+    use toml::Value as V;
+    let mut run = toml::Table::new();
+    run.insert("program".into(), V::String(format!("flexsweep {}", env!("CARGO_PKG_VERSION"))));
+    run.insert("sweep".into(), V::String(spec.name.clone()));
+    run.insert("instances".into(), V::Integer(spec.instances.len() as i64));
+    run.insert("shard".into(), V::String(format!("{}/{}", o.shard.index + 1, o.shard.count)));
+    run.insert("backend".into(), V::String(be.name().into()));
+    run.insert("adapter".into(), V::String(be.describe()));
+    run.insert("precision".into(), V::String(o.precision.name().into()));
+    run.insert("wall_time_of_last_session_s".into(), V::Float(wall_s));
+    let mut kernel = toml::Table::new();
+    for (k, v) in setup.discretisation_columns() {
+        if let Ok(n) = v.parse::<i64>() {
+            kernel.insert(k.into(), V::Integer(n));
+        } else if !v.is_empty() {
+            kernel.insert(k.into(), V::String(v));
+        }
+    }
+    kernel.insert("dt_s".into(), V::Float(setup.dt));
+    kernel.insert("steps".into(), V::Integer(setup.steps as i64));
+    kernel.insert("horizon_s".into(), V::Float(spec.numerics.horizon_s));
+    kernel.insert("sample_interval_s".into(), V::Float(spec.numerics.sample_interval_s));
+    let mut units = toml::Table::new();
+    for (col, unit) in crate::metrics::COLUMN_UNITS.iter().chain(super::keys::UNITS.iter()) {
+        units.insert((*col).into(), V::String((*unit).into()));
+    }
+    for (col, unit) in crate::scheme::layout::TRAJ_COLUMNS.iter().zip(crate::scheme::layout::TRAJ_UNITS) {
+        units.insert(format!("trajectory.{col}"), V::String(unit.into()));
+    }
+    let mut doc = toml::Table::new();
+    doc.insert("run".into(), V::Table(run));
+    doc.insert("kernel".into(), V::Table(kernel));
+    doc.insert("units".into(), V::Table(units));
+    let text = format!("# How these results were computed (flexsweep run). Units: SI; \"1\" = dimensionless, \"flag\" = 0/1.\n{}", toml::to_string(&doc).map_err(|e| e.to_string())?);
+    let p = dir.join("run.toml");
+    write_atomic(&p, text.as_bytes()).map_err(|e| format!("cannot write {}: {e}", p.display()))
 }
 
 /// Joins shard folders into the folder an unsharded run would have written: `metrics.csv` rows
