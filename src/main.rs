@@ -146,6 +146,15 @@ struct SearchArgs {
     /// No per-generation lines.
     #[arg(long)]
     quiet: bool,
+    /// Override the file's `[search] generations`.
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..=100))]
+    generations: Option<u64>,
+    /// Override the file's `[search] population` (candidates per generation).
+    #[arg(long, value_parser = clap::value_parser!(u64).range(4..=100_000))]
+    population: Option<u64>,
+    /// Override the file's `[uncertainty] samples` (Monte Carlo plants; corners come on top).
+    #[arg(long, value_parser = clap::value_parser!(u64).range(0..=1_000_000))]
+    samples: Option<u64>,
     /// Write into --out even when it holds files flexsweep did not write there (they may be
     /// replaced); without it such a folder is refused.
     #[arg(long)]
@@ -565,7 +574,12 @@ fn cmd_plot(a: PlotArgs) -> Result<(), String> {
 }
 
 fn cmd_search(a: SearchArgs) -> Result<(), String> {
-    let spec = flexsweep::search::load_search(&a.spec).map_err(|e| e.to_string())?;
+    let over = flexsweep::search::SearchOverrides {
+        generations: a.generations.map(|v| v as usize),
+        population: a.population.map(|v| v as usize),
+        samples: a.samples.map(|v| v as usize),
+    };
+    let spec = flexsweep::search::load_search_with(&a.spec, &over).map_err(|e| e.to_string())?;
     let p = a.exec.precision()?;
     flexsweep::output::claim_out_dir(&a.out, "search", a.overwrite)?;
     let r = flexsweep::search::run_search(&spec, &a.out, &a.exec.backend(), p, a.quiet)?;
@@ -578,6 +592,9 @@ fn cmd_search(a: SearchArgs) -> Result<(), String> {
             a.out.join("search.md").display()
         ),
         None => println!("no robustly feasible gains found in {} instance-runs; {}", r.instance_runs, a.out.join("search.md").display()),
+    }
+    for w in &r.on_bounds {
+        eprintln!("warning: {w}");
     }
     if let Some(v) = &r.verification {
         println!("truth-tier verification on {} fresh samples: {} inside the envelope", v.samples, v.inside);

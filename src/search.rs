@@ -94,13 +94,36 @@ const SECTIONS: [&str; 7] = ["search", "gains", "base", "uncertainty", "constrai
 
 /// Reads a search file.
 pub fn load_search(path: &Path) -> Result<SearchSpec, SweepError> {
+    load_search_with(path, &SearchOverrides::default())
+}
+
+/// Command-line overrides of a search file's budget (`search --generations/--population/--samples`):
+/// they replace `[search] generations`, `[search] population` and `[uncertainty] samples`.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct SearchOverrides {
+    pub generations: Option<usize>,
+    pub population: Option<usize>,
+    /// Monte Carlo samples of the uncertainty set (corners come on top when `corners = true`).
+    pub samples: Option<usize>,
+}
+
+/// [`load_search`] with the budget overridden.
+pub fn load_search_with(path: &Path, over: &SearchOverrides) -> Result<SearchSpec, SweepError> {
     let file = path.display().to_string();
     let text = std::fs::read_to_string(path).map_err(|e| SweepError { file: file.clone(), line: None, key: None, msg: format!("cannot read: {e}") })?;
     let cx = Ctx { file: file.clone(), text: &text };
-    let doc: toml::Table = text.parse().map_err(|e: toml::de::Error| {
+    let mut doc: toml::Table = text.parse().map_err(|e: toml::de::Error| {
         let line = e.span().map(|s| text[..s.start.min(text.len())].lines().count().max(1));
         SweepError { file: file.clone(), line, key: None, msg: format!("not valid TOML: {}", e.message()) }
     })?;
+    for (section, key, value) in [("search", "generations", over.generations), ("search", "population", over.population), ("uncertainty", "samples", over.samples)] {
+        if let Some(v) = value {
+            let t = doc.entry(section).or_insert_with(|| toml::Value::Table(toml::Table::new()));
+            if let Some(t) = t.as_table_mut() {
+                t.insert(key.into(), toml::Value::Integer(v as i64));
+            }
+        }
+    }
     for k in doc.keys() {
         if !SECTIONS.contains(&k.as_str()) {
             return Err(cx.err("", Some(k), format!("unknown section; expected one of [{}]", SECTIONS.join("], ["))));
@@ -400,8 +423,42 @@ fn evaluate(spec: &SearchSpec, be: &Backend, precision: Precision, setup: &Batch
 pub struct SearchReport {
     pub candidates: Vec<Candidate>,
     pub best: Option<Candidate>,
+    /// [`on_bounds`] of the best candidate.
+    pub on_bounds: Vec<String>,
     pub instance_runs: usize,
     pub verification: Option<Verification>,
+}
+
+/// Warnings for gains of `best` that sit on an end of their box (within 1 % of its normalised
+/// range): the optimum may lie outside it. Each names the gain, the box and a wider one.
+pub fn on_bounds(spec: &SearchSpec, best: &Candidate) -> Vec<String> {
+    let plain = crate::sweep::summary::plain;
+    spec.gains
+        .iter()
+        .zip(&best.u)
+        .zip(&best.gains)
+        .filter_map(|((g, &u), &x)| {
+            let (end, wider) = if u >= 0.99 {
+                ("upper", if g.log { (g.min, g.max * 4.0) } else { (g.min, g.max + (g.max - g.min)) })
+            } else if u <= 0.01 {
+                ("lower", if g.log { (g.min / 4.0, g.max) } else { ((g.min - (g.max - g.min)).max(if g.min >= 0.0 { 0.0 } else { f64::NEG_INFINITY }), g.max) })
+            } else {
+                return None;
+            };
+            if end == "lower" && wider.0 == g.min {
+                return None; // already at 0 for a gain that cannot go negative: nothing to widen
+            }
+            Some(format!(
+                "`{}` = {} sits on the {end} end of its box [{}, {}]: the best may lie outside it; widen it (e.g. to [{}, {}]) and search again",
+                g.key,
+                plain(x),
+                plain(g.min),
+                plain(g.max),
+                plain(wider.0),
+                plain(wider.1)
+            ))
+        })
+        .collect()
 }
 
 /// The best gains on the truth tier over fresh samples.
@@ -413,6 +470,13 @@ pub struct Verification {
 }
 
 /// Runs the search and writes its outputs into `out`.
+/// The seed of the fresh uncertainty samples (the truth verification's, and `best.toml`'s): never
+/// the search's own (`uncertainty_seed`), so those plants were not seen while searching.
+pub fn fresh_seed(spec: &SearchSpec) -> u64 {
+    // Kept below 2^63 so that best.toml can state it (TOML integers are i64).
+    (spec.uncertainty_seed ^ 0x9e37_79b9_7f4a_7c15) & (i64::MAX as u64)
+}
+
 pub fn run_search(spec: &SearchSpec, out: &Path, backend: &str, precision: Precision, quiet: bool) -> Result<SearchReport, String> {
     let start = std::time::Instant::now();
     let be = Backend::open_for(backend, precision, quiet)?;
@@ -451,7 +515,14 @@ pub fn run_search(spec: &SearchSpec, out: &Path, backend: &str, precision: Preci
             spec.gains.iter().zip(&best.gains).map(|(g, x)| format!("{} = {x:.4}", g.key)).collect::<Vec<_>>().join(", ")
         ));
         if !quiet {
-            eprintln!("  generation {gen}: {feasible_gen} of {} feasible; best so far {}", spec.population, gen_lines.last().unwrap());
+            eprintln!(
+                "  generation {}/{}: {feasible_gen} of {} candidates feasible; best so far: {}, {}",
+                gen + 1,
+                spec.generations,
+                spec.population,
+                if best.feasible { format!("objective {}", crate::sweep::summary::plain(best.objective)) } else { "none feasible yet".into() },
+                spec.gains.iter().zip(&best.gains).map(|(g, x)| format!("{} = {}", g.key, crate::sweep::summary::plain(*x))).collect::<Vec<_>>().join(", ")
+            );
         }
         if gen + 1 == spec.generations {
             break;
@@ -500,7 +571,7 @@ pub fn run_search(spec: &SearchSpec, out: &Path, backend: &str, precision: Preci
                 vec![vec![]]
             } else {
                 let dists: Vec<Distribution> = spec.uncertain.iter().map(|(_, d)| d.clone()).collect();
-                draw(&dists, spec.verify_samples, Method::MonteCarlo, spec.uncertainty_seed ^ 0x9e37_79b9_7f4a_7c15)
+                draw(&dists, spec.verify_samples, Method::MonteCarlo, fresh_seed(spec))
             };
             let insts = spec.instances_for(&b.gains, &fresh)?;
             let ms: Vec<Metrics> = insts
@@ -514,8 +585,9 @@ pub fn run_search(spec: &SearchSpec, out: &Path, backend: &str, precision: Preci
         _ => None,
     };
 
-    write_outputs(spec, out, &all, best.as_ref(), &map_rows, &gen_lines, runs, verification.as_ref(), &be, start.elapsed().as_secs_f64())?;
-    Ok(SearchReport { candidates: all, best, instance_runs: runs, verification })
+    let bounds = best.as_ref().map(|b| on_bounds(spec, b)).unwrap_or_default();
+    write_outputs(spec, out, &all, best.as_ref(), &map_rows, &gen_lines, runs, verification.as_ref(), &be, start.elapsed().as_secs_f64(), &bounds)?;
+    Ok(SearchReport { candidates: all, best, on_bounds: bounds, instance_runs: runs, verification })
 }
 
 fn csv_bytes(header: &[String], rows: &[Vec<String>]) -> Vec<u8> {
@@ -556,6 +628,7 @@ fn write_outputs(
     ver: Option<&Verification>,
     be: &Backend,
     wall: f64,
+    bounds: &[String],
 ) -> Result<(), String> {
     let io = |e: std::io::Error| e.to_string();
     let worst_cols = ["max_e_over_rho", "samples_violating", "samples_diverged", "settling_time_s", "tip_peak_m", "tau_max_nm", "f_max_n", "effort_tau_n2m2s", "effort_f_n2s"];
@@ -587,8 +660,9 @@ fn write_outputs(
     // best.toml: usable as a sweep file.
     if let Some(b) = best {
         let mut t = format!(
-            "# Chosen by `flexsweep search {}`: the best robustly feasible gains.\n# Usable as a sweep file: the gains fixed, the uncertainty set drawn again at random.\n[sweep]\nname = \"{}_best\"\nseed = {}\n\n[base]\n",
+            "# Chosen by `flexsweep search {}`: the best robustly feasible gains.\n# Usable as a sweep file: the gains fixed, the uncertainty set drawn at random with a seed the\n# search never used (the truth verification's fresh plants of search.md, {} of them).\n[sweep]\nname = \"{}_best\"\nseed = {}\n\n[base]\n",
             spec.path.file_name().map(|f| f.to_string_lossy().to_string()).unwrap_or_default(),
+            spec.verify_samples.max(1),
             spec.name,
             spec.seed
         );
@@ -603,7 +677,7 @@ fn write_outputs(
             t.push_str(&format!("dt = {dt:?}\n"));
         }
         if !spec.uncertain.is_empty() {
-            t.push_str(&format!("\n[random]\nsamples = {}\nseed = {}\n", spec.monte_carlo.max(1), spec.uncertainty_seed));
+            t.push_str(&format!("\n[random]\nsamples = {}\nseed = {}\n", spec.verify_samples.max(1), fresh_seed(spec)));
             for (k, d) in &spec.uncertain {
                 t.push_str(&format!("\"{k}\" = {}\n", dist_toml(d)));
             }
@@ -668,6 +742,9 @@ fn write_outputs(
                 b.worst.f_max_n,
                 b.worst.effort_tau_n2m2s
             ));
+            for w in bounds {
+                s.push_str(&format!("**Warning:** {w}.\n\n"));
+            }
             s.push_str(&format!("Pareto front (settling time vs control effort, feasible only): {} points in `pareto.csv`.\n\n", front.len()));
         }
         None => s.push_str("No candidate is robustly feasible: widen the gain box, loosen the constraints or the envelope, or add generations.\n\n"),

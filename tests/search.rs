@@ -89,7 +89,13 @@ fn small_search_outputs_are_consistent_and_deterministic() {
     // best.toml holds the feasible candidate of least objective, and is a sweep file.
     let best = cands.iter().filter(|r| r[c("feasible")] == "1").min_by(|a, b| f(a, "objective").total_cmp(&f(b, "objective"))).unwrap();
     let sweep = flexsweep::sweep::load(&o.join("best.toml")).unwrap();
-    assert_eq!(sweep.instances.len(), 3, "the Monte Carlo part of the set, drawn again");
+    assert_eq!(sweep.instances.len(), 4, "the verification's fresh plants (verify_samples = 4)");
+    // Fresh: none of its plants is one the search ran on.
+    let searched = flexsweep::search::load_search(&spec).unwrap();
+    for inst in &sweep.instances {
+        assert!(searched.samples.iter().all(|smp| smp[0] != inst.plant.l), "plant.l = {} was a search sample", inst.plant.l);
+    }
+    assert!(std::fs::read_to_string(o.join("best.toml")).unwrap().contains("a seed the\n# search never used"));
     match sweep.instances[0].law {
         flexsweep::params::Law::Ppc(g) => {
             assert_eq!(g.k1, f(best, "law.k1"));
@@ -148,4 +154,49 @@ fn bad_search_files_are_located() {
         let err = String::from_utf8_lossy(&st.stderr);
         assert!(err.contains(&format!("bad.toml:{at}")) && err.contains(want), "expected line {at} and `{want}` in: {err}");
     }
+}
+
+/// The budget can be overridden on the command line; the per-generation lines are labelled.
+#[test]
+fn budget_overrides_and_labelled_progress() {
+    let d = tempfile::tempdir().unwrap();
+    let spec = write(d.path(), "small.toml", SMALL);
+    let o = d.path().join("o");
+    let st = bin()
+        .args(["search", spec.to_str().unwrap(), "--out", o.to_str().unwrap(), "--backend", "cpu", "--generations", "1", "--population", "4", "--samples", "1"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&st.stderr);
+    assert!(st.status.success(), "{err}");
+    let (_, cands) = rows(&o.join("candidates.csv"));
+    assert_eq!(cands.len(), 4, "1 generation x 4 candidates");
+    assert!(err.contains("generation 1/1: ") && err.contains("of 4 candidates feasible; best so far: "), "{err}");
+    let md = std::fs::read_to_string(o.join("search.md")).unwrap();
+    // (4 candidates + 9 map cells) x (1 + 2 corners) samples.
+    assert!(md.contains(&format!("{} instance-runs", (4 + 9) * 3)), "{md}");
+    let bad = bin().args(["search", spec.to_str().unwrap(), "--out", d.path().join("p").to_str().unwrap(), "--population", "2"]).output().unwrap();
+    assert!(!bad.status.success());
+}
+
+/// A best gain on an end of its box is reported with a wider box to try.
+#[test]
+fn best_on_a_bound_is_warned_about() {
+    let d = tempfile::tempdir().unwrap();
+    let spec = flexsweep::search::load_search(&write(d.path(), "small.toml", SMALL)).unwrap();
+    let cand = |u: Vec<f64>| flexsweep::search::Candidate {
+        id: 0,
+        generation: 0,
+        gains: spec.gains.iter().zip(&u).map(|(g, x)| g.at(*x)).collect(),
+        u,
+        worst: Default::default(),
+        feasible: true,
+        objective: 1.0,
+        violation: 0.0,
+    };
+    assert!(flexsweep::search::on_bounds(&spec, &cand(vec![0.5, 0.3])).is_empty());
+    let w = flexsweep::search::on_bounds(&spec, &cand(vec![1.0, 0.3]));
+    assert_eq!(w.len(), 1, "{w:?}");
+    assert!(w[0].contains("`law.k1` = 40 sits on the upper end of its box [1, 40]") && w[0].contains("[1, 79]"), "{w:?}");
+    let w = flexsweep::search::on_bounds(&spec, &cand(vec![0.5, 0.0]));
+    assert!(w[0].contains("`law.k3` = 5 sits on the lower end of its box [5, 600]") && w[0].contains("[0, 600]"), "{w:?}");
 }
