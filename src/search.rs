@@ -782,15 +782,32 @@ fn draw_figures(spec: &SearchSpec, out: &Path, all: &[Candidate], front: &[&Cand
     let mut names = Vec::new();
     let feasible: Vec<(f64, f64)> = all.iter().filter(|c| c.feasible).map(|c| (c.worst.settling_time_s, c.worst.effort_tau_n2m2s)).collect();
     if !feasible.is_empty() {
-        let front_pts: Vec<(f64, f64)> = front.iter().map(|c| (c.worst.settling_time_s, c.worst.effort_tau_n2m2s)).collect();
-        let chart = LineChart::new(
-            &format!("Pareto front of `{}`: worst case over {} plants", spec.name, spec.samples.len()),
-            "worst settling time (s)",
-            "worst ∫ τ² dt (N² m² s)",
-        )
-        .with_series(Series::dots("feasible candidates", feasible, color::GRAY))
-        .with_series(Series::line("Pareto front", front_pts.clone(), color::RED))
-        .with_series(Series::dots("front points", front_pts, color::RED));
+        let mut front_pts: Vec<(f64, f64)> = front.iter().map(|c| (c.worst.settling_time_s, c.worst.effort_tau_n2m2s)).collect();
+        front_pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+        // The view: the front and the bulk of the cloud (up to its 90th percentile on each axis,
+        // and at least twice the front's extent), so that one outlier does not squash the front.
+        let pct = |mut v: Vec<f64>, q: f64| {
+            v.sort_by(f64::total_cmp);
+            v[((v.len() - 1) as f64 * q).round() as usize]
+        };
+        let span = |v: &[f64]| v.iter().cloned().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| (a.min(x), b.max(x)));
+        let (fx, fy) = (span(&front_pts.iter().map(|p| p.0).collect::<Vec<_>>()), span(&front_pts.iter().map(|p| p.1).collect::<Vec<_>>()));
+        let (cx, cy) = (span(&feasible.iter().map(|p| p.0).collect::<Vec<_>>()), span(&feasible.iter().map(|p| p.1).collect::<Vec<_>>()));
+        let x_hi = pct(feasible.iter().map(|p| p.0).collect(), 0.9).max(fx.1 + (fx.1 - fx.0).max(0.05 * fx.1.abs())).min(cx.1);
+        let y_hi = pct(feasible.iter().map(|p| p.1).collect(), 0.9).max(fy.1 + (fy.1 - fy.0).max(0.05 * fy.1.abs())).min(cy.1);
+        let hidden = feasible.iter().filter(|p| p.0 > x_hi || p.1 > y_hi).count();
+        let pad = |lo: f64, hi: f64| {
+            let d = (hi - lo).max(1e-9 * hi.abs().max(1.0));
+            (lo - 0.05 * d, hi + 0.05 * d)
+        };
+        let title = format!("Pareto front, worst case over {} plants", spec.samples.len());
+        let x_label = if hidden > 0 { format!("worst settling time (s); {hidden} feasible candidates beyond the view") } else { "worst settling time (s)".to_string() };
+        let mut chart = LineChart::new(&title, &x_label, "worst ∫ τ² dt (N² m² s)")
+            .with_series(Series::dots("feasible candidates", feasible.clone(), color::GRAY))
+            .with_series(Series::line("Pareto front", front_pts.clone(), color::RED))
+            .with_series(Series { label: None, ..Series::dots("", front_pts, color::RED) });
+        chart.x_range = Some(pad(cx.0.min(fx.0), x_hi));
+        chart.y_range = Some(pad(cy.0.min(fy.0), y_hi));
         Figure::single(Panel::Line(chart)).save(&dir, "pareto")?;
         names.push("pareto".to_string());
     }
@@ -805,19 +822,22 @@ fn draw_figures(spec: &SearchSpec, out: &Path, all: &[Candidate], front: &[&Cand
         let inside: Vec<Vec<bool>> = (0..m).map(|iy| (0..m).map(|ix| map_rows[ix * m + iy].3).collect()).collect();
         let nf = map_rows.iter().filter(|r| r.3).count();
         let hi = map_rows.iter().map(|r| r.2).fold(0.0f64, f64::max);
+        let lo = map_rows.iter().map(|r| r.2).fold(f64::INFINITY, f64::min);
         let map = HeatMap {
             title: format!("Robust feasibility of `{}` over {} × {}", spec.name, labels::symbol(&spec.gains[ia].key), labels::symbol(&spec.gains[ib].key)),
             x_label: labels::parameter(&spec.gains[ia].key),
             y_label: labels::parameter(&spec.gains[ib].key),
-            z_label: "worst max |e|/ρ over the set".into(),
+            z_label: if hi > 2.0 { "worst max |e|/ρ over the set (≥ 2 at the top colour)".into() } else { "worst max |e|/ρ over the set".into() },
             x_edges: edges_from_centers(&xs, sx),
             y_edges: edges_from_centers(&ys, sy),
             x_scale: sx,
             y_scale: sy,
             z,
             color_map: ColorMap::Viridis,
-            z_scale: if hi > 20.0 { Scale::Log } else { Scale::Linear },
-            z_range: None,
+            // Linear over the cells' own range up to 2 (twice the envelope): the feasible cells
+            // (all below 1) keep distinct colours; cells beyond 2 are drawn at the top colour.
+            z_scale: Scale::Linear,
+            z_range: Some((lo.min(1.0), hi.min(2.0).max(lo.min(1.0) + 1e-3))),
             outline: Some(inside),
             outline_label: Some(format!("outlined: robustly feasible (every plant inside the envelope, constraints met): {nf} of {} cells; other gains at the best candidate's", m * m)),
             annotate: m * m <= 160,
@@ -825,7 +845,7 @@ fn draw_figures(spec: &SearchSpec, out: &Path, all: &[Candidate], front: &[&Cand
             y_ticks: Some(ys),
         };
         let mut fig = Figure::single(Panel::Heat(map));
-        fig.panel_size = (980, 640);
+        fig.panel_size = crate::plot::panel_size_or((980, 640));
         fig.save(&dir, "feasible_region")?;
         names.push("feasible_region".to_string());
     }

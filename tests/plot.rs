@@ -146,7 +146,16 @@ fn plot_draws_histograms_of_a_random_sweep() {
         &["Metrics over 40 instances (random: l, I_h)", &format!("n = {shown},"), "envelope boundary |e| = ρ", "instances", "max |τ| (N m)"],
     );
     assert_png(&plots.join("trajectory-instance-2.png"), (1520, 1044));
-    assert_eq!(std::fs::read_dir(&plots).unwrap().filter(|e| e.as_ref().unwrap().path().extension().is_some_and(|x| x == "png")).count(), 2);
+    // Each main metric against each drawn parameter: 3 metrics x 2 parameters.
+    assert!(out.contains("scatter: max_e_over_rho, settling_time_s, tau_max_nm against plant.l, plant.ih"), "{out}");
+    assert_png(&plots.join("scatter.png"), (2 * 760, 3 * 500 + 44));
+    assert_svg(&plots.join("scatter.svg"), (2 * 760, 3 * 500 + 44), 10_000, &["Metrics against the drawn parameters", "max |e|/ρ vs l", "inside the envelope"]);
+    assert_eq!(std::fs::read_dir(&plots).unwrap().filter(|e| e.as_ref().unwrap().path().extension().is_some_and(|x| x == "png")).count(), 3);
+    // The panel size is the user's to choose; the trajectory title carries the gains with units.
+    let small = tmp.path().join("small");
+    ok(&["plot", s(&dir), "--out", s(&small), "--figure-width", "500", "--figure-height", "320"]);
+    assert_png(&small.join("histograms.png"), (3 * 500, 2 * 320 + 44));
+    assert_svg(&plots.join("trajectory-instance-2.svg"), (1520, 1044), 1000, &["k1 = 20 N m/rad", "k3 = 250 N m s/rad"]);
 }
 
 #[test]

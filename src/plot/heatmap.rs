@@ -156,7 +156,8 @@ impl HeatMap {
             Scale::Log => v.max(lo).log10(),
             Scale::Linear => v,
         };
-        let t = (f(z) - f(lo)) / (f(hi) - f(lo));
+        // Values outside the range (a clamped `z_range`) take the end colours.
+        let t = ((f(z) - f(lo)) / (f(hi) - f(lo))).clamp(0.0, 1.0);
         match self.color_map {
             ColorMap::Viridis => color::viridis(t),
             ColorMap::Diverging => color::diverging(t),

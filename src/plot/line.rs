@@ -198,7 +198,11 @@ impl LineChart {
             } else {
                 chart.draw_series(LineSeries::new(pts, style)).map_err(err)?
             };
-            if let Some(l) = &s.label {
+            if let (Some(l), true) = (&s.label, s.markers) {
+                // A scatter's legend entry is a dot, not a line.
+                let c = s.color;
+                drawn.label(l.as_str()).legend(move |(x, y)| Circle::new((x + 13, y), 4, c.filled()));
+            } else if let Some(l) = &s.label {
                 let dashed = s.dashed;
                 drawn.label(l.as_str()).legend(move |(x, y)| {
                     let pts = vec![(x, y), (x + 26, y)];

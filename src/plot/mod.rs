@@ -146,6 +146,26 @@ const TITLE_HEIGHT: u32 = 44;
 /// Default panel size, px: readable when shown at half size on a page.
 pub const PANEL_SIZE: (u32, u32) = (760, 500);
 
+static PANEL_OVERRIDE: std::sync::Mutex<Option<(u32, u32)>> = std::sync::Mutex::new(None);
+
+/// Sets the panel size of every figure made from now on (`--figure-width/--figure-height`), px;
+/// text keeps its size, so a larger panel gives the data more room.
+pub fn set_panel_size(width: Option<u32>, height: Option<u32>) {
+    if width.is_some() || height.is_some() {
+        *PANEL_OVERRIDE.lock().unwrap() = Some((width.unwrap_or(PANEL_SIZE.0), height.unwrap_or(PANEL_SIZE.1)));
+    }
+}
+
+/// `default` unless [`set_panel_size`] set a size (figures whose own default differs).
+pub fn panel_size_or(default: (u32, u32)) -> (u32, u32) {
+    PANEL_OVERRIDE.lock().unwrap().unwrap_or(default)
+}
+
+/// The panel size in force: [`PANEL_SIZE`] unless [`set_panel_size`] changed it.
+pub fn panel_size() -> (u32, u32) {
+    PANEL_OVERRIDE.lock().unwrap().unwrap_or(PANEL_SIZE)
+}
+
 /// Files written for one figure.
 #[derive(Debug, Clone)]
 pub struct Written {
@@ -158,19 +178,19 @@ pub struct Written {
 impl Figure {
     /// One panel of the default size, no overall title.
     pub fn single(panel: Panel) -> Self {
-        Self { title: None, rows: 1, cols: 1, panel_size: PANEL_SIZE, panels: vec![panel] }
+        Self { title: None, rows: 1, cols: 1, panel_size: panel_size(), panels: vec![panel] }
     }
 
     /// Panels side by side in one row, the default size each, under `title`.
     pub fn row(title: &str, panels: Vec<Panel>) -> Self {
-        Self { title: Some(title.to_string()), rows: 1, cols: panels.len().max(1), panel_size: PANEL_SIZE, panels }
+        Self { title: Some(title.to_string()), rows: 1, cols: panels.len().max(1), panel_size: panel_size(), panels }
     }
 
     /// Panels in a grid of `cols` columns, the default size each, under `title`.
     pub fn grid(title: &str, cols: usize, panels: Vec<Panel>) -> Self {
         let cols = cols.clamp(1, panels.len().max(1));
         let rows = panels.len().div_ceil(cols).max(1);
-        Self { title: Some(title.to_string()), rows, cols, panel_size: PANEL_SIZE, panels }
+        Self { title: Some(title.to_string()), rows, cols, panel_size: panel_size(), panels }
     }
 
     /// Total size, px.

@@ -186,10 +186,12 @@ pub fn plot_results(o: &PlotOptions) -> Result<PlotReport, String> {
         )),
     }
 
-    // Histograms over random draws.
+    // Histograms over random draws, and each main metric against each drawn parameter.
     if !random.is_empty() {
         report.figures.push(histograms(&table, &random)?.save(&out, "histograms")?);
         report.notes.push(format!("random draws in {}: histograms of the main metrics", random.join(", ")));
+        report.figures.push(scatter(&table, &random).save(&out, "scatter")?);
+        report.notes.push(format!("scatter: {} against {}", SCATTER_METRICS.join(", "), random.join(", ")));
     }
 
     // Trajectories.
@@ -304,7 +306,7 @@ fn heat_map(table: &Table, a: &(&str, Vec<f64>), b: &(&str, Vec<f64>), metric: &
         y_ticks: Some(b.1.clone()),
     };
     let mut fig = Figure::single(Panel::Heat(map));
-    fig.panel_size = (980, 640);
+    fig.panel_size = crate::plot::panel_size_or((980, 640));
     Ok(fig)
 }
 
@@ -336,22 +338,74 @@ fn histograms(table: &Table, random: &[&str]) -> Result<Figure, String> {
     Ok(Figure::grid(&title, 3, panels))
 }
 
+/// Metrics drawn against each random parameter in the scatter figure.
+const SCATTER_METRICS: [&str; 3] = ["max_e_over_rho", "settling_time_s", "tau_max_nm"];
+
+/// Each of [`SCATTER_METRICS`] against each random parameter (rows: metrics, columns: parameters;
+/// instances inside the envelope in blue, the others in red; diverged ones left out).
+fn scatter(table: &Table, random: &[&str]) -> Figure {
+    use super::line::{LineChart, Series};
+    let c_div = table.col("diverged");
+    let ok: Vec<usize> = (0..table.rows.len()).filter(|&r| c_div.map(|c| table.rows[r][c].trim() != "1").unwrap_or(true)).collect();
+    let shown: Vec<&str> = random.iter().take(4).copied().collect();
+    let mut panels = Vec::new();
+    for m in SCATTER_METRICS {
+        let Some(cm) = table.col(m) else { continue };
+        for &p in &shown {
+            let cp = table.col(p).expect("a random parameter is a column");
+            let pts = |inside: bool| -> Vec<(f64, f64)> {
+                ok.iter().filter(|&&r| table.inside(r) == inside).filter_map(|&r| Some((table.num(r, cp)?, table.num(r, cm)?))).collect()
+            };
+            let mut chart = LineChart::new(&format!("{} vs {}", labels::metric_title(m), labels::symbol(p)), &labels::parameter(p), &labels::metric(m))
+                .with_series(Series::dots("inside the envelope", pts(true), color::BLUE))
+                .with_series(Series::dots("leaves it", pts(false), color::RED));
+            if m == "max_e_over_rho" {
+                let (xr, _) = chart.ranges();
+                chart = chart.with_series(Series::dashed("|e| = ρ", vec![(xr.0, 1.0), (xr.1, 1.0)], color::BLACK));
+            }
+            panels.push(Panel::Line(chart));
+        }
+    }
+    let title = format!("Metrics against the drawn parameters ({} instances{})", ok.len(), if random.len() > shown.len() { format!("; first {} of {} parameters", shown.len(), random.len()) } else { String::new() });
+    Figure::grid(&title, shown.len().max(1), panels)
+}
+
+/// `key = value unit` for a figure title (the unit from the parameter table).
+fn with_unit(key: &str, v: f64) -> String {
+    let unit = crate::sweep::keys::UNITS.iter().find(|(k, _)| *k == key).map(|(_, u)| *u).unwrap_or("");
+    if unit.is_empty() || unit == "1" {
+        format!("{} = {}", labels::symbol(key), super::fmt_tick(v))
+    } else {
+        format!("{} = {} {unit}", labels::symbol(key), super::fmt_tick(v))
+    }
+}
+
 fn trajectory_figure(table: &Table, row: Option<usize>, id: usize, traj: &[[f64; 8]], axes: &[(&str, Vec<f64>)], random: &[&str]) -> Figure {
     let mut desc = vec![format!("instance {id}")];
     let mut theta_d = None;
+    let mut verdict = String::new();
     if let Some(r) = row {
         if let Some(c) = table.col("law") {
             desc.push(format!("law {}", table.rows[r][c]));
         }
-        for key in axes.iter().map(|a| a.0).chain(random.iter().copied()) {
-            if let Some(v) = table.col(key).and_then(|c| table.num(r, c)) {
-                desc.push(format!("{} = {}", labels::symbol(key), super::fmt_tick(v)));
-            }
+        // The law's gains always, then what varies in the sweep; each with its unit.
+        let gains = ["law.k1", "law.k2", "law.k3", "law.k4", "law.kp", "law.kd", "law.ki"];
+        let mut keys: Vec<&str> = gains.to_vec();
+        keys.extend(axes.iter().map(|a| a.0).chain(random.iter().copied()).filter(|k| !gains.contains(k) && *k != "case" && *k != "und"));
+        let values: Vec<(&str, f64)> = keys.into_iter().filter_map(|k| Some((k, table.col(k).and_then(|c| table.num(r, c))?))).collect();
+        // With units while the title fits the figure (about 9 px a character), else without.
+        let width_chars = (super::panel_size().0 as usize * 2) / 10;
+        let with: Vec<String> = values.iter().map(|&(k, v)| with_unit(k, v)).collect();
+        let without: Vec<String> = values.iter().map(|&(k, v)| format!("{} = {}", labels::symbol(k), super::fmt_tick(v))).collect();
+        let fits = |parts: &[String]| desc.iter().chain(parts).map(|p| p.len() + 2).sum::<usize>() <= width_chars;
+        let mut parts = if fits(&with) { with } else { without };
+        while !fits(&parts) && parts.len() > 1 {
+            parts.pop();
         }
+        desc.extend(parts);
         theta_d = table.col("envelope.theta_d").and_then(|c| table.num(r, c));
         if let Some(m) = table.col("max_e_over_rho").and_then(|c| table.num(r, c)) {
-            let verdict = if table.inside(r) { "inside the envelope" } else { "leaves the envelope" };
-            desc.push(format!("{verdict} (max |e|/ρ = {})", super::fmt_tick(m)));
+            verdict = format!(": {} (max |e|/ρ = {})", if table.inside(r) { "inside" } else { "leaves it" }, super::fmt_tick(m));
         }
     }
     let t_end = traj.last().map(|r| r[col::T]).unwrap_or(1.0);
@@ -361,7 +415,7 @@ fn trajectory_figure(table: &Table, row: Option<usize>, id: usize, traj: &[[f64;
     }
     theta = theta.with_series(Series::line("θ(t)", series(traj, col::THETA), color::BLUE));
     let rho = series(traj, col::RHO);
-    let error = LineChart::new("tracking error e(t) in its envelope", labels::TIME, labels::ERROR)
+    let error = LineChart::new(&format!("tracking error e(t) in its envelope{verdict}"), labels::TIME, labels::ERROR)
         .with_envelope(&rho)
         .with_series(Series::line("e(t)", series(traj, col::E), color::BLUE));
     let tip = LineChart::new("tip deflection w(l, t)", labels::TIME, labels::TIP).with_series(Series::line("w(l, t)", series(traj, col::W_TIP), color::GREEN));
