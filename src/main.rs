@@ -526,7 +526,7 @@ fn cmd_run(a: RunArgs) -> Result<(), String> {
         std::process::exit(130);
     }
     println!(
-        "{} instances ({} batches run, {} already on disk) in {:.2} s on {}: {}",
+        "{} instances ({} chunks run, {} already on disk) in {:.2} s on {}: {}",
         r.instances,
         r.batches_run,
         r.batches_skipped,

@@ -113,7 +113,7 @@ pub fn load_search_with(path: &Path, over: &SearchOverrides) -> Result<SearchSpe
     let text = std::fs::read_to_string(path).map_err(|e| SweepError { file: file.clone(), line: None, key: None, msg: format!("cannot read: {e}") })?;
     let cx = Ctx { file: file.clone(), text: &text };
     let mut doc: toml::Table = text.parse().map_err(|e: toml::de::Error| {
-        let line = e.span().map(|s| text[..s.start.min(text.len())].lines().count().max(1));
+        let line = e.span().map(|s| crate::sweep::spec::line_of(&text, s.start));
         SweepError { file: file.clone(), line, key: None, msg: format!("not valid TOML: {}", e.message()) }
     })?;
     for (section, key, value) in [("search", "generations", over.generations), ("search", "population", over.population), ("uncertainty", "samples", over.samples)] {

@@ -430,3 +430,14 @@ fn unquoted_dotted_keys_are_explained_on_their_line() {
         assert!(err.contains(&format!("q.toml:{line}:")) && err.contains(&format!("write \"{key}\" =")), "[{section}] {body}: {err}");
     }
 }
+
+/// A TOML syntax error is reported on its own line, also when it starts in column 0.
+#[test]
+fn toml_errors_name_their_own_line() {
+    let d = tempfile::tempdir().unwrap();
+    for (text, line) in [("[base]\ncase = 1\ncase = 2\n", 3), ("[base]\n\"plant.l\" = 5.0\n[axes\n", 3), ("x = \n", 1)] {
+        let f = write(d.path(), "t.toml", text);
+        let err = flexsweep::sweep::load(&f).unwrap_err().to_string();
+        assert!(err.contains(&format!("t.toml:{line}:")), "{text:?}: {err}");
+    }
+}

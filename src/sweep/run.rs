@@ -124,48 +124,35 @@ pub fn fnv1a(bytes: &[u8]) -> u64 {
     h
 }
 
-/// A terminal progress line on stderr (instances done, rate, time left); silent when stderr is not
-/// a terminal or when quiet.
+/// A progress bar on stderr (indicatif: instances done, rate, time left), drawn only when stderr
+/// is a terminal and the run is not quiet.
 pub struct Progress {
-    enabled: bool,
-    start: Instant,
-    last: std::sync::Mutex<f64>,
-    total: usize,
-    done_before: usize,
+    bar: Option<indicatif::ProgressBar>,
 }
 
 impl Progress {
     pub fn new(total: usize, done_before: usize, quiet: bool) -> Self {
-        Self { enabled: !quiet && std::io::stderr().is_terminal(), start: Instant::now(), last: std::sync::Mutex::new(-1.0), total, done_before }
+        if quiet || !std::io::stderr().is_terminal() {
+            return Self { bar: None };
+        }
+        let bar = indicatif::ProgressBar::new(total as u64);
+        bar.set_style(
+            indicatif::ProgressStyle::with_template("  {bar:40} {human_pos}/{human_len} instances ({percent} %), {elapsed} elapsed, ~{eta} left")
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        );
+        bar.set_position(done_before as u64);
+        bar.reset_eta();
+        Self { bar: Some(bar) }
     }
     /// `done` instances finished in all (this session and earlier ones).
     pub fn update(&self, done: f64) {
-        if !self.enabled {
-            return;
+        if let Some(b) = &self.bar {
+            b.set_position(done as u64);
         }
-        let el = self.start.elapsed().as_secs_f64();
-        {
-            let mut last = self.last.lock().unwrap();
-            if el - *last < 0.2 && done < self.total as f64 {
-                return;
-            }
-            *last = el;
-        }
-        let new = (done - self.done_before as f64).max(0.0);
-        let rate = if el > 0.0 { new / el } else { 0.0 };
-        let left = if rate > 0.0 { (self.total as f64 - done) / rate } else { f64::NAN };
-        eprint!(
-            "\r  {:.0} / {} instances ({:.1} %), {:.0} instances/s, ~{} left   ",
-            done,
-            self.total,
-            100.0 * done / self.total.max(1) as f64,
-            rate,
-            if left.is_finite() { format!("{:.0} s", left) } else { "?".into() }
-        );
     }
     pub fn finish(&self) {
-        if self.enabled {
-            eprintln!();
+        if let Some(b) = &self.bar {
+            b.finish();
         }
     }
 }

@@ -104,6 +104,12 @@ impl Ctx<'_> {
 }
 
 /// The 1-based line that assigns `key` inside `[section]` (or anywhere, if `section` is empty).
+/// The 1-based line of byte offset `at` in `text` (an offset at the start of a line is on that
+/// line, not the one before).
+pub fn line_of(text: &str, at: usize) -> usize {
+    text.as_bytes()[..at.min(text.len())].iter().filter(|&&b| b == b'\n').count() + 1
+}
+
 pub fn locate(text: &str, section: &str, key: &str) -> Option<usize> {
     let mut current = String::new();
     for (i, raw) in text.lines().enumerate() {
@@ -168,7 +174,7 @@ pub fn load(path: &Path) -> Result<SweepSpec, SweepError> {
 pub fn parse(text: &str, path: &Path) -> Result<SweepSpec, SweepError> {
     let cx = Ctx { file: path.display().to_string(), text };
     let doc: toml::Table = text.parse().map_err(|e: toml::de::Error| {
-        let line = e.span().map(|s| text[..s.start.min(text.len())].lines().count().max(1));
+        let line = e.span().map(|s| crate::sweep::spec::line_of(&text, s.start));
         SweepError { file: cx.file.clone(), line, key: None, msg: format!("not valid TOML: {}", e.message()) }
     })?;
     for k in doc.keys() {
