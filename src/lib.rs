@@ -11,6 +11,7 @@ pub mod conform;
 pub mod control;
 pub mod engine;
 pub mod envelope;
+pub mod falsify;
 pub mod gpu;
 pub mod interrupt;
 pub mod metrics;

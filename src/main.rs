@@ -40,6 +40,10 @@ enum Command {
     /// Search a box of gains for ones that keep e(t) inside rho(t) on every plant of an
     /// uncertainty set, and the best of them for an objective.
     Search(SearchArgs),
+    /// The worst case of fixed gains over an uncertainty box, searched for (cross-entropy from
+    /// the box's vertices, restarts, local refinement), beside plain Monte Carlo with 10x the
+    /// budget; the witness re-run on the truth tier.
+    Falsify(FalsifyArgs),
     /// GPU adapters and the features and limits that matter to the engine.
     Devices,
     /// Random instances on the GPU and on the CPU mirror, compared quantity by quantity; exit
@@ -164,6 +168,23 @@ struct SearchArgs {
     samples: Option<u64>,
     /// Write into --out even when it holds files flexsweep did not write there (they may be
     /// replaced); without it such a folder is refused.
+    #[arg(long)]
+    overwrite: bool,
+}
+
+#[derive(clap::Args)]
+struct FalsifyArgs {
+    /// The falsification file (TOML; see sweeps/README.md, "Falsification files").
+    spec: PathBuf,
+    /// Output folder.
+    #[arg(long)]
+    out: PathBuf,
+    #[command(flatten)]
+    exec: BackendArgs,
+    /// Override the file's `[falsify] budget` (instance-runs of the falsification).
+    #[arg(long, value_parser = clap::value_parser!(u64).range(4..=10_000_000))]
+    budget: Option<u64>,
+    /// Write into --out even when it holds files flexsweep did not write there.
     #[arg(long)]
     overwrite: bool,
 }
@@ -309,6 +330,7 @@ fn main() -> ExitCode {
             println!("merged {n} instances from {} folders into {}", a.dirs.len(), a.out.display());
         }),
         Command::Search(a) => cmd_search(a),
+        Command::Falsify(a) => cmd_falsify(a),
         Command::Paper(a) => cmd_paper(a),
         Command::Plot(a) => cmd_plot(a),
         Command::Devices => cmd_devices(),
@@ -607,6 +629,32 @@ fn cmd_search(a: SearchArgs) -> Result<(), String> {
     if let Some(v) = &r.verification {
         println!("truth-tier verification on {} fresh samples: {} inside the envelope", v.samples, v.inside);
     }
+    Ok(())
+}
+
+fn cmd_falsify(a: FalsifyArgs) -> Result<(), String> {
+    let mut spec = flexsweep::falsify::load_falsify(&a.spec).map_err(|e| e.to_string())?;
+    if let Some(b) = a.budget {
+        spec.budget = b as usize;
+    }
+    let r = flexsweep::falsify::falsify_to(&spec, &a.out, &a.exec.backend(), a.exec.precision()?, a.overwrite)?;
+    let w = &r.evaluations[r.worst];
+    let plain = flexsweep::sweep::summary::plain;
+    println!(
+        "worst {} = {} after {} of {} instance-runs at {}",
+        spec.objective.name(),
+        plain(w.objective),
+        w.run,
+        r.falsify_runs,
+        spec.axes.iter().zip(&w.point).map(|(ax, x)| format!("{} = {}", ax.key, plain(*x))).collect::<Vec<_>>().join(", ")
+    );
+    if let Some(j) = r.worst_mc {
+        println!("Monte Carlo, {} instance-runs: worst {} = {}", r.mc_runs, spec.objective.name(), plain(r.evaluations[j].objective));
+    }
+    if let Some(t) = &r.truth {
+        println!("truth tier on the witness: {} = {}", spec.objective.name(), plain(spec.objective.of(t)));
+    }
+    println!("report: {}", a.out.join("falsify.md").display());
     Ok(())
 }
 

@@ -1,0 +1,574 @@
+//! `flexsweep falsify SPEC.toml --out DIR`: the worst case of fixed gains over an uncertainty box,
+//! searched for, not sampled. Every generation is one kernel batch.
+//!
+//! ## The search (in the box normalised to [0, 1]^d)
+//! 1. Generation 0: the box's 2^d vertices when they fit in half a generation (the worst case of
+//!    a box is often at a vertex), the rest a Latin hypercube.
+//! 2. Cross-entropy: the elite (`elite_fraction` of the restart's evaluations, worst first) gives a
+//!    mean and a spread per dimension, the next generation is drawn from that normal, clamped to the
+//!    box. When the spread collapses (every dimension below 0.02) the search restarts from a fresh
+//!    Latin hypercube, keeping the worst case found.
+//! 3. Local refinement with the last `REFINE_FRACTION` of the budget: a compass search around the
+//!    worst case (+-step along each dimension, one batch per step, the step halved when nothing
+//!    is worse).
+//!
+//! Plain Monte Carlo over the box with `mc_factor` times the budget runs beside it, in the same
+//! run, as the yardstick. The worst case is re-run on the truth tier (the converged reference).
+//!
+//! A torque delay in the box is drawn on the kernel's step grid (a multiple of the step, or 0):
+//! the kernel needs a delay of at least one step, and a delay on the grid is exact.
+
+use crate::engine::{Backend, Precision};
+use crate::metrics::Metrics;
+use crate::output::{metrics_csv, trajectory_csv, write_atomic};
+use crate::params::{Instance, Numerics};
+use crate::sampling::SplitMix64;
+use crate::scheme::{plan_setup, prepare_rows, BatchSetup};
+use crate::sweep::keys::{self, Value};
+use crate::sweep::sample::{draw, Distribution, Method};
+use crate::sweep::spec::{build_instance, line_of, number, parse_base, parse_numerics, Ctx, SweepError};
+use crate::truth::{simulate_truth, TruthOptions};
+use std::path::{Path, PathBuf};
+
+/// Share of the budget kept for the local refinement.
+pub const REFINE_FRACTION: f64 = 0.15;
+/// Spread (normalised) below which a cross-entropy restart is declared converged.
+const COLLAPSED_STD: f64 = 0.02;
+
+/// What is maximised.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Objective {
+    /// max |e|/rho (a value >= 1 is a violation: the witness of a falsified envelope).
+    MaxEOverRho,
+    /// Largest tip deflection |w(l, t)|, m.
+    TipPeak,
+    /// max |tau|, N m.
+    TauMax,
+    /// Settling time, s.
+    SettlingTime,
+}
+
+impl Objective {
+    fn parse(s: &str) -> Option<Self> {
+        Some(match s {
+            "max_e_over_rho" => Self::MaxEOverRho,
+            "tip_peak_m" => Self::TipPeak,
+            "tau_max_nm" => Self::TauMax,
+            "settling_time_s" => Self::SettlingTime,
+            _ => return None,
+        })
+    }
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::MaxEOverRho => "max_e_over_rho",
+            Self::TipPeak => "tip_peak_m",
+            Self::TauMax => "tau_max_nm",
+            Self::SettlingTime => "settling_time_s",
+        }
+    }
+    /// The value to maximise (a diverged run is the worst there is: +inf).
+    pub fn of(self, m: &Metrics) -> f64 {
+        if m.diverged {
+            return f64::INFINITY;
+        }
+        match self {
+            Self::MaxEOverRho => m.max_e_over_rho,
+            Self::TipPeak => m.tip_min_m.abs().max(m.tip_max_m.abs()),
+            Self::TauMax => m.tau_max_nm,
+            Self::SettlingTime => m.settling_time_s,
+        }
+    }
+}
+
+/// One dimension of the box.
+#[derive(Debug, Clone)]
+pub struct BoxAxis {
+    pub key: String,
+    pub lo: f64,
+    pub hi: f64,
+}
+
+/// A falsification file.
+#[derive(Debug, Clone)]
+pub struct FalsifySpec {
+    pub path: PathBuf,
+    pub text: String,
+    pub name: String,
+    pub seed: u64,
+    /// Instance-runs of the falsification (the Monte Carlo yardstick gets `mc_factor` times this).
+    pub budget: usize,
+    pub population: usize,
+    pub elite_fraction: f64,
+    pub mc_factor: usize,
+    /// Stop as soon as a violation (objective max |e|/rho >= 1) is found.
+    pub stop_at_violation: bool,
+    pub objective: Objective,
+    /// Fixed values (gains, envelope, the rest of the plant).
+    pub base: Vec<(String, Value)>,
+    pub axes: Vec<BoxAxis>,
+    pub numerics: Numerics,
+}
+
+/// Keys a box may span (plant, noise, delay, desired angle).
+const BOX_KEYS: [&str; 11] = [
+    "plant.l",
+    "plant.r",
+    "plant.ei",
+    "plant.rho_m",
+    "plant.ih",
+    "envelope.theta_d",
+    "und.noise_sine_amp",
+    "und.noise_sine_freq",
+    "und.noise_random_std",
+    "und.torque_delay_s",
+    "und.noise_seed",
+];
+
+/// Reads a falsification file (sections `[falsify]`, `[base]`, `[box]`, `[numerics]`).
+pub fn load_falsify(path: &Path) -> Result<FalsifySpec, SweepError> {
+    let file = path.display().to_string();
+    let text = std::fs::read_to_string(path).map_err(|e| SweepError { file: file.clone(), line: None, key: None, msg: format!("cannot read: {e}") })?;
+    let cx = Ctx { file: file.clone(), text: &text };
+    let doc: toml::Table = text.parse().map_err(|e: toml::de::Error| SweepError { file: file.clone(), line: e.span().map(|s| line_of(&text, s.start)), key: None, msg: format!("not valid TOML: {}", e.message()) })?;
+    for k in doc.keys() {
+        if !["falsify", "base", "box", "numerics"].contains(&k.as_str()) {
+            return Err(cx.err("", Some(k), "unknown section; expected [falsify], [base], [box], [numerics]"));
+        }
+    }
+    let table = |name: &str| match doc.get(name) {
+        None => Ok(toml::Table::new()),
+        Some(toml::Value::Table(t)) => Ok(t.clone()),
+        Some(_) => Err(cx.err("", Some(name), format!("expected a table [{name}]"))),
+    };
+    let int = |k: &str, v: &toml::Value, lo: i64, hi: i64| match v {
+        toml::Value::Integer(i) if *i >= lo && *i <= hi => Ok(*i),
+        _ => Err(cx.err("falsify", Some(k), format!("expected an integer in {lo}..={hi}"))),
+    };
+    let mut spec = FalsifySpec {
+        path: path.to_path_buf(),
+        text: text.clone(),
+        name: path.file_stem().map(|s| s.to_string_lossy().to_string()).unwrap_or_default(),
+        seed: 1,
+        budget: 1000,
+        population: 50,
+        elite_fraction: 0.2,
+        mc_factor: 10,
+        stop_at_violation: false,
+        objective: Objective::MaxEOverRho,
+        base: Vec::new(),
+        axes: Vec::new(),
+        numerics: Numerics::default(),
+    };
+    for (k, v) in &table("falsify")? {
+        match k.as_str() {
+            "name" => spec.name = v.as_str().ok_or_else(|| cx.err("falsify", Some(k), "expected a string"))?.to_string(),
+            "seed" => spec.seed = int(k, v, 0, i64::MAX)? as u64,
+            "budget" => spec.budget = int(k, v, 4, 10_000_000)? as usize,
+            "population" => spec.population = int(k, v, 4, 100_000)? as usize,
+            "mc_factor" => spec.mc_factor = int(k, v, 0, 1000)? as usize,
+            "elite_fraction" => spec.elite_fraction = number(v).filter(|x| *x > 0.0 && *x < 1.0).ok_or_else(|| cx.err("falsify", Some(k), "expected a number in (0, 1)"))?,
+            "stop_at_violation" => spec.stop_at_violation = v.as_bool().ok_or_else(|| cx.err("falsify", Some(k), "expected true or false"))?,
+            "objective" => {
+                spec.objective = v
+                    .as_str()
+                    .and_then(Objective::parse)
+                    .ok_or_else(|| cx.err("falsify", Some(k), "expected \"max_e_over_rho\", \"tip_peak_m\", \"tau_max_nm\" or \"settling_time_s\""))?
+            }
+            _ => return Err(cx.err("falsify", Some(k), "unknown key; expected name, seed, budget, population, elite_fraction, mc_factor, stop_at_violation or objective")),
+        }
+    }
+    spec.base = parse_base(&cx, &table("base")?)?;
+    // The nominal instance: the base values, for the relative bounds.
+    let nominal_assign: Vec<(&str, &str, Value)> = spec.base.iter().map(|(k, v)| ("base", k.as_str(), v.clone())).collect();
+    let nominal = build_instance(&cx, &nominal_assign, 0, spec.seed)?;
+    for (k, v) in &table("box")? {
+        if !BOX_KEYS.contains(&k.as_str()) {
+            return Err(cx.err("box", Some(k), format!("expected one of {}", BOX_KEYS.join(", "))));
+        }
+        if spec.base.iter().any(|(b, _)| b == k) {
+            return Err(cx.err("box", Some(k), "already set in [base]"));
+        }
+        let bad = || cx.err("box", Some(k), "expected [lo, hi] with lo < hi, or { rel = r } (+-r around the base value, 0 < r < 1)");
+        let (lo, hi) = match v {
+            toml::Value::Array(a) if a.len() == 2 => (number(&a[0]).ok_or_else(bad)?, number(&a[1]).ok_or_else(bad)?),
+            toml::Value::Table(t) if t.len() == 1 && t.contains_key("rel") => {
+                let r = number(&t["rel"]).filter(|r| *r > 0.0 && *r < 1.0).ok_or_else(bad)?;
+                let c = keys::get(&nominal, k).ok_or_else(bad)?;
+                (c * (1.0 - r), c * (1.0 + r))
+            }
+            _ => return Err(bad()),
+        };
+        if !(lo < hi && lo.is_finite() && hi.is_finite()) {
+            return Err(bad());
+        }
+        spec.axes.push(BoxAxis { key: k.clone(), lo, hi });
+    }
+    if spec.axes.is_empty() {
+        return Err(cx.err("box", None, "an empty box: add e.g. \"plant.l\" = { rel = 0.2 }"));
+    }
+    spec.numerics = parse_numerics(&cx, &table("numerics")?)?;
+    // Every vertex must make a valid instance (checked now, not mid-run).
+    let setup = spec.setup().map_err(|e| cx.err("box", None, e))?;
+    for mask in 0..(1usize << spec.axes.len().min(12)) {
+        let u: Vec<f64> = (0..spec.axes.len()).map(|i| if mask >> i & 1 == 1 { 1.0 } else { 0.0 }).collect();
+        spec.instance(&u, &setup).map_err(|e| cx.err("box", None, format!("at a vertex of the box: {e}")))?;
+    }
+    Ok(spec)
+}
+
+impl FalsifySpec {
+    /// The box point at normalised `u` (a delay on the step grid `dt`, a seed an integer).
+    pub fn point(&self, u: &[f64], dt: f64) -> Vec<f64> {
+        self.axes
+            .iter()
+            .zip(u)
+            .map(|(a, &x)| {
+                let v = a.lo + (a.hi - a.lo) * x.clamp(0.0, 1.0);
+                match a.key.as_str() {
+                    "und.torque_delay_s" => {
+                        let k = (v / dt).round();
+                        let k = if k * dt < a.lo - 1e-12 { k + 1.0 } else if k * dt > a.hi + 1e-12 { k - 1.0 } else { k };
+                        (k.max(0.0) * dt).clamp(a.lo.min(k.max(0.0) * dt), a.hi)
+                    }
+                    "und.noise_seed" => v.floor(),
+                    _ => v,
+                }
+            })
+            .collect()
+    }
+
+    /// The instance at normalised `u`.
+    pub fn instance(&self, u: &[f64], setup: &BatchSetup) -> Result<Instance, String> {
+        let cx = Ctx { file: self.path.display().to_string(), text: &self.text };
+        let p = self.point(u, setup.dt);
+        let mut assign: Vec<(&str, &str, Value)> = self.base.iter().map(|(k, v)| ("base", k.as_str(), v.clone())).collect();
+        for (a, x) in self.axes.iter().zip(&p) {
+            let v = if a.key == "und.noise_seed" { Value::Integer(*x as i64) } else { Value::Number(*x) };
+            assign.push(("box", &a.key, v));
+        }
+        build_instance(&cx, &assign, 0, self.seed).map_err(|e| e.to_string())
+    }
+
+    /// One step and mode count for the whole box, planned over its vertices (the largest delay,
+    /// the stiffest plant) at the box's upper delay: a fixed grid for every evaluation.
+    pub fn setup(&self) -> Result<BatchSetup, String> {
+        let cx = Ctx { file: self.path.display().to_string(), text: &self.text };
+        let d = self.axes.len().min(12);
+        let mut insts = Vec::new();
+        for mask in 0..(1usize << d) {
+            let mut assign: Vec<(&str, &str, Value)> = self.base.iter().map(|(k, v)| ("base", k.as_str(), v.clone())).collect();
+            for (i, a) in self.axes.iter().enumerate() {
+                let mut x = if mask >> i & 1 == 1 { a.hi } else { a.lo };
+                if a.key == "und.noise_seed" {
+                    assign.push(("box", &a.key, Value::Integer(x as i64)));
+                    continue;
+                }
+                // Plan with the longest delay only (a delay of the box is put on the grid later).
+                if a.key == "und.torque_delay_s" {
+                    x = a.hi;
+                }
+                assign.push(("box", &a.key, Value::Number(x)));
+            }
+            insts.push(build_instance(&cx, &assign, 0, self.seed).map_err(|e| e.to_string())?);
+        }
+        let mut numerics = self.numerics;
+        if self.axes.iter().any(|a| a.key == "und.torque_delay_s") && numerics.dt.is_none() {
+            // Delays of the box differ: the modal kernel's cap for differing delays.
+            numerics.dt = Some(crate::scheme::modal::prepare::DT_MAX_OFF_GRID_DELAY.min(self.axes.iter().find(|a| a.key == "und.torque_delay_s").map(|a| a.hi).unwrap_or(f64::INFINITY)));
+        }
+        plan_setup(&insts, &numerics).map_err(|e| e.to_string())
+    }
+}
+
+/// One evaluated point.
+#[derive(Debug, Clone)]
+pub struct Evaluation {
+    /// `falsify` or `monte_carlo`.
+    pub method: &'static str,
+    /// 1-based instance-run count of its method when it was evaluated.
+    pub run: usize,
+    pub u: Vec<f64>,
+    pub point: Vec<f64>,
+    pub objective: f64,
+    pub metrics: Metrics,
+}
+
+/// What a falsification found.
+pub struct FalsifyReport {
+    pub evaluations: Vec<Evaluation>,
+    /// Index (in `evaluations`) of the worst case of the falsification and of Monte Carlo.
+    pub worst: usize,
+    pub worst_mc: Option<usize>,
+    pub falsify_runs: usize,
+    pub mc_runs: usize,
+    /// The witness on the truth tier.
+    pub truth: Option<Metrics>,
+    pub setup: BatchSetup,
+}
+
+struct Evaluator<'a> {
+    spec: &'a FalsifySpec,
+    be: &'a Backend,
+    precision: Precision,
+    setup: BatchSetup,
+}
+
+impl Evaluator<'_> {
+    fn run(&self, us: &[Vec<f64>]) -> Result<Vec<(Vec<f64>, Metrics)>, String> {
+        let rows: Vec<(u32, Instance)> = us.iter().map(|u| self.spec.instance(u, &self.setup).map(|i| (0, i))).collect::<Result<_, _>>()?;
+        let batch = prepare_rows(&rows, &self.setup, &self.spec.numerics, &[]);
+        let r = self.be.run(&batch, self.precision, &|_| {})?;
+        Ok(us.iter().map(|u| self.spec.point(u, self.setup.dt)).zip(r.metrics).collect())
+    }
+}
+
+fn lhs(d: usize, n: usize, seed: u64) -> Vec<Vec<f64>> {
+    draw(&vec![Distribution::Uniform { min: 0.0, max: 1.0 }; d], n, Method::LatinHypercube, seed)
+}
+
+/// Runs the falsification and its Monte Carlo yardstick; writes nothing.
+pub fn run_falsify(spec: &FalsifySpec, be: &Backend, precision: Precision) -> Result<FalsifyReport, String> {
+    let setup = spec.setup()?;
+    let ev = Evaluator { spec, be, precision, setup };
+    let d = spec.axes.len();
+    let obj = spec.objective;
+    let mut evals: Vec<Evaluation> = Vec::new();
+    let mut runs = 0usize;
+    let refine_budget = ((spec.budget as f64 * REFINE_FRACTION) as usize).max(2 * d).min(spec.budget / 2);
+    let search_budget = spec.budget - refine_budget;
+    let violated = |evals: &[Evaluation]| obj == Objective::MaxEOverRho && evals.iter().any(|e| e.method == "falsify" && e.objective >= 1.0);
+    let push = |evals: &mut Vec<Evaluation>, runs: &mut usize, us: &[Vec<f64>], res: Vec<(Vec<f64>, Metrics)>| {
+        for (u, (point, m)) in us.iter().zip(res) {
+            *runs += 1;
+            evals.push(Evaluation { method: "falsify", run: *runs, u: u.clone(), point, objective: obj.of(&m), metrics: m });
+        }
+    };
+    // 1. Generation 0: vertices (when they fit) and a Latin hypercube.
+    let mut restart = 0u64;
+    let mut gen: Vec<Vec<f64>> = Vec::new();
+    if d <= 12 && (1usize << d) * 2 <= spec.population {
+        for mask in 0..(1usize << d) {
+            gen.push((0..d).map(|i| if mask >> i & 1 == 1 { 1.0 } else { 0.0 }).collect());
+        }
+    }
+    gen.extend(lhs(d, spec.population - gen.len(), spec.seed));
+    let mut restart_start = 0usize;
+    let elite_n = ((spec.population as f64 * spec.elite_fraction).ceil() as usize).max(2);
+    let mut rng_gen = 0u64;
+    // 2. Cross-entropy with restarts.
+    while runs < search_budget && !(spec.stop_at_violation && violated(&evals)) {
+        gen.truncate(search_budget - runs);
+        let res = ev.run(&gen)?;
+        push(&mut evals, &mut runs, &gen, res);
+        let mut mine: Vec<&Evaluation> = evals[restart_start..].iter().collect();
+        mine.sort_by(|a, b| b.objective.total_cmp(&a.objective));
+        let elite: Vec<&Evaluation> = mine.into_iter().take(elite_n).collect();
+        let mean: Vec<f64> = (0..d).map(|k| elite.iter().map(|e| e.u[k]).sum::<f64>() / elite.len() as f64).collect();
+        let std: Vec<f64> = (0..d).map(|k| (elite.iter().map(|e| (e.u[k] - mean[k]).powi(2)).sum::<f64>() / elite.len() as f64).sqrt()).collect();
+        rng_gen += 1;
+        if std.iter().all(|s| *s < COLLAPSED_STD) {
+            restart += 1;
+            restart_start = evals.len();
+            gen = lhs(d, spec.population, spec.seed.wrapping_add(7919 * restart));
+        } else {
+            let dists: Vec<Distribution> = mean.iter().zip(&std).map(|(m, s)| Distribution::Normal { mean: *m, std: s.max(COLLAPSED_STD) }).collect();
+            gen = draw(&dists, spec.population, Method::MonteCarlo, spec.seed.wrapping_add(1000 * rng_gen)).into_iter().map(|u| u.into_iter().map(|x| x.clamp(0.0, 1.0)).collect()).collect();
+        }
+    }
+    // 3. Compass search around the worst case.
+    let worst_idx = |evals: &[Evaluation]| (0..evals.len()).filter(|&i| evals[i].method == "falsify").max_by(|&a, &b| evals[a].objective.total_cmp(&evals[b].objective).then(b.cmp(&a)));
+    let mut step = 0.1;
+    while runs + 2 * d <= spec.budget && step > 1e-3 && !(spec.stop_at_violation && violated(&evals)) {
+        let Some(w) = worst_idx(&evals) else { break };
+        let (center, best) = (evals[w].u.clone(), evals[w].objective);
+        let mut trial = Vec::new();
+        for k in 0..d {
+            for s in [-step, step] {
+                let mut u = center.clone();
+                u[k] = (u[k] + s).clamp(0.0, 1.0);
+                if u != center {
+                    trial.push(u);
+                }
+            }
+        }
+        if trial.is_empty() {
+            break;
+        }
+        let res = ev.run(&trial)?;
+        push(&mut evals, &mut runs, &trial, res);
+        let improved = evals[evals.len() - trial.len()..].iter().any(|e| e.objective > best);
+        if !improved {
+            step /= 2.0;
+        }
+    }
+    let falsify_runs = runs;
+    let worst = worst_idx(&evals).ok_or("the falsification evaluated nothing")?;
+
+    // Monte Carlo with mc_factor times the budget, uniform over the box, in batches.
+    let mc_total = spec.mc_factor * falsify_runs;
+    let mut rng = SplitMix64::new(spec.seed ^ 0x5851_f42d_4c95_7f2d);
+    let mut mc_runs = 0usize;
+    while mc_runs < mc_total {
+        let n = (mc_total - mc_runs).min(4096);
+        let us: Vec<Vec<f64>> = (0..n).map(|_| (0..d).map(|_| rng.uniform(0.0, 1.0)).collect()).collect();
+        let res = ev.run(&us)?;
+        for (u, (point, m)) in us.into_iter().zip(res) {
+            mc_runs += 1;
+            evals.push(Evaluation { method: "monte_carlo", run: mc_runs, u, point, objective: obj.of(&m), metrics: m });
+        }
+    }
+    let worst_mc = (0..evals.len()).filter(|&i| evals[i].method == "monte_carlo").max_by(|&a, &b| evals[a].objective.total_cmp(&evals[b].objective).then(b.cmp(&a)));
+
+    // The witness on the truth tier.
+    let inst = spec.instance(&evals[worst].u, &ev.setup)?;
+    let truth = simulate_truth(&inst, &spec.numerics, &TruthOptions::default(), 0).ok().map(|r| r.metrics);
+    Ok(FalsifyReport { evaluations: evals, worst, worst_mc, falsify_runs, mc_runs, truth, setup: ev.setup })
+}
+
+/// Runs the falsification and writes `DIR/falsify.md`, `DIR/worst.toml`, `DIR/evaluations.csv`,
+/// `DIR/witness/` (the worst case on the truth tier: trajectory, metrics, figure) and
+/// `DIR/figures/convergence.png` (worst objective against instance-runs, both methods).
+pub fn falsify_to(spec: &FalsifySpec, out: &Path, backend: &str, precision: Precision, overwrite: bool) -> Result<FalsifyReport, String> {
+    crate::output::claim_out_dir(out, "falsify", overwrite)?;
+    let start = std::time::Instant::now();
+    let be = Backend::open_for(backend, precision, false)?;
+    let r = run_falsify(spec, &be, precision)?;
+    fn io(p: &Path) -> impl Fn(std::io::Error) -> String + '_ {
+        move |e| format!("cannot write {}: {e}", p.display())
+    }
+    let plain = crate::sweep::summary::plain;
+    let obj = spec.objective;
+
+    // evaluations.csv
+    let mut w = csv::Writer::from_writer(Vec::new());
+    let mut head: Vec<String> = vec!["method".into(), "run".into()];
+    head.extend(spec.axes.iter().map(|a| a.key.clone()));
+    head.push(format!("objective_{}", obj.name()));
+    head.extend(Metrics::HEADER.iter().map(|s| s.to_string()));
+    w.write_record(&head).map_err(|e| e.to_string())?;
+    for e in &r.evaluations {
+        let mut row = vec![e.method.to_string(), e.run.to_string()];
+        row.extend(e.point.iter().map(|x| format!("{x}")));
+        row.push(format!("{}", e.objective));
+        row.extend(e.metrics.fields());
+        w.write_record(&row).map_err(|e| e.to_string())?;
+    }
+    let p = out.join("evaluations.csv");
+    write_atomic(&p, &w.into_inner().map_err(|e| e.to_string())?).map_err(io(&p))?;
+
+    // worst.toml: the witness as a sweep file (its step and mode count fixed, noise key 0).
+    let wst = &r.evaluations[r.worst];
+    let mut t = format!("# The worst case `flexsweep falsify {}` found: {} = {}.\n# A sweep file that reproduces it: `flexsweep run worst.toml --out DIR` (instance 0).\n[sweep]\nname = \"{}_worst\"\nseed = {}\n\n[base]\n", spec.path.file_name().map(|f| f.to_string_lossy().to_string()).unwrap_or_default(), obj.name(), plain(wst.objective), spec.name, spec.seed);
+    for (k, v) in &spec.base {
+        t.push_str(&format!("\"{k}\" = {}\n", match v {
+            Value::Number(x) => format!("{x:?}"),
+            Value::Integer(i) => i.to_string(),
+            Value::Text(s) => format!("\"{s}\""),
+            Value::Bool(b) => b.to_string(),
+            Value::Scale(f) => format!("{f:?}"),
+        }));
+    }
+    for (a, x) in spec.axes.iter().zip(&wst.point) {
+        if a.key == "und.noise_seed" {
+            t.push_str(&format!("\"{}\" = {}\n", a.key, *x as i64));
+        } else {
+            t.push_str(&format!("\"{}\" = {x:?}\n", a.key));
+        }
+    }
+    t.push_str(&format!("\n[numerics]\nhorizon_s = {:?}\ndt = {:?}\nscheme = \"{}\"\n", spec.numerics.horizon_s, r.setup.dt, r.setup.scheme.name()));
+    if r.setup.scheme == crate::params::KernelScheme::Modal {
+        t.push_str(&format!("modes = {}\n", r.setup.slots - 1));
+    }
+    let p = out.join("worst.toml");
+    write_atomic(&p, t.as_bytes()).map_err(io(&p))?;
+
+    // The witness on the truth tier, with its figure.
+    let wdir = out.join("witness");
+    std::fs::create_dir_all(&wdir).map_err(|e| format!("cannot create {}: {e}", wdir.display()))?;
+    let inst = spec.instance(&wst.u, &r.setup)?;
+    if let Ok(run) = simulate_truth(&inst, &spec.numerics, &TruthOptions::default(), 0) {
+        let mut ctx: Vec<(&str, String)> = vec![("tier", "truth".into()), ("backend", "cpu".into()), ("precision", "f64".into()), ("elements", run.elements.to_string()), ("dt_s", format!("{:e}", run.dt))];
+        ctx.extend(keys::column_names().into_iter().zip(keys::columns(&inst)));
+        write_atomic(&wdir.join("trajectory.csv"), &trajectory_csv(&run.trajectory)).map_err(io(&wdir))?;
+        write_atomic(&wdir.join("metrics.csv"), &metrics_csv(&run.metrics, &ctx)).map_err(io(&wdir))?;
+        crate::plot::results::plot_results(&crate::plot::results::PlotOptions { dir: wdir.clone(), out: Some(wdir.join("plots")), metric: "max_e_over_rho".into(), max_trajectories: 1 })?;
+    }
+
+    // The convergence figure.
+    draw_convergence(spec, out, &r)?;
+
+    // falsify.md
+    let fmt_obj = |v: f64| if v.is_infinite() { "diverged".to_string() } else { plain(v) };
+    let margin = |v: f64| if obj == Objective::MaxEOverRho { format!(" (margin 1 - max |e|/ρ = {})", fmt_obj(1.0 - v)) } else { String::new() };
+    let mut s = format!("# Falsification `{}`\n\n", spec.name);
+    s.push_str(&format!("Maximised: `{}` over the box below; {} instance-runs of falsification (cross-entropy from the box's vertices and a Latin hypercube, restarts, compass refinement), and plain Monte Carlo with {} instance-runs ({}x) beside it in the same run; {}; step {} s x {} steps, {}. Wall time {:.1} s.\n\n", obj.name(), r.falsify_runs, r.mc_runs, spec.mc_factor, be.describe(), plain(r.setup.dt), r.setup.steps, r.setup.describe(), start.elapsed().as_secs_f64()));
+    s.push_str("| parameter | box | worst case (falsification) | worst case (Monte Carlo) |\n|---|---|---:|---:|\n");
+    for (i, a) in spec.axes.iter().enumerate() {
+        let mc = r.worst_mc.map(|j| plain(r.evaluations[j].point[i])).unwrap_or_else(|| "-".into());
+        s.push_str(&format!("| `{}` | [{}, {}] | {} | {} |\n", a.key, plain(a.lo), plain(a.hi), plain(wst.point[i]), mc));
+    }
+    s.push_str(&format!("| **{}** | | **{}** | {} |\n", obj.name(), fmt_obj(wst.objective), r.worst_mc.map(|j| fmt_obj(r.evaluations[j].objective)).unwrap_or_else(|| "-".into())));
+    s.push_str(&format!("| found after (instance-runs) | | {} | {} |\n\n", wst.run, r.worst_mc.map(|j| r.evaluations[j].run.to_string()).unwrap_or_else(|| "-".into())));
+    s.push_str(&format!("**Worst case found**: {} = {}{}, after {} of {} instance-runs.\n\n", obj.name(), fmt_obj(wst.objective), margin(wst.objective), wst.run, r.falsify_runs));
+    if let Some(j) = r.worst_mc {
+        let mc = r.evaluations[j].objective;
+        let verdict = if wst.objective > mc { "worse than" } else if wst.objective == mc { "as bad as" } else { "not as bad as" };
+        s.push_str(&format!("**Against Monte Carlo**: with {} instance-runs ({}x the budget), Monte Carlo's worst is {}{}: the falsification's witness is {verdict} it.\n\n", r.mc_runs, spec.mc_factor, fmt_obj(mc), margin(mc)));
+    }
+    match &r.truth {
+        Some(m) => {
+            let tv = obj.of(m);
+            let left = |v: f64| v >= 1.0;
+            let agree = obj != Objective::MaxEOverRho || left(tv) == left(wst.objective);
+            s.push_str(&format!(
+                "**On the truth tier** (Hermite FEM + error-controlled RK4, the converged reference): {} = {}{}; the kernel's value was {} ({}). Trajectory and figure: `witness/`.\n\n",
+                obj.name(),
+                fmt_obj(tv),
+                margin(tv),
+                fmt_obj(wst.objective),
+                if agree { "the verdict is confirmed" } else { "the verdicts differ" }
+            ));
+        }
+        None => s.push_str("The truth tier could not run the witness.\n\n"),
+    }
+    if spec.axes.iter().any(|a| a.key == "und.torque_delay_s") {
+        s.push_str(&format!("Delays are drawn on the kernel's step grid (multiples of {} s, or 0).\n\n", plain(r.setup.dt)));
+    }
+    s.push_str("![worst objective against instance-runs](figures/convergence.png)\n\nFiles: `worst.toml` (a sweep file reproducing the witness), `evaluations.csv` (every evaluation of both methods), `witness/` (the witness on the truth tier).\n");
+    let p = out.join("falsify.md");
+    write_atomic(&p, s.as_bytes()).map_err(io(&p))?;
+    write_atomic(&out.join("falsify.toml"), spec.text.as_bytes()).map_err(io(out))?;
+    Ok(r)
+}
+
+fn draw_convergence(spec: &FalsifySpec, out: &Path, r: &FalsifyReport) -> Result<(), String> {
+    use crate::plot::line::{LineChart, Series};
+    use crate::plot::{color, Figure, Panel};
+    let curve = |method: &str| -> Vec<(f64, f64)> {
+        let mut best = f64::NEG_INFINITY;
+        let mut pts = Vec::new();
+        for e in r.evaluations.iter().filter(|e| e.method == method) {
+            let v = if e.objective.is_finite() { e.objective } else { continue };
+            if v > best {
+                if best.is_finite() {
+                    pts.push(((e.run as f64).log10(), best));
+                }
+                best = v;
+                pts.push(((e.run as f64).log10(), best));
+            }
+        }
+        if let (Some(last), Some(e)) = (pts.last().copied(), r.evaluations.iter().filter(|e| e.method == method).last()) {
+            pts.push(((e.run as f64).log10(), last.1));
+        }
+        pts
+    };
+    let mut chart = LineChart::new(&format!("Worst {} found against instance-runs", spec.objective.name()), "log10 instance-runs", spec.objective.name())
+        .with_series(Series::line("falsification", curve("falsify"), color::RED))
+        .with_series(Series::line(&format!("Monte Carlo ({}x budget)", spec.mc_factor), curve("monte_carlo"), color::BLUE));
+    if spec.objective == Objective::MaxEOverRho {
+        let (xr, _) = chart.ranges();
+        chart = chart.with_series(Series::dashed("|e| = ρ (violation)", vec![(xr.0, 1.0), (xr.1, 1.0)], color::BLACK));
+    }
+    chart = chart.with_legend(crate::plot::line::Legend::LowerRight);
+    Figure::single(Panel::Line(chart)).save(&out.join("figures"), "convergence").map(|_| ())
+}
