@@ -107,6 +107,8 @@ pub struct FalsifySpec {
     pub base: Vec<(String, Value)>,
     pub axes: Vec<BoxAxis>,
     pub numerics: Numerics,
+    /// Re-run the worst case on the truth tier (default true).
+    pub verify_truth: bool,
 }
 
 /// Keys a box may span (plant, noise, delay, desired angle).
@@ -158,6 +160,7 @@ pub fn load_falsify(path: &Path) -> Result<FalsifySpec, SweepError> {
         base: Vec::new(),
         axes: Vec::new(),
         numerics: Numerics::default(),
+        verify_truth: true,
     };
     for (k, v) in &table("falsify")? {
         match k.as_str() {
@@ -421,7 +424,7 @@ pub fn run_falsify(spec: &FalsifySpec, be: &Backend, precision: Precision) -> Re
 
     // The witness on the truth tier.
     let inst = spec.instance(&evals[worst].u, &ev.setup)?;
-    let truth = simulate_truth(&inst, &spec.numerics, &TruthOptions::default(), 0).ok().map(|r| r.metrics);
+    let truth = if spec.verify_truth { simulate_truth(&inst, &spec.numerics, &TruthOptions::default(), 0).ok().map(|r| r.metrics) } else { None };
     Ok(FalsifyReport { evaluations: evals, worst, worst_mc, falsify_runs, mc_runs, truth, setup: ev.setup })
 }
 

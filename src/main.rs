@@ -166,6 +166,10 @@ struct SearchArgs {
     /// Override the file's `[uncertainty] samples` (Monte Carlo plants; corners come on top).
     #[arg(long, value_parser = clap::value_parser!(u64).range(0..=1_000_000))]
     samples: Option<u64>,
+    /// Counterexample-guided: falsify the N best candidates of each generation over the set's
+    /// box and add the worst plants found to the set (`[search] defend`; 0: off).
+    #[arg(long, value_parser = clap::value_parser!(u64).range(0..=100))]
+    defend: Option<u64>,
     /// Write into --out even when it holds files flexsweep did not write there (they may be
     /// replaced); without it such a folder is refused.
     #[arg(long)]
@@ -608,6 +612,7 @@ fn cmd_search(a: SearchArgs) -> Result<(), String> {
         generations: a.generations.map(|v| v as usize),
         population: a.population.map(|v| v as usize),
         samples: a.samples.map(|v| v as usize),
+        defend: a.defend.map(|v| v as usize),
     };
     let spec = flexsweep::search::load_search_with(&a.spec, &over).map_err(|e| e.to_string())?;
     let p = a.exec.precision()?;
@@ -625,6 +630,14 @@ fn cmd_search(a: SearchArgs) -> Result<(), String> {
     }
     for w in &r.on_bounds {
         eprintln!("warning: {w}");
+    }
+    if let Some(w) = &r.defended {
+        println!(
+            "falsified worst case of the chosen gains: max |e|/rho = {:.4} ({} witnesses joined the set during the search){}",
+            w.max_e_over_rho,
+            r.witnesses.len(),
+            w.truth.map(|t| format!("; truth tier {:.4}", t.max_e_over_rho)).unwrap_or_default()
+        );
     }
     if let Some(v) = &r.verification {
         println!("truth-tier verification on {} fresh samples: {} inside the envelope", v.samples, v.inside);

@@ -88,6 +88,12 @@ pub struct SearchSpec {
     /// (worst-case metric, weight): objective = sum of weight x metric.
     pub objective: Vec<(String, f64)>,
     pub numerics: Numerics,
+    /// Counterexample-guided mode (`[search] defend`): elite candidates falsified per generation
+    /// (0: off). Their witnesses join the sample set of the following generations.
+    pub defend: usize,
+    /// Instance-runs of each of those falsifications (`[search] defend_budget`, default 120); the
+    /// chosen gains are falsified with 4x this at the end.
+    pub defend_budget: usize,
 }
 
 const SECTIONS: [&str; 7] = ["search", "gains", "base", "uncertainty", "constraints", "objective", "numerics"];
@@ -105,6 +111,8 @@ pub struct SearchOverrides {
     pub population: Option<usize>,
     /// Monte Carlo samples of the uncertainty set (corners come on top when `corners = true`).
     pub samples: Option<usize>,
+    /// `[search] defend`: elite candidates falsified per generation (counterexample-guided mode).
+    pub defend: Option<usize>,
 }
 
 /// [`load_search`] with the budget overridden.
@@ -116,7 +124,7 @@ pub fn load_search_with(path: &Path, over: &SearchOverrides) -> Result<SearchSpe
         let line = e.span().map(|s| crate::sweep::spec::line_of(&text, s.start));
         SweepError { file: file.clone(), line, key: None, msg: format!("not valid TOML: {}", e.message()) }
     })?;
-    for (section, key, value) in [("search", "generations", over.generations), ("search", "population", over.population), ("uncertainty", "samples", over.samples)] {
+    for (section, key, value) in [("search", "generations", over.generations), ("search", "population", over.population), ("uncertainty", "samples", over.samples), ("search", "defend", over.defend)] {
         if let Some(v) = value {
             let t = doc.entry(section).or_insert_with(|| toml::Value::Table(toml::Table::new()));
             if let Some(t) = t.as_table_mut() {
@@ -142,6 +150,7 @@ pub fn load_search_with(path: &Path, over: &SearchOverrides) -> Result<SearchSpe
     let mut name = path.file_stem().map(|s| s.to_string_lossy().to_string()).unwrap_or_default();
     let (mut seed, mut generations, mut population, mut elite_fraction, mut map_cells) = (1u64, 6usize, 48usize, 0.2f64, 12usize);
     let mut map_keys: Option<(String, String)> = None;
+    let (mut defend, mut defend_budget) = (0usize, 120usize);
     for (k, v) in &table("search")? {
         match k.as_str() {
             "name" => name = v.as_str().ok_or_else(|| cx.err("search", Some(k), "expected a string"))?.to_string(),
@@ -157,7 +166,9 @@ pub fn load_search_with(path: &Path, over: &SearchOverrides) -> Result<SearchSpe
                 map_keys = Some((a[0].as_str().unwrap().to_string(), a[1].as_str().unwrap().to_string()));
             }
             "map_cells" => map_cells = int("search", k, v, 2, 200)? as usize,
-            _ => return Err(cx.err("search", Some(k), "unknown key; expected name, seed, generations, population, elite_fraction, map or map_cells")),
+            "defend" => defend = int("search", k, v, 0, 100)? as usize,
+            "defend_budget" => defend_budget = int("search", k, v, 8, 1_000_000)? as usize,
+            _ => return Err(cx.err("search", Some(k), "unknown key; expected name, seed, generations, population, elite_fraction, map, map_cells, defend or defend_budget")),
         }
     }
 
@@ -280,6 +291,8 @@ pub fn load_search_with(path: &Path, over: &SearchOverrides) -> Result<SearchSpe
         constraints,
         objective,
         numerics,
+        defend,
+        defend_budget,
     };
     // Every instance the search can make must be valid: check the box corners on every sample.
     for corner in [0.0, 1.0] {
@@ -385,6 +398,8 @@ pub struct Candidate {
     pub objective: f64,
     /// 0 when feasible; how far from feasible otherwise (sum of relative excesses).
     pub violation: f64,
+    /// Size of the sample set it was judged on (it grows in the counterexample-guided mode).
+    pub samples: usize,
 }
 
 fn judge(spec: &SearchSpec, w: &WorstCase, n: usize) -> (bool, f64, f64) {
@@ -427,6 +442,70 @@ pub struct SearchReport {
     pub on_bounds: Vec<String>,
     pub instance_runs: usize,
     pub verification: Option<Verification>,
+    /// Counterexample-guided mode: the witnesses that joined the set, and the falsified worst
+    /// case of the chosen gains (with its truth-tier metrics).
+    pub witnesses: Vec<Witness>,
+    pub defended: Option<Witness>,
+}
+
+/// A worst plant found by falsifying a candidate.
+#[derive(Debug, Clone)]
+pub struct Witness {
+    /// Generation after which it was found (`generations` for the final falsification).
+    pub generation: usize,
+    pub candidate: usize,
+    /// Its values of the uncertain parameters, in `[uncertainty]` order.
+    pub point: Vec<f64>,
+    /// max |e|/rho there on the kernel tier.
+    pub max_e_over_rho: f64,
+    /// The truth tier's metrics there (final falsification only).
+    pub truth: Option<Metrics>,
+    /// Instance-runs the falsification took.
+    pub runs: usize,
+}
+
+struct Falsified {
+    point: Vec<f64>,
+    objective: f64,
+    runs: usize,
+    truth: Option<Metrics>,
+}
+
+/// Falsifies gains `gains` over the box of the uncertainty set (each distribution's support;
+/// a normal's mean +- 3 std): the worst max |e|/rho found with `budget` instance-runs.
+fn falsify_candidate(spec: &SearchSpec, be: &Backend, precision: Precision, gains: &[f64], budget: usize, seed: u64, truth: bool) -> Result<Falsified, String> {
+    use crate::falsify::{run_falsify, BoxAxis, FalsifySpec, Objective};
+    let mut base = spec.base.clone();
+    for (g, x) in spec.gains.iter().zip(gains) {
+        base.push((g.key.clone(), Value::Number(*x)));
+    }
+    let axes = spec
+        .uncertain
+        .iter()
+        .map(|(k, d)| {
+            let (lo, hi) = corner_ends(d);
+            BoxAxis { key: k.clone(), lo, hi }
+        })
+        .collect();
+    let fs = FalsifySpec {
+        path: spec.path.clone(),
+        text: spec.text.clone(),
+        name: spec.name.clone(),
+        seed,
+        budget,
+        population: (budget / 4).clamp(8, 64),
+        elite_fraction: 0.2,
+        mc_factor: 0,
+        stop_at_violation: false,
+        objective: Objective::MaxEOverRho,
+        base,
+        axes,
+        numerics: spec.numerics,
+        verify_truth: truth,
+    };
+    let r = run_falsify(&fs, be, precision)?;
+    let w = &r.evaluations[r.worst];
+    Ok(Falsified { point: w.point.clone(), objective: w.objective, runs: r.falsify_runs, truth: r.truth })
 }
 
 /// Warnings for gains of `best` that sit on an end of their box (within 1 % of its normalised
@@ -490,21 +569,26 @@ pub fn run_search(spec: &SearchSpec, out: &Path, backend: &str, precision: Preci
     let top: Vec<f64> = spec.gains.iter().map(|g| g.max).collect();
     let setup = plan_setup(&spec.instances_for(&top, &spec.samples)?, &spec.numerics).map_err(|e| e.to_string())?;
     let d = spec.gains.len();
-    let n = spec.samples.len();
+    // The sample set; in the counterexample-guided mode it grows by the witnesses found.
+    let mut samples = spec.samples.clone();
+    let mut witnesses: Vec<Witness> = Vec::new();
+    let mut falsified = 0usize;
     let elite_n = ((spec.population as f64 * spec.elite_fraction).ceil() as usize).max(2);
     let mut all: Vec<Candidate> = Vec::new();
     let mut runs = 0usize;
     let mut us: Vec<Vec<f64>> = draw(&vec![Distribution::Uniform { min: 0.0, max: 1.0 }; d], spec.population, Method::LatinHypercube, spec.seed);
     let mut gen_lines = Vec::new();
     for gen in 0..spec.generations {
+        let n = samples.len();
         let gains: Vec<Vec<f64>> = us.iter().map(|u| spec.gains.iter().zip(u).map(|(g, x)| g.at(*x)).collect()).collect();
-        let worst = evaluate(spec, &be, precision, &setup, &gains, &spec.samples)?;
+        let worst = evaluate(spec, &be, precision, &setup, &gains, &samples)?;
         runs += gains.len() * n;
         for ((u, g), w) in us.iter().zip(gains).zip(worst) {
             let (feasible, objective, violation) = judge(spec, &w, n);
-            all.push(Candidate { id: all.len(), generation: gen, u: u.clone(), gains: g, worst: w, feasible, objective, violation });
+            all.push(Candidate { id: all.len(), generation: gen, u: u.clone(), gains: g, worst: w, feasible, objective, violation, samples: n });
         }
-        let mut ranked: Vec<&Candidate> = all.iter().collect();
+        // Only candidates judged on the whole current set compete.
+        let mut ranked: Vec<&Candidate> = all.iter().filter(|c| c.samples == n).collect();
         ranked.sort_by(|a, b| rank_key(a).partial_cmp(&rank_key(b)).unwrap().then(a.id.cmp(&b.id)));
         let feasible_gen = all.iter().filter(|c| c.generation == gen && c.feasible).count();
         let best = ranked[0];
@@ -529,6 +613,27 @@ pub fn run_search(spec: &SearchSpec, out: &Path, backend: &str, precision: Preci
         }
         // Fit the elite and draw the next generation (the elite itself is kept in `all`).
         let elite: Vec<&Candidate> = ranked.iter().take(elite_n).copied().collect();
+        // Counterexample-guided: falsify the best elite candidates over the set's box; their
+        // witnesses join the set, and the elite is re-judged on it in the next generation.
+        let mut carry: Vec<Vec<f64>> = Vec::new();
+        if spec.defend > 0 && !spec.uncertain.is_empty() {
+            let grown = samples.len();
+            for (k, c) in elite.iter().take(spec.defend).enumerate() {
+                let f = falsify_candidate(spec, &be, precision, &c.gains, spec.defend_budget, spec.seed.wrapping_add(31 * gen as u64 + k as u64), false)?;
+                runs += f.runs;
+                falsified += 1;
+                if !samples.contains(&f.point) {
+                    samples.push(f.point.clone());
+                    witnesses.push(Witness { generation: gen, candidate: c.id, point: f.point, max_e_over_rho: f.objective, truth: None, runs: f.runs });
+                }
+            }
+            if samples.len() > grown {
+                carry = elite.iter().map(|c| c.u.clone()).collect();
+                if !quiet {
+                    eprintln!("  generation {}/{}: falsified {} elite candidates, {} new worst plants join the set ({} samples now)", gen + 1, spec.generations, spec.defend.min(elite.len()), samples.len() - grown, samples.len());
+                }
+            }
+        }
         let mean: Vec<f64> = (0..d).map(|k| elite.iter().map(|c| c.u[k]).sum::<f64>() / elite.len() as f64).collect();
         let std: Vec<f64> = (0..d)
             .map(|k| (elite.iter().map(|c| (c.u[k] - mean[k]).powi(2)).sum::<f64>() / elite.len() as f64).sqrt().max(0.02))
@@ -538,8 +643,12 @@ pub fn run_search(spec: &SearchSpec, out: &Path, backend: &str, precision: Preci
             .into_iter()
             .map(|u| u.into_iter().map(|x| x.clamp(0.0, 1.0)).collect())
             .collect();
+        for (slot, u) in us.iter_mut().zip(carry) {
+            *slot = u;
+        }
     }
-    let mut ranked = all.clone();
+    let n = samples.len();
+    let mut ranked: Vec<Candidate> = all.iter().filter(|c| c.samples == n).cloned().collect();
     ranked.sort_by(|a, b| rank_key(a).partial_cmp(&rank_key(b)).unwrap().then(a.id.cmp(&b.id)));
     let best = ranked.first().filter(|c| c.feasible).cloned();
 
@@ -556,13 +665,24 @@ pub fn run_search(spec: &SearchSpec, out: &Path, backend: &str, precision: Preci
                 g
             })
             .collect();
-        let worst = evaluate(spec, &be, precision, &setup, &grid, &spec.samples)?;
+        let worst = evaluate(spec, &be, precision, &setup, &grid, &samples)?;
         runs += grid.len() * n;
         for (g, w) in grid.iter().zip(worst) {
             let (feasible, objective, _) = judge(spec, &w, n);
             map_rows.push((g[ia], g[ib], w.max_e_over_rho, feasible, objective));
         }
     }
+
+    // Counterexample-guided mode: the chosen gains falsified with 4x the budget, the witness on
+    // the truth tier.
+    let defended = match (&best, spec.defend > 0 && !spec.uncertain.is_empty()) {
+        (Some(b), true) => {
+            let f = falsify_candidate(spec, &be, precision, &b.gains, 4 * spec.defend_budget, spec.seed ^ 0xdef3_u64, true)?;
+            runs += f.runs;
+            Some(Witness { generation: spec.generations, candidate: b.id, point: f.point, max_e_over_rho: f.objective, truth: f.truth, runs: f.runs })
+        }
+        _ => None,
+    };
 
     // Verification on the truth tier over samples the search never saw.
     let verification = match &best {
@@ -586,8 +706,8 @@ pub fn run_search(spec: &SearchSpec, out: &Path, backend: &str, precision: Preci
     };
 
     let bounds = best.as_ref().map(|b| on_bounds(spec, b)).unwrap_or_default();
-    write_outputs(spec, out, &all, best.as_ref(), &map_rows, &gen_lines, runs, verification.as_ref(), &be, start.elapsed().as_secs_f64(), &bounds)?;
-    Ok(SearchReport { candidates: all, best, on_bounds: bounds, instance_runs: runs, verification })
+    write_outputs(spec, out, &all, best.as_ref(), &map_rows, &gen_lines, runs, verification.as_ref(), &be, start.elapsed().as_secs_f64(), &bounds, (&witnesses, falsified), defended.as_ref())?;
+    Ok(SearchReport { candidates: all, best, on_bounds: bounds, instance_runs: runs, verification, witnesses, defended })
 }
 
 fn csv_bytes(header: &[String], rows: &[Vec<String>]) -> Vec<u8> {
@@ -629,6 +749,8 @@ fn write_outputs(
     be: &Backend,
     wall: f64,
     bounds: &[String],
+    (witnesses, falsified): (&[Witness], usize),
+    defended: Option<&Witness>,
 ) -> Result<(), String> {
     let io = |e: std::io::Error| e.to_string();
     let worst_cols = ["max_e_over_rho", "samples_violating", "samples_diverged", "settling_time_s", "tip_peak_m", "tau_max_nm", "f_max_n", "effort_tau_n2m2s", "effort_f_n2s"];
@@ -755,6 +877,35 @@ fn write_outputs(
     }
     for f in &figures {
         s.push_str(&format!("![{f}](figures/{f}.png)\n\n"));
+    }
+    if spec.defend > 0 {
+        let plain = crate::sweep::summary::plain;
+        let at = |p: &[f64]| spec.uncertain.iter().zip(p).map(|((k, _), x)| format!("`{k}` = {}", plain(*x))).collect::<Vec<_>>().join(", ");
+        s.push_str(&format!(
+            "## Defended against falsified plants (counterexample-guided)\n\nAfter each generation the {} best candidates were falsified over the set's box ({} instance-runs each, {} falsifications); the {} worst plants found that were not in the set yet joined it (the others were, e.g. its corners), so later generations (and the chosen gains) were judged on them too:\n\n",
+            spec.defend,
+            spec.defend_budget,
+            falsified,
+            witnesses.len()
+        ));
+        for w in witnesses {
+            s.push_str(&format!("- after generation {}, from candidate {}: max |e|/ρ = {} at {}\n", w.generation, w.candidate, plain(w.max_e_over_rho), at(&w.point)));
+        }
+        match defended {
+            Some(w) => {
+                s.push_str(&format!(
+                    "\n**Falsified worst case of the chosen gains** ({} instance-runs): max |e|/ρ = {} at {}{}.\n\n",
+                    w.runs,
+                    plain(w.max_e_over_rho),
+                    at(&w.point),
+                    match &w.truth {
+                        Some(t) => format!("; on the truth tier: max |e|/ρ = {} ({})", plain(t.max_e_over_rho), if t.inside_envelope() { "inside the envelope: the gains hold there" } else { "leaves the envelope: a counterexample" }),
+                        None => "; the truth tier could not run it".into(),
+                    }
+                ));
+            }
+            None => s.push_str("\nNo gains were chosen, so none was falsified at the end.\n\n"),
+        }
     }
     s.push_str("## Verification on the truth tier\n\n");
     match ver {

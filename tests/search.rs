@@ -192,6 +192,7 @@ fn best_on_a_bound_is_warned_about() {
         feasible: true,
         objective: 1.0,
         violation: 0.0,
+        samples: spec.samples.len(),
     };
     assert!(flexsweep::search::on_bounds(&spec, &cand(vec![0.5, 0.3])).is_empty());
     let w = flexsweep::search::on_bounds(&spec, &cand(vec![1.0, 0.3]));
@@ -199,4 +200,28 @@ fn best_on_a_bound_is_warned_about() {
     assert!(w[0].contains("`law.k1` = 40 sits on the upper end of its box [1, 40]") && w[0].contains("[1, 79]"), "{w:?}");
     let w = flexsweep::search::on_bounds(&spec, &cand(vec![0.5, 0.0]));
     assert!(w[0].contains("`law.k3` = 5 sits on the lower end of its box [5, 600]") && w[0].contains("[0, 600]"), "{w:?}");
+}
+
+/// Counterexample-guided search: the elite's falsified worst plants join the set, and search.md
+/// reports the falsified worst case of the chosen gains with the truth tier's verdict.
+#[test]
+fn defended_search_adds_witnesses_and_reports_the_falsified_worst_case() {
+    let d = tempfile::tempdir().unwrap();
+    let text = SMALL.replace("corners = true", "corners = false").replace("generations = 2", "generations = 3\ndefend = 1\ndefend_budget = 16");
+    let spec_path = write(d.path(), "defend.toml", &text);
+    let spec = flexsweep::search::load_search(&spec_path).unwrap();
+    assert_eq!((spec.defend, spec.defend_budget), (1, 16));
+    let o = d.path().join("o");
+    let r = flexsweep::search::run_search(&spec, &o, "cpu", flexsweep::engine::Precision::F64, true).unwrap();
+    // Three Monte Carlo plants leave the box's worst corners out: falsification finds new plants.
+    assert!(!r.witnesses.is_empty(), "no witness joined the set");
+    let last = r.candidates.iter().map(|c| c.samples).max().unwrap();
+    assert_eq!(last, spec.samples.len() + r.witnesses.len(), "the set grows by the witnesses");
+    // The chosen gains were judged on the grown set.
+    assert_eq!(r.best.as_ref().unwrap().samples, last);
+    let w = r.defended.as_ref().expect("the chosen gains are falsified");
+    let t = w.truth.expect("on the truth tier");
+    assert!((t.max_e_over_rho - w.max_e_over_rho).abs() <= 1.5e-3 * t.max_e_over_rho, "truth {} vs kernel {}", t.max_e_over_rho, w.max_e_over_rho);
+    let md = std::fs::read_to_string(o.join("search.md")).unwrap();
+    assert!(md.contains("## Defended against falsified plants") && md.contains("**Falsified worst case of the chosen gains**") && md.contains("on the truth tier"), "{md}");
 }
