@@ -157,6 +157,21 @@ impl Progress {
     }
 }
 
+/// The position ranges `(A, B)` of the completed parts in `parts` (`part-A-B.csv`), sorted.
+fn part_ranges(parts: &Path) -> Result<Vec<(usize, usize)>, String> {
+    let mut r: Vec<(usize, usize)> = std::fs::read_dir(parts)
+        .map_err(|e| format!("cannot read {}: {e}", parts.display()))?
+        .flatten()
+        .filter_map(|e| {
+            let name = e.file_name().into_string().ok()?;
+            let (a, b) = name.strip_prefix("part-")?.strip_suffix(".csv")?.split_once('-')?;
+            Some((a.parse().ok()?, b.parse().ok()?))
+        })
+        .collect();
+    r.sort_unstable();
+    Ok(r)
+}
+
 /// One writer per results folder: `DIR/.lock` holds the writer's process id while it runs. A
 /// second run on the same folder fails at once, naming the folder and the process; a lock left by
 /// a process that no longer exists (killed) is taken over.
@@ -242,17 +257,7 @@ pub fn run_sweep(spec: &SweepSpec, o: &RunOptions) -> Result<RunReport, String> 
     let ids: Vec<usize> = (0..spec.instances.len()).filter(|i| i % o.shard.count == o.shard.index).collect();
     let part_path = |a: usize, b: usize| parts.join(format!("part-{a:09}-{b:09}.csv"));
     // Positions of `ids` already on disk, from the part names.
-    let mut on_disk: Vec<(usize, usize)> = std::fs::read_dir(&parts)
-        .map_err(|e| format!("cannot read {}: {e}", parts.display()))?
-        .flatten()
-        .filter_map(|e| {
-            let name = e.file_name().into_string().ok()?;
-            let (a, b) = name.strip_prefix("part-")?.strip_suffix(".csv")?.split_once('-')?;
-            Some((a.parse().ok()?, b.parse().ok()?))
-        })
-        .filter(|&(a, b): &(usize, usize)| a < b && b <= ids.len())
-        .collect();
-    on_disk.sort_unstable();
+    let on_disk: Vec<(usize, usize)> = part_ranges(&parts)?.into_iter().filter(|&(a, b)| a < b && b <= ids.len()).collect();
     // The positions no part covers.
     let mut missing: Vec<(usize, usize)> = Vec::new();
     let mut at = 0;
@@ -319,16 +324,7 @@ pub fn run_sweep(spec: &SweepSpec, o: &RunOptions) -> Result<RunReport, String> 
     }
 
     // Assemble metrics.csv from the parts, in position (= instance id) order.
-    let mut parts_now: Vec<(usize, usize)> = std::fs::read_dir(&parts)
-        .map_err(|e| format!("cannot read {}: {e}", parts.display()))?
-        .flatten()
-        .filter_map(|e| {
-            let name = e.file_name().into_string().ok()?;
-            let (a, b) = name.strip_prefix("part-")?.strip_suffix(".csv")?.split_once('-')?;
-            Some((a.parse().ok()?, b.parse().ok()?))
-        })
-        .collect();
-    parts_now.sort_unstable();
+    let parts_now = part_ranges(&parts)?;
     let mut all = csv_line(&header(spec));
     let mut next = 0;
     for (a, b) in parts_now {
