@@ -372,6 +372,10 @@ fn cmd_modes(a: ModesArgs) -> Result<(), String> {
     // Hermite FEM converges at O(h^4) in (beta h): 73 elements put mode 5 of Table 1 below 1e-6
     // (tests/frequencies.rs), and beta_k grows linearly with k, so 15 elements per mode.
     let elements = a.elements.unwrap_or((15 * a.count).max(16));
+    // The dense FEM eigenproblem is O(elements^3) in time and O(elements^2) in memory.
+    if !(1..=2000).contains(&elements) {
+        return Err(format!("--elements {elements} must be in 1..=2000"));
+    }
     let rows = modes_table(&plant, a.count, elements);
     if a.csv {
         println!("mode,analytic_rad_s,fem_rad_s,rel_error,analytic_hz");

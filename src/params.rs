@@ -6,9 +6,18 @@
 
 use thiserror::Error;
 
+/// A value as a user would write it: plain for ordinary magnitudes, scientific otherwise.
+fn shown(v: f64) -> String {
+    if v != 0.0 && v.is_finite() && !(1e-4..1e9).contains(&v.abs()) {
+        format!("{v:e}")
+    } else {
+        format!("{v}")
+    }
+}
+
 /// A parameter that cannot be used, with the field that holds it.
 #[derive(Debug, Clone, PartialEq, Error)]
-#[error("invalid parameter `{field}` = {value}: {why}")]
+#[error("invalid parameter `{field}` = {}: {why}", shown(*value))]
 pub struct ParamError {
     /// Field name as written in sweep files and on the command line, e.g. `plant.l`.
     pub field: String,
@@ -33,6 +42,20 @@ fn positive(field: &str, value: f64) -> Result<(), ParamError> {
 fn non_negative(field: &str, value: f64) -> Result<(), ParamError> {
     check(field, value, value >= 0.0, "must be a finite number >= 0")
 }
+
+fn within(field: &str, value: f64, lo: f64, hi: f64) -> Result<(), ParamError> {
+    check(field, value, value >= lo && value <= hi, &format!("must be in [{}, {}]", shown(lo), shown(hi)))
+}
+
+/// Accepted ranges of l (m), r (m), EI (N m^2), rho_m (kg/m), I_h (kg m^2): from a 1 mm beam to a
+/// 10 km one; beyond them the FEM and modal matrices overflow or lose every digit.
+pub const PLANT_RANGES: [(f64, f64); 5] = [(1e-3, 1e4), (0.0, 1e4), (1e-6, 1e12), (1e-6, 1e6), (0.0, 1e12)];
+/// Largest gain accepted, in its own units: a torque of `gain x barrier` stays finite in f64.
+pub const MAX_GAIN: f64 = 1e12;
+/// Largest noise amplitude or standard deviation, rad (beyond it the angle measurement means nothing).
+pub const MAX_NOISE_RAD: f64 = 10.0;
+/// Longest horizon, s (one simulated year).
+pub const MAX_HORIZON_S: f64 = 3.2e7;
 
 /// The flexible spacecraft: a rigid hub and two identical Euler-Bernoulli beams clamped to it.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -70,12 +93,17 @@ impl Plant {
         }
     }
 
+    /// Valid plants: every value finite and within [`PLANT_RANGES`] (wide physical ranges: a
+    /// value outside them is a typo, and it would overflow the FEM and modal matrices).
     pub fn validate(&self) -> Result<(), ParamError> {
         positive("plant.l", self.l)?;
         non_negative("plant.r", self.r)?;
         positive("plant.ei", self.ei)?;
         positive("plant.rho_m", self.rho_m)?;
         non_negative("plant.ih", self.ih)?;
+        for (field, value, (lo, hi)) in [("plant.l", self.l, PLANT_RANGES[0]), ("plant.r", self.r, PLANT_RANGES[1]), ("plant.ei", self.ei, PLANT_RANGES[2]), ("plant.rho_m", self.rho_m, PLANT_RANGES[3]), ("plant.ih", self.ih, PLANT_RANGES[4])] {
+            within(field, value, lo, hi)?;
+        }
         Ok(())
     }
 
@@ -184,15 +212,16 @@ impl Law {
     pub fn validate(&self) -> Result<(), ParamError> {
         match self {
             Law::Ppc(g) => {
-                non_negative("law.k1", g.k1)?;
-                non_negative("law.k2", g.k2)?;
-                non_negative("law.k3", g.k3)?;
-                non_negative("law.k4", g.k4)?;
+                for (f, v) in [("law.k1", g.k1), ("law.k2", g.k2), ("law.k3", g.k3), ("law.k4", g.k4)] {
+                    non_negative(f, v)?;
+                    within(f, v, 0.0, MAX_GAIN)?;
+                }
             }
             Law::Pid(g) => {
-                non_negative("law.kp", g.kp)?;
-                non_negative("law.kd", g.kd)?;
-                non_negative("law.ki", g.ki)?;
+                for (f, v) in [("law.kp", g.kp), ("law.kd", g.kd), ("law.ki", g.ki)] {
+                    non_negative(f, v)?;
+                    within(f, v, 0.0, MAX_GAIN)?;
+                }
             }
         }
         Ok(())
@@ -242,8 +271,11 @@ impl Noise {
 
     pub fn validate(&self) -> Result<(), ParamError> {
         check("und.noise_sine_amp", self.sine_amp, self.sine_amp.is_finite(), "must be finite")?;
+        within("und.noise_sine_amp", self.sine_amp.abs(), 0.0, MAX_NOISE_RAD)?;
         non_negative("und.noise_sine_freq", self.sine_freq)?;
+        within("und.noise_sine_freq", self.sine_freq, 0.0, 1e4)?;
         non_negative("und.noise_random_std", self.random_std)?;
+        within("und.noise_random_std", self.random_std, 0.0, MAX_NOISE_RAD)?;
         positive("und.noise_random_interval_s", self.random_interval_s)?;
         Ok(())
     }
@@ -368,10 +400,12 @@ impl Numerics {
             (2..=64).contains(&self.elements),
             "must be an integer in 2..=64",
         )?;
+        positive("numerics.horizon_s", self.horizon_s)?;
+        within("numerics.horizon_s", self.horizon_s, 0.0, MAX_HORIZON_S)?;
         if let Some(dt) = self.dt {
             positive("numerics.dt", dt)?;
+            check("numerics.dt", dt, dt <= self.horizon_s, "must not exceed numerics.horizon_s")?;
         }
-        positive("numerics.horizon_s", self.horizon_s)?;
         check(
             "numerics.clamp_delta",
             self.clamp_delta,

@@ -270,7 +270,7 @@ fn check_reports_count_step_and_an_estimate_and_fails_on_errors() {
     let d = tempfile::tempdir().unwrap();
     let bad = write(d.path(), "bad.toml", "[sweep]\nname = \"x\"\n[axes]\n\"law.k1\" = { linspace = [5.0, 40.0, 0] }\n");
     let err = run_err(&["check", bad.to_str().unwrap(), "--backend", "cpu"]);
-    assert!(err.contains("bad.toml:4") && err.contains("count must be an integer >= 1"), "{err}");
+    assert!(err.contains("bad.toml:4") && err.contains("count must be an integer in 2..=10000000"), "{err}");
 }
 
 /// Ctrl-C (SIGINT) in a long CPU run: it stops within a few seconds, says what is saved and that

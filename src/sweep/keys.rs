@@ -84,7 +84,8 @@ pub enum Value {
 impl Value {
     pub fn describe(&self) -> String {
         match self {
-            Value::Number(x) => format!("{x}"),
+            // `{x:?}` keeps the point: `case = 1.0` reads "found 1.0", not "found 1".
+            Value::Number(x) => format!("{x:?}"),
             Value::Integer(x) => format!("{x}"),
             Value::Text(s) => format!("\"{s}\""),
             Value::Bool(b) => format!("{b}"),
@@ -135,7 +136,9 @@ pub fn set(inst: &mut Instance, key: &str, value: &Value) -> Result<(), String> 
         _ => value.number().ok_or_else(|| format!("expected a number, found {}", value.describe()))?,
     };
     let law_name = inst.law.name();
-    let wrong_law = || format!("`{key}` is a gain of the {} law, but this instance uses `{law_name}`", if key.starts_with("law.k") && key.len() == 6 { "proposed (ppc)" } else { "PID" });
+    // law.k1..law.k4 belong to the proposed law, law.kp/kd/ki to PID.
+    let ppc_gain = key.len() == 6 && key.starts_with("law.k") && key.as_bytes()[5].is_ascii_digit();
+    let wrong_law = || format!("`{key}` is a gain of the {} law, but this instance uses `{law_name}`", if ppc_gain { "proposed (ppc)" } else { "PID" });
     match key {
         "plant.l" => inst.plant.l = x,
         "plant.r" => inst.plant.r = x,

@@ -200,13 +200,14 @@ pub fn parse(text: &str, path: &Path) -> Result<SweepSpec, SweepError> {
     for (k, v) in &sweep {
         match (k.as_str(), v) {
             ("name", toml::Value::String(s)) => name = s.clone(),
-            ("seed", toml::Value::Integer(i)) if *i >= 0 => seed = *i as u64,
+            // The sweep seed is also every instance's default noise seed (a u32): no silent truncation.
+            ("seed", toml::Value::Integer(i)) if (0..=u32::MAX as i64).contains(i) => seed = *i as u64,
             ("combine", toml::Value::String(s)) if s == "product" => combine = Combine::Product,
             ("combine", toml::Value::String(s)) if s == "zip" => combine = Combine::Zip,
             ("batch_size", toml::Value::Integer(i)) if *i >= 1 && *i <= 1 << 24 => batch_size = *i as usize,
             ("trajectories", v) => traj_spec = Some(v.clone()),
             ("name", _) => return Err(cx.err("sweep", Some(k), "expected a string")),
-            ("seed", _) => return Err(cx.err("sweep", Some(k), "expected a non-negative integer")),
+            ("seed", _) => return Err(cx.err("sweep", Some(k), "expected an integer in 0..=4294967295 (it is also the default noise seed, a 32-bit number)")),
             ("combine", _) => return Err(cx.err("sweep", Some(k), "expected \"product\" or \"zip\"")),
             ("batch_size", _) => return Err(cx.err("sweep", Some(k), "expected an integer in 1..=16777216")),
             _ => return Err(cx.err("sweep", Some(k), "unknown key; expected name, seed, combine, batch_size or trajectories")),
@@ -553,8 +554,11 @@ fn axis_values(cx: &Ctx, key: &str, v: &toml::Value) -> Result<Vec<Value>, Sweep
                         return Err(cx.err("axes", Some(key), format!("{kind} = [start, stop, count]: start and stop must be numbers")));
                     };
                     let count = match &a[2] {
-                        toml::Value::Integer(c) if *c >= 1 && *c <= 10_000_000 => *c as usize,
-                        _ => return Err(cx.err("axes", Some(key), format!("{kind} = [start, stop, count]: count must be an integer >= 1"))),
+                        toml::Value::Integer(c) if *c >= 2 && *c <= 10_000_000 => *c as usize,
+                        // One value cannot hold both ends: refuse rather than drop the stop.
+                        toml::Value::Integer(1) if start == stop => 1,
+                        toml::Value::Integer(1) => return Err(cx.err("axes", Some(key), format!("{kind} = [start, stop, 1] would drop the stop: give count >= 2, or a single value as a list [{start}]"))),
+                        _ => return Err(cx.err("axes", Some(key), format!("{kind} = [start, stop, count]: count must be an integer in 2..=10000000"))),
                     };
                     if kind == "logspace" && !(start > 0.0 && stop > 0.0) {
                         return Err(cx.err("axes", Some(key), "logspace = [start, stop, count]: start and stop must be > 0 (they are the values, not exponents)"));

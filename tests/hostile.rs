@@ -1,0 +1,52 @@
+//! Inputs found by a hostile user (issue 12): each gives a clear error naming the field (exit
+//! status 1), never a panic (101), an abort (134) or a run that does not end.
+
+use std::process::Command;
+
+fn flexsweep(args: &[&str]) -> (Option<i32>, String) {
+    let o = Command::new(env!("CARGO_BIN_EXE_flexsweep")).args(args).output().unwrap();
+    (o.status.code(), String::from_utf8_lossy(&o.stderr).to_string())
+}
+
+#[test]
+fn out_of_range_plants_and_budgets_are_refused_by_name() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("o");
+    let o = out.to_str().unwrap();
+    for (args, names) in [
+        (vec!["modes", "--elements", "0"], "--elements 0"),
+        (vec!["modes", "--elements", "100000"], "--elements 100000"),
+        (vec!["modes", "--l", "1e300"], "`plant.l` = 1e300"),
+        (vec!["simulate", "--horizon", "1", "--l", "1e300", "--out", o], "`plant.l` = 1e300"),
+        (vec!["simulate", "--horizon", "1", "--l", "1e-300", "--out", o], "`plant.l` = 1e-300"),
+        (vec!["simulate", "--horizon", "1", "--r", "1e300", "--out", o], "`plant.r`"),
+        (vec!["simulate", "--horizon", "1", "--rho-m", "1e300", "--out", o], "`plant.rho_m`"),
+        (vec!["simulate", "--horizon", "1", "--rho-m", "1e-300", "--tier", "kernel", "--out", o], "`plant.rho_m`"),
+        (vec!["simulate", "--horizon", "1", "--ei", "1e300", "--out", o], "`plant.ei`"),
+        (vec!["simulate", "--horizon", "1e9", "--out", o], "`numerics.horizon_s`"),
+        (vec!["simulate", "--horizon", "1", "--dt", "10", "--out", o], "`numerics.dt` = 10: must not exceed numerics.horizon_s"),
+        (vec!["simulate", "--horizon", "5", "--k2", "1e300", "--out", o], "`law.k2`"),
+        (vec!["simulate", "--horizon", "5", "--noise-sine-amp", "1e300", "--out", o], "`und.noise_sine_amp`"),
+    ] {
+        let (code, err) = flexsweep(&args);
+        assert_eq!(code, Some(1), "{args:?}: {err}");
+        assert!(err.starts_with("error: ") && err.contains(names), "{args:?}: {err}");
+    }
+}
+
+#[test]
+fn sweep_file_messages_say_what_is_wrong() {
+    let d = tempfile::tempdir().unwrap();
+    for (text, want) in [
+        ("[sweep]\nseed = 4294967297\n", ":2: key `sweep.seed`: expected an integer in 0..=4294967295"),
+        ("[base]\ncase = 1.0\n", "expected 1 or 2 (the paper's gain cases), found 1.0"),
+        ("[base]\n\"law.kp\" = 5.0\n", "`law.kp` is a gain of the PID law, but this instance uses `ppc`"),
+        ("[axes]\n\"law.k1\" = { linspace = [5.0, 40.0, 1] }\n", "would drop the stop"),
+        ("[numerics]\nhorizon_s = 1e9\n", ":2: key `numerics.horizon_s`"),
+    ] {
+        let f = d.path().join("s.toml");
+        std::fs::write(&f, text).unwrap();
+        let err = flexsweep::sweep::load(&f).unwrap_err().to_string();
+        assert!(err.contains(want), "{text:?}: {err}");
+    }
+}
