@@ -513,6 +513,11 @@ pub fn falsify_to(spec: &FalsifySpec, out: &Path, backend: &str, precision: Prec
     s.push_str(&format!("| **{}** | | **{}** | {} |\n", obj.name(), fmt_obj(wst.objective), r.worst_mc.map(|j| fmt_obj(r.evaluations[j].objective)).unwrap_or_else(|| "-".into())));
     s.push_str(&format!("| found after (instance-runs) | | {} | {} |\n\n", wst.run, r.worst_mc.map(|j| r.evaluations[j].run.to_string()).unwrap_or_else(|| "-".into())));
     s.push_str(&format!("**Worst case found**: {} = {}{}, after {} of {} instance-runs.\n\n", obj.name(), fmt_obj(wst.objective), margin(wst.objective), wst.run, r.falsify_runs));
+    // Monte Carlo at the same budget: its first `falsify_runs` draws.
+    let mc_same = r.evaluations.iter().filter(|e| e.method == "monte_carlo" && e.run <= r.falsify_runs).map(|e| e.objective).fold(f64::NEG_INFINITY, f64::max);
+    if mc_same.is_finite() || mc_same == f64::INFINITY {
+        s.push_str(&format!("**Against Monte Carlo at the same budget** ({} instance-runs, its first draws): worst {}{}.\n\n", r.falsify_runs, fmt_obj(mc_same), margin(mc_same)));
+    }
     if let Some(j) = r.worst_mc {
         let mc = r.evaluations[j].objective;
         let verdict = if wst.objective > mc { "worse than" } else if wst.objective == mc { "as bad as" } else { "not as bad as" };

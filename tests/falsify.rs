@@ -75,7 +75,7 @@ fn falsify_command_writes_its_report_and_a_reproducing_sweep() {
     let o = Command::new(env!("CARGO_BIN_EXE_flexsweep")).args(["falsify", f.to_str().unwrap(), "--out", out.to_str().unwrap(), "--backend", "cpu"]).output().unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let md = std::fs::read_to_string(out.join("falsify.md")).unwrap();
-    assert!(md.contains("**Worst case found**") && md.contains("**Against Monte Carlo**") && md.contains("**On the truth tier**") && md.contains("the verdict is confirmed"), "{md}");
+    assert!(md.contains("**Worst case found**") && md.contains("**Against Monte Carlo at the same budget**") && md.contains("**Against Monte Carlo**") && md.contains("**On the truth tier**") && md.contains("the verdict is confirmed"), "{md}");
     assert!(out.join("figures/convergence.png").exists() && out.join("witness/trajectory.csv").exists() && out.join("witness/plots/trajectory.png").exists());
     let ev = std::fs::read_to_string(out.join("evaluations.csv")).unwrap();
     assert!(ev.starts_with("method,run,plant.l,und.torque_delay_s,objective_max_e_over_rho,max_e_over_rho"), "{}", ev.lines().next().unwrap());
@@ -95,4 +95,18 @@ fn falsify_command_writes_its_report_and_a_reproducing_sweep() {
     let bad = write(d.path(), "bad.toml", "[box]\n\"law.k1\" = [1.0, 2.0]\n");
     let e = load_falsify(&bad).unwrap_err().to_string();
     assert!(e.contains("bad.toml:2") && e.contains("expected one of plant.l"), "{e}");
+}
+
+/// With `stop_at_violation`, the search stops at the first violation it finds (a PID loop behind
+/// a long delay leaves the envelope over most of this box).
+#[test]
+fn stops_at_the_first_violation_when_asked() {
+    let d = tempfile::tempdir().unwrap();
+    let text = "[falsify]\nbudget = 400\npopulation = 8\nmc_factor = 0\nstop_at_violation = true\n[base]\ncase = 1\nlaw = \"pid\"\n[box]\n\"plant.l\" = [4.0, 6.0]\n\"und.torque_delay_s\" = [0.0, 0.3]\n[numerics]\nhorizon_s = 40.0\n";
+    let spec = load_falsify(&write(d.path(), "v.toml", text)).unwrap();
+    let r = run_falsify(&spec, &Backend::Cpu, Precision::F64).unwrap();
+    let w = &r.evaluations[r.worst];
+    assert!(w.objective >= 1.0, "a violation: {}", w.objective);
+    assert!(r.falsify_runs <= 16, "stopped after the generation that found it, not at the budget: {} runs", r.falsify_runs);
+    assert_eq!(r.mc_runs, 0);
 }
