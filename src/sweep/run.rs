@@ -237,7 +237,7 @@ pub fn run_sweep(spec: &SweepSpec, o: &RunOptions) -> Result<RunReport, String> 
         if !o.resume {
             return Err(format!("{} already holds a run: add --resume to continue it, or choose another --out", dir.display()));
         }
-        let old = std::fs::read_to_string(&plan_path).map_err(|e| e.to_string())?;
+        let old = std::fs::read_to_string(&plan_path).map_err(|e| format!("cannot read {}: {e}", plan_path.display()))?;
         if old != plan {
             return Err(format!(
                 "cannot resume {}: it was started with a different sweep file, shard, backend or precision.\nthen:\n{old}now:\n{plan}",
@@ -246,11 +246,11 @@ pub fn run_sweep(spec: &SweepSpec, o: &RunOptions) -> Result<RunReport, String> 
         }
     } else {
         std::fs::create_dir_all(&parts).map_err(|e| format!("cannot create {}: {e}", parts.display()))?;
-        write_atomic(&dir.join("sweep.toml"), spec.text.as_bytes()).map_err(|e| e.to_string())?;
-        write_atomic(&dir.join("version.txt"), format!("flexsweep {}\n", env!("CARGO_PKG_VERSION")).as_bytes()).map_err(|e| e.to_string())?;
-        write_atomic(&plan_path, plan.as_bytes()).map_err(|e| e.to_string())?;
+        write_atomic(&dir.join("sweep.toml"), spec.text.as_bytes()).map_err(|e| format!("cannot write {}: {e}", (&dir.join("sweep.toml")).display()))?;
+        write_atomic(&dir.join("version.txt"), format!("flexsweep {}\n", env!("CARGO_PKG_VERSION")).as_bytes()).map_err(|e| format!("cannot write {}: {e}", (&dir.join("version.txt")).display()))?;
+        write_atomic(&plan_path, plan.as_bytes()).map_err(|e| format!("cannot write {}: {e}", (&plan_path).display()))?;
     }
-    std::fs::create_dir_all(&parts).map_err(|e| e.to_string())?;
+    std::fs::create_dir_all(&parts).map_err(|e| format!("cannot create {}: {e}", parts.display()))?;
 
     // One step for the whole sweep, whatever the shard or batch.
     let setup = plan_setup(&spec.instances, &spec.numerics).map_err(|e| e.to_string())?;
@@ -275,7 +275,7 @@ pub fn run_sweep(spec: &SweepSpec, o: &RunOptions) -> Result<RunReport, String> 
     let mut done = done_before;
     let (mut ran, skipped) = (0, on_disk.len());
     if !spec.trajectories.is_empty() {
-        std::fs::create_dir_all(dir.join("trajectories")).map_err(|e| e.to_string())?;
+        std::fs::create_dir_all(dir.join("trajectories")).map_err(|e| format!("cannot create {}: {e}", dir.join("trajectories").display()))?;
     }
     let mut chunk_len = FIRST_CHUNK.min(spec.batch_size).max(1);
     let mut interrupted = false;
@@ -459,9 +459,10 @@ pub fn merge(dirs: &[PathBuf], out: &Path, overwrite: bool) -> Result<usize, Str
             rows.push((id, l.to_string()));
         }
         if let Ok(entries) = std::fs::read_dir(d.join("trajectories")) {
-            std::fs::create_dir_all(out.join("trajectories")).map_err(|e| e.to_string())?;
+            std::fs::create_dir_all(out.join("trajectories")).map_err(|e| format!("cannot create {}: {e}", out.join("trajectories").display()))?;
             for e in entries.flatten() {
-                std::fs::copy(e.path(), out.join("trajectories").join(e.file_name())).map_err(|e| e.to_string())?;
+                let to = out.join("trajectories").join(e.file_name());
+                std::fs::copy(e.path(), &to).map_err(|x| format!("cannot copy {} to {}: {x}", e.path().display(), to.display()))?;
             }
         }
     }
@@ -479,14 +480,14 @@ pub fn merge(dirs: &[PathBuf], out: &Path, overwrite: bool) -> Result<usize, Str
             return Err(format!("instance {} appears in two shards", w[0].0));
         }
     }
-    std::fs::create_dir_all(out).map_err(|e| e.to_string())?;
+    std::fs::create_dir_all(out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
     let mut all = head;
     for (_, l) in &rows {
         all.push_str(l);
     }
-    write_atomic(&out.join("metrics.csv"), all.as_bytes()).map_err(|e| e.to_string())?;
-    write_atomic(&out.join("sweep.toml"), sweep0.as_bytes()).map_err(|e| e.to_string())?;
-    write_atomic(&out.join("version.txt"), read(&dirs[0].join("version.txt"))?.as_bytes()).map_err(|e| e.to_string())?;
+    write_atomic(&out.join("metrics.csv"), all.as_bytes()).map_err(|e| format!("cannot write {}: {e}", (&out.join("metrics.csv")).display()))?;
+    write_atomic(&out.join("sweep.toml"), sweep0.as_bytes()).map_err(|e| format!("cannot write {}: {e}", (&out.join("sweep.toml")).display()))?;
+    write_atomic(&out.join("version.txt"), read(&dirs[0].join("version.txt"))?.as_bytes()).map_err(|e| format!("cannot write {}: {e}", (&out.join("version.txt")).display()))?;
     let name = spec0.map(|s| s.name).unwrap_or_else(|| "sweep".into());
     write_summary(out, &name, &all, &format!("merged from {} shard folders ({})", dirs.len(), shards_seen.join(", ")))?;
     Ok(rows.len())
