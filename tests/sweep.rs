@@ -441,3 +441,17 @@ fn toml_errors_name_their_own_line() {
         assert!(err.contains(&format!("t.toml:{line}:")), "{text:?}: {err}");
     }
 }
+
+/// The plan identifies the instance list too: after the `[instances]` CSV was edited, `--resume`
+/// is refused instead of mixing old rows with new ones.
+#[test]
+fn resume_after_editing_the_instance_csv_is_refused() {
+    let d = tempfile::tempdir().unwrap();
+    write(d.path(), "plants.csv", "plant.l,plant.ei\n5.0,120\n5.5,130\n");
+    let sweep = write(d.path(), "csv.toml", "[base]\nlaw = \"ppc\"\n[numerics]\nhorizon_s = 5.0\n[instances]\ncsv = \"plants.csv\"\n");
+    let out = d.path().join("out");
+    run_ok(&["run", sweep.to_str().unwrap(), "--out", out.to_str().unwrap(), "--backend", "cpu", "--quiet"]);
+    write(d.path(), "plants.csv", "plant.l,plant.ei\n5.0,120\n5.5,131\n");
+    let err = run_err(&["run", sweep.to_str().unwrap(), "--out", out.to_str().unwrap(), "--backend", "cpu", "--resume"]);
+    assert!(err.contains("cannot resume") && err.contains("instances-csv-hash"), "{err}");
+}

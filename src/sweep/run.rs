@@ -102,7 +102,8 @@ fn csv_line(fields: &[String]) -> String {
 
 /// What the results depend on; a resumed run or a merge must match it.
 fn plan_text(spec: &SweepSpec, o: &RunOptions, backend: &str) -> String {
-    format!(
+    let csv = spec.csv_hash.map(|h| format!("instances-csv-hash {h:016x}\n")).unwrap_or_default();
+    csv + &format!(
         "flexsweep {}\nsweep-hash {:016x}\ninstances {}\nshard {}/{}\nbackend {}\nprecision {}\n",
         env!("CARGO_PKG_VERSION"),
         fnv1a(spec.text.as_bytes()),
@@ -240,7 +241,7 @@ pub fn run_sweep(spec: &SweepSpec, o: &RunOptions) -> Result<RunReport, String> 
         let old = std::fs::read_to_string(&plan_path).map_err(|e| format!("cannot read {}: {e}", plan_path.display()))?;
         if old != plan {
             return Err(format!(
-                "cannot resume {}: it was started with a different sweep file, shard, backend or precision.\nthen:\n{old}now:\n{plan}",
+                "cannot resume {}: it was started with a different sweep file, instance list, shard, backend or precision.\nthen:\n{old}now:\n{plan}",
                 dir.display()
             ));
         }

@@ -49,6 +49,8 @@ pub struct SweepSpec {
     /// Per instance (when `preset_columns` is not empty): the preset it was built from, the values
     /// of `preset_columns` as written to `metrics.csv`.
     pub presets: Vec<Preset>,
+    /// FNV-1a of the `[instances]` CSV file's bytes, when the sweep reads one.
+    pub csv_hash: Option<u64>,
 }
 
 /// The paper preset an instance was built from (DESIGN.md: the gain cases and UND).
@@ -310,12 +312,15 @@ pub fn parse(text: &str, path: &Path) -> Result<SweepSpec, SweepError> {
     // [instances]: a CSV instance list.
     let inst_t = table("instances")?;
     let mut csv_keys: Vec<String> = Vec::new();
+    let mut csv_hash: Option<u64> = None;
     let mut csv_rows: Vec<Vec<Value>> = Vec::new();
     for (k, v) in &inst_t {
         match (k.as_str(), v) {
             ("csv", toml::Value::String(rel)) => {
                 let p = path.parent().unwrap_or(Path::new(".")).join(rel);
                 let (kk, rows) = read_instance_csv(&p)?;
+                // The plan of a run must change when the list does (resume and merge check it).
+                csv_hash = Some(crate::sweep::run::fnv1a(&std::fs::read(&p).unwrap_or_default()));
                 for key in &kk {
                     if let Some((_, s)) = seen.iter().find(|(s, _)| s == key) {
                         return Err(cx.err("instances", Some(k), format!("column `{key}` of {} is already set in [{s}]", p.display())));
@@ -418,7 +423,7 @@ pub fn parse(text: &str, path: &Path) -> Result<SweepSpec, SweepError> {
     // The step must be stable for every instance: check now, before anything runs.
     crate::scheme::plan_setup(&instances, &numerics).map_err(|e| cx.err("numerics", Some("dt"), e.to_string()))?;
 
-    Ok(SweepSpec { path: path.to_path_buf(), text: text.to_string(), name, seed, batch_size, trajectories, numerics, instances, preset_columns, presets })
+    Ok(SweepSpec { path: path.to_path_buf(), text: text.to_string(), name, seed, batch_size, trajectories, numerics, instances, preset_columns, presets, csv_hash })
 }
 
 /// `[numerics]`: sweep-wide numerical settings, validated.
