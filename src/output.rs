@@ -48,11 +48,14 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     std::fs::rename(&tmp, path)
 }
 
-/// A trajectory as CSV with header `t,theta,omega,e,rho,w_tip,tau,f`.
+/// A trajectory as CSV with header `t,theta,omega,e,rho,w_tip,tau,f`. A diverged run's
+/// trajectory ends at its last sample: the kernels leave the rows after a divergence unwritten
+/// (zeros, `t = 0` included), and those are not samples.
 pub fn trajectory_csv(rows: &[[f64; 8]]) -> Vec<u8> {
     let mut w = csv::Writer::from_writer(Vec::new());
     w.write_record(TRAJ_COLUMNS).unwrap();
-    for r in rows {
+    let end = rows.iter().skip(1).position(|r| r[0] == 0.0).map(|k| k + 1).unwrap_or(rows.len());
+    for r in &rows[..end] {
         w.write_record(r.iter().map(|x| format!("{x:.9e}"))).unwrap();
     }
     w.into_inner().unwrap()

@@ -50,3 +50,24 @@ fn sweep_file_messages_say_what_is_wrong() {
         assert!(err.contains(want), "{text:?}: {err}");
     }
 }
+
+/// A diverged run's trajectory file ends at its last sample, not in rows of zeros.
+#[test]
+fn a_diverged_trajectory_ends_at_its_last_sample() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("div");
+    // A stiff PID loop behind a long delay grows without bound (the conformance set's diverging kind).
+    let st = Command::new(env!("CARGO_BIN_EXE_flexsweep"))
+        .args(["simulate", "--tier", "kernel", "--backend", "cpu", "--law", "pid", "--kp", "100000", "--kd", "0", "--ki", "0", "--torque-delay-s", "0.3", "--horizon", "20", "--out", out.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(st.status.success(), "{}", String::from_utf8_lossy(&st.stderr));
+    let m = std::fs::read_to_string(out.join("metrics.csv")).unwrap();
+    let (h, r) = { let mut l = m.lines(); (l.next().unwrap().split(',').collect::<Vec<_>>(), l.next().unwrap().split(',').collect::<Vec<_>>()) };
+    assert_eq!(r[h.iter().position(|x| *x == "diverged").unwrap()], "1", "{m}");
+    let at: f64 = r[h.iter().position(|x| *x == "diverged_at_s").unwrap()].parse().unwrap();
+    let t = std::fs::read_to_string(out.join("trajectory.csv")).unwrap();
+    let times: Vec<f64> = t.lines().skip(1).map(|l| l.split(',').next().unwrap().parse().unwrap()).collect();
+    assert!(times.len() > 1 && times.windows(2).all(|w| w[1] > w[0]), "times increase to the end");
+    assert!(*times.last().unwrap() <= at + 1e-9 && *times.last().unwrap() < 20.0, "ends by the divergence at {at} s: {:?}", times.last());
+}
