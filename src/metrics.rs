@@ -54,8 +54,12 @@ pub mod slot {
 
 /// Divergence bounds (also emitted to WGSL): |e| beyond this many rad ...
 pub const DIVERGED_E_RAD: f64 = 100.0;
-/// ... or |w(l)| beyond this many beam lengths.
+/// ... or |w(l)| beyond this many beam lengths ...
 pub const DIVERGED_TIP_PER_L: f64 = 100.0;
+/// ... or a torque or tip force beyond 2^50 (about 1.1e15) N m or N: the law then demands an
+/// unbounded input, and the effort integrals (sums of tau^2 dt) would overflow f32 (3.4e38) in a
+/// long run. A power of two, exact in f32 and f64, so both kernels compare the same bound.
+pub const DIVERGED_INPUT: f64 = 1125899906842624.0;
 
 /// Peak-tracked maxima, in the order of their `PEAK_PREV` slot pairs: |e|/rho, theta, w(l), -w(l),
 /// |tau|, |f|, |w(l)| in the residual window.
@@ -143,7 +147,8 @@ pub fn metrics_init<R: Real>() -> [R; slot::COUNT] {
 pub fn sample_diverged<R: Real>(s: &Sample<R>, tip_bound: R) -> bool {
     let e_ok = s.e.abs() < R::from_f64(DIVERGED_E_RAD);
     let w_ok = s.w_tip.abs() < tip_bound;
-    let u_ok = s.tau.is_finite() && s.f.is_finite();
+    let bound = R::from_f64(DIVERGED_INPUT);
+    let u_ok = s.tau.is_finite() && s.f.is_finite() && s.tau.abs() < bound && s.f.abs() < bound;
     !(e_ok && w_ok && u_ok)
 }
 

@@ -71,3 +71,23 @@ fn a_diverged_trajectory_ends_at_its_last_sample() {
     assert!(times.len() > 1 && times.windows(2).all(|w| w[1] > w[0]), "times increase to the end");
     assert!(*times.last().unwrap() <= at + 1e-9 && *times.last().unwrap() < 20.0, "ends by the divergence at {at} s: {:?}", times.last());
 }
+
+/// Gains at the accepted maximum in f32: every metric cell is a finite number or empty (an
+/// input beyond 2^50 N m would be flagged diverged, never written as inf).
+#[test]
+fn extreme_gains_in_f32_give_finite_metrics() {
+    let d = tempfile::tempdir().unwrap();
+    for (k1, k2) in [("1e12", "1e12"), ("1e12", "0.1")] {
+        let out = d.path().join(format!("g{k1}-{k2}"));
+        let st = Command::new(env!("CARGO_BIN_EXE_flexsweep"))
+            .args(["simulate", "--tier", "kernel", "--backend", "cpu", "--precision", "f32", "--k1", k1, "--k2", k2, "--horizon", "10", "--out", out.to_str().unwrap()])
+            .output()
+            .unwrap();
+        assert!(st.status.success(), "{}", String::from_utf8_lossy(&st.stderr));
+        let m = std::fs::read_to_string(out.join("metrics.csv")).unwrap();
+        let row = m.lines().nth(1).unwrap();
+        for cell in row.split(',').take(17) {
+            assert!(cell.is_empty() || cell.parse::<f64>().is_ok_and(f64::is_finite), "k1 {k1}, k2 {k2}: cell `{cell}` in {row}");
+        }
+    }
+}

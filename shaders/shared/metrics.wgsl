@@ -40,7 +40,7 @@ struct Sample {
 fn sample_diverged(s: Sample) -> bool {
     let e_ok = abs(s.e) < real(DIVERGED_E_RAD);
     let w_ok = abs(s.w_tip) < pr[P_TIP_BOUND];
-    let u_ok = finite(s.tau) && finite(s.f);
+    let u_ok = finite(s.tau) && finite(s.f) && abs(s.tau) < real(DIVERGED_INPUT) && abs(s.f) < real(DIVERGED_INPUT);
     return !(e_ok && w_ok && u_ok);
 }
 

@@ -184,6 +184,7 @@ pub fn shared_wgsl_constants() -> String {
     }
     out.push_str(&format!("const NO_TRAJECTORY: u32 = {}u;\n", NO_TRAJECTORY));
     out.push_str(&format!("const DIVERGED_E_RAD: f32 = {:?};\n", crate::metrics::DIVERGED_E_RAD as f32));
+    out.push_str(&format!("const DIVERGED_INPUT: f32 = {:?};\n", crate::metrics::DIVERGED_INPUT as f32));
     out
 }
 
