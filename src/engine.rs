@@ -1,5 +1,6 @@
-//! Running kernel batches on a backend: the GPU, or the CPU mirror. `auto` takes the GPU when an
-//! adapter exists and falls back to the CPU otherwise; callers say on screen which one ran.
+//! Running kernel batches on a backend: the GPU, the CPU backend (the modal scheme in SIMD lanes),
+//! or the scalar CPU mirror. `auto` takes a hardware GPU when there is one and the CPU backend
+//! otherwise (also over a software adapter such as lavapipe); callers say on screen which one ran.
 
 use crate::gpu::{self, GpuContext};
 use crate::metrics::Metrics;
