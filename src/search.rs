@@ -247,6 +247,15 @@ pub fn load_search_with(path: &Path, over: &SearchOverrides) -> Result<SearchSpe
     if samples.is_empty() {
         return Err(cx.err("uncertainty", Some("samples"), "the set is empty: give samples > 0 or corners = true"));
     }
+    // One generation is one batch of population x samples instances: bound it before anything runs.
+    let per_batch = population.max(map_cells * map_cells).saturating_mul(samples.len());
+    if per_batch > crate::sweep::spec::MAX_INSTANCES {
+        return Err(cx.err(
+            "search",
+            Some("population"),
+            format!("one generation would run {} x {} = {per_batch} instances at once; at most {} (lower [search] population or map_cells, or [uncertainty] samples)", population.max(map_cells * map_cells), samples.len(), crate::sweep::spec::MAX_INSTANCES),
+        ));
+    }
 
     let mut constraints = Constraints::default();
     for (k, v) in &table("constraints")? {

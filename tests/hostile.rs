@@ -91,3 +91,27 @@ fn extreme_gains_in_f32_give_finite_metrics() {
         }
     }
 }
+
+/// Sizes are counted before anything is allocated and refused with the number, the limit and
+/// the key, at once (each of these used to abort on a failed allocation).
+#[test]
+fn huge_expansions_are_refused_before_allocation() {
+    let d = tempfile::tempdir().unwrap();
+    for (text, want) in [
+        ("[axes]\n\"plant.l\" = { linspace = [4.0, 6.0, 1000000] }\n\"plant.ei\" = { linspace = [100.0, 140.0, 1000000] }\n", "make 1000000000000 instances; at most 10000000"),
+        ("[axes]\n\"plant.l\" = { linspace = [4.0, 6.0, 1000] }\n\"plant.ei\" = { linspace = [100.0, 140.0, 1000] }\n\"plant.ih\" = { linspace = [300.0, 500.0, 1000] }\n", "make 1000000000 instances"),
+        ("[random]\nsamples = 100000000\n\"plant.l\" = { uniform = [4.0, 6.0] }\n", ":2: key `random.samples`: expected an integer in 1..=10000000"),
+        ("[axes]\n\"plant.l\" = { linspace = [4.0, 6.0, 100] }\n[random]\nsamples = 1000000\n\"plant.ei\" = { uniform = [100.0, 140.0] }\n", "the axes x samples make 100000000 instances"),
+    ] {
+        let f = d.path().join("big.toml");
+        std::fs::write(&f, text).unwrap();
+        let t = std::time::Instant::now();
+        let err = flexsweep::sweep::load(&f).unwrap_err().to_string();
+        assert!(err.contains(want), "{text:?}: {err}");
+        assert!(t.elapsed().as_secs_f64() < 2.0, "refused only after {:.1} s", t.elapsed().as_secs_f64());
+    }
+    let f = d.path().join("s.toml");
+    std::fs::write(&f, "[search]\npopulation = 100000\n[gains]\n\"law.k1\" = [5.0, 60.0]\n[uncertainty]\nsamples = 1000000\n\"plant.l\" = { uniform = [4.0, 6.0] }\n").unwrap();
+    let err = flexsweep::search::load_search(&f).unwrap_err().to_string();
+    assert!(err.contains("key `search.population`") && err.contains("at most 10000000"), "{err}");
+}

@@ -86,6 +86,25 @@ fn preset_of(assign: &[(&str, &str, Value)]) -> Preset {
     Preset { case, und }
 }
 
+/// Most instances one sweep file may expand to: the instance table is held in memory (about 200
+/// bytes an instance, 2 GB at this limit); shard or split larger studies.
+pub const MAX_INSTANCES: usize = 10_000_000;
+
+/// Instances the axes give (product or zip), `None` when the count overflows.
+fn axes_total(axes: &[(String, Vec<Value>)], combine: Combine) -> Option<usize> {
+    match combine {
+        Combine::Product => axes.iter().try_fold(1usize, |acc, (_, v)| acc.checked_mul(v.len())),
+        Combine::Zip => Some(axes.first().map(|(_, v)| v.len()).unwrap_or(1)),
+    }
+}
+
+fn too_many(n: Option<usize>, what: &str) -> String {
+    match n {
+        Some(n) => format!("{what} make {n} instances; at most {MAX_INSTANCES} per sweep file (the instance table is held in memory, about 200 bytes each): shard or split the study"),
+        None => format!("{what} make more instances than can be counted; at most {MAX_INSTANCES} per sweep file"),
+    }
+}
+
 /// A file being read: its name and text, for located errors.
 pub(crate) struct Ctx<'a> {
     pub(crate) file: String,
@@ -258,8 +277,8 @@ pub fn parse(text: &str, path: &Path) -> Result<SweepSpec, SweepError> {
         for (k, v) in &random_t {
             match k.as_str() {
                 "samples" => match v {
-                    toml::Value::Integer(i) if *i >= 1 && *i <= 100_000_000 => samples = Some(*i as usize),
-                    _ => return Err(cx.err("random", Some(k), "expected an integer in 1..=100000000")),
+                    toml::Value::Integer(i) if *i >= 1 && *i <= MAX_INSTANCES as i64 => samples = Some(*i as usize),
+                    _ => return Err(cx.err("random", Some(k), format!("expected an integer in 1..={MAX_INSTANCES}"))),
                 },
                 "method" => match v.as_str() {
                     Some("monte_carlo") => method = Method::MonteCarlo,
@@ -306,6 +325,11 @@ pub fn parse(text: &str, path: &Path) -> Result<SweepSpec, SweepError> {
         if dists.is_empty() {
             return Err(cx.err("random", Some("samples"), "no parameter to draw: add e.g. \"plant.l\" = { uniform = [4.5, 5.5] }"));
         }
+        // Refuse before drawing: axes x samples already bounds the table from below.
+        let with_axes = axes_total(&axes, combine).and_then(|a| a.checked_mul(samples));
+        if with_axes.is_none_or(|t| t > MAX_INSTANCES) {
+            return Err(cx.err("random", Some("samples"), too_many(with_axes, "the axes x samples")));
+        }
         random_rows = draw(&dists, samples, method, rseed);
     }
 
@@ -333,7 +357,11 @@ pub fn parse(text: &str, path: &Path) -> Result<SweepSpec, SweepError> {
         }
     }
 
-    // Expand: axes (product or zip) x random samples x CSV rows.
+    // Expand: axes (product or zip) x random samples x CSV rows, counted before anything is built.
+    let planned = axes_total(&axes, combine).and_then(|a| a.checked_mul(random_rows.len().max(1))).and_then(|a| a.checked_mul(csv_rows.len().max(1)));
+    if planned.is_none_or(|t| t > MAX_INSTANCES) {
+        return Err(cx.err("axes", None, too_many(planned, "the axes x random samples x CSV rows")));
+    }
     let axis_points: Vec<Vec<(usize, usize)>> = match combine {
         Combine::Product => {
             let mut pts: Vec<Vec<(usize, usize)>> = vec![vec![]];
@@ -358,9 +386,6 @@ pub fn parse(text: &str, path: &Path) -> Result<SweepSpec, SweepError> {
     let n_random = random_rows.len().max(1);
     let n_csv = csv_rows.len().max(1);
     let total = axis_points.len() * n_random * n_csv;
-    if total > 100_000_000 {
-        return Err(cx.err("", None, format!("the sweep expands to {total} instances; at most 100000000")));
-    }
     let mut instances = Vec::with_capacity(total);
     // `case` and `und` become columns where the file sets them (in [base], [axes] or the CSV).
     let sets = |key: &str| base.iter().any(|(k, _)| k == key) || axes.iter().any(|(k, _)| k == key) || csv_keys.iter().any(|k| k == key);
