@@ -228,10 +228,10 @@ impl FalsifySpec {
             .map(|(a, &x)| {
                 let v = a.lo + (a.hi - a.lo) * x.clamp(0.0, 1.0);
                 match a.key.as_str() {
+                    // The nearest multiple of dt inside the box (the one below it when none is).
                     "und.torque_delay_s" => {
-                        let k = (v / dt).round();
-                        let k = if k * dt < a.lo - 1e-12 { k + 1.0 } else if k * dt > a.hi + 1e-12 { k - 1.0 } else { k };
-                        (k.max(0.0) * dt).clamp(a.lo.min(k.max(0.0) * dt), a.hi)
+                        let (lo, hi) = ((a.lo / dt - 1e-9).ceil() * dt, (a.hi / dt + 1e-9).floor() * dt);
+                        if lo > hi { hi.max(0.0) } else { ((v / dt).round() * dt).clamp(lo, hi) }
                     }
                     "und.noise_seed" => v.floor(),
                     _ => v,
@@ -463,13 +463,7 @@ pub fn falsify_to(spec: &FalsifySpec, out: &Path, backend: &str, precision: Prec
     let wst = &r.evaluations[r.worst];
     let mut t = format!("# The worst case `flexsweep falsify {}` found: {} = {}.\n# A sweep file that reproduces it: `flexsweep run worst.toml --out DIR` (instance 0).\n[sweep]\nname = \"{}_worst\"\nseed = {}\n\n[base]\n", spec.path.file_name().map(|f| f.to_string_lossy().to_string()).unwrap_or_default(), obj.name(), plain(wst.objective), spec.name, spec.seed);
     for (k, v) in &spec.base {
-        t.push_str(&format!("\"{k}\" = {}\n", match v {
-            Value::Number(x) => format!("{x:?}"),
-            Value::Integer(i) => i.to_string(),
-            Value::Text(s) => format!("\"{s}\""),
-            Value::Bool(b) => b.to_string(),
-            Value::Scale(f) => format!("{f:?}"),
-        }));
+        t.push_str(&format!("\"{k}\" = {}\n", crate::search::toml_value(v)));
     }
     for (a, x) in spec.axes.iter().zip(&wst.point) {
         if a.key == "und.noise_seed" {

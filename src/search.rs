@@ -1012,7 +1012,8 @@ fn draw_figures(spec: &SearchSpec, out: &Path, all: &[Candidate], front: &[&Cand
     Ok(names)
 }
 
-fn toml_value(v: &Value) -> String {
+/// A value as TOML (numbers keep their point; shared with `falsify`'s worst.toml).
+pub(crate) fn toml_value(v: &Value) -> String {
     match v {
         Value::Number(x) => format!("{x:?}"),
         other => other.describe(),

@@ -14,6 +14,7 @@
 //!   functions and noise (`step_knowns`), the implicit torque solve (`solve_torque`: a Newton loop of
 //!   1-3 iterations whose divisions and square roots dominate its cost), the delayed law and ring,
 //!   the metrics (`record_sample`). They are per-instance branchy code; sharing them keeps one copy.
+//!   (A masked Newton solve across lanes was tried: bit-identical, and no faster on AVX-512.)
 //! - **Stiff steps fall back to the mirror**: a lane whose law is stiff at the step's start, or turns
 //!   out stiff at its end, is restored and redone by `advance_step_from` (the scalar sub-steps), which
 //!   is rare (none in the benchmark sweep) and keeps the sub-step logic in one place.
@@ -23,7 +24,7 @@
 
 use super::layout::{p, s};
 use super::step::{
-    advance_step_from, delayed_torque, explicit_command, initial_sample, law_stiffness, metric_config, newton_tolerances, outputs, record_sample, step_knowns, Knowns, Solved, StepOut, MAX_SLOTS, NEWTON_MAX_ITER,
+    advance_step_from, affine_at, delayed_torque, explicit_command, initial_sample, metric_config, outputs, record_sample, solve_torque, step_knowns, Knowns, Solved, StepOut, MAX_SLOTS,
 };
 use super::ModalSetup;
 use crate::metrics::slot;
@@ -103,147 +104,6 @@ fn outputs_lanes<R: Real, const W: usize>(coef: &Coef<R, W>, x: &Modal<R, W>, v:
         }
     }
     (e, edot, w)
-}
-
-/// [`super::step::solve_torque`] of a whole step (the FOH affine set) for the lanes in `live`,
-/// the same operations per lane: the safeguarded Newton iteration runs across lanes under a mask
-/// until every lane has left it, and each lane keeps the values of its own last iteration. The
-/// scalar solve is latency-bound (a chain of divisions, square roots and a Horner series); across
-/// lanes those latencies overlap.
-#[allow(clippy::too_many_arguments)]
-#[inline(always)]
-fn solve_lanes<R: Real, const W: usize>(prs: &[&[R]], live: &[bool; W], pred: (&[R; W], &[R; W], &[R; W]), rho: &[R; W], nu: &[R; W], integral: &[R; W], em_prev: &[R; W], tau_start: &[R; W]) -> [Solved<R>; W] {
-    let (one, zero, half, two) = (R::one(), R::zero(), R::from_f64(0.5), R::from_f64(2.0));
-    let (tol_rel, tol_abs) = newton_tolerances::<R>();
-    let get = |idx: usize| -> [R; W] { std::array::from_fn(|l| if live[l] { prs[l][idx] } else { zero }) };
-    let a0 = p::SET_FOH;
-    let (e1, d1, kappa, k_aef, k_adf, k_azt) = (get(a0 + p::A_E1), get(a0 + p::A_D1), get(a0 + p::A_KAPPA), get(a0 + p::A_KAPPA_AEF), get(a0 + p::A_KAPPA_ADF), get(a0 + p::A_KAPPA_AZT));
-    let (kp, kb, kr, ki) = (get(p::K_P), get(p::K_B), get(p::K_RATE), get(p::K_I));
-    let (ul, bc, dbc, hh) = (get(p::U_CLAMP), get(p::BARRIER_AT_CLAMP), get(p::DBARRIER_AT_CLAMP), get(p::DT));
-    let (es, eds, zs) = pred;
-    let mut em_free = [zero; W];
-    let mut slope = [zero; W];
-    let mut offset = [zero; W];
-    let mut gamma = [zero; W];
-    let mut lo = [zero; W];
-    let mut hi = [zero; W];
-    let mut tau = [zero; W];
-    let mut k_law = kp;
-    let mut clamped = [false; W];
-    let mut newton = [false; W];
-    for l in 0..W {
-        let e0 = es[l] - k_aef[l] * zs[l];
-        let d0 = eds[l] - k_adf[l] * zs[l];
-        let g = one + kr[l] * d1[l];
-        let k1 = kp[l] + ki[l] * hh[l] * half;
-        let c0 = kr[l] * d0 + ki[l] * (integral[l] + hh[l] * half * em_prev[l]);
-        em_free[l] = e0 + nu[l];
-        slope[l] = g + k1 * e1[l];
-        offset[l] = k1 * em_free[l] + c0;
-    }
-    for l in 0..W {
-        if !live[l] {
-            continue;
-        }
-        if kb[l] > zero {
-            gamma[l] = kb[l] / rho[l];
-            let tau_hi = (ul[l] * rho[l] - em_free[l]) / e1[l];
-            let tau_lo = (-(ul[l] * rho[l]) - em_free[l]) / e1[l];
-            let r_hi = slope[l] * tau_hi + offset[l] + gamma[l] * bc[l];
-            let r_lo = slope[l] * tau_lo + offset[l] - gamma[l] * bc[l];
-            if r_hi < zero {
-                tau[l] = -(offset[l] + gamma[l] * bc[l]) / slope[l];
-                clamped[l] = true;
-                k_law[l] = law_stiffness(prs[l], dbc[l], rho[l]);
-            } else if r_lo > zero {
-                tau[l] = (gamma[l] * bc[l] - offset[l]) / slope[l];
-                clamped[l] = true;
-                k_law[l] = law_stiffness(prs[l], dbc[l], rho[l]);
-            } else {
-                lo[l] = tau_lo;
-                hi[l] = tau_hi;
-                tau[l] = tau_start[l].max(tau_lo).min(tau_hi);
-                newton[l] = true;
-            }
-        } else {
-            tau[l] = -offset[l] / slope[l];
-        }
-    }
-    // The Newton loop across lanes; `tau` holds each lane's iterate t.
-    let mut d_barrier = [zero; W];
-    let mut running = newton;
-    let rho_n: [R; W] = std::array::from_fn(|l| if newton[l] { rho[l] } else { one });
-    for _ in 0..NEWTON_MAX_ITER {
-        if !running.iter().any(|&r| r) {
-            break;
-        }
-        let uu: [R; W] = std::array::from_fn(|l| if running[l] { (em_free[l] + e1[l] * tau[l]) / rho_n[l] } else { zero });
-        let at = atanh_lanes(&uu, &running);
-        // Branch-free per lane (selects), so that the loop runs in SIMD lanes; each lane's values
-        // are those of the scalar iteration (r == 0: d_barrier updated, t kept; converged: t updated).
-        for l in 0..W {
-            let t = tau[l];
-            let inv_q = one / ((one - uu[l]) * (one + uu[l]));
-            let db = (one + two * uu[l] * at[l]) * inv_q * inv_q;
-            let r = slope[l] * t + offset[l] + gamma[l] * at[l] * inv_q;
-            let (lo_n, hi_n) = if r > zero { (lo[l], t) } else { (t, hi[l]) };
-            let tn0 = t - r / (slope[l] + gamma[l] * db * e1[l] / rho_n[l]);
-            let tn = if tn0 >= lo_n && tn0 <= hi_n { tn0 } else { half * (lo_n + hi_n) };
-            let step = (tn - t).abs();
-            let du = step * e1[l] / rho_n[l];
-            let converged = du <= tol_rel * (one - ((em_free[l] + e1[l] * tn) / rho_n[l]).abs()) || step <= tol_abs * tn.abs();
-            let run = running[l];
-            let moved = run && r != zero;
-            d_barrier[l] = if run { db } else { d_barrier[l] };
-            lo[l] = if moved { lo_n } else { lo[l] };
-            hi[l] = if moved { hi_n } else { hi[l] };
-            tau[l] = if moved { tn } else { t };
-            running[l] = moved && !converged;
-        }
-    }
-    std::array::from_fn(|l| {
-        if newton[l] {
-            k_law[l] = law_stiffness(prs[l], d_barrier[l], rho[l]);
-        }
-        let e_m = em_free[l] + e1[l] * tau[l];
-        let f = -(kappa[l] * zs[l]) - k_azt[l] * tau[l];
-        Solved { tau: tau[l], f, e_m, clamped: clamped[l], k_law: k_law[l] }
-    })
-}
-
-/// `envelope::atanh` across lanes for the lanes in `live` (the others return 0): the half-argument
-/// reduction runs under a mask, lane by lane as long as the scalar would, then the same series.
-#[inline(always)]
-fn atanh_lanes<R: Real, const W: usize>(x: &[R; W], live: &[bool; W]) -> [R; W] {
-    let (one, two, eighth) = (R::one(), R::from_f64(2.0), R::from_f64(0.125));
-    let mut y = *x;
-    let mut scale = [one; W];
-    let mut reducing = *live;
-    for _ in 0..12 {
-        for l in 0..W {
-            reducing[l] = reducing[l] && !(y[l].abs() < eighth);
-        }
-        if !reducing.iter().any(|&r| r) {
-            break;
-        }
-        for l in 0..W {
-            let yr = y[l] / (one + ((one - y[l]) * (one + y[l])).sqrt());
-            y[l] = if reducing[l] { yr } else { y[l] };
-            scale[l] = if reducing[l] { scale[l] * two } else { scale[l] };
-        }
-    }
-    let mut out = [R::zero(); W];
-    for l in 0..W {
-        let y2 = y[l] * y[l];
-        let mut s = R::from_f64(1.0 / 23.0);
-        let mut k = 21.0;
-        while k > 0.0 {
-            s = s * y2 + R::from_f64(1.0 / k);
-            k -= 2.0;
-        }
-        out[l] = scale[l] * y[l] * s;
-    }
-    out
 }
 
 /// One lane's instance: its parameter row, its state, its trajectory.
@@ -349,24 +209,17 @@ fn run_group<R: Real, const W: usize>(batch: &KernelBatch, ks: &[usize], samples
         let (x_save, v_save) = (x, v);
         let (pe, ped, pz) = propagate_lanes(&coef, &mut x, &mut v, slots, &tau_start, &f_start, &tau_end_known, &tail0, &tail1);
 
-        // End values: the implicit solve across the undelayed lanes; the delayed tip force.
+        // End values, lane by lane: the mirror's implicit solve, or the delayed tip force. (A
+        // masked solve across lanes was tried: same results, no faster; see the module docs.)
         let (mut tau_end, mut f_end) = (zero_w, zero_w);
-        let solving: [bool; W] = std::array::from_fn(|l| pass[l] == Pass::Solve);
-        let (mut rho1, mut nu1, mut integral, mut em_prev) = (zero_w, zero_w, zero_w, zero_w);
-        for (l, kn) in kns.iter().enumerate() {
-            if let (true, Some(kn)) = (solving[l], kn) {
-                let st = &lanes[l].st.state;
-                (rho1[l], nu1[l], integral[l], em_prev[l]) = (kn.rho1, kn.nu1, st[s::INTEGRAL], st[s::EM_PREV]);
-            }
-        }
-        let prs: Vec<&[R]> = lanes.iter().map(|lane| lane.pr.as_slice()).chain(std::iter::repeat(&[][..])).take(W).collect();
-        let sv = if solving.iter().any(|&b| b) { Some(solve_lanes(&prs, &solving, (&pe, &ped, &pz), &rho1, &nu1, &integral, &em_prev, &tau_start)) } else { None };
         let mut solved: [Option<Solved<R>>; W] = [None; W];
         for (l, lane) in lanes.iter().enumerate() {
+            let Some(kn) = kns[l] else { continue };
             match pass[l] {
                 Pass::Delayed => f_end[l] = -(lane.pr[p::SET_FOH + p::A_KAPPA] * pz[l]),
                 Pass::Solve => {
-                    let sv = sv.as_ref().expect("solved lanes")[l];
+                    let st = &lane.st.state;
+                    let sv = solve_torque(&lane.pr, affine_at(&lane.pr, p::SET_FOH), (pe[l], ped[l], pz[l]), kn.rho1, kn.nu1, st[s::INTEGRAL], st[s::EM_PREV], lane.pr[p::DT], kn.tau_start);
                     if sv.k_law > lane.pr[p::K_STIFF] {
                         pass[l] = Pass::Stiff; // stiff at the end: redone in sub-steps
                     } else {
