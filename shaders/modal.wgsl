@@ -6,7 +6,8 @@
 // CPU mirror: src/scheme/modal/step.rs. Same functions in the same order: time_functions
 // (prelude), sub_time_functions (modal_time_*.wgsl), measured_noise, outputs, propagate, finish,
 // law_stiffness, affine_at, affine_sub, solve_torque, explicit_command, delayed_torque, advance_step, initial_sample,
-// run_steps.
+// run_steps. GPU only: the pipeline constants below (path classes, stalling at stiff steps) and
+// their helpers path_taken and is_delayed, which select code, never change a result.
 // The host prepends the generated layout constants (src/scheme/modal/layout.rs), the precision
 // prelude and the shared files, and unrolls every `for (var k = 0u; k < MODE_SLOTS; ...)` loop
 // (`unroll_mode_loops` in src/gpu/runner.rs: constant indices keep the per-mode arrays in
@@ -23,6 +24,8 @@ struct Dispatch {
     decimate: u32,
     traj_samples: u32,
     ring_slots: u32,
+    // 1 when this dispatch follows a STIFF_STEPS_STALL dispatch over the same steps.
+    resume_pair: u32,
 }
 
 @group(0) @binding(0) var<uniform> dispatch: Dispatch;
@@ -32,6 +35,42 @@ struct Dispatch {
 @group(0) @binding(4) var<storage, read_write> metrics: array<real>;
 @group(0) @binding(5) var<storage, read_write> ring: array<real>;
 @group(0) @binding(6) var<storage, read_write> traj: array<real>;
+// Per instance: the sample a STIFF_STEPS_STALL dispatch stopped before (its pair continues from it).
+@group(0) @binding(7) var<storage, read_write> resume: array<u32>;
+
+// Path classes: which optional paths the instances of a dispatch take, each PATH_NONE, PATH_ALL
+// or PATH_EACH (decided per instance at run time, as the mirror does; the default). The host runs
+// each class as its own dispatches and sets these per pipeline (`PathClass` in
+// src/scheme/prepare.rs), so the driver drops the code a class never takes: a CPU adapter such as
+// lavapipe runs both sides of every branch under a mask, and a GPU warp that mixes delayed and
+// undelayed instances runs both sides too. Results are the same either way.
+const PATH_NONE: u32 = 0u;
+const PATH_ALL: u32 = 1u;
+const PATH_EACH: u32 = 2u;
+override DELAY_PATH: u32 = PATH_EACH;
+override RANDOM_NOISE_PATH: u32 = PATH_EACH;
+override BARRIER_PATH: u32 = PATH_EACH;
+
+// Stiff steps (redone in sub-steps, see advance_step): STIFF_STEPS_RUN (the default) runs them.
+// STIFF_STEPS_STALL leaves their code out: an instance stops before its first stiff step of the
+// dispatch and records where in `resume`; the host then dispatches the full pipeline over the same
+// steps, which continues each instance from there. Most steps are not stiff, and a driver that runs
+// untaken branches (lavapipe) or a warp that mixes stiff and smooth steps pays for the sub-step code
+// only where an instance needs it. Every step is computed by the same operations either way.
+const STIFF_STEPS_RUN: u32 = 0u;
+const STIFF_STEPS_STALL: u32 = 1u;
+override STIFF_STEPS: u32 = STIFF_STEPS_RUN;
+
+fn path_taken(path: u32, this_instance: bool) -> bool {
+    if (path == PATH_EACH) {
+        return this_instance;
+    }
+    return path == PATH_ALL;
+}
+
+fn is_delayed() -> bool {
+    return path_taken(DELAY_PATH, ur[U_DELAY_ON] != 0u);
+}
 
 // The scalars (always indexed by constants, so they can live in registers) apart from the
 // per-mode coefficients (indexed by the mode loop).
@@ -46,7 +85,7 @@ var<private> inst: u32;
 
 fn measured_noise(sine: real, n: u32, frac_steps: real) -> real {
     var noise = sine;
-    if (ur[U_RANDOM_ON] != 0u) {
+    if (path_taken(RANDOM_NOISE_PATH, ur[U_RANDOM_ON] != 0u)) {
         let xk = (real(n) + frac_steps) * pr[P_STEP_IN_KNOTS];
         let kf = floor(xk);
         noise = noise + random_noise(ur[U_NOISE_KEY], u32(kf), xk - kf, pr[P_RANDOM_SCALE]);
@@ -172,7 +211,7 @@ fn solve_torque(aff: Affine, pred: vec3<real>, rho: real, nu: real, integral: re
     var clamped = false;
     var k_law = kp;
     var tau: real;
-    if (kb > real(0.0)) {
+    if (path_taken(BARRIER_PATH, kb > real(0.0))) {
         let gamma = kb / rho;
         let ul = pr[P_U_CLAMP];
         let bc = pr[P_BARRIER_AT_CLAMP];
@@ -263,6 +302,8 @@ fn delayed_torque(j: u32) -> vec2<real> {
 }
 
 struct StepOut {
+    // The step was not taken (STIFF_STEPS_STALL met a stiff step): state unchanged.
+    stalled: bool,
     sub_peak: real,
     tau: real,
     tau_left: real,
@@ -281,7 +322,7 @@ fn advance_step(n: u32) -> StepOut {
     let rho1 = tf1.x;
     let sine1 = tf1.y;
     let nu1 = measured_noise(sine1, n + 1u, real(0.0));
-    let delayed = ur[U_DELAY_ON] != 0u;
+    let delayed = is_delayed();
     var tau_start = st[S_TAU];
     var tau_end_known = real(0.0);
     var tail0 = real(0.0);
@@ -302,8 +343,15 @@ fn advance_step(n: u32) -> StepOut {
         x_save[k] = x[k];
         v_save[k] = v[k];
     }
-    var sub = !delayed && st[S_K_LAW] > pr[P_K_STIFF];
-    var out = StepOut(real(0.0), tau_start, tau_start, st[S_F], false, rho1);
+    let stiff_at_start = !delayed && st[S_K_LAW] > pr[P_K_STIFF];
+    if (STIFF_STEPS == STIFF_STEPS_STALL && stiff_at_start) {
+        st[S_RHO_P] = rec0.x;
+        st[S_SINE_C] = rec0.y;
+        st[S_SINE_S] = rec0.z;
+        return StepOut(true, real(0.0), tau_start, tau_start, st[S_F], false, rho1);
+    }
+    var sub = stiff_at_start && STIFF_STEPS == STIFF_STEPS_RUN;
+    var out = StepOut(false, real(0.0), tau_start, tau_start, st[S_F], false, rho1);
     var em_s = st[S_EM_PREV];
     var k_s = st[S_K_LAW];
     var int_s = st[S_INTEGRAL];
@@ -319,7 +367,7 @@ fn advance_step(n: u32) -> StepOut {
             hh = pr[P_H_SUB];
         }
         var rec = rec0;
-        out = StepOut(real(0.0), tau_start, tau_start, st[S_F], false, rho1);
+        out = StepOut(false, real(0.0), tau_start, tau_start, st[S_F], false, rho1);
         em_s = st[S_EM_PREV];
         k_s = st[S_K_LAW];
         int_s = st[S_INTEGRAL];
@@ -344,7 +392,7 @@ fn advance_step(n: u32) -> StepOut {
                 let c = explicit_command(em1, rho1, int_s, o.y);
                 ring[((n + 1u) % dispatch.ring_slots) * dispatch.n_instances + inst] = c.cmd;
                 let lr = delayed_torque(n + 1u);
-                out = StepOut(real(0.0), lr.y, lr.x, f1, c.clamped, rho1);
+                out = StepOut(false, real(0.0), lr.y, lr.x, f1, c.clamped, rho1);
                 em_s = em1;
             } else {
                 var aff = affine_at(P_SET_FOH);
@@ -362,13 +410,23 @@ fn advance_step(n: u32) -> StepOut {
                 if (sub) {
                     peak = rmax(out.sub_peak, abs(sv.e_m - nu_j) / rho_j);
                 }
-                out = StepOut(peak, sv.tau, sv.tau, sv.f, out.clamped || sv.clamped, rho1);
+                out = StepOut(false, peak, sv.tau, sv.tau, sv.f, out.clamped || sv.clamped, rho1);
                 em_s = sv.e_m;
                 k_s = sv.k_law;
             }
         }
         if (!redo) {
             break;
+        }
+        if (STIFF_STEPS == STIFF_STEPS_STALL) {
+            for (var k = 0u; k < MODE_SLOTS; k = k + 1u) {
+                x[k] = x_save[k];
+                v[k] = v_save[k];
+            }
+            st[S_RHO_P] = rec0.x;
+            st[S_SINE_C] = rec0.y;
+            st[S_SINE_S] = rec0.z;
+            return StepOut(true, real(0.0), tau_start, tau_start, st[S_F], false, rho1);
         }
         sub = true;
     }
@@ -388,7 +446,7 @@ fn initial_sample() -> StepOut {
     let c = explicit_command(em0, tf0.x, real(0.0), o.y);
     let f0 = -(pr[P_K_TIP] * o.z);
     var tau = c.cmd;
-    if (ur[U_DELAY_ON] != 0u) {
+    if (is_delayed()) {
         ring[inst] = c.cmd;
         tau = real(0.0);
     }
@@ -397,19 +455,23 @@ fn initial_sample() -> StepOut {
     // The law's stiffness at the start: its proportional part (see the mirror).
     st[S_K_LAW] = pr[P_K_P];
     st[S_EM_PREV] = em0;
-    return StepOut(real(0.0), tau, tau, f0, c.clamped, tf0.x);
+    return StepOut(false, real(0.0), tau, tau, f0, c.clamped, tf0.x);
 }
 
-fn run_steps(n0: u32, n1: u32) {
+// Samples n0..n1; returns the sample it stopped before (n1, or a stalled step's end).
+fn run_steps(n0: u32, n1: u32) -> u32 {
     for (var n = n0; n < n1; n = n + 1u) {
         if (m[M_DIVERGED] > real(0.0)) {
-            return;
+            return n1;
         }
         var out: StepOut;
         if (n == 0u) {
             out = initial_sample();
         } else {
             out = advance_step(n - 1u);
+            if (out.stalled) {
+                return n;
+            }
         }
         let o = outputs();
         let e = o.x;
@@ -421,7 +483,7 @@ fn run_steps(n0: u32, n1: u32) {
             m[M_MAX_E_OVER_RHO] = rmax(m[M_MAX_E_OVER_RHO], out.sub_peak);
         }
         if (!metrics_update(sample)) {
-            return;
+            return n1;
         }
         let slot = ur[U_TRAJ_SLOT];
         if (slot != NO_TRAJECTORY && n % dispatch.decimate == 0u) {
@@ -436,6 +498,7 @@ fn run_steps(n0: u32, n1: u32) {
             traj[base + 7u] = out.f;
         }
     }
+    return n1;
 }
 
 @compute @workgroup_size(64)
@@ -466,7 +529,13 @@ fn modal_main(@builtin(global_invocation_id) gid: vec3<u32>) {
         m[k] = metrics[k * count + i];
     }
     let n1 = min(dispatch.step0 + dispatch.step_count, dispatch.last_step + 1u);
-    run_steps(dispatch.step0, n1);
+    // The stalling pipeline starts every instance at the dispatch's first sample; the full one
+    // continues each from where the stalling one of the pair left it.
+    var n0 = dispatch.step0;
+    if (STIFF_STEPS == STIFF_STEPS_RUN && dispatch.resume_pair != 0u) {
+        n0 = resume[i];
+    }
+    resume[i] = run_steps(n0, n1);
     for (var k = 0u; k < S_X0; k = k + 1u) {
         state[k * count + i] = st[k];
     }

@@ -164,24 +164,32 @@ pub fn gpu_batch_capacity<R: Real>(ctx: &GpuContext, batch: &KernelBatch) -> usi
 fn run_gpu<R: Real>(ctx: &GpuContext, batch: &KernelBatch, progress: &(dyn Fn(f64) + Sync)) -> Result<BatchResult, String> {
     let cap = gpu_batch_capacity::<R>(ctx, batch);
     let n = batch.len();
-    let mut out = BatchResult { metrics: Vec::with_capacity(n), raw_metrics: Vec::with_capacity(n), trajectories: vec![Vec::new(); batch.traj_count] };
-    let mut start = 0;
+    let mut metrics = vec![None; n];
+    let mut raw_metrics = vec![Vec::new(); n];
+    let mut trajectories = vec![Vec::new(); batch.traj_count];
+    let mut done = 0;
     let mut index = 0;
-    while start < n {
-        let end = (start + cap).min(n);
-        let (sub, slots) = batch.sub_batch(start..end);
-        let done_before = start as f64 / n as f64;
-        let frac = (end - start) as f64 / n as f64;
-        let r = gpu::run_batch::<R>(ctx, &sub, index, &|f| progress(done_before + f * frac)).map_err(|e| e.to_string())?;
-        out.metrics.extend(r.metrics);
-        out.raw_metrics.extend(r.raw_metrics);
-        for (k, t) in r.trajectories.into_iter().enumerate() {
-            out.trajectories[slots[k]] = t;
+    // Each modal path class runs as its own batches (a pipeline specialised to it), in chunks of at
+    // most `cap` instances; results go back to their positions in `batch`.
+    for (class, rows) in batch.path_classes() {
+        for chunk in rows.chunks(cap) {
+            let (sub, slots) = batch.select(chunk);
+            let done_before = done as f64 / n as f64;
+            let frac = chunk.len() as f64 / n as f64;
+            let r = gpu::run_batch::<R>(ctx, &sub, class, index, &|f| progress(done_before + f * frac)).map_err(|e| e.to_string())?;
+            for ((&i, m), raw) in chunk.iter().zip(r.metrics).zip(r.raw_metrics) {
+                metrics[i] = Some(m);
+                raw_metrics[i] = raw;
+            }
+            for (k, t) in r.trajectories.into_iter().enumerate() {
+                trajectories[slots[k]] = t;
+            }
+            done += chunk.len();
+            index += 1;
         }
-        start = end;
-        index += 1;
     }
-    Ok(out)
+    let metrics = metrics.into_iter().map(|m| m.expect("every position belongs to one path class")).collect();
+    Ok(BatchResult { metrics, raw_metrics, trajectories })
 }
 
 /// `simulate --tier kernel`: one instance through the kernel scheme.

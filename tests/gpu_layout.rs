@@ -53,6 +53,7 @@ fn uniform_matches(src: &str) {
         ("decimate", offset_of!(StepUniforms, decimate)),
         ("traj_samples", offset_of!(StepUniforms, traj_samples)),
         ("ring_slots", offset_of!(StepUniforms, ring_slots)),
+        ("resume_pair", offset_of!(StepUniforms, resume_pair)),
     ];
     assert_eq!(members.len(), rust.len());
     for (mem, (name, off)) in members.iter().zip(rust) {
@@ -64,11 +65,14 @@ fn uniform_matches(src: &str) {
 
 #[test]
 fn bindings_are_the_ones_the_host_binds() {
-    for (src, width, entry) in [
-        (kernel_source::<f64>(16), 8, KERNEL_NAME),
-        (kernel_source::<f32>(16), 4, KERNEL_NAME),
-        (modal_kernel_source::<f64>(7), 8, MODAL_KERNEL_NAME),
-        (modal_kernel_source::<f32>(7), 4, MODAL_KERNEL_NAME),
+    const FD: &[&str] = &["0:0:dispatch", "0:1:params", "0:2:uparams", "0:3:state", "0:4:metrics", "0:5:ring", "0:6:traj"];
+    // The modal kernel also has the stalling pipeline's resume points (binding 7, u32).
+    const MODAL: &[&str] = &["0:0:dispatch", "0:1:params", "0:2:uparams", "0:3:state", "0:4:metrics", "0:5:ring", "0:6:traj", "0:7:resume"];
+    for (src, width, entry, want_names) in [
+        (kernel_source::<f64>(16), 8, KERNEL_NAME, FD),
+        (kernel_source::<f32>(16), 4, KERNEL_NAME, FD),
+        (modal_kernel_source::<f64>(7), 8, MODAL_KERNEL_NAME, MODAL),
+        (modal_kernel_source::<f32>(7), 4, MODAL_KERNEL_NAME, MODAL),
     ] {
         let m = module(&src);
         let mut found = Vec::new();
@@ -77,7 +81,7 @@ fn bindings_are_the_ones_the_host_binds() {
                 found.push((b.group, b.binding, v.name.clone().unwrap()));
                 if b.binding > 0 {
                     let naga::TypeInner::Array { base, stride, .. } = m.types[v.ty].inner else { panic!("{:?} not an array", v.name) };
-                    let want = if v.name.as_deref() == Some("uparams") { 4 } else { width };
+                    let want = if matches!(v.name.as_deref(), Some("uparams" | "resume")) { 4 } else { width };
                     assert_eq!(stride, want, "{:?}", v.name);
                     let _ = base;
                 }
@@ -85,7 +89,7 @@ fn bindings_are_the_ones_the_host_binds() {
         }
         found.sort();
         let names: Vec<_> = found.iter().map(|(g, b, n)| format!("{g}:{b}:{n}")).collect();
-        assert_eq!(names, ["0:0:dispatch", "0:1:params", "0:2:uparams", "0:3:state", "0:4:metrics", "0:5:ring", "0:6:traj"]);
+        assert_eq!(names, want_names);
         assert!(m.entry_points.iter().any(|e| e.name == entry));
     }
 }

@@ -221,3 +221,37 @@ fn max_ratio_and_first_violation_agree() {
     }
     assert!(left > 0, "some instances must leave");
 }
+
+/// The GPU runs each modal path class as its own batch: the classes must partition the batch,
+/// every position in exactly one class, the class being the instance's own, and a selected
+/// sub-batch must carry its rows and renumber its trajectory slots from 0.
+#[test]
+fn path_classes_partition_a_mixed_batch() {
+    use flexsweep::scheme::modal::layout::PathClass;
+    let instances = flexsweep::bench::bench_instances(12);
+    let numerics = Numerics { horizon_s: 1.0, scheme: KernelScheme::Modal, ..Numerics::default() };
+    let batch = flexsweep::scheme::prepare_batch(&instances, &numerics, &[1, 4, 7]).unwrap();
+    let classes = batch.path_classes();
+    // Every other bench instance has the paper's noise and delay: two classes.
+    assert_eq!(classes.len(), 2, "{classes:?}");
+    let mut seen = vec![0; batch.len()];
+    let (pw, uw) = (batch.setup.param_count(), batch.setup.uparam_count());
+    for (class, rows) in &classes {
+        for &i in rows {
+            seen[i] += 1;
+            let own = PathClass::of(&batch.params[i * pw..(i + 1) * pw], &batch.uparams[i * uw..(i + 1) * uw]);
+            assert_eq!(Some(own), *class);
+        }
+        let (sub, slots) = batch.select(rows);
+        assert_eq!(sub.len(), rows.len());
+        for (k, &i) in rows.iter().enumerate() {
+            assert_eq!(sub.params[k * pw..(k + 1) * pw], batch.params[i * pw..(i + 1) * pw]);
+            assert_eq!(sub.theta_d[k], batch.theta_d[i]);
+        }
+        // Captured positions 1, 4, 7 had slots 0, 1, 2: odd 1 and 7 (slots 0, 2) in one class, 4 in the other.
+        let want: Vec<usize> = [(1, 0), (4, 1), (7, 2)].iter().filter(|(pos, _)| rows.contains(pos)).map(|&(_, s)| s).collect();
+        assert_eq!(slots, want);
+        assert_eq!(sub.traj_count, want.len());
+    }
+    assert!(seen.iter().all(|&c| c == 1), "{seen:?}");
+}

@@ -93,9 +93,13 @@ pub struct GpuContext {
     pub dispatch_plan: super::runner::DispatchPlan,
     /// Set by the device-lost callback.
     pub(crate) lost: Arc<Mutex<Option<String>>>,
-    /// The last batch's buffers and bind groups, reused by the next batch of the same sizes.
+    /// The last batch's buffers and bind groups, reused by every later batch they are large enough for.
     pub(crate) buffers: Mutex<Option<super::runner::BatchBuffers>>,
-    /// Compiled step pipelines by (precision, nodes): built once per sweep.
+    /// The kernels' one bind-group layout and pipeline layout (both kernels, every path class), so
+    /// that one set of bind groups serves every pipeline.
+    pub(crate) bind_layout: wgpu::BindGroupLayout,
+    pub(crate) pipeline_layout: wgpu::PipelineLayout,
+    /// Compiled pipelines by (scheme, precision, path class; nodes or mode slots): built once per sweep.
     pub(crate) pipelines: Mutex<std::collections::HashMap<(String, usize), wgpu::ComputePipeline>>,
 }
 
@@ -139,7 +143,21 @@ impl GpuContext {
             *lost_cb.lock().unwrap() = Some(format!("{reason:?}: {msg}"));
         });
         let dispatch_plan = super::runner::DispatchPlan::for_adapter(&summary.name, device_type == wgpu::DeviceType::Cpu);
-        Ok(Self { device, queue, adapter: summary, shader_f64, limits, device_type, dispatch_plan, buffers: Mutex::new(None), lost, pipelines: Mutex::new(Default::default()) })
+        let (bind_layout, pipeline_layout) = super::runner::kernel_layouts(&device);
+        Ok(Self {
+            device,
+            queue,
+            adapter: summary,
+            shader_f64,
+            limits,
+            device_type,
+            dispatch_plan,
+            buffers: Mutex::new(None),
+            bind_layout,
+            pipeline_layout,
+            lost,
+            pipelines: Mutex::new(Default::default()),
+        })
     }
 
     /// Whether the adapter is a software renderer on the host's CPU (device type `Cpu`: Mesa's

@@ -7,6 +7,7 @@ use crate::metrics::{metrics_init, slot};
 use crate::real::Real;
 use crate::scheme::layout::{wgsl_constants, TRAJ_COLUMNS};
 use crate::scheme::mirror::BatchResult;
+use crate::scheme::modal::layout::PathClass;
 use crate::scheme::{BatchSetup, KernelBatch, KernelScheme};
 use crate::metrics::Metrics;
 
@@ -70,6 +71,9 @@ pub struct StepUniforms {
     pub decimate: u32,
     pub traj_samples: u32,
     pub ring_slots: u32,
+    /// Modal kernel: 1 when each dispatch is a pair, the stalling pipeline then the full one
+    /// (`STIFF_STEPS` in `shaders/modal.wgsl`), the full one continuing each instance from `resume`.
+    pub resume_pair: u32,
 }
 
 /// The complete WGSL source of the FD step kernel for precision `R` and `nodes` FD nodes.
@@ -187,26 +191,80 @@ fn soa<T: Copy + Default>(rows: &[T], width: usize, n: usize, f: impl Fn(T) -> T
     out
 }
 
-/// The key a pipeline is cached under: scheme and precision, and its node or mode-slot count.
-fn pipeline_key(setup: &BatchSetup, precision: &str) -> (String, usize) {
-    (format!("{}-{precision}", setup.scheme.name()), setup.nodes.max(setup.slots))
+/// One specialisation of a kernel's pipeline: the modal path class, if any, and whether it is the
+/// stalling half of a pair (`STIFF_STEPS` in `shaders/modal.wgsl`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Variant {
+    class: Option<PathClass>,
+    stall: bool,
 }
 
-/// What decides whether a batch can reuse the previous batch's buffers.
+impl Variant {
+    /// The pipeline-overridable constants it sets.
+    fn constants(&self) -> Vec<(&'static str, f64)> {
+        let mut c: Vec<(&'static str, f64)> = self.class.map(|c| c.overrides().to_vec()).unwrap_or_default();
+        if self.stall {
+            c.push(("STIFF_STEPS", 1.0));
+        }
+        c
+    }
+}
+
+/// The key a pipeline is cached under: scheme, precision and variant, and its node or mode-slot count.
+fn pipeline_key(setup: &BatchSetup, precision: &str, variant: Variant) -> (String, usize) {
+    let class = variant.class.map(|c| format!("-{}", c.name())).unwrap_or_default();
+    let stall = if variant.stall { "-stall" } else { "" };
+    (format!("{}-{precision}{class}{stall}", setup.scheme.name()), setup.nodes.max(setup.slots))
+}
+
+/// What decides whether a batch can reuse the previous batch's buffers: they must be at least
+/// this large (the kernel indexes them with the batch's own instance count, so a larger buffer
+/// serves a smaller batch).
 #[derive(Debug, Clone, PartialEq)]
 pub(crate) struct BufferSizes {
-    pipeline: (String, usize),
-    /// Bytes of params, uparams, state, metrics, ring, traj.
-    bytes: [u64; 6],
+    /// Bytes of params, uparams, state, metrics, ring, traj, resume.
+    bytes: [u64; 7],
     uniform_slots: u64,
 }
 
-/// One batch's device buffers and bind groups, owned by the [`GpuContext`] and kept for the next
-/// batch of the same sizes.
+impl BufferSizes {
+    fn holds(&self, need: &BufferSizes) -> bool {
+        self.uniform_slots >= need.uniform_slots && self.bytes.iter().zip(need.bytes).all(|(&have, want)| have >= want)
+    }
+}
+
+/// The bindings of both kernels (`shaders/step.wgsl`, `shaders/modal.wgsl`): the dispatch uniform,
+/// then params, uparams (read-only), state, metrics, ring, traj, resume (read-write; resume is the
+/// modal kernel's only and unused by the FD kernel).
+pub(crate) fn kernel_layouts(dev: &wgpu::Device) -> (wgpu::BindGroupLayout, wgpu::PipelineLayout) {
+    let entry = |binding: u32, ty: wgpu::BufferBindingType| wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: wgpu::ShaderStages::COMPUTE,
+        ty: wgpu::BindingType::Buffer { ty, has_dynamic_offset: false, min_binding_size: None },
+        count: None,
+    };
+    let storage = |binding: u32, read_only: bool| entry(binding, wgpu::BufferBindingType::Storage { read_only });
+    let entries = [
+        entry(0, wgpu::BufferBindingType::Uniform),
+        storage(1, true),
+        storage(2, true),
+        storage(3, false),
+        storage(4, false),
+        storage(5, false),
+        storage(6, false),
+        storage(7, false),
+    ];
+    let bind = dev.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor { label: Some("kernel bindings"), entries: &entries });
+    let pipe = dev.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor { label: Some("kernel"), bind_group_layouts: &[Some(&bind)], immediate_size: 0 });
+    (bind, pipe)
+}
+
+/// One batch's device buffers and bind groups, owned by the [`GpuContext`] and kept for later
+/// batches they are large enough for.
 pub(crate) struct BatchBuffers {
     sizes: BufferSizes,
-    /// params, uparams, state, metrics, ring, traj (bindings 1-6).
-    storage: [wgpu::Buffer; 6],
+    /// params, uparams, state, metrics, ring, traj, resume (bindings 1-7).
+    storage: [wgpu::Buffer; 7],
     /// One uniform slot per dispatch of a submission, `align` bytes apart (binding 0).
     uniform: wgpu::Buffer,
     align: u64,
@@ -215,10 +273,10 @@ pub(crate) struct BatchBuffers {
 }
 
 impl BatchBuffers {
-    fn new(ctx: &GpuContext, pipe: &wgpu::ComputePipeline, sizes: BufferSizes, entry: &str, batch: usize) -> Result<Self, GpuError> {
+    fn new(ctx: &GpuContext, sizes: BufferSizes, entry: &str, batch: usize) -> Result<Self, GpuError> {
         let dev = &ctx.device;
         let scope = dev.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
-        let labels = ["params", "uparams", "state", "metrics", "ring", "traj"];
+        let labels = ["params", "uparams", "state", "metrics", "ring", "traj", "resume"];
         let storage = std::array::from_fn(|k| {
             dev.create_buffer(&wgpu::BufferDescriptor {
                 label: Some(labels[k]),
@@ -232,7 +290,7 @@ impl BatchBuffers {
         // pipeline's layout is derived from the shader, so per-dispatch offsets are static
         // bindings). A slot is rewritten only for a later submission: `write_buffer` is ordered on
         // the queue after the submissions already made, so the one in flight keeps its values.
-        let align = (ctx.limits.min_uniform_buffer_offset_alignment as u64).max(std::mem::size_of::<StepUniforms>() as u64);
+        let align = (std::mem::size_of::<StepUniforms>() as u64).next_multiple_of(ctx.limits.min_uniform_buffer_offset_alignment as u64);
         let uniform = dev.create_buffer(&wgpu::BufferDescriptor {
             label: Some("dispatch"),
             size: align * sizes.uniform_slots,
@@ -242,7 +300,7 @@ impl BatchBuffers {
         if let Some(err) = pollster::block_on(scope.pop()) {
             return Err(GpuError::Kernel { kernel: entry.into(), batch, why: format!("buffer allocation failed: {err}") });
         }
-        let layout = pipe.get_bind_group_layout(0);
+        let layout = &ctx.bind_layout;
         let binds = (0..sizes.uniform_slots)
             .map(|k| {
                 let slot = wgpu::BufferBinding { buffer: &uniform, offset: k * align, size: wgpu::BufferSize::new(std::mem::size_of::<StepUniforms>() as u64) };
@@ -250,15 +308,15 @@ impl BatchBuffers {
                 for (i, b) in storage.iter().enumerate() {
                     entries.push(wgpu::BindGroupEntry { binding: i as u32 + 1, resource: b.as_entire_binding() });
                 }
-                dev.create_bind_group(&wgpu::BindGroupDescriptor { label: Some("step"), layout: &layout, entries: &entries })
+                dev.create_bind_group(&wgpu::BindGroupDescriptor { label: Some("step"), layout, entries: &entries })
             })
             .collect();
         Ok(Self { sizes, storage, uniform, align, binds })
     }
 }
 
-fn pipeline(ctx: &GpuContext, setup: &BatchSetup, precision: &str, source: &str, entry: &'static str, batch: usize) -> Result<wgpu::ComputePipeline, GpuError> {
-    let key = pipeline_key(setup, precision);
+fn pipeline(ctx: &GpuContext, setup: &BatchSetup, precision: &str, variant: Variant, source: &str, entry: &'static str, batch: usize) -> Result<wgpu::ComputePipeline, GpuError> {
+    let key = pipeline_key(setup, precision, variant);
     if let Some(p) = ctx.pipelines.lock().unwrap().get(&key) {
         return Ok(p.clone());
     }
@@ -267,12 +325,13 @@ fn pipeline(ctx: &GpuContext, setup: &BatchSetup, precision: &str, source: &str,
         label: Some(entry),
         source: wgpu::ShaderSource::Wgsl(source.into()),
     });
+    let constants = variant.constants();
     let pipe = ctx.device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
         label: Some(entry),
-        layout: None,
+        layout: Some(&ctx.pipeline_layout),
         module: &module,
         entry_point: Some(entry),
-        compilation_options: Default::default(),
+        compilation_options: wgpu::PipelineCompilationOptions { constants: &constants, ..Default::default() },
         cache: None,
     });
     if let Some(err) = pollster::block_on(scope.pop()) {
@@ -325,19 +384,22 @@ fn wait_until(ctx: &GpuContext, index: Option<wgpu::SubmissionIndex>, kernel: &s
     Ok(())
 }
 
-/// Runs one prepared batch (already sized to the adapter's limits) in precision `R`.
+/// Runs one prepared batch (already sized to the adapter's limits) in precision `R`, with the
+/// pipeline specialised to `class` where every instance of the batch is of that modal path class
+/// (see [`KernelBatch::path_classes`]; `None`: the kernel decides per instance).
 /// `batch_index` names the batch in errors; `progress` gets the fraction of steps done.
 pub fn run_batch<R: Real>(
     ctx: &GpuContext,
     batch: &KernelBatch,
+    class: Option<PathClass>,
     batch_index: usize,
     progress: &dyn Fn(f64),
 ) -> Result<BatchResult, GpuError> {
     let plan = ctx.dispatch_plan;
-    match run_batch_with::<R>(ctx, batch, batch_index, progress, plan.max_steps_per_dispatch) {
+    match run_batch_with::<R>(ctx, batch, class, batch_index, progress, plan.max_steps_per_dispatch) {
         Err(GpuError::Incomplete { why, .. }) => {
             eprintln!("warning: kernel `{}`, batch {batch_index}: {why}; retrying with {} steps per dispatch", batch_kernel::<R>(&batch.setup).1, plan.retry_steps_per_dispatch);
-            run_batch_with::<R>(ctx, batch, batch_index, progress, plan.retry_steps_per_dispatch)
+            run_batch_with::<R>(ctx, batch, class, batch_index, progress, plan.retry_steps_per_dispatch)
         }
         other => other,
     }
@@ -346,6 +408,7 @@ pub fn run_batch<R: Real>(
 fn run_batch_with<R: Real>(
     ctx: &GpuContext,
     batch: &KernelBatch,
+    class: Option<PathClass>,
     batch_index: usize,
     progress: &dyn Fn(f64),
     max_steps_per_dispatch: u32,
@@ -370,7 +433,12 @@ fn run_batch_with<R: Real>(
     if groups > ctx.limits.max_compute_workgroups_per_dimension {
         return Err(GpuError::Kernel { kernel: entry.into(), batch: batch_index, why: format!("{groups} workgroups exceed the adapter's per-dimension limit") });
     }
-    let pipe = pipeline(ctx, &setup, R::NAME, &source, entry, batch_index)?;
+    let pipe = pipeline(ctx, &setup, R::NAME, Variant { class, stall: false }, &source, entry, batch_index)?;
+    // Undelayed modal classes run each dispatch as a pair: the stalling pipeline without the
+    // stiff sub-step code, then the full one for the instances it stopped (see `STIFF_STEPS`).
+    // Delayed steps are never sub-stepped, so their pipeline has no such code to leave out.
+    let paired = setup.scheme == KernelScheme::Modal && class.is_some_and(|c| !c.delayed);
+    let stall_pipe = if paired { Some(pipeline(ctx, &setup, R::NAME, Variant { class, stall: true }, &source, entry, batch_index)?) } else { None };
 
     // Struct-of-arrays uploads, cast to the kernel precision like the mirror's `param_row`; the
     // initial state is the scheme's own (`BatchSetup::initial_state`), as the mirror starts from.
@@ -385,35 +453,40 @@ fn run_batch_with<R: Real>(
         metrics[k * n..(k + 1) * n].fill(m0[k]);
     }
     let ring = vec![R::zero(); (setup.ring_slots as usize * n).max(1)];
+    let resume = vec![0u32; n];
     let traj = vec![R::zero(); traj_len as usize];
 
     let dev = &ctx.device;
     let plan = ctx.dispatch_plan;
     let sizes = BufferSizes {
-        pipeline: pipeline_key(&setup, R::NAME),
-        bytes: [params.len() * R::BYTES, uparams.len() * 4, state.len() * R::BYTES, metrics.len() * R::BYTES, ring.len() * R::BYTES, traj.len() * R::BYTES].map(|b| b as u64),
+        bytes: [params.len() * R::BYTES, uparams.len() * 4, state.len() * R::BYTES, metrics.len() * R::BYTES, ring.len() * R::BYTES, traj.len() * R::BYTES, resume.len() * 4].map(|b| b as u64),
         uniform_slots: plan.max_dispatches_per_submit.max(1) as u64,
     };
-    // The buffers and bind groups of the previous batch are reused when this batch has the same
-    // sizes and pipeline (every batch of a sweep but its last): only their contents are written.
+    // The buffers and bind groups of the previous batch are reused when they are large enough
+    // (every batch of a sweep after its first, path classes included): only contents are written.
     let mut cache = ctx.buffers.lock().unwrap();
-    let reuse = cache.as_ref().is_some_and(|b| b.sizes == sizes);
+    let reuse = cache.as_ref().is_some_and(|b| b.sizes.holds(&sizes));
     if !reuse {
         *cache = None; // free the old set before allocating the new one
-        *cache = Some(BatchBuffers::new(ctx, &pipe, sizes, entry, batch_index)?);
+        *cache = Some(BatchBuffers::new(ctx, sizes, entry, batch_index)?);
     }
     let bufs = cache.as_ref().expect("buffers were just made");
-    for (buffer, bytes) in bufs.storage.iter().zip([bytemuck::cast_slice::<R, u8>(&params), bytemuck::cast_slice(&uparams), bytemuck::cast_slice(&state), bytemuck::cast_slice(&metrics), bytemuck::cast_slice(&ring), bytemuck::cast_slice(&traj)]) {
+    for (buffer, bytes) in bufs.storage.iter().zip([bytemuck::cast_slice::<R, u8>(&params), bytemuck::cast_slice(&uparams), bytemuck::cast_slice(&state), bytemuck::cast_slice(&metrics), bytemuck::cast_slice(&ring), bytemuck::cast_slice(&traj), bytemuck::cast_slice(&resume)]) {
         ctx.queue.write_buffer(buffer, 0, bytes);
     }
-    drop((params, uparams, state, metrics, ring, traj));
-    let [_, _, _, b_metrics, _, b_traj] = &bufs.storage;
+    drop((params, uparams, state, metrics, ring, traj, resume));
+    let [_, _, _, b_metrics, _, b_traj, _] = &bufs.storage;
     let (b_uniform, binds, align) = (&bufs.uniform, &bufs.binds, bufs.align);
 
     let total = setup.steps as u64 + 1; // samples n = 0..=steps
-    // A modal step may run `substeps` sub-steps where the barrier is stiff: budget for them (seen on
-    // lavapipe: 512 instances x 1024 modal steps of 3 sub-steps came back incomplete).
-    let per_step = setup.substeps.max(1);
+    // A modal step may run `substeps` sub-steps where the barrier is stiff: a pipeline that runs
+    // them gets a budget for them (seen on lavapipe: 512 instances x 1024 modal steps of 3
+    // sub-steps came back incomplete). A class's pipelines do not: delayed steps are never
+    // sub-stepped, and an undelayed class's stalling pipeline leaves stiff steps to the full one,
+    // which then runs only the instances that stalled (and a batch that still comes back
+    // incomplete is retried with short dispatches). On lavapipe, 1024 steps per dispatch instead of
+    // 64 made the modal kernel ~1.2x faster: each dispatch reloads every instance's tables.
+    let per_step = if class.is_some() { 1 } else { setup.substeps.max(1) };
     let cap = (max_steps_per_dispatch / per_step).max(16).min(max_steps_per_dispatch);
     let chunk = ((plan.instance_steps_per_dispatch / (n as u64 * per_step as u64)).clamp(1, total) as u32).min(cap);
     let mut step0 = 0u32;
@@ -444,9 +517,15 @@ fn run_batch_with<R: Real>(
                         decimate: setup.decimate,
                         traj_samples: setup.traj_samples,
                         ring_slots: setup.ring_slots,
+                        resume_pair: paired as u32,
                     };
                     ctx.queue.write_buffer(b_uniform, k as u64 * align, bytemuck::bytes_of(&uni));
                     pass.set_bind_group(0, bind, &[]);
+                    if let Some(stall) = &stall_pipe {
+                        pass.set_pipeline(stall);
+                        pass.dispatch_workgroups(groups, 1, 1);
+                        pass.set_pipeline(&pipe);
+                    }
                     pass.dispatch_workgroups(groups, 1, 1);
                     step0 += count;
                 }

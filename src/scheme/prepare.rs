@@ -7,6 +7,7 @@ use super::{hub_inertia, omega_bound, DEFAULT_CFL};
 use crate::control::AffineLaw;
 use crate::metrics::DIVERGED_TIP_PER_L;
 use crate::noise::noise_key;
+use super::modal::layout::PathClass;
 use crate::params::{Instance, KernelScheme, Numerics};
 use thiserror::Error;
 
@@ -350,22 +351,44 @@ impl KernelBatch {
     /// The instances `range` of this batch as a batch of their own (same step and grid), with the
     /// captured trajectories renumbered from 0; also returns, per new slot, the slot it had here.
     pub fn sub_batch(&self, range: std::ops::Range<usize>) -> (KernelBatch, Vec<usize>) {
+        self.select(&range.collect::<Vec<_>>())
+    }
+
+    /// The instances at positions `rows` (in that order) as a batch of their own, as [`Self::sub_batch`].
+    pub fn select(&self, rows: &[usize]) -> (KernelBatch, Vec<usize>) {
         let (pw, uw, traj_slot) = (self.setup.param_count(), self.setup.uparam_count(), self.setup.traj_slot_index());
-        let mut uparams = self.uparams[range.start * uw..range.end * uw].to_vec();
+        let mut params = Vec::with_capacity(rows.len() * pw);
+        let mut uparams = Vec::with_capacity(rows.len() * uw);
         let mut slots = Vec::new();
-        for row in uparams.chunks_exact_mut(uw) {
+        for &i in rows {
+            params.extend_from_slice(&self.params[i * pw..(i + 1) * pw]);
+            let mut row = self.uparams[i * uw..(i + 1) * uw].to_vec();
             if row[traj_slot] != NO_TRAJECTORY {
                 slots.push(row[traj_slot] as usize);
                 row[traj_slot] = (slots.len() - 1) as u32;
             }
+            uparams.extend(row);
         }
-        let batch = KernelBatch {
-            setup: self.setup,
-            params: self.params[range.start * pw..range.end * pw].to_vec(),
-            uparams,
-            theta_d: self.theta_d[range.clone()].to_vec(),
-            traj_count: slots.len(),
-        };
-        (batch, slots)
+        let theta_d = rows.iter().map(|&i| self.theta_d[i]).collect();
+        (KernelBatch { setup: self.setup, params, uparams, theta_d, traj_count: slots.len() }, slots)
+    }
+
+    /// The batch's positions grouped by modal path class (classes in order of first appearance,
+    /// positions ascending); `None` and every position for the FD scheme, whose kernel decides
+    /// per instance.
+    pub fn path_classes(&self) -> Vec<(Option<PathClass>, Vec<usize>)> {
+        if self.setup.scheme != KernelScheme::Modal {
+            return vec![(None, (0..self.len()).collect())];
+        }
+        let (pw, uw) = (self.setup.param_count(), self.setup.uparam_count());
+        let mut groups: Vec<(Option<PathClass>, Vec<usize>)> = Vec::new();
+        for i in 0..self.len() {
+            let class = Some(PathClass::of(&self.params[i * pw..(i + 1) * pw], &self.uparams[i * uw..(i + 1) * uw]));
+            match groups.iter_mut().find(|(c, _)| *c == class) {
+                Some((_, rows)) => rows.push(i),
+                None => groups.push((class, vec![i])),
+            }
+        }
+        groups
     }
 }

@@ -194,3 +194,36 @@ pub fn wgsl_constants(slots: usize) -> String {
     out.push_str(&crate::scheme::layout::shared_wgsl_constants());
     out
 }
+
+/// Which optional paths of `shaders/modal.wgsl` every instance of a dispatch takes: the torque
+/// delay, random sensor noise, the barrier term (k_b > 0). The GPU runs each class as its own
+/// dispatches, with these as the pipeline-overridable constants `DELAY_PATH`,
+/// `RANDOM_NOISE_PATH` and `BARRIER_PATH` (all or none), so the driver drops the code the class
+/// never takes: lavapipe runs both sides of every branch under a mask, and a GPU warp that mixes
+/// delayed and undelayed instances runs both sides too. The results are those of the mirror,
+/// which decides per instance; without constants the shader decides per instance as well.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct PathClass {
+    pub delayed: bool,
+    pub random_noise: bool,
+    pub barrier: bool,
+}
+
+impl PathClass {
+    /// The class of one instance from its rows of the parameter and u32 tables.
+    pub fn of(params_row: &[f64], uparams_row: &[u32]) -> Self {
+        Self { delayed: uparams_row[u::DELAY_ON] != 0, random_noise: uparams_row[u::RANDOM_ON] != 0, barrier: params_row[p::K_B] > 0.0 }
+    }
+
+    /// The pipeline constants (`PATH_ALL` = 1 or `PATH_NONE` = 0 in the shader).
+    pub fn overrides(&self) -> [(&'static str, f64); 3] {
+        let path = |taken: bool| if taken { 1.0 } else { 0.0 };
+        [("DELAY_PATH", path(self.delayed)), ("RANDOM_NOISE_PATH", path(self.random_noise)), ("BARRIER_PATH", path(self.barrier))]
+    }
+
+    /// A short name for the pipeline cache key and messages, e.g. `delay+barrier`.
+    pub fn name(&self) -> String {
+        let parts: Vec<&str> = [(self.delayed, "delay"), (self.random_noise, "random-noise"), (self.barrier, "barrier")].iter().filter(|(on, _)| *on).map(|(_, n)| *n).collect();
+        if parts.is_empty() { "plain".into() } else { parts.join("+") }
+    }
+}

@@ -4,6 +4,12 @@
 //! `step_knowns` and `advance_step_from`), `initial_sample`,
 //! `run_steps`), generic over the precision.
 //!
+//! The GPU specialises its pipelines without changing a result: per path class (delayed, random
+//! noise, barrier: `PathClass` in `layout.rs`), and for undelayed classes a pair per dispatch, a
+//! pipeline without the stiff sub-step code that stops an instance before its first stiff step and
+//! the full one that continues it (`STIFF_STEPS` in the shader). This mirror is the full pipeline:
+//! it decides every path per instance and runs every step.
+//!
 //! ## One grid step, t_n -> t_{n+1}
 //! Every mode is propagated exactly over the step for inputs that are linear in time over it (a
 //! first-order hold, FOH) or held at their end value (ZOH): `x_{n+1} = C x + SW v + P0 u_n + P1 u_{n+1}`,
