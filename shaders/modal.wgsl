@@ -109,7 +109,7 @@ fn outputs() -> vec4<real> {
     return vec4<real>(e, edot, z, w);
 }
 
-fn propagate(sub: bool, tau_weight: real, tau_start: real, f_start: real, tau_end_known: real, tail0: real, tail1: real) -> vec3<real> {
+fn propagate(sub: bool, delayed: bool, tau_weight: real, tau_start: real, f_start: real, tau_end_known: real, tail0: real, tail1: real) -> vec3<real> {
     // Constant indices chosen by select (a dynamic index would keep `pr` out of registers).
     var e = real(0.0);
     var edot = real(0.0);
@@ -124,11 +124,16 @@ fn propagate(sub: bool, tau_weight: real, tau_start: real, f_start: real, tau_en
         let v0 = select(mc[b + C_V0], mc[b + C_V0S], sub);
         let v1 = select(mc[b + C_V1], mc[b + C_V1S], sub);
         let u0 = tau_weight * mc[b + C_GT] * tau_start + mc[b + C_GF] * f_start;
-        let u1 = mc[b + C_GT] * tau_end_known;
-        let ut0 = mc[b + C_GT] * tail0;
-        let ut1 = mc[b + C_GT] * tail1;
-        let xn = c * x[k] + sw * v[k] + p0 * u0 + p1 * u1 + (mc[b + C_PT0] * ut0 + mc[b + C_PT1] * ut1);
-        let vn = c * v[k] - ws * x[k] + v0 * u0 + v1 * u1 + (mc[b + C_VT0] * ut0 + mc[b + C_VT1] * ut1);
+        var xn = c * x[k] + sw * v[k] + p0 * u0;
+        var vn = c * v[k] - ws * x[k] + v0 * u0;
+        // The known end torque and the switch-on tail exist only with a delay.
+        if (delayed) {
+            let u1 = mc[b + C_GT] * tau_end_known;
+            let ut0 = mc[b + C_GT] * tail0;
+            let ut1 = mc[b + C_GT] * tail1;
+            xn = xn + p1 * u1 + (mc[b + C_PT0] * ut0 + mc[b + C_PT1] * ut1);
+            vn = vn + v1 * u1 + (mc[b + C_VT0] * ut0 + mc[b + C_VT1] * ut1);
+        }
         x[k] = xn;
         v[k] = vn;
         e = e + mc[b + C_OE] * xn;
@@ -138,7 +143,13 @@ fn propagate(sub: bool, tau_weight: real, tau_start: real, f_start: real, tau_en
     return vec3<real>(e, edot, z);
 }
 
-fn finish(sub: bool, zoh: bool, tau_end: real, f_end: real) {
+// Also returns outputs() of the new state, summed in the same loop (the same sums in the same
+// order as outputs(), so the same values; one pass over the modes fewer per step).
+fn finish(sub: bool, zoh: bool, tau_end: real, f_end: real) -> vec4<real> {
+    var e = real(0.0);
+    var edot = real(0.0);
+    var z = real(0.0);
+    var w = real(0.0);
     for (var k = 0u; k < MODE_SLOTS; k = k + 1u) {
         let b = k * MC;
         let p1 = select(mc[b + C_P1], mc[b + C_P1S], sub);
@@ -151,7 +162,12 @@ fn finish(sub: bool, zoh: bool, tau_end: real, f_end: real) {
         let uf = mc[b + C_GF] * f_end;
         x[k] = x[k] + pt * ut + p1 * uf;
         v[k] = v[k] + vt * ut + v1 * uf;
+        e = e + mc[b + C_OE] * x[k];
+        edot = edot + mc[b + C_OE] * v[k];
+        z = z + mc[b + C_OZ] * v[k];
+        w = w + mc[b + C_OW] * x[k];
     }
+    return vec4<real>(e, edot, z, w);
 }
 
 fn law_stiffness(d_barrier: real, rho: real) -> real {
@@ -310,6 +326,8 @@ struct StepOut {
     f: real,
     clamped: bool,
     rho: real,
+    // outputs() at the sample: (e, e_t, z_t(l), w(l)).
+    o: vec4<real>,
 }
 
 // One grid step n -> n+1, every kind in one loop (one copy of the propagation and the solve keeps
@@ -348,10 +366,10 @@ fn advance_step(n: u32) -> StepOut {
         st[S_RHO_P] = rec0.x;
         st[S_SINE_C] = rec0.y;
         st[S_SINE_S] = rec0.z;
-        return StepOut(true, real(0.0), tau_start, tau_start, st[S_F], false, rho1);
+        return StepOut(true, real(0.0), tau_start, tau_start, st[S_F], false, rho1, vec4<real>());
     }
     var sub = stiff_at_start && STIFF_STEPS == STIFF_STEPS_RUN;
-    var out = StepOut(false, real(0.0), tau_start, tau_start, st[S_F], false, rho1);
+    var out = StepOut(false, real(0.0), tau_start, tau_start, st[S_F], false, rho1, vec4<real>());
     var em_s = st[S_EM_PREV];
     var k_s = st[S_K_LAW];
     var int_s = st[S_INTEGRAL];
@@ -367,7 +385,7 @@ fn advance_step(n: u32) -> StepOut {
             hh = pr[P_H_SUB];
         }
         var rec = rec0;
-        out = StepOut(false, real(0.0), tau_start, tau_start, st[S_F], false, rho1);
+        out = StepOut(false, real(0.0), tau_start, tau_start, st[S_F], false, rho1, vec4<real>());
         em_s = st[S_EM_PREV];
         k_s = st[S_K_LAW];
         int_s = st[S_INTEGRAL];
@@ -382,17 +400,16 @@ fn advance_step(n: u32) -> StepOut {
             }
             let zoh = sub && k_s > pr[P_K_STIFF_SUB];
             let w = select(real(1.0), real(0.0), zoh);
-            let pred = propagate(sub, w, out.tau, out.f, tau_end_known, tail0, tail1);
+            let pred = propagate(sub, delayed, w, out.tau, out.f, tau_end_known, tail0, tail1);
             if (delayed) {
                 let f1 = -(pr[P_SET_FOH + A_KAPPA] * pred.z);
-                finish(false, false, real(0.0), f1);
-                let o = outputs();
+                let o = finish(false, false, real(0.0), f1);
                 let em1 = o.x + nu1;
                 int_s = int_s + hh * half * (em_s + em1);
                 let c = explicit_command(em1, rho1, int_s, o.y);
                 ring[((n + 1u) % dispatch.ring_slots) * dispatch.n_instances + inst] = c.cmd;
                 let lr = delayed_torque(n + 1u);
-                out = StepOut(false, real(0.0), lr.y, lr.x, f1, c.clamped, rho1);
+                out = StepOut(false, real(0.0), lr.y, lr.x, f1, c.clamped, rho1, o);
                 em_s = em1;
             } else {
                 var aff = affine_at(P_SET_FOH);
@@ -404,13 +421,13 @@ fn advance_step(n: u32) -> StepOut {
                     redo = true;
                     break;
                 }
-                finish(sub, zoh, sv.tau, sv.f);
+                let o = finish(sub, zoh, sv.tau, sv.f);
                 int_s = int_s + hh * half * (em_s + sv.e_m);
                 var peak = out.sub_peak;
                 if (sub) {
                     peak = rmax(out.sub_peak, abs(sv.e_m - nu_j) / rho_j);
                 }
-                out = StepOut(false, peak, sv.tau, sv.tau, sv.f, out.clamped || sv.clamped, rho1);
+                out = StepOut(false, peak, sv.tau, sv.tau, sv.f, out.clamped || sv.clamped, rho1, o);
                 em_s = sv.e_m;
                 k_s = sv.k_law;
             }
@@ -426,7 +443,7 @@ fn advance_step(n: u32) -> StepOut {
             st[S_RHO_P] = rec0.x;
             st[S_SINE_C] = rec0.y;
             st[S_SINE_S] = rec0.z;
-            return StepOut(true, real(0.0), tau_start, tau_start, st[S_F], false, rho1);
+            return StepOut(true, real(0.0), tau_start, tau_start, st[S_F], false, rho1, vec4<real>());
         }
         sub = true;
     }
@@ -455,7 +472,7 @@ fn initial_sample() -> StepOut {
     // The law's stiffness at the start: its proportional part (see the mirror).
     st[S_K_LAW] = pr[P_K_P];
     st[S_EM_PREV] = em0;
-    return StepOut(false, real(0.0), tau, tau, f0, c.clamped, tf0.x);
+    return StepOut(false, real(0.0), tau, tau, f0, c.clamped, tf0.x, o);
 }
 
 // Samples n0..n1; returns the sample it stopped before (n1, or a stalled step's end).
@@ -473,7 +490,7 @@ fn run_steps(n0: u32, n1: u32) -> u32 {
                 return n;
             }
         }
-        let o = outputs();
+        let o = out.o;
         let e = o.x;
         let w_tip = o.w;
         let t = real(n) * pr[P_DT];

@@ -253,6 +253,10 @@ struct BenchArgs {
     /// largest measured CPU rate, and marked so); 0 for no limit.
     #[arg(long, default_value_t = 10000)]
     cpu_max_instances: usize,
+    /// Times each run this many times and reports the fastest (timings on a shared machine vary
+    /// by tens of percent between runs; the fastest is the least disturbed).
+    #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u32).range(1..=100))]
+    repeat: u32,
 }
 
 #[derive(clap::Args)]
@@ -345,7 +349,7 @@ fn main() -> ExitCode {
                 .iter()
                 .map(|s| flexsweep::params::KernelScheme::parse(s).ok_or_else(|| format!("unknown scheme `{s}` (expected modal or fd)")))
                 .collect();
-            schemes.and_then(|sc| flexsweep::bench::run_bench_table(&a.instances, a.horizon, a.elements, a.modes, &sc, &a.backends, &a.precisions, a.cpu_max_instances))
+            schemes.and_then(|sc| flexsweep::bench::run_bench_table(&a.instances, a.horizon, a.elements, a.modes, &sc, &a.backends, &a.precisions, a.cpu_max_instances, a.repeat as usize))
         }
     };
     match result {

@@ -82,15 +82,21 @@ impl BenchRow {
     }
 }
 
-fn time_run(be: &Backend, batch: &KernelBatch, p: Precision) -> Result<(f64, Vec<Metrics>), String> {
-    let t = Instant::now();
-    let r = be.run(batch, p, &|_| {})?;
-    let wall = t.elapsed().as_secs_f64();
-    // Keep the optimiser and a broken run honest: every instance must have produced metrics.
-    if r.metrics.len() != batch.len() {
-        return Err("a backend returned fewer metric rows than instances".into());
+/// The fastest of `repeat` runs of `batch`, s, and the metrics (the same on every run).
+fn time_run(be: &Backend, batch: &KernelBatch, p: Precision, repeat: usize) -> Result<(f64, Vec<Metrics>), String> {
+    let mut best = f64::INFINITY;
+    let mut metrics = Vec::new();
+    for _ in 0..repeat.max(1) {
+        let t = Instant::now();
+        let r = be.run(batch, p, &|_| {})?;
+        best = best.min(t.elapsed().as_secs_f64());
+        // Keep the optimiser and a broken run honest: every instance must have produced metrics.
+        if r.metrics.len() != batch.len() {
+            return Err("a backend returned fewer metric rows than instances".into());
+        }
+        metrics = r.metrics;
     }
-    Ok((wall, r.metrics))
+    Ok((best, metrics))
 }
 
 /// Instances whose operations are counted for the flops/step column.
@@ -140,6 +146,7 @@ pub fn run_bench_table(
     backends: &[String],
     precisions: &[String],
     cpu_max_instances: usize,
+    repeat: usize,
 ) -> Result<(), String> {
     let base = Numerics { horizon_s, elements, modes, ..Numerics::default() };
     base.validate().map_err(|e| e.to_string())?;
@@ -150,7 +157,7 @@ pub fn run_bench_table(
         opened.push(be);
     }
     let machine = format!("{} CPU threads", rayon::current_num_threads());
-    println!("flexsweep bench: Case 1 gains, random plants (+-20 % around Table 1), UND on every other instance; horizon {horizon_s} s; {machine}");
+    println!("flexsweep bench: Case 1 gains, random plants (+-20 % around Table 1), UND on every other instance; horizon {horizon_s} s; {machine}; run s: the fastest of {repeat}");
     let t = Instant::now();
     let truth = truth_sample(&base);
     println!("  accuracy: the first {ACCURACY_SAMPLE} instances against the truth tier (16 Hermite elements, {:.1} s)", t.elapsed().as_secs_f64());
@@ -195,12 +202,12 @@ pub fn run_bench_table(
                             let small = prepare_batch(&bench_instances(cpu_max_instances), &numerics, &[]).map_err(|e| e.to_string())?;
                             let small_setup = t.elapsed().as_secs_f64();
                             let work = |b: &KernelBatch| b.len() as f64 * (b.setup.steps as f64 + 1.0);
-                            let (w, m) = time_run(be, &small, p)?;
+                            let (w, m) = time_run(be, &small, p, repeat)?;
                             let scale = work(&batch) / work(&small);
                             (w * scale, small_setup * scale, true, m)
                         }
                         _ => {
-                            let (w, m) = time_run(be, &batch, p)?;
+                            let (w, m) = time_run(be, &batch, p, repeat)?;
                             (w, setup_s, false, m)
                         }
                     };

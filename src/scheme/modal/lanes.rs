@@ -47,7 +47,10 @@ type Modal<R, const W: usize> = [[R; W]; MAX_SLOTS];
 /// x, v with the predictions and returns (e*, e_t*, z*) per lane.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn propagate_lanes<R: Real, const W: usize>(coef: &Coef<R, W>, x: &mut Modal<R, W>, v: &mut Modal<R, W>, slots: usize, tau_start: &[R; W], f_start: &[R; W], tau_end_known: &[R; W], tail0: &[R; W], tail1: &[R; W]) -> ([R; W], [R; W], [R; W]) {
+fn propagate_lanes<R: Real, const W: usize>(coef: &Coef<R, W>, x: &mut Modal<R, W>, v: &mut Modal<R, W>, slots: usize, delayed: &[bool; W], tau_start: &[R; W], f_start: &[R; W], tau_end_known: &[R; W], tail0: &[R; W], tail1: &[R; W]) -> ([R; W], [R; W], [R; W]) {
+    // Groups without a delayed lane (most sweeps) skip the known-input terms, as the mirror does
+    // per instance; mixed groups compute both and select per lane.
+    let any_delayed = delayed.iter().any(|&d| d);
     let one = R::one();
     let (mut e, mut edot, mut z) = ([R::zero(); W], [R::zero(); W], [R::zero(); W]);
     for k in 0..slots {
@@ -59,11 +62,17 @@ fn propagate_lanes<R: Real, const W: usize>(coef: &Coef<R, W>, x: &mut Modal<R, 
         let (xk, vk) = (&mut x[k], &mut v[k]);
         for l in 0..W {
             let u0 = one * gt[l] * tau_start[l] + gf[l] * f_start[l];
-            let u1 = gt[l] * tau_end_known[l];
-            let ut0 = gt[l] * tail0[l];
-            let ut1 = gt[l] * tail1[l];
-            let xn = c[l] * xk[l] + sw[l] * vk[l] + p0[l] * u0 + p1[l] * u1 + (pt0[l] * ut0 + pt1[l] * ut1);
-            let vn = c[l] * vk[l] - ws[l] * xk[l] + v0[l] * u0 + v1[l] * u1 + (vt0[l] * ut0 + vt1[l] * ut1);
+            let mut xn = c[l] * xk[l] + sw[l] * vk[l] + p0[l] * u0;
+            let mut vn = c[l] * vk[l] - ws[l] * xk[l] + v0[l] * u0;
+            if any_delayed {
+                let u1 = gt[l] * tau_end_known[l];
+                let ut0 = gt[l] * tail0[l];
+                let ut1 = gt[l] * tail1[l];
+                let xd = xn + p1[l] * u1 + (pt0[l] * ut0 + pt1[l] * ut1);
+                let vd = vn + v1[l] * u1 + (vt0[l] * ut0 + vt1[l] * ut1);
+                xn = if delayed[l] { xd } else { xn };
+                vn = if delayed[l] { vd } else { vn };
+            }
             xk[l] = xn;
             vk[l] = vn;
             e[l] = e[l] + oe[l] * xn;
@@ -207,7 +216,8 @@ fn run_group<R: Real, const W: usize>(batch: &KernelBatch, ks: &[usize], samples
             kns[l] = Some(kn);
         }
         let (x_save, v_save) = (x, v);
-        let (pe, ped, pz) = propagate_lanes(&coef, &mut x, &mut v, slots, &tau_start, &f_start, &tau_end_known, &tail0, &tail1);
+        let delayed: [bool; W] = std::array::from_fn(|l| pass[l] == Pass::Delayed);
+        let (pe, ped, pz) = propagate_lanes(&coef, &mut x, &mut v, slots, &delayed, &tau_start, &f_start, &tau_end_known, &tail0, &tail1);
 
         // End values, lane by lane: the mirror's implicit solve, or the delayed tip force. (A
         // masked solve across lanes was tried: same results, no faster; see the module docs.)

@@ -134,18 +134,24 @@ pub fn outputs<R: Real>(pr: &[R], x: &[R], v: &[R], slots: usize) -> (R, R, R, R
 /// with the predictions and returns (e*, e_t*, z*).
 #[allow(clippy::too_many_arguments)]
 #[inline]
-pub fn propagate<R: Real>(pr: &[R], x: &mut [R], v: &mut [R], slots: usize, sub: bool, tau_weight: R, tau_start: R, f_start: R, tau_end_known: R, tail0: R, tail1: R) -> (R, R, R) {
+pub fn propagate<R: Real>(pr: &[R], x: &mut [R], v: &mut [R], slots: usize, sub: bool, delayed: bool, tau_weight: R, tau_start: R, f_start: R, tau_end_known: R, tail0: R, tail1: R) -> (R, R, R) {
     let off = if sub { p::CS - p::C } else { 0 };
     let (mut e, mut edot, mut z) = (R::zero(), R::zero(), R::zero());
     for k in 0..slots {
         let b = p::MODE0 + k * p::MC;
         let c = pr[b + p::C + off];
         let u0 = tau_weight * pr[b + p::GT] * tau_start + pr[b + p::GF] * f_start;
-        let u1 = pr[b + p::GT] * tau_end_known;
-        let ut0 = pr[b + p::GT] * tail0;
-        let ut1 = pr[b + p::GT] * tail1;
-        let xn = c * x[k] + pr[b + p::SW + off] * v[k] + pr[b + p::P0 + off] * u0 + pr[b + p::P1 + off] * u1 + (pr[b + p::PT0] * ut0 + pr[b + p::PT1] * ut1);
-        let vn = c * v[k] - pr[b + p::WS + off] * x[k] + pr[b + p::V0 + off] * u0 + pr[b + p::V1 + off] * u1 + (pr[b + p::VT0] * ut0 + pr[b + p::VT1] * ut1);
+        let mut xn = c * x[k] + pr[b + p::SW + off] * v[k] + pr[b + p::P0 + off] * u0;
+        let mut vn = c * v[k] - pr[b + p::WS + off] * x[k] + pr[b + p::V0 + off] * u0;
+        // The known end torque and the switch-on tail exist only with a delay (undelayed, they
+        // are zero: the end torque is solved for afterwards).
+        if delayed {
+            let u1 = pr[b + p::GT] * tau_end_known;
+            let ut0 = pr[b + p::GT] * tail0;
+            let ut1 = pr[b + p::GT] * tail1;
+            xn = xn + pr[b + p::P1 + off] * u1 + (pr[b + p::PT0] * ut0 + pr[b + p::PT1] * ut1);
+            vn = vn + pr[b + p::V1 + off] * u1 + (pr[b + p::VT0] * ut0 + pr[b + p::VT1] * ut1);
+        }
         x[k] = xn;
         v[k] = vn;
         e = e + pr[b + p::OE] * xn;
@@ -440,7 +446,7 @@ pub fn advance_step_from<R: Real>(pr: &[R], ur: &[u32], st: &mut [R], ring: &mut
             }
             let zoh = sub && k_s > pr[p::K_STIFF_SUB];
             let w = if zoh { R::zero() } else { R::one() };
-            let pred = propagate(pr, &mut x[..slots], &mut v[..slots], slots, sub, w, out.tau, out.f, tau_end_known, tail0, tail1);
+            let pred = propagate(pr, &mut x[..slots], &mut v[..slots], slots, sub, kn.delayed, w, out.tau, out.f, tau_end_known, tail0, tail1);
             if delayed {
                 let f1 = -(pr[p::SET_FOH + p::A_KAPPA] * pred.2);
                 finish(pr, &mut x[..slots], &mut v[..slots], slots, false, false, R::zero(), f1);
