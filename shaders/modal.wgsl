@@ -248,6 +248,9 @@ fn solve_torque(aff: Affine, pred: vec3<real>, rho: real, nu: real, integral: re
             var hi = tau_hi;
             var t = min(max(tau_start, lo), hi);
             var d_barrier = real(0.0);
+            let two = real(2.0);
+            let three = real(3.0);
+            let six = real(6.0);
             for (var it = 0u; it < NEWTON_MAX_ITER; it = it + 1u) {
                 let uu = (em_free + e1 * t) / rho;
                 let at = atanh_portable(uu);
@@ -262,14 +265,25 @@ fn solve_torque(aff: Affine, pred: vec3<real>, rho: real, nu: real, integral: re
                 } else {
                     lo = t;
                 }
-                var tn = t - r / (slope + gamma * d_barrier * e1 / rho);
+                // Halley's step, Newton's where its correction is large (see the mirror).
+                let du_dt = e1 / rho;
+                let rp = slope + gamma * d_barrier * du_dt;
+                let g2 = ((at + at) * (one + three * uu * uu) + six * uu) * inv_q * inv_q * inv_q;
+                let rpp = gamma * g2 * du_dt * du_dt;
+                let newton_den = two * rp * rp;
+                let halley_den = newton_den - r * rpp;
+                var cubic = halley_den > rp * rp;
+                let den = select(newton_den, halley_den, cubic);
+                var tn = t - two * r * rp / den;
                 if (!(tn >= lo && tn <= hi)) {
                     tn = half * (lo + hi);
+                    cubic = false;
                 }
                 let step = abs(tn - t);
                 t = tn;
-                let du = step * e1 / rho;
-                if (du <= NEWTON_REL * (one - abs((em_free + e1 * t) / rho)) || step <= NEWTON_ABS * abs(t)) {
+                let du = step * du_dt;
+                let tol = select(NEWTON_REL, HALLEY_REL, cubic);
+                if (du <= tol * (one - abs((em_free + e1 * t) / rho)) || step <= NEWTON_ABS * abs(t)) {
                     break;
                 }
             }

@@ -91,7 +91,7 @@ pub fn kernel_source<R: Real>(nodes: usize) -> String {
 pub fn modal_kernel_source<R: Real>(slots: usize) -> String {
     use crate::scheme::modal::step::{newton_tolerances, NEWTON_MAX_ITER};
     let mut src = crate::scheme::modal::layout::wgsl_constants(slots);
-    let (rel, abs) = newton_tolerances::<R>();
+    let (rel, rel_cubic, abs) = newton_tolerances::<R>();
     src.push_str(&format!("const NEWTON_MAX_ITER: u32 = {NEWTON_MAX_ITER}u;\n"));
     let lit = |x: R| if R::BYTES == 8 { format!("{:?}lf", x.to_f64()) } else { format!("{:?}f", x.to_f64() as f32) };
     let sub_time = if R::BYTES == 8 {
@@ -103,7 +103,7 @@ pub fn modal_kernel_source<R: Real>(slots: usize) -> String {
         src.push('\n');
         src.push_str(part);
     }
-    src.push_str(&format!("\nconst NEWTON_REL: real = {};\nconst NEWTON_ABS: real = {};\n", lit(rel), lit(abs)));
+    src.push_str(&format!("\nconst NEWTON_REL: real = {};\nconst HALLEY_REL: real = {};\nconst NEWTON_ABS: real = {};\n", lit(rel), lit(rel_cubic), lit(abs)));
     unroll_mode_loops(&src, slots)
 }
 

@@ -20,7 +20,8 @@
 //!
 //! **Without delay** the end torque is the law at the end state: with `u = e_m / rho` the unknown,
 //! `R(u) = alpha u + gamma atanh(u) / (1 - u^2) + beta0` is strictly increasing on (-1, 1) (every gain
-//! >= 0), so it has one root, found by Newton safeguarded by bisection ([`solve_torque`]); the root
+//! >= 0), so it has one root, found by Halley's method (Newton's where Halley's correction is
+//! large) safeguarded by bisection ([`solve_torque`]); the root
 //! keeps |u| < 1 by construction. Where the law is stiff (its stiffness `d tau / d e` above
 //! `Z_STIFF J / h^2`, where an FOH of the torque is no longer accurate and beyond 12 J / h^2 not even
 //! stable for the double integrator), the step is redone as `substeps` sub-steps, each FOH while it
@@ -46,14 +47,16 @@ use crate::scheme::mirror::InstanceState;
 /// Largest mode slot count (rigid + elastic) the kernels support.
 pub const MAX_SLOTS: usize = super::modes::MAX_MODES + 1;
 
-/// Newton iterations at most (bisection guarantees progress; about 2-3 are used).
+/// Iterations of the torque solve at most (bisection guarantees progress; 1-2 are used).
 pub const NEWTON_MAX_ITER: u32 = 60;
 
-/// Newton's relative tolerance: `|du| <= sqrt(eps) (1 - |u|)` leaves, by quadratic convergence, an
-/// error of order `eps (1 - |u|)`; and its absolute floor, a few ulp of u.
+/// The solve's tolerances on its last step `|du|`, relative to `1 - |u|`: after a Newton (or
+/// bisection) step, `sqrt(eps)` leaves, by quadratic convergence, an error of order
+/// `eps (1 - |u|)`; after a Halley step `cbrt(eps) / 10`, by cubic convergence, an error far below
+/// it. Then the absolute floor on the torque step, a few ulp. (quadratic, cubic, absolute).
 #[inline]
-pub fn newton_tolerances<R: Real>() -> (R, R) {
-    (R::from_f64(R::EPSILON.sqrt()), R::from_f64(4.0 * R::EPSILON))
+pub fn newton_tolerances<R: Real>() -> (R, R, R) {
+    (R::from_f64(R::EPSILON.sqrt()), R::from_f64(R::EPSILON.cbrt() * 0.1), R::from_f64(4.0 * R::EPSILON))
 }
 
 /// `rho(t_n)` and the noise sine at t_n (f64: recurrences in the state; f32: afresh).
@@ -270,11 +273,12 @@ pub fn solve_torque<R: Real>(pr: &[R], aff: Affine<R>, pred: (R, R, R), rho: R, 
             clamped = true;
             k_law = law_stiffness(pr, pr[p::DBARRIER_AT_CLAMP], rho);
         } else {
-            let (tol_rel, tol_abs) = newton_tolerances::<R>();
+            let (tol_quadratic, tol_cubic, tol_abs) = newton_tolerances::<R>();
             let mut lo = tau_lo;
             let mut hi = tau_hi;
             let mut t = tau_start.max(lo).min(hi);
             let mut d_barrier = R::zero();
+            let (two, three, six) = (R::from_f64(2.0), R::from_f64(3.0), R::from_f64(6.0));
             for _ in 0..NEWTON_MAX_ITER {
                 let uu = (em_free + e1 * t) / rho;
                 let at = atanh(uu);
@@ -289,15 +293,29 @@ pub fn solve_torque<R: Real>(pr: &[R], aff: Affine<R>, pred: (R, R, R), rho: R, 
                 } else {
                     lo = t;
                 }
-                let mut tn = t - r / (slope + gamma * d_barrier * e1 / rho);
-                // Bisect when Newton leaves the bracket (equality: a step lost to round-off).
+                // Halley's step t - 2 R R' / (2 R'^2 - R R''): the barrier's second derivative is
+                // algebraic in (u, atanh u), so cubic convergence costs no second atanh (1.2
+                // iterations per step instead of Newton's 1.8 on the Case 1 sweep, f64). Where the
+                // correction is large (2 R'^2 - R R'' <= R'^2) it falls back to Newton's step.
+                let du_dt = e1 / rho;
+                let rp = slope + gamma * d_barrier * du_dt;
+                let g2 = ((at + at) * (one + three * uu * uu) + six * uu) * inv_q * inv_q * inv_q;
+                let rpp = gamma * g2 * du_dt * du_dt;
+                let newton_den = two * rp * rp;
+                let halley_den = newton_den - r * rpp;
+                let mut cubic = halley_den > rp * rp;
+                let den = if cubic { halley_den } else { newton_den };
+                let mut tn = t - two * r * rp / den;
+                // Bisect when the step leaves the bracket (equality: a step lost to round-off).
                 if !(tn >= lo && tn <= hi) {
                     tn = half * (lo + hi);
+                    cubic = false;
                 }
                 let step = (tn - t).abs();
                 t = tn;
-                let du = step * e1 / rho;
-                if du <= tol_rel * (one - ((em_free + e1 * t) / rho).abs()) || step <= tol_abs * t.abs() {
+                let du = step * du_dt;
+                let tol = if cubic { tol_cubic } else { tol_quadratic };
+                if du <= tol * (one - ((em_free + e1 * t) / rho).abs()) || step <= tol_abs * t.abs() {
                     break;
                 }
             }
