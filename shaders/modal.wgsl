@@ -309,7 +309,7 @@ fn explicit_command(e_m: real, rho: real, integral: real, edot: real) -> Command
 }
 
 fn ring_at(k: u32) -> real {
-    return ring[(k % dispatch.ring_slots) * dispatch.n_instances + inst];
+    return ring[(k & (dispatch.ring_slots - 1u)) * dispatch.n_instances + inst];
 }
 
 // (left limit, right limit) of the delayed torque at sample j.
@@ -421,7 +421,7 @@ fn advance_step(n: u32) -> StepOut {
                 let em1 = o.x + nu1;
                 int_s = int_s + hh * half * (em_s + em1);
                 let c = explicit_command(em1, rho1, int_s, o.y);
-                ring[((n + 1u) % dispatch.ring_slots) * dispatch.n_instances + inst] = c.cmd;
+                ring[((n + 1u) & (dispatch.ring_slots - 1u)) * dispatch.n_instances + inst] = c.cmd;
                 let lr = delayed_torque(n + 1u);
                 out = StepOut(false, real(0.0), lr.y, lr.x, f1, c.clamped, rho1, o);
                 em_s = em1;

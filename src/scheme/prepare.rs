@@ -228,7 +228,9 @@ pub(crate) struct GridDerived {
     /// Trajectory decimation and captured samples per trajectory.
     pub decimate: u32,
     pub traj_samples: u32,
-    /// Ring slots for the largest delay of the whole set (0 when none is delayed).
+    /// Ring slots for the largest delay of the whole set (0 when none is delayed), a power of two
+    /// so that the kernels index the ring with a mask (an integer division per access is slow in
+    /// SIMD: lavapipe has no vector one).
     pub ring_slots: u32,
 }
 
@@ -240,7 +242,7 @@ pub(crate) fn grid_derived(instances: &[Instance], numerics: &Numerics, dt: f64,
         .filter(|i| i.und.torque_delay_s > 0.0)
         .map(|i| (i.und.torque_delay_s / dt + 1e-9).floor() as u32 + 2)
         .max()
-        .unwrap_or(0);
+        .map_or(0, u32::next_power_of_two);
     GridDerived { residual_start, decimate, traj_samples: steps / decimate + 1, ring_slots }
 }
 
