@@ -1,0 +1,209 @@
+//! Evaluation of candidates: their worst case over the sample set on the backend, how they are
+//! judged and ranked, their falsification, and the checks on the chosen gains.
+
+use super::spec::{corner_ends, SearchSpec};
+use crate::engine::{Backend, Precision};
+use crate::metrics::Metrics;
+use crate::scheme::{prepare_rows, BatchSetup};
+use crate::sweep::keys::Value;
+
+/// Worst case of one candidate over the set.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct WorstCase {
+    pub max_e_over_rho: f64,
+    /// Samples that left the envelope / diverged.
+    pub violations: usize,
+    pub diverged: usize,
+    pub settling_time_s: f64,
+    /// max over samples of max |w(l)|, m.
+    pub tip_peak_m: f64,
+    pub tau_max_nm: f64,
+    pub f_max_n: f64,
+    pub effort_tau_n2m2s: f64,
+    pub effort_f_n2s: f64,
+}
+
+impl WorstCase {
+    pub fn of(ms: &[Metrics]) -> Self {
+        let mut w = WorstCase::default();
+        for m in ms {
+            w.max_e_over_rho = w.max_e_over_rho.max(m.max_e_over_rho);
+            w.violations += m.first_violation_s.is_some() as usize;
+            w.diverged += m.diverged as usize;
+            w.settling_time_s = w.settling_time_s.max(m.settling_time_s);
+            w.tip_peak_m = w.tip_peak_m.max(m.tip_max_m.abs().max(m.tip_min_m.abs()));
+            w.tau_max_nm = w.tau_max_nm.max(m.tau_max_nm);
+            w.f_max_n = w.f_max_n.max(m.f_max_n);
+            w.effort_tau_n2m2s = w.effort_tau_n2m2s.max(m.effort_tau);
+            w.effort_f_n2s = w.effort_f_n2s.max(m.effort_f);
+        }
+        w
+    }
+    pub fn get(&self, name: &str) -> f64 {
+        match name {
+            "settling_time_s" => self.settling_time_s,
+            "tip_peak_m" => self.tip_peak_m,
+            "effort_tau_n2m2s" => self.effort_tau_n2m2s,
+            "effort_f_n2s" => self.effort_f_n2s,
+            "tau_max_nm" => self.tau_max_nm,
+            "f_max_n" => self.f_max_n,
+            _ => self.max_e_over_rho,
+        }
+    }
+}
+
+/// One evaluated candidate.
+#[derive(Debug, Clone)]
+pub struct Candidate {
+    pub id: usize,
+    pub generation: usize,
+    /// Normalised position in the box.
+    pub u: Vec<f64>,
+    pub gains: Vec<f64>,
+    pub worst: WorstCase,
+    pub feasible: bool,
+    pub objective: f64,
+    /// 0 when feasible; how far from feasible otherwise (sum of relative excesses).
+    pub violation: f64,
+    /// Size of the sample set it was judged on (it grows in the counterexample-guided mode).
+    pub samples: usize,
+}
+
+pub(super) fn judge(spec: &SearchSpec, w: &WorstCase, n: usize) -> (bool, f64, f64) {
+    let c = &spec.constraints;
+    let mut v = (w.max_e_over_rho - 1.0).max(0.0) + w.violations as f64 / n as f64 + 10.0 * w.diverged as f64 / n as f64;
+    let excess = |x: f64, lim: Option<f64>| lim.map(|l| (x / l - 1.0).max(0.0)).unwrap_or(0.0);
+    v += excess(w.tau_max_nm, c.tau_max_nm) + excess(w.f_max_n, c.f_max_n) + excess(w.settling_time_s, c.settle_by_s);
+    let feasible = w.violations == 0 && w.diverged == 0 && v == 0.0;
+    let objective: f64 = spec.objective.iter().map(|(k, wt)| wt * w.get(k)).sum();
+    (feasible, objective, if feasible { 0.0 } else { v.max(1e-12) })
+}
+
+/// Ranking: feasible first by objective, then infeasible by violation.
+pub(super) fn rank_key(c: &Candidate) -> (u8, f64) {
+    if c.feasible {
+        (0, c.objective)
+    } else {
+        (1, c.violation)
+    }
+}
+
+/// Runs gain sets `gains` over `samples` in one batch and returns each one's worst case.
+pub(super) fn evaluate(spec: &SearchSpec, be: &Backend, precision: Precision, setup: &BatchSetup, gains: &[Vec<f64>], samples: &[Vec<f64>]) -> Result<Vec<WorstCase>, String> {
+    let mut rows = Vec::with_capacity(gains.len() * samples.len());
+    for g in gains {
+        for (s, inst) in spec.instances_for(g, samples)?.into_iter().enumerate() {
+            rows.push((s as u32, inst));
+        }
+    }
+    let batch = prepare_rows(&rows, setup, &spec.numerics, &[]);
+    let r = be.run(&batch, precision, &|_| {})?;
+    Ok(r.metrics.chunks(samples.len()).map(WorstCase::of).collect())
+}
+
+/// A worst plant found by falsifying a candidate.
+#[derive(Debug, Clone)]
+pub struct Witness {
+    /// Generation after which it was found (`generations` for the final falsification).
+    pub generation: usize,
+    pub candidate: usize,
+    /// Its values of the uncertain parameters, in `[uncertainty]` order.
+    pub point: Vec<f64>,
+    /// max |e|/rho there on the kernel tier.
+    pub max_e_over_rho: f64,
+    /// The truth tier's metrics there (final falsification only).
+    pub truth: Option<Metrics>,
+    /// Instance-runs the falsification took.
+    pub runs: usize,
+}
+
+pub(super) struct Falsified {
+    pub(super) point: Vec<f64>,
+    pub(super) objective: f64,
+    pub(super) runs: usize,
+    pub(super) truth: Option<Metrics>,
+}
+
+/// Falsifies gains `gains` over the box of the uncertainty set (each distribution's support;
+/// a normal's mean +- 3 std): the worst max |e|/rho found with `budget` instance-runs.
+pub(super) fn falsify_candidate(spec: &SearchSpec, be: &Backend, precision: Precision, gains: &[f64], budget: usize, seed: u64, truth: bool) -> Result<Falsified, String> {
+    use crate::falsify::{run_falsify, BoxAxis, FalsifySpec, Objective};
+    let mut base = spec.base.clone();
+    for (g, x) in spec.gains.iter().zip(gains) {
+        base.push((g.key.clone(), Value::Number(*x)));
+    }
+    let axes = spec
+        .uncertain
+        .iter()
+        .map(|(k, d)| {
+            let (lo, hi) = corner_ends(d);
+            BoxAxis { key: k.clone(), lo, hi }
+        })
+        .collect();
+    let fs = FalsifySpec {
+        path: spec.path.clone(),
+        text: spec.text.clone(),
+        name: spec.name.clone(),
+        seed,
+        budget,
+        population: (budget / 4).clamp(8, 64),
+        elite_fraction: 0.2,
+        mc_factor: 0,
+        stop_at_violation: false,
+        objective: Objective::MaxEOverRho,
+        base,
+        axes,
+        numerics: spec.numerics,
+        verify_truth: truth,
+    };
+    let r = run_falsify(&fs, be, precision)?;
+    let w = &r.evaluations[r.worst];
+    Ok(Falsified { point: w.point.clone(), objective: w.objective, runs: r.falsify_runs, truth: r.truth })
+}
+
+/// Warnings for gains of `best` that sit on an end of their box (within 1 % of its normalised
+/// range): the optimum may lie outside it. Each names the gain, the box and a wider one.
+pub fn on_bounds(spec: &SearchSpec, best: &Candidate) -> Vec<String> {
+    let plain = crate::sweep::summary::plain;
+    spec.gains
+        .iter()
+        .zip(&best.u)
+        .zip(&best.gains)
+        .filter_map(|((g, &u), &x)| {
+            let (end, wider) = if u >= 0.99 {
+                ("upper", if g.log { (g.min, g.max * 4.0) } else { (g.min, g.max + (g.max - g.min)) })
+            } else if u <= 0.01 {
+                ("lower", if g.log { (g.min / 4.0, g.max) } else { ((g.min - (g.max - g.min)).max(if g.min >= 0.0 { 0.0 } else { f64::NEG_INFINITY }), g.max) })
+            } else {
+                return None;
+            };
+            if end == "lower" && wider.0 == g.min {
+                return None; // already at 0 for a gain that cannot go negative: nothing to widen
+            }
+            Some(format!(
+                "`{}` = {} sits on the {end} end of its box [{}, {}]: the best may lie outside it; widen it (e.g. to [{}, {}]) and search again",
+                g.key,
+                plain(x),
+                plain(g.min),
+                plain(g.max),
+                plain(wider.0),
+                plain(wider.1)
+            ))
+        })
+        .collect()
+}
+
+/// The best gains on the truth tier over fresh samples.
+pub struct Verification {
+    pub samples: usize,
+    pub inside: usize,
+    pub worst_max_e_over_rho: f64,
+    pub worst_settling_time_s: f64,
+}
+
+/// The seed of the fresh uncertainty samples (the truth verification's, and `best.toml`'s): never
+/// the search's own (`uncertainty_seed`), so those plants were not seen while searching.
+pub fn fresh_seed(spec: &SearchSpec) -> u64 {
+    // Kept below 2^63 so that best.toml can state it (TOML integers are i64).
+    (spec.uncertainty_seed ^ 0x9e37_79b9_7f4a_7c15) & (i64::MAX as u64)
+}

@@ -1,0 +1,201 @@
+//! Gain search: find gains that keep e(t) inside rho(t) for every plant of an uncertainty set, and
+//! the best of them for an objective.
+//!
+//! Every candidate is run on every sample of the set, all candidates of a generation in one batch
+//! on the backend (the GPU when there is one). The search is a cross-entropy method in the box
+//! normalised to [0, 1]^d: generation 0 is a Latin hypercube; each later generation draws from a
+//! normal fitted to the elite (feasible first, then by objective; infeasible ones by how far they
+//! violate), keeping the elite. A final grid over two chosen gains (the others at the best
+//! candidate's values) maps the feasible region. The chosen gains are then re-run on the CPU truth
+//! tier over a fresh sample of the set that the search never saw.
+//!
+//! Every instance of sample `s` gets instance id `s`, hence the same noise realisation whatever
+//! the candidate (common random numbers: candidates are compared on the same draws).
+
+mod evaluate;
+mod report;
+mod spec;
+
+pub use evaluate::{fresh_seed, on_bounds, Candidate, Verification, Witness, WorstCase};
+pub use report::pareto;
+pub(crate) use report::toml_value;
+pub use spec::{load_search, load_search_with, Constraints, GainAxis, SearchOverrides, SearchSpec, OBJECTIVE_METRICS};
+
+use crate::engine::{Backend, Precision};
+use crate::metrics::Metrics;
+use crate::scheme::plan_setup;
+use crate::sweep::sample::{draw, Distribution, Method};
+use crate::truth::{simulate_truth, TruthOptions};
+use evaluate::{evaluate, falsify_candidate, judge, rank_key};
+use report::write_outputs;
+use rayon::prelude::*;
+use std::path::Path;
+
+/// What a search found.
+pub struct SearchReport {
+    pub candidates: Vec<Candidate>,
+    pub best: Option<Candidate>,
+    /// [`on_bounds`] of the best candidate.
+    pub on_bounds: Vec<String>,
+    pub instance_runs: usize,
+    pub verification: Option<Verification>,
+    /// Counterexample-guided mode: the witnesses that joined the set, and the falsified worst
+    /// case of the chosen gains (with its truth-tier metrics).
+    pub witnesses: Vec<Witness>,
+    pub defended: Option<Witness>,
+}
+
+/// Runs the search and writes its outputs into `out`.
+pub fn run_search(spec: &SearchSpec, out: &Path, backend: &str, precision: Precision, quiet: bool) -> Result<SearchReport, String> {
+    let start = std::time::Instant::now();
+    let be = Backend::open_for(backend, precision, quiet)?;
+    if !quiet {
+        eprintln!("search `{}`: {} gains, {} samples ({} Monte Carlo + {} corners), {} generations x {} candidates on {} ({})",
+            spec.name, spec.gains.len(), spec.samples.len(), spec.monte_carlo, spec.corners, spec.generations, spec.population, be.name(), be.describe());
+    }
+    std::fs::create_dir_all(out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
+    // One step for every candidate: plan over the set at the box's largest values (the step
+    // bound grows with the proportional gain).
+    let top: Vec<f64> = spec.gains.iter().map(|g| g.max).collect();
+    let setup = plan_setup(&spec.instances_for(&top, &spec.samples)?, &spec.numerics).map_err(|e| e.to_string())?;
+    let d = spec.gains.len();
+    // The sample set; in the counterexample-guided mode it grows by the witnesses found.
+    let mut samples = spec.samples.clone();
+    let mut witnesses: Vec<Witness> = Vec::new();
+    let mut falsified = 0usize;
+    let elite_n = ((spec.population as f64 * spec.elite_fraction).ceil() as usize).max(2);
+    let mut all: Vec<Candidate> = Vec::new();
+    let mut runs = 0usize;
+    let mut us: Vec<Vec<f64>> = draw(&vec![Distribution::Uniform { min: 0.0, max: 1.0 }; d], spec.population, Method::LatinHypercube, spec.seed);
+    let mut gen_lines = Vec::new();
+    for gen in 0..spec.generations {
+        let n = samples.len();
+        let gains: Vec<Vec<f64>> = us.iter().map(|u| spec.gains.iter().zip(u).map(|(g, x)| g.at(*x)).collect()).collect();
+        let worst = evaluate(spec, &be, precision, &setup, &gains, &samples)?;
+        runs += gains.len() * n;
+        for ((u, g), w) in us.iter().zip(gains).zip(worst) {
+            let (feasible, objective, violation) = judge(spec, &w, n);
+            all.push(Candidate { id: all.len(), generation: gen, u: u.clone(), gains: g, worst: w, feasible, objective, violation, samples: n });
+        }
+        // Only candidates judged on the whole current set compete.
+        let mut ranked: Vec<&Candidate> = all.iter().filter(|c| c.samples == n).collect();
+        ranked.sort_by(|a, b| rank_key(a).partial_cmp(&rank_key(b)).unwrap().then(a.id.cmp(&b.id)));
+        let feasible_gen = all.iter().filter(|c| c.generation == gen && c.feasible).count();
+        let best = ranked[0];
+        gen_lines.push(format!(
+            "| {gen} | {} | {feasible_gen} | {} | {} |",
+            spec.population,
+            if best.feasible { format!("{:.6e}", best.objective) } else { "none feasible yet".into() },
+            spec.gains.iter().zip(&best.gains).map(|(g, x)| format!("{} = {x:.4}", g.key)).collect::<Vec<_>>().join(", ")
+        ));
+        if !quiet {
+            eprintln!(
+                "  generation {}/{}: {feasible_gen} of {} candidates feasible; best so far: {}, {}",
+                gen + 1,
+                spec.generations,
+                spec.population,
+                if best.feasible { format!("objective {}", crate::sweep::summary::plain(best.objective)) } else { "none feasible yet".into() },
+                spec.gains.iter().zip(&best.gains).map(|(g, x)| format!("{} = {}", g.key, crate::sweep::summary::plain(*x))).collect::<Vec<_>>().join(", ")
+            );
+        }
+        if gen + 1 == spec.generations {
+            break;
+        }
+        // Fit the elite and draw the next generation (the elite itself is kept in `all`).
+        let elite: Vec<&Candidate> = ranked.iter().take(elite_n).copied().collect();
+        // Counterexample-guided: falsify the best elite candidates over the set's box; their
+        // witnesses join the set, and the elite is re-judged on it in the next generation.
+        let mut carry: Vec<Vec<f64>> = Vec::new();
+        if spec.defend > 0 && !spec.uncertain.is_empty() {
+            let grown = samples.len();
+            for (k, c) in elite.iter().take(spec.defend).enumerate() {
+                let f = falsify_candidate(spec, &be, precision, &c.gains, spec.defend_budget, spec.seed.wrapping_add(31 * gen as u64 + k as u64), false)?;
+                runs += f.runs;
+                falsified += 1;
+                if !samples.contains(&f.point) {
+                    samples.push(f.point.clone());
+                    witnesses.push(Witness { generation: gen, candidate: c.id, point: f.point, max_e_over_rho: f.objective, truth: None, runs: f.runs });
+                }
+            }
+            if samples.len() > grown {
+                carry = elite.iter().map(|c| c.u.clone()).collect();
+                if !quiet {
+                    eprintln!("  generation {}/{}: falsified {} elite candidates, {} new worst plants join the set ({} samples now)", gen + 1, spec.generations, spec.defend.min(elite.len()), samples.len() - grown, samples.len());
+                }
+            }
+        }
+        let mean: Vec<f64> = (0..d).map(|k| elite.iter().map(|c| c.u[k]).sum::<f64>() / elite.len() as f64).collect();
+        let std: Vec<f64> = (0..d)
+            .map(|k| (elite.iter().map(|c| (c.u[k] - mean[k]).powi(2)).sum::<f64>() / elite.len() as f64).sqrt().max(0.02))
+            .collect();
+        let dists: Vec<Distribution> = mean.iter().zip(&std).map(|(m, s)| Distribution::Normal { mean: *m, std: *s }).collect();
+        us = draw(&dists, spec.population, Method::MonteCarlo, spec.seed.wrapping_add(1000 * (gen as u64 + 1)))
+            .into_iter()
+            .map(|u| u.into_iter().map(|x| x.clamp(0.0, 1.0)).collect())
+            .collect();
+        for (slot, u) in us.iter_mut().zip(carry) {
+            *slot = u;
+        }
+    }
+    let n = samples.len();
+    let mut ranked: Vec<Candidate> = all.iter().filter(|c| c.samples == n).cloned().collect();
+    ranked.sort_by(|a, b| rank_key(a).partial_cmp(&rank_key(b)).unwrap().then(a.id.cmp(&b.id)));
+    let best = ranked.first().filter(|c| c.feasible).cloned();
+
+    // The feasible region over two gains, the others at the best (or top-ranked) candidate's.
+    let mut map_rows = Vec::new();
+    if let Some((ia, ib)) = spec.map {
+        let anchor = ranked[0].gains.clone();
+        let m = spec.map_cells;
+        let grid: Vec<Vec<f64>> = (0..m * m)
+            .map(|c| {
+                let mut g = anchor.clone();
+                g[ia] = spec.gains[ia].at((c / m) as f64 / (m - 1) as f64);
+                g[ib] = spec.gains[ib].at((c % m) as f64 / (m - 1) as f64);
+                g
+            })
+            .collect();
+        let worst = evaluate(spec, &be, precision, &setup, &grid, &samples)?;
+        runs += grid.len() * n;
+        for (g, w) in grid.iter().zip(worst) {
+            let (feasible, objective, _) = judge(spec, &w, n);
+            map_rows.push((g[ia], g[ib], w.max_e_over_rho, feasible, objective));
+        }
+    }
+
+    // Counterexample-guided mode: the chosen gains falsified with 4x the budget, the witness on
+    // the truth tier.
+    let defended = match (&best, spec.defend > 0 && !spec.uncertain.is_empty()) {
+        (Some(b), true) => {
+            let f = falsify_candidate(spec, &be, precision, &b.gains, 4 * spec.defend_budget, spec.seed ^ 0xdef3_u64, true)?;
+            runs += f.runs;
+            Some(Witness { generation: spec.generations, candidate: b.id, point: f.point, max_e_over_rho: f.objective, truth: f.truth, runs: f.runs })
+        }
+        _ => None,
+    };
+
+    // Verification on the truth tier over samples the search never saw.
+    let verification = match &best {
+        Some(b) if !spec.uncertain.is_empty() || spec.verify_samples > 0 => {
+            let fresh = if spec.uncertain.is_empty() {
+                vec![vec![]]
+            } else {
+                let dists: Vec<Distribution> = spec.uncertain.iter().map(|(_, d)| d.clone()).collect();
+                draw(&dists, spec.verify_samples, Method::MonteCarlo, fresh_seed(spec))
+            };
+            let insts = spec.instances_for(&b.gains, &fresh)?;
+            let ms: Vec<Metrics> = insts
+                .par_iter()
+                .enumerate()
+                .map(|(s, inst)| simulate_truth(inst, &spec.numerics, &TruthOptions::default(), s as u32).map(|r| r.metrics).map_err(|e| e.to_string()))
+                .collect::<Result<_, _>>()?;
+            let w = WorstCase::of(&ms);
+            Some(Verification { samples: ms.len(), inside: ms.iter().filter(|m| m.inside_envelope()).count(), worst_max_e_over_rho: w.max_e_over_rho, worst_settling_time_s: w.settling_time_s })
+        }
+        _ => None,
+    };
+
+    let bounds = best.as_ref().map(|b| on_bounds(spec, b)).unwrap_or_default();
+    write_outputs(spec, out, &all, best.as_ref(), &map_rows, &gen_lines, runs, verification.as_ref(), &be, start.elapsed().as_secs_f64(), &bounds, (&witnesses, falsified), defended.as_ref())?;
+    Ok(SearchReport { candidates: all, best, on_bounds: bounds, instance_runs: runs, verification, witnesses, defended })
+}

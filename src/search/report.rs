@@ -1,0 +1,310 @@
+//! The search's outputs: candidates.csv, pareto.csv, feasible_region.csv, search.toml, best.toml,
+//! search.md and the figures.
+
+use super::evaluate::{fresh_seed, Candidate, Verification, Witness};
+use super::spec::{dist_toml, GainAxis, SearchSpec};
+use crate::engine::Backend;
+use crate::output::write_atomic;
+use crate::sweep::keys::Value;
+use std::path::Path;
+
+fn csv_bytes(header: &[String], rows: &[Vec<String>]) -> Vec<u8> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    w.write_record(header).unwrap();
+    for r in rows {
+        w.write_record(r).unwrap();
+    }
+    w.into_inner().unwrap()
+}
+
+/// Feasible candidates not dominated in (worst settling time, worst effort_tau), by settling time.
+pub fn pareto(cands: &[Candidate]) -> Vec<&Candidate> {
+    let f: Vec<&Candidate> = cands.iter().filter(|c| c.feasible).collect();
+    let mut front: Vec<&Candidate> = f
+        .iter()
+        .filter(|c| {
+            !f.iter().any(|o| {
+                let (a, b) = ((o.worst.settling_time_s, o.worst.effort_tau_n2m2s), (c.worst.settling_time_s, c.worst.effort_tau_n2m2s));
+                a.0 <= b.0 && a.1 <= b.1 && (a.0 < b.0 || a.1 < b.1)
+            })
+        })
+        .copied()
+        .collect();
+    front.sort_by(|a, b| a.worst.settling_time_s.total_cmp(&b.worst.settling_time_s));
+    front
+}
+
+#[allow(clippy::too_many_arguments)]
+pub(super) fn write_outputs(
+    spec: &SearchSpec,
+    out: &Path,
+    all: &[Candidate],
+    best: Option<&Candidate>,
+    map_rows: &[(f64, f64, f64, bool, f64)],
+    gen_lines: &[String],
+    runs: usize,
+    ver: Option<&Verification>,
+    be: &Backend,
+    wall: f64,
+    bounds: &[String],
+    (witnesses, falsified): (&[Witness], usize),
+    defended: Option<&Witness>,
+) -> Result<(), String> {
+    let io = |e: std::io::Error| e.to_string();
+    let worst_cols = ["max_e_over_rho", "samples_violating", "samples_diverged", "settling_time_s", "tip_peak_m", "tau_max_nm", "f_max_n", "effort_tau_n2m2s", "effort_f_n2s"];
+    let mut header: Vec<String> = vec!["candidate".into(), "generation".into()];
+    header.extend(spec.gains.iter().map(|g| g.key.clone()));
+    header.push("feasible".into());
+    header.extend(worst_cols.iter().map(|c| format!("worst_{c}")));
+    header.extend(["objective".into(), "violation".into()]);
+    let row = |c: &Candidate| {
+        let w = &c.worst;
+        let mut r = vec![c.id.to_string(), c.generation.to_string()];
+        r.extend(c.gains.iter().map(|x| format!("{x}")));
+        r.push((c.feasible as u8).to_string());
+        r.extend([w.max_e_over_rho, w.violations as f64, w.diverged as f64, w.settling_time_s, w.tip_peak_m, w.tau_max_nm, w.f_max_n, w.effort_tau_n2m2s, w.effort_f_n2s].iter().map(|x| format!("{x}")));
+        r.extend([format!("{}", c.objective), format!("{}", c.violation)]);
+        r
+    };
+    write_atomic(&out.join("candidates.csv"), &csv_bytes(&header, &all.iter().map(row).collect::<Vec<_>>())).map_err(io)?;
+    let front = pareto(all);
+    write_atomic(&out.join("pareto.csv"), &csv_bytes(&header, &front.iter().map(|c| row(c)).collect::<Vec<_>>())).map_err(io)?;
+    if let Some((ia, ib)) = spec.map {
+        let h: Vec<String> = vec![spec.gains[ia].key.clone(), spec.gains[ib].key.clone(), "worst_max_e_over_rho".into(), "feasible".into(), "objective".into()];
+        let rows: Vec<Vec<String>> = map_rows.iter().map(|r| vec![format!("{}", r.0), format!("{}", r.1), format!("{}", r.2), (r.3 as u8).to_string(), format!("{}", r.4)]).collect();
+        write_atomic(&out.join("feasible_region.csv"), &csv_bytes(&h, &rows)).map_err(io)?;
+    }
+    write_atomic(&out.join("search.toml"), spec.text.as_bytes()).map_err(io)?;
+    let figures = draw_figures(spec, out, all, &front, map_rows)?;
+
+    // best.toml: usable as a sweep file.
+    if let Some(b) = best {
+        let mut t = format!(
+            "# Chosen by `flexsweep search {}`: the best robustly feasible gains.\n# Usable as a sweep file: the gains fixed, the uncertainty set drawn at random with a seed the\n# search never used (the truth verification's fresh plants of search.md, {} of them).\n[sweep]\nname = \"{}_best\"\nseed = {}\n\n[base]\n",
+            spec.path.file_name().map(|f| f.to_string_lossy().to_string()).unwrap_or_default(),
+            spec.verify_samples.max(1),
+            spec.name,
+            spec.seed
+        );
+        for (k, v) in &spec.base {
+            t.push_str(&format!("\"{k}\" = {}\n", toml_value(v)));
+        }
+        for (g, x) in spec.gains.iter().zip(&b.gains) {
+            t.push_str(&format!("\"{}\" = {x:?}\n", g.key));
+        }
+        t.push_str(&format!("\n[numerics]\nhorizon_s = {:?}\nelements = {}\n", spec.numerics.horizon_s, spec.numerics.elements));
+        if let Some(dt) = spec.numerics.dt {
+            t.push_str(&format!("dt = {dt:?}\n"));
+        }
+        if !spec.uncertain.is_empty() {
+            t.push_str(&format!("\n[random]\nsamples = {}\nseed = {}\n", spec.verify_samples.max(1), fresh_seed(spec)));
+            for (k, d) in &spec.uncertain {
+                t.push_str(&format!("\"{k}\" = {}\n", dist_toml(d)));
+            }
+        }
+        write_atomic(&out.join("best.toml"), t.as_bytes()).map_err(io)?;
+    }
+
+    // search.md
+    let mut s = format!("# Gain search `{}`\n\n", spec.name);
+    s.push_str("## What was searched\n\n");
+    for g in &spec.gains {
+        s.push_str(&format!("- `{}` in [{}, {}]{}\n", g.key, g.min, g.max, if g.log { " (log scale)" } else { "" }));
+    }
+    s.push_str(&format!(
+        "- uncertainty set: {} samples ({} Monte Carlo, seed {}; {} corner plants) of {}\n",
+        spec.samples.len(),
+        spec.monte_carlo,
+        spec.uncertainty_seed,
+        spec.corners,
+        if spec.uncertain.is_empty() { "nothing (the nominal plant only)".to_string() } else { spec.uncertain.iter().map(|(k, d)| format!("`{k}` {}", dist_toml(d))).collect::<Vec<_>>().join(", ") }
+    ));
+    if !spec.base.is_empty() {
+        s.push_str(&format!("- fixed: {}\n", spec.base.iter().map(|(k, v)| format!("`{k}` = {}", toml_value(v))).collect::<Vec<_>>().join(", ")));
+    }
+    let c = &spec.constraints;
+    s.push_str(&format!(
+        "- constraints on every sample: |e| < rho(t) throughout, no divergence{}{}{}\n",
+        c.tau_max_nm.map(|x| format!(", max |tau| <= {x} N m")).unwrap_or_default(),
+        c.f_max_n.map(|x| format!(", max |f| <= {x} N")).unwrap_or_default(),
+        c.settle_by_s.map(|x| format!(", settled by {x} s")).unwrap_or_default()
+    ));
+    s.push_str(&format!("- objective: minimise {} (worst case over the set)\n", spec.objective.iter().map(|(k, w)| format!("{w} x {k}")).collect::<Vec<_>>().join(" + ")));
+    s.push_str(&format!(
+        "- method: cross-entropy, {} generations x {} candidates, elite {:.0} %, seed {}; horizon {} s, kernel {}; backend {} ({})\n\n",
+        spec.generations, spec.population, 100.0 * spec.elite_fraction, spec.seed, spec.numerics.horizon_s, spec.numerics.kernel_description(), be.name(), be.describe()
+    ));
+    s.push_str("| generation | candidates | feasible | best objective so far | best gains so far |\n|---:|---:|---:|---:|---|\n");
+    for l in gen_lines {
+        s.push_str(l);
+        s.push('\n');
+    }
+    s.push_str(&format!(
+        "\n{} instance-runs in all ({} candidates x {} samples, plus the {}-cell feasibility map); wall time {:.1} s.\n\n## Result\n\n",
+        runs,
+        all.len(),
+        spec.samples.len(),
+        map_rows.len(),
+        wall
+    ));
+    let feasible = all.iter().filter(|c| c.feasible).count();
+    s.push_str(&format!("{feasible} of {} candidates are robustly feasible (inside the envelope on every sample, constraints met).\n\n", all.len()));
+    match best {
+        Some(b) => {
+            s.push_str(&format!(
+                "Best: {} — objective {:.6e}; worst case over the set: max |e|/rho = {:.4}, settling time {:.2} s, tip peak {:.4} m, max |tau| {:.3} N m, max |f| {:.4} N, int tau^2 dt {:.4e}. Written to `best.toml`.\n\n",
+                spec.gains.iter().zip(&b.gains).map(|(g, x)| format!("`{}` = {x:.6}", g.key)).collect::<Vec<_>>().join(", "),
+                b.objective,
+                b.worst.max_e_over_rho,
+                b.worst.settling_time_s,
+                b.worst.tip_peak_m,
+                b.worst.tau_max_nm,
+                b.worst.f_max_n,
+                b.worst.effort_tau_n2m2s
+            ));
+            for w in bounds {
+                s.push_str(&format!("**Warning:** {w}.\n\n"));
+            }
+            s.push_str(&format!("Pareto front (settling time vs control effort, feasible only): {} points in `pareto.csv`.\n\n", front.len()));
+        }
+        None => s.push_str("No candidate is robustly feasible: widen the gain box, loosen the constraints or the envelope, or add generations.\n\n"),
+    }
+    if spec.map.is_some() {
+        let nf = map_rows.iter().filter(|r| r.3).count();
+        s.push_str(&format!("Feasible region map: {nf} of {} cells feasible (`feasible_region.csv`).\n\n", map_rows.len()));
+    }
+    for f in &figures {
+        s.push_str(&format!("![{f}](figures/{f}.png)\n\n"));
+    }
+    if spec.defend > 0 {
+        let plain = crate::sweep::summary::plain;
+        let at = |p: &[f64]| spec.uncertain.iter().zip(p).map(|((k, _), x)| format!("`{k}` = {}", plain(*x))).collect::<Vec<_>>().join(", ");
+        s.push_str(&format!(
+            "## Defended against falsified plants (counterexample-guided)\n\nAfter each generation the {} best candidates were falsified over the set's box ({} instance-runs each, {} falsifications); the {} worst plants found that were not in the set yet joined it (the others were, e.g. its corners), so later generations (and the chosen gains) were judged on them too:\n\n",
+            spec.defend,
+            spec.defend_budget,
+            falsified,
+            witnesses.len()
+        ));
+        for w in witnesses {
+            s.push_str(&format!("- after generation {}, from candidate {}: max |e|/ρ = {} at {}\n", w.generation, w.candidate, plain(w.max_e_over_rho), at(&w.point)));
+        }
+        match defended {
+            Some(w) => {
+                s.push_str(&format!(
+                    "\n**Falsified worst case of the chosen gains** ({} instance-runs): max |e|/ρ = {} at {}{}.\n\n",
+                    w.runs,
+                    plain(w.max_e_over_rho),
+                    at(&w.point),
+                    match &w.truth {
+                        Some(t) => format!("; on the truth tier: max |e|/ρ = {} ({})", plain(t.max_e_over_rho), if t.inside_envelope() { "inside the envelope: the gains hold there" } else { "leaves the envelope: a counterexample" }),
+                        None => "; the truth tier could not run it".into(),
+                    }
+                ));
+            }
+            None => s.push_str("\nNo gains were chosen, so none was falsified at the end.\n\n"),
+        }
+    }
+    s.push_str("## Verification on the truth tier\n\n");
+    match ver {
+        Some(v) => s.push_str(&format!(
+            "The best gains re-run on the CPU truth tier (Hermite FEM + RK4, f64) over {} fresh samples of the uncertainty set, not used in the search: {} of {} stay inside the envelope ({}); worst max |e|/rho = {:.4}, worst settling time {:.2} s.\n",
+            v.samples,
+            v.inside,
+            v.samples,
+            if v.inside == v.samples { "PASS: robustly inside on the fresh set" } else { "FAIL: some fresh plants leave the envelope" },
+            v.worst_max_e_over_rho,
+            v.worst_settling_time_s
+        )),
+        None => s.push_str("Not run: no feasible gains.\n"),
+    }
+    write_atomic(&out.join("search.md"), s.as_bytes()).map_err(io)
+}
+
+/// The Pareto figure (all feasible candidates, the front joined) and the feasible-region map, in
+/// `out/figures/`. Returns the figure names.
+fn draw_figures(spec: &SearchSpec, out: &Path, all: &[Candidate], front: &[&Candidate], map_rows: &[(f64, f64, f64, bool, f64)]) -> Result<Vec<String>, String> {
+    use crate::plot::heatmap::{edges_from_centers, ColorMap, HeatMap, Scale};
+    use crate::plot::line::{LineChart, Series};
+    use crate::plot::{color, labels, Figure, Panel};
+    let dir = out.join("figures");
+    let mut names = Vec::new();
+    let feasible: Vec<(f64, f64)> = all.iter().filter(|c| c.feasible).map(|c| (c.worst.settling_time_s, c.worst.effort_tau_n2m2s)).collect();
+    if !feasible.is_empty() {
+        let mut front_pts: Vec<(f64, f64)> = front.iter().map(|c| (c.worst.settling_time_s, c.worst.effort_tau_n2m2s)).collect();
+        front_pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+        // The view: the front and the bulk of the cloud (up to its 90th percentile on each axis,
+        // and at least twice the front's extent), so that one outlier does not squash the front.
+        let pct = |mut v: Vec<f64>, q: f64| {
+            v.sort_by(f64::total_cmp);
+            v[((v.len() - 1) as f64 * q).round() as usize]
+        };
+        let span = |v: &[f64]| v.iter().cloned().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| (a.min(x), b.max(x)));
+        let (fx, fy) = (span(&front_pts.iter().map(|p| p.0).collect::<Vec<_>>()), span(&front_pts.iter().map(|p| p.1).collect::<Vec<_>>()));
+        let (cx, cy) = (span(&feasible.iter().map(|p| p.0).collect::<Vec<_>>()), span(&feasible.iter().map(|p| p.1).collect::<Vec<_>>()));
+        let x_hi = pct(feasible.iter().map(|p| p.0).collect(), 0.9).max(fx.1 + (fx.1 - fx.0).max(0.05 * fx.1.abs())).min(cx.1);
+        let y_hi = pct(feasible.iter().map(|p| p.1).collect(), 0.9).max(fy.1 + (fy.1 - fy.0).max(0.05 * fy.1.abs())).min(cy.1);
+        let hidden = feasible.iter().filter(|p| p.0 > x_hi || p.1 > y_hi).count();
+        let pad = |lo: f64, hi: f64| {
+            let d = (hi - lo).max(1e-9 * hi.abs().max(1.0));
+            (lo - 0.05 * d, hi + 0.05 * d)
+        };
+        let title = format!("Pareto front, worst case over {} plants", spec.samples.len());
+        let x_label = if hidden > 0 { format!("worst settling time (s); {hidden} feasible candidates beyond the view") } else { "worst settling time (s)".to_string() };
+        let mut chart = LineChart::new(&title, &x_label, "worst ∫ τ² dt (N² m² s)")
+            .with_series(Series::dots("feasible candidates", feasible.clone(), color::GRAY))
+            .with_series(Series::line("Pareto front", front_pts.clone(), color::RED))
+            .with_series(Series { label: None, ..Series::dots("", front_pts, color::RED) });
+        chart.x_range = Some(pad(cx.0.min(fx.0), x_hi));
+        chart.y_range = Some(pad(cy.0.min(fy.0), y_hi));
+        Figure::single(Panel::Line(chart)).save(&dir, "pareto")?;
+        names.push("pareto".to_string());
+    }
+    if let (Some((ia, ib)), false) = (spec.map, map_rows.is_empty()) {
+        let m = spec.map_cells;
+        let xs: Vec<f64> = (0..m).map(|i| map_rows[i * m].0).collect();
+        let ys: Vec<f64> = (0..m).map(|j| map_rows[j].1).collect();
+        let scale = |g: &GainAxis| if g.log { Scale::Log } else { Scale::Linear };
+        let (sx, sy) = (scale(&spec.gains[ia]), scale(&spec.gains[ib]));
+        // z[iy][ix]: map row c = ix * m + iy.
+        let z: Vec<Vec<Option<f64>>> = (0..m).map(|iy| (0..m).map(|ix| Some(map_rows[ix * m + iy].2)).collect()).collect();
+        let inside: Vec<Vec<bool>> = (0..m).map(|iy| (0..m).map(|ix| map_rows[ix * m + iy].3).collect()).collect();
+        let nf = map_rows.iter().filter(|r| r.3).count();
+        let hi = map_rows.iter().map(|r| r.2).fold(0.0f64, f64::max);
+        let lo = map_rows.iter().map(|r| r.2).fold(f64::INFINITY, f64::min);
+        let map = HeatMap {
+            title: format!("Robust feasibility of `{}` over {} × {}", spec.name, labels::symbol(&spec.gains[ia].key), labels::symbol(&spec.gains[ib].key)),
+            x_label: labels::parameter(&spec.gains[ia].key),
+            y_label: labels::parameter(&spec.gains[ib].key),
+            z_label: if hi > 2.0 { "worst max |e|/ρ over the set (≥ 2 at the top colour)".into() } else { "worst max |e|/ρ over the set".into() },
+            x_edges: edges_from_centers(&xs, sx),
+            y_edges: edges_from_centers(&ys, sy),
+            x_scale: sx,
+            y_scale: sy,
+            z,
+            color_map: ColorMap::Viridis,
+            // Linear over the cells' own range up to 2 (twice the envelope): the feasible cells
+            // (all below 1) keep distinct colours; cells beyond 2 are drawn at the top colour.
+            z_scale: Scale::Linear,
+            z_range: Some((lo.min(1.0), hi.min(2.0).max(lo.min(1.0) + 1e-3))),
+            outline: Some(inside),
+            outline_label: Some(format!("outlined: robustly feasible (every plant inside the envelope, constraints met): {nf} of {} cells; other gains at the best candidate's", m * m)),
+            annotate: m * m <= 160,
+            x_ticks: Some(xs),
+            y_ticks: Some(ys),
+        };
+        let mut fig = Figure::single(Panel::Heat(map));
+        fig.panel_size = crate::plot::panel_size_or((980, 640));
+        fig.save(&dir, "feasible_region")?;
+        names.push("feasible_region".to_string());
+    }
+    Ok(names)
+}
+
+/// A value as TOML (numbers keep their point; shared with `falsify`'s worst.toml).
+pub(crate) fn toml_value(v: &Value) -> String {
+    match v {
+        Value::Number(x) => format!("{x:?}"),
+        other => other.describe(),
+    }
+}

@@ -1,0 +1,333 @@
+//! The search file: its model (`SearchSpec`, the gain box, constraints, objective) and its parsing,
+//! with the instances a spec builds for given gains and samples.
+
+use crate::params::{Instance, Numerics};
+use crate::sweep::keys::{self, Value};
+use crate::sweep::sample::{draw, Distribution, Method};
+use crate::sweep::spec::{build_instance, distribution, number, parse_base, parse_numerics, Ctx, SweepError};
+use std::path::{Path, PathBuf};
+
+/// One searched gain: its key and box.
+#[derive(Debug, Clone)]
+pub struct GainAxis {
+    pub key: String,
+    pub min: f64,
+    pub max: f64,
+    /// Searched in log scale (`{ range = [min, max], log = true }`).
+    pub log: bool,
+}
+
+impl GainAxis {
+    /// The value at normalised position `u` in [0, 1].
+    pub fn at(&self, u: f64) -> f64 {
+        let u = u.clamp(0.0, 1.0);
+        if self.log {
+            (self.min.ln() + u * (self.max.ln() - self.min.ln())).exp()
+        } else {
+            self.min + u * (self.max - self.min)
+        }
+    }
+}
+
+/// Limits every sample must satisfy, besides staying inside the envelope (always required).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Constraints {
+    /// max |tau| <= this, N m.
+    pub tau_max_nm: Option<f64>,
+    /// max |f| <= this, N.
+    pub f_max_n: Option<f64>,
+    /// settling time <= this, s.
+    pub settle_by_s: Option<f64>,
+}
+
+/// Worst-case metric names an objective may weight.
+pub const OBJECTIVE_METRICS: [&str; 7] =
+    ["settling_time_s", "tip_peak_m", "effort_tau_n2m2s", "effort_f_n2s", "tau_max_nm", "f_max_n", "max_e_over_rho"];
+
+/// A parsed search specification (`sweeps/README.md`, "Search files").
+#[derive(Debug, Clone)]
+pub struct SearchSpec {
+    pub path: PathBuf,
+    pub text: String,
+    pub name: String,
+    pub seed: u64,
+    pub generations: usize,
+    pub population: usize,
+    pub elite_fraction: f64,
+    /// The two gains of the feasible-region map, and its cells per side.
+    pub map: Option<(usize, usize)>,
+    pub map_cells: usize,
+    pub gains: Vec<GainAxis>,
+    pub base: Vec<(String, Value)>,
+    /// Uncertain parameters and their distributions.
+    pub uncertain: Vec<(String, Distribution)>,
+    /// The samples the search runs on: Monte Carlo draws, then corners.
+    pub samples: Vec<Vec<f64>>,
+    pub monte_carlo: usize,
+    pub corners: usize,
+    pub uncertainty_seed: u64,
+    pub verify_samples: usize,
+    pub constraints: Constraints,
+    /// (worst-case metric, weight): objective = sum of weight x metric.
+    pub objective: Vec<(String, f64)>,
+    pub numerics: Numerics,
+    /// Counterexample-guided mode (`[search] defend`): elite candidates falsified per generation
+    /// (0: off). Their witnesses join the sample set of the following generations.
+    pub defend: usize,
+    /// Instance-runs of each of those falsifications (`[search] defend_budget`, default 120); the
+    /// chosen gains are falsified with 4x this at the end.
+    pub defend_budget: usize,
+}
+
+const SECTIONS: [&str; 7] = ["search", "gains", "base", "uncertainty", "constraints", "objective", "numerics"];
+
+/// Reads a search file.
+pub fn load_search(path: &Path) -> Result<SearchSpec, SweepError> {
+    load_search_with(path, &SearchOverrides::default())
+}
+
+/// Command-line overrides of a search file's budget (`search --generations/--population/--samples`):
+/// they replace `[search] generations`, `[search] population` and `[uncertainty] samples`.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct SearchOverrides {
+    pub generations: Option<usize>,
+    pub population: Option<usize>,
+    /// Monte Carlo samples of the uncertainty set (corners come on top when `corners = true`).
+    pub samples: Option<usize>,
+    /// `[search] defend`: elite candidates falsified per generation (counterexample-guided mode).
+    pub defend: Option<usize>,
+}
+
+/// [`load_search`] with the budget overridden.
+pub fn load_search_with(path: &Path, over: &SearchOverrides) -> Result<SearchSpec, SweepError> {
+    let file = path.display().to_string();
+    let text = std::fs::read_to_string(path).map_err(|e| SweepError { file: file.clone(), line: None, key: None, msg: format!("cannot read: {e}") })?;
+    let cx = Ctx { file: file.clone(), text: &text };
+    let mut doc: toml::Table = text.parse().map_err(|e: toml::de::Error| {
+        let line = e.span().map(|s| crate::sweep::spec::line_of(&text, s.start));
+        SweepError { file: file.clone(), line, key: None, msg: format!("not valid TOML: {}", e.message()) }
+    })?;
+    for (section, key, value) in [("search", "generations", over.generations), ("search", "population", over.population), ("uncertainty", "samples", over.samples), ("search", "defend", over.defend)] {
+        if let Some(v) = value {
+            let t = doc.entry(section).or_insert_with(|| toml::Value::Table(toml::Table::new()));
+            if let Some(t) = t.as_table_mut() {
+                t.insert(key.into(), toml::Value::Integer(v as i64));
+            }
+        }
+    }
+    for k in doc.keys() {
+        if !SECTIONS.contains(&k.as_str()) {
+            return Err(cx.err("", Some(k), format!("unknown section; expected one of [{}]", SECTIONS.join("], ["))));
+        }
+    }
+    let table = |name: &str| match doc.get(name) {
+        None => Ok(toml::Table::new()),
+        Some(toml::Value::Table(t)) => Ok(t.clone()),
+        Some(_) => Err(cx.err("", Some(name), format!("expected a table [{name}]"))),
+    };
+    let int = |section: &str, k: &str, v: &toml::Value, lo: i64, hi: i64| match v {
+        toml::Value::Integer(i) if *i >= lo && *i <= hi => Ok(*i),
+        _ => Err(cx.err(section, Some(k), format!("expected an integer in {lo}..={hi}"))),
+    };
+
+    let mut name = path.file_stem().map(|s| s.to_string_lossy().to_string()).unwrap_or_default();
+    let (mut seed, mut generations, mut population, mut elite_fraction, mut map_cells) = (1u64, 6usize, 48usize, 0.2f64, 12usize);
+    let mut map_keys: Option<(String, String)> = None;
+    let (mut defend, mut defend_budget) = (0usize, 120usize);
+    for (k, v) in &table("search")? {
+        match k.as_str() {
+            "name" => name = v.as_str().ok_or_else(|| cx.err("search", Some(k), "expected a string"))?.to_string(),
+            "seed" => seed = int("search", k, v, 0, i64::MAX)? as u64,
+            "generations" => generations = int("search", k, v, 1, 100)? as usize,
+            "population" => population = int("search", k, v, 4, 100_000)? as usize,
+            "elite_fraction" => {
+                elite_fraction = number(v).filter(|x| *x > 0.0 && *x < 1.0).ok_or_else(|| cx.err("search", Some(k), "expected a number in (0, 1)"))?
+            }
+            "map" => {
+                let a = v.as_array().filter(|a| a.len() == 2 && a.iter().all(|x| x.is_str()));
+                let a = a.ok_or_else(|| cx.err("search", Some(k), "expected two gain keys, e.g. [\"law.k1\", \"law.k3\"]"))?;
+                map_keys = Some((a[0].as_str().unwrap().to_string(), a[1].as_str().unwrap().to_string()));
+            }
+            "map_cells" => map_cells = int("search", k, v, 2, 200)? as usize,
+            "defend" => defend = int("search", k, v, 0, 100)? as usize,
+            "defend_budget" => defend_budget = int("search", k, v, 8, 1_000_000)? as usize,
+            _ => return Err(cx.err("search", Some(k), "unknown key; expected name, seed, generations, population, elite_fraction, map, map_cells, defend or defend_budget")),
+        }
+    }
+
+    let mut gains = Vec::new();
+    for (k, v) in &table("gains")? {
+        let allowed = ["law.k1", "law.k2", "law.k3", "law.k4", "law.kp", "law.kd", "law.ki", "envelope.beta", "envelope.rho_inf"];
+        if !allowed.contains(&k.as_str()) {
+            return Err(cx.err("gains", Some(k), format!("expected one of {}", allowed.join(", "))));
+        }
+        let bad = || cx.err("gains", Some(k), "expected [min, max] or { range = [min, max], log = true } with min < max");
+        let (range, log) = match v {
+            toml::Value::Array(_) => (v.clone(), false),
+            toml::Value::Table(t) => (t.get("range").cloned().ok_or_else(bad)?, t.get("log").and_then(|l| l.as_bool()).unwrap_or(false)),
+            _ => return Err(bad()),
+        };
+        let r: Vec<f64> = range.as_array().ok_or_else(bad)?.iter().filter_map(number).collect();
+        if r.len() != 2 || !(r[0] < r[1]) || (log && r[0] <= 0.0) || r.iter().any(|x| !x.is_finite() || *x < 0.0) {
+            return Err(bad());
+        }
+        gains.push(GainAxis { key: k.clone(), min: r[0], max: r[1], log });
+    }
+    if gains.is_empty() {
+        return Err(cx.err("gains", None, "no gain to search: add e.g. [gains] \"law.k1\" = [5.0, 60.0]"));
+    }
+    let map = match map_keys {
+        Some((a, b)) => {
+            let ia = gains.iter().position(|g| g.key == a).ok_or_else(|| cx.err("search", Some("map"), format!("`{a}` is not a searched gain")))?;
+            let ib = gains.iter().position(|g| g.key == b).ok_or_else(|| cx.err("search", Some("map"), format!("`{b}` is not a searched gain")))?;
+            if ia == ib {
+                return Err(cx.err("search", Some("map"), "needs two different gains"));
+            }
+            Some((ia, ib))
+        }
+        None if gains.len() >= 2 => Some((0, 1)),
+        None => None,
+    };
+
+    let base = parse_base(&cx, &table("base")?)?;
+    for g in &gains {
+        if base.iter().any(|(k, _)| *k == g.key) {
+            return Err(cx.err("base", Some(&g.key), "is searched in [gains]; remove it here"));
+        }
+    }
+
+    let mut uncertain = Vec::new();
+    let (mut mc, mut corners, mut useed, mut verify) = (16usize, false, seed.wrapping_add(1), None);
+    for (k, v) in &table("uncertainty")? {
+        match k.as_str() {
+            "samples" => mc = int("uncertainty", k, v, 0, 1_000_000)? as usize,
+            "corners" => corners = v.as_bool().ok_or_else(|| cx.err("uncertainty", Some(k), "expected true or false"))?,
+            "seed" => useed = int("uncertainty", k, v, 0, i64::MAX)? as u64,
+            "verify_samples" => verify = Some(int("uncertainty", k, v, 1, 100_000)? as usize),
+            _ => {
+                if !keys::NUMERIC_KEYS.contains(&k.as_str()) || k.starts_with("law.") {
+                    return Err(cx.err("uncertainty", Some(k), "expected samples, corners, seed, verify_samples, or a plant/envelope/UND key with a distribution"));
+                }
+                if base.iter().any(|(b, _)| b == k) || gains.iter().any(|g| g.key == *k) {
+                    return Err(cx.err("uncertainty", Some(k), "already set in [base] or [gains]"));
+                }
+                uncertain.push((k.clone(), distribution(&cx, "uncertainty", k, v)?));
+            }
+        }
+    }
+    let mut samples = if uncertain.is_empty() { vec![vec![]] } else { draw(&uncertain.iter().map(|(_, d)| d.clone()).collect::<Vec<_>>(), mc, Method::MonteCarlo, useed) };
+    let mut n_corners = 0;
+    if corners && !uncertain.is_empty() {
+        if uncertain.len() > 10 {
+            return Err(cx.err("uncertainty", Some("corners"), "more than 10 uncertain parameters: 2^d corners would be too many"));
+        }
+        let ends: Vec<(f64, f64)> = uncertain.iter().map(|(_, d)| corner_ends(d)).collect();
+        for mask in 0..(1usize << ends.len()) {
+            samples.push(ends.iter().enumerate().map(|(i, (lo, hi))| if mask >> i & 1 == 1 { *hi } else { *lo }).collect());
+        }
+        n_corners = 1 << ends.len();
+    }
+    if samples.is_empty() {
+        return Err(cx.err("uncertainty", Some("samples"), "the set is empty: give samples > 0 or corners = true"));
+    }
+    // One generation is one batch of population x samples instances: bound it before anything runs.
+    let per_batch = population.max(map_cells * map_cells).saturating_mul(samples.len());
+    if per_batch > crate::sweep::spec::MAX_INSTANCES {
+        return Err(cx.err(
+            "search",
+            Some("population"),
+            format!("one generation would run {} x {} = {per_batch} instances at once; at most {} (lower [search] population or map_cells, or [uncertainty] samples)", population.max(map_cells * map_cells), samples.len(), crate::sweep::spec::MAX_INSTANCES),
+        ));
+    }
+
+    let mut constraints = Constraints::default();
+    for (k, v) in &table("constraints")? {
+        let x = number(v).filter(|x| *x > 0.0).ok_or_else(|| cx.err("constraints", Some(k), "expected a number > 0"))?;
+        match k.as_str() {
+            "tau_max_nm" => constraints.tau_max_nm = Some(x),
+            "f_max_n" => constraints.f_max_n = Some(x),
+            "settle_by_s" => constraints.settle_by_s = Some(x),
+            _ => return Err(cx.err("constraints", Some(k), "expected tau_max_nm, f_max_n or settle_by_s (staying inside the envelope is always required)")),
+        }
+    }
+    let mut objective = Vec::new();
+    for (k, v) in &table("objective")? {
+        if !OBJECTIVE_METRICS.contains(&k.as_str()) {
+            return Err(cx.err("objective", Some(k), format!("expected a weight for one of {}", OBJECTIVE_METRICS.join(", "))));
+        }
+        let w = number(v).filter(|x| *x >= 0.0 && x.is_finite()).ok_or_else(|| cx.err("objective", Some(k), "expected a weight >= 0"))?;
+        objective.push((k.clone(), w));
+    }
+    if objective.is_empty() {
+        objective.push(("settling_time_s".into(), 1.0));
+    }
+    let numerics = parse_numerics(&cx, &table("numerics")?)?;
+    let spec = SearchSpec {
+        path: path.to_path_buf(),
+        text: text.clone(),
+        name,
+        seed,
+        generations,
+        population,
+        elite_fraction,
+        map,
+        map_cells,
+        gains,
+        base,
+        uncertain,
+        monte_carlo: samples.len() - n_corners,
+        corners: n_corners,
+        samples,
+        uncertainty_seed: useed,
+        verify_samples: verify.unwrap_or(mc.max(8)),
+        constraints,
+        objective,
+        numerics,
+        defend,
+        defend_budget,
+    };
+    // Every instance the search can make must be valid: check the box corners on every sample.
+    for corner in [0.0, 1.0] {
+        let g: Vec<f64> = spec.gains.iter().map(|a| a.at(corner)).collect();
+        for s in 0..spec.samples.len() {
+            spec.instance(&cx, &g, &spec.samples[s], s)?;
+        }
+    }
+    Ok(spec)
+}
+
+/// Corners of a distribution's support for the corner plants: the bounds of bounded ones, mean
+/// +- 2 std of a normal.
+pub(super) fn corner_ends(d: &Distribution) -> (f64, f64) {
+    match *d {
+        Distribution::Uniform { min, max } | Distribution::LogUniform { min, max } | Distribution::TruncatedNormal { min, max, .. } => (min, max),
+        Distribution::Normal { mean, std } => (mean - 2.0 * std, mean + 2.0 * std),
+    }
+}
+
+pub(super) fn dist_toml(d: &Distribution) -> String {
+    match *d {
+        Distribution::Uniform { min, max } => format!("{{ uniform = [{min:?}, {max:?}] }}"),
+        Distribution::Normal { mean, std } => format!("{{ normal = [{mean:?}, {std:?}] }}"),
+        Distribution::LogUniform { min, max } => format!("{{ log_uniform = [{min:?}, {max:?}] }}"),
+        Distribution::TruncatedNormal { mean, std, min, max } => format!("{{ truncated_normal = [{mean:?}, {std:?}, {min:?}, {max:?}] }}"),
+    }
+}
+
+impl SearchSpec {
+    fn instance(&self, cx: &Ctx, gains: &[f64], sample: &[f64], id: usize) -> Result<Instance, SweepError> {
+        let mut assign: Vec<(&str, &str, Value)> = self.base.iter().map(|(k, v)| ("base", k.as_str(), v.clone())).collect();
+        for ((k, _), x) in self.uncertain.iter().zip(sample) {
+            assign.push(("uncertainty", k, Value::Number(*x)));
+        }
+        for (g, x) in self.gains.iter().zip(gains) {
+            assign.push(("gains", &g.key, Value::Number(*x)));
+        }
+        build_instance(cx, &assign, id, self.seed)
+    }
+
+    pub(super) fn instances_for(&self, gains: &[f64], samples: &[Vec<f64>]) -> Result<Vec<Instance>, String> {
+        let cx = Ctx { file: self.path.display().to_string(), text: &self.text };
+        samples.iter().enumerate().map(|(s, x)| self.instance(&cx, gains, x, s).map_err(|e| e.to_string())).collect()
+    }
+}
