@@ -71,6 +71,17 @@ fn csv_cells_finite(dir: &Path) -> Result<(), String> {
     Ok(())
 }
 
+/// Runs `property` on `cases()` draws of `strategy` (no failure file: a failing case is printed).
+fn check<S: Strategy>(strategy: S, property: impl Fn(S::Value) -> Result<(), TestCaseError>) {
+    let mut runner = proptest::test_runner::TestRunner::new(Config { cases: cases(), failure_persistence: None, ..Config::default() });
+    runner.run(&strategy, property).unwrap();
+}
+
+/// `flexsweep run FILE --out DIR --backend cpu` as arguments.
+fn run_args(file: &Path, out: &Path) -> Vec<String> {
+    ["run", file.to_str().unwrap(), "--out", out.to_str().unwrap(), "--backend", "cpu"].map(String::from).to_vec()
+}
+
 /// The property itself, for one run.
 fn clear_error_or_valid_run(args: &[String], out: &Path) -> Result<(), TestCaseError> {
     let (code, err) = run(args).map_err(TestCaseError::fail)?;
@@ -252,48 +263,37 @@ fn simulate_flags() -> impl Strategy<Value = Vec<String>> {
 
 #[test]
 fn fuzzed_sweep_files_give_a_clear_error_or_a_valid_run() {
-    let mut runner = proptest::test_runner::TestRunner::new(Config { cases: cases(), failure_persistence: None, ..Config::default() });
-    runner
-        .run(&sweep_file(), |text| {
-            let d = tempfile::tempdir().unwrap();
-            let file = d.path().join("fuzz.toml");
-            std::fs::write(&file, &text).unwrap();
-            let out = d.path().join("out");
-            let args: Vec<String> = ["run", file.to_str().unwrap(), "--out", out.to_str().unwrap(), "--backend", "cpu"].map(String::from).to_vec();
-            clear_error_or_valid_run(&args, &out).map_err(|e| TestCaseError::fail(format!("{e}\n--- sweep file ---\n{text}")))
-        })
-        .unwrap();
+    check(sweep_file(), |text| {
+        let d = tempfile::tempdir().unwrap();
+        let file = d.path().join("fuzz.toml");
+        std::fs::write(&file, &text).unwrap();
+        let out = d.path().join("out");
+        clear_error_or_valid_run(&run_args(&file, &out), &out).map_err(|e| TestCaseError::fail(format!("{e}\n--- sweep file ---\n{text}")))
+    });
 }
 
 #[test]
 fn fuzzed_instance_lists_give_a_clear_error_or_a_valid_run() {
-    let mut runner = proptest::test_runner::TestRunner::new(Config { cases: cases(), failure_persistence: None, ..Config::default() });
-    runner
-        .run(&instances_csv(), |csv| {
-            let d = tempfile::tempdir().unwrap();
-            std::fs::write(d.path().join("list.csv"), &csv).unwrap();
-            let file = d.path().join("fuzz.toml");
-            std::fs::write(&file, "[sweep]\nname = \"fuzz-csv\"\n\n[base]\ncase = 1\n\n[numerics]\nhorizon_s = 1.0\n\n[instances]\ncsv = \"list.csv\"\n").unwrap();
-            let out = d.path().join("out");
-            let args: Vec<String> = ["run", file.to_str().unwrap(), "--out", out.to_str().unwrap(), "--backend", "cpu"].map(String::from).to_vec();
-            clear_error_or_valid_run(&args, &out).map_err(|e| TestCaseError::fail(format!("{e}\n--- list.csv ---\n{csv}")))
-        })
-        .unwrap();
+    check(instances_csv(), |csv| {
+        let d = tempfile::tempdir().unwrap();
+        std::fs::write(d.path().join("list.csv"), &csv).unwrap();
+        let file = d.path().join("fuzz.toml");
+        std::fs::write(&file, "[sweep]\nname = \"fuzz-csv\"\n\n[base]\ncase = 1\n\n[numerics]\nhorizon_s = 1.0\n\n[instances]\ncsv = \"list.csv\"\n").unwrap();
+        let out = d.path().join("out");
+        clear_error_or_valid_run(&run_args(&file, &out), &out).map_err(|e| TestCaseError::fail(format!("{e}\n--- list.csv ---\n{csv}")))
+    });
 }
 
 #[test]
 fn fuzzed_simulate_command_lines_give_a_clear_error_or_a_valid_run() {
-    let mut runner = proptest::test_runner::TestRunner::new(Config { cases: cases(), failure_persistence: None, ..Config::default() });
-    runner
-        .run(&(simulate_flags(), prop::sample::select(vec!["0.5", "2", "2", "0", "-1", "x"])), |(flags, horizon)| {
-            let d = tempfile::tempdir().unwrap();
-            let out = d.path().join("out");
-            let mut args: Vec<String> = ["simulate", "--tier", "kernel", "--backend", "cpu", "--out", out.to_str().unwrap()].map(String::from).to_vec();
-            args.push(format!("--horizon={horizon}"));
-            args.extend(flags);
-            clear_error_or_valid_run(&args, &out)
-        })
-        .unwrap();
+    check((simulate_flags(), prop::sample::select(vec!["0.5", "2", "2", "0", "-1", "x"])), |(flags, horizon)| {
+        let d = tempfile::tempdir().unwrap();
+        let out = d.path().join("out");
+        let mut args: Vec<String> = ["simulate", "--tier", "kernel", "--backend", "cpu", "--out", out.to_str().unwrap()].map(String::from).to_vec();
+        args.push(format!("--horizon={horizon}"));
+        args.extend(flags);
+        clear_error_or_valid_run(&args, &out)
+    });
 }
 
 /// The output check flags what it looks for (a negative control of the property).
