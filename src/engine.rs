@@ -106,7 +106,7 @@ impl Backend {
     pub fn describe(&self) -> String {
         match self {
             Backend::Gpu(c) => c.describe(),
-            Backend::Cpu => format!("CPU, {} threads, modal in {} lanes", rayon::current_num_threads(), crate::scheme::modal::lanes::lane_isa()),
+            Backend::Cpu => format!("CPU, {} threads, modal kernel in {} lanes, FD scalar", rayon::current_num_threads(), crate::scheme::modal::lanes::lane_isa()),
             Backend::CpuMirror => format!("CPU mirror (scalar), {} threads", rayon::current_num_threads()),
         }
     }
