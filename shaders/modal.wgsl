@@ -359,8 +359,12 @@ fn advance_step(n: u32) -> StepOut {
     var tau_end_known = real(0.0);
     var tail0 = real(0.0);
     var tail1 = real(0.0);
+    // The delayed torque at t_{n+1} (left and right limits): history only (the delay spans at
+    // least one step), so the command this step writes is not among it and it is read once.
+    var torque_at_end = vec2<real>(real(0.0), real(0.0));
     if (delayed) {
-        let end = delayed_torque(n + 1u).x;
+        torque_at_end = delayed_torque(n + 1u);
+        let end = torque_at_end.x;
         if (n == ur[U_SWITCH_STEP]) {
             tau_start = real(0.0);
             tail0 = ring_at(0u);
@@ -422,7 +426,7 @@ fn advance_step(n: u32) -> StepOut {
                 int_s = int_s + hh * half * (em_s + em1);
                 let c = explicit_command(em1, rho1, int_s, o.y);
                 ring[((n + 1u) & (dispatch.ring_slots - 1u)) * dispatch.n_instances + inst] = c.cmd;
-                let lr = delayed_torque(n + 1u);
+                let lr = torque_at_end;
                 out = StepOut(false, real(0.0), lr.y, lr.x, f1, c.clamped, rho1, o);
                 em_s = em1;
             } else {
