@@ -7,6 +7,7 @@ pub mod keys;
 pub mod run;
 pub mod sample;
 pub mod spec;
+mod sections;
 pub mod summary;
 
 pub use run::{merge, run_sweep, RunOptions, Shard};

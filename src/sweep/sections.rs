@@ -1,0 +1,393 @@
+//! The sections of a sweep file, one function each: `[sweep]`, `[numerics]`, `[base]`, `[axes]`,
+//! `[random]` and `[instances]`, called in that order by [`super::spec::parse`]. Each returns what
+//! its section gives; errors name the file, the line and the key.
+
+use super::keys::{self, is_known, Value};
+use super::sample::{draw, linspace, logspace, Distribution, Method};
+use super::spec::{axes_total, number, to_value, too_many, Combine, Ctx, SweepError, MAX_INSTANCES};
+use crate::params::Numerics;
+use std::path::Path;
+
+/// What `[sweep]` sets (`trajectories` is checked once the instance count is known).
+pub(super) struct SweepSection {
+    pub(super) name: String,
+    pub(super) seed: u64,
+    pub(super) combine: Combine,
+    pub(super) batch_size: usize,
+    pub(super) traj_spec: Option<toml::Value>,
+}
+
+/// `[sweep]`: name (default: the file stem), seed, combine, batch_size and trajectories.
+pub(super) fn parse_sweep_section(cx: &Ctx, sweep: &toml::Table, path: &Path) -> Result<SweepSection, SweepError> {
+    let mut name = path.file_stem().map(|s| s.to_string_lossy().to_string()).unwrap_or_default();
+    let mut seed = 1u64;
+    let mut combine = Combine::Product;
+    let mut batch_size = 4096usize;
+    let mut traj_spec: Option<toml::Value> = None;
+    for (k, v) in sweep {
+        match (k.as_str(), v) {
+            ("name", toml::Value::String(s)) => name = s.clone(),
+            // The sweep seed is also every instance's default noise seed (a u32): no silent truncation.
+            ("seed", toml::Value::Integer(i)) if (0..=u32::MAX as i64).contains(i) => seed = *i as u64,
+            ("combine", toml::Value::String(s)) if s == "product" => combine = Combine::Product,
+            ("combine", toml::Value::String(s)) if s == "zip" => combine = Combine::Zip,
+            ("batch_size", toml::Value::Integer(i)) if *i >= 1 && *i <= 1 << 24 => batch_size = *i as usize,
+            ("trajectories", v) => traj_spec = Some(v.clone()),
+            ("name", _) => return Err(cx.err("sweep", Some(k), "expected a string")),
+            ("seed", _) => return Err(cx.err("sweep", Some(k), "expected an integer in 0..=4294967295 (it is also the default noise seed, a 32-bit number)")),
+            ("combine", _) => return Err(cx.err("sweep", Some(k), "expected \"product\" or \"zip\"")),
+            ("batch_size", _) => return Err(cx.err("sweep", Some(k), "expected an integer in 1..=16777216")),
+            _ => return Err(cx.err("sweep", Some(k), "unknown key; expected name, seed, combine, batch_size or trajectories")),
+        }
+    }
+    Ok(SweepSection { name, seed, combine, batch_size, traj_spec })
+}
+
+/// `[numerics]`: sweep-wide numerical settings, validated.
+pub(crate) fn parse_numerics(cx: &Ctx, t: &toml::Table) -> Result<Numerics, SweepError> {
+    let mut numerics = Numerics::default();
+    for (k, v) in t {
+        let x = number(v);
+        match (k.as_str(), x) {
+            ("horizon_s", Some(x)) => numerics.horizon_s = x,
+            ("dt", Some(x)) => numerics.dt = Some(x),
+            ("clamp_delta", Some(x)) => numerics.clamp_delta = x,
+            ("settle_tol_rad", Some(x)) => numerics.settle_tol_rad = x,
+            ("sample_interval_s", Some(x)) => numerics.sample_interval_s = x,
+            ("truth_tol", Some(x)) => numerics.truth_tol = x,
+            ("elements", _) => match v {
+                toml::Value::Integer(i) if *i >= 0 => numerics.elements = *i as usize,
+                _ => return Err(cx.err("numerics", Some(k), "expected an integer in 2..=64")),
+            },
+            ("scheme", _) => match v.as_str().and_then(crate::params::KernelScheme::parse) {
+                Some(sc) => numerics.scheme = sc,
+                None => return Err(cx.err("numerics", Some(k), "expected \"modal\" or \"fd\"")),
+            },
+            ("modes", _) => match v {
+                toml::Value::Integer(i) if *i >= 0 => numerics.modes = Some(*i as usize),
+                _ => return Err(cx.err("numerics", Some(k), "expected an integer in 1..=12")),
+            },
+            ("horizon_s" | "dt" | "clamp_delta" | "settle_tol_rad" | "sample_interval_s" | "truth_tol", None) => {
+                return Err(cx.err("numerics", Some(k), "expected a number"))
+            }
+            _ => {
+                return Err(cx.err(
+                    "numerics",
+                    Some(k),
+                    "unknown key; expected horizon_s, dt, scheme, modes, elements, clamp_delta, settle_tol_rad, sample_interval_s or truth_tol (numerics are sweep-wide: instances step in lockstep)",
+                ))
+            }
+        }
+    }
+    numerics.validate().map_err(|e| {
+        let key = e.field.trim_start_matches("numerics.").to_string();
+        cx.err("numerics", Some(&key), format!("{} = {}: {}", e.field, e.value, e.why))
+    })?;
+    Ok(numerics)
+}
+
+/// `[base]`: fixed parameter values (any key of `sweeps/README.md`), in file order.
+pub(crate) fn parse_base(cx: &Ctx, t: &toml::Table) -> Result<Vec<(String, Value)>, SweepError> {
+    let mut base: Vec<(String, Value)> = Vec::new();
+    for (k, v) in t {
+        if !is_known(k) || unquoted(k, v).is_some() {
+            return Err(cx.err("base", Some(k), unquoted_or_unknown(k, v)));
+        }
+        let val = to_value(v).ok_or_else(|| cx.err("base", Some(k), "expected a number, string or boolean"))?;
+        base.push((k.clone(), val));
+    }
+    Ok(base)
+}
+
+/// `[axes]`: lists of values, in file order; each key is recorded in `seen` (a key may be given in
+/// one place only).
+pub(super) fn parse_axes(cx: &Ctx, t: &toml::Table, combine: Combine, seen: &mut Vec<(String, &'static str)>) -> Result<Vec<(String, Vec<Value>)>, SweepError> {
+    let mut axes: Vec<(String, Vec<Value>)> = Vec::new();
+    for (k, v) in t {
+        if !is_known(k) || unquoted(k, v).is_some() {
+            return Err(cx.err("axes", Some(k), unquoted_or_unknown(k, v)));
+        }
+        if let Some((_, s)) = seen.iter().find(|(s, _)| s == k) {
+            return Err(cx.err("axes", Some(k), format!("already set in [{s}]; a key may be given in one place only")));
+        }
+        seen.push((k.clone(), "axes"));
+        axes.push((k.clone(), axis_values(cx, k, v)?));
+    }
+    if combine == Combine::Zip {
+        if let Some((k0, v0)) = axes.first() {
+            for (k, v) in &axes[1..] {
+                if v.len() != v0.len() {
+                    return Err(cx.err("axes", Some(k), format!("combine = \"zip\" needs axes of one length: `{k0}` has {}, this one {}", v0.len(), v.len())));
+                }
+            }
+        }
+    }
+    Ok(axes)
+}
+
+/// What `[random]` gives: the drawn keys, whether each is relative (`rel_uniform`), and the draws
+/// (one row per sample; empty when the section is absent).
+pub(super) struct RandomSection {
+    pub(super) keys: Vec<String>,
+    pub(super) relative: Vec<bool>,
+    pub(super) rows: Vec<Vec<f64>>,
+}
+
+/// `[random]`: jointly drawn samples; each key is recorded in `seen`. `seed` is the sweep seed (the
+/// default draw seed); the axes bound the table before anything is drawn.
+pub(super) fn parse_random(cx: &Ctx, random_t: &toml::Table, seed: u64, axes: &[(String, Vec<Value>)], combine: Combine, seen: &mut Vec<(String, &'static str)>) -> Result<RandomSection, SweepError> {
+    let mut random_keys: Vec<String> = Vec::new();
+    let mut relative: Vec<bool> = Vec::new();
+    let mut random_rows: Vec<Vec<f64>> = Vec::new();
+    if !random_t.is_empty() {
+        let mut samples: Option<usize> = None;
+        let mut method = Method::MonteCarlo;
+        let mut rseed = seed;
+        let mut dists = Vec::new();
+        for (k, v) in random_t {
+            match k.as_str() {
+                "samples" => match v {
+                    toml::Value::Integer(i) if *i >= 1 && *i <= MAX_INSTANCES as i64 => samples = Some(*i as usize),
+                    _ => return Err(cx.err("random", Some(k), format!("expected an integer in 1..={MAX_INSTANCES}"))),
+                },
+                "method" => match v.as_str() {
+                    Some("monte_carlo") => method = Method::MonteCarlo,
+                    Some("latin_hypercube") => method = Method::LatinHypercube,
+                    _ => return Err(cx.err("random", Some(k), "expected \"monte_carlo\" or \"latin_hypercube\"")),
+                },
+                "seed" => match v {
+                    toml::Value::Integer(i) if *i >= 0 => rseed = *i as u64,
+                    _ => return Err(cx.err("random", Some(k), "expected a non-negative integer")),
+                },
+                _ => {
+                    if let Some(sub) = unquoted(k, v) {
+                        return Err(cx.err("random", Some(k), format!("`{sub}` must be quoted in TOML: write \"{sub}\" = {{ ... }}")));
+                    }
+                    if !keys::NUMERIC_KEYS.contains(&k.as_str()) {
+                        return Err(cx.err("random", Some(k), format!("expected samples, method, seed, or a numeric parameter key ({})", keys::NUMERIC_KEYS.join(", "))));
+                    }
+                    if let Some((_, s)) = seen.iter().find(|(s, _)| s == k) {
+                        return Err(cx.err("random", Some(k), format!("already set in [{s}]; a key may be given in one place only")));
+                    }
+                    seen.push((k.clone(), "random"));
+                    // `{ rel_uniform = r }`: uniform within +-r (a fraction, 0 < r < 1) of the
+                    // value the instance has without the draw (its preset, [base] or axis value).
+                    let rel = v.as_table().filter(|t| t.len() == 1).and_then(|t| t.get("rel_uniform"));
+                    let d = match rel {
+                        Some(r) => match number(r) {
+                            Some(r) if r > 0.0 && r < 1.0 => {
+                                relative.push(true);
+                                Distribution::Uniform { min: -r, max: r }
+                            }
+                            _ => return Err(cx.err("random", Some(k), format!("rel_uniform = r: r must be a fraction in (0, 1) (0.2 for +-20 %), found {r}"))),
+                        },
+                        None => {
+                            relative.push(false);
+                            distribution(cx, "random", k, v)?
+                        }
+                    };
+                    random_keys.push(k.clone());
+                    dists.push(d);
+                }
+            }
+        }
+        let samples = samples.ok_or_else(|| cx.err("random", None, "needs `samples = N` (the number of draws)"))?;
+        if dists.is_empty() {
+            return Err(cx.err("random", Some("samples"), "no parameter to draw: add e.g. \"plant.l\" = { uniform = [4.5, 5.5] }"));
+        }
+        // Refuse before drawing: axes x samples already bounds the table from below.
+        let with_axes = axes_total(axes, combine).and_then(|a| a.checked_mul(samples));
+        if with_axes.is_none_or(|t| t > MAX_INSTANCES) {
+            return Err(cx.err("random", Some("samples"), too_many(with_axes, "the axes x samples")));
+        }
+        random_rows = draw(&dists, samples, method, rseed);
+    }
+    Ok(RandomSection { keys: random_keys, relative, rows: random_rows })
+}
+
+/// What `[instances]` gives: the CSV columns, the FNV-1a of its bytes and its rows (all empty
+/// without a CSV).
+pub(super) struct InstancesSection {
+    pub(super) keys: Vec<String>,
+    pub(super) hash: Option<u64>,
+    pub(super) rows: Vec<Vec<Value>>,
+}
+
+/// `[instances]`: a CSV instance list, read relative to `path`; no column may repeat a key in `seen`.
+pub(super) fn parse_instances(cx: &Ctx, inst_t: &toml::Table, path: &Path, seen: &[(String, &'static str)]) -> Result<InstancesSection, SweepError> {
+    let mut csv_keys: Vec<String> = Vec::new();
+    let mut csv_hash: Option<u64> = None;
+    let mut csv_rows: Vec<Vec<Value>> = Vec::new();
+    for (k, v) in inst_t {
+        match (k.as_str(), v) {
+            ("csv", toml::Value::String(rel)) => {
+                let p = path.parent().unwrap_or(Path::new(".")).join(rel);
+                let (kk, rows) = read_instance_csv(&p)?;
+                // The plan of a run must change when the list does (resume and merge check it).
+                csv_hash = Some(crate::sweep::run::fnv1a(&std::fs::read(&p).unwrap_or_default()));
+                for key in &kk {
+                    if let Some((_, s)) = seen.iter().find(|(s, _)| s == key) {
+                        return Err(cx.err("instances", Some(k), format!("column `{key}` of {} is already set in [{s}]", p.display())));
+                    }
+                }
+                csv_keys = kk;
+                csv_rows = rows;
+            }
+            _ => return Err(cx.err("instances", Some(k), "expected csv = \"file.csv\" (relative to this sweep file)")),
+        }
+    }
+    Ok(InstancesSection { keys: csv_keys, hash: csv_hash, rows: csv_rows })
+}
+
+/// `[sweep] trajectories`: the instance ids whose trajectories are written, checked against the
+/// instance count `total`.
+pub(super) fn parse_trajectories(cx: &Ctx, traj_spec: Option<toml::Value>, total: usize) -> Result<Vec<usize>, SweepError> {
+    let trajectories = match traj_spec {
+        None => vec![],
+        Some(toml::Value::String(s)) if s == "all" => {
+            if total > 1000 {
+                return Err(cx.err("sweep", Some("trajectories"), format!("\"all\" would write {total} trajectories; list instance ids instead (at most 1000 for \"all\")")));
+            }
+            (0..total).collect()
+        }
+        Some(toml::Value::Array(a)) => {
+            let mut ids = Vec::new();
+            for v in a {
+                match v {
+                    toml::Value::Integer(i) if i >= 0 && (i as usize) < total => ids.push(i as usize),
+                    _ => return Err(cx.err("sweep", Some("trajectories"), format!("expected instance ids in 0..{total}, found {v}"))),
+                }
+            }
+            ids.sort_unstable();
+            ids.dedup();
+            ids
+        }
+        Some(_) => return Err(cx.err("sweep", Some("trajectories"), "expected a list of instance ids or \"all\"")),
+    };
+    Ok(trajectories)
+}
+
+/// The message for an unknown key `k`: a dotted key written without quotes (TOML reads
+/// `plant.l = 5` as a table `plant` holding `l`) is named as such, with the fix.
+fn unquoted_or_unknown(k: &str, v: &toml::Value) -> String {
+    match unquoted(k, v) {
+        Some(sub) => format!("`{sub}` must be quoted in TOML: write \"{sub}\" = ... (unquoted, {sub} = ... means a table `{k}`)"),
+        None => unknown_key_msg(),
+    }
+}
+
+/// The flexsweep key a TOML table `k = { sub = ... }` stands for when it is a dotted key written
+/// without quotes.
+fn unquoted(k: &str, v: &toml::Value) -> Option<String> {
+    v.as_table()?.keys().map(|s| format!("{k}.{s}")).find(|full| is_known(full))
+}
+
+fn unknown_key_msg() -> String {
+    format!(
+        "unknown parameter; expected one of {}, {}, {}",
+        keys::PRESET_KEYS.join(", "),
+        keys::NUMERIC_KEYS.join(", "),
+        keys::INTEGER_KEYS.join(", ")
+    )
+}
+
+/// The values of one axis: a plain array, or `{ list = [...] }`, `{ linspace = [start, stop, count] }`,
+/// `{ logspace = [start, stop, count] }`.
+fn axis_values(cx: &Ctx, key: &str, v: &toml::Value) -> Result<Vec<Value>, SweepError> {
+    let expected = "expected a list of values, { list = [...] }, { linspace = [start, stop, count] } or { logspace = [start, stop, count] }";
+    let list = |a: &Vec<toml::Value>| -> Result<Vec<Value>, SweepError> {
+        if a.is_empty() {
+            return Err(cx.err("axes", Some(key), "an axis needs at least one value"));
+        }
+        a.iter().map(|x| to_value(x).ok_or_else(|| cx.err("axes", Some(key), format!("values must be numbers, strings or booleans, found {x}")))).collect()
+    };
+    match v {
+        toml::Value::Array(a) => list(a),
+        toml::Value::Table(t) if t.len() == 1 => {
+            let (kind, arg) = t.iter().next().unwrap();
+            match (kind.as_str(), arg) {
+                ("list", toml::Value::Array(a)) => list(a),
+                ("linspace" | "logspace", toml::Value::Array(a)) if a.len() == 3 => {
+                    let (Some(start), Some(stop)) = (number(&a[0]), number(&a[1])) else {
+                        return Err(cx.err("axes", Some(key), format!("{kind} = [start, stop, count]: start and stop must be numbers")));
+                    };
+                    let count = match &a[2] {
+                        toml::Value::Integer(c) if *c >= 2 && *c <= 10_000_000 => *c as usize,
+                        // One value cannot hold both ends: refuse rather than drop the stop.
+                        toml::Value::Integer(1) if start == stop => 1,
+                        toml::Value::Integer(1) => return Err(cx.err("axes", Some(key), format!("{kind} = [start, stop, 1] would drop the stop: give count >= 2, or a single value as a list [{start}]"))),
+                        _ => return Err(cx.err("axes", Some(key), format!("{kind} = [start, stop, count]: count must be an integer in 2..=10000000"))),
+                    };
+                    if kind == "logspace" && !(start > 0.0 && stop > 0.0) {
+                        return Err(cx.err("axes", Some(key), "logspace = [start, stop, count]: start and stop must be > 0 (they are the values, not exponents)"));
+                    }
+                    let vals = if kind == "linspace" { linspace(start, stop, count) } else { logspace(start, stop, count) };
+                    Ok(vals.into_iter().map(Value::Number).collect())
+                }
+                _ => Err(cx.err("axes", Some(key), expected)),
+            }
+        }
+        _ => Err(cx.err("axes", Some(key), expected)),
+    }
+}
+
+/// A distribution: `{ uniform = [min, max] }`, `{ normal = [mean, std] }`,
+/// `{ log_uniform = [min, max] }`, `{ truncated_normal = [mean, std, min, max] }`.
+pub(crate) fn distribution(cx: &Ctx, section: &str, key: &str, v: &toml::Value) -> Result<Distribution, SweepError> {
+    let expected = "expected { uniform = [min, max] }, { normal = [mean, std] }, { log_uniform = [min, max] } or { truncated_normal = [mean, std, min, max] }";
+    let toml::Value::Table(t) = v else { return Err(cx.err(section, Some(key), expected)) };
+    if t.len() != 1 {
+        return Err(cx.err(section, Some(key), expected));
+    }
+    let (kind, arg) = t.iter().next().unwrap();
+    let nums: Option<Vec<f64>> = arg.as_array().map(|a| a.iter().filter_map(number).collect::<Vec<_>>()).filter(|n| Some(n.len()) == arg.as_array().map(|a| a.len()));
+    let d = match (kind.as_str(), nums.as_deref()) {
+        ("uniform", Some(&[min, max])) => Distribution::Uniform { min, max },
+        ("normal", Some(&[mean, std])) => Distribution::Normal { mean, std },
+        ("log_uniform", Some(&[min, max])) => Distribution::LogUniform { min, max },
+        ("truncated_normal", Some(&[mean, std, min, max])) => Distribution::TruncatedNormal { mean, std, min, max },
+        _ => return Err(cx.err(section, Some(key), expected)),
+    };
+    d.validate().map_err(|m| cx.err(section, Some(key), m))?;
+    Ok(d)
+}
+
+/// Reads an instance list: a header of parameter keys, one instance per row.
+fn read_instance_csv(p: &Path) -> Result<(Vec<String>, Vec<Vec<Value>>), SweepError> {
+    let file = p.display().to_string();
+    let e = |line: Option<usize>, key: Option<String>, msg: String| SweepError { file: file.clone(), line, key, msg };
+    let mut rdr = csv::ReaderBuilder::new().trim(csv::Trim::All).from_path(p).map_err(|x| e(None, None, format!("cannot read: {x}")))?;
+    let header: Vec<String> = rdr.headers().map_err(|x| e(Some(1), None, x.to_string()))?.iter().map(String::from).collect();
+    for h in &header {
+        if !is_known(h) {
+            return Err(e(Some(1), Some(h.clone()), format!("unknown column; {}", unknown_key_msg())));
+        }
+    }
+    let mut rows = Vec::new();
+    for (i, rec) in rdr.records().enumerate() {
+        let line = i + 2;
+        let rec = rec.map_err(|x| e(Some(line), None, x.to_string()))?;
+        let mut row = Vec::with_capacity(header.len());
+        for (h, field) in header.iter().zip(rec.iter()) {
+            let v = if h == "law" {
+                Value::Text(field.to_string())
+            } else if h == "und" {
+                match field {
+                    "true" | "1" => Value::Bool(true),
+                    "false" | "0" => Value::Bool(false),
+                    _ => return Err(e(Some(line), Some(h.clone()), format!("expected true or false, found `{field}`"))),
+                }
+            } else if h == "case" || keys::INTEGER_KEYS.contains(&h.as_str()) {
+                Value::Integer(field.parse().map_err(|_| e(Some(line), Some(h.clone()), format!("expected an integer, found `{field}`")))?)
+            } else {
+                Value::Number(field.parse().map_err(|_| e(Some(line), Some(h.clone()), format!("expected a number, found `{field}`")))?)
+            };
+            row.push(v);
+        }
+        rows.push(row);
+    }
+    if rows.is_empty() {
+        return Err(e(Some(1), None, "no instance rows after the header".into()));
+    }
+    Ok((header, rows))
+}
