@@ -173,10 +173,17 @@ fn run_gpu<R: Real>(ctx: &GpuContext, batch: &KernelBatch, progress: &(dyn Fn(f6
     // most `cap` instances; results go back to their positions in `batch`.
     for (class, rows) in batch.path_classes() {
         for chunk in rows.chunks(cap) {
-            let (sub, slots) = batch.select(chunk);
+            // A chunk that is the whole batch (one class, within the limits) runs as it is.
+            let selected;
+            let (sub, slots) = if chunk.len() == n {
+                (batch, (0..batch.traj_count).collect::<Vec<_>>())
+            } else {
+                selected = batch.select(chunk);
+                (&selected.0, selected.1.clone())
+            };
             let done_before = done as f64 / n as f64;
             let frac = chunk.len() as f64 / n as f64;
-            let r = gpu::run_batch::<R>(ctx, &sub, class, index, &|f| progress(done_before + f * frac)).map_err(|e| e.to_string())?;
+            let r = gpu::run_batch::<R>(ctx, sub, class, index, &|f| progress(done_before + f * frac)).map_err(|e| e.to_string())?;
             for ((&i, m), raw) in chunk.iter().zip(r.metrics).zip(r.raw_metrics) {
                 metrics[i] = Some(m);
                 raw_metrics[i] = raw;
