@@ -24,8 +24,10 @@ struct Dispatch {
     decimate: u32,
     traj_samples: u32,
     ring_slots: u32,
-    // 1 when this dispatch follows a STIFF_STEPS_STALL dispatch over the same steps.
-    resume_pair: u32,
+    // 0, or this dispatch is one of a pair (STIFF_STEPS_STALL, then STIFF_STEPS_RUN): each
+    // instance continues from `resume`, for up to step_count steps in the stalling pipeline and
+    // up to pair_budget (possibly sub-stepped) steps in the full one.
+    pair_budget: u32,
 }
 
 @group(0) @binding(0) var<uniform> dispatch: Dispatch;
@@ -35,7 +37,7 @@ struct Dispatch {
 @group(0) @binding(4) var<storage, read_write> metrics: array<real>;
 @group(0) @binding(5) var<storage, read_write> ring: array<real>;
 @group(0) @binding(6) var<storage, read_write> traj: array<real>;
-// Per instance: the sample a STIFF_STEPS_STALL dispatch stopped before (its pair continues from it).
+// Per instance, in pairs: the next sample to fold (where the last dispatch of a pair stopped).
 @group(0) @binding(7) var<storage, read_write> resume: array<u32>;
 
 // Path classes: which optional paths the instances of a dispatch take, each PATH_NONE, PATH_ALL
@@ -493,11 +495,12 @@ fn initial_sample() -> StepOut {
     return StepOut(false, real(0.0), tau, tau, f0, c.clamped, tf0.x, o);
 }
 
-// Samples n0..n1; returns the sample it stopped before (n1, or a stalled step's end).
+// Samples n0..n1; returns the next sample to fold: n1, a stalled step's end, or past the last
+// sample once the instance has diverged (it has nothing left to do).
 fn run_steps(n0: u32, n1: u32) -> u32 {
     for (var n = n0; n < n1; n = n + 1u) {
         if (m[M_DIVERGED] > real(0.0)) {
-            return n1;
+            return dispatch.last_step + 1u;
         }
         var out: StepOut;
         if (n == 0u) {
@@ -518,7 +521,7 @@ fn run_steps(n0: u32, n1: u32) -> u32 {
             m[M_MAX_E_OVER_RHO] = rmax(m[M_MAX_E_OVER_RHO], out.sub_peak);
         }
         if (!metrics_update(sample)) {
-            return n1;
+            return dispatch.last_step + 1u;
         }
         let slot = ur[U_TRAJ_SLOT];
         if (slot != NO_TRAJECTORY && n % dispatch.decimate == 0u) {
@@ -563,12 +566,17 @@ fn modal_main(@builtin(global_invocation_id) gid: vec3<u32>) {
     for (var k = 0u; k < M_COUNT; k = k + 1u) {
         m[k] = metrics[k * count + i];
     }
-    let n1 = min(dispatch.step0 + dispatch.step_count, dispatch.last_step + 1u);
-    // The stalling pipeline starts every instance at the dispatch's first sample; the full one
-    // continues each from where the stalling one of the pair left it.
     var n0 = dispatch.step0;
-    if (STIFF_STEPS == STIFF_STEPS_RUN && dispatch.resume_pair != 0u) {
+    var n1 = min(dispatch.step0 + dispatch.step_count, dispatch.last_step + 1u);
+    if (dispatch.pair_budget != 0u) {
+        // A pair: each instance at its own pace, each pipeline within its budget (the full one's
+        // steps may be sub-stepped; long dispatches do not complete on some adapters).
         n0 = resume[i];
+        var budget = dispatch.step_count;
+        if (STIFF_STEPS == STIFF_STEPS_RUN) {
+            budget = dispatch.pair_budget;
+        }
+        n1 = min(n0 + budget, dispatch.last_step + 1u);
     }
     resume[i] = run_steps(n0, n1);
     for (var k = 0u; k < S_X0; k = k + 1u) {

@@ -19,8 +19,8 @@ struct Dispatch {
     decimate: u32,
     traj_samples: u32,
     ring_slots: u32,
-    // Modal kernel only (a stalling dispatch precedes this one); unused here.
-    resume_pair: u32,
+    // Modal kernel only (pairs of dispatches); unused here.
+    pair_budget: u32,
 }
 
 @group(0) @binding(0) var<uniform> dispatch: Dispatch;

@@ -239,3 +239,36 @@ fn a_wild_clamped_instance_completes_on_the_gpu() {
     }
     assert_eq!(a.metrics[0].diverged, b.metrics[0].diverged);
 }
+
+/// Regression: tight envelopes (the barrier stiff for most of the run) made lavapipe drop the full
+/// pipeline's dispatch of a stalling pair (~1000 steps of 16 sub-steps each) and the batch was
+/// rerun with short dispatches, with a warning. A pair's full pipeline now has its own budget: the
+/// batch completes on the first try and agrees with the mirror within the f64 conformance bounds.
+#[test]
+fn tight_envelopes_complete_without_a_retry() {
+    let Some(g) = gpu() else { return };
+    let Backend::Gpu(ctx) = &g else { panic!("not a GPU backend") };
+    let mut instances = flexsweep::bench::bench_instances(12);
+    for (k, (_, inst)) in instances.iter_mut().enumerate() {
+        inst.envelope.rho_inf = 0.004 + 0.0015 * k as f64;
+        inst.envelope.beta = 0.25 - 0.01 * k as f64;
+        inst.und = Default::default();
+    }
+    let batch = prepare_batch(&instances, &Numerics { horizon_s: 40.0, ..Numerics::default() }, &[]).unwrap();
+    assert!(batch.setup.substeps >= 8, "the test needs sub-stepped stiff steps");
+    let before = ctx.retried_batches.load(std::sync::atomic::Ordering::Relaxed);
+    let a = g.run(&batch, Precision::F64, &|_| {}).unwrap();
+    assert_eq!(ctx.retried_batches.load(std::sync::atomic::Ordering::Relaxed), before, "the batch was retried");
+    let b = Backend::Cpu.run(&batch, Precision::F64, &|_| {}).unwrap();
+    for (x, y) in a.metrics.iter().zip(&b.metrics) {
+        assert!(y.first_violation_s.is_none(), "without delay the envelope holds");
+        for name in flexsweep::metrics::Metrics::HEADER {
+            let (Some(gv), Some(cv)) = (x.value(name), y.value(name)) else {
+                assert_eq!(x.value(name), y.value(name), "{name}");
+                continue;
+            };
+            let tol = flexsweep::conform::tolerance(Precision::F64, name);
+            assert!((gv - cv).abs() <= tol.abs + tol.rel * cv.abs(), "{name}: gpu {gv} mirror {cv}");
+        }
+    }
+}

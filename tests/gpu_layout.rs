@@ -53,7 +53,7 @@ fn uniform_matches(src: &str) {
         ("decimate", offset_of!(StepUniforms, decimate)),
         ("traj_samples", offset_of!(StepUniforms, traj_samples)),
         ("ring_slots", offset_of!(StepUniforms, ring_slots)),
-        ("resume_pair", offset_of!(StepUniforms, resume_pair)),
+        ("pair_budget", offset_of!(StepUniforms, pair_budget)),
     ];
     assert_eq!(members.len(), rust.len());
     for (mem, (name, off)) in members.iter().zip(rust) {

@@ -91,6 +91,9 @@ pub struct GpuContext {
     pub device_type: wgpu::DeviceType,
     /// How batches are cut into dispatches and submissions on this adapter.
     pub dispatch_plan: super::runner::DispatchPlan,
+    /// Batches that came back incomplete and were run again with short dispatches (each is also
+    /// warned about on screen). 0 is expected: a retry means a dispatch budget is wrong.
+    pub retried_batches: std::sync::atomic::AtomicUsize,
     /// Set by the device-lost callback.
     pub(crate) lost: Arc<Mutex<Option<String>>>,
     /// The last batch's buffers and bind groups, reused by every later batch they are large enough for.
@@ -153,6 +156,7 @@ impl GpuContext {
             device_type,
             dispatch_plan,
             buffers: Mutex::new(None),
+            retried_batches: Default::default(),
             bind_layout,
             pipeline_layout,
             lost,

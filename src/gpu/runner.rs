@@ -71,9 +71,10 @@ pub struct StepUniforms {
     pub decimate: u32,
     pub traj_samples: u32,
     pub ring_slots: u32,
-    /// Modal kernel: 1 when each dispatch is a pair, the stalling pipeline then the full one
-    /// (`STIFF_STEPS` in `shaders/modal.wgsl`), the full one continuing each instance from `resume`.
-    pub resume_pair: u32,
+    /// Modal kernel: 0, or each dispatch is a pair, the stalling pipeline then the full one
+    /// (`STIFF_STEPS` in `shaders/modal.wgsl`), both continuing each instance from `resume`, the
+    /// stalling one for up to `step_count` steps, the full one for up to `pair_budget`.
+    pub pair_budget: u32,
 }
 
 /// The complete WGSL source of the FD step kernel for precision `R` and `nodes` FD nodes.
@@ -398,6 +399,7 @@ pub fn run_batch<R: Real>(
     let plan = ctx.dispatch_plan;
     match run_batch_with::<R>(ctx, batch, class, batch_index, progress, plan.max_steps_per_dispatch) {
         Err(GpuError::Incomplete { why, .. }) => {
+            ctx.retried_batches.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
             eprintln!("warning: kernel `{}`, batch {batch_index}: {why}; retrying with {} steps per dispatch", batch_kernel::<R>(&batch.setup).1, plan.retry_steps_per_dispatch);
             run_batch_with::<R>(ctx, batch, class, batch_index, progress, plan.retry_steps_per_dispatch)
         }
@@ -475,28 +477,35 @@ fn run_batch_with<R: Real>(
         ctx.queue.write_buffer(buffer, 0, bytes);
     }
     drop((params, uparams, state, metrics, ring, traj, resume));
-    let [_, _, _, b_metrics, _, b_traj, _] = &bufs.storage;
+    let [_, _, _, b_metrics, _, b_traj, b_resume] = &bufs.storage;
     let (b_uniform, binds, align) = (&bufs.uniform, &bufs.binds, bufs.align);
 
     let total = setup.steps as u64 + 1; // samples n = 0..=steps
     // A modal step may run `substeps` sub-steps where the barrier is stiff: a pipeline that runs
     // them gets a budget for them (seen on lavapipe: 512 instances x 1024 modal steps of 3
     // sub-steps came back incomplete). A class's pipelines do not: delayed steps are never
-    // sub-stepped, and an undelayed class's stalling pipeline leaves stiff steps to the full one,
-    // which then runs only the instances that stalled (and a batch that still comes back
-    // incomplete is retried with short dispatches). On lavapipe, 1024 steps per dispatch instead of
-    // 64 made the modal kernel ~1.2x faster: each dispatch reloads every instance's tables.
+    // sub-stepped, and an undelayed class runs as pairs, whose full pipeline has its own budget
+    // (`pair_budget`). On lavapipe, 1024 steps per dispatch instead of 64 made the modal kernel
+    // ~1.2x faster: each dispatch reloads every instance's tables.
     let per_step = if class.is_some() { 1 } else { setup.substeps.max(1) };
     let cap = (max_steps_per_dispatch / per_step).max(16).min(max_steps_per_dispatch);
     let chunk = ((plan.instance_steps_per_dispatch / (n as u64 * per_step as u64)).clamp(1, total) as u32).min(cap);
+    // A pair's full pipeline runs at most this many steps per dispatch, each possibly sub-stepped:
+    // the budget of the pipelines without classes. Instances then advance at their own pace
+    // (`resume`), and the ones a stiff stretch left behind are caught up at the end.
+    let pair_budget = if paired { (max_steps_per_dispatch / setup.substeps.max(1)).clamp(1, chunk) } else { 0 };
     let mut step0 = 0u32;
+    let mut dispatches_left = total.div_ceil(chunk as u64);
+    // Catch-up rounds so far, and the most there can be: every round advances each instance not
+    // done by at least one step (an incomplete batch is reported, and retried, past that).
+    let mut catch_up_rounds = 0u64;
     // Dispatches per submission: starts at 1 and grows toward `submit_target_s` from the measured
     // time of the submissions so far; at most two submissions are in flight.
     let mut per_submit = 1u32;
     let mut in_flight: Option<(wgpu::SubmissionIndex, u32, std::time::Instant)> = None;
-    while (step0 as u64) < total || in_flight.is_some() {
+    loop {
         let mut next = None;
-        if (step0 as u64) < total {
+        if dispatches_left > 0 {
             let scope = dev.push_error_scope(wgpu::ErrorFilter::Validation);
             let first = step0;
             let mut enc = dev.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("step chunks") });
@@ -504,10 +513,11 @@ fn run_batch_with<R: Real>(
                 let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some(entry), timestamp_writes: None });
                 pass.set_pipeline(&pipe);
                 for (k, bind) in binds.iter().enumerate().take(per_submit as usize) {
-                    if (step0 as u64) >= total {
+                    if dispatches_left == 0 {
                         break;
                     }
-                    let count = chunk.min((total - step0 as u64) as u32);
+                    // A pair's step count is each instance's budget from its own resume point.
+                    let count = if paired { chunk } else { chunk.min((total - step0 as u64) as u32) };
                     let uni = StepUniforms {
                         n_instances: n as u32,
                         step0,
@@ -517,7 +527,7 @@ fn run_batch_with<R: Real>(
                         decimate: setup.decimate,
                         traj_samples: setup.traj_samples,
                         ring_slots: setup.ring_slots,
-                        resume_pair: paired as u32,
+                        pair_budget,
                     };
                     ctx.queue.write_buffer(b_uniform, k as u64 * align, bytemuck::bytes_of(&uni));
                     pass.set_bind_group(0, bind, &[]);
@@ -527,7 +537,8 @@ fn run_batch_with<R: Real>(
                         pass.set_pipeline(&pipe);
                     }
                     pass.dispatch_workgroups(groups, 1, 1);
-                    step0 += count;
+                    step0 = (step0 as u64 + count as u64).min(total) as u32;
+                    dispatches_left -= 1;
                 }
             }
             let index = ctx.queue.submit([enc.finish()]);
@@ -546,14 +557,28 @@ fn run_batch_with<R: Real>(
             }
         }
         in_flight = next;
-        if in_flight.is_none() {
-            break;
-        }
-        if (step0 as u64) >= total {
+        if dispatches_left == 0 {
             // The last submission: wait for it here.
-            let (index, done, _) = in_flight.take().unwrap();
-            wait_for(ctx, index, entry, batch_index)?;
-            progress(done as f64 / total as f64);
+            if let Some((index, done, _)) = in_flight.take() {
+                wait_for(ctx, index, entry, batch_index)?;
+                progress(done as f64 / total as f64);
+            }
+            if !paired {
+                break;
+            }
+            // Pairs: the instances a stiff stretch held back get more pairs, as many at once as
+            // the slowest needs if every step left were stiff (done instances run zero steps).
+            let resume: Vec<u32> = read_back(ctx, b_resume, (n * 4) as u64, entry, batch_index)?;
+            let behind = total - resume.iter().map(|&r| r as u64).min().unwrap_or(total).min(total);
+            if behind == 0 {
+                break;
+            }
+            catch_up_rounds += 1;
+            if catch_up_rounds > total {
+                break; // the completion check below reports it
+            }
+            dispatches_left = behind.div_ceil(pair_budget as u64).min(plan.max_dispatches_per_submit as u64);
+            per_submit = plan.max_dispatches_per_submit;
         }
     }
 
