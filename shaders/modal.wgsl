@@ -9,8 +9,9 @@
 // run_steps. GPU only: the pipeline constants below (path classes, stalling at stiff steps) and
 // their helpers path_taken and is_delayed, which select code, never change a result.
 // The host prepends the generated layout constants (src/scheme/modal/layout.rs), the precision
-// prelude and the shared files, and unrolls every `for (var k = 0u; k < MODE_SLOTS; ...)` loop
-// (`unroll_mode_loops` in src/gpu/runner.rs: constant indices keep the per-mode arrays in
+// prelude and the shared files, and unrolls every `for (var k = 0u; k < BOUND; k = k + 1u)` loop
+// whose BOUND is a generated constant (MODE_SLOTS, P_MODE0, MODE_SLOTS * MC, ...;
+// `unroll_constant_loops` in src/gpu/runner.rs: constant indices keep the private arrays in
 // registers; keep that header exactly as written).
 //
 // Buffers are struct-of-arrays: entry k of instance i lives at k * dispatch.n_instances + i.
@@ -26,7 +27,7 @@ struct Dispatch {
     ring_slots: u32,
     // 0, or this dispatch is one of a pair (STIFF_STEPS_STALL, then STIFF_STEPS_RUN): each
     // instance continues from `resume`, for up to step_count steps in the stalling pipeline and
-    // up to pair_budget (possibly sub-stepped) steps in the full one.
+    // up to pair_budget (possibly sub-stepped) steps, short of step0 + step_count, in the full one.
     pair_budget: u32,
 }
 
@@ -569,14 +570,16 @@ fn modal_main(@builtin(global_invocation_id) gid: vec3<u32>) {
     var n0 = dispatch.step0;
     var n1 = min(dispatch.step0 + dispatch.step_count, dispatch.last_step + 1u);
     if (dispatch.pair_budget != 0u) {
-        // A pair: each instance at its own pace, each pipeline within its budget (the full one's
-        // steps may be sub-stepped; long dispatches do not complete on some adapters).
+        // A pair: each instance continues from its own sample, each pipeline within its budget
+        // (long dispatches do not complete on some adapters). The full one runs the steps the
+        // stalling one left, up to the pair's frontier (catch-up pairs: the last sample), and
+        // at most pair_budget of them: they may be sub-stepped.
         n0 = resume[i];
-        var budget = dispatch.step_count;
         if (STIFF_STEPS == STIFF_STEPS_RUN) {
-            budget = dispatch.pair_budget;
+            n1 = min(n0 + dispatch.pair_budget, n1);
+        } else {
+            n1 = min(n0 + dispatch.step_count, dispatch.last_step + 1u);
         }
-        n1 = min(n0 + budget, dispatch.last_step + 1u);
     }
     resume[i] = run_steps(n0, n1);
     for (var k = 0u; k < S_X0; k = k + 1u) {

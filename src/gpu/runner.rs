@@ -73,7 +73,8 @@ pub struct StepUniforms {
     pub ring_slots: u32,
     /// Modal kernel: 0, or each dispatch is a pair, the stalling pipeline then the full one
     /// (`STIFF_STEPS` in `shaders/modal.wgsl`), both continuing each instance from `resume`, the
-    /// stalling one for up to `step_count` steps, the full one for up to `pair_budget`.
+    /// stalling one for up to `step_count` steps, the full one for up to `pair_budget` short of
+    /// the pair's frontier `step0 + step_count`.
     pub pair_budget: u32,
 }
 
@@ -105,24 +106,49 @@ pub fn modal_kernel_source<R: Real>(slots: usize) -> String {
         src.push_str(part);
     }
     src.push_str(&format!("\nconst NEWTON_REL: real = {};\nconst HALLEY_REL: real = {};\nconst NEWTON_ABS: real = {};\n", lit(rel), lit(rel_cubic), lit(abs)));
-    unroll_mode_loops(&src, slots)
+    unroll_constant_loops(&src)
 }
 
-/// The loop header over the modes in `shaders/modal.wgsl`.
-const MODE_LOOP: &str = "for (var k = 0u; k < MODE_SLOTS; k = k + 1u) {";
+/// The loop header the unroller knows, up to its bound: `for (var k = 0u; k < BOUND; k = k + 1u) {`.
+const LOOP_HEAD: &str = "for (var k = 0u; k < ";
+const LOOP_TAIL: &str = "; k = k + 1u) {";
 
-/// Unrolls every loop over the modes into `slots` blocks `{ let k = Nu; ... }`: with constant
-/// indices the per-mode arrays stay in registers on drivers that keep dynamically indexed private
-/// arrays in memory (lavapipe: the modal kernel ran 1.6-2x faster unrolled). Same operations in the
-/// same order, so the mirror's loop is still its mirror.
-fn unroll_mode_loops(src: &str, slots: usize) -> String {
+/// Unrolls every loop `for (var k = 0u; k < BOUND; k = k + 1u) { body }` whose BOUND is a `u32`
+/// constant of the generated source (or a product `A * B` of two) into blocks
+/// `{ let k = 0u; body } { let k = 1u; body } ...`; other loops are left as written. With constant
+/// indices the private arrays (the instance's tables, state, modes and metrics) stay in registers
+/// on drivers that keep dynamically indexed private arrays in memory (lavapipe: unrolling the mode
+/// loops made the modal kernel 1.6-2x faster, unrolling the table loads and stores as well another
+/// 1.25-1.6x). Same operations in the same order, so the mirror's loops are still its mirror.
+fn unroll_constant_loops(src: &str) -> String {
+    let consts: std::collections::HashMap<&str, usize> = src
+        .lines()
+        .filter_map(|l| {
+            let (name, rest) = l.trim().strip_prefix("const ")?.split_once(": u32 = ")?;
+            Some((name, rest.strip_suffix("u;")?.parse().ok()?))
+        })
+        .collect();
+    unroll_loops_with(src, &|bound: &str| match bound.split_once('*') {
+        Some((a, b)) => Some(consts.get(a.trim())? * consts.get(b.trim())?),
+        None => consts.get(bound.trim()).copied(),
+    })
+}
+
+fn unroll_loops_with(src: &str, bound_value: &dyn Fn(&str) -> Option<usize>) -> String {
     let mut out = String::with_capacity(src.len() * 2);
     let mut rest = src;
-    while let Some(start) = rest.find(MODE_LOOP) {
+    while let Some(start) = rest.find(LOOP_HEAD) {
+        let after = &rest[start + LOOP_HEAD.len()..];
+        let count = after.find(LOOP_TAIL).filter(|&end| !after[..end].contains(['\n', ';'])).and_then(|end| Some((end, bound_value(&after[..end])?)));
+        let Some((bound_len, count)) = count else {
+            out.push_str(&rest[..start + LOOP_HEAD.len()]);
+            rest = after;
+            continue;
+        };
         out.push_str(&rest[..start]);
-        let body_start = start + MODE_LOOP.len();
+        let body_start = start + LOOP_HEAD.len() + bound_len + LOOP_TAIL.len();
         let mut depth = 1usize;
-        let mut end = body_start;
+        let mut end = rest.len();
         for (i, ch) in rest[body_start..].char_indices() {
             match ch {
                 '{' => depth += 1,
@@ -134,8 +160,9 @@ fn unroll_mode_loops(src: &str, slots: usize) -> String {
                 break;
             }
         }
-        let body = &rest[body_start..end];
-        for k in 0..slots {
+        assert!(end < rest.len(), "unbalanced braces in a kernel loop body");
+        let body = unroll_loops_with(&rest[body_start..end], bound_value);
+        for k in 0..count {
             out.push_str(&format!("{{ let k = {k}u;{body}}}\n"));
         }
         rest = &rest[end + 1..];
@@ -491,8 +518,9 @@ fn run_batch_with<R: Real>(
     let cap = (max_steps_per_dispatch / per_step).max(16).min(max_steps_per_dispatch);
     let chunk = ((plan.instance_steps_per_dispatch / (n as u64 * per_step as u64)).clamp(1, total) as u32).min(cap);
     // A pair's full pipeline runs at most this many steps per dispatch, each possibly sub-stepped:
-    // the budget of the pipelines without classes. Instances then advance at their own pace
-    // (`resume`), and the ones a stiff stretch left behind are caught up at the end.
+    // the budget of the pipelines without classes. Instances a stiff stretch left behind the
+    // pairs' frontier then advance at their own pace (`resume`) and are caught up at the end
+    // (pairs whose frontier is the last sample).
     let pair_budget = if paired { (max_steps_per_dispatch / setup.substeps.max(1)).clamp(1, chunk) } else { 0 };
     let mut step0 = 0u32;
     let mut dispatches_left = total.div_ceil(chunk as u64);
@@ -614,4 +642,33 @@ fn run_batch_with<R: Real>(
     }
     let metrics = raw_metrics.iter().map(|m| Metrics::from_slots(m)).collect();
     Ok(BatchResult { metrics, raw_metrics, trajectories })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn constant_loops_are_unrolled_and_others_kept() {
+        let src = "const N: u32 = 2u;\nconst M: u32 = 3u;\nfn f() {\n    for (var k = 0u; k < N; k = k + 1u) { a[k] = 1.0; for (var k = 0u; k < M; k = k + 1u) { b[k] = 2.0; } }\n    for (var k = 0u; k < n_runtime; k = k + 1u) { c[k] = 0.0; }\n    for (var k = 0u; k < N * M; k = k + 1u) { d[k] = 3.0; }\n}\n";
+        let out = unroll_constant_loops(src);
+        // Two outer copies, each with three inner copies; the runtime-bound loop is untouched.
+        assert_eq!(out.matches("a[k] = 1.0;").count(), 2);
+        assert_eq!(out.matches("b[k] = 2.0;").count(), 6);
+        assert_eq!(out.matches("d[k] = 3.0;").count(), 6);
+        assert!(out.contains("for (var k = 0u; k < n_runtime; k = k + 1u) { c[k] = 0.0; }"));
+        assert!(out.contains("{ let k = 1u; a[k] = 1.0; { let k = 0u; b[k] = 2.0; }"));
+        assert!(out.contains("{ let k = 2u; b[k] = 2.0; }"));
+        assert!(!out.contains("k < N;") && !out.contains("k < M;") && !out.contains("k < N * M;"));
+    }
+
+    #[test]
+    fn the_modal_kernel_keeps_no_loop_over_a_constant_bound() {
+        for slots in [2, 9] {
+            let src = modal_kernel_source::<f64>(slots);
+            for bound in ["MODE_SLOTS;", "P_MODE0;", "MODE_SLOTS * MC;", "U_COUNT;", "S_X0;", "M_COUNT;"] {
+                assert!(!src.contains(&format!("{LOOP_HEAD}{bound}")), "loop over {bound} left rolled ({slots} slots)");
+            }
+        }
+    }
 }
