@@ -54,9 +54,26 @@ pub const NEWTON_MAX_ITER: u32 = 60;
 /// bisection) step, `sqrt(eps)` leaves, by quadratic convergence, an error of order
 /// `eps (1 - |u|)`; after a Halley step `cbrt(eps) / 10`, by cubic convergence, an error far below
 /// it. Then the absolute floor on the torque step, a few ulp. (quadratic, cubic, absolute).
+/// Written out, since every solve reads them and `cbrt` is a library call the compiler does not
+/// fold (it was 5 % of a CPU sweep); `tolerances_are_the_formulas` checks them against
+/// `(sqrt(eps), cbrt(eps) / 10, 4 eps)` of each precision's `EPSILON`.
 #[inline]
 pub fn newton_tolerances<R: Real>() -> (R, R, R) {
-    (R::from_f64(R::EPSILON.sqrt()), R::from_f64(R::EPSILON.cbrt() * 0.1), R::from_f64(4.0 * R::EPSILON))
+    let (quadratic, cubic, abs) = if R::BYTES == 8 { NEWTON_TOLERANCES_F64 } else { NEWTON_TOLERANCES_F32 };
+    (R::from_f64(quadratic), R::from_f64(cubic), R::from_f64(abs))
+}
+
+const NEWTON_TOLERANCES_F64: (f64, f64, f64) = (1.4901161193847656e-8, 6.05545445239334e-7, 8.881784197001252e-16);
+const NEWTON_TOLERANCES_F32: (f64, f64, f64) = (0.00034526698300124393, 0.0004921566601151848, 4.76837158203125e-7);
+
+#[cfg(test)]
+mod tolerance_tests {
+    #[test]
+    fn tolerances_are_the_formulas() {
+        for (eps, written) in [(f64::EPSILON, super::NEWTON_TOLERANCES_F64), (f32::EPSILON as f64, super::NEWTON_TOLERANCES_F32)] {
+            assert_eq!(written, (eps.sqrt(), eps.cbrt() * 0.1, 4.0 * eps));
+        }
+    }
 }
 
 /// `rho(t_n)` and the noise sine at t_n (f64: recurrences in the state; f32: afresh).
