@@ -1,0 +1,23 @@
+//! `flexsweep merge`: shard folders joined into the folder an unsharded run would have written.
+
+use std::path::PathBuf;
+
+#[derive(clap::Args)]
+pub struct MergeArgs {
+    /// Shard result folders.
+    #[arg(required = true)]
+    dirs: Vec<PathBuf>,
+    /// Output folder (never one of the shard folders).
+    #[arg(long)]
+    out: PathBuf,
+    /// Write into --out even when it holds files flexsweep did not write there (they may be
+    /// replaced); without it such a folder is refused.
+    #[arg(long)]
+    overwrite: bool,
+}
+
+pub fn cmd_merge(a: MergeArgs) -> Result<(), String> {
+    flexsweep::sweep::merge(&a.dirs, &a.out, a.overwrite).map(|n| {
+        println!("merged {n} instances from {} folders into {}", a.dirs.len(), a.out.display());
+    })
+}
