@@ -34,7 +34,7 @@ pub trait Real:
     /// portable `exp`/`sin` of [`crate::portable`] (f32: a recurrence would drift by n ulp over
     /// 1e5 steps) or carried by recurrences (f64, where that drift is negligible and WGSL's own
     /// transcendentals are unreliable: DESIGN.md §4).
-    const NATIVE_TIME_FUNCTIONS: bool;
+    const TIME_FUNCTIONS_AFRESH: bool;
     fn from_f64(x: f64) -> Self;
     fn to_f64(self) -> f64;
     fn sqrt(self) -> Self;
@@ -76,7 +76,7 @@ pub trait Real:
 impl Real for f64 {
     const NAME: &'static str = "f64";
     const BYTES: usize = 8;
-    const NATIVE_TIME_FUNCTIONS: bool = false;
+    const TIME_FUNCTIONS_AFRESH: bool = false;
     const EPSILON: f64 = f64::EPSILON;
     const MIN_EXP2: i32 = -1022;
     #[inline]
@@ -112,7 +112,7 @@ impl Real for f64 {
 impl Real for f32 {
     const NAME: &'static str = "f32";
     const BYTES: usize = 4;
-    const NATIVE_TIME_FUNCTIONS: bool = true;
+    const TIME_FUNCTIONS_AFRESH: bool = true;
     const EPSILON: f64 = f32::EPSILON as f64;
     const MIN_EXP2: i32 = -126;
     #[inline]

@@ -14,10 +14,21 @@ fn atanh_portable(x: real) -> real {
         scale = scale * real(2.0);
     }
     let y2 = y * y;
-    var s = real(1.0) / real(23.0);
-    for (var k = 21; k > 0; k = k - 2) {
-        s = s * y2 + real(1.0) / real(k);
-    }
+    // Horner form of y (1 + y2/3 + ... + y2^11/23). Each coefficient is `1.0 / k` in abstract
+    // float (f64) converted to real, as the mirror's `R::from_f64(1.0 / k)`: the same rounding in
+    // f32, and no division at run time.
+    var s = real(1.0 / 23.0);
+    s = s * y2 + real(1.0 / 21.0);
+    s = s * y2 + real(1.0 / 19.0);
+    s = s * y2 + real(1.0 / 17.0);
+    s = s * y2 + real(1.0 / 15.0);
+    s = s * y2 + real(1.0 / 13.0);
+    s = s * y2 + real(1.0 / 11.0);
+    s = s * y2 + real(1.0 / 9.0);
+    s = s * y2 + real(1.0 / 7.0);
+    s = s * y2 + real(1.0 / 5.0);
+    s = s * y2 + real(1.0 / 3.0);
+    s = s * y2 + real(1.0 / 1.0);
     return scale * y * s;
 }
 

@@ -1,5 +1,5 @@
 // Modal kernel, f32: time functions at the end of sub-step j of step n, afresh with the portable
-// exp/sin. Mirror: `sub_time_functions` in src/scheme/modal/step.rs, `Real::NATIVE_TIME_FUNCTIONS = true`.
+// exp/sin. Mirror: `sub_time_functions` in src/scheme/modal/step.rs, `Real::TIME_FUNCTIONS_AFRESH = true`.
 
 fn sub_time_functions(rec: ptr<function, vec3<real>>, n: u32, j: u32) -> vec2<real> {
     let arg_b = pr[P_NEG_BETA_DT] * real(n) + pr[P_NEG_BETA_H_SUB] * real(j + 1u);

@@ -1,6 +1,6 @@
 // Modal kernel, f64: time functions at the end of sub-step j of step n by local recurrences
 // (rec = exp(-beta t), cos and sin of omega_n t). Mirror: `sub_time_functions` in
-// src/scheme/modal/step.rs, `Real::NATIVE_TIME_FUNCTIONS = false`.
+// src/scheme/modal/step.rs, `Real::TIME_FUNCTIONS_AFRESH = false`.
 
 fn sub_time_functions(rec: ptr<function, vec3<real>>, n: u32, j: u32) -> vec2<real> {
     (*rec).x = (*rec).x * pr[P_RHO_Q_SUB];

@@ -78,7 +78,7 @@ impl<R: Real> Neg for Counted<R> {
 impl<R: Real> Real for Counted<R> {
     const NAME: &'static str = R::NAME;
     const BYTES: usize = R::BYTES;
-    const NATIVE_TIME_FUNCTIONS: bool = R::NATIVE_TIME_FUNCTIONS;
+    const TIME_FUNCTIONS_AFRESH: bool = R::TIME_FUNCTIONS_AFRESH;
     const EPSILON: f64 = R::EPSILON;
     const MIN_EXP2: i32 = R::MIN_EXP2;
     #[inline]

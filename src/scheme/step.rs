@@ -49,7 +49,7 @@ pub struct Evaluated<R> {
 /// from the portable `exp`/`sin` (f32, where a recurrence would drift by n ulp).
 #[inline]
 pub fn time_functions<R: Real>(pr: &[R], st: &[R], n: u32) -> (R, R) {
-    if R::NATIVE_TIME_FUNCTIONS {
+    if R::TIME_FUNCTIONS_AFRESH {
         let nn = R::from_f64(n as f64);
         let rho = pr[p::RHO_INF] + pr[p::RHO_SPAN] * exp_portable(pr[p::NEG_BETA_DT] * nn);
         (rho, pr[p::SINE_AMP] * sin_reduced(pr[p::SINE_W_DT] * nn))
@@ -192,7 +192,7 @@ pub fn advance<R: Real>(pr: &[R], st: &mut InstanceState<R>, setup: &BatchSetup,
         x[s::W0 + nodes + j] = v_half;
     }
     x[s::EM_PREV] = ev.e_m;
-    if !R::NATIVE_TIME_FUNCTIONS {
+    if !R::TIME_FUNCTIONS_AFRESH {
         x[s::RHO_P] = x[s::RHO_P] * pr[p::RHO_Q];
         let c = x[s::SINE_C];
         let sn = x[s::SINE_S];

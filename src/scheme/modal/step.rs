@@ -79,7 +79,7 @@ mod tolerance_tests {
 /// `rho(t_n)` and the noise sine at t_n (f64: recurrences in the state; f32: afresh).
 #[inline]
 pub fn time_functions<R: Real>(pr: &[R], st: &[R], n: u32) -> (R, R) {
-    if R::NATIVE_TIME_FUNCTIONS {
+    if R::TIME_FUNCTIONS_AFRESH {
         let nn = R::from_f64(n as f64);
         let rho = pr[p::RHO_INF] + pr[p::RHO_SPAN] * exp_portable(pr[p::NEG_BETA_DT] * nn);
         (rho, pr[p::SINE_AMP] * sin_reduced(pr[p::SINE_W_DT] * nn))
@@ -91,7 +91,7 @@ pub fn time_functions<R: Real>(pr: &[R], st: &[R], n: u32) -> (R, R) {
 /// Advances the f64 recurrences from t_n to t_{n+1}.
 #[inline]
 pub fn advance_time_functions<R: Real>(pr: &[R], st: &mut [R]) {
-    if !R::NATIVE_TIME_FUNCTIONS {
+    if !R::TIME_FUNCTIONS_AFRESH {
         st[s::RHO_P] = st[s::RHO_P] * pr[p::RHO_Q];
         let c = st[s::SINE_C];
         let sn = st[s::SINE_S];
@@ -105,7 +105,7 @@ pub fn advance_time_functions<R: Real>(pr: &[R], st: &mut [R]) {
 /// Returns (rho, sine) at the end of sub-step `j` (0-based).
 #[inline]
 pub fn sub_time_functions<R: Real>(pr: &[R], rec: &mut [R; 3], n: u32, j: u32) -> (R, R) {
-    if R::NATIVE_TIME_FUNCTIONS {
+    if R::TIME_FUNCTIONS_AFRESH {
         let arg_b = pr[p::NEG_BETA_DT] * R::from_f64(n as f64) + pr[p::NEG_BETA_H_SUB] * R::from_f64((j + 1) as f64);
         let rho = pr[p::RHO_INF] + pr[p::RHO_SPAN] * exp_portable(arg_b);
         let arg_s = pr[p::SINE_W_DT] * R::from_f64(n as f64) + pr[p::SINE_W_H_SUB] * R::from_f64((j + 1) as f64);
