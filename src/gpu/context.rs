@@ -97,7 +97,7 @@ pub struct GpuContext {
     /// Set by the device-lost callback.
     pub(crate) lost: Arc<Mutex<Option<String>>>,
     /// The last batch's buffers and bind groups, reused by every later batch they are large enough for.
-    pub(crate) buffers: Mutex<Option<super::runner::BatchBuffers>>,
+    pub(crate) buffers: Mutex<Option<super::buffers::BatchBuffers>>,
     /// The kernels' one bind-group layout and pipeline layout (both kernels, every path class), so
     /// that one set of bind groups serves every pipeline.
     pub(crate) bind_layout: wgpu::BindGroupLayout,
@@ -146,7 +146,7 @@ impl GpuContext {
             *lost_cb.lock().unwrap() = Some(format!("{reason:?}: {msg}"));
         });
         let dispatch_plan = super::runner::DispatchPlan::for_adapter(&summary.name, device_type == wgpu::DeviceType::Cpu);
-        let (bind_layout, pipeline_layout) = super::runner::kernel_layouts(&device);
+        let (bind_layout, pipeline_layout) = super::buffers::kernel_layouts(&device);
         Ok(Self {
             device,
             queue,

@@ -2,9 +2,12 @@
 //! chunked across dispatches, and readback. Nothing physical lives here: the kernel tables come
 //! prepared from [`crate::scheme`], and this module moves their bytes.
 
+mod buffers;
 mod context;
 mod runner;
+mod source;
 
 pub use context::{list_adapters, AdapterSummary, GpuContext, GpuError};
-pub use runner::{batch_kernel, kernel_source, modal_kernel_source, run_batch, StepUniforms, KERNEL_NAME, MODAL_KERNEL_NAME, WORKGROUP_SIZE};
-pub(crate) use runner::largest_row_bytes;
+pub use runner::{run_batch, StepUniforms, WORKGROUP_SIZE};
+pub use source::{batch_kernel, kernel_source, modal_kernel_source, KERNEL_NAME, MODAL_KERNEL_NAME};
+pub(crate) use buffers::largest_row_bytes;

@@ -1,20 +1,18 @@
-//! One batch on the GPU: kernel source, pipeline (built once per precision and node count),
-//! struct-of-arrays buffers, the time loop chunked over dispatches and submissions (see
+//! One batch on the GPU: pipeline (built once per precision and node count), the
+//! struct-of-arrays uploads, the time loop chunked over dispatches and submissions (see
 //! [`DispatchPlan`]), readback of metrics and of the captured trajectories only.
 
+use super::buffers::{largest_row_bytes, BatchBuffers, BufferSizes};
 use super::context::{GpuContext, GpuError};
+use super::source::batch_kernel;
 use crate::metrics::{metrics_init, slot};
 use crate::real::Real;
-use crate::scheme::layout::{wgsl_constants, TRAJ_COLUMNS};
+use crate::scheme::layout::TRAJ_COLUMNS;
 use crate::scheme::mirror::BatchResult;
 use crate::scheme::modal::layout::PathClass;
 use crate::scheme::{BatchSetup, KernelBatch, KernelScheme};
 use crate::metrics::Metrics;
 
-/// Entry point of `shaders/step.wgsl` (FD).
-pub const KERNEL_NAME: &str = "step_main";
-/// Entry point of `shaders/modal.wgsl`.
-pub const MODAL_KERNEL_NAME: &str = "modal_main";
 /// Threads per workgroup (`@workgroup_size` in the shader).
 pub const WORKGROUP_SIZE: u32 = 64;
 /// How a batch's time loop is cut into dispatches and submissions on an adapter.
@@ -78,137 +76,6 @@ pub struct StepUniforms {
     pub pair_budget: u32,
 }
 
-/// The complete WGSL source of the FD step kernel for precision `R` and `nodes` FD nodes.
-pub fn kernel_source<R: Real>(nodes: usize) -> String {
-    let mut src = wgsl_constants();
-    src.push_str(&format!("const NODES: u32 = {nodes}u;\n"));
-    for part in [precision_prelude::<R>().as_str(), SHARED_PARTS, include_str!("../../shaders/step.wgsl")] {
-        src.push('\n');
-        src.push_str(part);
-    }
-    src
-}
-
-/// The complete WGSL source of the modal kernel for precision `R` and `slots` mode slots.
-pub fn modal_kernel_source<R: Real>(slots: usize) -> String {
-    use crate::scheme::modal::step::{newton_tolerances, NEWTON_MAX_ITER};
-    let mut src = crate::scheme::modal::layout::wgsl_constants(slots);
-    let (rel, rel_cubic, abs) = newton_tolerances::<R>();
-    src.push_str(&format!("const NEWTON_MAX_ITER: u32 = {NEWTON_MAX_ITER}u;\n"));
-    let lit = |x: R| if R::BYTES == 8 { format!("{:?}lf", x.to_f64()) } else { format!("{:?}f", x.to_f64() as f32) };
-    let sub_time = if R::BYTES == 8 {
-        include_str!("../../shaders/shared/modal_time_f64.wgsl")
-    } else {
-        include_str!("../../shaders/shared/modal_time_f32.wgsl")
-    };
-    for part in [precision_prelude::<R>().as_str(), sub_time, SHARED_PARTS, include_str!("../../shaders/modal.wgsl")] {
-        src.push('\n');
-        src.push_str(part);
-    }
-    src.push_str(&format!("\nconst NEWTON_REL: real = {};\nconst HALLEY_REL: real = {};\nconst NEWTON_ABS: real = {};\n", lit(rel), lit(rel_cubic), lit(abs)));
-    unroll_constant_loops(&src)
-}
-
-/// The loop header the unroller knows, up to its bound: `for (var k = 0u; k < BOUND; k = k + 1u) {`.
-const LOOP_HEAD: &str = "for (var k = 0u; k < ";
-const LOOP_TAIL: &str = "; k = k + 1u) {";
-
-/// Unrolls every loop `for (var k = 0u; k < BOUND; k = k + 1u) { body }` whose BOUND is a `u32`
-/// constant of the generated source (or a product `A * B` of two) into blocks
-/// `{ let k = 0u; body } { let k = 1u; body } ...`; other loops are left as written. With constant
-/// indices the private arrays (the instance's tables, state, modes and metrics) stay in registers
-/// on drivers that keep dynamically indexed private arrays in memory (lavapipe: unrolling the mode
-/// loops made the modal kernel 1.6-2x faster, unrolling the table loads and stores as well another
-/// 1.25-1.6x). Same operations in the same order, so the mirror's loops are still its mirror.
-fn unroll_constant_loops(src: &str) -> String {
-    let consts: std::collections::HashMap<&str, usize> = src
-        .lines()
-        .filter_map(|l| {
-            let (name, rest) = l.trim().strip_prefix("const ")?.split_once(": u32 = ")?;
-            Some((name, rest.strip_suffix("u;")?.parse().ok()?))
-        })
-        .collect();
-    unroll_loops_with(src, &|bound: &str| match bound.split_once('*') {
-        Some((a, b)) => Some(consts.get(a.trim())? * consts.get(b.trim())?),
-        None => consts.get(bound.trim()).copied(),
-    })
-}
-
-fn unroll_loops_with(src: &str, bound_value: &dyn Fn(&str) -> Option<usize>) -> String {
-    let mut out = String::with_capacity(src.len() * 2);
-    let mut rest = src;
-    while let Some(start) = rest.find(LOOP_HEAD) {
-        let after = &rest[start + LOOP_HEAD.len()..];
-        let count = after.find(LOOP_TAIL).filter(|&end| !after[..end].contains(['\n', ';'])).and_then(|end| Some((end, bound_value(&after[..end])?)));
-        let Some((bound_len, count)) = count else {
-            out.push_str(&rest[..start + LOOP_HEAD.len()]);
-            rest = after;
-            continue;
-        };
-        out.push_str(&rest[..start]);
-        let body_start = start + LOOP_HEAD.len() + bound_len + LOOP_TAIL.len();
-        let mut depth = 1usize;
-        let mut end = rest.len();
-        for (i, ch) in rest[body_start..].char_indices() {
-            match ch {
-                '{' => depth += 1,
-                '}' => depth -= 1,
-                _ => {}
-            }
-            if depth == 0 {
-                end = body_start + i;
-                break;
-            }
-        }
-        assert!(end < rest.len(), "unbalanced braces in a kernel loop body");
-        let body = unroll_loops_with(&rest[body_start..end], bound_value);
-        for k in 0..count {
-            out.push_str(&format!("{{ let k = {k}u;{body}}}\n"));
-        }
-        rest = &rest[end + 1..];
-    }
-    out.push_str(rest);
-    out
-}
-
-/// The shared WGSL parts every kernel uses, in dependency order.
-const SHARED_PARTS: &str = concat!(
-    include_str!("../../shaders/shared/noise.wgsl"),
-    "\n",
-    include_str!("../../shaders/shared/envelope.wgsl"),
-    "\n",
-    include_str!("../../shaders/shared/control.wgsl"),
-    "\n",
-    include_str!("../../shaders/shared/metrics.wgsl"),
-);
-
-/// The precision prelude: the scalar type and the time functions (the portable exp/sin serve the
-/// f32 time functions only; f64 uses recurrences).
-fn precision_prelude<R: Real>() -> String {
-    if R::BYTES == 8 {
-        include_str!("../../shaders/shared/prelude_f64.wgsl").to_string()
-    } else {
-        format!("{}\n{}", include_str!("../../shaders/shared/prelude_f32.wgsl"), include_str!("../../shaders/shared/portable.wgsl"))
-    }
-}
-
-/// Kernel source and entry point for a batch's scheme.
-pub fn batch_kernel<R: Real>(setup: &BatchSetup) -> (String, &'static str) {
-    match setup.scheme {
-        KernelScheme::Fd => (kernel_source::<R>(setup.nodes), KERNEL_NAME),
-        KernelScheme::Modal => (modal_kernel_source::<R>(setup.slots), MODAL_KERNEL_NAME),
-    }
-}
-
-/// Bytes per instance of the largest per-instance buffer, for batch sizing.
-pub(crate) fn largest_row_bytes<R: Real>(setup: &BatchSetup) -> u64 {
-    let b = R::BYTES as u64;
-    [setup.param_count() as u64 * b, setup.uparam_count() as u64 * 4, setup.state_count() as u64 * b, slot::COUNT as u64 * b, setup.ring_slots as u64 * b]
-        .into_iter()
-        .max()
-        .unwrap()
-}
-
 fn soa<T: Copy + Default>(rows: &[T], width: usize, n: usize, f: impl Fn(T) -> T) -> Vec<T> {
     let mut out = vec![T::default(); width * n];
     for i in 0..n {
@@ -243,104 +110,6 @@ fn pipeline_key(setup: &BatchSetup, precision: &str, variant: Variant) -> (Strin
     let class = variant.class.map(|c| format!("-{}", c.name())).unwrap_or_default();
     let stall = if variant.stall { "-stall" } else { "" };
     (format!("{}-{precision}{class}{stall}", setup.scheme.name()), setup.nodes.max(setup.slots))
-}
-
-/// What decides whether a batch can reuse the previous batch's buffers: they must be at least
-/// this large (the kernel indexes them with the batch's own instance count, so a larger buffer
-/// serves a smaller batch).
-#[derive(Debug, Clone, PartialEq)]
-pub(crate) struct BufferSizes {
-    /// Bytes of params, uparams, state, metrics, ring, traj, resume.
-    bytes: [u64; 7],
-    uniform_slots: u64,
-}
-
-impl BufferSizes {
-    fn holds(&self, need: &BufferSizes) -> bool {
-        self.uniform_slots >= need.uniform_slots && self.bytes.iter().zip(need.bytes).all(|(&have, want)| have >= want)
-    }
-}
-
-/// The bindings of both kernels (`shaders/step.wgsl`, `shaders/modal.wgsl`): the dispatch uniform,
-/// then params, uparams (read-only), state, metrics, ring, traj, resume (read-write; resume is the
-/// modal kernel's only and unused by the FD kernel).
-pub(crate) fn kernel_layouts(dev: &wgpu::Device) -> (wgpu::BindGroupLayout, wgpu::PipelineLayout) {
-    let entry = |binding: u32, ty: wgpu::BufferBindingType| wgpu::BindGroupLayoutEntry {
-        binding,
-        visibility: wgpu::ShaderStages::COMPUTE,
-        ty: wgpu::BindingType::Buffer { ty, has_dynamic_offset: false, min_binding_size: None },
-        count: None,
-    };
-    let storage = |binding: u32, read_only: bool| entry(binding, wgpu::BufferBindingType::Storage { read_only });
-    let entries = [
-        entry(0, wgpu::BufferBindingType::Uniform),
-        storage(1, true),
-        storage(2, true),
-        storage(3, false),
-        storage(4, false),
-        storage(5, false),
-        storage(6, false),
-        storage(7, false),
-    ];
-    let bind = dev.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor { label: Some("kernel bindings"), entries: &entries });
-    let pipe = dev.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor { label: Some("kernel"), bind_group_layouts: &[Some(&bind)], immediate_size: 0 });
-    (bind, pipe)
-}
-
-/// One batch's device buffers and bind groups, owned by the [`GpuContext`] and kept for later
-/// batches they are large enough for.
-pub(crate) struct BatchBuffers {
-    sizes: BufferSizes,
-    /// params, uparams, state, metrics, ring, traj, resume (bindings 1-7).
-    storage: [wgpu::Buffer; 7],
-    /// One uniform slot per dispatch of a submission, `align` bytes apart (binding 0).
-    uniform: wgpu::Buffer,
-    align: u64,
-    /// One bind group per uniform slot.
-    binds: Vec<wgpu::BindGroup>,
-}
-
-impl BatchBuffers {
-    fn new(ctx: &GpuContext, sizes: BufferSizes, entry: &str, batch: usize) -> Result<Self, GpuError> {
-        let dev = &ctx.device;
-        let scope = dev.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
-        let labels = ["params", "uparams", "state", "metrics", "ring", "traj", "resume"];
-        let storage = std::array::from_fn(|k| {
-            dev.create_buffer(&wgpu::BufferDescriptor {
-                label: Some(labels[k]),
-                // wgpu needs a size that is a multiple of 4 and not 0.
-                size: sizes.bytes[k].max(4).next_multiple_of(4),
-                usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::COPY_DST,
-                mapped_at_creation: false,
-            })
-        });
-        // One uniform slot per dispatch of a submission, each with its own bind group (the
-        // pipeline's layout is derived from the shader, so per-dispatch offsets are static
-        // bindings). A slot is rewritten only for a later submission: `write_buffer` is ordered on
-        // the queue after the submissions already made, so the one in flight keeps its values.
-        let align = (std::mem::size_of::<StepUniforms>() as u64).next_multiple_of(ctx.limits.min_uniform_buffer_offset_alignment as u64);
-        let uniform = dev.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("dispatch"),
-            size: align * sizes.uniform_slots,
-            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
-            mapped_at_creation: false,
-        });
-        if let Some(err) = pollster::block_on(scope.pop()) {
-            return Err(GpuError::Kernel { kernel: entry.into(), batch, why: format!("buffer allocation failed: {err}") });
-        }
-        let layout = &ctx.bind_layout;
-        let binds = (0..sizes.uniform_slots)
-            .map(|k| {
-                let slot = wgpu::BufferBinding { buffer: &uniform, offset: k * align, size: wgpu::BufferSize::new(std::mem::size_of::<StepUniforms>() as u64) };
-                let mut entries = vec![wgpu::BindGroupEntry { binding: 0, resource: wgpu::BindingResource::Buffer(slot) }];
-                for (i, b) in storage.iter().enumerate() {
-                    entries.push(wgpu::BindGroupEntry { binding: i as u32 + 1, resource: b.as_entire_binding() });
-                }
-                dev.create_bind_group(&wgpu::BindGroupDescriptor { label: Some("step"), layout, entries: &entries })
-            })
-            .collect();
-        Ok(Self { sizes, storage, uniform, align, binds })
-    }
 }
 
 fn pipeline(ctx: &GpuContext, setup: &BatchSetup, precision: &str, variant: Variant, source: &str, entry: &'static str, batch: usize) -> Result<wgpu::ComputePipeline, GpuError> {
@@ -642,33 +411,4 @@ fn run_batch_with<R: Real>(
     }
     let metrics = raw_metrics.iter().map(|m| Metrics::from_slots(m)).collect();
     Ok(BatchResult { metrics, raw_metrics, trajectories })
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn constant_loops_are_unrolled_and_others_kept() {
-        let src = "const N: u32 = 2u;\nconst M: u32 = 3u;\nfn f() {\n    for (var k = 0u; k < N; k = k + 1u) { a[k] = 1.0; for (var k = 0u; k < M; k = k + 1u) { b[k] = 2.0; } }\n    for (var k = 0u; k < n_runtime; k = k + 1u) { c[k] = 0.0; }\n    for (var k = 0u; k < N * M; k = k + 1u) { d[k] = 3.0; }\n}\n";
-        let out = unroll_constant_loops(src);
-        // Two outer copies, each with three inner copies; the runtime-bound loop is untouched.
-        assert_eq!(out.matches("a[k] = 1.0;").count(), 2);
-        assert_eq!(out.matches("b[k] = 2.0;").count(), 6);
-        assert_eq!(out.matches("d[k] = 3.0;").count(), 6);
-        assert!(out.contains("for (var k = 0u; k < n_runtime; k = k + 1u) { c[k] = 0.0; }"));
-        assert!(out.contains("{ let k = 1u; a[k] = 1.0; { let k = 0u; b[k] = 2.0; }"));
-        assert!(out.contains("{ let k = 2u; b[k] = 2.0; }"));
-        assert!(!out.contains("k < N;") && !out.contains("k < M;") && !out.contains("k < N * M;"));
-    }
-
-    #[test]
-    fn the_modal_kernel_keeps_no_loop_over_a_constant_bound() {
-        for slots in [2, 9] {
-            let src = modal_kernel_source::<f64>(slots);
-            for bound in ["MODE_SLOTS;", "P_MODE0;", "MODE_SLOTS * MC;", "U_COUNT;", "S_X0;", "M_COUNT;"] {
-                assert!(!src.contains(&format!("{LOOP_HEAD}{bound}")), "loop over {bound} left rolled ({slots} slots)");
-            }
-        }
-    }
 }

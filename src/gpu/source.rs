@@ -1,0 +1,163 @@
+//! Kernel source assembly: the complete WGSL of each kernel for a precision and a node or
+//! mode-slot count (generated constants, precision prelude, the shared parts, the kernel file),
+//! and the unroller of loops over constant bounds the modal kernel is passed through.
+
+use crate::real::Real;
+use crate::scheme::layout::wgsl_constants;
+use crate::scheme::{BatchSetup, KernelScheme};
+
+/// Entry point of `shaders/step.wgsl` (FD).
+pub const KERNEL_NAME: &str = "step_main";
+/// Entry point of `shaders/modal.wgsl`.
+pub const MODAL_KERNEL_NAME: &str = "modal_main";
+
+/// The complete WGSL source of the FD step kernel for precision `R` and `nodes` FD nodes.
+pub fn kernel_source<R: Real>(nodes: usize) -> String {
+    let mut src = wgsl_constants();
+    src.push_str(&format!("const NODES: u32 = {nodes}u;\n"));
+    for part in [precision_prelude::<R>().as_str(), SHARED_PARTS, include_str!("../../shaders/step.wgsl")] {
+        src.push('\n');
+        src.push_str(part);
+    }
+    src
+}
+
+/// The complete WGSL source of the modal kernel for precision `R` and `slots` mode slots.
+pub fn modal_kernel_source<R: Real>(slots: usize) -> String {
+    use crate::scheme::modal::step::{newton_tolerances, NEWTON_MAX_ITER};
+    let mut src = crate::scheme::modal::layout::wgsl_constants(slots);
+    let (rel, rel_cubic, abs) = newton_tolerances::<R>();
+    src.push_str(&format!("const NEWTON_MAX_ITER: u32 = {NEWTON_MAX_ITER}u;\n"));
+    let lit = |x: R| if R::BYTES == 8 { format!("{:?}lf", x.to_f64()) } else { format!("{:?}f", x.to_f64() as f32) };
+    let sub_time = if R::BYTES == 8 {
+        include_str!("../../shaders/shared/modal_time_f64.wgsl")
+    } else {
+        include_str!("../../shaders/shared/modal_time_f32.wgsl")
+    };
+    for part in [precision_prelude::<R>().as_str(), sub_time, SHARED_PARTS, include_str!("../../shaders/modal.wgsl")] {
+        src.push('\n');
+        src.push_str(part);
+    }
+    src.push_str(&format!("\nconst NEWTON_REL: real = {};\nconst HALLEY_REL: real = {};\nconst NEWTON_ABS: real = {};\n", lit(rel), lit(rel_cubic), lit(abs)));
+    unroll_constant_loops(&src)
+}
+
+/// The loop header the unroller knows, up to its bound: `for (var k = 0u; k < BOUND; k = k + 1u) {`.
+const LOOP_HEAD: &str = "for (var k = 0u; k < ";
+const LOOP_TAIL: &str = "; k = k + 1u) {";
+
+/// Unrolls every loop `for (var k = 0u; k < BOUND; k = k + 1u) { body }` whose BOUND is a `u32`
+/// constant of the generated source (or a product `A * B` of two) into blocks
+/// `{ let k = 0u; body } { let k = 1u; body } ...`; other loops are left as written. With constant
+/// indices the private arrays (the instance's tables, state, modes and metrics) stay in registers
+/// on drivers that keep dynamically indexed private arrays in memory (lavapipe: unrolling the mode
+/// loops made the modal kernel 1.6-2x faster, unrolling the table loads and stores as well another
+/// 1.25-1.6x). Same operations in the same order, so the mirror's loops are still its mirror.
+fn unroll_constant_loops(src: &str) -> String {
+    let consts: std::collections::HashMap<&str, usize> = src
+        .lines()
+        .filter_map(|l| {
+            let (name, rest) = l.trim().strip_prefix("const ")?.split_once(": u32 = ")?;
+            Some((name, rest.strip_suffix("u;")?.parse().ok()?))
+        })
+        .collect();
+    unroll_loops_with(src, &|bound: &str| match bound.split_once('*') {
+        Some((a, b)) => Some(consts.get(a.trim())? * consts.get(b.trim())?),
+        None => consts.get(bound.trim()).copied(),
+    })
+}
+
+fn unroll_loops_with(src: &str, bound_value: &dyn Fn(&str) -> Option<usize>) -> String {
+    let mut out = String::with_capacity(src.len() * 2);
+    let mut rest = src;
+    while let Some(start) = rest.find(LOOP_HEAD) {
+        let after = &rest[start + LOOP_HEAD.len()..];
+        let count = after.find(LOOP_TAIL).filter(|&end| !after[..end].contains(['\n', ';'])).and_then(|end| Some((end, bound_value(&after[..end])?)));
+        let Some((bound_len, count)) = count else {
+            out.push_str(&rest[..start + LOOP_HEAD.len()]);
+            rest = after;
+            continue;
+        };
+        out.push_str(&rest[..start]);
+        let body_start = start + LOOP_HEAD.len() + bound_len + LOOP_TAIL.len();
+        let mut depth = 1usize;
+        let mut end = rest.len();
+        for (i, ch) in rest[body_start..].char_indices() {
+            match ch {
+                '{' => depth += 1,
+                '}' => depth -= 1,
+                _ => {}
+            }
+            if depth == 0 {
+                end = body_start + i;
+                break;
+            }
+        }
+        assert!(end < rest.len(), "unbalanced braces in a kernel loop body");
+        let body = unroll_loops_with(&rest[body_start..end], bound_value);
+        for k in 0..count {
+            out.push_str(&format!("{{ let k = {k}u;{body}}}\n"));
+        }
+        rest = &rest[end + 1..];
+    }
+    out.push_str(rest);
+    out
+}
+
+/// The shared WGSL parts every kernel uses, in dependency order.
+const SHARED_PARTS: &str = concat!(
+    include_str!("../../shaders/shared/noise.wgsl"),
+    "\n",
+    include_str!("../../shaders/shared/envelope.wgsl"),
+    "\n",
+    include_str!("../../shaders/shared/control.wgsl"),
+    "\n",
+    include_str!("../../shaders/shared/metrics.wgsl"),
+);
+
+/// The precision prelude: the scalar type and the time functions (the portable exp/sin serve the
+/// f32 time functions only; f64 uses recurrences).
+fn precision_prelude<R: Real>() -> String {
+    if R::BYTES == 8 {
+        include_str!("../../shaders/shared/prelude_f64.wgsl").to_string()
+    } else {
+        format!("{}\n{}", include_str!("../../shaders/shared/prelude_f32.wgsl"), include_str!("../../shaders/shared/portable.wgsl"))
+    }
+}
+
+/// Kernel source and entry point for a batch's scheme.
+pub fn batch_kernel<R: Real>(setup: &BatchSetup) -> (String, &'static str) {
+    match setup.scheme {
+        KernelScheme::Fd => (kernel_source::<R>(setup.nodes), KERNEL_NAME),
+        KernelScheme::Modal => (modal_kernel_source::<R>(setup.slots), MODAL_KERNEL_NAME),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn constant_loops_are_unrolled_and_others_kept() {
+        let src = "const N: u32 = 2u;\nconst M: u32 = 3u;\nfn f() {\n    for (var k = 0u; k < N; k = k + 1u) { a[k] = 1.0; for (var k = 0u; k < M; k = k + 1u) { b[k] = 2.0; } }\n    for (var k = 0u; k < n_runtime; k = k + 1u) { c[k] = 0.0; }\n    for (var k = 0u; k < N * M; k = k + 1u) { d[k] = 3.0; }\n}\n";
+        let out = unroll_constant_loops(src);
+        // Two outer copies, each with three inner copies; the runtime-bound loop is untouched.
+        assert_eq!(out.matches("a[k] = 1.0;").count(), 2);
+        assert_eq!(out.matches("b[k] = 2.0;").count(), 6);
+        assert_eq!(out.matches("d[k] = 3.0;").count(), 6);
+        assert!(out.contains("for (var k = 0u; k < n_runtime; k = k + 1u) { c[k] = 0.0; }"));
+        assert!(out.contains("{ let k = 1u; a[k] = 1.0; { let k = 0u; b[k] = 2.0; }"));
+        assert!(out.contains("{ let k = 2u; b[k] = 2.0; }"));
+        assert!(!out.contains("k < N;") && !out.contains("k < M;") && !out.contains("k < N * M;"));
+    }
+
+    #[test]
+    fn the_modal_kernel_keeps_no_loop_over_a_constant_bound() {
+        for slots in [2, 9] {
+            let src = modal_kernel_source::<f64>(slots);
+            for bound in ["MODE_SLOTS;", "P_MODE0;", "MODE_SLOTS * MC;", "U_COUNT;", "S_X0;", "M_COUNT;"] {
+                assert!(!src.contains(&format!("{LOOP_HEAD}{bound}")), "loop over {bound} left rolled ({slots} slots)");
+            }
+        }
+    }
+}
