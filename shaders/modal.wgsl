@@ -11,7 +11,7 @@
 // The host prepends the generated layout constants (src/scheme/modal/layout.rs), the precision
 // prelude and the shared files, and unrolls every `for (var k = 0u; k < BOUND; k = k + 1u)` loop
 // whose BOUND is a generated constant (MODE_SLOTS, P_MODE0, MODE_SLOTS * MC, ...;
-// `unroll_constant_loops` in src/gpu/runner.rs: constant indices keep the private arrays in
+// `unroll_constant_loops` in src/gpu/source.rs: constant indices keep the private arrays in
 // registers; keep that header exactly as written).
 //
 // Buffers are struct-of-arrays: entry k of instance i lives at k * dispatch.n_instances + i.
