@@ -77,7 +77,15 @@ fn kernel_tier_gpu_matches_cpu_for_the_paper_cases() {
                     _ => panic!("{law} und={und} {name}: {x:?} vs {y:?}"),
                 }
             }
-            assert_eq!(a.trajectories[0].len(), b.trajectories[0].len());
+            // The trajectory too, sample by sample and column by column, within the same bounds.
+            let (ta, tb) = (&a.trajectories[0], &b.trajectories[0]);
+            assert!(ta.len() > 100 && ta.len() == tb.len(), "{law} und={und}: {} vs {} samples", ta.len(), tb.len());
+            for (k, (ra, rb)) in ta.iter().zip(tb).enumerate() {
+                for (c, name) in flexsweep::scheme::layout::TRAJ_COLUMNS.iter().enumerate() {
+                    let tol = flexsweep::conform::tolerance(Precision::F64, name);
+                    assert!((ra[c] - rb[c]).abs() <= tol.abs + tol.rel * rb[c].abs(), "{law} und={und} sample {k} {name}: gpu {} cpu {}", ra[c], rb[c]);
+                }
+            }
         }
     }
 }
@@ -199,8 +207,9 @@ fn shared_functions_agree_with_the_mirror_over_their_ranges() {
 }
 
 /// Regression: lavapipe silently dropped single dispatches of ~0.5 s (64 instances x 20001 steps
-/// came back with no sample folded). Dispatches are now sized by measured time; the run must
-/// complete and agree with the mirror.
+/// came back with no sample folded). Dispatches now have a step budget per adapter
+/// (`DispatchPlan`: at most 1024 steps on lavapipe); the run must complete and agree with the
+/// mirror.
 #[test]
 fn long_runs_complete_in_time_sized_dispatches() {
     let Some(g) = gpu() else { return };
