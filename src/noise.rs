@@ -85,16 +85,53 @@ mod tests {
         assert!((var - 1.0).abs() < 0.016, "var {var}");
     }
 
+    /// The exact value of a knot (scale 1), from the integer parts of the four uniforms:
+    /// (sum of four 24-bit integers - 2^25) 2^-24.
+    fn exact_knot(key: u32, k: u32) -> f64 {
+        let base = hash_u32(key ^ hash_u32(k));
+        let m: i64 = (0..4u32).map(|i| (hash_u32(base.wrapping_add(i)) >> 8) as i64).sum();
+        (m - (1 << 25)) as f64 / 16_777_216.0
+    }
+
+    /// The f64 knot is exact (every partial sum is a multiple of 2^-24 below 4: 26 bits), so it
+    /// equals the integer formula bit for bit; the f32 knot equals, bit for bit, the WGSL formula
+    /// of `shaders/shared/noise.wgsl` transcribed here in f32 (same operation order). These are
+    /// the "same bits on every backend" of the module doc, in each precision.
     #[test]
-    fn f32_and_f64_agree_bitwise_on_knots() {
+    #[allow(clippy::excessive_precision)] // the WGSL literal for 2^-24, verbatim
+    fn f64_knots_are_exact_and_f32_knots_follow_the_wgsl_order_bitwise() {
         let key = noise_key(1, 42);
         for k in 0..1000 {
-            let a: f32 = knot_value(key, k, 1.0);
             let b: f64 = knot_value(key, k, 1.0);
-            // The sum of four 24-bit uniforms is exact in f32 only up to rounding of the last bits.
-            assert!((a as f64 - b).abs() < 1e-6);
+            assert_eq!(b.to_bits(), exact_knot(key, k).to_bits(), "f64 knot {k}: {b} vs {}", exact_knot(key, k));
+            let base = hash_u32(key ^ hash_u32(k));
+            let u = |i: u32| (hash_u32(base.wrapping_add(i)) >> 8) as f32 * 5.960464477539063e-8f32;
+            let wgsl: f32 = ((u(0) + u(1)) + (u(2) + u(3)) - 2.0f32) * 1.0f32;
+            let a: f32 = knot_value(key, k, 1.0);
+            assert_eq!(a.to_bits(), wgsl.to_bits(), "f32 knot {k}: {a} vs WGSL order {wgsl}");
         }
         assert_ne!(noise_key(1, 0), noise_key(1, 1));
         assert_ne!(noise_key(1, 0), noise_key(2, 0));
+    }
+
+    /// f32 and f64 knots are not bitwise equal (about 2/3 of them differ in the last bit): f32
+    /// rounds the sums. Bound, with a = u0 + u1, b = u2 + u3 exact multiples of 2^-24 in [0, 2):
+    /// fl(a), fl(b) err by at most 2^-24 each (half the spacing 2^-23 of [1, 2)); their sum, below
+    /// 4, by at most 2^-23 (half of 2^-22); subtracting 2 is exact when the sum is >= 1 (Sterbenz)
+    /// and otherwise errs by at most 2^-24 with everything before exact. Total <= 4 x 2^-24 (scale
+    /// 1 is exact). Measured 3 x 2^-24 over these 1000 knots.
+    #[test]
+    fn f32_knots_are_the_f64_knots_to_f32_rounding() {
+        let key = noise_key(1, 42);
+        let tol = 4.0 / 16_777_216.0;
+        let mut differ = 0;
+        for k in 0..1000 {
+            let a: f32 = knot_value(key, k, 1.0);
+            let b: f64 = knot_value(key, k, 1.0);
+            assert!((a as f64 - b).abs() <= tol, "knot {k}: f32 {a} vs f64 {b}");
+            differ += (a as f64 != b) as u32;
+        }
+        // The f32 path does round (else this test would be the bitwise one).
+        assert!(differ > 0);
     }
 }

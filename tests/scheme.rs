@@ -9,6 +9,7 @@
 use flexsweep::engine::simulate_kernel;
 use flexsweep::metrics::Metrics;
 use flexsweep::params::{Instance, KernelScheme, Law, Numerics, PidGains, Plant, PpcGains};
+use flexsweep::sampling::SplitMix64;
 use flexsweep::scheme::layout::{p, s, u};
 use flexsweep::scheme::mirror::{param_row, run_mirror};
 use flexsweep::scheme::step::{
@@ -317,21 +318,10 @@ fn second_order_in_time_with_torque_delay() {
 // 4. Stability of the automatic step over a batch of different plants
 // ---------------------------------------------------------------------------------------------
 
-/// A deterministic generator for the plant draws (64-bit LCG, top 53 bits).
-struct Lcg(u64);
-impl Lcg {
-    fn next(&mut self) -> f64 {
-        self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-        (self.0 >> 11) as f64 / (1u64 << 53) as f64
-    }
-    fn range(&mut self, a: f64, b: f64) -> f64 {
-        a + (b - a) * self.next()
-    }
-}
-
 /// Plants spanning l in [2, 10] m, EI in [20, 500] N m^2, rho_m in [5, 50] kg/m, Ih in
 /// [10, 1000] kg m^2, r in [0, 1] m: the corners that make the beam and the hub rows of the bound
-/// largest, then random draws. Index 0 is the stiffest (short, stiff, light beam on a light hub).
+/// largest, then 11 uniform draws from the crate's `SplitMix64` (the generator the sweeps use). Index
+/// 0 is the stiffest (short, stiff, light beam on a light hub).
 fn plants() -> Vec<Plant> {
     let mut v = vec![
         Plant { l: 2.0, ei: 500.0, rho_m: 5.0, ih: 10.0, r: 1.0 },
@@ -340,9 +330,9 @@ fn plants() -> Vec<Plant> {
         Plant { l: 10.0, ei: 500.0, rho_m: 5.0, ih: 10.0, r: 1.0 },
         Plant { l: 2.0, ei: 20.0, rho_m: 50.0, ih: 10.0, r: 1.0 },
     ];
-    let mut g = Lcg(0x5eed_1234);
+    let mut g = SplitMix64::new(0x5eed_1234);
     for _ in 0..11 {
-        v.push(Plant { l: g.range(2.0, 10.0), ei: g.range(20.0, 500.0), rho_m: g.range(5.0, 50.0), ih: g.range(10.0, 1000.0), r: g.range(0.0, 1.0) });
+        v.push(Plant { l: g.uniform(2.0, 10.0), ei: g.uniform(20.0, 500.0), rho_m: g.uniform(5.0, 50.0), ih: g.uniform(10.0, 1000.0), r: g.uniform(0.0, 1.0) });
     }
     v
 }
@@ -452,7 +442,7 @@ fn free_run(inst: &Instance, nodes: usize, dt_override: Option<f64>, steps: u32,
     let (m, k) = discrete_system(&inst.plant, &pr0, nodes, 0.0);
     let omega_true = max_eigenvalue(&m, &k).sqrt();
     let dt = dt_override.unwrap_or(batch.setup.dt);
-    let mut g = Lcg(seed);
+    let mut g = SplitMix64::new(seed);
     let setup = batch.setup;
     let (mut h0, mut hmin, mut hmax) = (0.0, f64::MAX, 0.0f64);
     drive(
@@ -460,10 +450,10 @@ fn free_run(inst: &Instance, nodes: usize, dt_override: Option<f64>, steps: u32,
         0,
         |st| {
             st.state[s::E] = 0.0;
-            st.state[s::EDOT] = g.range(-0.01, 0.01);
+            st.state[s::EDOT] = g.uniform(-0.01, 0.01);
             for j in 0..nodes {
-                st.state[s::W0 + j] = g.range(-0.01, 0.01) * inst.plant.l;
-                st.state[s::W0 + nodes + j] = g.range(-0.01, 0.01);
+                st.state[s::W0 + j] = g.uniform(-0.01, 0.01) * inst.plant.l;
+                st.state[s::W0 + nodes + j] = g.uniform(-0.01, 0.01);
             }
         },
         |pr| {
