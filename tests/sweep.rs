@@ -222,15 +222,9 @@ fn same_metrics_whatever_the_batch_size_shards_or_threads() {
     let m2 = d.path().join("m2");
     let err = run_err(&["merge", shards[0].to_str().unwrap(), shards[0].to_str().unwrap(), "--out", m2.to_str().unwrap()]);
     assert!(err.contains(&format!("shard 1/3 given twice ({})", shards[0].display())), "{err}");
-    // No result file in --out. Not "nothing at all": `merge` claims --out (its `.flexsweep`
-    // marker) and copies each shard's trajectories as it reads it, so the first copy's
-    // trajectories/ is already there when the second copy is refused (a defect of `merge`, which
-    // checks the shards one by one while copying; this test does not pin it).
-    let written: Vec<String> = std::fs::read_dir(&m2)
-        .map(|r| r.flatten().map(|e| e.file_name().to_string_lossy().into_owned()).collect())
-        .unwrap_or_default();
-    let results: Vec<&String> = written.iter().filter(|n| *n != ".flexsweep" && *n != "trajectories").collect();
-    assert!(results.is_empty(), "a refused merge wrote {results:?} into --out");
+    // Nothing at all in --out: every shard is checked before --out is claimed or anything copied
+    // (before, the first copy's trajectories and the folder marker were already written).
+    assert!(!m2.exists(), "a refused merge wrote into --out: {:?}", std::fs::read_dir(&m2).map(|r| r.flatten().map(|e| e.file_name()).collect::<Vec<_>>()));
 }
 
 #[test]

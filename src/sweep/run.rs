@@ -418,7 +418,6 @@ pub fn merge(dirs: &[PathBuf], out: &Path, overwrite: bool) -> Result<usize, Str
     if let Some(d) = dirs.iter().find(|d| canon(d) == canon(out)) {
         return Err(format!("--out {} is one of the shard folders being merged ({}): choose a new folder", out.display(), d.display()));
     }
-    crate::output::claim_out_dir(out, "merge", overwrite)?;
     let read = |p: &Path| std::fs::read_to_string(p).map_err(|e| format!("cannot read {}: {e}", p.display()));
     let sweep0 = read(&dirs[0].join("sweep.toml"))?;
     // The header this version writes for that sweep file; where the copy cannot be parsed on its
@@ -431,6 +430,8 @@ pub fn merge(dirs: &[PathBuf], out: &Path, overwrite: bool) -> Result<usize, Str
     };
     let mut shards_seen = Vec::new();
     let mut plan0: Option<(String, PathBuf)> = None;
+    // Trajectory files to copy, once every shard has been checked: a refused merge writes nothing.
+    let mut trajectory_files: Vec<(PathBuf, std::ffi::OsString)> = Vec::new();
     for d in dirs {
         if read(&d.join("sweep.toml"))? != sweep0 {
             return Err(format!("{} was run from a different sweep file than {}", d.display(), dirs[0].display()));
@@ -460,11 +461,7 @@ pub fn merge(dirs: &[PathBuf], out: &Path, overwrite: bool) -> Result<usize, Str
             rows.push((id, l.to_string()));
         }
         if let Ok(entries) = std::fs::read_dir(d.join("trajectories")) {
-            std::fs::create_dir_all(out.join("trajectories")).map_err(|e| format!("cannot create {}: {e}", out.join("trajectories").display()))?;
-            for e in entries.flatten() {
-                let to = out.join("trajectories").join(e.file_name());
-                std::fs::copy(e.path(), &to).map_err(|x| format!("cannot copy {} to {}: {x}", e.path().display(), to.display()))?;
-            }
+            trajectory_files.extend(entries.flatten().map(|e| (e.path(), e.file_name())));
         }
     }
     // Every shard of the plan, each once.
@@ -481,7 +478,15 @@ pub fn merge(dirs: &[PathBuf], out: &Path, overwrite: bool) -> Result<usize, Str
             return Err(format!("instance {} appears in two shards", w[0].0));
         }
     }
+    crate::output::claim_out_dir(out, "merge", overwrite)?;
     std::fs::create_dir_all(out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
+    if !trajectory_files.is_empty() {
+        std::fs::create_dir_all(out.join("trajectories")).map_err(|e| format!("cannot create {}: {e}", out.join("trajectories").display()))?;
+    }
+    for (from, file) in &trajectory_files {
+        let to = out.join("trajectories").join(file);
+        std::fs::copy(from, &to).map_err(|x| format!("cannot copy {} to {}: {x}", from.display(), to.display()))?;
+    }
     let mut all = head;
     for (_, l) in &rows {
         all.push_str(l);
