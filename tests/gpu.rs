@@ -25,6 +25,20 @@ fn gpu() -> Option<Backend> {
     }
 }
 
+/// Every metric of a GPU run within the f64 conformance bounds of the CPU mirror's (an absent
+/// optional value must be absent on both).
+fn assert_metrics_conform(gpu: &flexsweep::metrics::Metrics, cpu: &flexsweep::metrics::Metrics, what: &str) {
+    for name in flexsweep::metrics::Metrics::HEADER {
+        match (gpu.value(name), cpu.value(name)) {
+            (Some(x), Some(y)) => {
+                let tol = flexsweep::conform::tolerance(Precision::F64, name);
+                assert!((x - y).abs() <= tol.abs + tol.rel * y.abs(), "{what} {name}: gpu {x} cpu {y}");
+            }
+            (x, y) => assert_eq!(x, y, "{what} {name}"),
+        }
+    }
+}
+
 #[test]
 fn conformance_f64_and_f32_on_the_adapter() {
     let Some(g) = gpu() else { return };
@@ -68,15 +82,7 @@ fn kernel_tier_gpu_matches_cpu_for_the_paper_cases() {
             let batch = prepare_batch(&[(0, inst)], &numerics, &[0]).unwrap();
             let a = g.run(&batch, Precision::F64, &|_| {}).unwrap();
             let b = Backend::Cpu.run(&batch, Precision::F64, &|_| {}).unwrap();
-            for name in flexsweep::metrics::Metrics::HEADER {
-                let (x, y) = (a.metrics[0].value(name), b.metrics[0].value(name));
-                let tol = flexsweep::conform::tolerance(Precision::F64, name);
-                match (x, y) {
-                    (Some(x), Some(y)) => assert!((x - y).abs() <= tol.abs + tol.rel * y.abs(), "{law} und={und} {name}: {x} vs {y}"),
-                    (None, None) => {}
-                    _ => panic!("{law} und={und} {name}: {x:?} vs {y:?}"),
-                }
-            }
+            assert_metrics_conform(&a.metrics[0], &b.metrics[0], &format!("{law} und={und}"));
             // The trajectory too, sample by sample and column by column, within the same bounds.
             let (ta, tb) = (&a.trajectories[0], &b.trajectories[0]);
             assert!(ta.len() > 100 && ta.len() == tb.len(), "{law} und={und}: {} vs {} samples", ta.len(), tb.len());
@@ -271,13 +277,6 @@ fn tight_envelopes_complete_without_a_retry() {
     let b = Backend::Cpu.run(&batch, Precision::F64, &|_| {}).unwrap();
     for (x, y) in a.metrics.iter().zip(&b.metrics) {
         assert!(y.first_violation_s.is_none(), "without delay the envelope holds");
-        for name in flexsweep::metrics::Metrics::HEADER {
-            let (Some(gv), Some(cv)) = (x.value(name), y.value(name)) else {
-                assert_eq!(x.value(name), y.value(name), "{name}");
-                continue;
-            };
-            let tol = flexsweep::conform::tolerance(Precision::F64, name);
-            assert!((gv - cv).abs() <= tol.abs + tol.rel * cv.abs(), "{name}: gpu {gv} mirror {cv}");
-        }
+        assert_metrics_conform(x, y, "tight envelope");
     }
 }

@@ -375,6 +375,13 @@ fn stratum_point(j: usize, v: f64, n: usize) -> f64 {
 /// (non-decreasing for `start <= stop`, non-increasing otherwise); interior values are kept
 /// between `start` and `stop`. Needs `stop - start` finite.
 pub fn linspace(start: f64, stop: f64, count: usize) -> Vec<f64> {
+    let (width, last) = (stop - start, count.saturating_sub(1).max(1) as f64);
+    spaced(start, stop, count, |i| start + width * i as f64 / last)
+}
+
+/// `count` values from `start` to `stop`: `[]`, `[start]`, or `interior(i)` for each i, kept
+/// between the ends, with the first exactly `start` and the last exactly `stop`.
+fn spaced(start: f64, stop: f64, count: usize, interior: impl Fn(usize) -> f64) -> Vec<f64> {
     match count {
         0 => Vec::new(),
         1 => vec![start],
@@ -384,11 +391,7 @@ pub fn linspace(start: f64, stop: f64, count: usize) -> Vec<f64> {
             } else {
                 (stop, start)
             };
-            let width = stop - start;
-            let last = (count - 1) as f64;
-            let mut v: Vec<f64> = (0..count)
-                .map(|i| clamp(start + width * i as f64 / last, lo, hi))
-                .collect();
+            let mut v: Vec<f64> = (0..count).map(|i| clamp(interior(i), lo, hi)).collect();
             v[0] = start;
             v[count - 1] = stop;
             v
@@ -403,24 +406,8 @@ pub fn linspace(start: f64, stop: f64, count: usize) -> Vec<f64> {
 /// `[start]`, `count = 0` an empty vector. Monotone as [`linspace`]. With a non-positive end
 /// the interior values are NaN.
 pub fn logspace(start: f64, stop: f64, count: usize) -> Vec<f64> {
-    match count {
-        0 => Vec::new(),
-        1 => vec![start],
-        _ => {
-            let (lo, hi) = if start <= stop {
-                (start, stop)
-            } else {
-                (stop, start)
-            };
-            let mut v: Vec<f64> = linspace(start.ln(), stop.ln(), count)
-                .into_iter()
-                .map(|e| clamp(e.exp(), lo, hi))
-                .collect();
-            v[0] = start;
-            v[count - 1] = stop;
-            v
-        }
-    }
+    let exponents = linspace(start.ln(), stop.ln(), count);
+    spaced(start, stop, count, |i| exponents[i].exp())
 }
 
 #[cfg(test)]
