@@ -10,6 +10,12 @@ impl SplitMix64 {
         Self(seed)
     }
 
+    /// The generator after `n` more draws, in O(1): the state is a counter (`+ gamma` per draw),
+    /// so draw `k` of a stream can be had without drawing the ones before it.
+    pub fn skipped(&self, n: u64) -> Self {
+        Self(self.0.wrapping_add(n.wrapping_mul(0x9e37_79b9_7f4a_7c15)))
+    }
+
     pub fn next_u64(&mut self) -> u64 {
         self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
         let mut z = self.0;

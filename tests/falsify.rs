@@ -87,8 +87,8 @@ fn falsify_command_writes_its_report_and_a_reproducing_sweep() {
     });
     let worst_value = worst_line.unwrap().split(',').nth(5).unwrap().to_string();
     let sweep = flexsweep::sweep::load(&out.join("worst.toml")).unwrap();
-    let setup = flexsweep::scheme::plan_setup(&sweep.instances, &sweep.numerics).unwrap();
-    let batch = prepare_rows(&[(0, sweep.instances[0])], &setup, &sweep.numerics, &[]);
+    let setup = sweep.setup;
+    let batch = prepare_rows(&[(0, sweep.instance(0))], &setup, &sweep.numerics, &[]);
     let m = Backend::Cpu.run(&batch, Precision::F64, &|_| {}).unwrap().metrics[0];
     assert_eq!(m.fields()[0], worst_value);
     // A bad box key is located.

@@ -98,10 +98,10 @@ fn extreme_gains_in_f32_give_finite_metrics() {
 fn huge_expansions_are_refused_before_allocation() {
     let d = tempfile::tempdir().unwrap();
     for (text, want) in [
-        ("[axes]\n\"plant.l\" = { linspace = [4.0, 6.0, 1000000] }\n\"plant.ei\" = { linspace = [100.0, 140.0, 1000000] }\n", "make 1000000000000 instances; at most 10000000"),
+        ("[axes]\n\"plant.l\" = { linspace = [4.0, 6.0, 1000000] }\n\"plant.ei\" = { linspace = [100.0, 140.0, 1000000] }\n", "make 1000000000000 instances; at most 100000000"),
         ("[axes]\n\"plant.l\" = { linspace = [4.0, 6.0, 1000] }\n\"plant.ei\" = { linspace = [100.0, 140.0, 1000] }\n\"plant.ih\" = { linspace = [300.0, 500.0, 1000] }\n", "make 1000000000 instances"),
-        ("[random]\nsamples = 100000000\n\"plant.l\" = { uniform = [4.0, 6.0] }\n", ":2: key `random.samples`: expected an integer in 1..=10000000"),
-        ("[axes]\n\"plant.l\" = { linspace = [4.0, 6.0, 100] }\n[random]\nsamples = 1000000\n\"plant.ei\" = { uniform = [100.0, 140.0] }\n", "the axes x samples make 100000000 instances"),
+        ("[random]\nsamples = 100000001\n\"plant.l\" = { uniform = [4.0, 6.0] }\n", ":2: key `random.samples`: expected an integer in 1..=100000000"),
+        ("[axes]\n\"plant.l\" = { linspace = [4.0, 6.0, 100] }\n[random]\nsamples = 1000001\n\"plant.ei\" = { uniform = [100.0, 140.0] }\n", "the axes x samples make 100000100 instances"),
     ] {
         let f = d.path().join("big.toml");
         std::fs::write(&f, text).unwrap();

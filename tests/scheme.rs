@@ -569,3 +569,53 @@ fn f32_kernel_does_not_stall_near_the_set_point() {
     let e_from_theta = (theta32 - 0.5f32) as f64;
     assert!((e_from_theta - m64.e_final_rad).abs() > (m32.e_final_rad - m64.e_final_rad).abs());
 }
+
+/// The plan a sweep makes from facts gathered over consecutive id ranges (in parallel, joined in
+/// order) is the plan from all instances at once, for both schemes, with delays that agree, that
+/// differ, or are absent, and with the worst (first) instance of an FD stability refusal kept.
+#[test]
+fn plans_from_facts_joined_over_ranges_equal_the_whole_plan() {
+    use flexsweep::scheme::{plan_from_facts, plan_setup, PlanFacts};
+    let mut rng = SplitMix64::new(31);
+    for trial in 0..24 {
+        let n = 1 + (rng.next_u64() % 200) as usize;
+        let common = [0.0, 0.1, 0.05][trial % 3];
+        let instances: Vec<Instance> = (0..n)
+            .map(|_| {
+                let mut inst = paper(1 + (rng.next_u64() % 2) as u32, if rng.chance(0.5) { "ppc" } else { "pid" }, false);
+                inst.plant.l *= rng.uniform(0.8, 1.2);
+                inst.plant.ei *= rng.uniform(0.8, 1.2);
+                inst.und.torque_delay_s = match trial % 4 {
+                    0 => 0.0,
+                    1 => if rng.chance(0.5) { common } else { 0.0 },
+                    _ => if rng.chance(0.3) { rng.uniform(0.03, 0.12) } else { common },
+                };
+                inst.und.noise.random_std = if rng.chance(0.3) { 1e-4 } else { 0.0 };
+                inst
+            })
+            .collect();
+        for scheme in [KernelScheme::Modal, KernelScheme::Fd] {
+            for dt in [None, Some(1e-3), Some(0.5)] {
+                let numerics = Numerics { scheme, dt, horizon_s: 10.0, ..Numerics::default() };
+                let whole = plan_setup(&instances, &numerics);
+                // Random cut points; each range gathered on its own, then joined in order.
+                let mut cuts: Vec<usize> = (0..3).map(|_| (rng.next_u64() % (n as u64 + 1)) as usize).collect();
+                cuts.extend([0, n]);
+                cuts.sort_unstable();
+                let facts = cuts.windows(2).fold(PlanFacts::new(&numerics), |acc, w| {
+                    let mut part = PlanFacts::new(&numerics);
+                    for id in w[0]..w[1] {
+                        part.add(id, &instances[id]);
+                    }
+                    acc.then(part)
+                });
+                let mut all = PlanFacts::new(&numerics);
+                for (id, inst) in instances.iter().enumerate() {
+                    all.add(id, inst);
+                }
+                assert_eq!(facts, all, "trial {trial} {scheme:?}: facts joined over {cuts:?}");
+                assert_eq!(plan_from_facts(&facts, &numerics, &|id| instances[id].plant), whole, "trial {trial} {scheme:?} dt {dt:?}");
+            }
+        }
+    }
+}

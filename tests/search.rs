@@ -89,14 +89,14 @@ fn small_search_outputs_are_consistent_and_deterministic() {
     // best.toml holds the feasible candidate of least objective, and is a sweep file.
     let best = cands.iter().filter(|r| r[c("feasible")] == "1").min_by(|a, b| f(a, "objective").total_cmp(&f(b, "objective"))).unwrap();
     let sweep = flexsweep::sweep::load(&o.join("best.toml")).unwrap();
-    assert_eq!(sweep.instances.len(), 4, "the verification's fresh plants (verify_samples = 4)");
+    assert_eq!(sweep.len(), 4, "the verification's fresh plants (verify_samples = 4)");
     // Fresh: none of its plants is one the search ran on.
     let searched = flexsweep::search::load_search(&spec).unwrap();
-    for inst in &sweep.instances {
+    for inst in &sweep.instances() {
         assert!(searched.samples.iter().all(|smp| smp[0] != inst.plant.l), "plant.l = {} was a search sample", inst.plant.l);
     }
     assert!(std::fs::read_to_string(o.join("best.toml")).unwrap().contains("a seed the\n# search never used"));
-    match sweep.instances[0].law {
+    match sweep.instance(0).law {
         flexsweep::params::Law::Ppc(g) => {
             assert_eq!(g.k1, f(best, "law.k1"));
             assert_eq!(g.k3, f(best, "law.k3"));

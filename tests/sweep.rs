@@ -30,11 +30,11 @@ fn run_err(args: &[&str]) -> String {
 fn example_sweeps_expand_to_the_documented_sizes() {
     for (file, n) in [("paper.toml", 8), ("gains_k1_k3.toml", 48), ("envelope_beta_rhoinf.toml", 30), ("robust_mc.toml", 10_000)] {
         let spec = flexsweep::sweep::load(&repo(&format!("sweeps/{file}"))).unwrap();
-        assert_eq!(spec.instances.len(), n, "{file}");
+        assert_eq!(spec.len(), n, "{file}");
     }
     // paper.toml: ids in expansion order, last axis (und) fastest.
     let spec = flexsweep::sweep::load(&repo("sweeps/paper.toml")).unwrap();
-    let p = &spec.instances;
+    let p = &spec.instances();
     assert_eq!(p[0], flexsweep::params::Instance { und: Default::default(), ..flexsweep::params::Instance::paper(1, "ppc", false).unwrap() });
     assert_eq!(p[1].plant, flexsweep::params::Plant::und());
     assert_eq!(p[2].law.name(), "pid");
@@ -376,8 +376,36 @@ fn output_folders_are_never_overwritten_by_accident() {
     assert!(err.contains("different plans"), "{err}");
     let err = run_err(&["merge", s1.to_str().unwrap(), s2.to_str().unwrap(), s3.to_str().unwrap(), "--out", s1.to_str().unwrap()]);
     assert!(err.contains("is one of the shard folders"), "{err}");
+    // The merge streams each shard's rows in id order: a shard edited out of order, or with an
+    // instance that is also in another shard, is refused before anything is written.
+    let s2x = d.path().join("s2x");
+    copy_dir(&s2, &s2x);
+    let text = read(&s2x.join("metrics.csv"));
+    let mut lines: Vec<&str> = text.lines().collect();
+    lines.swap(1, 2);
+    std::fs::write(s2x.join("metrics.csv"), lines.join("\n") + "\n").unwrap();
+    let err = run_err(&["merge", s1.to_str().unwrap(), s2x.to_str().unwrap(), s3.to_str().unwrap(), "--out", m.to_str().unwrap()]);
+    assert!(err.contains("rows are not in instance order") && err.contains("s2x"), "{err}");
+    let first_of_s1 = read(&s1.join("metrics.csv")).lines().nth(1).unwrap().to_string();
+    let mut lines: Vec<&str> = text.lines().collect();
+    lines.insert(1, &first_of_s1); // instance 0 (shard 1) before shard 2's first row, 1
+    std::fs::write(s2x.join("metrics.csv"), lines.join("\n") + "\n").unwrap();
+    let err = run_err(&["merge", s1.to_str().unwrap(), s2x.to_str().unwrap(), s3.to_str().unwrap(), "--out", m.to_str().unwrap()]);
+    assert!(err.contains("instance 0 appears in two shards"), "{err}");
+    assert!(!m.exists(), "a refused merge wrote into --out");
     run_ok(&["merge", s1.to_str().unwrap(), s2.to_str().unwrap(), s3.to_str().unwrap(), "--out", m.to_str().unwrap()]);
     assert_eq!(read(&m.join("metrics.csv")), read(&out.join("metrics.csv")));
+}
+
+fn copy_dir(from: &std::path::Path, to: &std::path::Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for e in std::fs::read_dir(from).unwrap().flatten() {
+        if e.file_type().unwrap().is_dir() {
+            copy_dir(&e.path(), &to.join(e.file_name()));
+        } else {
+            std::fs::copy(e.path(), to.join(e.file_name())).unwrap();
+        }
+    }
 }
 
 /// `{ rel_uniform = r }` draws within +-r of the value the instance has without the draw (its
@@ -395,15 +423,15 @@ fn relative_draws_are_around_the_base_value() {
     assert!(err.contains("already set in [base]"), "{err}");
     let f = write(d.path(), "rel.toml", "[base]\ncase = 2\n[axes]\nund = [false, true]\n[random]\nsamples = 400\n\"plant.l\" = { rel_uniform = 0.2 }\n\"law.k1\" = { rel_uniform = 0.1 }\n");
     let spec = flexsweep::sweep::load(&f).unwrap();
-    for (i, inst) in spec.instances.iter().enumerate() {
+    for (i, inst) in spec.instances().iter().enumerate() {
         // und = false: l = 5 m (Table 1); und = true: the UND plant's 6 m. Case 2's k1 = 25.
-        let base_l = if spec.presets[i].und { 6.0 } else { 5.0 };
+        let base_l = if spec.preset(i).und { 6.0 } else { 5.0 };
         assert!((inst.plant.l / base_l - 1.0).abs() <= 0.2, "instance {i}: l = {}", inst.plant.l);
         let flexsweep::params::Law::Ppc(g) = inst.law else { panic!() };
         assert!((g.k1 / 25.0 - 1.0).abs() <= 0.1, "instance {i}: k1 = {}", g.k1);
     }
     let mean = |und: bool| {
-        let v: Vec<f64> = spec.instances.iter().zip(&spec.presets).filter(|(_, p)| p.und == und).map(|(x, _)| x.plant.l).collect();
+        let v: Vec<f64> = spec.instances().into_iter().zip((0..spec.len()).map(|i| spec.preset(i))).filter(|(_, p)| p.und == und).map(|(x, _)| x.plant.l).collect();
         v.iter().sum::<f64>() / v.len() as f64
     };
     // 400 uniform draws of +-20 %: the mean is within 4 standard errors (0.2 / sqrt(3 * 400) = 0.58 %) of the base.
@@ -460,4 +488,51 @@ fn resume_after_editing_the_instance_csv_is_refused() {
     write(d.path(), "plants.csv", "plant.l,plant.ei\n5.0,120\n5.5,131\n");
     let err = run_err(&["run", sweep.to_str().unwrap(), "--out", out.to_str().unwrap(), "--backend", "cpu", "--resume"]);
     assert!(err.contains("cannot resume") && err.contains("instances-csv-hash"), "{err}");
+}
+
+/// Instances are built per id on demand (no table is held): id = (axis point x samples + sample)
+/// x rows + CSV row, the last axis fastest, for product and zip axes alike; checked here against
+/// the nested loops of the format's definition, with the draws of `sample::draw`.
+#[test]
+fn instances_by_id_follow_the_nesting_of_the_format() {
+    use flexsweep::sweep::sample::{draw, Distribution, Method};
+    let d = tempfile::tempdir().unwrap();
+    std::fs::write(d.path().join("rows.csv"), "law.k3,und.noise_sine_amp\n200,0.001\n300,0.002\n").unwrap();
+    let (k1, beta, rho) = ([10.0, 20.0], [0.05, 0.1, 0.2], [0.01, 0.02]);
+    for (combine, method) in [("product", "monte_carlo"), ("product", "latin_hypercube"), ("zip", "monte_carlo")] {
+        let axes = if combine == "product" {
+            "\"law.k1\" = [10.0, 20.0]\n\"envelope.beta\" = [0.05, 0.1, 0.2]\n\"envelope.rho_inf\" = [0.01, 0.02]\n"
+        } else {
+            "\"law.k1\" = [10.0, 20.0]\n\"envelope.rho_inf\" = [0.01, 0.02]\n"
+        };
+        let text = format!("[sweep]\ncombine = \"{combine}\"\nseed = 5\n[axes]\n{axes}[random]\nsamples = 3\nmethod = \"{method}\"\n\"plant.ei\" = {{ uniform = [100.0, 140.0] }}\n[instances]\ncsv = \"rows.csv\"\n");
+        let f = write(d.path(), "t.toml", &text);
+        let spec = flexsweep::sweep::load(&f).unwrap();
+        let m = if method == "monte_carlo" { Method::MonteCarlo } else { Method::LatinHypercube };
+        let ei = draw(&[Distribution::Uniform { min: 100.0, max: 140.0 }], 3, m, 5);
+        let mut points: Vec<(f64, f64, f64)> = Vec::new();
+        if combine == "product" {
+            for a in k1 {
+                for b in beta {
+                    for r in rho {
+                        points.push((a, b, r));
+                    }
+                }
+            }
+        } else {
+            points = (0..2).map(|j| (k1[j], flexsweep::params::Instance::paper(1, "ppc", false).unwrap().envelope.beta, rho[j])).collect();
+        }
+        let mut id = 0;
+        for &(a, b, r) in &points {
+            for ei_row in &ei {
+                for (k3, amp) in [(200.0, 0.001), (300.0, 0.002)] {
+                    let inst = spec.instance(id);
+                    let flexsweep::params::Law::Ppc(g) = inst.law else { panic!("ppc expected") };
+                    assert_eq!((g.k1, g.k3, inst.envelope.beta, inst.envelope.rho_inf, inst.plant.ei, inst.und.noise.sine_amp), (a, k3, b, r, ei_row[0], amp), "{combine} {method}: instance {id}");
+                    id += 1;
+                }
+            }
+        }
+        assert_eq!(spec.len(), id, "{combine}: every instance visited");
+    }
 }

@@ -45,7 +45,7 @@ pub fn cmd_run(a: RunArgs) -> Result<(), String> {
         quiet: a.quiet,
     };
     if !a.quiet {
-        eprintln!("sweep `{}`: {} instances, horizon {} s, kernel {}", spec.name, spec.instances.len(), spec.numerics.horizon_s, spec.numerics.kernel_description());
+        eprintln!("sweep `{}`: {} instances, horizon {} s, kernel {}", spec.name, spec.len(), spec.numerics.horizon_s, spec.numerics.kernel_description());
     }
     flexsweep::interrupt::install();
     let r = run_sweep(&spec, &opts)?;

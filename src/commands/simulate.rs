@@ -101,7 +101,10 @@ pub fn cmd_simulate_from(a: &SimulateArgs, dir: &std::path::Path, id: usize) -> 
     use flexsweep::metrics::Metrics;
     use flexsweep::sweep::keys;
     let spec = flexsweep::sweep::load(&dir.join("sweep.toml")).map_err(|e| e.to_string())?;
-    let inst = *spec.instances.get(id).ok_or_else(|| format!("--instance {id}: {} has instances 0..{}", dir.join("sweep.toml").display(), spec.instances.len()))?;
+    if id >= spec.len() {
+        return Err(format!("--instance {id}: {} has instances 0..{}", dir.join("sweep.toml").display(), spec.len()));
+    }
+    let inst = spec.instance(id);
     let plan = std::fs::read_to_string(dir.join("plan.txt")).unwrap_or_default();
     let planned = |key: &str| plan.lines().find_map(|l| l.strip_prefix(key).map(|v| v.trim().to_string()));
     flexsweep::output::claim_out_dir(&a.out, "simulate", a.overwrite)?;
@@ -118,7 +121,7 @@ pub fn cmd_simulate_from(a: &SimulateArgs, dir: &std::path::Path, id: usize) -> 
             Some(p) => Precision::parse(p)?,
             None => Precision::parse(&planned("precision ").unwrap_or_else(|| "f64".into()))?,
         };
-        let setup = flexsweep::scheme::plan_setup(&spec.instances, &spec.numerics).map_err(|e| e.to_string())?;
+        let setup = spec.setup;
         let batch = flexsweep::scheme::prepare_rows(&[(id as u32, inst)], &setup, &spec.numerics, &[0]);
         let be = Backend::open_for(&backend, precision, false)?;
         let r = be.run(&batch, precision, &|_| {})?;

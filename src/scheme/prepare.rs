@@ -8,7 +8,7 @@ use crate::control::AffineLaw;
 use crate::metrics::DIVERGED_TIP_PER_L;
 use crate::noise::noise_key;
 use super::modal::layout::PathClass;
-use crate::params::{Instance, KernelScheme, Numerics};
+use crate::params::{Instance, KernelScheme, Numerics, Plant};
 use thiserror::Error;
 
 #[derive(Debug, Clone, PartialEq, Error)]
@@ -161,34 +161,162 @@ pub fn prepare_batch(
 /// them. A sweep plans once over all its instances, then prepares its batches with
 /// [`prepare_rows`], so every instance gets the same step whatever the batch size or shard.
 pub fn plan_setup(instances: &[Instance], numerics: &Numerics) -> Result<BatchSetup, SchemeError> {
-    match numerics.scheme {
-        KernelScheme::Modal => super::modal::prepare::plan_modal(instances, numerics),
-        KernelScheme::Fd => plan_fd(instances, numerics),
+    let mut facts = PlanFacts::new(numerics);
+    for (id, inst) in instances.iter().enumerate() {
+        facts.add(id, inst);
+    }
+    plan_from_facts(&facts, numerics, &|id| instances[id].plant)
+}
+
+/// What the planner needs to know about a set of instances, gathered in one pass over them by
+/// [`PlanFacts::add`] (in id order), or over consecutive id ranges and joined in order by
+/// [`PlanFacts::then`], so that a sweep of 10^8 instances plans without holding them. The plan
+/// from the facts ([`plan_from_facts`]) is exactly the plan from the instances.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlanFacts {
+    scheme: KernelScheme,
+    /// FD nodes the stability bound is for.
+    nodes: usize,
+    /// Instances seen.
+    pub count: usize,
+    /// FD: the largest frequency bound, the first instance attaining it and its plant.
+    omega_max: f64,
+    omega_worst: Option<(usize, Plant)>,
+    /// FD: the first instance without hub inertia.
+    no_hub_inertia: Option<usize>,
+    /// Modal: the smallest step the instances' bandwidth and noise ask for (infinite: none), s.
+    dt_cap: f64,
+    /// The first torque delay (id order) and whether every delay is either it or 0.
+    first_delay: Option<f64>,
+    delays_agree: bool,
+    /// The shortest and the longest torque delay (infinite and 0 without delays), s.
+    d_min: f64,
+    d_max: f64,
+}
+
+impl PlanFacts {
+    /// No instance yet.
+    pub fn new(numerics: &Numerics) -> Self {
+        Self {
+            scheme: numerics.scheme,
+            nodes: numerics.elements,
+            count: 0,
+            omega_max: 0.0,
+            omega_worst: None,
+            no_hub_inertia: None,
+            dt_cap: f64::INFINITY,
+            first_delay: None,
+            delays_agree: true,
+            d_min: f64::INFINITY,
+            d_max: 0.0,
+        }
+    }
+
+    /// Adds instance `id` (ids in increasing order).
+    pub fn add(&mut self, id: usize, inst: &Instance) {
+        self.count += 1;
+        let law = AffineLaw::from(&inst.law);
+        match self.scheme {
+            KernelScheme::Fd => {
+                if hub_inertia(&inst.plant, self.nodes) <= 0.0 {
+                    self.no_hub_inertia.get_or_insert(id);
+                }
+                let w = omega_bound(&inst.plant, self.nodes, law.k_p);
+                if w > self.omega_max {
+                    self.omega_max = w;
+                    self.omega_worst = Some((id, inst.plant));
+                }
+            }
+            KernelScheme::Modal => {
+                let j = super::modal::prepare::total_inertia(inst);
+                let wc = (law.k_p / j).sqrt().max(law.k_rate / j).max((law.k_i / j).cbrt());
+                if wc > 0.0 {
+                    self.dt_cap = self.dt_cap.min(super::modal::prepare::BANDWIDTH_DT / wc);
+                }
+                let nz = &inst.und.noise;
+                if nz.random_std > 0.0 {
+                    // Resolve the noise's kinks: at least two steps per knot interval.
+                    self.dt_cap = self.dt_cap.min(0.5 * nz.random_interval_s);
+                }
+                if nz.sine_amp != 0.0 && nz.sine_freq > 0.0 {
+                    self.dt_cap = self.dt_cap.min(0.2 / nz.sine_freq);
+                }
+            }
+        }
+        let d = inst.und.torque_delay_s;
+        if d > 0.0 {
+            match self.first_delay {
+                None => self.first_delay = Some(d),
+                Some(d0) => self.delays_agree &= d == d0,
+            }
+            self.d_min = self.d_min.min(d);
+            self.d_max = self.d_max.max(d);
+        }
+    }
+
+    /// The facts of this range of ids followed by those of the next range.
+    pub fn then(self, later: Self) -> Self {
+        let (omega_max, omega_worst) = if later.omega_max > self.omega_max { (later.omega_max, later.omega_worst) } else { (self.omega_max, self.omega_worst) };
+        let both = matches!((self.first_delay, later.first_delay), (Some(a), Some(b)) if a != b);
+        Self {
+            scheme: self.scheme,
+            nodes: self.nodes,
+            count: self.count + later.count,
+            omega_max,
+            omega_worst,
+            no_hub_inertia: self.no_hub_inertia.or(later.no_hub_inertia),
+            dt_cap: self.dt_cap.min(later.dt_cap),
+            first_delay: self.first_delay.or(later.first_delay),
+            delays_agree: self.delays_agree && later.delays_agree && !both,
+            d_min: self.d_min.min(later.d_min),
+            d_max: self.d_max.max(later.d_max),
+        }
+    }
+
+    /// The delay shared by every delayed instance, if there is one: `None` when no instance is
+    /// delayed or the delays differ.
+    pub(crate) fn common_delay(&self) -> Option<f64> {
+        self.first_delay.filter(|_| self.delays_agree)
+    }
+
+    pub(crate) fn any_delay(&self) -> bool {
+        self.first_delay.is_some()
+    }
+
+    /// The shortest torque delay (infinite without delays), s.
+    pub(crate) fn shortest_delay(&self) -> f64 {
+        self.d_min
+    }
+
+    /// The smallest step the modal instances' bandwidth and noise ask for (infinite: none), s.
+    pub(crate) fn dt_cap(&self) -> f64 {
+        self.dt_cap
     }
 }
 
-fn plan_fd(instances: &[Instance], numerics: &Numerics) -> Result<BatchSetup, SchemeError> {
-    if instances.is_empty() {
+/// The plan of [`plan_setup`] from the facts of the instances; `plant_at(id)` gives the plant of
+/// instance `id` (the modal mode count is chosen on a sample of them).
+pub fn plan_from_facts(facts: &PlanFacts, numerics: &Numerics, plant_at: &(dyn Fn(usize) -> Plant + Sync)) -> Result<BatchSetup, SchemeError> {
+    if facts.count == 0 {
         return Err(SchemeError::Empty);
     }
-    let nodes = numerics.elements;
-    // The stability-safe step: the smallest over the batch.
-    let mut omega_max: f64 = 0.0;
-    let mut worst = 0;
-    for (k, inst) in instances.iter().enumerate() {
-        if hub_inertia(&inst.plant, nodes) <= 0.0 {
-            return Err(SchemeError::NoHubInertia { instance: k });
-        }
-        let w = omega_bound(&inst.plant, nodes, AffineLaw::from(&inst.law).k_p);
-        if w > omega_max {
-            omega_max = w;
-            worst = k;
-        }
+    match numerics.scheme {
+        KernelScheme::Modal => super::modal::prepare::plan_modal(facts, numerics, plant_at),
+        KernelScheme::Fd => plan_fd(facts, numerics),
     }
+}
+
+fn plan_fd(facts: &PlanFacts, numerics: &Numerics) -> Result<BatchSetup, SchemeError> {
+    let nodes = numerics.elements;
+    if let Some(instance) = facts.no_hub_inertia {
+        return Err(SchemeError::NoHubInertia { instance });
+    }
+    // The stability-safe step: the smallest over the batch.
+    let omega_max = facts.omega_max;
     let dt_stable = 2.0 / omega_max;
     let dt_target = match numerics.dt {
         Some(dt) if dt > dt_stable => {
-            let pl = instances[worst].plant;
+            let (worst, pl) = facts.omega_worst.expect("a positive frequency bound has an instance");
             return Err(SchemeError::UnstableStep {
                 dt,
                 stable: dt_stable,
@@ -213,11 +341,11 @@ fn plan_fd(instances: &[Instance], numerics: &Numerics) -> Result<BatchSetup, Sc
     // torque at t = delay is then a step point, split into left and right limits by `evaluate`
     // (a jump inside a step, with interpolation across it, costs an O(dt) impulse).
     // Instances without delay do not care about the grid, so only the delayed ones must agree.
-    if let Some((d, n)) = common_delay_grid(instances, horizon, dt_target) {
+    if let Some((d, n)) = common_delay_grid(facts, horizon, dt_target) {
         dt = d;
         steps = n;
     }
-    let GridDerived { residual_start, decimate, traj_samples, ring_slots } = grid_derived(instances, numerics, dt, steps);
+    let GridDerived { residual_start, decimate, traj_samples, ring_slots } = grid_derived(facts, numerics, dt, steps);
     Ok(BatchSetup { scheme: KernelScheme::Fd, nodes, slots: 0, substeps: 0, dt, steps, residual_start, decimate, traj_samples, ring_slots, omega_max, dt_stable })
 }
 
@@ -234,30 +362,19 @@ pub(crate) struct GridDerived {
     pub ring_slots: u32,
 }
 
-pub(crate) fn grid_derived(instances: &[Instance], numerics: &Numerics, dt: f64, steps: u32) -> GridDerived {
+pub(crate) fn grid_derived(facts: &PlanFacts, numerics: &Numerics, dt: f64, steps: u32) -> GridDerived {
     let residual_start = (0.8 * steps as f64).ceil() as u32;
     let decimate = ((numerics.sample_interval_s / dt).round() as u32).max(1);
-    let ring_slots = instances
-        .iter()
-        .filter(|i| i.und.torque_delay_s > 0.0)
-        .map(|i| (i.und.torque_delay_s / dt + 1e-9).floor() as u32 + 2)
-        .max()
-        .map_or(0, u32::next_power_of_two);
+    // The slot count grows with the delay, so the longest delay sets it.
+    let ring_slots = if facts.any_delay() { ((facts.d_max / dt + 1e-9).floor() as u32 + 2).next_power_of_two() } else { 0 };
     GridDerived { residual_start, decimate, traj_samples: steps / decimate + 1, ring_slots }
-}
-
-/// The delay shared by every delayed instance, if there is one: `None` when no instance is delayed
-/// or the delays differ.
-pub(crate) fn common_delay(instances: &[Instance]) -> Option<f64> {
-    let d0 = instances.iter().map(|i| i.und.torque_delay_s).find(|&d| d > 0.0)?;
-    instances.iter().all(|i| i.und.torque_delay_s == d0 || i.und.torque_delay_s == 0.0).then_some(d0)
 }
 
 /// A grid with a common delay on it (its switch-on is then a sample: exact left and right limits):
 /// the step `delay / k` nearest below `dt_target`, when the horizon is a whole number of such steps.
 /// Returns (step, steps).
-pub(crate) fn common_delay_grid(instances: &[Instance], horizon: f64, dt_target: f64) -> Option<(f64, u32)> {
-    let d0 = common_delay(instances)?;
+pub(crate) fn common_delay_grid(facts: &PlanFacts, horizon: f64, dt_target: f64) -> Option<(f64, u32)> {
+    let d0 = facts.common_delay()?;
     let k = (d0 / dt_target - 1e-9).ceil().max(1.0);
     let dt_d = d0 / k;
     let n = horizon / dt_d;

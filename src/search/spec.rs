@@ -7,6 +7,10 @@ use crate::sweep::sample::{draw, Distribution, Method};
 use crate::sweep::spec::{build_instance, distribution, number, parse_base, parse_numerics, Ctx, SweepError};
 use std::path::{Path, PathBuf};
 
+/// Most instances one search generation may run: a generation is one batch, held in memory
+/// (about 150 bytes an instance plus its kernel tables, ~2 GB at this limit).
+pub const MAX_GENERATION_INSTANCES: usize = 10_000_000;
+
 /// One searched gain: its key and box.
 #[derive(Debug, Clone)]
 pub struct GainAxis {
@@ -232,11 +236,11 @@ pub fn load_search_with(path: &Path, over: &SearchOverrides) -> Result<SearchSpe
     }
     // One generation is one batch of population x samples instances: bound it before anything runs.
     let per_batch = population.max(map_cells * map_cells).saturating_mul(samples.len());
-    if per_batch > crate::sweep::spec::MAX_INSTANCES {
+    if per_batch > MAX_GENERATION_INSTANCES {
         return Err(cx.err(
             "search",
             Some("population"),
-            format!("one generation would run {} x {} = {per_batch} instances at once; at most {} (lower [search] population or map_cells, or [uncertainty] samples)", population.max(map_cells * map_cells), samples.len(), crate::sweep::spec::MAX_INSTANCES),
+            format!("one generation would run {} x {} = {per_batch} instances at once; at most {} (lower [search] population or map_cells, or [uncertainty] samples)", population.max(map_cells * map_cells), samples.len(), MAX_GENERATION_INSTANCES),
         ));
     }
 

@@ -6,7 +6,7 @@
 use super::spec::SweepSpec;
 use crate::engine::{Backend, Precision};
 use crate::metrics::Metrics;
-use crate::scheme::{plan_setup, prepare_rows, BatchSetup};
+use crate::scheme::{prepare_rows, BatchSetup};
 use std::time::Instant;
 
 /// Instances of the calibration run (the first ones of the sweep, whole horizon).
@@ -19,9 +19,10 @@ pub struct CheckReport {
     pub setup: BatchSetup,
     /// Trajectories the sweep writes.
     pub trajectories: usize,
-    /// Bytes of the expanded instance table in memory.
-    pub table_bytes: u64,
-    /// Bytes of one batch's kernel tables (parameters, state, metrics) on the backend.
+    /// Bytes the sweep holds whatever its size: its CSV rows and Latin-hypercube permutations
+    /// (instances are built per chunk, never held as a table).
+    pub held_bytes: u64,
+    /// Bytes of one chunk: its instances and kernel tables (parameters, state, metrics).
     pub batch_bytes: u64,
     /// Estimated bytes of metrics.csv and of the trajectory files.
     pub metrics_csv_bytes: u64,
@@ -35,8 +36,8 @@ pub struct CheckReport {
 
 /// Validates and sizes `spec` for `backend` in `precision` (the calibration run uses the backend).
 pub fn check_sweep(spec: &SweepSpec, backend: &str, precision: Precision) -> Result<CheckReport, String> {
-    let n = spec.instances.len();
-    let setup = plan_setup(&spec.instances, &spec.numerics).map_err(|e| e.to_string())?;
+    let n = spec.len();
+    let setup = spec.setup;
     let be = Backend::open_for(backend, precision, true)?;
     let bytes = match precision {
         Precision::F64 => 8u64,
@@ -49,7 +50,7 @@ pub fn check_sweep(spec: &SweepSpec, backend: &str, precision: Precision) -> Res
     // Calibration: the first instances of the sweep, through the whole horizon (a GPU pipeline
     // is compiled on a tiny run first so that the compile does not count).
     let k = n.min(CALIBRATION_INSTANCES);
-    let rows: Vec<(u32, crate::params::Instance)> = (0..k).map(|i| (i as u32, spec.instances[i])).collect();
+    let rows: Vec<(u32, crate::params::Instance)> = (0..k).map(|i| (i as u32, spec.instance(i))).collect();
     let batch = prepare_rows(&rows, &setup, &spec.numerics, &[]);
     if let Backend::Gpu(_) = be {
         let warm = prepare_rows(&rows[..1], &setup, &spec.numerics, &[]);
@@ -66,8 +67,8 @@ pub fn check_sweep(spec: &SweepSpec, backend: &str, precision: Precision) -> Res
         instances: n,
         setup,
         trajectories: spec.trajectories.len(),
-        table_bytes: (n * std::mem::size_of::<crate::params::Instance>()) as u64,
-        batch_bytes: spec.batch_size.min(n) as u64 * per_instance_kernel,
+        held_bytes: spec.table.held_bytes(),
+        batch_bytes: spec.batch_size.min(n) as u64 * (per_instance_kernel + std::mem::size_of::<crate::params::Instance>() as u64),
         metrics_csv_bytes: n as u64 * columns as u64 * 13,
         trajectory_bytes: spec.trajectories.len() as u64 * traj_rows * 8 * 16,
         backend: format!("{} ({}), {}", be.name(), be.describe(), precision.name()),
@@ -107,8 +108,8 @@ impl CheckReport {
         out.push_str(&format!("  batches          {} of up to {} instances\n", self.instances.div_ceil(spec.batch_size.max(1)), spec.batch_size));
         out.push_str(&format!("  trajectories     {}\n", self.trajectories));
         out.push_str(&format!(
-            "  memory           instance table {}, one batch's kernel tables {}\n",
-            human_bytes(self.table_bytes),
+            "  memory           sweep tables {} (CSV rows, Latin-hypercube strata), one chunk {} (instances, kernel tables); results stream to disk\n",
+            human_bytes(self.held_bytes),
             human_bytes(self.batch_bytes)
         ));
         out.push_str(&format!("  disk             metrics.csv ~{}, trajectories ~{}\n", human_bytes(self.metrics_csv_bytes), human_bytes(self.trajectory_bytes)));

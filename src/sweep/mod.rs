@@ -9,6 +9,7 @@ pub mod sample;
 pub mod spec;
 mod sections;
 pub mod summary;
+pub mod table;
 
 pub use run::{merge, run_sweep, RunOptions, Shard};
 pub use spec::{load, SweepError, SweepSpec};

@@ -24,8 +24,9 @@ use super::spec::SweepSpec;
 use super::summary::write_summary;
 use crate::engine::{Backend, Precision};
 use crate::metrics::Metrics;
-use crate::output::{trajectory_csv, write_atomic};
-use crate::scheme::{plan_setup, prepare_rows};
+use crate::output::{trajectory_csv, write_atomic, write_atomic_with};
+use std::io::{BufRead, Write};
+use crate::scheme::prepare_rows;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -51,6 +52,27 @@ impl Shard {
     }
     pub fn all() -> Self {
         Self { index: 0, count: 1 }
+    }
+}
+
+/// The instance ids of one shard of `total`, by position: `index, index + count, ...`.
+#[derive(Debug, Clone, Copy)]
+struct ShardIds {
+    len: usize,
+    shard: Shard,
+}
+
+impl ShardIds {
+    fn new(total: usize, shard: Shard) -> Self {
+        let len = if total > shard.index { (total - shard.index - 1) / shard.count + 1 } else { 0 };
+        Self { len, shard }
+    }
+    fn len(&self) -> usize {
+        self.len
+    }
+    /// The id at position `q < len`.
+    fn at(&self, q: usize) -> usize {
+        self.shard.index + q * self.shard.count
     }
 }
 
@@ -107,7 +129,7 @@ fn plan_text(spec: &SweepSpec, o: &RunOptions, backend: &str) -> String {
         "flexsweep {}\nsweep-hash {:016x}\ninstances {}\nshard {}/{}\nbackend {}\nprecision {}\n",
         env!("CARGO_PKG_VERSION"),
         fnv1a(spec.text.as_bytes()),
-        spec.instances.len(),
+        spec.len(),
         o.shard.index + 1,
         o.shard.count,
         backend,
@@ -254,8 +276,10 @@ pub fn run_sweep(spec: &SweepSpec, o: &RunOptions) -> Result<RunReport, String> 
     std::fs::create_dir_all(&parts).map_err(|e| format!("cannot create {}: {e}", parts.display()))?;
 
     // One step for the whole sweep, whatever the shard or batch.
-    let setup = plan_setup(&spec.instances, &spec.numerics).map_err(|e| e.to_string())?;
-    let ids: Vec<usize> = (0..spec.instances.len()).filter(|i| i % o.shard.count == o.shard.index).collect();
+    let setup = spec.setup;
+    // The shard's instances by position: position q holds instance `shard.index + q shard.count`
+    // (computed, not listed: a list of 10^7 ids is 80 MB for nothing).
+    let ids = ShardIds::new(spec.len(), o.shard);
     let part_path = |a: usize, b: usize| parts.join(format!("part-{a:09}-{b:09}.csv"));
     // Positions of `ids` already on disk, from the part names.
     let on_disk: Vec<(usize, usize)> = part_ranges(&parts)?.into_iter().filter(|&(a, b)| a < b && b <= ids.len()).collect();
@@ -288,9 +312,10 @@ pub fn run_sweep(spec: &SweepSpec, o: &RunOptions) -> Result<RunReport, String> 
                 break 'ranges;
             }
             let b = (a + chunk_len).min(b0);
-            let chunk = &ids[a..b];
+            let chunk: Vec<usize> = (a..b).map(|q| ids.at(q)).collect();
             let t_chunk = Instant::now();
-            let rows: Vec<(u32, crate::params::Instance)> = chunk.iter().map(|&i| (i as u32, spec.instances[i])).collect();
+            let built = super::table::instances_of(&spec.table, &chunk);
+            let rows: Vec<(u32, crate::params::Instance)> = chunk.iter().zip(&built).map(|(&i, inst)| (i as u32, *inst)).collect();
             let capture: Vec<usize> = chunk.iter().enumerate().filter(|(_, i)| spec.trajectories.binary_search(i).is_ok()).map(|(k, _)| k).collect();
             let batch = prepare_rows(&rows, &setup, &spec.numerics, &capture);
             let n = chunk.len() as f64;
@@ -305,7 +330,7 @@ pub fn run_sweep(spec: &SweepSpec, o: &RunOptions) -> Result<RunReport, String> 
             for (k, &id) in chunk.iter().enumerate() {
                 let mut fields = vec![id.to_string()];
                 fields.extend(spec.preset_fields(id));
-                fields.extend(keys::columns(&spec.instances[id]));
+                fields.extend(keys::columns(&built[k]));
                 fields.extend(result.metrics[k].fields());
                 text.push_str(&csv_line(&fields));
             }
@@ -324,25 +349,31 @@ pub fn run_sweep(spec: &SweepSpec, o: &RunOptions) -> Result<RunReport, String> 
         return Ok(RunReport { instances: ids.len(), saved: done, interrupted: true, batches_run: ran, batches_skipped: skipped, wall_s: started.elapsed().as_secs_f64(), backend: be.name().into() });
     }
 
-    // Assemble metrics.csv from the parts, in position (= instance id) order.
-    let parts_now = part_ranges(&parts)?;
-    let mut all = csv_line(&header(spec));
+    // Assemble metrics.csv from the parts, in position (= instance id) order, streamed part by
+    // part to disk (the file of a large sweep is GBs; memory holds one part's copy buffer).
+    let parts_now: Vec<(usize, usize)> = part_ranges(&parts)?.into_iter().filter(|&(_, b)| b <= ids.len()).collect();
     let mut next = 0;
-    for (a, b) in parts_now {
-        if b > ids.len() {
-            continue; // not a part of this plan (the plan check makes this unreachable)
-        }
+    for &(a, b) in &parts_now {
         if a != next {
             return Err(format!("{}: no results for instance positions {next}..{a}; run again with --resume", parts.display()));
         }
-        let t = std::fs::read_to_string(part_path(a, b)).map_err(|e| format!("cannot read {}: {e}", part_path(a, b).display()))?;
-        all.push_str(&t);
         next = b;
     }
     if next != ids.len() {
         return Err(format!("{}: no results for instance positions {next}..{}; run again with --resume", parts.display(), ids.len()));
     }
-    write_atomic(&dir.join("metrics.csv"), all.as_bytes()).map_err(|e| format!("cannot write {}: {e}", dir.join("metrics.csv").display()))?;
+    let metrics_path = dir.join("metrics.csv");
+    let mut unreadable: Option<String> = None;
+    write_atomic_with(&metrics_path, |w| {
+        w.write_all(csv_line(&header(spec)).as_bytes())?;
+        for &(a, b) in &parts_now {
+            let p = part_path(a, b);
+            let mut f = std::fs::File::open(&p).inspect_err(|e| unreadable = Some(format!("cannot read {}: {e}", p.display())))?;
+            std::io::copy(&mut f, w).inspect_err(|e| unreadable = Some(format!("cannot read {} into {}: {e}", p.display(), metrics_path.display())))?;
+        }
+        Ok(())
+    })
+    .map_err(|e| unreadable.take().unwrap_or_else(|| format!("cannot write {}: {e}", metrics_path.display())))?;
     let wall = started.elapsed().as_secs_f64();
     let context = format!(
         "backend {} ({}), precision {}; step {:.4e} s x {} steps, {}; shard {}/{}; wall time of this session {:.2} s ({} chunks run, {} resumed from disk)",
@@ -358,7 +389,7 @@ pub fn run_sweep(spec: &SweepSpec, o: &RunOptions) -> Result<RunReport, String> 
         ran,
         skipped
     );
-    write_summary(dir, &spec.name, &all, &context)?;
+    write_summary(dir, &spec.name, &metrics_path, &context)?;
     write_run_record(dir, spec, o, &be, &setup, wall)?;
     Ok(RunReport { instances: ids.len(), saved: ids.len(), interrupted: false, batches_run: ran, batches_skipped: skipped, wall_s: wall, backend: be.name().into() })
 }
@@ -372,7 +403,7 @@ fn write_run_record(dir: &Path, spec: &SweepSpec, o: &RunOptions, be: &Backend, 
     let mut run = toml::Table::new();
     run.insert("program".into(), V::String(format!("flexsweep {}", env!("CARGO_PKG_VERSION"))));
     run.insert("sweep".into(), V::String(spec.name.clone()));
-    run.insert("instances".into(), V::Integer(spec.instances.len() as i64));
+    run.insert("instances".into(), V::Integer(spec.len() as i64));
     run.insert("shard".into(), V::String(format!("{}/{}", o.shard.index + 1, o.shard.count)));
     run.insert("backend".into(), V::String(be.name().into()));
     run.insert("adapter".into(), V::String(be.describe()));
@@ -409,6 +440,11 @@ fn write_run_record(dir: &Path, spec: &SweepSpec, o: &RunOptions, be: &Backend, 
 /// Joins shard folders into the folder an unsharded run would have written: `metrics.csv` rows
 /// sorted by instance id (byte-identical to the unsharded file for the same backend and
 /// precision), trajectories copied, the sweep file and version copied, a new summary.
+///
+/// Streams: each shard's `metrics.csv` is already in id order, so the rows are merged line by
+/// line (memory holds one row per shard). Everything is checked in a first pass that writes
+/// nothing (plans, headers, row order, every shard once, no instance twice); only then is `out`
+/// claimed and the same merge written.
 pub fn merge(dirs: &[PathBuf], out: &Path, overwrite: bool) -> Result<usize, String> {
     if dirs.is_empty() {
         return Err("merge needs at least one shard folder".into());
@@ -423,10 +459,9 @@ pub fn merge(dirs: &[PathBuf], out: &Path, overwrite: bool) -> Result<usize, Str
     // The header this version writes for that sweep file; where the copy cannot be parsed on its
     // own (an instance CSV it names is not beside it), the first shard's header.
     let spec0 = crate::sweep::spec::parse(&sweep0, &dirs[0].join("sweep.toml")).ok();
-    let mut rows: Vec<(usize, String)> = Vec::new();
     let head = match &spec0 {
         Some(sp) => csv_line(&header(sp)),
-        None => read(&dirs[0].join("metrics.csv"))?.split_inclusive('\n').next().unwrap_or_default().to_string(),
+        None => first_line(&dirs[0].join("metrics.csv"))?,
     };
     let mut shards_seen = Vec::new();
     let mut plan0: Option<(String, PathBuf)> = None;
@@ -451,14 +486,8 @@ pub fn merge(dirs: &[PathBuf], out: &Path, overwrite: bool) -> Result<usize, Str
             _ => {}
         }
         shards_seen.push(shard);
-        let text = read(&d.join("metrics.csv"))?;
-        let mut lines = text.split_inclusive('\n');
-        if lines.next() != Some(head.as_str()) {
+        if first_line(&d.join("metrics.csv"))? != head {
             return Err(format!("{}: metrics.csv header differs from this version's", d.display()));
-        }
-        for l in lines {
-            let id: usize = l.split(',').next().and_then(|x| x.parse().ok()).ok_or_else(|| format!("{}: bad row `{}`", d.display(), l.trim()))?;
-            rows.push((id, l.to_string()));
         }
         if let Ok(entries) = std::fs::read_dir(d.join("trajectories")) {
             trajectory_files.extend(entries.flatten().map(|e| (e.path(), e.file_name())));
@@ -472,12 +501,8 @@ pub fn merge(dirs: &[PathBuf], out: &Path, overwrite: bool) -> Result<usize, Str
             return Err(format!("merge needs every shard of the run: missing {} (given {})", missing.join(", "), shards_seen.join(", ")));
         }
     }
-    rows.sort_by_key(|(id, _)| *id);
-    for w in rows.windows(2) {
-        if w[0].0 == w[1].0 {
-            return Err(format!("instance {} appears in two shards", w[0].0));
-        }
-    }
+    // The check pass: the whole merge, written nowhere.
+    let rows = merge_rows(dirs, &mut std::io::sink())?;
     crate::output::claim_out_dir(out, "merge", overwrite)?;
     std::fs::create_dir_all(out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
     if !trajectory_files.is_empty() {
@@ -487,14 +512,82 @@ pub fn merge(dirs: &[PathBuf], out: &Path, overwrite: bool) -> Result<usize, Str
         let to = out.join("trajectories").join(file);
         std::fs::copy(from, &to).map_err(|x| format!("cannot copy {} to {}: {x}", from.display(), to.display()))?;
     }
-    let mut all = head;
-    for (_, l) in &rows {
-        all.push_str(l);
-    }
-    write_atomic(&out.join("metrics.csv"), all.as_bytes()).map_err(|e| format!("cannot write {}: {e}", (&out.join("metrics.csv")).display()))?;
+    let metrics_path = out.join("metrics.csv");
+    let mut failed: Option<String> = None;
+    write_atomic_with(&metrics_path, |w| {
+        w.write_all(head.as_bytes())?;
+        merge_rows(dirs, w).map(|_| ()).map_err(|e| {
+            failed = Some(e);
+            std::io::Error::other("merge failed")
+        })
+    })
+    .map_err(|e| failed.take().unwrap_or_else(|| format!("cannot write {}: {e}", metrics_path.display())))?;
     write_atomic(&out.join("sweep.toml"), sweep0.as_bytes()).map_err(|e| format!("cannot write {}: {e}", (&out.join("sweep.toml")).display()))?;
     write_atomic(&out.join("version.txt"), read(&dirs[0].join("version.txt"))?.as_bytes()).map_err(|e| format!("cannot write {}: {e}", (&out.join("version.txt")).display()))?;
     let name = spec0.map(|s| s.name).unwrap_or_else(|| "sweep".into());
-    write_summary(out, &name, &all, &format!("merged from {} shard folders ({})", dirs.len(), shards_seen.join(", ")))?;
-    Ok(rows.len())
+    write_summary(out, &name, &metrics_path, &format!("merged from {} shard folders ({})", dirs.len(), shards_seen.join(", ")))?;
+    Ok(rows)
+}
+
+/// The first line of a file, its newline included (a `metrics.csv` header).
+fn first_line(path: &Path) -> Result<String, String> {
+    let f = std::fs::File::open(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    let mut line = String::new();
+    std::io::BufReader::new(f).read_line(&mut line).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    Ok(line)
+}
+
+/// One shard's `metrics.csv` rows after the header, read one at a time, with the id of the current row.
+struct ShardRows {
+    path: PathBuf,
+    lines: std::io::Lines<std::io::BufReader<std::fs::File>>,
+    /// The current row and its id (`None` once the file is read).
+    head: Option<(usize, String)>,
+}
+
+impl ShardRows {
+    fn open(dir: &Path) -> Result<Self, String> {
+        let path = dir.join("metrics.csv");
+        let f = std::fs::File::open(&path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+        let mut lines = std::io::BufReader::with_capacity(1 << 20, f).lines();
+        lines.next(); // the header, checked by the caller
+        let mut r = Self { path, lines, head: None };
+        r.advance(None)?;
+        Ok(r)
+    }
+    /// Reads the next row; ids must increase within a shard (`metrics.csv` is in id order).
+    fn advance(&mut self, previous: Option<usize>) -> Result<(), String> {
+        self.head = match self.lines.next() {
+            None => None,
+            Some(l) => {
+                let l = l.map_err(|e| format!("cannot read {}: {e}", self.path.display()))?;
+                let id: usize = l.split(',').next().and_then(|x| x.parse().ok()).ok_or_else(|| format!("{}: bad row `{}`", self.path.display(), l.trim()))?;
+                if previous.is_some_and(|p| id <= p) {
+                    return Err(format!("{}: rows are not in instance order (instance {id} after {})", self.path.display(), previous.unwrap()));
+                }
+                Some((id, l))
+            }
+        };
+        Ok(())
+    }
+}
+
+/// Merges the shards' rows by instance id into `w` (one line each), refusing an instance found
+/// in two shards; returns the number of rows.
+fn merge_rows(dirs: &[PathBuf], w: &mut dyn Write) -> Result<usize, String> {
+    let mut shards: Vec<ShardRows> = dirs.iter().map(|d| ShardRows::open(d)).collect::<Result<_, _>>()?;
+    let mut rows = 0;
+    let mut last: Option<usize> = None;
+    // A linear scan of the shards' current rows per row: shard counts are small.
+    while let Some(k) = (0..shards.len()).filter(|&k| shards[k].head.is_some()).min_by_key(|&k| shards[k].head.as_ref().map(|(id, _)| *id)) {
+        let (id, line) = shards[k].head.take().expect("the chosen shard has a row");
+        if last == Some(id) {
+            return Err(format!("instance {id} appears in two shards"));
+        }
+        w.write_all(line.as_bytes()).and_then(|_| w.write_all(b"\n")).map_err(|e| format!("cannot write the merged metrics.csv: {e}"))?;
+        rows += 1;
+        last = Some(id);
+        shards[k].advance(Some(id))?;
+    }
+    Ok(rows)
 }

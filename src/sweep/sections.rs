@@ -3,7 +3,7 @@
 //! its section gives; errors name the file, the line and the key.
 
 use super::keys::{self, is_known, Value};
-use super::sample::{draw, linspace, logspace, Distribution, Method};
+use super::sample::{linspace, logspace, Distribution, Draws, Method};
 use super::spec::{axes_total, number, to_value, too_many, Combine, Ctx, SweepError, MAX_INSTANCES};
 use crate::params::Numerics;
 use std::path::Path;
@@ -126,11 +126,11 @@ pub(super) fn parse_axes(cx: &Ctx, t: &toml::Table, combine: Combine, seen: &mut
 }
 
 /// What `[random]` gives: the drawn keys, whether each is relative (`rel_uniform`), and the draws
-/// (one row per sample; empty when the section is absent).
+/// with their sample count (`None` when the section is absent).
 pub(super) struct RandomSection {
     pub(super) keys: Vec<String>,
     pub(super) relative: Vec<bool>,
-    pub(super) rows: Vec<Vec<f64>>,
+    pub(super) draws: Option<(Draws, usize)>,
 }
 
 /// `[random]`: jointly drawn samples; each key is recorded in `seen`. `seed` is the sweep seed (the
@@ -138,7 +138,7 @@ pub(super) struct RandomSection {
 pub(super) fn parse_random(cx: &Ctx, random_t: &toml::Table, seed: u64, axes: &[(String, Vec<Value>)], combine: Combine, seen: &mut Vec<(String, &'static str)>) -> Result<RandomSection, SweepError> {
     let mut random_keys: Vec<String> = Vec::new();
     let mut relative: Vec<bool> = Vec::new();
-    let mut random_rows: Vec<Vec<f64>> = Vec::new();
+    let mut draws = None;
     if !random_t.is_empty() {
         let mut samples: Option<usize> = None;
         let mut method = Method::MonteCarlo;
@@ -200,9 +200,9 @@ pub(super) fn parse_random(cx: &Ctx, random_t: &toml::Table, seed: u64, axes: &[
         if with_axes.is_none_or(|t| t > MAX_INSTANCES) {
             return Err(cx.err("random", Some("samples"), too_many(with_axes, "the axes x samples")));
         }
-        random_rows = draw(&dists, samples, method, rseed);
+        draws = Some((Draws::new(&dists, samples, method, rseed), samples));
     }
-    Ok(RandomSection { keys: random_keys, relative, rows: random_rows })
+    Ok(RandomSection { keys: random_keys, relative, draws })
 }
 
 /// What `[instances]` gives: the CSV columns, the FNV-1a of its bytes and its rows (all empty

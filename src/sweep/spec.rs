@@ -6,7 +6,9 @@
 use super::keys::{self, Value};
 pub(crate) use super::sections::{distribution, parse_base, parse_numerics};
 use super::sections::{InstancesSection, RandomSection, SweepSection, parse_axes, parse_instances, parse_random, parse_sweep_section, parse_trajectories};
+use super::table::InstanceTable;
 use crate::params::{Instance, Numerics};
+use crate::scheme::{BatchSetup, PlanFacts};
 use std::path::{Path, PathBuf};
 use thiserror::Error;
 
@@ -42,14 +44,13 @@ pub struct SweepSpec {
     /// Instance ids whose trajectories are written.
     pub trajectories: Vec<usize>,
     pub numerics: Numerics,
-    /// The expanded instance table, id = position.
-    pub instances: Vec<Instance>,
+    /// The instance table, id = position, built per instance on demand (see [`InstanceTable`]).
+    pub table: InstanceTable,
+    /// The step and grid planned over every instance (one plan for all shards and batches).
+    pub setup: BatchSetup,
     /// The paper presets the file sets (`case`, `und`, in that order; empty when it sets neither):
     /// they become columns of `metrics.csv` beside `law`.
     pub preset_columns: Vec<&'static str>,
-    /// Per instance (when `preset_columns` is not empty): the preset it was built from, the values
-    /// of `preset_columns` as written to `metrics.csv`.
-    pub presets: Vec<Preset>,
     /// FNV-1a of the `[instances]` CSV file's bytes, when the sweep reads one.
     pub csv_hash: Option<u64>,
 }
@@ -64,32 +65,41 @@ pub struct Preset {
 }
 
 impl SweepSpec {
+    /// Instances of the sweep.
+    pub fn len(&self) -> usize {
+        self.table.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Instance `id < len()`.
+    pub fn instance(&self, id: usize) -> Instance {
+        self.table.instance(id)
+    }
+
+    /// Every instance, in id order: for small sweeps (tests, tools); a run builds its chunks only.
+    pub fn instances(&self) -> Vec<Instance> {
+        super::table::instances_of(&self.table, &(0..self.len()).collect::<Vec<_>>())
+    }
+
+    /// The paper preset instance `id` was built from.
+    pub fn preset(&self, id: usize) -> Preset {
+        self.table.preset(id)
+    }
+
     /// The values of [`SweepSpec::preset_columns`] for instance `id`.
     pub fn preset_fields(&self, id: usize) -> Vec<String> {
-        self.preset_columns
-            .iter()
-            .map(|c| match *c {
-                "case" => self.presets[id].case.to_string(),
-                _ => self.presets[id].und.to_string(),
-            })
-            .collect()
+        self.table.preset_fields(id)
     }
 }
 
-/// The preset of one assignment (the last `case` and `und` assigned; defaults 1 and false).
-fn preset_of(assign: &[(&str, &str, Value)]) -> Preset {
-    let last = |key: &str| assign.iter().rev().find(|(_, k, _)| *k == key).map(|(_, _, v)| v.clone());
-    let case = match last("case") {
-        Some(Value::Integer(c)) => c as u8,
-        _ => 1,
-    };
-    let und = matches!(last("und"), Some(Value::Bool(true)));
-    Preset { case, und }
-}
-
-/// Most instances one sweep file may expand to: the instance table is held in memory (about 200
-/// bytes an instance, 2 GB at this limit); shard or split larger studies.
-pub const MAX_INSTANCES: usize = 10_000_000;
+/// Most instances one sweep file may expand to. No instance table is held: instances are built
+/// per chunk (`table.rs`), results stream through disk (`metrics.csv`, the summary, `merge`), so
+/// memory is the CSV rows, the Latin-hypercube permutations (4 bytes per sample and drawn
+/// dimension) and one chunk. At this limit `metrics.csv` is ~50 GB: shard across machines.
+pub const MAX_INSTANCES: usize = 100_000_000;
 
 /// Instances the axes give (product or zip), `None` when the count overflows.
 pub(super) fn axes_total(axes: &[(String, Vec<Value>)], combine: Combine) -> Option<usize> {
@@ -101,7 +111,7 @@ pub(super) fn axes_total(axes: &[(String, Vec<Value>)], combine: Combine) -> Opt
 
 pub(super) fn too_many(n: Option<usize>, what: &str) -> String {
     match n {
-        Some(n) => format!("{what} make {n} instances; at most {MAX_INSTANCES} per sweep file (the instance table is held in memory, about 200 bytes each): shard or split the study"),
+        Some(n) => format!("{what} make {n} instances; at most {MAX_INSTANCES} per sweep file (every instance is validated when the file is read, and metrics.csv takes ~500 bytes each): split the study into several sweep files (e.g. different seeds)"),
         None => format!("{what} make more instances than can be counted; at most {MAX_INSTANCES} per sweep file"),
     }
 }
@@ -226,82 +236,69 @@ pub fn parse(text: &str, path: &Path) -> Result<SweepSpec, SweepError> {
     let axes = parse_axes(&cx, &table("axes")?, combine, &mut seen)?;
 
     // [random]: jointly drawn samples.
-    let RandomSection { keys: random_keys, relative, rows: random_rows } = parse_random(&cx, &table("random")?, seed, &axes, combine, &mut seen)?;
+    let RandomSection { keys: random_keys, relative, draws } = parse_random(&cx, &table("random")?, seed, &axes, combine, &mut seen)?;
 
     // [instances]: a CSV instance list.
     let InstancesSection { keys: csv_keys, hash: csv_hash, rows: csv_rows } = parse_instances(&cx, &table("instances")?, path, &seen)?;
 
-    // Expand: axes (product or zip) x random samples x CSV rows, counted before anything is built.
-    let planned = axes_total(&axes, combine).and_then(|a| a.checked_mul(random_rows.len().max(1))).and_then(|a| a.checked_mul(csv_rows.len().max(1)));
-    if planned.is_none_or(|t| t > MAX_INSTANCES) {
-        return Err(cx.err("axes", None, too_many(planned, "the axes x random samples x CSV rows")));
-    }
-    let axis_points: Vec<Vec<(usize, usize)>> = match combine {
-        Combine::Product => {
-            let mut pts: Vec<Vec<(usize, usize)>> = vec![vec![]];
-            for (a, (_, vals)) in axes.iter().enumerate() {
-                let mut next = Vec::with_capacity(pts.len() * vals.len());
-                for p in &pts {
-                    for j in 0..vals.len() {
-                        let mut q = p.clone();
-                        q.push((a, j));
-                        next.push(q);
-                    }
-                }
-                pts = next;
-            }
-            pts
-        }
-        Combine::Zip => {
-            let len = axes.first().map(|(_, v)| v.len()).unwrap_or(1);
-            (0..len).map(|j| (0..axes.len()).map(|a| (a, j)).collect()).collect()
-        }
-    };
-    let n_random = random_rows.len().max(1);
-    let n_csv = csv_rows.len().max(1);
-    let total = axis_points.len() * n_random * n_csv;
-    let mut instances = Vec::with_capacity(total);
     // `case` and `und` become columns where the file sets them (in [base], [axes] or the CSV).
     let sets = |key: &str| base.iter().any(|(k, _)| k == key) || axes.iter().any(|(k, _)| k == key) || csv_keys.iter().any(|k| k == key);
     let preset_columns: Vec<&'static str> = ["case", "und"].into_iter().filter(|k| sets(k)).collect();
-    let mut presets = Vec::new();
-    for pt in &axis_points {
-        for r in 0..n_random {
-            for c in 0..n_csv {
-                let id = instances.len();
-                // Assignment of this instance, in application order.
-                let mut assign: Vec<(&str, &str, Value)> = Vec::new();
-                for (k, v) in &base {
-                    assign.push(("base", k, v.clone()));
-                }
-                for &(a, j) in pt {
-                    assign.push(("axes", &axes[a].0, axes[a].1[j].clone()));
-                }
-                if !random_rows.is_empty() {
-                    for (d, k) in random_keys.iter().enumerate() {
-                        let x = random_rows[r][d];
-                        assign.push(("random", k, if relative[d] { Value::Scale(1.0 + x) } else { Value::Number(x) }));
-                    }
-                }
-                if !csv_rows.is_empty() {
-                    for (d, k) in csv_keys.iter().enumerate() {
-                        assign.push(("instances", k, csv_rows[c][d].clone()));
-                    }
-                }
-                let inst = build_instance(&cx, &assign, id, seed)?;
-                instances.push(inst);
-                if !preset_columns.is_empty() {
-                    presets.push(preset_of(&assign));
-                }
-            }
-        }
+    // Expand: axes (product or zip) x random samples x CSV rows, counted before anything is built.
+    let table = InstanceTable { base, axes, combine, random_keys, relative, draws, csv_keys, csv_rows, seed, preset_columns: preset_columns.clone() };
+    let planned = table.checked_len();
+    if planned.is_none_or(|t| t > MAX_INSTANCES) {
+        return Err(cx.err("axes", None, too_many(planned, "the axes x random samples x CSV rows")));
     }
-
-    let trajectories = parse_trajectories(&cx, traj_spec, total)?;
+    // Every instance is built and validated once, and what the step depends on gathered, in
+    // parallel over id ranges; the first invalid instance (lowest id) is the one reported.
+    let facts = validate_and_gather(&cx, &table, &numerics)?;
+    let trajectories = parse_trajectories(&cx, traj_spec, table.len())?;
     // The step must be stable for every instance: check now, before anything runs.
-    crate::scheme::plan_setup(&instances, &numerics).map_err(|e| cx.err("numerics", Some("dt"), e.to_string()))?;
+    let setup = crate::scheme::plan_from_facts(&facts, &numerics, &|id| table.instance(id).plant).map_err(|e| cx.err("numerics", Some("dt"), e.to_string()))?;
 
-    Ok(SweepSpec { path: path.to_path_buf(), text: text.to_string(), name, seed, batch_size, trajectories, numerics, instances, preset_columns, presets, csv_hash })
+    Ok(SweepSpec { path: path.to_path_buf(), text: text.to_string(), name, seed, batch_size, trajectories, numerics, table, setup, preset_columns, csv_hash })
+}
+
+/// Builds and validates every instance of `table` once and gathers the planner's facts, in
+/// parallel over id ranges joined in id order. An invalid instance stops the work above its id;
+/// the error reported is the lowest id's, as a sequential pass would find.
+fn validate_and_gather(cx: &Ctx, table: &InstanceTable, numerics: &Numerics) -> Result<PlanFacts, SweepError> {
+    use rayon::prelude::*;
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    let first_bad = AtomicUsize::new(usize::MAX);
+    type Gathered = Result<PlanFacts, (usize, SweepError)>;
+    let join = |a: Gathered, b: Gathered| -> Gathered {
+        match (a, b) {
+            (Ok(a), Ok(b)) => Ok(a.then(b)),
+            (Err(a), Err(b)) => Err(if a.0 <= b.0 { a } else { b }),
+            (Err(e), _) | (_, Err(e)) => Err(e),
+        }
+    };
+    (0..table.len())
+        .into_par_iter()
+        .with_min_len(1024)
+        .fold(
+            || Ok(PlanFacts::new(numerics)),
+            |acc: Gathered, id| {
+                let Ok(mut facts) = acc else { return acc };
+                if id > first_bad.load(Ordering::Relaxed) {
+                    return Ok(facts); // a lower id is already invalid: this range's result is not used
+                }
+                match table.try_instance(cx, id) {
+                    Ok(inst) => {
+                        facts.add(id, &inst);
+                        Ok(facts)
+                    }
+                    Err(e) => {
+                        first_bad.fetch_min(id, Ordering::Relaxed);
+                        Err((id, e))
+                    }
+                }
+            },
+        )
+        .reduce(|| Ok(PlanFacts::new(numerics)), join)
+        .map_err(|(_, e)| e)
 }
 
 /// The instance of one assignment: presets (`case`, `law`, `und`: the last assignment wins,

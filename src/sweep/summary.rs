@@ -1,7 +1,8 @@
-//! `summary.md` of a results folder, computed from its `metrics.csv` text (so a run and a merge
-//! write the same kind of summary): the counts first, then the instances that left the envelope,
-//! then the best and worst instance of each metric where that discriminates, each with the
-//! parameters that vary in the sweep beside its id, values in plain notation with units.
+//! `summary.md` of a results folder, computed from its `metrics.csv` in one streaming pass (so a
+//! run and a merge write the same kind of summary, and memory does not grow with the sweep): the
+//! counts first, then the instances that left the envelope, then the best and worst instance of
+//! each metric where that discriminates, each with the parameters that vary in the sweep beside
+//! its id, values in plain notation with units.
 
 use crate::output::write_atomic;
 use std::path::Path;
@@ -57,33 +58,98 @@ pub fn plain(v: f64) -> String {
     }
 }
 
-/// Writes `dir/summary.md` for the rows of `metrics_csv` (header included).
-pub fn write_summary(dir: &Path, name: &str, metrics_csv: &str, context: &str) -> Result<(), String> {
-    let s = render_summary(name, metrics_csv, context)?;
+/// Writes `dir/summary.md` for the rows of the `metrics.csv` file at `metrics_csv` (header
+/// included), read in one streaming pass.
+pub fn write_summary(dir: &Path, name: &str, metrics_csv: &Path, context: &str) -> Result<(), String> {
+    let file = std::fs::File::open(metrics_csv).map_err(|e| format!("cannot read {}: {e}", metrics_csv.display()))?;
+    let s = render_summary_from(name, std::io::BufReader::with_capacity(1 << 20, file), context).map_err(|e| format!("{}: {e}", metrics_csv.display()))?;
     let p = dir.join("summary.md");
     write_atomic(&p, s.as_bytes()).map_err(|e| format!("cannot write {}: {e}", p.display()))
 }
 
-/// The text of `summary.md`.
+/// The text of `summary.md` for `metrics_csv` (header included).
 pub fn render_summary(name: &str, metrics_csv: &str, context: &str) -> Result<String, String> {
-    let mut rdr = csv::Reader::from_reader(metrics_csv.as_bytes());
+    render_summary_from(name, metrics_csv.as_bytes(), context)
+}
+
+/// The best and the worst row of one ranked metric so far (by magnitude), and how many rows it
+/// was judged over.
+struct Extremes {
+    count: usize,
+    /// The first row of smallest magnitude (as `Iterator::min_by` picks).
+    best: Option<(csv::StringRecord, f64)>,
+    /// The last row of largest magnitude (as `Iterator::max_by` picks).
+    worst: Option<(csv::StringRecord, f64)>,
+}
+
+/// The text of `summary.md`, from the rows read once, in order, from `metrics_csv`: memory holds
+/// the counts and the few rows the summary shows, not the file (a sweep's file can be GBs).
+pub fn render_summary_from(name: &str, metrics_csv: impl std::io::Read, context: &str) -> Result<String, String> {
+    let mut rdr = csv::Reader::from_reader(metrics_csv);
     let header: Vec<String> = rdr.headers().map_err(|e| e.to_string())?.iter().map(String::from).collect();
     let col = |n: &str| header.iter().position(|h| h == n);
     let (Some(c_id), Some(c_fv), Some(c_div), Some(c_set)) = (col("instance"), col("first_violation_s"), col("diverged"), col("settled")) else {
         return Err("metrics.csv lacks instance/first_violation_s/diverged/settled columns".into());
     };
-    let rows: Vec<csv::StringRecord> = rdr.records().collect::<Result<_, _>>().map_err(|e| e.to_string())?;
-    let n = rows.len();
-    let is_div = |r: &csv::StringRecord| &r[c_div] == "1";
-    let diverged = rows.iter().filter(|r| is_div(r)).count();
-    let inside = rows.iter().filter(|r| r[c_fv].is_empty() && !is_div(r)).count();
-    let left = n - inside - diverged;
-    let settled = rows.iter().filter(|r| &r[c_set] == "1").count();
-    let pct = |k: usize| if n == 0 { "0 %".to_string() } else { format!("{:.1} %", 100.0 * k as f64 / n as f64) };
-
-    // The parameter columns that vary: what tells instances apart.
     let first_metric = col("max_e_over_rho").unwrap_or(header.len());
-    let varying: Vec<usize> = (c_id + 1..first_metric).filter(|&c| rows.iter().any(|r| r[c] != rows[0][c])).collect();
+    let c_m = col("max_e_over_rho");
+    let c_law = col("law");
+    let ranked: Vec<Option<usize>> = RANKED.iter().map(|(m, ..)| col(m)).collect();
+    let is_div = |r: &csv::StringRecord| &r[c_div] == "1";
+
+    let (mut n, mut diverged, mut inside, mut settled) = (0usize, 0usize, 0usize, 0usize);
+    // The first row, and which parameter columns differ from it somewhere: what tells instances apart.
+    let mut first: Option<csv::StringRecord> = None;
+    let mut differs = vec![false; first_metric];
+    // The worst instances that left, by max |e|/rho, worst first (ties: the earlier row first).
+    let mut left_rows: Vec<(f64, csv::StringRecord)> = Vec::new();
+    let mut extremes: Vec<Extremes> = RANKED.iter().map(|_| Extremes { count: 0, best: None, worst: None }).collect();
+    for rec in rdr.records() {
+        let r = rec.map_err(|e| e.to_string())?;
+        n += 1;
+        let div = is_div(&r);
+        diverged += div as usize;
+        inside += (r[c_fv].is_empty() && !div) as usize;
+        settled += (&r[c_set] == "1") as usize;
+        match &first {
+            None => first = Some(r.clone()),
+            Some(f0) => {
+                for c in c_id + 1..first_metric {
+                    differs[c] = differs[c] || r[c] != f0[c];
+                }
+            }
+        }
+        if !r[c_fv].is_empty() && !div {
+            let m = c_m.and_then(|c| r[c].parse::<f64>().ok()).unwrap_or(f64::NAN);
+            // Insert after every row at least as bad: a stable descending order, as a full sort gives.
+            let at = left_rows.partition_point(|(x, _)| m.total_cmp(x).is_le());
+            if at < MAX_LEFT_LISTED {
+                left_rows.insert(at, (m, r.clone()));
+                left_rows.truncate(MAX_LEFT_LISTED);
+            }
+        }
+        if div {
+            continue;
+        }
+        for (k, (_, _, _, over)) in RANKED.iter().enumerate() {
+            let Some(c) = ranked[k] else { continue };
+            if (*over == Over::Settled && &r[c_set] != "1") || (*over == Over::Ppc && !c_law.map(|cl| &r[cl] == "ppc").unwrap_or(true)) {
+                continue;
+            }
+            let Ok(v) = r[c].parse::<f64>() else { continue };
+            let x = &mut extremes[k];
+            x.count += 1;
+            if x.best.as_ref().is_none_or(|(_, b)| v.abs().total_cmp(&b.abs()).is_lt()) {
+                x.best = Some((r.clone(), v));
+            }
+            if x.worst.as_ref().is_none_or(|(_, w)| v.abs().total_cmp(&w.abs()).is_ge()) {
+                x.worst = Some((r.clone(), v));
+            }
+        }
+    }
+    let left = n - inside - diverged;
+    let pct = |k: usize| if n == 0 { "0 %".to_string() } else { format!("{:.1} %", 100.0 * k as f64 / n as f64) };
+    let varying: Vec<usize> = (c_id + 1..first_metric).filter(|&c| differs[c]).collect();
     let describe = |r: &csv::StringRecord| -> String {
         let parts: Vec<String> = varying
             .iter()
@@ -110,13 +176,9 @@ pub fn render_summary(name: &str, metrics_csv: &str, context: &str) -> Result<St
 
     // The instances that left, worst first.
     if left > 0 {
-        let c_m = col("max_e_over_rho");
-        let mut out: Vec<&csv::StringRecord> = rows.iter().filter(|r| !r[c_fv].is_empty() && !is_div(r)).collect();
-        let m_of = |r: &csv::StringRecord| c_m.and_then(|c| r[c].parse::<f64>().ok()).unwrap_or(f64::NAN);
-        out.sort_by(|a, b| m_of(b).total_cmp(&m_of(a)));
         s.push_str(&format!("## Instances that left the envelope ({left}{})\n\n", if left > MAX_LEFT_LISTED { format!(", the {MAX_LEFT_LISTED} worst") } else { String::new() }));
         s.push_str("| instance | max \\|e\\|/ρ | first violation, s | time outside, s |\n|---|---:|---:|---:|\n");
-        for r in out.iter().take(MAX_LEFT_LISTED) {
+        for (_, r) in &left_rows {
             let g = |k: &str| col(k).and_then(|c| r[c].parse::<f64>().ok()).map(plain).unwrap_or_else(|| "-".into());
             s.push_str(&format!("| {} | {} | {} | {} |\n", describe(r), g("max_e_over_rho"), g("first_violation_s"), g("violation_time_s")));
         }
@@ -124,24 +186,13 @@ pub fn render_summary(name: &str, metrics_csv: &str, context: &str) -> Result<St
     }
 
     // Best and worst, only where the metric tells instances apart.
-    let c_law = col("law");
     let mut table = String::new();
     let mut same = Vec::new();
-    for (m, label, unit, over) in RANKED {
-        let Some(c) = col(m) else { continue };
-        let vals: Vec<(&csv::StringRecord, f64)> = rows
-            .iter()
-            .filter(|r| !is_div(r))
-            .filter(|r| over != Over::Settled || &r[c_set] == "1")
-            .filter(|r| over != Over::Ppc || c_law.map(|cl| &r[cl] == "ppc").unwrap_or(true))
-            .filter_map(|r| r[c].parse::<f64>().ok().map(|v| (r, v)))
-            .collect();
-        let best = vals.iter().min_by(|a, b| a.1.abs().total_cmp(&b.1.abs()));
-        let worst = vals.iter().max_by(|a, b| a.1.abs().total_cmp(&b.1.abs()));
+    for ((_, label, unit, _), x) in RANKED.iter().zip(&extremes) {
         let unit_txt = if unit.is_empty() { String::new() } else { format!(", {unit}") };
-        match (best, worst) {
-            (Some(b), Some(w)) if vals.len() >= 2 && b.1.abs() != w.1.abs() => {
-                table.push_str(&format!("| {label}{unit_txt} | {} | {} | {} | {} |\n", plain(b.1), describe(b.0), plain(w.1), describe(w.0)));
+        match (&x.best, &x.worst) {
+            (Some(b), Some(w)) if x.count >= 2 && b.1.abs() != w.1.abs() => {
+                table.push_str(&format!("| {label}{unit_txt} | {} | {} | {} | {} |\n", plain(b.1), describe(&b.0), plain(w.1), describe(&w.0)));
             }
             (Some(b), Some(_)) => same.push(format!("{label} {}{}", plain(b.1), if unit.is_empty() { String::new() } else { format!(" {unit}") })),
             _ => {}
@@ -174,6 +225,28 @@ mod tests {
         assert!(s.contains("**2 instances**: 0 inside the envelope throughout (0.0 %), 2 left it (100.0 %), 0 diverged (0.0 %); 0 of 2 settled"), "{s}");
         assert!(!s.contains("settling time"), "no run settled, so no settling time is ranked:\n{s}");
         assert!(s.contains("| #0 (plant.l 5) |"), "{s}");
+    }
+
+    /// The streamed summary picks the rows a whole-table sort would: the 10 worst leavers by
+    /// max |e|/rho, ties in row order, and per metric the first smallest and the last largest
+    /// magnitude (checked here against a sort of all rows, written independently).
+    #[test]
+    fn streamed_ranking_matches_a_full_sort() {
+        let head = format!("instance,law,plant.l,{}", crate::metrics::Metrics::HEADER.join(","));
+        // 25 rows that leave, with repeated max |e|/rho values (ties) and tip maxima of both signs.
+        let m_of = |id: u32| 1.0 + ((id * 7) % 5) as f64 * 0.25;
+        let tip_of = |id: u32| if id % 3 == 0 { -0.5 } else { 0.1 * ((id % 4) as f64) };
+        let row = |id: u32| format!("{id},pid,{},{},10,40,50,0,0.1,0.6,-0.1,{},0.01,5,0,0,0,,100,0\n", 5.0 + id as f64 * 0.01, m_of(id), tip_of(id));
+        let text = format!("{head}\n{}", (0..25).map(row).collect::<String>());
+        let s = render_summary("t", &text, "test").unwrap();
+        let mut order: Vec<u32> = (0..25).collect();
+        order.sort_by(|a, b| m_of(*b).total_cmp(&m_of(*a))); // stable: ties stay in row order
+        let listed: Vec<u32> = s.lines().filter_map(|l| l.strip_prefix("| #")).map(|l| l.split(' ').next().unwrap().parse().unwrap()).collect();
+        assert_eq!(listed, order[..super::MAX_LEFT_LISTED].to_vec(), "{s}");
+        // Tip max: |-0.5| is the largest magnitude (rows 0, 3, ..., 24: the last, 24, is shown);
+        // 0 is the smallest (rows 4, 8, ...: the first, 4).
+        let tip = s.lines().find(|l| l.starts_with("| max tip deflection")).expect(&s);
+        assert!(tip.contains("| 0 | #4 (plant.l 5.04) | -0.5 | #24 (plant.l 5.24) |"), "{tip}");
     }
 
     #[test]

@@ -18,9 +18,9 @@ use crate::control::AffineLaw;
 use crate::envelope::atanh;
 use crate::metrics::DIVERGED_TIP_PER_L;
 use crate::noise::noise_key;
-use crate::params::{Instance, Numerics};
+use crate::params::{Instance, Numerics, Plant};
 use crate::scheme::layout::NO_TRAJECTORY;
-use crate::scheme::prepare::{common_delay, common_delay_grid, grid_derived, BatchSetup, GridDerived, KernelBatch, SchemeError};
+use crate::scheme::prepare::{common_delay_grid, grid_derived, BatchSetup, GridDerived, KernelBatch, PlanFacts, SchemeError};
 use crate::scheme::KernelScheme;
 
 /// Largest automatic step, s (measured, docs/convergence.md: at 0.04 s the random instances' worst
@@ -53,46 +53,23 @@ pub fn total_inertia(inst: &Instance) -> f64 {
     pl.ih + 2.0 * pl.rho_m * ((pl.l + pl.r).powi(3) - pl.r.powi(3)) / 3.0
 }
 
-/// The modal batch setup for a whole set of instances.
-pub fn plan_modal(instances: &[Instance], numerics: &Numerics) -> Result<BatchSetup, SchemeError> {
-    if instances.is_empty() {
-        return Err(SchemeError::Empty);
-    }
+/// The modal batch setup for a whole set of instances, from their facts ([`PlanFacts`]);
+/// `plant_at(id)` gives instance `id`'s plant for the mode count's sample.
+pub fn plan_modal(facts: &PlanFacts, numerics: &Numerics, plant_at: &(dyn Fn(usize) -> Plant + Sync)) -> Result<BatchSetup, SchemeError> {
     let modes_count = match numerics.modes {
         Some(m) => m,
         None => {
-            let stride = instances.len().div_ceil(MODE_COUNT_SAMPLES).max(1);
-            instances.iter().step_by(stride).map(|i| modes_for_target(&i.plant, MODE_TRUNCATION_TARGET)).max().unwrap_or(1)
+            let stride = facts.count.div_ceil(MODE_COUNT_SAMPLES).max(1);
+            (0..facts.count).step_by(stride).map(|id| modes_for_target(&plant_at(id), MODE_TRUNCATION_TARGET)).max().unwrap_or(1)
         }
     };
-    let mut dt_target = DT_MAX;
-    let mut d_min = f64::INFINITY;
-    for inst in instances {
-        let j = total_inertia(inst);
-        let law = AffineLaw::from(&inst.law);
-        let wc = (law.k_p / j).sqrt().max(law.k_rate / j).max((law.k_i / j).cbrt());
-        if wc > 0.0 {
-            dt_target = dt_target.min(BANDWIDTH_DT / wc);
-        }
-        let nz = &inst.und.noise;
-        if nz.random_std > 0.0 {
-            // Resolve the noise's kinks: at least two steps per knot interval.
-            dt_target = dt_target.min(0.5 * nz.random_interval_s);
-        }
-        if nz.sine_amp != 0.0 && nz.sine_freq > 0.0 {
-            dt_target = dt_target.min(0.2 / nz.sine_freq);
-        }
-        if inst.und.torque_delay_s > 0.0 {
-            d_min = d_min.min(inst.und.torque_delay_s);
-        }
-    }
-    dt_target = dt_target.min(d_min);
-    if let Some(dt) = numerics.dt {
-        if dt > d_min * (1.0 + 1e-12) {
-            return Err(SchemeError::StepAboveDelay { dt, delay: d_min });
-        }
-        dt_target = dt;
-    }
+    let d_min = facts.shortest_delay();
+    let dt_target = DT_MAX.min(facts.dt_cap()).min(d_min);
+    let mut dt_target = match numerics.dt {
+        Some(dt) if dt > d_min * (1.0 + 1e-12) => return Err(SchemeError::StepAboveDelay { dt, delay: d_min }),
+        Some(dt) => dt,
+        None => dt_target,
+    };
     let horizon = numerics.horizon_s;
     let steps_f = (horizon / dt_target - 1e-9).ceil().max(1.0);
     if steps_f > (u32::MAX / 2) as f64 {
@@ -101,13 +78,12 @@ pub fn plan_modal(instances: &[Instance], numerics: &Numerics) -> Result<BatchSe
     let mut steps = steps_f as u32;
     let mut dt = horizon / steps as f64;
     // Delays that differ cannot all lie on the grid: a shorter step for the interpolated torque.
-    let any_delay = instances.iter().any(|i| i.und.torque_delay_s > 0.0);
-    if any_delay && common_delay(instances).is_none() && numerics.dt.is_none() && dt_target > DT_MAX_OFF_GRID_DELAY {
+    if facts.any_delay() && facts.common_delay().is_none() && numerics.dt.is_none() && dt_target > DT_MAX_OFF_GRID_DELAY {
         dt_target = DT_MAX_OFF_GRID_DELAY;
         steps = (horizon / dt_target - 1e-9).ceil().max(1.0) as u32;
         dt = horizon / steps as f64;
     }
-    if let Some((d, n)) = common_delay_grid(instances, horizon, dt_target) {
+    if let Some((d, n)) = common_delay_grid(facts, horizon, dt_target) {
         dt = d;
         steps = n;
     }
@@ -116,7 +92,7 @@ pub fn plan_modal(instances: &[Instance], numerics: &Numerics) -> Result<BatchSe
         steps += 1;
         dt = horizon / steps as f64;
     }
-    let GridDerived { residual_start, decimate, traj_samples, ring_slots } = grid_derived(instances, numerics, dt, steps);
+    let GridDerived { residual_start, decimate, traj_samples, ring_slots } = grid_derived(facts, numerics, dt, steps);
     Ok(BatchSetup {
         scheme: KernelScheme::Modal,
         nodes: 0,

@@ -294,27 +294,58 @@ pub enum Method {
 /// `samples` empty rows. The distributions should have passed [`Distribution::validate`]; an
 /// invalid one gives meaningless values (possibly NaN) but no panic.
 pub fn draw(dists: &[Distribution], samples: usize, method: Method, seed: u64) -> Vec<Vec<f64>> {
-    let mut rows: Vec<Vec<f64>> = (0..samples)
-        .map(|_| Vec::with_capacity(dists.len()))
-        .collect();
-    for (d, dist) in dists.iter().enumerate() {
-        let mut g = dimension_generator(seed, d);
-        match method {
-            Method::MonteCarlo => {
-                for row in rows.iter_mut() {
-                    row.push(dist.quantile(open_unit(&mut g)));
-                }
+    let d = Draws::new(dists, samples, method, seed);
+    (0..samples).map(|k| d.row(k)).collect()
+}
+
+/// The rows of [`draw`] by random access: row `k` without the rows before it, so that a sweep of
+/// 10^8 samples never holds its draws. Monte Carlo holds nothing per sample (SplitMix64 skips
+/// ahead in O(1): [`SplitMix64::skipped`]); Latin hypercube holds each dimension's permutation,
+/// 4 bytes per sample and dimension.
+#[derive(Debug, Clone)]
+pub struct Draws {
+    dists: Vec<Distribution>,
+    samples: usize,
+    /// Per dimension: the generator just before the first sample's uniform (after the
+    /// permutation's draws, for Latin hypercube).
+    starts: Vec<SplitMix64>,
+    /// Per dimension, Latin hypercube only: `perm_d`.
+    perms: Vec<Vec<u32>>,
+}
+
+impl Draws {
+    /// The draws of [`draw`]`(dists, samples, method, seed)`; `samples` at most `u32::MAX`.
+    pub fn new(dists: &[Distribution], samples: usize, method: Method, seed: u64) -> Self {
+        let mut starts = Vec::with_capacity(dists.len());
+        let mut perms = Vec::new();
+        for d in 0..dists.len() {
+            let mut g = dimension_generator(seed, d);
+            if method == Method::LatinHypercube {
+                perms.push(permutation(samples, &mut g));
             }
-            Method::LatinHypercube => {
-                let perm = permutation(samples, &mut g);
-                for (row, &stratum) in rows.iter_mut().zip(&perm) {
-                    let v = open_unit(&mut g);
-                    row.push(dist.quantile(stratum_point(stratum, v, samples)));
-                }
-            }
+            starts.push(g);
         }
+        Self { dists: dists.to_vec(), samples, starts, perms }
     }
-    rows
+
+    /// Sample `k < samples`: one value per distribution.
+    pub fn row(&self, k: usize) -> Vec<f64> {
+        (0..self.dists.len())
+            .map(|d| {
+                let v = open_unit(&mut self.starts[d].skipped(k as u64));
+                let u = match self.perms.get(d) {
+                    None => v,
+                    Some(perm) => stratum_point(perm[k] as usize, v, self.samples),
+                };
+                self.dists[d].quantile(u)
+            })
+            .collect()
+    }
+
+    /// Bytes held per sample (the Latin-hypercube permutations).
+    pub fn bytes_per_sample(&self) -> usize {
+        4 * self.perms.len()
+    }
 }
 
 /// The generator of dimension `d` (see [`draw`]): `SplitMix64::new(s_d)` with
@@ -343,9 +374,10 @@ fn below(g: &mut SplitMix64, bound: u64) -> u64 {
     (m >> 64) as u64
 }
 
-/// A uniformly random permutation of `0..n` by Fisher-Yates, `i` from `n - 1` down to 1.
-fn permutation(n: usize, g: &mut SplitMix64) -> Vec<usize> {
-    let mut perm: Vec<usize> = (0..n).collect();
+/// A uniformly random permutation of `0..n` by Fisher-Yates, `i` from `n - 1` down to 1
+/// (`n <= u32::MAX`: 4 bytes an entry).
+fn permutation(n: usize, g: &mut SplitMix64) -> Vec<u32> {
+    let mut perm: Vec<u32> = (0..n as u32).collect();
     for i in (1..n).rev() {
         let j = below(g, i as u64 + 1) as usize;
         perm.swap(i, j);
