@@ -1,6 +1,7 @@
 //! Command-line building blocks shared by the commands: how an instance is described on the
 //! command line (a preset plus explicit overrides, each named like its field).
 
+use crate::error::{Error, Result};
 use crate::params::{Instance, Law, Numerics, Plant, PidGains, PpcGains};
 use clap::Args;
 
@@ -122,12 +123,12 @@ pub struct NumericsArgs {
 
 impl InstanceArgs {
     /// The instance these arguments describe, validated.
-    pub fn instance(&self) -> Result<Instance, String> {
+    pub fn instance(&self) -> Result<Instance> {
         let mut inst = Instance::paper(self.case, &self.law, self.und)
-            .ok_or_else(|| format!("no preset for case {} law {}", self.case, self.law))?;
+            .ok_or_else(|| Error::Invalid(format!("no preset for case {} law {}", self.case, self.law)))?;
         if let Some(name) = &self.plant {
             inst.plant = Plant::preset(name)
-                .ok_or_else(|| format!("unknown plant preset `{name}` (expected `table1` or `und`)"))?;
+                .ok_or_else(|| Error::Unknown { what: "plant preset", value: name.clone(), expected: "`table1` or `und`" })?;
         }
         let p = &mut inst.plant;
         for (dst, src) in [(&mut p.l, self.l), (&mut p.r, self.r), (&mut p.ei, self.ei), (&mut p.rho_m, self.rho_m), (&mut p.ih, self.ih)] {
@@ -149,7 +150,7 @@ impl InstanceArgs {
                     }
                 }
                 if self.kp.is_some() || self.kd.is_some() || self.ki.is_some() {
-                    return Err("--kp/--kd/--ki are PID gains; use them with --law pid".into());
+                    return Err(Error::Invalid("--kp/--kd/--ki are PID gains; use them with --law pid".into()));
                 }
             }
             Law::Pid(PidGains { kp, kd, ki }) => {
@@ -159,7 +160,7 @@ impl InstanceArgs {
                     }
                 }
                 if self.k1.is_some() || self.k2.is_some() || self.k3.is_some() || self.k4.is_some() {
-                    return Err("--k1..--k4 are gains of the proposed law; use them with --law ppc".into());
+                    return Err(Error::Invalid("--k1..--k4 are gains of the proposed law; use them with --law ppc".into()));
                 }
             }
         }
@@ -180,14 +181,14 @@ impl InstanceArgs {
         if let Some(d) = self.torque_delay_s {
             inst.und.torque_delay_s = d;
         }
-        inst.validate().map_err(|e| e.to_string())?;
+        inst.validate()?;
         Ok(inst)
     }
 }
 
 impl NumericsArgs {
     /// (numerics, truth elements), validated.
-    pub fn numerics(&self) -> Result<(Numerics, usize), String> {
+    pub fn numerics(&self) -> Result<(Numerics, usize)> {
         let mut n = Numerics::default();
         if let Some(v) = self.elements {
             n.elements = v;
@@ -206,7 +207,7 @@ impl NumericsArgs {
             n.sample_interval_s = v;
         }
         if let Some(v) = &self.scheme {
-            n.scheme = crate::params::KernelScheme::parse(v).ok_or_else(|| format!("unknown scheme `{v}` (expected modal or fd)"))?;
+            n.scheme = crate::params::KernelScheme::parse(v).ok_or_else(|| Error::Unknown { what: "scheme", value: v.clone(), expected: "modal or fd" })?;
         }
         if let Some(v) = self.modes {
             n.modes = Some(v);
@@ -214,10 +215,10 @@ impl NumericsArgs {
         if let Some(v) = self.truth_tol {
             n.truth_tol = v;
         }
-        n.validate().map_err(|e| e.to_string())?;
+        n.validate()?;
         let te = self.truth_elements.unwrap_or(crate::truth::TRUTH_ELEMENTS);
         if !(1..=64).contains(&te) {
-            return Err(format!("invalid parameter `numerics.truth_elements` = {te}: must be an integer in 1..=64"));
+            return Err(Error::Invalid(format!("invalid parameter `numerics.truth_elements` = {te}: must be an integer in 1..=64")));
         }
         Ok((n, te))
     }

@@ -3,6 +3,8 @@
 //! tolerances. Deliberately includes instances that leave the envelope, that diverge, and that take
 //! the delay and noise paths.
 
+use crate::error::Result;
+use crate::observe::Observer;
 use crate::engine::{Backend, Precision};
 use crate::metrics::Metrics;
 use crate::params::{Envelope, Instance, KernelScheme, Law, Noise, Numerics, PidGains, Plant, PpcGains, Und};
@@ -227,8 +229,9 @@ fn compare(
 }
 
 /// Runs `count` conformance instances on `gpu` and on the CPU mirror in `precision`, over
-/// `horizon_s` seconds, and compares every metric and the captured trajectories.
-pub fn run_conformance(gpu: &Backend, scheme: KernelScheme, count: usize, seed: u64, precision: Precision, horizon_s: f64) -> Result<ConformanceReport, String> {
+/// `horizon_s` seconds, and compares every metric and the captured trajectories (`obs` is warned
+/// of a GPU batch retried).
+pub fn run_conformance(gpu: &Backend, scheme: KernelScheme, count: usize, seed: u64, precision: Precision, horizon_s: f64, obs: &dyn Observer) -> Result<ConformanceReport> {
     let set = conformance_instances(count, seed);
     let instances: Vec<(u32, Instance)> = set.iter().enumerate().map(|(i, (_, inst))| (i as u32, *inst)).collect();
     let numerics = Numerics { horizon_s, scheme, ..Numerics::default() };
@@ -241,8 +244,8 @@ pub fn run_conformance(gpu: &Backend, scheme: KernelScheme, count: usize, seed: 
             }
         }
     }
-    let batch = prepare_batch(&instances, &numerics, &capture).map_err(|e| e.to_string())?;
-    let g = gpu.run(&batch, precision, &|_| {})?;
+    let batch = prepare_batch(&instances, &numerics, &capture)?;
+    let g = gpu.run_observed(&batch, precision, &|_| {}, obs)?;
     let c = Backend::CpuMirror.run(&batch, precision, &|_| {})?;
     let skip = precision == Precision::F32;
     let c64 = if skip { Backend::CpuMirror.run(&batch, Precision::F64, &|_| {})? } else { c.clone() };

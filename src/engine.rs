@@ -1,9 +1,11 @@
 //! Running kernel batches on a backend: the GPU, the CPU backend (the modal scheme in SIMD lanes),
 //! or the scalar CPU mirror. `auto` takes a hardware GPU when there is one and the CPU backend
-//! otherwise (also over a software adapter such as lavapipe); callers say on screen which one ran.
+//! otherwise (also over a software adapter such as lavapipe); an observer is told which one ran.
 
 use crate::gpu::{self, GpuContext};
+use crate::error::{Error, Result};
 use crate::metrics::Metrics;
+use crate::observe::{Observer, Silent};
 use crate::params::{Instance, Numerics};
 use crate::real::Real;
 use crate::scheme::mirror::{run_cpu, run_mirror, BatchResult};
@@ -17,11 +19,11 @@ pub enum Precision {
 }
 
 impl Precision {
-    pub fn parse(s: &str) -> Result<Self, String> {
+    pub fn parse(s: &str) -> Result<Self> {
         match s {
             "f64" => Ok(Self::F64),
             "f32" => Ok(Self::F32),
-            _ => Err(format!("unknown precision `{s}` (expected f64 or f32)")),
+            _ => Err(Error::Unknown { what: "precision", value: s.into(), expected: "f64 or f32" }),
         }
     }
     pub fn name(self) -> &'static str {
@@ -52,11 +54,11 @@ impl Backend {
     /// compiler that executes every branch of the kernel under a mask: measured on a 2-core
     /// machine, the CPU backend ran the default sweep 1.4x faster (README, benchmark), and 8
     /// instances 10x faster (no pipeline compile). `--backend gpu` still runs on it.
-    pub fn open(choice: &str) -> Result<(Backend, Option<String>), String> {
+    pub fn open(choice: &str) -> Result<(Backend, Option<String>)> {
         match choice {
             "cpu" => Ok((Backend::Cpu, None)),
             "cpu-mirror" => Ok((Backend::CpuMirror, None)),
-            "gpu" => GpuContext::new().map(|c| (Backend::Gpu(Box::new(c)), None)).map_err(|e| e.to_string()),
+            "gpu" => Ok((Backend::Gpu(Box::new(GpuContext::new()?)), None)),
             "auto" => match GpuContext::new() {
                 Ok(c) if c.is_software() => Ok((
                     Backend::Cpu,
@@ -68,27 +70,28 @@ impl Backend {
                 }
                 Err(e) => Ok((Backend::Cpu, Some(format!("{e}; using the CPU backend")))),
             },
-            other => Err(format!("unknown backend `{other}` (expected auto, gpu, cpu or cpu-mirror)")),
+            other => Err(Error::Unknown { what: "backend", value: other.into(), expected: "auto, gpu, cpu or cpu-mirror" }),
         }
     }
 
-    /// Opens `choice` for kernels in `precision`, saying on stderr what runs where: the reason
-    /// when `auto` falls back to the CPU, and the fallback when the adapter has no SHADER_F64
-    /// (an error when the GPU was asked for explicitly). Unless `quiet`, names the backend.
-    pub fn open_for(choice: &str, precision: Precision, quiet: bool) -> Result<Backend, String> {
+    /// Opens `choice` for kernels in `precision`, telling `obs` what runs where: a note with the
+    /// reason when `auto` falls back to the CPU, and the fallback when the adapter has no
+    /// SHADER_F64 (an error when the GPU was asked for explicitly). Unless `quiet`, a status line
+    /// names the backend.
+    pub fn open_for(choice: &str, precision: Precision, quiet: bool, obs: &dyn Observer) -> Result<Backend> {
         let (mut be, note) = Backend::open(choice)?;
         if let Some(n) = note {
-            eprintln!("note: {n}");
+            obs.note(&n);
         }
         if !be.supports(precision) {
             if choice == "gpu" {
-                return Err(format!("{} has no SHADER_F64: use --precision f32 or --backend cpu", be.describe()));
+                return Err(Error::Gpu(crate::gpu::GpuError::NoF64Asked(be.describe())));
             }
-            eprintln!("note: {} has no SHADER_F64; running f64 on the CPU backend", be.describe());
+            obs.note(&format!("{} has no SHADER_F64; running f64 on the CPU backend", be.describe()));
             be = Backend::Cpu;
         }
         if !quiet {
-            eprintln!("backend: {} ({}), precision {}", be.name(), be.describe(), precision.name());
+            obs.status(&format!("backend: {} ({}), precision {}", be.name(), be.describe(), precision.name()));
         }
         Ok(be)
     }
@@ -129,8 +132,14 @@ impl Backend {
     }
 
     /// Runs a prepared batch, splitting it to the adapter's limits on the GPU. `progress` gets the
-    /// fraction done.
-    pub fn run(&self, batch: &KernelBatch, precision: Precision, progress: &(dyn Fn(f64) + Sync)) -> Result<BatchResult, String> {
+    /// fraction done. Warnings (a GPU batch retried) are dropped: [`Backend::run_observed`]
+    /// reports them.
+    pub fn run(&self, batch: &KernelBatch, precision: Precision, progress: &(dyn Fn(f64) + Sync)) -> Result<BatchResult> {
+        self.run_observed(batch, precision, progress, &Silent)
+    }
+
+    /// [`Backend::run`], with warnings (a GPU batch retried with shorter dispatches) told to `obs`.
+    pub fn run_observed(&self, batch: &KernelBatch, precision: Precision, progress: &(dyn Fn(f64) + Sync), obs: &dyn Observer) -> Result<BatchResult> {
         match self {
             Backend::Cpu | Backend::CpuMirror => {
                 let n = batch.len().max(1) as f64;
@@ -144,8 +153,8 @@ impl Backend {
                 })
             }
             Backend::Gpu(ctx) => match precision {
-                Precision::F64 => run_gpu::<f64>(ctx, batch, progress),
-                Precision::F32 => run_gpu::<f32>(ctx, batch, progress),
+                Precision::F64 => run_gpu::<f64>(ctx, batch, progress, obs),
+                Precision::F32 => run_gpu::<f32>(ctx, batch, progress, obs),
             },
         }
     }
@@ -161,7 +170,7 @@ pub fn gpu_batch_capacity<R: Real>(ctx: &GpuContext, batch: &KernelBatch) -> usi
     by_binding.min(by_dispatch).min(by_memory).max(1) as usize
 }
 
-fn run_gpu<R: Real>(ctx: &GpuContext, batch: &KernelBatch, progress: &(dyn Fn(f64) + Sync)) -> Result<BatchResult, String> {
+fn run_gpu<R: Real>(ctx: &GpuContext, batch: &KernelBatch, progress: &(dyn Fn(f64) + Sync), obs: &dyn Observer) -> Result<BatchResult> {
     let cap = gpu_batch_capacity::<R>(ctx, batch);
     let n = batch.len();
     let mut metrics = vec![None; n];
@@ -183,7 +192,7 @@ fn run_gpu<R: Real>(ctx: &GpuContext, batch: &KernelBatch, progress: &(dyn Fn(f6
             };
             let done_before = done as f64 / n as f64;
             let frac = chunk.len() as f64 / n as f64;
-            let r = gpu::run_batch::<R>(ctx, sub, class, index, &|f| progress(done_before + f * frac)).map_err(|e| e.to_string())?;
+            let r = gpu::run_batch::<R>(ctx, sub, class, index, &|f| progress(done_before + f * frac), obs)?;
             for ((&i, m), raw) in chunk.iter().zip(r.metrics).zip(r.raw_metrics) {
                 metrics[i] = Some(m);
                 raw_metrics[i] = raw;
@@ -200,17 +209,29 @@ fn run_gpu<R: Real>(ctx: &GpuContext, batch: &KernelBatch, progress: &(dyn Fn(f6
 }
 
 /// `simulate --tier kernel`: one instance through the kernel scheme.
-/// Returns metrics, the trajectory and context columns for `metrics.csv`.
+/// Returns metrics, the trajectory and context columns for `metrics.csv`. Nothing is reported;
+/// [`simulate_kernel_observed`] tells an observer which backend runs.
 pub fn simulate_kernel(
     inst: &Instance,
     numerics: &Numerics,
     backend: &str,
     precision: &str,
-) -> Result<(Metrics, Vec<[f64; 8]>, Vec<(&'static str, String)>), String> {
+) -> Result<(Metrics, Vec<[f64; 8]>, Vec<(&'static str, String)>)> {
+    simulate_kernel_observed(inst, numerics, backend, precision, &Silent)
+}
+
+/// [`simulate_kernel`], telling `obs` which backend runs (and why, for `auto`).
+pub fn simulate_kernel_observed(
+    inst: &Instance,
+    numerics: &Numerics,
+    backend: &str,
+    precision: &str,
+    obs: &dyn Observer,
+) -> Result<(Metrics, Vec<[f64; 8]>, Vec<(&'static str, String)>)> {
     let precision = Precision::parse(precision)?;
-    let batch = prepare_batch(&[(0, *inst)], numerics, &[0]).map_err(|e| e.to_string())?;
-    let be = Backend::open_for(backend, precision, false)?;
-    let result = be.run(&batch, precision, &|_| {})?;
+    let batch = prepare_batch(&[(0, *inst)], numerics, &[0])?;
+    let be = Backend::open_for(backend, precision, false, obs)?;
+    let result = be.run_observed(&batch, precision, &|_| {}, obs)?;
     let setup = batch.setup;
     let mut ctx = vec![("tier", "kernel".to_string()), ("backend", be.name().to_string()), ("precision", precision.name().to_string())];
     ctx.extend(setup.discretisation_columns());

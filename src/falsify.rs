@@ -18,8 +18,10 @@
 //! A torque delay in the box is drawn on the kernel's step grid (a multiple of the step, or 0):
 //! the kernel needs a delay of at least one step, and a delay on the grid is exact.
 
+use crate::error::{Error, Result};
 use crate::engine::{Backend, Precision};
 use crate::metrics::Metrics;
+use crate::observe::{Observer, Silent};
 use crate::output::{metrics_csv, trajectory_csv, write_atomic};
 use crate::params::{Instance, Numerics};
 use crate::sampling::SplitMix64;
@@ -211,7 +213,7 @@ pub fn load_falsify(path: &Path) -> Result<FalsifySpec, SweepError> {
     }
     spec.numerics = parse_numerics(&cx, &table("numerics")?)?;
     // Every vertex must make a valid instance (checked now, not mid-run).
-    let setup = spec.setup().map_err(|e| cx.err("box", None, e))?;
+    let setup = spec.setup().map_err(|e| cx.err("box", None, e.to_string()))?;
     for mask in 0..(1usize << spec.axes.len().min(12)) {
         let u: Vec<f64> = (0..spec.axes.len()).map(|i| if mask >> i & 1 == 1 { 1.0 } else { 0.0 }).collect();
         spec.instance(&u, &setup).map_err(|e| cx.err("box", None, format!("at a vertex of the box: {e}")))?;
@@ -241,7 +243,7 @@ impl FalsifySpec {
     }
 
     /// The instance at normalised `u`.
-    pub fn instance(&self, u: &[f64], setup: &BatchSetup) -> Result<Instance, String> {
+    pub fn instance(&self, u: &[f64], setup: &BatchSetup) -> Result<Instance> {
         let cx = Ctx { file: self.path.display().to_string(), text: &self.text };
         let p = self.point(u, setup.dt);
         let mut assign: Vec<(&str, &str, Value)> = self.base.iter().map(|(k, v)| ("base", k.as_str(), v.clone())).collect();
@@ -249,12 +251,12 @@ impl FalsifySpec {
             let v = if a.key == "und.noise_seed" { Value::Integer(*x as i64) } else { Value::Number(*x) };
             assign.push(("box", &a.key, v));
         }
-        build_instance(&cx, &assign, 0, self.seed).map_err(|e| e.to_string())
+        Ok(build_instance(&cx, &assign, 0, self.seed)?)
     }
 
     /// One step and mode count for the whole box, planned over its vertices (the largest delay,
     /// the stiffest plant) at the box's upper delay: a fixed grid for every evaluation.
-    pub fn setup(&self) -> Result<BatchSetup, String> {
+    pub fn setup(&self) -> Result<BatchSetup> {
         let cx = Ctx { file: self.path.display().to_string(), text: &self.text };
         let d = self.axes.len().min(12);
         let mut insts = Vec::new();
@@ -272,14 +274,14 @@ impl FalsifySpec {
                 }
                 assign.push(("box", &a.key, Value::Number(x)));
             }
-            insts.push(build_instance(&cx, &assign, 0, self.seed).map_err(|e| e.to_string())?);
+            insts.push(build_instance(&cx, &assign, 0, self.seed)?);
         }
         let mut numerics = self.numerics;
         if self.axes.iter().any(|a| a.key == "und.torque_delay_s") && numerics.dt.is_none() {
             // Delays of the box differ: the modal kernel's cap for differing delays.
             numerics.dt = Some(crate::scheme::modal::prepare::DT_MAX_OFF_GRID_DELAY.min(self.axes.iter().find(|a| a.key == "und.torque_delay_s").map(|a| a.hi).unwrap_or(f64::INFINITY)));
         }
-        plan_setup(&insts, &numerics).map_err(|e| e.to_string())
+        Ok(plan_setup(&insts, &numerics)?)
     }
 }
 
@@ -314,13 +316,14 @@ struct Evaluator<'a> {
     be: &'a Backend,
     precision: Precision,
     setup: BatchSetup,
+    obs: &'a dyn Observer,
 }
 
 impl Evaluator<'_> {
-    fn run(&self, us: &[Vec<f64>]) -> Result<Vec<(Vec<f64>, Metrics)>, String> {
+    fn run(&self, us: &[Vec<f64>]) -> Result<Vec<(Vec<f64>, Metrics)>> {
         let rows: Vec<(u32, Instance)> = us.iter().map(|u| self.spec.instance(u, &self.setup).map(|i| (0, i))).collect::<Result<_, _>>()?;
         let batch = prepare_rows(&rows, &self.setup, &self.spec.numerics, &[]);
-        let r = self.be.run(&batch, self.precision, &|_| {})?;
+        let r = self.be.run_observed(&batch, self.precision, &|_| {}, self.obs)?;
         Ok(us.iter().map(|u| self.spec.point(u, self.setup.dt)).zip(r.metrics).collect())
     }
 }
@@ -329,10 +332,15 @@ fn lhs(d: usize, n: usize, seed: u64) -> Vec<Vec<f64>> {
     draw(&vec![Distribution::Uniform { min: 0.0, max: 1.0 }; d], n, Method::LatinHypercube, seed)
 }
 
-/// Runs the falsification and its Monte Carlo yardstick; writes nothing.
-pub fn run_falsify(spec: &FalsifySpec, be: &Backend, precision: Precision) -> Result<FalsifyReport, String> {
+/// Runs the falsification and its Monte Carlo yardstick; writes nothing, reports nothing.
+pub fn run_falsify(spec: &FalsifySpec, be: &Backend, precision: Precision) -> Result<FalsifyReport> {
+    run_falsify_observed(spec, be, precision, &Silent)
+}
+
+/// [`run_falsify`], with warnings of the backend (a GPU batch retried) told to `obs`.
+pub fn run_falsify_observed(spec: &FalsifySpec, be: &Backend, precision: Precision, obs: &dyn Observer) -> Result<FalsifyReport> {
     let setup = spec.setup()?;
-    let ev = Evaluator { spec, be, precision, setup };
+    let ev = Evaluator { spec, be, precision, setup, obs };
     let d = spec.axes.len();
     let obj = spec.objective;
     let mut evals: Vec<Evaluation> = Vec::new();
@@ -405,7 +413,7 @@ pub fn run_falsify(spec: &FalsifySpec, be: &Backend, precision: Precision) -> Re
         }
     }
     let falsify_runs = runs;
-    let worst = worst_idx(&evals).ok_or("the falsification evaluated nothing")?;
+    let worst = worst_idx(&evals).ok_or_else(|| Error::Invalid("the falsification evaluated nothing".into()))?;
 
     // Monte Carlo with mc_factor times the budget, uniform over the box, in batches.
     let mc_total = spec.mc_factor * falsify_runs;
@@ -431,14 +439,11 @@ pub fn run_falsify(spec: &FalsifySpec, be: &Backend, precision: Precision) -> Re
 /// Runs the falsification and writes `DIR/falsify.md`, `DIR/worst.toml`, `DIR/evaluations.csv`,
 /// `DIR/witness/` (the worst case on the truth tier: trajectory, metrics, figure) and
 /// `DIR/figures/convergence.png` (worst objective against instance-runs, both methods).
-pub fn falsify_to(spec: &FalsifySpec, out: &Path, backend: &str, precision: Precision, overwrite: bool) -> Result<FalsifyReport, String> {
+pub fn falsify_to(spec: &FalsifySpec, out: &Path, backend: &str, precision: Precision, overwrite: bool, obs: &dyn Observer) -> Result<FalsifyReport> {
     crate::output::claim_out_dir(out, "falsify", overwrite)?;
     let start = std::time::Instant::now();
-    let be = Backend::open_for(backend, precision, false)?;
-    let r = run_falsify(spec, &be, precision)?;
-    fn io(p: &Path) -> impl Fn(std::io::Error) -> String + '_ {
-        move |e| format!("cannot write {}: {e}", p.display())
-    }
+    let be = Backend::open_for(backend, precision, false, obs)?;
+    let r = run_falsify_observed(spec, &be, precision, obs)?;
     let plain = crate::sweep::summary::plain;
     let obj = spec.objective;
 
@@ -448,16 +453,16 @@ pub fn falsify_to(spec: &FalsifySpec, out: &Path, backend: &str, precision: Prec
     head.extend(spec.axes.iter().map(|a| a.key.clone()));
     head.push(format!("objective_{}", obj.name()));
     head.extend(Metrics::HEADER.iter().map(|s| s.to_string()));
-    w.write_record(&head).map_err(|e| e.to_string())?;
+    w.write_record(&head).map_err(Error::CsvText)?;
     for e in &r.evaluations {
         let mut row = vec![e.method.to_string(), e.run.to_string()];
         row.extend(e.point.iter().map(|x| format!("{x}")));
         row.push(format!("{}", e.objective));
         row.extend(e.metrics.fields());
-        w.write_record(&row).map_err(|e| e.to_string())?;
+        w.write_record(&row).map_err(Error::CsvText)?;
     }
     let p = out.join("evaluations.csv");
-    write_atomic(&p, &w.into_inner().map_err(|e| e.to_string())?).map_err(io(&p))?;
+    write_atomic(&p, &w.into_inner().map_err(|e| Error::io("write", &p)(e.into_error()))?).map_err(Error::io("write", &p))?;
 
     // worst.toml: the witness as a sweep file (its step and mode count fixed, noise key 0).
     let wst = &r.evaluations[r.worst];
@@ -477,17 +482,17 @@ pub fn falsify_to(spec: &FalsifySpec, out: &Path, backend: &str, precision: Prec
         t.push_str(&format!("modes = {}\n", r.setup.slots - 1));
     }
     let p = out.join("worst.toml");
-    write_atomic(&p, t.as_bytes()).map_err(io(&p))?;
+    write_atomic(&p, t.as_bytes()).map_err(Error::io("write", &p))?;
 
     // The witness on the truth tier, with its figure.
     let wdir = out.join("witness");
-    std::fs::create_dir_all(&wdir).map_err(|e| format!("cannot create {}: {e}", wdir.display()))?;
+    std::fs::create_dir_all(&wdir).map_err(Error::io("create", &wdir))?;
     let inst = spec.instance(&wst.u, &r.setup)?;
     if let Ok(run) = simulate_truth(&inst, &spec.numerics, &TruthOptions::default(), 0) {
         let mut ctx: Vec<(&str, String)> = vec![("tier", "truth".into()), ("backend", "cpu".into()), ("precision", "f64".into()), ("elements", run.elements.to_string()), ("dt_s", format!("{:e}", run.dt))];
         ctx.extend(keys::column_names().into_iter().zip(keys::columns(&inst)));
-        write_atomic(&wdir.join("trajectory.csv"), &trajectory_csv(&run.trajectory)).map_err(io(&wdir))?;
-        write_atomic(&wdir.join("metrics.csv"), &metrics_csv(&run.metrics, &ctx)).map_err(io(&wdir))?;
+        write_atomic(&wdir.join("trajectory.csv"), &trajectory_csv(&run.trajectory)).map_err(Error::io("write", &wdir))?;
+        write_atomic(&wdir.join("metrics.csv"), &metrics_csv(&run.metrics, &ctx)).map_err(Error::io("write", &wdir))?;
         crate::plot::results::plot_results(&crate::plot::results::PlotOptions { dir: wdir.clone(), out: Some(wdir.join("plots")), metric: "max_e_over_rho".into(), max_trajectories: 1 })?;
     }
 
@@ -538,12 +543,12 @@ pub fn falsify_to(spec: &FalsifySpec, out: &Path, backend: &str, precision: Prec
     }
     s.push_str("![worst objective against instance-runs](figures/convergence.png)\n\nFiles: `worst.toml` (a sweep file reproducing the witness), `evaluations.csv` (every evaluation of both methods), `witness/` (the witness on the truth tier).\n");
     let p = out.join("falsify.md");
-    write_atomic(&p, s.as_bytes()).map_err(io(&p))?;
-    write_atomic(&out.join("falsify.toml"), spec.text.as_bytes()).map_err(io(out))?;
+    write_atomic(&p, s.as_bytes()).map_err(Error::io("write", &p))?;
+    write_atomic(&out.join("falsify.toml"), spec.text.as_bytes()).map_err(Error::io("write", out))?;
     Ok(r)
 }
 
-fn draw_convergence(spec: &FalsifySpec, out: &Path, r: &FalsifyReport) -> Result<(), String> {
+fn draw_convergence(spec: &FalsifySpec, out: &Path, r: &FalsifyReport) -> Result<()> {
     use crate::plot::line::{LineChart, Series};
     use crate::plot::{color, Figure, Panel};
     let curve = |method: &str| -> Vec<(f64, f64)> {

@@ -1,6 +1,7 @@
 //! Writing results: trajectories and metric rows as CSV. Files are written to a temporary name and
 //! renamed into place, so a reader never sees half a file.
 
+use crate::error::{Error, Result};
 use crate::metrics::Metrics;
 use crate::scheme::layout::TRAJ_COLUMNS;
 use std::io::Write;
@@ -14,23 +15,23 @@ pub const MARKER: &str = ".flexsweep";
 /// (its marker names `command`) is accepted (the caller decides what continuing means: `run`
 /// needs `--resume`); any other non-empty folder is refused unless `overwrite`, so a user's own
 /// files are never replaced by accident. Returns whether the folder was already this command's.
-pub fn claim_out_dir(dir: &Path, command: &str, overwrite: bool) -> Result<bool, String> {
+pub fn claim_out_dir(dir: &Path, command: &str, overwrite: bool) -> Result<bool> {
     let marker = dir.join(MARKER);
     let ours = std::fs::read_to_string(&marker).map(|t| t.trim() == command).unwrap_or(false);
     let empty = match std::fs::read_dir(dir) {
         Ok(mut rd) => rd.next().is_none(),
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => true,
-        Err(e) => return Err(format!("cannot read {}: {e}", dir.display())),
+        Err(e) => return Err(Error::io("read", dir)(e)),
     };
     if !empty && !ours && !overwrite {
         let by = std::fs::read_to_string(&marker).ok().map(|t| format!(" (written by flexsweep {})", t.trim())).unwrap_or_default();
-        return Err(format!(
-            "{} is not empty and was not written by flexsweep {command}{by}: choose another --out, or add --overwrite to write into it",
-            dir.display()
+        return Err(Error::refused(
+            dir,
+            format!("{} is not empty and was not written by flexsweep {command}{by}: choose another --out, or add --overwrite to write into it", dir.display()),
         ));
     }
-    std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
-    write_atomic(&marker, format!("{command}\n").as_bytes()).map_err(|e| format!("cannot write {}: {e}", marker.display()))?;
+    std::fs::create_dir_all(dir).map_err(Error::io("create", dir))?;
+    write_atomic(&marker, format!("{command}\n").as_bytes()).map_err(Error::io("write", &marker))?;
     Ok(ours)
 }
 

@@ -45,7 +45,7 @@ fn conformance_f64_and_f32_on_the_adapter() {
     for (scheme, p) in [(KernelScheme::Modal, Precision::F64), (KernelScheme::Modal, Precision::F32), (KernelScheme::Fd, Precision::F64), (KernelScheme::Fd, Precision::F32)] {
         assert!(g.supports(p), "{} lacks {}: lavapipe has SHADER_F64", g.describe(), p.name());
         // 256 instances over 10 s: every path (delay, noise, envelope exits, divergence) occurs.
-        let r = run_conformance(&g, scheme, 256, 7, p, 10.0).unwrap();
+        let r = run_conformance(&g, scheme, 256, 7, p, 10.0, &flexsweep::observe::Silent).unwrap();
         eprint!("{}", flexsweep::conform::format_report(&r, &g.describe()));
         assert!(r.left_envelope > 0 && r.diverged > 0 && r.delayed > 0 && r.noisy > 0, "the set must exercise every path");
         assert!(r.passed(), "{} conformance failed: {} comparisons out of tolerance", p.name(), r.failures());

@@ -164,7 +164,7 @@ fn claims_fail_when_the_numbers_do_not_support_them() {
     let mut o = PaperOptions::new(tmp.path());
     o.backend = "cpu".into();
     o.precision = Precision::F64;
-    let run = simulate_paper(&o).unwrap();
+    let run = simulate_paper(&o, &flexsweep::observe::Silent).unwrap();
     let h = run.numerics.horizon_s;
     let verdicts = |m: &[flexsweep::metrics::Metrics], t: &[Vec<[f64; 8]>]| evaluate_claims(&run.cases, m, t, h).iter().map(|c| c.pass).collect::<Vec<_>>();
     let base = verdicts(&run.metrics, &run.trajectories);

@@ -212,7 +212,7 @@ fn defended_search_adds_witnesses_and_reports_the_falsified_worst_case() {
     let spec = flexsweep::search::load_search(&spec_path).unwrap();
     assert_eq!((spec.defend, spec.defend_budget), (1, 16));
     let o = d.path().join("o");
-    let r = flexsweep::search::run_search(&spec, &o, "cpu", flexsweep::engine::Precision::F64, true).unwrap();
+    let r = flexsweep::search::run_search(&spec, &o, "cpu", flexsweep::engine::Precision::F64, true, &flexsweep::observe::Silent).unwrap();
     // Three Monte Carlo plants leave the box's worst corners out: falsification finds new plants.
     assert!(!r.witnesses.is_empty(), "no witness joined the set");
     let last = r.candidates.iter().map(|c| c.samples).max().unwrap();

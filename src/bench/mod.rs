@@ -6,8 +6,10 @@
 //! instance. GPU timings include upload, every dispatch and readback of the metrics; the pipeline
 //! is compiled by a warm-up run first (compile time is reported separately).
 
+use crate::error::{Error, Result};
 use crate::engine::{Backend, Precision};
 use crate::metrics::Metrics;
+use crate::observe::Observer;
 use crate::params::{Instance, KernelScheme, Numerics, Plant, Und};
 use crate::truth::{simulate_truth, TruthOptions};
 use crate::sampling::SplitMix64;
@@ -83,16 +85,16 @@ impl BenchRow {
 }
 
 /// The fastest of `repeat` runs of `batch`, s, and the metrics (the same on every run).
-fn time_run(be: &Backend, batch: &KernelBatch, p: Precision, repeat: usize) -> Result<(f64, Vec<Metrics>), String> {
+fn time_run(be: &Backend, batch: &KernelBatch, p: Precision, repeat: usize, obs: &dyn Observer) -> Result<(f64, Vec<Metrics>)> {
     let mut best = f64::INFINITY;
     let mut metrics = Vec::new();
     for _ in 0..repeat.max(1) {
         let t = Instant::now();
-        let r = be.run(batch, p, &|_| {})?;
+        let r = be.run_observed(batch, p, &|_| {}, obs)?;
         best = best.min(t.elapsed().as_secs_f64());
         // Keep the optimiser and a broken run honest: every instance must have produced metrics.
         if r.metrics.len() != batch.len() {
-            return Err("a backend returned fewer metric rows than instances".into());
+            return Err(Error::Invalid("a backend returned fewer metric rows than instances".into()));
         }
         metrics = r.metrics;
     }
@@ -135,7 +137,8 @@ fn deviation(got: &[Metrics], truth: &[Metrics]) -> (f64, f64) {
     (e, tip)
 }
 
-/// Measures and prints the table: every scheme on every backend and precision, the same instances.
+/// Measures every scheme on every backend and precision, the same instances, and reports the
+/// table to `obs` line by line (as result lines, with the warm-up times before it).
 #[allow(clippy::too_many_arguments)]
 pub fn run_bench_table(
     counts: &[usize],
@@ -147,9 +150,10 @@ pub fn run_bench_table(
     precisions: &[String],
     cpu_max_instances: usize,
     repeat: usize,
-) -> Result<(), String> {
+    obs: &dyn Observer,
+) -> Result<()> {
     let base = Numerics { horizon_s, elements, modes, ..Numerics::default() };
-    base.validate().map_err(|e| e.to_string())?;
+    base.validate()?;
     let precisions: Vec<Precision> = precisions.iter().map(|p| Precision::parse(p)).collect::<Result<_, _>>()?;
     let mut opened = Vec::new();
     for b in backends {
@@ -157,10 +161,10 @@ pub fn run_bench_table(
         opened.push(be);
     }
     let machine = format!("{} CPU threads", rayon::current_num_threads());
-    println!("flexsweep bench: Case 1 gains, random plants (+-20 % around Table 1), UND on every other instance; horizon {horizon_s} s; {machine}; run s: the fastest of {repeat}");
+    obs.result(&format!("flexsweep bench: Case 1 gains, random plants (+-20 % around Table 1), UND on every other instance; horizon {horizon_s} s; {machine}; run s: the fastest of {repeat}"));
     let t = Instant::now();
     let truth = truth_sample(&base);
-    println!("  accuracy: the first {ACCURACY_SAMPLE} instances against the truth tier (16 Hermite elements, {:.1} s)", t.elapsed().as_secs_f64());
+    obs.result(&format!("  accuracy: the first {ACCURACY_SAMPLE} instances against the truth tier (16 Hermite elements, {:.1} s)", t.elapsed().as_secs_f64()));
     let mut rows = Vec::new();
     for &scheme in schemes {
         let numerics = Numerics { scheme, ..base };
@@ -169,10 +173,10 @@ pub fn run_bench_table(
             if let Backend::Gpu(_) = be {
                 for &p in &precisions {
                     if be.supports(p) {
-                        let warm = prepare_batch(&bench_instances(64), &Numerics { horizon_s: 0.05, ..numerics }, &[]).map_err(|e| e.to_string())?;
+                        let warm = prepare_batch(&bench_instances(64), &Numerics { horizon_s: 0.05, ..numerics }, &[])?;
                         let t = Instant::now();
-                        be.run(&warm, p, &|_| {})?;
-                        println!("  {} {} pipeline compile + warm-up ({}): {:.2} s", scheme.name(), p.name(), be.describe(), t.elapsed().as_secs_f64());
+                        be.run_observed(&warm, p, &|_| {}, obs)?;
+                        obs.result(&format!("  {} {} pipeline compile + warm-up ({}): {:.2} s", scheme.name(), p.name(), be.describe(), t.elapsed().as_secs_f64()));
                     }
                 }
             }
@@ -180,7 +184,7 @@ pub fn run_bench_table(
         // Operations per step, counted on the CPU mirror (the same operations on every backend).
         let mut counted = Vec::new();
         for &p in &precisions {
-            let probe = prepare_batch(&bench_instances(FLOP_COUNT_INSTANCES), &numerics, &[]).map_err(|e| e.to_string())?;
+            let probe = prepare_batch(&bench_instances(FLOP_COUNT_INSTANCES), &numerics, &[])?;
             counted.push(match p {
                 Precision::F64 => count_flops::<f64>(&probe),
                 Precision::F32 => count_flops::<f32>(&probe),
@@ -188,7 +192,7 @@ pub fn run_bench_table(
         }
         for &n in counts {
             let t = Instant::now();
-            let batch = prepare_batch(&bench_instances(n), &numerics, &[]).map_err(|e| e.to_string())?;
+            let batch = prepare_batch(&bench_instances(n), &numerics, &[])?;
             let setup_s = t.elapsed().as_secs_f64();
             for (pi, &p) in precisions.iter().enumerate() {
                 for be in &opened {
@@ -199,15 +203,15 @@ pub fn run_bench_table(
                         Backend::Cpu | Backend::CpuMirror if cpu_max_instances > 0 && n > cpu_max_instances => {
                             // Time a smaller batch and scale by instance-steps.
                             let t = Instant::now();
-                            let small = prepare_batch(&bench_instances(cpu_max_instances), &numerics, &[]).map_err(|e| e.to_string())?;
+                            let small = prepare_batch(&bench_instances(cpu_max_instances), &numerics, &[])?;
                             let small_setup = t.elapsed().as_secs_f64();
                             let work = |b: &KernelBatch| b.len() as f64 * (b.setup.steps as f64 + 1.0);
-                            let (w, m) = time_run(be, &small, p, repeat)?;
+                            let (w, m) = time_run(be, &small, p, repeat, obs)?;
                             let scale = work(&batch) / work(&small);
                             (w * scale, small_setup * scale, true, m)
                         }
                         _ => {
-                            let (w, m) = time_run(be, &batch, p, repeat)?;
+                            let (w, m) = time_run(be, &batch, p, repeat, obs)?;
                             (w, setup_s, false, m)
                         }
                     };
@@ -233,29 +237,30 @@ pub fn run_bench_table(
             }
         }
     }
-    print_table(&rows);
+    report_table(&rows, obs);
     let threads = rayon::current_num_threads();
     match f64_peak_gflops(threads) {
         Some((peak, how)) => {
-            println!();
-            println!("flops/step: counted on the CPU mirror over {FLOP_COUNT_INSTANCES} instances (+ - * / neg sqrt; of which divisions and square roots in brackets).");
-            println!("% peak: of this machine's nominal f64 peak, {peak:.0} GFLOP/s ({how}); only for backends computing on these cores.");
+            obs.result("");
+            obs.result(&format!("flops/step: counted on the CPU mirror over {FLOP_COUNT_INSTANCES} instances (+ - * / neg sqrt; of which divisions and square roots in brackets)."));
+            obs.result(&format!("% peak: of this machine's nominal f64 peak, {peak:.0} GFLOP/s ({how}); only for backends computing on these cores."));
         }
-        None => println!("flops/step: counted on the CPU mirror; this machine's f64 peak is unknown (no /proc/cpuinfo)."),
+        None => obs.result("flops/step: counted on the CPU mirror; this machine's f64 peak is unknown (no /proc/cpuinfo)."),
     }
     Ok(())
 }
 
-/// Prints rows with the speed-up over the FD scheme on the same backend, count and precision.
-pub fn print_table(rows: &[BenchRow]) {
+/// Reports rows to `obs` (result lines) with the speed-up over the FD scheme on the same backend,
+/// count and precision.
+pub fn report_table(rows: &[BenchRow], obs: &dyn Observer) {
     let peak = f64_peak_gflops(rayon::current_num_threads()).map(|p| p.0);
-    println!("| scheme | backend | adapter | precision | instances | steps x dt | setup s | run s | instance-steps/s | sim s / wall s | flops/step | GFLOP/s | % peak | vs fd | max e/rho err | tip err |");
-    println!("|---|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
+    obs.result("| scheme | backend | adapter | precision | instances | steps x dt | setup s | run s | instance-steps/s | sim s / wall s | flops/step | GFLOP/s | % peak | vs fd | max e/rho err | tip err |");
+    obs.result("|---|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
     for r in rows {
         let fd = rows.iter().find(|c| c.scheme == KernelScheme::Fd && c.backend == r.backend && c.instances == r.instances && c.precision == r.precision);
         let ratio = fd.map(|c| format!("{:.2}x", (c.wall_s + c.setup_s) / (r.wall_s + r.setup_s))).unwrap_or_else(|| "-".into());
         let approx = if r.extrapolated { "~" } else { "" };
-        println!(
+        obs.result(&format!(
             "| {} | {} | {} | {} | {} | {} x {:.3e} | {approx}{:.3} | {approx}{:.3} | {:.3e} | {:.3e} | {:.0} ({:.1}) | {:.2} | {} | {} | {:.1e} | {:.1e} |",
             r.discretisation,
             r.backend,
@@ -278,6 +283,6 @@ pub fn print_table(rows: &[BenchRow]) {
             ratio,
             r.err_e_over_rho,
             r.err_tip
-        );
+        ));
     }
 }

@@ -19,7 +19,7 @@ pub struct ConformArgs {
     scheme: String,
 }
 
-pub fn cmd_conform(a: ConformArgs) -> Result<(), String> {
+pub fn cmd_conform(a: ConformArgs) -> super::CmdResult {
     use flexsweep::engine::{Backend, Precision};
     if a.instances == 0 {
         return Err("--instances must be at least 1".into());
@@ -42,7 +42,7 @@ pub fn cmd_conform(a: ConformArgs) -> Result<(), String> {
             all_pass = false;
             continue;
         }
-        let r = flexsweep::conform::run_conformance(&gpu, scheme, a.instances, a.seed, p, a.horizon)?;
+        let r = flexsweep::conform::run_conformance(&gpu, scheme, a.instances, a.seed, p, a.horizon, &super::STDERR)?;
         print!("{}", flexsweep::conform::format_report(&r, &gpu.describe()));
         let total: usize = r.quantities.iter().map(|q| q.compared).sum();
         summary.push(format!("{} {}: {} of {} comparisons out of tolerance", scheme.name(), p.name(), r.failures(), total));

@@ -1,6 +1,6 @@
 //! `flexsweep devices`: GPU adapters and the features and limits that matter to the engine.
 
-pub fn cmd_devices() -> Result<(), String> {
+pub fn cmd_devices() -> super::CmdResult {
     let adapters = flexsweep::gpu::list_adapters();
     if adapters.is_empty() {
         println!("no GPU adapter found; flexsweep will use the CPU backend");

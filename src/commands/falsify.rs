@@ -20,12 +20,12 @@ pub struct FalsifyArgs {
     overwrite: bool,
 }
 
-pub fn cmd_falsify(a: FalsifyArgs) -> Result<(), String> {
+pub fn cmd_falsify(a: FalsifyArgs) -> super::CmdResult {
     let mut spec = flexsweep::falsify::load_falsify(&a.spec).map_err(|e| e.to_string())?;
     if let Some(b) = a.budget {
         spec.budget = b as usize;
     }
-    let r = flexsweep::falsify::falsify_to(&spec, &a.out, &a.exec.backend(), a.exec.precision()?, a.overwrite)?;
+    let r = flexsweep::falsify::falsify_to(&spec, &a.out, &a.exec.backend(), a.exec.precision()?, a.overwrite, &super::STDERR)?;
     let w = &r.evaluations[r.worst];
     let plain = flexsweep::sweep::summary::plain;
     println!(

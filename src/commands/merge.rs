@@ -16,8 +16,8 @@ pub struct MergeArgs {
     overwrite: bool,
 }
 
-pub fn cmd_merge(a: MergeArgs) -> Result<(), String> {
-    flexsweep::sweep::merge(&a.dirs, &a.out, a.overwrite).map(|n| {
-        println!("merged {n} instances from {} folders into {}", a.dirs.len(), a.out.display());
-    })
+pub fn cmd_merge(a: MergeArgs) -> super::CmdResult {
+    let n = flexsweep::sweep::merge(&a.dirs, &a.out, a.overwrite)?;
+    println!("merged {n} instances from {} folders into {}", a.dirs.len(), a.out.display());
+    Ok(())
 }

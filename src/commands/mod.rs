@@ -32,7 +32,66 @@ impl BackendArgs {
         self.backend.clone().unwrap_or_else(|| "auto".into())
     }
     /// The precision asked for, f64 when none was.
-    pub fn precision(&self) -> Result<flexsweep::engine::Precision, String> {
+    pub fn precision(&self) -> flexsweep::Result<flexsweep::engine::Precision> {
         flexsweep::engine::Precision::parse(self.precision.as_deref().unwrap_or("f64"))
+    }
+}
+
+/// What a command handler returns: a library error or a message of the binary's own, printed by
+/// `main` as `error: {message}` with exit status 1.
+pub type CmdResult = Result<(), Box<dyn std::error::Error>>;
+
+/// The binary's observer: notes, warnings and status lines on stderr as `note: ...`,
+/// `warning: ...` and the line itself, result lines on stdout, and progress as a bar on stderr
+/// (indicatif: instances done, rate, time left) when stderr is a terminal.
+pub struct Stderr {
+    bar: std::sync::Mutex<Option<indicatif::ProgressBar>>,
+}
+
+/// The one instance (the interrupt handler needs a `'static` observer).
+pub static STDERR: Stderr = Stderr { bar: std::sync::Mutex::new(None) };
+
+impl Stderr {
+    fn with_bar(&self, f: impl FnOnce(&indicatif::ProgressBar)) {
+        if let Some(b) = self.bar.lock().unwrap_or_else(|e| e.into_inner()).as_ref() {
+            f(b);
+        }
+    }
+}
+
+impl flexsweep::observe::Observer for Stderr {
+    fn note(&self, text: &str) {
+        eprintln!("note: {text}");
+    }
+    fn warn(&self, text: &str) {
+        eprintln!("warning: {text}");
+    }
+    fn status(&self, text: &str) {
+        eprintln!("{text}");
+    }
+    fn result(&self, text: &str) {
+        println!("{text}");
+    }
+    fn progress_start(&self, total: u64, done: u64) {
+        use std::io::IsTerminal;
+        if !std::io::stderr().is_terminal() {
+            return;
+        }
+        let bar = indicatif::ProgressBar::new(total);
+        bar.set_style(
+            indicatif::ProgressStyle::with_template("  {bar:40} {human_pos}/{human_len} instances ({percent} %), {elapsed} elapsed, ~{eta} left")
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        );
+        bar.set_position(done);
+        bar.reset_eta();
+        *self.bar.lock().unwrap_or_else(|e| e.into_inner()) = Some(bar);
+    }
+    fn progress(&self, done: u64) {
+        self.with_bar(|b| b.set_position(done));
+    }
+    fn progress_finish(&self) {
+        if let Some(b) = self.bar.lock().unwrap_or_else(|e| e.into_inner()).take() {
+            b.finish();
+        }
     }
 }

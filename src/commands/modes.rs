@@ -34,7 +34,7 @@ pub struct ModesArgs {
     csv: bool,
 }
 
-pub fn cmd_modes(a: ModesArgs) -> Result<(), String> {
+pub fn cmd_modes(a: ModesArgs) -> super::CmdResult {
     let mut plant = Plant::preset(&a.plant)
         .ok_or_else(|| format!("unknown plant preset `{}` (expected `table1` or `und`)", a.plant))?;
     for (dst, src) in [(&mut plant.l, a.l), (&mut plant.r, a.r), (&mut plant.ei, a.ei), (&mut plant.rho_m, a.rho_m), (&mut plant.ih, a.ih)] {
@@ -44,14 +44,14 @@ pub fn cmd_modes(a: ModesArgs) -> Result<(), String> {
     }
     plant.validate().map_err(|e| e.to_string())?;
     if a.count == 0 || a.count > 40 {
-        return Err(format!("--count {} must be in 1..=40", a.count));
+        return Err(format!("--count {} must be in 1..=40", a.count).into());
     }
     // Hermite FEM converges at O(h^4) in (beta h): 73 elements put mode 5 of Table 1 below 1e-6
     // (tests/frequencies.rs), and beta_k grows linearly with k, so 15 elements per mode.
     let elements = a.elements.unwrap_or((15 * a.count).max(16));
     // The dense FEM eigenproblem is O(elements^3) in time and O(elements^2) in memory.
     if !(1..=2000).contains(&elements) {
-        return Err(format!("--elements {elements} must be in 1..=2000"));
+        return Err(format!("--elements {elements} must be in 1..=2000").into());
     }
     let rows = modes_table(&plant, a.count, elements);
     if a.csv {

@@ -16,12 +16,12 @@ pub struct PaperArgs {
     overwrite: bool,
 }
 
-pub fn cmd_paper(a: PaperArgs) -> Result<(), String> {
+pub fn cmd_paper(a: PaperArgs) -> super::CmdResult {
     let mut opts = flexsweep::paper::PaperOptions::new(&a.out);
     opts.precision = a.exec.precision()?;
     opts.backend = a.exec.backend();
     opts.overwrite = a.overwrite;
-    let r = flexsweep::paper::run_paper(&opts)?;
+    let r = flexsweep::paper::run_paper(&opts, &super::STDERR)?;
     for c in &r.claims {
         println!("claim {}: {}  {}", c.number, if c.pass { "PASS" } else { "FAIL" }, c.statement);
     }

@@ -17,7 +17,7 @@ pub struct PlotArgs {
     pub max_trajectories: usize,
 }
 
-pub fn cmd_plot(a: PlotArgs) -> Result<(), String> {
+pub fn cmd_plot(a: PlotArgs) -> super::CmdResult {
     let mut opts = flexsweep::plot::PlotOptions::new(&a.dir);
     opts.out = a.out;
     opts.metric = a.metric;

@@ -31,7 +31,7 @@ pub struct RunArgs {
     overwrite: bool,
 }
 
-pub fn cmd_run(a: RunArgs) -> Result<(), String> {
+pub fn cmd_run(a: RunArgs) -> super::CmdResult {
     use flexsweep::sweep::{load, run_sweep, RunOptions, Shard};
     let spec = load(&a.sweep).map_err(|e| e.to_string())?;
     let shard = a.shard.as_deref().map(Shard::parse).transpose()?.unwrap_or(Shard::all());
@@ -47,8 +47,14 @@ pub fn cmd_run(a: RunArgs) -> Result<(), String> {
     if !a.quiet {
         eprintln!("sweep `{}`: {} instances, horizon {} s, kernel {}", spec.name, spec.instances.len(), spec.numerics.horizon_s, spec.numerics.kernel_description());
     }
-    flexsweep::interrupt::install();
-    let r = run_sweep(&spec, &opts)?;
+    flexsweep::interrupt::install(|signal| match signal {
+        flexsweep::interrupt::Signal::First => eprintln!("\ninterrupt: stopping after the batch in flight (a few seconds; press again to stop at once)"),
+        flexsweep::interrupt::Signal::Again => {
+            eprintln!("\nstopped at once: finished batches are kept; --resume continues");
+            std::process::exit(130);
+        }
+    });
+    let r = run_sweep(&spec, &opts, &super::STDERR)?;
     if r.interrupted {
         eprintln!(
             "interrupted: {} of {} instances are saved in {}; run the same command with --resume to continue",

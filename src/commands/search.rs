@@ -34,7 +34,7 @@ pub struct SearchArgs {
     overwrite: bool,
 }
 
-pub fn cmd_search(a: SearchArgs) -> Result<(), String> {
+pub fn cmd_search(a: SearchArgs) -> super::CmdResult {
     let over = flexsweep::search::SearchOverrides {
         generations: a.generations.map(|v| v as usize),
         population: a.population.map(|v| v as usize),
@@ -44,7 +44,7 @@ pub fn cmd_search(a: SearchArgs) -> Result<(), String> {
     let spec = flexsweep::search::load_search_with(&a.spec, &over).map_err(|e| e.to_string())?;
     let p = a.exec.precision()?;
     flexsweep::output::claim_out_dir(&a.out, "search", a.overwrite)?;
-    let r = flexsweep::search::run_search(&spec, &a.out, &a.exec.backend(), p, a.quiet)?;
+    let r = flexsweep::search::run_search(&spec, &a.out, &a.exec.backend(), p, a.quiet, &super::STDERR)?;
     match &r.best {
         Some(b) => println!(
             "best robustly feasible gains: {} (worst max |e|/rho {:.4}); {} instance-runs; {}",

@@ -38,7 +38,7 @@ pub struct SimulateArgs {
     overwrite: bool,
 }
 
-pub fn cmd_simulate(a: SimulateArgs) -> Result<(), String> {
+pub fn cmd_simulate(a: SimulateArgs) -> super::CmdResult {
     if let Some(dir) = &a.from {
         return cmd_simulate_from(&a, dir, a.instance_id.expect("clap requires --instance with --from"));
     }
@@ -63,7 +63,7 @@ pub fn cmd_simulate(a: SimulateArgs) -> Result<(), String> {
             ];
             (run.metrics, run.trajectory, ctx)
         }
-        _ => flexsweep::engine::simulate_kernel(&inst, &numerics, &a.exec.backend(), a.exec.precision()?.name())?,
+        _ => flexsweep::engine::simulate_kernel_observed(&inst, &numerics, &a.exec.backend(), a.exec.precision()?.name(), &super::STDERR)?,
     };
     let dir = &a.out;
     // The instance's parameters too (the columns of a sweep's metrics.csv), so the folder says
@@ -96,7 +96,7 @@ pub fn cmd_simulate(a: SimulateArgs) -> Result<(), String> {
 }
 
 /// `simulate --from DIR --instance ID`: one instance of a sweep's results, re-run exactly.
-pub fn cmd_simulate_from(a: &SimulateArgs, dir: &std::path::Path, id: usize) -> Result<(), String> {
+pub fn cmd_simulate_from(a: &SimulateArgs, dir: &std::path::Path, id: usize) -> super::CmdResult {
     use flexsweep::engine::{Backend, Precision};
     use flexsweep::metrics::Metrics;
     use flexsweep::sweep::keys;
@@ -120,8 +120,8 @@ pub fn cmd_simulate_from(a: &SimulateArgs, dir: &std::path::Path, id: usize) -> 
         };
         let setup = flexsweep::scheme::plan_setup(&spec.instances, &spec.numerics).map_err(|e| e.to_string())?;
         let batch = flexsweep::scheme::prepare_rows(&[(id as u32, inst)], &setup, &spec.numerics, &[0]);
-        let be = Backend::open_for(&backend, precision, false)?;
-        let r = be.run(&batch, precision, &|_| {})?;
+        let be = Backend::open_for(&backend, precision, false, &super::STDERR)?;
+        let r = be.run_observed(&batch, precision, &|_| {}, &super::STDERR)?;
         context.extend([("tier", "kernel".to_string()), ("backend", be.name().to_string()), ("precision", precision.name().to_string())]);
         context.extend(setup.discretisation_columns());
         context.extend([("dt_s", format!("{:e}", setup.dt)), ("steps", setup.steps.to_string())]);

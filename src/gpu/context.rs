@@ -16,6 +16,9 @@ pub enum GpuError {
     NoMatchingAdapter(String),
     #[error("adapter `{0}` has no SHADER_F64: run with --precision f32, or --backend cpu")]
     NoF64(String),
+    /// f64 kernels asked for on `--backend gpu` (the adapter described) without SHADER_F64.
+    #[error("{0} has no SHADER_F64: use --precision f32 or --backend cpu")]
+    NoF64Asked(String),
     #[error("device request failed on `{adapter}`: {why}")]
     Device { adapter: String, why: String },
     #[error("kernel `{kernel}`, batch {batch}: {why}")]

@@ -184,19 +184,21 @@ fn wait_until(ctx: &GpuContext, index: Option<wgpu::SubmissionIndex>, kernel: &s
 /// Runs one prepared batch (already sized to the adapter's limits) in precision `R`, with the
 /// pipeline specialised to `class` where every instance of the batch is of that modal path class
 /// (see [`KernelBatch::path_classes`]; `None`: the kernel decides per instance).
-/// `batch_index` names the batch in errors; `progress` gets the fraction of steps done.
+/// `batch_index` names the batch in errors; `progress` gets the fraction of steps done; `obs` is
+/// warned when the batch is retried with shorter dispatches.
 pub fn run_batch<R: Real>(
     ctx: &GpuContext,
     batch: &KernelBatch,
     class: Option<PathClass>,
     batch_index: usize,
     progress: &dyn Fn(f64),
+    obs: &dyn crate::observe::Observer,
 ) -> Result<BatchResult, GpuError> {
     let plan = ctx.dispatch_plan;
     match run_batch_with::<R>(ctx, batch, class, batch_index, progress, plan.max_steps_per_dispatch) {
         Err(GpuError::Incomplete { why, .. }) => {
             ctx.retried_batches.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-            eprintln!("warning: kernel `{}`, batch {batch_index}: {why}; retrying with {} steps per dispatch", batch_kernel::<R>(&batch.setup).1, plan.retry_steps_per_dispatch);
+            obs.warn(&format!("kernel `{}`, batch {batch_index}: {why}; retrying with {} steps per dispatch", batch_kernel::<R>(&batch.setup).1, plan.retry_steps_per_dispatch));
             run_batch_with::<R>(ctx, batch, class, batch_index, progress, plan.retry_steps_per_dispatch)
         }
         other => other,

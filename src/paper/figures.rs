@@ -1,6 +1,7 @@
 //! The paper's figures 3-12: their numbers, file stems and captions, and their drawing from the
 //! runs' trajectories and deformation fields.
 
+use crate::error::Result;
 use super::runs::{PaperCase, PaperRun};
 use crate::plot::trajectory::{col, series, valid};
 use crate::plot::{color, labels, ColorMap, Figure, HeatMap, Legend, LineChart, Panel, Scale, Series, Written};
@@ -29,7 +30,7 @@ pub fn figure_list() -> Vec<(u32, String, String)> {
     v
 }
 
-pub(super) fn paper_figures(run: &PaperRun, dir: &Path) -> Result<Vec<Written>, String> {
+pub(super) fn paper_figures(run: &PaperRun, dir: &Path) -> Result<Vec<Written>> {
     let idx = |case: u32, law: &str, und: bool| PaperCase::index(case, law, und);
     let tr = |k: usize| valid(&run.trajectories[k]);
     let mut out = Vec::new();

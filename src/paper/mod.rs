@@ -32,7 +32,9 @@ pub use figures::figure_list;
 pub use report::tau0_expected;
 pub use runs::{simulate_paper, PaperCase, PaperOptions, PaperRun};
 
+use crate::error::{Error, Result};
 use crate::metrics::Metrics;
+use crate::observe::Observer;
 use crate::output::{trajectory_csv, write_atomic};
 use crate::plot::Written;
 use figures::paper_figures;
@@ -55,15 +57,15 @@ pub fn metrics_header() -> Vec<&'static str> {
     h
 }
 
-/// Runs the eight cases and writes everything into `o.out` (see the module docs).
-pub fn run_paper(o: &PaperOptions) -> Result<PaperOutcome, String> {
+/// Runs the eight cases and writes everything into `o.out` (see the module docs); `obs` is told
+/// which backend runs.
+pub fn run_paper(o: &PaperOptions, obs: &dyn Observer) -> Result<PaperOutcome> {
     let dir = &o.out;
     // Never into a folder of someone else's (a sweep run, the user's files) unless asked.
     crate::output::claim_out_dir(dir, "paper", o.overwrite)?;
-    let run = simulate_paper(o)?;
-    let io = |e: std::io::Error| e.to_string();
+    let run = simulate_paper(o, obs)?;
     for sub in ["trajectories", "fields", "figures"] {
-        std::fs::create_dir_all(dir.join(sub)).map_err(|e| format!("cannot create {}: {e}", dir.join(sub).display()))?;
+        std::fs::create_dir_all(dir.join(sub)).map_err(Error::io("create", &dir.join(sub)))?;
     }
     // metrics.csv
     let mut w = csv::Writer::from_writer(Vec::new());
@@ -83,18 +85,18 @@ pub fn run_paper(o: &PaperOptions) -> Result<PaperOutcome, String> {
         ]);
         w.write_record(&row).unwrap();
     }
-    write_atomic(&dir.join("metrics.csv"), &w.into_inner().unwrap()).map_err(io)?;
+    write_atomic(&dir.join("metrics.csv"), &w.into_inner().unwrap()).map_err(Error::io("write", dir.join("metrics.csv")))?;
     for (c, t) in run.cases.iter().zip(&run.trajectories) {
-        write_atomic(&dir.join("trajectories").join(format!("{}.csv", c.slug())), &trajectory_csv(t)).map_err(io)?;
+        write_atomic(&dir.join("trajectories").join(format!("{}.csv", c.slug())), &trajectory_csv(t)).map_err(Error::io("write", dir.join("trajectories").join(format!("{}.csv", c.slug()))))?;
     }
     for (k, f) in &run.fields {
         let c = run.cases[*k];
-        write_atomic(&dir.join("fields").join(format!("case{}-{}.csv", c.case, c.law)), &f.to_csv()).map_err(io)?;
+        write_atomic(&dir.join("fields").join(format!("case{}-{}.csv", c.case, c.law)), &f.to_csv()).map_err(Error::io("write", dir.join("fields").join(format!("case{}-{}.csv", c.case, c.law))))?;
     }
     let claims = evaluate_claims(&run.cases, &run.metrics, &run.trajectories, run.numerics.horizon_s);
-    write_atomic(&dir.join("claims.csv"), &claims_csv(&claims)).map_err(io)?;
+    write_atomic(&dir.join("claims.csv"), &claims_csv(&claims)).map_err(Error::io("write", dir.join("claims.csv")))?;
     let figures = paper_figures(&run, &dir.join("figures"))?;
     let report = dir.join("report.md");
-    write_atomic(&report, report_markdown(&run, &claims, &figures).as_bytes()).map_err(io)?;
+    write_atomic(&report, report_markdown(&run, &claims, &figures).as_bytes()).map_err(Error::io("write", &report))?;
     Ok(PaperOutcome { run, claims, figures, report })
 }

@@ -1,8 +1,10 @@
 //! The paper's eight runs: their definitions ([`PaperCase`]), the options of a paper run, and the
 //! batch that computes them with the deformation fields of the runs without UND.
 
+use crate::error::Result;
 use crate::engine::{Backend, Precision};
 use crate::metrics::Metrics;
+use crate::observe::Observer;
 use crate::params::{Instance, Numerics};
 use crate::plot::trajectory::Trajectory;
 use crate::scheme::field::{capture_field, Field};
@@ -105,15 +107,15 @@ pub struct PaperRun {
 }
 
 /// Runs the eight cases (one batch, trajectories captured) and the four deformation fields.
-pub fn simulate_paper(o: &PaperOptions) -> Result<PaperRun, String> {
+pub fn simulate_paper(o: &PaperOptions, obs: &dyn Observer) -> Result<PaperRun> {
     let cases = PaperCase::all();
     let rows: Vec<(u32, Instance)> = cases.iter().enumerate().map(|(k, c)| (k as u32, c.instance())).collect();
     let capture: Vec<usize> = (0..rows.len()).collect();
-    let batch = prepare_batch(&rows, &o.numerics, &capture).map_err(|e| e.to_string())?;
-    let be = Backend::open_for(&o.backend, o.precision, true)?;
-    eprintln!("paper: 8 runs on the {} backend ({}), precision {}", be.name(), be.describe(), o.precision.name());
+    let batch = prepare_batch(&rows, &o.numerics, &capture)?;
+    let be = Backend::open_for(&o.backend, o.precision, true, obs)?;
+    obs.status(&format!("paper: 8 runs on the {} backend ({}), precision {}", be.name(), be.describe(), o.precision.name()));
     let start = Instant::now();
-    let result = be.run(&batch, o.precision, &|_| {})?;
+    let result = be.run_observed(&batch, o.precision, &|_| {}, obs)?;
     let wall_s = start.elapsed().as_secs_f64();
     let setup = batch.setup;
     let m = ((o.field_interval_s / o.numerics.sample_interval_s).round() as u32).max(1);

@@ -31,6 +31,7 @@ pub use histogram::Histogram;
 pub use line::{Band, Legend, LineChart, Series};
 pub use results::{plot_results, PlotOptions, PlotReport};
 
+use crate::error::{Error, Result};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::{Path, PathBuf};
@@ -200,21 +201,21 @@ impl Figure {
     }
 
     /// Writes `dir/name.png` and `dir/name.svg` (creating `dir`).
-    pub fn save(&self, dir: &Path, name: &str) -> Result<Written, String> {
+    pub fn save(&self, dir: &Path, name: &str) -> Result<Written> {
         register_fonts();
-        std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+        std::fs::create_dir_all(dir).map_err(Error::io("create", dir))?;
         let size = self.size();
         let png = dir.join(format!("{name}.png"));
         let svg = dir.join(format!("{name}.svg"));
         {
             let root = raster::PngBackend::new(&png, size).into_drawing_area();
-            self.draw_on(&root).map_err(|e| format!("{}: {e}", png.display()))?;
-            root.present().map_err(|e| format!("cannot write {}: {e}", png.display()))?;
+            self.draw_on(&root).map_err(|message| Error::Plot { path: png.clone(), writing: false, message })?;
+            root.present().map_err(|e| Error::Plot { path: png.clone(), writing: true, message: e.to_string() })?;
         }
         {
             let root = SVGBackend::new(&svg, size).into_drawing_area();
-            self.draw_on(&root).map_err(|e| format!("{}: {e}", svg.display()))?;
-            root.present().map_err(|e| format!("cannot write {}: {e}", svg.display()))?;
+            self.draw_on(&root).map_err(|message| Error::Plot { path: svg.clone(), writing: false, message })?;
+            root.present().map_err(|e| Error::Plot { path: svg.clone(), writing: true, message: e.to_string() })?;
         }
         Ok(Written { png, svg, size })
     }

@@ -15,6 +15,7 @@
 //! Figures go to `DIR/plots/` (or another folder), each as PNG and SVG, with `index.md` listing
 //! them.
 
+use crate::error::{Error, Result};
 use super::heatmap::{edges_from_centers, evenly_spaced, log_evenly_spaced, ColorMap, HeatMap, Scale};
 use super::histogram::Histogram;
 use super::line::{Legend, LineChart, Series};
@@ -61,14 +62,14 @@ struct Table {
 }
 
 impl Table {
-    fn read(path: &Path) -> Result<Self, String> {
-        let mut rdr = csv::Reader::from_path(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
-        let header = rdr.headers().map_err(|e| format!("{}: {e}", path.display()))?.iter().map(String::from).collect();
+    fn read(path: &Path) -> Result<Self> {
+        let mut rdr = csv::Reader::from_path(path).map_err(|source| Error::CsvOpen { path: path.into(), source })?;
+        let header = rdr.headers().map_err(Error::csv(path))?.iter().map(String::from).collect();
         let rows = rdr
             .records()
             .map(|r| r.map(|r| r.iter().map(String::from).collect()))
-            .collect::<Result<Vec<Vec<String>>, _>>()
-            .map_err(|e| format!("{}: {e}", path.display()))?;
+            .collect::<std::result::Result<Vec<Vec<String>>, _>>()
+            .map_err(Error::csv(path))?;
         Ok(Self { header, rows })
     }
     fn col(&self, name: &str) -> Option<usize> {
@@ -118,19 +119,19 @@ fn classify(values: &[f64]) -> Option<Variation> {
 }
 
 /// Draws the figures of results folder `o.dir`.
-pub fn plot_results(o: &PlotOptions) -> Result<PlotReport, String> {
+pub fn plot_results(o: &PlotOptions) -> Result<PlotReport> {
     let table = Table::read(&o.dir.join("metrics.csv"))?;
     if !Metrics::HEADER.contains(&o.metric.as_str()) {
-        return Err(format!("unknown metric `{}`: expected one of {}", o.metric, Metrics::HEADER.join(", ")));
+        return Err(Error::Invalid(format!("unknown metric `{}`: expected one of {}", o.metric, Metrics::HEADER.join(", "))));
     }
     if table.col("instance").is_none() && o.dir.join("trajectory.csv").exists() {
         return plot_simulate_folder(o, &table);
     }
     if table.col(&o.metric).is_none() || table.col("instance").is_none() {
-        return Err(format!("{}: not a sweep's metrics.csv (no `instance` or `{}` column)", o.dir.join("metrics.csv").display(), o.metric));
+        return Err(Error::Content { path: o.dir.join("metrics.csv"), line: None, message: format!("not a sweep's metrics.csv (no `instance` or `{}` column)", o.metric) });
     }
     let out = o.out.clone().unwrap_or_else(|| o.dir.join("plots"));
-    std::fs::create_dir_all(&out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
+    std::fs::create_dir_all(&out).map_err(Error::io("create", &out))?;
     let mut report = PlotReport { out: out.clone(), figures: Vec::new(), notes: Vec::new() };
     let n = table.rows.len();
     report.notes.push(format!("{n} instances in {}", o.dir.join("metrics.csv").display()));
@@ -223,9 +224,9 @@ pub fn plot_results(o: &PlotOptions) -> Result<PlotReport, String> {
 
 /// A `simulate` folder (`trajectory.csv`, a one-row `metrics.csv` with the instance's
 /// parameters): its trajectory figure, titled with the law's gains and the envelope.
-fn plot_simulate_folder(o: &PlotOptions, table: &Table) -> Result<PlotReport, String> {
+fn plot_simulate_folder(o: &PlotOptions, table: &Table) -> Result<PlotReport> {
     let out = o.out.clone().unwrap_or_else(|| o.dir.join("plots"));
-    std::fs::create_dir_all(&out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
+    std::fs::create_dir_all(&out).map_err(Error::io("create", &out))?;
     let mut report = PlotReport { out: out.clone(), figures: Vec::new(), notes: vec![format!("one run (a simulate folder): {}", o.dir.display())] };
     let traj = read_trajectory(&o.dir.join("trajectory.csv"))?;
     // The parameters that define the run: the law's gains and the envelope (those present).
@@ -249,7 +250,7 @@ fn sweep_axes_order(dir: &Path) -> Vec<String> {
         .unwrap_or_default()
 }
 
-fn heat_map(table: &Table, a: &(&str, Vec<f64>), b: &(&str, Vec<f64>), metric: &str, law: &str, per_law: bool) -> Result<Figure, String> {
+fn heat_map(table: &Table, a: &(&str, Vec<f64>), b: &(&str, Vec<f64>), metric: &str, law: &str, per_law: bool) -> Result<Figure> {
     let (ca, cb, cm) = (table.col(a.0).unwrap(), table.col(b.0).unwrap(), table.col(metric).unwrap());
     let c_law = table.col("law");
     let (nx, ny) = (a.1.len(), b.1.len());
@@ -313,7 +314,7 @@ fn heat_map(table: &Table, a: &(&str, Vec<f64>), b: &(&str, Vec<f64>), metric: &
 /// Metrics histogrammed over random draws.
 const HISTOGRAM_METRICS: [&str; 6] = ["max_e_over_rho", "settling_time_s", "tip_residual_m", "tau_max_nm", "f_max_n", "e_final_rad"];
 
-fn histograms(table: &Table, random: &[&str]) -> Result<Figure, String> {
+fn histograms(table: &Table, random: &[&str]) -> Result<Figure> {
     let c_div = table.col("diverged");
     let ok: Vec<usize> = (0..table.rows.len()).filter(|&r| c_div.map(|c| table.rows[r][c].trim() != "1").unwrap_or(true)).collect();
     let diverged = table.rows.len() - ok.len();
@@ -423,7 +424,7 @@ fn trajectory_figure(table: &Table, row: Option<usize>, id: usize, traj: &[[f64;
     Figure::grid(&desc.join(", "), 2, vec![Panel::Line(theta), Panel::Line(error), Panel::Line(tip), Panel::Line(torque)])
 }
 
-fn write_index(out: &Path, report: &PlotReport) -> Result<(), String> {
+fn write_index(out: &Path, report: &PlotReport) -> Result<()> {
     let mut s = String::from("# Figures\n\n");
     for n in &report.notes {
         s.push_str(&format!("- {n}\n"));
@@ -439,7 +440,7 @@ fn write_index(out: &Path, report: &PlotReport) -> Result<(), String> {
         let file = w.png.file_name().and_then(|s| s.to_str()).unwrap_or("");
         s.push_str(&format!("![{file}]({file})\n\n"));
     }
-    crate::output::write_atomic(&out.join("index.md"), s.as_bytes()).map_err(|e| e.to_string())
+    crate::output::write_atomic(&out.join("index.md"), s.as_bytes()).map_err(Error::io("write", out.join("index.md")))
 }
 
 #[cfg(test)]

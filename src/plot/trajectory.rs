@@ -1,6 +1,7 @@
 //! Trajectories as the kernels capture them (rows of [`TRAJ_COLUMNS`]): reading them back from
 //! CSV, and taking one column as an `(t, y)` series.
 
+use crate::error::{Error, Result};
 use crate::scheme::layout::TRAJ_COLUMNS;
 use std::path::Path;
 
@@ -22,18 +23,18 @@ pub fn valid(traj: &[[f64; 8]]) -> &[[f64; 8]] {
 }
 
 /// Reads a trajectory CSV (header [`TRAJ_COLUMNS`]).
-pub fn read_trajectory(path: &Path) -> Result<Trajectory, String> {
-    let mut rdr = csv::Reader::from_path(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
-    let head: Vec<String> = rdr.headers().map_err(|e| format!("{}: {e}", path.display()))?.iter().map(String::from).collect();
+pub fn read_trajectory(path: &Path) -> Result<Trajectory> {
+    let mut rdr = csv::Reader::from_path(path).map_err(|source| Error::CsvOpen { path: path.into(), source })?;
+    let head: Vec<String> = rdr.headers().map_err(Error::csv(path))?.iter().map(String::from).collect();
     if head != TRAJ_COLUMNS {
-        return Err(format!("{}: header {:?}, expected {:?}", path.display(), head, TRAJ_COLUMNS));
+        return Err(Error::Content { path: path.into(), line: None, message: format!("header {:?}, expected {:?}", head, TRAJ_COLUMNS) });
     }
     let mut out = Vec::new();
     for (k, rec) in rdr.records().enumerate() {
-        let rec = rec.map_err(|e| format!("{}: {e}", path.display()))?;
+        let rec = rec.map_err(Error::csv(path))?;
         let mut row = [0.0; 8];
         for (i, v) in rec.iter().enumerate().take(8) {
-            row[i] = v.trim().parse().map_err(|_| format!("{}:{}: `{v}` is not a number", path.display(), k + 2))?;
+            row[i] = v.trim().parse().map_err(|_| Error::Content { path: path.into(), line: Some(k + 2), message: format!("`{v}` is not a number") })?;
         }
         out.push(row);
     }

@@ -1,9 +1,11 @@
 //! Evaluation of candidates: their worst case over the sample set on the backend, how they are
 //! judged and ranked, their falsification, and the checks on the chosen gains.
 
+use crate::error::Result;
 use super::spec::{corner_ends, SearchSpec};
 use crate::engine::{Backend, Precision};
 use crate::metrics::Metrics;
+use crate::observe::Observer;
 use crate::scheme::{prepare_rows, BatchSetup};
 use crate::sweep::keys::Value;
 
@@ -89,7 +91,7 @@ pub(super) fn rank_key(c: &Candidate) -> (u8, f64) {
 }
 
 /// Runs gain sets `gains` over `samples` in one batch and returns each one's worst case.
-pub(super) fn evaluate(spec: &SearchSpec, be: &Backend, precision: Precision, setup: &BatchSetup, gains: &[Vec<f64>], samples: &[Vec<f64>]) -> Result<Vec<WorstCase>, String> {
+pub(super) fn evaluate(spec: &SearchSpec, be: &Backend, precision: Precision, setup: &BatchSetup, gains: &[Vec<f64>], samples: &[Vec<f64>], obs: &dyn Observer) -> Result<Vec<WorstCase>> {
     let mut rows = Vec::with_capacity(gains.len() * samples.len());
     for g in gains {
         for (s, inst) in spec.instances_for(g, samples)?.into_iter().enumerate() {
@@ -97,7 +99,7 @@ pub(super) fn evaluate(spec: &SearchSpec, be: &Backend, precision: Precision, se
         }
     }
     let batch = prepare_rows(&rows, setup, &spec.numerics, &[]);
-    let r = be.run(&batch, precision, &|_| {})?;
+    let r = be.run_observed(&batch, precision, &|_| {}, obs)?;
     Ok(r.metrics.chunks(samples.len()).map(WorstCase::of).collect())
 }
 
@@ -126,8 +128,9 @@ pub(super) struct Falsified {
 
 /// Falsifies gains `gains` over the box of the uncertainty set (each distribution's support;
 /// a normal's mean +- 3 std): the worst max |e|/rho found with `budget` instance-runs.
-pub(super) fn falsify_candidate(spec: &SearchSpec, be: &Backend, precision: Precision, gains: &[f64], budget: usize, seed: u64, truth: bool) -> Result<Falsified, String> {
-    use crate::falsify::{run_falsify, BoxAxis, FalsifySpec, Objective};
+#[allow(clippy::too_many_arguments)]
+pub(super) fn falsify_candidate(spec: &SearchSpec, be: &Backend, precision: Precision, gains: &[f64], budget: usize, seed: u64, truth: bool, obs: &dyn Observer) -> Result<Falsified> {
+    use crate::falsify::{run_falsify_observed, BoxAxis, FalsifySpec, Objective};
     let mut base = spec.base.clone();
     for (g, x) in spec.gains.iter().zip(gains) {
         base.push((g.key.clone(), Value::Number(*x)));
@@ -156,7 +159,7 @@ pub(super) fn falsify_candidate(spec: &SearchSpec, be: &Backend, precision: Prec
         numerics: spec.numerics,
         verify_truth: truth,
     };
-    let r = run_falsify(&fs, be, precision)?;
+    let r = run_falsify_observed(&fs, be, precision, obs)?;
     let w = &r.evaluations[r.worst];
     Ok(Falsified { point: w.point.clone(), objective: w.objective, runs: r.falsify_runs, truth: r.truth })
 }

@@ -21,8 +21,10 @@ pub use report::pareto;
 pub(crate) use report::toml_value;
 pub use spec::{load_search, load_search_with, Constraints, GainAxis, SearchOverrides, SearchSpec, OBJECTIVE_METRICS};
 
+use crate::error::{Error, Result};
 use crate::engine::{Backend, Precision};
 use crate::metrics::Metrics;
+use crate::observe::Observer;
 use crate::scheme::plan_setup;
 use crate::sweep::sample::{draw, Distribution, Method};
 use crate::truth::{simulate_truth, TruthOptions};
@@ -46,18 +48,18 @@ pub struct SearchReport {
 }
 
 /// Runs the search and writes its outputs into `out`.
-pub fn run_search(spec: &SearchSpec, out: &Path, backend: &str, precision: Precision, quiet: bool) -> Result<SearchReport, String> {
+pub fn run_search(spec: &SearchSpec, out: &Path, backend: &str, precision: Precision, quiet: bool, obs: &dyn Observer) -> Result<SearchReport> {
     let start = std::time::Instant::now();
-    let be = Backend::open_for(backend, precision, quiet)?;
+    let be = Backend::open_for(backend, precision, quiet, obs)?;
     if !quiet {
-        eprintln!("search `{}`: {} gains, {} samples ({} Monte Carlo + {} corners), {} generations x {} candidates on {} ({})",
-            spec.name, spec.gains.len(), spec.samples.len(), spec.monte_carlo, spec.corners, spec.generations, spec.population, be.name(), be.describe());
+        obs.status(&format!("search `{}`: {} gains, {} samples ({} Monte Carlo + {} corners), {} generations x {} candidates on {} ({})",
+            spec.name, spec.gains.len(), spec.samples.len(), spec.monte_carlo, spec.corners, spec.generations, spec.population, be.name(), be.describe()));
     }
-    std::fs::create_dir_all(out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
+    std::fs::create_dir_all(out).map_err(Error::io("create", &out))?;
     // One step for every candidate: plan over the set at the box's largest values (the step
     // bound grows with the proportional gain).
     let top: Vec<f64> = spec.gains.iter().map(|g| g.max).collect();
-    let setup = plan_setup(&spec.instances_for(&top, &spec.samples)?, &spec.numerics).map_err(|e| e.to_string())?;
+    let setup = plan_setup(&spec.instances_for(&top, &spec.samples)?, &spec.numerics)?;
     let d = spec.gains.len();
     // The sample set; in the counterexample-guided mode it grows by the witnesses found.
     let mut samples = spec.samples.clone();
@@ -71,7 +73,7 @@ pub fn run_search(spec: &SearchSpec, out: &Path, backend: &str, precision: Preci
     for gen in 0..spec.generations {
         let n = samples.len();
         let gains: Vec<Vec<f64>> = us.iter().map(|u| spec.gains.iter().zip(u).map(|(g, x)| g.at(*x)).collect()).collect();
-        let worst = evaluate(spec, &be, precision, &setup, &gains, &samples)?;
+        let worst = evaluate(spec, &be, precision, &setup, &gains, &samples, obs)?;
         runs += gains.len() * n;
         for ((u, g), w) in us.iter().zip(gains).zip(worst) {
             let (feasible, objective, violation) = judge(spec, &w, n);
@@ -89,14 +91,14 @@ pub fn run_search(spec: &SearchSpec, out: &Path, backend: &str, precision: Preci
             spec.gains.iter().zip(&best.gains).map(|(g, x)| format!("{} = {x:.4}", g.key)).collect::<Vec<_>>().join(", ")
         ));
         if !quiet {
-            eprintln!(
+            obs.status(&format!(
                 "  generation {}/{}: {feasible_gen} of {} candidates feasible; best so far: {}, {}",
                 gen + 1,
                 spec.generations,
                 spec.population,
                 if best.feasible { format!("objective {}", crate::sweep::summary::plain(best.objective)) } else { "none feasible yet".into() },
                 spec.gains.iter().zip(&best.gains).map(|(g, x)| format!("{} = {}", g.key, crate::sweep::summary::plain(*x))).collect::<Vec<_>>().join(", ")
-            );
+            ));
         }
         if gen + 1 == spec.generations {
             break;
@@ -109,7 +111,7 @@ pub fn run_search(spec: &SearchSpec, out: &Path, backend: &str, precision: Preci
         if spec.defend > 0 && !spec.uncertain.is_empty() {
             let grown = samples.len();
             for (k, c) in elite.iter().take(spec.defend).enumerate() {
-                let f = falsify_candidate(spec, &be, precision, &c.gains, spec.defend_budget, spec.seed.wrapping_add(31 * gen as u64 + k as u64), false)?;
+                let f = falsify_candidate(spec, &be, precision, &c.gains, spec.defend_budget, spec.seed.wrapping_add(31 * gen as u64 + k as u64), false, obs)?;
                 runs += f.runs;
                 falsified += 1;
                 if !samples.contains(&f.point) {
@@ -120,7 +122,7 @@ pub fn run_search(spec: &SearchSpec, out: &Path, backend: &str, precision: Preci
             if samples.len() > grown {
                 carry = elite.iter().map(|c| c.u.clone()).collect();
                 if !quiet {
-                    eprintln!("  generation {}/{}: falsified {} elite candidates, {} new worst plants join the set ({} samples now)", gen + 1, spec.generations, spec.defend.min(elite.len()), samples.len() - grown, samples.len());
+                    obs.status(&format!("  generation {}/{}: falsified {} elite candidates, {} new worst plants join the set ({} samples now)", gen + 1, spec.generations, spec.defend.min(elite.len()), samples.len() - grown, samples.len()));
                 }
             }
         }
@@ -155,7 +157,7 @@ pub fn run_search(spec: &SearchSpec, out: &Path, backend: &str, precision: Preci
                 g
             })
             .collect();
-        let worst = evaluate(spec, &be, precision, &setup, &grid, &samples)?;
+        let worst = evaluate(spec, &be, precision, &setup, &grid, &samples, obs)?;
         runs += grid.len() * n;
         for (g, w) in grid.iter().zip(worst) {
             let (feasible, objective, _) = judge(spec, &w, n);
@@ -167,7 +169,7 @@ pub fn run_search(spec: &SearchSpec, out: &Path, backend: &str, precision: Preci
     // the truth tier.
     let defended = match (&best, spec.defend > 0 && !spec.uncertain.is_empty()) {
         (Some(b), true) => {
-            let f = falsify_candidate(spec, &be, precision, &b.gains, 4 * spec.defend_budget, spec.seed ^ 0xdef3_u64, true)?;
+            let f = falsify_candidate(spec, &be, precision, &b.gains, 4 * spec.defend_budget, spec.seed ^ 0xdef3_u64, true, obs)?;
             runs += f.runs;
             Some(Witness { generation: spec.generations, candidate: b.id, point: f.point, max_e_over_rho: f.objective, truth: f.truth, runs: f.runs })
         }
@@ -187,8 +189,8 @@ pub fn run_search(spec: &SearchSpec, out: &Path, backend: &str, precision: Preci
             let ms: Vec<Metrics> = insts
                 .par_iter()
                 .enumerate()
-                .map(|(s, inst)| simulate_truth(inst, &spec.numerics, &TruthOptions::default(), s as u32).map(|r| r.metrics).map_err(|e| e.to_string()))
-                .collect::<Result<_, _>>()?;
+                .map(|(s, inst)| simulate_truth(inst, &spec.numerics, &TruthOptions::default(), s as u32).map(|r| r.metrics).map_err(Error::from))
+                .collect::<Result<_>>()?;
             let w = WorstCase::of(&ms);
             Some(Verification { samples: ms.len(), inside: ms.iter().filter(|m| m.inside_envelope()).count(), worst_max_e_over_rho: w.max_e_over_rho, worst_settling_time_s: w.settling_time_s })
         }

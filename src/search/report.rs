@@ -1,6 +1,7 @@
 //! The search's outputs: candidates.csv, pareto.csv, feasible_region.csv, search.toml, best.toml,
 //! search.md and the figures.
 
+use crate::error::{Error, Result};
 use super::evaluate::{fresh_seed, Candidate, Verification, Witness};
 use super::spec::{dist_toml, GainAxis, SearchSpec};
 use crate::engine::Backend;
@@ -49,8 +50,7 @@ pub(super) fn write_outputs(
     bounds: &[String],
     (witnesses, falsified): (&[Witness], usize),
     defended: Option<&Witness>,
-) -> Result<(), String> {
-    let io = |e: std::io::Error| e.to_string();
+) -> Result<()> {
     let worst_cols = ["max_e_over_rho", "samples_violating", "samples_diverged", "settling_time_s", "tip_peak_m", "tau_max_nm", "f_max_n", "effort_tau_n2m2s", "effort_f_n2s"];
     let mut header: Vec<String> = vec!["candidate".into(), "generation".into()];
     header.extend(spec.gains.iter().map(|g| g.key.clone()));
@@ -66,15 +66,15 @@ pub(super) fn write_outputs(
         r.extend([format!("{}", c.objective), format!("{}", c.violation)]);
         r
     };
-    write_atomic(&out.join("candidates.csv"), &csv_bytes(&header, &all.iter().map(row).collect::<Vec<_>>())).map_err(io)?;
+    write_atomic(&out.join("candidates.csv"), &csv_bytes(&header, &all.iter().map(row).collect::<Vec<_>>())).map_err(Error::io("write", out.join("candidates.csv")))?;
     let front = pareto(all);
-    write_atomic(&out.join("pareto.csv"), &csv_bytes(&header, &front.iter().map(|c| row(c)).collect::<Vec<_>>())).map_err(io)?;
+    write_atomic(&out.join("pareto.csv"), &csv_bytes(&header, &front.iter().map(|c| row(c)).collect::<Vec<_>>())).map_err(Error::io("write", out.join("pareto.csv")))?;
     if let Some((ia, ib)) = spec.map {
         let h: Vec<String> = vec![spec.gains[ia].key.clone(), spec.gains[ib].key.clone(), "worst_max_e_over_rho".into(), "feasible".into(), "objective".into()];
         let rows: Vec<Vec<String>> = map_rows.iter().map(|r| vec![format!("{}", r.0), format!("{}", r.1), format!("{}", r.2), (r.3 as u8).to_string(), format!("{}", r.4)]).collect();
-        write_atomic(&out.join("feasible_region.csv"), &csv_bytes(&h, &rows)).map_err(io)?;
+        write_atomic(&out.join("feasible_region.csv"), &csv_bytes(&h, &rows)).map_err(Error::io("write", out.join("feasible_region.csv")))?;
     }
-    write_atomic(&out.join("search.toml"), spec.text.as_bytes()).map_err(io)?;
+    write_atomic(&out.join("search.toml"), spec.text.as_bytes()).map_err(Error::io("write", out.join("search.toml")))?;
     let figures = draw_figures(spec, out, all, &front, map_rows)?;
 
     // best.toml: usable as a sweep file.
@@ -102,7 +102,7 @@ pub(super) fn write_outputs(
                 t.push_str(&format!("\"{k}\" = {}\n", dist_toml(d)));
             }
         }
-        write_atomic(&out.join("best.toml"), t.as_bytes()).map_err(io)?;
+        write_atomic(&out.join("best.toml"), t.as_bytes()).map_err(Error::io("write", out.join("best.toml")))?;
     }
 
     // search.md
@@ -218,12 +218,12 @@ pub(super) fn write_outputs(
         )),
         None => s.push_str("Not run: no feasible gains.\n"),
     }
-    write_atomic(&out.join("search.md"), s.as_bytes()).map_err(io)
+    write_atomic(&out.join("search.md"), s.as_bytes()).map_err(Error::io("write", out.join("search.md")))
 }
 
 /// The Pareto figure (all feasible candidates, the front joined) and the feasible-region map, in
 /// `out/figures/`. Returns the figure names.
-fn draw_figures(spec: &SearchSpec, out: &Path, all: &[Candidate], front: &[&Candidate], map_rows: &[(f64, f64, f64, bool, f64)]) -> Result<Vec<String>, String> {
+fn draw_figures(spec: &SearchSpec, out: &Path, all: &[Candidate], front: &[&Candidate], map_rows: &[(f64, f64, f64, bool, f64)]) -> Result<Vec<String>> {
     use crate::plot::heatmap::{edges_from_centers, ColorMap, HeatMap, Scale};
     use crate::plot::line::{LineChart, Series};
     use crate::plot::{color, labels, Figure, Panel};

@@ -1,6 +1,7 @@
 //! The search file: its model (`SearchSpec`, the gain box, constraints, objective) and its parsing,
 //! with the instances a spec builds for given gains and samples.
 
+use crate::error::{Error, Result};
 use crate::params::{Instance, Numerics};
 use crate::sweep::keys::{self, Value};
 use crate::sweep::sample::{draw, Distribution, Method};
@@ -326,8 +327,8 @@ impl SearchSpec {
         build_instance(cx, &assign, id, self.seed)
     }
 
-    pub(super) fn instances_for(&self, gains: &[f64], samples: &[Vec<f64>]) -> Result<Vec<Instance>, String> {
+    pub(super) fn instances_for(&self, gains: &[f64], samples: &[Vec<f64>]) -> Result<Vec<Instance>> {
         let cx = Ctx { file: self.path.display().to_string(), text: &self.text };
-        samples.iter().enumerate().map(|(s, x)| self.instance(&cx, gains, x, s).map_err(|e| e.to_string())).collect()
+        samples.iter().enumerate().map(|(s, x)| self.instance(&cx, gains, x, s).map_err(Error::from)).collect()
     }
 }

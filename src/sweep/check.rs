@@ -5,6 +5,8 @@
 
 use super::spec::SweepSpec;
 use crate::engine::{Backend, Precision};
+use crate::error::Result;
+use crate::observe::Observer;
 use crate::metrics::Metrics;
 use crate::scheme::{plan_setup, prepare_rows, BatchSetup};
 use std::time::Instant;
@@ -33,11 +35,12 @@ pub struct CheckReport {
     pub estimate_s: f64,
 }
 
-/// Validates and sizes `spec` for `backend` in `precision` (the calibration run uses the backend).
-pub fn check_sweep(spec: &SweepSpec, backend: &str, precision: Precision) -> Result<CheckReport, String> {
+/// Validates and sizes `spec` for `backend` in `precision` (the calibration run uses the backend;
+/// `obs` is told why `auto` chose it).
+pub fn check_sweep(spec: &SweepSpec, backend: &str, precision: Precision, obs: &dyn Observer) -> Result<CheckReport> {
     let n = spec.instances.len();
-    let setup = plan_setup(&spec.instances, &spec.numerics).map_err(|e| e.to_string())?;
-    let be = Backend::open_for(backend, precision, true)?;
+    let setup = plan_setup(&spec.instances, &spec.numerics)?;
+    let be = Backend::open_for(backend, precision, true, obs)?;
     let bytes = match precision {
         Precision::F64 => 8u64,
         Precision::F32 => 4,
@@ -53,10 +56,10 @@ pub fn check_sweep(spec: &SweepSpec, backend: &str, precision: Precision) -> Res
     let batch = prepare_rows(&rows, &setup, &spec.numerics, &[]);
     if let Backend::Gpu(_) = be {
         let warm = prepare_rows(&rows[..1], &setup, &spec.numerics, &[]);
-        be.run(&warm, precision, &|_| {})?;
+        be.run_observed(&warm, precision, &|_| {}, obs)?;
     }
     let t = Instant::now();
-    be.run(&batch, precision, &|_| {})?;
+    be.run_observed(&batch, precision, &|_| {}, obs)?;
     let wall = t.elapsed().as_secs_f64().max(1e-6);
     let rate = k as f64 * (setup.steps as f64 + 1.0) / wall;
     // A calibration batch smaller than the lanes or workgroups of the backend underestimates its

@@ -2,6 +2,7 @@
 //! an instance, named as in [`crate::params`] (`plant.l`, `envelope.rho_inf`, `law.k1`, ...), plus
 //! the presets `case`, `law` and `und`.
 
+use crate::error::InvalidValue;
 use crate::params::{Instance, Law};
 
 /// Numeric parameter keys, in the column order of `metrics.csv`.
@@ -120,7 +121,11 @@ pub fn preset_instance(case: &Value, law: &Value, und: &Value) -> Result<Instanc
 }
 
 /// Sets one numeric or integer key on an instance. Gains of the other law are refused.
-pub fn set(inst: &mut Instance, key: &str, value: &Value) -> Result<(), String> {
+pub fn set(inst: &mut Instance, key: &str, value: &Value) -> Result<(), InvalidValue> {
+    set_value(inst, key, value).map_err(InvalidValue)
+}
+
+fn set_value(inst: &mut Instance, key: &str, value: &Value) -> Result<(), String> {
     if INTEGER_KEYS.contains(&key) {
         return match value {
             Value::Integer(i) if (0..=u32::MAX as i64).contains(i) => {

@@ -23,10 +23,11 @@ use super::keys;
 use super::spec::SweepSpec;
 use super::summary::write_summary;
 use crate::engine::{Backend, Precision};
+use crate::error::{Error, Result};
+use crate::observe::Observer;
 use crate::metrics::Metrics;
 use crate::output::{trajectory_csv, write_atomic};
 use crate::scheme::{plan_setup, prepare_rows};
-use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -40,12 +41,12 @@ pub struct Shard {
 
 impl Shard {
     /// Parses `K/N` (1-based K).
-    pub fn parse(s: &str) -> Result<Self, String> {
-        let (k, n) = s.split_once('/').ok_or_else(|| format!("--shard `{s}`: expected K/N, e.g. 2/8"))?;
-        let k: usize = k.trim().parse().map_err(|_| format!("--shard `{s}`: K must be an integer"))?;
-        let n: usize = n.trim().parse().map_err(|_| format!("--shard `{s}`: N must be an integer"))?;
+    pub fn parse(s: &str) -> Result<Self> {
+        let (k, n) = s.split_once('/').ok_or_else(|| Error::Invalid(format!("--shard `{s}`: expected K/N, e.g. 2/8")))?;
+        let k: usize = k.trim().parse().map_err(|_| Error::Invalid(format!("--shard `{s}`: K must be an integer")))?;
+        let n: usize = n.trim().parse().map_err(|_| Error::Invalid(format!("--shard `{s}`: N must be an integer")))?;
         if n == 0 || k == 0 || k > n {
-            return Err(format!("--shard `{s}`: expected 1 <= K <= N"));
+            return Err(Error::Invalid(format!("--shard `{s}`: expected 1 <= K <= N")));
         }
         Ok(Self { index: k - 1, count: n })
     }
@@ -125,43 +126,10 @@ pub fn fnv1a(bytes: &[u8]) -> u64 {
     h
 }
 
-/// A progress bar on stderr (indicatif: instances done, rate, time left), drawn only when stderr
-/// is a terminal and the run is not quiet.
-pub struct Progress {
-    bar: Option<indicatif::ProgressBar>,
-}
-
-impl Progress {
-    pub fn new(total: usize, done_before: usize, quiet: bool) -> Self {
-        if quiet || !std::io::stderr().is_terminal() {
-            return Self { bar: None };
-        }
-        let bar = indicatif::ProgressBar::new(total as u64);
-        bar.set_style(
-            indicatif::ProgressStyle::with_template("  {bar:40} {human_pos}/{human_len} instances ({percent} %), {elapsed} elapsed, ~{eta} left")
-                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-        );
-        bar.set_position(done_before as u64);
-        bar.reset_eta();
-        Self { bar: Some(bar) }
-    }
-    /// `done` instances finished in all (this session and earlier ones).
-    pub fn update(&self, done: f64) {
-        if let Some(b) = &self.bar {
-            b.set_position(done as u64);
-        }
-    }
-    pub fn finish(&self) {
-        if let Some(b) = &self.bar {
-            b.finish();
-        }
-    }
-}
-
 /// The position ranges `(A, B)` of the completed parts in `parts` (`part-A-B.csv`), sorted.
-fn part_ranges(parts: &Path) -> Result<Vec<(usize, usize)>, String> {
+fn part_ranges(parts: &Path) -> Result<Vec<(usize, usize)>> {
     let mut r: Vec<(usize, usize)> = std::fs::read_dir(parts)
-        .map_err(|e| format!("cannot read {}: {e}", parts.display()))?
+        .map_err(Error::io("read", &parts))?
         .flatten()
         .filter_map(|e| {
             let name = e.file_name().into_string().ok()?;
@@ -181,7 +149,7 @@ struct RunLock {
 }
 
 impl RunLock {
-    fn take(dir: &Path) -> Result<Self, String> {
+    fn take(dir: &Path) -> Result<Self> {
         let path = dir.join(".lock");
         for _ in 0..2 {
             match std::fs::OpenOptions::new().write(true).create_new(true).open(&path) {
@@ -194,19 +162,22 @@ impl RunLock {
                     let pid: Option<u32> = std::fs::read_to_string(&path).ok().and_then(|t| t.trim().parse().ok());
                     let alive = pid.is_some_and(|p| Path::new(&format!("/proc/{p}")).exists() || !Path::new("/proc/self").exists());
                     if alive {
-                        return Err(format!(
-                            "{} is being written by another flexsweep run (process {}); wait for it, or remove {} if that process is gone",
-                            dir.display(),
-                            pid.unwrap(),
-                            path.display()
+                        return Err(Error::refused(
+                            dir,
+                            format!(
+                                "{} is being written by another flexsweep run (process {}); wait for it, or remove {} if that process is gone",
+                                dir.display(),
+                                pid.unwrap(),
+                                path.display()
+                            ),
                         ));
                     }
                     let _ = std::fs::remove_file(&path); // stale: its process is gone
                 }
-                Err(e) => return Err(format!("cannot create {}: {e}", path.display())),
+                Err(e) => return Err(Error::io("create", &path)(e)),
             }
         }
-        Err(format!("cannot take the lock {}", path.display()))
+        Err(Error::refused(&path, format!("cannot take the lock {}", path.display())))
     }
 }
 
@@ -216,10 +187,11 @@ impl Drop for RunLock {
     }
 }
 
-/// Runs (or resumes) a sweep into `o.out`.
-pub fn run_sweep(spec: &SweepSpec, o: &RunOptions) -> Result<RunReport, String> {
+/// Runs (or resumes) a sweep into `o.out`. `obs` is told which backend runs and, unless
+/// `o.quiet`, the progress in instances.
+pub fn run_sweep(spec: &SweepSpec, o: &RunOptions, obs: &dyn Observer) -> Result<RunReport> {
     let started = Instant::now();
-    let be = Backend::open_for(&o.backend, o.precision, o.quiet)?;
+    let be = Backend::open_for(&o.backend, o.precision, o.quiet, obs)?;
     let dir = &o.out;
     let parts = dir.join("parts");
     let plan = plan_text(spec, o, be.name());
@@ -236,25 +208,25 @@ pub fn run_sweep(spec: &SweepSpec, o: &RunOptions) -> Result<RunReport, String> 
     }
     if plan_path.exists() {
         if !o.resume {
-            return Err(format!("{} already holds a run: add --resume to continue it, or choose another --out", dir.display()));
+            return Err(Error::refused(dir, format!("{} already holds a run: add --resume to continue it, or choose another --out", dir.display())));
         }
-        let old = std::fs::read_to_string(&plan_path).map_err(|e| format!("cannot read {}: {e}", plan_path.display()))?;
+        let old = std::fs::read_to_string(&plan_path).map_err(Error::io("read", &plan_path))?;
         if old != plan {
-            return Err(format!(
-                "cannot resume {}: it was started with a different sweep file, instance list, shard, backend or precision.\nthen:\n{old}now:\n{plan}",
-                dir.display()
+            return Err(Error::refused(
+                dir,
+                format!("cannot resume {}: it was started with a different sweep file, instance list, shard, backend or precision.\nthen:\n{old}now:\n{plan}", dir.display()),
             ));
         }
     } else {
-        std::fs::create_dir_all(&parts).map_err(|e| format!("cannot create {}: {e}", parts.display()))?;
-        write_atomic(&dir.join("sweep.toml"), spec.text.as_bytes()).map_err(|e| format!("cannot write {}: {e}", (&dir.join("sweep.toml")).display()))?;
-        write_atomic(&dir.join("version.txt"), format!("flexsweep {}\n", env!("CARGO_PKG_VERSION")).as_bytes()).map_err(|e| format!("cannot write {}: {e}", (&dir.join("version.txt")).display()))?;
-        write_atomic(&plan_path, plan.as_bytes()).map_err(|e| format!("cannot write {}: {e}", (&plan_path).display()))?;
+        std::fs::create_dir_all(&parts).map_err(Error::io("create", &parts))?;
+        write_atomic(&dir.join("sweep.toml"), spec.text.as_bytes()).map_err(Error::io("write", &dir.join("sweep.toml")))?;
+        write_atomic(&dir.join("version.txt"), format!("flexsweep {}\n", env!("CARGO_PKG_VERSION")).as_bytes()).map_err(Error::io("write", &dir.join("version.txt")))?;
+        write_atomic(&plan_path, plan.as_bytes()).map_err(Error::io("write", &plan_path))?;
     }
-    std::fs::create_dir_all(&parts).map_err(|e| format!("cannot create {}: {e}", parts.display()))?;
+    std::fs::create_dir_all(&parts).map_err(Error::io("create", &parts))?;
 
     // One step for the whole sweep, whatever the shard or batch.
-    let setup = plan_setup(&spec.instances, &spec.numerics).map_err(|e| e.to_string())?;
+    let setup = plan_setup(&spec.instances, &spec.numerics)?;
     let ids: Vec<usize> = (0..spec.instances.len()).filter(|i| i % o.shard.count == o.shard.index).collect();
     let part_path = |a: usize, b: usize| parts.join(format!("part-{a:09}-{b:09}.csv"));
     // Positions of `ids` already on disk, from the part names.
@@ -272,11 +244,18 @@ pub fn run_sweep(spec: &SweepSpec, o: &RunOptions) -> Result<RunReport, String> 
         missing.push((at, ids.len()));
     }
     let done_before = ids.len() - missing.iter().map(|(a, b)| b - a).sum::<usize>();
-    let progress = Progress::new(ids.len(), done_before, o.quiet);
+    let progress = |done: f64| {
+        if !o.quiet {
+            obs.progress(done as u64);
+        }
+    };
+    if !o.quiet {
+        obs.progress_start(ids.len() as u64, done_before as u64);
+    }
     let mut done = done_before;
     let (mut ran, skipped) = (0, on_disk.len());
     if !spec.trajectories.is_empty() {
-        std::fs::create_dir_all(dir.join("trajectories")).map_err(|e| format!("cannot create {}: {e}", dir.join("trajectories").display()))?;
+        std::fs::create_dir_all(dir.join("trajectories")).map_err(Error::io("create", &dir.join("trajectories")))?;
     }
     let mut chunk_len = FIRST_CHUNK.min(spec.batch_size).max(1);
     let mut interrupted = false;
@@ -294,12 +273,12 @@ pub fn run_sweep(spec: &SweepSpec, o: &RunOptions) -> Result<RunReport, String> 
             let capture: Vec<usize> = chunk.iter().enumerate().filter(|(_, i)| spec.trajectories.binary_search(i).is_ok()).map(|(k, _)| k).collect();
             let batch = prepare_rows(&rows, &setup, &spec.numerics, &capture);
             let n = chunk.len() as f64;
-            let result = be.run(&batch, o.precision, &|f| progress.update(done as f64 + f * n)).map_err(|e| format!("instances {}..={}: {e}", chunk[0], chunk[chunk.len() - 1]))?;
+            let result = be.run_observed(&batch, o.precision, &|f| progress(done as f64 + f * n), obs).map_err(|e| e.context(format!("instances {}..={}", chunk[0], chunk[chunk.len() - 1])))?;
             // Trajectories first: a chunk counts as done only once its part file exists.
             for (slot, &k) in capture.iter().enumerate() {
                 let id = chunk[k];
                 let p = dir.join("trajectories").join(format!("instance-{id}.csv"));
-                write_atomic(&p, &trajectory_csv(&result.trajectories[slot])).map_err(|e| format!("cannot write {}: {e}", p.display()))?;
+                write_atomic(&p, &trajectory_csv(&result.trajectories[slot])).map_err(Error::io("write", &p))?;
             }
             let mut text = String::new();
             for (k, &id) in chunk.iter().enumerate() {
@@ -309,17 +288,19 @@ pub fn run_sweep(spec: &SweepSpec, o: &RunOptions) -> Result<RunReport, String> 
                 fields.extend(result.metrics[k].fields());
                 text.push_str(&csv_line(&fields));
             }
-            write_atomic(&part_path(a, b), text.as_bytes()).map_err(|e| format!("cannot write {}: {e}", part_path(a, b).display()))?;
+            write_atomic(&part_path(a, b), text.as_bytes()).map_err(Error::io("write", &part_path(a, b)))?;
             done += chunk.len();
             ran += 1;
-            progress.update(done as f64);
+            progress(done as f64);
             // Next chunk: about CHECKPOINT_S of work at the rate just measured.
             let rate = n / t_chunk.elapsed().as_secs_f64().max(1e-3);
             chunk_len = ((rate * CHECKPOINT_S) as usize).clamp(1, spec.batch_size.max(1));
             a = b;
         }
     }
-    progress.finish();
+    if !o.quiet {
+        obs.progress_finish();
+    }
     if interrupted {
         return Ok(RunReport { instances: ids.len(), saved: done, interrupted: true, batches_run: ran, batches_skipped: skipped, wall_s: started.elapsed().as_secs_f64(), backend: be.name().into() });
     }
@@ -333,16 +314,16 @@ pub fn run_sweep(spec: &SweepSpec, o: &RunOptions) -> Result<RunReport, String> 
             continue; // not a part of this plan (the plan check makes this unreachable)
         }
         if a != next {
-            return Err(format!("{}: no results for instance positions {next}..{a}; run again with --resume", parts.display()));
+            return Err(Error::Content { path: parts.clone(), line: None, message: format!("no results for instance positions {next}..{a}; run again with --resume") });
         }
-        let t = std::fs::read_to_string(part_path(a, b)).map_err(|e| format!("cannot read {}: {e}", part_path(a, b).display()))?;
+        let t = std::fs::read_to_string(part_path(a, b)).map_err(Error::io("read", &part_path(a, b)))?;
         all.push_str(&t);
         next = b;
     }
     if next != ids.len() {
-        return Err(format!("{}: no results for instance positions {next}..{}; run again with --resume", parts.display(), ids.len()));
+        return Err(Error::Content { path: parts.clone(), line: None, message: format!("no results for instance positions {next}..{}; run again with --resume", ids.len()) });
     }
-    write_atomic(&dir.join("metrics.csv"), all.as_bytes()).map_err(|e| format!("cannot write {}: {e}", dir.join("metrics.csv").display()))?;
+    write_atomic(&dir.join("metrics.csv"), all.as_bytes()).map_err(Error::io("write", &dir.join("metrics.csv")))?;
     let wall = started.elapsed().as_secs_f64();
     let context = format!(
         "backend {} ({}), precision {}; step {:.4e} s x {} steps, {}; shard {}/{}; wall time of this session {:.2} s ({} chunks run, {} resumed from disk)",
@@ -367,7 +348,7 @@ pub fn run_sweep(spec: &SweepSpec, o: &RunOptions) -> Result<RunReport, String> 
 /// (`[run]`: program, backend, adapter, precision, shard; `[kernel]`: scheme, modes or elements,
 /// step, steps, horizon; `[units]`: the unit of every column of metrics.csv and of the trajectory
 /// files).
-fn write_run_record(dir: &Path, spec: &SweepSpec, o: &RunOptions, be: &Backend, setup: &crate::scheme::BatchSetup, wall_s: f64) -> Result<(), String> {
+fn write_run_record(dir: &Path, spec: &SweepSpec, o: &RunOptions, be: &Backend, setup: &crate::scheme::BatchSetup, wall_s: f64) -> Result<()> {
     use toml::Value as V;
     let mut run = toml::Table::new();
     run.insert("program".into(), V::String(format!("flexsweep {}", env!("CARGO_PKG_VERSION"))));
@@ -401,24 +382,24 @@ fn write_run_record(dir: &Path, spec: &SweepSpec, o: &RunOptions, be: &Backend, 
     doc.insert("run".into(), V::Table(run));
     doc.insert("kernel".into(), V::Table(kernel));
     doc.insert("units".into(), V::Table(units));
-    let text = format!("# How these results were computed (flexsweep run). Units: SI; \"1\" = dimensionless, \"flag\" = 0/1.\n{}", toml::to_string(&doc).map_err(|e| e.to_string())?);
+    let text = format!("# How these results were computed (flexsweep run). Units: SI; \"1\" = dimensionless, \"flag\" = 0/1.\n{}", toml::to_string(&doc).map_err(|e| Error::Invalid(e.to_string()))?);
     let p = dir.join("run.toml");
-    write_atomic(&p, text.as_bytes()).map_err(|e| format!("cannot write {}: {e}", p.display()))
+    write_atomic(&p, text.as_bytes()).map_err(Error::io("write", &p))
 }
 
 /// Joins shard folders into the folder an unsharded run would have written: `metrics.csv` rows
 /// sorted by instance id (byte-identical to the unsharded file for the same backend and
 /// precision), trajectories copied, the sweep file and version copied, a new summary.
-pub fn merge(dirs: &[PathBuf], out: &Path, overwrite: bool) -> Result<usize, String> {
+pub fn merge(dirs: &[PathBuf], out: &Path, overwrite: bool) -> Result<usize> {
     if dirs.is_empty() {
-        return Err("merge needs at least one shard folder".into());
+        return Err(Error::Invalid("merge needs at least one shard folder".into()));
     }
     // Never write into an input.
     let canon = |p: &Path| std::fs::canonicalize(p).unwrap_or_else(|_| p.to_path_buf());
     if let Some(d) = dirs.iter().find(|d| canon(d) == canon(out)) {
-        return Err(format!("--out {} is one of the shard folders being merged ({}): choose a new folder", out.display(), d.display()));
+        return Err(Error::refused(out, format!("--out {} is one of the shard folders being merged ({}): choose a new folder", out.display(), d.display())));
     }
-    let read = |p: &Path| std::fs::read_to_string(p).map_err(|e| format!("cannot read {}: {e}", p.display()));
+    let read = |p: &Path| std::fs::read_to_string(p).map_err(Error::io("read", &p));
     let sweep0 = read(&dirs[0].join("sweep.toml"))?;
     // The header this version writes for that sweep file; where the copy cannot be parsed on its
     // own (an instance CSV it names is not beside it), the first shard's header.
@@ -434,19 +415,19 @@ pub fn merge(dirs: &[PathBuf], out: &Path, overwrite: bool) -> Result<usize, Str
     let mut trajectory_files: Vec<(PathBuf, std::ffi::OsString)> = Vec::new();
     for d in dirs {
         if read(&d.join("sweep.toml"))? != sweep0 {
-            return Err(format!("{} was run from a different sweep file than {}", d.display(), dirs[0].display()));
+            return Err(Error::refused(d, format!("{} was run from a different sweep file than {}", d.display(), dirs[0].display())));
         }
         let plan = read(&d.join("plan.txt"))?;
         let shard = plan.lines().find_map(|l| l.strip_prefix("shard ")).unwrap_or("?").to_string();
         if shards_seen.contains(&shard) {
-            return Err(format!("shard {shard} given twice ({})", d.display()));
+            return Err(Error::refused(d, format!("shard {shard} given twice ({})", d.display())));
         }
         // One plan: everything but the shard line must match the first folder's.
         let rest: String = plan.lines().filter(|l| !l.starts_with("shard ")).map(|l| format!("{l}\n")).collect();
         match &plan0 {
             None => plan0 = Some((rest, d.clone())),
             Some((p0, d0)) if *p0 != rest => {
-                return Err(format!("{} and {} were run with different plans (sweep, version, backend or precision):\n{}:\n{p0}{}:\n{rest}", d0.display(), d.display(), d0.display(), d.display()))
+                return Err(Error::refused(d, format!("{} and {} were run with different plans (sweep, version, backend or precision):\n{}:\n{p0}{}:\n{rest}", d0.display(), d.display(), d0.display(), d.display())))
             }
             _ => {}
         }
@@ -454,10 +435,10 @@ pub fn merge(dirs: &[PathBuf], out: &Path, overwrite: bool) -> Result<usize, Str
         let text = read(&d.join("metrics.csv"))?;
         let mut lines = text.split_inclusive('\n');
         if lines.next() != Some(head.as_str()) {
-            return Err(format!("{}: metrics.csv header differs from this version's", d.display()));
+            return Err(Error::refused(d, format!("{}: metrics.csv header differs from this version's", d.display())));
         }
         for l in lines {
-            let id: usize = l.split(',').next().and_then(|x| x.parse().ok()).ok_or_else(|| format!("{}: bad row `{}`", d.display(), l.trim()))?;
+            let id: usize = l.split(',').next().and_then(|x| x.parse().ok()).ok_or_else(|| Error::Content { path: d.clone(), line: None, message: format!("bad row `{}`", l.trim()) })?;
             rows.push((id, l.to_string()));
         }
         if let Ok(entries) = std::fs::read_dir(d.join("trajectories")) {
@@ -469,31 +450,31 @@ pub fn merge(dirs: &[PathBuf], out: &Path, overwrite: bool) -> Result<usize, Str
     if let Some(n) = count {
         let missing: Vec<String> = (1..=n).map(|k| format!("{k}/{n}")).filter(|k| !shards_seen.contains(k)).collect();
         if !missing.is_empty() {
-            return Err(format!("merge needs every shard of the run: missing {} (given {})", missing.join(", "), shards_seen.join(", ")));
+            return Err(Error::Invalid(format!("merge needs every shard of the run: missing {} (given {})", missing.join(", "), shards_seen.join(", "))));
         }
     }
     rows.sort_by_key(|(id, _)| *id);
     for w in rows.windows(2) {
         if w[0].0 == w[1].0 {
-            return Err(format!("instance {} appears in two shards", w[0].0));
+            return Err(Error::Invalid(format!("instance {} appears in two shards", w[0].0)));
         }
     }
     crate::output::claim_out_dir(out, "merge", overwrite)?;
-    std::fs::create_dir_all(out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
+    std::fs::create_dir_all(out).map_err(Error::io("create", &out))?;
     if !trajectory_files.is_empty() {
-        std::fs::create_dir_all(out.join("trajectories")).map_err(|e| format!("cannot create {}: {e}", out.join("trajectories").display()))?;
+        std::fs::create_dir_all(out.join("trajectories")).map_err(Error::io("create", &out.join("trajectories")))?;
     }
     for (from, file) in &trajectory_files {
         let to = out.join("trajectories").join(file);
-        std::fs::copy(from, &to).map_err(|x| format!("cannot copy {} to {}: {x}", from.display(), to.display()))?;
+        std::fs::copy(from, &to).map_err(|source| Error::Copy { from: from.clone(), to: to.clone(), source })?;
     }
     let mut all = head;
     for (_, l) in &rows {
         all.push_str(l);
     }
-    write_atomic(&out.join("metrics.csv"), all.as_bytes()).map_err(|e| format!("cannot write {}: {e}", (&out.join("metrics.csv")).display()))?;
-    write_atomic(&out.join("sweep.toml"), sweep0.as_bytes()).map_err(|e| format!("cannot write {}: {e}", (&out.join("sweep.toml")).display()))?;
-    write_atomic(&out.join("version.txt"), read(&dirs[0].join("version.txt"))?.as_bytes()).map_err(|e| format!("cannot write {}: {e}", (&out.join("version.txt")).display()))?;
+    write_atomic(&out.join("metrics.csv"), all.as_bytes()).map_err(Error::io("write", &out.join("metrics.csv")))?;
+    write_atomic(&out.join("sweep.toml"), sweep0.as_bytes()).map_err(Error::io("write", &out.join("sweep.toml")))?;
+    write_atomic(&out.join("version.txt"), read(&dirs[0].join("version.txt"))?.as_bytes()).map_err(Error::io("write", &out.join("version.txt")))?;
     let name = spec0.map(|s| s.name).unwrap_or_else(|| "sweep".into());
     write_summary(out, &name, &all, &format!("merged from {} shard folders ({})", dirs.len(), shards_seen.join(", ")))?;
     Ok(rows.len())

@@ -348,7 +348,7 @@ pub(crate) fn distribution(cx: &Ctx, section: &str, key: &str, v: &toml::Value) 
         ("truncated_normal", Some(&[mean, std, min, max])) => Distribution::TruncatedNormal { mean, std, min, max },
         _ => return Err(cx.err(section, Some(key), expected)),
     };
-    d.validate().map_err(|m| cx.err(section, Some(key), m))?;
+    d.validate().map_err(|m| cx.err(section, Some(key), m.0))?;
     Ok(d)
 }
 

@@ -3,6 +3,7 @@
 //! then the best and worst instance of each metric where that discriminates, each with the
 //! parameters that vary in the sweep beside its id, values in plain notation with units.
 
+use crate::error::{Error, Result};
 use crate::output::write_atomic;
 use std::path::Path;
 
@@ -58,21 +59,21 @@ pub fn plain(v: f64) -> String {
 }
 
 /// Writes `dir/summary.md` for the rows of `metrics_csv` (header included).
-pub fn write_summary(dir: &Path, name: &str, metrics_csv: &str, context: &str) -> Result<(), String> {
+pub fn write_summary(dir: &Path, name: &str, metrics_csv: &str, context: &str) -> Result<()> {
     let s = render_summary(name, metrics_csv, context)?;
     let p = dir.join("summary.md");
-    write_atomic(&p, s.as_bytes()).map_err(|e| format!("cannot write {}: {e}", p.display()))
+    write_atomic(&p, s.as_bytes()).map_err(Error::io("write", &p))
 }
 
 /// The text of `summary.md`.
-pub fn render_summary(name: &str, metrics_csv: &str, context: &str) -> Result<String, String> {
+pub fn render_summary(name: &str, metrics_csv: &str, context: &str) -> Result<String> {
     let mut rdr = csv::Reader::from_reader(metrics_csv.as_bytes());
-    let header: Vec<String> = rdr.headers().map_err(|e| e.to_string())?.iter().map(String::from).collect();
+    let header: Vec<String> = rdr.headers().map_err(Error::CsvText)?.iter().map(String::from).collect();
     let col = |n: &str| header.iter().position(|h| h == n);
     let (Some(c_id), Some(c_fv), Some(c_div), Some(c_set)) = (col("instance"), col("first_violation_s"), col("diverged"), col("settled")) else {
-        return Err("metrics.csv lacks instance/first_violation_s/diverged/settled columns".into());
+        return Err(Error::Invalid("metrics.csv lacks instance/first_violation_s/diverged/settled columns".into()));
     };
-    let rows: Vec<csv::StringRecord> = rdr.records().collect::<Result<_, _>>().map_err(|e| e.to_string())?;
+    let rows: Vec<csv::StringRecord> = rdr.records().collect::<std::result::Result<_, _>>().map_err(Error::CsvText)?;
     let n = rows.len();
     let is_div = |r: &csv::StringRecord| &r[c_div] == "1";
     let diverged = rows.iter().filter(|r| is_div(r)).count();

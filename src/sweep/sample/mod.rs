@@ -16,6 +16,7 @@ mod normal;
 
 pub use normal::{normal_cdf, normal_quantile};
 
+use crate::error::InvalidValue;
 use crate::sampling::SplitMix64;
 
 /// Smallest probability the untruncated normal may give the interval `[min, max]` of a
@@ -75,7 +76,11 @@ impl Distribution {
     ///
     /// `Err` holds a message that names the distribution, says what is expected and shows the
     /// offending values.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), InvalidValue> {
+        self.check().map_err(InvalidValue)
+    }
+
+    fn check(&self) -> Result<(), String> {
         match *self {
             Distribution::Uniform { min, max } => check_range("uniform", min, max),
             Distribution::Normal { mean, std } => {

@@ -1,0 +1,111 @@
+//! The library's error type. Every public function that can fail returns [`Result`]; the
+//! message (`Display`) names the file, line, key or path involved, and the error's `source()` is
+//! the underlying I/O, CSV or GPU error where there is one. The binary prints `error: {message}`.
+
+use std::path::PathBuf;
+
+/// What went wrong, with the path, key or value involved.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// A sweep, search or falsification file (or the instance CSV it names) that cannot be used:
+    /// file, line and key.
+    #[error(transparent)]
+    Input(#[from] crate::sweep::SweepError),
+    /// A file or folder that cannot be read, written or created. `action` is the verb of the
+    /// message: `cannot {action} {path}: {source}`.
+    #[error("cannot {action} {}: {source}", path.display())]
+    Io {
+        action: &'static str,
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    /// A file that cannot be copied.
+    #[error("cannot copy {} to {}: {source}", from.display(), to.display())]
+    Copy {
+        from: PathBuf,
+        to: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    /// A CSV file that cannot be opened.
+    #[error("cannot read {}: {source}", path.display())]
+    CsvOpen {
+        path: PathBuf,
+        #[source]
+        source: csv::Error,
+    },
+    /// A CSV file that cannot be parsed (the CSV error names the line).
+    #[error("{}: {source}", path.display())]
+    Csv {
+        path: PathBuf,
+        #[source]
+        source: csv::Error,
+    },
+    /// CSV text (not a file) that cannot be parsed.
+    #[error(transparent)]
+    CsvText(csv::Error),
+    /// A file whose content is not what it should be (`{path}:{line}: {message}` when the line is
+    /// known, else `{path}: {message}`).
+    #[error("{}{}: {message}", path.display(), line.map(|l| format!(":{l}")).unwrap_or_default())]
+    Content { path: PathBuf, line: Option<usize>, message: String },
+    /// A figure that cannot be drawn (`{path}: ...`) or written (`cannot write {path}: ...`).
+    #[error("{}{}: {message}", if *writing { "cannot write " } else { "" }, path.display())]
+    Plot { path: PathBuf, writing: bool, message: String },
+    /// The GPU: no adapter, no f64, a kernel that failed.
+    #[error(transparent)]
+    Gpu(#[from] crate::gpu::GpuError),
+    /// A batch the kernel scheme cannot run (step, hub, step count).
+    #[error(transparent)]
+    Scheme(#[from] crate::scheme::SchemeError),
+    /// A parameter out of its range.
+    #[error(transparent)]
+    Param(#[from] crate::params::ParamError),
+    /// An unknown name: `unknown {what} `{value}` (expected {expected})`.
+    #[error("unknown {what} `{value}` (expected {expected})")]
+    Unknown { what: &'static str, value: String, expected: &'static str },
+    /// A request refused before anything is changed: an output folder that is not this
+    /// command's, a run already there or locked, a resume or merge of runs that do not match.
+    #[error("{message}")]
+    Refused { path: PathBuf, message: String },
+    /// A request or a set of inputs that cannot be used together (a command-line value, shards
+    /// that do not fit, a truth-tier or search setting), with what was expected.
+    #[error("{0}")]
+    Invalid(String),
+    /// An error of one part of a larger job, with the part named: `{context}: {source}`.
+    #[error("{context}: {source}")]
+    Context {
+        context: String,
+        #[source]
+        source: Box<Error>,
+    },
+}
+
+/// The library's result type.
+pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+impl Error {
+    /// For `map_err`: an I/O error on `path` (`cannot {action} {path}: ...`).
+    pub fn io(action: &'static str, path: impl Into<PathBuf>) -> impl FnOnce(std::io::Error) -> Error {
+        let path = path.into();
+        move |source| Error::Io { action, path, source }
+    }
+    /// For `map_err`: a CSV error in `path`.
+    pub fn csv(path: impl Into<PathBuf>) -> impl FnOnce(csv::Error) -> Error {
+        let path = path.into();
+        move |source| Error::Csv { path, source }
+    }
+    /// A refusal concerning `path`.
+    pub fn refused(path: impl Into<PathBuf>, message: impl Into<String>) -> Error {
+        Error::Refused { path: path.into(), message: message.into() }
+    }
+    /// This error as part of `context` (`{context}: {self}`).
+    pub fn context(self, context: impl Into<String>) -> Error {
+        Error::Context { context: context.into(), source: Box::new(self) }
+    }
+}
+
+/// A value that cannot be used, and why; the caller adds where it was written (file, line, key).
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{0}")]
+pub struct InvalidValue(pub String);
