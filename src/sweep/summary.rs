@@ -4,6 +4,7 @@
 //! each metric where that discriminates, each with the parameters that vary in the sweep beside
 //! its id, values in plain notation with units.
 
+use crate::error::{Error, Result};
 use crate::output::write_atomic;
 use std::path::Path;
 
@@ -60,15 +61,18 @@ pub fn plain(v: f64) -> String {
 
 /// Writes `dir/summary.md` for the rows of the `metrics.csv` file at `metrics_csv` (header
 /// included), read in one streaming pass.
-pub fn write_summary(dir: &Path, name: &str, metrics_csv: &Path, context: &str) -> Result<(), String> {
-    let file = std::fs::File::open(metrics_csv).map_err(|e| format!("cannot read {}: {e}", metrics_csv.display()))?;
-    let s = render_summary_from(name, std::io::BufReader::with_capacity(1 << 20, file), context).map_err(|e| format!("{}: {e}", metrics_csv.display()))?;
+pub fn write_summary(dir: &Path, name: &str, metrics_csv: &Path, context: &str) -> Result<()> {
+    let file = std::fs::File::open(metrics_csv).map_err(Error::io("read", metrics_csv))?;
+    let s = render_summary_from(name, std::io::BufReader::with_capacity(1 << 20, file), context).map_err(|e| match e {
+        Error::CsvText(source) => Error::Csv { path: metrics_csv.into(), source },
+        other => other.context(metrics_csv.display().to_string()),
+    })?;
     let p = dir.join("summary.md");
-    write_atomic(&p, s.as_bytes()).map_err(|e| format!("cannot write {}: {e}", p.display()))
+    write_atomic(&p, s.as_bytes()).map_err(Error::io("write", &p))
 }
 
 /// The text of `summary.md` for `metrics_csv` (header included).
-pub fn render_summary(name: &str, metrics_csv: &str, context: &str) -> Result<String, String> {
+pub fn render_summary(name: &str, metrics_csv: &str, context: &str) -> Result<String> {
     render_summary_from(name, metrics_csv.as_bytes(), context)
 }
 
@@ -84,12 +88,12 @@ struct Extremes {
 
 /// The text of `summary.md`, from the rows read once, in order, from `metrics_csv`: memory holds
 /// the counts and the few rows the summary shows, not the file (a sweep's file can be GBs).
-pub fn render_summary_from(name: &str, metrics_csv: impl std::io::Read, context: &str) -> Result<String, String> {
+pub fn render_summary_from(name: &str, metrics_csv: impl std::io::Read, context: &str) -> Result<String> {
     let mut rdr = csv::Reader::from_reader(metrics_csv);
-    let header: Vec<String> = rdr.headers().map_err(|e| e.to_string())?.iter().map(String::from).collect();
+    let header: Vec<String> = rdr.headers().map_err(Error::CsvText)?.iter().map(String::from).collect();
     let col = |n: &str| header.iter().position(|h| h == n);
     let (Some(c_id), Some(c_fv), Some(c_div), Some(c_set)) = (col("instance"), col("first_violation_s"), col("diverged"), col("settled")) else {
-        return Err("metrics.csv lacks instance/first_violation_s/diverged/settled columns".into());
+        return Err(Error::Invalid("metrics.csv lacks instance/first_violation_s/diverged/settled columns".into()));
     };
     let first_metric = col("max_e_over_rho").unwrap_or(header.len());
     let c_m = col("max_e_over_rho");
@@ -105,7 +109,7 @@ pub fn render_summary_from(name: &str, metrics_csv: impl std::io::Read, context:
     let mut left_rows: Vec<(f64, csv::StringRecord)> = Vec::new();
     let mut extremes: Vec<Extremes> = RANKED.iter().map(|_| Extremes { count: 0, best: None, worst: None }).collect();
     for rec in rdr.records() {
-        let r = rec.map_err(|e| e.to_string())?;
+        let r = rec.map_err(Error::CsvText)?;
         n += 1;
         let div = is_div(&r);
         diverged += div as usize;
