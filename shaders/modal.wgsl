@@ -3,8 +3,8 @@
 // end-of-step torque solved implicitly (undelayed) or known history (delayed), metrics accumulated
 // as it goes and decimated trajectory samples for the instances that have a trajectory slot.
 //
-// CPU mirror: src/scheme/modal/step.rs. Same functions in the same order: time_functions
-// (prelude), sub_time_functions (modal_time_*.wgsl), measured_noise, outputs, propagate, finish,
+// CPU mirror: src/scheme/modal/step.rs. Same functions in the same order: grid_time_functions
+// (modal_time_*.wgsl), sub_time_functions (modal_time_*.wgsl), measured_noise, outputs, propagate, finish,
 // law_stiffness, affine_at, affine_sub, solve_torque, explicit_command, delayed_torque, advance_step, initial_sample,
 // run_steps. GPU only: the pipeline constants below (path classes, stalling at stiff steps) and
 // their helpers path_taken and is_delayed, which select code, never change a result.
@@ -352,8 +352,8 @@ struct StepOut {
 fn advance_step(n: u32) -> StepOut {
     let half = real(0.5);
     let rec0 = vec3<real>(st[S_RHO_P], st[S_SINE_C], st[S_SINE_S]);
-    advance_time_functions();
-    let tf1 = time_functions(n + 1u);
+    advance_grid_time_functions(n);
+    let tf1 = grid_time_functions(n + 1u);
     let rho1 = tf1.x;
     let sine1 = tf1.y;
     let nu1 = measured_noise(sine1, n + 1u, real(0.0));
@@ -477,7 +477,7 @@ fn advance_step(n: u32) -> StepOut {
 }
 
 fn initial_sample() -> StepOut {
-    let tf0 = time_functions(0u);
+    let tf0 = grid_time_functions(0u);
     let nu0 = measured_noise(tf0.y, 0u, real(0.0));
     let o = outputs();
     let em0 = o.x + nu0;

@@ -1,5 +1,31 @@
-// Modal kernel, f32: time functions at the end of sub-step j of step n, afresh with the portable
-// exp/sin. Mirror: `sub_time_functions` in src/scheme/modal/step.rs, `Real::TIME_FUNCTIONS_AFRESH = true`.
+// Modal kernel, f32: the time functions rho(t) and the noise sine. On the grid: recurrences in the
+// state, resynchronised afresh every TIME_RESYNC_STEPS steps (a recurrence alone would drift by
+// n ulp over 1e5 steps; afresh at every step costs the portable exp and sin twice per step, ~25 %
+// of the f32 kernel on lavapipe). Sub-steps: afresh with the portable exp/sin.
+// Mirror: `grid_time_functions`, `advance_grid_time_functions`, `sub_time_functions` in
+// src/scheme/modal/step.rs, `Real::TIME_FUNCTIONS_AFRESH = true`.
+
+fn grid_time_functions(n: u32) -> vec2<real> {
+    return vec2<real>(pr[P_RHO_INF] + pr[P_RHO_SPAN] * st[S_RHO_P], pr[P_SINE_AMP] * st[S_SINE_S]);
+}
+
+// The state's exp(-beta t), cos and sin of omega_n t from step n to n + 1.
+fn advance_grid_time_functions(n: u32) {
+    let m = n + 1u;
+    if (m % TIME_RESYNC_STEPS == 0u) {
+        let mf = real(m);
+        let arg = pr[P_SINE_W_DT] * mf;
+        st[S_RHO_P] = exp_portable(pr[P_NEG_BETA_DT] * mf);
+        st[S_SINE_S] = sin_reduced(arg);
+        st[S_SINE_C] = sin_reduced(arg + real(1.5707963267948966));
+    } else {
+        st[S_RHO_P] = st[S_RHO_P] * pr[P_RHO_Q];
+        let c = st[S_SINE_C];
+        let sn = st[S_SINE_S];
+        st[S_SINE_S] = sn * pr[P_SINE_CD] + c * pr[P_SINE_SD];
+        st[S_SINE_C] = c * pr[P_SINE_CD] - sn * pr[P_SINE_SD];
+    }
+}
 
 fn sub_time_functions(rec: ptr<function, vec3<real>>, n: u32, j: u32) -> vec2<real> {
     let arg_b = pr[P_NEG_BETA_DT] * real(n) + pr[P_NEG_BETA_H_SUB] * real(j + 1u);

@@ -1,6 +1,15 @@
-// Modal kernel, f64: time functions at the end of sub-step j of step n by local recurrences
-// (rec = exp(-beta t), cos and sin of omega_n t). Mirror: `sub_time_functions` in
-// src/scheme/modal/step.rs, `Real::TIME_FUNCTIONS_AFRESH = false`.
+// Modal kernel, f64: the time functions rho(t) and the noise sine by recurrences: on the grid in the
+// state (the prelude's), at the end of sub-step j of step n in local ones (rec = exp(-beta t), cos
+// and sin of omega_n t). Mirror: `grid_time_functions`, `advance_grid_time_functions`,
+// `sub_time_functions` in src/scheme/modal/step.rs, `Real::TIME_FUNCTIONS_AFRESH = false`.
+
+fn grid_time_functions(n: u32) -> vec2<real> {
+    return time_functions(n);
+}
+
+fn advance_grid_time_functions(n: u32) {
+    advance_time_functions();
+}
 
 fn sub_time_functions(rec: ptr<function, vec3<real>>, n: u32, j: u32) -> vec2<real> {
     (*rec).x = (*rec).x * pr[P_RHO_Q_SUB];

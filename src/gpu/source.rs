@@ -24,10 +24,10 @@ pub fn kernel_source<R: Real>(nodes: usize) -> String {
 
 /// The complete WGSL source of the modal kernel for precision `R` and `slots` mode slots.
 pub fn modal_kernel_source<R: Real>(slots: usize) -> String {
-    use crate::scheme::modal::step::{newton_tolerances, NEWTON_MAX_ITER};
+    use crate::scheme::modal::step::{newton_tolerances, NEWTON_MAX_ITER, TIME_RESYNC_STEPS};
     let mut src = crate::scheme::modal::layout::wgsl_constants(slots);
     let (rel, rel_cubic, abs) = newton_tolerances::<R>();
-    src.push_str(&format!("const NEWTON_MAX_ITER: u32 = {NEWTON_MAX_ITER}u;\n"));
+    src.push_str(&format!("const NEWTON_MAX_ITER: u32 = {NEWTON_MAX_ITER}u;\nconst TIME_RESYNC_STEPS: u32 = {TIME_RESYNC_STEPS}u;\n"));
     let lit = |x: R| if R::BYTES == 8 { format!("{:?}lf", x.to_f64()) } else { format!("{:?}f", x.to_f64() as f32) };
     let sub_time = if R::BYTES == 8 {
         include_str!("../../shaders/shared/modal_time_f64.wgsl")

@@ -1,5 +1,5 @@
 //! CPU mirror of `shaders/modal.wgsl`: one instance, the same functions in the same order
-//! (`time_functions`, `sub_time_functions`, `measured_noise`, `outputs`, `propagate`, `finish`,
+//! (`grid_time_functions`, `advance_grid_time_functions`, `sub_time_functions`, `measured_noise`, `outputs`, `propagate`, `finish`,
 //! `law_stiffness`, `affine_at`, `affine_sub`, `solve_torque`, `explicit_command`, `delayed_torque`, `advance_step` (here split into
 //! `step_knowns` and `advance_step_from`), `initial_sample`,
 //! `run_steps`), generic over the precision.
@@ -76,22 +76,30 @@ mod tolerance_tests {
     }
 }
 
-/// `rho(t_n)` and the noise sine at t_n (f64: recurrences in the state; f32: afresh).
+/// Steps between the f32 grid recurrences' resynchronisations (afresh from the portable exp/sin):
+/// a recurrence drifts by about an ulp a step, so the time functions stay within ~64 ulp
+/// (4e-6 relative) of the afresh values, as the afresh arguments `omega n dt` themselves do
+/// after ~10^2 s. f64 never resynchronises (its drift over 10^7 steps is ~1e-9).
+pub const TIME_RESYNC_STEPS: u32 = 64;
+
+/// `rho(t_n)` and the noise sine at t_n, from the state's recurrences.
 #[inline]
-pub fn time_functions<R: Real>(pr: &[R], st: &[R], n: u32) -> (R, R) {
-    if R::TIME_FUNCTIONS_AFRESH {
-        let nn = R::from_f64(n as f64);
-        let rho = pr[p::RHO_INF] + pr[p::RHO_SPAN] * exp_portable(pr[p::NEG_BETA_DT] * nn);
-        (rho, pr[p::SINE_AMP] * sin_reduced(pr[p::SINE_W_DT] * nn))
-    } else {
-        (pr[p::RHO_INF] + pr[p::RHO_SPAN] * st[s::RHO_P], pr[p::SINE_AMP] * st[s::SINE_S])
-    }
+pub fn grid_time_functions<R: Real>(pr: &[R], st: &[R], _n: u32) -> (R, R) {
+    (pr[p::RHO_INF] + pr[p::RHO_SPAN] * st[s::RHO_P], pr[p::SINE_AMP] * st[s::SINE_S])
 }
 
-/// Advances the f64 recurrences from t_n to t_{n+1}.
+/// Advances the state's exp(-beta t), cos and sin of omega_n t from t_n to t_{n+1}; f32 recomputes
+/// them afresh every [`TIME_RESYNC_STEPS`] steps.
 #[inline]
-pub fn advance_time_functions<R: Real>(pr: &[R], st: &mut [R]) {
-    if !R::TIME_FUNCTIONS_AFRESH {
+pub fn advance_grid_time_functions<R: Real>(pr: &[R], st: &mut [R], n: u32) {
+    let m = n + 1;
+    if R::TIME_FUNCTIONS_AFRESH && m % TIME_RESYNC_STEPS == 0 {
+        let mf = R::from_f64(m as f64);
+        let arg = pr[p::SINE_W_DT] * mf;
+        st[s::RHO_P] = exp_portable(pr[p::NEG_BETA_DT] * mf);
+        st[s::SINE_S] = sin_reduced(arg);
+        st[s::SINE_C] = sin_reduced(arg + R::from_f64(std::f64::consts::FRAC_PI_2));
+    } else {
         st[s::RHO_P] = st[s::RHO_P] * pr[p::RHO_Q];
         let c = st[s::SINE_C];
         let sn = st[s::SINE_S];
@@ -417,8 +425,8 @@ pub struct Knowns<R> {
 #[inline]
 pub fn step_knowns<R: Real>(pr: &[R], ur: &[u32], st: &mut [R], ring: &[R], n: u32) -> Knowns<R> {
     let rec0 = [st[s::RHO_P], st[s::SINE_C], st[s::SINE_S]];
-    advance_time_functions(pr, st);
-    let (rho1, sine1) = time_functions(pr, st, n + 1);
+    advance_grid_time_functions(pr, st, n);
+    let (rho1, sine1) = grid_time_functions(pr, st, n + 1);
     let nu1 = measured_noise(pr, ur, sine1, n + 1, R::zero());
     let delayed = ur[u::DELAY_ON] != 0;
     // A delayed step's torque is known: at the switch-on, 0 then linear from cmd(0) to the end's
@@ -526,7 +534,7 @@ pub fn advance_step_from<R: Real>(pr: &[R], ur: &[u32], st: &mut [R], ring: &mut
 
 /// The first sample: the law at rest (explicit), the applied torque (0 when delayed).
 pub fn initial_sample<R: Real>(pr: &[R], ur: &[u32], st: &mut [R], ring: &mut [R], slots: usize) -> StepOut<R> {
-    let (rho0, sine0) = time_functions(pr, st, 0);
+    let (rho0, sine0) = grid_time_functions(pr, st, 0);
     let nu0 = measured_noise(pr, ur, sine0, 0, R::zero());
     let (e0, edot0, z0, _) = {
         let (x, rest) = st[s::X0..].split_at(slots);
