@@ -7,7 +7,7 @@
 use thiserror::Error;
 
 /// A value as a user would write it: plain for ordinary magnitudes, scientific otherwise.
-fn shown(v: f64) -> String {
+pub(crate) fn shown(v: f64) -> String {
     if v != 0.0 && v.is_finite() && !(1e-4..1e9).contains(&v.abs()) {
         format!("{v:e}")
     } else {

@@ -43,11 +43,31 @@ fn sweep_file_messages_say_what_is_wrong() {
         ("[base]\n\"law.kp\" = 5.0\n", "`law.kp` is a gain of the PID law, but this instance uses `ppc`"),
         ("[axes]\n\"law.k1\" = { linspace = [5.0, 40.0, 1] }\n", "would drop the stop"),
         ("[numerics]\nhorizon_s = 1e9\n", ":2: key `numerics.horizon_s`"),
+        // Out-of-range values are shown as written, not as 300 digits.
+        ("[base]\n\"law.k2\" = 1e300\n", "instance 0: law.k2 = 1e300 must be in"),
     ] {
         let f = d.path().join("s.toml");
         std::fs::write(&f, text).unwrap();
         let err = flexsweep::sweep::load(&f).unwrap_err().to_string();
         assert!(err.contains(want), "{text:?}: {err}");
+    }
+}
+
+/// An `[instances]` CSV: a column given twice is refused (it used to be accepted, the last value
+/// winning), and errors name the file's own line, blank lines counted (the reader skips them).
+#[test]
+fn instance_csv_errors_name_the_line_and_refuse_repeated_columns() {
+    let d = tempfile::tempdir().unwrap();
+    std::fs::write(d.path().join("s.toml"), "[instances]\ncsv = \"i.csv\"\n").unwrap();
+    for (csv, want) in [
+        ("plant.l,plant.l\n5.0,5.1\n", "i.csv:1: key `plant.l`: column `plant.l` appears twice"),
+        ("plant.l\n5.0\n\n5.5\nx\n", "i.csv:5: key `plant.l`: expected a number, found `x`"),
+        ("plant.l\r\n5.0\r\n\r\n\r\nx\r\n", "i.csv:5: key `plant.l`: expected a number"),
+        ("plant.l\n5.0\n\n\n5.5,3\n", "i.csv:5: 2 fields, but the header has 1"),
+    ] {
+        std::fs::write(d.path().join("i.csv"), csv).unwrap();
+        let err = flexsweep::sweep::load(&d.path().join("s.toml")).unwrap_err().to_string();
+        assert!(err.contains(want), "{csv:?}: {err}");
     }
 }
 

@@ -81,7 +81,7 @@ pub(crate) fn parse_numerics(cx: &Ctx, t: &toml::Table) -> Result<Numerics, Swee
     }
     numerics.validate().map_err(|e| {
         let key = e.field.trim_start_matches("numerics.").to_string();
-        cx.err("numerics", Some(&key), format!("{} = {}: {}", e.field, e.value, e.why))
+        cx.err("numerics", Some(&key), format!("{} = {}: {}", e.field, crate::params::shown(e.value), e.why))
     })?;
     Ok(numerics)
 }
@@ -358,15 +358,36 @@ fn read_instance_csv(p: &Path) -> Result<(Vec<String>, Vec<Vec<Value>>), SweepEr
     let e = |line: Option<usize>, key: Option<String>, msg: String| SweepError { file: file.clone(), line, key, msg };
     let mut rdr = csv::ReaderBuilder::new().trim(csv::Trim::All).from_path(p).map_err(|x| e(None, None, format!("cannot read: {x}")))?;
     let header: Vec<String> = rdr.headers().map_err(|x| e(Some(1), None, x.to_string()))?.iter().map(String::from).collect();
-    for h in &header {
+    for (k, h) in header.iter().enumerate() {
         if !is_known(h) {
             return Err(e(Some(1), Some(h.clone()), format!("unknown column; {}", unknown_key_msg())));
         }
+        if header[..k].contains(h) {
+            return Err(e(Some(1), Some(h.clone()), format!("column `{h}` appears twice in the header; give each parameter once")));
+        }
     }
+    // Line numbers from the bytes: the reader skips blank lines, and the position it gives (in
+    // errors too) is where it started reading, before the blank lines it then skipped.
+    let bytes = std::fs::read(p).unwrap_or_default();
+    let line_at = |pos: Option<&csv::Position>| {
+        pos.map(|pos| {
+            let mut b = (pos.byte() as usize).min(bytes.len());
+            while b < bytes.len() && (bytes[b] == b'\n' || bytes[b] == b'\r') {
+                b += 1;
+            }
+            bytes[..b].iter().filter(|&&c| c == b'\n').count() + 1
+        })
+    };
     let mut rows = Vec::new();
-    for (i, rec) in rdr.records().enumerate() {
-        let line = i + 2;
-        let rec = rec.map_err(|x| e(Some(line), None, x.to_string()))?;
+    for rec in rdr.records() {
+        let rec = rec.map_err(|x| {
+            let msg = match x.kind() {
+                csv::ErrorKind::UnequalLengths { expected_len, len, .. } => format!("{len} fields, but the header has {expected_len}"),
+                _ => x.to_string(),
+            };
+            e(line_at(x.position()), None, msg)
+        })?;
+        let line = line_at(rec.position()).unwrap_or(0);
         let mut row = Vec::with_capacity(header.len());
         for (h, field) in header.iter().zip(rec.iter()) {
             let v = if h == "law" {

@@ -328,7 +328,7 @@ pub(crate) fn build_instance(cx: &Ctx, assign: &[(&str, &str, Value)], id: usize
     }
     inst.validate().map_err(|e| {
         let section = assign.iter().rev().find(|(_, k, _)| *k == e.field).map(|(s, _, _)| *s).unwrap_or("base");
-        cx.err(section, Some(&e.field), format!("instance {id}: {} = {} {}", e.field, e.value, e.why))
+        cx.err(section, Some(&e.field), format!("instance {id}: {} = {} {}", e.field, crate::params::shown(e.value), e.why))
     })?;
     Ok(inst)
 }
