@@ -12,6 +12,7 @@ pub mod layout;
 pub mod modes;
 pub mod prepare;
 pub mod step;
+pub mod time;
 
 pub use modes::MAX_MODES;
 pub use prepare::MODE_TRUNCATION_TARGET;
