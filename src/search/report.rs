@@ -77,31 +77,62 @@ pub(super) fn write_outputs(
     write_atomic(&out.join("search.toml"), spec.text.as_bytes()).map_err(Error::io("write", out.join("search.toml")))?;
     let figures = draw_figures(spec, out, all, &front, map_rows)?;
 
-    // best.toml: usable as a sweep file.
+    // best.toml: usable as a sweep file, serialised from a table (values round-trip exactly).
     if let Some(b) = best {
-        let mut t = format!(
-            "# Chosen by `flexsweep search {}`: the best robustly feasible gains.\n# Usable as a sweep file: the gains fixed, the uncertainty set drawn at random with a seed the\n# search never used (the truth verification's fresh plants of search.md, {} of them).\n[sweep]\nname = \"{}_best\"\nseed = {}\n\n[base]\n",
-            spec.path.file_name().map(|f| f.to_string_lossy().to_string()).unwrap_or_default(),
-            spec.verify_samples.max(1),
-            spec.name,
-            spec.seed
-        );
+        use toml::{Table, Value as T};
+        let as_toml = |v: &Value| match v {
+            Value::Number(x) => T::Float(*x),
+            Value::Integer(i) => T::Integer(*i),
+            Value::Text(t) => T::String(t.clone()),
+            Value::Bool(b) => T::Boolean(*b),
+            Value::Scale(f) => T::Float(*f),
+        };
+        let floats = |xs: &[f64]| T::Array(xs.iter().map(|x| T::Float(*x)).collect());
+        let dist = |d: &crate::sweep::sample::Distribution| {
+            use crate::sweep::sample::Distribution as D;
+            let (name, args) = match *d {
+                D::Uniform { min, max } => ("uniform", vec![min, max]),
+                D::Normal { mean, std } => ("normal", vec![mean, std]),
+                D::LogUniform { min, max } => ("log_uniform", vec![min, max]),
+                D::TruncatedNormal { mean, std, min, max } => ("truncated_normal", vec![mean, std, min, max]),
+            };
+            T::Table(Table::from_iter([(name.to_string(), floats(&args))]))
+        };
+        let mut sweep = Table::new();
+        sweep.insert("name".into(), T::String(format!("{}_best", spec.name)));
+        sweep.insert("seed".into(), T::Integer(spec.seed as i64));
+        let mut base = Table::new();
         for (k, v) in &spec.base {
-            t.push_str(&format!("\"{k}\" = {}\n", toml_value(v)));
+            base.insert(k.clone(), as_toml(v));
         }
         for (g, x) in spec.gains.iter().zip(&b.gains) {
-            t.push_str(&format!("\"{}\" = {x:?}\n", g.key));
+            base.insert(g.key.clone(), T::Float(*x));
         }
-        t.push_str(&format!("\n[numerics]\nhorizon_s = {:?}\nelements = {}\n", spec.numerics.horizon_s, spec.numerics.elements));
+        let mut numerics = Table::new();
+        numerics.insert("horizon_s".into(), T::Float(spec.numerics.horizon_s));
+        numerics.insert("elements".into(), T::Integer(spec.numerics.elements as i64));
         if let Some(dt) = spec.numerics.dt {
-            t.push_str(&format!("dt = {dt:?}\n"));
+            numerics.insert("dt".into(), T::Float(dt));
         }
+        let mut doc = Table::new();
+        doc.insert("sweep".into(), T::Table(sweep));
+        doc.insert("base".into(), T::Table(base));
+        doc.insert("numerics".into(), T::Table(numerics));
         if !spec.uncertain.is_empty() {
-            t.push_str(&format!("\n[random]\nsamples = {}\nseed = {}\n", spec.verify_samples.max(1), fresh_seed(spec)));
+            let mut random = Table::new();
+            random.insert("samples".into(), T::Integer(spec.verify_samples.max(1) as i64));
+            random.insert("seed".into(), T::Integer(fresh_seed(spec) as i64));
             for (k, d) in &spec.uncertain {
-                t.push_str(&format!("\"{k}\" = {}\n", dist_toml(d)));
+                random.insert(k.clone(), dist(d));
             }
+            doc.insert("random".into(), T::Table(random));
         }
+        let t = format!(
+            "# Chosen by `flexsweep search {}`: the best robustly feasible gains.\n# Usable as a sweep file: the gains fixed, the uncertainty set drawn at random with a seed the\n# search never used (the truth verification's fresh plants of search.md, {} of them).\n{}",
+            spec.path.file_name().map(|f| f.to_string_lossy().to_string()).unwrap_or_default(),
+            spec.verify_samples.max(1),
+            toml::to_string(&doc).map_err(|e| Error::Invalid(format!("best.toml: {e}")))?
+        );
         write_atomic(&out.join("best.toml"), t.as_bytes()).map_err(Error::io("write", out.join("best.toml")))?;
     }
 
