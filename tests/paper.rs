@@ -230,3 +230,22 @@ fn paper_refuses_to_write_into_a_sweep_folder() {
     assert!(String::from_utf8_lossy(&o.stderr).contains("is not empty and was not written by flexsweep paper"), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(!tmp.path().join("report.md").exists());
 }
+
+/// The paper's runs are those of `sweeps/paper.toml`, read through the sweep loader: the same
+/// eight, in the file's order, each the paper preset of its (case, law, UND).
+#[test]
+fn the_paper_runs_are_the_paper_sweep() {
+    use flexsweep::paper::PaperCase;
+    let spec = flexsweep::sweep::load(&std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("sweeps/paper.toml")).unwrap();
+    let cases = PaperCase::all();
+    assert_eq!(cases.len(), 8);
+    for (id, c) in cases.iter().enumerate() {
+        let mut from_sweep = spec.instance(id);
+        from_sweep.und.noise.seed = c.instance().und.noise.seed; // the sweep seeds the noise with its seed
+        assert_eq!(from_sweep, c.instance(), "run {id}: {}", c.describe());
+    }
+    let slugs: std::collections::BTreeSet<String> = cases.iter().map(|c| c.slug()).collect();
+    assert_eq!(slugs.len(), 8, "eight distinct runs: {slugs:?}");
+    assert_eq!((cases[0].case, cases[0].law, cases[0].und), (1, "ppc", false));
+    assert_eq!((cases[7].case, cases[7].law, cases[7].und), (2, "pid", true));
+}

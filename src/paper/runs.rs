@@ -24,18 +24,23 @@ pub struct PaperCase {
 }
 
 impl PaperCase {
-    /// The eight runs in the order of `sweeps/paper.toml`: case, then law (ppc, pid), then UND
-    /// (without, with), the last fastest.
+    /// The eight runs, read from `sweeps/paper.toml` (compiled in) through the sweep loader, in
+    /// its order: case, then law (ppc, pid), then UND (without, with), the last fastest. The file
+    /// is the one definition of the paper's runs: `flexsweep run sweeps/paper.toml` and
+    /// `flexsweep paper` run the same eight.
     pub fn all() -> Vec<PaperCase> {
-        let mut v = Vec::new();
-        for case in [1, 2] {
-            for law in ["ppc", "pid"] {
-                for und in [false, true] {
-                    v.push(PaperCase { case, law, und });
-                }
-            }
-        }
-        v
+        static CASES: std::sync::OnceLock<Vec<PaperCase>> = std::sync::OnceLock::new();
+        CASES
+            .get_or_init(|| {
+                let spec = crate::sweep::spec::parse(include_str!("../../sweeps/paper.toml"), Path::new("sweeps/paper.toml")).expect("sweeps/paper.toml is a valid sweep file (tests/sweep.rs loads it)");
+                (0..spec.len())
+                    .map(|id| {
+                        let preset = spec.preset(id);
+                        PaperCase { case: preset.case as u32, law: spec.instance(id).law.name(), und: preset.und }
+                    })
+                    .collect()
+            })
+            .clone()
     }
 
     pub fn instance(&self) -> Instance {
