@@ -2,7 +2,8 @@
 # The test command (README, and CI through .ci/run): installs what the tests need on a fresh
 # Debian/Ubuntu machine, then runs `cargo test --release`. The GPU tests run on Mesa's lavapipe
 # (a real Vulkan device on the CPU) when no other Vulkan driver is present; they fail without an
-# adapter unless FLEXSWEEP_SKIP_GPU_TESTS=1 is set explicitly (CI never sets it).
+# adapter. With FLEXSWEEP_SKIP_GPU_TESTS=1 set explicitly, build.rs sets cfg(skip_gpu_tests) and
+# the GPU tests are ignored instead (cargo test lists them as ignored); CI never sets it.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 

@@ -1,7 +1,11 @@
-//! GPU tests: they run on a real adapter (Mesa's lavapipe counts). Without an adapter they FAIL,
-//! unless `FLEXSWEEP_SKIP_GPU_TESTS=1` is set explicitly (CI never sets it; `.ci/run` installs
-//! lavapipe instead).
+//! GPU tests: they run on a real adapter (Mesa's lavapipe counts). Without an adapter they FAIL.
+//! Built with `FLEXSWEEP_SKIP_GPU_TESTS=1` in the environment (`build.rs` sets
+//! `cfg(skip_gpu_tests)`) every test here is ignored instead, and listed as ignored (CI never sets
+//! it; `.ci/run` installs lavapipe instead).
 
+mod common;
+
+use common::{gpu, stamp};
 use flexsweep::conform::run_conformance;
 use flexsweep::engine::{Backend, Precision};
 use flexsweep::gpu::GpuContext;
@@ -10,20 +14,6 @@ use flexsweep::real::Real;
 use flexsweep::scheme::prepare_batch;
 use std::process::Command;
 use wgpu::util::DeviceExt;
-
-fn gpu() -> Option<Backend> {
-    match Backend::open("gpu") {
-        Ok((b, _)) => Some(b),
-        Err(e) => {
-            if std::env::var("FLEXSWEEP_SKIP_GPU_TESTS").as_deref() == Ok("1") {
-                eprintln!("SKIPPED (FLEXSWEEP_SKIP_GPU_TESTS=1): {e}");
-                None
-            } else {
-                panic!("GPU tests need an adapter ({e}). Install one (e.g. apt-get install mesa-vulkan-drivers) or set FLEXSWEEP_SKIP_GPU_TESTS=1 to skip them explicitly.");
-            }
-        }
-    }
-}
 
 /// Every metric of a GPU run within the f64 conformance bounds of the CPU mirror's (an absent
 /// optional value must be absent on both).
@@ -39,28 +29,29 @@ fn assert_metrics_conform(gpu: &flexsweep::metrics::Metrics, cpu: &flexsweep::me
     }
 }
 
-#[test]
-fn conformance_f64_and_f32_on_the_adapter() {
-    let Some(g) = gpu() else { return };
-    for (scheme, p) in [(KernelScheme::Modal, Precision::F64), (KernelScheme::Modal, Precision::F32), (KernelScheme::Fd, Precision::F64), (KernelScheme::Fd, Precision::F32)] {
-        assert!(g.supports(p), "{} lacks {}: lavapipe has SHADER_F64", g.describe(), p.name());
-        // 256 instances over 10 s: every path (delay, noise, envelope exits, divergence) occurs.
-        let r = run_conformance(&g, scheme, 256, 7, p, 10.0, &flexsweep::observe::Silent).unwrap();
-        eprint!("{}", flexsweep::conform::format_report(&r, &g.describe()));
-        assert!(r.left_envelope > 0 && r.diverged > 0 && r.delayed > 0 && r.noisy > 0, "the set must exercise every path");
-        assert!(r.passed(), "{} conformance failed: {} comparisons out of tolerance", p.name(), r.failures());
-        // The ill-conditioned exclusion may not swallow the comparison.
-        for q in &r.quantities {
-            assert!(q.compared >= q.ill_conditioned, "{}: more values left out than compared", q.quantity);
+stamp! {
+    /// Both kernels in this precision on the adapter against the CPU mirror, within the
+    /// conformance bounds.
+    fn conformance_on_the_adapter(g, p) for gpu_f64, gpu_f32 {
+        for scheme in [KernelScheme::Modal, KernelScheme::Fd] {
+            assert!(g.supports(p), "{} lacks {}: lavapipe has SHADER_F64", g.describe(), p.name());
+            // 256 instances over 10 s: every path (delay, noise, envelope exits, divergence) occurs.
+            let r = run_conformance(&g, scheme, 256, 7, p, 10.0, &flexsweep::observe::Silent).unwrap();
+            eprint!("{}", flexsweep::conform::format_report(&r, &g.describe()));
+            assert!(r.left_envelope > 0 && r.diverged > 0 && r.delayed > 0 && r.noisy > 0, "{scheme:?}: the set must exercise every path");
+            assert!(r.passed(), "{scheme:?} {} conformance failed: {} comparisons out of tolerance", p.name(), r.failures());
+            // The ill-conditioned exclusion may not swallow the comparison.
+            for q in &r.quantities {
+                assert!(q.compared >= q.ill_conditioned, "{scheme:?} {}: {}: more values left out than compared", p.name(), q.quantity);
+            }
         }
     }
 }
 
 #[test]
+#[cfg_attr(skip_gpu_tests, ignore = "FLEXSWEEP_SKIP_GPU_TESTS=1")]
 fn conform_command_passes_and_fails_by_exit_status() {
-    if gpu().is_none() {
-        return;
-    }
+    gpu();
     let out = Command::new(env!("CARGO_BIN_EXE_flexsweep"))
         .args(["conform", "--instances", "64", "--horizon", "5"])
         .output()
@@ -73,8 +64,9 @@ fn conform_command_passes_and_fails_by_exit_status() {
 }
 
 #[test]
+#[cfg_attr(skip_gpu_tests, ignore = "FLEXSWEEP_SKIP_GPU_TESTS=1")]
 fn kernel_tier_gpu_matches_cpu_for_the_paper_cases() {
-    let Some(g) = gpu() else { return };
+    let g = gpu();
     for und in [false, true] {
         for law in ["ppc", "pid"] {
             let inst = Instance::paper(1, law, und).unwrap();
@@ -97,8 +89,9 @@ fn kernel_tier_gpu_matches_cpu_for_the_paper_cases() {
 }
 
 #[test]
+#[cfg_attr(skip_gpu_tests, ignore = "FLEXSWEEP_SKIP_GPU_TESTS=1")]
 fn batches_split_to_the_binding_limit_give_the_same_metrics() {
-    let Some(Backend::Gpu(ctx)) = gpu() else { return };
+    let Backend::Gpu(ctx) = gpu() else { panic!("not a GPU backend") };
     // Shrink the binding limit seen by the engine so that 300 instances need several batches (of
     // one size, which reuse one set of buffers, and a last smaller one).
     let mut small = GpuContext::new().unwrap();
@@ -161,8 +154,9 @@ fn eval_functions<R: Real>(ctx: &GpuContext, xs: &[R], body: &str, extra: &str) 
 }
 
 #[test]
+#[cfg_attr(skip_gpu_tests, ignore = "FLEXSWEEP_SKIP_GPU_TESTS=1")]
 fn shared_functions_agree_with_the_mirror_over_their_ranges() {
-    let Some(Backend::Gpu(ctx)) = gpu() else { return };
+    let Backend::Gpu(ctx) = gpu() else { panic!("not a GPU backend") };
     // atanh over the whole clamped range, f64 and f32 (the f64 kernel cannot use WGSL's log).
     let n = 20_001;
     let xs64: Vec<f64> = (0..n).map(|i| -(1.0 - 1e-6) + 2.0 * (1.0 - 1e-6) * i as f64 / (n - 1) as f64).collect();
@@ -217,8 +211,9 @@ fn shared_functions_agree_with_the_mirror_over_their_ranges() {
 /// (`DispatchPlan`: at most 1024 steps on lavapipe); the run must complete and agree with the
 /// mirror.
 #[test]
-fn long_runs_complete_in_time_sized_dispatches() {
-    let Some(g) = gpu() else { return };
+#[cfg_attr(skip_gpu_tests, ignore = "FLEXSWEEP_SKIP_GPU_TESTS=1")]
+fn long_runs_complete_in_step_bounded_dispatches() {
+    let g = gpu();
     let mut instances = flexsweep::bench::bench_instances(64);
     for (_, inst) in &mut instances {
         inst.und.torque_delay_s = 0.1;
@@ -239,8 +234,9 @@ fn long_runs_complete_in_time_sized_dispatches() {
 /// rho_inf = 0.005, 200 s) came back with no sample folded; steps per dispatch are now bounded.
 /// The GPU must complete it and agree with the mirror on the outcome.
 #[test]
+#[cfg_attr(skip_gpu_tests, ignore = "FLEXSWEEP_SKIP_GPU_TESTS=1")]
 fn a_wild_clamped_instance_completes_on_the_gpu() {
-    let Some(g) = gpu() else { return };
+    let g = gpu();
     let mut inst = Instance::paper(1, "ppc", false).unwrap();
     inst.envelope.beta = 0.2;
     inst.envelope.rho_inf = 0.005;
@@ -260,8 +256,9 @@ fn a_wild_clamped_instance_completes_on_the_gpu() {
 /// rerun with short dispatches, with a warning. A pair's full pipeline now has its own budget: the
 /// batch completes on the first try and agrees with the mirror within the f64 conformance bounds.
 #[test]
+#[cfg_attr(skip_gpu_tests, ignore = "FLEXSWEEP_SKIP_GPU_TESTS=1")]
 fn tight_envelopes_complete_without_a_retry() {
-    let Some(g) = gpu() else { return };
+    let g = gpu();
     let Backend::Gpu(ctx) = &g else { panic!("not a GPU backend") };
     let mut instances = flexsweep::bench::bench_instances(12);
     for (k, (_, inst)) in instances.iter_mut().enumerate() {

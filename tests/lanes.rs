@@ -6,6 +6,9 @@
 //! whose barrier turns stiff (the lanes' fallback to the mirror's sub-steps), in batches whose size
 //! is not a multiple of the lane width (padding lanes).
 
+mod common;
+
+use common::stamp;
 use flexsweep::conform::conformance_instances;
 use flexsweep::engine::{Backend, Precision};
 use flexsweep::params::*;
@@ -46,34 +49,36 @@ fn assert_identical(name: &str, a: &BatchResult, b: &BatchResult) {
     }
 }
 
-fn check(name: &str, insts: &[Instance], horizon: f64, capture: &[usize]) {
+/// The lane engine (`lanes`, the CPU backend) against the scalar mirror in precision `p`.
+fn check(lanes: &Backend, p: Precision, name: &str, insts: &[Instance], horizon: f64, capture: &[usize]) {
+    assert!(matches!(lanes, Backend::Cpu), "the lanes are the CPU backend");
     let rows: Vec<(u32, Instance)> = insts.iter().enumerate().map(|(i, x)| (i as u32, *x)).collect();
     let batch = prepare_batch(&rows, &Numerics { horizon_s: horizon, ..Numerics::default() }, capture).unwrap();
-    for p in [Precision::F64, Precision::F32] {
-        let mirror = Backend::CpuMirror.run(&batch, p, &|_| {}).unwrap();
-        let lanes = Backend::Cpu.run(&batch, p, &|_| {}).unwrap();
-        assert_identical(&format!("{name}, {}", p.name()), &mirror, &lanes);
+    let mirror = Backend::CpuMirror.run(&batch, p, &|_| {}).unwrap();
+    let lanes = lanes.run(&batch, p, &|_| {}).unwrap();
+    assert_identical(&format!("{name}, {}", p.name()), &mirror, &lanes);
+}
+
+stamp! {
+    fn lanes_match_the_mirror_bit_for_bit_on_the_conformance_set(backend, p) for cpu_f64, cpu_f32 {
+        // 45 instances: 5 full groups of 8 f64 lanes and a partial one; differing delays.
+        let insts: Vec<Instance> = conformance_instances(45, 11).into_iter().map(|(_, i)| i).collect();
+        check(&backend, p, "conformance set", &insts, 20.0, &[0, 5, 44]);
     }
 }
 
-#[test]
-fn lanes_match_the_mirror_bit_for_bit_on_the_conformance_set() {
-    // 45 instances: 5 full groups of 8 f64 lanes and a partial one; differing delays.
-    let insts: Vec<Instance> = conformance_instances(45, 11).into_iter().map(|(_, i)| i).collect();
-    check("conformance set", &insts, 20.0, &[0, 5, 44]);
-}
-
-#[test]
-fn lanes_match_the_mirror_on_a_common_delay_and_on_stiff_barriers() {
-    // One common delay (put on the grid: the switch-on and ring paths at phi = 0).
-    let mut insts = tight_instances(12, 3);
-    for (i, inst) in insts.iter_mut().enumerate() {
-        if i % 3 == 0 {
-            inst.und = Und::paper();
+stamp! {
+    fn lanes_match_the_mirror_on_a_common_delay_and_on_stiff_barriers(backend, p) for cpu_f64, cpu_f32 {
+        // One common delay (put on the grid: the switch-on and ring paths at phi = 0).
+        let mut insts = tight_instances(12, 3);
+        for (i, inst) in insts.iter_mut().enumerate() {
+            if i % 3 == 0 {
+                inst.und = Und::paper();
+            }
         }
+        check(&backend, p, "common delay", &insts, 30.0, &[1]);
+        // Tight envelopes, no delay: the barrier turns stiff and lanes fall back to sub-steps.
+        let insts = tight_instances(19, 5);
+        check(&backend, p, "tight envelopes", &insts, 60.0, &[2, 18]);
     }
-    check("common delay", &insts, 30.0, &[1]);
-    // Tight envelopes, no delay: the barrier turns stiff and lanes fall back to sub-steps.
-    let insts = tight_instances(19, 5);
-    check("tight envelopes", &insts, 60.0, &[2, 18]);
 }

@@ -7,6 +7,9 @@
 //! - agreement with the converged truth tier on random instances like the sweeps';
 //! - one verdict: max |e|/rho >= 1 exactly when a first violation is reported.
 
+mod common;
+
+use common::stamp;
 use flexsweep::engine::{simulate_kernel, Backend, Precision};
 use flexsweep::metrics::Metrics;
 use flexsweep::params::*;
@@ -198,28 +201,27 @@ fn tight_envelopes_never_leave_and_match_the_truth_peak() {
     assert!(close >= 3, "the set must press against the barrier ({close} of 10 above 0.99)");
 }
 
-/// One verdict: on instances that stay, leave, and diverge, in both precisions, max |e|/rho >= 1
-/// exactly when a first violation is recorded.
-#[test]
-fn max_ratio_and_first_violation_agree() {
-    let mut rng = SplitMix64::new(3);
-    let mut insts: Vec<Instance> = (0..24).map(|_| random_instance(&mut rng, false)).collect();
-    // Delayed tight envelopes leave (the theorem needs no delay); weak gains leave too.
-    for i in insts.iter_mut().take(8) {
-        i.envelope.rho_inf = 0.005;
-        i.envelope.beta = 0.3;
-        i.und.torque_delay_s = 0.15;
-    }
-    let rows: Vec<(u32, Instance)> = insts.iter().map(|i| (0, *i)).collect();
-    let batch = prepare_batch(&rows, &Numerics { horizon_s: 30.0, ..Numerics::default() }, &[]).unwrap();
-    let mut left = 0;
-    for p in [Precision::F64, Precision::F32] {
-        for m in Backend::Cpu.run(&batch, p, &|_| {}).unwrap().metrics {
-            assert_eq!(m.max_e_over_rho >= 1.0, m.first_violation_s.is_some(), "{m:?}");
+stamp! {
+    /// One verdict: on instances that stay, leave, and diverge, in each precision, max |e|/rho >= 1
+    /// exactly when a first violation is recorded.
+    fn max_ratio_and_first_violation_agree(backend, p) for cpu_f64, cpu_f32 {
+        let mut rng = SplitMix64::new(3);
+        let mut insts: Vec<Instance> = (0..24).map(|_| random_instance(&mut rng, false)).collect();
+        // Delayed tight envelopes leave (the theorem needs no delay); weak gains leave too.
+        for i in insts.iter_mut().take(8) {
+            i.envelope.rho_inf = 0.005;
+            i.envelope.beta = 0.3;
+            i.und.torque_delay_s = 0.15;
+        }
+        let rows: Vec<(u32, Instance)> = insts.iter().map(|i| (0, *i)).collect();
+        let batch = prepare_batch(&rows, &Numerics { horizon_s: 30.0, ..Numerics::default() }, &[]).unwrap();
+        let mut left = 0;
+        for m in backend.run(&batch, p, &|_| {}).unwrap().metrics {
+            assert_eq!(m.max_e_over_rho >= 1.0, m.first_violation_s.is_some(), "{} {m:?}", p.name());
             left += m.first_violation_s.is_some() as usize;
         }
+        assert!(left > 0, "{}: some instances must leave", p.name());
     }
-    assert!(left > 0, "some instances must leave");
 }
 
 /// The GPU runs each modal path class as its own batch: the classes must partition the batch,

@@ -7,6 +7,9 @@
 //! Every tolerance says where it comes from. Horizons are as short as each property allows (the
 //! truth integrator samples at ~6.7e-4 s, ~3e4 steps per 20 s, with sub-steps where needed).
 
+mod common;
+
+use common::stamp;
 use flexsweep::control::ppc_initial_torque_closed_form;
 use flexsweep::engine::simulate_kernel;
 use flexsweep::metrics::Metrics;
@@ -560,10 +563,17 @@ fn barrier_rule_on_a_trajectory_forced_out_of_the_envelope() {
         assert!(r[3].abs() >= r[4], "back inside at t = {}", r[0]);
     }
     check_forced_out("truth", &run.metrics, run.dt, horizon, t_s, shift);
+}
 
-    // The kernel tier records the same violation, f64 and f32.
-    for precision in ["f64", "f32"] {
-        let (m, traj, ctx) = simulate_kernel(&inst, &num, "cpu", precision).expect("kernel run");
+stamp! {
+    /// The kernel tier records the same violation as the truth tier above, in each precision.
+    fn barrier_rule_on_the_kernel_forced_out_of_the_envelope(backend, p) for cpu_f64, cpu_f32 {
+        let inst = forced_out();
+        let horizon = 20.0;
+        let num = Numerics { horizon_s: horizon, ..Numerics::default() };
+        let (t_s, drho) = t_star(&inst);
+        let precision = p.name();
+        let (m, traj, ctx) = simulate_kernel(&inst, &num, backend.name(), precision).expect("kernel run");
         let dt: f64 = ctx.iter().find(|(k, _)| *k == "dt_s").unwrap().1.parse().unwrap();
         let moved = traj.iter().filter(|r| r[0] <= t_s + 0.2).map(|r| (r[3] + 0.5).abs()).fold(0.0, f64::max);
         assert!(moved < 1e-6, "{precision}: e moved by {moved}");
