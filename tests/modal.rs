@@ -102,8 +102,8 @@ fn paper_num(horizon: f64, dt: f64) -> Numerics {
 }
 
 /// Second order in the step where the law is smooth (Case 1 and PID Case 2, 40 s): successive
-/// differences shrink by ~4 per halving. Measured ratios 3.7-4.3 on these quantities; asserted
-/// in [3, 5.5] (an order between 1.6 and 2.5).
+/// differences shrink by ~4 per halving. Measured ratios 3.99-4.01 on these quantities (table C of
+/// docs/convergence.md); asserted in [3, 5.5] (an order between 1.6 and 2.5).
 #[test]
 fn modal_scheme_is_second_order_in_time() {
     for inst in [Instance::paper(1, "ppc", false).unwrap(), Instance::paper(2, "pid", false).unwrap()] {
