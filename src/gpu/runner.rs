@@ -5,11 +5,12 @@
 use super::buffers::{largest_row_bytes, BatchBuffers, BufferSizes};
 use super::context::{GpuContext, GpuError};
 use super::source::batch_kernel;
-use crate::metrics::{metrics_init, slot};
+use crate::metrics::slot;
 use crate::real::Real;
 use crate::scheme::layout::TRAJ_COLUMNS;
 use crate::scheme::mirror::BatchResult;
 use crate::scheme::modal::layout::PathClass;
+use crate::scheme::prepare::DeviceTables;
 use crate::scheme::{BatchSetup, KernelBatch, KernelScheme};
 use crate::metrics::Metrics;
 
@@ -74,16 +75,6 @@ pub struct StepUniforms {
     /// stalling one for up to `step_count` steps, the full one for up to `pair_budget` short of
     /// the pair's frontier `step0 + step_count`.
     pub pair_budget: u32,
-}
-
-fn soa<T: Copy + Default>(rows: &[T], width: usize, n: usize, f: impl Fn(T) -> T) -> Vec<T> {
-    let mut out = vec![T::default(); width * n];
-    for i in 0..n {
-        for k in 0..width {
-            out[k * n + i] = f(rows[i * width + k]);
-        }
-    }
-    out
 }
 
 /// One specialisation of a kernel's pipeline: the modal path class, if any, and whether it is the
@@ -240,19 +231,8 @@ fn run_batch_with<R: Real>(
     let paired = setup.scheme == KernelScheme::Modal && class.is_some_and(|c| !c.delayed);
     let stall_pipe = if paired { Some(pipeline(ctx, &setup, R::NAME, Variant { class, stall: true }, &source, entry, batch_index)?) } else { None };
 
-    // Struct-of-arrays uploads, cast to the kernel precision like the mirror's `param_row`; the
-    // initial state is the scheme's own (`BatchSetup::initial_state`), as the mirror starts from.
-    let params: Vec<R> = soa(&batch.params, setup.param_count(), n, |x| x).into_iter().map(R::from_f64).collect();
-    let uparams: Vec<u32> = soa(&batch.uparams, setup.uparam_count(), n, |x| x);
-    let width = setup.state_count();
-    let rows: Vec<f64> = batch.theta_d.iter().flat_map(|&td| setup.initial_state(td)).collect();
-    let state: Vec<R> = soa(&rows, width, n, |x| x).into_iter().map(R::from_f64).collect();
-    let m0 = metrics_init::<R>();
-    let mut metrics = vec![R::zero(); slot::COUNT * n];
-    for k in 0..slot::COUNT {
-        metrics[k * n..(k + 1) * n].fill(m0[k]);
-    }
-    let ring = vec![R::zero(); (setup.ring_slots as usize * n).max(1)];
+    // The scheme's tables, ready to upload (struct-of-arrays, kernel precision, initial state).
+    let DeviceTables { params, uparams, state, metrics, ring } = batch.device_tables::<R>();
     let resume = vec![0u32; n];
     let traj = vec![R::zero(); traj_len as usize];
 

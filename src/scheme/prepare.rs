@@ -143,6 +143,53 @@ impl KernelBatch {
     pub fn is_empty(&self) -> bool {
         self.theta_d.is_empty()
     }
+
+    /// The batch's tables as a GPU kernel reads them: struct-of-arrays (field `k` of instance `i`
+    /// at `k * n + i`), in the kernel precision (cast as the mirror's `param_row` casts), the
+    /// initial state the scheme starts from ([`BatchSetup::initial_state`]), the metric
+    /// accumulators at their initial values and the delay ring zeroed. The GPU uploads them as
+    /// they are, so it needs to know nothing of the physics.
+    pub fn device_tables<R: crate::real::Real>(&self) -> DeviceTables<R> {
+        let (n, setup) = (self.len(), &self.setup);
+        let to_r = |v: Vec<f64>| v.into_iter().map(R::from_f64).collect::<Vec<R>>();
+        let rows: Vec<f64> = self.theta_d.iter().flat_map(|&td| setup.initial_state(td)).collect();
+        let m0 = crate::metrics::metrics_init::<R>();
+        let count = crate::metrics::slot::COUNT;
+        let mut metrics = vec![R::zero(); count * n];
+        for k in 0..count {
+            metrics[k * n..(k + 1) * n].fill(m0[k]);
+        }
+        DeviceTables {
+            params: to_r(soa(&self.params, setup.param_count(), n)),
+            uparams: soa(&self.uparams, setup.uparam_count(), n),
+            state: to_r(soa(&rows, setup.state_count(), n)),
+            metrics,
+            ring: vec![R::zero(); (setup.ring_slots as usize * n).max(1)],
+        }
+    }
+}
+
+/// A batch's tables in the kernels' struct-of-arrays layout ([`KernelBatch::device_tables`]).
+#[derive(Debug, Clone)]
+pub struct DeviceTables<R> {
+    pub params: Vec<R>,
+    pub uparams: Vec<u32>,
+    pub state: Vec<R>,
+    pub metrics: Vec<R>,
+    /// The delay ring, `ring_slots * n` (one element when no instance is delayed: a binding
+    /// cannot be empty).
+    pub ring: Vec<R>,
+}
+
+/// Rows of `width` fields per instance (`rows[i * width + k]`) to struct-of-arrays (`[k * n + i]`).
+fn soa<T: Copy + Default>(rows: &[T], width: usize, n: usize) -> Vec<T> {
+    let mut out = vec![T::default(); width * n];
+    for i in 0..n {
+        for k in 0..width {
+            out[k * n + i] = rows[i * width + k];
+        }
+    }
+    out
 }
 
 /// Builds the kernel tables for `instances` (with their global ids, which seed the noise), capturing
