@@ -79,11 +79,7 @@ pub fn conformance_instances(count: usize, seed: u64) -> Vec<(Kind, Instance)> {
 }
 
 /// Tolerance of one compared quantity: `|gpu - cpu| <= abs + rel * |cpu|`.
-#[derive(Debug, Clone, Copy)]
-pub struct Tolerance {
-    pub abs: f64,
-    pub rel: f64,
-}
+pub use crate::metrics::Tolerance;
 
 /// Per-quantity tolerances for `precision`.
 ///
@@ -97,29 +93,31 @@ pub struct Tolerance {
 /// ulp, and over 1e3-1e4 steps those differences grow to the sizes measured with
 /// `flexsweep conform --precision f32` on lavapipe (see docs/conformance.md); the tolerances are
 /// those measured maxima times about 10, with floors at the f32 resolution of each quantity's scale.
+///
+/// A metric's tolerances are its row of the metric registry (`tol_f64`, `tol_f32` in
+/// [`crate::metrics::METRICS`]); those of the trajectory columns are here.
 pub fn tolerance(precision: Precision, quantity: &str) -> Tolerance {
-    match precision {
+    if let Some(d) = crate::metrics::metric(quantity) {
+        return match precision {
+            Precision::F64 => d.tol_f64,
+            Precision::F32 => d.tol_f32,
+        };
+    }
+    let (abs, rel) = match precision {
         Precision::F64 => match quantity {
-            "clamped_steps" | "diverged" | "settled" => Tolerance { abs: 1.0, rel: 0.0 },
-            "first_violation_s" | "settling_time_s" | "diverged_at_s" | "violation_time_s" | "t" => Tolerance { abs: 1e-9, rel: 1e-9 },
-            "e_final_rad" | "e" | "theta" => Tolerance { abs: 1e-13, rel: 1e-9 },
-            "tip_min_m" | "tip_max_m" | "tip_residual_m" | "w_tip" => Tolerance { abs: 1e-13, rel: 1e-9 },
-            _ => Tolerance { abs: 1e-12, rel: 1e-9 },
+            "t" => (1e-9, 1e-9),
+            "e" | "theta" | "w_tip" => (1e-13, 1e-9),
+            _ => (1e-12, 1e-9),
         },
         Precision::F32 => match quantity {
-            "clamped_steps" => Tolerance { abs: 3.0, rel: 1e-3 },
-            "diverged" | "settled" => Tolerance { abs: 1.0, rel: 0.0 },
-            "first_violation_s" | "settling_time_s" | "diverged_at_s" | "violation_time_s" => Tolerance { abs: 0.05, rel: 1e-3 },
-            "t" => Tolerance { abs: 1e-5, rel: 1e-6 },
-            "e_final_rad" | "e" | "theta" => Tolerance { abs: 2e-5, rel: 1e-3 },
-            "omega" => Tolerance { abs: 2e-5, rel: 1e-3 },
-            "tip_min_m" | "tip_max_m" | "tip_residual_m" | "w_tip" => Tolerance { abs: 2e-5, rel: 1e-3 },
-            "effort_tau_n2m2s" | "effort_f_n2s" => Tolerance { abs: 1e-5, rel: 1e-3 },
-            "tau" | "tau_max_nm" => Tolerance { abs: 1e-3, rel: 1e-3 },
-            "f" | "f_max_n" => Tolerance { abs: 1e-4, rel: 1e-3 },
-            _ => Tolerance { abs: 1e-5, rel: 1e-3 },
+            "t" => (1e-5, 1e-6),
+            "e" | "theta" | "omega" | "w_tip" => (2e-5, 1e-3),
+            "tau" => (1e-3, 1e-3),
+            "f" => (1e-4, 1e-3),
+            _ => (1e-5, 1e-3),
         },
-    }
+    };
+    Tolerance { abs, rel }
 }
 
 /// The deviations of one quantity over all instances.

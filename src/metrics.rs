@@ -7,49 +7,64 @@
 
 use crate::real::Real;
 
-/// Slot indices of the accumulator (also emitted as WGSL constants `M_*`).
+pub mod registry;
+pub use registry::{metric, Format, MetricDef, Over, Ranked, Tolerance, METRICS, METRIC_COUNT};
+
+/// Declares the slot constants and [`slot::NAMED`], the list `wgsl_constants` emits as `M_*`.
+macro_rules! slots {
+    ($( $(#[$doc:meta])* $name:ident = $v:expr; )*) => {
+        $( $(#[$doc])* pub const $name: usize = $v; )*
+        /// Every slot constant by name, in declaration order (emitted as WGSL constants `M_<NAME>`
+        /// by [`crate::scheme::layout::shared_wgsl_constants`]).
+        pub const NAMED: &[(&str, usize)] = &[$( (stringify!($name), $name) ),*];
+    };
+}
+
+/// Slot indices of the accumulator (also emitted as WGSL constants `M_*`, from [`slot::NAMED`]).
 pub mod slot {
-    /// max over samples of |e| / rho.
-    pub const MAX_E_OVER_RHO: usize = 0;
-    /// First time |e| >= rho, s, linearly interpolated between samples; -1 while none.
-    pub const FIRST_VIOLATION: usize = 1;
-    /// Total time with |e| >= rho, s (trapezoid weights on the sample grid).
-    pub const VIOLATION_TIME: usize = 2;
-    /// Last time |e| > settle_tol, s (interpolated downward crossing; the last sample's time when
-    /// still above; 0 when never above).
-    pub const SETTLING_TIME: usize = 3;
-    /// e at the last finite sample, rad.
-    pub const E_FINAL: usize = 4;
-    /// max theta, rad.
-    pub const THETA_MAX: usize = 5;
-    /// -min and max of the tip deflection w(l, t), m (the minimum is kept as a maximum of -w).
-    pub const TIP_MIN: usize = 6;
-    pub const TIP_MAX: usize = 7;
-    /// max |w(l, t)| over samples with n >= residual_start (the last 20 % of the horizon), m.
-    pub const TIP_RESIDUAL: usize = 8;
-    /// max |tau| applied, N m; max |f|, N.
-    pub const TAU_MAX: usize = 9;
-    pub const F_MAX: usize = 10;
-    /// Number of samples at which the barrier clamp was active.
-    pub const CLAMPED: usize = 11;
-    /// 1 once the state left the finite range (|e| >= 100 rad, |w(l)| >= 100 l, or not finite).
-    pub const DIVERGED: usize = 12;
-    /// Time of divergence, s; -1 while none.
-    pub const DIVERGED_AT: usize = 13;
-    /// int tau^2 dt, N^2 m^2 s; int f^2 dt, N^2 s (trapezoid rule).
-    pub const EFFORT_TAU: usize = 14;
-    pub const EFFORT_F: usize = 15;
-    /// Internal: |e| - rho and |e| - settle_tol at the previous sample (for interpolation).
-    pub const PREV_VIOLATION_GAP: usize = 16;
-    pub const PREV_SETTLE_GAP: usize = 17;
-    /// Number of samples folded in (a finished run has `steps + 1`, a diverged one fewer). Lets the
-    /// host tell a completed GPU run from zeros read back.
-    pub const SAMPLES: usize = 18;
-    /// Internal: the two previous values of each peak-tracked quantity, for the parabolic peak
-    /// refinement (see [`super::refine_peak`]), two slots per quantity in [`super::PEAKS`] order.
-    pub const PEAK_PREV: usize = 19;
-    /// Number of slots.
-    pub const COUNT: usize = PEAK_PREV + 2 * 7;
+    slots! {
+        /// max over samples of |e| / rho.
+        MAX_E_OVER_RHO = 0;
+        /// First time |e| >= rho, s, linearly interpolated between samples; -1 while none.
+        FIRST_VIOLATION = 1;
+        /// Total time with |e| >= rho, s (trapezoid weights on the sample grid).
+        VIOLATION_TIME = 2;
+        /// Last time |e| > settle_tol, s (interpolated downward crossing; the last sample's time when
+        /// still above; 0 when never above).
+        SETTLING_TIME = 3;
+        /// e at the last finite sample, rad.
+        E_FINAL = 4;
+        /// max theta, rad.
+        THETA_MAX = 5;
+        /// -min and max of the tip deflection w(l, t), m (the minimum is kept as a maximum of -w).
+        TIP_MIN = 6;
+        TIP_MAX = 7;
+        /// max |w(l, t)| over samples with n >= residual_start (the last 20 % of the horizon), m.
+        TIP_RESIDUAL = 8;
+        /// max |tau| applied, N m; max |f|, N.
+        TAU_MAX = 9;
+        F_MAX = 10;
+        /// Number of samples at which the barrier clamp was active.
+        CLAMPED = 11;
+        /// 1 once the state left the finite range (|e| >= 100 rad, |w(l)| >= 100 l, or not finite).
+        DIVERGED = 12;
+        /// Time of divergence, s; -1 while none.
+        DIVERGED_AT = 13;
+        /// int tau^2 dt, N^2 m^2 s; int f^2 dt, N^2 s (trapezoid rule).
+        EFFORT_TAU = 14;
+        EFFORT_F = 15;
+        /// Internal: |e| - rho and |e| - settle_tol at the previous sample (for interpolation).
+        PREV_VIOLATION_GAP = 16;
+        PREV_SETTLE_GAP = 17;
+        /// Number of samples folded in (a finished run has `steps + 1`, a diverged one fewer). Lets the
+        /// host tell a completed GPU run from zeros read back.
+        SAMPLES = 18;
+        /// Internal: the two previous values of each peak-tracked quantity, for the parabolic peak
+        /// refinement (see [`super::refine_peak`]), two slots per quantity in [`super::PEAKS`] order.
+        PEAK_PREV = 19;
+        /// Number of slots.
+        COUNT = PEAK_PREV + 2 * 7;
+    }
 }
 
 /// Divergence bounds (also emitted to WGSL): |e| beyond this many rad ...
@@ -259,48 +274,29 @@ pub struct Metrics {
 }
 
 /// The unit of every metric column (`DIR/run.toml`'s `[units]`; "1": dimensionless, "flag": 0/1,
-/// "count": a number of samples).
-pub const COLUMN_UNITS: [(&str, &str); 17] = [
-    ("max_e_over_rho", "1"),
-    ("first_violation_s", "s"),
-    ("violation_time_s", "s"),
-    ("settling_time_s", "s"),
-    ("settled", "flag"),
-    ("e_final_rad", "rad"),
-    ("theta_max_rad", "rad"),
-    ("tip_min_m", "m"),
-    ("tip_max_m", "m"),
-    ("tip_residual_m", "m"),
-    ("tau_max_nm", "N m"),
-    ("f_max_n", "N"),
-    ("clamped_steps", "count"),
-    ("diverged", "flag"),
-    ("diverged_at_s", "s"),
-    ("effort_tau_n2m2s", "N^2 m^2 s"),
-    ("effort_f_n2s", "N^2 s"),
-];
+/// "count": a number of samples), in column order: derived from [`METRICS`].
+pub const COLUMN_UNITS: [(&str, &str); METRIC_COUNT] = {
+    let mut out = [("", ""); METRIC_COUNT];
+    let mut i = 0;
+    while i < METRIC_COUNT {
+        out[i] = (METRICS[i].key, METRICS[i].unit);
+        i += 1;
+    }
+    out
+};
 
 impl Metrics {
-    /// Column names, in order. The first fifteen are the contract of `simulate`.
-    pub const HEADER: [&'static str; 17] = [
-        "max_e_over_rho",
-        "first_violation_s",
-        "violation_time_s",
-        "settling_time_s",
-        "settled",
-        "e_final_rad",
-        "theta_max_rad",
-        "tip_min_m",
-        "tip_max_m",
-        "tip_residual_m",
-        "tau_max_nm",
-        "f_max_n",
-        "clamped_steps",
-        "diverged",
-        "diverged_at_s",
-        "effort_tau_n2m2s",
-        "effort_f_n2s",
-    ];
+    /// Column names, in order (the keys of [`METRICS`]). The first fifteen are the contract of
+    /// `simulate`.
+    pub const HEADER: [&'static str; METRIC_COUNT] = {
+        let mut out = [""; METRIC_COUNT];
+        let mut i = 0;
+        while i < METRIC_COUNT {
+            out[i] = METRICS[i].key;
+            i += 1;
+        }
+        out
+    };
 
     /// Reads a finished accumulator.
     pub fn from_slots<R: Real>(m: &[R]) -> Self {
@@ -334,53 +330,16 @@ impl Metrics {
         self.first_violation_s.is_none() && !self.diverged
     }
 
-    /// Values as CSV fields, in [`Self::HEADER`] order (empty for None).
+    /// Values as CSV fields, in [`Self::HEADER`] order (empty for None), as each metric's
+    /// [`Format`] writes them.
     pub fn fields(&self) -> Vec<String> {
-        let f = |x: f64| format!("{x:.10e}");
-        let o = |x: Option<f64>| x.map(f).unwrap_or_default();
-        vec![
-            f(self.max_e_over_rho),
-            o(self.first_violation_s),
-            f(self.violation_time_s),
-            f(self.settling_time_s),
-            (self.settled as u8).to_string(),
-            f(self.e_final_rad),
-            f(self.theta_max_rad),
-            f(self.tip_min_m),
-            f(self.tip_max_m),
-            f(self.tip_residual_m),
-            f(self.tau_max_nm),
-            f(self.f_max_n),
-            self.clamped_steps.to_string(),
-            (self.diverged as u8).to_string(),
-            o(self.diverged_at_s),
-            f(self.effort_tau),
-            f(self.effort_f),
-        ]
+        METRICS.iter().map(|d| d.field(self)).collect()
     }
 
-    /// Numeric view by column name (None for an absent optional value), for comparisons and tests.
+    /// Numeric view by column name (None for an absent optional value or an unknown name), for
+    /// comparisons and tests.
     pub fn value(&self, name: &str) -> Option<f64> {
-        Some(match name {
-            "max_e_over_rho" => self.max_e_over_rho,
-            "first_violation_s" => return self.first_violation_s,
-            "violation_time_s" => self.violation_time_s,
-            "settling_time_s" => self.settling_time_s,
-            "settled" => self.settled as u8 as f64,
-            "e_final_rad" => self.e_final_rad,
-            "theta_max_rad" => self.theta_max_rad,
-            "tip_min_m" => self.tip_min_m,
-            "tip_max_m" => self.tip_max_m,
-            "tip_residual_m" => self.tip_residual_m,
-            "tau_max_nm" => self.tau_max_nm,
-            "f_max_n" => self.f_max_n,
-            "clamped_steps" => self.clamped_steps as f64,
-            "diverged" => self.diverged as u8 as f64,
-            "diverged_at_s" => return self.diverged_at_s,
-            "effort_tau_n2m2s" => self.effort_tau,
-            "effort_f_n2s" => self.effort_f,
-            _ => return None,
-        })
+        metric(name).and_then(|d| (d.value)(self))
     }
 }
 

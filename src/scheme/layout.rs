@@ -167,21 +167,12 @@ pub fn wgsl_constants() -> String {
 
 /// The constants every kernel shares (metric slots, trajectory columns, markers), as WGSL.
 pub fn shared_wgsl_constants() -> String {
-    use crate::metrics::slot as m;
     let mut out = String::new();
-    for (name, v) in [
-        ("M_MAX_E_OVER_RHO", m::MAX_E_OVER_RHO), ("M_FIRST_VIOLATION", m::FIRST_VIOLATION),
-        ("M_VIOLATION_TIME", m::VIOLATION_TIME), ("M_SETTLING_TIME", m::SETTLING_TIME), ("M_E_FINAL", m::E_FINAL),
-        ("M_THETA_MAX", m::THETA_MAX), ("M_TIP_MIN", m::TIP_MIN), ("M_TIP_MAX", m::TIP_MAX),
-        ("M_TIP_RESIDUAL", m::TIP_RESIDUAL), ("M_TAU_MAX", m::TAU_MAX), ("M_F_MAX", m::F_MAX),
-        ("M_CLAMPED", m::CLAMPED), ("M_DIVERGED", m::DIVERGED), ("M_DIVERGED_AT", m::DIVERGED_AT),
-        ("M_EFFORT_TAU", m::EFFORT_TAU), ("M_EFFORT_F", m::EFFORT_F),
-        ("M_PREV_VIOLATION_GAP", m::PREV_VIOLATION_GAP), ("M_PREV_SETTLE_GAP", m::PREV_SETTLE_GAP),
-        ("M_SAMPLES", m::SAMPLES), ("M_PEAK_PREV", m::PEAK_PREV),
-        ("M_COUNT", m::COUNT), ("TRAJ_COLS", TRAJ_COLUMNS.len()),
-    ] {
-        out.push_str(&format!("const {name}: u32 = {v}u;\n"));
+    // The metric slots, as declared in `crate::metrics::slot` (COUNT last).
+    for (name, v) in crate::metrics::slot::NAMED {
+        out.push_str(&format!("const M_{name}: u32 = {v}u;\n"));
     }
+    out.push_str(&format!("const TRAJ_COLS: u32 = {}u;\n", TRAJ_COLUMNS.len()));
     out.push_str(&format!("const NO_TRAJECTORY: u32 = {}u;\n", NO_TRAJECTORY));
     out.push_str(&format!("const DIVERGED_E_RAD: f32 = {:?};\n", crate::metrics::DIVERGED_E_RAD as f32));
     out.push_str(&format!("const DIVERGED_INPUT: f32 = {:?};\n", crate::metrics::DIVERGED_INPUT as f32));

@@ -2,9 +2,9 @@
 //! judged and ranked, their falsification, and the checks on the chosen gains.
 
 use crate::error::Result;
-use super::spec::{corner_ends, SearchSpec};
+use super::spec::{corner_ends, SearchSpec, TIP_PEAK};
 use crate::engine::{Backend, Precision};
-use crate::metrics::Metrics;
+use crate::metrics::{Metrics, METRICS, METRIC_COUNT};
 use crate::observe::Observer;
 use crate::scheme::{prepare_rows, BatchSetup};
 use crate::sweep::keys::Value;
@@ -23,6 +23,9 @@ pub struct WorstCase {
     pub f_max_n: f64,
     pub effort_tau_n2m2s: f64,
     pub effort_f_n2s: f64,
+    /// The maximum over samples of every metric the registry marks `objective` (0 for the others),
+    /// in [`METRICS`] order: what [`Self::get`] answers.
+    pub by_metric: [f64; METRIC_COUNT],
 }
 
 impl WorstCase {
@@ -38,18 +41,26 @@ impl WorstCase {
             w.f_max_n = w.f_max_n.max(m.f_max_n);
             w.effort_tau_n2m2s = w.effort_tau_n2m2s.max(m.effort_tau);
             w.effort_f_n2s = w.effort_f_n2s.max(m.effort_f);
+            for (k, d) in METRICS.iter().enumerate() {
+                if d.objective {
+                    if let Some(x) = (d.value)(m) {
+                        w.by_metric[k] = w.by_metric[k].max(x);
+                    }
+                }
+            }
         }
         w
     }
+
+    /// The worst case of objective metric `name` (one of [`super::OBJECTIVE_METRICS`]; any other
+    /// name reads max |e|/rho).
     pub fn get(&self, name: &str) -> f64 {
-        match name {
-            "settling_time_s" => self.settling_time_s,
-            "tip_peak_m" => self.tip_peak_m,
-            "effort_tau_n2m2s" => self.effort_tau_n2m2s,
-            "effort_f_n2s" => self.effort_f_n2s,
-            "tau_max_nm" => self.tau_max_nm,
-            "f_max_n" => self.f_max_n,
-            _ => self.max_e_over_rho,
+        if name == TIP_PEAK {
+            return self.tip_peak_m;
+        }
+        match METRICS.iter().position(|d| d.objective && d.key == name) {
+            Some(k) => self.by_metric[k],
+            None => self.max_e_over_rho,
         }
     }
 }

@@ -3,6 +3,7 @@
 
 use crate::error::{Error, Result};
 use crate::params::{Instance, Numerics};
+use crate::metrics::METRICS;
 use crate::sweep::keys::{self, Value};
 use crate::sweep::sample::{draw, Distribution, Method};
 use crate::sweep::spec::{build_instance, distribution, number, parse_base, parse_numerics, Ctx, SweepError};
@@ -45,9 +46,34 @@ pub struct Constraints {
     pub settle_by_s: Option<f64>,
 }
 
-/// Worst-case metric names an objective may weight.
-pub const OBJECTIVE_METRICS: [&str; 7] =
-    ["settling_time_s", "tip_peak_m", "effort_tau_n2m2s", "effort_f_n2s", "tau_max_nm", "f_max_n", "max_e_over_rho"];
+/// Worst-case metric names an objective may weight: the metrics marked `objective` in the metric
+/// registry ([`crate::metrics::METRICS`], in column order), then the search's own
+/// [`TIP_PEAK`].
+pub const OBJECTIVE_METRICS: [&str; OBJECTIVE_COUNT + 1] = {
+    let mut out = [TIP_PEAK; OBJECTIVE_COUNT + 1];
+    let (mut i, mut n) = (0, 0);
+    while i < METRICS.len() {
+        if METRICS[i].objective {
+            out[n] = METRICS[i].key;
+            n += 1;
+        }
+        i += 1;
+    }
+    out
+};
+
+/// The worst case of max |w(l)| = max(|tip_max_m|, |tip_min_m|) over the set, m: an objective that
+/// is no column of `metrics.csv`.
+pub const TIP_PEAK: &str = "tip_peak_m";
+
+const OBJECTIVE_COUNT: usize = {
+    let (mut i, mut n) = (0, 0);
+    while i < METRICS.len() {
+        n += METRICS[i].objective as usize;
+        i += 1;
+    }
+    n
+};
 
 /// A parsed search specification (`sweeps/README.md`, "Search files").
 #[derive(Debug, Clone)]

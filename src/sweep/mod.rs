@@ -4,6 +4,7 @@
 
 pub mod check;
 pub mod keys;
+pub mod registry;
 pub mod run;
 pub mod sample;
 pub mod spec;

@@ -8,32 +8,14 @@ use crate::error::{Error, Result};
 use crate::output::write_atomic;
 use std::path::Path;
 
-/// Which rows a ranked metric is judged over.
-#[derive(Clone, Copy, PartialEq)]
-enum Over {
-    /// Every instance that did not diverge.
-    All,
-    /// Only instances that settled (a settling time of an unsettled run is just the horizon).
-    Settled,
-    /// Only instances of the proposed law (PID applies no tip force).
-    Ppc,
-}
+use crate::metrics::Over;
 
-/// Metrics ranked in the summary (for each, a smaller magnitude is better): column, label, unit.
-const RANKED: [(&str, &str, &str, Over); 12] = [
-    ("max_e_over_rho", "max \\|e\\|/ρ", "", Over::All),
-    ("violation_time_s", "time outside the envelope", "s", Over::All),
-    ("settling_time_s", "settling time (settled runs)", "s", Over::Settled),
-    ("e_final_rad", "\\|e\\| at the horizon", "rad", Over::All),
-    ("theta_max_rad", "max θ", "rad", Over::All),
-    ("tip_min_m", "min tip deflection", "m", Over::All),
-    ("tip_max_m", "max tip deflection", "m", Over::All),
-    ("tip_residual_m", "residual tip vibration", "m", Over::All),
-    ("tau_max_nm", "max \\|τ\\|", "N m", Over::All),
-    ("f_max_n", "max \\|f\\| (proposed law)", "N", Over::Ppc),
-    ("clamped_steps", "clamped samples", "", Over::All),
-    ("effort_tau_n2m2s", "∫ τ² dt", "N² m² s", Over::All),
-];
+/// Metrics ranked in the summary (for each, a smaller magnitude is better): column, label, unit,
+/// which rows; the rows of the metric registry ([`crate::metrics::METRICS`]) with `ranked`, in
+/// column order.
+fn ranked_metrics() -> Vec<(&'static str, &'static str, &'static str, Over)> {
+    crate::metrics::METRICS.iter().filter_map(|d| d.ranked.map(|r| (d.key, r.label, r.unit, r.over))).collect()
+}
 
 /// Most instances listed in the table of those that left the envelope.
 const MAX_LEFT_LISTED: usize = 10;
@@ -98,7 +80,8 @@ pub fn render_summary_from(name: &str, metrics_csv: impl std::io::Read, context:
     let first_metric = col("max_e_over_rho").unwrap_or(header.len());
     let c_m = col("max_e_over_rho");
     let c_law = col("law");
-    let ranked: Vec<Option<usize>> = RANKED.iter().map(|(m, ..)| col(m)).collect();
+    let ranked_defs = ranked_metrics();
+    let ranked: Vec<Option<usize>> = ranked_defs.iter().map(|(m, ..)| col(m)).collect();
     let is_div = |r: &csv::StringRecord| &r[c_div] == "1";
 
     let (mut n, mut diverged, mut inside, mut settled) = (0usize, 0usize, 0usize, 0usize);
@@ -107,7 +90,7 @@ pub fn render_summary_from(name: &str, metrics_csv: impl std::io::Read, context:
     let mut differs = vec![false; first_metric];
     // The worst instances that left, by max |e|/rho, worst first (ties: the earlier row first).
     let mut left_rows: Vec<(f64, csv::StringRecord)> = Vec::new();
-    let mut extremes: Vec<Extremes> = RANKED.iter().map(|_| Extremes { count: 0, best: None, worst: None }).collect();
+    let mut extremes: Vec<Extremes> = ranked_defs.iter().map(|_| Extremes { count: 0, best: None, worst: None }).collect();
     for rec in rdr.records() {
         let r = rec.map_err(Error::CsvText)?;
         n += 1;
@@ -135,7 +118,7 @@ pub fn render_summary_from(name: &str, metrics_csv: impl std::io::Read, context:
         if div {
             continue;
         }
-        for (k, (_, _, _, over)) in RANKED.iter().enumerate() {
+        for (k, (_, _, _, over)) in ranked_defs.iter().enumerate() {
             let Some(c) = ranked[k] else { continue };
             if (*over == Over::Settled && &r[c_set] != "1") || (*over == Over::Ppc && !c_law.map(|cl| &r[cl] == "ppc").unwrap_or(true)) {
                 continue;
@@ -192,7 +175,7 @@ pub fn render_summary_from(name: &str, metrics_csv: impl std::io::Read, context:
     // Best and worst, only where the metric tells instances apart.
     let mut table = String::new();
     let mut same = Vec::new();
-    for ((_, label, unit, _), x) in RANKED.iter().zip(&extremes) {
+    for ((_, label, unit, _), x) in ranked_defs.iter().zip(&extremes) {
         let unit_txt = if unit.is_empty() { String::new() } else { format!(", {unit}") };
         match (&x.best, &x.worst) {
             (Some(b), Some(w)) if x.count >= 2 && b.1.abs() != w.1.abs() => {
@@ -251,6 +234,18 @@ mod tests {
         // 0 is the smallest (rows 4, 8, ...: the first, 4).
         let tip = s.lines().find(|l| l.starts_with("| max tip deflection")).expect(&s);
         assert!(tip.contains("| 0 | #4 (plant.l 5.04) | -0.5 | #24 (plant.l 5.24) |"), "{tip}");
+    }
+
+    /// The ranked rows come from the metric registry in this order (pinned: the summary's table).
+    #[test]
+    fn ranked_rows_from_the_registry() {
+        let keys: Vec<&str> = super::ranked_metrics().iter().map(|r| r.0).collect();
+        let pinned = [
+            "max_e_over_rho", "violation_time_s", "settling_time_s", "e_final_rad", "theta_max_rad", "tip_min_m",
+            "tip_max_m", "tip_residual_m", "tau_max_nm", "f_max_n", "clamped_steps", "effort_tau_n2m2s",
+        ];
+        assert_eq!(keys, pinned);
+        assert!(keys.iter().all(|k| crate::metrics::Metrics::HEADER.contains(k)), "every ranked metric is a column");
     }
 
     #[test]

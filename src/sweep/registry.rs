@@ -1,0 +1,457 @@
+//! The parameter registry: one row per parameter column of `metrics.csv` (and key of sweep files
+//! and instance lists), holding everything the rest of the program says about a parameter.
+//! Derived from it: [`super::keys::NUMERIC_KEYS`], [`super::keys::INTEGER_KEYS`], the units of
+//! `run.toml` ([`super::keys::UNITS`]), [`super::keys::get`] and [`super::keys::set`] (so the
+//! columns of `metrics.csv` and every sweep-file, search-file and instance-list key), and the plot
+//! labels and title symbols (`crate::plot::labels::parameter`, `crate::plot::labels::symbol`).
+
+use crate::params::{Instance, Law};
+
+/// What kind of value a parameter takes.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ParamKind {
+    /// A preset (`case`, `law`, `und`): it chooses the starting instance; no accessors.
+    Preset,
+    /// A number (a field of the instance).
+    Number,
+    /// An integer (the noise seed).
+    Integer,
+}
+
+/// One parameter.
+#[derive(Clone, Copy)]
+pub struct ParamDef {
+    /// Key, named as in [`crate::params`] (`plant.l`, `law.k1`, ...).
+    pub key: &'static str,
+    pub kind: ParamKind,
+    /// Unit in `run.toml`'s `[units]`.
+    pub unit: &'static str,
+    /// Axis label of plots, with its unit.
+    pub label: &'static str,
+    /// Short symbol for titles (`β`, `k1`).
+    pub symbol: &'static str,
+    /// The value of an instance (None: a gain of the other law; always None for presets).
+    pub get: fn(&Instance) -> Option<f64>,
+    /// Sets the value; false when the instance has no such field (a gain of the other law). For
+    /// the integer key, `x` is an integer already checked to fit. Never called for presets.
+    pub set: fn(&mut Instance, f64) -> bool,
+}
+
+/// Every parameter, in the order of `run.toml`'s `[units]`: the presets, then the numeric keys in
+/// the column order of `metrics.csv`, then the integer key.
+pub const PARAMS: &[ParamDef] = &[
+    ParamDef {
+        key: "case",
+        kind: ParamKind::Preset,
+        unit: "1 or 2",
+        label: "paper gain case (1, 2)",
+        symbol: "case",
+        get: |_| None,
+        set: |_, _| false,
+    },
+    ParamDef {
+        key: "und",
+        kind: ParamKind::Preset,
+        unit: "true/false",
+        label: "paper UND (0 off, 1 on)",
+        symbol: "und",
+        get: |_| None,
+        set: |_, _| false,
+    },
+    ParamDef {
+        key: "law",
+        kind: ParamKind::Preset,
+        unit: "ppc/pid",
+        label: "law",
+        symbol: "law",
+        get: |_| None,
+        set: |_, _| false,
+    },
+    ParamDef {
+        key: "plant.l",
+        kind: ParamKind::Number,
+        unit: "m",
+        label: "beam length l (m)",
+        symbol: "l",
+        get: |i| Some(i.plant.l),
+        set: |i, x| {
+            i.plant.l = x;
+            true
+        },
+    },
+    ParamDef {
+        key: "plant.r",
+        kind: ParamKind::Number,
+        unit: "m",
+        label: "hub radius r (m)",
+        symbol: "r",
+        get: |i| Some(i.plant.r),
+        set: |i, x| {
+            i.plant.r = x;
+            true
+        },
+    },
+    ParamDef {
+        key: "plant.ei",
+        kind: ParamKind::Number,
+        unit: "N m^2",
+        label: "flexural rigidity EI (N m²)",
+        symbol: "EI",
+        get: |i| Some(i.plant.ei),
+        set: |i, x| {
+            i.plant.ei = x;
+            true
+        },
+    },
+    ParamDef {
+        key: "plant.rho_m",
+        kind: ParamKind::Number,
+        unit: "kg/m",
+        label: "beam mass per length ρ_m (kg/m)",
+        symbol: "ρ_m",
+        get: |i| Some(i.plant.rho_m),
+        set: |i, x| {
+            i.plant.rho_m = x;
+            true
+        },
+    },
+    ParamDef {
+        key: "plant.ih",
+        kind: ParamKind::Number,
+        unit: "kg m^2",
+        label: "hub inertia I_h (kg m²)",
+        symbol: "I_h",
+        get: |i| Some(i.plant.ih),
+        set: |i, x| {
+            i.plant.ih = x;
+            true
+        },
+    },
+    ParamDef {
+        key: "envelope.rho_0",
+        kind: ParamKind::Number,
+        unit: "rad",
+        label: "initial envelope width ρ₀ (rad)",
+        symbol: "ρ₀",
+        get: |i| Some(i.envelope.rho_0),
+        set: |i, x| {
+            i.envelope.rho_0 = x;
+            true
+        },
+    },
+    ParamDef {
+        key: "envelope.rho_inf",
+        kind: ParamKind::Number,
+        unit: "rad",
+        label: "final envelope width ρ∞ (rad)",
+        symbol: "ρ∞",
+        get: |i| Some(i.envelope.rho_inf),
+        set: |i, x| {
+            i.envelope.rho_inf = x;
+            true
+        },
+    },
+    ParamDef {
+        key: "envelope.beta",
+        kind: ParamKind::Number,
+        unit: "1/s",
+        label: "envelope decay rate β (1/s)",
+        symbol: "β",
+        get: |i| Some(i.envelope.beta),
+        set: |i, x| {
+            i.envelope.beta = x;
+            true
+        },
+    },
+    ParamDef {
+        key: "envelope.theta_d",
+        kind: ParamKind::Number,
+        unit: "rad",
+        label: "desired angle θ_d (rad)",
+        symbol: "θ_d",
+        get: |i| Some(i.envelope.theta_d),
+        set: |i, x| {
+            i.envelope.theta_d = x;
+            true
+        },
+    },
+    ParamDef {
+        key: "law.k1",
+        kind: ParamKind::Number,
+        unit: "N m/rad",
+        label: "k1 (N m/rad)",
+        symbol: "k1",
+        get: |i| match i.law {
+            Law::Ppc(g) => Some(g.k1),
+            _ => None,
+        },
+        set: |i, x| match &mut i.law {
+            Law::Ppc(g) => {
+                g.k1 = x;
+                true
+            }
+            _ => false,
+        },
+    },
+    ParamDef {
+        key: "law.k2",
+        kind: ParamKind::Number,
+        unit: "N m rad",
+        label: "k2 (N m rad)",
+        symbol: "k2",
+        get: |i| match i.law {
+            Law::Ppc(g) => Some(g.k2),
+            _ => None,
+        },
+        set: |i, x| match &mut i.law {
+            Law::Ppc(g) => {
+                g.k2 = x;
+                true
+            }
+            _ => false,
+        },
+    },
+    ParamDef {
+        key: "law.k3",
+        kind: ParamKind::Number,
+        unit: "N m s/rad",
+        label: "k3 (N m s/rad)",
+        symbol: "k3",
+        get: |i| match i.law {
+            Law::Ppc(g) => Some(g.k3),
+            _ => None,
+        },
+        set: |i, x| match &mut i.law {
+            Law::Ppc(g) => {
+                g.k3 = x;
+                true
+            }
+            _ => false,
+        },
+    },
+    ParamDef {
+        key: "law.k4",
+        kind: ParamKind::Number,
+        unit: "N s/m",
+        label: "k4 (N s/m)",
+        symbol: "k4",
+        get: |i| match i.law {
+            Law::Ppc(g) => Some(g.k4),
+            _ => None,
+        },
+        set: |i, x| match &mut i.law {
+            Law::Ppc(g) => {
+                g.k4 = x;
+                true
+            }
+            _ => false,
+        },
+    },
+    ParamDef {
+        key: "law.kp",
+        kind: ParamKind::Number,
+        unit: "N m/rad",
+        label: "kp (N m/rad)",
+        symbol: "kp",
+        get: |i| match i.law {
+            Law::Pid(g) => Some(g.kp),
+            _ => None,
+        },
+        set: |i, x| match &mut i.law {
+            Law::Pid(g) => {
+                g.kp = x;
+                true
+            }
+            _ => false,
+        },
+    },
+    ParamDef {
+        key: "law.kd",
+        kind: ParamKind::Number,
+        unit: "N m s/rad",
+        label: "kd (N m s/rad)",
+        symbol: "kd",
+        get: |i| match i.law {
+            Law::Pid(g) => Some(g.kd),
+            _ => None,
+        },
+        set: |i, x| match &mut i.law {
+            Law::Pid(g) => {
+                g.kd = x;
+                true
+            }
+            _ => false,
+        },
+    },
+    ParamDef {
+        key: "law.ki",
+        kind: ParamKind::Number,
+        unit: "N m/(rad s)",
+        label: "ki (N m/(rad s))",
+        symbol: "ki",
+        get: |i| match i.law {
+            Law::Pid(g) => Some(g.ki),
+            _ => None,
+        },
+        set: |i, x| match &mut i.law {
+            Law::Pid(g) => {
+                g.ki = x;
+                true
+            }
+            _ => false,
+        },
+    },
+    ParamDef {
+        key: "und.noise_sine_amp",
+        kind: ParamKind::Number,
+        unit: "rad",
+        label: "noise sine amplitude (rad)",
+        symbol: "noise amplitude",
+        get: |i| Some(i.und.noise.sine_amp),
+        set: |i, x| {
+            i.und.noise.sine_amp = x;
+            true
+        },
+    },
+    ParamDef {
+        key: "und.noise_sine_freq",
+        kind: ParamKind::Number,
+        unit: "rad/s",
+        label: "noise sine frequency (rad/s)",
+        symbol: "noise_sine_freq",
+        get: |i| Some(i.und.noise.sine_freq),
+        set: |i, x| {
+            i.und.noise.sine_freq = x;
+            true
+        },
+    },
+    ParamDef {
+        key: "und.noise_random_std",
+        kind: ParamKind::Number,
+        unit: "rad",
+        label: "random noise std (rad)",
+        symbol: "noise std",
+        get: |i| Some(i.und.noise.random_std),
+        set: |i, x| {
+            i.und.noise.random_std = x;
+            true
+        },
+    },
+    ParamDef {
+        key: "und.noise_random_interval_s",
+        kind: ParamKind::Number,
+        unit: "s",
+        label: "random noise knot spacing (s)",
+        symbol: "noise_random_interval_s",
+        get: |i| Some(i.und.noise.random_interval_s),
+        set: |i, x| {
+            i.und.noise.random_interval_s = x;
+            true
+        },
+    },
+    ParamDef {
+        key: "und.torque_delay_s",
+        kind: ParamKind::Number,
+        unit: "s",
+        label: "torque delay (s)",
+        symbol: "delay",
+        get: |i| Some(i.und.torque_delay_s),
+        set: |i, x| {
+            i.und.torque_delay_s = x;
+            true
+        },
+    },
+    ParamDef {
+        key: "und.noise_seed",
+        kind: ParamKind::Integer,
+        unit: "integer",
+        label: "noise seed",
+        symbol: "noise_seed",
+        get: |i| Some(i.und.noise.seed as f64),
+        set: |i, x| {
+            i.und.noise.seed = x as u32;
+            true
+        },
+    },
+];
+
+/// The registry row of parameter `key`.
+pub fn param(key: &str) -> Option<&'static ParamDef> {
+    PARAMS.iter().find(|d| d.key == key)
+}
+
+/// Number of rows of `kind`.
+pub const fn count(kind: ParamKind) -> usize {
+    let (mut i, mut n) = (0, 0);
+    while i < PARAMS.len() {
+        n += same_kind(PARAMS[i].kind, kind) as usize;
+        i += 1;
+    }
+    n
+}
+
+/// The keys of the rows of `kind`, in registry order (`N` = [`count`]`(kind)`).
+pub const fn keys_of<const N: usize>(kind: ParamKind) -> [&'static str; N] {
+    let mut out = [""; N];
+    let (mut i, mut n) = (0, 0);
+    while i < PARAMS.len() {
+        if same_kind(PARAMS[i].kind, kind) {
+            out[n] = PARAMS[i].key;
+            n += 1;
+        }
+        i += 1;
+    }
+    out
+}
+
+const fn same_kind(a: ParamKind, b: ParamKind) -> bool {
+    a as u8 == b as u8
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sweep::keys;
+
+    /// The lists derived from the registry agree with it, and the accessors with each other.
+    #[test]
+    fn derived_lists_agree_with_the_registry() {
+        let pinned = [
+            "plant.l", "plant.r", "plant.ei", "plant.rho_m", "plant.ih", "envelope.rho_0", "envelope.rho_inf",
+            "envelope.beta", "envelope.theta_d", "law.k1", "law.k2", "law.k3", "law.k4", "law.kp", "law.kd",
+            "law.ki", "und.noise_sine_amp", "und.noise_sine_freq", "und.noise_random_std",
+            "und.noise_random_interval_s", "und.torque_delay_s",
+        ];
+        assert_eq!(keys::NUMERIC_KEYS[..pinned.len()], pinned, "existing columns keep their order");
+        assert_eq!(keys::INTEGER_KEYS, ["und.noise_seed"]);
+        let presets: Vec<&str> = PARAMS.iter().filter(|d| d.kind == ParamKind::Preset).map(|d| d.key).collect();
+        let mut listed = keys::PRESET_KEYS.to_vec();
+        listed.sort_unstable();
+        let mut sorted = presets.clone();
+        sorted.sort_unstable();
+        assert_eq!(listed, sorted, "PRESET_KEYS names the preset rows");
+        assert_eq!(keys::UNITS.len(), PARAMS.len());
+        for (i, d) in PARAMS.iter().enumerate() {
+            assert!(PARAMS[..i].iter().all(|e| e.key != d.key), "`{}` twice", d.key);
+            assert_eq!(keys::UNITS[i], (d.key, d.unit));
+            assert_eq!(crate::plot::labels::parameter(d.key), d.label);
+            assert_eq!(crate::plot::labels::symbol(d.key), d.symbol);
+            assert!(keys::is_known(d.key));
+        }
+        // get and set agree on every numeric key of both laws; the other law's gains are refused.
+        for law in ["ppc", "pid"] {
+            let mut inst = Instance::paper(1, law, false).unwrap();
+            for (k, d) in PARAMS.iter().filter(|d| d.kind == ParamKind::Number).enumerate() {
+                let x = 1.25 + k as f64;
+                let has = (d.get)(&inst).is_some();
+                assert_eq!(keys::set(&mut inst, d.key, &keys::Value::Number(x)).is_ok(), has, "{law} {}", d.key);
+                if has {
+                    assert_eq!(keys::get(&inst, d.key), Some(x), "{law} {}", d.key);
+                }
+            }
+            keys::set(&mut inst, "und.noise_seed", &keys::Value::Integer(77)).unwrap();
+            assert_eq!(inst.und.noise.seed, 77);
+            assert_eq!(keys::columns(&inst).len(), keys::column_names().len());
+        }
+    }
+}
