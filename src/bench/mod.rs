@@ -161,7 +161,7 @@ pub fn run_bench_table(
         opened.push(be);
     }
     let machine = format!("{} CPU threads", rayon::current_num_threads());
-    obs.result(&format!("flexsweep bench: Case 1 gains, random plants (+-20 % around Table 1), UND on every other instance; horizon {horizon_s} s; {machine}; run s: the fastest of {repeat}"));
+    obs.result(&format!("flexsweep bench: Case 1 gains, random plants (+-20 % around Table 1), UND on every other instance; horizon {horizon_s} s; {machine}; setup s and run s: the fastest of {repeat}"));
     let t = Instant::now();
     let truth = truth_sample(&base);
     obs.result(&format!("  accuracy: the first {ACCURACY_SAMPLE} instances against the truth tier (16 Hermite elements, {:.1} s)", t.elapsed().as_secs_f64()));
@@ -191,9 +191,17 @@ pub fn run_bench_table(
             });
         }
         for &n in counts {
-            let t = Instant::now();
-            let batch = prepare_batch(&bench_instances(n), &numerics, &[])?;
-            let setup_s = t.elapsed().as_secs_f64();
+            // The setup (plan and tables of every plant), timed as the runs are: the fastest of `repeat`.
+            let instances = bench_instances(n);
+            let mut setup_s = f64::INFINITY;
+            let mut prepared = None;
+            for _ in 0..repeat.max(1) {
+                let t = Instant::now();
+                let batch = prepare_batch(&instances, &numerics, &[])?;
+                setup_s = setup_s.min(t.elapsed().as_secs_f64());
+                prepared = Some(batch);
+            }
+            let batch = prepared.expect("at least one setup run");
             for (pi, &p) in precisions.iter().enumerate() {
                 for be in &opened {
                     if !be.supports(p) {

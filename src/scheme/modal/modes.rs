@@ -292,14 +292,19 @@ pub fn elastic_frequencies(plant: &Plant, count: usize) -> Vec<f64> {
 pub fn truncation_tail(plant: &Plant) -> [f64; MAX_MODES + 1] {
     let all = modes(plant, MAX_MODES);
     let terms: Vec<f64> = all.iter().skip(1).map(|m| m.z_tip * m.z_tip / (m.omega * m.omega)).collect();
-    let roots = clamped_free_roots();
-    // sigma_k ~ (k - 1/2) pi past the last computed mode.
-    let last = roots[MAX_MODES - 1];
-    let mut beyond = 0.0;
-    for j in MAX_MODES + 1..MAX_MODES + 20_000 {
-        let s = (j as f64 - 0.5) * std::f64::consts::PI;
-        beyond += (last / s).powi(4);
-    }
+    // sigma_k ~ (k - 1/2) pi past the last computed mode: the sum of (sigma_last / sigma_j)^4 is
+    // the same for every plant, so it is summed once (20 000 terms were most of the mode count's
+    // cost per sampled plant).
+    static BEYOND: std::sync::OnceLock<f64> = std::sync::OnceLock::new();
+    let beyond = *BEYOND.get_or_init(|| {
+        let last = clamped_free_roots()[MAX_MODES - 1];
+        let mut beyond = 0.0;
+        for j in MAX_MODES + 1..MAX_MODES + 20_000 {
+            let s = (j as f64 - 0.5) * std::f64::consts::PI;
+            beyond += (last / s).powi(4);
+        }
+        beyond
+    });
     let beyond = terms[MAX_MODES - 1] * beyond;
     let total: f64 = terms.iter().sum::<f64>() + beyond;
     let mut out = [0.0; MAX_MODES + 1];

@@ -59,8 +59,11 @@ pub fn plan_modal(facts: &PlanFacts, numerics: &Numerics, plant_at: &(dyn Fn(usi
     let modes_count = match numerics.modes {
         Some(m) => m,
         None => {
+            use rayon::prelude::*;
             let stride = facts.count.div_ceil(MODE_COUNT_SAMPLES).max(1);
-            (0..facts.count).step_by(stride).map(|id| modes_for_target(&plant_at(id), MODE_TRUNCATION_TARGET)).max().unwrap_or(1)
+            let sample: Vec<usize> = (0..facts.count).step_by(stride).collect();
+            // In parallel (a maximum: the same whatever the order).
+            sample.par_iter().map(|&id| modes_for_target(&plant_at(id), MODE_TRUNCATION_TARGET)).max().unwrap_or(1)
         }
     };
     let d_min = facts.shortest_delay();
