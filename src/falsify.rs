@@ -466,21 +466,31 @@ pub fn falsify_to(spec: &FalsifySpec, out: &Path, backend: &str, precision: Prec
 
     // worst.toml: the witness as a sweep file (its step and mode count fixed, noise key 0).
     let wst = &r.evaluations[r.worst];
-    let mut t = format!("# The worst case `flexsweep falsify {}` found: {} = {}.\n# A sweep file that reproduces it: `flexsweep run worst.toml --out DIR` (instance 0).\n[sweep]\nname = \"{}_worst\"\nseed = {}\n\n[base]\n", spec.path.file_name().map(|f| f.to_string_lossy().to_string()).unwrap_or_default(), obj.name(), plain(wst.objective), spec.name, spec.seed);
+    let mut sweep = toml::Table::new();
+    sweep.insert("name".into(), toml::Value::String(format!("{}_worst", spec.name)));
+    sweep.insert("seed".into(), toml::Value::Integer(spec.seed as i64));
+    let mut base = toml::Table::new();
     for (k, v) in &spec.base {
-        t.push_str(&format!("\"{k}\" = {}\n", crate::search::toml_value(v)));
+        base.insert(k.clone(), v.to_toml());
     }
     for (a, x) in spec.axes.iter().zip(&wst.point) {
-        if a.key == "und.noise_seed" {
-            t.push_str(&format!("\"{}\" = {}\n", a.key, *x as i64));
-        } else {
-            t.push_str(&format!("\"{}\" = {x:?}\n", a.key));
-        }
+        base.insert(a.key.clone(), if a.key == "und.noise_seed" { toml::Value::Integer(*x as i64) } else { toml::Value::Float(*x) });
     }
-    t.push_str(&format!("\n[numerics]\nhorizon_s = {:?}\ndt = {:?}\nscheme = \"{}\"\n", spec.numerics.horizon_s, r.setup.dt, r.setup.scheme.name()));
+    let mut numerics = toml::Table::new();
+    numerics.insert("horizon_s".into(), toml::Value::Float(spec.numerics.horizon_s));
+    numerics.insert("dt".into(), toml::Value::Float(r.setup.dt));
+    numerics.insert("scheme".into(), toml::Value::String(r.setup.scheme.name().into()));
     if r.setup.scheme == crate::params::KernelScheme::Modal {
-        t.push_str(&format!("modes = {}\n", r.setup.slots - 1));
+        numerics.insert("modes".into(), toml::Value::Integer(r.setup.slots as i64 - 1));
     }
+    let doc = toml::Table::from_iter([("sweep".to_string(), toml::Value::Table(sweep)), ("base".into(), toml::Value::Table(base)), ("numerics".into(), toml::Value::Table(numerics))]);
+    let t = format!(
+        "# The worst case `flexsweep falsify {}` found: {} = {}.\n# A sweep file that reproduces it: `flexsweep run worst.toml --out DIR` (instance 0).\n{}",
+        spec.path.file_name().map(|f| f.to_string_lossy().to_string()).unwrap_or_default(),
+        obj.name(),
+        plain(wst.objective),
+        toml::to_string(&doc).map_err(|e| Error::Invalid(format!("worst.toml: {e}")))?
+    );
     let p = out.join("worst.toml");
     write_atomic(&p, t.as_bytes()).map_err(Error::io("write", &p))?;
 

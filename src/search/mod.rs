@@ -18,7 +18,6 @@ mod spec;
 
 pub use evaluate::{fresh_seed, on_bounds, Candidate, Verification, Witness, WorstCase};
 pub use report::pareto;
-pub(crate) use report::toml_value;
 pub use spec::{load_search, load_search_with, Constraints, GainAxis, SearchOverrides, SearchSpec, OBJECTIVE_METRICS};
 
 use crate::error::{Error, Result};

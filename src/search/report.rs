@@ -80,13 +80,6 @@ pub(super) fn write_outputs(
     // best.toml: usable as a sweep file, serialised from a table (values round-trip exactly).
     if let Some(b) = best {
         use toml::{Table, Value as T};
-        let as_toml = |v: &Value| match v {
-            Value::Number(x) => T::Float(*x),
-            Value::Integer(i) => T::Integer(*i),
-            Value::Text(t) => T::String(t.clone()),
-            Value::Bool(b) => T::Boolean(*b),
-            Value::Scale(f) => T::Float(*f),
-        };
         let floats = |xs: &[f64]| T::Array(xs.iter().map(|x| T::Float(*x)).collect());
         let dist = |d: &crate::sweep::sample::Distribution| {
             use crate::sweep::sample::Distribution as D;
@@ -103,7 +96,7 @@ pub(super) fn write_outputs(
         sweep.insert("seed".into(), T::Integer(spec.seed as i64));
         let mut base = Table::new();
         for (k, v) in &spec.base {
-            base.insert(k.clone(), as_toml(v));
+            base.insert(k.clone(), v.to_toml());
         }
         for (g, x) in spec.gains.iter().zip(&b.gains) {
             base.insert(g.key.clone(), T::Float(*x));
@@ -333,7 +326,7 @@ fn draw_figures(spec: &SearchSpec, out: &Path, all: &[Candidate], front: &[&Cand
 }
 
 /// A value as TOML (numbers keep their point; shared with `falsify`'s worst.toml).
-pub(crate) fn toml_value(v: &Value) -> String {
+fn toml_value(v: &Value) -> String {
     match v {
         Value::Number(x) => format!("{x:?}"),
         other => other.describe(),

@@ -47,6 +47,16 @@ pub enum Value {
 }
 
 impl Value {
+    /// As a TOML value, for files flexsweep writes (`best.toml`, `worst.toml`): numbers exactly.
+    pub fn to_toml(&self) -> toml::Value {
+        match self {
+            Value::Number(x) | Value::Scale(x) => toml::Value::Float(*x),
+            Value::Integer(i) => toml::Value::Integer(*i),
+            Value::Text(t) => toml::Value::String(t.clone()),
+            Value::Bool(b) => toml::Value::Boolean(*b),
+        }
+    }
+
     pub fn describe(&self) -> String {
         match self {
             // `{x:?}` keeps the point: `case = 1.0` reads "found 1.0", not "found 1".
