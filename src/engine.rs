@@ -62,7 +62,7 @@ impl Backend {
             "auto" => match GpuContext::new() {
                 Ok(c) if c.is_software() => Ok((
                     Backend::Cpu,
-                    Some(format!("the only GPU adapter, {}, is a software renderer on the same CPU cores as the CPU backend, which needs no Vulkan driver, so auto uses the CPU backend (--backend gpu runs on the adapter; on large modal sweeps it was 1.4-1.9x faster in the README benchmark)", c.describe())),
+                    Some(format!("the only GPU adapter, {}, is a software renderer on the same CPU cores as the CPU backend, which needs no Vulkan driver, so auto uses the CPU backend (--backend gpu runs on the adapter; on large modal sweeps it was 1.3-1.4x faster in the README benchmark)", c.describe())),
                 )),
                 Ok(c) => {
                     let why = format!("auto chose the hardware adapter {}", c.describe());
