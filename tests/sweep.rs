@@ -273,7 +273,12 @@ fn check_reports_count_step_and_an_estimate_and_fails_on_errors() {
     assert!(out.contains("kernel           modal"), "{out}");
     assert!(out.contains("x 6000 steps (horizon 200 s)"), "{out}");
     assert!(out.contains("estimated time") && out.contains("instance-steps/s"), "{out}");
+    assert!(!out.contains("set by the shortest torque delay"), "robust_mc's step is the bandwidth's: {out}");
     let d = tempfile::tempdir().unwrap();
+    // Delays drawn down to 2e-4 s: the modal step follows the shortest one, and check says so.
+    let short = write(d.path(), "short.toml", "[numerics]\nhorizon_s = 1.0\n[random]\nsamples = 8\n\"und.torque_delay_s\" = { uniform = [0.0002, 0.05] }\n");
+    let out = run_ok(&["check", short.to_str().unwrap(), "--backend", "cpu"]);
+    assert!(out.contains("the step is set by the shortest torque delay"), "{out}");
     let bad = write(d.path(), "bad.toml", "[sweep]\nname = \"x\"\n[axes]\n\"law.k1\" = { linspace = [5.0, 40.0, 0] }\n");
     let err = run_err(&["check", bad.to_str().unwrap(), "--backend", "cpu"]);
     assert!(err.contains("bad.toml:4") && err.contains("count must be an integer in 2..=10000000"), "{err}");

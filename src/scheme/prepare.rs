@@ -339,6 +339,13 @@ impl PlanFacts {
     pub(crate) fn dt_cap(&self) -> f64 {
         self.dt_cap
     }
+
+    /// The shortest torque delay, s, when it is what sets the modal scheme's automatic step (a
+    /// step may not be longer than a delay): shorter than every other limit.
+    pub fn delay_limited_step(&self) -> Option<f64> {
+        let others = super::modal::prepare::DT_MAX.min(self.dt_cap);
+        (self.scheme == KernelScheme::Modal && self.any_delay() && self.d_min < others).then_some(self.d_min)
+    }
 }
 
 /// The plan of [`plan_setup`] from the facts of the instances; `plant_at(id)` gives the plant of

@@ -107,7 +107,13 @@ impl CheckReport {
         out.push_str(&format!("{}: valid sweep `{}`\n", spec.path.display(), spec.name));
         out.push_str(&format!("  instances        {}\n", self.instances));
         out.push_str(&format!("  kernel           {}\n", s.describe()));
-        out.push_str(&format!("  step             {:.4} s x {} steps (horizon {} s)\n", s.dt, s.steps, spec.numerics.horizon_s));
+        out.push_str(&format!("  step             {} s x {} steps (horizon {} s)\n", crate::sweep::summary::plain(s.dt), s.steps, spec.numerics.horizon_s));
+        if let (Some(d), None) = (spec.facts.delay_limited_step(), spec.numerics.dt) {
+            out.push_str(&format!(
+                "  note             the step is set by the shortest torque delay, {} s (a modal step may not be longer than a delay), for every instance: raise the smallest delay or give the short-delay instances a sweep of their own\n",
+                crate::sweep::summary::plain(d)
+            ));
+        }
         out.push_str(&format!("  batches          {} of up to {} instances\n", self.instances.div_ceil(spec.batch_size.max(1)), spec.batch_size));
         out.push_str(&format!("  trajectories     {}\n", self.trajectories));
         out.push_str(&format!(

@@ -48,6 +48,8 @@ pub struct SweepSpec {
     pub table: InstanceTable,
     /// The step and grid planned over every instance (one plan for all shards and batches).
     pub setup: BatchSetup,
+    /// What the plan was made from (`check` says when a short delay sets the step).
+    pub facts: PlanFacts,
     /// The paper presets the file sets (`case`, `und`, in that order; empty when it sets neither):
     /// they become columns of `metrics.csv` beside `law`.
     pub preset_columns: Vec<&'static str>,
@@ -257,7 +259,7 @@ pub fn parse(text: &str, path: &Path) -> Result<SweepSpec, SweepError> {
     // The step must be stable for every instance: check now, before anything runs.
     let setup = crate::scheme::plan_from_facts(&facts, &numerics, &|id| table.instance(id).plant).map_err(|e| cx.err("numerics", Some("dt"), e.to_string()))?;
 
-    Ok(SweepSpec { path: path.to_path_buf(), text: text.to_string(), name, seed, batch_size, trajectories, numerics, table, setup, preset_columns, csv_hash })
+    Ok(SweepSpec { path: path.to_path_buf(), text: text.to_string(), name, seed, batch_size, trajectories, numerics, table, setup, facts, preset_columns, csv_hash })
 }
 
 /// Builds and validates every instance of `table` once and gathers the planner's facts, in
