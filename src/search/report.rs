@@ -80,17 +80,6 @@ pub(super) fn write_outputs(
     // best.toml: usable as a sweep file, serialised from a table (values round-trip exactly).
     if let Some(b) = best {
         use toml::{Table, Value as T};
-        let floats = |xs: &[f64]| T::Array(xs.iter().map(|x| T::Float(*x)).collect());
-        let dist = |d: &crate::sweep::sample::Distribution| {
-            use crate::sweep::sample::Distribution as D;
-            let (name, args) = match *d {
-                D::Uniform { min, max } => ("uniform", vec![min, max]),
-                D::Normal { mean, std } => ("normal", vec![mean, std]),
-                D::LogUniform { min, max } => ("log_uniform", vec![min, max]),
-                D::TruncatedNormal { mean, std, min, max } => ("truncated_normal", vec![mean, std, min, max]),
-            };
-            T::Table(Table::from_iter([(name.to_string(), floats(&args))]))
-        };
         let mut sweep = Table::new();
         sweep.insert("name".into(), T::String(format!("{}_best", spec.name)));
         sweep.insert("seed".into(), T::Integer(spec.seed as i64));
@@ -116,7 +105,7 @@ pub(super) fn write_outputs(
             random.insert("samples".into(), T::Integer(spec.verify_samples.max(1) as i64));
             random.insert("seed".into(), T::Integer(fresh_seed(spec) as i64));
             for (k, d) in &spec.uncertain {
-                random.insert(k.clone(), dist(d));
+                random.insert(k.clone(), d.to_toml());
             }
             doc.insert("random".into(), T::Table(random));
         }

@@ -337,12 +337,7 @@ pub(super) fn corner_ends(d: &Distribution) -> (f64, f64) {
 }
 
 pub(super) fn dist_toml(d: &Distribution) -> String {
-    match *d {
-        Distribution::Uniform { min, max } => format!("{{ uniform = [{min:?}, {max:?}] }}"),
-        Distribution::Normal { mean, std } => format!("{{ normal = [{mean:?}, {std:?}] }}"),
-        Distribution::LogUniform { min, max } => format!("{{ log_uniform = [{min:?}, {max:?}] }}"),
-        Distribution::TruncatedNormal { mean, std, min, max } => format!("{{ truncated_normal = [{mean:?}, {std:?}, {min:?}, {max:?}] }}"),
-    }
+    d.to_toml().to_string()
 }
 
 impl SearchSpec {

@@ -344,17 +344,21 @@ pub fn run_sweep(spec: &SweepSpec, o: &RunOptions, obs: &dyn Observer) -> Result
         return Err(Error::Content { path: parts.clone(), line: None, message: format!("no results for instance positions {next}..{}; run again with --resume", ids.len()) });
     }
     let metrics_path = dir.join("metrics.csv");
-    let mut unreadable: Option<Error> = None;
+    // The part that could not be opened, if that is what failed (else the write failed).
+    let mut unreadable: Option<PathBuf> = None;
     write_atomic_with(&metrics_path, |w| {
         w.write_all(csv_line(&header(spec)).as_bytes())?;
         for &(a, b) in &parts_now {
             let p = part_path(a, b);
-            let mut f = std::fs::File::open(&p).inspect_err(|e| unreadable = Some(Error::io("read", &p)(std::io::Error::new(e.kind(), e.to_string()))))?;
+            let mut f = std::fs::File::open(&p).inspect_err(|_| unreadable = Some(p.clone()))?;
             std::io::copy(&mut f, w)?;
         }
         Ok(())
     })
-    .map_err(|e| unreadable.take().unwrap_or_else(|| Error::io("write", &metrics_path)(e)))?;
+    .map_err(|e| match unreadable.take() {
+        Some(p) => Error::io("read", p)(e),
+        None => Error::io("write", &metrics_path)(e),
+    })?;
     let wall = started.elapsed().as_secs_f64();
     let context = format!(
         "backend {} ({}), precision {}; step {:.4e} s x {} steps, {}; shard {}/{}; wall time of this session {:.2} s ({} chunks run, {} resumed from disk)",

@@ -264,6 +264,21 @@ impl Truncation {
     }
 }
 
+impl Distribution {
+    /// As the TOML value a sweep file writes it (`{ uniform = [min, max] }`, ...): the one form
+    /// `flexsweep` writes distributions in (`best.toml`, `search.md`).
+    pub fn to_toml(&self) -> toml::Value {
+        let (name, args): (&str, &[f64]) = match self {
+            Distribution::Uniform { min, max } => ("uniform", &[*min, *max]),
+            Distribution::Normal { mean, std } => ("normal", &[*mean, *std]),
+            Distribution::LogUniform { min, max } => ("log_uniform", &[*min, *max]),
+            Distribution::TruncatedNormal { mean, std, min, max } => ("truncated_normal", &[*mean, *std, *min, *max]),
+        };
+        let args = toml::Value::Array(args.iter().map(|x| toml::Value::Float(*x)).collect());
+        toml::Value::Table(toml::Table::from_iter([(name.to_string(), args)]))
+    }
+}
+
 /// How the samples of a random block are drawn.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Method {
