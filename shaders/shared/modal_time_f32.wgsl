@@ -1,9 +1,11 @@
 // Modal kernel, f32: the time functions rho(t) and the noise sine. On the grid: recurrences in the
 // state, resynchronised afresh every TIME_RESYNC_STEPS steps (a recurrence alone would drift by
-// n ulp over 1e5 steps; afresh at every step costs the portable exp and sin twice per step, ~25 %
-// of the f32 kernel on lavapipe). Sub-steps: afresh with the portable exp/sin.
+// n ulp over 1e5 steps; afresh at every step costs the portable exp and sin twice per step: the
+// CPU backend's f32 modal run is 1.24x faster this way). On lavapipe it is no faster: llvmpipe
+// runs the resync branch's exp/sin under a mask at every step, taken or not. Sub-steps: afresh
+// with the portable exp/sin.
 // Mirror: `grid_time_functions`, `advance_grid_time_functions`, `sub_time_functions` in
-// src/scheme/modal/step.rs, `Real::TIME_FUNCTIONS_AFRESH = true`.
+// src/scheme/modal/time.rs, `Real::TIME_FUNCTIONS_AFRESH = true`.
 
 fn grid_time_functions(n: u32) -> vec2<real> {
     return vec2<real>(pr[P_RHO_INF] + pr[P_RHO_SPAN] * st[S_RHO_P], pr[P_SINE_AMP] * st[S_SINE_S]);
