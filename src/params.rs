@@ -44,7 +44,11 @@ fn non_negative(field: &str, value: f64) -> Result<(), ParamError> {
 }
 
 fn within(field: &str, value: f64, lo: f64, hi: f64) -> Result<(), ParamError> {
-    check(field, value, value >= lo && value <= hi, &format!("must be in [{}, {}]", shown(lo), shown(hi)))
+    // The message is built only on failure: every instance of a sweep passes through here.
+    if value >= lo && value <= hi && value.is_finite() {
+        return Ok(());
+    }
+    check(field, value, false, &format!("must be in [{}, {}]", shown(lo), shown(hi)))
 }
 
 /// Accepted ranges of l (m), r (m), EI (N m^2), rho_m (kg/m), I_h (kg m^2): from a 1 mm beam to a
