@@ -183,6 +183,8 @@ struct Solved {
     e_m: real,
     clamped: bool,
     k_law: real,
+    anchor_u: real,
+    anchor_at: real,
 }
 
 // One affine set (see src/scheme/modal/layout.rs), loaded with constant indices.
@@ -207,7 +209,7 @@ fn affine_sub(zoh: bool) -> Affine {
                   select(f.kappa_aef, z.kappa_aef, zoh), select(f.kappa_adf, z.kappa_adf, zoh), select(f.kappa_azt, z.kappa_azt, zoh));
 }
 
-fn solve_torque(aff: Affine, pred: vec3<real>, rho: real, nu: real, integral: real, em_prev: real, hh: real, tau_start: real) -> Solved {
+fn solve_torque(aff: Affine, pred: vec3<real>, rho: real, nu: real, integral: real, em_prev: real, hh: real, tau_start: real, anchor_u0: real, anchor_at0: real) -> Solved {
     let one = real(1.0);
     let half = real(0.5);
     let es = pred.x;
@@ -229,6 +231,8 @@ fn solve_torque(aff: Affine, pred: vec3<real>, rho: real, nu: real, integral: re
     let offset = k1 * em_free + c0;
     var clamped = false;
     var k_law = kp;
+    var anchor_u = anchor_u0;
+    var anchor_at = anchor_at0;
     var tau: real;
     if (path_taken(BARRIER_PATH, kb > real(0.0))) {
         let gamma = kb / rho;
@@ -256,7 +260,10 @@ fn solve_torque(aff: Affine, pred: vec3<real>, rho: real, nu: real, integral: re
             let six = real(6.0);
             for (var it = 0u; it < NEWTON_MAX_ITER; it = it + 1u) {
                 let uu = (em_free + e1 * t) / rho;
-                let at = atanh_portable(uu);
+                let an = atanh_anchored(uu, anchor_u, anchor_at);
+                let at = an.at;
+                anchor_u = an.anchor_u;
+                anchor_at = an.anchor_at;
                 let inv_q = one / ((one - uu) * (one + uu));
                 d_barrier = (one + real(2.0) * uu * at) * inv_q * inv_q;
                 let r = slope * t + offset + gamma * at * inv_q;
@@ -298,7 +305,7 @@ fn solve_torque(aff: Affine, pred: vec3<real>, rho: real, nu: real, integral: re
     }
     let e_m = em_free + e1 * tau;
     let f = -(aff.kappa * zs) - aff.kappa_azt * tau;
-    return Solved(tau, f, e_m, clamped, k_law);
+    return Solved(tau, f, e_m, clamped, k_law, anchor_u, anchor_at);
 }
 
 struct Command {
@@ -394,6 +401,8 @@ fn advance_step(n: u32) -> StepOut {
     var em_s = st[S_EM_PREV];
     var k_s = st[S_K_LAW];
     var int_s = st[S_INTEGRAL];
+    var anchor_u_s = st[S_ATANH_U];
+    var anchor_at_s = st[S_ATANH_AT];
     for (var attempt = 0u; attempt < 2u; attempt = attempt + 1u) {
         for (var k = 0u; k < MODE_SLOTS; k = k + 1u) {
             x[k] = x_save[k];
@@ -410,6 +419,8 @@ fn advance_step(n: u32) -> StepOut {
         em_s = st[S_EM_PREV];
         k_s = st[S_K_LAW];
         int_s = st[S_INTEGRAL];
+        anchor_u_s = st[S_ATANH_U];
+        anchor_at_s = st[S_ATANH_AT];
         var redo = false;
         for (var j = 0u; j < nsub; j = j + 1u) {
             var rho_j = rho1;
@@ -437,7 +448,7 @@ fn advance_step(n: u32) -> StepOut {
                 if (sub) {
                     aff = affine_sub(zoh);
                 }
-                let sv = solve_torque(aff, pred, rho_j, nu_j, int_s, em_s, hh, out.tau);
+                let sv = solve_torque(aff, pred, rho_j, nu_j, int_s, em_s, hh, out.tau, anchor_u_s, anchor_at_s);
                 if (!sub && sv.k_law > pr[P_K_STIFF]) {
                     redo = true;
                     break;
@@ -451,6 +462,8 @@ fn advance_step(n: u32) -> StepOut {
                 out = StepOut(false, peak, sv.tau, sv.tau, sv.f, out.clamped || sv.clamped, rho1, o);
                 em_s = sv.e_m;
                 k_s = sv.k_law;
+                anchor_u_s = sv.anchor_u;
+                anchor_at_s = sv.anchor_at;
             }
         }
         if (!redo) {
@@ -473,6 +486,8 @@ fn advance_step(n: u32) -> StepOut {
     st[S_K_LAW] = k_s;
     st[S_INTEGRAL] = int_s;
     st[S_EM_PREV] = em_s;
+    st[S_ATANH_U] = anchor_u_s;
+    st[S_ATANH_AT] = anchor_at_s;
     return out;
 }
 

@@ -18,20 +18,31 @@ pub fn rho(env: &Envelope, t: f64) -> f64 {
 /// `log` is unreliable, DESIGN.md §4) and this mirror compute it the same way.
 ///
 /// Half-argument reduction `atanh(x) = 2 atanh(x / (1 + sqrt((1 - x)(1 + x))))` until `|x| < 1/8`,
-/// then the odd Taylor series to `x^23` (truncation < (1/8)^25 / 25 < 1e-23, below f64 round-off).
-/// `(1 - x)(1 + x)` instead of `1 - x^2` keeps the reduction accurate near `|x| = 1`.
+/// then [`atanh_series`]. `(1 - x)(1 + x)` instead of `1 - x^2` keeps the reduction accurate near
+/// `|x| = 1`.
 pub fn atanh<R: Real>(x: R) -> R {
     let one = R::one();
     let mut y = x;
     let mut scale = one;
     // At most ~8 halvings for |x| <= 1 - 1e-7; 12 bounds the loop for the clamped range.
     for _ in 0..12 {
-        if y.abs() < R::from_f64(0.125) {
+        if y.abs() < R::from_f64(SERIES_REACH) {
             break;
         }
         y = y / (one + ((one - y) * (one + y)).sqrt());
         scale = scale * R::from_f64(2.0);
     }
+    scale * atanh_series(y)
+}
+
+/// Where [`atanh_series`] is exact to round-off: `|y| < 1/8`.
+pub const SERIES_REACH: f64 = 0.125;
+
+/// `atanh(y)` for `|y| < 1/8`: the odd Taylor series to `y^23` (truncation < (1/8)^24 / 25 < 1e-23
+/// relative, below f64 round-off), in Horner form. Each coefficient is `1 / k` rounded once to the
+/// precision (`R::from_f64(1.0 / k)`; the WGSL writes `real(1.0 / k.0)` in abstract float).
+#[inline]
+pub fn atanh_series<R: Real>(y: R) -> R {
     let y2 = y * y;
     // Horner form of y (1 + y2/3 + y2^2/5 + ... + y2^11/23).
     let mut s = R::from_f64(1.0 / 23.0);
@@ -40,7 +51,50 @@ pub fn atanh<R: Real>(x: R) -> R {
         s = s * y2 + R::from_f64(1.0 / k);
         k -= 2.0;
     }
-    scale * y * s
+    y * s
+}
+
+/// `w = tanh(atanh(u) - atanh(a)) = (u - a) / (1 - u a)` for `|u|, |a| < 1`, so that
+/// `atanh(u) = atanh(a) + atanh(w)`: the step of a warm-started atanh from an anchor `a` whose atanh
+/// is known. The denominator is written `(1 - a) + a (1 - u)` (a >= 0) or `(1 + a) - a (1 + u)`
+/// (a < 0): both terms then have one sign and `1 -+ a`, `1 -+ u` are exact near the poles, so `w`
+/// keeps a few ulp of relative accuracy even where `u a` is within 1e-6 of 1 (the barrier's clamp),
+/// where `1 - u a` would lose half the digits in f64 and all of them in f32.
+#[inline]
+pub fn anchor_step<R: Real>(u: R, a: R) -> R {
+    let one = R::one();
+    let den = if a >= R::zero() { (one - a) + a * (one - u) } else { (one + a) - a * (one + u) };
+    (u - a) / den
+}
+
+/// The anchor of a warm-started atanh: a ratio `u` and its [`atanh`] (both 0 at the start).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AtanhAnchor<R> {
+    pub u: R,
+    pub at: R,
+}
+
+impl<R: Real> AtanhAnchor<R> {
+    pub fn origin() -> Self {
+        AtanhAnchor { u: R::zero(), at: R::zero() }
+    }
+}
+
+/// `atanh(u)` warm-started from `anchor`: `anchor.at + atanh_series(w)` with `w` the
+/// [`anchor_step`] when `|w| < 1/8` (one division and the series instead of up to 12 square roots
+/// and divisions); else the full [`atanh`], and `u` becomes the anchor. The anchor moves only on a
+/// full evaluation, so every value is one full atanh plus one series away: no round-off
+/// accumulates along a run (an error of a few ulp of `atanh(u)`, as the full evaluation).
+#[inline]
+pub fn atanh_anchored<R: Real>(u: R, anchor: &mut AtanhAnchor<R>) -> R {
+    let w = anchor_step(u, anchor.u);
+    if w.abs() < R::from_f64(SERIES_REACH) {
+        anchor.at + atanh_series(w)
+    } else {
+        let at = atanh(u);
+        *anchor = AtanhAnchor { u, at };
+        at
+    }
 }
 
 /// The transformed error and the barrier factor of the proposed law, from the measured error.
@@ -100,6 +154,47 @@ mod tests {
             let x = i as f32 / 100.0;
             let want = (x as f64).atanh();
             assert!(((atanh(x) as f64) - want).abs() <= 2e-6 * want.abs() + 1e-7 / (1.0 - (x * x) as f64));
+        }
+    }
+
+    #[test]
+    fn anchored_atanh_matches_the_full_one_and_moves_only_when_far() {
+        // Walks u over (-1, 1) and back in steps of every size, as a solve does between steps, and
+        // to the clamp 1 - 1e-6: each anchored value within a few ulp of atanh(u) (round-off of
+        // the full evaluation plus the series' own, relative to atanh(u), plus the conditioning
+        // 1/(1 - u^2) times an ulp of u).
+        fn walk<R: Real>(eps: f64, steps: &[f64]) -> usize {
+            let mut anchor = AtanhAnchor::<R>::origin();
+            let mut full = 0;
+            let mut u = 0.0f64;
+            for (i, &du) in steps.iter().cycle().take(20000).enumerate() {
+                let sign = if (i / 997) % 2 == 0 { 1.0 } else { -1.0 };
+                u = (u + sign * du).clamp(-(1.0 - 1e-6), 1.0 - 1e-6);
+                let ur = R::from_f64(u);
+                let before = anchor;
+                let got = atanh_anchored(ur, &mut anchor).to_f64();
+                if anchor != before {
+                    full += 1;
+                    assert_eq!(anchor.u, ur, "a full evaluation anchors at u");
+                }
+                let x = ur.to_f64();
+                let want = x.atanh();
+                let tol = 8.0 * eps * want.abs() + 4.0 * eps / (1.0 - x * x);
+                assert!((got - want).abs() <= tol, "u={x}: {got} vs {want}");
+            }
+            full
+        }
+        let steps = [1e-9, 3e-4, 0.01, 0.07, 1e-6, 0.2];
+        let full64 = walk::<f64>(f64::EPSILON, &steps);
+        let full32 = walk::<f32>(f32::EPSILON as f64, &steps);
+        // Most evaluations are warm (steps mostly below the series' reach): the anchor moves on a
+        // minority of them.
+        assert!(full64 < 20000 / 3 && full32 < 20000 / 3, "full evaluations {full64} / {full32}");
+        // Across zero and at the poles, both denominators' forms.
+        for (u, a) in [(0.3f64, -0.2), (-0.999999, -0.9999), (0.999999, 0.99995), (-0.5, 0.4)] {
+            let w = anchor_step(u, a);
+            let want = (u.atanh() - a.atanh()).tanh();
+            assert!((w - want).abs() <= 1e-9 * want.abs(), "u={u} a={a}: {w} vs {want}");
         }
     }
 

@@ -7,6 +7,7 @@
 
 use crate::real::Real;
 
+pub mod lanes;
 pub mod registry;
 pub use registry::{metric, Format, MetricDef, Over, Ranked, Tolerance, METRICS, METRIC_COUNT};
 

@@ -24,10 +24,14 @@
 
 use super::layout::{p, s};
 use super::step::{
-    advance_step_from, affine_at, delayed_torque, explicit_command, initial_sample, metric_config, outputs, record_sample, solve_torque, step_knowns, Knowns, Solved, StepOut, MAX_SLOTS,
+    advance_step_from, delayed_torque, explicit_command, initial_sample, metric_config, outputs, record_sample, record_trajectory, step_knowns, Knowns, StepOut, MAX_SLOTS,
 };
+use super::lanes_solve::{solve_torque_lanes, SolveConstants, SolveInputs};
 use super::ModalSetup;
-use crate::metrics::slot;
+use crate::metrics::lanes::{Baseline, ConfigLanes, MetricLanes, MetricsIsa, SampleLanes};
+#[cfg(target_arch = "x86_64")]
+use crate::metrics::lanes::{Avx2, Avx512};
+use crate::metrics::{slot, MetricConfig};
 use crate::real::Real;
 use crate::scheme::layout::NO_TRAJECTORY;
 use crate::scheme::mirror::{param_row, InstanceState};
@@ -143,7 +147,7 @@ pub type LaneResult<R> = ([R; slot::COUNT], Option<(usize, Vec<R>)>);
 
 /// Runs the instances `ks` (at most `W`) of the batch in lockstep, samples 0..=steps.
 #[inline(always)]
-fn run_group<R: Real, const W: usize>(batch: &KernelBatch, ks: &[usize], samples: usize) -> Vec<LaneResult<R>> {
+fn run_group<R: Real, const W: usize, I: MetricsIsa>(batch: &KernelBatch, ks: &[usize], samples: usize) -> Vec<LaneResult<R>> {
     let setup: ModalSetup = batch.setup;
     let slots = setup.slots;
     let uw = setup.uparam_count();
@@ -170,6 +174,7 @@ fn run_group<R: Real, const W: usize>(batch: &KernelBatch, ks: &[usize], samples
         }
     }
     let cfgs: Vec<_> = lanes.iter().map(|lane| metric_config(&lane.pr, &setup)).collect();
+    let solve_k = SolveConstants::<R, W>::gather(&lanes.iter().map(|lane| &lane.pr[..]).collect::<Vec<_>>());
     let mut x: Modal<R, W> = [[R::zero(); W]; MAX_SLOTS];
     let mut v: Modal<R, W> = [[R::zero(); W]; MAX_SLOTS];
 
@@ -187,7 +192,23 @@ fn run_group<R: Real, const W: usize>(batch: &KernelBatch, ks: &[usize], samples
         }
     }
 
+    let mut mets: MetricLanes<R, W> = [[R::zero(); W]; slot::COUNT];
+    for (l, lane) in lanes.iter().enumerate() {
+        for (k, row) in mets.iter_mut().enumerate() {
+            row[l] = lane.st.metrics[k];
+        }
+    }
+    let lane_col = |f: &dyn Fn(&MetricConfig<R>) -> R| -> [R; W] { std::array::from_fn(|l| cfgs.get(l).map_or(R::one(), f)) };
+    let metric_cfg = ConfigLanes {
+        dt: lane_col(&|c| c.dt),
+        settle_tol: lane_col(&|c| c.settle_tol),
+        theta_d: lane_col(&|c| c.theta_d),
+        tip_bound: lane_col(&|c| c.tip_bound),
+        last_step: setup.steps,
+        residual_start: setup.residual_start,
+    };
     let zero_w = [R::zero(); W];
+    let solve_zero = SolveInputs { solve: [false; W], e_pred: zero_w, edot_pred: zero_w, z_pred: zero_w, rho: zero_w, nu: zero_w, integral: zero_w, em_prev: zero_w, tau_start: zero_w, anchor_u: zero_w, anchor_at: zero_w };
     for n in 1..=setup.steps {
         if !lanes.iter().any(|lane| lane.active) {
             break;
@@ -219,24 +240,29 @@ fn run_group<R: Real, const W: usize>(batch: &KernelBatch, ks: &[usize], samples
         let delayed: [bool; W] = std::array::from_fn(|l| pass[l] == Pass::Delayed);
         let (pe, ped, pz) = propagate_lanes(&coef, &mut x, &mut v, slots, &delayed, &tau_start, &f_start, &tau_end_known, &tail0, &tail1);
 
-        // End values, lane by lane: the mirror's implicit solve, or the delayed tip force. (A
-        // masked solve across lanes was tried: same results, no faster; see the module docs.)
-        let (mut tau_end, mut f_end) = (zero_w, zero_w);
-        let mut solved: [Option<Solved<R>>; W] = [None; W];
+        // End values: the implicit solve across the lanes (`lanes_solve`), or the delayed tip force.
+        let mut inp = SolveInputs { solve: std::array::from_fn(|l| pass[l] == Pass::Solve), e_pred: pe, edot_pred: ped, z_pred: pz, ..solve_zero };
         for (l, lane) in lanes.iter().enumerate() {
-            let Some(kn) = kns[l] else { continue };
+            if let (Some(kn), true) = (kns[l], inp.solve[l]) {
+                let st = &lane.st.state;
+                inp.rho[l] = kn.rho1;
+                inp.nu[l] = kn.nu1;
+                inp.integral[l] = st[s::INTEGRAL];
+                inp.em_prev[l] = st[s::EM_PREV];
+                inp.tau_start[l] = kn.tau_start;
+                inp.anchor_u[l] = st[s::ATANH_U];
+                inp.anchor_at[l] = st[s::ATANH_AT];
+            }
+        }
+        let sv = solve_torque_lanes(&solve_k, &inp);
+        let (mut tau_end, mut f_end) = (zero_w, zero_w);
+        for (l, lane) in lanes.iter().enumerate() {
             match pass[l] {
                 Pass::Delayed => f_end[l] = -(lane.pr[p::SET_FOH + p::A_KAPPA] * pz[l]),
+                Pass::Solve if sv.k_law[l] > lane.pr[p::K_STIFF] => pass[l] = Pass::Stiff, // stiff at the end: redone in sub-steps
                 Pass::Solve => {
-                    let st = &lane.st.state;
-                    let sv = solve_torque(&lane.pr, affine_at(&lane.pr, p::SET_FOH), (pe[l], ped[l], pz[l]), kn.rho1, kn.nu1, st[s::INTEGRAL], st[s::EM_PREV], lane.pr[p::DT], kn.tau_start);
-                    if sv.k_law > lane.pr[p::K_STIFF] {
-                        pass[l] = Pass::Stiff; // stiff at the end: redone in sub-steps
-                    } else {
-                        tau_end[l] = sv.tau;
-                        f_end[l] = sv.f;
-                        solved[l] = Some(sv);
-                    }
+                    tau_end[l] = sv.tau[l];
+                    f_end[l] = sv.f[l];
                 }
                 Pass::Stiff | Pass::Idle => {}
             }
@@ -263,11 +289,13 @@ fn run_group<R: Real, const W: usize>(batch: &KernelBatch, ks: &[usize], samples
         }
 
         let (oe, oed, ow) = outputs_lanes(&coef, &x, &v, slots);
+        let mut outs = [StepOut { sub_peak: R::zero(), tau: R::zero(), tau_left: R::zero(), f: R::zero(), clamped: false, rho: R::one() }; W];
+        let mut live = [false; W];
         for (l, lane) in lanes.iter_mut().enumerate() {
             let Some(kn) = kns[l] else { continue };
             let pr = &lane.pr;
             let st = &mut lane.st.state;
-            let out = match pass[l] {
+            outs[l] = match pass[l] {
                 Pass::Stiff => stiff_out[l].expect("a stiff lane ran the mirror"),
                 Pass::Delayed => {
                     let em1 = oe[l] + kn.nu1;
@@ -284,19 +312,49 @@ fn run_group<R: Real, const W: usize>(batch: &KernelBatch, ks: &[usize], samples
                     StepOut { sub_peak: R::zero(), tau: tau_right, tau_left, f: f_end[l], clamped, rho: kn.rho1 }
                 }
                 Pass::Solve => {
-                    let sv = solved[l].expect("a solved lane has its torque");
-                    let int_s = st[s::INTEGRAL] + pr[p::DT] * half * (st[s::EM_PREV] + sv.e_m);
-                    st[s::TAU] = sv.tau;
-                    st[s::F] = sv.f;
-                    st[s::K_LAW] = sv.k_law;
+                    let int_s = st[s::INTEGRAL] + pr[p::DT] * half * (st[s::EM_PREV] + sv.e_m[l]);
+                    st[s::TAU] = sv.tau[l];
+                    st[s::F] = sv.f[l];
+                    st[s::K_LAW] = sv.k_law[l];
                     st[s::INTEGRAL] = int_s;
-                    st[s::EM_PREV] = sv.e_m;
-                    StepOut { sub_peak: R::zero(), tau: sv.tau, tau_left: sv.tau, f: sv.f, clamped: sv.clamped, rho: kn.rho1 }
+                    st[s::EM_PREV] = sv.e_m[l];
+                    st[s::ATANH_U] = sv.anchor_u[l];
+                    st[s::ATANH_AT] = sv.anchor_at[l];
+                    StepOut { sub_peak: R::zero(), tau: sv.tau[l], tau_left: sv.tau[l], f: sv.f[l], clamped: sv.clamped[l], rho: kn.rho1 }
                 }
                 Pass::Idle => continue,
             };
-            lane.active = record_sample(pr, lane.ur, &mut lane.st.metrics, &cfgs[l], setup.decimate, n, &out, (oe[l], oed[l], ow[l]), lane.traj.as_deref_mut());
-            if !lane.active {
+            live[l] = true;
+        }
+        // The mirror's record_sample across the lanes: sub-step peaks, the accumulator, then the
+        // captured trajectories lane by lane.
+        for l in 0..W {
+            if live[l] {
+                mets[slot::MAX_E_OVER_RHO][l] = mets[slot::MAX_E_OVER_RHO][l].max(outs[l].sub_peak);
+            }
+        }
+        let t_n: [R; W] = std::array::from_fn(|l| R::from_f64(n as f64) * metric_cfg.dt[l]);
+        let sample = SampleLanes {
+            t: t_n,
+            e: oe,
+            rho: std::array::from_fn(|l| outs[l].rho),
+            w_tip: ow,
+            tau: std::array::from_fn(|l| outs[l].tau),
+            tau_left: std::array::from_fn(|l| outs[l].tau_left),
+            f: std::array::from_fn(|l| outs[l].f),
+            clamped: std::array::from_fn(|l| outs[l].clamped),
+        };
+        let still = I::update(&mut mets, &sample, &metric_cfg, n, live);
+        for (l, lane) in lanes.iter_mut().enumerate() {
+            if !live[l] {
+                continue;
+            }
+            lane.active = still[l];
+            if still[l] {
+                if lane.traj.is_some() {
+                    record_trajectory(&lane.pr, lane.ur, setup.decimate, n, &outs[l], (oe[l], oed[l], ow[l]), lane.traj.as_deref_mut());
+                }
+            } else {
                 // Frozen (diverged): keep its lanes finite for the rest of the group.
                 for k in 0..slots {
                     x[k][l] = R::zero();
@@ -305,19 +363,24 @@ fn run_group<R: Real, const W: usize>(batch: &KernelBatch, ks: &[usize], samples
             }
         }
     }
+    for (l, lane) in lanes.iter_mut().enumerate() {
+        for (k, row) in mets.iter().enumerate() {
+            lane.st.metrics[k] = row[l];
+        }
+    }
     lanes.into_iter().map(|lane| (lane.st.metrics, lane.traj.map(|t| (lane.traj_slot as usize, t)))).collect()
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
 fn run_group_avx512<R: Real, const W: usize>(batch: &KernelBatch, ks: &[usize], samples: usize) -> Vec<LaneResult<R>> {
-    run_group::<R, W>(batch, ks, samples)
+    run_group::<R, W, Avx512>(batch, ks, samples)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 fn run_group_avx2<R: Real, const W: usize>(batch: &KernelBatch, ks: &[usize], samples: usize) -> Vec<LaneResult<R>> {
-    run_group::<R, W>(batch, ks, samples)
+    run_group::<R, W, Avx2>(batch, ks, samples)
 }
 
 /// The instruction set the lane engine runs with on this CPU (`AVX-512`, `AVX2+FMA`, `baseline`).
@@ -347,5 +410,5 @@ pub fn run_lane_group<R: Real, const W: usize>(batch: &KernelBatch, ks: &[usize]
             _ => {}
         }
     }
-    run_group::<R, W>(batch, ks, samples)
+    run_group::<R, W, Baseline>(batch, ks, samples)
 }

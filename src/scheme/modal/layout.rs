@@ -150,9 +150,13 @@ pub mod s {
     pub const RHO_P: usize = 5;
     pub const SINE_C: usize = 6;
     pub const SINE_S: usize = 7;
+    /// The anchor of the torque solve's warm-started atanh (`envelope::atanh_anchored`): a ratio
+    /// e/rho and its atanh, both 0 at the start.
+    pub const ATANH_U: usize = 8;
+    pub const ATANH_AT: usize = 9;
     /// First modal coordinate; `slots` coordinates follow, then `slots` velocities. Mode 0 is the
     /// rigid mode, in the units of e (rad): its coordinate is the rigid part of e.
-    pub const X0: usize = 8;
+    pub const X0: usize = 10;
     pub const fn count(slots: usize) -> usize {
         X0 + 2 * slots
     }
@@ -186,7 +190,7 @@ pub fn wgsl_constants(slots: usize) -> String {
         ("U_DELAY_M", u::DELAY_M), ("U_DELAY_ON", u::DELAY_ON), ("U_TRAJ_SLOT", u::TRAJ_SLOT),
         ("U_SUBSTEPS", u::SUBSTEPS), ("U_SWITCH_STEP", u::SWITCH_STEP), ("U_COUNT", u::COUNT),
         ("S_INTEGRAL", s::INTEGRAL), ("S_EM_PREV", s::EM_PREV), ("S_TAU", s::TAU), ("S_F", s::F),
-        ("S_K_LAW", s::K_LAW), ("S_RHO_P", s::RHO_P), ("S_SINE_C", s::SINE_C), ("S_SINE_S", s::SINE_S),
+        ("S_K_LAW", s::K_LAW), ("S_RHO_P", s::RHO_P), ("S_SINE_C", s::SINE_C), ("S_SINE_S", s::SINE_S), ("S_ATANH_U", s::ATANH_U), ("S_ATANH_AT", s::ATANH_AT),
         ("S_X0", s::X0), ("MODE_SLOTS", slots),
     ] {
         c(name, v);

@@ -8,6 +8,7 @@
 //! `lanes.rs` runs the same operations on many instances per core at once (the CPU backend).
 
 pub mod lanes;
+pub mod lanes_solve;
 pub mod layout;
 pub mod modes;
 pub mod prepare;

@@ -38,7 +38,7 @@ use super::layout::{p, s, u};
 pub use super::time::{advance_grid_time_functions, grid_time_functions, sub_time_functions, TIME_RESYNC_STEPS};
 use super::ModalSetup;
 use crate::control::torque_rest;
-use crate::envelope::atanh;
+use crate::envelope::{atanh_anchored, AtanhAnchor};
 use crate::metrics::{metrics_update, slot, MetricConfig, Sample};
 use crate::noise::random_noise;
 use crate::real::Real;
@@ -175,6 +175,8 @@ pub struct Solved<R> {
     pub clamped: bool,
     /// Law stiffness at the end, N m/rad.
     pub k_law: R,
+    /// The warm-started atanh's anchor after the solve (the state's next one).
+    pub anchor: AtanhAnchor<R>,
 }
 
 /// One affine set of the parameter table (see `layout::p::AFFINE_WIDTH`).
@@ -202,7 +204,9 @@ pub fn affine_sub<R: Real>(pr: &[R], zoh: bool) -> Affine<R> {
 
 /// Solves the end-of-step torque of an undelayed step from the predictions (e*, e_t*, z*), the
 /// affine set at `aff`, the envelope `rho` and noise `nu` at the end, the integral and measured
-/// error at the start, the (sub-)step `hh`, and the start torque (the initial guess).
+/// error at the start, the (sub-)step `hh`, the start torque (the initial guess) and the anchor of
+/// the warm-started atanh ([`atanh_anchored`]: one division per evaluation where the ratio moved
+/// less than the series' reach since the anchor, which between steps it nearly always has).
 ///
 /// The unknown is the torque itself (its residual has no large cancelling terms, so it comes out
 /// to relative round-off even where the torque is tiny against `rho / E1`): with
@@ -211,7 +215,7 @@ pub fn affine_sub<R: Real>(pr: &[R], zoh: bool) -> Affine<R> {
 /// `C = k_rate D0 + k_i (I + hh/2 e_m,prev)`, `gamma = k_b / rho`) is strictly increasing; its root
 /// lies where |u| < 1 - delta unless R has one sign there, and then the clamped law decides.
 #[allow(clippy::too_many_arguments)]
-pub fn solve_torque<R: Real>(pr: &[R], aff: Affine<R>, pred: (R, R, R), rho: R, nu: R, integral: R, em_prev: R, hh: R, tau_start: R) -> Solved<R> {
+pub fn solve_torque<R: Real>(pr: &[R], aff: Affine<R>, pred: (R, R, R), rho: R, nu: R, integral: R, em_prev: R, hh: R, tau_start: R, anchor: AtanhAnchor<R>) -> Solved<R> {
     let one = R::one();
     let half = R::from_f64(0.5);
     let (es, eds, zs) = pred;
@@ -229,6 +233,7 @@ pub fn solve_torque<R: Real>(pr: &[R], aff: Affine<R>, pred: (R, R, R), rho: R, 
     let offset = k1 * em_free + c0;
     let mut clamped = false;
     let mut k_law = kp;
+    let mut anchor = anchor;
     let tau;
     if kb > R::zero() {
         let gamma = kb / rho;
@@ -255,7 +260,7 @@ pub fn solve_torque<R: Real>(pr: &[R], aff: Affine<R>, pred: (R, R, R), rho: R, 
             let (two, three, six) = (R::from_f64(2.0), R::from_f64(3.0), R::from_f64(6.0));
             for _ in 0..NEWTON_MAX_ITER {
                 let uu = (em_free + e1 * t) / rho;
-                let at = atanh(uu);
+                let at = atanh_anchored(uu, &mut anchor);
                 let inv_q = one / ((one - uu) * (one + uu));
                 d_barrier = (one + R::from_f64(2.0) * uu * at) * inv_q * inv_q;
                 let r = slope * t + offset + gamma * at * inv_q;
@@ -301,7 +306,7 @@ pub fn solve_torque<R: Real>(pr: &[R], aff: Affine<R>, pred: (R, R, R), rho: R, 
     }
     let e_m = em_free + e1 * tau;
     let f = -(aff.kappa * zs) - aff.kappa_azt * tau;
-    Solved { tau, f, e_m, clamped, k_law }
+    Solved { tau, f, e_m, clamped, k_law, anchor }
 }
 
 /// The commanded torque at a sample from the measured error, the envelope, the integral and e_t
@@ -371,7 +376,9 @@ pub struct Knowns<R> {
 
 /// The first part of [`advance_step`]: advances the f64 grid recurrences and returns what the
 /// step knows before it propagates.
-#[inline]
+// Always inlined: the lane engine calls it per lane and step, and a call returns the 80-byte
+// `Knowns` through memory that the caller then copies (a store-forwarding stall, 5 % of a sweep).
+#[inline(always)]
 pub fn step_knowns<R: Real>(pr: &[R], ur: &[u32], st: &mut [R], ring: &[R], n: u32) -> Knowns<R> {
     let rec0 = [st[s::RHO_P], st[s::SINE_C], st[s::SINE_S]];
     advance_grid_time_functions(pr, st, n);
@@ -417,6 +424,7 @@ pub fn advance_step_from<R: Real>(pr: &[R], ur: &[u32], st: &mut [R], ring: &mut
     let mut v = [R::zero(); MAX_SLOTS];
     let mut out = StepOut { sub_peak: R::zero(), tau: tau_start, tau_left: tau_start, f: st[s::F], clamped: false, rho: rho1 };
     let (mut em_s, mut k_s, mut int_s) = (st[s::EM_PREV], st[s::K_LAW], st[s::INTEGRAL]);
+    let mut anchor_s = state_anchor(st);
     for _attempt in 0..2 {
         x[..slots].copy_from_slice(&st[s::X0..s::X0 + slots]);
         v[..slots].copy_from_slice(&st[s::X0 + slots..s::X0 + 2 * slots]);
@@ -427,6 +435,7 @@ pub fn advance_step_from<R: Real>(pr: &[R], ur: &[u32], st: &mut [R], ring: &mut
         em_s = st[s::EM_PREV];
         k_s = st[s::K_LAW];
         int_s = st[s::INTEGRAL];
+        anchor_s = state_anchor(st);
         let mut redo = false;
         for j in 0..nsub {
             // The last (or only) sub-step ends on the grid: the sample's own time functions.
@@ -453,7 +462,7 @@ pub fn advance_step_from<R: Real>(pr: &[R], ur: &[u32], st: &mut [R], ring: &mut
                 em_s = em1;
             } else {
                 let aff = if sub { affine_sub(pr, zoh) } else { affine_at(pr, p::SET_FOH) };
-                let sv = solve_torque(pr, aff, pred, rho_j, nu_j, int_s, em_s, hh, out.tau);
+                let sv = solve_torque(pr, aff, pred, rho_j, nu_j, int_s, em_s, hh, out.tau, anchor_s);
                 if !sub && sv.k_law > pr[p::K_STIFF] {
                     redo = true;
                     break;
@@ -464,6 +473,7 @@ pub fn advance_step_from<R: Real>(pr: &[R], ur: &[u32], st: &mut [R], ring: &mut
                 out = StepOut { sub_peak: peak, tau: sv.tau, tau_left: sv.tau, f: sv.f, clamped: out.clamped || sv.clamped, rho: rho1 };
                 em_s = sv.e_m;
                 k_s = sv.k_law;
+                anchor_s = sv.anchor;
             }
         }
         if !redo {
@@ -478,7 +488,20 @@ pub fn advance_step_from<R: Real>(pr: &[R], ur: &[u32], st: &mut [R], ring: &mut
     st[s::K_LAW] = k_s;
     st[s::INTEGRAL] = int_s;
     st[s::EM_PREV] = em_s;
+    set_state_anchor(st, anchor_s);
     out
+}
+
+/// The warm-started atanh's anchor held in a state row.
+#[inline]
+pub fn state_anchor<R: Real>(st: &[R]) -> AtanhAnchor<R> {
+    AtanhAnchor { u: st[s::ATANH_U], at: st[s::ATANH_AT] }
+}
+
+#[inline]
+pub fn set_state_anchor<R: Real>(st: &mut [R], anchor: AtanhAnchor<R>) {
+    st[s::ATANH_U] = anchor.u;
+    st[s::ATANH_AT] = anchor.at;
 }
 
 /// The first sample: the law at rest (explicit), the applied torque (0 when delayed).
@@ -525,7 +548,7 @@ pub fn metric_config<R: Real>(pr: &[R], setup: &ModalSetup) -> MetricConfig<R> {
 #[allow(clippy::too_many_arguments)]
 #[inline]
 pub fn record_sample<R: Real>(pr: &[R], ur: &[u32], metrics: &mut [R; slot::COUNT], cfg: &MetricConfig<R>, decimate: u32, n: u32, out: &StepOut<R>, o: (R, R, R), traj: Option<&mut [R]>) -> bool {
-    let (e, edot, w_tip) = o;
+    let (e, _, w_tip) = o;
     let t = R::from_f64(n as f64) * pr[p::DT];
     let sample = Sample { n, t, e, rho: out.rho, w_tip, tau: out.tau, tau_left: out.tau_left, f: out.f, clamped: out.clamped };
     // Peaks between samples (stiff sub-steps) count too; metrics_update keeps the verdict rule.
@@ -535,14 +558,22 @@ pub fn record_sample<R: Real>(pr: &[R], ur: &[u32], metrics: &mut [R; slot::COUN
     if !metrics_update(metrics, &sample, cfg) {
         return false;
     }
+    record_trajectory(pr, ur, decimate, n, out, o, traj);
+    true
+}
+
+/// The trajectory part of [`record_sample`]: the row of sample `n` where it is captured.
+#[inline]
+pub fn record_trajectory<R: Real>(pr: &[R], ur: &[u32], decimate: u32, n: u32, out: &StepOut<R>, o: (R, R, R), traj: Option<&mut [R]>) {
     if ur[u::TRAJ_SLOT] != NO_TRAJECTORY && n % decimate == 0 {
         if let Some(tr) = traj {
+            let (e, edot, w_tip) = o;
+            let t = R::from_f64(n as f64) * pr[p::DT];
             let base = (n / decimate) as usize * TRAJ_COLUMNS.len();
             let row = [t, e + pr[p::THETA_D], edot, e, out.rho, w_tip, out.tau, out.f];
             tr[base..base + TRAJ_COLUMNS.len()].copy_from_slice(&row);
         }
     }
-    true
 }
 
 /// Runs samples `n0..n1` (exclusive) of one instance: sample 0 from the initial state, sample n > 0

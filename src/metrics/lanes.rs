@@ -1,0 +1,202 @@
+//! [`super::metrics_update`] across the lanes of a CPU lane group (`scheme::modal::lanes`), for the
+//! samples after the first: the same operations in the same order per lane, every per-lane branch a
+//! select, so that it vectorises and stays bit for bit the scalar accumulator (`tests/lanes.rs`).
+//! The sample index is the group's own (the lanes step in lockstep), so the branches on it stay
+//! branches.
+
+use super::{slot, DIVERGED_E_RAD, DIVERGED_INPUT, PEAKS};
+use crate::real::Real;
+
+/// A group's accumulators, slot-major: `m[slot][lane]`.
+pub type MetricLanes<R, const W: usize> = [[R; W]; slot::COUNT];
+
+/// One sample of every lane (the fields of [`super::Sample`] but `n`, lane-minor).
+pub struct SampleLanes<R, const W: usize> {
+    pub t: [R; W],
+    pub e: [R; W],
+    pub rho: [R; W],
+    pub w_tip: [R; W],
+    pub tau: [R; W],
+    pub tau_left: [R; W],
+    pub f: [R; W],
+    pub clamped: [bool; W],
+}
+
+/// The per-lane part of [`super::MetricConfig`] (the sample counts are the group's).
+pub struct ConfigLanes<R, const W: usize> {
+    pub dt: [R; W],
+    pub settle_tol: [R; W],
+    pub theta_d: [R; W],
+    pub tip_bound: [R; W],
+    pub last_step: u32,
+    pub residual_start: u32,
+}
+
+#[inline(always)]
+fn sel<R: Copy>(c: bool, a: R, b: R) -> R {
+    if c {
+        a
+    } else {
+        b
+    }
+}
+
+/// `out[l] = f(l)` for every lane: one short loop per quantity, which LLVM vectorises (one loop
+/// over the lanes holding the whole update did not vectorise).
+#[inline(always)]
+fn lanes<T: Copy + Default, const W: usize>(f: impl Fn(usize) -> T) -> [T; W] {
+    let mut out = [T::default(); W];
+    for (l, o) in out.iter_mut().enumerate() {
+        *o = f(l);
+    }
+    out
+}
+
+/// [`super::refine_peak`] across the lanes, written back where `upd`.
+#[inline(always)]
+fn refine_peak_lanes<R: Real, const W: usize>(m: &mut MetricLanes<R, W>, max_slot: usize, prev: usize, x: &[R; W], n: u32, refine: bool, upd: &[bool; W]) {
+    let (p1, p2, mx) = (m[prev], m[prev + 1], m[max_slot]);
+    let two = R::from_f64(2.0);
+    let eight = R::from_f64(8.0);
+    let uniform = n >= 2 && refine;
+    let refined: [R; W] = lanes(|l| {
+        let near = uniform & (p1[l] >= p2[l]) & (p1[l] >= x[l]);
+        let curv = two * p1[l] - p2[l] - x[l];
+        let d = p2[l] - x[l];
+        let peak = p1[l] + d * d / (eight * curv);
+        sel(near & (curv > R::zero()), mx[l].max(peak), mx[l])
+    });
+    m[max_slot] = lanes(|l| sel(upd[l], refined[l].max(x[l]), mx[l]));
+    m[prev + 1] = lanes(|l| sel(upd[l], p1[l], p2[l]));
+    m[prev] = lanes(|l| sel(upd[l], x[l], p1[l]));
+}
+
+/// Folds sample `n >= 1` into the lanes where `live`; returns, per lane, whether it is still live
+/// (false where it was not, or where this sample diverged: that lane's accumulator then holds the
+/// divergence flag and time, as [`super::metrics_update`] leaves it).
+#[inline(always)]
+pub fn metrics_update_lanes<R: Real, const W: usize>(m: &mut MetricLanes<R, W>, s: &SampleLanes<R, W>, c: &ConfigLanes<R, W>, n: u32, live: [bool; W]) -> [bool; W] {
+    use slot::*;
+    debug_assert!(n >= 1, "the first sample goes through metrics_update");
+    let zero = R::zero();
+    let one = R::one();
+    let half_w = R::from_f64(0.5);
+    let bound = R::from_f64(DIVERGED_INPUT);
+    let e_bound = R::from_f64(DIVERGED_E_RAD);
+    let one_below = R::one() - R::from_f64(0.5 * R::EPSILON);
+    let last = n == c.last_step;
+    let (e, rho, w, tau, f, t, dt) = (&s.e, &s.rho, &s.w_tip, &s.tau, &s.f, &s.t, &c.dt);
+    // sample_diverged
+    let diverged: [bool; W] = lanes(|l| {
+        let e_ok = e[l].abs() < e_bound;
+        let w_ok = w[l].abs() < c.tip_bound[l];
+        let u_ok = tau[l].is_finite() & f[l].is_finite() & (tau[l].abs() < bound) & (f[l].abs() < bound);
+        !(e_ok & w_ok & u_ok)
+    });
+    let upd: [bool; W] = lanes(|l| live[l] & !diverged[l]);
+    let newly: [bool; W] = lanes(|l| live[l] & diverged[l]);
+    m[DIVERGED] = lanes(|l| sel(newly[l], one, m[DIVERGED][l]));
+    m[DIVERGED_AT] = lanes(|l| sel(newly[l], t[l], m[DIVERGED_AT][l]));
+
+    let abs_e: [R; W] = lanes(|l| e[l].abs());
+    let violation_gap: [R; W] = lanes(|l| abs_e[l] - rho[l]);
+    let settle_gap: [R; W] = lanes(|l| abs_e[l] - c.settle_tol[l]);
+    let weight: [R; W] = lanes(|l| if last { dt[l] * half_w } else { dt[l] });
+    refine_peak_lanes(m, PEAKS[0], PEAK_PREV, &lanes(|l| abs_e[l] / rho[l]), n, true, &upd);
+    refine_peak_lanes(m, PEAKS[1], PEAK_PREV + 2, &lanes(|l| e[l] + c.theta_d[l]), n, true, &upd);
+    refine_peak_lanes(m, PEAKS[2], PEAK_PREV + 4, w, n, true, &upd);
+    refine_peak_lanes(m, PEAKS[3], PEAK_PREV + 6, &lanes(|l| -w[l]), n, true, &upd);
+    refine_peak_lanes(m, PEAKS[4], PEAK_PREV + 8, &lanes(|l| tau[l].abs()), n, true, &upd);
+    refine_peak_lanes(m, PEAKS[5], PEAK_PREV + 10, &lanes(|l| f[l].abs()), n, true, &upd);
+    let (prev_v, first) = (m[PREV_VIOLATION_GAP], m[FIRST_VIOLATION]);
+    m[FIRST_VIOLATION] = lanes(|l| {
+        let crossing = t[l] - dt[l] + dt[l] * (-prev_v[l]) / (violation_gap[l] - prev_v[l]);
+        sel(upd[l] & (first[l] < zero) & (violation_gap[l] >= zero), crossing, first[l])
+    });
+    let (prev_s, settling) = (m[PREV_SETTLE_GAP], m[SETTLING_TIME]);
+    m[SETTLING_TIME] = lanes(|l| {
+        let down = t[l] - dt[l] + dt[l] * prev_s[l] / (prev_s[l] - settle_gap[l]);
+        sel(upd[l], sel(settle_gap[l] > zero, t[l], sel(prev_s[l] > zero, down, settling[l])), settling[l])
+    });
+    if n >= c.residual_start {
+        refine_peak_lanes(m, TIP_RESIDUAL, PEAK_PREV + 12, &lanes(|l| w[l].abs()), n, n >= c.residual_start + 2, &upd);
+    }
+    m[VIOLATION_TIME] = lanes(|l| sel(upd[l] & (violation_gap[l] >= zero), m[VIOLATION_TIME][l] + weight[l], m[VIOLATION_TIME][l]));
+    m[E_FINAL] = lanes(|l| sel(upd[l], e[l], m[E_FINAL][l]));
+    m[CLAMPED] = lanes(|l| sel(upd[l] & s.clamped[l], m[CLAMPED][l] + one, m[CLAMPED][l]));
+    let w_after = if last { zero } else { half_w };
+    m[EFFORT_TAU] = lanes(|l| {
+        let half = dt[l] * half_w;
+        let wa = dt[l] * w_after;
+        let tl = s.tau_left[l];
+        sel(upd[l], m[EFFORT_TAU][l] + (half * tl * tl + wa * tau[l] * tau[l]), m[EFFORT_TAU][l])
+    });
+    m[EFFORT_F] = lanes(|l| sel(upd[l], m[EFFORT_F][l] + weight[l] * f[l] * f[l], m[EFFORT_F][l]));
+    m[MAX_E_OVER_RHO] = lanes(|l| {
+        let mx = m[MAX_E_OVER_RHO][l];
+        sel(upd[l], sel(m[FIRST_VIOLATION][l] >= zero, mx.max(one), mx.min(one_below)), mx)
+    });
+    m[PREV_VIOLATION_GAP] = lanes(|l| sel(upd[l], violation_gap[l], prev_v[l]));
+    m[PREV_SETTLE_GAP] = lanes(|l| sel(upd[l], settle_gap[l], prev_s[l]));
+    m[SAMPLES] = lanes(|l| sel(upd[l], m[SAMPLES][l] + one, m[SAMPLES][l]));
+    upd
+}
+
+
+/// [`metrics_update_lanes`] compiled for one instruction set, out of line: inlined into the lane
+/// engine's one big step function it did not vectorise (LLVM built each lane's vector element by
+/// element), compiled on its own it does. The lane engine picks the copy of its own instruction set.
+pub trait MetricsIsa {
+    fn update<R: Real, const W: usize>(m: &mut MetricLanes<R, W>, s: &SampleLanes<R, W>, c: &ConfigLanes<R, W>, n: u32, live: [bool; W]) -> [bool; W];
+}
+
+/// The copy for any x86-64 or other CPU.
+pub struct Baseline;
+
+impl MetricsIsa for Baseline {
+    #[inline(never)]
+    fn update<R: Real, const W: usize>(m: &mut MetricLanes<R, W>, s: &SampleLanes<R, W>, c: &ConfigLanes<R, W>, n: u32, live: [bool; W]) -> [bool; W] {
+        metrics_update_lanes(m, s, c, n, live)
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+pub use x86::{Avx2, Avx512};
+
+#[cfg(target_arch = "x86_64")]
+mod x86 {
+    use super::*;
+
+    /// The AVX-512 copy; only called where the CPU has AVX-512F (the lane engine checks).
+    pub struct Avx512;
+    /// The AVX2 + FMA copy; only called where the CPU has both.
+    pub struct Avx2;
+
+    #[target_feature(enable = "avx512f")]
+    #[inline(never)]
+    fn update_avx512<R: Real, const W: usize>(m: &mut MetricLanes<R, W>, s: &SampleLanes<R, W>, c: &ConfigLanes<R, W>, n: u32, live: [bool; W]) -> [bool; W] {
+        metrics_update_lanes(m, s, c, n, live)
+    }
+
+    #[target_feature(enable = "avx2,fma")]
+    #[inline(never)]
+    fn update_avx2<R: Real, const W: usize>(m: &mut MetricLanes<R, W>, s: &SampleLanes<R, W>, c: &ConfigLanes<R, W>, n: u32, live: [bool; W]) -> [bool; W] {
+        metrics_update_lanes(m, s, c, n, live)
+    }
+
+    impl MetricsIsa for Avx512 {
+        #[inline(always)]
+        fn update<R: Real, const W: usize>(m: &mut MetricLanes<R, W>, s: &SampleLanes<R, W>, c: &ConfigLanes<R, W>, n: u32, live: [bool; W]) -> [bool; W] {
+            // SAFETY: the lane engine uses `Avx512` only after detecting AVX-512F.
+            unsafe { update_avx512(m, s, c, n, live) }
+        }
+    }
+
+    impl MetricsIsa for Avx2 {
+        #[inline(always)]
+        fn update<R: Real, const W: usize>(m: &mut MetricLanes<R, W>, s: &SampleLanes<R, W>, c: &ConfigLanes<R, W>, n: u32, live: [bool; W]) -> [bool; W] {
+            // SAFETY: the lane engine uses `Avx2` only after detecting AVX2 and FMA.
+            unsafe { update_avx2(m, s, c, n, live) }
+        }
+    }
+}

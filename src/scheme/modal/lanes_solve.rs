@@ -1,0 +1,218 @@
+//! [`super::step::solve_torque`] across the lanes of a group: the same operations in the same
+//! order per lane, bit for bit (`tests/lanes.rs`), with the per-lane branches as selects and the
+//! Newton loop run until every lane has stopped, a stopped lane keeping its values.
+//!
+//! Why it pays now: the warm-started atanh ([`crate::envelope::atanh_anchored`]) made the solve's
+//! operation count the same in every lane (a division and a fixed series), so the solve vectorises
+//! like the linear algebra. Its one branchy part, the full atanh where a ratio moved beyond the
+//! series' reach since its anchor, runs per lane through the mirror's own [`atanh`] (a few times
+//! per instance and run). Before the warm start, the per-lane reduction loop (up to 12 square
+//! roots and divisions, a different count in each lane) made a masked solve no faster than the
+//! scalar one.
+
+use super::layout::p;
+use super::step::{newton_tolerances, NEWTON_MAX_ITER};
+use crate::envelope::{anchor_step, atanh, atanh_series, SERIES_REACH};
+use crate::real::Real;
+
+/// A group's constant inputs of the solve, lane-minor: the gains, the barrier's clamp data and the
+/// whole-step FOH affine set (`p::SET_FOH`), gathered once per group from the parameter rows.
+pub struct SolveConstants<R, const W: usize> {
+    kp: [R; W],
+    kb: [R; W],
+    kr: [R; W],
+    ki: [R; W],
+    u_clamp: [R; W],
+    barrier_at_clamp: [R; W],
+    dbarrier_at_clamp: [R; W],
+    hh: [R; W],
+    e1: [R; W],
+    d1: [R; W],
+    kappa: [R; W],
+    kappa_aef: [R; W],
+    kappa_adf: [R; W],
+    kappa_azt: [R; W],
+}
+
+impl<R: Real, const W: usize> SolveConstants<R, W> {
+    /// From the lanes' parameter rows (missing lanes: zeros, never solved).
+    pub fn gather(rows: &[&[R]]) -> Self {
+        let col = |i: usize| -> [R; W] { std::array::from_fn(|l| rows.get(l).map_or(R::zero(), |pr| pr[i])) };
+        let a = p::SET_FOH;
+        SolveConstants {
+            kp: col(p::K_P),
+            kb: col(p::K_B),
+            kr: col(p::K_RATE),
+            ki: col(p::K_I),
+            u_clamp: col(p::U_CLAMP),
+            barrier_at_clamp: col(p::BARRIER_AT_CLAMP),
+            dbarrier_at_clamp: col(p::DBARRIER_AT_CLAMP),
+            hh: col(p::DT),
+            e1: col(a + p::A_E1),
+            d1: col(a + p::A_D1),
+            kappa: col(a + p::A_KAPPA),
+            kappa_aef: col(a + p::A_KAPPA_AEF),
+            kappa_adf: col(a + p::A_KAPPA_ADF),
+            kappa_azt: col(a + p::A_KAPPA_AZT),
+        }
+    }
+}
+
+/// A step's inputs of the solve per lane (see `solve_torque`): the predictions, rho and noise at
+/// the end, the integral and measured error at the start, the start torque, the atanh anchor.
+pub struct SolveInputs<R, const W: usize> {
+    pub solve: [bool; W],
+    pub e_pred: [R; W],
+    pub edot_pred: [R; W],
+    pub z_pred: [R; W],
+    pub rho: [R; W],
+    pub nu: [R; W],
+    pub integral: [R; W],
+    pub em_prev: [R; W],
+    pub tau_start: [R; W],
+    pub anchor_u: [R; W],
+    pub anchor_at: [R; W],
+}
+
+/// The solve's results per lane (`Solved`'s fields); meaningful where `solve` was set.
+pub struct SolvedLanes<R, const W: usize> {
+    pub tau: [R; W],
+    pub f: [R; W],
+    pub e_m: [R; W],
+    pub clamped: [bool; W],
+    pub k_law: [R; W],
+    pub anchor_u: [R; W],
+    pub anchor_at: [R; W],
+}
+
+#[inline(always)]
+fn sel<R: Copy>(c: bool, a: R, b: R) -> R {
+    if c {
+        a
+    } else {
+        b
+    }
+}
+
+/// `solve_torque(pr, affine_at(pr, p::SET_FOH), pred, rho, nu, integral, em_prev, pr[p::DT],
+/// tau_start, anchor)` for every lane where `inp.solve`.
+#[inline(always)]
+pub fn solve_torque_lanes<R: Real, const W: usize>(k: &SolveConstants<R, W>, inp: &SolveInputs<R, W>) -> SolvedLanes<R, W> {
+    let one = R::one();
+    let zero = R::zero();
+    let half = R::from_f64(0.5);
+    let (two, three, six) = (R::from_f64(2.0), R::from_f64(3.0), R::from_f64(6.0));
+    let (tol_quadratic, tol_cubic, tol_abs) = newton_tolerances::<R>();
+    let reach = R::from_f64(SERIES_REACH);
+    let zw = [zero; W];
+    let (mut em_free, mut slope, mut offset, mut gamma) = (zw, zw, zw, zw);
+    let (mut lo, mut hi, mut t, mut d_barrier) = (zw, zw, zw, zw);
+    let mut out = SolvedLanes { tau: zw, f: zw, e_m: zw, clamped: [false; W], k_law: zw, anchor_u: inp.anchor_u, anchor_at: inp.anchor_at };
+    let mut running = [false; W];
+    for l in 0..W {
+        let (es, eds, zs) = (inp.e_pred[l], inp.edot_pred[l], inp.z_pred[l]);
+        let (e1, d1, rho, hh) = (k.e1[l], k.d1[l], inp.rho[l], k.hh[l]);
+        let e0 = es - k.kappa_aef[l] * zs;
+        let d0 = eds - k.kappa_adf[l] * zs;
+        let (kp, kb, kr, ki) = (k.kp[l], k.kb[l], k.kr[l], k.ki[l]);
+        let g = one + kr * d1;
+        let k1 = kp + ki * hh * half;
+        let c0 = kr * d0 + ki * (inp.integral[l] + hh * half * inp.em_prev[l]);
+        let ef = e0 + inp.nu[l];
+        let sl = g + k1 * e1;
+        let of = k1 * ef + c0;
+        let barrier = kb > zero;
+        let gm = kb / rho;
+        let ul = k.u_clamp[l];
+        let bc = k.barrier_at_clamp[l];
+        let tau_hi = (ul * rho - ef) / e1;
+        let tau_lo = (-(ul * rho) - ef) / e1;
+        let r_hi = sl * tau_hi + of + gm * bc;
+        let r_lo = sl * tau_lo + of - gm * bc;
+        let clamp_hi = barrier && r_hi < zero;
+        let clamp_lo = barrier && !clamp_hi && r_lo > zero;
+        let k_clamp = kp + kb * k.dbarrier_at_clamp[l] / (rho * rho);
+        let tau_free = -of / sl;
+        let tau_clamp_hi = -(of + gm * bc) / sl;
+        let tau_clamp_lo = (gm * bc - of) / sl;
+        out.tau[l] = sel(barrier, sel(clamp_hi, tau_clamp_hi, tau_clamp_lo), tau_free);
+        out.clamped[l] = clamp_hi || clamp_lo;
+        out.k_law[l] = sel(clamp_hi || clamp_lo, k_clamp, kp);
+        running[l] = inp.solve[l] && barrier && !clamp_hi && !clamp_lo;
+        em_free[l] = ef;
+        slope[l] = sl;
+        offset[l] = of;
+        gamma[l] = gm;
+        lo[l] = tau_lo;
+        hi[l] = tau_hi;
+        t[l] = inp.tau_start[l].max(tau_lo).min(tau_hi);
+    }
+    for _ in 0..NEWTON_MAX_ITER {
+        if !running.iter().any(|&r| r) {
+            break;
+        }
+        // The warm atanh in every lane, then the full one where a running lane's ratio is beyond
+        // the series' reach from its anchor (the mirror's `atanh_anchored`, split in two).
+        let mut uu = zw;
+        let mut at = zw;
+        let mut far = [false; W];
+        for l in 0..W {
+            let u = (em_free[l] + k.e1[l] * t[l]) / inp.rho[l];
+            let w = anchor_step(u, out.anchor_u[l]);
+            uu[l] = u;
+            at[l] = out.anchor_at[l] + atanh_series(w);
+            far[l] = !(w.abs() < reach);
+        }
+        for l in 0..W {
+            if running[l] && far[l] {
+                at[l] = atanh(uu[l]);
+                out.anchor_u[l] = uu[l];
+                out.anchor_at[l] = at[l];
+            }
+        }
+        for l in 0..W {
+            // Every input loaded first and every condition a plain (non-short-circuit) mask, so
+            // that the loop stays one straight run of selects that LLVM vectorises.
+            let (u, a, tl, lol, hil, run) = (uu[l], at[l], t[l], lo[l], hi[l], running[l]);
+            let (e1, rho, sl, gm) = (k.e1[l], inp.rho[l], slope[l], gamma[l]);
+            let inv_q = one / ((one - u) * (one + u));
+            let db = (one + two * u * a) * inv_q * inv_q;
+            let r = sl * tl + offset[l] + gm * a * inv_q;
+            let r_zero = r == zero;
+            let r_pos = r > zero;
+            let hi1 = sel(r_pos, tl, hil);
+            let lo1 = sel(r_pos, lol, tl);
+            let du_dt = e1 / rho;
+            let rp = sl + gm * db * du_dt;
+            let g2 = ((a + a) * (one + three * u * u) + six * u) * inv_q * inv_q * inv_q;
+            let rpp = gm * g2 * du_dt * du_dt;
+            let newton_den = two * rp * rp;
+            let halley_den = newton_den - r * rpp;
+            let cubic0 = halley_den > rp * rp;
+            let den = sel(cubic0, halley_den, newton_den);
+            let tn0 = tl - two * r * rp / den;
+            let inside = (tn0 >= lo1) & (tn0 <= hi1);
+            let tn = sel(inside, tn0, half * (lo1 + hi1));
+            let cubic = cubic0 & inside;
+            let step = (tn - tl).abs();
+            let du = step * du_dt;
+            let tol = sel(cubic, tol_cubic, tol_quadratic);
+            let converged = (du <= tol * (one - ((em_free[l] + e1 * tn) / rho).abs())) | (step <= tol_abs * tn.abs());
+            // A running lane takes this iteration's values (r == 0: it stops where it stands).
+            d_barrier[l] = sel(run, db, d_barrier[l]);
+            t[l] = sel(run & !r_zero, tn, tl);
+            lo[l] = sel(run, lo1, lol);
+            hi[l] = sel(run, hi1, hil);
+            running[l] = run & !r_zero & !converged;
+        }
+    }
+    for l in 0..W {
+        let newton = inp.solve[l] && k.kb[l] > zero && !out.clamped[l];
+        let rho = inp.rho[l];
+        out.tau[l] = sel(newton, t[l], out.tau[l]);
+        out.k_law[l] = sel(newton, k.kp[l] + k.kb[l] * d_barrier[l] / (rho * rho), out.k_law[l]);
+        out.e_m[l] = em_free[l] + k.e1[l] * out.tau[l];
+        out.f[l] = -(k.kappa[l] * inp.z_pred[l]) - k.kappa_azt[l] * out.tau[l];
+    }
+    out
+}
