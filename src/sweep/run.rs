@@ -31,6 +31,7 @@ use std::io::{BufRead, Write};
 use crate::scheme::prepare_rows;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
+use rayon::prelude::*;
 
 /// Which share of the instances a run takes: instances with `id % count == index`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -305,14 +306,20 @@ pub fn run_sweep(spec: &SweepSpec, o: &RunOptions, obs: &dyn Observer) -> Result
                 let p = dir.join("trajectories").join(format!("instance-{id}.csv"));
                 write_atomic(&p, &trajectory_csv(&result.trajectories[slot])).map_err(Error::io("write", &p))?;
             }
-            let mut text = String::new();
-            for (k, &id) in chunk.iter().enumerate() {
-                let mut fields = vec![id.to_string()];
-                fields.extend(spec.preset_fields(id));
-                fields.extend(keys::columns(&built[k]));
-                fields.extend(result.metrics[k].fields());
-                text.push_str(&csv_line(&fields));
-            }
+            // Rows formatted in parallel (shortest round-trip floats are most of a part's cost),
+            // joined in order.
+            let lines: Vec<String> = chunk
+                .par_iter()
+                .enumerate()
+                .map(|(k, &id)| {
+                    let mut fields = vec![id.to_string()];
+                    fields.extend(spec.preset_fields(id));
+                    fields.extend(keys::columns(&built[k]));
+                    fields.extend(result.metrics[k].fields());
+                    csv_line(&fields)
+                })
+                .collect();
+            let text = lines.concat();
             write_atomic(&part_path(a, b), text.as_bytes()).map_err(Error::io("write", &part_path(a, b)))?;
             done += chunk.len();
             ran += 1;
