@@ -279,6 +279,10 @@ fn check_reports_count_step_and_an_estimate_and_fails_on_errors() {
     let short = write(d.path(), "short.toml", "[numerics]\nhorizon_s = 1.0\n[random]\nsamples = 8\n\"und.torque_delay_s\" = { uniform = [0.0002, 0.05] }\n");
     let out = run_ok(&["check", short.to_str().unwrap(), "--backend", "cpu"]);
     assert!(out.contains("the step is set by the shortest torque delay"), "{out}");
+    // ... and so does `run`, which takes that step.
+    let out = bin().args(["run", short.to_str().unwrap(), "--out", d.path().join("short-run").to_str().unwrap(), "--backend", "cpu"]).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success() && err.contains("note: the step is set by the shortest torque delay"), "{err}");
     let bad = write(d.path(), "bad.toml", "[sweep]\nname = \"x\"\n[axes]\n\"law.k1\" = { linspace = [5.0, 40.0, 0] }\n");
     let err = run_err(&["check", bad.to_str().unwrap(), "--backend", "cpu"]);
     assert!(err.contains("bad.toml:4") && err.contains("count must be an integer in 2..=10000000"), "{err}");

@@ -99,6 +99,18 @@ fn human_seconds(s: f64) -> String {
     }
 }
 
+/// Where the shortest torque delay sets the automatic modal step of every instance (a step may not
+/// be longer than a delay), what to say: `check` and `run` both say it.
+pub fn delay_limited_note(spec: &SweepSpec) -> Option<String> {
+    match (spec.facts.delay_limited_step(), spec.numerics.dt) {
+        (Some(d), None) => Some(format!(
+            "the step is set by the shortest torque delay, {} s (a modal step may not be longer than a delay), for every instance: raise the smallest delay or give the short-delay instances a sweep of their own",
+            crate::sweep::summary::plain(d)
+        )),
+        _ => None,
+    }
+}
+
 impl CheckReport {
     /// The report as printed by `flexsweep check`.
     pub fn render(&self, spec: &SweepSpec) -> String {
@@ -108,11 +120,8 @@ impl CheckReport {
         out.push_str(&format!("  instances        {}\n", self.instances));
         out.push_str(&format!("  kernel           {}\n", s.describe()));
         out.push_str(&format!("  step             {} s x {} steps (horizon {} s)\n", crate::sweep::summary::plain(s.dt), s.steps, spec.numerics.horizon_s));
-        if let (Some(d), None) = (spec.facts.delay_limited_step(), spec.numerics.dt) {
-            out.push_str(&format!(
-                "  note             the step is set by the shortest torque delay, {} s (a modal step may not be longer than a delay), for every instance: raise the smallest delay or give the short-delay instances a sweep of their own\n",
-                crate::sweep::summary::plain(d)
-            ));
+        if let Some(note) = delay_limited_note(spec) {
+            out.push_str(&format!("  note             {note}\n"));
         }
         out.push_str(&format!("  batches          {} of up to {} instances\n", self.instances.div_ceil(spec.batch_size.max(1)), spec.batch_size));
         out.push_str(&format!("  trajectories     {}\n", self.trajectories));
