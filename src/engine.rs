@@ -8,31 +8,9 @@ use crate::metrics::Metrics;
 use crate::observe::{Observer, Silent};
 use crate::params::{Instance, Numerics};
 use crate::real::Real;
+pub use crate::real::Precision;
 use crate::scheme::mirror::{run_cpu, run_mirror, BatchResult};
 use crate::scheme::{prepare_batch, KernelBatch};
-
-/// Kernel precision.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Precision {
-    F64,
-    F32,
-}
-
-impl Precision {
-    pub fn parse(s: &str) -> Result<Self> {
-        match s {
-            "f64" => Ok(Self::F64),
-            "f32" => Ok(Self::F32),
-            _ => Err(Error::Unknown { what: "precision", value: s.into(), expected: "f64 or f32" }),
-        }
-    }
-    pub fn name(self) -> &'static str {
-        match self {
-            Self::F64 => "f64",
-            Self::F32 => "f32",
-        }
-    }
-}
 
 /// Where kernels run.
 pub enum Backend {

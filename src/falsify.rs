@@ -499,7 +499,7 @@ pub fn falsify_to(spec: &FalsifySpec, out: &Path, backend: &str, precision: Prec
     std::fs::create_dir_all(&wdir).map_err(Error::io("create", &wdir))?;
     let inst = spec.instance(&wst.u, &r.setup)?;
     if let Ok(run) = simulate_truth(&inst, &spec.numerics, &TruthOptions::default(), 0) {
-        let mut ctx: Vec<(&str, String)> = vec![("tier", "truth".into()), ("backend", "cpu".into()), ("precision", "f64".into()), ("elements", run.elements.to_string()), ("dt_s", format!("{:e}", run.dt))];
+        let mut ctx: Vec<(&str, String)> = vec![("tier", "truth".into()), ("backend", "cpu".into()), ("precision", Precision::F64.name().into()), ("elements", run.elements.to_string()), ("dt_s", format!("{:e}", run.dt))];
         ctx.extend(keys::column_names().into_iter().zip(keys::columns(&inst)));
         write_atomic(&wdir.join("trajectory.csv"), &trajectory_csv(&run.trajectory)).map_err(Error::io("write", &wdir))?;
         write_atomic(&wdir.join("metrics.csv"), &metrics_csv(&run.metrics, &ctx)).map_err(Error::io("write", &wdir))?;

@@ -310,7 +310,7 @@ impl Und {
 }
 
 /// The kernel tier's discretisation.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
 pub enum KernelScheme {
     /// Mass-normalised modes of the hub + two-beam system, each propagated exactly, with the
     /// end-of-step torque solved implicitly (the default; `scheme::modal`).

@@ -5,8 +5,41 @@
 //! used in the step itself (+, -, *, /, sqrt, abs, min, max, select). Transcendentals are confined
 //! to [`crate::portable`] (f32 time functions) and `envelope::atanh`, built from those operations.
 
+use crate::error::{Error, Result};
 use std::fmt::Debug;
 use std::ops::{Add, AddAssign, Div, Mul, MulAssign, Neg, Sub, SubAssign};
+
+/// Kernel precision: which [`Real`] a run uses. Code branches on this, never on a type's name or
+/// byte count (`engine` re-exports it).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Precision {
+    F64,
+    F32,
+}
+
+impl Precision {
+    pub fn parse(s: &str) -> Result<Self> {
+        match s {
+            "f64" => Ok(Self::F64),
+            "f32" => Ok(Self::F32),
+            _ => Err(Error::Unknown { what: "precision", value: s.into(), expected: "f64 or f32" }),
+        }
+    }
+    /// `f64` or `f32`: the name on the command line, in run contexts and in WGSL.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Self::F64 => "f64",
+            Self::F32 => "f32",
+        }
+    }
+    /// Bytes per scalar.
+    pub const fn bytes(self) -> usize {
+        match self {
+            Self::F64 => 8,
+            Self::F32 => 4,
+        }
+    }
+}
 
 pub trait Real:
     Copy
@@ -26,10 +59,13 @@ pub trait Real:
     + bytemuck::Pod
     + 'static
 {
-    /// `f32` or `f64`: the WGSL scalar name of this precision.
-    const NAME: &'static str;
+    /// The precision this type is.
+    const PRECISION: Precision;
+    /// `f32` or `f64`: the WGSL scalar name of this precision (for emitted WGSL text only; branch
+    /// on [`Real::PRECISION`]).
+    const NAME: &'static str = Self::PRECISION.name();
     /// Bytes per scalar.
-    const BYTES: usize;
+    const BYTES: usize = Self::PRECISION.bytes();
     /// Whether time functions (rho(t), the noise sine) are evaluated afresh at each step with the
     /// portable `exp`/`sin` of [`crate::portable`] (f32: a recurrence would drift by n ulp over
     /// 1e5 steps) or carried by recurrences (f64, where that drift is negligible and WGSL's own
@@ -74,8 +110,7 @@ pub trait Real:
 }
 
 impl Real for f64 {
-    const NAME: &'static str = "f64";
-    const BYTES: usize = 8;
+    const PRECISION: Precision = Precision::F64;
     const TIME_FUNCTIONS_AFRESH: bool = false;
     const EPSILON: f64 = f64::EPSILON;
     const MIN_EXP2: i32 = -1022;
@@ -110,8 +145,7 @@ impl Real for f64 {
 }
 
 impl Real for f32 {
-    const NAME: &'static str = "f32";
-    const BYTES: usize = 4;
+    const PRECISION: Precision = Precision::F32;
     const TIME_FUNCTIONS_AFRESH: bool = true;
     const EPSILON: f64 = f32::EPSILON as f64;
     const MIN_EXP2: i32 = -126;
@@ -142,5 +176,20 @@ impl Real for f32 {
     #[inline]
     fn floor(self) -> Self {
         f32::floor(self)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The byte count and WGSL name each type derives from its precision are its own.
+    #[test]
+    fn precision_matches_the_type() {
+        assert_eq!((<f64 as Real>::BYTES, <f64 as Real>::NAME), (std::mem::size_of::<f64>(), std::any::type_name::<f64>()));
+        assert_eq!((<f32 as Real>::BYTES, <f32 as Real>::NAME), (std::mem::size_of::<f32>(), std::any::type_name::<f32>()));
+        for p in [Precision::F64, Precision::F32] {
+            assert_eq!(Precision::parse(p.name()).unwrap(), p);
+        }
     }
 }

@@ -579,7 +579,7 @@ stamp! {
         assert!(moved < 1e-6, "{precision}: e moved by {moved}");
         // f32: rho(t) from f32 exp and arithmetic is off by a few ulps of 0.5 (~3e-8 x 4 rad),
         // moving the crossing by ~1.2e-7 / 0.024 = 5e-6 s; 2e-5 s covers it.
-        let prec_shift = if precision == "f32" { 2e-5 } else { 0.0 };
+        let prec_shift = if p == flexsweep::engine::Precision::F32 { 2e-5 } else { 0.0 };
         check_forced_out(&format!("kernel {precision}"), &m, dt, horizon, t_s, 2.0 * moved / drho + prec_shift);
     }
 }

@@ -8,7 +8,7 @@
 //! The mirror performs the same operations in the same order as the WGSL kernels (that is what
 //! makes f64 conformance exact), so these counts hold for every backend.
 
-use crate::real::Real;
+use crate::real::{Precision, Real};
 use crate::scheme::mirror::run_mirror;
 use crate::scheme::KernelBatch;
 use std::ops::{Add, AddAssign, Div, Mul, MulAssign, Neg, Sub, SubAssign};
@@ -76,8 +76,7 @@ impl<R: Real> Neg for Counted<R> {
 }
 
 impl<R: Real> Real for Counted<R> {
-    const NAME: &'static str = R::NAME;
-    const BYTES: usize = R::BYTES;
+    const PRECISION: Precision = R::PRECISION;
     const TIME_FUNCTIONS_AFRESH: bool = R::TIME_FUNCTIONS_AFRESH;
     const EPSILON: f64 = R::EPSILON;
     const MIN_EXP2: i32 = R::MIN_EXP2;

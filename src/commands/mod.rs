@@ -33,7 +33,7 @@ impl BackendArgs {
     }
     /// The precision asked for, f64 when none was.
     pub fn precision(&self) -> flexsweep::Result<flexsweep::engine::Precision> {
-        flexsweep::engine::Precision::parse(self.precision.as_deref().unwrap_or("f64"))
+        self.precision.as_deref().map_or(Ok(flexsweep::engine::Precision::F64), flexsweep::engine::Precision::parse)
     }
 }
 

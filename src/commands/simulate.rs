@@ -53,7 +53,7 @@ pub fn cmd_simulate(a: SimulateArgs) -> super::CmdResult {
             let ctx = vec![
                 ("tier", "truth".to_string()),
                 ("backend", "cpu".to_string()),
-                ("precision", "f64".to_string()),
+                ("precision", flexsweep::engine::Precision::F64.name().to_string()),
                 ("elements", run.elements.to_string()),
                 ("dt_s", format!("{:e}", run.dt)),
                 ("steps", run.steps.to_string()),
@@ -112,14 +112,14 @@ pub fn cmd_simulate_from(a: &SimulateArgs, dir: &std::path::Path, id: usize) -> 
     let mut context: Vec<(&str, String)> = vec![("from", dir.display().to_string()), ("from_instance", id.to_string())];
     let (metrics, trajectory) = if a.tier == "truth" {
         let run = simulate_truth(&inst, &spec.numerics, &TruthOptions::default(), id as u32).map_err(|e| e.to_string())?;
-        context.extend([("tier", "truth".to_string()), ("backend", "cpu".into()), ("precision", "f64".into()), ("elements", run.elements.to_string()), ("dt_s", format!("{:e}", run.dt))]);
+        context.extend([("tier", "truth".to_string()), ("backend", "cpu".into()), ("precision", Precision::F64.name().into()), ("elements", run.elements.to_string()), ("dt_s", format!("{:e}", run.dt))]);
         (run.metrics, run.trajectory)
     } else {
         // The sweep's own step and mode count (planned over all its instances), its noise key.
         let backend = a.exec.backend.clone().or_else(|| planned("backend ")).unwrap_or_else(|| "auto".into());
         let precision = match &a.exec.precision {
             Some(p) => Precision::parse(p)?,
-            None => Precision::parse(&planned("precision ").unwrap_or_else(|| "f64".into()))?,
+            None => planned("precision ").map_or(Ok(Precision::F64), |p| Precision::parse(&p))?,
         };
         let setup = spec.setup;
         let batch = flexsweep::scheme::prepare_rows(&[(id as u32, inst)], &setup, &spec.numerics, &[0]);

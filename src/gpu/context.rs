@@ -106,7 +106,7 @@ pub struct GpuContext {
     pub(crate) bind_layout: wgpu::BindGroupLayout,
     pub(crate) pipeline_layout: wgpu::PipelineLayout,
     /// Compiled pipelines by (scheme, precision, path class; nodes or mode slots): built once per sweep.
-    pub(crate) pipelines: Mutex<std::collections::HashMap<(String, usize), wgpu::ComputePipeline>>,
+    pub(crate) pipelines: Mutex<std::collections::HashMap<super::runner::PipelineKey, wgpu::ComputePipeline>>,
 }
 
 impl GpuContext {

@@ -6,7 +6,7 @@ use super::buffers::{largest_row_bytes, BatchBuffers, BufferSizes};
 use super::context::{GpuContext, GpuError};
 use super::source::batch_kernel;
 use crate::metrics::slot;
-use crate::real::Real;
+use crate::real::{Precision, Real};
 use crate::scheme::layout::TRAJ_COLUMNS;
 use crate::scheme::mirror::BatchResult;
 use crate::scheme::modal::layout::PathClass;
@@ -97,14 +97,23 @@ impl Variant {
 }
 
 /// The key a pipeline is cached under: scheme, precision and variant, and its node or mode-slot count.
-fn pipeline_key(setup: &BatchSetup, precision: &str, variant: Variant) -> (String, usize) {
-    let class = variant.class.map(|c| format!("-{}", c.name())).unwrap_or_default();
-    let stall = if variant.stall { "-stall" } else { "" };
-    (format!("{}-{precision}{class}{stall}", setup.scheme.name()), setup.nodes.max(setup.slots))
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub(crate) struct PipelineKey {
+    scheme: KernelScheme,
+    precision: Precision,
+    class: Option<PathClass>,
+    stall: bool,
+    size: usize,
 }
 
-fn pipeline(ctx: &GpuContext, setup: &BatchSetup, precision: &str, variant: Variant, source: &str, entry: &'static str, batch: usize) -> Result<wgpu::ComputePipeline, GpuError> {
-    let key = pipeline_key(setup, precision, variant);
+impl PipelineKey {
+    fn new(setup: &BatchSetup, precision: Precision, variant: Variant) -> Self {
+        Self { scheme: setup.scheme, precision, class: variant.class, stall: variant.stall, size: setup.nodes.max(setup.slots) }
+    }
+}
+
+fn pipeline(ctx: &GpuContext, setup: &BatchSetup, precision: Precision, variant: Variant, source: &str, entry: &'static str, batch: usize) -> Result<wgpu::ComputePipeline, GpuError> {
+    let key = PipelineKey::new(setup, precision, variant);
     if let Some(p) = ctx.pipelines.lock().unwrap().get(&key) {
         return Ok(p.clone());
     }
@@ -204,7 +213,7 @@ fn run_batch_with<R: Real>(
     progress: &dyn Fn(f64),
     max_steps_per_dispatch: u32,
 ) -> Result<BatchResult, GpuError> {
-    if R::BYTES == 8 && !ctx.shader_f64 {
+    if R::PRECISION == Precision::F64 && !ctx.shader_f64 {
         return Err(GpuError::NoF64(ctx.adapter.name.clone()));
     }
     let setup = batch.setup;
@@ -224,12 +233,12 @@ fn run_batch_with<R: Real>(
     if groups > ctx.limits.max_compute_workgroups_per_dimension {
         return Err(GpuError::Kernel { kernel: entry.into(), batch: batch_index, why: format!("{groups} workgroups exceed the adapter's per-dimension limit") });
     }
-    let pipe = pipeline(ctx, &setup, R::NAME, Variant { class, stall: false }, &source, entry, batch_index)?;
+    let pipe = pipeline(ctx, &setup, R::PRECISION, Variant { class, stall: false }, &source, entry, batch_index)?;
     // Undelayed modal classes run each dispatch as a pair: the stalling pipeline without the
     // stiff sub-step code, then the full one for the instances it stopped (see `STIFF_STEPS`).
     // Delayed steps are never sub-stepped, so their pipeline has no such code to leave out.
     let paired = setup.scheme == KernelScheme::Modal && class.is_some_and(|c| !c.delayed);
-    let stall_pipe = if paired { Some(pipeline(ctx, &setup, R::NAME, Variant { class, stall: true }, &source, entry, batch_index)?) } else { None };
+    let stall_pipe = if paired { Some(pipeline(ctx, &setup, R::PRECISION, Variant { class, stall: true }, &source, entry, batch_index)?) } else { None };
 
     // The scheme's tables, ready to upload (struct-of-arrays, kernel precision, initial state).
     let DeviceTables { params, uparams, state, metrics, ring } = batch.device_tables::<R>();

@@ -2,7 +2,7 @@
 //! mode-slot count (generated constants, precision prelude, the shared parts, the kernel file),
 //! and the unroller of loops over constant bounds the modal kernel is passed through.
 
-use crate::real::Real;
+use crate::real::{Precision, Real};
 use crate::scheme::layout::wgsl_constants;
 use crate::scheme::{BatchSetup, KernelScheme};
 
@@ -28,11 +28,13 @@ pub fn modal_kernel_source<R: Real>(slots: usize) -> String {
     let mut src = crate::scheme::modal::layout::wgsl_constants(slots);
     let (rel, rel_cubic, abs) = newton_tolerances::<R>();
     src.push_str(&format!("const NEWTON_MAX_ITER: u32 = {NEWTON_MAX_ITER}u;\nconst TIME_RESYNC_STEPS: u32 = {TIME_RESYNC_STEPS}u;\n"));
-    let lit = |x: R| if R::BYTES == 8 { format!("{:?}lf", x.to_f64()) } else { format!("{:?}f", x.to_f64() as f32) };
-    let sub_time = if R::BYTES == 8 {
-        include_str!("../../shaders/shared/modal_time_f64.wgsl")
-    } else {
-        include_str!("../../shaders/shared/modal_time_f32.wgsl")
+    let lit = |x: R| match R::PRECISION {
+        Precision::F64 => format!("{:?}lf", x.to_f64()),
+        Precision::F32 => format!("{:?}f", x.to_f64() as f32),
+    };
+    let sub_time = match R::PRECISION {
+        Precision::F64 => include_str!("../../shaders/shared/modal_time_f64.wgsl"),
+        Precision::F32 => include_str!("../../shaders/shared/modal_time_f32.wgsl"),
     };
     for part in [precision_prelude::<R>().as_str(), sub_time, SHARED_PARTS, include_str!("../../shaders/modal.wgsl")] {
         src.push('\n');
@@ -118,10 +120,9 @@ const SHARED_PARTS: &str = concat!(
 /// The precision prelude: the scalar type and the time functions (the portable exp/sin serve the
 /// f32 time functions only; f64 uses recurrences).
 fn precision_prelude<R: Real>() -> String {
-    if R::BYTES == 8 {
-        include_str!("../../shaders/shared/prelude_f64.wgsl").to_string()
-    } else {
-        format!("{}\n{}", include_str!("../../shaders/shared/prelude_f32.wgsl"), include_str!("../../shaders/shared/portable.wgsl"))
+    match R::PRECISION {
+        Precision::F64 => include_str!("../../shaders/shared/prelude_f64.wgsl").to_string(),
+        Precision::F32 => format!("{}\n{}", include_str!("../../shaders/shared/prelude_f32.wgsl"), include_str!("../../shaders/shared/portable.wgsl")),
     }
 }
 

@@ -11,7 +11,7 @@ use super::KernelScheme;
 use super::prepare::KernelBatch;
 use super::step::run_steps;
 use crate::metrics::Metrics;
-use crate::real::Real;
+use crate::real::{Precision, Real};
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicU64, Ordering};
 
@@ -73,9 +73,9 @@ fn run_instance<R: Real>(batch: &KernelBatch, k: usize, samples: usize) -> ([R; 
 /// module docs), the FD scheme on the scalar mirror. `progress` is called with the number of
 /// instances finished so far.
 pub fn run_cpu<R: Real>(batch: &KernelBatch, progress: &(dyn Fn(u64) + Sync)) -> BatchResult {
-    match (batch.setup.scheme, R::BYTES) {
-        (KernelScheme::Modal, 8) => run_lanes::<R, { lanes_for(8) }>(batch, progress),
-        (KernelScheme::Modal, _) => run_lanes::<R, { lanes_for(4) }>(batch, progress),
+    match (batch.setup.scheme, R::PRECISION) {
+        (KernelScheme::Modal, Precision::F64) => run_lanes::<R, { lanes_for(Precision::F64.bytes()) }>(batch, progress),
+        (KernelScheme::Modal, Precision::F32) => run_lanes::<R, { lanes_for(Precision::F32.bytes()) }>(batch, progress),
         (KernelScheme::Fd, _) => run_mirror::<R>(batch, progress),
     }
 }

@@ -42,10 +42,7 @@ pub fn check_sweep(spec: &SweepSpec, backend: &str, precision: Precision, obs: &
     let n = spec.len();
     let setup = spec.setup;
     let be = Backend::open_for(backend, precision, true, obs)?;
-    let bytes = match precision {
-        Precision::F64 => 8u64,
-        Precision::F32 => 4,
-    };
+    let bytes = precision.bytes() as u64;
     let per_instance_kernel = (setup.param_count() as u64 + setup.state_count() as u64 + crate::metrics::slot::COUNT as u64 + setup.ring_slots as u64) * bytes + setup.uparam_count() as u64 * 4;
     // One CSV row: id, every parameter column and metric, ~13 characters each.
     let columns = 1 + spec.preset_columns.len() + super::keys::column_names().len() + Metrics::HEADER.len();

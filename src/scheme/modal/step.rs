@@ -41,7 +41,7 @@ use crate::control::torque_rest;
 use crate::envelope::{atanh_anchored, AtanhAnchor};
 use crate::metrics::{metrics_update, slot, MetricConfig, Sample};
 use crate::noise::random_noise;
-use crate::real::Real;
+use crate::real::{Precision, Real};
 use crate::scheme::layout::{NO_TRAJECTORY, TRAJ_COLUMNS};
 use crate::scheme::mirror::InstanceState;
 
@@ -60,7 +60,7 @@ pub const NEWTON_MAX_ITER: u32 = 60;
 /// `(sqrt(eps), cbrt(eps) / 10, 4 eps)` of each precision's `EPSILON`.
 #[inline]
 pub fn newton_tolerances<R: Real>() -> (R, R, R) {
-    let (quadratic, cubic, abs) = if R::BYTES == 8 { NEWTON_TOLERANCES_F64 } else { NEWTON_TOLERANCES_F32 };
+    let (quadratic, cubic, abs) = match R::PRECISION { Precision::F64 => NEWTON_TOLERANCES_F64, Precision::F32 => NEWTON_TOLERANCES_F32 };
     (R::from_f64(quadratic), R::from_f64(cubic), R::from_f64(abs))
 }
 
