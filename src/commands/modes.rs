@@ -8,21 +8,9 @@ pub struct ModesArgs {
     /// Plant preset: `table1` (the paper's nominal plant) or `und` (its "true" plant).
     #[arg(long, default_value = "table1")]
     plant: String,
-    /// Beam length l, m.
-    #[arg(long, allow_negative_numbers = true)]
-    l: Option<f64>,
-    /// Hub radius r, m.
-    #[arg(long, allow_negative_numbers = true)]
-    r: Option<f64>,
-    /// Flexural rigidity EI, N m^2.
-    #[arg(long, allow_negative_numbers = true)]
-    ei: Option<f64>,
-    /// Beam mass per length rho_m, kg/m.
-    #[arg(long, allow_negative_numbers = true)]
-    rho_m: Option<f64>,
-    /// Hub inertia Ih, kg m^2.
-    #[arg(long, allow_negative_numbers = true)]
-    ih: Option<f64>,
+    /// One flag per plant parameter of the registry (`--l`, `--ei`, ...).
+    #[command(flatten)]
+    plant_overrides: flexsweep::cli::PlantOverrides,
     /// Number of flexible modes.
     #[arg(long, default_value_t = 5)]
     count: usize,
@@ -35,13 +23,11 @@ pub struct ModesArgs {
 }
 
 pub fn cmd_modes(a: ModesArgs) -> super::CmdResult {
-    let mut plant = Plant::preset(&a.plant)
+    let plant = Plant::preset(&a.plant)
         .ok_or_else(|| format!("unknown plant preset `{}` (expected `table1` or `und`)", a.plant))?;
-    for (dst, src) in [(&mut plant.l, a.l), (&mut plant.r, a.r), (&mut plant.ei, a.ei), (&mut plant.rho_m, a.rho_m), (&mut plant.ih, a.ih)] {
-        if let Some(v) = src {
-            *dst = v;
-        }
-    }
+    let mut inst = flexsweep::params::Instance { plant, ..Default::default() };
+    a.plant_overrides.apply(&mut inst)?;
+    let plant = inst.plant;
     plant.validate().map_err(|e| e.to_string())?;
     if a.count == 0 || a.count > 40 {
         return Err(format!("--count {} must be in 1..=40", a.count).into());

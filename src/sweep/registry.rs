@@ -3,7 +3,8 @@
 //! Derived from it: [`super::keys::NUMERIC_KEYS`], [`super::keys::INTEGER_KEYS`], the units of
 //! `run.toml` ([`super::keys::UNITS`]), [`super::keys::get`] and [`super::keys::set`] (so the
 //! columns of `metrics.csv` and every sweep-file, search-file and instance-list key), and the plot
-//! labels and title symbols (`crate::plot::labels::parameter`, `crate::plot::labels::symbol`).
+//! labels and title symbols (`crate::plot::labels::parameter`, `crate::plot::labels::symbol`),
+//! and the command line's override flags ([`crate::cli::ParamOverrides`]).
 
 use crate::params::{Instance, Law};
 
@@ -23,6 +24,9 @@ pub enum ParamKind {
 pub struct ParamDef {
     /// Key, named as in [`crate::params`] (`plant.l`, `law.k1`, ...).
     pub key: &'static str,
+    /// Command-line flag, `--{flag}`: of `simulate` (and of `modes`, for the plant), named like
+    /// the field (the seed: `--seed`). Users' scripts depend on these names.
+    pub flag: &'static str,
     pub kind: ParamKind,
     /// Unit in `run.toml`'s `[units]`.
     pub unit: &'static str,
@@ -42,6 +46,7 @@ pub struct ParamDef {
 pub const PARAMS: &[ParamDef] = &[
     ParamDef {
         key: "case",
+        flag: "case",
         kind: ParamKind::Preset,
         unit: "1 or 2",
         label: "paper gain case (1, 2)",
@@ -51,6 +56,7 @@ pub const PARAMS: &[ParamDef] = &[
     },
     ParamDef {
         key: "und",
+        flag: "und",
         kind: ParamKind::Preset,
         unit: "true/false",
         label: "paper UND (0 off, 1 on)",
@@ -60,6 +66,7 @@ pub const PARAMS: &[ParamDef] = &[
     },
     ParamDef {
         key: "law",
+        flag: "law",
         kind: ParamKind::Preset,
         unit: "ppc/pid",
         label: "law",
@@ -69,6 +76,7 @@ pub const PARAMS: &[ParamDef] = &[
     },
     ParamDef {
         key: "plant.l",
+        flag: "l",
         kind: ParamKind::Number,
         unit: "m",
         label: "beam length l (m)",
@@ -81,6 +89,7 @@ pub const PARAMS: &[ParamDef] = &[
     },
     ParamDef {
         key: "plant.r",
+        flag: "r",
         kind: ParamKind::Number,
         unit: "m",
         label: "hub radius r (m)",
@@ -93,6 +102,7 @@ pub const PARAMS: &[ParamDef] = &[
     },
     ParamDef {
         key: "plant.ei",
+        flag: "ei",
         kind: ParamKind::Number,
         unit: "N m^2",
         label: "flexural rigidity EI (N m²)",
@@ -105,6 +115,7 @@ pub const PARAMS: &[ParamDef] = &[
     },
     ParamDef {
         key: "plant.rho_m",
+        flag: "rho-m",
         kind: ParamKind::Number,
         unit: "kg/m",
         label: "beam mass per length ρ_m (kg/m)",
@@ -117,6 +128,7 @@ pub const PARAMS: &[ParamDef] = &[
     },
     ParamDef {
         key: "plant.ih",
+        flag: "ih",
         kind: ParamKind::Number,
         unit: "kg m^2",
         label: "hub inertia I_h (kg m²)",
@@ -129,6 +141,7 @@ pub const PARAMS: &[ParamDef] = &[
     },
     ParamDef {
         key: "envelope.rho_0",
+        flag: "rho-0",
         kind: ParamKind::Number,
         unit: "rad",
         label: "initial envelope width ρ₀ (rad)",
@@ -141,6 +154,7 @@ pub const PARAMS: &[ParamDef] = &[
     },
     ParamDef {
         key: "envelope.rho_inf",
+        flag: "rho-inf",
         kind: ParamKind::Number,
         unit: "rad",
         label: "final envelope width ρ∞ (rad)",
@@ -153,6 +167,7 @@ pub const PARAMS: &[ParamDef] = &[
     },
     ParamDef {
         key: "envelope.beta",
+        flag: "beta",
         kind: ParamKind::Number,
         unit: "1/s",
         label: "envelope decay rate β (1/s)",
@@ -165,6 +180,7 @@ pub const PARAMS: &[ParamDef] = &[
     },
     ParamDef {
         key: "envelope.theta_d",
+        flag: "theta-d",
         kind: ParamKind::Number,
         unit: "rad",
         label: "desired angle θ_d (rad)",
@@ -177,6 +193,7 @@ pub const PARAMS: &[ParamDef] = &[
     },
     ParamDef {
         key: "law.k1",
+        flag: "k1",
         kind: ParamKind::Number,
         unit: "N m/rad",
         label: "k1 (N m/rad)",
@@ -195,6 +212,7 @@ pub const PARAMS: &[ParamDef] = &[
     },
     ParamDef {
         key: "law.k2",
+        flag: "k2",
         kind: ParamKind::Number,
         unit: "N m rad",
         label: "k2 (N m rad)",
@@ -213,6 +231,7 @@ pub const PARAMS: &[ParamDef] = &[
     },
     ParamDef {
         key: "law.k3",
+        flag: "k3",
         kind: ParamKind::Number,
         unit: "N m s/rad",
         label: "k3 (N m s/rad)",
@@ -231,6 +250,7 @@ pub const PARAMS: &[ParamDef] = &[
     },
     ParamDef {
         key: "law.k4",
+        flag: "k4",
         kind: ParamKind::Number,
         unit: "N s/m",
         label: "k4 (N s/m)",
@@ -249,6 +269,7 @@ pub const PARAMS: &[ParamDef] = &[
     },
     ParamDef {
         key: "law.kp",
+        flag: "kp",
         kind: ParamKind::Number,
         unit: "N m/rad",
         label: "kp (N m/rad)",
@@ -267,6 +288,7 @@ pub const PARAMS: &[ParamDef] = &[
     },
     ParamDef {
         key: "law.kd",
+        flag: "kd",
         kind: ParamKind::Number,
         unit: "N m s/rad",
         label: "kd (N m s/rad)",
@@ -285,6 +307,7 @@ pub const PARAMS: &[ParamDef] = &[
     },
     ParamDef {
         key: "law.ki",
+        flag: "ki",
         kind: ParamKind::Number,
         unit: "N m/(rad s)",
         label: "ki (N m/(rad s))",
@@ -303,6 +326,7 @@ pub const PARAMS: &[ParamDef] = &[
     },
     ParamDef {
         key: "und.noise_sine_amp",
+        flag: "noise-sine-amp",
         kind: ParamKind::Number,
         unit: "rad",
         label: "noise sine amplitude (rad)",
@@ -315,6 +339,7 @@ pub const PARAMS: &[ParamDef] = &[
     },
     ParamDef {
         key: "und.noise_sine_freq",
+        flag: "noise-sine-freq",
         kind: ParamKind::Number,
         unit: "rad/s",
         label: "noise sine frequency (rad/s)",
@@ -327,6 +352,7 @@ pub const PARAMS: &[ParamDef] = &[
     },
     ParamDef {
         key: "und.noise_random_std",
+        flag: "noise-random-std",
         kind: ParamKind::Number,
         unit: "rad",
         label: "random noise std (rad)",
@@ -339,6 +365,7 @@ pub const PARAMS: &[ParamDef] = &[
     },
     ParamDef {
         key: "und.noise_random_interval_s",
+        flag: "noise-random-interval-s",
         kind: ParamKind::Number,
         unit: "s",
         label: "random noise knot spacing (s)",
@@ -351,6 +378,7 @@ pub const PARAMS: &[ParamDef] = &[
     },
     ParamDef {
         key: "und.torque_delay_s",
+        flag: "torque-delay-s",
         kind: ParamKind::Number,
         unit: "s",
         label: "torque delay (s)",
@@ -363,6 +391,7 @@ pub const PARAMS: &[ParamDef] = &[
     },
     ParamDef {
         key: "und.noise_seed",
+        flag: "seed",
         kind: ParamKind::Integer,
         unit: "integer",
         label: "noise seed",
