@@ -51,14 +51,10 @@ pub enum Objective {
 }
 
 impl Objective {
+    /// Every objective, in the order the README and the error message list them.
+    pub const ALL: [Self; 4] = [Self::MaxEOverRho, Self::TipPeak, Self::TauMax, Self::SettlingTime];
     fn parse(s: &str) -> Option<Self> {
-        Some(match s {
-            "max_e_over_rho" => Self::MaxEOverRho,
-            "tip_peak_m" => Self::TipPeak,
-            "tau_max_nm" => Self::TauMax,
-            "settling_time_s" => Self::SettlingTime,
-            _ => return None,
-        })
+        Self::ALL.into_iter().find(|o| o.name() == s)
     }
     pub fn name(self) -> &'static str {
         match self {
@@ -177,7 +173,10 @@ pub fn load_falsify(path: &Path) -> Result<FalsifySpec, SweepError> {
                 spec.objective = v
                     .as_str()
                     .and_then(Objective::parse)
-                    .ok_or_else(|| cx.err("falsify", Some(k), "expected \"max_e_over_rho\", \"tip_peak_m\", \"tau_max_nm\" or \"settling_time_s\""))?
+                    .ok_or_else(|| {
+                        let names: Vec<String> = Objective::ALL.iter().map(|o| format!("\"{}\"", o.name())).collect();
+                        cx.err("falsify", Some(k), format!("expected {} or {}", names[..names.len() - 1].join(", "), names[names.len() - 1]))
+                    })?
             }
             _ => return Err(cx.err("falsify", Some(k), "unknown key; expected name, seed, budget, population, elite_fraction, mc_factor, stop_at_violation or objective")),
         }

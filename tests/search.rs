@@ -225,3 +225,34 @@ fn defended_search_adds_witnesses_and_reports_the_falsified_worst_case() {
     let md = std::fs::read_to_string(o.join("search.md")).unwrap();
     assert!(md.contains("## Defended against falsified plants") && md.contains("**Falsified worst case of the chosen gains**") && md.contains("on the truth tier"), "{md}");
 }
+
+/// The backticked names of the `meaning` cell of `sweeps/README.md`'s table row for `key`, up to
+/// the cell's first `;` (after it the README explains, naming no objectives).
+fn readme_row_names(key: &str) -> Vec<String> {
+    let readme = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("sweeps/README.md")).unwrap();
+    let rows: Vec<&str> = readme.lines().filter(|l| l.starts_with(&format!("| `{key}` |"))).collect();
+    assert_eq!(rows.len(), 1, "sweeps/README.md has {} rows for `{key}`", rows.len());
+    // Cells are split at `|`, but not at the escaped `\|` of |w(l)|.
+    let row = rows[0].replace("\\|", "");
+    let meaning = row.split('|').nth(3).unwrap_or_else(|| panic!("row `{key}` has no meaning cell"));
+    let listed = meaning.split(';').next().unwrap();
+    listed.split('`').skip(1).step_by(2).map(str::to_string).collect()
+}
+
+fn sorted(mut v: Vec<String>) -> Vec<String> {
+    v.sort_unstable();
+    v
+}
+
+/// The objectives `sweeps/README.md` lists are exactly those the programs accept: the `[objective]`
+/// row names the metric registry's objective metrics (`OBJECTIVE_METRICS`), the `[falsify]
+/// objective` row the falsifier's objectives, each once (a name twice makes the sorted lists differ).
+#[test]
+fn the_sweeps_readme_lists_the_accepted_objectives() {
+    let search = readme_row_names("[objective]");
+    let accepted: Vec<String> = flexsweep::search::OBJECTIVE_METRICS.iter().map(|s| s.to_string()).collect();
+    assert_eq!(sorted(search), sorted(accepted), "sweeps/README.md `[objective]` vs the metric registry");
+    let falsify = readme_row_names("[falsify] objective");
+    let accepted: Vec<String> = flexsweep::falsify::Objective::ALL.iter().map(|o| o.name().to_string()).collect();
+    assert_eq!(sorted(falsify), sorted(accepted), "sweeps/README.md `[falsify] objective` vs falsify::Objective");
+}
