@@ -3,8 +3,8 @@
 // end-of-step torque solved implicitly (undelayed) or known history (delayed), metrics accumulated
 // as it goes and decimated trajectory samples for the instances that have a trajectory slot.
 //
-// CPU mirror: src/scheme/modal/step.rs (time.rs for modal_time_*.wgsl). Same functions in the
-// same order: grid_time_functions (modal_time_*.wgsl), sub_time_functions (modal_time_*.wgsl), measured_noise, outputs, propagate, finish,
+// CPU mirror: src/kernels/modal.rs (src/kernels/shared/modal_time.rs for modal_time_*.wgsl). Same
+// functions in the same order: grid_time_functions (modal_time_*.wgsl), sub_time_functions (modal_time_*.wgsl), measured_noise, outputs, propagate, finish,
 // law_stiffness, affine_at, affine_sub, solve_torque, explicit_command, delayed_torque, advance_step, initial_sample,
 // run_steps. GPU only: the pipeline constants below (path classes, stalling at stiff steps) and
 // their helpers path_taken and is_delayed, which select code, never change a result.

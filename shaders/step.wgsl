@@ -3,7 +3,7 @@
 // metrics accumulated as it goes and decimated trajectory samples for the instances that have a
 // trajectory slot.
 //
-// CPU mirror: src/scheme/step.rs. Same functions in the same order: time_functions,
+// CPU mirror: src/kernels/step.rs. Same functions in the same order: time_functions,
 // measured_noise, elastic_forces, delayed_torque, evaluate, advance, run_steps.
 // The host prepends the generated layout constants (src/scheme/layout.rs), `const NODES`, the
 // precision prelude (shared/prelude_f64.wgsl or prelude_f32.wgsl) and the shared files.

@@ -3,7 +3,7 @@
 //! The CPU mirror is generic over [`Real`] so that one Rust function mirrors the WGSL kernel in
 //! both precisions. Only operations that WGSL has for both `f32` and `f64` with IEEE semantics are
 //! used in the step itself (+, -, *, /, sqrt, abs, min, max, select). Transcendentals are confined
-//! to [`crate::portable`] (f32 time functions) and `envelope::atanh`, built from those operations.
+//! to [`crate::kernels::shared::portable`] (f32 time functions) and `envelope::atanh`, built from those operations.
 
 use std::fmt::Debug;
 use std::ops::{Add, AddAssign, Div, Mul, MulAssign, Neg, Sub, SubAssign};
@@ -31,7 +31,7 @@ pub trait Real:
     /// Bytes per scalar.
     const BYTES: usize;
     /// Whether time functions (rho(t), the noise sine) are evaluated afresh at each step with the
-    /// portable `exp`/`sin` of [`crate::portable`] (f32: a recurrence would drift by n ulp over
+    /// portable `exp`/`sin` of [`crate::kernels::shared::portable`] (f32: a recurrence would drift by n ulp over
     /// 1e5 steps) or carried by recurrences (f64, where that drift is negligible and WGSL's own
     /// transcendentals are unreliable: DESIGN.md §4).
     const TIME_FUNCTIONS_AFRESH: bool;

@@ -113,8 +113,8 @@ fn eval_functions<R: Real>(ctx: &GpuContext, xs: &[R], body: &str, extra: &str) 
     let prelude = format!("alias real = {};\n", R::NAME);
     let src = format!(
         "{prelude}{extra}\n{}\n{}\n@group(0) @binding(0) var<storage, read> xs: array<real>;\n@group(0) @binding(1) var<storage, read_write> ys: array<real>;\n@compute @workgroup_size(64) fn main(@builtin(global_invocation_id) g: vec3<u32>) {{ let i = g.x; if (i >= arrayLength(&xs)) {{ return; }} let x = xs[i]; {body} }}",
-        include_str!("../shaders/shared/envelope.wgsl"),
-        include_str!("../shaders/shared/noise.wgsl"),
+        flexsweep::kernels::parts::ENVELOPE,
+        flexsweep::kernels::parts::NOISE,
     );
     let dev = &ctx.device;
     let module = dev.create_shader_module(wgpu::ShaderModuleDescriptor { label: None, source: wgpu::ShaderSource::Wgsl(src.into()) });
@@ -163,7 +163,7 @@ fn shared_functions_agree_with_the_mirror_over_their_ranges() {
     let ys = eval_functions(&ctx, &xs64, "ys[i] = atanh_portable(x);", "");
     for (x, y) in xs64.iter().zip(&ys) {
         // Same IEEE operations as the mirror: equal to round-off (a driver may contract an FMA).
-        let m = flexsweep::envelope::atanh(*x);
+        let m = flexsweep::kernels::shared::envelope::atanh(*x);
         assert!((y - m).abs() <= 8.0 * f64::EPSILON * m.abs().max(1e-300) / (1.0 - x * x), "atanh({x}): gpu {y} mirror {m}");
         // And accurate: within the conditioning of atanh of std's value.
         assert!((y - x.atanh()).abs() <= 1e-13 * x.atanh().abs() + 8.0 * f64::EPSILON / (1.0 - x * x));
@@ -177,32 +177,32 @@ fn shared_functions_agree_with_the_mirror_over_their_ranges() {
     let xs32: Vec<f32> = xs64.iter().map(|&x| x as f32).collect();
     let ys = eval_functions(&ctx, &xs32, "ys[i] = atanh_portable(x);", "");
     for (x, y) in xs32.iter().zip(&ys) {
-        let m = flexsweep::envelope::atanh(*x);
+        let m = flexsweep::kernels::shared::envelope::atanh(*x);
         // f32 division/sqrt may be lowered to reciprocal forms by the driver: a few ulp, scaled by
         // atanh's conditioning 1/(1 - x^2).
         let cond = 1.0 / (1.0 - (*x as f64) * (*x as f64));
         assert!(((y - m).abs() as f64) <= 16.0 * f32::EPSILON as f64 * (m.abs() as f64 + 1.0) * cond, "atanh({x}): gpu {y} mirror {m}");
     }
     // Portable exp and sin (f32 time functions) over their ranges.
-    let portable = include_str!("../shaders/shared/portable.wgsl");
+    let portable = flexsweep::kernels::parts::PORTABLE;
     let xe: Vec<f32> = (0..4000).map(|i| -100.0 + i as f32 * 0.025).collect();
     let ye = eval_functions(&ctx, &xe, "ys[i] = exp_portable(x);", portable);
     for (x, y) in xe.iter().zip(&ye) {
-        let m = flexsweep::portable::exp_portable(*x);
+        let m = flexsweep::kernels::shared::portable::exp_portable(*x);
         assert!((y - m).abs() <= 4.0 * f32::EPSILON * m, "exp({x}): gpu {y} mirror {m}");
     }
     let xsn: Vec<f32> = (0..4000).map(|i| -std::f32::consts::PI + i as f32 * (2.0 * std::f32::consts::PI / 3999.0)).collect();
     let ysn = eval_functions(&ctx, &xsn, "ys[i] = sin_portable(x);", portable);
     for (x, y) in xsn.iter().zip(&ysn) {
-        let m = flexsweep::portable::sin_portable(*x);
+        let m = flexsweep::kernels::shared::portable::sin_portable(*x);
         assert!((y - m).abs() <= 4.0 * f32::EPSILON, "sin({x}): gpu {y} mirror {m}");
     }
     // The noise hash: integer arithmetic, bit-identical.
     let ks: Vec<f64> = (0..5000).map(|k| k as f64).collect();
-    let key = flexsweep::noise::noise_key(3, 11);
+    let key = flexsweep::kernels::shared::noise::noise_key(3, 11);
     let yk = eval_functions(&ctx, &ks, &format!("ys[i] = knot_value({key}u, u32(x), real(1.0));"), "");
     for (k, y) in ks.iter().zip(&yk) {
-        assert_eq!(*y, flexsweep::noise::knot_value::<f64>(key, *k as u32, 1.0), "knot {k}");
+        assert_eq!(*y, flexsweep::kernels::shared::noise::knot_value::<f64>(key, *k as u32, 1.0), "knot {k}");
     }
 }
 

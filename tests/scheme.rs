@@ -12,7 +12,7 @@ use flexsweep::params::{Instance, KernelScheme, Law, Numerics, PidGains, Plant, 
 use flexsweep::sampling::SplitMix64;
 use flexsweep::scheme::layout::{p, s, u};
 use flexsweep::scheme::mirror::{param_row, run_mirror};
-use flexsweep::scheme::step::{
+use flexsweep::kernels::step::{
     advance, elastic_forces, energy_and_power, evaluate, momentum_and_moment, Evaluated, InstanceState, MAX_NODES,
 };
 use flexsweep::scheme::{omega_bound, prepare_batch, KernelBatch, SchemeError};

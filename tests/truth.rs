@@ -10,7 +10,7 @@
 mod common;
 
 use common::stamp;
-use flexsweep::control::ppc_initial_torque_closed_form;
+use flexsweep::kernels::shared::control::ppc_initial_torque_closed_form;
 use flexsweep::engine::simulate_kernel;
 use flexsweep::metrics::Metrics;
 use flexsweep::params::{Instance, Law, Numerics, PpcGains};

@@ -1,4 +1,4 @@
-// The control laws in affine form. Mirror: src/control.rs (`torque_rest`).
+// The control laws in affine form. Mirror: src/kernels/shared/control.rs (`torque_rest`).
 
 struct TorqueRest {
     tau_rest: real,

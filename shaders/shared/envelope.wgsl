@@ -1,4 +1,4 @@
-// The error transformation and the barrier rule. Mirror: src/envelope.rs.
+// The error transformation and the barrier rule. Mirror: src/kernels/shared/envelope.rs.
 
 // atanh from +, -, *, /, sqrt only (f64 log is unreliable in WGSL): half-argument reduction until
 // |y| < 1/8, then the series.

@@ -1,4 +1,4 @@
-// The per-instance metric accumulator. Mirror: src/metrics.rs (`metrics_update`, `refine_peak`).
+// The per-instance metric accumulator. Mirror: src/kernels/shared/metrics.rs (`metrics_update`, `refine_peak`).
 // `m` is the instance's accumulator in private memory (loaded and stored by the kernel).
 
 fn rmax(a: real, b: real) -> real {

@@ -5,7 +5,7 @@
 // runs the resync branch's exp/sin under a mask at every step, taken or not. Sub-steps: afresh
 // with the portable exp/sin.
 // Mirror: `grid_time_functions`, `advance_grid_time_functions`, `sub_time_functions` in
-// src/scheme/modal/time.rs, `Real::TIME_FUNCTIONS_AFRESH = true`.
+// src/kernels/shared/modal_time.rs, `Real::TIME_FUNCTIONS_AFRESH = true`.
 
 fn grid_time_functions(n: u32) -> vec2<real> {
     return vec2<real>(pr[P_RHO_INF] + pr[P_RHO_SPAN] * st[S_RHO_P], pr[P_SINE_AMP] * st[S_SINE_S]);

@@ -1,7 +1,7 @@
 // Modal kernel, f64: the time functions rho(t) and the noise sine by recurrences: on the grid in the
 // state (the prelude's), at the end of sub-step j of step n in local ones (rec = exp(-beta t), cos
 // and sin of omega_n t). Mirror: `grid_time_functions`, `advance_grid_time_functions`,
-// `sub_time_functions` in src/scheme/modal/time.rs, `Real::TIME_FUNCTIONS_AFRESH = false`.
+// `sub_time_functions` in src/kernels/shared/modal_time.rs, `Real::TIME_FUNCTIONS_AFRESH = false`.
 
 fn grid_time_functions(n: u32) -> vec2<real> {
     return time_functions(n);

@@ -1,4 +1,4 @@
-// Deterministic sensor noise. Mirror: src/noise.rs (same hash, same operation order).
+// Deterministic sensor noise. Mirror: src/kernels/shared/noise.rs (same hash, same operation order).
 
 fn hash_u32(x_in: u32) -> u32 {
     var x = x_in;

@@ -1,4 +1,4 @@
-// exp and sin from +, -, *, /, floor and exponent bits (f32 kernels). Mirror: src/portable.rs.
+// exp and sin from +, -, *, /, floor and exponent bits (f32 kernels). Mirror: src/kernels/shared/portable.rs.
 
 fn exp_portable(x: real) -> real {
     let kf = floor(x * real(1.4426950408889634) + real(0.5));
@@ -42,7 +42,7 @@ fn sin_portable(x: real) -> real {
     return -c;
 }
 
-// sin(x) for any x: reduced to [-pi, pi] by whole turns. Mirror: `sin_reduced` in src/portable.rs.
+// sin(x) for any x: reduced to [-pi, pi] by whole turns. Mirror: `sin_reduced` in src/kernels/shared/portable.rs.
 fn sin_reduced(x: real) -> real {
     let turns = floor(x * real(0.15915494309189535) + real(0.5));
     return sin_portable(x - turns * real(6.283185307179586));

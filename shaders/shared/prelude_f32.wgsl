@@ -1,7 +1,7 @@
 // f32 kernels: the scalar type, and time functions evaluated afresh at every step (a recurrence
 // would drift by n ulp over 1e5 steps) with the portable exp/sin of shared/portable.wgsl, so the
 // GPU and the mirror do the same IEEE operations.
-// Mirror: `time_functions` in src/scheme/step.rs, `Real::TIME_FUNCTIONS_AFRESH = true`.
+// Mirror: `time_functions`, `advance_time_functions` in src/kernels/shared/prelude.rs, `Real::TIME_FUNCTIONS_AFRESH = true`.
 alias real = f32;
 const ONE_BELOW: real = 0.99999994f; // 1 - 2^-24, the largest f32 below 1
 

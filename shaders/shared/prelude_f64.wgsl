@@ -1,7 +1,7 @@
 // f64 kernels: the scalar type, and time functions by recurrence. WGSL's f64 exp/log/sin compile
 // but return garbage on lavapipe (GLSL.std.450 defines them for 16/32-bit floats only), so
 // rho(t) and the noise sine come from state carried step to step (DESIGN.md section 4).
-// Mirror: `time_functions` in src/scheme/step.rs, `Real::TIME_FUNCTIONS_AFRESH = false`.
+// Mirror: `time_functions`, `advance_time_functions` in src/kernels/shared/prelude.rs, `Real::TIME_FUNCTIONS_AFRESH = false`.
 alias real = f64;
 const ONE_BELOW: real = 0.9999999999999999lf; // 1 - 2^-53, the largest f64 below 1
 

@@ -1,9 +1,8 @@
-//! Kernel source assembly: the complete WGSL of each kernel for a precision and a node or
-//! mode-slot count (generated constants, precision prelude, the shared parts, the kernel file),
-//! and the unroller of loops over constant bounds the modal kernel is passed through.
+//! The kernels' WGSL as the GPU compiles it: the complete source from [`crate::kernels`] (which
+//! owns the part list and the generated constants), and for the modal kernel passed through the
+//! unroller of loops over constant bounds.
 
 use crate::real::Real;
-use crate::scheme::layout::wgsl_constants;
 use crate::scheme::{BatchSetup, KernelScheme};
 
 /// Entry point of `shaders/step.wgsl` (FD).
@@ -13,33 +12,13 @@ pub const MODAL_KERNEL_NAME: &str = "modal_main";
 
 /// The complete WGSL source of the FD step kernel for precision `R` and `nodes` FD nodes.
 pub fn kernel_source<R: Real>(nodes: usize) -> String {
-    let mut src = wgsl_constants();
-    src.push_str(&format!("const NODES: u32 = {nodes}u;\n"));
-    for part in [precision_prelude::<R>().as_str(), SHARED_PARTS, include_str!("../../shaders/step.wgsl")] {
-        src.push('\n');
-        src.push_str(part);
-    }
-    src
+    crate::kernels::fd_source::<R>(nodes)
 }
 
-/// The complete WGSL source of the modal kernel for precision `R` and `slots` mode slots.
+/// The complete WGSL source of the modal kernel for precision `R` and `slots` mode slots, its
+/// loops over constant bounds unrolled.
 pub fn modal_kernel_source<R: Real>(slots: usize) -> String {
-    use crate::scheme::modal::step::{newton_tolerances, NEWTON_MAX_ITER, TIME_RESYNC_STEPS};
-    let mut src = crate::scheme::modal::layout::wgsl_constants(slots);
-    let (rel, rel_cubic, abs) = newton_tolerances::<R>();
-    src.push_str(&format!("const NEWTON_MAX_ITER: u32 = {NEWTON_MAX_ITER}u;\nconst TIME_RESYNC_STEPS: u32 = {TIME_RESYNC_STEPS}u;\n"));
-    let lit = |x: R| if R::BYTES == 8 { format!("{:?}lf", x.to_f64()) } else { format!("{:?}f", x.to_f64() as f32) };
-    let sub_time = if R::BYTES == 8 {
-        include_str!("../../shaders/shared/modal_time_f64.wgsl")
-    } else {
-        include_str!("../../shaders/shared/modal_time_f32.wgsl")
-    };
-    for part in [precision_prelude::<R>().as_str(), sub_time, SHARED_PARTS, include_str!("../../shaders/modal.wgsl")] {
-        src.push('\n');
-        src.push_str(part);
-    }
-    src.push_str(&format!("\nconst NEWTON_REL: real = {};\nconst HALLEY_REL: real = {};\nconst NEWTON_ABS: real = {};\n", lit(rel), lit(rel_cubic), lit(abs)));
-    unroll_constant_loops(&src)
+    unroll_constant_loops(&crate::kernels::modal_source::<R>(slots))
 }
 
 /// The loop header the unroller knows, up to its bound: `for (var k = 0u; k < BOUND; k = k + 1u) {`.
@@ -102,27 +81,6 @@ fn unroll_loops_with(src: &str, bound_value: &dyn Fn(&str) -> Option<usize>) -> 
     }
     out.push_str(rest);
     out
-}
-
-/// The shared WGSL parts every kernel uses, in dependency order.
-const SHARED_PARTS: &str = concat!(
-    include_str!("../../shaders/shared/noise.wgsl"),
-    "\n",
-    include_str!("../../shaders/shared/envelope.wgsl"),
-    "\n",
-    include_str!("../../shaders/shared/control.wgsl"),
-    "\n",
-    include_str!("../../shaders/shared/metrics.wgsl"),
-);
-
-/// The precision prelude: the scalar type and the time functions (the portable exp/sin serve the
-/// f32 time functions only; f64 uses recurrences).
-fn precision_prelude<R: Real>() -> String {
-    if R::BYTES == 8 {
-        include_str!("../../shaders/shared/prelude_f64.wgsl").to_string()
-    } else {
-        format!("{}\n{}", include_str!("../../shaders/shared/prelude_f32.wgsl"), include_str!("../../shaders/shared/portable.wgsl"))
-    }
 }
 
 /// Kernel source and entry point for a batch's scheme.

@@ -1,4 +1,4 @@
-//! [`super::metrics_update`] across the lanes of a CPU lane group (`scheme::modal::lanes`), for the
+//! [`crate::kernels::shared::metrics::metrics_update`] across the lanes of a CPU lane group (`scheme::modal::lanes`), for the
 //! samples after the first: the same operations in the same order per lane, every per-lane branch a
 //! select, so that it vectorises and stays bit for bit the scalar accumulator (`tests/lanes.rs`).
 //! The sample index is the group's own (the lanes step in lockstep), so the branches on it stay
@@ -10,7 +10,7 @@ use crate::real::Real;
 /// A group's accumulators, slot-major: `m[slot][lane]`.
 pub type MetricLanes<R, const W: usize> = [[R; W]; slot::COUNT];
 
-/// One sample of every lane (the fields of [`super::Sample`] but `n`, lane-minor).
+/// One sample of every lane (the fields of [`crate::kernels::shared::metrics::Sample`] but `n`, lane-minor).
 pub struct SampleLanes<R, const W: usize> {
     pub t: [R; W],
     pub e: [R; W],
@@ -22,7 +22,7 @@ pub struct SampleLanes<R, const W: usize> {
     pub clamped: [bool; W],
 }
 
-/// The per-lane part of [`super::MetricConfig`] (the sample counts are the group's).
+/// The per-lane part of [`crate::kernels::shared::metrics::MetricConfig`] (the sample counts are the group's).
 pub struct ConfigLanes<R, const W: usize> {
     pub dt: [R; W],
     pub settle_tol: [R; W],
@@ -52,7 +52,7 @@ fn lanes<T: Copy + Default, const W: usize>(f: impl Fn(usize) -> T) -> [T; W] {
     out
 }
 
-/// [`super::refine_peak`] across the lanes, written back where `upd`.
+/// [`crate::kernels::shared::metrics::refine_peak`] across the lanes, written back where `upd`.
 #[inline(always)]
 fn refine_peak_lanes<R: Real, const W: usize>(m: &mut MetricLanes<R, W>, max_slot: usize, prev: usize, x: &[R; W], n: u32, refine: bool, upd: &[bool; W]) {
     let (p1, p2, mx) = (m[prev], m[prev + 1], m[max_slot]);
@@ -73,7 +73,7 @@ fn refine_peak_lanes<R: Real, const W: usize>(m: &mut MetricLanes<R, W>, max_slo
 
 /// Folds sample `n >= 1` into the lanes where `live`; returns, per lane, whether it is still live
 /// (false where it was not, or where this sample diverged: that lane's accumulator then holds the
-/// divergence flag and time, as [`super::metrics_update`] leaves it).
+/// divergence flag and time, as [`crate::kernels::shared::metrics::metrics_update`] leaves it).
 #[inline(always)]
 pub fn metrics_update_lanes<R: Real, const W: usize>(m: &mut MetricLanes<R, W>, s: &SampleLanes<R, W>, c: &ConfigLanes<R, W>, n: u32, live: [bool; W]) -> [bool; W] {
     use slot::*;

@@ -7,7 +7,7 @@
 //! (`crate::conform::tolerance`). The WGSL slot constants come from [`super::slot::NAMED`].
 //!
 //! Adding a metric (see docs/conformance.md, "Adding a metric"): the accumulator (a slot in
-//! [`super::slot`], its update in [`super::metrics_update`] and, line for line, in
+//! [`super::slot`], its update in [`crate::kernels::shared::metrics::metrics_update`] and, line for line, in
 //! `shaders/shared/metrics.wgsl`, a field of [`super::Metrics`] read in
 //! [`super::Metrics::from_slots`]) and one row here.
 
@@ -307,7 +307,8 @@ pub fn metric(key: &str) -> Option<&'static MetricDef> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::metrics::{metrics_init, slot, COLUMN_UNITS};
+    use crate::kernels::shared::metrics::metrics_init;
+    use crate::metrics::{slot, COLUMN_UNITS};
 
     /// The lists derived from the registry agree with it, and the registry with the contract of
     /// `metrics.csv` (its header, pinned here: changing it changes every results folder).

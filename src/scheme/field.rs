@@ -3,13 +3,13 @@
 //!
 //! The GPU kernels read back only metrics and the decimated trajectory (`TRAJ_COLUMNS`), never the
 //! nodal state. Where a figure needs the whole beam (the paper's Figs. 7 and 12), this steps the same
-//! instance through the mirror's [`run_steps`](super::step::run_steps) (f64, the same scheme, step
+//! instance through the mirror's [`run_steps`](crate::kernels::step::run_steps) (f64, the same scheme, step
 //! and operation order as the kernels) and records `w` at every node every `every` steps.
 
 use super::layout::{p, s, u};
 use super::mirror::param_row;
 use super::prepare::KernelBatch;
-use super::step::{run_steps, InstanceState};
+use crate::kernels::step::{run_steps, InstanceState};
 use crate::metrics::{slot, Metrics};
 use crate::params::Plant;
 use super::KernelScheme;
@@ -45,7 +45,7 @@ const MODAL_FIELD_INTERVALS: usize = 16;
 fn capture_modal(batch: &KernelBatch, k: usize, plant: &Plant, every: u32) -> Field {
     use super::modal::layout::s as ms;
     use super::modal::modes::deflection_shapes;
-    use super::modal::step::run_steps;
+    use crate::kernels::modal::run_steps;
     let setup = batch.setup;
     let every = every.max(1);
     let pr = param_row::<f64>(batch, k);
@@ -67,7 +67,7 @@ fn capture_modal(batch: &KernelBatch, k: usize, plant: &Plant, every: u32) -> Fi
             let mut row: Vec<f64> = (0..x.len()).map(|j| shapes.iter().enumerate().map(|(m, sh)| sh[j] * st.state[ms::X0 + 1 + m]).sum()).collect();
             row[0] = 0.0;
             let (xs, rest) = st.state[ms::X0..].split_at(setup.slots);
-            row[MODAL_FIELD_INTERVALS] = super::modal::step::outputs(&pr, xs, &rest[..setup.slots], setup.slots).3;
+            row[MODAL_FIELD_INTERVALS] = crate::kernels::modal::outputs(&pr, xs, &rest[..setup.slots], setup.slots).3;
             w.push(row);
         }
     }

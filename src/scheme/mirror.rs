@@ -6,10 +6,10 @@
 
 use super::layout::TRAJ_COLUMNS;
 use super::modal::lanes::{lanes_for, run_lane_group, LaneResult};
-use super::modal::step::run_steps as modal_run_steps;
+use crate::kernels::modal::run_steps as modal_run_steps;
 use super::KernelScheme;
 use super::prepare::KernelBatch;
-use super::step::run_steps;
+use crate::kernels::step::run_steps;
 use crate::metrics::Metrics;
 use crate::real::Real;
 use rayon::prelude::*;
@@ -31,7 +31,7 @@ impl<R: Real> InstanceState<R> {
     /// At rest, undeformed, theta = 0: e(0) = -theta_d (the scheme's own initial state).
     pub fn initial(setup: &super::BatchSetup, theta_d: f64) -> Self {
         let state = setup.initial_state(theta_d).into_iter().map(R::from_f64).collect();
-        Self { state, metrics: crate::metrics::metrics_init(), ring: vec![R::zero(); setup.ring_slots as usize] }
+        Self { state, metrics: crate::kernels::shared::metrics::metrics_init(), ring: vec![R::zero(); setup.ring_slots as usize] }
     }
 }
 

@@ -39,14 +39,14 @@
 //! Verlet needs `dt omega_max < 2`. [`omega_bound`] is a rigorous Gershgorin bound of the discrete
 //! system's highest frequency; the automatic step is `cfl * 2 / omega_bound` with [`DEFAULT_CFL`].
 //!
-//! `step.rs` is the CPU mirror of `shaders/step.wgsl`: same names, same operation order.
+//! The CPU mirror of `shaders/step.wgsl` (same names, same operation order) is
+//! [`crate::kernels::step`].
 
 pub mod field;
 pub mod layout;
 pub mod prepare;
 pub mod mirror;
 pub mod modal;
-pub mod step;
 
 pub use crate::params::KernelScheme;
 pub use prepare::{plan_from_facts, plan_setup, prepare_batch, prepare_rows, BatchSetup, KernelBatch, PlanFacts, SchemeError};

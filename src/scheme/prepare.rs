@@ -4,9 +4,9 @@
 
 use super::layout::{p, u, NO_TRAJECTORY};
 use super::{hub_inertia, omega_bound, DEFAULT_CFL};
-use crate::control::AffineLaw;
+use crate::kernels::shared::control::AffineLaw;
 use crate::metrics::DIVERGED_TIP_PER_L;
-use crate::noise::noise_key;
+use crate::kernels::shared::noise::noise_key;
 use super::modal::layout::PathClass;
 use crate::params::{Instance, KernelScheme, Numerics, Plant};
 use thiserror::Error;
@@ -153,7 +153,7 @@ impl KernelBatch {
         let (n, setup) = (self.len(), &self.setup);
         let to_r = |v: Vec<f64>| v.into_iter().map(R::from_f64).collect::<Vec<R>>();
         let rows: Vec<f64> = self.theta_d.iter().flat_map(|&td| setup.initial_state(td)).collect();
-        let m0 = crate::metrics::metrics_init::<R>();
+        let m0 = crate::kernels::shared::metrics::metrics_init::<R>();
         let count = crate::metrics::slot::COUNT;
         let mut metrics = vec![R::zero(); count * n];
         for k in 0..count {

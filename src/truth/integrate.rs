@@ -75,10 +75,11 @@
 //! by a measured, bounded amount.
 
 use super::fem::FemModel;
-use crate::control::{tip_force, torque_cmd, AffineLaw};
-use crate::envelope::rho;
-use crate::metrics::{metrics_init, metrics_update, MetricConfig, Metrics, Sample, DIVERGED_TIP_PER_L};
-use crate::noise::{noise_key, random_noise_at};
+use crate::kernels::shared::control::{tip_force, torque_cmd, AffineLaw};
+use crate::kernels::shared::envelope::rho;
+use crate::kernels::shared::metrics::{metrics_init, metrics_update, MetricConfig, Sample};
+use crate::metrics::{Metrics, DIVERGED_TIP_PER_L};
+use crate::kernels::shared::noise::{noise_key, random_noise_at};
 use crate::params::{Instance, Numerics, ParamError};
 use nalgebra::DMatrix;
 use std::collections::VecDeque;

@@ -1,7 +1,7 @@
 //! The vectorised CPU engine of the modal kernel: `W` instances of a batch step in lockstep, one
 //! group per rayon task, so that the per-mode linear algebra (propagation, end-value response,
 //! outputs: about 85 % of a step's counted operations at 8 modes) runs across instances in SIMD
-//! lanes. It computes exactly what the scalar mirror ([`super::step`]) computes, bit for bit in both
+//! lanes. It computes exactly what the scalar mirror ([`crate::kernels::modal`]) computes, bit for bit in both
 //! precisions (`tests/lanes.rs` checks every slot of every metric and every trajectory sample).
 //!
 //! ## Why this shape
@@ -23,7 +23,7 @@
 //! the known torque and the explicit law after it), in the same order.
 
 use super::layout::{p, s};
-use super::step::{
+use crate::kernels::modal::{
     advance_step_from, delayed_torque, explicit_command, initial_sample, metric_config, outputs, record_sample, record_trajectory, step_knowns, Knowns, StepOut, MAX_SLOTS,
 };
 use super::lanes_solve::{solve_torque_lanes, SolveConstants, SolveInputs};
@@ -31,7 +31,8 @@ use super::ModalSetup;
 use crate::metrics::lanes::{Baseline, ConfigLanes, MetricLanes, MetricsIsa, SampleLanes};
 #[cfg(target_arch = "x86_64")]
 use crate::metrics::lanes::{Avx2, Avx512};
-use crate::metrics::{slot, MetricConfig};
+use crate::kernels::shared::metrics::MetricConfig;
+use crate::metrics::slot;
 use crate::real::Real;
 use crate::scheme::layout::NO_TRAJECTORY;
 use crate::scheme::mirror::{param_row, InstanceState};
@@ -47,7 +48,7 @@ type Coef<R, const W: usize> = Vec<[R; W]>;
 /// Modal coordinates (or rates) of a group: `[mode][lane]`.
 type Modal<R, const W: usize> = [[R; W]; MAX_SLOTS];
 
-/// [`super::step::propagate`] of a whole step (`sub = false`, FOH weight 1) across lanes: overwrites
+/// [`crate::kernels::modal::propagate`] of a whole step (`sub = false`, FOH weight 1) across lanes: overwrites
 /// x, v with the predictions and returns (e*, e_t*, z*) per lane.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
@@ -87,7 +88,7 @@ fn propagate_lanes<R: Real, const W: usize>(coef: &Coef<R, W>, x: &mut Modal<R, 
     (e, edot, z)
 }
 
-/// [`super::step::finish`] of a whole step (FOH) across lanes.
+/// [`crate::kernels::modal::finish`] of a whole step (FOH) across lanes.
 #[inline(always)]
 fn finish_lanes<R: Real, const W: usize>(coef: &Coef<R, W>, x: &mut Modal<R, W>, v: &mut Modal<R, W>, slots: usize, tau_end: &[R; W], f_end: &[R; W]) {
     for k in 0..slots {
@@ -103,7 +104,7 @@ fn finish_lanes<R: Real, const W: usize>(coef: &Coef<R, W>, x: &mut Modal<R, W>,
     }
 }
 
-/// [`super::step::outputs`] across lanes: (e, e_t, w(l)) per lane.
+/// [`crate::kernels::modal::outputs`] across lanes: (e, e_t, w(l)) per lane.
 #[inline(always)]
 fn outputs_lanes<R: Real, const W: usize>(coef: &Coef<R, W>, x: &Modal<R, W>, v: &Modal<R, W>, slots: usize) -> ([R; W], [R; W], [R; W]) {
     let (mut e, mut edot, mut w) = ([R::zero(); W], [R::zero(); W], [R::zero(); W]);

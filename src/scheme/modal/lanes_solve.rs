@@ -1,8 +1,8 @@
-//! [`super::step::solve_torque`] across the lanes of a group: the same operations in the same
+//! [`crate::kernels::modal::solve_torque`] across the lanes of a group: the same operations in the same
 //! order per lane, bit for bit (`tests/lanes.rs`), with the per-lane branches as selects and the
 //! Newton loop run until every lane has stopped, a stopped lane keeping its values.
 //!
-//! Why it pays now: the warm-started atanh ([`crate::envelope::atanh_anchored`]) made the solve's
+//! Why it pays now: the warm-started atanh ([`crate::kernels::shared::envelope::atanh_anchored`]) made the solve's
 //! operation count the same in every lane (a division and a fixed series), so the solve vectorises
 //! like the linear algebra. Its one branchy part, the full atanh where a ratio moved beyond the
 //! series' reach since its anchor, runs per lane through the mirror's own [`atanh`] (a few times
@@ -11,8 +11,8 @@
 //! scalar one.
 
 use super::layout::p;
-use super::step::{newton_tolerances, NEWTON_MAX_ITER};
-use crate::envelope::{anchor_step, atanh, atanh_series, SERIES_REACH};
+use crate::kernels::modal::{newton_tolerances, NEWTON_MAX_ITER};
+use crate::kernels::shared::envelope::{anchor_step, atanh, atanh_series, SERIES_REACH};
 use crate::real::Real;
 
 /// A group's constant inputs of the solve, lane-minor: the gains, the barrier's clamp data and the

@@ -2,9 +2,11 @@
 //! mass-normalised modes of the hub + two-beam system, rigid mode included (`modes.rs`, closed form),
 //! truncated to a mode count chosen from a stated error target, every mode propagated exactly over
 //! a step (`prepare.rs`), and the end-of-step torque solved implicitly from a monotone scalar
-//! equation so that a step cannot jump through the envelope the continuous law keeps (`step.rs`).
+//! equation so that a step cannot jump through the envelope the continuous law keeps
+//! ([`crate::kernels::modal`]).
 //!
-//! `step.rs` is the CPU mirror of `shaders/modal.wgsl`: same names, same operation order.
+//! The CPU mirror of `shaders/modal.wgsl` (same names, same operation order) is
+//! [`crate::kernels::modal`].
 //! `lanes.rs` runs the same operations on many instances per core at once (the CPU backend).
 
 pub mod lanes;
@@ -12,8 +14,6 @@ pub mod lanes_solve;
 pub mod layout;
 pub mod modes;
 pub mod prepare;
-pub mod step;
-pub mod time;
 
 pub use modes::MAX_MODES;
 pub use prepare::MODE_TRUNCATION_TARGET;

@@ -14,10 +14,10 @@
 
 use super::layout::{p, u};
 use super::modes::{modes, modes_for_target, Mode};
-use crate::control::AffineLaw;
-use crate::envelope::atanh;
+use crate::kernels::shared::control::AffineLaw;
+use crate::kernels::shared::envelope::atanh;
 use crate::metrics::DIVERGED_TIP_PER_L;
-use crate::noise::noise_key;
+use crate::kernels::shared::noise::noise_key;
 use crate::params::{Instance, Numerics, Plant};
 use crate::scheme::layout::NO_TRAJECTORY;
 use crate::scheme::prepare::{common_delay_grid, grid_derived, BatchSetup, GridDerived, KernelBatch, PlanFacts, SchemeError};

@@ -1,6 +1,6 @@
 //! CPU mirror of `shaders/modal.wgsl`: one instance, the same functions in the same order
-//! (`grid_time_functions`, `advance_grid_time_functions`, `sub_time_functions` in `time.rs`, the
-//! mirror of `shaders/shared/modal_time_f*.wgsl`, `measured_noise`, `outputs`, `propagate`, `finish`,
+//! (`grid_time_functions`, `advance_grid_time_functions`, `sub_time_functions` in
+//! `shared/modal_time.rs`, the mirror of `shaders/shared/modal_time_f*.wgsl`, `measured_noise`, `outputs`, `propagate`, `finish`,
 //! `law_stiffness`, `affine_at`, `affine_sub`, `solve_torque`, `explicit_command`, `delayed_torque`, `advance_step` (here split into
 //! `step_knowns` and `advance_step_from`), `initial_sample`,
 //! `run_steps`), generic over the precision.
@@ -34,19 +34,20 @@
 //! t_{n+1} is the law at the new state (with the barrier clamp), stored in the ring. A switch-on inside
 //! a step (phi > 0) is integrated exactly as zero before `d` and linear from `cmd(0)` after it.
 
-use super::layout::{p, s, u};
-pub use super::time::{advance_grid_time_functions, grid_time_functions, sub_time_functions, TIME_RESYNC_STEPS};
-use super::ModalSetup;
-use crate::control::torque_rest;
-use crate::envelope::{atanh_anchored, AtanhAnchor};
-use crate::metrics::{metrics_update, slot, MetricConfig, Sample};
-use crate::noise::random_noise;
+use super::shared::control::torque_rest;
+use super::shared::envelope::{atanh_anchored, AtanhAnchor};
+use super::shared::metrics::{metrics_update, MetricConfig, Sample};
+pub use super::shared::modal_time::{advance_grid_time_functions, grid_time_functions, sub_time_functions, TIME_RESYNC_STEPS};
+use super::shared::noise::random_noise;
+use crate::metrics::slot;
 use crate::real::Real;
 use crate::scheme::layout::{NO_TRAJECTORY, TRAJ_COLUMNS};
 use crate::scheme::mirror::InstanceState;
+use crate::scheme::modal::layout::{p, s, u};
+use crate::scheme::modal::ModalSetup;
 
 /// Largest mode slot count (rigid + elastic) the kernels support.
-pub const MAX_SLOTS: usize = super::modes::MAX_MODES + 1;
+pub const MAX_SLOTS: usize = crate::scheme::modal::MAX_MODES + 1;
 
 /// Iterations of the torque solve at most (bisection guarantees progress; 1-2 are used).
 pub const NEWTON_MAX_ITER: u32 = 60;

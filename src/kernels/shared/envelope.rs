@@ -1,5 +1,7 @@
 //! The prescribed performance envelope `rho(t)`, the error transformation
-//! `eps = atanh(e / rho)` and the barrier rule of DESIGN.md §2.
+//! `eps = atanh(e / rho)` and the barrier rule of DESIGN.md §2; the CPU mirror of
+//! `shaders/shared/envelope.wgsl` (`atanh`, `atanh_series`, `anchor_step`, `atanh_anchored`,
+//! `transform`).
 //!
 //! When `|e| >= rho` the transformation is undefined. The rule everywhere in flexsweep: the ratio
 //! `u = e / rho` is clamped to `+-(1 - delta)` (`Numerics::clamp_delta`, default 1e-6) before the

@@ -6,18 +6,19 @@
 //! runs `run_steps` for one chunk, and stores it back; the mirror keeps the same state in an
 //! [`InstanceState`].
 
-use super::layout::{p, s, u, NO_TRAJECTORY, TRAJ_COLUMNS};
-use super::prepare::BatchSetup;
-use crate::control::torque_rest;
-use crate::metrics::{metrics_update, slot, MetricConfig, Sample};
-use crate::noise::random_noise;
-use crate::portable::{exp_portable, sin_reduced};
+use super::shared::control::torque_rest;
+use super::shared::metrics::{metrics_update, MetricConfig, Sample};
+use super::shared::noise::random_noise;
+pub use super::shared::prelude::{advance_time_functions, time_functions};
+use crate::metrics::slot;
 use crate::real::Real;
+use crate::scheme::layout::{p, s, u, NO_TRAJECTORY, TRAJ_COLUMNS};
+use crate::scheme::prepare::BatchSetup;
 
 /// Largest N the kernels support (private arrays are sized by it).
 pub const MAX_NODES: usize = 64;
 
-pub use super::mirror::InstanceState;
+pub use crate::scheme::mirror::InstanceState;
 
 /// What one evaluation at `t_n` produces: the sample and the accelerations for the kicks.
 #[derive(Debug, Clone, Copy)]
@@ -43,19 +44,6 @@ pub struct Evaluated<R> {
     pub w_dd: [R; MAX_NODES],
     /// w_j_t at t_n, m/s.
     pub v: [R; MAX_NODES],
-}
-
-/// `rho(t_n)` and the noise sine at `t_n`: from recurrences carried in the state (f64), or afresh
-/// from the portable `exp`/`sin` (f32, where a recurrence would drift by n ulp).
-#[inline]
-pub fn time_functions<R: Real>(pr: &[R], st: &[R], n: u32) -> (R, R) {
-    if R::TIME_FUNCTIONS_AFRESH {
-        let nn = R::from_f64(n as f64);
-        let rho = pr[p::RHO_INF] + pr[p::RHO_SPAN] * exp_portable(pr[p::NEG_BETA_DT] * nn);
-        (rho, pr[p::SINE_AMP] * sin_reduced(pr[p::SINE_W_DT] * nn))
-    } else {
-        (pr[p::RHO_INF] + pr[p::RHO_SPAN] * st[s::RHO_P], pr[p::SINE_AMP] * st[s::SINE_S])
-    }
 }
 
 /// Sensor noise on the angle at step n, rad.
@@ -192,13 +180,7 @@ pub fn advance<R: Real>(pr: &[R], st: &mut InstanceState<R>, setup: &BatchSetup,
         x[s::W0 + nodes + j] = v_half;
     }
     x[s::EM_PREV] = ev.e_m;
-    if !R::TIME_FUNCTIONS_AFRESH {
-        x[s::RHO_P] = x[s::RHO_P] * pr[p::RHO_Q];
-        let c = x[s::SINE_C];
-        let sn = x[s::SINE_S];
-        x[s::SINE_S] = sn * pr[p::SINE_CD] + c * pr[p::SINE_SD];
-        x[s::SINE_C] = c * pr[p::SINE_CD] - sn * pr[p::SINE_SD];
-    }
+    advance_time_functions(pr, x);
     let _ = n;
 }
 

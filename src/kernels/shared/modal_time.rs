@@ -1,12 +1,13 @@
-//! CPU mirror of `shaders/shared/modal_time_f64.wgsl` and `modal_time_f32.wgsl`: the modal
+//! CPU mirror of `shaders/shared/modal_time_f64.wgsl` and `shaders/shared/modal_time_f32.wgsl` (one
+//! mirror for both: the precision is the type parameter): the modal
 //! kernel's time functions rho(t) and the noise sine, on the grid and at sub-steps, the same
 //! operations in the same order. f64 carries recurrences; f32 carries them on the grid too,
 //! resynchronised afresh every [`TIME_RESYNC_STEPS`] steps, and evaluates sub-steps afresh with the
 //! portable exp/sin (`Real::TIME_FUNCTIONS_AFRESH` tells the two apart).
 
-use super::layout::{p, s};
-use crate::portable::{exp_portable, sin_reduced};
+use super::portable::{exp_portable, sin_reduced};
 use crate::real::Real;
+use crate::scheme::modal::layout::{p, s};
 
 /// Steps between the f32 grid recurrences' resynchronisations (afresh from the portable exp/sin):
 /// a recurrence drifts by about an ulp a step, so the time functions stay within ~64 ulp

@@ -1,4 +1,5 @@
-//! The control laws as pure functions of a measurement (DESIGN.md §2).
+//! The control laws as pure functions of a measurement (DESIGN.md §2); `torque_rest` is the CPU
+//! mirror of `shaders/shared/control.wgsl`.
 //!
 //! Both laws are written in one affine form so that the kernels need a single code path:
 //!
@@ -8,11 +9,11 @@
 //! ```
 //!
 //! with `e_m` the measured error (noise included), `I = int_0^t e_m dt`, and
-//! `barrier = rho eps / (rho^2 - e_m^2)` (see [`crate::envelope::transform`]).
+//! `barrier = rho eps / (rho^2 - e_m^2)` (see [`crate::kernels::shared::envelope::transform`]).
 //! The proposed law is `(k_p, k_b, k_rate, k_i, k_tip) = (k1, k2, k3, 0, k4)`, PID is
 //! `(kp, 0, kd, ki, 0)`. Keeping the rate term apart lets the kernel scheme treat it implicitly.
 
-use crate::envelope::transform;
+use super::envelope::transform;
 use crate::params::Law;
 use crate::real::Real;
 
