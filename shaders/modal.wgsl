@@ -9,7 +9,8 @@
 // run_steps. GPU only: the pipeline constants below (path classes, stalling at stiff steps) and
 // their helpers path_taken and is_delayed, which select code, never change a result.
 // The host prepends the generated layout constants (src/scheme/modal/layout.rs), the precision
-// prelude and the shared files, and unrolls every `for (var k = 0u; k < BOUND; k = k + 1u)` loop
+// prelude and the shared files (in the order of shaders/parts.rs; the shared functions take the
+// tables they use as arguments), and unrolls every `for (var k = 0u; k < BOUND; k = k + 1u)` loop
 // whose BOUND is a generated constant (MODE_SLOTS, P_MODE0, MODE_SLOTS * MC, ...;
 // `unroll_constant_loops` in src/gpu/source.rs: constant indices keep the private arrays in
 // registers; keep that header exactly as written).
@@ -77,10 +78,14 @@ fn is_delayed() -> bool {
 
 // The scalars (always indexed by constants, so they can live in registers) apart from the
 // per-mode coefficients (indexed by the mode loop).
-var<private> pr: array<real, P_MODE0>;
+// The instance's tables, as the shared parts' pointer arguments name them.
+alias Params = array<real, P_MODE0>;
+alias State = array<real, S_X0>;
+
+var<private> pr: Params;
 var<private> mc: array<real, MODE_SLOTS * MC>;
 var<private> ur: array<u32, U_COUNT>;
-var<private> st: array<real, S_X0>;
+var<private> st: State;
 var<private> x: array<real, MODE_SLOTS>;
 var<private> v: array<real, MODE_SLOTS>;
 var<private> m: array<real, M_COUNT>;
@@ -359,8 +364,8 @@ struct StepOut {
 fn advance_step(n: u32) -> StepOut {
     let half = real(0.5);
     let rec0 = vec3<real>(st[S_RHO_P], st[S_SINE_C], st[S_SINE_S]);
-    advance_grid_time_functions(n);
-    let tf1 = grid_time_functions(n + 1u);
+    advance_grid_time_functions(&pr, &st, n);
+    let tf1 = grid_time_functions(&pr, &st, n + 1u);
     let rho1 = tf1.x;
     let sine1 = tf1.y;
     let nu1 = measured_noise(sine1, n + 1u, real(0.0));
@@ -426,7 +431,7 @@ fn advance_step(n: u32) -> StepOut {
             var rho_j = rho1;
             var nu_j = nu1;
             if (j + 1u < nsub) {
-                let tfj = sub_time_functions(&rec, n, j);
+                let tfj = sub_time_functions(&pr, &rec, n, j);
                 rho_j = tfj.x;
                 nu_j = measured_noise(tfj.y, n, real(j + 1u) * pr[P_INV_SUBSTEPS]);
             }
@@ -492,7 +497,7 @@ fn advance_step(n: u32) -> StepOut {
 }
 
 fn initial_sample() -> StepOut {
-    let tf0 = grid_time_functions(0u);
+    let tf0 = grid_time_functions(&pr, &st, 0u);
     let nu0 = measured_noise(tf0.y, 0u, real(0.0));
     let o = outputs();
     let em0 = o.x + nu0;
@@ -514,6 +519,7 @@ fn initial_sample() -> StepOut {
 // Samples n0..n1; returns the next sample to fold: n1, a stalled step's end, or past the last
 // sample once the instance has diverged (it has nothing left to do).
 fn run_steps(n0: u32, n1: u32) -> u32 {
+    let cfg = MetricConfig(pr[P_DT], dispatch.last_step, dispatch.residual_start, pr[P_SETTLE_TOL], pr[P_THETA_D], pr[P_TIP_BOUND]);
     for (var n = n0; n < n1; n = n + 1u) {
         if (m[M_DIVERGED] > real(0.0)) {
             return dispatch.last_step + 1u;
@@ -536,7 +542,7 @@ fn run_steps(n0: u32, n1: u32) -> u32 {
         if (n > 0u) {
             m[M_MAX_E_OVER_RHO] = rmax(m[M_MAX_E_OVER_RHO], out.sub_peak);
         }
-        if (!metrics_update(sample)) {
+        if (!metrics_update(&m, sample, cfg)) {
             return dispatch.last_step + 1u;
         }
         let slot = ur[U_TRAJ_SLOT];

@@ -6,7 +6,8 @@
 // CPU mirror: src/kernels/step.rs. Same functions in the same order: time_functions,
 // measured_noise, elastic_forces, delayed_torque, evaluate, advance, run_steps.
 // The host prepends the generated layout constants (src/scheme/layout.rs), `const NODES`, the
-// precision prelude (shared/prelude_f64.wgsl or prelude_f32.wgsl) and the shared files.
+// precision prelude (shared/prelude_f64.wgsl or prelude_f32.wgsl) and the shared files, in the
+// order of shaders/parts.rs; the shared functions take the tables they use as arguments.
 //
 // Buffers are struct-of-arrays: entry k of instance i lives at k * dispatch.n_instances + i.
 
@@ -32,9 +33,13 @@ struct Dispatch {
 @group(0) @binding(6) var<storage, read_write> traj: array<real>;
 
 // The instance in private memory (the mirror's `InstanceState` and parameter row).
-var<private> pr: array<real, P_COUNT>;
+// The instance's tables, as the shared parts' pointer arguments name them.
+alias Params = array<real, P_COUNT>;
+alias State = array<real, S_W0>;
+
+var<private> pr: Params;
 var<private> ur: array<u32, U_COUNT>;
-var<private> st: array<real, S_W0>;
+var<private> st: State;
 var<private> w: array<real, NODES>;
 var<private> v: array<real, NODES>;
 var<private> m: array<real, M_COUNT>;
@@ -117,7 +122,7 @@ fn delayed_torque(n: u32) -> real {
 fn evaluate(n: u32) -> Evaluated {
     let half_dt = pr[P_HALF_DT];
     let t = real(n) * pr[P_DT];
-    let tf = time_functions(n);
+    let tf = time_functions(&pr, &st, n);
     let rho = tf.x;
     let e_m = st[S_E] + measured_noise(tf.y, n);
     var integral = st[S_INTEGRAL];
@@ -188,10 +193,11 @@ fn advance(ev: Evaluated) {
         v[j] = v_half;
     }
     st[S_EM_PREV] = ev.e_m;
-    advance_time_functions();
+    advance_time_functions(&pr, &st);
 }
 
 fn run_steps(n0: u32, n1: u32) {
+    let cfg = MetricConfig(pr[P_DT], dispatch.last_step, dispatch.residual_start, pr[P_SETTLE_TOL], pr[P_THETA_D], pr[P_TIP_BOUND]);
     for (var n = n0; n < n1; n = n + 1u) {
         if (m[M_DIVERGED] > real(0.0)) {
             return;
@@ -200,7 +206,7 @@ fn run_steps(n0: u32, n1: u32) {
         let e = st[S_E];
         let w_tip = w[NODES - 1u];
         let sample = Sample(n, ev.t, e, ev.rho, w_tip, ev.tau, ev.tau_left, ev.f, ev.clamped);
-        if (!metrics_update(sample)) {
+        if (!metrics_update(&m, sample, cfg)) {
             return;
         }
         if (dispatch.ring_slots > 0u) {

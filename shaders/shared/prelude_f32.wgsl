@@ -5,13 +5,13 @@
 alias real = f32;
 const ONE_BELOW: real = 0.99999994f; // 1 - 2^-24, the largest f32 below 1
 
-fn time_functions(n: u32) -> vec2<real> {
+fn time_functions(pr: ptr<private, Params>, st: ptr<private, State>, n: u32) -> vec2<real> {
     let nn = real(n);
-    let rho = pr[P_RHO_INF] + pr[P_RHO_SPAN] * exp_portable(pr[P_NEG_BETA_DT] * nn);
-    return vec2<real>(rho, pr[P_SINE_AMP] * sin_reduced(pr[P_SINE_W_DT] * nn));
+    let rho = (*pr)[P_RHO_INF] + (*pr)[P_RHO_SPAN] * exp_portable((*pr)[P_NEG_BETA_DT] * nn);
+    return vec2<real>(rho, (*pr)[P_SINE_AMP] * sin_reduced((*pr)[P_SINE_W_DT] * nn));
 }
 
-fn advance_time_functions() {}
+fn advance_time_functions(pr: ptr<private, Params>, st: ptr<private, State>) {}
 
 // Not NaN and not infinite, from the exponent bits (robust even where a driver assumes no NaNs).
 fn finite(x: real) -> bool {

@@ -5,17 +5,17 @@
 alias real = f64;
 const ONE_BELOW: real = 0.9999999999999999lf; // 1 - 2^-53, the largest f64 below 1
 
-fn time_functions(n: u32) -> vec2<real> {
-    let rho = pr[P_RHO_INF] + pr[P_RHO_SPAN] * st[S_RHO_P];
-    return vec2<real>(rho, pr[P_SINE_AMP] * st[S_SINE_S]);
+fn time_functions(pr: ptr<private, Params>, st: ptr<private, State>, n: u32) -> vec2<real> {
+    let rho = (*pr)[P_RHO_INF] + (*pr)[P_RHO_SPAN] * (*st)[S_RHO_P];
+    return vec2<real>(rho, (*pr)[P_SINE_AMP] * (*st)[S_SINE_S]);
 }
 
-fn advance_time_functions() {
-    st[S_RHO_P] = st[S_RHO_P] * pr[P_RHO_Q];
-    let c = st[S_SINE_C];
-    let sn = st[S_SINE_S];
-    st[S_SINE_S] = sn * pr[P_SINE_CD] + c * pr[P_SINE_SD];
-    st[S_SINE_C] = c * pr[P_SINE_CD] - sn * pr[P_SINE_SD];
+fn advance_time_functions(pr: ptr<private, Params>, st: ptr<private, State>) {
+    (*st)[S_RHO_P] = (*st)[S_RHO_P] * (*pr)[P_RHO_Q];
+    let c = (*st)[S_SINE_C];
+    let sn = (*st)[S_SINE_S];
+    (*st)[S_SINE_S] = sn * (*pr)[P_SINE_CD] + c * (*pr)[P_SINE_SD];
+    (*st)[S_SINE_C] = c * (*pr)[P_SINE_CD] - sn * (*pr)[P_SINE_SD];
 }
 
 // Not NaN and not infinite (NaN fails the comparison).

@@ -14,6 +14,10 @@
 //! | `shaders/shared/control.wgsl` | [`shared::control`] |
 //! | `shaders/shared/metrics.wgsl` | [`shared::metrics`] |
 //!
+//! The shared functions read no kernel global: as their mirrors, they take the tables they use as
+//! arguments (WGSL `ptr<private, ...>` for the accumulator `m` and the instance's tables `pr`,
+//! `st`, whose types each kernel file names `Params` and `State`).
+//!
 //! Two pairs of WGSL files share one mirror: the f64/f32 preludes and the f64/f32 modal time
 //! functions. WGSL has no generics, so each precision has its file; the mirror is generic over
 //! [`crate::real::Real`] and tells the two apart by `Real::TIME_FUNCTIONS_AFRESH`. The stem rule is

@@ -1,5 +1,5 @@
 //! CPU mirror of `shaders/step.wgsl`: one instance, the same functions in the same order
-//! (`time_functions`, `measured_noise`, `elastic_forces`, `evaluate`, `advance`, `run_steps`),
+//! (`time_functions` in `shared/prelude.rs`, `measured_noise`, `elastic_forces`, `evaluate`, `advance`, `run_steps`),
 //! generic over the precision.
 //!
 //! The GPU kernel loads an instance's state from struct-of-arrays buffers into private memory,
