@@ -316,7 +316,7 @@ pub enum KernelScheme {
     /// end-of-step torque solved implicitly (the default; `scheme::modal`).
     #[default]
     Modal,
-    /// Finite differences + velocity Verlet (`scheme::step`): an independent second check.
+    /// Finite differences + velocity Verlet (`kernels::step`): an independent second check.
     Fd,
 }
 

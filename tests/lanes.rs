@@ -1,5 +1,5 @@
 //! The CPU lane engine (`scheme/modal/lanes.rs`) against the scalar CPU mirror
-//! (`scheme/modal/step.rs`): the same operations in the same order, so every raw metric slot and
+//! (`kernels/modal.rs`): the same operations in the same order, so every raw metric slot and
 //! every trajectory sample must be bit-identical, in f64 and in f32. The instance set takes every
 //! path of the step: the conformance set (random gains and plants, noise, common and differing
 //! delays, instances that leave the envelope and instances that diverge) plus tight envelopes

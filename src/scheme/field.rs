@@ -3,7 +3,7 @@
 //!
 //! The GPU kernels read back only metrics and the decimated trajectory (`TRAJ_COLUMNS`), never the
 //! nodal state. Where a figure needs the whole beam (the paper's Figs. 7 and 12), this steps the same
-//! instance through the mirror's [`run_steps`](crate::kernels::step::run_steps) (f64, the same scheme, step
+//! instance through the mirror's [`run_steps`] (f64, the same scheme, step
 //! and operation order as the kernels) and records `w` at every node every `every` steps.
 
 use super::layout::{p, s, u};
