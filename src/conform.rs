@@ -11,7 +11,7 @@ use crate::params::{Envelope, Instance, KernelScheme, Law, Noise, Numerics, PidG
 use crate::sampling::SplitMix64;
 use crate::scheme::layout::TRAJ_COLUMNS;
 use crate::scheme::mirror::BatchResult;
-use crate::scheme::prepare_batch;
+use crate::scheme::{prepare_batch, prepare_rows};
 
 /// What kind of instance a conformance instance is (so reports can say which paths were hit).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -167,14 +167,31 @@ impl ConformanceReport {
 }
 
 /// An f32 value is compared only when the mirror's own f32 and f64 results agree within this
-/// many tolerances: where they do not, the quantity is chaotic at f32 resolution and no two f32
-/// implementations (GPU vs CPU exp/sin/sqrt/division) can be asked to agree on it.
-pub const ILL_CONDITIONED_FACTOR: f64 = 10.0;
+/// many tolerances: where they do not, f32 round-off alone moves the quantity by more than the
+/// tolerance, and no two f32 implementations (lavapipe's reciprocal-multiply division and fused
+/// multiply-adds against the CPU's correctly rounded operations) can be asked to agree closer than
+/// either is to the exact value. It was 10 (compare wherever f32 is within 10 tolerances of f64);
+/// on conformance draws where the two f32 results each sat 2-4 tolerances from f64, on opposite
+/// sides (the peak torque of a run that left the envelope, seed 777002), that compared digits
+/// f32 does not have.
+pub const ILL_CONDITIONED_FACTOR: f64 = 1.0;
+
+/// The instance with its beam stiffness EI and its law's proportional gain (k1 or kp) moved by
+/// 2^-20 relative: the parameter perturbation of the f32 ill-conditioning check.
+pub fn nudge_parameters(mut inst: Instance) -> Instance {
+    let f = 1.0 + 2f64.powi(-20);
+    inst.plant.ei *= f;
+    match &mut inst.law {
+        Law::Ppc(g) => g.k1 *= f,
+        Law::Pid(g) => g.kp *= f,
+    }
+    inst
+}
 
 /// Compares (instance, gpu, cpu, reference) values. With `skip_ill_conditioned` (f32 runs), the
 /// reference is the larger of the mirror's f32-vs-f64 difference divided by
-/// [`ILL_CONDITIONED_FACTOR`] and its f32 change under a 2^-20 relative perturbation of the initial
-/// error; values whose reference exceeds one tolerance are counted apart and not compared.
+/// [`ILL_CONDITIONED_FACTOR`] and its f32 changes under 2^-20 relative perturbations of the initial
+/// error and of EI and the proportional gain ([`nudge_parameters`]); values whose reference exceeds one tolerance are counted apart and not compared.
 fn compare(
     output: &'static str,
     name: &str,
@@ -247,24 +264,30 @@ pub fn run_conformance(gpu: &Backend, scheme: KernelScheme, count: usize, seed: 
     let c = Backend::CpuMirror.run(&batch, precision, &|_| {})?;
     let skip = precision == Precision::F32;
     let c64 = if skip { Backend::CpuMirror.run(&batch, Precision::F64, &|_| {})? } else { c.clone() };
-    // The same f32 runs from an initial error moved by 2^-20 relative (a few f32 ulp): a stable
-    // instance forgets it, a chaotic one amplifies it to the size of its attractor.
-    let perturbed = if skip {
+    // The same f32 runs from an initial error moved by 2^-20 relative (a few f32 ulp), and with
+    // the beam stiffness EI and the law's proportional gain moved by 2^-20 (every step's
+    // coefficients a few ulp off, as another f32 implementation's rounding leaves them; same
+    // step and modes): a stable instance forgets both, a chaotic one amplifies them to the size
+    // of its attractor. (The initial error alone missed an instance that left the envelope under
+    // noise and whose f32 maximum of |e|/rho moved 8 % with the gain.)
+    let (perturbed, perturbed_params) = if skip {
         let mut b = batch.clone();
         for td in &mut b.theta_d {
             *td *= 1.0 + 2f64.powi(-20);
         }
-        Backend::CpuMirror.run(&b, precision, &|_| {})?
+        let moved: Vec<(u32, Instance)> = instances.iter().map(|&(id, inst)| (id, nudge_parameters(inst))).collect();
+        let bp = prepare_rows(&moved, &batch.setup, &numerics, &capture);
+        (Backend::CpuMirror.run(&b, precision, &|_| {})?, Backend::CpuMirror.run(&bp, precision, &|_| {})?)
     } else {
-        c.clone()
+        (c.clone(), c.clone())
     };
-    // Sensitivity of one value: max(|f32 - f64| / factor, |f32 - f32 perturbed|); None when one of
-    // them is absent while the f32 value is present.
-    let sens = |a: Option<f64>, b64: Option<f64>, bp: Option<f64>| -> Option<f64> {
-        match (a, b64, bp) {
-            (Some(a), Some(b), Some(p)) => Some(((a - b).abs() / ILL_CONDITIONED_FACTOR).max((a - p).abs())),
-            (None, None, None) => None,
-            (Some(_), _, _) => Some(f64::INFINITY),
+    // Sensitivity of one value: max(|f32 - f64| / factor, |f32 - f32 perturbed| for each
+    // perturbation); None when one of them is absent while the f32 value is present.
+    let sens = |a: Option<f64>, b64: Option<f64>, bp: Option<f64>, bq: Option<f64>| -> Option<f64> {
+        match (a, b64, bp, bq) {
+            (Some(a), Some(b), Some(p), Some(q)) => Some(((a - b).abs() / ILL_CONDITIONED_FACTOR).max((a - p).abs()).max((a - q).abs())),
+            (None, None, None, None) => None,
+            (Some(_), _, _, _) => Some(f64::INFINITY),
             _ => None,
         }
     };
@@ -278,13 +301,13 @@ pub fn run_conformance(gpu: &Backend, scheme: KernelScheme, count: usize, seed: 
             let s = if skip && c.metrics[i].diverged && !outcome.contains(&name) {
                 Some(f64::INFINITY)
             } else {
-                sens(cv, c64.metrics[i].value(name), perturbed.metrics[i].value(name))
+                sens(cv, c64.metrics[i].value(name), perturbed.metrics[i].value(name), perturbed_params.metrics[i].value(name))
             };
             (i, g.metrics[i].value(name), cv, s)
         });
         quantities.push(compare("metrics", name, pairs, tolerance(precision, name), skip));
     }
-    quantities.extend(compare_trajectories(&g, &c, &c64, &perturbed, precision));
+    quantities.extend(compare_trajectories(&g, &c, &c64, &[&perturbed, &perturbed_params], precision));
     let kinds = [Kind::Random, Kind::LeavesEnvelope, Kind::Diverges].map(|k| set.iter().filter(|(kind, _)| *kind == k).count());
     Ok(ConformanceReport {
         kernel: format!("{} ({})", crate::gpu::batch_kernel::<f32>(&batch.setup).1, batch.setup.describe()),
@@ -301,7 +324,7 @@ pub fn run_conformance(gpu: &Backend, scheme: KernelScheme, count: usize, seed: 
     })
 }
 
-fn compare_trajectories(g: &BatchResult, c: &BatchResult, c64: &BatchResult, cp: &BatchResult, precision: Precision) -> Vec<QuantityReport> {
+fn compare_trajectories(g: &BatchResult, c: &BatchResult, c64: &BatchResult, perturbed: &[&BatchResult], precision: Precision) -> Vec<QuantityReport> {
     TRAJ_COLUMNS
         .iter()
         .enumerate()
@@ -309,7 +332,7 @@ fn compare_trajectories(g: &BatchResult, c: &BatchResult, c64: &BatchResult, cp:
             let pairs = (0..g.trajectories.len()).flat_map(move |slot| {
                 (0..g.trajectories[slot].len()).map(move |k| {
                     let cv = c.trajectories[slot][k][col];
-                    let sens = ((cv - c64.trajectories[slot][k][col]).abs() / ILL_CONDITIONED_FACTOR).max((cv - cp.trajectories[slot][k][col]).abs());
+                    let sens = perturbed.iter().fold((cv - c64.trajectories[slot][k][col]).abs() / ILL_CONDITIONED_FACTOR, |s, cp| s.max((cv - cp.trajectories[slot][k][col]).abs()));
                     (slot, Some(g.trajectories[slot][k][col]), Some(cv), Some(sens))
                 })
             });
@@ -329,7 +352,7 @@ pub fn format_report(r: &ConformanceReport, adapter: &str) -> String {
         r.left_envelope, r.diverged
     ));
     if r.precision == Precision::F32 {
-        s.push_str(&format!("  'ill-cond.': values not compared because they are chaotic at f32 resolution: the mirror's f32 result moves by more than one tolerance under a 2^-20 change of the initial error, or differs from f64 by more than {ILL_CONDITIONED_FACTOR}; and magnitudes of diverged runs (their outcome is compared)\n"));
+        s.push_str(&format!("  'ill-cond.': values not compared because they are chaotic at f32 resolution: the mirror's f32 result moves by more than one tolerance under a 2^-20 change of the initial error or of EI and the proportional gain, or differs from f64 by more than {ILL_CONDITIONED_FACTOR} tolerance; and magnitudes of diverged runs (their outcome is compared)\n"));
     }
     s.push_str(&format!(
         "  {:<10} {:<20} {:>12} {:>12} {:>22} {:>10} {:>8}\n",
