@@ -7,6 +7,8 @@
 
 #![allow(dead_code, unused_macros, unused_imports)]
 
+pub mod truth;
+
 use flexsweep::engine::Backend;
 
 /// The GPU backend on the default adapter. Panics without one: a GPU test without an adapter fails.
