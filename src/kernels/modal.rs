@@ -80,7 +80,7 @@ mod tolerance_tests {
 
 /// Sensor noise on the angle at `n + frac_steps` steps (0 <= frac_steps <= 1), rad. The random part
 /// is a function of time: knot `k` at `t = k interval`, linear in between (as on the truth tier).
-#[inline]
+#[inline(always)]
 pub fn measured_noise<R: Real>(pr: &[R], ur: &[u32], sine: R, n: u32, frac_steps: R) -> R {
     let mut noise = sine;
     if ur[u::RANDOM_ON] != 0 {
