@@ -29,7 +29,7 @@ impl<const PLANT_ONLY: bool> ParamOverrides<PLANT_ONLY> {
         for &(key, x) in &self.values {
             let d = crate::sweep::registry::param(key).expect("overrides hold registry keys");
             if !(d.set)(inst, x) {
-                let owner = ["ppc", "pid"].into_iter().find(|law| Instance::paper(1, law, false).is_some_and(|i| (d.get)(&i).is_some())).unwrap_or("?");
+                let owner = laws_of(d).first().copied().unwrap_or("?");
                 return Err(Error::Invalid(format!("--{} is a gain of --law {owner}, but this instance uses --law {}", d.flag, inst.law.name())));
             }
         }
@@ -37,11 +37,16 @@ impl<const PLANT_ONLY: bool> ParamOverrides<PLANT_ONLY> {
     }
 }
 
+/// The laws whose instances have the row's parameter (both, or the one a gain belongs to).
+fn laws_of(d: &ParamDef) -> Vec<&'static str> {
+    ["ppc", "pid"].into_iter().filter(|law| Instance::paper(1, law, false).is_some_and(|i| (d.get)(&i).is_some())).collect()
+}
+
 /// The help text of a row's flag: its label, and its value in the presets it has one in (the
 /// paper's cases 1 and 2, without and with UND: `--und` or `--plant und`).
 fn help(d: &ParamDef) -> String {
     let value = |case: u32, und: bool| ["ppc", "pid"].into_iter().find_map(|law| (d.get)(&Instance::paper(case, law, und)?));
-    let laws: Vec<&str> = ["ppc", "pid"].into_iter().filter(|law| Instance::paper(1, law, false).is_some_and(|i| (d.get)(&i).is_some())).collect();
+    let laws = laws_of(d);
     let v = [[value(1, false), value(1, true)], [value(2, false), value(2, true)]];
     let fmt = |x: Option<f64>| x.map_or("-".to_string(), |x| x.to_string());
     let by_case = v[0] != v[1];
