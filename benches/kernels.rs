@@ -10,7 +10,10 @@ use flexsweep::params::Numerics;
 use flexsweep::scheme::prepare_batch;
 
 fn kernels(c: &mut Criterion) {
-    let numerics = Numerics { horizon_s: 1.0, ..Numerics::default() };
+    let numerics = Numerics {
+        horizon_s: 1.0,
+        ..Numerics::default()
+    };
     let batch = prepare_batch(&bench_instances(1024), &numerics, &[]).unwrap();
     let work = batch.len() as u64 * (batch.setup.steps as u64 + 1);
     let mut g = c.benchmark_group("step_kernel");
@@ -18,10 +21,14 @@ fn kernels(c: &mut Criterion) {
     g.sample_size(10);
     let gpu = Backend::open("gpu").ok().map(|(b, _)| b);
     for p in [Precision::F64, Precision::F32] {
-        g.bench_function(format!("cpu_mirror_{}", p.name()), |b| b.iter(|| Backend::Cpu.run(&batch, p, &|_| {}).unwrap()));
+        g.bench_function(format!("cpu_mirror_{}", p.name()), |b| {
+            b.iter(|| Backend::Cpu.run(&batch, p, &|_| {}).unwrap())
+        });
         if let Some(gpu) = gpu.as_ref().filter(|g| g.supports(p)) {
             gpu.run(&batch, p, &|_| {}).unwrap(); // compile the pipeline outside the timing
-            g.bench_function(format!("gpu_{}", p.name()), |b| b.iter(|| gpu.run(&batch, p, &|_| {}).unwrap()));
+            g.bench_function(format!("gpu_{}", p.name()), |b| {
+                b.iter(|| gpu.run(&batch, p, &|_| {}).unwrap())
+            });
         }
     }
     g.finish();

@@ -34,26 +34,59 @@ use std::time::Instant;
 /// The instance family of `tests/modal.rs` (`random_plant` + `random_instance`), draw for draw.
 fn random_plant(rng: &mut SplitMix64) -> Plant {
     let t = Plant::table1();
-    Plant { l: t.l * rng.uniform(0.8, 1.2), r: t.r * rng.uniform(0.8, 1.2), ei: t.ei * rng.uniform(0.8, 1.2), rho_m: t.rho_m * rng.uniform(0.8, 1.2), ih: t.ih * rng.uniform(0.8, 1.2) }
+    Plant {
+        l: t.l * rng.uniform(0.8, 1.2),
+        r: t.r * rng.uniform(0.8, 1.2),
+        ei: t.ei * rng.uniform(0.8, 1.2),
+        rho_m: t.rho_m * rng.uniform(0.8, 1.2),
+        ih: t.ih * rng.uniform(0.8, 1.2),
+    }
 }
 
 fn random_instance(rng: &mut SplitMix64, tight: bool) -> Instance {
     let plant = random_plant(rng);
     let ppc = tight || rng.chance(0.5);
     let law = if ppc {
-        Law::Ppc(PpcGains { k1: rng.uniform(10.0, 40.0), k2: rng.uniform(0.05, 0.3), k3: rng.uniform(150.0, 500.0), k4: rng.uniform(0.3, 3.0) })
+        Law::Ppc(PpcGains {
+            k1: rng.uniform(10.0, 40.0),
+            k2: rng.uniform(0.05, 0.3),
+            k3: rng.uniform(150.0, 500.0),
+            k4: rng.uniform(0.3, 3.0),
+        })
     } else {
-        Law::Pid(PidGains { kp: rng.uniform(15.0, 40.0), kd: rng.uniform(80.0, 800.0), ki: rng.uniform(0.2, 1.5) })
+        Law::Pid(PidGains {
+            kp: rng.uniform(15.0, 40.0),
+            kd: rng.uniform(80.0, 800.0),
+            ki: rng.uniform(0.2, 1.5),
+        })
     };
-    let (rho_inf, beta) = if tight { (rng.uniform(0.004, 0.02), rng.uniform(0.08, 0.25)) } else { (rng.uniform(0.01, 0.05), rng.uniform(0.02, 0.08)) };
+    let (rho_inf, beta) = if tight {
+        (rng.uniform(0.004, 0.02), rng.uniform(0.08, 0.25))
+    } else {
+        (rng.uniform(0.01, 0.05), rng.uniform(0.02, 0.08))
+    };
     let mut und = Und::default();
     if !tight && rng.chance(0.5) {
         und.noise.sine_amp = rng.uniform(0.0, 0.002);
         und.noise.sine_freq = rng.uniform(0.05, 0.5);
         und.noise.random_std = rng.uniform(0.0, 0.001);
-        und.torque_delay_s = if rng.chance(0.5) { 0.1 } else { rng.uniform(0.02, 0.15) };
+        und.torque_delay_s = if rng.chance(0.5) {
+            0.1
+        } else {
+            rng.uniform(0.02, 0.15)
+        };
     }
-    Instance { plant, envelope: Envelope { rho_0: 0.6, rho_inf, beta, theta_d: 0.5 }, law, und }
+    Instance {
+        plant,
+        envelope: Envelope {
+            rho_0: 0.6,
+            rho_inf,
+            beta,
+            theta_d: 0.5,
+        },
+        law,
+        und,
+    }
 }
 
 const RANDOM_COUNT: usize = 20;
@@ -64,25 +97,43 @@ const TIGHT_HORIZON: f64 = 80.0;
 const TIP_FLOOR: f64 = 1e-3;
 
 fn horizon(h: f64) -> Numerics {
-    Numerics { horizon_s: h, ..Numerics::default() }
+    Numerics {
+        horizon_s: h,
+        ..Numerics::default()
+    }
 }
 
 /// Truth runs in parallel; instance `k` carries noise id `ids[k]`.
-fn truth_runs(insts: &[Instance], ids: &[u32], num: &Numerics, opts: &TruthOptions) -> Vec<Metrics> {
-    insts.par_iter().zip(ids.par_iter()).map(|(i, &id)| simulate_truth(i, num, opts, id).expect("truth run").metrics).collect()
+fn truth_runs(
+    insts: &[Instance],
+    ids: &[u32],
+    num: &Numerics,
+    opts: &TruthOptions,
+) -> Vec<Metrics> {
+    insts
+        .par_iter()
+        .zip(ids.par_iter())
+        .map(|(i, &id)| simulate_truth(i, num, opts, id).expect("truth run").metrics)
+        .collect()
 }
 
 /// One batch through the CPU backend (f64); returns the metrics, the step and the elastic modes.
 fn kernel_batch(insts: &[Instance], ids: &[u32], num: &Numerics) -> (Vec<Metrics>, f64, usize) {
     let rows: Vec<(u32, Instance)> = ids.iter().zip(insts).map(|(&id, i)| (id, *i)).collect();
     let batch = prepare_batch(&rows, num, &[]).expect("kernel batch");
-    let res = Backend::Cpu.run(&batch, Precision::F64, &|_| {}).expect("kernel run");
+    let res = Backend::Cpu
+        .run(&batch, Precision::F64, &|_| {})
+        .expect("kernel run");
     (res.metrics, batch.setup.dt, batch.setup.slots - 1)
 }
 
 /// Each instance as its own batch (its own automatic step and mode count, as `simulate --tier
 /// kernel` does); returns the metrics and the range of steps and of mode counts.
-fn kernel_each(insts: &[Instance], ids: &[u32], num: &Numerics) -> (Vec<Metrics>, (f64, f64), (usize, usize)) {
+fn kernel_each(
+    insts: &[Instance],
+    ids: &[u32],
+    num: &Numerics,
+) -> (Vec<Metrics>, (f64, f64), (usize, usize)) {
     let runs: Vec<(Metrics, f64, usize)> = insts
         .iter()
         .zip(ids)
@@ -93,7 +144,10 @@ fn kernel_each(insts: &[Instance], ids: &[u32], num: &Numerics) -> (Vec<Metrics>
         .collect();
     let dts = runs.iter().map(|r| r.1);
     let ms = runs.iter().map(|r| r.2);
-    let dt_range = (dts.clone().fold(f64::INFINITY, f64::min), dts.fold(0.0, f64::max));
+    let dt_range = (
+        dts.clone().fold(f64::INFINITY, f64::min),
+        dts.fold(0.0, f64::max),
+    );
     let m_range = (ms.clone().min().unwrap(), ms.max().unwrap());
     (runs.into_iter().map(|r| r.0).collect(), dt_range, m_range)
 }
@@ -144,7 +198,10 @@ fn deviation(truth: &[Metrics], kernel: &[Metrics]) -> Dev {
 }
 
 fn dev_cells(d: &Dev) -> String {
-    format!("{:.1e} | {:.1e} | {:.1e} | {:.1e} | {:.1e} | {:.1e} | {}", d.rel[0], d.rel[1], d.rel[2], d.rel[3], d.first_violation, d.settling, d.verdicts)
+    format!(
+        "{:.1e} | {:.1e} | {:.1e} | {:.1e} | {:.1e} | {:.1e} | {}",
+        d.rel[0], d.rel[1], d.rel[2], d.rel[3], d.first_violation, d.settling, d.verdicts
+    )
 }
 
 /// `deviation(a, b)` with the tips masked where the truth `mask` is below the floor (for the
@@ -168,8 +225,19 @@ fn deviation_masked(a: &[Metrics], b: &[Metrics], mask: &[Metrics]) -> Dev {
 }
 
 fn worst_line(label: &str, d: &Dev, ids: &[u32]) -> String {
-    let names = ["max_e_over_rho", "tip_min_m", "tip_max_m", "theta_max_rad", "first_violation_s", "settling_time_s"];
-    let parts: Vec<String> = names.iter().zip(d.worst_at).filter_map(|(n, w)| w.map(|k| format!("{n} #{}", ids[k]))).collect();
+    let names = [
+        "max_e_over_rho",
+        "tip_min_m",
+        "tip_max_m",
+        "theta_max_rad",
+        "first_violation_s",
+        "settling_time_s",
+    ];
+    let parts: Vec<String> = names
+        .iter()
+        .zip(d.worst_at)
+        .filter_map(|(n, w)| w.map(|k| format!("{n} #{}", ids[k])))
+        .collect();
     format!("  worst at ({label}): {}", parts.join(", "))
 }
 
@@ -192,12 +260,17 @@ fn main() {
     let t_all = Instant::now();
     println!("# flexsweep convergence tables");
     println!();
-    println!("rayon threads: {}; kernels: CPU backend (`Backend::Cpu`), f64.", rayon::current_num_threads());
+    println!(
+        "rayon threads: {}; kernels: CPU backend (`Backend::Cpu`), f64.",
+        rayon::current_num_threads()
+    );
     println!();
 
     // The random instances (seed 42: the first 14 are those of tests/modal.rs).
     let mut rng = SplitMix64::new(42);
-    let insts: Vec<Instance> = (0..RANDOM_COUNT).map(|_| random_instance(&mut rng, false)).collect();
+    let insts: Vec<Instance> = (0..RANDOM_COUNT)
+        .map(|_| random_instance(&mut rng, false))
+        .collect();
     let ids: Vec<u32> = (0..RANDOM_COUNT as u32).collect();
     let num = horizon(RANDOM_HORIZON);
     println!("Random instances: SplitMix64 seed 42, `random_instance(rng, false)` of tests/modal.rs, {RANDOM_HORIZON} s; instance id (noise key) = index.");
@@ -206,21 +279,56 @@ fn main() {
     println!("|---|---|---|---|---|---|");
     for (k, i) in insts.iter().enumerate() {
         let nz = &i.und.noise;
-        let noise = if nz.sine_amp == 0.0 && nz.random_std == 0.0 { "-".to_string() } else { format!("{:.1e}, {:.2}; {:.1e}", nz.sine_amp, nz.sine_freq, nz.random_std) };
-        println!("| {k} | {} | {:.3} | {noise} | {:.4} | {:.4} |", i.law.name(), i.und.torque_delay_s, i.envelope.rho_inf, i.envelope.beta);
+        let noise = if nz.sine_amp == 0.0 && nz.random_std == 0.0 {
+            "-".to_string()
+        } else {
+            format!(
+                "{:.1e}, {:.2}; {:.1e}",
+                nz.sine_amp, nz.sine_freq, nz.random_std
+            )
+        };
+        println!(
+            "| {k} | {} | {:.3} | {noise} | {:.4} | {:.4} |",
+            i.law.name(),
+            i.und.torque_delay_s,
+            i.envelope.rho_inf,
+            i.envelope.beta
+        );
     }
     println!();
 
-    let t16 = TruthOptions { elements: 16, ..Default::default() };
+    let t16 = TruthOptions {
+        elements: 16,
+        ..Default::default()
+    };
     let truth = truth_runs(&insts, &ids, &num, &t16);
     section("truth, 16 elements", t_all);
-    let truth24 = truth_runs(&insts, &ids, &num, &TruthOptions { elements: 24, ..Default::default() });
+    let truth24 = truth_runs(
+        &insts,
+        &ids,
+        &num,
+        &TruthOptions {
+            elements: 24,
+            ..Default::default()
+        },
+    );
     section("truth, 24 elements", t_all);
-    let truth_tol = truth_runs(&insts, &ids, &Numerics { truth_tol: 1e-10, ..num }, &t16);
+    let truth_tol = truth_runs(
+        &insts,
+        &ids,
+        &Numerics {
+            truth_tol: 1e-10,
+            ..num
+        },
+        &t16,
+    );
     section("truth, tol 1e-10", t_all);
     let f_el = deviation(&truth24, &truth);
     let f_tol = deviation(&truth_tol, &truth);
-    let leaving = truth.iter().filter(|m| m.first_violation_s.is_some()).count();
+    let leaving = truth
+        .iter()
+        .filter(|m| m.first_violation_s.is_some())
+        .count();
 
     println!("## Truth floor (all {RANDOM_COUNT} random instances)");
     println!();
@@ -243,18 +351,37 @@ fn main() {
     println!("| elastic modes | dt (s) | {DEV_HEADER} |");
     println!("|---|---|{DEV_RULE}|");
     let mut notes = Vec::new();
-    for m in [Some(1), Some(2), Some(3), Some(4), Some(6), Some(8), Some(12), None] {
+    for m in [
+        Some(1),
+        Some(2),
+        Some(3),
+        Some(4),
+        Some(6),
+        Some(8),
+        Some(12),
+        None,
+    ] {
         let (k, dtr, mr) = kernel_each(&insts, &ids, &Numerics { modes: m, ..num });
         let d = deviation(&truth, &k);
         let label = match m {
             Some(m) => m.to_string(),
             None => format!("auto ({}-{})", mr.0, mr.1),
         };
-        println!("| {label} | {:.4}-{:.4} | {} |", dtr.0, dtr.1, dev_cells(&d));
+        println!(
+            "| {label} | {:.4}-{:.4} | {} |",
+            dtr.0,
+            dtr.1,
+            dev_cells(&d)
+        );
         notes.push(worst_line(&label, &d, &ids));
         if m.is_none() {
             let d24 = deviation(&truth24, &k);
-            println!("| auto, vs truth 24 el. | {:.4}-{:.4} | {} |", dtr.0, dtr.1, dev_cells(&d24));
+            println!(
+                "| auto, vs truth 24 el. | {:.4}-{:.4} | {} |",
+                dtr.0,
+                dtr.1,
+                dev_cells(&d24)
+            );
             notes.push(worst_line("auto vs truth 24 el.", &d24, &ids));
         }
     }
@@ -271,14 +398,23 @@ fn main() {
     section("A", t_all);
 
     // ---------------- B: step ----------------
-    let sel: Vec<usize> = (0..RANDOM_COUNT).filter(|&k| insts[k].und.torque_delay_s == 0.0 || insts[k].und.torque_delay_s >= 0.08).collect();
+    let sel: Vec<usize> = (0..RANDOM_COUNT)
+        .filter(|&k| insts[k].und.torque_delay_s == 0.0 || insts[k].und.torque_delay_s >= 0.08)
+        .collect();
     let si: Vec<Instance> = sel.iter().map(|&k| insts[k]).collect();
     let sid: Vec<u32> = sel.iter().map(|&k| ids[k]).collect();
     let st: Vec<Metrics> = sel.iter().map(|&k| truth[k]).collect();
     println!("## B. Step, automatic modes (one batch), vs truth (16 elements)");
     println!();
-    let excluded: Vec<String> = (0..RANDOM_COUNT).filter(|k| !sel.contains(k)).map(|k| format!("#{k}")).collect();
-    println!("Instances with delay 0 or >= 0.08 s: {} of {RANDOM_COUNT} (left out: {}).", sel.len(), excluded.join(", "));
+    let excluded: Vec<String> = (0..RANDOM_COUNT)
+        .filter(|k| !sel.contains(k))
+        .map(|k| format!("#{k}"))
+        .collect();
+    println!(
+        "Instances with delay 0 or >= 0.08 s: {} of {RANDOM_COUNT} (left out: {}).",
+        sel.len(),
+        excluded.join(", ")
+    );
     println!();
     println!("| dt asked (s) | dt used (s) | modes | {DEV_HEADER} |");
     println!("|---|---|---|{DEV_RULE}|");
@@ -287,7 +423,14 @@ fn main() {
     let mut notes = Vec::new();
     let dts = [0.08, 0.04, 0.02, 0.01, 0.005];
     for &dt in &dts {
-        let (k, dtu, m) = kernel_batch(&si, &sid, &Numerics { dt: Some(dt), ..num });
+        let (k, dtu, m) = kernel_batch(
+            &si,
+            &sid,
+            &Numerics {
+                dt: Some(dt),
+                ..num
+            },
+        );
         let d = deviation(&st, &k);
         println!("| {dt} | {dtu:.5} | {m} | {} |", dev_cells(&d));
         notes.push(worst_line(&format!("dt {dt}"), &d, &sid));
@@ -299,7 +442,15 @@ fn main() {
     println!("| auto | {dtu:.5} | {m} | {} |", dev_cells(&d));
     notes.push(worst_line("auto", &d, &sid));
     // The step's limit with more modes: what is left is truncation and the truth's floor.
-    let (k, dtu, m) = kernel_batch(&si, &sid, &Numerics { dt: Some(0.005), modes: Some(12), ..num });
+    let (k, dtu, m) = kernel_batch(
+        &si,
+        &sid,
+        &Numerics {
+            dt: Some(0.005),
+            modes: Some(12),
+            ..num
+        },
+    );
     let d = deviation(&st, &k);
     println!("| 0.005 | {dtu:.5} | {m} | {} |", dev_cells(&d));
     notes.push(worst_line("dt 0.005, 12 modes", &d, &sid));
@@ -314,7 +465,9 @@ fn main() {
     println!("|---|---|---|---|---|---|---|");
     for w in 0..dts.len() - 1 {
         let (a, b) = (&devs[w], &devs[w + 1]);
-        let mut cells: Vec<String> = (0..4).map(|j| order_cell(a.rel[j], b.rel[j], floor_rel[j])).collect();
+        let mut cells: Vec<String> = (0..4)
+            .map(|j| order_cell(a.rel[j], b.rel[j], floor_rel[j]))
+            .collect();
         cells.push(order_cell(a.first_violation, b.first_violation, floor_fv));
         cells.push(order_cell(a.settling, b.settling, floor_st));
         println!("| {} -> {} | {} |", dts[w], dts[w + 1], cells.join(" | "));
@@ -324,17 +477,35 @@ fn main() {
     println!();
     println!("| dt -> dt/2 | {DEV_HEADER} |");
     println!("|---|{DEV_RULE}|");
-    let selfd: Vec<Dev> = (0..dts.len() - 1).map(|w| deviation_masked(&runs[w + 1], &runs[w], &st)).collect();
+    let selfd: Vec<Dev> = (0..dts.len() - 1)
+        .map(|w| deviation_masked(&runs[w + 1], &runs[w], &st))
+        .collect();
     for w in 0..dts.len() - 1 {
-        println!("| {} -> {} | {} |", dts[w], dts[w + 1], dev_cells(&selfd[w]));
+        println!(
+            "| {} -> {} | {} |",
+            dts[w],
+            dts[w + 1],
+            dev_cells(&selfd[w])
+        );
     }
-    let ratio = |a: f64, b: f64| if b > 0.0 { format!("{:.2}", a / b) } else { "-".to_string() };
+    let ratio = |a: f64, b: f64| {
+        if b > 0.0 {
+            format!("{:.2}", a / b)
+        } else {
+            "-".to_string()
+        }
+    };
     for w in 0..dts.len() - 2 {
         let (a, b) = (&selfd[w], &selfd[w + 1]);
         let mut cells: Vec<String> = (0..4).map(|j| ratio(a.rel[j], b.rel[j])).collect();
         cells.push(ratio(a.first_violation, b.first_violation));
         cells.push(ratio(a.settling, b.settling));
-        println!("| ratio {} / {} | {} | - |", dts[w], dts[w + 1], cells.join(" | "));
+        println!(
+            "| ratio {} / {} | {} | - |",
+            dts[w],
+            dts[w + 1],
+            cells.join(" | ")
+        );
     }
     println!();
     section("B", t_all);
@@ -343,7 +514,9 @@ fn main() {
     println!("## C. Order in time where the law is smooth (no UND, 40 s, 5 elastic modes)");
     println!();
     let cdts = [0.08, 0.04, 0.02, 0.01, 0.005];
-    println!("Successive differences d(dt, dt/2) = |k(dt) - k(dt/2)|; a ratio of 4 is second order.");
+    println!(
+        "Successive differences d(dt, dt/2) = |k(dt) - k(dt/2)|; a ratio of 4 is second order."
+    );
     println!();
     println!("| run | metric | value at 0.005 s | d(0.08, 0.04) | d(0.04, 0.02) | d(0.02, 0.01) | d(0.01, 0.005) | ratios |");
     println!("|---|---|---|---|---|---|---|---|");
@@ -351,13 +524,38 @@ fn main() {
         let inst = Instance::paper(case, law, false).unwrap();
         let runs: Vec<Metrics> = cdts
             .iter()
-            .map(|&dt| simulate_kernel(&inst, &Numerics { horizon_s: 40.0, dt: Some(dt), modes: Some(5), ..Numerics::default() }, "cpu", "f64").unwrap().0)
+            .map(|&dt| {
+                simulate_kernel(
+                    &inst,
+                    &Numerics {
+                        horizon_s: 40.0,
+                        dt: Some(dt),
+                        modes: Some(5),
+                        ..Numerics::default()
+                    },
+                    "cpu",
+                    "f64",
+                )
+                .unwrap()
+                .0
+            })
             .collect();
         for name in ["theta_max_rad", "e_final_rad", "effort_tau_n2m2s"] {
             let v: Vec<f64> = runs.iter().map(|m| m.value(name).unwrap()).collect();
             let d: Vec<f64> = v.windows(2).map(|w| (w[0] - w[1]).abs()).collect();
-            let r: Vec<String> = d.windows(2).map(|w| format!("{:.2}", w[0] / w[1])).collect();
-            println!("| case {case} {law} | {name} | {:.7e} | {:.2e} | {:.2e} | {:.2e} | {:.2e} | {} |", v[4], d[0], d[1], d[2], d[3], r.join(", "));
+            let r: Vec<String> = d
+                .windows(2)
+                .map(|w| format!("{:.2}", w[0] / w[1]))
+                .collect();
+            println!(
+                "| case {case} {law} | {name} | {:.7e} | {:.2e} | {:.2e} | {:.2e} | {:.2e} | {} |",
+                v[4],
+                d[0],
+                d[1],
+                d[2],
+                d[3],
+                r.join(", ")
+            );
         }
     }
     println!();
@@ -365,42 +563,112 @@ fn main() {
 
     // ---------------- D: tight envelopes ----------------
     let mut rng = SplitMix64::new(77);
-    let tight: Vec<Instance> = (0..TIGHT_COUNT).map(|_| random_instance(&mut rng, true)).collect();
+    let tight: Vec<Instance> = (0..TIGHT_COUNT)
+        .map(|_| random_instance(&mut rng, true))
+        .collect();
     let tids: Vec<u32> = (0..TIGHT_COUNT as u32).collect();
     let tnum = horizon(TIGHT_HORIZON);
     let tt = truth_runs(&tight, &tids, &tnum, &TruthOptions::default());
-    let tt_tol = truth_runs(&tight, &tids, &Numerics { truth_tol: 1e-10, ..tnum }, &TruthOptions::default());
+    let tt_tol = truth_runs(
+        &tight,
+        &tids,
+        &Numerics {
+            truth_tol: 1e-10,
+            ..tnum
+        },
+        &TruthOptions::default(),
+    );
     let tt16 = truth_runs(&tight, &tids, &tnum, &t16);
-    let tt16d = truth_runs(&tight, &tids, &Numerics { clamp_delta: 1e-9, ..tnum }, &t16);
+    let tt16d = truth_runs(
+        &tight,
+        &tids,
+        &Numerics {
+            clamp_delta: 1e-9,
+            ..tnum
+        },
+        &t16,
+    );
     section("truth, tight", t_all);
     println!("## D. Tight envelopes ({TIGHT_COUNT} instances, seed 77, `random_instance(rng, true)`, {TIGHT_HORIZON} s)");
     println!();
     println!("Deviations against the truth at default options (8 elements, tol 1e-9, clamp_delta 1e-6); its own rows: the finer truths against it.");
     println!();
     let leave = |ms: &[Metrics]| -> String {
-        let l: Vec<String> = ms.iter().enumerate().filter(|(_, m)| !m.inside_envelope()).map(|(k, m)| format!("#{k} at {:.3} s", m.first_violation_s.unwrap_or(f64::NAN))).collect();
-        if l.is_empty() { "0".to_string() } else { format!("{} ({})", l.len(), l.join(", ")) }
+        let l: Vec<String> = ms
+            .iter()
+            .enumerate()
+            .filter(|(_, m)| !m.inside_envelope())
+            .map(|(k, m)| format!("#{k} at {:.3} s", m.first_violation_s.unwrap_or(f64::NAN)))
+            .collect();
+        if l.is_empty() {
+            "0".to_string()
+        } else {
+            format!("{} ({})", l.len(), l.join(", "))
+        }
     };
     let clamped = |ms: &[Metrics]| -> String {
-        let l: Vec<String> = ms.iter().enumerate().filter(|(_, m)| m.clamped_steps > 0).map(|(k, m)| format!("#{k}: {}", m.clamped_steps)).collect();
-        if l.is_empty() { "0".to_string() } else { format!("{} ({})", l.len(), l.join(", ")) }
+        let l: Vec<String> = ms
+            .iter()
+            .enumerate()
+            .filter(|(_, m)| m.clamped_steps > 0)
+            .map(|(k, m)| format!("#{k}: {}", m.clamped_steps))
+            .collect();
+        if l.is_empty() {
+            "0".to_string()
+        } else {
+            format!("{} ({})", l.len(), l.join(", "))
+        }
     };
     let close = |ms: &[Metrics]| ms.iter().filter(|m| m.max_e_over_rho > 0.99).count();
     let peak = |ms: &[Metrics]| ms.iter().map(|m| m.max_e_over_rho).fold(0.0, f64::max);
     println!("| run | dt (s) | modes | leave (first violation) | with clamped samples (count) | max_e_over_rho > 0.99 | largest max_e_over_rho | {DEV_HEADER} |");
     println!("|---|---|---|---|---|---|---|{DEV_RULE}|");
-    println!("| truth, default | - | - | {} | {} | {} | {:.7} | - | - | - | - | - | - | - |", leave(&tt), clamped(&tt), close(&tt), peak(&tt));
+    println!(
+        "| truth, default | - | - | {} | {} | {} | {:.7} | - | - | - | - | - | - | - |",
+        leave(&tt),
+        clamped(&tt),
+        close(&tt),
+        peak(&tt)
+    );
     let mut notes = Vec::new();
-    for (label, ms) in [("truth, tol 1e-10", &tt_tol), ("truth, 16 el.", &tt16), ("truth, 16 el., clamp_delta 1e-9", &tt16d)] {
+    for (label, ms) in [
+        ("truth, tol 1e-10", &tt_tol),
+        ("truth, 16 el.", &tt16),
+        ("truth, 16 el., clamp_delta 1e-9", &tt16d),
+    ] {
         let d = deviation(&tt, ms);
-        println!("| {label} | - | - | {} | {} | {} | {:.7} | {} |", leave(ms), clamped(ms), close(ms), peak(ms), dev_cells(&d));
+        println!(
+            "| {label} | - | - | {} | {} | {} | {:.7} | {} |",
+            leave(ms),
+            clamped(ms),
+            close(ms),
+            peak(ms),
+            dev_cells(&d)
+        );
         notes.push(worst_line(label, &d, &tids));
     }
-    for dt in [None, Some(0.0025), Some(0.00125), Some(0.000625), Some(0.0003125)] {
+    for dt in [
+        None,
+        Some(0.0025),
+        Some(0.00125),
+        Some(0.000625),
+        Some(0.0003125),
+    ] {
         let (k, dtu, m) = kernel_batch(&tight, &tids, &Numerics { dt, ..tnum });
         let d = deviation(&tt, &k);
-        let label = if dt.is_none() { "kernel, default" } else { "kernel" };
-        println!("| {label} | {dtu:.4e} | {m} | {} | {} | {} | {:.7} | {} |", leave(&k), clamped(&k), close(&k), peak(&k), dev_cells(&d));
+        let label = if dt.is_none() {
+            "kernel, default"
+        } else {
+            "kernel"
+        };
+        println!(
+            "| {label} | {dtu:.4e} | {m} | {} | {} | {} | {:.7} | {} |",
+            leave(&k),
+            clamped(&k),
+            close(&k),
+            peak(&k),
+            dev_cells(&d)
+        );
         notes.push(worst_line(&format!("kernel dt {dtu:.4e}"), &d, &tids));
     }
     println!();
@@ -416,24 +684,50 @@ fn main() {
     println!("| scheme | instances | dt (s) | steps | wall (s) |");
     println!("|---|---|---|---|---|");
     let rows: Vec<(u32, Instance)> = ids.iter().zip(&insts).map(|(&id, i)| (id, *i)).collect();
-    let rows10: Vec<(u32, Instance)> = (0..10u32).flat_map(|r| rows.iter().map(move |(id, i)| (id + r * RANDOM_COUNT as u32, *i))).collect();
+    let rows10: Vec<(u32, Instance)> = (0..10u32)
+        .flat_map(|r| {
+            rows.iter()
+                .map(move |(id, i)| (id + r * RANDOM_COUNT as u32, *i))
+        })
+        .collect();
     for rs in [&rows, &rows10] {
         let mut walls = Vec::new();
-        for (label, n) in [("modal, default", num), ("fd, N = 16", Numerics { scheme: KernelScheme::Fd, elements: 16, ..num })] {
+        for (label, n) in [
+            ("modal, default", num),
+            (
+                "fd, N = 16",
+                Numerics {
+                    scheme: KernelScheme::Fd,
+                    elements: 16,
+                    ..num
+                },
+            ),
+        ] {
             let mut best = f64::INFINITY;
             let mut setup = None;
             for _ in 0..5 {
                 let t0 = Instant::now();
                 let batch = prepare_batch(rs, &n, &[]).expect("batch");
-                Backend::Cpu.run(&batch, Precision::F64, &|_| {}).expect("run");
+                Backend::Cpu
+                    .run(&batch, Precision::F64, &|_| {})
+                    .expect("run");
                 best = best.min(t0.elapsed().as_secs_f64());
                 setup = Some(batch.setup);
             }
             let s = setup.unwrap();
-            println!("| {label} | {} | {:.4e} | {} | {best:.4} |", rs.len(), s.dt, s.steps);
+            println!(
+                "| {label} | {} | {:.4e} | {} | {best:.4} |",
+                rs.len(),
+                s.dt,
+                s.steps
+            );
             walls.push(best);
         }
-        println!("| fd / modal | {} | | | {:.1}x |", rs.len(), walls[1] / walls[0]);
+        println!(
+            "| fd / modal | {} | | | {:.1}x |",
+            rs.len(),
+            walls[1] / walls[0]
+        );
     }
     println!();
     section("E", t_all);
@@ -444,30 +738,66 @@ fn main() {
     let inst = Instance::paper(1, "ppc", false).unwrap();
     let n40 = horizon(40.0);
     let tr16 = simulate_truth(&inst, &n40, &t16, 0).unwrap().metrics;
-    let tr8 = simulate_truth(&inst, &n40, &TruthOptions::default(), 0).unwrap().metrics;
+    let tr8 = simulate_truth(&inst, &n40, &TruthOptions::default(), 0)
+        .unwrap()
+        .metrics;
     let ns = [8usize, 16, 32, 64];
-    let ctx_of = |ctx: &[(&'static str, String)], key: &str| ctx.iter().find(|c| c.0 == key).map(|c| c.1.clone()).unwrap_or_default();
+    let ctx_of = |ctx: &[(&'static str, String)], key: &str| {
+        ctx.iter()
+            .find(|c| c.0 == key)
+            .map(|c| c.1.clone())
+            .unwrap_or_default()
+    };
     let fd: Vec<(Metrics, String)> = ns
         .iter()
         .map(|&n| {
-            let (m, _, ctx) = simulate_kernel(&inst, &Numerics { scheme: KernelScheme::Fd, elements: n, ..n40 }, "cpu", "f64").unwrap();
+            let (m, _, ctx) = simulate_kernel(
+                &inst,
+                &Numerics {
+                    scheme: KernelScheme::Fd,
+                    elements: n,
+                    ..n40
+                },
+                "cpu",
+                "f64",
+            )
+            .unwrap();
             (m, ctx_of(&ctx, "dt_s"))
         })
         .collect();
     let modal = simulate_kernel(&inst, &n40, "cpu", "f64").unwrap();
     println!(
         "Step per N: {}; modal default: dt {} s, {} elastic modes.",
-        ns.iter().zip(&fd).map(|(n, f)| format!("N={n}: {:.4e} s", f.1.parse::<f64>().unwrap_or(f64::NAN))).collect::<Vec<_>>().join(", "),
+        ns.iter()
+            .zip(&fd)
+            .map(|(n, f)| format!("N={n}: {:.4e} s", f.1.parse::<f64>().unwrap_or(f64::NAN)))
+            .collect::<Vec<_>>()
+            .join(", "),
         ctx_of(&modal.2, "dt_s"),
         ctx_of(&modal.2, "modes")
     );
     println!();
     println!("| metric | truth (16 el.) | truth 8 vs 16 | err N=8 | err N=16 | err N=32 | err N=64 | order 8->16 | order 16->32 | order 32->64 | modal default |");
     println!("|---|---|---|---|---|---|---|---|---|---|---|");
-    for name in ["tip_min_m", "theta_max_rad", "effort_tau_n2m2s", "effort_f_n2s", "max_e_over_rho", "tip_max_m", "f_max_n", "e_final_rad"] {
+    for name in [
+        "tip_min_m",
+        "theta_max_rad",
+        "effort_tau_n2m2s",
+        "effort_f_n2s",
+        "max_e_over_rho",
+        "tip_max_m",
+        "f_max_n",
+        "e_final_rad",
+    ] {
         let a = tr16.value(name).unwrap();
-        let e: Vec<f64> = fd.iter().map(|(m, _)| (m.value(name).unwrap() - a) / a.abs()).collect();
-        let o: Vec<String> = e.windows(2).map(|w| format!("{:.2}", (w[0].abs() / w[1].abs()).log2())).collect();
+        let e: Vec<f64> = fd
+            .iter()
+            .map(|(m, _)| (m.value(name).unwrap() - a) / a.abs())
+            .collect();
+        let o: Vec<String> = e
+            .windows(2)
+            .map(|w| format!("{:.2}", (w[0].abs() / w[1].abs()).log2()))
+            .collect();
         let em = (modal.0.value(name).unwrap() - a) / a.abs();
         println!(
             "| {name} | {a:.6e} | {:.1e} | {:+.3e} | {:+.3e} | {:+.3e} | {:+.3e} | {} | {:+.2e} |",
@@ -483,15 +813,36 @@ fn main() {
     println!();
     // The fd time error at N = 8: the automatic step against a quarter of it.
     let dt8: f64 = fd[0].1.parse().unwrap();
-    let q = simulate_kernel(&inst, &Numerics { scheme: KernelScheme::Fd, elements: 8, dt: Some(dt8 / 4.0), ..n40 }, "cpu", "f64").unwrap().0;
-    let cells: Vec<String> = ["max_e_over_rho", "tip_min_m", "theta_max_rad", "effort_tau_n2m2s", "effort_f_n2s"]
-        .iter()
-        .map(|n| {
-            let a = q.value(n).unwrap();
-            format!("{n} {:.1e}", ((fd[0].0.value(n).unwrap() - a) / a).abs())
-        })
-        .collect();
-    println!("fd time error at N = 8 (automatic step vs a quarter of it, relative): {}.", cells.join(", "));
+    let q = simulate_kernel(
+        &inst,
+        &Numerics {
+            scheme: KernelScheme::Fd,
+            elements: 8,
+            dt: Some(dt8 / 4.0),
+            ..n40
+        },
+        "cpu",
+        "f64",
+    )
+    .unwrap()
+    .0;
+    let cells: Vec<String> = [
+        "max_e_over_rho",
+        "tip_min_m",
+        "theta_max_rad",
+        "effort_tau_n2m2s",
+        "effort_f_n2s",
+    ]
+    .iter()
+    .map(|n| {
+        let a = q.value(n).unwrap();
+        format!("{n} {:.1e}", ((fd[0].0.value(n).unwrap() - a) / a).abs())
+    })
+    .collect();
+    println!(
+        "fd time error at N = 8 (automatic step vs a quarter of it, relative): {}.",
+        cells.join(", ")
+    );
     println!();
     section("F", t_all);
     println!("Total wall time: {:.0} s.", t_all.elapsed().as_secs_f64());

@@ -70,11 +70,15 @@ pub struct NumericsArgs {
 impl InstanceArgs {
     /// The instance these arguments describe, validated.
     pub fn instance(&self) -> Result<Instance> {
-        let mut inst = Instance::paper(self.case, &self.law, self.und)
-            .ok_or_else(|| Error::Invalid(format!("no preset for case {} law {}", self.case, self.law)))?;
+        let mut inst = Instance::paper(self.case, &self.law, self.und).ok_or_else(|| {
+            Error::Invalid(format!("no preset for case {} law {}", self.case, self.law))
+        })?;
         if let Some(name) = &self.plant {
-            inst.plant = Plant::preset(name)
-                .ok_or_else(|| Error::Unknown { what: "plant preset", value: name.clone(), expected: "`table1` or `und`" })?;
+            inst.plant = Plant::preset(name).ok_or_else(|| Error::Unknown {
+                what: "plant preset",
+                value: name.clone(),
+                expected: "`table1` or `und`",
+            })?;
         }
         self.overrides.apply(&mut inst)?;
         inst.validate()?;
@@ -103,7 +107,11 @@ impl NumericsArgs {
             n.sample_interval_s = v;
         }
         if let Some(v) = &self.scheme {
-            n.scheme = crate::params::KernelScheme::parse(v).ok_or_else(|| Error::Unknown { what: "scheme", value: v.clone(), expected: "modal or fd" })?;
+            n.scheme = crate::params::KernelScheme::parse(v).ok_or_else(|| Error::Unknown {
+                what: "scheme",
+                value: v.clone(),
+                expected: "modal or fd",
+            })?;
         }
         if let Some(v) = self.modes {
             n.modes = Some(v);
@@ -114,7 +122,9 @@ impl NumericsArgs {
         n.validate()?;
         let te = self.truth_elements.unwrap_or(crate::truth::TRUTH_ELEMENTS);
         if !(1..=64).contains(&te) {
-            return Err(Error::Invalid(format!("invalid parameter `numerics.truth_elements` = {te}: must be an integer in 1..=64")));
+            return Err(Error::Invalid(format!(
+                "invalid parameter `numerics.truth_elements` = {te}: must be an integer in 1..=64"
+            )));
         }
         Ok((n, te))
     }

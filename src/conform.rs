@@ -3,11 +3,13 @@
 //! tolerances. Deliberately includes instances that leave the envelope, that diverge, and that take
 //! the delay and noise paths.
 
-use crate::error::Result;
-use crate::observe::Observer;
 use crate::engine::{Backend, Precision};
+use crate::error::Result;
 use crate::metrics::Metrics;
-use crate::params::{Envelope, Instance, KernelScheme, Law, Noise, Numerics, PidGains, Plant, PpcGains, Und};
+use crate::observe::Observer;
+use crate::params::{
+    Envelope, Instance, KernelScheme, Law, Noise, Numerics, PidGains, Plant, PpcGains, Und,
+};
 use crate::sampling::SplitMix64;
 use crate::scheme::layout::TRAJ_COLUMNS;
 use crate::scheme::mirror::BatchResult;
@@ -52,23 +54,56 @@ pub fn conformance_instances(count: usize, seed: u64) -> Vec<(Kind, Instance)> {
                     k4: rng.uniform(0.0, 5.0),
                 })
             } else {
-                Law::Pid(PidGains { kp: rng.uniform(5.0, 40.0), kd: rng.uniform(50.0, 800.0), ki: rng.uniform(0.0, 2.0) })
+                Law::Pid(PidGains {
+                    kp: rng.uniform(5.0, 40.0),
+                    kd: rng.uniform(50.0, 800.0),
+                    ki: rng.uniform(0.0, 2.0),
+                })
             };
             let noise = Noise {
-                sine_amp: if rng.chance(0.5) { rng.uniform(0.0, 0.002) } else { 0.0 },
+                sine_amp: if rng.chance(0.5) {
+                    rng.uniform(0.0, 0.002)
+                } else {
+                    0.0
+                },
                 sine_freq: rng.uniform(0.05, 1.0),
-                random_std: if rng.chance(0.3) { rng.uniform(0.0, 0.002) } else { 0.0 },
+                random_std: if rng.chance(0.3) {
+                    rng.uniform(0.0, 0.002)
+                } else {
+                    0.0
+                },
                 random_interval_s: rng.uniform(0.05, 0.3),
                 seed: (rng.next_u64() >> 40) as u32,
             };
-            let torque_delay_s = if rng.chance(0.3) { rng.uniform(0.02, 0.2) } else { 0.0 };
-            let mut inst = Instance { plant, envelope, law, und: Und { noise, torque_delay_s } };
+            let torque_delay_s = if rng.chance(0.3) {
+                rng.uniform(0.02, 0.2)
+            } else {
+                0.0
+            };
+            let mut inst = Instance {
+                plant,
+                envelope,
+                law,
+                und: Und {
+                    noise,
+                    torque_delay_s,
+                },
+            };
             let kind = if i % 16 == 5 {
-                inst.law = Law::Pid(PidGains { kp: 1e5, kd: 0.0, ki: 0.0 });
+                inst.law = Law::Pid(PidGains {
+                    kp: 1e5,
+                    kd: 0.0,
+                    ki: 0.0,
+                });
                 inst.und.torque_delay_s = 0.3;
                 Kind::Diverges
             } else if i % 8 == 3 {
-                inst.law = Law::Ppc(PpcGains { k1: 1e-3, k2: 1e-7, k3: 1.0, k4: 0.0 });
+                inst.law = Law::Ppc(PpcGains {
+                    k1: 1e-3,
+                    k2: 1e-7,
+                    k3: 1.0,
+                    k4: 0.0,
+                });
                 Kind::LeavesEnvelope
             } else {
                 Kind::Random
@@ -246,10 +281,26 @@ fn compare(
 /// Runs `count` conformance instances on `gpu` and on the CPU mirror in `precision`, over
 /// `horizon_s` seconds, and compares every metric and the captured trajectories (`obs` is warned
 /// of a GPU batch retried).
-pub fn run_conformance(gpu: &Backend, scheme: KernelScheme, count: usize, seed: u64, precision: Precision, horizon_s: f64, obs: &dyn Observer) -> Result<ConformanceReport> {
+pub fn run_conformance(
+    gpu: &Backend,
+    scheme: KernelScheme,
+    count: usize,
+    seed: u64,
+    precision: Precision,
+    horizon_s: f64,
+    obs: &dyn Observer,
+) -> Result<ConformanceReport> {
     let set = conformance_instances(count, seed);
-    let instances: Vec<(u32, Instance)> = set.iter().enumerate().map(|(i, (_, inst))| (i as u32, *inst)).collect();
-    let numerics = Numerics { horizon_s, scheme, ..Numerics::default() };
+    let instances: Vec<(u32, Instance)> = set
+        .iter()
+        .enumerate()
+        .map(|(i, (_, inst))| (i as u32, *inst))
+        .collect();
+    let numerics = Numerics {
+        horizon_s,
+        scheme,
+        ..Numerics::default()
+    };
     // Capture trajectories of the first instance of each kind and a few random ones.
     let mut capture: Vec<usize> = (0..count.min(4)).collect();
     for want in [Kind::LeavesEnvelope, Kind::Diverges] {
@@ -263,7 +314,11 @@ pub fn run_conformance(gpu: &Backend, scheme: KernelScheme, count: usize, seed: 
     let g = gpu.run_observed(&batch, precision, &|_| {}, obs)?;
     let c = Backend::CpuMirror.run(&batch, precision, &|_| {})?;
     let skip = precision == Precision::F32;
-    let c64 = if skip { Backend::CpuMirror.run(&batch, Precision::F64, &|_| {})? } else { c.clone() };
+    let c64 = if skip {
+        Backend::CpuMirror.run(&batch, Precision::F64, &|_| {})?
+    } else {
+        c.clone()
+    };
     // The same f32 runs from an initial error moved by 2^-20 relative (a few f32 ulp), and with
     // the beam stiffness EI and the law's proportional gain moved by 2^-20 (every step's
     // coefficients a few ulp off, as another f32 implementation's rounding leaves them; same
@@ -275,22 +330,33 @@ pub fn run_conformance(gpu: &Backend, scheme: KernelScheme, count: usize, seed: 
         for td in &mut b.theta_d {
             *td *= 1.0 + 2f64.powi(-20);
         }
-        let moved: Vec<(u32, Instance)> = instances.iter().map(|&(id, inst)| (id, nudge_parameters(inst))).collect();
+        let moved: Vec<(u32, Instance)> = instances
+            .iter()
+            .map(|&(id, inst)| (id, nudge_parameters(inst)))
+            .collect();
         let bp = prepare_rows(&moved, &batch.setup, &numerics, &capture);
-        (Backend::CpuMirror.run(&b, precision, &|_| {})?, Backend::CpuMirror.run(&bp, precision, &|_| {})?)
+        (
+            Backend::CpuMirror.run(&b, precision, &|_| {})?,
+            Backend::CpuMirror.run(&bp, precision, &|_| {})?,
+        )
     } else {
         (c.clone(), c.clone())
     };
     // Sensitivity of one value: max(|f32 - f64| / factor, |f32 - f32 perturbed| for each
     // perturbation); None when one of them is absent while the f32 value is present.
-    let sens = |a: Option<f64>, b64: Option<f64>, bp: Option<f64>, bq: Option<f64>| -> Option<f64> {
-        match (a, b64, bp, bq) {
-            (Some(a), Some(b), Some(p), Some(q)) => Some(((a - b).abs() / ILL_CONDITIONED_FACTOR).max((a - p).abs()).max((a - q).abs())),
-            (None, None, None, None) => None,
-            (Some(_), _, _, _) => Some(f64::INFINITY),
-            _ => None,
-        }
-    };
+    let sens =
+        |a: Option<f64>, b64: Option<f64>, bp: Option<f64>, bq: Option<f64>| -> Option<f64> {
+            match (a, b64, bp, bq) {
+                (Some(a), Some(b), Some(p), Some(q)) => Some(
+                    ((a - b).abs() / ILL_CONDITIONED_FACTOR)
+                        .max((a - p).abs())
+                        .max((a - q).abs()),
+                ),
+                (None, None, None, None) => None,
+                (Some(_), _, _, _) => Some(f64::INFINITY),
+                _ => None,
+            }
+        };
     let mut quantities = Vec::new();
     // In f32, the magnitudes reached by a run that blows up are amplified round-off: for runs the
     // mirror flags diverged only the outcome (flag, divergence and violation times) is compared.
@@ -301,30 +367,68 @@ pub fn run_conformance(gpu: &Backend, scheme: KernelScheme, count: usize, seed: 
             let s = if skip && c.metrics[i].diverged && !outcome.contains(&name) {
                 Some(f64::INFINITY)
             } else {
-                sens(cv, c64.metrics[i].value(name), perturbed.metrics[i].value(name), perturbed_params.metrics[i].value(name))
+                sens(
+                    cv,
+                    c64.metrics[i].value(name),
+                    perturbed.metrics[i].value(name),
+                    perturbed_params.metrics[i].value(name),
+                )
             };
             (i, g.metrics[i].value(name), cv, s)
         });
-        quantities.push(compare("metrics", name, pairs, tolerance(precision, name), skip));
+        quantities.push(compare(
+            "metrics",
+            name,
+            pairs,
+            tolerance(precision, name),
+            skip,
+        ));
     }
-    quantities.extend(compare_trajectories(&g, &c, &c64, &[&perturbed, &perturbed_params], precision));
-    let kinds = [Kind::Random, Kind::LeavesEnvelope, Kind::Diverges].map(|k| set.iter().filter(|(kind, _)| *kind == k).count());
+    quantities.extend(compare_trajectories(
+        &g,
+        &c,
+        &c64,
+        &[&perturbed, &perturbed_params],
+        precision,
+    ));
+    let kinds = [Kind::Random, Kind::LeavesEnvelope, Kind::Diverges]
+        .map(|k| set.iter().filter(|(kind, _)| *kind == k).count());
     Ok(ConformanceReport {
-        kernel: format!("{} ({})", crate::gpu::batch_kernel::<f32>(&batch.setup).1, batch.setup.describe()),
+        kernel: format!(
+            "{} ({})",
+            crate::gpu::batch_kernel::<f32>(&batch.setup).1,
+            batch.setup.describe()
+        ),
         precision,
         instances: count,
         steps: batch.setup.steps,
         dt: batch.setup.dt,
         kinds,
         diverged: c.metrics.iter().filter(|m| m.diverged).count(),
-        left_envelope: c.metrics.iter().filter(|m| m.first_violation_s.is_some()).count(),
-        delayed: set.iter().filter(|(_, i)| i.und.torque_delay_s > 0.0).count(),
-        noisy: set.iter().filter(|(_, i)| i.und.noise.sine_amp > 0.0 || i.und.noise.random_std > 0.0).count(),
+        left_envelope: c
+            .metrics
+            .iter()
+            .filter(|m| m.first_violation_s.is_some())
+            .count(),
+        delayed: set
+            .iter()
+            .filter(|(_, i)| i.und.torque_delay_s > 0.0)
+            .count(),
+        noisy: set
+            .iter()
+            .filter(|(_, i)| i.und.noise.sine_amp > 0.0 || i.und.noise.random_std > 0.0)
+            .count(),
         quantities,
     })
 }
 
-fn compare_trajectories(g: &BatchResult, c: &BatchResult, c64: &BatchResult, perturbed: &[&BatchResult], precision: Precision) -> Vec<QuantityReport> {
+fn compare_trajectories(
+    g: &BatchResult,
+    c: &BatchResult,
+    c64: &BatchResult,
+    perturbed: &[&BatchResult],
+    precision: Precision,
+) -> Vec<QuantityReport> {
     TRAJ_COLUMNS
         .iter()
         .enumerate()
@@ -332,11 +436,25 @@ fn compare_trajectories(g: &BatchResult, c: &BatchResult, c64: &BatchResult, per
             let pairs = (0..g.trajectories.len()).flat_map(move |slot| {
                 (0..g.trajectories[slot].len()).map(move |k| {
                     let cv = c.trajectories[slot][k][col];
-                    let sens = perturbed.iter().fold((cv - c64.trajectories[slot][k][col]).abs() / ILL_CONDITIONED_FACTOR, |s, cp| s.max((cv - cp.trajectories[slot][k][col]).abs()));
-                    (slot, Some(g.trajectories[slot][k][col]), Some(cv), Some(sens))
+                    let sens = perturbed.iter().fold(
+                        (cv - c64.trajectories[slot][k][col]).abs() / ILL_CONDITIONED_FACTOR,
+                        |s, cp| s.max((cv - cp.trajectories[slot][k][col]).abs()),
+                    );
+                    (
+                        slot,
+                        Some(g.trajectories[slot][k][col]),
+                        Some(cv),
+                        Some(sens),
+                    )
                 })
             });
-            compare("trajectory", name, pairs, tolerance(precision, name), precision == Precision::F32)
+            compare(
+                "trajectory",
+                name,
+                pairs,
+                tolerance(precision, name),
+                precision == Precision::F32,
+            )
         })
         .collect()
 }
@@ -356,7 +474,13 @@ pub fn format_report(r: &ConformanceReport, adapter: &str) -> String {
     }
     s.push_str(&format!(
         "  {:<10} {:<20} {:>12} {:>12} {:>22} {:>10} {:>8}\n",
-        "output", "quantity", "max abs dev", "max rel dev", "tolerance abs + rel", "ill-cond.", "fails"
+        "output",
+        "quantity",
+        "max abs dev",
+        "max rel dev",
+        "tolerance abs + rel",
+        "ill-cond.",
+        "fails"
     ));
     for q in &r.quantities {
         s.push_str(&format!(
@@ -369,7 +493,9 @@ pub fn format_report(r: &ConformanceReport, adapter: &str) -> String {
             q.tolerance.rel,
             q.ill_conditioned,
             q.failures,
-            q.first_failure.map(|i| format!("  (first: instance {i})")).unwrap_or_default()
+            q.first_failure
+                .map(|i| format!("  (first: instance {i})"))
+                .unwrap_or_default()
         ));
     }
     s

@@ -2,13 +2,13 @@
 //! or the scalar CPU mirror. `auto` takes a hardware GPU when there is one and the CPU backend
 //! otherwise (also over a software adapter such as lavapipe); an observer is told which one ran.
 
-use crate::gpu::{self, GpuContext};
 use crate::error::{Error, Result};
+use crate::gpu::{self, GpuContext};
 use crate::metrics::Metrics;
 use crate::observe::{Observer, Silent};
 use crate::params::{Instance, Numerics};
-use crate::real::Real;
 pub use crate::real::Precision;
+use crate::real::Real;
 use crate::scheme::mirror::{run_cpu, run_mirror, BatchResult};
 use crate::scheme::{prepare_batch, KernelBatch};
 
@@ -56,7 +56,12 @@ impl Backend {
     /// reason when `auto` falls back to the CPU, and the fallback when the adapter has no
     /// SHADER_F64 (an error when the GPU was asked for explicitly). Unless `quiet`, a status line
     /// names the backend.
-    pub fn open_for(choice: &str, precision: Precision, quiet: bool, obs: &dyn Observer) -> Result<Backend> {
+    pub fn open_for(
+        choice: &str,
+        precision: Precision,
+        quiet: bool,
+        obs: &dyn Observer,
+    ) -> Result<Backend> {
         let (mut be, note) = Backend::open(choice)?;
         if let Some(n) = note {
             obs.note(&n);
@@ -65,11 +70,19 @@ impl Backend {
             if choice == "gpu" {
                 return Err(Error::Gpu(crate::gpu::GpuError::NoF64Asked(be.describe())));
             }
-            obs.note(&format!("{} has no SHADER_F64; running f64 on the CPU backend", be.describe()));
+            obs.note(&format!(
+                "{} has no SHADER_F64; running f64 on the CPU backend",
+                be.describe()
+            ));
             be = Backend::Cpu;
         }
         if !quiet {
-            obs.status(&format!("backend: {} ({}), precision {}", be.name(), be.describe(), precision.name()));
+            obs.status(&format!(
+                "backend: {} ({}), precision {}",
+                be.name(),
+                be.describe(),
+                precision.name()
+            ));
         }
         Ok(be)
     }
@@ -87,8 +100,15 @@ impl Backend {
     pub fn describe(&self) -> String {
         match self {
             Backend::Gpu(c) => c.describe(),
-            Backend::Cpu => format!("CPU, {} threads, modal kernel in {} lanes, FD scalar", rayon::current_num_threads(), crate::scheme::modal::lanes::lane_isa()),
-            Backend::CpuMirror => format!("CPU mirror (scalar), {} threads", rayon::current_num_threads()),
+            Backend::Cpu => format!(
+                "CPU, {} threads, modal kernel in {} lanes, FD scalar",
+                rayon::current_num_threads(),
+                crate::scheme::modal::lanes::lane_isa()
+            ),
+            Backend::CpuMirror => format!(
+                "CPU mirror (scalar), {} threads",
+                rayon::current_num_threads()
+            ),
         }
     }
 
@@ -112,12 +132,23 @@ impl Backend {
     /// Runs a prepared batch, splitting it to the adapter's limits on the GPU. `progress` gets the
     /// fraction done. Warnings (a GPU batch retried) are dropped: [`Backend::run_observed`]
     /// reports them.
-    pub fn run(&self, batch: &KernelBatch, precision: Precision, progress: &(dyn Fn(f64) + Sync)) -> Result<BatchResult> {
+    pub fn run(
+        &self,
+        batch: &KernelBatch,
+        precision: Precision,
+        progress: &(dyn Fn(f64) + Sync),
+    ) -> Result<BatchResult> {
         self.run_observed(batch, precision, progress, &Silent)
     }
 
     /// [`Backend::run`], with warnings (a GPU batch retried with shorter dispatches) told to `obs`.
-    pub fn run_observed(&self, batch: &KernelBatch, precision: Precision, progress: &(dyn Fn(f64) + Sync), obs: &dyn Observer) -> Result<BatchResult> {
+    pub fn run_observed(
+        &self,
+        batch: &KernelBatch,
+        precision: Precision,
+        progress: &(dyn Fn(f64) + Sync),
+        obs: &dyn Observer,
+    ) -> Result<BatchResult> {
         match self {
             Backend::Cpu | Backend::CpuMirror => {
                 let n = batch.len().max(1) as f64;
@@ -142,13 +173,19 @@ impl Backend {
 pub fn gpu_batch_capacity<R: Real>(ctx: &GpuContext, batch: &KernelBatch) -> usize {
     let row = gpu::largest_row_bytes::<R>(&batch.setup);
     let by_binding = ctx.limits.max_storage_buffer_binding_size / row;
-    let by_dispatch = ctx.limits.max_compute_workgroups_per_dimension as u64 * gpu::WORKGROUP_SIZE as u64;
+    let by_dispatch =
+        ctx.limits.max_compute_workgroups_per_dimension as u64 * gpu::WORKGROUP_SIZE as u64;
     // Keep one batch's buffers under 1 GiB in all, whatever the adapter allows.
     let by_memory = (1u64 << 30) / (row * 5);
     by_binding.min(by_dispatch).min(by_memory).max(1) as usize
 }
 
-fn run_gpu<R: Real>(ctx: &GpuContext, batch: &KernelBatch, progress: &(dyn Fn(f64) + Sync), obs: &dyn Observer) -> Result<BatchResult> {
+fn run_gpu<R: Real>(
+    ctx: &GpuContext,
+    batch: &KernelBatch,
+    progress: &(dyn Fn(f64) + Sync),
+    obs: &dyn Observer,
+) -> Result<BatchResult> {
     let cap = gpu_batch_capacity::<R>(ctx, batch);
     let n = batch.len();
     let mut metrics = vec![None; n];
@@ -170,7 +207,14 @@ fn run_gpu<R: Real>(ctx: &GpuContext, batch: &KernelBatch, progress: &(dyn Fn(f6
             };
             let done_before = done as f64 / n as f64;
             let frac = chunk.len() as f64 / n as f64;
-            let r = gpu::run_batch::<R>(ctx, sub, class, index, &|f| progress(done_before + f * frac), obs)?;
+            let r = gpu::run_batch::<R>(
+                ctx,
+                sub,
+                class,
+                index,
+                &|f| progress(done_before + f * frac),
+                obs,
+            )?;
             for ((&i, m), raw) in chunk.iter().zip(r.metrics).zip(r.raw_metrics) {
                 metrics[i] = Some(m);
                 raw_metrics[i] = raw;
@@ -182,8 +226,15 @@ fn run_gpu<R: Real>(ctx: &GpuContext, batch: &KernelBatch, progress: &(dyn Fn(f6
             index += 1;
         }
     }
-    let metrics = metrics.into_iter().map(|m| m.expect("every position belongs to one path class")).collect();
-    Ok(BatchResult { metrics, raw_metrics, trajectories })
+    let metrics = metrics
+        .into_iter()
+        .map(|m| m.expect("every position belongs to one path class"))
+        .collect();
+    Ok(BatchResult {
+        metrics,
+        raw_metrics,
+        trajectories,
+    })
 }
 
 /// `simulate --tier kernel`: one instance through the kernel scheme.
@@ -211,9 +262,16 @@ pub fn simulate_kernel_observed(
     let be = Backend::open_for(backend, precision, false, obs)?;
     let result = be.run_observed(&batch, precision, &|_| {}, obs)?;
     let setup = batch.setup;
-    let mut ctx = vec![("tier", "kernel".to_string()), ("backend", be.name().to_string()), ("precision", precision.name().to_string())];
+    let mut ctx = vec![
+        ("tier", "kernel".to_string()),
+        ("backend", be.name().to_string()),
+        ("precision", precision.name().to_string()),
+    ];
     ctx.extend(setup.discretisation_columns());
-    ctx.extend([("dt_s", format!("{:e}", setup.dt)), ("steps", setup.steps.to_string())]);
+    ctx.extend([
+        ("dt_s", format!("{:e}", setup.dt)),
+        ("steps", setup.steps.to_string()),
+    ]);
     let traj = result.trajectories.into_iter().next().unwrap_or_default();
     Ok((result.metrics[0], traj, ctx))
 }

@@ -48,10 +48,18 @@ pub enum Error {
     /// A file whose content is not what it should be (`{path}:{line}: {message}` when the line is
     /// known, else `{path}: {message}`).
     #[error("{}{}: {message}", path.display(), line.map(|l| format!(":{l}")).unwrap_or_default())]
-    Content { path: PathBuf, line: Option<usize>, message: String },
+    Content {
+        path: PathBuf,
+        line: Option<usize>,
+        message: String,
+    },
     /// A figure that cannot be drawn (`{path}: ...`) or written (`cannot write {path}: ...`).
     #[error("{}{}: {message}", if *writing { "cannot write " } else { "" }, path.display())]
-    Plot { path: PathBuf, writing: bool, message: String },
+    Plot {
+        path: PathBuf,
+        writing: bool,
+        message: String,
+    },
     /// The GPU: no adapter, no f64, a kernel that failed.
     #[error(transparent)]
     Gpu(#[from] crate::gpu::GpuError),
@@ -63,7 +71,11 @@ pub enum Error {
     Param(#[from] crate::params::ParamError),
     /// An unknown name: `unknown {what} `{value}` (expected {expected})`.
     #[error("unknown {what} `{value}` (expected {expected})")]
-    Unknown { what: &'static str, value: String, expected: &'static str },
+    Unknown {
+        what: &'static str,
+        value: String,
+        expected: &'static str,
+    },
     /// A request refused before anything is changed: an output folder that is not this
     /// command's, a run already there or locked, a resume or merge of runs that do not match.
     #[error("{message}")]
@@ -86,9 +98,16 @@ pub type Result<T, E = Error> = std::result::Result<T, E>;
 
 impl Error {
     /// For `map_err`: an I/O error on `path` (`cannot {action} {path}: ...`).
-    pub fn io(action: &'static str, path: impl Into<PathBuf>) -> impl FnOnce(std::io::Error) -> Error {
+    pub fn io(
+        action: &'static str,
+        path: impl Into<PathBuf>,
+    ) -> impl FnOnce(std::io::Error) -> Error {
         let path = path.into();
-        move |source| Error::Io { action, path, source }
+        move |source| Error::Io {
+            action,
+            path,
+            source,
+        }
     }
     /// For `map_err`: a CSV error in `path`.
     pub fn csv(path: impl Into<PathBuf>) -> impl FnOnce(csv::Error) -> Error {
@@ -97,11 +116,17 @@ impl Error {
     }
     /// A refusal concerning `path`.
     pub fn refused(path: impl Into<PathBuf>, message: impl Into<String>) -> Error {
-        Error::Refused { path: path.into(), message: message.into() }
+        Error::Refused {
+            path: path.into(),
+            message: message.into(),
+        }
     }
     /// This error as part of `context` (`{context}: {self}`).
     pub fn context(self, context: impl Into<String>) -> Error {
-        Error::Context { context: context.into(), source: Box::new(self) }
+        Error::Context {
+            context: context.into(),
+            source: Box::new(self),
+        }
     }
 }
 

@@ -18,8 +18,8 @@
 //! A torque delay in the box is drawn on the kernel's step grid (a multiple of the step, or 0):
 //! the kernel needs a delay of at least one step, and a delay on the grid is exact.
 
-use crate::error::{Error, Result};
 use crate::engine::{Backend, Precision};
+use crate::error::{Error, Result};
 use crate::metrics::Metrics;
 use crate::observe::{Observer, Silent};
 use crate::output::{metrics_csv, trajectory_csv, write_atomic};
@@ -28,7 +28,9 @@ use crate::sampling::SplitMix64;
 use crate::scheme::{plan_setup, prepare_rows, BatchSetup};
 use crate::sweep::keys::{self, Value};
 use crate::sweep::sample::{draw, Distribution, Method};
-use crate::sweep::spec::{build_instance, line_of, number, parse_base, parse_numerics, Ctx, SweepError};
+use crate::sweep::spec::{
+    build_instance, line_of, number, parse_base, parse_numerics, Ctx, SweepError,
+};
 use crate::truth::{simulate_truth, TruthOptions};
 use std::path::{Path, PathBuf};
 
@@ -52,7 +54,12 @@ pub enum Objective {
 
 impl Objective {
     /// Every objective, in the order the README and the error message list them.
-    pub const ALL: [Self; 4] = [Self::MaxEOverRho, Self::TipPeak, Self::TauMax, Self::SettlingTime];
+    pub const ALL: [Self; 4] = [
+        Self::MaxEOverRho,
+        Self::TipPeak,
+        Self::TauMax,
+        Self::SettlingTime,
+    ];
     fn parse(s: &str) -> Option<Self> {
         Self::ALL.into_iter().find(|o| o.name() == s)
     }
@@ -127,12 +134,29 @@ const BOX_KEYS: [&str; 11] = [
 /// Reads a falsification file (sections `[falsify]`, `[base]`, `[box]`, `[numerics]`).
 pub fn load_falsify(path: &Path) -> Result<FalsifySpec, SweepError> {
     let file = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| SweepError { file: file.clone(), line: None, key: None, msg: format!("cannot read: {e}") })?;
-    let cx = Ctx { file: file.clone(), text: &text };
-    let doc: toml::Table = text.parse().map_err(|e: toml::de::Error| SweepError { file: file.clone(), line: e.span().map(|s| line_of(&text, s.start)), key: None, msg: format!("not valid TOML: {}", e.message()) })?;
+    let text = std::fs::read_to_string(path).map_err(|e| SweepError {
+        file: file.clone(),
+        line: None,
+        key: None,
+        msg: format!("cannot read: {e}"),
+    })?;
+    let cx = Ctx {
+        file: file.clone(),
+        text: &text,
+    };
+    let doc: toml::Table = text.parse().map_err(|e: toml::de::Error| SweepError {
+        file: file.clone(),
+        line: e.span().map(|s| line_of(&text, s.start)),
+        key: None,
+        msg: format!("not valid TOML: {}", e.message()),
+    })?;
     for k in doc.keys() {
         if !["falsify", "base", "box", "numerics"].contains(&k.as_str()) {
-            return Err(cx.err("", Some(k), "unknown section; expected [falsify], [base], [box], [numerics]"));
+            return Err(cx.err(
+                "",
+                Some(k),
+                "unknown section; expected [falsify], [base], [box], [numerics]",
+            ));
         }
     }
     let table = |name: &str| match doc.get(name) {
@@ -142,12 +166,19 @@ pub fn load_falsify(path: &Path) -> Result<FalsifySpec, SweepError> {
     };
     let int = |k: &str, v: &toml::Value, lo: i64, hi: i64| match v {
         toml::Value::Integer(i) if *i >= lo && *i <= hi => Ok(*i),
-        _ => Err(cx.err("falsify", Some(k), format!("expected an integer in {lo}..={hi}"))),
+        _ => Err(cx.err(
+            "falsify",
+            Some(k),
+            format!("expected an integer in {lo}..={hi}"),
+        )),
     };
     let mut spec = FalsifySpec {
         path: path.to_path_buf(),
         text: text.clone(),
-        name: path.file_stem().map(|s| s.to_string_lossy().to_string()).unwrap_or_default(),
+        name: path
+            .file_stem()
+            .map(|s| s.to_string_lossy().to_string())
+            .unwrap_or_default(),
         seed: 1,
         budget: 1000,
         population: 50,
@@ -183,20 +214,35 @@ pub fn load_falsify(path: &Path) -> Result<FalsifySpec, SweepError> {
     }
     spec.base = parse_base(&cx, &table("base")?)?;
     // The nominal instance: the base values, for the relative bounds.
-    let nominal_assign: Vec<(&str, &str, Value)> = spec.base.iter().map(|(k, v)| ("base", k.as_str(), v.clone())).collect();
+    let nominal_assign: Vec<(&str, &str, Value)> = spec
+        .base
+        .iter()
+        .map(|(k, v)| ("base", k.as_str(), v.clone()))
+        .collect();
     let nominal = build_instance(&cx, &nominal_assign, 0, spec.seed)?;
     for (k, v) in &table("box")? {
         if !BOX_KEYS.contains(&k.as_str()) {
-            return Err(cx.err("box", Some(k), format!("expected one of {}", BOX_KEYS.join(", "))));
+            return Err(cx.err(
+                "box",
+                Some(k),
+                format!("expected one of {}", BOX_KEYS.join(", ")),
+            ));
         }
         if spec.base.iter().any(|(b, _)| b == k) {
             return Err(cx.err("box", Some(k), "already set in [base]"));
         }
-        let bad = || cx.err("box", Some(k), "expected [lo, hi] with lo < hi, or { rel = r } (+-r around the base value, 0 < r < 1)");
+        let bad = || {
+            cx.err("box", Some(k), "expected [lo, hi] with lo < hi, or { rel = r } (+-r around the base value, 0 < r < 1)")
+        };
         let (lo, hi) = match v {
-            toml::Value::Array(a) if a.len() == 2 => (number(&a[0]).ok_or_else(bad)?, number(&a[1]).ok_or_else(bad)?),
+            toml::Value::Array(a) if a.len() == 2 => (
+                number(&a[0]).ok_or_else(bad)?,
+                number(&a[1]).ok_or_else(bad)?,
+            ),
             toml::Value::Table(t) if t.len() == 1 && t.contains_key("rel") => {
-                let r = number(&t["rel"]).filter(|r| *r > 0.0 && *r < 1.0).ok_or_else(bad)?;
+                let r = number(&t["rel"])
+                    .filter(|r| *r > 0.0 && *r < 1.0)
+                    .ok_or_else(bad)?;
                 let c = keys::get(&nominal, k).ok_or_else(bad)?;
                 (c * (1.0 - r), c * (1.0 + r))
             }
@@ -205,17 +251,30 @@ pub fn load_falsify(path: &Path) -> Result<FalsifySpec, SweepError> {
         if !(lo < hi && lo.is_finite() && hi.is_finite()) {
             return Err(bad());
         }
-        spec.axes.push(BoxAxis { key: k.clone(), lo, hi });
+        spec.axes.push(BoxAxis {
+            key: k.clone(),
+            lo,
+            hi,
+        });
     }
     if spec.axes.is_empty() {
-        return Err(cx.err("box", None, "an empty box: add e.g. \"plant.l\" = { rel = 0.2 }"));
+        return Err(cx.err(
+            "box",
+            None,
+            "an empty box: add e.g. \"plant.l\" = { rel = 0.2 }",
+        ));
     }
     spec.numerics = parse_numerics(&cx, &table("numerics")?)?;
     // Every vertex must make a valid instance (checked now, not mid-run).
-    let setup = spec.setup().map_err(|e| cx.err("box", None, e.to_string()))?;
+    let setup = spec
+        .setup()
+        .map_err(|e| cx.err("box", None, e.to_string()))?;
     for mask in 0..(1usize << spec.axes.len().min(12)) {
-        let u: Vec<f64> = (0..spec.axes.len()).map(|i| if mask >> i & 1 == 1 { 1.0 } else { 0.0 }).collect();
-        spec.instance(&u, &setup).map_err(|e| cx.err("box", None, format!("at a vertex of the box: {e}")))?;
+        let u: Vec<f64> = (0..spec.axes.len())
+            .map(|i| if mask >> i & 1 == 1 { 1.0 } else { 0.0 })
+            .collect();
+        spec.instance(&u, &setup)
+            .map_err(|e| cx.err("box", None, format!("at a vertex of the box: {e}")))?;
     }
     Ok(spec)
 }
@@ -231,8 +290,15 @@ impl FalsifySpec {
                 match a.key.as_str() {
                     // The nearest multiple of dt inside the box (the one below it when none is).
                     "und.torque_delay_s" => {
-                        let (lo, hi) = ((a.lo / dt - 1e-9).ceil() * dt, (a.hi / dt + 1e-9).floor() * dt);
-                        if lo > hi { hi.max(0.0) } else { ((v / dt).round() * dt).clamp(lo, hi) }
+                        let (lo, hi) = (
+                            (a.lo / dt - 1e-9).ceil() * dt,
+                            (a.hi / dt + 1e-9).floor() * dt,
+                        );
+                        if lo > hi {
+                            hi.max(0.0)
+                        } else {
+                            ((v / dt).round() * dt).clamp(lo, hi)
+                        }
                     }
                     "und.noise_seed" => v.floor(),
                     _ => v,
@@ -243,11 +309,22 @@ impl FalsifySpec {
 
     /// The instance at normalised `u`.
     pub fn instance(&self, u: &[f64], setup: &BatchSetup) -> Result<Instance> {
-        let cx = Ctx { file: self.path.display().to_string(), text: &self.text };
+        let cx = Ctx {
+            file: self.path.display().to_string(),
+            text: &self.text,
+        };
         let p = self.point(u, setup.dt);
-        let mut assign: Vec<(&str, &str, Value)> = self.base.iter().map(|(k, v)| ("base", k.as_str(), v.clone())).collect();
+        let mut assign: Vec<(&str, &str, Value)> = self
+            .base
+            .iter()
+            .map(|(k, v)| ("base", k.as_str(), v.clone()))
+            .collect();
         for (a, x) in self.axes.iter().zip(&p) {
-            let v = if a.key == "und.noise_seed" { Value::Integer(*x as i64) } else { Value::Number(*x) };
+            let v = if a.key == "und.noise_seed" {
+                Value::Integer(*x as i64)
+            } else {
+                Value::Number(*x)
+            };
             assign.push(("box", &a.key, v));
         }
         Ok(build_instance(&cx, &assign, 0, self.seed)?)
@@ -256,11 +333,18 @@ impl FalsifySpec {
     /// One step and mode count for the whole box, planned over its vertices (the largest delay,
     /// the stiffest plant) at the box's upper delay: a fixed grid for every evaluation.
     pub fn setup(&self) -> Result<BatchSetup> {
-        let cx = Ctx { file: self.path.display().to_string(), text: &self.text };
+        let cx = Ctx {
+            file: self.path.display().to_string(),
+            text: &self.text,
+        };
         let d = self.axes.len().min(12);
         let mut insts = Vec::new();
         for mask in 0..(1usize << d) {
-            let mut assign: Vec<(&str, &str, Value)> = self.base.iter().map(|(k, v)| ("base", k.as_str(), v.clone())).collect();
+            let mut assign: Vec<(&str, &str, Value)> = self
+                .base
+                .iter()
+                .map(|(k, v)| ("base", k.as_str(), v.clone()))
+                .collect();
             for (i, a) in self.axes.iter().enumerate() {
                 let mut x = if mask >> i & 1 == 1 { a.hi } else { a.lo };
                 if a.key == "und.noise_seed" {
@@ -278,7 +362,15 @@ impl FalsifySpec {
         let mut numerics = self.numerics;
         if self.axes.iter().any(|a| a.key == "und.torque_delay_s") && numerics.dt.is_none() {
             // Delays of the box differ: the modal kernel's cap for differing delays.
-            numerics.dt = Some(crate::scheme::modal::prepare::DT_MAX_OFF_GRID_DELAY.min(self.axes.iter().find(|a| a.key == "und.torque_delay_s").map(|a| a.hi).unwrap_or(f64::INFINITY)));
+            numerics.dt = Some(
+                crate::scheme::modal::prepare::DT_MAX_OFF_GRID_DELAY.min(
+                    self.axes
+                        .iter()
+                        .find(|a| a.key == "und.torque_delay_s")
+                        .map(|a| a.hi)
+                        .unwrap_or(f64::INFINITY),
+                ),
+            );
         }
         Ok(plan_setup(&insts, &numerics)?)
     }
@@ -320,37 +412,83 @@ struct Evaluator<'a> {
 
 impl Evaluator<'_> {
     fn run(&self, us: &[Vec<f64>]) -> Result<Vec<(Vec<f64>, Metrics)>> {
-        let rows: Vec<(u32, Instance)> = us.iter().map(|u| self.spec.instance(u, &self.setup).map(|i| (0, i))).collect::<Result<_, _>>()?;
+        let rows: Vec<(u32, Instance)> = us
+            .iter()
+            .map(|u| self.spec.instance(u, &self.setup).map(|i| (0, i)))
+            .collect::<Result<_, _>>()?;
         let batch = prepare_rows(&rows, &self.setup, &self.spec.numerics, &[]);
-        let r = self.be.run_observed(&batch, self.precision, &|_| {}, self.obs)?;
-        Ok(us.iter().map(|u| self.spec.point(u, self.setup.dt)).zip(r.metrics).collect())
+        let r = self
+            .be
+            .run_observed(&batch, self.precision, &|_| {}, self.obs)?;
+        Ok(us
+            .iter()
+            .map(|u| self.spec.point(u, self.setup.dt))
+            .zip(r.metrics)
+            .collect())
     }
 }
 
 fn lhs(d: usize, n: usize, seed: u64) -> Vec<Vec<f64>> {
-    draw(&vec![Distribution::Uniform { min: 0.0, max: 1.0 }; d], n, Method::LatinHypercube, seed)
+    draw(
+        &vec![Distribution::Uniform { min: 0.0, max: 1.0 }; d],
+        n,
+        Method::LatinHypercube,
+        seed,
+    )
 }
 
 /// Runs the falsification and its Monte Carlo yardstick; writes nothing, reports nothing.
-pub fn run_falsify(spec: &FalsifySpec, be: &Backend, precision: Precision) -> Result<FalsifyReport> {
+pub fn run_falsify(
+    spec: &FalsifySpec,
+    be: &Backend,
+    precision: Precision,
+) -> Result<FalsifyReport> {
     run_falsify_observed(spec, be, precision, &Silent)
 }
 
 /// [`run_falsify`], with warnings of the backend (a GPU batch retried) told to `obs`.
-pub fn run_falsify_observed(spec: &FalsifySpec, be: &Backend, precision: Precision, obs: &dyn Observer) -> Result<FalsifyReport> {
+pub fn run_falsify_observed(
+    spec: &FalsifySpec,
+    be: &Backend,
+    precision: Precision,
+    obs: &dyn Observer,
+) -> Result<FalsifyReport> {
     let setup = spec.setup()?;
-    let ev = Evaluator { spec, be, precision, setup, obs };
+    let ev = Evaluator {
+        spec,
+        be,
+        precision,
+        setup,
+        obs,
+    };
     let d = spec.axes.len();
     let obj = spec.objective;
     let mut evals: Vec<Evaluation> = Vec::new();
     let mut runs = 0usize;
-    let refine_budget = ((spec.budget as f64 * REFINE_FRACTION) as usize).max(2 * d).min(spec.budget / 2);
+    let refine_budget = ((spec.budget as f64 * REFINE_FRACTION) as usize)
+        .max(2 * d)
+        .min(spec.budget / 2);
     let search_budget = spec.budget - refine_budget;
-    let violated = |evals: &[Evaluation]| obj == Objective::MaxEOverRho && evals.iter().any(|e| e.method == "falsify" && e.objective >= 1.0);
-    let push = |evals: &mut Vec<Evaluation>, runs: &mut usize, us: &[Vec<f64>], res: Vec<(Vec<f64>, Metrics)>| {
+    let violated = |evals: &[Evaluation]| {
+        obj == Objective::MaxEOverRho
+            && evals
+                .iter()
+                .any(|e| e.method == "falsify" && e.objective >= 1.0)
+    };
+    let push = |evals: &mut Vec<Evaluation>,
+                runs: &mut usize,
+                us: &[Vec<f64>],
+                res: Vec<(Vec<f64>, Metrics)>| {
         for (u, (point, m)) in us.iter().zip(res) {
             *runs += 1;
-            evals.push(Evaluation { method: "falsify", run: *runs, u: u.clone(), point, objective: obj.of(&m), metrics: m });
+            evals.push(Evaluation {
+                method: "falsify",
+                run: *runs,
+                u: u.clone(),
+                point,
+                objective: obj.of(&m),
+                metrics: m,
+            });
         }
     };
     // 1. Generation 0: vertices (when they fit) and a Latin hypercube.
@@ -358,7 +496,11 @@ pub fn run_falsify_observed(spec: &FalsifySpec, be: &Backend, precision: Precisi
     let mut gen: Vec<Vec<f64>> = Vec::new();
     if d <= 12 && (1usize << d) * 2 <= spec.population {
         for mask in 0..(1usize << d) {
-            gen.push((0..d).map(|i| if mask >> i & 1 == 1 { 1.0 } else { 0.0 }).collect());
+            gen.push(
+                (0..d)
+                    .map(|i| if mask >> i & 1 == 1 { 1.0 } else { 0.0 })
+                    .collect(),
+            );
         }
     }
     gen.extend(lhs(d, spec.population - gen.len(), spec.seed));
@@ -373,22 +515,60 @@ pub fn run_falsify_observed(spec: &FalsifySpec, be: &Backend, precision: Precisi
         let mut mine: Vec<&Evaluation> = evals[restart_start..].iter().collect();
         mine.sort_by(|a, b| b.objective.total_cmp(&a.objective));
         let elite: Vec<&Evaluation> = mine.into_iter().take(elite_n).collect();
-        let mean: Vec<f64> = (0..d).map(|k| elite.iter().map(|e| e.u[k]).sum::<f64>() / elite.len() as f64).collect();
-        let std: Vec<f64> = (0..d).map(|k| (elite.iter().map(|e| (e.u[k] - mean[k]).powi(2)).sum::<f64>() / elite.len() as f64).sqrt()).collect();
+        let mean: Vec<f64> = (0..d)
+            .map(|k| elite.iter().map(|e| e.u[k]).sum::<f64>() / elite.len() as f64)
+            .collect();
+        let std: Vec<f64> = (0..d)
+            .map(|k| {
+                (elite
+                    .iter()
+                    .map(|e| (e.u[k] - mean[k]).powi(2))
+                    .sum::<f64>()
+                    / elite.len() as f64)
+                    .sqrt()
+            })
+            .collect();
         rng_gen += 1;
         if std.iter().all(|s| *s < COLLAPSED_STD) {
             restart += 1;
             restart_start = evals.len();
             gen = lhs(d, spec.population, spec.seed.wrapping_add(7919 * restart));
         } else {
-            let dists: Vec<Distribution> = mean.iter().zip(&std).map(|(m, s)| Distribution::Normal { mean: *m, std: s.max(COLLAPSED_STD) }).collect();
-            gen = draw(&dists, spec.population, Method::MonteCarlo, spec.seed.wrapping_add(1000 * rng_gen)).into_iter().map(|u| u.into_iter().map(|x| x.clamp(0.0, 1.0)).collect()).collect();
+            let dists: Vec<Distribution> = mean
+                .iter()
+                .zip(&std)
+                .map(|(m, s)| Distribution::Normal {
+                    mean: *m,
+                    std: s.max(COLLAPSED_STD),
+                })
+                .collect();
+            gen = draw(
+                &dists,
+                spec.population,
+                Method::MonteCarlo,
+                spec.seed.wrapping_add(1000 * rng_gen),
+            )
+            .into_iter()
+            .map(|u| u.into_iter().map(|x| x.clamp(0.0, 1.0)).collect())
+            .collect();
         }
     }
     // 3. Compass search around the worst case.
-    let worst_idx = |evals: &[Evaluation]| (0..evals.len()).filter(|&i| evals[i].method == "falsify").max_by(|&a, &b| evals[a].objective.total_cmp(&evals[b].objective).then(b.cmp(&a)));
+    let worst_idx = |evals: &[Evaluation]| {
+        (0..evals.len())
+            .filter(|&i| evals[i].method == "falsify")
+            .max_by(|&a, &b| {
+                evals[a]
+                    .objective
+                    .total_cmp(&evals[b].objective)
+                    .then(b.cmp(&a))
+            })
+    };
     let mut step = 0.1;
-    while runs + 2 * d <= spec.budget && step > 1e-3 && !(spec.stop_at_violation && violated(&evals)) {
+    while runs + 2 * d <= spec.budget
+        && step > 1e-3
+        && !(spec.stop_at_violation && violated(&evals))
+    {
         let Some(w) = worst_idx(&evals) else { break };
         let (center, best) = (evals[w].u.clone(), evals[w].objective);
         let mut trial = Vec::new();
@@ -406,13 +586,16 @@ pub fn run_falsify_observed(spec: &FalsifySpec, be: &Backend, precision: Precisi
         }
         let res = ev.run(&trial)?;
         push(&mut evals, &mut runs, &trial, res);
-        let improved = evals[evals.len() - trial.len()..].iter().any(|e| e.objective > best);
+        let improved = evals[evals.len() - trial.len()..]
+            .iter()
+            .any(|e| e.objective > best);
         if !improved {
             step /= 2.0;
         }
     }
     let falsify_runs = runs;
-    let worst = worst_idx(&evals).ok_or_else(|| Error::Invalid("the falsification evaluated nothing".into()))?;
+    let worst = worst_idx(&evals)
+        .ok_or_else(|| Error::Invalid("the falsification evaluated nothing".into()))?;
 
     // Monte Carlo with mc_factor times the budget, uniform over the box, in batches.
     let mc_total = spec.mc_factor * falsify_runs;
@@ -420,25 +603,62 @@ pub fn run_falsify_observed(spec: &FalsifySpec, be: &Backend, precision: Precisi
     let mut mc_runs = 0usize;
     while mc_runs < mc_total {
         let n = (mc_total - mc_runs).min(4096);
-        let us: Vec<Vec<f64>> = (0..n).map(|_| (0..d).map(|_| rng.uniform(0.0, 1.0)).collect()).collect();
+        let us: Vec<Vec<f64>> = (0..n)
+            .map(|_| (0..d).map(|_| rng.uniform(0.0, 1.0)).collect())
+            .collect();
         let res = ev.run(&us)?;
         for (u, (point, m)) in us.into_iter().zip(res) {
             mc_runs += 1;
-            evals.push(Evaluation { method: "monte_carlo", run: mc_runs, u, point, objective: obj.of(&m), metrics: m });
+            evals.push(Evaluation {
+                method: "monte_carlo",
+                run: mc_runs,
+                u,
+                point,
+                objective: obj.of(&m),
+                metrics: m,
+            });
         }
     }
-    let worst_mc = (0..evals.len()).filter(|&i| evals[i].method == "monte_carlo").max_by(|&a, &b| evals[a].objective.total_cmp(&evals[b].objective).then(b.cmp(&a)));
+    let worst_mc = (0..evals.len())
+        .filter(|&i| evals[i].method == "monte_carlo")
+        .max_by(|&a, &b| {
+            evals[a]
+                .objective
+                .total_cmp(&evals[b].objective)
+                .then(b.cmp(&a))
+        });
 
     // The witness on the truth tier.
     let inst = spec.instance(&evals[worst].u, &ev.setup)?;
-    let truth = if spec.verify_truth { simulate_truth(&inst, &spec.numerics, &TruthOptions::default(), 0).ok().map(|r| r.metrics) } else { None };
-    Ok(FalsifyReport { evaluations: evals, worst, worst_mc, falsify_runs, mc_runs, truth, setup: ev.setup })
+    let truth = if spec.verify_truth {
+        simulate_truth(&inst, &spec.numerics, &TruthOptions::default(), 0)
+            .ok()
+            .map(|r| r.metrics)
+    } else {
+        None
+    };
+    Ok(FalsifyReport {
+        evaluations: evals,
+        worst,
+        worst_mc,
+        falsify_runs,
+        mc_runs,
+        truth,
+        setup: ev.setup,
+    })
 }
 
 /// Runs the falsification and writes `DIR/falsify.md`, `DIR/worst.toml`, `DIR/evaluations.csv`,
 /// `DIR/witness/` (the worst case on the truth tier: trajectory, metrics, figure) and
 /// `DIR/figures/convergence.png` (worst objective against instance-runs, both methods).
-pub fn falsify_to(spec: &FalsifySpec, out: &Path, backend: &str, precision: Precision, overwrite: bool, obs: &dyn Observer) -> Result<FalsifyReport> {
+pub fn falsify_to(
+    spec: &FalsifySpec,
+    out: &Path,
+    backend: &str,
+    precision: Precision,
+    overwrite: bool,
+    obs: &dyn Observer,
+) -> Result<FalsifyReport> {
     crate::output::claim_out_dir(out, "falsify", overwrite)?;
     let start = std::time::Instant::now();
     let be = Backend::open_for(backend, precision, false, obs)?;
@@ -461,28 +681,56 @@ pub fn falsify_to(spec: &FalsifySpec, out: &Path, backend: &str, precision: Prec
         w.write_record(&row).map_err(Error::CsvText)?;
     }
     let p = out.join("evaluations.csv");
-    write_atomic(&p, &w.into_inner().map_err(|e| Error::io("write", &p)(e.into_error()))?).map_err(Error::io("write", &p))?;
+    write_atomic(
+        &p,
+        &w.into_inner()
+            .map_err(|e| Error::io("write", &p)(e.into_error()))?,
+    )
+    .map_err(Error::io("write", &p))?;
 
     // worst.toml: the witness as a sweep file (its step and mode count fixed, noise key 0).
     let wst = &r.evaluations[r.worst];
     let mut sweep = toml::Table::new();
-    sweep.insert("name".into(), toml::Value::String(format!("{}_worst", spec.name)));
+    sweep.insert(
+        "name".into(),
+        toml::Value::String(format!("{}_worst", spec.name)),
+    );
     sweep.insert("seed".into(), toml::Value::Integer(spec.seed as i64));
     let mut base = toml::Table::new();
     for (k, v) in &spec.base {
         base.insert(k.clone(), v.to_toml());
     }
     for (a, x) in spec.axes.iter().zip(&wst.point) {
-        base.insert(a.key.clone(), if a.key == "und.noise_seed" { toml::Value::Integer(*x as i64) } else { toml::Value::Float(*x) });
+        base.insert(
+            a.key.clone(),
+            if a.key == "und.noise_seed" {
+                toml::Value::Integer(*x as i64)
+            } else {
+                toml::Value::Float(*x)
+            },
+        );
     }
     let mut numerics = toml::Table::new();
-    numerics.insert("horizon_s".into(), toml::Value::Float(spec.numerics.horizon_s));
+    numerics.insert(
+        "horizon_s".into(),
+        toml::Value::Float(spec.numerics.horizon_s),
+    );
     numerics.insert("dt".into(), toml::Value::Float(r.setup.dt));
-    numerics.insert("scheme".into(), toml::Value::String(r.setup.scheme.name().into()));
+    numerics.insert(
+        "scheme".into(),
+        toml::Value::String(r.setup.scheme.name().into()),
+    );
     if r.setup.scheme == crate::params::KernelScheme::Modal {
-        numerics.insert("modes".into(), toml::Value::Integer(r.setup.slots as i64 - 1));
+        numerics.insert(
+            "modes".into(),
+            toml::Value::Integer(r.setup.slots as i64 - 1),
+        );
     }
-    let doc = toml::Table::from_iter([("sweep".to_string(), toml::Value::Table(sweep)), ("base".into(), toml::Value::Table(base)), ("numerics".into(), toml::Value::Table(numerics))]);
+    let doc = toml::Table::from_iter([
+        ("sweep".to_string(), toml::Value::Table(sweep)),
+        ("base".into(), toml::Value::Table(base)),
+        ("numerics".into(), toml::Value::Table(numerics)),
+    ]);
     let t = format!(
         "# The worst case `flexsweep falsify {}` found: {} = {}.\n# A sweep file that reproduces it: `flexsweep run worst.toml --out DIR` (instance 0).\n{}",
         spec.path.file_name().map(|f| f.to_string_lossy().to_string()).unwrap_or_default(),
@@ -498,37 +746,106 @@ pub fn falsify_to(spec: &FalsifySpec, out: &Path, backend: &str, precision: Prec
     std::fs::create_dir_all(&wdir).map_err(Error::io("create", &wdir))?;
     let inst = spec.instance(&wst.u, &r.setup)?;
     if let Ok(run) = simulate_truth(&inst, &spec.numerics, &TruthOptions::default(), 0) {
-        let mut ctx: Vec<(&str, String)> = vec![("tier", "truth".into()), ("backend", "cpu".into()), ("precision", Precision::F64.name().into()), ("elements", run.elements.to_string()), ("dt_s", format!("{:e}", run.dt))];
+        let mut ctx: Vec<(&str, String)> = vec![
+            ("tier", "truth".into()),
+            ("backend", "cpu".into()),
+            ("precision", Precision::F64.name().into()),
+            ("elements", run.elements.to_string()),
+            ("dt_s", format!("{:e}", run.dt)),
+        ];
         ctx.extend(keys::column_names().into_iter().zip(keys::columns(&inst)));
-        write_atomic(&wdir.join("trajectory.csv"), &trajectory_csv(&run.trajectory)).map_err(Error::io("write", &wdir))?;
-        write_atomic(&wdir.join("metrics.csv"), &metrics_csv(&run.metrics, &ctx)).map_err(Error::io("write", &wdir))?;
-        crate::plot::results::plot_results(&crate::plot::results::PlotOptions { dir: wdir.clone(), out: Some(wdir.join("plots")), metric: "max_e_over_rho".into(), max_trajectories: 1 })?;
+        write_atomic(
+            &wdir.join("trajectory.csv"),
+            &trajectory_csv(&run.trajectory),
+        )
+        .map_err(Error::io("write", &wdir))?;
+        write_atomic(&wdir.join("metrics.csv"), &metrics_csv(&run.metrics, &ctx))
+            .map_err(Error::io("write", &wdir))?;
+        crate::plot::results::plot_results(&crate::plot::results::PlotOptions {
+            dir: wdir.clone(),
+            out: Some(wdir.join("plots")),
+            metric: "max_e_over_rho".into(),
+            max_trajectories: 1,
+        })?;
     }
 
     // The convergence figure.
     draw_convergence(spec, out, &r)?;
 
     // falsify.md
-    let fmt_obj = |v: f64| if v.is_infinite() { "diverged".to_string() } else { plain(v) };
-    let margin = |v: f64| if obj == Objective::MaxEOverRho { format!(" (margin 1 - max |e|/ρ = {})", fmt_obj(1.0 - v)) } else { String::new() };
+    let fmt_obj = |v: f64| {
+        if v.is_infinite() {
+            "diverged".to_string()
+        } else {
+            plain(v)
+        }
+    };
+    let margin = |v: f64| {
+        if obj == Objective::MaxEOverRho {
+            format!(" (margin 1 - max |e|/ρ = {})", fmt_obj(1.0 - v))
+        } else {
+            String::new()
+        }
+    };
     let mut s = format!("# Falsification `{}`\n\n", spec.name);
     s.push_str(&format!("Maximised: `{}` over the box below; {} instance-runs of falsification (cross-entropy from the box's vertices and a Latin hypercube, restarts, compass refinement), and plain Monte Carlo with {} instance-runs ({}x) beside it in the same run; {}; step {} s x {} steps, {}. Wall time {:.1} s.\n\n", obj.name(), r.falsify_runs, r.mc_runs, spec.mc_factor, be.describe(), plain(r.setup.dt), r.setup.steps, r.setup.describe(), start.elapsed().as_secs_f64()));
     s.push_str("| parameter | box | worst case (falsification) | worst case (Monte Carlo) |\n|---|---|---:|---:|\n");
     for (i, a) in spec.axes.iter().enumerate() {
-        let mc = r.worst_mc.map(|j| plain(r.evaluations[j].point[i])).unwrap_or_else(|| "-".into());
-        s.push_str(&format!("| `{}` | [{}, {}] | {} | {} |\n", a.key, plain(a.lo), plain(a.hi), plain(wst.point[i]), mc));
+        let mc = r
+            .worst_mc
+            .map(|j| plain(r.evaluations[j].point[i]))
+            .unwrap_or_else(|| "-".into());
+        s.push_str(&format!(
+            "| `{}` | [{}, {}] | {} | {} |\n",
+            a.key,
+            plain(a.lo),
+            plain(a.hi),
+            plain(wst.point[i]),
+            mc
+        ));
     }
-    s.push_str(&format!("| **{}** | | **{}** | {} |\n", obj.name(), fmt_obj(wst.objective), r.worst_mc.map(|j| fmt_obj(r.evaluations[j].objective)).unwrap_or_else(|| "-".into())));
-    s.push_str(&format!("| found after (instance-runs) | | {} | {} |\n\n", wst.run, r.worst_mc.map(|j| r.evaluations[j].run.to_string()).unwrap_or_else(|| "-".into())));
-    s.push_str(&format!("**Worst case found**: {} = {}{}, after {} of {} instance-runs.\n\n", obj.name(), fmt_obj(wst.objective), margin(wst.objective), wst.run, r.falsify_runs));
+    s.push_str(&format!(
+        "| **{}** | | **{}** | {} |\n",
+        obj.name(),
+        fmt_obj(wst.objective),
+        r.worst_mc
+            .map(|j| fmt_obj(r.evaluations[j].objective))
+            .unwrap_or_else(|| "-".into())
+    ));
+    s.push_str(&format!(
+        "| found after (instance-runs) | | {} | {} |\n\n",
+        wst.run,
+        r.worst_mc
+            .map(|j| r.evaluations[j].run.to_string())
+            .unwrap_or_else(|| "-".into())
+    ));
+    s.push_str(&format!(
+        "**Worst case found**: {} = {}{}, after {} of {} instance-runs.\n\n",
+        obj.name(),
+        fmt_obj(wst.objective),
+        margin(wst.objective),
+        wst.run,
+        r.falsify_runs
+    ));
     // Monte Carlo at the same budget: its first `falsify_runs` draws.
-    let mc_same = r.evaluations.iter().filter(|e| e.method == "monte_carlo" && e.run <= r.falsify_runs).map(|e| e.objective).fold(f64::NEG_INFINITY, f64::max);
+    let mc_same = r
+        .evaluations
+        .iter()
+        .filter(|e| e.method == "monte_carlo" && e.run <= r.falsify_runs)
+        .map(|e| e.objective)
+        .fold(f64::NEG_INFINITY, f64::max);
     if mc_same.is_finite() || mc_same == f64::INFINITY {
         s.push_str(&format!("**Against Monte Carlo at the same budget** ({} instance-runs, its first draws): worst {}{}.\n\n", r.falsify_runs, fmt_obj(mc_same), margin(mc_same)));
     }
     if let Some(j) = r.worst_mc {
         let mc = r.evaluations[j].objective;
-        let verdict = if wst.objective > mc { "worse than" } else if wst.objective == mc { "as bad as" } else { "not as bad as" };
+        let verdict = if wst.objective > mc {
+            "worse than"
+        } else if wst.objective == mc {
+            "as bad as"
+        } else {
+            "not as bad as"
+        };
         s.push_str(&format!("**Against Monte Carlo**: with {} instance-runs ({}x the budget), Monte Carlo's worst is {}{}: the falsification's witness is {verdict} it.\n\n", r.mc_runs, spec.mc_factor, fmt_obj(mc), margin(mc)));
     }
     match &r.truth {
@@ -548,12 +865,16 @@ pub fn falsify_to(spec: &FalsifySpec, out: &Path, backend: &str, precision: Prec
         None => s.push_str("The truth tier could not run the witness.\n\n"),
     }
     if spec.axes.iter().any(|a| a.key == "und.torque_delay_s") {
-        s.push_str(&format!("Delays are drawn on the kernel's step grid (multiples of {} s, or 0).\n\n", plain(r.setup.dt)));
+        s.push_str(&format!(
+            "Delays are drawn on the kernel's step grid (multiples of {} s, or 0).\n\n",
+            plain(r.setup.dt)
+        ));
     }
     s.push_str("![worst objective against instance-runs](figures/convergence.png)\n\nFiles: `worst.toml` (a sweep file reproducing the witness), `evaluations.csv` (every evaluation of both methods), `witness/` (the witness on the truth tier).\n");
     let p = out.join("falsify.md");
     write_atomic(&p, s.as_bytes()).map_err(Error::io("write", &p))?;
-    write_atomic(&out.join("falsify.toml"), spec.text.as_bytes()).map_err(Error::io("write", out))?;
+    write_atomic(&out.join("falsify.toml"), spec.text.as_bytes())
+        .map_err(Error::io("write", out))?;
     Ok(r)
 }
 
@@ -564,7 +885,11 @@ fn draw_convergence(spec: &FalsifySpec, out: &Path, r: &FalsifyReport) -> Result
         let mut best = f64::NEG_INFINITY;
         let mut pts = Vec::new();
         for e in r.evaluations.iter().filter(|e| e.method == method) {
-            let v = if e.objective.is_finite() { e.objective } else { continue };
+            let v = if e.objective.is_finite() {
+                e.objective
+            } else {
+                continue;
+            };
             if v > best {
                 if best.is_finite() {
                     pts.push(((e.run as f64).log10(), best));
@@ -573,18 +898,38 @@ fn draw_convergence(spec: &FalsifySpec, out: &Path, r: &FalsifyReport) -> Result
                 pts.push(((e.run as f64).log10(), best));
             }
         }
-        if let (Some(last), Some(e)) = (pts.last().copied(), r.evaluations.iter().filter(|e| e.method == method).last()) {
+        if let (Some(last), Some(e)) = (
+            pts.last().copied(),
+            r.evaluations.iter().filter(|e| e.method == method).last(),
+        ) {
             pts.push(((e.run as f64).log10(), last.1));
         }
         pts
     };
-    let mut chart = LineChart::new(&format!("Worst {} found against instance-runs", spec.objective.name()), "log10 instance-runs", spec.objective.name())
-        .with_series(Series::line("falsification", curve("falsify"), color::RED))
-        .with_series(Series::line(&format!("Monte Carlo ({}x budget)", spec.mc_factor), curve("monte_carlo"), color::BLUE));
+    let mut chart = LineChart::new(
+        &format!(
+            "Worst {} found against instance-runs",
+            spec.objective.name()
+        ),
+        "log10 instance-runs",
+        spec.objective.name(),
+    )
+    .with_series(Series::line("falsification", curve("falsify"), color::RED))
+    .with_series(Series::line(
+        &format!("Monte Carlo ({}x budget)", spec.mc_factor),
+        curve("monte_carlo"),
+        color::BLUE,
+    ));
     if spec.objective == Objective::MaxEOverRho {
         let (xr, _) = chart.ranges();
-        chart = chart.with_series(Series::dashed("|e| = ρ (violation)", vec![(xr.0, 1.0), (xr.1, 1.0)], color::BLACK));
+        chart = chart.with_series(Series::dashed(
+            "|e| = ρ (violation)",
+            vec![(xr.0, 1.0), (xr.1, 1.0)],
+            color::BLACK,
+        ));
     }
     chart = chart.with_legend(crate::plot::line::Legend::LowerRight);
-    Figure::single(Panel::Line(chart)).save(&out.join("figures"), "convergence").map(|_| ())
+    Figure::single(Panel::Line(chart))
+        .save(&out.join("figures"), "convergence")
+        .map(|_| ())
 }

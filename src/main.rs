@@ -20,7 +20,11 @@ use commands::simulate::{cmd_simulate, SimulateArgs};
 use std::process::ExitCode;
 
 #[derive(Parser)]
-#[command(name = "flexsweep", version, about = "Sweeps of a flexible spacecraft (hub + two Euler-Bernoulli beams) under prescribed-performance boundary control")]
+#[command(
+    name = "flexsweep",
+    version,
+    about = "Sweeps of a flexible spacecraft (hub + two Euler-Bernoulli beams) under prescribed-performance boundary control"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,

@@ -17,21 +17,27 @@ pub const MARKER: &str = ".flexsweep";
 /// files are never replaced by accident. Returns whether the folder was already this command's.
 pub fn claim_out_dir(dir: &Path, command: &str, overwrite: bool) -> Result<bool> {
     let marker = dir.join(MARKER);
-    let ours = std::fs::read_to_string(&marker).map(|t| t.trim() == command).unwrap_or(false);
+    let ours = std::fs::read_to_string(&marker)
+        .map(|t| t.trim() == command)
+        .unwrap_or(false);
     let empty = match std::fs::read_dir(dir) {
         Ok(mut rd) => rd.next().is_none(),
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => true,
         Err(e) => return Err(Error::io("read", dir)(e)),
     };
     if !empty && !ours && !overwrite {
-        let by = std::fs::read_to_string(&marker).ok().map(|t| format!(" (written by flexsweep {})", t.trim())).unwrap_or_default();
+        let by = std::fs::read_to_string(&marker)
+            .ok()
+            .map(|t| format!(" (written by flexsweep {})", t.trim()))
+            .unwrap_or_default();
         return Err(Error::refused(
             dir,
             format!("{} is not empty and was not written by flexsweep {command}{by}: choose another --out, or add --overwrite to write into it", dir.display()),
         ));
     }
     std::fs::create_dir_all(dir).map_err(Error::io("create", dir))?;
-    write_atomic(&marker, format!("{command}\n").as_bytes()).map_err(Error::io("write", &marker))?;
+    write_atomic(&marker, format!("{command}\n").as_bytes())
+        .map_err(Error::io("write", &marker))?;
     Ok(ours)
 }
 
@@ -43,7 +49,10 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
 /// Writes `path` atomically from a writer (temporary file in the same folder, then rename), so a
 /// large file (a sweep's `metrics.csv`) streams to disk without being held in memory. A failed
 /// `fill` leaves `path` as it was.
-pub fn write_atomic_with(path: &Path, fill: impl FnOnce(&mut dyn Write) -> std::io::Result<()>) -> std::io::Result<()> {
+pub fn write_atomic_with(
+    path: &Path,
+    fill: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
+) -> std::io::Result<()> {
     let tmp = path.with_extension(format!(
         "{}.tmp",
         path.extension().and_then(|e| e.to_str()).unwrap_or("")
@@ -66,9 +75,15 @@ pub fn write_atomic_with(path: &Path, fill: impl FnOnce(&mut dyn Write) -> std::
 pub fn trajectory_csv(rows: &[[f64; 8]]) -> Vec<u8> {
     let mut w = csv::Writer::from_writer(Vec::new());
     w.write_record(TRAJ_COLUMNS).unwrap();
-    let end = rows.iter().skip(1).position(|r| r[0] == 0.0).map(|k| k + 1).unwrap_or(rows.len());
+    let end = rows
+        .iter()
+        .skip(1)
+        .position(|r| r[0] == 0.0)
+        .map(|k| k + 1)
+        .unwrap_or(rows.len());
     for r in &rows[..end] {
-        w.write_record(r.iter().map(|x| format!("{x:.9e}"))).unwrap();
+        w.write_record(r.iter().map(|x| format!("{x:.9e}")))
+            .unwrap();
     }
     w.into_inner().unwrap()
 }

@@ -31,7 +31,11 @@ fn check(field: &str, value: f64, ok: bool, why: &str) -> Result<(), ParamError>
     if ok && value.is_finite() {
         Ok(())
     } else {
-        Err(ParamError { field: field.to_string(), value, why: why.to_string() })
+        Err(ParamError {
+            field: field.to_string(),
+            value,
+            why: why.to_string(),
+        })
     }
 }
 
@@ -48,12 +52,23 @@ fn within(field: &str, value: f64, lo: f64, hi: f64) -> Result<(), ParamError> {
     if value >= lo && value <= hi && value.is_finite() {
         return Ok(());
     }
-    check(field, value, false, &format!("must be in [{}, {}]", shown(lo), shown(hi)))
+    check(
+        field,
+        value,
+        false,
+        &format!("must be in [{}, {}]", shown(lo), shown(hi)),
+    )
 }
 
 /// Accepted ranges of l (m), r (m), EI (N m^2), rho_m (kg/m), I_h (kg m^2): from a 1 mm beam to a
 /// 10 km one; beyond them the FEM and modal matrices overflow or lose every digit.
-pub const PLANT_RANGES: [(f64, f64); 5] = [(1e-3, 1e4), (0.0, 1e4), (1e-6, 1e12), (1e-6, 1e6), (0.0, 1e12)];
+pub const PLANT_RANGES: [(f64, f64); 5] = [
+    (1e-3, 1e4),
+    (0.0, 1e4),
+    (1e-6, 1e12),
+    (1e-6, 1e6),
+    (0.0, 1e12),
+];
 /// Largest gain accepted, in its own units: a torque of `gain x barrier` stays finite in f64.
 pub const MAX_GAIN: f64 = 1e12;
 /// Largest noise amplitude or standard deviation, rad (beyond it the angle measurement means nothing).
@@ -79,13 +94,24 @@ pub struct Plant {
 impl Plant {
     /// The nominal plant of the paper's Table 1.
     pub fn table1() -> Self {
-        Self { l: 5.0, r: 0.5, ei: 120.0, rho_m: 20.0, ih: 400.0 }
+        Self {
+            l: 5.0,
+            r: 0.5,
+            ei: 120.0,
+            rho_m: 20.0,
+            ih: 400.0,
+        }
     }
 
     /// The "true" plant of the paper's UND runs: l = 6 m, EI = 144 N m^2, Ih = 320 kg m^2,
     /// rho_m and r as in Table 1.
     pub fn und() -> Self {
-        Self { l: 6.0, ei: 144.0, ih: 320.0, ..Self::table1() }
+        Self {
+            l: 6.0,
+            ei: 144.0,
+            ih: 320.0,
+            ..Self::table1()
+        }
     }
 
     /// Looks up a plant preset by name (`table1`, `und`).
@@ -105,7 +131,13 @@ impl Plant {
         positive("plant.ei", self.ei)?;
         positive("plant.rho_m", self.rho_m)?;
         non_negative("plant.ih", self.ih)?;
-        for (field, value, (lo, hi)) in [("plant.l", self.l, PLANT_RANGES[0]), ("plant.r", self.r, PLANT_RANGES[1]), ("plant.ei", self.ei, PLANT_RANGES[2]), ("plant.rho_m", self.rho_m, PLANT_RANGES[3]), ("plant.ih", self.ih, PLANT_RANGES[4])] {
+        for (field, value, (lo, hi)) in [
+            ("plant.l", self.l, PLANT_RANGES[0]),
+            ("plant.r", self.r, PLANT_RANGES[1]),
+            ("plant.ei", self.ei, PLANT_RANGES[2]),
+            ("plant.rho_m", self.rho_m, PLANT_RANGES[3]),
+            ("plant.ih", self.ih, PLANT_RANGES[4]),
+        ] {
             within(field, value, lo, hi)?;
         }
         Ok(())
@@ -140,7 +172,12 @@ pub struct Envelope {
 
 impl Default for Envelope {
     fn default() -> Self {
-        Self { rho_0: 0.6, rho_inf: 0.02, beta: 0.05, theta_d: 0.5 }
+        Self {
+            rho_0: 0.6,
+            rho_inf: 0.02,
+            beta: 0.05,
+            theta_d: 0.5,
+        }
     }
 }
 
@@ -148,9 +185,19 @@ impl Envelope {
     pub fn validate(&self) -> Result<(), ParamError> {
         positive("envelope.rho_0", self.rho_0)?;
         positive("envelope.rho_inf", self.rho_inf)?;
-        check("envelope.rho_inf", self.rho_inf, self.rho_inf < self.rho_0, "must be < envelope.rho_0")?;
+        check(
+            "envelope.rho_inf",
+            self.rho_inf,
+            self.rho_inf < self.rho_0,
+            "must be < envelope.rho_0",
+        )?;
         positive("envelope.beta", self.beta)?;
-        check("envelope.theta_d", self.theta_d, self.theta_d.is_finite(), "must be finite")?;
+        check(
+            "envelope.theta_d",
+            self.theta_d,
+            self.theta_d.is_finite(),
+            "must be finite",
+        )?;
         check(
             "envelope.theta_d",
             self.theta_d,
@@ -197,10 +244,28 @@ impl Law {
     /// The paper's gains for `case` (1 or 2) and the law named `ppc` or `pid`.
     pub fn preset(case: u32, law: &str) -> Option<Self> {
         match (case, law) {
-            (1, "ppc") => Some(Law::Ppc(PpcGains { k1: 20.0, k2: 0.1, k3: 250.0, k4: 1.0 })),
-            (2, "ppc") => Some(Law::Ppc(PpcGains { k1: 25.0, k2: 0.1, k3: 400.0, k4: 1.0 })),
-            (1, "pid") => Some(Law::Pid(PidGains { kp: 25.0, kd: 115.0, ki: 0.5 })),
-            (2, "pid") => Some(Law::Pid(PidGains { kp: 25.0, kd: 750.0, ki: 1.0 })),
+            (1, "ppc") => Some(Law::Ppc(PpcGains {
+                k1: 20.0,
+                k2: 0.1,
+                k3: 250.0,
+                k4: 1.0,
+            })),
+            (2, "ppc") => Some(Law::Ppc(PpcGains {
+                k1: 25.0,
+                k2: 0.1,
+                k3: 400.0,
+                k4: 1.0,
+            })),
+            (1, "pid") => Some(Law::Pid(PidGains {
+                kp: 25.0,
+                kd: 115.0,
+                ki: 0.5,
+            })),
+            (2, "pid") => Some(Law::Pid(PidGains {
+                kp: 25.0,
+                kd: 750.0,
+                ki: 1.0,
+            })),
             _ => None,
         }
     }
@@ -216,7 +281,12 @@ impl Law {
     pub fn validate(&self) -> Result<(), ParamError> {
         match self {
             Law::Ppc(g) => {
-                for (f, v) in [("law.k1", g.k1), ("law.k2", g.k2), ("law.k3", g.k3), ("law.k4", g.k4)] {
+                for (f, v) in [
+                    ("law.k1", g.k1),
+                    ("law.k2", g.k2),
+                    ("law.k3", g.k3),
+                    ("law.k4", g.k4),
+                ] {
                     non_negative(f, v)?;
                     within(f, v, 0.0, MAX_GAIN)?;
                 }
@@ -263,19 +333,39 @@ pub struct Noise {
 
 impl Default for Noise {
     fn default() -> Self {
-        Self { sine_amp: 0.0, sine_freq: 0.1, random_std: 0.0, random_interval_s: 0.1, seed: 1 }
+        Self {
+            sine_amp: 0.0,
+            sine_freq: 0.1,
+            random_std: 0.0,
+            random_interval_s: 0.1,
+            seed: 1,
+        }
     }
 }
 
 impl Noise {
     /// The paper's UND sensor noise: `0.001 sin(0.1 t)` rad.
     pub fn paper() -> Self {
-        Self { sine_amp: 0.001, sine_freq: 0.1, ..Self::default() }
+        Self {
+            sine_amp: 0.001,
+            sine_freq: 0.1,
+            ..Self::default()
+        }
     }
 
     pub fn validate(&self) -> Result<(), ParamError> {
-        check("und.noise_sine_amp", self.sine_amp, self.sine_amp.is_finite(), "must be finite")?;
-        within("und.noise_sine_amp", self.sine_amp.abs(), 0.0, MAX_NOISE_RAD)?;
+        check(
+            "und.noise_sine_amp",
+            self.sine_amp,
+            self.sine_amp.is_finite(),
+            "must be finite",
+        )?;
+        within(
+            "und.noise_sine_amp",
+            self.sine_amp.abs(),
+            0.0,
+            MAX_NOISE_RAD,
+        )?;
         non_negative("und.noise_sine_freq", self.sine_freq)?;
         within("und.noise_sine_freq", self.sine_freq, 0.0, 1e4)?;
         non_negative("und.noise_random_std", self.random_std)?;
@@ -298,13 +388,21 @@ pub struct Und {
 impl Und {
     /// The paper's UND noise and delay (pair it with `Plant::und()`).
     pub fn paper() -> Self {
-        Self { noise: Noise::paper(), torque_delay_s: 0.1 }
+        Self {
+            noise: Noise::paper(),
+            torque_delay_s: 0.1,
+        }
     }
 
     pub fn validate(&self) -> Result<(), ParamError> {
         self.noise.validate()?;
         non_negative("und.torque_delay_s", self.torque_delay_s)?;
-        check("und.torque_delay_s", self.torque_delay_s, self.torque_delay_s <= 60.0, "must be <= 60 s")?;
+        check(
+            "und.torque_delay_s",
+            self.torque_delay_s,
+            self.torque_delay_s <= 60.0,
+            "must be <= 60 s",
+        )?;
         Ok(())
     }
 }
@@ -408,7 +506,12 @@ impl Numerics {
         within("numerics.horizon_s", self.horizon_s, 0.0, MAX_HORIZON_S)?;
         if let Some(dt) = self.dt {
             positive("numerics.dt", dt)?;
-            check("numerics.dt", dt, dt <= self.horizon_s, "must not exceed numerics.horizon_s")?;
+            check(
+                "numerics.dt",
+                dt,
+                dt <= self.horizon_s,
+                "must not exceed numerics.horizon_s",
+            )?;
         }
         check(
             "numerics.clamp_delta",
@@ -419,9 +522,19 @@ impl Numerics {
         positive("numerics.settle_tol_rad", self.settle_tol_rad)?;
         positive("numerics.sample_interval_s", self.sample_interval_s)?;
         if let Some(m) = self.modes {
-            check("numerics.modes", m as f64, (1..=crate::scheme::modal::MAX_MODES).contains(&m), "must be an integer in 1..=12")?;
+            check(
+                "numerics.modes",
+                m as f64,
+                (1..=crate::scheme::modal::MAX_MODES).contains(&m),
+                "must be an integer in 1..=12",
+            )?;
         }
-        check("numerics.truth_tol", self.truth_tol, self.truth_tol > 0.0 && self.truth_tol <= 1e-2, "must be in (0, 1e-2]")?;
+        check(
+            "numerics.truth_tol",
+            self.truth_tol,
+            self.truth_tol > 0.0 && self.truth_tol <= 1e-2,
+            "must be in (0, 1e-2]",
+        )?;
         Ok(())
     }
 }

@@ -22,7 +22,11 @@ impl Precision {
         match s {
             "f64" => Ok(Self::F64),
             "f32" => Ok(Self::F32),
-            _ => Err(Error::Unknown { what: "precision", value: s.into(), expected: "f64 or f32" }),
+            _ => Err(Error::Unknown {
+                what: "precision",
+                value: s.into(),
+                expected: "f64 or f32",
+            }),
         }
     }
     /// `f64` or `f32`: the name on the command line, in run contexts and in WGSL.
@@ -186,8 +190,14 @@ mod tests {
     /// The byte count and WGSL name each type derives from its precision are its own.
     #[test]
     fn precision_matches_the_type() {
-        assert_eq!((<f64 as Real>::BYTES, <f64 as Real>::NAME), (std::mem::size_of::<f64>(), std::any::type_name::<f64>()));
-        assert_eq!((<f32 as Real>::BYTES, <f32 as Real>::NAME), (std::mem::size_of::<f32>(), std::any::type_name::<f32>()));
+        assert_eq!(
+            (<f64 as Real>::BYTES, <f64 as Real>::NAME),
+            (std::mem::size_of::<f64>(), std::any::type_name::<f64>())
+        );
+        assert_eq!(
+            (<f32 as Real>::BYTES, <f32 as Real>::NAME),
+            (std::mem::size_of::<f32>(), std::any::type_name::<f32>())
+        );
         for p in [Precision::F64, Precision::F32] {
             assert_eq!(Precision::parse(p.name()).unwrap(), p);
         }

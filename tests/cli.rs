@@ -23,7 +23,12 @@ fn stderr(o: &Output) -> String {
 
 fn ok(args: &[&str]) -> Output {
     let o = run(args);
-    assert!(o.status.success(), "flexsweep {args:?} failed: {}\n{}", o.status, stderr(&o));
+    assert!(
+        o.status.success(),
+        "flexsweep {args:?} failed: {}\n{}",
+        o.status,
+        stderr(&o)
+    );
     o
 }
 
@@ -31,8 +36,16 @@ fn ok(args: &[&str]) -> Output {
 fn read_csv(path: &Path) -> (Vec<String>, Vec<Vec<String>>) {
     let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     let mut lines = text.lines();
-    let header = lines.next().expect("header").split(',').map(str::to_string).collect();
-    let rows = lines.filter(|l| !l.is_empty()).map(|l| l.split(',').map(str::to_string).collect()).collect();
+    let header = lines
+        .next()
+        .expect("header")
+        .split(',')
+        .map(str::to_string)
+        .collect();
+    let rows = lines
+        .filter(|l| !l.is_empty())
+        .map(|l| l.split(',').map(str::to_string).collect())
+        .collect();
     (header, rows)
 }
 
@@ -45,7 +58,10 @@ fn metrics(dir: &Path) -> std::collections::HashMap<String, String> {
 }
 
 fn num(m: &std::collections::HashMap<String, String>, k: &str) -> f64 {
-    m.get(k).unwrap_or_else(|| panic!("no column {k}")).parse().unwrap_or_else(|e| panic!("{k} = {:?}: {e}", m[k]))
+    m.get(k)
+        .unwrap_or_else(|| panic!("no column {k}"))
+        .parse()
+        .unwrap_or_else(|e| panic!("{k} = {:?}: {e}", m[k]))
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -56,11 +72,20 @@ fn num(m: &std::collections::HashMap<String, String>, k: &str) -> f64 {
 fn help_exits_zero() {
     let top = ok(&["--help"]);
     let text = stdout(&top);
-    assert!(text.contains("modes") && text.contains("simulate"), "{text}");
+    assert!(
+        text.contains("modes") && text.contains("simulate"),
+        "{text}"
+    );
     let modes = stdout(&ok(&["modes", "--help"]));
-    assert!(modes.contains("--count") && modes.contains("--csv"), "{modes}");
+    assert!(
+        modes.contains("--count") && modes.contains("--csv"),
+        "{modes}"
+    );
     let sim = stdout(&ok(&["simulate", "--help"]));
-    assert!(sim.contains("--out") && sim.contains("--tier") && sim.contains("--horizon"), "{sim}");
+    assert!(
+        sim.contains("--out") && sim.contains("--tier") && sim.contains("--horizon"),
+        "{sim}"
+    );
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -73,12 +98,19 @@ fn modes_csv(args: &[&str]) -> Vec<(usize, f64, f64)> {
     let text = stdout(&o);
     let mut lines = text.lines();
     let header = lines.next().expect("header");
-    assert!(header.starts_with("mode,analytic_rad_s,fem_rad_s"), "header {header}");
+    assert!(
+        header.starts_with("mode,analytic_rad_s,fem_rad_s"),
+        "header {header}"
+    );
     lines
         .filter(|l| !l.is_empty())
         .map(|l| {
             let f: Vec<&str> = l.split(',').collect();
-            (f[0].parse().unwrap(), f[1].parse().unwrap(), f[2].parse().unwrap())
+            (
+                f[0].parse().unwrap(),
+                f[1].parse().unwrap(),
+                f[2].parse().unwrap(),
+            )
         })
         .collect()
 }
@@ -87,8 +119,14 @@ fn modes_csv(args: &[&str]) -> Vec<(usize, f64, f64)> {
 fn modes_csv_rows_and_count() {
     let rows = modes_csv(&["modes", "--plant", "table1", "--csv"]);
     assert_eq!(rows.len(), 5, "5 modes by default");
-    assert_eq!(rows.iter().map(|r| r.0).collect::<Vec<_>>(), vec![1, 2, 3, 4, 5]);
-    assert!(rows.windows(2).all(|w| w[1].1 > w[0].1 && w[0].1 > 0.0), "ascending, positive");
+    assert_eq!(
+        rows.iter().map(|r| r.0).collect::<Vec<_>>(),
+        vec![1, 2, 3, 4, 5]
+    );
+    assert!(
+        rows.windows(2).all(|w| w[1].1 > w[0].1 && w[0].1 > 0.0),
+        "ascending, positive"
+    );
     let three = modes_csv(&["modes", "--plant", "table1", "--csv", "--count", "3"]);
     assert_eq!(three.len(), 3);
     // The analytic roots do not depend on the count.
@@ -110,10 +148,24 @@ fn modes_csv_rows_and_count() {
 fn modes_analytic_and_fem_agree_with_enough_elements() {
     for args in [
         vec!["modes", "--plant", "table1", "--csv", "--elements", "80"],
-        vec!["modes", "--l", "6", "--ei", "144", "--ih", "320", "--csv", "--elements", "80"],
+        vec![
+            "modes",
+            "--l",
+            "6",
+            "--ei",
+            "144",
+            "--ih",
+            "320",
+            "--csv",
+            "--elements",
+            "80",
+        ],
     ] {
         for (k, a, f) in modes_csv(&args) {
-            assert!(((f - a) / a).abs() < 1e-6, "{args:?} mode {k}: analytic {a} fem {f}");
+            assert!(
+                ((f - a) / a).abs() < 1e-6,
+                "{args:?} mode {k}: analytic {a} fem {f}"
+            );
         }
     }
 }
@@ -133,7 +185,9 @@ fn modes_default_elements_give_1e6_agreement() {
         vec!["modes", "--plant", "table1", "--csv"],
         vec!["modes", "--plant", "table1", "--csv", "--count", "3"],
         vec!["modes", "--l", "6", "--ei", "144", "--ih", "320", "--csv"],
-        vec!["modes", "--l", "6", "--ei", "144", "--ih", "320", "--csv", "--count", "3"],
+        vec![
+            "modes", "--l", "6", "--ei", "144", "--ih", "320", "--csv", "--count", "3",
+        ],
     ] {
         for (k, a, f) in modes_csv(&args) {
             let rel = ((f - a) / a).abs();
@@ -142,7 +196,11 @@ fn modes_default_elements_give_1e6_agreement() {
             }
         }
     }
-    assert!(bad.is_empty(), "default FEM elements miss 1e-6: {}", bad.join("; "));
+    assert!(
+        bad.is_empty(),
+        "default FEM elements miss 1e-6: {}",
+        bad.join("; ")
+    );
 }
 
 /// Limits of DESIGN.md §1 through the CLI, against literature values (independent of the code):
@@ -164,7 +222,11 @@ fn modes_limits_match_literature() {
         for (k, &b) in bl.iter().enumerate() {
             let want = b * b * c;
             let got = rows[k].1;
-            assert!(((got - want) / want).abs() < tol, "{extra:?} mode {}: {got} vs {want}", k + 1);
+            assert!(
+                ((got - want) / want).abs() < tol,
+                "{extra:?} mode {}: {got} vs {want}",
+                k + 1
+            );
         }
     }
 }
@@ -201,13 +263,23 @@ fn simulate_writes_trajectory_and_metrics() {
     let dir = tmp.path().join("ppc"); // created by simulate
     simulate(&dir, &["--case", "1", "--law", "ppc", "--horizon", "20"]);
     let (h, rows) = read_csv(&dir.join("trajectory.csv"));
-    assert_eq!(h.join(","), "t,theta,omega,e,rho,w_tip,tau,f", "trajectory header");
+    assert_eq!(
+        h.join(","),
+        "t,theta,omega,e,rho,w_tip,tau,f",
+        "trajectory header"
+    );
     let m = metrics(&dir);
     let (mh, _) = read_csv(&dir.join("metrics.csv"));
     for c in METRIC_COLUMNS {
-        assert!(mh.iter().any(|x| x == c), "metrics.csv lacks column {c}: {mh:?}");
+        assert!(
+            mh.iter().any(|x| x == c),
+            "metrics.csv lacks column {c}: {mh:?}"
+        );
     }
-    assert_eq!(m["first_violation_s"], "", "ppc stays inside: first_violation_s empty");
+    assert_eq!(
+        m["first_violation_s"], "",
+        "ppc stays inside: first_violation_s empty"
+    );
     assert_eq!(m["diverged"], "0");
     assert_eq!(m["clamped_steps"], "0");
     assert!(num(&m, "max_e_over_rho") < 1.0);
@@ -223,13 +295,25 @@ fn simulate_writes_trajectory_and_metrics() {
     assert_eq!(first[3], -0.5, "e(0) = -theta_d");
     for w in t.windows(2) {
         // The CSV writes 10 significant digits: its rounding (1e-9 relative of t <= 20) is added.
-        assert!((w[1] - w[0] - 0.1).abs() <= 0.5 * dt + 1e-8, "row spacing {}", w[1] - w[0]);
+        assert!(
+            (w[1] - w[0] - 0.1).abs() <= 0.5 * dt + 1e-8,
+            "row spacing {}",
+            w[1] - w[0]
+        );
     }
-    assert!(*t.last().unwrap() <= 20.0 + 1e-8 && *t.last().unwrap() > 20.0 - 0.1 - dt, "last row {}", t.last().unwrap());
+    assert!(
+        *t.last().unwrap() <= 20.0 + 1e-8 && *t.last().unwrap() > 20.0 - 0.1 - dt,
+        "last row {}",
+        t.last().unwrap()
+    );
     // Every field parses as a finite number.
     for r in &rows {
         assert_eq!(r.len(), 8);
-        assert!(r.iter().all(|x| x.parse::<f64>().map(f64::is_finite).unwrap_or(false)), "{r:?}");
+        assert!(
+            r.iter()
+                .all(|x| x.parse::<f64>().map(f64::is_finite).unwrap_or(false)),
+            "{r:?}"
+        );
     }
 }
 
@@ -237,9 +321,15 @@ fn simulate_writes_trajectory_and_metrics() {
 fn simulate_pid_reports_the_violation() {
     // PID under case 1 leaves the envelope at ~23.7 s (truth tier; tests/truth.rs); 30 s suffices.
     let tmp = tempfile::tempdir().unwrap();
-    simulate(tmp.path(), &["--case", "1", "--law", "pid", "--horizon", "30"]);
+    simulate(
+        tmp.path(),
+        &["--case", "1", "--law", "pid", "--horizon", "30"],
+    );
     let m = metrics(tmp.path());
-    assert!(!m["first_violation_s"].is_empty(), "pid leaves the envelope");
+    assert!(
+        !m["first_violation_s"].is_empty(),
+        "pid leaves the envelope"
+    );
     let fv = num(&m, "first_violation_s");
     assert!((20.0..30.0).contains(&fv), "first violation {fv}");
     assert!(num(&m, "violation_time_s") > 0.0);
@@ -252,7 +342,19 @@ fn simulate_kernel_cpu_agrees_with_truth() {
     let tmp = tempfile::tempdir().unwrap();
     let (tdir, kdir) = (tmp.path().join("truth"), tmp.path().join("kernel"));
     simulate(&tdir, &["--case", "1", "--horizon", "40"]);
-    simulate(&kdir, &["--case", "1", "--horizon", "40", "--tier", "kernel", "--backend", "cpu"]);
+    simulate(
+        &kdir,
+        &[
+            "--case",
+            "1",
+            "--horizon",
+            "40",
+            "--tier",
+            "kernel",
+            "--backend",
+            "cpu",
+        ],
+    );
     let (mt, mk) = (metrics(&tdir), metrics(&kdir));
     assert_eq!(mk["tier"], "kernel");
     assert_eq!(mk["backend"], "cpu");
@@ -272,11 +374,20 @@ fn simulate_kernel_cpu_agrees_with_truth() {
 
 fn refused(extra: &[&str]) -> String {
     let tmp = tempfile::tempdir().unwrap();
-    let mut args = vec!["simulate", "--out", tmp.path().to_str().unwrap(), "--horizon", "1"];
+    let mut args = vec![
+        "simulate",
+        "--out",
+        tmp.path().to_str().unwrap(),
+        "--horizon",
+        "1",
+    ];
     args.extend_from_slice(extra);
     let o = run(&args);
     assert!(!o.status.success(), "flexsweep {args:?} must be refused");
-    assert!(!tmp.path().join("metrics.csv").exists(), "{extra:?}: nothing written");
+    assert!(
+        !tmp.path().join("metrics.csv").exists(),
+        "{extra:?}: nothing written"
+    );
     stderr(&o)
 }
 
@@ -291,14 +402,30 @@ fn bad_values_are_refused_naming_the_field() {
         (vec!["--elements", "1"], "numerics.elements"),
     ] {
         let err = refused(&args);
-        assert!(err.contains(field), "{args:?}: stderr does not name {field}: {err}");
+        assert!(
+            err.contains(field),
+            "{args:?}: stderr does not name {field}: {err}"
+        );
     }
     // The FD scheme has a stability limit (the modal one propagates every mode exactly: none).
     let err = refused(&["--tier", "kernel", "--scheme", "fd", "--dt", "1"]);
-    assert!(err.contains("dt") && err.contains("stable"), "unstable step: {err}");
+    assert!(
+        err.contains("dt") && err.contains("stable"),
+        "unstable step: {err}"
+    );
     // A modal step longer than the torque delay is refused: the delayed torque must be history.
-    let err = refused(&["--tier", "kernel", "--torque-delay-s", "0.05", "--dt", "0.1"]);
-    assert!(err.contains("numerics.dt") && err.contains("delay"), "step above the delay: {err}");
+    let err = refused(&[
+        "--tier",
+        "kernel",
+        "--torque-delay-s",
+        "0.05",
+        "--dt",
+        "0.1",
+    ]);
+    assert!(
+        err.contains("numerics.dt") && err.contains("delay"),
+        "step above the delay: {err}"
+    );
 }
 
 /// The brief's spelling `--l -1` / `--dt -1` (a space, not `=`): the value must reach validation
@@ -310,7 +437,10 @@ fn bad_values_are_refused_naming_the_field() {
 #[test]
 fn negative_values_with_a_space_reach_validation() {
     let mut bad = Vec::new();
-    for (args, field) in [(vec!["--l", "-1"], "plant.l"), (vec!["--dt", "-1"], "numerics.dt")] {
+    for (args, field) in [
+        (vec!["--l", "-1"], "plant.l"),
+        (vec!["--dt", "-1"], "numerics.dt"),
+    ] {
         let err = refused(&args);
         if !err.contains(field) {
             bad.push(format!("{args:?}: {}", err.lines().next().unwrap_or("")));
@@ -318,11 +448,26 @@ fn negative_values_with_a_space_reach_validation() {
     }
     // A valid negative set point must be accepted.
     let tmp = tempfile::tempdir().unwrap();
-    let o = run(&["simulate", "--out", tmp.path().to_str().unwrap(), "--horizon", "1", "--theta-d", "-0.3"]);
+    let o = run(&[
+        "simulate",
+        "--out",
+        tmp.path().to_str().unwrap(),
+        "--horizon",
+        "1",
+        "--theta-d",
+        "-0.3",
+    ]);
     if !o.status.success() {
-        bad.push(format!("--theta-d -0.3 refused: {}", stderr(&o).lines().next().unwrap_or("")));
+        bad.push(format!(
+            "--theta-d -0.3 refused: {}",
+            stderr(&o).lines().next().unwrap_or("")
+        ));
     }
-    assert!(bad.is_empty(), "negative numbers are not parsed as values: {}", bad.join("; "));
+    assert!(
+        bad.is_empty(),
+        "negative numbers are not parsed as values: {}",
+        bad.join("; ")
+    );
 }
 
 /// `auto` chooses by expected speed: a software adapter (device type `Cpu`, e.g. lavapipe) is not
@@ -334,19 +479,46 @@ fn auto_does_not_prefer_a_software_adapter() {
     let only_software = adapters.iter().all(|l| l.trim_end().ends_with(", Cpu)"));
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("k");
-    let o = ok(&["simulate", "--tier", "kernel", "--horizon", "2", "--out", out.to_str().unwrap()]);
+    let o = ok(&[
+        "simulate",
+        "--tier",
+        "kernel",
+        "--horizon",
+        "2",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     let err = stderr(&o);
     if only_software {
-        assert!(err.contains("backend: cpu"), "auto with only a software adapter (or none) must run on the CPU backend:\n{err}");
+        assert!(
+            err.contains("backend: cpu"),
+            "auto with only a software adapter (or none) must run on the CPU backend:\n{err}"
+        );
         if !adapters.is_empty() {
-            assert!(err.contains("software renderer"), "auto must say why it did not take the software adapter:\n{err}");
+            assert!(
+                err.contains("software renderer"),
+                "auto must say why it did not take the software adapter:\n{err}"
+            );
         }
     } else {
-        assert!(err.contains("backend: gpu") && err.contains("hardware adapter"), "auto with a hardware adapter must take it and say so:\n{err}");
+        assert!(
+            err.contains("backend: gpu") && err.contains("hardware adapter"),
+            "auto with a hardware adapter must take it and say so:\n{err}"
+        );
     }
     // Asked for explicitly, the software adapter still runs.
     if !adapters.is_empty() && only_software {
-        let o = ok(&["simulate", "--tier", "kernel", "--horizon", "2", "--backend", "gpu", "--out", dir.path().join("g").to_str().unwrap()]);
+        let o = ok(&[
+            "simulate",
+            "--tier",
+            "kernel",
+            "--horizon",
+            "2",
+            "--backend",
+            "gpu",
+            "--out",
+            dir.path().join("g").to_str().unwrap(),
+        ]);
         assert!(stderr(&o).contains("backend: gpu"), "{}", stderr(&o));
     }
 }

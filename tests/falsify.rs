@@ -45,26 +45,57 @@ fn falsification_finds_the_worst_corner_of_a_small_box() {
     assert_eq!(spec.objective, Objective::MaxEOverRho);
     let setup = spec.setup().unwrap();
     // Brute force: a 9 x 6 grid over the box (delays on the step grid, as the search draws them).
-    let grid: Vec<Vec<f64>> = (0..9).flat_map(|i| (0..6).map(move |j| vec![i as f64 / 8.0, j as f64 / 5.0])).collect();
-    let rows: Vec<(u32, flexsweep::params::Instance)> = grid.iter().map(|u| (0, spec.instance(u, &setup).unwrap())).collect();
+    let grid: Vec<Vec<f64>> = (0..9)
+        .flat_map(|i| (0..6).map(move |j| vec![i as f64 / 8.0, j as f64 / 5.0]))
+        .collect();
+    let rows: Vec<(u32, flexsweep::params::Instance)> = grid
+        .iter()
+        .map(|u| (0, spec.instance(u, &setup).unwrap()))
+        .collect();
     let batch = prepare_rows(&rows, &setup, &spec.numerics, &[]);
-    let m = Backend::Cpu.run(&batch, Precision::F64, &|_| {}).unwrap().metrics;
-    let (gi, gmax) = m.iter().enumerate().map(|(i, x)| (i, x.max_e_over_rho)).max_by(|a, b| a.1.total_cmp(&b.1)).unwrap();
-    assert_eq!(grid[gi], vec![1.0, 1.0], "the worst grid point is the (l = 6, delay = 0.1) vertex: grid max {gmax} at {:?}", grid[gi]);
+    let m = Backend::Cpu
+        .run(&batch, Precision::F64, &|_| {})
+        .unwrap()
+        .metrics;
+    let (gi, gmax) = m
+        .iter()
+        .enumerate()
+        .map(|(i, x)| (i, x.max_e_over_rho))
+        .max_by(|a, b| a.1.total_cmp(&b.1))
+        .unwrap();
+    assert_eq!(
+        grid[gi],
+        vec![1.0, 1.0],
+        "the worst grid point is the (l = 6, delay = 0.1) vertex: grid max {gmax} at {:?}",
+        grid[gi]
+    );
 
     let r = run_falsify(&spec, &Backend::Cpu, Precision::F64).unwrap();
     let w = &r.evaluations[r.worst];
     assert!(r.falsify_runs <= 48, "{} runs", r.falsify_runs);
     // At least as bad as the grid's worst (the same vertex, evaluated exactly: equal bits).
-    assert!(w.objective >= gmax, "falsification {} < grid {gmax}", w.objective);
+    assert!(
+        w.objective >= gmax,
+        "falsification {} < grid {gmax}",
+        w.objective
+    );
     assert_eq!(w.point, vec![6.0, 0.1]);
     // Monte Carlo with 10x the budget does not do better (it never lands exactly on the vertex).
     let mc = &r.evaluations[r.worst_mc.unwrap()];
     assert_eq!(r.mc_runs, 10 * r.falsify_runs);
-    assert!(mc.objective <= w.objective, "Monte Carlo {} > falsification {}", mc.objective, w.objective);
+    assert!(
+        mc.objective <= w.objective,
+        "Monte Carlo {} > falsification {}",
+        mc.objective,
+        w.objective
+    );
     // The truth tier confirms the witness within the modal kernel's accuracy target (0.15 %).
     let t = r.truth.unwrap().max_e_over_rho;
-    assert!((t - w.objective).abs() <= 1.5e-3 * t, "truth {t} vs kernel {}", w.objective);
+    assert!(
+        (t - w.objective).abs() <= 1.5e-3 * t,
+        "truth {t} vs kernel {}",
+        w.objective
+    );
 }
 
 #[test]
@@ -72,29 +103,68 @@ fn falsify_command_writes_its_report_and_a_reproducing_sweep() {
     let d = tempfile::tempdir().unwrap();
     let f = write(d.path(), "small.toml", SMALL);
     let out = d.path().join("out");
-    let o = Command::new(env!("CARGO_BIN_EXE_flexsweep")).args(["falsify", f.to_str().unwrap(), "--out", out.to_str().unwrap(), "--backend", "cpu"]).output().unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_flexsweep"))
+        .args([
+            "falsify",
+            f.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--backend",
+            "cpu",
+        ])
+        .output()
+        .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let md = std::fs::read_to_string(out.join("falsify.md")).unwrap();
-    assert!(md.contains("**Worst case found**") && md.contains("**Against Monte Carlo at the same budget**") && md.contains("**Against Monte Carlo**") && md.contains("**On the truth tier**") && md.contains("the verdict is confirmed"), "{md}");
-    assert!(out.join("figures/convergence.png").exists() && out.join("witness/trajectory.csv").exists() && out.join("witness/plots/trajectory.png").exists());
+    assert!(
+        md.contains("**Worst case found**")
+            && md.contains("**Against Monte Carlo at the same budget**")
+            && md.contains("**Against Monte Carlo**")
+            && md.contains("**On the truth tier**")
+            && md.contains("the verdict is confirmed"),
+        "{md}"
+    );
+    assert!(
+        out.join("figures/convergence.png").exists()
+            && out.join("witness/trajectory.csv").exists()
+            && out.join("witness/plots/trajectory.png").exists()
+    );
     let ev = std::fs::read_to_string(out.join("evaluations.csv")).unwrap();
-    assert!(ev.starts_with("method,run,plant.l,und.torque_delay_s,objective_max_e_over_rho,max_e_over_rho"), "{}", ev.lines().next().unwrap());
-    assert_eq!(ev.lines().filter(|l| l.starts_with("monte_carlo,")).count(), 10 * ev.lines().filter(|l| l.starts_with("falsify,")).count());
+    assert!(
+        ev.starts_with(
+            "method,run,plant.l,und.torque_delay_s,objective_max_e_over_rho,max_e_over_rho"
+        ),
+        "{}",
+        ev.lines().next().unwrap()
+    );
+    assert_eq!(
+        ev.lines().filter(|l| l.starts_with("monte_carlo,")).count(),
+        10 * ev.lines().filter(|l| l.starts_with("falsify,")).count()
+    );
     // worst.toml reproduces the witness on the kernel tier, bit for bit.
-    let worst_line = ev.lines().filter(|l| l.starts_with("falsify,")).max_by(|a, b| {
-        let v = |l: &str| l.split(',').nth(4).unwrap().parse::<f64>().unwrap();
-        v(a).total_cmp(&v(b))
-    });
+    let worst_line = ev
+        .lines()
+        .filter(|l| l.starts_with("falsify,"))
+        .max_by(|a, b| {
+            let v = |l: &str| l.split(',').nth(4).unwrap().parse::<f64>().unwrap();
+            v(a).total_cmp(&v(b))
+        });
     let worst_value = worst_line.unwrap().split(',').nth(5).unwrap().to_string();
     let sweep = flexsweep::sweep::load(&out.join("worst.toml")).unwrap();
     let setup = sweep.setup;
     let batch = prepare_rows(&[(0, sweep.instance(0))], &setup, &sweep.numerics, &[]);
-    let m = Backend::Cpu.run(&batch, Precision::F64, &|_| {}).unwrap().metrics[0];
+    let m = Backend::Cpu
+        .run(&batch, Precision::F64, &|_| {})
+        .unwrap()
+        .metrics[0];
     assert_eq!(m.fields()[0], worst_value);
     // A bad box key is located.
     let bad = write(d.path(), "bad.toml", "[box]\n\"law.k1\" = [1.0, 2.0]\n");
     let e = load_falsify(&bad).unwrap_err().to_string();
-    assert!(e.contains("bad.toml:2") && e.contains("expected one of plant.l"), "{e}");
+    assert!(
+        e.contains("bad.toml:2") && e.contains("expected one of plant.l"),
+        "{e}"
+    );
 }
 
 /// With `stop_at_violation`, the search stops at the first violation it finds (a PID loop behind
@@ -107,6 +177,10 @@ fn stops_at_the_first_violation_when_asked() {
     let r = run_falsify(&spec, &Backend::Cpu, Precision::F64).unwrap();
     let w = &r.evaluations[r.worst];
     assert!(w.objective >= 1.0, "a violation: {}", w.objective);
-    assert!(r.falsify_runs <= 16, "stopped after the generation that found it, not at the budget: {} runs", r.falsify_runs);
+    assert!(
+        r.falsify_runs <= 16,
+        "stopped after the generation that found it, not at the budget: {} runs",
+        r.falsify_runs
+    );
     assert_eq!(r.mc_runs, 0);
 }

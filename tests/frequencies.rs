@@ -10,7 +10,11 @@ use flexsweep::truth::{
 
 /// `Ih = 0, r = 0`: the spacecraft degenerates to a pinned-free beam (plus its rigid rotation).
 fn pinned_free() -> Plant {
-    Plant { ih: 0.0, r: 0.0, ..Plant::table1() }
+    Plant {
+        ih: 0.0,
+        r: 0.0,
+        ..Plant::table1()
+    }
 }
 
 fn rel(a: f64, b: f64) -> f64 {
@@ -33,14 +37,27 @@ fn fem_matches_the_frequency_equation_table1_and_und() {
         eprintln!("{name}: analytic omega_1..5 = {ana:?} rad/s");
         for k in 0..5 {
             let e = rel(fem[k], ana[k]);
-            eprintln!("  mode {}: analytic {:.12} fem(N={N_HUB}) {:.12} rel {:.2e}", k + 1, ana[k], fem[k], e);
+            eprintln!(
+                "  mode {}: analytic {:.12} fem(N={N_HUB}) {:.12} rel {:.2e}",
+                k + 1,
+                ana[k],
+                fem[k],
+                e
+            );
             // Brief: 1e-6 relative with enough elements (N_HUB, see its comment).
             assert!(e < 1e-6, "{name} mode {}: rel error {e:e}", k + 1);
             // Rayleigh-Ritz: the FEM frequency is an upper bound (up to round-off, ~1e-13).
-            assert!(fem[k] > ana[k] * (1.0 - 1e-13), "{name} mode {}: FEM below analytic", k + 1);
+            assert!(
+                fem[k] > ana[k] * (1.0 - 1e-13),
+                "{name} mode {}: FEM below analytic",
+                k + 1
+            );
         }
         // N_HUB is the smallest count that does it: one element fewer misses 1e-6 on mode 5.
-        assert!(rel(fem_coarser[4], ana[4]) > 1e-6, "{name}: N_HUB is not minimal");
+        assert!(
+            rel(fem_coarser[4], ana[4]) > 1e-6,
+            "{name}: N_HUB is not minimal"
+        );
     }
 }
 
@@ -48,13 +65,30 @@ fn fem_matches_the_frequency_equation_table1_and_und() {
 fn no_root_missed_or_repeated() {
     // A skipped or doubled root would pair mode k with mode k +- 1 (frequencies apart by far
     // more than 10%); with N = 80 the FEM error of mode 12 (beta ~ 36) is ~2e-4.
-    for p in [Plant::table1(), Plant::und(), pinned_free(), Plant { ih: 1e12, ..Plant::table1() }] {
+    for p in [
+        Plant::table1(),
+        Plant::und(),
+        pinned_free(),
+        Plant {
+            ih: 1e12,
+            ..Plant::table1()
+        },
+    ] {
         let ana = analytic_frequencies(&p, 12);
         let fem = FemModel::assemble(&p, 80).natural_frequencies();
         for k in 0..12 {
-            assert!(rel(fem[k], ana[k]) < 1e-3, "{p:?} mode {}: {} vs {}", k + 1, fem[k], ana[k]);
+            assert!(
+                rel(fem[k], ana[k]) < 1e-3,
+                "{p:?} mode {}: {} vs {}",
+                k + 1,
+                fem[k],
+                ana[k]
+            );
         }
-        assert!(ana[0] > 0.0, "the rigid mode omega = 0 must not be reported");
+        assert!(
+            ana[0] > 0.0,
+            "the rigid mode omega = 0 must not be reported"
+        );
         assert!(ana.windows(2).all(|w| w[1] > w[0]), "ascending, distinct");
     }
 }
@@ -68,24 +102,50 @@ fn frequencies_interlace_with_the_clamped_free_beam() {
         let ana = analytic_frequencies(&p, 30);
         let cf = clamped_free_frequencies(&p, 31);
         for k in 0..30 {
-            assert!(cf[k] < ana[k] && ana[k] < cf[k + 1], "{p:?} mode {}: {} not in ({}, {})", k + 1, ana[k], cf[k], cf[k + 1]);
+            assert!(
+                cf[k] < ana[k] && ana[k] < cf[k + 1],
+                "{p:?} mode {}: {} not in ({}, {})",
+                k + 1,
+                ana[k],
+                cf[k],
+                cf[k + 1]
+            );
         }
     }
 }
 
 #[test]
 fn determinant_changes_sign_at_each_root() {
-    for p in [Plant::table1(), Plant::und(), pinned_free(), Plant { ih: 1e12, ..Plant::table1() }] {
+    for p in [
+        Plant::table1(),
+        Plant::und(),
+        pinned_free(),
+        Plant {
+            ih: 1e12,
+            ..Plant::table1()
+        },
+    ] {
         let ana = analytic_frequencies(&p, 30);
         for (k, &w) in ana.iter().enumerate() {
             // Roots are refined to ~1e-16 relative in beta; +-1e-9 relative in omega is far
             // outside that and far inside the ~pi spacing of roots in beta.
-            let (lo, hi) = (frequency_determinant(&p, w * (1.0 - 1e-9)), frequency_determinant(&p, w * (1.0 + 1e-9)));
+            let (lo, hi) = (
+                frequency_determinant(&p, w * (1.0 - 1e-9)),
+                frequency_determinant(&p, w * (1.0 + 1e-9)),
+            );
             assert!(lo.is_finite() && hi.is_finite());
-            assert!(lo * hi < 0.0, "{p:?} mode {}: det {lo:e}, {hi:e} around {w}", k + 1);
+            assert!(
+                lo * hi < 0.0,
+                "{p:?} mode {}: det {lo:e}, {hi:e} around {w}",
+                k + 1
+            );
             // And |det| at the root is tiny against the neighbourhood (a real zero, not a pole).
             let at = frequency_determinant(&p, w).abs();
-            assert!(at < 1e-3 * lo.abs().max(hi.abs()), "{p:?} mode {}: |det(root)| = {at:e}", k + 1);
+            assert!(
+                at < 1e-3 * lo.abs().max(hi.abs()),
+                "{p:?} mode {}: |det(root)| = {at:e}",
+                k + 1
+            );
         }
         // The rigid mode: the determinant vanishes at omega = 0 (and is not reported).
         assert_eq!(frequency_determinant(&p, 0.0), 0.0);
@@ -100,7 +160,13 @@ fn hub_clamped_limit() {
     // (mode 5: 2.6e-5 at N = 32, 1.65e-6 at 64), so 1e-6 at N_HUB as above.
     let fem = FemModel::assemble_hub_clamped(&p, N_HUB).natural_frequencies();
     for k in 0..5 {
-        assert!(rel(fem[k], cf[k]) < 1e-6, "clamped FEM mode {}: {} vs {}", k + 1, fem[k], cf[k]);
+        assert!(
+            rel(fem[k], cf[k]) < 1e-6,
+            "clamped FEM mode {}: {} vs {}",
+            k + 1,
+            fem[k],
+            cf[k]
+        );
     }
     // Analytic with a huge hub: the hub's motion perturbs the clamped-free frequencies by
     // O(I_beams / Ih), I_beams = 2 rho_m ((l + r)^3 - r^3) / 3 = 2216.7 kg m^2 the beams' inertia
@@ -113,7 +179,11 @@ fn hub_clamped_limit() {
             let a = analytic_frequencies(&Plant { ih, ..p }, 5);
             let s: Vec<f64> = (0..5).map(|k| (a[k] - cf[k]) / cf[k]).collect();
             for (k, &sk) in s.iter().enumerate() {
-                assert!(sk > 0.0 && sk < i_beams / ih, "Ih = {ih:e} mode {}: shift {sk:e}", k + 1);
+                assert!(
+                    sk > 0.0 && sk < i_beams / ih,
+                    "Ih = {ih:e} mode {}: shift {sk:e}",
+                    k + 1
+                );
             }
             s
         })
@@ -123,7 +193,11 @@ fn hub_clamped_limit() {
     // against a 1.5e-12 shift of mode 5: only modes 1-3 are checked).
     for k in 0..3 {
         let ratio = shifts[0][k] / shifts[1][k];
-        assert!((ratio - 100.0).abs() < 1.0, "mode {}: shift ratio {ratio}", k + 1);
+        assert!(
+            (ratio - 100.0).abs() < 1.0,
+            "mode {}: shift ratio {ratio}",
+            k + 1
+        );
     }
 }
 
@@ -139,19 +213,35 @@ fn pinned_free_limit() {
     // bounded form sin(b) - cos(b) tanh(b) near (k + 1/4) pi, agree to round-off (~1e-14 abs).
     for (k, got) in b.iter().enumerate() {
         let f = |x: f64| x.sin() - x.cos() * x.tanh();
-        let (mut lo, mut hi) = ((k as f64 + 1.0) * std::f64::consts::PI, (k as f64 + 1.5) * std::f64::consts::PI);
+        let (mut lo, mut hi) = (
+            (k as f64 + 1.0) * std::f64::consts::PI,
+            (k as f64 + 1.5) * std::f64::consts::PI,
+        );
         assert!(f(lo) * f(hi) < 0.0);
         for _ in 0..100 {
             let m = 0.5 * (lo + hi);
-            if f(m) * f(lo) > 0.0 { lo = m } else { hi = m }
+            if f(m) * f(lo) > 0.0 {
+                lo = m
+            } else {
+                hi = m
+            }
         }
-        assert!((got - lo).abs() < 1e-12, "beta {got} vs tan = tanh root {lo}");
+        assert!(
+            (got - lo).abs() < 1e-12,
+            "beta {got} vs tan = tanh root {lo}"
+        );
     }
     // FEM of the full model with Ih = 0, r = 0 (free hub) agrees, 1e-6 at N_PINNED.
     let ana = analytic_frequencies(&p, 5);
     let fem = FemModel::assemble(&p, N_PINNED).natural_frequencies();
     for k in 0..5 {
-        assert!(rel(fem[k], ana[k]) < 1e-6, "pinned-free FEM mode {}: {} vs {}", k + 1, fem[k], ana[k]);
+        assert!(
+            rel(fem[k], ana[k]) < 1e-6,
+            "pinned-free FEM mode {}: {} vs {}",
+            k + 1,
+            fem[k],
+            ana[k]
+        );
     }
 }
 
@@ -179,15 +269,24 @@ fn convergence_order_is_four() {
                 (0..3).map(|k| rel(f[k], ana[k])).collect()
             })
             .collect();
-        eprintln!("{name}: relative frequency error of the free-hub FEM (order = log2(e_N / e_2N))");
-        eprintln!("  {:>4} {:>22} {:>22} {:>22}", "N", "mode 1", "mode 2", "mode 3");
+        eprintln!(
+            "{name}: relative frequency error of the free-hub FEM (order = log2(e_N / e_2N))"
+        );
+        eprintln!(
+            "  {:>4} {:>22} {:>22} {:>22}",
+            "N", "mode 1", "mode 2", "mode 3"
+        );
         for (i, &n) in ns.iter().enumerate() {
             let cells: Vec<String> = (0..3)
                 .map(|k| {
                     if i == 0 {
                         format!("{:>10.3e}            ", errs[i][k])
                     } else {
-                        format!("{:>10.3e} (order {:.2})", errs[i][k], (errs[i - 1][k] / errs[i][k]).log2())
+                        format!(
+                            "{:>10.3e} (order {:.2})",
+                            errs[i][k],
+                            (errs[i - 1][k] / errs[i][k]).log2()
+                        )
                     }
                 })
                 .collect();
@@ -196,7 +295,13 @@ fn convergence_order_is_four() {
         for i in 1..ns.len() {
             for k in 0..3 {
                 let order = (errs[i - 1][k] / errs[i][k]).log2();
-                assert!((3.5..=4.5).contains(&order), "{name} mode {} N {}->{}: order {order}", k + 1, ns[i - 1], ns[i]);
+                assert!(
+                    (3.5..=4.5).contains(&order),
+                    "{name} mode {} N {}->{}: order {order}",
+                    k + 1,
+                    ns[i - 1],
+                    ns[i]
+                );
             }
         }
     }
@@ -218,7 +323,10 @@ fn max_frequency_bounds_the_spectrum() {
     // Highest discrete frequency grows like N^2 (h^-2): doubling N multiplies it by ~4
     // (measured 4.0000 for N = 16 -> 32 -> 64), and it is the top of natural_frequencies.
     let p = Plant::table1();
-    let w: Vec<f64> = [16, 32, 64].iter().map(|&n| FemModel::assemble(&p, n).max_frequency()).collect();
+    let w: Vec<f64> = [16, 32, 64]
+        .iter()
+        .map(|&n| FemModel::assemble(&p, n).max_frequency())
+        .collect();
     for i in 1..3 {
         let ratio = w[i] / w[i - 1];
         assert!((3.9..4.1).contains(&ratio), "ratio {ratio}");
@@ -246,7 +354,13 @@ fn fem_round_off_is_negligible() {
             .collect();
         for k in 0..2 {
             for w in c.windows(2) {
-                assert!(rel(w[1][k], w[0][k]) < 5e-3, "{p:?} mode {}: C_N {:e} -> {:e}", k + 1, w[0][k], w[1][k]);
+                assert!(
+                    rel(w[1][k], w[0][k]) < 5e-3,
+                    "{p:?} mode {}: C_N {:e} -> {:e}",
+                    k + 1,
+                    w[0][k],
+                    w[1][k]
+                );
             }
         }
     }

@@ -23,7 +23,10 @@ use std::time::{Duration, Instant};
 const RUN_LIMIT_S: u64 = 60;
 
 fn cases() -> u32 {
-    std::env::var("FLEXSWEEP_FUZZ_CASES").ok().and_then(|v| v.parse().ok()).unwrap_or(12)
+    std::env::var("FLEXSWEEP_FUZZ_CASES")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(12)
 }
 
 /// Runs the binary with `args`; Err if it ran past [`RUN_LIMIT_S`] (it is then killed).
@@ -38,7 +41,10 @@ fn run(args: &[String]) -> Result<(Option<i32>, String), String> {
     loop {
         if let Some(_status) = child.try_wait().map_err(|e| e.to_string())? {
             let out = child.wait_with_output().map_err(|e| e.to_string())?;
-            return Ok((out.status.code(), String::from_utf8_lossy(&out.stderr).to_string()));
+            return Ok((
+                out.status.code(),
+                String::from_utf8_lossy(&out.stderr).to_string(),
+            ));
         }
         if started.elapsed() > Duration::from_secs(RUN_LIMIT_S) {
             let _ = child.kill();
@@ -51,7 +57,9 @@ fn run(args: &[String]) -> Result<(Option<i32>, String), String> {
 
 /// Every CSV under `dir`: each cell that is not text must be a finite number.
 fn csv_cells_finite(dir: &Path) -> Result<(), String> {
-    let Ok(entries) = std::fs::read_dir(dir) else { return Ok(()) };
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return Ok(());
+    };
     for e in entries.flatten() {
         let path = e.path();
         if path.is_dir() {
@@ -62,7 +70,11 @@ fn csv_cells_finite(dir: &Path) -> Result<(), String> {
                 for cell in line.split(',') {
                     let c = cell.trim().to_ascii_lowercase();
                     if c.contains("nan") || c.contains("inf") {
-                        return Err(format!("{}: line {}: non-finite cell `{cell}`", path.display(), i + 1));
+                        return Err(format!(
+                            "{}: line {}: non-finite cell `{cell}`",
+                            path.display(),
+                            i + 1
+                        ));
                     }
                 }
             }
@@ -73,13 +85,26 @@ fn csv_cells_finite(dir: &Path) -> Result<(), String> {
 
 /// Runs `property` on `cases()` draws of `strategy` (no failure file: a failing case is printed).
 fn check<S: Strategy>(strategy: S, property: impl Fn(S::Value) -> Result<(), TestCaseError>) {
-    let mut runner = proptest::test_runner::TestRunner::new(Config { cases: cases(), failure_persistence: None, ..Config::default() });
+    let mut runner = proptest::test_runner::TestRunner::new(Config {
+        cases: cases(),
+        failure_persistence: None,
+        ..Config::default()
+    });
     runner.run(&strategy, property).unwrap();
 }
 
 /// `flexsweep run FILE --out DIR --backend cpu` as arguments.
 fn run_args(file: &Path, out: &Path) -> Vec<String> {
-    ["run", file.to_str().unwrap(), "--out", out.to_str().unwrap(), "--backend", "cpu"].map(String::from).to_vec()
+    [
+        "run",
+        file.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--backend",
+        "cpu",
+    ]
+    .map(String::from)
+    .to_vec()
 }
 
 /// The property itself, for one run.
@@ -93,10 +118,15 @@ fn clear_error_or_valid_run(args: &[String], out: &Path) -> Result<(), TestCaseE
         Some(0) => csv_cells_finite(out).map_err(|e| TestCaseError::fail(format!("{args:?}: {e}"))),
         // 1: refused input; 2: a command line clap could not parse (its usage error).
         Some(1) | Some(2) => {
-            prop_assert!(err.starts_with("error: "), "{args:?}: exit {code:?} without a clear message: {err}");
+            prop_assert!(
+                err.starts_with("error: "),
+                "{args:?}: exit {code:?} without a clear message: {err}"
+            );
             Ok(())
         }
-        other => Err(TestCaseError::fail(format!("{args:?}: exit {other:?} (panic, abort or signal): {err}"))),
+        other => Err(TestCaseError::fail(format!(
+            "{args:?}: exit {other:?} (panic, abort or signal): {err}"
+        ))),
     }
 }
 
@@ -129,29 +159,63 @@ const PARAMS: &[(&str, Option<&str>, Kind)] = &[
     ("law.kp", Some("--kp"), Kind::Real(25.0)),
     ("law.kd", Some("--kd"), Kind::Real(115.0)),
     ("law.ki", Some("--ki"), Kind::Real(0.5)),
-    ("und.noise_sine_amp", Some("--noise-sine-amp"), Kind::Real(0.001)),
-    ("und.noise_sine_freq", Some("--noise-sine-freq"), Kind::Real(0.1)),
-    ("und.noise_random_std", Some("--noise-random-std"), Kind::Real(0.0005)),
-    ("und.noise_random_interval_s", Some("--noise-random-interval-s"), Kind::Real(0.1)),
+    (
+        "und.noise_sine_amp",
+        Some("--noise-sine-amp"),
+        Kind::Real(0.001),
+    ),
+    (
+        "und.noise_sine_freq",
+        Some("--noise-sine-freq"),
+        Kind::Real(0.1),
+    ),
+    (
+        "und.noise_random_std",
+        Some("--noise-random-std"),
+        Kind::Real(0.0005),
+    ),
+    (
+        "und.noise_random_interval_s",
+        Some("--noise-random-interval-s"),
+        Kind::Real(0.1),
+    ),
     ("und.noise_seed", Some("--seed"), Kind::Int(0, 1 << 33)),
-    ("und.torque_delay_s", Some("--torque-delay-s"), Kind::Real(0.1)),
+    (
+        "und.torque_delay_s",
+        Some("--torque-delay-s"),
+        Kind::Real(0.1),
+    ),
     ("case", Some("--case"), Kind::Int(0, 3)),
     ("law", Some("--law"), Kind::Choice(&["ppc", "pid", "lqr"])),
     ("und", None, Kind::Choice(&["true", "false"])),
     ("plant.nonsense", None, Kind::Real(1.0)),
     ("numerics.dt", Some("--dt"), Kind::Real(0.02)),
     ("numerics.modes", Some("--modes"), Kind::Int(0, 40)),
-    ("numerics.scheme", Some("--scheme"), Kind::Choice(&["modal", "fd", "spectral"])),
+    (
+        "numerics.scheme",
+        Some("--scheme"),
+        Kind::Choice(&["modal", "fd", "spectral"]),
+    ),
     ("numerics.elements", Some("--elements"), Kind::Int(0, 64)),
-    ("numerics.clamp_delta", Some("--clamp-delta"), Kind::Real(1e-6)),
-    ("numerics.settle_tol_rad", Some("--settle-tol"), Kind::Real(0.01)),
+    (
+        "numerics.clamp_delta",
+        Some("--clamp-delta"),
+        Kind::Real(1e-6),
+    ),
+    (
+        "numerics.settle_tol_rad",
+        Some("--settle-tol"),
+        Kind::Real(0.01),
+    ),
 ];
 
 /// A value of `kind` as plain text: mostly plausible, sometimes extreme (1e+-300, 0, negative) or
 /// not of the kind at all.
 fn value(kind: Kind) -> BoxedStrategy<String> {
     let plausible: BoxedStrategy<String> = match kind {
-        Kind::Real(typical) => (0.2f64..3.0).prop_map(move |f| format!("{:?}", typical * f)).boxed(),
+        Kind::Real(typical) => (0.2f64..3.0)
+            .prop_map(move |f| format!("{:?}", typical * f))
+            .boxed(),
         Kind::Int(lo, hi) => (lo..=hi).prop_map(|i| i.to_string()).boxed(),
         Kind::Choice(words) => prop::sample::select(words).prop_map(String::from).boxed(),
     };
@@ -169,7 +233,12 @@ fn value(kind: Kind) -> BoxedStrategy<String> {
 fn toml_value(kind: Kind) -> BoxedStrategy<String> {
     let as_toml = |v: String| {
         let word = matches!(v.as_str(), "true" | "false" | "nan" | "inf" | "-inf");
-        if word || (!v.is_empty() && v.parse::<f64>().is_ok() && !v.contains("inf") && !v.contains("nan")) {
+        if word
+            || (!v.is_empty()
+                && v.parse::<f64>().is_ok()
+                && !v.contains("inf")
+                && !v.contains("nan"))
+        {
             v
         } else {
             format!("{v:?}")
@@ -188,17 +257,24 @@ fn toml_value(kind: Kind) -> BoxedStrategy<String> {
 }
 
 fn params(numerics: bool) -> Vec<(&'static str, Option<&'static str>, Kind)> {
-    PARAMS.iter().filter(|p| p.0.starts_with("numerics.") == numerics).copied().collect()
+    PARAMS
+        .iter()
+        .filter(|p| p.0.starts_with("numerics.") == numerics)
+        .copied()
+        .collect()
 }
 
 /// A (key, TOML value) pair of `[base]` or `[random]`.
 fn entry() -> impl Strategy<Value = (&'static str, String)> {
-    prop::sample::select(params(false)).prop_flat_map(|(key, _, kind)| (Just(key), toml_value(kind)))
+    prop::sample::select(params(false))
+        .prop_flat_map(|(key, _, kind)| (Just(key), toml_value(kind)))
 }
 
 /// A `[numerics]` line (the horizon is drawn apart).
 fn numerics_entry() -> impl Strategy<Value = String> {
-    prop::sample::select(params(true)).prop_flat_map(|(key, _, kind)| toml_value(kind).prop_map(move |v| format!("{} = {v}", key.trim_start_matches("numerics."))))
+    prop::sample::select(params(true)).prop_flat_map(|(key, _, kind)| {
+        toml_value(kind).prop_map(move |v| format!("{} = {v}", key.trim_start_matches("numerics.")))
+    })
 }
 
 /// A sweep file: a `[base]` of random keys, `[numerics]` with a short horizon, maybe a small
@@ -210,7 +286,14 @@ fn sweep_file() -> impl Strategy<Value = String> {
         prop::collection::vec(numerics_entry(), 0..2),
         1u32..12,
         prop::sample::select(vec!["1.0", "1.0", "1.0", "2.5", "0", "-1", "\"x\""]),
-        prop::sample::select(vec!["", "", "", "junk line", "[unknown]\nx = 1", "[sweep]\nbatch_size = 0"]),
+        prop::sample::select(vec![
+            "",
+            "",
+            "",
+            "junk line",
+            "[unknown]\nx = 1",
+            "[sweep]\nbatch_size = 0",
+        ]),
     )
         .prop_map(|(base, random, numerics, samples, horizon, junk)| {
             let mut s = String::from("[sweep]\nname = \"fuzz\"\nseed = 3\n\n[base]\ncase = 1\n");
@@ -235,11 +318,19 @@ fn sweep_file() -> impl Strategy<Value = String> {
 /// An `[instances]` CSV: a header of known (and sometimes unknown) keys, rows of mostly plausible
 /// values with extremes, text and short rows among them.
 fn instances_csv() -> impl Strategy<Value = String> {
-    (prop::collection::vec(prop::sample::select(params(false)), 1..4), 1usize..6, prop::sample::select(vec!["", "\n", "\n\n"]))
+    (
+        prop::collection::vec(prop::sample::select(params(false)), 1..4),
+        1usize..6,
+        prop::sample::select(vec!["", "\n", "\n\n"]),
+    )
         .prop_flat_map(|(cols, rows, tail)| {
             let header = cols.iter().map(|c| c.0).collect::<Vec<_>>().join(",");
             let row: Vec<BoxedStrategy<String>> = cols.iter().map(|c| value(c.2)).collect();
-            (Just(header), prop::collection::vec((row, prop::bool::weighted(0.1)), rows), Just(tail))
+            (
+                Just(header),
+                prop::collection::vec((row, prop::bool::weighted(0.1)), rows),
+                Just(tail),
+            )
         })
         .prop_map(|(header, rows, tail)| {
             let mut s = header;
@@ -257,8 +348,15 @@ fn instances_csv() -> impl Strategy<Value = String> {
 
 /// `simulate` flags with values, as `--flag=value` so that a negative value is not read as a flag.
 fn simulate_flags() -> impl Strategy<Value = Vec<String>> {
-    let flagged: Vec<(&str, Kind)> = PARAMS.iter().filter_map(|p| p.1.map(|f| (f, p.2))).collect();
-    prop::collection::vec(prop::sample::select(flagged).prop_flat_map(|(flag, kind)| value(kind).prop_map(move |v| format!("{flag}={v}"))), 1..5)
+    let flagged: Vec<(&str, Kind)> = PARAMS
+        .iter()
+        .filter_map(|p| p.1.map(|f| (f, p.2)))
+        .collect();
+    prop::collection::vec(
+        prop::sample::select(flagged)
+            .prop_flat_map(|(flag, kind)| value(kind).prop_map(move |v| format!("{flag}={v}"))),
+        1..5,
+    )
 }
 
 #[test]
@@ -268,7 +366,8 @@ fn fuzzed_sweep_files_give_a_clear_error_or_a_valid_run() {
         let file = d.path().join("fuzz.toml");
         std::fs::write(&file, &text).unwrap();
         let out = d.path().join("out");
-        clear_error_or_valid_run(&run_args(&file, &out), &out).map_err(|e| TestCaseError::fail(format!("{e}\n--- sweep file ---\n{text}")))
+        clear_error_or_valid_run(&run_args(&file, &out), &out)
+            .map_err(|e| TestCaseError::fail(format!("{e}\n--- sweep file ---\n{text}")))
     });
 }
 
@@ -280,20 +379,37 @@ fn fuzzed_instance_lists_give_a_clear_error_or_a_valid_run() {
         let file = d.path().join("fuzz.toml");
         std::fs::write(&file, "[sweep]\nname = \"fuzz-csv\"\n\n[base]\ncase = 1\n\n[numerics]\nhorizon_s = 1.0\n\n[instances]\ncsv = \"list.csv\"\n").unwrap();
         let out = d.path().join("out");
-        clear_error_or_valid_run(&run_args(&file, &out), &out).map_err(|e| TestCaseError::fail(format!("{e}\n--- list.csv ---\n{csv}")))
+        clear_error_or_valid_run(&run_args(&file, &out), &out)
+            .map_err(|e| TestCaseError::fail(format!("{e}\n--- list.csv ---\n{csv}")))
     });
 }
 
 #[test]
 fn fuzzed_simulate_command_lines_give_a_clear_error_or_a_valid_run() {
-    check((simulate_flags(), prop::sample::select(vec!["0.5", "2", "2", "0", "-1", "x"])), |(flags, horizon)| {
-        let d = tempfile::tempdir().unwrap();
-        let out = d.path().join("out");
-        let mut args: Vec<String> = ["simulate", "--tier", "kernel", "--backend", "cpu", "--out", out.to_str().unwrap()].map(String::from).to_vec();
-        args.push(format!("--horizon={horizon}"));
-        args.extend(flags);
-        clear_error_or_valid_run(&args, &out)
-    });
+    check(
+        (
+            simulate_flags(),
+            prop::sample::select(vec!["0.5", "2", "2", "0", "-1", "x"]),
+        ),
+        |(flags, horizon)| {
+            let d = tempfile::tempdir().unwrap();
+            let out = d.path().join("out");
+            let mut args: Vec<String> = [
+                "simulate",
+                "--tier",
+                "kernel",
+                "--backend",
+                "cpu",
+                "--out",
+                out.to_str().unwrap(),
+            ]
+            .map(String::from)
+            .to_vec();
+            args.push(format!("--horizon={horizon}"));
+            args.extend(flags);
+            clear_error_or_valid_run(&args, &out)
+        },
+    );
 }
 
 /// The output check flags what it looks for (a negative control of the property).

@@ -17,12 +17,19 @@ use wgpu::util::DeviceExt;
 
 /// Every metric of a GPU run within the f64 conformance bounds of the CPU mirror's (an absent
 /// optional value must be absent on both).
-fn assert_metrics_conform(gpu: &flexsweep::metrics::Metrics, cpu: &flexsweep::metrics::Metrics, what: &str) {
+fn assert_metrics_conform(
+    gpu: &flexsweep::metrics::Metrics,
+    cpu: &flexsweep::metrics::Metrics,
+    what: &str,
+) {
     for name in flexsweep::metrics::Metrics::HEADER {
         match (gpu.value(name), cpu.value(name)) {
             (Some(x), Some(y)) => {
                 let tol = flexsweep::conform::tolerance(Precision::F64, name);
-                assert!((x - y).abs() <= tol.abs + tol.rel * y.abs(), "{what} {name}: gpu {x} cpu {y}");
+                assert!(
+                    (x - y).abs() <= tol.abs + tol.rel * y.abs(),
+                    "{what} {name}: gpu {x} cpu {y}"
+                );
             }
             (x, y) => assert_eq!(x, y, "{what} {name}"),
         }
@@ -58,7 +65,10 @@ fn conform_command_passes_and_fails_by_exit_status() {
         .unwrap();
     let stdout = String::from_utf8_lossy(&out.stdout);
     let last = stdout.lines().last().unwrap_or("");
-    assert!(last.starts_with("conformance: PASS"), "last line: {last}\n{stdout}");
+    assert!(
+        last.starts_with("conformance: PASS"),
+        "last line: {last}\n{stdout}"
+    );
     assert!(out.status.success());
     assert!(stdout.contains("max abs dev") && stdout.contains("tolerance"));
 }
@@ -70,18 +80,31 @@ fn kernel_tier_gpu_matches_cpu_for_the_paper_cases() {
     for und in [false, true] {
         for law in ["ppc", "pid"] {
             let inst = Instance::paper(1, law, und).unwrap();
-            let numerics = Numerics { horizon_s: 30.0, ..Numerics::default() };
+            let numerics = Numerics {
+                horizon_s: 30.0,
+                ..Numerics::default()
+            };
             let batch = prepare_batch(&[(0, inst)], &numerics, &[0]).unwrap();
             let a = g.run(&batch, Precision::F64, &|_| {}).unwrap();
             let b = Backend::Cpu.run(&batch, Precision::F64, &|_| {}).unwrap();
             assert_metrics_conform(&a.metrics[0], &b.metrics[0], &format!("{law} und={und}"));
             // The trajectory too, sample by sample and column by column, within the same bounds.
             let (ta, tb) = (&a.trajectories[0], &b.trajectories[0]);
-            assert!(ta.len() > 100 && ta.len() == tb.len(), "{law} und={und}: {} vs {} samples", ta.len(), tb.len());
+            assert!(
+                ta.len() > 100 && ta.len() == tb.len(),
+                "{law} und={und}: {} vs {} samples",
+                ta.len(),
+                tb.len()
+            );
             for (k, (ra, rb)) in ta.iter().zip(tb).enumerate() {
                 for (c, name) in flexsweep::scheme::layout::TRAJ_COLUMNS.iter().enumerate() {
                     let tol = flexsweep::conform::tolerance(Precision::F64, name);
-                    assert!((ra[c] - rb[c]).abs() <= tol.abs + tol.rel * rb[c].abs(), "{law} und={und} sample {k} {name}: gpu {} cpu {}", ra[c], rb[c]);
+                    assert!(
+                        (ra[c] - rb[c]).abs() <= tol.abs + tol.rel * rb[c].abs(),
+                        "{law} und={und} sample {k} {name}: gpu {} cpu {}",
+                        ra[c],
+                        rb[c]
+                    );
                 }
             }
         }
@@ -91,18 +114,27 @@ fn kernel_tier_gpu_matches_cpu_for_the_paper_cases() {
 #[test]
 #[cfg_attr(skip_gpu_tests, ignore = "FLEXSWEEP_SKIP_GPU_TESTS=1")]
 fn batches_split_to_the_binding_limit_give_the_same_metrics() {
-    let Backend::Gpu(ctx) = gpu() else { panic!("not a GPU backend") };
+    let Backend::Gpu(ctx) = gpu() else {
+        panic!("not a GPU backend")
+    };
     // Shrink the binding limit seen by the engine so that 300 instances need several batches (of
     // one size, which reuse one set of buffers, and a last smaller one).
     let mut small = GpuContext::new().unwrap();
     small.limits.max_storage_buffer_binding_size = 64 * 1024;
     let instances: Vec<(u32, Instance)> = flexsweep::bench::bench_instances(300);
-    let numerics = Numerics { horizon_s: 1.0, ..Numerics::default() };
+    let numerics = Numerics {
+        horizon_s: 1.0,
+        ..Numerics::default()
+    };
     let batch = prepare_batch(&instances, &numerics, &[5, 299]).unwrap();
     let cap = flexsweep::engine::gpu_batch_capacity::<f64>(&small, &batch);
     assert!(cap < 300, "capacity {cap} must force a split");
-    let split = Backend::Gpu(Box::new(small)).run(&batch, Precision::F64, &|_| {}).unwrap();
-    let whole = Backend::Gpu(ctx).run(&batch, Precision::F64, &|_| {}).unwrap();
+    let split = Backend::Gpu(Box::new(small))
+        .run(&batch, Precision::F64, &|_| {})
+        .unwrap();
+    let whole = Backend::Gpu(ctx)
+        .run(&batch, Precision::F64, &|_| {})
+        .unwrap();
     assert_eq!(split.metrics, whole.metrics);
     assert_eq!(split.trajectories, whole.trajectories);
 }
@@ -117,7 +149,10 @@ fn eval_functions<R: Real>(ctx: &GpuContext, xs: &[R], body: &str, extra: &str) 
         flexsweep::kernels::parts::NOISE,
     );
     let dev = &ctx.device;
-    let module = dev.create_shader_module(wgpu::ShaderModuleDescriptor { label: None, source: wgpu::ShaderSource::Wgsl(src.into()) });
+    let module = dev.create_shader_module(wgpu::ShaderModuleDescriptor {
+        label: None,
+        source: wgpu::ShaderSource::Wgsl(src.into()),
+    });
     let pipe = dev.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
         label: None,
         layout: None,
@@ -127,15 +162,35 @@ fn eval_functions<R: Real>(ctx: &GpuContext, xs: &[R], body: &str, extra: &str) 
         cache: None,
     });
     let bytes = std::mem::size_of_val(xs) as u64;
-    let bx = dev.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: None, contents: bytemuck::cast_slice(xs), usage: wgpu::BufferUsages::STORAGE });
-    let by = dev.create_buffer(&wgpu::BufferDescriptor { label: None, size: bytes, usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC, mapped_at_creation: false });
-    let rb = dev.create_buffer(&wgpu::BufferDescriptor { label: None, size: bytes, usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST, mapped_at_creation: false });
+    let bx = dev.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+        label: None,
+        contents: bytemuck::cast_slice(xs),
+        usage: wgpu::BufferUsages::STORAGE,
+    });
+    let by = dev.create_buffer(&wgpu::BufferDescriptor {
+        label: None,
+        size: bytes,
+        usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
+        mapped_at_creation: false,
+    });
+    let rb = dev.create_buffer(&wgpu::BufferDescriptor {
+        label: None,
+        size: bytes,
+        usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+        mapped_at_creation: false,
+    });
     let bind = dev.create_bind_group(&wgpu::BindGroupDescriptor {
         label: None,
         layout: &pipe.get_bind_group_layout(0),
         entries: &[
-            wgpu::BindGroupEntry { binding: 0, resource: bx.as_entire_binding() },
-            wgpu::BindGroupEntry { binding: 1, resource: by.as_entire_binding() },
+            wgpu::BindGroupEntry {
+                binding: 0,
+                resource: bx.as_entire_binding(),
+            },
+            wgpu::BindGroupEntry {
+                binding: 1,
+                resource: by.as_entire_binding(),
+            },
         ],
     });
     let mut enc = dev.create_command_encoder(&Default::default());
@@ -148,7 +203,11 @@ fn eval_functions<R: Real>(ctx: &GpuContext, xs: &[R], body: &str, extra: &str) 
     enc.copy_buffer_to_buffer(&by, 0, &rb, 0, bytes);
     ctx.queue.submit([enc.finish()]);
     rb.map_async(wgpu::MapMode::Read, .., |r| r.unwrap());
-    dev.poll(wgpu::PollType::Wait { submission_index: None, timeout: None }).unwrap();
+    dev.poll(wgpu::PollType::Wait {
+        submission_index: None,
+        timeout: None,
+    })
+    .unwrap();
     let v = bytemuck::cast_slice::<u8, R>(&rb.get_mapped_range(..).unwrap()).to_vec();
     v
 }
@@ -156,17 +215,26 @@ fn eval_functions<R: Real>(ctx: &GpuContext, xs: &[R], body: &str, extra: &str) 
 #[test]
 #[cfg_attr(skip_gpu_tests, ignore = "FLEXSWEEP_SKIP_GPU_TESTS=1")]
 fn shared_functions_agree_with_the_mirror_over_their_ranges() {
-    let Backend::Gpu(ctx) = gpu() else { panic!("not a GPU backend") };
+    let Backend::Gpu(ctx) = gpu() else {
+        panic!("not a GPU backend")
+    };
     // atanh over the whole clamped range, f64 and f32 (the f64 kernel cannot use WGSL's log).
     let n = 20_001;
-    let xs64: Vec<f64> = (0..n).map(|i| -(1.0 - 1e-6) + 2.0 * (1.0 - 1e-6) * i as f64 / (n - 1) as f64).collect();
+    let xs64: Vec<f64> = (0..n)
+        .map(|i| -(1.0 - 1e-6) + 2.0 * (1.0 - 1e-6) * i as f64 / (n - 1) as f64)
+        .collect();
     let ys = eval_functions(&ctx, &xs64, "ys[i] = atanh_portable(x);", "");
     for (x, y) in xs64.iter().zip(&ys) {
         // Same IEEE operations as the mirror: equal to round-off (a driver may contract an FMA).
         let m = flexsweep::kernels::shared::envelope::atanh(*x);
-        assert!((y - m).abs() <= 8.0 * f64::EPSILON * m.abs().max(1e-300) / (1.0 - x * x), "atanh({x}): gpu {y} mirror {m}");
+        assert!(
+            (y - m).abs() <= 8.0 * f64::EPSILON * m.abs().max(1e-300) / (1.0 - x * x),
+            "atanh({x}): gpu {y} mirror {m}"
+        );
         // And accurate: within the conditioning of atanh of std's value.
-        assert!((y - x.atanh()).abs() <= 1e-13 * x.atanh().abs() + 8.0 * f64::EPSILON / (1.0 - x * x));
+        assert!(
+            (y - x.atanh()).abs() <= 1e-13 * x.atanh().abs() + 8.0 * f64::EPSILON / (1.0 - x * x)
+        );
     }
     if ctx.shader_f64 {
         // The hazard this design avoids: WGSL f64 exp/log are unreliable on some drivers. Not
@@ -181,7 +249,10 @@ fn shared_functions_agree_with_the_mirror_over_their_ranges() {
         // f32 division/sqrt may be lowered to reciprocal forms by the driver: a few ulp, scaled by
         // atanh's conditioning 1/(1 - x^2).
         let cond = 1.0 / (1.0 - (*x as f64) * (*x as f64));
-        assert!(((y - m).abs() as f64) <= 16.0 * f32::EPSILON as f64 * (m.abs() as f64 + 1.0) * cond, "atanh({x}): gpu {y} mirror {m}");
+        assert!(
+            ((y - m).abs() as f64) <= 16.0 * f32::EPSILON as f64 * (m.abs() as f64 + 1.0) * cond,
+            "atanh({x}): gpu {y} mirror {m}"
+        );
     }
     // Portable exp and sin (f32 time functions) over their ranges.
     let portable = flexsweep::kernels::parts::PORTABLE;
@@ -189,20 +260,37 @@ fn shared_functions_agree_with_the_mirror_over_their_ranges() {
     let ye = eval_functions(&ctx, &xe, "ys[i] = exp_portable(x);", portable);
     for (x, y) in xe.iter().zip(&ye) {
         let m = flexsweep::kernels::shared::portable::exp_portable(*x);
-        assert!((y - m).abs() <= 4.0 * f32::EPSILON * m, "exp({x}): gpu {y} mirror {m}");
+        assert!(
+            (y - m).abs() <= 4.0 * f32::EPSILON * m,
+            "exp({x}): gpu {y} mirror {m}"
+        );
     }
-    let xsn: Vec<f32> = (0..4000).map(|i| -std::f32::consts::PI + i as f32 * (2.0 * std::f32::consts::PI / 3999.0)).collect();
+    let xsn: Vec<f32> = (0..4000)
+        .map(|i| -std::f32::consts::PI + i as f32 * (2.0 * std::f32::consts::PI / 3999.0))
+        .collect();
     let ysn = eval_functions(&ctx, &xsn, "ys[i] = sin_portable(x);", portable);
     for (x, y) in xsn.iter().zip(&ysn) {
         let m = flexsweep::kernels::shared::portable::sin_portable(*x);
-        assert!((y - m).abs() <= 4.0 * f32::EPSILON, "sin({x}): gpu {y} mirror {m}");
+        assert!(
+            (y - m).abs() <= 4.0 * f32::EPSILON,
+            "sin({x}): gpu {y} mirror {m}"
+        );
     }
     // The noise hash: integer arithmetic, bit-identical.
     let ks: Vec<f64> = (0..5000).map(|k| k as f64).collect();
     let key = flexsweep::kernels::shared::noise::noise_key(3, 11);
-    let yk = eval_functions(&ctx, &ks, &format!("ys[i] = knot_value({key}u, u32(x), real(1.0));"), "");
+    let yk = eval_functions(
+        &ctx,
+        &ks,
+        &format!("ys[i] = knot_value({key}u, u32(x), real(1.0));"),
+        "",
+    );
     for (k, y) in ks.iter().zip(&yk) {
-        assert_eq!(*y, flexsweep::kernels::shared::noise::knot_value::<f64>(key, *k as u32, 1.0), "knot {k}");
+        assert_eq!(
+            *y,
+            flexsweep::kernels::shared::noise::knot_value::<f64>(key, *k as u32, 1.0),
+            "knot {k}"
+        );
     }
 }
 
@@ -218,14 +306,20 @@ fn long_runs_complete_in_step_bounded_dispatches() {
     for (_, inst) in &mut instances {
         inst.und.torque_delay_s = 0.1;
     }
-    let numerics = Numerics { horizon_s: 200.0, dt: Some(0.01), ..Numerics::default() };
+    let numerics = Numerics {
+        horizon_s: 200.0,
+        dt: Some(0.01),
+        ..Numerics::default()
+    };
     let batch = prepare_batch(&instances, &numerics, &[]).unwrap();
     assert!(batch.setup.steps >= 20000);
     let a = g.run(&batch, Precision::F64, &|_| {}).unwrap();
     let b = Backend::Cpu.run(&batch, Precision::F64, &|_| {}).unwrap();
     for (x, y) in a.metrics.iter().zip(&b.metrics) {
         let tol = flexsweep::conform::tolerance(Precision::F64, "max_e_over_rho");
-        assert!((x.max_e_over_rho - y.max_e_over_rho).abs() <= tol.abs + tol.rel * y.max_e_over_rho);
+        assert!(
+            (x.max_e_over_rho - y.max_e_over_rho).abs() <= tol.abs + tol.rel * y.max_e_over_rho
+        );
         assert_eq!(x.diverged, y.diverged);
     }
 }
@@ -244,7 +338,10 @@ fn a_wild_clamped_instance_completes_on_the_gpu() {
     let a = g.run(&batch, Precision::F64, &|_| {}).unwrap();
     let b = Backend::Cpu.run(&batch, Precision::F64, &|_| {}).unwrap();
     let tol = flexsweep::conform::tolerance(Precision::F64, "first_violation_s");
-    match (a.metrics[0].first_violation_s, b.metrics[0].first_violation_s) {
+    match (
+        a.metrics[0].first_violation_s,
+        b.metrics[0].first_violation_s,
+    ) {
         (Some(x), Some(y)) => assert!((x - y).abs() <= tol.abs + tol.rel * y),
         (x, y) => assert_eq!(x, y),
     }
@@ -259,21 +356,44 @@ fn a_wild_clamped_instance_completes_on_the_gpu() {
 #[cfg_attr(skip_gpu_tests, ignore = "FLEXSWEEP_SKIP_GPU_TESTS=1")]
 fn tight_envelopes_complete_without_a_retry() {
     let g = gpu();
-    let Backend::Gpu(ctx) = &g else { panic!("not a GPU backend") };
+    let Backend::Gpu(ctx) = &g else {
+        panic!("not a GPU backend")
+    };
     let mut instances = flexsweep::bench::bench_instances(12);
     for (k, (_, inst)) in instances.iter_mut().enumerate() {
         inst.envelope.rho_inf = 0.004 + 0.0015 * k as f64;
         inst.envelope.beta = 0.25 - 0.01 * k as f64;
         inst.und = Default::default();
     }
-    let batch = prepare_batch(&instances, &Numerics { horizon_s: 40.0, ..Numerics::default() }, &[]).unwrap();
-    assert!(batch.setup.substeps >= 8, "the test needs sub-stepped stiff steps");
-    let before = ctx.retried_batches.load(std::sync::atomic::Ordering::Relaxed);
+    let batch = prepare_batch(
+        &instances,
+        &Numerics {
+            horizon_s: 40.0,
+            ..Numerics::default()
+        },
+        &[],
+    )
+    .unwrap();
+    assert!(
+        batch.setup.substeps >= 8,
+        "the test needs sub-stepped stiff steps"
+    );
+    let before = ctx
+        .retried_batches
+        .load(std::sync::atomic::Ordering::Relaxed);
     let a = g.run(&batch, Precision::F64, &|_| {}).unwrap();
-    assert_eq!(ctx.retried_batches.load(std::sync::atomic::Ordering::Relaxed), before, "the batch was retried");
+    assert_eq!(
+        ctx.retried_batches
+            .load(std::sync::atomic::Ordering::Relaxed),
+        before,
+        "the batch was retried"
+    );
     let b = Backend::Cpu.run(&batch, Precision::F64, &|_| {}).unwrap();
     for (x, y) in a.metrics.iter().zip(&b.metrics) {
-        assert!(y.first_violation_s.is_none(), "without delay the envelope holds");
+        assert!(
+            y.first_violation_s.is_none(),
+            "without delay the envelope holds"
+        );
         assert_metrics_conform(x, y, "tight envelope");
     }
 }

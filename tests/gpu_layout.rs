@@ -2,11 +2,14 @@
 //! parses and validates in both precisions, its uniform struct matches `StepUniforms` byte for
 //! byte, and the bindings are the ones the host binds.
 
-use flexsweep::gpu::{kernel_source, modal_kernel_source, StepUniforms, KERNEL_NAME, MODAL_KERNEL_NAME};
+use flexsweep::gpu::{
+    kernel_source, modal_kernel_source, StepUniforms, KERNEL_NAME, MODAL_KERNEL_NAME,
+};
 use std::mem::{offset_of, size_of};
 
 fn module(src: &str) -> naga::Module {
-    let m = naga::front::wgsl::parse_str(src).unwrap_or_else(|e| panic!("{}", e.emit_to_string(src)));
+    let m =
+        naga::front::wgsl::parse_str(src).unwrap_or_else(|e| panic!("{}", e.emit_to_string(src)));
     let caps = naga::valid::Capabilities::FLOAT64;
     naga::valid::Validator::new(naga::valid::ValidationFlags::all(), caps)
         .validate(&m)
@@ -42,7 +45,9 @@ fn uniform_matches(src: &str) {
         .find(|(_, v)| v.name.as_deref() == Some("dispatch"))
         .expect("uniform `dispatch`");
     assert_eq!(var.space, naga::AddressSpace::Uniform);
-    let naga::TypeInner::Struct { members, span } = &m.types[var.ty].inner else { panic!("not a struct") };
+    let naga::TypeInner::Struct { members, span } = &m.types[var.ty].inner else {
+        panic!("not a struct")
+    };
     assert_eq!(*span as usize, size_of::<StepUniforms>());
     let rust = [
         ("n_instances", offset_of!(StepUniforms, n_instances)),
@@ -59,15 +64,38 @@ fn uniform_matches(src: &str) {
     for (mem, (name, off)) in members.iter().zip(rust) {
         assert_eq!(mem.name.as_deref(), Some(name));
         assert_eq!(mem.offset as usize, off, "{name}");
-        assert!(matches!(m.types[mem.ty].inner, naga::TypeInner::Scalar(naga::Scalar::U32)), "{name} must be u32");
+        assert!(
+            matches!(
+                m.types[mem.ty].inner,
+                naga::TypeInner::Scalar(naga::Scalar::U32)
+            ),
+            "{name} must be u32"
+        );
     }
 }
 
 #[test]
 fn bindings_are_the_ones_the_host_binds() {
-    const FD: &[&str] = &["0:0:dispatch", "0:1:params", "0:2:uparams", "0:3:state", "0:4:metrics", "0:5:ring", "0:6:traj"];
+    const FD: &[&str] = &[
+        "0:0:dispatch",
+        "0:1:params",
+        "0:2:uparams",
+        "0:3:state",
+        "0:4:metrics",
+        "0:5:ring",
+        "0:6:traj",
+    ];
     // The modal kernel also has the stalling pipeline's resume points (binding 7, u32).
-    const MODAL: &[&str] = &["0:0:dispatch", "0:1:params", "0:2:uparams", "0:3:state", "0:4:metrics", "0:5:ring", "0:6:traj", "0:7:resume"];
+    const MODAL: &[&str] = &[
+        "0:0:dispatch",
+        "0:1:params",
+        "0:2:uparams",
+        "0:3:state",
+        "0:4:metrics",
+        "0:5:ring",
+        "0:6:traj",
+        "0:7:resume",
+    ];
     for (src, width, entry, want_names) in [
         (kernel_source::<f64>(16), 8, KERNEL_NAME, FD),
         (kernel_source::<f32>(16), 4, KERNEL_NAME, FD),
@@ -80,15 +108,24 @@ fn bindings_are_the_ones_the_host_binds() {
             if let Some(b) = &v.binding {
                 found.push((b.group, b.binding, v.name.clone().unwrap()));
                 if b.binding > 0 {
-                    let naga::TypeInner::Array { base, stride, .. } = m.types[v.ty].inner else { panic!("{:?} not an array", v.name) };
-                    let want = if matches!(v.name.as_deref(), Some("uparams" | "resume")) { 4 } else { width };
+                    let naga::TypeInner::Array { base, stride, .. } = m.types[v.ty].inner else {
+                        panic!("{:?} not an array", v.name)
+                    };
+                    let want = if matches!(v.name.as_deref(), Some("uparams" | "resume")) {
+                        4
+                    } else {
+                        width
+                    };
                     assert_eq!(stride, want, "{:?}", v.name);
                     let _ = base;
                 }
             }
         }
         found.sort();
-        let names: Vec<_> = found.iter().map(|(g, b, n)| format!("{g}:{b}:{n}")).collect();
+        let names: Vec<_> = found
+            .iter()
+            .map(|(g, b, n)| format!("{g}:{b}:{n}"))
+            .collect();
         assert_eq!(names, want_names);
         assert!(m.entry_points.iter().any(|e| e.name == entry));
     }

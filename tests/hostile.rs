@@ -4,8 +4,14 @@
 use std::process::Command;
 
 fn flexsweep(args: &[&str]) -> (Option<i32>, String) {
-    let o = Command::new(env!("CARGO_BIN_EXE_flexsweep")).args(args).output().unwrap();
-    (o.status.code(), String::from_utf8_lossy(&o.stderr).to_string())
+    let o = Command::new(env!("CARGO_BIN_EXE_flexsweep"))
+        .args(args)
+        .output()
+        .unwrap();
+    (
+        o.status.code(),
+        String::from_utf8_lossy(&o.stderr).to_string(),
+    )
 }
 
 #[test]
@@ -17,20 +23,71 @@ fn out_of_range_plants_and_budgets_are_refused_by_name() {
         (vec!["modes", "--elements", "0"], "--elements 0"),
         (vec!["modes", "--elements", "100000"], "--elements 100000"),
         (vec!["modes", "--l", "1e300"], "`plant.l` = 1e300"),
-        (vec!["simulate", "--horizon", "1", "--l", "1e300", "--out", o], "`plant.l` = 1e300"),
-        (vec!["simulate", "--horizon", "1", "--l", "1e-300", "--out", o], "`plant.l` = 1e-300"),
-        (vec!["simulate", "--horizon", "1", "--r", "1e300", "--out", o], "`plant.r`"),
-        (vec!["simulate", "--horizon", "1", "--rho-m", "1e300", "--out", o], "`plant.rho_m`"),
-        (vec!["simulate", "--horizon", "1", "--rho-m", "1e-300", "--tier", "kernel", "--out", o], "`plant.rho_m`"),
-        (vec!["simulate", "--horizon", "1", "--ei", "1e300", "--out", o], "`plant.ei`"),
-        (vec!["simulate", "--horizon", "1e9", "--out", o], "`numerics.horizon_s`"),
-        (vec!["simulate", "--horizon", "1", "--dt", "10", "--out", o], "`numerics.dt` = 10: must not exceed numerics.horizon_s"),
-        (vec!["simulate", "--horizon", "5", "--k2", "1e300", "--out", o], "`law.k2`"),
-        (vec!["simulate", "--horizon", "5", "--noise-sine-amp", "1e300", "--out", o], "`und.noise_sine_amp`"),
+        (
+            vec!["simulate", "--horizon", "1", "--l", "1e300", "--out", o],
+            "`plant.l` = 1e300",
+        ),
+        (
+            vec!["simulate", "--horizon", "1", "--l", "1e-300", "--out", o],
+            "`plant.l` = 1e-300",
+        ),
+        (
+            vec!["simulate", "--horizon", "1", "--r", "1e300", "--out", o],
+            "`plant.r`",
+        ),
+        (
+            vec!["simulate", "--horizon", "1", "--rho-m", "1e300", "--out", o],
+            "`plant.rho_m`",
+        ),
+        (
+            vec![
+                "simulate",
+                "--horizon",
+                "1",
+                "--rho-m",
+                "1e-300",
+                "--tier",
+                "kernel",
+                "--out",
+                o,
+            ],
+            "`plant.rho_m`",
+        ),
+        (
+            vec!["simulate", "--horizon", "1", "--ei", "1e300", "--out", o],
+            "`plant.ei`",
+        ),
+        (
+            vec!["simulate", "--horizon", "1e9", "--out", o],
+            "`numerics.horizon_s`",
+        ),
+        (
+            vec!["simulate", "--horizon", "1", "--dt", "10", "--out", o],
+            "`numerics.dt` = 10: must not exceed numerics.horizon_s",
+        ),
+        (
+            vec!["simulate", "--horizon", "5", "--k2", "1e300", "--out", o],
+            "`law.k2`",
+        ),
+        (
+            vec![
+                "simulate",
+                "--horizon",
+                "5",
+                "--noise-sine-amp",
+                "1e300",
+                "--out",
+                o,
+            ],
+            "`und.noise_sine_amp`",
+        ),
     ] {
         let (code, err) = flexsweep(&args);
         assert_eq!(code, Some(1), "{args:?}: {err}");
-        assert!(err.starts_with("error: ") && err.contains(names), "{args:?}: {err}");
+        assert!(
+            err.starts_with("error: ") && err.contains(names),
+            "{args:?}: {err}"
+        );
     }
 }
 
@@ -38,13 +95,31 @@ fn out_of_range_plants_and_budgets_are_refused_by_name() {
 fn sweep_file_messages_say_what_is_wrong() {
     let d = tempfile::tempdir().unwrap();
     for (text, want) in [
-        ("[sweep]\nseed = 4294967297\n", ":2: key `sweep.seed`: expected an integer in 0..=4294967295"),
-        ("[base]\ncase = 1.0\n", "expected 1 or 2 (the paper's gain cases), found 1.0"),
-        ("[base]\n\"law.kp\" = 5.0\n", "`law.kp` is a gain of the PID law, but this instance uses `ppc`"),
-        ("[axes]\n\"law.k1\" = { linspace = [5.0, 40.0, 1] }\n", "would drop the stop"),
-        ("[numerics]\nhorizon_s = 1e9\n", ":2: key `numerics.horizon_s`"),
+        (
+            "[sweep]\nseed = 4294967297\n",
+            ":2: key `sweep.seed`: expected an integer in 0..=4294967295",
+        ),
+        (
+            "[base]\ncase = 1.0\n",
+            "expected 1 or 2 (the paper's gain cases), found 1.0",
+        ),
+        (
+            "[base]\n\"law.kp\" = 5.0\n",
+            "`law.kp` is a gain of the PID law, but this instance uses `ppc`",
+        ),
+        (
+            "[axes]\n\"law.k1\" = { linspace = [5.0, 40.0, 1] }\n",
+            "would drop the stop",
+        ),
+        (
+            "[numerics]\nhorizon_s = 1e9\n",
+            ":2: key `numerics.horizon_s`",
+        ),
         // Out-of-range values are shown as written, not as 300 digits.
-        ("[base]\n\"law.k2\" = 1e300\n", "instance 0: law.k2 = 1e300 must be in"),
+        (
+            "[base]\n\"law.k2\" = 1e300\n",
+            "instance 0: law.k2 = 1e300 must be in",
+        ),
     ] {
         let f = d.path().join("s.toml");
         std::fs::write(&f, text).unwrap();
@@ -60,13 +135,27 @@ fn instance_csv_errors_name_the_line_and_refuse_repeated_columns() {
     let d = tempfile::tempdir().unwrap();
     std::fs::write(d.path().join("s.toml"), "[instances]\ncsv = \"i.csv\"\n").unwrap();
     for (csv, want) in [
-        ("plant.l,plant.l\n5.0,5.1\n", "i.csv:1: key `plant.l`: column `plant.l` appears twice"),
-        ("plant.l\n5.0\n\n5.5\nx\n", "i.csv:5: key `plant.l`: expected a number, found `x`"),
-        ("plant.l\r\n5.0\r\n\r\n\r\nx\r\n", "i.csv:5: key `plant.l`: expected a number"),
-        ("plant.l\n5.0\n\n\n5.5,3\n", "i.csv:5: 2 fields, but the header has 1"),
+        (
+            "plant.l,plant.l\n5.0,5.1\n",
+            "i.csv:1: key `plant.l`: column `plant.l` appears twice",
+        ),
+        (
+            "plant.l\n5.0\n\n5.5\nx\n",
+            "i.csv:5: key `plant.l`: expected a number, found `x`",
+        ),
+        (
+            "plant.l\r\n5.0\r\n\r\n\r\nx\r\n",
+            "i.csv:5: key `plant.l`: expected a number",
+        ),
+        (
+            "plant.l\n5.0\n\n\n5.5,3\n",
+            "i.csv:5: 2 fields, but the header has 1",
+        ),
     ] {
         std::fs::write(d.path().join("i.csv"), csv).unwrap();
-        let err = flexsweep::sweep::load(&d.path().join("s.toml")).unwrap_err().to_string();
+        let err = flexsweep::sweep::load(&d.path().join("s.toml"))
+            .unwrap_err()
+            .to_string();
         assert!(err.contains(want), "{csv:?}: {err}");
     }
 }
@@ -78,18 +167,65 @@ fn a_diverged_trajectory_ends_at_its_last_sample() {
     let out = d.path().join("div");
     // A stiff PID loop behind a long delay grows without bound (the conformance set's diverging kind).
     let st = Command::new(env!("CARGO_BIN_EXE_flexsweep"))
-        .args(["simulate", "--tier", "kernel", "--backend", "cpu", "--law", "pid", "--kp", "100000", "--kd", "0", "--ki", "0", "--torque-delay-s", "0.3", "--horizon", "20", "--out", out.to_str().unwrap()])
+        .args([
+            "simulate",
+            "--tier",
+            "kernel",
+            "--backend",
+            "cpu",
+            "--law",
+            "pid",
+            "--kp",
+            "100000",
+            "--kd",
+            "0",
+            "--ki",
+            "0",
+            "--torque-delay-s",
+            "0.3",
+            "--horizon",
+            "20",
+            "--out",
+            out.to_str().unwrap(),
+        ])
         .output()
         .unwrap();
-    assert!(st.status.success(), "{}", String::from_utf8_lossy(&st.stderr));
+    assert!(
+        st.status.success(),
+        "{}",
+        String::from_utf8_lossy(&st.stderr)
+    );
     let m = std::fs::read_to_string(out.join("metrics.csv")).unwrap();
-    let (h, r) = { let mut l = m.lines(); (l.next().unwrap().split(',').collect::<Vec<_>>(), l.next().unwrap().split(',').collect::<Vec<_>>()) };
-    assert_eq!(r[h.iter().position(|x| *x == "diverged").unwrap()], "1", "{m}");
-    let at: f64 = r[h.iter().position(|x| *x == "diverged_at_s").unwrap()].parse().unwrap();
+    let (h, r) = {
+        let mut l = m.lines();
+        (
+            l.next().unwrap().split(',').collect::<Vec<_>>(),
+            l.next().unwrap().split(',').collect::<Vec<_>>(),
+        )
+    };
+    assert_eq!(
+        r[h.iter().position(|x| *x == "diverged").unwrap()],
+        "1",
+        "{m}"
+    );
+    let at: f64 = r[h.iter().position(|x| *x == "diverged_at_s").unwrap()]
+        .parse()
+        .unwrap();
     let t = std::fs::read_to_string(out.join("trajectory.csv")).unwrap();
-    let times: Vec<f64> = t.lines().skip(1).map(|l| l.split(',').next().unwrap().parse().unwrap()).collect();
-    assert!(times.len() > 1 && times.windows(2).all(|w| w[1] > w[0]), "times increase to the end");
-    assert!(*times.last().unwrap() <= at + 1e-9 && *times.last().unwrap() < 20.0, "ends by the divergence at {at} s: {:?}", times.last());
+    let times: Vec<f64> = t
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').next().unwrap().parse().unwrap())
+        .collect();
+    assert!(
+        times.len() > 1 && times.windows(2).all(|w| w[1] > w[0]),
+        "times increase to the end"
+    );
+    assert!(
+        *times.last().unwrap() <= at + 1e-9 && *times.last().unwrap() < 20.0,
+        "ends by the divergence at {at} s: {:?}",
+        times.last()
+    );
 }
 
 /// Gains at the accepted maximum in f32: every metric cell is a finite number or empty (an
@@ -100,14 +236,37 @@ fn extreme_gains_in_f32_give_finite_metrics() {
     for (k1, k2) in [("1e12", "1e12"), ("1e12", "0.1")] {
         let out = d.path().join(format!("g{k1}-{k2}"));
         let st = Command::new(env!("CARGO_BIN_EXE_flexsweep"))
-            .args(["simulate", "--tier", "kernel", "--backend", "cpu", "--precision", "f32", "--k1", k1, "--k2", k2, "--horizon", "10", "--out", out.to_str().unwrap()])
+            .args([
+                "simulate",
+                "--tier",
+                "kernel",
+                "--backend",
+                "cpu",
+                "--precision",
+                "f32",
+                "--k1",
+                k1,
+                "--k2",
+                k2,
+                "--horizon",
+                "10",
+                "--out",
+                out.to_str().unwrap(),
+            ])
             .output()
             .unwrap();
-        assert!(st.status.success(), "{}", String::from_utf8_lossy(&st.stderr));
+        assert!(
+            st.status.success(),
+            "{}",
+            String::from_utf8_lossy(&st.stderr)
+        );
         let m = std::fs::read_to_string(out.join("metrics.csv")).unwrap();
         let row = m.lines().nth(1).unwrap();
         for cell in row.split(',').take(17) {
-            assert!(cell.is_empty() || cell.parse::<f64>().is_ok_and(f64::is_finite), "k1 {k1}, k2 {k2}: cell `{cell}` in {row}");
+            assert!(
+                cell.is_empty() || cell.parse::<f64>().is_ok_and(f64::is_finite),
+                "k1 {k1}, k2 {k2}: cell `{cell}` in {row}"
+            );
         }
     }
 }
@@ -133,5 +292,8 @@ fn huge_expansions_are_refused_before_allocation() {
     let f = d.path().join("s.toml");
     std::fs::write(&f, "[search]\npopulation = 100000\n[gains]\n\"law.k1\" = [5.0, 60.0]\n[uncertainty]\nsamples = 1000000\n\"plant.l\" = { uniform = [4.0, 6.0] }\n").unwrap();
     let err = flexsweep::search::load_search(&f).unwrap_err().to_string();
-    assert!(err.contains("key `search.population`") && err.contains("at most 10000000"), "{err}");
+    assert!(
+        err.contains("key `search.population`") && err.contains("at most 10000000"),
+        "{err}"
+    );
 }

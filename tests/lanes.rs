@@ -25,7 +25,12 @@ fn tight_instances(n: usize, seed: u64) -> Vec<Instance> {
             inst.plant.ei *= rng.uniform(0.8, 1.2);
             inst.envelope.rho_inf = rng.uniform(0.004, 0.02);
             inst.envelope.beta = rng.uniform(0.08, 0.25);
-            inst.law = Law::Ppc(PpcGains { k1: rng.uniform(10.0, 40.0), k2: rng.uniform(0.05, 0.3), k3: rng.uniform(150.0, 500.0), k4: rng.uniform(0.3, 3.0) });
+            inst.law = Law::Ppc(PpcGains {
+                k1: rng.uniform(10.0, 40.0),
+                k2: rng.uniform(0.05, 0.3),
+                k3: rng.uniform(150.0, 500.0),
+                k4: rng.uniform(0.3, 3.0),
+            });
             inst
         })
         .collect()
@@ -35,7 +40,10 @@ fn assert_identical(name: &str, a: &BatchResult, b: &BatchResult) {
     assert_eq!(a.raw_metrics.len(), b.raw_metrics.len());
     for (i, (x, y)) in a.raw_metrics.iter().zip(&b.raw_metrics).enumerate() {
         for (k, (p, q)) in x.iter().zip(y).enumerate() {
-            assert!(p.to_bits() == q.to_bits(), "{name}: instance {i}, metric slot {k}: lanes {q:e} vs mirror {p:e}");
+            assert!(
+                p.to_bits() == q.to_bits(),
+                "{name}: instance {i}, metric slot {k}: lanes {q:e} vs mirror {p:e}"
+            );
         }
     }
     assert_eq!(a.trajectories.len(), b.trajectories.len());
@@ -43,17 +51,44 @@ fn assert_identical(name: &str, a: &BatchResult, b: &BatchResult) {
         assert_eq!(x.len(), y.len());
         for (r, (p, q)) in x.iter().zip(y).enumerate() {
             for c in 0..8 {
-                assert!(p[c].to_bits() == q[c].to_bits(), "{name}: trajectory {s}, row {r}, column {c}: lanes {:e} vs mirror {:e}", q[c], p[c]);
+                assert!(
+                    p[c].to_bits() == q[c].to_bits(),
+                    "{name}: trajectory {s}, row {r}, column {c}: lanes {:e} vs mirror {:e}",
+                    q[c],
+                    p[c]
+                );
             }
         }
     }
 }
 
 /// The lane engine (`lanes`, the CPU backend) against the scalar mirror in precision `p`.
-fn check(lanes: &Backend, p: Precision, name: &str, insts: &[Instance], horizon: f64, capture: &[usize]) {
-    assert!(matches!(lanes, Backend::Cpu), "the lanes are the CPU backend");
-    let rows: Vec<(u32, Instance)> = insts.iter().enumerate().map(|(i, x)| (i as u32, *x)).collect();
-    let batch = prepare_batch(&rows, &Numerics { horizon_s: horizon, ..Numerics::default() }, capture).unwrap();
+fn check(
+    lanes: &Backend,
+    p: Precision,
+    name: &str,
+    insts: &[Instance],
+    horizon: f64,
+    capture: &[usize],
+) {
+    assert!(
+        matches!(lanes, Backend::Cpu),
+        "the lanes are the CPU backend"
+    );
+    let rows: Vec<(u32, Instance)> = insts
+        .iter()
+        .enumerate()
+        .map(|(i, x)| (i as u32, *x))
+        .collect();
+    let batch = prepare_batch(
+        &rows,
+        &Numerics {
+            horizon_s: horizon,
+            ..Numerics::default()
+        },
+        capture,
+    )
+    .unwrap();
     let mirror = Backend::CpuMirror.run(&batch, p, &|_| {}).unwrap();
     let lanes = lanes.run(&batch, p, &|_| {}).unwrap();
     assert_identical(&format!("{name}, {}", p.name()), &mirror, &lanes);

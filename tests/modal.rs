@@ -14,13 +14,23 @@ use flexsweep::engine::{simulate_kernel, Backend, Precision};
 use flexsweep::metrics::Metrics;
 use flexsweep::params::*;
 use flexsweep::sampling::SplitMix64;
-use flexsweep::scheme::modal::modes::{deflection_shapes, elastic_frequencies, modes, modes_for_target, truncation_tail};
+use flexsweep::scheme::modal::modes::{
+    deflection_shapes, elastic_frequencies, modes, modes_for_target, truncation_tail,
+};
 use flexsweep::scheme::prepare_batch;
-use flexsweep::truth::{analytic_frequencies, clamped_free_frequencies, simulate_truth, TruthOptions};
+use flexsweep::truth::{
+    analytic_frequencies, clamped_free_frequencies, simulate_truth, TruthOptions,
+};
 
 fn random_plant(rng: &mut SplitMix64) -> Plant {
     let t = Plant::table1();
-    Plant { l: t.l * rng.uniform(0.8, 1.2), r: t.r * rng.uniform(0.8, 1.2), ei: t.ei * rng.uniform(0.8, 1.2), rho_m: t.rho_m * rng.uniform(0.8, 1.2), ih: t.ih * rng.uniform(0.8, 1.2) }
+    Plant {
+        l: t.l * rng.uniform(0.8, 1.2),
+        r: t.r * rng.uniform(0.8, 1.2),
+        ei: t.ei * rng.uniform(0.8, 1.2),
+        rho_m: t.rho_m * rng.uniform(0.8, 1.2),
+        ih: t.ih * rng.uniform(0.8, 1.2),
+    }
 }
 
 /// The kernel's roots (its own well-scaled determinant, Illinois in clamped-free brackets) against
@@ -35,19 +45,40 @@ fn modal_frequencies_solve_the_frequency_equation() {
         let a = analytic_frequencies(pl, 10);
         let m = elastic_frequencies(pl, 10);
         for (k, (x, y)) in a.iter().zip(&m).enumerate() {
-            assert!((x - y).abs() <= 1e-10 * x, "{pl:?} mode {}: truth {x} kernel {y}", k + 1);
+            assert!(
+                (x - y).abs() <= 1e-10 * x,
+                "{pl:?} mode {}: truth {x} kernel {y}",
+                k + 1
+            );
         }
     }
     // Ih -> inf: the clamped-free beam; Ih = 0, r = 0: the pinned-free beam, beta l = 3.9266, 7.0686, 10.2102.
-    let huge = Plant { ih: 1e14, ..Plant::table1() };
-    for (x, y) in clamped_free_frequencies(&huge, 6).iter().zip(elastic_frequencies(&huge, 6)) {
+    let huge = Plant {
+        ih: 1e14,
+        ..Plant::table1()
+    };
+    for (x, y) in clamped_free_frequencies(&huge, 6)
+        .iter()
+        .zip(elastic_frequencies(&huge, 6))
+    {
         assert!((x - y).abs() <= 1e-9 * x, "hub-clamped limit: {x} vs {y}");
     }
-    let pf = Plant { ih: 0.0, r: 0.0, ..Plant::table1() };
+    let pf = Plant {
+        ih: 0.0,
+        r: 0.0,
+        ..Plant::table1()
+    };
     let scale = (pf.ei / (pf.rho_m * pf.l.powi(4))).sqrt();
-    for (bl, w) in [3.926602, 7.068583, 10.210176].iter().zip(elastic_frequencies(&pf, 3)) {
+    for (bl, w) in [3.926602, 7.068583, 10.210176]
+        .iter()
+        .zip(elastic_frequencies(&pf, 3))
+    {
         // The literature's values carry 7 digits.
-        assert!((bl * bl * scale - w).abs() <= 2e-6 * w, "pinned-free: {} vs {w}", bl * bl * scale);
+        assert!(
+            (bl * bl * scale - w).abs() <= 2e-6 * w,
+            "pinned-free: {} vs {w}",
+            bl * bl * scale
+        );
     }
 }
 
@@ -58,7 +89,11 @@ fn modal_frequencies_solve_the_frequency_equation() {
 #[test]
 fn modes_are_mass_orthonormal() {
     let mut rng = SplitMix64::new(9);
-    for pl in [Plant::table1(), random_plant(&mut rng), random_plant(&mut rng)] {
+    for pl in [
+        Plant::table1(),
+        random_plant(&mut rng),
+        random_plant(&mut rng),
+    ] {
         let count = 8;
         let ms = modes(&pl, count);
         let n = 4000;
@@ -70,7 +105,13 @@ fn modes_are_mass_orthonormal() {
             for b in 0..=a {
                 let mut integral = 0.0;
                 for j in 0..=n {
-                    let c = if j == 0 || j == n { 1.0 } else if j % 2 == 1 { 4.0 } else { 2.0 };
+                    let c = if j == 0 || j == n {
+                        1.0
+                    } else if j % 2 == 1 {
+                        4.0
+                    } else {
+                        2.0
+                    };
                     integral += c * z(a, j) * z(b, j);
                 }
                 integral *= pl.l / n as f64 / 3.0;
@@ -94,11 +135,19 @@ fn automatic_mode_count_meets_its_target() {
     assert!(tail.windows(2).all(|w| w[1] < w[0]));
     let target = flexsweep::scheme::modal::MODE_TRUNCATION_TARGET;
     let m = modes_for_target(&Plant::table1(), target);
-    assert!(tail[m] <= target && tail[m - 1] > target, "m = {m}, tail {tail:?}");
+    assert!(
+        tail[m] <= target && tail[m - 1] > target,
+        "m = {m}, tail {tail:?}"
+    );
 }
 
 fn paper_num(horizon: f64, dt: f64) -> Numerics {
-    Numerics { horizon_s: horizon, dt: Some(dt), modes: Some(5), ..Numerics::default() }
+    Numerics {
+        horizon_s: horizon,
+        dt: Some(dt),
+        modes: Some(5),
+        ..Numerics::default()
+    }
 }
 
 /// Second order in the step where the law is smooth (Case 1 and PID Case 2, 40 s): successive
@@ -106,14 +155,29 @@ fn paper_num(horizon: f64, dt: f64) -> Numerics {
 /// docs/convergence.md); asserted in [3, 5.5] (an order between 1.6 and 2.5).
 #[test]
 fn modal_scheme_is_second_order_in_time() {
-    for inst in [Instance::paper(1, "ppc", false).unwrap(), Instance::paper(2, "pid", false).unwrap()] {
-        let runs: Vec<Metrics> = [0.08, 0.04, 0.02, 0.01].iter().map(|&dt| simulate_kernel(&inst, &paper_num(40.0, dt), "cpu", "f64").unwrap().0).collect();
+    for inst in [
+        Instance::paper(1, "ppc", false).unwrap(),
+        Instance::paper(2, "pid", false).unwrap(),
+    ] {
+        let runs: Vec<Metrics> = [0.08, 0.04, 0.02, 0.01]
+            .iter()
+            .map(|&dt| {
+                simulate_kernel(&inst, &paper_num(40.0, dt), "cpu", "f64")
+                    .unwrap()
+                    .0
+            })
+            .collect();
         for name in ["theta_max_rad", "e_final_rad", "effort_tau_n2m2s"] {
             let v: Vec<f64> = runs.iter().map(|m| m.value(name).unwrap()).collect();
             let d1 = (v[0] - v[1]).abs();
             let d2 = (v[1] - v[2]).abs();
             let d3 = (v[2] - v[3]).abs();
-            eprintln!("{} {name}: differences {d1:.3e} {d2:.3e} {d3:.3e}, ratios {:.2} {:.2}", inst.law.name(), d1 / d2, d2 / d3);
+            eprintln!(
+                "{} {name}: differences {d1:.3e} {d2:.3e} {d3:.3e}, ratios {:.2} {:.2}",
+                inst.law.name(),
+                d1 / d2,
+                d2 / d3
+            );
             for r in [d1 / d2, d2 / d3] {
                 assert!((3.0..=5.5).contains(&r), "{name}: ratio {r}");
             }
@@ -125,25 +189,63 @@ fn random_instance(rng: &mut SplitMix64, tight: bool) -> Instance {
     let plant = random_plant(rng);
     let ppc = tight || rng.chance(0.5);
     let law = if ppc {
-        Law::Ppc(PpcGains { k1: rng.uniform(10.0, 40.0), k2: rng.uniform(0.05, 0.3), k3: rng.uniform(150.0, 500.0), k4: rng.uniform(0.3, 3.0) })
+        Law::Ppc(PpcGains {
+            k1: rng.uniform(10.0, 40.0),
+            k2: rng.uniform(0.05, 0.3),
+            k3: rng.uniform(150.0, 500.0),
+            k4: rng.uniform(0.3, 3.0),
+        })
     } else {
-        Law::Pid(PidGains { kp: rng.uniform(15.0, 40.0), kd: rng.uniform(80.0, 800.0), ki: rng.uniform(0.2, 1.5) })
+        Law::Pid(PidGains {
+            kp: rng.uniform(15.0, 40.0),
+            kd: rng.uniform(80.0, 800.0),
+            ki: rng.uniform(0.2, 1.5),
+        })
     };
-    let (rho_inf, beta) = if tight { (rng.uniform(0.004, 0.02), rng.uniform(0.08, 0.25)) } else { (rng.uniform(0.01, 0.05), rng.uniform(0.02, 0.08)) };
+    let (rho_inf, beta) = if tight {
+        (rng.uniform(0.004, 0.02), rng.uniform(0.08, 0.25))
+    } else {
+        (rng.uniform(0.01, 0.05), rng.uniform(0.02, 0.08))
+    };
     let mut und = Und::default();
     if !tight && rng.chance(0.5) {
         und.noise.sine_amp = rng.uniform(0.0, 0.002);
         und.noise.sine_freq = rng.uniform(0.05, 0.5);
         und.noise.random_std = rng.uniform(0.0, 0.001);
-        und.torque_delay_s = if rng.chance(0.5) { 0.1 } else { rng.uniform(0.02, 0.15) };
+        und.torque_delay_s = if rng.chance(0.5) {
+            0.1
+        } else {
+            rng.uniform(0.02, 0.15)
+        };
     }
-    Instance { plant, envelope: Envelope { rho_0: 0.6, rho_inf, beta, theta_d: 0.5 }, law, und }
+    Instance {
+        plant,
+        envelope: Envelope {
+            rho_0: 0.6,
+            rho_inf,
+            beta,
+            theta_d: 0.5,
+        },
+        law,
+        und,
+    }
 }
 
 fn kernel_batch(insts: &[Instance], horizon: f64) -> Vec<Metrics> {
     let rows: Vec<(u32, Instance)> = insts.iter().map(|i| (0, *i)).collect();
-    let batch = prepare_batch(&rows, &Numerics { horizon_s: horizon, ..Numerics::default() }, &[]).unwrap();
-    Backend::Cpu.run(&batch, Precision::F64, &|_| {}).unwrap().metrics
+    let batch = prepare_batch(
+        &rows,
+        &Numerics {
+            horizon_s: horizon,
+            ..Numerics::default()
+        },
+        &[],
+    )
+    .unwrap();
+    Backend::Cpu
+        .run(&batch, Precision::F64, &|_| {})
+        .unwrap()
+        .metrics
 }
 
 /// Random instances like the sweeps' (plants +-20 %, random gains, rho_inf 0.01-0.05, beta
@@ -158,26 +260,64 @@ fn kernel_batch(insts: &[Instance], horizon: f64) -> Vec<Metrics> {
 fn default_kernel_matches_the_truth_tier_on_random_instances() {
     let mut rng = SplitMix64::new(42);
     let insts: Vec<Instance> = (0..14).map(|_| random_instance(&mut rng, false)).collect();
-    let opts = TruthOptions { elements: 16, ..Default::default() };
-    let truth: Vec<Metrics> = insts.iter().map(|i| simulate_truth(i, &Numerics { horizon_s: 40.0, ..Numerics::default() }, &opts, 0).unwrap().metrics).collect();
+    let opts = TruthOptions {
+        elements: 16,
+        ..Default::default()
+    };
+    let truth: Vec<Metrics> = insts
+        .iter()
+        .map(|i| {
+            simulate_truth(
+                i,
+                &Numerics {
+                    horizon_s: 40.0,
+                    ..Numerics::default()
+                },
+                &opts,
+                0,
+            )
+            .unwrap()
+            .metrics
+        })
+        .collect();
     let kernel = kernel_batch(&insts, 40.0);
     for (k, (t, m)) in truth.iter().zip(&kernel).enumerate() {
         let rel = |name: &str| {
             let a = t.value(name).unwrap();
             ((m.value(name).unwrap() - a) / a).abs()
         };
-        assert!(rel("max_e_over_rho") < 0.75e-3, "instance {k}: max_e_over_rho {}", rel("max_e_over_rho"));
-        assert!(rel("theta_max_rad") < 0.75e-3, "instance {k}: theta_max {}", rel("theta_max_rad"));
+        assert!(
+            rel("max_e_over_rho") < 0.75e-3,
+            "instance {k}: max_e_over_rho {}",
+            rel("max_e_over_rho")
+        );
+        assert!(
+            rel("theta_max_rad") < 0.75e-3,
+            "instance {k}: theta_max {}",
+            rel("theta_max_rad")
+        );
         for tip in ["tip_min_m", "tip_max_m"] {
             if t.value(tip).unwrap().abs() > 1e-3 {
                 assert!(rel(tip) < 1.5e-3, "instance {k}: {tip} {}", rel(tip));
             }
         }
-        assert_eq!(t.first_violation_s.is_some(), m.first_violation_s.is_some(), "instance {k}: verdicts differ");
+        assert_eq!(
+            t.first_violation_s.is_some(),
+            m.first_violation_s.is_some(),
+            "instance {k}: verdicts differ"
+        );
         if let (Some(a), Some(b)) = (t.first_violation_s, m.first_violation_s) {
-            assert!((a - b).abs() < 0.045, "instance {k}: first violation {a} vs {b}");
+            assert!(
+                (a - b).abs() < 0.045,
+                "instance {k}: first violation {a} vs {b}"
+            );
         }
-        assert!((t.settling_time_s - m.settling_time_s).abs() < 0.15, "instance {k}: settling {} vs {}", t.settling_time_s, m.settling_time_s);
+        assert!(
+            (t.settling_time_s - m.settling_time_s).abs() < 0.15,
+            "instance {k}: settling {} vs {}",
+            t.settling_time_s,
+            m.settling_time_s
+        );
     }
 }
 
@@ -192,13 +332,34 @@ fn tight_envelopes_never_leave_and_match_the_truth_peak() {
     let kernel = kernel_batch(&insts, 40.0);
     let mut close = 0;
     for (k, (inst, m)) in insts.iter().zip(&kernel).enumerate() {
-        assert!(m.inside_envelope() && m.clamped_steps == 0, "instance {k} left: {m:?}");
+        assert!(
+            m.inside_envelope() && m.clamped_steps == 0,
+            "instance {k} left: {m:?}"
+        );
         close += (m.max_e_over_rho > 0.99) as usize;
-        let t = simulate_truth(inst, &Numerics { horizon_s: 40.0, ..Numerics::default() }, &TruthOptions::default(), 0).unwrap().metrics;
+        let t = simulate_truth(
+            inst,
+            &Numerics {
+                horizon_s: 40.0,
+                ..Numerics::default()
+            },
+            &TruthOptions::default(),
+            0,
+        )
+        .unwrap()
+        .metrics;
         let rel = ((m.max_e_over_rho - t.max_e_over_rho) / t.max_e_over_rho).abs();
-        assert!(rel < 1.5e-3, "instance {k}: max |e|/rho {} vs truth {} ({rel:.2e})", m.max_e_over_rho, t.max_e_over_rho);
+        assert!(
+            rel < 1.5e-3,
+            "instance {k}: max |e|/rho {} vs truth {} ({rel:.2e})",
+            m.max_e_over_rho,
+            t.max_e_over_rho
+        );
     }
-    assert!(close >= 3, "the set must press against the barrier ({close} of 10 above 0.99)");
+    assert!(
+        close >= 3,
+        "the set must press against the barrier ({close} of 10 above 0.99)"
+    );
 }
 
 stamp! {
@@ -231,7 +392,11 @@ stamp! {
 fn path_classes_partition_a_mixed_batch() {
     use flexsweep::scheme::modal::layout::PathClass;
     let instances = flexsweep::bench::bench_instances(12);
-    let numerics = Numerics { horizon_s: 1.0, scheme: KernelScheme::Modal, ..Numerics::default() };
+    let numerics = Numerics {
+        horizon_s: 1.0,
+        scheme: KernelScheme::Modal,
+        ..Numerics::default()
+    };
     let batch = flexsweep::scheme::prepare_batch(&instances, &numerics, &[1, 4, 7]).unwrap();
     let classes = batch.path_classes();
     // Every other bench instance has the paper's noise and delay: two classes.
@@ -241,17 +406,27 @@ fn path_classes_partition_a_mixed_batch() {
     for (class, rows) in &classes {
         for &i in rows {
             seen[i] += 1;
-            let own = PathClass::of(&batch.params[i * pw..(i + 1) * pw], &batch.uparams[i * uw..(i + 1) * uw]);
+            let own = PathClass::of(
+                &batch.params[i * pw..(i + 1) * pw],
+                &batch.uparams[i * uw..(i + 1) * uw],
+            );
             assert_eq!(Some(own), *class);
         }
         let (sub, slots) = batch.select(rows);
         assert_eq!(sub.len(), rows.len());
         for (k, &i) in rows.iter().enumerate() {
-            assert_eq!(sub.params[k * pw..(k + 1) * pw], batch.params[i * pw..(i + 1) * pw]);
+            assert_eq!(
+                sub.params[k * pw..(k + 1) * pw],
+                batch.params[i * pw..(i + 1) * pw]
+            );
             assert_eq!(sub.theta_d[k], batch.theta_d[i]);
         }
         // Captured positions 1, 4, 7 had slots 0, 1, 2: odd 1 and 7 (slots 0, 2) in one class, 4 in the other.
-        let want: Vec<usize> = [(1, 0), (4, 1), (7, 2)].iter().filter(|(pos, _)| rows.contains(pos)).map(|&(_, s)| s).collect();
+        let want: Vec<usize> = [(1, 0), (4, 1), (7, 2)]
+            .iter()
+            .filter(|(pos, _)| rows.contains(pos))
+            .map(|&(_, s)| s)
+            .collect();
         assert_eq!(slots, want);
         assert_eq!(sub.traj_count, want.len());
     }

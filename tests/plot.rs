@@ -5,17 +5,27 @@
 mod figcheck;
 
 use figcheck::{assert_png, assert_svg, read_csv};
-use flexsweep::plot::{color, ColorMap, Figure, HeatMap, Histogram, LineChart, Panel, Scale, Series};
+use flexsweep::plot::{
+    color, ColorMap, Figure, HeatMap, Histogram, LineChart, Panel, Scale, Series,
+};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 fn flexsweep(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_flexsweep")).args(args).output().unwrap()
+    Command::new(env!("CARGO_BIN_EXE_flexsweep"))
+        .args(args)
+        .output()
+        .unwrap()
 }
 
 fn ok(args: &[&str]) -> String {
     let o = flexsweep(args);
-    assert!(o.status.success(), "flexsweep {args:?} failed:\n{}\n{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
+    assert!(
+        o.status.success(),
+        "flexsweep {args:?} failed:\n{}\n{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
     String::from_utf8_lossy(&o.stdout).into_owned()
 }
 
@@ -23,7 +33,9 @@ fn ok(args: &[&str]) -> String {
 fn sweep_copy(dir: &Path, src: &str, horizon_s: f64, extra: &str) -> PathBuf {
     let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join(src)).unwrap();
     assert!(text.contains("horizon_s = 200.0"));
-    let text = text.replace("horizon_s = 200.0", &format!("horizon_s = {horizon_s:?}")).replace("[sweep]\n", &format!("[sweep]\n{extra}\n"));
+    let text = text
+        .replace("horizon_s = 200.0", &format!("horizon_s = {horizon_s:?}"))
+        .replace("[sweep]\n", &format!("[sweep]\n{extra}\n"));
     let path = dir.join(Path::new(src).file_name().unwrap());
     std::fs::write(&path, text).unwrap();
     path
@@ -37,10 +49,30 @@ fn s(p: &Path) -> &str {
 fn figure_functions_write_png_and_svg_of_the_stated_size() {
     let tmp = tempfile::tempdir().unwrap();
     let t: Vec<f64> = (0..=400).map(|k| k as f64 * 0.5).collect();
-    let rho: Vec<(f64, f64)> = t.iter().map(|&t| (t, 0.58 * (-0.05 * t).exp() + 0.02)).collect();
-    let e: Vec<(f64, f64)> = t.iter().map(|&t| (t, -0.5 * (-0.06 * t).exp() * (0.1 * t).cos())).collect();
-    let line = LineChart::new("e(t) in ±ρ(t)", "time t (s)", "tracking error e (rad)").with_envelope(&rho).with_series(Series::line("e(t)", e, color::BLUE));
-    let cells: Vec<Vec<Option<f64>>> = (0..3).map(|iy| (0..4).map(|ix| if ix == 3 && iy == 0 { None } else { Some(0.8 + 0.1 * (ix + iy) as f64) }).collect()).collect();
+    let rho: Vec<(f64, f64)> = t
+        .iter()
+        .map(|&t| (t, 0.58 * (-0.05 * t).exp() + 0.02))
+        .collect();
+    let e: Vec<(f64, f64)> = t
+        .iter()
+        .map(|&t| (t, -0.5 * (-0.06 * t).exp() * (0.1 * t).cos()))
+        .collect();
+    let line = LineChart::new("e(t) in ±ρ(t)", "time t (s)", "tracking error e (rad)")
+        .with_envelope(&rho)
+        .with_series(Series::line("e(t)", e, color::BLUE));
+    let cells: Vec<Vec<Option<f64>>> = (0..3)
+        .map(|iy| {
+            (0..4)
+                .map(|ix| {
+                    if ix == 3 && iy == 0 {
+                        None
+                    } else {
+                        Some(0.8 + 0.1 * (ix + iy) as f64)
+                    }
+                })
+                .collect()
+        })
+        .collect();
     let heat = HeatMap {
         title: "a heat map".into(),
         x_label: "k1 (N m/rad)".into(),
@@ -54,69 +86,178 @@ fn figure_functions_write_png_and_svg_of_the_stated_size() {
         color_map: ColorMap::Viridis,
         z_scale: Scale::Linear,
         z_range: None,
-        outline: Some(cells.iter().map(|r| r.iter().map(|v| v.map(|v| v < 1.0).unwrap_or(false)).collect()).collect()),
+        outline: Some(
+            cells
+                .iter()
+                .map(|r| {
+                    r.iter()
+                        .map(|v| v.map(|v| v < 1.0).unwrap_or(false))
+                        .collect()
+                })
+                .collect(),
+        ),
         outline_label: Some("outlined: feasible".into()),
         annotate: true,
         x_ticks: Some(vec![0.5, 1.5, 2.5, 3.5]),
         y_ticks: None,
     };
-    let hist = Histogram::new("a histogram", "max |e|/ρ (–)", (0..200).map(|k| 0.8 + 0.002 * k as f64).collect()).with_marker(1.0, "|e| = ρ");
-    let fig = Figure::grid("three panels", 2, vec![Panel::Line(line), Panel::Heat(heat), Panel::Hist(hist)]);
+    let hist = Histogram::new(
+        "a histogram",
+        "max |e|/ρ (–)",
+        (0..200).map(|k| 0.8 + 0.002 * k as f64).collect(),
+    )
+    .with_marker(1.0, "|e| = ρ");
+    let fig = Figure::grid(
+        "three panels",
+        2,
+        vec![Panel::Line(line), Panel::Heat(heat), Panel::Hist(hist)],
+    );
     assert_eq!(fig.size(), (2 * 760, 2 * 500 + 44));
     let w = fig.save(tmp.path(), "three").unwrap();
     assert_eq!(w.size, fig.size());
     assert_png(&w.png, fig.size());
     // Cell annotations (3 significant digits, "–" for no value), the outline legend, the ticks.
-    assert_svg(&w.svg, fig.size(), 10_000, &["three panels", "±ρ(t)", "0.800", "1.30", "–", "outlined: feasible", "|e| = ρ", "n = 200", "3.5", "k3 (N m s/rad)"]);
+    assert_svg(
+        &w.svg,
+        fig.size(),
+        10_000,
+        &[
+            "three panels",
+            "±ρ(t)",
+            "0.800",
+            "1.30",
+            "–",
+            "outlined: feasible",
+            "|e| = ρ",
+            "n = 200",
+            "3.5",
+            "k3 (N m s/rad)",
+        ],
+    );
     // One panel on its own: the default size.
-    let one = Figure::single(Panel::Line(LineChart::new("empty", "x (m)", "y (m)"))).save(tmp.path(), "empty").unwrap();
+    let one = Figure::single(Panel::Line(LineChart::new("empty", "x (m)", "y (m)")))
+        .save(tmp.path(), "empty")
+        .unwrap();
     assert_png(&one.png, (760, 500));
 }
 
 #[test]
 fn run_plot_draws_a_heat_map_over_the_grid_with_the_feasible_cells_outlined() {
     let tmp = tempfile::tempdir().unwrap();
-    let file = sweep_copy(tmp.path(), "sweeps/gains_k1_k3.toml", 30.0, "trajectories = [0, 47]");
+    let file = sweep_copy(
+        tmp.path(),
+        "sweeps/gains_k1_k3.toml",
+        30.0,
+        "trajectories = [0, 47]",
+    );
     let dir = tmp.path().join("gains");
-    let stdout = ok(&["run", s(&file), "--out", s(&dir), "--backend", "cpu", "--quiet", "--plot"]);
-    assert!(stdout.contains("grid: law.k1 x law.k3 (8 x 6 values)"), "{stdout}");
+    let stdout = ok(&[
+        "run",
+        s(&file),
+        "--out",
+        s(&dir),
+        "--backend",
+        "cpu",
+        "--quiet",
+        "--plot",
+    ]);
+    assert!(
+        stdout.contains("grid: law.k1 x law.k3 (8 x 6 values)"),
+        "{stdout}"
+    );
     let plots = dir.join("plots");
     // The number of feasible cells, from metrics.csv, is the one the figure states.
     let (h, rows) = read_csv(&dir.join("metrics.csv"));
     let c = |n: &str| h.iter().position(|x| x == n).unwrap();
-    let feasible = rows.iter().filter(|r| r[c("first_violation_s")].is_empty() && r[c("diverged")] == "0").count();
+    let feasible = rows
+        .iter()
+        .filter(|r| r[c("first_violation_s")].is_empty() && r[c("diverged")] == "0")
+        .count();
     assert_png(&plots.join("heatmap-max_e_over_rho.png"), (980, 640));
     let svg = assert_svg(
         &plots.join("heatmap-max_e_over_rho.svg"),
         (980, 640),
         20_000,
-        &["k1 (N m/rad)", "k3 (N m s/rad)", "max |e|/ρ (–)", &format!("({feasible} of 48 cells)")],
+        &[
+            "k1 (N m/rad)",
+            "k3 (N m s/rad)",
+            "max |e|/ρ (–)",
+            &format!("({feasible} of 48 cells)"),
+        ],
     );
     // Every cell is drawn with its value (3 significant digits) at the axis values.
     for r in &rows {
         let v: f64 = r[c("max_e_over_rho")].parse().unwrap();
-        let txt = if v < 1.0 { format!("{v:.3}") } else if v < 10.0 { format!("{v:.2}") } else if v < 100.0 { format!("{v:.1}") } else { format!("{v:.0}") };
-        assert!(svg.contains(&format!(">\n{txt}\n<")) || svg.contains(&format!(">{txt}<")), "cell value {txt} not drawn");
+        let txt = if v < 1.0 {
+            format!("{v:.3}")
+        } else if v < 10.0 {
+            format!("{v:.2}")
+        } else if v < 100.0 {
+            format!("{v:.1}")
+        } else {
+            format!("{v:.0}")
+        };
+        assert!(
+            svg.contains(&format!(">\n{txt}\n<")) || svg.contains(&format!(">{txt}<")),
+            "cell value {txt} not drawn"
+        );
     }
     for k1 in ["5", "10", "40"] {
         assert!(svg.contains(&format!("\n{k1}\n")), "tick {k1} missing");
     }
     // The two selected trajectories, each theta, e in its envelope, tip and torque.
     for id in [0, 47] {
-        assert_png(&plots.join(format!("trajectory-instance-{id}.png")), (1520, 1044));
-        assert_svg(&plots.join(format!("trajectory-instance-{id}.svg")), (1520, 1044), 20_000, &["±ρ(t)", "θ_d", "tip deflection w(l, t) (m)", "hub torque τ (N m)", &format!("instance {id}, law ppc")]);
+        assert_png(
+            &plots.join(format!("trajectory-instance-{id}.png")),
+            (1520, 1044),
+        );
+        assert_svg(
+            &plots.join(format!("trajectory-instance-{id}.svg")),
+            (1520, 1044),
+            20_000,
+            &[
+                "±ρ(t)",
+                "θ_d",
+                "tip deflection w(l, t) (m)",
+                "hub torque τ (N m)",
+                &format!("instance {id}, law ppc"),
+            ],
+        );
     }
     let index = std::fs::read_to_string(plots.join("index.md")).unwrap();
-    assert!(index.contains("(heatmap-max_e_over_rho.png)") && index.contains("(trajectory-instance-47.png)"));
-    assert!(!plots.join("histograms.png").exists(), "a grid has no random draws");
+    assert!(
+        index.contains("(heatmap-max_e_over_rho.png)")
+            && index.contains("(trajectory-instance-47.png)")
+    );
+    assert!(
+        !plots.join("histograms.png").exists(),
+        "a grid has no random draws"
+    );
 
     // `flexsweep plot` on the same folder, another metric, another folder.
     let other = tmp.path().join("other");
-    let out = ok(&["plot", s(&dir), "--metric", "settling_time_s", "--out", s(&other), "--max-trajectories", "1"]);
+    let out = ok(&[
+        "plot",
+        s(&dir),
+        "--metric",
+        "settling_time_s",
+        "--out",
+        s(&other),
+        "--max-trajectories",
+        "1",
+    ]);
     assert!(out.contains("trajectories: 1 of 2 drawn"), "{out}");
     assert_png(&other.join("heatmap-settling_time_s.png"), (980, 640));
-    assert_svg(&other.join("heatmap-settling_time_s.svg"), (980, 640), 20_000, &["settling time, |e| ≤ tol (s)"]);
-    assert!(other.join("trajectory-instance-0.png").exists() && !other.join("trajectory-instance-47.png").exists());
+    assert_svg(
+        &other.join("heatmap-settling_time_s.svg"),
+        (980, 640),
+        20_000,
+        &["settling time, |e| ≤ tol (s)"],
+    );
+    assert!(
+        other.join("trajectory-instance-0.png").exists()
+            && !other.join("trajectory-instance-47.png").exists()
+    );
 }
 
 #[test]
@@ -130,7 +271,15 @@ fn plot_draws_histograms_of_a_random_sweep() {
     )
     .unwrap();
     let dir = tmp.path().join("mc");
-    ok(&["run", s(&file), "--out", s(&dir), "--backend", "cpu", "--quiet"]);
+    ok(&[
+        "run",
+        s(&file),
+        "--out",
+        s(&dir),
+        "--backend",
+        "cpu",
+        "--quiet",
+    ]);
     let out = ok(&["plot", s(&dir)]);
     assert!(out.contains("random draws in plant.l, plant.ih"), "{out}");
     assert!(out.contains("no heat map"), "{out}");
@@ -143,19 +292,64 @@ fn plot_draws_histograms_of_a_random_sweep() {
         &plots.join("histograms.svg"),
         (3 * 760, 2 * 500 + 44),
         10_000,
-        &["Metrics over 40 instances (random: l, I_h)", &format!("n = {shown},"), "envelope boundary |e| = ρ", "instances", "max |τ| (N m)"],
+        &[
+            "Metrics over 40 instances (random: l, I_h)",
+            &format!("n = {shown},"),
+            "envelope boundary |e| = ρ",
+            "instances",
+            "max |τ| (N m)",
+        ],
     );
     assert_png(&plots.join("trajectory-instance-2.png"), (1520, 1044));
     // Each main metric against each drawn parameter: 3 metrics x 2 parameters.
-    assert!(out.contains("scatter: max_e_over_rho, settling_time_s, tau_max_nm against plant.l, plant.ih"), "{out}");
+    assert!(
+        out.contains(
+            "scatter: max_e_over_rho, settling_time_s, tau_max_nm against plant.l, plant.ih"
+        ),
+        "{out}"
+    );
     assert_png(&plots.join("scatter.png"), (2 * 760, 3 * 500 + 44));
-    assert_svg(&plots.join("scatter.svg"), (2 * 760, 3 * 500 + 44), 10_000, &["Metrics against the drawn parameters", "max |e|/ρ vs l", "inside the envelope"]);
-    assert_eq!(std::fs::read_dir(&plots).unwrap().filter(|e| e.as_ref().unwrap().path().extension().is_some_and(|x| x == "png")).count(), 3);
+    assert_svg(
+        &plots.join("scatter.svg"),
+        (2 * 760, 3 * 500 + 44),
+        10_000,
+        &[
+            "Metrics against the drawn parameters",
+            "max |e|/ρ vs l",
+            "inside the envelope",
+        ],
+    );
+    assert_eq!(
+        std::fs::read_dir(&plots)
+            .unwrap()
+            .filter(|e| e
+                .as_ref()
+                .unwrap()
+                .path()
+                .extension()
+                .is_some_and(|x| x == "png"))
+            .count(),
+        3
+    );
     // The panel size is the user's to choose; the trajectory title carries the gains with units.
     let small = tmp.path().join("small");
-    ok(&["plot", s(&dir), "--out", s(&small), "--figure-width", "500", "--figure-height", "320"]);
+    ok(&[
+        "plot",
+        s(&dir),
+        "--out",
+        s(&small),
+        "--figure-width",
+        "500",
+        "--figure-height",
+        "320",
+    ]);
     assert_png(&small.join("histograms.png"), (3 * 500, 2 * 320 + 44));
-    assert_svg(&plots.join("trajectory-instance-2.svg"), (1520, 1044), 1000, &["k1 = 20 N m/rad", "k3 = 250 N m s/rad"]);
+    assert_svg(
+        &plots.join("trajectory-instance-2.svg"),
+        (1520, 1044),
+        1000,
+        &["k1 = 20 N m/rad", "k3 = 250 N m s/rad"],
+    );
 }
 
 #[test]
@@ -164,9 +358,16 @@ fn plot_refuses_what_it_cannot_draw() {
     let o = flexsweep(&["plot", s(tmp.path())]);
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("metrics.csv"));
-    std::fs::write(tmp.path().join("metrics.csv"), "instance,law,max_e_over_rho\n0,ppc,0.9\n").unwrap();
+    std::fs::write(
+        tmp.path().join("metrics.csv"),
+        "instance,law,max_e_over_rho\n0,ppc,0.9\n",
+    )
+    .unwrap();
     let o = flexsweep(&["plot", s(tmp.path()), "--metric", "nonsense"]);
     assert!(!o.status.success());
     let err = String::from_utf8_lossy(&o.stderr);
-    assert!(err.contains("unknown metric `nonsense`") && err.contains("max_e_over_rho"), "{err}");
+    assert!(
+        err.contains("unknown metric `nonsense`") && err.contains("max_e_over_rho"),
+        "{err}"
+    );
 }

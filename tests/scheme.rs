@@ -7,14 +7,15 @@
 //! Regenerate the convergence table: `cargo test --release --test scheme -- --nocapture`.
 
 use flexsweep::engine::simulate_kernel;
+use flexsweep::kernels::step::{
+    advance, elastic_forces, energy_and_power, evaluate, momentum_and_moment, Evaluated,
+    InstanceState, MAX_NODES,
+};
 use flexsweep::metrics::Metrics;
 use flexsweep::params::{Instance, KernelScheme, Law, Numerics, PidGains, Plant, PpcGains};
 use flexsweep::sampling::SplitMix64;
 use flexsweep::scheme::layout::{p, s, u};
 use flexsweep::scheme::mirror::{param_row, run_mirror};
-use flexsweep::kernels::step::{
-    advance, elastic_forces, energy_and_power, evaluate, momentum_and_moment, Evaluated, InstanceState, MAX_NODES,
-};
 use flexsweep::scheme::{omega_bound, prepare_batch, KernelBatch, SchemeError};
 use flexsweep::truth::{simulate_truth, TruthOptions};
 use nalgebra::DMatrix;
@@ -66,26 +67,41 @@ fn drive(
 /// number of nodes (the sums over nodes in L and in the hub moment). Returns the worst
 /// residual in units of eps (|L| + dt |Q|).
 fn momentum_residual(label: &str, inst: &Instance) -> f64 {
-    let batch = prepare_batch(&[(0, *inst)], &Numerics { scheme: KernelScheme::Fd, ..Numerics::default() }, &[]).unwrap();
+    let batch = prepare_batch(
+        &[(0, *inst)],
+        &Numerics {
+            scheme: KernelScheme::Fd,
+            ..Numerics::default()
+        },
+        &[],
+    )
+    .unwrap();
     let setup = batch.setup;
     let mut prev: Option<(f64, f64)> = None;
     let mut worst: f64 = 0.0;
     let mut worst_abs: f64 = 0.0;
     let mut max_l: f64 = 0.0;
     let mut fmax: f64 = 0.0;
-    drive(&batch, 0, |_| {}, |_| {}, setup.steps, |_, _, ev, pr| {
-        let (l, q, q_left) = momentum_and_moment(pr, &setup, ev);
-        if let Some((l0, q0)) = prev {
-            let r = (l - l0 - 0.5 * setup.dt * (q0 + q_left)).abs();
-            let scale = l.abs().max(l0.abs()) + setup.dt * q.abs().max(q0.abs());
-            worst = worst.max(r / (scale * EPS));
-            worst_abs = worst_abs.max(r);
-        }
-        max_l = max_l.max(l.abs());
-        fmax = fmax.max(ev.f.abs());
-        prev = Some((l, q));
-        true
-    });
+    drive(
+        &batch,
+        0,
+        |_| {},
+        |_| {},
+        setup.steps,
+        |_, _, ev, pr| {
+            let (l, q, q_left) = momentum_and_moment(pr, &setup, ev);
+            if let Some((l0, q0)) = prev {
+                let r = (l - l0 - 0.5 * setup.dt * (q0 + q_left)).abs();
+                let scale = l.abs().max(l0.abs()) + setup.dt * q.abs().max(q0.abs());
+                worst = worst.max(r / (scale * EPS));
+                worst_abs = worst_abs.max(r);
+            }
+            max_l = max_l.max(l.abs());
+            fmax = fmax.max(ev.f.abs());
+            prev = Some((l, q));
+            true
+        },
+    );
     eprintln!(
         "{label}: {} steps of dt = {:.4e} s, N = {}: max |L| {max_l:.3e}, max |f| {fmax:.3e}; worst residual {worst_abs:.2e} = {worst:.1} eps (|L| + dt|Q|)",
         setup.steps, setup.dt, setup.nodes
@@ -93,7 +109,10 @@ fn momentum_residual(label: &str, inst: &Instance) -> f64 {
     // Tolerance: 4 (N + 1) eps (|L| + dt |Q|): one rounding per term of the N + 1 term sums, a
     // factor 4 for the kicks and the implicit solves. Measured up to 12.8 eps at N = 16 (bound 68).
     let tol = 4.0 * (setup.nodes as f64 + 1.0);
-    assert!(worst <= tol, "{label}: momentum residual {worst:.1} eps > {tol} eps");
+    assert!(
+        worst <= tol,
+        "{label}: momentum residual {worst:.1} eps > {tol} eps"
+    );
     worst
 }
 
@@ -119,21 +138,35 @@ fn discrete_momentum_balance_und_delay_and_noise() {
 
 /// max_n |H_n - H_0 - trapezoid_0^n P| over a 40 s run at step `dt` (None: automatic).
 fn energy_mismatch(inst: &Instance, dt: Option<f64>) -> (f64, f64) {
-    let num = Numerics { horizon_s: 40.0, dt, ..Numerics { scheme: KernelScheme::Fd, ..Numerics::default() } };
+    let num = Numerics {
+        horizon_s: 40.0,
+        dt,
+        ..Numerics {
+            scheme: KernelScheme::Fd,
+            ..Numerics::default()
+        }
+    };
     let batch = prepare_batch(&[(0, *inst)], &num, &[]).unwrap();
     let setup = batch.setup;
     let (mut h0, mut int_p, mut p_prev, mut worst) = (0.0, 0.0, 0.0, 0.0f64);
-    drive(&batch, 0, |_| {}, |_| {}, setup.steps, |n, st, ev, pr| {
-        let (h, pw) = energy_and_power(pr, st, &setup, ev);
-        if n == 0 {
-            h0 = h;
-        } else {
-            int_p += 0.5 * setup.dt * (p_prev + pw);
-        }
-        p_prev = pw;
-        worst = worst.max((h - h0 - int_p).abs());
-        true
-    });
+    drive(
+        &batch,
+        0,
+        |_| {},
+        |_| {},
+        setup.steps,
+        |n, st, ev, pr| {
+            let (h, pw) = energy_and_power(pr, st, &setup, ev);
+            if n == 0 {
+                h0 = h;
+            } else {
+                int_p += 0.5 * setup.dt * (p_prev + pw);
+            }
+            p_prev = pw;
+            worst = worst.max((h - h0 - int_p).abs());
+            true
+        },
+    );
     (worst, setup.dt)
 }
 
@@ -142,12 +175,21 @@ fn energy_mismatch(inst: &Instance, dt: Option<f64>) -> (f64, f64) {
 fn energy_order(label: &str, inst: &Instance) {
     let (m1, dt1) = energy_mismatch(inst, None);
     let (m2, dt2) = energy_mismatch(inst, Some(dt1 / 2.0));
-    assert!((dt2 - dt1 / 2.0).abs() < 1e-12 * dt1, "the halved run must halve the step");
+    assert!(
+        (dt2 - dt1 / 2.0).abs() < 1e-12 * dt1,
+        "the halved run must halve the step"
+    );
     let order = (m1 / m2).log2();
     eprintln!("{label}: energy mismatch {m1:.4e} at dt = {dt1:.4e} s, {m2:.4e} at dt/2: ratio {:.3}, order {order:.3}", m1 / m2);
     // Far above round-off (H ~ 1 J, 2500 steps: ~1e-12): the order is measurable.
-    assert!(m2 > 1e-9, "{label}: mismatch {m2:e} too small to measure an order");
-    assert!((order - 2.0).abs() <= 0.3, "{label}: energy balance order {order} (expected 2 +- 0.3)");
+    assert!(
+        m2 > 1e-9,
+        "{label}: mismatch {m2:e} too small to measure an order"
+    );
+    assert!(
+        (order - 2.0).abs() <= 0.3,
+        "{label}: energy balance order {order} (expected 2 +- 0.3)"
+    );
 }
 
 #[test]
@@ -189,15 +231,48 @@ fn energy_balance_is_second_order_und() {
 fn kernel_converges_to_truth_at_second_order_in_space() {
     let inst = paper(1, "ppc", false);
     let horizon = 40.0;
-    let num = Numerics { horizon_s: horizon, ..Numerics { scheme: KernelScheme::Fd, ..Numerics::default() } };
-    let truth16 = simulate_truth(&inst, &num, &TruthOptions { elements: 16, ..Default::default() }, 0).unwrap().metrics;
-    let truth8 = simulate_truth(&inst, &num, &TruthOptions { elements: 8, ..Default::default() }, 0).unwrap().metrics;
+    let num = Numerics {
+        horizon_s: horizon,
+        ..Numerics {
+            scheme: KernelScheme::Fd,
+            ..Numerics::default()
+        }
+    };
+    let truth16 = simulate_truth(
+        &inst,
+        &num,
+        &TruthOptions {
+            elements: 16,
+            ..Default::default()
+        },
+        0,
+    )
+    .unwrap()
+    .metrics;
+    let truth8 = simulate_truth(
+        &inst,
+        &num,
+        &TruthOptions {
+            elements: 8,
+            ..Default::default()
+        },
+        0,
+    )
+    .unwrap()
+    .metrics;
     let ns = [8usize, 16, 32, 64];
     let runs: Vec<(Metrics, f64)> = ns
         .iter()
         .map(|&n| {
-            let (m, _, ctx) = simulate_kernel(&inst, &Numerics { elements: n, ..num }, "cpu", "f64").unwrap();
-            let dt: f64 = ctx.iter().find(|(k, _)| *k == "dt_s").unwrap().1.parse().unwrap();
+            let (m, _, ctx) =
+                simulate_kernel(&inst, &Numerics { elements: n, ..num }, "cpu", "f64").unwrap();
+            let dt: f64 = ctx
+                .iter()
+                .find(|(k, _)| *k == "dt_s")
+                .unwrap()
+                .1
+                .parse()
+                .unwrap();
             (m, dt)
         })
         .collect();
@@ -221,7 +296,14 @@ fn kernel_converges_to_truth_at_second_order_in_space() {
         }
     };
     eprintln!("Kernel scheme (CPU mirror, f64, automatic dt) vs truth (16 Hermite elements), case 1 ppc, {horizon} s");
-    eprintln!("dt per N: {}", runs.iter().zip(ns).map(|((_, dt), n)| format!("N={n}: {dt:.4e} s")).collect::<Vec<_>>().join(", "));
+    eprintln!(
+        "dt per N: {}",
+        runs.iter()
+            .zip(ns)
+            .map(|((_, dt), n)| format!("N={n}: {dt:.4e} s"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
     eprintln!(
         "| metric | truth (16 el.) | truth 8 vs 16 | err N=8 | err N=16 | err N=32 | err N=64 | order 8->16 | order 16->32 | order 32->64 | asserted |"
     );
@@ -231,27 +313,53 @@ fn kernel_converges_to_truth_at_second_order_in_space() {
         let t = get(&truth16);
         let truth_own = (get(&truth8) - t).abs() / t.abs();
         let errs: Vec<f64> = runs.iter().map(|(m, _)| (get(m) - t) / t.abs()).collect();
-        let orders: Vec<f64> = errs.windows(2).map(|w| (w[0] / w[1]).abs().log2()).collect();
+        let orders: Vec<f64> = errs
+            .windows(2)
+            .map(|w| (w[0] / w[1]).abs().log2())
+            .collect();
         let pairs = asserted(name);
         eprintln!(
             "| {name} | {t:.6e} | {truth_own:.1e} | {} | {} | {} |",
-            errs.iter().map(|e| format!("{e:+.3e}")).collect::<Vec<_>>().join(" | "),
-            orders.iter().map(|o| format!("{o:.2}")).collect::<Vec<_>>().join(" | "),
-            pairs.iter().map(|&i| format!("{}->{}", ns[i], ns[i + 1])).collect::<Vec<_>>().join(", ")
+            errs.iter()
+                .map(|e| format!("{e:+.3e}"))
+                .collect::<Vec<_>>()
+                .join(" | "),
+            orders
+                .iter()
+                .map(|o| format!("{o:.2}"))
+                .collect::<Vec<_>>()
+                .join(" | "),
+            pairs
+                .iter()
+                .map(|&i| format!("{}->{}", ns[i], ns[i + 1]))
+                .collect::<Vec<_>>()
+                .join(", ")
         );
         for &i in pairs {
             // The kernel's error must be clearly above the truth's own: the truth moves by
             // truth_own between 8 and 16 elements and converges at O(h^4), so its 16-element
             // error is ~truth_own / 15; require 10x truth_own itself.
             for e in [errs[i], errs[i + 1]] {
-                assert!(e.abs() > 10.0 * truth_own, "{name}: kernel error {e:e} not clearly above the truth's {truth_own:e}");
+                assert!(
+                    e.abs() > 10.0 * truth_own,
+                    "{name}: kernel error {e:e} not clearly above the truth's {truth_own:e}"
+                );
             }
             if !(1.6..=2.4).contains(&orders[i]) {
-                failures.push(format!("{name} {}->{}: order {:.3}", ns[i], ns[i + 1], orders[i]));
+                failures.push(format!(
+                    "{name} {}->{}: order {:.3}",
+                    ns[i],
+                    ns[i + 1],
+                    orders[i]
+                ));
             }
         }
     }
-    assert!(failures.is_empty(), "orders outside [1.6, 2.4]: {}", failures.join("; "));
+    assert!(
+        failures.is_empty(),
+        "orders outside [1.6, 2.4]: {}",
+        failures.join("; ")
+    );
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -263,11 +371,30 @@ fn kernel_converges_to_truth_at_second_order_in_space() {
 /// step, omega_max dt ~ 1.3-1.6 and the top modes, excited by the tip force, are not in the
 /// asymptotic range).
 fn time_orders(inst: &Instance) -> Vec<(&'static str, f64)> {
-    let base = Numerics { horizon_s: 40.0, elements: 8, ..Numerics { scheme: KernelScheme::Fd, ..Numerics::default() } };
+    let base = Numerics {
+        horizon_s: 40.0,
+        elements: 8,
+        ..Numerics {
+            scheme: KernelScheme::Fd,
+            ..Numerics::default()
+        }
+    };
     let auto = prepare_batch(&[(0, *inst)], &base, &[]).unwrap().setup.dt;
     let ms: Vec<Metrics> = [8.0, 16.0, 32.0]
         .iter()
-        .map(|f| simulate_kernel(inst, &Numerics { dt: Some(auto / f), ..base }, "cpu", "f64").unwrap().0)
+        .map(|f| {
+            simulate_kernel(
+                inst,
+                &Numerics {
+                    dt: Some(auto / f),
+                    ..base
+                },
+                "cpu",
+                "f64",
+            )
+            .unwrap()
+            .0
+        })
         .collect();
     type Get = fn(&Metrics) -> f64;
     let list: [(&str, Get); 3] = [
@@ -289,7 +416,10 @@ fn assert_time_order_two(label: &str, inst: &Instance) {
     eprintln!("{label}: time orders {orders:?}");
     for (name, o) in orders {
         // Velocity Verlet is second order: 2 +- 0.4 (measured 1.96-2.10 without delay).
-        assert!((o - 2.0).abs() <= 0.4, "{label}: {name} converges in time at order {o:.3}, expected 2");
+        assert!(
+            (o - 2.0).abs() <= 0.4,
+            "{label}: {name} converges in time at order {o:.3}, expected 2"
+        );
     }
 }
 
@@ -324,15 +454,51 @@ fn second_order_in_time_with_torque_delay() {
 /// 0 is the stiffest (short, stiff, light beam on a light hub).
 fn plants() -> Vec<Plant> {
     let mut v = vec![
-        Plant { l: 2.0, ei: 500.0, rho_m: 5.0, ih: 10.0, r: 1.0 },
-        Plant { l: 10.0, ei: 20.0, rho_m: 50.0, ih: 1000.0, r: 0.0 },
-        Plant { l: 2.0, ei: 500.0, rho_m: 50.0, ih: 1000.0, r: 0.0 },
-        Plant { l: 10.0, ei: 500.0, rho_m: 5.0, ih: 10.0, r: 1.0 },
-        Plant { l: 2.0, ei: 20.0, rho_m: 50.0, ih: 10.0, r: 1.0 },
+        Plant {
+            l: 2.0,
+            ei: 500.0,
+            rho_m: 5.0,
+            ih: 10.0,
+            r: 1.0,
+        },
+        Plant {
+            l: 10.0,
+            ei: 20.0,
+            rho_m: 50.0,
+            ih: 1000.0,
+            r: 0.0,
+        },
+        Plant {
+            l: 2.0,
+            ei: 500.0,
+            rho_m: 50.0,
+            ih: 1000.0,
+            r: 0.0,
+        },
+        Plant {
+            l: 10.0,
+            ei: 500.0,
+            rho_m: 5.0,
+            ih: 10.0,
+            r: 1.0,
+        },
+        Plant {
+            l: 2.0,
+            ei: 20.0,
+            rho_m: 50.0,
+            ih: 10.0,
+            r: 1.0,
+        },
     ];
     let mut g = SplitMix64::new(0x5eed_1234);
     for _ in 0..11 {
-        v.push(Plant { l: g.uniform(2.0, 10.0), ei: g.uniform(20.0, 500.0), rho_m: g.uniform(5.0, 50.0), ih: g.uniform(10.0, 1000.0), r: g.uniform(0.0, 1.0) });
+        v.push(Plant {
+            l: g.uniform(2.0, 10.0),
+            ei: g.uniform(20.0, 500.0),
+            rho_m: g.uniform(5.0, 50.0),
+            ih: g.uniform(10.0, 1000.0),
+            r: g.uniform(0.0, 1.0),
+        });
     }
     v
 }
@@ -341,7 +507,16 @@ fn plants() -> Vec<Plant> {
 /// No barrier (k2 = 0): with e stuck near -0.5 the run leaves the envelope at 3.8 s, and the
 /// clamped barrier torque is then k2 eps / (rho 2 delta) ~ 3.6e6 k2 / rho N m, not small at all.
 fn small_gains(plant: Plant) -> Instance {
-    Instance { plant, law: Law::Ppc(PpcGains { k1: 1e-3, k2: 0.0, k3: 1e-3, k4: 1e-3 }), ..Instance::default() }
+    Instance {
+        plant,
+        law: Law::Ppc(PpcGains {
+            k1: 1e-3,
+            k2: 0.0,
+            k3: 1e-3,
+            k4: 1e-3,
+        }),
+        ..Instance::default()
+    }
 }
 
 /// The discrete system in coordinates (theta, w_1..w_N), built in the test: the lumped masses
@@ -350,14 +525,23 @@ fn small_gains(plant: Plant) -> Instance {
 /// T = 1/2 J0 theta_t^2 + sum 1/2 M_j ((x_j + r) theta_t + w_j_t)^2; the stiffness columns are
 /// -F(e_j) from `elastic_forces` with unit displacements, and the hub coordinate gets the
 /// proportional control stiffness k_p (no elastic stiffness: a rigid rotation strains nothing).
-fn discrete_system(plant: &Plant, pr: &[f64], nodes: usize, k_p: f64) -> (DMatrix<f64>, DMatrix<f64>) {
+fn discrete_system(
+    plant: &Plant,
+    pr: &[f64],
+    nodes: usize,
+    k_p: f64,
+) -> (DMatrix<f64>, DMatrix<f64>) {
     let h = plant.l / nodes as f64;
     let dim = nodes + 1;
     let mut m = DMatrix::<f64>::zeros(dim, dim);
     let mut k = DMatrix::<f64>::zeros(dim, dim);
     m[(0, 0)] = plant.ih + plant.rho_m * h * plant.r * plant.r;
     for j in 1..=nodes {
-        let mj = if j == nodes { plant.rho_m * h } else { 2.0 * plant.rho_m * h };
+        let mj = if j == nodes {
+            plant.rho_m * h
+        } else {
+            2.0 * plant.rho_m * h
+        };
         let arm = j as f64 * h + plant.r;
         m[(0, 0)] += mj * arm * arm;
         m[(0, j)] = mj * arm;
@@ -385,7 +569,10 @@ fn max_eigenvalue(m: &DMatrix<f64>, k: &DMatrix<f64>) -> f64 {
     let ci = c.try_inverse().unwrap();
     let a = &ci * k * ci.transpose();
     let a = (&a + a.transpose()) * 0.5;
-    a.symmetric_eigenvalues().iter().cloned().fold(f64::MIN, f64::max)
+    a.symmetric_eigenvalues()
+        .iter()
+        .cloned()
+        .fold(f64::MIN, f64::max)
 }
 
 #[test]
@@ -395,15 +582,45 @@ fn omega_bound_bounds_the_true_discrete_spectrum() {
         let mut loosest: f64 = 0.0;
         for plant in plants() {
             let inst = small_gains(plant);
-            let batch = prepare_batch(&[(0, inst)], &Numerics { elements: nodes, ..Numerics { scheme: KernelScheme::Fd, ..Numerics::default() } }, &[]).unwrap();
+            let batch = prepare_batch(
+                &[(0, inst)],
+                &Numerics {
+                    elements: nodes,
+                    ..Numerics {
+                        scheme: KernelScheme::Fd,
+                        ..Numerics::default()
+                    }
+                },
+                &[],
+            )
+            .unwrap();
             let pr = param_row::<f64>(&batch, 0);
             let (m, k) = discrete_system(&plant, &pr, nodes, 1e-3);
             let omega_true = max_eigenvalue(&m, &k).sqrt();
             // Cross-check the hand-built system against the scheme itself: `evaluate` at n = 0
             // with zero velocities returns the accelerations -M^-1 K q. PID with kp only (no rate,
             // no barrier, no tip force), unit displacement per coordinate.
-            let pid = Instance { plant, law: Law::Pid(PidGains { kp: 1e-3, kd: 0.0, ki: 0.0 }), ..Instance::default() };
-            let bp = prepare_batch(&[(0, pid)], &Numerics { elements: nodes, ..Numerics { scheme: KernelScheme::Fd, ..Numerics::default() } }, &[]).unwrap();
+            let pid = Instance {
+                plant,
+                law: Law::Pid(PidGains {
+                    kp: 1e-3,
+                    kd: 0.0,
+                    ki: 0.0,
+                }),
+                ..Instance::default()
+            };
+            let bp = prepare_batch(
+                &[(0, pid)],
+                &Numerics {
+                    elements: nodes,
+                    ..Numerics {
+                        scheme: KernelScheme::Fd,
+                        ..Numerics::default()
+                    }
+                },
+                &[],
+            )
+            .unwrap();
             let ppr = param_row::<f64>(&bp, 0);
             let ur = &bp.uparams[..u::COUNT];
             let minv_k = m.clone().cholesky().unwrap().solve(&k);
@@ -420,13 +637,24 @@ fn omega_bound_bounds_the_true_discrete_spectrum() {
                 let got = std::iter::once(ev.theta_dd).chain(ev.w_dd[..nodes].iter().copied());
                 for (r, a) in got.enumerate() {
                     // Round-off of an N-term sum and a solve: 1e-10 of the column's largest entry.
-                    assert!((a + minv_k[(r, c)]).abs() <= 1e-10 * col_scale, "N {nodes} {plant:?}: A[{r},{c}] {a} vs {}", -minv_k[(r, c)]);
+                    assert!(
+                        (a + minv_k[(r, c)]).abs() <= 1e-10 * col_scale,
+                        "N {nodes} {plant:?}: A[{r},{c}] {a} vs {}",
+                        -minv_k[(r, c)]
+                    );
                 }
             }
             let bound = omega_bound(&plant, nodes, 1e-3);
-            assert!(bound >= omega_true * (1.0 - 1e-12), "N {nodes} {plant:?}: omega_bound {bound} < true {omega_true}");
+            assert!(
+                bound >= omega_true * (1.0 - 1e-12),
+                "N {nodes} {plant:?}: omega_bound {bound} < true {omega_true}"
+            );
             // The automatic step is inside the true stability limit 2 / omega_true.
-            assert!(batch.setup.dt * omega_true < 2.0, "N {nodes} {plant:?}: dt omega = {}", batch.setup.dt * omega_true);
+            assert!(
+                batch.setup.dt * omega_true < 2.0,
+                "N {nodes} {plant:?}: dt omega = {}",
+                batch.setup.dt * omega_true
+            );
             worst_ratio = worst_ratio.min(bound / omega_true);
             loosest = loosest.max(bound / omega_true);
         }
@@ -436,8 +664,25 @@ fn omega_bound_bounds_the_true_discrete_spectrum() {
 
 /// The discrete energy of the uncontrolled scheme (zero gains) from a random deflected, moving
 /// state, over `steps` steps at the step of `pr`; returns (H_0, min H, max H, y = omega_true dt).
-fn free_run(inst: &Instance, nodes: usize, dt_override: Option<f64>, steps: u32, seed: u64) -> (f64, f64, f64, f64) {
-    let batch = prepare_batch(&[(0, *inst)], &Numerics { elements: nodes, ..Numerics { scheme: KernelScheme::Fd, ..Numerics::default() } }, &[]).unwrap();
+fn free_run(
+    inst: &Instance,
+    nodes: usize,
+    dt_override: Option<f64>,
+    steps: u32,
+    seed: u64,
+) -> (f64, f64, f64, f64) {
+    let batch = prepare_batch(
+        &[(0, *inst)],
+        &Numerics {
+            elements: nodes,
+            ..Numerics {
+                scheme: KernelScheme::Fd,
+                ..Numerics::default()
+            }
+        },
+        &[],
+    )
+    .unwrap();
     let pr0 = param_row::<f64>(&batch, 0);
     let (m, k) = discrete_system(&inst.plant, &pr0, nodes, 0.0);
     let omega_true = max_eigenvalue(&m, &k).sqrt();
@@ -478,7 +723,16 @@ fn free_run(inst: &Instance, nodes: usize, dt_override: Option<f64>, steps: u32,
 fn automatic_step_is_stable_for_a_batch_of_different_plants() {
     let nodes = 16;
     let steps = 20_000;
-    let zero = |plant| Instance { plant, law: Law::Ppc(PpcGains { k1: 0.0, k2: 0.0, k3: 0.0, k4: 0.0 }), ..Instance::default() };
+    let zero = |plant| Instance {
+        plant,
+        law: Law::Ppc(PpcGains {
+            k1: 0.0,
+            k2: 0.0,
+            k3: 0.0,
+            k4: 0.0,
+        }),
+        ..Instance::default()
+    };
     for (i, plant) in plants().into_iter().enumerate() {
         // Each plant at its own automatic step (0.8 of the bound's limit: the closest to the
         // true limit any instance of a batch gets).
@@ -488,36 +742,93 @@ fn automatic_step_is_stable_for_a_batch_of_different_plants() {
         // (the rigid rotation is integrated exactly). Round-off margin 1e-9 relative.
         let lo = h0 * (1.0 - y * y / 4.0) * (1.0 - 1e-9);
         let hi = h0 / (1.0 - y * y / 4.0) * (1.0 + 1e-9);
-        assert!(y < 2.0 && hmin >= lo && hmax <= hi, "{plant:?}: y = {y}, H in [{hmin}, {hmax}], allowed [{lo}, {hi}]");
+        assert!(
+            y < 2.0 && hmin >= lo && hmax <= hi,
+            "{plant:?}: y = {y}, H in [{hmin}, {hmax}], allowed [{lo}, {hi}]"
+        );
         if i < 5 {
-            eprintln!("{plant:?}: omega_true dt = {y:.3}, H/H0 in [{:.4}, {:.4}] over {steps} steps", hmin / h0, hmax / h0);
+            eprintln!(
+                "{plant:?}: omega_true dt = {y:.3}, H/H0 in [{:.4}, {:.4}] over {steps} steps",
+                hmin / h0,
+                hmax / h0
+            );
         }
     }
     // Negative control: the same check fails just above the true limit (the check can fail, and
     // 2 / omega_true is the limit that matters).
     let plant = plants()[0];
-    let batch = prepare_batch(&[(0, zero(plant))], &Numerics { elements: nodes, ..Numerics { scheme: KernelScheme::Fd, ..Numerics::default() } }, &[]).unwrap();
+    let batch = prepare_batch(
+        &[(0, zero(plant))],
+        &Numerics {
+            elements: nodes,
+            ..Numerics {
+                scheme: KernelScheme::Fd,
+                ..Numerics::default()
+            }
+        },
+        &[],
+    )
+    .unwrap();
     let (m, k) = discrete_system(&plant, &param_row::<f64>(&batch, 0), nodes, 0.0);
     let omega_true = max_eigenvalue(&m, &k).sqrt();
     let (h0, _, hmax, y) = free_run(&zero(plant), nodes, Some(2.02 / omega_true), 2_000, 3);
-    assert!(y > 2.0 && hmax > 1e3 * h0, "above the limit the energy must blow up: H max / H0 = {}", hmax / h0);
+    assert!(
+        y > 2.0 && hmax > 1e3 * h0,
+        "above the limit the energy must blow up: H max / H0 = {}",
+        hmax / h0
+    );
 
     // The whole batch in one lockstep run on the mirror (the sweep path), small gains, from
     // rest, 50 s (8e4 steps of the stiffest instance's step): one common step, safe for the
     // stiffest; nothing diverges, everything finite.
-    let insts: Vec<(u32, Instance)> = plants().into_iter().enumerate().map(|(i, p)| (i as u32, small_gains(p))).collect();
-    let batch = prepare_batch(&insts, &Numerics { elements: nodes, horizon_s: 50.0, ..Numerics { scheme: KernelScheme::Fd, ..Numerics::default() } }, &[]).unwrap();
-    let worst = insts.iter().map(|(_, i)| omega_bound(&i.plant, nodes, 1e-3)).fold(0.0, f64::max);
-    assert_eq!(batch.setup.omega_max, worst, "the batch step is set by its stiffest instance");
+    let insts: Vec<(u32, Instance)> = plants()
+        .into_iter()
+        .enumerate()
+        .map(|(i, p)| (i as u32, small_gains(p)))
+        .collect();
+    let batch = prepare_batch(
+        &insts,
+        &Numerics {
+            elements: nodes,
+            horizon_s: 50.0,
+            ..Numerics {
+                scheme: KernelScheme::Fd,
+                ..Numerics::default()
+            }
+        },
+        &[],
+    )
+    .unwrap();
+    let worst = insts
+        .iter()
+        .map(|(_, i)| omega_bound(&i.plant, nodes, 1e-3))
+        .fold(0.0, f64::max);
+    assert_eq!(
+        batch.setup.omega_max, worst,
+        "the batch step is set by its stiffest instance"
+    );
     assert!(batch.setup.dt <= 0.8 * 2.0 / worst * (1.0 + 1e-12));
     let res = run_mirror::<f64>(&batch, &|_| {});
-    eprintln!("batch of {}: dt = {:.4e} s, {} steps", insts.len(), batch.setup.dt, batch.setup.steps);
+    eprintln!(
+        "batch of {}: dt = {:.4e} s, {} steps",
+        insts.len(),
+        batch.setup.dt,
+        batch.setup.steps
+    );
     for (i, m) in res.metrics.iter().enumerate() {
         assert!(!m.diverged, "instance {i} diverged");
-        assert!(res.raw_metrics[i].iter().all(|x| x.is_finite()), "instance {i}: non-finite metric");
+        assert!(
+            res.raw_metrics[i].iter().all(|x| x.is_finite()),
+            "instance {i}: non-finite metric"
+        );
         // Small gains from rest: the tip barely moves (tau <= k1 |e| ~ 5e-4 N m); 1 m is generous
         // and far below the divergence bound 100 l.
-        assert!(m.tip_min_m.abs() < 1.0 && m.tip_max_m.abs() < 1.0, "instance {i}: tip {} .. {}", m.tip_min_m, m.tip_max_m);
+        assert!(
+            m.tip_min_m.abs() < 1.0 && m.tip_max_m.abs() < 1.0,
+            "instance {i}: tip {} .. {}",
+            m.tip_min_m,
+            m.tip_max_m
+        );
     }
 }
 
@@ -526,11 +837,43 @@ fn a_user_step_above_the_stable_step_is_refused_naming_the_instance() {
     // The stiffest plant placed at index 3 of the batch.
     let mut ps = plants();
     ps.swap(0, 3);
-    let insts: Vec<(u32, Instance)> = ps.iter().enumerate().map(|(i, p)| (i as u32, small_gains(*p))).collect();
-    let auto = prepare_batch(&insts, &Numerics { scheme: KernelScheme::Fd, ..Numerics::default() }, &[]).unwrap().setup;
-    let err = prepare_batch(&insts, &Numerics { dt: Some(auto.dt_stable * 1.01), ..Numerics { scheme: KernelScheme::Fd, ..Numerics::default() } }, &[]).unwrap_err();
+    let insts: Vec<(u32, Instance)> = ps
+        .iter()
+        .enumerate()
+        .map(|(i, p)| (i as u32, small_gains(*p)))
+        .collect();
+    let auto = prepare_batch(
+        &insts,
+        &Numerics {
+            scheme: KernelScheme::Fd,
+            ..Numerics::default()
+        },
+        &[],
+    )
+    .unwrap()
+    .setup;
+    let err = prepare_batch(
+        &insts,
+        &Numerics {
+            dt: Some(auto.dt_stable * 1.01),
+            ..Numerics {
+                scheme: KernelScheme::Fd,
+                ..Numerics::default()
+            }
+        },
+        &[],
+    )
+    .unwrap_err();
     match &err {
-        SchemeError::UnstableStep { instance, dt, stable, l, ei, rho_m, .. } => {
+        SchemeError::UnstableStep {
+            instance,
+            dt,
+            stable,
+            l,
+            ei,
+            rho_m,
+            ..
+        } => {
             assert_eq!(*instance, 3, "names the stiffest instance");
             assert_eq!((*l, *ei, *rho_m), (2.0, 500.0, 5.0));
             assert_eq!(*dt, auto.dt_stable * 1.01);
@@ -539,9 +882,23 @@ fn a_user_step_above_the_stable_step_is_refused_naming_the_instance() {
         other => panic!("expected UnstableStep, got {other:?}"),
     }
     let msg = err.to_string();
-    assert!(msg.contains("numerics.dt") && msg.contains("instance 3"), "{msg}");
+    assert!(
+        msg.contains("numerics.dt") && msg.contains("instance 3"),
+        "{msg}"
+    );
     // Just below the limit is accepted and used (up to landing on the horizon).
-    let ok = prepare_batch(&insts, &Numerics { dt: Some(auto.dt_stable * 0.99), ..Numerics { scheme: KernelScheme::Fd, ..Numerics::default() } }, &[]).unwrap();
+    let ok = prepare_batch(
+        &insts,
+        &Numerics {
+            dt: Some(auto.dt_stable * 0.99),
+            ..Numerics {
+                scheme: KernelScheme::Fd,
+                ..Numerics::default()
+            }
+        },
+        &[],
+    )
+    .unwrap();
     assert!(ok.setup.dt <= auto.dt_stable * 0.99 * (1.0 + 1e-12));
 }
 
@@ -556,11 +913,20 @@ fn a_user_step_above_the_stable_step_is_refused_naming_the_instance() {
 #[test]
 fn f32_kernel_does_not_stall_near_the_set_point() {
     let inst = paper(1, "ppc", false);
-    let num = Numerics { scheme: KernelScheme::Fd, ..Numerics::default() };
+    let num = Numerics {
+        scheme: KernelScheme::Fd,
+        ..Numerics::default()
+    };
     let (m64, _, _) = simulate_kernel(&inst, &num, "cpu", "f64").unwrap();
     let (m32, _, _) = simulate_kernel(&inst, &num, "cpu", "f32").unwrap();
-    eprintln!("e(200 s): f64 {:.6e} rad, f32 {:.6e} rad", m64.e_final_rad, m32.e_final_rad);
-    assert!(m64.e_final_rad.abs() > 1e-6, "the reference itself must be measurably nonzero");
+    eprintln!(
+        "e(200 s): f64 {:.6e} rad, f32 {:.6e} rad",
+        m64.e_final_rad, m32.e_final_rad
+    );
+    assert!(
+        m64.e_final_rad.abs() > 1e-6,
+        "the reference itself must be measurably nonzero"
+    );
     assert!(m32.e_final_rad != 0.0);
     assert!((m32.e_final_rad - m64.e_final_rad).abs() <= 1e-2 * m64.e_final_rad.abs());
     // And the set point itself cannot resolve that error in f32: theta = 0.5 + e rounds to 0.5
@@ -582,13 +948,29 @@ fn plans_from_facts_joined_over_ranges_equal_the_whole_plan() {
         let common = [0.0, 0.1, 0.05][trial % 3];
         let instances: Vec<Instance> = (0..n)
             .map(|_| {
-                let mut inst = paper(1 + (rng.next_u64() % 2) as u32, if rng.chance(0.5) { "ppc" } else { "pid" }, false);
+                let mut inst = paper(
+                    1 + (rng.next_u64() % 2) as u32,
+                    if rng.chance(0.5) { "ppc" } else { "pid" },
+                    false,
+                );
                 inst.plant.l *= rng.uniform(0.8, 1.2);
                 inst.plant.ei *= rng.uniform(0.8, 1.2);
                 inst.und.torque_delay_s = match trial % 4 {
                     0 => 0.0,
-                    1 => if rng.chance(0.5) { common } else { 0.0 },
-                    _ => if rng.chance(0.3) { rng.uniform(0.03, 0.12) } else { common },
+                    1 => {
+                        if rng.chance(0.5) {
+                            common
+                        } else {
+                            0.0
+                        }
+                    }
+                    _ => {
+                        if rng.chance(0.3) {
+                            rng.uniform(0.03, 0.12)
+                        } else {
+                            common
+                        }
+                    }
                 };
                 inst.und.noise.random_std = if rng.chance(0.3) { 1e-4 } else { 0.0 };
                 inst
@@ -596,10 +978,17 @@ fn plans_from_facts_joined_over_ranges_equal_the_whole_plan() {
             .collect();
         for scheme in [KernelScheme::Modal, KernelScheme::Fd] {
             for dt in [None, Some(1e-3), Some(0.5)] {
-                let numerics = Numerics { scheme, dt, horizon_s: 10.0, ..Numerics::default() };
+                let numerics = Numerics {
+                    scheme,
+                    dt,
+                    horizon_s: 10.0,
+                    ..Numerics::default()
+                };
                 let whole = plan_setup(&instances, &numerics);
                 // Random cut points; each range gathered on its own, then joined in order.
-                let mut cuts: Vec<usize> = (0..3).map(|_| (rng.next_u64() % (n as u64 + 1)) as usize).collect();
+                let mut cuts: Vec<usize> = (0..3)
+                    .map(|_| (rng.next_u64() % (n as u64 + 1)) as usize)
+                    .collect();
                 cuts.extend([0, n]);
                 cuts.sort_unstable();
                 let facts = cuts.windows(2).fold(PlanFacts::new(&numerics), |acc, w| {
@@ -613,8 +1002,15 @@ fn plans_from_facts_joined_over_ranges_equal_the_whole_plan() {
                 for (id, inst) in instances.iter().enumerate() {
                     all.add(id, inst);
                 }
-                assert_eq!(facts, all, "trial {trial} {scheme:?}: facts joined over {cuts:?}");
-                assert_eq!(plan_from_facts(&facts, &numerics, &|id| instances[id].plant), whole, "trial {trial} {scheme:?} dt {dt:?}");
+                assert_eq!(
+                    facts, all,
+                    "trial {trial} {scheme:?}: facts joined over {cuts:?}"
+                );
+                assert_eq!(
+                    plan_from_facts(&facts, &numerics, &|id| instances[id].plant),
+                    whole,
+                    "trial {trial} {scheme:?} dt {dt:?}"
+                );
             }
         }
     }

@@ -52,14 +52,26 @@ fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
 fn rows(p: &Path) -> (Vec<String>, Vec<Vec<String>>) {
     let mut r = csv::Reader::from_path(p).unwrap();
     let h = r.headers().unwrap().iter().map(String::from).collect();
-    (h, r.records().map(|x| x.unwrap().iter().map(String::from).collect()).collect())
+    (
+        h,
+        r.records()
+            .map(|x| x.unwrap().iter().map(String::from).collect())
+            .collect(),
+    )
 }
 
 #[test]
 fn example_spec_loads() {
-    let s = flexsweep::search::load_search(&Path::new(env!("CARGO_MANIFEST_DIR")).join("sweeps/search_case1_robust.toml")).unwrap();
+    let s = flexsweep::search::load_search(
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join("sweeps/search_case1_robust.toml"),
+    )
+    .unwrap();
     assert_eq!(s.gains.len(), 4);
-    assert_eq!(s.samples.len(), 16 + 8, "16 Monte Carlo plants + 2^3 corners");
+    assert_eq!(
+        s.samples.len(),
+        16 + 8,
+        "16 Monte Carlo plants + 2^3 corners"
+    );
 }
 
 #[test]
@@ -68,34 +80,74 @@ fn small_search_outputs_are_consistent_and_deterministic() {
     let spec = write(d.path(), "small.toml", SMALL);
     let run = |out: &str| {
         let o = d.path().join(out);
-        let st = bin().args(["search", spec.to_str().unwrap(), "--out", o.to_str().unwrap(), "--backend", "cpu", "--quiet"]).output().unwrap();
-        assert!(st.status.success(), "{}", String::from_utf8_lossy(&st.stderr));
+        let st = bin()
+            .args([
+                "search",
+                spec.to_str().unwrap(),
+                "--out",
+                o.to_str().unwrap(),
+                "--backend",
+                "cpu",
+                "--quiet",
+            ])
+            .output()
+            .unwrap();
+        assert!(
+            st.status.success(),
+            "{}",
+            String::from_utf8_lossy(&st.stderr)
+        );
         o
     };
     let o = run("a");
     let (h, cands) = rows(&o.join("candidates.csv"));
     assert_eq!(cands.len(), 16, "2 generations x 8 candidates");
-    let c = |n: &str| h.iter().position(|x| x == n).unwrap_or_else(|| panic!("column {n}"));
+    let c = |n: &str| {
+        h.iter()
+            .position(|x| x == n)
+            .unwrap_or_else(|| panic!("column {n}"))
+    };
     let f = |r: &Vec<String>, n: &str| r[c(n)].parse::<f64>().unwrap();
     // Feasible means: no sample left the envelope or diverged, and the torque limit held.
     for r in &cands {
         let feasible = r[c("feasible")] == "1";
-        let ok = f(r, "worst_samples_violating") == 0.0 && f(r, "worst_samples_diverged") == 0.0 && f(r, "worst_tau_max_nm") <= 40.0 && f(r, "worst_max_e_over_rho") < 1.0;
+        let ok = f(r, "worst_samples_violating") == 0.0
+            && f(r, "worst_samples_diverged") == 0.0
+            && f(r, "worst_tau_max_nm") <= 40.0
+            && f(r, "worst_max_e_over_rho") < 1.0;
         assert_eq!(feasible, ok, "candidate {}", r[0]);
     }
     // The box includes hopeless corners (k1 = 1, k3 = 5 cannot follow the envelope) and good ones.
     let nf = cands.iter().filter(|r| r[c("feasible")] == "1").count();
-    assert!(nf > 0 && nf < cands.len(), "{nf} feasible of {}", cands.len());
+    assert!(
+        nf > 0 && nf < cands.len(),
+        "{nf} feasible of {}",
+        cands.len()
+    );
     // best.toml holds the feasible candidate of least objective, and is a sweep file.
-    let best = cands.iter().filter(|r| r[c("feasible")] == "1").min_by(|a, b| f(a, "objective").total_cmp(&f(b, "objective"))).unwrap();
+    let best = cands
+        .iter()
+        .filter(|r| r[c("feasible")] == "1")
+        .min_by(|a, b| f(a, "objective").total_cmp(&f(b, "objective")))
+        .unwrap();
     let sweep = flexsweep::sweep::load(&o.join("best.toml")).unwrap();
-    assert_eq!(sweep.len(), 4, "the verification's fresh plants (verify_samples = 4)");
+    assert_eq!(
+        sweep.len(),
+        4,
+        "the verification's fresh plants (verify_samples = 4)"
+    );
     // Fresh: none of its plants is one the search ran on.
     let searched = flexsweep::search::load_search(&spec).unwrap();
     for inst in &sweep.instances() {
-        assert!(searched.samples.iter().all(|smp| smp[0] != inst.plant.l), "plant.l = {} was a search sample", inst.plant.l);
+        assert!(
+            searched.samples.iter().all(|smp| smp[0] != inst.plant.l),
+            "plant.l = {} was a search sample",
+            inst.plant.l
+        );
     }
-    assert!(std::fs::read_to_string(o.join("best.toml")).unwrap().contains("a seed the\n# search never used"));
+    assert!(std::fs::read_to_string(o.join("best.toml"))
+        .unwrap()
+        .contains("a seed the\n# search never used"));
     match sweep.instance(0).law {
         flexsweep::params::Law::Ppc(g) => {
             assert_eq!(g.k1, f(best, "law.k1"));
@@ -111,16 +163,25 @@ fn small_search_outputs_are_consistent_and_deterministic() {
         for b in &front {
             let dom = f(b, "worst_settling_time_s") <= f(a, "worst_settling_time_s")
                 && f(b, "worst_effort_tau_n2m2s") <= f(a, "worst_effort_tau_n2m2s")
-                && (f(b, "worst_settling_time_s") < f(a, "worst_settling_time_s") || f(b, "worst_effort_tau_n2m2s") < f(a, "worst_effort_tau_n2m2s"));
+                && (f(b, "worst_settling_time_s") < f(a, "worst_settling_time_s")
+                    || f(b, "worst_effort_tau_n2m2s") < f(a, "worst_effort_tau_n2m2s"));
             assert!(!dom, "front point {} dominated by {}", a[0], b[0]);
         }
     }
     let (_, map) = rows(&o.join("feasible_region.csv"));
     assert_eq!(map.len(), 9);
     let md = std::fs::read_to_string(o.join("search.md")).unwrap();
-    assert!(md.contains("instance-runs") && md.contains("Verification on the truth tier") && md.contains("fresh samples"), "{md}");
+    assert!(
+        md.contains("instance-runs")
+            && md.contains("Verification on the truth tier")
+            && md.contains("fresh samples"),
+        "{md}"
+    );
     // (2 x 8 candidates + 9 map cells) x (3 + 2 corners) samples.
-    assert!(md.contains(&format!("{} instance-runs", (16 + 9) * 5)), "{md}");
+    assert!(
+        md.contains(&format!("{} instance-runs", (16 + 9) * 5)),
+        "{md}"
+    );
     // The Pareto and feasible-region figures, PNG and SVG.
     for f in ["pareto", "feasible_region"] {
         let png = std::fs::read(o.join("figures").join(format!("{f}.png"))).unwrap();
@@ -133,26 +194,54 @@ fn small_search_outputs_are_consistent_and_deterministic() {
     assert!(md.contains("figures/pareto.png"));
     // Same file, same seed: same candidates.
     let o2 = run("b");
-    assert_eq!(std::fs::read_to_string(o.join("candidates.csv")).unwrap(), std::fs::read_to_string(o2.join("candidates.csv")).unwrap());
+    assert_eq!(
+        std::fs::read_to_string(o.join("candidates.csv")).unwrap(),
+        std::fs::read_to_string(o2.join("candidates.csv")).unwrap()
+    );
 }
 
 #[test]
 fn bad_search_files_are_located() {
     let d = tempfile::tempdir().unwrap();
     for (from, to, want) in [
-        ("\"law.k3\" = [5.0, 600.0]", "\"law.k9\" = [5.0, 600.0]", "law.k9"),
-        ("\"law.k1\" = [1.0, 40.0]", "\"law.k1\" = [40.0, 1.0]", "min < max"),
+        (
+            "\"law.k3\" = [5.0, 600.0]",
+            "\"law.k9\" = [5.0, 600.0]",
+            "law.k9",
+        ),
+        (
+            "\"law.k1\" = [1.0, 40.0]",
+            "\"law.k1\" = [40.0, 1.0]",
+            "min < max",
+        ),
         ("settling_time_s = 1.0", "speed = 1.0", "settling_time_s"),
-        ("map = [\"law.k1\", \"law.k3\"]", "map = [\"law.k1\", \"law.k2\"]", "not a searched gain"),
+        (
+            "map = [\"law.k1\", \"law.k3\"]",
+            "map = [\"law.k1\", \"law.k2\"]",
+            "not a searched gain",
+        ),
     ] {
         let bad = SMALL.replace(from, to);
         // The line of the edited key, counted here independently of the program.
         let at = bad.lines().position(|l| l.trim() == to).unwrap() + 1;
         let p = write(d.path(), "bad.toml", &bad);
-        let st = bin().args(["search", p.to_str().unwrap(), "--out", d.path().join("o").to_str().unwrap(), "--backend", "cpu"]).output().unwrap();
+        let st = bin()
+            .args([
+                "search",
+                p.to_str().unwrap(),
+                "--out",
+                d.path().join("o").to_str().unwrap(),
+                "--backend",
+                "cpu",
+            ])
+            .output()
+            .unwrap();
         assert!(!st.status.success());
         let err = String::from_utf8_lossy(&st.stderr);
-        assert!(err.contains(&format!("bad.toml:{at}")) && err.contains(want), "expected line {at} and `{want}` in: {err}");
+        assert!(
+            err.contains(&format!("bad.toml:{at}")) && err.contains(want),
+            "expected line {at} and `{want}` in: {err}"
+        );
     }
 }
 
@@ -163,18 +252,47 @@ fn budget_overrides_and_labelled_progress() {
     let spec = write(d.path(), "small.toml", SMALL);
     let o = d.path().join("o");
     let st = bin()
-        .args(["search", spec.to_str().unwrap(), "--out", o.to_str().unwrap(), "--backend", "cpu", "--generations", "1", "--population", "4", "--samples", "1"])
+        .args([
+            "search",
+            spec.to_str().unwrap(),
+            "--out",
+            o.to_str().unwrap(),
+            "--backend",
+            "cpu",
+            "--generations",
+            "1",
+            "--population",
+            "4",
+            "--samples",
+            "1",
+        ])
         .output()
         .unwrap();
     let err = String::from_utf8_lossy(&st.stderr);
     assert!(st.status.success(), "{err}");
     let (_, cands) = rows(&o.join("candidates.csv"));
     assert_eq!(cands.len(), 4, "1 generation x 4 candidates");
-    assert!(err.contains("generation 1/1: ") && err.contains("of 4 candidates feasible; best so far: "), "{err}");
+    assert!(
+        err.contains("generation 1/1: ") && err.contains("of 4 candidates feasible; best so far: "),
+        "{err}"
+    );
     let md = std::fs::read_to_string(o.join("search.md")).unwrap();
     // (4 candidates + 9 map cells) x (1 + 2 corners) samples.
-    assert!(md.contains(&format!("{} instance-runs", (4 + 9) * 3)), "{md}");
-    let bad = bin().args(["search", spec.to_str().unwrap(), "--out", d.path().join("p").to_str().unwrap(), "--population", "2"]).output().unwrap();
+    assert!(
+        md.contains(&format!("{} instance-runs", (4 + 9) * 3)),
+        "{md}"
+    );
+    let bad = bin()
+        .args([
+            "search",
+            spec.to_str().unwrap(),
+            "--out",
+            d.path().join("p").to_str().unwrap(),
+            "--population",
+            "2",
+        ])
+        .output()
+        .unwrap();
     assert!(!bad.status.success());
 }
 
@@ -197,9 +315,17 @@ fn best_on_a_bound_is_warned_about() {
     assert!(flexsweep::search::on_bounds(&spec, &cand(vec![0.5, 0.3])).is_empty());
     let w = flexsweep::search::on_bounds(&spec, &cand(vec![1.0, 0.3]));
     assert_eq!(w.len(), 1, "{w:?}");
-    assert!(w[0].contains("`law.k1` = 40 sits on the upper end of its box [1, 40]") && w[0].contains("[1, 79]"), "{w:?}");
+    assert!(
+        w[0].contains("`law.k1` = 40 sits on the upper end of its box [1, 40]")
+            && w[0].contains("[1, 79]"),
+        "{w:?}"
+    );
     let w = flexsweep::search::on_bounds(&spec, &cand(vec![0.5, 0.0]));
-    assert!(w[0].contains("`law.k3` = 5 sits on the lower end of its box [5, 600]") && w[0].contains("[0, 600]"), "{w:?}");
+    assert!(
+        w[0].contains("`law.k3` = 5 sits on the lower end of its box [5, 600]")
+            && w[0].contains("[0, 600]"),
+        "{w:?}"
+    );
 }
 
 /// Counterexample-guided search: the elite's falsified worst plants join the set, and search.md
@@ -207,36 +333,79 @@ fn best_on_a_bound_is_warned_about() {
 #[test]
 fn defended_search_adds_witnesses_and_reports_the_falsified_worst_case() {
     let d = tempfile::tempdir().unwrap();
-    let text = SMALL.replace("corners = true", "corners = false").replace("generations = 2", "generations = 3\ndefend = 1\ndefend_budget = 16");
+    let text = SMALL.replace("corners = true", "corners = false").replace(
+        "generations = 2",
+        "generations = 3\ndefend = 1\ndefend_budget = 16",
+    );
     let spec_path = write(d.path(), "defend.toml", &text);
     let spec = flexsweep::search::load_search(&spec_path).unwrap();
     assert_eq!((spec.defend, spec.defend_budget), (1, 16));
     let o = d.path().join("o");
-    let r = flexsweep::search::run_search(&spec, &o, "cpu", flexsweep::engine::Precision::F64, true, &flexsweep::observe::Silent).unwrap();
+    let r = flexsweep::search::run_search(
+        &spec,
+        &o,
+        "cpu",
+        flexsweep::engine::Precision::F64,
+        true,
+        &flexsweep::observe::Silent,
+    )
+    .unwrap();
     // Three Monte Carlo plants leave the box's worst corners out: falsification finds new plants.
     assert!(!r.witnesses.is_empty(), "no witness joined the set");
     let last = r.candidates.iter().map(|c| c.samples).max().unwrap();
-    assert_eq!(last, spec.samples.len() + r.witnesses.len(), "the set grows by the witnesses");
+    assert_eq!(
+        last,
+        spec.samples.len() + r.witnesses.len(),
+        "the set grows by the witnesses"
+    );
     // The chosen gains were judged on the grown set.
     assert_eq!(r.best.as_ref().unwrap().samples, last);
     let w = r.defended.as_ref().expect("the chosen gains are falsified");
     let t = w.truth.expect("on the truth tier");
-    assert!((t.max_e_over_rho - w.max_e_over_rho).abs() <= 1.5e-3 * t.max_e_over_rho, "truth {} vs kernel {}", t.max_e_over_rho, w.max_e_over_rho);
+    assert!(
+        (t.max_e_over_rho - w.max_e_over_rho).abs() <= 1.5e-3 * t.max_e_over_rho,
+        "truth {} vs kernel {}",
+        t.max_e_over_rho,
+        w.max_e_over_rho
+    );
     let md = std::fs::read_to_string(o.join("search.md")).unwrap();
-    assert!(md.contains("## Defended against falsified plants") && md.contains("**Falsified worst case of the chosen gains**") && md.contains("on the truth tier"), "{md}");
+    assert!(
+        md.contains("## Defended against falsified plants")
+            && md.contains("**Falsified worst case of the chosen gains**")
+            && md.contains("on the truth tier"),
+        "{md}"
+    );
 }
 
 /// The backticked names of the `meaning` cell of `sweeps/README.md`'s table row for `key`, up to
 /// the cell's first `;` (after it the README explains, naming no objectives).
 fn readme_row_names(key: &str) -> Vec<String> {
-    let readme = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("sweeps/README.md")).unwrap();
-    let rows: Vec<&str> = readme.lines().filter(|l| l.starts_with(&format!("| `{key}` |"))).collect();
-    assert_eq!(rows.len(), 1, "sweeps/README.md has {} rows for `{key}`", rows.len());
+    let readme =
+        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("sweeps/README.md"))
+            .unwrap();
+    let rows: Vec<&str> = readme
+        .lines()
+        .filter(|l| l.starts_with(&format!("| `{key}` |")))
+        .collect();
+    assert_eq!(
+        rows.len(),
+        1,
+        "sweeps/README.md has {} rows for `{key}`",
+        rows.len()
+    );
     // Cells are split at `|`, but not at the escaped `\|` of |w(l)|.
     let row = rows[0].replace("\\|", "");
-    let meaning = row.split('|').nth(3).unwrap_or_else(|| panic!("row `{key}` has no meaning cell"));
+    let meaning = row
+        .split('|')
+        .nth(3)
+        .unwrap_or_else(|| panic!("row `{key}` has no meaning cell"));
     let listed = meaning.split(';').next().unwrap();
-    listed.split('`').skip(1).step_by(2).map(str::to_string).collect()
+    listed
+        .split('`')
+        .skip(1)
+        .step_by(2)
+        .map(str::to_string)
+        .collect()
 }
 
 fn sorted(mut v: Vec<String>) -> Vec<String> {
@@ -250,9 +419,23 @@ fn sorted(mut v: Vec<String>) -> Vec<String> {
 #[test]
 fn the_sweeps_readme_lists_the_accepted_objectives() {
     let search = readme_row_names("[objective]");
-    let accepted: Vec<String> = flexsweep::search::OBJECTIVE_METRICS.iter().map(|s| s.to_string()).collect();
-    assert_eq!(sorted(search), sorted(accepted), "sweeps/README.md `[objective]` vs the metric registry");
+    let accepted: Vec<String> = flexsweep::search::OBJECTIVE_METRICS
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    assert_eq!(
+        sorted(search),
+        sorted(accepted),
+        "sweeps/README.md `[objective]` vs the metric registry"
+    );
     let falsify = readme_row_names("[falsify] objective");
-    let accepted: Vec<String> = flexsweep::falsify::Objective::ALL.iter().map(|o| o.name().to_string()).collect();
-    assert_eq!(sorted(falsify), sorted(accepted), "sweeps/README.md `[falsify] objective` vs falsify::Objective");
+    let accepted: Vec<String> = flexsweep::falsify::Objective::ALL
+        .iter()
+        .map(|o| o.name().to_string())
+        .collect();
+    assert_eq!(
+        sorted(falsify),
+        sorted(accepted),
+        "sweeps/README.md `[falsify] objective` vs falsify::Objective"
+    );
 }

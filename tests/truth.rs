@@ -24,27 +24,52 @@ use nalgebra::{DMatrix, DVector};
 fn step_halving(inst: &Instance) {
     let num = Numerics::default();
     let a = truth(inst, &num);
-    let b = truth(inst, &Numerics { dt: Some(a.dt / 2.0), ..num });
+    let b = truth(
+        inst,
+        &Numerics {
+            dt: Some(a.dt / 2.0),
+            ..num
+        },
+    );
     // The halved run really runs at half the step, on the same grid (and, when delayed, on the
     // delay grid: the delay is an integer number of steps).
-    assert!((b.dt - a.dt / 2.0).abs() <= 4.0 * EPS * a.dt, "dt {} -> {}", a.dt, b.dt);
+    assert!(
+        (b.dt - a.dt / 2.0).abs() <= 4.0 * EPS * a.dt,
+        "dt {} -> {}",
+        a.dt,
+        b.dt
+    );
     assert_eq!(b.steps, 2 * a.steps, "steps");
     let d = inst.und.torque_delay_s;
     if d > 0.0 {
         let m = d / a.dt;
         // Integer to round-off (m ~ 100: a few ulps of m).
-        assert!((m - m.round()).abs() < 1e-9, "delay / dt = {m} is not an integer");
+        assert!(
+            (m - m.round()).abs() < 1e-9,
+            "delay / dt = {m} is not an integer"
+        );
     }
     // Inside the envelope in both: the violation time is exactly 0 (absolute, not relative: the
     // only metric that is ~0 here), no first violation, nothing clamped or diverged.
     for r in [&a, &b] {
         assert_eq!(r.metrics.violation_time_s, 0.0);
-        assert!(r.metrics.first_violation_s.is_none() && r.metrics.clamped_steps == 0 && !r.metrics.diverged);
+        assert!(
+            r.metrics.first_violation_s.is_none()
+                && r.metrics.clamped_steps == 0
+                && !r.metrics.diverged
+        );
     }
     let mut worst = Vec::new();
-    for ((name, x), (_, y)) in metric_list(&a.metrics).into_iter().zip(metric_list(&b.metrics)) {
+    for ((name, x), (_, y)) in metric_list(&a.metrics)
+        .into_iter()
+        .zip(metric_list(&b.metrics))
+    {
         assert!(x.is_finite() && y.is_finite(), "{name} not finite");
-        let rel = if y == 0.0 && x == 0.0 { 0.0 } else { (x - y).abs() / y.abs() };
+        let rel = if y == 0.0 && x == 0.0 {
+            0.0
+        } else {
+            (x - y).abs() / y.abs()
+        };
         eprintln!("  {name:>18}: dt {x:.12e}  dt/2 {y:.12e}  rel change {rel:.2e}");
         if !(rel < 1e-6) {
             worst.push(format!("{name}: {x:e} -> {y:e} (rel {rel:.2e})"));
@@ -157,7 +182,12 @@ fn balance_mismatch(
 
 /// Plain trapezoid mismatch at the last sample (reported only: its O(dt^2) size shows what the
 /// corrected rule removes).
-fn plain_trapezoid_mismatch(recs: &[Rec], dt: f64, x: impl Fn(&Rec) -> f64, rate: impl Fn(&Rec) -> f64) -> f64 {
+fn plain_trapezoid_mismatch(
+    recs: &[Rec],
+    dt: f64,
+    x: impl Fn(&Rec) -> f64,
+    rate: impl Fn(&Rec) -> f64,
+) -> f64 {
     let n = recs.len() - 1;
     let s: f64 = recs.iter().map(&rate).sum::<f64>() - 0.5 * (rate(&recs[0]) + rate(&recs[n]));
     (x(&recs[n]) - x(&recs[0]) - dt * s).abs()
@@ -166,7 +196,10 @@ fn plain_trapezoid_mismatch(recs: &[Rec], dt: f64, x: impl Fn(&Rec) -> f64, rate
 /// Runs `inst` with an observer that checks the state layout at every sample and records the
 /// balance-law quantities. Returns the records and the run.
 fn observed(inst: &Instance, horizon: f64) -> (Vec<Rec>, TruthRun) {
-    let num = Numerics { horizon_s: horizon, ..Numerics::default() };
+    let num = Numerics {
+        horizon_s: horizon,
+        ..Numerics::default()
+    };
     let opts = TruthOptions::default();
     let mut recs = Vec::new();
     let mut layout_rows: Vec<(f64, f64, f64, f64)> = Vec::new();
@@ -174,52 +207,79 @@ fn observed(inst: &Instance, horizon: f64) -> (Vec<Rec>, TruthRun) {
         Law::Ppc(g) => g.k4,
         Law::Pid(_) => 0.0,
     };
-    let run = simulate_truth_observed(inst, &num, &opts, 0, &mut |fem: &FemModel, s: &TruthSample| {
-        let n = fem.dofs();
-        // Documented layout: q = [theta, w_1, w_x1, ..., w_N, w_xN] (n = 2N + 1), y = [q, q', I].
-        assert_eq!(n, 2 * opts.elements + 1, "dofs");
-        assert_eq!(s.y.len(), 2 * n + 1, "state length");
-        assert_eq!(fem.theta_index(), Some(0));
-        assert_eq!(fem.tip_w_index(), fem.w_index(opts.elements));
-        assert_eq!(fem.w_index(opts.elements), 2 * opts.elements - 1);
-        let q = DVector::from_column_slice(&s.y[..n]);
-        let qd = DVector::from_column_slice(&s.y[n..2 * n]);
-        let lr = fem.plant.l + fem.plant.r;
-        let zt = fem.tip_velocity(&qd);
-        // z_t(l) = (l + r) theta_t + w_t(l) read off the layout directly (round-off: 2 ulps).
-        let zt_layout = lr * s.y[n] + s.y[n + 2 * opts.elements - 1];
-        assert!((zt - zt_layout).abs() <= 4.0 * EPS * (lr * s.y[n].abs() + s.y[n + 2 * opts.elements - 1].abs()));
-        // The law's tip force f = -k4 z_t(l), not delayed (exact: one multiplication).
-        assert!((s.f - (-k_tip * zt)).abs() <= 2.0 * EPS * (k_tip * zt).abs(), "f at t = {}", s.t);
-        recs.push(Rec {
-            t: s.t,
-            l: fem.angular_momentum(&qd),
-            q_moment: s.tau + 2.0 * lr * s.f,
-            h: fem.energy(&q, &qd),
-            power: s.tau * qd[0] + 2.0 * s.f * zt,
-            tau: s.tau,
-            f: s.f,
-            omega: qd[0],
-            integral: s.y[2 * n],
-            e: s.y[0] - inst.envelope.theta_d,
-        });
-        layout_rows.push((s.t, s.y[0], s.y[n], s.y[fem.tip_w_index()]));
-    })
+    let run = simulate_truth_observed(
+        inst,
+        &num,
+        &opts,
+        0,
+        &mut |fem: &FemModel, s: &TruthSample| {
+            let n = fem.dofs();
+            // Documented layout: q = [theta, w_1, w_x1, ..., w_N, w_xN] (n = 2N + 1), y = [q, q', I].
+            assert_eq!(n, 2 * opts.elements + 1, "dofs");
+            assert_eq!(s.y.len(), 2 * n + 1, "state length");
+            assert_eq!(fem.theta_index(), Some(0));
+            assert_eq!(fem.tip_w_index(), fem.w_index(opts.elements));
+            assert_eq!(fem.w_index(opts.elements), 2 * opts.elements - 1);
+            let q = DVector::from_column_slice(&s.y[..n]);
+            let qd = DVector::from_column_slice(&s.y[n..2 * n]);
+            let lr = fem.plant.l + fem.plant.r;
+            let zt = fem.tip_velocity(&qd);
+            // z_t(l) = (l + r) theta_t + w_t(l) read off the layout directly (round-off: 2 ulps).
+            let zt_layout = lr * s.y[n] + s.y[n + 2 * opts.elements - 1];
+            assert!(
+                (zt - zt_layout).abs()
+                    <= 4.0 * EPS * (lr * s.y[n].abs() + s.y[n + 2 * opts.elements - 1].abs())
+            );
+            // The law's tip force f = -k4 z_t(l), not delayed (exact: one multiplication).
+            assert!(
+                (s.f - (-k_tip * zt)).abs() <= 2.0 * EPS * (k_tip * zt).abs(),
+                "f at t = {}",
+                s.t
+            );
+            recs.push(Rec {
+                t: s.t,
+                l: fem.angular_momentum(&qd),
+                q_moment: s.tau + 2.0 * lr * s.f,
+                h: fem.energy(&q, &qd),
+                power: s.tau * qd[0] + 2.0 * s.f * zt,
+                tau: s.tau,
+                f: s.f,
+                omega: qd[0],
+                integral: s.y[2 * n],
+                e: s.y[0] - inst.envelope.theta_d,
+            });
+            layout_rows.push((s.t, s.y[0], s.y[n], s.y[fem.tip_w_index()]));
+        },
+    )
     .expect("valid instance");
-    assert_eq!(recs.len() as u32, run.steps + 1, "one observer call per sample");
+    assert_eq!(
+        recs.len() as u32,
+        run.steps + 1,
+        "one observer call per sample"
+    );
     // The decimated trajectory [t, theta, omega, e, rho, w_tip, tau, f] holds exactly the
     // observed y[0], y[n], y[tip] of its samples (same numbers, no arithmetic in between).
     let dec = ((num.sample_interval_s / run.dt).round() as usize).max(1);
     for (i, row) in run.trajectory.iter().enumerate() {
         let (t, th, om, wt) = layout_rows[i * dec];
-        assert_eq!((row[0], row[1], row[2], row[5]), (t, th, om, wt), "trajectory row {i}");
+        assert_eq!(
+            (row[0], row[1], row[2], row[5]),
+            (t, th, om, wt),
+            "trajectory row {i}"
+        );
         assert_eq!(row[3], th - inst.envelope.theta_d);
     }
     (recs, run)
 }
 
 /// Checks both balance laws on a recorded run. Returns (L mismatch, H mismatch).
-fn check_balances(label: &str, recs: &[Rec], run: &TruthRun, breaks_l: &[(usize, f64)], breaks_h: &[(usize, f64)]) -> (f64, f64) {
+fn check_balances(
+    label: &str,
+    recs: &[Rec],
+    run: &TruthRun,
+    breaks_l: &[(usize, f64)],
+    breaks_h: &[(usize, f64)],
+) -> (f64, f64) {
     let dt = run.dt;
     // Round-off accumulates per RK4 sub-step (>= one per sample).
     let n = (recs.len() as f64).max(run.substeps as f64);
@@ -245,8 +305,14 @@ fn check_balances(label: &str, recs: &[Rec], run: &TruthRun, breaks_l: &[(usize,
     // plain trapezoid's O(dt^2) 3.3e-7 and 1.4e-8.
     let tol_l = 8.0 * n * EPS * (max_l + int_q);
     let tol_h = 8.0 * n * EPS * (max_h + int_p);
-    assert!(ml <= tol_l, "{label}: angular momentum balance off by {ml:e} at t = {tl} s (tolerance {tol_l:e})");
-    assert!(mh <= tol_h, "{label}: energy balance off by {mh:e} at t = {th} s (tolerance {tol_h:e})");
+    assert!(
+        ml <= tol_l,
+        "{label}: angular momentum balance off by {ml:e} at t = {tl} s (tolerance {tol_l:e})"
+    );
+    assert!(
+        mh <= tol_h,
+        "{label}: energy balance off by {mh:e} at t = {th} s (tolerance {tol_h:e})"
+    );
     (ml, mh)
 }
 
@@ -283,7 +349,8 @@ fn balance_laws_pid() {
     // I(t) = int_0^t e dt (no noise): RK4 integrates it to 4th order like any state; the same
     // corrected trapezoid and the same round-off floor 8 n eps (max|I| + int|e|).
     let n = recs.len() as f64;
-    let scale = recs.iter().map(|r| r.integral.abs()).fold(0.0, f64::max) + recs.iter().map(|r| r.e.abs()).sum::<f64>() * run.dt;
+    let scale = recs.iter().map(|r| r.integral.abs()).fold(0.0, f64::max)
+        + recs.iter().map(|r| r.e.abs()).sum::<f64>() * run.dt;
     let (mi, ti) = balance_mismatch(&recs, run.dt, |r| r.integral, |r| r.e, &[]);
     eprintln!("pid: integral state mismatch {mi:.3e} at t = {ti:.2} s (scale {scale:.3e})");
     assert!(mi <= 8.0 * n * EPS * scale, "I = int e dt off by {mi:e}");
@@ -303,14 +370,24 @@ fn balance_laws_with_torque_delay() {
     let (recs, run) = observed(&inst, 5.0);
     let j = (0.1 / run.dt).round() as usize;
     assert!((recs[j].t - 0.1).abs() < 1e-12, "delay on the grid");
-    assert!(recs[..j].iter().all(|r| r.tau == 0.0), "no torque before the delay");
+    assert!(
+        recs[..j].iter().all(|r| r.tau == 0.0),
+        "no torque before the delay"
+    );
     let tau_on = recs[j].tau;
-    assert!(tau_on > 10.0, "the delayed torque switches on at t = 0.1 with cmd(0) = {tau_on}");
+    assert!(
+        tau_on > 10.0,
+        "the delayed torque switches on at t = 0.1 with cmd(0) = {tau_on}"
+    );
     // Left limit of tau + 2 (l + r) f at t_j: the tip force part only (f is continuous).
     let lr = inst.plant.l + inst.plant.r;
     let left = 2.0 * lr * recs[j].f;
     // Breaks: the jump at d (left limit: the tip-force part only), then the kinks at 2d and 3d.
-    let breaks_l = [(j, left), (2 * j, recs[2 * j].q_moment), (3 * j, recs[3 * j].q_moment)];
+    let breaks_l = [
+        (j, left),
+        (2 * j, recs[2 * j].q_moment),
+        (3 * j, recs[3 * j].q_moment),
+    ];
     let breaks_h = [
         (j, recs[j].power - recs[j].tau * recs[j].omega),
         (2 * j, recs[2 * j].power),
@@ -365,7 +442,9 @@ fn free_vibration_conserves_momentum_and_loses_energy_as_rk4_predicts() {
     let u = eig.eigenvectors;
     let eta = u.transpose() * (c.transpose() * &q);
     let eta_d = u.transpose() * (c.transpose() * &v);
-    let e_modes: Vec<f64> = (0..n).map(|k| 0.5 * (eta_d[k] * eta_d[k] + lambda[k] * eta[k] * eta[k])).collect();
+    let e_modes: Vec<f64> = (0..n)
+        .map(|k| 0.5 * (eta_d[k] * eta_d[k] + lambda[k] * eta[k] * eta[k]))
+        .collect();
     let omega_max = lambda.iter().cloned().fold(0.0, f64::max).sqrt();
     // The independent top frequency agrees with the model's own (both accurate at the top).
     assert!((omega_max - fem.max_frequency()).abs() < 1e-10 * omega_max);
@@ -378,12 +457,21 @@ fn free_vibration_conserves_momentum_and_loses_energy_as_rk4_predicts() {
     let acc = |q: &DVector<f64>| -(&minv_k * q);
     let l0 = fem.angular_momentum(&v);
     let h0 = fem.energy(&q, &v);
-    assert!((h0 - e_modes.iter().sum::<f64>()).abs() < 1e-12 * h0, "modal energies sum to H");
+    assert!(
+        (h0 - e_modes.iter().sum::<f64>()).abs() < 1e-12 * h0,
+        "modal energies sum to H"
+    );
     assert!(l0.abs() > 1.0, "a moving state: L0 = {l0}");
     let steps = 4000;
     let (mut worst_l, mut worst_pred): (f64, f64) = (0.0, 0.0);
     let mut h_prev = h0;
-    let l_scale = fem.mass.row(0).iter().zip(v.iter()).map(|(m, x)| (m * x).abs()).sum::<f64>();
+    let l_scale = fem
+        .mass
+        .row(0)
+        .iter()
+        .zip(v.iter())
+        .map(|(m, x)| (m * x).abs())
+        .sum::<f64>();
     for step in 1..=steps {
         let k1q = v.clone();
         let k1v = acc(&q);
@@ -398,11 +486,16 @@ fn free_vibration_conserves_momentum_and_loses_energy_as_rk4_predicts() {
         let l = fem.angular_momentum(&v);
         let hn = fem.energy(&q, &v);
         worst_l = worst_l.max((l - l0).abs());
-        let pred: f64 = (0..n).map(|k| e_modes[k] * damp(lambda[k]).powi(step)).sum();
+        let pred: f64 = (0..n)
+            .map(|k| e_modes[k] * damp(lambda[k]).powi(step))
+            .sum();
         worst_pred = worst_pred.max((hn - pred).abs());
         // Energy never increases (every |R_k| <= 1 for y <= 0.25), up to round-off (1e-13 H0,
         // ~100 eps: the quadratic forms over 17 dofs).
-        assert!(hn <= h_prev + 1e-13 * h0, "energy grew at step {step}: {h_prev} -> {hn}");
+        assert!(
+            hn <= h_prev + 1e-13 * h0,
+            "energy grew at step {step}: {h_prev} -> {hn}"
+        );
         h_prev = hn;
         if step == steps {
             let bound = h0 * (1.0 - damp(omega_max * omega_max).powi(step));
@@ -411,14 +504,23 @@ fn free_vibration_conserves_momentum_and_loses_energy_as_rk4_predicts() {
                  H0 - H = {:.3e} (bound {bound:.3e}); |H - modal prediction| max {worst_pred:.2e} (H0 = {h0:.4e})",
                 h0 - hn
             );
-            assert!(h0 - hn >= -1e-13 * h0 && h0 - hn <= bound * (1.0 + 1e-9) + 1e-13 * h0, "energy loss outside RK4's bound");
+            assert!(
+                h0 - hn >= -1e-13 * h0 && h0 - hn <= bound * (1.0 + 1e-9) + 1e-13 * h0,
+                "energy loss outside RK4's bound"
+            );
         }
     }
     // L: RK4 keeps linear invariants exactly; round-off of the 17-term dot product and the
     // updates, accumulated linearly over the steps: 8 n_steps eps times the sum of |terms|.
-    assert!(worst_l <= 8.0 * steps as f64 * EPS * l_scale, "L drifted by {worst_l:e}");
+    assert!(
+        worst_l <= 8.0 * steps as f64 * EPS * l_scale,
+        "L drifted by {worst_l:e}"
+    );
     // H against the exact modal prediction: round-off only. The modal energies carry the
     // eigensolver's error ~eps lambda_max / lambda_k relative per mode and the state rounds by a few
     // ulps per step: 8 n_steps eps H0 (7e-12 H0).
-    assert!(worst_pred <= 8.0 * steps as f64 * EPS * h0, "H off the modal prediction by {worst_pred:e}");
+    assert!(
+        worst_pred <= 8.0 * steps as f64 * EPS * h0,
+        "H off the modal prediction by {worst_pred:e}"
+    );
 }

@@ -129,7 +129,10 @@ pub fn count_flops<R: Real>(batch: &KernelBatch) -> FlopCount {
     DIVS.store(0, Relaxed);
     let _ = run_mirror::<Counted<R>>(batch, &|_| {});
     let steps = batch.len() as f64 * (batch.setup.steps as f64 + 1.0);
-    FlopCount { flops_per_step: FLOPS.load(Relaxed) as f64 / steps, divs_per_step: DIVS.load(Relaxed) as f64 / steps }
+    FlopCount {
+        flops_per_step: FLOPS.load(Relaxed) as f64 / steps,
+        divs_per_step: DIVS.load(Relaxed) as f64 / steps,
+    }
 }
 
 /// This machine's nominal f64 peak, GFLOP/s: threads x clock x f64 lanes x 2 (FMA) x 2 FMA pipes,
@@ -138,7 +141,14 @@ pub fn count_flops<R: Real>(batch: &KernelBatch) -> FlopCount {
 /// an assumption (server cores since Skylake-SP have two 512-bit FMA pipes on most SKUs).
 pub fn f64_peak_gflops(threads: usize) -> Option<(f64, String)> {
     let info = std::fs::read_to_string("/proc/cpuinfo").ok()?;
-    let mhz: f64 = info.lines().find(|l| l.starts_with("cpu MHz"))?.split(':').nth(1)?.trim().parse().ok()?;
+    let mhz: f64 = info
+        .lines()
+        .find(|l| l.starts_with("cpu MHz"))?
+        .split(':')
+        .nth(1)?
+        .trim()
+        .parse()
+        .ok()?;
     let flags = info.lines().find(|l| l.starts_with("flags"))?.to_string();
     let has = |f: &str| flags.split_whitespace().any(|x| x == f);
     let (lanes, fma, isa) = if has("avx512f") {
@@ -149,5 +159,12 @@ pub fn f64_peak_gflops(threads: usize) -> Option<(f64, String)> {
         (2.0, 1.0, "SSE2")
     };
     let peak = threads as f64 * mhz * 1e-3 * lanes * fma * 2.0;
-    Some((peak, format!("{threads} threads x {:.2} GHz x {lanes} f64 lanes ({isa}) x {} flops/cycle/lane", mhz * 1e-3, fma * 2.0)))
+    Some((
+        peak,
+        format!(
+            "{threads} threads x {:.2} GHz x {lanes} f64 lanes ({isa}) x {} flops/cycle/lane",
+            mhz * 1e-3,
+            fma * 2.0
+        ),
+    ))
 }

@@ -6,14 +6,14 @@
 //! instance. GPU timings include upload, every dispatch and readback of the metrics; the pipeline
 //! is compiled by a warm-up run first (compile time is reported separately).
 
-use crate::error::{Error, Result};
 use crate::engine::{Backend, Precision};
+use crate::error::{Error, Result};
 use crate::metrics::Metrics;
 use crate::observe::Observer;
 use crate::params::{Instance, KernelScheme, Numerics, Plant, Und};
-use crate::truth::{simulate_truth, TruthOptions};
 use crate::sampling::SplitMix64;
 use crate::scheme::{prepare_batch, KernelBatch};
+use crate::truth::{simulate_truth, TruthOptions};
 use std::time::Instant;
 
 pub mod flops;
@@ -85,7 +85,13 @@ impl BenchRow {
 }
 
 /// The fastest of `repeat` runs of `batch`, s, and the metrics (the same on every run).
-fn time_run(be: &Backend, batch: &KernelBatch, p: Precision, repeat: usize, obs: &dyn Observer) -> Result<(f64, Vec<Metrics>)> {
+fn time_run(
+    be: &Backend,
+    batch: &KernelBatch,
+    p: Precision,
+    repeat: usize,
+    obs: &dyn Observer,
+) -> Result<(f64, Vec<Metrics>)> {
     let mut best = f64::INFINITY;
     let mut metrics = Vec::new();
     for _ in 0..repeat.max(1) {
@@ -94,7 +100,9 @@ fn time_run(be: &Backend, batch: &KernelBatch, p: Precision, repeat: usize, obs:
         best = best.min(t.elapsed().as_secs_f64());
         // Keep the optimiser and a broken run honest: every instance must have produced metrics.
         if r.metrics.len() != batch.len() {
-            return Err(Error::Invalid("a backend returned fewer metric rows than instances".into()));
+            return Err(Error::Invalid(
+                "a backend returned fewer metric rows than instances".into(),
+            ));
         }
         metrics = r.metrics;
     }
@@ -110,10 +118,17 @@ pub const ACCURACY_SAMPLE: usize = 4;
 /// Truth-tier metrics of the accuracy sample (16 Hermite elements, error-controlled steps).
 fn truth_sample(numerics: &Numerics) -> Vec<Metrics> {
     use rayon::prelude::*;
-    let opts = TruthOptions { elements: 16, ..Default::default() };
+    let opts = TruthOptions {
+        elements: 16,
+        ..Default::default()
+    };
     bench_instances(ACCURACY_SAMPLE)
         .par_iter()
-        .map(|(id, inst)| simulate_truth(inst, numerics, &opts, *id).map(|r| r.metrics).unwrap_or_else(|_| metrics_nan()))
+        .map(|(id, inst)| {
+            simulate_truth(inst, numerics, &opts, *id)
+                .map(|r| r.metrics)
+                .unwrap_or_else(|_| metrics_nan())
+        })
         .collect()
 }
 
@@ -152,9 +167,17 @@ pub fn run_bench_table(
     repeat: usize,
     obs: &dyn Observer,
 ) -> Result<()> {
-    let base = Numerics { horizon_s, elements, modes, ..Numerics::default() };
+    let base = Numerics {
+        horizon_s,
+        elements,
+        modes,
+        ..Numerics::default()
+    };
     base.validate()?;
-    let precisions: Vec<Precision> = precisions.iter().map(|p| Precision::parse(p)).collect::<Result<_, _>>()?;
+    let precisions: Vec<Precision> = precisions
+        .iter()
+        .map(|p| Precision::parse(p))
+        .collect::<Result<_, _>>()?;
     let mut opened = Vec::new();
     for b in backends {
         let (be, _) = Backend::open(b)?;
@@ -173,10 +196,23 @@ pub fn run_bench_table(
             if let Backend::Gpu(_) = be {
                 for &p in &precisions {
                     if be.supports(p) {
-                        let warm = prepare_batch(&bench_instances(64), &Numerics { horizon_s: 0.05, ..numerics }, &[])?;
+                        let warm = prepare_batch(
+                            &bench_instances(64),
+                            &Numerics {
+                                horizon_s: 0.05,
+                                ..numerics
+                            },
+                            &[],
+                        )?;
                         let t = Instant::now();
                         be.run_observed(&warm, p, &|_| {}, obs)?;
-                        obs.result(&format!("  {} {} pipeline compile + warm-up ({}): {:.2} s", scheme.name(), p.name(), be.describe(), t.elapsed().as_secs_f64()));
+                        obs.result(&format!(
+                            "  {} {} pipeline compile + warm-up ({}): {:.2} s",
+                            scheme.name(),
+                            p.name(),
+                            be.describe(),
+                            t.elapsed().as_secs_f64()
+                        ));
                     }
                 }
             }
@@ -208,12 +244,16 @@ pub fn run_bench_table(
                         continue;
                     }
                     let (wall, setup, extrapolated, metrics) = match be {
-                        Backend::Cpu | Backend::CpuMirror if cpu_max_instances > 0 && n > cpu_max_instances => {
+                        Backend::Cpu | Backend::CpuMirror
+                            if cpu_max_instances > 0 && n > cpu_max_instances =>
+                        {
                             // Time a smaller batch and scale by instance-steps.
                             let t = Instant::now();
-                            let small = prepare_batch(&bench_instances(cpu_max_instances), &numerics, &[])?;
+                            let small =
+                                prepare_batch(&bench_instances(cpu_max_instances), &numerics, &[])?;
                             let small_setup = t.elapsed().as_secs_f64();
-                            let work = |b: &KernelBatch| b.len() as f64 * (b.setup.steps as f64 + 1.0);
+                            let work =
+                                |b: &KernelBatch| b.len() as f64 * (b.setup.steps as f64 + 1.0);
                             let (w, m) = time_run(be, &small, p, repeat, obs)?;
                             let scale = work(&batch) / work(&small);
                             (w * scale, small_setup * scale, true, m)
@@ -223,7 +263,8 @@ pub fn run_bench_table(
                             (w, setup_s, false, m)
                         }
                     };
-                    let (err_e_over_rho, err_tip) = deviation(&metrics[..ACCURACY_SAMPLE.min(metrics.len())], &truth);
+                    let (err_e_over_rho, err_tip) =
+                        deviation(&metrics[..ACCURACY_SAMPLE.min(metrics.len())], &truth);
                     rows.push(BenchRow {
                         scheme,
                         discretisation: batch.setup.describe(),
@@ -265,8 +306,15 @@ pub fn report_table(rows: &[BenchRow], obs: &dyn Observer) {
     obs.result("| scheme | backend | adapter | precision | instances | steps x dt | setup s | run s | instance-steps/s | sim s / wall s | flops/step | GFLOP/s | % peak | vs fd | max e/rho err | tip err |");
     obs.result("|---|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
     for r in rows {
-        let fd = rows.iter().find(|c| c.scheme == KernelScheme::Fd && c.backend == r.backend && c.instances == r.instances && c.precision == r.precision);
-        let ratio = fd.map(|c| format!("{:.2}x", (c.wall_s + c.setup_s) / (r.wall_s + r.setup_s))).unwrap_or_else(|| "-".into());
+        let fd = rows.iter().find(|c| {
+            c.scheme == KernelScheme::Fd
+                && c.backend == r.backend
+                && c.instances == r.instances
+                && c.precision == r.precision
+        });
+        let ratio = fd
+            .map(|c| format!("{:.2}x", (c.wall_s + c.setup_s) / (r.wall_s + r.setup_s)))
+            .unwrap_or_else(|| "-".into());
         let approx = if r.extrapolated { "~" } else { "" };
         obs.result(&format!(
             "| {} | {} | {} | {} | {} | {} x {:.3e} | {approx}{:.3} | {approx}{:.3} | {:.3e} | {:.3e} | {:.0} ({:.1}) | {:.2} | {} | {} | {:.1e} | {:.1e} |",

@@ -20,7 +20,9 @@ pub type PlantOverrides = ParamOverrides<true>;
 impl<const PLANT_ONLY: bool> ParamOverrides<PLANT_ONLY> {
     /// The registry rows that have a flag here.
     pub fn rows() -> impl Iterator<Item = &'static ParamDef> {
-        PARAMS.iter().filter(|d| d.kind != ParamKind::Preset && (!PLANT_ONLY || d.key.starts_with("plant.")))
+        PARAMS
+            .iter()
+            .filter(|d| d.kind != ParamKind::Preset && (!PLANT_ONLY || d.key.starts_with("plant.")))
     }
 
     /// Sets every overridden parameter on `inst`; a gain of the other law is refused, naming its
@@ -30,7 +32,11 @@ impl<const PLANT_ONLY: bool> ParamOverrides<PLANT_ONLY> {
             let d = crate::sweep::registry::param(key).expect("overrides hold registry keys");
             if !(d.set)(inst, x) {
                 let owner = laws_of(d).first().copied().unwrap_or("?");
-                return Err(Error::Invalid(format!("--{} is a gain of --law {owner}, but this instance uses --law {}", d.flag, inst.law.name())));
+                return Err(Error::Invalid(format!(
+                    "--{} is a gain of --law {owner}, but this instance uses --law {}",
+                    d.flag,
+                    inst.law.name()
+                )));
             }
         }
         Ok(())
@@ -39,15 +45,25 @@ impl<const PLANT_ONLY: bool> ParamOverrides<PLANT_ONLY> {
 
 /// The laws whose instances have the row's parameter (both, or the one a gain belongs to).
 fn laws_of(d: &ParamDef) -> Vec<&'static str> {
-    ["ppc", "pid"].into_iter().filter(|law| Instance::paper(1, law, false).is_some_and(|i| (d.get)(&i).is_some())).collect()
+    ["ppc", "pid"]
+        .into_iter()
+        .filter(|law| Instance::paper(1, law, false).is_some_and(|i| (d.get)(&i).is_some()))
+        .collect()
 }
 
 /// The help text of a row's flag: its label, and its value in the presets it has one in (the
 /// paper's cases 1 and 2, without and with UND: `--und` or `--plant und`).
 fn help(d: &ParamDef) -> String {
-    let value = |case: u32, und: bool| ["ppc", "pid"].into_iter().find_map(|law| (d.get)(&Instance::paper(case, law, und)?));
+    let value = |case: u32, und: bool| {
+        ["ppc", "pid"]
+            .into_iter()
+            .find_map(|law| (d.get)(&Instance::paper(case, law, und)?))
+    };
     let laws = laws_of(d);
-    let v = [[value(1, false), value(1, true)], [value(2, false), value(2, true)]];
+    let v = [
+        [value(1, false), value(1, true)],
+        [value(2, false), value(2, true)],
+    ];
     let fmt = |x: Option<f64>| x.map_or("-".to_string(), |x| x.to_string());
     let by_case = v[0] != v[1];
     let by_und = v[0][0] != v[0][1] || v[1][0] != v[1][1];
@@ -55,18 +71,34 @@ fn help(d: &ParamDef) -> String {
         (false, false) => format!("preset {}", fmt(v[0][0])),
         (false, true) => format!("preset {}, UND {}", fmt(v[0][0]), fmt(v[0][1])),
         (true, false) => format!("case 1: {}, case 2: {}", fmt(v[0][0]), fmt(v[1][0])),
-        (true, true) => format!("case 1: {} (UND {}), case 2: {} (UND {})", fmt(v[0][0]), fmt(v[0][1]), fmt(v[1][0]), fmt(v[1][1])),
+        (true, true) => format!(
+            "case 1: {} (UND {}), case 2: {} (UND {})",
+            fmt(v[0][0]),
+            fmt(v[0][1]),
+            fmt(v[1][0]),
+            fmt(v[1][1])
+        ),
     };
-    let law = if laws.len() == 1 { format!("--law {}; ", laws[0]) } else { String::new() };
+    let law = if laws.len() == 1 {
+        format!("--law {}; ", laws[0])
+    } else {
+        String::new()
+    };
     format!("{} [{law}{preset}]", d.label)
 }
 
 fn arg(d: &'static ParamDef) -> Arg {
-    let a = Arg::new(d.flag).long(d.flag).action(ArgAction::Set).help(help(d));
+    let a = Arg::new(d.flag)
+        .long(d.flag)
+        .action(ArgAction::Set)
+        .help(help(d));
     match d.kind {
         // The seed is a u32, as the noise streams take it.
         ParamKind::Integer => a.value_name("INT").value_parser(clap::value_parser!(u32)),
-        _ => a.value_name("X").allow_negative_numbers(true).value_parser(clap::value_parser!(f64)),
+        _ => a
+            .value_name("X")
+            .allow_negative_numbers(true)
+            .value_parser(clap::value_parser!(f64)),
     }
 }
 
@@ -116,11 +148,34 @@ mod tests {
     fn flag_names_are_kept() {
         let flags: Vec<&str> = ParamOverrides::<false>::rows().map(|d| d.flag).collect();
         let pinned = [
-            "l", "r", "ei", "rho-m", "ih", "rho-0", "rho-inf", "beta", "theta-d", "k1", "k2", "k3", "k4", "kp", "kd", "ki",
-            "noise-sine-amp", "noise-sine-freq", "noise-random-std", "noise-random-interval-s", "torque-delay-s",
+            "l",
+            "r",
+            "ei",
+            "rho-m",
+            "ih",
+            "rho-0",
+            "rho-inf",
+            "beta",
+            "theta-d",
+            "k1",
+            "k2",
+            "k3",
+            "k4",
+            "kp",
+            "kd",
+            "ki",
+            "noise-sine-amp",
+            "noise-sine-freq",
+            "noise-random-std",
+            "noise-random-interval-s",
+            "torque-delay-s",
         ];
         assert_eq!(flags[..pinned.len()], pinned);
-        assert_eq!(flags[pinned.len()..], ["seed"], "the integer row keeps `--seed`");
+        assert_eq!(
+            flags[pinned.len()..],
+            ["seed"],
+            "the integer row keeps `--seed`"
+        );
         let plant: Vec<&str> = PlantOverrides::rows().map(|d| d.flag).collect();
         assert_eq!(plant, ["l", "r", "ei", "rho-m", "ih"]);
     }
@@ -130,19 +185,40 @@ mod tests {
     #[test]
     fn each_flag_sets_exactly_its_parameter() {
         let cmd = ParamOverrides::<false>::augment_args(Command::new("t"));
-        let rows: Vec<&ParamDef> = PARAMS.iter().filter(|d| d.kind != ParamKind::Preset).collect();
+        let rows: Vec<&ParamDef> = PARAMS
+            .iter()
+            .filter(|d| d.kind != ParamKind::Preset)
+            .collect();
         assert_eq!(ParamOverrides::<false>::rows().count(), rows.len());
         for d in rows {
-            let a = cmd.get_arguments().find(|a| a.get_long() == Some(d.flag)).unwrap_or_else(|| panic!("`{}` has no flag --{}", d.key, d.flag));
+            let a = cmd
+                .get_arguments()
+                .find(|a| a.get_long() == Some(d.flag))
+                .unwrap_or_else(|| panic!("`{}` has no flag --{}", d.key, d.flag));
             let help = a.get_help().map(|h| h.to_string()).unwrap_or_default();
-            assert!(help.starts_with(d.label), "--{} help `{help}` lacks the label `{}`", d.flag, d.label);
+            assert!(
+                help.starts_with(d.label),
+                "--{} help `{help}` lacks the label `{}`",
+                d.flag,
+                d.label
+            );
             for law in ["ppc", "pid"] {
                 let base = Instance::paper(1, law, false).unwrap();
                 let Some(v0) = (d.get)(&base) else { continue };
                 // A value unlike the preset's and inside every validation range (the noise, delay
                 // and seed presets are 0 or 1).
-                let x = if d.kind == ParamKind::Integer { v0 + 76.0 } else if v0 == 0.0 { 0.001 } else { v0 * 0.9 };
-                let value = if d.kind == ParamKind::Integer { format!("{}", x as u32) } else { format!("{x}") };
+                let x = if d.kind == ParamKind::Integer {
+                    v0 + 76.0
+                } else if v0 == 0.0 {
+                    0.001
+                } else {
+                    v0 * 0.9
+                };
+                let value = if d.kind == ParamKind::Integer {
+                    format!("{}", x as u32)
+                } else {
+                    format!("{x}")
+                };
                 let flag = format!("--{}", d.flag);
                 let o = parse::<false>(&[flag.as_str(), value.as_str()]).unwrap();
                 assert_eq!(o.values, [(d.key, x)], "{flag} {value}");
@@ -150,20 +226,37 @@ mod tests {
                 o.apply(&mut got).unwrap();
                 let mut want = base;
                 assert!((d.set)(&mut want, x));
-                assert_eq!(got, want, "--{} {value} sets `{}` and nothing else", d.flag, d.key);
+                assert_eq!(
+                    got, want,
+                    "--{} {value} sets `{}` and nothing else",
+                    d.flag, d.key
+                );
                 assert_ne!(got, base, "--{} {value} changes the instance", d.flag);
-                got.validate().unwrap_or_else(|e| panic!("--{} {value}: {e}", d.flag));
+                got.validate()
+                    .unwrap_or_else(|e| panic!("--{} {value}: {e}", d.flag));
             }
         }
     }
 
     #[test]
     fn negative_values_parse_and_the_other_law_is_refused() {
-        assert_eq!(parse::<false>(&["--theta-d", "-0.3"]).unwrap().values, [("envelope.theta_d", -0.3)]);
-        assert!(parse::<false>(&["--seed", "-1"]).is_err(), "the seed is a u32");
-        assert!(parse::<true>(&["--k1", "3"]).is_err(), "modes takes the plant only");
+        assert_eq!(
+            parse::<false>(&["--theta-d", "-0.3"]).unwrap().values,
+            [("envelope.theta_d", -0.3)]
+        );
+        assert!(
+            parse::<false>(&["--seed", "-1"]).is_err(),
+            "the seed is a u32"
+        );
+        assert!(
+            parse::<true>(&["--k1", "3"]).is_err(),
+            "modes takes the plant only"
+        );
         let o = parse::<false>(&["--kp", "3"]).unwrap();
-        let err = o.apply(&mut Instance::paper(1, "ppc", false).unwrap()).unwrap_err().to_string();
+        let err = o
+            .apply(&mut Instance::paper(1, "ppc", false).unwrap())
+            .unwrap_err()
+            .to_string();
         assert!(err.contains("--kp") && err.contains("--law pid"), "{err}");
     }
 }

@@ -37,8 +37,22 @@ pub fn cmd_bench(a: BenchArgs) -> super::CmdResult {
     let schemes: Vec<_> = a
         .schemes
         .iter()
-        .map(|s| flexsweep::params::KernelScheme::parse(s).ok_or_else(|| format!("unknown scheme `{s}` (expected modal or fd)")))
+        .map(|s| {
+            flexsweep::params::KernelScheme::parse(s)
+                .ok_or_else(|| format!("unknown scheme `{s}` (expected modal or fd)"))
+        })
         .collect::<Result<_, String>>()?;
-    flexsweep::bench::run_bench_table(&a.instances, a.horizon, a.elements, a.modes, &schemes, &a.backends, &a.precisions, a.cpu_max_instances, a.repeat as usize, &super::STDERR)?;
+    flexsweep::bench::run_bench_table(
+        &a.instances,
+        a.horizon,
+        a.elements,
+        a.modes,
+        &schemes,
+        &a.backends,
+        &a.precisions,
+        a.cpu_max_instances,
+        a.repeat as usize,
+        &super::STDERR,
+    )?;
     Ok(())
 }

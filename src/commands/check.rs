@@ -13,7 +13,12 @@ pub struct CheckArgs {
 
 pub fn cmd_check(a: CheckArgs) -> super::CmdResult {
     let spec = flexsweep::sweep::load(&a.sweep).map_err(|e| e.to_string())?;
-    let r = flexsweep::sweep::check::check_sweep(&spec, &a.exec.backend(), a.exec.precision()?, &super::STDERR)?;
+    let r = flexsweep::sweep::check::check_sweep(
+        &spec,
+        &a.exec.backend(),
+        a.exec.precision()?,
+        &super::STDERR,
+    )?;
     print!("{}", r.render(&spec));
     Ok(())
 }

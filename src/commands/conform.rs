@@ -24,31 +24,62 @@ pub fn cmd_conform(a: ConformArgs) -> super::CmdResult {
     if a.instances == 0 {
         return Err("--instances must be at least 1".into());
     }
-    let (gpu, _) = Backend::open("gpu").map_err(|e| format!("conformance needs a GPU adapter: {e}"))?;
+    let (gpu, _) =
+        Backend::open("gpu").map_err(|e| format!("conformance needs a GPU adapter: {e}"))?;
     let precisions = match a.precision.as_str() {
         "both" => vec![Precision::F64, Precision::F32],
         p => vec![Precision::parse(p)?],
     };
     let schemes = match a.scheme.as_str() {
-        "both" => vec![flexsweep::params::KernelScheme::Modal, flexsweep::params::KernelScheme::Fd],
+        "both" => vec![
+            flexsweep::params::KernelScheme::Modal,
+            flexsweep::params::KernelScheme::Fd,
+        ],
         s => vec![flexsweep::params::KernelScheme::parse(s).expect("clap checked the value")],
     };
     let mut summary = Vec::new();
     let mut all_pass = true;
-    for (scheme, p) in schemes.iter().flat_map(|&s| precisions.iter().map(move |&p| (s, p))) {
+    for (scheme, p) in schemes
+        .iter()
+        .flat_map(|&s| precisions.iter().map(move |&p| (s, p)))
+    {
         if !gpu.supports(p) {
-            println!("precision {}: skipped, {} has no SHADER_F64", p.name(), gpu.describe());
+            println!(
+                "precision {}: skipped, {} has no SHADER_F64",
+                p.name(),
+                gpu.describe()
+            );
             summary.push(format!("{}: not supported by the adapter", p.name()));
             all_pass = false;
             continue;
         }
-        let r = flexsweep::conform::run_conformance(&gpu, scheme, a.instances, a.seed, p, a.horizon, &super::STDERR)?;
+        let r = flexsweep::conform::run_conformance(
+            &gpu,
+            scheme,
+            a.instances,
+            a.seed,
+            p,
+            a.horizon,
+            &super::STDERR,
+        )?;
         print!("{}", flexsweep::conform::format_report(&r, &gpu.describe()));
         let total: usize = r.quantities.iter().map(|q| q.compared).sum();
-        summary.push(format!("{} {}: {} of {} comparisons out of tolerance", scheme.name(), p.name(), r.failures(), total));
+        summary.push(format!(
+            "{} {}: {} of {} comparisons out of tolerance",
+            scheme.name(),
+            p.name(),
+            r.failures(),
+            total
+        ));
         all_pass &= r.passed();
     }
-    println!("conformance: {} ({} instances, seed {}; {})", if all_pass { "PASS" } else { "FAIL" }, a.instances, a.seed, summary.join("; "));
+    println!(
+        "conformance: {} ({} instances, seed {}; {})",
+        if all_pass { "PASS" } else { "FAIL" },
+        a.instances,
+        a.seed,
+        summary.join("; ")
+    );
     if all_pass {
         Ok(())
     } else {

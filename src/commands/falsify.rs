@@ -25,7 +25,14 @@ pub fn cmd_falsify(a: FalsifyArgs) -> super::CmdResult {
     if let Some(b) = a.budget {
         spec.budget = b as usize;
     }
-    let r = flexsweep::falsify::falsify_to(&spec, &a.out, &a.exec.backend(), a.exec.precision()?, a.overwrite, &super::STDERR)?;
+    let r = flexsweep::falsify::falsify_to(
+        &spec,
+        &a.out,
+        &a.exec.backend(),
+        a.exec.precision()?,
+        a.overwrite,
+        &super::STDERR,
+    )?;
     let w = &r.evaluations[r.worst];
     let plain = flexsweep::sweep::summary::plain;
     println!(
@@ -34,13 +41,27 @@ pub fn cmd_falsify(a: FalsifyArgs) -> super::CmdResult {
         plain(w.objective),
         w.run,
         r.falsify_runs,
-        spec.axes.iter().zip(&w.point).map(|(ax, x)| format!("{} = {}", ax.key, plain(*x))).collect::<Vec<_>>().join(", ")
+        spec.axes
+            .iter()
+            .zip(&w.point)
+            .map(|(ax, x)| format!("{} = {}", ax.key, plain(*x)))
+            .collect::<Vec<_>>()
+            .join(", ")
     );
     if let Some(j) = r.worst_mc {
-        println!("Monte Carlo, {} instance-runs: worst {} = {}", r.mc_runs, spec.objective.name(), plain(r.evaluations[j].objective));
+        println!(
+            "Monte Carlo, {} instance-runs: worst {} = {}",
+            r.mc_runs,
+            spec.objective.name(),
+            plain(r.evaluations[j].objective)
+        );
     }
     if let Some(t) = &r.truth {
-        println!("truth tier on the witness: {} = {}", spec.objective.name(), plain(spec.objective.of(t)));
+        println!(
+            "truth tier on the witness: {} = {}",
+            spec.objective.name(),
+            plain(spec.objective.of(t))
+        );
     }
     println!("report: {}", a.out.join("falsify.md").display());
     Ok(())

@@ -18,6 +18,10 @@ pub struct MergeArgs {
 
 pub fn cmd_merge(a: MergeArgs) -> super::CmdResult {
     let n = flexsweep::sweep::merge(&a.dirs, &a.out, a.overwrite)?;
-    println!("merged {n} instances from {} folders into {}", a.dirs.len(), a.out.display());
+    println!(
+        "merged {n} instances from {} folders into {}",
+        a.dirs.len(),
+        a.out.display()
+    );
     Ok(())
 }

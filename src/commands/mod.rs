@@ -33,7 +33,10 @@ impl BackendArgs {
     }
     /// The precision asked for, f64 when none was.
     pub fn precision(&self) -> flexsweep::Result<flexsweep::engine::Precision> {
-        self.precision.as_deref().map_or(Ok(flexsweep::engine::Precision::F64), flexsweep::engine::Precision::parse)
+        self.precision.as_deref().map_or(
+            Ok(flexsweep::engine::Precision::F64),
+            flexsweep::engine::Precision::parse,
+        )
     }
 }
 
@@ -49,7 +52,9 @@ pub struct Stderr {
 }
 
 /// The one instance (the interrupt handler needs a `'static` observer).
-pub static STDERR: Stderr = Stderr { bar: std::sync::Mutex::new(None) };
+pub static STDERR: Stderr = Stderr {
+    bar: std::sync::Mutex::new(None),
+};
 
 impl Stderr {
     fn with_bar(&self, f: impl FnOnce(&indicatif::ProgressBar)) {

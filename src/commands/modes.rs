@@ -23,9 +23,16 @@ pub struct ModesArgs {
 }
 
 pub fn cmd_modes(a: ModesArgs) -> super::CmdResult {
-    let plant = Plant::preset(&a.plant)
-        .ok_or_else(|| format!("unknown plant preset `{}` (expected `table1` or `und`)", a.plant))?;
-    let mut inst = flexsweep::params::Instance { plant, ..Default::default() };
+    let plant = Plant::preset(&a.plant).ok_or_else(|| {
+        format!(
+            "unknown plant preset `{}` (expected `table1` or `und`)",
+            a.plant
+        )
+    })?;
+    let mut inst = flexsweep::params::Instance {
+        plant,
+        ..Default::default()
+    };
     a.plant_overrides.apply(&mut inst)?;
     let plant = inst.plant;
     plant.validate().map_err(|e| e.to_string())?;
@@ -45,7 +52,10 @@ pub fn cmd_modes(a: ModesArgs) -> super::CmdResult {
         for r in &rows {
             println!(
                 "{},{:.12e},{:.12e},{:.3e},{:.12e}",
-                r.mode, r.analytic_rad_s, r.fem_rad_s, r.rel_error,
+                r.mode,
+                r.analytic_rad_s,
+                r.fem_rad_s,
+                r.rel_error,
                 r.analytic_rad_s / std::f64::consts::TAU
             );
         }
@@ -54,11 +64,18 @@ pub fn cmd_modes(a: ModesArgs) -> super::CmdResult {
             "plant: l = {} m, r = {} m, EI = {} N m^2, rho_m = {} kg/m, Ih = {} kg m^2; FEM: {} Hermite elements",
             plant.l, plant.r, plant.ei, plant.rho_m, plant.ih, elements
         );
-        println!("{:>4}  {:>18}  {:>18}  {:>10}  {:>12}", "mode", "analytic rad/s", "FEM rad/s", "rel error", "analytic Hz");
+        println!(
+            "{:>4}  {:>18}  {:>18}  {:>10}  {:>12}",
+            "mode", "analytic rad/s", "FEM rad/s", "rel error", "analytic Hz"
+        );
         for r in &rows {
             println!(
                 "{:>4}  {:>18.10}  {:>18.10}  {:>10.2e}  {:>12.6}",
-                r.mode, r.analytic_rad_s, r.fem_rad_s, r.rel_error, r.analytic_rad_s / std::f64::consts::TAU
+                r.mode,
+                r.analytic_rad_s,
+                r.fem_rad_s,
+                r.rel_error,
+                r.analytic_rad_s / std::f64::consts::TAU
             );
         }
     }

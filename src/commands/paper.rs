@@ -23,7 +23,12 @@ pub fn cmd_paper(a: PaperArgs) -> super::CmdResult {
     opts.overwrite = a.overwrite;
     let r = flexsweep::paper::run_paper(&opts, &super::STDERR)?;
     for c in &r.claims {
-        println!("claim {}: {}  {}", c.number, if c.pass { "PASS" } else { "FAIL" }, c.statement);
+        println!(
+            "claim {}: {}  {}",
+            c.number,
+            if c.pass { "PASS" } else { "FAIL" },
+            c.statement
+        );
     }
     println!(
         "8 runs on the {} backend ({}) in {:.2} s; {} figures (PNG + SVG) in {}; report: {}",

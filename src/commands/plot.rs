@@ -26,6 +26,11 @@ pub fn cmd_plot(a: PlotArgs) -> super::CmdResult {
     for n in &r.notes {
         println!("  {n}");
     }
-    println!("{} figures (PNG + SVG) in {}: {}", r.figures.len(), r.out.display(), r.out.join("index.md").display());
+    println!(
+        "{} figures (PNG + SVG) in {}: {}",
+        r.figures.len(),
+        r.out.display(),
+        r.out.join("index.md").display()
+    );
     Ok(())
 }

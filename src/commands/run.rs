@@ -34,7 +34,12 @@ pub struct RunArgs {
 pub fn cmd_run(a: RunArgs) -> super::CmdResult {
     use flexsweep::sweep::{load, run_sweep, RunOptions, Shard};
     let spec = load(&a.sweep).map_err(|e| e.to_string())?;
-    let shard = a.shard.as_deref().map(Shard::parse).transpose()?.unwrap_or(Shard::all());
+    let shard = a
+        .shard
+        .as_deref()
+        .map(Shard::parse)
+        .transpose()?
+        .unwrap_or(Shard::all());
     let opts = RunOptions {
         out: a.out.clone(),
         precision: a.exec.precision()?,
@@ -45,14 +50,22 @@ pub fn cmd_run(a: RunArgs) -> super::CmdResult {
         quiet: a.quiet,
     };
     if !a.quiet {
-        eprintln!("sweep `{}`: {} instances, horizon {} s, kernel {}", spec.name, spec.len(), spec.numerics.horizon_s, spec.numerics.kernel_description());
+        eprintln!(
+            "sweep `{}`: {} instances, horizon {} s, kernel {}",
+            spec.name,
+            spec.len(),
+            spec.numerics.horizon_s,
+            spec.numerics.kernel_description()
+        );
     }
-    flexsweep::interrupt::install(|signal| match signal {
+    flexsweep::interrupt::install(|signal| {
+        match signal {
         flexsweep::interrupt::Signal::First => eprintln!("\ninterrupt: stopping after the batch in flight (a few seconds; press again to stop at once)"),
         flexsweep::interrupt::Signal::Again => {
             eprintln!("\nstopped at once: finished batches are kept; --resume continues");
             std::process::exit(130);
         }
+    }
     });
     let r = run_sweep(&spec, &opts, &super::STDERR)?;
     if r.interrupted {
@@ -74,7 +87,12 @@ pub fn cmd_run(a: RunArgs) -> super::CmdResult {
         a.out.join("summary.md").display()
     );
     if a.plot {
-        cmd_plot(PlotArgs { dir: a.out.clone(), out: None, metric: "max_e_over_rho".into(), max_trajectories: 24 })?;
+        cmd_plot(PlotArgs {
+            dir: a.out.clone(),
+            out: None,
+            metric: "max_e_over_rho".into(),
+            max_trajectories: 24,
+        })?;
     }
     Ok(())
 }

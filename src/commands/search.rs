@@ -44,16 +44,32 @@ pub fn cmd_search(a: SearchArgs) -> super::CmdResult {
     let spec = flexsweep::search::load_search_with(&a.spec, &over).map_err(|e| e.to_string())?;
     let p = a.exec.precision()?;
     flexsweep::output::claim_out_dir(&a.out, "search", a.overwrite)?;
-    let r = flexsweep::search::run_search(&spec, &a.out, &a.exec.backend(), p, a.quiet, &super::STDERR)?;
+    let r = flexsweep::search::run_search(
+        &spec,
+        &a.out,
+        &a.exec.backend(),
+        p,
+        a.quiet,
+        &super::STDERR,
+    )?;
     match &r.best {
         Some(b) => println!(
             "best robustly feasible gains: {} (worst max |e|/rho {:.4}); {} instance-runs; {}",
-            spec.gains.iter().zip(&b.gains).map(|(g, x)| format!("{} = {x:.5}", g.key)).collect::<Vec<_>>().join(", "),
+            spec.gains
+                .iter()
+                .zip(&b.gains)
+                .map(|(g, x)| format!("{} = {x:.5}", g.key))
+                .collect::<Vec<_>>()
+                .join(", "),
             b.worst.max_e_over_rho,
             r.instance_runs,
             a.out.join("search.md").display()
         ),
-        None => println!("no robustly feasible gains found in {} instance-runs; {}", r.instance_runs, a.out.join("search.md").display()),
+        None => println!(
+            "no robustly feasible gains found in {} instance-runs; {}",
+            r.instance_runs,
+            a.out.join("search.md").display()
+        ),
     }
     for w in &r.on_bounds {
         eprintln!("warning: {w}");
@@ -67,7 +83,10 @@ pub fn cmd_search(a: SearchArgs) -> super::CmdResult {
         );
     }
     if let Some(v) = &r.verification {
-        println!("truth-tier verification on {} fresh samples: {} inside the envelope", v.samples, v.inside);
+        println!(
+            "truth-tier verification on {} fresh samples: {} inside the envelope",
+            v.samples, v.inside
+        );
     }
     Ok(())
 }

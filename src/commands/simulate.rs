@@ -40,7 +40,11 @@ pub struct SimulateArgs {
 
 pub fn cmd_simulate(a: SimulateArgs) -> super::CmdResult {
     if let Some(dir) = &a.from {
-        return cmd_simulate_from(&a, dir, a.instance_id.expect("clap requires --instance with --from"));
+        return cmd_simulate_from(
+            &a,
+            dir,
+            a.instance_id.expect("clap requires --instance with --from"),
+        );
     }
     let inst = a.instance.instance()?;
     let (numerics, truth_elements) = a.numerics.numerics()?;
@@ -48,12 +52,18 @@ pub fn cmd_simulate(a: SimulateArgs) -> super::CmdResult {
     let start = std::time::Instant::now();
     let (metrics, trajectory, context) = match a.tier.as_str() {
         "truth" => {
-            let opts = TruthOptions { elements: truth_elements, ..Default::default() };
+            let opts = TruthOptions {
+                elements: truth_elements,
+                ..Default::default()
+            };
             let run = simulate_truth(&inst, &numerics, &opts, 0).map_err(|e| e.to_string())?;
             let ctx = vec![
                 ("tier", "truth".to_string()),
                 ("backend", "cpu".to_string()),
-                ("precision", flexsweep::engine::Precision::F64.name().to_string()),
+                (
+                    "precision",
+                    flexsweep::engine::Precision::F64.name().to_string(),
+                ),
                 ("elements", run.elements.to_string()),
                 ("dt_s", format!("{:e}", run.dt)),
                 ("steps", run.steps.to_string()),
@@ -63,27 +73,45 @@ pub fn cmd_simulate(a: SimulateArgs) -> super::CmdResult {
             ];
             (run.metrics, run.trajectory, ctx)
         }
-        _ => flexsweep::engine::simulate_kernel_observed(&inst, &numerics, &a.exec.backend(), a.exec.precision()?.name(), &super::STDERR)?,
+        _ => flexsweep::engine::simulate_kernel_observed(
+            &inst,
+            &numerics,
+            &a.exec.backend(),
+            a.exec.precision()?.name(),
+            &super::STDERR,
+        )?,
     };
     let dir = &a.out;
     // The instance's parameters too (the columns of a sweep's metrics.csv), so the folder says
     // what ran and `plot` can title its figure.
     let mut context = context;
-    context.extend(flexsweep::sweep::keys::column_names().into_iter().zip(flexsweep::sweep::keys::columns(&inst)));
-    write_atomic(&dir.join("trajectory.csv"), &trajectory_csv(&trajectory)).map_err(|e| e.to_string())?;
-    write_atomic(&dir.join("metrics.csv"), &metrics_csv(&metrics, &context)).map_err(|e| e.to_string())?;
+    context.extend(
+        flexsweep::sweep::keys::column_names()
+            .into_iter()
+            .zip(flexsweep::sweep::keys::columns(&inst)),
+    );
+    write_atomic(&dir.join("trajectory.csv"), &trajectory_csv(&trajectory))
+        .map_err(|e| e.to_string())?;
+    write_atomic(&dir.join("metrics.csv"), &metrics_csv(&metrics, &context))
+        .map_err(|e| e.to_string())?;
     let m = &metrics;
     println!(
         "{} law, {} tier ({}): {:.2} s wall",
         inst.law.name(),
         a.tier,
-        context.iter().map(|(k, v)| format!("{k}={v}")).collect::<Vec<_>>().join(" "),
+        context
+            .iter()
+            .map(|(k, v)| format!("{k}={v}"))
+            .collect::<Vec<_>>()
+            .join(" "),
         start.elapsed().as_secs_f64()
     );
     println!(
         "  max |e|/rho = {:.4}  first violation: {}  settling time = {:.2} s  e(T) = {:.3e} rad",
         m.max_e_over_rho,
-        m.first_violation_s.map(|t| format!("{t:.3} s")).unwrap_or_else(|| "none".into()),
+        m.first_violation_s
+            .map(|t| format!("{t:.3} s"))
+            .unwrap_or_else(|| "none".into()),
         m.settling_time_s,
         m.e_final_rad
     );
@@ -91,7 +119,11 @@ pub fn cmd_simulate(a: SimulateArgs) -> super::CmdResult {
         "  tip w(l) in [{:.4e}, {:.4e}] m, residual {:.3e} m; max |tau| = {:.3} N m, max |f| = {:.4} N; clamped steps {}; diverged {}",
         m.tip_min_m, m.tip_max_m, m.tip_residual_m, m.tau_max_nm, m.f_max_n, m.clamped_steps, m.diverged
     );
-    println!("  wrote {} and {}", dir.join("trajectory.csv").display(), dir.join("metrics.csv").display());
+    println!(
+        "  wrote {} and {}",
+        dir.join("trajectory.csv").display(),
+        dir.join("metrics.csv").display()
+    );
     Ok(())
 }
 
@@ -102,46 +134,97 @@ pub fn cmd_simulate_from(a: &SimulateArgs, dir: &std::path::Path, id: usize) -> 
     use flexsweep::sweep::keys;
     let spec = flexsweep::sweep::load(&dir.join("sweep.toml")).map_err(|e| e.to_string())?;
     if id >= spec.len() {
-        return Err(format!("--instance {id}: {} has instances 0..{}", dir.join("sweep.toml").display(), spec.len()).into());
+        return Err(format!(
+            "--instance {id}: {} has instances 0..{}",
+            dir.join("sweep.toml").display(),
+            spec.len()
+        )
+        .into());
     }
     let inst = spec.instance(id);
     let plan = std::fs::read_to_string(dir.join("plan.txt")).unwrap_or_default();
-    let planned = |key: &str| plan.lines().find_map(|l| l.strip_prefix(key).map(|v| v.trim().to_string()));
+    let planned = |key: &str| {
+        plan.lines()
+            .find_map(|l| l.strip_prefix(key).map(|v| v.trim().to_string()))
+    };
     flexsweep::output::claim_out_dir(&a.out, "simulate", a.overwrite)?;
     let start = std::time::Instant::now();
-    let mut context: Vec<(&str, String)> = vec![("from", dir.display().to_string()), ("from_instance", id.to_string())];
+    let mut context: Vec<(&str, String)> = vec![
+        ("from", dir.display().to_string()),
+        ("from_instance", id.to_string()),
+    ];
     let (metrics, trajectory) = if a.tier == "truth" {
-        let run = simulate_truth(&inst, &spec.numerics, &TruthOptions::default(), id as u32).map_err(|e| e.to_string())?;
-        context.extend([("tier", "truth".to_string()), ("backend", "cpu".into()), ("precision", Precision::F64.name().into()), ("elements", run.elements.to_string()), ("dt_s", format!("{:e}", run.dt))]);
+        let run = simulate_truth(&inst, &spec.numerics, &TruthOptions::default(), id as u32)
+            .map_err(|e| e.to_string())?;
+        context.extend([
+            ("tier", "truth".to_string()),
+            ("backend", "cpu".into()),
+            ("precision", Precision::F64.name().into()),
+            ("elements", run.elements.to_string()),
+            ("dt_s", format!("{:e}", run.dt)),
+        ]);
         (run.metrics, run.trajectory)
     } else {
         // The sweep's own step and mode count (planned over all its instances), its noise key.
-        let backend = a.exec.backend.clone().or_else(|| planned("backend ")).unwrap_or_else(|| "auto".into());
+        let backend = a
+            .exec
+            .backend
+            .clone()
+            .or_else(|| planned("backend "))
+            .unwrap_or_else(|| "auto".into());
         let precision = match &a.exec.precision {
             Some(p) => Precision::parse(p)?,
             None => planned("precision ").map_or(Ok(Precision::F64), |p| Precision::parse(&p))?,
         };
         let setup = spec.setup;
-        let batch = flexsweep::scheme::prepare_rows(&[(id as u32, inst)], &setup, &spec.numerics, &[0]);
+        let batch =
+            flexsweep::scheme::prepare_rows(&[(id as u32, inst)], &setup, &spec.numerics, &[0]);
         let be = Backend::open_for(&backend, precision, false, &super::STDERR)?;
         let r = be.run_observed(&batch, precision, &|_| {}, &super::STDERR)?;
-        context.extend([("tier", "kernel".to_string()), ("backend", be.name().to_string()), ("precision", precision.name().to_string())]);
+        context.extend([
+            ("tier", "kernel".to_string()),
+            ("backend", be.name().to_string()),
+            ("precision", precision.name().to_string()),
+        ]);
         context.extend(setup.discretisation_columns());
-        context.extend([("dt_s", format!("{:e}", setup.dt)), ("steps", setup.steps.to_string())]);
-        (r.metrics[0], r.trajectories.into_iter().next().unwrap_or_default())
+        context.extend([
+            ("dt_s", format!("{:e}", setup.dt)),
+            ("steps", setup.steps.to_string()),
+        ]);
+        (
+            r.metrics[0],
+            r.trajectories.into_iter().next().unwrap_or_default(),
+        )
     };
     let params = keys::columns(&inst);
     for (k, v) in keys::column_names().into_iter().zip(params) {
         context.push((k, v));
     }
-    write_atomic(&a.out.join("trajectory.csv"), &trajectory_csv(&trajectory)).map_err(|e| e.to_string())?;
-    write_atomic(&a.out.join("metrics.csv"), &metrics_csv(&metrics, &context)).map_err(|e| e.to_string())?;
-    println!("instance {id} of {} ({} tier): {:.2} s wall; wrote {}", dir.display(), a.tier, start.elapsed().as_secs_f64(), a.out.display());
+    write_atomic(&a.out.join("trajectory.csv"), &trajectory_csv(&trajectory))
+        .map_err(|e| e.to_string())?;
+    write_atomic(&a.out.join("metrics.csv"), &metrics_csv(&metrics, &context))
+        .map_err(|e| e.to_string())?;
+    println!(
+        "instance {id} of {} ({} tier): {:.2} s wall; wrote {}",
+        dir.display(),
+        a.tier,
+        start.elapsed().as_secs_f64(),
+        a.out.display()
+    );
     // Compare with the sweep's row.
-    let table = std::fs::read_to_string(dir.join("metrics.csv")).map_err(|e| format!("cannot read {}: {e}", dir.join("metrics.csv").display()))?;
+    let table = std::fs::read_to_string(dir.join("metrics.csv"))
+        .map_err(|e| format!("cannot read {}: {e}", dir.join("metrics.csv").display()))?;
     let mut rdr = csv::Reader::from_reader(table.as_bytes());
-    let header: Vec<String> = rdr.headers().map_err(|e| e.to_string())?.iter().map(String::from).collect();
-    let row = rdr.records().flatten().find(|r| r.get(0) == Some(id.to_string().as_str()));
+    let header: Vec<String> = rdr
+        .headers()
+        .map_err(|e| e.to_string())?
+        .iter()
+        .map(String::from)
+        .collect();
+    let row = rdr
+        .records()
+        .flatten()
+        .find(|r| r.get(0) == Some(id.to_string().as_str()));
     match row {
         None => println!("  the sweep's metrics.csv has no row for instance {id} (not run yet, or another shard)"),
         Some(row) => {
@@ -164,5 +247,10 @@ pub fn cmd_simulate_from(a: &SimulateArgs, dir: &std::path::Path, id: usize) -> 
             }
         }
     }
-    cmd_plot(PlotArgs { dir: a.out.clone(), out: None, metric: "max_e_over_rho".into(), max_trajectories: 1 })
+    cmd_plot(PlotArgs {
+        dir: a.out.clone(),
+        out: None,
+        metric: "max_e_over_rho".into(),
+        max_trajectories: 1,
+    })
 }

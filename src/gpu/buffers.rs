@@ -10,10 +10,16 @@ use crate::scheme::BatchSetup;
 /// Bytes per instance of the largest per-instance buffer, for batch sizing.
 pub(crate) fn largest_row_bytes<R: Real>(setup: &BatchSetup) -> u64 {
     let b = R::BYTES as u64;
-    [setup.param_count() as u64 * b, setup.uparam_count() as u64 * 4, setup.state_count() as u64 * b, slot::COUNT as u64 * b, setup.ring_slots as u64 * b]
-        .into_iter()
-        .max()
-        .unwrap()
+    [
+        setup.param_count() as u64 * b,
+        setup.uparam_count() as u64 * 4,
+        setup.state_count() as u64 * b,
+        slot::COUNT as u64 * b,
+        setup.ring_slots as u64 * b,
+    ]
+    .into_iter()
+    .max()
+    .unwrap()
 }
 
 /// What decides whether a batch can reuse the previous batch's buffers: they must be at least
@@ -28,7 +34,12 @@ pub(crate) struct BufferSizes {
 
 impl BufferSizes {
     pub(super) fn holds(&self, need: &BufferSizes) -> bool {
-        self.uniform_slots >= need.uniform_slots && self.bytes.iter().zip(need.bytes).all(|(&have, want)| have >= want)
+        self.uniform_slots >= need.uniform_slots
+            && self
+                .bytes
+                .iter()
+                .zip(need.bytes)
+                .all(|(&have, want)| have >= want)
     }
 }
 
@@ -39,10 +50,16 @@ pub(crate) fn kernel_layouts(dev: &wgpu::Device) -> (wgpu::BindGroupLayout, wgpu
     let entry = |binding: u32, ty: wgpu::BufferBindingType| wgpu::BindGroupLayoutEntry {
         binding,
         visibility: wgpu::ShaderStages::COMPUTE,
-        ty: wgpu::BindingType::Buffer { ty, has_dynamic_offset: false, min_binding_size: None },
+        ty: wgpu::BindingType::Buffer {
+            ty,
+            has_dynamic_offset: false,
+            min_binding_size: None,
+        },
         count: None,
     };
-    let storage = |binding: u32, read_only: bool| entry(binding, wgpu::BufferBindingType::Storage { read_only });
+    let storage = |binding: u32, read_only: bool| {
+        entry(binding, wgpu::BufferBindingType::Storage { read_only })
+    };
     let entries = [
         entry(0, wgpu::BufferBindingType::Uniform),
         storage(1, true),
@@ -53,8 +70,15 @@ pub(crate) fn kernel_layouts(dev: &wgpu::Device) -> (wgpu::BindGroupLayout, wgpu
         storage(6, false),
         storage(7, false),
     ];
-    let bind = dev.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor { label: Some("kernel bindings"), entries: &entries });
-    let pipe = dev.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor { label: Some("kernel"), bind_group_layouts: &[Some(&bind)], immediate_size: 0 });
+    let bind = dev.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+        label: Some("kernel bindings"),
+        entries: &entries,
+    });
+    let pipe = dev.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+        label: Some("kernel"),
+        bind_group_layouts: &[Some(&bind)],
+        immediate_size: 0,
+    });
     (bind, pipe)
 }
 
@@ -72,16 +96,25 @@ pub(crate) struct BatchBuffers {
 }
 
 impl BatchBuffers {
-    pub(super) fn new(ctx: &GpuContext, sizes: BufferSizes, entry: &str, batch: usize) -> Result<Self, GpuError> {
+    pub(super) fn new(
+        ctx: &GpuContext,
+        sizes: BufferSizes,
+        entry: &str,
+        batch: usize,
+    ) -> Result<Self, GpuError> {
         let dev = &ctx.device;
         let scope = dev.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
-        let labels = ["params", "uparams", "state", "metrics", "ring", "traj", "resume"];
+        let labels = [
+            "params", "uparams", "state", "metrics", "ring", "traj", "resume",
+        ];
         let storage = std::array::from_fn(|k| {
             dev.create_buffer(&wgpu::BufferDescriptor {
                 label: Some(labels[k]),
                 // wgpu needs a size that is a multiple of 4 and not 0.
                 size: sizes.bytes[k].max(4).next_multiple_of(4),
-                usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::COPY_DST,
+                usage: wgpu::BufferUsages::STORAGE
+                    | wgpu::BufferUsages::COPY_SRC
+                    | wgpu::BufferUsages::COPY_DST,
                 mapped_at_creation: false,
             })
         });
@@ -89,7 +122,8 @@ impl BatchBuffers {
         // pipeline's layout is derived from the shader, so per-dispatch offsets are static
         // bindings). A slot is rewritten only for a later submission: `write_buffer` is ordered on
         // the queue after the submissions already made, so the one in flight keeps its values.
-        let align = (std::mem::size_of::<StepUniforms>() as u64).next_multiple_of(ctx.limits.min_uniform_buffer_offset_alignment as u64);
+        let align = (std::mem::size_of::<StepUniforms>() as u64)
+            .next_multiple_of(ctx.limits.min_uniform_buffer_offset_alignment as u64);
         let uniform = dev.create_buffer(&wgpu::BufferDescriptor {
             label: Some("dispatch"),
             size: align * sizes.uniform_slots,
@@ -97,19 +131,43 @@ impl BatchBuffers {
             mapped_at_creation: false,
         });
         if let Some(err) = pollster::block_on(scope.pop()) {
-            return Err(GpuError::Kernel { kernel: entry.into(), batch, why: format!("buffer allocation failed: {err}") });
+            return Err(GpuError::Kernel {
+                kernel: entry.into(),
+                batch,
+                why: format!("buffer allocation failed: {err}"),
+            });
         }
         let layout = &ctx.bind_layout;
         let binds = (0..sizes.uniform_slots)
             .map(|k| {
-                let slot = wgpu::BufferBinding { buffer: &uniform, offset: k * align, size: wgpu::BufferSize::new(std::mem::size_of::<StepUniforms>() as u64) };
-                let mut entries = vec![wgpu::BindGroupEntry { binding: 0, resource: wgpu::BindingResource::Buffer(slot) }];
+                let slot = wgpu::BufferBinding {
+                    buffer: &uniform,
+                    offset: k * align,
+                    size: wgpu::BufferSize::new(std::mem::size_of::<StepUniforms>() as u64),
+                };
+                let mut entries = vec![wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: wgpu::BindingResource::Buffer(slot),
+                }];
                 for (i, b) in storage.iter().enumerate() {
-                    entries.push(wgpu::BindGroupEntry { binding: i as u32 + 1, resource: b.as_entire_binding() });
+                    entries.push(wgpu::BindGroupEntry {
+                        binding: i as u32 + 1,
+                        resource: b.as_entire_binding(),
+                    });
                 }
-                dev.create_bind_group(&wgpu::BindGroupDescriptor { label: Some("step"), layout, entries: &entries })
+                dev.create_bind_group(&wgpu::BindGroupDescriptor {
+                    label: Some("step"),
+                    layout,
+                    entries: &entries,
+                })
             })
             .collect();
-        Ok(Self { sizes, storage, uniform, align, binds })
+        Ok(Self {
+            sizes,
+            storage,
+            uniform,
+            align,
+            binds,
+        })
     }
 }

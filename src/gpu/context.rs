@@ -22,11 +22,23 @@ pub enum GpuError {
     #[error("device request failed on `{adapter}`: {why}")]
     Device { adapter: String, why: String },
     #[error("kernel `{kernel}`, batch {batch}: {why}")]
-    Kernel { kernel: String, batch: usize, why: String },
+    Kernel {
+        kernel: String,
+        batch: usize,
+        why: String,
+    },
     #[error("kernel `{kernel}`, batch {batch}: {why}")]
-    Incomplete { kernel: String, batch: usize, why: String },
+    Incomplete {
+        kernel: String,
+        batch: usize,
+        why: String,
+    },
     #[error("kernel `{kernel}`, batch {batch}: GPU device lost ({why})")]
-    DeviceLost { kernel: String, batch: usize, why: String },
+    DeviceLost {
+        kernel: String,
+        batch: usize,
+        why: String,
+    },
 }
 
 /// What `flexsweep devices` prints of an adapter.
@@ -56,7 +68,9 @@ fn summary(a: &wgpu::Adapter) -> AdapterSummary {
         name: info.name.clone(),
         backend: format!("{:?}", info.backend),
         device_type: format!("{:?}", info.device_type),
-        driver: format!("{} {}", info.driver, info.driver_info).trim().to_string(),
+        driver: format!("{} {}", info.driver, info.driver_info)
+            .trim()
+            .to_string(),
         shader_f64: a.features().contains(wgpu::Features::SHADER_F64),
         max_storage_buffer_binding_size: limits.max_storage_buffer_binding_size as u64,
         max_buffer_size: limits.max_buffer_size,
@@ -106,7 +120,8 @@ pub struct GpuContext {
     pub(crate) bind_layout: wgpu::BindGroupLayout,
     pub(crate) pipeline_layout: wgpu::PipelineLayout,
     /// Compiled pipelines by (scheme, precision, path class; nodes or mode slots): built once per sweep.
-    pub(crate) pipelines: Mutex<std::collections::HashMap<super::runner::PipelineKey, wgpu::ComputePipeline>>,
+    pub(crate) pipelines:
+        Mutex<std::collections::HashMap<super::runner::PipelineKey, wgpu::ComputePipeline>>,
 }
 
 impl GpuContext {
@@ -131,7 +146,11 @@ impl GpuContext {
         let summary = summary(&adapter);
         let device_type = adapter.get_info().device_type;
         let shader_f64 = summary.shader_f64;
-        let features = if shader_f64 { wgpu::Features::SHADER_F64 } else { wgpu::Features::empty() };
+        let features = if shader_f64 {
+            wgpu::Features::SHADER_F64
+        } else {
+            wgpu::Features::empty()
+        };
         let limits = adapter.limits();
         let desc = wgpu::DeviceDescriptor {
             label: Some("flexsweep"),
@@ -141,14 +160,20 @@ impl GpuContext {
             memory_hints: wgpu::MemoryHints::Performance,
             trace: wgpu::Trace::Off,
         };
-        let (device, queue) = pollster::block_on(adapter.request_device(&desc))
-            .map_err(|e| GpuError::Device { adapter: summary.name.clone(), why: e.to_string() })?;
+        let (device, queue) =
+            pollster::block_on(adapter.request_device(&desc)).map_err(|e| GpuError::Device {
+                adapter: summary.name.clone(),
+                why: e.to_string(),
+            })?;
         let lost = Arc::new(Mutex::new(None));
         let lost_cb = lost.clone();
         device.set_device_lost_callback(move |reason, msg| {
             *lost_cb.lock().unwrap() = Some(format!("{reason:?}: {msg}"));
         });
-        let dispatch_plan = super::runner::DispatchPlan::for_adapter(&summary.name, device_type == wgpu::DeviceType::Cpu);
+        let dispatch_plan = super::runner::DispatchPlan::for_adapter(
+            &summary.name,
+            device_type == wgpu::DeviceType::Cpu,
+        );
         let (bind_layout, pipeline_layout) = super::buffers::kernel_layouts(&device);
         Ok(Self {
             device,
@@ -175,6 +200,9 @@ impl GpuContext {
 
     /// A one-line description for screens and reports.
     pub fn describe(&self) -> String {
-        format!("{} ({}, {})", self.adapter.name, self.adapter.backend, self.adapter.device_type)
+        format!(
+            "{} ({}, {})",
+            self.adapter.name, self.adapter.backend, self.adapter.device_type
+        )
     }
 }

@@ -7,7 +7,9 @@ mod context;
 mod runner;
 mod source;
 
+pub(crate) use buffers::largest_row_bytes;
 pub use context::{list_adapters, AdapterSummary, GpuContext, GpuError};
 pub use runner::{run_batch, StepUniforms, WORKGROUP_SIZE};
-pub use source::{batch_kernel, kernel_source, modal_kernel_source, KERNEL_NAME, MODAL_KERNEL_NAME};
-pub(crate) use buffers::largest_row_bytes;
+pub use source::{
+    batch_kernel, kernel_source, modal_kernel_source, KERNEL_NAME, MODAL_KERNEL_NAME,
+};

@@ -6,13 +6,13 @@ use super::buffers::{largest_row_bytes, BatchBuffers, BufferSizes};
 use super::context::{GpuContext, GpuError};
 use super::source::batch_kernel;
 use crate::metrics::slot;
+use crate::metrics::Metrics;
 use crate::real::{Precision, Real};
 use crate::scheme::layout::TRAJ_COLUMNS;
 use crate::scheme::mirror::BatchResult;
 use crate::scheme::modal::layout::PathClass;
 use crate::scheme::prepare::DeviceTables;
 use crate::scheme::{BatchSetup, KernelBatch, KernelScheme};
-use crate::metrics::Metrics;
 
 /// Threads per workgroup (`@workgroup_size` in the shader).
 pub const WORKGROUP_SIZE: u32 = 64;
@@ -47,12 +47,24 @@ impl DispatchPlan {
     pub fn for_adapter(name: &str, software: bool) -> Self {
         let lavapipe = name.to_lowercase().contains("llvmpipe");
         if lavapipe || software {
-            Self { instance_steps_per_dispatch: 1 << 24, max_steps_per_dispatch: 1024, retry_steps_per_dispatch: 64, max_dispatches_per_submit: 16, submit_target_s: 0.25 }
+            Self {
+                instance_steps_per_dispatch: 1 << 24,
+                max_steps_per_dispatch: 1024,
+                retry_steps_per_dispatch: 64,
+                max_dispatches_per_submit: 16,
+                submit_target_s: 0.25,
+            }
         } else {
             // Sized from an estimate, not a measurement (no hardware GPU was available): at
             // 1e9-1e10 instance-steps/s, 2^28 per dispatch is 0.03-0.3 s, short of any watchdog;
             // the submission size adapts to the measured time anyway.
-            Self { instance_steps_per_dispatch: 1 << 28, max_steps_per_dispatch: 8192, retry_steps_per_dispatch: 256, max_dispatches_per_submit: 64, submit_target_s: 0.25 }
+            Self {
+                instance_steps_per_dispatch: 1 << 28,
+                max_steps_per_dispatch: 8192,
+                retry_steps_per_dispatch: 256,
+                max_dispatches_per_submit: 64,
+                submit_target_s: 0.25,
+            }
         }
     }
 }
@@ -88,7 +100,10 @@ struct Variant {
 impl Variant {
     /// The pipeline-overridable constants it sets.
     fn constants(&self) -> Vec<(&'static str, f64)> {
-        let mut c: Vec<(&'static str, f64)> = self.class.map(|c| c.overrides().to_vec()).unwrap_or_default();
+        let mut c: Vec<(&'static str, f64)> = self
+            .class
+            .map(|c| c.overrides().to_vec())
+            .unwrap_or_default();
         if self.stall {
             c.push(("STIFF_STEPS", 1.0));
         }
@@ -108,37 +123,68 @@ pub(crate) struct PipelineKey {
 
 impl PipelineKey {
     fn new(setup: &BatchSetup, precision: Precision, variant: Variant) -> Self {
-        Self { scheme: setup.scheme, precision, class: variant.class, stall: variant.stall, size: setup.nodes.max(setup.slots) }
+        Self {
+            scheme: setup.scheme,
+            precision,
+            class: variant.class,
+            stall: variant.stall,
+            size: setup.nodes.max(setup.slots),
+        }
     }
 }
 
-fn pipeline(ctx: &GpuContext, setup: &BatchSetup, precision: Precision, variant: Variant, source: &str, entry: &'static str, batch: usize) -> Result<wgpu::ComputePipeline, GpuError> {
+fn pipeline(
+    ctx: &GpuContext,
+    setup: &BatchSetup,
+    precision: Precision,
+    variant: Variant,
+    source: &str,
+    entry: &'static str,
+    batch: usize,
+) -> Result<wgpu::ComputePipeline, GpuError> {
     let key = PipelineKey::new(setup, precision, variant);
     if let Some(p) = ctx.pipelines.lock().unwrap().get(&key) {
         return Ok(p.clone());
     }
     let scope = ctx.device.push_error_scope(wgpu::ErrorFilter::Validation);
-    let module = ctx.device.create_shader_module(wgpu::ShaderModuleDescriptor {
-        label: Some(entry),
-        source: wgpu::ShaderSource::Wgsl(source.into()),
-    });
+    let module = ctx
+        .device
+        .create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some(entry),
+            source: wgpu::ShaderSource::Wgsl(source.into()),
+        });
     let constants = variant.constants();
-    let pipe = ctx.device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-        label: Some(entry),
-        layout: Some(&ctx.pipeline_layout),
-        module: &module,
-        entry_point: Some(entry),
-        compilation_options: wgpu::PipelineCompilationOptions { constants: &constants, ..Default::default() },
-        cache: None,
-    });
+    let pipe = ctx
+        .device
+        .create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+            label: Some(entry),
+            layout: Some(&ctx.pipeline_layout),
+            module: &module,
+            entry_point: Some(entry),
+            compilation_options: wgpu::PipelineCompilationOptions {
+                constants: &constants,
+                ..Default::default()
+            },
+            cache: None,
+        });
     if let Some(err) = pollster::block_on(scope.pop()) {
-        return Err(GpuError::Kernel { kernel: entry.into(), batch, why: format!("pipeline creation failed: {err}") });
+        return Err(GpuError::Kernel {
+            kernel: entry.into(),
+            batch,
+            why: format!("pipeline creation failed: {err}"),
+        });
     }
     ctx.pipelines.lock().unwrap().insert(key, pipe.clone());
     Ok(pipe)
 }
 
-fn read_back<T: bytemuck::Pod>(ctx: &GpuContext, src: &wgpu::Buffer, bytes: u64, kernel: &str, batch: usize) -> Result<Vec<T>, GpuError> {
+fn read_back<T: bytemuck::Pod>(
+    ctx: &GpuContext,
+    src: &wgpu::Buffer,
+    bytes: u64,
+    kernel: &str,
+    batch: usize,
+) -> Result<Vec<T>, GpuError> {
     let staging = ctx.device.create_buffer(&wgpu::BufferDescriptor {
         label: Some("readback"),
         size: bytes,
@@ -153,11 +199,17 @@ fn read_back<T: bytemuck::Pod>(ctx: &GpuContext, src: &wgpu::Buffer, bytes: u64,
         let _ = tx.send(r);
     });
     wait(ctx, kernel, batch)?;
-    let kernel_err = |why: String| GpuError::Kernel { kernel: kernel.into(), batch, why };
+    let kernel_err = |why: String| GpuError::Kernel {
+        kernel: kernel.into(),
+        batch,
+        why,
+    };
     rx.recv()
         .map_err(|e| kernel_err(format!("readback never completed: {e}")))?
         .map_err(|e| kernel_err(format!("readback failed: {e}")))?;
-    let view = staging.get_mapped_range(..).map_err(|e| kernel_err(format!("readback mapping failed: {e}")))?;
+    let view = staging
+        .get_mapped_range(..)
+        .map_err(|e| kernel_err(format!("readback mapping failed: {e}")))?;
     let out = bytemuck::cast_slice::<u8, T>(&view).to_vec();
     drop(view);
     staging.unmap();
@@ -168,16 +220,37 @@ fn wait(ctx: &GpuContext, kernel: &str, batch: usize) -> Result<(), GpuError> {
     wait_until(ctx, None, kernel, batch)
 }
 
-fn wait_for(ctx: &GpuContext, index: wgpu::SubmissionIndex, kernel: &str, batch: usize) -> Result<(), GpuError> {
+fn wait_for(
+    ctx: &GpuContext,
+    index: wgpu::SubmissionIndex,
+    kernel: &str,
+    batch: usize,
+) -> Result<(), GpuError> {
     wait_until(ctx, Some(index), kernel, batch)
 }
 
-fn wait_until(ctx: &GpuContext, index: Option<wgpu::SubmissionIndex>, kernel: &str, batch: usize) -> Result<(), GpuError> {
-    let r = ctx.device.poll(wgpu::PollType::Wait { submission_index: index, timeout: None });
+fn wait_until(
+    ctx: &GpuContext,
+    index: Option<wgpu::SubmissionIndex>,
+    kernel: &str,
+    batch: usize,
+) -> Result<(), GpuError> {
+    let r = ctx.device.poll(wgpu::PollType::Wait {
+        submission_index: index,
+        timeout: None,
+    });
     if let Some(why) = ctx.lost.lock().unwrap().clone() {
-        return Err(GpuError::DeviceLost { kernel: kernel.into(), batch, why });
+        return Err(GpuError::DeviceLost {
+            kernel: kernel.into(),
+            batch,
+            why,
+        });
     }
-    r.map_err(|e| GpuError::Kernel { kernel: kernel.into(), batch, why: format!("device poll failed: {e}") })?;
+    r.map_err(|e| GpuError::Kernel {
+        kernel: kernel.into(),
+        batch,
+        why: format!("device poll failed: {e}"),
+    })?;
     Ok(())
 }
 
@@ -195,11 +268,30 @@ pub fn run_batch<R: Real>(
     obs: &dyn crate::observe::Observer,
 ) -> Result<BatchResult, GpuError> {
     let plan = ctx.dispatch_plan;
-    match run_batch_with::<R>(ctx, batch, class, batch_index, progress, plan.max_steps_per_dispatch) {
+    match run_batch_with::<R>(
+        ctx,
+        batch,
+        class,
+        batch_index,
+        progress,
+        plan.max_steps_per_dispatch,
+    ) {
         Err(GpuError::Incomplete { why, .. }) => {
-            ctx.retried_batches.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-            obs.warn(&format!("kernel `{}`, batch {batch_index}: {why}; retrying with {} steps per dispatch", batch_kernel::<R>(&batch.setup).1, plan.retry_steps_per_dispatch));
-            run_batch_with::<R>(ctx, batch, class, batch_index, progress, plan.retry_steps_per_dispatch)
+            ctx.retried_batches
+                .fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+            obs.warn(&format!(
+                "kernel `{}`, batch {batch_index}: {why}; retrying with {} steps per dispatch",
+                batch_kernel::<R>(&batch.setup).1,
+                plan.retry_steps_per_dispatch
+            ));
+            run_batch_with::<R>(
+                ctx,
+                batch,
+                class,
+                batch_index,
+                progress,
+                plan.retry_steps_per_dispatch,
+            )
         }
         other => other,
     }
@@ -221,34 +313,80 @@ fn run_batch_with<R: Real>(
     let (source, entry) = batch_kernel::<R>(&setup);
     let limit = ctx.limits.max_storage_buffer_binding_size;
     let row = largest_row_bytes::<R>(&setup);
-    let traj_len = (batch.traj_count.max(1) * setup.traj_samples as usize * TRAJ_COLUMNS.len()) as u64;
+    let traj_len =
+        (batch.traj_count.max(1) * setup.traj_samples as usize * TRAJ_COLUMNS.len()) as u64;
     if row * n as u64 > limit || traj_len * R::BYTES as u64 > limit {
         return Err(GpuError::Kernel {
             kernel: entry.into(),
             batch: batch_index,
-            why: format!("batch of {n} instances needs {} bytes in one binding, above the adapter's {limit}", (row * n as u64).max(traj_len * R::BYTES as u64)),
+            why: format!(
+                "batch of {n} instances needs {} bytes in one binding, above the adapter's {limit}",
+                (row * n as u64).max(traj_len * R::BYTES as u64)
+            ),
         });
     }
     let groups = (n as u32).div_ceil(WORKGROUP_SIZE);
     if groups > ctx.limits.max_compute_workgroups_per_dimension {
-        return Err(GpuError::Kernel { kernel: entry.into(), batch: batch_index, why: format!("{groups} workgroups exceed the adapter's per-dimension limit") });
+        return Err(GpuError::Kernel {
+            kernel: entry.into(),
+            batch: batch_index,
+            why: format!("{groups} workgroups exceed the adapter's per-dimension limit"),
+        });
     }
-    let pipe = pipeline(ctx, &setup, R::PRECISION, Variant { class, stall: false }, &source, entry, batch_index)?;
+    let pipe = pipeline(
+        ctx,
+        &setup,
+        R::PRECISION,
+        Variant {
+            class,
+            stall: false,
+        },
+        &source,
+        entry,
+        batch_index,
+    )?;
     // Undelayed modal classes run each dispatch as a pair: the stalling pipeline without the
     // stiff sub-step code, then the full one for the instances it stopped (see `STIFF_STEPS`).
     // Delayed steps are never sub-stepped, so their pipeline has no such code to leave out.
     let paired = setup.scheme == KernelScheme::Modal && class.is_some_and(|c| !c.delayed);
-    let stall_pipe = if paired { Some(pipeline(ctx, &setup, R::PRECISION, Variant { class, stall: true }, &source, entry, batch_index)?) } else { None };
+    let stall_pipe = if paired {
+        Some(pipeline(
+            ctx,
+            &setup,
+            R::PRECISION,
+            Variant { class, stall: true },
+            &source,
+            entry,
+            batch_index,
+        )?)
+    } else {
+        None
+    };
 
     // The scheme's tables, ready to upload (struct-of-arrays, kernel precision, initial state).
-    let DeviceTables { params, uparams, state, metrics, ring } = batch.device_tables::<R>();
+    let DeviceTables {
+        params,
+        uparams,
+        state,
+        metrics,
+        ring,
+    } = batch.device_tables::<R>();
     let resume = vec![0u32; n];
     let traj = vec![R::zero(); traj_len as usize];
 
     let dev = &ctx.device;
     let plan = ctx.dispatch_plan;
     let sizes = BufferSizes {
-        bytes: [params.len() * R::BYTES, uparams.len() * 4, state.len() * R::BYTES, metrics.len() * R::BYTES, ring.len() * R::BYTES, traj.len() * R::BYTES, resume.len() * 4].map(|b| b as u64),
+        bytes: [
+            params.len() * R::BYTES,
+            uparams.len() * 4,
+            state.len() * R::BYTES,
+            metrics.len() * R::BYTES,
+            ring.len() * R::BYTES,
+            traj.len() * R::BYTES,
+            resume.len() * 4,
+        ]
+        .map(|b| b as u64),
         uniform_slots: plan.max_dispatches_per_submit.max(1) as u64,
     };
     // The buffers and bind groups of the previous batch are reused when they are large enough
@@ -260,7 +398,15 @@ fn run_batch_with<R: Real>(
         *cache = Some(BatchBuffers::new(ctx, sizes, entry, batch_index)?);
     }
     let bufs = cache.as_ref().expect("buffers were just made");
-    for (buffer, bytes) in bufs.storage.iter().zip([bytemuck::cast_slice::<R, u8>(&params), bytemuck::cast_slice(&uparams), bytemuck::cast_slice(&state), bytemuck::cast_slice(&metrics), bytemuck::cast_slice(&ring), bytemuck::cast_slice(&traj), bytemuck::cast_slice(&resume)]) {
+    for (buffer, bytes) in bufs.storage.iter().zip([
+        bytemuck::cast_slice::<R, u8>(&params),
+        bytemuck::cast_slice(&uparams),
+        bytemuck::cast_slice(&state),
+        bytemuck::cast_slice(&metrics),
+        bytemuck::cast_slice(&ring),
+        bytemuck::cast_slice(&traj),
+        bytemuck::cast_slice(&resume),
+    ]) {
         ctx.queue.write_buffer(buffer, 0, bytes);
     }
     drop((params, uparams, state, metrics, ring, traj, resume));
@@ -268,20 +414,32 @@ fn run_batch_with<R: Real>(
     let (b_uniform, binds, align) = (&bufs.uniform, &bufs.binds, bufs.align);
 
     let total = setup.steps as u64 + 1; // samples n = 0..=steps
-    // A modal step may run `substeps` sub-steps where the barrier is stiff: a pipeline that runs
-    // them gets a budget for them (seen on lavapipe: 512 instances x 1024 modal steps of 3
-    // sub-steps came back incomplete). A class's pipelines do not: delayed steps are never
-    // sub-stepped, and an undelayed class runs as pairs, whose full pipeline has its own budget
-    // (`pair_budget`). On lavapipe, 1024 steps per dispatch instead of 64 made the modal kernel
-    // ~1.2x faster: each dispatch reloads every instance's tables.
-    let per_step = if class.is_some() { 1 } else { setup.substeps.max(1) };
-    let cap = (max_steps_per_dispatch / per_step).max(16).min(max_steps_per_dispatch);
-    let chunk = ((plan.instance_steps_per_dispatch / (n as u64 * per_step as u64)).clamp(1, total) as u32).min(cap);
+                                        // A modal step may run `substeps` sub-steps where the barrier is stiff: a pipeline that runs
+                                        // them gets a budget for them (seen on lavapipe: 512 instances x 1024 modal steps of 3
+                                        // sub-steps came back incomplete). A class's pipelines do not: delayed steps are never
+                                        // sub-stepped, and an undelayed class runs as pairs, whose full pipeline has its own budget
+                                        // (`pair_budget`). On lavapipe, 1024 steps per dispatch instead of 64 made the modal kernel
+                                        // ~1.2x faster: each dispatch reloads every instance's tables.
+    let per_step = if class.is_some() {
+        1
+    } else {
+        setup.substeps.max(1)
+    };
+    let cap = (max_steps_per_dispatch / per_step)
+        .max(16)
+        .min(max_steps_per_dispatch);
+    let chunk = ((plan.instance_steps_per_dispatch / (n as u64 * per_step as u64)).clamp(1, total)
+        as u32)
+        .min(cap);
     // A pair's full pipeline runs at most this many steps per dispatch, each possibly sub-stepped:
     // the budget of the pipelines without classes. Instances a stiff stretch left behind the
     // pairs' frontier then advance at their own pace (`resume`) and are caught up at the end
     // (pairs whose frontier is the last sample).
-    let pair_budget = if paired { (max_steps_per_dispatch / setup.substeps.max(1)).clamp(1, chunk) } else { 0 };
+    let pair_budget = if paired {
+        (max_steps_per_dispatch / setup.substeps.max(1)).clamp(1, chunk)
+    } else {
+        0
+    };
     let mut step0 = 0u32;
     let mut dispatches_left = total.div_ceil(chunk as u64);
     // Catch-up rounds so far, and the most there can be: every round advances each instance not
@@ -296,16 +454,25 @@ fn run_batch_with<R: Real>(
         if dispatches_left > 0 {
             let scope = dev.push_error_scope(wgpu::ErrorFilter::Validation);
             let first = step0;
-            let mut enc = dev.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("step chunks") });
+            let mut enc = dev.create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("step chunks"),
+            });
             {
-                let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some(entry), timestamp_writes: None });
+                let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                    label: Some(entry),
+                    timestamp_writes: None,
+                });
                 pass.set_pipeline(&pipe);
                 for (k, bind) in binds.iter().enumerate().take(per_submit as usize) {
                     if dispatches_left == 0 {
                         break;
                     }
                     // A pair's step count is each instance's budget from its own resume point.
-                    let count = if paired { chunk } else { chunk.min((total - step0 as u64) as u32) };
+                    let count = if paired {
+                        chunk
+                    } else {
+                        chunk.min((total - step0 as u64) as u32)
+                    };
                     let uni = StepUniforms {
                         n_instances: n as u32,
                         step0,
@@ -317,7 +484,8 @@ fn run_batch_with<R: Real>(
                         ring_slots: setup.ring_slots,
                         pair_budget,
                     };
-                    ctx.queue.write_buffer(b_uniform, k as u64 * align, bytemuck::bytes_of(&uni));
+                    ctx.queue
+                        .write_buffer(b_uniform, k as u64 * align, bytemuck::bytes_of(&uni));
                     pass.set_bind_group(0, bind, &[]);
                     if let Some(stall) = &stall_pipe {
                         pass.set_pipeline(stall);
@@ -331,7 +499,11 @@ fn run_batch_with<R: Real>(
             }
             let index = ctx.queue.submit([enc.finish()]);
             if let Some(err) = pollster::block_on(scope.pop()) {
-                return Err(GpuError::Kernel { kernel: entry.into(), batch: batch_index, why: format!("dispatches from step {first} failed validation: {err}") });
+                return Err(GpuError::Kernel {
+                    kernel: entry.into(),
+                    batch: batch_index,
+                    why: format!("dispatches from step {first} failed validation: {err}"),
+                });
             }
             next = Some((index, step0, std::time::Instant::now()));
         }
@@ -357,7 +529,13 @@ fn run_batch_with<R: Real>(
             // Pairs: the instances a stiff stretch held back get more pairs, as many at once as
             // the slowest needs if every step left were stiff (done instances run zero steps).
             let resume: Vec<u32> = read_back(ctx, b_resume, (n * 4) as u64, entry, batch_index)?;
-            let behind = total - resume.iter().map(|&r| r as u64).min().unwrap_or(total).min(total);
+            let behind = total
+                - resume
+                    .iter()
+                    .map(|&r| r as u64)
+                    .min()
+                    .unwrap_or(total)
+                    .min(total);
             if behind == 0 {
                 break;
             }
@@ -365,12 +543,20 @@ fn run_batch_with<R: Real>(
             if catch_up_rounds > total {
                 break; // the completion check below reports it
             }
-            dispatches_left = behind.div_ceil(pair_budget as u64).min(plan.max_dispatches_per_submit as u64);
+            dispatches_left = behind
+                .div_ceil(pair_budget as u64)
+                .min(plan.max_dispatches_per_submit as u64);
             per_submit = plan.max_dispatches_per_submit;
         }
     }
 
-    let raw: Vec<R> = read_back(ctx, b_metrics, (slot::COUNT * n * R::BYTES) as u64, entry, batch_index)?;
+    let raw: Vec<R> = read_back(
+        ctx,
+        b_metrics,
+        (slot::COUNT * n * R::BYTES) as u64,
+        entry,
+        batch_index,
+    )?;
     let mut raw_metrics = Vec::with_capacity(n);
     for i in 0..n {
         let m: Vec<f64> = (0..slot::COUNT).map(|k| raw[k * n + i].to_f64()).collect();
@@ -401,5 +587,9 @@ fn run_batch_with<R: Real>(
         }
     }
     let metrics = raw_metrics.iter().map(|m| Metrics::from_slots(m)).collect();
-    Ok(BatchResult { metrics, raw_metrics, trajectories })
+    Ok(BatchResult {
+        metrics,
+        raw_metrics,
+        trajectories,
+    })
 }

@@ -51,7 +51,10 @@ fn unroll_loops_with(src: &str, bound_value: &dyn Fn(&str) -> Option<usize>) -> 
     let mut rest = src;
     while let Some(start) = rest.find(LOOP_HEAD) {
         let after = &rest[start + LOOP_HEAD.len()..];
-        let count = after.find(LOOP_TAIL).filter(|&end| !after[..end].contains(['\n', ';'])).and_then(|end| Some((end, bound_value(&after[..end])?)));
+        let count = after
+            .find(LOOP_TAIL)
+            .filter(|&end| !after[..end].contains(['\n', ';']))
+            .and_then(|end| Some((end, bound_value(&after[..end])?)));
         let Some((bound_len, count)) = count else {
             out.push_str(&rest[..start + LOOP_HEAD.len()]);
             rest = after;
@@ -113,8 +116,18 @@ mod tests {
     fn the_modal_kernel_keeps_no_loop_over_a_constant_bound() {
         for slots in [2, 9] {
             let src = modal_kernel_source::<f64>(slots);
-            for bound in ["MODE_SLOTS;", "P_MODE0;", "MODE_SLOTS * MC;", "U_COUNT;", "S_X0;", "M_COUNT;"] {
-                assert!(!src.contains(&format!("{LOOP_HEAD}{bound}")), "loop over {bound} left rolled ({slots} slots)");
+            for bound in [
+                "MODE_SLOTS;",
+                "P_MODE0;",
+                "MODE_SLOTS * MC;",
+                "U_COUNT;",
+                "S_X0;",
+                "M_COUNT;",
+            ] {
+                assert!(
+                    !src.contains(&format!("{LOOP_HEAD}{bound}")),
+                    "loop over {bound} left rolled ({slots} slots)"
+                );
             }
         }
     }

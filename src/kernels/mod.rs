@@ -30,9 +30,9 @@
 
 use crate::real::{Precision, Real};
 
+pub mod modal;
 #[path = "../../shaders/parts.rs"]
 pub mod parts;
-pub mod modal;
 pub mod shared;
 pub mod step;
 
@@ -87,14 +87,22 @@ mod tests {
     /// The leading comment block of a file (`//` lines; `//!` in Rust).
     fn header(path: &Path) -> String {
         let text = std::fs::read_to_string(path).unwrap();
-        text.lines().take_while(|l| l.starts_with("//")).collect::<Vec<_>>().join("\n")
+        text.lines()
+            .take_while(|l| l.starts_with("//"))
+            .collect::<Vec<_>>()
+            .join("\n")
     }
 
     /// `shaders/D/X_f64.wgsl` -> `src/kernels/D/X.rs` (the precision suffix dropped).
     fn mirror_of(rel: &Path) -> PathBuf {
         let stem = rel.file_stem().unwrap().to_str().unwrap();
-        let stem = stem.strip_suffix("_f64").or_else(|| stem.strip_suffix("_f32")).unwrap_or(stem);
-        Path::new("src/kernels").join(rel.parent().unwrap()).join(format!("{stem}.rs"))
+        let stem = stem
+            .strip_suffix("_f64")
+            .or_else(|| stem.strip_suffix("_f32"))
+            .unwrap_or(stem);
+        Path::new("src/kernels")
+            .join(rel.parent().unwrap())
+            .join(format!("{stem}.rs"))
     }
 
     #[test]
@@ -109,9 +117,18 @@ mod tests {
             let wgsl = format!("shaders/{}", rel.to_str().unwrap());
             let mirror = mirror_of(rel);
             let mirror_name = mirror.to_str().unwrap().to_string();
-            assert!(root.join(&mirror).is_file(), "{wgsl} has no mirror {mirror_name}");
-            assert!(header(&root.join(&mirror)).contains(&format!("`{wgsl}`")), "{mirror_name}'s header does not name `{wgsl}`");
-            assert!(header(path).contains(&mirror_name), "{wgsl}'s header does not name its mirror {mirror_name}");
+            assert!(
+                root.join(&mirror).is_file(),
+                "{wgsl} has no mirror {mirror_name}"
+            );
+            assert!(
+                header(&root.join(&mirror)).contains(&format!("`{wgsl}`")),
+                "{mirror_name}'s header does not name `{wgsl}`"
+            );
+            assert!(
+                header(path).contains(&mirror_name),
+                "{wgsl}'s header does not name its mirror {mirror_name}"
+            );
             mirrored.insert(mirror);
         }
         // And back: every file here but this one and the folders' mod.rs mirrors a WGSL file.
@@ -120,7 +137,11 @@ mod tests {
         for path in rust {
             let rel = path.strip_prefix(root).unwrap().to_path_buf();
             if rel.file_name().unwrap() != "mod.rs" {
-                assert!(mirrored.contains(&rel), "{} mirrors no WGSL file", rel.display());
+                assert!(
+                    mirrored.contains(&rel),
+                    "{} mirrors no WGSL file",
+                    rel.display()
+                );
             }
         }
     }

@@ -37,7 +37,9 @@
 use super::shared::control::torque_rest;
 use super::shared::envelope::{atanh_anchored, AtanhAnchor};
 use super::shared::metrics::{metrics_update, MetricConfig, Sample};
-pub use super::shared::modal_time::{advance_grid_time_functions, grid_time_functions, sub_time_functions, TIME_RESYNC_STEPS};
+pub use super::shared::modal_time::{
+    advance_grid_time_functions, grid_time_functions, sub_time_functions, TIME_RESYNC_STEPS,
+};
 use super::shared::noise::random_noise;
 use crate::metrics::slot;
 use crate::real::{Precision, Real};
@@ -61,18 +63,32 @@ pub const NEWTON_MAX_ITER: u32 = 60;
 /// `(sqrt(eps), cbrt(eps) / 10, 4 eps)` of each precision's `EPSILON`.
 #[inline]
 pub fn newton_tolerances<R: Real>() -> (R, R, R) {
-    let (quadratic, cubic, abs) = match R::PRECISION { Precision::F64 => NEWTON_TOLERANCES_F64, Precision::F32 => NEWTON_TOLERANCES_F32 };
+    let (quadratic, cubic, abs) = match R::PRECISION {
+        Precision::F64 => NEWTON_TOLERANCES_F64,
+        Precision::F32 => NEWTON_TOLERANCES_F32,
+    };
     (R::from_f64(quadratic), R::from_f64(cubic), R::from_f64(abs))
 }
 
-const NEWTON_TOLERANCES_F64: (f64, f64, f64) = (1.4901161193847656e-8, 6.05545445239334e-7, 8.881784197001252e-16);
-const NEWTON_TOLERANCES_F32: (f64, f64, f64) = (0.00034526698300124393, 0.0004921566601151848, 4.76837158203125e-7);
+const NEWTON_TOLERANCES_F64: (f64, f64, f64) = (
+    1.4901161193847656e-8,
+    6.05545445239334e-7,
+    8.881784197001252e-16,
+);
+const NEWTON_TOLERANCES_F32: (f64, f64, f64) = (
+    0.00034526698300124393,
+    0.0004921566601151848,
+    4.76837158203125e-7,
+);
 
 #[cfg(test)]
 mod tolerance_tests {
     #[test]
     fn tolerances_are_the_formulas() {
-        for (eps, written) in [(f64::EPSILON, super::NEWTON_TOLERANCES_F64), (f32::EPSILON as f64, super::NEWTON_TOLERANCES_F32)] {
+        for (eps, written) in [
+            (f64::EPSILON, super::NEWTON_TOLERANCES_F64),
+            (f32::EPSILON as f64, super::NEWTON_TOLERANCES_F32),
+        ] {
             assert_eq!(written, (eps.sqrt(), eps.cbrt() * 0.1, 4.0 * eps));
         }
     }
@@ -86,7 +102,13 @@ pub fn measured_noise<R: Real>(pr: &[R], ur: &[u32], sine: R, n: u32, frac_steps
     if ur[u::RANDOM_ON] != 0 {
         let x = (R::from_f64(n as f64) + frac_steps) * pr[p::STEP_IN_KNOTS];
         let kf = x.floor();
-        noise = noise + random_noise(ur[u::NOISE_KEY], kf.to_f64() as u32, x - kf, pr[p::RANDOM_SCALE]);
+        noise = noise
+            + random_noise(
+                ur[u::NOISE_KEY],
+                kf.to_f64() as u32,
+                x - kf,
+                pr[p::RANDOM_SCALE],
+            );
     }
     noise
 }
@@ -112,7 +134,20 @@ pub fn outputs<R: Real>(pr: &[R], x: &[R], v: &[R], slots: usize) -> (R, R, R, R
 /// with the predictions and returns (e*, e_t*, z*).
 #[allow(clippy::too_many_arguments)]
 #[inline]
-pub fn propagate<R: Real>(pr: &[R], x: &mut [R], v: &mut [R], slots: usize, sub: bool, delayed: bool, tau_weight: R, tau_start: R, f_start: R, tau_end_known: R, tail0: R, tail1: R) -> (R, R, R) {
+pub fn propagate<R: Real>(
+    pr: &[R],
+    x: &mut [R],
+    v: &mut [R],
+    slots: usize,
+    sub: bool,
+    delayed: bool,
+    tau_weight: R,
+    tau_start: R,
+    f_start: R,
+    tau_end_known: R,
+    tail0: R,
+    tail1: R,
+) -> (R, R, R) {
     let off = if sub { p::CS - p::C } else { 0 };
     let (mut e, mut edot, mut z) = (R::zero(), R::zero(), R::zero());
     for k in 0..slots {
@@ -143,13 +178,26 @@ pub fn propagate<R: Real>(pr: &[R], x: &mut [R], v: &mut [R], slots: usize, sub:
 /// tip force `f_end` (FOH).
 #[allow(clippy::too_many_arguments)]
 #[inline]
-pub fn finish<R: Real>(pr: &[R], x: &mut [R], v: &mut [R], slots: usize, sub: bool, zoh: bool, tau_end: R, f_end: R) {
+pub fn finish<R: Real>(
+    pr: &[R],
+    x: &mut [R],
+    v: &mut [R],
+    slots: usize,
+    sub: bool,
+    zoh: bool,
+    tau_end: R,
+    f_end: R,
+) {
     let off = if sub { p::CS - p::C } else { 0 };
     for k in 0..slots {
         let b = p::MODE0 + k * p::MC;
         let p1 = pr[b + p::P1 + off];
         let v1 = pr[b + p::V1 + off];
-        let (pt, vt) = if zoh { (pr[b + p::P0 + off] + p1, pr[b + p::V0 + off] + v1) } else { (p1, v1) };
+        let (pt, vt) = if zoh {
+            (pr[b + p::P0 + off] + p1, pr[b + p::V0 + off] + v1)
+        } else {
+            (p1, v1)
+        };
         let ut = pr[b + p::GT] * tau_end;
         let uf = pr[b + p::GF] * f_end;
         x[k] = x[k] + pt * ut + p1 * uf;
@@ -194,7 +242,14 @@ pub struct Affine<R> {
 /// The affine set starting at `a0`.
 #[inline]
 pub fn affine_at<R: Real>(pr: &[R], a0: usize) -> Affine<R> {
-    Affine { e1: pr[a0 + p::A_E1], d1: pr[a0 + p::A_D1], kappa: pr[a0 + p::A_KAPPA], kappa_aef: pr[a0 + p::A_KAPPA_AEF], kappa_adf: pr[a0 + p::A_KAPPA_ADF], kappa_azt: pr[a0 + p::A_KAPPA_AZT] }
+    Affine {
+        e1: pr[a0 + p::A_E1],
+        d1: pr[a0 + p::A_D1],
+        kappa: pr[a0 + p::A_KAPPA],
+        kappa_aef: pr[a0 + p::A_KAPPA_AEF],
+        kappa_adf: pr[a0 + p::A_KAPPA_ADF],
+        kappa_azt: pr[a0 + p::A_KAPPA_AZT],
+    }
 }
 
 /// The sub-step set: ZOH of the torque where `zoh`, else FOH.
@@ -216,7 +271,18 @@ pub fn affine_sub<R: Real>(pr: &[R], zoh: bool) -> Affine<R> {
 /// `C = k_rate D0 + k_i (I + hh/2 e_m,prev)`, `gamma = k_b / rho`) is strictly increasing; its root
 /// lies where |u| < 1 - delta unless R has one sign there, and then the clamped law decides.
 #[allow(clippy::too_many_arguments)]
-pub fn solve_torque<R: Real>(pr: &[R], aff: Affine<R>, pred: (R, R, R), rho: R, nu: R, integral: R, em_prev: R, hh: R, tau_start: R, anchor: AtanhAnchor<R>) -> Solved<R> {
+pub fn solve_torque<R: Real>(
+    pr: &[R],
+    aff: Affine<R>,
+    pred: (R, R, R),
+    rho: R,
+    nu: R,
+    integral: R,
+    em_prev: R,
+    hh: R,
+    tau_start: R,
+    anchor: AtanhAnchor<R>,
+) -> Solved<R> {
     let one = R::one();
     let half = R::from_f64(0.5);
     let (es, eds, zs) = pred;
@@ -295,7 +361,8 @@ pub fn solve_torque<R: Real>(pr: &[R], aff: Affine<R>, pred: (R, R, R), rho: R, 
                 t = tn;
                 let du = step * du_dt;
                 let tol = if cubic { tol_cubic } else { tol_quadratic };
-                if du <= tol * (one - ((em_free + e1 * t) / rho).abs()) || step <= tol_abs * t.abs() {
+                if du <= tol * (one - ((em_free + e1 * t) / rho).abs()) || step <= tol_abs * t.abs()
+                {
                     break;
                 }
             }
@@ -307,14 +374,29 @@ pub fn solve_torque<R: Real>(pr: &[R], aff: Affine<R>, pred: (R, R, R), rho: R, 
     }
     let e_m = em_free + e1 * tau;
     let f = -(aff.kappa * zs) - aff.kappa_azt * tau;
-    Solved { tau, f, e_m, clamped, k_law, anchor }
+    Solved {
+        tau,
+        f,
+        e_m,
+        clamped,
+        k_law,
+        anchor,
+    }
 }
 
 /// The commanded torque at a sample from the measured error, the envelope, the integral and e_t
 /// (explicit: the delayed law and the first sample), with the barrier clamp.
 #[inline]
 pub fn explicit_command<R: Real>(pr: &[R], e_m: R, rho: R, integral: R, edot: R) -> (R, bool) {
-    let rest = torque_rest(pr[p::K_P], pr[p::K_B], pr[p::K_I], e_m, rho, integral, pr[p::CLAMP_DELTA]);
+    let rest = torque_rest(
+        pr[p::K_P],
+        pr[p::K_B],
+        pr[p::K_I],
+        e_m,
+        rho,
+        integral,
+        pr[p::CLAMP_DELTA],
+    );
     (rest.tau_rest - pr[p::K_RATE] * edot, rest.clamped)
 }
 
@@ -403,27 +485,69 @@ pub fn step_knowns<R: Real>(pr: &[R], ur: &[u32], st: &mut [R], ring: &[R], n: u
         }
     }
     let sub = !delayed && st[s::K_LAW] > pr[p::K_STIFF];
-    Knowns { rec0, rho1, nu1, delayed, tau_start, tau_end_known, tail0, tail1, sub }
+    Knowns {
+        rec0,
+        rho1,
+        nu1,
+        delayed,
+        tau_start,
+        tau_end_known,
+        tail0,
+        tail1,
+        sub,
+    }
 }
 
 /// One grid step n -> n+1, every kind in one loop (one copy of the propagation and of the solve,
 /// which keeps the GPU kernel small): a first pass over the whole step (FOH; delayed: known torque
 /// and the explicit law after it), redone as `substeps` sub-steps when the law is stiff at its
 /// start or turns out stiff at its end (undelayed only).
-pub fn advance_step<R: Real>(pr: &[R], ur: &[u32], st: &mut [R], ring: &mut [R], slots: usize, n: u32) -> StepOut<R> {
+pub fn advance_step<R: Real>(
+    pr: &[R],
+    ur: &[u32],
+    st: &mut [R],
+    ring: &mut [R],
+    slots: usize,
+    n: u32,
+) -> StepOut<R> {
     let kn = step_knowns(pr, ur, st, ring, n);
     advance_step_from(pr, ur, st, ring, slots, n, &kn)
 }
 
 /// The rest of [`advance_step`], from the step's knowns (the CPU lane engine calls it for a lane
 /// whose step runs as sub-steps).
-pub fn advance_step_from<R: Real>(pr: &[R], ur: &[u32], st: &mut [R], ring: &mut [R], slots: usize, n: u32, kn: &Knowns<R>) -> StepOut<R> {
+pub fn advance_step_from<R: Real>(
+    pr: &[R],
+    ur: &[u32],
+    st: &mut [R],
+    ring: &mut [R],
+    slots: usize,
+    n: u32,
+    kn: &Knowns<R>,
+) -> StepOut<R> {
     let half = R::from_f64(0.5);
-    let Knowns { rec0, rho1, nu1, delayed, tau_start, tau_end_known, tail0, tail1, sub } = *kn;
+    let Knowns {
+        rec0,
+        rho1,
+        nu1,
+        delayed,
+        tau_start,
+        tau_end_known,
+        tail0,
+        tail1,
+        sub,
+    } = *kn;
     let mut sub = sub;
     let mut x = [R::zero(); MAX_SLOTS];
     let mut v = [R::zero(); MAX_SLOTS];
-    let mut out = StepOut { sub_peak: R::zero(), tau: tau_start, tau_left: tau_start, f: st[s::F], clamped: false, rho: rho1 };
+    let mut out = StepOut {
+        sub_peak: R::zero(),
+        tau: tau_start,
+        tau_left: tau_start,
+        f: st[s::F],
+        clamped: false,
+        rho: rho1,
+    };
     let (mut em_s, mut k_s, mut int_s) = (st[s::EM_PREV], st[s::K_LAW], st[s::INTEGRAL]);
     let mut anchor_s = state_anchor(st);
     for _attempt in 0..2 {
@@ -432,7 +556,14 @@ pub fn advance_step_from<R: Real>(pr: &[R], ur: &[u32], st: &mut [R], ring: &mut
         let nsub = if sub { ur[u::SUBSTEPS] } else { 1 };
         let hh = if sub { pr[p::H_SUB] } else { pr[p::DT] };
         let mut rec = rec0;
-        out = StepOut { sub_peak: R::zero(), tau: tau_start, tau_left: tau_start, f: st[s::F], clamped: false, rho: rho1 };
+        out = StepOut {
+            sub_peak: R::zero(),
+            tau: tau_start,
+            tau_left: tau_start,
+            f: st[s::F],
+            clamped: false,
+            rho: rho1,
+        };
         em_s = st[s::EM_PREV];
         k_s = st[s::K_LAW];
         int_s = st[s::INTEGRAL];
@@ -444,14 +575,42 @@ pub fn advance_step_from<R: Real>(pr: &[R], ur: &[u32], st: &mut [R], ring: &mut
             if j + 1 < nsub {
                 let (r, sine_j) = sub_time_functions(pr, &mut rec, n, j);
                 rho_j = r;
-                nu_j = measured_noise(pr, ur, sine_j, n, R::from_f64((j + 1) as f64) * pr[p::INV_SUBSTEPS]);
+                nu_j = measured_noise(
+                    pr,
+                    ur,
+                    sine_j,
+                    n,
+                    R::from_f64((j + 1) as f64) * pr[p::INV_SUBSTEPS],
+                );
             }
             let zoh = sub && k_s > pr[p::K_STIFF_SUB];
             let w = if zoh { R::zero() } else { R::one() };
-            let pred = propagate(pr, &mut x[..slots], &mut v[..slots], slots, sub, kn.delayed, w, out.tau, out.f, tau_end_known, tail0, tail1);
+            let pred = propagate(
+                pr,
+                &mut x[..slots],
+                &mut v[..slots],
+                slots,
+                sub,
+                kn.delayed,
+                w,
+                out.tau,
+                out.f,
+                tau_end_known,
+                tail0,
+                tail1,
+            );
             if delayed {
                 let f1 = -(pr[p::SET_FOH + p::A_KAPPA] * pred.2);
-                finish(pr, &mut x[..slots], &mut v[..slots], slots, false, false, R::zero(), f1);
+                finish(
+                    pr,
+                    &mut x[..slots],
+                    &mut v[..slots],
+                    slots,
+                    false,
+                    false,
+                    R::zero(),
+                    f1,
+                );
                 let (e1, edot1, _, _) = outputs(pr, &x[..slots], &v[..slots], slots);
                 let em1 = e1 + nu1;
                 int_s = int_s + hh * half * (em_s + em1);
@@ -459,19 +618,52 @@ pub fn advance_step_from<R: Real>(pr: &[R], ur: &[u32], st: &mut [R], ring: &mut
                 let rs = ring.len() as u32;
                 ring[((n + 1) % rs) as usize] = cmd;
                 let (tau_left, tau_right) = delayed_torque(pr, ur, ring, n + 1);
-                out = StepOut { sub_peak: R::zero(), tau: tau_right, tau_left, f: f1, clamped, rho: rho1 };
+                out = StepOut {
+                    sub_peak: R::zero(),
+                    tau: tau_right,
+                    tau_left,
+                    f: f1,
+                    clamped,
+                    rho: rho1,
+                };
                 em_s = em1;
             } else {
-                let aff = if sub { affine_sub(pr, zoh) } else { affine_at(pr, p::SET_FOH) };
-                let sv = solve_torque(pr, aff, pred, rho_j, nu_j, int_s, em_s, hh, out.tau, anchor_s);
+                let aff = if sub {
+                    affine_sub(pr, zoh)
+                } else {
+                    affine_at(pr, p::SET_FOH)
+                };
+                let sv = solve_torque(
+                    pr, aff, pred, rho_j, nu_j, int_s, em_s, hh, out.tau, anchor_s,
+                );
                 if !sub && sv.k_law > pr[p::K_STIFF] {
                     redo = true;
                     break;
                 }
-                finish(pr, &mut x[..slots], &mut v[..slots], slots, sub, zoh, sv.tau, sv.f);
+                finish(
+                    pr,
+                    &mut x[..slots],
+                    &mut v[..slots],
+                    slots,
+                    sub,
+                    zoh,
+                    sv.tau,
+                    sv.f,
+                );
                 int_s = int_s + hh * half * (em_s + sv.e_m);
-                let peak = if sub { out.sub_peak.max((sv.e_m - nu_j).abs() / rho_j) } else { out.sub_peak };
-                out = StepOut { sub_peak: peak, tau: sv.tau, tau_left: sv.tau, f: sv.f, clamped: out.clamped || sv.clamped, rho: rho1 };
+                let peak = if sub {
+                    out.sub_peak.max((sv.e_m - nu_j).abs() / rho_j)
+                } else {
+                    out.sub_peak
+                };
+                out = StepOut {
+                    sub_peak: peak,
+                    tau: sv.tau,
+                    tau_left: sv.tau,
+                    f: sv.f,
+                    clamped: out.clamped || sv.clamped,
+                    rho: rho1,
+                };
                 em_s = sv.e_m;
                 k_s = sv.k_law;
                 anchor_s = sv.anchor;
@@ -496,7 +688,10 @@ pub fn advance_step_from<R: Real>(pr: &[R], ur: &[u32], st: &mut [R], ring: &mut
 /// The warm-started atanh's anchor held in a state row.
 #[inline]
 pub fn state_anchor<R: Real>(st: &[R]) -> AtanhAnchor<R> {
-    AtanhAnchor { u: st[s::ATANH_U], at: st[s::ATANH_AT] }
+    AtanhAnchor {
+        u: st[s::ATANH_U],
+        at: st[s::ATANH_AT],
+    }
 }
 
 #[inline]
@@ -506,7 +701,13 @@ pub fn set_state_anchor<R: Real>(st: &mut [R], anchor: AtanhAnchor<R>) {
 }
 
 /// The first sample: the law at rest (explicit), the applied torque (0 when delayed).
-pub fn initial_sample<R: Real>(pr: &[R], ur: &[u32], st: &mut [R], ring: &mut [R], slots: usize) -> StepOut<R> {
+pub fn initial_sample<R: Real>(
+    pr: &[R],
+    ur: &[u32],
+    st: &mut [R],
+    ring: &mut [R],
+    slots: usize,
+) -> StepOut<R> {
     let (rho0, sine0) = grid_time_functions(pr, st, 0);
     let nu0 = measured_noise(pr, ur, sine0, 0, R::zero());
     let (e0, edot0, z0, _) = {
@@ -528,7 +729,14 @@ pub fn initial_sample<R: Real>(pr: &[R], ur: &[u32], st: &mut [R], ring: &mut [R
     // first step's end-of-step check and redone in sub-steps).
     st[s::K_LAW] = pr[p::K_P];
     st[s::EM_PREV] = em0;
-    StepOut { sub_peak: R::zero(), tau, tau_left: tau, f: f0, clamped, rho: rho0 }
+    StepOut {
+        sub_peak: R::zero(),
+        tau,
+        tau_left: tau,
+        f: f0,
+        clamped,
+        rho: rho0,
+    }
 }
 
 /// The metric configuration of an instance (its parameter row and the batch setup).
@@ -548,10 +756,30 @@ pub fn metric_config<R: Real>(pr: &[R], setup: &ModalSetup) -> MetricConfig<R> {
 /// the metrics and the trajectory. Returns false when the instance diverged.
 #[allow(clippy::too_many_arguments)]
 #[inline]
-pub fn record_sample<R: Real>(pr: &[R], ur: &[u32], metrics: &mut [R; slot::COUNT], cfg: &MetricConfig<R>, decimate: u32, n: u32, out: &StepOut<R>, o: (R, R, R), traj: Option<&mut [R]>) -> bool {
+pub fn record_sample<R: Real>(
+    pr: &[R],
+    ur: &[u32],
+    metrics: &mut [R; slot::COUNT],
+    cfg: &MetricConfig<R>,
+    decimate: u32,
+    n: u32,
+    out: &StepOut<R>,
+    o: (R, R, R),
+    traj: Option<&mut [R]>,
+) -> bool {
     let (e, _, w_tip) = o;
     let t = R::from_f64(n as f64) * pr[p::DT];
-    let sample = Sample { n, t, e, rho: out.rho, w_tip, tau: out.tau, tau_left: out.tau_left, f: out.f, clamped: out.clamped };
+    let sample = Sample {
+        n,
+        t,
+        e,
+        rho: out.rho,
+        w_tip,
+        tau: out.tau,
+        tau_left: out.tau_left,
+        f: out.f,
+        clamped: out.clamped,
+    };
     // Peaks between samples (stiff sub-steps) count too; metrics_update keeps the verdict rule.
     if n > 0 {
         metrics[slot::MAX_E_OVER_RHO] = metrics[slot::MAX_E_OVER_RHO].max(out.sub_peak);
@@ -565,13 +793,30 @@ pub fn record_sample<R: Real>(pr: &[R], ur: &[u32], metrics: &mut [R; slot::COUN
 
 /// The trajectory part of [`record_sample`]: the row of sample `n` where it is captured.
 #[inline]
-pub fn record_trajectory<R: Real>(pr: &[R], ur: &[u32], decimate: u32, n: u32, out: &StepOut<R>, o: (R, R, R), traj: Option<&mut [R]>) {
+pub fn record_trajectory<R: Real>(
+    pr: &[R],
+    ur: &[u32],
+    decimate: u32,
+    n: u32,
+    out: &StepOut<R>,
+    o: (R, R, R),
+    traj: Option<&mut [R]>,
+) {
     if ur[u::TRAJ_SLOT] != NO_TRAJECTORY && n % decimate == 0 {
         if let Some(tr) = traj {
             let (e, edot, w_tip) = o;
             let t = R::from_f64(n as f64) * pr[p::DT];
             let base = (n / decimate) as usize * TRAJ_COLUMNS.len();
-            let row = [t, e + pr[p::THETA_D], edot, e, out.rho, w_tip, out.tau, out.f];
+            let row = [
+                t,
+                e + pr[p::THETA_D],
+                edot,
+                e,
+                out.rho,
+                w_tip,
+                out.tau,
+                out.f,
+            ];
             tr[base..base + TRAJ_COLUMNS.len()].copy_from_slice(&row);
         }
     }
@@ -581,19 +826,41 @@ pub fn record_trajectory<R: Real>(pr: &[R], ur: &[u32], decimate: u32, n: u32, o
 /// after the step from n - 1; metrics and the trajectory at every sample. A diverged instance is
 /// frozen. `traj` is the instance's trajectory (`traj_samples * 8` scalars) when it is captured.
 #[allow(clippy::too_many_arguments)]
-pub fn run_steps<R: Real>(pr: &[R], ur: &[u32], ms: &mut InstanceState<R>, setup: &ModalSetup, n0: u32, n1: u32, mut traj: Option<&mut [R]>) {
+pub fn run_steps<R: Real>(
+    pr: &[R],
+    ur: &[u32],
+    ms: &mut InstanceState<R>,
+    setup: &ModalSetup,
+    n0: u32,
+    n1: u32,
+    mut traj: Option<&mut [R]>,
+) {
     let cfg = metric_config(pr, setup);
     let slots = setup.slots;
     for n in n0..n1 {
         if ms.metrics[slot::DIVERGED] > R::zero() {
             return;
         }
-        let out = if n == 0 { initial_sample(pr, ur, &mut ms.state, &mut ms.ring, slots) } else { advance_step(pr, ur, &mut ms.state, &mut ms.ring, slots, n - 1) };
+        let out = if n == 0 {
+            initial_sample(pr, ur, &mut ms.state, &mut ms.ring, slots)
+        } else {
+            advance_step(pr, ur, &mut ms.state, &mut ms.ring, slots, n - 1)
+        };
         let (e, edot, _, w_tip) = {
             let (x, rest) = ms.state[s::X0..].split_at(slots);
             outputs(pr, x, &rest[..slots], slots)
         };
-        if !record_sample(pr, ur, &mut ms.metrics, &cfg, setup.decimate, n, &out, (e, edot, w_tip), traj.as_deref_mut()) {
+        if !record_sample(
+            pr,
+            ur,
+            &mut ms.metrics,
+            &cfg,
+            setup.decimate,
+            n,
+            &out,
+            (e, edot, w_tip),
+            traj.as_deref_mut(),
+        ) {
             return;
         }
     }

@@ -105,7 +105,13 @@ pub fn delayed_torque<R: Real>(pr: &[R], ur: &[u32], ring: &[R], n: u32) -> R {
 
 /// Evaluates the system at `t_n` from positions `q_n` and the stored velocities (v_0 at n = 0,
 /// v_{n-1/2} after): the control with its rate terms solved implicitly, the accelerations, v_n.
-pub fn evaluate<R: Real>(pr: &[R], ur: &[u32], st: &mut InstanceState<R>, setup: &BatchSetup, n: u32) -> Evaluated<R> {
+pub fn evaluate<R: Real>(
+    pr: &[R],
+    ur: &[u32],
+    st: &mut InstanceState<R>,
+    setup: &BatchSetup,
+    n: u32,
+) -> Evaluated<R> {
     let nodes = setup.nodes;
     let half_dt = pr[p::HALF_DT];
     let x = &st.state;
@@ -120,7 +126,15 @@ pub fn evaluate<R: Real>(pr: &[R], ur: &[u32], st: &mut InstanceState<R>, setup:
     let v_stored = &x[s::W0 + nodes..s::W0 + 2 * nodes];
     let mut force = [R::zero(); MAX_NODES];
     let moment = elastic_forces(pr, w, nodes, &mut force);
-    let rest = torque_rest(pr[p::K_P], pr[p::K_B], pr[p::K_I], e_m, rho, integral, pr[p::CLAMP_DELTA]);
+    let rest = torque_rest(
+        pr[p::K_P],
+        pr[p::K_B],
+        pr[p::K_I],
+        e_m,
+        rho,
+        integral,
+        pr[p::CLAMP_DELTA],
+    );
     let tau_past = delayed_torque(pr, ur, &st.ring, n);
     // The delayed torque jumps from 0 to cmd(0) at t = delay. When that falls on this sample
     // (integer m, phi = 0), the half-kick arriving here sees the left limit (0) and the one leaving
@@ -135,7 +149,9 @@ pub fn evaluate<R: Real>(pr: &[R], ur: &[u32], st: &mut InstanceState<R>, setup:
     let (edot, u_tip) = if n == 0 {
         (x[s::EDOT], l_plus_r * x[s::EDOT] + v_stored[nodes - 1])
     } else {
-        let edot = (x[s::EDOT] + half_dt * ((c_cur * rest.tau_rest + tau_past_left + moment) * inv_j0)) * pr[p::HUB_IMPLICIT];
+        let edot = (x[s::EDOT]
+            + half_dt * ((c_cur * rest.tau_rest + tau_past_left + moment) * inv_j0))
+            * pr[p::HUB_IMPLICIT];
         let u_half = l_plus_r * x[s::EDOT] + v_stored[nodes - 1];
         let u_tip = (u_half + half_dt * f_tip * inv_tip_mass) * pr[p::TIP_IMPLICIT];
         (edot, u_tip)
@@ -159,14 +175,37 @@ pub fn evaluate<R: Real>(pr: &[R], ur: &[u32], st: &mut InstanceState<R>, setup:
             force[j - 1] * inv_node_mass
         };
         w_dd[j - 1] = a_abs - arm * theta_dd;
-        v[j - 1] = if n == 0 { v_stored[j - 1] } else { v_stored[j - 1] + half_dt * (a_abs - arm * theta_dd_left) };
+        v[j - 1] = if n == 0 {
+            v_stored[j - 1]
+        } else {
+            v_stored[j - 1] + half_dt * (a_abs - arm * theta_dd_left)
+        };
     }
     st.state[s::INTEGRAL] = integral;
-    Evaluated { t, rho, e_m, edot, tau, tau_left, tau_cmd, f, clamped: rest.clamped, theta_dd, w_dd, v }
+    Evaluated {
+        t,
+        rho,
+        e_m,
+        edot,
+        tau,
+        tau_left,
+        tau_cmd,
+        f,
+        clamped: rest.clamped,
+        theta_dd,
+        w_dd,
+        v,
+    }
 }
 
 /// Kick to v_{n+1/2}, drift to q_{n+1}, and advance the f64 recurrences.
-pub fn advance<R: Real>(pr: &[R], st: &mut InstanceState<R>, setup: &BatchSetup, ev: &Evaluated<R>, n: u32) {
+pub fn advance<R: Real>(
+    pr: &[R],
+    st: &mut InstanceState<R>,
+    setup: &BatchSetup,
+    ev: &Evaluated<R>,
+    n: u32,
+) {
     let nodes = setup.nodes;
     let dt = pr[p::DT];
     let half_dt = pr[p::HALF_DT];
@@ -212,7 +251,17 @@ pub fn run_steps<R: Real>(
         let ev = evaluate(pr, ur, st, setup, n);
         let e = st.state[s::E];
         let w_tip = st.state[s::W0 + nodes - 1];
-        let sample = Sample { n, t: ev.t, e, rho: ev.rho, w_tip, tau: ev.tau, tau_left: ev.tau_left, f: ev.f, clamped: ev.clamped };
+        let sample = Sample {
+            n,
+            t: ev.t,
+            e,
+            rho: ev.rho,
+            w_tip,
+            tau: ev.tau,
+            tau_left: ev.tau_left,
+            f: ev.f,
+            clamped: ev.clamped,
+        };
         if !metrics_update(&mut st.metrics, &sample, &cfg) {
             return;
         }
@@ -223,7 +272,16 @@ pub fn run_steps<R: Real>(
         if ur[u::TRAJ_SLOT] != NO_TRAJECTORY && n % setup.decimate == 0 {
             if let Some(tr) = traj.as_deref_mut() {
                 let base = (n / setup.decimate) as usize * TRAJ_COLUMNS.len();
-                let row = [ev.t, e + pr[p::THETA_D], ev.edot, e, ev.rho, w_tip, ev.tau, ev.f];
+                let row = [
+                    ev.t,
+                    e + pr[p::THETA_D],
+                    ev.edot,
+                    e,
+                    ev.rho,
+                    w_tip,
+                    ev.tau,
+                    ev.f,
+                ];
                 tr[base..base + TRAJ_COLUMNS.len()].copy_from_slice(&row);
             }
         }
@@ -240,7 +298,11 @@ pub fn momentum_and_moment(pr: &[f64], setup: &BatchSetup, ev: &Evaluated<f64>) 
     let mut l = j0 * ev.edot;
     for j in 1..=nodes {
         let arm = j as f64 * pr[p::H] + pr[p::R_HUB];
-        let mass = if j == nodes { 1.0 / pr[p::INV_TIP_MASS] } else { 1.0 / pr[p::INV_NODE_MASS] };
+        let mass = if j == nodes {
+            1.0 / pr[p::INV_TIP_MASS]
+        } else {
+            1.0 / pr[p::INV_NODE_MASS]
+        };
         l += mass * arm * (arm * ev.edot + ev.v[j - 1]);
     }
     let tip = 2.0 * pr[p::L_PLUS_R] * ev.f;
@@ -249,7 +311,12 @@ pub fn momentum_and_moment(pr: &[f64], setup: &BatchSetup, ev: &Evaluated<f64>) 
 
 /// Discrete energy `H = 1/2 J0 e_t^2 + sum 1/2 M_j z_j_t^2 + V` at t_n, and the power input
 /// `P = tau e_t + 2 f z_t(l)` (f64, for balance checks).
-pub fn energy_and_power(pr: &[f64], st: &InstanceState<f64>, setup: &BatchSetup, ev: &Evaluated<f64>) -> (f64, f64) {
+pub fn energy_and_power(
+    pr: &[f64],
+    st: &InstanceState<f64>,
+    setup: &BatchSetup,
+    ev: &Evaluated<f64>,
+) -> (f64, f64) {
     let nodes = setup.nodes;
     let j0 = 1.0 / pr[p::INV_J0];
     let w = &st.state[s::W0..s::W0 + nodes];
@@ -257,7 +324,11 @@ pub fn energy_and_power(pr: &[f64], st: &InstanceState<f64>, setup: &BatchSetup,
     let mut z_tip_t = 0.0;
     for j in 1..=nodes {
         let arm = j as f64 * pr[p::H] + pr[p::R_HUB];
-        let mass = if j == nodes { 1.0 / pr[p::INV_TIP_MASS] } else { 1.0 / pr[p::INV_NODE_MASS] };
+        let mass = if j == nodes {
+            1.0 / pr[p::INV_TIP_MASS]
+        } else {
+            1.0 / pr[p::INV_NODE_MASS]
+        };
         let zt = arm * ev.edot + ev.v[j - 1];
         kinetic += 0.5 * mass * zt * zt;
         z_tip_t = zt;
@@ -267,7 +338,13 @@ pub fn energy_and_power(pr: &[f64], st: &InstanceState<f64>, setup: &BatchSetup,
     let inv_h2 = pr[p::INV_H2];
     let mut v = 0.0;
     for i in 0..nodes {
-        let wp = if i == 0 { w[0] } else if i == 1 { 0.0 } else { w[i - 2] };
+        let wp = if i == 0 {
+            w[0]
+        } else if i == 1 {
+            0.0
+        } else {
+            w[i - 2]
+        };
         let k = (w[i] - 2.0 * if i == 0 { 0.0 } else { w[i - 1] } + wp) * inv_h2;
         v += if i == 0 { 0.5 * k * k } else { k * k };
     }

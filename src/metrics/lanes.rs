@@ -54,7 +54,15 @@ fn lanes<T: Copy + Default, const W: usize>(f: impl Fn(usize) -> T) -> [T; W] {
 
 /// [`crate::kernels::shared::metrics::refine_peak`] across the lanes, written back where `upd`.
 #[inline(always)]
-fn refine_peak_lanes<R: Real, const W: usize>(m: &mut MetricLanes<R, W>, max_slot: usize, prev: usize, x: &[R; W], n: u32, refine: bool, upd: &[bool; W]) {
+fn refine_peak_lanes<R: Real, const W: usize>(
+    m: &mut MetricLanes<R, W>,
+    max_slot: usize,
+    prev: usize,
+    x: &[R; W],
+    n: u32,
+    refine: bool,
+    upd: &[bool; W],
+) {
     let (p1, p2, mx) = (m[prev], m[prev + 1], m[max_slot]);
     let two = R::from_f64(2.0);
     let eight = R::from_f64(8.0);
@@ -75,7 +83,13 @@ fn refine_peak_lanes<R: Real, const W: usize>(m: &mut MetricLanes<R, W>, max_slo
 /// (false where it was not, or where this sample diverged: that lane's accumulator then holds the
 /// divergence flag and time, as [`crate::kernels::shared::metrics::metrics_update`] leaves it).
 #[inline(always)]
-pub fn metrics_update_lanes<R: Real, const W: usize>(m: &mut MetricLanes<R, W>, s: &SampleLanes<R, W>, c: &ConfigLanes<R, W>, n: u32, live: [bool; W]) -> [bool; W] {
+pub fn metrics_update_lanes<R: Real, const W: usize>(
+    m: &mut MetricLanes<R, W>,
+    s: &SampleLanes<R, W>,
+    c: &ConfigLanes<R, W>,
+    n: u32,
+    live: [bool; W],
+) -> [bool; W] {
     use slot::*;
     debug_assert!(n >= 1, "the first sample goes through metrics_update");
     let zero = R::zero();
@@ -90,7 +104,8 @@ pub fn metrics_update_lanes<R: Real, const W: usize>(m: &mut MetricLanes<R, W>, 
     let diverged: [bool; W] = lanes(|l| {
         let e_ok = e[l].abs() < e_bound;
         let w_ok = w[l].abs() < c.tip_bound[l];
-        let u_ok = tau[l].is_finite() & f[l].is_finite() & (tau[l].abs() < bound) & (f[l].abs() < bound);
+        let u_ok =
+            tau[l].is_finite() & f[l].is_finite() & (tau[l].abs() < bound) & (f[l].abs() < bound);
         !(e_ok & w_ok & u_ok)
     });
     let upd: [bool; W] = lanes(|l| live[l] & !diverged[l]);
@@ -102,26 +117,84 @@ pub fn metrics_update_lanes<R: Real, const W: usize>(m: &mut MetricLanes<R, W>, 
     let violation_gap: [R; W] = lanes(|l| abs_e[l] - rho[l]);
     let settle_gap: [R; W] = lanes(|l| abs_e[l] - c.settle_tol[l]);
     let weight: [R; W] = lanes(|l| if last { dt[l] * half_w } else { dt[l] });
-    refine_peak_lanes(m, PEAKS[0], PEAK_PREV, &lanes(|l| abs_e[l] / rho[l]), n, true, &upd);
-    refine_peak_lanes(m, PEAKS[1], PEAK_PREV + 2, &lanes(|l| e[l] + c.theta_d[l]), n, true, &upd);
+    refine_peak_lanes(
+        m,
+        PEAKS[0],
+        PEAK_PREV,
+        &lanes(|l| abs_e[l] / rho[l]),
+        n,
+        true,
+        &upd,
+    );
+    refine_peak_lanes(
+        m,
+        PEAKS[1],
+        PEAK_PREV + 2,
+        &lanes(|l| e[l] + c.theta_d[l]),
+        n,
+        true,
+        &upd,
+    );
     refine_peak_lanes(m, PEAKS[2], PEAK_PREV + 4, w, n, true, &upd);
     refine_peak_lanes(m, PEAKS[3], PEAK_PREV + 6, &lanes(|l| -w[l]), n, true, &upd);
-    refine_peak_lanes(m, PEAKS[4], PEAK_PREV + 8, &lanes(|l| tau[l].abs()), n, true, &upd);
-    refine_peak_lanes(m, PEAKS[5], PEAK_PREV + 10, &lanes(|l| f[l].abs()), n, true, &upd);
+    refine_peak_lanes(
+        m,
+        PEAKS[4],
+        PEAK_PREV + 8,
+        &lanes(|l| tau[l].abs()),
+        n,
+        true,
+        &upd,
+    );
+    refine_peak_lanes(
+        m,
+        PEAKS[5],
+        PEAK_PREV + 10,
+        &lanes(|l| f[l].abs()),
+        n,
+        true,
+        &upd,
+    );
     let (prev_v, first) = (m[PREV_VIOLATION_GAP], m[FIRST_VIOLATION]);
     m[FIRST_VIOLATION] = lanes(|l| {
         let crossing = t[l] - dt[l] + dt[l] * (-prev_v[l]) / (violation_gap[l] - prev_v[l]);
-        sel(upd[l] & (first[l] < zero) & (violation_gap[l] >= zero), crossing, first[l])
+        sel(
+            upd[l] & (first[l] < zero) & (violation_gap[l] >= zero),
+            crossing,
+            first[l],
+        )
     });
     let (prev_s, settling) = (m[PREV_SETTLE_GAP], m[SETTLING_TIME]);
     m[SETTLING_TIME] = lanes(|l| {
         let down = t[l] - dt[l] + dt[l] * prev_s[l] / (prev_s[l] - settle_gap[l]);
-        sel(upd[l], sel(settle_gap[l] > zero, t[l], sel(prev_s[l] > zero, down, settling[l])), settling[l])
+        sel(
+            upd[l],
+            sel(
+                settle_gap[l] > zero,
+                t[l],
+                sel(prev_s[l] > zero, down, settling[l]),
+            ),
+            settling[l],
+        )
     });
     if n >= c.residual_start {
-        refine_peak_lanes(m, TIP_RESIDUAL, PEAK_PREV + 12, &lanes(|l| w[l].abs()), n, n >= c.residual_start + 2, &upd);
+        refine_peak_lanes(
+            m,
+            TIP_RESIDUAL,
+            PEAK_PREV + 12,
+            &lanes(|l| w[l].abs()),
+            n,
+            n >= c.residual_start + 2,
+            &upd,
+        );
     }
-    m[VIOLATION_TIME] = lanes(|l| sel(upd[l] & (violation_gap[l] >= zero), m[VIOLATION_TIME][l] + weight[l], m[VIOLATION_TIME][l]));
+    m[VIOLATION_TIME] = lanes(|l| {
+        sel(
+            upd[l] & (violation_gap[l] >= zero),
+            m[VIOLATION_TIME][l] + weight[l],
+            m[VIOLATION_TIME][l],
+        )
+    });
     m[E_FINAL] = lanes(|l| sel(upd[l], e[l], m[E_FINAL][l]));
     m[CLAMPED] = lanes(|l| sel(upd[l] & s.clamped[l], m[CLAMPED][l] + one, m[CLAMPED][l]));
     let w_after = if last { zero } else { half_w };
@@ -129,12 +202,30 @@ pub fn metrics_update_lanes<R: Real, const W: usize>(m: &mut MetricLanes<R, W>, 
         let half = dt[l] * half_w;
         let wa = dt[l] * w_after;
         let tl = s.tau_left[l];
-        sel(upd[l], m[EFFORT_TAU][l] + (half * tl * tl + wa * tau[l] * tau[l]), m[EFFORT_TAU][l])
+        sel(
+            upd[l],
+            m[EFFORT_TAU][l] + (half * tl * tl + wa * tau[l] * tau[l]),
+            m[EFFORT_TAU][l],
+        )
     });
-    m[EFFORT_F] = lanes(|l| sel(upd[l], m[EFFORT_F][l] + weight[l] * f[l] * f[l], m[EFFORT_F][l]));
+    m[EFFORT_F] = lanes(|l| {
+        sel(
+            upd[l],
+            m[EFFORT_F][l] + weight[l] * f[l] * f[l],
+            m[EFFORT_F][l],
+        )
+    });
     m[MAX_E_OVER_RHO] = lanes(|l| {
         let mx = m[MAX_E_OVER_RHO][l];
-        sel(upd[l], sel(m[FIRST_VIOLATION][l] >= zero, mx.max(one), mx.min(one_below)), mx)
+        sel(
+            upd[l],
+            sel(
+                m[FIRST_VIOLATION][l] >= zero,
+                mx.max(one),
+                mx.min(one_below),
+            ),
+            mx,
+        )
     });
     m[PREV_VIOLATION_GAP] = lanes(|l| sel(upd[l], violation_gap[l], prev_v[l]));
     m[PREV_SETTLE_GAP] = lanes(|l| sel(upd[l], settle_gap[l], prev_s[l]));
@@ -142,12 +233,17 @@ pub fn metrics_update_lanes<R: Real, const W: usize>(m: &mut MetricLanes<R, W>, 
     upd
 }
 
-
 /// [`metrics_update_lanes`] compiled for one instruction set, out of line: inlined into the lane
 /// engine's one big step function it did not vectorise (LLVM built each lane's vector element by
 /// element), compiled on its own it does. The lane engine picks the copy of its own instruction set.
 pub trait MetricsIsa {
-    fn update<R: Real, const W: usize>(m: &mut MetricLanes<R, W>, s: &SampleLanes<R, W>, c: &ConfigLanes<R, W>, n: u32, live: [bool; W]) -> [bool; W];
+    fn update<R: Real, const W: usize>(
+        m: &mut MetricLanes<R, W>,
+        s: &SampleLanes<R, W>,
+        c: &ConfigLanes<R, W>,
+        n: u32,
+        live: [bool; W],
+    ) -> [bool; W];
 }
 
 /// The copy for any x86-64 or other CPU.
@@ -155,7 +251,13 @@ pub struct Baseline;
 
 impl MetricsIsa for Baseline {
     #[inline(never)]
-    fn update<R: Real, const W: usize>(m: &mut MetricLanes<R, W>, s: &SampleLanes<R, W>, c: &ConfigLanes<R, W>, n: u32, live: [bool; W]) -> [bool; W] {
+    fn update<R: Real, const W: usize>(
+        m: &mut MetricLanes<R, W>,
+        s: &SampleLanes<R, W>,
+        c: &ConfigLanes<R, W>,
+        n: u32,
+        live: [bool; W],
+    ) -> [bool; W] {
         metrics_update_lanes(m, s, c, n, live)
     }
 }
@@ -174,19 +276,37 @@ mod x86 {
 
     #[target_feature(enable = "avx512f")]
     #[inline(never)]
-    fn update_avx512<R: Real, const W: usize>(m: &mut MetricLanes<R, W>, s: &SampleLanes<R, W>, c: &ConfigLanes<R, W>, n: u32, live: [bool; W]) -> [bool; W] {
+    fn update_avx512<R: Real, const W: usize>(
+        m: &mut MetricLanes<R, W>,
+        s: &SampleLanes<R, W>,
+        c: &ConfigLanes<R, W>,
+        n: u32,
+        live: [bool; W],
+    ) -> [bool; W] {
         metrics_update_lanes(m, s, c, n, live)
     }
 
     #[target_feature(enable = "avx2,fma")]
     #[inline(never)]
-    fn update_avx2<R: Real, const W: usize>(m: &mut MetricLanes<R, W>, s: &SampleLanes<R, W>, c: &ConfigLanes<R, W>, n: u32, live: [bool; W]) -> [bool; W] {
+    fn update_avx2<R: Real, const W: usize>(
+        m: &mut MetricLanes<R, W>,
+        s: &SampleLanes<R, W>,
+        c: &ConfigLanes<R, W>,
+        n: u32,
+        live: [bool; W],
+    ) -> [bool; W] {
         metrics_update_lanes(m, s, c, n, live)
     }
 
     impl MetricsIsa for Avx512 {
         #[inline(always)]
-        fn update<R: Real, const W: usize>(m: &mut MetricLanes<R, W>, s: &SampleLanes<R, W>, c: &ConfigLanes<R, W>, n: u32, live: [bool; W]) -> [bool; W] {
+        fn update<R: Real, const W: usize>(
+            m: &mut MetricLanes<R, W>,
+            s: &SampleLanes<R, W>,
+            c: &ConfigLanes<R, W>,
+            n: u32,
+            live: [bool; W],
+        ) -> [bool; W] {
             // SAFETY: the lane engine uses `Avx512` only after detecting AVX-512F.
             unsafe { update_avx512(m, s, c, n, live) }
         }
@@ -194,7 +314,13 @@ mod x86 {
 
     impl MetricsIsa for Avx2 {
         #[inline(always)]
-        fn update<R: Real, const W: usize>(m: &mut MetricLanes<R, W>, s: &SampleLanes<R, W>, c: &ConfigLanes<R, W>, n: u32, live: [bool; W]) -> [bool; W] {
+        fn update<R: Real, const W: usize>(
+            m: &mut MetricLanes<R, W>,
+            s: &SampleLanes<R, W>,
+            c: &ConfigLanes<R, W>,
+            n: u32,
+            live: [bool; W],
+        ) -> [bool; W] {
             // SAFETY: the lane engine uses `Avx2` only after detecting AVX2 and FMA.
             unsafe { update_avx2(m, s, c, n, live) }
         }

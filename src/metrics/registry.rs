@@ -315,36 +315,75 @@ mod tests {
     #[test]
     fn derived_lists_agree_with_the_registry() {
         let pinned = [
-            "max_e_over_rho", "first_violation_s", "violation_time_s", "settling_time_s", "settled", "e_final_rad",
-            "theta_max_rad", "tip_min_m", "tip_max_m", "tip_residual_m", "tau_max_nm", "f_max_n", "clamped_steps",
-            "diverged", "diverged_at_s", "effort_tau_n2m2s", "effort_f_n2s",
+            "max_e_over_rho",
+            "first_violation_s",
+            "violation_time_s",
+            "settling_time_s",
+            "settled",
+            "e_final_rad",
+            "theta_max_rad",
+            "tip_min_m",
+            "tip_max_m",
+            "tip_residual_m",
+            "tau_max_nm",
+            "f_max_n",
+            "clamped_steps",
+            "diverged",
+            "diverged_at_s",
+            "effort_tau_n2m2s",
+            "effort_f_n2s",
         ];
-        assert_eq!(Metrics::HEADER[..pinned.len()], pinned, "existing columns keep their order; new ones are appended");
+        assert_eq!(
+            Metrics::HEADER[..pinned.len()],
+            pinned,
+            "existing columns keep their order; new ones are appended"
+        );
         let keys: Vec<&str> = METRICS.iter().map(|d| d.key).collect();
         assert_eq!(Metrics::HEADER.to_vec(), keys);
         for (i, d) in METRICS.iter().enumerate() {
             assert!(!keys[..i].contains(&d.key), "`{}` twice", d.key);
             assert_eq!(COLUMN_UNITS[i], (d.key, d.unit));
-            assert!(!d.unit.is_empty() && d.label.ends_with(')') && d.label.contains(" ("), "`{}`: unit and label with its unit", d.key);
+            assert!(
+                !d.unit.is_empty() && d.label.ends_with(')') && d.label.contains(" ("),
+                "`{}`: unit and label with its unit",
+                d.key
+            );
             assert_eq!(crate::plot::labels::metric(d.key), d.label);
             for p in [crate::engine::Precision::F64, crate::engine::Precision::F32] {
-                let want = if p == crate::engine::Precision::F64 { d.tol_f64 } else { d.tol_f32 };
+                let want = if p == crate::engine::Precision::F64 {
+                    d.tol_f64
+                } else {
+                    d.tol_f32
+                };
                 assert_eq!(crate::conform::tolerance(p, d.key), want, "`{}`", d.key);
                 assert!(want.abs > 0.0 && want.rel >= 0.0);
             }
-            assert_eq!(d.objective, crate::search::OBJECTIVE_METRICS.contains(&d.key), "`{}`", d.key);
+            assert_eq!(
+                d.objective,
+                crate::search::OBJECTIVE_METRICS.contains(&d.key),
+                "`{}`",
+                d.key
+            );
         }
         // Every value accessor answers for a finished run, and every field is written.
         let m = Metrics::from_slots(&metrics_init::<f64>());
         assert_eq!(m.fields().len(), METRIC_COUNT);
         for d in METRICS {
             assert_eq!(m.value(d.key), (d.value)(&m));
-            assert_eq!(d.format == Format::Optional, (d.value)(&m).is_none(), "`{}`: only optional metrics are absent before a violation", d.key);
+            assert_eq!(
+                d.format == Format::Optional,
+                (d.value)(&m).is_none(),
+                "`{}`: only optional metrics are absent before a violation",
+                d.key
+            );
         }
         // Every slot is emitted to WGSL, in order, and the count is last.
         let wgsl = crate::scheme::layout::shared_wgsl_constants();
         for (name, v) in slot::NAMED {
-            assert!(wgsl.contains(&format!("const M_{name}: u32 = {v}u;\n")), "M_{name}");
+            assert!(
+                wgsl.contains(&format!("const M_{name}: u32 = {v}u;\n")),
+                "M_{name}"
+            );
         }
         assert_eq!(slot::NAMED.last(), Some(&("COUNT", slot::COUNT)));
     }

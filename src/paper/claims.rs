@@ -5,7 +5,6 @@ use super::runs::PaperCase;
 use crate::metrics::Metrics;
 use crate::plot::trajectory::{col, max_abs_after, Trajectory};
 
-
 /// Claim 1: the time from which the proposed law must hold theta at theta_d and theta_t at zero, s
 /// (the paper: "within 160 seconds").
 pub const SETTLED_FROM_S: f64 = 160.0;
@@ -67,9 +66,17 @@ pub fn tip_decay_ratio(m: &Metrics) -> f64 {
 
 /// Decides the four claims from the runs' metrics and trajectories (`cases[k]` <-> `metrics[k]`,
 /// `trajectories[k]`), over a run of `horizon_s`.
-pub fn evaluate_claims(cases: &[PaperCase], metrics: &[Metrics], trajectories: &[Trajectory], horizon_s: f64) -> Vec<Claim> {
+pub fn evaluate_claims(
+    cases: &[PaperCase],
+    metrics: &[Metrics],
+    trajectories: &[Trajectory],
+    horizon_s: f64,
+) -> Vec<Claim> {
     let at = |case: u32, law: &str, und: bool| {
-        let k = cases.iter().position(|c| c.case == case && c.law == law && c.und == und).expect("all eight runs");
+        let k = cases
+            .iter()
+            .position(|c| c.case == case && c.law == law && c.und == und)
+            .expect("all eight runs");
         (cases[k], &metrics[k], &trajectories[k])
     };
     let mut claims = Vec::new();
@@ -79,15 +86,36 @@ pub fn evaluate_claims(cases: &[PaperCase], metrics: &[Metrics], trajectories: &
     for und in [false, true] {
         let (c, _, tr) = at(1, "ppc", und);
         let e = max_abs_after(tr, col::E, SETTLED_FROM_S).unwrap_or(f64::INFINITY);
-        checks.push(Check { what: format!("max |e| for t ≥ {SETTLED_FROM_S} s"), run: c.describe(), value: e, unit: "rad", rule: format!("≤ {E_TOL_RAD} rad"), pass: e <= E_TOL_RAD });
+        checks.push(Check {
+            what: format!("max |e| for t ≥ {SETTLED_FROM_S} s"),
+            run: c.describe(),
+            value: e,
+            unit: "rad",
+            rule: format!("≤ {E_TOL_RAD} rad"),
+            pass: e <= E_TOL_RAD,
+        });
         let w = max_abs_after(tr, col::OMEGA, SETTLED_FROM_S).unwrap_or(f64::INFINITY);
-        checks.push(Check { what: format!("max |θ_t| for t ≥ {SETTLED_FROM_S} s"), run: c.describe(), value: w, unit: "rad/s", rule: format!("≤ {OMEGA_TOL_RAD_S} rad/s"), pass: w <= OMEGA_TOL_RAD_S });
+        checks.push(Check {
+            what: format!("max |θ_t| for t ≥ {SETTLED_FROM_S} s"),
+            run: c.describe(),
+            value: w,
+            unit: "rad/s",
+            rule: format!("≤ {OMEGA_TOL_RAD_S} rad/s"),
+            pass: w <= OMEGA_TOL_RAD_S,
+        });
     }
     for und in [false, true] {
         let (c, _, tr) = at(1, "pid", und);
         let from = horizon_s - PID_WINDOW_S;
         let e = max_abs_after(tr, col::E, from).unwrap_or(0.0);
-        checks.push(Check { what: format!("max |e| for t ≥ {from} s"), run: c.describe(), value: e, unit: "rad", rule: format!("> {E_TOL_RAD} rad"), pass: e > E_TOL_RAD });
+        checks.push(Check {
+            what: format!("max |e| for t ≥ {from} s"),
+            run: c.describe(),
+            value: e,
+            unit: "rad",
+            rule: format!("> {E_TOL_RAD} rad"),
+            pass: e > E_TOL_RAD,
+        });
     }
     claims.push(Claim {
         number: 1,
@@ -142,7 +170,9 @@ pub fn evaluate_claims(cases: &[PaperCase], metrics: &[Metrics], trajectories: &
             checks.push(Check {
                 what: format!(
                     "max |e|/ρ (first violation at {})",
-                    m.first_violation_s.map(|t| format!("{t:.2} s")).unwrap_or_else(|| "none".into())
+                    m.first_violation_s
+                        .map(|t| format!("{t:.2} s"))
+                        .unwrap_or_else(|| "none".into())
                 ),
                 run: c.describe(),
                 value: m.max_e_over_rho,

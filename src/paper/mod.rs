@@ -27,7 +27,10 @@ mod figures;
 mod report;
 mod runs;
 
-pub use claims::{evaluate_claims, tip_decay_ratio, Check, Claim, CLAIMS, E_TOL_RAD, OMEGA_TOL_RAD_S, PID_WINDOW_S, SETTLED_FROM_S};
+pub use claims::{
+    evaluate_claims, tip_decay_ratio, Check, Claim, CLAIMS, E_TOL_RAD, OMEGA_TOL_RAD_S,
+    PID_WINDOW_S, SETTLED_FROM_S,
+};
 pub use figures::figure_list;
 pub use report::tau0_expected;
 pub use runs::{simulate_paper, PaperCase, PaperOptions, PaperRun};
@@ -53,7 +56,16 @@ pub struct PaperOutcome {
 pub fn metrics_header() -> Vec<&'static str> {
     let mut h = vec!["case", "law", "und"];
     h.extend(Metrics::HEADER);
-    h.extend(["tier", "backend", "precision", "scheme", "modes", "elements", "dt_s", "steps"]);
+    h.extend([
+        "tier",
+        "backend",
+        "precision",
+        "scheme",
+        "modes",
+        "elements",
+        "dt_s",
+        "steps",
+    ]);
     h
 }
 
@@ -78,25 +90,56 @@ pub fn run_paper(o: &PaperOptions, obs: &dyn Observer) -> Result<PaperOutcome> {
             run.backend.clone(),
             run.precision.name().to_string(),
         ]);
-        row.extend(run.setup.discretisation_columns().into_iter().map(|(_, v)| v));
-        row.extend([
-            format!("{:e}", run.setup.dt),
-            run.setup.steps.to_string(),
-        ]);
+        row.extend(
+            run.setup
+                .discretisation_columns()
+                .into_iter()
+                .map(|(_, v)| v),
+        );
+        row.extend([format!("{:e}", run.setup.dt), run.setup.steps.to_string()]);
         w.write_record(&row).unwrap();
     }
-    write_atomic(&dir.join("metrics.csv"), &w.into_inner().unwrap()).map_err(Error::io("write", dir.join("metrics.csv")))?;
+    write_atomic(&dir.join("metrics.csv"), &w.into_inner().unwrap())
+        .map_err(Error::io("write", dir.join("metrics.csv")))?;
     for (c, t) in run.cases.iter().zip(&run.trajectories) {
-        write_atomic(&dir.join("trajectories").join(format!("{}.csv", c.slug())), &trajectory_csv(t)).map_err(Error::io("write", dir.join("trajectories").join(format!("{}.csv", c.slug()))))?;
+        write_atomic(
+            &dir.join("trajectories").join(format!("{}.csv", c.slug())),
+            &trajectory_csv(t),
+        )
+        .map_err(Error::io(
+            "write",
+            dir.join("trajectories").join(format!("{}.csv", c.slug())),
+        ))?;
     }
     for (k, f) in &run.fields {
         let c = run.cases[*k];
-        write_atomic(&dir.join("fields").join(format!("case{}-{}.csv", c.case, c.law)), &f.to_csv()).map_err(Error::io("write", dir.join("fields").join(format!("case{}-{}.csv", c.case, c.law))))?;
+        write_atomic(
+            &dir.join("fields")
+                .join(format!("case{}-{}.csv", c.case, c.law)),
+            &f.to_csv(),
+        )
+        .map_err(Error::io(
+            "write",
+            dir.join("fields")
+                .join(format!("case{}-{}.csv", c.case, c.law)),
+        ))?;
     }
-    let claims = evaluate_claims(&run.cases, &run.metrics, &run.trajectories, run.numerics.horizon_s);
-    write_atomic(&dir.join("claims.csv"), &claims_csv(&claims)).map_err(Error::io("write", dir.join("claims.csv")))?;
+    let claims = evaluate_claims(
+        &run.cases,
+        &run.metrics,
+        &run.trajectories,
+        run.numerics.horizon_s,
+    );
+    write_atomic(&dir.join("claims.csv"), &claims_csv(&claims))
+        .map_err(Error::io("write", dir.join("claims.csv")))?;
     let figures = paper_figures(&run, &dir.join("figures"))?;
     let report = dir.join("report.md");
-    write_atomic(&report, report_markdown(&run, &claims, &figures).as_bytes()).map_err(Error::io("write", &report))?;
-    Ok(PaperOutcome { run, claims, figures, report })
+    write_atomic(&report, report_markdown(&run, &claims, &figures).as_bytes())
+        .map_err(Error::io("write", &report))?;
+    Ok(PaperOutcome {
+        run,
+        claims,
+        figures,
+        report,
+    })
 }

@@ -12,7 +12,17 @@ use crate::plot::Written;
 /// `claim,pass,check,run,value,unit,rule,check_pass` rows.
 pub(super) fn claims_csv(claims: &[Claim]) -> Vec<u8> {
     let mut w = csv::Writer::from_writer(Vec::new());
-    w.write_record(["claim", "claim_pass", "check", "run", "value", "unit", "rule", "check_pass"]).unwrap();
+    w.write_record([
+        "claim",
+        "claim_pass",
+        "check",
+        "run",
+        "value",
+        "unit",
+        "rule",
+        "check_pass",
+    ])
+    .unwrap();
     for c in claims {
         for k in &c.checks {
             w.write_record([
@@ -34,7 +44,9 @@ pub(super) fn claims_csv(claims: &[Claim]) -> Vec<u8> {
 /// `tau(0)` of the proposed law from DESIGN.md §3: `0.5 k1 + k2 rho_0 |eps_0| / (rho_0^2 - 0.25)`,
 /// `eps_0 = atanh(-0.5 / 0.6)` (at rest, e(0) = -theta_d = -0.5 rad, no delay).
 pub fn tau0_expected(inst: &Instance) -> Option<f64> {
-    let crate::params::Law::Ppc(g) = inst.law else { return None };
+    let crate::params::Law::Ppc(g) = inst.law else {
+        return None;
+    };
     let env = inst.envelope;
     let e0 = -env.theta_d;
     let eps0 = (e0 / env.rho_0).atanh();
@@ -78,16 +90,37 @@ pub(super) fn report_markdown(run: &PaperRun, claims: &[Claim], figures: &[Writt
     s.push_str("Every verdict below follows from the numbers printed next to it; `claims.csv` holds the same checks, `metrics.csv` the runs' metrics, `trajectories/` and `fields/` the data of the figures.\n\n");
     s.push_str("## Verdicts\n\n| claim | verdict | statement |\n|---|---|---|\n");
     for c in claims {
-        s.push_str(&format!("| {} | **{}** | {} |\n", c.number, verdict(c.pass), c.statement.replace('|', "\\|")));
+        s.push_str(&format!(
+            "| {} | **{}** | {} |\n",
+            c.number,
+            verdict(c.pass),
+            c.statement.replace('|', "\\|")
+        ));
     }
     s.push('\n');
     for c in claims {
-        s.push_str(&format!("## Claim {}: {}\n\n> {}\n\n", c.number, verdict(c.pass), c.statement));
+        s.push_str(&format!(
+            "## Claim {}: {}\n\n> {}\n\n",
+            c.number,
+            verdict(c.pass),
+            c.statement
+        ));
         s.push_str(&format!("Criterion: {}.\n\n", c.criterion));
         s.push_str("| check | run | number | rule | verdict |\n|---|---|---:|---|---|\n");
         for k in &c.checks {
-            let num = if k.unit.is_empty() { number(k.value) } else { format!("{} {}", number(k.value), k.unit) };
-            s.push_str(&format!("| {} | {} | {} | {} | {} |\n", k.what.replace('|', "\\|"), k.run, num.replace('|', "\\|"), k.rule.replace('|', "\\|"), verdict(k.pass)));
+            let num = if k.unit.is_empty() {
+                number(k.value)
+            } else {
+                format!("{} {}", number(k.value), k.unit)
+            };
+            s.push_str(&format!(
+                "| {} | {} | {} | {} | {} |\n",
+                k.what.replace('|', "\\|"),
+                k.run,
+                num.replace('|', "\\|"),
+                k.rule.replace('|', "\\|"),
+                verdict(k.pass)
+            ));
         }
         s.push('\n');
     }
@@ -97,7 +130,10 @@ pub(super) fn report_markdown(run: &PaperRun, claims: &[Claim], figures: &[Writt
         let k = PaperCase::index(case, "ppc", false);
         let inst = run.cases[k].instance();
         let expected = tau0_expected(&inst).unwrap_or(f64::NAN);
-        let got = run.trajectories[k].first().map(|r| r[col::TAU]).unwrap_or(f64::NAN);
+        let got = run.trajectories[k]
+            .first()
+            .map(|r| r[col::TAU])
+            .unwrap_or(f64::NAN);
         let ok = (got - expected).abs() <= 1e-6 * expected.abs();
         s.push_str(&format!("| τ(0) = 0.5 k1 + k2 ρ₀ \\|ε₀\\| / (ρ₀² − 0.25), N m (relative tolerance 1e-6) | {} | {:.9} | {:.9} | {} |\n", run.cases[k].describe(), got, expected, verdict(ok)));
     }
@@ -105,11 +141,18 @@ pub(super) fn report_markdown(run: &PaperRun, claims: &[Claim], figures: &[Writt
         let traj = valid(&run.trajectories[*k]);
         let mut dev: f64 = 0.0;
         for (t, row) in f.t.iter().zip(&f.w) {
-            if let Some(r) = traj.iter().find(|r| (r[col::T] - t).abs() < 1e-9 * t.max(1.0)) {
+            if let Some(r) = traj
+                .iter()
+                .find(|r| (r[col::T] - t).abs() < 1e-9 * t.max(1.0))
+            {
                 dev = dev.max((row[row.len() - 1] - r[col::W_TIP]).abs());
             }
         }
-        let tol = if run.precision == Precision::F64 { 1e-9 } else { 1e-3 };
+        let tol = if run.precision == Precision::F64 {
+            1e-9
+        } else {
+            1e-3
+        };
         s.push_str(&format!(
             "| tip of the CPU-mirror field vs the {} backend's w(l, t): max deviation, m (tolerance {tol:e}) | {} | {:.3e} | 0 | {} |\n",
             run.backend,
@@ -141,7 +184,9 @@ pub(super) fn report_markdown(run: &PaperRun, claims: &[Claim], figures: &[Writt
     s.push_str("## Figures\n\n");
     for ((_, stem, caption), w) in figure_list().iter().zip(figures) {
         let file = w.png.file_name().and_then(|f| f.to_str()).unwrap_or(stem);
-        s.push_str(&format!("### {caption}\n\n![{caption}](figures/{file})\n\n"));
+        s.push_str(&format!(
+            "### {caption}\n\n![{caption}](figures/{file})\n\n"
+        ));
     }
     s
 }

@@ -1,8 +1,8 @@
 //! The paper's eight runs: their definitions ([`PaperCase`]), the options of a paper run, and the
 //! batch that computes them with the deformation fields of the runs without UND.
 
-use crate::error::Result;
 use crate::engine::{Backend, Precision};
+use crate::error::Result;
 use crate::metrics::Metrics;
 use crate::observe::Observer;
 use crate::params::{Instance, Numerics};
@@ -32,11 +32,19 @@ impl PaperCase {
         static CASES: std::sync::OnceLock<Vec<PaperCase>> = std::sync::OnceLock::new();
         CASES
             .get_or_init(|| {
-                let spec = crate::sweep::spec::parse(include_str!("../../sweeps/paper.toml"), Path::new("sweeps/paper.toml")).expect("sweeps/paper.toml is a valid sweep file (tests/sweep.rs loads it)");
+                let spec = crate::sweep::spec::parse(
+                    include_str!("../../sweeps/paper.toml"),
+                    Path::new("sweeps/paper.toml"),
+                )
+                .expect("sweeps/paper.toml is a valid sweep file (tests/sweep.rs loads it)");
                 (0..spec.len())
                     .map(|id| {
                         let preset = spec.preset(id);
-                        PaperCase { case: preset.case as u32, law: spec.instance(id).law.name(), und: preset.und }
+                        PaperCase {
+                            case: preset.case as u32,
+                            law: spec.instance(id).law.name(),
+                            und: preset.und,
+                        }
                     })
                     .collect()
             })
@@ -49,7 +57,12 @@ impl PaperCase {
 
     /// File-name form: `case1-ppc-nominal`, `case2-pid-und`.
     pub fn slug(&self) -> String {
-        format!("case{}-{}-{}", self.case, self.law, if self.und { "und" } else { "nominal" })
+        format!(
+            "case{}-{}-{}",
+            self.case,
+            self.law,
+            if self.und { "und" } else { "nominal" }
+        )
     }
 
     /// `proposed` or `PID`.
@@ -63,12 +76,20 @@ impl PaperCase {
 
     /// `case 1, proposed, without UND`.
     pub fn describe(&self) -> String {
-        format!("case {}, {}, {} UND", self.case, self.law_name(), if self.und { "with" } else { "without" })
+        format!(
+            "case {}, {}, {} UND",
+            self.case,
+            self.law_name(),
+            if self.und { "with" } else { "without" }
+        )
     }
 
     /// Index of (case, law, und) in [`PaperCase::all`].
     pub fn index(case: u32, law: &str, und: bool) -> usize {
-        PaperCase::all().iter().position(|c| c.case == case && c.law == law && c.und == und).expect("a paper case")
+        PaperCase::all()
+            .iter()
+            .position(|c| c.case == case && c.law == law && c.und == und)
+            .expect("a paper case")
     }
 }
 
@@ -89,7 +110,14 @@ pub struct PaperOptions {
 
 impl PaperOptions {
     pub fn new(out: &Path) -> Self {
-        Self { out: out.to_path_buf(), backend: "auto".into(), precision: Precision::F64, numerics: Numerics::default(), field_interval_s: 0.5, overwrite: false }
+        Self {
+            out: out.to_path_buf(),
+            backend: "auto".into(),
+            precision: Precision::F64,
+            numerics: Numerics::default(),
+            field_interval_s: 0.5,
+            overwrite: false,
+        }
     }
 }
 
@@ -114,11 +142,20 @@ pub struct PaperRun {
 /// Runs the eight cases (one batch, trajectories captured) and the four deformation fields.
 pub fn simulate_paper(o: &PaperOptions, obs: &dyn Observer) -> Result<PaperRun> {
     let cases = PaperCase::all();
-    let rows: Vec<(u32, Instance)> = cases.iter().enumerate().map(|(k, c)| (k as u32, c.instance())).collect();
+    let rows: Vec<(u32, Instance)> = cases
+        .iter()
+        .enumerate()
+        .map(|(k, c)| (k as u32, c.instance()))
+        .collect();
     let capture: Vec<usize> = (0..rows.len()).collect();
     let batch = prepare_batch(&rows, &o.numerics, &capture)?;
     let be = Backend::open_for(&o.backend, o.precision, true, obs)?;
-    obs.status(&format!("paper: 8 runs on the {} backend ({}), precision {}", be.name(), be.describe(), o.precision.name()));
+    obs.status(&format!(
+        "paper: 8 runs on the {} backend ({}), precision {}",
+        be.name(),
+        be.describe(),
+        o.precision.name()
+    ));
     let start = Instant::now();
     let result = be.run_observed(&batch, o.precision, &|_| {}, obs)?;
     let wall_s = start.elapsed().as_secs_f64();

@@ -6,8 +6,8 @@ use super::{color, err, fmt_tick, font};
 use plotters::coord::ranged1d::{Ranged, ValueFormatter};
 use plotters::coord::Shift;
 use plotters::prelude::*;
-use plotters_backend::BackendCoord;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
+use plotters_backend::BackendCoord;
 
 /// Scale of an axis (or of the colour).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -31,13 +31,20 @@ impl Scale {
 /// Whether sorted `values` (at least 2) are evenly spaced, to 1e-6 of the largest step.
 pub fn evenly_spaced(values: &[f64]) -> bool {
     let steps: Vec<f64> = values.windows(2).map(|w| w[1] - w[0]).collect();
-    let (lo, hi) = steps.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| (a.min(x), b.max(x)));
+    let (lo, hi) = steps
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
+            (a.min(x), b.max(x))
+        });
     !steps.is_empty() && hi - lo <= 1e-6 * hi.abs()
 }
 
 /// Whether sorted `values` are all positive and evenly spaced in ln x (a `logspace` axis).
 pub fn log_evenly_spaced(values: &[f64]) -> bool {
-    let logs: Option<Vec<f64>> = values.iter().map(|&x| (x > 0.0 && x.is_finite()).then(|| x.ln())).collect();
+    let logs: Option<Vec<f64>> = values
+        .iter()
+        .map(|&x| (x > 0.0 && x.is_finite()).then(|| x.ln()))
+        .collect();
     logs.map(|l| evenly_spaced(&l)).unwrap_or(false)
 }
 
@@ -134,8 +141,16 @@ impl HeatMap {
         if let Some(r) = self.z_range {
             return r;
         }
-        let vals = self.z.iter().flatten().flatten().copied().filter(|v| v.is_finite() && (self.z_scale == Scale::Linear || *v > 0.0));
-        let (lo, hi) = vals.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
+        let vals = self
+            .z
+            .iter()
+            .flatten()
+            .flatten()
+            .copied()
+            .filter(|v| v.is_finite() && (self.z_scale == Scale::Linear || *v > 0.0));
+        let (lo, hi) = vals.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+            (a.min(v), b.max(v))
+        });
         if !lo.is_finite() {
             return (0.0, 1.0);
         }
@@ -164,19 +179,39 @@ impl HeatMap {
         }
     }
 
-    pub(crate) fn draw<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>) -> Result<(), String> {
+    pub(crate) fn draw<DB: DrawingBackend>(
+        &self,
+        area: &DrawingArea<DB, Shift>,
+    ) -> Result<(), String> {
         let (w, h) = area.dim_in_pixel();
         let (main, bar) = area.split_horizontally(w.saturating_sub(BAR_WIDTH));
         // The outline's legend gets a strip of its own under the chart.
-        let (main, note) = if self.outline_label.is_some() { main.split_vertically(h.saturating_sub(34)) } else { (main.clone(), main.clone()) };
+        let (main, note) = if self.outline_label.is_some() {
+            main.split_vertically(h.saturating_sub(34))
+        } else {
+            (main.clone(), main.clone())
+        };
         let bottom = 58;
         // Room for the longest explicit y tick label (about 9 px a character at 16 px).
         let (x0, x1) = (self.x_edges[0], *self.x_edges.last().unwrap());
         let (y0, y1) = (self.y_edges[0], *self.y_edges.last().unwrap());
-        let explicit = |given: &Option<Vec<f64>>, scale: Scale, lo: f64, hi: f64| given.clone().or_else(|| (scale == Scale::Log).then(|| ticks(lo, hi, Scale::Log)));
+        let explicit = |given: &Option<Vec<f64>>, scale: Scale, lo: f64, hi: f64| {
+            given
+                .clone()
+                .or_else(|| (scale == Scale::Log).then(|| ticks(lo, hi, Scale::Log)))
+        };
         let xt = explicit(&self.x_ticks, self.x_scale, x0, x1);
         let yt = explicit(&self.y_ticks, self.y_scale, y0, y1);
-        let y_area = yt.as_deref().map(|t| t.iter().map(|&v| fmt_tick(v).chars().count()).max().unwrap_or(4)).map(|n| (36 + 9 * n as u32).clamp(76, 130)).unwrap_or(76);
+        let y_area = yt
+            .as_deref()
+            .map(|t| {
+                t.iter()
+                    .map(|&v| fmt_tick(v).chars().count())
+                    .max()
+                    .unwrap_or(4)
+            })
+            .map(|n| (36 + 9 * n as u32).clamp(76, 130))
+            .unwrap_or(76);
         macro_rules! go {
             ($xr:expr, $yr:expr) => {{
                 let chart = ChartBuilder::on(&main)
@@ -199,20 +234,41 @@ impl HeatMap {
         };
         if let Some(label) = &self.outline_label {
             let (x, y) = (90, 14);
-            note.draw(&Rectangle::new([(x, y - 8), (x + 26, y + 8)], color::BLACK.stroke_width(3))).map_err(err)?;
-            note.draw_text(label, &font(15.0).pos(Pos::new(HPos::Left, VPos::Center)), (x + 36, y)).map_err(err)?;
+            note.draw(&Rectangle::new(
+                [(x, y - 8), (x + 26, y + 8)],
+                color::BLACK.stroke_width(3),
+            ))
+            .map_err(err)?;
+            note.draw_text(
+                label,
+                &font(15.0).pos(Pos::new(HPos::Left, VPos::Center)),
+                (x + 36, y),
+            )
+            .map_err(err)?;
         }
         let (bx, by) = main.get_base_pixel();
         let tick = color::BLACK.stroke_width(1);
         for &((px, py), v) in &frame.x_ticks {
             let (x, y) = (px - bx, py - by);
-            main.draw(&PathElement::new(vec![(x, y), (x, y + 5)], tick)).map_err(err)?;
-            main.draw_text(&fmt_tick(v), &font(16.0).pos(Pos::new(HPos::Center, VPos::Top)), (x, y + 8)).map_err(err)?;
+            main.draw(&PathElement::new(vec![(x, y), (x, y + 5)], tick))
+                .map_err(err)?;
+            main.draw_text(
+                &fmt_tick(v),
+                &font(16.0).pos(Pos::new(HPos::Center, VPos::Top)),
+                (x, y + 8),
+            )
+            .map_err(err)?;
         }
         for &((px, py), v) in &frame.y_ticks {
             let (x, y) = (px - bx, py - by);
-            main.draw(&PathElement::new(vec![(x - 5, y), (x, y)], tick)).map_err(err)?;
-            main.draw_text(&fmt_tick(v), &font(16.0).pos(Pos::new(HPos::Right, VPos::Center)), (x - 8, y)).map_err(err)?;
+            main.draw(&PathElement::new(vec![(x - 5, y), (x, y)], tick))
+                .map_err(err)?;
+            main.draw_text(
+                &fmt_tick(v),
+                &font(16.0).pos(Pos::new(HPos::Right, VPos::Center)),
+                (x - 8, y),
+            )
+            .map_err(err)?;
         }
         let base = bar.get_base_pixel().1;
         self.draw_bar(&bar, frame.top - base, frame.foot - base)
@@ -220,7 +276,12 @@ impl HeatMap {
 
     /// Draws axes, cells, annotations and the outline; returns the plotting area's top and bottom,
     /// absolute px.
-    fn draw_cells<'a, DB, X, Y>(&self, mut chart: ChartContext<'a, DB, Cartesian2d<X, Y>>, xt: Option<&[f64]>, yt: Option<&[f64]>) -> Result<Frame, String>
+    fn draw_cells<'a, DB, X, Y>(
+        &self,
+        mut chart: ChartContext<'a, DB, Cartesian2d<X, Y>>,
+        xt: Option<&[f64]>,
+        yt: Option<&[f64]>,
+    ) -> Result<Frame, String>
     where
         DB: DrawingBackend + 'a,
         X: Ranged<ValueType = f64> + ValueFormatter<f64>,
@@ -233,8 +294,20 @@ impl HeatMap {
             .y_desc(self.y_label.as_str())
             .label_style(font(16.0))
             .axis_desc_style(font(17.0))
-            .x_label_formatter(&|v| if xt.is_some() { String::new() } else { fmt_tick(*v) })
-            .y_label_formatter(&|v| if yt.is_some() { String::new() } else { fmt_tick(*v) })
+            .x_label_formatter(&|v| {
+                if xt.is_some() {
+                    String::new()
+                } else {
+                    fmt_tick(*v)
+                }
+            })
+            .y_label_formatter(&|v| {
+                if yt.is_some() {
+                    String::new()
+                } else {
+                    fmt_tick(*v)
+                }
+            })
             .x_labels(if xt.is_some() { 0 } else { 10 })
             .y_labels(if yt.is_some() { 0 } else { 8 })
             .draw()
@@ -272,14 +345,26 @@ impl HeatMap {
                     };
                     let mut style = font(size).pos(Pos::new(HPos::Center, VPos::Center));
                     style.color = c.to_backend_color();
-                    texts.push(Text::new(s, (center(xe, ix, self.x_scale), center(ye, iy, self.y_scale)), style));
+                    texts.push(Text::new(
+                        s,
+                        (center(xe, ix, self.x_scale), center(ye, iy, self.y_scale)),
+                        style,
+                    ));
                 }
             }
             chart.draw_series(texts).map_err(err)?;
         }
         if let Some(inside) = &self.outline {
             let is_in = |ix: isize, iy: isize| -> bool {
-                ix >= 0 && iy >= 0 && (iy as usize) < ny && (ix as usize) < nx && inside.get(iy as usize).and_then(|r| r.get(ix as usize)).copied().unwrap_or(false)
+                ix >= 0
+                    && iy >= 0
+                    && (iy as usize) < ny
+                    && (ix as usize) < nx
+                    && inside
+                        .get(iy as usize)
+                        .and_then(|r| r.get(ix as usize))
+                        .copied()
+                        .unwrap_or(false)
             };
             let mut segs = Vec::new();
             for iy in 0..ny as isize {
@@ -304,18 +389,40 @@ impl HeatMap {
                 }
             }
             let style = color::BLACK.stroke_width(4);
-            chart.draw_series(segs.into_iter().map(|s| PathElement::new(s, style))).map_err(err)?;
+            chart
+                .draw_series(segs.into_iter().map(|s| PathElement::new(s, style)))
+                .map_err(err)?;
         }
         let (_, ys) = chart.plotting_area().get_pixel_range();
         let (x_lo, y_lo) = (xe[0], ye[0]);
-        let x_ticks = xt.map(thin_ticks).unwrap_or_default().into_iter().map(|v| (chart.backend_coord(&(v, y_lo)), v)).collect();
-        let y_ticks = yt.map(thin_ticks).unwrap_or_default().into_iter().map(|v| (chart.backend_coord(&(x_lo, v)), v)).collect();
-        Ok(Frame { top: ys.start, foot: ys.end, x_ticks, y_ticks })
+        let x_ticks = xt
+            .map(thin_ticks)
+            .unwrap_or_default()
+            .into_iter()
+            .map(|v| (chart.backend_coord(&(v, y_lo)), v))
+            .collect();
+        let y_ticks = yt
+            .map(thin_ticks)
+            .unwrap_or_default()
+            .into_iter()
+            .map(|v| (chart.backend_coord(&(x_lo, v)), v))
+            .collect();
+        Ok(Frame {
+            top: ys.start,
+            foot: ys.end,
+            x_ticks,
+            y_ticks,
+        })
     }
 
     /// The colour bar in its strip `bar`, from `top` to `foot` (px within the strip): the colours,
     /// a frame, ticks with labels at round values, and the z label rotated along the right edge.
-    fn draw_bar<DB: DrawingBackend>(&self, bar: &DrawingArea<DB, Shift>, top: i32, foot: i32) -> Result<(), String> {
+    fn draw_bar<DB: DrawingBackend>(
+        &self,
+        bar: &DrawingArea<DB, Shift>,
+        top: i32,
+        foot: i32,
+    ) -> Result<(), String> {
         let (lo, hi) = self.z_limits();
         let (w, _) = bar.dim_in_pixel();
         let (x0, x1) = (10, 40);
@@ -332,17 +439,33 @@ impl HeatMap {
         for py in top..foot {
             // Pixel row py shows the value at its centre; top is hi.
             let u = fhi - (fhi - flo) * ((py - top) as f64 + 0.5) / span as f64;
-            bar.draw(&Rectangle::new([(x0, py), (x1, py + 1)], self.color_of(inv(u)).filled())).map_err(err)?;
+            bar.draw(&Rectangle::new(
+                [(x0, py), (x1, py + 1)],
+                self.color_of(inv(u)).filled(),
+            ))
+            .map_err(err)?;
         }
-        bar.draw(&Rectangle::new([(x0, top), (x1, foot)], color::GRAY.stroke_width(1))).map_err(err)?;
+        bar.draw(&Rectangle::new(
+            [(x0, top), (x1, foot)],
+            color::GRAY.stroke_width(1),
+        ))
+        .map_err(err)?;
         let label = font(15.0).pos(Pos::new(HPos::Left, VPos::Center));
         for v in ticks(lo, hi, self.z_scale) {
             let py = top + ((fhi - f(v)) / (fhi - flo) * span as f64).round() as i32;
-            bar.draw(&PathElement::new(vec![(x1, py), (x1 + 5, py)], color::BLACK.stroke_width(1))).map_err(err)?;
-            bar.draw_text(&fmt_tick(v), &label, (x1 + 8, py)).map_err(err)?;
+            bar.draw(&PathElement::new(
+                vec![(x1, py), (x1 + 5, py)],
+                color::BLACK.stroke_width(1),
+            ))
+            .map_err(err)?;
+            bar.draw_text(&fmt_tick(v), &label, (x1 + 8, py))
+                .map_err(err)?;
         }
-        let desc = font(17.0).transform(FontTransform::Rotate90).pos(Pos::new(HPos::Center, VPos::Center));
-        bar.draw_text(&self.z_label, &desc, (w as i32 - 22, (top + foot) / 2)).map_err(err)?;
+        let desc = font(17.0)
+            .transform(FontTransform::Rotate90)
+            .pos(Pos::new(HPos::Center, VPos::Center));
+        bar.draw_text(&self.z_label, &desc, (w as i32 - 22, (top + foot) / 2))
+            .map_err(err)?;
         Ok(())
     }
 }
@@ -360,7 +483,11 @@ pub fn ticks(lo: f64, hi: f64, scale: Scale) -> Vec<f64> {
             let raw = (hi - lo) / 6.0;
             let mag = 10f64.powf(raw.log10().floor());
             let count = |s: f64| ((hi - lo) / s - 6.0).abs();
-            let step = [1.0, 2.0, 5.0, 10.0].iter().map(|m| m * mag).min_by(|a, b| count(*a).total_cmp(&count(*b))).unwrap();
+            let step = [1.0, 2.0, 5.0, 10.0]
+                .iter()
+                .map(|m| m * mag)
+                .min_by(|a, b| count(*a).total_cmp(&count(*b)))
+                .unwrap();
             let mut v = (lo / step).ceil() * step;
             let mut out = Vec::new();
             while v <= hi + eps {
@@ -371,7 +498,11 @@ pub fn ticks(lo: f64, hi: f64, scale: Scale) -> Vec<f64> {
         }
         Scale::Log => {
             let (a, b) = (lo.log10().floor() as i32, hi.log10().ceil() as i32);
-            let mults: &[f64] = if (hi / lo).log10() < 3.0 { &[1.0, 2.0, 5.0] } else { &[1.0] };
+            let mults: &[f64] = if (hi / lo).log10() < 3.0 {
+                &[1.0, 2.0, 5.0]
+            } else {
+                &[1.0]
+            };
             let mut out = Vec::new();
             for k in a..=b {
                 for m in mults {
@@ -403,7 +534,11 @@ fn short(v: f64) -> String {
         let s = format!("{v:.1e}");
         return s.replace("e-0", "e-").replace("e0", "e");
     }
-    let decimals = if a == 0.0 { 0 } else { (2 - a.log10().floor() as i32).clamp(0, 4) as usize };
+    let decimals = if a == 0.0 {
+        0
+    } else {
+        (2 - a.log10().floor() as i32).clamp(0, 4) as usize
+    };
     format!("{v:.decimals$}")
 }
 
@@ -414,18 +549,25 @@ mod tests {
     #[test]
     fn scales_and_edges() {
         assert_eq!(Scale::detect(&[5.0, 10.0, 15.0, 20.0]), Scale::Linear);
-        let log: Vec<f64> = (0..6).map(|k| 0.01 * (20f64).powf(k as f64 / 5.0)).collect();
+        let log: Vec<f64> = (0..6)
+            .map(|k| 0.01 * (20f64).powf(k as f64 / 5.0))
+            .collect();
         assert_eq!(Scale::detect(&log), Scale::Log);
         let e = edges_from_centers(&[5.0, 10.0, 15.0], Scale::Linear);
         assert_eq!(e, vec![2.5, 7.5, 12.5, 17.5]);
         let e = edges_from_centers(&[1.0, 4.0], Scale::Log);
-        assert!((e[0] - 0.5).abs() < 1e-12 && (e[1] - 2.0).abs() < 1e-12 && (e[2] - 8.0).abs() < 1e-12);
+        assert!(
+            (e[0] - 0.5).abs() < 1e-12 && (e[1] - 2.0).abs() < 1e-12 && (e[2] - 8.0).abs() < 1e-12
+        );
         assert_eq!(short(0.9642), "0.964");
         assert_eq!(short(16.17), "16.2");
         assert_eq!(short(250.0), "250");
         let t = ticks(-0.35, 0.35, Scale::Linear);
         assert_eq!(t.len(), 7);
-        assert!(t.iter().zip([-0.3, -0.2, -0.1, 0.0, 0.1, 0.2, 0.3]).all(|(a, b)| (a - b).abs() < 1e-12));
+        assert!(t
+            .iter()
+            .zip([-0.3, -0.2, -0.1, 0.0, 0.1, 0.2, 0.3])
+            .all(|(a, b)| (a - b).abs() < 1e-12));
         assert_eq!(ticks(0.9, 16.0, Scale::Log), vec![1.0, 2.0, 5.0, 10.0]);
     }
 }

@@ -30,12 +30,26 @@ impl Histogram {
     pub fn new(title: &str, x_label: &str, values: Vec<f64>) -> Self {
         let finite: Vec<f64> = values.iter().copied().filter(|v| v.is_finite()).collect();
         let x_scale = if !finite.is_empty() && finite.iter().all(|&v| v > 0.0) {
-            let (lo, hi) = finite.iter().fold((f64::INFINITY, 0f64), |(a, b), &v| (a.min(v), b.max(v)));
-            if hi / lo > 50.0 { Scale::Log } else { Scale::Linear }
+            let (lo, hi) = finite
+                .iter()
+                .fold((f64::INFINITY, 0f64), |(a, b), &v| (a.min(v), b.max(v)));
+            if hi / lo > 50.0 {
+                Scale::Log
+            } else {
+                Scale::Linear
+            }
         } else {
             Scale::Linear
         };
-        Self { title: title.to_string(), x_label: x_label.to_string(), values, bins: 0, x_scale, markers: Vec::new(), color: color::BLUE }
+        Self {
+            title: title.to_string(),
+            x_label: x_label.to_string(),
+            values,
+            bins: 0,
+            x_scale,
+            markers: Vec::new(),
+            color: color::BLUE,
+        }
     }
 
     pub fn with_marker(mut self, x: f64, label: &str) -> Self {
@@ -45,15 +59,31 @@ impl Histogram {
 
     /// The values that are drawn.
     fn used(&self) -> Vec<f64> {
-        self.values.iter().copied().filter(|v| v.is_finite() && (self.x_scale == Scale::Linear || *v > 0.0)).collect()
+        self.values
+            .iter()
+            .copied()
+            .filter(|v| v.is_finite() && (self.x_scale == Scale::Linear || *v > 0.0))
+            .collect()
     }
 
     /// Bin edges and counts.
     pub fn bins(&self) -> (Vec<f64>, Vec<usize>) {
         let mut v = self.used();
         v.sort_by(f64::total_cmp);
-        let f = |x: f64| if self.x_scale == Scale::Log { x.log10() } else { x };
-        let g = |x: f64| if self.x_scale == Scale::Log { 10f64.powf(x) } else { x };
+        let f = |x: f64| {
+            if self.x_scale == Scale::Log {
+                x.log10()
+            } else {
+                x
+            }
+        };
+        let g = |x: f64| {
+            if self.x_scale == Scale::Log {
+                10f64.powf(x)
+            } else {
+                x
+            }
+        };
         if v.is_empty() {
             return (vec![0.0, 1.0], vec![0]);
         }
@@ -64,13 +94,26 @@ impl Histogram {
         } else if hi > lo {
             let q = |p: f64| f(v[((n - 1.0) * p).round() as usize]);
             let iqr = q(0.75) - q(0.25);
-            let width = if iqr > 0.0 { 2.0 * iqr / n.cbrt() } else { (hi - lo) / n.sqrt() };
+            let width = if iqr > 0.0 {
+                2.0 * iqr / n.cbrt()
+            } else {
+                (hi - lo) / n.sqrt()
+            };
             (((hi - lo) / width).ceil() as usize).clamp(5, 40)
         } else {
             1
         };
-        let (lo, hi) = if hi > lo { (lo, hi) } else { (lo - 0.5 * lo.abs().max(1e-9) * 0.2, hi + 0.5 * hi.abs().max(1e-9) * 0.2) };
-        let edges: Vec<f64> = (0..=bins).map(|k| g(lo + (hi - lo) * k as f64 / bins as f64)).collect();
+        let (lo, hi) = if hi > lo {
+            (lo, hi)
+        } else {
+            (
+                lo - 0.5 * lo.abs().max(1e-9) * 0.2,
+                hi + 0.5 * hi.abs().max(1e-9) * 0.2,
+            )
+        };
+        let edges: Vec<f64> = (0..=bins)
+            .map(|k| g(lo + (hi - lo) * k as f64 / bins as f64))
+            .collect();
         let mut counts = vec![0usize; bins];
         for &x in &v {
             let k = (((f(x) - lo) / (hi - lo)) * bins as f64).floor() as isize;
@@ -79,7 +122,10 @@ impl Histogram {
         (edges, counts)
     }
 
-    pub(crate) fn draw<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>) -> Result<(), String> {
+    pub(crate) fn draw<DB: DrawingBackend>(
+        &self,
+        area: &DrawingArea<DB, Shift>,
+    ) -> Result<(), String> {
         let (edges, counts) = self.bins();
         let mut x0 = edges[0];
         let mut x1 = *edges.last().unwrap();
@@ -112,7 +158,12 @@ impl Histogram {
         }
     }
 
-    fn draw_in<'a, DB, X>(&self, mut chart: ChartContext<'a, DB, Cartesian2d<X, RangedCoordf64>>, edges: &[f64], counts: &[usize]) -> Result<(), String>
+    fn draw_in<'a, DB, X>(
+        &self,
+        mut chart: ChartContext<'a, DB, Cartesian2d<X, RangedCoordf64>>,
+        edges: &[f64],
+        counts: &[usize],
+    ) -> Result<(), String>
     where
         DB: DrawingBackend + 'a,
         X: Ranged<ValueType = f64> + ValueFormatter<f64>,
@@ -124,7 +175,13 @@ impl Histogram {
             .label_style(font(16.0))
             .axis_desc_style(font(17.0))
             .x_label_formatter(&|v| fmt_tick(*v))
-            .y_label_formatter(&|v| if (v - v.round()).abs() < 1e-9 { format!("{}", v.round()) } else { String::new() })
+            .y_label_formatter(&|v| {
+                if (v - v.round()).abs() < 1e-9 {
+                    format!("{}", v.round())
+                } else {
+                    String::new()
+                }
+            })
             .x_labels(10)
             .y_labels(8)
             .bold_line_style(RGBColor(218, 218, 218))
@@ -134,8 +191,20 @@ impl Histogram {
         let fill = self.color.mix(0.75).filled();
         let edge = self.color.stroke_width(1);
         let bars = counts.iter().enumerate().filter(|(_, &c)| c > 0);
-        chart.draw_series(bars.clone().map(|(k, &c)| Rectangle::new([(edges[k], 0.0), (edges[k + 1], c as f64)], fill))).map_err(err)?;
-        chart.draw_series(bars.map(|(k, &c)| Rectangle::new([(edges[k], 0.0), (edges[k + 1], c as f64)], edge))).map_err(err)?;
+        chart
+            .draw_series(
+                bars.clone().map(|(k, &c)| {
+                    Rectangle::new([(edges[k], 0.0), (edges[k + 1], c as f64)], fill)
+                }),
+            )
+            .map_err(err)?;
+        chart
+            .draw_series(
+                bars.map(|(k, &c)| {
+                    Rectangle::new([(edges[k], 0.0), (edges[k + 1], c as f64)], edge)
+                }),
+            )
+            .map_err(err)?;
         let used = self.used();
         let left_out = self.values.len() - used.len();
         let mut sorted = used.clone();
@@ -144,7 +213,13 @@ impl Histogram {
             "no finite values".to_string()
         } else {
             let q = |p: f64| sorted[((sorted.len() - 1) as f64 * p).round() as usize];
-            format!("n = {}, median {}, 5–95 %: {} … {}", sorted.len(), fmt_tick(q(0.5)), fmt_tick(q(0.05)), fmt_tick(q(0.95)))
+            format!(
+                "n = {}, median {}, 5–95 %: {} … {}",
+                sorted.len(),
+                fmt_tick(q(0.5)),
+                fmt_tick(q(0.05)),
+                fmt_tick(q(0.95))
+            )
         };
         chart
             .draw_series(std::iter::empty::<Rectangle<(f64, f64)>>())
@@ -155,17 +230,31 @@ impl Histogram {
             chart
                 .draw_series(std::iter::empty::<Rectangle<(f64, f64)>>())
                 .map_err(err)?
-                .label(format!("{left_out} not shown (not finite{})", if self.x_scale == Scale::Log { " or <= 0" } else { "" }))
+                .label(format!(
+                    "{left_out} not shown (not finite{})",
+                    if self.x_scale == Scale::Log {
+                        " or <= 0"
+                    } else {
+                        ""
+                    }
+                ))
                 .legend(|(x, y)| EmptyElement::at((x, y)));
         }
         let (_, y_top) = (0.0, chart.y_range().end);
         for (m, label) in &self.markers {
             let style = color::RED.stroke_width(2);
             chart
-                .draw_series(DashedLineSeries::new(vec![(*m, 0.0), (*m, y_top)], 9, 6, style))
+                .draw_series(DashedLineSeries::new(
+                    vec![(*m, 0.0), (*m, y_top)],
+                    9,
+                    6,
+                    style,
+                ))
                 .map_err(err)?
                 .label(label.as_str())
-                .legend(move |(x, y)| DashedPathElement::new(vec![(x, y), (x + 26, y)], 7, 4, style));
+                .legend(move |(x, y)| {
+                    DashedPathElement::new(vec![(x, y), (x + 26, y)], 7, 4, style)
+                });
         }
         super::draw_legend(&mut chart, SeriesLabelPosition::UpperRight)
     }
@@ -177,7 +266,11 @@ mod tests {
 
     #[test]
     fn bins_count_every_value() {
-        let h = Histogram::new("t", "x", (0..100).map(|k| k as f64).chain([f64::NAN]).collect());
+        let h = Histogram::new(
+            "t",
+            "x",
+            (0..100).map(|k| k as f64).chain([f64::NAN]).collect(),
+        );
         let (edges, counts) = h.bins();
         assert_eq!(counts.iter().sum::<usize>(), 100);
         assert_eq!(edges.len(), counts.len() + 1);

@@ -4,12 +4,18 @@
 /// Label of a parameter key (`plant.l`, `law.k1`, ...), with its unit (the parameter registry's
 /// `label`).
 pub fn parameter(key: &str) -> String {
-    crate::sweep::registry::param(key).map(|d| d.label).unwrap_or(key).to_string()
+    crate::sweep::registry::param(key)
+        .map(|d| d.label)
+        .unwrap_or(key)
+        .to_string()
 }
 
 /// Label of a metric column, with its unit (the metric registry's `label`).
 pub fn metric(name: &str) -> String {
-    crate::metrics::metric(name).map(|d| d.label).unwrap_or(name).to_string()
+    crate::metrics::metric(name)
+        .map(|d| d.label)
+        .unwrap_or(name)
+        .to_string()
 }
 
 /// A metric's label without its unit, for titles: `max |e|/ρ`.

@@ -28,17 +28,30 @@ pub struct Series {
 impl Series {
     /// A solid 2 px line.
     pub fn line(label: &str, points: Vec<(f64, f64)>, color: RGBColor) -> Self {
-        Self { label: Some(label.to_string()), points, color, width: 2, dashed: false, markers: false }
+        Self {
+            label: Some(label.to_string()),
+            points,
+            color,
+            width: 2,
+            dashed: false,
+            markers: false,
+        }
     }
 
     /// Dots, 4 px radius (a scatter).
     pub fn dots(label: &str, points: Vec<(f64, f64)>, color: RGBColor) -> Self {
-        Self { markers: true, ..Self::line(label, points, color) }
+        Self {
+            markers: true,
+            ..Self::line(label, points, color)
+        }
     }
 
     /// A dashed 2 px line.
     pub fn dashed(label: &str, points: Vec<(f64, f64)>, color: RGBColor) -> Self {
-        Self { dashed: true, ..Self::line(label, points, color) }
+        Self {
+            dashed: true,
+            ..Self::line(label, points, color)
+        }
     }
 }
 
@@ -147,7 +160,10 @@ impl LineChart {
         (x, y)
     }
 
-    pub(crate) fn draw<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>) -> Result<(), String> {
+    pub(crate) fn draw<DB: DrawingBackend>(
+        &self,
+        area: &DrawingArea<DB, Shift>,
+    ) -> Result<(), String> {
         let ((x0, x1), (y0, y1)) = self.ranges();
         let mut chart = ChartBuilder::on(area)
             .caption(&self.title, font(21.0))
@@ -175,10 +191,23 @@ impl LineChart {
             let pts = thin(&b.points);
             let mut poly: Vec<(f64, f64)> = pts.iter().map(|&(x, _, hi)| (x, hi)).collect();
             poly.extend(pts.iter().rev().map(|&(x, lo, _)| (x, lo)));
-            chart.draw_series(std::iter::once(Polygon::new(poly, b.color.mix(0.10).filled()))).map_err(err)?;
+            chart
+                .draw_series(std::iter::once(Polygon::new(
+                    poly,
+                    b.color.mix(0.10).filled(),
+                )))
+                .map_err(err)?;
             let style = b.color.stroke_width(2);
-            for (k, edge) in [pts.iter().map(|&(x, _, hi)| (x, hi)).collect::<Vec<_>>(), pts.iter().map(|&(x, lo, _)| (x, lo)).collect()].into_iter().enumerate() {
-                let drawn = chart.draw_series(DashedLineSeries::new(edge, 9, 6, style)).map_err(err)?;
+            for (k, edge) in [
+                pts.iter().map(|&(x, _, hi)| (x, hi)).collect::<Vec<_>>(),
+                pts.iter().map(|&(x, lo, _)| (x, lo)).collect(),
+            ]
+            .into_iter()
+            .enumerate()
+            {
+                let drawn = chart
+                    .draw_series(DashedLineSeries::new(edge, 9, 6, style))
+                    .map_err(err)?;
                 if k == 0 {
                     if let Some(l) = &b.label {
                         drawn.label(l.as_str()).legend(move |(x, y)| {
@@ -189,19 +218,30 @@ impl LineChart {
             }
         }
         for s in &self.series {
-            let pts: Vec<(f64, f64)> = thin(&s.points).into_iter().filter(|(x, y)| x.is_finite() && y.is_finite()).collect();
+            let pts: Vec<(f64, f64)> = thin(&s.points)
+                .into_iter()
+                .filter(|(x, y)| x.is_finite() && y.is_finite())
+                .collect();
             let style = s.color.stroke_width(s.width);
             let drawn = if s.markers {
-                chart.draw_series(pts.into_iter().map(|p| Circle::new(p, 4, s.color.filled()))).map_err(err)?
+                chart
+                    .draw_series(pts.into_iter().map(|p| Circle::new(p, 4, s.color.filled())))
+                    .map_err(err)?
             } else if s.dashed {
-                chart.draw_series(DashedLineSeries::new(pts, 9, 6, style)).map_err(err)?
+                chart
+                    .draw_series(DashedLineSeries::new(pts, 9, 6, style))
+                    .map_err(err)?
             } else {
-                chart.draw_series(LineSeries::new(pts, style)).map_err(err)?
+                chart
+                    .draw_series(LineSeries::new(pts, style))
+                    .map_err(err)?
             };
             if let (Some(l), true) = (&s.label, s.markers) {
                 // A scatter's legend entry is a dot, not a line.
                 let c = s.color;
-                drawn.label(l.as_str()).legend(move |(x, y)| Circle::new((x + 13, y), 4, c.filled()));
+                drawn
+                    .label(l.as_str())
+                    .legend(move |(x, y)| Circle::new((x + 13, y), 4, c.filled()));
             } else if let Some(l) = &s.label {
                 let dashed = s.dashed;
                 drawn.label(l.as_str()).legend(move |(x, y)| {
@@ -221,7 +261,8 @@ impl LineChart {
             Legend::LowerLeft => SeriesLabelPosition::LowerLeft,
             Legend::None => return Ok(()),
         };
-        let any_label = self.series.iter().any(|s| s.label.is_some()) || self.bands.iter().any(|b| b.label.is_some());
+        let any_label = self.series.iter().any(|s| s.label.is_some())
+            || self.bands.iter().any(|b| b.label.is_some());
         if any_label {
             super::draw_legend(&mut chart, pos)?;
         }

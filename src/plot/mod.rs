@@ -44,7 +44,8 @@ pub const FONT: &str = "sans-serif";
 pub fn register_fonts() {
     static ONCE: std::sync::Once = std::sync::Once::new();
     ONCE.call_once(|| {
-        let ok = plotters::style::register_font(FONT, FontStyle::Normal, dejavu::sans::regular()).is_ok()
+        let ok = plotters::style::register_font(FONT, FontStyle::Normal, dejavu::sans::regular())
+            .is_ok()
             && plotters::style::register_font(FONT, FontStyle::Bold, dejavu::sans::bold()).is_ok();
         assert!(ok, "the embedded DejaVu Sans font did not load");
     });
@@ -70,7 +71,11 @@ pub fn fmt_tick(v: f64) -> String {
         // 1.50e-4 -> 1.5e-4
         return match s.split_once('e') {
             Some((m, e)) => {
-                let m = if m.contains('.') { m.trim_end_matches('0').trim_end_matches('.') } else { m };
+                let m = if m.contains('.') {
+                    m.trim_end_matches('0').trim_end_matches('.')
+                } else {
+                    m
+                };
                 format!("{m}e{e}")
             }
             None => s,
@@ -153,7 +158,10 @@ static PANEL_OVERRIDE: std::sync::Mutex<Option<(u32, u32)>> = std::sync::Mutex::
 /// text keeps its size, so a larger panel gives the data more room.
 pub fn set_panel_size(width: Option<u32>, height: Option<u32>) {
     if width.is_some() || height.is_some() {
-        *PANEL_OVERRIDE.lock().unwrap() = Some((width.unwrap_or(PANEL_SIZE.0), height.unwrap_or(PANEL_SIZE.1)));
+        *PANEL_OVERRIDE.lock().unwrap() = Some((
+            width.unwrap_or(PANEL_SIZE.0),
+            height.unwrap_or(PANEL_SIZE.1),
+        ));
     }
 }
 
@@ -179,25 +187,50 @@ pub struct Written {
 impl Figure {
     /// One panel of the default size, no overall title.
     pub fn single(panel: Panel) -> Self {
-        Self { title: None, rows: 1, cols: 1, panel_size: panel_size(), panels: vec![panel] }
+        Self {
+            title: None,
+            rows: 1,
+            cols: 1,
+            panel_size: panel_size(),
+            panels: vec![panel],
+        }
     }
 
     /// Panels side by side in one row, the default size each, under `title`.
     pub fn row(title: &str, panels: Vec<Panel>) -> Self {
-        Self { title: Some(title.to_string()), rows: 1, cols: panels.len().max(1), panel_size: panel_size(), panels }
+        Self {
+            title: Some(title.to_string()),
+            rows: 1,
+            cols: panels.len().max(1),
+            panel_size: panel_size(),
+            panels,
+        }
     }
 
     /// Panels in a grid of `cols` columns, the default size each, under `title`.
     pub fn grid(title: &str, cols: usize, panels: Vec<Panel>) -> Self {
         let cols = cols.clamp(1, panels.len().max(1));
         let rows = panels.len().div_ceil(cols).max(1);
-        Self { title: Some(title.to_string()), rows, cols, panel_size: panel_size(), panels }
+        Self {
+            title: Some(title.to_string()),
+            rows,
+            cols,
+            panel_size: panel_size(),
+            panels,
+        }
     }
 
     /// Total size, px.
     pub fn size(&self) -> (u32, u32) {
-        let title = if self.title.is_some() { TITLE_HEIGHT } else { 0 };
-        (self.panel_size.0 * self.cols as u32, self.panel_size.1 * self.rows as u32 + title)
+        let title = if self.title.is_some() {
+            TITLE_HEIGHT
+        } else {
+            0
+        };
+        (
+            self.panel_size.0 * self.cols as u32,
+            self.panel_size.1 * self.rows as u32 + title,
+        )
     }
 
     /// Writes `dir/name.png` and `dir/name.svg` (creating `dir`).
@@ -209,13 +242,29 @@ impl Figure {
         let svg = dir.join(format!("{name}.svg"));
         {
             let root = raster::PngBackend::new(&png, size).into_drawing_area();
-            self.draw_on(&root).map_err(|message| Error::Plot { path: png.clone(), writing: false, message })?;
-            root.present().map_err(|e| Error::Plot { path: png.clone(), writing: true, message: e.to_string() })?;
+            self.draw_on(&root).map_err(|message| Error::Plot {
+                path: png.clone(),
+                writing: false,
+                message,
+            })?;
+            root.present().map_err(|e| Error::Plot {
+                path: png.clone(),
+                writing: true,
+                message: e.to_string(),
+            })?;
         }
         {
             let root = SVGBackend::new(&svg, size).into_drawing_area();
-            self.draw_on(&root).map_err(|message| Error::Plot { path: svg.clone(), writing: false, message })?;
-            root.present().map_err(|e| Error::Plot { path: svg.clone(), writing: true, message: e.to_string() })?;
+            self.draw_on(&root).map_err(|message| Error::Plot {
+                path: svg.clone(),
+                writing: false,
+                message,
+            })?;
+            root.present().map_err(|e| Error::Plot {
+                path: svg.clone(),
+                writing: true,
+                message: e.to_string(),
+            })?;
         }
         Ok(Written { png, svg, size })
     }
@@ -230,7 +279,8 @@ impl Figure {
                     plotters::style::text_anchor::VPos::Center,
                 ));
                 let (w, _) = top.dim_in_pixel();
-                top.draw_text(t, &style, ((w / 2) as i32, (TITLE_HEIGHT / 2) as i32)).map_err(err)?;
+                top.draw_text(t, &style, ((w / 2) as i32, (TITLE_HEIGHT / 2) as i32))
+                    .map_err(err)?;
                 rest
             }
             None => root.clone(),

@@ -15,12 +15,14 @@
 //! Figures go to `DIR/plots/` (or another folder), each as PNG and SVG, with `index.md` listing
 //! them.
 
-use crate::error::{Error, Result};
-use super::heatmap::{edges_from_centers, evenly_spaced, log_evenly_spaced, ColorMap, HeatMap, Scale};
+use super::heatmap::{
+    edges_from_centers, evenly_spaced, log_evenly_spaced, ColorMap, HeatMap, Scale,
+};
 use super::histogram::Histogram;
 use super::line::{Legend, LineChart, Series};
 use super::trajectory::{col, read_trajectory, series};
 use super::{color, labels, Figure, Panel, Written};
+use crate::error::{Error, Result};
 use crate::metrics::Metrics;
 use crate::sweep::keys;
 use std::collections::BTreeMap;
@@ -42,7 +44,12 @@ pub struct PlotOptions {
 impl PlotOptions {
     /// Defaults: `DIR/plots`, `max_e_over_rho`, 24 trajectories.
     pub fn new(dir: &Path) -> Self {
-        Self { dir: dir.to_path_buf(), out: None, metric: "max_e_over_rho".into(), max_trajectories: 24 }
+        Self {
+            dir: dir.to_path_buf(),
+            out: None,
+            metric: "max_e_over_rho".into(),
+            max_trajectories: 24,
+        }
     }
 }
 
@@ -63,8 +70,16 @@ struct Table {
 
 impl Table {
     fn read(path: &Path) -> Result<Self> {
-        let mut rdr = csv::Reader::from_path(path).map_err(|source| Error::CsvOpen { path: path.into(), source })?;
-        let header = rdr.headers().map_err(Error::csv(path))?.iter().map(String::from).collect();
+        let mut rdr = csv::Reader::from_path(path).map_err(|source| Error::CsvOpen {
+            path: path.into(),
+            source,
+        })?;
+        let header = rdr
+            .headers()
+            .map_err(Error::csv(path))?
+            .iter()
+            .map(String::from)
+            .collect();
         let rows = rdr
             .records()
             .map(|r| r.map(|r| r.iter().map(String::from).collect()))
@@ -85,8 +100,14 @@ impl Table {
     }
     /// Inside the envelope throughout and not diverged.
     fn inside(&self, row: usize) -> bool {
-        let fv = self.col("first_violation_s").map(|c| self.rows[row][c].trim().is_empty()).unwrap_or(false);
-        let dv = self.col("diverged").map(|c| self.rows[row][c].trim() != "1").unwrap_or(false);
+        let fv = self
+            .col("first_violation_s")
+            .map(|c| self.rows[row][c].trim().is_empty())
+            .unwrap_or(false);
+        let dv = self
+            .col("diverged")
+            .map(|c| self.rows[row][c].trim() != "1")
+            .unwrap_or(false);
         fv && dv
     }
 }
@@ -122,19 +143,37 @@ fn classify(values: &[f64]) -> Option<Variation> {
 pub fn plot_results(o: &PlotOptions) -> Result<PlotReport> {
     let table = Table::read(&o.dir.join("metrics.csv"))?;
     if !Metrics::HEADER.contains(&o.metric.as_str()) {
-        return Err(Error::Invalid(format!("unknown metric `{}`: expected one of {}", o.metric, Metrics::HEADER.join(", "))));
+        return Err(Error::Invalid(format!(
+            "unknown metric `{}`: expected one of {}",
+            o.metric,
+            Metrics::HEADER.join(", ")
+        )));
     }
     if table.col("instance").is_none() && o.dir.join("trajectory.csv").exists() {
         return plot_simulate_folder(o, &table);
     }
     if table.col(&o.metric).is_none() || table.col("instance").is_none() {
-        return Err(Error::Content { path: o.dir.join("metrics.csv"), line: None, message: format!("not a sweep's metrics.csv (no `instance` or `{}` column)", o.metric) });
+        return Err(Error::Content {
+            path: o.dir.join("metrics.csv"),
+            line: None,
+            message: format!(
+                "not a sweep's metrics.csv (no `instance` or `{}` column)",
+                o.metric
+            ),
+        });
     }
     let out = o.out.clone().unwrap_or_else(|| o.dir.join("plots"));
     std::fs::create_dir_all(&out).map_err(Error::io("create", &out))?;
-    let mut report = PlotReport { out: out.clone(), figures: Vec::new(), notes: Vec::new() };
+    let mut report = PlotReport {
+        out: out.clone(),
+        figures: Vec::new(),
+        notes: Vec::new(),
+    };
     let n = table.rows.len();
-    report.notes.push(format!("{n} instances in {}", o.dir.join("metrics.csv").display()));
+    report.notes.push(format!(
+        "{n} instances in {}",
+        o.dir.join("metrics.csv").display()
+    ));
 
     // Which numeric parameters vary, and how.
     let mut axes: Vec<(&str, Vec<f64>)> = Vec::new();
@@ -167,7 +206,14 @@ pub fn plot_results(o: &PlotOptions) -> Result<PlotReport> {
         .flat_map(|i| (i + 1..axes.len()).map(move |j| (i, j)))
         .find(|&(i, j)| {
             let (ci, cj) = (table.col(axes[i].0).unwrap(), table.col(axes[j].0).unwrap());
-            let mut pairs: Vec<(u64, u64)> = (0..n).map(|r| (table.num(r, ci).unwrap().to_bits(), table.num(r, cj).unwrap().to_bits())).collect();
+            let mut pairs: Vec<(u64, u64)> = (0..n)
+                .map(|r| {
+                    (
+                        table.num(r, ci).unwrap().to_bits(),
+                        table.num(r, cj).unwrap().to_bits(),
+                    )
+                })
+                .collect();
             pairs.sort();
             pairs.dedup();
             pairs.len() == axes[i].1.len() * axes[j].1.len()
@@ -176,23 +222,49 @@ pub fn plot_results(o: &PlotOptions) -> Result<PlotReport> {
         Some((i, j)) => {
             for law in &laws {
                 let fig = heat_map(&table, &axes[i], &axes[j], &o.metric, law, laws.len() > 1)?;
-                let name = if laws.len() > 1 { format!("heatmap-{}-{law}", o.metric) } else { format!("heatmap-{}", o.metric) };
+                let name = if laws.len() > 1 {
+                    format!("heatmap-{}-{law}", o.metric)
+                } else {
+                    format!("heatmap-{}", o.metric)
+                };
                 report.figures.push(fig.save(&out, &name)?);
             }
-            report.notes.push(format!("grid: {} x {} ({} x {} values): heat map of {}", axes[i].0, axes[j].0, axes[i].1.len(), axes[j].1.len(), o.metric));
+            report.notes.push(format!(
+                "grid: {} x {} ({} x {} values): heat map of {}",
+                axes[i].0,
+                axes[j].0,
+                axes[i].1.len(),
+                axes[j].1.len(),
+                o.metric
+            ));
         }
         None => report.notes.push(format!(
             "no heat map: no two parameters vary on a full grid (grid-like: {})",
-            if axes.is_empty() { "none".to_string() } else { axes.iter().map(|a| a.0).collect::<Vec<_>>().join(", ") }
+            if axes.is_empty() {
+                "none".to_string()
+            } else {
+                axes.iter().map(|a| a.0).collect::<Vec<_>>().join(", ")
+            }
         )),
     }
 
     // Histograms over random draws, and each main metric against each drawn parameter.
     if !random.is_empty() {
-        report.figures.push(histograms(&table, &random)?.save(&out, "histograms")?);
-        report.notes.push(format!("random draws in {}: histograms of the main metrics", random.join(", ")));
-        report.figures.push(scatter(&table, &random).save(&out, "scatter")?);
-        report.notes.push(format!("scatter: {} against {}", SCATTER_METRICS.join(", "), random.join(", ")));
+        report
+            .figures
+            .push(histograms(&table, &random)?.save(&out, "histograms")?);
+        report.notes.push(format!(
+            "random draws in {}: histograms of the main metrics",
+            random.join(", ")
+        ));
+        report
+            .figures
+            .push(scatter(&table, &random).save(&out, "scatter")?);
+        report.notes.push(format!(
+            "scatter: {} against {}",
+            SCATTER_METRICS.join(", "),
+            random.join(", ")
+        ));
     }
 
     // Trajectories.
@@ -201,7 +273,11 @@ pub fn plot_results(o: &PlotOptions) -> Result<PlotReport> {
             rd.flatten()
                 .filter_map(|e| {
                     let name = e.file_name().into_string().ok()?;
-                    let id = name.strip_prefix("instance-")?.strip_suffix(".csv")?.parse().ok()?;
+                    let id = name
+                        .strip_prefix("instance-")?
+                        .strip_suffix(".csv")?
+                        .parse()
+                        .ok()?;
                     Some((id, e.path()))
                 })
                 .collect()
@@ -211,12 +287,20 @@ pub fn plot_results(o: &PlotOptions) -> Result<PlotReport> {
     let total = trajs.len();
     for (id, path) in trajs.iter().take(o.max_trajectories) {
         let traj = read_trajectory(path)?;
-        let row = table.col("instance").and_then(|c| table.rows.iter().position(|r| r[c] == id.to_string()));
+        let row = table
+            .col("instance")
+            .and_then(|c| table.rows.iter().position(|r| r[c] == id.to_string()));
         let fig = trajectory_figure(&table, row, *id, &traj, &axes, &random);
-        report.figures.push(fig.save(&out, &format!("trajectory-instance-{id}"))?);
+        report
+            .figures
+            .push(fig.save(&out, &format!("trajectory-instance-{id}"))?);
     }
     if total > 0 {
-        report.notes.push(format!("trajectories: {} of {} drawn", total.min(o.max_trajectories), total));
+        report.notes.push(format!(
+            "trajectories: {} of {} drawn",
+            total.min(o.max_trajectories),
+            total
+        ));
     }
     write_index(&out, &report)?;
     Ok(report)
@@ -227,15 +311,40 @@ pub fn plot_results(o: &PlotOptions) -> Result<PlotReport> {
 fn plot_simulate_folder(o: &PlotOptions, table: &Table) -> Result<PlotReport> {
     let out = o.out.clone().unwrap_or_else(|| o.dir.join("plots"));
     std::fs::create_dir_all(&out).map_err(Error::io("create", &out))?;
-    let mut report = PlotReport { out: out.clone(), figures: Vec::new(), notes: vec![format!("one run (a simulate folder): {}", o.dir.display())] };
+    let mut report = PlotReport {
+        out: out.clone(),
+        figures: Vec::new(),
+        notes: vec![format!("one run (a simulate folder): {}", o.dir.display())],
+    };
     let traj = read_trajectory(&o.dir.join("trajectory.csv"))?;
     // The parameters that define the run: the law's gains and the envelope (those present).
-    let shown: Vec<&str> = ["law.k1", "law.k2", "law.k3", "law.k4", "law.kp", "law.kd", "law.ki", "envelope.rho_inf", "envelope.beta"]
-        .into_iter()
-        .filter(|k| table.col(k).and_then(|c| table.num(0, c)).is_some())
-        .collect();
-    let id = table.col("from_instance").and_then(|c| table.num(0, c)).map(|v| v as usize).unwrap_or(0);
-    let fig = trajectory_figure(table, (!table.rows.is_empty()).then_some(0), id, &traj, &[], &shown);
+    let shown: Vec<&str> = [
+        "law.k1",
+        "law.k2",
+        "law.k3",
+        "law.k4",
+        "law.kp",
+        "law.kd",
+        "law.ki",
+        "envelope.rho_inf",
+        "envelope.beta",
+    ]
+    .into_iter()
+    .filter(|k| table.col(k).and_then(|c| table.num(0, c)).is_some())
+    .collect();
+    let id = table
+        .col("from_instance")
+        .and_then(|c| table.num(0, c))
+        .map(|v| v as usize)
+        .unwrap_or(0);
+    let fig = trajectory_figure(
+        table,
+        (!table.rows.is_empty()).then_some(0),
+        id,
+        &traj,
+        &[],
+        &shown,
+    );
     report.figures.push(fig.save(&out, "trajectory")?);
     write_index(&out, &report)?;
     Ok(report)
@@ -246,12 +355,27 @@ fn sweep_axes_order(dir: &Path) -> Vec<String> {
     std::fs::read_to_string(dir.join("sweep.toml"))
         .ok()
         .and_then(|t| t.parse::<toml::Table>().ok())
-        .and_then(|t| t.get("axes").and_then(|a| a.as_table()).map(|a| a.keys().cloned().collect()))
+        .and_then(|t| {
+            t.get("axes")
+                .and_then(|a| a.as_table())
+                .map(|a| a.keys().cloned().collect())
+        })
         .unwrap_or_default()
 }
 
-fn heat_map(table: &Table, a: &(&str, Vec<f64>), b: &(&str, Vec<f64>), metric: &str, law: &str, per_law: bool) -> Result<Figure> {
-    let (ca, cb, cm) = (table.col(a.0).unwrap(), table.col(b.0).unwrap(), table.col(metric).unwrap());
+fn heat_map(
+    table: &Table,
+    a: &(&str, Vec<f64>),
+    b: &(&str, Vec<f64>),
+    metric: &str,
+    law: &str,
+    per_law: bool,
+) -> Result<Figure> {
+    let (ca, cb, cm) = (
+        table.col(a.0).unwrap(),
+        table.col(b.0).unwrap(),
+        table.col(metric).unwrap(),
+    );
     let c_law = table.col("law");
     let (nx, ny) = (a.1.len(), b.1.len());
     let mut z = vec![vec![None::<f64>; nx]; ny];
@@ -261,8 +385,14 @@ fn heat_map(table: &Table, a: &(&str, Vec<f64>), b: &(&str, Vec<f64>), metric: &
         if per_law && c_law.map(|c| table.rows[r][c] != law).unwrap_or(false) {
             continue;
         }
-        let ix = a.1.iter().position(|&v| v == table.num(r, ca).unwrap()).unwrap();
-        let iy = b.1.iter().position(|&v| v == table.num(r, cb).unwrap()).unwrap();
+        let ix =
+            a.1.iter()
+                .position(|&v| v == table.num(r, ca).unwrap())
+                .unwrap();
+        let iy =
+            b.1.iter()
+                .position(|&v| v == table.num(r, cb).unwrap())
+                .unwrap();
         count[iy][ix] += 1;
         if let Some(v) = table.num(r, cm) {
             z[iy][ix] = Some(z[iy][ix].map_or(v, |old: f64| old.max(v)));
@@ -275,14 +405,37 @@ fn heat_map(table: &Table, a: &(&str, Vec<f64>), b: &(&str, Vec<f64>), metric: &
         }
     }
     let per_cell = count.iter().flatten().copied().max().unwrap_or(0);
-    let vals: Vec<f64> = z.iter().flatten().flatten().copied().filter(|v| v.is_finite()).collect();
+    let vals: Vec<f64> = z
+        .iter()
+        .flatten()
+        .flatten()
+        .copied()
+        .filter(|v| v.is_finite())
+        .collect();
     let positive = !vals.is_empty() && vals.iter().all(|&v| v > 0.0);
-    let (lo, hi) = vals.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &v| (l.min(v), h.max(v)));
-    let z_scale = if positive && hi / lo > 20.0 { Scale::Log } else { Scale::Linear };
+    let (lo, hi) = vals
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &v| {
+            (l.min(v), h.max(v))
+        });
+    let z_scale = if positive && hi / lo > 20.0 {
+        Scale::Log
+    } else {
+        Scale::Linear
+    };
     let (xs, ys) = (Scale::detect(&a.1), Scale::detect(&b.1));
     let feasible = inside.iter().flatten().filter(|&&x| x).count();
-    let law_txt = if law.is_empty() { String::new() } else { format!(", law {law}") };
-    let title = format!("{} over {} × {}{law_txt}", labels::metric_title(metric), labels::symbol(a.0), labels::symbol(b.0));
+    let law_txt = if law.is_empty() {
+        String::new()
+    } else {
+        format!(", law {law}")
+    };
+    let title = format!(
+        "{} over {} × {}{law_txt}",
+        labels::metric_title(metric),
+        labels::symbol(a.0),
+        labels::symbol(b.0)
+    );
     let map = HeatMap {
         title,
         x_label: labels::parameter(a.0),
@@ -312,11 +465,24 @@ fn heat_map(table: &Table, a: &(&str, Vec<f64>), b: &(&str, Vec<f64>), metric: &
 }
 
 /// Metrics histogrammed over random draws.
-const HISTOGRAM_METRICS: [&str; 6] = ["max_e_over_rho", "settling_time_s", "tip_residual_m", "tau_max_nm", "f_max_n", "e_final_rad"];
+const HISTOGRAM_METRICS: [&str; 6] = [
+    "max_e_over_rho",
+    "settling_time_s",
+    "tip_residual_m",
+    "tau_max_nm",
+    "f_max_n",
+    "e_final_rad",
+];
 
 fn histograms(table: &Table, random: &[&str]) -> Result<Figure> {
     let c_div = table.col("diverged");
-    let ok: Vec<usize> = (0..table.rows.len()).filter(|&r| c_div.map(|c| table.rows[r][c].trim() != "1").unwrap_or(true)).collect();
+    let ok: Vec<usize> = (0..table.rows.len())
+        .filter(|&r| {
+            c_div
+                .map(|c| table.rows[r][c].trim() != "1")
+                .unwrap_or(true)
+        })
+        .collect();
     let diverged = table.rows.len() - ok.len();
     let inside = ok.iter().filter(|&&r| table.inside(r)).count();
     let mut panels = Vec::new();
@@ -332,9 +498,17 @@ fn histograms(table: &Table, random: &[&str]) -> Result<Figure> {
     let title = format!(
         "Metrics over {} instances (random: {}); inside the envelope: {inside} ({:.1} %){}",
         table.rows.len(),
-        random.iter().map(|k| labels::symbol(k)).collect::<Vec<_>>().join(", "),
+        random
+            .iter()
+            .map(|k| labels::symbol(k))
+            .collect::<Vec<_>>()
+            .join(", "),
         100.0 * inside as f64 / table.rows.len().max(1) as f64,
-        if diverged > 0 { format!("; {diverged} diverged, not shown") } else { String::new() }
+        if diverged > 0 {
+            format!("; {diverged} diverged, not shown")
+        } else {
+            String::new()
+        }
     );
     Ok(Figure::grid(&title, 3, panels))
 }
@@ -347,7 +521,13 @@ const SCATTER_METRICS: [&str; 3] = ["max_e_over_rho", "settling_time_s", "tau_ma
 fn scatter(table: &Table, random: &[&str]) -> Figure {
     use super::line::{LineChart, Series};
     let c_div = table.col("diverged");
-    let ok: Vec<usize> = (0..table.rows.len()).filter(|&r| c_div.map(|c| table.rows[r][c].trim() != "1").unwrap_or(true)).collect();
+    let ok: Vec<usize> = (0..table.rows.len())
+        .filter(|&r| {
+            c_div
+                .map(|c| table.rows[r][c].trim() != "1")
+                .unwrap_or(true)
+        })
+        .collect();
     let shown: Vec<&str> = random.iter().take(4).copied().collect();
     let mut panels = Vec::new();
     for m in SCATTER_METRICS {
@@ -355,25 +535,48 @@ fn scatter(table: &Table, random: &[&str]) -> Figure {
         for &p in &shown {
             let cp = table.col(p).expect("a random parameter is a column");
             let pts = |inside: bool| -> Vec<(f64, f64)> {
-                ok.iter().filter(|&&r| table.inside(r) == inside).filter_map(|&r| Some((table.num(r, cp)?, table.num(r, cm)?))).collect()
+                ok.iter()
+                    .filter(|&&r| table.inside(r) == inside)
+                    .filter_map(|&r| Some((table.num(r, cp)?, table.num(r, cm)?)))
+                    .collect()
             };
-            let mut chart = LineChart::new(&format!("{} vs {}", labels::metric_title(m), labels::symbol(p)), &labels::parameter(p), &labels::metric(m))
-                .with_series(Series::dots("inside the envelope", pts(true), color::BLUE))
-                .with_series(Series::dots("leaves it", pts(false), color::RED));
+            let mut chart = LineChart::new(
+                &format!("{} vs {}", labels::metric_title(m), labels::symbol(p)),
+                &labels::parameter(p),
+                &labels::metric(m),
+            )
+            .with_series(Series::dots("inside the envelope", pts(true), color::BLUE))
+            .with_series(Series::dots("leaves it", pts(false), color::RED));
             if m == "max_e_over_rho" {
                 let (xr, _) = chart.ranges();
-                chart = chart.with_series(Series::dashed("|e| = ρ", vec![(xr.0, 1.0), (xr.1, 1.0)], color::BLACK));
+                chart = chart.with_series(Series::dashed(
+                    "|e| = ρ",
+                    vec![(xr.0, 1.0), (xr.1, 1.0)],
+                    color::BLACK,
+                ));
             }
             panels.push(Panel::Line(chart));
         }
     }
-    let title = format!("Metrics against the drawn parameters ({} instances{})", ok.len(), if random.len() > shown.len() { format!("; first {} of {} parameters", shown.len(), random.len()) } else { String::new() });
+    let title = format!(
+        "Metrics against the drawn parameters ({} instances{})",
+        ok.len(),
+        if random.len() > shown.len() {
+            format!("; first {} of {} parameters", shown.len(), random.len())
+        } else {
+            String::new()
+        }
+    );
     Figure::grid(&title, shown.len().max(1), panels)
 }
 
 /// `key = value unit` for a figure title (the unit from the parameter table).
 fn with_unit(key: &str, v: f64) -> String {
-    let unit = crate::sweep::keys::UNITS.iter().find(|(k, _)| *k == key).map(|(_, u)| *u).unwrap_or("");
+    let unit = crate::sweep::keys::UNITS
+        .iter()
+        .find(|(k, _)| *k == key)
+        .map(|(_, u)| *u)
+        .unwrap_or("");
     if unit.is_empty() || unit == "1" {
         format!("{} = {}", labels::symbol(key), super::fmt_tick(v))
     } else {
@@ -381,7 +584,14 @@ fn with_unit(key: &str, v: f64) -> String {
     }
 }
 
-fn trajectory_figure(table: &Table, row: Option<usize>, id: usize, traj: &[[f64; 8]], axes: &[(&str, Vec<f64>)], random: &[&str]) -> Figure {
+fn trajectory_figure(
+    table: &Table,
+    row: Option<usize>,
+    id: usize,
+    traj: &[[f64; 8]],
+    axes: &[(&str, Vec<f64>)],
+    random: &[&str],
+) -> Figure {
     let mut desc = vec![format!("instance {id}")];
     let mut theta_d = None;
     let mut verdict = String::new();
@@ -390,15 +600,30 @@ fn trajectory_figure(table: &Table, row: Option<usize>, id: usize, traj: &[[f64;
             desc.push(format!("law {}", table.rows[r][c]));
         }
         // The law's gains always, then what varies in the sweep; each with its unit.
-        let gains = ["law.k1", "law.k2", "law.k3", "law.k4", "law.kp", "law.kd", "law.ki"];
+        let gains = [
+            "law.k1", "law.k2", "law.k3", "law.k4", "law.kp", "law.kd", "law.ki",
+        ];
         let mut keys: Vec<&str> = gains.to_vec();
-        keys.extend(axes.iter().map(|a| a.0).chain(random.iter().copied()).filter(|k| !gains.contains(k) && *k != "case" && *k != "und"));
-        let values: Vec<(&str, f64)> = keys.into_iter().filter_map(|k| Some((k, table.col(k).and_then(|c| table.num(r, c))?))).collect();
+        keys.extend(
+            axes.iter()
+                .map(|a| a.0)
+                .chain(random.iter().copied())
+                .filter(|k| !gains.contains(k) && *k != "case" && *k != "und"),
+        );
+        let values: Vec<(&str, f64)> = keys
+            .into_iter()
+            .filter_map(|k| Some((k, table.col(k).and_then(|c| table.num(r, c))?)))
+            .collect();
         // With units while the title fits the figure (about 9 px a character), else without.
         let width_chars = (super::panel_size().0 as usize * 2) / 10;
         let with: Vec<String> = values.iter().map(|&(k, v)| with_unit(k, v)).collect();
-        let without: Vec<String> = values.iter().map(|&(k, v)| format!("{} = {}", labels::symbol(k), super::fmt_tick(v))).collect();
-        let fits = |parts: &[String]| desc.iter().chain(parts).map(|p| p.len() + 2).sum::<usize>() <= width_chars;
+        let without: Vec<String> = values
+            .iter()
+            .map(|&(k, v)| format!("{} = {}", labels::symbol(k), super::fmt_tick(v)))
+            .collect();
+        let fits = |parts: &[String]| {
+            desc.iter().chain(parts).map(|p| p.len() + 2).sum::<usize>() <= width_chars
+        };
         let mut parts = if fits(&with) { with } else { without };
         while !fits(&parts) && parts.len() > 1 {
             parts.pop();
@@ -406,22 +631,51 @@ fn trajectory_figure(table: &Table, row: Option<usize>, id: usize, traj: &[[f64;
         desc.extend(parts);
         theta_d = table.col("envelope.theta_d").and_then(|c| table.num(r, c));
         if let Some(m) = table.col("max_e_over_rho").and_then(|c| table.num(r, c)) {
-            verdict = format!(": {} (max |e|/ρ = {})", if table.inside(r) { "inside" } else { "leaves it" }, super::fmt_tick(m));
+            verdict = format!(
+                ": {} (max |e|/ρ = {})",
+                if table.inside(r) {
+                    "inside"
+                } else {
+                    "leaves it"
+                },
+                super::fmt_tick(m)
+            );
         }
     }
     let t_end = traj.last().map(|r| r[col::T]).unwrap_or(1.0);
-    let mut theta = LineChart::new("attitude θ(t)", labels::TIME, labels::THETA).with_legend(Legend::LowerRight);
+    let mut theta = LineChart::new("attitude θ(t)", labels::TIME, labels::THETA)
+        .with_legend(Legend::LowerRight);
     if let Some(td) = theta_d {
-        theta = theta.with_series(Series::dashed("θ_d", vec![(0.0, td), (t_end, td)], color::BLACK));
+        theta = theta.with_series(Series::dashed(
+            "θ_d",
+            vec![(0.0, td), (t_end, td)],
+            color::BLACK,
+        ));
     }
     theta = theta.with_series(Series::line("θ(t)", series(traj, col::THETA), color::BLUE));
     let rho = series(traj, col::RHO);
-    let error = LineChart::new(&format!("tracking error e(t) in its envelope{verdict}"), labels::TIME, labels::ERROR)
-        .with_envelope(&rho)
-        .with_series(Series::line("e(t)", series(traj, col::E), color::BLUE));
-    let tip = LineChart::new("tip deflection w(l, t)", labels::TIME, labels::TIP).with_series(Series::line("w(l, t)", series(traj, col::W_TIP), color::GREEN));
-    let torque = LineChart::new("hub torque τ(t)", labels::TIME, labels::TORQUE).with_series(Series::line("τ(t)", series(traj, col::TAU), color::PURPLE));
-    Figure::grid(&desc.join(", "), 2, vec![Panel::Line(theta), Panel::Line(error), Panel::Line(tip), Panel::Line(torque)])
+    let error = LineChart::new(
+        &format!("tracking error e(t) in its envelope{verdict}"),
+        labels::TIME,
+        labels::ERROR,
+    )
+    .with_envelope(&rho)
+    .with_series(Series::line("e(t)", series(traj, col::E), color::BLUE));
+    let tip = LineChart::new("tip deflection w(l, t)", labels::TIME, labels::TIP).with_series(
+        Series::line("w(l, t)", series(traj, col::W_TIP), color::GREEN),
+    );
+    let torque = LineChart::new("hub torque τ(t)", labels::TIME, labels::TORQUE)
+        .with_series(Series::line("τ(t)", series(traj, col::TAU), color::PURPLE));
+    Figure::grid(
+        &desc.join(", "),
+        2,
+        vec![
+            Panel::Line(theta),
+            Panel::Line(error),
+            Panel::Line(tip),
+            Panel::Line(torque),
+        ],
+    )
 }
 
 fn write_index(out: &Path, report: &PlotReport) -> Result<()> {
@@ -432,7 +686,12 @@ fn write_index(out: &Path, report: &PlotReport) -> Result<()> {
     s.push('\n');
     let mut groups: BTreeMap<String, Vec<&Written>> = BTreeMap::new();
     for w in &report.figures {
-        let name = w.png.file_stem().and_then(|s| s.to_str()).unwrap_or("").to_string();
+        let name = w
+            .png
+            .file_stem()
+            .and_then(|s| s.to_str())
+            .unwrap_or("")
+            .to_string();
         let group = name.split('-').next().unwrap_or("").to_string();
         groups.entry(group).or_default().push(w);
     }
@@ -440,7 +699,8 @@ fn write_index(out: &Path, report: &PlotReport) -> Result<()> {
         let file = w.png.file_name().and_then(|s| s.to_str()).unwrap_or("");
         s.push_str(&format!("![{file}]({file})\n\n"));
     }
-    crate::output::write_atomic(&out.join("index.md"), s.as_bytes()).map_err(Error::io("write", out.join("index.md")))
+    crate::output::write_atomic(&out.join("index.md"), s.as_bytes())
+        .map_err(Error::io("write", out.join("index.md")))
 }
 
 #[cfg(test)]
@@ -450,9 +710,18 @@ mod tests {
     #[test]
     fn variations() {
         assert_eq!(classify(&[1.0, 1.0]), None);
-        assert_eq!(classify(&[1.0, 2.0, 1.0, 2.0]), Some(Variation::Axis(vec![1.0, 2.0])));
-        assert_eq!(classify(&[5.0, 10.0, 15.0]), Some(Variation::Axis(vec![5.0, 10.0, 15.0])));
-        assert_eq!(classify(&[0.01, 0.1, 1.0]), Some(Variation::Axis(vec![0.01, 0.1, 1.0])));
+        assert_eq!(
+            classify(&[1.0, 2.0, 1.0, 2.0]),
+            Some(Variation::Axis(vec![1.0, 2.0]))
+        );
+        assert_eq!(
+            classify(&[5.0, 10.0, 15.0]),
+            Some(Variation::Axis(vec![5.0, 10.0, 15.0]))
+        );
+        assert_eq!(
+            classify(&[0.01, 0.1, 1.0]),
+            Some(Variation::Axis(vec![0.01, 0.1, 1.0]))
+        );
         assert_eq!(classify(&[4.7, 5.2, 4.9, 5.6]), Some(Variation::Random));
     }
 }

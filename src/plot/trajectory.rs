@@ -18,23 +18,43 @@ pub fn series(traj: &[[f64; 8]], c: usize) -> Vec<(f64, f64)> {
 
 /// The rows up to the last one actually written (the kernels leave rows past a divergence zero).
 pub fn valid(traj: &[[f64; 8]]) -> &[[f64; 8]] {
-    let end = traj.iter().rposition(|r| r[col::T] > 0.0 || r[col::RHO] > 0.0).map(|k| k + 1).unwrap_or(0);
+    let end = traj
+        .iter()
+        .rposition(|r| r[col::T] > 0.0 || r[col::RHO] > 0.0)
+        .map(|k| k + 1)
+        .unwrap_or(0);
     &traj[..end]
 }
 
 /// Reads a trajectory CSV (header [`TRAJ_COLUMNS`]).
 pub fn read_trajectory(path: &Path) -> Result<Trajectory> {
-    let mut rdr = csv::Reader::from_path(path).map_err(|source| Error::CsvOpen { path: path.into(), source })?;
-    let head: Vec<String> = rdr.headers().map_err(Error::csv(path))?.iter().map(String::from).collect();
+    let mut rdr = csv::Reader::from_path(path).map_err(|source| Error::CsvOpen {
+        path: path.into(),
+        source,
+    })?;
+    let head: Vec<String> = rdr
+        .headers()
+        .map_err(Error::csv(path))?
+        .iter()
+        .map(String::from)
+        .collect();
     if head != TRAJ_COLUMNS {
-        return Err(Error::Content { path: path.into(), line: None, message: format!("header {:?}, expected {:?}", head, TRAJ_COLUMNS) });
+        return Err(Error::Content {
+            path: path.into(),
+            line: None,
+            message: format!("header {:?}, expected {:?}", head, TRAJ_COLUMNS),
+        });
     }
     let mut out = Vec::new();
     for (k, rec) in rdr.records().enumerate() {
         let rec = rec.map_err(Error::csv(path))?;
         let mut row = [0.0; 8];
         for (i, v) in rec.iter().enumerate().take(8) {
-            row[i] = v.trim().parse().map_err(|_| Error::Content { path: path.into(), line: Some(k + 2), message: format!("`{v}` is not a number") })?;
+            row[i] = v.trim().parse().map_err(|_| Error::Content {
+                path: path.into(),
+                line: Some(k + 2),
+                message: format!("`{v}` is not a number"),
+            })?;
         }
         out.push(row);
     }
@@ -43,7 +63,11 @@ pub fn read_trajectory(path: &Path) -> Result<Trajectory> {
 
 /// Largest `|row[c]|` over rows with `t >= t0`; `None` when there are none.
 pub fn max_abs_after(traj: &[[f64; 8]], c: usize, t0: f64) -> Option<f64> {
-    valid(traj).iter().filter(|r| r[col::T] >= t0 - 1e-9).map(|r| r[c].abs()).reduce(f64::max)
+    valid(traj)
+        .iter()
+        .filter(|r| r[col::T] >= t0 - 1e-9)
+        .map(|r| r[c].abs())
+        .reduce(f64::max)
 }
 
 #[cfg(test)]
@@ -52,7 +76,16 @@ mod tests {
 
     #[test]
     fn column_indices_match_the_layout() {
-        for (i, name) in [(col::T, "t"), (col::THETA, "theta"), (col::OMEGA, "omega"), (col::E, "e"), (col::RHO, "rho"), (col::W_TIP, "w_tip"), (col::TAU, "tau"), (col::F, "f")] {
+        for (i, name) in [
+            (col::T, "t"),
+            (col::THETA, "theta"),
+            (col::OMEGA, "omega"),
+            (col::E, "e"),
+            (col::RHO, "rho"),
+            (col::W_TIP, "w_tip"),
+            (col::TAU, "tau"),
+            (col::F, "f"),
+        ] {
             assert_eq!(TRAJ_COLUMNS[i], name);
         }
     }

@@ -9,10 +9,10 @@
 use super::layout::{p, s, u};
 use super::mirror::param_row;
 use super::prepare::KernelBatch;
+use super::KernelScheme;
 use crate::kernels::step::{run_steps, InstanceState};
 use crate::metrics::{slot, Metrics};
 use crate::params::Plant;
-use super::KernelScheme;
 
 /// `w(x_j, t_k)` on the scheme's grid.
 #[derive(Debug, Clone)]
@@ -52,7 +52,9 @@ fn capture_modal(batch: &KernelBatch, k: usize, plant: &Plant, every: u32) -> Fi
     let uw = setup.uparam_count();
     let ur = &batch.uparams[k * uw..(k + 1) * uw];
     let mut st = InstanceState::<f64>::initial(&setup, batch.theta_d[k]);
-    let x: Vec<f64> = (0..=MODAL_FIELD_INTERVALS).map(|j| j as f64 * plant.l / MODAL_FIELD_INTERVALS as f64).collect();
+    let x: Vec<f64> = (0..=MODAL_FIELD_INTERVALS)
+        .map(|j| j as f64 * plant.l / MODAL_FIELD_INTERVALS as f64)
+        .collect();
     let shapes = deflection_shapes(plant, setup.slots - 1, &x);
     let (mut t, mut w) = (Vec::new(), Vec::new());
     for n in 0..=setup.steps {
@@ -64,14 +66,28 @@ fn capture_modal(batch: &KernelBatch, k: usize, plant: &Plant, every: u32) -> Fi
             t.push(n as f64 * setup.dt);
             // Mode 0 (rigid) has no deflection; elastic mode k + 1 has shape k. The clamp is exactly
             // 0 and the tip is the kernel's own output (its tip gains), as in the trajectory.
-            let mut row: Vec<f64> = (0..x.len()).map(|j| shapes.iter().enumerate().map(|(m, sh)| sh[j] * st.state[ms::X0 + 1 + m]).sum()).collect();
+            let mut row: Vec<f64> = (0..x.len())
+                .map(|j| {
+                    shapes
+                        .iter()
+                        .enumerate()
+                        .map(|(m, sh)| sh[j] * st.state[ms::X0 + 1 + m])
+                        .sum()
+                })
+                .collect();
             row[0] = 0.0;
             let (xs, rest) = st.state[ms::X0..].split_at(setup.slots);
-            row[MODAL_FIELD_INTERVALS] = crate::kernels::modal::outputs(&pr, xs, &rest[..setup.slots], setup.slots).3;
+            row[MODAL_FIELD_INTERVALS] =
+                crate::kernels::modal::outputs(&pr, xs, &rest[..setup.slots], setup.slots).3;
             w.push(row);
         }
     }
-    Field { x, t, w, metrics: Metrics::from_slots(&st.metrics) }
+    Field {
+        x,
+        t,
+        w,
+        metrics: Metrics::from_slots(&st.metrics),
+    }
 }
 
 fn capture_fd(batch: &KernelBatch, k: usize, every: u32) -> Field {
@@ -97,7 +113,12 @@ fn capture_fd(batch: &KernelBatch, k: usize, every: u32) -> Field {
         }
         run_steps(&pr, ur, &mut st, &setup, n, n + 1, None);
     }
-    Field { x, t, w, metrics: Metrics::from_slots(&st.metrics) }
+    Field {
+        x,
+        t,
+        w,
+        metrics: Metrics::from_slots(&st.metrics),
+    }
 }
 
 impl Field {
@@ -117,6 +138,9 @@ impl Field {
 
     /// Largest |w| over the field, m.
     pub fn max_abs(&self) -> f64 {
-        self.w.iter().flatten().fold(0.0, |m: f64, v| m.max(v.abs()))
+        self.w
+            .iter()
+            .flatten()
+            .fold(0.0, |m: f64, v| m.max(v.abs()))
     }
 }

@@ -134,30 +134,64 @@ pub mod traj_col {
     pub const F: usize = 7;
 }
 
-
 /// Marks an instance whose trajectory is not captured.
 pub const NO_TRAJECTORY: u32 = u32::MAX;
 
 /// The layout as WGSL `const` declarations, prepended to the kernel source.
 pub fn wgsl_constants() -> String {
-    let mut out = String::from("// Generated from src/scheme/layout.rs and src/metrics.rs: do not edit.\n");
+    let mut out =
+        String::from("// Generated from src/scheme/layout.rs and src/metrics.rs: do not edit.\n");
     let mut c = |name: &str, v: usize| out.push_str(&format!("const {name}: u32 = {v}u;\n"));
     for (name, v) in [
-        ("P_DT", p::DT), ("P_HALF_DT", p::HALF_DT), ("P_H", p::H), ("P_INV_H2", p::INV_H2),
-        ("P_EI2_OVER_H", p::EI2_OVER_H), ("P_R_HUB", p::R_HUB), ("P_L_PLUS_R", p::L_PLUS_R),
-        ("P_INV_J0", p::INV_J0), ("P_INV_NODE_MASS", p::INV_NODE_MASS), ("P_INV_TIP_MASS", p::INV_TIP_MASS),
-        ("P_THETA_D", p::THETA_D), ("P_RHO_INF", p::RHO_INF), ("P_RHO_SPAN", p::RHO_SPAN), ("P_RHO_Q", p::RHO_Q),
-        ("P_NEG_BETA_DT", p::NEG_BETA_DT), ("P_K_P", p::K_P), ("P_K_B", p::K_B), ("P_K_RATE", p::K_RATE),
-        ("P_K_I", p::K_I), ("P_K_TIP", p::K_TIP), ("P_CLAMP_DELTA", p::CLAMP_DELTA), ("P_SINE_AMP", p::SINE_AMP),
-        ("P_SINE_CD", p::SINE_CD), ("P_SINE_SD", p::SINE_SD), ("P_SINE_W_DT", p::SINE_W_DT),
-        ("P_RANDOM_SCALE", p::RANDOM_SCALE), ("P_INV_STEPS_PER_KNOT", p::INV_STEPS_PER_KNOT),
-        ("P_DELAY_PHI", p::DELAY_PHI), ("P_DELAY_C_CUR", p::DELAY_C_CUR), ("P_HUB_IMPLICIT", p::HUB_IMPLICIT),
-        ("P_TIP_IMPLICIT", p::TIP_IMPLICIT), ("P_SETTLE_TOL", p::SETTLE_TOL), ("P_TIP_BOUND", p::TIP_BOUND),
+        ("P_DT", p::DT),
+        ("P_HALF_DT", p::HALF_DT),
+        ("P_H", p::H),
+        ("P_INV_H2", p::INV_H2),
+        ("P_EI2_OVER_H", p::EI2_OVER_H),
+        ("P_R_HUB", p::R_HUB),
+        ("P_L_PLUS_R", p::L_PLUS_R),
+        ("P_INV_J0", p::INV_J0),
+        ("P_INV_NODE_MASS", p::INV_NODE_MASS),
+        ("P_INV_TIP_MASS", p::INV_TIP_MASS),
+        ("P_THETA_D", p::THETA_D),
+        ("P_RHO_INF", p::RHO_INF),
+        ("P_RHO_SPAN", p::RHO_SPAN),
+        ("P_RHO_Q", p::RHO_Q),
+        ("P_NEG_BETA_DT", p::NEG_BETA_DT),
+        ("P_K_P", p::K_P),
+        ("P_K_B", p::K_B),
+        ("P_K_RATE", p::K_RATE),
+        ("P_K_I", p::K_I),
+        ("P_K_TIP", p::K_TIP),
+        ("P_CLAMP_DELTA", p::CLAMP_DELTA),
+        ("P_SINE_AMP", p::SINE_AMP),
+        ("P_SINE_CD", p::SINE_CD),
+        ("P_SINE_SD", p::SINE_SD),
+        ("P_SINE_W_DT", p::SINE_W_DT),
+        ("P_RANDOM_SCALE", p::RANDOM_SCALE),
+        ("P_INV_STEPS_PER_KNOT", p::INV_STEPS_PER_KNOT),
+        ("P_DELAY_PHI", p::DELAY_PHI),
+        ("P_DELAY_C_CUR", p::DELAY_C_CUR),
+        ("P_HUB_IMPLICIT", p::HUB_IMPLICIT),
+        ("P_TIP_IMPLICIT", p::TIP_IMPLICIT),
+        ("P_SETTLE_TOL", p::SETTLE_TOL),
+        ("P_TIP_BOUND", p::TIP_BOUND),
         ("P_COUNT", p::COUNT),
-        ("U_NOISE_KEY", u::NOISE_KEY), ("U_STEPS_PER_KNOT", u::STEPS_PER_KNOT), ("U_RANDOM_ON", u::RANDOM_ON),
-        ("U_DELAY_M", u::DELAY_M), ("U_DELAY_ON", u::DELAY_ON), ("U_TRAJ_SLOT", u::TRAJ_SLOT), ("U_COUNT", u::COUNT),
-        ("S_E", s::E), ("S_EDOT", s::EDOT), ("S_INTEGRAL", s::INTEGRAL), ("S_EM_PREV", s::EM_PREV),
-        ("S_RHO_P", s::RHO_P), ("S_SINE_C", s::SINE_C), ("S_SINE_S", s::SINE_S), ("S_W0", s::W0),
+        ("U_NOISE_KEY", u::NOISE_KEY),
+        ("U_STEPS_PER_KNOT", u::STEPS_PER_KNOT),
+        ("U_RANDOM_ON", u::RANDOM_ON),
+        ("U_DELAY_M", u::DELAY_M),
+        ("U_DELAY_ON", u::DELAY_ON),
+        ("U_TRAJ_SLOT", u::TRAJ_SLOT),
+        ("U_COUNT", u::COUNT),
+        ("S_E", s::E),
+        ("S_EDOT", s::EDOT),
+        ("S_INTEGRAL", s::INTEGRAL),
+        ("S_EM_PREV", s::EM_PREV),
+        ("S_RHO_P", s::RHO_P),
+        ("S_SINE_C", s::SINE_C),
+        ("S_SINE_S", s::SINE_S),
+        ("S_W0", s::W0),
     ] {
         c(name, v);
     }
@@ -172,10 +206,19 @@ pub fn shared_wgsl_constants() -> String {
     for (name, v) in crate::metrics::slot::NAMED {
         out.push_str(&format!("const M_{name}: u32 = {v}u;\n"));
     }
-    out.push_str(&format!("const TRAJ_COLS: u32 = {}u;\n", TRAJ_COLUMNS.len()));
+    out.push_str(&format!(
+        "const TRAJ_COLS: u32 = {}u;\n",
+        TRAJ_COLUMNS.len()
+    ));
     out.push_str(&format!("const NO_TRAJECTORY: u32 = {}u;\n", NO_TRAJECTORY));
-    out.push_str(&format!("const DIVERGED_E_RAD: f32 = {:?};\n", crate::metrics::DIVERGED_E_RAD as f32));
-    out.push_str(&format!("const DIVERGED_INPUT: f32 = {:?};\n", crate::metrics::DIVERGED_INPUT as f32));
+    out.push_str(&format!(
+        "const DIVERGED_E_RAD: f32 = {:?};\n",
+        crate::metrics::DIVERGED_E_RAD as f32
+    ));
+    out.push_str(&format!(
+        "const DIVERGED_INPUT: f32 = {:?};\n",
+        crate::metrics::DIVERGED_INPUT as f32
+    ));
     out
 }
 
@@ -186,7 +229,16 @@ mod tests {
     #[test]
     fn trajectory_column_indices_name_their_columns() {
         use traj_col::*;
-        let pairs = [(T, "t"), (THETA, "theta"), (OMEGA, "omega"), (E, "e"), (RHO, "rho"), (W_TIP, "w_tip"), (TAU, "tau"), (F, "f")];
+        let pairs = [
+            (T, "t"),
+            (THETA, "theta"),
+            (OMEGA, "omega"),
+            (E, "e"),
+            (RHO, "rho"),
+            (W_TIP, "w_tip"),
+            (TAU, "tau"),
+            (F, "f"),
+        ];
         for (i, name) in pairs {
             assert_eq!(TRAJ_COLUMNS[i], name);
         }

@@ -6,9 +6,9 @@
 
 use super::layout::TRAJ_COLUMNS;
 use super::modal::lanes::{lanes_for, run_lane_group, LaneResult};
-use crate::kernels::modal::run_steps as modal_run_steps;
-use super::KernelScheme;
 use super::prepare::KernelBatch;
+use super::KernelScheme;
+use crate::kernels::modal::run_steps as modal_run_steps;
 use crate::kernels::step::run_steps;
 use crate::metrics::Metrics;
 use crate::real::{Precision, Real};
@@ -30,8 +30,16 @@ pub struct InstanceState<R> {
 impl<R: Real> InstanceState<R> {
     /// At rest, undeformed, theta = 0: e(0) = -theta_d (the scheme's own initial state).
     pub fn initial(setup: &super::BatchSetup, theta_d: f64) -> Self {
-        let state = setup.initial_state(theta_d).into_iter().map(R::from_f64).collect();
-        Self { state, metrics: crate::kernels::shared::metrics::metrics_init(), ring: vec![R::zero(); setup.ring_slots as usize] }
+        let state = setup
+            .initial_state(theta_d)
+            .into_iter()
+            .map(R::from_f64)
+            .collect();
+        Self {
+            state,
+            metrics: crate::kernels::shared::metrics::metrics_init(),
+            ring: vec![R::zero(); setup.ring_slots as usize],
+        }
     }
 }
 
@@ -50,11 +58,18 @@ pub struct BatchResult {
 /// Casts one instance's parameter row to the kernel precision, as the GPU upload does.
 pub fn param_row<R: Real>(batch: &KernelBatch, k: usize) -> Vec<R> {
     let w = batch.setup.param_count();
-    batch.params[k * w..(k + 1) * w].iter().map(|&x| R::from_f64(x)).collect()
+    batch.params[k * w..(k + 1) * w]
+        .iter()
+        .map(|&x| R::from_f64(x))
+        .collect()
 }
 
 /// Runs one instance of the batch through its scheme's mirror: (raw metrics, trajectory).
-fn run_instance<R: Real>(batch: &KernelBatch, k: usize, samples: usize) -> ([R; crate::metrics::slot::COUNT], Option<(usize, Vec<R>)>) {
+fn run_instance<R: Real>(
+    batch: &KernelBatch,
+    k: usize,
+    samples: usize,
+) -> ([R; crate::metrics::slot::COUNT], Option<(usize, Vec<R>)>) {
     let setup = batch.setup;
     let pr = param_row::<R>(batch, k);
     let uw = setup.uparam_count();
@@ -63,8 +78,24 @@ fn run_instance<R: Real>(batch: &KernelBatch, k: usize, samples: usize) -> ([R; 
     let mut traj = (slot != super::layout::NO_TRAJECTORY).then(|| vec![R::zero(); samples]);
     let mut st = InstanceState::<R>::initial(&setup, batch.theta_d[k]);
     match setup.scheme {
-        KernelScheme::Fd => run_steps(&pr, ur, &mut st, &setup, 0, setup.steps + 1, traj.as_deref_mut()),
-        KernelScheme::Modal => modal_run_steps(&pr, ur, &mut st, &setup, 0, setup.steps + 1, traj.as_deref_mut()),
+        KernelScheme::Fd => run_steps(
+            &pr,
+            ur,
+            &mut st,
+            &setup,
+            0,
+            setup.steps + 1,
+            traj.as_deref_mut(),
+        ),
+        KernelScheme::Modal => modal_run_steps(
+            &pr,
+            ur,
+            &mut st,
+            &setup,
+            0,
+            setup.steps + 1,
+            traj.as_deref_mut(),
+        ),
     }
     (st.metrics, traj.map(|t| (slot as usize, t)))
 }
@@ -74,13 +105,20 @@ fn run_instance<R: Real>(batch: &KernelBatch, k: usize, samples: usize) -> ([R; 
 /// instances finished so far.
 pub fn run_cpu<R: Real>(batch: &KernelBatch, progress: &(dyn Fn(u64) + Sync)) -> BatchResult {
     match (batch.setup.scheme, R::PRECISION) {
-        (KernelScheme::Modal, Precision::F64) => run_lanes::<R, { lanes_for(Precision::F64.bytes()) }>(batch, progress),
-        (KernelScheme::Modal, Precision::F32) => run_lanes::<R, { lanes_for(Precision::F32.bytes()) }>(batch, progress),
+        (KernelScheme::Modal, Precision::F64) => {
+            run_lanes::<R, { lanes_for(Precision::F64.bytes()) }>(batch, progress)
+        }
+        (KernelScheme::Modal, Precision::F32) => {
+            run_lanes::<R, { lanes_for(Precision::F32.bytes()) }>(batch, progress)
+        }
         (KernelScheme::Fd, _) => run_mirror::<R>(batch, progress),
     }
 }
 
-fn run_lanes<R: Real, const W: usize>(batch: &KernelBatch, progress: &(dyn Fn(u64) + Sync)) -> BatchResult {
+fn run_lanes<R: Real, const W: usize>(
+    batch: &KernelBatch,
+    progress: &(dyn Fn(u64) + Sync),
+) -> BatchResult {
     let setup = batch.setup;
     let done = AtomicU64::new(0);
     let samples = setup.traj_samples as usize * TRAJ_COLUMNS.len();
@@ -122,7 +160,10 @@ pub fn run_mirror<R: Real>(batch: &KernelBatch, progress: &(dyn Fn(u64) + Sync))
 }
 
 /// Per-instance raw metrics and captured trajectories, in batch order, into a [`BatchResult`].
-fn collect_results<R: Real>(batch: &KernelBatch, per_instance: impl Iterator<Item = LaneResult<R>>) -> BatchResult {
+fn collect_results<R: Real>(
+    batch: &KernelBatch,
+    per_instance: impl Iterator<Item = LaneResult<R>>,
+) -> BatchResult {
     let mut trajectories = vec![Vec::new(); batch.traj_count];
     let mut raw_metrics = Vec::with_capacity(batch.len());
     for (m, traj) in per_instance {
@@ -134,6 +175,13 @@ fn collect_results<R: Real>(batch: &KernelBatch, per_instance: impl Iterator<Ite
         }
         raw_metrics.push(m.iter().map(|x| x.to_f64()).collect());
     }
-    let metrics = raw_metrics.iter().map(|m: &Vec<f64>| Metrics::from_slots(m)).collect();
-    BatchResult { metrics, raw_metrics, trajectories }
+    let metrics = raw_metrics
+        .iter()
+        .map(|m: &Vec<f64>| Metrics::from_slots(m))
+        .collect();
+    BatchResult {
+        metrics,
+        raw_metrics,
+        trajectories,
+    }
 }

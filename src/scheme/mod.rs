@@ -44,12 +44,15 @@
 
 pub mod field;
 pub mod layout;
-pub mod prepare;
 pub mod mirror;
 pub mod modal;
+pub mod prepare;
 
 pub use crate::params::KernelScheme;
-pub use prepare::{plan_from_facts, plan_setup, prepare_batch, prepare_rows, BatchSetup, KernelBatch, PlanFacts, SchemeError};
+pub use prepare::{
+    plan_from_facts, plan_setup, prepare_batch, prepare_rows, BatchSetup, KernelBatch, PlanFacts,
+    SchemeError,
+};
 
 /// Fraction of the Verlet stability limit used by the automatic step (default 0.8).
 pub const DEFAULT_CFL: f64 = 0.8;

@@ -3,18 +3,26 @@
 //! exactly the same numbers.
 
 use super::layout::{p, u, NO_TRAJECTORY};
+use super::modal::layout::PathClass;
 use super::{hub_inertia, omega_bound, DEFAULT_CFL};
 use crate::kernels::shared::control::AffineLaw;
-use crate::metrics::DIVERGED_TIP_PER_L;
 use crate::kernels::shared::noise::noise_key;
-use super::modal::layout::PathClass;
+use crate::metrics::DIVERGED_TIP_PER_L;
 use crate::params::{Instance, KernelScheme, Numerics, Plant};
 use thiserror::Error;
 
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum SchemeError {
     #[error("numerics.dt = {dt} s is above the stable step {stable:.6e} s of instance {instance} (l = {l} m, EI = {ei} N m^2, rho_m = {rho_m} kg/m, {nodes} nodes): velocity Verlet needs dt * omega_max < 2; leave dt unset for an automatic step")]
-    UnstableStep { dt: f64, stable: f64, instance: usize, l: f64, ei: f64, rho_m: f64, nodes: usize },
+    UnstableStep {
+        dt: f64,
+        stable: f64,
+        instance: usize,
+        l: f64,
+        ei: f64,
+        rho_m: f64,
+        nodes: usize,
+    },
     #[error("instance {instance}: hub inertia Ih + rho_m h r^2 is zero (Ih = 0 and r = 0): the kernel scheme needs a hub with inertia")]
     NoHubInertia { instance: usize },
     #[error("the run needs {steps} steps, more than the kernel's u32 step counter allows; shorten numerics.horizon_s")]
@@ -110,7 +118,11 @@ impl BatchSetup {
             KernelScheme::Modal => ((self.slots - 1).to_string(), String::new()),
             KernelScheme::Fd => (String::new(), self.nodes.to_string()),
         };
-        [("scheme", self.scheme.name().to_string()), ("modes", modes), ("elements", elements)]
+        [
+            ("scheme", self.scheme.name().to_string()),
+            ("modes", modes),
+            ("elements", elements),
+        ]
     }
     /// The discretisation in words: `modal, rigid + 5 modes` / `fd, N = 16`.
     pub fn describe(&self) -> String {
@@ -152,7 +164,11 @@ impl KernelBatch {
     pub fn device_tables<R: crate::real::Real>(&self) -> DeviceTables<R> {
         let (n, setup) = (self.len(), &self.setup);
         let to_r = |v: Vec<f64>| v.into_iter().map(R::from_f64).collect::<Vec<R>>();
-        let rows: Vec<f64> = self.theta_d.iter().flat_map(|&td| setup.initial_state(td)).collect();
+        let rows: Vec<f64> = self
+            .theta_d
+            .iter()
+            .flat_map(|&td| setup.initial_state(td))
+            .collect();
         let m0 = crate::kernels::shared::metrics::metrics_init::<R>();
         let count = crate::metrics::slot::COUNT;
         let mut metrics = vec![R::zero(); count * n];
@@ -276,7 +292,10 @@ impl PlanFacts {
             }
             KernelScheme::Modal => {
                 let j = super::modal::prepare::total_inertia(inst);
-                let wc = (law.k_p / j).sqrt().max(law.k_rate / j).max((law.k_i / j).cbrt());
+                let wc = (law.k_p / j)
+                    .sqrt()
+                    .max(law.k_rate / j)
+                    .max((law.k_i / j).cbrt());
                 if wc > 0.0 {
                     self.dt_cap = self.dt_cap.min(super::modal::prepare::BANDWIDTH_DT / wc);
                 }
@@ -303,7 +322,11 @@ impl PlanFacts {
 
     /// The facts of this range of ids followed by those of the next range.
     pub fn then(self, later: Self) -> Self {
-        let (omega_max, omega_worst) = if later.omega_max > self.omega_max { (later.omega_max, later.omega_worst) } else { (self.omega_max, self.omega_worst) };
+        let (omega_max, omega_worst) = if later.omega_max > self.omega_max {
+            (later.omega_max, later.omega_worst)
+        } else {
+            (self.omega_max, self.omega_worst)
+        };
         let both = matches!((self.first_delay, later.first_delay), (Some(a), Some(b)) if a != b);
         Self {
             scheme: self.scheme,
@@ -344,13 +367,18 @@ impl PlanFacts {
     /// step may not be longer than a delay): shorter than every other limit.
     pub fn delay_limited_step(&self) -> Option<f64> {
         let others = super::modal::prepare::DT_MAX.min(self.dt_cap);
-        (self.scheme == KernelScheme::Modal && self.any_delay() && self.d_min < others).then_some(self.d_min)
+        (self.scheme == KernelScheme::Modal && self.any_delay() && self.d_min < others)
+            .then_some(self.d_min)
     }
 }
 
 /// The plan of [`plan_setup`] from the facts of the instances; `plant_at(id)` gives the plant of
 /// instance `id` (the modal mode count is chosen on a sample of them).
-pub fn plan_from_facts(facts: &PlanFacts, numerics: &Numerics, plant_at: &(dyn Fn(usize) -> Plant + Sync)) -> Result<BatchSetup, SchemeError> {
+pub fn plan_from_facts(
+    facts: &PlanFacts,
+    numerics: &Numerics,
+    plant_at: &(dyn Fn(usize) -> Plant + Sync),
+) -> Result<BatchSetup, SchemeError> {
     if facts.count == 0 {
         return Err(SchemeError::Empty);
     }
@@ -370,7 +398,9 @@ fn plan_fd(facts: &PlanFacts, numerics: &Numerics) -> Result<BatchSetup, SchemeE
     let dt_stable = 2.0 / omega_max;
     let dt_target = match numerics.dt {
         Some(dt) if dt > dt_stable => {
-            let (worst, pl) = facts.omega_worst.expect("a positive frequency bound has an instance");
+            let (worst, pl) = facts
+                .omega_worst
+                .expect("a positive frequency bound has an instance");
             return Err(SchemeError::UnstableStep {
                 dt,
                 stable: dt_stable,
@@ -399,8 +429,26 @@ fn plan_fd(facts: &PlanFacts, numerics: &Numerics) -> Result<BatchSetup, SchemeE
         dt = d;
         steps = n;
     }
-    let GridDerived { residual_start, decimate, traj_samples, ring_slots } = grid_derived(facts, numerics, dt, steps);
-    Ok(BatchSetup { scheme: KernelScheme::Fd, nodes, slots: 0, substeps: 0, dt, steps, residual_start, decimate, traj_samples, ring_slots, omega_max, dt_stable })
+    let GridDerived {
+        residual_start,
+        decimate,
+        traj_samples,
+        ring_slots,
+    } = grid_derived(facts, numerics, dt, steps);
+    Ok(BatchSetup {
+        scheme: KernelScheme::Fd,
+        nodes,
+        slots: 0,
+        substeps: 0,
+        dt,
+        steps,
+        residual_start,
+        decimate,
+        traj_samples,
+        ring_slots,
+        omega_max,
+        dt_stable,
+    })
 }
 
 /// What follows from a grid (step `dt`, `steps` steps) for a set of instances.
@@ -416,35 +464,66 @@ pub(crate) struct GridDerived {
     pub ring_slots: u32,
 }
 
-pub(crate) fn grid_derived(facts: &PlanFacts, numerics: &Numerics, dt: f64, steps: u32) -> GridDerived {
+pub(crate) fn grid_derived(
+    facts: &PlanFacts,
+    numerics: &Numerics,
+    dt: f64,
+    steps: u32,
+) -> GridDerived {
     let residual_start = (0.8 * steps as f64).ceil() as u32;
     let decimate = ((numerics.sample_interval_s / dt).round() as u32).max(1);
     // The slot count grows with the delay, so the longest delay sets it.
-    let ring_slots = if facts.any_delay() { ((facts.d_max / dt + 1e-9).floor() as u32 + 2).next_power_of_two() } else { 0 };
-    GridDerived { residual_start, decimate, traj_samples: steps / decimate + 1, ring_slots }
+    let ring_slots = if facts.any_delay() {
+        ((facts.d_max / dt + 1e-9).floor() as u32 + 2).next_power_of_two()
+    } else {
+        0
+    };
+    GridDerived {
+        residual_start,
+        decimate,
+        traj_samples: steps / decimate + 1,
+        ring_slots,
+    }
 }
 
 /// A grid with a common delay on it (its switch-on is then a sample: exact left and right limits):
 /// the step `delay / k` nearest below `dt_target`, when the horizon is a whole number of such steps.
 /// Returns (step, steps).
-pub(crate) fn common_delay_grid(facts: &PlanFacts, horizon: f64, dt_target: f64) -> Option<(f64, u32)> {
+pub(crate) fn common_delay_grid(
+    facts: &PlanFacts,
+    horizon: f64,
+    dt_target: f64,
+) -> Option<(f64, u32)> {
     let d0 = facts.common_delay()?;
     let k = (d0 / dt_target - 1e-9).ceil().max(1.0);
     let dt_d = d0 / k;
     let n = horizon / dt_d;
-    ((n - n.round()).abs() < 1e-9 * n && n.round() <= (u32::MAX / 2) as f64).then(|| (dt_d, n.round() as u32))
+    ((n - n.round()).abs() < 1e-9 * n && n.round() <= (u32::MAX / 2) as f64)
+        .then(|| (dt_d, n.round() as u32))
 }
 
 /// Parameter rows of `instances` for a planned `setup` (which must come from a set containing
 /// them: [`plan_setup`]).
-pub fn prepare_rows(instances: &[(u32, Instance)], setup: &BatchSetup, numerics: &Numerics, capture: &[usize]) -> KernelBatch {
+pub fn prepare_rows(
+    instances: &[(u32, Instance)],
+    setup: &BatchSetup,
+    numerics: &Numerics,
+    capture: &[usize],
+) -> KernelBatch {
     match setup.scheme {
-        KernelScheme::Modal => super::modal::prepare::modal_rows(instances, setup, numerics, capture),
+        KernelScheme::Modal => {
+            super::modal::prepare::modal_rows(instances, setup, numerics, capture)
+        }
         KernelScheme::Fd => fd_rows(instances, setup, numerics, capture),
     }
 }
 
-fn fd_rows(instances: &[(u32, Instance)], setup: &BatchSetup, numerics: &Numerics, capture: &[usize]) -> KernelBatch {
+fn fd_rows(
+    instances: &[(u32, Instance)],
+    setup: &BatchSetup,
+    numerics: &Numerics,
+    capture: &[usize],
+) -> KernelBatch {
     let nodes = setup.nodes;
     let dt = setup.dt;
     let h = |l: f64| l / nodes as f64;
@@ -468,7 +547,10 @@ fn fd_rows(instances: &[(u32, Instance)], setup: &BatchSetup, numerics: &Numeric
             (0, 0.0)
         };
         let c_cur = if m == 0 { 1.0 - phi } else { 0.0 };
-        debug_assert!(delay == 0.0 || m + 2 <= setup.ring_slots, "setup not planned for this instance");
+        debug_assert!(
+            delay == 0.0 || m + 2 <= setup.ring_slots,
+            "setup not planned for this instance"
+        );
         let inv_tip_mass = 1.0 / (pl.rho_m * hh);
         let steps_per_knot = ((noise.random_interval_s / dt).round() as u32).max(1);
         let row = &mut params[k * p::COUNT..(k + 1) * p::COUNT];
@@ -517,7 +599,13 @@ fn fd_rows(instances: &[(u32, Instance)], setup: &BatchSetup, numerics: &Numeric
     for (slot, &k) in capture.iter().enumerate() {
         uparams[k * u::COUNT + u::TRAJ_SLOT] = slot as u32;
     }
-    KernelBatch { setup: *setup, params, uparams, theta_d, traj_count: capture.len() }
+    KernelBatch {
+        setup: *setup,
+        params,
+        uparams,
+        theta_d,
+        traj_count: capture.len(),
+    }
 }
 
 impl KernelBatch {
@@ -529,7 +617,11 @@ impl KernelBatch {
 
     /// The instances at positions `rows` (in that order) as a batch of their own, as [`Self::sub_batch`].
     pub fn select(&self, rows: &[usize]) -> (KernelBatch, Vec<usize>) {
-        let (pw, uw, traj_slot) = (self.setup.param_count(), self.setup.uparam_count(), self.setup.traj_slot_index());
+        let (pw, uw, traj_slot) = (
+            self.setup.param_count(),
+            self.setup.uparam_count(),
+            self.setup.traj_slot_index(),
+        );
         let mut params = Vec::with_capacity(rows.len() * pw);
         let mut uparams = Vec::with_capacity(rows.len() * uw);
         let mut slots = Vec::new();
@@ -543,7 +635,16 @@ impl KernelBatch {
             uparams.extend(row);
         }
         let theta_d = rows.iter().map(|&i| self.theta_d[i]).collect();
-        (KernelBatch { setup: self.setup, params, uparams, theta_d, traj_count: slots.len() }, slots)
+        (
+            KernelBatch {
+                setup: self.setup,
+                params,
+                uparams,
+                theta_d,
+                traj_count: slots.len(),
+            },
+            slots,
+        )
     }
 
     /// The batch's positions grouped by modal path class (classes in order of first appearance,
@@ -556,7 +657,10 @@ impl KernelBatch {
         let (pw, uw) = (self.setup.param_count(), self.setup.uparam_count());
         let mut groups: Vec<(Option<PathClass>, Vec<usize>)> = Vec::new();
         for i in 0..self.len() {
-            let class = Some(PathClass::of(&self.params[i * pw..(i + 1) * pw], &self.uparams[i * uw..(i + 1) * uw]));
+            let class = Some(PathClass::of(
+                &self.params[i * pw..(i + 1) * pw],
+                &self.uparams[i * uw..(i + 1) * uw],
+            ));
             match groups.iter_mut().find(|(c, _)| *c == class) {
                 Some((_, rows)) => rows.push(i),
                 None => groups.push((class, vec![i])),

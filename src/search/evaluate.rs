@@ -1,9 +1,9 @@
 //! Evaluation of candidates: their worst case over the sample set on the backend, how they are
 //! judged and ranked, their falsification, and the checks on the chosen gains.
 
-use crate::error::Result;
 use super::spec::{corner_ends, SearchSpec, TIP_PEAK};
 use crate::engine::{Backend, Precision};
+use crate::error::Result;
 use crate::metrics::{Metrics, METRICS, METRIC_COUNT};
 use crate::observe::Observer;
 use crate::scheme::{prepare_rows, BatchSetup};
@@ -84,12 +84,20 @@ pub struct Candidate {
 
 pub(super) fn judge(spec: &SearchSpec, w: &WorstCase, n: usize) -> (bool, f64, f64) {
     let c = &spec.constraints;
-    let mut v = (w.max_e_over_rho - 1.0).max(0.0) + w.violations as f64 / n as f64 + 10.0 * w.diverged as f64 / n as f64;
+    let mut v = (w.max_e_over_rho - 1.0).max(0.0)
+        + w.violations as f64 / n as f64
+        + 10.0 * w.diverged as f64 / n as f64;
     let excess = |x: f64, lim: Option<f64>| lim.map(|l| (x / l - 1.0).max(0.0)).unwrap_or(0.0);
-    v += excess(w.tau_max_nm, c.tau_max_nm) + excess(w.f_max_n, c.f_max_n) + excess(w.settling_time_s, c.settle_by_s);
+    v += excess(w.tau_max_nm, c.tau_max_nm)
+        + excess(w.f_max_n, c.f_max_n)
+        + excess(w.settling_time_s, c.settle_by_s);
     let feasible = w.violations == 0 && w.diverged == 0 && v == 0.0;
     let objective: f64 = spec.objective.iter().map(|(k, wt)| wt * w.get(k)).sum();
-    (feasible, objective, if feasible { 0.0 } else { v.max(1e-12) })
+    (
+        feasible,
+        objective,
+        if feasible { 0.0 } else { v.max(1e-12) },
+    )
 }
 
 /// Ranking: feasible first by objective, then infeasible by violation.
@@ -102,7 +110,15 @@ pub(super) fn rank_key(c: &Candidate) -> (u8, f64) {
 }
 
 /// Runs gain sets `gains` over `samples` in one batch and returns each one's worst case.
-pub(super) fn evaluate(spec: &SearchSpec, be: &Backend, precision: Precision, setup: &BatchSetup, gains: &[Vec<f64>], samples: &[Vec<f64>], obs: &dyn Observer) -> Result<Vec<WorstCase>> {
+pub(super) fn evaluate(
+    spec: &SearchSpec,
+    be: &Backend,
+    precision: Precision,
+    setup: &BatchSetup,
+    gains: &[Vec<f64>],
+    samples: &[Vec<f64>],
+    obs: &dyn Observer,
+) -> Result<Vec<WorstCase>> {
     let mut rows = Vec::with_capacity(gains.len() * samples.len());
     for g in gains {
         for (s, inst) in spec.instances_for(g, samples)?.into_iter().enumerate() {
@@ -140,7 +156,16 @@ pub(super) struct Falsified {
 /// Falsifies gains `gains` over the box of the uncertainty set (each distribution's support;
 /// a normal's mean +- 3 std): the worst max |e|/rho found with `budget` instance-runs.
 #[allow(clippy::too_many_arguments)]
-pub(super) fn falsify_candidate(spec: &SearchSpec, be: &Backend, precision: Precision, gains: &[f64], budget: usize, seed: u64, truth: bool, obs: &dyn Observer) -> Result<Falsified> {
+pub(super) fn falsify_candidate(
+    spec: &SearchSpec,
+    be: &Backend,
+    precision: Precision,
+    gains: &[f64],
+    budget: usize,
+    seed: u64,
+    truth: bool,
+    obs: &dyn Observer,
+) -> Result<Falsified> {
     use crate::falsify::{run_falsify_observed, BoxAxis, FalsifySpec, Objective};
     let mut base = spec.base.clone();
     for (g, x) in spec.gains.iter().zip(gains) {
@@ -151,7 +176,11 @@ pub(super) fn falsify_candidate(spec: &SearchSpec, be: &Backend, precision: Prec
         .iter()
         .map(|(k, d)| {
             let (lo, hi) = corner_ends(d);
-            BoxAxis { key: k.clone(), lo, hi }
+            BoxAxis {
+                key: k.clone(),
+                lo,
+                hi,
+            }
         })
         .collect();
     let fs = FalsifySpec {
@@ -172,7 +201,12 @@ pub(super) fn falsify_candidate(spec: &SearchSpec, be: &Backend, precision: Prec
     };
     let r = run_falsify_observed(&fs, be, precision, obs)?;
     let w = &r.evaluations[r.worst];
-    Ok(Falsified { point: w.point.clone(), objective: w.objective, runs: r.falsify_runs, truth: r.truth })
+    Ok(Falsified {
+        point: w.point.clone(),
+        objective: w.objective,
+        runs: r.falsify_runs,
+        truth: r.truth,
+    })
 }
 
 /// Warnings for gains of `best` that sit on an end of their box (within 1 % of its normalised

@@ -18,18 +18,21 @@ mod spec;
 
 pub use evaluate::{fresh_seed, on_bounds, Candidate, Verification, Witness, WorstCase};
 pub use report::pareto;
-pub use spec::{load_search, load_search_with, Constraints, GainAxis, SearchOverrides, SearchSpec, OBJECTIVE_METRICS};
+pub use spec::{
+    load_search, load_search_with, Constraints, GainAxis, SearchOverrides, SearchSpec,
+    OBJECTIVE_METRICS,
+};
 
-use crate::error::{Error, Result};
 use crate::engine::{Backend, Precision};
+use crate::error::{Error, Result};
 use crate::metrics::Metrics;
 use crate::observe::Observer;
 use crate::scheme::plan_setup;
 use crate::sweep::sample::{draw, Distribution, Method};
 use crate::truth::{simulate_truth, TruthOptions};
 use evaluate::{evaluate, falsify_candidate, judge, rank_key};
-use report::write_outputs;
 use rayon::prelude::*;
+use report::write_outputs;
 use std::path::Path;
 
 /// What a search found.
@@ -47,7 +50,14 @@ pub struct SearchReport {
 }
 
 /// Runs the search and writes its outputs into `out`.
-pub fn run_search(spec: &SearchSpec, out: &Path, backend: &str, precision: Precision, quiet: bool, obs: &dyn Observer) -> Result<SearchReport> {
+pub fn run_search(
+    spec: &SearchSpec,
+    out: &Path,
+    backend: &str,
+    precision: Precision,
+    quiet: bool,
+    obs: &dyn Observer,
+) -> Result<SearchReport> {
     let start = std::time::Instant::now();
     let be = Backend::open_for(backend, precision, quiet, obs)?;
     if !quiet {
@@ -67,27 +77,62 @@ pub fn run_search(spec: &SearchSpec, out: &Path, backend: &str, precision: Preci
     let elite_n = ((spec.population as f64 * spec.elite_fraction).ceil() as usize).max(2);
     let mut all: Vec<Candidate> = Vec::new();
     let mut runs = 0usize;
-    let mut us: Vec<Vec<f64>> = draw(&vec![Distribution::Uniform { min: 0.0, max: 1.0 }; d], spec.population, Method::LatinHypercube, spec.seed);
+    let mut us: Vec<Vec<f64>> = draw(
+        &vec![Distribution::Uniform { min: 0.0, max: 1.0 }; d],
+        spec.population,
+        Method::LatinHypercube,
+        spec.seed,
+    );
     let mut gen_lines = Vec::new();
     for gen in 0..spec.generations {
         let n = samples.len();
-        let gains: Vec<Vec<f64>> = us.iter().map(|u| spec.gains.iter().zip(u).map(|(g, x)| g.at(*x)).collect()).collect();
+        let gains: Vec<Vec<f64>> = us
+            .iter()
+            .map(|u| spec.gains.iter().zip(u).map(|(g, x)| g.at(*x)).collect())
+            .collect();
         let worst = evaluate(spec, &be, precision, &setup, &gains, &samples, obs)?;
         runs += gains.len() * n;
         for ((u, g), w) in us.iter().zip(gains).zip(worst) {
             let (feasible, objective, violation) = judge(spec, &w, n);
-            all.push(Candidate { id: all.len(), generation: gen, u: u.clone(), gains: g, worst: w, feasible, objective, violation, samples: n });
+            all.push(Candidate {
+                id: all.len(),
+                generation: gen,
+                u: u.clone(),
+                gains: g,
+                worst: w,
+                feasible,
+                objective,
+                violation,
+                samples: n,
+            });
         }
         // Only candidates judged on the whole current set compete.
         let mut ranked: Vec<&Candidate> = all.iter().filter(|c| c.samples == n).collect();
-        ranked.sort_by(|a, b| rank_key(a).partial_cmp(&rank_key(b)).unwrap().then(a.id.cmp(&b.id)));
-        let feasible_gen = all.iter().filter(|c| c.generation == gen && c.feasible).count();
+        ranked.sort_by(|a, b| {
+            rank_key(a)
+                .partial_cmp(&rank_key(b))
+                .unwrap()
+                .then(a.id.cmp(&b.id))
+        });
+        let feasible_gen = all
+            .iter()
+            .filter(|c| c.generation == gen && c.feasible)
+            .count();
         let best = ranked[0];
         gen_lines.push(format!(
             "| {gen} | {} | {feasible_gen} | {} | {} |",
             spec.population,
-            if best.feasible { format!("{:.6e}", best.objective) } else { "none feasible yet".into() },
-            spec.gains.iter().zip(&best.gains).map(|(g, x)| format!("{} = {x:.4}", g.key)).collect::<Vec<_>>().join(", ")
+            if best.feasible {
+                format!("{:.6e}", best.objective)
+            } else {
+                "none feasible yet".into()
+            },
+            spec.gains
+                .iter()
+                .zip(&best.gains)
+                .map(|(g, x)| format!("{} = {x:.4}", g.key))
+                .collect::<Vec<_>>()
+                .join(", ")
         ));
         if !quiet {
             obs.status(&format!(
@@ -95,8 +140,17 @@ pub fn run_search(spec: &SearchSpec, out: &Path, backend: &str, precision: Preci
                 gen + 1,
                 spec.generations,
                 spec.population,
-                if best.feasible { format!("objective {}", crate::sweep::summary::plain(best.objective)) } else { "none feasible yet".into() },
-                spec.gains.iter().zip(&best.gains).map(|(g, x)| format!("{} = {}", g.key, crate::sweep::summary::plain(*x))).collect::<Vec<_>>().join(", ")
+                if best.feasible {
+                    format!("objective {}", crate::sweep::summary::plain(best.objective))
+                } else {
+                    "none feasible yet".into()
+                },
+                spec.gains
+                    .iter()
+                    .zip(&best.gains)
+                    .map(|(g, x)| format!("{} = {}", g.key, crate::sweep::summary::plain(*x)))
+                    .collect::<Vec<_>>()
+                    .join(", ")
             ));
         }
         if gen + 1 == spec.generations {
@@ -110,12 +164,28 @@ pub fn run_search(spec: &SearchSpec, out: &Path, backend: &str, precision: Preci
         if spec.defend > 0 && !spec.uncertain.is_empty() {
             let grown = samples.len();
             for (k, c) in elite.iter().take(spec.defend).enumerate() {
-                let f = falsify_candidate(spec, &be, precision, &c.gains, spec.defend_budget, spec.seed.wrapping_add(31 * gen as u64 + k as u64), false, obs)?;
+                let f = falsify_candidate(
+                    spec,
+                    &be,
+                    precision,
+                    &c.gains,
+                    spec.defend_budget,
+                    spec.seed.wrapping_add(31 * gen as u64 + k as u64),
+                    false,
+                    obs,
+                )?;
                 runs += f.runs;
                 falsified += 1;
                 if !samples.contains(&f.point) {
                     samples.push(f.point.clone());
-                    witnesses.push(Witness { generation: gen, candidate: c.id, point: f.point, max_e_over_rho: f.objective, truth: None, runs: f.runs });
+                    witnesses.push(Witness {
+                        generation: gen,
+                        candidate: c.id,
+                        point: f.point,
+                        max_e_over_rho: f.objective,
+                        truth: None,
+                        runs: f.runs,
+                    });
                 }
             }
             if samples.len() > grown {
@@ -125,22 +195,46 @@ pub fn run_search(spec: &SearchSpec, out: &Path, backend: &str, precision: Preci
                 }
             }
         }
-        let mean: Vec<f64> = (0..d).map(|k| elite.iter().map(|c| c.u[k]).sum::<f64>() / elite.len() as f64).collect();
+        let mean: Vec<f64> = (0..d)
+            .map(|k| elite.iter().map(|c| c.u[k]).sum::<f64>() / elite.len() as f64)
+            .collect();
         let std: Vec<f64> = (0..d)
-            .map(|k| (elite.iter().map(|c| (c.u[k] - mean[k]).powi(2)).sum::<f64>() / elite.len() as f64).sqrt().max(0.02))
+            .map(|k| {
+                (elite
+                    .iter()
+                    .map(|c| (c.u[k] - mean[k]).powi(2))
+                    .sum::<f64>()
+                    / elite.len() as f64)
+                    .sqrt()
+                    .max(0.02)
+            })
             .collect();
-        let dists: Vec<Distribution> = mean.iter().zip(&std).map(|(m, s)| Distribution::Normal { mean: *m, std: *s }).collect();
-        us = draw(&dists, spec.population, Method::MonteCarlo, spec.seed.wrapping_add(1000 * (gen as u64 + 1)))
-            .into_iter()
-            .map(|u| u.into_iter().map(|x| x.clamp(0.0, 1.0)).collect())
+        let dists: Vec<Distribution> = mean
+            .iter()
+            .zip(&std)
+            .map(|(m, s)| Distribution::Normal { mean: *m, std: *s })
             .collect();
+        us = draw(
+            &dists,
+            spec.population,
+            Method::MonteCarlo,
+            spec.seed.wrapping_add(1000 * (gen as u64 + 1)),
+        )
+        .into_iter()
+        .map(|u| u.into_iter().map(|x| x.clamp(0.0, 1.0)).collect())
+        .collect();
         for (slot, u) in us.iter_mut().zip(carry) {
             *slot = u;
         }
     }
     let n = samples.len();
     let mut ranked: Vec<Candidate> = all.iter().filter(|c| c.samples == n).cloned().collect();
-    ranked.sort_by(|a, b| rank_key(a).partial_cmp(&rank_key(b)).unwrap().then(a.id.cmp(&b.id)));
+    ranked.sort_by(|a, b| {
+        rank_key(a)
+            .partial_cmp(&rank_key(b))
+            .unwrap()
+            .then(a.id.cmp(&b.id))
+    });
     let best = ranked.first().filter(|c| c.feasible).cloned();
 
     // The feasible region over two gains, the others at the best (or top-ranked) candidate's.
@@ -168,9 +262,25 @@ pub fn run_search(spec: &SearchSpec, out: &Path, backend: &str, precision: Preci
     // the truth tier.
     let defended = match (&best, spec.defend > 0 && !spec.uncertain.is_empty()) {
         (Some(b), true) => {
-            let f = falsify_candidate(spec, &be, precision, &b.gains, 4 * spec.defend_budget, spec.seed ^ 0xdef3_u64, true, obs)?;
+            let f = falsify_candidate(
+                spec,
+                &be,
+                precision,
+                &b.gains,
+                4 * spec.defend_budget,
+                spec.seed ^ 0xdef3_u64,
+                true,
+                obs,
+            )?;
             runs += f.runs;
-            Some(Witness { generation: spec.generations, candidate: b.id, point: f.point, max_e_over_rho: f.objective, truth: f.truth, runs: f.runs })
+            Some(Witness {
+                generation: spec.generations,
+                candidate: b.id,
+                point: f.point,
+                max_e_over_rho: f.objective,
+                truth: f.truth,
+                runs: f.runs,
+            })
         }
         _ => None,
     };
@@ -181,22 +291,62 @@ pub fn run_search(spec: &SearchSpec, out: &Path, backend: &str, precision: Preci
             let fresh = if spec.uncertain.is_empty() {
                 vec![vec![]]
             } else {
-                let dists: Vec<Distribution> = spec.uncertain.iter().map(|(_, d)| d.clone()).collect();
-                draw(&dists, spec.verify_samples, Method::MonteCarlo, fresh_seed(spec))
+                let dists: Vec<Distribution> =
+                    spec.uncertain.iter().map(|(_, d)| d.clone()).collect();
+                draw(
+                    &dists,
+                    spec.verify_samples,
+                    Method::MonteCarlo,
+                    fresh_seed(spec),
+                )
             };
             let insts = spec.instances_for(&b.gains, &fresh)?;
             let ms: Vec<Metrics> = insts
                 .par_iter()
                 .enumerate()
-                .map(|(s, inst)| simulate_truth(inst, &spec.numerics, &TruthOptions::default(), s as u32).map(|r| r.metrics).map_err(Error::from))
+                .map(|(s, inst)| {
+                    simulate_truth(inst, &spec.numerics, &TruthOptions::default(), s as u32)
+                        .map(|r| r.metrics)
+                        .map_err(Error::from)
+                })
                 .collect::<Result<_>>()?;
             let w = WorstCase::of(&ms);
-            Some(Verification { samples: ms.len(), inside: ms.iter().filter(|m| m.inside_envelope()).count(), worst_max_e_over_rho: w.max_e_over_rho, worst_settling_time_s: w.settling_time_s })
+            Some(Verification {
+                samples: ms.len(),
+                inside: ms.iter().filter(|m| m.inside_envelope()).count(),
+                worst_max_e_over_rho: w.max_e_over_rho,
+                worst_settling_time_s: w.settling_time_s,
+            })
         }
         _ => None,
     };
 
-    let bounds = best.as_ref().map(|b| on_bounds(spec, b)).unwrap_or_default();
-    write_outputs(spec, out, &all, best.as_ref(), &map_rows, &gen_lines, runs, verification.as_ref(), &be, start.elapsed().as_secs_f64(), &bounds, (&witnesses, falsified), defended.as_ref())?;
-    Ok(SearchReport { candidates: all, best, on_bounds: bounds, instance_runs: runs, verification, witnesses, defended })
+    let bounds = best
+        .as_ref()
+        .map(|b| on_bounds(spec, b))
+        .unwrap_or_default();
+    write_outputs(
+        spec,
+        out,
+        &all,
+        best.as_ref(),
+        &map_rows,
+        &gen_lines,
+        runs,
+        verification.as_ref(),
+        &be,
+        start.elapsed().as_secs_f64(),
+        &bounds,
+        (&witnesses, falsified),
+        defended.as_ref(),
+    )?;
+    Ok(SearchReport {
+        candidates: all,
+        best,
+        on_bounds: bounds,
+        instance_runs: runs,
+        verification,
+        witnesses,
+        defended,
+    })
 }

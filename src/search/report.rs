@@ -1,10 +1,10 @@
 //! The search's outputs: candidates.csv, pareto.csv, feasible_region.csv, search.toml, best.toml,
 //! search.md and the figures.
 
-use crate::error::{Error, Result};
 use super::evaluate::{fresh_seed, Candidate, Verification, Witness};
 use super::spec::{dist_toml, GainAxis, SearchSpec};
 use crate::engine::Backend;
+use crate::error::{Error, Result};
 use crate::output::write_atomic;
 use crate::sweep::keys::Value;
 use std::path::Path;
@@ -25,7 +25,10 @@ pub fn pareto(cands: &[Candidate]) -> Vec<&Candidate> {
         .iter()
         .filter(|c| {
             !f.iter().any(|o| {
-                let (a, b) = ((o.worst.settling_time_s, o.worst.effort_tau_n2m2s), (c.worst.settling_time_s, c.worst.effort_tau_n2m2s));
+                let (a, b) = (
+                    (o.worst.settling_time_s, o.worst.effort_tau_n2m2s),
+                    (c.worst.settling_time_s, c.worst.effort_tau_n2m2s),
+                );
                 a.0 <= b.0 && a.1 <= b.1 && (a.0 < b.0 || a.1 < b.1)
             })
         })
@@ -51,7 +54,17 @@ pub(super) fn write_outputs(
     (witnesses, falsified): (&[Witness], usize),
     defended: Option<&Witness>,
 ) -> Result<()> {
-    let worst_cols = ["max_e_over_rho", "samples_violating", "samples_diverged", "settling_time_s", "tip_peak_m", "tau_max_nm", "f_max_n", "effort_tau_n2m2s", "effort_f_n2s"];
+    let worst_cols = [
+        "max_e_over_rho",
+        "samples_violating",
+        "samples_diverged",
+        "settling_time_s",
+        "tip_peak_m",
+        "tau_max_nm",
+        "f_max_n",
+        "effort_tau_n2m2s",
+        "effort_f_n2s",
+    ];
     let mut header: Vec<String> = vec!["candidate".into(), "generation".into()];
     header.extend(spec.gains.iter().map(|g| g.key.clone()));
     header.push("feasible".into());
@@ -62,19 +75,60 @@ pub(super) fn write_outputs(
         let mut r = vec![c.id.to_string(), c.generation.to_string()];
         r.extend(c.gains.iter().map(|x| format!("{x}")));
         r.push((c.feasible as u8).to_string());
-        r.extend([w.max_e_over_rho, w.violations as f64, w.diverged as f64, w.settling_time_s, w.tip_peak_m, w.tau_max_nm, w.f_max_n, w.effort_tau_n2m2s, w.effort_f_n2s].iter().map(|x| format!("{x}")));
+        r.extend(
+            [
+                w.max_e_over_rho,
+                w.violations as f64,
+                w.diverged as f64,
+                w.settling_time_s,
+                w.tip_peak_m,
+                w.tau_max_nm,
+                w.f_max_n,
+                w.effort_tau_n2m2s,
+                w.effort_f_n2s,
+            ]
+            .iter()
+            .map(|x| format!("{x}")),
+        );
         r.extend([format!("{}", c.objective), format!("{}", c.violation)]);
         r
     };
-    write_atomic(&out.join("candidates.csv"), &csv_bytes(&header, &all.iter().map(row).collect::<Vec<_>>())).map_err(Error::io("write", out.join("candidates.csv")))?;
+    write_atomic(
+        &out.join("candidates.csv"),
+        &csv_bytes(&header, &all.iter().map(row).collect::<Vec<_>>()),
+    )
+    .map_err(Error::io("write", out.join("candidates.csv")))?;
     let front = pareto(all);
-    write_atomic(&out.join("pareto.csv"), &csv_bytes(&header, &front.iter().map(|c| row(c)).collect::<Vec<_>>())).map_err(Error::io("write", out.join("pareto.csv")))?;
+    write_atomic(
+        &out.join("pareto.csv"),
+        &csv_bytes(&header, &front.iter().map(|c| row(c)).collect::<Vec<_>>()),
+    )
+    .map_err(Error::io("write", out.join("pareto.csv")))?;
     if let Some((ia, ib)) = spec.map {
-        let h: Vec<String> = vec![spec.gains[ia].key.clone(), spec.gains[ib].key.clone(), "worst_max_e_over_rho".into(), "feasible".into(), "objective".into()];
-        let rows: Vec<Vec<String>> = map_rows.iter().map(|r| vec![format!("{}", r.0), format!("{}", r.1), format!("{}", r.2), (r.3 as u8).to_string(), format!("{}", r.4)]).collect();
-        write_atomic(&out.join("feasible_region.csv"), &csv_bytes(&h, &rows)).map_err(Error::io("write", out.join("feasible_region.csv")))?;
+        let h: Vec<String> = vec![
+            spec.gains[ia].key.clone(),
+            spec.gains[ib].key.clone(),
+            "worst_max_e_over_rho".into(),
+            "feasible".into(),
+            "objective".into(),
+        ];
+        let rows: Vec<Vec<String>> = map_rows
+            .iter()
+            .map(|r| {
+                vec![
+                    format!("{}", r.0),
+                    format!("{}", r.1),
+                    format!("{}", r.2),
+                    (r.3 as u8).to_string(),
+                    format!("{}", r.4),
+                ]
+            })
+            .collect();
+        write_atomic(&out.join("feasible_region.csv"), &csv_bytes(&h, &rows))
+            .map_err(Error::io("write", out.join("feasible_region.csv")))?;
     }
-    write_atomic(&out.join("search.toml"), spec.text.as_bytes()).map_err(Error::io("write", out.join("search.toml")))?;
+    write_atomic(&out.join("search.toml"), spec.text.as_bytes())
+        .map_err(Error::io("write", out.join("search.toml")))?;
     let figures = draw_figures(spec, out, all, &front, map_rows)?;
 
     // best.toml: usable as a sweep file, serialised from a table (values round-trip exactly).
@@ -102,7 +156,10 @@ pub(super) fn write_outputs(
         doc.insert("numerics".into(), T::Table(numerics));
         if !spec.uncertain.is_empty() {
             let mut random = Table::new();
-            random.insert("samples".into(), T::Integer(spec.verify_samples.max(1) as i64));
+            random.insert(
+                "samples".into(),
+                T::Integer(spec.verify_samples.max(1) as i64),
+            );
             random.insert("seed".into(), T::Integer(fresh_seed(spec) as i64));
             for (k, d) in &spec.uncertain {
                 random.insert(k.clone(), d.to_toml());
@@ -115,14 +172,21 @@ pub(super) fn write_outputs(
             spec.verify_samples.max(1),
             toml::to_string(&doc).map_err(|e| Error::Invalid(format!("best.toml: {e}")))?
         );
-        write_atomic(&out.join("best.toml"), t.as_bytes()).map_err(Error::io("write", out.join("best.toml")))?;
+        write_atomic(&out.join("best.toml"), t.as_bytes())
+            .map_err(Error::io("write", out.join("best.toml")))?;
     }
 
     // search.md
     let mut s = format!("# Gain search `{}`\n\n", spec.name);
     s.push_str("## What was searched\n\n");
     for g in &spec.gains {
-        s.push_str(&format!("- `{}` in [{}, {}]{}\n", g.key, g.min, g.max, if g.log { " (log scale)" } else { "" }));
+        s.push_str(&format!(
+            "- `{}` in [{}, {}]{}\n",
+            g.key,
+            g.min,
+            g.max,
+            if g.log { " (log scale)" } else { "" }
+        ));
     }
     s.push_str(&format!(
         "- uncertainty set: {} samples ({} Monte Carlo, seed {}; {} corner plants) of {}\n",
@@ -130,19 +194,47 @@ pub(super) fn write_outputs(
         spec.monte_carlo,
         spec.uncertainty_seed,
         spec.corners,
-        if spec.uncertain.is_empty() { "nothing (the nominal plant only)".to_string() } else { spec.uncertain.iter().map(|(k, d)| format!("`{k}` {}", dist_toml(d))).collect::<Vec<_>>().join(", ") }
+        if spec.uncertain.is_empty() {
+            "nothing (the nominal plant only)".to_string()
+        } else {
+            spec.uncertain
+                .iter()
+                .map(|(k, d)| format!("`{k}` {}", dist_toml(d)))
+                .collect::<Vec<_>>()
+                .join(", ")
+        }
     ));
     if !spec.base.is_empty() {
-        s.push_str(&format!("- fixed: {}\n", spec.base.iter().map(|(k, v)| format!("`{k}` = {}", toml_value(v))).collect::<Vec<_>>().join(", ")));
+        s.push_str(&format!(
+            "- fixed: {}\n",
+            spec.base
+                .iter()
+                .map(|(k, v)| format!("`{k}` = {}", toml_value(v)))
+                .collect::<Vec<_>>()
+                .join(", ")
+        ));
     }
     let c = &spec.constraints;
     s.push_str(&format!(
         "- constraints on every sample: |e| < rho(t) throughout, no divergence{}{}{}\n",
-        c.tau_max_nm.map(|x| format!(", max |tau| <= {x} N m")).unwrap_or_default(),
-        c.f_max_n.map(|x| format!(", max |f| <= {x} N")).unwrap_or_default(),
-        c.settle_by_s.map(|x| format!(", settled by {x} s")).unwrap_or_default()
+        c.tau_max_nm
+            .map(|x| format!(", max |tau| <= {x} N m"))
+            .unwrap_or_default(),
+        c.f_max_n
+            .map(|x| format!(", max |f| <= {x} N"))
+            .unwrap_or_default(),
+        c.settle_by_s
+            .map(|x| format!(", settled by {x} s"))
+            .unwrap_or_default()
     ));
-    s.push_str(&format!("- objective: minimise {} (worst case over the set)\n", spec.objective.iter().map(|(k, w)| format!("{w} x {k}")).collect::<Vec<_>>().join(" + ")));
+    s.push_str(&format!(
+        "- objective: minimise {} (worst case over the set)\n",
+        spec.objective
+            .iter()
+            .map(|(k, w)| format!("{w} x {k}"))
+            .collect::<Vec<_>>()
+            .join(" + ")
+    ));
     s.push_str(&format!(
         "- method: cross-entropy, {} generations x {} candidates, elite {:.0} %, seed {}; horizon {} s, kernel {}; backend {} ({})\n\n",
         spec.generations, spec.population, 100.0 * spec.elite_fraction, spec.seed, spec.numerics.horizon_s, spec.numerics.kernel_description(), be.name(), be.describe()
@@ -184,14 +276,24 @@ pub(super) fn write_outputs(
     }
     if spec.map.is_some() {
         let nf = map_rows.iter().filter(|r| r.3).count();
-        s.push_str(&format!("Feasible region map: {nf} of {} cells feasible (`feasible_region.csv`).\n\n", map_rows.len()));
+        s.push_str(&format!(
+            "Feasible region map: {nf} of {} cells feasible (`feasible_region.csv`).\n\n",
+            map_rows.len()
+        ));
     }
     for f in &figures {
         s.push_str(&format!("![{f}](figures/{f}.png)\n\n"));
     }
     if spec.defend > 0 {
         let plain = crate::sweep::summary::plain;
-        let at = |p: &[f64]| spec.uncertain.iter().zip(p).map(|((k, _), x)| format!("`{k}` = {}", plain(*x))).collect::<Vec<_>>().join(", ");
+        let at = |p: &[f64]| {
+            spec.uncertain
+                .iter()
+                .zip(p)
+                .map(|((k, _), x)| format!("`{k}` = {}", plain(*x)))
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
         s.push_str(&format!(
             "## Defended against falsified plants (counterexample-guided)\n\nAfter each generation the {} best candidates were falsified over the set's box ({} instance-runs each, {} falsifications); the {} worst plants found that were not in the set yet joined it (the others were, e.g. its corners), so later generations (and the chosen gains) were judged on them too:\n\n",
             spec.defend,
@@ -200,7 +302,13 @@ pub(super) fn write_outputs(
             witnesses.len()
         ));
         for w in witnesses {
-            s.push_str(&format!("- after generation {}, from candidate {}: max |e|/ρ = {} at {}\n", w.generation, w.candidate, plain(w.max_e_over_rho), at(&w.point)));
+            s.push_str(&format!(
+                "- after generation {}, from candidate {}: max |e|/ρ = {} at {}\n",
+                w.generation,
+                w.candidate,
+                plain(w.max_e_over_rho),
+                at(&w.point)
+            ));
         }
         match defended {
             Some(w) => {
@@ -231,20 +339,34 @@ pub(super) fn write_outputs(
         )),
         None => s.push_str("Not run: no feasible gains.\n"),
     }
-    write_atomic(&out.join("search.md"), s.as_bytes()).map_err(Error::io("write", out.join("search.md")))
+    write_atomic(&out.join("search.md"), s.as_bytes())
+        .map_err(Error::io("write", out.join("search.md")))
 }
 
 /// The Pareto figure (all feasible candidates, the front joined) and the feasible-region map, in
 /// `out/figures/`. Returns the figure names.
-fn draw_figures(spec: &SearchSpec, out: &Path, all: &[Candidate], front: &[&Candidate], map_rows: &[(f64, f64, f64, bool, f64)]) -> Result<Vec<String>> {
+fn draw_figures(
+    spec: &SearchSpec,
+    out: &Path,
+    all: &[Candidate],
+    front: &[&Candidate],
+    map_rows: &[(f64, f64, f64, bool, f64)],
+) -> Result<Vec<String>> {
     use crate::plot::heatmap::{edges_from_centers, ColorMap, HeatMap, Scale};
     use crate::plot::line::{LineChart, Series};
     use crate::plot::{color, labels, Figure, Panel};
     let dir = out.join("figures");
     let mut names = Vec::new();
-    let feasible: Vec<(f64, f64)> = all.iter().filter(|c| c.feasible).map(|c| (c.worst.settling_time_s, c.worst.effort_tau_n2m2s)).collect();
+    let feasible: Vec<(f64, f64)> = all
+        .iter()
+        .filter(|c| c.feasible)
+        .map(|c| (c.worst.settling_time_s, c.worst.effort_tau_n2m2s))
+        .collect();
     if !feasible.is_empty() {
-        let mut front_pts: Vec<(f64, f64)> = front.iter().map(|c| (c.worst.settling_time_s, c.worst.effort_tau_n2m2s)).collect();
+        let mut front_pts: Vec<(f64, f64)> = front
+            .iter()
+            .map(|c| (c.worst.settling_time_s, c.worst.effort_tau_n2m2s))
+            .collect();
         front_pts.sort_by(|a, b| a.0.total_cmp(&b.0));
         // The view: the front and the bulk of the cloud (up to its 90th percentile on each axis,
         // and at least twice the front's extent), so that one outlier does not squash the front.
@@ -252,22 +374,52 @@ fn draw_figures(spec: &SearchSpec, out: &Path, all: &[Candidate], front: &[&Cand
             v.sort_by(f64::total_cmp);
             v[((v.len() - 1) as f64 * q).round() as usize]
         };
-        let span = |v: &[f64]| v.iter().cloned().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| (a.min(x), b.max(x)));
-        let (fx, fy) = (span(&front_pts.iter().map(|p| p.0).collect::<Vec<_>>()), span(&front_pts.iter().map(|p| p.1).collect::<Vec<_>>()));
-        let (cx, cy) = (span(&feasible.iter().map(|p| p.0).collect::<Vec<_>>()), span(&feasible.iter().map(|p| p.1).collect::<Vec<_>>()));
-        let x_hi = pct(feasible.iter().map(|p| p.0).collect(), 0.9).max(fx.1 + (fx.1 - fx.0).max(0.05 * fx.1.abs())).min(cx.1);
-        let y_hi = pct(feasible.iter().map(|p| p.1).collect(), 0.9).max(fy.1 + (fy.1 - fy.0).max(0.05 * fy.1.abs())).min(cy.1);
+        let span = |v: &[f64]| {
+            v.iter()
+                .cloned()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
+                    (a.min(x), b.max(x))
+                })
+        };
+        let (fx, fy) = (
+            span(&front_pts.iter().map(|p| p.0).collect::<Vec<_>>()),
+            span(&front_pts.iter().map(|p| p.1).collect::<Vec<_>>()),
+        );
+        let (cx, cy) = (
+            span(&feasible.iter().map(|p| p.0).collect::<Vec<_>>()),
+            span(&feasible.iter().map(|p| p.1).collect::<Vec<_>>()),
+        );
+        let x_hi = pct(feasible.iter().map(|p| p.0).collect(), 0.9)
+            .max(fx.1 + (fx.1 - fx.0).max(0.05 * fx.1.abs()))
+            .min(cx.1);
+        let y_hi = pct(feasible.iter().map(|p| p.1).collect(), 0.9)
+            .max(fy.1 + (fy.1 - fy.0).max(0.05 * fy.1.abs()))
+            .min(cy.1);
         let hidden = feasible.iter().filter(|p| p.0 > x_hi || p.1 > y_hi).count();
         let pad = |lo: f64, hi: f64| {
             let d = (hi - lo).max(1e-9 * hi.abs().max(1.0));
             (lo - 0.05 * d, hi + 0.05 * d)
         };
-        let title = format!("Pareto front, worst case over {} plants", spec.samples.len());
-        let x_label = if hidden > 0 { format!("worst settling time (s); {hidden} feasible candidates beyond the view") } else { "worst settling time (s)".to_string() };
+        let title = format!(
+            "Pareto front, worst case over {} plants",
+            spec.samples.len()
+        );
+        let x_label = if hidden > 0 {
+            format!("worst settling time (s); {hidden} feasible candidates beyond the view")
+        } else {
+            "worst settling time (s)".to_string()
+        };
         let mut chart = LineChart::new(&title, &x_label, "worst ∫ τ² dt (N² m² s)")
-            .with_series(Series::dots("feasible candidates", feasible.clone(), color::GRAY))
+            .with_series(Series::dots(
+                "feasible candidates",
+                feasible.clone(),
+                color::GRAY,
+            ))
             .with_series(Series::line("Pareto front", front_pts.clone(), color::RED))
-            .with_series(Series { label: None, ..Series::dots("", front_pts, color::RED) });
+            .with_series(Series {
+                label: None,
+                ..Series::dots("", front_pts, color::RED)
+            });
         chart.x_range = Some(pad(cx.0.min(fx.0), x_hi));
         chart.y_range = Some(pad(cy.0.min(fy.0), y_hi));
         Figure::single(Panel::Line(chart)).save(&dir, "pareto")?;
@@ -280,8 +432,12 @@ fn draw_figures(spec: &SearchSpec, out: &Path, all: &[Candidate], front: &[&Cand
         let scale = |g: &GainAxis| if g.log { Scale::Log } else { Scale::Linear };
         let (sx, sy) = (scale(&spec.gains[ia]), scale(&spec.gains[ib]));
         // z[iy][ix]: map row c = ix * m + iy.
-        let z: Vec<Vec<Option<f64>>> = (0..m).map(|iy| (0..m).map(|ix| Some(map_rows[ix * m + iy].2)).collect()).collect();
-        let inside: Vec<Vec<bool>> = (0..m).map(|iy| (0..m).map(|ix| map_rows[ix * m + iy].3).collect()).collect();
+        let z: Vec<Vec<Option<f64>>> = (0..m)
+            .map(|iy| (0..m).map(|ix| Some(map_rows[ix * m + iy].2)).collect())
+            .collect();
+        let inside: Vec<Vec<bool>> = (0..m)
+            .map(|iy| (0..m).map(|ix| map_rows[ix * m + iy].3).collect())
+            .collect();
         let nf = map_rows.iter().filter(|r| r.3).count();
         let hi = map_rows.iter().map(|r| r.2).fold(0.0f64, f64::max);
         let lo = map_rows.iter().map(|r| r.2).fold(f64::INFINITY, f64::min);

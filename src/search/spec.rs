@@ -2,11 +2,13 @@
 //! with the instances a spec builds for given gains and samples.
 
 use crate::error::{Error, Result};
-use crate::params::{Instance, Numerics};
 use crate::metrics::METRICS;
+use crate::params::{Instance, Numerics};
 use crate::sweep::keys::{self, Value};
 use crate::sweep::sample::{draw, Distribution, Method};
-use crate::sweep::spec::{build_instance, distribution, number, parse_base, parse_numerics, Ctx, SweepError};
+use crate::sweep::spec::{
+    build_instance, distribution, number, parse_base, parse_numerics, Ctx, SweepError,
+};
 use std::path::{Path, PathBuf};
 
 /// Most instances one search generation may run: a generation is one batch, held in memory
@@ -110,7 +112,15 @@ pub struct SearchSpec {
     pub defend_budget: usize,
 }
 
-const SECTIONS: [&str; 7] = ["search", "gains", "base", "uncertainty", "constraints", "objective", "numerics"];
+const SECTIONS: [&str; 7] = [
+    "search",
+    "gains",
+    "base",
+    "uncertainty",
+    "constraints",
+    "objective",
+    "numerics",
+];
 
 /// Reads a search file.
 pub fn load_search(path: &Path) -> Result<SearchSpec, SweepError> {
@@ -132,15 +142,37 @@ pub struct SearchOverrides {
 /// [`load_search`] with the budget overridden.
 pub fn load_search_with(path: &Path, over: &SearchOverrides) -> Result<SearchSpec, SweepError> {
     let file = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| SweepError { file: file.clone(), line: None, key: None, msg: format!("cannot read: {e}") })?;
-    let cx = Ctx { file: file.clone(), text: &text };
-    let mut doc: toml::Table = text.parse().map_err(|e: toml::de::Error| {
-        let line = e.span().map(|s| crate::sweep::spec::line_of(&text, s.start));
-        SweepError { file: file.clone(), line, key: None, msg: format!("not valid TOML: {}", e.message()) }
+    let text = std::fs::read_to_string(path).map_err(|e| SweepError {
+        file: file.clone(),
+        line: None,
+        key: None,
+        msg: format!("cannot read: {e}"),
     })?;
-    for (section, key, value) in [("search", "generations", over.generations), ("search", "population", over.population), ("uncertainty", "samples", over.samples), ("search", "defend", over.defend)] {
+    let cx = Ctx {
+        file: file.clone(),
+        text: &text,
+    };
+    let mut doc: toml::Table = text.parse().map_err(|e: toml::de::Error| {
+        let line = e
+            .span()
+            .map(|s| crate::sweep::spec::line_of(&text, s.start));
+        SweepError {
+            file: file.clone(),
+            line,
+            key: None,
+            msg: format!("not valid TOML: {}", e.message()),
+        }
+    })?;
+    for (section, key, value) in [
+        ("search", "generations", over.generations),
+        ("search", "population", over.population),
+        ("uncertainty", "samples", over.samples),
+        ("search", "defend", over.defend),
+    ] {
         if let Some(v) = value {
-            let t = doc.entry(section).or_insert_with(|| toml::Value::Table(toml::Table::new()));
+            let t = doc
+                .entry(section)
+                .or_insert_with(|| toml::Value::Table(toml::Table::new()));
             if let Some(t) = t.as_table_mut() {
                 t.insert(key.into(), toml::Value::Integer(v as i64));
             }
@@ -148,7 +180,14 @@ pub fn load_search_with(path: &Path, over: &SearchOverrides) -> Result<SearchSpe
     }
     for k in doc.keys() {
         if !SECTIONS.contains(&k.as_str()) {
-            return Err(cx.err("", Some(k), format!("unknown section; expected one of [{}]", SECTIONS.join("], ["))));
+            return Err(cx.err(
+                "",
+                Some(k),
+                format!(
+                    "unknown section; expected one of [{}]",
+                    SECTIONS.join("], [")
+                ),
+            ));
         }
     }
     let table = |name: &str| match doc.get(name) {
@@ -158,11 +197,19 @@ pub fn load_search_with(path: &Path, over: &SearchOverrides) -> Result<SearchSpe
     };
     let int = |section: &str, k: &str, v: &toml::Value, lo: i64, hi: i64| match v {
         toml::Value::Integer(i) if *i >= lo && *i <= hi => Ok(*i),
-        _ => Err(cx.err(section, Some(k), format!("expected an integer in {lo}..={hi}"))),
+        _ => Err(cx.err(
+            section,
+            Some(k),
+            format!("expected an integer in {lo}..={hi}"),
+        )),
     };
 
-    let mut name = path.file_stem().map(|s| s.to_string_lossy().to_string()).unwrap_or_default();
-    let (mut seed, mut generations, mut population, mut elite_fraction, mut map_cells) = (1u64, 6usize, 48usize, 0.2f64, 12usize);
+    let mut name = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().to_string())
+        .unwrap_or_default();
+    let (mut seed, mut generations, mut population, mut elite_fraction, mut map_cells) =
+        (1u64, 6usize, 48usize, 0.2f64, 12usize);
     let mut map_keys: Option<(String, String)> = None;
     let (mut defend, mut defend_budget) = (0usize, 120usize);
     for (k, v) in &table("search")? {
@@ -188,29 +235,82 @@ pub fn load_search_with(path: &Path, over: &SearchOverrides) -> Result<SearchSpe
 
     let mut gains = Vec::new();
     for (k, v) in &table("gains")? {
-        let allowed = ["law.k1", "law.k2", "law.k3", "law.k4", "law.kp", "law.kd", "law.ki", "envelope.beta", "envelope.rho_inf"];
+        let allowed = [
+            "law.k1",
+            "law.k2",
+            "law.k3",
+            "law.k4",
+            "law.kp",
+            "law.kd",
+            "law.ki",
+            "envelope.beta",
+            "envelope.rho_inf",
+        ];
         if !allowed.contains(&k.as_str()) {
-            return Err(cx.err("gains", Some(k), format!("expected one of {}", allowed.join(", "))));
+            return Err(cx.err(
+                "gains",
+                Some(k),
+                format!("expected one of {}", allowed.join(", ")),
+            ));
         }
-        let bad = || cx.err("gains", Some(k), "expected [min, max] or { range = [min, max], log = true } with min < max");
+        let bad = || {
+            cx.err(
+                "gains",
+                Some(k),
+                "expected [min, max] or { range = [min, max], log = true } with min < max",
+            )
+        };
         let (range, log) = match v {
             toml::Value::Array(_) => (v.clone(), false),
-            toml::Value::Table(t) => (t.get("range").cloned().ok_or_else(bad)?, t.get("log").and_then(|l| l.as_bool()).unwrap_or(false)),
+            toml::Value::Table(t) => (
+                t.get("range").cloned().ok_or_else(bad)?,
+                t.get("log").and_then(|l| l.as_bool()).unwrap_or(false),
+            ),
             _ => return Err(bad()),
         };
-        let r: Vec<f64> = range.as_array().ok_or_else(bad)?.iter().filter_map(number).collect();
-        if r.len() != 2 || !(r[0] < r[1]) || (log && r[0] <= 0.0) || r.iter().any(|x| !x.is_finite() || *x < 0.0) {
+        let r: Vec<f64> = range
+            .as_array()
+            .ok_or_else(bad)?
+            .iter()
+            .filter_map(number)
+            .collect();
+        if r.len() != 2
+            || !(r[0] < r[1])
+            || (log && r[0] <= 0.0)
+            || r.iter().any(|x| !x.is_finite() || *x < 0.0)
+        {
             return Err(bad());
         }
-        gains.push(GainAxis { key: k.clone(), min: r[0], max: r[1], log });
+        gains.push(GainAxis {
+            key: k.clone(),
+            min: r[0],
+            max: r[1],
+            log,
+        });
     }
     if gains.is_empty() {
-        return Err(cx.err("gains", None, "no gain to search: add e.g. [gains] \"law.k1\" = [5.0, 60.0]"));
+        return Err(cx.err(
+            "gains",
+            None,
+            "no gain to search: add e.g. [gains] \"law.k1\" = [5.0, 60.0]",
+        ));
     }
     let map = match map_keys {
         Some((a, b)) => {
-            let ia = gains.iter().position(|g| g.key == a).ok_or_else(|| cx.err("search", Some("map"), format!("`{a}` is not a searched gain")))?;
-            let ib = gains.iter().position(|g| g.key == b).ok_or_else(|| cx.err("search", Some("map"), format!("`{b}` is not a searched gain")))?;
+            let ia = gains.iter().position(|g| g.key == a).ok_or_else(|| {
+                cx.err(
+                    "search",
+                    Some("map"),
+                    format!("`{a}` is not a searched gain"),
+                )
+            })?;
+            let ib = gains.iter().position(|g| g.key == b).ok_or_else(|| {
+                cx.err(
+                    "search",
+                    Some("map"),
+                    format!("`{b}` is not a searched gain"),
+                )
+            })?;
             if ia == ib {
                 return Err(cx.err("search", Some("map"), "needs two different gains"));
             }
@@ -223,7 +323,11 @@ pub fn load_search_with(path: &Path, over: &SearchOverrides) -> Result<SearchSpe
     let base = parse_base(&cx, &table("base")?)?;
     for g in &gains {
         if base.iter().any(|(k, _)| *k == g.key) {
-            return Err(cx.err("base", Some(&g.key), "is searched in [gains]; remove it here"));
+            return Err(cx.err(
+                "base",
+                Some(&g.key),
+                "is searched in [gains]; remove it here",
+            ));
         }
     }
 
@@ -232,7 +336,11 @@ pub fn load_search_with(path: &Path, over: &SearchOverrides) -> Result<SearchSpe
     for (k, v) in &table("uncertainty")? {
         match k.as_str() {
             "samples" => mc = int("uncertainty", k, v, 0, 1_000_000)? as usize,
-            "corners" => corners = v.as_bool().ok_or_else(|| cx.err("uncertainty", Some(k), "expected true or false"))?,
+            "corners" => {
+                corners = v
+                    .as_bool()
+                    .ok_or_else(|| cx.err("uncertainty", Some(k), "expected true or false"))?
+            }
             "seed" => useed = int("uncertainty", k, v, 0, i64::MAX)? as u64,
             "verify_samples" => verify = Some(int("uncertainty", k, v, 1, 100_000)? as usize),
             _ => {
@@ -246,23 +354,47 @@ pub fn load_search_with(path: &Path, over: &SearchOverrides) -> Result<SearchSpe
             }
         }
     }
-    let mut samples = if uncertain.is_empty() { vec![vec![]] } else { draw(&uncertain.iter().map(|(_, d)| d.clone()).collect::<Vec<_>>(), mc, Method::MonteCarlo, useed) };
+    let mut samples = if uncertain.is_empty() {
+        vec![vec![]]
+    } else {
+        draw(
+            &uncertain.iter().map(|(_, d)| d.clone()).collect::<Vec<_>>(),
+            mc,
+            Method::MonteCarlo,
+            useed,
+        )
+    };
     let mut n_corners = 0;
     if corners && !uncertain.is_empty() {
         if uncertain.len() > 10 {
-            return Err(cx.err("uncertainty", Some("corners"), "more than 10 uncertain parameters: 2^d corners would be too many"));
+            return Err(cx.err(
+                "uncertainty",
+                Some("corners"),
+                "more than 10 uncertain parameters: 2^d corners would be too many",
+            ));
         }
         let ends: Vec<(f64, f64)> = uncertain.iter().map(|(_, d)| corner_ends(d)).collect();
         for mask in 0..(1usize << ends.len()) {
-            samples.push(ends.iter().enumerate().map(|(i, (lo, hi))| if mask >> i & 1 == 1 { *hi } else { *lo }).collect());
+            samples.push(
+                ends.iter()
+                    .enumerate()
+                    .map(|(i, (lo, hi))| if mask >> i & 1 == 1 { *hi } else { *lo })
+                    .collect(),
+            );
         }
         n_corners = 1 << ends.len();
     }
     if samples.is_empty() {
-        return Err(cx.err("uncertainty", Some("samples"), "the set is empty: give samples > 0 or corners = true"));
+        return Err(cx.err(
+            "uncertainty",
+            Some("samples"),
+            "the set is empty: give samples > 0 or corners = true",
+        ));
     }
     // One generation is one batch of population x samples instances: bound it before anything runs.
-    let per_batch = population.max(map_cells * map_cells).saturating_mul(samples.len());
+    let per_batch = population
+        .max(map_cells * map_cells)
+        .saturating_mul(samples.len());
     if per_batch > MAX_GENERATION_INSTANCES {
         return Err(cx.err(
             "search",
@@ -273,7 +405,9 @@ pub fn load_search_with(path: &Path, over: &SearchOverrides) -> Result<SearchSpe
 
     let mut constraints = Constraints::default();
     for (k, v) in &table("constraints")? {
-        let x = number(v).filter(|x| *x > 0.0).ok_or_else(|| cx.err("constraints", Some(k), "expected a number > 0"))?;
+        let x = number(v)
+            .filter(|x| *x > 0.0)
+            .ok_or_else(|| cx.err("constraints", Some(k), "expected a number > 0"))?;
         match k.as_str() {
             "tau_max_nm" => constraints.tau_max_nm = Some(x),
             "f_max_n" => constraints.f_max_n = Some(x),
@@ -284,9 +418,18 @@ pub fn load_search_with(path: &Path, over: &SearchOverrides) -> Result<SearchSpe
     let mut objective = Vec::new();
     for (k, v) in &table("objective")? {
         if !OBJECTIVE_METRICS.contains(&k.as_str()) {
-            return Err(cx.err("objective", Some(k), format!("expected a weight for one of {}", OBJECTIVE_METRICS.join(", "))));
+            return Err(cx.err(
+                "objective",
+                Some(k),
+                format!(
+                    "expected a weight for one of {}",
+                    OBJECTIVE_METRICS.join(", ")
+                ),
+            ));
         }
-        let w = number(v).filter(|x| *x >= 0.0 && x.is_finite()).ok_or_else(|| cx.err("objective", Some(k), "expected a weight >= 0"))?;
+        let w = number(v)
+            .filter(|x| *x >= 0.0 && x.is_finite())
+            .ok_or_else(|| cx.err("objective", Some(k), "expected a weight >= 0"))?;
         objective.push((k.clone(), w));
     }
     if objective.is_empty() {
@@ -331,7 +474,9 @@ pub fn load_search_with(path: &Path, over: &SearchOverrides) -> Result<SearchSpe
 /// +- 2 std of a normal.
 pub(super) fn corner_ends(d: &Distribution) -> (f64, f64) {
     match *d {
-        Distribution::Uniform { min, max } | Distribution::LogUniform { min, max } | Distribution::TruncatedNormal { min, max, .. } => (min, max),
+        Distribution::Uniform { min, max }
+        | Distribution::LogUniform { min, max }
+        | Distribution::TruncatedNormal { min, max, .. } => (min, max),
         Distribution::Normal { mean, std } => (mean - 2.0 * std, mean + 2.0 * std),
     }
 }
@@ -341,8 +486,18 @@ pub(super) fn dist_toml(d: &Distribution) -> String {
 }
 
 impl SearchSpec {
-    fn instance(&self, cx: &Ctx, gains: &[f64], sample: &[f64], id: usize) -> Result<Instance, SweepError> {
-        let mut assign: Vec<(&str, &str, Value)> = self.base.iter().map(|(k, v)| ("base", k.as_str(), v.clone())).collect();
+    fn instance(
+        &self,
+        cx: &Ctx,
+        gains: &[f64],
+        sample: &[f64],
+        id: usize,
+    ) -> Result<Instance, SweepError> {
+        let mut assign: Vec<(&str, &str, Value)> = self
+            .base
+            .iter()
+            .map(|(k, v)| ("base", k.as_str(), v.clone()))
+            .collect();
         for ((k, _), x) in self.uncertain.iter().zip(sample) {
             assign.push(("uncertainty", k, Value::Number(*x)));
         }
@@ -352,8 +507,19 @@ impl SearchSpec {
         build_instance(cx, &assign, id, self.seed)
     }
 
-    pub(super) fn instances_for(&self, gains: &[f64], samples: &[Vec<f64>]) -> Result<Vec<Instance>> {
-        let cx = Ctx { file: self.path.display().to_string(), text: &self.text };
-        samples.iter().enumerate().map(|(s, x)| self.instance(&cx, gains, x, s).map_err(Error::from)).collect()
+    pub(super) fn instances_for(
+        &self,
+        gains: &[f64],
+        samples: &[Vec<f64>],
+    ) -> Result<Vec<Instance>> {
+        let cx = Ctx {
+            file: self.path.display().to_string(),
+            text: &self.text,
+        };
+        samples
+            .iter()
+            .enumerate()
+            .map(|(s, x)| self.instance(&cx, gains, x, s).map_err(Error::from))
+            .collect()
     }
 }

@@ -6,8 +6,8 @@
 use super::spec::SweepSpec;
 use crate::engine::{Backend, Precision};
 use crate::error::Result;
-use crate::observe::Observer;
 use crate::metrics::Metrics;
+use crate::observe::Observer;
 use crate::scheme::{prepare_rows, BatchSetup};
 use std::time::Instant;
 
@@ -38,19 +38,31 @@ pub struct CheckReport {
 
 /// Validates and sizes `spec` for `backend` in `precision` (the calibration run uses the backend;
 /// `obs` is told why `auto` chose it).
-pub fn check_sweep(spec: &SweepSpec, backend: &str, precision: Precision, obs: &dyn Observer) -> Result<CheckReport> {
+pub fn check_sweep(
+    spec: &SweepSpec,
+    backend: &str,
+    precision: Precision,
+    obs: &dyn Observer,
+) -> Result<CheckReport> {
     let n = spec.len();
     let setup = spec.setup;
     let be = Backend::open_for(backend, precision, true, obs)?;
     let bytes = precision.bytes() as u64;
-    let per_instance_kernel = (setup.param_count() as u64 + setup.state_count() as u64 + crate::metrics::slot::COUNT as u64 + setup.ring_slots as u64) * bytes + setup.uparam_count() as u64 * 4;
+    let per_instance_kernel = (setup.param_count() as u64
+        + setup.state_count() as u64
+        + crate::metrics::slot::COUNT as u64
+        + setup.ring_slots as u64)
+        * bytes
+        + setup.uparam_count() as u64 * 4;
     // One CSV row: id, every parameter column and metric, ~13 characters each.
-    let columns = 1 + spec.preset_columns.len() + super::keys::column_names().len() + Metrics::HEADER.len();
+    let columns =
+        1 + spec.preset_columns.len() + super::keys::column_names().len() + Metrics::HEADER.len();
     let traj_rows = setup.traj_samples as u64;
     // Calibration: the first instances of the sweep, through the whole horizon (a GPU pipeline
     // is compiled on a tiny run first so that the compile does not count).
     let k = n.min(CALIBRATION_INSTANCES);
-    let rows: Vec<(u32, crate::params::Instance)> = (0..k).map(|i| (i as u32, spec.instance(i))).collect();
+    let rows: Vec<(u32, crate::params::Instance)> =
+        (0..k).map(|i| (i as u32, spec.instance(i))).collect();
     let batch = prepare_rows(&rows, &setup, &spec.numerics, &[]);
     if let Backend::Gpu(_) = be {
         let warm = prepare_rows(&rows[..1], &setup, &spec.numerics, &[]);
@@ -68,7 +80,8 @@ pub fn check_sweep(spec: &SweepSpec, backend: &str, precision: Precision, obs: &
         setup,
         trajectories: spec.trajectories.len(),
         held_bytes: spec.table.held_bytes(),
-        batch_bytes: spec.batch_size.min(n) as u64 * (per_instance_kernel + std::mem::size_of::<crate::params::Instance>() as u64),
+        batch_bytes: spec.batch_size.min(n) as u64
+            * (per_instance_kernel + std::mem::size_of::<crate::params::Instance>() as u64),
         metrics_csv_bytes: n as u64 * columns as u64 * 13,
         trajectory_bytes: spec.trajectories.len() as u64 * traj_rows * 8 * 16,
         backend: format!("{} ({}), {}", be.name(), be.describe(), precision.name()),
@@ -113,21 +126,38 @@ impl CheckReport {
     pub fn render(&self, spec: &SweepSpec) -> String {
         let s = &self.setup;
         let mut out = String::new();
-        out.push_str(&format!("{}: valid sweep `{}`\n", spec.path.display(), spec.name));
+        out.push_str(&format!(
+            "{}: valid sweep `{}`\n",
+            spec.path.display(),
+            spec.name
+        ));
         out.push_str(&format!("  instances        {}\n", self.instances));
         out.push_str(&format!("  kernel           {}\n", s.describe()));
-        out.push_str(&format!("  step             {} s x {} steps (horizon {} s)\n", crate::sweep::summary::plain(s.dt), s.steps, spec.numerics.horizon_s));
+        out.push_str(&format!(
+            "  step             {} s x {} steps (horizon {} s)\n",
+            crate::sweep::summary::plain(s.dt),
+            s.steps,
+            spec.numerics.horizon_s
+        ));
         if let Some(note) = delay_limited_note(spec) {
             out.push_str(&format!("  note             {note}\n"));
         }
-        out.push_str(&format!("  batches          {} of up to {} instances\n", self.instances.div_ceil(spec.batch_size.max(1)), spec.batch_size));
+        out.push_str(&format!(
+            "  batches          {} of up to {} instances\n",
+            self.instances.div_ceil(spec.batch_size.max(1)),
+            spec.batch_size
+        ));
         out.push_str(&format!("  trajectories     {}\n", self.trajectories));
         out.push_str(&format!(
             "  memory           sweep tables {} (CSV rows, Latin-hypercube strata), one chunk {} (instances, kernel tables); results stream to disk\n",
             human_bytes(self.held_bytes),
             human_bytes(self.batch_bytes)
         ));
-        out.push_str(&format!("  disk             metrics.csv ~{}, trajectories ~{}\n", human_bytes(self.metrics_csv_bytes), human_bytes(self.trajectory_bytes)));
+        out.push_str(&format!(
+            "  disk             metrics.csv ~{}, trajectories ~{}\n",
+            human_bytes(self.metrics_csv_bytes),
+            human_bytes(self.trajectory_bytes)
+        ));
         out.push_str(&format!(
             "  estimated time   {} on {} (measured {:.2e} instance-steps/s on its first {} instances)\n",
             human_seconds(self.estimate_s),

@@ -2,13 +2,14 @@
 //! an instance, named as in [`crate::params`] (`plant.l`, `envelope.rho_inf`, `law.k1`, ...), plus
 //! the presets `case`, `law` and `und`.
 
-use crate::error::InvalidValue;
 use super::registry::{self, param, ParamKind, PARAMS};
+use crate::error::InvalidValue;
 use crate::params::Instance;
 
 /// Numeric parameter keys, in the column order of `metrics.csv` (the `Number` rows of
 /// [`PARAMS`]).
-pub const NUMERIC_KEYS: [&str; registry::count(ParamKind::Number)] = registry::keys_of(ParamKind::Number);
+pub const NUMERIC_KEYS: [&str; registry::count(ParamKind::Number)] =
+    registry::keys_of(ParamKind::Number);
 
 /// The unit of every parameter column of `metrics.csv` (`DIR/run.toml`'s `[units]`), in
 /// [`PARAMS`] order.
@@ -23,7 +24,8 @@ pub const UNITS: [(&str, &str); PARAMS.len()] = {
 };
 
 /// Integer keys (the `Integer` rows of [`PARAMS`]).
-pub const INTEGER_KEYS: [&str; registry::count(ParamKind::Integer)] = registry::keys_of(ParamKind::Integer);
+pub const INTEGER_KEYS: [&str; registry::count(ParamKind::Integer)] =
+    registry::keys_of(ParamKind::Integer);
 
 /// Preset keys: `case` (1 or 2: the paper's gains), `law` (`ppc` or `pid`), `und` (true: the
 /// paper's UND plant, noise and delay). The `Preset` rows of [`PARAMS`], in the order error
@@ -78,18 +80,40 @@ impl Value {
 
 /// Applies preset keys (`case`, `law`, `und`) of one instance's assignment: returns the starting
 /// instance. Errors say what was expected.
-pub fn preset_instance(case: &Value, law: &Value, und: &Value) -> Result<Instance, (&'static str, String)> {
+pub fn preset_instance(
+    case: &Value,
+    law: &Value,
+    und: &Value,
+) -> Result<Instance, (&'static str, String)> {
     let case_n = match case {
         Value::Integer(c @ 1..=2) => *c as u32,
-        v => return Err(("case", format!("expected 1 or 2 (the paper's gain cases), found {}", v.describe()))),
+        v => {
+            return Err((
+                "case",
+                format!(
+                    "expected 1 or 2 (the paper's gain cases), found {}",
+                    v.describe()
+                ),
+            ))
+        }
     };
     let law_s = match law {
         Value::Text(s) if s == "ppc" || s == "pid" => s.as_str(),
-        v => return Err(("law", format!("expected \"ppc\" or \"pid\", found {}", v.describe()))),
+        v => {
+            return Err((
+                "law",
+                format!("expected \"ppc\" or \"pid\", found {}", v.describe()),
+            ))
+        }
     };
     let und_b = match und {
         Value::Bool(b) => *b,
-        v => return Err(("und", format!("expected true or false, found {}", v.describe()))),
+        v => {
+            return Err((
+                "und",
+                format!("expected true or false, found {}", v.describe()),
+            ))
+        }
     };
     Ok(Instance::paper(case_n, law_s, und_b).expect("presets checked"))
 }
@@ -107,21 +131,38 @@ fn set_value(inst: &mut Instance, key: &str, value: &Value) -> Result<(), String
                 (d.set)(inst, *i as f64);
                 Ok(())
             }
-            v => Err(format!("expected an integer in 0..=4294967295, found {}", v.describe())),
+            v => Err(format!(
+                "expected an integer in 0..=4294967295, found {}",
+                v.describe()
+            )),
         };
     }
     let x = match value {
         // Relative to the value so far (the preset, [base] or an axis): a gain of the other law has none.
-        Value::Scale(f) => get(inst, key).ok_or_else(|| format!("`{key}` has no value on a `{}` instance to draw around", inst.law.name()))? * f,
-        _ => value.number().ok_or_else(|| format!("expected a number, found {}", value.describe()))?,
+        Value::Scale(f) => {
+            get(inst, key).ok_or_else(|| {
+                format!(
+                    "`{key}` has no value on a `{}` instance to draw around",
+                    inst.law.name()
+                )
+            })? * f
+        }
+        _ => value
+            .number()
+            .ok_or_else(|| format!("expected a number, found {}", value.describe()))?,
     };
     let Some(d) = def else {
         return Err(format!("unknown parameter `{key}`"));
     };
     if !(d.set)(inst, x) {
         // law.k1..law.k4 belong to the proposed law, law.kp/kd/ki to PID.
-        let ppc_gain = key.len() == 6 && key.starts_with("law.k") && key.as_bytes()[5].is_ascii_digit();
-        return Err(format!("`{key}` is a gain of the {} law, but this instance uses `{}`", if ppc_gain { "proposed (ppc)" } else { "PID" }, inst.law.name()));
+        let ppc_gain =
+            key.len() == 6 && key.starts_with("law.k") && key.as_bytes()[5].is_ascii_digit();
+        return Err(format!(
+            "`{key}` is a gain of the {} law, but this instance uses `{}`",
+            if ppc_gain { "proposed (ppc)" } else { "PID" },
+            inst.law.name()
+        ));
     }
     Ok(())
 }
@@ -139,7 +180,9 @@ pub fn columns(inst: &Instance) -> Vec<String> {
 
 /// The value of numeric parameter `key` of an instance (None for a gain of the other law).
 pub fn get(inst: &Instance, key: &str) -> Option<f64> {
-    param(key).filter(|d| d.kind == ParamKind::Number).and_then(|d| (d.get)(inst))
+    param(key)
+        .filter(|d| d.kind == ParamKind::Number)
+        .and_then(|d| (d.get)(inst))
 }
 
 /// Header of [`columns`].

@@ -7,8 +7,8 @@ pub mod keys;
 pub mod registry;
 pub mod run;
 pub mod sample;
-pub mod spec;
 mod sections;
+pub mod spec;
 pub mod summary;
 pub mod table;
 

@@ -446,14 +446,39 @@ mod tests {
     #[test]
     fn derived_lists_agree_with_the_registry() {
         let pinned = [
-            "plant.l", "plant.r", "plant.ei", "plant.rho_m", "plant.ih", "envelope.rho_0", "envelope.rho_inf",
-            "envelope.beta", "envelope.theta_d", "law.k1", "law.k2", "law.k3", "law.k4", "law.kp", "law.kd",
-            "law.ki", "und.noise_sine_amp", "und.noise_sine_freq", "und.noise_random_std",
-            "und.noise_random_interval_s", "und.torque_delay_s",
+            "plant.l",
+            "plant.r",
+            "plant.ei",
+            "plant.rho_m",
+            "plant.ih",
+            "envelope.rho_0",
+            "envelope.rho_inf",
+            "envelope.beta",
+            "envelope.theta_d",
+            "law.k1",
+            "law.k2",
+            "law.k3",
+            "law.k4",
+            "law.kp",
+            "law.kd",
+            "law.ki",
+            "und.noise_sine_amp",
+            "und.noise_sine_freq",
+            "und.noise_random_std",
+            "und.noise_random_interval_s",
+            "und.torque_delay_s",
         ];
-        assert_eq!(keys::NUMERIC_KEYS[..pinned.len()], pinned, "existing columns keep their order");
+        assert_eq!(
+            keys::NUMERIC_KEYS[..pinned.len()],
+            pinned,
+            "existing columns keep their order"
+        );
         assert_eq!(keys::INTEGER_KEYS, ["und.noise_seed"]);
-        let presets: Vec<&str> = PARAMS.iter().filter(|d| d.kind == ParamKind::Preset).map(|d| d.key).collect();
+        let presets: Vec<&str> = PARAMS
+            .iter()
+            .filter(|d| d.kind == ParamKind::Preset)
+            .map(|d| d.key)
+            .collect();
         let mut listed = keys::PRESET_KEYS.to_vec();
         listed.sort_unstable();
         let mut sorted = presets.clone();
@@ -461,7 +486,11 @@ mod tests {
         assert_eq!(listed, sorted, "PRESET_KEYS names the preset rows");
         assert_eq!(keys::UNITS.len(), PARAMS.len());
         for (i, d) in PARAMS.iter().enumerate() {
-            assert!(PARAMS[..i].iter().all(|e| e.key != d.key), "`{}` twice", d.key);
+            assert!(
+                PARAMS[..i].iter().all(|e| e.key != d.key),
+                "`{}` twice",
+                d.key
+            );
             assert_eq!(keys::UNITS[i], (d.key, d.unit));
             assert_eq!(crate::plot::labels::parameter(d.key), d.label);
             assert_eq!(crate::plot::labels::symbol(d.key), d.symbol);
@@ -470,10 +499,19 @@ mod tests {
         // get and set agree on every numeric key of both laws; the other law's gains are refused.
         for law in ["ppc", "pid"] {
             let mut inst = Instance::paper(1, law, false).unwrap();
-            for (k, d) in PARAMS.iter().filter(|d| d.kind == ParamKind::Number).enumerate() {
+            for (k, d) in PARAMS
+                .iter()
+                .filter(|d| d.kind == ParamKind::Number)
+                .enumerate()
+            {
                 let x = 1.25 + k as f64;
                 let has = (d.get)(&inst).is_some();
-                assert_eq!(keys::set(&mut inst, d.key, &keys::Value::Number(x)).is_ok(), has, "{law} {}", d.key);
+                assert_eq!(
+                    keys::set(&mut inst, d.key, &keys::Value::Number(x)).is_ok(),
+                    has,
+                    "{law} {}",
+                    d.key
+                );
                 if has {
                     assert_eq!(keys::get(&inst, d.key), Some(x), "{law} {}", d.key);
                 }

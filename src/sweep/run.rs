@@ -24,14 +24,14 @@ use super::spec::SweepSpec;
 use super::summary::write_summary;
 use crate::engine::{Backend, Precision};
 use crate::error::{Error, Result};
-use crate::observe::Observer;
 use crate::metrics::Metrics;
+use crate::observe::Observer;
 use crate::output::{trajectory_csv, write_atomic, write_atomic_with};
-use std::io::{BufRead, Write};
 use crate::scheme::prepare_rows;
+use rayon::prelude::*;
+use std::io::{BufRead, Write};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
-use rayon::prelude::*;
 
 /// Which share of the instances a run takes: instances with `id % count == index`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -44,13 +44,26 @@ pub struct Shard {
 impl Shard {
     /// Parses `K/N` (1-based K).
     pub fn parse(s: &str) -> Result<Self> {
-        let (k, n) = s.split_once('/').ok_or_else(|| Error::Invalid(format!("--shard `{s}`: expected K/N, e.g. 2/8")))?;
-        let k: usize = k.trim().parse().map_err(|_| Error::Invalid(format!("--shard `{s}`: K must be an integer")))?;
-        let n: usize = n.trim().parse().map_err(|_| Error::Invalid(format!("--shard `{s}`: N must be an integer")))?;
+        let (k, n) = s
+            .split_once('/')
+            .ok_or_else(|| Error::Invalid(format!("--shard `{s}`: expected K/N, e.g. 2/8")))?;
+        let k: usize = k
+            .trim()
+            .parse()
+            .map_err(|_| Error::Invalid(format!("--shard `{s}`: K must be an integer")))?;
+        let n: usize = n
+            .trim()
+            .parse()
+            .map_err(|_| Error::Invalid(format!("--shard `{s}`: N must be an integer")))?;
         if n == 0 || k == 0 || k > n {
-            return Err(Error::Invalid(format!("--shard `{s}`: expected 1 <= K <= N")));
+            return Err(Error::Invalid(format!(
+                "--shard `{s}`: expected 1 <= K <= N"
+            )));
         }
-        Ok(Self { index: k - 1, count: n })
+        Ok(Self {
+            index: k - 1,
+            count: n,
+        })
     }
     pub fn all() -> Self {
         Self { index: 0, count: 1 }
@@ -66,7 +79,11 @@ struct ShardIds {
 
 impl ShardIds {
     fn new(total: usize, shard: Shard) -> Self {
-        let len = if total > shard.index { (total - shard.index - 1) / shard.count + 1 } else { 0 };
+        let len = if total > shard.index {
+            (total - shard.index - 1) / shard.count + 1
+        } else {
+            0
+        };
         Self { len, shard }
     }
     fn len(&self) -> usize {
@@ -119,14 +136,19 @@ pub fn header(spec: &SweepSpec) -> Vec<String> {
 }
 
 fn csv_line(fields: &[String]) -> String {
-    let mut w = csv::WriterBuilder::new().has_headers(false).from_writer(Vec::new());
+    let mut w = csv::WriterBuilder::new()
+        .has_headers(false)
+        .from_writer(Vec::new());
     w.write_record(fields).unwrap();
     String::from_utf8(w.into_inner().unwrap()).unwrap()
 }
 
 /// What the results depend on; a resumed run or a merge must match it.
 fn plan_text(spec: &SweepSpec, o: &RunOptions, backend: &str) -> String {
-    let csv = spec.csv_hash.map(|h| format!("instances-csv-hash {h:016x}\n")).unwrap_or_default();
+    let csv = spec
+        .csv_hash
+        .map(|h| format!("instances-csv-hash {h:016x}\n"))
+        .unwrap_or_default();
     csv + &format!(
         "flexsweep {}\nsweep-hash {:016x}\ninstances {}\nshard {}/{}\nbackend {}\nprecision {}\n",
         env!("CARGO_PKG_VERSION"),
@@ -156,7 +178,10 @@ fn part_ranges(parts: &Path) -> Result<Vec<(usize, usize)>> {
         .flatten()
         .filter_map(|e| {
             let name = e.file_name().into_string().ok()?;
-            let (a, b) = name.strip_prefix("part-")?.strip_suffix(".csv")?.split_once('-')?;
+            let (a, b) = name
+                .strip_prefix("part-")?
+                .strip_suffix(".csv")?
+                .split_once('-')?;
             Some((a.parse().ok()?, b.parse().ok()?))
         })
         .collect();
@@ -175,15 +200,24 @@ impl RunLock {
     fn take(dir: &Path) -> Result<Self> {
         let path = dir.join(".lock");
         for _ in 0..2 {
-            match std::fs::OpenOptions::new().write(true).create_new(true).open(&path) {
+            match std::fs::OpenOptions::new()
+                .write(true)
+                .create_new(true)
+                .open(&path)
+            {
                 Ok(mut f) => {
                     use std::io::Write;
                     let _ = writeln!(f, "{}", std::process::id());
                     return Ok(Self { path });
                 }
                 Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
-                    let pid: Option<u32> = std::fs::read_to_string(&path).ok().and_then(|t| t.trim().parse().ok());
-                    let alive = pid.is_some_and(|p| Path::new(&format!("/proc/{p}")).exists() || !Path::new("/proc/self").exists());
+                    let pid: Option<u32> = std::fs::read_to_string(&path)
+                        .ok()
+                        .and_then(|t| t.trim().parse().ok());
+                    let alive = pid.is_some_and(|p| {
+                        Path::new(&format!("/proc/{p}")).exists()
+                            || !Path::new("/proc/self").exists()
+                    });
                     if alive {
                         return Err(Error::refused(
                             dir,
@@ -200,7 +234,10 @@ impl RunLock {
                 Err(e) => return Err(Error::io("create", &path)(e)),
             }
         }
-        Err(Error::refused(&path, format!("cannot take the lock {}", path.display())))
+        Err(Error::refused(
+            &path,
+            format!("cannot take the lock {}", path.display()),
+        ))
     }
 }
 
@@ -231,7 +268,13 @@ pub fn run_sweep(spec: &SweepSpec, o: &RunOptions, obs: &dyn Observer) -> Result
     }
     if plan_path.exists() {
         if !o.resume {
-            return Err(Error::refused(dir, format!("{} already holds a run: add --resume to continue it, or choose another --out", dir.display())));
+            return Err(Error::refused(
+                dir,
+                format!(
+                    "{} already holds a run: add --resume to continue it, or choose another --out",
+                    dir.display()
+                ),
+            ));
         }
         let old = std::fs::read_to_string(&plan_path).map_err(Error::io("read", &plan_path))?;
         if old != plan {
@@ -242,8 +285,13 @@ pub fn run_sweep(spec: &SweepSpec, o: &RunOptions, obs: &dyn Observer) -> Result
         }
     } else {
         std::fs::create_dir_all(&parts).map_err(Error::io("create", &parts))?;
-        write_atomic(&dir.join("sweep.toml"), spec.text.as_bytes()).map_err(Error::io("write", &dir.join("sweep.toml")))?;
-        write_atomic(&dir.join("version.txt"), format!("flexsweep {}\n", env!("CARGO_PKG_VERSION")).as_bytes()).map_err(Error::io("write", &dir.join("version.txt")))?;
+        write_atomic(&dir.join("sweep.toml"), spec.text.as_bytes())
+            .map_err(Error::io("write", &dir.join("sweep.toml")))?;
+        write_atomic(
+            &dir.join("version.txt"),
+            format!("flexsweep {}\n", env!("CARGO_PKG_VERSION")).as_bytes(),
+        )
+        .map_err(Error::io("write", &dir.join("version.txt")))?;
         write_atomic(&plan_path, plan.as_bytes()).map_err(Error::io("write", &plan_path))?;
     }
     std::fs::create_dir_all(&parts).map_err(Error::io("create", &parts))?;
@@ -258,7 +306,10 @@ pub fn run_sweep(spec: &SweepSpec, o: &RunOptions, obs: &dyn Observer) -> Result
     let ids = ShardIds::new(spec.len(), o.shard);
     let part_path = |a: usize, b: usize| parts.join(format!("part-{a:09}-{b:09}.csv"));
     // Positions of `ids` already on disk, from the part names.
-    let on_disk: Vec<(usize, usize)> = part_ranges(&parts)?.into_iter().filter(|&(a, b)| a < b && b <= ids.len()).collect();
+    let on_disk: Vec<(usize, usize)> = part_ranges(&parts)?
+        .into_iter()
+        .filter(|&(a, b)| a < b && b <= ids.len())
+        .collect();
     // The positions no part covers.
     let mut missing: Vec<(usize, usize)> = Vec::new();
     let mut at = 0;
@@ -283,7 +334,8 @@ pub fn run_sweep(spec: &SweepSpec, o: &RunOptions, obs: &dyn Observer) -> Result
     let mut done = done_before;
     let (mut ran, skipped) = (0, on_disk.len());
     if !spec.trajectories.is_empty() {
-        std::fs::create_dir_all(dir.join("trajectories")).map_err(Error::io("create", &dir.join("trajectories")))?;
+        std::fs::create_dir_all(dir.join("trajectories"))
+            .map_err(Error::io("create", &dir.join("trajectories")))?;
     }
     let mut chunk_len = FIRST_CHUNK.min(spec.batch_size).max(1);
     let mut interrupted = false;
@@ -298,16 +350,34 @@ pub fn run_sweep(spec: &SweepSpec, o: &RunOptions, obs: &dyn Observer) -> Result
             let chunk: Vec<usize> = (a..b).map(|q| ids.at(q)).collect();
             let t_chunk = Instant::now();
             let built = super::table::instances_of(&spec.table, &chunk);
-            let rows: Vec<(u32, crate::params::Instance)> = chunk.iter().zip(&built).map(|(&i, inst)| (i as u32, *inst)).collect();
-            let capture: Vec<usize> = chunk.iter().enumerate().filter(|(_, i)| spec.trajectories.binary_search(i).is_ok()).map(|(k, _)| k).collect();
+            let rows: Vec<(u32, crate::params::Instance)> = chunk
+                .iter()
+                .zip(&built)
+                .map(|(&i, inst)| (i as u32, *inst))
+                .collect();
+            let capture: Vec<usize> = chunk
+                .iter()
+                .enumerate()
+                .filter(|(_, i)| spec.trajectories.binary_search(i).is_ok())
+                .map(|(k, _)| k)
+                .collect();
             let batch = prepare_rows(&rows, &setup, &spec.numerics, &capture);
             let n = chunk.len() as f64;
-            let result = be.run_observed(&batch, o.precision, &|f| progress(done as f64 + f * n), obs).map_err(|e| e.context(format!("instances {}..={}", chunk[0], chunk[chunk.len() - 1])))?;
+            let result = be
+                .run_observed(&batch, o.precision, &|f| progress(done as f64 + f * n), obs)
+                .map_err(|e| {
+                    e.context(format!(
+                        "instances {}..={}",
+                        chunk[0],
+                        chunk[chunk.len() - 1]
+                    ))
+                })?;
             // Trajectories first: a chunk counts as done only once its part file exists.
             for (slot, &k) in capture.iter().enumerate() {
                 let id = chunk[k];
                 let p = dir.join("trajectories").join(format!("instance-{id}.csv"));
-                write_atomic(&p, &trajectory_csv(&result.trajectories[slot])).map_err(Error::io("write", &p))?;
+                write_atomic(&p, &trajectory_csv(&result.trajectories[slot]))
+                    .map_err(Error::io("write", &p))?;
             }
             // Rows formatted in parallel (shortest round-trip floats are most of a part's cost),
             // joined in order.
@@ -323,7 +393,8 @@ pub fn run_sweep(spec: &SweepSpec, o: &RunOptions, obs: &dyn Observer) -> Result
                 })
                 .collect();
             let text = lines.concat();
-            write_atomic(&part_path(a, b), text.as_bytes()).map_err(Error::io("write", &part_path(a, b)))?;
+            write_atomic(&part_path(a, b), text.as_bytes())
+                .map_err(Error::io("write", &part_path(a, b)))?;
             done += chunk.len();
             ran += 1;
             progress(done as f64);
@@ -337,21 +408,45 @@ pub fn run_sweep(spec: &SweepSpec, o: &RunOptions, obs: &dyn Observer) -> Result
         obs.progress_finish();
     }
     if interrupted {
-        return Ok(RunReport { instances: ids.len(), saved: done, interrupted: true, batches_run: ran, batches_skipped: skipped, wall_s: started.elapsed().as_secs_f64(), backend: be.name().into() });
+        return Ok(RunReport {
+            instances: ids.len(),
+            saved: done,
+            interrupted: true,
+            batches_run: ran,
+            batches_skipped: skipped,
+            wall_s: started.elapsed().as_secs_f64(),
+            backend: be.name().into(),
+        });
     }
 
     // Assemble metrics.csv from the parts, in position (= instance id) order, streamed part by
     // part to disk (the file of a large sweep is GBs; memory holds one part's copy buffer).
-    let parts_now: Vec<(usize, usize)> = part_ranges(&parts)?.into_iter().filter(|&(_, b)| b <= ids.len()).collect();
+    let parts_now: Vec<(usize, usize)> = part_ranges(&parts)?
+        .into_iter()
+        .filter(|&(_, b)| b <= ids.len())
+        .collect();
     let mut next = 0;
     for &(a, b) in &parts_now {
         if a != next {
-            return Err(Error::Content { path: parts.clone(), line: None, message: format!("no results for instance positions {next}..{a}; run again with --resume") });
+            return Err(Error::Content {
+                path: parts.clone(),
+                line: None,
+                message: format!(
+                    "no results for instance positions {next}..{a}; run again with --resume"
+                ),
+            });
         }
         next = b;
     }
     if next != ids.len() {
-        return Err(Error::Content { path: parts.clone(), line: None, message: format!("no results for instance positions {next}..{}; run again with --resume", ids.len()) });
+        return Err(Error::Content {
+            path: parts.clone(),
+            line: None,
+            message: format!(
+                "no results for instance positions {next}..{}; run again with --resume",
+                ids.len()
+            ),
+        });
     }
     let metrics_path = dir.join("metrics.csv");
     // The part that could not be opened, if that is what failed (else the write failed).
@@ -386,20 +481,41 @@ pub fn run_sweep(spec: &SweepSpec, o: &RunOptions, obs: &dyn Observer) -> Result
     );
     write_summary(dir, &spec.name, &metrics_path, &context)?;
     write_run_record(dir, spec, o, &be, &setup, wall)?;
-    Ok(RunReport { instances: ids.len(), saved: ids.len(), interrupted: false, batches_run: ran, batches_skipped: skipped, wall_s: wall, backend: be.name().into() })
+    Ok(RunReport {
+        instances: ids.len(),
+        saved: ids.len(),
+        interrupted: false,
+        batches_run: ran,
+        batches_skipped: skipped,
+        wall_s: wall,
+        backend: be.name().into(),
+    })
 }
 
 /// `DIR/run.toml`: how the results were computed, once per results folder, machine-readable
 /// (`[run]`: program, backend, adapter, precision, shard; `[kernel]`: scheme, modes or elements,
 /// step, steps, horizon; `[units]`: the unit of every column of metrics.csv and of the trajectory
 /// files).
-fn write_run_record(dir: &Path, spec: &SweepSpec, o: &RunOptions, be: &Backend, setup: &crate::scheme::BatchSetup, wall_s: f64) -> Result<()> {
+fn write_run_record(
+    dir: &Path,
+    spec: &SweepSpec,
+    o: &RunOptions,
+    be: &Backend,
+    setup: &crate::scheme::BatchSetup,
+    wall_s: f64,
+) -> Result<()> {
     use toml::Value as V;
     let mut run = toml::Table::new();
-    run.insert("program".into(), V::String(format!("flexsweep {}", env!("CARGO_PKG_VERSION"))));
+    run.insert(
+        "program".into(),
+        V::String(format!("flexsweep {}", env!("CARGO_PKG_VERSION"))),
+    );
     run.insert("sweep".into(), V::String(spec.name.clone()));
     run.insert("instances".into(), V::Integer(spec.len() as i64));
-    run.insert("shard".into(), V::String(format!("{}/{}", o.shard.index + 1, o.shard.count)));
+    run.insert(
+        "shard".into(),
+        V::String(format!("{}/{}", o.shard.index + 1, o.shard.count)),
+    );
     run.insert("backend".into(), V::String(be.name().into()));
     run.insert("adapter".into(), V::String(be.describe()));
     run.insert("precision".into(), V::String(o.precision.name().into()));
@@ -415,12 +531,21 @@ fn write_run_record(dir: &Path, spec: &SweepSpec, o: &RunOptions, be: &Backend, 
     kernel.insert("dt_s".into(), V::Float(setup.dt));
     kernel.insert("steps".into(), V::Integer(setup.steps as i64));
     kernel.insert("horizon_s".into(), V::Float(spec.numerics.horizon_s));
-    kernel.insert("sample_interval_s".into(), V::Float(spec.numerics.sample_interval_s));
+    kernel.insert(
+        "sample_interval_s".into(),
+        V::Float(spec.numerics.sample_interval_s),
+    );
     let mut units = toml::Table::new();
-    for (col, unit) in crate::metrics::COLUMN_UNITS.iter().chain(super::keys::UNITS.iter()) {
+    for (col, unit) in crate::metrics::COLUMN_UNITS
+        .iter()
+        .chain(super::keys::UNITS.iter())
+    {
         units.insert((*col).into(), V::String((*unit).into()));
     }
-    for (col, unit) in crate::scheme::layout::TRAJ_COLUMNS.iter().zip(crate::scheme::layout::TRAJ_UNITS) {
+    for (col, unit) in crate::scheme::layout::TRAJ_COLUMNS
+        .iter()
+        .zip(crate::scheme::layout::TRAJ_UNITS)
+    {
         units.insert(format!("trajectory.{col}"), V::String(unit.into()));
     }
     let mut doc = toml::Table::new();
@@ -442,12 +567,21 @@ fn write_run_record(dir: &Path, spec: &SweepSpec, o: &RunOptions, be: &Backend, 
 /// claimed and the same merge written.
 pub fn merge(dirs: &[PathBuf], out: &Path, overwrite: bool) -> Result<usize> {
     if dirs.is_empty() {
-        return Err(Error::Invalid("merge needs at least one shard folder".into()));
+        return Err(Error::Invalid(
+            "merge needs at least one shard folder".into(),
+        ));
     }
     // Never write into an input.
     let canon = |p: &Path| std::fs::canonicalize(p).unwrap_or_else(|_| p.to_path_buf());
     if let Some(d) = dirs.iter().find(|d| canon(d) == canon(out)) {
-        return Err(Error::refused(out, format!("--out {} is one of the shard folders being merged ({}): choose a new folder", out.display(), d.display())));
+        return Err(Error::refused(
+            out,
+            format!(
+                "--out {} is one of the shard folders being merged ({}): choose a new folder",
+                out.display(),
+                d.display()
+            ),
+        ));
     }
     let read = |p: &Path| std::fs::read_to_string(p).map_err(Error::io("read", &p));
     let sweep0 = read(&dirs[0].join("sweep.toml"))?;
@@ -464,15 +598,33 @@ pub fn merge(dirs: &[PathBuf], out: &Path, overwrite: bool) -> Result<usize> {
     let mut trajectory_files: Vec<(PathBuf, std::ffi::OsString)> = Vec::new();
     for d in dirs {
         if read(&d.join("sweep.toml"))? != sweep0 {
-            return Err(Error::refused(d, format!("{} was run from a different sweep file than {}", d.display(), dirs[0].display())));
+            return Err(Error::refused(
+                d,
+                format!(
+                    "{} was run from a different sweep file than {}",
+                    d.display(),
+                    dirs[0].display()
+                ),
+            ));
         }
         let plan = read(&d.join("plan.txt"))?;
-        let shard = plan.lines().find_map(|l| l.strip_prefix("shard ")).unwrap_or("?").to_string();
+        let shard = plan
+            .lines()
+            .find_map(|l| l.strip_prefix("shard "))
+            .unwrap_or("?")
+            .to_string();
         if shards_seen.contains(&shard) {
-            return Err(Error::refused(d, format!("shard {shard} given twice ({})", d.display())));
+            return Err(Error::refused(
+                d,
+                format!("shard {shard} given twice ({})", d.display()),
+            ));
         }
         // One plan: everything but the shard line must match the first folder's.
-        let rest: String = plan.lines().filter(|l| !l.starts_with("shard ")).map(|l| format!("{l}\n")).collect();
+        let rest: String = plan
+            .lines()
+            .filter(|l| !l.starts_with("shard "))
+            .map(|l| format!("{l}\n"))
+            .collect();
         match &plan0 {
             None => plan0 = Some((rest, d.clone())),
             Some((p0, d0)) if *p0 != rest => {
@@ -482,18 +634,34 @@ pub fn merge(dirs: &[PathBuf], out: &Path, overwrite: bool) -> Result<usize> {
         }
         shards_seen.push(shard);
         if first_line(&d.join("metrics.csv"))? != head {
-            return Err(Error::refused(d, format!("{}: metrics.csv header differs from this version's", d.display())));
+            return Err(Error::refused(
+                d,
+                format!(
+                    "{}: metrics.csv header differs from this version's",
+                    d.display()
+                ),
+            ));
         }
         if let Ok(entries) = std::fs::read_dir(d.join("trajectories")) {
             trajectory_files.extend(entries.flatten().map(|e| (e.path(), e.file_name())));
         }
     }
     // Every shard of the plan, each once.
-    let count: Option<usize> = shards_seen.first().and_then(|s| s.split_once('/')).and_then(|(_, n)| n.parse().ok());
+    let count: Option<usize> = shards_seen
+        .first()
+        .and_then(|s| s.split_once('/'))
+        .and_then(|(_, n)| n.parse().ok());
     if let Some(n) = count {
-        let missing: Vec<String> = (1..=n).map(|k| format!("{k}/{n}")).filter(|k| !shards_seen.contains(k)).collect();
+        let missing: Vec<String> = (1..=n)
+            .map(|k| format!("{k}/{n}"))
+            .filter(|k| !shards_seen.contains(k))
+            .collect();
         if !missing.is_empty() {
-            return Err(Error::Invalid(format!("merge needs every shard of the run: missing {} (given {})", missing.join(", "), shards_seen.join(", "))));
+            return Err(Error::Invalid(format!(
+                "merge needs every shard of the run: missing {} (given {})",
+                missing.join(", "),
+                shards_seen.join(", ")
+            )));
         }
     }
     // The check pass: the whole merge, written nowhere.
@@ -501,11 +669,16 @@ pub fn merge(dirs: &[PathBuf], out: &Path, overwrite: bool) -> Result<usize> {
     crate::output::claim_out_dir(out, "merge", overwrite)?;
     std::fs::create_dir_all(out).map_err(Error::io("create", &out))?;
     if !trajectory_files.is_empty() {
-        std::fs::create_dir_all(out.join("trajectories")).map_err(Error::io("create", &out.join("trajectories")))?;
+        std::fs::create_dir_all(out.join("trajectories"))
+            .map_err(Error::io("create", &out.join("trajectories")))?;
     }
     for (from, file) in &trajectory_files {
         let to = out.join("trajectories").join(file);
-        std::fs::copy(from, &to).map_err(|source| Error::Copy { from: from.clone(), to: to.clone(), source })?;
+        std::fs::copy(from, &to).map_err(|source| Error::Copy {
+            from: from.clone(),
+            to: to.clone(),
+            source,
+        })?;
     }
     let metrics_path = out.join("metrics.csv");
     let mut failed: Option<Error> = None;
@@ -516,11 +689,29 @@ pub fn merge(dirs: &[PathBuf], out: &Path, overwrite: bool) -> Result<usize> {
             std::io::Error::other("merge failed")
         })
     })
-    .map_err(|e| failed.take().unwrap_or_else(|| Error::io("write", &metrics_path)(e)))?;
-    write_atomic(&out.join("sweep.toml"), sweep0.as_bytes()).map_err(Error::io("write", &out.join("sweep.toml")))?;
-    write_atomic(&out.join("version.txt"), read(&dirs[0].join("version.txt"))?.as_bytes()).map_err(Error::io("write", &out.join("version.txt")))?;
+    .map_err(|e| {
+        failed
+            .take()
+            .unwrap_or_else(|| Error::io("write", &metrics_path)(e))
+    })?;
+    write_atomic(&out.join("sweep.toml"), sweep0.as_bytes())
+        .map_err(Error::io("write", &out.join("sweep.toml")))?;
+    write_atomic(
+        &out.join("version.txt"),
+        read(&dirs[0].join("version.txt"))?.as_bytes(),
+    )
+    .map_err(Error::io("write", &out.join("version.txt")))?;
     let name = spec0.map(|s| s.name).unwrap_or_else(|| "sweep".into());
-    write_summary(out, &name, &metrics_path, &format!("merged from {} shard folders ({})", dirs.len(), shards_seen.join(", ")))?;
+    write_summary(
+        out,
+        &name,
+        &metrics_path,
+        &format!(
+            "merged from {} shard folders ({})",
+            dirs.len(),
+            shards_seen.join(", ")
+        ),
+    )?;
     Ok(rows)
 }
 
@@ -528,7 +719,9 @@ pub fn merge(dirs: &[PathBuf], out: &Path, overwrite: bool) -> Result<usize> {
 fn first_line(path: &Path) -> Result<String> {
     let f = std::fs::File::open(path).map_err(Error::io("read", path))?;
     let mut line = String::new();
-    std::io::BufReader::new(f).read_line(&mut line).map_err(Error::io("read", path))?;
+    std::io::BufReader::new(f)
+        .read_line(&mut line)
+        .map_err(Error::io("read", path))?;
     Ok(line)
 }
 
@@ -546,7 +739,11 @@ impl ShardRows {
         let f = std::fs::File::open(&path).map_err(Error::io("read", &path))?;
         let mut lines = std::io::BufReader::with_capacity(1 << 20, f).lines();
         lines.next(); // the header, checked by the caller
-        let mut r = Self { path, lines, head: None };
+        let mut r = Self {
+            path,
+            lines,
+            head: None,
+        };
         r.advance(None)?;
         Ok(r)
     }
@@ -556,9 +753,24 @@ impl ShardRows {
             None => None,
             Some(l) => {
                 let l = l.map_err(Error::io("read", &self.path))?;
-                let id: usize = l.split(',').next().and_then(|x| x.parse().ok()).ok_or_else(|| Error::Content { path: self.path.clone(), line: None, message: format!("bad row `{}`", l.trim()) })?;
+                let id: usize = l
+                    .split(',')
+                    .next()
+                    .and_then(|x| x.parse().ok())
+                    .ok_or_else(|| Error::Content {
+                        path: self.path.clone(),
+                        line: None,
+                        message: format!("bad row `{}`", l.trim()),
+                    })?;
                 if previous.is_some_and(|p| id <= p) {
-                    return Err(Error::Content { path: self.path.clone(), line: None, message: format!("rows are not in instance order (instance {id} after {})", previous.unwrap()) });
+                    return Err(Error::Content {
+                        path: self.path.clone(),
+                        line: None,
+                        message: format!(
+                            "rows are not in instance order (instance {id} after {})",
+                            previous.unwrap()
+                        ),
+                    });
                 }
                 Some((id, l))
             }
@@ -570,16 +782,26 @@ impl ShardRows {
 /// Merges the shards' rows by instance id into `w` (one line each), refusing an instance found
 /// in two shards; returns the number of rows.
 fn merge_rows(dirs: &[PathBuf], w: &mut dyn Write) -> Result<usize> {
-    let mut shards: Vec<ShardRows> = dirs.iter().map(|d| ShardRows::open(d)).collect::<Result<_>>()?;
+    let mut shards: Vec<ShardRows> = dirs
+        .iter()
+        .map(|d| ShardRows::open(d))
+        .collect::<Result<_>>()?;
     let mut rows = 0;
     let mut last: Option<usize> = None;
     // A linear scan of the shards' current rows per row: shard counts are small.
-    while let Some(k) = (0..shards.len()).filter(|&k| shards[k].head.is_some()).min_by_key(|&k| shards[k].head.as_ref().map(|(id, _)| *id)) {
+    while let Some(k) = (0..shards.len())
+        .filter(|&k| shards[k].head.is_some())
+        .min_by_key(|&k| shards[k].head.as_ref().map(|(id, _)| *id))
+    {
         let (id, line) = shards[k].head.take().expect("the chosen shard has a row");
         if last == Some(id) {
-            return Err(Error::Invalid(format!("instance {id} appears in two shards")));
+            return Err(Error::Invalid(format!(
+                "instance {id} appears in two shards"
+            )));
         }
-        w.write_all(line.as_bytes()).and_then(|_| w.write_all(b"\n")).map_err(Error::io("write", "the merged metrics.csv"))?;
+        w.write_all(line.as_bytes())
+            .and_then(|_| w.write_all(b"\n"))
+            .map_err(Error::io("write", "the merged metrics.csv"))?;
         rows += 1;
         last = Some(id);
         shards[k].advance(Some(id))?;

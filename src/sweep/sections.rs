@@ -4,7 +4,9 @@
 
 use super::keys::{self, is_known, Value};
 use super::sample::{linspace, logspace, Distribution, Draws, Method};
-use super::spec::{axes_total, number, to_value, too_many, Combine, Ctx, SweepError, MAX_INSTANCES};
+use super::spec::{
+    axes_total, number, to_value, too_many, Combine, Ctx, SweepError, MAX_INSTANCES,
+};
 use crate::params::Numerics;
 use std::path::Path;
 
@@ -18,8 +20,15 @@ pub(super) struct SweepSection {
 }
 
 /// `[sweep]`: name (default: the file stem), seed, combine, batch_size and trajectories.
-pub(super) fn parse_sweep_section(cx: &Ctx, sweep: &toml::Table, path: &Path) -> Result<SweepSection, SweepError> {
-    let mut name = path.file_stem().map(|s| s.to_string_lossy().to_string()).unwrap_or_default();
+pub(super) fn parse_sweep_section(
+    cx: &Ctx,
+    sweep: &toml::Table,
+    path: &Path,
+) -> Result<SweepSection, SweepError> {
+    let mut name = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().to_string())
+        .unwrap_or_default();
     let mut seed = 1u64;
     let mut combine = Combine::Product;
     let mut batch_size = 4096usize;
@@ -40,7 +49,13 @@ pub(super) fn parse_sweep_section(cx: &Ctx, sweep: &toml::Table, path: &Path) ->
             _ => return Err(cx.err("sweep", Some(k), "unknown key; expected name, seed, combine, batch_size or trajectories")),
         }
     }
-    Ok(SweepSection { name, seed, combine, batch_size, traj_spec })
+    Ok(SweepSection {
+        name,
+        seed,
+        combine,
+        batch_size,
+        traj_spec,
+    })
 }
 
 /// `[numerics]`: sweep-wide numerical settings, validated.
@@ -81,7 +96,11 @@ pub(crate) fn parse_numerics(cx: &Ctx, t: &toml::Table) -> Result<Numerics, Swee
     }
     numerics.validate().map_err(|e| {
         let key = e.field.trim_start_matches("numerics.").to_string();
-        cx.err("numerics", Some(&key), format!("{} = {}: {}", e.field, crate::params::shown(e.value), e.why))
+        cx.err(
+            "numerics",
+            Some(&key),
+            format!("{} = {}: {}", e.field, crate::params::shown(e.value), e.why),
+        )
     })?;
     Ok(numerics)
 }
@@ -93,7 +112,8 @@ pub(crate) fn parse_base(cx: &Ctx, t: &toml::Table) -> Result<Vec<(String, Value
         if !is_known(k) || unquoted(k, v).is_some() {
             return Err(cx.err("base", Some(k), unquoted_or_unknown(k, v)));
         }
-        let val = to_value(v).ok_or_else(|| cx.err("base", Some(k), "expected a number, string or boolean"))?;
+        let val = to_value(v)
+            .ok_or_else(|| cx.err("base", Some(k), "expected a number, string or boolean"))?;
         base.push((k.clone(), val));
     }
     Ok(base)
@@ -101,14 +121,23 @@ pub(crate) fn parse_base(cx: &Ctx, t: &toml::Table) -> Result<Vec<(String, Value
 
 /// `[axes]`: lists of values, in file order; each key is recorded in `seen` (a key may be given in
 /// one place only).
-pub(super) fn parse_axes(cx: &Ctx, t: &toml::Table, combine: Combine, seen: &mut Vec<(String, &'static str)>) -> Result<Vec<(String, Vec<Value>)>, SweepError> {
+pub(super) fn parse_axes(
+    cx: &Ctx,
+    t: &toml::Table,
+    combine: Combine,
+    seen: &mut Vec<(String, &'static str)>,
+) -> Result<Vec<(String, Vec<Value>)>, SweepError> {
     let mut axes: Vec<(String, Vec<Value>)> = Vec::new();
     for (k, v) in t {
         if !is_known(k) || unquoted(k, v).is_some() {
             return Err(cx.err("axes", Some(k), unquoted_or_unknown(k, v)));
         }
         if let Some((_, s)) = seen.iter().find(|(s, _)| s == k) {
-            return Err(cx.err("axes", Some(k), format!("already set in [{s}]; a key may be given in one place only")));
+            return Err(cx.err(
+                "axes",
+                Some(k),
+                format!("already set in [{s}]; a key may be given in one place only"),
+            ));
         }
         seen.push((k.clone(), "axes"));
         axes.push((k.clone(), axis_values(cx, k, v)?));
@@ -135,7 +164,14 @@ pub(super) struct RandomSection {
 
 /// `[random]`: jointly drawn samples; each key is recorded in `seen`. `seed` is the sweep seed (the
 /// default draw seed); the axes bound the table before anything is drawn.
-pub(super) fn parse_random(cx: &Ctx, random_t: &toml::Table, seed: u64, axes: &[(String, Vec<Value>)], combine: Combine, seen: &mut Vec<(String, &'static str)>) -> Result<RandomSection, SweepError> {
+pub(super) fn parse_random(
+    cx: &Ctx,
+    random_t: &toml::Table,
+    seed: u64,
+    axes: &[(String, Vec<Value>)],
+    combine: Combine,
+    seen: &mut Vec<(String, &'static str)>,
+) -> Result<RandomSection, SweepError> {
     let mut random_keys: Vec<String> = Vec::new();
     let mut relative: Vec<bool> = Vec::new();
     let mut draws = None;
@@ -147,13 +183,27 @@ pub(super) fn parse_random(cx: &Ctx, random_t: &toml::Table, seed: u64, axes: &[
         for (k, v) in random_t {
             match k.as_str() {
                 "samples" => match v {
-                    toml::Value::Integer(i) if *i >= 1 && *i <= MAX_INSTANCES as i64 => samples = Some(*i as usize),
-                    _ => return Err(cx.err("random", Some(k), format!("expected an integer in 1..={MAX_INSTANCES}"))),
+                    toml::Value::Integer(i) if *i >= 1 && *i <= MAX_INSTANCES as i64 => {
+                        samples = Some(*i as usize)
+                    }
+                    _ => {
+                        return Err(cx.err(
+                            "random",
+                            Some(k),
+                            format!("expected an integer in 1..={MAX_INSTANCES}"),
+                        ))
+                    }
                 },
                 "method" => match v.as_str() {
                     Some("monte_carlo") => method = Method::MonteCarlo,
                     Some("latin_hypercube") => method = Method::LatinHypercube,
-                    _ => return Err(cx.err("random", Some(k), "expected \"monte_carlo\" or \"latin_hypercube\"")),
+                    _ => {
+                        return Err(cx.err(
+                            "random",
+                            Some(k),
+                            "expected \"monte_carlo\" or \"latin_hypercube\"",
+                        ))
+                    }
                 },
                 "seed" => match v {
                     toml::Value::Integer(i) if *i >= 0 => rseed = *i as u64,
@@ -161,18 +211,36 @@ pub(super) fn parse_random(cx: &Ctx, random_t: &toml::Table, seed: u64, axes: &[
                 },
                 _ => {
                     if let Some(sub) = unquoted(k, v) {
-                        return Err(cx.err("random", Some(k), format!("`{sub}` must be quoted in TOML: write \"{sub}\" = {{ ... }}")));
+                        return Err(cx.err(
+                            "random",
+                            Some(k),
+                            format!("`{sub}` must be quoted in TOML: write \"{sub}\" = {{ ... }}"),
+                        ));
                     }
                     if !keys::NUMERIC_KEYS.contains(&k.as_str()) {
-                        return Err(cx.err("random", Some(k), format!("expected samples, method, seed, or a numeric parameter key ({})", keys::NUMERIC_KEYS.join(", "))));
+                        return Err(cx.err(
+                            "random",
+                            Some(k),
+                            format!(
+                                "expected samples, method, seed, or a numeric parameter key ({})",
+                                keys::NUMERIC_KEYS.join(", ")
+                            ),
+                        ));
                     }
                     if let Some((_, s)) = seen.iter().find(|(s, _)| s == k) {
-                        return Err(cx.err("random", Some(k), format!("already set in [{s}]; a key may be given in one place only")));
+                        return Err(cx.err(
+                            "random",
+                            Some(k),
+                            format!("already set in [{s}]; a key may be given in one place only"),
+                        ));
                     }
                     seen.push((k.clone(), "random"));
                     // `{ rel_uniform = r }`: uniform within +-r (a fraction, 0 < r < 1) of the
                     // value the instance has without the draw (its preset, [base] or axis value).
-                    let rel = v.as_table().filter(|t| t.len() == 1).and_then(|t| t.get("rel_uniform"));
+                    let rel = v
+                        .as_table()
+                        .filter(|t| t.len() == 1)
+                        .and_then(|t| t.get("rel_uniform"));
                     let d = match rel {
                         Some(r) => match number(r) {
                             Some(r) if r > 0.0 && r < 1.0 => {
@@ -191,18 +259,31 @@ pub(super) fn parse_random(cx: &Ctx, random_t: &toml::Table, seed: u64, axes: &[
                 }
             }
         }
-        let samples = samples.ok_or_else(|| cx.err("random", None, "needs `samples = N` (the number of draws)"))?;
+        let samples = samples
+            .ok_or_else(|| cx.err("random", None, "needs `samples = N` (the number of draws)"))?;
         if dists.is_empty() {
-            return Err(cx.err("random", Some("samples"), "no parameter to draw: add e.g. \"plant.l\" = { uniform = [4.5, 5.5] }"));
+            return Err(cx.err(
+                "random",
+                Some("samples"),
+                "no parameter to draw: add e.g. \"plant.l\" = { uniform = [4.5, 5.5] }",
+            ));
         }
         // Refuse before drawing: axes x samples already bounds the table from below.
         let with_axes = axes_total(axes, combine).and_then(|a| a.checked_mul(samples));
         if with_axes.is_none_or(|t| t > MAX_INSTANCES) {
-            return Err(cx.err("random", Some("samples"), too_many(with_axes, "the axes x samples")));
+            return Err(cx.err(
+                "random",
+                Some("samples"),
+                too_many(with_axes, "the axes x samples"),
+            ));
         }
         draws = Some((Draws::new(&dists, samples, method, rseed), samples));
     }
-    Ok(RandomSection { keys: random_keys, relative, draws })
+    Ok(RandomSection {
+        keys: random_keys,
+        relative,
+        draws,
+    })
 }
 
 /// What `[instances]` gives: the CSV columns, the FNV-1a of its bytes and its rows (all empty
@@ -214,7 +295,12 @@ pub(super) struct InstancesSection {
 }
 
 /// `[instances]`: a CSV instance list, read relative to `path`; no column may repeat a key in `seen`.
-pub(super) fn parse_instances(cx: &Ctx, inst_t: &toml::Table, path: &Path, seen: &[(String, &'static str)]) -> Result<InstancesSection, SweepError> {
+pub(super) fn parse_instances(
+    cx: &Ctx,
+    inst_t: &toml::Table,
+    path: &Path,
+    seen: &[(String, &'static str)],
+) -> Result<InstancesSection, SweepError> {
     let mut csv_keys: Vec<String> = Vec::new();
     let mut csv_hash: Option<u64> = None;
     let mut csv_rows: Vec<Vec<Value>> = Vec::new();
@@ -224,24 +310,44 @@ pub(super) fn parse_instances(cx: &Ctx, inst_t: &toml::Table, path: &Path, seen:
                 let p = path.parent().unwrap_or(Path::new(".")).join(rel);
                 let (kk, rows) = read_instance_csv(&p)?;
                 // The plan of a run must change when the list does (resume and merge check it).
-                csv_hash = Some(crate::sweep::run::fnv1a(&std::fs::read(&p).unwrap_or_default()));
+                csv_hash = Some(crate::sweep::run::fnv1a(
+                    &std::fs::read(&p).unwrap_or_default(),
+                ));
                 for key in &kk {
                     if let Some((_, s)) = seen.iter().find(|(s, _)| s == key) {
-                        return Err(cx.err("instances", Some(k), format!("column `{key}` of {} is already set in [{s}]", p.display())));
+                        return Err(cx.err(
+                            "instances",
+                            Some(k),
+                            format!("column `{key}` of {} is already set in [{s}]", p.display()),
+                        ));
                     }
                 }
                 csv_keys = kk;
                 csv_rows = rows;
             }
-            _ => return Err(cx.err("instances", Some(k), "expected csv = \"file.csv\" (relative to this sweep file)")),
+            _ => {
+                return Err(cx.err(
+                    "instances",
+                    Some(k),
+                    "expected csv = \"file.csv\" (relative to this sweep file)",
+                ))
+            }
         }
     }
-    Ok(InstancesSection { keys: csv_keys, hash: csv_hash, rows: csv_rows })
+    Ok(InstancesSection {
+        keys: csv_keys,
+        hash: csv_hash,
+        rows: csv_rows,
+    })
 }
 
 /// `[sweep] trajectories`: the instance ids whose trajectories are written, checked against the
 /// instance count `total`.
-pub(super) fn parse_trajectories(cx: &Ctx, traj_spec: Option<toml::Value>, total: usize) -> Result<Vec<usize>, SweepError> {
+pub(super) fn parse_trajectories(
+    cx: &Ctx,
+    traj_spec: Option<toml::Value>,
+    total: usize,
+) -> Result<Vec<usize>, SweepError> {
     let trajectories = match traj_spec {
         None => vec![],
         Some(toml::Value::String(s)) if s == "all" => {
@@ -254,15 +360,29 @@ pub(super) fn parse_trajectories(cx: &Ctx, traj_spec: Option<toml::Value>, total
             let mut ids = Vec::new();
             for v in a {
                 match v {
-                    toml::Value::Integer(i) if i >= 0 && (i as usize) < total => ids.push(i as usize),
-                    _ => return Err(cx.err("sweep", Some("trajectories"), format!("expected instance ids in 0..{total}, found {v}"))),
+                    toml::Value::Integer(i) if i >= 0 && (i as usize) < total => {
+                        ids.push(i as usize)
+                    }
+                    _ => {
+                        return Err(cx.err(
+                            "sweep",
+                            Some("trajectories"),
+                            format!("expected instance ids in 0..{total}, found {v}"),
+                        ))
+                    }
                 }
             }
             ids.sort_unstable();
             ids.dedup();
             ids
         }
-        Some(_) => return Err(cx.err("sweep", Some("trajectories"), "expected a list of instance ids or \"all\"")),
+        Some(_) => {
+            return Err(cx.err(
+                "sweep",
+                Some("trajectories"),
+                "expected a list of instance ids or \"all\"",
+            ))
+        }
     };
     Ok(trajectories)
 }
@@ -279,7 +399,10 @@ fn unquoted_or_unknown(k: &str, v: &toml::Value) -> String {
 /// The flexsweep key a TOML table `k = { sub = ... }` stands for when it is a dotted key written
 /// without quotes.
 fn unquoted(k: &str, v: &toml::Value) -> Option<String> {
-    v.as_table()?.keys().map(|s| format!("{k}.{s}")).find(|full| is_known(full))
+    v.as_table()?
+        .keys()
+        .map(|s| format!("{k}.{s}"))
+        .find(|full| is_known(full))
 }
 
 fn unknown_key_msg() -> String {
@@ -299,7 +422,17 @@ fn axis_values(cx: &Ctx, key: &str, v: &toml::Value) -> Result<Vec<Value>, Sweep
         if a.is_empty() {
             return Err(cx.err("axes", Some(key), "an axis needs at least one value"));
         }
-        a.iter().map(|x| to_value(x).ok_or_else(|| cx.err("axes", Some(key), format!("values must be numbers, strings or booleans, found {x}")))).collect()
+        a.iter()
+            .map(|x| {
+                to_value(x).ok_or_else(|| {
+                    cx.err(
+                        "axes",
+                        Some(key),
+                        format!("values must be numbers, strings or booleans, found {x}"),
+                    )
+                })
+            })
+            .collect()
     };
     match v {
         toml::Value::Array(a) => list(a),
@@ -309,7 +442,13 @@ fn axis_values(cx: &Ctx, key: &str, v: &toml::Value) -> Result<Vec<Value>, Sweep
                 ("list", toml::Value::Array(a)) => list(a),
                 ("linspace" | "logspace", toml::Value::Array(a)) if a.len() == 3 => {
                     let (Some(start), Some(stop)) = (number(&a[0]), number(&a[1])) else {
-                        return Err(cx.err("axes", Some(key), format!("{kind} = [start, stop, count]: start and stop must be numbers")));
+                        return Err(cx.err(
+                            "axes",
+                            Some(key),
+                            format!(
+                                "{kind} = [start, stop, count]: start and stop must be numbers"
+                            ),
+                        ));
                     };
                     let count = match &a[2] {
                         toml::Value::Integer(c) if *c >= 2 && *c <= 10_000_000 => *c as usize,
@@ -321,7 +460,11 @@ fn axis_values(cx: &Ctx, key: &str, v: &toml::Value) -> Result<Vec<Value>, Sweep
                     if kind == "logspace" && !(start > 0.0 && stop > 0.0) {
                         return Err(cx.err("axes", Some(key), "logspace = [start, stop, count]: start and stop must be > 0 (they are the values, not exponents)"));
                     }
-                    let vals = if kind == "linspace" { linspace(start, stop, count) } else { logspace(start, stop, count) };
+                    let vals = if kind == "linspace" {
+                        linspace(start, stop, count)
+                    } else {
+                        logspace(start, stop, count)
+                    };
                     Ok(vals.into_iter().map(Value::Number).collect())
                 }
                 _ => Err(cx.err("axes", Some(key), expected)),
@@ -333,19 +476,34 @@ fn axis_values(cx: &Ctx, key: &str, v: &toml::Value) -> Result<Vec<Value>, Sweep
 
 /// A distribution: `{ uniform = [min, max] }`, `{ normal = [mean, std] }`,
 /// `{ log_uniform = [min, max] }`, `{ truncated_normal = [mean, std, min, max] }`.
-pub(crate) fn distribution(cx: &Ctx, section: &str, key: &str, v: &toml::Value) -> Result<Distribution, SweepError> {
+pub(crate) fn distribution(
+    cx: &Ctx,
+    section: &str,
+    key: &str,
+    v: &toml::Value,
+) -> Result<Distribution, SweepError> {
     let expected = "expected { uniform = [min, max] }, { normal = [mean, std] }, { log_uniform = [min, max] } or { truncated_normal = [mean, std, min, max] }";
-    let toml::Value::Table(t) = v else { return Err(cx.err(section, Some(key), expected)) };
+    let toml::Value::Table(t) = v else {
+        return Err(cx.err(section, Some(key), expected));
+    };
     if t.len() != 1 {
         return Err(cx.err(section, Some(key), expected));
     }
     let (kind, arg) = t.iter().next().unwrap();
-    let nums: Option<Vec<f64>> = arg.as_array().map(|a| a.iter().filter_map(number).collect::<Vec<_>>()).filter(|n| Some(n.len()) == arg.as_array().map(|a| a.len()));
+    let nums: Option<Vec<f64>> = arg
+        .as_array()
+        .map(|a| a.iter().filter_map(number).collect::<Vec<_>>())
+        .filter(|n| Some(n.len()) == arg.as_array().map(|a| a.len()));
     let d = match (kind.as_str(), nums.as_deref()) {
         ("uniform", Some(&[min, max])) => Distribution::Uniform { min, max },
         ("normal", Some(&[mean, std])) => Distribution::Normal { mean, std },
         ("log_uniform", Some(&[min, max])) => Distribution::LogUniform { min, max },
-        ("truncated_normal", Some(&[mean, std, min, max])) => Distribution::TruncatedNormal { mean, std, min, max },
+        ("truncated_normal", Some(&[mean, std, min, max])) => Distribution::TruncatedNormal {
+            mean,
+            std,
+            min,
+            max,
+        },
         _ => return Err(cx.err(section, Some(key), expected)),
     };
     d.validate().map_err(|m| cx.err(section, Some(key), m.0))?;
@@ -355,15 +513,36 @@ pub(crate) fn distribution(cx: &Ctx, section: &str, key: &str, v: &toml::Value) 
 /// Reads an instance list: a header of parameter keys, one instance per row.
 fn read_instance_csv(p: &Path) -> Result<(Vec<String>, Vec<Vec<Value>>), SweepError> {
     let file = p.display().to_string();
-    let e = |line: Option<usize>, key: Option<String>, msg: String| SweepError { file: file.clone(), line, key, msg };
-    let mut rdr = csv::ReaderBuilder::new().trim(csv::Trim::All).from_path(p).map_err(|x| e(None, None, format!("cannot read: {x}")))?;
-    let header: Vec<String> = rdr.headers().map_err(|x| e(Some(1), None, x.to_string()))?.iter().map(String::from).collect();
+    let e = |line: Option<usize>, key: Option<String>, msg: String| SweepError {
+        file: file.clone(),
+        line,
+        key,
+        msg,
+    };
+    let mut rdr = csv::ReaderBuilder::new()
+        .trim(csv::Trim::All)
+        .from_path(p)
+        .map_err(|x| e(None, None, format!("cannot read: {x}")))?;
+    let header: Vec<String> = rdr
+        .headers()
+        .map_err(|x| e(Some(1), None, x.to_string()))?
+        .iter()
+        .map(String::from)
+        .collect();
     for (k, h) in header.iter().enumerate() {
         if !is_known(h) {
-            return Err(e(Some(1), Some(h.clone()), format!("unknown column; {}", unknown_key_msg())));
+            return Err(e(
+                Some(1),
+                Some(h.clone()),
+                format!("unknown column; {}", unknown_key_msg()),
+            ));
         }
         if header[..k].contains(h) {
-            return Err(e(Some(1), Some(h.clone()), format!("column `{h}` appears twice in the header; give each parameter once")));
+            return Err(e(
+                Some(1),
+                Some(h.clone()),
+                format!("column `{h}` appears twice in the header; give each parameter once"),
+            ));
         }
     }
     // Line numbers from the bytes: the reader skips blank lines, and the position it gives (in
@@ -382,7 +561,9 @@ fn read_instance_csv(p: &Path) -> Result<(Vec<String>, Vec<Vec<Value>>), SweepEr
     for rec in rdr.records() {
         let rec = rec.map_err(|x| {
             let msg = match x.kind() {
-                csv::ErrorKind::UnequalLengths { expected_len, len, .. } => format!("{len} fields, but the header has {expected_len}"),
+                csv::ErrorKind::UnequalLengths {
+                    expected_len, len, ..
+                } => format!("{len} fields, but the header has {expected_len}"),
                 _ => x.to_string(),
             };
             e(line_at(x.position()), None, msg)
@@ -396,12 +577,30 @@ fn read_instance_csv(p: &Path) -> Result<(Vec<String>, Vec<Vec<Value>>), SweepEr
                 match field {
                     "true" | "1" => Value::Bool(true),
                     "false" | "0" => Value::Bool(false),
-                    _ => return Err(e(Some(line), Some(h.clone()), format!("expected true or false, found `{field}`"))),
+                    _ => {
+                        return Err(e(
+                            Some(line),
+                            Some(h.clone()),
+                            format!("expected true or false, found `{field}`"),
+                        ))
+                    }
                 }
             } else if h == "case" || keys::INTEGER_KEYS.contains(&h.as_str()) {
-                Value::Integer(field.parse().map_err(|_| e(Some(line), Some(h.clone()), format!("expected an integer, found `{field}`")))?)
+                Value::Integer(field.parse().map_err(|_| {
+                    e(
+                        Some(line),
+                        Some(h.clone()),
+                        format!("expected an integer, found `{field}`"),
+                    )
+                })?)
             } else {
-                Value::Number(field.parse().map_err(|_| e(Some(line), Some(h.clone()), format!("expected a number, found `{field}`")))?)
+                Value::Number(field.parse().map_err(|_| {
+                    e(
+                        Some(line),
+                        Some(h.clone()),
+                        format!("expected a number, found `{field}`"),
+                    )
+                })?)
             };
             row.push(v);
         }

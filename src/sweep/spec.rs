@@ -5,7 +5,10 @@
 
 use super::keys::{self, Value};
 pub(crate) use super::sections::{distribution, parse_base, parse_numerics};
-use super::sections::{InstancesSection, RandomSection, SweepSection, parse_axes, parse_instances, parse_random, parse_sweep_section, parse_trajectories};
+use super::sections::{
+    parse_axes, parse_instances, parse_random, parse_sweep_section, parse_trajectories,
+    InstancesSection, RandomSection, SweepSection,
+};
 use super::table::InstanceTable;
 use crate::params::{Instance, Numerics};
 use crate::scheme::{BatchSetup, PlanFacts};
@@ -106,7 +109,9 @@ pub const MAX_INSTANCES: usize = 100_000_000;
 /// Instances the axes give (product or zip), `None` when the count overflows.
 pub(super) fn axes_total(axes: &[(String, Vec<Value>)], combine: Combine) -> Option<usize> {
     match combine {
-        Combine::Product => axes.iter().try_fold(1usize, |acc, (_, v)| acc.checked_mul(v.len())),
+        Combine::Product => axes
+            .iter()
+            .try_fold(1usize, |acc, (_, v)| acc.checked_mul(v.len())),
         Combine::Zip => Some(axes.first().map(|(_, v)| v.len()).unwrap_or(1)),
     }
 }
@@ -126,12 +131,25 @@ pub(crate) struct Ctx<'a> {
 
 impl Ctx<'_> {
     /// An error at `key` of `[section]` (its line found in the text), or at the section.
-    pub(crate) fn err(&self, section: &str, key: Option<&str>, msg: impl Into<String>) -> SweepError {
-        let line = key.and_then(|k| locate(self.text, section, k)).or_else(|| locate_section(self.text, section));
+    pub(crate) fn err(
+        &self,
+        section: &str,
+        key: Option<&str>,
+        msg: impl Into<String>,
+    ) -> SweepError {
+        let line = key
+            .and_then(|k| locate(self.text, section, k))
+            .or_else(|| locate_section(self.text, section));
         SweepError {
             file: self.file.clone(),
             line,
-            key: key.map(|k| if section.is_empty() { k.to_string() } else { format!("{section}.{k}") }),
+            key: key.map(|k| {
+                if section.is_empty() {
+                    k.to_string()
+                } else {
+                    format!("{section}.{k}")
+                }
+            }),
             msg: msg.into(),
         }
     }
@@ -141,7 +159,11 @@ impl Ctx<'_> {
 /// The 1-based line of byte offset `at` in `text` (an offset at the start of a line is on that
 /// line, not the one before).
 pub fn line_of(text: &str, at: usize) -> usize {
-    text.as_bytes()[..at.min(text.len())].iter().filter(|&&b| b == b'\n').count() + 1
+    text.as_bytes()[..at.min(text.len())]
+        .iter()
+        .filter(|&&b| b == b'\n')
+        .count()
+        + 1
 }
 
 pub fn locate(text: &str, section: &str, key: &str) -> Option<usize> {
@@ -149,7 +171,10 @@ pub fn locate(text: &str, section: &str, key: &str) -> Option<usize> {
     for (i, raw) in text.lines().enumerate() {
         let line = raw.trim();
         if line.starts_with('[') {
-            current = line.trim_matches(|c| c == '[' || c == ']').trim().to_string();
+            current = line
+                .trim_matches(|c| c == '[' || c == ']')
+                .trim()
+                .to_string();
             continue;
         }
         if !section.is_empty() && current != section {
@@ -172,7 +197,12 @@ fn locate_section(text: &str, section: &str) -> Option<usize> {
     if section.is_empty() {
         return None;
     }
-    text.lines().position(|l| l.trim().trim_matches(|c| c == '[' || c == ']').trim() == section && l.trim().starts_with('[')).map(|i| i + 1)
+    text.lines()
+        .position(|l| {
+            l.trim().trim_matches(|c| c == '[' || c == ']').trim() == section
+                && l.trim().starts_with('[')
+        })
+        .map(|i| i + 1)
 }
 
 pub(crate) fn to_value(v: &toml::Value) -> Option<Value> {
@@ -198,34 +228,65 @@ const TOP_LEVEL: [&str; 6] = ["sweep", "base", "numerics", "axes", "random", "in
 /// Reads and expands a sweep file.
 pub fn load(path: &Path) -> Result<SweepSpec, SweepError> {
     let file = path.display().to_string();
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| SweepError { file: file.clone(), line: None, key: None, msg: format!("cannot read: {e}") })?;
+    let text = std::fs::read_to_string(path).map_err(|e| SweepError {
+        file: file.clone(),
+        line: None,
+        key: None,
+        msg: format!("cannot read: {e}"),
+    })?;
     parse(&text, path)
 }
 
 /// Parses and expands sweep text read from `path` (used to name it in errors and to resolve
 /// relative paths).
 pub fn parse(text: &str, path: &Path) -> Result<SweepSpec, SweepError> {
-    let cx = Ctx { file: path.display().to_string(), text };
+    let cx = Ctx {
+        file: path.display().to_string(),
+        text,
+    };
     let doc: toml::Table = text.parse().map_err(|e: toml::de::Error| {
-        let line = e.span().map(|s| crate::sweep::spec::line_of(&text, s.start));
-        SweepError { file: cx.file.clone(), line, key: None, msg: format!("not valid TOML: {}", e.message()) }
+        let line = e
+            .span()
+            .map(|s| crate::sweep::spec::line_of(&text, s.start));
+        SweepError {
+            file: cx.file.clone(),
+            line,
+            key: None,
+            msg: format!("not valid TOML: {}", e.message()),
+        }
     })?;
     for k in doc.keys() {
         if !TOP_LEVEL.contains(&k.as_str()) {
-            return Err(cx.err("", Some(k), format!("unknown section; expected one of [{}]", TOP_LEVEL.join("], ["))));
+            return Err(cx.err(
+                "",
+                Some(k),
+                format!(
+                    "unknown section; expected one of [{}]",
+                    TOP_LEVEL.join("], [")
+                ),
+            ));
         }
     }
     let table = |name: &str| -> Result<toml::Table, SweepError> {
         match doc.get(name) {
             None => Ok(toml::Table::new()),
             Some(toml::Value::Table(t)) => Ok(t.clone()),
-            Some(_) => Err(cx.err("", Some(name), "expected a table, e.g. [".to_string() + name + "]")),
+            Some(_) => Err(cx.err(
+                "",
+                Some(name),
+                "expected a table, e.g. [".to_string() + name + "]",
+            )),
         }
     };
 
     // [sweep]
-    let SweepSection { name, seed, combine, batch_size, traj_spec } = parse_sweep_section(&cx, &table("sweep")?, path)?;
+    let SweepSection {
+        name,
+        seed,
+        combine,
+        batch_size,
+        traj_spec,
+    } = parse_sweep_section(&cx, &table("sweep")?, path)?;
 
     // [numerics]
     let numerics = parse_numerics(&cx, &table("numerics")?)?;
@@ -234,38 +295,85 @@ pub fn parse(text: &str, path: &Path) -> Result<SweepSpec, SweepError> {
     let base = parse_base(&cx, &table("base")?)?;
 
     // [axes]: lists of values.
-    let mut seen: Vec<(String, &'static str)> = base.iter().map(|(k, _)| (k.clone(), "base")).collect();
+    let mut seen: Vec<(String, &'static str)> =
+        base.iter().map(|(k, _)| (k.clone(), "base")).collect();
     let axes = parse_axes(&cx, &table("axes")?, combine, &mut seen)?;
 
     // [random]: jointly drawn samples.
-    let RandomSection { keys: random_keys, relative, draws } = parse_random(&cx, &table("random")?, seed, &axes, combine, &mut seen)?;
+    let RandomSection {
+        keys: random_keys,
+        relative,
+        draws,
+    } = parse_random(&cx, &table("random")?, seed, &axes, combine, &mut seen)?;
 
     // [instances]: a CSV instance list.
-    let InstancesSection { keys: csv_keys, hash: csv_hash, rows: csv_rows } = parse_instances(&cx, &table("instances")?, path, &seen)?;
+    let InstancesSection {
+        keys: csv_keys,
+        hash: csv_hash,
+        rows: csv_rows,
+    } = parse_instances(&cx, &table("instances")?, path, &seen)?;
 
     // `case` and `und` become columns where the file sets them (in [base], [axes] or the CSV).
-    let sets = |key: &str| base.iter().any(|(k, _)| k == key) || axes.iter().any(|(k, _)| k == key) || csv_keys.iter().any(|k| k == key);
-    let preset_columns: Vec<&'static str> = ["case", "und"].into_iter().filter(|k| sets(k)).collect();
+    let sets = |key: &str| {
+        base.iter().any(|(k, _)| k == key)
+            || axes.iter().any(|(k, _)| k == key)
+            || csv_keys.iter().any(|k| k == key)
+    };
+    let preset_columns: Vec<&'static str> =
+        ["case", "und"].into_iter().filter(|k| sets(k)).collect();
     // Expand: axes (product or zip) x random samples x CSV rows, counted before anything is built.
-    let table = InstanceTable { base, axes, combine, random_keys, relative, draws, csv_keys, csv_rows, seed, preset_columns: preset_columns.clone() };
+    let table = InstanceTable {
+        base,
+        axes,
+        combine,
+        random_keys,
+        relative,
+        draws,
+        csv_keys,
+        csv_rows,
+        seed,
+        preset_columns: preset_columns.clone(),
+    };
     let planned = table.checked_len();
     if planned.is_none_or(|t| t > MAX_INSTANCES) {
-        return Err(cx.err("axes", None, too_many(planned, "the axes x random samples x CSV rows")));
+        return Err(cx.err(
+            "axes",
+            None,
+            too_many(planned, "the axes x random samples x CSV rows"),
+        ));
     }
     // Every instance is built and validated once, and what the step depends on gathered, in
     // parallel over id ranges; the first invalid instance (lowest id) is the one reported.
     let facts = validate_and_gather(&cx, &table, &numerics)?;
     let trajectories = parse_trajectories(&cx, traj_spec, table.len())?;
     // The step must be stable for every instance: check now, before anything runs.
-    let setup = crate::scheme::plan_from_facts(&facts, &numerics, &|id| table.instance(id).plant).map_err(|e| cx.err("numerics", Some("dt"), e.to_string()))?;
+    let setup = crate::scheme::plan_from_facts(&facts, &numerics, &|id| table.instance(id).plant)
+        .map_err(|e| cx.err("numerics", Some("dt"), e.to_string()))?;
 
-    Ok(SweepSpec { path: path.to_path_buf(), text: text.to_string(), name, seed, batch_size, trajectories, numerics, table, setup, facts, preset_columns, csv_hash })
+    Ok(SweepSpec {
+        path: path.to_path_buf(),
+        text: text.to_string(),
+        name,
+        seed,
+        batch_size,
+        trajectories,
+        numerics,
+        table,
+        setup,
+        facts,
+        preset_columns,
+        csv_hash,
+    })
 }
 
 /// Builds and validates every instance of `table` once and gathers the planner's facts, in
 /// parallel over id ranges joined in id order. An invalid instance stops the work above its id;
 /// the error reported is the lowest id's, as a sequential pass would find.
-fn validate_and_gather(cx: &Ctx, table: &InstanceTable, numerics: &Numerics) -> Result<PlanFacts, SweepError> {
+fn validate_and_gather(
+    cx: &Ctx,
+    table: &InstanceTable,
+    numerics: &Numerics,
+) -> Result<PlanFacts, SweepError> {
     use rayon::prelude::*;
     use std::sync::atomic::{AtomicUsize, Ordering};
     let first_bad = AtomicUsize::new(usize::MAX);
@@ -306,9 +414,19 @@ fn validate_and_gather(cx: &Ctx, table: &InstanceTable, numerics: &Numerics) -> 
 /// The instance of one assignment: presets (`case`, `law`, `und`: the last assignment wins,
 /// defaults 1, ppc, false), then every other key in order, then validation. `assign` holds
 /// (section, key, value); `id` names the instance in errors; `seed` is the default noise seed.
-pub(crate) fn build_instance(cx: &Ctx, assign: &[(&str, &str, Value)], id: usize, seed: u64) -> Result<Instance, SweepError> {
+pub(crate) fn build_instance(
+    cx: &Ctx,
+    assign: &[(&str, &str, Value)],
+    id: usize,
+    seed: u64,
+) -> Result<Instance, SweepError> {
     let preset = |key: &str, default: Value| {
-        assign.iter().rev().find(|(_, k, _)| *k == key).map(|(s, _, v)| (*s, v.clone())).unwrap_or(("base", default))
+        assign
+            .iter()
+            .rev()
+            .find(|(_, k, _)| *k == key)
+            .map(|(s, _, v)| (*s, v.clone()))
+            .unwrap_or(("base", default))
     };
     let (cs, case) = preset("case", Value::Integer(1));
     let (ls, law) = preset("law", Value::Text("ppc".into()));
@@ -326,11 +444,26 @@ pub(crate) fn build_instance(cx: &Ctx, assign: &[(&str, &str, Value)], id: usize
         if keys::PRESET_KEYS.contains(k) {
             continue;
         }
-        keys::set(&mut inst, k, v).map_err(|msg| cx.err(section, Some(k), format!("instance {id}: {msg}")))?;
+        keys::set(&mut inst, k, v)
+            .map_err(|msg| cx.err(section, Some(k), format!("instance {id}: {msg}")))?;
     }
     inst.validate().map_err(|e| {
-        let section = assign.iter().rev().find(|(_, k, _)| *k == e.field).map(|(s, _, _)| *s).unwrap_or("base");
-        cx.err(section, Some(&e.field), format!("instance {id}: {} = {} {}", e.field, crate::params::shown(e.value), e.why))
+        let section = assign
+            .iter()
+            .rev()
+            .find(|(_, k, _)| *k == e.field)
+            .map(|(s, _, _)| *s)
+            .unwrap_or("base");
+        cx.err(
+            section,
+            Some(&e.field),
+            format!(
+                "instance {id}: {} = {} {}",
+                e.field,
+                crate::params::shown(e.value),
+                e.why
+            ),
+        )
     })?;
     Ok(inst)
 }

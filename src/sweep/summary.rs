@@ -14,7 +14,10 @@ use crate::metrics::Over;
 /// which rows; the rows of the metric registry ([`crate::metrics::METRICS`]) with `ranked`, in
 /// column order.
 fn ranked_metrics() -> Vec<(&'static str, &'static str, &'static str, Over)> {
-    crate::metrics::METRICS.iter().filter_map(|d| d.ranked.map(|r| (d.key, r.label, r.unit, r.over))).collect()
+    crate::metrics::METRICS
+        .iter()
+        .filter_map(|d| d.ranked.map(|r| (d.key, r.label, r.unit, r.over)))
+        .collect()
 }
 
 /// Most instances listed in the table of those that left the envelope.
@@ -45,8 +48,16 @@ pub fn plain(v: f64) -> String {
 /// included), read in one streaming pass.
 pub fn write_summary(dir: &Path, name: &str, metrics_csv: &Path, context: &str) -> Result<()> {
     let file = std::fs::File::open(metrics_csv).map_err(Error::io("read", metrics_csv))?;
-    let s = render_summary_from(name, std::io::BufReader::with_capacity(1 << 20, file), context).map_err(|e| match e {
-        Error::CsvText(source) => Error::Csv { path: metrics_csv.into(), source },
+    let s = render_summary_from(
+        name,
+        std::io::BufReader::with_capacity(1 << 20, file),
+        context,
+    )
+    .map_err(|e| match e {
+        Error::CsvText(source) => Error::Csv {
+            path: metrics_csv.into(),
+            source,
+        },
         other => other.context(metrics_csv.display().to_string()),
     })?;
     let p = dir.join("summary.md");
@@ -70,12 +81,28 @@ struct Extremes {
 
 /// The text of `summary.md`, from the rows read once, in order, from `metrics_csv`: memory holds
 /// the counts and the few rows the summary shows, not the file (a sweep's file can be GBs).
-pub fn render_summary_from(name: &str, metrics_csv: impl std::io::Read, context: &str) -> Result<String> {
+pub fn render_summary_from(
+    name: &str,
+    metrics_csv: impl std::io::Read,
+    context: &str,
+) -> Result<String> {
     let mut rdr = csv::Reader::from_reader(metrics_csv);
-    let header: Vec<String> = rdr.headers().map_err(Error::CsvText)?.iter().map(String::from).collect();
+    let header: Vec<String> = rdr
+        .headers()
+        .map_err(Error::CsvText)?
+        .iter()
+        .map(String::from)
+        .collect();
     let col = |n: &str| header.iter().position(|h| h == n);
-    let (Some(c_id), Some(c_fv), Some(c_div), Some(c_set)) = (col("instance"), col("first_violation_s"), col("diverged"), col("settled")) else {
-        return Err(Error::Invalid("metrics.csv lacks instance/first_violation_s/diverged/settled columns".into()));
+    let (Some(c_id), Some(c_fv), Some(c_div), Some(c_set)) = (
+        col("instance"),
+        col("first_violation_s"),
+        col("diverged"),
+        col("settled"),
+    ) else {
+        return Err(Error::Invalid(
+            "metrics.csv lacks instance/first_violation_s/diverged/settled columns".into(),
+        ));
     };
     let first_metric = col("max_e_over_rho").unwrap_or(header.len());
     let c_m = col("max_e_over_rho");
@@ -90,7 +117,14 @@ pub fn render_summary_from(name: &str, metrics_csv: impl std::io::Read, context:
     let mut differs = vec![false; first_metric];
     // The worst instances that left, by max |e|/rho, worst first (ties: the earlier row first).
     let mut left_rows: Vec<(f64, csv::StringRecord)> = Vec::new();
-    let mut extremes: Vec<Extremes> = ranked_defs.iter().map(|_| Extremes { count: 0, best: None, worst: None }).collect();
+    let mut extremes: Vec<Extremes> = ranked_defs
+        .iter()
+        .map(|_| Extremes {
+            count: 0,
+            best: None,
+            worst: None,
+        })
+        .collect();
     for rec in rdr.records() {
         let r = rec.map_err(Error::CsvText)?;
         n += 1;
@@ -107,7 +141,9 @@ pub fn render_summary_from(name: &str, metrics_csv: impl std::io::Read, context:
             }
         }
         if !r[c_fv].is_empty() && !div {
-            let m = c_m.and_then(|c| r[c].parse::<f64>().ok()).unwrap_or(f64::NAN);
+            let m = c_m
+                .and_then(|c| r[c].parse::<f64>().ok())
+                .unwrap_or(f64::NAN);
             // Insert after every row at least as bad: a stable descending order, as a full sort gives.
             let at = left_rows.partition_point(|(x, _)| m.total_cmp(x).is_le());
             if at < MAX_LEFT_LISTED {
@@ -120,22 +156,36 @@ pub fn render_summary_from(name: &str, metrics_csv: impl std::io::Read, context:
         }
         for (k, (_, _, _, over)) in ranked_defs.iter().enumerate() {
             let Some(c) = ranked[k] else { continue };
-            if (*over == Over::Settled && &r[c_set] != "1") || (*over == Over::Ppc && !c_law.map(|cl| &r[cl] == "ppc").unwrap_or(true)) {
+            if (*over == Over::Settled && &r[c_set] != "1")
+                || (*over == Over::Ppc && !c_law.map(|cl| &r[cl] == "ppc").unwrap_or(true))
+            {
                 continue;
             }
             let Ok(v) = r[c].parse::<f64>() else { continue };
             let x = &mut extremes[k];
             x.count += 1;
-            if x.best.as_ref().is_none_or(|(_, b)| v.abs().total_cmp(&b.abs()).is_lt()) {
+            if x.best
+                .as_ref()
+                .is_none_or(|(_, b)| v.abs().total_cmp(&b.abs()).is_lt())
+            {
                 x.best = Some((r.clone(), v));
             }
-            if x.worst.as_ref().is_none_or(|(_, w)| v.abs().total_cmp(&w.abs()).is_ge()) {
+            if x.worst
+                .as_ref()
+                .is_none_or(|(_, w)| v.abs().total_cmp(&w.abs()).is_ge())
+            {
                 x.worst = Some((r.clone(), v));
             }
         }
     }
     let left = n - inside - diverged;
-    let pct = |k: usize| if n == 0 { "0 %".to_string() } else { format!("{:.1} %", 100.0 * k as f64 / n as f64) };
+    let pct = |k: usize| {
+        if n == 0 {
+            "0 %".to_string()
+        } else {
+            format!("{:.1} %", 100.0 * k as f64 / n as f64)
+        }
+    };
     let varying: Vec<usize> = (c_id + 1..first_metric).filter(|&c| differs[c]).collect();
     let describe = |r: &csv::StringRecord| -> String {
         let parts: Vec<String> = varying
@@ -143,7 +193,10 @@ pub fn render_summary_from(name: &str, metrics_csv: impl std::io::Read, context:
             .take(MAX_PARAMS_SHOWN)
             .filter(|&&c| !r[c].is_empty())
             .map(|&c| {
-                let v = r[c].parse::<f64>().map(plain).unwrap_or_else(|_| r[c].to_string());
+                let v = r[c]
+                    .parse::<f64>()
+                    .map(plain)
+                    .unwrap_or_else(|_| r[c].to_string());
                 format!("{} {v}", header[c])
             })
             .collect();
@@ -158,16 +211,41 @@ pub fn render_summary_from(name: &str, metrics_csv: impl std::io::Read, context:
     s.push_str(&format!("**{n} instances**: {inside} inside the envelope throughout ({}), {left} left it ({}), {diverged} diverged ({}); {settled} of {n} settled (|e| within the settling tolerance at the horizon).\n\n", pct(inside), pct(left), pct(diverged)));
     s.push_str(&format!("Run: {context}.\n\n"));
     if !varying.is_empty() {
-        s.push_str(&format!("Parameters that vary: {}.\n\n", varying.iter().map(|&c| format!("`{}`", header[c])).collect::<Vec<_>>().join(", ")));
+        s.push_str(&format!(
+            "Parameters that vary: {}.\n\n",
+            varying
+                .iter()
+                .map(|&c| format!("`{}`", header[c]))
+                .collect::<Vec<_>>()
+                .join(", ")
+        ));
     }
 
     // The instances that left, worst first.
     if left > 0 {
-        s.push_str(&format!("## Instances that left the envelope ({left}{})\n\n", if left > MAX_LEFT_LISTED { format!(", the {MAX_LEFT_LISTED} worst") } else { String::new() }));
+        s.push_str(&format!(
+            "## Instances that left the envelope ({left}{})\n\n",
+            if left > MAX_LEFT_LISTED {
+                format!(", the {MAX_LEFT_LISTED} worst")
+            } else {
+                String::new()
+            }
+        ));
         s.push_str("| instance | max \\|e\\|/ρ | first violation, s | time outside, s |\n|---|---:|---:|---:|\n");
         for (_, r) in &left_rows {
-            let g = |k: &str| col(k).and_then(|c| r[c].parse::<f64>().ok()).map(plain).unwrap_or_else(|| "-".into());
-            s.push_str(&format!("| {} | {} | {} | {} |\n", describe(r), g("max_e_over_rho"), g("first_violation_s"), g("violation_time_s")));
+            let g = |k: &str| {
+                col(k)
+                    .and_then(|c| r[c].parse::<f64>().ok())
+                    .map(plain)
+                    .unwrap_or_else(|| "-".into())
+            };
+            s.push_str(&format!(
+                "| {} | {} | {} | {} |\n",
+                describe(r),
+                g("max_e_over_rho"),
+                g("first_violation_s"),
+                g("violation_time_s")
+            ));
         }
         s.push('\n');
     }
@@ -176,12 +254,30 @@ pub fn render_summary_from(name: &str, metrics_csv: impl std::io::Read, context:
     let mut table = String::new();
     let mut same = Vec::new();
     for ((_, label, unit, _), x) in ranked_defs.iter().zip(&extremes) {
-        let unit_txt = if unit.is_empty() { String::new() } else { format!(", {unit}") };
+        let unit_txt = if unit.is_empty() {
+            String::new()
+        } else {
+            format!(", {unit}")
+        };
         match (&x.best, &x.worst) {
             (Some(b), Some(w)) if x.count >= 2 && b.1.abs() != w.1.abs() => {
-                table.push_str(&format!("| {label}{unit_txt} | {} | {} | {} | {} |\n", plain(b.1), describe(&b.0), plain(w.1), describe(&w.0)));
+                table.push_str(&format!(
+                    "| {label}{unit_txt} | {} | {} | {} | {} |\n",
+                    plain(b.1),
+                    describe(&b.0),
+                    plain(w.1),
+                    describe(&w.0)
+                ));
             }
-            (Some(b), Some(_)) => same.push(format!("{label} {}{}", plain(b.1), if unit.is_empty() { String::new() } else { format!(" {unit}") })),
+            (Some(b), Some(_)) => same.push(format!(
+                "{label} {}{}",
+                plain(b.1),
+                if unit.is_empty() {
+                    String::new()
+                } else {
+                    format!(" {unit}")
+                }
+            )),
             _ => {}
         }
     }
@@ -192,7 +288,10 @@ pub fn render_summary_from(name: &str, metrics_csv: impl std::io::Read, context:
         s.push('\n');
     }
     if !same.is_empty() {
-        s.push_str(&format!("The same for every instance it applies to: {}.\n\n", same.join("; ")));
+        s.push_str(&format!(
+            "The same for every instance it applies to: {}.\n\n",
+            same.join("; ")
+        ));
     }
     s.push_str("All rows: `metrics.csv` (one per instance: its parameters, then the metrics; columns in `sweeps/README.md`).\n");
     Ok(s)
@@ -204,13 +303,21 @@ mod tests {
 
     #[test]
     fn no_settling_row_when_nothing_settled() {
-        let head = format!("instance,law,plant.l,{}", crate::metrics::Metrics::HEADER.join(","));
+        let head = format!(
+            "instance,law,plant.l,{}",
+            crate::metrics::Metrics::HEADER.join(",")
+        );
         // Two PID runs that leave and never settle: settling time = horizon (50 s) in both.
-        let row = |id: u32, l: f64| format!("{id},pid,{l},2.5,10,40,50,0,0.1,0.6,-0.1,0.1,0.01,5,0,0,0,,100,0\n");
+        let row = |id: u32, l: f64| {
+            format!("{id},pid,{l},2.5,10,40,50,0,0.1,0.6,-0.1,0.1,0.01,5,0,0,0,,100,0\n")
+        };
         let text = format!("{head}\n{}{}", row(0, 5.0), row(1, 6.0));
         let s = render_summary("t", &text, "test").unwrap();
         assert!(s.contains("**2 instances**: 0 inside the envelope throughout (0.0 %), 2 left it (100.0 %), 0 diverged (0.0 %); 0 of 2 settled"), "{s}");
-        assert!(!s.contains("settling time"), "no run settled, so no settling time is ranked:\n{s}");
+        assert!(
+            !s.contains("settling time"),
+            "no run settled, so no settling time is ranked:\n{s}"
+        );
         assert!(s.contains("| #0 (plant.l 5) |"), "{s}");
     }
 
@@ -219,21 +326,47 @@ mod tests {
     /// magnitude (checked here against a sort of all rows, written independently).
     #[test]
     fn streamed_ranking_matches_a_full_sort() {
-        let head = format!("instance,law,plant.l,{}", crate::metrics::Metrics::HEADER.join(","));
+        let head = format!(
+            "instance,law,plant.l,{}",
+            crate::metrics::Metrics::HEADER.join(",")
+        );
         // 25 rows that leave, with repeated max |e|/rho values (ties) and tip maxima of both signs.
         let m_of = |id: u32| 1.0 + ((id * 7) % 5) as f64 * 0.25;
-        let tip_of = |id: u32| if id % 3 == 0 { -0.5 } else { 0.1 * ((id % 4) as f64) };
-        let row = |id: u32| format!("{id},pid,{},{},10,40,50,0,0.1,0.6,-0.1,{},0.01,5,0,0,0,,100,0\n", 5.0 + id as f64 * 0.01, m_of(id), tip_of(id));
+        let tip_of = |id: u32| {
+            if id % 3 == 0 {
+                -0.5
+            } else {
+                0.1 * ((id % 4) as f64)
+            }
+        };
+        let row = |id: u32| {
+            format!(
+                "{id},pid,{},{},10,40,50,0,0.1,0.6,-0.1,{},0.01,5,0,0,0,,100,0\n",
+                5.0 + id as f64 * 0.01,
+                m_of(id),
+                tip_of(id)
+            )
+        };
         let text = format!("{head}\n{}", (0..25).map(row).collect::<String>());
         let s = render_summary("t", &text, "test").unwrap();
         let mut order: Vec<u32> = (0..25).collect();
         order.sort_by(|a, b| m_of(*b).total_cmp(&m_of(*a))); // stable: ties stay in row order
-        let listed: Vec<u32> = s.lines().filter_map(|l| l.strip_prefix("| #")).map(|l| l.split(' ').next().unwrap().parse().unwrap()).collect();
+        let listed: Vec<u32> = s
+            .lines()
+            .filter_map(|l| l.strip_prefix("| #"))
+            .map(|l| l.split(' ').next().unwrap().parse().unwrap())
+            .collect();
         assert_eq!(listed, order[..super::MAX_LEFT_LISTED].to_vec(), "{s}");
         // Tip max: |-0.5| is the largest magnitude (rows 0, 3, ..., 24: the last, 24, is shown);
         // 0 is the smallest (rows 4, 8, ...: the first, 4).
-        let tip = s.lines().find(|l| l.starts_with("| max tip deflection")).expect(&s);
-        assert!(tip.contains("| 0 | #4 (plant.l 5.04) | -0.5 | #24 (plant.l 5.24) |"), "{tip}");
+        let tip = s
+            .lines()
+            .find(|l| l.starts_with("| max tip deflection"))
+            .expect(&s);
+        assert!(
+            tip.contains("| 0 | #4 (plant.l 5.04) | -0.5 | #24 (plant.l 5.24) |"),
+            "{tip}"
+        );
     }
 
     /// The ranked rows come from the metric registry in this order (pinned: the summary's table).
@@ -241,11 +374,25 @@ mod tests {
     fn ranked_rows_from_the_registry() {
         let keys: Vec<&str> = super::ranked_metrics().iter().map(|r| r.0).collect();
         let pinned = [
-            "max_e_over_rho", "violation_time_s", "settling_time_s", "e_final_rad", "theta_max_rad", "tip_min_m",
-            "tip_max_m", "tip_residual_m", "tau_max_nm", "f_max_n", "clamped_steps", "effort_tau_n2m2s",
+            "max_e_over_rho",
+            "violation_time_s",
+            "settling_time_s",
+            "e_final_rad",
+            "theta_max_rad",
+            "tip_min_m",
+            "tip_max_m",
+            "tip_residual_m",
+            "tau_max_nm",
+            "f_max_n",
+            "clamped_steps",
+            "effort_tau_n2m2s",
         ];
         assert_eq!(keys, pinned);
-        assert!(keys.iter().all(|k| crate::metrics::Metrics::HEADER.contains(k)), "every ranked metric is a column");
+        assert!(
+            keys.iter()
+                .all(|k| crate::metrics::Metrics::HEADER.contains(k)),
+            "every ranked metric is a column"
+        );
     }
 
     #[test]

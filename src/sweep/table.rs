@@ -47,7 +47,9 @@ impl InstanceTable {
 
     /// Instances in the table, `None` when the count overflows.
     pub fn checked_len(&self) -> Option<usize> {
-        self.points()?.checked_mul(self.samples())?.checked_mul(self.rows())
+        self.points()?
+            .checked_mul(self.samples())?
+            .checked_mul(self.rows())
     }
 
     /// Instances in the table (the parser refused tables whose count overflows).
@@ -63,7 +65,9 @@ impl InstanceTable {
     fn assignment(&self, id: usize) -> Vec<(&str, &str, Value)> {
         let (rows, samples) = (self.rows(), self.samples());
         let (c, r, mut point) = (id % rows, (id / rows) % samples, id / rows / samples);
-        let mut assign: Vec<(&str, &str, Value)> = Vec::with_capacity(self.base.len() + self.axes.len() + self.random_keys.len() + self.csv_keys.len());
+        let mut assign: Vec<(&str, &str, Value)> = Vec::with_capacity(
+            self.base.len() + self.axes.len() + self.random_keys.len() + self.csv_keys.len(),
+        );
         for (k, v) in &self.base {
             assign.push(("base", k, v.clone()));
         }
@@ -79,8 +83,21 @@ impl InstanceTable {
             assign.push(("axes", k, vals[index[a]].clone()));
         }
         if let Some((draws, _)) = &self.draws {
-            for ((k, x), rel) in self.random_keys.iter().zip(draws.row(r)).zip(&self.relative) {
-                assign.push(("random", k, if *rel { Value::Scale(1.0 + x) } else { Value::Number(x) }));
+            for ((k, x), rel) in self
+                .random_keys
+                .iter()
+                .zip(draws.row(r))
+                .zip(&self.relative)
+            {
+                assign.push((
+                    "random",
+                    k,
+                    if *rel {
+                        Value::Scale(1.0 + x)
+                    } else {
+                        Value::Number(x)
+                    },
+                ));
             }
         }
         if !self.csv_rows.is_empty() {
@@ -98,15 +115,25 @@ impl InstanceTable {
 
     /// Instance `id < len()` (every instance was validated when the file was read).
     pub fn instance(&self, id: usize) -> Instance {
-        let cx = Ctx { file: String::new(), text: "" };
-        self.try_instance(&cx, id).expect("every instance of the table was validated when the sweep was read")
+        let cx = Ctx {
+            file: String::new(),
+            text: "",
+        };
+        self.try_instance(&cx, id)
+            .expect("every instance of the table was validated when the sweep was read")
     }
 
     /// The paper preset instance `id` was built from (the last `case` and `und` assigned;
     /// defaults 1 and false).
     pub fn preset(&self, id: usize) -> Preset {
         let assign = self.assignment(id);
-        let last = |key: &str| assign.iter().rev().find(|(_, k, _)| *k == key).map(|(_, _, v)| v.clone());
+        let last = |key: &str| {
+            assign
+                .iter()
+                .rev()
+                .find(|(_, k, _)| *k == key)
+                .map(|(_, _, v)| v.clone())
+        };
         let case = match last("case") {
             Some(Value::Integer(c)) => c as u8,
             _ => 1,
@@ -121,14 +148,26 @@ impl InstanceTable {
             return Vec::new();
         }
         let p = self.preset(id);
-        self.preset_columns.iter().map(|c| if *c == "case" { p.case.to_string() } else { p.und.to_string() }).collect()
+        self.preset_columns
+            .iter()
+            .map(|c| {
+                if *c == "case" {
+                    p.case.to_string()
+                } else {
+                    p.und.to_string()
+                }
+            })
+            .collect()
     }
 
     /// Bytes the table holds whatever its length: the CSV rows' values and the Latin-hypercube
     /// permutations (an estimate: values at their in-memory size).
     pub fn held_bytes(&self) -> u64 {
         let csv = self.csv_rows.len() * self.csv_keys.len() * std::mem::size_of::<Value>();
-        let lhs = self.draws.as_ref().map_or(0, |(d, n)| d.bytes_per_sample() * n);
+        let lhs = self
+            .draws
+            .as_ref()
+            .map_or(0, |(d, n)| d.bytes_per_sample() * n);
         (csv + lhs) as u64
     }
 }
@@ -136,5 +175,8 @@ impl InstanceTable {
 /// The instances `ids` of `table`, built in parallel (rows in the order of `ids`).
 pub fn instances_of(table: &InstanceTable, ids: &[usize]) -> Vec<Instance> {
     use rayon::prelude::*;
-    ids.par_iter().with_min_len(256).map(|&id| table.instance(id)).collect()
+    ids.par_iter()
+        .with_min_len(256)
+        .map(|&id| table.instance(id))
+        .collect()
 }

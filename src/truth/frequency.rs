@@ -102,7 +102,10 @@ fn scan_roots(count: usize, f: impl Fn(f64) -> f64) -> Vec<f64> {
         k += 1;
         let b = SCAN_START + k as f64 * SCAN_STEP;
         let fb = f(b);
-        assert!(fb.is_finite(), "frequency equation is not finite at beta = {b}");
+        assert!(
+            fb.is_finite(),
+            "frequency equation is not finite at beta = {b}"
+        );
         if fb == 0.0 {
             roots.push(b);
             // Restart just past the exact root.
@@ -173,7 +176,10 @@ pub fn clamped_free_betas(count: usize) -> Vec<f64> {
 /// Clamped-free beam (`Ih -> infinity` limit): roots of `cosh(bl) cos(bl) = -1`,
 /// `omega = (bl)^2 sqrt(EI / (rho_m l^4))`, rad/s, the first `count`, ascending.
 pub fn clamped_free_frequencies(plant: &Plant, count: usize) -> Vec<f64> {
-    clamped_free_betas(count).into_iter().map(|b| omega_of_beta(plant, b)).collect()
+    clamped_free_betas(count)
+        .into_iter()
+        .map(|b| omega_of_beta(plant, b))
+        .collect()
 }
 
 /// One row of the FEM-vs-analytic frequency table.
@@ -232,10 +238,21 @@ mod tests {
     #[test]
     fn scaled_form_equals_the_raw_determinant() {
         // For small s l the raw LU is accurate (cancellation ~ eps e^(sl)), so both must agree.
-        for p in [Plant::table1(), Plant::und(), Plant { ih: 0.0, r: 0.0, ..Plant::table1() }] {
+        for p in [
+            Plant::table1(),
+            Plant::und(),
+            Plant {
+                ih: 0.0,
+                r: 0.0,
+                ..Plant::table1()
+            },
+        ] {
             for &omega in &[0.05, 0.3, 0.77, 1.4, 2.9] {
                 let (a, b) = (frequency_determinant(&p, omega), raw_det(&p, omega));
-                assert!((a - b).abs() <= 1e-10 * b.abs(), "omega {omega}: {a} vs {b}");
+                assert!(
+                    (a - b).abs() <= 1e-10 * b.abs(),
+                    "omega {omega}: {a} vs {b}"
+                );
             }
         }
     }
@@ -243,7 +260,13 @@ mod tests {
     #[test]
     fn clamped_free_literature_values() {
         let b = clamped_free_betas(5);
-        let want = [1.875_104_068_7, 4.694_091_132_9, 7.854_757_438_2, 10.995_540_734_9, 14.137_168_391_0];
+        let want = [
+            1.875_104_068_7,
+            4.694_091_132_9,
+            7.854_757_438_2,
+            10.995_540_734_9,
+            14.137_168_391_0,
+        ];
         for (g, w) in b.iter().zip(want) {
             // Literature values to 11 significant digits.
             assert!((g - w).abs() < 1e-9, "{g} vs {w}");
@@ -255,6 +278,9 @@ mod tests {
         let t = modes_table(&Plant::table1(), 50, 4);
         assert_eq!(t.len(), 8, "capped at 2N FEM modes");
         assert_eq!(t[0].mode, 1);
-        assert!(t.iter().all(|r| r.rel_error > -1e-12), "FEM is an upper bound");
+        assert!(
+            t.iter().all(|r| r.rel_error > -1e-12),
+            "FEM is an upper bound"
+        );
     }
 }

@@ -78,8 +78,8 @@ use super::fem::FemModel;
 use crate::kernels::shared::control::{tip_force, torque_cmd, AffineLaw};
 use crate::kernels::shared::envelope::rho;
 use crate::kernels::shared::metrics::{metrics_init, metrics_update, MetricConfig, Sample};
-use crate::metrics::{Metrics, DIVERGED_TIP_PER_L};
 use crate::kernels::shared::noise::{noise_key, random_noise_at};
+use crate::metrics::{Metrics, DIVERGED_TIP_PER_L};
 use crate::params::{Instance, Numerics, ParamError};
 use nalgebra::DMatrix;
 use std::collections::VecDeque;
@@ -142,7 +142,10 @@ pub struct TruthOptions {
 
 impl Default for TruthOptions {
     fn default() -> Self {
-        Self { elements: TRUTH_ELEMENTS, omega_dt: TRUTH_OMEGA_DT }
+        Self {
+            elements: TRUTH_ELEMENTS,
+            omega_dt: TRUTH_OMEGA_DT,
+        }
     }
 }
 
@@ -160,7 +163,12 @@ struct System {
 impl System {
     fn new(fem: &FemModel) -> Self {
         let n = fem.dofs();
-        let minv = fem.mass.clone().cholesky().expect("FEM mass matrix is SPD").inverse();
+        let minv = fem
+            .mass
+            .clone()
+            .cholesky()
+            .expect("FEM mass matrix is SPD")
+            .inverse();
         let a: DMatrix<f64> = -(&minv * &fem.stiffness);
         let mut neg_minv_k = vec![0.0; n * n];
         for i in 0..n {
@@ -190,12 +198,20 @@ struct Loop {
 impl Loop {
     fn noise(&self, t: f64) -> f64 {
         let nz = &self.inst.und.noise;
-        nz.sine_amp * (nz.sine_freq * t).sin() + random_noise_at(self.key, t, nz.random_interval_s, nz.random_std)
+        nz.sine_amp * (nz.sine_freq * t).sin()
+            + random_noise_at(self.key, t, nz.random_interval_s, nz.random_std)
     }
     /// Commanded torque at time t from (theta, theta_t, I); and whether it was clamped.
     fn command_of(&self, theta: f64, theta_t: f64, integral: f64, t: f64) -> (f64, bool) {
         let e_m = theta - self.inst.envelope.theta_d + self.noise(t);
-        torque_cmd(&self.law, e_m, theta_t, rho(&self.inst.envelope, t), integral, self.delta)
+        torque_cmd(
+            &self.law,
+            e_m,
+            theta_t,
+            rho(&self.inst.envelope, t),
+            integral,
+            self.delta,
+        )
     }
     /// Commanded torque at time t from the state y = [q, qd, I]; and whether it was clamped.
     fn command(&self, sys: &System, y: &[f64], t: f64) -> (f64, bool) {
@@ -241,7 +257,13 @@ impl History {
         [y[0], y[sys.n], y[2 * sys.n]]
     }
     fn push(&mut self, sys: &System, k: i64, off: f64, y: &[f64], d_left: &[f64], d_right: &[f64]) {
-        self.nodes.push_back(Node { k, off, v: Self::pick(sys, y), d_left: Self::pick(sys, d_left), d_right: Self::pick(sys, d_right) });
+        self.nodes.push_back(Node {
+            k,
+            off,
+            v: Self::pick(sys, y),
+            d_left: Self::pick(sys, d_left),
+            d_right: Self::pick(sys, d_right),
+        });
     }
     /// Drops the nodes of grid steps before `k`.
     fn prune(&mut self, k: i64) {
@@ -257,8 +279,13 @@ impl History {
             return 0.0;
         }
         // The last node of step k at or before `off` (step k's first node has offset 0).
-        let after = self.nodes.partition_point(|nd| nd.k < k || (nd.k == k && nd.off <= off));
-        assert!(after > 0 && self.nodes[after - 1].k == k, "truth delay line: no history for grid step {k}");
+        let after = self
+            .nodes
+            .partition_point(|nd| nd.k < k || (nd.k == k && nd.off <= off));
+        assert!(
+            after > 0 && self.nodes[after - 1].k == k,
+            "truth delay line: no history for grid step {k}"
+        );
         let j = after - 1;
         let t = k as f64 * dt + off;
         let a = &self.nodes[j];
@@ -270,8 +297,15 @@ impl History {
         let s = (off - a.off) / h;
         let s2 = s * s;
         let s3 = s2 * s;
-        let (h00, h10, h01, h11) = (2.0 * s3 - 3.0 * s2 + 1.0, s3 - 2.0 * s2 + s, 3.0 * s2 - 2.0 * s3, s3 - s2);
-        let x: [f64; 3] = std::array::from_fn(|i| h00 * a.v[i] + h10 * h * a.d_right[i] + h01 * b.v[i] + h11 * h * b.d_left[i]);
+        let (h00, h10, h01, h11) = (
+            2.0 * s3 - 3.0 * s2 + 1.0,
+            s3 - 2.0 * s2 + s,
+            3.0 * s2 - 2.0 * s3,
+            s3 - s2,
+        );
+        let x: [f64; 3] = std::array::from_fn(|i| {
+            h00 * a.v[i] + h10 * h * a.d_right[i] + h01 * b.v[i] + h11 * h * b.d_left[i]
+        });
         lp.command_of(x[0], x[1], x[2], t).0
     }
 }
@@ -292,23 +326,39 @@ pub fn simulate_truth(
     opts: &TruthOptions,
     instance_id: u32,
 ) -> Result<TruthRun, ParamError> {
-    simulate_truth_observed(inst, numerics, opts, instance_id, &mut |_: &FemModel, _: &TruthSample| {})
+    simulate_truth_observed(
+        inst,
+        numerics,
+        opts,
+        instance_id,
+        &mut |_: &FemModel, _: &TruthSample| {},
+    )
 }
 
 /// The grid: (dt, steps, delay steps m), and the sub-step cap. A requested `numerics.dt` is the
 /// grid step, rounded so that the horizon is a whole number of steps or, with a delay, down onto
 /// the delay grid (`dt = d / m`, the horizon then rounded to a whole number of steps).
-fn grid(inst: &Instance, numerics: &Numerics, h_cap: f64) -> Result<(f64, u32, usize, f64), ParamError> {
+fn grid(
+    inst: &Instance,
+    numerics: &Numerics,
+    h_cap: f64,
+) -> Result<(f64, u32, usize, f64), ParamError> {
     let horizon = numerics.horizon_s;
     let delay = inst.und.torque_delay_s;
     let target = numerics.dt.unwrap_or(h_cap);
-    let field = if numerics.dt.is_some() { "numerics.dt" } else { "numerics.horizon_s" };
-    let refuse = |steps: f64| ParamError {
+    let field = if numerics.dt.is_some() {
+        "numerics.dt"
+    } else {
+        "numerics.horizon_s"
+    };
+    let refuse = |steps: f64| {
+        ParamError {
         field: field.to_string(),
         value: if numerics.dt.is_some() { target } else { horizon },
         why: format!(
             "the truth tier would need {steps:.3e} steps over {horizon} s (at most {MAX_SUBSTEPS:e} sub-steps in all)"
         ),
+    }
     };
     let (dt, steps, m) = if delay > 0.0 {
         let m = (delay / target - 1e-9).ceil().max(1.0);
@@ -319,7 +369,12 @@ fn grid(inst: &Instance, numerics: &Numerics, h_cap: f64) -> Result<(f64, u32, u
         }
         (dt, steps, m as usize)
     } else {
-        let steps = if numerics.dt.is_some() { (horizon / target).round() } else { (horizon / target - 1e-9).ceil() }.max(1.0);
+        let steps = if numerics.dt.is_some() {
+            (horizon / target).round()
+        } else {
+            (horizon / target - 1e-9).ceil()
+        }
+        .max(1.0);
         if steps > MAX_SUBSTEPS {
             return Err(refuse(steps));
         }
@@ -351,7 +406,8 @@ pub fn simulate_truth_observed(
         delta: numerics.clamp_delta,
         key: noise_key(inst.und.noise.seed, instance_id),
     };
-    let (dt, steps, delay_steps, h_max) = grid(inst, numerics, opts.omega_dt / fem.max_frequency())?;
+    let (dt, steps, delay_steps, h_max) =
+        grid(inst, numerics, opts.omega_dt / fem.max_frequency())?;
     let tol = numerics.truth_tol;
     let h_floor = h_max * SUBSTEP_FLOOR_REL;
     let delay = inst.und.torque_delay_s;
@@ -372,23 +428,35 @@ pub fn simulate_truth_observed(
     let decimate = ((numerics.sample_interval_s / dt).round() as u32).max(1);
     let mut metrics = metrics_init::<f64>();
     let mut trajectory = Vec::with_capacity((steps / decimate + 1) as usize);
-    let mut hist = History { nodes: VecDeque::new() };
+    let mut hist = History {
+        nodes: VecDeque::new(),
+    };
 
     // One stage: applied torque (the law at the stage state, or the delay line at offset `off` of
     // grid step `step`), tip force, dy/dt into `out`; returns (tau, f, clamped).
-    let stage = |yy: &[f64], step: u32, off: f64, hist: &History, out: &mut [f64]| -> (f64, f64, bool) {
-        let ts = step as f64 * dt + off;
-        let (tau, clamped) = if delayed {
-            (hist.command(&lp, step as i64 - delay_steps as i64, off, dt), false)
-        } else {
-            lp.command(&sys, yy, ts)
+    let stage =
+        |yy: &[f64], step: u32, off: f64, hist: &History, out: &mut [f64]| -> (f64, f64, bool) {
+            let ts = step as f64 * dt + off;
+            let (tau, clamped) = if delayed {
+                (
+                    hist.command(&lp, step as i64 - delay_steps as i64, off, dt),
+                    false,
+                )
+            } else {
+                lp.command(&sys, yy, ts)
+            };
+            let f = tip_force(&lp.law, lp.tip_velocity(&sys, yy));
+            rhs(&sys, &lp, yy, ts, tau, f, out);
+            (tau, f, clamped)
         };
-        let f = tip_force(&lp.law, lp.tip_velocity(&sys, yy));
-        rhs(&sys, &lp, yy, ts, tau, f, out);
-        (tau, f, clamped)
-    };
 
-    let (mut k1, mut k2, mut k3, mut k4, mut k5) = (vec![0.0; dim], vec![0.0; dim], vec![0.0; dim], vec![0.0; dim], vec![0.0; dim]);
+    let (mut k1, mut k2, mut k3, mut k4, mut k5) = (
+        vec![0.0; dim],
+        vec![0.0; dim],
+        vec![0.0; dim],
+        vec![0.0; dim],
+        vec![0.0; dim],
+    );
     let mut tmp = vec![0.0; dim];
     let mut y_new = vec![0.0; dim];
     // First stage at t = 0; later first stages are the last stage of the sub-step before (FSAL).
@@ -396,7 +464,8 @@ pub fn simulate_truth_observed(
     let mut tau_left = tau1;
     let mut clamped_in_step = false;
     let mut h = h_max;
-    let (mut substeps, mut rejected, mut rejected_clamp, mut floor_accepts) = (0u64, 0u64, 0u64, 0u64);
+    let (mut substeps, mut rejected, mut rejected_clamp, mut floor_accepts) =
+        (0u64, 0u64, 0u64, 0u64);
     let mut min_substep = f64::INFINITY;
     for step in 0..=steps {
         let t = step as f64 * dt;
@@ -406,14 +475,36 @@ pub fn simulate_truth_observed(
         }
         // The sample. Without delay the command of the first stage is the law at this state; with a
         // delay the clamp flag is the law's at this state (the command entering the delay line).
-        let clamped = if delayed { lp.command(&sys, &y, t).1 } else { clamped1 || clamped_in_step };
+        let clamped = if delayed {
+            lp.command(&sys, &y, t).1
+        } else {
+            clamped1 || clamped_in_step
+        };
         let e = y[0] - inst.envelope.theta_d;
         let w_tip = y[sys.tip];
-        let sample = Sample { n: step, t, e, rho: rho(&inst.envelope, t), w_tip, tau: tau1, tau_left, f: f1, clamped };
+        let sample = Sample {
+            n: step,
+            t,
+            e,
+            rho: rho(&inst.envelope, t),
+            w_tip,
+            tau: tau1,
+            tau_left,
+            f: f1,
+            clamped,
+        };
         if !metrics_update(&mut metrics, &sample, &cfg) {
             break;
         }
-        observer(&fem, &TruthSample { t, y: &y, tau: tau1, f: f1 });
+        observer(
+            &fem,
+            &TruthSample {
+                t,
+                y: &y,
+                tau: tau1,
+                f: f1,
+            },
+        );
         if step % decimate == 0 {
             trajectory.push([t, y[0], y[n], e, sample.rho, w_tip, tau1, f1]);
         }
@@ -457,11 +548,16 @@ pub fn simulate_truth_observed(
             for i in 0..dim {
                 let sc = tol * (1.0 + y[i].abs().max(y_new[i].abs()));
                 let ei = (hh / 6.0 * (k4[i] - k5[i])).abs() / sc;
-                err = if ei.is_nan() { f64::INFINITY } else { err.max(ei) };
+                err = if ei.is_nan() {
+                    f64::INFINITY
+                } else {
+                    err.max(ei)
+                };
             }
             let stage_clamped = c2 || c3 || c4 || c5;
             // The barrier rule: all five evaluations on the same side of the clamp.
-            let clamp_hit = rule && (clamped1 || stage_clamped) && !(clamped1 && c2 && c3 && c4 && c5);
+            let clamp_hit =
+                rule && (clamped1 || stage_clamped) && !(clamped1 && c2 && c3 && c4 && c5);
             let ok = !clamp_hit && err <= 1.0;
             if !ok && hh > h_floor {
                 rejected += 1;
@@ -496,9 +592,18 @@ pub fn simulate_truth_observed(
                 hist.push(&sys, step as i64, end, &y, &k1, &k1);
             }
             // Next sub-step size; a cut last sub-step does not shrink it.
-            let fac = if err > 0.0 { (0.9 * err.powf(-0.25)).min(4.0) } else { 4.0 };
+            let fac = if err > 0.0 {
+                (0.9 * err.powf(-0.25)).min(4.0)
+            } else {
+                4.0
+            };
             let proposed = if ok { hh * fac } else { hh };
-            h = if hh < h && fac >= 1.0 { h.max(proposed) } else { proposed }.clamp(h_floor, h_max);
+            h = if hh < h && fac >= 1.0 {
+                h.max(proposed)
+            } else {
+                proposed
+            }
+            .clamp(h_floor, h_max);
             if last || !err.is_finite() {
                 // (A non-finite state, accepted at the floor, ends the grid step: its sample
                 // flags the divergence.)

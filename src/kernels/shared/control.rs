@@ -35,8 +35,20 @@ pub struct AffineLaw {
 impl From<&Law> for AffineLaw {
     fn from(law: &Law) -> Self {
         match *law {
-            Law::Ppc(g) => Self { k_p: g.k1, k_b: g.k2, k_rate: g.k3, k_i: 0.0, k_tip: g.k4 },
-            Law::Pid(g) => Self { k_p: g.kp, k_b: 0.0, k_rate: g.kd, k_i: g.ki, k_tip: 0.0 },
+            Law::Ppc(g) => Self {
+                k_p: g.k1,
+                k_b: g.k2,
+                k_rate: g.k3,
+                k_i: 0.0,
+                k_tip: g.k4,
+            },
+            Law::Pid(g) => Self {
+                k_p: g.kp,
+                k_b: 0.0,
+                k_rate: g.kd,
+                k_i: g.ki,
+                k_tip: 0.0,
+            },
         }
     }
 }
@@ -54,7 +66,15 @@ pub struct TorqueRest<R> {
 /// `integral_e` (rad s) and the barrier clamp `delta`. Gains are passed already in the kernel's
 /// precision, in the order of the kernel's parameter table.
 #[inline]
-pub fn torque_rest<R: Real>(k_p: R, k_b: R, k_i: R, e_m: R, rho: R, integral_e: R, delta: R) -> TorqueRest<R> {
+pub fn torque_rest<R: Real>(
+    k_p: R,
+    k_b: R,
+    k_i: R,
+    e_m: R,
+    rho: R,
+    integral_e: R,
+    delta: R,
+) -> TorqueRest<R> {
     let mut tau = -(k_p * e_m) - k_i * integral_e;
     let mut clamped = false;
     if k_b > R::zero() {
@@ -62,11 +82,21 @@ pub fn torque_rest<R: Real>(k_p: R, k_b: R, k_i: R, e_m: R, rho: R, integral_e: 
         tau = tau - k_b * tr.barrier;
         clamped = tr.clamped;
     }
-    TorqueRest { tau_rest: tau, clamped }
+    TorqueRest {
+        tau_rest: tau,
+        clamped,
+    }
 }
 
 /// Commanded torque, N m, in f64 (truth tier and checks).
-pub fn torque_cmd(law: &AffineLaw, e_m: f64, e_t: f64, rho: f64, integral_e: f64, delta: f64) -> (f64, bool) {
+pub fn torque_cmd(
+    law: &AffineLaw,
+    e_m: f64,
+    e_t: f64,
+    rho: f64,
+    integral_e: f64,
+    delta: f64,
+) -> (f64, bool) {
     let r = torque_rest(law.k_p, law.k_b, law.k_i, e_m, rho, integral_e, delta);
     (r.tau_rest - law.k_rate * e_t, r.clamped)
 }

@@ -65,7 +65,11 @@ pub fn atanh_series<R: Real>(y: R) -> R {
 #[inline]
 pub fn anchor_step<R: Real>(u: R, a: R) -> R {
     let one = R::one();
-    let den = if a >= R::zero() { (one - a) + a * (one - u) } else { (one + a) - a * (one + u) };
+    let den = if a >= R::zero() {
+        (one - a) + a * (one - u)
+    } else {
+        (one + a) - a * (one + u)
+    };
     (u - a) / den
 }
 
@@ -78,7 +82,10 @@ pub struct AtanhAnchor<R> {
 
 impl<R: Real> AtanhAnchor<R> {
     pub fn origin() -> Self {
-        AtanhAnchor { u: R::zero(), at: R::zero() }
+        AtanhAnchor {
+            u: R::zero(),
+            at: R::zero(),
+        }
     }
 }
 
@@ -128,7 +135,11 @@ pub fn transform<R: Real>(e: R, rho: R, delta: R) -> Transformed<R> {
     };
     let eps = atanh(u);
     let barrier = eps / (rho * ((one - u) * (one + u)));
-    Transformed { eps, barrier, clamped }
+    Transformed {
+        eps,
+        barrier,
+        clamped,
+    }
 }
 
 #[cfg(test)]
@@ -147,7 +158,15 @@ mod tests {
             assert!((got - want).abs() <= tol, "x={x}: {got} vs {want}");
             x += 0.000713;
         }
-        for &x in &[1.0f64 - 1e-6, -(1.0 - 1e-6), 1.0 - 1e-9, 1e-300, 0.0, 0.124, 0.126] {
+        for &x in &[
+            1.0f64 - 1e-6,
+            -(1.0 - 1e-6),
+            1.0 - 1e-9,
+            1e-300,
+            0.0,
+            0.124,
+            0.126,
+        ] {
             let tol = 1e-14 * x.atanh().abs() + 4.0 * f64::EPSILON / (1.0 - x * x);
             assert!((atanh(x) - x.atanh()).abs() <= tol, "x={x}");
         }
@@ -155,7 +174,10 @@ mod tests {
         for i in -99..100 {
             let x = i as f32 / 100.0;
             let want = (x as f64).atanh();
-            assert!(((atanh(x) as f64) - want).abs() <= 2e-6 * want.abs() + 1e-7 / (1.0 - (x * x) as f64));
+            assert!(
+                ((atanh(x) as f64) - want).abs()
+                    <= 2e-6 * want.abs() + 1e-7 / (1.0 - (x * x) as f64)
+            );
         }
     }
 
@@ -191,12 +213,23 @@ mod tests {
         let full32 = walk::<f32>(f32::EPSILON as f64, &steps);
         // Most evaluations are warm (steps mostly below the series' reach): the anchor moves on a
         // minority of them.
-        assert!(full64 < 20000 / 3 && full32 < 20000 / 3, "full evaluations {full64} / {full32}");
+        assert!(
+            full64 < 20000 / 3 && full32 < 20000 / 3,
+            "full evaluations {full64} / {full32}"
+        );
         // Across zero and at the poles, both denominators' forms.
-        for (u, a) in [(0.3f64, -0.2), (-0.999999, -0.9999), (0.999999, 0.99995), (-0.5, 0.4)] {
+        for (u, a) in [
+            (0.3f64, -0.2),
+            (-0.999999, -0.9999),
+            (0.999999, 0.99995),
+            (-0.5, 0.4),
+        ] {
             let w = anchor_step(u, a);
             let want = (u.atanh() - a.atanh()).tanh();
-            assert!((w - want).abs() <= 1e-9 * want.abs(), "u={u} a={a}: {w} vs {want}");
+            assert!(
+                (w - want).abs() <= 1e-9 * want.abs(),
+                "u={u} a={a}: {w} vs {want}"
+            );
         }
     }
 

@@ -11,7 +11,14 @@ use crate::real::Real;
 /// `prev` is the first of the quantity's two `PEAK_PREV` slots. `refine` allows the refinement of
 /// the peak at n - 1 (false for the first sample of a window).
 #[inline]
-pub fn refine_peak<R: Real>(m: &mut [R; slot::COUNT], max_slot: usize, prev: usize, x: R, n: u32, refine: bool) {
+pub fn refine_peak<R: Real>(
+    m: &mut [R; slot::COUNT],
+    max_slot: usize,
+    prev: usize,
+    x: R,
+    n: u32,
+    refine: bool,
+) {
     let p1 = m[prev];
     let p2 = m[prev + 1];
     if n >= 2 && refine && p1 >= p2 && p1 >= x {
@@ -87,7 +94,11 @@ pub fn sample_diverged<R: Real>(s: &Sample<R>, tip_bound: R) -> bool {
 /// Folds one sample into the accumulator. Returns false when the sample diverged (the accumulator
 /// then holds the divergence flag and time, and the caller stops stepping this instance).
 /// Operation order is mirrored in `shaders/shared/metrics.wgsl`.
-pub fn metrics_update<R: Real>(m: &mut [R; slot::COUNT], s: &Sample<R>, c: &MetricConfig<R>) -> bool {
+pub fn metrics_update<R: Real>(
+    m: &mut [R; slot::COUNT],
+    s: &Sample<R>,
+    c: &MetricConfig<R>,
+) -> bool {
     use slot::*;
     let zero = R::zero();
     if sample_diverged(s, c.tip_bound) {
@@ -100,11 +111,22 @@ pub fn metrics_update<R: Real>(m: &mut [R; slot::COUNT], s: &Sample<R>, c: &Metr
     let settle_gap = abs_e - c.settle_tol;
     let theta = s.e + c.theta_d;
     // Trapezoid weight of this sample on the grid 0..=last_step.
-    let weight = if s.n == 0 || s.n == c.last_step { c.dt * R::from_f64(0.5) } else { c.dt };
+    let weight = if s.n == 0 || s.n == c.last_step {
+        c.dt * R::from_f64(0.5)
+    } else {
+        c.dt
+    };
 
     if s.n == 0 {
         // Every running maximum starts at the first sample (TIP_MIN is kept as max of -w).
-        let first = [abs_e / s.rho, theta, s.w_tip, -s.w_tip, s.tau.abs(), s.f.abs()];
+        let first = [
+            abs_e / s.rho,
+            theta,
+            s.w_tip,
+            -s.w_tip,
+            s.tau.abs(),
+            s.f.abs(),
+        ];
         for (k, &x) in first.iter().enumerate() {
             m[PEAKS[k]] = x;
             m[PEAK_PREV + 2 * k] = x;
@@ -114,7 +136,14 @@ pub fn metrics_update<R: Real>(m: &mut [R; slot::COUNT], s: &Sample<R>, c: &Metr
             m[FIRST_VIOLATION] = zero;
         }
     } else {
-        let now = [abs_e / s.rho, theta, s.w_tip, -s.w_tip, s.tau.abs(), s.f.abs()];
+        let now = [
+            abs_e / s.rho,
+            theta,
+            s.w_tip,
+            -s.w_tip,
+            s.tau.abs(),
+            s.f.abs(),
+        ];
         for (k, &x) in now.iter().enumerate() {
             refine_peak(m, PEAKS[k], PEAK_PREV + 2 * k, x, s.n, true);
         }
@@ -132,7 +161,14 @@ pub fn metrics_update<R: Real>(m: &mut [R; slot::COUNT], s: &Sample<R>, c: &Metr
     }
     if s.n >= c.residual_start {
         // Refine only once both earlier samples of the parabola are inside the window.
-        refine_peak(m, TIP_RESIDUAL, PEAK_PREV + 12, s.w_tip.abs(), s.n, s.n >= c.residual_start + 2);
+        refine_peak(
+            m,
+            TIP_RESIDUAL,
+            PEAK_PREV + 12,
+            s.w_tip.abs(),
+            s.n,
+            s.n >= c.residual_start + 2,
+        );
     }
     if s.n == 0 && settle_gap > zero {
         m[SETTLING_TIME] = zero;
@@ -172,7 +208,14 @@ mod tests {
     use crate::metrics::Metrics;
 
     fn cfg() -> MetricConfig<f64> {
-        MetricConfig { dt: 0.1, last_step: 10, residual_start: 8, settle_tol: 0.01, theta_d: 0.5, tip_bound: 500.0 }
+        MetricConfig {
+            dt: 0.1,
+            last_step: 10,
+            residual_start: 8,
+            settle_tol: 0.01,
+            theta_d: 0.5,
+            tip_bound: 500.0,
+        }
     }
 
     #[test]
@@ -182,7 +225,17 @@ mod tests {
         // e rises linearly from 0 to 1 over the run; rho = 0.45 constant: crossing at e = 0.45, t = 0.45.
         for n in 0..=10u32 {
             let t = n as f64 * 0.1;
-            let s = Sample { n, t, e: t, rho: 0.45, w_tip: 0.0, tau: 1.0, tau_left: 1.0, f: 0.0, clamped: false };
+            let s = Sample {
+                n,
+                t,
+                e: t,
+                rho: 0.45,
+                w_tip: 0.0,
+                tau: 1.0,
+                tau_left: 1.0,
+                f: 0.0,
+                clamped: false,
+            };
             assert!(metrics_update(&mut m, &s, &c));
         }
         let r = Metrics::from_slots(&m);
@@ -197,9 +250,24 @@ mod tests {
     fn divergence_is_recorded_not_propagated() {
         let c = cfg();
         let mut m = metrics_init::<f64>();
-        let s = Sample { n: 0, t: 0.0, e: -0.5, rho: 0.6, w_tip: 0.0, tau: 1.0, tau_left: 1.0, f: 0.0, clamped: false };
+        let s = Sample {
+            n: 0,
+            t: 0.0,
+            e: -0.5,
+            rho: 0.6,
+            w_tip: 0.0,
+            tau: 1.0,
+            tau_left: 1.0,
+            f: 0.0,
+            clamped: false,
+        };
         assert!(metrics_update(&mut m, &s, &c));
-        let s = Sample { n: 1, t: 0.1, e: f64::NAN, ..s };
+        let s = Sample {
+            n: 1,
+            t: 0.1,
+            e: f64::NAN,
+            ..s
+        };
         assert!(!metrics_update(&mut m, &s, &c));
         let r = Metrics::from_slots(&m);
         assert!(r.diverged && r.diverged_at_s == Some(0.1));

@@ -18,7 +18,10 @@ pub const TIME_RESYNC_STEPS: u32 = 64;
 /// `rho(t_n)` and the noise sine at t_n, from the state's recurrences.
 #[inline]
 pub fn grid_time_functions<R: Real>(pr: &[R], st: &[R], _n: u32) -> (R, R) {
-    (pr[p::RHO_INF] + pr[p::RHO_SPAN] * st[s::RHO_P], pr[p::SINE_AMP] * st[s::SINE_S])
+    (
+        pr[p::RHO_INF] + pr[p::RHO_SPAN] * st[s::RHO_P],
+        pr[p::SINE_AMP] * st[s::SINE_S],
+    )
 }
 
 /// Advances the state's exp(-beta t), cos and sin of omega_n t from t_n to t_{n+1}; f32 recomputes
@@ -47,9 +50,11 @@ pub fn advance_grid_time_functions<R: Real>(pr: &[R], st: &mut [R], n: u32) {
 #[inline]
 pub fn sub_time_functions<R: Real>(pr: &[R], rec: &mut [R; 3], n: u32, j: u32) -> (R, R) {
     if R::TIME_FUNCTIONS_AFRESH {
-        let arg_b = pr[p::NEG_BETA_DT] * R::from_f64(n as f64) + pr[p::NEG_BETA_H_SUB] * R::from_f64((j + 1) as f64);
+        let arg_b = pr[p::NEG_BETA_DT] * R::from_f64(n as f64)
+            + pr[p::NEG_BETA_H_SUB] * R::from_f64((j + 1) as f64);
         let rho = pr[p::RHO_INF] + pr[p::RHO_SPAN] * exp_portable(arg_b);
-        let arg_s = pr[p::SINE_W_DT] * R::from_f64(n as f64) + pr[p::SINE_W_H_SUB] * R::from_f64((j + 1) as f64);
+        let arg_s = pr[p::SINE_W_DT] * R::from_f64(n as f64)
+            + pr[p::SINE_W_H_SUB] * R::from_f64((j + 1) as f64);
         (rho, pr[p::SINE_AMP] * sin_reduced(arg_s))
     } else {
         rec[0] = rec[0] * pr[p::RHO_Q_SUB];
@@ -57,7 +62,9 @@ pub fn sub_time_functions<R: Real>(pr: &[R], rec: &mut [R; 3], n: u32, j: u32) -
         let sn = rec[2];
         rec[2] = sn * pr[p::SINE_CD_SUB] + c * pr[p::SINE_SD_SUB];
         rec[1] = c * pr[p::SINE_CD_SUB] - sn * pr[p::SINE_SD_SUB];
-        (pr[p::RHO_INF] + pr[p::RHO_SPAN] * rec[0], pr[p::SINE_AMP] * rec[2])
+        (
+            pr[p::RHO_INF] + pr[p::RHO_SPAN] * rec[0],
+            pr[p::SINE_AMP] * rec[2],
+        )
     }
 }
-

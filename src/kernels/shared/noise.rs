@@ -89,7 +89,9 @@ mod tests {
     /// (sum of four 24-bit integers - 2^25) 2^-24.
     fn exact_knot(key: u32, k: u32) -> f64 {
         let base = hash_u32(key ^ hash_u32(k));
-        let m: i64 = (0..4u32).map(|i| (hash_u32(base.wrapping_add(i)) >> 8) as i64).sum();
+        let m: i64 = (0..4u32)
+            .map(|i| (hash_u32(base.wrapping_add(i)) >> 8) as i64)
+            .sum();
         (m - (1 << 25)) as f64 / 16_777_216.0
     }
 
@@ -103,12 +105,21 @@ mod tests {
         let key = noise_key(1, 42);
         for k in 0..1000 {
             let b: f64 = knot_value(key, k, 1.0);
-            assert_eq!(b.to_bits(), exact_knot(key, k).to_bits(), "f64 knot {k}: {b} vs {}", exact_knot(key, k));
+            assert_eq!(
+                b.to_bits(),
+                exact_knot(key, k).to_bits(),
+                "f64 knot {k}: {b} vs {}",
+                exact_knot(key, k)
+            );
             let base = hash_u32(key ^ hash_u32(k));
             let u = |i: u32| (hash_u32(base.wrapping_add(i)) >> 8) as f32 * 5.960464477539063e-8f32;
             let wgsl: f32 = ((u(0) + u(1)) + (u(2) + u(3)) - 2.0f32) * 1.0f32;
             let a: f32 = knot_value(key, k, 1.0);
-            assert_eq!(a.to_bits(), wgsl.to_bits(), "f32 knot {k}: {a} vs WGSL order {wgsl}");
+            assert_eq!(
+                a.to_bits(),
+                wgsl.to_bits(),
+                "f32 knot {k}: {a} vs WGSL order {wgsl}"
+            );
         }
         assert_ne!(noise_key(1, 0), noise_key(1, 1));
         assert_ne!(noise_key(1, 0), noise_key(2, 0));

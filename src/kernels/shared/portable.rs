@@ -26,7 +26,17 @@ pub fn exp_portable<R: Real>(x: R) -> R {
     }
     let r = (x - kf * R::from_f64(LN2_HI)) - kf * R::from_f64(LN2_LO);
     let mut p = R::from_f64(1.0 / 362_880.0);
-    for c in [1.0 / 40_320.0, 1.0 / 5_040.0, 1.0 / 720.0, 1.0 / 120.0, 1.0 / 24.0, 1.0 / 6.0, 0.5, 1.0, 1.0] {
+    for c in [
+        1.0 / 40_320.0,
+        1.0 / 5_040.0,
+        1.0 / 720.0,
+        1.0 / 120.0,
+        1.0 / 24.0,
+        1.0 / 6.0,
+        0.5,
+        1.0,
+        1.0,
+    ] {
         p = p * r + R::from_f64(c);
     }
     p * R::pow2i(k)
@@ -47,12 +57,25 @@ pub fn sin_portable<R: Real>(x: R) -> R {
     let r = (x - qf * R::from_f64(PI_2_HI)) - qf * R::from_f64(PI_2_LO);
     let r2 = r * r;
     let mut s = R::from_f64(-1.0 / 39_916_800.0);
-    for c in [1.0 / 362_880.0, -1.0 / 5_040.0, 1.0 / 120.0, -1.0 / 6.0, 1.0] {
+    for c in [
+        1.0 / 362_880.0,
+        -1.0 / 5_040.0,
+        1.0 / 120.0,
+        -1.0 / 6.0,
+        1.0,
+    ] {
         s = s * r2 + R::from_f64(c);
     }
     s = s * r;
     let mut c = R::from_f64(1.0 / 479_001_600.0);
-    for k in [-1.0 / 3_628_800.0, 1.0 / 40_320.0, -1.0 / 720.0, 1.0 / 24.0, -0.5, 1.0] {
+    for k in [
+        -1.0 / 3_628_800.0,
+        1.0 / 40_320.0,
+        -1.0 / 720.0,
+        1.0 / 24.0,
+        -0.5,
+        1.0,
+    ] {
         c = c * r2 + R::from_f64(k);
     }
     // Quadrant q mod 4 (q in -2..=2): 0 sin, 1 cos, 2 -sin, 3 -cos.
@@ -98,7 +121,10 @@ mod tests {
             assert!((sin_portable(x) - x.sin()).abs() <= 1e-11, "x={x}");
             // f32: a few ulp.
             let got = sin_portable(x as f32) as f64;
-            assert!((got - (x as f32 as f64).sin()).abs() <= 3.0 * f32::EPSILON as f64, "x={x}");
+            assert!(
+                (got - (x as f32 as f64).sin()).abs() <= 3.0 * f32::EPSILON as f64,
+                "x={x}"
+            );
             x += 0.000913;
         }
     }

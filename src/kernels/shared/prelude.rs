@@ -20,7 +20,10 @@ pub fn time_functions<R: Real>(pr: &[R], st: &[R], n: u32) -> (R, R) {
         let rho = pr[p::RHO_INF] + pr[p::RHO_SPAN] * exp_portable(pr[p::NEG_BETA_DT] * nn);
         (rho, pr[p::SINE_AMP] * sin_reduced(pr[p::SINE_W_DT] * nn))
     } else {
-        (pr[p::RHO_INF] + pr[p::RHO_SPAN] * st[s::RHO_P], pr[p::SINE_AMP] * st[s::SINE_S])
+        (
+            pr[p::RHO_INF] + pr[p::RHO_SPAN] * st[s::RHO_P],
+            pr[p::SINE_AMP] * st[s::SINE_S],
+        )
     }
 }
 

@@ -22,16 +22,17 @@
 //! The one-pass step below is `advance_step`'s first pass (`sub = false`: a whole FOH step; delayed:
 //! the known torque and the explicit law after it), in the same order.
 
-use super::layout::{p, s};
-use crate::kernels::modal::{
-    advance_step_from, delayed_torque, explicit_command, initial_sample, metric_config, outputs, record_sample, record_trajectory, step_knowns, Knowns, StepOut, MAX_SLOTS,
-};
 use super::lanes_solve::{solve_torque_lanes, SolveConstants, SolveInputs};
+use super::layout::{p, s};
 use super::ModalSetup;
-use crate::metrics::lanes::{Baseline, ConfigLanes, MetricLanes, MetricsIsa, SampleLanes};
+use crate::kernels::modal::{
+    advance_step_from, delayed_torque, explicit_command, initial_sample, metric_config, outputs,
+    record_sample, record_trajectory, step_knowns, Knowns, StepOut, MAX_SLOTS,
+};
+use crate::kernels::shared::metrics::MetricConfig;
 #[cfg(target_arch = "x86_64")]
 use crate::metrics::lanes::{Avx2, Avx512};
-use crate::kernels::shared::metrics::MetricConfig;
+use crate::metrics::lanes::{Baseline, ConfigLanes, MetricLanes, MetricsIsa, SampleLanes};
 use crate::metrics::slot;
 use crate::real::Real;
 use crate::scheme::layout::NO_TRAJECTORY;
@@ -52,7 +53,18 @@ type Modal<R, const W: usize> = [[R; W]; MAX_SLOTS];
 /// x, v with the predictions and returns (e*, e_t*, z*) per lane.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn propagate_lanes<R: Real, const W: usize>(coef: &Coef<R, W>, x: &mut Modal<R, W>, v: &mut Modal<R, W>, slots: usize, delayed: &[bool; W], tau_start: &[R; W], f_start: &[R; W], tau_end_known: &[R; W], tail0: &[R; W], tail1: &[R; W]) -> ([R; W], [R; W], [R; W]) {
+fn propagate_lanes<R: Real, const W: usize>(
+    coef: &Coef<R, W>,
+    x: &mut Modal<R, W>,
+    v: &mut Modal<R, W>,
+    slots: usize,
+    delayed: &[bool; W],
+    tau_start: &[R; W],
+    f_start: &[R; W],
+    tau_end_known: &[R; W],
+    tail0: &[R; W],
+    tail1: &[R; W],
+) -> ([R; W], [R; W], [R; W]) {
     // Groups without a delayed lane (most sweeps) skip the known-input terms, as the mirror does
     // per instance; mixed groups compute both and select per lane.
     let any_delayed = delayed.iter().any(|&d| d);
@@ -61,9 +73,24 @@ fn propagate_lanes<R: Real, const W: usize>(coef: &Coef<R, W>, x: &mut Modal<R, 
     for k in 0..slots {
         let b = k * p::MC;
         let (c, sw, ws) = (&coef[b + p::C], &coef[b + p::SW], &coef[b + p::WS]);
-        let (p0, p1, v0, v1) = (&coef[b + p::P0], &coef[b + p::P1], &coef[b + p::V0], &coef[b + p::V1]);
-        let (gt, gf, oe, oz) = (&coef[b + p::GT], &coef[b + p::GF], &coef[b + p::OE], &coef[b + p::OZ]);
-        let (pt0, pt1, vt0, vt1) = (&coef[b + p::PT0], &coef[b + p::PT1], &coef[b + p::VT0], &coef[b + p::VT1]);
+        let (p0, p1, v0, v1) = (
+            &coef[b + p::P0],
+            &coef[b + p::P1],
+            &coef[b + p::V0],
+            &coef[b + p::V1],
+        );
+        let (gt, gf, oe, oz) = (
+            &coef[b + p::GT],
+            &coef[b + p::GF],
+            &coef[b + p::OE],
+            &coef[b + p::OZ],
+        );
+        let (pt0, pt1, vt0, vt1) = (
+            &coef[b + p::PT0],
+            &coef[b + p::PT1],
+            &coef[b + p::VT0],
+            &coef[b + p::VT1],
+        );
         let (xk, vk) = (&mut x[k], &mut v[k]);
         for l in 0..W {
             let u0 = one * gt[l] * tau_start[l] + gf[l] * f_start[l];
@@ -90,10 +117,22 @@ fn propagate_lanes<R: Real, const W: usize>(coef: &Coef<R, W>, x: &mut Modal<R, 
 
 /// [`crate::kernels::modal::finish`] of a whole step (FOH) across lanes.
 #[inline(always)]
-fn finish_lanes<R: Real, const W: usize>(coef: &Coef<R, W>, x: &mut Modal<R, W>, v: &mut Modal<R, W>, slots: usize, tau_end: &[R; W], f_end: &[R; W]) {
+fn finish_lanes<R: Real, const W: usize>(
+    coef: &Coef<R, W>,
+    x: &mut Modal<R, W>,
+    v: &mut Modal<R, W>,
+    slots: usize,
+    tau_end: &[R; W],
+    f_end: &[R; W],
+) {
     for k in 0..slots {
         let b = k * p::MC;
-        let (p1, v1, gt, gf) = (&coef[b + p::P1], &coef[b + p::V1], &coef[b + p::GT], &coef[b + p::GF]);
+        let (p1, v1, gt, gf) = (
+            &coef[b + p::P1],
+            &coef[b + p::V1],
+            &coef[b + p::GT],
+            &coef[b + p::GF],
+        );
         let (xk, vk) = (&mut x[k], &mut v[k]);
         for l in 0..W {
             let ut = gt[l] * tau_end[l];
@@ -106,7 +145,12 @@ fn finish_lanes<R: Real, const W: usize>(coef: &Coef<R, W>, x: &mut Modal<R, W>,
 
 /// [`crate::kernels::modal::outputs`] across lanes: (e, e_t, w(l)) per lane.
 #[inline(always)]
-fn outputs_lanes<R: Real, const W: usize>(coef: &Coef<R, W>, x: &Modal<R, W>, v: &Modal<R, W>, slots: usize) -> ([R; W], [R; W], [R; W]) {
+fn outputs_lanes<R: Real, const W: usize>(
+    coef: &Coef<R, W>,
+    x: &Modal<R, W>,
+    v: &Modal<R, W>,
+    slots: usize,
+) -> ([R; W], [R; W], [R; W]) {
     let (mut e, mut edot, mut w) = ([R::zero(); W], [R::zero(); W], [R::zero(); W]);
     for k in 0..slots {
         let b = k * p::MC;
@@ -148,7 +192,11 @@ pub type LaneResult<R> = ([R; slot::COUNT], Option<(usize, Vec<R>)>);
 
 /// Runs the instances `ks` (at most `W`) of the batch in lockstep, samples 0..=steps.
 #[inline(always)]
-fn run_group<R: Real, const W: usize, I: MetricsIsa>(batch: &KernelBatch, ks: &[usize], samples: usize) -> Vec<LaneResult<R>> {
+fn run_group<R: Real, const W: usize, I: MetricsIsa>(
+    batch: &KernelBatch,
+    ks: &[usize],
+    samples: usize,
+) -> Vec<LaneResult<R>> {
     let setup: ModalSetup = batch.setup;
     let slots = setup.slots;
     let uw = setup.uparam_count();
@@ -174,19 +222,39 @@ fn run_group<R: Real, const W: usize, I: MetricsIsa>(batch: &KernelBatch, ks: &[
             row[l] = lane.pr[p::MODE0 + c];
         }
     }
-    let cfgs: Vec<_> = lanes.iter().map(|lane| metric_config(&lane.pr, &setup)).collect();
-    let solve_k = SolveConstants::<R, W>::gather(&lanes.iter().map(|lane| &lane.pr[..]).collect::<Vec<_>>());
+    let cfgs: Vec<_> = lanes
+        .iter()
+        .map(|lane| metric_config(&lane.pr, &setup))
+        .collect();
+    let solve_k =
+        SolveConstants::<R, W>::gather(&lanes.iter().map(|lane| &lane.pr[..]).collect::<Vec<_>>());
     let mut x: Modal<R, W> = [[R::zero(); W]; MAX_SLOTS];
     let mut v: Modal<R, W> = [[R::zero(); W]; MAX_SLOTS];
 
     // Sample 0: the mirror's initial sample, lane by lane; then the modal state into the lanes.
     for (l, lane) in lanes.iter_mut().enumerate() {
-        let out = initial_sample(&lane.pr, lane.ur, &mut lane.st.state, &mut lane.st.ring, slots);
+        let out = initial_sample(
+            &lane.pr,
+            lane.ur,
+            &mut lane.st.state,
+            &mut lane.st.ring,
+            slots,
+        );
         let (e, edot, _, w_tip) = {
             let (xs, rest) = lane.st.state[s::X0..].split_at(slots);
             outputs(&lane.pr, xs, &rest[..slots], slots)
         };
-        lane.active = record_sample(&lane.pr, lane.ur, &mut lane.st.metrics, &cfgs[l], setup.decimate, 0, &out, (e, edot, w_tip), lane.traj.as_deref_mut());
+        lane.active = record_sample(
+            &lane.pr,
+            lane.ur,
+            &mut lane.st.metrics,
+            &cfgs[l],
+            setup.decimate,
+            0,
+            &out,
+            (e, edot, w_tip),
+            lane.traj.as_deref_mut(),
+        );
         for k in 0..slots {
             x[k][l] = lane.st.state[s::X0 + k];
             v[k][l] = lane.st.state[s::X0 + slots + k];
@@ -199,7 +267,9 @@ fn run_group<R: Real, const W: usize, I: MetricsIsa>(batch: &KernelBatch, ks: &[
             row[l] = lane.st.metrics[k];
         }
     }
-    let lane_col = |f: &dyn Fn(&MetricConfig<R>) -> R| -> [R; W] { std::array::from_fn(|l| cfgs.get(l).map_or(R::one(), f)) };
+    let lane_col = |f: &dyn Fn(&MetricConfig<R>) -> R| -> [R; W] {
+        std::array::from_fn(|l| cfgs.get(l).map_or(R::one(), f))
+    };
     let metric_cfg = ConfigLanes {
         dt: lane_col(&|c| c.dt),
         settle_tol: lane_col(&|c| c.settle_tol),
@@ -209,7 +279,19 @@ fn run_group<R: Real, const W: usize, I: MetricsIsa>(batch: &KernelBatch, ks: &[
         residual_start: setup.residual_start,
     };
     let zero_w = [R::zero(); W];
-    let solve_zero = SolveInputs { solve: [false; W], e_pred: zero_w, edot_pred: zero_w, z_pred: zero_w, rho: zero_w, nu: zero_w, integral: zero_w, em_prev: zero_w, tau_start: zero_w, anchor_u: zero_w, anchor_at: zero_w };
+    let solve_zero = SolveInputs {
+        solve: [false; W],
+        e_pred: zero_w,
+        edot_pred: zero_w,
+        z_pred: zero_w,
+        rho: zero_w,
+        nu: zero_w,
+        integral: zero_w,
+        em_prev: zero_w,
+        tau_start: zero_w,
+        anchor_u: zero_w,
+        anchor_at: zero_w,
+    };
     for n in 1..=setup.steps {
         if !lanes.iter().any(|lane| lane.active) {
             break;
@@ -217,7 +299,8 @@ fn run_group<R: Real, const W: usize, I: MetricsIsa>(batch: &KernelBatch, ks: &[
         let step = n - 1;
         let mut pass = [Pass::Idle; W];
         let mut kns: [Option<Knowns<R>>; W] = [None; W];
-        let (mut tau_start, mut f_start, mut tau_end_known, mut tail0, mut tail1) = (zero_w, zero_w, zero_w, zero_w, zero_w);
+        let (mut tau_start, mut f_start, mut tau_end_known, mut tail0, mut tail1) =
+            (zero_w, zero_w, zero_w, zero_w, zero_w);
         for (l, lane) in lanes.iter_mut().enumerate() {
             if !lane.active {
                 continue;
@@ -239,10 +322,27 @@ fn run_group<R: Real, const W: usize, I: MetricsIsa>(batch: &KernelBatch, ks: &[
         }
         let (x_save, v_save) = (x, v);
         let delayed: [bool; W] = std::array::from_fn(|l| pass[l] == Pass::Delayed);
-        let (pe, ped, pz) = propagate_lanes(&coef, &mut x, &mut v, slots, &delayed, &tau_start, &f_start, &tau_end_known, &tail0, &tail1);
+        let (pe, ped, pz) = propagate_lanes(
+            &coef,
+            &mut x,
+            &mut v,
+            slots,
+            &delayed,
+            &tau_start,
+            &f_start,
+            &tau_end_known,
+            &tail0,
+            &tail1,
+        );
 
         // End values: the implicit solve across the lanes (`lanes_solve`), or the delayed tip force.
-        let mut inp = SolveInputs { solve: std::array::from_fn(|l| pass[l] == Pass::Solve), e_pred: pe, edot_pred: ped, z_pred: pz, ..solve_zero };
+        let mut inp = SolveInputs {
+            solve: std::array::from_fn(|l| pass[l] == Pass::Solve),
+            e_pred: pe,
+            edot_pred: ped,
+            z_pred: pz,
+            ..solve_zero
+        };
         for (l, lane) in lanes.iter().enumerate() {
             if let (Some(kn), true) = (kns[l], inp.solve[l]) {
                 let st = &lane.st.state;
@@ -282,7 +382,15 @@ fn run_group<R: Real, const W: usize, I: MetricsIsa>(batch: &KernelBatch, ks: &[
                 st[s::X0 + slots + k] = v_save[k][l];
             }
             let kn = kns[l].expect("a stiff lane has its knowns");
-            stiff_out[l] = Some(advance_step_from(&lane.pr, lane.ur, st, &mut lane.st.ring, slots, step, &kn));
+            stiff_out[l] = Some(advance_step_from(
+                &lane.pr,
+                lane.ur,
+                st,
+                &mut lane.st.ring,
+                slots,
+                step,
+                &kn,
+            ));
             for k in 0..slots {
                 x[k][l] = st[s::X0 + k];
                 v[k][l] = st[s::X0 + slots + k];
@@ -290,7 +398,14 @@ fn run_group<R: Real, const W: usize, I: MetricsIsa>(batch: &KernelBatch, ks: &[
         }
 
         let (oe, oed, ow) = outputs_lanes(&coef, &x, &v, slots);
-        let mut outs = [StepOut { sub_peak: R::zero(), tau: R::zero(), tau_left: R::zero(), f: R::zero(), clamped: false, rho: R::one() }; W];
+        let mut outs = [StepOut {
+            sub_peak: R::zero(),
+            tau: R::zero(),
+            tau_left: R::zero(),
+            f: R::zero(),
+            clamped: false,
+            rho: R::one(),
+        }; W];
         let mut live = [false; W];
         for (l, lane) in lanes.iter_mut().enumerate() {
             let Some(kn) = kns[l] else { continue };
@@ -310,7 +425,14 @@ fn run_group<R: Real, const W: usize, I: MetricsIsa>(batch: &KernelBatch, ks: &[
                     st[s::F] = f_end[l];
                     st[s::INTEGRAL] = int_s;
                     st[s::EM_PREV] = em1;
-                    StepOut { sub_peak: R::zero(), tau: tau_right, tau_left, f: f_end[l], clamped, rho: kn.rho1 }
+                    StepOut {
+                        sub_peak: R::zero(),
+                        tau: tau_right,
+                        tau_left,
+                        f: f_end[l],
+                        clamped,
+                        rho: kn.rho1,
+                    }
                 }
                 Pass::Solve => {
                     let int_s = st[s::INTEGRAL] + pr[p::DT] * half * (st[s::EM_PREV] + sv.e_m[l]);
@@ -321,7 +443,14 @@ fn run_group<R: Real, const W: usize, I: MetricsIsa>(batch: &KernelBatch, ks: &[
                     st[s::EM_PREV] = sv.e_m[l];
                     st[s::ATANH_U] = sv.anchor_u[l];
                     st[s::ATANH_AT] = sv.anchor_at[l];
-                    StepOut { sub_peak: R::zero(), tau: sv.tau[l], tau_left: sv.tau[l], f: sv.f[l], clamped: sv.clamped[l], rho: kn.rho1 }
+                    StepOut {
+                        sub_peak: R::zero(),
+                        tau: sv.tau[l],
+                        tau_left: sv.tau[l],
+                        f: sv.f[l],
+                        clamped: sv.clamped[l],
+                        rho: kn.rho1,
+                    }
                 }
                 Pass::Idle => continue,
             };
@@ -353,7 +482,15 @@ fn run_group<R: Real, const W: usize, I: MetricsIsa>(batch: &KernelBatch, ks: &[
             lane.active = still[l];
             if still[l] {
                 if lane.traj.is_some() {
-                    record_trajectory(&lane.pr, lane.ur, setup.decimate, n, &outs[l], (oe[l], oed[l], ow[l]), lane.traj.as_deref_mut());
+                    record_trajectory(
+                        &lane.pr,
+                        lane.ur,
+                        setup.decimate,
+                        n,
+                        &outs[l],
+                        (oe[l], oed[l], ow[l]),
+                        lane.traj.as_deref_mut(),
+                    );
                 }
             } else {
                 // Frozen (diverged): keep its lanes finite for the rest of the group.
@@ -369,18 +506,34 @@ fn run_group<R: Real, const W: usize, I: MetricsIsa>(batch: &KernelBatch, ks: &[
             lane.st.metrics[k] = row[l];
         }
     }
-    lanes.into_iter().map(|lane| (lane.st.metrics, lane.traj.map(|t| (lane.traj_slot as usize, t)))).collect()
+    lanes
+        .into_iter()
+        .map(|lane| {
+            (
+                lane.st.metrics,
+                lane.traj.map(|t| (lane.traj_slot as usize, t)),
+            )
+        })
+        .collect()
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
-fn run_group_avx512<R: Real, const W: usize>(batch: &KernelBatch, ks: &[usize], samples: usize) -> Vec<LaneResult<R>> {
+fn run_group_avx512<R: Real, const W: usize>(
+    batch: &KernelBatch,
+    ks: &[usize],
+    samples: usize,
+) -> Vec<LaneResult<R>> {
     run_group::<R, W, Avx512>(batch, ks, samples)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn run_group_avx2<R: Real, const W: usize>(batch: &KernelBatch, ks: &[usize], samples: usize) -> Vec<LaneResult<R>> {
+fn run_group_avx2<R: Real, const W: usize>(
+    batch: &KernelBatch,
+    ks: &[usize],
+    samples: usize,
+) -> Vec<LaneResult<R>> {
     run_group::<R, W, Avx2>(batch, ks, samples)
 }
 
@@ -391,7 +544,8 @@ pub fn lane_isa() -> &'static str {
         if std::arch::is_x86_feature_detected!("avx512f") {
             return "AVX-512";
         }
-        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+        {
             return "AVX2+FMA";
         }
     }
@@ -400,7 +554,11 @@ pub fn lane_isa() -> &'static str {
 
 /// Runs the instances `ks` (at most `W`) as one lane group, with the widest instruction set this
 /// CPU has. Returns one result per instance of `ks`, in order.
-pub fn run_lane_group<R: Real, const W: usize>(batch: &KernelBatch, ks: &[usize], samples: usize) -> Vec<LaneResult<R>> {
+pub fn run_lane_group<R: Real, const W: usize>(
+    batch: &KernelBatch,
+    ks: &[usize],
+    samples: usize,
+) -> Vec<LaneResult<R>> {
     assert!(ks.len() <= W, "a lane group holds at most {W} instances");
     #[cfg(target_arch = "x86_64")]
     {

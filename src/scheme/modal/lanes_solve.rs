@@ -37,7 +37,9 @@ pub struct SolveConstants<R, const W: usize> {
 impl<R: Real, const W: usize> SolveConstants<R, W> {
     /// From the lanes' parameter rows (missing lanes: zeros, never solved).
     pub fn gather(rows: &[&[R]]) -> Self {
-        let col = |i: usize| -> [R; W] { std::array::from_fn(|l| rows.get(l).map_or(R::zero(), |pr| pr[i])) };
+        let col = |i: usize| -> [R; W] {
+            std::array::from_fn(|l| rows.get(l).map_or(R::zero(), |pr| pr[i]))
+        };
         let a = p::SET_FOH;
         SolveConstants {
             kp: col(p::K_P),
@@ -97,7 +99,10 @@ fn sel<R: Copy>(c: bool, a: R, b: R) -> R {
 /// `solve_torque(pr, affine_at(pr, p::SET_FOH), pred, rho, nu, integral, em_prev, pr[p::DT],
 /// tau_start, anchor)` for every lane where `inp.solve`.
 #[inline(always)]
-pub fn solve_torque_lanes<R: Real, const W: usize>(k: &SolveConstants<R, W>, inp: &SolveInputs<R, W>) -> SolvedLanes<R, W> {
+pub fn solve_torque_lanes<R: Real, const W: usize>(
+    k: &SolveConstants<R, W>,
+    inp: &SolveInputs<R, W>,
+) -> SolvedLanes<R, W> {
     let one = R::one();
     let zero = R::zero();
     let half = R::from_f64(0.5);
@@ -107,7 +112,15 @@ pub fn solve_torque_lanes<R: Real, const W: usize>(k: &SolveConstants<R, W>, inp
     let zw = [zero; W];
     let (mut em_free, mut slope, mut offset, mut gamma) = (zw, zw, zw, zw);
     let (mut lo, mut hi, mut t, mut d_barrier) = (zw, zw, zw, zw);
-    let mut out = SolvedLanes { tau: zw, f: zw, e_m: zw, clamped: [false; W], k_law: zw, anchor_u: inp.anchor_u, anchor_at: inp.anchor_at };
+    let mut out = SolvedLanes {
+        tau: zw,
+        f: zw,
+        e_m: zw,
+        clamped: [false; W],
+        k_law: zw,
+        anchor_u: inp.anchor_u,
+        anchor_at: inp.anchor_at,
+    };
     let mut running = [false; W];
     for l in 0..W {
         let (es, eds, zs) = (inp.e_pred[l], inp.edot_pred[l], inp.z_pred[l]);
@@ -197,7 +210,8 @@ pub fn solve_torque_lanes<R: Real, const W: usize>(k: &SolveConstants<R, W>, inp
             let step = (tn - tl).abs();
             let du = step * du_dt;
             let tol = sel(cubic, tol_cubic, tol_quadratic);
-            let converged = (du <= tol * (one - ((em_free[l] + e1 * tn) / rho).abs())) | (step <= tol_abs * tn.abs());
+            let converged = (du <= tol * (one - ((em_free[l] + e1 * tn) / rho).abs()))
+                | (step <= tol_abs * tn.abs());
             // A running lane takes this iteration's values (r == 0: it stops where it stands).
             d_barrier[l] = sel(run, db, d_barrier[l]);
             t[l] = sel(run & !r_zero, tn, tl);
@@ -210,7 +224,11 @@ pub fn solve_torque_lanes<R: Real, const W: usize>(k: &SolveConstants<R, W>, inp
         let newton = inp.solve[l] && k.kb[l] > zero && !out.clamped[l];
         let rho = inp.rho[l];
         out.tau[l] = sel(newton, t[l], out.tau[l]);
-        out.k_law[l] = sel(newton, k.kp[l] + k.kb[l] * d_barrier[l] / (rho * rho), out.k_law[l]);
+        out.k_law[l] = sel(
+            newton,
+            k.kp[l] + k.kb[l] * d_barrier[l] / (rho * rho),
+            out.k_law[l],
+        );
         out.e_m[l] = em_free[l] + k.e1[l] * out.tau[l];
         out.f[l] = -(k.kappa[l] * inp.z_pred[l]) - k.kappa_azt[l] * out.tau[l];
     }

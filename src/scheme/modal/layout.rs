@@ -164,34 +164,101 @@ pub mod s {
 
 /// The layout as WGSL `const` declarations.
 pub fn wgsl_constants(slots: usize) -> String {
-    let mut out = String::from("// Generated from src/scheme/modal/layout.rs and src/metrics.rs: do not edit.\n");
+    let mut out = String::from(
+        "// Generated from src/scheme/modal/layout.rs and src/metrics.rs: do not edit.\n",
+    );
     let mut c = |name: &str, v: usize| out.push_str(&format!("const {name}: u32 = {v}u;\n"));
     for (name, v) in [
-        ("P_DT", p::DT), ("P_HALF_DT", p::HALF_DT), ("P_H_SUB", p::H_SUB), ("P_HALF_H_SUB", p::HALF_H_SUB),
-        ("P_THETA_D", p::THETA_D), ("P_RHO_INF", p::RHO_INF), ("P_RHO_SPAN", p::RHO_SPAN), ("P_RHO_Q", p::RHO_Q),
-        ("P_NEG_BETA_DT", p::NEG_BETA_DT), ("P_RHO_Q_SUB", p::RHO_Q_SUB), ("P_NEG_BETA_H_SUB", p::NEG_BETA_H_SUB),
-        ("P_K_P", p::K_P), ("P_K_B", p::K_B), ("P_K_RATE", p::K_RATE), ("P_K_I", p::K_I), ("P_K_TIP", p::K_TIP),
-        ("P_CLAMP_DELTA", p::CLAMP_DELTA), ("P_U_CLAMP", p::U_CLAMP), ("P_BARRIER_AT_CLAMP", p::BARRIER_AT_CLAMP),
-        ("P_SINE_AMP", p::SINE_AMP), ("P_SINE_CD", p::SINE_CD), ("P_SINE_SD", p::SINE_SD), ("P_SINE_W_DT", p::SINE_W_DT),
-        ("P_SINE_CD_SUB", p::SINE_CD_SUB), ("P_SINE_SD_SUB", p::SINE_SD_SUB), ("P_SINE_W_H_SUB", p::SINE_W_H_SUB),
-        ("P_RANDOM_SCALE", p::RANDOM_SCALE), ("P_STEP_IN_KNOTS", p::STEP_IN_KNOTS), ("P_INV_SUBSTEPS", p::INV_SUBSTEPS),
-        ("P_SETTLE_TOL", p::SETTLE_TOL), ("P_TIP_BOUND", p::TIP_BOUND), ("P_K_STIFF", p::K_STIFF),
-        ("P_K_STIFF_SUB", p::K_STIFF_SUB), ("P_DELAY_PHI", p::DELAY_PHI), ("P_DBARRIER_AT_CLAMP", p::DBARRIER_AT_CLAMP),
-        ("P_SET_FOH", p::SET_FOH), ("P_SET_FOH_SUB", p::SET_FOH_SUB), ("P_SET_ZOH_SUB", p::SET_ZOH_SUB),
-        ("A_E1", p::A_E1), ("A_D1", p::A_D1), ("A_KAPPA", p::A_KAPPA), ("A_KAPPA_AEF", p::A_KAPPA_AEF),
-        ("A_KAPPA_ADF", p::A_KAPPA_ADF), ("A_KAPPA_AZT", p::A_KAPPA_AZT),
-        ("P_MODE0", p::MODE0), ("MC", p::MC),
-        ("C_GT", p::GT), ("C_GF", p::GF), ("C_OE", p::OE), ("C_OZ", p::OZ), ("C_OW", p::OW), ("C_C", p::C),
-        ("C_SW", p::SW), ("C_WS", p::WS), ("C_P0", p::P0), ("C_P1", p::P1), ("C_V0", p::V0), ("C_V1", p::V1),
-        ("C_CS", p::CS), ("C_SWS", p::SWS), ("C_WSS", p::WSS), ("C_P0S", p::P0S), ("C_P1S", p::P1S),
-        ("C_V0S", p::V0S), ("C_V1S", p::V1S), ("C_PT0", p::PT0), ("C_PT1", p::PT1), ("C_VT0", p::VT0), ("C_VT1", p::VT1),
+        ("P_DT", p::DT),
+        ("P_HALF_DT", p::HALF_DT),
+        ("P_H_SUB", p::H_SUB),
+        ("P_HALF_H_SUB", p::HALF_H_SUB),
+        ("P_THETA_D", p::THETA_D),
+        ("P_RHO_INF", p::RHO_INF),
+        ("P_RHO_SPAN", p::RHO_SPAN),
+        ("P_RHO_Q", p::RHO_Q),
+        ("P_NEG_BETA_DT", p::NEG_BETA_DT),
+        ("P_RHO_Q_SUB", p::RHO_Q_SUB),
+        ("P_NEG_BETA_H_SUB", p::NEG_BETA_H_SUB),
+        ("P_K_P", p::K_P),
+        ("P_K_B", p::K_B),
+        ("P_K_RATE", p::K_RATE),
+        ("P_K_I", p::K_I),
+        ("P_K_TIP", p::K_TIP),
+        ("P_CLAMP_DELTA", p::CLAMP_DELTA),
+        ("P_U_CLAMP", p::U_CLAMP),
+        ("P_BARRIER_AT_CLAMP", p::BARRIER_AT_CLAMP),
+        ("P_SINE_AMP", p::SINE_AMP),
+        ("P_SINE_CD", p::SINE_CD),
+        ("P_SINE_SD", p::SINE_SD),
+        ("P_SINE_W_DT", p::SINE_W_DT),
+        ("P_SINE_CD_SUB", p::SINE_CD_SUB),
+        ("P_SINE_SD_SUB", p::SINE_SD_SUB),
+        ("P_SINE_W_H_SUB", p::SINE_W_H_SUB),
+        ("P_RANDOM_SCALE", p::RANDOM_SCALE),
+        ("P_STEP_IN_KNOTS", p::STEP_IN_KNOTS),
+        ("P_INV_SUBSTEPS", p::INV_SUBSTEPS),
+        ("P_SETTLE_TOL", p::SETTLE_TOL),
+        ("P_TIP_BOUND", p::TIP_BOUND),
+        ("P_K_STIFF", p::K_STIFF),
+        ("P_K_STIFF_SUB", p::K_STIFF_SUB),
+        ("P_DELAY_PHI", p::DELAY_PHI),
+        ("P_DBARRIER_AT_CLAMP", p::DBARRIER_AT_CLAMP),
+        ("P_SET_FOH", p::SET_FOH),
+        ("P_SET_FOH_SUB", p::SET_FOH_SUB),
+        ("P_SET_ZOH_SUB", p::SET_ZOH_SUB),
+        ("A_E1", p::A_E1),
+        ("A_D1", p::A_D1),
+        ("A_KAPPA", p::A_KAPPA),
+        ("A_KAPPA_AEF", p::A_KAPPA_AEF),
+        ("A_KAPPA_ADF", p::A_KAPPA_ADF),
+        ("A_KAPPA_AZT", p::A_KAPPA_AZT),
+        ("P_MODE0", p::MODE0),
+        ("MC", p::MC),
+        ("C_GT", p::GT),
+        ("C_GF", p::GF),
+        ("C_OE", p::OE),
+        ("C_OZ", p::OZ),
+        ("C_OW", p::OW),
+        ("C_C", p::C),
+        ("C_SW", p::SW),
+        ("C_WS", p::WS),
+        ("C_P0", p::P0),
+        ("C_P1", p::P1),
+        ("C_V0", p::V0),
+        ("C_V1", p::V1),
+        ("C_CS", p::CS),
+        ("C_SWS", p::SWS),
+        ("C_WSS", p::WSS),
+        ("C_P0S", p::P0S),
+        ("C_P1S", p::P1S),
+        ("C_V0S", p::V0S),
+        ("C_V1S", p::V1S),
+        ("C_PT0", p::PT0),
+        ("C_PT1", p::PT1),
+        ("C_VT0", p::VT0),
+        ("C_VT1", p::VT1),
         ("P_COUNT", p::count(slots)),
-        ("U_NOISE_KEY", u::NOISE_KEY), ("U_RANDOM_ON", u::RANDOM_ON),
-        ("U_DELAY_M", u::DELAY_M), ("U_DELAY_ON", u::DELAY_ON), ("U_TRAJ_SLOT", u::TRAJ_SLOT),
-        ("U_SUBSTEPS", u::SUBSTEPS), ("U_SWITCH_STEP", u::SWITCH_STEP), ("U_COUNT", u::COUNT),
-        ("S_INTEGRAL", s::INTEGRAL), ("S_EM_PREV", s::EM_PREV), ("S_TAU", s::TAU), ("S_F", s::F),
-        ("S_K_LAW", s::K_LAW), ("S_RHO_P", s::RHO_P), ("S_SINE_C", s::SINE_C), ("S_SINE_S", s::SINE_S), ("S_ATANH_U", s::ATANH_U), ("S_ATANH_AT", s::ATANH_AT),
-        ("S_X0", s::X0), ("MODE_SLOTS", slots),
+        ("U_NOISE_KEY", u::NOISE_KEY),
+        ("U_RANDOM_ON", u::RANDOM_ON),
+        ("U_DELAY_M", u::DELAY_M),
+        ("U_DELAY_ON", u::DELAY_ON),
+        ("U_TRAJ_SLOT", u::TRAJ_SLOT),
+        ("U_SUBSTEPS", u::SUBSTEPS),
+        ("U_SWITCH_STEP", u::SWITCH_STEP),
+        ("U_COUNT", u::COUNT),
+        ("S_INTEGRAL", s::INTEGRAL),
+        ("S_EM_PREV", s::EM_PREV),
+        ("S_TAU", s::TAU),
+        ("S_F", s::F),
+        ("S_K_LAW", s::K_LAW),
+        ("S_RHO_P", s::RHO_P),
+        ("S_SINE_C", s::SINE_C),
+        ("S_SINE_S", s::SINE_S),
+        ("S_ATANH_U", s::ATANH_U),
+        ("S_ATANH_AT", s::ATANH_AT),
+        ("S_X0", s::X0),
+        ("MODE_SLOTS", slots),
     ] {
         c(name, v);
     }
@@ -216,18 +283,38 @@ pub struct PathClass {
 impl PathClass {
     /// The class of one instance from its rows of the parameter and u32 tables.
     pub fn of(params_row: &[f64], uparams_row: &[u32]) -> Self {
-        Self { delayed: uparams_row[u::DELAY_ON] != 0, random_noise: uparams_row[u::RANDOM_ON] != 0, barrier: params_row[p::K_B] > 0.0 }
+        Self {
+            delayed: uparams_row[u::DELAY_ON] != 0,
+            random_noise: uparams_row[u::RANDOM_ON] != 0,
+            barrier: params_row[p::K_B] > 0.0,
+        }
     }
 
     /// The pipeline constants (`PATH_ALL` = 1 or `PATH_NONE` = 0 in the shader).
     pub fn overrides(&self) -> [(&'static str, f64); 3] {
         let path = |taken: bool| if taken { 1.0 } else { 0.0 };
-        [("DELAY_PATH", path(self.delayed)), ("RANDOM_NOISE_PATH", path(self.random_noise)), ("BARRIER_PATH", path(self.barrier))]
+        [
+            ("DELAY_PATH", path(self.delayed)),
+            ("RANDOM_NOISE_PATH", path(self.random_noise)),
+            ("BARRIER_PATH", path(self.barrier)),
+        ]
     }
 
     /// A short name for the pipeline cache key and messages, e.g. `delay+barrier`.
     pub fn name(&self) -> String {
-        let parts: Vec<&str> = [(self.delayed, "delay"), (self.random_noise, "random-noise"), (self.barrier, "barrier")].iter().filter(|(on, _)| *on).map(|(_, n)| *n).collect();
-        if parts.is_empty() { "plain".into() } else { parts.join("+") }
+        let parts: Vec<&str> = [
+            (self.delayed, "delay"),
+            (self.random_noise, "random-noise"),
+            (self.barrier, "barrier"),
+        ]
+        .iter()
+        .filter(|(on, _)| *on)
+        .map(|(_, n)| *n)
+        .collect();
+        if parts.is_empty() {
+            "plain".into()
+        } else {
+            parts.join("+")
+        }
     }
 }

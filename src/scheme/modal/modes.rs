@@ -67,7 +67,10 @@ pub fn clamped_free_roots() -> [f64; MAX_MODES + 1] {
 
 /// The plant's dimensionless groups: `(mu, rho_r)` = `(Ih / (rho_m l^3), r / l)`.
 pub fn dimensionless(plant: &Plant) -> (f64, f64) {
-    (plant.ih / (plant.rho_m * plant.l.powi(3)), plant.r / plant.l)
+    (
+        plant.ih / (plant.rho_m * plant.l.powi(3)),
+        plant.r / plant.l,
+    )
 }
 
 /// The 5x5 system of the mode at `sigma` (rows: y(0), y'(0)/sigma... see the module doc), unknowns
@@ -80,7 +83,13 @@ fn system(sigma: f64, mu: f64, rho_r: f64) -> [[f64; 5]; 5] {
         [-sigma, sigma * e, 0.0, sigma, -1.0],
         [e, 1.0, -cs, -sn, 0.0],
         [-e, 1.0, sn, -cs, 0.0],
-        [1.0 + rho_r * sigma, e * (1.0 - rho_r * sigma), -1.0, rho_r * sigma, 0.5 * mu * sigma * sigma],
+        [
+            1.0 + rho_r * sigma,
+            e * (1.0 - rho_r * sigma),
+            -1.0,
+            rho_r * sigma,
+            0.5 * mu * sigma * sigma,
+        ],
     ]
 }
 
@@ -88,7 +97,9 @@ fn system(sigma: f64, mu: f64, rho_r: f64) -> [[f64; 5]; 5] {
 fn det<const N: usize>(mut a: [[f64; N]; N]) -> f64 {
     let mut d = 1.0;
     for col in 0..N {
-        let piv = (col..N).max_by(|&i, &j| a[i][col].abs().total_cmp(&a[j][col].abs())).unwrap();
+        let piv = (col..N)
+            .max_by(|&i, &j| a[i][col].abs().total_cmp(&a[j][col].abs()))
+            .unwrap();
         if a[piv][col] == 0.0 {
             return 0.0;
         }
@@ -149,7 +160,14 @@ fn elastic_roots(count: usize, mu: f64, rho_r: f64) -> Vec<f64> {
 /// Root of `frequency_function` in the bracket `[lo, hi]` (sign change; `flo`, `fhi` its values
 /// there): regula falsi with the Anderson-Bjorck weight on an end kept twice in a row (Illinois
 /// halves it instead), to `ROOT_REL_TOL`.
-fn bracketed_root(mut lo: f64, mut flo: f64, mut hi: f64, mut fhi: f64, mu: f64, rho_r: f64) -> f64 {
+fn bracketed_root(
+    mut lo: f64,
+    mut flo: f64,
+    mut hi: f64,
+    mut fhi: f64,
+    mu: f64,
+    rho_r: f64,
+) -> f64 {
     if flo == 0.0 {
         return lo;
     }
@@ -218,7 +236,9 @@ fn shape_coefficients(sigma: f64, mu: f64, rho_r: f64) -> [f64; 4] {
     }
     // Gaussian elimination with partial pivoting on the augmented 4x5.
     for col in 0..4 {
-        let piv = (col..4).max_by(|&i, &j| a[i][col].abs().total_cmp(&a[j][col].abs())).unwrap();
+        let piv = (col..4)
+            .max_by(|&i, &j| a[i][col].abs().total_cmp(&a[j][col].abs()))
+            .unwrap();
         a.swap(piv, col);
         for row in col + 1..4 {
             let f = a[row][col] / a[col][col];
@@ -258,8 +278,17 @@ fn shape_square_integral(sigma: f64, co: &[f64; 4]) -> f64 {
     let (mr, mi) = (cs - e, sn);
     let (bc_re, bc_im) = ((mr + mi) / (2.0 * s), (mi - mr) / (2.0 * s));
     let [a, b, c, d] = *co;
-    a * a * i_aa + b * b * i_bb + c * c * i_cc + d * d * i_dd
-        + 2.0 * (a * b * i_ab + a * c * ac_re + a * d * ac_im + b * c * bc_re + b * d * bc_im + c * d * i_cd)
+    a * a * i_aa
+        + b * b * i_bb
+        + c * c * i_cc
+        + d * d * i_dd
+        + 2.0
+            * (a * b * i_ab
+                + a * c * ac_re
+                + a * d * ac_im
+                + b * c * bc_re
+                + b * d * bc_im
+                + c * d * i_cd)
 }
 
 /// `y(1)` of the shape.
@@ -292,14 +321,24 @@ pub fn modes(plant: &Plant, count: usize) -> Vec<Mode> {
     let j_total = plant.ih + 2.0 * rho_m * ((l + r).powi(3) - r.powi(3)) / 3.0;
     let th0 = 1.0 / j_total.sqrt();
     let mut out = Vec::with_capacity(count + 1);
-    out.push(Mode { omega: 0.0, theta: th0, z_tip: (l + r) * th0, w_tip: 0.0 });
+    out.push(Mode {
+        omega: 0.0,
+        theta: th0,
+        z_tip: (l + r) * th0,
+        w_tip: 0.0,
+    });
     let omega_scale = (plant.ei / (rho_m * l.powi(4))).sqrt();
     for &sigma in &sigmas {
         let co = shape_coefficients(sigma, mu, rho_r);
         let mass = plant.ih + 2.0 * rho_m * l.powi(3) * shape_square_integral(sigma, &co);
         let norm = 1.0 / mass.sqrt();
         let z_tip = l * shape_at_tip(sigma, &co) * norm;
-        out.push(Mode { omega: sigma * sigma * omega_scale, theta: norm, z_tip, w_tip: z_tip - (l + r) * norm });
+        out.push(Mode {
+            omega: sigma * sigma * omega_scale,
+            theta: norm,
+            z_tip,
+            w_tip: z_tip - (l + r) * norm,
+        });
     }
     out
 }
@@ -313,12 +352,16 @@ pub fn deflection_shapes(plant: &Plant, count: usize, xs: &[f64]) -> Vec<Vec<f64
         .into_iter()
         .map(|sigma| {
             let co = shape_coefficients(sigma, mu, rho_r);
-            let norm = 1.0 / (plant.ih + 2.0 * rho_m * l.powi(3) * shape_square_integral(sigma, &co)).sqrt();
+            let norm = 1.0
+                / (plant.ih + 2.0 * rho_m * l.powi(3) * shape_square_integral(sigma, &co)).sqrt();
             xs.iter()
                 .map(|&x| {
                     let xi = x / l;
                     let (sn, cs) = (sigma * xi).sin_cos();
-                    let y = co[0] * (-sigma * xi).exp() + co[1] * (sigma * (xi - 1.0)).exp() + co[2] * cs + co[3] * sn;
+                    let y = co[0] * (-sigma * xi).exp()
+                        + co[1] * (sigma * (xi - 1.0)).exp()
+                        + co[2] * cs
+                        + co[3] * sn;
                     norm * (l * y - (x + r))
                 })
                 .collect()
@@ -328,7 +371,11 @@ pub fn deflection_shapes(plant: &Plant, count: usize, xs: &[f64]) -> Vec<Vec<f64
 
 /// Elastic frequencies only (rad/s), for checks and tables.
 pub fn elastic_frequencies(plant: &Plant, count: usize) -> Vec<f64> {
-    modes(plant, count).iter().skip(1).map(|m| m.omega).collect()
+    modes(plant, count)
+        .iter()
+        .skip(1)
+        .map(|m| m.omega)
+        .collect()
 }
 
 /// Fraction of the quasi-static elastic tip response to a tip force, `sum_k W_k(l) Z_k(l) / omega_k^2`
@@ -337,7 +384,11 @@ pub fn elastic_frequencies(plant: &Plant, count: usize) -> Vec<f64> {
 /// modes' asymptotic `Z_k(l)^2 / omega_k^2 ~ sigma_k^-4` law.
 pub fn truncation_tail(plant: &Plant) -> [f64; MAX_MODES + 1] {
     let all = modes(plant, MAX_MODES);
-    let terms: Vec<f64> = all.iter().skip(1).map(|m| m.z_tip * m.z_tip / (m.omega * m.omega)).collect();
+    let terms: Vec<f64> = all
+        .iter()
+        .skip(1)
+        .map(|m| m.z_tip * m.z_tip / (m.omega * m.omega))
+        .collect();
     // sigma_k ~ (k - 1/2) pi past the last computed mode: the sum of (sigma_last / sigma_j)^4 is
     // the same for every plant, so it is summed once (20 000 terms were most of the mode count's
     // cost per sampled plant).
@@ -367,7 +418,9 @@ pub fn truncation_tail(plant: &Plant) -> [f64; MAX_MODES + 1] {
 /// The smallest elastic mode count whose truncation tail is at most `target` (at least 1).
 pub fn modes_for_target(plant: &Plant, target: f64) -> usize {
     let tail = truncation_tail(plant);
-    (1..=MAX_MODES).find(|&m| tail[m] <= target).unwrap_or(MAX_MODES)
+    (1..=MAX_MODES)
+        .find(|&m| tail[m] <= target)
+        .unwrap_or(MAX_MODES)
 }
 
 #[cfg(test)]
@@ -409,11 +462,22 @@ mod tests {
             let l = 0.5 + 20.0 * rnd();
             let rho_m = 1.0 + 50.0 * rnd();
             let beams = 2.0 * rho_m * l.powi(3) / 3.0;
-            let plant = Plant { l, r: rnd(), ei: 10.0 + 1e4 * rnd(), rho_m, ih: beams * 10f64.powf(6.0 * rnd() - 3.0), ..Plant::default() };
+            let plant = Plant {
+                l,
+                r: rnd(),
+                ei: 10.0 + 1e4 * rnd(),
+                rho_m,
+                ih: beams * 10f64.powf(6.0 * rnd() - 3.0),
+                ..Plant::default()
+            };
             let (mu, rho_r) = dimensionless(&plant);
             for (k, &sigma) in elastic_roots(MAX_MODES, mu, rho_r).iter().enumerate() {
                 let want = bisected(k, mu, rho_r);
-                assert!((sigma - want).abs() <= 2e-14 * want, "{plant:?} mode {}: {sigma} vs {want}", k + 1);
+                assert!(
+                    (sigma - want).abs() <= 2e-14 * want,
+                    "{plant:?} mode {}: {sigma} vs {want}",
+                    k + 1
+                );
             }
         }
     }

@@ -16,11 +16,13 @@ use super::layout::{p, u};
 use super::modes::{modes, modes_for_target, Mode};
 use crate::kernels::shared::control::AffineLaw;
 use crate::kernels::shared::envelope::atanh;
-use crate::metrics::DIVERGED_TIP_PER_L;
 use crate::kernels::shared::noise::noise_key;
+use crate::metrics::DIVERGED_TIP_PER_L;
 use crate::params::{Instance, Numerics, Plant};
 use crate::scheme::layout::NO_TRAJECTORY;
-use crate::scheme::prepare::{common_delay_grid, grid_derived, BatchSetup, GridDerived, KernelBatch, PlanFacts, SchemeError};
+use crate::scheme::prepare::{
+    common_delay_grid, grid_derived, BatchSetup, GridDerived, KernelBatch, PlanFacts, SchemeError,
+};
 use crate::scheme::KernelScheme;
 
 /// Largest automatic step, s (measured, docs/convergence.md: at 0.04 s the random instances' worst
@@ -55,7 +57,11 @@ pub fn total_inertia(inst: &Instance) -> f64 {
 
 /// The modal batch setup for a whole set of instances, from their facts ([`PlanFacts`]);
 /// `plant_at(id)` gives instance `id`'s plant for the mode count's sample.
-pub fn plan_modal(facts: &PlanFacts, numerics: &Numerics, plant_at: &(dyn Fn(usize) -> Plant + Sync)) -> Result<BatchSetup, SchemeError> {
+pub fn plan_modal(
+    facts: &PlanFacts,
+    numerics: &Numerics,
+    plant_at: &(dyn Fn(usize) -> Plant + Sync),
+) -> Result<BatchSetup, SchemeError> {
     let modes_count = match numerics.modes {
         Some(m) => m,
         None => {
@@ -63,13 +69,19 @@ pub fn plan_modal(facts: &PlanFacts, numerics: &Numerics, plant_at: &(dyn Fn(usi
             let stride = facts.count.div_ceil(MODE_COUNT_SAMPLES).max(1);
             let sample: Vec<usize> = (0..facts.count).step_by(stride).collect();
             // In parallel (a maximum: the same whatever the order).
-            sample.par_iter().map(|&id| modes_for_target(&plant_at(id), MODE_TRUNCATION_TARGET)).max().unwrap_or(1)
+            sample
+                .par_iter()
+                .map(|&id| modes_for_target(&plant_at(id), MODE_TRUNCATION_TARGET))
+                .max()
+                .unwrap_or(1)
         }
     };
     let d_min = facts.shortest_delay();
     let dt_target = DT_MAX.min(facts.dt_cap()).min(d_min);
     let mut dt_target = match numerics.dt {
-        Some(dt) if dt > d_min * (1.0 + 1e-12) => return Err(SchemeError::StepAboveDelay { dt, delay: d_min }),
+        Some(dt) if dt > d_min * (1.0 + 1e-12) => {
+            return Err(SchemeError::StepAboveDelay { dt, delay: d_min })
+        }
         Some(dt) => dt,
         None => dt_target,
     };
@@ -81,7 +93,11 @@ pub fn plan_modal(facts: &PlanFacts, numerics: &Numerics, plant_at: &(dyn Fn(usi
     let mut steps = steps_f as u32;
     let mut dt = horizon / steps as f64;
     // Delays that differ cannot all lie on the grid: a shorter step for the interpolated torque.
-    if facts.any_delay() && facts.common_delay().is_none() && numerics.dt.is_none() && dt_target > DT_MAX_OFF_GRID_DELAY {
+    if facts.any_delay()
+        && facts.common_delay().is_none()
+        && numerics.dt.is_none()
+        && dt_target > DT_MAX_OFF_GRID_DELAY
+    {
         dt_target = DT_MAX_OFF_GRID_DELAY;
         steps = (horizon / dt_target - 1e-9).ceil().max(1.0) as u32;
         dt = horizon / steps as f64;
@@ -95,7 +111,12 @@ pub fn plan_modal(facts: &PlanFacts, numerics: &Numerics, plant_at: &(dyn Fn(usi
         steps += 1;
         dt = horizon / steps as f64;
     }
-    let GridDerived { residual_start, decimate, traj_samples, ring_slots } = grid_derived(facts, numerics, dt, steps);
+    let GridDerived {
+        residual_start,
+        decimate,
+        traj_samples,
+        ring_slots,
+    } = grid_derived(facts, numerics, dt, steps);
     Ok(BatchSetup {
         scheme: KernelScheme::Modal,
         nodes: 0,
@@ -120,7 +141,11 @@ pub fn oscillator_coefficients(omega: f64, h: f64) -> [f64; 7] {
     let sw = if omega == 0.0 { h } else { sn / omega };
     let ws = omega * sn;
     let half = (0.5 * x).sin();
-    let pz = if omega == 0.0 { 0.5 * h * h } else { 2.0 * half * half / (omega * omega) };
+    let pz = if omega == 0.0 {
+        0.5 * h * h
+    } else {
+        2.0 * half * half / (omega * omega)
+    };
     let x2 = x * x;
     // P1 = (x - sin x) / (omega^3 h) = h^2 (1/6 - x^2/120 + x^4/5040 - x^6/362880 + ...).
     let p1 = if x < 0.1 {
@@ -137,7 +162,13 @@ fn mode_gains(mode: &Mode, k: usize, j_total: f64, l_plus_r: f64) -> [f64; 5] {
     if k == 0 {
         [1.0 / j_total, 2.0 * l_plus_r / j_total, 1.0, l_plus_r, 0.0]
     } else {
-        [mode.theta, 2.0 * mode.z_tip, mode.theta, mode.z_tip, mode.w_tip]
+        [
+            mode.theta,
+            2.0 * mode.z_tip,
+            mode.theta,
+            mode.z_tip,
+            mode.w_tip,
+        ]
     }
 }
 
@@ -147,9 +178,19 @@ fn affine_set(row: &mut [f64], slots: usize, set: usize, base: usize, zoh: bool,
     let (mut aet, mut aef, mut adt, mut adf, mut azt, mut azf) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
     for k in 0..slots {
         let b = p::MODE0 + k * p::MC;
-        let (p0, p1, v0, v1) = (row[b + base + 3], row[b + base + 4], row[b + base + 5], row[b + base + 6]);
+        let (p0, p1, v0, v1) = (
+            row[b + base + 3],
+            row[b + base + 4],
+            row[b + base + 5],
+            row[b + base + 6],
+        );
         let (pt, vt) = if zoh { (p0 + p1, v0 + v1) } else { (p1, v1) };
-        let (gt, gf, oe, oz) = (row[b + p::GT], row[b + p::GF], row[b + p::OE], row[b + p::OZ]);
+        let (gt, gf, oe, oz) = (
+            row[b + p::GT],
+            row[b + p::GF],
+            row[b + p::OE],
+            row[b + p::OZ],
+        );
         aet += oe * pt * gt;
         aef += oe * p1 * gf;
         adt += oe * vt * gt;
@@ -248,10 +289,18 @@ pub fn modal_row(inst: &Instance, setup: &BatchSetup, numerics: &Numerics) -> Ve
 }
 
 /// Parameter rows of `instances` for a planned modal `setup`.
-pub fn modal_rows(instances: &[(u32, Instance)], setup: &BatchSetup, numerics: &Numerics, capture: &[usize]) -> KernelBatch {
+pub fn modal_rows(
+    instances: &[(u32, Instance)],
+    setup: &BatchSetup,
+    numerics: &Numerics,
+    capture: &[usize],
+) -> KernelBatch {
     use rayon::prelude::*;
     let width = p::count(setup.slots);
-    let rows: Vec<Vec<f64>> = instances.par_iter().map(|(_, inst)| modal_row(inst, setup, numerics)).collect();
+    let rows: Vec<Vec<f64>> = instances
+        .par_iter()
+        .map(|(_, inst)| modal_row(inst, setup, numerics))
+        .collect();
     let mut params = Vec::with_capacity(instances.len() * width);
     for r in rows {
         params.extend_from_slice(&r);
@@ -280,5 +329,11 @@ pub fn modal_rows(instances: &[(u32, Instance)], setup: &BatchSetup, numerics: &
     for (slot, &k) in capture.iter().enumerate() {
         uparams[k * u::COUNT + u::TRAJ_SLOT] = slot as u32;
     }
-    KernelBatch { setup: *setup, params, uparams, theta_d, traj_count: capture.len() }
+    KernelBatch {
+        setup: *setup,
+        params,
+        uparams,
+        theta_d,
+        traj_count: capture.len(),
+    }
 }

@@ -272,7 +272,12 @@ impl Distribution {
             Distribution::Uniform { min, max } => ("uniform", &[*min, *max]),
             Distribution::Normal { mean, std } => ("normal", &[*mean, *std]),
             Distribution::LogUniform { min, max } => ("log_uniform", &[*min, *max]),
-            Distribution::TruncatedNormal { mean, std, min, max } => ("truncated_normal", &[*mean, *std, *min, *max]),
+            Distribution::TruncatedNormal {
+                mean,
+                std,
+                min,
+                max,
+            } => ("truncated_normal", &[*mean, *std, *min, *max]),
         };
         let args = toml::Value::Array(args.iter().map(|x| toml::Value::Float(*x)).collect());
         toml::Value::Table(toml::Table::from_iter([(name.to_string(), args)]))
@@ -345,7 +350,12 @@ impl Draws {
             }
             starts.push(g);
         }
-        Self { dists: dists.to_vec(), samples, starts, perms }
+        Self {
+            dists: dists.to_vec(),
+            samples,
+            starts,
+            perms,
+        }
     }
 
     /// Sample `k < samples`: one value per distribution.

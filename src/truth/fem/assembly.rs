@@ -9,8 +9,14 @@ use crate::params::Plant;
 
 /// The beam blocks of the model: `(M_thth, M_thw, M_ww, K_ww)`, the `w` block ordered
 /// `[w_1, w_x1, ..., w_N, w_xN]` (node 0 clamped and removed).
-pub(super) fn beam_blocks(plant: &Plant, elements: usize) -> (f64, DVector<f64>, DMatrix<f64>, DMatrix<f64>) {
-    assert!(elements >= 1, "FemModel needs at least one element, got {elements}");
+pub(super) fn beam_blocks(
+    plant: &Plant,
+    elements: usize,
+) -> (f64, DVector<f64>, DMatrix<f64>, DMatrix<f64>) {
+    assert!(
+        elements >= 1,
+        "FemModel needs at least one element, got {elements}"
+    );
     if let Err(e) = plant.validate() {
         panic!("FemModel: {e}");
     }
@@ -71,7 +77,15 @@ impl FemModel {
         let mut b_f = DVector::<f64>::zeros(n);
         b_f[0] = 2.0 * (plant.l + plant.r);
         b_f[n - 2] = 2.0; // w_N
-        Self { plant: *plant, elements, mass, stiffness, b_tau, b_f, hub_clamped: false }
+        Self {
+            plant: *plant,
+            elements,
+            mass,
+            stiffness,
+            b_tau,
+            b_f,
+            hub_clamped: false,
+        }
     }
 
     /// Assembles the hub-clamped model (`theta` removed, the `Ih -> infinity` limit): two
@@ -84,7 +98,15 @@ impl FemModel {
         let b_tau = DVector::<f64>::zeros(n);
         let mut b_f = DVector::<f64>::zeros(n);
         b_f[n - 2] = 2.0; // w_N
-        Self { plant: *plant, elements, mass, stiffness, b_tau, b_f, hub_clamped: true }
+        Self {
+            plant: *plant,
+            elements,
+            mass,
+            stiffness,
+            b_tau,
+            b_f,
+            hub_clamped: true,
+        }
     }
 
     /// Number of generalised coordinates `n` (`2N + 1`, or `2N` when the hub is clamped).
@@ -118,7 +140,11 @@ impl FemModel {
 
     /// Index of the node `k` deflection `w_k` in `q`, `k = 1..=N` (node 0 is clamped, not a dof).
     pub fn w_index(&self, node: usize) -> usize {
-        assert!((1..=self.elements).contains(&node), "node {node} is not a dof (1..={})", self.elements);
+        assert!(
+            (1..=self.elements).contains(&node),
+            "node {node} is not a dof (1..={})",
+            self.elements
+        );
         self.w_offset() + 2 * (node - 1)
     }
 }

@@ -61,7 +61,11 @@ fn inverse_eigen(
     let a = z.transpose() * (m_scaled * &z);
     let a = (&a + a.transpose()) * 0.5;
     if !vectors {
-        let mut lambda: Vec<f64> = a.symmetric_eigenvalues().iter().map(|&nu| sigma2 / nu).collect();
+        let mut lambda: Vec<f64> = a
+            .symmetric_eigenvalues()
+            .iter()
+            .map(|&nu| sigma2 / nu)
+            .collect();
         lambda.sort_by(|a, b| a.partial_cmp(b).unwrap());
         return (lambda, None);
     }
@@ -85,9 +89,15 @@ fn inverse_eigen(
 /// `sigma^2 B^T B`, `B = F C^-T`. Round-off `eps * lambda_max`: accurate at the top of the
 /// spectrum.
 fn direct_eigenvalues(f: &DMatrix<f64>, sigma2: f64, m_scaled: &DMatrix<f64>) -> Vec<f64> {
-    let c = m_scaled.clone().cholesky().expect("mass matrix must be positive definite").l();
+    let c = m_scaled
+        .clone()
+        .cholesky()
+        .expect("mass matrix must be positive definite")
+        .l();
     // B^T = C^-1 F^T.
-    let bt = c.solve_lower_triangular(&f.transpose()).expect("Cholesky factor is nonsingular");
+    let bt = c
+        .solve_lower_triangular(&f.transpose())
+        .expect("Cholesky factor is nonsingular");
     let a = &bt * bt.transpose() * sigma2;
     let a = (&a + a.transpose()) * 0.5;
     let mut lambda: Vec<f64> = a.symmetric_eigenvalues().iter().cloned().collect();
@@ -176,6 +186,11 @@ impl FemModel {
     /// spectrum to relative round-off. Equals the last of [`Self::natural_frequencies`].
     pub fn max_frequency(&self) -> f64 {
         let (f, sigma2, m, _) = self.reduced_problem();
-        direct_eigenvalues(&f, sigma2, &m).last().copied().unwrap_or(0.0).max(0.0).sqrt()
+        direct_eigenvalues(&f, sigma2, &m)
+            .last()
+            .copied()
+            .unwrap_or(0.0)
+            .max(0.0)
+            .sqrt()
     }
 }

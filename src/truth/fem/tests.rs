@@ -1,9 +1,9 @@
 //! Unit tests of the FEM model: element matrices against quadrature, the strain factor against
 //! the assembled stiffness, the structure of `M` and `K`, exact integrals, and the modes.
 
-use super::*;
 use super::element::{element_mass, element_moment, element_stiffness};
 use super::modes::strain_factor;
+use super::*;
 
 /// 4-point Gauss-Legendre on [0, 1]: exact for polynomials of degree <= 7.
 fn gauss4() -> [(f64, f64); 4] {
@@ -45,13 +45,25 @@ fn element_matrices_match_gauss_quadrature() {
             }
         }
     }
-    let (me, ke, ce) = (element_mass(h), element_stiffness(h), element_moment(xa, r, h));
+    let (me, ke, ce) = (
+        element_mass(h),
+        element_stiffness(h),
+        element_moment(xa, r, h),
+    );
     for i in 0..4 {
         // Both exact; they differ by round-off only.
-        assert!((c[i] - ce[i]).abs() < 1e-14, "moment {i}: {} vs {}", c[i], ce[i]);
+        assert!(
+            (c[i] - ce[i]).abs() < 1e-14,
+            "moment {i}: {} vs {}",
+            c[i],
+            ce[i]
+        );
         for j in 0..4 {
             assert!((m[i][j] - me[i][j]).abs() < 1e-14, "mass {i}{j}");
-            assert!((k[i][j] - ke[i][j]).abs() < 1e-12 * ke[0][0], "stiffness {i}{j}");
+            assert!(
+                (k[i][j] - ke[i][j]).abs() < 1e-12 * ke[0][0],
+                "stiffness {i}{j}"
+            );
         }
     }
 }
@@ -87,19 +99,31 @@ fn mass_spd_stiffness_psd_one_rigid_mode() {
     assert_eq!(&f.mass, &f.mass.transpose());
     assert_eq!(&f.stiffness, &f.stiffness.transpose());
     assert!(f.mass.clone().cholesky().is_some(), "M must be SPD");
-    let mut ev: Vec<f64> = f.stiffness.symmetric_eigenvalues().iter().cloned().collect();
+    let mut ev: Vec<f64> = f
+        .stiffness
+        .symmetric_eigenvalues()
+        .iter()
+        .cloned()
+        .collect();
     ev.sort_by(|a, b| a.partial_cmp(b).unwrap());
     let top = ev[ev.len() - 1];
     // Exactly one zero eigenvalue (the theta row/column of K are zero), the rest positive.
     assert!(ev[0].abs() <= 1e-13 * top, "rigid eigenvalue {}", ev[0]);
-    assert!(ev[1] > 1e-8 * top, "second eigenvalue {} must be positive", ev[1]);
+    assert!(
+        ev[1] > 1e-8 * top,
+        "second eigenvalue {} must be positive",
+        ev[1]
+    );
     assert!(f.stiffness.row(0).iter().all(|&x| x == 0.0));
 
     let c = FemModel::assemble_hub_clamped(&p, 8);
     assert_eq!(c.dofs(), 16);
     assert_eq!(c.theta_index(), None);
     assert_eq!(c.tip_w_index(), 14);
-    assert!(c.stiffness.clone().cholesky().is_some(), "clamped K must be SPD");
+    assert!(
+        c.stiffness.clone().cholesky().is_some(),
+        "clamped K must be SPD"
+    );
 }
 
 #[test]
@@ -120,7 +144,10 @@ fn hub_inertia_and_moment_are_exact() {
     }
     let want_c = 2.0 * p.rho_m * (l.powi(4) / 4.0 + r * l.powi(3) / 3.0);
     let got_c = f.mass.row(0).transpose().dot(&w);
-    assert!((got_c - want_c).abs() < 1e-12 * want_c, "{got_c} vs {want_c}");
+    assert!(
+        (got_c - want_c).abs() < 1e-12 * want_c,
+        "{got_c} vs {want_c}"
+    );
     // Strain energy of w = x^2: EI int (2)^2 dx = 4 EI l, i.e. 1/2 w^T K w = 4 EI l.
     let v = 0.5 * w.dot(&(&f.stiffness * &w));
     assert!((v - 4.0 * p.ei * l).abs() < 1e-12 * v, "{v}");
@@ -134,7 +161,10 @@ fn hub_inertia_and_moment_are_exact() {
 fn power_of_the_inputs_is_consistent() {
     // b_tau . q_t = theta_t and b_f . q_t = 2 z_t(l): the discrete dH/dt = tau theta_t + 2 f z_t(l).
     let p = Plant::und();
-    for f in [FemModel::assemble(&p, 6), FemModel::assemble_hub_clamped(&p, 6)] {
+    for f in [
+        FemModel::assemble(&p, 6),
+        FemModel::assemble_hub_clamped(&p, 6),
+    ] {
         let qdot = DVector::from_fn(f.dofs(), |i, _| (i as f64 * 0.7).sin() + 0.3);
         let th = f.theta_index().map_or(0.0, |i| qdot[i]);
         assert!((f.b_tau.dot(&qdot) - th).abs() < 1e-15);
@@ -159,7 +189,10 @@ fn power_of_the_inputs_is_consistent() {
 #[test]
 fn flexible_modes_are_orthonormal_and_match_frequencies() {
     let p = Plant::table1();
-    for f in [FemModel::assemble(&p, 10), FemModel::assemble_hub_clamped(&p, 10)] {
+    for f in [
+        FemModel::assemble(&p, 10),
+        FemModel::assemble_hub_clamped(&p, 10),
+    ] {
         let (om, phi) = f.flexible_modes();
         let freq = f.natural_frequencies();
         assert_eq!(om.len(), 20);
@@ -171,10 +204,17 @@ fn flexible_modes_are_orthonormal_and_match_frequencies() {
         for i in 0..20 {
             for j in 0..20 {
                 let want_m = if i == j { 1.0 } else { 0.0 };
-                assert!((g[(i, j)] - want_m).abs() < 1e-9, "phi^T M phi [{i},{j}] = {}", g[(i, j)]);
+                assert!(
+                    (g[(i, j)] - want_m).abs() < 1e-9,
+                    "phi^T M phi [{i},{j}] = {}",
+                    g[(i, j)]
+                );
                 let want_k = if i == j { om[i] * om[i] } else { 0.0 };
                 let scale = om[i] * om[j];
-                assert!((kk[(i, j)] - want_k).abs() < 1e-7 * scale, "phi^T K phi [{i},{j}]");
+                assert!(
+                    (kk[(i, j)] - want_k).abs() < 1e-7 * scale,
+                    "phi^T K phi [{i},{j}]"
+                );
             }
         }
         if !f.hub_clamped {
@@ -191,7 +231,12 @@ fn flexible_modes_are_orthonormal_and_match_frequencies() {
         let l = f.mass.clone().cholesky().unwrap().l();
         let x = l.solve_lower_triangular(&f.stiffness).unwrap();
         let a = l.solve_lower_triangular(&x.transpose()).unwrap();
-        let top = a.symmetric_eigenvalues().iter().cloned().fold(0.0, f64::max).sqrt();
+        let top = a
+            .symmetric_eigenvalues()
+            .iter()
+            .cloned()
+            .fold(0.0, f64::max)
+            .sqrt();
         assert!((wmax - top).abs() < 1e-12 * wmax, "{wmax} vs {top}");
     }
 }

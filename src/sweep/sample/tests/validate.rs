@@ -101,7 +101,10 @@ fn validate_accepts_good_and_refuses_bad() {
         ),
     ];
     for (d, phrase) in &bad {
-        let err = d.validate().expect_err(&format!("{d:?} should be refused")).0;
+        let err = d
+            .validate()
+            .expect_err(&format!("{d:?} should be refused"))
+            .0;
         assert!(
             err.contains(phrase),
             "{d:?}: message {err:?} lacks {phrase:?}"
@@ -138,7 +141,10 @@ fn validate_accepts_good_and_refuses_bad() {
         ),
     ];
     for (d, phrase) in &more_bad {
-        let err = d.validate().expect_err(&format!("{d:?} should be refused")).0;
+        let err = d
+            .validate()
+            .expect_err(&format!("{d:?} should be refused"))
+            .0;
         assert!(
             err.contains(phrase),
             "{d:?}: message {err:?} lacks {phrase:?}"
