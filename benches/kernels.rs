@@ -3,6 +3,12 @@
 //! other instance), 1024 instances, N = 16, horizon 1 s. Throughput is in instance-steps.
 //! `cargo bench --bench kernels`.
 
+// `criterion_group!` generates a `pub fn benches` and takes no attributes for it.
+#![allow(
+    missing_docs,
+    reason = "criterion_group! generates an undocumented pub fn"
+)]
+
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use flexsweep::bench::bench_instances;
 use flexsweep::engine::{Backend, Precision};

@@ -1,9 +1,12 @@
 #!/usr/bin/env bash
 # The test command (README, and CI through .ci/run): installs what the tests need on a fresh
-# Debian/Ubuntu machine, then runs `cargo test --release`. The GPU tests run on Mesa's lavapipe
-# (a real Vulkan device on the CPU) when no other Vulkan driver is present; they fail without an
-# adapter. With FLEXSWEEP_SKIP_GPU_TESTS=1 set explicitly, build.rs sets cfg(skip_gpu_tests) and
-# the GPU tests are ignored instead (cargo test lists them as ignored); CI never sets it.
+# Debian/Ubuntu machine, checks the formatting (`cargo fmt --check`) and the lints
+# (`cargo clippy --all-targets -- -D warnings`, the `[lints]` table of Cargo.toml), then runs
+# `cargo test --release`. Any unformatted line or lint warning fails it before the tests. The
+# GPU tests run on Mesa's lavapipe (a real Vulkan device on the CPU) when no other Vulkan driver is
+# present; they fail without an adapter. With FLEXSWEEP_SKIP_GPU_TESTS=1 set explicitly, build.rs
+# sets cfg(skip_gpu_tests) and the GPU tests are ignored instead (cargo test lists them as
+# ignored); CI never sets it.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -21,5 +24,18 @@ if ! have_icd || ! ldconfig -p | grep 'libvulkan.so.1' >/dev/null; then
 fi
 # lavapipe's window-system layer complains when this is unset; compute does not need it.
 export XDG_RUNTIME_DIR="${XDG_RUNTIME_DIR:-$(mktemp -d)}"
+
+# rustfmt and clippy come with rustup's default profile, not its minimal one.
+for component in rustfmt clippy; do
+  subcommand="${component/rustfmt/fmt}"
+  if ! cargo "$subcommand" --version >/dev/null 2>&1; then
+    echo "test: installing the $component component"
+    rustup component add "$component"
+  fi
+done
+echo "test: cargo fmt --check"
+cargo fmt --check
+echo "test: cargo clippy --all-targets -- -D warnings"
+cargo clippy --all-targets --quiet -- -D warnings
 
 cargo test --release "$@"

@@ -18,16 +18,27 @@
 
 use crate::real::Precision;
 
+/// f64 precision prelude: `alias real = f64`, `ONE_BELOW`, time functions by recurrence.
 pub const PRELUDE_F64: &str = include_str!("shared/prelude_f64.wgsl");
+/// f32 precision prelude: `alias real = f32`, `ONE_BELOW`, time functions afresh each step.
 pub const PRELUDE_F32: &str = include_str!("shared/prelude_f32.wgsl");
+/// Portable exp/sin from +, -, *, /, floor and exponent bits (f32 kernels only).
 pub const PORTABLE: &str = include_str!("shared/portable.wgsl");
+/// Modal kernel's f64 time functions (rho(t), noise sine) by recurrences.
 pub const MODAL_TIME_F64: &str = include_str!("shared/modal_time_f64.wgsl");
+/// Modal kernel's f32 time functions: grid recurrences resynchronised afresh, sub-steps afresh.
 pub const MODAL_TIME_F32: &str = include_str!("shared/modal_time_f32.wgsl");
+/// Deterministic sensor noise: hashed random knots, linearly interpolated.
 pub const NOISE: &str = include_str!("shared/noise.wgsl");
+/// The error transformation and the barrier rule.
 pub const ENVELOPE: &str = include_str!("shared/envelope.wgsl");
+/// The control laws in affine form (`torque_rest`).
 pub const CONTROL: &str = include_str!("shared/control.wgsl");
+/// The per-instance metric accumulator.
 pub const METRICS: &str = include_str!("shared/metrics.wgsl");
+/// The FD kernel file: buffers, private tables and the FD + velocity Verlet step.
 pub const STEP: &str = include_str!("step.wgsl");
+/// The modal kernel file: buffers, private tables and the exact modal step.
 pub const MODAL: &str = include_str!("modal.wgsl");
 
 /// The precision prelude (step 1): f64, or f32 with the portable exp/sin.

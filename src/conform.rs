@@ -160,11 +160,17 @@ pub fn tolerance(precision: Precision, quantity: &str) -> Tolerance {
 pub struct QuantityReport {
     /// `metrics` (the accumulated metrics) or `trajectory` (captured samples).
     pub output: &'static str,
+    /// Name of the quantity (a metric name or a trajectory column).
     pub quantity: String,
+    /// Largest |gpu - cpu| over the compared values.
     pub max_abs: f64,
+    /// Largest |gpu - cpu| / |cpu| over the compared values with cpu != 0.
     pub max_rel: f64,
+    /// The tolerance the values were held to ([`tolerance()`]).
     pub tolerance: Tolerance,
+    /// Number of values compared (the ill-conditioned ones excluded).
     pub compared: usize,
+    /// Number of compared values out of tolerance, or present on one side only.
     pub failures: usize,
     /// f32 only: values left out as ill-conditioned at f32 resolution: the mirror's own f32 and
     /// f64 results differ by more than [`ILL_CONDITIONED_FACTOR`] times the tolerance (chaotic runs,
@@ -180,22 +186,34 @@ pub struct QuantityReport {
 pub struct ConformanceReport {
     /// Entry point and discretisation of the kernel checked.
     pub kernel: String,
+    /// Precision both sides ran in.
     pub precision: Precision,
+    /// Number of instances run.
     pub instances: usize,
+    /// Time steps per instance.
     pub steps: u32,
+    /// Time step (s).
     pub dt: f64,
+    /// Instance counts per [`Kind`]: random, leaves the envelope, diverges.
     pub kinds: [usize; 3],
+    /// Instances the mirror flagged diverged.
     pub diverged: usize,
+    /// Instances that left the envelope in the mirror (a first violation recorded).
     pub left_envelope: usize,
+    /// Instances with a torque delay.
     pub delayed: usize,
+    /// Instances with sine or random sensor noise.
     pub noisy: usize,
+    /// One report per metric, then per trajectory column.
     pub quantities: Vec<QuantityReport>,
 }
 
 impl ConformanceReport {
+    /// Whether no quantity has a failure.
     pub fn passed(&self) -> bool {
         self.quantities.iter().all(|q| q.failures == 0)
     }
+    /// Failures summed over all quantities.
     pub fn failures(&self) -> usize {
         self.quantities.iter().map(|q| q.failures).sum()
     }

@@ -14,6 +14,7 @@ use crate::scheme::{prepare_batch, KernelBatch};
 
 /// Where kernels run.
 pub enum Backend {
+    /// A GPU device (hardware or software adapter) running the WGSL kernels.
     Gpu(Box<GpuContext>),
     /// The CPU backend: the modal scheme in SIMD lane groups, FD on the scalar mirror.
     Cpu,
@@ -237,6 +238,10 @@ fn run_gpu<R: Real>(
     })
 }
 
+/// What [`simulate_kernel`] returns: the metrics, the decimated trajectory (rows of
+/// [`crate::output::trajectory_csv`]) and the context columns for `metrics.csv`.
+pub type KernelSimulation = (Metrics, Vec<[f64; 8]>, Vec<(&'static str, String)>);
+
 /// `simulate --tier kernel`: one instance through the kernel scheme.
 /// Returns metrics, the trajectory and context columns for `metrics.csv`. Nothing is reported;
 /// [`simulate_kernel_observed`] tells an observer which backend runs.
@@ -245,7 +250,7 @@ pub fn simulate_kernel(
     numerics: &Numerics,
     backend: &str,
     precision: &str,
-) -> Result<(Metrics, Vec<[f64; 8]>, Vec<(&'static str, String)>)> {
+) -> Result<KernelSimulation> {
     simulate_kernel_observed(inst, numerics, backend, precision, &Silent)
 }
 
@@ -256,7 +261,7 @@ pub fn simulate_kernel_observed(
     backend: &str,
     precision: &str,
     obs: &dyn Observer,
-) -> Result<(Metrics, Vec<[f64; 8]>, Vec<(&'static str, String)>)> {
+) -> Result<KernelSimulation> {
     let precision = Precision::parse(precision)?;
     let batch = prepare_batch(&[(0, *inst)], numerics, &[0])?;
     let be = Backend::open_for(backend, precision, false, obs)?;

@@ -15,30 +15,40 @@ pub enum Error {
     /// message: `cannot {action} {path}: {source}`.
     #[error("cannot {action} {}: {source}", path.display())]
     Io {
+        /// The verb: `read`, `write`, `create`, ...
         action: &'static str,
+        /// The file or folder.
         path: PathBuf,
+        /// The I/O error.
         #[source]
         source: std::io::Error,
     },
     /// A file that cannot be copied.
     #[error("cannot copy {} to {}: {source}", from.display(), to.display())]
     Copy {
+        /// The file copied.
         from: PathBuf,
+        /// Where it was to be copied.
         to: PathBuf,
+        /// The I/O error.
         #[source]
         source: std::io::Error,
     },
     /// A CSV file that cannot be opened.
     #[error("cannot read {}: {source}", path.display())]
     CsvOpen {
+        /// The CSV file.
         path: PathBuf,
+        /// The CSV error.
         #[source]
         source: csv::Error,
     },
     /// A CSV file that cannot be parsed (the CSV error names the line).
     #[error("{}: {source}", path.display())]
     Csv {
+        /// The CSV file.
         path: PathBuf,
+        /// The CSV error (it names the line).
         #[source]
         source: csv::Error,
     },
@@ -49,15 +59,21 @@ pub enum Error {
     /// known, else `{path}: {message}`).
     #[error("{}{}: {message}", path.display(), line.map(|l| format!(":{l}")).unwrap_or_default())]
     Content {
+        /// The file.
         path: PathBuf,
+        /// The line (1-based), when known.
         line: Option<usize>,
+        /// What is wrong.
         message: String,
     },
     /// A figure that cannot be drawn (`{path}: ...`) or written (`cannot write {path}: ...`).
     #[error("{}{}: {message}", if *writing { "cannot write " } else { "" }, path.display())]
     Plot {
+        /// The figure's file.
         path: PathBuf,
+        /// Whether the failure was in writing the file (else in drawing).
         writing: bool,
+        /// What went wrong (the drawing backend's message).
         message: String,
     },
     /// The GPU: no adapter, no f64, a kernel that failed.
@@ -72,14 +88,22 @@ pub enum Error {
     /// An unknown name: `unknown {what} `{value}` (expected {expected})`.
     #[error("unknown {what} `{value}` (expected {expected})")]
     Unknown {
+        /// The kind of name (`backend`, `plant preset`, `scheme`, ...).
         what: &'static str,
+        /// The name given.
         value: String,
+        /// The names accepted, in words.
         expected: &'static str,
     },
     /// A request refused before anything is changed: an output folder that is not this
     /// command's, a run already there or locked, a resume or merge of runs that do not match.
     #[error("{message}")]
-    Refused { path: PathBuf, message: String },
+    Refused {
+        /// The folder or file concerned (an output folder, its lock file).
+        path: PathBuf,
+        /// Why, and what to do instead.
+        message: String,
+    },
     /// A request or a set of inputs that cannot be used together (a command-line value, shards
     /// that do not fit, a truth-tier or search setting), with what was expected.
     #[error("{0}")]
@@ -87,7 +111,9 @@ pub enum Error {
     /// An error of one part of a larger job, with the part named: `{context}: {source}`.
     #[error("{context}: {source}")]
     Context {
+        /// The part of the job (a file, an instance, ...).
         context: String,
+        /// The part's error.
         #[source]
         source: Box<Error>,
     },

@@ -63,6 +63,7 @@ impl Objective {
     fn parse(s: &str) -> Option<Self> {
         Self::ALL.into_iter().find(|o| o.name() == s)
     }
+    /// The objective's name, as written in `[falsify] objective` (`max_e_over_rho`, ...).
     pub fn name(self) -> &'static str {
         match self {
             Self::MaxEOverRho => "max_e_over_rho",
@@ -88,29 +89,42 @@ impl Objective {
 /// One dimension of the box.
 #[derive(Debug, Clone)]
 pub struct BoxAxis {
+    /// The swept key (`plant.l`, `und.torque_delay_s`, ...).
     pub key: String,
+    /// Lower bound, in the key's units.
     pub lo: f64,
+    /// Upper bound, in the key's units (> `lo`).
     pub hi: f64,
 }
 
 /// A falsification file.
 #[derive(Debug, Clone)]
 pub struct FalsifySpec {
+    /// The file read.
     pub path: PathBuf,
+    /// The file's text (for error lines and the copy `falsify.toml` in the output).
     pub text: String,
+    /// `[falsify] name` (default: the file name without extension).
     pub name: String,
+    /// `[falsify] seed`: seeds the draws and is the instances' noise seed unless set (default 1).
     pub seed: u64,
     /// Instance-runs of the falsification (the Monte Carlo yardstick gets `mc_factor` times this).
     pub budget: usize,
+    /// Candidates per generation, one kernel batch each (default 50).
     pub population: usize,
+    /// Share of a restart's evaluations the next generation is fitted to (default 0.2).
     pub elite_fraction: f64,
+    /// The Monte Carlo yardstick runs `mc_factor` x the falsification's instance-runs (default 10).
     pub mc_factor: usize,
     /// Stop as soon as a violation (objective max |e|/rho >= 1) is found.
     pub stop_at_violation: bool,
+    /// What is maximised (default max |e|/rho).
     pub objective: Objective,
     /// Fixed values (gains, envelope, the rest of the plant).
     pub base: Vec<(String, Value)>,
+    /// The box, one axis per `[box]` key.
     pub axes: Vec<BoxAxis>,
+    /// `[numerics]`: one step and mode count for the whole box.
     pub numerics: Numerics,
     /// Re-run the worst case on the truth tier (default true).
     pub verify_truth: bool,
@@ -383,22 +397,31 @@ pub struct Evaluation {
     pub method: &'static str,
     /// 1-based instance-run count of its method when it was evaluated.
     pub run: usize,
+    /// The point normalised to the box, [0, 1] per axis.
     pub u: Vec<f64>,
+    /// The point in the axes' units (a delay on the step grid), one value per axis.
     pub point: Vec<f64>,
+    /// The objective's value there (+inf for a diverged run).
     pub objective: f64,
+    /// The kernel run's metrics.
     pub metrics: Metrics,
 }
 
 /// What a falsification found.
 pub struct FalsifyReport {
+    /// Every evaluated point, the falsification's first, then Monte Carlo's, in run order.
     pub evaluations: Vec<Evaluation>,
     /// Index (in `evaluations`) of the worst case of the falsification and of Monte Carlo.
     pub worst: usize,
+    /// Index of Monte Carlo's worst case (none when `mc_factor` is 0).
     pub worst_mc: Option<usize>,
+    /// Instance-runs the falsification made (at most the budget).
     pub falsify_runs: usize,
+    /// Instance-runs of the Monte Carlo yardstick.
     pub mc_runs: usize,
     /// The witness on the truth tier.
     pub truth: Option<Metrics>,
+    /// The step and mode count every evaluation ran on.
     pub setup: BatchSetup,
 }
 
@@ -900,7 +923,7 @@ fn draw_convergence(spec: &FalsifySpec, out: &Path, r: &FalsifyReport) -> Result
         }
         if let (Some(last), Some(e)) = (
             pts.last().copied(),
-            r.evaluations.iter().filter(|e| e.method == method).last(),
+            r.evaluations.iter().rfind(|e| e.method == method),
         ) {
             pts.push(((e.run as f64).log10(), last.1));
         }

@@ -38,6 +38,10 @@ struct Cli {
 }
 
 #[derive(Subcommand)]
+#[allow(
+    clippy::large_enum_variant,
+    reason = "parsed once per process; boxing the argument structs would only obscure the match"
+)]
 enum Command {
     /// Natural frequencies of the uncontrolled system: analytic roots of the frequency equation
     /// beside the Hermite FEM ones.

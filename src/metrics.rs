@@ -41,11 +41,13 @@ pub mod slot {
         THETA_MAX = 5;
         /// -min and max of the tip deflection w(l, t), m (the minimum is kept as a maximum of -w).
         TIP_MIN = 6;
+        /// max of the tip deflection w(l, t), m.
         TIP_MAX = 7;
         /// max |w(l, t)| over samples with n >= residual_start (the last 20 % of the horizon), m.
         TIP_RESIDUAL = 8;
         /// max |tau| applied, N m; max |f|, N.
         TAU_MAX = 9;
+        /// max |f| applied, N.
         F_MAX = 10;
         /// Number of samples at which the barrier clamp was active.
         CLAMPED = 11;
@@ -55,9 +57,11 @@ pub mod slot {
         DIVERGED_AT = 13;
         /// int tau^2 dt, N^2 m^2 s; int f^2 dt, N^2 s (trapezoid rule).
         EFFORT_TAU = 14;
+        /// int f^2 dt, N^2 s (trapezoid rule).
         EFFORT_F = 15;
         /// Internal: |e| - rho and |e| - settle_tol at the previous sample (for interpolation).
         PREV_VIOLATION_GAP = 16;
+        /// Internal: |e| - settle_tol at the previous sample.
         PREV_SETTLE_GAP = 17;
         /// Number of samples folded in (a finished run has `steps + 1`, a diverged one fewer). Lets the
         /// host tell a completed GPU run from zeros read back.
@@ -94,24 +98,39 @@ pub const PEAKS: [usize; 7] = [
 /// Finished metrics of one run, in SI units, as written to `metrics.csv`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Metrics {
+    /// max over samples of |e| / rho (dimensionless).
     pub max_e_over_rho: f64,
     /// None when |e| < rho throughout.
     pub first_violation_s: Option<f64>,
+    /// Total time with |e| >= rho, s.
     pub violation_time_s: f64,
+    /// Last time |e| > settle_tol, s (0 when never above; the last sample's time when still above).
     pub settling_time_s: f64,
     /// Whether |e| <= settle_tol at the end of the run.
     pub settled: bool,
+    /// e at the last finite sample, rad.
     pub e_final_rad: f64,
+    /// max theta, rad.
     pub theta_max_rad: f64,
+    /// min of the tip deflection w(l, t), m.
     pub tip_min_m: f64,
+    /// max of the tip deflection w(l, t), m.
     pub tip_max_m: f64,
+    /// max |w(l, t)| over the last 20 % of the horizon, m (residual vibration).
     pub tip_residual_m: f64,
+    /// max |tau| applied, N m.
     pub tau_max_nm: f64,
+    /// max |f| applied, N.
     pub f_max_n: f64,
+    /// Number of samples at which the barrier clamp was active.
     pub clamped_steps: u64,
+    /// Whether the state left the finite range (see [`DIVERGED_E_RAD`] and the bounds after it).
     pub diverged: bool,
+    /// Time of divergence, s; None when the run did not diverge.
     pub diverged_at_s: Option<f64>,
+    /// Torque effort int tau^2 dt, N^2 m^2 s.
     pub effort_tau: f64,
+    /// Tip-force effort int f^2 dt, N^2 s.
     pub effort_f: f64,
 }
 

@@ -182,6 +182,8 @@ impl Default for Envelope {
 }
 
 impl Envelope {
+    /// Valid envelopes: `0 < rho_inf < rho_0`, `beta > 0`, and a finite `|theta_d| < rho_0`
+    /// (the run starts inside the envelope).
     pub fn validate(&self) -> Result<(), ParamError> {
         positive("envelope.rho_0", self.rho_0)?;
         positive("envelope.rho_inf", self.rho_inf)?;
@@ -236,7 +238,9 @@ pub struct PidGains {
 /// The control law of one instance with its gains.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Law {
+    /// The proposed prescribed-performance boundary controller (`ppc`).
     Ppc(PpcGains),
+    /// The PID baseline (`pid`): hub torque only, no tip force.
     Pid(PidGains),
 }
 
@@ -278,6 +282,7 @@ impl Law {
         }
     }
 
+    /// Valid gains: each finite, in 0..=[`MAX_GAIN`].
     pub fn validate(&self) -> Result<(), ParamError> {
         match self {
             Law::Ppc(g) => {
@@ -353,6 +358,8 @@ impl Noise {
         }
     }
 
+    /// Valid noise: |amplitude| and standard deviation up to [`MAX_NOISE_RAD`], a frequency up to
+    /// 1e4 rad/s, a positive knot spacing.
     pub fn validate(&self) -> Result<(), ParamError> {
         check(
             "und.noise_sine_amp",
@@ -379,6 +386,7 @@ impl Noise {
 /// controller never uses plant parameters).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Und {
+    /// Sensor noise on the measured angle (default none).
     pub noise: Noise,
     /// Hub torque delay, s (paper UND: 0.1; default 0): `tau_applied(t) = 0` for `t < delay`,
     /// `tau_cmd(t - delay)` after. The tip force is not delayed.
@@ -394,6 +402,7 @@ impl Und {
         }
     }
 
+    /// Valid noise and a torque delay in 0..=60 s.
     pub fn validate(&self) -> Result<(), ParamError> {
         self.noise.validate()?;
         non_negative("und.torque_delay_s", self.torque_delay_s)?;
@@ -495,6 +504,8 @@ impl Numerics {
         }
     }
 
+    /// Valid settings: `elements` in 2..=64, a horizon up to [`MAX_HORIZON_S`], and every other
+    /// field within its range (named in the error).
     pub fn validate(&self) -> Result<(), ParamError> {
         check(
             "numerics.elements",
@@ -542,9 +553,13 @@ impl Numerics {
 /// Everything that defines one simulation instance.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Instance {
+    /// The hub and beams.
     pub plant: Plant,
+    /// The prescribed performance envelope and the set point theta_d.
     pub envelope: Envelope,
+    /// The control law and its gains.
     pub law: Law,
+    /// Sensor noise and torque delay (the UND runs; default none).
     pub und: Und,
 }
 
@@ -559,6 +574,7 @@ impl Instance {
         })
     }
 
+    /// Valid instances: plant, envelope, law and UND each valid.
     pub fn validate(&self) -> Result<(), ParamError> {
         self.plant.validate()?;
         self.envelope.validate()?;

@@ -13,11 +13,14 @@ use std::ops::{Add, AddAssign, Div, Mul, MulAssign, Neg, Sub, SubAssign};
 /// byte count (`engine` re-exports it).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Precision {
+    /// 64-bit floats (`f64`; on the GPU needs SHADER_F64).
     F64,
+    /// 32-bit floats (`f32`).
     F32,
 }
 
 impl Precision {
+    /// Parses `f64` or `f32`; any other name is an [`Error::Unknown`].
     pub fn parse(s: &str) -> Result<Self> {
         match s {
             "f64" => Ok(Self::F64),
@@ -45,6 +48,7 @@ impl Precision {
     }
 }
 
+/// A kernel scalar, `f64` or `f32`: the arithmetic the CPU mirror shares with the WGSL kernels.
 pub trait Real:
     Copy
     + Debug
@@ -75,11 +79,17 @@ pub trait Real:
     /// 1e5 steps) or carried by recurrences (f64, where that drift is negligible and WGSL's own
     /// transcendentals are unreliable: DESIGN.md §4).
     const TIME_FUNCTIONS_AFRESH: bool;
+    /// Converts from f64 (rounding to nearest for f32).
     fn from_f64(x: f64) -> Self;
+    /// Converts to f64 (exact).
     fn to_f64(self) -> f64;
+    /// Square root (IEEE, correctly rounded).
     fn sqrt(self) -> Self;
+    /// Absolute value.
     fn abs(self) -> Self;
+    /// Whether the value is neither infinite nor NaN.
     fn is_finite(self) -> bool;
+    /// Largest integer not above the value.
     fn floor(self) -> Self;
     /// Machine epsilon of this precision (2^-52 or 2^-23).
     const EPSILON: f64;
@@ -87,14 +97,17 @@ pub trait Real:
     const MIN_EXP2: i32;
     /// 2^k for k in [MIN_EXP2, max exponent], built from the exponent bits (exact).
     fn pow2i(k: i32) -> Self;
+    /// 0.
     #[inline]
     fn zero() -> Self {
         Self::from_f64(0.0)
     }
+    /// 1.
     #[inline]
     fn one() -> Self {
         Self::from_f64(1.0)
     }
+    /// The larger of `self` and `o` (`self` where they do not compare, as with a NaN).
     #[inline]
     fn max(self, o: Self) -> Self {
         if o > self {
@@ -103,6 +116,7 @@ pub trait Real:
             self
         }
     }
+    /// The smaller of `self` and `o` (`self` where they do not compare, as with a NaN).
     #[inline]
     fn min(self, o: Self) -> Self {
         if o < self {

@@ -24,6 +24,7 @@ pub struct Counted<R>(pub R);
 
 // SAFETY: `Counted<R>` is `repr(transparent)` over a `Pod` scalar.
 unsafe impl<R: Real> bytemuck::Zeroable for Counted<R> {}
+// SAFETY: as above; every bit pattern of the inner scalar is a valid `Counted<R>`.
 unsafe impl<R: Real> bytemuck::Pod for Counted<R> {}
 
 #[inline]

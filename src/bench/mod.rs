@@ -44,14 +44,21 @@ pub fn bench_instances(n: usize) -> Vec<(u32, Instance)> {
 /// One measured row.
 #[derive(Debug, Clone)]
 pub struct BenchRow {
+    /// The kernel scheme timed.
     pub scheme: KernelScheme,
     /// The discretisation in words (`modal, rigid + 5 elastic modes`, `fd, N = 16`).
     pub discretisation: String,
+    /// The backend's name (`gpu`, `cpu`, `cpu-mirror`).
     pub backend: String,
+    /// The adapter (GPU) or the CPU's thread count, in words.
     pub adapter: String,
+    /// The arithmetic precision of the run.
     pub precision: Precision,
+    /// Instances in the batch.
     pub instances: usize,
+    /// Time steps per instance (samples at n = 0..=steps).
     pub steps: u32,
+    /// Time step, s.
     pub dt: f64,
     /// Kernel run, s (upload, dispatches, readback on the GPU).
     pub wall_s: f64,
@@ -66,6 +73,7 @@ pub struct BenchRow {
     pub on_host_cpu: bool,
     /// Worst relative deviation from the truth tier over the accuracy sample: max |e|/rho, tips.
     pub err_e_over_rho: f64,
+    /// The same for the tip deflection extremes (those over 1 mm only).
     pub err_tip: f64,
 }
 

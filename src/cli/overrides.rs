@@ -11,6 +11,7 @@ use clap::{Arg, ArgAction, ArgMatches, Command};
 /// given, in registry order. With `PLANT_ONLY`, only the plant's rows have flags (`modes`).
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct ParamOverrides<const PLANT_ONLY: bool = false> {
+    /// (registry key, value) for each flag given, in registry order.
     pub values: Vec<(&'static str, f64)>,
 }
 

@@ -8,35 +8,60 @@
 use std::sync::{Arc, Mutex};
 use thiserror::Error;
 
+/// Failures of GPU adapter selection, device creation and kernel runs.
 #[derive(Debug, Clone, Error)]
 pub enum GpuError {
+    /// No adapter was enumerated at all (no Vulkan/Metal/DX12 device or driver).
     #[error("no GPU adapter found (no Vulkan/Metal/DX12 device; on Linux install a Vulkan driver, e.g. mesa-vulkan-drivers for the lavapipe software device)")]
     NoAdapter,
+    /// `FLEXSWEEP_ADAPTER` is set but no adapter's name contains it (the value set).
     #[error("no adapter matches FLEXSWEEP_ADAPTER = `{0}`; `flexsweep devices` lists them")]
     NoMatchingAdapter(String),
+    /// An f64 batch was run on an adapter (named) without SHADER_F64.
     #[error("adapter `{0}` has no SHADER_F64: run with --precision f32, or --backend cpu")]
     NoF64(String),
     /// f64 kernels asked for on `--backend gpu` (the adapter described) without SHADER_F64.
     #[error("{0} has no SHADER_F64: use --precision f32 or --backend cpu")]
     NoF64Asked(String),
+    /// The adapter refused the device request.
     #[error("device request failed on `{adapter}`: {why}")]
-    Device { adapter: String, why: String },
+    Device {
+        /// The adapter's name.
+        adapter: String,
+        /// The error wgpu gave.
+        why: String,
+    },
+    /// A kernel step failed: the batch exceeds the adapter's limits, or buffer allocation,
+    /// pipeline creation, dispatch validation, a device poll or a readback failed.
     #[error("kernel `{kernel}`, batch {batch}: {why}")]
     Kernel {
+        /// The kernel's entry point.
         kernel: String,
+        /// The batch's index in the run.
         batch: usize,
+        /// What failed.
         why: String,
     },
+    /// A batch's metrics came back with an instance that neither finished nor is flagged
+    /// diverged (the kernel did not run to completion); `run_batch` retries it once with
+    /// shorter dispatches.
     #[error("kernel `{kernel}`, batch {batch}: {why}")]
     Incomplete {
+        /// The kernel's entry point.
         kernel: String,
+        /// The batch's index in the run.
         batch: usize,
+        /// Which instance fell short, and by how many samples.
         why: String,
     },
+    /// The device-lost callback fired while the batch was waited on.
     #[error("kernel `{kernel}`, batch {batch}: GPU device lost ({why})")]
     DeviceLost {
+        /// The kernel's entry point.
         kernel: String,
+        /// The batch's index in the run.
         batch: usize,
+        /// The loss reason and message from the callback.
         why: String,
     },
 }
@@ -44,14 +69,23 @@ pub enum GpuError {
 /// What `flexsweep devices` prints of an adapter.
 #[derive(Debug, Clone)]
 pub struct AdapterSummary {
+    /// The adapter's name as the driver reports it (matched by `FLEXSWEEP_ADAPTER`).
     pub name: String,
+    /// The graphics API backend (`Vulkan`, `Metal`, `Dx12`, ...).
     pub backend: String,
+    /// The device type (`DiscreteGpu`, `IntegratedGpu`, `VirtualGpu`, `Cpu`, `Other`).
     pub device_type: String,
+    /// The driver name and driver info.
     pub driver: String,
+    /// Whether the adapter offers SHADER_F64 (f64 kernels).
     pub shader_f64: bool,
+    /// The largest storage-buffer binding, bytes.
     pub max_storage_buffer_binding_size: u64,
+    /// The largest buffer, bytes.
     pub max_buffer_size: u64,
+    /// The most workgroups one dispatch may have in each dimension.
     pub max_compute_workgroups_per_dimension: u32,
+    /// The most storage buffers one shader stage may bind.
     pub max_storage_buffers_per_shader_stage: u32,
 }
 
@@ -72,7 +106,7 @@ fn summary(a: &wgpu::Adapter) -> AdapterSummary {
             .trim()
             .to_string(),
         shader_f64: a.features().contains(wgpu::Features::SHADER_F64),
-        max_storage_buffer_binding_size: limits.max_storage_buffer_binding_size as u64,
+        max_storage_buffer_binding_size: limits.max_storage_buffer_binding_size,
         max_buffer_size: limits.max_buffer_size,
         max_compute_workgroups_per_dimension: limits.max_compute_workgroups_per_dimension,
         max_storage_buffers_per_shader_stage: limits.max_storage_buffers_per_shader_stage,
@@ -98,11 +132,15 @@ pub fn list_adapters() -> Vec<AdapterSummary> {
 
 /// An open device, ready for kernels.
 pub struct GpuContext {
+    /// The open device.
     pub device: wgpu::Device,
+    /// The device's command queue.
     pub queue: wgpu::Queue,
+    /// What the chosen adapter is (name, backend, limits).
     pub adapter: AdapterSummary,
     /// Whether f64 kernels can run.
     pub shader_f64: bool,
+    /// The device's limits (the adapter's own; batches are sized to them).
     pub limits: wgpu::Limits,
     /// The adapter's device type (decides `auto` and the dispatch sizing).
     pub device_type: wgpu::DeviceType,

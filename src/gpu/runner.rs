@@ -74,13 +74,21 @@ impl DispatchPlan {
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, bytemuck::Pod, bytemuck::Zeroable)]
 pub struct StepUniforms {
+    /// Instances in the batch: the stride of every struct-of-arrays buffer.
     pub n_instances: u32,
+    /// First sample n this dispatch runs.
     pub step0: u32,
+    /// Samples this dispatch runs from `step0` (cut at `last_step`).
     pub step_count: u32,
+    /// The run's last sample, [`BatchSetup::steps`] (n = 0..=last_step).
     pub last_step: u32,
+    /// First sample of the tip-residual window (the last 20 % of the horizon).
     pub residual_start: u32,
+    /// Trajectory decimation: every `decimate`-th sample is captured.
     pub decimate: u32,
+    /// Captured samples per trajectory (the stride of a slot in the trajectory buffer).
     pub traj_samples: u32,
+    /// Slots of each instance's delayed-torque ring (0 when no instance is delayed).
     pub ring_slots: u32,
     /// Modal kernel: 0, or each dispatch is a pair, the stalling pipeline then the full one
     /// (`STIFF_STEPS` in `shaders/modal.wgsl`), both continuing each instance from `resume`, the

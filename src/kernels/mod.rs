@@ -28,6 +28,14 @@
 //! layouts (`crate::scheme::layout`, `crate::scheme::modal::layout`). `crate::gpu` only asks for
 //! a kernel's source.
 
+// The mirrors spell each statement as its WGSL line does, so that a mirror and its shader read
+// side by side line for line: WGSL's updates are written `x = x + y` and its tests `n % k == 0u`.
+#![allow(
+    clippy::assign_op_pattern,
+    clippy::manual_is_multiple_of,
+    reason = "the mirrors keep the WGSL's spelling, statement for statement"
+)]
+
 use crate::real::{Precision, Real};
 
 pub mod modal;

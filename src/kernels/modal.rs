@@ -20,8 +20,8 @@
 //! trapezoidal rule for the velocity feedback), which leaves e and e_t affine in tau_{n+1}.
 //!
 //! **Without delay** the end torque is the law at the end state: with `u = e_m / rho` the unknown,
-//! `R(u) = alpha u + gamma atanh(u) / (1 - u^2) + beta0` is strictly increasing on (-1, 1) (every gain
-//! >= 0), so it has one root, found by Halley's method (Newton's where Halley's correction is
+//! `R(u) = alpha u + gamma atanh(u) / (1 - u^2) + beta0` is strictly increasing on (-1, 1) (every
+//! gain >= 0), so it has one root, found by Halley's method (Newton's where Halley's correction is
 //! large) safeguarded by bisection ([`solve_torque`]); the root
 //! keeps |u| < 1 by construction. Where the law is stiff (its stiffness `d tau / d e` above
 //! `Z_STIFF J / h^2`, where an FOH of the torque is no longer accurate and beyond 12 J / h^2 not even
@@ -217,6 +217,7 @@ pub fn law_stiffness<R: Real>(pr: &[R], d_barrier: R, rho: R) -> R {
 pub struct Solved<R> {
     /// Applied torque at the end, N m; tip force, N.
     pub tau: R,
+    /// Tip force at the end, N.
     pub f: R,
     /// Measured error at the end, rad.
     pub e_m: R,
@@ -231,11 +232,17 @@ pub struct Solved<R> {
 /// One affine set of the parameter table (see `layout::p::AFFINE_WIDTH`).
 #[derive(Debug, Clone, Copy)]
 pub struct Affine<R> {
+    /// E1: the end error's response to the end torque (`e = E0 + E1 tau`), rad/(N m).
     pub e1: R,
+    /// D1: the end error rate's response to the end torque (`e_t = D0 + D1 tau`), rad/(s N m).
     pub d1: R,
+    /// KAPPA: the tip force's gain on the predicted z_t(l) (`f = -KAPPA z* - ...`), N s/m.
     pub kappa: R,
+    /// KAPPA_AEF: weight of z* in `E0 = e* - KAPPA_AEF z*`, rad s/m.
     pub kappa_aef: R,
+    /// KAPPA_ADF: weight of z* in `D0 = e_t* - KAPPA_ADF z*`, rad/m.
     pub kappa_adf: R,
+    /// KAPPA_AZT: the tip force's response to the end torque (`f = ... - KAPPA_AZT tau`), 1/m.
     pub kappa_azt: R,
 }
 
@@ -430,10 +437,16 @@ pub struct StepOut<R> {
     /// Largest |e| / rho at the ends of stiff sub-steps inside the step (0 when none): the
     /// barrier's peaks can fall between samples there.
     pub sub_peak: R,
+    /// Applied torque at t_{n+1} (its right limit where a delayed torque jumps there), N m.
     pub tau: R,
+    /// The applied torque's left limit at t_{n+1} (equal to `tau` unless delayed), N m.
     pub tau_left: R,
+    /// Tip force at t_{n+1}, N.
     pub f: R,
+    /// Whether the barrier clamp decided the law's output in the step (delayed: the command at
+    /// t_{n+1}).
     pub clamped: bool,
+    /// The envelope rho at t_{n+1}, rad.
     pub rho: R,
 }
 
@@ -445,13 +458,18 @@ pub struct Knowns<R> {
     pub rec0: [R; 3],
     /// rho and the measured noise at t_{n+1}.
     pub rho1: R,
+    /// The measured-error noise at t_{n+1}, rad.
     pub nu1: R,
+    /// Whether the torque is delayed (`u::DELAY_ON`).
     pub delayed: bool,
     /// Applied torque at the start (0 at a delayed switch-on), the known end torque (delayed),
     /// and the switch-on tail's torques (0 otherwise), N m.
     pub tau_start: R,
+    /// The known end torque of a delayed step (0 at the switch-on and undelayed), N m.
     pub tau_end_known: R,
+    /// The switch-on tail's torque at the switch-on (the first command), N m.
     pub tail0: R,
+    /// The switch-on tail's torque at the step's end, N m.
     pub tail1: R,
     /// Whether the law is stiff at the start (undelayed only): the step runs as sub-steps.
     pub sub: bool,
@@ -694,6 +712,7 @@ pub fn state_anchor<R: Real>(st: &[R]) -> AtanhAnchor<R> {
     }
 }
 
+/// Stores the warm-started atanh's anchor in a state row.
 #[inline]
 pub fn set_state_anchor<R: Real>(st: &mut [R], anchor: AtanhAnchor<R>) {
     st[s::ATANH_U] = anchor.u;

@@ -23,7 +23,9 @@ pub use crate::scheme::mirror::InstanceState;
 /// What one evaluation at `t_n` produces: the sample and the accelerations for the kicks.
 #[derive(Debug, Clone, Copy)]
 pub struct Evaluated<R> {
+    /// Sample time t_n = n dt, s.
     pub t: R,
+    /// Envelope rho(t_n), rad.
     pub rho: R,
     /// Measured error (noise included), rad.
     pub e_m: R,
@@ -35,8 +37,11 @@ pub struct Evaluated<R> {
     /// Applied torque seen by the half-kick arriving at t_n (differs from `tau` only at the
     /// delayed torque's switch-on), N m.
     pub tau_left: R,
+    /// Commanded torque at t_n (what enters the delay line), N m.
     pub tau_cmd: R,
+    /// Tip boundary force `-k_tip u_tip`, N.
     pub f: R,
+    /// Whether the controller's barrier clamp was active at t_n.
     pub clamped: bool,
     /// theta_tt (right limit), rad/s^2.
     pub theta_dd: R,

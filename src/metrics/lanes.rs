@@ -12,23 +12,37 @@ pub type MetricLanes<R, const W: usize> = [[R; W]; slot::COUNT];
 
 /// One sample of every lane (the fields of [`crate::kernels::shared::metrics::Sample`] but `n`, lane-minor).
 pub struct SampleLanes<R, const W: usize> {
+    /// Time, s.
     pub t: [R; W],
+    /// True attitude error e = theta - theta_d, rad.
     pub e: [R; W],
+    /// Envelope rho(t), rad.
     pub rho: [R; W],
+    /// Tip deflection w(l, t), m.
     pub w_tip: [R; W],
+    /// Applied hub torque (right limit at t), N m.
     pub tau: [R; W],
+    /// Applied torque's left limit at t, N m.
     pub tau_left: [R; W],
+    /// Applied tip force, N.
     pub f: [R; W],
+    /// Whether the controller's barrier clamp was active at this sample.
     pub clamped: [bool; W],
 }
 
 /// The per-lane part of [`crate::kernels::shared::metrics::MetricConfig`] (the sample counts are the group's).
 pub struct ConfigLanes<R, const W: usize> {
+    /// Time step, s.
     pub dt: [R; W],
+    /// Settling tolerance on |e|, rad.
     pub settle_tol: [R; W],
+    /// theta_d, rad (theta = e + theta_d).
     pub theta_d: [R; W],
+    /// Divergence bound on |w(l)|, m.
     pub tip_bound: [R; W],
+    /// Index of the last sample (= number of steps), the group's.
     pub last_step: u32,
+    /// First sample index of the residual window (last 20 % of the horizon).
     pub residual_start: u32,
 }
 
@@ -237,6 +251,7 @@ pub fn metrics_update_lanes<R: Real, const W: usize>(
 /// engine's one big step function it did not vectorise (LLVM built each lane's vector element by
 /// element), compiled on its own it does. The lane engine picks the copy of its own instruction set.
 pub trait MetricsIsa {
+    /// [`metrics_update_lanes`], compiled for this instruction set.
     fn update<R: Real, const W: usize>(
         m: &mut MetricLanes<R, W>,
         s: &SampleLanes<R, W>,

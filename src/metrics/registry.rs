@@ -16,7 +16,9 @@ use super::Metrics;
 /// Tolerance of one compared quantity: `|gpu - cpu| <= abs + rel * |cpu|`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Tolerance {
+    /// Absolute part, in the quantity's unit.
     pub abs: f64,
+    /// Relative part, a fraction of |cpu|.
     pub rel: f64,
 }
 
@@ -42,6 +44,7 @@ pub struct Ranked {
     pub label: &'static str,
     /// Unit shown beside it ("" for none).
     pub unit: &'static str,
+    /// Which rows the best and worst instance are picked from.
     pub over: Over,
 }
 
@@ -71,6 +74,7 @@ pub struct MetricDef {
     pub objective: bool,
     /// GPU-vs-mirror tolerances of `flexsweep conform` (see `crate::conform::tolerance`).
     pub tol_f64: Tolerance,
+    /// The same for f32 kernels (`tol_f64` is for f64 kernels).
     pub tol_f32: Tolerance,
     /// How the CSV field is written.
     pub format: Format,

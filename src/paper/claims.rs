@@ -33,20 +33,26 @@ pub struct Check {
     pub run: String,
     /// The deciding number, in `unit`.
     pub value: f64,
+    /// Unit of `value` (`rad`, `rad/s`, `s`; empty for a ratio).
     pub unit: &'static str,
     /// The rule the number must satisfy, e.g. `<= 0.01 rad`.
     pub rule: String,
+    /// Whether `value` satisfies the rule.
     pub pass: bool,
 }
 
 /// A claim and its verdict: PASS when every check passes.
 #[derive(Debug, Clone)]
 pub struct Claim {
+    /// The claim's number, 1..=4 (DESIGN.md §3).
     pub number: usize,
+    /// The claim as stated (one of [`CLAIMS`]).
     pub statement: &'static str,
     /// How the claim is decided, in words.
     pub criterion: String,
+    /// The checks that decide it.
     pub checks: Vec<Check>,
+    /// PASS: whether every check passes.
     pub pass: bool,
 }
 

@@ -46,9 +46,13 @@ use std::path::PathBuf;
 
 /// What [`run_paper`] produced.
 pub struct PaperOutcome {
+    /// The eight computed runs.
     pub run: PaperRun,
+    /// The four claims with their checks and verdicts (`claims.csv`).
     pub claims: Vec<Claim>,
+    /// The figures written (`figures/`).
     pub figures: Vec<Written>,
+    /// The report written, `DIR/report.md`.
     pub report: PathBuf,
 }
 

@@ -51,6 +51,7 @@ impl PaperCase {
             .clone()
     }
 
+    /// The run's [`Instance`]: the paper preset of its case and law, with or without UND.
     pub fn instance(&self) -> Instance {
         Instance::paper(self.case, self.law, self.und).expect("paper presets exist")
     }
@@ -96,9 +97,11 @@ impl PaperCase {
 /// Options of [`run_paper`](super::run_paper).
 #[derive(Debug, Clone)]
 pub struct PaperOptions {
+    /// Output directory.
     pub out: PathBuf,
     /// `auto`, `gpu` or `cpu`.
     pub backend: String,
+    /// Kernel precision (default f64).
     pub precision: Precision,
     /// The paper's: `Numerics::default()` (200 s, modal kernel, automatic step, samples every 0.1 s).
     pub numerics: Numerics,
@@ -109,6 +112,8 @@ pub struct PaperOptions {
 }
 
 impl PaperOptions {
+    /// The paper's defaults, writing into `out`: backend `auto`, f64, `Numerics::default()`,
+    /// a field sample every 0.5 s, no overwrite.
     pub fn new(out: &Path) -> Self {
         Self {
             out: out.to_path_buf(),
@@ -124,16 +129,23 @@ impl PaperOptions {
 /// The computed runs.
 #[derive(Debug, Clone)]
 pub struct PaperRun {
+    /// The eight runs, in [`PaperCase::all`] order.
     pub cases: Vec<PaperCase>,
+    /// Each run's metrics, in the order of `cases`.
     pub metrics: Vec<Metrics>,
+    /// Each run's captured trajectory, in the order of `cases`.
     pub trajectories: Vec<Trajectory>,
     /// Deformation fields of the runs without UND: (index into `cases`, field).
     pub fields: Vec<(usize, Field)>,
+    /// The batch's setup (step, grid, decimation).
     pub setup: BatchSetup,
+    /// The numerics the runs used.
     pub numerics: Numerics,
     /// `gpu` or `cpu`, and the adapter or thread count.
     pub backend: String,
+    /// The adapter (GPU) or the CPU's thread count, as [`Backend::describe`] gives it.
     pub adapter: String,
+    /// Kernel precision of the batch.
     pub precision: Precision,
     /// Wall time of the batch, s.
     pub wall_s: f64,

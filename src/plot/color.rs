@@ -2,13 +2,21 @@
 
 use plotters::style::RGBColor;
 
+/// Blue, the first series colour of [`PALETTE`].
 pub const BLUE: RGBColor = RGBColor(31, 119, 180);
+/// Orange, the second series colour.
 pub const ORANGE: RGBColor = RGBColor(230, 120, 10);
+/// Green, the third series colour.
 pub const GREEN: RGBColor = RGBColor(44, 160, 44);
+/// Red, kept out of [`PALETTE`] for highlights (the envelope band, Pareto fronts, markers).
 pub const RED: RGBColor = RGBColor(214, 39, 40);
+/// Purple, the fourth series colour.
 pub const PURPLE: RGBColor = RGBColor(148, 103, 189);
+/// Brown, the fifth series colour.
 pub const BROWN: RGBColor = RGBColor(140, 86, 75);
+/// Gray, the sixth series colour; also for de-emphasised marks.
 pub const GRAY: RGBColor = RGBColor(110, 110, 110);
+/// Black, for text, ticks, frames and reference lines.
 pub const BLACK: RGBColor = RGBColor(0, 0, 0);
 /// Fill of a heat-map cell without a value.
 pub const MISSING: RGBColor = RGBColor(215, 215, 215);

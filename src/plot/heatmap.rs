@@ -12,7 +12,9 @@ use plotters_backend::BackendCoord;
 /// Scale of an axis (or of the colour).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Scale {
+    /// Linear in the value.
     Linear,
+    /// Logarithmic in the value (positive values only).
     Log,
 }
 
@@ -94,18 +96,25 @@ pub enum ColorMap {
 /// A heat map.
 #[derive(Debug, Clone)]
 pub struct HeatMap {
+    /// Title above the chart.
     pub title: String,
     /// Axis and colour-bar labels, with units.
     pub x_label: String,
+    /// The y axis's label, with units.
     pub y_label: String,
+    /// The colour bar's label, with units.
     pub z_label: String,
     /// Cell edges (nx + 1 and ny + 1 values, increasing), data units.
     pub x_edges: Vec<f64>,
+    /// The y cell edges (ny + 1 values, increasing), data units.
     pub y_edges: Vec<f64>,
+    /// Scale of the x axis.
     pub x_scale: Scale,
+    /// Scale of the y axis.
     pub y_scale: Scale,
     /// `z[iy][ix]`; `None` draws the cell grey ("no value").
     pub z: Vec<Vec<Option<f64>>>,
+    /// The colour map.
     pub color_map: ColorMap,
     /// Colour scale (`Log` needs positive values; non-positive ones are drawn at the low end).
     pub z_scale: Scale,
@@ -120,6 +129,7 @@ pub struct HeatMap {
     /// Tick labels at exactly these x / y values (e.g. a sweep axis's values, at the cell centres)
     /// instead of automatic round ones (1-2-5 per decade on a log axis); thinned to at most 12.
     pub x_ticks: Option<Vec<f64>>,
+    /// The same for the y axis.
     pub y_ticks: Option<Vec<f64>>,
 }
 

@@ -11,6 +11,7 @@ use plotters::prelude::*;
 /// A histogram.
 #[derive(Debug, Clone)]
 pub struct Histogram {
+    /// Title of the plot.
     pub title: String,
     /// Axis label of the values, with units.
     pub x_label: String,
@@ -23,10 +24,13 @@ pub struct Histogram {
     pub x_scale: Scale,
     /// Vertical marker lines: (x, legend text), e.g. the envelope boundary |e|/rho = 1.
     pub markers: Vec<(f64, String)>,
+    /// Colour of the bars (blue by default).
     pub color: RGBColor,
 }
 
 impl Histogram {
+    /// A histogram of `values`: automatic bins, no markers, blue; a log axis when every value is
+    /// positive and they span more than a factor 50, else linear.
     pub fn new(title: &str, x_label: &str, values: Vec<f64>) -> Self {
         let finite: Vec<f64> = values.iter().copied().filter(|v| v.is_finite()).collect();
         let x_scale = if !finite.is_empty() && finite.iter().all(|&v| v > 0.0) {
@@ -52,6 +56,7 @@ impl Histogram {
         }
     }
 
+    /// Adds a vertical marker line at `x` with legend text `label`.
     pub fn with_marker(mut self, x: f64, label: &str) -> Self {
         self.markers.push((x, label.to_string()));
         self

@@ -37,10 +37,17 @@ pub fn symbol(key: &str) -> &str {
 pub const TIME: &str = "time t (s)";
 /// Trajectory axis labels.
 pub const THETA: &str = "attitude angle θ (rad)";
+/// Hub angular velocity axis label.
 pub const OMEGA: &str = "angular velocity θ_t (rad/s)";
+/// Tracking error axis label.
 pub const ERROR: &str = "tracking error e = θ − θ_d (rad)";
+/// Tip deflection axis label.
 pub const TIP: &str = "tip deflection w(l, t) (m)";
+/// Hub torque axis label.
 pub const TORQUE: &str = "hub torque τ (N m)";
+/// Tip force axis label.
 pub const FORCE: &str = "tip force f (N)";
+/// Beam position axis label (deflection heat maps over t and x).
 pub const POSITION: &str = "position along the beam x (m)";
+/// Beam deflection colour-scale label (deflection heat maps over t and x).
 pub const DEFLECTION: &str = "deflection w(x, t) (m)";

@@ -17,9 +17,11 @@ pub struct Series {
     pub label: Option<String>,
     /// (x, y) in data units; non-finite points are skipped.
     pub points: Vec<(f64, f64)>,
+    /// Line or dot colour.
     pub color: RGBColor,
     /// Stroke width, px.
     pub width: u32,
+    /// Draw the line dashed.
     pub dashed: bool,
     /// Draw the points as dots instead of joining them (a scatter).
     pub markers: bool,
@@ -62,35 +64,48 @@ pub struct Band {
     pub label: Option<String>,
     /// (x, lo, hi) in data units.
     pub points: Vec<(f64, f64, f64)>,
+    /// Colour of the edges; the fill is this colour at 10 % opacity.
     pub color: RGBColor,
 }
 
 /// Where the legend goes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Legend {
+    /// Inside the chart, upper right (what [`LineChart::new`] sets).
     UpperRight,
+    /// Inside the chart, lower right.
     LowerRight,
+    /// Inside the chart, upper left.
     UpperLeft,
+    /// Inside the chart, lower left.
     LowerLeft,
+    /// No legend.
     None,
 }
 
 /// A line chart.
 #[derive(Debug, Clone)]
 pub struct LineChart {
+    /// Title above the chart.
     pub title: String,
     /// Axis labels, with units.
     pub x_label: String,
+    /// The y axis's label, with units.
     pub y_label: String,
+    /// The curves, drawn in order.
     pub series: Vec<Series>,
+    /// The shaded bands, drawn under the curves.
     pub bands: Vec<Band>,
     /// Axis ranges (default: the data's, y padded by 6 %).
     pub x_range: Option<(f64, f64)>,
+    /// The y range (default: the data's, padded by 6 %).
     pub y_range: Option<(f64, f64)>,
+    /// Where the legend goes.
     pub legend: Legend,
 }
 
 impl LineChart {
+    /// An empty chart: no series or bands, automatic ranges, legend upper right.
     pub fn new(title: &str, x_label: &str, y_label: &str) -> Self {
         Self {
             title: title.to_string(),
@@ -104,6 +119,7 @@ impl LineChart {
         }
     }
 
+    /// Adds a curve.
     pub fn with_series(mut self, s: Series) -> Self {
         self.series.push(s);
         self
@@ -120,11 +136,13 @@ impl LineChart {
         self
     }
 
+    /// Puts the legend at `l`.
     pub fn with_legend(mut self, l: Legend) -> Self {
         self.legend = l;
         self
     }
 
+    /// Fixes the y range to `lo..hi` (data units).
     pub fn with_y_range(mut self, lo: f64, hi: f64) -> Self {
         self.y_range = Some((lo, hi));
         self

@@ -120,8 +120,11 @@ pub(crate) fn err<E: std::fmt::Display>(e: E) -> String {
 /// One chart of a figure.
 #[derive(Debug, Clone)]
 pub enum Panel {
+    /// A line chart.
     Line(LineChart),
+    /// A heat map.
     Heat(HeatMap),
+    /// A histogram.
     Hist(Histogram),
 }
 
@@ -138,11 +141,15 @@ impl Panel {
 /// A grid of panels (row by row), each `panel_size` px, under an optional title.
 #[derive(Debug, Clone)]
 pub struct Figure {
+    /// Title drawn in a strip above the panels (none: no strip).
     pub title: Option<String>,
+    /// Rows of the panel grid.
     pub rows: usize,
+    /// Columns of the panel grid.
     pub cols: usize,
     /// Width and height of one panel, px.
     pub panel_size: (u32, u32),
+    /// The panels, row by row.
     pub panels: Vec<Panel>,
 }
 
@@ -178,7 +185,9 @@ pub fn panel_size() -> (u32, u32) {
 /// Files written for one figure.
 #[derive(Debug, Clone)]
 pub struct Written {
+    /// The bitmap, `NAME.png`.
     pub png: PathBuf,
+    /// The vector drawing, `NAME.svg`.
     pub svg: PathBuf,
     /// Width and height, px (PNG) or user units (SVG).
     pub size: (u32, u32),

@@ -56,7 +56,9 @@ impl PlotOptions {
 /// What [`plot_results`] drew.
 #[derive(Debug, Clone)]
 pub struct PlotReport {
+    /// Folder the figures were written to.
     pub out: PathBuf,
+    /// The figures written (PNG and SVG each), in drawing order.
     pub figures: Vec<Written>,
     /// What was found and drawn, or why something was not (one line each).
     pub notes: Vec<String>,

@@ -39,16 +39,23 @@ pub mod p {
     pub const NEG_BETA_DT: usize = 14;
     /// Affine law gains (see `control.rs`).
     pub const K_P: usize = 15;
+    /// Barrier gain k_b, N m rad (0 for PID).
     pub const K_B: usize = 16;
+    /// Rate gain k_rate on e_t, N m s/rad.
     pub const K_RATE: usize = 17;
+    /// Integral gain k_i, N m/(rad s) (0 for the proposed law).
     pub const K_I: usize = 18;
+    /// Tip velocity feedback gain k_tip, N s/m (0 for PID).
     pub const K_TIP: usize = 19;
     /// Barrier clamp delta.
     pub const CLAMP_DELTA: usize = 20;
     /// Noise sine amplitude, rad; cos and sin of (omega_n dt) for the f64 rotation; omega_n dt for f32.
     pub const SINE_AMP: usize = 21;
+    /// cos(omega_n dt) of the noise sine (f64 rotation).
     pub const SINE_CD: usize = 22;
+    /// sin(omega_n dt) of the noise sine (f64 rotation).
     pub const SINE_SD: usize = 23;
+    /// omega_n dt of the noise sine, rad (f32 kernel).
     pub const SINE_W_DT: usize = 24;
     /// random_std * sqrt(3), rad.
     pub const RANDOM_SCALE: usize = 25;
@@ -57,6 +64,7 @@ pub mod p {
     /// Delay: fractional part phi of delay / dt, and the weight of the current command
     /// (1 - phi when the integer part is 0, else 0).
     pub const DELAY_PHI: usize = 27;
+    /// Delay: weight c_cur of the current command (1 - phi when the integer part is 0, else 0).
     pub const DELAY_C_CUR: usize = 28;
     /// 1 / (1 + dt/2 c_cur k_rate / J0): implicit hub half-kick.
     pub const HUB_IMPLICIT: usize = 29;
@@ -66,6 +74,7 @@ pub mod p {
     pub const SETTLE_TOL: usize = 31;
     /// Divergence bound on |w(l)|, m.
     pub const TIP_BOUND: usize = 32;
+    /// Number of scalars per instance.
     pub const COUNT: usize = 33;
 }
 
@@ -83,6 +92,7 @@ pub mod u {
     pub const DELAY_ON: usize = 4;
     /// Trajectory slot of the instance, or [`super::NO_TRAJECTORY`].
     pub const TRAJ_SLOT: usize = 5;
+    /// Number of u32 entries per instance.
     pub const COUNT: usize = 6;
 }
 
@@ -100,6 +110,7 @@ pub mod s {
     pub const RHO_P: usize = 4;
     /// cos and sin of omega_n t by rotation (f64 kernel).
     pub const SINE_C: usize = 5;
+    /// sin of omega_n t by rotation (f64 kernel).
     pub const SINE_S: usize = 6;
     /// First node slot: w_1..w_N follow, then v_1..v_N.
     pub const W0: usize = 7;

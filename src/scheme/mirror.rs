@@ -149,7 +149,7 @@ pub fn run_mirror<R: Real>(batch: &KernelBatch, progress: &(dyn Fn(u64) + Sync))
         .map(|k| {
             let (metrics, traj) = run_instance::<R>(batch, k, samples);
             let d = done.fetch_add(1, Ordering::Relaxed) + 1;
-            if d % 256 == 0 {
+            if d.is_multiple_of(256) {
                 progress(d);
             }
             (metrics, traj)

@@ -11,26 +11,50 @@ use crate::metrics::DIVERGED_TIP_PER_L;
 use crate::params::{Instance, KernelScheme, Numerics, Plant};
 use thiserror::Error;
 
+/// Why a set of instances cannot be planned for the kernel schemes.
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum SchemeError {
+    /// FD: the given `numerics.dt` is above the stable step of an instance.
     #[error("numerics.dt = {dt} s is above the stable step {stable:.6e} s of instance {instance} (l = {l} m, EI = {ei} N m^2, rho_m = {rho_m} kg/m, {nodes} nodes): velocity Verlet needs dt * omega_max < 2; leave dt unset for an automatic step")]
     UnstableStep {
+        /// The given step, s.
         dt: f64,
+        /// The stable step of the set, 2 / omega_max, s.
         stable: f64,
+        /// The first instance with the largest frequency bound (its id in the planned set).
         instance: usize,
+        /// Its beam length, m.
         l: f64,
+        /// Its flexural rigidity EI, N m^2.
         ei: f64,
+        /// Its beam mass per length, kg/m.
         rho_m: f64,
+        /// FD intervals N of the grid.
         nodes: usize,
     },
+    /// FD: an instance has no hub inertia (Ih = 0 and r = 0).
     #[error("instance {instance}: hub inertia Ih + rho_m h r^2 is zero (Ih = 0 and r = 0): the kernel scheme needs a hub with inertia")]
-    NoHubInertia { instance: usize },
+    NoHubInertia {
+        /// The first such instance (its id in the planned set).
+        instance: usize,
+    },
+    /// The horizon needs more steps than the kernels' u32 step counter allows (over u32::MAX / 2).
     #[error("the run needs {steps} steps, more than the kernel's u32 step counter allows; shorten numerics.horizon_s")]
-    TooManySteps { steps: f64 },
+    TooManySteps {
+        /// The steps the horizon needs.
+        steps: f64,
+    },
+    /// The set has no instance.
     #[error("an empty batch")]
     Empty,
+    /// Modal: the given `numerics.dt` is longer than the shortest torque delay.
     #[error("numerics.dt = {dt} s is longer than the shortest torque delay {delay} s: the modal kernel needs the delay to span at least one step (leave dt unset for an automatic step)")]
-    StepAboveDelay { dt: f64, delay: f64 },
+    StepAboveDelay {
+        /// The given step, s.
+        dt: f64,
+        /// The shortest torque delay of the set, s.
+        delay: f64,
+    },
 }
 
 /// Batch-wide settings: one step and one grid for every instance of the batch.
@@ -59,6 +83,7 @@ pub struct BatchSetup {
     /// FD: highest bound of omega_max over the batch, rad/s, and the step it allows (2 / omega), s
     /// (modal: 0 and infinity, no stability limit).
     pub omega_max: f64,
+    /// FD: the step `omega_max` allows, 2 / omega_max, s (modal: infinity).
     pub dt_stable: f64,
 }
 
@@ -137,6 +162,7 @@ impl BatchSetup {
 /// host; cast to the kernel precision and transposed to struct-of-arrays for the GPU).
 #[derive(Debug, Clone)]
 pub struct KernelBatch {
+    /// The batch-wide settings the tables are for.
     pub setup: BatchSetup,
     /// `n * p::COUNT`, row per instance.
     pub params: Vec<f64>,
@@ -149,9 +175,11 @@ pub struct KernelBatch {
 }
 
 impl KernelBatch {
+    /// Number of instances.
     pub fn len(&self) -> usize {
         self.theta_d.len()
     }
+    /// Whether the batch has no instance.
     pub fn is_empty(&self) -> bool {
         self.theta_d.is_empty()
     }
@@ -188,9 +216,13 @@ impl KernelBatch {
 /// A batch's tables in the kernels' struct-of-arrays layout ([`KernelBatch::device_tables`]).
 #[derive(Debug, Clone)]
 pub struct DeviceTables<R> {
+    /// Parameter table, `param_count * n`.
     pub params: Vec<R>,
+    /// u32 parameter table, `uparam_count * n`.
     pub uparams: Vec<u32>,
+    /// Initial state, `state_count * n`.
     pub state: Vec<R>,
+    /// Metric accumulators at their initial values, `slot::COUNT * n`.
     pub metrics: Vec<R>,
     /// The delay ring, `ring_slots * n` (one element when no instance is delayed: a binding
     /// cannot be empty).

@@ -12,16 +12,23 @@ use crate::sweep::keys::Value;
 /// Worst case of one candidate over the set.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct WorstCase {
+    /// max over samples of max |e|/rho.
     pub max_e_over_rho: f64,
     /// Samples that left the envelope / diverged.
     pub violations: usize,
+    /// Samples that diverged.
     pub diverged: usize,
+    /// max over samples of the settling time, s.
     pub settling_time_s: f64,
     /// max over samples of max |w(l)|, m.
     pub tip_peak_m: f64,
+    /// max over samples of max |tau|, N m.
     pub tau_max_nm: f64,
+    /// max over samples of max |f|, N.
     pub f_max_n: f64,
+    /// max over samples of the torque effort int tau^2 dt, N^2 m^2 s.
     pub effort_tau_n2m2s: f64,
+    /// max over samples of the tip-force effort int f^2 dt, N^2 s.
     pub effort_f_n2s: f64,
     /// The maximum over samples of every metric the registry marks `objective` (0 for the others),
     /// in [`METRICS`] order: what [`Self::get`] answers.
@@ -29,6 +36,7 @@ pub struct WorstCase {
 }
 
 impl WorstCase {
+    /// The worst case over the metrics `ms` of one candidate's samples.
     pub fn of(ms: &[Metrics]) -> Self {
         let mut w = WorstCase::default();
         for m in ms {
@@ -68,13 +76,19 @@ impl WorstCase {
 /// One evaluated candidate.
 #[derive(Debug, Clone)]
 pub struct Candidate {
+    /// Its number, in evaluation order over the whole search.
     pub id: usize,
+    /// The generation it was evaluated in (from 0).
     pub generation: usize,
     /// Normalised position in the box.
     pub u: Vec<f64>,
+    /// Its gain values, in `[gains]` order.
     pub gains: Vec<f64>,
+    /// Its worst case over the sample set.
     pub worst: WorstCase,
+    /// Whether it met every constraint: no violation, no divergence, within the limits.
     pub feasible: bool,
+    /// The weighted sum of worst-case metrics of `[objective]` (smaller is better).
     pub objective: f64,
     /// 0 when feasible; how far from feasible otherwise (sum of relative excesses).
     pub violation: f64,
@@ -135,6 +149,7 @@ pub(super) fn evaluate(
 pub struct Witness {
     /// Generation after which it was found (`generations` for the final falsification).
     pub generation: usize,
+    /// The [`Candidate::id`] of the falsified candidate.
     pub candidate: usize,
     /// Its values of the uncertain parameters, in `[uncertainty]` order.
     pub point: Vec<f64>,
@@ -243,9 +258,13 @@ pub fn on_bounds(spec: &SearchSpec, best: &Candidate) -> Vec<String> {
 
 /// The best gains on the truth tier over fresh samples.
 pub struct Verification {
+    /// Fresh samples run (`verify_samples`; one, the nominal plant, without uncertain parameters).
     pub samples: usize,
+    /// Of them, the runs that stayed inside the envelope and did not diverge.
     pub inside: usize,
+    /// max over the samples of max |e|/rho.
     pub worst_max_e_over_rho: f64,
+    /// max over the samples of the settling time, s.
     pub worst_settling_time_s: f64,
 }
 

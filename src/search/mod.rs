@@ -37,15 +37,20 @@ use std::path::Path;
 
 /// What a search found.
 pub struct SearchReport {
+    /// Every candidate evaluated, over all generations, in evaluation order (`id`).
     pub candidates: Vec<Candidate>,
+    /// The top-ranked candidate judged on the whole final set, when it is feasible.
     pub best: Option<Candidate>,
     /// [`on_bounds`] of the best candidate.
     pub on_bounds: Vec<String>,
+    /// Kernel instance-runs of the whole search (generations, map, falsifications).
     pub instance_runs: usize,
+    /// The best gains re-run on the truth tier over fresh samples (only with a feasible best).
     pub verification: Option<Verification>,
     /// Counterexample-guided mode: the witnesses that joined the set, and the falsified worst
     /// case of the chosen gains (with its truth-tier metrics).
     pub witnesses: Vec<Witness>,
+    /// The falsified worst case of the best gains (counterexample-guided mode only).
     pub defended: Option<Witness>,
 }
 

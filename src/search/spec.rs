@@ -18,8 +18,11 @@ pub const MAX_GENERATION_INSTANCES: usize = 10_000_000;
 /// One searched gain: its key and box.
 #[derive(Debug, Clone)]
 pub struct GainAxis {
+    /// The searched key (`law.k1`, `envelope.beta`, ...).
     pub key: String,
+    /// Lower end of the box, in the key's unit.
     pub min: f64,
+    /// Upper end of the box (> `min`).
     pub max: f64,
     /// Searched in log scale (`{ range = [min, max], log = true }`).
     pub log: bool,
@@ -80,29 +83,45 @@ const OBJECTIVE_COUNT: usize = {
 /// A parsed search specification (`sweeps/README.md`, "Search files").
 #[derive(Debug, Clone)]
 pub struct SearchSpec {
+    /// The search file's path.
     pub path: PathBuf,
+    /// The file's text (copied to `search.toml` beside the results).
     pub text: String,
+    /// Label (`[search] name`; default the file stem).
     pub name: String,
+    /// `[search] seed` (default 1): seeds the candidate draws and the instances' noise.
     pub seed: u64,
+    /// Cross-entropy generations (`[search] generations`, 1..=100; default 6).
     pub generations: usize,
+    /// Candidates per generation (`[search] population`; default 48).
     pub population: usize,
+    /// Share of the ranked candidates the next generation is fitted to (default 0.2).
     pub elite_fraction: f64,
     /// The two gains of the feasible-region map, and its cells per side.
     pub map: Option<(usize, usize)>,
+    /// Cells per side of the feasible-region map (`[search] map_cells`; default 12).
     pub map_cells: usize,
+    /// The searched gains and their boxes (`[gains]`).
     pub gains: Vec<GainAxis>,
+    /// Fixed values (`[base]`), as in sweep files.
     pub base: Vec<(String, Value)>,
     /// Uncertain parameters and their distributions.
     pub uncertain: Vec<(String, Distribution)>,
     /// The samples the search runs on: Monte Carlo draws, then corners.
     pub samples: Vec<Vec<f64>>,
+    /// How many of `samples` are Monte Carlo draws (the first ones).
     pub monte_carlo: usize,
+    /// How many of `samples` are corners of the set (the last ones; 0 without `corners = true`).
     pub corners: usize,
+    /// Seed of the Monte Carlo draws (`[uncertainty] seed`; default the search seed + 1).
     pub uncertainty_seed: u64,
+    /// Fresh samples of the set for the truth-tier verification (default max(samples, 8)).
     pub verify_samples: usize,
+    /// Limits every sample must satisfy (`[constraints]`).
     pub constraints: Constraints,
     /// (worst-case metric, weight): objective = sum of weight x metric.
     pub objective: Vec<(String, f64)>,
+    /// Numerics of every run (`[numerics]`), as in sweep files.
     pub numerics: Numerics,
     /// Counterexample-guided mode (`[search] defend`): elite candidates falsified per generation
     /// (0: off). Their witnesses join the sample set of the following generations.
@@ -131,7 +150,9 @@ pub fn load_search(path: &Path) -> Result<SearchSpec, SweepError> {
 /// they replace `[search] generations`, `[search] population` and `[uncertainty] samples`.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct SearchOverrides {
+    /// Replaces `[search] generations`.
     pub generations: Option<usize>,
+    /// Replaces `[search] population`.
     pub population: Option<usize>,
     /// Monte Carlo samples of the uncertainty set (corners come on top when `corners = true`).
     pub samples: Option<usize>,

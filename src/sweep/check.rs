@@ -17,7 +17,9 @@ pub const CALIBRATION_INSTANCES: usize = 64;
 /// What `check` found.
 #[derive(Debug, Clone)]
 pub struct CheckReport {
+    /// Instances the sweep runs.
     pub instances: usize,
+    /// The batch setup `run` would use (kernel, step, steps, decimation).
     pub setup: BatchSetup,
     /// Trajectories the sweep writes.
     pub trajectories: usize,
@@ -28,11 +30,13 @@ pub struct CheckReport {
     pub batch_bytes: u64,
     /// Estimated bytes of metrics.csv and of the trajectory files.
     pub metrics_csv_bytes: u64,
+    /// Estimated bytes of the trajectory files.
     pub trajectory_bytes: u64,
     /// Backend and precision the estimate is for, in words.
     pub backend: String,
     /// Measured instance-steps per second of the calibration run, and the estimate for the sweep, s.
     pub rate: f64,
+    /// Estimated wall time of the sweep at that rate, s.
     pub estimate_s: f64,
 }
 

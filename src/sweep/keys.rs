@@ -40,9 +40,13 @@ pub fn is_known(key: &str) -> bool {
 /// One value a key can take.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Value {
+    /// A real number.
     Number(f64),
+    /// An integer (integer keys and `case`; numeric keys take it as a number).
     Integer(i64),
+    /// A string (`law`: `ppc` or `pid`).
     Text(String),
+    /// A boolean (`und`).
     Bool(bool),
     /// A factor on the value the instance has so far (a relative draw: `1 + u`).
     Scale(f64),
@@ -59,6 +63,7 @@ impl Value {
         }
     }
 
+    /// The value as error messages quote it (`1.0`, `"ppc"`, `x 1.1` for a scale).
     pub fn describe(&self) -> String {
         match self {
             // `{x:?}` keeps the point: `case = 1.0` reads "found 1.0", not "found 1".

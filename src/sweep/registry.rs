@@ -27,6 +27,7 @@ pub struct ParamDef {
     /// Command-line flag, `--{flag}`: of `simulate` (and of `modes`, for the plant), named like
     /// the field (the seed: `--seed`). Users' scripts depend on these names.
     pub flag: &'static str,
+    /// What kind of value it takes (preset, number or integer).
     pub kind: ParamKind,
     /// Unit in `run.toml`'s `[units]`.
     pub unit: &'static str,

@@ -38,6 +38,7 @@ use std::time::Instant;
 pub struct Shard {
     /// 0-based.
     pub index: usize,
+    /// Number of shards N (of `K/N`).
     pub count: usize,
 }
 
@@ -65,6 +66,7 @@ impl Shard {
             count: n,
         })
     }
+    /// The whole sweep: shard 1 of 1.
     pub fn all() -> Self {
         Self { index: 0, count: 1 }
     }
@@ -97,13 +99,19 @@ impl ShardIds {
 
 /// Options of one run.
 pub struct RunOptions {
+    /// The results folder (`DIR`).
     pub out: PathBuf,
+    /// Backend choice: `auto`, `gpu`, `cpu` or `cpu-mirror`.
     pub backend: String,
+    /// Kernel precision.
     pub precision: Precision,
+    /// Continue the run already in `out` (its `plan.txt` must match).
     pub resume: bool,
     /// Start afresh: replace a run in `out`, or write into a folder flexsweep did not write.
     pub overwrite: bool,
+    /// Which share of the instances this run takes.
     pub shard: Shard,
+    /// No progress and no backend status line.
     pub quiet: bool,
 }
 
@@ -114,14 +122,19 @@ const FIRST_CHUNK: usize = 64;
 
 /// What a finished (or interrupted) run reports.
 pub struct RunReport {
+    /// Instances of this shard.
     pub instances: usize,
     /// Instances with results on disk at the end of this session (all of them unless interrupted).
     pub saved: usize,
     /// Whether a stop was asked for (SIGINT/SIGTERM) before every instance ran.
     pub interrupted: bool,
+    /// Chunks run in this session.
     pub batches_run: usize,
+    /// Chunks already on disk at the start (resumed, not run again).
     pub batches_skipped: usize,
+    /// Wall time of this session, s.
     pub wall_s: f64,
+    /// Name of the backend that ran.
     pub backend: String,
 }
 

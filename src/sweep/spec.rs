@@ -19,33 +19,42 @@ use thiserror::Error;
 #[derive(Debug, Clone, Error)]
 #[error("{file}{}: {}{msg}", line.map(|l| format!(":{l}")).unwrap_or_default(), key.as_ref().map(|k| format!("key `{k}`: ")).unwrap_or_default())]
 pub struct SweepError {
+    /// The file, as its path was given.
     pub file: String,
     /// 1-based line, when known.
     pub line: Option<usize>,
     /// The offending key (`section.key`), when there is one.
     pub key: Option<String>,
+    /// What is wrong, and what was expected.
     pub msg: String,
 }
 
 /// How the axes of `[axes]` combine.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Combine {
+    /// Every combination of the axes' values (`"product"`, the default).
     Product,
+    /// Element by element: instance k takes value k of every axis (axes of one length; `"zip"`).
     Zip,
 }
 
 /// A parsed, checked sweep file.
 #[derive(Debug, Clone)]
 pub struct SweepSpec {
+    /// The sweep file's path.
     pub path: PathBuf,
     /// The file's text (copied beside the results).
     pub text: String,
+    /// Label in `summary.md` (`[sweep] name`; default the file stem).
     pub name: String,
+    /// `[sweep] seed` (default 1): seeds `[random]` (unless it has its own) and is every instance's
+    /// noise seed unless set.
     pub seed: u64,
     /// Instances per result batch (the unit of `--resume`).
     pub batch_size: usize,
     /// Instance ids whose trajectories are written.
     pub trajectories: Vec<usize>,
+    /// Sweep-wide numerics (`[numerics]`): every instance steps in lockstep.
     pub numerics: Numerics,
     /// The instance table, id = position, built per instance on demand (see [`InstanceTable`]).
     pub table: InstanceTable,
@@ -75,6 +84,7 @@ impl SweepSpec {
         self.table.len()
     }
 
+    /// Whether the sweep has no instance.
     pub fn is_empty(&self) -> bool {
         self.len() == 0
     }
@@ -166,6 +176,8 @@ pub fn line_of(text: &str, at: usize) -> usize {
         + 1
 }
 
+/// The 1-based line that assigns `key` inside `[section]` (or anywhere, if `section` is empty),
+/// quoted or not, also as `key.sub = ...`.
 pub fn locate(text: &str, section: &str, key: &str) -> Option<usize> {
     let mut current = String::new();
     for (i, raw) in text.lines().enumerate() {
@@ -245,9 +257,7 @@ pub fn parse(text: &str, path: &Path) -> Result<SweepSpec, SweepError> {
         text,
     };
     let doc: toml::Table = text.parse().map_err(|e: toml::de::Error| {
-        let line = e
-            .span()
-            .map(|s| crate::sweep::spec::line_of(&text, s.start));
+        let line = e.span().map(|s| crate::sweep::spec::line_of(text, s.start));
         SweepError {
             file: cx.file.clone(),
             line,

@@ -333,7 +333,7 @@ mod tests {
         // 25 rows that leave, with repeated max |e|/rho values (ties) and tip maxima of both signs.
         let m_of = |id: u32| 1.0 + ((id * 7) % 5) as f64 * 0.25;
         let tip_of = |id: u32| {
-            if id % 3 == 0 {
+            if id.is_multiple_of(3) {
                 -0.5
             } else {
                 0.1 * ((id % 4) as f64)

@@ -57,6 +57,7 @@ impl InstanceTable {
         self.checked_len().expect("the parser bounds the table")
     }
 
+    /// Whether the table has no instances.
     pub fn is_empty(&self) -> bool {
         self.len() == 0
     }

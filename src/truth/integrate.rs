@@ -106,12 +106,15 @@ pub const SUBSTEP_FLOOR_REL: f64 = 1.0 / 16_777_216.0;
 /// One truth run.
 #[derive(Debug, Clone)]
 pub struct TruthRun {
+    /// The run's metrics.
     pub metrics: Metrics,
     /// Decimated samples: [`crate::scheme::layout::TRAJ_COLUMNS`].
     pub trajectory: Vec<[f64; 8]>,
     /// Grid (sample) step, s, and number of grid steps.
     pub dt: f64,
+    /// Number of grid steps (samples at n = 0..=steps).
     pub steps: u32,
+    /// Hermite elements of the FEM model ([`TruthOptions::elements`]).
     pub elements: usize,
     /// Local error tolerance used (`numerics.truth_tol`).
     pub tol: f64,
@@ -313,9 +316,13 @@ impl History {
 /// One accepted sample of a truth run, for checks: time, the state `y = [q, q', I]`, the applied
 /// torque and the tip force.
 pub struct TruthSample<'a> {
+    /// Time, s.
     pub t: f64,
+    /// The state `[q, q', I]`: FEM coordinates, their rates, the PID integral.
     pub y: &'a [f64],
+    /// Applied torque (its right limit at the delayed switch-on), N m.
     pub tau: f64,
+    /// Tip force, N.
     pub f: f64,
 }
 

@@ -76,11 +76,14 @@ pub fn anchor_step<R: Real>(u: R, a: R) -> R {
 /// The anchor of a warm-started atanh: a ratio `u` and its [`atanh`] (both 0 at the start).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct AtanhAnchor<R> {
+    /// The ratio the anchor was evaluated at.
     pub u: R,
+    /// `atanh(u)`, from a full evaluation (0 at the origin).
     pub at: R,
 }
 
 impl<R: Real> AtanhAnchor<R> {
+    /// The anchor at `u = 0`, `atanh(0) = 0`: a run's start.
     pub fn origin() -> Self {
         AtanhAnchor {
             u: R::zero(),

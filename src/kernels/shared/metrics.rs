@@ -52,6 +52,7 @@ pub struct Sample<R> {
     /// Applied torque's left limit at t (differs from `tau` only where the delayed torque switches
     /// on), N m: the effort integral takes the half interval before t with it.
     pub tau_left: R,
+    /// Applied tip force (the boundary control at w(l)), N; 0 under PID.
     pub f: R,
     /// Whether the controller's barrier clamp was active at this sample.
     pub clamped: bool,
@@ -60,6 +61,7 @@ pub struct Sample<R> {
 /// Run-wide constants the accumulator needs.
 #[derive(Debug, Clone, Copy)]
 pub struct MetricConfig<R> {
+    /// Time step, s.
     pub dt: R,
     /// Index of the last sample (= number of steps).
     pub last_step: u32,

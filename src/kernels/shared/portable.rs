@@ -42,8 +42,6 @@ pub fn exp_portable<R: Real>(x: R) -> R {
     p * R::pow2i(k)
 }
 
-/// sin(x) for |x| <= pi (callers reduce first): quadrant reduction to |r| <= pi/4, then odd/even
-/// Taylor polynomials to r^11 / r^12 (truncation < 7e-12, far below f32 resolution).
 /// sin(x) for any x: reduced to [-pi, pi] by whole turns, then [`sin_portable`]. Mirror:
 /// `sin_reduced` in `shaders/shared/portable.wgsl`.
 #[inline]
@@ -52,6 +50,10 @@ pub fn sin_reduced<R: Real>(x: R) -> R {
     sin_portable(x - turns * R::from_f64(std::f64::consts::TAU))
 }
 
+/// sin(x) for |x| <= pi (callers reduce first, e.g. [`sin_reduced`]): quadrant reduction to
+/// |r| <= pi/4, then odd/even Taylor polynomials to r^11 / r^12 (truncation < 7e-12, far below f32
+/// resolution). Mirror: `sin_portable` in
+/// `shaders/shared/portable.wgsl`.
 pub fn sin_portable<R: Real>(x: R) -> R {
     let qf = (x * R::from_f64(FRAC_2_PI) + R::from_f64(0.5)).floor();
     let r = (x - qf * R::from_f64(PI_2_HI)) - qf * R::from_f64(PI_2_LO);

@@ -107,9 +107,9 @@ fn propagate_lanes<R: Real, const W: usize>(
             }
             xk[l] = xn;
             vk[l] = vn;
-            e[l] = e[l] + oe[l] * xn;
-            edot[l] = edot[l] + oe[l] * vn;
-            z[l] = z[l] + oz[l] * vn;
+            e[l] += oe[l] * xn;
+            edot[l] += oe[l] * vn;
+            z[l] += oz[l] * vn;
         }
     }
     (e, edot, z)
@@ -156,9 +156,9 @@ fn outputs_lanes<R: Real, const W: usize>(
         let b = k * p::MC;
         let (oe, ow) = (&coef[b + p::OE], &coef[b + p::OW]);
         for l in 0..W {
-            e[l] = e[l] + oe[l] * x[k][l];
-            edot[l] = edot[l] + oe[l] * v[k][l];
-            w[l] = w[l] + ow[l] * x[k][l];
+            e[l] += oe[l] * x[k][l];
+            edot[l] += oe[l] * v[k][l];
+            w[l] += ow[l] * x[k][l];
         }
     }
     (e, edot, w)
@@ -565,6 +565,7 @@ pub fn run_lane_group<R: Real, const W: usize>(
         match lane_isa() {
             // SAFETY: the CPU has the features these copies were compiled for (checked just now).
             "AVX-512" => return unsafe { run_group_avx512::<R, W>(batch, ks, samples) },
+            // SAFETY: as above, for AVX2 and FMA.
             "AVX2+FMA" => return unsafe { run_group_avx2::<R, W>(batch, ks, samples) },
             _ => {}
         }

@@ -63,27 +63,45 @@ impl<R: Real, const W: usize> SolveConstants<R, W> {
 /// A step's inputs of the solve per lane (see `solve_torque`): the predictions, rho and noise at
 /// the end, the integral and measured error at the start, the start torque, the atanh anchor.
 pub struct SolveInputs<R, const W: usize> {
+    /// Whether the lane is solved this step (the results of the others mean nothing).
     pub solve: [bool; W],
+    /// Predicted error e* at the end of the step, rad (free propagation).
     pub e_pred: [R; W],
+    /// Predicted error rate e_t* at the end, rad/s.
     pub edot_pred: [R; W],
+    /// Predicted tip rate z_t(l)* at the end, m/s.
     pub z_pred: [R; W],
+    /// Envelope rho at the end, rad.
     pub rho: [R; W],
+    /// Measurement noise at the end, rad.
     pub nu: [R; W],
+    /// Error integral I at the start, rad s.
     pub integral: [R; W],
+    /// Measured error at the start, rad.
     pub em_prev: [R; W],
+    /// Torque at the start (the initial guess), N m.
     pub tau_start: [R; W],
+    /// The warm-started atanh's anchor: its ratio `u`.
     pub anchor_u: [R; W],
+    /// The anchor's `atanh(u)`.
     pub anchor_at: [R; W],
 }
 
 /// The solve's results per lane (`Solved`'s fields); meaningful where `solve` was set.
 pub struct SolvedLanes<R, const W: usize> {
+    /// Applied torque at the end, N m.
     pub tau: [R; W],
+    /// Tip force at the end, N.
     pub f: [R; W],
+    /// Measured error at the end, rad.
     pub e_m: [R; W],
+    /// Whether the barrier clamp decided the torque.
     pub clamped: [bool; W],
+    /// Law stiffness at the end, N m/rad.
     pub k_law: [R; W],
+    /// The anchor's ratio `u` after the solve.
     pub anchor_u: [R; W],
+    /// The anchor's `atanh(u)` after the solve.
     pub anchor_at: [R; W],
 }
 

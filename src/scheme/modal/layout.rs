@@ -10,49 +10,71 @@
 pub mod p {
     /// Grid step h, s; h / 2.
     pub const DT: usize = 0;
+    /// h / 2, s.
     pub const HALF_DT: usize = 1;
     /// Stiff-zone sub-step h_s = h / substeps, s; h_s / 2.
     pub const H_SUB: usize = 2;
+    /// h_s / 2, s.
     pub const HALF_H_SUB: usize = 3;
     /// theta_d, rad.
     pub const THETA_D: usize = 4;
     /// rho_inf, rad; rho_0 - rho_inf, rad; exp(-beta h) (f64 recurrence); -beta h (f32).
     pub const RHO_INF: usize = 5;
+    /// rho_0 - rho_inf, rad.
     pub const RHO_SPAN: usize = 6;
+    /// exp(-beta h), the factor of the grid recurrence.
     pub const RHO_Q: usize = 7;
+    /// -beta h (rho afresh, f32).
     pub const NEG_BETA_DT: usize = 8;
     /// exp(-beta h_s); -beta h_s.
     pub const RHO_Q_SUB: usize = 9;
+    /// -beta h_s (rho afresh at sub-steps, f32).
     pub const NEG_BETA_H_SUB: usize = 10;
     /// Affine law gains (see `control.rs`).
     pub const K_P: usize = 11;
+    /// Barrier gain k_b, N m rad (0 for PID).
     pub const K_B: usize = 12;
+    /// Rate gain on e_t, N m s/rad.
     pub const K_RATE: usize = 13;
+    /// Integral gain, N m/(rad s) (0 for the proposed law).
     pub const K_I: usize = 14;
+    /// Tip velocity feedback gain, N s/m (0 for PID).
     pub const K_TIP: usize = 15;
     /// Barrier clamp delta, 1 - delta, and atanh(1 - delta) / (1 - (1 - delta)^2).
     pub const CLAMP_DELTA: usize = 16;
+    /// 1 - delta, the clamp bound on |e| / rho.
     pub const U_CLAMP: usize = 17;
+    /// atanh(1 - delta) / (1 - (1 - delta)^2): the barrier function at the clamp.
     pub const BARRIER_AT_CLAMP: usize = 18;
     /// Noise sine: amplitude, rad; cos, sin of omega_n h (f64 rotation); omega_n h (f32); the same for h_s.
     pub const SINE_AMP: usize = 19;
+    /// cos(omega_n h), the grid rotation.
     pub const SINE_CD: usize = 20;
+    /// sin(omega_n h), the grid rotation.
     pub const SINE_SD: usize = 21;
+    /// omega_n h, rad (the sine afresh, f32).
     pub const SINE_W_DT: usize = 22;
+    /// cos(omega_n h_s), the sub-step rotation (f64).
     pub const SINE_CD_SUB: usize = 23;
+    /// sin(omega_n h_s), the sub-step rotation (f64).
     pub const SINE_SD_SUB: usize = 24;
+    /// omega_n h_s, rad (the sine afresh at sub-steps, f32).
     pub const SINE_W_H_SUB: usize = 25;
     /// random_std * sqrt(3), rad; h / knot interval (the random noise is a function of time, as on
     /// the truth tier: knot k at t = k interval); 1 / substeps.
     pub const RANDOM_SCALE: usize = 26;
+    /// Grid step in random-noise knot intervals, h / interval.
     pub const STEP_IN_KNOTS: usize = 27;
+    /// 1 / substeps.
     pub const INV_SUBSTEPS: usize = 28;
     /// Settling tolerance, rad; divergence bound on |w(l)|, m.
     pub const SETTLE_TOL: usize = 29;
+    /// Divergence bound on |w(l)|, m.
     pub const TIP_BOUND: usize = 30;
     /// Law stiffness (N m/rad) above which a grid step (resp. a sub-step) is stiff:
     /// `Z_STIFF J / h^2` (resp. `/ h_s^2`).
     pub const K_STIFF: usize = 31;
+    /// Stiffness threshold of a sub-step, `Z_STIFF J / h_s^2`, N m/rad.
     pub const K_STIFF_SUB: usize = 32;
     /// Delay: fractional part phi of delay / h (0 when the delay lies on the grid).
     pub const DELAY_PHI: usize = 33;
@@ -71,49 +93,74 @@ pub mod p {
     /// `f = -KAPPA z* - KAPPA_AZT tau` is eliminated, with `E0 = e* - KAPPA_AEF z*`,
     /// `D0 = e_t* - KAPPA_ADF z*` (see `step.rs`).
     pub const AFFINE_WIDTH: usize = 6;
+    /// `E1`: e at the end per unit tau, f eliminated, rad/(N m).
     pub const A_E1: usize = 0;
+    /// `D1`: e_t at the end per unit tau, f eliminated, rad/(s N m).
     pub const A_D1: usize = 1;
+    /// `KAPPA = k_tip / (1 + k_tip A_zf)` (A_zf: end z_t(l) per unit f), N s/m.
     pub const A_KAPPA: usize = 2;
+    /// `KAPPA_AEF`: KAPPA times e's response per unit tip force, rad s/m.
     pub const A_KAPPA_AEF: usize = 3;
+    /// `KAPPA_ADF`: KAPPA times e_t's response per unit tip force, rad/m.
     pub const A_KAPPA_ADF: usize = 4;
+    /// `KAPPA_AZT`: KAPPA times z_t(l)'s response per unit tau, 1/m.
     pub const A_KAPPA_AZT: usize = 5;
     /// The three sets.
     pub const SET_FOH: usize = AFFINE0;
+    /// Affine set of a sub-step h_s: torque and tip force both first-order hold.
     pub const SET_FOH_SUB: usize = AFFINE0 + AFFINE_WIDTH;
+    /// Affine set of a sub-step h_s: torque held (zero-order hold), tip force first-order hold.
     pub const SET_ZOH_SUB: usize = AFFINE0 + 2 * AFFINE_WIDTH;
 
     /// Per-mode coefficients.
     pub const MC: usize = 23;
     /// Input gains: torque, tip force (modal force per N m, per N).
     pub const GT: usize = 0;
+    /// Tip force input gain (modal force per N).
     pub const GF: usize = 1;
     /// Output gains: e (and e_t) per coordinate, z_t(l) per velocity, w(l) per coordinate.
     pub const OE: usize = 2;
+    /// Output gain of the tip velocity z_t(l) per modal velocity.
     pub const OZ: usize = 3;
+    /// Output gain of the tip deflection w(l) per modal coordinate.
     pub const OW: usize = 4;
     /// Free propagation over h: cos(omega h), sin(omega h) / omega, omega sin(omega h).
     pub const C: usize = 5;
+    /// sin(omega h) / omega, s.
     pub const SW: usize = 6;
+    /// omega sin(omega h), 1/s.
     pub const WS: usize = 7;
     /// Input response over h for a first-order hold: position from the start and end values, velocity likewise.
     pub const P0: usize = 8;
+    /// Position response to the input's end value over h, s^2.
     pub const P1: usize = 9;
+    /// Velocity response to the input's start value over h, s.
     pub const V0: usize = 10;
+    /// Velocity response to the input's end value over h, s.
     pub const V1: usize = 11;
     /// The same seven over h_s.
     pub const CS: usize = 12;
+    /// [`SW`] over h_s.
     pub const SWS: usize = 13;
+    /// [`WS`] over h_s.
     pub const WSS: usize = 14;
+    /// [`P0`] over h_s.
     pub const P0S: usize = 15;
+    /// [`P1`] over h_s.
     pub const P1S: usize = 16;
+    /// [`V0`] over h_s.
     pub const V0S: usize = 17;
+    /// [`V1`] over h_s.
     pub const V1S: usize = 18;
     /// Response at the step's end to an input linear over its tail after the delayed torque's
     /// switch-on (from its value at the switch-on to its value at the end): position from the
     /// start and end values, velocity likewise.
     pub const PT0: usize = 19;
+    /// Tail response: position from the end value, s^2.
     pub const PT1: usize = 20;
+    /// Tail response: velocity from the switch-on value, s.
     pub const VT0: usize = 21;
+    /// Tail response: velocity from the end value, s.
     pub const VT1: usize = 22;
 }
 
@@ -121,9 +168,11 @@ pub mod p {
 pub mod u {
     /// Noise hash key; 1 when random noise is on.
     pub const NOISE_KEY: usize = 0;
+    /// 1 when random noise is on, else 0.
     pub const RANDOM_ON: usize = 1;
     /// Integer part m >= 1 of delay / h; 1 when the torque is delayed.
     pub const DELAY_M: usize = 2;
+    /// 1 when the torque is delayed, else 0.
     pub const DELAY_ON: usize = 3;
     /// Trajectory slot, or [`crate::scheme::layout::NO_TRAJECTORY`].
     pub const TRAJ_SLOT: usize = 4;
@@ -132,6 +181,7 @@ pub mod u {
     /// The step n whose interval (t_n, t_{n+1}) holds the delayed torque's switch-on (delay not on the
     /// grid), else u32::MAX.
     pub const SWITCH_STEP: usize = 6;
+    /// Entries of the u32 table.
     pub const COUNT: usize = 7;
 }
 
@@ -143,20 +193,25 @@ pub mod s {
     pub const EM_PREV: usize = 1;
     /// Applied torque at t_n (right limit), N m; tip force at t_n, N.
     pub const TAU: usize = 2;
+    /// Tip force at t_n, N.
     pub const F: usize = 3;
     /// Law stiffness d tau / d e at t_n, N m/rad (selects the stiff treatment of the next step).
     pub const K_LAW: usize = 4;
     /// exp(-beta t) by recurrence; cos, sin of omega_n t by rotation (f64 kernel).
     pub const RHO_P: usize = 5;
+    /// cos(omega_n t), by rotation.
     pub const SINE_C: usize = 6;
+    /// sin(omega_n t), by rotation.
     pub const SINE_S: usize = 7;
     /// The anchor of the torque solve's warm-started atanh (`envelope::atanh_anchored`): a ratio
     /// e/rho and its atanh, both 0 at the start.
     pub const ATANH_U: usize = 8;
+    /// atanh of the anchor ratio [`ATANH_U`].
     pub const ATANH_AT: usize = 9;
     /// First modal coordinate; `slots` coordinates follow, then `slots` velocities. Mode 0 is the
     /// rigid mode, in the units of e (rad): its coordinate is the rigid part of e.
     pub const X0: usize = 10;
+    /// State entries for `slots` modes (rigid + elastic).
     pub const fn count(slots: usize) -> usize {
         X0 + 2 * slots
     }
@@ -275,8 +330,11 @@ pub fn wgsl_constants(slots: usize) -> String {
 /// which decides per instance; without constants the shader decides per instance as well.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub struct PathClass {
+    /// The torque is delayed (`DELAY_PATH`).
     pub delayed: bool,
+    /// Random sensor noise is on (`RANDOM_NOISE_PATH`).
     pub random_noise: bool,
+    /// The law has a barrier term, k_b > 0 (`BARRIER_PATH`).
     pub barrier: bool,
 }
 

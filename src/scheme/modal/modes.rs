@@ -468,7 +468,6 @@ mod tests {
                 ei: 10.0 + 1e4 * rnd(),
                 rho_m,
                 ih: beams * 10f64.powf(6.0 * rnd() - 3.0),
-                ..Plant::default()
             };
             let (mu, rho_r) = dimensionless(&plant);
             for (k, &sigma) in elastic_roots(MAX_MODES, mu, rho_r).iter().enumerate() {
