@@ -546,6 +546,32 @@ fn a_killed_run_resumes_to_the_same_metrics() {
     );
 }
 
+/// Issue 23: `check` of a sweep whose shortest delay (7e-6 s) set a step of 28.5 M steps per
+/// instance timed its 64 calibration instances over the whole horizon (558 s). It times their first
+/// `CALIBRATION_STEPS` (2,000) steps and extrapolates; the report says over how many.
+#[test]
+fn check_times_a_bounded_number_of_steps_when_a_tiny_delay_sets_the_step() {
+    let d = tempfile::tempdir().unwrap();
+    let tiny = write(
+        d.path(),
+        "tiny.toml",
+        "[numerics]\nhorizon_s = 200.0\n[base]\n\"und.torque_delay_s\" = 0.000007\n[random]\nsamples = 64\n\"plant.l\" = { rel_uniform = 0.2 }\n",
+    );
+    let out = run_ok(&["check", tiny.to_str().unwrap(), "--backend", "cpu"]);
+    assert!(
+        out.contains("on its first 64 instances over their first 2000 steps"),
+        "{out}"
+    );
+    // The step is the delay's (at most 7e-6 s): 28.6 M steps per instance.
+    let steps: u64 = out
+        .split(" steps (horizon 200 s)")
+        .next()
+        .and_then(|l| l.rsplit(' ').next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("no step count in {out}"));
+    assert!(steps > 20_000_000, "{out}");
+}
+
 /// `check` says what `run` would do without running it, and fails on a broken file.
 #[test]
 fn check_reports_count_step_and_an_estimate_and_fails_on_errors() {

@@ -11,8 +11,14 @@ use crate::observe::Observer;
 use crate::scheme::{prepare_rows, BatchSetup};
 use std::time::Instant;
 
-/// Instances of the calibration run (the first ones of the sweep, whole horizon).
+/// Instances of the calibration run (the first ones of the sweep).
 pub const CALIBRATION_INSTANCES: usize = 64;
+
+/// Steps of the calibration run at most: its first steps stand for the whole horizon, so that
+/// `check` answers in seconds whatever the step count (a sweep of 10^7 steps per instance used to
+/// be timed whole). The first steps hold the transient, where the stiff sub-steps are most
+/// frequent, so the rate they give is, if anything, low and the estimate conservative.
+pub const CALIBRATION_STEPS: u32 = 2000;
 
 /// What `check` found.
 #[derive(Debug, Clone)]
@@ -62,20 +68,21 @@ pub fn check_sweep(
     let columns =
         1 + spec.preset_columns.len() + super::keys::column_names().len() + Metrics::HEADER.len();
     let traj_rows = setup.traj_samples as u64;
-    // Calibration: the first instances of the sweep, through the whole horizon (a GPU pipeline
-    // is compiled on a tiny run first so that the compile does not count).
+    // Calibration: the first instances of the sweep over their first steps (a GPU pipeline is
+    // compiled on a tiny run first so that the compile does not count).
     let k = n.min(CALIBRATION_INSTANCES);
     let rows: Vec<(u32, crate::params::Instance)> =
         (0..k).map(|i| (i as u32, spec.instance(i))).collect();
-    let batch = prepare_rows(&rows, &setup, &spec.numerics, &[]);
+    let calibration = calibration_setup(&setup);
+    let batch = prepare_rows(&rows, &calibration, &spec.numerics, &[]);
     if let Backend::Gpu(_) = be {
-        let warm = prepare_rows(&rows[..1], &setup, &spec.numerics, &[]);
+        let warm = prepare_rows(&rows[..1], &calibration, &spec.numerics, &[]);
         be.run_observed(&warm, precision, &|_| {}, obs)?;
     }
     let t = Instant::now();
     be.run_observed(&batch, precision, &|_| {}, obs)?;
     let wall = t.elapsed().as_secs_f64().max(1e-6);
-    let rate = k as f64 * (setup.steps as f64 + 1.0) / wall;
+    let rate = k as f64 * (calibration.steps as f64 + 1.0) / wall;
     // A calibration batch smaller than the lanes or workgroups of the backend underestimates its
     // rate; the estimate is then conservative.
     let estimate_s = n as f64 * (setup.steps as f64 + 1.0) / rate;
@@ -92,6 +99,17 @@ pub fn check_sweep(
         rate,
         estimate_s,
     })
+}
+
+/// The sweep's setup cut to its first [`CALIBRATION_STEPS`] steps, without trajectories.
+fn calibration_setup(setup: &BatchSetup) -> BatchSetup {
+    let steps = setup.steps.min(CALIBRATION_STEPS);
+    BatchSetup {
+        steps,
+        residual_start: setup.residual_start.min(steps),
+        traj_samples: 0,
+        ..*setup
+    }
 }
 
 fn human_bytes(b: u64) -> String {
@@ -163,11 +181,12 @@ impl CheckReport {
             human_bytes(self.trajectory_bytes)
         ));
         out.push_str(&format!(
-            "  estimated time   {} on {} (measured {:.2e} instance-steps/s on its first {} instances)\n",
+            "  estimated time   {} on {} (measured {:.2e} instance-steps/s on its first {} instances over their first {} steps)\n",
             human_seconds(self.estimate_s),
             self.backend,
             self.rate,
-            self.instances.min(CALIBRATION_INSTANCES)
+            self.instances.min(CALIBRATION_INSTANCES),
+            self.setup.steps.min(CALIBRATION_STEPS)
         ));
         out
     }
