@@ -296,6 +296,24 @@ fn compare(
     r
 }
 
+/// Refuses, before anything runs, a `count` of instances this machine cannot hold for a
+/// conformance run of `scheme`: the instance set twice, four batches (the batch, the device's
+/// copy, the two perturbed ones of f32) and five results with their raw metric slots.
+pub fn refuse_beyond_memory(count: usize, scheme: KernelScheme, horizon_s: f64) -> Result<()> {
+    let numerics = Numerics {
+        horizon_s,
+        scheme,
+        ..Numerics::default()
+    };
+    let probe = prepare_batch(&[(0, conformance_instances(1, 1)[0].1)], &numerics, &[])?;
+    let raw_slots = 24 + 16 + crate::metrics::slot::COUNT as u64 * 8;
+    let per_result = std::mem::size_of::<Metrics>() as u64 + raw_slots;
+    let per_instance = 2 * std::mem::size_of::<(Kind, Instance)>() as u64
+        + 4 * probe.setup.instance_bytes(8)
+        + 5 * per_result;
+    crate::memory::refuse_beyond_memory("--instances", count, per_instance)
+}
+
 /// Runs `count` conformance instances on `gpu` and on the CPU mirror in `precision`, over
 /// `horizon_s` seconds, and compares every metric and the captured trajectories (`obs` is warned
 /// of a GPU batch retried).

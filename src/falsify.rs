@@ -148,7 +148,7 @@ const BOX_KEYS: [&str; 11] = [
 /// Reads a falsification file (sections `[falsify]`, `[base]`, `[box]`, `[numerics]`).
 pub fn load_falsify(path: &Path) -> Result<FalsifySpec, SweepError> {
     let file = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| SweepError {
+    let text = crate::input::read_regular_to_string(path).map_err(|e| SweepError {
         file: file.clone(),
         line: None,
         key: None,

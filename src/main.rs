@@ -1,6 +1,7 @@
 //! The `flexsweep` command line: thin, one function per command. The commands' arguments and
 //! handlers are in `commands/`, one module per command; this file parses and dispatches, and
-//! turns a handler's error into `error: ...` on stderr and exit status 1.
+//! turns a handler's error, or output that could not be written, into `error: ...` on stderr and
+//! exit status 1.
 
 mod commands;
 
@@ -100,10 +101,18 @@ fn main() -> ExitCode {
         Command::Conform(a) => cmd_conform(a),
         Command::Bench(a) => cmd_bench(a),
     };
-    match result {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("error: {e}");
+    exit_code(result)
+}
+
+/// Exit status 0 only when the command succeeded and every line it printed went out (a closed
+/// pipe excepted: its reader chose to stop reading); the error, if any, on stderr.
+fn exit_code(result: commands::CmdResult) -> ExitCode {
+    use commands::console::{failure, write, Stream};
+    let error = result.err().map(|e| e.to_string()).or_else(failure);
+    match error {
+        None => ExitCode::SUCCESS,
+        Some(e) => {
+            write(Stream::Stderr, &format!("error: {e}\n"));
             ExitCode::FAILURE
         }
     }

@@ -160,6 +160,25 @@ fn deviation(got: &[Metrics], truth: &[Metrics]) -> (f64, f64) {
     (e, tip)
 }
 
+/// Refuses, before anything runs, an instance count whose batch this machine cannot hold: the
+/// instances, two prepared batches (a setup repeat builds the next before the last is dropped),
+/// the device's copy and the metrics of a run, in f64.
+fn refuse_counts_beyond_memory(
+    counts: &[usize],
+    schemes: &[KernelScheme],
+    base: &Numerics,
+) -> Result<()> {
+    let largest = counts.iter().copied().max().unwrap_or(0);
+    for &scheme in schemes {
+        let probe = prepare_batch(&bench_instances(1), &Numerics { scheme, ..*base }, &[])?;
+        let per_instance = std::mem::size_of::<(u32, Instance)>() as u64
+            + 3 * probe.setup.instance_bytes(8)
+            + 2 * std::mem::size_of::<Metrics>() as u64;
+        crate::memory::refuse_beyond_memory("--instances", largest, per_instance)?;
+    }
+    Ok(())
+}
+
 /// Measures every scheme on every backend and precision, the same instances, and reports the
 /// table to `obs` line by line (as result lines, with the warm-up times before it).
 #[allow(clippy::too_many_arguments)]
@@ -182,6 +201,7 @@ pub fn run_bench_table(
         ..Numerics::default()
     };
     base.validate()?;
+    refuse_counts_beyond_memory(counts, schemes, &base)?;
     let precisions: Vec<Precision> = precisions
         .iter()
         .map(|p| Precision::parse(p))

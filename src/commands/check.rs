@@ -19,6 +19,6 @@ pub fn cmd_check(a: CheckArgs) -> super::CmdResult {
         a.exec.precision()?,
         &super::STDERR,
     )?;
-    print!("{}", r.render(&spec));
+    out!("{}", r.render(&spec));
     Ok(())
 }

@@ -24,18 +24,21 @@ pub fn cmd_conform(a: ConformArgs) -> super::CmdResult {
     if a.instances == 0 {
         return Err("--instances must be at least 1".into());
     }
-    let (gpu, _) =
-        Backend::open("gpu").map_err(|e| format!("conformance needs a GPU adapter: {e}"))?;
-    let precisions = match a.precision.as_str() {
-        "both" => vec![Precision::F64, Precision::F32],
-        p => vec![Precision::parse(p)?],
-    };
     let schemes = match a.scheme.as_str() {
         "both" => vec![
             flexsweep::params::KernelScheme::Modal,
             flexsweep::params::KernelScheme::Fd,
         ],
         s => vec![flexsweep::params::KernelScheme::parse(s).expect("clap checked the value")],
+    };
+    for &scheme in &schemes {
+        flexsweep::conform::refuse_beyond_memory(a.instances, scheme, a.horizon)?;
+    }
+    let (gpu, _) =
+        Backend::open("gpu").map_err(|e| format!("conformance needs a GPU adapter: {e}"))?;
+    let precisions = match a.precision.as_str() {
+        "both" => vec![Precision::F64, Precision::F32],
+        p => vec![Precision::parse(p)?],
     };
     let mut summary = Vec::new();
     let mut all_pass = true;
@@ -44,7 +47,7 @@ pub fn cmd_conform(a: ConformArgs) -> super::CmdResult {
         .flat_map(|&s| precisions.iter().map(move |&p| (s, p)))
     {
         if !gpu.supports(p) {
-            println!(
+            outln!(
                 "precision {}: skipped, {} has no SHADER_F64",
                 p.name(),
                 gpu.describe()
@@ -62,7 +65,7 @@ pub fn cmd_conform(a: ConformArgs) -> super::CmdResult {
             a.horizon,
             &super::STDERR,
         )?;
-        print!("{}", flexsweep::conform::format_report(&r, &gpu.describe()));
+        out!("{}", flexsweep::conform::format_report(&r, &gpu.describe()));
         let total: usize = r.quantities.iter().map(|q| q.compared).sum();
         summary.push(format!(
             "{} {}: {} of {} comparisons out of tolerance",
@@ -73,7 +76,7 @@ pub fn cmd_conform(a: ConformArgs) -> super::CmdResult {
         ));
         all_pass &= r.passed();
     }
-    println!(
+    outln!(
         "conformance: {} ({} instances, seed {}; {})",
         if all_pass { "PASS" } else { "FAIL" },
         a.instances,

@@ -35,7 +35,7 @@ pub fn cmd_falsify(a: FalsifyArgs) -> super::CmdResult {
     )?;
     let w = &r.evaluations[r.worst];
     let plain = flexsweep::sweep::summary::plain;
-    println!(
+    outln!(
         "worst {} = {} after {} of {} instance-runs at {}",
         spec.objective.name(),
         plain(w.objective),
@@ -49,7 +49,7 @@ pub fn cmd_falsify(a: FalsifyArgs) -> super::CmdResult {
             .join(", ")
     );
     if let Some(j) = r.worst_mc {
-        println!(
+        outln!(
             "Monte Carlo, {} instance-runs: worst {} = {}",
             r.mc_runs,
             spec.objective.name(),
@@ -57,12 +57,12 @@ pub fn cmd_falsify(a: FalsifyArgs) -> super::CmdResult {
         );
     }
     if let Some(t) = &r.truth {
-        println!(
+        outln!(
             "truth tier on the witness: {} = {}",
             spec.objective.name(),
             plain(spec.objective.of(t))
         );
     }
-    println!("report: {}", a.out.join("falsify.md").display());
+    outln!("report: {}", a.out.join("falsify.md").display());
     Ok(())
 }

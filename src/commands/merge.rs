@@ -18,7 +18,7 @@ pub struct MergeArgs {
 
 pub fn cmd_merge(a: MergeArgs) -> super::CmdResult {
     let n = flexsweep::sweep::merge(&a.dirs, &a.out, a.overwrite)?;
-    println!(
+    outln!(
         "merged {n} instances from {} folders into {}",
         a.dirs.len(),
         a.out.display()

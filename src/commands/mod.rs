@@ -1,6 +1,8 @@
 //! The command handlers of the `flexsweep` binary, one module per command: each holds its
 //! command's arguments and the function that runs it; `main.rs` parses and dispatches.
 
+#[macro_use]
+pub mod console;
 pub mod bench;
 pub mod check;
 pub mod conform;
@@ -66,16 +68,16 @@ impl Stderr {
 
 impl flexsweep::observe::Observer for Stderr {
     fn note(&self, text: &str) {
-        eprintln!("note: {text}");
+        errln!("note: {text}");
     }
     fn warn(&self, text: &str) {
-        eprintln!("warning: {text}");
+        errln!("warning: {text}");
     }
     fn status(&self, text: &str) {
-        eprintln!("{text}");
+        errln!("{text}");
     }
     fn result(&self, text: &str) {
-        println!("{text}");
+        outln!("{text}");
     }
     fn progress_start(&self, total: u64, done: u64) {
         use std::io::IsTerminal;

@@ -48,9 +48,9 @@ pub fn cmd_modes(a: ModesArgs) -> super::CmdResult {
     }
     let rows = modes_table(&plant, a.count, elements);
     if a.csv {
-        println!("mode,analytic_rad_s,fem_rad_s,rel_error,analytic_hz");
+        outln!("mode,analytic_rad_s,fem_rad_s,rel_error,analytic_hz");
         for r in &rows {
-            println!(
+            outln!(
                 "{},{:.12e},{:.12e},{:.3e},{:.12e}",
                 r.mode,
                 r.analytic_rad_s,
@@ -60,16 +60,20 @@ pub fn cmd_modes(a: ModesArgs) -> super::CmdResult {
             );
         }
     } else {
-        println!(
+        outln!(
             "plant: l = {} m, r = {} m, EI = {} N m^2, rho_m = {} kg/m, Ih = {} kg m^2; FEM: {} Hermite elements",
             plant.l, plant.r, plant.ei, plant.rho_m, plant.ih, elements
         );
-        println!(
+        outln!(
             "{:>4}  {:>18}  {:>18}  {:>10}  {:>12}",
-            "mode", "analytic rad/s", "FEM rad/s", "rel error", "analytic Hz"
+            "mode",
+            "analytic rad/s",
+            "FEM rad/s",
+            "rel error",
+            "analytic Hz"
         );
         for r in &rows {
-            println!(
+            outln!(
                 "{:>4}  {:>18.10}  {:>18.10}  {:>10.2e}  {:>12.6}",
                 r.mode,
                 r.analytic_rad_s,

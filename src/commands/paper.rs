@@ -23,14 +23,14 @@ pub fn cmd_paper(a: PaperArgs) -> super::CmdResult {
     opts.overwrite = a.overwrite;
     let r = flexsweep::paper::run_paper(&opts, &super::STDERR)?;
     for c in &r.claims {
-        println!(
+        outln!(
             "claim {}: {}  {}",
             c.number,
             if c.pass { "PASS" } else { "FAIL" },
             c.statement
         );
     }
-    println!(
+    outln!(
         "8 runs on the {} backend ({}) in {:.2} s; {} figures (PNG + SVG) in {}; report: {}",
         r.run.backend,
         r.run.adapter,

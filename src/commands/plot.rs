@@ -24,9 +24,9 @@ pub fn cmd_plot(a: PlotArgs) -> super::CmdResult {
     opts.max_trajectories = a.max_trajectories;
     let r = flexsweep::plot::plot_results(&opts)?;
     for n in &r.notes {
-        println!("  {n}");
+        outln!("  {n}");
     }
-    println!(
+    outln!(
         "{} figures (PNG + SVG) in {}: {}",
         r.figures.len(),
         r.out.display(),

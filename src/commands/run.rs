@@ -50,7 +50,7 @@ pub fn cmd_run(a: RunArgs) -> super::CmdResult {
         quiet: a.quiet,
     };
     if !a.quiet {
-        eprintln!(
+        errln!(
             "sweep `{}`: {} instances, horizon {} s, kernel {}",
             spec.name,
             spec.len(),
@@ -60,16 +60,16 @@ pub fn cmd_run(a: RunArgs) -> super::CmdResult {
     }
     flexsweep::interrupt::install(|signal| {
         match signal {
-        flexsweep::interrupt::Signal::First => eprintln!("\ninterrupt: stopping after the batch in flight (a few seconds; press again to stop at once)"),
+        flexsweep::interrupt::Signal::First => errln!("\ninterrupt: stopping after the batch in flight (a few seconds; press again to stop at once)"),
         flexsweep::interrupt::Signal::Again => {
-            eprintln!("\nstopped at once: finished batches are kept; --resume continues");
+            errln!("\nstopped at once: finished batches are kept; --resume continues");
             std::process::exit(130);
         }
     }
     });
     let r = run_sweep(&spec, &opts, &super::STDERR)?;
     if r.interrupted {
-        eprintln!(
+        errln!(
             "interrupted: {} of {} instances are saved in {}; run the same command with --resume to continue",
             r.saved,
             r.instances,
@@ -77,7 +77,7 @@ pub fn cmd_run(a: RunArgs) -> super::CmdResult {
         );
         std::process::exit(130);
     }
-    println!(
+    outln!(
         "{} instances ({} chunks run, {} already on disk) in {:.2} s on {}: {}",
         r.instances,
         r.batches_run,

@@ -53,7 +53,7 @@ pub fn cmd_search(a: SearchArgs) -> super::CmdResult {
         &super::STDERR,
     )?;
     match &r.best {
-        Some(b) => println!(
+        Some(b) => outln!(
             "best robustly feasible gains: {} (worst max |e|/rho {:.4}); {} instance-runs; {}",
             spec.gains
                 .iter()
@@ -65,17 +65,17 @@ pub fn cmd_search(a: SearchArgs) -> super::CmdResult {
             r.instance_runs,
             a.out.join("search.md").display()
         ),
-        None => println!(
+        None => outln!(
             "no robustly feasible gains found in {} instance-runs; {}",
             r.instance_runs,
             a.out.join("search.md").display()
         ),
     }
     for w in &r.on_bounds {
-        eprintln!("warning: {w}");
+        errln!("warning: {w}");
     }
     if let Some(w) = &r.defended {
-        println!(
+        outln!(
             "falsified worst case of the chosen gains: max |e|/rho = {:.4} ({} witnesses joined the set during the search){}",
             w.max_e_over_rho,
             r.witnesses.len(),
@@ -83,9 +83,10 @@ pub fn cmd_search(a: SearchArgs) -> super::CmdResult {
         );
     }
     if let Some(v) = &r.verification {
-        println!(
+        outln!(
             "truth-tier verification on {} fresh samples: {} inside the envelope",
-            v.samples, v.inside
+            v.samples,
+            v.inside
         );
     }
     Ok(())

@@ -95,7 +95,7 @@ pub fn cmd_simulate(a: SimulateArgs) -> super::CmdResult {
     write_atomic(&dir.join("metrics.csv"), &metrics_csv(&metrics, &context))
         .map_err(|e| e.to_string())?;
     let m = &metrics;
-    println!(
+    outln!(
         "{} law, {} tier ({}): {:.2} s wall",
         inst.law.name(),
         a.tier,
@@ -106,7 +106,7 @@ pub fn cmd_simulate(a: SimulateArgs) -> super::CmdResult {
             .join(" "),
         start.elapsed().as_secs_f64()
     );
-    println!(
+    outln!(
         "  max |e|/rho = {:.4}  first violation: {}  settling time = {:.2} s  e(T) = {:.3e} rad",
         m.max_e_over_rho,
         m.first_violation_s
@@ -115,11 +115,11 @@ pub fn cmd_simulate(a: SimulateArgs) -> super::CmdResult {
         m.settling_time_s,
         m.e_final_rad
     );
-    println!(
+    outln!(
         "  tip w(l) in [{:.4e}, {:.4e}] m, residual {:.3e} m; max |tau| = {:.3} N m, max |f| = {:.4} N; clamped steps {}; diverged {}",
         m.tip_min_m, m.tip_max_m, m.tip_residual_m, m.tau_max_nm, m.f_max_n, m.clamped_steps, m.diverged
     );
-    println!(
+    outln!(
         "  wrote {} and {}",
         dir.join("trajectory.csv").display(),
         dir.join("metrics.csv").display()
@@ -204,7 +204,7 @@ pub fn cmd_simulate_from(a: &SimulateArgs, dir: &std::path::Path, id: usize) -> 
         .map_err(|e| e.to_string())?;
     write_atomic(&a.out.join("metrics.csv"), &metrics_csv(&metrics, &context))
         .map_err(|e| e.to_string())?;
-    println!(
+    outln!(
         "instance {id} of {} ({} tier): {:.2} s wall; wrote {}",
         dir.display(),
         a.tier,
@@ -226,7 +226,7 @@ pub fn cmd_simulate_from(a: &SimulateArgs, dir: &std::path::Path, id: usize) -> 
         .flatten()
         .find(|r| r.get(0) == Some(id.to_string().as_str()));
     match row {
-        None => println!("  the sweep's metrics.csv has no row for instance {id} (not run yet, or another shard)"),
+        None => outln!("  the sweep's metrics.csv has no row for instance {id} (not run yet, or another shard)"),
         Some(row) => {
             let mine = metrics.fields();
             let differ: Vec<String> = Metrics::HEADER
@@ -238,11 +238,11 @@ pub fn cmd_simulate_from(a: &SimulateArgs, dir: &std::path::Path, id: usize) -> 
                 })
                 .collect();
             if differ.is_empty() {
-                println!("  reproduces the sweep's row exactly (all {} metrics)", Metrics::HEADER.len());
+                outln!("  reproduces the sweep's row exactly (all {} metrics)", Metrics::HEADER.len());
             } else {
-                println!("  differs from the sweep's row in {} of {} metrics{}:", differ.len(), Metrics::HEADER.len(), if a.tier == "truth" { " (the truth tier is the converged reference; the sweep ran the kernel tier)" } else { "" });
+                outln!("  differs from the sweep's row in {} of {} metrics{}:", differ.len(), Metrics::HEADER.len(), if a.tier == "truth" { " (the truth tier is the converged reference; the sweep ran the kernel tier)" } else { "" });
                 for d in differ {
-                    println!("    {d}");
+                    outln!("    {d}");
                 }
             }
         }

@@ -72,10 +72,8 @@ struct Table {
 
 impl Table {
     fn read(path: &Path) -> Result<Self> {
-        let mut rdr = csv::Reader::from_path(path).map_err(|source| Error::CsvOpen {
-            path: path.into(),
-            source,
-        })?;
+        let file = crate::input::open_regular(path).map_err(Error::io("read", path))?;
+        let mut rdr = csv::Reader::from_reader(file);
         let header = rdr
             .headers()
             .map_err(Error::csv(path))?

@@ -28,10 +28,8 @@ pub fn valid(traj: &[[f64; 8]]) -> &[[f64; 8]] {
 
 /// Reads a trajectory CSV (header [`TRAJ_COLUMNS`]).
 pub fn read_trajectory(path: &Path) -> Result<Trajectory> {
-    let mut rdr = csv::Reader::from_path(path).map_err(|source| Error::CsvOpen {
-        path: path.into(),
-        source,
-    })?;
+    let file = crate::input::open_regular(path).map_err(Error::io("read", path))?;
+    let mut rdr = csv::Reader::from_reader(file);
     let head: Vec<String> = rdr
         .headers()
         .map_err(Error::csv(path))?

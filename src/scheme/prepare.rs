@@ -109,6 +109,12 @@ impl BatchSetup {
             KernelScheme::Fd => super::layout::s::count(self.nodes),
         }
     }
+    /// Bytes of one instance's kernel tables (parameters, state, metric slots, delay ring) with
+    /// scalars of `real_bytes` bytes, and its u32 row.
+    pub fn instance_bytes(&self, real_bytes: u64) -> u64 {
+        let reals = self.param_count() + self.state_count() + crate::metrics::slot::COUNT;
+        (reals as u64 + self.ring_slots as u64) * real_bytes + self.uparam_count() as u64 * 4
+    }
     /// Index of the trajectory slot in the u32 row.
     pub fn traj_slot_index(&self) -> usize {
         match self.scheme {

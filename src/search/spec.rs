@@ -163,7 +163,7 @@ pub struct SearchOverrides {
 /// [`load_search`] with the budget overridden.
 pub fn load_search_with(path: &Path, over: &SearchOverrides) -> Result<SearchSpec, SweepError> {
     let file = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| SweepError {
+    let text = crate::input::read_regular_to_string(path).map_err(|e| SweepError {
         file: file.clone(),
         line: None,
         key: None,

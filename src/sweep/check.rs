@@ -52,12 +52,7 @@ pub fn check_sweep(
     let setup = spec.setup;
     let be = Backend::open_for(backend, precision, true, obs)?;
     let bytes = precision.bytes() as u64;
-    let per_instance_kernel = (setup.param_count() as u64
-        + setup.state_count() as u64
-        + crate::metrics::slot::COUNT as u64
-        + setup.ring_slots as u64)
-        * bytes
-        + setup.uparam_count() as u64 * 4;
+    let per_instance_kernel = setup.instance_bytes(bytes);
     // One CSV row: id, every parameter column and metric, ~13 characters each.
     let columns =
         1 + spec.preset_columns.len() + super::keys::column_names().len() + Metrics::HEADER.len();

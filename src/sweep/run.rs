@@ -33,6 +33,51 @@ use std::io::{BufRead, Write};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
+/// Refuses a merge that lacks a shard of the plan (`shards_seen`: the `K/N` of each folder
+/// given), naming the first few missing; a plan of more than [`MAX_SHARDS`] shards (`first_dir`
+/// holds one) is refused before any list is built.
+fn require_every_shard(shards_seen: &[String], first_dir: &Path) -> Result<()> {
+    let Some(n) = shards_seen
+        .first()
+        .and_then(|s| s.split_once('/'))
+        .and_then(|(_, n)| n.parse::<usize>().ok())
+    else {
+        return Ok(());
+    };
+    if n > MAX_SHARDS {
+        return Err(Error::refused(
+            first_dir,
+            format!(
+                "{}: shard {}: a run has at most {MAX_SHARDS} shards",
+                first_dir.join("plan.txt").display(),
+                shards_seen[0]
+            ),
+        ));
+    }
+    let given: std::collections::HashSet<&str> = shards_seen.iter().map(String::as_str).collect();
+    let missing: Vec<String> = (1..=n)
+        .map(|k| format!("{k}/{n}"))
+        .filter(|k| !given.contains(k.as_str()))
+        .collect();
+    if missing.is_empty() {
+        return Ok(());
+    }
+    const NAMED: usize = 10;
+    let more = match missing.len().saturating_sub(NAMED) {
+        0 => String::new(),
+        m => format!(" and {m} more"),
+    };
+    Err(Error::Invalid(format!(
+        "merge needs every shard of the run: missing {}{more} (given {})",
+        missing[..missing.len().min(NAMED)].join(", "),
+        shards_seen.join(", ")
+    )))
+}
+
+/// Most shards a sweep/// Most shards a sweep may be split into (`--shard K/N`, N at most this): a merge opens every
+/// shard's folder and names the missing ones, and a Slurm job array is far smaller.
+pub const MAX_SHARDS: usize = 10_000;
+
 /// Which share of the instances a run takes: instances with `id % count == index`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Shard {
@@ -59,6 +104,11 @@ impl Shard {
         if n == 0 || k == 0 || k > n {
             return Err(Error::Invalid(format!(
                 "--shard `{s}`: expected 1 <= K <= N"
+            )));
+        }
+        if n > MAX_SHARDS {
+            return Err(Error::Invalid(format!(
+                "--shard `{s}`: N must be at most {MAX_SHARDS} shards"
             )));
         }
         Ok(Self {
@@ -659,24 +709,7 @@ pub fn merge(dirs: &[PathBuf], out: &Path, overwrite: bool) -> Result<usize> {
             trajectory_files.extend(entries.flatten().map(|e| (e.path(), e.file_name())));
         }
     }
-    // Every shard of the plan, each once.
-    let count: Option<usize> = shards_seen
-        .first()
-        .and_then(|s| s.split_once('/'))
-        .and_then(|(_, n)| n.parse().ok());
-    if let Some(n) = count {
-        let missing: Vec<String> = (1..=n)
-            .map(|k| format!("{k}/{n}"))
-            .filter(|k| !shards_seen.contains(k))
-            .collect();
-        if !missing.is_empty() {
-            return Err(Error::Invalid(format!(
-                "merge needs every shard of the run: missing {} (given {})",
-                missing.join(", "),
-                shards_seen.join(", ")
-            )));
-        }
-    }
+    require_every_shard(&shards_seen, &dirs[0])?;
     // The check pass: the whole merge, written nowhere.
     let rows = merge_rows(dirs, &mut std::io::sink())?;
     crate::output::claim_out_dir(out, "merge", overwrite)?;

@@ -510,6 +510,11 @@ pub(crate) fn distribution(
     Ok(d)
 }
 
+/// The offsets of every `byte` in `bytes`, in order.
+fn offsets_of(byte: u8, bytes: &[u8]) -> Vec<usize> {
+    (0..bytes.len()).filter(|&i| bytes[i] == byte).collect()
+}
+
 /// Reads an instance list: a header of parameter keys, one instance per row.
 fn read_instance_csv(p: &Path) -> Result<(Vec<String>, Vec<Vec<Value>>), SweepError> {
     let file = p.display().to_string();
@@ -519,10 +524,11 @@ fn read_instance_csv(p: &Path) -> Result<(Vec<String>, Vec<Vec<Value>>), SweepEr
         key,
         msg,
     };
+    let bytes =
+        crate::input::read_regular(p).map_err(|x| e(None, None, format!("cannot read: {x}")))?;
     let mut rdr = csv::ReaderBuilder::new()
         .trim(csv::Trim::All)
-        .from_path(p)
-        .map_err(|x| e(None, None, format!("cannot read: {x}")))?;
+        .from_reader(bytes.as_slice());
     let header: Vec<String> = rdr
         .headers()
         .map_err(|x| e(Some(1), None, x.to_string()))?
@@ -546,15 +552,16 @@ fn read_instance_csv(p: &Path) -> Result<(Vec<String>, Vec<Vec<Value>>), SweepEr
         }
     }
     // Line numbers from the bytes: the reader skips blank lines, and the position it gives (in
-    // errors too) is where it started reading, before the blank lines it then skipped.
-    let bytes = std::fs::read(p).unwrap_or_default();
+    // errors too) is where it started reading, before the blank lines it then skipped. The
+    // newlines are found once; counting them again for each row was quadratic in the rows.
+    let newlines: Vec<usize> = offsets_of(b'\n', &bytes);
     let line_at = |pos: Option<&csv::Position>| {
         pos.map(|pos| {
             let mut b = (pos.byte() as usize).min(bytes.len());
             while b < bytes.len() && (bytes[b] == b'\n' || bytes[b] == b'\r') {
                 b += 1;
             }
-            bytes[..b].iter().filter(|&&c| c == b'\n').count() + 1
+            newlines.partition_point(|&at| at < b) + 1
         })
     };
     let mut rows = Vec::new();

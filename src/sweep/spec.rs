@@ -240,7 +240,7 @@ const TOP_LEVEL: [&str; 6] = ["sweep", "base", "numerics", "axes", "random", "in
 /// Reads and expands a sweep file.
 pub fn load(path: &Path) -> Result<SweepSpec, SweepError> {
     let file = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| SweepError {
+    let text = crate::input::read_regular_to_string(path).map_err(|e| SweepError {
         file: file.clone(),
         line: None,
         key: None,
