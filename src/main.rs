@@ -86,6 +86,7 @@ fn main() -> ExitCode {
         std::env::set_var("XDG_RUNTIME_DIR", std::env::temp_dir());
     }
     let cli = Cli::parse();
+    cap_thread_pool();
     flexsweep::plot::set_panel_size(cli.figure_width, cli.figure_height);
     let result = match cli.command {
         Command::Modes(a) => cmd_modes(a),
@@ -102,6 +103,32 @@ fn main() -> ExitCode {
         Command::Bench(a) => cmd_bench(a),
     };
     exit_code(result)
+}
+
+/// Most worker threads per core: `RAYON_NUM_THREADS` beyond this only spawns threads that wait
+/// (100,000 took minutes to start, at ~75 a second).
+const MAX_THREADS_PER_CORE: usize = 4;
+
+/// Caps the global thread pool at [`MAX_THREADS_PER_CORE`] times the cores when
+/// `RAYON_NUM_THREADS` asks for more, saying so.
+fn cap_thread_pool() {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let cap = MAX_THREADS_PER_CORE * cores;
+    let asked = std::env::var("RAYON_NUM_THREADS")
+        .ok()
+        .and_then(|v| v.trim().parse::<usize>().ok());
+    if let Some(asked) = asked.filter(|&n| n > cap) {
+        if rayon::ThreadPoolBuilder::new()
+            .num_threads(cap)
+            .build_global()
+            .is_ok()
+        {
+            commands::console::write(
+                commands::console::Stream::Stderr,
+                &format!("note: RAYON_NUM_THREADS={asked} capped at {cap} threads ({MAX_THREADS_PER_CORE} per core)\n"),
+            );
+        }
+    }
 }
 
 /// Exit status 0 only when the command succeeded and every line it printed went out (a closed

@@ -309,3 +309,22 @@ fn a_fifo_as_a_trajectory_file_is_refused_by_name() {
         "{stderr}"
     );
 }
+
+#[test]
+fn rayon_num_threads_of_100000_is_capped_at_a_multiple_of_the_cores() {
+    let d = tempfile::tempdir().unwrap();
+    let sweep = tiny_sweep(d.path());
+    let o = bin()
+        .args(["check", sweep.to_str().unwrap(), "--backend", "cpu"])
+        .env("RAYON_NUM_THREADS", "100000")
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(o.status.code(), Some(0), "{stderr}");
+    assert!(
+        stderr.contains("note: RAYON_NUM_THREADS=100000 capped at "),
+        "{stderr}"
+    );
+    assert!(!stdout.contains("100000 threads"), "{stdout}");
+}
