@@ -76,6 +76,11 @@ pub const MAX_NOISE_RAD: f64 = 10.0;
 /// Longest horizon, s (one simulated year).
 pub const MAX_HORIZON_S: f64 = 3.2e7;
 
+/// Smallest truth-tier tolerance (`numerics.truth_tol`, `--truth-tol`): the error estimate of a
+/// state of size ~1 is f64 round-off below it, so a smaller one is never met (1e-300 ran for
+/// hours); halving 1e-9 already moves max |e|/rho by < 2e-12.
+pub const MIN_TRUTH_TOL: f64 = 1e-13;
+
 /// The flexible spacecraft: a rigid hub and two identical Euler-Bernoulli beams clamped to it.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Plant {
@@ -543,8 +548,8 @@ impl Numerics {
         check(
             "numerics.truth_tol",
             self.truth_tol,
-            self.truth_tol > 0.0 && self.truth_tol <= 1e-2,
-            "must be in (0, 1e-2]",
+            (MIN_TRUTH_TOL..=1e-2).contains(&self.truth_tol),
+            "must be in [1e-13, 1e-2] (below 1e-13 the error estimate is f64 round-off and the sub-steps shrink without end)",
         )?;
         Ok(())
     }

@@ -328,3 +328,40 @@ fn rayon_num_threads_of_100000_is_capped_at_a_multiple_of_the_cores() {
     );
     assert!(!stdout.contains("100000 threads"), "{stdout}");
 }
+
+#[test]
+fn a_truth_tolerance_of_1e_300_is_refused_by_name_in_simulate_falsify_and_search() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("o");
+    let o = out.to_str().unwrap();
+    let (code, stderr) = flexsweep(&[
+        "simulate",
+        "--horizon",
+        "1",
+        "--truth-tol",
+        "1e-300",
+        "--out",
+        o,
+    ]);
+    assert_eq!(code, Some(1), "{stderr}");
+    assert!(stderr.contains("numerics.truth_tol"), "{stderr}");
+    assert!(stderr.contains("must be in [1e-13, 1e-2]"), "{stderr}");
+    let numerics = "[numerics]\nhorizon_s = 1.0\ntruth_tol = 1e-300\n";
+    for (command, body) in [
+        (
+            "falsify",
+            "[base]\ncase = 1\n[box]\n\"plant.l\" = [4.5, 5.5]\n",
+        ),
+        ("search", "[gains]\n\"law.k1\" = [10.0, 30.0]\n"),
+    ] {
+        let spec = d.path().join(format!("{command}.toml"));
+        std::fs::write(&spec, format!("{body}{numerics}")).unwrap();
+        let (code, stderr) = flexsweep(&[command, spec.to_str().unwrap(), "--out", o]);
+        assert_eq!(code, Some(1), "{command}: {stderr}");
+        assert!(stderr.contains("truth_tol"), "{command}: {stderr}");
+        assert!(
+            stderr.contains("must be in [1e-13, 1e-2]"),
+            "{command}: {stderr}"
+        );
+    }
+}
