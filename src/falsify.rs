@@ -682,7 +682,7 @@ pub fn falsify_to(
     overwrite: bool,
     obs: &dyn Observer,
 ) -> Result<FalsifyReport> {
-    crate::output::claim_out_dir(out, "falsify", overwrite)?;
+    let _claim = crate::output::claim_out_dir(out, "falsify", overwrite)?;
     let start = std::time::Instant::now();
     let be = Backend::open_for(backend, precision, false, obs)?;
     let r = run_falsify_observed(spec, &be, precision, obs)?;

@@ -15,6 +15,10 @@ pub struct PlotArgs {
     /// Most trajectory figures drawn.
     #[arg(long, default_value_t = 24)]
     pub max_trajectories: usize,
+    /// Write into the figures folder even when it holds files flexsweep plot did not write there
+    /// (they may be replaced); without it such a folder is refused.
+    #[arg(long)]
+    pub overwrite: bool,
 }
 
 pub fn cmd_plot(a: PlotArgs) -> super::CmdResult {
@@ -22,7 +26,7 @@ pub fn cmd_plot(a: PlotArgs) -> super::CmdResult {
     opts.out = a.out;
     opts.metric = a.metric;
     opts.max_trajectories = a.max_trajectories;
-    let r = flexsweep::plot::plot_results(&opts)?;
+    let r = flexsweep::plot::results::plot_results_with(&opts, a.overwrite)?;
     for n in &r.notes {
         println!("  {n}");
     }

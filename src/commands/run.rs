@@ -92,6 +92,7 @@ pub fn cmd_run(a: RunArgs) -> super::CmdResult {
             out: None,
             metric: "max_e_over_rho".into(),
             max_trajectories: 24,
+            overwrite: a.overwrite,
         })?;
     }
     Ok(())

@@ -48,7 +48,7 @@ pub fn cmd_simulate(a: SimulateArgs) -> super::CmdResult {
     }
     let inst = a.instance.instance()?;
     let (numerics, truth_elements) = a.numerics.numerics()?;
-    flexsweep::output::claim_out_dir(&a.out, "simulate", a.overwrite)?;
+    let claim = flexsweep::output::claim_out_dir(&a.out, "simulate", a.overwrite)?;
     let start = std::time::Instant::now();
     let (metrics, trajectory, context) = match a.tier.as_str() {
         "truth" => {
@@ -90,6 +90,7 @@ pub fn cmd_simulate(a: SimulateArgs) -> super::CmdResult {
             .into_iter()
             .zip(flexsweep::sweep::keys::columns(&inst)),
     );
+    clear_earlier_run(dir, claim.ours)?;
     write_atomic(&dir.join("trajectory.csv"), &trajectory_csv(&trajectory))
         .map_err(|e| e.to_string())?;
     write_atomic(&dir.join("metrics.csv"), &metrics_csv(&metrics, &context))
@@ -142,12 +143,13 @@ pub fn cmd_simulate_from(a: &SimulateArgs, dir: &std::path::Path, id: usize) -> 
         .into());
     }
     let inst = spec.instance(id);
+    flexsweep::sweep::check_plan(dir, &spec)?;
     let plan = std::fs::read_to_string(dir.join("plan.txt")).unwrap_or_default();
     let planned = |key: &str| {
         plan.lines()
             .find_map(|l| l.strip_prefix(key).map(|v| v.trim().to_string()))
     };
-    flexsweep::output::claim_out_dir(&a.out, "simulate", a.overwrite)?;
+    let claim = flexsweep::output::claim_out_dir(&a.out, "simulate", a.overwrite)?;
     let start = std::time::Instant::now();
     let mut context: Vec<(&str, String)> = vec![
         ("from", dir.display().to_string()),
@@ -200,6 +202,7 @@ pub fn cmd_simulate_from(a: &SimulateArgs, dir: &std::path::Path, id: usize) -> 
     for (k, v) in keys::column_names().into_iter().zip(params) {
         context.push((k, v));
     }
+    clear_earlier_run(&a.out, claim.ours)?;
     write_atomic(&a.out.join("trajectory.csv"), &trajectory_csv(&trajectory))
         .map_err(|e| e.to_string())?;
     write_atomic(&a.out.join("metrics.csv"), &metrics_csv(&metrics, &context))
@@ -252,5 +255,19 @@ pub fn cmd_simulate_from(a: &SimulateArgs, dir: &std::path::Path, id: usize) -> 
         out: None,
         metric: "max_e_over_rho".into(),
         max_trajectories: 1,
+        overwrite: a.overwrite,
+    })
+}
+
+/// What an earlier `simulate` wrote in its folder `dir` (`ours`) goes before this one writes:
+/// its trajectory, metrics and figure, so no stale figure stays beside the new run.
+fn clear_earlier_run(dir: &std::path::Path, ours: bool) -> flexsweep::Result<()> {
+    if !ours {
+        return Ok(());
+    }
+    flexsweep::plot::results::remove_figures(&dir.join("plots"))?;
+    flexsweep::output::remove_own_files(dir, |p| {
+        p.file_name()
+            .is_some_and(|n| n == "trajectory.csv" || n == "metrics.csv")
     })
 }

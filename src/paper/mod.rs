@@ -78,7 +78,7 @@ pub fn metrics_header() -> Vec<&'static str> {
 pub fn run_paper(o: &PaperOptions, obs: &dyn Observer) -> Result<PaperOutcome> {
     let dir = &o.out;
     // Never into a folder of someone else's (a sweep run, the user's files) unless asked.
-    crate::output::claim_out_dir(dir, "paper", o.overwrite)?;
+    let _claim = crate::output::claim_out_dir(dir, "paper", o.overwrite)?;
     let run = simulate_paper(o, obs)?;
     for sub in ["trajectories", "fields", "figures"] {
         std::fs::create_dir_all(dir.join(sub)).map_err(Error::io("create", &dir.join(sub)))?;

@@ -24,6 +24,7 @@ use super::trajectory::{col, read_trajectory, series};
 use super::{color, labels, Figure, Panel, Written};
 use crate::error::{Error, Result};
 use crate::metrics::Metrics;
+use crate::output::{claim_out_dir, remove_own_files, Claim, MARKER};
 use crate::sweep::keys;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -143,6 +144,13 @@ fn classify(values: &[f64]) -> Option<Variation> {
 
 /// Draws the figures of results folder `o.dir`.
 pub fn plot_results(o: &PlotOptions) -> Result<PlotReport> {
+    plot_results_with(o, false)
+}
+
+/// [`plot_results`], writing into a figures folder that holds files `plot` did not write when
+/// `overwrite` (by the folder rule, such a folder is refused otherwise). A folder `plot` wrote
+/// before loses the figures it listed there, so no stale figure stays beside the new ones.
+pub fn plot_results_with(o: &PlotOptions, overwrite: bool) -> Result<PlotReport> {
     let table = Table::read(&o.dir.join("metrics.csv"))?;
     if !Metrics::HEADER.contains(&o.metric.as_str()) {
         return Err(Error::Invalid(format!(
@@ -152,7 +160,7 @@ pub fn plot_results(o: &PlotOptions) -> Result<PlotReport> {
         )));
     }
     if table.col("instance").is_none() && o.dir.join("trajectory.csv").exists() {
-        return plot_simulate_folder(o, &table);
+        return plot_simulate_folder(o, &table, overwrite);
     }
     if table.col(&o.metric).is_none() || table.col("instance").is_none() {
         return Err(Error::Content {
@@ -164,8 +172,7 @@ pub fn plot_results(o: &PlotOptions) -> Result<PlotReport> {
             ),
         });
     }
-    let out = o.out.clone().unwrap_or_else(|| o.dir.join("plots"));
-    std::fs::create_dir_all(&out).map_err(Error::io("create", &out))?;
+    let (out, _claim) = claim_figures_dir(o, overwrite)?;
     let mut report = PlotReport {
         out: out.clone(),
         figures: Vec::new(),
@@ -310,9 +317,8 @@ pub fn plot_results(o: &PlotOptions) -> Result<PlotReport> {
 
 /// A `simulate` folder (`trajectory.csv`, a one-row `metrics.csv` with the instance's
 /// parameters): its trajectory figure, titled with the law's gains and the envelope.
-fn plot_simulate_folder(o: &PlotOptions, table: &Table) -> Result<PlotReport> {
-    let out = o.out.clone().unwrap_or_else(|| o.dir.join("plots"));
-    std::fs::create_dir_all(&out).map_err(Error::io("create", &out))?;
+fn plot_simulate_folder(o: &PlotOptions, table: &Table, overwrite: bool) -> Result<PlotReport> {
+    let (out, _claim) = claim_figures_dir(o, overwrite)?;
     let mut report = PlotReport {
         out: out.clone(),
         figures: Vec::new(),
@@ -350,6 +356,44 @@ fn plot_simulate_folder(o: &PlotOptions, table: &Table) -> Result<PlotReport> {
     report.figures.push(fig.save(&out, "trajectory")?);
     write_index(&out, &report)?;
     Ok(report)
+}
+
+/// The figures folder of `o` (default `DIR/plots`), claimed for `plot` by the folder rule, with
+/// the figures of an earlier `plot` there removed.
+fn claim_figures_dir(o: &PlotOptions, overwrite: bool) -> Result<(PathBuf, Claim)> {
+    let out = o.out.clone().unwrap_or_else(|| o.dir.join("plots"));
+    let claim = claim_out_dir(&out, "plot", overwrite)?;
+    if claim.ours {
+        remove_figures(&out)?;
+    }
+    Ok((out, claim))
+}
+
+/// Removes the figures `plot` wrote in `dir` (those its `index.md` lists, PNG and SVG, and the
+/// index itself), when `plot` claimed `dir`; anything else there stays.
+pub fn remove_figures(dir: &Path) -> Result<()> {
+    let marker = std::fs::read_to_string(dir.join(MARKER)).unwrap_or_default();
+    if marker.trim() != "plot" {
+        return Ok(());
+    }
+    let index = std::fs::read_to_string(dir.join("index.md")).unwrap_or_default();
+    // `![NAME.png](NAME.png)`: each figure's bitmap; its drawing is NAME.svg.
+    let stems: Vec<&str> = index
+        .lines()
+        .filter_map(|l| {
+            l.strip_prefix("![")?
+                .split_once("](")?
+                .1
+                .strip_suffix(".png)")
+        })
+        .collect();
+    remove_own_files(dir, |p| {
+        let name = p.file_name().and_then(|n| n.to_str()).unwrap_or_default();
+        name == "index.md"
+            || stems
+                .iter()
+                .any(|s| name == format!("{s}.png") || name == format!("{s}.svg"))
+    })
 }
 
 /// Keys of `[axes]` in `DIR/sweep.toml`, in file order (empty when there is none).

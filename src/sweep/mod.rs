@@ -12,5 +12,5 @@ pub mod spec;
 pub mod summary;
 pub mod table;
 
-pub use run::{merge, run_sweep, RunOptions, Shard};
+pub use run::{check_plan, merge, run_sweep, RunOptions, Shard};
 pub use spec::{load, SweepError, SweepSpec};

@@ -6,8 +6,10 @@
 //! DIR/sweep.toml        the sweep file, copied
 //! DIR/version.txt       the program version
 //! DIR/plan.txt          what the results depend on (checked by --resume and merge)
-//! DIR/parts/part-AAAAAAAAA-BBBBBBBBB.csv  one completed chunk each: rows of the shard's
-//!                       instances at positions A..B (exclusive) of its id list
+//! DIR/parts/part-AAAAAAAAA-BBBBBBBBB-PLAN-SUM.csv  one completed chunk each: rows of the
+//!                       shard's instances at positions A..B (exclusive) of its id list, the
+//!                       hash of the plan they belong to, the checksum of the file
+//! DIR/checksum.txt      the row count and checksum of metrics.csv (checked by merge)
 //! DIR/trajectories/instance-N.csv
 //! DIR/metrics.csv       every row, by instance id (assembled from the parts at the end)
 //! DIR/summary.md
@@ -174,89 +176,317 @@ fn plan_text(spec: &SweepSpec, o: &RunOptions, backend: &str) -> String {
     )
 }
 
+/// Checks that the sweep file copy in `dir` (read as `spec`) is the one `dir/plan.txt` was
+/// planned from: the same file, instance count and `[instances]` CSV. `simulate --from` checks
+/// this, as `--resume` does, so an edited copy is refused rather than run.
+pub fn check_plan(dir: &Path, spec: &SweepSpec) -> Result<()> {
+    let plan_path = dir.join("plan.txt");
+    let plan = std::fs::read_to_string(&plan_path).map_err(|e| {
+        Error::io("read", &plan_path)(e).context(format!(
+            "{} is not the results folder of a run or a merge",
+            dir.display()
+        ))
+    })?;
+    let now = plan_text(
+        spec,
+        &RunOptions {
+            out: dir.into(),
+            backend: String::new(),
+            precision: Precision::F64,
+            resume: false,
+            overwrite: false,
+            shard: Shard::all(),
+            quiet: true,
+        },
+        "",
+    );
+    let keys = ["sweep-hash ", "instances ", "instances-csv-hash "];
+    let value = |text: &str, key: &str| text.lines().find(|l| l.starts_with(key)).map(String::from);
+    for key in keys {
+        if value(&plan, key) != value(&now, key) {
+            return Err(Error::refused(
+                dir,
+                format!(
+                    "{} does not match {}: `{}` was `{}` when the sweep ran, and is `{}` now (the sweep file copy or its [instances] CSV was edited); re-run the sweep, or restore them",
+                    dir.join("sweep.toml").display(),
+                    plan_path.display(),
+                    key.trim(),
+                    value(&plan, key).unwrap_or_default(),
+                    value(&now, key).unwrap_or_default()
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Copies the `[instances]` CSV that `spec` reads beside its copy in `dir` (at the same relative
+/// path), so that the results folder reads on its own when moved (`simulate --from`, `merge`).
+/// A CSV named by an absolute path or one outside the sweep file's folder is not copied (the
+/// plan's hash still tells whether it changed).
+fn copy_instances_csv(spec: &SweepSpec, dir: &Path) -> Result<()> {
+    let Some(rel) = instances_csv(&spec.text) else {
+        return Ok(());
+    };
+    let inside = Path::new(&rel)
+        .components()
+        .all(|c| matches!(c, std::path::Component::Normal(_)));
+    if !inside {
+        return Ok(());
+    }
+    let from = spec.path.parent().unwrap_or(Path::new(".")).join(&rel);
+    let bytes = std::fs::read(&from).map_err(Error::io("read", &from))?;
+    if Some(fnv1a(&bytes)) != spec.csv_hash {
+        return Err(Error::Content {
+            path: from,
+            line: None,
+            message: "changed since the sweep file was read".into(),
+        });
+    }
+    let to = dir.join(&rel);
+    if let Some(parent) = to.parent() {
+        std::fs::create_dir_all(parent).map_err(Error::io("create", parent))?;
+    }
+    write_atomic(&to, &bytes).map_err(Error::io("write", &to))
+}
+
+/// The `[instances] csv` path a sweep file's text names, if any.
+fn instances_csv(text: &str) -> Option<String> {
+    let doc: toml::Table = text.parse().ok()?;
+    doc.get("instances")?.get("csv")?.as_str().map(String::from)
+}
+
 /// FNV-1a, 64 bit: a stable fingerprint of the sweep file.
 pub fn fnv1a(bytes: &[u8]) -> u64 {
-    let mut h = 0xcbf2_9ce4_8422_2325u64;
-    for b in bytes {
-        h ^= *b as u64;
-        h = h.wrapping_mul(0x100_0000_01b3);
+    let mut h = Fnv::new();
+    h.update(bytes);
+    h.0
+}
+
+/// FNV-1a, 64 bit, fed in pieces: the checksum of a part or of `metrics.csv`.
+#[derive(Debug, Clone, Copy)]
+struct Fnv(u64);
+
+impl Fnv {
+    fn new() -> Self {
+        Self(0xcbf2_9ce4_8422_2325)
     }
-    h
+    fn update(&mut self, bytes: &[u8]) {
+        for b in bytes {
+            self.0 ^= *b as u64;
+            self.0 = self.0.wrapping_mul(0x100_0000_01b3);
+        }
+    }
 }
 
-/// The position ranges `(A, B)` of the completed parts in `parts` (`part-A-B.csv`), sorted.
-fn part_ranges(parts: &Path) -> Result<Vec<(usize, usize)>> {
-    let mut r: Vec<(usize, usize)> = std::fs::read_dir(parts)
-        .map_err(Error::io("read", &parts))?
-        .flatten()
-        .filter_map(|e| {
-            let name = e.file_name().into_string().ok()?;
-            let (a, b) = name
-                .strip_prefix("part-")?
-                .strip_suffix(".csv")?
-                .split_once('-')?;
-            Some((a.parse().ok()?, b.parse().ok()?))
+/// A completed chunk's file name, `part-A-B-P-C.csv`: the rows of positions `A..B` of the
+/// shard's id list, `P` the hash of the plan they were computed under, `C` the checksum of the
+/// file's bytes. The name proves the part's plan and content, and arrives with it in one rename.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+struct PartName {
+    a: usize,
+    b: usize,
+    plan: u64,
+    sum: u64,
+}
+
+impl PartName {
+    fn parse(name: &str) -> Option<Self> {
+        let fields: Vec<&str> = name
+            .strip_prefix("part-")?
+            .strip_suffix(".csv")?
+            .split('-')
+            .collect();
+        let [a, b, plan, sum] = fields[..] else {
+            return None;
+        };
+        let hex = |h: &str| (h.len() == 16).then(|| u64::from_str_radix(h, 16).ok())?;
+        Some(Self {
+            a: a.parse().ok()?,
+            b: b.parse().ok()?,
+            plan: hex(plan)?,
+            sum: hex(sum)?,
         })
-        .collect();
-    r.sort_unstable();
-    Ok(r)
+    }
+    fn file(&self) -> String {
+        format!(
+            "part-{:09}-{:09}-{:016x}-{:016x}.csv",
+            self.a, self.b, self.plan, self.sum
+        )
+    }
 }
 
-/// One writer per results folder: `DIR/.lock` holds the writer's process id while it runs. A
-/// second run on the same folder fails at once, naming the folder and the process; a lock left by
-/// a process that no longer exists (killed) is taken over.
-struct RunLock {
-    path: PathBuf,
+/// Whether `path` is a file `run` writes in `parts/`: a part of any plan or version
+/// (`part-` hex fields `.csv`) or the temporary of one.
+fn is_part_file(path: &Path) -> bool {
+    let Some(name) = path.file_name().and_then(|n| n.to_str()) else {
+        return false;
+    };
+    name.strip_suffix(".tmp")
+        .unwrap_or(name)
+        .strip_prefix("part-")
+        .and_then(|s| s.strip_suffix(".csv"))
+        .is_some_and(|s| {
+            s.split('-')
+                .all(|f| !f.is_empty() && f.bytes().all(|c| c.is_ascii_hexdigit()))
+        })
 }
 
-impl RunLock {
-    fn take(dir: &Path) -> Result<Self> {
-        let path = dir.join(".lock");
-        for _ in 0..2 {
-            match std::fs::OpenOptions::new()
-                .write(true)
-                .create_new(true)
-                .open(&path)
-            {
-                Ok(mut f) => {
-                    use std::io::Write;
-                    let _ = writeln!(f, "{}", std::process::id());
-                    return Ok(Self { path });
+/// Why part `path` cannot be used for positions `name.a..name.b` of `ids`, if it cannot: it
+/// must hold one whole line per position, each starting with that position's instance id, and
+/// bytes whose checksum is the one in its name.
+fn part_fault(path: &Path, name: &PartName, ids: ShardIds) -> Option<String> {
+    let f = match std::fs::File::open(path) {
+        Ok(f) => f,
+        Err(e) => return Some(format!("cannot be read ({e})")),
+    };
+    let mut r = std::io::BufReader::with_capacity(1 << 20, f);
+    let (mut sum, mut line, mut rows) = (Fnv::new(), Vec::new(), 0usize);
+    loop {
+        line.clear();
+        match r.read_until(b'\n', &mut line) {
+            Ok(0) => break,
+            Ok(_) => {}
+            Err(e) => return Some(format!("cannot be read ({e})")),
+        }
+        sum.update(&line);
+        if line.last() != Some(&b'\n') {
+            return Some(format!("its row {} is cut short", rows + 1));
+        }
+        let expected = name.a + rows;
+        let id = line.split(|&c| c == b',').next().unwrap_or_default();
+        if expected >= name.b || id != ids.at(expected).to_string().as_bytes() {
+            return Some(format!(
+                "its row {} is not instance {}",
+                rows + 1,
+                ids.at(expected.min(name.b - 1))
+            ));
+        }
+        rows += 1;
+    }
+    if rows != name.b - name.a {
+        return Some(format!("it holds {rows} rows of {}", name.b - name.a));
+    }
+    (sum.0 != name.sum).then(|| "its checksum does not match its name".into())
+}
+
+/// The parts in `parts` this plan can use, sorted by position. Anything else `run` wrote there
+/// goes, saying why, so that its instances run again: a temporary a kill left, a part of another
+/// plan or version, a part out of range, overlapping another, or whose rows, ids or checksum are
+/// wrong.
+fn usable_parts(
+    parts: &Path,
+    plan_hash: u64,
+    ids: ShardIds,
+    obs: &dyn Observer,
+) -> Result<Vec<PartName>> {
+    let mut named: Vec<(PartName, PathBuf)> = Vec::new();
+    crate::output::remove_own_files(parts, |p| {
+        let name = p.file_name().and_then(|n| n.to_str()).unwrap_or_default();
+        let why = match PartName::parse(name) {
+            _ if !is_part_file(p) => return false,
+            _ if name.ends_with(".tmp") => return true, // a chunk a kill cut: never counted
+            None => "is of another flexsweep version".to_string(),
+            Some(n) if n.plan != plan_hash => "belongs to another plan".into(),
+            Some(n) if n.a >= n.b || n.b > ids.len() => "is out of this shard's range".into(),
+            Some(n) => match part_fault(p, &n, ids) {
+                Some(why) => why,
+                None => {
+                    named.push((n, p.to_path_buf()));
+                    return false;
                 }
-                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
-                    let pid: Option<u32> = std::fs::read_to_string(&path)
-                        .ok()
-                        .and_then(|t| t.trim().parse().ok());
-                    let alive = pid.is_some_and(|p| {
-                        Path::new(&format!("/proc/{p}")).exists()
-                            || !Path::new("/proc/self").exists()
-                    });
-                    if alive {
-                        return Err(Error::refused(
-                            dir,
-                            format!(
-                                "{} is being written by another flexsweep run (process {}); wait for it, or remove {} if that process is gone",
-                                dir.display(),
-                                pid.unwrap(),
-                                path.display()
-                            ),
-                        ));
-                    }
-                    let _ = std::fs::remove_file(&path); // stale: its process is gone
+            },
+        };
+        obs.warn(&format!("{}: {why}; its instances run again", p.display()));
+        true
+    })?;
+    named.sort();
+    let mut usable = Vec::new();
+    let mut next = 0;
+    for (n, p) in named {
+        if n.a < next {
+            obs.warn(&format!(
+                "{}: overlaps another part; its instances run again",
+                p.display()
+            ));
+            std::fs::remove_file(&p).map_err(Error::io("remove", &p))?;
+            continue;
+        }
+        next = n.b;
+        usable.push(n);
+    }
+    Ok(usable)
+}
+
+/// What an earlier run wrote in `dir` goes before a fresh start, results first and parts last,
+/// so that a kill at any moment leaves parts only beside the plan they belong to (`plan.txt` is
+/// replaced after this, by the new run's). Only flexsweep's own files go: parts by their names,
+/// trajectories by name and header, the figures `plot` listed; the results (`metrics.csv`,
+/// `summary.md`, ...) only in a folder `run` wrote (`ours`), elsewhere they are replaced.
+fn start_afresh(dir: &Path, ours: bool) -> Result<()> {
+    if ours {
+        for f in [CHECKSUM, "metrics.csv", "summary.md", "run.toml"] {
+            let p = dir.join(f);
+            match std::fs::remove_file(&p) {
+                Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+                    return Err(Error::io("remove", &p)(e))
                 }
-                Err(e) => return Err(Error::io("create", &path)(e)),
+                _ => {}
             }
         }
-        Err(Error::refused(
-            &path,
-            format!("cannot take the lock {}", path.display()),
-        ))
     }
+    crate::plot::results::remove_figures(&dir.join("plots"))?;
+    crate::output::remove_own_files(&dir.join("trajectories"), crate::output::is_trajectory_file)?;
+    crate::output::remove_own_files(&dir.join("parts"), is_part_file)
 }
 
-impl Drop for RunLock {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_file(&self.path);
+/// The file beside `metrics.csv` that holds its row count and checksum, which `merge` checks.
+pub const CHECKSUM: &str = "checksum.txt";
+
+/// The line of [`CHECKSUM`] for a `metrics.csv` of `rows` rows with checksum `sum`.
+fn checksum_text(rows: usize, sum: u64) -> String {
+    format!("metrics.csv rows {rows} fnv1a {sum:016x}\n")
+}
+
+/// The row count and checksum [`CHECKSUM`] in `dir` records.
+fn read_checksum(dir: &Path) -> Result<(usize, u64)> {
+    let p = dir.join(CHECKSUM);
+    let text = std::fs::read_to_string(&p).map_err(|e| {
+        Error::io("read", &p)(e).context(format!(
+            "{} is not a finished run (its metrics.csv has no row count and checksum)",
+            dir.display()
+        ))
+    })?;
+    let fields: Vec<&str> = text.split_whitespace().collect();
+    match fields[..] {
+        ["metrics.csv", "rows", n, "fnv1a", h] => n
+            .parse()
+            .ok()
+            .zip(u64::from_str_radix(h, 16).ok())
+            .ok_or(()),
+        _ => Err(()),
+    }
+    .map_err(|_| Error::Content {
+        path: p.clone(),
+        line: Some(1),
+        message: "expected `metrics.csv rows N fnv1a HEX`".into(),
+    })
+}
+
+/// A writer that passes bytes on and keeps their checksum.
+struct Summing<'a> {
+    inner: &'a mut dyn Write,
+    sum: Fnv,
+}
+
+impl Write for Summing<'_> {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        let n = self.inner.write(buf)?;
+        self.sum.update(&buf[..n]);
+        Ok(n)
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.inner.flush()
     }
 }
 
@@ -269,17 +499,9 @@ pub fn run_sweep(spec: &SweepSpec, o: &RunOptions, obs: &dyn Observer) -> Result
     let parts = dir.join("parts");
     let plan = plan_text(spec, o, be.name());
     let plan_path = dir.join("plan.txt");
-    crate::output::claim_out_dir(dir, "run", o.overwrite)?;
-    let _lock = RunLock::take(dir)?;
-    if o.overwrite && plan_path.exists() {
-        // Start afresh: the previous run's results go.
-        for f in ["plan.txt", "metrics.csv", "summary.md"] {
-            let _ = std::fs::remove_file(dir.join(f));
-        }
-        let _ = std::fs::remove_dir_all(&parts);
-        let _ = std::fs::remove_dir_all(dir.join("trajectories"));
-    }
-    if plan_path.exists() {
+    let claim = crate::output::claim_out_dir(dir, "run", o.overwrite)?;
+    let fresh = o.overwrite || !plan_path.exists();
+    if !fresh {
         if !o.resume {
             return Err(Error::refused(
                 dir,
@@ -297,17 +519,21 @@ pub fn run_sweep(spec: &SweepSpec, o: &RunOptions, obs: &dyn Observer) -> Result
             ));
         }
     } else {
-        std::fs::create_dir_all(&parts).map_err(Error::io("create", &parts))?;
-        write_atomic(&dir.join("sweep.toml"), spec.text.as_bytes())
-            .map_err(Error::io("write", &dir.join("sweep.toml")))?;
-        write_atomic(
-            &dir.join("version.txt"),
-            format!("flexsweep {}\n", env!("CARGO_PKG_VERSION")).as_bytes(),
-        )
-        .map_err(Error::io("write", &dir.join("version.txt")))?;
-        write_atomic(&plan_path, plan.as_bytes()).map_err(Error::io("write", &plan_path))?;
+        start_afresh(dir, claim.ours)?;
     }
+    // The copies are written on a resume too (the plan says they are the same): a kill between
+    // them and plan.txt must not leave another sweep's copy beside this plan's results.
     std::fs::create_dir_all(&parts).map_err(Error::io("create", &parts))?;
+    write_atomic(&dir.join("sweep.toml"), spec.text.as_bytes())
+        .map_err(Error::io("write", &dir.join("sweep.toml")))?;
+    write_atomic(
+        &dir.join("version.txt"),
+        format!("flexsweep {}\n", env!("CARGO_PKG_VERSION")).as_bytes(),
+    )
+    .map_err(Error::io("write", &dir.join("version.txt")))?;
+    copy_instances_csv(spec, dir)?;
+    write_atomic(&plan_path, plan.as_bytes()).map_err(Error::io("write", &plan_path))?;
+    let plan_hash = fnv1a(plan.as_bytes());
 
     // One step for the whole sweep, whatever the shard or batch.
     let setup = spec.setup;
@@ -317,11 +543,10 @@ pub fn run_sweep(spec: &SweepSpec, o: &RunOptions, obs: &dyn Observer) -> Result
     // The shard's instances by position: position q holds instance `shard.index + q shard.count`
     // (computed, not listed: a list of 10^7 ids is 80 MB for nothing).
     let ids = ShardIds::new(spec.len(), o.shard);
-    let part_path = |a: usize, b: usize| parts.join(format!("part-{a:09}-{b:09}.csv"));
-    // Positions of `ids` already on disk, from the part names.
-    let on_disk: Vec<(usize, usize)> = part_ranges(&parts)?
+    // Positions of `ids` already on disk, each part checked before it is trusted.
+    let on_disk: Vec<(usize, usize)> = usable_parts(&parts, plan_hash, ids, obs)?
         .into_iter()
-        .filter(|&(a, b)| a < b && b <= ids.len())
+        .map(|n| (n.a, n.b))
         .collect();
     // The positions no part covers.
     let mut missing: Vec<(usize, usize)> = Vec::new();
@@ -406,8 +631,14 @@ pub fn run_sweep(spec: &SweepSpec, o: &RunOptions, obs: &dyn Observer) -> Result
                 })
                 .collect();
             let text = lines.concat();
-            write_atomic(&part_path(a, b), text.as_bytes())
-                .map_err(Error::io("write", &part_path(a, b)))?;
+            let name = PartName {
+                a,
+                b,
+                plan: plan_hash,
+                sum: fnv1a(text.as_bytes()),
+            };
+            let part = parts.join(name.file());
+            write_atomic(&part, text.as_bytes()).map_err(Error::io("write", &part))?;
             done += chunk.len();
             ran += 1;
             progress(done as f64);
@@ -434,49 +665,27 @@ pub fn run_sweep(spec: &SweepSpec, o: &RunOptions, obs: &dyn Observer) -> Result
 
     // Assemble metrics.csv from the parts, in position (= instance id) order, streamed part by
     // part to disk (the file of a large sweep is GBs; memory holds one part's copy buffer).
-    let parts_now: Vec<(usize, usize)> = part_ranges(&parts)?
-        .into_iter()
-        .filter(|&(_, b)| b <= ids.len())
-        .collect();
+    let parts_now = usable_parts(&parts, plan_hash, ids, obs)?;
     let mut next = 0;
-    for &(a, b) in &parts_now {
-        if a != next {
+    for n in parts_now.iter().chain([&PartName {
+        a: ids.len(),
+        b: ids.len(),
+        plan: plan_hash,
+        sum: 0,
+    }]) {
+        if n.a != next {
             return Err(Error::Content {
                 path: parts.clone(),
                 line: None,
                 message: format!(
-                    "no results for instance positions {next}..{a}; run again with --resume"
+                    "no results for instance positions {next}..{}; run again with --resume",
+                    n.a
                 ),
             });
         }
-        next = b;
+        next = n.b;
     }
-    if next != ids.len() {
-        return Err(Error::Content {
-            path: parts.clone(),
-            line: None,
-            message: format!(
-                "no results for instance positions {next}..{}; run again with --resume",
-                ids.len()
-            ),
-        });
-    }
-    let metrics_path = dir.join("metrics.csv");
-    // The part that could not be opened, if that is what failed (else the write failed).
-    let mut unreadable: Option<PathBuf> = None;
-    write_atomic_with(&metrics_path, |w| {
-        w.write_all(csv_line(&header(spec)).as_bytes())?;
-        for &(a, b) in &parts_now {
-            let p = part_path(a, b);
-            let mut f = std::fs::File::open(&p).inspect_err(|_| unreadable = Some(p.clone()))?;
-            std::io::copy(&mut f, w)?;
-        }
-        Ok(())
-    })
-    .map_err(|e| match unreadable.take() {
-        Some(p) => Error::io("read", p)(e),
-        None => Error::io("write", &metrics_path)(e),
-    })?;
+    assemble_metrics(dir, spec, &parts, &parts_now, ids.len())?;
     let wall = started.elapsed().as_secs_f64();
     let context = format!(
         "backend {} ({}), precision {}; step {:.4e} s x {} steps, {}; shard {}/{}; wall time of this session {:.2} s ({} chunks run, {} resumed from disk)",
@@ -492,7 +701,7 @@ pub fn run_sweep(spec: &SweepSpec, o: &RunOptions, obs: &dyn Observer) -> Result
         ran,
         skipped
     );
-    write_summary(dir, &spec.name, &metrics_path, &context)?;
+    write_summary(dir, &spec.name, &dir.join("metrics.csv"), &context)?;
     write_run_record(dir, spec, o, &be, &setup, wall)?;
     Ok(RunReport {
         instances: ids.len(),
@@ -503,6 +712,50 @@ pub fn run_sweep(spec: &SweepSpec, o: &RunOptions, obs: &dyn Observer) -> Result
         wall_s: wall,
         backend: be.name().into(),
     })
+}
+
+/// `DIR/metrics.csv` from the checked parts, in position (= instance id) order, streamed part by
+/// part (the file of a large sweep is GBs; memory holds one copy buffer), then its row count and
+/// checksum in [`CHECKSUM`]. The old checksum goes first, so a kill in between leaves a folder
+/// that `merge` refuses and `--resume` completes.
+fn assemble_metrics(
+    dir: &Path,
+    spec: &SweepSpec,
+    parts: &Path,
+    parts_now: &[PartName],
+    rows: usize,
+) -> Result<()> {
+    let checksum = dir.join(CHECKSUM);
+    match std::fs::remove_file(&checksum) {
+        Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+            return Err(Error::io("remove", &checksum)(e))
+        }
+        _ => {}
+    }
+    let metrics_path = dir.join("metrics.csv");
+    // The part that could not be opened, if that is what failed (else the write failed).
+    let mut unreadable: Option<PathBuf> = None;
+    let mut sum = Fnv::new();
+    write_atomic_with(&metrics_path, |w| {
+        let mut w = Summing {
+            inner: w,
+            sum: Fnv::new(),
+        };
+        w.write_all(csv_line(&header(spec)).as_bytes())?;
+        for n in parts_now {
+            let p = parts.join(n.file());
+            let mut f = std::fs::File::open(&p).inspect_err(|_| unreadable = Some(p.clone()))?;
+            std::io::copy(&mut f, &mut w)?;
+        }
+        sum = w.sum;
+        Ok(())
+    })
+    .map_err(|e| match unreadable.take() {
+        Some(p) => Error::io("read", p)(e),
+        None => Error::io("write", &metrics_path)(e),
+    })?;
+    write_atomic(&checksum, checksum_text(rows, sum.0).as_bytes())
+        .map_err(Error::io("write", &checksum))
 }
 
 /// `DIR/run.toml`: how the results were computed, once per results folder, machine-readable
@@ -576,8 +829,10 @@ fn write_run_record(
 ///
 /// Streams: each shard's `metrics.csv` is already in id order, so the rows are merged line by
 /// line (memory holds one row per shard). Everything is checked in a first pass that writes
-/// nothing (plans, headers, row order, every shard once, no instance twice); only then is `out`
-/// claimed and the same merge written.
+/// nothing (plans, headers, row order, every shard once, no instance twice, each shard's row
+/// count against its plan and its `checksum.txt`, its checksum); only then is `out` claimed,
+/// what an earlier merge wrote there removed, and the same merge written, with its own plan
+/// (shard 1/1) and checksum.
 pub fn merge(dirs: &[PathBuf], out: &Path, overwrite: bool) -> Result<usize> {
     if dirs.is_empty() {
         return Err(Error::Invalid(
@@ -646,6 +901,13 @@ pub fn merge(dirs: &[PathBuf], out: &Path, overwrite: bool) -> Result<usize> {
             _ => {}
         }
         shards_seen.push(shard);
+        if plan_rows(&plan).is_none() {
+            return Err(Error::Content {
+                path: d.join("plan.txt"),
+                line: None,
+                message: "expected `instances N` and `shard K/N` lines".into(),
+            });
+        }
         if first_line(&d.join("metrics.csv"))? != head {
             return Err(Error::refused(
                 d,
@@ -679,8 +941,10 @@ pub fn merge(dirs: &[PathBuf], out: &Path, overwrite: bool) -> Result<usize> {
     }
     // The check pass: the whole merge, written nowhere.
     let rows = merge_rows(dirs, &mut std::io::sink())?;
-    crate::output::claim_out_dir(out, "merge", overwrite)?;
-    std::fs::create_dir_all(out).map_err(Error::io("create", &out))?;
+    let claim = crate::output::claim_out_dir(out, "merge", overwrite)?;
+    if claim.ours {
+        clear_merge(out)?;
+    }
     if !trajectory_files.is_empty() {
         std::fs::create_dir_all(out.join("trajectories"))
             .map_err(Error::io("create", &out.join("trajectories")))?;
@@ -695,12 +959,19 @@ pub fn merge(dirs: &[PathBuf], out: &Path, overwrite: bool) -> Result<usize> {
     }
     let metrics_path = out.join("metrics.csv");
     let mut failed: Option<Error> = None;
+    let mut sum = Fnv::new();
     write_atomic_with(&metrics_path, |w| {
+        let mut w = Summing {
+            inner: w,
+            sum: Fnv::new(),
+        };
         w.write_all(head.as_bytes())?;
-        merge_rows(dirs, w).map(|_| ()).map_err(|e| {
+        let merged = merge_rows(dirs, &mut w).map(|_| ()).map_err(|e| {
             failed = Some(e);
             std::io::Error::other("merge failed")
-        })
+        });
+        sum = w.sum;
+        merged
     })
     .map_err(|e| {
         failed
@@ -714,6 +985,19 @@ pub fn merge(dirs: &[PathBuf], out: &Path, overwrite: bool) -> Result<usize> {
         read(&dirs[0].join("version.txt"))?.as_bytes(),
     )
     .map_err(Error::io("write", &out.join("version.txt")))?;
+    // The plan of the unsharded run this merge stands for.
+    let plan: String = read(&dirs[0].join("plan.txt"))?
+        .lines()
+        .map(|l| match l.starts_with("shard ") {
+            true => "shard 1/1\n".to_string(),
+            false => format!("{l}\n"),
+        })
+        .collect();
+    write_atomic(&out.join("plan.txt"), plan.as_bytes())
+        .map_err(Error::io("write", &out.join("plan.txt")))?;
+    if let Some(sp) = &spec0 {
+        copy_instances_csv(sp, out)?;
+    }
     let name = spec0.map(|s| s.name).unwrap_or_else(|| "sweep".into());
     write_summary(
         out,
@@ -725,7 +1009,35 @@ pub fn merge(dirs: &[PathBuf], out: &Path, overwrite: bool) -> Result<usize> {
             shards_seen.join(", ")
         ),
     )?;
+    let checksum = out.join(CHECKSUM);
+    write_atomic(&checksum, checksum_text(rows, sum.0).as_bytes())
+        .map_err(Error::io("write", &checksum))?;
     Ok(rows)
+}
+
+/// What an earlier merge wrote in `out` goes, its checksum first (a folder without one is not a
+/// finished merge), so that nothing of another merge stays beside this one's results: its
+/// trajectories (by name and header) and the figures `plot` drew there.
+fn clear_merge(out: &Path) -> Result<()> {
+    for f in [CHECKSUM, "metrics.csv", "summary.md", "plan.txt"] {
+        let p = out.join(f);
+        match std::fs::remove_file(&p) {
+            Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+                return Err(Error::io("remove", &p)(e))
+            }
+            _ => {}
+        }
+    }
+    crate::plot::results::remove_figures(&out.join("plots"))?;
+    crate::output::remove_own_files(&out.join("trajectories"), crate::output::is_trajectory_file)
+}
+
+/// The rows a shard's `metrics.csv` must hold by its plan (`instances N`, `shard K/N`).
+fn plan_rows(plan: &str) -> Option<usize> {
+    let get = |key: &str| plan.lines().find_map(|l| l.strip_prefix(key));
+    let total: usize = get("instances ")?.trim().parse().ok()?;
+    let shard = Shard::parse(get("shard ")?.trim()).ok()?;
+    Some(ShardIds::new(total, shard).len())
 }
 
 /// The first line of a file, its newline included (a `metrics.csv` header).
@@ -738,56 +1050,112 @@ fn first_line(path: &Path) -> Result<String> {
     Ok(line)
 }
 
-/// One shard's `metrics.csv` rows after the header, read one at a time, with the id of the current row.
+/// One shard's `metrics.csv` rows after the header, read one at a time, with the id of the
+/// current row; at its end, the rows read and their checksum are held against the shard's
+/// `checksum.txt` and its plan.
 struct ShardRows {
     path: PathBuf,
-    lines: std::io::Lines<std::io::BufReader<std::fs::File>>,
+    reader: std::io::BufReader<std::fs::File>,
     /// The current row and its id (`None` once the file is read).
     head: Option<(usize, String)>,
+    /// Rows read so far, and the checksum of the file's bytes read so far (header included).
+    rows: usize,
+    sum: Fnv,
+    /// The rows and checksum `checksum.txt` records, and the rows the plan asks for.
+    recorded: (usize, u64),
+    planned: usize,
 }
 
 impl ShardRows {
     fn open(dir: &Path) -> Result<Self> {
         let path = dir.join("metrics.csv");
+        let recorded = read_checksum(dir)?;
+        let plan_path = dir.join("plan.txt");
+        let plan = std::fs::read_to_string(&plan_path).map_err(Error::io("read", &plan_path))?;
+        let planned = plan_rows(&plan).ok_or_else(|| Error::Content {
+            path: plan_path.clone(),
+            line: None,
+            message: "expected `instances N` and `shard K/N` lines".into(),
+        })?;
         let f = std::fs::File::open(&path).map_err(Error::io("read", &path))?;
-        let mut lines = std::io::BufReader::with_capacity(1 << 20, f).lines();
-        lines.next(); // the header, checked by the caller
         let mut r = Self {
             path,
-            lines,
+            reader: std::io::BufReader::with_capacity(1 << 20, f),
             head: None,
+            rows: 0,
+            sum: Fnv::new(),
+            recorded,
+            planned,
         };
+        r.next_line()?; // the header, checked by the caller
         r.advance(None)?;
         Ok(r)
     }
-    /// Reads the next row; ids must increase within a shard (`metrics.csv` is in id order).
+    /// The next line with its line end, summed; `None` at the end of the file.
+    fn next_line(&mut self) -> Result<Option<String>> {
+        let mut line = Vec::new();
+        let n = self
+            .reader
+            .read_until(b'\n', &mut line)
+            .map_err(Error::io("read", &self.path))?;
+        self.sum.update(&line);
+        if n == 0 {
+            return Ok(None);
+        }
+        if line.last() != Some(&b'\n') {
+            return Err(self.fault(format!(
+                "row {} is cut short (no line end): the file was cut",
+                self.rows + 1
+            )));
+        }
+        line.pop();
+        String::from_utf8(line)
+            .map(Some)
+            .map_err(|_| self.fault(format!("row {} is not text", self.rows + 1)))
+    }
+    fn fault(&self, message: String) -> Error {
+        Error::Content {
+            path: self.path.clone(),
+            line: None,
+            message,
+        }
+    }
+    /// Reads the next row; ids must increase within a shard (`metrics.csv` is in id order). At
+    /// the end, the count and checksum must be the recorded ones and the count the plan's.
     fn advance(&mut self, previous: Option<usize>) -> Result<()> {
-        self.head = match self.lines.next() {
-            None => None,
-            Some(l) => {
-                let l = l.map_err(Error::io("read", &self.path))?;
-                let id: usize = l
-                    .split(',')
-                    .next()
-                    .and_then(|x| x.parse().ok())
-                    .ok_or_else(|| Error::Content {
-                        path: self.path.clone(),
-                        line: None,
-                        message: format!("bad row `{}`", l.trim()),
-                    })?;
-                if previous.is_some_and(|p| id <= p) {
-                    return Err(Error::Content {
-                        path: self.path.clone(),
-                        line: None,
-                        message: format!(
-                            "rows are not in instance order (instance {id} after {})",
-                            previous.unwrap()
-                        ),
-                    });
-                }
-                Some((id, l))
-            }
+        let Some(l) = self.next_line()? else {
+            self.head = None;
+            return self.check_end();
         };
+        self.rows += 1;
+        let id: usize = l
+            .split(',')
+            .next()
+            .and_then(|x| x.parse().ok())
+            .ok_or_else(|| self.fault(format!("bad row `{}`", l.trim())))?;
+        if previous.is_some_and(|p| id <= p) {
+            return Err(self.fault(format!(
+                "rows are not in instance order (instance {id} after {})",
+                previous.unwrap_or_default()
+            )));
+        }
+        self.head = Some((id, l));
+        Ok(())
+    }
+    fn check_end(&self) -> Result<()> {
+        let (rows, sum) = self.recorded;
+        let again = "run that shard again with --resume to rebuild it from its parts";
+        if self.rows != rows || self.rows != self.planned {
+            return Err(self.fault(format!(
+                "holds {} rows, but its {CHECKSUM} records {rows} and its plan {}: {again}",
+                self.rows, self.planned
+            )));
+        }
+        if self.sum.0 != sum {
+            return Err(self.fault(format!(
+                "its checksum differs from the one its {CHECKSUM} records (the file was changed): {again}"
+            )));
+        }
         Ok(())
     }
 }
