@@ -186,6 +186,20 @@ impl Metrics {
         }
     }
 
+    /// Reads a finished kernel accumulator of a run over `[0, horizon_s]`, its times clamped to the
+    /// horizon: an f32 kernel forms t = n dt in f32, which at the last step can lie a few ulps past
+    /// the horizon (40.000004 s for 40 s), and no time of a run may lie after its end. In f64,
+    /// t = n dt is formed as the horizon is, so nothing changes there.
+    pub fn from_kernel_slots<R: Real>(m: &[R], horizon_s: f64) -> Self {
+        let within = |t: f64| t.min(horizon_s);
+        let mut r = Self::from_slots(m);
+        r.first_violation_s = r.first_violation_s.map(within);
+        r.violation_time_s = within(r.violation_time_s);
+        r.settling_time_s = within(r.settling_time_s);
+        r.diverged_at_s = r.diverged_at_s.map(within);
+        r
+    }
+
     /// Whether |e| < rho held throughout and the run did not diverge.
     pub fn inside_envelope(&self) -> bool {
         self.first_violation_s.is_none() && !self.diverged
@@ -201,5 +215,32 @@ impl Metrics {
     /// comparisons and tests.
     pub fn value(&self, name: &str) -> Option<f64> {
         metric(name).and_then(|d| (d.value)(self))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Issue 24, item 10: an f32 kernel's last sample lies at f32(n) * f32(dt), past the horizon;
+    /// the settling time of an unsettled run is the horizon, not 40.000004 s.
+    #[test]
+    fn f32_times_past_the_horizon_are_the_horizon() {
+        let (steps, dt) = (1224_u32, 40.0 / 1224.0);
+        let last = steps as f32 * dt as f32;
+        assert!(f64::from(last) > 40.0, "f32 lands past the horizon");
+        let mut m = crate::kernels::shared::metrics::metrics_init::<f32>();
+        m[slot::SETTLING_TIME] = last;
+        m[slot::VIOLATION_TIME] = last;
+        m[slot::PREV_SETTLE_GAP] = 1.0;
+        let horizon_s = steps as f64 * dt;
+        let r = Metrics::from_kernel_slots(&m, horizon_s);
+        assert_eq!(
+            (r.settling_time_s, r.violation_time_s),
+            (horizon_s, horizon_s)
+        );
+        assert_eq!(r.first_violation_s, None);
+        let early = Metrics::from_kernel_slots(&m, 50.0);
+        assert_eq!(early.settling_time_s, f64::from(last), "inside: unchanged");
     }
 }

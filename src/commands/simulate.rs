@@ -107,8 +107,8 @@ pub fn cmd_simulate(a: SimulateArgs) -> super::CmdResult {
         start.elapsed().as_secs_f64()
     );
     println!(
-        "  max |e|/rho = {:.4}  first violation: {}  settling time = {:.2} s  e(T) = {:.3e} rad",
-        m.max_e_over_rho,
+        "  max |e|/rho = {}  first violation: {}  settling time = {:.2} s  e(T) = {:.3e} rad",
+        flexsweep::metrics::registry::fixed_below_one(m.max_e_over_rho, 4),
         m.first_violation_s
             .map(|t| format!("{t:.3} s"))
             .unwrap_or_else(|| "none".into()),

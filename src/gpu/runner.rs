@@ -594,7 +594,11 @@ fn run_batch_with<R: Real>(
             );
         }
     }
-    let metrics = raw_metrics.iter().map(|m| Metrics::from_slots(m)).collect();
+    let horizon_s = setup.steps as f64 * setup.dt;
+    let metrics = raw_metrics
+        .iter()
+        .map(|m| Metrics::from_kernel_slots(m, horizon_s))
+        .collect();
     Ok(BatchResult {
         metrics,
         raw_metrics,

@@ -55,6 +55,9 @@ pub enum Format {
     Real,
     /// `{:.10e}`, empty when absent.
     Optional,
+    /// `{:.10e}` of a ratio to 1, except that a value below 1 never prints as 1: rounding up to
+    /// `1.0000000000e0` would break the envelope rule (>= 1 exactly when violated) in the file.
+    Ratio,
     /// An integer (a 0/1 flag or a count of samples).
     Integer,
 }
@@ -88,9 +91,32 @@ impl MetricDef {
         match ((self.value)(m), self.format) {
             (None, _) => String::new(),
             (Some(x), Format::Integer) => (x as u64).to_string(),
+            (Some(x), Format::Ratio) => ratio_field(x),
             (Some(x), _) => format!("{x:.10e}"),
         }
     }
+}
+
+/// `x` with `decimals` decimals (`{:.N}`), a value below 1 that would round up to 1 written
+/// `0.99...9` instead: for the screen, where the envelope rule must hold as in `metrics.csv`.
+pub fn fixed_below_one(x: f64, decimals: usize) -> String {
+    let s = format!("{x:.decimals$}");
+    if x < 1.0 && s.parse::<f64>().is_ok_and(|p| p >= 1.0) {
+        return format!("0.{}", "9".repeat(decimals));
+    }
+    s
+}
+
+/// The largest 11-digit value below 1, written as `{:.10e}` writes it.
+const BELOW_ONE: &str = "9.9999999999e-1";
+
+/// `{:.10e}` of `x`, with a value below 1 that would round up to 1 written as [`BELOW_ONE`].
+fn ratio_field(x: f64) -> String {
+    let s = format!("{x:.10e}");
+    if x < 1.0 && s.parse::<f64>().is_ok_and(|p| p >= 1.0) {
+        return BELOW_ONE.to_string();
+    }
+    s
 }
 
 /// f64 tolerances (see `crate::conform::tolerance` for their origin): values, crossing times and
@@ -119,7 +145,7 @@ pub const METRICS: &[MetricDef] = &[
         objective: true,
         tol_f64: F64_VALUE,
         tol_f32: F32_VALUE,
-        format: Format::Real,
+        format: Format::Ratio,
         value: |m| Some(m.max_e_over_rho),
     },
     MetricDef {
@@ -313,6 +339,22 @@ mod tests {
     use super::*;
     use crate::kernels::shared::metrics::metrics_init;
     use crate::metrics::{slot, COLUMN_UNITS};
+
+    /// Issue 24, item 9: 0.999999999996 rounds to 1.0000000000e0 at 11 digits, which claims a
+    /// violation in the file; it prints below 1, and everything else prints as before.
+    #[test]
+    fn max_e_over_rho_below_one_never_prints_as_one() {
+        assert_eq!(ratio_field(0.999_999_999_996), "9.9999999999e-1");
+        assert_eq!(ratio_field(1.0 - f64::EPSILON / 2.0), "9.9999999999e-1");
+        assert_eq!(ratio_field(1.0), "1.0000000000e0");
+        assert_eq!(ratio_field(1.000_000_000_004), "1.0000000000e0");
+        assert_eq!(ratio_field(0.984), format!("{:.10e}", 0.984));
+        assert_eq!(ratio_field(0.999_999_999_994), "9.9999999999e-1");
+        assert_eq!(ratio_field(f64::NAN), "NaN");
+        assert_eq!(fixed_below_one(0.99999, 4), "0.9999");
+        assert_eq!(fixed_below_one(1.0, 4), "1.0000");
+        assert_eq!(fixed_below_one(0.98765, 4), "0.9877");
+    }
 
     /// The lists derived from the registry agree with it, and the registry with the contract of
     /// `metrics.csv` (its header, pinned here: changing it changes every results folder).

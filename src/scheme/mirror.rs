@@ -175,9 +175,10 @@ fn collect_results<R: Real>(
         }
         raw_metrics.push(m.iter().map(|x| x.to_f64()).collect());
     }
+    let horizon_s = batch.setup.steps as f64 * batch.setup.dt;
     let metrics = raw_metrics
         .iter()
-        .map(|m: &Vec<f64>| Metrics::from_slots(m))
+        .map(|m: &Vec<f64>| Metrics::from_kernel_slots(m, horizon_s))
         .collect();
     BatchResult {
         metrics,

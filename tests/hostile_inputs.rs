@@ -1,0 +1,105 @@
+//! Inputs of the second hostile round (issue 24, items 9-13 and 23-26): each ends in a correct
+//! result or a clear error naming what is at fault (exit status 1), never a panic (101), a silent
+//! wrong value or a number that breaks a documented rule.
+
+use std::path::Path;
+use std::process::Command;
+
+/// Runs flexsweep with `args`: (exit status, stdout, stderr).
+fn flexsweep(args: &[&str]) -> (Option<i32>, String, String) {
+    let o = Command::new(env!("CARGO_BIN_EXE_flexsweep"))
+        .args(args)
+        .output()
+        .unwrap();
+    (
+        o.status.code(),
+        String::from_utf8_lossy(&o.stdout).to_string(),
+        String::from_utf8_lossy(&o.stderr).to_string(),
+    )
+}
+
+/// The column `name` of every row of the CSV file `path`.
+fn column(path: &Path, name: &str) -> Vec<String> {
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let i = header.iter().position(|h| *h == name).unwrap();
+    lines
+        .map(|l| l.split(',').nth(i).unwrap().to_string())
+        .collect()
+}
+
+#[test]
+fn max_e_over_rho_just_below_one_is_not_printed_as_one() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("s");
+    let (code, stdout, stderr) = flexsweep(&[
+        "simulate",
+        "--tier",
+        "kernel",
+        "--backend",
+        "cpu",
+        "--beta",
+        "1",
+        "--horizon",
+        "5",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, Some(0), "{stderr}");
+    let csv = out.join("metrics.csv");
+    assert_eq!(column(&csv, "first_violation_s"), [""]);
+    let printed = &column(&csv, "max_e_over_rho")[0];
+    assert_eq!(
+        printed, "9.9999999999e-1",
+        "a value below 1 printed as {printed}"
+    );
+    assert!(stdout.contains("max |e|/rho = 0.9999 "), "{stdout}");
+}
+
+/// A sweep whose step makes f32(steps) * f32(dt) land one ulp past the 10 s horizon.
+const F32_PAST_THE_HORIZON: &str = r#"
+[sweep]
+name = "f32_horizon"
+[base]
+case = 1
+law = "pid"
+[numerics]
+horizon_s = 10.0
+dt = 0.00945179584120983
+[random]
+samples = 4
+"plant.l" = { uniform = [4.0, 6.0] }
+"#;
+
+#[test]
+fn f32_settling_time_does_not_exceed_the_horizon() {
+    let d = tempfile::tempdir().unwrap();
+    let sweep = d.path().join("s.toml");
+    std::fs::write(&sweep, F32_PAST_THE_HORIZON).unwrap();
+    let out = d.path().join("o");
+    let (code, _, stderr) = flexsweep(&[
+        "run",
+        sweep.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--backend",
+        "cpu",
+        "--precision",
+        "f32",
+        "--quiet",
+    ]);
+    assert_eq!(code, Some(0), "{stderr}");
+    let csv = out.join("metrics.csv");
+    assert_eq!(
+        column(&csv, "settled"),
+        ["0"; 4],
+        "PID does not settle in 10 s"
+    );
+    for t in column(&csv, "settling_time_s") {
+        assert_eq!(
+            t, "1.0000000000e1",
+            "an unsettled run's settling time is the horizon"
+        );
+    }
+}
