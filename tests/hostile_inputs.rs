@@ -103,3 +103,23 @@ fn f32_settling_time_does_not_exceed_the_horizon() {
         );
     }
 }
+
+#[test]
+fn conform_refuses_a_zero_negative_or_nan_horizon() {
+    for (h, named) in [("0", "0"), ("-1", "-1"), ("nan", "NaN"), ("inf", "inf")] {
+        let (code, stdout, stderr) = flexsweep(&["conform", "--instances", "1", "--horizon", h]);
+        assert_eq!(code, Some(1), "--horizon {h}: {stdout}{stderr}");
+        assert!(
+            stderr.contains(&format!("--horizon {named}:")),
+            "{h}: {stderr}"
+        );
+        assert!(
+            stderr.contains("must be a finite number of seconds > 0"),
+            "{stderr}"
+        );
+        assert!(
+            !stdout.contains("conformance:"),
+            "no verdict for {h}: {stdout}"
+        );
+    }
+}

@@ -19,11 +19,23 @@ pub struct ConformArgs {
     scheme: String,
 }
 
+/// A horizon of 0, below 0 or NaN compares no run at all: an input error, not a PASS or a FAIL.
+fn check_horizon(horizon_s: f64) -> Result<(), String> {
+    let max = flexsweep::params::MAX_HORIZON_S;
+    if horizon_s > 0.0 && horizon_s <= max {
+        return Ok(());
+    }
+    Err(format!(
+        "--horizon {horizon_s}: must be a finite number of seconds > 0 and <= {max:e}"
+    ))
+}
+
 pub fn cmd_conform(a: ConformArgs) -> super::CmdResult {
     use flexsweep::engine::{Backend, Precision};
     if a.instances == 0 {
         return Err("--instances must be at least 1".into());
     }
+    check_horizon(a.horizon)?;
     let (gpu, _) =
         Backend::open("gpu").map_err(|e| format!("conformance needs a GPU adapter: {e}"))?;
     let precisions = match a.precision.as_str() {
