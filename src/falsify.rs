@@ -97,6 +97,13 @@ pub struct BoxAxis {
     pub hi: f64,
 }
 
+impl BoxAxis {
+    /// The integers of a seed axis: `ceil(lo)..=floor(hi)` (a seed must stay inside the box).
+    fn integer_bounds(&self) -> (f64, f64) {
+        (self.lo.ceil(), self.hi.floor())
+    }
+}
+
 /// A falsification file.
 #[derive(Debug, Clone)]
 pub struct FalsifySpec {
@@ -242,8 +249,13 @@ pub fn load_falsify(path: &Path) -> Result<FalsifySpec, SweepError> {
                 format!("expected one of {}", BOX_KEYS.join(", ")),
             ));
         }
-        if spec.base.iter().any(|(b, _)| b == k) {
-            return Err(cx.err("box", Some(k), "already set in [base]"));
+        let relative = matches!(v, toml::Value::Table(_));
+        if !relative && spec.base.iter().any(|(b, _)| b == k) {
+            return Err(cx.err(
+                "box",
+                Some(k),
+                "already set in [base]: a range [lo, hi] replaces it; remove one, or use { rel = r } (+-r around the base value)",
+            ));
         }
         let bad = || {
             cx.err("box", Some(k), "expected [lo, hi] with lo < hi, or { rel = r } (+-r around the base value, 0 < r < 1)")
@@ -265,11 +277,22 @@ pub fn load_falsify(path: &Path) -> Result<FalsifySpec, SweepError> {
         if !(lo < hi && lo.is_finite() && hi.is_finite()) {
             return Err(bad());
         }
-        spec.axes.push(BoxAxis {
+        let axis = BoxAxis {
             key: k.clone(),
             lo,
             hi,
-        });
+        };
+        if k == "und.noise_seed" {
+            let (first, last) = axis.integer_bounds();
+            if first > last {
+                return Err(cx.err(
+                    "box",
+                    Some(k),
+                    format!("[{lo}, {hi}] holds no integer seed"),
+                ));
+            }
+        }
+        spec.axes.push(axis);
     }
     if spec.axes.is_empty() {
         return Err(cx.err(
@@ -280,17 +303,27 @@ pub fn load_falsify(path: &Path) -> Result<FalsifySpec, SweepError> {
     }
     spec.numerics = parse_numerics(&cx, &table("numerics")?)?;
     // Every vertex must make a valid instance (checked now, not mid-run).
-    let setup = spec
-        .setup()
-        .map_err(|e| cx.err("box", None, e.to_string()))?;
+    let setup = spec.setup().map_err(|e| in_box(&cx, e, ""))?;
     for mask in 0..(1usize << spec.axes.len().min(12)) {
         let u: Vec<f64> = (0..spec.axes.len())
             .map(|i| if mask >> i & 1 == 1 { 1.0 } else { 0.0 })
             .collect();
         spec.instance(&u, &setup)
-            .map_err(|e| cx.err("box", None, format!("at a vertex of the box: {e}")))?;
+            .map_err(|e| in_box(&cx, e, "at a vertex of the box: "))?;
     }
     Ok(spec)
+}
+
+/// An error of the box's instances as a file error: one that already names its place in the
+/// file keeps it (`what` goes before its message), any other is placed at `[box]`.
+fn in_box(cx: &Ctx, e: Error, what: &str) -> SweepError {
+    match e {
+        Error::Input(mut inner) => {
+            inner.msg = format!("{what}{}", inner.msg);
+            inner
+        }
+        other => cx.err("box", None, format!("{what}{other}")),
+    }
 }
 
 impl FalsifySpec {
@@ -314,7 +347,10 @@ impl FalsifySpec {
                             ((v / dt).round() * dt).clamp(lo, hi)
                         }
                     }
-                    "und.noise_seed" => v.floor(),
+                    "und.noise_seed" => {
+                        let (first, last) = a.integer_bounds();
+                        v.floor().clamp(first, last)
+                    }
                     _ => v,
                 }
             })
@@ -362,7 +398,9 @@ impl FalsifySpec {
             for (i, a) in self.axes.iter().enumerate() {
                 let mut x = if mask >> i & 1 == 1 { a.hi } else { a.lo };
                 if a.key == "und.noise_seed" {
-                    assign.push(("box", &a.key, Value::Integer(x as i64)));
+                    let (first, last) = a.integer_bounds();
+                    let seed = if mask >> i & 1 == 1 { last } else { first };
+                    assign.push(("box", &a.key, Value::Integer(seed as i64)));
                     continue;
                 }
                 // Plan with the longest delay only (a delay of the box is put on the grid later).

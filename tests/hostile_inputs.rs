@@ -123,3 +123,152 @@ fn conform_refuses_a_zero_negative_or_nan_horizon() {
         );
     }
 }
+
+/// Writes `text` to `name` in `dir`; its path as a string.
+fn write(dir: &Path, name: &str, text: &str) -> String {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p.to_str().unwrap().to_string()
+}
+
+/// A tiny falsification over `box_` (8 instance-runs of a 1 s horizon, no Monte Carlo).
+fn falsify_file(base: &str, box_: &str) -> String {
+    format!(
+        "[falsify]\nbudget = 8\npopulation = 4\nmc_factor = 0\n[base]\ncase = 1\n{base}\n\
+         [box]\n{box_}\n[numerics]\nhorizon_s = 1.0\n"
+    )
+}
+
+#[test]
+fn falsify_seed_box_evaluates_only_seeds_inside_it() {
+    let d = tempfile::tempdir().unwrap();
+    let spec = falsify_file(
+        "",
+        "\"und.noise_seed\" = [0.5, 10.5]\n\"und.noise_random_std\" = [0.0, 0.001]",
+    );
+    let f = write(d.path(), "f.toml", &spec);
+    let out = d.path().join("o");
+    let (code, _, stderr) = flexsweep(&[
+        "falsify",
+        &f,
+        "--out",
+        out.to_str().unwrap(),
+        "--backend",
+        "cpu",
+    ]);
+    assert_eq!(code, Some(0), "{stderr}");
+    let seeds = column(&out.join("evaluations.csv"), "und.noise_seed");
+    assert!(!seeds.is_empty());
+    for s in seeds {
+        let s: u32 = s.parse().unwrap();
+        assert!((1..=10).contains(&s), "seed {s} outside [0.5, 10.5]");
+    }
+    let none = write(
+        d.path(),
+        "g.toml",
+        &falsify_file("", "\"und.noise_seed\" = [0.2, 0.8]"),
+    );
+    let (code, _, stderr) = flexsweep(&["falsify", &none, "--out", out.to_str().unwrap()]);
+    assert_eq!(code, Some(1), "{stderr}");
+    assert!(
+        stderr.contains("g.toml:9: key `box.und.noise_seed`: [0.2, 0.8] holds no integer seed"),
+        "{stderr}"
+    );
+}
+
+#[test]
+fn a_sample_interval_below_the_step_is_recorded_as_the_step() {
+    let d = tempfile::tempdir().unwrap();
+    let sweep = write(
+        d.path(),
+        "s.toml",
+        "[sweep]\nname = \"dense\"\ntrajectories = [0]\n[base]\ncase = 1\n\
+         [numerics]\nhorizon_s = 1.0\nsample_interval_s = 1e-9\n",
+    );
+    let out = d.path().join("o");
+    let (code, _, stderr) = flexsweep(&[
+        "run",
+        &sweep,
+        "--out",
+        out.to_str().unwrap(),
+        "--backend",
+        "cpu",
+        "--quiet",
+    ]);
+    assert_eq!(code, Some(0), "{stderr}");
+    let run: toml::Table = std::fs::read_to_string(out.join("run.toml"))
+        .unwrap()
+        .parse()
+        .unwrap();
+    let kernel = run["kernel"].as_table().unwrap();
+    let (dt, steps) = (
+        kernel["dt_s"].as_float().unwrap(),
+        kernel["steps"].as_integer().unwrap(),
+    );
+    assert_eq!(
+        kernel["sample_interval_s"].as_float(),
+        Some(dt),
+        "records what is used"
+    );
+    let rows = std::fs::read_to_string(out.join("trajectories/instance-0.csv"))
+        .unwrap()
+        .lines()
+        .count();
+    assert_eq!(rows as i64, steps + 2, "a header and every step's sample");
+}
+
+#[test]
+fn falsify_rel_box_around_a_base_value_is_accepted() {
+    let d = tempfile::tempdir().unwrap();
+    let f = write(
+        d.path(),
+        "f.toml",
+        &falsify_file("\"plant.l\" = 5.0", "\"plant.l\" = { rel = 0.2 }"),
+    );
+    let out = d.path().join("o");
+    let (code, _, stderr) = flexsweep(&[
+        "falsify",
+        &f,
+        "--out",
+        out.to_str().unwrap(),
+        "--backend",
+        "cpu",
+    ]);
+    assert_eq!(code, Some(0), "{stderr}");
+    for l in column(&out.join("evaluations.csv"), "plant.l") {
+        let l: f64 = l.parse().unwrap();
+        assert!(
+            (4.0 - 1e-12..=6.0 + 1e-12).contains(&l),
+            "l = {l} outside 5 +- 20 %"
+        );
+    }
+    let range = write(
+        d.path(),
+        "g.toml",
+        &falsify_file("\"plant.l\" = 5.0", "\"plant.l\" = [4.0, 6.0]"),
+    );
+    let (code, _, stderr) = flexsweep(&["falsify", &range, "--out", out.to_str().unwrap()]);
+    assert_eq!(code, Some(1), "{stderr}");
+    assert!(
+        stderr.contains("g.toml:9: key `box.plant.l`: already set in [base]"),
+        "{stderr}"
+    );
+}
+
+#[test]
+fn falsify_vertex_error_names_its_location_once() {
+    let d = tempfile::tempdir().unwrap();
+    let f = write(
+        d.path(),
+        "f.toml",
+        &falsify_file("", "\"envelope.theta_d\" = [0.1, 0.7]"),
+    );
+    let out = d.path().join("o");
+    let (code, _, stderr) = flexsweep(&["falsify", &f, "--out", out.to_str().unwrap()]);
+    assert_eq!(code, Some(1), "{stderr}");
+    assert_eq!(stderr.matches("f.toml").count(), 1, "{stderr}");
+    assert!(
+        stderr.contains("f.toml:9: key `box.envelope.theta_d`"),
+        "{stderr}"
+    );
+}

@@ -505,6 +505,18 @@ pub fn run_sweep(spec: &SweepSpec, o: &RunOptions, obs: &dyn Observer) -> Result
     })
 }
 
+/// The trajectory interval the kernel samples at: a whole number of steps, at least one (a
+/// `sample_interval_s` below the step samples every step). The asked value where it is honoured
+/// (to rounding), so that `run.toml` records the file's number then.
+fn sample_interval_used(asked_s: f64, setup: &crate::scheme::BatchSetup) -> f64 {
+    let used_s = setup.decimate as f64 * setup.dt;
+    if (used_s - asked_s).abs() <= 1e-9 * asked_s {
+        asked_s
+    } else {
+        used_s
+    }
+}
+
 /// `DIR/run.toml`: how the results were computed, once per results folder, machine-readable
 /// (`[run]`: program, backend, adapter, precision, shard; `[kernel]`: scheme, modes or elements,
 /// step, steps, horizon; `[units]`: the unit of every column of metrics.csv and of the trajectory
@@ -546,7 +558,7 @@ fn write_run_record(
     kernel.insert("horizon_s".into(), V::Float(spec.numerics.horizon_s));
     kernel.insert(
         "sample_interval_s".into(),
-        V::Float(spec.numerics.sample_interval_s),
+        V::Float(sample_interval_used(spec.numerics.sample_interval_s, setup)),
     );
     let mut units = toml::Table::new();
     for (col, unit) in crate::metrics::COLUMN_UNITS
