@@ -272,3 +272,55 @@ fn falsify_vertex_error_names_its_location_once() {
         "{stderr}"
     );
 }
+
+#[test]
+fn search_gain_range_with_log_yes_is_refused() {
+    let d = tempfile::tempdir().unwrap();
+    let f = write(
+        d.path(),
+        "s.toml",
+        "[search]\ngenerations = 1\n[gains]\n\"law.k1\" = { range = [1.0, 100.0], log = \"yes\" }\n",
+    );
+    let out = d.path().join("o");
+    let (code, _, stderr) = flexsweep(&["search", &f, "--out", out.to_str().unwrap()]);
+    assert_eq!(code, Some(1), "{stderr}");
+    assert!(stderr.contains("s.toml:4: key `gains.law.k1`: expected [min, max] or { range = [min, max], log = true }"), "{stderr}");
+    assert!(!out.exists(), "nothing written");
+}
+
+#[test]
+fn an_instances_section_without_csv_is_refused() {
+    let d = tempfile::tempdir().unwrap();
+    let f = write(
+        d.path(),
+        "s.toml",
+        "[sweep]\nname = \"n\"\n[base]\ncase = 1\n[instances]\n",
+    );
+    let (code, _, stderr) = flexsweep(&["check", &f]);
+    assert_eq!(code, Some(1), "{stderr}");
+    assert!(
+        stderr.contains("s.toml:5: no csv: expected csv = \"file.csv\""),
+        "{stderr}"
+    );
+}
+
+#[test]
+fn an_instance_csv_with_an_unclosed_quote_is_refused() {
+    let d = tempfile::tempdir().unwrap();
+    write(d.path(), "q.csv", "plant.l\n5.0\n\"5.5\n");
+    let f = write(
+        d.path(),
+        "s.toml",
+        "[sweep]\nname = \"q\"\n[instances]\ncsv = \"q.csv\"\n",
+    );
+    let (code, _, stderr) = flexsweep(&["check", &f]);
+    assert_eq!(code, Some(1), "{stderr}");
+    assert!(
+        stderr.contains("q.csv:3: a quote (\") that is never closed"),
+        "{stderr}"
+    );
+    // A closed quote is CSV, and stays accepted.
+    write(d.path(), "q.csv", "plant.l\n5.0\n\"5.5\"\n");
+    let (code, stdout, stderr) = flexsweep(&["check", &f]);
+    assert_eq!(code, Some(0), "{stdout}{stderr}");
+}

@@ -283,10 +283,7 @@ pub fn load_search_with(path: &Path, over: &SearchOverrides) -> Result<SearchSpe
         };
         let (range, log) = match v {
             toml::Value::Array(_) => (v.clone(), false),
-            toml::Value::Table(t) => (
-                t.get("range").cloned().ok_or_else(bad)?,
-                t.get("log").and_then(|l| l.as_bool()).unwrap_or(false),
-            ),
+            toml::Value::Table(t) => gain_range_table(t).ok_or_else(bad)?,
             _ => return Err(bad()),
         };
         let r: Vec<f64> = range
@@ -543,4 +540,17 @@ impl SearchSpec {
             .map(|(s, x)| self.instance(&cx, gains, x, s).map_err(Error::from))
             .collect()
     }
+}
+
+/// `{ range = [min, max], log = true|false }`: the range and the flag; None for any other key or a
+/// `log` that is not true or false (`log = "yes"` is not taken for false).
+fn gain_range_table(t: &toml::Table) -> Option<(toml::Value, bool)> {
+    if t.keys().any(|k| k != "range" && k != "log") {
+        return None;
+    }
+    let log = match t.get("log") {
+        None => false,
+        Some(l) => l.as_bool()?,
+    };
+    Some((t.get("range")?.clone(), log))
 }

@@ -334,6 +334,14 @@ pub(super) fn parse_instances(
             }
         }
     }
+    if csv_hash.is_none() {
+        // Without its list the section would run the base instance alone.
+        return Err(cx.err(
+            "instances",
+            None,
+            "no csv: expected csv = \"file.csv\" (relative to this sweep file), or remove [instances]",
+        ));
+    }
     Ok(InstancesSection {
         keys: csv_keys,
         hash: csv_hash,
@@ -510,6 +518,18 @@ pub(crate) fn distribution(
     Ok(d)
 }
 
+/// The 1-based line of a quote that opens a field and is never closed, if any (quotes pair up:
+/// `""` inside a quoted field is two of them).
+fn unclosed_quote_line(bytes: &[u8]) -> Option<usize> {
+    let mut open_at = None;
+    for (i, &b) in bytes.iter().enumerate() {
+        if b == b'"' {
+            open_at = if open_at.is_some() { None } else { Some(i) };
+        }
+    }
+    open_at.map(|i| bytes[..i].iter().filter(|&&c| c == b'\n').count() + 1)
+}
+
 /// Reads an instance list: a header of parameter keys, one instance per row.
 fn read_instance_csv(p: &Path) -> Result<(Vec<String>, Vec<Vec<Value>>), SweepError> {
     let file = p.display().to_string();
@@ -548,6 +568,11 @@ fn read_instance_csv(p: &Path) -> Result<(Vec<String>, Vec<Vec<Value>>), SweepEr
     // Line numbers from the bytes: the reader skips blank lines, and the position it gives (in
     // errors too) is where it started reading, before the blank lines it then skipped.
     let bytes = std::fs::read(p).unwrap_or_default();
+    if let Some(line) = unclosed_quote_line(&bytes) {
+        // The reader would take the rest of the file as one field (`"5.0` read as 5.0).
+        let msg = "a quote (\") that is never closed".to_string();
+        return Err(e(Some(line), None, msg));
+    }
     let line_at = |pos: Option<&csv::Position>| {
         pos.map(|pos| {
             let mut b = (pos.byte() as usize).min(bytes.len());
