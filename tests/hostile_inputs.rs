@@ -324,3 +324,60 @@ fn an_instance_csv_with_an_unclosed_quote_is_refused() {
     let (code, stdout, stderr) = flexsweep(&["check", &f]);
     assert_eq!(code, Some(0), "{stdout}{stderr}");
 }
+
+/// A tiny search (1 generation of 4 candidates over 2 plants, 2 gains, 1 s horizon) with `extra`
+/// sections.
+fn search_file(extra: &str) -> String {
+    format!(
+        "[search]\ngenerations = 1\npopulation = 4\nmap_cells = 2\n[gains]\n\"law.k1\" = [10.0, 30.0]\n\"law.k3\" = [200.0, 300.0]\n\
+         [base]\ncase = 1\n[uncertainty]\nsamples = 2\nverify_samples = 1\n\
+         \"plant.l\" = {{ uniform = [4.5, 5.5] }}\n[numerics]\nhorizon_s = 1.0\n{extra}"
+    )
+}
+
+#[test]
+fn search_objective_weight_of_1e308_is_refused() {
+    let d = tempfile::tempdir().unwrap();
+    let f = write(
+        d.path(),
+        "s.toml",
+        &search_file("[objective]\nsettling_time_s = 1e308\n"),
+    );
+    let out = d.path().join("o");
+    let (code, _, stderr) = flexsweep(&["search", &f, "--out", out.to_str().unwrap()]);
+    assert_eq!(code, Some(1), "{stderr}");
+    assert!(
+        stderr
+            .contains("s.toml:17: key `objective.settling_time_s`: expected a weight in [0, 1e12]"),
+        "{stderr}"
+    );
+    assert!(!out.exists(), "nothing written");
+}
+
+#[test]
+fn search_files_hold_no_inf_for_extreme_weights_and_limits() {
+    let d = tempfile::tempdir().unwrap();
+    let extra = "[objective]\nsettling_time_s = 1e12\neffort_tau_n2m2s = 1e12\n\
+                 [constraints]\ntau_max_nm = 1e-308\n";
+    let f = write(d.path(), "s.toml", &search_file(extra));
+    let out = d.path().join("o");
+    let (code, _, stderr) = flexsweep(&[
+        "search",
+        &f,
+        "--out",
+        out.to_str().unwrap(),
+        "--backend",
+        "cpu",
+    ]);
+    assert_eq!(code, Some(0), "{stderr}");
+    for csv in ["candidates.csv", "feasible_region.csv", "pareto.csv"] {
+        let text = std::fs::read_to_string(out.join(csv)).unwrap();
+        assert!(
+            !text.to_lowercase().contains("inf") && !text.contains("NaN"),
+            "{csv}:\n{text}"
+        );
+    }
+    for v in column(&out.join("candidates.csv"), "violation") {
+        assert!(v.parse::<f64>().unwrap().is_finite(), "violation {v}");
+    }
+}

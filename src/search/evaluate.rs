@@ -107,10 +107,15 @@ pub(super) fn judge(spec: &SearchSpec, w: &WorstCase, n: usize) -> (bool, f64, f
         + excess(w.settling_time_s, c.settle_by_s);
     let feasible = w.violations == 0 && w.diverged == 0 && v == 0.0;
     let objective: f64 = spec.objective.iter().map(|(k, wt)| wt * w.get(k)).sum();
+    // An overflow (a limit of 1e-308) ranks last but stays a number in the CSV files, never inf.
     (
         feasible,
-        objective,
-        if feasible { 0.0 } else { v.max(1e-12) },
+        objective.min(f64::MAX),
+        if feasible {
+            0.0
+        } else {
+            f64::MAX.min(v.max(1e-12))
+        },
     )
 }
 

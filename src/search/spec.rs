@@ -51,6 +51,10 @@ pub struct Constraints {
     pub settle_by_s: Option<f64>,
 }
 
+/// The largest weight of `[objective]`: weight x metric must stay finite (1e308 x 40 s is inf in
+/// `candidates.csv`), with room for the largest plausible metrics and a sum of several.
+pub const MAX_OBJECTIVE_WEIGHT: f64 = 1e12;
+
 /// Worst-case metric names an objective may weight: the metrics marked `objective` in the metric
 /// registry ([`crate::metrics::METRICS`], in column order), then the search's own
 /// [`TIP_PEAK`].
@@ -446,8 +450,11 @@ pub fn load_search_with(path: &Path, over: &SearchOverrides) -> Result<SearchSpe
             ));
         }
         let w = number(v)
-            .filter(|x| *x >= 0.0 && x.is_finite())
-            .ok_or_else(|| cx.err("objective", Some(k), "expected a weight >= 0"))?;
+            .filter(|x| (0.0..=MAX_OBJECTIVE_WEIGHT).contains(x))
+            .ok_or_else(|| {
+                let msg = format!("expected a weight in [0, {MAX_OBJECTIVE_WEIGHT:e}]");
+                cx.err("objective", Some(k), msg)
+            })?;
         objective.push((k.clone(), w));
     }
     if objective.is_empty() {
