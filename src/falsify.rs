@@ -196,10 +196,7 @@ pub fn load_falsify(path: &Path) -> Result<FalsifySpec, SweepError> {
     let mut spec = FalsifySpec {
         path: path.to_path_buf(),
         text: text.clone(),
-        name: path
-            .file_stem()
-            .map(|s| s.to_string_lossy().to_string())
-            .unwrap_or_default(),
+        name: crate::sweep::spec::printable_stem(path),
         seed: 1,
         budget: 1000,
         population: 50,
@@ -214,7 +211,7 @@ pub fn load_falsify(path: &Path) -> Result<FalsifySpec, SweepError> {
     };
     for (k, v) in &table("falsify")? {
         match k.as_str() {
-            "name" => spec.name = v.as_str().ok_or_else(|| cx.err("falsify", Some(k), "expected a string"))?.to_string(),
+            "name" => spec.name = cx.name("falsify", v)?,
             "seed" => spec.seed = int(k, v, 0, i64::MAX)? as u64,
             "budget" => spec.budget = int(k, v, 4, 10_000_000)? as usize,
             "population" => spec.population = int(k, v, 4, 100_000)? as usize,

@@ -381,3 +381,73 @@ fn search_files_hold_no_inf_for_extreme_weights_and_limits() {
         assert!(v.parse::<f64>().unwrap().is_finite(), "violation {v}");
     }
 }
+
+#[cfg(target_os = "linux")]
+#[test]
+fn simulate_on_a_full_disk_names_the_file() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("s");
+    let o = out.to_str().unwrap();
+    let args = [
+        "simulate",
+        "--tier",
+        "kernel",
+        "--backend",
+        "cpu",
+        "--horizon",
+        "1",
+        "--out",
+        o,
+    ];
+    assert_eq!(flexsweep(&args).0, Some(0));
+    // The temporary file simulate writes first, on a device that is always full.
+    std::os::unix::fs::symlink("/dev/full", out.join("trajectory.csv.tmp")).unwrap();
+    let (code, _, stderr) = flexsweep(&args);
+    assert_eq!(code, Some(1), "{stderr}");
+    let named = format!(
+        "cannot write {}: No space left on device",
+        out.join("trajectory.csv").display()
+    );
+    assert!(stderr.contains(&named), "{stderr}");
+}
+
+#[test]
+fn a_sweep_name_with_escape_codes_is_refused_not_echoed() {
+    let d = tempfile::tempdir().unwrap();
+    let f = write(
+        d.path(),
+        "s.toml",
+        "[sweep]\nname = \"red\\u001b[31m\\nheading\"\n[base]\ncase = 1\n",
+    );
+    let (code, stdout, stderr) = flexsweep(&["check", &f]);
+    assert_eq!(code, Some(1), "{stdout}{stderr}");
+    assert!(
+        !stderr.contains('\u{1b}') && !stdout.contains('\u{1b}'),
+        "raw escape echoed: {stderr:?}"
+    );
+    assert!(
+        stderr.contains(
+            "s.toml:2: key `sweep.name`: \"red\\u{1b}[31m\\nheading\" holds control characters"
+        ),
+        "{stderr}"
+    );
+    for (section, extra) in [
+        ("search", "[gains]\n\"law.k1\" = [1.0, 2.0]\n"),
+        ("falsify", "[box]\n\"plant.l\" = { rel = 0.2 }\n"),
+    ] {
+        let f = write(
+            d.path(),
+            "t.toml",
+            &format!("[{section}]\nname = \"a\\tb\"\n{extra}"),
+        );
+        let out = d.path().join(section);
+        let (code, _, stderr) = flexsweep(&[section, &f, "--out", out.to_str().unwrap()]);
+        assert_eq!(code, Some(1), "{stderr}");
+        assert!(
+            stderr.contains(&format!(
+                "t.toml:2: key `{section}.name`: \"a\\tb\" holds control characters"
+            )),
+            "{stderr}"
+        );
+    }
+}

@@ -90,10 +90,8 @@ pub fn cmd_simulate(a: SimulateArgs) -> super::CmdResult {
             .into_iter()
             .zip(flexsweep::sweep::keys::columns(&inst)),
     );
-    write_atomic(&dir.join("trajectory.csv"), &trajectory_csv(&trajectory))
-        .map_err(|e| e.to_string())?;
-    write_atomic(&dir.join("metrics.csv"), &metrics_csv(&metrics, &context))
-        .map_err(|e| e.to_string())?;
+    write_named(&dir.join("trajectory.csv"), &trajectory_csv(&trajectory))?;
+    write_named(&dir.join("metrics.csv"), &metrics_csv(&metrics, &context))?;
     let m = &metrics;
     println!(
         "{} law, {} tier ({}): {:.2} s wall",
@@ -200,10 +198,8 @@ pub fn cmd_simulate_from(a: &SimulateArgs, dir: &std::path::Path, id: usize) -> 
     for (k, v) in keys::column_names().into_iter().zip(params) {
         context.push((k, v));
     }
-    write_atomic(&a.out.join("trajectory.csv"), &trajectory_csv(&trajectory))
-        .map_err(|e| e.to_string())?;
-    write_atomic(&a.out.join("metrics.csv"), &metrics_csv(&metrics, &context))
-        .map_err(|e| e.to_string())?;
+    write_named(&a.out.join("trajectory.csv"), &trajectory_csv(&trajectory))?;
+    write_named(&a.out.join("metrics.csv"), &metrics_csv(&metrics, &context))?;
     println!(
         "instance {id} of {} ({} tier): {:.2} s wall; wrote {}",
         dir.display(),
@@ -253,4 +249,9 @@ pub fn cmd_simulate_from(a: &SimulateArgs, dir: &std::path::Path, id: usize) -> 
         metric: "max_e_over_rho".into(),
         max_trajectories: 1,
     })
+}
+
+/// Writes `path` atomically; an error names the file ("No space left on device" alone does not).
+fn write_named(path: &std::path::Path, bytes: &[u8]) -> Result<(), flexsweep::error::Error> {
+    write_atomic(path, bytes).map_err(flexsweep::error::Error::io("write", path))
 }

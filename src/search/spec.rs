@@ -229,17 +229,14 @@ pub fn load_search_with(path: &Path, over: &SearchOverrides) -> Result<SearchSpe
         )),
     };
 
-    let mut name = path
-        .file_stem()
-        .map(|s| s.to_string_lossy().to_string())
-        .unwrap_or_default();
+    let mut name = crate::sweep::spec::printable_stem(path);
     let (mut seed, mut generations, mut population, mut elite_fraction, mut map_cells) =
         (1u64, 6usize, 48usize, 0.2f64, 12usize);
     let mut map_keys: Option<(String, String)> = None;
     let (mut defend, mut defend_budget) = (0usize, 120usize);
     for (k, v) in &table("search")? {
         match k.as_str() {
-            "name" => name = v.as_str().ok_or_else(|| cx.err("search", Some(k), "expected a string"))?.to_string(),
+            "name" => name = cx.name("search", v)?,
             "seed" => seed = int("search", k, v, 0, i64::MAX)? as u64,
             "generations" => generations = int("search", k, v, 1, 100)? as usize,
             "population" => population = int("search", k, v, 4, 100_000)? as usize,

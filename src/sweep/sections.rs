@@ -25,24 +25,20 @@ pub(super) fn parse_sweep_section(
     sweep: &toml::Table,
     path: &Path,
 ) -> Result<SweepSection, SweepError> {
-    let mut name = path
-        .file_stem()
-        .map(|s| s.to_string_lossy().to_string())
-        .unwrap_or_default();
+    let mut name = super::spec::printable_stem(path);
     let mut seed = 1u64;
     let mut combine = Combine::Product;
     let mut batch_size = 4096usize;
     let mut traj_spec: Option<toml::Value> = None;
     for (k, v) in sweep {
         match (k.as_str(), v) {
-            ("name", toml::Value::String(s)) => name = s.clone(),
+            ("name", v) => name = cx.name("sweep", v)?,
             // The sweep seed is also every instance's default noise seed (a u32): no silent truncation.
             ("seed", toml::Value::Integer(i)) if (0..=u32::MAX as i64).contains(i) => seed = *i as u64,
             ("combine", toml::Value::String(s)) if s == "product" => combine = Combine::Product,
             ("combine", toml::Value::String(s)) if s == "zip" => combine = Combine::Zip,
             ("batch_size", toml::Value::Integer(i)) if *i >= 1 && *i <= 1 << 24 => batch_size = *i as usize,
             ("trajectories", v) => traj_spec = Some(v.clone()),
-            ("name", _) => return Err(cx.err("sweep", Some(k), "expected a string")),
             ("seed", _) => return Err(cx.err("sweep", Some(k), "expected an integer in 0..=4294967295 (it is also the default noise seed, a 32-bit number)")),
             ("combine", _) => return Err(cx.err("sweep", Some(k), "expected \"product\" or \"zip\"")),
             ("batch_size", _) => return Err(cx.err("sweep", Some(k), "expected an integer in 1..=16777216")),

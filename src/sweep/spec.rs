@@ -165,6 +165,29 @@ impl Ctx<'_> {
     }
 }
 
+impl Ctx<'_> {
+    /// The `name` key of `[section]`: a string without control characters (a name with escape
+    /// codes or a newline would be echoed raw to the terminal and break `summary.md`'s heading).
+    pub(crate) fn name(&self, section: &str, v: &toml::Value) -> Result<String, SweepError> {
+        let s = v
+            .as_str()
+            .ok_or_else(|| self.err(section, Some("name"), "expected a string"))?;
+        if s.chars().any(char::is_control) {
+            let msg = format!("{s:?} holds control characters; expected printable text");
+            return Err(self.err(section, Some("name"), msg));
+        }
+        Ok(s.to_string())
+    }
+}
+
+/// A file stem as a default name, its control characters (if any) replaced by `?`.
+pub(crate) fn printable_stem(path: &Path) -> String {
+    let stem = path.file_stem().unwrap_or_default().to_string_lossy();
+    stem.chars()
+        .map(|c| if c.is_control() { '?' } else { c })
+        .collect()
+}
+
 /// The 1-based line that assigns `key` inside `[section]` (or anywhere, if `section` is empty).
 /// The 1-based line of byte offset `at` in `text` (an offset at the start of a line is on that
 /// line, not the one before).
