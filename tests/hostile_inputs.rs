@@ -451,3 +451,65 @@ fn a_sweep_name_with_escape_codes_is_refused_not_echoed() {
         );
     }
 }
+
+#[test]
+fn a_step_count_error_names_the_key_that_sets_the_step_compactly() {
+    let d = tempfile::tempdir().unwrap();
+    for (key, value, extra) in [
+        ("und.torque_delay_s", "1e-300", ""),
+        (
+            "und.noise_random_interval_s",
+            "1e-300",
+            "\"und.noise_random_std\" = 0.001\n",
+        ),
+    ] {
+        let f = write(
+            d.path(),
+            "s.toml",
+            &format!("[sweep]\nname = \"x\"\n[base]\ncase = 1\n{extra}\"{key}\" = {value}\n"),
+        );
+        let (code, _, stderr) = flexsweep(&["check", &f]);
+        assert_eq!(code, Some(1), "{stderr}");
+        assert!(
+            stderr.contains(&format!("the step is set by {key}")),
+            "{key}: {stderr}"
+        );
+        assert!(
+            !stderr.contains("key `numerics.dt`"),
+            "{key}: blames numerics.dt: {stderr}"
+        );
+        assert!(stderr.contains("steps of "), "{stderr}");
+        assert!(
+            !stderr.contains("0000000000"),
+            "{key}: a 300-digit number: {stderr}"
+        );
+    }
+    let out = d.path().join("o");
+    let (code, _, stderr) = flexsweep(&[
+        "simulate",
+        "--tier",
+        "kernel",
+        "--torque-delay-s",
+        "1e-300",
+        "--horizon",
+        "1",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, Some(1), "{stderr}");
+    assert!(stderr.contains("the run needs 1.000e300 steps"), "{stderr}");
+    assert!(stderr.contains("set by und.torque_delay_s"), "{stderr}");
+}
+
+#[test]
+fn a_huge_uniform_range_is_refused_without_300_digit_numbers() {
+    let d = tempfile::tempdir().unwrap();
+    let f = write(
+        d.path(),
+        "u.toml",
+        "[sweep]\nname = \"u\"\n[random]\nsamples = 2\n\"und.noise_sine_amp\" = { uniform = [-1e308, 1e308] }\n",
+    );
+    let (code, _, stderr) = flexsweep(&["check", &f]);
+    assert_eq!(code, Some(1), "{stderr}");
+    assert!(stderr.contains("got min = -1e308, max = 1e308"), "{stderr}");
+}

@@ -39,10 +39,16 @@ pub enum SchemeError {
         instance: usize,
     },
     /// The horizon needs more steps than the kernels' u32 step counter allows (over u32::MAX / 2).
-    #[error("the run needs {steps} steps, more than the kernel's u32 step counter allows; shorten numerics.horizon_s")]
+    #[error("the run needs {steps:.3e} steps of {dt:.3e} s over numerics.horizon_s = {horizon} s, more than the kernel's step counter allows ({}); the step is set by {cause}: raise it, or shorten numerics.horizon_s", u32::MAX / 2)]
     TooManySteps {
         /// The steps the horizon needs.
         steps: f64,
+        /// The step, s.
+        dt: f64,
+        /// The horizon, s.
+        horizon: f64,
+        /// The key that sets the step (`numerics.dt`, `und.torque_delay_s`, ...).
+        cause: &'static str,
     },
     /// The set has no instance.
     #[error("an empty batch")]
@@ -56,6 +62,10 @@ pub enum SchemeError {
         delay: f64,
     },
 }
+
+/// The law's gains, as the key that sets a modal step through the loop's bandwidth.
+const LAW_GAINS: &str =
+    "the law's gains (law.k1..law.k4 or law.kp, law.kd, law.ki: the loop's bandwidth)";
 
 /// Batch-wide settings: one step and one grid for every instance of the batch.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -281,6 +291,8 @@ pub struct PlanFacts {
     no_hub_inertia: Option<usize>,
     /// Modal: the smallest step the instances' bandwidth and noise ask for (infinite: none), s.
     dt_cap: f64,
+    /// The key that asks for `dt_cap` (for an error naming it).
+    dt_cap_by: &'static str,
     /// The first torque delay (id order) and whether every delay is either it or 0.
     first_delay: Option<f64>,
     delays_agree: bool,
@@ -300,6 +312,7 @@ impl PlanFacts {
             omega_worst: None,
             no_hub_inertia: None,
             dt_cap: f64::INFINITY,
+            dt_cap_by: "",
             first_delay: None,
             delays_agree: true,
             d_min: f64::INFINITY,
@@ -329,15 +342,15 @@ impl PlanFacts {
                     .max(law.k_rate / j)
                     .max((law.k_i / j).cbrt());
                 if wc > 0.0 {
-                    self.dt_cap = self.dt_cap.min(super::modal::prepare::BANDWIDTH_DT / wc);
+                    self.cap(super::modal::prepare::BANDWIDTH_DT / wc, LAW_GAINS);
                 }
                 let nz = &inst.und.noise;
                 if nz.random_std > 0.0 {
                     // Resolve the noise's kinks: at least two steps per knot interval.
-                    self.dt_cap = self.dt_cap.min(0.5 * nz.random_interval_s);
+                    self.cap(0.5 * nz.random_interval_s, "und.noise_random_interval_s");
                 }
                 if nz.sine_amp != 0.0 && nz.sine_freq > 0.0 {
-                    self.dt_cap = self.dt_cap.min(0.2 / nz.sine_freq);
+                    self.cap(0.2 / nz.sine_freq, "und.noise_sine_freq");
                 }
             }
         }
@@ -349,6 +362,26 @@ impl PlanFacts {
             }
             self.d_min = self.d_min.min(d);
             self.d_max = self.d_max.max(d);
+        }
+    }
+
+    /// Lowers the step cap to `dt` (s), asked for by `key`.
+    fn cap(&mut self, dt: f64, key: &'static str) {
+        if dt < self.dt_cap {
+            (self.dt_cap, self.dt_cap_by) = (dt, key);
+        }
+    }
+
+    /// The key that sets a modal step of `dt_target` (for an error that names it).
+    pub(crate) fn step_cause(&self, numerics: &Numerics, dt_target: f64) -> &'static str {
+        if numerics.dt.is_some() {
+            "numerics.dt"
+        } else if dt_target >= self.d_min {
+            "und.torque_delay_s (a step is never longer than the delay)"
+        } else if dt_target >= self.dt_cap {
+            self.dt_cap_by
+        } else {
+            "the automatic step"
         }
     }
 
@@ -368,6 +401,11 @@ impl PlanFacts {
             omega_worst,
             no_hub_inertia: self.no_hub_inertia.or(later.no_hub_inertia),
             dt_cap: self.dt_cap.min(later.dt_cap),
+            dt_cap_by: if later.dt_cap < self.dt_cap {
+                later.dt_cap_by
+            } else {
+                self.dt_cap_by
+            },
             first_delay: self.first_delay.or(later.first_delay),
             delays_agree: self.delays_agree && later.delays_agree && !both,
             d_min: self.d_min.min(later.d_min),
@@ -449,7 +487,17 @@ fn plan_fd(facts: &PlanFacts, numerics: &Numerics) -> Result<BatchSetup, SchemeE
     let horizon = numerics.horizon_s;
     let steps_f = (horizon / dt_target - 1e-9).ceil().max(1.0);
     if steps_f > (u32::MAX / 2) as f64 {
-        return Err(SchemeError::TooManySteps { steps: steps_f });
+        let cause = if numerics.dt.is_some() {
+            "numerics.dt"
+        } else {
+            "the stable step of the stiffest plant (plant.*, numerics.elements, the law's gains)"
+        };
+        return Err(SchemeError::TooManySteps {
+            steps: steps_f,
+            dt: dt_target,
+            horizon,
+            cause,
+        });
     }
     let mut steps = steps_f as u32;
     let mut dt = horizon / steps as f64;

@@ -290,13 +290,17 @@ pub(super) struct InstancesSection {
     pub(super) rows: Vec<Vec<Value>>,
 }
 
-/// `[instances]`: a CSV instance list, read relative to `path`; no column may repeat a key in `seen`.
+/// `[instances]` (None when the file has none): a CSV instance list, read relative to `path`; no
+/// column may repeat a key in `seen`.
 pub(super) fn parse_instances(
     cx: &Ctx,
-    inst_t: &toml::Table,
+    inst_t: Option<&toml::Table>,
     path: &Path,
     seen: &[(String, &'static str)],
 ) -> Result<InstancesSection, SweepError> {
+    let present = inst_t.is_some();
+    let empty = toml::Table::new();
+    let inst_t = inst_t.unwrap_or(&empty);
     let mut csv_keys: Vec<String> = Vec::new();
     let mut csv_hash: Option<u64> = None;
     let mut csv_rows: Vec<Vec<Value>> = Vec::new();
@@ -330,7 +334,7 @@ pub(super) fn parse_instances(
             }
         }
     }
-    if csv_hash.is_none() {
+    if csv_hash.is_none() && present {
         // Without its list the section would run the base instance alone.
         return Err(cx.err(
             "instances",

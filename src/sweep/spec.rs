@@ -180,6 +180,21 @@ impl Ctx<'_> {
     }
 }
 
+/// A step that cannot be planned, blamed on `numerics.dt` only where that is what sets it (a
+/// step count too large for a tiny delay or noise interval names that key in its message).
+fn step_error(cx: &Ctx, e: crate::scheme::SchemeError) -> SweepError {
+    use crate::scheme::SchemeError::TooManySteps;
+    match e {
+        TooManySteps { cause, .. } if cause != "numerics.dt" => SweepError {
+            file: cx.file.clone(),
+            line: None,
+            key: None,
+            msg: e.to_string(),
+        },
+        _ => cx.err("numerics", Some("dt"), e.to_string()),
+    }
+}
+
 /// A file stem as a default name, its control characters (if any) replaced by `?`.
 pub(crate) fn printable_stem(path: &Path) -> String {
     let stem = path.file_stem().unwrap_or_default().to_string_lossy();
@@ -344,7 +359,15 @@ pub fn parse(text: &str, path: &Path) -> Result<SweepSpec, SweepError> {
         keys: csv_keys,
         hash: csv_hash,
         rows: csv_rows,
-    } = parse_instances(&cx, &table("instances")?, path, &seen)?;
+    } = parse_instances(
+        &cx,
+        doc.contains_key("instances")
+            .then(|| table("instances"))
+            .transpose()?
+            .as_ref(),
+        path,
+        &seen,
+    )?;
 
     // `case` and `und` become columns where the file sets them (in [base], [axes] or the CSV).
     let sets = |key: &str| {
@@ -381,7 +404,7 @@ pub fn parse(text: &str, path: &Path) -> Result<SweepSpec, SweepError> {
     let trajectories = parse_trajectories(&cx, traj_spec, table.len())?;
     // The step must be stable for every instance: check now, before anything runs.
     let setup = crate::scheme::plan_from_facts(&facts, &numerics, &|id| table.instance(id).plant)
-        .map_err(|e| cx.err("numerics", Some("dt"), e.to_string()))?;
+        .map_err(|e| step_error(&cx, e))?;
 
     Ok(SweepSpec {
         path: path.to_path_buf(),

@@ -88,7 +88,12 @@ pub fn plan_modal(
     let horizon = numerics.horizon_s;
     let steps_f = (horizon / dt_target - 1e-9).ceil().max(1.0);
     if steps_f > (u32::MAX / 2) as f64 {
-        return Err(SchemeError::TooManySteps { steps: steps_f });
+        return Err(SchemeError::TooManySteps {
+            steps: steps_f,
+            dt: dt_target,
+            horizon,
+            cause: facts.step_cause(numerics, dt_target),
+        });
     }
     let mut steps = steps_f as u32;
     let mut dt = horizon / steps as f64;

@@ -199,7 +199,7 @@ fn check_range(name: &str, min: f64, max: f64) -> Result<(), String> {
     }
     if !(max - min).is_finite() {
         return Err(format!(
-            "{name}: expected a finite width max - min, got min = {min}, max = {max}"
+            "{name}: expected a finite width max - min, got min = {min:e}, max = {max:e}"
         ));
     }
     Ok(())
