@@ -499,6 +499,20 @@ fn a_step_count_error_names_the_key_that_sets_the_step_compactly() {
     assert_eq!(code, Some(1), "{stderr}");
     assert!(stderr.contains("the run needs 1.000e300 steps"), "{stderr}");
     assert!(stderr.contains("set by und.torque_delay_s"), "{stderr}");
+    let (code, _, stderr) = flexsweep(&[
+        "simulate",
+        "--torque-delay-s",
+        "1e-300",
+        "--horizon",
+        "1",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, Some(1), "{stderr}");
+    assert!(
+        stderr.contains("`und.torque_delay_s` = 1e-300: the truth tier would need 1.000e300 steps"),
+        "{stderr}"
+    );
 }
 
 #[test]

@@ -358,21 +358,32 @@ fn grid(
     } else {
         "numerics.horizon_s"
     };
-    let refuse = |steps: f64| {
+    let blamed = if numerics.dt.is_some() {
+        target
+    } else {
+        horizon
+    };
+    let refuse_as = |field: &str, value: f64, steps: f64| {
         ParamError {
         field: field.to_string(),
-        value: if numerics.dt.is_some() { target } else { horizon },
+        value,
         why: format!(
             "the truth tier would need {steps:.3e} steps over {horizon} s (at most {MAX_SUBSTEPS:e} sub-steps in all)"
         ),
     }
     };
+    let refuse = |steps: f64| refuse_as(field, blamed, steps);
     let (dt, steps, m) = if delay > 0.0 {
         let m = (delay / target - 1e-9).ceil().max(1.0);
         let dt = delay / m;
         let steps = (horizon / dt).round().max(1.0);
         if steps > MAX_SUBSTEPS || m > MAX_SUBSTEPS {
-            return Err(refuse(steps.max(m)));
+            // A delay shorter than the step sets it (the grid steps on the delay).
+            return Err(if delay < target {
+                refuse_as("und.torque_delay_s", delay, steps)
+            } else {
+                refuse(steps.max(m))
+            });
         }
         (dt, steps, m as usize)
     } else {
