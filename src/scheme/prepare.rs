@@ -39,7 +39,7 @@ pub enum SchemeError {
         instance: usize,
     },
     /// The horizon needs more steps than the kernels' u32 step counter allows (over u32::MAX / 2).
-    #[error("the run needs {steps:.3e} steps of {dt:.3e} s over numerics.horizon_s = {horizon} s, more than the kernel's step counter allows ({}); the step is set by {cause}: raise it, or shorten numerics.horizon_s", u32::MAX / 2)]
+    #[error("the run needs {steps:.3e} steps of {dt:.3e} s over numerics.horizon_s = {horizon} s, more than the kernel's step counter allows ({}); the step is set by {cause}: change that, or shorten numerics.horizon_s", u32::MAX / 2)]
     TooManySteps {
         /// The steps the horizon needs.
         steps: f64,
