@@ -91,10 +91,8 @@ pub fn cmd_simulate(a: SimulateArgs) -> super::CmdResult {
             .zip(flexsweep::sweep::keys::columns(&inst)),
     );
     clear_earlier_run(dir, claim.ours)?;
-    write_atomic(&dir.join("trajectory.csv"), &trajectory_csv(&trajectory))
-        .map_err(|e| e.to_string())?;
-    write_atomic(&dir.join("metrics.csv"), &metrics_csv(&metrics, &context))
-        .map_err(|e| e.to_string())?;
+    write_named(&dir.join("trajectory.csv"), &trajectory_csv(&trajectory))?;
+    write_named(&dir.join("metrics.csv"), &metrics_csv(&metrics, &context))?;
     let m = &metrics;
     outln!(
         "{} law, {} tier ({}): {:.2} s wall",
@@ -108,8 +106,8 @@ pub fn cmd_simulate(a: SimulateArgs) -> super::CmdResult {
         start.elapsed().as_secs_f64()
     );
     outln!(
-        "  max |e|/rho = {:.4}  first violation: {}  settling time = {:.2} s  e(T) = {:.3e} rad",
-        m.max_e_over_rho,
+        "  max |e|/rho = {}  first violation: {}  settling time = {:.2} s  e(T) = {:.3e} rad",
+        flexsweep::metrics::registry::fixed_below_one(m.max_e_over_rho, 4),
         m.first_violation_s
             .map(|t| format!("{t:.3} s"))
             .unwrap_or_else(|| "none".into()),
@@ -203,10 +201,8 @@ pub fn cmd_simulate_from(a: &SimulateArgs, dir: &std::path::Path, id: usize) -> 
         context.push((k, v));
     }
     clear_earlier_run(&a.out, claim.ours)?;
-    write_atomic(&a.out.join("trajectory.csv"), &trajectory_csv(&trajectory))
-        .map_err(|e| e.to_string())?;
-    write_atomic(&a.out.join("metrics.csv"), &metrics_csv(&metrics, &context))
-        .map_err(|e| e.to_string())?;
+    write_named(&a.out.join("trajectory.csv"), &trajectory_csv(&trajectory))?;
+    write_named(&a.out.join("metrics.csv"), &metrics_csv(&metrics, &context))?;
     outln!(
         "instance {id} of {} ({} tier): {:.2} s wall; wrote {}",
         dir.display(),
@@ -270,4 +266,9 @@ fn clear_earlier_run(dir: &std::path::Path, ours: bool) -> flexsweep::Result<()>
         p.file_name()
             .is_some_and(|n| n == "trajectory.csv" || n == "metrics.csv")
     })
+}
+
+/// Writes `path` atomically; an error names the file ("No space left on device" alone does not).
+fn write_named(path: &std::path::Path, bytes: &[u8]) -> Result<(), flexsweep::error::Error> {
+    write_atomic(path, bytes).map_err(flexsweep::error::Error::io("write", path))
 }

@@ -51,6 +51,10 @@ pub struct Constraints {
     pub settle_by_s: Option<f64>,
 }
 
+/// The largest weight of `[objective]`: weight x metric must stay finite (1e308 x 40 s is inf in
+/// `candidates.csv`), with room for the largest plausible metrics and a sum of several.
+pub const MAX_OBJECTIVE_WEIGHT: f64 = 1e12;
+
 /// Worst-case metric names an objective may weight: the metrics marked `objective` in the metric
 /// registry ([`crate::metrics::METRICS`], in column order), then the search's own
 /// [`TIP_PEAK`].
@@ -225,17 +229,14 @@ pub fn load_search_with(path: &Path, over: &SearchOverrides) -> Result<SearchSpe
         )),
     };
 
-    let mut name = path
-        .file_stem()
-        .map(|s| s.to_string_lossy().to_string())
-        .unwrap_or_default();
+    let mut name = crate::sweep::spec::printable_stem(path);
     let (mut seed, mut generations, mut population, mut elite_fraction, mut map_cells) =
         (1u64, 6usize, 48usize, 0.2f64, 12usize);
     let mut map_keys: Option<(String, String)> = None;
     let (mut defend, mut defend_budget) = (0usize, 120usize);
     for (k, v) in &table("search")? {
         match k.as_str() {
-            "name" => name = v.as_str().ok_or_else(|| cx.err("search", Some(k), "expected a string"))?.to_string(),
+            "name" => name = cx.name("search", v)?,
             "seed" => seed = int("search", k, v, 0, i64::MAX)? as u64,
             "generations" => generations = int("search", k, v, 1, 100)? as usize,
             "population" => population = int("search", k, v, 4, 100_000)? as usize,
@@ -283,10 +284,7 @@ pub fn load_search_with(path: &Path, over: &SearchOverrides) -> Result<SearchSpe
         };
         let (range, log) = match v {
             toml::Value::Array(_) => (v.clone(), false),
-            toml::Value::Table(t) => (
-                t.get("range").cloned().ok_or_else(bad)?,
-                t.get("log").and_then(|l| l.as_bool()).unwrap_or(false),
-            ),
+            toml::Value::Table(t) => gain_range_table(t).ok_or_else(bad)?,
             _ => return Err(bad()),
         };
         let r: Vec<f64> = range
@@ -449,8 +447,11 @@ pub fn load_search_with(path: &Path, over: &SearchOverrides) -> Result<SearchSpe
             ));
         }
         let w = number(v)
-            .filter(|x| *x >= 0.0 && x.is_finite())
-            .ok_or_else(|| cx.err("objective", Some(k), "expected a weight >= 0"))?;
+            .filter(|x| (0.0..=MAX_OBJECTIVE_WEIGHT).contains(x))
+            .ok_or_else(|| {
+                let msg = format!("expected a weight in [0, {MAX_OBJECTIVE_WEIGHT:e}]");
+                cx.err("objective", Some(k), msg)
+            })?;
         objective.push((k.clone(), w));
     }
     if objective.is_empty() {
@@ -543,4 +544,17 @@ impl SearchSpec {
             .map(|(s, x)| self.instance(&cx, gains, x, s).map_err(Error::from))
             .collect()
     }
+}
+
+/// `{ range = [min, max], log = true|false }`: the range and the flag; None for any other key or a
+/// `log` that is not true or false (`log = "yes"` is not taken for false).
+fn gain_range_table(t: &toml::Table) -> Option<(toml::Value, bool)> {
+    if t.keys().any(|k| k != "range" && k != "log") {
+        return None;
+    }
+    let log = match t.get("log") {
+        None => false,
+        Some(l) => l.as_bool()?,
+    };
+    Some((t.get("range")?.clone(), log))
 }

@@ -25,24 +25,20 @@ pub(super) fn parse_sweep_section(
     sweep: &toml::Table,
     path: &Path,
 ) -> Result<SweepSection, SweepError> {
-    let mut name = path
-        .file_stem()
-        .map(|s| s.to_string_lossy().to_string())
-        .unwrap_or_default();
+    let mut name = super::spec::printable_stem(path);
     let mut seed = 1u64;
     let mut combine = Combine::Product;
     let mut batch_size = 4096usize;
     let mut traj_spec: Option<toml::Value> = None;
     for (k, v) in sweep {
         match (k.as_str(), v) {
-            ("name", toml::Value::String(s)) => name = s.clone(),
+            ("name", v) => name = cx.name("sweep", v)?,
             // The sweep seed is also every instance's default noise seed (a u32): no silent truncation.
             ("seed", toml::Value::Integer(i)) if (0..=u32::MAX as i64).contains(i) => seed = *i as u64,
             ("combine", toml::Value::String(s)) if s == "product" => combine = Combine::Product,
             ("combine", toml::Value::String(s)) if s == "zip" => combine = Combine::Zip,
             ("batch_size", toml::Value::Integer(i)) if *i >= 1 && *i <= 1 << 24 => batch_size = *i as usize,
             ("trajectories", v) => traj_spec = Some(v.clone()),
-            ("name", _) => return Err(cx.err("sweep", Some(k), "expected a string")),
             ("seed", _) => return Err(cx.err("sweep", Some(k), "expected an integer in 0..=4294967295 (it is also the default noise seed, a 32-bit number)")),
             ("combine", _) => return Err(cx.err("sweep", Some(k), "expected \"product\" or \"zip\"")),
             ("batch_size", _) => return Err(cx.err("sweep", Some(k), "expected an integer in 1..=16777216")),
@@ -294,13 +290,17 @@ pub(super) struct InstancesSection {
     pub(super) rows: Vec<Vec<Value>>,
 }
 
-/// `[instances]`: a CSV instance list, read relative to `path`; no column may repeat a key in `seen`.
+/// `[instances]` (None when the file has none): a CSV instance list, read relative to `path`; no
+/// column may repeat a key in `seen`.
 pub(super) fn parse_instances(
     cx: &Ctx,
-    inst_t: &toml::Table,
+    inst_t: Option<&toml::Table>,
     path: &Path,
     seen: &[(String, &'static str)],
 ) -> Result<InstancesSection, SweepError> {
+    let present = inst_t.is_some();
+    let empty = toml::Table::new();
+    let inst_t = inst_t.unwrap_or(&empty);
     let mut csv_keys: Vec<String> = Vec::new();
     let mut csv_hash: Option<u64> = None;
     let mut csv_rows: Vec<Vec<Value>> = Vec::new();
@@ -333,6 +333,14 @@ pub(super) fn parse_instances(
                 ))
             }
         }
+    }
+    if csv_hash.is_none() && present {
+        // Without its list the section would run the base instance alone.
+        return Err(cx.err(
+            "instances",
+            None,
+            "no csv: expected csv = \"file.csv\" (relative to this sweep file), or remove [instances]",
+        ));
     }
     Ok(InstancesSection {
         keys: csv_keys,
@@ -515,6 +523,18 @@ fn offsets_of(byte: u8, bytes: &[u8]) -> Vec<usize> {
     (0..bytes.len()).filter(|&i| bytes[i] == byte).collect()
 }
 
+/// The 1-based line of a quote that opens a field and is never closed, if any (quotes pair up:
+/// `""` inside a quoted field is two of them).
+fn unclosed_quote_line(bytes: &[u8]) -> Option<usize> {
+    let mut open_at = None;
+    for (i, &b) in bytes.iter().enumerate() {
+        if b == b'"' {
+            open_at = if open_at.is_some() { None } else { Some(i) };
+        }
+    }
+    open_at.map(|i| bytes[..i].iter().filter(|&&c| c == b'\n').count() + 1)
+}
+
 /// Reads an instance list: a header of parameter keys, one instance per row.
 fn read_instance_csv(p: &Path) -> Result<(Vec<String>, Vec<Vec<Value>>), SweepError> {
     let file = p.display().to_string();
@@ -555,6 +575,11 @@ fn read_instance_csv(p: &Path) -> Result<(Vec<String>, Vec<Vec<Value>>), SweepEr
     // errors too) is where it started reading, before the blank lines it then skipped. The
     // newlines are found once; counting them again for each row was quadratic in the rows.
     let newlines: Vec<usize> = offsets_of(b'\n', &bytes);
+    if let Some(line) = unclosed_quote_line(&bytes) {
+        // The reader would take the rest of the file as one field (`"5.0` read as 5.0).
+        let msg = "a quote (\") that is never closed".to_string();
+        return Err(e(Some(line), None, msg));
+    }
     let line_at = |pos: Option<&csv::Position>| {
         pos.map(|pos| {
             let mut b = (pos.byte() as usize).min(bytes.len());

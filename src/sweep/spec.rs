@@ -165,6 +165,44 @@ impl Ctx<'_> {
     }
 }
 
+impl Ctx<'_> {
+    /// The `name` key of `[section]`: a string without control characters (a name with escape
+    /// codes or a newline would be echoed raw to the terminal and break `summary.md`'s heading).
+    pub(crate) fn name(&self, section: &str, v: &toml::Value) -> Result<String, SweepError> {
+        let s = v
+            .as_str()
+            .ok_or_else(|| self.err(section, Some("name"), "expected a string"))?;
+        if s.chars().any(char::is_control) {
+            let msg = format!("{s:?} holds control characters; expected printable text");
+            return Err(self.err(section, Some("name"), msg));
+        }
+        Ok(s.to_string())
+    }
+}
+
+/// A step that cannot be planned, blamed on `numerics.dt` only where that is what sets it (a
+/// step count too large for a tiny delay or noise interval names that key in its message).
+fn step_error(cx: &Ctx, e: crate::scheme::SchemeError) -> SweepError {
+    use crate::scheme::SchemeError::TooManySteps;
+    match e {
+        TooManySteps { cause, .. } if cause != "numerics.dt" => SweepError {
+            file: cx.file.clone(),
+            line: None,
+            key: None,
+            msg: e.to_string(),
+        },
+        _ => cx.err("numerics", Some("dt"), e.to_string()),
+    }
+}
+
+/// A file stem as a default name, its control characters (if any) replaced by `?`.
+pub(crate) fn printable_stem(path: &Path) -> String {
+    let stem = path.file_stem().unwrap_or_default().to_string_lossy();
+    stem.chars()
+        .map(|c| if c.is_control() { '?' } else { c })
+        .collect()
+}
+
 /// The 1-based line that assigns `key` inside `[section]` (or anywhere, if `section` is empty).
 /// The 1-based line of byte offset `at` in `text` (an offset at the start of a line is on that
 /// line, not the one before).
@@ -321,7 +359,15 @@ pub fn parse(text: &str, path: &Path) -> Result<SweepSpec, SweepError> {
         keys: csv_keys,
         hash: csv_hash,
         rows: csv_rows,
-    } = parse_instances(&cx, &table("instances")?, path, &seen)?;
+    } = parse_instances(
+        &cx,
+        doc.contains_key("instances")
+            .then(|| table("instances"))
+            .transpose()?
+            .as_ref(),
+        path,
+        &seen,
+    )?;
 
     // `case` and `und` become columns where the file sets them (in [base], [axes] or the CSV).
     let sets = |key: &str| {
@@ -358,7 +404,7 @@ pub fn parse(text: &str, path: &Path) -> Result<SweepSpec, SweepError> {
     let trajectories = parse_trajectories(&cx, traj_spec, table.len())?;
     // The step must be stable for every instance: check now, before anything runs.
     let setup = crate::scheme::plan_from_facts(&facts, &numerics, &|id| table.instance(id).plant)
-        .map_err(|e| cx.err("numerics", Some("dt"), e.to_string()))?;
+        .map_err(|e| step_error(&cx, e))?;
 
     Ok(SweepSpec {
         path: path.to_path_buf(),
