@@ -365,3 +365,53 @@ fn a_truth_tolerance_of_1e_300_is_refused_by_name_in_simulate_falsify_and_search
         );
     }
 }
+
+/// Item 18: `simulate --tier kernel --dt 1e-9 --horizon 2` (2e9 steps) was accepted and ran for
+/// hours; a kernel run is limited to `MAX_STEPS` = 1e8 steps per instance, refused up front naming
+/// the key that sets the step.
+#[test]
+fn a_kernel_run_of_2e9_steps_is_refused_naming_the_step() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("o");
+    let (code, stderr) = flexsweep_within_a_minute(&[
+        "simulate",
+        "--tier",
+        "kernel",
+        "--dt",
+        "1e-9",
+        "--horizon",
+        "2",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, Some(1), "{stderr}");
+    assert!(stderr.contains("2.000e9 steps"), "{stderr}");
+    assert!(stderr.contains("1e8 steps per instance"), "{stderr}");
+    assert!(stderr.contains("set by numerics.dt"), "{stderr}");
+}
+
+/// Item 18: a search over EI in [1e-6, 1e12] verified its best gains on the truth tier, whose RK4
+/// sub-step follows the beam's stiffest mode: hours of sub-steps. The truth run is refused up front
+/// (at most 1e8 sub-steps), naming `plant.ei`.
+#[test]
+fn a_search_over_a_stiff_beam_is_refused_naming_plant_ei() {
+    let d = tempfile::tempdir().unwrap();
+    let spec = d.path().join("stiff.toml");
+    std::fs::write(
+        &spec,
+        "[search]\ngenerations = 1\npopulation = 8\n[gains]\n\"law.k1\" = [10.0, 30.0]\n[uncertainty]\nsamples = 4\n\"plant.ei\" = { uniform = [1e-6, 1e12] }\n[numerics]\nhorizon_s = 20.0\n",
+    )
+    .unwrap();
+    let out = d.path().join("o");
+    let (code, stderr) = flexsweep_within_a_minute(&[
+        "search",
+        spec.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--backend",
+        "cpu",
+    ]);
+    assert_eq!(code, Some(1), "{stderr}");
+    assert!(stderr.contains("`plant.ei`"), "{stderr}");
+    assert!(stderr.contains("stiffest mode"), "{stderr}");
+}

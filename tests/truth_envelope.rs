@@ -368,7 +368,7 @@ fn tight_envelopes_stay_inside_and_converge_in_the_tolerance() {
 
 /// A user step is the grid step (rounded to a whole number of steps over the horizon, or onto
 /// the delay grid), never ignored; the sub-steps under it stay at the automatic cap, so a coarse
-/// grid carries the same state. A step that needs more than 1e9 sub-steps is refused up front.
+/// grid carries the same state. A step that needs more than 1e8 sub-steps is refused up front.
 #[test]
 fn user_dt_is_honoured_and_a_bad_one_refused() {
     let inst = paper(1, "ppc", false);
@@ -463,7 +463,7 @@ fn user_dt_is_honoured_and_a_bad_one_refused() {
         run.dt,
         run.steps
     );
-    // Refused, naming the field, without running: 2e9 and 2e10 grid steps.
+    // Refused, naming the field, without running: 2e9 and 2e10 grid steps (the limit is 1e8).
     for dt in [1e-7, 1e-8] {
         let t0 = std::time::Instant::now();
         let err = simulate_truth(
@@ -475,7 +475,7 @@ fn user_dt_is_honoured_and_a_bad_one_refused() {
             &TruthOptions::default(),
             0,
         )
-        .expect_err("a dt needing > 1e9 sub-steps is refused");
+        .expect_err("a dt needing > 1e8 sub-steps is refused");
         assert_eq!(err.field, "numerics.dt", "{err}");
         assert_eq!(err.value, dt);
         assert!(t0.elapsed().as_secs_f64() < 1.0, "refused up front");

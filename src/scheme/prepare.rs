@@ -38,8 +38,8 @@ pub enum SchemeError {
         /// The first such instance (its id in the planned set).
         instance: usize,
     },
-    /// The horizon needs more steps than the kernels' u32 step counter allows (over u32::MAX / 2).
-    #[error("the run needs {steps:.3e} steps of {dt:.3e} s over numerics.horizon_s = {horizon} s, more than the kernel's step counter allows ({}); the step is set by {cause}: change that, or shorten numerics.horizon_s", u32::MAX / 2)]
+    /// The horizon needs more than [`MAX_STEPS`] steps per instance.
+    #[error("the run needs {steps:.3e} steps of {dt:.3e} s over numerics.horizon_s = {horizon} s, more than the {MAX_STEPS:.0e} steps per instance a run may take (hours of work); the step is set by {cause}: change that, or shorten numerics.horizon_s")]
     TooManySteps {
         /// The steps the horizon needs.
         steps: f64,
@@ -62,6 +62,12 @@ pub enum SchemeError {
         delay: f64,
     },
 }
+
+/// The most steps one instance may take, in either kernel scheme: 1e8 (200 s at 2e-6 s). One such
+/// instance is seconds of work on the CPU backend (~2.5e7 instance-steps/s on 2 cores), a sweep of
+/// them hours: a plan that needs more is refused up front, naming what sets the step, instead of
+/// running for hours (a 1e-9 s step over 2 s was 2e9 steps). Well inside the kernels' u32 counter.
+pub const MAX_STEPS: f64 = 1e8;
 
 /// The law's gains, as the key that sets a modal step through the loop's bandwidth.
 const LAW_GAINS: &str =
@@ -492,7 +498,7 @@ fn plan_fd(facts: &PlanFacts, numerics: &Numerics) -> Result<BatchSetup, SchemeE
     };
     let horizon = numerics.horizon_s;
     let steps_f = (horizon / dt_target - 1e-9).ceil().max(1.0);
-    if steps_f > (u32::MAX / 2) as f64 {
+    if steps_f > MAX_STEPS {
         let cause = if numerics.dt.is_some() {
             "numerics.dt"
         } else {

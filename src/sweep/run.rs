@@ -35,27 +35,34 @@ use std::io::{BufRead, Write};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
+/// N of a plan's `shard K/N` value, when it reads as one.
+fn shard_count(shard: &str) -> Option<usize> {
+    shard.split_once('/').and_then(|(_, n)| n.parse().ok())
+}
+
+/// Refuses a `shard K/N` of `dir`'s plan with N above [`MAX_SHARDS`] (an edited plan.txt), before
+/// anything counts its shards.
+fn require_shard_bound(shard: &str, dir: &Path) -> Result<()> {
+    match shard_count(shard) {
+        Some(n) if n > MAX_SHARDS => Err(Error::refused(
+            dir,
+            format!(
+                "{}: shard {shard}: a run has at most {MAX_SHARDS} shards",
+                dir.join("plan.txt").display()
+            ),
+        )),
+        _ => Ok(()),
+    }
+}
+
 /// Refuses a merge that lacks a shard of the plan (`shards_seen`: the `K/N` of each folder
 /// given), naming the first few missing; a plan of more than [`MAX_SHARDS`] shards (`first_dir`
 /// holds one) is refused before any list is built.
 fn require_every_shard(shards_seen: &[String], first_dir: &Path) -> Result<()> {
-    let Some(n) = shards_seen
-        .first()
-        .and_then(|s| s.split_once('/'))
-        .and_then(|(_, n)| n.parse::<usize>().ok())
-    else {
+    let Some(n) = shards_seen.first().and_then(|s| shard_count(s)) else {
         return Ok(());
     };
-    if n > MAX_SHARDS {
-        return Err(Error::refused(
-            first_dir,
-            format!(
-                "{}: shard {}: a run has at most {MAX_SHARDS} shards",
-                first_dir.join("plan.txt").display(),
-                shards_seen[0]
-            ),
-        ));
-    }
+    require_shard_bound(&shards_seen[0], first_dir)?;
     let given: std::collections::HashSet<&str> = shards_seen.iter().map(String::as_str).collect();
     let missing: Vec<String> = (1..=n)
         .map(|k| format!("{k}/{n}"))
@@ -962,6 +969,7 @@ pub fn merge(dirs: &[PathBuf], out: &Path, overwrite: bool) -> Result<usize> {
             }
             _ => {}
         }
+        require_shard_bound(&shard, d)?;
         shards_seen.push(shard);
         if plan_rows(&plan).is_none() {
             return Err(Error::Content {

@@ -94,10 +94,11 @@ pub const TRUTH_OMEGA_DT: f64 = 0.25;
 /// converged to < 1e-7 relative; see `tests/frequencies.rs`).
 pub const TRUTH_ELEMENTS: usize = 8;
 
-/// Most sub-steps a run may take in all (accepted and rejected). A `numerics.dt` (or horizon)
-/// that needs more is refused up front; a run that needs more as it goes stops with an error naming
-/// `numerics.truth_tol`.
-pub const MAX_SUBSTEPS: f64 = 1e9;
+/// Most sub-steps a run may take in all (accepted and rejected): 1e8, minutes of work (measured:
+/// 7.4e5 sub-steps/s at 8 elements on one core; 1e9 was 20-90 minutes, issue 24 item 18). A
+/// `numerics.dt` (or horizon, a delay, a stiff beam) that needs more is refused up front, naming
+/// the field; a run that needs more as it goes stops with an error naming `numerics.truth_tol`.
+pub const MAX_SUBSTEPS: f64 = 1e8;
 
 /// The smallest sub-step, relative to the cap `h_max` (2^-24: ~4e-11 s at the default cap, far
 /// below the ~1e-6 s the barrier needs at the clamp, |u| = 1 - 1e-6, with rho = 0.004).
@@ -372,7 +373,15 @@ fn grid(
         ),
     }
     };
-    let refuse = |steps: f64| refuse_as(field, blamed, steps);
+    // Without a given step, only the beam's stiffness makes the cap that small (the default cap
+    // alone is a few 1e4 steps over the longest horizon).
+    let refuse = |steps: f64| {
+        if numerics.dt.is_some() {
+            refuse_as(field, blamed, steps)
+        } else {
+            stiff_beam(inst, horizon, steps, h_cap)
+        }
+    };
     let (dt, steps, m) = if delay > 0.0 {
         let m = (delay / target - 1e-9).ceil().max(1.0);
         let dt = delay / m;
@@ -401,9 +410,24 @@ fn grid(
     let h_max = h_cap.min(dt);
     let least = (steps * dt / h_max).max(steps);
     if least > MAX_SUBSTEPS {
+        if h_cap < dt {
+            return Err(stiff_beam(inst, horizon, least, h_cap));
+        }
         return Err(refuse(least));
     }
     Ok((dt, steps as u32, m, h_max))
+}
+
+/// The refusal of a truth run whose explicit sub-step cap `h_cap`, set by the stiffest FEM mode,
+/// would need `steps` sub-steps over `horizon`: the beam's stiffness is to blame.
+fn stiff_beam(inst: &Instance, horizon: f64, steps: f64, h_cap: f64) -> ParamError {
+    ParamError {
+        field: "plant.ei".to_string(),
+        value: inst.plant.ei,
+        why: format!(
+            "the truth tier would need {steps:.3e} sub-steps over {horizon} s (at most {MAX_SUBSTEPS:e}): its RK4 sub-step, {h_cap:.3e} s, follows the beam's stiffest mode (plant.ei, plant.rho_m, plant.l and the element count)"
+        ),
+    }
 }
 
 /// [`simulate_truth`] with an observer called at every sample (balance-law tests use it).

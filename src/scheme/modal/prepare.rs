@@ -87,7 +87,7 @@ pub fn plan_modal(
     };
     let horizon = numerics.horizon_s;
     let steps_f = (horizon / dt_target - 1e-9).ceil().max(1.0);
-    if steps_f > (u32::MAX / 2) as f64 {
+    if steps_f > crate::scheme::prepare::MAX_STEPS {
         return Err(SchemeError::TooManySteps {
             steps: steps_f,
             dt: dt_target,
