@@ -153,7 +153,7 @@ fn propagate(sub: bool, delayed: bool, tau_weight: real, tau_start: real, f_star
 
 // Also returns outputs() of the new state, summed in the same loop (the same sums in the same
 // order as outputs(), so the same values; one pass over the modes fewer per step).
-fn finish(sub: bool, zoh: bool, tau_end: real, f_end: real) -> vec4<real> {
+fn finish(sub: bool, zoh: bool, tail: bool, tau_end: real, f_end: real) -> vec4<real> {
     var e = real(0.0);
     var edot = real(0.0);
     var z = real(0.0);
@@ -164,8 +164,8 @@ fn finish(sub: bool, zoh: bool, tau_end: real, f_end: real) -> vec4<real> {
         let v1 = select(mc[b + C_V1], mc[b + C_V1S], sub);
         let p0 = select(mc[b + C_P0], mc[b + C_P0S], sub);
         let v0 = select(mc[b + C_V0], mc[b + C_V0S], sub);
-        let pt = select(p1, p0 + p1, zoh);
-        let vt = select(v1, v0 + v1, zoh);
+        let pt = select(select(p1, mc[b + C_PT1], tail), p0 + p1, zoh);
+        let vt = select(select(v1, mc[b + C_VT1], tail), v0 + v1, zoh);
         let ut = mc[b + C_GT] * tau_end;
         let uf = mc[b + C_GF] * f_end;
         x[k] = x[k] + pt * ut + p1 * uf;
@@ -212,6 +212,21 @@ fn affine_sub(zoh: bool) -> Affine {
     let z = affine_at(P_SET_ZOH_SUB);
     return Affine(select(f.e1, z.e1, zoh), select(f.d1, z.d1, zoh), select(f.kappa, z.kappa, zoh),
                   select(f.kappa_aef, z.kappa_aef, zoh), select(f.kappa_adf, z.kappa_adf, zoh), select(f.kappa_azt, z.kappa_azt, zoh));
+}
+
+// The solve's inputs for a delay shorter than the (sub-)step: the set with the end torque's
+// responses scaled by 1 - blend, and the predictions shifted by blend c_prev times them (see the
+// mirror). The solve's tau is then the command.
+struct Blended {
+    aff: Affine,
+    pred: vec3<real>,
+}
+
+fn blend_inputs(aff: Affine, pred: vec3<real>, blend: real, c_prev: real) -> Blended {
+    let keep = real(1.0) - blend;
+    let known = blend * c_prev;
+    let scaled = Affine(keep * aff.e1, keep * aff.d1, aff.kappa, aff.kappa_aef, aff.kappa_adf, aff.kappa_azt);
+    return Blended(scaled, vec3<real>(pred.x + aff.e1 * known, pred.y + aff.d1 * known, pred.z));
 }
 
 fn solve_torque(aff: Affine, pred: vec3<real>, rho: real, nu: real, integral: real, em_prev: real, hh: real, tau_start: real, anchor_u0: real, anchor_at0: real) -> Solved {
@@ -370,6 +385,10 @@ fn advance_step(n: u32) -> StepOut {
     let sine1 = tf1.y;
     let nu1 = measured_noise(sine1, n + 1u, real(0.0));
     let delayed = is_delayed();
+    // A delay shorter than the step is solved for, blended; a longer one is explicit.
+    let short_delay = delayed && ur[U_DELAY_M] == 0u;
+    let explicit_delay = delayed && !short_delay;
+    let switch_on = delayed && n == ur[U_SWITCH_STEP];
     var tau_start = st[S_TAU];
     var tau_end_known = real(0.0);
     var tail0 = real(0.0);
@@ -377,24 +396,29 @@ fn advance_step(n: u32) -> StepOut {
     // The delayed torque at t_{n+1} (left and right limits): history only (the delay spans at
     // least one step), so the command this step writes is not among it and it is read once.
     var torque_at_end = vec2<real>(real(0.0), real(0.0));
-    if (delayed) {
+    if (explicit_delay) {
         torque_at_end = delayed_torque(n + 1u);
         let end = torque_at_end.x;
-        if (n == ur[U_SWITCH_STEP]) {
+        if (switch_on) {
             tau_start = real(0.0);
             tail0 = ring_at(0u);
             tail1 = end;
         } else {
             tau_end_known = end;
         }
+    } else if (switch_on) {
+        tau_start = real(0.0);
+        tail0 = ring_at(0u);
     }
+    let tail_step = short_delay && switch_on;
     var x_save: array<real, MODE_SLOTS>;
     var v_save: array<real, MODE_SLOTS>;
     for (var k = 0u; k < MODE_SLOTS; k = k + 1u) {
         x_save[k] = x[k];
         v_save[k] = v[k];
     }
-    let stiff_at_start = !delayed && st[S_K_LAW] > pr[P_K_STIFF];
+    let sub_ok = !delayed || (short_delay && pr[P_BLEND_SUB] > real(0.0) && !switch_on);
+    let stiff_at_start = sub_ok && st[S_K_LAW] > pr[P_K_STIFF];
     if (STIFF_STEPS == STIFF_STEPS_STALL && stiff_at_start) {
         st[S_RHO_P] = rec0.x;
         st[S_SINE_C] = rec0.y;
@@ -408,6 +432,8 @@ fn advance_step(n: u32) -> StepOut {
     var int_s = st[S_INTEGRAL];
     var anchor_u_s = st[S_ATANH_U];
     var anchor_at_s = st[S_ATANH_AT];
+    // The last command (a delay shorter than the step blends it into the end torque).
+    var cmd_s = real(0.0);
     for (var attempt = 0u; attempt < 2u; attempt = attempt + 1u) {
         for (var k = 0u; k < MODE_SLOTS; k = k + 1u) {
             x[k] = x_save[k];
@@ -426,6 +452,9 @@ fn advance_step(n: u32) -> StepOut {
         int_s = st[S_INTEGRAL];
         anchor_u_s = st[S_ATANH_U];
         anchor_at_s = st[S_ATANH_AT];
+        if (short_delay) {
+            cmd_s = ring_at(n);
+        }
         var redo = false;
         for (var j = 0u; j < nsub; j = j + 1u) {
             var rho_j = rho1;
@@ -438,9 +467,9 @@ fn advance_step(n: u32) -> StepOut {
             let zoh = sub && k_s > pr[P_K_STIFF_SUB];
             let w = select(real(1.0), real(0.0), zoh);
             let pred = propagate(sub, delayed, w, out.tau, out.f, tau_end_known, tail0, tail1);
-            if (delayed) {
+            if (explicit_delay) {
                 let f1 = -(pr[P_SET_FOH + A_KAPPA] * pred.z);
-                let o = finish(false, false, real(0.0), f1);
+                let o = finish(false, false, false, real(0.0), f1);
                 let em1 = o.x + nu1;
                 int_s = int_s + hh * half * (em_s + em1);
                 let c = explicit_command(em1, rho1, int_s, o.y);
@@ -450,21 +479,38 @@ fn advance_step(n: u32) -> StepOut {
                 em_s = em1;
             } else {
                 var aff = affine_at(P_SET_FOH);
-                if (sub) {
+                if (tail_step) {
+                    aff = affine_at(P_SET_TAIL);
+                } else if (sub) {
                     aff = affine_sub(zoh);
                 }
-                let sv = solve_torque(aff, pred, rho_j, nu_j, int_s, em_s, hh, out.tau, anchor_u_s, anchor_at_s);
-                if (!sub && sv.k_law > pr[P_K_STIFF]) {
+                let blend = select(pr[P_DELAY_PHI], pr[P_BLEND_SUB], sub);
+                var sv: Solved;
+                if (short_delay) {
+                    let bl = blend_inputs(aff, pred, blend, cmd_s);
+                    sv = solve_torque(bl.aff, bl.pred, rho_j, nu_j, int_s, em_s, hh, cmd_s, anchor_u_s, anchor_at_s);
+                } else {
+                    sv = solve_torque(aff, pred, rho_j, nu_j, int_s, em_s, hh, out.tau, anchor_u_s, anchor_at_s);
+                }
+                if (!sub && sub_ok && sv.k_law > pr[P_K_STIFF]) {
                     redo = true;
                     break;
                 }
-                let o = finish(sub, zoh, sv.tau, sv.f);
+                // The applied end torque and the tip force: the solved ones, or from the blend.
+                var tau_end = sv.tau;
+                var f_end = sv.f;
+                if (short_delay) {
+                    tau_end = blend * cmd_s + (real(1.0) - blend) * sv.tau;
+                    f_end = -(aff.kappa * pred.z) - aff.kappa_azt * tau_end;
+                }
+                let o = finish(sub, zoh, tail_step, tau_end, f_end);
                 int_s = int_s + hh * half * (em_s + sv.e_m);
                 var peak = out.sub_peak;
                 if (sub) {
                     peak = rmax(out.sub_peak, abs(sv.e_m - nu_j) / rho_j);
                 }
-                out = StepOut(false, peak, sv.tau, sv.tau, sv.f, out.clamped || sv.clamped, rho1, o);
+                out = StepOut(false, peak, tau_end, tau_end, f_end, out.clamped || sv.clamped, rho1, o);
+                cmd_s = sv.tau;
                 em_s = sv.e_m;
                 k_s = sv.k_law;
                 anchor_u_s = sv.anchor_u;
@@ -485,6 +531,9 @@ fn advance_step(n: u32) -> StepOut {
             return StepOut(true, real(0.0), tau_start, tau_start, st[S_F], false, rho1, vec4<real>());
         }
         sub = true;
+    }
+    if (short_delay) {
+        ring[((n + 1u) & (dispatch.ring_slots - 1u)) * dispatch.n_instances + inst] = cmd_s;
     }
     st[S_TAU] = out.tau;
     st[S_F] = out.f;

@@ -75,8 +75,12 @@ pub fn conformance_instances(count: usize, seed: u64) -> Vec<(Kind, Instance)> {
                 random_interval_s: rng.uniform(0.05, 0.3),
                 seed: (rng.next_u64() >> 40) as u32,
             };
-            let torque_delay_s = if rng.chance(0.3) {
-                rng.uniform(0.02, 0.2)
+            // Delays over [0, 0.3] s: 15 % log-uniform over [1e-9, 0.04] s (shorter than the modal
+            // step, tiny ones included), a quarter of the rest uniform over [0, 0.3] s.
+            let torque_delay_s = if rng.chance(0.15) {
+                10f64.powf(rng.uniform(-9.0, -1.4))
+            } else if rng.chance(0.3) {
+                rng.uniform(0.0, 0.3)
             } else {
                 0.0
             };

@@ -413,19 +413,6 @@ fn bad_values_are_refused_naming_the_field() {
         err.contains("dt") && err.contains("stable"),
         "unstable step: {err}"
     );
-    // A modal step longer than the torque delay is refused: the delayed torque must be history.
-    let err = refused(&[
-        "--tier",
-        "kernel",
-        "--torque-delay-s",
-        "0.05",
-        "--dt",
-        "0.1",
-    ]);
-    assert!(
-        err.contains("numerics.dt") && err.contains("delay"),
-        "step above the delay: {err}"
-    );
 }
 
 /// The brief's spelling `--l -1` / `--dt -1` (a space, not `=`): the value must reach validation

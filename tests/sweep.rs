@@ -546,23 +546,23 @@ fn a_killed_run_resumes_to_the_same_metrics() {
     );
 }
 
-/// Issue 23: `check` of a sweep whose shortest delay (7e-6 s) set a step of 28.5 M steps per
-/// instance timed its 64 calibration instances over the whole horizon (558 s). It times their first
+/// Issue 23: `check` of a sweep of 28.5 M steps per instance (then set by a 7e-6 s delay) timed
+/// its 64 calibration instances over the whole horizon (558 s). It times their first
 /// `CALIBRATION_STEPS` (2,000) steps and extrapolates; the report says over how many.
 #[test]
-fn check_times_a_bounded_number_of_steps_when_a_tiny_delay_sets_the_step() {
+fn check_times_a_bounded_number_of_steps_of_a_long_horizon() {
     let d = tempfile::tempdir().unwrap();
-    let tiny = write(
+    let long = write(
         d.path(),
-        "tiny.toml",
-        "[numerics]\nhorizon_s = 200.0\n[base]\n\"und.torque_delay_s\" = 0.000007\n[random]\nsamples = 64\n\"plant.l\" = { rel_uniform = 0.2 }\n",
+        "long.toml",
+        "[numerics]\nhorizon_s = 200.0\ndt = 0.000007\n[random]\nsamples = 64\n\"plant.l\" = { rel_uniform = 0.2 }\n",
     );
-    let out = run_ok(&["check", tiny.to_str().unwrap(), "--backend", "cpu"]);
+    let out = run_ok(&["check", long.to_str().unwrap(), "--backend", "cpu"]);
     assert!(
         out.contains("on its first 64 instances over their first 2000 steps"),
         "{out}"
     );
-    // The step is the delay's (at most 7e-6 s): 28.6 M steps per instance.
+    // 200 s at 7e-6 s: 28.6 M steps per instance.
     let steps: u64 = out
         .split(" steps (horizon 200 s)")
         .next()
@@ -588,19 +588,13 @@ fn check_reports_count_step_and_an_estimate_and_fails_on_errors() {
         out.contains("estimated time") && out.contains("instance-steps/s"),
         "{out}"
     );
-    assert!(
-        !out.contains("set by the shortest torque delay"),
-        "robust_mc's step is the bandwidth's: {out}"
-    );
     let d = tempfile::tempdir().unwrap();
-    // Delays drawn down to 2e-4 s: the modal step follows the shortest one, and check says so.
-    let short = write(d.path(), "short.toml", "[numerics]\nhorizon_s = 1.0\n[random]\nsamples = 8\n\"und.torque_delay_s\" = { uniform = [0.0002, 0.05] }\n");
+    // Issue 23: delays drawn down to 2e-4 s (and a tiny one) no longer set the step: it is the
+    // cap for delays that differ, 0.02 s (50 steps over 1 s), not the shortest delay.
+    let short = write(d.path(), "short.toml", "[numerics]\nhorizon_s = 1.0\n[random]\nsamples = 8\n\"und.torque_delay_s\" = { uniform = [0.0000001, 0.05] }\n");
     let out = run_ok(&["check", short.to_str().unwrap(), "--backend", "cpu"]);
-    assert!(
-        out.contains("the step is set by the shortest torque delay"),
-        "{out}"
-    );
-    // ... and so does `run`, which takes that step.
+    assert!(out.contains("x 50 steps (horizon 1 s)"), "{out}");
+    // ... and `run` takes that step.
     let out = bin()
         .args([
             "run",
@@ -613,10 +607,7 @@ fn check_reports_count_step_and_an_estimate_and_fails_on_errors() {
         .output()
         .unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        out.status.success() && err.contains("note: the step is set by the shortest torque delay"),
-        "{err}"
-    );
+    assert!(out.status.success(), "{err}");
     let bad = write(
         d.path(),
         "bad.toml",

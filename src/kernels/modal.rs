@@ -29,10 +29,22 @@
 //! is smooth at the sub-step and ZOH of the end torque (backward-Euler-like: L-stable, first order)
 //! where even the sub-step is stiff.
 //!
-//! **With a delay** `d = (m + phi) h`, `m >= 1` (the planner keeps h <= d), the applied torque is known
-//! history, interpolated linearly between command samples: the step is explicit, the command at
-//! t_{n+1} is the law at the new state (with the barrier clamp), stored in the ring. A switch-on inside
-//! a step (phi > 0) is integrated exactly as zero before `d` and linear from `cmd(0)` after it.
+//! **With a delay** `d = (m + phi) h`, `m >= 1`, the applied torque is known history, interpolated
+//! linearly between command samples: the step is explicit, the command at t_{n+1} is the law at the
+//! new state (with the barrier clamp), stored in the ring. A switch-on inside a step (phi > 0) is
+//! integrated exactly as zero before `d` and linear from `cmd(0)` after it.
+//!
+//! **A delay shorter than the step**, `d = phi h` (`m = 0`, any phi in (0, 1)), does not shorten
+//! the step. With the command linear between samples, the applied end torque is the blend
+//! `T = phi c_n + (1 - phi) c_{n+1}` of the known command `c_n` and the unknown `c_{n+1}`, the law
+//! at the end state: the undelayed solve, for `c_{n+1}`, with the end torque's responses scaled by
+//! `1 - phi` and the predictions shifted by `phi c_n` times them ([`blend_inputs`]). At phi = 0 it
+//! is the undelayed step, operation for operation in the limit; at phi = 1 the explicit step of a
+//! one-step delay: the result is continuous in d. Stiff steps are sub-divided as undelayed ones,
+//! each sub-step blending with `d / h_s`, where the delay is shorter than a sub-step
+//! (`p::BLEND_SUB`); a longer delay's steps are never sub-divided, as every delayed step. The
+//! switch-on step (the first) has its torque zero before `d` and linear from `c_0` to `T` after it:
+//! its end torque acts through the tail's coefficients (`p::SET_TAIL`).
 
 use super::shared::control::torque_rest;
 use super::shared::envelope::{atanh_anchored, AtanhAnchor};
@@ -174,8 +186,9 @@ pub fn propagate<R: Real>(
     (e, edot, z)
 }
 
-/// Adds the response to the end values: torque `tau_end` (FOH weight, or ZOH = both weights) and
-/// tip force `f_end` (FOH).
+/// Adds the response to the end values: torque `tau_end` (FOH weight, ZOH = both weights, or
+/// `tail`: linear over the switch-on tail of a delay shorter than the step) and tip force `f_end`
+/// (FOH).
 #[allow(clippy::too_many_arguments)]
 #[inline]
 pub fn finish<R: Real>(
@@ -185,6 +198,7 @@ pub fn finish<R: Real>(
     slots: usize,
     sub: bool,
     zoh: bool,
+    tail: bool,
     tau_end: R,
     f_end: R,
 ) {
@@ -195,6 +209,8 @@ pub fn finish<R: Real>(
         let v1 = pr[b + p::V1 + off];
         let (pt, vt) = if zoh {
             (pr[b + p::P0 + off] + p1, pr[b + p::V0 + off] + v1)
+        } else if tail {
+            (pr[b + p::PT1], pr[b + p::VT1])
         } else {
             (p1, v1)
         };
@@ -263,6 +279,31 @@ pub fn affine_at<R: Real>(pr: &[R], a0: usize) -> Affine<R> {
 #[inline]
 pub fn affine_sub<R: Real>(pr: &[R], zoh: bool) -> Affine<R> {
     affine_at(pr, if zoh { p::SET_ZOH_SUB } else { p::SET_FOH_SUB })
+}
+
+/// The solve's inputs for a delay shorter than the (sub-)step: with the applied end torque the
+/// blend `T = blend c_prev + (1 - blend) c` of the last command and the unknown one, e and e_t are
+/// affine in `c` with the responses `(1 - blend) E1`, `(1 - blend) D1` and the predictions shifted
+/// by `blend c_prev` times `E1`, `D1` (the tip force's elimination is linear in T, so it carries
+/// over). Returns the set and the predictions for [`solve_torque`], whose `tau` is then `c`.
+#[inline]
+pub fn blend_inputs<R: Real>(
+    aff: Affine<R>,
+    pred: (R, R, R),
+    blend: R,
+    c_prev: R,
+) -> (Affine<R>, (R, R, R)) {
+    let keep = R::one() - blend;
+    let known = blend * c_prev;
+    let scaled = Affine {
+        e1: keep * aff.e1,
+        d1: keep * aff.d1,
+        ..aff
+    };
+    (
+        scaled,
+        (pred.0 + aff.e1 * known, pred.1 + aff.d1 * known, pred.2),
+    )
 }
 
 /// Solves the end-of-step torque of an undelayed step from the predictions (e*, e_t*, z*), the
@@ -462,6 +503,9 @@ pub struct Knowns<R> {
     pub nu1: R,
     /// Whether the torque is delayed (`u::DELAY_ON`).
     pub delayed: bool,
+    /// Whether the delay is shorter than the step (`u::DELAY_M` = 0): the step is solved for the
+    /// blended command, not explicit.
+    pub short: bool,
     /// Applied torque at the start (0 at a delayed switch-on), the known end torque (delayed),
     /// and the switch-on tail's torques (0 otherwise), N m.
     pub tau_start: R,
@@ -471,8 +515,11 @@ pub struct Knowns<R> {
     pub tail0: R,
     /// The switch-on tail's torque at the step's end, N m.
     pub tail1: R,
-    /// Whether the law is stiff at the start (undelayed only): the step runs as sub-steps.
+    /// Whether the law is stiff at the start: the step runs as sub-steps (undelayed, or a delay
+    /// shorter than a sub-step after the switch-on).
     pub sub: bool,
+    /// Whether the step may run as sub-steps at all (see `sub`).
+    pub sub_ok: bool,
 }
 
 /// The first part of [`advance_step`]: advances the f64 grid recurrences and returns what the
@@ -486,33 +533,42 @@ pub fn step_knowns<R: Real>(pr: &[R], ur: &[u32], st: &mut [R], ring: &[R], n: u
     let (rho1, sine1) = grid_time_functions(pr, st, n + 1);
     let nu1 = measured_noise(pr, ur, sine1, n + 1, R::zero());
     let delayed = ur[u::DELAY_ON] != 0;
+    let short = delayed && ur[u::DELAY_M] == 0;
+    let switch = delayed && n == ur[u::SWITCH_STEP];
     // A delayed step's torque is known: at the switch-on, 0 then linear from cmd(0) to the end's
-    // applied torque over the tail; else an FOH between the applied samples.
+    // applied torque over the tail; else an FOH between the applied samples. A delay shorter than
+    // the step knows only the switch-on's start (its end torque is solved for).
     let mut tau_start = st[s::TAU];
     let mut tau_end_known = R::zero();
     let mut tail0 = R::zero();
     let mut tail1 = R::zero();
-    if delayed {
+    if delayed && !short {
         let end = delayed_torque(pr, ur, ring, n + 1).0;
-        if n == ur[u::SWITCH_STEP] {
+        if switch {
             tau_start = R::zero();
             tail0 = ring[0];
             tail1 = end;
         } else {
             tau_end_known = end;
         }
+    } else if switch {
+        tau_start = R::zero();
+        tail0 = ring[0];
     }
-    let sub = !delayed && st[s::K_LAW] > pr[p::K_STIFF];
+    let sub_ok = !delayed || (short && pr[p::BLEND_SUB] > R::zero() && !switch);
+    let sub = sub_ok && st[s::K_LAW] > pr[p::K_STIFF];
     Knowns {
         rec0,
         rho1,
         nu1,
         delayed,
+        short,
         tau_start,
         tau_end_known,
         tail0,
         tail1,
         sub,
+        sub_ok,
     }
 }
 
@@ -549,12 +605,18 @@ pub fn advance_step_from<R: Real>(
         rho1,
         nu1,
         delayed,
+        short,
         tau_start,
         tau_end_known,
         tail0,
         tail1,
         sub,
+        sub_ok,
     } = *kn;
+    // The explicit path: a delay of at least one step. A shorter one is solved, blended.
+    let explicit = delayed && !short;
+    let switch = short && n == ur[u::SWITCH_STEP];
+    let rs = ring.len() as u32;
     let mut sub = sub;
     let mut x = [R::zero(); MAX_SLOTS];
     let mut v = [R::zero(); MAX_SLOTS];
@@ -568,6 +630,8 @@ pub fn advance_step_from<R: Real>(
     };
     let (mut em_s, mut k_s, mut int_s) = (st[s::EM_PREV], st[s::K_LAW], st[s::INTEGRAL]);
     let mut anchor_s = state_anchor(st);
+    // The last command (a delay shorter than the step blends it into the end torque).
+    let mut cmd_s = R::zero();
     for _attempt in 0..2 {
         x[..slots].copy_from_slice(&st[s::X0..s::X0 + slots]);
         v[..slots].copy_from_slice(&st[s::X0 + slots..s::X0 + 2 * slots]);
@@ -586,6 +650,9 @@ pub fn advance_step_from<R: Real>(
         k_s = st[s::K_LAW];
         int_s = st[s::INTEGRAL];
         anchor_s = state_anchor(st);
+        if short {
+            cmd_s = ring[(n % rs) as usize];
+        }
         let mut redo = false;
         for j in 0..nsub {
             // The last (or only) sub-step ends on the grid: the sample's own time functions.
@@ -617,13 +684,14 @@ pub fn advance_step_from<R: Real>(
                 tail0,
                 tail1,
             );
-            if delayed {
+            if explicit {
                 let f1 = -(pr[p::SET_FOH + p::A_KAPPA] * pred.2);
                 finish(
                     pr,
                     &mut x[..slots],
                     &mut v[..slots],
                     slots,
+                    false,
                     false,
                     false,
                     R::zero(),
@@ -633,7 +701,6 @@ pub fn advance_step_from<R: Real>(
                 let em1 = e1 + nu1;
                 int_s = int_s + hh * half * (em_s + em1);
                 let (cmd, clamped) = explicit_command(pr, em1, rho1, int_s, edot1);
-                let rs = ring.len() as u32;
                 ring[((n + 1) % rs) as usize] = cmd;
                 let (tau_left, tau_right) = delayed_torque(pr, ur, ring, n + 1);
                 out = StepOut {
@@ -646,18 +713,39 @@ pub fn advance_step_from<R: Real>(
                 };
                 em_s = em1;
             } else {
-                let aff = if sub {
+                let aff = if switch {
+                    affine_at(pr, p::SET_TAIL)
+                } else if sub {
                     affine_sub(pr, zoh)
                 } else {
                     affine_at(pr, p::SET_FOH)
                 };
-                let sv = solve_torque(
-                    pr, aff, pred, rho_j, nu_j, int_s, em_s, hh, out.tau, anchor_s,
-                );
-                if !sub && sv.k_law > pr[p::K_STIFF] {
+                let blend = if sub {
+                    pr[p::BLEND_SUB]
+                } else {
+                    pr[p::DELAY_PHI]
+                };
+                let sv = if short {
+                    let (aff_c, pred_c) = blend_inputs(aff, pred, blend, cmd_s);
+                    solve_torque(
+                        pr, aff_c, pred_c, rho_j, nu_j, int_s, em_s, hh, cmd_s, anchor_s,
+                    )
+                } else {
+                    solve_torque(
+                        pr, aff, pred, rho_j, nu_j, int_s, em_s, hh, out.tau, anchor_s,
+                    )
+                };
+                if !sub && sub_ok && sv.k_law > pr[p::K_STIFF] {
                     redo = true;
                     break;
                 }
+                // The applied end torque and the tip force: the solved ones, or from the blend.
+                let (tau_end, f_end) = if short {
+                    let t = blend * cmd_s + (R::one() - blend) * sv.tau;
+                    (t, -(aff.kappa * pred.2) - aff.kappa_azt * t)
+                } else {
+                    (sv.tau, sv.f)
+                };
                 finish(
                     pr,
                     &mut x[..slots],
@@ -665,8 +753,9 @@ pub fn advance_step_from<R: Real>(
                     slots,
                     sub,
                     zoh,
-                    sv.tau,
-                    sv.f,
+                    switch,
+                    tau_end,
+                    f_end,
                 );
                 int_s = int_s + hh * half * (em_s + sv.e_m);
                 let peak = if sub {
@@ -676,12 +765,13 @@ pub fn advance_step_from<R: Real>(
                 };
                 out = StepOut {
                     sub_peak: peak,
-                    tau: sv.tau,
-                    tau_left: sv.tau,
-                    f: sv.f,
+                    tau: tau_end,
+                    tau_left: tau_end,
+                    f: f_end,
                     clamped: out.clamped || sv.clamped,
                     rho: rho1,
                 };
+                cmd_s = sv.tau;
                 em_s = sv.e_m;
                 k_s = sv.k_law;
                 anchor_s = sv.anchor;
@@ -691,6 +781,9 @@ pub fn advance_step_from<R: Real>(
             break;
         }
         sub = true;
+    }
+    if short {
+        ring[((n + 1) % rs) as usize] = cmd_s;
     }
     st[s::X0..s::X0 + slots].copy_from_slice(&x[..slots]);
     st[s::X0 + slots..s::X0 + 2 * slots].copy_from_slice(&v[..slots]);

@@ -47,14 +47,6 @@ pub enum SchemeError {
     /// The set has no instance.
     #[error("an empty batch")]
     Empty,
-    /// Modal: the given `numerics.dt` is longer than the shortest torque delay.
-    #[error("numerics.dt = {dt} s is longer than the shortest torque delay {delay} s: the modal kernel needs the delay to span at least one step (leave dt unset for an automatic step)")]
-    StepAboveDelay {
-        /// The given step, s.
-        dt: f64,
-        /// The shortest torque delay of the set, s.
-        delay: f64,
-    },
 }
 
 /// Batch-wide settings: one step and one grid for every instance of the batch.
@@ -391,22 +383,9 @@ impl PlanFacts {
         self.first_delay.is_some()
     }
 
-    /// The shortest torque delay (infinite without delays), s.
-    pub(crate) fn shortest_delay(&self) -> f64 {
-        self.d_min
-    }
-
     /// The smallest step the modal instances' bandwidth and noise ask for (infinite: none), s.
     pub(crate) fn dt_cap(&self) -> f64 {
         self.dt_cap
-    }
-
-    /// The shortest torque delay, s, when it is what sets the modal scheme's automatic step (a
-    /// step may not be longer than a delay): shorter than every other limit.
-    pub fn delay_limited_step(&self) -> Option<f64> {
-        let others = super::modal::prepare::DT_MAX.min(self.dt_cap);
-        (self.scheme == KernelScheme::Modal && self.any_delay() && self.d_min < others)
-            .then_some(self.d_min)
     }
 }
 
@@ -533,6 +512,10 @@ pub(crate) fn common_delay_grid(
     dt_target: f64,
 ) -> Option<(f64, u32)> {
     let d0 = facts.common_delay()?;
+    // A delay shorter than the step is blended inside it (exact at any phi): no grid for it.
+    if d0 < dt_target * (1.0 - 1e-9) {
+        return None;
+    }
     let k = (d0 / dt_target - 1e-9).ceil().max(1.0);
     let dt_d = d0 / k;
     let n = horizon / dt_d;

@@ -126,18 +126,6 @@ fn human_seconds(s: f64) -> String {
     }
 }
 
-/// Where the shortest torque delay sets the automatic modal step of every instance (a step may not
-/// be longer than a delay), what to say: `check` and `run` both say it.
-pub fn delay_limited_note(spec: &SweepSpec) -> Option<String> {
-    match (spec.facts.delay_limited_step(), spec.numerics.dt) {
-        (Some(d), None) => Some(format!(
-            "the step is set by the shortest torque delay, {} s (a modal step may not be longer than a delay), for every instance: raise the smallest delay or give the short-delay instances a sweep of their own",
-            crate::sweep::summary::plain(d)
-        )),
-        _ => None,
-    }
-}
-
 impl CheckReport {
     /// The report as printed by `flexsweep check`.
     pub fn render(&self, spec: &SweepSpec) -> String {
@@ -156,9 +144,6 @@ impl CheckReport {
             s.steps,
             spec.numerics.horizon_s
         ));
-        if let Some(note) = delay_limited_note(spec) {
-            out.push_str(&format!("  note             {note}\n"));
-        }
         out.push_str(&format!(
             "  batches          {} of up to {} instances\n",
             self.instances.div_ceil(spec.batch_size.max(1)),

@@ -587,9 +587,6 @@ pub fn run_sweep(spec: &SweepSpec, o: &RunOptions, obs: &dyn Observer) -> Result
 
     // One step for the whole sweep, whatever the shard or batch.
     let setup = spec.setup;
-    if let Some(note) = super::check::delay_limited_note(spec) {
-        obs.note(&format!("{note} ({} steps)", setup.steps));
-    }
     // The shard's instances by position: position q holds instance `shard.index + q shard.count`
     // (computed, not listed: a list of 10^7 ids is 80 MB for nothing).
     let ids = ShardIds::new(spec.len(), o.shard);

@@ -183,7 +183,7 @@ enum Pass {
     Solve,
     /// The whole-step pass, delayed: the known torque, then the explicit law.
     Delayed,
-    /// The law is stiff: the mirror's sub-steps (`advance_step_from`).
+    /// The law is stiff, or the delay shorter than the step: the mirror's step (`advance_step_from`).
     Stiff,
 }
 
@@ -306,7 +306,9 @@ fn run_group<R: Real, const W: usize, I: MetricsIsa>(
                 continue;
             }
             let kn = step_knowns(&lane.pr, lane.ur, &mut lane.st.state, &lane.st.ring, step);
-            pass[l] = if kn.sub {
+            // A delay shorter than the step (its blended solve) runs the mirror's step, as a stiff
+            // step does: the lanes' one-pass step has no blend.
+            pass[l] = if kn.sub || kn.short {
                 Pass::Stiff
             } else if kn.delayed {
                 Pass::Delayed

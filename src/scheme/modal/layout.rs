@@ -76,14 +76,21 @@ pub mod p {
     pub const K_STIFF: usize = 31;
     /// Stiffness threshold of a sub-step, `Z_STIFF J / h_s^2`, N m/rad.
     pub const K_STIFF_SUB: usize = 32;
-    /// Delay: fractional part phi of delay / h (0 when the delay lies on the grid).
+    /// Delay: fractional part phi of delay / h (0 when the delay lies on the grid). A delay shorter
+    /// than the step (`u::DELAY_M` = 0) is `phi h`: the applied end torque is then the blend
+    /// `phi c_n + (1 - phi) c_{n+1}` of the commands, solved for implicitly.
     pub const DELAY_PHI: usize = 33;
     /// d/du of the barrier function at the clamp, `(1 + 2 u atanh u) / (1 - u^2)^2` at u = 1 - delta.
     pub const DBARRIER_AT_CLAMP: usize = 34;
-    /// First of the three affine sets (FOH at h, FOH at h_s, ZOH-torque at h_s), [`AFFINE_WIDTH`] each.
-    pub const AFFINE0: usize = 35;
+    /// A delay shorter than a stiff sub-step, d / h_s (the sub-steps' blend, as [`DELAY_PHI`] is the
+    /// grid step's); 0 where sub-steps do not blend: undelayed, or a delay of at least h_s, whose
+    /// steps are never sub-divided (as every delayed step).
+    pub const BLEND_SUB: usize = 35;
+    /// First of the four affine sets (FOH at h, FOH at h_s, ZOH-torque at h_s, the switch-on tail of
+    /// a delay shorter than the step), [`AFFINE_WIDTH`] each.
+    pub const AFFINE0: usize = 36;
     /// First per-mode coefficient: mode k's coefficient c lives at `MODE0 + k * MC + c`.
-    pub const MODE0: usize = AFFINE0 + 3 * AFFINE_WIDTH;
+    pub const MODE0: usize = AFFINE0 + 4 * AFFINE_WIDTH;
     /// Parameter count for `slots` modes (rigid + elastic).
     pub const fn count(slots: usize) -> usize {
         MODE0 + slots * MC
@@ -111,6 +118,9 @@ pub mod p {
     pub const SET_FOH_SUB: usize = AFFINE0 + AFFINE_WIDTH;
     /// Affine set of a sub-step h_s: torque held (zero-order hold), tip force first-order hold.
     pub const SET_ZOH_SUB: usize = AFFINE0 + 2 * AFFINE_WIDTH;
+    /// Affine set of the switch-on step of a delay shorter than the step: the end torque acts
+    /// through the tail (PT1, VT1: linear over the step's last `(1 - phi) h`), the tip force FOH.
+    pub const SET_TAIL: usize = AFFINE0 + 3 * AFFINE_WIDTH;
 
     /// Per-mode coefficients.
     pub const MC: usize = 23;
@@ -170,7 +180,8 @@ pub mod u {
     pub const NOISE_KEY: usize = 0;
     /// 1 when random noise is on, else 0.
     pub const RANDOM_ON: usize = 1;
-    /// Integer part m >= 1 of delay / h; 1 when the torque is delayed.
+    /// Integer part m of delay / h: 0 for a delay shorter than the step (the implicit blend, see
+    /// `p::DELAY_PHI`), m >= 1 otherwise (the applied torque is known history).
     pub const DELAY_M: usize = 2;
     /// 1 when the torque is delayed, else 0.
     pub const DELAY_ON: usize = 3;
@@ -259,9 +270,11 @@ pub fn wgsl_constants(slots: usize) -> String {
         ("P_K_STIFF_SUB", p::K_STIFF_SUB),
         ("P_DELAY_PHI", p::DELAY_PHI),
         ("P_DBARRIER_AT_CLAMP", p::DBARRIER_AT_CLAMP),
+        ("P_BLEND_SUB", p::BLEND_SUB),
         ("P_SET_FOH", p::SET_FOH),
         ("P_SET_FOH_SUB", p::SET_FOH_SUB),
         ("P_SET_ZOH_SUB", p::SET_ZOH_SUB),
+        ("P_SET_TAIL", p::SET_TAIL),
         ("A_E1", p::A_E1),
         ("A_D1", p::A_D1),
         ("A_KAPPA", p::A_KAPPA),

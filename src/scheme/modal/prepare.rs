@@ -5,12 +5,15 @@
 //! ## The step, chosen from accuracy
 //! The modes are propagated exactly, so the beam sets no stability limit; the step only has to
 //! resolve the inputs, which are held linear (torque, tip force) over it:
-//! `h = min(DT_MAX, BANDWIDTH_DT / omega_c, interval/2 of the random noise, 0.2 / omega_noise, delay)`
+//! `h = min(DT_MAX, BANDWIDTH_DT / omega_c, interval/2 of the random noise, 0.2 / omega_noise)`
 //! over the batch (and at most `DT_MAX_OFF_GRID_DELAY` where the delays differ, so that they cannot
 //! all lie on the grid), with `omega_c = max(sqrt(k_p / J), k_rate / J, (k_i / J)^(1/3))` the rigid loop's
-//! fastest rate (`J` the whole craft's inertia). A delay must span at least one step (`h <= d`), so
-//! the delayed torque is always known history; a common delay is put on the grid. Where the barrier
-//! is stiff the step is sub-divided (`substeps`), see `step.rs`.
+//! fastest rate (`J` the whole craft's inertia). The step never depends on how short a delay is:
+//! a delay of at least one step makes the applied torque known history; a shorter one, `d = phi h`,
+//! blends the commands at the step's two ends, `phi c_n + (1 - phi) c_{n+1}`, solved implicitly
+//! (`crate::kernels::modal`), which is the undelayed step at `phi = 0` and the one-step-delayed one
+//! at `phi = 1`. A common delay of at least one step is put on the grid. Where the barrier is
+//! stiff the step is sub-divided (`substeps`), see `crate::kernels::modal`.
 
 use super::layout::{p, u};
 use super::modes::{modes, modes_for_target, Mode};
@@ -76,15 +79,7 @@ pub fn plan_modal(
                 .unwrap_or(1)
         }
     };
-    let d_min = facts.shortest_delay();
-    let dt_target = DT_MAX.min(facts.dt_cap()).min(d_min);
-    let mut dt_target = match numerics.dt {
-        Some(dt) if dt > d_min * (1.0 + 1e-12) => {
-            return Err(SchemeError::StepAboveDelay { dt, delay: d_min })
-        }
-        Some(dt) => dt,
-        None => dt_target,
-    };
+    let mut dt_target = numerics.dt.unwrap_or(DT_MAX.min(facts.dt_cap()));
     let horizon = numerics.horizon_s;
     let steps_f = (horizon / dt_target - 1e-9).ceil().max(1.0);
     if steps_f > (u32::MAX / 2) as f64 {
@@ -105,11 +100,6 @@ pub fn plan_modal(
     if let Some((d, n)) = common_delay_grid(facts, horizon, dt_target) {
         dt = d;
         steps = n;
-    }
-    if dt > d_min * (1.0 + 1e-9) {
-        // Rounding to the horizon made the step longer than the shortest delay.
-        steps += 1;
-        dt = horizon / steps as f64;
     }
     let GridDerived {
         residual_start,
@@ -175,6 +165,32 @@ fn mode_gains(mode: &Mode, k: usize, j_total: f64, l_plus_r: f64) -> [f64; 5] {
 /// Fills one affine set from the rows' mode coefficients: `base` selects h (C..V1) or h_s (CS..V1S),
 /// `zoh` the torque's hold.
 fn affine_set(row: &mut [f64], slots: usize, set: usize, base: usize, zoh: bool, k_tip: f64) {
+    affine_set_with(row, slots, set, base, Hold::of(zoh), k_tip);
+}
+
+/// How the end torque acts over the step in an affine set.
+#[derive(Clone, Copy, PartialEq)]
+enum Hold {
+    /// Linear from the start value to the end value (FOH): P1, V1.
+    First,
+    /// The end value held over the step (ZOH): P0 + P1, V0 + V1.
+    Zero,
+    /// Linear over the step's tail after a switch-on (PT1, VT1).
+    Tail,
+}
+
+impl Hold {
+    fn of(zoh: bool) -> Self {
+        if zoh {
+            Hold::Zero
+        } else {
+            Hold::First
+        }
+    }
+}
+
+/// [`affine_set`] with the end torque's hold `hold`; the tip force is FOH over the whole step.
+fn affine_set_with(row: &mut [f64], slots: usize, set: usize, base: usize, hold: Hold, k_tip: f64) {
     let (mut aet, mut aef, mut adt, mut adf, mut azt, mut azf) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
     for k in 0..slots {
         let b = p::MODE0 + k * p::MC;
@@ -184,7 +200,11 @@ fn affine_set(row: &mut [f64], slots: usize, set: usize, base: usize, zoh: bool,
             row[b + base + 5],
             row[b + base + 6],
         );
-        let (pt, vt) = if zoh { (p0 + p1, v0 + v1) } else { (p1, v1) };
+        let (pt, vt) = match hold {
+            Hold::First => (p1, v1),
+            Hold::Zero => (p0 + p1, v0 + v1),
+            Hold::Tail => (row[b + p::PT1], row[b + p::VT1]),
+        };
         let (gt, gf, oe, oz) = (
             row[b + p::GT],
             row[b + p::GF],
@@ -259,12 +279,12 @@ pub fn modal_row(inst: &Instance, setup: &BatchSetup, numerics: &Numerics) -> Ve
     let delay = inst.und.torque_delay_s;
     let mut tail = 0.0;
     if delay > 0.0 {
-        let xq = delay / dt;
-        let m = (xq + 1e-9).floor();
-        let phi = (xq - m).max(0.0);
-        let phi = if phi < 1e-9 { 0.0 } else { phi };
+        let (_, phi) = delay_split(delay, dt);
         row[p::DELAY_PHI] = phi;
         tail = (1.0 - phi) * dt;
+        if delay < hs {
+            row[p::BLEND_SUB] = delay / hs;
+        }
     }
     let ms = modes(pl, slots - 1);
     for (k, mode) in ms.iter().enumerate() {
@@ -285,7 +305,26 @@ pub fn modal_row(inst: &Instance, setup: &BatchSetup, numerics: &Numerics) -> Ve
     affine_set(&mut row, slots, p::SET_FOH, p::C, false, law.k_tip);
     affine_set(&mut row, slots, p::SET_FOH_SUB, p::CS, false, law.k_tip);
     affine_set(&mut row, slots, p::SET_ZOH_SUB, p::CS, true, law.k_tip);
+    if delay > 0.0 && delay < dt {
+        affine_set_with(&mut row, slots, p::SET_TAIL, p::C, Hold::Tail, law.k_tip);
+    }
     row
+}
+
+/// A delay `d = (m + phi) h` split into its whole steps m and the fraction phi of a step (0 when
+/// within 1e-9 of the grid). A delay shorter than the step has m = 0: a tiny one is a tiny phi, never
+/// a rounded-away zero, so that the result tends to the undelayed one continuously.
+pub fn delay_split(delay: f64, dt: f64) -> (u32, f64) {
+    let xq = delay / dt;
+    let m = (xq + 1e-9).floor();
+    let phi = (xq - m).max(0.0);
+    if m >= 1.0 && phi < 1e-9 {
+        (m as u32, 0.0)
+    } else if m >= 1.0 {
+        (m as u32, phi)
+    } else {
+        (0, xq)
+    }
 }
 
 /// Parameter rows of `instances` for a planned modal `setup`.
@@ -316,7 +355,7 @@ pub fn modal_rows(
         urow[u::SUBSTEPS] = setup.substeps;
         urow[u::SWITCH_STEP] = u32::MAX;
         if delay > 0.0 {
-            let m = (delay / setup.dt + 1e-9).floor() as u32;
+            let (m, _) = delay_split(delay, setup.dt);
             urow[u::DELAY_M] = m;
             urow[u::DELAY_ON] = 1;
             if params[k * width + p::DELAY_PHI] > 0.0 {
