@@ -15,8 +15,9 @@
 //! Plain Monte Carlo over the box with `mc_factor` times the budget runs beside it, in the same
 //! run, as the yardstick. The worst case is re-run on the truth tier (the converged reference).
 //!
-//! A torque delay in the box is drawn on the kernel's step grid (a multiple of the step, or 0):
-//! the kernel needs a delay of at least one step, and a delay on the grid is exact.
+//! A torque delay in the box is drawn continuously, ends included: the kernel takes any delay at
+//! its step (a delay shorter than the step is blended inside it), at most the step for delays
+//! that differ (`DT_MAX_OFF_GRID_DELAY`).
 
 use crate::engine::{Backend, Precision};
 use crate::error::{Error, Result};
@@ -299,13 +300,13 @@ pub fn load_falsify(path: &Path) -> Result<FalsifySpec, SweepError> {
         ));
     }
     spec.numerics = parse_numerics(&cx, &table("numerics")?)?;
-    // Every vertex must make a valid instance (checked now, not mid-run).
-    let setup = spec.setup().map_err(|e| in_box(&cx, e, ""))?;
+    // The box must plan, and every vertex make a valid instance (checked now, not mid-run).
+    spec.setup().map_err(|e| in_box(&cx, e, ""))?;
     for mask in 0..(1usize << spec.axes.len().min(12)) {
         let u: Vec<f64> = (0..spec.axes.len())
             .map(|i| if mask >> i & 1 == 1 { 1.0 } else { 0.0 })
             .collect();
-        spec.instance(&u, &setup)
+        spec.instance(&u)
             .map_err(|e| in_box(&cx, e, "at a vertex of the box: "))?;
     }
     Ok(spec)
@@ -324,8 +325,8 @@ fn in_box(cx: &Ctx, e: Error, what: &str) -> SweepError {
 }
 
 impl FalsifySpec {
-    /// The box point at normalised `u` (a delay on the step grid `dt`, a seed an integer).
-    pub fn point(&self, u: &[f64], dt: f64) -> Vec<f64> {
+    /// The box point at normalised `u` (a seed an integer inside the box, every other key as drawn).
+    pub fn point(&self, u: &[f64]) -> Vec<f64> {
         self.axes
             .iter()
             .zip(u)
@@ -333,17 +334,6 @@ impl FalsifySpec {
                 let v = a.lo + (a.hi - a.lo) * x.clamp(0.0, 1.0);
                 match a.key.as_str() {
                     // The nearest multiple of dt inside the box (the one below it when none is).
-                    "und.torque_delay_s" => {
-                        let (lo, hi) = (
-                            (a.lo / dt - 1e-9).ceil() * dt,
-                            (a.hi / dt + 1e-9).floor() * dt,
-                        );
-                        if lo > hi {
-                            hi.max(0.0)
-                        } else {
-                            ((v / dt).round() * dt).clamp(lo, hi)
-                        }
-                    }
                     "und.noise_seed" => {
                         let (first, last) = a.integer_bounds();
                         v.floor().clamp(first, last)
@@ -355,12 +345,12 @@ impl FalsifySpec {
     }
 
     /// The instance at normalised `u`.
-    pub fn instance(&self, u: &[f64], setup: &BatchSetup) -> Result<Instance> {
+    pub fn instance(&self, u: &[f64]) -> Result<Instance> {
         let cx = Ctx {
             file: self.path.display().to_string(),
             text: &self.text,
         };
-        let p = self.point(u, setup.dt);
+        let p = self.point(u);
         let mut assign: Vec<(&str, &str, Value)> = self
             .base
             .iter()
@@ -409,19 +399,17 @@ impl FalsifySpec {
             insts.push(build_instance(&cx, &assign, 0, self.seed)?);
         }
         let mut numerics = self.numerics;
-        if self.axes.iter().any(|a| a.key == "und.torque_delay_s") && numerics.dt.is_none() {
+        let setup = plan_setup(&insts, &numerics)?;
+        let cap = crate::scheme::modal::prepare::DT_MAX_OFF_GRID_DELAY;
+        if self.axes.iter().any(|a| a.key == "und.torque_delay_s")
+            && numerics.dt.is_none()
+            && setup.dt > cap
+        {
             // Delays of the box differ: the modal kernel's cap for differing delays.
-            numerics.dt = Some(
-                crate::scheme::modal::prepare::DT_MAX_OFF_GRID_DELAY.min(
-                    self.axes
-                        .iter()
-                        .find(|a| a.key == "und.torque_delay_s")
-                        .map(|a| a.hi)
-                        .unwrap_or(f64::INFINITY),
-                ),
-            );
+            numerics.dt = Some(cap);
+            return Ok(plan_setup(&insts, &numerics)?);
         }
-        Ok(plan_setup(&insts, &numerics)?)
+        Ok(setup)
     }
 }
 
@@ -434,7 +422,7 @@ pub struct Evaluation {
     pub run: usize,
     /// The point normalised to the box, [0, 1] per axis.
     pub u: Vec<f64>,
-    /// The point in the axes' units (a delay on the step grid), one value per axis.
+    /// The point in the axes' units, one value per axis.
     pub point: Vec<f64>,
     /// The objective's value there (+inf for a diverged run).
     pub objective: f64,
@@ -472,7 +460,7 @@ impl Evaluator<'_> {
     fn run(&self, us: &[Vec<f64>]) -> Result<Vec<(Vec<f64>, Metrics)>> {
         let rows: Vec<(u32, Instance)> = us
             .iter()
-            .map(|u| self.spec.instance(u, &self.setup).map(|i| (0, i)))
+            .map(|u| self.spec.instance(u).map(|i| (0, i)))
             .collect::<Result<_, _>>()?;
         let batch = prepare_rows(&rows, &self.setup, &self.spec.numerics, &[]);
         let r = self
@@ -480,7 +468,7 @@ impl Evaluator<'_> {
             .run_observed(&batch, self.precision, &|_| {}, self.obs)?;
         Ok(us
             .iter()
-            .map(|u| self.spec.point(u, self.setup.dt))
+            .map(|u| self.spec.point(u))
             .zip(r.metrics)
             .collect())
     }
@@ -687,7 +675,7 @@ pub fn run_falsify_observed(
         });
 
     // The witness on the truth tier.
-    let inst = spec.instance(&evals[worst].u, &ev.setup)?;
+    let inst = spec.instance(&evals[worst].u)?;
     let truth = if spec.verify_truth {
         simulate_truth(&inst, &spec.numerics, &TruthOptions::default(), 0)
             .ok()
@@ -802,7 +790,7 @@ pub fn falsify_to(
     // The witness on the truth tier, with its figure.
     let wdir = out.join("witness");
     std::fs::create_dir_all(&wdir).map_err(Error::io("create", &wdir))?;
-    let inst = spec.instance(&wst.u, &r.setup)?;
+    let inst = spec.instance(&wst.u)?;
     if let Ok(run) = simulate_truth(&inst, &spec.numerics, &TruthOptions::default(), 0) {
         let mut ctx: Vec<(&str, String)> = vec![
             ("tier", "truth".into()),
@@ -921,12 +909,6 @@ pub fn falsify_to(
             ));
         }
         None => s.push_str("The truth tier could not run the witness.\n\n"),
-    }
-    if spec.axes.iter().any(|a| a.key == "und.torque_delay_s") {
-        s.push_str(&format!(
-            "Delays are drawn on the kernel's step grid (multiples of {} s, or 0).\n\n",
-            plain(r.setup.dt)
-        ));
     }
     s.push_str("![worst objective against instance-runs](figures/convergence.png)\n\nFiles: `worst.toml` (a sweep file reproducing the witness), `evaluations.csv` (every evaluation of both methods), `witness/` (the witness on the truth tier).\n");
     let p = out.join("falsify.md");

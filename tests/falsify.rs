@@ -44,13 +44,13 @@ fn falsification_finds_the_worst_corner_of_a_small_box() {
     let spec = load_falsify(&write(d.path(), "small.toml", SMALL)).unwrap();
     assert_eq!(spec.objective, Objective::MaxEOverRho);
     let setup = spec.setup().unwrap();
-    // Brute force: a 9 x 6 grid over the box (delays on the step grid, as the search draws them).
+    // Brute force: a 9 x 6 grid over the box.
     let grid: Vec<Vec<f64>> = (0..9)
         .flat_map(|i| (0..6).map(move |j| vec![i as f64 / 8.0, j as f64 / 5.0]))
         .collect();
     let rows: Vec<(u32, flexsweep::params::Instance)> = grid
         .iter()
-        .map(|u| (0, spec.instance(u, &setup).unwrap()))
+        .map(|u| (0, spec.instance(u).unwrap()))
         .collect();
     let batch = prepare_rows(&rows, &setup, &spec.numerics, &[]);
     let m = Backend::Cpu
@@ -183,4 +183,22 @@ fn stops_at_the_first_violation_when_asked() {
         r.falsify_runs
     );
     assert_eq!(r.mc_runs, 0);
+}
+
+/// Issue 23: box delays used to be snapped to the kernel's 0.02 s grid, so a box [0, 0.15] never
+/// tried 0.15 (its corner gave max |e|/rho 0.9869, worse than the reported worst, 0.9866). A delay
+/// is drawn continuously now: the box's ends and any point between are evaluated as they are.
+#[test]
+fn falsify_reaches_the_ends_of_a_delay_box() {
+    let d = tempfile::tempdir().unwrap();
+    let text = "[falsify]\nbudget = 40\n[base]\ncase = 1\n[box]\n\"und.torque_delay_s\" = [0.0, 0.15]\n[numerics]\nhorizon_s = 10.0\n";
+    let spec = load_falsify(&write(d.path(), "delay.toml", text)).unwrap();
+    for (u, want) in [(1.0, 0.15), (0.0, 0.0), (0.3, 0.045), (0.0071, 0.001065)] {
+        let inst = spec.instance(&[u]).unwrap();
+        assert!(
+            (inst.und.torque_delay_s - want).abs() <= 1e-15,
+            "u = {u}: delay {} against {want}",
+            inst.und.torque_delay_s
+        );
+    }
 }

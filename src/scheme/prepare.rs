@@ -300,8 +300,7 @@ pub struct PlanFacts {
     /// The first torque delay (id order) and whether every delay is either it or 0.
     first_delay: Option<f64>,
     delays_agree: bool,
-    /// The shortest and the longest torque delay (infinite and 0 without delays), s.
-    d_min: f64,
+    /// The longest torque delay (0 without delays), s: it sizes the delay ring.
     d_max: f64,
 }
 
@@ -319,7 +318,6 @@ impl PlanFacts {
             dt_cap_by: "",
             first_delay: None,
             delays_agree: true,
-            d_min: f64::INFINITY,
             d_max: 0.0,
         }
     }
@@ -364,7 +362,6 @@ impl PlanFacts {
                 None => self.first_delay = Some(d),
                 Some(d0) => self.delays_agree &= d == d0,
             }
-            self.d_min = self.d_min.min(d);
             self.d_max = self.d_max.max(d);
         }
     }
@@ -380,8 +377,6 @@ impl PlanFacts {
     pub(crate) fn step_cause(&self, numerics: &Numerics, dt_target: f64) -> &'static str {
         if numerics.dt.is_some() {
             "numerics.dt"
-        } else if dt_target >= self.d_min {
-            "und.torque_delay_s (a step is never longer than the delay)"
         } else if dt_target >= self.dt_cap {
             self.dt_cap_by
         } else {
@@ -412,7 +407,6 @@ impl PlanFacts {
             },
             first_delay: self.first_delay.or(later.first_delay),
             delays_agree: self.delays_agree && later.delays_agree && !both,
-            d_min: self.d_min.min(later.d_min),
             d_max: self.d_max.max(later.d_max),
         }
     }
