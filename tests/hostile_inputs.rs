@@ -455,14 +455,13 @@ fn a_sweep_name_with_escape_codes_is_refused_not_echoed() {
 #[test]
 fn a_step_count_error_names_the_key_that_sets_the_step_compactly() {
     let d = tempfile::tempdir().unwrap();
-    for (key, value, extra) in [
-        ("und.torque_delay_s", "1e-300", ""),
-        (
+    // (A torque delay, however short, no longer sets the kernel's step: issue 23.)
+    {
+        let (key, value, extra) = (
             "und.noise_random_interval_s",
             "1e-300",
             "\"und.noise_random_std\" = 0.001\n",
-        ),
-    ] {
+        );
         let f = write(
             d.path(),
             "s.toml",
@@ -496,9 +495,9 @@ fn a_step_count_error_names_the_key_that_sets_the_step_compactly() {
         "--out",
         out.to_str().unwrap(),
     ]);
-    assert_eq!(code, Some(1), "{stderr}");
-    assert!(stderr.contains("the run needs 1.000e300 steps"), "{stderr}");
-    assert!(stderr.contains("set by und.torque_delay_s"), "{stderr}");
+    // The kernel runs a 1e-300 s delay at the undelayed step (issue 23); the truth tier, which
+    // puts a delay on its grid, refuses it by name.
+    assert_eq!(code, Some(0), "{stderr}");
     let (code, _, stderr) = flexsweep(&[
         "simulate",
         "--torque-delay-s",
