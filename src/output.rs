@@ -19,6 +19,24 @@ pub struct Claim {
     _lock: FolderLock,
 }
 
+/// Refuses an `--out` that is the folder `input` a command reads (`what` says which): writing
+/// there would replace the results it reads (`simulate --from R --out R` made R's metrics.csv a
+/// one-row file beside the sweep's summary and plan).
+pub fn refuse_out_into_input(out: &Path, input: &Path, what: &str) -> Result<()> {
+    let canon = |p: &Path| std::fs::canonicalize(p).unwrap_or_else(|_| p.to_path_buf());
+    if canon(out) == canon(input) {
+        return Err(Error::refused(
+            out,
+            format!(
+                "--out {} is {what} ({}): choose a new folder",
+                out.display(),
+                input.display()
+            ),
+        ));
+    }
+    Ok(())
+}
+
 /// Claims `dir` as the output folder of `command`, by one rule for every command that writes a
 /// folder: a missing or empty folder is created and marked; a folder this command wrote before
 /// (its marker names `command`) is accepted (the caller decides what continuing means: `run`

@@ -415,3 +415,20 @@ fn a_search_over_a_stiff_beam_is_refused_naming_plant_ei() {
     assert!(stderr.contains("`plant.ei`"), "{stderr}");
     assert!(stderr.contains("stiffest mode"), "{stderr}");
 }
+
+/// Hostile re-pass: a 2e5 s horizon on the truth tier (3e8 sub-steps of an ordinary beam) blamed
+/// `plant.ei`; it names the horizon, and only a beam far stiffer than usual is blamed.
+#[test]
+fn a_long_truth_horizon_is_refused_naming_the_horizon_not_the_beam() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("o");
+    let (code, stderr) = flexsweep_within_a_minute(&[
+        "simulate",
+        "--horizon",
+        "200000",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, Some(1), "{stderr}");
+    assert!(stderr.contains("`numerics.horizon_s` = 200000"), "{stderr}");
+}

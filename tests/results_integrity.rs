@@ -436,3 +436,61 @@ fn a_zombie_writer_does_not_keep_the_lock() {
     assert!(said.contains("0 chunks run, 3 already on disk"), "{said}");
     child.wait().unwrap();
 }
+
+/// Hostile re-pass: a kill during `--overwrite`'s cleanup (after the trajectories went, before the
+/// parts did) left parts whose trajectories were gone, and `--resume` trusted them: exit 0 with
+/// `trajectories/` empty. The cleanup now removes parts first, and a part counts as done only
+/// with its trajectories on disk. The state is made by hand, as the kill left it.
+#[test]
+fn resume_reruns_a_part_whose_trajectory_is_missing() {
+    let d = tempfile::tempdir().unwrap();
+    let a = grid_sweep(d.path(), "a", [10.0, 20.0, 30.0], 3);
+    let whole_dir = d.path().join("whole");
+    run(&a, &whole_dir, &[]);
+    let dir = d.path().join("cut");
+    run(&a, &dir, &[]);
+    for f in ["metrics.csv", "checksum.txt", "summary.md", "run.toml"] {
+        std::fs::remove_file(dir.join(f)).unwrap();
+    }
+    std::fs::remove_file(dir.join("trajectories/instance-3.csv")).unwrap();
+    let said = run(&a, &dir, &["--resume"]);
+    assert!(
+        said.contains("its trajectory instance-3.csv is missing; its instances run again"),
+        "{said}"
+    );
+    assert!(said.contains("1 chunks run, 2 already on disk"), "{said}");
+    for f in ["metrics.csv", "trajectories/instance-3.csv"] {
+        assert_eq!(read(&dir.join(f)), read(&whole_dir.join(f)), "{f}");
+    }
+}
+
+/// Hostile re-pass: `simulate --from R --out R --overwrite` replaced R's metrics.csv by its own
+/// one-row file, and `plot R --out R --overwrite` re-marked R as plot's, so R could not resume.
+/// Both refuse an `--out` that is the folder they read, as `merge` does.
+#[test]
+fn simulate_from_and_plot_refuse_to_write_into_the_folder_they_read() {
+    let d = tempfile::tempdir().unwrap();
+    let a = grid_sweep(d.path(), "a", [10.0, 20.0, 30.0], 1);
+    let dir = d.path().join("r");
+    run(&a, &dir, &[]);
+    let whole = read(&dir.join("metrics.csv"));
+    let r = s(&dir);
+    let simulate = [
+        "simulate",
+        "--from",
+        r,
+        "--instance",
+        "3",
+        "--tier",
+        "kernel",
+        "--out",
+        r,
+        "--overwrite",
+    ];
+    let err = fails(&simulate);
+    assert!(err.contains("is the --from results folder"), "{err}");
+    let err = fails(&["plot", r, "--out", r, "--overwrite"]);
+    assert!(err.contains("is the results folder being plotted"), "{err}");
+    assert_eq!(read(&dir.join("metrics.csv")), whole);
+    run(&a, &dir, &["--resume"]);
+}

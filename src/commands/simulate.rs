@@ -142,6 +142,7 @@ pub fn cmd_simulate_from(a: &SimulateArgs, dir: &std::path::Path, id: usize) -> 
     }
     let inst = spec.instance(id);
     flexsweep::sweep::check_plan(dir, &spec)?;
+    flexsweep::output::refuse_out_into_input(&a.out, dir, "the --from results folder")?;
     let plan = std::fs::read_to_string(dir.join("plan.txt")).unwrap_or_default();
     let planned = |key: &str| {
         plan.lines()

@@ -360,6 +360,7 @@ fn plot_simulate_folder(o: &PlotOptions, table: &Table, overwrite: bool) -> Resu
 /// the figures of an earlier `plot` there removed.
 fn claim_figures_dir(o: &PlotOptions, overwrite: bool) -> Result<(PathBuf, Claim)> {
     let out = o.out.clone().unwrap_or_else(|| o.dir.join("plots"));
+    crate::output::refuse_out_into_input(&out, &o.dir, "the results folder being plotted")?;
     let claim = claim_out_dir(&out, "plot", overwrite)?;
     if claim.ours {
         remove_figures(&out)?;

@@ -154,6 +154,30 @@ impl ShardIds {
     fn at(&self, q: usize) -> usize {
         self.shard.index + q * self.shard.count
     }
+    /// The position of instance `id`, when it is one of this shard's.
+    fn position(&self, id: usize) -> Option<usize> {
+        let q = id.checked_sub(self.shard.index)?;
+        (q % self.shard.count == 0 && q / self.shard.count < self.len).then(|| q / self.shard.count)
+    }
+}
+
+/// The first trajectory a part at positions `[a, b)` wrote that is not on disk: a part without
+/// its trajectories is not done (a kill during `--overwrite`'s cleanup, or a user's deletion, left
+/// it so, and trusting it lost the trajectory for good).
+fn missing_trajectory(
+    dir: &Path,
+    trajectories: &[usize],
+    ids: ShardIds,
+    a: usize,
+    b: usize,
+) -> Option<usize> {
+    trajectories.iter().copied().find(|&id| {
+        ids.position(id).is_some_and(|q| q >= a && q < b)
+            && !dir
+                .join("trajectories")
+                .join(format!("instance-{id}.csv"))
+                .is_file()
+    })
 }
 
 /// Options of one run.
@@ -435,8 +459,10 @@ fn usable_parts(
     parts: &Path,
     plan_hash: u64,
     ids: ShardIds,
+    trajectories: &[usize],
     obs: &dyn Observer,
 ) -> Result<Vec<PartName>> {
+    let dir = parts.parent().unwrap_or(parts);
     let mut named: Vec<(PartName, PathBuf)> = Vec::new();
     crate::output::remove_own_files(parts, |p| {
         let name = p.file_name().and_then(|n| n.to_str()).unwrap_or_default();
@@ -446,7 +472,10 @@ fn usable_parts(
             None => "is of another flexsweep version".to_string(),
             Some(n) if n.plan != plan_hash => "belongs to another plan".into(),
             Some(n) if n.a >= n.b || n.b > ids.len() => "is out of this shard's range".into(),
-            Some(n) => match part_fault(p, &n, ids) {
+            Some(n) => match part_fault(p, &n, ids).or_else(|| {
+                missing_trajectory(dir, trajectories, ids, n.a, n.b)
+                    .map(|id| format!("its trajectory instance-{id}.csv is missing"))
+            }) {
                 Some(why) => why,
                 None => {
                     named.push((n, p.to_path_buf()));
@@ -475,9 +504,10 @@ fn usable_parts(
     Ok(usable)
 }
 
-/// What an earlier run wrote in `dir` goes before a fresh start, results first and parts last,
-/// so that a kill at any moment leaves parts only beside the plan they belong to (`plan.txt` is
-/// replaced after this, by the new run's). Only flexsweep's own files go: parts by their names,
+/// What an earlier run wrote in `dir` goes before a fresh start: results, parts, figures, then
+/// trajectories, so that a kill at any moment leaves parts only beside the plan they belong to
+/// (`plan.txt` is replaced after this, by the new run's) and never parts without their
+/// trajectories. Only flexsweep's own files go: parts by their names,
 /// trajectories by name and header, the figures `plot` listed; the results (`metrics.csv`,
 /// `summary.md`, ...) only in a folder `run` wrote (`ours`), elsewhere they are replaced.
 fn start_afresh(dir: &Path, ours: bool) -> Result<()> {
@@ -492,9 +522,11 @@ fn start_afresh(dir: &Path, ours: bool) -> Result<()> {
             }
         }
     }
+    // Parts before trajectories: a kill in between leaves trajectories without parts (run again),
+    // never parts whose trajectories are gone.
+    crate::output::remove_own_files(&dir.join("parts"), is_part_file)?;
     crate::plot::results::remove_figures(&dir.join("plots"))?;
-    crate::output::remove_own_files(&dir.join("trajectories"), crate::output::is_trajectory_file)?;
-    crate::output::remove_own_files(&dir.join("parts"), is_part_file)
+    crate::output::remove_own_files(&dir.join("trajectories"), crate::output::is_trajectory_file)
 }
 
 /// The file beside `metrics.csv` that holds its row count and checksum, which `merge` checks.
@@ -598,10 +630,11 @@ pub fn run_sweep(spec: &SweepSpec, o: &RunOptions, obs: &dyn Observer) -> Result
     // (computed, not listed: a list of 10^7 ids is 80 MB for nothing).
     let ids = ShardIds::new(spec.len(), o.shard);
     // Positions of `ids` already on disk, each part checked before it is trusted.
-    let on_disk: Vec<(usize, usize)> = usable_parts(&parts, plan_hash, ids, obs)?
-        .into_iter()
-        .map(|n| (n.a, n.b))
-        .collect();
+    let on_disk: Vec<(usize, usize)> =
+        usable_parts(&parts, plan_hash, ids, &spec.trajectories, obs)?
+            .into_iter()
+            .map(|n| (n.a, n.b))
+            .collect();
     // The positions no part covers.
     let mut missing: Vec<(usize, usize)> = Vec::new();
     let mut at = 0;
@@ -719,7 +752,7 @@ pub fn run_sweep(spec: &SweepSpec, o: &RunOptions, obs: &dyn Observer) -> Result
 
     // Assemble metrics.csv from the parts, in position (= instance id) order, streamed part by
     // part to disk (the file of a large sweep is GBs; memory holds one part's copy buffer).
-    let parts_now = usable_parts(&parts, plan_hash, ids, obs)?;
+    let parts_now = usable_parts(&parts, plan_hash, ids, &spec.trajectories, obs)?;
     let mut next = 0;
     for n in parts_now.iter().chain([&PartName {
         a: ids.len(),
@@ -906,16 +939,8 @@ pub fn merge(dirs: &[PathBuf], out: &Path, overwrite: bool) -> Result<usize> {
         ));
     }
     // Never write into an input.
-    let canon = |p: &Path| std::fs::canonicalize(p).unwrap_or_else(|_| p.to_path_buf());
-    if let Some(d) = dirs.iter().find(|d| canon(d) == canon(out)) {
-        return Err(Error::refused(
-            out,
-            format!(
-                "--out {} is one of the shard folders being merged ({}): choose a new folder",
-                out.display(),
-                d.display()
-            ),
-        ));
+    for d in dirs {
+        crate::output::refuse_out_into_input(out, d, "one of the shard folders being merged")?;
     }
     let read = |p: &Path| std::fs::read_to_string(p).map_err(Error::io("read", &p));
     let sweep0 = read(&dirs[0].join("sweep.toml"))?;

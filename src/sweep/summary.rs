@@ -179,13 +179,7 @@ pub fn render_summary_from(
         }
     }
     let left = n - inside - diverged;
-    let pct = |k: usize| {
-        if n == 0 {
-            "0 %".to_string()
-        } else {
-            format!("{:.1} %", 100.0 * k as f64 / n as f64)
-        }
-    };
+    let pct = |k: usize| share_percent(k, n);
     let varying: Vec<usize> = (c_id + 1..first_metric).filter(|&c| differs[c]).collect();
     let describe = |r: &csv::StringRecord| -> String {
         let parts: Vec<String> = varying
@@ -297,8 +291,40 @@ pub fn render_summary_from(
     Ok(s)
 }
 
+/// `k` of `n` as a percentage with one decimal that never rounds to the ends: 100.0 % and 0.0 %
+/// only for all and none (2999 of 3000 printed "100.0 %" beside "1 left it (0.0 %)"), else at most
+/// ">99.9 %" and at least "<0.1 %".
+fn share_percent(k: usize, n: usize) -> String {
+    if n == 0 {
+        return "0 %".to_string();
+    }
+    let p = 100.0 * k as f64 / n as f64;
+    if k == 0 {
+        "0.0 %".to_string()
+    } else if k == n {
+        "100.0 %".to_string()
+    } else if p >= 99.95 {
+        ">99.9 %".to_string()
+    } else if p < 0.05 {
+        "<0.1 %".to_string()
+    } else {
+        format!("{p:.1} %")
+    }
+}
+
 #[cfg(test)]
 mod tests {
+    /// Hostile re-pass: 2999 of 3000 inside printed "100.0 %" and the one that left "0.0 %".
+    #[test]
+    fn a_share_never_rounds_to_all_or_none() {
+        assert_eq!(super::share_percent(2999, 3000), ">99.9 %");
+        assert_eq!(super::share_percent(1, 3000), "<0.1 %");
+        assert_eq!(super::share_percent(3000, 3000), "100.0 %");
+        assert_eq!(super::share_percent(0, 3000), "0.0 %");
+        assert_eq!(super::share_percent(1, 3), "33.3 %");
+        assert_eq!(super::share_percent(0, 0), "0 %");
+    }
+
     use super::{plain, render_summary};
 
     #[test]

@@ -100,6 +100,11 @@ pub const TRUTH_ELEMENTS: usize = 8;
 /// the field; a run that needs more as it goes stops with an error naming `numerics.truth_tol`.
 pub const MAX_SUBSTEPS: f64 = 1e8;
 
+/// A sub-step cap below this, s, comes from a beam far stiffer than an ordinary one (Table 1's
+/// plant gives 3.3e-4 s at the default 8 elements; 1e-5 s is a beam ~1000x stiffer): a run refused
+/// for its sub-step count then names `plant.ei`, otherwise `numerics.horizon_s` (or `numerics.dt`).
+const STIFF_BEAM_CAP_S: f64 = 1e-5;
+
 /// The smallest sub-step, relative to the cap `h_max` (2^-24: ~4e-11 s at the default cap, far
 /// below the ~1e-6 s the barrier needs at the clamp, |u| = 1 - 1e-6, with rho = 0.004).
 pub const SUBSTEP_FLOOR_REL: f64 = 1.0 / 16_777_216.0;
@@ -373,13 +378,13 @@ fn grid(
         ),
     }
     };
-    // Without a given step, only the beam's stiffness makes the cap that small (the default cap
-    // alone is a few 1e4 steps over the longest horizon).
+    // Without a given step the sub-step cap follows the beam's stiffest mode: the beam is to blame
+    // where that cap is far below an ordinary beam's, the horizon otherwise.
     let refuse = |steps: f64| {
-        if numerics.dt.is_some() {
-            refuse_as(field, blamed, steps)
-        } else {
+        if numerics.dt.is_none() && h_cap < STIFF_BEAM_CAP_S {
             stiff_beam(inst, horizon, steps, h_cap)
+        } else {
+            refuse_as(field, blamed, steps)
         }
     };
     let (dt, steps, m) = if delay > 0.0 {
@@ -410,9 +415,6 @@ fn grid(
     let h_max = h_cap.min(dt);
     let least = (steps * dt / h_max).max(steps);
     if least > MAX_SUBSTEPS {
-        if h_cap < dt {
-            return Err(stiff_beam(inst, horizon, least, h_cap));
-        }
         return Err(refuse(least));
     }
     Ok((dt, steps as u32, m, h_max))
