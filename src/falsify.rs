@@ -411,6 +411,37 @@ impl FalsifySpec {
         }
         Ok(setup)
     }
+
+    /// Refuses, before anything runs, a falsification of `setup`'s steps whose instance-runs
+    /// (`budget` x (1 + `mc_factor`)) exceed [`crate::workload::MAX_INSTANCE_STEPS`], or whose
+    /// evaluations (every one kept, and written to `evaluations.csv`) this machine cannot hold.
+    pub fn refuse_beyond_limits(&self, setup: &BatchSetup) -> Result<()> {
+        let runs = self.budget as u128 * (1 + self.mc_factor as u128);
+        let steps = setup.steps as u64;
+        let most = crate::workload::max_runs(steps) / (1 + self.mc_factor as u128);
+        crate::workload::refuse_beyond_workload(
+            &format!(
+                "`[falsify] budget` (--budget) {} with `mc_factor` {}",
+                self.budget, self.mc_factor
+            ),
+            runs,
+            steps,
+            &format!("lower the budget to at most {most}, or mc_factor, or `[numerics] horizon_s`"),
+        )?;
+        // Each evaluation: its record, its two points, and its row of evaluations.csv.
+        let d = self.axes.len() as u64;
+        let per_eval = std::mem::size_of::<Evaluation>() as u64
+            + 2 * 8 * d
+            + 24 * (d + 2 + Metrics::HEADER.len() as u64);
+        crate::memory::refuse_beyond_memory(
+            &format!(
+                "`[falsify] budget` {} x (1 + `mc_factor` {}) =",
+                self.budget, self.mc_factor
+            ),
+            usize::try_from(runs).unwrap_or(usize::MAX),
+            per_eval,
+        )
+    }
 }
 
 /// One evaluated point.
@@ -500,6 +531,7 @@ pub fn run_falsify_observed(
     obs: &dyn Observer,
 ) -> Result<FalsifyReport> {
     let setup = spec.setup()?;
+    spec.refuse_beyond_limits(&setup)?;
     let ev = Evaluator {
         spec,
         be,
@@ -705,6 +737,8 @@ pub fn falsify_to(
     overwrite: bool,
     obs: &dyn Observer,
 ) -> Result<FalsifyReport> {
+    // Refused before the output folder is claimed or anything runs.
+    spec.refuse_beyond_limits(&spec.setup()?)?;
     let _claim = crate::output::claim_out_dir(out, "falsify", overwrite)?;
     let start = std::time::Instant::now();
     let be = Backend::open_for(backend, precision, false, obs)?;

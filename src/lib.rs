@@ -28,5 +28,6 @@ pub mod scheme;
 pub mod search;
 pub mod sweep;
 pub mod truth;
+pub mod workload;
 
 pub use error::{Error, Result};

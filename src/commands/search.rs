@@ -43,6 +43,8 @@ pub fn cmd_search(a: SearchArgs) -> super::CmdResult {
     };
     let spec = flexsweep::search::load_search_with(&a.spec, &over).map_err(|e| e.to_string())?;
     let p = a.exec.precision()?;
+    // Refused before the output folder is claimed or anything is allocated.
+    flexsweep::search::refuse_beyond_limits(&spec)?;
     let _claim = flexsweep::output::claim_out_dir(&a.out, "search", a.overwrite)?;
     let r = flexsweep::search::run_search(
         &spec,

@@ -27,7 +27,7 @@ use crate::engine::{Backend, Precision};
 use crate::error::{Error, Result};
 use crate::metrics::Metrics;
 use crate::observe::Observer;
-use crate::scheme::plan_setup;
+use crate::scheme::{plan_setup, BatchSetup};
 use crate::sweep::sample::{draw, Distribution, Method};
 use crate::truth::{simulate_truth, TruthOptions};
 use evaluate::{evaluate, falsify_candidate, judge, rank_key};
@@ -54,6 +54,76 @@ pub struct SearchReport {
     pub defended: Option<Witness>,
 }
 
+/// Plans the search's step and refuses, before anything is allocated or run, a search whose
+/// work exceeds [`crate::workload::MAX_INSTANCE_STEPS`] or whose generation this machine cannot
+/// hold in memory; returns the step plan (one step for every candidate: planned over the set at
+/// the box's largest gains, as the step bound grows with the proportional gain).
+///
+/// The instance-runs counted are an upper bound: every generation over the set grown by every
+/// witness the counterexample-guided mode may add, the map, and the falsifications.
+pub fn refuse_beyond_limits(spec: &SearchSpec) -> Result<BatchSetup> {
+    let top: Vec<f64> = spec.gains.iter().map(|g| g.max).collect();
+    let setup = plan_setup(&spec.instances_for(&top, &spec.samples)?, &spec.numerics)?;
+    let (g, p, n0) = (
+        spec.generations as u128,
+        spec.population as u128,
+        spec.samples.len() as u128,
+    );
+    let defend = if spec.uncertain.is_empty() {
+        0
+    } else {
+        spec.defend as u128
+    };
+    let n_max = n0 + defend * g.saturating_sub(1);
+    let map = spec
+        .map
+        .map_or(0, |_| (spec.map_cells * spec.map_cells) as u128);
+    let runs = p * (g * n0 + defend * g * g.saturating_sub(1) / 2)
+        + map * n_max
+        + if defend > 0 {
+            (g.saturating_sub(1) * defend + 4) * spec.defend_budget as u128
+        } else {
+            0
+        };
+    let steps = setup.steps as u64;
+    crate::workload::refuse_beyond_workload(
+        &format!(
+            "the search's `[search] generations` {g} x `population` {p} over {n0} samples (--generations, --population, --samples){}",
+            if defend > 0 {
+                format!(", `defend` {defend} x `defend_budget` {}", spec.defend_budget)
+            } else {
+                String::new()
+            }
+        ),
+        runs,
+        steps,
+        &format!(
+            "at most {} instance-runs of {steps} steps: lower generations, population, samples or defend, or `[numerics] horizon_s`",
+            crate::workload::max_runs(steps)
+        ),
+    )?;
+    // Memory: one generation's batch (its rows, the prepared batch, the backend's copy of it,
+    // the metrics) plus every candidate's record and its row of candidates.csv, spread over the
+    // batch's instances.
+    let batch = (spec.population.max(spec.map_cells * spec.map_cells) as u128 * n_max)
+        .min(usize::MAX as u128) as usize;
+    let d = spec.gains.len() as u64;
+    let per_candidate = std::mem::size_of::<Candidate>() as u64
+        + 16 * d
+        + 24 * (d + 8 + crate::metrics::METRIC_COUNT as u64);
+    let candidates = (g * p) as u64 * per_candidate;
+    let per_instance = std::mem::size_of::<(u32, crate::params::Instance)>() as u64
+        + 2 * setup.instance_bytes(8)
+        + 2 * std::mem::size_of::<Metrics>() as u64
+        + candidates.div_ceil(batch.max(1) as u64);
+    crate::memory::refuse_beyond_memory(
+        &format!("one generation of `[search] population` (--population) {p} x {n_max} samples (--samples) ="),
+        batch,
+        per_instance,
+    )?;
+    Ok(setup)
+}
+
 /// Runs the search and writes its outputs into `out`.
 pub fn run_search(
     spec: &SearchSpec,
@@ -69,11 +139,8 @@ pub fn run_search(
         obs.status(&format!("search `{}`: {} gains, {} samples ({} Monte Carlo + {} corners), {} generations x {} candidates on {} ({})",
             spec.name, spec.gains.len(), spec.samples.len(), spec.monte_carlo, spec.corners, spec.generations, spec.population, be.name(), be.describe()));
     }
+    let setup = refuse_beyond_limits(spec)?;
     std::fs::create_dir_all(out).map_err(Error::io("create", &out))?;
-    // One step for every candidate: plan over the set at the box's largest values (the step
-    // bound grows with the proportional gain).
-    let top: Vec<f64> = spec.gains.iter().map(|g| g.max).collect();
-    let setup = plan_setup(&spec.instances_for(&top, &spec.samples)?, &spec.numerics)?;
     let d = spec.gains.len();
     // The sample set; in the counterexample-guided mode it grows by the witnesses found.
     let mut samples = spec.samples.clone();

@@ -12,7 +12,8 @@ use crate::sweep::spec::{
 use std::path::{Path, PathBuf};
 
 /// Most instances one search generation may run: a generation is one batch, held in memory
-/// (about 150 bytes an instance plus its kernel tables, ~2 GB at this limit).
+/// (several KiB an instance with its kernel tables: tens of GiB at this limit, so the memory a
+/// generation needs is checked too, by [`super::refuse_beyond_limits`], before it runs).
 pub const MAX_GENERATION_INSTANCES: usize = 10_000_000;
 
 /// One searched gain: its key and box.
