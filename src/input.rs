@@ -1,5 +1,6 @@
 //! Reading the files a user names (sweep, search and falsification files, an `[instances]` CSV,
-//! a results folder's trajectories): only regular files are read. A FIFO would block the read
+//! and every file read inside a results or shard folder: plan, checksum, metrics, parts, marker,
+//! lock, trajectories): only regular files are read. A FIFO would block the read
 //! until some writer comes, and `/dev/zero` would grow the read without end; both are refused
 //! with what they are, before they are opened.
 
@@ -25,8 +26,9 @@ pub fn read_regular_to_string(path: &Path) -> Result<String> {
     std::fs::read_to_string(path)
 }
 
-/// An error (`not a regular file: a FIFO`) when `path` exists and is not a regular file.
-fn require_regular(path: &Path) -> Result<()> {
+/// An error (`not a regular file: a FIFO`) when `path` exists and is not a regular file (a
+/// symbolic link to a regular file passes); a missing path passes, for the open to report.
+pub fn require_regular(path: &Path) -> Result<()> {
     match std::fs::metadata(path) {
         Ok(m) if !m.is_file() => Err(Error::new(
             ErrorKind::InvalidInput,

@@ -28,7 +28,9 @@ pub struct Claim {
 /// leaves (a marker's temporary, a stale lock) counts as empty.
 pub fn claim_out_dir(dir: &Path, command: &str, overwrite: bool) -> Result<Claim> {
     let marker = dir.join(MARKER);
-    let ours = std::fs::read_to_string(&marker)
+    // A marker that is not a regular file (a FIFO would block the read) is refused by name.
+    crate::input::require_regular(&marker).map_err(Error::io("read", &marker))?;
+    let ours = crate::input::read_regular_to_string(&marker)
         .map(|t| t.trim() == command)
         .unwrap_or(false);
     let leftovers = [temp_path(&marker), dir.join(LOCK)];
@@ -40,7 +42,7 @@ pub fn claim_out_dir(dir: &Path, command: &str, overwrite: bool) -> Result<Claim
         Err(e) => return Err(Error::io("read", dir)(e)),
     };
     if !empty && !ours && !overwrite {
-        let by = std::fs::read_to_string(&marker)
+        let by = crate::input::read_regular_to_string(&marker)
             .ok()
             .map(|t| format!(" (written by flexsweep {})", t.trim()))
             .unwrap_or_default();
@@ -80,7 +82,14 @@ impl FolderLock {
                     return Ok(Self { path });
                 }
                 Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
-                    let text = std::fs::read_to_string(&path).unwrap_or_default();
+                    // A lock that is not a regular file (a FIFO would block the read) is no
+                    // flexsweep lock: refused by name, never removed.
+                    let text = crate::input::read_regular_to_string(&path).or_else(|e| match e
+                        .kind()
+                    {
+                        std::io::ErrorKind::InvalidInput => Err(Error::io("read", &path)(e)),
+                        _ => Ok(String::new()),
+                    })?;
                     let mut lines = text.lines();
                     let pid: Option<u32> = lines.next().and_then(|t| t.trim().parse().ok());
                     let by = lines
@@ -176,7 +185,7 @@ pub fn is_trajectory_file(path: &Path) -> bool {
 fn starts_with(path: &Path, prefix: &[u8]) -> bool {
     use std::io::Read;
     let mut head = vec![0u8; prefix.len()];
-    std::fs::File::open(path)
+    crate::input::open_regular(path)
         .and_then(|mut f| f.read_exact(&mut head))
         .is_ok_and(|_| head == prefix)
 }

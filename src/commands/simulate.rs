@@ -142,11 +142,15 @@ pub fn cmd_simulate_from(a: &SimulateArgs, dir: &std::path::Path, id: usize) -> 
     }
     let inst = spec.instance(id);
     flexsweep::sweep::check_plan(dir, &spec)?;
-    let plan = std::fs::read_to_string(dir.join("plan.txt")).unwrap_or_default();
+    let plan = flexsweep::input::read_regular_to_string(&dir.join("plan.txt")).unwrap_or_default();
     let planned = |key: &str| {
         plan.lines()
             .find_map(|l| l.strip_prefix(key).map(|v| v.trim().to_string()))
     };
+    // The row compared with at the end must be readable: a FIFO is refused before --out is claimed.
+    let sweep_metrics = dir.join("metrics.csv");
+    flexsweep::input::require_regular(&sweep_metrics)
+        .map_err(|e| format!("cannot read {}: {e}", sweep_metrics.display()))?;
     let claim = flexsweep::output::claim_out_dir(&a.out, "simulate", a.overwrite)?;
     let start = std::time::Instant::now();
     let mut context: Vec<(&str, String)> = vec![
@@ -211,7 +215,7 @@ pub fn cmd_simulate_from(a: &SimulateArgs, dir: &std::path::Path, id: usize) -> 
         a.out.display()
     );
     // Compare with the sweep's row.
-    let table = std::fs::read_to_string(dir.join("metrics.csv"))
+    let table = flexsweep::input::read_regular_to_string(&dir.join("metrics.csv"))
         .map_err(|e| format!("cannot read {}: {e}", dir.join("metrics.csv").display()))?;
     let mut rdr = csv::Reader::from_reader(table.as_bytes());
     let header: Vec<String> = rdr

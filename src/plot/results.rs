@@ -196,7 +196,7 @@ pub fn plot_results_with(o: &PlotOptions, overwrite: bool) -> Result<PlotReport>
         }
     }
     // Axes in the order of the sweep file's [axes] (the first across, the second up), others after.
-    let order = sweep_axes_order(&o.dir);
+    let order = sweep_axes_order(&o.dir)?;
     axes.sort_by_key(|(k, _)| order.iter().position(|o| o == k).unwrap_or(usize::MAX));
     let laws: Vec<String> = match table.col("law") {
         Some(c) => {
@@ -370,11 +370,11 @@ fn claim_figures_dir(o: &PlotOptions, overwrite: bool) -> Result<(PathBuf, Claim
 /// Removes the figures `plot` wrote in `dir` (those its `index.md` lists, PNG and SVG, and the
 /// index itself), when `plot` claimed `dir`; anything else there stays.
 pub fn remove_figures(dir: &Path) -> Result<()> {
-    let marker = std::fs::read_to_string(dir.join(MARKER)).unwrap_or_default();
+    let marker = crate::input::read_regular_to_string(&dir.join(MARKER)).unwrap_or_default();
     if marker.trim() != "plot" {
         return Ok(());
     }
-    let index = std::fs::read_to_string(dir.join("index.md")).unwrap_or_default();
+    let index = crate::input::read_regular_to_string(&dir.join("index.md")).unwrap_or_default();
     // `![NAME.png](NAME.png)`: each figure's bitmap; its drawing is NAME.svg.
     let stems: Vec<&str> = index
         .lines()
@@ -394,17 +394,25 @@ pub fn remove_figures(dir: &Path) -> Result<()> {
     })
 }
 
-/// Keys of `[axes]` in `DIR/sweep.toml`, in file order (empty when there is none).
-fn sweep_axes_order(dir: &Path) -> Vec<String> {
-    std::fs::read_to_string(dir.join("sweep.toml"))
-        .ok()
+/// Keys of `[axes]` in `DIR/sweep.toml`, in file order (empty when there is none, or the file
+/// does not parse); a `sweep.toml` that is not a regular file (a FIFO) is refused by name.
+fn sweep_axes_order(dir: &Path) -> Result<Vec<String>> {
+    let path = dir.join("sweep.toml");
+    let text = match crate::input::read_regular_to_string(&path) {
+        Ok(t) => Some(t),
+        Err(e) if e.kind() == std::io::ErrorKind::InvalidInput => {
+            return Err(Error::io("read", &path)(e))
+        }
+        Err(_) => None,
+    };
+    Ok(text
         .and_then(|t| t.parse::<toml::Table>().ok())
         .and_then(|t| {
             t.get("axes")
                 .and_then(|a| a.as_table())
                 .map(|a| a.keys().cloned().collect())
         })
-        .unwrap_or_default()
+        .unwrap_or_default())
 }
 
 fn heat_map(

@@ -238,7 +238,7 @@ fn plan_text(spec: &SweepSpec, o: &RunOptions, backend: &str) -> String {
 /// this, as `--resume` does, so an edited copy is refused rather than run.
 pub fn check_plan(dir: &Path, spec: &SweepSpec) -> Result<()> {
     let plan_path = dir.join("plan.txt");
-    let plan = std::fs::read_to_string(&plan_path).map_err(|e| {
+    let plan = crate::input::read_regular_to_string(&plan_path).map_err(|e| {
         Error::io("read", &plan_path)(e).context(format!(
             "{} is not the results folder of a run or a merge",
             dir.display()
@@ -292,7 +292,7 @@ fn copy_instances_csv(spec: &SweepSpec, dir: &Path) -> Result<()> {
         return Ok(());
     }
     let from = spec.path.parent().unwrap_or(Path::new(".")).join(&rel);
-    let bytes = std::fs::read(&from).map_err(Error::io("read", &from))?;
+    let bytes = crate::input::read_regular(&from).map_err(Error::io("read", &from))?;
     if Some(fnv1a(&bytes)) != spec.csv_hash {
         return Err(Error::Content {
             path: from,
@@ -306,6 +306,23 @@ fn copy_instances_csv(spec: &SweepSpec, dir: &Path) -> Result<()> {
     }
     write_atomic(&to, &bytes).map_err(Error::io("write", &to))
 }
+
+/// The names a results folder's own files and folders have (lower case): an `[instances]` CSV
+/// copied in under one of them would be overwritten by the results, so the sweep file refuses it.
+pub const RESULT_NAMES: &[&str] = &[
+    "metrics.csv",
+    "summary.md",
+    "plan.txt",
+    CHECKSUM,
+    "run.toml",
+    "sweep.toml",
+    "version.txt",
+    crate::output::MARKER,
+    crate::output::LOCK,
+    "parts",
+    "trajectories",
+    "plots",
+];
 
 /// The `[instances] csv` path a sweep file's text names, if any.
 fn instances_csv(text: &str) -> Option<String> {
@@ -393,7 +410,7 @@ fn is_part_file(path: &Path) -> bool {
 /// must hold one whole line per position, each starting with that position's instance id, and
 /// bytes whose checksum is the one in its name.
 fn part_fault(path: &Path, name: &PartName, ids: ShardIds) -> Option<String> {
-    let f = match std::fs::File::open(path) {
+    let f = match crate::input::open_regular(path) {
         Ok(f) => f,
         Err(e) => return Some(format!("cannot be read ({e})")),
     };
@@ -508,7 +525,7 @@ fn checksum_text(rows: usize, sum: u64) -> String {
 /// The row count and checksum [`CHECKSUM`] in `dir` records.
 fn read_checksum(dir: &Path) -> Result<(usize, u64)> {
     let p = dir.join(CHECKSUM);
-    let text = std::fs::read_to_string(&p).map_err(|e| {
+    let text = crate::input::read_regular_to_string(&p).map_err(|e| {
         Error::io("read", &p)(e).context(format!(
             "{} is not a finished run (its metrics.csv has no row count and checksum)",
             dir.display()
@@ -568,7 +585,8 @@ pub fn run_sweep(spec: &SweepSpec, o: &RunOptions, obs: &dyn Observer) -> Result
                 ),
             ));
         }
-        let old = std::fs::read_to_string(&plan_path).map_err(Error::io("read", &plan_path))?;
+        let old = crate::input::read_regular_to_string(&plan_path)
+            .map_err(Error::io("read", &plan_path))?;
         if old != plan {
             return Err(Error::refused(
                 dir,
@@ -798,7 +816,8 @@ fn assemble_metrics(
         w.write_all(csv_line(&header(spec)).as_bytes())?;
         for n in parts_now {
             let p = parts.join(n.file());
-            let mut f = std::fs::File::open(&p).inspect_err(|_| unreadable = Some(p.clone()))?;
+            let mut f =
+                crate::input::open_regular(&p).inspect_err(|_| unreadable = Some(p.clone()))?;
             std::io::copy(&mut f, &mut w)?;
         }
         sum = w.sum;
@@ -917,7 +936,7 @@ pub fn merge(dirs: &[PathBuf], out: &Path, overwrite: bool) -> Result<usize> {
             ),
         ));
     }
-    let read = |p: &Path| std::fs::read_to_string(p).map_err(Error::io("read", &p));
+    let read = |p: &Path| crate::input::read_regular_to_string(p).map_err(Error::io("read", &p));
     let sweep0 = read(&dirs[0].join("sweep.toml"))?;
     // The header this version writes for that sweep file; where the copy cannot be parsed on its
     // own (an instance CSV it names is not beside it), the first shard's header.
@@ -985,12 +1004,18 @@ pub fn merge(dirs: &[PathBuf], out: &Path, overwrite: bool) -> Result<usize> {
             ));
         }
         if let Ok(entries) = std::fs::read_dir(d.join("trajectories")) {
-            trajectory_files.extend(entries.flatten().map(|e| (e.path(), e.file_name())));
+            for e in entries.flatten() {
+                // Checked here, before the output folder is claimed: a FIFO would block the
+                // copy, a device grow it.
+                crate::input::require_regular(&e.path()).map_err(Error::io("read", e.path()))?;
+                trajectory_files.push((e.path(), e.file_name()));
+            }
         }
     }
     require_every_shard(&shards_seen, &dirs[0])?;
     // The check pass: the whole merge, written nowhere.
     let rows = merge_rows(dirs, &mut std::io::sink())?;
+    let version0 = read(&dirs[0].join("version.txt"))?;
     let claim = crate::output::claim_out_dir(out, "merge", overwrite)?;
     if claim.ours {
         clear_merge(out)?;
@@ -1001,11 +1026,13 @@ pub fn merge(dirs: &[PathBuf], out: &Path, overwrite: bool) -> Result<usize> {
     }
     for (from, file) in &trajectory_files {
         let to = out.join("trajectories").join(file);
-        std::fs::copy(from, &to).map_err(|source| Error::Copy {
-            from: from.clone(),
-            to: to.clone(),
-            source,
-        })?;
+        crate::input::require_regular(from)
+            .and_then(|_| std::fs::copy(from, &to))
+            .map_err(|source| Error::Copy {
+                from: from.clone(),
+                to: to.clone(),
+                source,
+            })?;
     }
     let metrics_path = out.join("metrics.csv");
     let mut failed: Option<Error> = None;
@@ -1030,11 +1057,8 @@ pub fn merge(dirs: &[PathBuf], out: &Path, overwrite: bool) -> Result<usize> {
     })?;
     write_atomic(&out.join("sweep.toml"), sweep0.as_bytes())
         .map_err(Error::io("write", &out.join("sweep.toml")))?;
-    write_atomic(
-        &out.join("version.txt"),
-        read(&dirs[0].join("version.txt"))?.as_bytes(),
-    )
-    .map_err(Error::io("write", &out.join("version.txt")))?;
+    write_atomic(&out.join("version.txt"), version0.as_bytes())
+        .map_err(Error::io("write", &out.join("version.txt")))?;
     // The plan of the unsharded run this merge stands for.
     let plan: String = read(&dirs[0].join("plan.txt"))?
         .lines()
@@ -1092,7 +1116,7 @@ fn plan_rows(plan: &str) -> Option<usize> {
 
 /// The first line of a file, its newline included (a `metrics.csv` header).
 fn first_line(path: &Path) -> Result<String> {
-    let f = std::fs::File::open(path).map_err(Error::io("read", path))?;
+    let f = crate::input::open_regular(path).map_err(Error::io("read", path))?;
     let mut line = String::new();
     std::io::BufReader::new(f)
         .read_line(&mut line)
@@ -1121,13 +1145,14 @@ impl ShardRows {
         let path = dir.join("metrics.csv");
         let recorded = read_checksum(dir)?;
         let plan_path = dir.join("plan.txt");
-        let plan = std::fs::read_to_string(&plan_path).map_err(Error::io("read", &plan_path))?;
+        let plan = crate::input::read_regular_to_string(&plan_path)
+            .map_err(Error::io("read", &plan_path))?;
         let planned = plan_rows(&plan).ok_or_else(|| Error::Content {
             path: plan_path.clone(),
             line: None,
             message: "expected `instances N` and `shard K/N` lines".into(),
         })?;
-        let f = std::fs::File::open(&path).map_err(Error::io("read", &path))?;
+        let f = crate::input::open_regular(&path).map_err(Error::io("read", &path))?;
         let mut r = Self {
             path,
             reader: std::io::BufReader::with_capacity(1 << 20, f),

@@ -307,6 +307,16 @@ pub(super) fn parse_instances(
     for (k, v) in inst_t {
         match (k.as_str(), v) {
             ("csv", toml::Value::String(rel)) => {
+                if let Some(name) = clashing_csv_name(rel) {
+                    return Err(cx.err(
+                        "instances",
+                        Some(k),
+                        format!(
+                            "csv = \"{rel}\": the CSV is copied into the results folder under this name, where `{name}` is one of the results' own names ({}); rename the CSV (say plants.csv)",
+                            crate::sweep::run::RESULT_NAMES.join(", ")
+                        ),
+                    ));
+                }
                 let p = path.parent().unwrap_or(Path::new(".")).join(rel);
                 let (kk, rows) = read_instance_csv(&p)?;
                 // The plan of a run must change when the list does (resume and merge check it).
@@ -533,6 +543,22 @@ fn unclosed_quote_line(bytes: &[u8]) -> Option<usize> {
         }
     }
     open_at.map(|i| bytes[..i].iter().filter(|&&c| c == b'\n').count() + 1)
+}
+
+/// The name in an `[instances] csv` path that its copy in a results folder would share with the
+/// results (`metrics.csv`, `plan.txt`, `parts`, ...), which would overwrite it: the path's first
+/// component, compared without case, for a path inside the sweep file's folder (the only kind
+/// copied). A temporary of a result's name (`metrics.csv.tmp`) clashes too.
+fn clashing_csv_name(rel: &str) -> Option<String> {
+    let mut parts = Path::new(rel).components();
+    let inside = Path::new(rel)
+        .components()
+        .all(|c| matches!(c, std::path::Component::Normal(_)));
+    let first = parts.next()?.as_os_str().to_str()?.to_ascii_lowercase();
+    let clashes = crate::sweep::run::RESULT_NAMES
+        .iter()
+        .any(|r| first == *r || first == format!("{r}.tmp"));
+    (inside && clashes).then_some(first)
 }
 
 /// Reads an instance list: a header of parameter keys, one instance per row.

@@ -47,7 +47,7 @@ pub fn plain(v: f64) -> String {
 /// Writes `dir/summary.md` for the rows of the `metrics.csv` file at `metrics_csv` (header
 /// included), read in one streaming pass.
 pub fn write_summary(dir: &Path, name: &str, metrics_csv: &Path, context: &str) -> Result<()> {
-    let file = std::fs::File::open(metrics_csv).map_err(Error::io("read", metrics_csv))?;
+    let file = crate::input::open_regular(metrics_csv).map_err(Error::io("read", metrics_csv))?;
     let s = render_summary_from(
         name,
         std::io::BufReader::with_capacity(1 << 20, file),
