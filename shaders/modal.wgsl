@@ -117,7 +117,7 @@ fn outputs() -> vec4<real> {
     return vec4<real>(e, edot, z, w);
 }
 
-fn propagate(sub: bool, delayed: bool, tau_weight: real, tau_start: real, f_start: real, tau_end_known: real, tail0: real, tail1: real) -> vec3<real> {
+fn propagate(sub: bool, delayed: bool, tau_weight: real, tau_start: real, f_start: real, tau_end_known: real, tail0: real, tail1: real, hat: real) -> vec3<real> {
     // Constant indices chosen by select (a dynamic index would keep `pr` out of registers).
     var e = real(0.0);
     var edot = real(0.0);
@@ -139,8 +139,9 @@ fn propagate(sub: bool, delayed: bool, tau_weight: real, tau_start: real, f_star
             let u1 = mc[b + C_GT] * tau_end_known;
             let ut0 = mc[b + C_GT] * tail0;
             let ut1 = mc[b + C_GT] * tail1;
-            xn = xn + p1 * u1 + (mc[b + C_PT0] * ut0 + mc[b + C_PT1] * ut1);
-            vn = vn + v1 * u1 + (mc[b + C_VT0] * ut0 + mc[b + C_VT1] * ut1);
+            let uh = mc[b + C_GT] * hat;
+            xn = xn + p1 * u1 + (mc[b + C_PT0] * ut0 + mc[b + C_PT1] * ut1) + mc[b + C_PH] * uh;
+            vn = vn + v1 * u1 + (mc[b + C_VT0] * ut0 + mc[b + C_VT1] * ut1) + mc[b + C_VH] * uh;
         }
         x[k] = xn;
         v[k] = vn;
@@ -153,7 +154,7 @@ fn propagate(sub: bool, delayed: bool, tau_weight: real, tau_start: real, f_star
 
 // Also returns outputs() of the new state, summed in the same loop (the same sums in the same
 // order as outputs(), so the same values; one pass over the modes fewer per step).
-fn finish(sub: bool, zoh: bool, tail: bool, tau_end: real, f_end: real) -> vec4<real> {
+fn finish(sub: bool, zoh: bool, tail: bool, hat_weight: real, tau_end: real, f_end: real) -> vec4<real> {
     var e = real(0.0);
     var edot = real(0.0);
     var z = real(0.0);
@@ -164,8 +165,10 @@ fn finish(sub: bool, zoh: bool, tail: bool, tau_end: real, f_end: real) -> vec4<
         let v1 = select(mc[b + C_V1], mc[b + C_V1S], sub);
         let p0 = select(mc[b + C_P0], mc[b + C_P0S], sub);
         let v0 = select(mc[b + C_V0], mc[b + C_V0S], sub);
-        let pt = select(select(p1, mc[b + C_PT1], tail), p0 + p1, zoh);
-        let vt = select(select(v1, mc[b + C_VT1], tail), v0 + v1, zoh);
+        let p1k = p1 - hat_weight * mc[b + C_PH];
+        let v1k = v1 - hat_weight * mc[b + C_VH];
+        let pt = select(select(p1k, mc[b + C_PT1], tail), p0 + p1, zoh);
+        let vt = select(select(v1k, mc[b + C_VT1], tail), v0 + v1, zoh);
         let ut = mc[b + C_GT] * tau_end;
         let uf = mc[b + C_GF] * f_end;
         x[k] = x[k] + pt * ut + p1 * uf;
@@ -361,6 +364,17 @@ fn delayed_torque(j: u32) -> vec2<real> {
     return vec2<real>(val, val);
 }
 
+// The height of the hat at the delayed torque's kink inside step n (see the mirror's
+// `delayed_kink`): 0 on the grid, at the switch-on and before it.
+fn delayed_kink(n: u32, tau_start: real, tau_end: real) -> real {
+    let dm = ur[U_DELAY_M];
+    let phi = pr[P_DELAY_PHI];
+    if (phi == real(0.0) || n <= dm) {
+        return real(0.0);
+    }
+    return ring_at(n - dm) - ((real(1.0) - phi) * tau_start + phi * tau_end);
+}
+
 struct StepOut {
     // The step was not taken (STIFF_STEPS_STALL met a stiff step): state unchanged.
     stalled: bool,
@@ -393,6 +407,7 @@ fn advance_step(n: u32) -> StepOut {
     var tau_end_known = real(0.0);
     var tail0 = real(0.0);
     var tail1 = real(0.0);
+    var hat = real(0.0);
     // The delayed torque at t_{n+1} (left and right limits): history only (the delay spans at
     // least one step), so the command this step writes is not among it and it is read once.
     var torque_at_end = vec2<real>(real(0.0), real(0.0));
@@ -405,10 +420,13 @@ fn advance_step(n: u32) -> StepOut {
             tail1 = end;
         } else {
             tau_end_known = end;
+            hat = delayed_kink(n, tau_start, end);
         }
     } else if (switch_on) {
         tau_start = real(0.0);
         tail0 = ring_at(0u);
+    } else if (short_delay) {
+        hat = delayed_kink(n, tau_start, real(0.0));
     }
     let tail_step = short_delay && switch_on;
     var x_save: array<real, MODE_SLOTS>;
@@ -466,10 +484,10 @@ fn advance_step(n: u32) -> StepOut {
             }
             let zoh = sub && k_s > pr[P_K_STIFF_SUB];
             let w = select(real(1.0), real(0.0), zoh);
-            let pred = propagate(sub, delayed, w, out.tau, out.f, tau_end_known, tail0, tail1);
+            let pred = propagate(sub, delayed, w, out.tau, out.f, tau_end_known, tail0, tail1, select(hat, real(0.0), sub));
             if (explicit_delay) {
                 let f1 = -(pr[P_SET_FOH + A_KAPPA] * pred.z);
-                let o = finish(false, false, false, real(0.0), f1);
+                let o = finish(false, false, false, real(0.0), real(0.0), f1);
                 let em1 = o.x + nu1;
                 int_s = int_s + hh * half * (em_s + em1);
                 let c = explicit_command(em1, rho1, int_s, o.y);
@@ -478,11 +496,15 @@ fn advance_step(n: u32) -> StepOut {
                 out = StepOut(false, real(0.0), lr.y, lr.x, f1, c.clamped, rho1, o);
                 em_s = em1;
             } else {
+                // A delay shorter than the step has its kink inside the full step (the blend set).
+                let kinked = short_delay && !sub && !switch_on;
                 var aff = affine_at(P_SET_FOH);
                 if (tail_step) {
                     aff = affine_at(P_SET_TAIL);
                 } else if (sub) {
                     aff = affine_sub(zoh);
+                } else if (kinked) {
+                    aff = affine_at(P_SET_BLEND);
                 }
                 let blend = select(pr[P_DELAY_PHI], pr[P_BLEND_SUB], sub);
                 var sv: Solved;
@@ -503,7 +525,7 @@ fn advance_step(n: u32) -> StepOut {
                     tau_end = blend * cmd_s + (real(1.0) - blend) * sv.tau;
                     f_end = -(aff.kappa * pred.z) - aff.kappa_azt * tau_end;
                 }
-                let o = finish(sub, zoh, tail_step, tau_end, f_end);
+                let o = finish(sub, zoh, tail_step, select(real(0.0), blend, kinked), tau_end, f_end);
                 int_s = int_s + hh * half * (em_s + sv.e_m);
                 var peak = out.sub_peak;
                 if (sub) {

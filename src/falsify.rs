@@ -16,8 +16,8 @@
 //! run, as the yardstick. The worst case is re-run on the truth tier (the converged reference).
 //!
 //! A torque delay in the box is drawn continuously, ends included: the kernel takes any delay at
-//! its step (a delay shorter than the step is blended inside it), at most the step for delays
-//! that differ (`DT_MAX_OFF_GRID_DELAY`).
+//! the step it would take without one (a delay shorter than the step is blended inside it, a
+//! longer one off the grid is interpolated exactly between command samples).
 
 use crate::engine::{Backend, Precision};
 use crate::error::{Error, Result};
@@ -398,18 +398,7 @@ impl FalsifySpec {
             }
             insts.push(build_instance(&cx, &assign, 0, self.seed)?);
         }
-        let mut numerics = self.numerics;
-        let setup = plan_setup(&insts, &numerics)?;
-        let cap = crate::scheme::modal::prepare::DT_MAX_OFF_GRID_DELAY;
-        if self.axes.iter().any(|a| a.key == "und.torque_delay_s")
-            && numerics.dt.is_none()
-            && setup.dt > cap
-        {
-            // Delays of the box differ: the modal kernel's cap for differing delays.
-            numerics.dt = Some(cap);
-            return Ok(plan_setup(&insts, &numerics)?);
-        }
-        Ok(setup)
+        Ok(plan_setup(&insts, &self.numerics)?)
     }
 
     /// Refuses, before anything runs, a falsification of `setup`'s steps whose instance-runs

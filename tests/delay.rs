@@ -92,17 +92,17 @@ stamp! {
     }
 }
 
-/// A batch whose delays differ, some far shorter than the step, runs at the step it would have
-/// with delays that differ anyway (the off-grid cap), not at the shortest delay.
+/// A batch whose delays differ, some far shorter than the step and some off its grid, runs at the
+/// step the same batch has without delays (it was the shortest delay, then a 0.02 s cap for
+/// delays that differ).
 #[test]
-fn a_batch_of_differing_tiny_delays_keeps_the_step() {
-    let instances: Vec<Instance> = [0.0, 1e-7, 3e-3, 0.05, 0.15]
-        .iter()
-        .map(|&d| case1(d))
-        .collect();
-    let setup = flexsweep::scheme::plan_setup(&instances, &numerics()).expect("plan");
-    assert_eq!(
-        setup.dt,
-        flexsweep::scheme::modal::prepare::DT_MAX_OFF_GRID_DELAY
-    );
+fn a_batch_of_differing_delays_runs_at_the_undelayed_step() {
+    let delays = [0.0, 1e-7, 3e-3, 0.05, 0.15, 0.2873];
+    let delayed: Vec<Instance> = delays.iter().map(|&d| case1(d)).collect();
+    let undelayed: Vec<Instance> = delays.iter().map(|_| case1(0.0)).collect();
+    let plan =
+        |insts: &[Instance]| flexsweep::scheme::plan_setup(insts, &numerics()).expect("plan");
+    let (with, without) = (plan(&delayed), plan(&undelayed));
+    assert_eq!(with.dt, without.dt);
+    assert_eq!(with.steps, without.steps);
 }

@@ -589,11 +589,12 @@ fn check_reports_count_step_and_an_estimate_and_fails_on_errors() {
         "{out}"
     );
     let d = tempfile::tempdir().unwrap();
-    // Issue 23: delays drawn down to 2e-4 s (and a tiny one) no longer set the step: it is the
-    // cap for delays that differ, 0.02 s (50 steps over 1 s), not the shortest delay.
+    // Issue 23: delays drawn down to 1e-7 s no longer set the step: it is the step the batch has
+    // without delays, 0.04 s (25 steps over 1 s), not the shortest delay (nor the 0.02 s cap for
+    // delays that differ that came after it).
     let short = write(d.path(), "short.toml", "[numerics]\nhorizon_s = 1.0\n[random]\nsamples = 8\n\"und.torque_delay_s\" = { uniform = [0.0000001, 0.05] }\n");
     let out = run_ok(&["check", short.to_str().unwrap(), "--backend", "cpu"]);
-    assert!(out.contains("x 50 steps (horizon 1 s)"), "{out}");
+    assert!(out.contains("x 25 steps (horizon 1 s)"), "{out}");
     // ... and `run` takes that step.
     let out = bin()
         .args([

@@ -524,3 +524,84 @@ fn free_vibration_conserves_momentum_and_loses_energy_as_rk4_predicts() {
         "H off the modal prediction by {worst_pred:e}"
     );
 }
+
+// ---------------------------------------------------------------------------------------------
+// 4. A torque delay shorter than the step (issue 23)
+// ---------------------------------------------------------------------------------------------
+
+/// Case 1 UND (the paper's plant, proposed law and sensor noise) with torque delay `d`, 20 s.
+fn und_delayed(d: f64) -> (Instance, Numerics) {
+    let mut inst = paper(1, "ppc", true);
+    inst.und.torque_delay_s = d;
+    let num = Numerics {
+        horizon_s: 20.0,
+        ..Numerics::default()
+    };
+    (inst, num)
+}
+
+/// The largest relative difference over the twelve metrics but `effort_tau` (0 where both are
+/// exactly 0). `effort_tau` is left out: it is a trapezoid over the samples, and a delayed torque
+/// is 0 at the first sample whatever the delay (it switches on at t = d), so at any d > 0 it loses
+/// half a step of `tau(0)^2` (4e-5 relative here), and it changes with the sample grid.
+fn worst_relative(a: &TruthRun, b: &TruthRun) -> (&'static str, f64) {
+    metric_list(&a.metrics)
+        .iter()
+        .zip(metric_list(&b.metrics))
+        .filter(|((name, _), _)| *name != "effort_tau")
+        .map(|(&(name, x), (_, y))| {
+            let rel = if x == y {
+                0.0
+            } else {
+                (x - y).abs() / x.abs().max(y.abs())
+            };
+            (name, rel)
+        })
+        .fold(("", 0.0), |w, c| if c.1 > w.1 { c } else { w })
+}
+
+/// A delay shorter than the truth's step no longer sets it: it is integrated inside the sub-steps
+/// (the state at t - d from the sub-step's own interpolant, iterated to a fixed point), and the
+/// same delay run on the delay grid (a user `dt` of a quarter of it: the delay is 4 whole steps,
+/// the history treatment of longer delays) gives the same metrics. Bound 1e-6 relative: the truth's
+/// own accuracy claim (halving its step moves every metric by less, `step_halving`); the two runs
+/// also sample on different grids (measured: 6.2e-8 at worst, on f_max_n).
+#[test]
+fn a_delay_shorter_than_the_truth_step_matches_the_delay_grid() {
+    let (undelayed, num) = und_delayed(0.0);
+    let step = truth(&undelayed, &num).dt;
+    let d = 0.6 * step;
+    let (inst, _) = und_delayed(d);
+    let inside = truth(&inst, &num);
+    assert_eq!(inside.dt, step, "the delay changed the step");
+    let grid = truth(
+        &inst,
+        &Numerics {
+            dt: Some(d / 4.0),
+            ..num
+        },
+    );
+    assert!(
+        (grid.dt * 4.0 - d).abs() < 1e-15,
+        "the delay is on the grid"
+    );
+    let (name, rel) = worst_relative(&inside, &grid);
+    assert!(rel < 1e-6, "{name}: {rel:.2e} between the two treatments");
+}
+
+/// d -> 0: at d = 1e-9 and 1e-6 s the metrics are those of the undelayed run to within what a delay
+/// of that size can move them (a shift of the loop by d: relative changes of order d / 0.04 s, the
+/// loop's fastest time scale, so < 1e-4 at 1e-6 s and < 1e-7 at 1e-9 s; measured 8.2e-10 at
+/// 1e-9 s), at the undelayed step.
+#[test]
+fn tiny_truth_delays_tend_to_the_undelayed_run() {
+    let (undelayed, num) = und_delayed(0.0);
+    let base = truth(&undelayed, &num);
+    for (d, bound) in [(1e-9, 1e-7), (1e-6, 1e-4)] {
+        let (inst, _) = und_delayed(d);
+        let run = truth(&inst, &num);
+        assert_eq!(run.dt, base.dt, "d = {d}: the step changed");
+        let (name, rel) = worst_relative(&run, &base);
+        assert!(rel < bound, "d = {d}: {name} moved by {rel:.2e}");
+    }
+}

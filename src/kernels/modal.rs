@@ -141,8 +141,9 @@ pub fn outputs<R: Real>(pr: &[R], x: &[R], v: &[R], slots: usize) -> (R, R, R, R
 
 /// Free propagation over a step (`sub`: a sub-step) with the known inputs: the start torque with
 /// weight `tau_weight` (1 for an FOH of the torque, 0 for a ZOH of its end value), the start tip
-/// force, the known end torque `tau_end_known` (delayed steps; 0 otherwise), and the torque linear
-/// over the step's tail after a switch-on, from `tail0` to `tail1` (0 otherwise). Overwrites x, v
+/// force, the known end torque `tau_end_known` (delayed steps; 0 otherwise), the torque linear
+/// over the step's tail after a switch-on, from `tail0` to `tail1` (0 otherwise), and the hat of
+/// height `hat` at the delayed torque's kink ([`delayed_kink`]; 0 otherwise). Overwrites x, v
 /// with the predictions and returns (e*, e_t*, z*).
 #[allow(clippy::too_many_arguments)]
 #[inline]
@@ -159,6 +160,7 @@ pub fn propagate<R: Real>(
     tau_end_known: R,
     tail0: R,
     tail1: R,
+    hat: R,
 ) -> (R, R, R) {
     let off = if sub { p::CS - p::C } else { 0 };
     let (mut e, mut edot, mut z) = (R::zero(), R::zero(), R::zero());
@@ -174,8 +176,15 @@ pub fn propagate<R: Real>(
             let u1 = pr[b + p::GT] * tau_end_known;
             let ut0 = pr[b + p::GT] * tail0;
             let ut1 = pr[b + p::GT] * tail1;
-            xn = xn + pr[b + p::P1 + off] * u1 + (pr[b + p::PT0] * ut0 + pr[b + p::PT1] * ut1);
-            vn = vn + pr[b + p::V1 + off] * u1 + (pr[b + p::VT0] * ut0 + pr[b + p::VT1] * ut1);
+            let uh = pr[b + p::GT] * hat;
+            xn = xn
+                + pr[b + p::P1 + off] * u1
+                + (pr[b + p::PT0] * ut0 + pr[b + p::PT1] * ut1)
+                + pr[b + p::PH] * uh;
+            vn = vn
+                + pr[b + p::V1 + off] * u1
+                + (pr[b + p::VT0] * ut0 + pr[b + p::VT1] * ut1)
+                + pr[b + p::VH] * uh;
         }
         x[k] = xn;
         v[k] = vn;
@@ -187,7 +196,8 @@ pub fn propagate<R: Real>(
 }
 
 /// Adds the response to the end values: torque `tau_end` (FOH weight, ZOH = both weights, or
-/// `tail`: linear over the switch-on tail of a delay shorter than the step) and tip force `f_end`
+/// `tail`: linear over the switch-on tail of a delay shorter than the step; less `hat_weight`
+/// times the hat at the kink of such a delay's torque, `p::SET_BLEND`) and tip force `f_end`
 /// (FOH).
 #[allow(clippy::too_many_arguments)]
 #[inline]
@@ -199,6 +209,7 @@ pub fn finish<R: Real>(
     sub: bool,
     zoh: bool,
     tail: bool,
+    hat_weight: R,
     tau_end: R,
     f_end: R,
 ) {
@@ -212,7 +223,10 @@ pub fn finish<R: Real>(
         } else if tail {
             (pr[b + p::PT1], pr[b + p::VT1])
         } else {
-            (p1, v1)
+            (
+                p1 - hat_weight * pr[b + p::PH],
+                v1 - hat_weight * pr[b + p::VH],
+            )
         };
         let ut = pr[b + p::GT] * tau_end;
         let uf = pr[b + p::GF] * f_end;
@@ -472,6 +486,32 @@ pub fn delayed_torque<R: Real>(pr: &[R], ur: &[u32], ring: &[R], j: u32) -> (R, 
     }
 }
 
+/// The delayed torque's kink inside step n (a delay of at least one step, off the grid): the
+/// applied torque, linear between the command samples shifted by the delay, passes through the
+/// command `c_{n-m}` at the fraction phi of the step, where the straight line from its start value
+/// `tau_start` to its end value `tau_end` passes through `(1 - phi) tau_start + phi tau_end`. The
+/// difference is the height of the hat that makes the step's torque exact (0 on the grid, at the
+/// switch-on, whose tail is exact, and before it). A delay shorter than the step (m = 0) passes
+/// `tau_end = 0`: its end torque is unknown, and its share `-phi T` of the hat is carried by the
+/// end torque's coefficients (`p::SET_BLEND`, [`finish`]'s `hat_weight`).
+#[inline]
+pub fn delayed_kink<R: Real>(
+    pr: &[R],
+    ur: &[u32],
+    ring: &[R],
+    n: u32,
+    tau_start: R,
+    tau_end: R,
+) -> R {
+    let m = ur[u::DELAY_M];
+    let phi = pr[p::DELAY_PHI];
+    if phi == R::zero() || n <= m {
+        return R::zero();
+    }
+    let c = ring[((n - m) % ring.len() as u32) as usize];
+    c - ((R::one() - phi) * tau_start + phi * tau_end)
+}
+
 /// The sample at t_{n+1} that a step hands to the metrics and the trajectory.
 #[derive(Debug, Clone, Copy)]
 pub struct StepOut<R> {
@@ -515,6 +555,8 @@ pub struct Knowns<R> {
     pub tail0: R,
     /// The switch-on tail's torque at the step's end, N m.
     pub tail1: R,
+    /// Height of the hat at the delayed torque's kink ([`delayed_kink`]), N m.
+    pub hat: R,
     /// Whether the law is stiff at the start: the step runs as sub-steps (undelayed, or a delay
     /// shorter than a sub-step after the switch-on).
     pub sub: bool,
@@ -542,6 +584,7 @@ pub fn step_knowns<R: Real>(pr: &[R], ur: &[u32], st: &mut [R], ring: &[R], n: u
     let mut tau_end_known = R::zero();
     let mut tail0 = R::zero();
     let mut tail1 = R::zero();
+    let mut hat = R::zero();
     if delayed && !short {
         let end = delayed_torque(pr, ur, ring, n + 1).0;
         if switch {
@@ -550,10 +593,13 @@ pub fn step_knowns<R: Real>(pr: &[R], ur: &[u32], st: &mut [R], ring: &[R], n: u
             tail1 = end;
         } else {
             tau_end_known = end;
+            hat = delayed_kink(pr, ur, ring, n, tau_start, end);
         }
     } else if switch {
         tau_start = R::zero();
         tail0 = ring[0];
+    } else if short {
+        hat = delayed_kink(pr, ur, ring, n, tau_start, R::zero());
     }
     let sub_ok = !delayed || (short && pr[p::BLEND_SUB] > R::zero() && !switch);
     let sub = sub_ok && st[s::K_LAW] > pr[p::K_STIFF];
@@ -567,6 +613,7 @@ pub fn step_knowns<R: Real>(pr: &[R], ur: &[u32], st: &mut [R], ring: &[R], n: u
         tau_end_known,
         tail0,
         tail1,
+        hat,
         sub,
         sub_ok,
     }
@@ -610,6 +657,7 @@ pub fn advance_step_from<R: Real>(
         tau_end_known,
         tail0,
         tail1,
+        hat,
         sub,
         sub_ok,
     } = *kn;
@@ -683,6 +731,7 @@ pub fn advance_step_from<R: Real>(
                 tau_end_known,
                 tail0,
                 tail1,
+                if sub { R::zero() } else { hat },
             );
             if explicit {
                 let f1 = -(pr[p::SET_FOH + p::A_KAPPA] * pred.2);
@@ -694,6 +743,7 @@ pub fn advance_step_from<R: Real>(
                     false,
                     false,
                     false,
+                    R::zero(),
                     R::zero(),
                     f1,
                 );
@@ -713,10 +763,14 @@ pub fn advance_step_from<R: Real>(
                 };
                 em_s = em1;
             } else {
+                // A delay shorter than the step has its kink inside the full step (the blend set).
+                let kinked = short && !sub && !switch;
                 let aff = if switch {
                     affine_at(pr, p::SET_TAIL)
                 } else if sub {
                     affine_sub(pr, zoh)
+                } else if kinked {
+                    affine_at(pr, p::SET_BLEND)
                 } else {
                     affine_at(pr, p::SET_FOH)
                 };
@@ -754,6 +808,7 @@ pub fn advance_step_from<R: Real>(
                     sub,
                     zoh,
                     switch,
+                    if kinked { blend } else { R::zero() },
                     tau_end,
                     f_end,
                 );

@@ -6,6 +6,7 @@
 
 use super::layout::TRAJ_COLUMNS;
 use super::modal::lanes::{lanes_for, run_lane_group, LaneResult};
+use super::modal::layout::u as modal_u;
 use super::prepare::KernelBatch;
 use super::KernelScheme;
 use crate::kernels::modal::run_steps as modal_run_steps;
@@ -122,7 +123,15 @@ fn run_lanes<R: Real, const W: usize>(
     let setup = batch.setup;
     let done = AtomicU64::new(0);
     let samples = setup.traj_samples as usize * TRAJ_COLUMNS.len();
-    let ks: Vec<usize> = (0..batch.len()).collect();
+    // Lane groups of one step kind each where possible (undelayed, a delay shorter than the step,
+    // a longer one): a group that mixes kinds runs every kind's work in all its lanes.
+    let uw = setup.uparam_count();
+    let kind = |k: usize| {
+        let ur = &batch.uparams[k * uw..(k + 1) * uw];
+        (ur[modal_u::DELAY_ON], ur[modal_u::DELAY_M] == 0)
+    };
+    let mut ks: Vec<usize> = (0..batch.len()).collect();
+    ks.sort_by_key(|&k| kind(k));
     let per_group: Vec<Vec<LaneResult<R>>> = ks
         .par_chunks(W)
         .map(|group| {
@@ -135,7 +144,16 @@ fn run_lanes<R: Real, const W: usize>(
         })
         .collect();
     progress(batch.len() as u64);
-    collect_results(batch, per_group.into_iter().flatten())
+    let mut ordered: Vec<Option<LaneResult<R>>> = (0..batch.len()).map(|_| None).collect();
+    for (&k, r) in ks.iter().zip(per_group.into_iter().flatten()) {
+        ordered[k] = Some(r);
+    }
+    collect_results(
+        batch,
+        ordered
+            .into_iter()
+            .map(|r| r.expect("every instance ran in a lane group")),
+    )
 }
 
 /// Runs the batch on the scalar CPU mirror in precision `R`. `progress` is called with the number of

@@ -60,7 +60,7 @@ pub struct SweepSpec {
     pub table: InstanceTable,
     /// The step and grid planned over every instance (one plan for all shards and batches).
     pub setup: BatchSetup,
-    /// What the plan was made from (`check` says when a short delay sets the step).
+    /// What the plan was made from (`check` names what sets the step).
     pub facts: PlanFacts,
     /// The paper presets the file sets (`case`, `und`, in that order; empty when it sets neither):
     /// they become columns of `metrics.csv` beside `law`.

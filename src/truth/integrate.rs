@@ -105,6 +105,16 @@ pub const MAX_SUBSTEPS: f64 = 1e8;
 /// for its sub-step count then names `plant.ei`, otherwise `numerics.horizon_s` (or `numerics.dt`).
 const STIFF_BEAM_CAP_S: f64 = 1e-5;
 
+/// Most fixed-point passes of a sub-step longer than a vanishing delay (see `RecentHistory`): the
+/// pass maps the provisional end state through the interpolant back to itself with a contraction
+/// of about `h` times the loop's rates (1e-5 at the truth's sub-steps), so 2 passes settle it; one
+/// that has not settled after this many is rejected and halved.
+const VANISHING_ITERATIONS: usize = 6;
+
+/// A fixed-point pass has settled when the end state it reads moved by at most this fraction of
+/// the local error tolerance (the error it leaves is far below the one the step accepts).
+const VANISHING_SETTLED: f64 = 1e-3;
+
 /// The smallest sub-step, relative to the cap `h_max` (2^-24: ~4e-11 s at the default cap, far
 /// below the ~1e-6 s the barrier needs at the clamp, |u| = 1 - 1e-6, with rho = 0.004).
 pub const SUBSTEP_FLOOR_REL: f64 = 1.0 / 16_777_216.0;
@@ -302,20 +312,76 @@ impl History {
             return lp.command_of(a.v[0], a.v[1], a.v[2], t).0;
         }
         let b = &self.nodes[j + 1];
-        let h = b.off - a.off;
-        let s = (off - a.off) / h;
-        let s2 = s * s;
-        let s3 = s2 * s;
-        let (h00, h10, h01, h11) = (
-            2.0 * s3 - 3.0 * s2 + 1.0,
-            s3 - 2.0 * s2 + s,
-            3.0 * s2 - 2.0 * s3,
-            s3 - s2,
-        );
-        let x: [f64; 3] = std::array::from_fn(|i| {
-            h00 * a.v[i] + h10 * h * a.d_right[i] + h01 * b.v[i] + h11 * h * b.d_left[i]
-        });
+        let x = hermite(a, b, b.off - a.off, (off - a.off) / (b.off - a.off));
         lp.command_of(x[0], x[1], x[2], t).0
+    }
+}
+
+/// The cubic Hermite interpolant of the law's state (theta, theta_t, I) between nodes `a` and `b`,
+/// `h` apart, at the fraction `s` of the way (4th-order accurate, like RK4; `a`'s right and `b`'s
+/// left derivatives).
+fn hermite(a: &Node, b: &Node, h: f64, s: f64) -> [f64; 3] {
+    let s2 = s * s;
+    let s3 = s2 * s;
+    let (h00, h10, h01, h11) = (
+        2.0 * s3 - 3.0 * s2 + 1.0,
+        s3 - 2.0 * s2 + s,
+        3.0 * s2 - 2.0 * s3,
+        s3 - s2,
+    );
+    std::array::from_fn(|i| {
+        h00 * a.v[i] + h10 * h * a.d_right[i] + h01 * b.v[i] + h11 * h * b.d_left[i]
+    })
+}
+
+/// The delay line of a delay shorter than the grid step (a "vanishing" delay, `d` < the step the
+/// run would take without it): nodes at absolute times (`Node::off` is the time, `k` unused), the
+/// accepted sub-step ends back to `t - d`. The delayed torque at a stage time `t` is the law at the
+/// interpolated state at `t - d`, which for a sub-step longer than `d` lies inside the sub-step
+/// itself: there the interpolant runs from the sub-step's start to a provisional end, and the
+/// sub-step is iterated to a fixed point (see [`VANISHING_ITERATIONS`]).
+struct RecentHistory {
+    nodes: VecDeque<Node>,
+}
+
+impl RecentHistory {
+    fn push(&mut self, sys: &System, t: f64, y: &[f64], d_left: &[f64], d_right: &[f64]) {
+        self.nodes.push_back(Node {
+            k: 0,
+            off: t,
+            v: History::pick(sys, y),
+            d_left: History::pick(sys, d_left),
+            d_right: History::pick(sys, d_right),
+        });
+    }
+    /// Drops the nodes before the last one at or before `t` (the queries go back to `t`).
+    fn prune(&mut self, t: f64) {
+        while self.nodes.len() > 1 && self.nodes[1].off <= t {
+            self.nodes.pop_front();
+        }
+    }
+    /// The law's state at time `q` (>= 0): from the accepted nodes, or past the last of them from
+    /// the interpolant to the current sub-step's provisional end `end`.
+    fn state_at(&self, q: f64, end: Option<&Node>) -> [f64; 3] {
+        let last = self.nodes.back().expect("the delay line starts with t = 0");
+        if q >= last.off {
+            return match end {
+                Some(b) if q > last.off => hermite(
+                    last,
+                    b,
+                    b.off - last.off,
+                    (q - last.off) / (b.off - last.off),
+                ),
+                _ => last.v,
+            };
+        }
+        let after = self.nodes.partition_point(|nd| nd.off <= q);
+        assert!(after > 0, "truth delay line: no history at t = {q}");
+        let (a, b) = (&self.nodes[after - 1], &self.nodes[after]);
+        if a.off == q {
+            return a.v;
+        }
+        hermite(a, b, b.off - a.off, (q - a.off) / (b.off - a.off))
     }
 }
 
@@ -387,17 +453,14 @@ fn grid(
             refuse_as(field, blamed, steps)
         }
     };
-    let (dt, steps, m) = if delay > 0.0 {
+    // A delay shorter than the step the run would take without it does not set the step (it is
+    // integrated inside it, see `RecentHistory`); a longer one is put on the grid.
+    let (dt, steps, m) = if delay >= target {
         let m = (delay / target - 1e-9).ceil().max(1.0);
         let dt = delay / m;
         let steps = (horizon / dt).round().max(1.0);
         if steps > MAX_SUBSTEPS || m > MAX_SUBSTEPS {
-            // A delay shorter than the step sets it (the grid steps on the delay).
-            return Err(if delay < target {
-                refuse_as("und.torque_delay_s", delay, steps)
-            } else {
-                refuse(steps.max(m))
-            });
+            return Err(refuse(steps.max(m)));
         }
         (dt, steps, m as usize)
     } else {
@@ -456,6 +519,10 @@ pub fn simulate_truth_observed(
     let h_floor = h_max * SUBSTEP_FLOOR_REL;
     let delay = inst.und.torque_delay_s;
     let delayed = delay > 0.0;
+    // A delay shorter than the grid step: its own delay line, and a sub-step cut at the switch-on.
+    let vanishing = delayed && delay_steps == 0;
+    let on_grid = delayed && !vanishing;
+    let switch_time = if vanishing { delay } else { f64::INFINITY };
     let rule = !delayed && lp.law.k_b > 0.0;
     let n = sys.n;
     let dim = 2 * n + 1;
@@ -475,24 +542,43 @@ pub fn simulate_truth_observed(
     let mut hist = History {
         nodes: VecDeque::new(),
     };
+    let mut recent = RecentHistory {
+        nodes: VecDeque::new(),
+    };
 
     // One stage: applied torque (the law at the stage state, or the delay line at offset `off` of
-    // grid step `step`), tip force, dy/dt into `out`; returns (tau, f, clamped).
-    let stage =
-        |yy: &[f64], step: u32, off: f64, hist: &History, out: &mut [f64]| -> (f64, f64, bool) {
-            let ts = step as f64 * dt + off;
-            let (tau, clamped) = if delayed {
-                (
-                    hist.command(&lp, step as i64 - delay_steps as i64, off, dt),
-                    false,
-                )
+    // grid step `step`; a vanishing delay's: 0 before the switch-on, else the law at the state at
+    // `t - d`, `end` the current sub-step's provisional end), tip force, dy/dt into `out`; returns
+    // (tau, f, clamped).
+    let stage = |yy: &[f64],
+                 step: u32,
+                 off: f64,
+                 hist: &History,
+                 vanish: (&RecentHistory, Option<&Node>, bool),
+                 out: &mut [f64]|
+     -> (f64, f64, bool) {
+        let ts = step as f64 * dt + off;
+        let (tau, clamped) = if vanishing {
+            let (recent, end, pre_switch) = vanish;
+            if pre_switch {
+                (0.0, false)
             } else {
-                lp.command(&sys, yy, ts)
-            };
-            let f = tip_force(&lp.law, lp.tip_velocity(&sys, yy));
-            rhs(&sys, &lp, yy, ts, tau, f, out);
-            (tau, f, clamped)
+                let q = (ts - delay).max(0.0);
+                let x = recent.state_at(q, end);
+                (lp.command_of(x[0], x[1], x[2], q).0, false)
+            }
+        } else if delayed {
+            (
+                hist.command(&lp, step as i64 - delay_steps as i64, off, dt),
+                false,
+            )
+        } else {
+            lp.command(&sys, yy, ts)
         };
+        let f = tip_force(&lp.law, lp.tip_velocity(&sys, yy));
+        rhs(&sys, &lp, yy, ts, tau, f, out);
+        (tau, f, clamped)
+    };
 
     let (mut k1, mut k2, mut k3, mut k4, mut k5) = (
         vec![0.0; dim],
@@ -504,7 +590,12 @@ pub fn simulate_truth_observed(
     let mut tmp = vec![0.0; dim];
     let mut y_new = vec![0.0; dim];
     // First stage at t = 0; later first stages are the last stage of the sub-step before (FSAL).
-    let (mut tau1, mut f1, mut clamped1) = stage(&y, 0, 0.0, &hist, &mut k1);
+    let (mut tau1, mut f1, mut clamped1) = stage(&y, 0, 0.0, &hist, (&recent, None, true), &mut k1);
+    if vanishing {
+        recent.push(&sys, 0.0, &y, &k1, &k1);
+    }
+    // Whether a vanishing delay's torque has switched on (its sub-step cut at t = d was taken).
+    let mut switched = false;
     let mut tau_left = tau1;
     let mut clamped_in_step = false;
     let mut h = h_max;
@@ -513,9 +604,9 @@ pub fn simulate_truth_observed(
     let mut min_substep = f64::INFINITY;
     for step in 0..=steps {
         let t = step as f64 * dt;
-        if delayed && step as usize == delay_steps && step > 0 {
+        if on_grid && step as usize == delay_steps && step > 0 {
             // The delayed torque switches on here: the first stage takes its right limit cmd(0).
-            (tau1, f1, _) = stage(&y, step, 0.0, &hist, &mut k1);
+            (tau1, f1, _) = stage(&y, step, 0.0, &hist, (&recent, None, false), &mut k1);
         }
         // The sample. Without delay the command of the first stage is the law at this state; with a
         // delay the clamp flag is the law's at this state (the command entering the delay line).
@@ -555,7 +646,7 @@ pub fn simulate_truth_observed(
         if step == steps {
             break;
         }
-        if delayed {
+        if on_grid {
             hist.prune(step as i64 - delay_steps as i64);
             hist.push(&sys, step as i64, 0.0, &y, &k1, &k1);
         }
@@ -564,31 +655,78 @@ pub fn simulate_truth_observed(
         let mut s = 0.0;
         loop {
             let rem = dt - s;
-            let (hh, last) = if h >= rem * (1.0 - 1e-12) {
+            let (mut hh, mut last) = if h >= rem * (1.0 - 1e-12) {
                 (rem, true)
             } else if 2.0 * h > rem {
                 (0.5 * rem, false)
             } else {
                 (h, false)
             };
+            // A vanishing delay's switch-on: the sub-step that reaches it ends there.
+            let pre = vanishing && !switched;
+            let cut = pre && t + s + hh >= switch_time - 1e-12 * dt;
+            if cut {
+                hh = (switch_time - (t + s)).max(0.0);
+                last = hh >= rem * (1.0 - 1e-12);
+            }
             let end = if last { dt } else { s + hh };
-            for i in 0..dim {
-                tmp[i] = y[i] + 0.5 * hh * k1[i];
+            // A sub-step longer than a vanishing delay reads its own interior: iterated from the
+            // explicit Euler guess of its end to a fixed point.
+            let t_end = step as f64 * dt + end;
+            let mut prov = Node {
+                k: 0,
+                off: t_end,
+                v: [0.0; 3],
+                d_left: [0.0; 3],
+                d_right: [0.0; 3],
+            };
+            let iterate = vanishing && !pre && hh > delay;
+            if iterate {
+                for i in 0..dim {
+                    y_new[i] = y[i] + hh * k1[i];
+                }
+                prov.v = History::pick(&sys, &y_new);
+                prov.d_left = History::pick(&sys, &k1);
+                prov.d_right = prov.d_left;
             }
-            let (_, _, c2) = stage(&tmp, step, s + 0.5 * hh, &hist, &mut k2);
-            for i in 0..dim {
-                tmp[i] = y[i] + 0.5 * hh * k2[i];
+            let mut fixed_point = !iterate;
+            let mut outcome = (0.0, 0.0, false, false, false);
+            for _ in 0..if iterate { VANISHING_ITERATIONS } else { 1 } {
+                let vanish = (&recent, iterate.then_some(&prov), pre);
+                for i in 0..dim {
+                    tmp[i] = y[i] + 0.5 * hh * k1[i];
+                }
+                let (_, _, c2) = stage(&tmp, step, s + 0.5 * hh, &hist, vanish, &mut k2);
+                for i in 0..dim {
+                    tmp[i] = y[i] + 0.5 * hh * k2[i];
+                }
+                let (_, _, c3) = stage(&tmp, step, s + 0.5 * hh, &hist, vanish, &mut k3);
+                for i in 0..dim {
+                    tmp[i] = y[i] + hh * k3[i];
+                }
+                let (_, _, c4) = stage(&tmp, step, end, &hist, vanish, &mut k4);
+                for i in 0..dim {
+                    y_new[i] = y[i] + hh / 6.0 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]);
+                }
+                let (tau5, f5, c5) = stage(&y_new, step, end, &hist, vanish, &mut k5);
+                outcome = (tau5, f5, c5, c2 || c3 || c4, c2 && c3 && c4);
+                if iterate {
+                    let (v, d) = (History::pick(&sys, &y_new), History::pick(&sys, &k5));
+                    let moved = (0..3)
+                        .map(|i| {
+                            let scale = tol * (1.0 + v[i].abs());
+                            ((v[i] - prov.v[i]).abs() + hh * (d[i] - prov.d_left[i]).abs()) / scale
+                        })
+                        .fold(0.0, f64::max);
+                    (prov.v, prov.d_left, prov.d_right) = (v, d, d);
+                    if moved <= VANISHING_SETTLED {
+                        fixed_point = true;
+                        break;
+                    }
+                }
             }
-            let (_, _, c3) = stage(&tmp, step, s + 0.5 * hh, &hist, &mut k3);
-            for i in 0..dim {
-                tmp[i] = y[i] + hh * k3[i];
-            }
-            let (_, _, c4) = stage(&tmp, step, end, &hist, &mut k4);
-            for i in 0..dim {
-                y_new[i] = y[i] + hh / 6.0 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]);
-            }
-            let (tau5, f5, c5) = stage(&y_new, step, end, &hist, &mut k5);
-            let mut err: f64 = 0.0;
+            let (tau5, f5, c5, any234, all234) = outcome;
+            let mut err: f64 = if fixed_point { 0.0 } else { f64::INFINITY };
             for i in 0..dim {
                 let sc = tol * (1.0 + y[i].abs().max(y_new[i].abs()));
                 let ei = (hh / 6.0 * (k4[i] - k5[i])).abs() / sc;
@@ -598,10 +736,9 @@ pub fn simulate_truth_observed(
                     err.max(ei)
                 };
             }
-            let stage_clamped = c2 || c3 || c4 || c5;
+            let stage_clamped = any234 || c5;
             // The barrier rule: all five evaluations on the same side of the clamp.
-            let clamp_hit =
-                rule && (clamped1 || stage_clamped) && !(clamped1 && c2 && c3 && c4 && c5);
+            let clamp_hit = rule && (clamped1 || stage_clamped) && !(clamped1 && all234 && c5);
             let ok = !clamp_hit && err <= 1.0;
             if !ok && hh > h_floor {
                 rejected += 1;
@@ -632,8 +769,19 @@ pub fn simulate_truth_observed(
             (tau_left, f1, clamped1) = (tau5, f5, c5);
             tau1 = tau5;
             s = end;
-            if delayed {
+            if on_grid {
                 hist.push(&sys, step as i64, end, &y, &k1, &k1);
+            }
+            if vanishing {
+                let k_left = k1.clone();
+                if cut {
+                    // The switch-on: the next first stage takes the right limit, the law at t = 0.
+                    switched = true;
+                    (tau1, f1, clamped1) =
+                        stage(&y, step, end, &hist, (&recent, None, false), &mut k1);
+                }
+                recent.push(&sys, t_end, &y, &k_left, &k1);
+                recent.prune(t_end - delay);
             }
             // Next sub-step size; a cut last sub-step does not shrink it.
             let fac = if err > 0.0 {

@@ -20,10 +20,11 @@
 //!   is rare (none in the benchmark sweep) and keeps the sub-step logic in one place.
 //!
 //! The one-pass step below is `advance_step`'s first pass (`sub = false`: a whole FOH step; delayed:
-//! the known torque and the explicit law after it), in the same order.
+//! the known torque and the explicit law after it; a delay shorter than the step: the blended
+//! solve, whose constants `SolveConstants` gathers per lane), in the same order.
 
 use super::lanes_solve::{solve_torque_lanes, SolveConstants, SolveInputs};
-use super::layout::{p, s};
+use super::layout::{p, s, u};
 use super::ModalSetup;
 use crate::kernels::modal::{
     advance_step_from, delayed_torque, explicit_command, initial_sample, metric_config, outputs,
@@ -64,6 +65,7 @@ fn propagate_lanes<R: Real, const W: usize>(
     tau_end_known: &[R; W],
     tail0: &[R; W],
     tail1: &[R; W],
+    hat: &[R; W],
 ) -> ([R; W], [R; W], [R; W]) {
     // Groups without a delayed lane (most sweeps) skip the known-input terms, as the mirror does
     // per instance; mixed groups compute both and select per lane.
@@ -91,6 +93,7 @@ fn propagate_lanes<R: Real, const W: usize>(
             &coef[b + p::VT0],
             &coef[b + p::VT1],
         );
+        let (ph, vh) = (&coef[b + p::PH], &coef[b + p::VH]);
         let (xk, vk) = (&mut x[k], &mut v[k]);
         for l in 0..W {
             let u0 = one * gt[l] * tau_start[l] + gf[l] * f_start[l];
@@ -100,8 +103,9 @@ fn propagate_lanes<R: Real, const W: usize>(
                 let u1 = gt[l] * tau_end_known[l];
                 let ut0 = gt[l] * tail0[l];
                 let ut1 = gt[l] * tail1[l];
-                let xd = xn + p1[l] * u1 + (pt0[l] * ut0 + pt1[l] * ut1);
-                let vd = vn + v1[l] * u1 + (vt0[l] * ut0 + vt1[l] * ut1);
+                let uh = gt[l] * hat[l];
+                let xd = xn + p1[l] * u1 + (pt0[l] * ut0 + pt1[l] * ut1) + ph[l] * uh;
+                let vd = vn + v1[l] * u1 + (vt0[l] * ut0 + vt1[l] * ut1) + vh[l] * uh;
                 xn = if delayed[l] { xd } else { xn };
                 vn = if delayed[l] { vd } else { vn };
             }
@@ -115,7 +119,8 @@ fn propagate_lanes<R: Real, const W: usize>(
     (e, edot, z)
 }
 
-/// [`crate::kernels::modal::finish`] of a whole step (FOH) across lanes.
+/// [`crate::kernels::modal::finish`] of a whole step (FOH, the end torque less `hat_weight` times
+/// the hat: phi for a delay shorter than the step, 0 otherwise) across lanes.
 #[inline(always)]
 fn finish_lanes<R: Real, const W: usize>(
     coef: &Coef<R, W>,
@@ -124,6 +129,7 @@ fn finish_lanes<R: Real, const W: usize>(
     slots: usize,
     tau_end: &[R; W],
     f_end: &[R; W],
+    hat_weight: &[R; W],
 ) {
     for k in 0..slots {
         let b = k * p::MC;
@@ -133,12 +139,15 @@ fn finish_lanes<R: Real, const W: usize>(
             &coef[b + p::GT],
             &coef[b + p::GF],
         );
+        let (ph, vh) = (&coef[b + p::PH], &coef[b + p::VH]);
         let (xk, vk) = (&mut x[k], &mut v[k]);
         for l in 0..W {
             let ut = gt[l] * tau_end[l];
             let uf = gf[l] * f_end[l];
-            xk[l] = xk[l] + p1[l] * ut + p1[l] * uf;
-            vk[l] = vk[l] + v1[l] * ut + v1[l] * uf;
+            let pt = p1[l] - hat_weight[l] * ph[l];
+            let vt = v1[l] - hat_weight[l] * vh[l];
+            xk[l] = xk[l] + pt * ut + p1[l] * uf;
+            vk[l] = vk[l] + vt * ut + v1[l] * uf;
         }
     }
 }
@@ -183,7 +192,11 @@ enum Pass {
     Solve,
     /// The whole-step pass, delayed: the known torque, then the explicit law.
     Delayed,
-    /// The law is stiff, or the delay shorter than the step: the mirror's step (`advance_step_from`).
+    /// The whole-step pass of a delay shorter than the step (after its switch-on): the solve for
+    /// the command, blended into the end torque.
+    Blend,
+    /// The law is stiff, or the switch-on step of a delay shorter than the step: the mirror's step
+    /// (`advance_step_from`).
     Stiff,
 }
 
@@ -226,8 +239,14 @@ fn run_group<R: Real, const W: usize, I: MetricsIsa>(
         .iter()
         .map(|lane| metric_config(&lane.pr, &setup))
         .collect();
-    let solve_k =
-        SolveConstants::<R, W>::gather(&lanes.iter().map(|lane| &lane.pr[..]).collect::<Vec<_>>());
+    let blended: Vec<bool> = lanes
+        .iter()
+        .map(|lane| lane.ur[u::DELAY_ON] != 0 && lane.ur[u::DELAY_M] == 0)
+        .collect();
+    let solve_k = SolveConstants::<R, W>::gather(
+        &lanes.iter().map(|lane| &lane.pr[..]).collect::<Vec<_>>(),
+        &blended,
+    );
     let mut x: Modal<R, W> = [[R::zero(); W]; MAX_SLOTS];
     let mut v: Modal<R, W> = [[R::zero(); W]; MAX_SLOTS];
 
@@ -299,17 +318,20 @@ fn run_group<R: Real, const W: usize, I: MetricsIsa>(
         let step = n - 1;
         let mut pass = [Pass::Idle; W];
         let mut kns: [Option<Knowns<R>>; W] = [None; W];
-        let (mut tau_start, mut f_start, mut tau_end_known, mut tail0, mut tail1) =
-            (zero_w, zero_w, zero_w, zero_w, zero_w);
+        let (mut tau_start, mut f_start, mut tau_end_known, mut tail0, mut tail1, mut hat) =
+            (zero_w, zero_w, zero_w, zero_w, zero_w, zero_w);
         for (l, lane) in lanes.iter_mut().enumerate() {
             if !lane.active {
                 continue;
             }
             let kn = step_knowns(&lane.pr, lane.ur, &mut lane.st.state, &lane.st.ring, step);
-            // A delay shorter than the step (its blended solve) runs the mirror's step, as a stiff
-            // step does: the lanes' one-pass step has no blend.
-            pass[l] = if kn.sub || kn.short {
+            // The switch-on of a delay shorter than the step (its tail) runs the mirror's step, as
+            // a stiff step does.
+            let switch = step == lane.ur[u::SWITCH_STEP];
+            pass[l] = if kn.sub || (kn.short && switch) {
                 Pass::Stiff
+            } else if kn.short {
+                Pass::Blend
             } else if kn.delayed {
                 Pass::Delayed
             } else {
@@ -320,10 +342,12 @@ fn run_group<R: Real, const W: usize, I: MetricsIsa>(
             tau_end_known[l] = kn.tau_end_known;
             tail0[l] = kn.tail0;
             tail1[l] = kn.tail1;
+            hat[l] = kn.hat;
             kns[l] = Some(kn);
         }
         let (x_save, v_save) = (x, v);
-        let delayed: [bool; W] = std::array::from_fn(|l| pass[l] == Pass::Delayed);
+        let delayed: [bool; W] =
+            std::array::from_fn(|l| matches!(pass[l], Pass::Delayed | Pass::Blend));
         let (pe, ped, pz) = propagate_lanes(
             &coef,
             &mut x,
@@ -335,16 +359,19 @@ fn run_group<R: Real, const W: usize, I: MetricsIsa>(
             &tau_end_known,
             &tail0,
             &tail1,
+            &hat,
         );
 
         // End values: the implicit solve across the lanes (`lanes_solve`), or the delayed tip force.
         let mut inp = SolveInputs {
-            solve: std::array::from_fn(|l| pass[l] == Pass::Solve),
+            solve: std::array::from_fn(|l| matches!(pass[l], Pass::Solve | Pass::Blend)),
             e_pred: pe,
             edot_pred: ped,
             z_pred: pz,
             ..solve_zero
         };
+        // The last command, which a delay shorter than the step blends into the end torque.
+        let mut cmd = zero_w;
         for (l, lane) in lanes.iter().enumerate() {
             if let (Some(kn), true) = (kns[l], inp.solve[l]) {
                 let st = &lane.st.state;
@@ -355,22 +382,46 @@ fn run_group<R: Real, const W: usize, I: MetricsIsa>(
                 inp.tau_start[l] = kn.tau_start;
                 inp.anchor_u[l] = st[s::ATANH_U];
                 inp.anchor_at[l] = st[s::ATANH_AT];
+                if pass[l] == Pass::Blend {
+                    // `blend_inputs`: the predictions shifted by phi c_n times the responses.
+                    let pr = &lane.pr;
+                    let ring = &lane.st.ring;
+                    cmd[l] = ring[(step % ring.len() as u32) as usize];
+                    let known = pr[p::DELAY_PHI] * cmd[l];
+                    inp.e_pred[l] = pe[l] + pr[p::SET_BLEND + p::A_E1] * known;
+                    inp.edot_pred[l] = ped[l] + pr[p::SET_BLEND + p::A_D1] * known;
+                    inp.tau_start[l] = cmd[l];
+                }
             }
         }
         let sv = solve_torque_lanes(&solve_k, &inp);
-        let (mut tau_end, mut f_end) = (zero_w, zero_w);
+        let (mut tau_end, mut f_end, mut hat_weight) = (zero_w, zero_w, zero_w);
         for (l, lane) in lanes.iter().enumerate() {
+            let pr = &lane.pr;
+            // Stiff at the end (where the step may be sub-divided): redone in sub-steps.
+            let stiff_end = sv.k_law[l] > pr[p::K_STIFF];
             match pass[l] {
-                Pass::Delayed => f_end[l] = -(lane.pr[p::SET_FOH + p::A_KAPPA] * pz[l]),
-                Pass::Solve if sv.k_law[l] > lane.pr[p::K_STIFF] => pass[l] = Pass::Stiff, // stiff at the end: redone in sub-steps
+                Pass::Delayed => f_end[l] = -(pr[p::SET_FOH + p::A_KAPPA] * pz[l]),
+                Pass::Solve if stiff_end => pass[l] = Pass::Stiff,
                 Pass::Solve => {
                     tau_end[l] = sv.tau[l];
                     f_end[l] = sv.f[l];
                 }
+                Pass::Blend if stiff_end && kns[l].is_some_and(|kn| kn.sub_ok) => {
+                    pass[l] = Pass::Stiff
+                }
+                Pass::Blend => {
+                    let phi = pr[p::DELAY_PHI];
+                    let t = phi * cmd[l] + (R::one() - phi) * sv.tau[l];
+                    tau_end[l] = t;
+                    f_end[l] = -(pr[p::SET_BLEND + p::A_KAPPA] * pz[l])
+                        - pr[p::SET_BLEND + p::A_KAPPA_AZT] * t;
+                    hat_weight[l] = phi;
+                }
                 Pass::Stiff | Pass::Idle => {}
             }
         }
-        finish_lanes(&coef, &mut x, &mut v, slots, &tau_end, &f_end);
+        finish_lanes(&coef, &mut x, &mut v, slots, &tau_end, &f_end, &hat_weight);
 
         // Stiff lanes: the mirror's sub-steps from the saved state.
         let mut stiff_out: [Option<StepOut<R>>; W] = [None; W];
@@ -436,10 +487,19 @@ fn run_group<R: Real, const W: usize, I: MetricsIsa>(
                         rho: kn.rho1,
                     }
                 }
-                Pass::Solve => {
+                Pass::Solve | Pass::Blend => {
                     let int_s = st[s::INTEGRAL] + pr[p::DT] * half * (st[s::EM_PREV] + sv.e_m[l]);
-                    st[s::TAU] = sv.tau[l];
-                    st[s::F] = sv.f[l];
+                    // The applied end torque and tip force: the solved ones, or from the blend.
+                    let (tau, f) = if pass[l] == Pass::Blend {
+                        let ring = &mut lane.st.ring;
+                        let rs = ring.len() as u32;
+                        ring[(n % rs) as usize] = sv.tau[l];
+                        (tau_end[l], f_end[l])
+                    } else {
+                        (sv.tau[l], sv.f[l])
+                    };
+                    st[s::TAU] = tau;
+                    st[s::F] = f;
                     st[s::K_LAW] = sv.k_law[l];
                     st[s::INTEGRAL] = int_s;
                     st[s::EM_PREV] = sv.e_m[l];
@@ -447,9 +507,9 @@ fn run_group<R: Real, const W: usize, I: MetricsIsa>(
                     st[s::ATANH_AT] = sv.anchor_at[l];
                     StepOut {
                         sub_peak: R::zero(),
-                        tau: sv.tau[l],
-                        tau_left: sv.tau[l],
-                        f: sv.f[l],
+                        tau,
+                        tau_left: tau,
+                        f,
                         clamped: sv.clamped[l],
                         rho: kn.rho1,
                     }

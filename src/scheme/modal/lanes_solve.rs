@@ -16,7 +16,10 @@ use crate::kernels::shared::envelope::{anchor_step, atanh, atanh_series, SERIES_
 use crate::real::Real;
 
 /// A group's constant inputs of the solve, lane-minor: the gains, the barrier's clamp data and the
-/// whole-step FOH affine set (`p::SET_FOH`), gathered once per group from the parameter rows.
+/// whole-step affine set, gathered once per group from the parameter rows: the FOH set
+/// (`p::SET_FOH`), or for a lane whose delay is shorter than the step the blend set
+/// (`p::SET_BLEND`) with its responses scaled by `1 - phi`, as `blend_inputs` scales them (its
+/// unknown is then the command, see `crate::kernels::modal::blend_inputs`).
 pub struct SolveConstants<R, const W: usize> {
     kp: [R; W],
     kb: [R; W],
@@ -35,12 +38,28 @@ pub struct SolveConstants<R, const W: usize> {
 }
 
 impl<R: Real, const W: usize> SolveConstants<R, W> {
-    /// From the lanes' parameter rows (missing lanes: zeros, never solved).
-    pub fn gather(rows: &[&[R]]) -> Self {
+    /// From the lanes' parameter rows and whether each lane's delay is shorter than the step
+    /// (missing lanes: zeros, never solved).
+    pub fn gather(rows: &[&[R]], blended: &[bool]) -> Self {
         let col = |i: usize| -> [R; W] {
             std::array::from_fn(|l| rows.get(l).map_or(R::zero(), |pr| pr[i]))
         };
-        let a = p::SET_FOH;
+        // The affine set's entry `i` per lane; `scaled`: times `1 - phi` where blended.
+        let aff = |i: usize, scaled: bool| -> [R; W] {
+            std::array::from_fn(|l| match rows.get(l) {
+                Some(pr) if blended[l] => {
+                    let keep = R::one() - pr[p::DELAY_PHI];
+                    let v = pr[p::SET_BLEND + i];
+                    if scaled {
+                        keep * v
+                    } else {
+                        v
+                    }
+                }
+                Some(pr) => pr[p::SET_FOH + i],
+                None => R::zero(),
+            })
+        };
         SolveConstants {
             kp: col(p::K_P),
             kb: col(p::K_B),
@@ -50,12 +69,12 @@ impl<R: Real, const W: usize> SolveConstants<R, W> {
             barrier_at_clamp: col(p::BARRIER_AT_CLAMP),
             dbarrier_at_clamp: col(p::DBARRIER_AT_CLAMP),
             hh: col(p::DT),
-            e1: col(a + p::A_E1),
-            d1: col(a + p::A_D1),
-            kappa: col(a + p::A_KAPPA),
-            kappa_aef: col(a + p::A_KAPPA_AEF),
-            kappa_adf: col(a + p::A_KAPPA_ADF),
-            kappa_azt: col(a + p::A_KAPPA_AZT),
+            e1: aff(p::A_E1, true),
+            d1: aff(p::A_D1, true),
+            kappa: aff(p::A_KAPPA, false),
+            kappa_aef: aff(p::A_KAPPA_AEF, false),
+            kappa_adf: aff(p::A_KAPPA_ADF, false),
+            kappa_azt: aff(p::A_KAPPA_AZT, false),
         }
     }
 }

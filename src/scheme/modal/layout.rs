@@ -86,11 +86,11 @@ pub mod p {
     /// grid step's); 0 where sub-steps do not blend: undelayed, or a delay of at least h_s, whose
     /// steps are never sub-divided (as every delayed step).
     pub const BLEND_SUB: usize = 35;
-    /// First of the four affine sets (FOH at h, FOH at h_s, ZOH-torque at h_s, the switch-on tail of
-    /// a delay shorter than the step), [`AFFINE_WIDTH`] each.
+    /// First of the five affine sets (FOH at h, FOH at h_s, ZOH-torque at h_s, the switch-on tail of
+    /// a delay shorter than the step, the blended step of such a delay), [`AFFINE_WIDTH`] each.
     pub const AFFINE0: usize = 36;
     /// First per-mode coefficient: mode k's coefficient c lives at `MODE0 + k * MC + c`.
-    pub const MODE0: usize = AFFINE0 + 4 * AFFINE_WIDTH;
+    pub const MODE0: usize = AFFINE0 + 5 * AFFINE_WIDTH;
     /// Parameter count for `slots` modes (rigid + elastic).
     pub const fn count(slots: usize) -> usize {
         MODE0 + slots * MC
@@ -112,7 +112,7 @@ pub mod p {
     pub const A_KAPPA_ADF: usize = 4;
     /// `KAPPA_AZT`: KAPPA times z_t(l)'s response per unit tau, 1/m.
     pub const A_KAPPA_AZT: usize = 5;
-    /// The three sets.
+    /// Affine set of a grid step h: torque and tip force both first-order hold.
     pub const SET_FOH: usize = AFFINE0;
     /// Affine set of a sub-step h_s: torque and tip force both first-order hold.
     pub const SET_FOH_SUB: usize = AFFINE0 + AFFINE_WIDTH;
@@ -121,9 +121,14 @@ pub mod p {
     /// Affine set of the switch-on step of a delay shorter than the step: the end torque acts
     /// through the tail (PT1, VT1: linear over the step's last `(1 - phi) h`), the tip force FOH.
     pub const SET_TAIL: usize = AFFINE0 + 3 * AFFINE_WIDTH;
+    /// Affine set of a step of a delay shorter than the step, after the switch-on: the applied
+    /// torque is linear from its start value to the command `c_n` at the fraction phi of the step
+    /// (the kink), then to the end value T; as an FOH plus the hat at the kink ([`PH`], [`VH`]),
+    /// T acts through `P1 - phi PH`, `V1 - phi VH`, the tip force FOH.
+    pub const SET_BLEND: usize = AFFINE0 + 4 * AFFINE_WIDTH;
 
     /// Per-mode coefficients.
-    pub const MC: usize = 23;
+    pub const MC: usize = 25;
     /// Input gains: torque, tip force (modal force per N m, per N).
     pub const GT: usize = 0;
     /// Tip force input gain (modal force per N).
@@ -172,6 +177,12 @@ pub mod p {
     pub const VT0: usize = 21;
     /// Tail response: velocity from the end value, s.
     pub const VT1: usize = 22;
+    /// Response at the step's end to a unit hat over the step, 0 at both ends and 1 at the fraction
+    /// [`DELAY_PHI`] of it: where the delayed torque, linear between command samples, has its kink
+    /// (a delay of at least one step, off the grid): position, s^2.
+    pub const PH: usize = 23;
+    /// Hat response: velocity, s.
+    pub const VH: usize = 24;
 }
 
 /// u32 table.
@@ -275,6 +286,7 @@ pub fn wgsl_constants(slots: usize) -> String {
         ("P_SET_FOH_SUB", p::SET_FOH_SUB),
         ("P_SET_ZOH_SUB", p::SET_ZOH_SUB),
         ("P_SET_TAIL", p::SET_TAIL),
+        ("P_SET_BLEND", p::SET_BLEND),
         ("A_E1", p::A_E1),
         ("A_D1", p::A_D1),
         ("A_KAPPA", p::A_KAPPA),
@@ -306,6 +318,8 @@ pub fn wgsl_constants(slots: usize) -> String {
         ("C_PT1", p::PT1),
         ("C_VT0", p::VT0),
         ("C_VT1", p::VT1),
+        ("C_PH", p::PH),
+        ("C_VH", p::VH),
         ("P_COUNT", p::count(slots)),
         ("U_NOISE_KEY", u::NOISE_KEY),
         ("U_RANDOM_ON", u::RANDOM_ON),

@@ -6,8 +6,7 @@
 //! The modes are propagated exactly, so the beam sets no stability limit; the step only has to
 //! resolve the inputs, which are held linear (torque, tip force) over it:
 //! `h = min(DT_MAX, BANDWIDTH_DT / omega_c, interval/2 of the random noise, 0.2 / omega_noise)`
-//! over the batch (and at most `DT_MAX_OFF_GRID_DELAY` where the delays differ, so that they cannot
-//! all lie on the grid), with `omega_c = max(sqrt(k_p / J), k_rate / J, (k_i / J)^(1/3))` the rigid loop's
+//! over the batch, with `omega_c = max(sqrt(k_p / J), k_rate / J, (k_i / J)^(1/3))` the rigid loop's
 //! fastest rate (`J` the whole craft's inertia). The step never depends on how short a delay is:
 //! a delay of at least one step makes the applied torque known history; a shorter one, `d = phi h`,
 //! blends the commands at the step's two ends, `phi c_n + (1 - phi) c_{n+1}`, solved implicitly
@@ -32,10 +31,6 @@ use crate::scheme::KernelScheme;
 /// deviations from the truth tier are within half of the accuracy targets; below 0.02 s the
 /// deviation is set by the mode truncation, not by the step).
 pub const DT_MAX: f64 = 0.04;
-/// Largest automatic step where the delays cannot all lie on the grid, s: the delayed torque is
-/// then interpolated between command samples, which carry the elastic modes' rates through the
-/// law's rate term (measured: a 1.3 mm tip rebound 2.8e-3 off at 0.036 s, 2.6e-5 at 0.02 s).
-pub const DT_MAX_OFF_GRID_DELAY: f64 = 0.02;
 /// Step per unit of the loop's fastest rate, `h <= BANDWIDTH_DT / omega_c`.
 pub const BANDWIDTH_DT: f64 = 0.1;
 /// Default target of the modal truncation: the fraction of the elastic quasi-static tip compliance
@@ -79,7 +74,7 @@ pub fn plan_modal(
                 .unwrap_or(1)
         }
     };
-    let mut dt_target = numerics.dt.unwrap_or(DT_MAX.min(facts.dt_cap()));
+    let dt_target = numerics.dt.unwrap_or(DT_MAX.min(facts.dt_cap()));
     let horizon = numerics.horizon_s;
     let steps_f = (horizon / dt_target - 1e-9).ceil().max(1.0);
     if steps_f > crate::scheme::prepare::MAX_STEPS {
@@ -92,16 +87,6 @@ pub fn plan_modal(
     }
     let mut steps = steps_f as u32;
     let mut dt = horizon / steps as f64;
-    // Delays that differ cannot all lie on the grid: a shorter step for the interpolated torque.
-    if facts.any_delay()
-        && facts.common_delay().is_none()
-        && numerics.dt.is_none()
-        && dt_target > DT_MAX_OFF_GRID_DELAY
-    {
-        dt_target = DT_MAX_OFF_GRID_DELAY;
-        steps = (horizon / dt_target - 1e-9).ceil().max(1.0) as u32;
-        dt = horizon / steps as f64;
-    }
     if let Some((d, n)) = common_delay_grid(facts, horizon, dt_target) {
         dt = d;
         steps = n;
@@ -152,6 +137,18 @@ pub fn oscillator_coefficients(omega: f64, h: f64) -> [f64; 7] {
     [cs, sw, ws, pz - p1, p1, sw - v1, v1]
 }
 
+/// Response (position, velocity) at the step's end of `x'' + omega^2 x = g(t)` from rest, `g` the
+/// unit hat: linear from 0 to 1 over the first `rise` seconds, then back to 0 over the tail, whose
+/// coefficients `tail` are [`oscillator_coefficients`] over it. The rise's end state (its end-value
+/// coefficients P1, V1) propagates freely over the tail, and the fall adds the tail's start-value
+/// response (P0, V0).
+fn hat_response(omega: f64, rise: f64, tail: &[f64; 7]) -> (f64, f64) {
+    let [c, sw, ws, p0, _, v0, _] = *tail;
+    let r = oscillator_coefficients(omega, rise);
+    let (x_rise, v_rise) = (r[4], r[6]);
+    (c * x_rise + sw * v_rise + p0, c * v_rise - ws * x_rise + v0)
+}
+
 /// Per-mode gains: (GT, GF, OE, OZ, OW). The rigid mode's coordinate is in units of e.
 fn mode_gains(mode: &Mode, k: usize, j_total: f64, l_plus_r: f64) -> [f64; 5] {
     if k == 0 {
@@ -182,6 +179,9 @@ enum Hold {
     Zero,
     /// Linear over the step's tail after a switch-on (PT1, VT1).
     Tail,
+    /// The end value of a torque with a kink at the fraction `DELAY_PHI` of the step (a delay
+    /// shorter than the step): FOH less phi times the hat (P1 - phi PH, V1 - phi VH).
+    Blend,
 }
 
 impl Hold {
@@ -209,6 +209,10 @@ fn affine_set_with(row: &mut [f64], slots: usize, set: usize, base: usize, hold:
             Hold::First => (p1, v1),
             Hold::Zero => (p0 + p1, v0 + v1),
             Hold::Tail => (row[b + p::PT1], row[b + p::VT1]),
+            Hold::Blend => {
+                let phi = row[p::DELAY_PHI];
+                (p1 - phi * row[b + p::PH], v1 - phi * row[b + p::VH])
+            }
         };
         let (gt, gf, oe, oz) = (
             row[b + p::GT],
@@ -305,6 +309,11 @@ pub fn modal_row(inst: &Instance, setup: &BatchSetup, numerics: &Numerics) -> Ve
             row[b + p::PT1] = c[4];
             row[b + p::VT0] = c[5];
             row[b + p::VT1] = c[6];
+            if tail < dt {
+                let (ph, vh) = hat_response(mode.omega, dt - tail, &c);
+                row[b + p::PH] = ph;
+                row[b + p::VH] = vh;
+            }
         }
     }
     affine_set(&mut row, slots, p::SET_FOH, p::C, false, law.k_tip);
@@ -312,6 +321,7 @@ pub fn modal_row(inst: &Instance, setup: &BatchSetup, numerics: &Numerics) -> Ve
     affine_set(&mut row, slots, p::SET_ZOH_SUB, p::CS, true, law.k_tip);
     if delay > 0.0 && delay < dt {
         affine_set_with(&mut row, slots, p::SET_TAIL, p::C, Hold::Tail, law.k_tip);
+        affine_set_with(&mut row, slots, p::SET_BLEND, p::C, Hold::Blend, law.k_tip);
     }
     row
 }
