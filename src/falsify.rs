@@ -367,8 +367,9 @@ impl FalsifySpec {
         Ok(build_instance(&cx, &assign, 0, self.seed)?)
     }
 
-    /// One step and mode count for the whole box, planned over its vertices (the largest delay,
-    /// the stiffest plant) at the box's upper delay: a fixed grid for every evaluation.
+    /// One step and mode count for the whole box, planned over its vertices (the stiffest plant)
+    /// at the box's upper delay: a fixed step for every evaluation, which any delay of the box
+    /// runs at (the step does not depend on the delay).
     pub fn setup(&self) -> Result<BatchSetup> {
         let cx = Ctx {
             file: self.path.display().to_string(),
@@ -390,7 +391,7 @@ impl FalsifySpec {
                     assign.push(("box", &a.key, Value::Integer(seed as i64)));
                     continue;
                 }
-                // Plan with the longest delay only (a delay of the box is put on the grid later).
+                // Plan with the longest delay only (the slot count of the command ring grows with it).
                 if a.key == "und.torque_delay_s" {
                     x = a.hi;
                 }

@@ -36,7 +36,9 @@ fn run(inst: &Instance, backend: &str, precision: &str) -> (Metrics, f64) {
     (m, dt)
 }
 
-/// The accuracy targets of the issue, relative: max |e|/rho 0.15 %, tips 0.3 %, theta_max 0.15 %.
+/// The accuracy targets of the issue, relative: max |e|/rho 0.15 %, tips 0.3 % (where the
+/// reference `b`'s is larger than 1 mm: a tip that never swings to one side has an extreme of
+/// round-off size), theta_max 0.15 %.
 fn within_targets(a: &Metrics, b: &Metrics, scale: f64) -> Result<(), String> {
     let rel = |x: f64, y: f64| (x - y).abs() / y.abs().max(1e-12);
     for (name, x, y, tol) in [
@@ -45,6 +47,9 @@ fn within_targets(a: &Metrics, b: &Metrics, scale: f64) -> Result<(), String> {
         ("tip_min_m", a.tip_min_m, b.tip_min_m, 3e-3),
         ("theta_max_rad", a.theta_max_rad, b.theta_max_rad, 1.5e-3),
     ] {
+        if name.starts_with("tip") && y.abs() <= 1e-3 {
+            continue;
+        }
         if rel(x, y) > tol * scale {
             return Err(format!("{name}: {x} against {y} (rel {:.2e})", rel(x, y)));
         }
@@ -105,4 +110,110 @@ fn a_batch_of_differing_delays_runs_at_the_undelayed_step() {
     let (with, without) = (plan(&delayed), plan(&undelayed));
     assert_eq!(with.dt, without.dt);
     assert_eq!(with.steps, without.steps);
+}
+
+/// Instances like those of the sweeps with delays over [0, 0.3] s, a fifth of them log-uniform
+/// over [1e-9, 1e-3] s: plants +-20 %, both laws with random gains, noise on half (seeded).
+fn random_delayed_instances(count: usize, seed: u64) -> Vec<Instance> {
+    let mut rng = flexsweep::sampling::SplitMix64::new(seed);
+    (0..count)
+        .map(|_| {
+            let mut inst = Instance::paper(1, "ppc", false).expect("paper preset");
+            for x in [
+                &mut inst.plant.l,
+                &mut inst.plant.ei,
+                &mut inst.plant.rho_m,
+                &mut inst.plant.ih,
+            ] {
+                *x *= rng.uniform(0.8, 1.2);
+            }
+            inst.law = if rng.chance(0.5) {
+                Law::Ppc(PpcGains {
+                    k1: rng.uniform(10.0, 40.0),
+                    k2: rng.uniform(0.05, 0.3),
+                    k3: rng.uniform(150.0, 500.0),
+                    k4: rng.uniform(0.3, 3.0),
+                })
+            } else {
+                Law::Pid(PidGains {
+                    kp: rng.uniform(15.0, 40.0),
+                    kd: rng.uniform(80.0, 800.0),
+                    ki: rng.uniform(0.2, 1.5),
+                })
+            };
+            inst.envelope.rho_inf = rng.uniform(0.01, 0.05);
+            inst.envelope.beta = rng.uniform(0.02, 0.08);
+            if rng.chance(0.5) {
+                inst.und.noise.sine_amp = rng.uniform(0.0, 0.002);
+                inst.und.noise.sine_freq = rng.uniform(0.05, 0.5);
+                inst.und.noise.random_std = rng.uniform(0.0, 0.001);
+            }
+            inst.und.torque_delay_s = if rng.chance(0.2) {
+                rng.uniform(1e-9f64.ln(), 1e-3f64.ln()).exp()
+            } else {
+                rng.uniform(0.0, 0.3)
+            };
+            inst
+        })
+        .collect()
+}
+
+const RANDOM_HORIZON_S: f64 = 30.0;
+
+/// The truth tier (16 Hermite elements: at 8, secondary tip peaks still move by 2e-3) on
+/// [`random_delayed_instances`], once for every stamp of the test below.
+fn random_delayed_truth() -> &'static (Vec<Instance>, Vec<Metrics>) {
+    static TRUTH: std::sync::OnceLock<(Vec<Instance>, Vec<Metrics>)> = std::sync::OnceLock::new();
+    TRUTH.get_or_init(|| {
+        use rayon::prelude::*;
+        let insts = random_delayed_instances(10, 2325);
+        let num = Numerics {
+            horizon_s: RANDOM_HORIZON_S,
+            ..Numerics::default()
+        };
+        let opts = flexsweep::truth::TruthOptions {
+            elements: 16,
+            ..Default::default()
+        };
+        let truth = insts
+            .par_iter()
+            .enumerate()
+            .map(|(k, i)| {
+                flexsweep::truth::simulate_truth(i, &num, &opts, k as u32)
+                    .expect("truth run")
+                    .metrics
+            })
+            .collect();
+        (insts, truth)
+    })
+}
+
+stamp! {
+    /// The default kernel (automatic modes and step: one batch, whose delays differ and include
+    /// tiny ones) against the converged truth tier on [`random_delayed_instances`]: no verdict
+    /// differs, and every metric is within half of the issue's targets in f64 (max |e|/rho and
+    /// theta_max 0.15 %, tips 0.3 % where larger than 1 mm, first violation 0.09 s, settling 0.3 s;
+    /// measured on the 24 such instances of `examples/delay_convergence.rs`: at most a tenth of
+    /// them, docs/convergence.md), within the targets in f32 (the f32
+    /// kernel's own deviation from f64 is bounded by `conform`).
+    fn the_default_kernel_matches_the_truth_on_random_delays(backend, precision) for cpu_f64, gpu_f64, gpu_f32 {
+        let (insts, truth) = random_delayed_truth();
+        let rows: Vec<(u32, Instance)> = insts.iter().enumerate().map(|(k, i)| (k as u32, *i)).collect();
+        let num = Numerics { horizon_s: RANDOM_HORIZON_S, ..Numerics::default() };
+        let batch = flexsweep::scheme::prepare_batch(&rows, &num, &[]).expect("batch");
+        let undelayed: Vec<Instance> = insts.iter().map(|i| Instance { und: Und { torque_delay_s: 0.0, ..i.und }, ..*i }).collect();
+        let plain = flexsweep::scheme::plan_setup(&undelayed, &num).expect("plan");
+        assert_eq!(batch.setup.dt, plain.dt, "the delays changed the step");
+        let kernel = backend.run(&batch, precision, &|_| {}).expect("kernel run").metrics;
+        let scale = if precision == flexsweep::engine::Precision::F64 { 0.5 } else { 1.0 };
+        for (k, (t, m)) in truth.iter().zip(&kernel).enumerate() {
+            let d = insts[k].und.torque_delay_s;
+            within_targets(m, t, scale).unwrap_or_else(|e| panic!("instance {k} (delay {d:.3e} s): {e}"));
+            assert_eq!(t.first_violation_s.is_some(), m.first_violation_s.is_some(), "instance {k}: verdicts differ");
+            if let (Some(a), Some(b)) = (t.first_violation_s, m.first_violation_s) {
+                assert!((a - b).abs() < 0.09 * scale, "instance {k}: first violation {a} vs {b}");
+            }
+            assert!((t.settling_time_s - m.settling_time_s).abs() < 0.3 * scale, "instance {k}: settling {} vs {}", t.settling_time_s, m.settling_time_s);
+        }
+    }
 }

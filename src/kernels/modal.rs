@@ -32,13 +32,19 @@
 //! **With a delay** `d = (m + phi) h`, `m >= 1`, the applied torque is known history, interpolated
 //! linearly between command samples: the step is explicit, the command at t_{n+1} is the law at the
 //! new state (with the barrier clamp), stored in the ring. A switch-on inside a step (phi > 0) is
-//! integrated exactly as zero before `d` and linear from `cmd(0)` after it.
+//! integrated exactly as zero before `d` and linear from `cmd(0)` after it. Off the grid the
+//! applied torque has a kink inside each step, at the fraction phi, where it passes through a
+//! command sample: the step adds the exact response to it, a unit hat times its height
+//! ([`delayed_kink`], the per-mode coefficients `p::PH`, `p::VH`), so that the torque is integrated
+//! exactly, as on the grid, and the step needs no cap.
 //!
 //! **A delay shorter than the step**, `d = phi h` (`m = 0`, any phi in (0, 1)), does not shorten
 //! the step. With the command linear between samples, the applied end torque is the blend
 //! `T = phi c_n + (1 - phi) c_{n+1}` of the known command `c_n` and the unknown `c_{n+1}`, the law
 //! at the end state: the undelayed solve, for `c_{n+1}`, with the end torque's responses scaled by
-//! `1 - phi` and the predictions shifted by `phi c_n` times them ([`blend_inputs`]). At phi = 0 it
+//! `1 - phi` and the predictions shifted by `phi c_n` times them ([`blend_inputs`]). Its kink at
+//! phi h (value `c_n`) is the hat as above, its known part in the prediction and its share
+//! `-phi T` in the end torque's responses (`p::SET_BLEND`). At phi = 0 it
 //! is the undelayed step, operation for operation in the limit; at phi = 1 the explicit step of a
 //! one-step delay: the result is continuous in d. Stiff steps are sub-divided as undelayed ones,
 //! each sub-step blending with `d / h_s`, where the delay is shorter than a sub-step

@@ -70,6 +70,19 @@
 //! midpoint `(y_0 + y_1)/2 + dt/8 (f_0 - f_1)`. The delayed torque is history, not a function of
 //! the stage state: the barrier rule does not apply, and nothing keeps |e| < rho.
 //!
+//! A delay shorter than the step the run would take without it (a *vanishing* delay; issue 23:
+//! before, it set the grid step, and 1e-6 s was refused as 4e7 steps) keeps that step. Its delay
+//! line (`RecentHistory`) holds the accepted sub-step ends at absolute times back to `t - d`. The
+//! sub-step that reaches `t = d` ends there (the torque switches on: 0 before, the law at the
+//! state at 0 after, the next first stage its right limit). A later sub-step longer than `d` needs
+//! the state at `t - d` inside itself: the stages read it from the cubic Hermite interpolant
+//! between the sub-step's start and a provisional end, starting from the explicit Euler guess and
+//! iterated until that end moves by less than `VANISHING_SETTLED` of the tolerance (a contraction
+//! of about `h` times the loop's rates: 2 passes). This is the treatment of vanishing delays in
+//! continuous-extension DDE solvers; it converges at the order of the interpolant and RK4 (the
+//! same delay on its grid agrees to 6e-8, `tests/truth.rs`), and tends to the undelayed run as
+//! d -> 0 (8e-10 relative at 1e-9 s).
+//!
 //! `tests/truth.rs` shows that halving the step (grid and sub-step cap) changes the paper runs'
 //! metrics by < 1e-6 relative, and that halving the tolerance on tight envelopes moves max |e|/rho
 //! by a measured, bounded amount.
@@ -415,8 +428,9 @@ pub fn simulate_truth(
 }
 
 /// The grid: (dt, steps, delay steps m), and the sub-step cap. A requested `numerics.dt` is the
-/// grid step, rounded so that the horizon is a whole number of steps or, with a delay, down onto
-/// the delay grid (`dt = d / m`, the horizon then rounded to a whole number of steps).
+/// grid step, rounded so that the horizon is a whole number of steps or, with a delay at least as
+/// long as the step, down onto the delay grid (`dt = d / m`, the horizon then rounded to a whole
+/// number of steps). A shorter delay has m = 0 and the undelayed grid (a vanishing delay).
 fn grid(
     inst: &Instance,
     numerics: &Numerics,
