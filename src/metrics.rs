@@ -83,6 +83,11 @@ pub const DIVERGED_TIP_PER_L: f64 = 100.0;
 /// long run. A power of two, exact in f32 and f64, so both kernels compare the same bound.
 pub const DIVERGED_INPUT: f64 = 1125899906842624.0;
 
+/// The position of |tau| in [`PEAKS`]: its parabola is not refined from a sample where the applied
+/// torque is exactly 0 (a delayed torque before its switch-on: the parabola would span the jump;
+/// `crate::kernels::shared::metrics::metrics_update`).
+pub const TAU_PEAK: usize = 4;
+
 /// Peak-tracked maxima, in the order of their `PEAK_PREV` slot pairs: |e|/rho, theta, w(l), -w(l),
 /// |tau|, |f|, |w(l)| in the residual window.
 pub const PEAKS: [usize; 7] = [

@@ -217,3 +217,43 @@ stamp! {
         }
     }
 }
+
+/// Paper Case 1 (proposed law, no UND: its peak torque is the initial command, 10.65 N m) with
+/// torque delay `d`, 40 s.
+fn case1_plain(d: f64) -> Instance {
+    let mut inst = Instance::paper(1, "ppc", false).expect("paper preset");
+    inst.und.torque_delay_s = d;
+    inst
+}
+
+stamp! {
+    /// Regression: with any small delay the torque peak was the overshoot of the parabola through
+    /// the zero torque before the switch-on and the first two samples after it (11.62 N m against
+    /// the undelayed 10.65). Now the parabola does not start at the switch-on's zero, and the peak
+    /// is within 1 % of the undelayed one: below it by at most the command's change over the first
+    /// step, which the samples miss (measured 0.7 % at h = 0.04 s), above it by round-off.
+    fn tau_peak_of_a_tiny_delay_does_not_span_the_switch_on(backend, precision) for cpu_f64, gpu_f64 {
+        let (m0, _) = run(&case1_plain(0.0), backend.name(), precision.name());
+        let (m, _) = run(&case1_plain(1e-9), backend.name(), precision.name());
+        let rel = (m.tau_max_nm - m0.tau_max_nm) / m0.tau_max_nm;
+        assert!((-1e-2..1e-9).contains(&rel), "tau_max {} against {} undelayed", m.tau_max_nm, m0.tau_max_nm);
+    }
+}
+
+/// The truth tier's torque peak at a tiny delay, as above: it samples at ~3e-4 s, so the command's
+/// change over its first step is 4e-4 of the peak (measured); bound 1e-3.
+#[test]
+fn truth_tau_peak_of_a_tiny_delay_does_not_span_the_switch_on() {
+    let truth = |d: f64| {
+        flexsweep::truth::simulate_truth(&case1_plain(d), &numerics(), &Default::default(), 0)
+            .expect("truth run")
+            .metrics
+            .tau_max_nm
+    };
+    let (t0, t) = (truth(0.0), truth(1e-9));
+    let rel = (t - t0) / t0;
+    assert!(
+        (-1e-3..1e-9).contains(&rel),
+        "tau_max {t} against {t0} undelayed"
+    );
+}

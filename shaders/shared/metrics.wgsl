@@ -86,7 +86,9 @@ fn metrics_update(m: ptr<private, array<real, M_COUNT>>, s: Sample, c: MetricCon
         }
     } else {
         for (var k = 0u; k < 6u; k = k + 1u) {
-            refine_peak(m, peaks[k], M_PEAK_PREV + 2u * k, now[k], s.n, true);
+            // The torque's parabola must not start before a delayed torque's switch-on.
+            let refine = k != M_TAU_PEAK || (*m)[M_PEAK_PREV + 2u * k + 1u] != zero;
+            refine_peak(m, peaks[k], M_PEAK_PREV + 2u * k, now[k], s.n, refine);
         }
         let prev_v = (*m)[M_PREV_VIOLATION_GAP];
         if ((*m)[M_FIRST_VIOLATION] < zero && violation_gap >= zero) {

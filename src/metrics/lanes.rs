@@ -4,7 +4,7 @@
 //! The sample index is the group's own (the lanes step in lockstep), so the branches on it stay
 //! branches.
 
-use super::{slot, DIVERGED_E_RAD, DIVERGED_INPUT, PEAKS};
+use super::{slot, DIVERGED_E_RAD, DIVERGED_INPUT, PEAKS, TAU_PEAK};
 use crate::real::Real;
 
 /// A group's accumulators, slot-major: `m[slot][lane]`.
@@ -76,13 +76,14 @@ fn refine_peak_lanes<R: Real, const W: usize>(
     n: u32,
     refine: bool,
     upd: &[bool; W],
+    refine_lane: &[bool; W],
 ) {
     let (p1, p2, mx) = (m[prev], m[prev + 1], m[max_slot]);
     let two = R::from_f64(2.0);
     let eight = R::from_f64(8.0);
     let uniform = n >= 2 && refine;
     let refined: [R; W] = lanes(|l| {
-        let near = uniform & (p1[l] >= p2[l]) & (p1[l] >= x[l]);
+        let near = uniform & refine_lane[l] & (p1[l] >= p2[l]) & (p1[l] >= x[l]);
         let curv = two * p1[l] - p2[l] - x[l];
         let d = p2[l] - x[l];
         let peak = p1[l] + d * d / (eight * curv);
@@ -123,6 +124,7 @@ pub fn metrics_update_lanes<R: Real, const W: usize>(
         !(e_ok & w_ok & u_ok)
     });
     let upd: [bool; W] = lanes(|l| live[l] & !diverged[l]);
+    let all = [true; W];
     let newly: [bool; W] = lanes(|l| live[l] & diverged[l]);
     m[DIVERGED] = lanes(|l| sel(newly[l], one, m[DIVERGED][l]));
     m[DIVERGED_AT] = lanes(|l| sel(newly[l], t[l], m[DIVERGED_AT][l]));
@@ -139,6 +141,7 @@ pub fn metrics_update_lanes<R: Real, const W: usize>(
         n,
         true,
         &upd,
+        &all,
     );
     refine_peak_lanes(
         m,
@@ -148,17 +151,30 @@ pub fn metrics_update_lanes<R: Real, const W: usize>(
         n,
         true,
         &upd,
+        &all,
     );
-    refine_peak_lanes(m, PEAKS[2], PEAK_PREV + 4, w, n, true, &upd);
-    refine_peak_lanes(m, PEAKS[3], PEAK_PREV + 6, &lanes(|l| -w[l]), n, true, &upd);
+    refine_peak_lanes(m, PEAKS[2], PEAK_PREV + 4, w, n, true, &upd, &all);
     refine_peak_lanes(
         m,
-        PEAKS[4],
-        PEAK_PREV + 8,
+        PEAKS[3],
+        PEAK_PREV + 6,
+        &lanes(|l| -w[l]),
+        n,
+        true,
+        &upd,
+        &all,
+    );
+    // The torque's parabola must not start before a delayed torque's switch-on (the mirror's rule).
+    let tau_prev2 = m[PEAK_PREV + 2 * TAU_PEAK + 1];
+    refine_peak_lanes(
+        m,
+        PEAKS[TAU_PEAK],
+        PEAK_PREV + 2 * TAU_PEAK,
         &lanes(|l| tau[l].abs()),
         n,
         true,
         &upd,
+        &lanes(|l| tau_prev2[l] != R::zero()),
     );
     refine_peak_lanes(
         m,
@@ -168,6 +184,7 @@ pub fn metrics_update_lanes<R: Real, const W: usize>(
         n,
         true,
         &upd,
+        &all,
     );
     let (prev_v, first) = (m[PREV_VIOLATION_GAP], m[FIRST_VIOLATION]);
     m[FIRST_VIOLATION] = lanes(|l| {
@@ -200,6 +217,7 @@ pub fn metrics_update_lanes<R: Real, const W: usize>(
             n,
             n >= c.residual_start + 2,
             &upd,
+            &all,
         );
     }
     m[VIOLATION_TIME] = lanes(|l| {

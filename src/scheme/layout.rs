@@ -223,6 +223,10 @@ pub fn shared_wgsl_constants() -> String {
     ));
     out.push_str(&format!("const NO_TRAJECTORY: u32 = {}u;\n", NO_TRAJECTORY));
     out.push_str(&format!(
+        "const M_TAU_PEAK: u32 = {}u;\n",
+        crate::metrics::TAU_PEAK
+    ));
+    out.push_str(&format!(
         "const DIVERGED_E_RAD: f32 = {:?};\n",
         crate::metrics::DIVERGED_E_RAD as f32
     ));

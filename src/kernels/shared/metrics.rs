@@ -2,7 +2,7 @@
 //! shares (truth tier, CPU mirror, GPU), the same operations in the same order. Its slots, the
 //! divergence bounds and the finished [`crate::metrics::Metrics`] are in [`crate::metrics`].
 
-use crate::metrics::{slot, DIVERGED_E_RAD, DIVERGED_INPUT, PEAKS};
+use crate::metrics::{slot, DIVERGED_E_RAD, DIVERGED_INPUT, PEAKS, TAU_PEAK};
 use crate::real::Real;
 
 /// Folds `x` (the value at sample n) into the running maximum `m[max_slot]`, refining an interior
@@ -147,7 +147,10 @@ pub fn metrics_update<R: Real>(
             s.f.abs(),
         ];
         for (k, &x) in now.iter().enumerate() {
-            refine_peak(m, PEAKS[k], PEAK_PREV + 2 * k, x, s.n, true);
+            // The torque's parabola must not start before a delayed torque's switch-on (exactly 0
+            // there): it would span the jump (1.6 N m too high for Case 1 at any small delay).
+            let refine = k != TAU_PEAK || m[PEAK_PREV + 2 * k + 1] != zero;
+            refine_peak(m, PEAKS[k], PEAK_PREV + 2 * k, x, s.n, refine);
         }
         let prev_v = m[PREV_VIOLATION_GAP];
         if m[FIRST_VIOLATION] < zero && violation_gap >= zero {
