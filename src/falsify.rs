@@ -155,6 +155,12 @@ const BOX_KEYS: [&str; 11] = [
 
 /// Reads a falsification file (sections `[falsify]`, `[base]`, `[box]`, `[numerics]`).
 pub fn load_falsify(path: &Path) -> Result<FalsifySpec, SweepError> {
+    load_falsify_sections(path, &[])
+}
+
+/// [`load_falsify`], accepting the sections `extra` too (read by the caller from `spec.text`:
+/// `flexsweep margin`'s `[margin]`).
+pub fn load_falsify_sections(path: &Path, extra: &[&str]) -> Result<FalsifySpec, SweepError> {
     let file = path.display().to_string();
     let text = crate::input::read_regular_to_string(path).map_err(|e| SweepError {
         file: file.clone(),
@@ -172,13 +178,15 @@ pub fn load_falsify(path: &Path) -> Result<FalsifySpec, SweepError> {
         key: None,
         msg: format!("not valid TOML: {}", e.message()),
     })?;
+    let sections: Vec<&str> = ["falsify", "base", "box", "numerics"]
+        .into_iter()
+        .chain(extra.iter().copied())
+        .collect();
     for k in doc.keys() {
-        if !["falsify", "base", "box", "numerics"].contains(&k.as_str()) {
-            return Err(cx.err(
-                "",
-                Some(k),
-                "unknown section; expected [falsify], [base], [box], [numerics]",
-            ));
+        if !sections.contains(&k.as_str()) {
+            let names: Vec<String> = sections.iter().map(|s| format!("[{s}]")).collect();
+            let msg = format!("unknown section; expected {}", names.join(", "));
+            return Err(cx.err("", Some(k), msg));
         }
     }
     let table = |name: &str| match doc.get(name) {
@@ -505,6 +513,26 @@ impl Evaluator<'_> {
     }
 }
 
+/// Runs the box points at normalised `us` (each in [0, 1]^d) on `setup`'s grid, in one batch:
+/// their points in the axes' units and their metrics, in order.
+pub fn evaluate(
+    spec: &FalsifySpec,
+    be: &Backend,
+    precision: Precision,
+    setup: &BatchSetup,
+    us: &[Vec<f64>],
+    obs: &dyn Observer,
+) -> Result<Vec<(Vec<f64>, Metrics)>> {
+    let ev = Evaluator {
+        spec,
+        be,
+        precision,
+        setup: setup.clone(),
+        obs,
+    };
+    ev.run(us)
+}
+
 fn lhs(d: usize, n: usize, seed: u64) -> Vec<Vec<f64>> {
     draw(
         &vec![Distribution::Uniform { min: 0.0, max: 1.0 }; d],
@@ -530,6 +558,22 @@ pub fn run_falsify_observed(
     precision: Precision,
     obs: &dyn Observer,
 ) -> Result<FalsifyReport> {
+    let obj = spec.objective;
+    let stop = |v: f64| spec.stop_at_violation && obj == Objective::MaxEOverRho && v >= 1.0;
+    run_falsify_warm(spec, be, precision, obs, &[], &stop)
+}
+
+/// [`run_falsify_observed`] warm-started: the normalised points `start` (witnesses found before,
+/// each in [0, 1]^d) lead generation 0, and the search stops after the batch in which `stop`
+/// holds for an objective value (`flexsweep margin`: a violation of its condition).
+pub fn run_falsify_warm(
+    spec: &FalsifySpec,
+    be: &Backend,
+    precision: Precision,
+    obs: &dyn Observer,
+    start: &[Vec<f64>],
+    stop: &dyn Fn(f64) -> bool,
+) -> Result<FalsifyReport> {
     let setup = spec.setup()?;
     spec.refuse_beyond_limits(&setup)?;
     let ev = Evaluator {
@@ -548,10 +592,9 @@ pub fn run_falsify_observed(
         .min(spec.budget / 2);
     let search_budget = spec.budget - refine_budget;
     let violated = |evals: &[Evaluation]| {
-        obj == Objective::MaxEOverRho
-            && evals
-                .iter()
-                .any(|e| e.method == "falsify" && e.objective >= 1.0)
+        evals
+            .iter()
+            .any(|e| e.method == "falsify" && stop(e.objective))
     };
     let push = |evals: &mut Vec<Evaluation>,
                 runs: &mut usize,
@@ -571,7 +614,7 @@ pub fn run_falsify_observed(
     };
     // 1. Generation 0: vertices (when they fit) and a Latin hypercube.
     let mut restart = 0u64;
-    let mut gen: Vec<Vec<f64>> = Vec::new();
+    let mut gen: Vec<Vec<f64>> = start.iter().take(spec.population).cloned().collect();
     if d <= 12 && (1usize << d) * 2 <= spec.population {
         for mask in 0..(1usize << d) {
             gen.push(
@@ -581,12 +624,13 @@ pub fn run_falsify_observed(
             );
         }
     }
+    gen.truncate(spec.population);
     gen.extend(lhs(d, spec.population - gen.len(), spec.seed));
     let mut restart_start = 0usize;
     let elite_n = ((spec.population as f64 * spec.elite_fraction).ceil() as usize).max(2);
     let mut rng_gen = 0u64;
     // 2. Cross-entropy with restarts.
-    while runs < search_budget && !(spec.stop_at_violation && violated(&evals)) {
+    while runs < search_budget && !violated(&evals) {
         gen.truncate(search_budget - runs);
         let res = ev.run(&gen)?;
         push(&mut evals, &mut runs, &gen, res);
@@ -645,7 +689,7 @@ pub fn run_falsify_observed(
     let mut step = 0.1;
     while runs + 2 * d <= spec.budget
         && step > 1e-3
-        && !(spec.stop_at_violation && violated(&evals))
+        && !violated(&evals)
     {
         let Some(w) = worst_idx(&evals) else { break };
         let (center, best) = (evals[w].u.clone(), evals[w].objective);
@@ -768,86 +812,25 @@ pub fn falsify_to(
     )
     .map_err(Error::io("write", &p))?;
 
-    // worst.toml: the witness as a sweep file (its step and mode count fixed, noise key 0).
+    // worst.toml: the witness as a sweep file.
     let wst = &r.evaluations[r.worst];
-    let mut sweep = toml::Table::new();
-    sweep.insert(
-        "name".into(),
-        toml::Value::String(format!("{}_worst", spec.name)),
-    );
-    sweep.insert("seed".into(), toml::Value::Integer(spec.seed as i64));
-    let mut base = toml::Table::new();
-    for (k, v) in &spec.base {
-        base.insert(k.clone(), v.to_toml());
-    }
-    for (a, x) in spec.axes.iter().zip(&wst.point) {
-        base.insert(
-            a.key.clone(),
-            if a.key == "und.noise_seed" {
-                toml::Value::Integer(*x as i64)
-            } else {
-                toml::Value::Float(*x)
-            },
-        );
-    }
-    let mut numerics = toml::Table::new();
-    numerics.insert(
-        "horizon_s".into(),
-        toml::Value::Float(spec.numerics.horizon_s),
-    );
-    numerics.insert("dt".into(), toml::Value::Float(r.setup.dt));
-    numerics.insert(
-        "scheme".into(),
-        toml::Value::String(r.setup.scheme.name().into()),
-    );
-    if r.setup.scheme == crate::params::KernelScheme::Modal {
-        numerics.insert(
-            "modes".into(),
-            toml::Value::Integer(r.setup.slots as i64 - 1),
-        );
-    }
-    let doc = toml::Table::from_iter([
-        ("sweep".to_string(), toml::Value::Table(sweep)),
-        ("base".into(), toml::Value::Table(base)),
-        ("numerics".into(), toml::Value::Table(numerics)),
-    ]);
-    let t = format!(
-        "# The worst case `flexsweep falsify {}` found: {} = {}.\n# A sweep file that reproduces it: `flexsweep run worst.toml --out DIR` (instance 0).\n{}",
-        spec.path.file_name().map(|f| f.to_string_lossy().to_string()).unwrap_or_default(),
-        obj.name(),
-        plain(wst.objective),
-        toml::to_string(&doc).map_err(|e| Error::Invalid(format!("worst.toml: {e}")))?
-    );
+    let t = witness_toml(
+        spec,
+        &r.setup,
+        &wst.point,
+        &format!(
+            "The worst case `flexsweep falsify {}` found: {} = {}.",
+            spec.path.file_name().map(|f| f.to_string_lossy().to_string()).unwrap_or_default(),
+            obj.name(),
+            plain(wst.objective)
+        ),
+        "worst",
+    )?;
     let p = out.join("worst.toml");
     write_atomic(&p, t.as_bytes()).map_err(Error::io("write", &p))?;
 
     // The witness on the truth tier, with its figure.
-    let wdir = out.join("witness");
-    std::fs::create_dir_all(&wdir).map_err(Error::io("create", &wdir))?;
-    let inst = spec.instance(&wst.u)?;
-    if let Ok(run) = simulate_truth(&inst, &spec.numerics, &TruthOptions::default(), 0) {
-        let mut ctx: Vec<(&str, String)> = vec![
-            ("tier", "truth".into()),
-            ("backend", "cpu".into()),
-            ("precision", Precision::F64.name().into()),
-            ("elements", run.elements.to_string()),
-            ("dt_s", format!("{:e}", run.dt)),
-        ];
-        ctx.extend(keys::column_names().into_iter().zip(keys::columns(&inst)));
-        write_atomic(
-            &wdir.join("trajectory.csv"),
-            &trajectory_csv(&run.trajectory),
-        )
-        .map_err(Error::io("write", &wdir))?;
-        write_atomic(&wdir.join("metrics.csv"), &metrics_csv(&run.metrics, &ctx))
-            .map_err(Error::io("write", &wdir))?;
-        crate::plot::results::plot_results(&crate::plot::results::PlotOptions {
-            dir: wdir.clone(),
-            out: Some(wdir.join("plots")),
-            metric: "max_e_over_rho".into(),
-            max_trajectories: 1,
-        })?;
-    }
+    write_truth_witness(spec, &spec.instance(&wst.u)?, &out.join("witness"))?;
 
     // The convergence figure.
     draw_convergence(spec, out, &r)?;
@@ -950,6 +933,89 @@ pub fn falsify_to(
     write_atomic(&out.join("falsify.toml"), spec.text.as_bytes())
         .map_err(Error::io("write", out))?;
     Ok(r)
+}
+
+/// Re-runs `inst` (a point of `spec`'s box) on the truth tier into `dir`: `trajectory.csv`,
+/// `metrics.csv` (with the tier and the instance's parameters) and its figure under `plots/`.
+/// Returns its metrics; none when the truth tier cannot run it (nothing is written then).
+pub fn write_truth_witness(spec: &FalsifySpec, inst: &Instance, dir: &Path) -> Result<Option<Metrics>> {
+    std::fs::create_dir_all(dir).map_err(Error::io("create", dir))?;
+    let Ok(run) = simulate_truth(inst, &spec.numerics, &TruthOptions::default(), 0) else {
+        return Ok(None);
+    };
+    let mut ctx: Vec<(&str, String)> = vec![
+        ("tier", "truth".into()),
+        ("backend", "cpu".into()),
+        ("precision", Precision::F64.name().into()),
+        ("elements", run.elements.to_string()),
+        ("dt_s", format!("{:e}", run.dt)),
+    ];
+    ctx.extend(keys::column_names().into_iter().zip(keys::columns(inst)));
+    write_atomic(&dir.join("trajectory.csv"), &trajectory_csv(&run.trajectory))
+        .map_err(Error::io("write", dir))?;
+    write_atomic(&dir.join("metrics.csv"), &metrics_csv(&run.metrics, &ctx))
+        .map_err(Error::io("write", dir))?;
+    crate::plot::results::plot_results(&crate::plot::results::PlotOptions {
+        dir: dir.to_path_buf(),
+        out: Some(dir.join("plots")),
+        metric: "max_e_over_rho".into(),
+        max_trajectories: 1,
+    })?;
+    Ok(Some(run.metrics))
+}
+
+/// A box point as a sweep file that reproduces it: `[sweep]` (named `{spec.name}_{suffix}`), the
+/// base values with the point's, and `setup`'s step and mode count (so it runs on the grid the
+/// point was evaluated on), under the comment line `what` and how to run it.
+pub fn witness_toml(
+    spec: &FalsifySpec,
+    setup: &BatchSetup,
+    point: &[f64],
+    what: &str,
+    suffix: &str,
+) -> Result<String> {
+    let mut sweep = toml::Table::new();
+    sweep.insert(
+        "name".into(),
+        toml::Value::String(format!("{}_{suffix}", spec.name)),
+    );
+    sweep.insert("seed".into(), toml::Value::Integer(spec.seed as i64));
+    let mut base = toml::Table::new();
+    for (k, v) in &spec.base {
+        base.insert(k.clone(), v.to_toml());
+    }
+    for (a, x) in spec.axes.iter().zip(point) {
+        base.insert(
+            a.key.clone(),
+            if a.key == "und.noise_seed" {
+                toml::Value::Integer(*x as i64)
+            } else {
+                toml::Value::Float(*x)
+            },
+        );
+    }
+    let mut numerics = toml::Table::new();
+    numerics.insert(
+        "horizon_s".into(),
+        toml::Value::Float(spec.numerics.horizon_s),
+    );
+    numerics.insert("dt".into(), toml::Value::Float(setup.dt));
+    numerics.insert(
+        "scheme".into(),
+        toml::Value::String(setup.scheme.name().into()),
+    );
+    if setup.scheme == crate::params::KernelScheme::Modal {
+        numerics.insert("modes".into(), toml::Value::Integer(setup.slots as i64 - 1));
+    }
+    let doc = toml::Table::from_iter([
+        ("sweep".to_string(), toml::Value::Table(sweep)),
+        ("base".into(), toml::Value::Table(base)),
+        ("numerics".into(), toml::Value::Table(numerics)),
+    ]);
+    Ok(format!(
+        "# {what}\n# A sweep file that reproduces it: `flexsweep run {suffix}.toml --out DIR` (instance 0).\n{}",
+        toml::to_string(&doc).map_err(|e| Error::Invalid(format!("{suffix}.toml: {e}")))?
+    ))
 }
 
 fn draw_convergence(spec: &FalsifySpec, out: &Path, r: &FalsifyReport) -> Result<()> {

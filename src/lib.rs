@@ -15,6 +15,7 @@ pub mod gpu;
 pub mod input;
 pub mod interrupt;
 pub mod kernels;
+pub mod margin;
 pub mod memory;
 pub mod metrics;
 pub mod observe;

@@ -11,6 +11,7 @@ use commands::check::{cmd_check, CheckArgs};
 use commands::conform::{cmd_conform, ConformArgs};
 use commands::devices::cmd_devices;
 use commands::falsify::{cmd_falsify, FalsifyArgs};
+use commands::margin::{cmd_margin, MarginArgs};
 use commands::merge::{cmd_merge, MergeArgs};
 use commands::modes::{cmd_modes, ModesArgs};
 use commands::paper::{cmd_paper, PaperArgs};
@@ -64,6 +65,10 @@ enum Command {
     /// the box's vertices, restarts, local refinement), beside plain Monte Carlo with 10x the
     /// budget; the witness re-run on the truth tier.
     Falsify(FalsifyArgs),
+    /// How far an uncertainty box of fixed gains can grow about its nominal before falsification
+    /// finds a violation: the joint margin on the box scale s (bracketing and bisection) and
+    /// per-parameter margins, beside plain Monte Carlo at the same budget; witnesses on the truth tier.
+    Margin(MarginArgs),
     /// GPU adapters and the features and limits that matter to the engine.
     Devices,
     /// Random instances on the GPU and on the CPU mirror, compared quantity by quantity; exit
@@ -96,6 +101,7 @@ fn main() -> ExitCode {
         Command::Merge(a) => cmd_merge(a),
         Command::Search(a) => cmd_search(a),
         Command::Falsify(a) => cmd_falsify(a),
+        Command::Margin(a) => cmd_margin(a),
         Command::Paper(a) => cmd_paper(a),
         Command::Plot(a) => cmd_plot(a),
         Command::Devices => cmd_devices(),

@@ -8,6 +8,7 @@ pub mod check;
 pub mod conform;
 pub mod devices;
 pub mod falsify;
+pub mod margin;
 pub mod merge;
 pub mod modes;
 pub mod paper;

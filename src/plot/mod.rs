@@ -17,6 +17,7 @@
 //!
 //! Sweep-specific figures (from a results folder) are in [`results`].
 
+pub mod bar;
 pub mod color;
 pub mod heatmap;
 pub mod histogram;
@@ -26,6 +27,7 @@ pub mod raster;
 pub mod results;
 pub mod trajectory;
 
+pub use bar::{Bar, BarChart};
 pub use heatmap::{ColorMap, HeatMap, Scale};
 pub use histogram::Histogram;
 pub use line::{Band, Legend, LineChart, Series};
@@ -126,6 +128,8 @@ pub enum Panel {
     Heat(HeatMap),
     /// A histogram.
     Hist(Histogram),
+    /// A horizontal bar chart.
+    Bar(BarChart),
 }
 
 impl Panel {
@@ -134,6 +138,7 @@ impl Panel {
             Panel::Line(c) => c.draw(area),
             Panel::Heat(c) => c.draw(area),
             Panel::Hist(c) => c.draw(area),
+            Panel::Bar(c) => c.draw(area),
         }
     }
 }
