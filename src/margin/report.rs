@@ -100,6 +100,18 @@ fn describe_parameter(spec: &MarginSpec, m: &Margin) -> String {
     }
 }
 
+/// The bar chart's note: the range at s_lo, and the failing value or "none found".
+fn short_note(spec: &MarginSpec, m: &Margin) -> String {
+    let full = describe_parameter(spec, m);
+    match witness_value(m) {
+        Some(_) => full,
+        None => full.replace(
+            " (no violation found up to the largest scale tried)",
+            ": none found",
+        ),
+    }
+}
+
 fn s_hi_text(m: &Margin) -> String {
     m.bracket.s_hi.map(plain).unwrap_or_else(|| "-".into())
 }
@@ -260,8 +272,8 @@ fn draw_bars(spec: &MarginSpec, out: &Path, r: &MarginReport) -> Result<()> {
         chart.bars.push(Bar {
             label: format!("{}{mode}", crate::plot::labels::parameter(&spec.falsify.axes[axis].key)),
             value: m.bracket.s_lo,
-            upper: m.bracket.s_hi.or(Some(f64::INFINITY)),
-            note: describe_parameter(spec, m),
+            upper: m.bracket.s_hi,
+            note: short_note(spec, m),
         });
     }
     chart.reference = Some((1.0, "s = 1: the box as written".into()));

@@ -13,7 +13,7 @@ pub struct Bar {
     pub label: String,
     /// The bar's length, in x units.
     pub value: f64,
-    /// The whisker's end (none: no whisker; +inf: an arrow to the chart's edge).
+    /// The whisker's end (none: no whisker).
     pub upper: Option<f64>,
     /// Text written right of the bar.
     pub note: String,
@@ -46,7 +46,7 @@ impl BarChart {
         }
     }
 
-    /// The x range: 0 to 15 % past the largest finite value (room for the notes).
+    /// The x range: 0 to 80 % past the largest finite value (room for the notes).
     fn x_max(&self) -> f64 {
         let m = self
             .bars
@@ -57,7 +57,7 @@ impl BarChart {
             .filter(|v| v.is_finite())
             .fold(0.0_f64, f64::max);
         if m > 0.0 {
-            m * 1.45
+            m * 1.8
         } else {
             1.0
         }
@@ -110,7 +110,7 @@ impl BarChart {
                 .map_err(err)?;
             let mut end = v;
             if let Some(u) = b.upper {
-                end = u.min(x1 / 1.45 * 1.1);
+                end = u.min(x1);
                 chart
                     .draw_series([
                         PathElement::new(vec![(v, y), (end, y)], color::RED.stroke_width(2)),
