@@ -238,3 +238,37 @@ fn a_bad_margin_file_is_refused_naming_file_line_and_key() {
     assert!(err.contains(&want), "{err}");
     assert!(!d.path().join("out").exists(), "nothing written for a bad file");
 }
+
+// The acceptance run (about 15 s on 2 cores, so opt-in: `cargo test --release --test
+// margin -- --ignored`): sweeps/margin_case1.toml's joint bracket is at most 2 % of s wide, and
+// its delay margin (the others at nominal) lies in the bracket of a scan at 0.005 s spacing on
+// the full 200 s horizon.
+#[test]
+#[ignore]
+fn case1_example_joint_bracket_within_2_percent_and_delay_margin_confirmed_by_a_5ms_scan() {
+    use flexsweep::margin::{find, Others, Scope};
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("sweeps/margin_case1.toml");
+    let spec = load_margin(&path).unwrap();
+    let (be, p) = (Backend::Cpu, Precision::F64);
+    let joint = find(&spec, Scope::Joint, "falsify", &be, p, &Silent).unwrap();
+    let hi = joint.bracket.s_hi.unwrap();
+    assert!(hi - joint.bracket.s_lo <= 0.02 * hi);
+    assert_eq!(joint.confirmed(&spec.condition), Some(true));
+
+    let axis = spec.falsify.axes.iter().position(|a| a.key == "und.torque_delay_s").unwrap();
+    let scope = Scope::Parameter { axis, others: Others::Nominal };
+    let m = find(&spec, scope, "falsify", &be, p, &Silent).unwrap();
+    let (lo_s, hi_s) = (0.15 * m.bracket.s_lo, 0.15 * m.bracket.s_hi.unwrap());
+    // The scan: 0.5 to 1.2 s on the largest 1-D box's grid (every scale's step: 0.02 s).
+    let big = scale::alone(&spec, axis, scale::s_max(&spec, scope));
+    let top = big.axes[0].hi;
+    let delays: Vec<f64> = (100..=240).map(|k| 0.005 * k as f64).collect();
+    let us: Vec<Vec<f64>> = delays.iter().map(|x| vec![x / top]).collect();
+    let fails = fails_at(&spec, &big, &us);
+    let first = fails.iter().position(|f| *f).unwrap();
+    assert!(first > 0 && !fails[..first].iter().any(|f| *f));
+    let (pass, fail) = (delays[first - 1], delays[first]);
+    eprintln!("scan: passes at {pass} s, fails at {fail} s; delay margin [{lo_s}, {hi_s}] s");
+    assert!(lo_s < fail + 1e-12 && hi_s > pass - 1e-12);
+    assert_eq!(m.confirmed(&spec.condition), Some(true));
+}

@@ -127,8 +127,9 @@ pub fn run_margin(
     })
 }
 
-/// One bracket of `scope` by `method`, its witness (falsification only) on the truth tier.
-fn find(
+/// One bracket of `scope` by `method` (`falsify` or `monte_carlo`), its witness (falsification
+/// only) on the truth tier.
+pub fn find(
     spec: &MarginSpec,
     scope: Scope,
     method: &'static str,
