@@ -1020,16 +1020,14 @@ pub fn witness_toml(
 
 fn draw_convergence(spec: &FalsifySpec, out: &Path, r: &FalsifyReport) -> Result<()> {
     use crate::plot::line::{LineChart, Series};
-    use crate::plot::{color, Figure, Panel};
+    use crate::plot::{color, BrokenChart, Figure, Panel};
+    // The running worst of a method against its instance-runs; a diverged run (+inf) is kept:
+    // the curve then steps onto the chart's `diverged` row.
     let curve = |method: &str| -> Vec<(f64, f64)> {
         let mut best = f64::NEG_INFINITY;
         let mut pts = Vec::new();
         for e in r.evaluations.iter().filter(|e| e.method == method) {
-            let v = if e.objective.is_finite() {
-                e.objective
-            } else {
-                continue;
-            };
+            let v = e.objective;
             if v > best {
                 if best.is_finite() {
                     pts.push(((e.run as f64).log10(), best));
@@ -1046,30 +1044,36 @@ fn draw_convergence(spec: &FalsifySpec, out: &Path, r: &FalsifyReport) -> Result
         }
         pts
     };
-    let mut chart = LineChart::new(
-        &format!(
-            "Worst {} found against instance-runs",
-            spec.objective.name()
+    let title = format!("Worst {} found against instance-runs", spec.objective.name());
+    let mut series = vec![
+        Series::line("falsification", curve("falsify"), color::RED),
+        Series::line(
+            &format!("Monte Carlo ({}x budget)", spec.mc_factor),
+            curve("monte_carlo"),
+            color::BLUE,
         ),
-        "log10 instance-runs",
-        spec.objective.name(),
-    )
-    .with_series(Series::line("falsification", curve("falsify"), color::RED))
-    .with_series(Series::line(
-        &format!("Monte Carlo ({}x budget)", spec.mc_factor),
-        curve("monte_carlo"),
-        color::BLUE,
-    ));
-    if spec.objective == Objective::MaxEOverRho {
-        let (xr, _) = chart.ranges();
-        chart = chart.with_series(Series::dashed(
+    ];
+    let xs: Vec<f64> = series.iter().flat_map(|s| s.points.iter().map(|p| p.0)).collect();
+    let (x0, x1) = (xs.iter().copied().fold(f64::INFINITY, f64::min), xs.iter().copied().fold(f64::NEG_INFINITY, f64::max));
+    if spec.objective == Objective::MaxEOverRho && x0 < x1 {
+        series.push(Series::dashed(
             "|e| = ρ (violation)",
-            vec![(xr.0, 1.0), (xr.1, 1.0)],
+            vec![(x0, 1.0), (x1, 1.0)],
             color::BLACK,
         ));
     }
-    chart = chart.with_legend(crate::plot::line::Legend::LowerRight);
-    Figure::single(Panel::Line(chart))
+    let diverged = series.iter().any(|s| s.points.iter().any(|p| p.1 == f64::INFINITY));
+    let panel = if diverged {
+        let mut chart = BrokenChart::new(&title, "log10 instance-runs", spec.objective.name());
+        chart.series = series;
+        Panel::Broken(chart)
+    } else {
+        let mut chart = LineChart::new(&title, "log10 instance-runs", spec.objective.name())
+            .with_legend(crate::plot::line::Legend::LowerRight);
+        chart.series = series;
+        Panel::Line(chart)
+    };
+    Figure::single(panel)
         .save(&out.join("figures"), "convergence")
         .map(|_| ())
 }

@@ -283,50 +283,30 @@ fn draw_bars(spec: &MarginSpec, out: &Path, r: &MarginReport) -> Result<()> {
 }
 
 fn draw_levels(spec: &MarginSpec, out: &Path, r: &MarginReport) -> Result<()> {
-    use crate::plot::{color, Figure, LineChart, Panel, Series};
+    use crate::plot::{color, BrokenChart, Figure, Panel, Series};
     let name = spec.condition.objective.name();
-    // Diverged scales are drawn on a row above the finite values (labelled in the legend).
-    let finite = std::iter::once(&r.joint)
-        .chain(r.joint_mc.as_ref())
-        .flat_map(|m| m.bracket.levels.iter().map(|l| l.worst))
-        .filter(|v| v.is_finite())
-        .chain([spec.condition.limit])
-        .fold(f64::NEG_INFINITY, f64::max);
-    let row = finite * 1.15;
-    let pts = |m: &Margin, diverged: bool| -> Vec<(f64, f64)> {
-        m.bracket
-            .levels
-            .iter()
-            .filter(|l| l.worst.is_infinite() == diverged && l.worst.is_finite() != diverged)
-            .map(|l| (l.s, if diverged { row } else { l.worst }))
-            .collect()
+    let pts = |m: &Margin| -> Vec<(f64, f64)> {
+        m.bracket.levels.iter().map(|l| (l.s, l.worst)).collect()
     };
-    let mut chart = LineChart::new(
+    // Diverged scales (+inf) sit on the chart's `diverged` row above the axis break.
+    let mut chart = BrokenChart::new(
         &format!("Worst {name} found at each box scale s (joint margin)"),
         "box scale s (1 = the box as written)",
         name,
     )
-    .with_series(Series::dots("falsification", pts(&r.joint, false), color::RED));
-    let dv = pts(&r.joint, true);
-    if !dv.is_empty() {
-        let lbl = format!("falsification: diverged (drawn at {})", plain(row));
-        chart = chart.with_series(Series::dots(&lbl, dv, color::ORANGE));
-    }
+    .with_series(Series::dots("falsification", pts(&r.joint), color::RED));
     if let Some(mc) = &r.joint_mc {
-        chart = chart.with_series(Series::dots("Monte Carlo, same budget", pts(mc, false), color::BLUE));
-        let dv = pts(mc, true);
-        if !dv.is_empty() {
-            let lbl = format!("Monte Carlo: diverged (drawn at {})", plain(row));
-            chart = chart.with_series(Series::dots(&lbl, dv, color::PURPLE));
-        }
+        chart = chart.with_series(Series::dots("Monte Carlo, same budget", pts(mc), color::BLUE));
     }
-    let (xr, _) = chart.ranges();
+    let xs: Vec<f64> = chart.series.iter().flat_map(|s| s.points.iter().map(|p| p.0)).collect();
+    let x0 = xs.iter().copied().fold(f64::INFINITY, f64::min);
+    let x1 = xs.iter().copied().fold(f64::NEG_INFINITY, f64::max);
     chart = chart.with_series(Series::dashed(
-        &format!("limit {}", spec.condition.describe()),
-        vec![(xr.0, spec.condition.limit), (xr.1, spec.condition.limit)],
+        &format!("limit: {}", spec.condition.describe()),
+        vec![(x0, spec.condition.limit), (x1, spec.condition.limit)],
         color::BLACK,
     ));
-    Figure::single(Panel::Line(chart))
+    Figure::single(Panel::Broken(chart))
         .save(&out.join("figures"), "bisection")
         .map(|_| ())
 }

@@ -18,6 +18,7 @@
 //! Sweep-specific figures (from a results folder) are in [`results`].
 
 pub mod bar;
+pub mod broken;
 pub mod color;
 pub mod heatmap;
 pub mod histogram;
@@ -28,6 +29,7 @@ pub mod results;
 pub mod trajectory;
 
 pub use bar::{Bar, BarChart};
+pub use broken::BrokenChart;
 pub use heatmap::{ColorMap, HeatMap, Scale};
 pub use histogram::Histogram;
 pub use line::{Band, Legend, LineChart, Series};
@@ -130,6 +132,8 @@ pub enum Panel {
     Hist(Histogram),
     /// A horizontal bar chart.
     Bar(BarChart),
+    /// A line chart with a `diverged` row above a y-axis break.
+    Broken(BrokenChart),
 }
 
 impl Panel {
@@ -139,6 +143,7 @@ impl Panel {
             Panel::Heat(c) => c.draw(area),
             Panel::Hist(c) => c.draw(area),
             Panel::Bar(c) => c.draw(area),
+            Panel::Broken(c) => c.draw(area),
         }
     }
 }
