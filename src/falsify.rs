@@ -13,7 +13,7 @@
 //!    is worse).
 //!
 //! Plain Monte Carlo over the box with `mc_factor` times the budget runs beside it, in the same
-//! run, as the yardstick. The worst case is re-run on the truth tier (the converged reference).
+//! run, as the yardstick, once per seed of `mc_seeds` (the spread of its worst case over seeds). The worst case is re-run on the truth tier (the converged reference).
 //!
 //! A torque delay in the box is drawn continuously, ends included: the kernel takes any delay at
 //! its step (a delay shorter than the step is blended inside it), at most the step for delays
@@ -124,6 +124,9 @@ pub struct FalsifySpec {
     pub elite_fraction: f64,
     /// The Monte Carlo yardstick runs `mc_factor` x the falsification's instance-runs (default 10).
     pub mc_factor: usize,
+    /// Independent Monte Carlo runs (seeds) of the yardstick, for its spread (default 3, at most
+    /// [`MC_METHODS`]`.len()`).
+    pub mc_seeds: usize,
     /// Stop as soon as a violation (objective max |e|/rho >= 1) is found.
     pub stop_at_violation: bool,
     /// What is maximised (default max |e|/rho).
@@ -211,6 +214,7 @@ pub fn load_falsify_sections(path: &Path, extra: &[&str]) -> Result<FalsifySpec,
         population: 50,
         elite_fraction: 0.2,
         mc_factor: 10,
+        mc_seeds: 3,
         stop_at_violation: false,
         objective: Objective::MaxEOverRho,
         base: Vec::new(),
@@ -225,6 +229,7 @@ pub fn load_falsify_sections(path: &Path, extra: &[&str]) -> Result<FalsifySpec,
             "budget" => spec.budget = int(k, v, 4, 10_000_000)? as usize,
             "population" => spec.population = int(k, v, 4, 100_000)? as usize,
             "mc_factor" => spec.mc_factor = int(k, v, 0, 1000)? as usize,
+            "mc_seeds" => spec.mc_seeds = int(k, v, 1, MC_METHODS.len() as i64)? as usize,
             "elite_fraction" => spec.elite_fraction = number(v).filter(|x| *x > 0.0 && *x < 1.0).ok_or_else(|| cx.err("falsify", Some(k), "expected a number in (0, 1)"))?,
             "stop_at_violation" => spec.stop_at_violation = v.as_bool().ok_or_else(|| cx.err("falsify", Some(k), "expected true or false"))?,
             "objective" => {
@@ -236,7 +241,7 @@ pub fn load_falsify_sections(path: &Path, extra: &[&str]) -> Result<FalsifySpec,
                         cx.err("falsify", Some(k), format!("expected {} or {}", names[..names.len() - 1].join(", "), names[names.len() - 1]))
                     })?
             }
-            _ => return Err(cx.err("falsify", Some(k), "unknown key; expected name, seed, budget, population, elite_fraction, mc_factor, stop_at_violation or objective")),
+            _ => return Err(cx.err("falsify", Some(k), "unknown key; expected name, seed, budget, population, elite_fraction, mc_factor, mc_seeds, stop_at_violation or objective")),
         }
     }
     spec.base = parse_base(&cx, &table("base")?)?;
@@ -421,20 +426,21 @@ impl FalsifySpec {
     }
 
     /// Refuses, before anything runs, a falsification of `setup`'s steps whose instance-runs
-    /// (`budget` x (1 + `mc_factor`)) exceed [`crate::workload::MAX_INSTANCE_STEPS`], or whose
+    /// (`budget` x (1 + `mc_factor` x `mc_seeds`)) exceed [`crate::workload::MAX_INSTANCE_STEPS`], or whose
     /// evaluations (every one kept, and written to `evaluations.csv`) this machine cannot hold.
     pub fn refuse_beyond_limits(&self, setup: &BatchSetup) -> Result<()> {
-        let runs = self.budget as u128 * (1 + self.mc_factor as u128);
+        let per_run = 1 + self.mc_factor as u128 * self.mc_seeds as u128;
+        let runs = self.budget as u128 * per_run;
         let steps = setup.steps as u64;
-        let most = crate::workload::max_runs(steps) / (1 + self.mc_factor as u128);
+        let most = crate::workload::max_runs(steps) / per_run;
         crate::workload::refuse_beyond_workload(
             &format!(
-                "`[falsify] budget` (--budget) {} with `mc_factor` {}",
-                self.budget, self.mc_factor
+                "`[falsify] budget` (--budget) {} with `mc_factor` {} x `mc_seeds` {}",
+                self.budget, self.mc_factor, self.mc_seeds
             ),
             runs,
             steps,
-            &format!("lower the budget to at most {most}, or mc_factor, or `[numerics] horizon_s`"),
+            &format!("lower the budget to at most {most}, or mc_factor or mc_seeds, or `[numerics] horizon_s`"),
         )?;
         // Each evaluation: its record, its two points, and its row of evaluations.csv.
         let d = self.axes.len() as u64;
@@ -443,8 +449,8 @@ impl FalsifySpec {
             + 24 * (d + 2 + Metrics::HEADER.len() as u64);
         crate::memory::refuse_beyond_memory(
             &format!(
-                "`[falsify] budget` {} x (1 + `mc_factor` {}) =",
-                self.budget, self.mc_factor
+                "`[falsify] budget` {} x (1 + `mc_factor` {} x `mc_seeds` {}) =",
+                self.budget, self.mc_factor, self.mc_seeds
             ),
             usize::try_from(runs).unwrap_or(usize::MAX),
             per_eval,
@@ -452,10 +458,25 @@ impl FalsifySpec {
     }
 }
 
+/// `Evaluation::method` of each Monte Carlo seed's draws: `monte_carlo` for the first (the
+/// yardstick of the report and the figure), `monte_carlo_2`, ... for the others.
+pub const MC_METHODS: [&str; 10] = [
+    "monte_carlo",
+    "monte_carlo_2",
+    "monte_carlo_3",
+    "monte_carlo_4",
+    "monte_carlo_5",
+    "monte_carlo_6",
+    "monte_carlo_7",
+    "monte_carlo_8",
+    "monte_carlo_9",
+    "monte_carlo_10",
+];
+
 /// One evaluated point.
 #[derive(Debug, Clone)]
 pub struct Evaluation {
-    /// `falsify` or `monte_carlo`.
+    /// `falsify`, or a Monte Carlo seed's [`MC_METHODS`] name.
     pub method: &'static str,
     /// 1-based instance-run count of its method when it was evaluated.
     pub run: usize,
@@ -479,7 +500,7 @@ pub struct FalsifyReport {
     pub worst_mc: Option<usize>,
     /// Instance-runs the falsification made (at most the budget).
     pub falsify_runs: usize,
-    /// Instance-runs of the Monte Carlo yardstick.
+    /// Instance-runs of the Monte Carlo yardstick, per seed.
     pub mc_runs: usize,
     /// The witness on the truth tier.
     pub truth: Option<Metrics>,
@@ -719,26 +740,30 @@ pub fn run_falsify_warm(
     let worst = worst_idx(&evals)
         .ok_or_else(|| Error::Invalid("the falsification evaluated nothing".into()))?;
 
-    // Monte Carlo with mc_factor times the budget, uniform over the box, in batches.
+    // Monte Carlo with mc_factor times the budget, uniform over the box, in batches; once per
+    // seed (the first seed's draws are those of a single-seed run).
     let mc_total = spec.mc_factor * falsify_runs;
-    let mut rng = SplitMix64::new(spec.seed ^ 0x5851_f42d_4c95_7f2d);
     let mut mc_runs = 0usize;
-    while mc_runs < mc_total {
-        let n = (mc_total - mc_runs).min(4096);
-        let us: Vec<Vec<f64>> = (0..n)
-            .map(|_| (0..d).map(|_| rng.uniform(0.0, 1.0)).collect())
-            .collect();
-        let res = ev.run(&us)?;
-        for (u, (point, m)) in us.into_iter().zip(res) {
-            mc_runs += 1;
-            evals.push(Evaluation {
-                method: "monte_carlo",
-                run: mc_runs,
-                u,
-                point,
-                objective: obj.of(&m),
-                metrics: m,
-            });
+    for (k, method) in MC_METHODS.iter().enumerate().take(spec.mc_seeds) {
+        let mut rng = SplitMix64::new(spec.seed ^ 0x5851_f42d_4c95_7f2d ^ ((k as u64) << 40));
+        mc_runs = 0;
+        while mc_runs < mc_total {
+            let n = (mc_total - mc_runs).min(4096);
+            let us: Vec<Vec<f64>> = (0..n)
+                .map(|_| (0..d).map(|_| rng.uniform(0.0, 1.0)).collect())
+                .collect();
+            let res = ev.run(&us)?;
+            for (u, (point, m)) in us.into_iter().zip(res) {
+                mc_runs += 1;
+                evals.push(Evaluation {
+                    method,
+                    run: mc_runs,
+                    u,
+                    point,
+                    objective: obj.of(&m),
+                    metrics: m,
+                });
+            }
         }
     }
     let worst_mc = (0..evals.len())
@@ -910,7 +935,9 @@ pub fn falsify_to(
             "not as bad as"
         };
         s.push_str(&format!("**Against Monte Carlo**: with {} instance-runs ({}x the budget), Monte Carlo's worst is {}{}: the falsification's witness is {verdict} it.\n\n", r.mc_runs, spec.mc_factor, fmt_obj(mc), margin(mc)));
+        s.push_str(&mc_spread_md(spec, &r, &fmt_obj));
     }
+    s.push_str(&vertices_md(spec, &r, &fmt_obj));
     match &r.truth {
         Some(m) => {
             let tv = obj.of(m);
@@ -933,6 +960,89 @@ pub fn falsify_to(
     write_atomic(&out.join("falsify.toml"), spec.text.as_bytes())
         .map_err(Error::io("write", out))?;
     Ok(r)
+}
+
+/// falsify.md's paragraph on the box's vertices: how many the falsification evaluated, and the
+/// worst of them.
+fn vertices_md(spec: &FalsifySpec, r: &FalsifyReport, fmt: &dyn Fn(f64) -> String) -> String {
+    let d = spec.axes.len();
+    let is_vertex = |e: &&Evaluation| e.u.iter().all(|x| *x == 0.0 || *x == 1.0);
+    let vertices: Vec<&Evaluation> = r
+        .evaluations
+        .iter()
+        .filter(|e| e.method == "falsify")
+        .filter(is_vertex)
+        .collect();
+    let mut seen: Vec<&Vec<f64>> = vertices.iter().map(|e| &e.u).collect();
+    seen.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    seen.dedup();
+    let total = if d < 64 { format!("{}", 1u64 << d) } else { "2^d".into() };
+    let how = if d <= 12 && (1usize << d) * 2 <= spec.population {
+        "all of them in generation 0".to_string()
+    } else {
+        format!(
+            "those the search reached: generation 0 holds the vertices only when they fit in half a generation, `population` >= {}",
+            (1u128 << d.min(100)) * 2
+        )
+    };
+    let mut s = format!(
+        "**Vertices of the box**: {} of its 2^{d} = {total} vertices evaluated, {how}",
+        seen.len()
+    );
+    if let Some(w) = vertices.iter().max_by(|a, b| a.objective.total_cmp(&b.objective)) {
+        let at: Vec<String> = spec
+            .axes
+            .iter()
+            .zip(&w.point)
+            .map(|(a, x)| format!("{} = {}", a.key, crate::sweep::summary::plain(*x)))
+            .collect();
+        s.push_str(&format!(
+            "; the worst of them: {} = {} at {}",
+            spec.objective.name(),
+            fmt(w.objective),
+            at.join(", ")
+        ));
+    }
+    s.push_str(".\n\n");
+    s
+}
+
+/// falsify.md's table of Monte Carlo's worst case over its seeds, at the falsification's budget
+/// (each seed's first draws) and at `mc_factor` times it.
+fn mc_spread_md(spec: &FalsifySpec, r: &FalsifyReport, fmt: &dyn Fn(f64) -> String) -> String {
+    let seeds = &MC_METHODS[..spec.mc_seeds];
+    let worst = |m: &str, runs: usize| {
+        r.evaluations
+            .iter()
+            .filter(|e| e.method == m && e.run <= runs)
+            .map(|e| e.objective)
+            .fold(f64::NEG_INFINITY, f64::max)
+    };
+    let mut s = format!(
+        "**Monte Carlo over {} seeds** (the falsification's worst: {} after {} instance-runs):\n\n| Monte Carlo budget | instance-runs per seed | worst per seed | min | max | seeds with a violation |\n|---|---:|---|---:|---:|---:|\n",
+        seeds.len(),
+        fmt(r.evaluations[r.worst].objective),
+        r.falsify_runs
+    );
+    for (what, runs) in [
+        ("the same as the falsification", r.falsify_runs),
+        (&*format!("{}x", spec.mc_factor), r.mc_runs),
+    ] {
+        let w: Vec<f64> = seeds.iter().map(|m| worst(m, runs)).collect();
+        let violated = if spec.objective == Objective::MaxEOverRho {
+            w.iter().filter(|v| **v >= 1.0).count().to_string()
+        } else {
+            "-".into()
+        };
+        s.push_str(&format!(
+            "| {what} | {runs} | {} | {} | {} | {violated} |\n",
+            w.iter().map(|v| fmt(*v)).collect::<Vec<_>>().join(", "),
+            fmt(w.iter().copied().fold(f64::INFINITY, f64::min)),
+            fmt(w.iter().copied().fold(f64::NEG_INFINITY, f64::max)),
+        ));
+    }
+    s.push('\n');
+    s
 }
 
 /// Re-runs `inst` (a point of `spec`'s box) on the truth tier into `dir`: `trajectory.csv`,

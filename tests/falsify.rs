@@ -202,3 +202,45 @@ fn falsify_reaches_the_ends_of_a_delay_box() {
         );
     }
 }
+
+/// Issue 26: a box whose long delays diverge. The convergence figure keeps the diverged runs (on
+/// its `diverged` row above the axis break, not dropped), and falsify.md states the vertices
+/// tried and Monte Carlo's worst at equal and at mc_factor x the budget over its 3 seeds.
+#[test]
+fn diverged_runs_stay_on_the_convergence_figure_and_the_report_gives_vertices_and_seed_spread() {
+    let d = tempfile::tempdir().unwrap();
+    let text = "[falsify]\nbudget = 16\npopulation = 8\nmc_factor = 2\n[base]\ncase = 1\nlaw = \"ppc\"\n[box]\n\"und.torque_delay_s\" = [0.9, 1.2]\n[numerics]\nhorizon_s = 40.0\n";
+    let f = write(d.path(), "long_delay.toml", text);
+    let out = d.path().join("out");
+    let o = Command::new(env!("CARGO_BIN_EXE_flexsweep"))
+        .args(["falsify", f.to_str().unwrap(), "--out", out.to_str().unwrap()])
+        .args(["--backend", "cpu"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let ev = std::fs::read_to_string(out.join("evaluations.csv")).unwrap();
+    let diverged = ev.lines().filter(|l| l.starts_with("falsify,") && l.contains(",inf,")).count();
+    assert!(diverged > 0, "the box diverges: {ev}");
+    let svg = std::fs::read_to_string(out.join("figures/convergence.svg")).unwrap();
+    // The row's label (no legend entry or tick of the figure says "diverged" otherwise).
+    assert!(svg.contains("\ndiverged\n"), "no diverged row on the convergence figure");
+    let md = std::fs::read_to_string(out.join("falsify.md")).unwrap();
+    assert!(
+        md.contains("**Vertices of the box**: 2 of its 2^1 = 2 vertices evaluated, all of them in generation 0; the worst of them: max_e_over_rho = diverged"),
+        "{md}"
+    );
+    assert!(md.contains("**Monte Carlo over 3 seeds**"), "{md}");
+    // One row per budget, each with the three seeds' worst.
+    let runs = ev.lines().filter(|l| l.starts_with("falsify,")).count();
+    for row in ["| the same as the falsification | ", "| 2x | "] {
+        let line = md.lines().find(|l| l.starts_with(row)).unwrap_or_else(|| panic!("{row}: {md}"));
+        let cells: Vec<&str> = line[row.len()..].split(" | ").collect();
+        let per_seed = if row.contains("2x") { 2 * runs } else { runs };
+        assert_eq!(cells[0], per_seed.to_string(), "{line}");
+        assert_eq!(cells[1].split(", ").count(), 3, "{line}");
+    }
+    // Each seed's draws are in evaluations.csv under its own method name.
+    for m in ["monte_carlo,", "monte_carlo_2,", "monte_carlo_3,"] {
+        assert_eq!(ev.lines().filter(|l| l.starts_with(m)).count(), 2 * runs, "{m}");
+    }
+}

@@ -67,7 +67,8 @@ fn falsify_budget_of_ten_million_is_refused_with_the_estimate_not_run_for_months
             "limit of 1e11",
         ],
     );
-    assert!(err.contains("at most 909090"), "{err}");
+    // 1e11 instance-steps / 10000 steps / (1 + mc_factor 10 x mc_seeds 3).
+    assert!(err.contains("at most 322580"), "{err}");
     assert!(
         !out.exists(),
         "the output folder was claimed before the refusal"
@@ -92,7 +93,7 @@ fn falsify_mc_factor_of_a_thousand_is_refused_by_name() {
             "--out",
             out.to_str().unwrap(),
         ],
-        &["`mc_factor` 1000", "budget", "100100000 instance-runs"],
+        &["`mc_factor` 1000", "budget", "300100000 instance-runs"],
     );
 }
 
@@ -182,7 +183,7 @@ fn the_examples_fit_well_within_the_work_limit() {
     let f = flexsweep::falsify::load_falsify(&example("falsify_case1.toml")).unwrap();
     let setup = f.setup().unwrap();
     f.refuse_beyond_limits(&setup).unwrap();
-    let work = f.budget as u128 * (1 + f.mc_factor as u128) * setup.steps as u128;
+    let work = f.budget as u128 * (1 + (f.mc_factor * f.mc_seeds) as u128) * setup.steps as u128;
     assert!(work * 100 < MAX_INSTANCE_STEPS, "falsify_case1: {work}");
     let s = flexsweep::search::load_search(&example("search_case1_robust.toml")).unwrap();
     let setup = flexsweep::search::refuse_beyond_limits(&s).unwrap();

@@ -212,6 +212,7 @@ pub(super) fn falsify_candidate(
         population: (budget / 4).clamp(8, 64),
         elite_fraction: 0.2,
         mc_factor: 0,
+        mc_seeds: 1,
         stop_at_violation: false,
         objective: Objective::MaxEOverRho,
         base,
