@@ -548,7 +548,7 @@ pub fn evaluate(
         spec,
         be,
         precision,
-        setup: setup.clone(),
+        setup: *setup,
         obs,
     };
     ev.run(us)
@@ -708,10 +708,7 @@ pub fn run_falsify_warm(
             })
     };
     let mut step = 0.1;
-    while runs + 2 * d <= spec.budget
-        && step > 1e-3
-        && !violated(&evals)
-    {
+    while runs + 2 * d <= spec.budget && step > 1e-3 && !violated(&evals) {
         let Some(w) = worst_idx(&evals) else { break };
         let (center, best) = (evals[w].u.clone(), evals[w].objective);
         let mut trial = Vec::new();
@@ -845,7 +842,10 @@ pub fn falsify_to(
         &wst.point,
         &format!(
             "The worst case `flexsweep falsify {}` found: {} = {}.",
-            spec.path.file_name().map(|f| f.to_string_lossy().to_string()).unwrap_or_default(),
+            spec.path
+                .file_name()
+                .map(|f| f.to_string_lossy().to_string())
+                .unwrap_or_default(),
             obj.name(),
             plain(wst.objective)
         ),
@@ -976,7 +976,11 @@ fn vertices_md(spec: &FalsifySpec, r: &FalsifyReport, fmt: &dyn Fn(f64) -> Strin
     let mut seen: Vec<&Vec<f64>> = vertices.iter().map(|e| &e.u).collect();
     seen.sort_by(|a, b| a.partial_cmp(b).unwrap());
     seen.dedup();
-    let total = if d < 64 { format!("{}", 1u64 << d) } else { "2^d".into() };
+    let total = if d < 64 {
+        format!("{}", 1u64 << d)
+    } else {
+        "2^d".into()
+    };
     let how = if d <= 12 && (1usize << d) * 2 <= spec.population {
         "all of them in generation 0".to_string()
     } else {
@@ -989,7 +993,10 @@ fn vertices_md(spec: &FalsifySpec, r: &FalsifyReport, fmt: &dyn Fn(f64) -> Strin
         "**Vertices of the box**: {} of its 2^{d} = {total} vertices evaluated, {how}",
         seen.len()
     );
-    if let Some(w) = vertices.iter().max_by(|a, b| a.objective.total_cmp(&b.objective)) {
+    if let Some(w) = vertices
+        .iter()
+        .max_by(|a, b| a.objective.total_cmp(&b.objective))
+    {
         let at: Vec<String> = spec
             .axes
             .iter()
@@ -1048,7 +1055,11 @@ fn mc_spread_md(spec: &FalsifySpec, r: &FalsifyReport, fmt: &dyn Fn(f64) -> Stri
 /// Re-runs `inst` (a point of `spec`'s box) on the truth tier into `dir`: `trajectory.csv`,
 /// `metrics.csv` (with the tier and the instance's parameters) and its figure under `plots/`.
 /// Returns its metrics; none when the truth tier cannot run it (nothing is written then).
-pub fn write_truth_witness(spec: &FalsifySpec, inst: &Instance, dir: &Path) -> Result<Option<Metrics>> {
+pub fn write_truth_witness(
+    spec: &FalsifySpec,
+    inst: &Instance,
+    dir: &Path,
+) -> Result<Option<Metrics>> {
     std::fs::create_dir_all(dir).map_err(Error::io("create", dir))?;
     let Ok(run) = simulate_truth(inst, &spec.numerics, &TruthOptions::default(), 0) else {
         return Ok(None);
@@ -1061,8 +1072,11 @@ pub fn write_truth_witness(spec: &FalsifySpec, inst: &Instance, dir: &Path) -> R
         ("dt_s", format!("{:e}", run.dt)),
     ];
     ctx.extend(keys::column_names().into_iter().zip(keys::columns(inst)));
-    write_atomic(&dir.join("trajectory.csv"), &trajectory_csv(&run.trajectory))
-        .map_err(Error::io("write", dir))?;
+    write_atomic(
+        &dir.join("trajectory.csv"),
+        &trajectory_csv(&run.trajectory),
+    )
+    .map_err(Error::io("write", dir))?;
     write_atomic(&dir.join("metrics.csv"), &metrics_csv(&run.metrics, &ctx))
         .map_err(Error::io("write", dir))?;
     crate::plot::results::plot_results(&crate::plot::results::PlotOptions {
@@ -1154,7 +1168,10 @@ fn draw_convergence(spec: &FalsifySpec, out: &Path, r: &FalsifyReport) -> Result
         }
         pts
     };
-    let title = format!("Worst {} found against instance-runs", spec.objective.name());
+    let title = format!(
+        "Worst {} found against instance-runs",
+        spec.objective.name()
+    );
     let mut series = vec![
         Series::line("falsification", curve("falsify"), color::RED),
         Series::line(
@@ -1163,8 +1180,14 @@ fn draw_convergence(spec: &FalsifySpec, out: &Path, r: &FalsifyReport) -> Result
             color::BLUE,
         ),
     ];
-    let xs: Vec<f64> = series.iter().flat_map(|s| s.points.iter().map(|p| p.0)).collect();
-    let (x0, x1) = (xs.iter().copied().fold(f64::INFINITY, f64::min), xs.iter().copied().fold(f64::NEG_INFINITY, f64::max));
+    let xs: Vec<f64> = series
+        .iter()
+        .flat_map(|s| s.points.iter().map(|p| p.0))
+        .collect();
+    let (x0, x1) = (
+        xs.iter().copied().fold(f64::INFINITY, f64::min),
+        xs.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+    );
     if spec.objective == Objective::MaxEOverRho && x0 < x1 {
         series.push(Series::dashed(
             "|e| = ρ (violation)",
@@ -1172,7 +1195,9 @@ fn draw_convergence(spec: &FalsifySpec, out: &Path, r: &FalsifyReport) -> Result
             color::BLACK,
         ));
     }
-    let diverged = series.iter().any(|s| s.points.iter().any(|p| p.1 == f64::INFINITY));
+    let diverged = series
+        .iter()
+        .any(|s| s.points.iter().any(|p| p.1 == f64::INFINITY));
     let panel = if diverged {
         let mut chart = BrokenChart::new(&title, "log10 instance-runs", spec.objective.name());
         chart.series = series;

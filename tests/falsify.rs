@@ -213,17 +213,28 @@ fn diverged_runs_stay_on_the_convergence_figure_and_the_report_gives_vertices_an
     let f = write(d.path(), "long_delay.toml", text);
     let out = d.path().join("out");
     let o = Command::new(env!("CARGO_BIN_EXE_flexsweep"))
-        .args(["falsify", f.to_str().unwrap(), "--out", out.to_str().unwrap()])
+        .args([
+            "falsify",
+            f.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
         .args(["--backend", "cpu"])
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let ev = std::fs::read_to_string(out.join("evaluations.csv")).unwrap();
-    let diverged = ev.lines().filter(|l| l.starts_with("falsify,") && l.contains(",inf,")).count();
+    let diverged = ev
+        .lines()
+        .filter(|l| l.starts_with("falsify,") && l.contains(",inf,"))
+        .count();
     assert!(diverged > 0, "the box diverges: {ev}");
     let svg = std::fs::read_to_string(out.join("figures/convergence.svg")).unwrap();
     // The row's label (no legend entry or tick of the figure says "diverged" otherwise).
-    assert!(svg.contains("\ndiverged\n"), "no diverged row on the convergence figure");
+    assert!(
+        svg.contains("\ndiverged\n"),
+        "no diverged row on the convergence figure"
+    );
     let md = std::fs::read_to_string(out.join("falsify.md")).unwrap();
     assert!(
         md.contains("**Vertices of the box**: 2 of its 2^1 = 2 vertices evaluated, all of them in generation 0; the worst of them: max_e_over_rho = diverged"),
@@ -233,7 +244,10 @@ fn diverged_runs_stay_on_the_convergence_figure_and_the_report_gives_vertices_an
     // One row per budget, each with the three seeds' worst.
     let runs = ev.lines().filter(|l| l.starts_with("falsify,")).count();
     for row in ["| the same as the falsification | ", "| 2x | "] {
-        let line = md.lines().find(|l| l.starts_with(row)).unwrap_or_else(|| panic!("{row}: {md}"));
+        let line = md
+            .lines()
+            .find(|l| l.starts_with(row))
+            .unwrap_or_else(|| panic!("{row}: {md}"));
         let cells: Vec<&str> = line[row.len()..].split(" | ").collect();
         let per_seed = if row.contains("2x") { 2 * runs } else { runs };
         assert_eq!(cells[0], per_seed.to_string(), "{line}");
@@ -241,6 +255,10 @@ fn diverged_runs_stay_on_the_convergence_figure_and_the_report_gives_vertices_an
     }
     // Each seed's draws are in evaluations.csv under its own method name.
     for m in ["monte_carlo,", "monte_carlo_2,", "monte_carlo_3,"] {
-        assert_eq!(ev.lines().filter(|l| l.starts_with(m)).count(), 2 * runs, "{m}");
+        assert_eq!(
+            ev.lines().filter(|l| l.starts_with(m)).count(),
+            2 * runs,
+            "{m}"
+        );
     }
 }

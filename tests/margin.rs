@@ -85,7 +85,10 @@ fn delay_margin_lies_in_the_bracket_of_a_brute_force_scan_at_5_ms() {
     let delays: Vec<f64> = (0..=240).map(|k| 0.005 * k as f64).collect();
     let us: Vec<Vec<f64>> = delays.iter().map(|x| vec![x / 1.2]).collect();
     let fails = fails_at(&spec, &big, &us);
-    let first = fails.iter().position(|f| *f).expect("some delay up to 1.2 s fails");
+    let first = fails
+        .iter()
+        .position(|f| *f)
+        .expect("some delay up to 1.2 s fails");
     assert!(first > 0, "the nominal (no delay) passes");
     // The brute-force bracket: the last passing and the first failing delay of the scan.
     let (pass, fail) = (delays[first - 1], delays[first]);
@@ -97,9 +100,19 @@ fn delay_margin_lies_in_the_bracket_of_a_brute_force_scan_at_5_ms() {
     eprintln!("scan: passes at {pass}, fails at {fail}; margin: [{lo_s}, {hi_s}] s");
     // Inside the scan's bracket: the margin's passing delay below the first failing one, its
     // failing delay above the last passing one (1e-12: rounding of 0.15 s).
-    assert!(lo_s < fail + 1e-12, "margin passes at {lo_s} s, the scan fails at {fail} s");
-    assert!(hi_s > pass - 1e-12, "margin fails at {hi_s} s, the scan passes at {pass} s");
-    assert!(hi - b.s_lo <= 0.01 * hi, "bracket [{}, {hi}] wider than the tolerance", b.s_lo);
+    assert!(
+        lo_s < fail + 1e-12,
+        "margin passes at {lo_s} s, the scan fails at {fail} s"
+    );
+    assert!(
+        hi_s > pass - 1e-12,
+        "margin fails at {hi_s} s, the scan passes at {pass} s"
+    );
+    assert!(
+        hi - b.s_lo <= 0.01 * hi,
+        "bracket [{}, {hi}] wider than the tolerance",
+        b.s_lo
+    );
     // The witness fails on the truth tier too.
     assert_eq!(r.joint.confirmed(&spec.condition), Some(true));
 }
@@ -125,7 +138,11 @@ fn joint_margin_of_a_2d_box_lies_in_the_bracket_of_a_brute_force_grid() {
             .zip(&p)
             .map(|((a, nom), x)| {
                 let half = if x >= nom { a.hi - nom } else { nom - a.lo };
-                if half > 0.0 { (x - nom).abs() / half } else { 0.0 }
+                if half > 0.0 {
+                    (x - nom).abs() / half
+                } else {
+                    0.0
+                }
             })
             .fold(0.0, f64::max)
     };
@@ -135,7 +152,10 @@ fn joint_margin_of_a_2d_box_lies_in_the_bracket_of_a_brute_force_grid() {
         .filter(|(_, f)| **f)
         .map(|(u, _)| sigma(u))
         .fold(f64::INFINITY, f64::min);
-    assert!(brute_hi.is_finite(), "some grid point of the s = 4 box fails");
+    assert!(
+        brute_hi.is_finite(),
+        "some grid point of the s = 4 box fails"
+    );
     // The grid's spacing in s, the coarser axis's: l spans 8 half-widths (s = 4 each side) in
     // 64 cells, 0.125 each; the one-sided delay 4 in 64, 0.0625. Between grid points the true
     // margin may sit up to one spacing below the grid's first failing scale.
@@ -143,9 +163,20 @@ fn joint_margin_of_a_2d_box_lies_in_the_bracket_of_a_brute_force_grid() {
     let r = run_margin(&spec, &Backend::Cpu, Precision::F64, &Silent).unwrap();
     let b = &r.joint.bracket;
     let hi = b.s_hi.expect("a violation found below s_max");
-    eprintln!("grid: fails from s = {brute_hi} (spacing {h}); margin [{}, {hi}]", b.s_lo);
-    assert!(b.s_lo < brute_hi, "margin passes at s = {} where the grid fails at {brute_hi}", b.s_lo);
-    assert!(hi > brute_hi - h, "margin fails at s = {hi}, the grid passes up to {}", brute_hi - h);
+    eprintln!(
+        "grid: fails from s = {brute_hi} (spacing {h}); margin [{}, {hi}]",
+        b.s_lo
+    );
+    assert!(
+        b.s_lo < brute_hi,
+        "margin passes at s = {} where the grid fails at {brute_hi}",
+        b.s_lo
+    );
+    assert!(
+        hi > brute_hi - h,
+        "margin fails at s = {hi}, the grid passes up to {}",
+        brute_hi - h
+    );
     assert!(hi - b.s_lo <= 0.02 * hi);
     assert_eq!(r.joint.confirmed(&spec.condition), Some(true));
 }
@@ -154,18 +185,33 @@ fn joint_margin_of_a_2d_box_lies_in_the_bracket_of_a_brute_force_grid() {
 fn margin_command_writes_its_report_files_and_answers_in_its_first_sentence() {
     let d = tempfile::tempdir().unwrap();
     let text = BOX_2D
-        .replace("per_parameter = \"none\"", "per_parameter = \"nominal\"\nparameter_budget = 8")
+        .replace(
+            "per_parameter = \"none\"",
+            "per_parameter = \"nominal\"\nparameter_budget = 8",
+        )
         .replace("monte_carlo = false", "monte_carlo = true");
     let spec = write(d.path(), "box.toml", &text);
     let out = d.path().join("out");
     let o = Command::new(env!("CARGO_BIN_EXE_flexsweep"))
-        .args(["margin", spec.to_str().unwrap(), "--out", out.to_str().unwrap()])
+        .args([
+            "margin",
+            spec.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
         .args(["--backend", "cpu"])
         .output()
         .unwrap();
     let stdout = String::from_utf8_lossy(&o.stdout);
-    assert!(o.status.success(), "{stdout}{}", String::from_utf8_lossy(&o.stderr));
-    assert!(stdout.contains("joint margin (falsification): s in ["), "{stdout}");
+    assert!(
+        o.status.success(),
+        "{stdout}{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(
+        stdout.contains("joint margin (falsification): s in ["),
+        "{stdout}"
+    );
     for f in [
         "margin.md",
         "margins.csv",
@@ -192,7 +238,10 @@ fn margin_command_writes_its_report_files_and_answers_in_its_first_sentence() {
     let want = format!("**Joint margin s = {s_lo} (bracket [{s_lo}, {s_hi}])**: ");
     assert!(first.starts_with(&want), "{first}");
     assert_eq!(first.matches(". ").count(), 0, "one sentence: {first}");
-    assert!(first.ends_with("(confirmed))."), "the witness confirmed: {first}");
+    assert!(
+        first.ends_with("(confirmed))."),
+        "the witness confirmed: {first}"
+    );
     // The witness is a sweep file that loads.
     flexsweep::sweep::load(&out.join("witnesses/joint.toml")).unwrap();
 }
@@ -201,17 +250,50 @@ fn margin_command_writes_its_report_files_and_answers_in_its_first_sentence() {
 fn a_bad_margin_file_is_refused_naming_file_line_and_key() {
     let d = tempfile::tempdir().unwrap();
     let cases = [
-        ("tolerance = 0.01", "tolerance = \"tight\"", "margin.tolerance", "expected a number"),
-        ("per_parameter = \"none\"", "per_parameter = \"all\"", "margin.per_parameter", "expected \"nominal\""),
-        ("s_max = 8.0", "s_max = 8.0\nnominal = { \"plant.r\" = 1.0 }", "margin.nominal.plant.r", "not a key of [box]"),
-        ("s_max = 8.0", "s_max = 8.0\nnominal = { \"und.torque_delay_s\" = 0.3 }", "margin.nominal.und.torque_delay_s", "inside the box"),
-        ("monte_carlo = false", "monte_carlo = false\nbudgets = 3", "margin.budgets", "unknown key"),
-        ("name = \"delay_1d\"", "name = \"delay_1d\"\nobjective = \"tip_peak_m\"", "margin.limit", "needs `[margin] limit`"),
+        (
+            "tolerance = 0.01",
+            "tolerance = \"tight\"",
+            "margin.tolerance",
+            "expected a number",
+        ),
+        (
+            "per_parameter = \"none\"",
+            "per_parameter = \"all\"",
+            "margin.per_parameter",
+            "expected \"nominal\"",
+        ),
+        (
+            "s_max = 8.0",
+            "s_max = 8.0\nnominal = { \"plant.r\" = 1.0 }",
+            "margin.nominal.plant.r",
+            "not a key of [box]",
+        ),
+        (
+            "s_max = 8.0",
+            "s_max = 8.0\nnominal = { \"und.torque_delay_s\" = 0.3 }",
+            "margin.nominal.und.torque_delay_s",
+            "inside the box",
+        ),
+        (
+            "monte_carlo = false",
+            "monte_carlo = false\nbudgets = 3",
+            "margin.budgets",
+            "unknown key",
+        ),
+        (
+            "name = \"delay_1d\"",
+            "name = \"delay_1d\"\nobjective = \"tip_peak_m\"",
+            "margin.limit",
+            "needs `[margin] limit`",
+        ),
     ];
     for (from, to, key, msg) in cases {
         let text = DELAY_1D.replace(from, to);
         let path = write(d.path(), "bad.toml", &text);
-        let e = load_margin(&path).err().unwrap_or_else(|| panic!("{to}: accepted")).to_string();
+        let e = load_margin(&path)
+            .err()
+            .unwrap_or_else(|| panic!("{to}: accepted"))
+            .to_string();
         // The line: the bad key's own, or for a missing limit the [margin] table's.
         let needle = to.lines().last().unwrap();
         let line = if key == "margin.limit" {
@@ -236,7 +318,10 @@ fn a_bad_margin_file_is_refused_naming_file_line_and_key() {
     let err = String::from_utf8_lossy(&o.stderr);
     let want = format!("bad.toml:{line}: key `margin.tolerance`: expected a number in (0, 0.5]");
     assert!(err.contains(&want), "{err}");
-    assert!(!d.path().join("out").exists(), "nothing written for a bad file");
+    assert!(
+        !d.path().join("out").exists(),
+        "nothing written for a bad file"
+    );
 }
 
 // The issue's acceptance run (about 15 s on 2 cores, so opt-in: `cargo test --release --test
@@ -255,8 +340,16 @@ fn case1_example_joint_bracket_within_2_percent_and_delay_margin_confirmed_by_a_
     assert!(hi - joint.bracket.s_lo <= 0.02 * hi);
     assert_eq!(joint.confirmed(&spec.condition), Some(true));
 
-    let axis = spec.falsify.axes.iter().position(|a| a.key == "und.torque_delay_s").unwrap();
-    let scope = Scope::Parameter { axis, others: Others::Nominal };
+    let axis = spec
+        .falsify
+        .axes
+        .iter()
+        .position(|a| a.key == "und.torque_delay_s")
+        .unwrap();
+    let scope = Scope::Parameter {
+        axis,
+        others: Others::Nominal,
+    };
     let m = find(&spec, scope, "falsify", &be, p, &Silent).unwrap();
     let (lo_s, hi_s) = (0.15 * m.bracket.s_lo, 0.15 * m.bracket.s_hi.unwrap());
     // The scan: 0.5 to 1.2 s on the largest 1-D box's grid (every scale's step: 0.02 s).

@@ -46,9 +46,10 @@ impl Scope {
     pub fn at(self, spec: &MarginSpec, s: f64) -> FalsifySpec {
         match self {
             Scope::Joint => scale::joint(spec, s),
-            Scope::Parameter { axis, others } if others == Others::Box => {
-                scale::within_box(spec, axis, s)
-            }
+            Scope::Parameter {
+                axis,
+                others: Others::Box,
+            } => scale::within_box(spec, axis, s),
             Scope::Parameter { axis, .. } => scale::alone(spec, axis, s),
         }
     }

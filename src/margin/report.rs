@@ -172,10 +172,19 @@ fn margins_csv(spec: &MarginSpec, r: &MarginReport) -> Result<Vec<u8>> {
             Scope::Joint => row.extend(["".into(), "".into(), "".into()]),
         }
         row.push(witness_value(m).map(plain).unwrap_or_default());
-        row.push(m.bracket.witness().map(|w| fmt_value(w.worst)).unwrap_or_default());
+        row.push(
+            m.bracket
+                .witness()
+                .map(|w| fmt_value(w.worst))
+                .unwrap_or_default(),
+        );
         let t = m.truth.as_ref().map(|t| spec.condition.objective.of(t));
         row.push(t.map(fmt_value).unwrap_or_default());
-        row.push(m.confirmed(&spec.condition).map(|c| c.to_string()).unwrap_or_default());
+        row.push(
+            m.confirmed(&spec.condition)
+                .map(|c| c.to_string())
+                .unwrap_or_default(),
+        );
         row.push(m.bracket.levels.len().to_string());
         row.push(m.bracket.runs().to_string());
         rows.push(row);
@@ -268,9 +277,16 @@ fn draw_bars(spec: &MarginSpec, out: &Path, r: &MarginReport) -> Result<()> {
         let Scope::Parameter { axis, others } = m.scope else {
             continue;
         };
-        let mode = if others == Others::Box { ", others box" } else { "" };
+        let mode = if others == Others::Box {
+            ", others box"
+        } else {
+            ""
+        };
         chart.bars.push(Bar {
-            label: format!("{}{mode}", crate::plot::labels::parameter(&spec.falsify.axes[axis].key)),
+            label: format!(
+                "{}{mode}",
+                crate::plot::labels::parameter(&spec.falsify.axes[axis].key)
+            ),
             value: m.bracket.s_lo,
             upper: m.bracket.s_hi,
             note: short_note(spec, m),
@@ -296,9 +312,17 @@ fn draw_levels(spec: &MarginSpec, out: &Path, r: &MarginReport) -> Result<()> {
     )
     .with_series(Series::dots("falsification", pts(&r.joint), color::RED));
     if let Some(mc) = &r.joint_mc {
-        chart = chart.with_series(Series::dots("Monte Carlo, same budget", pts(mc), color::BLUE));
+        chart = chart.with_series(Series::dots(
+            "Monte Carlo, same budget",
+            pts(mc),
+            color::BLUE,
+        ));
     }
-    let xs: Vec<f64> = chart.series.iter().flat_map(|s| s.points.iter().map(|p| p.0)).collect();
+    let xs: Vec<f64> = chart
+        .series
+        .iter()
+        .flat_map(|s| s.points.iter().map(|p| p.0))
+        .collect();
     let x0 = xs.iter().copied().fold(f64::INFINITY, f64::min);
     let x1 = xs.iter().copied().fold(f64::NEG_INFINITY, f64::max);
     chart = chart.with_series(Series::dashed(
@@ -348,7 +372,12 @@ fn margin_md(spec: &MarginSpec, r: &MarginReport, backend: &str, wall: f64) -> S
         let (lo, hi, n) = range_at(spec, i, r.joint.bracket.s_lo);
         s.push_str(&format!(
             "| `{}` | [{}, {}] | {} | [{}, {}] | {} |\n",
-            a.key, plain(a.lo), plain(a.hi), plain(n), plain(lo), plain(hi),
+            a.key,
+            plain(a.lo),
+            plain(a.hi),
+            plain(n),
+            plain(lo),
+            plain(hi),
             wit.map(|w| plain(w.point[i])).unwrap_or_else(|| "-".into())
         ));
     }
@@ -358,9 +387,19 @@ fn margin_md(spec: &MarginSpec, r: &MarginReport, backend: &str, wall: f64) -> S
     for m in std::iter::once(&r.joint).chain(r.joint_mc.as_ref()) {
         s.push_str(&format!(
             "| {} | {} | {} | {} | {} | {} | {} |\n",
-            if m.method == "falsify" { "falsification" } else { "Monte Carlo" },
-            plain(m.bracket.s_lo), s_hi_text(m), m.bracket.levels.len(), m.bracket.runs(),
-            m.bracket.witness().map(|w| fmt_value(w.worst)).unwrap_or_else(|| "-".into()),
+            if m.method == "falsify" {
+                "falsification"
+            } else {
+                "Monte Carlo"
+            },
+            plain(m.bracket.s_lo),
+            s_hi_text(m),
+            m.bracket.levels.len(),
+            m.bracket.runs(),
+            m.bracket
+                .witness()
+                .map(|w| fmt_value(w.worst))
+                .unwrap_or_else(|| "-".into()),
             truth_text(spec, m)
         ));
     }
@@ -386,10 +425,17 @@ fn margin_md(spec: &MarginSpec, r: &MarginReport, backend: &str, wall: f64) -> S
             };
             s.push_str(&format!(
                 "| `{}` | {} | {} | {} | {} | {} | {} | {} |\n",
-                f.axes[axis].key, others.name(), plain(m.bracket.s_lo), s_hi_text(m),
+                f.axes[axis].key,
+                others.name(),
+                plain(m.bracket.s_lo),
+                s_hi_text(m),
                 describe_parameter(spec, m),
-                m.bracket.witness().map(|w| fmt_value(w.worst)).unwrap_or_else(|| "-".into()),
-                truth_text(spec, m), m.bracket.runs()
+                m.bracket
+                    .witness()
+                    .map(|w| fmt_value(w.worst))
+                    .unwrap_or_else(|| "-".into()),
+                truth_text(spec, m),
+                m.bracket.runs()
             ));
         }
         s.push_str("\n![per-parameter margins](figures/margins.png)\n");

@@ -42,9 +42,9 @@ pub fn s_max(spec: &MarginSpec, scope: super::Scope) -> f64 {
             .zip(&spec.nominal)
             .map(|(a, n)| cap(a, *n))
             .fold(spec.s_max, f64::min),
-        super::Scope::Parameter { axis, .. } => {
-            spec.parameter_s_max.min(cap(&axes[axis], spec.nominal[axis]))
-        }
+        super::Scope::Parameter { axis, .. } => spec
+            .parameter_s_max
+            .min(cap(&axes[axis], spec.nominal[axis])),
     }
 }
 

@@ -142,7 +142,13 @@ pub fn load_margin(path: &Path) -> Result<MarginSpec, SweepError> {
     let positive = |k: &str, v: &toml::Value, lo: f64, hi: f64| {
         number(v)
             .filter(|x| x.is_finite() && *x > lo && *x <= hi)
-            .ok_or_else(|| cx.err("margin", Some(k), format!("expected a number in ({lo}, {hi}]")))
+            .ok_or_else(|| {
+                cx.err(
+                    "margin",
+                    Some(k),
+                    format!("expected a number in ({lo}, {hi}]"),
+                )
+            })
     };
     let mut limit_set = false;
     for (k, v) in &table {
@@ -220,17 +226,29 @@ fn read_nominal(cx: &Ctx, spec: &mut MarginSpec, v: &toml::Value) -> Result<(), 
         e
     };
     let Some(t) = v.as_table() else {
-        return Err(cx.err("margin", Some("nominal"), "expected a table of box keys, e.g. { \"und.torque_delay_s\" = 0.0 }"));
+        return Err(cx.err(
+            "margin",
+            Some("nominal"),
+            "expected a table of box keys, e.g. { \"und.torque_delay_s\" = 0.0 }",
+        ));
     };
     for (k, x) in t {
         let Some(i) = spec.falsify.axes.iter().position(|a| &a.key == k) else {
             let names: Vec<&str> = spec.falsify.axes.iter().map(|a| a.key.as_str()).collect();
-            return Err(at(k, format!("not a key of [box]; expected one of {}", names.join(", "))));
+            return Err(at(
+                k,
+                format!("not a key of [box]; expected one of {}", names.join(", ")),
+            ));
         };
         let a = &spec.falsify.axes[i];
         spec.nominal[i] = number(x)
             .filter(|x| *x >= a.lo && *x <= a.hi)
-            .ok_or_else(|| at(k, format!("expected a number inside the box [{}, {}]", a.lo, a.hi)))?;
+            .ok_or_else(|| {
+                at(
+                    k,
+                    format!("expected a number inside the box [{}, {}]", a.lo, a.hi),
+                )
+            })?;
     }
     Ok(())
 }
@@ -239,7 +257,10 @@ fn read_nominal(cx: &Ctx, spec: &mut MarginSpec, v: &toml::Value) -> Result<(), 
 /// instance at every vertex (checked now, not mid-run).
 fn check_s_max(cx: &Ctx, spec: &MarginSpec) -> Result<(), SweepError> {
     use super::{scale, Scope};
-    let mut checks = vec![("s_max", scale::joint(spec, scale::s_max(spec, Scope::Joint)))];
+    let mut checks = vec![(
+        "s_max",
+        scale::joint(spec, scale::s_max(spec, Scope::Joint)),
+    )];
     if spec.per_parameter != Others::Off {
         for axis in 0..spec.falsify.axes.len() {
             let scope = Scope::Parameter {
@@ -252,7 +273,9 @@ fn check_s_max(cx: &Ctx, spec: &MarginSpec) -> Result<(), SweepError> {
     }
     for (key, f) in checks {
         let bad = |e: crate::error::Error| {
-            let msg = format!("the box scaled to `{key}` about the nominal is not valid (lower {key}): {e}");
+            let msg = format!(
+                "the box scaled to `{key}` about the nominal is not valid (lower {key}): {e}"
+            );
             cx.err("margin", Some(key), msg)
         };
         f.setup().map_err(bad)?;

@@ -114,7 +114,10 @@ impl BarChart {
                 chart
                     .draw_series([
                         PathElement::new(vec![(v, y), (end, y)], color::RED.stroke_width(2)),
-                        PathElement::new(vec![(end, y - 0.15), (end, y + 0.15)], color::RED.stroke_width(2)),
+                        PathElement::new(
+                            vec![(end, y - 0.15), (end, y + 0.15)],
+                            color::RED.stroke_width(2),
+                        ),
                     ])
                     .map_err(err)?;
             }

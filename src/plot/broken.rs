@@ -53,7 +53,11 @@ impl BrokenChart {
     fn layout(&self) -> ((f64, f64), Rows) {
         let pts = || self.series.iter().flat_map(|s| s.points.iter());
         let fold = |f: &dyn Fn(&(f64, f64)) -> Option<f64>| {
-            pts().filter_map(f).fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)))
+            pts()
+                .filter_map(f)
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+                    (a.min(v), b.max(v))
+                })
         };
         let xs = fold(&|p| p.0.is_finite().then_some(p.0));
         let ys = fold(&|p| p.1.is_finite().then_some(p.1));
@@ -92,7 +96,13 @@ impl BrokenChart {
             .axis_desc_style(font(17.0))
             .x_label_formatter(&|v| fmt_tick(*v))
             // No ticks above the break: the row is labelled `diverged` below.
-            .y_label_formatter(&|v| if *v <= r.hi { fmt_tick(*v) } else { String::new() })
+            .y_label_formatter(&|v| {
+                if *v <= r.hi {
+                    fmt_tick(*v)
+                } else {
+                    String::new()
+                }
+            })
             .x_labels(10)
             .y_labels(8)
             .bold_line_style(RGBColor(218, 218, 218))
@@ -107,7 +117,12 @@ impl BrokenChart {
             .map_err(err)?;
         for y in [b0, b1] {
             chart
-                .draw_series([DashedPathElement::new(vec![(x0, y), (x1, y)], 5, 4, color::GRAY.stroke_width(1))])
+                .draw_series([DashedPathElement::new(
+                    vec![(x0, y), (x1, y)],
+                    5,
+                    4,
+                    color::GRAY.stroke_width(1),
+                )])
                 .map_err(err)?;
         }
         // The row's label, right-aligned in the y label area like a tick label.
@@ -120,7 +135,10 @@ impl BrokenChart {
         area.draw_text("diverged", &style, (px - bx - 8, py - by))
             .map_err(err)?;
         chart
-            .draw_series([PathElement::new(vec![(x0, row), (x1, row)], RGBColor(218, 218, 218))])
+            .draw_series([PathElement::new(
+                vec![(x0, row), (x1, row)],
+                RGBColor(218, 218, 218),
+            )])
             .map_err(err)?;
         for s in &self.series {
             let pts: Vec<(f64, f64)> = s
@@ -140,14 +158,17 @@ impl BrokenChart {
             .map_err(err)?;
             if let Some(l) = &s.label {
                 let (c, markers, dashed) = (s.color, s.markers, s.dashed);
-                drawn.label(l.as_str()).legend(move |(x, y)| -> DynElement<'static, DB, (i32, i32)> {
-                    if markers {
-                        Circle::new((x + 13, y), 4, c.filled()).into_dyn()
-                    } else {
-                        let gap = if dashed { 4 } else { 0 };
-                        DashedPathElement::new(vec![(x, y), (x + 26, y)], 7, gap, style).into_dyn()
-                    }
-                });
+                drawn.label(l.as_str()).legend(
+                    move |(x, y)| -> DynElement<'static, DB, (i32, i32)> {
+                        if markers {
+                            Circle::new((x + 13, y), 4, c.filled()).into_dyn()
+                        } else {
+                            let gap = if dashed { 4 } else { 0 };
+                            DashedPathElement::new(vec![(x, y), (x + 26, y)], 7, gap, style)
+                                .into_dyn()
+                        }
+                    },
+                );
             }
         }
         let pos = match self.legend {
