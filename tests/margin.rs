@@ -75,12 +75,12 @@ fn fails_at(spec: &MarginSpec, f: &FalsifySpec, us: &[Vec<f64>]) -> Vec<bool> {
         .collect()
 }
 
-#[test]
-fn delay_margin_lies_in_the_bracket_of_a_brute_force_scan_at_5_ms() {
+/// Runs the margin of a 1-D delay box [0, 0.15] s (s_max 8) and checks it against a scan of
+/// every delay 0, 0.005, ..., 1.2 s on the s_max box's grid (the step every scale runs on:
+/// delays that differ cap it at the same 0.02 s).
+fn delay_margin_against_a_5ms_scan(text: &str) {
     let d = tempfile::tempdir().unwrap();
-    let spec = load_margin(&write(d.path(), "delay.toml", DELAY_1D)).unwrap();
-    // Brute force: every delay 0, 0.005, ..., 1.2 s, on the s_max box's grid (the step every
-    // scale runs on: delays that differ cap it at the same 0.02 s).
+    let spec = load_margin(&write(d.path(), "delay.toml", text)).unwrap();
     let big = scale::joint(&spec, 8.0);
     let delays: Vec<f64> = (0..=240).map(|k| 0.005 * k as f64).collect();
     let us: Vec<Vec<f64>> = delays.iter().map(|x| vec![x / 1.2]).collect();
@@ -115,6 +115,24 @@ fn delay_margin_lies_in_the_bracket_of_a_brute_force_scan_at_5_ms() {
     );
     // The witness fails on the truth tier too.
     assert_eq!(r.joint.confirmed(&spec.condition), Some(true));
+}
+
+#[test]
+fn delay_margin_lies_in_the_bracket_of_a_brute_force_scan_at_5_ms() {
+    delay_margin_against_a_5ms_scan(DELAY_1D);
+}
+
+// Another condition than the envelope: the tip peak |w(l, t)| grows with the delay (0.273 m
+// without, 0.294 m at 0.6 s on this horizon), so `tip_peak_m <= 0.29` fails from some delay.
+#[test]
+fn tip_peak_condition_margin_lies_in_the_bracket_of_a_brute_force_scan_at_5_ms() {
+    let text = DELAY_1D
+        .replace(
+            "name = \"delay_1d\"",
+            "name = \"tip_1d\"\nobjective = \"tip_peak_m\"",
+        )
+        .replace("tolerance = 0.01", "tolerance = 0.01\nlimit = 0.29");
+    delay_margin_against_a_5ms_scan(&text);
 }
 
 #[test]
