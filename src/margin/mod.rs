@@ -64,8 +64,8 @@ pub struct Margin {
     pub method: &'static str,
     /// The scales tried and the bracket.
     pub bracket: Bracket,
-    /// The witness at s_hi re-run on the truth tier (falsification margins only; none when
-    /// there is no witness or the truth tier could not run it).
+    /// The witness at s_hi re-run on the truth tier (none when there is no witness or the truth
+    /// tier could not run it).
     pub truth: Option<Metrics>,
 }
 
@@ -128,8 +128,7 @@ pub fn run_margin(
     })
 }
 
-/// One bracket of `scope` by `method` (`falsify` or `monte_carlo`), its witness (falsification
-/// only) on the truth tier.
+/// One bracket of `scope` by `method` (`falsify` or `monte_carlo`), its witness on the truth tier.
 pub fn find(
     spec: &MarginSpec,
     scope: Scope,
@@ -159,7 +158,7 @@ pub fn find(
         Ok(l)
     })?;
     let truth = match bracket.witness() {
-        Some(w) if method == "falsify" => {
+        Some(w) => {
             let inst = scope.at(spec, w.s).instance(&w.u)?;
             let f = &spec.falsify;
             simulate_truth(&inst, &f.numerics, &TruthOptions::default(), 0)

@@ -3,6 +3,7 @@
 use super::{label, run_margin, Margin, MarginReport, MarginSpec, Others, Scope};
 use crate::engine::{Backend, Precision};
 use crate::error::{Error, Result};
+use crate::falsify::FalsifySpec;
 use crate::observe::Observer;
 use crate::output::write_atomic;
 use crate::sweep::summary::plain;
@@ -124,7 +125,6 @@ fn truth_text(spec: &MarginSpec, m: &Margin) -> String {
             if c { "confirmed" } else { "NOT confirmed" }
         ),
         _ if m.bracket.witness().is_none() => "-".into(),
-        _ if m.method != "falsify" => "not run".into(),
         _ => "could not run".into(),
     }
 }
@@ -163,7 +163,7 @@ fn margins_csv(spec: &MarginSpec, r: &MarginReport) -> Result<Vec<u8>> {
         let mut row: Vec<String> = scope_columns(spec, m).into();
         row.push(m.method.into());
         row.push(plain(m.bracket.s_lo));
-        row.push(s_hi_text(m).replace('-', ""));
+        row.push(m.bracket.s_hi.map(plain).unwrap_or_default());
         match m.scope {
             Scope::Parameter { axis, .. } => {
                 let (lo, hi, n) = range_at(spec, axis, m.bracket.s_lo);
@@ -244,7 +244,11 @@ fn write_witnesses(spec: &MarginSpec, out: &Path, r: &MarginReport) -> Result<()
         let Some(w) = m.bracket.witness() else {
             continue;
         };
-        let f = m.scope.at(spec, w.s);
+        // Named `{file's name}_{witness}` (the scale's own name would repeat the scope).
+        let f = FalsifySpec {
+            name: spec.falsify.name.clone(),
+            ..m.scope.at(spec, w.s)
+        };
         let name = witness_name(spec, m);
         let what = format!(
             "The witness of the {} margin ({}) at s = {}: {} = {}, violating {}.",
