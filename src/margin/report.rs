@@ -275,7 +275,7 @@ fn draw_bars(spec: &MarginSpec, out: &Path, r: &MarginReport) -> Result<()> {
     }
     let mut chart = BarChart::new(
         "Per-parameter margins (bar: s_lo, whisker: to s_hi)",
-        "box scale s of the parameter alone (1 = the box as written)",
+        "scale s of the parameter's range (1 = as written)",
     );
     for m in &r.parameters {
         let Scope::Parameter { axis, others } = m.scope else {

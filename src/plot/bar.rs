@@ -28,7 +28,7 @@ pub struct BarChart {
     pub x_label: String,
     /// The bars, top to bottom.
     pub bars: Vec<Bar>,
-    /// A dashed vertical reference line and its legend text (e.g. the box as written, s = 1).
+    /// A dashed vertical reference line and the text at its top (e.g. the box as written, s = 1).
     pub reference: Option<(f64, String)>,
     /// Bar colour.
     pub color: RGBColor,
@@ -75,8 +75,9 @@ impl BarChart {
             .margin(10)
             .margin_right(26)
             .x_label_area_size(54)
-            .y_label_area_size(190)
-            .build_cartesian_2d(0.0..x1, -0.5..(n as f64 - 0.5))
+            // Room for the longest category label (~8.5 px a character at 16 px).
+            .y_label_area_size(label_width(&labels))
+            .build_cartesian_2d(0.0..x1, -0.5..(n as f64 - 0.1))
             .map_err(err)?;
         // Bar k sits at y = n - 1 - k (the first on top).
         let y_of = |k: usize| (n - 1 - k) as f64;
@@ -130,6 +131,7 @@ impl BarChart {
                 .map_err(err)?;
         }
         if let Some((x, text)) = &self.reference {
+            // The line, its text above the top bar (a legend box would cover the bars' notes).
             chart
                 .draw_series([DashedPathElement::new(
                     vec![(*x, -0.5), (*x, n as f64 - 0.5)],
@@ -137,18 +139,21 @@ impl BarChart {
                     4,
                     color::BLACK.stroke_width(1),
                 )])
-                .map_err(err)?
-                .label(text.as_str())
-                .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color::BLACK));
+                .map_err(err)?;
             chart
-                .configure_series_labels()
-                .position(SeriesLabelPosition::LowerRight)
-                .label_font(font(15.0))
-                .background_style(WHITE.mix(0.85))
-                .border_style(RGBColor(190, 190, 190))
-                .draw()
+                .draw_series([Text::new(
+                    text.clone(),
+                    (*x + x1 * 0.01, n as f64 - 0.15),
+                    font(13.0),
+                )])
                 .map_err(err)?;
         }
         Ok(())
     }
+}
+
+/// Width of the y label area for `labels`, px: ~8.5 px a character of the 16 px font, 120 to 420.
+fn label_width(labels: &[String]) -> u32 {
+    let chars = labels.iter().map(|l| l.chars().count()).max().unwrap_or(0);
+    (chars as f64 * 8.5 + 24.0).clamp(120.0, 420.0) as u32
 }
