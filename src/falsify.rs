@@ -13,7 +13,7 @@
 //!    is worse).
 //!
 //! Plain Monte Carlo over the box with `mc_factor` times the budget runs beside it, in the same
-//! run, as the yardstick. The worst case is re-run on the truth tier (the converged reference).
+//! run, as the yardstick, once per seed of `mc_seeds` (the spread of its worst case over seeds). The worst case is re-run on the truth tier (the converged reference).
 //!
 //! A torque delay in the box is drawn continuously, ends included: the kernel takes any delay at
 //! the step it would take without one (a delay shorter than the step is blended inside it, a
@@ -124,6 +124,9 @@ pub struct FalsifySpec {
     pub elite_fraction: f64,
     /// The Monte Carlo yardstick runs `mc_factor` x the falsification's instance-runs (default 10).
     pub mc_factor: usize,
+    /// Independent Monte Carlo runs (seeds) of the yardstick, for its spread (default 3, at most
+    /// [`MC_METHODS`]`.len()`).
+    pub mc_seeds: usize,
     /// Stop as soon as a violation (objective max |e|/rho >= 1) is found.
     pub stop_at_violation: bool,
     /// What is maximised (default max |e|/rho).
@@ -155,6 +158,12 @@ const BOX_KEYS: [&str; 11] = [
 
 /// Reads a falsification file (sections `[falsify]`, `[base]`, `[box]`, `[numerics]`).
 pub fn load_falsify(path: &Path) -> Result<FalsifySpec, SweepError> {
+    load_falsify_sections(path, &[])
+}
+
+/// [`load_falsify`], accepting the sections `extra` too (read by the caller from `spec.text`:
+/// `flexsweep margin`'s `[margin]`).
+pub fn load_falsify_sections(path: &Path, extra: &[&str]) -> Result<FalsifySpec, SweepError> {
     let file = path.display().to_string();
     let text = crate::input::read_regular_to_string(path).map_err(|e| SweepError {
         file: file.clone(),
@@ -172,13 +181,15 @@ pub fn load_falsify(path: &Path) -> Result<FalsifySpec, SweepError> {
         key: None,
         msg: format!("not valid TOML: {}", e.message()),
     })?;
+    let sections: Vec<&str> = ["falsify", "base", "box", "numerics"]
+        .into_iter()
+        .chain(extra.iter().copied())
+        .collect();
     for k in doc.keys() {
-        if !["falsify", "base", "box", "numerics"].contains(&k.as_str()) {
-            return Err(cx.err(
-                "",
-                Some(k),
-                "unknown section; expected [falsify], [base], [box], [numerics]",
-            ));
+        if !sections.contains(&k.as_str()) {
+            let names: Vec<String> = sections.iter().map(|s| format!("[{s}]")).collect();
+            let msg = format!("unknown section; expected {}", names.join(", "));
+            return Err(cx.err("", Some(k), msg));
         }
     }
     let table = |name: &str| match doc.get(name) {
@@ -203,6 +214,7 @@ pub fn load_falsify(path: &Path) -> Result<FalsifySpec, SweepError> {
         population: 50,
         elite_fraction: 0.2,
         mc_factor: 10,
+        mc_seeds: 3,
         stop_at_violation: false,
         objective: Objective::MaxEOverRho,
         base: Vec::new(),
@@ -217,6 +229,7 @@ pub fn load_falsify(path: &Path) -> Result<FalsifySpec, SweepError> {
             "budget" => spec.budget = int(k, v, 4, 10_000_000)? as usize,
             "population" => spec.population = int(k, v, 4, 100_000)? as usize,
             "mc_factor" => spec.mc_factor = int(k, v, 0, 1000)? as usize,
+            "mc_seeds" => spec.mc_seeds = int(k, v, 1, MC_METHODS.len() as i64)? as usize,
             "elite_fraction" => spec.elite_fraction = number(v).filter(|x| *x > 0.0 && *x < 1.0).ok_or_else(|| cx.err("falsify", Some(k), "expected a number in (0, 1)"))?,
             "stop_at_violation" => spec.stop_at_violation = v.as_bool().ok_or_else(|| cx.err("falsify", Some(k), "expected true or false"))?,
             "objective" => {
@@ -228,7 +241,7 @@ pub fn load_falsify(path: &Path) -> Result<FalsifySpec, SweepError> {
                         cx.err("falsify", Some(k), format!("expected {} or {}", names[..names.len() - 1].join(", "), names[names.len() - 1]))
                     })?
             }
-            _ => return Err(cx.err("falsify", Some(k), "unknown key; expected name, seed, budget, population, elite_fraction, mc_factor, stop_at_violation or objective")),
+            _ => return Err(cx.err("falsify", Some(k), "unknown key; expected name, seed, budget, population, elite_fraction, mc_factor, mc_seeds, stop_at_violation or objective")),
         }
     }
     spec.base = parse_base(&cx, &table("base")?)?;
@@ -403,20 +416,21 @@ impl FalsifySpec {
     }
 
     /// Refuses, before anything runs, a falsification of `setup`'s steps whose instance-runs
-    /// (`budget` x (1 + `mc_factor`)) exceed [`crate::workload::MAX_INSTANCE_STEPS`], or whose
+    /// (`budget` x (1 + `mc_factor` x `mc_seeds`)) exceed [`crate::workload::MAX_INSTANCE_STEPS`], or whose
     /// evaluations (every one kept, and written to `evaluations.csv`) this machine cannot hold.
     pub fn refuse_beyond_limits(&self, setup: &BatchSetup) -> Result<()> {
-        let runs = self.budget as u128 * (1 + self.mc_factor as u128);
+        let per_run = 1 + self.mc_factor as u128 * self.mc_seeds as u128;
+        let runs = self.budget as u128 * per_run;
         let steps = setup.steps as u64;
-        let most = crate::workload::max_runs(steps) / (1 + self.mc_factor as u128);
+        let most = crate::workload::max_runs(steps) / per_run;
         crate::workload::refuse_beyond_workload(
             &format!(
-                "`[falsify] budget` (--budget) {} with `mc_factor` {}",
-                self.budget, self.mc_factor
+                "`[falsify] budget` (--budget) {} with `mc_factor` {} x `mc_seeds` {}",
+                self.budget, self.mc_factor, self.mc_seeds
             ),
             runs,
             steps,
-            &format!("lower the budget to at most {most}, or mc_factor, or `[numerics] horizon_s`"),
+            &format!("lower the budget to at most {most}, or mc_factor or mc_seeds, or `[numerics] horizon_s`"),
         )?;
         // Each evaluation: its record, its two points, and its row of evaluations.csv.
         let d = self.axes.len() as u64;
@@ -425,8 +439,8 @@ impl FalsifySpec {
             + 24 * (d + 2 + Metrics::HEADER.len() as u64);
         crate::memory::refuse_beyond_memory(
             &format!(
-                "`[falsify] budget` {} x (1 + `mc_factor` {}) =",
-                self.budget, self.mc_factor
+                "`[falsify] budget` {} x (1 + `mc_factor` {} x `mc_seeds` {}) =",
+                self.budget, self.mc_factor, self.mc_seeds
             ),
             usize::try_from(runs).unwrap_or(usize::MAX),
             per_eval,
@@ -434,10 +448,25 @@ impl FalsifySpec {
     }
 }
 
+/// `Evaluation::method` of each Monte Carlo seed's draws: `monte_carlo` for the first (the
+/// yardstick of the report and the figure), `monte_carlo_2`, ... for the others.
+pub const MC_METHODS: [&str; 10] = [
+    "monte_carlo",
+    "monte_carlo_2",
+    "monte_carlo_3",
+    "monte_carlo_4",
+    "monte_carlo_5",
+    "monte_carlo_6",
+    "monte_carlo_7",
+    "monte_carlo_8",
+    "monte_carlo_9",
+    "monte_carlo_10",
+];
+
 /// One evaluated point.
 #[derive(Debug, Clone)]
 pub struct Evaluation {
-    /// `falsify` or `monte_carlo`.
+    /// `falsify`, or a Monte Carlo seed's [`MC_METHODS`] name.
     pub method: &'static str,
     /// 1-based instance-run count of its method when it was evaluated.
     pub run: usize,
@@ -461,7 +490,7 @@ pub struct FalsifyReport {
     pub worst_mc: Option<usize>,
     /// Instance-runs the falsification made (at most the budget).
     pub falsify_runs: usize,
-    /// Instance-runs of the Monte Carlo yardstick.
+    /// Instance-runs of the Monte Carlo yardstick, per seed.
     pub mc_runs: usize,
     /// The witness on the truth tier.
     pub truth: Option<Metrics>,
@@ -495,6 +524,26 @@ impl Evaluator<'_> {
     }
 }
 
+/// Runs the box points at normalised `us` (each in [0, 1]^d) on `setup`'s grid, in one batch:
+/// their points in the axes' units and their metrics, in order.
+pub fn evaluate(
+    spec: &FalsifySpec,
+    be: &Backend,
+    precision: Precision,
+    setup: &BatchSetup,
+    us: &[Vec<f64>],
+    obs: &dyn Observer,
+) -> Result<Vec<(Vec<f64>, Metrics)>> {
+    let ev = Evaluator {
+        spec,
+        be,
+        precision,
+        setup: *setup,
+        obs,
+    };
+    ev.run(us)
+}
+
 fn lhs(d: usize, n: usize, seed: u64) -> Vec<Vec<f64>> {
     draw(
         &vec![Distribution::Uniform { min: 0.0, max: 1.0 }; d],
@@ -520,6 +569,22 @@ pub fn run_falsify_observed(
     precision: Precision,
     obs: &dyn Observer,
 ) -> Result<FalsifyReport> {
+    let obj = spec.objective;
+    let stop = |v: f64| spec.stop_at_violation && obj == Objective::MaxEOverRho && v >= 1.0;
+    run_falsify_warm(spec, be, precision, obs, &[], &stop)
+}
+
+/// [`run_falsify_observed`] warm-started: the normalised points `start` (witnesses found before,
+/// each in [0, 1]^d) lead generation 0, and the search stops after the batch in which `stop`
+/// holds for an objective value (`flexsweep margin`: a violation of its condition).
+pub fn run_falsify_warm(
+    spec: &FalsifySpec,
+    be: &Backend,
+    precision: Precision,
+    obs: &dyn Observer,
+    start: &[Vec<f64>],
+    stop: &dyn Fn(f64) -> bool,
+) -> Result<FalsifyReport> {
     let setup = spec.setup()?;
     spec.refuse_beyond_limits(&setup)?;
     let ev = Evaluator {
@@ -538,10 +603,9 @@ pub fn run_falsify_observed(
         .min(spec.budget / 2);
     let search_budget = spec.budget - refine_budget;
     let violated = |evals: &[Evaluation]| {
-        obj == Objective::MaxEOverRho
-            && evals
-                .iter()
-                .any(|e| e.method == "falsify" && e.objective >= 1.0)
+        evals
+            .iter()
+            .any(|e| e.method == "falsify" && stop(e.objective))
     };
     let push = |evals: &mut Vec<Evaluation>,
                 runs: &mut usize,
@@ -561,7 +625,7 @@ pub fn run_falsify_observed(
     };
     // 1. Generation 0: vertices (when they fit) and a Latin hypercube.
     let mut restart = 0u64;
-    let mut gen: Vec<Vec<f64>> = Vec::new();
+    let mut gen: Vec<Vec<f64>> = start.iter().take(spec.population).cloned().collect();
     if d <= 12 && (1usize << d) * 2 <= spec.population {
         for mask in 0..(1usize << d) {
             gen.push(
@@ -571,12 +635,13 @@ pub fn run_falsify_observed(
             );
         }
     }
+    gen.truncate(spec.population);
     gen.extend(lhs(d, spec.population - gen.len(), spec.seed));
     let mut restart_start = 0usize;
     let elite_n = ((spec.population as f64 * spec.elite_fraction).ceil() as usize).max(2);
     let mut rng_gen = 0u64;
     // 2. Cross-entropy with restarts.
-    while runs < search_budget && !(spec.stop_at_violation && violated(&evals)) {
+    while runs < search_budget && !violated(&evals) {
         gen.truncate(search_budget - runs);
         let res = ev.run(&gen)?;
         push(&mut evals, &mut runs, &gen, res);
@@ -633,10 +698,7 @@ pub fn run_falsify_observed(
             })
     };
     let mut step = 0.1;
-    while runs + 2 * d <= spec.budget
-        && step > 1e-3
-        && !(spec.stop_at_violation && violated(&evals))
-    {
+    while runs + 2 * d <= spec.budget && step > 1e-3 && !violated(&evals) {
         let Some(w) = worst_idx(&evals) else { break };
         let (center, best) = (evals[w].u.clone(), evals[w].objective);
         let mut trial = Vec::new();
@@ -665,26 +727,30 @@ pub fn run_falsify_observed(
     let worst = worst_idx(&evals)
         .ok_or_else(|| Error::Invalid("the falsification evaluated nothing".into()))?;
 
-    // Monte Carlo with mc_factor times the budget, uniform over the box, in batches.
+    // Monte Carlo with mc_factor times the budget, uniform over the box, in batches; once per
+    // seed (the first seed's draws are those of a single-seed run).
     let mc_total = spec.mc_factor * falsify_runs;
-    let mut rng = SplitMix64::new(spec.seed ^ 0x5851_f42d_4c95_7f2d);
     let mut mc_runs = 0usize;
-    while mc_runs < mc_total {
-        let n = (mc_total - mc_runs).min(4096);
-        let us: Vec<Vec<f64>> = (0..n)
-            .map(|_| (0..d).map(|_| rng.uniform(0.0, 1.0)).collect())
-            .collect();
-        let res = ev.run(&us)?;
-        for (u, (point, m)) in us.into_iter().zip(res) {
-            mc_runs += 1;
-            evals.push(Evaluation {
-                method: "monte_carlo",
-                run: mc_runs,
-                u,
-                point,
-                objective: obj.of(&m),
-                metrics: m,
-            });
+    for (k, method) in MC_METHODS.iter().enumerate().take(spec.mc_seeds) {
+        let mut rng = SplitMix64::new(spec.seed ^ 0x5851_f42d_4c95_7f2d ^ ((k as u64) << 40));
+        mc_runs = 0;
+        while mc_runs < mc_total {
+            let n = (mc_total - mc_runs).min(4096);
+            let us: Vec<Vec<f64>> = (0..n)
+                .map(|_| (0..d).map(|_| rng.uniform(0.0, 1.0)).collect())
+                .collect();
+            let res = ev.run(&us)?;
+            for (u, (point, m)) in us.into_iter().zip(res) {
+                mc_runs += 1;
+                evals.push(Evaluation {
+                    method,
+                    run: mc_runs,
+                    u,
+                    point,
+                    objective: obj.of(&m),
+                    metrics: m,
+                });
+            }
         }
     }
     let worst_mc = (0..evals.len())
@@ -758,86 +824,28 @@ pub fn falsify_to(
     )
     .map_err(Error::io("write", &p))?;
 
-    // worst.toml: the witness as a sweep file (its step and mode count fixed, noise key 0).
+    // worst.toml: the witness as a sweep file.
     let wst = &r.evaluations[r.worst];
-    let mut sweep = toml::Table::new();
-    sweep.insert(
-        "name".into(),
-        toml::Value::String(format!("{}_worst", spec.name)),
-    );
-    sweep.insert("seed".into(), toml::Value::Integer(spec.seed as i64));
-    let mut base = toml::Table::new();
-    for (k, v) in &spec.base {
-        base.insert(k.clone(), v.to_toml());
-    }
-    for (a, x) in spec.axes.iter().zip(&wst.point) {
-        base.insert(
-            a.key.clone(),
-            if a.key == "und.noise_seed" {
-                toml::Value::Integer(*x as i64)
-            } else {
-                toml::Value::Float(*x)
-            },
-        );
-    }
-    let mut numerics = toml::Table::new();
-    numerics.insert(
-        "horizon_s".into(),
-        toml::Value::Float(spec.numerics.horizon_s),
-    );
-    numerics.insert("dt".into(), toml::Value::Float(r.setup.dt));
-    numerics.insert(
-        "scheme".into(),
-        toml::Value::String(r.setup.scheme.name().into()),
-    );
-    if r.setup.scheme == crate::params::KernelScheme::Modal {
-        numerics.insert(
-            "modes".into(),
-            toml::Value::Integer(r.setup.slots as i64 - 1),
-        );
-    }
-    let doc = toml::Table::from_iter([
-        ("sweep".to_string(), toml::Value::Table(sweep)),
-        ("base".into(), toml::Value::Table(base)),
-        ("numerics".into(), toml::Value::Table(numerics)),
-    ]);
-    let t = format!(
-        "# The worst case `flexsweep falsify {}` found: {} = {}.\n# A sweep file that reproduces it: `flexsweep run worst.toml --out DIR` (instance 0).\n{}",
-        spec.path.file_name().map(|f| f.to_string_lossy().to_string()).unwrap_or_default(),
-        obj.name(),
-        plain(wst.objective),
-        toml::to_string(&doc).map_err(|e| Error::Invalid(format!("worst.toml: {e}")))?
-    );
+    let t = witness_toml(
+        spec,
+        &r.setup,
+        &wst.point,
+        &format!(
+            "The worst case `flexsweep falsify {}` found: {} = {}.",
+            spec.path
+                .file_name()
+                .map(|f| f.to_string_lossy().to_string())
+                .unwrap_or_default(),
+            obj.name(),
+            plain(wst.objective)
+        ),
+        "worst",
+    )?;
     let p = out.join("worst.toml");
     write_atomic(&p, t.as_bytes()).map_err(Error::io("write", &p))?;
 
     // The witness on the truth tier, with its figure.
-    let wdir = out.join("witness");
-    std::fs::create_dir_all(&wdir).map_err(Error::io("create", &wdir))?;
-    let inst = spec.instance(&wst.u)?;
-    if let Ok(run) = simulate_truth(&inst, &spec.numerics, &TruthOptions::default(), 0) {
-        let mut ctx: Vec<(&str, String)> = vec![
-            ("tier", "truth".into()),
-            ("backend", "cpu".into()),
-            ("precision", Precision::F64.name().into()),
-            ("elements", run.elements.to_string()),
-            ("dt_s", format!("{:e}", run.dt)),
-        ];
-        ctx.extend(keys::column_names().into_iter().zip(keys::columns(&inst)));
-        write_atomic(
-            &wdir.join("trajectory.csv"),
-            &trajectory_csv(&run.trajectory),
-        )
-        .map_err(Error::io("write", &wdir))?;
-        write_atomic(&wdir.join("metrics.csv"), &metrics_csv(&run.metrics, &ctx))
-            .map_err(Error::io("write", &wdir))?;
-        crate::plot::results::plot_results(&crate::plot::results::PlotOptions {
-            dir: wdir.clone(),
-            out: Some(wdir.join("plots")),
-            metric: "max_e_over_rho".into(),
-            max_trajectories: 1,
-        })?;
-    }
+    write_truth_witness(spec, &spec.instance(&wst.u)?, &out.join("witness"))?;
 
     // The convergence figure.
     draw_convergence(spec, out, &r)?;
@@ -917,7 +925,9 @@ pub fn falsify_to(
             "not as bad as"
         };
         s.push_str(&format!("**Against Monte Carlo**: with {} instance-runs ({}x the budget), Monte Carlo's worst is {}{}: the falsification's witness is {verdict} it.\n\n", r.mc_runs, spec.mc_factor, fmt_obj(mc), margin(mc)));
+        s.push_str(&mc_spread_md(spec, &r, &fmt_obj));
     }
+    s.push_str(&vertices_md(spec, &r, &fmt_obj));
     match &r.truth {
         Some(m) => {
             let tv = obj.of(m);
@@ -942,18 +952,196 @@ pub fn falsify_to(
     Ok(r)
 }
 
+/// falsify.md's paragraph on the box's vertices: how many the falsification evaluated, and the
+/// worst of them.
+fn vertices_md(spec: &FalsifySpec, r: &FalsifyReport, fmt: &dyn Fn(f64) -> String) -> String {
+    let d = spec.axes.len();
+    let is_vertex = |e: &&Evaluation| e.u.iter().all(|x| *x == 0.0 || *x == 1.0);
+    let vertices: Vec<&Evaluation> = r
+        .evaluations
+        .iter()
+        .filter(|e| e.method == "falsify")
+        .filter(is_vertex)
+        .collect();
+    let mut seen: Vec<&Vec<f64>> = vertices.iter().map(|e| &e.u).collect();
+    seen.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    seen.dedup();
+    let total = if d < 64 {
+        format!("{}", 1u64 << d)
+    } else {
+        "2^d".into()
+    };
+    let how = if d <= 12 && (1usize << d) * 2 <= spec.population {
+        "all of them in generation 0".to_string()
+    } else {
+        format!(
+            "those the search reached: generation 0 holds the vertices only when they fit in half a generation, `population` >= {}",
+            (1u128 << d.min(100)) * 2
+        )
+    };
+    let mut s = format!(
+        "**Vertices of the box**: {} of its 2^{d} = {total} vertices evaluated, {how}",
+        seen.len()
+    );
+    if let Some(w) = vertices
+        .iter()
+        .max_by(|a, b| a.objective.total_cmp(&b.objective))
+    {
+        let at: Vec<String> = spec
+            .axes
+            .iter()
+            .zip(&w.point)
+            .map(|(a, x)| format!("{} = {}", a.key, crate::sweep::summary::plain(*x)))
+            .collect();
+        s.push_str(&format!(
+            "; the worst of them: {} = {} at {}",
+            spec.objective.name(),
+            fmt(w.objective),
+            at.join(", ")
+        ));
+    }
+    s.push_str(".\n\n");
+    s
+}
+
+/// falsify.md's table of Monte Carlo's worst case over its seeds, at the falsification's budget
+/// (each seed's first draws) and at `mc_factor` times it.
+fn mc_spread_md(spec: &FalsifySpec, r: &FalsifyReport, fmt: &dyn Fn(f64) -> String) -> String {
+    let seeds = &MC_METHODS[..spec.mc_seeds];
+    let worst = |m: &str, runs: usize| {
+        r.evaluations
+            .iter()
+            .filter(|e| e.method == m && e.run <= runs)
+            .map(|e| e.objective)
+            .fold(f64::NEG_INFINITY, f64::max)
+    };
+    let mut s = format!(
+        "**Monte Carlo over {} seeds** (the falsification's worst: {} after {} instance-runs):\n\n| Monte Carlo budget | instance-runs per seed | worst per seed | min | max | seeds with a violation |\n|---|---:|---|---:|---:|---:|\n",
+        seeds.len(),
+        fmt(r.evaluations[r.worst].objective),
+        r.falsify_runs
+    );
+    for (what, runs) in [
+        ("the same as the falsification", r.falsify_runs),
+        (&*format!("{}x", spec.mc_factor), r.mc_runs),
+    ] {
+        let w: Vec<f64> = seeds.iter().map(|m| worst(m, runs)).collect();
+        let violated = if spec.objective == Objective::MaxEOverRho {
+            w.iter().filter(|v| **v >= 1.0).count().to_string()
+        } else {
+            "-".into()
+        };
+        s.push_str(&format!(
+            "| {what} | {runs} | {} | {} | {} | {violated} |\n",
+            w.iter().map(|v| fmt(*v)).collect::<Vec<_>>().join(", "),
+            fmt(w.iter().copied().fold(f64::INFINITY, f64::min)),
+            fmt(w.iter().copied().fold(f64::NEG_INFINITY, f64::max)),
+        ));
+    }
+    s.push('\n');
+    s
+}
+
+/// Re-runs `inst` (a point of `spec`'s box) on the truth tier into `dir`: `trajectory.csv`,
+/// `metrics.csv` (with the tier and the instance's parameters) and its figure under `plots/`.
+/// Returns its metrics; none when the truth tier cannot run it (nothing is written then).
+pub fn write_truth_witness(
+    spec: &FalsifySpec,
+    inst: &Instance,
+    dir: &Path,
+) -> Result<Option<Metrics>> {
+    std::fs::create_dir_all(dir).map_err(Error::io("create", dir))?;
+    let Ok(run) = simulate_truth(inst, &spec.numerics, &TruthOptions::default(), 0) else {
+        return Ok(None);
+    };
+    let mut ctx: Vec<(&str, String)> = vec![
+        ("tier", "truth".into()),
+        ("backend", "cpu".into()),
+        ("precision", Precision::F64.name().into()),
+        ("elements", run.elements.to_string()),
+        ("dt_s", format!("{:e}", run.dt)),
+    ];
+    ctx.extend(keys::column_names().into_iter().zip(keys::columns(inst)));
+    write_atomic(
+        &dir.join("trajectory.csv"),
+        &trajectory_csv(&run.trajectory),
+    )
+    .map_err(Error::io("write", dir))?;
+    write_atomic(&dir.join("metrics.csv"), &metrics_csv(&run.metrics, &ctx))
+        .map_err(Error::io("write", dir))?;
+    crate::plot::results::plot_results(&crate::plot::results::PlotOptions {
+        dir: dir.to_path_buf(),
+        out: Some(dir.join("plots")),
+        metric: "max_e_over_rho".into(),
+        max_trajectories: 1,
+    })?;
+    Ok(Some(run.metrics))
+}
+
+/// A box point as a sweep file that reproduces it: `[sweep]` (named `{spec.name}_{suffix}`), the
+/// base values with the point's, and `setup`'s step and mode count (so it runs on the grid the
+/// point was evaluated on), under the comment line `what` and how to run it.
+pub fn witness_toml(
+    spec: &FalsifySpec,
+    setup: &BatchSetup,
+    point: &[f64],
+    what: &str,
+    suffix: &str,
+) -> Result<String> {
+    let mut sweep = toml::Table::new();
+    sweep.insert(
+        "name".into(),
+        toml::Value::String(format!("{}_{suffix}", spec.name)),
+    );
+    sweep.insert("seed".into(), toml::Value::Integer(spec.seed as i64));
+    let mut base = toml::Table::new();
+    for (k, v) in &spec.base {
+        base.insert(k.clone(), v.to_toml());
+    }
+    for (a, x) in spec.axes.iter().zip(point) {
+        base.insert(
+            a.key.clone(),
+            if a.key == "und.noise_seed" {
+                toml::Value::Integer(*x as i64)
+            } else {
+                toml::Value::Float(*x)
+            },
+        );
+    }
+    let mut numerics = toml::Table::new();
+    numerics.insert(
+        "horizon_s".into(),
+        toml::Value::Float(spec.numerics.horizon_s),
+    );
+    numerics.insert("dt".into(), toml::Value::Float(setup.dt));
+    numerics.insert(
+        "scheme".into(),
+        toml::Value::String(setup.scheme.name().into()),
+    );
+    if setup.scheme == crate::params::KernelScheme::Modal {
+        numerics.insert("modes".into(), toml::Value::Integer(setup.slots as i64 - 1));
+    }
+    let doc = toml::Table::from_iter([
+        ("sweep".to_string(), toml::Value::Table(sweep)),
+        ("base".into(), toml::Value::Table(base)),
+        ("numerics".into(), toml::Value::Table(numerics)),
+    ]);
+    Ok(format!(
+        "# {what}\n# A sweep file that reproduces it: `flexsweep run {suffix}.toml --out DIR` (instance 0).\n{}",
+        toml::to_string(&doc).map_err(|e| Error::Invalid(format!("{suffix}.toml: {e}")))?
+    ))
+}
+
 fn draw_convergence(spec: &FalsifySpec, out: &Path, r: &FalsifyReport) -> Result<()> {
     use crate::plot::line::{LineChart, Series};
-    use crate::plot::{color, Figure, Panel};
+    use crate::plot::{color, BrokenChart, Figure, Panel};
+    // The running worst of a method against its instance-runs; a diverged run (+inf) is kept:
+    // the curve then steps onto the chart's `diverged` row.
     let curve = |method: &str| -> Vec<(f64, f64)> {
         let mut best = f64::NEG_INFINITY;
         let mut pts = Vec::new();
         for e in r.evaluations.iter().filter(|e| e.method == method) {
-            let v = if e.objective.is_finite() {
-                e.objective
-            } else {
-                continue;
-            };
+            let v = e.objective;
             if v > best {
                 if best.is_finite() {
                     pts.push(((e.run as f64).log10(), best));
@@ -970,30 +1158,47 @@ fn draw_convergence(spec: &FalsifySpec, out: &Path, r: &FalsifyReport) -> Result
         }
         pts
     };
-    let mut chart = LineChart::new(
-        &format!(
-            "Worst {} found against instance-runs",
-            spec.objective.name()
+    let title = format!(
+        "Worst {} found against instance-runs",
+        spec.objective.name()
+    );
+    let mut series = vec![
+        Series::line("falsification", curve("falsify"), color::RED),
+        Series::line(
+            &format!("Monte Carlo ({}x budget)", spec.mc_factor),
+            curve("monte_carlo"),
+            color::BLUE,
         ),
-        "log10 instance-runs",
-        spec.objective.name(),
-    )
-    .with_series(Series::line("falsification", curve("falsify"), color::RED))
-    .with_series(Series::line(
-        &format!("Monte Carlo ({}x budget)", spec.mc_factor),
-        curve("monte_carlo"),
-        color::BLUE,
-    ));
-    if spec.objective == Objective::MaxEOverRho {
-        let (xr, _) = chart.ranges();
-        chart = chart.with_series(Series::dashed(
+    ];
+    let xs: Vec<f64> = series
+        .iter()
+        .flat_map(|s| s.points.iter().map(|p| p.0))
+        .collect();
+    let (x0, x1) = (
+        xs.iter().copied().fold(f64::INFINITY, f64::min),
+        xs.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+    );
+    if spec.objective == Objective::MaxEOverRho && x0 < x1 {
+        series.push(Series::dashed(
             "|e| = ρ (violation)",
-            vec![(xr.0, 1.0), (xr.1, 1.0)],
+            vec![(x0, 1.0), (x1, 1.0)],
             color::BLACK,
         ));
     }
-    chart = chart.with_legend(crate::plot::line::Legend::LowerRight);
-    Figure::single(Panel::Line(chart))
+    let diverged = series
+        .iter()
+        .any(|s| s.points.iter().any(|p| p.1 == f64::INFINITY));
+    let panel = if diverged {
+        let mut chart = BrokenChart::new(&title, "log10 instance-runs", spec.objective.name());
+        chart.series = series;
+        Panel::Broken(chart)
+    } else {
+        let mut chart = LineChart::new(&title, "log10 instance-runs", spec.objective.name())
+            .with_legend(crate::plot::line::Legend::LowerRight);
+        chart.series = series;
+        Panel::Line(chart)
+    };
+    Figure::single(panel)
         .save(&out.join("figures"), "convergence")
         .map(|_| ())
 }

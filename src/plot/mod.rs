@@ -17,6 +17,8 @@
 //!
 //! Sweep-specific figures (from a results folder) are in [`results`].
 
+pub mod bar;
+pub mod broken;
 pub mod color;
 pub mod heatmap;
 pub mod histogram;
@@ -26,6 +28,8 @@ pub mod raster;
 pub mod results;
 pub mod trajectory;
 
+pub use bar::{Bar, BarChart};
+pub use broken::BrokenChart;
 pub use heatmap::{ColorMap, HeatMap, Scale};
 pub use histogram::Histogram;
 pub use line::{Band, Legend, LineChart, Series};
@@ -126,6 +130,10 @@ pub enum Panel {
     Heat(HeatMap),
     /// A histogram.
     Hist(Histogram),
+    /// A horizontal bar chart.
+    Bar(BarChart),
+    /// A line chart with a `diverged` row above a y-axis break.
+    Broken(BrokenChart),
 }
 
 impl Panel {
@@ -134,6 +142,8 @@ impl Panel {
             Panel::Line(c) => c.draw(area),
             Panel::Heat(c) => c.draw(area),
             Panel::Hist(c) => c.draw(area),
+            Panel::Bar(c) => c.draw(area),
+            Panel::Broken(c) => c.draw(area),
         }
     }
 }
