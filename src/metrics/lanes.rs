@@ -66,7 +66,8 @@ fn lanes<T: Copy + Default, const W: usize>(f: impl Fn(usize) -> T) -> [T; W] {
     out
 }
 
-/// [`crate::kernels::shared::metrics::refine_peak`] across the lanes, written back where `upd`.
+/// [`crate::kernels::shared::metrics::refine_peak`] across the lanes, written back where `upd`,
+/// refined where `refine`.
 #[inline(always)]
 fn refine_peak_lanes<R: Real, const W: usize>(
     m: &mut MetricLanes<R, W>,
@@ -74,16 +75,15 @@ fn refine_peak_lanes<R: Real, const W: usize>(
     prev: usize,
     x: &[R; W],
     n: u32,
-    refine: bool,
     upd: &[bool; W],
-    refine_lane: &[bool; W],
+    refine: &[bool; W],
 ) {
     let (p1, p2, mx) = (m[prev], m[prev + 1], m[max_slot]);
     let two = R::from_f64(2.0);
     let eight = R::from_f64(8.0);
-    let uniform = n >= 2 && refine;
+    let uniform = n >= 2;
     let refined: [R; W] = lanes(|l| {
-        let near = uniform & refine_lane[l] & (p1[l] >= p2[l]) & (p1[l] >= x[l]);
+        let near = uniform & refine[l] & (p1[l] >= p2[l]) & (p1[l] >= x[l]);
         let curv = two * p1[l] - p2[l] - x[l];
         let d = p2[l] - x[l];
         let peak = p1[l] + d * d / (eight * curv);
@@ -139,7 +139,6 @@ pub fn metrics_update_lanes<R: Real, const W: usize>(
         PEAK_PREV,
         &lanes(|l| abs_e[l] / rho[l]),
         n,
-        true,
         &upd,
         &all,
     );
@@ -149,21 +148,11 @@ pub fn metrics_update_lanes<R: Real, const W: usize>(
         PEAK_PREV + 2,
         &lanes(|l| e[l] + c.theta_d[l]),
         n,
-        true,
         &upd,
         &all,
     );
-    refine_peak_lanes(m, PEAKS[2], PEAK_PREV + 4, w, n, true, &upd, &all);
-    refine_peak_lanes(
-        m,
-        PEAKS[3],
-        PEAK_PREV + 6,
-        &lanes(|l| -w[l]),
-        n,
-        true,
-        &upd,
-        &all,
-    );
+    refine_peak_lanes(m, PEAKS[2], PEAK_PREV + 4, w, n, &upd, &all);
+    refine_peak_lanes(m, PEAKS[3], PEAK_PREV + 6, &lanes(|l| -w[l]), n, &upd, &all);
     // The torque's parabola must not start before a delayed torque's switch-on (the mirror's rule).
     let tau_prev2 = m[PEAK_PREV + 2 * TAU_PEAK + 1];
     refine_peak_lanes(
@@ -172,7 +161,6 @@ pub fn metrics_update_lanes<R: Real, const W: usize>(
         PEAK_PREV + 2 * TAU_PEAK,
         &lanes(|l| tau[l].abs()),
         n,
-        true,
         &upd,
         &lanes(|l| tau_prev2[l] != R::zero()),
     );
@@ -182,7 +170,6 @@ pub fn metrics_update_lanes<R: Real, const W: usize>(
         PEAK_PREV + 10,
         &lanes(|l| f[l].abs()),
         n,
-        true,
         &upd,
         &all,
     );
@@ -215,9 +202,8 @@ pub fn metrics_update_lanes<R: Real, const W: usize>(
             PEAK_PREV + 12,
             &lanes(|l| w[l].abs()),
             n,
-            n >= c.residual_start + 2,
             &upd,
-            &all,
+            &[n >= c.residual_start + 2; W],
         );
     }
     m[VIOLATION_TIME] = lanes(|l| {
