@@ -22,44 +22,22 @@
 //!
 //! About 4 minutes on 2 cores, almost all of it truth runs.
 
+mod support;
+
 use flexsweep::engine::{simulate_kernel, Backend, Precision};
 use flexsweep::metrics::Metrics;
 use flexsweep::params::*;
 use flexsweep::sampling::SplitMix64;
 use flexsweep::scheme::prepare_batch;
 use flexsweep::truth::{simulate_truth, TruthOptions};
-use rayon::prelude::*;
 use std::time::Instant;
+use support::*;
 
 /// The instance family of `tests/modal.rs` (`random_plant` + `random_instance`), draw for draw.
-fn random_plant(rng: &mut SplitMix64) -> Plant {
-    let t = Plant::table1();
-    Plant {
-        l: t.l * rng.uniform(0.8, 1.2),
-        r: t.r * rng.uniform(0.8, 1.2),
-        ei: t.ei * rng.uniform(0.8, 1.2),
-        rho_m: t.rho_m * rng.uniform(0.8, 1.2),
-        ih: t.ih * rng.uniform(0.8, 1.2),
-    }
-}
-
 fn random_instance(rng: &mut SplitMix64, tight: bool) -> Instance {
     let plant = random_plant(rng);
     let ppc = tight || rng.chance(0.5);
-    let law = if ppc {
-        Law::Ppc(PpcGains {
-            k1: rng.uniform(10.0, 40.0),
-            k2: rng.uniform(0.05, 0.3),
-            k3: rng.uniform(150.0, 500.0),
-            k4: rng.uniform(0.3, 3.0),
-        })
-    } else {
-        Law::Pid(PidGains {
-            kp: rng.uniform(15.0, 40.0),
-            kd: rng.uniform(80.0, 800.0),
-            ki: rng.uniform(0.2, 1.5),
-        })
-    };
+    let law = random_law(rng, ppc);
     let (rho_inf, beta) = if tight {
         (rng.uniform(0.004, 0.02), rng.uniform(0.08, 0.25))
     } else {
@@ -93,39 +71,6 @@ const RANDOM_COUNT: usize = 20;
 const RANDOM_HORIZON: f64 = 100.0;
 const TIGHT_COUNT: usize = 48;
 const TIGHT_HORIZON: f64 = 80.0;
-/// Tips are compared only where the truth's extreme is larger than this, m.
-const TIP_FLOOR: f64 = 1e-3;
-
-fn horizon(h: f64) -> Numerics {
-    Numerics {
-        horizon_s: h,
-        ..Numerics::default()
-    }
-}
-
-/// Truth runs in parallel; instance `k` carries noise id `ids[k]`.
-fn truth_runs(
-    insts: &[Instance],
-    ids: &[u32],
-    num: &Numerics,
-    opts: &TruthOptions,
-) -> Vec<Metrics> {
-    insts
-        .par_iter()
-        .zip(ids.par_iter())
-        .map(|(i, &id)| simulate_truth(i, num, opts, id).expect("truth run").metrics)
-        .collect()
-}
-
-/// One batch through the CPU backend (f64); returns the metrics, the step and the elastic modes.
-fn kernel_batch(insts: &[Instance], ids: &[u32], num: &Numerics) -> (Vec<Metrics>, f64, usize) {
-    let rows: Vec<(u32, Instance)> = ids.iter().zip(insts).map(|(&id, i)| (id, *i)).collect();
-    let batch = prepare_batch(&rows, num, &[]).expect("kernel batch");
-    let res = Backend::Cpu
-        .run(&batch, Precision::F64, &|_| {})
-        .expect("kernel run");
-    (res.metrics, batch.setup.dt, batch.setup.slots - 1)
-}
 
 /// Each instance as its own batch (its own automatic step and mode count, as `simulate --tier
 /// kernel` does); returns the metrics and the range of steps and of mode counts.
@@ -152,58 +97,6 @@ fn kernel_each(
     (runs.into_iter().map(|r| r.0).collect(), dt_range, m_range)
 }
 
-const REL_NAMES: [&str; 4] = ["max_e_over_rho", "tip_min_m", "tip_max_m", "theta_max_rad"];
-
-/// Worst deviations of `kernel` from `truth`: relative on REL_NAMES (tips where |truth| > 1 mm),
-/// absolute on first_violation_s (where both report one) and settling_time_s, and the number of
-/// verdicts that differ. `worst_at` holds the local index of each worst (None where nothing).
-#[derive(Debug, Clone, Copy, Default)]
-struct Dev {
-    rel: [f64; 4],
-    first_violation: f64,
-    settling: f64,
-    verdicts: usize,
-    worst_at: [Option<usize>; 6],
-}
-
-fn deviation(truth: &[Metrics], kernel: &[Metrics]) -> Dev {
-    let mut d = Dev::default();
-    for (k, (t, m)) in truth.iter().zip(kernel).enumerate() {
-        for (j, name) in REL_NAMES.iter().enumerate() {
-            let a = t.value(name).unwrap();
-            if name.starts_with("tip") && a.abs() <= TIP_FLOOR {
-                continue;
-            }
-            let r = ((m.value(name).unwrap() - a) / a).abs();
-            if r > d.rel[j] || d.worst_at[j].is_none() {
-                d.rel[j] = d.rel[j].max(r);
-                d.worst_at[j] = Some(k);
-            }
-        }
-        if let (Some(a), Some(b)) = (t.first_violation_s, m.first_violation_s) {
-            let x = (a - b).abs();
-            if x >= d.first_violation {
-                d.first_violation = x;
-                d.worst_at[4] = Some(k);
-            }
-        }
-        let x = (t.settling_time_s - m.settling_time_s).abs();
-        if x >= d.settling {
-            d.settling = x;
-            d.worst_at[5] = Some(k);
-        }
-        d.verdicts += (t.first_violation_s.is_some() != m.first_violation_s.is_some()) as usize;
-    }
-    d
-}
-
-fn dev_cells(d: &Dev) -> String {
-    format!(
-        "{:.1e} | {:.1e} | {:.1e} | {:.1e} | {:.1e} | {:.1e} | {}",
-        d.rel[0], d.rel[1], d.rel[2], d.rel[3], d.first_violation, d.settling, d.verdicts
-    )
-}
-
 /// `deviation(a, b)` with the tips masked where the truth `mask` is below the floor (for the
 /// kernel against itself).
 fn deviation_masked(a: &[Metrics], b: &[Metrics], mask: &[Metrics]) -> Dev {
@@ -223,26 +116,6 @@ fn deviation_masked(a: &[Metrics], b: &[Metrics], mask: &[Metrics]) -> Dev {
         .collect();
     deviation(&a2, b)
 }
-
-fn worst_line(label: &str, d: &Dev, ids: &[u32]) -> String {
-    let names = [
-        "max_e_over_rho",
-        "tip_min_m",
-        "tip_max_m",
-        "theta_max_rad",
-        "first_violation_s",
-        "settling_time_s",
-    ];
-    let parts: Vec<String> = names
-        .iter()
-        .zip(d.worst_at)
-        .filter_map(|(n, w)| w.map(|k| format!("{n} #{}", ids[k])))
-        .collect();
-    format!("  worst at ({label}): {}", parts.join(", "))
-}
-
-const DEV_HEADER: &str = "rel. max_e_over_rho | rel. tip_min_m | rel. tip_max_m | rel. theta_max_rad | abs. first_violation_s (s) | abs. settling_time_s (s) | verdicts differ";
-const DEV_RULE: &str = "---|---|---|---|---|---|---";
 
 fn order_cell(e1: f64, e2: f64, floor: f64) -> String {
     if e1 <= 3.0 * floor || e2 <= 3.0 * floor {
