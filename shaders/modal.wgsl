@@ -616,6 +616,10 @@ fn run_steps(n0: u32, n1: u32) -> u32 {
         if (!metrics_update(&m, sample, cfg)) {
             return dispatch.last_step + 1u;
         }
+        // A delayed torque's switch-on value (the mirror's `fold_switch_on_peak`).
+        if (n == 0u && is_delayed() && ur[U_DELAY_M] < dispatch.last_step) {
+            m[M_TAU_MAX] = rmax(m[M_TAU_MAX], abs(ring_at(0u)));
+        }
         let slot = ur[U_TRAJ_SLOT];
         if (slot != NO_TRAJECTORY && n % dispatch.decimate == 0u) {
             let base = (slot * dispatch.traj_samples + n / dispatch.decimate) * TRAJ_COLS;

@@ -127,20 +127,8 @@ fn random_delayed_instances(count: usize, seed: u64) -> Vec<Instance> {
             ] {
                 *x *= rng.uniform(0.8, 1.2);
             }
-            inst.law = if rng.chance(0.5) {
-                Law::Ppc(PpcGains {
-                    k1: rng.uniform(10.0, 40.0),
-                    k2: rng.uniform(0.05, 0.3),
-                    k3: rng.uniform(150.0, 500.0),
-                    k4: rng.uniform(0.3, 3.0),
-                })
-            } else {
-                Law::Pid(PidGains {
-                    kp: rng.uniform(15.0, 40.0),
-                    kd: rng.uniform(80.0, 800.0),
-                    ki: rng.uniform(0.2, 1.5),
-                })
-            };
+            let ppc = rng.chance(0.5);
+            inst.law = common::random_law(&mut rng, ppc);
             inst.envelope.rho_inf = rng.uniform(0.01, 0.05);
             inst.envelope.beta = rng.uniform(0.02, 0.08);
             if rng.chance(0.5) {
@@ -230,18 +218,18 @@ stamp! {
     /// Regression: with any small delay the torque peak was the overshoot of the parabola through
     /// the zero torque before the switch-on and the first two samples after it (11.62 N m against
     /// the undelayed 10.65). Now the parabola does not start at the switch-on's zero, and the peak
-    /// is within 1 % of the undelayed one: below it by at most the command's change over the first
-    /// step, which the samples miss (measured 0.7 % at h = 0.04 s), above it by round-off.
+    /// counts the switch-on value, the first command, which no sample holds (without it: the
+    /// sampled 10.58): the undelayed peak, the same number, to round-off (1e-12).
     fn tau_peak_of_a_tiny_delay_does_not_span_the_switch_on(backend, precision) for cpu_f64, gpu_f64 {
         let (m0, _) = run(&case1_plain(0.0), backend.name(), precision.name());
         let (m, _) = run(&case1_plain(1e-9), backend.name(), precision.name());
         let rel = (m.tau_max_nm - m0.tau_max_nm) / m0.tau_max_nm;
-        assert!((-1e-2..1e-9).contains(&rel), "tau_max {} against {} undelayed", m.tau_max_nm, m0.tau_max_nm);
+        assert!(rel.abs() < 1e-12, "tau_max {} against {} undelayed", m.tau_max_nm, m0.tau_max_nm);
     }
 }
 
-/// The truth tier's torque peak at a tiny delay, as above: it samples at ~3e-4 s, so the command's
-/// change over its first step is 4e-4 of the peak (measured); bound 1e-3.
+/// The truth tier's torque peak at a tiny delay, as above (it counts the switch-on value too; it
+/// gave 11.98 N m).
 #[test]
 fn truth_tau_peak_of_a_tiny_delay_does_not_span_the_switch_on() {
     let truth = |d: f64| {
@@ -252,8 +240,5 @@ fn truth_tau_peak_of_a_tiny_delay_does_not_span_the_switch_on() {
     };
     let (t0, t) = (truth(0.0), truth(1e-9));
     let rel = (t - t0) / t0;
-    assert!(
-        (-1e-3..1e-9).contains(&rel),
-        "tau_max {t} against {t0} undelayed"
-    );
+    assert!(rel.abs() < 1e-12, "tau_max {t} against {t0} undelayed");
 }

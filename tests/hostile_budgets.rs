@@ -67,8 +67,8 @@ fn falsify_budget_of_ten_million_is_refused_with_the_estimate_not_run_for_months
             "limit of 1e11",
         ],
     );
-    // 1e11 instance-steps / 10000 steps / (1 + mc_factor 10 x mc_seeds 3).
-    assert!(err.contains("at most 322580"), "{err}");
+    // 1e11 instance-steps / 5000 steps (200 s at 0.04 s) / (1 + mc_factor 10 x mc_seeds 3).
+    assert!(err.contains("at most 645161"), "{err}");
     assert!(
         !out.exists(),
         "the output folder was claimed before the refusal"

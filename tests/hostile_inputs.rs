@@ -495,8 +495,8 @@ fn a_step_count_error_names_the_key_that_sets_the_step_compactly() {
         "--out",
         out.to_str().unwrap(),
     ]);
-    // The kernel runs a 1e-300 s delay at the undelayed step (issue 23); the truth tier, which
-    // puts a delay on its grid, refuses it by name.
+    // Both tiers run a 1e-300 s delay at the undelayed step (issue 23; the truth tier used to put
+    // it on its grid and refuse it as 1e300 steps).
     assert_eq!(code, Some(0), "{stderr}");
     let (code, _, stderr) = flexsweep(&[
         "simulate",
@@ -507,11 +507,7 @@ fn a_step_count_error_names_the_key_that_sets_the_step_compactly() {
         "--out",
         out.to_str().unwrap(),
     ]);
-    assert_eq!(code, Some(1), "{stderr}");
-    assert!(
-        stderr.contains("`und.torque_delay_s` = 1e-300: the truth tier would need 1.000e300 steps"),
-        "{stderr}"
-    );
+    assert_eq!(code, Some(0), "{stderr}");
 }
 
 #[test]

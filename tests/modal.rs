@@ -188,20 +188,7 @@ fn modal_scheme_is_second_order_in_time() {
 fn random_instance(rng: &mut SplitMix64, tight: bool) -> Instance {
     let plant = random_plant(rng);
     let ppc = tight || rng.chance(0.5);
-    let law = if ppc {
-        Law::Ppc(PpcGains {
-            k1: rng.uniform(10.0, 40.0),
-            k2: rng.uniform(0.05, 0.3),
-            k3: rng.uniform(150.0, 500.0),
-            k4: rng.uniform(0.3, 3.0),
-        })
-    } else {
-        Law::Pid(PidGains {
-            kp: rng.uniform(15.0, 40.0),
-            kd: rng.uniform(80.0, 800.0),
-            ki: rng.uniform(0.2, 1.5),
-        })
-    };
+    let law = common::random_law(rng, ppc);
     let (rho_inf, beta) = if tight {
         (rng.uniform(0.004, 0.02), rng.uniform(0.08, 0.25))
     } else {

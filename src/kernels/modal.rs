@@ -912,6 +912,21 @@ pub fn initial_sample<R: Real>(
     }
 }
 
+/// A delayed torque switches on to the first command at t = d, inside a step unless d lies on the
+/// grid, so no sample need hold that value: the torque peak counts it, where the switch-on falls
+/// within the horizon (`DELAY_M` below the last step). Folded after the first sample.
+#[inline]
+pub fn fold_switch_on_peak<R: Real>(
+    ur: &[u32],
+    metrics: &mut [R; slot::COUNT],
+    ring: &[R],
+    last_step: u32,
+) {
+    if ur[u::DELAY_ON] != 0 && ur[u::DELAY_M] < last_step {
+        metrics[slot::TAU_MAX] = metrics[slot::TAU_MAX].max(ring[0].abs());
+    }
+}
+
 /// The metric configuration of an instance (its parameter row and the batch setup).
 #[inline]
 pub fn metric_config<R: Real>(pr: &[R], setup: &ModalSetup) -> MetricConfig<R> {
@@ -1035,6 +1050,9 @@ pub fn run_steps<R: Real>(
             traj.as_deref_mut(),
         ) {
             return;
+        }
+        if n == 0 {
+            fold_switch_on_peak(ur, &mut ms.metrics, &ms.ring, setup.steps);
         }
     }
 }

@@ -92,7 +92,7 @@ use crate::kernels::shared::control::{tip_force, torque_cmd, AffineLaw};
 use crate::kernels::shared::envelope::rho;
 use crate::kernels::shared::metrics::{metrics_init, metrics_update, MetricConfig, Sample};
 use crate::kernels::shared::noise::{noise_key, random_noise_at};
-use crate::metrics::{Metrics, DIVERGED_TIP_PER_L};
+use crate::metrics::{slot, Metrics, DIVERGED_TIP_PER_L};
 use crate::params::{Instance, Numerics, ParamError};
 use nalgebra::DMatrix;
 use std::collections::VecDeque;
@@ -676,7 +676,19 @@ pub fn simulate_truth_observed(
             } else {
                 (h, false)
             };
-            // A vanishing delay's switch-on: the sub-step that reaches it ends there.
+            // A vanishing delay's switch-on: the sub-step that reaches it ends there; one closer
+            // than the floor sub-step is taken where this sub-step starts (its error, the torque
+            // over less than the floor, is far below the tolerance).
+            if vanishing && !switched && switch_time - (t + s) <= h_floor {
+                switched = true;
+                (tau1, _, clamped1) = stage(&y, step, s, &hist, (&recent, None, false), &mut k1);
+                metrics[slot::TAU_MAX] = metrics[slot::TAU_MAX].max(tau1.abs());
+                let node = recent
+                    .nodes
+                    .back_mut()
+                    .expect("the delay line starts with t = 0");
+                node.d_right = History::pick(&sys, &k1);
+            }
             let pre = vanishing && !switched;
             let cut = pre && t + s + hh >= switch_time - 1e-12 * dt;
             if cut {
@@ -793,6 +805,8 @@ pub fn simulate_truth_observed(
                     switched = true;
                     (tau1, f1, clamped1) =
                         stage(&y, step, end, &hist, (&recent, None, false), &mut k1);
+                    // The torque peak counts the switch-on value, which no sample holds.
+                    metrics[slot::TAU_MAX] = metrics[slot::TAU_MAX].max(tau1.abs());
                 }
                 recent.push(&sys, t_end, &y, &k_left, &k1);
                 recent.prune(t_end - delay);

@@ -27,8 +27,9 @@ use super::lanes_solve::{solve_torque_lanes, SolveConstants, SolveInputs};
 use super::layout::{p, s, u};
 use super::ModalSetup;
 use crate::kernels::modal::{
-    advance_step_from, delayed_torque, explicit_command, initial_sample, metric_config, outputs,
-    record_sample, record_trajectory, step_knowns, Knowns, StepOut, MAX_SLOTS,
+    advance_step_from, delayed_torque, explicit_command, fold_switch_on_peak, initial_sample,
+    metric_config, outputs, record_sample, record_trajectory, step_knowns, Knowns, StepOut,
+    MAX_SLOTS,
 };
 use crate::kernels::shared::metrics::MetricConfig;
 #[cfg(target_arch = "x86_64")]
@@ -274,6 +275,9 @@ fn run_group<R: Real, const W: usize, I: MetricsIsa>(
             (e, edot, w_tip),
             lane.traj.as_deref_mut(),
         );
+        if lane.active {
+            fold_switch_on_peak(lane.ur, &mut lane.st.metrics, &lane.st.ring, setup.steps);
+        }
         for k in 0..slots {
             x[k][l] = lane.st.state[s::X0 + k];
             v[k][l] = lane.st.state[s::X0 + slots + k];
