@@ -205,22 +205,21 @@ fn run_plot_draws_a_heat_map_over_the_grid_with_the_feasible_cells_outlined() {
     for k1 in ["5", "10", "40"] {
         assert!(svg.contains(&format!("\n{k1}\n")), "tick {k1} missing");
     }
-    // The two selected trajectories, each theta, e in its envelope, tip and torque.
+    // The two selected trajectories: theta, e in its envelope, e/rho, tip, torque and force,
+    // titled with the run's tier and values.
     for id in [0, 47] {
-        assert_png(
+        assert_trajectory_figure(
             &plots.join(format!("trajectory-instance-{id}.png")),
-            (1520, 1044),
-        );
-        assert_svg(
             &plots.join(format!("trajectory-instance-{id}.svg")),
-            (1520, 1044),
-            20_000,
             &[
                 "±ρ(t)",
                 "θ_d",
+                "e(t)/ρ(t)",
+                "|e|/ρ = ",
                 "tip deflection w(l, t) (m)",
                 "hub torque τ (N m)",
-                &format!("instance {id}, law ppc"),
+                &format!("instance {id}, law ppc, kernel tier (cpu, f64)"),
+                "plant: l = ",
             ],
         );
     }
@@ -300,7 +299,11 @@ fn plot_draws_histograms_of_a_random_sweep() {
             "max |τ| (N m)",
         ],
     );
-    assert_png(&plots.join("trajectory-instance-2.png"), (1520, 1044));
+    assert_trajectory_figure(
+        &plots.join("trajectory-instance-2.png"),
+        &plots.join("trajectory-instance-2.svg"),
+        &["instance 2"],
+    );
     // Each main metric against each drawn parameter: 3 metrics x 2 parameters.
     assert!(
         out.contains(
@@ -344,10 +347,9 @@ fn plot_draws_histograms_of_a_random_sweep() {
         "320",
     ]);
     assert_png(&small.join("histograms.png"), (3 * 500, 2 * 320 + 44));
-    assert_svg(
+    assert_trajectory_figure(
+        &plots.join("trajectory-instance-2.png"),
         &plots.join("trajectory-instance-2.svg"),
-        (1520, 1044),
-        1000,
         &["k1 = 20 N m/rad", "k3 = 250 N m s/rad"],
     );
 }
@@ -370,4 +372,130 @@ fn plot_refuses_what_it_cannot_draw() {
         err.contains("unknown metric `nonsense`") && err.contains("max_e_over_rho"),
         "{err}"
     );
+}
+
+/// Every number drawn as a text of its own in an SVG (tick labels, cell values).
+fn svg_numbers(svg: &str) -> Vec<f64> {
+    svg.split('>')
+        .filter_map(|t| t.split('<').next()?.trim().parse::<f64>().ok())
+        .collect()
+}
+
+/// A trajectory figure: 3 x 2 panels of the default size under a title of 1-4 lines (44 px, then
+/// 27 px a line: `plot::Figure::size`), as PNG and SVG with `texts`; returns the SVG.
+fn assert_trajectory_figure(png: &Path, svg: &Path, texts: &[&str]) -> String {
+    let size = figcheck::png_size(png);
+    assert_eq!(size.0, 3 * 760, "{}: three panels across", png.display());
+    assert!(
+        (0..=3).any(|k| size.1 == 2 * 500 + 44 + 27 * k),
+        "{}: height {} is not two panels under a title of 1-4 lines",
+        png.display(),
+        size.1
+    );
+    assert_png(png, size);
+    assert_svg(svg, size, 20_000, texts)
+}
+
+/// Issue 27, item 1: the e/ρ panel marks the closest approach (0.99 at t = 7.5 s could not be
+/// seen in e(t) beside ±ρ(t)), and the title names the plant, gains, envelope, delay, noise and
+/// tier with units.
+#[test]
+fn trajectory_figure_marks_the_closest_approach_in_an_e_over_rho_panel() {
+    use flexsweep::plot::trajectory::{figure, RunInfo};
+    let tmp = tempfile::tempdir().unwrap();
+    // rho = 0.5 rad; e/rho rises linearly to 0.99 at t = 7.5 s and falls back.
+    let traj: Vec<[f64; 8]> = (0..=200)
+        .map(|k| {
+            let t = k as f64 * 0.1;
+            let r = 0.99 * (1.0 - (t - 7.5).abs() / 12.5).max(0.0);
+            [t, 0.1, 0.0, -0.5 * r, 0.5, 0.01, 1.0, 0.1]
+        })
+        .collect();
+    let params: Vec<(String, f64)> = [
+        ("plant.l", 5.0),
+        ("law.k1", 20.0),
+        ("envelope.rho_inf", 0.02),
+        ("envelope.theta_d", 0.5),
+        ("und.torque_delay_s", 0.1),
+        ("und.noise_sine_amp", 0.001),
+        ("und.noise_sine_freq", 0.1),
+        ("und.noise_random_std", 0.0),
+    ]
+    .iter()
+    .map(|&(k, v)| (k.to_string(), v))
+    .collect();
+    let info = RunInfo {
+        name: "instance 3".into(),
+        law: Some("ppc".into()),
+        tier: Some("kernel tier (modal, cpu, f64)".into()),
+        params,
+        first_violation_s: None,
+        max_e_over_rho: Some(0.9912),
+        diverged: false,
+    };
+    let w = figure(&traj, &info).save(tmp.path(), "t").unwrap();
+    let svg = assert_trajectory_figure(
+        &w.png,
+        &w.svg,
+        &[
+            "instance 3, law ppc, kernel tier (modal, cpu, f64): inside the envelope throughout (max |e|/ρ = 0.9912)",
+            "e(t)/ρ(t): the envelope is |e/ρ|",
+            "closest approach |e|/ρ = 0.99 at t = 7.5 s",
+            "l = 5 m",
+            "k1 = 20 N m/rad",
+            "ρ∞ = 0.02 rad",
+            "torque delay 0.1 s",
+            "angle noise 0.001 sin(0.1 rad/s · t) rad",
+            "tip force f (N)",
+        ],
+    );
+    assert!(!svg.contains("first violation"), "nothing to mark");
+    assert!(
+        !svg.contains("y clipped"),
+        "a run under control is not clipped"
+    );
+}
+
+/// Issue 27, item 1: a run that leaves the envelope at t = 5 s and then diverges (e to 1e30):
+/// the first violation is marked, the title says it diverged, and every axis is clipped to the
+/// part under control (without the clipping the ticks reach 1e30).
+#[test]
+fn trajectory_figure_of_a_diverging_run_marks_the_violation_and_clips_the_axes() {
+    use flexsweep::plot::trajectory::{figure, RunInfo};
+    let tmp = tempfile::tempdir().unwrap();
+    let traj: Vec<[f64; 8]> = (0..=120)
+        .map(|k| {
+            let t = k as f64 * 0.1;
+            // |e|/rho = 1 at t = 5 s, 3 at t = 7.2 s (the clip: first sample beyond, 7.3 s), then
+            // e = 1e30 from t = 9 s.
+            let r = if t < 5.0 {
+                0.2 * t
+            } else {
+                1.0 + 0.9 * (t - 5.0)
+            };
+            let e = if t < 9.0 { 0.1 * r } else { 1e30 };
+            [t, e, e, e, 0.1, 0.01 * e, -e, 0.1 * e]
+        })
+        .collect();
+    let info = RunInfo {
+        name: "one run".into(),
+        first_violation_s: Some(5.0),
+        max_e_over_rho: Some(1e31),
+        diverged: true,
+        ..Default::default()
+    };
+    let w = figure(&traj, &info).save(tmp.path(), "d").unwrap();
+    let svg = assert_trajectory_figure(
+        &w.png,
+        &w.svg,
+        &[
+            "one run: diverged (max |e|/ρ = 1e31)",
+            "first violation, t = 5 s",
+            "y clipped: the run diverges after t ≈ 7.3 s",
+        ],
+    );
+    let top = svg_numbers(&svg)
+        .into_iter()
+        .fold(0.0, |m: f64, v| m.max(v.abs()));
+    assert!(top < 100.0, "a tick at {top}: the axes are not clipped");
 }

@@ -23,8 +23,21 @@ pub struct Series {
     pub width: u32,
     /// Draw the line dashed.
     pub dashed: bool,
-    /// Draw the points as dots instead of joining them (a scatter).
+    /// Draw the points as markers instead of joining them (a scatter).
     pub markers: bool,
+    /// Shape of the markers (with `markers`).
+    pub shape: Shape,
+}
+
+/// Shape of a scatter's markers.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Shape {
+    /// A filled dot (what [`Series::dots`] sets).
+    Dot,
+    /// A cross `×` (e.g. violating runs, beside dots for the others).
+    Cross,
+    /// A filled triangle pointing up (e.g. diverged or unsettled runs drawn at the top edge).
+    Triangle,
 }
 
 impl Series {
@@ -37,6 +50,7 @@ impl Series {
             width: 2,
             dashed: false,
             markers: false,
+            shape: Shape::Dot,
         }
     }
 
@@ -45,6 +59,27 @@ impl Series {
         Self {
             markers: true,
             ..Self::line(label, points, color)
+        }
+    }
+
+    /// Markers of `shape` (a scatter).
+    pub fn marks(label: &str, points: Vec<(f64, f64)>, color: RGBColor, shape: Shape) -> Self {
+        Self {
+            shape,
+            ..Self::dots(label, points, color)
+        }
+    }
+
+    /// A vertical dashed line at `x` over the chart's y range (drawn at the y range's ends when
+    /// the chart is drawn), e.g. the first violation.
+    pub fn vertical(label: &str, x: f64, color: RGBColor) -> Self {
+        Self {
+            dashed: true,
+            ..Self::line(
+                label,
+                vec![(x, f64::NEG_INFINITY), (x, f64::INFINITY)],
+                color,
+            )
         }
     }
 
@@ -102,6 +137,8 @@ pub struct LineChart {
     pub y_range: Option<(f64, f64)>,
     /// Where the legend goes.
     pub legend: Legend,
+    /// A note appended to the x axis's label (e.g. "y clipped: the run diverges"); empty: none.
+    pub note: String,
 }
 
 impl LineChart {
@@ -116,6 +153,7 @@ impl LineChart {
             x_range: None,
             y_range: None,
             legend: Legend::UpperRight,
+            note: String::new(),
         }
     }
 
@@ -174,8 +212,34 @@ impl LineChart {
             ys = (0.0, 1.0);
         }
         let x = self.x_range.unwrap_or(widen(xs, 0.0));
-        let y = self.y_range.unwrap_or(widen(ys, 0.06));
+        let y = self.y_range.unwrap_or_else(|| {
+            let (lo, hi) = widen(ys, 0.06);
+            // Room for the legend above (or below) the data, so that it never covers a point:
+            // about 30 px a legend row of a ~400 px plotting area.
+            let rows = self.legend_rows() as f64;
+            let room = (hi - lo) * (0.075 * rows + 0.04);
+            match self.legend {
+                Legend::UpperRight | Legend::UpperLeft if rows > 0.0 => (lo, hi + room),
+                Legend::LowerRight | Legend::LowerLeft if rows > 0.0 => (lo - room, hi),
+                _ => (lo, hi),
+            }
+        });
         (x, y)
+    }
+
+    /// Rows the legend takes (0 without one).
+    fn legend_rows(&self) -> usize {
+        if self.legend == Legend::None {
+            return 0;
+        }
+        self.series.iter().filter(|s| s.label.is_some()).count()
+            + self.bands.iter().filter(|b| b.label.is_some()).count()
+    }
+
+    /// Appends a note to the x axis's label.
+    pub fn with_note(mut self, note: &str) -> Self {
+        self.note = note.to_string();
+        self
     }
 
     pub(crate) fn draw<DB: DrawingBackend>(
@@ -183,6 +247,14 @@ impl LineChart {
         area: &DrawingArea<DB, Shift>,
     ) -> Result<(), String> {
         let ((x0, x1), (y0, y1)) = self.ranges();
+        // Points beyond the y range are drawn at its edge (a diverging run's 1e30 would otherwise
+        // leave the drawing); vertical lines span it.
+        let clip = |(x, y): (f64, f64)| (x, y.clamp(y0, y1));
+        let x_desc = if self.note.is_empty() {
+            self.x_label.clone()
+        } else {
+            format!("{}; {}", self.x_label, self.note)
+        };
         let mut chart = ChartBuilder::on(area)
             .caption(&self.title, font(21.0))
             .margin(10)
@@ -193,7 +265,7 @@ impl LineChart {
             .map_err(err)?;
         chart
             .configure_mesh()
-            .x_desc(self.x_label.as_str())
+            .x_desc(x_desc.as_str())
             .y_desc(self.y_label.as_str())
             .label_style(font(16.0))
             .axis_desc_style(font(17.0))
@@ -206,7 +278,10 @@ impl LineChart {
             .draw()
             .map_err(err)?;
         for b in &self.bands {
-            let pts = thin(&b.points);
+            let pts: Vec<(f64, f64, f64)> = thin(&b.points)
+                .into_iter()
+                .map(|(x, lo, hi)| (x, lo.clamp(y0, y1), hi.clamp(y0, y1)))
+                .collect();
             let mut poly: Vec<(f64, f64)> = pts.iter().map(|&(x, _, hi)| (x, hi)).collect();
             poly.extend(pts.iter().rev().map(|&(x, lo, _)| (x, lo)));
             chart
@@ -236,14 +311,18 @@ impl LineChart {
             }
         }
         for s in &self.series {
+            let vertical = s.points.len() == 2 && s.points.iter().all(|p| p.1.is_infinite());
             let pts: Vec<(f64, f64)> = thin(&s.points)
                 .into_iter()
-                .filter(|(x, y)| x.is_finite() && y.is_finite())
+                .filter(|(x, y)| x.is_finite() && (y.is_finite() || vertical))
+                .map(clip)
                 .collect();
             let style = s.color.stroke_width(s.width);
             let drawn = if s.markers {
+                let c = s.color;
+                let shape = s.shape;
                 chart
-                    .draw_series(pts.into_iter().map(|p| Circle::new(p, 4, s.color.filled())))
+                    .draw_series(pts.into_iter().map(move |p| marker(p, shape, c)))
                     .map_err(err)?
             } else if s.dashed {
                 chart
@@ -255,11 +334,11 @@ impl LineChart {
                     .map_err(err)?
             };
             if let (Some(l), true) = (&s.label, s.markers) {
-                // A scatter's legend entry is a dot, not a line.
-                let c = s.color;
+                // A scatter's legend entry is its marker, not a line.
+                let (c, shape) = (s.color, s.shape);
                 drawn
                     .label(l.as_str())
-                    .legend(move |(x, y)| Circle::new((x + 13, y), 4, c.filled()));
+                    .legend(move |(x, y)| marker((x + 13, y), shape, c));
             } else if let Some(l) = &s.label {
                 let dashed = s.dashed;
                 drawn.label(l.as_str()).legend(move |(x, y)| {
@@ -285,6 +364,19 @@ impl LineChart {
             super::draw_legend(&mut chart, pos)?;
         }
         Ok(())
+    }
+}
+
+/// A marker of `shape` at `p` (a data point, or a pixel in a legend).
+fn marker<DB: DrawingBackend, C: Clone + 'static>(
+    p: C,
+    shape: Shape,
+    c: RGBColor,
+) -> DynElement<'static, DB, C> {
+    match shape {
+        Shape::Dot => Circle::new(p, 4, c.filled()).into_dyn(),
+        Shape::Cross => Cross::new(p, 5, c.stroke_width(2)).into_dyn(),
+        Shape::Triangle => TriangleMarker::new(p, 6, c.filled()).into_dyn(),
     }
 }
 

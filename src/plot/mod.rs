@@ -28,7 +28,7 @@ pub mod trajectory;
 
 pub use heatmap::{ColorMap, HeatMap, Scale};
 pub use histogram::Histogram;
-pub use line::{Band, Legend, LineChart, Series};
+pub use line::{Band, Legend, LineChart, Series, Shape};
 pub use results::{plot_results, PlotOptions, PlotReport};
 
 use crate::error::{Error, Result};
@@ -153,8 +153,18 @@ pub struct Figure {
     pub panels: Vec<Panel>,
 }
 
-/// Height of the figure title strip, px.
+/// Height of the figure title strip, px (its first line).
 const TITLE_HEIGHT: u32 = 44;
+/// Height of each further line of a title (lines are separated by `\n`), px.
+const TITLE_LINE_HEIGHT: u32 = 27;
+
+/// Height of the title strip of `title`: [`TITLE_HEIGHT`] for its first line, then
+/// [`TITLE_LINE_HEIGHT`] for each further one (0 without a title).
+fn title_height(title: Option<&str>) -> u32 {
+    title.map_or(0, |t| {
+        TITLE_HEIGHT + TITLE_LINE_HEIGHT * (t.lines().count().max(1) as u32 - 1)
+    })
+}
 
 /// Default panel size, px: readable when shown at half size on a page.
 pub const PANEL_SIZE: (u32, u32) = (760, 500);
@@ -231,11 +241,7 @@ impl Figure {
 
     /// Total size, px.
     pub fn size(&self) -> (u32, u32) {
-        let title = if self.title.is_some() {
-            TITLE_HEIGHT
-        } else {
-            0
-        };
+        let title = title_height(self.title.as_deref());
         (
             self.panel_size.0 * self.cols as u32,
             self.panel_size.1 * self.rows as u32 + title,
@@ -282,14 +288,22 @@ impl Figure {
         root.fill(&WHITE).map_err(err)?;
         let body = match &self.title {
             Some(t) => {
-                let (top, rest) = root.split_vertically(TITLE_HEIGHT);
-                let style = font(26.0).pos(plotters::style::text_anchor::Pos::new(
+                let (top, rest) = root.split_vertically(title_height(Some(t)));
+                let pos = plotters::style::text_anchor::Pos::new(
                     plotters::style::text_anchor::HPos::Center,
                     plotters::style::text_anchor::VPos::Center,
-                ));
+                );
                 let (w, _) = top.dim_in_pixel();
-                top.draw_text(t, &style, ((w / 2) as i32, (TITLE_HEIGHT / 2) as i32))
-                    .map_err(err)?;
+                // The first line large, further lines (the run's details) smaller beneath it.
+                for (k, line) in t.lines().enumerate() {
+                    let (size, y) = if k == 0 {
+                        (26.0, TITLE_HEIGHT / 2)
+                    } else {
+                        (18.0, TITLE_HEIGHT + TITLE_LINE_HEIGHT * (k as u32 - 1) + 10)
+                    };
+                    top.draw_text(line, &font(size).pos(pos), ((w / 2) as i32, y as i32))
+                        .map_err(err)?;
+                }
                 rest
             }
             None => root.clone(),

@@ -9,8 +9,9 @@
 //!   instance is). One heat map per law when the law varies.
 //! - **random draws**: numeric columns whose values are all distinct and not evenly spaced
 //!   (Monte Carlo / Latin hypercube): histograms of the main metrics over the instances.
-//! - **trajectories**: each `DIR/trajectories/instance-N.csv` (up to a limit): theta(t), e(t) in
-//!   its envelope, the tip deflection and the torque.
+//! - **trajectories**: each `DIR/trajectories/instance-N.csv` (up to a limit): the figure of
+//!   [`super::trajectory::figure`] (θ, e in ±ρ, e/ρ with the closest approach, tip, torque, tip
+//!   force; the first violation marked; titled with the run's parameters and tier).
 //!
 //! Figures go to `DIR/plots/` (or another folder), each as PNG and SVG, with `index.md` listing
 //! them.
@@ -19,8 +20,7 @@ use super::heatmap::{
     edges_from_centers, evenly_spaced, log_evenly_spaced, ColorMap, HeatMap, Scale,
 };
 use super::histogram::Histogram;
-use super::line::{Legend, LineChart, Series};
-use super::trajectory::{col, read_trajectory, series};
+use super::trajectory::read_trajectory;
 use super::{color, labels, Figure, Panel, Written};
 use crate::error::{Error, Result};
 use crate::metrics::Metrics;
@@ -297,7 +297,7 @@ pub fn plot_results_with(o: &PlotOptions, overwrite: bool) -> Result<PlotReport>
         let row = table
             .col("instance")
             .and_then(|c| table.rows.iter().position(|r| r[c] == id.to_string()));
-        let fig = trajectory_figure(&table, row, *id, &traj, &axes, &random);
+        let fig = trajectory_figure(&table, row, Some(*id), &traj, Some(sweep_tier(&o.dir)));
         report
             .figures
             .push(fig.save(&out, &format!("trajectory-instance-{id}"))?);
@@ -323,33 +323,16 @@ fn plot_simulate_folder(o: &PlotOptions, table: &Table, overwrite: bool) -> Resu
         notes: vec![format!("one run (a simulate folder): {}", o.dir.display())],
     };
     let traj = read_trajectory(&o.dir.join("trajectory.csv"))?;
-    // The parameters that define the run: the law's gains and the envelope (those present).
-    let shown: Vec<&str> = [
-        "law.k1",
-        "law.k2",
-        "law.k3",
-        "law.k4",
-        "law.kp",
-        "law.kd",
-        "law.ki",
-        "envelope.rho_inf",
-        "envelope.beta",
-    ]
-    .into_iter()
-    .filter(|k| table.col(k).and_then(|c| table.num(0, c)).is_some())
-    .collect();
     let id = table
         .col("from_instance")
         .and_then(|c| table.num(0, c))
-        .map(|v| v as usize)
-        .unwrap_or(0);
+        .map(|v| v as usize);
     let fig = trajectory_figure(
         table,
         (!table.rows.is_empty()).then_some(0),
         id,
         &traj,
-        &[],
-        &shown,
+        None,
     );
     report.figures.push(fig.save(&out, "trajectory")?);
     write_index(&out, &report)?;
@@ -623,112 +606,70 @@ fn scatter(table: &Table, random: &[&str]) -> Figure {
     Figure::grid(&title, shown.len().max(1), panels)
 }
 
-/// `key = value unit` for a figure title (the unit from the parameter table).
-fn with_unit(key: &str, v: f64) -> String {
-    let unit = crate::sweep::keys::UNITS
-        .iter()
-        .find(|(k, _)| *k == key)
-        .map(|(_, u)| *u)
-        .unwrap_or("");
-    if unit.is_empty() || unit == "1" {
-        format!("{} = {}", labels::symbol(key), super::fmt_tick(v))
-    } else {
-        format!("{} = {} {unit}", labels::symbol(key), super::fmt_tick(v))
-    }
-}
-
+/// The trajectory figure of instance `id` (its row `row` of `table`, when it has one), the tier
+/// named `tier`.
 fn trajectory_figure(
     table: &Table,
     row: Option<usize>,
-    id: usize,
+    id: Option<usize>,
     traj: &[[f64; 8]],
-    axes: &[(&str, Vec<f64>)],
-    random: &[&str],
+    tier: Option<String>,
 ) -> Figure {
-    let mut desc = vec![format!("instance {id}")];
-    let mut theta_d = None;
-    let mut verdict = String::new();
+    let mut info = super::trajectory::RunInfo {
+        name: id.map_or_else(|| "one run".to_string(), |i| format!("instance {i}")),
+        tier,
+        ..Default::default()
+    };
     if let Some(r) = row {
-        if let Some(c) = table.col("law") {
-            desc.push(format!("law {}", table.rows[r][c]));
-        }
-        // The law's gains always, then what varies in the sweep; each with its unit.
-        let gains = [
-            "law.k1", "law.k2", "law.k3", "law.k4", "law.kp", "law.kd", "law.ki",
-        ];
-        let mut keys: Vec<&str> = gains.to_vec();
-        keys.extend(
-            axes.iter()
-                .map(|a| a.0)
-                .chain(random.iter().copied())
-                .filter(|k| !gains.contains(k) && *k != "case" && *k != "und"),
-        );
-        let values: Vec<(&str, f64)> = keys
-            .into_iter()
-            .filter_map(|k| Some((k, table.col(k).and_then(|c| table.num(r, c))?)))
-            .collect();
-        // With units while the title fits the figure (about 9 px a character), else without.
-        let width_chars = (super::panel_size().0 as usize * 2) / 10;
-        let with: Vec<String> = values.iter().map(|&(k, v)| with_unit(k, v)).collect();
-        let without: Vec<String> = values
+        let text = |c: &str| table.col(c).map(|c| table.rows[r][c].trim().to_string());
+        info.law = text("law").filter(|l| !l.is_empty());
+        info.params = keys::NUMERIC_KEYS
             .iter()
-            .map(|&(k, v)| format!("{} = {}", labels::symbol(k), super::fmt_tick(v)))
+            .filter_map(|&k| Some((k.to_string(), table.col(k).and_then(|c| table.num(r, c))?)))
             .collect();
-        let fits = |parts: &[String]| {
-            desc.iter().chain(parts).map(|p| p.len() + 2).sum::<usize>() <= width_chars
-        };
-        let mut parts = if fits(&with) { with } else { without };
-        while !fits(&parts) && parts.len() > 1 {
-            parts.pop();
+        info.first_violation_s = table.col("first_violation_s").and_then(|c| table.num(r, c));
+        info.max_e_over_rho = table.col("max_e_over_rho").and_then(|c| table.num(r, c));
+        info.diverged = text("diverged").as_deref() == Some("1");
+        if info.tier.is_none() {
+            info.tier = text("tier").map(|t| {
+                // The truth tier's scheme is fixed; the kernel tier's is a column.
+                let scheme = (t == "truth").then(|| "Hermite FEM + RK4".to_string());
+                let how: Vec<String> = scheme
+                    .into_iter()
+                    .chain(
+                        ["scheme", "backend", "precision"]
+                            .iter()
+                            .filter_map(|c| text(c).filter(|v| !v.is_empty())),
+                    )
+                    .collect();
+                format!("{t} tier ({})", how.join(", "))
+            });
         }
-        desc.extend(parts);
-        theta_d = table.col("envelope.theta_d").and_then(|c| table.num(r, c));
-        if let Some(m) = table.col("max_e_over_rho").and_then(|c| table.num(r, c)) {
-            verdict = format!(
-                ": {} (max |e|/ρ = {})",
-                if table.inside(r) {
-                    "inside"
-                } else {
-                    "leaves it"
-                },
-                super::fmt_tick(m)
-            );
+        // A what-if re-run (`simulate --from` with overrides) says what it changed.
+        if let Some(changed) = text("what_if").filter(|c| !c.is_empty()) {
+            info.name = format!("{}, what-if: {changed}", info.name);
         }
     }
-    let t_end = traj.last().map(|r| r[col::T]).unwrap_or(1.0);
-    let mut theta = LineChart::new("attitude θ(t)", labels::TIME, labels::THETA)
-        .with_legend(Legend::LowerRight);
-    if let Some(td) = theta_d {
-        theta = theta.with_series(Series::dashed(
-            "θ_d",
-            vec![(0.0, td), (t_end, td)],
-            color::BLACK,
-        ));
+    super::trajectory::figure(traj, &info)
+}
+
+/// The tier of a sweep's trajectories: the kernel tier, on the backend and in the precision of
+/// `DIR/plan.txt`.
+fn sweep_tier(dir: &Path) -> String {
+    let plan = crate::input::read_regular_to_string(&dir.join("plan.txt")).unwrap_or_default();
+    let planned = |key: &str| {
+        plan.lines()
+            .find_map(|l| l.strip_prefix(key).map(|v| v.trim().to_string()))
+    };
+    let how: Vec<String> = [planned("backend "), planned("precision ")]
+        .into_iter()
+        .flatten()
+        .collect();
+    if how.is_empty() {
+        "kernel tier".to_string()
+    } else {
+        format!("kernel tier ({})", how.join(", "))
     }
-    theta = theta.with_series(Series::line("θ(t)", series(traj, col::THETA), color::BLUE));
-    let rho = series(traj, col::RHO);
-    let error = LineChart::new(
-        &format!("tracking error e(t) in its envelope{verdict}"),
-        labels::TIME,
-        labels::ERROR,
-    )
-    .with_envelope(&rho)
-    .with_series(Series::line("e(t)", series(traj, col::E), color::BLUE));
-    let tip = LineChart::new("tip deflection w(l, t)", labels::TIME, labels::TIP).with_series(
-        Series::line("w(l, t)", series(traj, col::W_TIP), color::GREEN),
-    );
-    let torque = LineChart::new("hub torque τ(t)", labels::TIME, labels::TORQUE)
-        .with_series(Series::line("τ(t)", series(traj, col::TAU), color::PURPLE));
-    Figure::grid(
-        &desc.join(", "),
-        2,
-        vec![
-            Panel::Line(theta),
-            Panel::Line(error),
-            Panel::Line(tip),
-            Panel::Line(torque),
-        ],
-    )
 }
 
 fn write_index(out: &Path, report: &PlotReport) -> Result<()> {
