@@ -248,6 +248,15 @@ pub fn render_summary_from(
     let mut table = String::new();
     let mut same = Vec::new();
     for ((_, label, unit, _), x) in ranked_defs.iter().zip(&extremes) {
+        // A metric labelled as a magnitude (`|e| at the horizon`) shows magnitudes; the others
+        // (min tip deflection) keep their sign.
+        let shown = |v: f64| {
+            if label.contains("\\|") {
+                plain(v.abs())
+            } else {
+                plain(v)
+            }
+        };
         let unit_txt = if unit.is_empty() {
             String::new()
         } else {
@@ -257,15 +266,15 @@ pub fn render_summary_from(
             (Some(b), Some(w)) if x.count >= 2 && b.1.abs() != w.1.abs() => {
                 table.push_str(&format!(
                     "| {label}{unit_txt} | {} | {} | {} | {} |\n",
-                    plain(b.1),
+                    shown(b.1),
                     describe(&b.0),
-                    plain(w.1),
+                    shown(w.1),
                     describe(&w.0)
                 ));
             }
             (Some(b), Some(_)) => same.push(format!(
                 "{label} {}{}",
-                plain(b.1),
+                shown(b.1),
                 if unit.is_empty() {
                     String::new()
                 } else {
@@ -393,6 +402,31 @@ mod tests {
             tip.contains("| 0 | #4 (plant.l 5.04) | -0.5 | #24 (plant.l 5.24) |"),
             "{tip}"
         );
+    }
+
+    /// Issue 27: "|e| at the horizon" showed signed values (-0.3 beside a label of magnitudes).
+    #[test]
+    fn e_at_the_horizon_is_shown_as_a_magnitude() {
+        let head = format!(
+            "instance,law,plant.l,{}",
+            crate::metrics::Metrics::HEADER.join(",")
+        );
+        // Columns as in `no_settling_row_when_nothing_settled`; the sixth metric is e_final_rad.
+        let row = |id: u32, l: f64, e: f64| {
+            format!("{id},pid,{l},2.5,10,40,50,0,{e},0.6,-0.1,0.1,0.01,5,0,0,0,,100,0\n")
+        };
+        let text = format!("{head}\n{}{}", row(0, 5.0, -0.3), row(1, 6.0, 0.05));
+        let s = render_summary("t", &text, "test").unwrap();
+        let line = s
+            .lines()
+            .find(|l| l.starts_with("| \\|e\\| at the horizon"))
+            .expect(&s);
+        assert!(
+            line.contains("| 0.05 | #1 (plant.l 6) | 0.3 | #0 (plant.l 5) |"),
+            "{line}"
+        );
+        // The signed metrics keep their sign: the min tip deflection is -0.1 in both rows.
+        assert!(s.contains("min tip deflection -0.1 m"), "{s}");
     }
 
     /// The ranked rows come from the metric registry in this order (pinned: the summary's table).
