@@ -11,13 +11,15 @@ use clap::Args;
 
 /// One instance: the paper's case and law, optionally UND, then any field overridden.
 #[derive(Debug, Clone, Args)]
+#[command(next_help_heading = "Instance preset")]
 pub struct InstanceArgs {
-    /// The paper's gain case (Table: case 1 or 2).
-    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=2))]
-    pub case: u32,
-    /// Control law: `ppc` (the proposed boundary controller) or `pid` (torque-only baseline).
-    #[arg(long, default_value = "ppc", value_parser = ["ppc", "pid"])]
-    pub law: String,
+    /// The paper's gain case (Table: case 1 or 2; default 1).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=2))]
+    pub case: Option<u32>,
+    /// Control law: `ppc` (default: the proposed boundary controller) or `pid` (torque-only
+    /// baseline).
+    #[arg(long, value_parser = ["ppc", "pid"])]
+    pub law: Option<String>,
     /// The paper's UND run: "true" plant (l = 6 m, EI = 144 N m^2, Ih = 320 kg m^2), angle noise
     /// 0.001 sin(0.1 t) rad and 0.1 s torque delay.
     #[arg(long)]
@@ -32,6 +34,7 @@ pub struct InstanceArgs {
 
 /// Numerical settings on the command line.
 #[derive(Debug, Clone, Args)]
+#[command(next_help_heading = "Numerics")]
 pub struct NumericsArgs {
     /// FD intervals of the kernel tier's `fd` scheme (default 16); the truth tier uses
     /// --truth-elements Hermite elements.
@@ -70,9 +73,9 @@ pub struct NumericsArgs {
 impl InstanceArgs {
     /// The instance these arguments describe, validated.
     pub fn instance(&self) -> Result<Instance> {
-        let mut inst = Instance::paper(self.case, &self.law, self.und).ok_or_else(|| {
-            Error::Invalid(format!("no preset for case {} law {}", self.case, self.law))
-        })?;
+        let (case, law) = (self.case.unwrap_or(1), self.law.as_deref().unwrap_or("ppc"));
+        let mut inst = Instance::paper(case, law, self.und)
+            .ok_or_else(|| Error::Invalid(format!("no preset for case {case} law {law}")))?;
         if let Some(name) = &self.plant {
             inst.plant = Plant::preset(name).ok_or_else(|| Error::Unknown {
                 what: "plant preset",
@@ -84,12 +87,44 @@ impl InstanceArgs {
         inst.validate()?;
         Ok(inst)
     }
+
+    /// The preset flags given (`--case`, `--law`, `--und`, `--plant`): they choose a whole
+    /// instance, which `simulate --from` takes from the sweep instead.
+    pub fn presets_given(&self) -> Vec<&'static str> {
+        [
+            ("--case", self.case.is_some()),
+            ("--law", self.law.is_some()),
+            ("--und", self.und),
+            ("--plant", self.plant.is_some()),
+        ]
+        .into_iter()
+        .filter_map(|(flag, given)| given.then_some(flag))
+        .collect()
+    }
 }
 
 impl NumericsArgs {
     /// (numerics, truth elements), validated.
     pub fn numerics(&self) -> Result<(Numerics, usize)> {
         let mut n = Numerics::default();
+        self.apply(&mut n)?;
+        n.validate()?;
+        Ok((n, self.truth_elements()?))
+    }
+
+    /// Hermite elements of the truth tier: --truth-elements, else the default, checked.
+    pub fn truth_elements(&self) -> Result<usize> {
+        let te = self.truth_elements.unwrap_or(crate::truth::TRUTH_ELEMENTS);
+        if !(1..=64).contains(&te) {
+            return Err(Error::Invalid(format!(
+                "invalid parameter `numerics.truth_elements` = {te}: must be an integer in 1..=64"
+            )));
+        }
+        Ok(te)
+    }
+
+    /// Sets the fields given on `n` (not validated: the caller validates the result).
+    pub fn apply(&self, n: &mut Numerics) -> Result<()> {
         if let Some(v) = self.elements {
             n.elements = v;
         }
@@ -119,13 +154,6 @@ impl NumericsArgs {
         if let Some(v) = self.truth_tol {
             n.truth_tol = v;
         }
-        n.validate()?;
-        let te = self.truth_elements.unwrap_or(crate::truth::TRUTH_ELEMENTS);
-        if !(1..=64).contains(&te) {
-            return Err(Error::Invalid(format!(
-                "invalid parameter `numerics.truth_elements` = {te}: must be an integer in 1..=64"
-            )));
-        }
-        Ok((n, te))
+        Ok(())
     }
 }

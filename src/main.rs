@@ -29,13 +29,6 @@ use std::process::ExitCode;
 struct Cli {
     #[command(subcommand)]
     command: Command,
-    /// Width of each figure panel, px (default 760; figures of plot, run --plot, paper, search,
-    /// simulate --from).
-    #[arg(long, global = true, value_parser = clap::value_parser!(u32).range(200..=8000))]
-    figure_width: Option<u32>,
-    /// Height of each figure panel, px (default 500).
-    #[arg(long, global = true, value_parser = clap::value_parser!(u32).range(150..=8000))]
-    figure_height: Option<u32>,
 }
 
 #[derive(Subcommand)]
@@ -87,7 +80,6 @@ fn main() -> ExitCode {
     }
     let cli = Cli::parse();
     cap_thread_pool();
-    flexsweep::plot::set_panel_size(cli.figure_width, cli.figure_height);
     let result = match cli.command {
         Command::Modes(a) => cmd_modes(a),
         Command::Simulate(a) => cmd_simulate(a),

@@ -88,6 +88,48 @@ fn help_exits_zero() {
     );
 }
 
+/// Issue 27, item 10: `simulate --help` called the kernel tier "FD + velocity Verlet" (it is
+/// modal by default), `check` offered figure flags it does not use, and the figure flags sat among
+/// the plant flags. The flags are grouped by topic.
+#[test]
+fn help_groups_the_flags_by_topic_and_offers_figure_flags_only_where_figures_are_drawn() {
+    let sim = stdout(&ok(&["simulate", "--help"]));
+    for heading in [
+        "Instance preset:",
+        "Plant:",
+        "Envelope:",
+        "Gains:",
+        "Uncertainty: angle noise and torque delay:",
+        "Numerics:",
+        "Backend:",
+        "Re-run an instance of a sweep:",
+        "Output:",
+        "Figures:",
+    ] {
+        assert!(sim.contains(heading), "no `{heading}` section:\n{sim}");
+    }
+    let section = |name: &str| -> String {
+        let from = sim.find(name).unwrap();
+        let rest = &sim[from + name.len()..];
+        rest[..rest.find("\n\n").unwrap_or(rest.len())].to_string()
+    };
+    assert!(section("Plant:").contains("--ei") && !section("Plant:").contains("--figure-width"));
+    assert!(
+        section("Figures:").contains("--figure-width") && section("Figures:").contains("--plot")
+    );
+    assert!(section("Gains:").contains("--k1"));
+    assert!(
+        sim.contains("the default: exact modal propagation"),
+        "the kernel tier's default scheme is modal:\n{sim}"
+    );
+    let check = stdout(&ok(&["check", "--help"]));
+    assert!(!check.contains("--figure-width"), "{check}");
+    for cmd in ["run", "plot", "paper", "search", "falsify"] {
+        let h = stdout(&ok(&[cmd, "--help"]));
+        assert!(h.contains("--figure-width"), "{cmd} draws figures:\n{h}");
+    }
+}
+
 // ---------------------------------------------------------------------------------------------
 // modes
 // ---------------------------------------------------------------------------------------------
@@ -334,6 +376,171 @@ fn simulate_pid_reports_the_violation() {
     assert!((20.0..30.0).contains(&fv), "first violation {fv}");
     assert!(num(&m, "violation_time_s") > 0.0);
     assert!(num(&m, "max_e_over_rho") >= 1.0);
+}
+
+/// Issue 27, item 1: `simulate --plot` draws the run's figure (before, only `--from` drew): the
+/// first violation (PID, case 1: 23.7 s, as `simulate_pid_reports_the_violation`) marked, the
+/// e/ρ panel, the tier and the gains with units in the title.
+#[test]
+fn simulate_plot_draws_the_trajectory_figure_with_the_first_violation_marked() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("pid");
+    simulate(
+        &dir,
+        &["--case", "1", "--law", "pid", "--horizon", "30", "--plot"],
+    );
+    let fv = num(&metrics(&dir), "first_violation_s");
+    let svg = std::fs::read_to_string(dir.join("plots").join("trajectory.svg")).unwrap();
+    // The figure's label rounds to 4 significant digits (`plot::fmt_tick`).
+    let tv = format!("{:.2}", fv);
+    for text in [
+        format!("leaves the envelope at t = {tv} s"),
+        format!("first violation, t = {tv} s"),
+        "truth tier (Hermite FEM + RK4, cpu, f64)".to_string(),
+        "e(t)/ρ(t)".to_string(),
+        "kp = 25 N m/rad".to_string(),
+        "no torque delay; no angle noise".to_string(),
+    ] {
+        assert!(svg.contains(&text), "trajectory.svg lacks `{text}`");
+    }
+    assert!(dir.join("plots").join("trajectory.png").exists());
+    // Without --plot, no figure.
+    let plain = tmp.path().join("plain");
+    simulate(&plain, &["--horizon", "5"]);
+    assert!(!plain.join("plots").exists());
+}
+
+/// A two-instance sweep (k1 = 20, 25; case 1 gains, 5 s) run on the CPU backend into `dir`.
+fn small_sweep(dir: &Path) {
+    let file = dir.with_extension("toml");
+    std::fs::write(
+        &file,
+        "[sweep]\nname = \"two\"\n[base]\ncase = 1\nlaw = \"ppc\"\n[numerics]\nhorizon_s = 5.0\n[axes]\n\"law.k1\" = [20.0, 25.0]\n",
+    )
+    .unwrap();
+    ok(&[
+        "run",
+        file.to_str().unwrap(),
+        "--out",
+        dir.to_str().unwrap(),
+        "--backend",
+        "cpu",
+        "--quiet",
+    ]);
+}
+
+/// Issue 27, item 8: `simulate --from DIR --instance ID --torque-delay-s 0.3` ignored the override
+/// and said "reproduces the sweep's row exactly". It is a what-if: applied, the changed values
+/// listed (on screen, in metrics.csv, in the figure's title), no claim of reproduction.
+#[test]
+fn simulate_from_with_overrides_is_a_what_if_naming_what_changed() {
+    let tmp = tempfile::tempdir().unwrap();
+    let sweep = tmp.path().join("sweep");
+    small_sweep(&sweep);
+    let out = tmp.path().join("whatif");
+    let o = ok(&[
+        "simulate",
+        "--from",
+        sweep.to_str().unwrap(),
+        "--instance",
+        "1",
+        "--tier",
+        "kernel",
+        "--backend",
+        "cpu",
+        "--torque-delay-s",
+        "0.3",
+        "--k1",
+        "25",
+        "--horizon",
+        "4",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let said = stdout(&o);
+    assert!(!said.contains("reproduces"), "{said}");
+    // k1 = 25 is instance 1's own value: not a change.
+    assert!(
+        said.contains("what-if: 2 values changed from the sweep's instance: und.torque_delay_s 0 -> 0.3; numerics.horizon_s 5 -> 4"),
+        "{said}"
+    );
+    let m = metrics(&out);
+    assert_eq!(num(&m, "und.torque_delay_s"), 0.3);
+    assert_eq!(num(&m, "law.k1"), 25.0);
+    assert!(
+        m["what_if"].contains("und.torque_delay_s 0 -> 0.3"),
+        "{m:?}"
+    );
+    // The horizon is 4 s: the last sample within one sample interval of it (with the delay the
+    // step, 0.04 s, puts samples every 0.12 s).
+    let (_, rows) = read_csv(&out.join("trajectory.csv"));
+    let t_end: f64 = rows.last().unwrap()[0].parse().unwrap();
+    assert!(
+        (3.8..=4.0 + 1e-9).contains(&t_end),
+        "last sample at {t_end} s"
+    );
+    let svg = std::fs::read_to_string(out.join("plots").join("trajectory.svg")).unwrap();
+    assert!(
+        svg.contains("instance 1, what-if: und.torque_delay_s 0 -"),
+        "no what-if in the title"
+    );
+    assert!(svg.contains("torque delay 0.3 s"));
+    // The same run without overrides is a reproduction, and says so.
+    let same = tmp.path().join("same");
+    let said = stdout(&ok(&[
+        "simulate",
+        "--from",
+        sweep.to_str().unwrap(),
+        "--instance",
+        "1",
+        "--tier",
+        "kernel",
+        "--out",
+        same.to_str().unwrap(),
+    ]));
+    assert!(
+        said.contains("reproduces the sweep's row exactly"),
+        "{said}"
+    );
+    assert_eq!(metrics(&same)["what_if"], "");
+    // A preset flag would replace the sweep's instance: refused, naming it.
+    let o = run(&[
+        "simulate",
+        "--from",
+        sweep.to_str().unwrap(),
+        "--instance",
+        "1",
+        "--law",
+        "pid",
+        "--out",
+        tmp.path().join("pid").to_str().unwrap(),
+    ]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("--law with --from"), "{}", stderr(&o));
+
+    // Issue 27, item 9: on the truth tier, the context columns of a plain `simulate`.
+    let truth = tmp.path().join("truth");
+    ok(&[
+        "simulate",
+        "--from",
+        sweep.to_str().unwrap(),
+        "--instance",
+        "0",
+        "--tier",
+        "truth",
+        "--out",
+        truth.to_str().unwrap(),
+    ]);
+    let plain = tmp.path().join("plain");
+    simulate(&plain, &["--horizon", "5"]);
+    let (from_cols, _) = read_csv(&truth.join("metrics.csv"));
+    let (plain_cols, _) = read_csv(&plain.join("metrics.csv"));
+    for c in &plain_cols {
+        assert!(from_cols.contains(c), "--from --tier truth lacks `{c}`");
+    }
+    for c in ["truth_tol", "substeps", "min_substep_s", "steps"] {
+        assert!(num(&metrics(&truth), c) > 0.0, "{c}");
+    }
 }
 
 #[test]

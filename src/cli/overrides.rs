@@ -88,10 +88,21 @@ fn help(d: &ParamDef) -> String {
     format!("{} [{law}{preset}]", d.label)
 }
 
+/// The `--help` section of a row's flag, by the group its key belongs to.
+fn heading(key: &str) -> &'static str {
+    match key.split('.').next() {
+        Some("plant") => "Plant",
+        Some("envelope") => "Envelope",
+        Some("law") => "Gains",
+        _ => "Uncertainty: angle noise and torque delay",
+    }
+}
+
 fn arg(d: &'static ParamDef) -> Arg {
     let a = Arg::new(d.flag)
         .long(d.flag)
         .action(ArgAction::Set)
+        .help_heading(heading(d.key))
         .help(help(d));
     match d.kind {
         // The seed is a u32, as the noise streams take it.

@@ -18,9 +18,12 @@ pub struct FalsifyArgs {
     /// Write into --out even when it holds files flexsweep did not write there.
     #[arg(long)]
     overwrite: bool,
+    #[command(flatten)]
+    figures: super::FigureArgs,
 }
 
 pub fn cmd_falsify(a: FalsifyArgs) -> super::CmdResult {
+    a.figures.apply();
     let mut spec = flexsweep::falsify::load_falsify(&a.spec).map_err(|e| e.to_string())?;
     if let Some(b) = a.budget {
         spec.budget = b as usize;

@@ -18,6 +18,7 @@ pub mod simulate;
 
 /// Where and in what precision kernels run (shared by every command that runs them).
 #[derive(clap::Args)]
+#[command(next_help_heading = "Backend")]
 pub struct BackendArgs {
     /// `auto` (default: a hardware GPU if there is one, else the CPU backend, said on screen),
     /// `gpu` or `cpu`.
@@ -39,6 +40,26 @@ impl BackendArgs {
             Ok(flexsweep::engine::Precision::F64),
             flexsweep::engine::Precision::parse,
         )
+    }
+}
+
+/// The size of figure panels (shared by every command that draws: `simulate`, `run`, `plot`,
+/// `search`, `falsify`, `paper`).
+#[derive(clap::Args, Default)]
+#[command(next_help_heading = "Figures")]
+pub struct FigureArgs {
+    /// Width of each figure panel, px (default 760).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(200..=8000))]
+    pub figure_width: Option<u32>,
+    /// Height of each figure panel, px (default 500).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(150..=8000))]
+    pub figure_height: Option<u32>,
+}
+
+impl FigureArgs {
+    /// Sets the panel size of every figure this process draws (nothing when neither was given).
+    pub fn apply(&self) {
+        flexsweep::plot::set_panel_size(self.figure_width, self.figure_height);
     }
 }
 

@@ -6,17 +6,20 @@ use std::path::PathBuf;
 #[derive(clap::Args)]
 pub struct PaperArgs {
     /// Output folder (created).
-    #[arg(long)]
+    #[arg(long, help_heading = "Output")]
     out: PathBuf,
     #[command(flatten)]
     exec: BackendArgs,
     /// Write into --out even when it holds files flexsweep did not write there (they may be
     /// replaced); without it such a folder is refused.
-    #[arg(long)]
+    #[arg(long, help_heading = "Output")]
     overwrite: bool,
+    #[command(flatten)]
+    figures: super::FigureArgs,
 }
 
 pub fn cmd_paper(a: PaperArgs) -> super::CmdResult {
+    a.figures.apply();
     let mut opts = flexsweep::paper::PaperOptions::new(&a.out);
     opts.precision = a.exec.precision()?;
     opts.backend = a.exec.backend();

@@ -19,9 +19,12 @@ pub struct PlotArgs {
     /// (they may be replaced); without it such a folder is refused.
     #[arg(long)]
     pub overwrite: bool,
+    #[command(flatten)]
+    pub figures: super::FigureArgs,
 }
 
 pub fn cmd_plot(a: PlotArgs) -> super::CmdResult {
+    a.figures.apply();
     let mut opts = flexsweep::plot::PlotOptions::new(&a.dir);
     opts.out = a.out;
     opts.metric = a.metric;

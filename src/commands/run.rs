@@ -23,15 +23,18 @@ pub struct RunArgs {
     #[arg(long)]
     quiet: bool,
     /// Draw the results' figures into DIR/plots afterwards (as `flexsweep plot DIR`).
-    #[arg(long)]
+    #[arg(long, help_heading = "Figures")]
     plot: bool,
     /// Start afresh in --out: replaces a run there (without --resume, one is refused), or writes
     /// into a folder holding files flexsweep did not write.
     #[arg(long, conflicts_with = "resume")]
     overwrite: bool,
+    #[command(flatten)]
+    figures: super::FigureArgs,
 }
 
 pub fn cmd_run(a: RunArgs) -> super::CmdResult {
+    a.figures.apply();
     use flexsweep::sweep::{load, run_sweep, RunOptions, Shard};
     let spec = load(&a.sweep).map_err(|e| e.to_string())?;
     let shard = a
@@ -93,6 +96,7 @@ pub fn cmd_run(a: RunArgs) -> super::CmdResult {
             metric: "max_e_over_rho".into(),
             max_trajectories: 24,
             overwrite: a.overwrite,
+            figures: Default::default(),
         })?;
     }
     Ok(())

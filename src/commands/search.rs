@@ -32,9 +32,12 @@ pub struct SearchArgs {
     /// replaced); without it such a folder is refused.
     #[arg(long)]
     overwrite: bool,
+    #[command(flatten)]
+    figures: super::FigureArgs,
 }
 
 pub fn cmd_search(a: SearchArgs) -> super::CmdResult {
+    a.figures.apply();
     let over = flexsweep::search::SearchOverrides {
         generations: a.generations.map(|v| v as usize),
         population: a.population.map(|v| v as usize),

@@ -4,7 +4,7 @@ use super::plot::{cmd_plot, PlotArgs};
 use super::BackendArgs;
 use flexsweep::cli::{InstanceArgs, NumericsArgs};
 use flexsweep::output::{metrics_csv, trajectory_csv, write_atomic};
-use flexsweep::truth::{simulate_truth, TruthOptions};
+use flexsweep::truth::{simulate_truth, TruthOptions, TruthRun};
 use std::path::PathBuf;
 
 #[derive(clap::Args)]
@@ -13,32 +13,52 @@ pub struct SimulateArgs {
     instance: InstanceArgs,
     #[command(flatten)]
     numerics: NumericsArgs,
-    /// `truth`: Hermite FEM + RK4 (f64, CPU), the converged reference. `kernel`: the sweep kernels'
-    /// scheme (FD + velocity Verlet) on the chosen backend.
-    #[arg(long, default_value = "truth", value_parser = ["truth", "kernel"])]
+    /// `truth`: Hermite FEM + error-controlled RK4 (f64, CPU), the converged reference. `kernel`:
+    /// the sweep kernels' scheme (`--scheme modal`, the default: exact modal propagation; `fd`:
+    /// finite differences + velocity Verlet) on the chosen backend.
+    #[arg(long, default_value = "truth", value_parser = ["truth", "kernel"], help_heading = "Backend")]
     tier: String,
     #[command(flatten)]
     exec: BackendArgs,
     /// Re-run one instance of a sweep's results folder DIR: its parameters from DIR/sweep.toml,
-    /// the sweep's step and mode count, and (kernel tier) the run's backend and precision from
-    /// DIR/plan.txt unless --backend/--precision say otherwise. The kernel tier then reproduces
-    /// the instance's row of DIR/metrics.csv, and says whether it does. Instance and numerics
-    /// flags are ignored with it.
-    #[arg(long, requires = "instance_id", value_name = "DIR")]
+    /// the sweep's numerics and (kernel tier) step and mode count, the run's backend and precision
+    /// from DIR/plan.txt unless --backend/--precision say otherwise. The kernel tier then
+    /// reproduces the instance's row of DIR/metrics.csv, and says whether it does. Parameter and
+    /// numerics flags (--torque-delay-s 0.3, --k1 25, --horizon 60, ...) make it a what-if: the
+    /// values they change are listed, and the run is not a reproduction of the row. The preset
+    /// flags (--case, --law, --und, --plant) are refused with it.
+    #[arg(
+        long,
+        requires = "instance_id",
+        value_name = "DIR",
+        help_heading = "Re-run an instance of a sweep"
+    )]
     from: Option<PathBuf>,
     /// The instance to re-run with --from (the `instance` column of DIR/metrics.csv).
-    #[arg(long = "instance", requires = "from", value_name = "ID")]
+    #[arg(
+        long = "instance",
+        requires = "from",
+        value_name = "ID",
+        help_heading = "Re-run an instance of a sweep"
+    )]
     instance_id: Option<usize>,
     /// Output folder (created).
-    #[arg(long)]
+    #[arg(long, help_heading = "Output")]
     out: PathBuf,
     /// Write into --out even when it holds files flexsweep did not write there (they may be
     /// replaced); without it such a folder is refused.
-    #[arg(long)]
+    #[arg(long, help_heading = "Output")]
     overwrite: bool,
+    /// Draw the run's trajectory figure into DIR/plots (as `flexsweep plot DIR`); --from always
+    /// draws it.
+    #[arg(long, help_heading = "Figures")]
+    plot: bool,
+    #[command(flatten)]
+    figures: super::FigureArgs,
 }
 
 pub fn cmd_simulate(a: SimulateArgs) -> super::CmdResult {
+    a.figures.apply();
     if let Some(dir) = &a.from {
         return cmd_simulate_from(
             &a,
@@ -57,20 +77,7 @@ pub fn cmd_simulate(a: SimulateArgs) -> super::CmdResult {
                 ..Default::default()
             };
             let run = simulate_truth(&inst, &numerics, &opts, 0).map_err(|e| e.to_string())?;
-            let ctx = vec![
-                ("tier", "truth".to_string()),
-                ("backend", "cpu".to_string()),
-                (
-                    "precision",
-                    flexsweep::engine::Precision::F64.name().to_string(),
-                ),
-                ("elements", run.elements.to_string()),
-                ("dt_s", format!("{:e}", run.dt)),
-                ("steps", run.steps.to_string()),
-                ("truth_tol", format!("{:e}", run.tol)),
-                ("substeps", run.substeps.to_string()),
-                ("min_substep_s", format!("{:e}", run.min_substep)),
-            ];
+            let ctx = truth_context(&run);
             (run.metrics, run.trajectory, ctx)
         }
         _ => flexsweep::engine::simulate_kernel_observed(
@@ -123,14 +130,56 @@ pub fn cmd_simulate(a: SimulateArgs) -> super::CmdResult {
         dir.join("trajectory.csv").display(),
         dir.join("metrics.csv").display()
     );
+    if a.plot {
+        plot_run(&a)?;
+    }
     Ok(())
 }
 
-/// `simulate --from DIR --instance ID`: one instance of a sweep's results, re-run exactly.
+/// The columns of `metrics.csv` that say how a truth-tier run ran (the same for every
+/// `simulate`, with or without --from).
+fn truth_context(run: &TruthRun) -> Vec<(&'static str, String)> {
+    vec![
+        ("tier", "truth".to_string()),
+        ("backend", "cpu".to_string()),
+        (
+            "precision",
+            flexsweep::engine::Precision::F64.name().to_string(),
+        ),
+        ("elements", run.elements.to_string()),
+        ("dt_s", format!("{:e}", run.dt)),
+        ("steps", run.steps.to_string()),
+        ("truth_tol", format!("{:e}", run.tol)),
+        ("substeps", run.substeps.to_string()),
+        ("min_substep_s", format!("{:e}", run.min_substep)),
+    ]
+}
+
+/// The trajectory figure of the run just written to `--out`, into `--out/plots`.
+fn plot_run(a: &SimulateArgs) -> super::CmdResult {
+    cmd_plot(PlotArgs {
+        dir: a.out.clone(),
+        out: None,
+        metric: "max_e_over_rho".into(),
+        max_trajectories: 1,
+        overwrite: a.overwrite,
+        figures: Default::default(),
+    })
+}
+
+/// `simulate --from DIR --instance ID`: one instance of a sweep's results, re-run exactly, or
+/// with parameter and numerics flags a what-if of it.
 pub fn cmd_simulate_from(a: &SimulateArgs, dir: &std::path::Path, id: usize) -> super::CmdResult {
     use flexsweep::engine::{Backend, Precision};
-    use flexsweep::metrics::Metrics;
     use flexsweep::sweep::keys;
+    let presets = a.instance.presets_given();
+    if !presets.is_empty() {
+        return Err(format!(
+            "{} with --from: the instance is the sweep's; change its values with parameter flags (--k1, --torque-delay-s, ...) instead",
+            presets.join(", ")
+        )
+        .into());
+    }
     let spec = flexsweep::sweep::load(&dir.join("sweep.toml")).map_err(|e| e.to_string())?;
     if id >= spec.len() {
         return Err(format!(
@@ -140,7 +189,14 @@ pub fn cmd_simulate_from(a: &SimulateArgs, dir: &std::path::Path, id: usize) -> 
         )
         .into());
     }
-    let inst = spec.instance(id);
+    let swept = spec.instance(id);
+    let mut inst = swept;
+    a.instance.overrides.apply(&mut inst)?;
+    inst.validate()?;
+    let mut numerics = spec.numerics;
+    a.numerics.apply(&mut numerics)?;
+    numerics.validate()?;
+    let changes = what_if_changes(&swept, &inst, &spec.numerics, &numerics);
     flexsweep::sweep::check_plan(dir, &spec)?;
     flexsweep::output::refuse_out_into_input(&a.out, dir, "the --from results folder")?;
     let plan = flexsweep::input::read_regular_to_string(&dir.join("plan.txt")).unwrap_or_default();
@@ -157,17 +213,15 @@ pub fn cmd_simulate_from(a: &SimulateArgs, dir: &std::path::Path, id: usize) -> 
     let mut context: Vec<(&str, String)> = vec![
         ("from", dir.display().to_string()),
         ("from_instance", id.to_string()),
+        ("what_if", changes.join("; ")),
     ];
     let (metrics, trajectory) = if a.tier == "truth" {
-        let run = simulate_truth(&inst, &spec.numerics, &TruthOptions::default(), id as u32)
-            .map_err(|e| e.to_string())?;
-        context.extend([
-            ("tier", "truth".to_string()),
-            ("backend", "cpu".into()),
-            ("precision", Precision::F64.name().into()),
-            ("elements", run.elements.to_string()),
-            ("dt_s", format!("{:e}", run.dt)),
-        ]);
+        let opts = TruthOptions {
+            elements: a.numerics.truth_elements()?,
+            ..Default::default()
+        };
+        let run = simulate_truth(&inst, &numerics, &opts, id as u32).map_err(|e| e.to_string())?;
+        context.extend(truth_context(&run));
         (run.metrics, run.trajectory)
     } else {
         // The sweep's own step and mode count (planned over all its instances), its noise key.
@@ -181,9 +235,12 @@ pub fn cmd_simulate_from(a: &SimulateArgs, dir: &std::path::Path, id: usize) -> 
             Some(p) => Precision::parse(p)?,
             None => planned("precision ").map_or(Ok(Precision::F64), |p| Precision::parse(&p))?,
         };
-        let setup = spec.setup;
-        let batch =
-            flexsweep::scheme::prepare_rows(&[(id as u32, inst)], &setup, &spec.numerics, &[0]);
+        let setup = if changes.is_empty() {
+            spec.setup
+        } else {
+            what_if_setup(&spec, &inst, &numerics)?
+        };
+        let batch = flexsweep::scheme::prepare_rows(&[(id as u32, inst)], &setup, &numerics, &[0]);
         let be = Backend::open_for(&backend, precision, false, &super::STDERR)?;
         let r = be.run_observed(&batch, precision, &|_| {}, &super::STDERR)?;
         context.extend([
@@ -201,8 +258,7 @@ pub fn cmd_simulate_from(a: &SimulateArgs, dir: &std::path::Path, id: usize) -> 
             r.trajectories.into_iter().next().unwrap_or_default(),
         )
     };
-    let params = keys::columns(&inst);
-    for (k, v) in keys::column_names().into_iter().zip(params) {
+    for (k, v) in keys::column_names().into_iter().zip(keys::columns(&inst)) {
         context.push((k, v));
     }
     clear_earlier_run(&a.out, claim.ours)?;
@@ -215,7 +271,99 @@ pub fn cmd_simulate_from(a: &SimulateArgs, dir: &std::path::Path, id: usize) -> 
         start.elapsed().as_secs_f64(),
         a.out.display()
     );
-    // Compare with the sweep's row.
+    if changes.is_empty() {
+        compare_with_row(a, dir, id, &metrics)?;
+    } else {
+        outln!(
+            "  what-if: {} value{} changed from the sweep's instance: {}",
+            changes.len(),
+            if changes.len() == 1 { "" } else { "s" },
+            changes.join("; ")
+        );
+        outln!("  (not a reproduction of the sweep's row: its metrics are this run's own)");
+    }
+    plot_run(a)
+}
+
+/// What a what-if changes from the sweep's instance `swept` and numerics: `key old -> new` for
+/// each parameter (registry keys) and numerics field that differs (empty: a plain re-run).
+fn what_if_changes(
+    swept: &flexsweep::params::Instance,
+    inst: &flexsweep::params::Instance,
+    n0: &flexsweep::params::Numerics,
+    n1: &flexsweep::params::Numerics,
+) -> Vec<String> {
+    use flexsweep::sweep::keys;
+    let mut out: Vec<String> = keys::column_names()
+        .into_iter()
+        .zip(keys::columns(swept).into_iter().zip(keys::columns(inst)))
+        .filter(|(_, (a, b))| a != b)
+        .map(|(k, (a, b))| format!("{k} {a} -> {b}"))
+        .collect();
+    let fields = |n: &flexsweep::params::Numerics| {
+        [
+            ("numerics.horizon_s", format!("{}", n.horizon_s)),
+            ("numerics.dt", n.dt.map_or("auto".into(), |d| d.to_string())),
+            ("numerics.scheme", n.scheme.name().to_string()),
+            ("numerics.elements", n.elements.to_string()),
+            (
+                "numerics.modes",
+                n.modes.map_or("auto".into(), |m| m.to_string()),
+            ),
+            ("numerics.settle_tol_rad", format!("{}", n.settle_tol_rad)),
+            ("numerics.clamp_delta", format!("{}", n.clamp_delta)),
+            (
+                "numerics.sample_interval_s",
+                format!("{}", n.sample_interval_s),
+            ),
+            ("numerics.truth_tol", format!("{}", n.truth_tol)),
+        ]
+    };
+    out.extend(
+        fields(n0)
+            .into_iter()
+            .zip(fields(n1))
+            .filter(|(a, b)| a.1 != b.1)
+            .map(|(a, b)| format!("{} {} -> {}", a.0, a.1, b.1)),
+    );
+    out
+}
+
+/// The kernel tier's step for a what-if: planned over the sweep's instances and the changed one
+/// (so a change the sweep's plan already covers keeps the sweep's step and mode count), or for
+/// the changed instance alone when the scheme or its grid changed.
+fn what_if_setup(
+    spec: &flexsweep::sweep::SweepSpec,
+    inst: &flexsweep::params::Instance,
+    numerics: &flexsweep::params::Numerics,
+) -> Result<flexsweep::scheme::BatchSetup, String> {
+    let same_grid =
+        numerics.scheme == spec.numerics.scheme && numerics.elements == spec.numerics.elements;
+    let planned = if same_grid {
+        let mut facts = spec.facts.clone();
+        let extra = spec.len();
+        facts.add(extra, inst);
+        flexsweep::scheme::plan_from_facts(&facts, numerics, &|k| {
+            if k == extra {
+                inst.plant
+            } else {
+                spec.instance(k).plant
+            }
+        })
+    } else {
+        flexsweep::scheme::plan_setup(&[*inst], numerics)
+    };
+    planned.map_err(|e| format!("the what-if cannot run on the kernel tier: {e}"))
+}
+
+/// Compares a plain re-run's metrics with instance `id`'s row of `dir/metrics.csv`, on screen.
+fn compare_with_row(
+    a: &SimulateArgs,
+    dir: &std::path::Path,
+    id: usize,
+    metrics: &flexsweep::metrics::Metrics,
+) -> super::CmdResult {
+    use flexsweep::metrics::Metrics;
     let table = flexsweep::input::read_regular_to_string(&dir.join("metrics.csv"))
         .map_err(|e| format!("cannot read {}: {e}", dir.join("metrics.csv").display()))?;
     let mut rdr = csv::Reader::from_reader(table.as_bytes());
@@ -251,13 +399,7 @@ pub fn cmd_simulate_from(a: &SimulateArgs, dir: &std::path::Path, id: usize) -> 
             }
         }
     }
-    cmd_plot(PlotArgs {
-        dir: a.out.clone(),
-        out: None,
-        metric: "max_e_over_rho".into(),
-        max_trajectories: 1,
-        overwrite: a.overwrite,
-    })
+    Ok(())
 }
 
 /// What an earlier `simulate` wrote in its folder `dir` (`ours`) goes before this one writes:
