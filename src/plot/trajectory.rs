@@ -188,16 +188,23 @@ fn ratio_chart(rows: &[[f64; 8]]) -> LineChart {
         } else {
             "largest excursion"
         };
-        c = c.with_series(Series::marks(
-            &format!(
-                "{what} |e|/ρ = {} at t = {} s",
-                fmt_tick(v.abs()),
-                fmt_tick(t)
-            ),
-            vec![(t, v)],
-            color::RED,
-            Shape::Triangle,
-        ));
+        c = c
+            .with_series(Series::marks(
+                &format!(
+                    "{what} |e|/ρ = {} at t = {} s",
+                    fmt_tick(v.abs()),
+                    fmt_tick(t)
+                ),
+                vec![(t, v)],
+                color::RED,
+                Shape::Triangle,
+            ))
+            // A marker alone is easy to miss against the ±1 lines: its time as a vertical line too.
+            .with_series(Series {
+                label: None,
+                width: 1,
+                ..Series::vertical("", t, color::GRAY)
+            });
     }
     c
 }
