@@ -499,3 +499,63 @@ fn trajectory_figure_of_a_diverging_run_marks_the_violation_and_clips_the_axes()
         .fold(0.0, |m: f64, v| m.max(v.abs()));
     assert!(top < 100.0, "a tick at {top}: the axes are not clipped");
 }
+
+/// Issue 27, items 2 and 4: in the scatter, the instances that leave are crosses beside the
+/// inside ones' dots, diverged runs and (settling time) unsettled runs are triangles along the top
+/// instead of at their values (a diverged run's 4000 flattened every panel; an unsettled run's
+/// settling time is the horizon, not a time); the settling-time histogram leaves unsettled runs
+/// out and says how many.
+#[test]
+fn scatter_marks_leaving_diverged_and_unsettled_runs_apart() {
+    let tmp = tempfile::tempdir().unwrap();
+    // 12 random draws: 0-7 inside and settled, 8-9 leave, 10 never settles (settling time = the
+    // 200 s horizon), 11 diverges (values in the thousands).
+    let mut csv = String::from(
+        "instance,law,plant.l,plant.ih,max_e_over_rho,first_violation_s,settling_time_s,settled,tau_max_nm,diverged\n",
+    );
+    for i in 0..12 {
+        let l = 4.0 + 0.17 * i as f64 + 0.003 * (i * i) as f64;
+        let ih = 300.0 + 13.0 * i as f64 + 0.7 * (i * i) as f64;
+        let row = match i {
+            0..=7 => format!("0.{},,{},1,{}", 80 + i, 40 + i, 10 + i),
+            8 | 9 => format!("1.{i},20.5,{},1,{}", 60 + i, 12 + i),
+            10 => "0.95,,200,0,15".to_string(),
+            _ => "4000,3.1,2000,0,9000".to_string(),
+        };
+        csv.push_str(&format!("{i},ppc,{l},{ih},{row},{}\n", (i == 11) as u8));
+    }
+    std::fs::write(tmp.path().join("metrics.csv"), csv).unwrap();
+    let out = ok(&["plot", s(tmp.path())]);
+    assert!(out.contains("random draws in plant.l, plant.ih"), "{out}");
+    let plots = tmp.path().join("plots");
+    if let Some(keep) = std::env::var_os("FLEXSWEEP_KEEP_FIGURES") {
+        let _ = std::fs::copy(
+            plots.join("scatter.png"),
+            Path::new(&keep).join("scatter.png"),
+        );
+    }
+    let svg = assert_svg(
+        &plots.join("scatter.svg"),
+        (2 * 760, 3 * 500 + 44),
+        10_000,
+        &[
+            "Metrics against the drawn parameters (12 instances; 1 diverged)",
+            "inside the envelope",
+            "leaves it",
+            "not settled (1), drawn at the top",
+            "diverged (1), drawn at the top",
+        ],
+    );
+    // No axis reaches the diverged run's values (4000, 2000 s, 9000 N m) nor the unsettled run's
+    // 200 s: the largest number drawn is an I_h tick (at most 500 kg m^2 here).
+    let top = svg_numbers(&svg)
+        .into_iter()
+        .fold(0.0, |m: f64, v| m.max(v.abs()));
+    assert!(top <= 500.0, "an axis reaches {top}");
+    assert_svg(
+        &plots.join("histograms.svg"),
+        (3 * 760, 500 + 44), // the three metrics of this table
+        10_000,
+        &["(1 not settled, not counted)"],
+    );
+}

@@ -212,19 +212,22 @@ impl LineChart {
             ys = (0.0, 1.0);
         }
         let x = self.x_range.unwrap_or(widen(xs, 0.0));
-        let y = self.y_range.unwrap_or_else(|| {
-            let (lo, hi) = widen(ys, 0.06);
-            // Room for the legend above (or below) the data, so that it never covers a point:
-            // about 30 px a legend row of a ~400 px plotting area.
-            let rows = self.legend_rows() as f64;
-            let room = (hi - lo) * (0.075 * rows + 0.04);
-            match self.legend {
-                Legend::UpperRight | Legend::UpperLeft if rows > 0.0 => (lo, hi + room),
-                Legend::LowerRight | Legend::LowerLeft if rows > 0.0 => (lo - room, hi),
-                _ => (lo, hi),
-            }
-        });
+        let y = self
+            .y_range
+            .unwrap_or_else(|| self.with_legend_room(widen(ys, 0.06)));
         (x, y)
+    }
+
+    /// The y range `(lo, hi)` of the data extended by room for the legend above it (or below,
+    /// for a legend at the bottom), so that the legend never covers a point.
+    pub fn with_legend_room(&self, (lo, hi): (f64, f64)) -> (f64, f64) {
+        let q = legend_share(self.legend_rows(), super::panel_size().1);
+        let room = (hi - lo) * q / (1.0 - q);
+        match self.legend {
+            Legend::UpperRight | Legend::UpperLeft => (lo, hi + room),
+            Legend::LowerRight | Legend::LowerLeft => (lo - room, hi),
+            Legend::None => (lo, hi),
+        }
     }
 
     /// Rows the legend takes (0 without one).
@@ -367,6 +370,24 @@ impl LineChart {
     }
 }
 
+/// Legend row height, px (a 15 px label and its spacing, as drawn by `plot::draw_legend`).
+const LEGEND_ROW_PX: f64 = 28.0;
+/// The legend box's margin to the plotting area's edge and its padding, px.
+const LEGEND_PAD_PX: f64 = 30.0;
+/// What a panel of height `panel_h` px keeps for other than the plotting area (margins, caption,
+/// x labels: see [`LineChart::draw`]), px.
+const PANEL_CHROME_PX: f64 = 104.0;
+
+/// Share of the plotting area's height that a legend of `rows` rows takes in a panel `panel_h` px
+/// high (at most 0.7: a legend taller than that leaves the data too little room anyway).
+fn legend_share(rows: usize, panel_h: u32) -> f64 {
+    if rows == 0 {
+        return 0.0;
+    }
+    let plot_h = (panel_h as f64 - PANEL_CHROME_PX).max(1.0);
+    ((LEGEND_ROW_PX * rows as f64 + LEGEND_PAD_PX) / plot_h).min(0.7)
+}
+
 /// A marker of `shape` at `p` (a data point, or a pixel in a legend).
 fn marker<DB: DrawingBackend, C: Clone + 'static>(
     p: C,
@@ -401,4 +422,34 @@ fn thin<T: Copy>(pts: &[T]) -> Vec<T> {
         out.push(pts[pts.len() - 1]);
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Issue 27, item 2: the legend covered scatter points. The y range keeps the legend's rows
+    /// (28 px each and 30 px of padding, of the ~396 px plotting area of a 500 px panel) free of
+    /// data, above it for a legend at the top, below for one at the bottom.
+    #[test]
+    fn the_legend_gets_room_beside_the_data() {
+        let pts = vec![(0.0, 0.0), (1.0, 1.0)];
+        let chart = |legend: Legend| {
+            let mut c = LineChart::new("t", "x", "y").with_legend(legend);
+            for k in 0..4 {
+                c = c.with_series(Series::dots(&format!("s{k}"), pts.clone(), color::BLUE));
+            }
+            c
+        };
+        let (lo, hi) = widen((0.0, 1.0), 0.06);
+        let free = (28.0 * 4.0 + 30.0) / (500.0 - 104.0);
+        let (_, (y0, y1)) = chart(Legend::UpperRight).ranges();
+        assert_eq!(y0, lo);
+        assert!(((y1 - hi) / (y1 - y0) - free).abs() < 1e-12, "{y0} {y1}");
+        let (_, (y0, y1)) = chart(Legend::LowerLeft).ranges();
+        assert_eq!(y1, hi);
+        assert!(((lo - y0) / (y1 - y0) - free).abs() < 1e-12, "{y0} {y1}");
+        let (_, y) = chart(Legend::None).ranges();
+        assert_eq!(y, (lo, hi), "no legend, no room");
+    }
 }

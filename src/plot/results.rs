@@ -99,6 +99,17 @@ impl Table {
             v => v.parse::<f64>().ok(),
         }
     }
+    /// The run diverged (`diverged` is 1).
+    fn diverged(&self, row: usize) -> bool {
+        self.col("diverged")
+            .is_some_and(|c| self.rows[row][c].trim() == "1")
+    }
+    /// The run settled (`settled` is 1; true without the column): else its settling time is the
+    /// horizon, not a time.
+    fn settled(&self, row: usize) -> bool {
+        self.col("settled")
+            .is_none_or(|c| self.rows[row][c].trim() == "1")
+    }
     /// Inside the envelope throughout and not diverged.
     fn inside(&self, row: usize) -> bool {
         let fv = self
@@ -511,21 +522,31 @@ const HISTOGRAM_METRICS: [&str; 6] = [
 ];
 
 fn histograms(table: &Table, random: &[&str]) -> Result<Figure> {
-    let c_div = table.col("diverged");
     let ok: Vec<usize> = (0..table.rows.len())
-        .filter(|&r| {
-            c_div
-                .map(|c| table.rows[r][c].trim() != "1")
-                .unwrap_or(true)
-        })
+        .filter(|&r| !table.diverged(r))
         .collect();
     let diverged = table.rows.len() - ok.len();
     let inside = ok.iter().filter(|&&r| table.inside(r)).count();
     let mut panels = Vec::new();
     for m in HISTOGRAM_METRICS {
         let Some(c) = table.col(m) else { continue };
-        let values: Vec<f64> = ok.iter().filter_map(|&r| table.num(r, c)).collect();
-        let mut h = Histogram::new(&labels::metric_title(m), &labels::metric(m), values);
+        // An unsettled run's settling time is the horizon, not a time: counted apart.
+        let counted: Vec<usize> = ok
+            .iter()
+            .copied()
+            .filter(|&r| m != "settling_time_s" || table.settled(r))
+            .collect();
+        let values: Vec<f64> = counted.iter().filter_map(|&r| table.num(r, c)).collect();
+        let unsettled = ok.len() - counted.len();
+        let title = if unsettled > 0 {
+            format!(
+                "{} ({unsettled} not settled, not counted)",
+                labels::metric_title(m)
+            )
+        } else {
+            labels::metric_title(m)
+        };
+        let mut h = Histogram::new(&title, &labels::metric(m), values);
         if m == "max_e_over_rho" {
             h = h.with_marker(1.0, "envelope boundary |e| = ρ");
         }
@@ -552,28 +573,45 @@ fn histograms(table: &Table, random: &[&str]) -> Result<Figure> {
 /// Metrics drawn against each random parameter in the scatter figure.
 const SCATTER_METRICS: [&str; 3] = ["max_e_over_rho", "settling_time_s", "tau_max_nm"];
 
-/// Each of [`SCATTER_METRICS`] against each random parameter (rows: metrics, columns: parameters;
-/// instances inside the envelope in blue, the others in red; diverged ones left out).
+/// Each of [`SCATTER_METRICS`] against each random parameter (rows: metrics, columns:
+/// parameters). Instances inside the envelope are blue dots, those that leave it red crosses;
+/// diverged runs (no metric value worth a scale) and, for the settling time, runs that never
+/// settled (their value is the horizon, not a time) are triangles along the top of the panel.
 fn scatter(table: &Table, random: &[&str]) -> Figure {
-    use super::line::{LineChart, Series};
-    let c_div = table.col("diverged");
-    let ok: Vec<usize> = (0..table.rows.len())
-        .filter(|&r| {
-            c_div
-                .map(|c| table.rows[r][c].trim() != "1")
-                .unwrap_or(true)
-        })
-        .collect();
+    use super::line::{LineChart, Series, Shape};
+    let n = table.rows.len();
+    let diverged: Vec<usize> = (0..n).filter(|&r| table.diverged(r)).collect();
     let shown: Vec<&str> = random.iter().take(4).copied().collect();
     let mut panels = Vec::new();
     for m in SCATTER_METRICS {
         let Some(cm) = table.col(m) else { continue };
+        // Rows drawn at their value; the others go along the top.
+        let valued = |r: usize| !table.diverged(r) && (m != "settling_time_s" || table.settled(r));
+        let unsettled: Vec<usize> = (0..n)
+            .filter(|&r| !table.diverged(r) && !valued(r))
+            .collect();
         for &p in &shown {
             let cp = table.col(p).expect("a random parameter is a column");
             let pts = |inside: bool| -> Vec<(f64, f64)> {
-                ok.iter()
-                    .filter(|&&r| table.inside(r) == inside)
-                    .filter_map(|&r| Some((table.num(r, cp)?, table.num(r, cm)?)))
+                (0..n)
+                    .filter(|&r| valued(r) && table.inside(r) == inside)
+                    .filter_map(|r| Some((table.num(r, cp)?, table.num(r, cm)?)))
+                    .collect()
+            };
+            let (inside, leaves) = (pts(true), pts(false));
+            let ys = inside.iter().chain(&leaves).map(|p| p.1);
+            let (lo, hi) = ys.fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), y| {
+                (l.min(y), h.max(y))
+            });
+            // The top row of markers: a little above the highest value drawn.
+            let top = if lo <= hi {
+                hi + 0.08 * (hi - lo).max(hi.abs() * 0.1).max(1e-9)
+            } else {
+                1.0
+            };
+            let at_top = |rows: &[usize]| -> Vec<(f64, f64)> {
+                rows.iter()
+                    .filter_map(|&r| Some((table.num(r, cp)?, top)))
                     .collect()
             };
             let mut chart = LineChart::new(
@@ -581,8 +619,24 @@ fn scatter(table: &Table, random: &[&str]) -> Figure {
                 &labels::parameter(p),
                 &labels::metric(m),
             )
-            .with_series(Series::dots("inside the envelope", pts(true), color::BLUE))
-            .with_series(Series::dots("leaves it", pts(false), color::RED));
+            .with_series(Series::dots("inside the envelope", inside, color::BLUE))
+            .with_series(Series::marks("leaves it", leaves, color::RED, Shape::Cross));
+            if !unsettled.is_empty() {
+                chart = chart.with_series(Series::marks(
+                    &format!("not settled ({}), drawn at the top", unsettled.len()),
+                    at_top(&unsettled),
+                    color::ORANGE,
+                    Shape::Triangle,
+                ));
+            }
+            if !diverged.is_empty() {
+                chart = chart.with_series(Series::marks(
+                    &format!("diverged ({}), drawn at the top", diverged.len()),
+                    at_top(&diverged),
+                    color::BLACK,
+                    Shape::Triangle,
+                ));
+            }
             if m == "max_e_over_rho" {
                 let (xr, _) = chart.ranges();
                 chart = chart.with_series(Series::dashed(
@@ -595,8 +649,12 @@ fn scatter(table: &Table, random: &[&str]) -> Figure {
         }
     }
     let title = format!(
-        "Metrics against the drawn parameters ({} instances{})",
-        ok.len(),
+        "Metrics against the drawn parameters ({n} instances{}{})",
+        if diverged.is_empty() {
+            String::new()
+        } else {
+            format!("; {} diverged", diverged.len())
+        },
         if random.len() > shown.len() {
             format!("; first {} of {} parameters", shown.len(), random.len())
         } else {

@@ -247,8 +247,7 @@ fn clip_chart(c: &mut LineChart, t_clip: f64) {
         }
     }
     if lo < hi {
-        let pad = 0.1 * (hi - lo);
-        c.y_range = Some((lo - pad, hi + pad * (1.0 + 0.8 * c.series.len() as f64)));
+        c.y_range = Some(c.with_legend_room(super::line::widen((lo, hi), 0.06)));
         c.note = format!(
             "y clipped: the run diverges after t ≈ {} s",
             fmt_tick(t_clip)
