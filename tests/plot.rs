@@ -100,6 +100,7 @@ fn figure_functions_write_png_and_svg_of_the_stated_size() {
         annotate: true,
         x_ticks: Some(vec![0.5, 1.5, 2.5, 3.5]),
         y_ticks: None,
+        marks: Vec::new(),
     };
     let hist = Histogram::new(
         "a histogram",
@@ -557,5 +558,73 @@ fn scatter_marks_leaving_diverged_and_unsettled_runs_apart() {
         (3 * 760, 500 + 44), // the three metrics of this table
         10_000,
         &["(1 not settled, not counted)"],
+    );
+}
+
+/// Issue 27, items 3 and 4: on the feasible-region map, a diverged cell (4321) no longer
+/// stretches the colour scale over the feasible cells (0.84-0.93: one colour before); the best
+/// feasible cell and the case's own gains are marked; on a settling-time map an unsettled cell is
+/// "–" (no value), not the horizon.
+#[test]
+fn heat_map_scale_leaves_diverged_cells_out_and_marks_the_best_and_the_case_gains() {
+    let tmp = tempfile::tempdir().unwrap();
+    let mut csv = String::from(
+        "instance,case,law,law.k1,law.k3,max_e_over_rho,first_violation_s,settling_time_s,settled,diverged\n",
+    );
+    let mut id = 0;
+    for k3 in [150.0, 250.0, 400.0] {
+        for k1 in [10.0, 20.0, 30.0] {
+            let row = match id {
+                0 => "4321,1.5,200,0,1".to_string(), // diverged
+                1 => "1.2,30.5,200,0,0".to_string(), // leaves, never settles
+                8 => "0.84,,41,1,0".to_string(),     // the best, at k1 = 30, k3 = 400
+                _ => format!("0.{},,{},1,0", 85 + id, 50 + id),
+            };
+            csv.push_str(&format!("{id},1,ppc,{k1},{k3},{row}\n"));
+            id += 1;
+        }
+    }
+    std::fs::write(tmp.path().join("metrics.csv"), csv).unwrap();
+    let out = ok(&["plot", s(tmp.path())]);
+    assert!(
+        out.contains("grid: law.k1 x law.k3 (3 x 3 values)"),
+        "{out}"
+    );
+    let svg = assert_svg(
+        &tmp.path().join("plots").join("heatmap-max_e_over_rho.svg"),
+        (980, 640),
+        10_000,
+        &[
+            "1 diverged cells take the top colour",
+            "ring: the best feasible cell, k1 = 30 N m/rad, k3 = 400 N m s/rad (max |e|/ρ = 0.84)",
+            "cross: the case 1 preset, k1 = 20 N m/rad, k3 = 250 N m s/rad",
+            "4321",
+        ],
+    );
+    // Every number drawn but the diverged cell's is an axis tick (at most 400) or on the colour
+    // scale (0.84-1.2): with the diverged cell in the scale its ticks would reach 4000.
+    let others: Vec<f64> = svg_numbers(&svg)
+        .into_iter()
+        .filter(|&v| v != 4321.0)
+        .collect();
+    assert!(others.iter().all(|&v| v <= 400.0), "{others:?}");
+    assert!(
+        others.iter().any(|&v| v > 0.84 && v < 1.2),
+        "colour-scale ticks: {others:?}"
+    );
+    // Settling time: the unsettled cell (id 1; id 0 diverged) has no value.
+    ok(&[
+        "plot",
+        s(tmp.path()),
+        "--metric",
+        "settling_time_s",
+        "--out",
+        s(&tmp.path().join("st")),
+    ]);
+    let st =
+        std::fs::read_to_string(tmp.path().join("st").join("heatmap-settling_time_s.svg")).unwrap();
+    assert!(
+        st.contains("–: not settled (1 of 9 cells)"),
+        "no not-settled note"
     );
 }

@@ -177,5 +177,6 @@ fn deformation_map(title: &str, f: &Field, m: f64) -> HeatMap {
         annotate: false,
         x_ticks: None,
         y_ticks: None,
+        marks: Vec::new(),
     }
 }

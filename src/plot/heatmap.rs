@@ -131,6 +131,65 @@ pub struct HeatMap {
     pub x_ticks: Option<Vec<f64>>,
     /// The same for the y axis.
     pub y_ticks: Option<Vec<f64>>,
+    /// Points marked over the cells (the best cell, a reference design), each described on a
+    /// line of its own under the chart.
+    pub marks: Vec<Mark>,
+}
+
+/// A point marked on a heat map.
+#[derive(Debug, Clone)]
+pub struct Mark {
+    /// Where, data units.
+    pub x: f64,
+    /// Where, data units.
+    pub y: f64,
+    /// How it is drawn.
+    pub shape: MarkShape,
+    /// What it is, written under the chart beside a sample of the shape.
+    pub label: String,
+}
+
+/// Shape of a [`Mark`]: white with a black rim, visible on every colour of the map.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MarkShape {
+    /// A ring around the point.
+    Ring,
+    /// A cross `×` on the point.
+    Cross,
+}
+
+/// Half size of a ring, px: wide enough to leave a cell's annotation readable inside it.
+const RING_PX: i32 = 26;
+/// Half size of a cross, px.
+const CROSS_PX: i32 = 16;
+/// Half size of a mark's sample in the strip under the chart, px.
+const SAMPLE_PX: i32 = 8;
+/// Height of a line of the legend strip under the chart, px.
+const NOTE_LINE_PX: u32 = 24;
+
+/// A mark's shape at `p` (data or pixel coordinates), `r` px (0: the size on the map), black over
+/// white so it shows on any cell.
+fn mark_element<DB: DrawingBackend, C: Clone + 'static>(
+    p: C,
+    shape: MarkShape,
+    r: i32,
+) -> [DynElement<'static, DB, C>; 2] {
+    let r = match (r, shape) {
+        (0, MarkShape::Ring) => RING_PX,
+        (0, MarkShape::Cross) => CROSS_PX,
+        _ => r,
+    };
+    let (wide, thin) = (WHITE.stroke_width(5), color::BLACK.stroke_width(2));
+    match shape {
+        MarkShape::Ring => [
+            Circle::new(p.clone(), r, wide).into_dyn(),
+            Circle::new(p, r, thin).into_dyn(),
+        ],
+        MarkShape::Cross => [
+            Cross::new(p.clone(), r, wide).into_dyn(),
+            Cross::new(p, r, thin).into_dyn(),
+        ],
+    }
 }
 
 /// Where the chart ended up, absolute px: the plotting area's top and bottom, and the positions
@@ -195,9 +254,10 @@ impl HeatMap {
     ) -> Result<(), String> {
         let (w, h) = area.dim_in_pixel();
         let (main, bar) = area.split_horizontally(w.saturating_sub(BAR_WIDTH));
-        // The outline's legend gets a strip of its own under the chart.
-        let (main, note) = if self.outline_label.is_some() {
-            main.split_vertically(h.saturating_sub(34))
+        // The outline's legend and the marks' get a strip of their own under the chart.
+        let lines = self.outline_label.is_some() as u32 + self.marks.len() as u32;
+        let (main, note) = if lines > 0 {
+            main.split_vertically(h.saturating_sub(10 + NOTE_LINE_PX * lines))
         } else {
             (main.clone(), main.clone())
         };
@@ -242,8 +302,9 @@ impl HeatMap {
             (Scale::Linear, Scale::Log) => go!(x0..x1, (y0..y1).log_scale()),
             (Scale::Log, Scale::Log) => go!((x0..x1).log_scale(), (y0..y1).log_scale()),
         };
+        let x = 90;
+        let mut y = 14;
         if let Some(label) = &self.outline_label {
-            let (x, y) = (90, 14);
             note.draw(&Rectangle::new(
                 [(x, y - 8), (x + 26, y + 8)],
                 color::BLACK.stroke_width(3),
@@ -255,6 +316,20 @@ impl HeatMap {
                 (x + 36, y),
             )
             .map_err(err)?;
+            y += NOTE_LINE_PX as i32;
+        }
+        for m in &self.marks {
+            // A sample of the shape, a little smaller than on the map, then what it marks.
+            for e in mark_element((x + 13, y), m.shape, SAMPLE_PX) {
+                note.draw(&e).map_err(err)?;
+            }
+            note.draw_text(
+                &m.label,
+                &font(15.0).pos(Pos::new(HPos::Left, VPos::Center)),
+                (x + 36, y),
+            )
+            .map_err(err)?;
+            y += NOTE_LINE_PX as i32;
         }
         let (bx, by) = main.get_base_pixel();
         let tick = color::BLACK.stroke_width(1);
@@ -401,6 +476,11 @@ impl HeatMap {
             let style = color::BLACK.stroke_width(4);
             chart
                 .draw_series(segs.into_iter().map(|s| PathElement::new(s, style)))
+                .map_err(err)?;
+        }
+        for m in &self.marks {
+            chart
+                .draw_series(mark_element((m.x, m.y), m.shape, 0))
                 .map_err(err)?;
         }
         let (_, ys) = chart.plotting_area().get_pixel_range();

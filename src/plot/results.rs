@@ -17,7 +17,7 @@
 //! them.
 
 use super::heatmap::{
-    edges_from_centers, evenly_spaced, log_evenly_spaced, ColorMap, HeatMap, Scale,
+    edges_from_centers, evenly_spaced, log_evenly_spaced, ColorMap, HeatMap, Mark, MarkShape, Scale,
 };
 use super::histogram::Histogram;
 use super::trajectory::read_trajectory;
@@ -428,6 +428,10 @@ fn heat_map(
     let mut z = vec![vec![None::<f64>; nx]; ny];
     let mut inside = vec![vec![true; nx]; ny];
     let mut count = vec![vec![0usize; nx]; ny];
+    // Cells holding a diverged run (their values are left out of the colour scale) or, for the
+    // settling time, a run that never settled (no value: "–").
+    let mut div = vec![vec![false; nx]; ny];
+    let mut unsettled = vec![vec![false; nx]; ny];
     for r in 0..table.rows.len() {
         if per_law && c_law.map(|c| table.rows[r][c] != law).unwrap_or(false) {
             continue;
@@ -445,6 +449,16 @@ fn heat_map(
             z[iy][ix] = Some(z[iy][ix].map_or(v, |old: f64| old.max(v)));
         }
         inside[iy][ix] &= table.inside(r);
+        div[iy][ix] |= table.diverged(r);
+        unsettled[iy][ix] |= metric == "settling_time_s" && !table.settled(r) && !table.diverged(r);
+    }
+    let not_settled = unsettled.iter().flatten().filter(|&&u| u).count();
+    for (zr, ur) in z.iter_mut().zip(&unsettled) {
+        for (zc, &u) in zr.iter_mut().zip(ur) {
+            if u {
+                *zc = None;
+            }
+        }
     }
     for iy in 0..ny {
         for ix in 0..nx {
@@ -452,13 +466,20 @@ fn heat_map(
         }
     }
     let per_cell = count.iter().flatten().copied().max().unwrap_or(0);
+    // The colour scale spans the cells that did not diverge: a diverged cell's ~4000 would
+    // otherwise flatten feasible cells' 0.84-0.93 into one colour.
     let vals: Vec<f64> = z
         .iter()
         .flatten()
-        .flatten()
-        .copied()
-        .filter(|v| v.is_finite())
+        .zip(div.iter().flatten())
+        .filter_map(|(v, &d)| v.filter(|v| v.is_finite() && !d))
         .collect();
+    let clipped = z
+        .iter()
+        .flatten()
+        .zip(div.iter().flatten())
+        .filter(|(v, &d)| d && v.is_some())
+        .count();
     let positive = !vals.is_empty() && vals.iter().all(|&v| v > 0.0);
     let (lo, hi) = vals
         .iter()
@@ -483,6 +504,7 @@ fn heat_map(
         labels::symbol(a.0),
         labels::symbol(b.0)
     );
+    let marks = heat_marks(table, a, b, metric, law, &z, &inside);
     let map = HeatMap {
         title,
         x_label: labels::parameter(a.0),
@@ -495,20 +517,96 @@ fn heat_map(
         z,
         color_map: ColorMap::Viridis,
         z_scale,
-        z_range: None,
+        // Only a scale with diverged cells beyond it is fixed (to the others'); else the data's.
+        z_range: (clipped > 0 && lo < hi).then_some((lo, hi)),
         outline: Some(inside),
         outline_label: Some(format!(
-            "outlined: inside the envelope |e| < ρ(t) throughout, not diverged ({feasible} of {} cells){}",
+            "outlined: inside the envelope |e| < ρ(t) throughout, not diverged ({feasible} of {} cells){}{}{}",
             nx * ny,
-            if per_cell > 1 { format!("; worst of {per_cell} instances per cell") } else { String::new() }
+            if per_cell > 1 { format!("; worst of {per_cell} instances per cell") } else { String::new() },
+            if clipped > 0 && !vals.is_empty() { format!("; {clipped} diverged cells take the top colour") } else { String::new() },
+            if not_settled > 0 { format!("; –: not settled ({not_settled} of {} cells)", nx * ny) } else { String::new() },
         )),
         annotate: nx * ny <= 160,
         x_ticks: Some(a.1.clone()),
         y_ticks: Some(b.1.clone()),
+        marks,
     };
     let mut fig = Figure::single(Panel::Heat(map));
     fig.panel_size = crate::plot::panel_size_or((980, 640));
     Ok(fig)
+}
+
+/// The marks of a heat map over axes `a` × `b`: the best feasible cell (smallest `metric` among
+/// the outlined ones) and the case's own values of the two parameters (the preset of the table's
+/// `case`, `law` and `und`), when they lie on the map.
+fn heat_marks(
+    table: &Table,
+    a: &(&str, Vec<f64>),
+    b: &(&str, Vec<f64>),
+    metric: &str,
+    law: &str,
+    z: &[Vec<Option<f64>>],
+    inside: &[Vec<bool>],
+) -> Vec<Mark> {
+    let pair = |x: f64, y: f64| {
+        format!(
+            "{}, {}",
+            super::trajectory::with_unit(a.0, x),
+            super::trajectory::with_unit(b.0, y)
+        )
+    };
+    let mut marks = Vec::new();
+    let best = z
+        .iter()
+        .enumerate()
+        .flat_map(|(iy, r)| r.iter().enumerate().map(move |(ix, v)| (ix, iy, *v)))
+        .filter_map(|(ix, iy, v)| Some((ix, iy, v.filter(|v| v.is_finite() && inside[iy][ix])?)))
+        .min_by(|p, q| p.2.total_cmp(&q.2));
+    if let Some((ix, iy, v)) = best {
+        let (x, y) = (a.1[ix], b.1[iy]);
+        marks.push(Mark {
+            x,
+            y,
+            shape: MarkShape::Ring,
+            label: format!(
+                "ring: the best feasible cell, {} ({} = {})",
+                pair(x, y),
+                labels::metric_title(metric),
+                super::fmt_tick(v)
+            ),
+        });
+    }
+    // The case's own values: one case, law and UND setting over the table, or none is marked.
+    let one = |key: &str| -> Option<String> {
+        let c = table.col(key)?;
+        let v = table.rows.first()?[c].trim().to_string();
+        table.rows.iter().all(|r| r[c].trim() == v).then_some(v)
+    };
+    let varies = |key: &str| table.col(key).is_some() && one(key).is_none();
+    if varies("case") || varies("und") {
+        return marks;
+    }
+    let case: u32 = one("case").and_then(|v| v.parse().ok()).unwrap_or(1);
+    let law = if law.is_empty() {
+        one("law").unwrap_or_else(|| "ppc".into())
+    } else {
+        law.to_string()
+    };
+    let und = one("und").is_some_and(|v| v == "true" || v == "1");
+    let on_map = |v: f64, values: &[f64]| (values[0]..=values[values.len() - 1]).contains(&v);
+    let own = crate::params::Instance::paper(case, &law, und)
+        .and_then(|p| Some((keys::get(&p, a.0)?, keys::get(&p, b.0)?)))
+        .filter(|&(x, y)| on_map(x, &a.1) && on_map(y, &b.1));
+    if let Some((x, y)) = own {
+        marks.push(Mark {
+            x,
+            y,
+            shape: MarkShape::Cross,
+            label: format!("cross: the case {case} preset, {}", pair(x, y)),
+        });
+    }
+    marks
 }
 
 /// Metrics histogrammed over random draws.

@@ -461,6 +461,7 @@ fn draw_figures(
             annotate: m * m <= 160,
             x_ticks: Some(xs),
             y_ticks: Some(ys),
+            marks: Vec::new(),
         };
         let mut fig = Figure::single(Panel::Heat(map));
         fig.panel_size = crate::plot::panel_size_or((980, 640));
