@@ -629,12 +629,26 @@ fn short(v: f64) -> String {
     } else {
         (2 - a.log10().floor() as i32).clamp(0, 4) as usize
     };
-    format!("{v:.decimals$}")
+    let s = format!("{v:.decimals$}");
+    // 0.99992 is inside the envelope: never written as 1.000, the boundary.
+    if (0.0..1.0).contains(&v) && s.parse::<f64>().is_ok_and(|p| p >= 1.0) {
+        return crate::metrics::registry::fixed_below_one(v, 4);
+    }
+    s
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A value just below 1 (max |e|/ρ = 0.99992 of the envelope sweep) read "1.000" in its cell.
+    #[test]
+    fn a_cell_below_one_never_reads_one() {
+        assert_eq!(short(0.99992), "0.9999");
+        assert_eq!(short(0.99999), "0.9999");
+        assert_eq!(short(0.9991), "0.999");
+        assert_eq!(short(1.0), "1.00");
+    }
 
     #[test]
     fn scales_and_edges() {
