@@ -229,6 +229,14 @@ fn run_plot_draws_a_heat_map_over_the_grid_with_the_feasible_cells_outlined() {
         index.contains("(heatmap-max_e_over_rho.png)")
             && index.contains("(trajectory-instance-47.png)")
     );
+    // Issue 27, item 6: index.md says what each figure shows, with units.
+    assert!(
+        index.contains("max |e|/ρ (–) over the two grid axes")
+            && index.contains("ring: the best feasible cell")
+            && index.contains("tip deflection w(l, t) (m)")
+            && index.contains("Vector: [trajectory-instance-0.svg](trajectory-instance-0.svg)"),
+        "{index}"
+    );
     assert!(
         !plots.join("histograms.png").exists(),
         "a grid has no random draws"
@@ -553,6 +561,8 @@ fn scatter_marks_leaving_diverged_and_unsettled_runs_apart() {
         .into_iter()
         .fold(0.0, |m: f64, v| m.max(v.abs()));
     assert!(top <= 500.0, "an axis reaches {top}");
+    let index = std::fs::read_to_string(plots.join("index.md")).unwrap();
+    assert!(index.contains("crosses for runs that leave it"), "{index}");
     assert_svg(
         &plots.join("histograms.svg"),
         (3 * 760, 500 + 44), // the three metrics of this table

@@ -828,6 +828,33 @@ fn sweep_tier(dir: &Path) -> String {
     }
 }
 
+/// What the figure named `stem` shows, for `index.md` (every axis carries its unit).
+fn figure_description(stem: &str) -> String {
+    if let Some(rest) = stem.strip_prefix("heatmap-") {
+        let metric = Metrics::HEADER
+            .iter()
+            .filter(|m| rest == **m || rest.starts_with(&format!("{m}-")))
+            .max_by_key(|m| m.len())
+            .copied()
+            .unwrap_or(rest);
+        let law = rest
+            .strip_prefix(metric)
+            .and_then(|l| l.strip_prefix('-'))
+            .map(|l| format!(" (law {l})"))
+            .unwrap_or_default();
+        return format!(
+            "{} over the two grid axes{law}, one cell per pair of axis values (the worst instance of the cell when other parameters vary in it). Outlined: the cells inside the envelope throughout; ring: the best feasible cell; cross: the case preset's values. The colour scale spans the cells that did not diverge.",
+            labels::metric(metric)
+        );
+    }
+    match stem {
+        "histograms" => "The main metrics over the random draws (diverged runs left out; the settling time over settled runs only), each histogram with its count and its metric's unit; the envelope boundary |e| = ρ marked on max |e|/ρ.".into(),
+        "scatter" => "Each main metric against each drawn parameter: dots inside the envelope, crosses for runs that leave it, triangles along the top for diverged runs and (settling time) runs that never settled.".into(),
+        _ if stem.starts_with("trajectory") => "One run: attitude θ(t) (rad) with θ_d, tracking error e(t) in ±ρ(t) (rad), e/ρ (–) with its closest approach to the envelope marked, tip deflection w(l, t) (m), hub torque τ (N m) and tip force f (N) against time (s). A dashed red line marks the first violation; when the run diverges the axes are clipped to the part still under control. The title names the run, its verdict, the tier, and the plant, envelope, gains, delay and noise with units.".into(),
+        _ => String::new(),
+    }
+}
+
 fn write_index(out: &Path, report: &PlotReport) -> Result<()> {
     let mut s = String::from("# Figures\n\n");
     for n in &report.notes {
@@ -847,7 +874,12 @@ fn write_index(out: &Path, report: &PlotReport) -> Result<()> {
     }
     for w in groups.values().flatten() {
         let file = w.png.file_name().and_then(|s| s.to_str()).unwrap_or("");
-        s.push_str(&format!("![{file}]({file})\n\n"));
+        let svg = w.svg.file_name().and_then(|s| s.to_str()).unwrap_or("");
+        let stem = file.strip_suffix(".png").unwrap_or(file);
+        s.push_str(&format!(
+            "## `{stem}`\n\n{}\n\n![{file}]({file})\n\nVector: [{svg}]({svg}).\n\n",
+            figure_description(stem)
+        ));
     }
     crate::output::write_atomic(&out.join("index.md"), s.as_bytes())
         .map_err(Error::io("write", out.join("index.md")))
