@@ -22,8 +22,6 @@ fn ranked_metrics() -> Vec<(&'static str, &'static str, &'static str, Over)> {
 
 /// Most instances listed in the table of those that left the envelope.
 const MAX_LEFT_LISTED: usize = 10;
-/// Most varying parameters shown beside an instance id.
-const MAX_PARAMS_SHOWN: usize = 5;
 
 /// A number in plain notation where that reads well (4 significant digits), else scientific.
 pub fn plain(v: f64) -> String {
@@ -181,10 +179,11 @@ pub fn render_summary_from(
     let left = n - inside - diverged;
     let pct = |k: usize| share_percent(k, n);
     let varying: Vec<usize> = (c_id + 1..first_metric).filter(|&c| differs[c]).collect();
+    // Every parameter that varies (axes and random draws alike): an instance is only reproduced,
+    // or understood, with all of them.
     let describe = |r: &csv::StringRecord| -> String {
         let parts: Vec<String> = varying
             .iter()
-            .take(MAX_PARAMS_SHOWN)
             .filter(|&&c| !r[c].is_empty())
             .map(|&c| {
                 let v = r[c]
@@ -427,6 +426,43 @@ mod tests {
         );
         // The signed metrics keep their sign: the min tip deflection is -0.1 in both rows.
         assert!(s.contains("min tip deflection -0.1 m"), "{s}");
+    }
+
+    /// Issue 27, item 7: an axis x random sweep (5 plant draws x a delay axis) listed its worst
+    /// instance without its 0.15 s delay: only the first 5 varying parameters were shown.
+    #[test]
+    fn an_instance_is_listed_with_every_varying_parameter() {
+        let keys = [
+            "plant.l",
+            "plant.r",
+            "plant.ei",
+            "plant.rho_m",
+            "plant.ih",
+            "und.torque_delay_s",
+        ];
+        let head = format!(
+            "instance,law,{},{}",
+            keys.join(","),
+            crate::metrics::Metrics::HEADER.join(",")
+        );
+        // Columns as in `no_settling_row_when_nothing_settled`: both rows leave the envelope.
+        let row = |id: u32, d: f64| {
+            let k = id as f64;
+            format!(
+                "{id},pid,{},{},{},{},{},{d},2.5,10,40,50,0,0.1,0.6,-0.1,0.1,0.01,5,0,0,0,,100,0\n",
+                5.0 + k,
+                0.5 + k,
+                120.0 + k,
+                20.0 + k,
+                400.0 + k
+            )
+        };
+        let text = format!("{head}\n{}{}", row(0, 0.0), row(1, 0.15));
+        let s = render_summary("t", &text, "test").unwrap();
+        assert!(
+            s.contains("#1 (plant.l 6, plant.r 1.5, plant.ei 121, plant.rho_m 21, plant.ih 401, und.torque_delay_s 0.15)"),
+            "{s}"
+        );
     }
 
     /// The ranked rows come from the metric registry in this order (pinned: the summary's table).
