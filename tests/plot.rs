@@ -638,3 +638,56 @@ fn heat_map_scale_leaves_diverged_cells_out_and_marks_the_best_and_the_case_gain
         "no not-settled note"
     );
 }
+
+/// Issue 27, item 5: a sweep of a delay axis x Latin-hypercube plants (the same draws at each
+/// delay, so each plant.l value repeats) drew a "heat map over delay x l" as if the draws were a
+/// grid, and no histograms. The sweep file says which parameters are axes: no heat map, the
+/// histograms over all instances and per delay, the scatter coloured by the delay.
+#[test]
+fn axes_x_random_sweep_draws_histograms_per_axis_value_and_no_heat_map_over_the_draws() {
+    let tmp = tempfile::tempdir().unwrap();
+    let file = tmp.path().join("ax.toml");
+    std::fs::write(
+        &file,
+        "[sweep]\nname = \"ax\"\n[base]\ncase = 1\n[numerics]\nhorizon_s = 5.0\n[axes]\n\"und.torque_delay_s\" = [0.0, 0.15]\n\
+         [random]\nsamples = 6\nmethod = \"latin_hypercube\"\n\"plant.l\" = { rel_uniform = 0.2 }\n\"plant.ih\" = { rel_uniform = 0.2 }\n",
+    )
+    .unwrap();
+    let dir = tmp.path().join("ax");
+    ok(&[
+        "run",
+        s(&file),
+        "--out",
+        s(&dir),
+        "--backend",
+        "cpu",
+        "--quiet",
+    ]);
+    // The premise: each drawn l appears once per delay value.
+    let (h, rows) = read_csv(&dir.join("metrics.csv"));
+    let cl = h.iter().position(|x| x == "plant.l").unwrap();
+    let mut ls: Vec<&str> = rows.iter().map(|r| r[cl].as_str()).collect();
+    ls.sort();
+    ls.dedup();
+    assert_eq!((rows.len(), ls.len()), (12, 6));
+    let out = ok(&["plot", s(&dir)]);
+    assert!(out.contains("no heat map"), "{out}");
+    assert!(out.contains("random draws in plant.l, plant.ih"), "{out}");
+    let plots = dir.join("plots");
+    assert!(!plots.join("heatmap-max_e_over_rho.png").exists());
+    assert_png(&plots.join("histograms.png"), (3 * 760, 2 * 500 + 44));
+    for (v, shown) in [("0", "delay = 0 s"), ("0.15", "delay = 0.15 s")] {
+        assert_svg(
+            &plots.join(format!("histograms-und.torque_delay_s-{v}.svg")),
+            (3 * 760, 2 * 500 + 44),
+            10_000,
+            &["Metrics over 6 instances", shown],
+        );
+    }
+    assert_svg(
+        &plots.join("scatter.svg"),
+        (2 * 760, 3 * 500 + 44),
+        10_000,
+        &["colour: delay", "delay = 0 s", "delay = 0.15 s"],
+    );
+}

@@ -99,6 +99,17 @@ impl Table {
             v => v.parse::<f64>().ok(),
         }
     }
+    /// The rows whose `key` is `v`.
+    fn with_value(&self, key: &str, v: f64) -> Table {
+        let c = self.col(key);
+        Table {
+            header: self.header.clone(),
+            rows: (0..self.rows.len())
+                .filter(|&r| c.and_then(|c| self.num(r, c)) == Some(v))
+                .map(|r| self.rows[r].clone())
+                .collect(),
+        }
+    }
     /// The run diverged (`diverged` is 1).
     fn diverged(&self, row: usize) -> bool {
         self.col("diverged")
@@ -133,10 +144,16 @@ enum Variation {
     Random,
 }
 
-fn classify(values: &[f64]) -> Option<Variation> {
+/// The distinct values of `values`, sorted.
+fn distinct(values: &[f64]) -> Vec<f64> {
     let mut d: Vec<f64> = values.to_vec();
     d.sort_by(f64::total_cmp);
     d.dedup();
+    d
+}
+
+fn classify(values: &[f64]) -> Option<Variation> {
+    let d = distinct(values);
     if d.len() < 2 {
         return None;
     }
@@ -193,21 +210,26 @@ pub fn plot_results_with(o: &PlotOptions, overwrite: bool) -> Result<PlotReport>
         o.dir.join("metrics.csv").display()
     ));
 
-    // Which numeric parameters vary, and how.
+    // Which numeric parameters vary, and how. A sweep's own file says which are grid axes: the
+    // others vary per instance (random draws, [instances] rows), even where an axis repeats
+    // their values (axes x random). Without the file, the values tell.
+    let file_axes = sweep_axes(&o.dir)?;
     let mut axes: Vec<(&str, Vec<f64>)> = Vec::new();
     let mut random: Vec<&str> = Vec::new();
     for key in ["case", "und"].into_iter().chain(keys::NUMERIC_KEYS) {
         let Some(c) = table.col(key) else { continue };
         let vals: Option<Vec<f64>> = (0..n).map(|r| table.num(r, c)).collect();
         let Some(vals) = vals else { continue }; // empty for some rows (gains of the other law)
-        match classify(&vals) {
-            Some(Variation::Axis(d)) => axes.push((key, d)),
-            Some(Variation::Random) => random.push(key),
-            None => {}
+        let on_grid = file_axes.as_ref().map(|a| a.iter().any(|k| k == key));
+        match (classify(&vals), on_grid) {
+            (None, _) => {}
+            (Some(_), Some(true)) => axes.push((key, distinct(&vals))),
+            (Some(_), Some(false)) | (Some(Variation::Random), None) => random.push(key),
+            (Some(Variation::Axis(d)), None) => axes.push((key, d)),
         }
     }
     // Axes in the order of the sweep file's [axes] (the first across, the second up), others after.
-    let order = sweep_axes_order(&o.dir)?;
+    let order = file_axes.unwrap_or_default();
     axes.sort_by_key(|(k, _)| order.iter().position(|o| o == k).unwrap_or(usize::MAX));
     let laws: Vec<String> = match table.col("law") {
         Some(c) => {
@@ -266,7 +288,10 @@ pub fn plot_results_with(o: &PlotOptions, overwrite: bool) -> Result<PlotReport>
         )),
     }
 
-    // Histograms over random draws, and each main metric against each drawn parameter.
+    // Histograms over random draws, and each main metric against each drawn parameter; with a
+    // grid axis beside the draws (axes x random), histograms per value of the first axis too and
+    // the scatter coloured by it.
+    let by = axes.iter().find(|a| a.1.len() <= MAX_SPLIT_VALUES);
     if !random.is_empty() {
         report
             .figures
@@ -275,9 +300,23 @@ pub fn plot_results_with(o: &PlotOptions, overwrite: bool) -> Result<PlotReport>
             "random draws in {}: histograms of the main metrics",
             random.join(", ")
         ));
+        if let Some((key, values)) = by {
+            for &v in values {
+                let mut fig = histograms(&table.with_value(key, v), &random)?;
+                fig.title = fig
+                    .title
+                    .map(|t| format!("{t}; {}", super::trajectory::with_unit(key, v)));
+                let name = format!("histograms-{key}-{}", super::fmt_tick(v));
+                report.figures.push(fig.save(&out, &name)?);
+            }
+            report.notes.push(format!(
+                "axis {key} beside the draws: histograms per value ({}), the scatter coloured by it",
+                values.len()
+            ));
+        }
         report
             .figures
-            .push(scatter(&table, &random).save(&out, "scatter")?);
+            .push(scatter(&table, &random, by).save(&out, "scatter")?);
         report.notes.push(format!(
             "scatter: {} against {}",
             SCATTER_METRICS.join(", "),
@@ -389,9 +428,10 @@ pub fn remove_figures(dir: &Path) -> Result<()> {
     })
 }
 
-/// Keys of `[axes]` in `DIR/sweep.toml`, in file order (empty when there is none, or the file
-/// does not parse); a `sweep.toml` that is not a regular file (a FIFO) is refused by name.
-fn sweep_axes_order(dir: &Path) -> Result<Vec<String>> {
+/// Keys of `[axes]` in `DIR/sweep.toml`, in file order; `None` when there is no such file (a
+/// hand-made or `simulate` table) or it does not parse; a `sweep.toml` that is not a regular file
+/// (a FIFO) is refused by name.
+fn sweep_axes(dir: &Path) -> Result<Option<Vec<String>>> {
     let path = dir.join("sweep.toml");
     let text = match crate::input::read_regular_to_string(&path) {
         Ok(t) => Some(t),
@@ -400,14 +440,12 @@ fn sweep_axes_order(dir: &Path) -> Result<Vec<String>> {
         }
         Err(_) => None,
     };
-    Ok(text
-        .and_then(|t| t.parse::<toml::Table>().ok())
-        .and_then(|t| {
-            t.get("axes")
-                .and_then(|a| a.as_table())
-                .map(|a| a.keys().cloned().collect())
-        })
-        .unwrap_or_default())
+    Ok(text.and_then(|t| t.parse::<toml::Table>().ok()).map(|t| {
+        t.get("axes")
+            .and_then(|a| a.as_table())
+            .map(|a| a.keys().cloned().collect())
+            .unwrap_or_default()
+    }))
 }
 
 fn heat_map(
@@ -668,6 +706,10 @@ fn histograms(table: &Table, random: &[&str]) -> Result<Figure> {
     Ok(Figure::grid(&title, 3, panels))
 }
 
+/// Most values of a grid axis that histograms are split by and the scatter coloured by (the
+/// palette's colours).
+const MAX_SPLIT_VALUES: usize = 6;
+
 /// Metrics drawn against each random parameter in the scatter figure.
 const SCATTER_METRICS: [&str; 3] = ["max_e_over_rho", "settling_time_s", "tau_max_nm"];
 
@@ -675,7 +717,7 @@ const SCATTER_METRICS: [&str; 3] = ["max_e_over_rho", "settling_time_s", "tau_ma
 /// parameters). Instances inside the envelope are blue dots, those that leave it red crosses;
 /// diverged runs (no metric value worth a scale) and, for the settling time, runs that never
 /// settled (their value is the horizon, not a time) are triangles along the top of the panel.
-fn scatter(table: &Table, random: &[&str]) -> Figure {
+fn scatter(table: &Table, random: &[&str], by: Option<&(&str, Vec<f64>)>) -> Figure {
     use super::line::{LineChart, Series, Shape};
     let n = table.rows.len();
     let diverged: Vec<usize> = (0..n).filter(|&r| table.diverged(r)).collect();
@@ -697,6 +739,18 @@ fn scatter(table: &Table, random: &[&str]) -> Figure {
                     .collect()
             };
             let (inside, leaves) = (pts(true), pts(false));
+            // Colouring by an axis: one colour per value (dots inside, crosses leaving).
+            let colour_of = |r: usize| -> Option<usize> {
+                let (key, values) = by?;
+                let v = table.num(r, table.col(key)?)?;
+                values.iter().position(|&x| x == v)
+            };
+            let by_value = |inside: bool, k: usize| -> Vec<(f64, f64)> {
+                (0..n)
+                    .filter(|&r| valued(r) && table.inside(r) == inside && colour_of(r) == Some(k))
+                    .filter_map(|r| Some((table.num(r, cp)?, table.num(r, cm)?)))
+                    .collect()
+            };
             let ys = inside.iter().chain(&leaves).map(|p| p.1);
             let (lo, hi) = ys.fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), y| {
                 (l.min(y), h.max(y))
@@ -716,14 +770,31 @@ fn scatter(table: &Table, random: &[&str]) -> Figure {
                 &format!("{} vs {}", labels::metric_title(m), labels::symbol(p)),
                 &labels::parameter(p),
                 &labels::metric(m),
-            )
-            .with_series(Series::dots("inside the envelope", inside, color::BLUE))
-            .with_series(Series::marks("leaves it", leaves, color::RED, Shape::Cross));
+            );
+            match by {
+                None => {
+                    chart = chart
+                        .with_series(Series::dots("inside the envelope", inside, color::BLUE))
+                        .with_series(Series::marks("leaves it", leaves, color::RED, Shape::Cross));
+                }
+                Some((key, values)) => {
+                    for (k, &v) in values.iter().enumerate() {
+                        let c = color::PALETTE[k % color::PALETTE.len()];
+                        let label = super::trajectory::with_unit(key, v);
+                        chart = chart
+                            .with_series(Series::dots(&label, by_value(true, k), c))
+                            .with_series(Series {
+                                label: None,
+                                ..Series::marks("", by_value(false, k), c, Shape::Cross)
+                            });
+                    }
+                }
+            }
             if !unsettled.is_empty() {
                 chart = chart.with_series(Series::marks(
                     &format!("not settled ({}), drawn at the top", unsettled.len()),
                     at_top(&unsettled),
-                    color::ORANGE,
+                    color::RED, // not a palette colour: those may mean an axis value
                     Shape::Triangle,
                 ));
             }
@@ -747,7 +818,12 @@ fn scatter(table: &Table, random: &[&str]) -> Figure {
         }
     }
     let title = format!(
-        "Metrics against the drawn parameters ({n} instances{}{})",
+        "Metrics against the drawn parameters ({n} instances{}{}{})",
+        by.map(|(key, _)| format!(
+            "; colour: {}, dots inside the envelope, crosses leave it",
+            labels::symbol(key)
+        ))
+        .unwrap_or_default(),
         if diverged.is_empty() {
             String::new()
         } else {
@@ -849,7 +925,8 @@ fn figure_description(stem: &str) -> String {
     }
     match stem {
         "histograms" => "The main metrics over the random draws (diverged runs left out; the settling time over settled runs only), each histogram with its count and its metric's unit; the envelope boundary |e| = ρ marked on max |e|/ρ.".into(),
-        "scatter" => "Each main metric against each drawn parameter: dots inside the envelope, crosses for runs that leave it, triangles along the top for diverged runs and (settling time) runs that never settled.".into(),
+        _ if stem.starts_with("histograms-") => "The histograms of `histograms`, for the instances at one value of the grid axis beside the random draws (named in the title, with its unit).".into(),
+        "scatter" => "Each main metric against each drawn parameter: dots inside the envelope, crosses for runs that leave it, triangles along the top for diverged runs and (settling time) runs that never settled; with a grid axis beside the draws, one colour per axis value.".into(),
         _ if stem.starts_with("trajectory") => "One run: attitude θ(t) (rad) with θ_d, tracking error e(t) in ±ρ(t) (rad), e/ρ (–) with its closest approach to the envelope marked, tip deflection w(l, t) (m), hub torque τ (N m) and tip force f (N) against time (s). A dashed red line marks the first violation; when the run diverges the axes are clipped to the part still under control. The title names the run, its verdict, the tier, and the plant, envelope, gains, delay and noise with units.".into(),
         _ => String::new(),
     }
