@@ -375,6 +375,40 @@ fn defended_search_adds_witnesses_and_reports_the_falsified_worst_case() {
             && md.contains("on the truth tier"),
         "{md}"
     );
+    // Issue 27, item 14: generations count from 1 as on screen ("generation 1/3"); the
+    // instance-runs add up, the falsifications included; the titles follow the grown set.
+    assert!(
+        md.contains("\n| 1 | ") && md.contains("\n| 3 | ") && !md.contains("\n| 0 | "),
+        "{md}"
+    );
+    assert!(!md.contains("after generation 0,"), "{md}");
+    let line = md
+        .lines()
+        .find(|l| l.contains("instance-runs in all: "))
+        .expect("the instance-runs line");
+    // The count just before `marker` in the line.
+    let before = |marker: &str| -> usize {
+        let i = line
+            .find(marker)
+            .unwrap_or_else(|| panic!("{line}: no `{marker}`"));
+        line[..i].rsplit(' ').next().unwrap().parse().unwrap()
+    };
+    let total = before(" instance-runs in all");
+    let gens = before(&format!(" for the {} candidates", r.candidates.len()));
+    let map = before(" for the 9-cell feasibility map");
+    let fals = before(" for the falsifications");
+    assert_eq!(total, r.instance_runs, "{line}");
+    assert_eq!(
+        gens,
+        r.candidates.iter().map(|c| c.samples).sum::<usize>(),
+        "{line}"
+    );
+    assert_eq!(map, 9 * last, "{line}");
+    assert!(fals > 0 && total == gens + map + fals, "{line}");
+    assert!(
+        md.contains(&format!("grown to {last} by the falsified plants")),
+        "{md}"
+    );
 }
 
 /// The backticked names of the `meaning` cell of `sweeps/README.md`'s table row for `key`, up to

@@ -191,8 +191,10 @@ pub fn run_search(
             .filter(|c| c.generation == gen && c.feasible)
             .count();
         let best = ranked[0];
+        // Generations count from 1, as on screen.
         gen_lines.push(format!(
-            "| {gen} | {} | {feasible_gen} | {} | {} |",
+            "| {} | {} | {feasible_gen} | {} | {} |",
+            gen + 1,
             spec.population,
             if best.feasible {
                 format!("{:.6e}", best.objective)

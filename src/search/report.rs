@@ -54,6 +54,12 @@ pub(super) fn write_outputs(
     (witnesses, falsified): (&[Witness], usize),
     defended: Option<&Witness>,
 ) -> Result<()> {
+    // The set the search ended on (it grows in counterexample-guided mode).
+    let final_samples = all
+        .iter()
+        .map(|c| c.samples)
+        .max()
+        .unwrap_or(spec.samples.len());
     let worst_cols = [
         "max_e_over_rho",
         "samples_violating",
@@ -189,11 +195,16 @@ pub(super) fn write_outputs(
         ));
     }
     s.push_str(&format!(
-        "- uncertainty set: {} samples ({} Monte Carlo, seed {}; {} corner plants) of {}\n",
+        "- uncertainty set: {} samples ({} Monte Carlo, seed {}; {} corner plants{}) of {}\n",
         spec.samples.len(),
         spec.monte_carlo,
         spec.uncertainty_seed,
         spec.corners,
+        if final_samples > spec.samples.len() {
+            format!("; grown to {final_samples} by the falsified plants below")
+        } else {
+            String::new()
+        },
         if spec.uncertain.is_empty() {
             "nothing (the nominal plant only)".to_string()
         } else {
@@ -244,13 +255,34 @@ pub(super) fn write_outputs(
         s.push_str(l);
         s.push('\n');
     }
+    // The runs by what they were for: each candidate over the set as it stood in its generation,
+    // the map over the final set, and the falsifications (counterexample-guided mode): the rest.
+    let gen_runs: usize = all.iter().map(|c| c.samples).sum();
+    let map_runs = map_rows.len() * final_samples;
+    let falsify_runs = runs.saturating_sub(gen_runs + map_runs);
+    let first_samples = all.iter().map(|c| c.samples).min().unwrap_or(final_samples);
     s.push_str(&format!(
-        "\n{} instance-runs in all ({} candidates x {} samples, plus the {}-cell feasibility map); wall time {:.1} s.\n\n## Result\n\n",
-        runs,
+        "\n{runs} instance-runs in all: {gen_runs} for the {} candidates (each over the set as it stood in its generation: {}), {map_runs} for the {}-cell feasibility map ({} plants each){}; wall time {wall:.1} s.\n\n## Result\n\n",
         all.len(),
-        spec.samples.len(),
+        if first_samples == final_samples {
+            format!("{final_samples} plants")
+        } else {
+            format!("{first_samples} plants, growing to {final_samples}")
+        },
         map_rows.len(),
-        wall
+        final_samples,
+        if falsify_runs > 0 {
+            format!(
+                ", {falsify_runs} for the falsifications ({falsified} during the search{})",
+                if defended.is_some() {
+                    ", then the chosen gains' with 4x the budget"
+                } else {
+                    ""
+                }
+            )
+        } else {
+            String::new()
+        }
     ));
     let feasible = all.iter().filter(|c| c.feasible).count();
     s.push_str(&format!("{feasible} of {} candidates are robustly feasible (inside the envelope on every sample, constraints met).\n\n", all.len()));
@@ -304,7 +336,7 @@ pub(super) fn write_outputs(
         for w in witnesses {
             s.push_str(&format!(
                 "- after generation {}, from candidate {}: max |e|/ρ = {} at {}\n",
-                w.generation,
+                w.generation + 1,
                 w.candidate,
                 plain(w.max_e_over_rho),
                 at(&w.point)
@@ -402,7 +434,10 @@ fn draw_figures(
         };
         let title = format!(
             "Pareto front, worst case over {} plants",
-            spec.samples.len()
+            all.iter()
+                .map(|c| c.samples)
+                .max()
+                .unwrap_or(spec.samples.len())
         );
         let x_label = if hidden > 0 {
             format!("worst settling time (s); {hidden} feasible candidates beyond the view")
