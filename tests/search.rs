@@ -411,6 +411,66 @@ fn defended_search_adds_witnesses_and_reports_the_falsified_worst_case() {
     );
 }
 
+/// Issue 27, item 12: a limit on the tip peak beside the objective (settling time alone chose
+/// gains that doubled it), and the margins to every limit in search.md and the Pareto plot. A
+/// limit no plant can meet leaves no candidate feasible: the limit is enforced, not only shown.
+#[test]
+fn search_constraints_include_the_tip_peak_and_report_their_margins() {
+    let d = tempfile::tempdir().unwrap();
+    let search = |name: &str, tip: &str| {
+        let text = SMALL.replace(
+            "tau_max_nm = 40.0",
+            &format!("tau_max_nm = 40.0\ntip_max_m = {tip}\nsettling_time_s = 60.0"),
+        );
+        let spec_path = write(d.path(), &format!("{name}.toml"), &text);
+        let spec = flexsweep::search::load_search(&spec_path).unwrap();
+        let o = d.path().join(name);
+        let r = flexsweep::search::run_search(
+            &spec,
+            &o,
+            "cpu",
+            flexsweep::engine::Precision::F64,
+            true,
+            &flexsweep::observe::Silent,
+        )
+        .unwrap();
+        (r, std::fs::read_to_string(o.join("search.md")).unwrap(), o)
+    };
+    let (r, md, o) = search("tip", "0.6");
+    let b = r
+        .best
+        .as_ref()
+        .expect("a feasible best under a 0.6 m tip limit");
+    assert!(b.worst.tip_peak_m <= 0.6 && b.worst.settling_time_s <= 60.0);
+    assert!(
+        md.contains("max |w(l)| <= 0.6 m, max |τ| <= 40 N m, settling time <= 60 s"),
+        "{md}"
+    );
+    let margins = md
+        .lines()
+        .find(|l| l.starts_with("Constraint margins of the chosen gains"))
+        .expect(&md);
+    let tip = format!(
+        "max |w(l)| {} m of 0.6 m (margin {} m",
+        flexsweep::sweep::summary::plain(b.worst.tip_peak_m),
+        flexsweep::sweep::summary::plain(0.6 - b.worst.tip_peak_m)
+    );
+    assert!(
+        margins.contains(&tip) && margins.contains("envelope max |e|/ρ"),
+        "{margins}"
+    );
+    let svg = std::fs::read_to_string(o.join("figures").join("pareto.svg")).unwrap();
+    assert!(
+        svg.contains("tightest margin on the front: "),
+        "no margin on the Pareto plot"
+    );
+    let (r, md, _) = search("tight", "0.000001");
+    assert!(
+        r.best.is_none() && md.contains("No candidate is robustly feasible"),
+        "{md}"
+    );
+}
+
 /// The backticked names of the `meaning` cell of `sweeps/README.md`'s table row for `key`, up to
 /// the cell's first `;` (after it the README explains, naming no objectives).
 fn readme_row_names(key: &str) -> Vec<String> {

@@ -101,10 +101,11 @@ pub(super) fn judge(spec: &SearchSpec, w: &WorstCase, n: usize) -> (bool, f64, f
     let mut v = (w.max_e_over_rho - 1.0).max(0.0)
         + w.violations as f64 / n as f64
         + 10.0 * w.diverged as f64 / n as f64;
-    let excess = |x: f64, lim: Option<f64>| lim.map(|l| (x / l - 1.0).max(0.0)).unwrap_or(0.0);
-    v += excess(w.tau_max_nm, c.tau_max_nm)
-        + excess(w.f_max_n, c.f_max_n)
-        + excess(w.settling_time_s, c.settle_by_s);
+    v += c
+        .limits()
+        .iter()
+        .map(|l| (w.get(l.metric) / l.limit - 1.0).max(0.0))
+        .sum::<f64>();
     let feasible = w.violations == 0 && w.diverged == 0 && v == 0.0;
     let objective: f64 = spec.objective.iter().map(|(k, wt)| wt * w.get(k)).sum();
     // An overflow (a limit of 1e-308) ranks last but stays a number in the CSV files, never inf.

@@ -7,6 +7,7 @@ use crate::engine::Backend;
 use crate::error::{Error, Result};
 use crate::output::write_atomic;
 use crate::sweep::keys::Value;
+use crate::sweep::summary::plain;
 use std::path::Path;
 
 fn csv_bytes(header: &[String], rows: &[Vec<String>]) -> Vec<u8> {
@@ -225,18 +226,13 @@ pub(super) fn write_outputs(
                 .join(", ")
         ));
     }
-    let c = &spec.constraints;
     s.push_str(&format!(
-        "- constraints on every sample: |e| < rho(t) throughout, no divergence{}{}{}\n",
-        c.tau_max_nm
-            .map(|x| format!(", max |tau| <= {x} N m"))
-            .unwrap_or_default(),
-        c.f_max_n
-            .map(|x| format!(", max |f| <= {x} N"))
-            .unwrap_or_default(),
-        c.settle_by_s
-            .map(|x| format!(", settled by {x} s"))
-            .unwrap_or_default()
+        "- constraints on every sample: |e| < rho(t) throughout, no divergence{}\n",
+        spec.constraints
+            .limits()
+            .iter()
+            .map(|l| format!(", {} <= {} {}", l.label, plain(l.limit), l.unit))
+            .collect::<String>()
     ));
     s.push_str(&format!(
         "- objective: minimise {} (worst case over the set)\n",
@@ -299,6 +295,10 @@ pub(super) fn write_outputs(
                 b.worst.f_max_n,
                 b.worst.effort_tau_n2m2s
             ));
+            s.push_str(&format!(
+                "Constraint margins of the chosen gains (worst case over the {final_samples} plants): {}.\n\n",
+                constraint_margins(spec, b).join("; ")
+            ));
             for w in bounds {
                 s.push_str(&format!("**Warning:** {w}.\n\n"));
             }
@@ -317,7 +317,6 @@ pub(super) fn write_outputs(
         s.push_str(&format!("![{f}](figures/{f}.png)\n\n"));
     }
     if spec.defend > 0 {
-        let plain = crate::sweep::summary::plain;
         let at = |p: &[f64]| {
             spec.uncertain
                 .iter()
@@ -377,6 +376,41 @@ pub(super) fn write_outputs(
 
 /// The Pareto figure (all feasible candidates, the front joined) and the feasible-region map, in
 /// `out/figures/`. Returns the figure names.
+/// The margins of candidate `c` to the envelope and to each `[constraints]` limit, worst case
+/// over its set: `max |τ| 31.2 N m of 40 N m (margin 8.8 N m, 22 %)`.
+fn constraint_margins(spec: &SearchSpec, c: &Candidate) -> Vec<String> {
+    let mut out = vec![format!(
+        "envelope max |e|/ρ {} of 1 (margin {})",
+        plain(c.worst.max_e_over_rho),
+        plain(1.0 - c.worst.max_e_over_rho)
+    )];
+    out.extend(spec.constraints.limits().iter().map(|l| {
+        let v = c.worst.get(l.metric);
+        format!(
+            "{} {} {u} of {} {u} (margin {} {u}, {:.0} %)",
+            l.label,
+            plain(v),
+            plain(l.limit),
+            plain(l.limit - v),
+            100.0 * (l.limit - v) / l.limit,
+            u = l.unit
+        )
+    }));
+    out
+}
+
+/// Candidate `c`'s smallest margin, relative to its limit (envelope: 1 - max |e|/ρ), and what
+/// it is to.
+fn tightest_margin(spec: &SearchSpec, c: &Candidate) -> (f64, &'static str) {
+    spec.constraints
+        .limits()
+        .iter()
+        .map(|l| ((l.limit - c.worst.get(l.metric)) / l.limit, l.label))
+        .chain([(1.0 - c.worst.max_e_over_rho, "the envelope")])
+        .min_by(|a, b| a.0.total_cmp(&b.0))
+        .expect("the envelope is always there")
+}
+
 fn draw_figures(
     spec: &SearchSpec,
     out: &Path,
@@ -457,6 +491,17 @@ fn draw_figures(
             });
         chart.x_range = Some(pad(cx.0.min(fx.0), x_hi));
         chart.y_range = Some(pad(cy.0.min(fy.0), y_hi));
+        // The front's tightest margin to the envelope or a `[constraints]` limit.
+        if let Some((m, what)) = front
+            .iter()
+            .map(|c| tightest_margin(spec, c))
+            .min_by(|a, b| a.0.total_cmp(&b.0))
+        {
+            chart = chart.with_note(&format!(
+                "tightest margin on the front: {:.0} % ({what})",
+                100.0 * m
+            ));
+        }
         Figure::single(Panel::Line(chart)).save(&dir, "pareto")?;
         names.push("pareto".to_string());
     }

@@ -50,6 +50,43 @@ pub struct Constraints {
     pub f_max_n: Option<f64>,
     /// settling time <= this, s.
     pub settle_by_s: Option<f64>,
+    /// Tip peak max |w(l)| <= this, m.
+    pub tip_max_m: Option<f64>,
+}
+
+/// One limit of `[constraints]`: the worst-case metric it bounds (a `WorstCase::get` key), its
+/// label and unit, the limit.
+pub struct Limit {
+    /// The worst-case metric bounded.
+    pub metric: &'static str,
+    /// How search.md names it.
+    pub label: &'static str,
+    /// Its unit.
+    pub unit: &'static str,
+    /// The largest value allowed, in `unit`.
+    pub limit: f64,
+}
+
+impl Constraints {
+    /// The limits set, in a fixed order (tip, torque, force, settling).
+    pub fn limits(&self) -> Vec<Limit> {
+        [
+            (TIP_PEAK, "max |w(l)|", "m", self.tip_max_m),
+            ("tau_max_nm", "max |τ|", "N m", self.tau_max_nm),
+            ("f_max_n", "max |f|", "N", self.f_max_n),
+            ("settling_time_s", "settling time", "s", self.settle_by_s),
+        ]
+        .into_iter()
+        .filter_map(|(metric, label, unit, l)| {
+            Some(Limit {
+                metric,
+                label,
+                unit,
+                limit: l?,
+            })
+        })
+        .collect()
+    }
 }
 
 /// The largest weight of `[objective]`: weight x metric must stay finite (1e308 x 40 s is inf in
@@ -431,8 +468,9 @@ pub fn load_search_with(path: &Path, over: &SearchOverrides) -> Result<SearchSpe
         match k.as_str() {
             "tau_max_nm" => constraints.tau_max_nm = Some(x),
             "f_max_n" => constraints.f_max_n = Some(x),
-            "settle_by_s" => constraints.settle_by_s = Some(x),
-            _ => return Err(cx.err("constraints", Some(k), "expected tau_max_nm, f_max_n or settle_by_s (staying inside the envelope is always required)")),
+            "settle_by_s" | "settling_time_s" => constraints.settle_by_s = Some(x),
+            "tip_max_m" => constraints.tip_max_m = Some(x),
+            _ => return Err(cx.err("constraints", Some(k), "expected tip_max_m, tau_max_nm, f_max_n or settle_by_s (also settling_time_s; staying inside the envelope is always required)")),
         }
     }
     let mut objective = Vec::new();
