@@ -464,6 +464,18 @@ fn search_constraints_include_the_tip_peak_and_report_their_margins() {
         svg.contains("tightest margin on the front: "),
         "no margin on the Pareto plot"
     );
+    // Issue 27, item 13 (the statement part): 4 clean fresh plants bound the leaving share by
+    // 1 - 0.05^(1/4) = 0.5271 at 95 %; 299 would bound it by 1 % (ln 0.05 / ln 0.99 = 298.1).
+    let v = r.verification.as_ref().expect("verified on fresh plants");
+    if v.inside == v.samples {
+        assert!(
+            md.contains("With all 4 fresh plants inside, the share of the uncertainty set that leaves the envelope is below 0.5271 at 95 % confidence")
+                && md.contains("299 fresh plants"),
+            "{md}"
+        );
+    } else {
+        assert!(!md.contains("at 95 % confidence"), "{md}");
+    }
     let (r, md, _) = search("tight", "0.000001");
     assert!(
         r.best.is_none() && md.contains("No candidate is robustly feasible"),

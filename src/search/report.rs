@@ -370,6 +370,14 @@ pub(super) fn write_outputs(
         )),
         None => s.push_str("Not run: no feasible gains.\n"),
     }
+    if let Some(v) = ver.filter(|v| v.inside == v.samples) {
+        s.push_str(&format!(
+            "\nWith all {n} fresh plants inside, the share of the uncertainty set that leaves the envelope is below {} at 95 % confidence (1 - 0.05^(1/n), about 3/n); {} fresh plants (`verify_samples`) would bound it by 1 %.\n",
+            plain(clean_run_bound(v.samples)),
+            plants_for_bound(0.01),
+            n = v.samples
+        ));
+    }
     write_atomic(&out.join("search.md"), s.as_bytes())
         .map_err(Error::io("write", out.join("search.md")))
 }
@@ -397,6 +405,17 @@ fn constraint_margins(spec: &SearchSpec, c: &Candidate) -> Vec<String> {
         )
     }));
     out
+}
+
+/// The 95 % upper confidence bound on the share of a population that fails, when `n`
+/// independent draws all passed: `1 - 0.05^(1/n)` (about 3/n, the "rule of three").
+pub fn clean_run_bound(n: usize) -> f64 {
+    1.0 - 0.05f64.powf(1.0 / n.max(1) as f64)
+}
+
+/// The fewest clean draws that bound the failing share by `share` at 95 % confidence.
+fn plants_for_bound(share: f64) -> usize {
+    (0.05f64.ln() / (1.0 - share).ln()).ceil() as usize
 }
 
 /// Candidate `c`'s smallest margin, relative to its limit (envelope: 1 - max |e|/ρ), and what
