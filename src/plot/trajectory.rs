@@ -78,7 +78,8 @@ pub fn max_abs_after(traj: &[[f64; 8]], c: usize, t0: f64) -> Option<f64> {
 /// What a trajectory figure says about its run (from its row of `metrics.csv`).
 #[derive(Debug, Clone, Default)]
 pub struct RunInfo {
-    /// What the run is: `instance 7`, `simulate`, `witness`.
+    /// What the run is: `instance 7` (a sweep's, or `simulate --from`'s), `one run` (`simulate`, the
+    /// falsification witness).
     pub name: String,
     /// The control law (`ppc`, `pid`).
     pub law: Option<String>,
