@@ -100,6 +100,7 @@ fn figure_functions_write_png_and_svg_of_the_stated_size() {
         annotate: true,
         x_ticks: Some(vec![0.5, 1.5, 2.5, 3.5]),
         y_ticks: None,
+        marks: Vec::new(),
     };
     let hist = Histogram::new(
         "a histogram",
@@ -205,22 +206,21 @@ fn run_plot_draws_a_heat_map_over_the_grid_with_the_feasible_cells_outlined() {
     for k1 in ["5", "10", "40"] {
         assert!(svg.contains(&format!("\n{k1}\n")), "tick {k1} missing");
     }
-    // The two selected trajectories, each theta, e in its envelope, tip and torque.
+    // The two selected trajectories: theta, e in its envelope, e/rho, tip, torque and force,
+    // titled with the run's tier and values.
     for id in [0, 47] {
-        assert_png(
+        assert_trajectory_figure(
             &plots.join(format!("trajectory-instance-{id}.png")),
-            (1520, 1044),
-        );
-        assert_svg(
             &plots.join(format!("trajectory-instance-{id}.svg")),
-            (1520, 1044),
-            20_000,
             &[
                 "±ρ(t)",
                 "θ_d",
+                "e(t)/ρ(t)",
+                "|e|/ρ = ",
                 "tip deflection w(l, t) (m)",
                 "hub torque τ (N m)",
-                &format!("instance {id}, law ppc"),
+                &format!("instance {id}, law ppc, kernel tier (cpu, f64)"),
+                "plant: l = ",
             ],
         );
     }
@@ -228,6 +228,14 @@ fn run_plot_draws_a_heat_map_over_the_grid_with_the_feasible_cells_outlined() {
     assert!(
         index.contains("(heatmap-max_e_over_rho.png)")
             && index.contains("(trajectory-instance-47.png)")
+    );
+    // Issue 27, item 6: index.md says what each figure shows, with units.
+    assert!(
+        index.contains("max |e|/ρ (–) over the two grid axes")
+            && index.contains("ring: the best feasible cell")
+            && index.contains("tip deflection w(l, t) (m)")
+            && index.contains("Vector: [trajectory-instance-0.svg](trajectory-instance-0.svg)"),
+        "{index}"
     );
     assert!(
         !plots.join("histograms.png").exists(),
@@ -300,7 +308,11 @@ fn plot_draws_histograms_of_a_random_sweep() {
             "max |τ| (N m)",
         ],
     );
-    assert_png(&plots.join("trajectory-instance-2.png"), (1520, 1044));
+    assert_trajectory_figure(
+        &plots.join("trajectory-instance-2.png"),
+        &plots.join("trajectory-instance-2.svg"),
+        &["instance 2"],
+    );
     // Each main metric against each drawn parameter: 3 metrics x 2 parameters.
     assert!(
         out.contains(
@@ -344,10 +356,9 @@ fn plot_draws_histograms_of_a_random_sweep() {
         "320",
     ]);
     assert_png(&small.join("histograms.png"), (3 * 500, 2 * 320 + 44));
-    assert_svg(
+    assert_trajectory_figure(
+        &plots.join("trajectory-instance-2.png"),
         &plots.join("trajectory-instance-2.svg"),
-        (1520, 1044),
-        1000,
         &["k1 = 20 N m/rad", "k3 = 250 N m s/rad"],
     );
 }
@@ -369,5 +380,314 @@ fn plot_refuses_what_it_cannot_draw() {
     assert!(
         err.contains("unknown metric `nonsense`") && err.contains("max_e_over_rho"),
         "{err}"
+    );
+}
+
+/// Every number drawn as a text of its own in an SVG (tick labels, cell values).
+fn svg_numbers(svg: &str) -> Vec<f64> {
+    svg.split('>')
+        .filter_map(|t| t.split('<').next()?.trim().parse::<f64>().ok())
+        .collect()
+}
+
+/// A trajectory figure: 3 x 2 panels of the default size under a title of 1-4 lines (44 px, then
+/// 27 px a line: `plot::Figure::size`), as PNG and SVG with `texts`; returns the SVG.
+fn assert_trajectory_figure(png: &Path, svg: &Path, texts: &[&str]) -> String {
+    let size = figcheck::png_size(png);
+    assert_eq!(size.0, 3 * 760, "{}: three panels across", png.display());
+    assert!(
+        (0..=3).any(|k| size.1 == 2 * 500 + 44 + 27 * k),
+        "{}: height {} is not two panels under a title of 1-4 lines",
+        png.display(),
+        size.1
+    );
+    assert_png(png, size);
+    assert_svg(svg, size, 20_000, texts)
+}
+
+/// Issue 27, item 1: the e/ρ panel marks the closest approach (0.99 at t = 7.5 s could not be
+/// seen in e(t) beside ±ρ(t)), and the title names the plant, gains, envelope, delay, noise and
+/// tier with units.
+#[test]
+fn trajectory_figure_marks_the_closest_approach_in_an_e_over_rho_panel() {
+    use flexsweep::plot::trajectory::{figure, RunInfo};
+    let tmp = tempfile::tempdir().unwrap();
+    // rho = 0.5 rad; e/rho rises linearly to 0.99 at t = 7.5 s and falls back.
+    let traj: Vec<[f64; 8]> = (0..=200)
+        .map(|k| {
+            let t = k as f64 * 0.1;
+            let r = 0.99 * (1.0 - (t - 7.5).abs() / 12.5).max(0.0);
+            [t, 0.1, 0.0, -0.5 * r, 0.5, 0.01, 1.0, 0.1]
+        })
+        .collect();
+    let params: Vec<(String, f64)> = [
+        ("plant.l", 5.0),
+        ("law.k1", 20.0),
+        ("envelope.rho_inf", 0.02),
+        ("envelope.theta_d", 0.5),
+        ("und.torque_delay_s", 0.1),
+        ("und.noise_sine_amp", 0.001),
+        ("und.noise_sine_freq", 0.1),
+        ("und.noise_random_std", 0.0),
+    ]
+    .iter()
+    .map(|&(k, v)| (k.to_string(), v))
+    .collect();
+    let info = RunInfo {
+        name: "instance 3".into(),
+        law: Some("ppc".into()),
+        tier: Some("kernel tier (modal, cpu, f64)".into()),
+        params,
+        first_violation_s: None,
+        max_e_over_rho: Some(0.9912),
+        diverged: false,
+    };
+    let w = figure(&traj, &info).save(tmp.path(), "t").unwrap();
+    let svg = assert_trajectory_figure(
+        &w.png,
+        &w.svg,
+        &[
+            "instance 3, law ppc, kernel tier (modal, cpu, f64): inside the envelope throughout (max |e|/ρ = 0.9912)",
+            "e(t)/ρ(t): the envelope is |e/ρ|",
+            "closest approach |e|/ρ = 0.99 at t = 7.5 s",
+            "l = 5 m",
+            "k1 = 20 N m/rad",
+            "ρ∞ = 0.02 rad",
+            "torque delay 0.1 s",
+            "angle noise 0.001 sin(0.1 rad/s · t) rad",
+            "tip force f (N)",
+        ],
+    );
+    assert!(!svg.contains("first violation"), "nothing to mark");
+    assert!(
+        !svg.contains("y clipped"),
+        "a run under control is not clipped"
+    );
+}
+
+/// Issue 27, item 1: a run that leaves the envelope at t = 5 s and then diverges (e to 1e30):
+/// the first violation is marked, the title says it diverged, and every axis is clipped to the
+/// part under control (without the clipping the ticks reach 1e30).
+#[test]
+fn trajectory_figure_of_a_diverging_run_marks_the_violation_and_clips_the_axes() {
+    use flexsweep::plot::trajectory::{figure, RunInfo};
+    let tmp = tempfile::tempdir().unwrap();
+    let traj: Vec<[f64; 8]> = (0..=120)
+        .map(|k| {
+            let t = k as f64 * 0.1;
+            // |e|/rho = 1 at t = 5 s, 3 at t = 7.2 s (the clip: first sample beyond, 7.3 s), then
+            // e = 1e30 from t = 9 s.
+            let r = if t < 5.0 {
+                0.2 * t
+            } else {
+                1.0 + 0.9 * (t - 5.0)
+            };
+            let e = if t < 9.0 { 0.1 * r } else { 1e30 };
+            [t, e, e, e, 0.1, 0.01 * e, -e, 0.1 * e]
+        })
+        .collect();
+    let info = RunInfo {
+        name: "one run".into(),
+        first_violation_s: Some(5.0),
+        max_e_over_rho: Some(1e31),
+        diverged: true,
+        ..Default::default()
+    };
+    let w = figure(&traj, &info).save(tmp.path(), "d").unwrap();
+    let svg = assert_trajectory_figure(
+        &w.png,
+        &w.svg,
+        &[
+            "one run: diverged (max |e|/ρ = 1e31)",
+            "first violation, t = 5 s",
+            "y clipped: the run diverges after t ≈ 7.3 s",
+        ],
+    );
+    let top = svg_numbers(&svg)
+        .into_iter()
+        .fold(0.0, |m: f64, v| m.max(v.abs()));
+    assert!(top < 100.0, "a tick at {top}: the axes are not clipped");
+}
+
+/// Issue 27, items 2 and 4: in the scatter, the instances that leave are crosses beside the
+/// inside ones' dots, diverged runs and (settling time) unsettled runs are triangles along the top
+/// instead of at their values (a diverged run's 4000 flattened every panel; an unsettled run's
+/// settling time is the horizon, not a time); the settling-time histogram leaves unsettled runs
+/// out and says how many.
+#[test]
+fn scatter_marks_leaving_diverged_and_unsettled_runs_apart() {
+    let tmp = tempfile::tempdir().unwrap();
+    // 12 random draws: 0-7 inside and settled, 8-9 leave, 10 never settles (settling time = the
+    // 200 s horizon), 11 diverges (values in the thousands).
+    let mut csv = String::from(
+        "instance,law,plant.l,plant.ih,max_e_over_rho,first_violation_s,settling_time_s,settled,tau_max_nm,diverged\n",
+    );
+    for i in 0..12 {
+        let l = 4.0 + 0.17 * i as f64 + 0.003 * (i * i) as f64;
+        let ih = 300.0 + 13.0 * i as f64 + 0.7 * (i * i) as f64;
+        let row = match i {
+            0..=7 => format!("0.{},,{},1,{}", 80 + i, 40 + i, 10 + i),
+            8 | 9 => format!("1.{i},20.5,{},1,{}", 60 + i, 12 + i),
+            10 => "0.95,,200,0,15".to_string(),
+            _ => "4000,3.1,2000,0,9000".to_string(),
+        };
+        csv.push_str(&format!("{i},ppc,{l},{ih},{row},{}\n", (i == 11) as u8));
+    }
+    std::fs::write(tmp.path().join("metrics.csv"), csv).unwrap();
+    let out = ok(&["plot", s(tmp.path())]);
+    assert!(out.contains("random draws in plant.l, plant.ih"), "{out}");
+    let plots = tmp.path().join("plots");
+    if let Some(keep) = std::env::var_os("FLEXSWEEP_KEEP_FIGURES") {
+        let _ = std::fs::copy(
+            plots.join("scatter.png"),
+            Path::new(&keep).join("scatter.png"),
+        );
+    }
+    let svg = assert_svg(
+        &plots.join("scatter.svg"),
+        (2 * 760, 3 * 500 + 44),
+        10_000,
+        &[
+            "Metrics against the drawn parameters (12 instances; 1 diverged)",
+            "inside the envelope",
+            "leaves it",
+            "not settled (1), drawn at the top",
+            "diverged (1), drawn at the top",
+        ],
+    );
+    // No axis reaches the diverged run's values (4000, 2000 s, 9000 N m) nor the unsettled run's
+    // 200 s: the largest number drawn is an I_h tick (at most 500 kg m^2 here).
+    let top = svg_numbers(&svg)
+        .into_iter()
+        .fold(0.0, |m: f64, v| m.max(v.abs()));
+    assert!(top <= 500.0, "an axis reaches {top}");
+    let index = std::fs::read_to_string(plots.join("index.md")).unwrap();
+    assert!(index.contains("crosses for runs that leave it"), "{index}");
+    assert_svg(
+        &plots.join("histograms.svg"),
+        (3 * 760, 500 + 44), // the three metrics of this table
+        10_000,
+        &["(1 not settled, not counted)"],
+    );
+}
+
+/// Issue 27, items 3 and 4: on the feasible-region map, a diverged cell (4321) no longer
+/// stretches the colour scale over the feasible cells (0.84-0.93: one colour before); the best
+/// feasible cell and the case's own gains are marked; on a settling-time map an unsettled cell is
+/// "–" (no value), not the horizon.
+#[test]
+fn heat_map_scale_leaves_diverged_cells_out_and_marks_the_best_and_the_case_gains() {
+    let tmp = tempfile::tempdir().unwrap();
+    let mut csv = String::from(
+        "instance,case,law,law.k1,law.k3,max_e_over_rho,first_violation_s,settling_time_s,settled,diverged\n",
+    );
+    let mut id = 0;
+    for k3 in [150.0, 250.0, 400.0] {
+        for k1 in [10.0, 20.0, 30.0] {
+            let row = match id {
+                0 => "4321,1.5,200,0,1".to_string(), // diverged
+                1 => "1.2,30.5,200,0,0".to_string(), // leaves, never settles
+                8 => "0.84,,41,1,0".to_string(),     // the best, at k1 = 30, k3 = 400
+                _ => format!("0.{},,{},1,0", 85 + id, 50 + id),
+            };
+            csv.push_str(&format!("{id},1,ppc,{k1},{k3},{row}\n"));
+            id += 1;
+        }
+    }
+    std::fs::write(tmp.path().join("metrics.csv"), csv).unwrap();
+    let out = ok(&["plot", s(tmp.path())]);
+    assert!(
+        out.contains("grid: law.k1 x law.k3 (3 x 3 values)"),
+        "{out}"
+    );
+    let svg = assert_svg(
+        &tmp.path().join("plots").join("heatmap-max_e_over_rho.svg"),
+        (980, 640),
+        10_000,
+        &[
+            "1 diverged cells take the top colour",
+            "ring: the best feasible cell, k1 = 30 N m/rad, k3 = 400 N m s/rad (max |e|/ρ = 0.84)",
+            "cross: the case 1 preset, k1 = 20 N m/rad, k3 = 250 N m s/rad",
+            "4321",
+        ],
+    );
+    // Every number drawn but the diverged cell's is an axis tick (at most 400) or on the colour
+    // scale (0.84-1.2): with the diverged cell in the scale its ticks would reach 4000.
+    let others: Vec<f64> = svg_numbers(&svg)
+        .into_iter()
+        .filter(|&v| v != 4321.0)
+        .collect();
+    assert!(others.iter().all(|&v| v <= 400.0), "{others:?}");
+    assert!(
+        others.iter().any(|&v| v > 0.84 && v < 1.2),
+        "colour-scale ticks: {others:?}"
+    );
+    // Settling time: the unsettled cell (id 1; id 0 diverged) has no value.
+    ok(&[
+        "plot",
+        s(tmp.path()),
+        "--metric",
+        "settling_time_s",
+        "--out",
+        s(&tmp.path().join("st")),
+    ]);
+    let st =
+        std::fs::read_to_string(tmp.path().join("st").join("heatmap-settling_time_s.svg")).unwrap();
+    assert!(
+        st.contains("–: not settled (1 of 9 cells)"),
+        "no not-settled note"
+    );
+}
+
+/// Issue 27, item 5: a sweep of a delay axis x Latin-hypercube plants (the same draws at each
+/// delay, so each plant.l value repeats) drew a "heat map over delay x l" as if the draws were a
+/// grid, and no histograms. The sweep file says which parameters are axes: no heat map, the
+/// histograms over all instances and per delay, the scatter coloured by the delay.
+#[test]
+fn axes_x_random_sweep_draws_histograms_per_axis_value_and_no_heat_map_over_the_draws() {
+    let tmp = tempfile::tempdir().unwrap();
+    let file = tmp.path().join("ax.toml");
+    std::fs::write(
+        &file,
+        "[sweep]\nname = \"ax\"\n[base]\ncase = 1\n[numerics]\nhorizon_s = 5.0\n[axes]\n\"und.torque_delay_s\" = [0.0, 0.15]\n\
+         [random]\nsamples = 6\nmethod = \"latin_hypercube\"\n\"plant.l\" = { rel_uniform = 0.2 }\n\"plant.ih\" = { rel_uniform = 0.2 }\n",
+    )
+    .unwrap();
+    let dir = tmp.path().join("ax");
+    ok(&[
+        "run",
+        s(&file),
+        "--out",
+        s(&dir),
+        "--backend",
+        "cpu",
+        "--quiet",
+    ]);
+    // The premise: each drawn l appears once per delay value.
+    let (h, rows) = read_csv(&dir.join("metrics.csv"));
+    let cl = h.iter().position(|x| x == "plant.l").unwrap();
+    let mut ls: Vec<&str> = rows.iter().map(|r| r[cl].as_str()).collect();
+    ls.sort();
+    ls.dedup();
+    assert_eq!((rows.len(), ls.len()), (12, 6));
+    let out = ok(&["plot", s(&dir)]);
+    assert!(out.contains("no heat map"), "{out}");
+    assert!(out.contains("random draws in plant.l, plant.ih"), "{out}");
+    let plots = dir.join("plots");
+    assert!(!plots.join("heatmap-max_e_over_rho.png").exists());
+    assert_png(&plots.join("histograms.png"), (3 * 760, 2 * 500 + 44));
+    for (v, shown) in [("0", "delay = 0 s"), ("0.15", "delay = 0.15 s")] {
+        assert_svg(
+            &plots.join(format!("histograms-und.torque_delay_s-{v}.svg")),
+            (3 * 760, 2 * 500 + 44),
+            10_000,
+            &["Metrics over 6 instances", shown],
+        );
+    }
+    assert_svg(
+        &plots.join("scatter.svg"),
+        (2 * 760, 3 * 500 + 44),
+        10_000,
+        &["colour: delay", "delay = 0 s", "delay = 0.15 s"],
     );
 }

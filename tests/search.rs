@@ -375,6 +375,112 @@ fn defended_search_adds_witnesses_and_reports_the_falsified_worst_case() {
             && md.contains("on the truth tier"),
         "{md}"
     );
+    // Issue 27, item 14: generations count from 1 as on screen ("generation 1/3"); the
+    // instance-runs add up, the falsifications included; the titles follow the grown set.
+    assert!(
+        md.contains("\n| 1 | ") && md.contains("\n| 3 | ") && !md.contains("\n| 0 | "),
+        "{md}"
+    );
+    assert!(!md.contains("after generation 0,"), "{md}");
+    let line = md
+        .lines()
+        .find(|l| l.contains("instance-runs in all: "))
+        .expect("the instance-runs line");
+    // The count just before `marker` in the line.
+    let before = |marker: &str| -> usize {
+        let i = line
+            .find(marker)
+            .unwrap_or_else(|| panic!("{line}: no `{marker}`"));
+        line[..i].rsplit(' ').next().unwrap().parse().unwrap()
+    };
+    let total = before(" instance-runs in all");
+    let gens = before(&format!(" for the {} candidates", r.candidates.len()));
+    let map = before(" for the 9-cell feasibility map");
+    let fals = before(" for the falsifications");
+    assert_eq!(total, r.instance_runs, "{line}");
+    assert_eq!(
+        gens,
+        r.candidates.iter().map(|c| c.samples).sum::<usize>(),
+        "{line}"
+    );
+    assert_eq!(map, 9 * last, "{line}");
+    assert!(fals > 0 && total == gens + map + fals, "{line}");
+    assert!(
+        md.contains(&format!("grown to {last} by the falsified plants")),
+        "{md}"
+    );
+}
+
+/// Issue 27, item 12: a limit on the tip peak beside the objective (settling time alone chose
+/// gains that doubled it), and the margins to every limit in search.md and the Pareto plot. A
+/// limit no plant can meet leaves no candidate feasible: the limit is enforced, not only shown.
+#[test]
+fn search_constraints_include_the_tip_peak_and_report_their_margins() {
+    let d = tempfile::tempdir().unwrap();
+    let search = |name: &str, tip: &str| {
+        let text = SMALL.replace(
+            "tau_max_nm = 40.0",
+            &format!("tau_max_nm = 40.0\ntip_max_m = {tip}\nsettling_time_s = 60.0"),
+        );
+        let spec_path = write(d.path(), &format!("{name}.toml"), &text);
+        let spec = flexsweep::search::load_search(&spec_path).unwrap();
+        let o = d.path().join(name);
+        let r = flexsweep::search::run_search(
+            &spec,
+            &o,
+            "cpu",
+            flexsweep::engine::Precision::F64,
+            true,
+            &flexsweep::observe::Silent,
+        )
+        .unwrap();
+        (r, std::fs::read_to_string(o.join("search.md")).unwrap(), o)
+    };
+    let (r, md, o) = search("tip", "0.6");
+    let b = r
+        .best
+        .as_ref()
+        .expect("a feasible best under a 0.6 m tip limit");
+    assert!(b.worst.tip_peak_m <= 0.6 && b.worst.settling_time_s <= 60.0);
+    assert!(
+        md.contains("max |w(l)| <= 0.6 m, max |τ| <= 40 N m, settling time <= 60 s"),
+        "{md}"
+    );
+    let margins = md
+        .lines()
+        .find(|l| l.starts_with("Constraint margins of the chosen gains"))
+        .expect(&md);
+    let tip = format!(
+        "max |w(l)| {} m of 0.6 m (margin {} m",
+        flexsweep::sweep::summary::plain(b.worst.tip_peak_m),
+        flexsweep::sweep::summary::plain(0.6 - b.worst.tip_peak_m)
+    );
+    assert!(
+        margins.contains(&tip) && margins.contains("envelope max |e|/ρ"),
+        "{margins}"
+    );
+    let svg = std::fs::read_to_string(o.join("figures").join("pareto.svg")).unwrap();
+    assert!(
+        svg.contains("tightest margin on the front: "),
+        "no margin on the Pareto plot"
+    );
+    // Issue 27, item 13 (the statement part): 4 clean fresh plants bound the leaving share by
+    // 1 - 0.05^(1/4) = 0.5271 at 95 %; 299 would bound it by 1 % (ln 0.05 / ln 0.99 = 298.1).
+    let v = r.verification.as_ref().expect("verified on fresh plants");
+    if v.inside == v.samples {
+        assert!(
+            md.contains("With all 4 fresh plants inside, the share of the uncertainty set that leaves the envelope is below 0.5271 at 95 % confidence")
+                && md.contains("299 fresh plants"),
+            "{md}"
+        );
+    } else {
+        assert!(!md.contains("at 95 % confidence"), "{md}");
+    }
+    let (r, md, _) = search("tight", "0.000001");
+    assert!(
+        r.best.is_none() && md.contains("No candidate is robustly feasible"),
+        "{md}"
+    );
 }
 
 /// The backticked names of the `meaning` cell of `sweeps/README.md`'s table row for `key`, up to

@@ -23,8 +23,21 @@ pub struct Series {
     pub width: u32,
     /// Draw the line dashed.
     pub dashed: bool,
-    /// Draw the points as dots instead of joining them (a scatter).
+    /// Draw the points as markers instead of joining them (a scatter).
     pub markers: bool,
+    /// Shape of the markers (with `markers`).
+    pub shape: Shape,
+}
+
+/// Shape of a scatter's markers.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Shape {
+    /// A filled dot (what [`Series::dots`] sets).
+    Dot,
+    /// A cross `×` (e.g. violating runs, beside dots for the others).
+    Cross,
+    /// A filled triangle pointing up (e.g. diverged or unsettled runs drawn at the top edge).
+    Triangle,
 }
 
 impl Series {
@@ -37,6 +50,7 @@ impl Series {
             width: 2,
             dashed: false,
             markers: false,
+            shape: Shape::Dot,
         }
     }
 
@@ -45,6 +59,27 @@ impl Series {
         Self {
             markers: true,
             ..Self::line(label, points, color)
+        }
+    }
+
+    /// Markers of `shape` (a scatter).
+    pub fn marks(label: &str, points: Vec<(f64, f64)>, color: RGBColor, shape: Shape) -> Self {
+        Self {
+            shape,
+            ..Self::dots(label, points, color)
+        }
+    }
+
+    /// A vertical dashed line at `x` over the chart's y range (drawn at the y range's ends when
+    /// the chart is drawn), e.g. the first violation.
+    pub fn vertical(label: &str, x: f64, color: RGBColor) -> Self {
+        Self {
+            dashed: true,
+            ..Self::line(
+                label,
+                vec![(x, f64::NEG_INFINITY), (x, f64::INFINITY)],
+                color,
+            )
         }
     }
 
@@ -102,6 +137,8 @@ pub struct LineChart {
     pub y_range: Option<(f64, f64)>,
     /// Where the legend goes.
     pub legend: Legend,
+    /// A note appended to the x axis's label (e.g. "y clipped: the run diverges"); empty: none.
+    pub note: String,
 }
 
 impl LineChart {
@@ -116,6 +153,7 @@ impl LineChart {
             x_range: None,
             y_range: None,
             legend: Legend::UpperRight,
+            note: String::new(),
         }
     }
 
@@ -174,8 +212,37 @@ impl LineChart {
             ys = (0.0, 1.0);
         }
         let x = self.x_range.unwrap_or(widen(xs, 0.0));
-        let y = self.y_range.unwrap_or(widen(ys, 0.06));
+        let y = self
+            .y_range
+            .unwrap_or_else(|| self.with_legend_room(widen(ys, 0.06)));
         (x, y)
+    }
+
+    /// The y range `(lo, hi)` of the data extended by room for the legend above it (or below,
+    /// for a legend at the bottom), so that the legend never covers a point.
+    pub fn with_legend_room(&self, (lo, hi): (f64, f64)) -> (f64, f64) {
+        let q = legend_share(self.legend_rows(), super::panel_size().1);
+        let room = (hi - lo) * q / (1.0 - q);
+        match self.legend {
+            Legend::UpperRight | Legend::UpperLeft => (lo, hi + room),
+            Legend::LowerRight | Legend::LowerLeft => (lo - room, hi),
+            Legend::None => (lo, hi),
+        }
+    }
+
+    /// Rows the legend takes (0 without one).
+    fn legend_rows(&self) -> usize {
+        if self.legend == Legend::None {
+            return 0;
+        }
+        self.series.iter().filter(|s| s.label.is_some()).count()
+            + self.bands.iter().filter(|b| b.label.is_some()).count()
+    }
+
+    /// Appends a note to the x axis's label.
+    pub fn with_note(mut self, note: &str) -> Self {
+        self.note = note.to_string();
+        self
     }
 
     pub(crate) fn draw<DB: DrawingBackend>(
@@ -183,6 +250,14 @@ impl LineChart {
         area: &DrawingArea<DB, Shift>,
     ) -> Result<(), String> {
         let ((x0, x1), (y0, y1)) = self.ranges();
+        // Points beyond the y range are drawn at its edge (a diverging run's 1e30 would otherwise
+        // leave the drawing); vertical lines span it.
+        let clip = |(x, y): (f64, f64)| (x, y.clamp(y0, y1));
+        let x_desc = if self.note.is_empty() {
+            self.x_label.clone()
+        } else {
+            format!("{}; {}", self.x_label, self.note)
+        };
         let mut chart = ChartBuilder::on(area)
             .caption(&self.title, font(21.0))
             .margin(10)
@@ -193,7 +268,7 @@ impl LineChart {
             .map_err(err)?;
         chart
             .configure_mesh()
-            .x_desc(self.x_label.as_str())
+            .x_desc(x_desc.as_str())
             .y_desc(self.y_label.as_str())
             .label_style(font(16.0))
             .axis_desc_style(font(17.0))
@@ -206,7 +281,10 @@ impl LineChart {
             .draw()
             .map_err(err)?;
         for b in &self.bands {
-            let pts = thin(&b.points);
+            let pts: Vec<(f64, f64, f64)> = thin(&b.points)
+                .into_iter()
+                .map(|(x, lo, hi)| (x, lo.clamp(y0, y1), hi.clamp(y0, y1)))
+                .collect();
             let mut poly: Vec<(f64, f64)> = pts.iter().map(|&(x, _, hi)| (x, hi)).collect();
             poly.extend(pts.iter().rev().map(|&(x, lo, _)| (x, lo)));
             chart
@@ -236,14 +314,18 @@ impl LineChart {
             }
         }
         for s in &self.series {
+            let vertical = s.points.len() == 2 && s.points.iter().all(|p| p.1.is_infinite());
             let pts: Vec<(f64, f64)> = thin(&s.points)
                 .into_iter()
-                .filter(|(x, y)| x.is_finite() && y.is_finite())
+                .filter(|(x, y)| x.is_finite() && (y.is_finite() || vertical))
+                .map(clip)
                 .collect();
             let style = s.color.stroke_width(s.width);
             let drawn = if s.markers {
+                let c = s.color;
+                let shape = s.shape;
                 chart
-                    .draw_series(pts.into_iter().map(|p| Circle::new(p, 4, s.color.filled())))
+                    .draw_series(pts.into_iter().map(move |p| marker(p, shape, c)))
                     .map_err(err)?
             } else if s.dashed {
                 chart
@@ -255,11 +337,11 @@ impl LineChart {
                     .map_err(err)?
             };
             if let (Some(l), true) = (&s.label, s.markers) {
-                // A scatter's legend entry is a dot, not a line.
-                let c = s.color;
+                // A scatter's legend entry is its marker, not a line.
+                let (c, shape) = (s.color, s.shape);
                 drawn
                     .label(l.as_str())
-                    .legend(move |(x, y)| Circle::new((x + 13, y), 4, c.filled()));
+                    .legend(move |(x, y)| marker((x + 13, y), shape, c));
             } else if let Some(l) = &s.label {
                 let dashed = s.dashed;
                 drawn.label(l.as_str()).legend(move |(x, y)| {
@@ -288,6 +370,37 @@ impl LineChart {
     }
 }
 
+/// Legend row height, px (a 15 px label and its spacing, as drawn by `plot::draw_legend`).
+const LEGEND_ROW_PX: f64 = 28.0;
+/// The legend box's margin to the plotting area's edge and its padding, px.
+const LEGEND_PAD_PX: f64 = 30.0;
+/// What a panel of height `panel_h` px keeps for other than the plotting area (margins, caption,
+/// x labels: see [`LineChart::draw`]), px.
+const PANEL_CHROME_PX: f64 = 104.0;
+
+/// Share of the plotting area's height that a legend of `rows` rows takes in a panel `panel_h` px
+/// high (at most 0.7: a legend taller than that leaves the data too little room anyway).
+fn legend_share(rows: usize, panel_h: u32) -> f64 {
+    if rows == 0 {
+        return 0.0;
+    }
+    let plot_h = (panel_h as f64 - PANEL_CHROME_PX).max(1.0);
+    ((LEGEND_ROW_PX * rows as f64 + LEGEND_PAD_PX) / plot_h).min(0.7)
+}
+
+/// A marker of `shape` at `p` (a data point, or a pixel in a legend).
+fn marker<DB: DrawingBackend, C: Clone + 'static>(
+    p: C,
+    shape: Shape,
+    c: RGBColor,
+) -> DynElement<'static, DB, C> {
+    match shape {
+        Shape::Dot => Circle::new(p, 4, c.filled()).into_dyn(),
+        Shape::Cross => Cross::new(p, 5, c.stroke_width(2)).into_dyn(),
+        Shape::Triangle => TriangleMarker::new(p, 6, c.filled()).into_dyn(),
+    }
+}
+
 /// `(lo, hi)` widened by `pad` of its span on each side (a degenerate range by a little).
 pub(crate) fn widen((lo, hi): (f64, f64), pad: f64) -> (f64, f64) {
     let span = hi - lo;
@@ -309,4 +422,34 @@ fn thin<T: Copy>(pts: &[T]) -> Vec<T> {
         out.push(pts[pts.len() - 1]);
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Issue 27, item 2: the legend covered scatter points. The y range keeps the legend's rows
+    /// (28 px each and 30 px of padding, of the ~396 px plotting area of a 500 px panel) free of
+    /// data, above it for a legend at the top, below for one at the bottom.
+    #[test]
+    fn the_legend_gets_room_beside_the_data() {
+        let pts = vec![(0.0, 0.0), (1.0, 1.0)];
+        let chart = |legend: Legend| {
+            let mut c = LineChart::new("t", "x", "y").with_legend(legend);
+            for k in 0..4 {
+                c = c.with_series(Series::dots(&format!("s{k}"), pts.clone(), color::BLUE));
+            }
+            c
+        };
+        let (lo, hi) = widen((0.0, 1.0), 0.06);
+        let free = (28.0 * 4.0 + 30.0) / (500.0 - 104.0);
+        let (_, (y0, y1)) = chart(Legend::UpperRight).ranges();
+        assert_eq!(y0, lo);
+        assert!(((y1 - hi) / (y1 - y0) - free).abs() < 1e-12, "{y0} {y1}");
+        let (_, (y0, y1)) = chart(Legend::LowerLeft).ranges();
+        assert_eq!(y1, hi);
+        assert!(((lo - y0) / (y1 - y0) - free).abs() < 1e-12, "{y0} {y1}");
+        let (_, y) = chart(Legend::None).ranges();
+        assert_eq!(y, (lo, hi), "no legend, no room");
+    }
 }

@@ -9,18 +9,18 @@
 //!   instance is). One heat map per law when the law varies.
 //! - **random draws**: numeric columns whose values are all distinct and not evenly spaced
 //!   (Monte Carlo / Latin hypercube): histograms of the main metrics over the instances.
-//! - **trajectories**: each `DIR/trajectories/instance-N.csv` (up to a limit): theta(t), e(t) in
-//!   its envelope, the tip deflection and the torque.
+//! - **trajectories**: each `DIR/trajectories/instance-N.csv` (up to a limit): the figure of
+//!   [`super::trajectory::figure`] (θ, e in ±ρ, e/ρ with the closest approach, tip, torque, tip
+//!   force; the first violation marked; titled with the run's parameters and tier).
 //!
 //! Figures go to `DIR/plots/` (or another folder), each as PNG and SVG, with `index.md` listing
 //! them.
 
 use super::heatmap::{
-    edges_from_centers, evenly_spaced, log_evenly_spaced, ColorMap, HeatMap, Scale,
+    edges_from_centers, evenly_spaced, log_evenly_spaced, ColorMap, HeatMap, Mark, MarkShape, Scale,
 };
 use super::histogram::Histogram;
-use super::line::{Legend, LineChart, Series};
-use super::trajectory::{col, read_trajectory, series};
+use super::trajectory::read_trajectory;
 use super::{color, labels, Figure, Panel, Written};
 use crate::error::{Error, Result};
 use crate::metrics::Metrics;
@@ -99,6 +99,28 @@ impl Table {
             v => v.parse::<f64>().ok(),
         }
     }
+    /// The rows whose `key` is `v`.
+    fn with_value(&self, key: &str, v: f64) -> Table {
+        let c = self.col(key);
+        Table {
+            header: self.header.clone(),
+            rows: (0..self.rows.len())
+                .filter(|&r| c.and_then(|c| self.num(r, c)) == Some(v))
+                .map(|r| self.rows[r].clone())
+                .collect(),
+        }
+    }
+    /// The run diverged (`diverged` is 1).
+    fn diverged(&self, row: usize) -> bool {
+        self.col("diverged")
+            .is_some_and(|c| self.rows[row][c].trim() == "1")
+    }
+    /// The run settled (`settled` is 1; true without the column): else its settling time is the
+    /// horizon, not a time.
+    fn settled(&self, row: usize) -> bool {
+        self.col("settled")
+            .is_none_or(|c| self.rows[row][c].trim() == "1")
+    }
     /// Inside the envelope throughout and not diverged.
     fn inside(&self, row: usize) -> bool {
         let fv = self
@@ -122,10 +144,16 @@ enum Variation {
     Random,
 }
 
-fn classify(values: &[f64]) -> Option<Variation> {
+/// The distinct values of `values`, sorted.
+fn distinct(values: &[f64]) -> Vec<f64> {
     let mut d: Vec<f64> = values.to_vec();
     d.sort_by(f64::total_cmp);
     d.dedup();
+    d
+}
+
+fn classify(values: &[f64]) -> Option<Variation> {
+    let d = distinct(values);
     if d.len() < 2 {
         return None;
     }
@@ -182,21 +210,26 @@ pub fn plot_results_with(o: &PlotOptions, overwrite: bool) -> Result<PlotReport>
         o.dir.join("metrics.csv").display()
     ));
 
-    // Which numeric parameters vary, and how.
+    // Which numeric parameters vary, and how. A sweep's own file says which are grid axes: the
+    // others vary per instance (random draws, [instances] rows), even where an axis repeats
+    // their values (axes x random). Without the file, the values tell.
+    let file_axes = sweep_axes(&o.dir)?;
     let mut axes: Vec<(&str, Vec<f64>)> = Vec::new();
     let mut random: Vec<&str> = Vec::new();
     for key in ["case", "und"].into_iter().chain(keys::NUMERIC_KEYS) {
         let Some(c) = table.col(key) else { continue };
         let vals: Option<Vec<f64>> = (0..n).map(|r| table.num(r, c)).collect();
         let Some(vals) = vals else { continue }; // empty for some rows (gains of the other law)
-        match classify(&vals) {
-            Some(Variation::Axis(d)) => axes.push((key, d)),
-            Some(Variation::Random) => random.push(key),
-            None => {}
+        let on_grid = file_axes.as_ref().map(|a| a.iter().any(|k| k == key));
+        match (classify(&vals), on_grid) {
+            (None, _) => {}
+            (Some(_), Some(true)) => axes.push((key, distinct(&vals))),
+            (Some(_), Some(false)) | (Some(Variation::Random), None) => random.push(key),
+            (Some(Variation::Axis(d)), None) => axes.push((key, d)),
         }
     }
     // Axes in the order of the sweep file's [axes] (the first across, the second up), others after.
-    let order = sweep_axes_order(&o.dir)?;
+    let order = file_axes.unwrap_or_default();
     axes.sort_by_key(|(k, _)| order.iter().position(|o| o == k).unwrap_or(usize::MAX));
     let laws: Vec<String> = match table.col("law") {
         Some(c) => {
@@ -255,7 +288,10 @@ pub fn plot_results_with(o: &PlotOptions, overwrite: bool) -> Result<PlotReport>
         )),
     }
 
-    // Histograms over random draws, and each main metric against each drawn parameter.
+    // Histograms over random draws, and each main metric against each drawn parameter; with a
+    // grid axis beside the draws (axes x random), histograms per value of the first axis too and
+    // the scatter coloured by it.
+    let by = axes.iter().find(|a| a.1.len() <= MAX_SPLIT_VALUES);
     if !random.is_empty() {
         report
             .figures
@@ -264,9 +300,23 @@ pub fn plot_results_with(o: &PlotOptions, overwrite: bool) -> Result<PlotReport>
             "random draws in {}: histograms of the main metrics",
             random.join(", ")
         ));
+        if let Some((key, values)) = by {
+            for &v in values {
+                let mut fig = histograms(&table.with_value(key, v), &random)?;
+                fig.title = fig
+                    .title
+                    .map(|t| format!("{t}; {}", super::trajectory::with_unit(key, v)));
+                let name = format!("histograms-{key}-{}", super::fmt_tick(v));
+                report.figures.push(fig.save(&out, &name)?);
+            }
+            report.notes.push(format!(
+                "axis {key} beside the draws: histograms per value ({}), the scatter coloured by it",
+                values.len()
+            ));
+        }
         report
             .figures
-            .push(scatter(&table, &random).save(&out, "scatter")?);
+            .push(scatter(&table, &random, by).save(&out, "scatter")?);
         report.notes.push(format!(
             "scatter: {} against {}",
             SCATTER_METRICS.join(", "),
@@ -297,7 +347,7 @@ pub fn plot_results_with(o: &PlotOptions, overwrite: bool) -> Result<PlotReport>
         let row = table
             .col("instance")
             .and_then(|c| table.rows.iter().position(|r| r[c] == id.to_string()));
-        let fig = trajectory_figure(&table, row, *id, &traj, &axes, &random);
+        let fig = trajectory_figure(&table, row, Some(*id), &traj, Some(sweep_tier(&o.dir)));
         report
             .figures
             .push(fig.save(&out, &format!("trajectory-instance-{id}"))?);
@@ -323,33 +373,16 @@ fn plot_simulate_folder(o: &PlotOptions, table: &Table, overwrite: bool) -> Resu
         notes: vec![format!("one run (a simulate folder): {}", o.dir.display())],
     };
     let traj = read_trajectory(&o.dir.join("trajectory.csv"))?;
-    // The parameters that define the run: the law's gains and the envelope (those present).
-    let shown: Vec<&str> = [
-        "law.k1",
-        "law.k2",
-        "law.k3",
-        "law.k4",
-        "law.kp",
-        "law.kd",
-        "law.ki",
-        "envelope.rho_inf",
-        "envelope.beta",
-    ]
-    .into_iter()
-    .filter(|k| table.col(k).and_then(|c| table.num(0, c)).is_some())
-    .collect();
     let id = table
         .col("from_instance")
         .and_then(|c| table.num(0, c))
-        .map(|v| v as usize)
-        .unwrap_or(0);
+        .map(|v| v as usize);
     let fig = trajectory_figure(
         table,
         (!table.rows.is_empty()).then_some(0),
         id,
         &traj,
-        &[],
-        &shown,
+        None,
     );
     report.figures.push(fig.save(&out, "trajectory")?);
     write_index(&out, &report)?;
@@ -395,9 +428,10 @@ pub fn remove_figures(dir: &Path) -> Result<()> {
     })
 }
 
-/// Keys of `[axes]` in `DIR/sweep.toml`, in file order (empty when there is none, or the file
-/// does not parse); a `sweep.toml` that is not a regular file (a FIFO) is refused by name.
-fn sweep_axes_order(dir: &Path) -> Result<Vec<String>> {
+/// Keys of `[axes]` in `DIR/sweep.toml`, in file order; `None` when there is no such file (a
+/// hand-made or `simulate` table) or it does not parse; a `sweep.toml` that is not a regular file
+/// (a FIFO) is refused by name.
+fn sweep_axes(dir: &Path) -> Result<Option<Vec<String>>> {
     let path = dir.join("sweep.toml");
     let text = match crate::input::read_regular_to_string(&path) {
         Ok(t) => Some(t),
@@ -406,14 +440,12 @@ fn sweep_axes_order(dir: &Path) -> Result<Vec<String>> {
         }
         Err(_) => None,
     };
-    Ok(text
-        .and_then(|t| t.parse::<toml::Table>().ok())
-        .and_then(|t| {
-            t.get("axes")
-                .and_then(|a| a.as_table())
-                .map(|a| a.keys().cloned().collect())
-        })
-        .unwrap_or_default())
+    Ok(text.and_then(|t| t.parse::<toml::Table>().ok()).map(|t| {
+        t.get("axes")
+            .and_then(|a| a.as_table())
+            .map(|a| a.keys().cloned().collect())
+            .unwrap_or_default()
+    }))
 }
 
 fn heat_map(
@@ -434,6 +466,10 @@ fn heat_map(
     let mut z = vec![vec![None::<f64>; nx]; ny];
     let mut inside = vec![vec![true; nx]; ny];
     let mut count = vec![vec![0usize; nx]; ny];
+    // Cells holding a diverged run (their values are left out of the colour scale) or, for the
+    // settling time, a run that never settled (no value: "–").
+    let mut div = vec![vec![false; nx]; ny];
+    let mut unsettled = vec![vec![false; nx]; ny];
     for r in 0..table.rows.len() {
         if per_law && c_law.map(|c| table.rows[r][c] != law).unwrap_or(false) {
             continue;
@@ -451,6 +487,16 @@ fn heat_map(
             z[iy][ix] = Some(z[iy][ix].map_or(v, |old: f64| old.max(v)));
         }
         inside[iy][ix] &= table.inside(r);
+        div[iy][ix] |= table.diverged(r);
+        unsettled[iy][ix] |= metric == "settling_time_s" && !table.settled(r) && !table.diverged(r);
+    }
+    let not_settled = unsettled.iter().flatten().filter(|&&u| u).count();
+    for (zr, ur) in z.iter_mut().zip(&unsettled) {
+        for (zc, &u) in zr.iter_mut().zip(ur) {
+            if u {
+                *zc = None;
+            }
+        }
     }
     for iy in 0..ny {
         for ix in 0..nx {
@@ -458,13 +504,20 @@ fn heat_map(
         }
     }
     let per_cell = count.iter().flatten().copied().max().unwrap_or(0);
+    // The colour scale spans the cells that did not diverge: a diverged cell's ~4000 would
+    // otherwise flatten feasible cells' 0.84-0.93 into one colour.
     let vals: Vec<f64> = z
         .iter()
         .flatten()
-        .flatten()
-        .copied()
-        .filter(|v| v.is_finite())
+        .zip(div.iter().flatten())
+        .filter_map(|(v, &d)| v.filter(|v| v.is_finite() && !d))
         .collect();
+    let clipped = z
+        .iter()
+        .flatten()
+        .zip(div.iter().flatten())
+        .filter(|(v, &d)| d && v.is_some())
+        .count();
     let positive = !vals.is_empty() && vals.iter().all(|&v| v > 0.0);
     let (lo, hi) = vals
         .iter()
@@ -489,6 +542,7 @@ fn heat_map(
         labels::symbol(a.0),
         labels::symbol(b.0)
     );
+    let marks = heat_marks(table, a, b, metric, law, &z, &inside);
     let map = HeatMap {
         title,
         x_label: labels::parameter(a.0),
@@ -501,20 +555,96 @@ fn heat_map(
         z,
         color_map: ColorMap::Viridis,
         z_scale,
-        z_range: None,
+        // Only a scale with diverged cells beyond it is fixed (to the others'); else the data's.
+        z_range: (clipped > 0 && lo < hi).then_some((lo, hi)),
         outline: Some(inside),
         outline_label: Some(format!(
-            "outlined: inside the envelope |e| < ρ(t) throughout, not diverged ({feasible} of {} cells){}",
+            "outlined: inside the envelope |e| < ρ(t) throughout, not diverged ({feasible} of {} cells){}{}{}",
             nx * ny,
-            if per_cell > 1 { format!("; worst of {per_cell} instances per cell") } else { String::new() }
+            if per_cell > 1 { format!("; worst of {per_cell} instances per cell") } else { String::new() },
+            if clipped > 0 && !vals.is_empty() { format!("; {clipped} diverged cells take the top colour") } else { String::new() },
+            if not_settled > 0 { format!("; –: not settled ({not_settled} of {} cells)", nx * ny) } else { String::new() },
         )),
         annotate: nx * ny <= 160,
         x_ticks: Some(a.1.clone()),
         y_ticks: Some(b.1.clone()),
+        marks,
     };
     let mut fig = Figure::single(Panel::Heat(map));
     fig.panel_size = crate::plot::panel_size_or((980, 640));
     Ok(fig)
+}
+
+/// The marks of a heat map over axes `a` × `b`: the best feasible cell (smallest `metric` among
+/// the outlined ones) and the case's own values of the two parameters (the preset of the table's
+/// `case`, `law` and `und`), when they lie on the map.
+fn heat_marks(
+    table: &Table,
+    a: &(&str, Vec<f64>),
+    b: &(&str, Vec<f64>),
+    metric: &str,
+    law: &str,
+    z: &[Vec<Option<f64>>],
+    inside: &[Vec<bool>],
+) -> Vec<Mark> {
+    let pair = |x: f64, y: f64| {
+        format!(
+            "{}, {}",
+            super::trajectory::with_unit(a.0, x),
+            super::trajectory::with_unit(b.0, y)
+        )
+    };
+    let mut marks = Vec::new();
+    let best = z
+        .iter()
+        .enumerate()
+        .flat_map(|(iy, r)| r.iter().enumerate().map(move |(ix, v)| (ix, iy, *v)))
+        .filter_map(|(ix, iy, v)| Some((ix, iy, v.filter(|v| v.is_finite() && inside[iy][ix])?)))
+        .min_by(|p, q| p.2.total_cmp(&q.2));
+    if let Some((ix, iy, v)) = best {
+        let (x, y) = (a.1[ix], b.1[iy]);
+        marks.push(Mark {
+            x,
+            y,
+            shape: MarkShape::Ring,
+            label: format!(
+                "ring: the best feasible cell, {} ({} = {})",
+                pair(x, y),
+                labels::metric_title(metric),
+                super::fmt_tick(v)
+            ),
+        });
+    }
+    // The case's own values: one case, law and UND setting over the table, or none is marked.
+    let one = |key: &str| -> Option<String> {
+        let c = table.col(key)?;
+        let v = table.rows.first()?[c].trim().to_string();
+        table.rows.iter().all(|r| r[c].trim() == v).then_some(v)
+    };
+    let varies = |key: &str| table.col(key).is_some() && one(key).is_none();
+    if varies("case") || varies("und") {
+        return marks;
+    }
+    let case: u32 = one("case").and_then(|v| v.parse().ok()).unwrap_or(1);
+    let law = if law.is_empty() {
+        one("law").unwrap_or_else(|| "ppc".into())
+    } else {
+        law.to_string()
+    };
+    let und = one("und").is_some_and(|v| v == "true" || v == "1");
+    let on_map = |v: f64, values: &[f64]| (values[0]..=values[values.len() - 1]).contains(&v);
+    let own = crate::params::Instance::paper(case, &law, und)
+        .and_then(|p| Some((keys::get(&p, a.0)?, keys::get(&p, b.0)?)))
+        .filter(|&(x, y)| on_map(x, &a.1) && on_map(y, &b.1));
+    if let Some((x, y)) = own {
+        marks.push(Mark {
+            x,
+            y,
+            shape: MarkShape::Cross,
+            label: format!("cross: the case {case} preset, {}", pair(x, y)),
+        });
+    }
+    marks
 }
 
 /// Metrics histogrammed over random draws.
@@ -528,21 +658,31 @@ const HISTOGRAM_METRICS: [&str; 6] = [
 ];
 
 fn histograms(table: &Table, random: &[&str]) -> Result<Figure> {
-    let c_div = table.col("diverged");
     let ok: Vec<usize> = (0..table.rows.len())
-        .filter(|&r| {
-            c_div
-                .map(|c| table.rows[r][c].trim() != "1")
-                .unwrap_or(true)
-        })
+        .filter(|&r| !table.diverged(r))
         .collect();
     let diverged = table.rows.len() - ok.len();
     let inside = ok.iter().filter(|&&r| table.inside(r)).count();
     let mut panels = Vec::new();
     for m in HISTOGRAM_METRICS {
         let Some(c) = table.col(m) else { continue };
-        let values: Vec<f64> = ok.iter().filter_map(|&r| table.num(r, c)).collect();
-        let mut h = Histogram::new(&labels::metric_title(m), &labels::metric(m), values);
+        // An unsettled run's settling time is the horizon, not a time: counted apart.
+        let counted: Vec<usize> = ok
+            .iter()
+            .copied()
+            .filter(|&r| m != "settling_time_s" || table.settled(r))
+            .collect();
+        let values: Vec<f64> = counted.iter().filter_map(|&r| table.num(r, c)).collect();
+        let unsettled = ok.len() - counted.len();
+        let title = if unsettled > 0 {
+            format!(
+                "{} ({unsettled} not settled, not counted)",
+                labels::metric_title(m)
+            )
+        } else {
+            labels::metric_title(m)
+        };
+        let mut h = Histogram::new(&title, &labels::metric(m), values);
         if m == "max_e_over_rho" {
             h = h.with_marker(1.0, "envelope boundary |e| = ρ");
         }
@@ -566,40 +706,106 @@ fn histograms(table: &Table, random: &[&str]) -> Result<Figure> {
     Ok(Figure::grid(&title, 3, panels))
 }
 
+/// Most values of a grid axis that histograms are split by and the scatter coloured by (the
+/// palette's colours).
+const MAX_SPLIT_VALUES: usize = 6;
+
 /// Metrics drawn against each random parameter in the scatter figure.
 const SCATTER_METRICS: [&str; 3] = ["max_e_over_rho", "settling_time_s", "tau_max_nm"];
 
-/// Each of [`SCATTER_METRICS`] against each random parameter (rows: metrics, columns: parameters;
-/// instances inside the envelope in blue, the others in red; diverged ones left out).
-fn scatter(table: &Table, random: &[&str]) -> Figure {
-    use super::line::{LineChart, Series};
-    let c_div = table.col("diverged");
-    let ok: Vec<usize> = (0..table.rows.len())
-        .filter(|&r| {
-            c_div
-                .map(|c| table.rows[r][c].trim() != "1")
-                .unwrap_or(true)
-        })
-        .collect();
+/// Each of [`SCATTER_METRICS`] against each random parameter (rows: metrics, columns:
+/// parameters). Instances inside the envelope are blue dots, those that leave it red crosses;
+/// diverged runs (no metric value worth a scale) and, for the settling time, runs that never
+/// settled (their value is the horizon, not a time) are triangles along the top of the panel.
+fn scatter(table: &Table, random: &[&str], by: Option<&(&str, Vec<f64>)>) -> Figure {
+    use super::line::{LineChart, Series, Shape};
+    let n = table.rows.len();
+    let diverged: Vec<usize> = (0..n).filter(|&r| table.diverged(r)).collect();
     let shown: Vec<&str> = random.iter().take(4).copied().collect();
     let mut panels = Vec::new();
     for m in SCATTER_METRICS {
         let Some(cm) = table.col(m) else { continue };
+        // Rows drawn at their value; the others go along the top.
+        let valued = |r: usize| !table.diverged(r) && (m != "settling_time_s" || table.settled(r));
+        let unsettled: Vec<usize> = (0..n)
+            .filter(|&r| !table.diverged(r) && !valued(r))
+            .collect();
         for &p in &shown {
             let cp = table.col(p).expect("a random parameter is a column");
             let pts = |inside: bool| -> Vec<(f64, f64)> {
-                ok.iter()
-                    .filter(|&&r| table.inside(r) == inside)
-                    .filter_map(|&r| Some((table.num(r, cp)?, table.num(r, cm)?)))
+                (0..n)
+                    .filter(|&r| valued(r) && table.inside(r) == inside)
+                    .filter_map(|r| Some((table.num(r, cp)?, table.num(r, cm)?)))
+                    .collect()
+            };
+            let (inside, leaves) = (pts(true), pts(false));
+            // Colouring by an axis: one colour per value (dots inside, crosses leaving).
+            let colour_of = |r: usize| -> Option<usize> {
+                let (key, values) = by?;
+                let v = table.num(r, table.col(key)?)?;
+                values.iter().position(|&x| x == v)
+            };
+            let by_value = |inside: bool, k: usize| -> Vec<(f64, f64)> {
+                (0..n)
+                    .filter(|&r| valued(r) && table.inside(r) == inside && colour_of(r) == Some(k))
+                    .filter_map(|r| Some((table.num(r, cp)?, table.num(r, cm)?)))
+                    .collect()
+            };
+            let ys = inside.iter().chain(&leaves).map(|p| p.1);
+            let (lo, hi) = ys.fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), y| {
+                (l.min(y), h.max(y))
+            });
+            // The top row of markers: a little above the highest value drawn.
+            let top = if lo <= hi {
+                hi + 0.08 * (hi - lo).max(hi.abs() * 0.1).max(1e-9)
+            } else {
+                1.0
+            };
+            let at_top = |rows: &[usize]| -> Vec<(f64, f64)> {
+                rows.iter()
+                    .filter_map(|&r| Some((table.num(r, cp)?, top)))
                     .collect()
             };
             let mut chart = LineChart::new(
                 &format!("{} vs {}", labels::metric_title(m), labels::symbol(p)),
                 &labels::parameter(p),
                 &labels::metric(m),
-            )
-            .with_series(Series::dots("inside the envelope", pts(true), color::BLUE))
-            .with_series(Series::dots("leaves it", pts(false), color::RED));
+            );
+            match by {
+                None => {
+                    chart = chart
+                        .with_series(Series::dots("inside the envelope", inside, color::BLUE))
+                        .with_series(Series::marks("leaves it", leaves, color::RED, Shape::Cross));
+                }
+                Some((key, values)) => {
+                    for (k, &v) in values.iter().enumerate() {
+                        let c = color::PALETTE[k % color::PALETTE.len()];
+                        let label = super::trajectory::with_unit(key, v);
+                        chart = chart
+                            .with_series(Series::dots(&label, by_value(true, k), c))
+                            .with_series(Series {
+                                label: None,
+                                ..Series::marks("", by_value(false, k), c, Shape::Cross)
+                            });
+                    }
+                }
+            }
+            if !unsettled.is_empty() {
+                chart = chart.with_series(Series::marks(
+                    &format!("not settled ({}), drawn at the top", unsettled.len()),
+                    at_top(&unsettled),
+                    color::RED, // not a palette colour: those may mean an axis value
+                    Shape::Triangle,
+                ));
+            }
+            if !diverged.is_empty() {
+                chart = chart.with_series(Series::marks(
+                    &format!("diverged ({}), drawn at the top", diverged.len()),
+                    at_top(&diverged),
+                    color::BLACK,
+                    Shape::Triangle,
+                ));
+            }
             if m == "max_e_over_rho" {
                 let (xr, _) = chart.ranges();
                 chart = chart.with_series(Series::dashed(
@@ -612,8 +818,17 @@ fn scatter(table: &Table, random: &[&str]) -> Figure {
         }
     }
     let title = format!(
-        "Metrics against the drawn parameters ({} instances{})",
-        ok.len(),
+        "Metrics against the drawn parameters ({n} instances{}{}{})",
+        by.map(|(key, _)| format!(
+            "; colour: {}, dots inside the envelope, crosses leave it",
+            labels::symbol(key)
+        ))
+        .unwrap_or_default(),
+        if diverged.is_empty() {
+            String::new()
+        } else {
+            format!("; {} diverged", diverged.len())
+        },
         if random.len() > shown.len() {
             format!("; first {} of {} parameters", shown.len(), random.len())
         } else {
@@ -623,112 +838,98 @@ fn scatter(table: &Table, random: &[&str]) -> Figure {
     Figure::grid(&title, shown.len().max(1), panels)
 }
 
-/// `key = value unit` for a figure title (the unit from the parameter table).
-fn with_unit(key: &str, v: f64) -> String {
-    let unit = crate::sweep::keys::UNITS
-        .iter()
-        .find(|(k, _)| *k == key)
-        .map(|(_, u)| *u)
-        .unwrap_or("");
-    if unit.is_empty() || unit == "1" {
-        format!("{} = {}", labels::symbol(key), super::fmt_tick(v))
-    } else {
-        format!("{} = {} {unit}", labels::symbol(key), super::fmt_tick(v))
-    }
-}
-
+/// The trajectory figure of instance `id` (its row `row` of `table`, when it has one), the tier
+/// named `tier`.
 fn trajectory_figure(
     table: &Table,
     row: Option<usize>,
-    id: usize,
+    id: Option<usize>,
     traj: &[[f64; 8]],
-    axes: &[(&str, Vec<f64>)],
-    random: &[&str],
+    tier: Option<String>,
 ) -> Figure {
-    let mut desc = vec![format!("instance {id}")];
-    let mut theta_d = None;
-    let mut verdict = String::new();
+    let mut info = super::trajectory::RunInfo {
+        name: id.map_or_else(|| "one run".to_string(), |i| format!("instance {i}")),
+        tier,
+        ..Default::default()
+    };
     if let Some(r) = row {
-        if let Some(c) = table.col("law") {
-            desc.push(format!("law {}", table.rows[r][c]));
-        }
-        // The law's gains always, then what varies in the sweep; each with its unit.
-        let gains = [
-            "law.k1", "law.k2", "law.k3", "law.k4", "law.kp", "law.kd", "law.ki",
-        ];
-        let mut keys: Vec<&str> = gains.to_vec();
-        keys.extend(
-            axes.iter()
-                .map(|a| a.0)
-                .chain(random.iter().copied())
-                .filter(|k| !gains.contains(k) && *k != "case" && *k != "und"),
-        );
-        let values: Vec<(&str, f64)> = keys
-            .into_iter()
-            .filter_map(|k| Some((k, table.col(k).and_then(|c| table.num(r, c))?)))
-            .collect();
-        // With units while the title fits the figure (about 9 px a character), else without.
-        let width_chars = (super::panel_size().0 as usize * 2) / 10;
-        let with: Vec<String> = values.iter().map(|&(k, v)| with_unit(k, v)).collect();
-        let without: Vec<String> = values
+        let text = |c: &str| table.col(c).map(|c| table.rows[r][c].trim().to_string());
+        info.law = text("law").filter(|l| !l.is_empty());
+        info.params = keys::NUMERIC_KEYS
             .iter()
-            .map(|&(k, v)| format!("{} = {}", labels::symbol(k), super::fmt_tick(v)))
+            .filter_map(|&k| Some((k.to_string(), table.col(k).and_then(|c| table.num(r, c))?)))
             .collect();
-        let fits = |parts: &[String]| {
-            desc.iter().chain(parts).map(|p| p.len() + 2).sum::<usize>() <= width_chars
-        };
-        let mut parts = if fits(&with) { with } else { without };
-        while !fits(&parts) && parts.len() > 1 {
-            parts.pop();
+        info.first_violation_s = table.col("first_violation_s").and_then(|c| table.num(r, c));
+        info.max_e_over_rho = table.col("max_e_over_rho").and_then(|c| table.num(r, c));
+        info.diverged = text("diverged").as_deref() == Some("1");
+        if info.tier.is_none() {
+            info.tier = text("tier").map(|t| {
+                // The truth tier's scheme is fixed; the kernel tier's is a column.
+                let scheme = (t == "truth").then(|| "Hermite FEM + RK4".to_string());
+                let how: Vec<String> = scheme
+                    .into_iter()
+                    .chain(
+                        ["scheme", "backend", "precision"]
+                            .iter()
+                            .filter_map(|c| text(c).filter(|v| !v.is_empty())),
+                    )
+                    .collect();
+                format!("{t} tier ({})", how.join(", "))
+            });
         }
-        desc.extend(parts);
-        theta_d = table.col("envelope.theta_d").and_then(|c| table.num(r, c));
-        if let Some(m) = table.col("max_e_over_rho").and_then(|c| table.num(r, c)) {
-            verdict = format!(
-                ": {} (max |e|/ρ = {})",
-                if table.inside(r) {
-                    "inside"
-                } else {
-                    "leaves it"
-                },
-                super::fmt_tick(m)
-            );
+        // A what-if re-run (`simulate --from` with overrides) says what it changed.
+        if let Some(changed) = text("what_if").filter(|c| !c.is_empty()) {
+            info.name = format!("{}, what-if: {changed}", info.name);
         }
     }
-    let t_end = traj.last().map(|r| r[col::T]).unwrap_or(1.0);
-    let mut theta = LineChart::new("attitude θ(t)", labels::TIME, labels::THETA)
-        .with_legend(Legend::LowerRight);
-    if let Some(td) = theta_d {
-        theta = theta.with_series(Series::dashed(
-            "θ_d",
-            vec![(0.0, td), (t_end, td)],
-            color::BLACK,
-        ));
+    super::trajectory::figure(traj, &info)
+}
+
+/// The tier of a sweep's trajectories: the kernel tier, on the backend and in the precision of
+/// `DIR/plan.txt`.
+fn sweep_tier(dir: &Path) -> String {
+    let plan = crate::input::read_regular_to_string(&dir.join("plan.txt")).unwrap_or_default();
+    let planned = |key: &str| {
+        plan.lines()
+            .find_map(|l| l.strip_prefix(key).map(|v| v.trim().to_string()))
+    };
+    let how: Vec<String> = [planned("backend "), planned("precision ")]
+        .into_iter()
+        .flatten()
+        .collect();
+    if how.is_empty() {
+        "kernel tier".to_string()
+    } else {
+        format!("kernel tier ({})", how.join(", "))
     }
-    theta = theta.with_series(Series::line("θ(t)", series(traj, col::THETA), color::BLUE));
-    let rho = series(traj, col::RHO);
-    let error = LineChart::new(
-        &format!("tracking error e(t) in its envelope{verdict}"),
-        labels::TIME,
-        labels::ERROR,
-    )
-    .with_envelope(&rho)
-    .with_series(Series::line("e(t)", series(traj, col::E), color::BLUE));
-    let tip = LineChart::new("tip deflection w(l, t)", labels::TIME, labels::TIP).with_series(
-        Series::line("w(l, t)", series(traj, col::W_TIP), color::GREEN),
-    );
-    let torque = LineChart::new("hub torque τ(t)", labels::TIME, labels::TORQUE)
-        .with_series(Series::line("τ(t)", series(traj, col::TAU), color::PURPLE));
-    Figure::grid(
-        &desc.join(", "),
-        2,
-        vec![
-            Panel::Line(theta),
-            Panel::Line(error),
-            Panel::Line(tip),
-            Panel::Line(torque),
-        ],
-    )
+}
+
+/// What the figure named `stem` shows, for `index.md` (every axis carries its unit).
+fn figure_description(stem: &str) -> String {
+    if let Some(rest) = stem.strip_prefix("heatmap-") {
+        let metric = Metrics::HEADER
+            .iter()
+            .filter(|m| rest == **m || rest.starts_with(&format!("{m}-")))
+            .max_by_key(|m| m.len())
+            .copied()
+            .unwrap_or(rest);
+        let law = rest
+            .strip_prefix(metric)
+            .and_then(|l| l.strip_prefix('-'))
+            .map(|l| format!(" (law {l})"))
+            .unwrap_or_default();
+        return format!(
+            "{} over the two grid axes{law}, one cell per pair of axis values (the worst instance of the cell when other parameters vary in it). Outlined: the cells inside the envelope throughout; ring: the best feasible cell; cross: the case preset's values. The colour scale spans the cells that did not diverge.",
+            labels::metric(metric)
+        );
+    }
+    match stem {
+        "histograms" => "The main metrics over the random draws (diverged runs left out; the settling time over settled runs only), each histogram with its count and its metric's unit; the envelope boundary |e| = ρ marked on max |e|/ρ.".into(),
+        _ if stem.starts_with("histograms-") => "The histograms of `histograms`, for the instances at one value of the grid axis beside the random draws (named in the title, with its unit).".into(),
+        "scatter" => "Each main metric against each drawn parameter: dots inside the envelope, crosses for runs that leave it, triangles along the top for diverged runs and (settling time) runs that never settled; with a grid axis beside the draws, one colour per axis value.".into(),
+        _ if stem.starts_with("trajectory") => "One run: attitude θ(t) (rad) with θ_d, tracking error e(t) in ±ρ(t) (rad), e/ρ (–) with its closest approach to the envelope marked, tip deflection w(l, t) (m), hub torque τ (N m) and tip force f (N) against time (s). A dashed red line marks the first violation; when the run diverges the axes are clipped to the part still under control. The title names the run, its verdict, the tier, and the plant, envelope, gains, delay and noise with units.".into(),
+        _ => String::new(),
+    }
 }
 
 fn write_index(out: &Path, report: &PlotReport) -> Result<()> {
@@ -750,7 +951,12 @@ fn write_index(out: &Path, report: &PlotReport) -> Result<()> {
     }
     for w in groups.values().flatten() {
         let file = w.png.file_name().and_then(|s| s.to_str()).unwrap_or("");
-        s.push_str(&format!("![{file}]({file})\n\n"));
+        let svg = w.svg.file_name().and_then(|s| s.to_str()).unwrap_or("");
+        let stem = file.strip_suffix(".png").unwrap_or(file);
+        s.push_str(&format!(
+            "## `{stem}`\n\n{}\n\n![{file}]({file})\n\nVector: [{svg}]({svg}).\n\n",
+            figure_description(stem)
+        ));
     }
     crate::output::write_atomic(&out.join("index.md"), s.as_bytes())
         .map_err(Error::io("write", out.join("index.md")))

@@ -7,6 +7,7 @@ use crate::engine::Backend;
 use crate::error::{Error, Result};
 use crate::output::write_atomic;
 use crate::sweep::keys::Value;
+use crate::sweep::summary::plain;
 use std::path::Path;
 
 fn csv_bytes(header: &[String], rows: &[Vec<String>]) -> Vec<u8> {
@@ -54,6 +55,12 @@ pub(super) fn write_outputs(
     (witnesses, falsified): (&[Witness], usize),
     defended: Option<&Witness>,
 ) -> Result<()> {
+    // The set the search ended on (it grows in counterexample-guided mode).
+    let final_samples = all
+        .iter()
+        .map(|c| c.samples)
+        .max()
+        .unwrap_or(spec.samples.len());
     let worst_cols = [
         "max_e_over_rho",
         "samples_violating",
@@ -189,11 +196,16 @@ pub(super) fn write_outputs(
         ));
     }
     s.push_str(&format!(
-        "- uncertainty set: {} samples ({} Monte Carlo, seed {}; {} corner plants) of {}\n",
+        "- uncertainty set: {} samples ({} Monte Carlo, seed {}; {} corner plants{}) of {}\n",
         spec.samples.len(),
         spec.monte_carlo,
         spec.uncertainty_seed,
         spec.corners,
+        if final_samples > spec.samples.len() {
+            format!("; grown to {final_samples} by the falsified plants below")
+        } else {
+            String::new()
+        },
         if spec.uncertain.is_empty() {
             "nothing (the nominal plant only)".to_string()
         } else {
@@ -214,18 +226,13 @@ pub(super) fn write_outputs(
                 .join(", ")
         ));
     }
-    let c = &spec.constraints;
     s.push_str(&format!(
-        "- constraints on every sample: |e| < rho(t) throughout, no divergence{}{}{}\n",
-        c.tau_max_nm
-            .map(|x| format!(", max |tau| <= {x} N m"))
-            .unwrap_or_default(),
-        c.f_max_n
-            .map(|x| format!(", max |f| <= {x} N"))
-            .unwrap_or_default(),
-        c.settle_by_s
-            .map(|x| format!(", settled by {x} s"))
-            .unwrap_or_default()
+        "- constraints on every sample: |e| < rho(t) throughout, no divergence{}\n",
+        spec.constraints
+            .limits()
+            .iter()
+            .map(|l| format!(", {} <= {} {}", l.label, plain(l.limit), l.unit))
+            .collect::<String>()
     ));
     s.push_str(&format!(
         "- objective: minimise {} (worst case over the set)\n",
@@ -244,13 +251,34 @@ pub(super) fn write_outputs(
         s.push_str(l);
         s.push('\n');
     }
+    // The runs by what they were for: each candidate over the set as it stood in its generation,
+    // the map over the final set, and the falsifications (counterexample-guided mode): the rest.
+    let gen_runs: usize = all.iter().map(|c| c.samples).sum();
+    let map_runs = map_rows.len() * final_samples;
+    let falsify_runs = runs.saturating_sub(gen_runs + map_runs);
+    let first_samples = all.iter().map(|c| c.samples).min().unwrap_or(final_samples);
     s.push_str(&format!(
-        "\n{} instance-runs in all ({} candidates x {} samples, plus the {}-cell feasibility map); wall time {:.1} s.\n\n## Result\n\n",
-        runs,
+        "\n{runs} instance-runs in all: {gen_runs} for the {} candidates (each over the set as it stood in its generation: {}), {map_runs} for the {}-cell feasibility map ({} plants each){}; wall time {wall:.1} s.\n\n## Result\n\n",
         all.len(),
-        spec.samples.len(),
+        if first_samples == final_samples {
+            format!("{final_samples} plants")
+        } else {
+            format!("{first_samples} plants, growing to {final_samples}")
+        },
         map_rows.len(),
-        wall
+        final_samples,
+        if falsify_runs > 0 {
+            format!(
+                ", {falsify_runs} for the falsifications ({falsified} during the search{})",
+                if defended.is_some() {
+                    ", then the chosen gains' with 4x the budget"
+                } else {
+                    ""
+                }
+            )
+        } else {
+            String::new()
+        }
     ));
     let feasible = all.iter().filter(|c| c.feasible).count();
     s.push_str(&format!("{feasible} of {} candidates are robustly feasible (inside the envelope on every sample, constraints met).\n\n", all.len()));
@@ -266,6 +294,10 @@ pub(super) fn write_outputs(
                 b.worst.tau_max_nm,
                 b.worst.f_max_n,
                 b.worst.effort_tau_n2m2s
+            ));
+            s.push_str(&format!(
+                "Constraint margins of the chosen gains (worst case over the {final_samples} plants): {}.\n\n",
+                constraint_margins(spec, b).join("; ")
             ));
             for w in bounds {
                 s.push_str(&format!("**Warning:** {w}.\n\n"));
@@ -285,7 +317,6 @@ pub(super) fn write_outputs(
         s.push_str(&format!("![{f}](figures/{f}.png)\n\n"));
     }
     if spec.defend > 0 {
-        let plain = crate::sweep::summary::plain;
         let at = |p: &[f64]| {
             spec.uncertain
                 .iter()
@@ -304,7 +335,7 @@ pub(super) fn write_outputs(
         for w in witnesses {
             s.push_str(&format!(
                 "- after generation {}, from candidate {}: max |e|/ρ = {} at {}\n",
-                w.generation,
+                w.generation + 1,
                 w.candidate,
                 plain(w.max_e_over_rho),
                 at(&w.point)
@@ -339,12 +370,66 @@ pub(super) fn write_outputs(
         )),
         None => s.push_str("Not run: no feasible gains.\n"),
     }
+    if let Some(v) = ver.filter(|v| v.inside == v.samples) {
+        s.push_str(&format!(
+            "\nWith all {n} fresh plants inside, the share of the uncertainty set that leaves the envelope is below {} at 95 % confidence (1 - 0.05^(1/n), about 3/n); {} fresh plants (`verify_samples`) would bound it by 1 %.\n",
+            plain(clean_run_bound(v.samples)),
+            plants_for_bound(0.01),
+            n = v.samples
+        ));
+    }
     write_atomic(&out.join("search.md"), s.as_bytes())
         .map_err(Error::io("write", out.join("search.md")))
 }
 
 /// The Pareto figure (all feasible candidates, the front joined) and the feasible-region map, in
 /// `out/figures/`. Returns the figure names.
+/// The margins of candidate `c` to the envelope and to each `[constraints]` limit, worst case
+/// over its set: `max |τ| 31.2 N m of 40 N m (margin 8.8 N m, 22 %)`.
+fn constraint_margins(spec: &SearchSpec, c: &Candidate) -> Vec<String> {
+    let mut out = vec![format!(
+        "envelope max |e|/ρ {} of 1 (margin {})",
+        plain(c.worst.max_e_over_rho),
+        plain(1.0 - c.worst.max_e_over_rho)
+    )];
+    out.extend(spec.constraints.limits().iter().map(|l| {
+        let v = c.worst.get(l.metric);
+        format!(
+            "{} {} {u} of {} {u} (margin {} {u}, {:.0} %)",
+            l.label,
+            plain(v),
+            plain(l.limit),
+            plain(l.limit - v),
+            100.0 * (l.limit - v) / l.limit,
+            u = l.unit
+        )
+    }));
+    out
+}
+
+/// The 95 % upper confidence bound on the share of a population that fails, when `n`
+/// independent draws all passed: `1 - 0.05^(1/n)` (about 3/n, the "rule of three").
+pub fn clean_run_bound(n: usize) -> f64 {
+    1.0 - 0.05f64.powf(1.0 / n.max(1) as f64)
+}
+
+/// The fewest clean draws that bound the failing share by `share` at 95 % confidence.
+fn plants_for_bound(share: f64) -> usize {
+    (0.05f64.ln() / (1.0 - share).ln()).ceil() as usize
+}
+
+/// Candidate `c`'s smallest margin, relative to its limit (envelope: 1 - max |e|/ρ), and what
+/// it is to.
+fn tightest_margin(spec: &SearchSpec, c: &Candidate) -> (f64, &'static str) {
+    spec.constraints
+        .limits()
+        .iter()
+        .map(|l| ((l.limit - c.worst.get(l.metric)) / l.limit, l.label))
+        .chain([(1.0 - c.worst.max_e_over_rho, "the envelope")])
+        .min_by(|a, b| a.0.total_cmp(&b.0))
+        .expect("the envelope is always there")
+}
+
 fn draw_figures(
     spec: &SearchSpec,
     out: &Path,
@@ -402,7 +487,10 @@ fn draw_figures(
         };
         let title = format!(
             "Pareto front, worst case over {} plants",
-            spec.samples.len()
+            all.iter()
+                .map(|c| c.samples)
+                .max()
+                .unwrap_or(spec.samples.len())
         );
         let x_label = if hidden > 0 {
             format!("worst settling time (s); {hidden} feasible candidates beyond the view")
@@ -422,6 +510,17 @@ fn draw_figures(
             });
         chart.x_range = Some(pad(cx.0.min(fx.0), x_hi));
         chart.y_range = Some(pad(cy.0.min(fy.0), y_hi));
+        // The front's tightest margin to the envelope or a `[constraints]` limit.
+        if let Some((m, what)) = front
+            .iter()
+            .map(|c| tightest_margin(spec, c))
+            .min_by(|a, b| a.0.total_cmp(&b.0))
+        {
+            chart = chart.with_note(&format!(
+                "tightest margin on the front: {:.0} % ({what})",
+                100.0 * m
+            ));
+        }
         Figure::single(Panel::Line(chart)).save(&dir, "pareto")?;
         names.push("pareto".to_string());
     }
@@ -461,6 +560,7 @@ fn draw_figures(
             annotate: m * m <= 160,
             x_ticks: Some(xs),
             y_ticks: Some(ys),
+            marks: Vec::new(),
         };
         let mut fig = Figure::single(Panel::Heat(map));
         fig.panel_size = crate::plot::panel_size_or((980, 640));

@@ -22,8 +22,6 @@ fn ranked_metrics() -> Vec<(&'static str, &'static str, &'static str, Over)> {
 
 /// Most instances listed in the table of those that left the envelope.
 const MAX_LEFT_LISTED: usize = 10;
-/// Most varying parameters shown beside an instance id.
-const MAX_PARAMS_SHOWN: usize = 5;
 
 /// A number in plain notation where that reads well (4 significant digits), else scientific.
 pub fn plain(v: f64) -> String {
@@ -181,10 +179,11 @@ pub fn render_summary_from(
     let left = n - inside - diverged;
     let pct = |k: usize| share_percent(k, n);
     let varying: Vec<usize> = (c_id + 1..first_metric).filter(|&c| differs[c]).collect();
+    // Every parameter that varies (axes and random draws alike): an instance is only reproduced,
+    // or understood, with all of them.
     let describe = |r: &csv::StringRecord| -> String {
         let parts: Vec<String> = varying
             .iter()
-            .take(MAX_PARAMS_SHOWN)
             .filter(|&&c| !r[c].is_empty())
             .map(|&c| {
                 let v = r[c]
@@ -248,6 +247,15 @@ pub fn render_summary_from(
     let mut table = String::new();
     let mut same = Vec::new();
     for ((_, label, unit, _), x) in ranked_defs.iter().zip(&extremes) {
+        // A metric labelled as a magnitude (`|e| at the horizon`) shows magnitudes; the others
+        // (min tip deflection) keep their sign.
+        let shown = |v: f64| {
+            if label.contains("\\|") {
+                plain(v.abs())
+            } else {
+                plain(v)
+            }
+        };
         let unit_txt = if unit.is_empty() {
             String::new()
         } else {
@@ -257,15 +265,15 @@ pub fn render_summary_from(
             (Some(b), Some(w)) if x.count >= 2 && b.1.abs() != w.1.abs() => {
                 table.push_str(&format!(
                     "| {label}{unit_txt} | {} | {} | {} | {} |\n",
-                    plain(b.1),
+                    shown(b.1),
                     describe(&b.0),
-                    plain(w.1),
+                    shown(w.1),
                     describe(&w.0)
                 ));
             }
             (Some(b), Some(_)) => same.push(format!(
                 "{label} {}{}",
-                plain(b.1),
+                shown(b.1),
                 if unit.is_empty() {
                     String::new()
                 } else {
@@ -392,6 +400,68 @@ mod tests {
         assert!(
             tip.contains("| 0 | #4 (plant.l 5.04) | -0.5 | #24 (plant.l 5.24) |"),
             "{tip}"
+        );
+    }
+
+    /// Issue 27: "|e| at the horizon" showed signed values (-0.3 beside a label of magnitudes).
+    #[test]
+    fn e_at_the_horizon_is_shown_as_a_magnitude() {
+        let head = format!(
+            "instance,law,plant.l,{}",
+            crate::metrics::Metrics::HEADER.join(",")
+        );
+        // Columns as in `no_settling_row_when_nothing_settled`; the sixth metric is e_final_rad.
+        let row = |id: u32, l: f64, e: f64| {
+            format!("{id},pid,{l},2.5,10,40,50,0,{e},0.6,-0.1,0.1,0.01,5,0,0,0,,100,0\n")
+        };
+        let text = format!("{head}\n{}{}", row(0, 5.0, -0.3), row(1, 6.0, 0.05));
+        let s = render_summary("t", &text, "test").unwrap();
+        let line = s
+            .lines()
+            .find(|l| l.starts_with("| \\|e\\| at the horizon"))
+            .expect(&s);
+        assert!(
+            line.contains("| 0.05 | #1 (plant.l 6) | 0.3 | #0 (plant.l 5) |"),
+            "{line}"
+        );
+        // The signed metrics keep their sign: the min tip deflection is -0.1 in both rows.
+        assert!(s.contains("min tip deflection -0.1 m"), "{s}");
+    }
+
+    /// Issue 27, item 7: an axis x random sweep (5 plant draws x a delay axis) listed its worst
+    /// instance without its 0.15 s delay: only the first 5 varying parameters were shown.
+    #[test]
+    fn an_instance_is_listed_with_every_varying_parameter() {
+        let keys = [
+            "plant.l",
+            "plant.r",
+            "plant.ei",
+            "plant.rho_m",
+            "plant.ih",
+            "und.torque_delay_s",
+        ];
+        let head = format!(
+            "instance,law,{},{}",
+            keys.join(","),
+            crate::metrics::Metrics::HEADER.join(",")
+        );
+        // Columns as in `no_settling_row_when_nothing_settled`: both rows leave the envelope.
+        let row = |id: u32, d: f64| {
+            let k = id as f64;
+            format!(
+                "{id},pid,{},{},{},{},{},{d},2.5,10,40,50,0,0.1,0.6,-0.1,0.1,0.01,5,0,0,0,,100,0\n",
+                5.0 + k,
+                0.5 + k,
+                120.0 + k,
+                20.0 + k,
+                400.0 + k
+            )
+        };
+        let text = format!("{head}\n{}{}", row(0, 0.0), row(1, 0.15));
+        let s = render_summary("t", &text, "test").unwrap();
+        assert!(
+            s.contains("#1 (plant.l 6, plant.r 1.5, plant.ei 121, plant.rho_m 21, plant.ih 401, und.torque_delay_s 0.15)"),
+            "{s}"
         );
     }
 
