@@ -24,6 +24,7 @@ pub mod paper;
 pub mod params;
 pub mod plot;
 pub mod real;
+pub mod report;
 pub mod sampling;
 pub mod scheme;
 pub mod search;

@@ -16,6 +16,7 @@ use commands::merge::{cmd_merge, MergeArgs};
 use commands::modes::{cmd_modes, ModesArgs};
 use commands::paper::{cmd_paper, PaperArgs};
 use commands::plot::{cmd_plot, PlotArgs};
+use commands::report::{cmd_report, ReportArgs};
 use commands::run::{cmd_run, RunArgs};
 use commands::search::{cmd_search, SearchArgs};
 use commands::simulate::{cmd_simulate, SimulateArgs};
@@ -75,6 +76,10 @@ enum Command {
     /// Figures of a sweep's results folder: a heat map of a metric over two grid axes with the
     /// envelope-feasible cells outlined, histograms over random draws, selected trajectories.
     Plot(PlotArgs),
+    /// One self-contained DIR/report.html of a results folder (run, search, falsify, margin,
+    /// paper): the verdict, the summary, the figures inline, a sortable table of the instances that
+    /// left the envelope and the worst ones with the commands that reproduce them, the run record.
+    Report(ReportArgs),
 }
 
 fn main() -> ExitCode {
@@ -96,6 +101,7 @@ fn main() -> ExitCode {
         Command::Margin(a) => cmd_margin(a),
         Command::Paper(a) => cmd_paper(a),
         Command::Plot(a) => cmd_plot(a),
+        Command::Report(a) => cmd_report(a),
         Command::Devices => cmd_devices(),
         Command::Conform(a) => cmd_conform(a),
         Command::Bench(a) => cmd_bench(a),

@@ -13,6 +13,7 @@ pub mod merge;
 pub mod modes;
 pub mod paper;
 pub mod plot;
+pub mod report;
 pub mod run;
 pub mod search;
 pub mod simulate;

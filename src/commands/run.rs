@@ -1,6 +1,7 @@
 //! `flexsweep run`: a sweep file run into a results folder.
 
 use super::plot::{cmd_plot, PlotArgs};
+use super::report::{cmd_report, ReportArgs};
 use super::BackendArgs;
 use std::path::PathBuf;
 
@@ -25,6 +26,9 @@ pub struct RunArgs {
     /// Draw the results' figures into DIR/plots afterwards (as `flexsweep plot DIR`).
     #[arg(long, help_heading = "Figures")]
     plot: bool,
+    /// Write DIR/report.html afterwards (as `flexsweep report DIR`; after the figures with --plot).
+    #[arg(long, help_heading = "Figures")]
+    report: bool,
     /// Start afresh in --out: replaces a run there (without --resume, one is refused), or writes
     /// into a folder holding files flexsweep did not write.
     #[arg(long, conflicts_with = "resume")]
@@ -98,6 +102,9 @@ pub fn cmd_run(a: RunArgs) -> super::CmdResult {
             overwrite: a.overwrite,
             figures: Default::default(),
         })?;
+    }
+    if a.report {
+        cmd_report(ReportArgs { dir: a.out })?;
     }
     Ok(())
 }

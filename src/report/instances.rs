@@ -1,0 +1,165 @@
+//! The report's table of instances: those that left the envelope (or diverged) and the worst
+//! ones by max |e|/rho, each with the parameters that vary and, where the folder can re-run it,
+//! the command that reproduces it.
+
+use crate::error::{Error, Result};
+use std::path::Path;
+
+/// Most rows of the table.
+pub const MAX_ROWS: usize = 50;
+
+/// The rows of the table: header cells and body rows (all cells plain text), and a note.
+pub struct InstanceTable {
+    /// Column names.
+    pub header: Vec<String>,
+    /// One row per instance listed, the cells in `header`'s order.
+    pub rows: Vec<Vec<String>>,
+    /// What the table holds, in words.
+    pub note: String,
+}
+
+/// How a folder's rows are named and re-run.
+pub enum Source<'a> {
+    /// A sweep's `metrics.csv` (`instance` column): `flexsweep simulate --from DIR --instance ID`.
+    Run(&'a str),
+    /// The paper's `metrics.csv` (`case`, `law`, `und`): `flexsweep simulate --case C --law L`.
+    Paper,
+    /// Evaluations without a command per row (falsification, search candidates).
+    Plain(String),
+}
+
+/// Whether a column holds an instance's parameters (not a metric or context).
+fn is_parameter(name: &str) -> bool {
+    name.contains('.') || matches!(name, "case" | "law" | "und" | "method")
+}
+
+/// The table of `csv` (a metrics.csv-like file with a `max_e_over_rho` column, or a search's
+/// candidates with `worst_max_e_over_rho`), or `None` when it has neither.
+pub fn table(csv: &Path, source: Source) -> Result<Option<InstanceTable>> {
+    let mut reader = csv::Reader::from_path(csv).map_err(|e| Error::CsvOpen {
+        path: csv.into(),
+        source: e,
+    })?;
+    let header: Vec<String> = reader
+        .headers()
+        .map_err(|e| Error::Csv {
+            path: csv.into(),
+            source: e,
+        })?
+        .iter()
+        .map(String::from)
+        .collect();
+    let col = |k: &str| header.iter().position(|h| h == k);
+    let Some(obj) = col("max_e_over_rho").or_else(|| col("worst_max_e_over_rho")) else {
+        return Ok(None);
+    };
+    let mut records = Vec::new();
+    for r in reader.records() {
+        let r = r.map_err(|e| Error::Csv {
+            path: csv.into(),
+            source: e,
+        })?;
+        records.push(r.iter().map(String::from).collect::<Vec<_>>());
+    }
+    let id_col = col("instance").or_else(|| col("run"));
+    // Parameters that vary over the rows (all of them when there is one row).
+    let params: Vec<usize> = (0..header.len())
+        .filter(|&c| is_parameter(&header[c]))
+        .filter(|&c| records.len() < 2 || records.iter().any(|r| r[c] != records[0][c]))
+        .collect();
+    let num = |r: &[String], c: Option<usize>| c.and_then(|c| r[c].parse::<f64>().ok());
+    let positive = |r: &[String], k: &str| num(r, col(k)).is_some_and(|d| d > 0.0);
+    let diverged = |r: &[String]| positive(r, "diverged") || positive(r, "worst_samples_diverged");
+    let left = |r: &[String]| {
+        col("first_violation_s").is_some_and(|c| !r[c].is_empty())
+            || diverged(r)
+            || positive(r, "worst_samples_violating")
+    };
+    // Worst first: diverged and left ones before the others, then by max |e|/rho.
+    let mut order: Vec<usize> = (0..records.len()).collect();
+    let key = |r: &[String]| num(r, Some(obj)).unwrap_or(f64::INFINITY);
+    order.sort_by(|&a, &b| {
+        let (ra, rb) = (&records[a], &records[b]);
+        left(rb)
+            .cmp(&left(ra))
+            .then(key(rb).total_cmp(&key(ra)))
+            .then(a.cmp(&b))
+    });
+    let n_left = records.iter().filter(|r| left(r)).count();
+    let shown = order.len().min(MAX_ROWS.max(n_left.min(MAX_ROWS)));
+    let mut head = vec!["row".to_string()];
+    if let Some(c) = id_col {
+        head[0] = header[c].clone();
+    }
+    head.extend(params.iter().map(|&c| header[c].clone()));
+    let metrics = [
+        "max_e_over_rho",
+        "first_violation_s",
+        "violation_time_s",
+        "settling_time_s",
+        "tip_max_m",
+        "tau_max_nm",
+        "worst_max_e_over_rho",
+        "worst_samples_violating",
+        "worst_settling_time_s",
+        "worst_tip_peak_m",
+        "worst_tau_max_nm",
+        "objective",
+    ];
+    let metric_cols: Vec<usize> = metrics.iter().filter_map(|m| col(m)).collect();
+    head.extend(metric_cols.iter().map(|&c| header[c].clone()));
+    head.push("status".into());
+    let with_command = !matches!(source, Source::Plain(_));
+    if with_command {
+        head.push("reproduce".into());
+    }
+    let short = |v: &str| match v.parse::<f64>() {
+        Ok(x) if v.contains('e') || v.len() > 8 => crate::sweep::summary::plain(x),
+        _ => v.to_string(),
+    };
+    let mut rows = Vec::new();
+    for &i in order.iter().take(shown) {
+        let r = &records[i];
+        let id = id_col.map_or_else(|| i.to_string(), |c| r[c].clone());
+        let mut row = vec![id.clone()];
+        row.extend(params.iter().map(|&c| short(&r[c])));
+        row.extend(metric_cols.iter().map(|&c| short(&r[c])));
+        let status = if diverged(r) {
+            "diverged"
+        } else if left(r) {
+            "left"
+        } else {
+            "inside"
+        };
+        row.push(status.into());
+        match &source {
+            Source::Run(dir) => row.push(format!("flexsweep simulate --from {dir} --instance {id}")),
+            Source::Paper => {
+                let g = |k: &str| col(k).map(|c| r[c].as_str()).unwrap_or("");
+                row.push(format!(
+                    "flexsweep simulate --case {} --law {}{}",
+                    g("case"),
+                    g("law"),
+                    if g("und") == "true" { " --und" } else { "" }
+                ));
+            }
+            Source::Plain(_) => {}
+        }
+        rows.push(row);
+    }
+    let what = match &source {
+        Source::Plain(w) => format!("; {w}"),
+        _ => String::new(),
+    };
+    let note = format!(
+        "{n_left} of {} rows left the envelope or diverged; listed: {} ({}the worst by max |e|/ρ first{what}). Click a column's heading to sort by it.",
+        records.len(),
+        rows.len(),
+        if rows.len() < records.len() { "" } else { "all, " },
+    );
+    Ok(Some(InstanceTable {
+        header: head,
+        rows,
+        note,
+    }))
+}
