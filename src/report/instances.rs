@@ -20,9 +20,11 @@ pub struct InstanceTable {
 
 /// How a folder's rows are named and re-run.
 pub enum Source<'a> {
-    /// A sweep's `metrics.csv` (`instance` column): `flexsweep simulate --from DIR --instance ID`.
+    /// A sweep's `metrics.csv` (`instance` column): `flexsweep simulate --from DIR --instance ID
+    /// --tier kernel --out instance-ID` (reproduces the row bit for bit).
     Run(&'a str),
-    /// The paper's `metrics.csv` (`case`, `law`, `und`): `flexsweep simulate --case C --law L`.
+    /// The paper's `metrics.csv` (`case`, `law`, `und`): `flexsweep simulate --case C --law L
+    /// [--und] --tier kernel --out ...` (the run on the kernel tier with the default numerics).
     Paper,
     /// Evaluations without a command per row (falsification, search candidates).
     Plain(String),
@@ -133,14 +135,20 @@ pub fn table(csv: &Path, source: Source) -> Result<Option<InstanceTable>> {
         };
         row.push(status.into());
         match &source {
-            Source::Run(dir) => row.push(format!("flexsweep simulate --from {dir} --instance {id}")),
+            Source::Run(dir) => row.push(format!(
+                "flexsweep simulate --from {dir} --instance {id} --tier kernel --out instance-{id}"
+            )),
             Source::Paper => {
                 let g = |k: &str| col(k).map(|c| r[c].as_str()).unwrap_or("");
+                let und = g("und") == "true";
                 row.push(format!(
-                    "flexsweep simulate --case {} --law {}{}",
+                    "flexsweep simulate --case {} --law {}{} --tier kernel --out case{}-{}{}",
                     g("case"),
                     g("law"),
-                    if g("und") == "true" { " --und" } else { "" }
+                    if und { " --und" } else { "" },
+                    g("case"),
+                    g("law"),
+                    if und { "-und" } else { "" }
                 ));
             }
             Source::Plain(_) => {}
