@@ -22,6 +22,20 @@ if ! have_icd || ! ldconfig -p | grep 'libvulkan.so.1' >/dev/null; then
   $SUDO apt-get update -qq
   $SUDO apt-get install -y -qq libvulkan1 mesa-vulkan-drivers >/dev/null
 fi
+# The HTML report's test (tests/report.rs) loads the page in headless Chromium; it fails without
+# one. With FLEXSWEEP_SKIP_BROWSER_TESTS=1 set explicitly, build.rs sets cfg(skip_browser_tests)
+# and those tests are ignored instead; CI never sets it.
+have_chromium() {
+  command -v chromium >/dev/null 2>&1 || command -v chromium-browser >/dev/null 2>&1 || command -v google-chrome >/dev/null 2>&1
+}
+if ! have_chromium; then
+  echo "test: installing Chromium (headless, for the HTML report's test)"
+  SUDO=""
+  if [ "$(id -u)" != 0 ]; then SUDO="sudo"; fi
+  export DEBIAN_FRONTEND=noninteractive
+  $SUDO apt-get update -qq
+  $SUDO apt-get install -y -qq chromium >/dev/null
+fi
 # lavapipe's window-system layer complains when this is unset; compute does not need it.
 export XDG_RUNTIME_DIR="${XDG_RUNTIME_DIR:-$(mktemp -d)}"
 

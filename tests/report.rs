@@ -1,5 +1,5 @@
 //! `flexsweep report DIR` (and `run --report`), checked in a real browser: headless Chromium
-//! loads each page (run, search, falsify and paper folders, generated small here), the dumped DOM
+//! loads each page (run, search, falsify, margin and paper folders, generated small here), the dumped DOM
 //! holds every figure of the folder as an inline `<svg>`, the instance table sorts (`#sort=COLUMN`
 //! in the address sorts it on load), and a screenshot is kept at `target/report-screenshot.png`
 //! for review.
@@ -50,7 +50,10 @@ fn browser() -> &'static str {
 /// address fragment `fragment` (e.g. `#sort=instance`): its stdout.
 fn chromium(page: &Path, fragment: &str, args: &[&str]) -> String {
     let profile = tempfile::tempdir().unwrap();
-    let url = format!("file://{}{fragment}", page.canonicalize().unwrap().display());
+    let url = format!(
+        "file://{}{fragment}",
+        page.canonicalize().unwrap().display()
+    );
     let o = Command::new(browser())
         .args(["--headless", "--disable-gpu", "--no-sandbox"])
         .arg(format!("--user-data-dir={}", profile.path().display()))
@@ -86,24 +89,41 @@ fn check_page(dir: &Path, fragment: &str) -> String {
     let html = std::fs::read_to_string(&page).expect("report.html written");
     let mut svgs = Vec::new();
     svg_files(dir, 0, &mut svgs);
-    assert!(!svgs.is_empty(), "{} has no figures to check", dir.display());
+    assert!(
+        !svgs.is_empty(),
+        "{} has no figures to check",
+        dir.display()
+    );
     let dom = chromium(&page, fragment, &["--dump-dom"]);
-    assert!(dom.contains("id=\"verdict\""), "no verdict in the DOM:\n{dom}");
+    assert!(
+        dom.contains("id=\"verdict\""),
+        "no verdict in the DOM:\n{dom}"
+    );
     let verdict_at = dom.find("id=\"verdict\"").unwrap();
     assert!(
         verdict_at < dom.find("id=\"summary\"").unwrap(),
         "the verdict comes first"
     );
     let verdict = &dom[verdict_at..dom.find("</section>").unwrap()];
-    assert!(verdict.contains("<p>") || verdict.contains("<table"), "empty verdict: {verdict}");
+    assert!(
+        verdict.contains("<p>") || verdict.contains("<table"),
+        "empty verdict: {verdict}"
+    );
     // Every figure: its own <figure> with the file named and an <svg> element inside.
     for svg in &svgs {
-        let rel = svg.strip_prefix(dir).unwrap().to_string_lossy().into_owned();
+        let rel = svg
+            .strip_prefix(dir)
+            .unwrap()
+            .to_string_lossy()
+            .into_owned();
         let at = dom
             .find(&format!("data-file=\"{rel}\""))
             .unwrap_or_else(|| panic!("figure {rel} is not in the DOM"));
         let fig = &dom[at..at + dom[at..].find("</figure>").unwrap()];
-        assert!(fig.contains("<svg"), "figure {rel} holds no <svg> in the DOM");
+        assert!(
+            fig.contains("<svg"),
+            "figure {rel} holds no <svg> in the DOM"
+        );
     }
     assert_eq!(
         dom.matches("<figure").count(),
@@ -111,7 +131,13 @@ fn check_page(dir: &Path, fragment: &str) -> String {
         "one figure per SVG file"
     );
     // Self-contained: no external resource, one inline script.
-    for bad in ["src=\"http", "href=\"http", "<link", "@import", "<script src"] {
+    for bad in [
+        "src=\"http",
+        "href=\"http",
+        "<link",
+        "@import",
+        "<script src",
+    ] {
         assert!(!html.contains(bad), "report.html loads something: `{bad}`");
     }
     assert_eq!(html.matches("<script").count(), 1, "one inline script");
@@ -184,9 +210,17 @@ fn run_report_renders_sorts_and_reproduces() {
     assert_eq!(sorted_by(&dom), None);
     let status = column(&dom, "status");
     assert_eq!(status.len(), 6, "every instance of a small sweep is listed");
-    assert_eq!(&status[..2], ["left", "left"], "those that left come first: {status:?}");
+    assert_eq!(
+        &status[..2],
+        ["left", "left"],
+        "those that left come first: {status:?}"
+    );
     let ids = column(&dom, "instance");
-    assert_ne!(ids, ["0", "1", "2", "3", "4", "5"], "written worst first, not by id");
+    assert_ne!(
+        ids,
+        ["0", "1", "2", "3", "4", "5"],
+        "written worst first, not by id"
+    );
     // Every varying parameter has its column, the axis values included.
     assert!(column(&dom, "und.torque_delay_s").contains(&"1.5".to_string()));
     assert!(column(&dom, "plant.l").contains(&"6".to_string()));
@@ -207,7 +241,10 @@ fn run_report_renders_sorts_and_reproduces() {
     let cmd = &column(&dom, "reproduce")[0];
     let args: Vec<&str> = cmd.split_whitespace().collect();
     assert_eq!(args[..3], ["flexsweep", "simulate", "--from"], "{cmd}");
-    let at = args.iter().position(|a| *a == "--out").expect("--out in the command");
+    let at = args
+        .iter()
+        .position(|a| *a == "--out")
+        .expect("--out in the command");
     let again = tmp.path().join("again");
     let o = ok(&[&args[1..=at], &[again.to_str().unwrap()]].concat());
     let said = format!(
@@ -232,7 +269,11 @@ fn run_report_renders_sorts_and_reproduces() {
         ],
     );
     let size = std::fs::metadata(&shot).map(|m| m.len()).unwrap_or(0);
-    assert!(size > 10_000, "screenshot {} missing or blank ({size} bytes)", shot.display());
+    assert!(
+        size > 10_000,
+        "screenshot {} missing or blank ({size} bytes)",
+        shot.display()
+    );
 }
 
 #[test]
@@ -243,15 +284,39 @@ fn search_falsify_and_paper_reports_render() {
     let path = |n: &str| t.join(n).to_str().unwrap().to_string();
 
     std::fs::write(t.join("search.toml"), "[search]\nname = \"small\"\nseed = 3\ngenerations = 2\npopulation = 8\nmap = [\"law.k1\", \"law.k3\"]\nmap_cells = 3\n[gains]\n\"law.k1\" = [1.0, 40.0]\n\"law.k3\" = [5.0, 600.0]\n[base]\ncase = 1\nlaw = \"ppc\"\n[uncertainty]\nsamples = 3\nverify_samples = 2\n\"plant.l\" = { uniform = [4.5, 5.5] }\n[numerics]\nhorizon_s = 5.0\n").unwrap();
-    ok(&["search", &path("search.toml"), "--out", &path("search"), "--backend", "cpu"]);
+    ok(&[
+        "search",
+        &path("search.toml"),
+        "--out",
+        &path("search"),
+        "--backend",
+        "cpu",
+    ]);
     std::fs::write(t.join("falsify.toml"), "[falsify]\nbudget = 40\npopulation = 8\nmc_factor = 1\n[base]\ncase = 1\nlaw = \"pid\"\n[box]\n\"plant.l\" = [4.0, 6.0]\n\"und.torque_delay_s\" = [0.0, 0.3]\n[numerics]\nhorizon_s = 10.0\n").unwrap();
-    ok(&["falsify", &path("falsify.toml"), "--out", &path("falsify"), "--backend", "cpu"]);
+    ok(&[
+        "falsify",
+        &path("falsify.toml"),
+        "--out",
+        &path("falsify"),
+        "--backend",
+        "cpu",
+    ]);
     ok(&["paper", "--out", &path("paper"), "--backend", "cpu"]);
+    std::fs::write(t.join("margin.toml"), "[falsify]\nbudget = 16\npopulation = 8\n[margin]\ns_max = 2.0\ntolerance = 0.2\nper_parameter = \"none\"\nmonte_carlo = false\n[base]\ncase = 1\nlaw = \"pid\"\n[box]\n\"plant.l\" = { rel = 0.1 }\n\"und.torque_delay_s\" = [0.0, 0.1]\n[numerics]\nhorizon_s = 10.0\n").unwrap();
+    ok(&[
+        "margin",
+        &path("margin.toml"),
+        "--out",
+        &path("margin"),
+        "--backend",
+        "cpu",
+    ]);
 
     for (name, verdict, column_name) in [
-        ("search", "robustly feasible", "law.k1"),
-        ("falsify", "Worst case found", "plant.l"),
-        ("paper", "PASS", "law"),
+        ("search", "robustly feasible", Some("law.k1")),
+        ("falsify", "Worst case found", Some("plant.l")),
+        ("paper", "PASS", Some("law")),
+        ("margin", "No violation", None),
     ] {
         let dir = t.join(name);
         let o = ok(&["report", dir.to_str().unwrap()]);
@@ -261,18 +326,30 @@ fn search_falsify_and_paper_reports_render() {
         );
         let dom = check_page(&dir, "");
         let v = &dom[dom.find("id=\"verdict\"").unwrap()..dom.find("id=\"summary\"").unwrap()];
-        assert!(v.contains(verdict), "{name}: verdict without `{verdict}`: {v}");
-        assert!(!column(&dom, column_name).is_empty(), "{name}: instance table");
+        assert!(
+            v.contains(verdict),
+            "{name}: verdict without `{verdict}`: {v}"
+        );
         assert!(dom.contains("id=\"record\""), "{name}: run record");
+        let Some(column_name) = column_name else {
+            continue;
+        };
+        assert!(
+            !column(&dom, column_name).is_empty(),
+            "{name}: instance table"
+        );
         // Sorting works on every kind's table.
         let dom = check_page(&dir, &format!("#sort={column_name}"));
         assert_eq!(sorted_by(&dom).as_deref(), Some(column_name), "{name}");
     }
     // The paper's rows carry the command that re-runs each of them.
     let dom = check_page(&t.join("paper"), "");
-    assert!(column(&dom, "reproduce")
-        .iter()
-        .any(|c| c.starts_with("flexsweep simulate --case 1 --law pid --und --tier kernel --out ")));
+    assert!(
+        column(&dom, "reproduce")
+            .iter()
+            .any(|c| c
+                .starts_with("flexsweep simulate --case 1 --law pid --und --tier kernel --out "))
+    );
 }
 
 /// The page itself, without a browser: the run record and a refused folder.
@@ -282,11 +359,24 @@ fn report_records_the_run_and_refuses_other_folders() {
     let sweep = tmp.path().join("tiny.toml");
     std::fs::write(&sweep, SWEEP).unwrap();
     let out = tmp.path().join("run");
-    ok(&["run", sweep.to_str().unwrap(), "--out", out.to_str().unwrap(), "--backend", "cpu", "--quiet"]);
+    ok(&[
+        "run",
+        sweep.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--backend",
+        "cpu",
+        "--quiet",
+    ]);
     ok(&["report", out.to_str().unwrap()]);
     let html = std::fs::read_to_string(out.join("report.html")).unwrap();
     let record = &html[html.find("id=\"record\"").expect("run record")..];
-    for k in ["backend = &quot;cpu&quot;", "scheme = &quot;modal&quot;", "dt_s = ", "program = &quot;flexsweep"] {
+    for k in [
+        "backend = &quot;cpu&quot;",
+        "scheme = &quot;modal&quot;",
+        "dt_s = ",
+        "program = &quot;flexsweep",
+    ] {
         assert!(record.contains(k), "run record without {k}");
     }
     // No figures drawn: no figures section, and the page still reads.
@@ -296,7 +386,10 @@ fn report_records_the_run_and_refuses_other_folders() {
     let other = tmp.path().join("other");
     std::fs::create_dir(&other).unwrap();
     std::fs::write(other.join("notes.md"), "# notes\n").unwrap();
-    let o = bin().args(["report", other.to_str().unwrap()]).output().unwrap();
+    let o = bin()
+        .args(["report", other.to_str().unwrap()])
+        .output()
+        .unwrap();
     assert_eq!(o.status.code(), Some(1));
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(
@@ -304,7 +397,10 @@ fn report_records_the_run_and_refuses_other_folders() {
         "{err}"
     );
     assert!(!other.join("report.html").exists());
-    let o = bin().args(["report", tmp.path().join("missing").to_str().unwrap()]).output().unwrap();
+    let o = bin()
+        .args(["report", tmp.path().join("missing").to_str().unwrap()])
+        .output()
+        .unwrap();
     assert_eq!(o.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&o.stderr).contains("missing"));
 }

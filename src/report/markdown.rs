@@ -193,9 +193,17 @@ mod tests {
     fn headings_tables_lists_and_inline() {
         let h = plain("# A `b` <c>\n\n**4 instances**: x & y\n\n| m | v |\n|---|---:|\n| max \\|e\\| | 1 |\n\n- one\n- two\n\n![fig](figures/a.png)\n");
         assert!(h.contains("<h1>A <code>b</code> &lt;c&gt;</h1>"), "{h}");
-        assert!(h.contains("<p><strong>4 instances</strong>: x &amp; y</p>"), "{h}");
+        assert!(
+            h.contains("<p><strong>4 instances</strong>: x &amp; y</p>"),
+            "{h}"
+        );
         assert!(h.contains("<th>m</th><th>v</th>"), "{h}");
-        assert!(h.contains("<td style=\"text-align:left\">max |e|</td><td style=\"text-align:right\">1</td>"), "{h}");
+        assert!(
+            h.contains(
+                "<td style=\"text-align:left\">max |e|</td><td style=\"text-align:right\">1</td>"
+            ),
+            "{h}"
+        );
         assert!(h.contains("<ul>\n<li>one</li>\n<li>two</li>\n</ul>"), "{h}");
         assert!(h.contains("[fig:figures/a.png]"), "{h}");
     }

@@ -185,7 +185,10 @@ pub fn write_report(dir: &Path, dir_label: &str) -> Result<Report> {
     ));
     if let Some(t) = &table {
         page.push_str("<section id=\"instances\">\n<h2>Instances that left the envelope, and the worst ones</h2>\n");
-        page.push_str(&format!("<p>{}</p>\n", markdown::inline(&t.note, &mut |a, _| escape(a))));
+        page.push_str(&format!(
+            "<p>{}</p>\n",
+            markdown::inline(&t.note, &mut |a, _| escape(a))
+        ));
         page.push_str("<table class=\"sortable\" id=\"instance-table\">\n<thead><tr>");
         for h in &t.header {
             page.push_str(&format!("<th>{}</th>", escape(h)));
