@@ -406,7 +406,7 @@ const STYLE: &str = "body{font-family:sans-serif;max-width:1100px;margin:2em aut
 table{border-collapse:collapse;margin:1em 0;font-size:90%}th,td{border:1px solid #ccc;padding:.2em .5em}\
 th{background:#eee}table.sortable th{cursor:pointer}figure{margin:1em 0}figure svg{max-width:100%;height:auto}\
 figcaption{font-size:85%;color:#555}pre{background:#f6f6f6;padding:.5em;overflow-x:auto}\
-footer{margin-top:2em;font-size:80%;color:#666}.kind{color:#666}td code{white-space:nowrap}";
+footer{margin-top:2em;font-size:80%;color:#666}.kind{color:#666}td code{white-space:nowrap}#instances{overflow-x:auto}";
 
 /// The table sort: a click on a heading sorts by that column (again: descending); `#sort=COLUMN`
 /// or `#sort=COLUMN-desc` in the address sorts on load. Numbers compare as numbers. The sorted
