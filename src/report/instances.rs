@@ -88,7 +88,7 @@ pub fn table(csv: &Path, source: Source) -> Result<Option<InstanceTable>> {
             .then(a.cmp(&b))
     });
     let n_left = records.iter().filter(|r| left(r)).count();
-    let shown = order.len().min(MAX_ROWS.max(n_left.min(MAX_ROWS)));
+    let shown = order.len().min(MAX_ROWS);
     let mut head = vec!["row".to_string()];
     if let Some(c) = id_col {
         head[0] = header[c].clone();
