@@ -165,8 +165,14 @@ fn finish(sub: bool, zoh: bool, tail: bool, hat_weight: real, tau_end: real, f_e
         let v1 = select(mc[b + C_V1], mc[b + C_V1S], sub);
         let p0 = select(mc[b + C_P0], mc[b + C_P0S], sub);
         let v0 = select(mc[b + C_V0], mc[b + C_V0S], sub);
-        let p1k = p1 - hat_weight * mc[b + C_PH];
-        let v1k = v1 - hat_weight * mc[b + C_VH];
+        // The hat of a delay shorter than the step (0 otherwise: p1 - 0 ph is p1 exactly); the
+        // undelayed pipelines drop it.
+        var p1k = p1;
+        var v1k = v1;
+        if (is_delayed()) {
+            p1k = p1 - hat_weight * mc[b + C_PH];
+            v1k = v1 - hat_weight * mc[b + C_VH];
+        }
         let pt = select(select(p1k, mc[b + C_PT1], tail), p0 + p1, zoh);
         let vt = select(select(v1k, mc[b + C_VT1], tail), v0 + v1, zoh);
         let ut = mc[b + C_GT] * tau_end;

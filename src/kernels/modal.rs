@@ -228,11 +228,13 @@ pub fn finish<R: Real>(
             (pr[b + p::P0 + off] + p1, pr[b + p::V0 + off] + v1)
         } else if tail {
             (pr[b + p::PT1], pr[b + p::VT1])
-        } else {
+        } else if hat_weight != R::zero() {
             (
                 p1 - hat_weight * pr[b + p::PH],
                 v1 - hat_weight * pr[b + p::VH],
             )
+        } else {
+            (p1, v1)
         };
         let ut = pr[b + p::GT] * tau_end;
         let uf = pr[b + p::GF] * f_end;

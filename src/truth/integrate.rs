@@ -798,17 +798,18 @@ pub fn simulate_truth_observed(
             if on_grid {
                 hist.push(&sys, step as i64, end, &y, &k1, &k1);
             }
-            if vanishing {
+            if vanishing && cut {
+                // The switch-on: the next first stage takes the right limit, the law at t = 0.
                 let k_left = k1.clone();
-                if cut {
-                    // The switch-on: the next first stage takes the right limit, the law at t = 0.
-                    switched = true;
-                    (tau1, f1, clamped1) =
-                        stage(&y, step, end, &hist, (&recent, None, false), &mut k1);
-                    // The torque peak counts the switch-on value, which no sample holds.
-                    metrics[slot::TAU_MAX] = metrics[slot::TAU_MAX].max(tau1.abs());
-                }
+                switched = true;
+                (tau1, f1, clamped1) = stage(&y, step, end, &hist, (&recent, None, false), &mut k1);
+                // The torque peak counts the switch-on value, which no sample holds.
+                metrics[slot::TAU_MAX] = metrics[slot::TAU_MAX].max(tau1.abs());
                 recent.push(&sys, t_end, &y, &k_left, &k1);
+            } else if vanishing {
+                recent.push(&sys, t_end, &y, &k1, &k1);
+            }
+            if vanishing {
                 recent.prune(t_end - delay);
             }
             // Next sub-step size; a cut last sub-step does not shrink it.

@@ -132,6 +132,8 @@ fn finish_lanes<R: Real, const W: usize>(
     f_end: &[R; W],
     hat_weight: &[R; W],
 ) {
+    // Groups without a blended lane (most sweeps) skip the hat's terms: p1 - 0 ph is p1 exactly.
+    let any_blend = hat_weight.iter().any(|&w| w != R::zero());
     for k in 0..slots {
         let b = k * p::MC;
         let (p1, v1, gt, gf) = (
@@ -145,8 +147,11 @@ fn finish_lanes<R: Real, const W: usize>(
         for l in 0..W {
             let ut = gt[l] * tau_end[l];
             let uf = gf[l] * f_end[l];
-            let pt = p1[l] - hat_weight[l] * ph[l];
-            let vt = v1[l] - hat_weight[l] * vh[l];
+            let (pt, vt) = if any_blend {
+                (p1[l] - hat_weight[l] * ph[l], v1[l] - hat_weight[l] * vh[l])
+            } else {
+                (p1[l], v1[l])
+            };
             xk[l] = xk[l] + pt * ut + p1[l] * uf;
             vk[l] = vk[l] + vt * ut + v1[l] * uf;
         }
