@@ -113,7 +113,7 @@ fn search_of_a_billion_instance_runs_is_refused_with_the_estimate() {
             "--generations",
             "100",
             "--population",
-            "100000",
+            "80000",
             "--samples",
             "90",
         ],
@@ -125,7 +125,10 @@ fn search_of_a_billion_instance_runs_is_refused_with_the_estimate() {
             "limit of 1e11",
         ],
     );
-    assert!(err.contains("980009800 instance-runs"), "{err}");
+    // 100 x 80000 candidates and the 100-cell map over 90 draws + 2^5 corners, and the final
+    // falsification (4 x the default defend_budget 120).
+    let runs = (100 * 80_000 + 100) * (90 + 32) + 4 * 120;
+    assert!(err.contains(&format!("{runs} instance-runs")), "{err}");
     assert!(
         !out.exists(),
         "the output folder was claimed before the refusal"
@@ -134,7 +137,7 @@ fn search_of_a_billion_instance_runs_is_refused_with_the_estimate() {
 
 #[test]
 fn search_generation_beyond_memory_is_refused_before_allocating_not_aborted() {
-    // 9.8e6 instances of one generation need tens of GiB; a short horizon keeps the work
+    // 9.8e6 instances (80000 x 122 samples) of one generation need tens of GiB; a short horizon keeps the work
     // within its limit, so the memory check is the one that must refuse.
     if mem_available().is_some_and(|b| b > 96 << 30) {
         eprintln!("skipped: this machine could hold the generation");
@@ -159,13 +162,13 @@ fn search_generation_beyond_memory_is_refused_before_allocating_not_aborted() {
             "--generations",
             "1",
             "--population",
-            "100000",
+            "80000",
             "--samples",
             "90",
         ],
         &[
             "--population",
-            "100000 x 98 samples",
+            "80000 x 122 samples",
             "of memory",
             "at most ",
         ],

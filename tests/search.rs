@@ -69,8 +69,13 @@ fn example_spec_loads() {
     assert_eq!(s.gains.len(), 4);
     assert_eq!(
         s.samples.len(),
-        16 + 8,
-        "16 Monte Carlo plants + 2^3 corners"
+        16 + 32,
+        "16 Monte Carlo draws + 2^5 corners (plant, delay and noise ranges)"
+    );
+    assert_eq!(
+        s.verify_samples,
+        flexsweep::search::DEFAULT_VERIFY_SAMPLES,
+        "the default fresh sample"
     );
 }
 
@@ -177,9 +182,13 @@ fn small_search_outputs_are_consistent_and_deterministic() {
             && md.contains("fresh samples"),
         "{md}"
     );
-    // (2 x 8 candidates + 9 map cells) x (3 + 2 corners) samples.
+    // 2 x 8 candidates and 9 map cells, each over 3 + 2 corners samples, then the final
+    // falsification of the chosen gains.
     assert!(
-        md.contains(&format!("{} instance-runs", (16 + 9) * 5)),
+        md.contains(&format!("{} for the 16 candidates", 16 * 5))
+            && md.contains(&format!("{} for the 9-cell feasibility map", 9 * 5))
+            && md
+                .contains("for the falsifications (none during the search, then the chosen gains'"),
         "{md}"
     );
     // The Pareto and feasible-region figures, PNG and SVG.
@@ -277,9 +286,10 @@ fn budget_overrides_and_labelled_progress() {
         "{err}"
     );
     let md = std::fs::read_to_string(o.join("search.md")).unwrap();
-    // (4 candidates + 9 map cells) x (1 + 2 corners) samples.
+    // 4 candidates and 9 map cells, each over 1 + 2 corners samples.
     assert!(
-        md.contains(&format!("{} instance-runs", (4 + 9) * 3)),
+        md.contains(&format!("{} for the 4 candidates", 4 * 3))
+            && md.contains(&format!("{} for the 9-cell feasibility map", 9 * 3)),
         "{md}"
     );
     let bad = bin()
@@ -360,7 +370,10 @@ fn defended_search_adds_witnesses_and_reports_the_falsified_worst_case() {
     );
     // The chosen gains were judged on the grown set.
     assert_eq!(r.best.as_ref().unwrap().samples, last);
-    let w = r.defended.as_ref().expect("the chosen gains are falsified");
+    let w = r
+        .falsified_worst
+        .as_ref()
+        .expect("the chosen gains are falsified");
     let t = w.truth.expect("on the truth tier");
     assert!(
         (t.max_e_over_rho - w.max_e_over_rho).abs() <= 1.5e-3 * t.max_e_over_rho,
@@ -407,6 +420,104 @@ fn defended_search_adds_witnesses_and_reports_the_falsified_worst_case() {
     assert!(fals > 0 && total == gens + map + fals, "{line}");
     assert!(
         md.contains(&format!("grown to {last} by the falsified plants")),
+        "{md}"
+    );
+}
+
+/// Issue 27, item 13: the truth verification draws the whole uncertainty set, delay and noise
+/// ranges included, 60 fresh samples by default (a 95 % bound of 4.9 % when all are inside), and a
+/// plain (not counterexample-guided) search falsifies the chosen gains and reports the worst case.
+#[test]
+fn plain_search_verifies_over_delay_and_noise_ranges_and_falsifies_the_chosen_gains() {
+    let d = tempfile::tempdir().unwrap();
+    let text = SMALL
+        .replace("\"und.torque_delay_s\" = 0.1\n", "")
+        .replace(
+            "verify_samples = 4\n",
+            "\"und.torque_delay_s\" = { uniform = [0.0, 0.15] }\n\"und.noise_sine_amp\" = { uniform = [0.0, 0.002] }\n",
+        );
+    assert!(!text.contains("verify_samples") && text.contains("[0.0, 0.15]"));
+    let spec_path = write(d.path(), "whole.toml", &text);
+    let spec = flexsweep::search::load_search(&spec_path).unwrap();
+    assert_eq!(
+        spec.verify_samples,
+        flexsweep::search::DEFAULT_VERIFY_SAMPLES
+    );
+    assert_eq!(spec.defend, 0, "a plain search");
+    let o = d.path().join("o");
+    let r = flexsweep::search::run_search(
+        &spec,
+        &o,
+        "cpu",
+        flexsweep::engine::Precision::F64,
+        true,
+        &flexsweep::observe::Silent,
+    )
+    .unwrap();
+    let v = r.verification.as_ref().expect("verified on fresh samples");
+    assert_eq!(v.samples, 60);
+    // best.toml is the verification's fresh set: its delays and noise amplitudes are drawn over
+    // their ranges (60 uniform draws leave no end gap wider than ~10 % of the range, except
+    // with probability ~2 x 0.9^60 = 4e-3 per end, for this fixed seed either always or never).
+    let fresh = flexsweep::sweep::load(&o.join("best.toml"))
+        .unwrap()
+        .instances();
+    assert_eq!(fresh.len(), 60);
+    let delays: Vec<f64> = fresh.iter().map(|i| i.und.torque_delay_s).collect();
+    let amps: Vec<f64> = fresh.iter().map(|i| i.und.noise.sine_amp).collect();
+    let spread = |x: &[f64], hi: f64| {
+        let (lo_x, hi_x) = x
+            .iter()
+            .fold((f64::MAX, f64::MIN), |(a, b), v| (a.min(*v), b.max(*v)));
+        x.iter().all(|v| (0.0..=hi).contains(v)) && lo_x < 0.1 * hi && hi_x > 0.9 * hi
+    };
+    assert!(spread(&delays, 0.15), "delays {delays:?}");
+    assert!(spread(&amps, 0.002), "noise amplitudes {amps:?}");
+    // The chosen gains falsified over the box, the witness re-run on the truth tier (the modal
+    // kernel's accuracy target on max |e|/rho is 0.15 %).
+    let w = r
+        .falsified_worst
+        .as_ref()
+        .expect("a plain search falsifies the chosen gains");
+    assert!(
+        r.witnesses.is_empty(),
+        "no witness joins a plain search's set"
+    );
+    let t = w.truth.expect("on the truth tier");
+    assert!(
+        (t.max_e_over_rho - w.max_e_over_rho).abs() <= 1.5e-3 * t.max_e_over_rho,
+        "truth {} vs kernel {}",
+        t.max_e_over_rho,
+        w.max_e_over_rho
+    );
+    for ((_, dist), x) in spec.uncertain.iter().zip(&w.point) {
+        let (lo, hi) = match dist {
+            flexsweep::sweep::sample::Distribution::Uniform { min, max } => (*min, *max),
+            other => panic!("{other:?}"),
+        };
+        assert!((lo..=hi).contains(x), "{x} outside [{lo}, {hi}]");
+    }
+    let md = std::fs::read_to_string(o.join("search.md")).unwrap();
+    assert!(
+        md.contains("## Falsified worst case of the chosen gains")
+            && md.contains("on the truth tier: max |e|/ρ")
+            && !md.contains("## Defended"),
+        "{md}"
+    );
+    let drawn = md
+        .lines()
+        .find(|l| l.contains("fresh samples of the uncertainty set (each drawing "))
+        .expect("the verification names the keys it draws");
+    for k in ["`plant.l`", "`und.torque_delay_s`", "`und.noise_sine_amp`"] {
+        assert!(drawn.contains(k), "{k} not drawn: {drawn}");
+    }
+    let gens: usize = r.candidates.iter().map(|c| c.samples).sum();
+    assert_eq!(r.instance_runs, gens + 9 * spec.samples.len() + w.runs);
+    assert!(
+        md.contains(&format!(
+            ", {} for the falsifications (none during the search",
+            w.runs
+        )),
         "{md}"
     );
 }

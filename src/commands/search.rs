@@ -79,12 +79,22 @@ pub fn cmd_search(a: SearchArgs) -> super::CmdResult {
     for w in &r.on_bounds {
         errln!("warning: {w}");
     }
-    if let Some(w) = &r.defended {
+    if let Some(w) = &r.falsified_worst {
         outln!(
-            "falsified worst case of the chosen gains: max |e|/rho = {:.4} ({} witnesses joined the set during the search){}",
+            "falsified worst case of the chosen gains: max |e|/rho = {:.4} in {} instance-runs{}{}",
             w.max_e_over_rho,
-            r.witnesses.len(),
-            w.truth.map(|t| format!("; truth tier {:.4}", t.max_e_over_rho)).unwrap_or_default()
+            w.runs,
+            if spec.defend > 0 {
+                format!(
+                    " ({} witnesses joined the set during the search)",
+                    r.witnesses.len()
+                )
+            } else {
+                String::new()
+            },
+            w.truth
+                .map(|t| format!("; truth tier {:.4}", t.max_e_over_rho))
+                .unwrap_or_default()
         );
     }
     if let Some(v) = &r.verification {

@@ -6,8 +6,10 @@
 //! normalised to [0, 1]^d: generation 0 is a Latin hypercube; each later generation draws from a
 //! normal fitted to the elite (feasible first, then by objective; infeasible ones by how far they
 //! violate), keeping the elite. A final grid over two chosen gains (the others at the best
-//! candidate's values) maps the feasible region. The chosen gains are then re-run on the CPU truth
-//! tier over a fresh sample of the set that the search never saw.
+//! candidate's values) maps the feasible region. The chosen gains are then falsified over the
+//! set's box (their worst plant found, checked on the truth tier) and re-run on the CPU truth tier
+//! over a fresh sample of the set that the search never saw (delay and noise ranges included:
+//! every uncertain key is drawn).
 //!
 //! Every instance of sample `s` gets instance id `s`, hence the same noise realisation whatever
 //! the candidate (common random numbers: candidates are compared on the same draws).
@@ -20,7 +22,7 @@ pub use evaluate::{fresh_seed, on_bounds, Candidate, Verification, Witness, Wors
 pub use report::pareto;
 pub use spec::{
     load_search, load_search_with, Constraints, GainAxis, SearchOverrides, SearchSpec,
-    OBJECTIVE_METRICS,
+    DEFAULT_VERIFY_SAMPLES, OBJECTIVE_METRICS,
 };
 
 use crate::engine::{Backend, Precision};
@@ -47,11 +49,18 @@ pub struct SearchReport {
     pub instance_runs: usize,
     /// The best gains re-run on the truth tier over fresh samples (only with a feasible best).
     pub verification: Option<Verification>,
-    /// Counterexample-guided mode: the witnesses that joined the set, and the falsified worst
-    /// case of the chosen gains (with its truth-tier metrics).
+    /// Counterexample-guided mode: the witnesses that joined the set during the search.
     pub witnesses: Vec<Witness>,
-    /// The falsified worst case of the best gains (counterexample-guided mode only).
-    pub defended: Option<Witness>,
+    /// The falsified worst case of the best gains, with its truth-tier metrics (whenever the set
+    /// is uncertain and gains were chosen; [`final_falsify_budget`] instance-runs).
+    pub falsified_worst: Option<Witness>,
+}
+
+/// Instance-runs of the final falsification of the chosen gains: 4x `[search] defend_budget`
+/// (default 4 x 120), in both modes, so that the worst case reported is searched harder than any
+/// one during the counterexample-guided search.
+pub fn final_falsify_budget(spec: &SearchSpec) -> usize {
+    4 * spec.defend_budget
 }
 
 /// Plans the search's step and refuses, before anything is allocated or run, a search whose
@@ -78,19 +87,23 @@ pub fn refuse_beyond_limits(spec: &SearchSpec) -> Result<BatchSetup> {
     let map = spec
         .map
         .map_or(0, |_| (spec.map_cells * spec.map_cells) as u128);
+    let finals = if spec.uncertain.is_empty() {
+        0
+    } else {
+        final_falsify_budget(spec) as u128
+    };
     let runs = p * (g * n0 + defend * g * g.saturating_sub(1) / 2)
         + map * n_max
-        + if defend > 0 {
-            (g.saturating_sub(1) * defend + 4) * spec.defend_budget as u128
-        } else {
-            0
-        };
+        + g.saturating_sub(1) * defend * spec.defend_budget as u128
+        + finals;
     let steps = setup.steps as u64;
     crate::workload::refuse_beyond_workload(
         &format!(
             "the search's `[search] generations` {g} x `population` {p} over {n0} samples (--generations, --population, --samples){}",
             if defend > 0 {
                 format!(", `defend` {defend} x `defend_budget` {}", spec.defend_budget)
+            } else if finals > 0 {
+                format!(", the final falsification 4 x `defend_budget` {}", spec.defend_budget)
             } else {
                 String::new()
             }
@@ -332,16 +345,16 @@ pub fn run_search(
         }
     }
 
-    // Counterexample-guided mode: the chosen gains falsified with 4x the budget, the witness on
-    // the truth tier.
-    let defended = match (&best, spec.defend > 0 && !spec.uncertain.is_empty()) {
+    // The chosen gains falsified over the set's box (in both modes), the witness on the truth
+    // tier: the worst plant found, not only the worst of the samples.
+    let falsified_worst = match (&best, !spec.uncertain.is_empty()) {
         (Some(b), true) => {
             let f = falsify_candidate(
                 spec,
                 &be,
                 precision,
                 &b.gains,
-                4 * spec.defend_budget,
+                final_falsify_budget(spec),
                 spec.seed ^ 0xdef3_u64,
                 true,
                 obs,
@@ -412,7 +425,7 @@ pub fn run_search(
         start.elapsed().as_secs_f64(),
         &bounds,
         (&witnesses, falsified),
-        defended.as_ref(),
+        falsified_worst.as_ref(),
     )?;
     Ok(SearchReport {
         candidates: all,
@@ -421,6 +434,6 @@ pub fn run_search(
         instance_runs: runs,
         verification,
         witnesses,
-        defended,
+        falsified_worst,
     })
 }

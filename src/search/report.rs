@@ -53,7 +53,7 @@ pub(super) fn write_outputs(
     wall: f64,
     bounds: &[String],
     (witnesses, falsified): (&[Witness], usize),
-    defended: Option<&Witness>,
+    falsified_worst: Option<&Witness>,
 ) -> Result<()> {
     // The set the search ended on (it grows in counterexample-guided mode).
     let final_samples = all
@@ -269,9 +269,14 @@ pub(super) fn write_outputs(
         final_samples,
         if falsify_runs > 0 {
             format!(
-                ", {falsify_runs} for the falsifications ({falsified} during the search{})",
-                if defended.is_some() {
-                    ", then the chosen gains' with 4x the budget"
+                ", {falsify_runs} for the falsifications ({}{})",
+                if falsified > 0 {
+                    format!("{falsified} during the search")
+                } else {
+                    "none during the search".into()
+                },
+                if falsified_worst.is_some() {
+                    ", then the chosen gains' with 4x `defend_budget`"
                 } else {
                     ""
                 }
@@ -316,15 +321,15 @@ pub(super) fn write_outputs(
     for f in &figures {
         s.push_str(&format!("![{f}](figures/{f}.png)\n\n"));
     }
+    let at = |p: &[f64]| {
+        spec.uncertain
+            .iter()
+            .zip(p)
+            .map(|((k, _), x)| format!("`{k}` = {}", plain(*x)))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
     if spec.defend > 0 {
-        let at = |p: &[f64]| {
-            spec.uncertain
-                .iter()
-                .zip(p)
-                .map(|((k, _), x)| format!("`{k}` = {}", plain(*x)))
-                .collect::<Vec<_>>()
-                .join(", ")
-        };
         s.push_str(&format!(
             "## Defended against falsified plants (counterexample-guided)\n\nAfter each generation the {} best candidates were falsified over the set's box ({} instance-runs each, {} falsifications); the {} worst plants found that were not in the set yet joined it (the others were, e.g. its corners), so later generations (and the chosen gains) were judged on them too:\n\n",
             spec.defend,
@@ -341,27 +346,24 @@ pub(super) fn write_outputs(
                 at(&w.point)
             ));
         }
-        match defended {
-            Some(w) => {
-                s.push_str(&format!(
-                    "\n**Falsified worst case of the chosen gains** ({} instance-runs): max |e|/ρ = {} at {}{}.\n\n",
-                    w.runs,
-                    plain(w.max_e_over_rho),
-                    at(&w.point),
-                    match &w.truth {
-                        Some(t) => format!("; on the truth tier: max |e|/ρ = {} ({})", plain(t.max_e_over_rho), if t.inside_envelope() { "inside the envelope: the gains hold there" } else { "leaves the envelope: a counterexample" }),
-                        None => "; the truth tier could not run it".into(),
-                    }
-                ));
-            }
-            None => s.push_str("\nNo gains were chosen, so none was falsified at the end.\n\n"),
-        }
+        s.push('\n');
+    }
+    if !spec.uncertain.is_empty() {
+        s.push_str(&falsified_worst_section(falsified_worst, &at));
     }
     s.push_str("## Verification on the truth tier\n\n");
     match ver {
         Some(v) => s.push_str(&format!(
-            "The best gains re-run on the CPU truth tier (Hermite FEM + RK4, f64) over {} fresh samples of the uncertainty set, not used in the search: {} of {} stay inside the envelope ({}); worst max |e|/rho = {:.4}, worst settling time {:.2} s.\n",
+            "The best gains re-run on the CPU truth tier (Hermite FEM + RK4, f64) over {} fresh samples of the uncertainty set{}, not used in the search: {} of {} stay inside the envelope ({}); worst max |e|/rho = {:.4}, worst settling time {:.2} s.\n",
             v.samples,
+            if spec.uncertain.is_empty() {
+                String::new()
+            } else {
+                format!(
+                    " (each drawing {})",
+                    spec.uncertain.iter().map(|(k, _)| format!("`{k}`")).collect::<Vec<_>>().join(", ")
+                )
+            },
             v.inside,
             v.samples,
             if v.inside == v.samples { "PASS: robustly inside on the fresh set" } else { "FAIL: some fresh plants leave the envelope" },
@@ -384,6 +386,26 @@ pub(super) fn write_outputs(
 
 /// The Pareto figure (all feasible candidates, the front joined) and the feasible-region map, in
 /// `out/figures/`. Returns the figure names.
+/// search.md's section on the chosen gains falsified over the set's box: the worst plant found
+/// (at `at` of its point) and the truth tier's verdict there.
+fn falsified_worst_section(w: Option<&Witness>, at: &dyn Fn(&[f64]) -> String) -> String {
+    let mut s = String::from("## Falsified worst case of the chosen gains\n\n");
+    match w {
+        Some(w) => s.push_str(&format!(
+            "The chosen gains falsified over the uncertainty set's box (cross-entropy, {} instance-runs), beyond the samples the search ran on. **Falsified worst case of the chosen gains**: max |e|/ρ = {} at {}{}.\n\n",
+            w.runs,
+            plain(w.max_e_over_rho),
+            at(&w.point),
+            match &w.truth {
+                Some(t) => format!("; on the truth tier: max |e|/ρ = {} ({})", plain(t.max_e_over_rho), if t.inside_envelope() { "inside the envelope: the gains hold there" } else { "leaves the envelope: a counterexample" }),
+                None => "; the truth tier could not run it".into(),
+            }
+        )),
+        None => s.push_str("No gains were chosen, so none was falsified.\n\n"),
+    }
+    s
+}
+
 /// The margins of candidate `c` to the envelope and to each `[constraints]` limit, worst case
 /// over its set: `max |τ| 31.2 N m of 40 N m (margin 8.8 N m, 22 %)`.
 fn constraint_margins(spec: &SearchSpec, c: &Candidate) -> Vec<String> {

@@ -93,6 +93,12 @@ impl Constraints {
 /// `candidates.csv`), with room for the largest plausible metrics and a sum of several.
 pub const MAX_OBJECTIVE_WEIGHT: f64 = 1e12;
 
+/// Fresh samples of the truth-tier verification when `[uncertainty] verify_samples` is not given.
+/// With all n inside the envelope, the share of the set that leaves it is below 1 - 0.05^(1/n) at
+/// 95 % confidence: 60 bound it by 4.9 % (about 3/n), at about 0.55 s of truth tier per 200 s
+/// instance, over the cores.
+pub const DEFAULT_VERIFY_SAMPLES: usize = 60;
+
 /// Worst-case metric names an objective may weight: the metrics marked `objective` in the metric
 /// registry ([`crate::metrics::METRICS`], in column order), then the search's own
 /// [`TIP_PEAK`].
@@ -157,7 +163,8 @@ pub struct SearchSpec {
     pub corners: usize,
     /// Seed of the Monte Carlo draws (`[uncertainty] seed`; default the search seed + 1).
     pub uncertainty_seed: u64,
-    /// Fresh samples of the set for the truth-tier verification (default max(samples, 8)).
+    /// Fresh samples of the set for the truth-tier verification (default
+    /// [`DEFAULT_VERIFY_SAMPLES`]), every uncertain key drawn (delay and noise ranges included).
     pub verify_samples: usize,
     /// Limits every sample must satisfy (`[constraints]`).
     pub constraints: Constraints,
@@ -169,7 +176,7 @@ pub struct SearchSpec {
     /// (0: off). Their witnesses join the sample set of the following generations.
     pub defend: usize,
     /// Instance-runs of each of those falsifications (`[search] defend_budget`, default 120); the
-    /// chosen gains are falsified with 4x this at the end.
+    /// chosen gains are falsified with 4x this at the end, in both modes.
     pub defend_budget: usize,
 }
 
@@ -514,7 +521,7 @@ pub fn load_search_with(path: &Path, over: &SearchOverrides) -> Result<SearchSpe
         corners: n_corners,
         samples,
         uncertainty_seed: useed,
-        verify_samples: verify.unwrap_or(mc.max(8)),
+        verify_samples: verify.unwrap_or(DEFAULT_VERIFY_SAMPLES),
         constraints,
         objective,
         numerics,
