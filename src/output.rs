@@ -73,7 +73,21 @@ pub fn claim_out_dir(dir: &Path, command: &str, overwrite: bool) -> Result<Claim
     let lock = FolderLock::take(dir, command)?;
     write_atomic(&marker, format!("{command}\n").as_bytes())
         .map_err(Error::io("write", &marker))?;
+    if ours {
+        // The report of the earlier run would describe results this run replaces.
+        remove_stale_report(dir)?;
+    }
     Ok(Claim { ours, _lock: lock })
+}
+
+/// Removes `dir/report.html` (`crate::report::REPORT_FILE`) when it is a regular file: in a
+/// folder this command wrote, it is flexsweep's report of the results about to be replaced.
+fn remove_stale_report(dir: &Path) -> Result<()> {
+    let p = dir.join(crate::report::REPORT_FILE);
+    match std::fs::symlink_metadata(&p) {
+        Ok(m) if m.is_file() => std::fs::remove_file(&p).map_err(Error::io("remove", &p)),
+        _ => Ok(()),
+    }
 }
 
 /// The lock file of a results folder: the writer's process id and command.

@@ -404,3 +404,91 @@ fn report_records_the_run_and_refuses_other_folders() {
     assert_eq!(o.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&o.stderr).contains("missing"));
 }
+
+/// The falsification's rows carry the `simulate` command that re-runs each of them (issue 27,
+/// item 15: "each with its parameters and the command that reproduces it"): the worst row's
+/// command, run, gives the row's max |e|/rho digit for digit (same kernel, step and modes).
+#[test]
+fn falsify_report_rows_rerun_by_their_command() {
+    let tmp = tempfile::tempdir().unwrap();
+    let t = tmp.path();
+    let path = |n: &str| t.join(n).to_str().unwrap().to_string();
+    std::fs::write(t.join("falsify.toml"), "[falsify]\nbudget = 24\npopulation = 8\nmc_factor = 1\n[base]\ncase = 1\nlaw = \"ppc\"\n\"und.noise_sine_freq\" = 0.1\n[box]\n\"plant.l\" = [4.0, 6.0]\n\"und.torque_delay_s\" = [0.0, 0.3]\n\"und.noise_sine_amp\" = [0.0, 0.002]\n[numerics]\nhorizon_s = 20.0\n").unwrap();
+    ok(&[
+        "falsify",
+        &path("falsify.toml"),
+        "--out",
+        &path("f"),
+        "--backend",
+        "cpu",
+    ]);
+    ok(&["report", &path("f")]);
+    let html = std::fs::read_to_string(t.join("f").join("report.html")).unwrap();
+    let commands = column(&html, "reproduce");
+    let values = column(&html, "max_e_over_rho");
+    assert!(!commands.is_empty());
+    // The first row is the worst; its command names every box key and the fixed ones.
+    let cmd = &commands[0];
+    for flag in [
+        "--case 1",
+        "--law ppc",
+        "--noise-sine-freq 0.1",
+        "--l ",
+        "--torque-delay-s ",
+        "--noise-sine-amp ",
+        "--horizon 20",
+        "--dt ",
+        "--modes ",
+        "--tier kernel",
+    ] {
+        assert!(cmd.contains(flag), "{flag} not in {cmd}");
+    }
+    let args: Vec<&str> = cmd.split_whitespace().collect();
+    assert_eq!(&args[..2], ["flexsweep", "simulate"], "{cmd}");
+    let at = args.iter().position(|a| *a == "--out").unwrap();
+    let rerun = t.join(args[at + 1]);
+    let mut rest: Vec<String> = args[1..at].iter().map(|s| s.to_string()).collect();
+    rest.extend(["--backend", "cpu", "--out"].map(String::from));
+    rest.push(rerun.to_str().unwrap().into());
+    ok(&rest.iter().map(String::as_str).collect::<Vec<_>>()[..]);
+    let mut r = csv::Reader::from_path(rerun.join("metrics.csv")).unwrap();
+    let k = r
+        .headers()
+        .unwrap()
+        .iter()
+        .position(|h| h == "max_e_over_rho")
+        .unwrap();
+    let got: f64 = r.records().next().unwrap().unwrap()[k].parse().unwrap();
+    let row = flexsweep::sweep::summary::plain(got);
+    assert_eq!(row, values[0], "re-run {got} vs the row's {}", values[0]);
+}
+
+/// A re-run into its own folder removes the earlier run's report.html, which described the
+/// results being replaced (it came back stale after `run --overwrite`).
+#[test]
+fn rerun_removes_the_stale_report() {
+    let tmp = tempfile::tempdir().unwrap();
+    let sweep = tmp.path().join("tiny.toml");
+    std::fs::write(&sweep, SWEEP).unwrap();
+    let out = tmp.path().join("run");
+    let run = |extra: &[&str]| {
+        let mut a = vec![
+            "run",
+            sweep.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--backend",
+            "cpu",
+            "--quiet",
+        ];
+        a.extend_from_slice(extra);
+        ok(&a);
+    };
+    run(&["--report"]);
+    assert!(out.join("report.html").is_file());
+    run(&["--overwrite"]);
+    assert!(
+        !out.join("report.html").exists(),
+        "the earlier run's report outlived its results"
+    );
+}

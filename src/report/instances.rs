@@ -26,8 +26,46 @@ pub enum Source<'a> {
     /// The paper's `metrics.csv` (`case`, `law`, `und`): `flexsweep simulate --case C --law L
     /// [--und] --tier kernel --out ...` (the run on the kernel tier with the default numerics).
     Paper,
-    /// Evaluations without a command per row (falsification, search candidates).
+    /// A falsification's `evaluations.csv`: each row re-run by `flexsweep simulate` with the
+    /// witness file's fixed values (`base`: key and TOML value, in the file's order), the row's
+    /// own values of the keys it has a column of, and the run's numerics flags (`numerics`).
+    Falsify {
+        /// `[base]` of `worst.toml`: (key, TOML value).
+        base: Vec<(String, String)>,
+        /// `simulate` flags of `worst.toml`'s `[numerics]` (`--horizon 200`, `--dt 0.04`, ...).
+        numerics: Vec<String>,
+    },
+    /// Evaluations without a command per row (search candidates: each is judged over a set).
     Plain(String),
+}
+
+/// The `simulate` flag that sets parameter `key` (a registry key) to the TOML value `value`:
+/// `--l 5.2`, `--law pid`, `--und` (nothing for `und = false`); `None` for a key it has none for.
+pub fn simulate_flag(key: &str, value: &str) -> Option<String> {
+    let d = crate::sweep::registry::param(key)?;
+    let v = value.trim_matches('"');
+    Some(match (key, v) {
+        ("und", "true") => "--und".into(),
+        ("und", _) => String::new(),
+        _ => format!("--{} {v}", d.flag),
+    })
+}
+
+/// The `simulate` flag of a `[numerics]` key and its TOML value; `None` for a key it has none for.
+pub fn numerics_flag(key: &str, value: &str) -> Option<String> {
+    let flag = match key {
+        "horizon_s" => "horizon",
+        "dt" => "dt",
+        "clamp_delta" => "clamp-delta",
+        "settle_tol_rad" => "settle-tol",
+        "sample_interval_s" => "sample-interval",
+        "truth_tol" => "truth-tol",
+        "elements" => "elements",
+        "scheme" => "scheme",
+        "modes" => "modes",
+        _ => return None,
+    };
+    Some(format!("--{flag} {}", value.trim_matches('"')))
 }
 
 /// Whether a column holds an instance's parameters (not a metric or context).
@@ -150,6 +188,17 @@ pub fn table(csv: &Path, source: Source) -> Result<Option<InstanceTable>> {
                     g("law"),
                     if und { "-und" } else { "" }
                 ));
+            }
+            Source::Falsify { base, numerics } => {
+                let mut cmd = vec!["flexsweep simulate".to_string()];
+                for (k, v) in base {
+                    let v = col(k).map_or(v.as_str(), |c| r[c].as_str());
+                    cmd.extend(simulate_flag(k, v).filter(|f| !f.is_empty()));
+                }
+                cmd.extend(numerics.iter().cloned());
+                let method = col("method").map_or("evaluation", |c| r[c].as_str());
+                cmd.push(format!("--tier kernel --out {method}-{id}"));
+                row.push(cmd.join(" "));
             }
             Source::Plain(_) => {}
         }

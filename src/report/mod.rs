@@ -160,13 +160,7 @@ pub fn write_report(dir: &Path, dir_label: &str) -> Result<Report> {
     let table = match kind {
         Kind::Run => instances_of(dir, "metrics.csv", instances::Source::Run(dir_label))?,
         Kind::Paper => instances_of(dir, "metrics.csv", instances::Source::Paper)?,
-        Kind::Falsify => instances_of(
-            dir,
-            "evaluations.csv",
-            instances::Source::Plain(format!(
-                "the witness re-runs with `flexsweep run {dir_label}/worst.toml --out DIR`"
-            )),
-        )?,
+        Kind::Falsify => instances_of(dir, "evaluations.csv", falsify_source(dir, dir_label))?,
         Kind::Search => instances_of(
             dir,
             "candidates.csv",
@@ -250,6 +244,44 @@ fn instances_of(
         return Ok(None);
     }
     instances::table(&p, source)
+}
+
+/// How a falsification folder's rows re-run: by `simulate` flags from its `worst.toml` (the fixed
+/// values and the step and modes of the run), or, where that file has a key no flag sets (or is
+/// missing), by the witness file alone.
+fn falsify_source(dir: &Path, dir_label: &str) -> instances::Source<'static> {
+    let plain = || {
+        instances::Source::Plain(format!(
+            "the witness re-runs with `flexsweep run {dir_label}/worst.toml --out DIR`"
+        ))
+    };
+    let Some(doc) = std::fs::read_to_string(dir.join("worst.toml"))
+        .ok()
+        .and_then(|t| t.parse::<toml::Table>().ok())
+    else {
+        return plain();
+    };
+    let entries = |section: &str| -> Vec<(String, String)> {
+        doc.get(section)
+            .and_then(|v| v.as_table())
+            .map(|t| t.iter().map(|(k, v)| (k.clone(), v.to_string())).collect())
+            .unwrap_or_default()
+    };
+    let base = entries("base");
+    let numerics: Option<Vec<String>> = entries("numerics")
+        .iter()
+        .map(|(k, v)| instances::numerics_flag(k, v))
+        .collect();
+    match numerics {
+        Some(numerics)
+            if base
+                .iter()
+                .all(|(k, v)| instances::simulate_flag(k, v).is_some()) =>
+        {
+            instances::Source::Falsify { base, numerics }
+        }
+        _ => plain(),
+    }
 }
 
 /// The verdict of a summary: the paragraphs and tables that decide, by kind (the first bold
