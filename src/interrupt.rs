@@ -32,3 +32,15 @@ pub fn install(on_signal: impl Fn(Signal) + Send + 'static) {
 pub fn requested() -> bool {
     REQUESTED.load(Ordering::SeqCst)
 }
+
+/// Asks the run in progress to stop after the work in flight, as a first signal does: for callers
+/// that learn of the stop themselves (the Python module polls Python's own SIGINT handling).
+pub fn request() {
+    REQUESTED.store(true, Ordering::SeqCst);
+}
+
+/// Forgets an earlier stop request, so that a later run in the same process runs (a library
+/// caller's process outlives one run; the binary's does not need it).
+pub fn clear() {
+    REQUESTED.store(false, Ordering::SeqCst);
+}

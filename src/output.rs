@@ -255,19 +255,23 @@ pub fn write_atomic_with(
     std::fs::rename(&tmp, path)
 }
 
+/// The captured samples of a trajectory: the rows up to the first unused one (a row whose time
+/// is 0 after the first; a run that diverged stops capturing).
+pub fn trajectory_len(rows: &[[f64; 8]]) -> usize {
+    rows.iter()
+        .skip(1)
+        .position(|r| r[0] == 0.0)
+        .map(|k| k + 1)
+        .unwrap_or(rows.len())
+}
+
 /// A trajectory as CSV with header `t,theta,omega,e,rho,w_tip,tau,f`. A diverged run's
 /// trajectory ends at its last sample: the kernels leave the rows after a divergence unwritten
 /// (zeros, `t = 0` included), and those are not samples.
 pub fn trajectory_csv(rows: &[[f64; 8]]) -> Vec<u8> {
     let mut w = csv::Writer::from_writer(Vec::new());
     w.write_record(TRAJ_COLUMNS).unwrap();
-    let end = rows
-        .iter()
-        .skip(1)
-        .position(|r| r[0] == 0.0)
-        .map(|k| k + 1)
-        .unwrap_or(rows.len());
-    for r in &rows[..end] {
+    for r in &rows[..trajectory_len(rows)] {
         w.write_record(r.iter().map(|x| format!("{x:.9e}")))
             .unwrap();
     }
