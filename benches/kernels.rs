@@ -1,6 +1,7 @@
-//! Criterion benchmark of the step kernel: the CPU mirror (f64, f32) and, when an adapter exists,
-//! the GPU kernel, on the `flexsweep bench` instance set (Case 1 gains, random plants, UND on every
-//! other instance), 1024 instances, N = 16, horizon 1 s. Throughput is in instance-steps.
+//! Criterion benchmark of the step kernel: the CPU backend's lane engine (`cpu_lanes_*`, f64 and
+//! f32) and, when an adapter exists, the GPU kernel (`gpu_*`), on the `flexsweep bench` instance
+//! set (Case 1 gains, random plants, UND on every other instance), 1024 instances, N = 16,
+//! horizon 1 s. Throughput is in instance-steps.
 //! `cargo bench --bench kernels`.
 
 // `criterion_group!` generates a `pub fn benches` and takes no attributes for it.
@@ -27,7 +28,7 @@ fn kernels(c: &mut Criterion) {
     g.sample_size(10);
     let gpu = Backend::open("gpu").ok().map(|(b, _)| b);
     for p in [Precision::F64, Precision::F32] {
-        g.bench_function(format!("cpu_mirror_{}", p.name()), |b| {
+        g.bench_function(format!("cpu_lanes_{}", p.name()), |b| {
             b.iter(|| Backend::Cpu.run(&batch, p, &|_| {}).unwrap())
         });
         if let Some(gpu) = gpu.as_ref().filter(|g| g.supports(p)) {

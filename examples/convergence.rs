@@ -24,6 +24,7 @@
 
 mod support;
 
+use flexsweep::conform::random_instance;
 use flexsweep::engine::{simulate_kernel, Backend, Precision};
 use flexsweep::metrics::Metrics;
 use flexsweep::params::*;
@@ -32,40 +33,6 @@ use flexsweep::scheme::prepare_batch;
 use flexsweep::truth::{simulate_truth, TruthOptions};
 use std::time::Instant;
 use support::*;
-
-/// The instance family of `tests/modal.rs` (`random_plant` + `random_instance`), draw for draw.
-fn random_instance(rng: &mut SplitMix64, tight: bool) -> Instance {
-    let plant = random_plant(rng);
-    let ppc = tight || rng.chance(0.5);
-    let law = random_law(rng, ppc);
-    let (rho_inf, beta) = if tight {
-        (rng.uniform(0.004, 0.02), rng.uniform(0.08, 0.25))
-    } else {
-        (rng.uniform(0.01, 0.05), rng.uniform(0.02, 0.08))
-    };
-    let mut und = Und::default();
-    if !tight && rng.chance(0.5) {
-        und.noise.sine_amp = rng.uniform(0.0, 0.002);
-        und.noise.sine_freq = rng.uniform(0.05, 0.5);
-        und.noise.random_std = rng.uniform(0.0, 0.001);
-        und.torque_delay_s = if rng.chance(0.5) {
-            0.1
-        } else {
-            rng.uniform(0.02, 0.15)
-        };
-    }
-    Instance {
-        plant,
-        envelope: Envelope {
-            rho_0: 0.6,
-            rho_inf,
-            beta,
-            theta_d: 0.5,
-        },
-        law,
-        und,
-    }
-}
 
 const RANDOM_COUNT: usize = 20;
 const RANDOM_HORIZON: f64 = 100.0;
@@ -146,7 +113,7 @@ fn main() {
         .collect();
     let ids: Vec<u32> = (0..RANDOM_COUNT as u32).collect();
     let num = horizon(RANDOM_HORIZON);
-    println!("Random instances: SplitMix64 seed 42, `random_instance(rng, false)` of tests/modal.rs, {RANDOM_HORIZON} s; instance id (noise key) = index.");
+    println!("Random instances: SplitMix64 seed 42, `flexsweep::conform::random_instance(rng, false)`, {RANDOM_HORIZON} s; instance id (noise key) = index.");
     println!();
     println!("| # | law | delay (s) | noise: sine amp, freq; random std | rho_inf | beta |");
     println!("|---|---|---|---|---|---|");
@@ -462,7 +429,7 @@ fn main() {
         &t16,
     );
     section("truth, tight", t_all);
-    println!("## D. Tight envelopes ({TIGHT_COUNT} instances, seed 77, `random_instance(rng, true)`, {TIGHT_HORIZON} s)");
+    println!("## D. Tight envelopes ({TIGHT_COUNT} instances, seed 77, `flexsweep::conform::random_instance(rng, true)`, {TIGHT_HORIZON} s)");
     println!();
     println!("Deviations against the truth at default options (8 elements, tol 1e-9, clamp_delta 1e-6); its own rows: the finer truths against it.");
     println!();

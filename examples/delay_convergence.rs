@@ -14,6 +14,7 @@
 
 mod support;
 
+use flexsweep::conform::{random_law, random_plant};
 use flexsweep::metrics::Metrics;
 use flexsweep::params::*;
 use flexsweep::sampling::SplitMix64;

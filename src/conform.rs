@@ -117,6 +117,73 @@ pub fn conformance_instances(count: usize, seed: u64) -> Vec<(Kind, Instance)> {
         .collect()
 }
 
+/// A plant within +-20 % of Table 1 in every parameter (the seeded instance family of the modal
+/// tests and the convergence examples).
+pub fn random_plant(rng: &mut SplitMix64) -> Plant {
+    let t = Plant::table1();
+    Plant {
+        l: t.l * rng.uniform(0.8, 1.2),
+        r: t.r * rng.uniform(0.8, 1.2),
+        ei: t.ei * rng.uniform(0.8, 1.2),
+        rho_m: t.rho_m * rng.uniform(0.8, 1.2),
+        ih: t.ih * rng.uniform(0.8, 1.2),
+    }
+}
+
+/// Random gains like the sweeps': the proposed law where `ppc`, else PID.
+pub fn random_law(rng: &mut SplitMix64, ppc: bool) -> Law {
+    if ppc {
+        Law::Ppc(PpcGains {
+            k1: rng.uniform(10.0, 40.0),
+            k2: rng.uniform(0.05, 0.3),
+            k3: rng.uniform(150.0, 500.0),
+            k4: rng.uniform(0.3, 3.0),
+        })
+    } else {
+        Law::Pid(PidGains {
+            kp: rng.uniform(15.0, 40.0),
+            kd: rng.uniform(80.0, 800.0),
+            ki: rng.uniform(0.2, 1.5),
+        })
+    }
+}
+
+/// A random instance like the sweeps' ([`random_plant`], [`random_law`] of either law, rho_inf
+/// 0.01-0.05, beta 0.02-0.08, half of them with noise and delay). `tight`: the proposed law only,
+/// tight envelopes (rho_inf 0.004-0.02, beta 0.08-0.25), no UND.
+pub fn random_instance(rng: &mut SplitMix64, tight: bool) -> Instance {
+    let plant = random_plant(rng);
+    let ppc = tight || rng.chance(0.5);
+    let law = random_law(rng, ppc);
+    let (rho_inf, beta) = if tight {
+        (rng.uniform(0.004, 0.02), rng.uniform(0.08, 0.25))
+    } else {
+        (rng.uniform(0.01, 0.05), rng.uniform(0.02, 0.08))
+    };
+    let mut und = Und::default();
+    if !tight && rng.chance(0.5) {
+        und.noise.sine_amp = rng.uniform(0.0, 0.002);
+        und.noise.sine_freq = rng.uniform(0.05, 0.5);
+        und.noise.random_std = rng.uniform(0.0, 0.001);
+        und.torque_delay_s = if rng.chance(0.5) {
+            0.1
+        } else {
+            rng.uniform(0.02, 0.15)
+        };
+    }
+    Instance {
+        plant,
+        envelope: Envelope {
+            rho_0: 0.6,
+            rho_inf,
+            beta,
+            theta_d: 0.5,
+        },
+        law,
+        und,
+    }
+}
+
 /// Tolerance of one compared quantity: `|gpu - cpu| <= abs + rel * |cpu|`.
 pub use crate::metrics::Tolerance;
 

@@ -4,8 +4,10 @@
 
 use std::path::PathBuf;
 
-/// What went wrong, with the path, key or value involved.
+/// What went wrong, with the path, key or value involved. More variants may come: match with a
+/// wildcard arm.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum Error {
     /// A sweep, search or falsification file (or the instance CSV it names) that cannot be used:
     /// file, line and key.

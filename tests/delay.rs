@@ -128,7 +128,7 @@ fn random_delayed_instances(count: usize, seed: u64) -> Vec<Instance> {
                 *x *= rng.uniform(0.8, 1.2);
             }
             let ppc = rng.chance(0.5);
-            inst.law = common::random_law(&mut rng, ppc);
+            inst.law = flexsweep::conform::random_law(&mut rng, ppc);
             inst.envelope.rho_inf = rng.uniform(0.01, 0.05);
             inst.envelope.beta = rng.uniform(0.02, 0.08);
             if rng.chance(0.5) {

@@ -113,7 +113,6 @@ fn clear_error_or_valid_run(args: &[String], out: &Path) -> Result<(), TestCaseE
     if std::env::var("FLEXSWEEP_FUZZ_SHOW").is_ok() {
         eprintln!("exit {code:?}: {}", err.lines().next().unwrap_or(""));
     }
-    eprintln!("TMPCODE {code:?} {}", err.lines().next().unwrap_or(""));
     match code {
         Some(0) => csv_cells_finite(out).map_err(|e| TestCaseError::fail(format!("{args:?}: {e}"))),
         // 1: refused input; 2: a command line clap could not parse (its usage error).

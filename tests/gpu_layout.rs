@@ -1,9 +1,11 @@
 //! The WGSL side of the shared layout, checked by naga reflection (no adapter needed): the kernel
 //! parses and validates in both precisions, its uniform struct matches `StepUniforms` byte for
-//! byte, and the bindings are the ones the host binds.
+//! byte, the bindings are the ones the host binds, and each entry point's `@workgroup_size` is
+//! the host's `WORKGROUP_SIZE`.
 
 use flexsweep::gpu::{
     kernel_source, modal_kernel_source, StepUniforms, KERNEL_NAME, MODAL_KERNEL_NAME,
+    WORKGROUP_SIZE,
 };
 use std::mem::{offset_of, size_of};
 
@@ -27,6 +29,27 @@ fn kernel_validates_in_both_precisions_and_several_sizes() {
     for slots in [2, 5, 7, flexsweep::scheme::modal::MAX_MODES + 1] {
         module(&modal_kernel_source::<f64>(slots));
         module(&modal_kernel_source::<f32>(slots));
+    }
+}
+
+/// The host sizes dispatches as `n.div_ceil(WORKGROUP_SIZE)` workgroups: a shader whose
+/// `@workgroup_size` differs would leave instances unrun, or run past the batch.
+#[test]
+fn workgroup_size_in_each_shader_is_the_hosts() {
+    for (src, entry) in [
+        (kernel_source::<f64>(16), KERNEL_NAME),
+        (kernel_source::<f32>(16), KERNEL_NAME),
+        (modal_kernel_source::<f64>(7), MODAL_KERNEL_NAME),
+        (modal_kernel_source::<f32>(7), MODAL_KERNEL_NAME),
+    ] {
+        let m = module(&src);
+        let ep = m
+            .entry_points
+            .iter()
+            .find(|e| e.name == entry)
+            .unwrap_or_else(|| panic!("no entry point `{entry}`"));
+        assert_eq!(ep.workgroup_size, [WORKGROUP_SIZE, 1, 1], "`{entry}`");
+        assert!(ep.workgroup_size_overrides.is_none(), "`{entry}`");
     }
 }
 

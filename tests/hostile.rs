@@ -1,7 +1,55 @@
 //! Inputs found by a hostile user (issue 12): each gives a clear error naming the field (exit
 //! status 1), never a panic (101), an abort (134) or a run that does not end.
 
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
 use std::process::Command;
+
+/// The system allocator, counting the bytes each thread asks for, so a test can say that a
+/// refusal came before any large allocation (where a wall-clock bound would flake on a loaded
+/// machine).
+struct Counting;
+
+thread_local! {
+    static ALLOCATED: Cell<u64> = const { Cell::new(0) };
+}
+
+fn count(bytes: usize) {
+    // `try_with`: nothing is counted while the thread's locals are torn down.
+    let _ = ALLOCATED.try_with(|a| a.set(a.get().saturating_add(bytes as u64)));
+}
+
+/// Bytes this thread has allocated so far (frees not subtracted).
+fn allocated() -> u64 {
+    ALLOCATED.with(Cell::get)
+}
+
+// SAFETY: every call is passed on to `System` unchanged; the counting touches only a
+// const-initialised thread-local `Cell`, which neither allocates nor re-enters the allocator.
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        count(layout.size());
+        // SAFETY: the caller's contract for `alloc` is `System.alloc`'s.
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
+        count(layout.size());
+        // SAFETY: the caller's contract for `alloc_zeroed` is `System.alloc_zeroed`'s.
+        unsafe { System.alloc_zeroed(layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        count(new_size.saturating_sub(layout.size()));
+        // SAFETY: the caller's contract for `realloc` is `System.realloc`'s.
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        // SAFETY: the caller's contract for `dealloc` is `System.dealloc`'s.
+        unsafe { System.dealloc(ptr, layout) }
+    }
+}
+
+#[global_allocator]
+static ALLOCATOR: Counting = Counting;
 
 fn flexsweep(args: &[&str]) -> (Option<i32>, String) {
     let o = Command::new(env!("CARGO_BIN_EXE_flexsweep"))
@@ -284,10 +332,12 @@ fn huge_expansions_are_refused_before_allocation() {
     ] {
         let f = d.path().join("big.toml");
         std::fs::write(&f, text).unwrap();
-        let t = std::time::Instant::now();
+        let before = allocated();
         let err = flexsweep::sweep::load(&f).unwrap_err().to_string();
+        let bytes = allocated() - before;
         assert!(err.contains(want), "{text:?}: {err}");
-        assert!(t.elapsed().as_secs_f64() < 2.0, "refused only after {:.1} s", t.elapsed().as_secs_f64());
+        // The smallest of these tables would be 8 GB; reading the file and refusing it take KB.
+        assert!(bytes < 1 << 26, "{text:?}: refused only after allocating {bytes} bytes");
     }
     let f = d.path().join("s.toml");
     std::fs::write(&f, "[search]\npopulation = 100000\n[gains]\n\"law.k1\" = [5.0, 60.0]\n[uncertainty]\nsamples = 1000000\n\"plant.l\" = { uniform = [4.0, 6.0] }\n").unwrap();

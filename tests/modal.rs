@@ -10,6 +10,7 @@
 mod common;
 
 use common::stamp;
+use flexsweep::conform::{random_instance, random_plant};
 use flexsweep::engine::{simulate_kernel, Backend, Precision};
 use flexsweep::metrics::Metrics;
 use flexsweep::params::*;
@@ -21,17 +22,6 @@ use flexsweep::scheme::prepare_batch;
 use flexsweep::truth::{
     analytic_frequencies, clamped_free_frequencies, simulate_truth, TruthOptions,
 };
-
-fn random_plant(rng: &mut SplitMix64) -> Plant {
-    let t = Plant::table1();
-    Plant {
-        l: t.l * rng.uniform(0.8, 1.2),
-        r: t.r * rng.uniform(0.8, 1.2),
-        ei: t.ei * rng.uniform(0.8, 1.2),
-        rho_m: t.rho_m * rng.uniform(0.8, 1.2),
-        ih: t.ih * rng.uniform(0.8, 1.2),
-    }
-}
 
 /// The kernel's roots (its own well-scaled determinant, Illinois in clamped-free brackets) against
 /// the truth tier's (a different 5x5 form, scanned and bisected): both solve the same equation,
@@ -182,39 +172,6 @@ fn modal_scheme_is_second_order_in_time() {
                 assert!((3.0..=5.5).contains(&r), "{name}: ratio {r}");
             }
         }
-    }
-}
-
-fn random_instance(rng: &mut SplitMix64, tight: bool) -> Instance {
-    let plant = random_plant(rng);
-    let ppc = tight || rng.chance(0.5);
-    let law = common::random_law(rng, ppc);
-    let (rho_inf, beta) = if tight {
-        (rng.uniform(0.004, 0.02), rng.uniform(0.08, 0.25))
-    } else {
-        (rng.uniform(0.01, 0.05), rng.uniform(0.02, 0.08))
-    };
-    let mut und = Und::default();
-    if !tight && rng.chance(0.5) {
-        und.noise.sine_amp = rng.uniform(0.0, 0.002);
-        und.noise.sine_freq = rng.uniform(0.05, 0.5);
-        und.noise.random_std = rng.uniform(0.0, 0.001);
-        und.torque_delay_s = if rng.chance(0.5) {
-            0.1
-        } else {
-            rng.uniform(0.02, 0.15)
-        };
-    }
-    Instance {
-        plant,
-        envelope: Envelope {
-            rho_0: 0.6,
-            rho_inf,
-            beta,
-            theta_d: 0.5,
-        },
-        law,
-        und,
     }
 }
 

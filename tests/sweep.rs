@@ -621,7 +621,7 @@ fn check_reports_count_step_and_an_estimate_and_fails_on_errors() {
     );
 }
 
-/// Ctrl-C (SIGINT) in a long CPU run: it stops within a few seconds, says what is saved and that
+/// Ctrl-C (SIGINT) in a long CPU run: it stops at the chunk in flight, says what is saved and that
 /// --resume continues, and the resumed run ends with the metrics of an uninterrupted one. The
 /// batch size is large (the default 4096), so it is the run's own chunking (about 5 s of work)
 /// that keeps the loss small.
@@ -658,19 +658,21 @@ fn ctrl_c_keeps_the_work_done_and_resume_completes_it() {
         assert!(t0.elapsed().as_secs() < 60, "no chunk written");
         std::thread::sleep(std::time::Duration::from_millis(20));
     }
-    let sent = std::time::Instant::now();
+    let parts_at_signal = std::fs::read_dir(cut.join("parts")).unwrap().count();
     let st = Command::new("kill")
         .args(["-INT", &child.id().to_string()])
         .status()
         .unwrap();
     assert!(st.success());
     let out = child.wait_with_output().unwrap();
-    let stopped_after = sent.elapsed().as_secs_f64();
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(130), "{err}");
+    // Chunks run one after another and the interrupt is seen between them: at most the chunk in
+    // flight when the parts were counted and one started before the signal arrived are finished.
+    let parts_at_stop = std::fs::read_dir(cut.join("parts")).unwrap().count();
     assert!(
-        stopped_after < 15.0,
-        "stopped {stopped_after:.1} s after the interrupt"
+        parts_at_stop <= parts_at_signal + 2,
+        "{parts_at_signal} chunks on disk at the interrupt, {parts_at_stop} when it stopped"
     );
     assert!(
         err.contains("instances are saved") && err.contains("--resume"),

@@ -92,9 +92,10 @@ fn truth_step_halving_case1_ppc() {
 /// UND: delay (0.1 s, the step is put on the delay grid) and noise. Regression: the delayed truth
 /// run used to converge at first order only (differences halved with the step: 1.6e-5 -> 8.2e-6
 /// on e_final_rad), because RK4's stage 4 of the step ending at t = delay took the delayed command
-/// cmd(0) instead of the left limit 0 (see `balance_laws_with_torque_delay`).
+/// cmd(0) instead of the left limit 0 (see
+/// `balance_laws_with_torque_delay_take_the_left_limit_at_the_switch_on`).
 #[test]
-fn truth_step_halving_case1_ppc_und() {
+fn truth_step_halving_case1_ppc_und_takes_the_left_limit_at_the_delay_switch_on() {
     eprintln!("case 1 ppc UND, 200 s:");
     step_halving(&paper(1, "ppc", true));
 }
@@ -364,7 +365,7 @@ fn balance_laws_pid() {
 /// [0.1 - dt, 0.1] evaluated the delayed torque at its end point with the right limit cmd(0)
 /// instead of the left limit 0 that holds on the whole step (an O(dt) impulse).
 #[test]
-fn balance_laws_with_torque_delay() {
+fn balance_laws_with_torque_delay_take_the_left_limit_at_the_switch_on() {
     let mut inst = paper(1, "ppc", false);
     inst.und.torque_delay_s = 0.1;
     let (recs, run) = observed(&inst, 5.0);

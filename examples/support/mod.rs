@@ -1,48 +1,18 @@
-//! What the convergence examples share: the seeded instance family of `tests/modal.rs`, the runs
-//! of both tiers, and the deviation of the kernel from the truth on the accuracy targets' metrics.
+//! What the convergence examples share: the runs of both tiers, and the deviation of the kernel
+//! from the truth on the accuracy targets' metrics. (The seeded instance family of
+//! `tests/modal.rs` is `flexsweep::conform`'s.)
 
 #![allow(dead_code, reason = "each example uses a part")]
 
 use flexsweep::engine::{Backend, Precision};
 use flexsweep::metrics::Metrics;
 use flexsweep::params::*;
-use flexsweep::sampling::SplitMix64;
 use flexsweep::scheme::prepare_batch;
 use flexsweep::truth::{simulate_truth, TruthOptions};
 use rayon::prelude::*;
 
 /// Tips are compared only where the truth's extreme is larger than this, m.
 pub const TIP_FLOOR: f64 = 1e-3;
-
-/// A plant within +-20 % of Table 1 in every parameter.
-pub fn random_plant(rng: &mut SplitMix64) -> Plant {
-    let t = Plant::table1();
-    Plant {
-        l: t.l * rng.uniform(0.8, 1.2),
-        r: t.r * rng.uniform(0.8, 1.2),
-        ei: t.ei * rng.uniform(0.8, 1.2),
-        rho_m: t.rho_m * rng.uniform(0.8, 1.2),
-        ih: t.ih * rng.uniform(0.8, 1.2),
-    }
-}
-
-/// Random gains of either law (`ppc` forces the proposed law).
-pub fn random_law(rng: &mut SplitMix64, ppc: bool) -> Law {
-    if ppc {
-        Law::Ppc(PpcGains {
-            k1: rng.uniform(10.0, 40.0),
-            k2: rng.uniform(0.05, 0.3),
-            k3: rng.uniform(150.0, 500.0),
-            k4: rng.uniform(0.3, 3.0),
-        })
-    } else {
-        Law::Pid(PidGains {
-            kp: rng.uniform(15.0, 40.0),
-            kd: rng.uniform(80.0, 800.0),
-            ki: rng.uniform(0.2, 1.5),
-        })
-    }
-}
 
 /// Horizon-only numerics.
 pub fn horizon(h: f64) -> Numerics {

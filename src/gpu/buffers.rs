@@ -135,6 +135,7 @@ impl BatchBuffers {
                 kernel: entry.into(),
                 batch,
                 why: format!("buffer allocation failed: {err}"),
+                source: Some(Box::new(err)),
             });
         }
         let layout = &ctx.bind_layout;

@@ -8,8 +8,13 @@
 use std::sync::{Arc, Mutex};
 use thiserror::Error;
 
-/// Failures of GPU adapter selection, device creation and kernel runs.
-#[derive(Debug, Clone, Error)]
+/// The wgpu error under a [`GpuError`], where wgpu gave a typed one (its `source()`).
+pub type GpuSource = Box<dyn std::error::Error + Send + Sync + 'static>;
+
+/// Failures of GPU adapter selection, device creation and kernel runs. Where wgpu gave a typed
+/// error it is the `source()`; the message quotes it too.
+#[derive(Debug, Error)]
+#[non_exhaustive]
 pub enum GpuError {
     /// No adapter was enumerated at all (no Vulkan/Metal/DX12 device or driver).
     #[error("no GPU adapter found (no Vulkan/Metal/DX12 device; on Linux install a Vulkan driver, e.g. mesa-vulkan-drivers for the lavapipe software device)")]
@@ -24,12 +29,13 @@ pub enum GpuError {
     #[error("{0} has no SHADER_F64: use --precision f32 or --backend cpu")]
     NoF64Asked(String),
     /// The adapter refused the device request.
-    #[error("device request failed on `{adapter}`: {why}")]
+    #[error("device request failed on `{adapter}`: {source}")]
     Device {
         /// The adapter's name.
         adapter: String,
         /// The error wgpu gave.
-        why: String,
+        #[source]
+        source: wgpu::RequestDeviceError,
     },
     /// A kernel step failed: the batch exceeds the adapter's limits, or buffer allocation,
     /// pipeline creation, dispatch validation, a device poll or a readback failed.
@@ -41,6 +47,9 @@ pub enum GpuError {
         batch: usize,
         /// What failed.
         why: String,
+        /// The wgpu error, where wgpu gave one (its text is in `why` too).
+        #[source]
+        source: Option<GpuSource>,
     },
     /// A batch's metrics came back with an instance that neither finished nor is flagged
     /// diverged (the kernel did not run to completion); `run_batch` retries it once with
@@ -201,7 +210,7 @@ impl GpuContext {
         let (device, queue) =
             pollster::block_on(adapter.request_device(&desc)).map_err(|e| GpuError::Device {
                 adapter: summary.name.clone(),
-                why: e.to_string(),
+                source: e,
             })?;
         let lost = Arc::new(Mutex::new(None));
         let lost_cb = lost.clone();

@@ -8,7 +8,7 @@ mod runner;
 mod source;
 
 pub(crate) use buffers::largest_row_bytes;
-pub use context::{list_adapters, AdapterSummary, GpuContext, GpuError};
+pub use context::{list_adapters, AdapterSummary, GpuContext, GpuError, GpuSource};
 pub use runner::{run_batch, StepUniforms, WORKGROUP_SIZE};
 pub use source::{
     batch_kernel, kernel_source, modal_kernel_source, KERNEL_NAME, MODAL_KERNEL_NAME,

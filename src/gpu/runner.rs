@@ -3,7 +3,7 @@
 //! [`DispatchPlan`]), readback of metrics and of the captured trajectories only.
 
 use super::buffers::{largest_row_bytes, BatchBuffers, BufferSizes};
-use super::context::{GpuContext, GpuError};
+use super::context::{GpuContext, GpuError, GpuSource};
 use super::source::batch_kernel;
 use crate::metrics::slot;
 use crate::metrics::Metrics;
@@ -180,6 +180,7 @@ fn pipeline(
             kernel: entry.into(),
             batch,
             why: format!("pipeline creation failed: {err}"),
+            source: Some(Box::new(err)),
         });
     }
     ctx.pipelines.lock().unwrap().insert(key, pipe.clone());
@@ -207,17 +208,18 @@ fn read_back<T: bytemuck::Pod>(
         let _ = tx.send(r);
     });
     wait(ctx, kernel, batch)?;
-    let kernel_err = |why: String| GpuError::Kernel {
+    let kernel_err = |what: &str, e: GpuSource| GpuError::Kernel {
         kernel: kernel.into(),
         batch,
-        why,
+        why: format!("{what}: {e}"),
+        source: Some(e),
     };
     rx.recv()
-        .map_err(|e| kernel_err(format!("readback never completed: {e}")))?
-        .map_err(|e| kernel_err(format!("readback failed: {e}")))?;
+        .map_err(|e| kernel_err("readback never completed", Box::new(e)))?
+        .map_err(|e| kernel_err("readback failed", Box::new(e)))?;
     let view = staging
         .get_mapped_range(..)
-        .map_err(|e| kernel_err(format!("readback mapping failed: {e}")))?;
+        .map_err(|e| kernel_err("readback mapping failed", Box::new(e)))?;
     let out = bytemuck::cast_slice::<u8, T>(&view).to_vec();
     drop(view);
     staging.unmap();
@@ -258,6 +260,7 @@ fn wait_until(
         kernel: kernel.into(),
         batch,
         why: format!("device poll failed: {e}"),
+        source: Some(Box::new(e)),
     })?;
     Ok(())
 }
@@ -331,6 +334,7 @@ fn run_batch_with<R: Real>(
                 "batch of {n} instances needs {} bytes in one binding, above the adapter's {limit}",
                 (row * n as u64).max(traj_len * R::BYTES as u64)
             ),
+            source: None,
         });
     }
     let groups = (n as u32).div_ceil(WORKGROUP_SIZE);
@@ -339,6 +343,7 @@ fn run_batch_with<R: Real>(
             kernel: entry.into(),
             batch: batch_index,
             why: format!("{groups} workgroups exceed the adapter's per-dimension limit"),
+            source: None,
         });
     }
     let pipe = pipeline(
@@ -511,6 +516,7 @@ fn run_batch_with<R: Real>(
                     kernel: entry.into(),
                     batch: batch_index,
                     why: format!("dispatches from step {first} failed validation: {err}"),
+                    source: Some(Box::new(err)),
                 });
             }
             next = Some((index, step0, std::time::Instant::now()));

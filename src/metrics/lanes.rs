@@ -46,8 +46,9 @@ pub struct ConfigLanes<R, const W: usize> {
     pub residual_start: u32,
 }
 
+/// `if c { a } else { b }`: WGSL's `select(b, a, c)` for one lane (also the modal solve's).
 #[inline(always)]
-fn sel<R: Copy>(c: bool, a: R, b: R) -> R {
+pub(crate) fn sel<R: Copy>(c: bool, a: R, b: R) -> R {
     if c {
         a
     } else {

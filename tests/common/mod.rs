@@ -10,27 +10,6 @@
 pub mod truth;
 
 use flexsweep::engine::Backend;
-use flexsweep::params::{Law, PidGains, PpcGains};
-use flexsweep::sampling::SplitMix64;
-
-/// Random gains like the sweeps' (the draws of `tests/modal.rs`): the proposed law where `ppc`,
-/// else PID.
-pub fn random_law(rng: &mut SplitMix64, ppc: bool) -> Law {
-    if ppc {
-        Law::Ppc(PpcGains {
-            k1: rng.uniform(10.0, 40.0),
-            k2: rng.uniform(0.05, 0.3),
-            k3: rng.uniform(150.0, 500.0),
-            k4: rng.uniform(0.3, 3.0),
-        })
-    } else {
-        Law::Pid(PidGains {
-            kp: rng.uniform(15.0, 40.0),
-            kd: rng.uniform(80.0, 800.0),
-            ki: rng.uniform(0.2, 1.5),
-        })
-    }
-}
 
 /// The GPU backend on the default adapter. Panics without one: a GPU test without an adapter fails.
 pub fn gpu() -> Backend {

@@ -13,6 +13,7 @@
 use super::layout::p;
 use crate::kernels::modal::{newton_tolerances, NEWTON_MAX_ITER};
 use crate::kernels::shared::envelope::{anchor_step, atanh, atanh_series, SERIES_REACH};
+use crate::metrics::lanes::sel;
 use crate::real::Real;
 
 /// A group's constant inputs of the solve, lane-minor: the gains, the barrier's clamp data and the
@@ -122,15 +123,6 @@ pub struct SolvedLanes<R, const W: usize> {
     pub anchor_u: [R; W],
     /// The anchor's `atanh(u)` after the solve.
     pub anchor_at: [R; W],
-}
-
-#[inline(always)]
-fn sel<R: Copy>(c: bool, a: R, b: R) -> R {
-    if c {
-        a
-    } else {
-        b
-    }
 }
 
 /// `solve_torque(pr, affine_at(pr, p::SET_FOH), pred, rho, nu, integral, em_prev, pr[p::DT],
