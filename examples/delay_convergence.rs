@@ -28,8 +28,8 @@ const HORIZON: f64 = 40.0;
 /// A delayed instance like those of the sweeps.
 fn delayed_instance(rng: &mut SplitMix64) -> Instance {
     let plant = random_plant(rng);
-    let ppc = rng.chance(0.5);
-    let law = random_law(rng, ppc);
+    let kind = LawKind::random(rng);
+    let law = random_law(rng, kind);
     let mut und = Und::default();
     if rng.chance(0.5) {
         und.noise.sine_amp = rng.uniform(0.0, 0.002);

@@ -6,8 +6,18 @@ mod overrides;
 pub use overrides::{ParamOverrides, PlantOverrides};
 
 use crate::error::{Error, Result};
-use crate::params::{Instance, Numerics, Plant};
+use crate::params::{Instance, LawKind, Numerics, Plant};
 use clap::Args;
+
+/// `--law`'s values: [`LawKind::ALL`] by name.
+impl clap::ValueEnum for LawKind {
+    fn value_variants<'a>() -> &'a [Self] {
+        &Self::ALL
+    }
+    fn to_possible_value(&self) -> Option<clap::builder::PossibleValue> {
+        Some(clap::builder::PossibleValue::new(self.name()))
+    }
+}
 
 /// One instance: the paper's case and law, optionally UND, then any field overridden.
 #[derive(Debug, Clone, Args)]
@@ -18,8 +28,8 @@ pub struct InstanceArgs {
     pub case: Option<u32>,
     /// Control law: `ppc` (default: the proposed boundary controller) or `pid` (torque-only
     /// baseline).
-    #[arg(long, value_parser = ["ppc", "pid"])]
-    pub law: Option<String>,
+    #[arg(long)]
+    pub law: Option<LawKind>,
     /// The paper's UND run: "true" plant (l = 6 m, EI = 144 N m^2, Ih = 320 kg m^2), angle noise
     /// 0.001 sin(0.1 t) rad and 0.1 s torque delay.
     #[arg(long)]
@@ -73,8 +83,8 @@ pub struct NumericsArgs {
 impl InstanceArgs {
     /// The instance these arguments describe, validated.
     pub fn instance(&self) -> Result<Instance> {
-        let (case, law) = (self.case.unwrap_or(1), self.law.as_deref().unwrap_or("ppc"));
-        let mut inst = Instance::paper(case, law, self.und)
+        let (case, law) = (self.case.unwrap_or(1), self.law.unwrap_or_default());
+        let mut inst = Instance::paper(case, law.name(), self.und)
             .ok_or_else(|| Error::Invalid(format!("no preset for case {case} law {law}")))?;
         if let Some(name) = &self.plant {
             inst.plant = Plant::preset(name).ok_or_else(|| Error::Unknown {

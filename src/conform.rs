@@ -8,7 +8,7 @@ use crate::error::Result;
 use crate::metrics::Metrics;
 use crate::observe::Observer;
 use crate::params::{
-    Envelope, Instance, KernelScheme, Law, Noise, Numerics, PidGains, Plant, PpcGains, Und,
+    Envelope, Instance, KernelScheme, Law, LawKind, Noise, Numerics, PidGains, Plant, PpcGains, Und,
 };
 use crate::sampling::SplitMix64;
 use crate::scheme::layout::TRAJ_COLUMNS;
@@ -46,19 +46,18 @@ pub fn conformance_instances(count: usize, seed: u64) -> Vec<(Kind, Instance)> {
                 beta: rng.uniform(0.02, 0.2),
                 theta_d: rng.uniform(0.2, 0.5),
             };
-            let law = if rng.chance(0.5) {
-                Law::Ppc(PpcGains {
+            let law = match LawKind::random(&mut rng) {
+                LawKind::Ppc => Law::Ppc(PpcGains {
                     k1: rng.uniform(5.0, 40.0),
                     k2: rng.uniform(0.01, 0.5),
                     k3: rng.uniform(100.0, 600.0),
                     k4: rng.uniform(0.0, 5.0),
-                })
-            } else {
-                Law::Pid(PidGains {
+                }),
+                LawKind::Pid => Law::Pid(PidGains {
                     kp: rng.uniform(5.0, 40.0),
                     kd: rng.uniform(50.0, 800.0),
                     ki: rng.uniform(0.0, 2.0),
-                })
+                }),
             };
             let noise = Noise {
                 sine_amp: if rng.chance(0.5) {
@@ -130,31 +129,35 @@ pub fn random_plant(rng: &mut SplitMix64) -> Plant {
     }
 }
 
-/// Random gains like the sweeps': the proposed law where `ppc`, else PID.
-pub fn random_law(rng: &mut SplitMix64, ppc: bool) -> Law {
-    if ppc {
-        Law::Ppc(PpcGains {
+/// Random gains of `law` like the sweeps'.
+pub fn random_law(rng: &mut SplitMix64, law: LawKind) -> Law {
+    match law {
+        LawKind::Ppc => Law::Ppc(PpcGains {
             k1: rng.uniform(10.0, 40.0),
             k2: rng.uniform(0.05, 0.3),
             k3: rng.uniform(150.0, 500.0),
             k4: rng.uniform(0.3, 3.0),
-        })
-    } else {
-        Law::Pid(PidGains {
+        }),
+        LawKind::Pid => Law::Pid(PidGains {
             kp: rng.uniform(15.0, 40.0),
             kd: rng.uniform(80.0, 800.0),
             ki: rng.uniform(0.2, 1.5),
-        })
+        }),
     }
 }
 
-/// A random instance like the sweeps' ([`random_plant`], [`random_law`] of either law, rho_inf
-/// 0.01-0.05, beta 0.02-0.08, half of them with noise and delay). `tight`: the proposed law only,
-/// tight envelopes (rho_inf 0.004-0.02, beta 0.08-0.25), no UND.
+/// A random instance like the sweeps' ([`random_plant`], [`random_law`] of a
+/// [`LawKind::random`] law, rho_inf 0.01-0.05, beta 0.02-0.08, half of them with noise and
+/// delay). `tight`: the proposed law only, tight envelopes (rho_inf 0.004-0.02, beta 0.08-0.25),
+/// no UND.
 pub fn random_instance(rng: &mut SplitMix64, tight: bool) -> Instance {
     let plant = random_plant(rng);
-    let ppc = tight || rng.chance(0.5);
-    let law = random_law(rng, ppc);
+    let kind = if tight {
+        LawKind::Ppc
+    } else {
+        LawKind::random(rng)
+    };
+    let law = random_law(rng, kind);
     let (rho_inf, beta) = if tight {
         (rng.uniform(0.004, 0.02), rng.uniform(0.08, 0.25))
     } else {

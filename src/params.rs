@@ -240,6 +240,102 @@ pub struct PidGains {
     pub ki: f64,
 }
 
+/// The kind of a control law, without its gains. Every list of laws is derived from
+/// [`LawKind::ALL`]: the command line's `--law` values, the sweep files' and instance lists'
+/// `law` values (and the messages that list them), each law's gain keys (the registry rows
+/// tagged with their law, [`crate::sweep::registry::ParamDef::law`]) and the random laws of
+/// [`crate::conform`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub enum LawKind {
+    /// The proposed prescribed-performance boundary controller, `ppc` (the default).
+    #[default]
+    Ppc,
+    /// The PID baseline, `pid`.
+    Pid,
+}
+
+impl LawKind {
+    /// Every law, in the order they are listed.
+    pub const ALL: [LawKind; 2] = [LawKind::Ppc, LawKind::Pid];
+
+    /// The name in files and on the command line: `ppc` or `pid`.
+    pub const fn name(self) -> &'static str {
+        match self {
+            LawKind::Ppc => "ppc",
+            LawKind::Pid => "pid",
+        }
+    }
+
+    /// The names, quoted as in TOML, for messages: `"ppc" or "pid"`.
+    pub fn expected() -> String {
+        let quoted: Vec<String> = Self::ALL
+            .iter()
+            .map(|k| format!("\"{}\"", k.name()))
+            .collect();
+        match quoted.split_last() {
+            Some((last, [])) => last.clone(),
+            Some((last, rest)) => format!("{} or {last}", rest.join(", ")),
+            None => String::new(),
+        }
+    }
+
+    /// The paper's gains of this law for `case` (1 or 2).
+    pub fn preset(self, case: u32) -> Option<Law> {
+        match (case, self) {
+            (1, LawKind::Ppc) => Some(Law::Ppc(PpcGains {
+                k1: 20.0,
+                k2: 0.1,
+                k3: 250.0,
+                k4: 1.0,
+            })),
+            (2, LawKind::Ppc) => Some(Law::Ppc(PpcGains {
+                k1: 25.0,
+                k2: 0.1,
+                k3: 400.0,
+                k4: 1.0,
+            })),
+            (1, LawKind::Pid) => Some(Law::Pid(PidGains {
+                kp: 25.0,
+                kd: 115.0,
+                ki: 0.5,
+            })),
+            (2, LawKind::Pid) => Some(Law::Pid(PidGains {
+                kp: 25.0,
+                kd: 750.0,
+                ki: 1.0,
+            })),
+            _ => None,
+        }
+    }
+
+    /// One law drawn uniformly from [`LawKind::ALL`] with one draw of `rng` (for two laws, the
+    /// first where `rng.chance(0.5)`).
+    pub fn random(rng: &mut crate::sampling::SplitMix64) -> Self {
+        let n = Self::ALL.len();
+        Self::ALL[((rng.unit() * n as f64) as usize).min(n - 1)]
+    }
+}
+
+impl std::fmt::Display for LawKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for LawKind {
+    type Err = crate::error::InvalidValue;
+
+    /// A law by its name; else `expected "ppc" or "pid", found "{s}"`.
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Self::ALL
+            .into_iter()
+            .find(|k| k.name() == s)
+            .ok_or_else(|| {
+                crate::error::InvalidValue(format!("expected {}, found \"{s}\"", Self::expected()))
+            })
+    }
+}
+
 /// The control law of one instance with its gains.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Law {
@@ -250,41 +346,22 @@ pub enum Law {
 }
 
 impl Law {
-    /// The paper's gains for `case` (1 or 2) and the law named `ppc` or `pid`.
+    /// The paper's gains for `case` (1 or 2) and the law named `law` (a [`LawKind`]'s name).
     pub fn preset(case: u32, law: &str) -> Option<Self> {
-        match (case, law) {
-            (1, "ppc") => Some(Law::Ppc(PpcGains {
-                k1: 20.0,
-                k2: 0.1,
-                k3: 250.0,
-                k4: 1.0,
-            })),
-            (2, "ppc") => Some(Law::Ppc(PpcGains {
-                k1: 25.0,
-                k2: 0.1,
-                k3: 400.0,
-                k4: 1.0,
-            })),
-            (1, "pid") => Some(Law::Pid(PidGains {
-                kp: 25.0,
-                kd: 115.0,
-                ki: 0.5,
-            })),
-            (2, "pid") => Some(Law::Pid(PidGains {
-                kp: 25.0,
-                kd: 750.0,
-                ki: 1.0,
-            })),
-            _ => None,
+        law.parse::<LawKind>().ok()?.preset(case)
+    }
+
+    /// The law's kind.
+    pub fn kind(&self) -> LawKind {
+        match self {
+            Law::Ppc(_) => LawKind::Ppc,
+            Law::Pid(_) => LawKind::Pid,
         }
     }
 
-    /// `ppc` or `pid`.
+    /// The law's name: its kind's ([`LawKind::name`]).
     pub fn name(&self) -> &'static str {
-        match self {
-            Law::Ppc(_) => "ppc",
-            Law::Pid(_) => "pid",
-        }
+        self.kind().name()
     }
 
     /// Valid gains: each finite, in 0..=[`MAX_GAIN`].
@@ -314,7 +391,7 @@ impl Law {
 
 impl Default for Law {
     fn default() -> Self {
-        Law::preset(1, "ppc").unwrap()
+        LawKind::default().preset(1).unwrap()
     }
 }
 
@@ -569,7 +646,8 @@ pub struct Instance {
 }
 
 impl Instance {
-    /// One of the paper's eight runs: `case` 1 or 2, `law` `ppc` or `pid`, with or without UND.
+    /// One of the paper's eight runs: `case` 1 or 2, `law` a [`LawKind`]'s name (`ppc` or
+    /// `pid`), with or without UND.
     pub fn paper(case: u32, law: &str, und: bool) -> Option<Self> {
         Some(Self {
             plant: if und { Plant::und() } else { Plant::table1() },
@@ -595,12 +673,42 @@ mod tests {
     #[test]
     fn presets_are_valid() {
         for case in [1, 2] {
-            for law in ["ppc", "pid"] {
+            for law in LawKind::ALL {
                 for und in [false, true] {
-                    Instance::paper(case, law, und).unwrap().validate().unwrap();
+                    Instance::paper(case, law.name(), und)
+                        .unwrap()
+                        .validate()
+                        .unwrap();
                 }
             }
         }
         Numerics::default().validate().unwrap();
+    }
+
+    #[test]
+    fn law_kinds_parse_their_names_and_name_the_others_when_unknown() {
+        for k in LawKind::ALL {
+            assert_eq!(k.name().parse::<LawKind>(), Ok(k));
+            assert_eq!(k.preset(1).unwrap().kind(), k);
+        }
+        assert_eq!(LawKind::expected(), "\"ppc\" or \"pid\"");
+        assert_eq!(
+            "lqr".parse::<LawKind>().unwrap_err().0,
+            "expected \"ppc\" or \"pid\", found \"lqr\""
+        );
+    }
+
+    /// [`LawKind::random`] is `rng.chance(0.5)` draw for draw (the instance families' draws).
+    #[test]
+    fn a_random_law_kind_is_one_chance_draw() {
+        let (mut a, mut b) = (
+            crate::sampling::SplitMix64::new(7),
+            crate::sampling::SplitMix64::new(7),
+        );
+        for _ in 0..1000 {
+            let k = LawKind::random(&mut a);
+            let ppc = b.chance(0.5);
+            assert_eq!(k == LawKind::Ppc, ppc);
+        }
     }
 }

@@ -127,8 +127,8 @@ fn random_delayed_instances(count: usize, seed: u64) -> Vec<Instance> {
             ] {
                 *x *= rng.uniform(0.8, 1.2);
             }
-            let ppc = rng.chance(0.5);
-            inst.law = flexsweep::conform::random_law(&mut rng, ppc);
+            let law = flexsweep::params::LawKind::random(&mut rng);
+            inst.law = flexsweep::conform::random_law(&mut rng, law);
             inst.envelope.rho_inf = rng.uniform(0.01, 0.05);
             inst.envelope.beta = rng.uniform(0.02, 0.08);
             if rng.chance(0.5) {

@@ -9,7 +9,7 @@ use common::{gpu, stamp};
 use flexsweep::conform::run_conformance;
 use flexsweep::engine::{Backend, Precision};
 use flexsweep::gpu::GpuContext;
-use flexsweep::params::{Instance, KernelScheme, Numerics};
+use flexsweep::params::{Instance, KernelScheme, LawKind, Numerics};
 use flexsweep::real::Real;
 use flexsweep::scheme::prepare_batch;
 use std::process::Command;
@@ -78,8 +78,8 @@ fn conform_command_passes_and_fails_by_exit_status() {
 fn kernel_tier_gpu_matches_cpu_for_the_paper_cases() {
     let g = gpu();
     for und in [false, true] {
-        for law in ["ppc", "pid"] {
-            let inst = Instance::paper(1, law, und).unwrap();
+        for law in LawKind::ALL {
+            let inst = Instance::paper(1, law.name(), und).unwrap();
             let numerics = Numerics {
                 horizon_s: 30.0,
                 ..Numerics::default()

@@ -3,7 +3,7 @@
 //! row's label and the presets' values. A new registry row gives a new flag with no other edit.
 
 use crate::error::{Error, Result};
-use crate::params::Instance;
+use crate::params::{Instance, LawKind};
 use crate::sweep::registry::{ParamDef, ParamKind, PARAMS};
 use clap::{Arg, ArgAction, ArgMatches, Command};
 
@@ -32,7 +32,7 @@ impl<const PLANT_ONLY: bool> ParamOverrides<PLANT_ONLY> {
         for &(key, x) in &self.values {
             let d = crate::sweep::registry::param(key).expect("overrides hold registry keys");
             if !(d.set)(inst, x) {
-                let owner = laws_of(d).first().copied().unwrap_or("?");
+                let owner = d.law.map_or("?", LawKind::name);
                 return Err(Error::Invalid(format!(
                     "--{} is a gain of --law {owner}, but this instance uses --law {}",
                     d.flag,
@@ -44,11 +44,11 @@ impl<const PLANT_ONLY: bool> ParamOverrides<PLANT_ONLY> {
     }
 }
 
-/// The laws whose instances have the row's parameter (both, or the one a gain belongs to).
-fn laws_of(d: &ParamDef) -> Vec<&'static str> {
-    ["ppc", "pid"]
+/// The laws whose instances have the row's parameter (every law, or the one a gain belongs to).
+fn laws_of(d: &ParamDef) -> Vec<LawKind> {
+    LawKind::ALL
         .into_iter()
-        .filter(|law| Instance::paper(1, law, false).is_some_and(|i| (d.get)(&i).is_some()))
+        .filter(|&law| d.law.is_none_or(|l| l == law))
         .collect()
 }
 
@@ -56,9 +56,9 @@ fn laws_of(d: &ParamDef) -> Vec<&'static str> {
 /// paper's cases 1 and 2, without and with UND: `--und` or `--plant und`).
 fn help(d: &ParamDef) -> String {
     let value = |case: u32, und: bool| {
-        ["ppc", "pid"]
+        LawKind::ALL
             .into_iter()
-            .find_map(|law| (d.get)(&Instance::paper(case, law, und)?))
+            .find_map(|law| (d.get)(&Instance::paper(case, law.name(), und)?))
     };
     let laws = laws_of(d);
     let v = [
@@ -214,8 +214,8 @@ mod tests {
                 d.flag,
                 d.label
             );
-            for law in ["ppc", "pid"] {
-                let base = Instance::paper(1, law, false).unwrap();
+            for law in LawKind::ALL {
+                let base = Instance::paper(1, law.name(), false).unwrap();
                 let Some(v0) = (d.get)(&base) else { continue };
                 // A value unlike the preset's and inside every validation range (the noise, delay
                 // and seed presets are 0 or 1).

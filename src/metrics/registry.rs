@@ -33,8 +33,8 @@ pub enum Over {
     All,
     /// Only instances that settled (a settling time of an unsettled run is just the horizon).
     Settled,
-    /// Only instances of the proposed law (PID applies no tip force).
-    Ppc,
+    /// Only instances of this law (the tip force: only the proposed law applies one).
+    Law(crate::params::LawKind),
 }
 
 /// How a metric is ranked in `summary.md` (a smaller magnitude is better).
@@ -262,7 +262,11 @@ pub const METRICS: &[MetricDef] = &[
         key: "f_max_n",
         unit: "N",
         label: "max |f| (N)",
-        ranked: ranked("max \\|f\\| (proposed law)", "N", Over::Ppc),
+        ranked: ranked(
+            "max \\|f\\| (proposed law)",
+            "N",
+            Over::Law(crate::params::LawKind::Ppc),
+        ),
         objective: true,
         tol_f64: F64_VALUE,
         tol_f32: tol(1e-4, 1e-3),

@@ -627,7 +627,7 @@ fn heat_marks(
     }
     let case: u32 = one("case").and_then(|v| v.parse().ok()).unwrap_or(1);
     let law = if law.is_empty() {
-        one("law").unwrap_or_else(|| "ppc".into())
+        one("law").unwrap_or_else(|| crate::params::LawKind::default().name().into())
     } else {
         law.to_string()
     };

@@ -295,17 +295,10 @@ pub fn load_search_with(path: &Path, over: &SearchOverrides) -> Result<SearchSpe
 
     let mut gains = Vec::new();
     for (k, v) in &table("gains")? {
-        let allowed = [
-            "law.k1",
-            "law.k2",
-            "law.k3",
-            "law.k4",
-            "law.kp",
-            "law.kd",
-            "law.ki",
-            "envelope.beta",
-            "envelope.rho_inf",
-        ];
+        // Every law's gains (the registry's rows tagged with their law), and the envelope's.
+        let allowed: Vec<&str> = crate::sweep::registry::gain_keys()
+            .chain(["envelope.beta", "envelope.rho_inf"])
+            .collect();
         if !allowed.contains(&k.as_str()) {
             return Err(cx.err(
                 "gains",

@@ -4,7 +4,7 @@
 
 use super::registry::{self, param, ParamKind, PARAMS};
 use crate::error::InvalidValue;
-use crate::params::Instance;
+use crate::params::{Instance, LawKind};
 
 /// Numeric parameter keys, in the column order of `metrics.csv` (the `Number` rows of
 /// [`PARAMS`]).
@@ -102,12 +102,12 @@ pub fn preset_instance(
             ))
         }
     };
-    let law_s = match law {
-        Value::Text(s) if s == "ppc" || s == "pid" => s.as_str(),
+    let law_k = match law {
+        Value::Text(s) => s.parse::<LawKind>().map_err(|e| ("law", e.0))?,
         v => {
             return Err((
                 "law",
-                format!("expected \"ppc\" or \"pid\", found {}", v.describe()),
+                format!("expected {}, found {}", LawKind::expected(), v.describe()),
             ))
         }
     };
@@ -120,7 +120,7 @@ pub fn preset_instance(
             ))
         }
     };
-    Ok(Instance::paper(case_n, law_s, und_b).expect("presets checked"))
+    Ok(Instance::paper(case_n, law_k.name(), und_b).expect("presets checked"))
 }
 
 /// Sets one numeric or integer key on an instance. Gains of the other law are refused.

@@ -4,9 +4,10 @@
 //! `run.toml` ([`super::keys::UNITS`]), [`super::keys::get`] and [`super::keys::set`] (so the
 //! columns of `metrics.csv` and every sweep-file, search-file and instance-list key), and the plot
 //! labels and title symbols (`crate::plot::labels::parameter`, `crate::plot::labels::symbol`),
-//! and the command line's override flags ([`crate::cli::ParamOverrides`]).
+//! the command line's override flags ([`crate::cli::ParamOverrides`]), and each law's gain keys
+//! ([`gains_of`], [`gain_keys`]: the rows tagged with their [`crate::params::LawKind`]).
 
-use crate::params::{Instance, Law};
+use crate::params::{Instance, Law, LawKind};
 
 /// What kind of value a parameter takes.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -35,6 +36,8 @@ pub struct ParamDef {
     pub label: &'static str,
     /// Short symbol for titles (`β`, `k1`).
     pub symbol: &'static str,
+    /// The law this row is a gain of (None: every instance has it, or a preset).
+    pub law: Option<LawKind>,
     /// The value of an instance (None: a gain of the other law; always None for presets).
     pub get: fn(&Instance) -> Option<f64>,
     /// Sets the value; false when the instance has no such field (a gain of the other law). For
@@ -52,6 +55,7 @@ pub const PARAMS: &[ParamDef] = &[
         unit: "1 or 2",
         label: "paper gain case (1, 2)",
         symbol: "case",
+        law: None,
         get: |_| None,
         set: |_, _| false,
     },
@@ -62,6 +66,7 @@ pub const PARAMS: &[ParamDef] = &[
         unit: "true/false",
         label: "paper UND (0 off, 1 on)",
         symbol: "und",
+        law: None,
         get: |_| None,
         set: |_, _| false,
     },
@@ -72,6 +77,7 @@ pub const PARAMS: &[ParamDef] = &[
         unit: "ppc/pid",
         label: "law",
         symbol: "law",
+        law: None,
         get: |_| None,
         set: |_, _| false,
     },
@@ -82,6 +88,7 @@ pub const PARAMS: &[ParamDef] = &[
         unit: "m",
         label: "beam length l (m)",
         symbol: "l",
+        law: None,
         get: |i| Some(i.plant.l),
         set: |i, x| {
             i.plant.l = x;
@@ -95,6 +102,7 @@ pub const PARAMS: &[ParamDef] = &[
         unit: "m",
         label: "hub radius r (m)",
         symbol: "r",
+        law: None,
         get: |i| Some(i.plant.r),
         set: |i, x| {
             i.plant.r = x;
@@ -108,6 +116,7 @@ pub const PARAMS: &[ParamDef] = &[
         unit: "N m^2",
         label: "flexural rigidity EI (N m²)",
         symbol: "EI",
+        law: None,
         get: |i| Some(i.plant.ei),
         set: |i, x| {
             i.plant.ei = x;
@@ -121,6 +130,7 @@ pub const PARAMS: &[ParamDef] = &[
         unit: "kg/m",
         label: "beam mass per length ρ_m (kg/m)",
         symbol: "ρ_m",
+        law: None,
         get: |i| Some(i.plant.rho_m),
         set: |i, x| {
             i.plant.rho_m = x;
@@ -134,6 +144,7 @@ pub const PARAMS: &[ParamDef] = &[
         unit: "kg m^2",
         label: "hub inertia I_h (kg m²)",
         symbol: "I_h",
+        law: None,
         get: |i| Some(i.plant.ih),
         set: |i, x| {
             i.plant.ih = x;
@@ -147,6 +158,7 @@ pub const PARAMS: &[ParamDef] = &[
         unit: "rad",
         label: "initial envelope width ρ₀ (rad)",
         symbol: "ρ₀",
+        law: None,
         get: |i| Some(i.envelope.rho_0),
         set: |i, x| {
             i.envelope.rho_0 = x;
@@ -160,6 +172,7 @@ pub const PARAMS: &[ParamDef] = &[
         unit: "rad",
         label: "final envelope width ρ∞ (rad)",
         symbol: "ρ∞",
+        law: None,
         get: |i| Some(i.envelope.rho_inf),
         set: |i, x| {
             i.envelope.rho_inf = x;
@@ -173,6 +186,7 @@ pub const PARAMS: &[ParamDef] = &[
         unit: "1/s",
         label: "envelope decay rate β (1/s)",
         symbol: "β",
+        law: None,
         get: |i| Some(i.envelope.beta),
         set: |i, x| {
             i.envelope.beta = x;
@@ -186,6 +200,7 @@ pub const PARAMS: &[ParamDef] = &[
         unit: "rad",
         label: "desired angle θ_d (rad)",
         symbol: "θ_d",
+        law: None,
         get: |i| Some(i.envelope.theta_d),
         set: |i, x| {
             i.envelope.theta_d = x;
@@ -199,6 +214,7 @@ pub const PARAMS: &[ParamDef] = &[
         unit: "N m/rad",
         label: "k1 (N m/rad)",
         symbol: "k1",
+        law: Some(LawKind::Ppc),
         get: |i| match i.law {
             Law::Ppc(g) => Some(g.k1),
             _ => None,
@@ -218,6 +234,7 @@ pub const PARAMS: &[ParamDef] = &[
         unit: "N m rad",
         label: "k2 (N m rad)",
         symbol: "k2",
+        law: Some(LawKind::Ppc),
         get: |i| match i.law {
             Law::Ppc(g) => Some(g.k2),
             _ => None,
@@ -237,6 +254,7 @@ pub const PARAMS: &[ParamDef] = &[
         unit: "N m s/rad",
         label: "k3 (N m s/rad)",
         symbol: "k3",
+        law: Some(LawKind::Ppc),
         get: |i| match i.law {
             Law::Ppc(g) => Some(g.k3),
             _ => None,
@@ -256,6 +274,7 @@ pub const PARAMS: &[ParamDef] = &[
         unit: "N s/m",
         label: "k4 (N s/m)",
         symbol: "k4",
+        law: Some(LawKind::Ppc),
         get: |i| match i.law {
             Law::Ppc(g) => Some(g.k4),
             _ => None,
@@ -275,6 +294,7 @@ pub const PARAMS: &[ParamDef] = &[
         unit: "N m/rad",
         label: "kp (N m/rad)",
         symbol: "kp",
+        law: Some(LawKind::Pid),
         get: |i| match i.law {
             Law::Pid(g) => Some(g.kp),
             _ => None,
@@ -294,6 +314,7 @@ pub const PARAMS: &[ParamDef] = &[
         unit: "N m s/rad",
         label: "kd (N m s/rad)",
         symbol: "kd",
+        law: Some(LawKind::Pid),
         get: |i| match i.law {
             Law::Pid(g) => Some(g.kd),
             _ => None,
@@ -313,6 +334,7 @@ pub const PARAMS: &[ParamDef] = &[
         unit: "N m/(rad s)",
         label: "ki (N m/(rad s))",
         symbol: "ki",
+        law: Some(LawKind::Pid),
         get: |i| match i.law {
             Law::Pid(g) => Some(g.ki),
             _ => None,
@@ -332,6 +354,7 @@ pub const PARAMS: &[ParamDef] = &[
         unit: "rad",
         label: "noise sine amplitude (rad)",
         symbol: "noise amplitude",
+        law: None,
         get: |i| Some(i.und.noise.sine_amp),
         set: |i, x| {
             i.und.noise.sine_amp = x;
@@ -345,6 +368,7 @@ pub const PARAMS: &[ParamDef] = &[
         unit: "rad/s",
         label: "noise sine frequency (rad/s)",
         symbol: "noise_sine_freq",
+        law: None,
         get: |i| Some(i.und.noise.sine_freq),
         set: |i, x| {
             i.und.noise.sine_freq = x;
@@ -358,6 +382,7 @@ pub const PARAMS: &[ParamDef] = &[
         unit: "rad",
         label: "random noise std (rad)",
         symbol: "noise std",
+        law: None,
         get: |i| Some(i.und.noise.random_std),
         set: |i, x| {
             i.und.noise.random_std = x;
@@ -371,6 +396,7 @@ pub const PARAMS: &[ParamDef] = &[
         unit: "s",
         label: "random noise knot spacing (s)",
         symbol: "noise_random_interval_s",
+        law: None,
         get: |i| Some(i.und.noise.random_interval_s),
         set: |i, x| {
             i.und.noise.random_interval_s = x;
@@ -384,6 +410,7 @@ pub const PARAMS: &[ParamDef] = &[
         unit: "s",
         label: "torque delay (s)",
         symbol: "delay",
+        law: None,
         get: |i| Some(i.und.torque_delay_s),
         set: |i, x| {
             i.und.torque_delay_s = x;
@@ -397,6 +424,7 @@ pub const PARAMS: &[ParamDef] = &[
         unit: "integer",
         label: "noise seed",
         symbol: "noise_seed",
+        law: None,
         get: |i| Some(i.und.noise.seed as f64),
         set: |i, x| {
             i.und.noise.seed = x as u32;
@@ -404,6 +432,19 @@ pub const PARAMS: &[ParamDef] = &[
         },
     },
 ];
+
+/// The gain keys of `law` (its tagged rows), in registry order.
+pub fn gains_of(law: LawKind) -> impl Iterator<Item = &'static str> {
+    PARAMS
+        .iter()
+        .filter(move |d| d.law == Some(law))
+        .map(|d| d.key)
+}
+
+/// The gain keys of every law, in registry order (the laws in [`LawKind::ALL`] order).
+pub fn gain_keys() -> impl Iterator<Item = &'static str> {
+    LawKind::ALL.into_iter().flat_map(gains_of)
+}
 
 /// The registry row of parameter `key`.
 pub fn param(key: &str) -> Option<&'static ParamDef> {
@@ -486,6 +527,15 @@ mod tests {
         sorted.sort_unstable();
         assert_eq!(listed, sorted, "PRESET_KEYS names the preset rows");
         assert_eq!(keys::UNITS.len(), PARAMS.len());
+        let names: Vec<&str> = LawKind::ALL.iter().map(|k| k.name()).collect();
+        assert_eq!(
+            param("law").unwrap().unit,
+            names.join("/"),
+            "the law row's unit"
+        );
+        assert!(PARAMS
+            .iter()
+            .all(|d| d.law.is_none() || d.key.starts_with("law.")));
         for (i, d) in PARAMS.iter().enumerate() {
             assert!(
                 PARAMS[..i].iter().all(|e| e.key != d.key),
@@ -498,8 +548,9 @@ mod tests {
             assert!(keys::is_known(d.key));
         }
         // get and set agree on every numeric key of both laws; the other law's gains are refused.
-        for law in ["ppc", "pid"] {
-            let mut inst = Instance::paper(1, law, false).unwrap();
+        // A row tagged with a law is a gain of that law only; an untagged one every law has.
+        for law in LawKind::ALL {
+            let mut inst = Instance::paper(1, law.name(), false).unwrap();
             for (k, d) in PARAMS
                 .iter()
                 .filter(|d| d.kind == ParamKind::Number)
@@ -507,6 +558,7 @@ mod tests {
             {
                 let x = 1.25 + k as f64;
                 let has = (d.get)(&inst).is_some();
+                assert_eq!(has, d.law.is_none_or(|l| l == law), "{law} {}", d.key);
                 assert_eq!(
                     keys::set(&mut inst, d.key, &keys::Value::Number(x)).is_ok(),
                     has,

@@ -10,7 +10,7 @@ use super::sections::{
     InstancesSection, RandomSection, SweepSection,
 };
 use super::table::InstanceTable;
-use crate::params::{Instance, Numerics};
+use crate::params::{Instance, LawKind, Numerics};
 use crate::scheme::{BatchSetup, PlanFacts};
 use std::path::{Path, PathBuf};
 use thiserror::Error;
@@ -485,7 +485,7 @@ pub(crate) fn build_instance(
             .unwrap_or(("base", default))
     };
     let (cs, case) = preset("case", Value::Integer(1));
-    let (ls, law) = preset("law", Value::Text("ppc".into()));
+    let (ls, law) = preset("law", Value::Text(LawKind::default().name().into()));
     let (us, und) = preset("und", Value::Bool(false));
     let mut inst = keys::preset_instance(&case, &law, &und).map_err(|(k, msg)| {
         let section = match k {

@@ -155,7 +155,7 @@ pub fn render_summary_from(
         for (k, (_, _, _, over)) in ranked_defs.iter().enumerate() {
             let Some(c) = ranked[k] else { continue };
             if (*over == Over::Settled && &r[c_set] != "1")
-                || (*over == Over::Ppc && !c_law.map(|cl| &r[cl] == "ppc").unwrap_or(true))
+                || matches!(over, Over::Law(law) if c_law.is_some_and(|cl| &r[cl] != law.name()))
             {
                 continue;
             }
