@@ -336,8 +336,9 @@ fn huge_expansions_are_refused_before_allocation() {
         let err = flexsweep::sweep::load(&f).unwrap_err().to_string();
         let bytes = allocated() - before;
         assert!(err.contains(want), "{text:?}: {err}");
-        // The smallest of these tables would be 8 GB; reading the file and refusing it take KB.
-        assert!(bytes < 1 << 26, "{text:?}: refused only after allocating {bytes} bytes");
+        // The axes' own values take up to ~64 MB (two axes of 10^6); the smallest of the refused
+        // tables would take 8 GB (10^9 instances of one number each).
+        assert!(bytes < 1 << 30, "{text:?}: refused only after allocating {bytes} bytes");
     }
     let f = d.path().join("s.toml");
     std::fs::write(&f, "[search]\npopulation = 100000\n[gains]\n\"law.k1\" = [5.0, 60.0]\n[uncertainty]\nsamples = 1000000\n\"plant.l\" = { uniform = [4.0, 6.0] }\n").unwrap();
