@@ -84,7 +84,7 @@ impl InstanceArgs {
     /// The instance these arguments describe, validated.
     pub fn instance(&self) -> Result<Instance> {
         let (case, law) = (self.case.unwrap_or(1), self.law.unwrap_or_default());
-        let mut inst = Instance::paper(case, law.name(), self.und)
+        let mut inst = Instance::paper_law(case, law, self.und)
             .ok_or_else(|| Error::Invalid(format!("no preset for case {case} law {law}")))?;
         if let Some(name) = &self.plant {
             inst.plant = Plant::preset(name).ok_or_else(|| Error::Unknown {

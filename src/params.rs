@@ -649,10 +649,15 @@ impl Instance {
     /// One of the paper's eight runs: `case` 1 or 2, `law` a [`LawKind`]'s name (`ppc` or
     /// `pid`), with or without UND.
     pub fn paper(case: u32, law: &str, und: bool) -> Option<Self> {
+        Self::paper_law(case, law.parse().ok()?, und)
+    }
+
+    /// [`Instance::paper`] for a law given by its kind.
+    pub fn paper_law(case: u32, law: LawKind, und: bool) -> Option<Self> {
         Some(Self {
             plant: if und { Plant::und() } else { Plant::table1() },
             envelope: Envelope::default(),
-            law: Law::preset(case, law)?,
+            law: law.preset(case)?,
             und: if und { Und::paper() } else { Und::default() },
         })
     }
@@ -675,7 +680,7 @@ mod tests {
         for case in [1, 2] {
             for law in LawKind::ALL {
                 for und in [false, true] {
-                    Instance::paper(case, law.name(), und)
+                    Instance::paper_law(case, law, und)
                         .unwrap()
                         .validate()
                         .unwrap();

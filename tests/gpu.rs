@@ -79,7 +79,7 @@ fn kernel_tier_gpu_matches_cpu_for_the_paper_cases() {
     let g = gpu();
     for und in [false, true] {
         for law in LawKind::ALL {
-            let inst = Instance::paper(1, law.name(), und).unwrap();
+            let inst = Instance::paper_law(1, law, und).unwrap();
             let numerics = Numerics {
                 horizon_s: 30.0,
                 ..Numerics::default()

@@ -58,7 +58,7 @@ fn help(d: &ParamDef) -> String {
     let value = |case: u32, und: bool| {
         LawKind::ALL
             .into_iter()
-            .find_map(|law| (d.get)(&Instance::paper(case, law.name(), und)?))
+            .find_map(|law| (d.get)(&Instance::paper_law(case, law, und)?))
     };
     let laws = laws_of(d);
     let v = [
@@ -215,7 +215,7 @@ mod tests {
                 d.label
             );
             for law in LawKind::ALL {
-                let base = Instance::paper(1, law.name(), false).unwrap();
+                let base = Instance::paper_law(1, law, false).unwrap();
                 let Some(v0) = (d.get)(&base) else { continue };
                 // A value unlike the preset's and inside every validation range (the noise, delay
                 // and seed presets are 0 or 1).

@@ -120,7 +120,7 @@ pub fn preset_instance(
             ))
         }
     };
-    Ok(Instance::paper(case_n, law_k.name(), und_b).expect("presets checked"))
+    Ok(Instance::paper_law(case_n, law_k, und_b).expect("presets checked"))
 }
 
 /// Sets one numeric or integer key on an instance. Gains of the other law are refused.

@@ -550,7 +550,7 @@ mod tests {
         // get and set agree on every numeric key of both laws; the other law's gains are refused.
         // A row tagged with a law is a gain of that law only; an untagged one every law has.
         for law in LawKind::ALL {
-            let mut inst = Instance::paper(1, law.name(), false).unwrap();
+            let mut inst = Instance::paper_law(1, law, false).unwrap();
             for (k, d) in PARAMS
                 .iter()
                 .filter(|d| d.kind == ParamKind::Number)
