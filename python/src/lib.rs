@@ -277,7 +277,10 @@ fn read_columns(path: &Path) -> Result<(Vec<String>, Vec<Column>), String> {
     let cols = (0..names.len())
         .into_par_iter()
         .map(|k| {
-            let cells: Vec<&[u8]> = records.iter().map(|rec| rec.get(k).unwrap_or(b"")).collect();
+            let cells: Vec<&[u8]> = records
+                .iter()
+                .map(|rec| rec.get(k).unwrap_or(b""))
+                .collect();
             to_column(&cells)
         })
         .collect();
