@@ -13,6 +13,15 @@ pub mod lanes;
 pub mod registry;
 pub use registry::{metric, Format, MetricDef, Over, Ranked, Tolerance, METRICS, METRIC_COUNT};
 
+/// The closest approach to the envelope, `1 - max |e|/rho`, below which a run's torque and force
+/// peaks are flagged unresolved ([`Metrics::peaks_unresolved`], the `peaks_unresolved` column).
+/// Measured on 40 tight envelopes (proposed law, rho_inf 0.004-0.02, beta 0.08-0.25, 80 s,
+/// `docs/convergence.md` section D): at or above 5e-3 the kernel's `tau_max_nm` is within 1.0 %
+/// and `f_max_n` within 0.04 % of the 16-element truth, whose 8-element run agrees to 0.2 %;
+/// below 2.5e-3 the kernel's torque peak is 6 % to 99 % low, and the truth's own changes by up
+/// to 99 % between 8 and 16 elements.
+pub const PEAK_RESOLVED_MARGIN: f64 = 5e-3;
+
 /// Declares the slot constants and [`slot::NAMED`], the list `wgsl_constants` emits as `M_*`.
 macro_rules! slots {
     ($( $(#[$doc:meta])* $name:ident = $v:expr; )*) => {
@@ -208,6 +217,14 @@ impl Metrics {
     /// Whether |e| < rho held throughout and the run did not diverge.
     pub fn inside_envelope(&self) -> bool {
         self.first_violation_s.is_none() && !self.diverged
+    }
+
+    /// Whether `tau_max_nm` and `f_max_n` are not resolved by either tier: the run came within
+    /// [`PEAK_RESOLVED_MARGIN`] of the envelope (or left it, or diverged). There the unsaturated
+    /// barrier law's torque grows like `1 / (1 - max |e|/rho)`, and that closest approach is
+    /// what the tiers resolve least in relative terms (`docs/convergence.md`, section D).
+    pub fn peaks_unresolved(&self) -> bool {
+        self.diverged || !(1.0 - self.max_e_over_rho >= PEAK_RESOLVED_MARGIN)
     }
 
     /// Values as CSV fields, in [`Self::HEADER`] order (empty for None), as each metric's

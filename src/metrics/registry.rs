@@ -274,6 +274,17 @@ pub const METRICS: &[MetricDef] = &[
         value: |m| Some(m.f_max_n),
     },
     MetricDef {
+        key: "peaks_unresolved",
+        unit: "flag",
+        label: "torque and force peaks unresolved (0/1)",
+        ranked: None,
+        objective: false,
+        tol_f64: COUNT_EXACT,
+        tol_f32: COUNT_EXACT,
+        format: Format::Integer,
+        value: |m| Some(m.peaks_unresolved() as u8 as f64),
+    },
+    MetricDef {
         key: "clamped_steps",
         unit: "count",
         label: "clamped samples (–)",

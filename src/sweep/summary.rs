@@ -105,6 +105,9 @@ pub fn render_summary_from(
     let first_metric = col("max_e_over_rho").unwrap_or(header.len());
     let c_m = col("max_e_over_rho");
     let c_law = col("law");
+    let c_peaks = col("peaks_unresolved");
+    // Runs inside the envelope whose torque and force peaks are not resolved (riders).
+    let mut riders = 0usize;
     let ranked_defs = ranked_metrics();
     let ranked: Vec<Option<usize>> = ranked_defs.iter().map(|(m, ..)| col(m)).collect();
     let is_div = |r: &csv::StringRecord| &r[c_div] == "1";
@@ -130,6 +133,7 @@ pub fn render_summary_from(
         diverged += div as usize;
         inside += (r[c_fv].is_empty() && !div) as usize;
         settled += (&r[c_set] == "1") as usize;
+        riders += (r[c_fv].is_empty() && !div && c_peaks.is_some_and(|c| &r[c] == "1")) as usize;
         match &first {
             None => first = Some(r.clone()),
             Some(f0) => {
@@ -202,6 +206,12 @@ pub fn render_summary_from(
 
     let mut s = format!("# Sweep `{name}`: summary\n\n");
     s.push_str(&format!("**{n} instances**: {inside} inside the envelope throughout ({}), {left} left it ({}), {diverged} diverged ({}); {settled} of {n} settled (|e| within the settling tolerance at the horizon).\n\n", pct(inside), pct(left), pct(diverged)));
+    if riders > 0 {
+        s.push_str(&format!(
+            "{riders} of the {inside} inside came within {} of the envelope (`peaks_unresolved` = 1): their `tau_max_nm` and `f_max_n` are the unsaturated barrier law's spike, which neither tier resolves; do not size an actuator on them (`docs/convergence.md`, section D).\n\n",
+            plain(crate::metrics::PEAK_RESOLVED_MARGIN)
+        ));
+    }
     s.push_str(&format!("Run: {context}.\n\n"));
     if !varying.is_empty() {
         s.push_str(&format!(
