@@ -274,17 +274,6 @@ pub const METRICS: &[MetricDef] = &[
         value: |m| Some(m.f_max_n),
     },
     MetricDef {
-        key: "peaks_unresolved",
-        unit: "flag",
-        label: "torque and force peaks unresolved (0/1)",
-        ranked: None,
-        objective: false,
-        tol_f64: COUNT_EXACT,
-        tol_f32: COUNT_EXACT,
-        format: Format::Integer,
-        value: |m| Some(m.peaks_unresolved() as u8 as f64),
-    },
-    MetricDef {
         key: "clamped_steps",
         unit: "count",
         label: "clamped samples (–)",
@@ -338,6 +327,17 @@ pub const METRICS: &[MetricDef] = &[
         tol_f32: F32_VALUE,
         format: Format::Real,
         value: |m| Some(m.effort_f),
+    },
+    MetricDef {
+        key: "peaks_unresolved",
+        unit: "flag",
+        label: "torque and force peaks unresolved (0/1)",
+        ranked: None,
+        objective: false,
+        tol_f64: COUNT_EXACT,
+        tol_f32: COUNT_EXACT,
+        format: Format::Integer,
+        value: |m| Some(m.peaks_unresolved() as u8 as f64),
     },
 ];
 
