@@ -222,17 +222,79 @@ pub fn load_search_with(path: &Path, over: &SearchOverrides) -> Result<SearchSpe
         file: file.clone(),
         text: &text,
     };
-    let mut doc: toml::Table = text.parse().map_err(|e: toml::de::Error| {
-        let line = e
-            .span()
-            .map(|s| crate::sweep::spec::line_of(&text, s.start));
+    let mut doc = parse_doc(&file, &text)?;
+    apply_overrides(&mut doc, over);
+    check_sections(&cx, &doc)?;
+    let table = |name: &str| section_table(&cx, &doc, name);
+
+    let search = parse_search_section(&cx, &table("search")?, path)?;
+    let gains = parse_gains(&cx, &table("gains")?)?;
+    let map = resolve_map(&cx, &gains, search.map_keys)?;
+    let base = parse_base(&cx, &table("base")?)?;
+    for g in &gains {
+        if base.iter().any(|(k, _)| *k == g.key) {
+            return Err(cx.err(
+                "base",
+                Some(&g.key),
+                "is searched in [gains]; remove it here",
+            ));
+        }
+    }
+    let u = parse_uncertainty(&cx, &table("uncertainty")?, search.seed, &base, &gains)?;
+    let (samples, n_corners) = uncertainty_samples(&cx, &u)?;
+    check_generation_size(&cx, search.population, search.map_cells, samples.len())?;
+    let constraints = parse_constraints(&cx, &table("constraints")?)?;
+    let objective = parse_objective(&cx, &table("objective")?)?;
+    let numerics = parse_numerics(&cx, &table("numerics")?)?;
+    let spec = SearchSpec {
+        path: path.to_path_buf(),
+        text: text.clone(),
+        name: search.name,
+        seed: search.seed,
+        generations: search.generations,
+        population: search.population,
+        elite_fraction: search.elite_fraction,
+        map,
+        map_cells: search.map_cells,
+        gains,
+        base,
+        uncertain: u.uncertain,
+        monte_carlo: samples.len() - n_corners,
+        corners: n_corners,
+        samples,
+        uncertainty_seed: u.seed,
+        verify_samples: u.verify.unwrap_or(DEFAULT_VERIFY_SAMPLES),
+        constraints,
+        objective,
+        numerics,
+        defend: search.defend,
+        defend_budget: search.defend_budget,
+    };
+    // Every instance the search can make must be valid: check the box corners on every sample.
+    for corner in [0.0, 1.0] {
+        let g: Vec<f64> = spec.gains.iter().map(|a| a.at(corner)).collect();
+        for s in 0..spec.samples.len() {
+            spec.instance(&cx, &g, &spec.samples[s], s)?;
+        }
+    }
+    Ok(spec)
+}
+
+/// Parses the file's text as a TOML table, the error at the offending line.
+fn parse_doc(file: &str, text: &str) -> Result<toml::Table, SweepError> {
+    text.parse().map_err(|e: toml::de::Error| {
+        let line = e.span().map(|s| crate::sweep::spec::line_of(text, s.start));
         SweepError {
-            file: file.clone(),
+            file: file.to_string(),
             line,
             key: None,
             msg: format!("not valid TOML: {}", e.message()),
         }
-    })?;
+    })
+}
+
+/// Writes the command-line overrides into the document, creating their sections as needed.
+fn apply_overrides(doc: &mut toml::Table, over: &SearchOverrides) {
     for (section, key, value) in [
         ("search", "generations", over.generations),
         ("search", "population", over.population),
@@ -248,6 +310,10 @@ pub fn load_search_with(path: &Path, over: &SearchOverrides) -> Result<SearchSpe
             }
         }
     }
+}
+
+/// Refuses a section that is none of [`SECTIONS`].
+fn check_sections(cx: &Ctx, doc: &toml::Table) -> Result<(), SweepError> {
     for k in doc.keys() {
         if !SECTIONS.contains(&k.as_str()) {
             return Err(cx.err(
@@ -260,48 +326,104 @@ pub fn load_search_with(path: &Path, over: &SearchOverrides) -> Result<SearchSpe
             ));
         }
     }
-    let table = |name: &str| match doc.get(name) {
+    Ok(())
+}
+
+/// Section `name` of the document (empty when absent); an error when it is not a table.
+fn section_table(cx: &Ctx, doc: &toml::Table, name: &str) -> Result<toml::Table, SweepError> {
+    match doc.get(name) {
         None => Ok(toml::Table::new()),
         Some(toml::Value::Table(t)) => Ok(t.clone()),
         Some(_) => Err(cx.err("", Some(name), format!("expected a table [{name}]"))),
-    };
-    let int = |section: &str, k: &str, v: &toml::Value, lo: i64, hi: i64| match v {
+    }
+}
+
+/// Key `k` of `[section]` as an integer in `lo..=hi`.
+fn int_in(
+    cx: &Ctx,
+    section: &str,
+    k: &str,
+    v: &toml::Value,
+    (lo, hi): (i64, i64),
+) -> Result<i64, SweepError> {
+    match v {
         toml::Value::Integer(i) if *i >= lo && *i <= hi => Ok(*i),
         _ => Err(cx.err(
             section,
             Some(k),
             format!("expected an integer in {lo}..={hi}"),
         )),
-    };
+    }
+}
 
-    let mut name = crate::sweep::spec::printable_stem(path);
-    let (mut seed, mut generations, mut population, mut elite_fraction, mut map_cells) =
-        (1u64, 6usize, 48usize, 0.2f64, 12usize);
-    let mut map_keys: Option<(String, String)> = None;
-    let (mut defend, mut defend_budget) = (0usize, 120usize);
-    for (k, v) in &table("search")? {
+/// The `[search]` section's settings, defaults filled in.
+struct SearchSection {
+    /// `name` (default the file stem).
+    name: String,
+    /// `seed`.
+    seed: u64,
+    /// `generations`.
+    generations: usize,
+    /// `population`.
+    population: usize,
+    /// `elite_fraction`.
+    elite_fraction: f64,
+    /// `map`: the two gain keys, not yet resolved against `[gains]`.
+    map_keys: Option<(String, String)>,
+    /// `map_cells`.
+    map_cells: usize,
+    /// `defend`.
+    defend: usize,
+    /// `defend_budget`.
+    defend_budget: usize,
+}
+
+/// Parses `[search]` (its defaults: the file stem of `path`, seed 1, 6 generations of 48, elite
+/// 0.2, 12 map cells, no defence with budget 120).
+fn parse_search_section(
+    cx: &Ctx,
+    t: &toml::Table,
+    path: &Path,
+) -> Result<SearchSection, SweepError> {
+    let int = |k: &str, v: &toml::Value, lo: i64, hi: i64| int_in(cx, "search", k, v, (lo, hi));
+    let mut s = SearchSection {
+        name: crate::sweep::spec::printable_stem(path),
+        seed: 1,
+        generations: 6,
+        population: 48,
+        elite_fraction: 0.2,
+        map_keys: None,
+        map_cells: 12,
+        defend: 0,
+        defend_budget: 120,
+    };
+    for (k, v) in t {
         match k.as_str() {
-            "name" => name = cx.name("search", v)?,
-            "seed" => seed = int("search", k, v, 0, i64::MAX)? as u64,
-            "generations" => generations = int("search", k, v, 1, 100)? as usize,
-            "population" => population = int("search", k, v, 4, 100_000)? as usize,
+            "name" => s.name = cx.name("search", v)?,
+            "seed" => s.seed = int(k, v, 0, i64::MAX)? as u64,
+            "generations" => s.generations = int(k, v, 1, 100)? as usize,
+            "population" => s.population = int(k, v, 4, 100_000)? as usize,
             "elite_fraction" => {
-                elite_fraction = number(v).filter(|x| *x > 0.0 && *x < 1.0).ok_or_else(|| cx.err("search", Some(k), "expected a number in (0, 1)"))?
+                s.elite_fraction = number(v).filter(|x| *x > 0.0 && *x < 1.0).ok_or_else(|| cx.err("search", Some(k), "expected a number in (0, 1)"))?
             }
             "map" => {
                 let a = v.as_array().filter(|a| a.len() == 2 && a.iter().all(|x| x.is_str()));
                 let a = a.ok_or_else(|| cx.err("search", Some(k), "expected two gain keys, e.g. [\"law.k1\", \"law.k3\"]"))?;
-                map_keys = Some((a[0].as_str().unwrap().to_string(), a[1].as_str().unwrap().to_string()));
+                s.map_keys = Some((a[0].as_str().unwrap().to_string(), a[1].as_str().unwrap().to_string()));
             }
-            "map_cells" => map_cells = int("search", k, v, 2, 200)? as usize,
-            "defend" => defend = int("search", k, v, 0, 100)? as usize,
-            "defend_budget" => defend_budget = int("search", k, v, 8, 1_000_000)? as usize,
+            "map_cells" => s.map_cells = int(k, v, 2, 200)? as usize,
+            "defend" => s.defend = int(k, v, 0, 100)? as usize,
+            "defend_budget" => s.defend_budget = int(k, v, 8, 1_000_000)? as usize,
             _ => return Err(cx.err("search", Some(k), "unknown key; expected name, seed, generations, population, elite_fraction, map, map_cells, defend or defend_budget")),
         }
     }
+    Ok(s)
+}
 
+/// Parses `[gains]`: each key a law's gain or the envelope's, with its box; at least one.
+fn parse_gains(cx: &Ctx, t: &toml::Table) -> Result<Vec<GainAxis>, SweepError> {
     let mut gains = Vec::new();
-    for (k, v) in &table("gains")? {
+    for (k, v) in t {
         // Every law's gains (the registry's rows tagged with their law), and the envelope's.
         let allowed: Vec<&str> = crate::sweep::registry::gain_keys()
             .chain(["envelope.beta", "envelope.rho_inf"])
@@ -352,7 +474,17 @@ pub fn load_search_with(path: &Path, over: &SearchOverrides) -> Result<SearchSpe
             "no gain to search: add e.g. [gains] \"law.k1\" = [5.0, 60.0]",
         ));
     }
-    let map = match map_keys {
+    Ok(gains)
+}
+
+/// The feasible-region map's two gains, as indices into `gains`: `[search] map`'s, else the
+/// first two when there are two or more.
+fn resolve_map(
+    cx: &Ctx,
+    gains: &[GainAxis],
+    map_keys: Option<(String, String)>,
+) -> Result<Option<(usize, usize)>, SweepError> {
+    Ok(match map_keys {
         Some((a, b)) => {
             let ia = gains.iter().position(|g| g.key == a).ok_or_else(|| {
                 cx.err(
@@ -375,31 +507,50 @@ pub fn load_search_with(path: &Path, over: &SearchOverrides) -> Result<SearchSpe
         }
         None if gains.len() >= 2 => Some((0, 1)),
         None => None,
+    })
+}
+
+/// The `[uncertainty]` section: the uncertain keys and how the set is drawn.
+struct UncertaintySection {
+    /// Uncertain keys and their distributions, in file order.
+    uncertain: Vec<(String, Distribution)>,
+    /// `samples`: Monte Carlo draws (default 16).
+    monte_carlo: usize,
+    /// `corners`: add the set's corner plants.
+    corners: bool,
+    /// `seed` of the draws (default the search seed + 1).
+    seed: u64,
+    /// `verify_samples`, when given.
+    verify: Option<usize>,
+}
+
+/// Parses `[uncertainty]`; an uncertain key may not be set in `base` or searched in `gains`.
+fn parse_uncertainty(
+    cx: &Ctx,
+    t: &toml::Table,
+    search_seed: u64,
+    base: &[(String, Value)],
+    gains: &[GainAxis],
+) -> Result<UncertaintySection, SweepError> {
+    let int =
+        |k: &str, v: &toml::Value, lo: i64, hi: i64| int_in(cx, "uncertainty", k, v, (lo, hi));
+    let mut u = UncertaintySection {
+        uncertain: Vec::new(),
+        monte_carlo: 16,
+        corners: false,
+        seed: search_seed.wrapping_add(1),
+        verify: None,
     };
-
-    let base = parse_base(&cx, &table("base")?)?;
-    for g in &gains {
-        if base.iter().any(|(k, _)| *k == g.key) {
-            return Err(cx.err(
-                "base",
-                Some(&g.key),
-                "is searched in [gains]; remove it here",
-            ));
-        }
-    }
-
-    let mut uncertain = Vec::new();
-    let (mut mc, mut corners, mut useed, mut verify) = (16usize, false, seed.wrapping_add(1), None);
-    for (k, v) in &table("uncertainty")? {
+    for (k, v) in t {
         match k.as_str() {
-            "samples" => mc = int("uncertainty", k, v, 0, 1_000_000)? as usize,
+            "samples" => u.monte_carlo = int(k, v, 0, 1_000_000)? as usize,
             "corners" => {
-                corners = v
+                u.corners = v
                     .as_bool()
                     .ok_or_else(|| cx.err("uncertainty", Some(k), "expected true or false"))?
             }
-            "seed" => useed = int("uncertainty", k, v, 0, i64::MAX)? as u64,
-            "verify_samples" => verify = Some(int("uncertainty", k, v, 1, 100_000)? as usize),
+            "seed" => u.seed = int(k, v, 0, i64::MAX)? as u64,
+            "verify_samples" => u.verify = Some(int(k, v, 1, 100_000)? as usize),
             _ => {
                 if !keys::NUMERIC_KEYS.contains(&k.as_str()) || k.starts_with("law.") {
                     return Err(cx.err("uncertainty", Some(k), "expected samples, corners, seed, verify_samples, or a plant/envelope/UND key with a distribution"));
@@ -407,22 +558,33 @@ pub fn load_search_with(path: &Path, over: &SearchOverrides) -> Result<SearchSpe
                 if base.iter().any(|(b, _)| b == k) || gains.iter().any(|g| g.key == *k) {
                     return Err(cx.err("uncertainty", Some(k), "already set in [base] or [gains]"));
                 }
-                uncertain.push((k.clone(), distribution(&cx, "uncertainty", k, v)?));
+                u.uncertain
+                    .push((k.clone(), distribution(cx, "uncertainty", k, v)?));
             }
         }
     }
+    Ok(u)
+}
+
+/// The samples the search runs on: the Monte Carlo draws, then the corners (with their count);
+/// the nominal plant alone when nothing is uncertain. An error when the set is empty.
+fn uncertainty_samples(
+    cx: &Ctx,
+    u: &UncertaintySection,
+) -> Result<(Vec<Vec<f64>>, usize), SweepError> {
+    let uncertain = &u.uncertain;
     let mut samples = if uncertain.is_empty() {
         vec![vec![]]
     } else {
         draw(
             &uncertain.iter().map(|(_, d)| d.clone()).collect::<Vec<_>>(),
-            mc,
+            u.monte_carlo,
             Method::MonteCarlo,
-            useed,
+            u.seed,
         )
     };
     let mut n_corners = 0;
-    if corners && !uncertain.is_empty() {
+    if u.corners && !uncertain.is_empty() {
         if uncertain.len() > 10 {
             return Err(cx.err(
                 "uncertainty",
@@ -448,20 +610,34 @@ pub fn load_search_with(path: &Path, over: &SearchOverrides) -> Result<SearchSpe
             "the set is empty: give samples > 0 or corners = true",
         ));
     }
-    // One generation is one batch of population x samples instances: bound it before anything runs.
+    Ok((samples, n_corners))
+}
+
+/// Refuses a generation (one batch of population x samples instances) beyond
+/// [`MAX_GENERATION_INSTANCES`], before anything runs.
+fn check_generation_size(
+    cx: &Ctx,
+    population: usize,
+    map_cells: usize,
+    samples: usize,
+) -> Result<(), SweepError> {
     let per_batch = population
         .max(map_cells * map_cells)
-        .saturating_mul(samples.len());
+        .saturating_mul(samples);
     if per_batch > MAX_GENERATION_INSTANCES {
         return Err(cx.err(
             "search",
             Some("population"),
-            format!("one generation would run {} x {} = {per_batch} instances at once; at most {} (lower [search] population or map_cells, or [uncertainty] samples)", population.max(map_cells * map_cells), samples.len(), MAX_GENERATION_INSTANCES),
+            format!("one generation would run {} x {} = {per_batch} instances at once; at most {} (lower [search] population or map_cells, or [uncertainty] samples)", population.max(map_cells * map_cells), samples, MAX_GENERATION_INSTANCES),
         ));
     }
+    Ok(())
+}
 
+/// Parses `[constraints]`: each limit a number > 0.
+fn parse_constraints(cx: &Ctx, t: &toml::Table) -> Result<Constraints, SweepError> {
     let mut constraints = Constraints::default();
-    for (k, v) in &table("constraints")? {
+    for (k, v) in t {
         let x = number(v)
             .filter(|x| *x > 0.0)
             .ok_or_else(|| cx.err("constraints", Some(k), "expected a number > 0"))?;
@@ -473,8 +649,13 @@ pub fn load_search_with(path: &Path, over: &SearchOverrides) -> Result<SearchSpe
             _ => return Err(cx.err("constraints", Some(k), "expected tip_max_m, tau_max_nm, f_max_n or settle_by_s (also settling_time_s; staying inside the envelope is always required)")),
         }
     }
+    Ok(constraints)
+}
+
+/// Parses `[objective]`: a weight per [`OBJECTIVE_METRICS`] name; settling time alone when empty.
+fn parse_objective(cx: &Ctx, t: &toml::Table) -> Result<Vec<(String, f64)>, SweepError> {
     let mut objective = Vec::new();
-    for (k, v) in &table("objective")? {
+    for (k, v) in t {
         if !OBJECTIVE_METRICS.contains(&k.as_str()) {
             return Err(cx.err(
                 "objective",
@@ -496,39 +677,7 @@ pub fn load_search_with(path: &Path, over: &SearchOverrides) -> Result<SearchSpe
     if objective.is_empty() {
         objective.push(("settling_time_s".into(), 1.0));
     }
-    let numerics = parse_numerics(&cx, &table("numerics")?)?;
-    let spec = SearchSpec {
-        path: path.to_path_buf(),
-        text: text.clone(),
-        name,
-        seed,
-        generations,
-        population,
-        elite_fraction,
-        map,
-        map_cells,
-        gains,
-        base,
-        uncertain,
-        monte_carlo: samples.len() - n_corners,
-        corners: n_corners,
-        samples,
-        uncertainty_seed: useed,
-        verify_samples: verify.unwrap_or(DEFAULT_VERIFY_SAMPLES),
-        constraints,
-        objective,
-        numerics,
-        defend,
-        defend_budget,
-    };
-    // Every instance the search can make must be valid: check the box corners on every sample.
-    for corner in [0.0, 1.0] {
-        let g: Vec<f64> = spec.gains.iter().map(|a| a.at(corner)).collect();
-        for s in 0..spec.samples.len() {
-            spec.instance(&cx, &g, &spec.samples[s], s)?;
-        }
-    }
-    Ok(spec)
+    Ok(objective)
 }
 
 /// Corners of a distribution's support for the corner plants: the bounds of bounded ones, mean
