@@ -34,8 +34,11 @@ use crate::sweep::sample::{draw, Distribution, Method};
 use crate::truth::{simulate_truth, TruthOptions};
 use evaluate::{evaluate, falsify_candidate, judge, rank_key};
 use rayon::prelude::*;
-use report::write_outputs;
+use report::{write_outputs, SearchOutcome};
 use std::path::Path;
+
+/// One cell of the feasibility map: (gain a, gain b, worst max |e|/ρ, feasible, objective).
+type MapRow = (f64, f64, f64, bool, f64);
 
 /// What a search found.
 pub struct SearchReport {
@@ -154,168 +157,25 @@ pub fn run_search(
     }
     let setup = refuse_beyond_limits(spec)?;
     std::fs::create_dir_all(out).map_err(Error::io("create", &out))?;
-    let d = spec.gains.len();
-    // The sample set; in the counterexample-guided mode it grows by the witnesses found.
-    let mut samples = spec.samples.clone();
-    let mut witnesses: Vec<Witness> = Vec::new();
-    let mut falsified = 0usize;
-    let elite_n = ((spec.population as f64 * spec.elite_fraction).ceil() as usize).max(2);
-    let mut all: Vec<Candidate> = Vec::new();
-    let mut runs = 0usize;
-    let mut us: Vec<Vec<f64>> = draw(
-        &vec![Distribution::Uniform { min: 0.0, max: 1.0 }; d],
-        spec.population,
-        Method::LatinHypercube,
-        spec.seed,
-    );
-    let mut gen_lines = Vec::new();
-    for gen in 0..spec.generations {
-        let n = samples.len();
-        let gains: Vec<Vec<f64>> = us
-            .iter()
-            .map(|u| spec.gains.iter().zip(u).map(|(g, x)| g.at(*x)).collect())
-            .collect();
-        let worst = evaluate(spec, &be, precision, &setup, &gains, &samples, obs)?;
-        runs += gains.len() * n;
-        for ((u, g), w) in us.iter().zip(gains).zip(worst) {
-            let (feasible, objective, violation) = judge(spec, &w, n);
-            all.push(Candidate {
-                id: all.len(),
-                generation: gen,
-                u: u.clone(),
-                gains: g,
-                worst: w,
-                feasible,
-                objective,
-                violation,
-                samples: n,
-            });
-        }
-        // Only candidates judged on the whole current set compete.
-        let mut ranked: Vec<&Candidate> = all.iter().filter(|c| c.samples == n).collect();
-        ranked.sort_by(|a, b| {
-            rank_key(a)
-                .partial_cmp(&rank_key(b))
-                .unwrap()
-                .then(a.id.cmp(&b.id))
-        });
-        let feasible_gen = all
-            .iter()
-            .filter(|c| c.generation == gen && c.feasible)
-            .count();
-        let best = ranked[0];
-        // Generations count from 1, as on screen.
-        gen_lines.push(format!(
-            "| {} | {} | {feasible_gen} | {} | {} |",
-            gen + 1,
-            spec.population,
-            if best.feasible {
-                format!("{:.6e}", best.objective)
-            } else {
-                "none feasible yet".into()
-            },
-            spec.gains
-                .iter()
-                .zip(&best.gains)
-                .map(|(g, x)| format!("{} = {x:.4}", g.key))
-                .collect::<Vec<_>>()
-                .join(", ")
-        ));
-        if !quiet {
-            obs.status(&format!(
-                "  generation {}/{}: {feasible_gen} of {} candidates feasible; best so far: {}, {}",
-                gen + 1,
-                spec.generations,
-                spec.population,
-                if best.feasible {
-                    format!("objective {}", crate::sweep::summary::plain(best.objective))
-                } else {
-                    "none feasible yet".into()
-                },
-                spec.gains
-                    .iter()
-                    .zip(&best.gains)
-                    .map(|(g, x)| format!("{} = {}", g.key, crate::sweep::summary::plain(*x)))
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            ));
-        }
-        if gen + 1 == spec.generations {
-            break;
-        }
-        // Fit the elite and draw the next generation (the elite itself is kept in `all`).
-        let elite: Vec<&Candidate> = ranked.iter().take(elite_n).copied().collect();
-        // Counterexample-guided: falsify the best elite candidates over the set's box; their
-        // witnesses join the set, and the elite is re-judged on it in the next generation.
-        let mut carry: Vec<Vec<f64>> = Vec::new();
-        if spec.defend > 0 && !spec.uncertain.is_empty() {
-            let grown = samples.len();
-            for (k, c) in elite.iter().take(spec.defend).enumerate() {
-                let f = falsify_candidate(
-                    spec,
-                    &be,
-                    precision,
-                    &c.gains,
-                    spec.defend_budget,
-                    spec.seed.wrapping_add(31 * gen as u64 + k as u64),
-                    false,
-                    obs,
-                )?;
-                runs += f.runs;
-                falsified += 1;
-                if !samples.contains(&f.point) {
-                    samples.push(f.point.clone());
-                    witnesses.push(Witness {
-                        generation: gen,
-                        candidate: c.id,
-                        point: f.point,
-                        max_e_over_rho: f.objective,
-                        truth: None,
-                        runs: f.runs,
-                    });
-                }
-            }
-            if samples.len() > grown {
-                carry = elite.iter().map(|c| c.u.clone()).collect();
-                if !quiet {
-                    obs.status(&format!("  generation {}/{}: falsified {} elite candidates, {} new worst plants join the set ({} samples now)", gen + 1, spec.generations, spec.defend.min(elite.len()), samples.len() - grown, samples.len()));
-                }
-            }
-        }
-        let mean: Vec<f64> = (0..d)
-            .map(|k| elite.iter().map(|c| c.u[k]).sum::<f64>() / elite.len() as f64)
-            .collect();
-        let std: Vec<f64> = (0..d)
-            .map(|k| {
-                (elite
-                    .iter()
-                    .map(|c| (c.u[k] - mean[k]).powi(2))
-                    .sum::<f64>()
-                    / elite.len() as f64)
-                    .sqrt()
-                    .max(0.02)
-            })
-            .collect();
-        let dists: Vec<Distribution> = mean
-            .iter()
-            .zip(&std)
-            .map(|(m, s)| Distribution::Normal { mean: *m, std: *s })
-            .collect();
-        us = draw(
-            &dists,
-            spec.population,
-            Method::MonteCarlo,
-            spec.seed.wrapping_add(1000 * (gen as u64 + 1)),
-        )
-        .into_iter()
-        .map(|u| u.into_iter().map(|x| x.clamp(0.0, 1.0)).collect())
-        .collect();
-        for (slot, u) in us.iter_mut().zip(carry) {
-            *slot = u;
-        }
-    }
-    let n = samples.len();
-    let mut ranked: Vec<Candidate> = all.iter().filter(|c| c.samples == n).cloned().collect();
+    let cx = SearchCtx {
+        spec,
+        be: &be,
+        precision,
+        setup: &setup,
+        quiet,
+        obs,
+    };
+    let mut st = SearchState {
+        samples: spec.samples.clone(),
+        witnesses: Vec::new(),
+        falsified: 0,
+        all: Vec::new(),
+        runs: 0,
+        gen_lines: Vec::new(),
+    };
+    run_generations(&cx, &mut st)?;
+    let n = st.samples.len();
+    let mut ranked: Vec<Candidate> = st.all.iter().filter(|c| c.samples == n).cloned().collect();
     ranked.sort_by(|a, b| {
         rank_key(a)
             .partial_cmp(&rank_key(b))
@@ -325,85 +185,17 @@ pub fn run_search(
     let best = ranked.first().filter(|c| c.feasible).cloned();
 
     // The feasible region over two gains, the others at the best (or top-ranked) candidate's.
-    let mut map_rows = Vec::new();
-    if let Some((ia, ib)) = spec.map {
-        let anchor = ranked[0].gains.clone();
-        let m = spec.map_cells;
-        let grid: Vec<Vec<f64>> = (0..m * m)
-            .map(|c| {
-                let mut g = anchor.clone();
-                g[ia] = spec.gains[ia].at((c / m) as f64 / (m - 1) as f64);
-                g[ib] = spec.gains[ib].at((c % m) as f64 / (m - 1) as f64);
-                g
-            })
-            .collect();
-        let worst = evaluate(spec, &be, precision, &setup, &grid, &samples, obs)?;
-        runs += grid.len() * n;
-        for (g, w) in grid.iter().zip(worst) {
-            let (feasible, objective, _) = judge(spec, &w, n);
-            map_rows.push((g[ia], g[ib], w.max_e_over_rho, feasible, objective));
-        }
-    }
-
-    // The chosen gains falsified over the set's box (in both modes), the witness on the truth
-    // tier: the worst plant found, not only the worst of the samples.
+    let map_rows = match spec.map {
+        Some(axes) => feasibility_map(&cx, &mut st, axes, &ranked[0].gains)?,
+        None => Vec::new(),
+    };
     let falsified_worst = match (&best, !spec.uncertain.is_empty()) {
-        (Some(b), true) => {
-            let f = falsify_candidate(
-                spec,
-                &be,
-                precision,
-                &b.gains,
-                final_falsify_budget(spec),
-                spec.seed ^ 0xdef3_u64,
-                true,
-                obs,
-            )?;
-            runs += f.runs;
-            Some(Witness {
-                generation: spec.generations,
-                candidate: b.id,
-                point: f.point,
-                max_e_over_rho: f.objective,
-                truth: f.truth,
-                runs: f.runs,
-            })
-        }
+        (Some(b), true) => Some(falsify_best(&cx, &mut st, b)?),
         _ => None,
     };
-
-    // Verification on the truth tier over samples the search never saw.
     let verification = match &best {
         Some(b) if !spec.uncertain.is_empty() || spec.verify_samples > 0 => {
-            let fresh = if spec.uncertain.is_empty() {
-                vec![vec![]]
-            } else {
-                let dists: Vec<Distribution> =
-                    spec.uncertain.iter().map(|(_, d)| d.clone()).collect();
-                draw(
-                    &dists,
-                    spec.verify_samples,
-                    Method::MonteCarlo,
-                    fresh_seed(spec),
-                )
-            };
-            let insts = spec.instances_for(&b.gains, &fresh)?;
-            let ms: Vec<Metrics> = insts
-                .par_iter()
-                .enumerate()
-                .map(|(s, inst)| {
-                    simulate_truth(inst, &spec.numerics, &TruthOptions::default(), s as u32)
-                        .map(|r| r.metrics)
-                        .map_err(Error::from)
-                })
-                .collect::<Result<_>>()?;
-            let w = WorstCase::of(&ms);
-            Some(Verification {
-                samples: ms.len(),
-                inside: ms.iter().filter(|m| m.inside_envelope()).count(),
-                worst_max_e_over_rho: w.max_e_over_rho,
-                worst_settling_time_s: w.settling_time_s,
-            })
+            Some(verify_on_truth(spec, b)?)
         }
         _ => None,
     };
@@ -415,25 +207,356 @@ pub fn run_search(
     write_outputs(
         spec,
         out,
-        &all,
-        best.as_ref(),
-        &map_rows,
-        &gen_lines,
-        runs,
-        verification.as_ref(),
-        &be,
-        start.elapsed().as_secs_f64(),
-        &bounds,
-        (&witnesses, falsified),
-        falsified_worst.as_ref(),
+        &SearchOutcome {
+            all: &st.all,
+            best: best.as_ref(),
+            map_rows: &map_rows,
+            gen_lines: &st.gen_lines,
+            runs: st.runs,
+            ver: verification.as_ref(),
+            be: &be,
+            wall: start.elapsed().as_secs_f64(),
+            bounds: &bounds,
+            witnesses: &st.witnesses,
+            falsified: st.falsified,
+            falsified_worst: falsified_worst.as_ref(),
+        },
     )?;
     Ok(SearchReport {
-        candidates: all,
+        candidates: st.all,
         best,
         on_bounds: bounds,
-        instance_runs: runs,
+        instance_runs: st.runs,
         verification,
-        witnesses,
+        witnesses: st.witnesses,
         falsified_worst,
+    })
+}
+
+/// What every stage of a search runs with.
+struct SearchCtx<'a> {
+    /// The search.
+    spec: &'a SearchSpec,
+    /// The backend its batches run on.
+    be: &'a Backend,
+    /// The kernel precision.
+    precision: Precision,
+    /// The step plan of every candidate.
+    setup: &'a BatchSetup,
+    /// No progress lines.
+    quiet: bool,
+    /// Where progress goes.
+    obs: &'a dyn Observer,
+}
+
+/// What a search has accumulated so far.
+struct SearchState {
+    /// The sample set; in the counterexample-guided mode it grows by the witnesses found.
+    samples: Vec<Vec<f64>>,
+    /// The witnesses that joined the set.
+    witnesses: Vec<Witness>,
+    /// Falsifications run during the search.
+    falsified: usize,
+    /// Every candidate evaluated, in evaluation order.
+    all: Vec<Candidate>,
+    /// Kernel instance-runs so far.
+    runs: usize,
+    /// search.md's generation table rows.
+    gen_lines: Vec<String>,
+}
+
+/// The cross-entropy generations: evaluates each over the current set, records its line, and
+/// draws the next from the elite (defending it first in counterexample-guided mode).
+fn run_generations(cx: &SearchCtx, st: &mut SearchState) -> Result<()> {
+    let spec = cx.spec;
+    let d = spec.gains.len();
+    let elite_n = ((spec.population as f64 * spec.elite_fraction).ceil() as usize).max(2);
+    let mut us: Vec<Vec<f64>> = draw(
+        &vec![Distribution::Uniform { min: 0.0, max: 1.0 }; d],
+        spec.population,
+        Method::LatinHypercube,
+        spec.seed,
+    );
+    for gen in 0..spec.generations {
+        let n = st.samples.len();
+        let gains: Vec<Vec<f64>> = us
+            .iter()
+            .map(|u| spec.gains.iter().zip(u).map(|(g, x)| g.at(*x)).collect())
+            .collect();
+        let worst = evaluate(
+            spec,
+            cx.be,
+            cx.precision,
+            cx.setup,
+            &gains,
+            &st.samples,
+            cx.obs,
+        )?;
+        st.runs += gains.len() * n;
+        for ((u, g), w) in us.iter().zip(gains).zip(worst) {
+            let (feasible, objective, violation) = judge(spec, &w, n);
+            st.all.push(Candidate {
+                id: st.all.len(),
+                generation: gen,
+                u: u.clone(),
+                gains: g,
+                worst: w,
+                feasible,
+                objective,
+                violation,
+                samples: n,
+            });
+        }
+        // Only candidates judged on the whole current set compete.
+        let mut ranked: Vec<&Candidate> = st.all.iter().filter(|c| c.samples == n).collect();
+        ranked.sort_by(|a, b| {
+            rank_key(a)
+                .partial_cmp(&rank_key(b))
+                .unwrap()
+                .then(a.id.cmp(&b.id))
+        });
+        let feasible_gen = st
+            .all
+            .iter()
+            .filter(|c| c.generation == gen && c.feasible)
+            .count();
+        let line = report_generation(cx, gen, feasible_gen, ranked[0]);
+        st.gen_lines.push(line);
+        if gen + 1 == spec.generations {
+            break;
+        }
+        // Fit the elite and draw the next generation (the elite itself is kept in `all`).
+        let elite: Vec<Candidate> = ranked.iter().take(elite_n).map(|c| (*c).clone()).collect();
+        let carry = defend_elite(cx, st, gen, &elite)?;
+        us = next_generation(spec, &elite, gen, carry);
+    }
+    Ok(())
+}
+
+/// Generation `gen`'s row of search.md's table (returned), and its progress line on screen
+/// unless quiet; `best` is the top-ranked candidate so far.
+fn report_generation(cx: &SearchCtx, gen: usize, feasible_gen: usize, best: &Candidate) -> String {
+    let spec = cx.spec;
+    // Generations count from 1, as on screen.
+    let line = format!(
+        "| {} | {} | {feasible_gen} | {} | {} |",
+        gen + 1,
+        spec.population,
+        if best.feasible {
+            format!("{:.6e}", best.objective)
+        } else {
+            "none feasible yet".into()
+        },
+        spec.gains
+            .iter()
+            .zip(&best.gains)
+            .map(|(g, x)| format!("{} = {x:.4}", g.key))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    if !cx.quiet {
+        cx.obs.status(&format!(
+            "  generation {}/{}: {feasible_gen} of {} candidates feasible; best so far: {}, {}",
+            gen + 1,
+            spec.generations,
+            spec.population,
+            if best.feasible {
+                format!("objective {}", crate::sweep::summary::plain(best.objective))
+            } else {
+                "none feasible yet".into()
+            },
+            spec.gains
+                .iter()
+                .zip(&best.gains)
+                .map(|(g, x)| format!("{} = {}", g.key, crate::sweep::summary::plain(*x)))
+                .collect::<Vec<_>>()
+                .join(", ")
+        ));
+    }
+    line
+}
+
+/// Counterexample-guided: falsifies the best elite candidates over the set's box; their
+/// witnesses join the set, and the elite is re-judged on it in the next generation. Returns the
+/// elite's positions to carry into the next generation (none when the set did not grow).
+fn defend_elite(
+    cx: &SearchCtx,
+    st: &mut SearchState,
+    gen: usize,
+    elite: &[Candidate],
+) -> Result<Vec<Vec<f64>>> {
+    let spec = cx.spec;
+    let mut carry: Vec<Vec<f64>> = Vec::new();
+    if spec.defend > 0 && !spec.uncertain.is_empty() {
+        let grown = st.samples.len();
+        for (k, c) in elite.iter().take(spec.defend).enumerate() {
+            let f = falsify_candidate(
+                spec,
+                cx.be,
+                cx.precision,
+                &c.gains,
+                spec.defend_budget,
+                spec.seed.wrapping_add(31 * gen as u64 + k as u64),
+                false,
+                cx.obs,
+            )?;
+            st.runs += f.runs;
+            st.falsified += 1;
+            if !st.samples.contains(&f.point) {
+                st.samples.push(f.point.clone());
+                st.witnesses.push(Witness {
+                    generation: gen,
+                    candidate: c.id,
+                    point: f.point,
+                    max_e_over_rho: f.objective,
+                    truth: None,
+                    runs: f.runs,
+                });
+            }
+        }
+        if st.samples.len() > grown {
+            carry = elite.iter().map(|c| c.u.clone()).collect();
+            if !cx.quiet {
+                cx.obs.status(&format!("  generation {}/{}: falsified {} elite candidates, {} new worst plants join the set ({} samples now)", gen + 1, spec.generations, spec.defend.min(elite.len()), st.samples.len() - grown, st.samples.len()));
+            }
+        }
+    }
+    Ok(carry)
+}
+
+/// The next generation's normalised positions: drawn from a normal fitted to the elite (std at
+/// least 0.02), clamped to the box, the first ones replaced by `carry`.
+fn next_generation(
+    spec: &SearchSpec,
+    elite: &[Candidate],
+    gen: usize,
+    carry: Vec<Vec<f64>>,
+) -> Vec<Vec<f64>> {
+    let d = spec.gains.len();
+    let mean: Vec<f64> = (0..d)
+        .map(|k| elite.iter().map(|c| c.u[k]).sum::<f64>() / elite.len() as f64)
+        .collect();
+    let std: Vec<f64> = (0..d)
+        .map(|k| {
+            (elite
+                .iter()
+                .map(|c| (c.u[k] - mean[k]).powi(2))
+                .sum::<f64>()
+                / elite.len() as f64)
+                .sqrt()
+                .max(0.02)
+        })
+        .collect();
+    let dists: Vec<Distribution> = mean
+        .iter()
+        .zip(&std)
+        .map(|(m, s)| Distribution::Normal { mean: *m, std: *s })
+        .collect();
+    let mut us: Vec<Vec<f64>> = draw(
+        &dists,
+        spec.population,
+        Method::MonteCarlo,
+        spec.seed.wrapping_add(1000 * (gen as u64 + 1)),
+    )
+    .into_iter()
+    .map(|u| u.into_iter().map(|x| x.clamp(0.0, 1.0)).collect())
+    .collect();
+    for (slot, u) in us.iter_mut().zip(carry) {
+        *slot = u;
+    }
+    us
+}
+
+/// The feasible region over gains `ia` and `ib` (the others at `anchor`'s), over the final set:
+/// one row (gain a, gain b, worst max |e|/ρ, feasible, objective) per cell.
+fn feasibility_map(
+    cx: &SearchCtx,
+    st: &mut SearchState,
+    (ia, ib): (usize, usize),
+    anchor: &[f64],
+) -> Result<Vec<MapRow>> {
+    let spec = cx.spec;
+    let n = st.samples.len();
+    let m = spec.map_cells;
+    let grid: Vec<Vec<f64>> = (0..m * m)
+        .map(|c| {
+            let mut g = anchor.to_vec();
+            g[ia] = spec.gains[ia].at((c / m) as f64 / (m - 1) as f64);
+            g[ib] = spec.gains[ib].at((c % m) as f64 / (m - 1) as f64);
+            g
+        })
+        .collect();
+    let worst = evaluate(
+        spec,
+        cx.be,
+        cx.precision,
+        cx.setup,
+        &grid,
+        &st.samples,
+        cx.obs,
+    )?;
+    st.runs += grid.len() * n;
+    let mut map_rows = Vec::new();
+    for (g, w) in grid.iter().zip(worst) {
+        let (feasible, objective, _) = judge(spec, &w, n);
+        map_rows.push((g[ia], g[ib], w.max_e_over_rho, feasible, objective));
+    }
+    Ok(map_rows)
+}
+
+/// The chosen gains falsified over the set's box (in both modes), the witness on the truth
+/// tier: the worst plant found, not only the worst of the samples.
+fn falsify_best(cx: &SearchCtx, st: &mut SearchState, b: &Candidate) -> Result<Witness> {
+    let spec = cx.spec;
+    let f = falsify_candidate(
+        spec,
+        cx.be,
+        cx.precision,
+        &b.gains,
+        final_falsify_budget(spec),
+        spec.seed ^ 0xdef3_u64,
+        true,
+        cx.obs,
+    )?;
+    st.runs += f.runs;
+    Ok(Witness {
+        generation: spec.generations,
+        candidate: b.id,
+        point: f.point,
+        max_e_over_rho: f.objective,
+        truth: f.truth,
+        runs: f.runs,
+    })
+}
+
+/// Verification on the truth tier over samples the search never saw.
+fn verify_on_truth(spec: &SearchSpec, b: &Candidate) -> Result<Verification> {
+    let fresh = if spec.uncertain.is_empty() {
+        vec![vec![]]
+    } else {
+        let dists: Vec<Distribution> = spec.uncertain.iter().map(|(_, d)| d.clone()).collect();
+        draw(
+            &dists,
+            spec.verify_samples,
+            Method::MonteCarlo,
+            fresh_seed(spec),
+        )
+    };
+    let insts = spec.instances_for(&b.gains, &fresh)?;
+    let ms: Vec<Metrics> = insts
+        .par_iter()
+        .enumerate()
+        .map(|(s, inst)| {
+            simulate_truth(inst, &spec.numerics, &TruthOptions::default(), s as u32)
+                .map(|r| r.metrics)
+                .map_err(Error::from)
+        })
+        .collect::<Result<_>>()?;
+    let w = WorstCase::of(&ms);
+    Ok(Verification {
+        samples: ms.len(),
+        inside: ms.iter().filter(|m| m.inside_envelope()).count(),
+        worst_max_e_over_rho: w.max_e_over_rho,
+        worst_settling_time_s: w.settling_time_s,
     })
 }
