@@ -13,7 +13,7 @@ use crate::metrics::Over;
 /// Metrics ranked in the summary (for each, a smaller magnitude is better): column, label, unit,
 /// which rows; the rows of the metric registry ([`crate::metrics::METRICS`]) with `ranked`, in
 /// column order.
-fn ranked_metrics() -> Vec<(&'static str, &'static str, &'static str, Over)> {
+fn ranked_metrics() -> Vec<RankedDef> {
     crate::metrics::METRICS
         .iter()
         .filter_map(|d| d.ranked.map(|r| (d.key, r.label, r.unit, r.over)))
@@ -91,80 +91,186 @@ pub fn render_summary_from(
         .iter()
         .map(String::from)
         .collect();
-    let col = |n: &str| header.iter().position(|h| h == n);
-    let (Some(c_id), Some(c_fv), Some(c_div), Some(c_set)) = (
-        col("instance"),
-        col("first_violation_s"),
-        col("diverged"),
-        col("settled"),
-    ) else {
-        return Err(Error::Invalid(
-            "metrics.csv lacks instance/first_violation_s/diverged/settled columns".into(),
-        ));
-    };
-    let first_metric = col("max_e_over_rho").unwrap_or(header.len());
-    let c_m = col("max_e_over_rho");
-    let c_law = col("law");
-    let c_peaks = col("peaks_unresolved");
-    // Runs inside the envelope whose torque and force peaks are not resolved (riders).
-    let mut riders = 0usize;
+    let cols = Columns::locate(header)?;
     let ranked_defs = ranked_metrics();
-    let ranked: Vec<Option<usize>> = ranked_defs.iter().map(|(m, ..)| col(m)).collect();
-    let is_div = |r: &csv::StringRecord| &r[c_div] == "1";
-
-    let (mut n, mut diverged, mut inside, mut settled) = (0usize, 0usize, 0usize, 0usize);
-    // The first row, and which parameter columns differ from it somewhere: what tells instances apart.
-    let mut first: Option<csv::StringRecord> = None;
-    let mut differs = vec![false; first_metric];
-    // The worst instances that left, by max |e|/rho, worst first (ties: the earlier row first).
-    let mut left_rows: Vec<(f64, csv::StringRecord)> = Vec::new();
-    let mut extremes: Vec<Extremes> = ranked_defs
-        .iter()
-        .map(|_| Extremes {
-            count: 0,
-            best: None,
-            worst: None,
-        })
-        .collect();
+    let mut t = Tally::new(&cols, &ranked_defs);
     for rec in rdr.records() {
         let r = rec.map_err(Error::CsvText)?;
-        n += 1;
-        let div = is_div(&r);
-        diverged += div as usize;
-        inside += (r[c_fv].is_empty() && !div) as usize;
-        settled += (&r[c_set] == "1") as usize;
-        riders += (r[c_fv].is_empty() && !div && c_peaks.is_some_and(|c| &r[c] == "1")) as usize;
-        match &first {
-            None => first = Some(r.clone()),
+        t.add(&cols, &ranked_defs, r);
+    }
+    let varying: Vec<usize> = (cols.id + 1..cols.first_metric)
+        .filter(|&c| t.differs[c])
+        .collect();
+    let describe = |r: &csv::StringRecord| describe_row(&cols, &varying, r);
+
+    let mut s = counts_section(name, context, &t, &cols, &varying);
+    s.push_str(&left_section(&t, &cols, &describe));
+    s.push_str(&extremes_section(&ranked_defs, &t.extremes, &describe));
+    s.push_str("All rows: `metrics.csv` (one per instance: its parameters, then the metrics; columns in `sweeps/README.md`).\n");
+    Ok(s)
+}
+
+/// Where the summary's columns are in metrics.csv's header.
+struct Columns {
+    /// The header.
+    header: Vec<String>,
+    /// `instance`.
+    id: usize,
+    /// `first_violation_s`.
+    first_violation: usize,
+    /// `diverged`.
+    diverged: usize,
+    /// `settled`.
+    settled: usize,
+    /// The first metric column (`max_e_over_rho`; the header's length without it): the
+    /// parameters are the columns between `instance` and it.
+    first_metric: usize,
+    /// `max_e_over_rho`, when there.
+    max_e: Option<usize>,
+    /// `law`, when there.
+    law: Option<usize>,
+    /// `peaks_unresolved`, when there.
+    peaks: Option<usize>,
+}
+
+impl Columns {
+    /// Finds the columns in `header`; an error when a required one is missing.
+    fn locate(header: Vec<String>) -> Result<Columns> {
+        let col = |n: &str| header.iter().position(|h| h == n);
+        let (Some(id), Some(first_violation), Some(diverged), Some(settled)) = (
+            col("instance"),
+            col("first_violation_s"),
+            col("diverged"),
+            col("settled"),
+        ) else {
+            return Err(Error::Invalid(
+                "metrics.csv lacks instance/first_violation_s/diverged/settled columns".into(),
+            ));
+        };
+        let first_metric = col("max_e_over_rho").unwrap_or(header.len());
+        let (max_e, law, peaks) = (col("max_e_over_rho"), col("law"), col("peaks_unresolved"));
+        Ok(Columns {
+            header,
+            id,
+            first_violation,
+            diverged,
+            settled,
+            first_metric,
+            max_e,
+            law,
+            peaks,
+        })
+    }
+
+    /// The index of column `n`, when there.
+    fn col(&self, n: &str) -> Option<usize> {
+        self.header.iter().position(|h| h == n)
+    }
+}
+
+/// The counts and the few rows the summary shows, accumulated row by row.
+struct Tally {
+    /// Rows read.
+    n: usize,
+    /// Rows that diverged.
+    diverged: usize,
+    /// Rows inside the envelope throughout.
+    inside: usize,
+    /// Rows settled at the horizon.
+    settled: usize,
+    /// Runs inside the envelope whose torque and force peaks are not resolved (riders).
+    riders: usize,
+    /// The first row, and which parameter columns differ from it somewhere: what tells
+    /// instances apart.
+    first: Option<csv::StringRecord>,
+    /// Per column: differs from the first row somewhere.
+    differs: Vec<bool>,
+    /// The worst instances that left, by max |e|/rho, worst first (ties: the earlier row first).
+    left_rows: Vec<(f64, csv::StringRecord)>,
+    /// The best and worst row of each ranked metric.
+    extremes: Vec<Extremes>,
+    /// The ranked metrics' columns, when there.
+    ranked: Vec<Option<usize>>,
+}
+
+/// A ranked metric's definition: column, label, unit, which rows.
+type RankedDef = (&'static str, &'static str, &'static str, Over);
+
+impl Tally {
+    /// An empty tally for the columns `cols` and the metrics `defs`.
+    fn new(cols: &Columns, defs: &[RankedDef]) -> Tally {
+        Tally {
+            n: 0,
+            diverged: 0,
+            inside: 0,
+            settled: 0,
+            riders: 0,
+            first: None,
+            differs: vec![false; cols.first_metric],
+            left_rows: Vec::new(),
+            extremes: defs
+                .iter()
+                .map(|_| Extremes {
+                    count: 0,
+                    best: None,
+                    worst: None,
+                })
+                .collect(),
+            ranked: defs.iter().map(|(m, ..)| cols.col(m)).collect(),
+        }
+    }
+
+    /// Counts row `r`, and keeps it where it is among the worst that left or a metric's extreme.
+    fn add(&mut self, cols: &Columns, defs: &[RankedDef], r: csv::StringRecord) {
+        let (c_fv, c_div, c_set) = (cols.first_violation, cols.diverged, cols.settled);
+        self.n += 1;
+        let div = &r[c_div] == "1";
+        self.diverged += div as usize;
+        self.inside += (r[c_fv].is_empty() && !div) as usize;
+        self.settled += (&r[c_set] == "1") as usize;
+        self.riders +=
+            (r[c_fv].is_empty() && !div && cols.peaks.is_some_and(|c| &r[c] == "1")) as usize;
+        match &self.first {
+            None => self.first = Some(r.clone()),
             Some(f0) => {
-                for c in c_id + 1..first_metric {
-                    differs[c] = differs[c] || r[c] != f0[c];
+                for c in cols.id + 1..cols.first_metric {
+                    self.differs[c] = self.differs[c] || r[c] != f0[c];
                 }
             }
         }
         if !r[c_fv].is_empty() && !div {
-            let m = c_m
+            let m = cols
+                .max_e
                 .and_then(|c| r[c].parse::<f64>().ok())
                 .unwrap_or(f64::NAN);
             // Insert after every row at least as bad: a stable descending order, as a full sort gives.
-            let at = left_rows.partition_point(|(x, _)| m.total_cmp(x).is_le());
+            let at = self
+                .left_rows
+                .partition_point(|(x, _)| m.total_cmp(x).is_le());
             if at < MAX_LEFT_LISTED {
-                left_rows.insert(at, (m, r.clone()));
-                left_rows.truncate(MAX_LEFT_LISTED);
+                self.left_rows.insert(at, (m, r.clone()));
+                self.left_rows.truncate(MAX_LEFT_LISTED);
             }
         }
         if div {
-            continue;
+            return;
         }
-        for (k, (_, _, _, over)) in ranked_defs.iter().enumerate() {
-            let Some(c) = ranked[k] else { continue };
+        self.add_extremes(cols, defs, &r);
+    }
+
+    /// Updates each ranked metric's best and worst row with (not diverged) row `r`, where the
+    /// metric applies to it.
+    fn add_extremes(&mut self, cols: &Columns, defs: &[RankedDef], r: &csv::StringRecord) {
+        let c_set = cols.settled;
+        for (k, (_, _, _, over)) in defs.iter().enumerate() {
+            let Some(c) = self.ranked[k] else { continue };
             if (*over == Over::Settled && &r[c_set] != "1")
-                || matches!(over, Over::Law(law) if c_law.is_some_and(|cl| &r[cl] != law.name()))
+                || matches!(over, Over::Law(law) if cols.law.is_some_and(|cl| &r[cl] != law.name()))
             {
                 continue;
             }
             let Ok(v) = r[c].parse::<f64>() else { continue };
-            let x = &mut extremes[k];
+            let x = &mut self.extremes[k];
             x.count += 1;
             if x.best
                 .as_ref()
@@ -180,30 +286,40 @@ pub fn render_summary_from(
             }
         }
     }
+}
+
+/// Row `r` named by its id and every parameter that varies (axes and random draws alike): an
+/// instance is only reproduced, or understood, with all of them.
+fn describe_row(cols: &Columns, varying: &[usize], r: &csv::StringRecord) -> String {
+    let parts: Vec<String> = varying
+        .iter()
+        .filter(|&&c| !r[c].is_empty())
+        .map(|&c| {
+            let v = r[c]
+                .parse::<f64>()
+                .map(plain)
+                .unwrap_or_else(|_| r[c].to_string());
+            format!("{} {v}", cols.header[c])
+        })
+        .collect();
+    if parts.is_empty() {
+        format!("#{}", &r[cols.id])
+    } else {
+        format!("#{} ({})", &r[cols.id], parts.join(", "))
+    }
+}
+
+/// The summary's title, counts, riders, run context and the parameters that vary.
+fn counts_section(
+    name: &str,
+    context: &str,
+    t: &Tally,
+    cols: &Columns,
+    varying: &[usize],
+) -> String {
+    let (n, inside, diverged, settled, riders) = (t.n, t.inside, t.diverged, t.settled, t.riders);
     let left = n - inside - diverged;
     let pct = |k: usize| share_percent(k, n);
-    let varying: Vec<usize> = (c_id + 1..first_metric).filter(|&c| differs[c]).collect();
-    // Every parameter that varies (axes and random draws alike): an instance is only reproduced,
-    // or understood, with all of them.
-    let describe = |r: &csv::StringRecord| -> String {
-        let parts: Vec<String> = varying
-            .iter()
-            .filter(|&&c| !r[c].is_empty())
-            .map(|&c| {
-                let v = r[c]
-                    .parse::<f64>()
-                    .map(plain)
-                    .unwrap_or_else(|_| r[c].to_string());
-                format!("{} {v}", header[c])
-            })
-            .collect();
-        if parts.is_empty() {
-            format!("#{}", &r[c_id])
-        } else {
-            format!("#{} ({})", &r[c_id], parts.join(", "))
-        }
-    };
-
     let mut s = format!("# Sweep `{name}`: summary\n\n");
     s.push_str(&format!("**{n} instances**: {inside} inside the envelope throughout ({}), {left} left it ({}), {diverged} diverged ({}); {settled} of {n} settled (|e| within the settling tolerance at the horizon).\n\n", pct(inside), pct(left), pct(diverged)));
     if riders > 0 {
@@ -218,13 +334,22 @@ pub fn render_summary_from(
             "Parameters that vary: {}.\n\n",
             varying
                 .iter()
-                .map(|&c| format!("`{}`", header[c]))
+                .map(|&c| format!("`{}`", cols.header[c]))
                 .collect::<Vec<_>>()
                 .join(", ")
         ));
     }
+    s
+}
 
-    // The instances that left, worst first.
+/// The table of the instances that left the envelope, worst first (empty when none left).
+fn left_section(
+    t: &Tally,
+    cols: &Columns,
+    describe: &dyn Fn(&csv::StringRecord) -> String,
+) -> String {
+    let left = t.n - t.inside - t.diverged;
+    let mut s = String::new();
     if left > 0 {
         s.push_str(&format!(
             "## Instances that left the envelope ({left}{})\n\n",
@@ -235,9 +360,9 @@ pub fn render_summary_from(
             }
         ));
         s.push_str("| instance | max \\|e\\|/ρ | first violation, s | time outside, s |\n|---|---:|---:|---:|\n");
-        for (_, r) in &left_rows {
+        for (_, r) in &t.left_rows {
             let g = |k: &str| {
-                col(k)
+                cols.col(k)
                     .and_then(|c| r[c].parse::<f64>().ok())
                     .map(plain)
                     .unwrap_or_else(|| "-".into())
@@ -252,11 +377,20 @@ pub fn render_summary_from(
         }
         s.push('\n');
     }
+    s
+}
 
-    // Best and worst, only where the metric tells instances apart.
+/// The best and worst instance of each metric, only where the metric tells instances apart,
+/// then the metrics that are the same for every instance.
+fn extremes_section(
+    defs: &[RankedDef],
+    extremes: &[Extremes],
+    describe: &dyn Fn(&csv::StringRecord) -> String,
+) -> String {
+    let mut s = String::new();
     let mut table = String::new();
     let mut same = Vec::new();
-    for ((_, label, unit, _), x) in ranked_defs.iter().zip(&extremes) {
+    for ((_, label, unit, _), x) in defs.iter().zip(extremes) {
         // A metric labelled as a magnitude (`|e| at the horizon`) shows magnitudes; the others
         // (min tip deflection) keep their sign.
         let shown = |v: f64| {
@@ -305,8 +439,7 @@ pub fn render_summary_from(
             same.join("; ")
         ));
     }
-    s.push_str("All rows: `metrics.csv` (one per instance: its parameters, then the metrics; columns in `sweeps/README.md`).\n");
-    Ok(s)
+    s
 }
 
 /// `k` of `n` as a percentage with one decimal that never rounds to the ends: 100.0 % and 0.0 %
