@@ -604,6 +604,154 @@ pub fn run_sweep(spec: &SweepSpec, o: &RunOptions, obs: &dyn Observer) -> Result
     let dir = &o.out;
     let parts = dir.join("parts");
     let plan = plan_text(spec, o, be.name());
+    let _claim = open_run_dir(spec, o, &plan, &parts)?;
+    let plan_hash = fnv1a(plan.as_bytes());
+
+    // One step for the whole sweep, whatever the shard or batch.
+    let setup = spec.setup;
+    // The shard's instances by position: position q holds instance `shard.index + q shard.count`
+    // (computed, not listed: a list of 10^7 ids is 80 MB for nothing).
+    let ids = ShardIds::new(spec.len(), o.shard);
+    // Positions of `ids` already on disk, each part checked before it is trusted.
+    let on_disk: Vec<(usize, usize)> =
+        usable_parts(&parts, plan_hash, ids, &spec.trajectories, obs)?
+            .into_iter()
+            .map(|n| (n.a, n.b))
+            .collect();
+    let missing = uncovered(&on_disk, ids.len());
+    let done_before = ids.len() - missing.iter().map(|(a, b)| b - a).sum::<usize>();
+    let progress = |done: f64| {
+        if !o.quiet {
+            obs.progress(done as u64);
+        }
+    };
+    if !o.quiet {
+        obs.progress_start(ids.len() as u64, done_before as u64);
+    }
+    let skipped = on_disk.len();
+    if !spec.trajectories.is_empty() {
+        std::fs::create_dir_all(dir.join("trajectories"))
+            .map_err(Error::io("create", &dir.join("trajectories")))?;
+    }
+    let cx = ChunkRun {
+        spec,
+        o,
+        be: &be,
+        obs,
+        parts: &parts,
+        plan_hash,
+        setup: &setup,
+    };
+    let (done, ran, interrupted) = run_missing(&cx, &missing, ids, done_before, &progress)?;
+    if !o.quiet {
+        obs.progress_finish();
+    }
+    if interrupted {
+        return Ok(RunReport {
+            instances: ids.len(),
+            saved: done,
+            interrupted: true,
+            batches_run: ran,
+            batches_skipped: skipped,
+            wall_s: started.elapsed().as_secs_f64(),
+            backend: be.name().into(),
+        });
+    }
+
+    // Assemble metrics.csv from the parts, in position (= instance id) order, streamed part by
+    // part to disk (the file of a large sweep is GBs; memory holds one part's copy buffer).
+    let parts_now = usable_parts(&parts, plan_hash, ids, &spec.trajectories, obs)?;
+    require_parts_cover(&parts, &parts_now, ids.len(), plan_hash)?;
+    assemble_metrics(dir, spec, &parts, &parts_now, ids.len())?;
+    let wall = started.elapsed().as_secs_f64();
+    let context = session_context(&be, o, &setup, wall, (ran, skipped));
+    write_summary(dir, &spec.name, &dir.join("metrics.csv"), &context)?;
+    write_run_record(dir, spec, o, &be, &setup, wall)?;
+    Ok(RunReport {
+        instances: ids.len(),
+        saved: ids.len(),
+        interrupted: false,
+        batches_run: ran,
+        batches_skipped: skipped,
+        wall_s: wall,
+        backend: be.name().into(),
+    })
+}
+
+/// Runs the positions `missing` in chunks of about [`CHECKPOINT_S`] of work each, until done
+/// or interrupted; `done_before` were on disk. Returns the positions done, the chunks run and
+/// whether an interrupt stopped it.
+fn run_missing(
+    cx: &ChunkRun,
+    missing: &[(usize, usize)],
+    ids: ShardIds,
+    done_before: usize,
+    progress: &(dyn Fn(f64) + Sync),
+) -> Result<(usize, usize, bool)> {
+    let mut done = done_before;
+    let mut ran = 0;
+    let mut chunk_len = FIRST_CHUNK.min(cx.spec.batch_size).max(1);
+    let mut interrupted = false;
+    'ranges: for &(a0, b0) in missing {
+        let mut a = a0;
+        while a < b0 {
+            if crate::interrupt::requested() {
+                interrupted = true;
+                break 'ranges;
+            }
+            let b = (a + chunk_len).min(b0);
+            let chunk: Vec<usize> = (a..b).map(|q| ids.at(q)).collect();
+            let t_chunk = Instant::now();
+            let n = chunk.len() as f64;
+            let base = done as f64;
+            run_chunk(cx, (a, b), &chunk, &|f| progress(base + f * n))?;
+            done += chunk.len();
+            ran += 1;
+            progress(done as f64);
+            // Next chunk: about CHECKPOINT_S of work at the rate just measured.
+            let rate = n / t_chunk.elapsed().as_secs_f64().max(1e-3);
+            chunk_len = ((rate * CHECKPOINT_S) as usize).clamp(1, cx.spec.batch_size.max(1));
+            a = b;
+        }
+    }
+    Ok((done, ran, interrupted))
+}
+
+/// summary.md's "Run:" context of this session: backend, precision, step, shard, wall time and
+/// chunks (`ran` run, `skipped` resumed from disk).
+fn session_context(
+    be: &Backend,
+    o: &RunOptions,
+    setup: &crate::scheme::BatchSetup,
+    wall: f64,
+    (ran, skipped): (usize, usize),
+) -> String {
+    format!(
+        "backend {} ({}), precision {}; step {:.4e} s x {} steps, {}; shard {}/{}; wall time of this session {:.2} s ({} chunks run, {} resumed from disk)",
+        be.name(),
+        be.describe(),
+        o.precision.name(),
+        setup.dt,
+        setup.steps,
+        setup.describe(),
+        o.shard.index + 1,
+        o.shard.count,
+        wall,
+        ran,
+        skipped
+    )
+}
+
+/// Claims `o.out` for a run of `plan` (a run already there only with `--resume` and the same
+/// plan; else the folder starts afresh), then writes the sweep's copies and `plan.txt` into it.
+/// Returns the claim, held for the run.
+fn open_run_dir(
+    spec: &SweepSpec,
+    o: &RunOptions,
+    plan: &str,
+    parts: &Path,
+) -> Result<crate::output::Claim> {
+    let dir = &o.out;
     let plan_path = dir.join("plan.txt");
     let claim = crate::output::claim_out_dir(dir, "run", o.overwrite)?;
     let fresh = o.overwrite || !plan_path.exists();
@@ -630,7 +778,7 @@ pub fn run_sweep(spec: &SweepSpec, o: &RunOptions, obs: &dyn Observer) -> Result
     }
     // The copies are written on a resume too (the plan says they are the same): a kill between
     // them and plan.txt must not leave another sweep's copy beside this plan's results.
-    std::fs::create_dir_all(&parts).map_err(Error::io("create", &parts))?;
+    std::fs::create_dir_all(parts).map_err(Error::io("create", parts))?;
     write_atomic(&dir.join("sweep.toml"), spec.text.as_bytes())
         .map_err(Error::io("write", &dir.join("sweep.toml")))?;
     write_atomic(
@@ -640,147 +788,123 @@ pub fn run_sweep(spec: &SweepSpec, o: &RunOptions, obs: &dyn Observer) -> Result
     .map_err(Error::io("write", &dir.join("version.txt")))?;
     copy_instances_csv(spec, dir)?;
     write_atomic(&plan_path, plan.as_bytes()).map_err(Error::io("write", &plan_path))?;
-    let plan_hash = fnv1a(plan.as_bytes());
+    Ok(claim)
+}
 
-    // One step for the whole sweep, whatever the shard or batch.
-    let setup = spec.setup;
-    // The shard's instances by position: position q holds instance `shard.index + q shard.count`
-    // (computed, not listed: a list of 10^7 ids is 80 MB for nothing).
-    let ids = ShardIds::new(spec.len(), o.shard);
-    // Positions of `ids` already on disk, each part checked before it is trusted.
-    let on_disk: Vec<(usize, usize)> =
-        usable_parts(&parts, plan_hash, ids, &spec.trajectories, obs)?
-            .into_iter()
-            .map(|n| (n.a, n.b))
-            .collect();
-    // The positions no part covers.
+/// The positions in `0..len` that no range of `on_disk` (sorted by start) covers, as ranges.
+fn uncovered(on_disk: &[(usize, usize)], len: usize) -> Vec<(usize, usize)> {
     let mut missing: Vec<(usize, usize)> = Vec::new();
     let mut at = 0;
-    for &(a, b) in &on_disk {
+    for &(a, b) in on_disk {
         if a > at {
             missing.push((at, a));
         }
         at = at.max(b);
     }
-    if at < ids.len() {
-        missing.push((at, ids.len()));
+    if at < len {
+        missing.push((at, len));
     }
-    let done_before = ids.len() - missing.iter().map(|(a, b)| b - a).sum::<usize>();
-    let progress = |done: f64| {
-        if !o.quiet {
-            obs.progress(done as u64);
-        }
-    };
-    if !o.quiet {
-        obs.progress_start(ids.len() as u64, done_before as u64);
-    }
-    let mut done = done_before;
-    let (mut ran, skipped) = (0, on_disk.len());
-    if !spec.trajectories.is_empty() {
-        std::fs::create_dir_all(dir.join("trajectories"))
-            .map_err(Error::io("create", &dir.join("trajectories")))?;
-    }
-    let mut chunk_len = FIRST_CHUNK.min(spec.batch_size).max(1);
-    let mut interrupted = false;
-    'ranges: for &(a0, b0) in &missing {
-        let mut a = a0;
-        while a < b0 {
-            if crate::interrupt::requested() {
-                interrupted = true;
-                break 'ranges;
-            }
-            let b = (a + chunk_len).min(b0);
-            let chunk: Vec<usize> = (a..b).map(|q| ids.at(q)).collect();
-            let t_chunk = Instant::now();
-            let built = super::table::instances_of(&spec.table, &chunk);
-            let rows: Vec<(u32, crate::params::Instance)> = chunk
-                .iter()
-                .zip(&built)
-                .map(|(&i, inst)| (i as u32, *inst))
-                .collect();
-            let capture: Vec<usize> = chunk
-                .iter()
-                .enumerate()
-                .filter(|(_, i)| spec.trajectories.binary_search(i).is_ok())
-                .map(|(k, _)| k)
-                .collect();
-            let batch = prepare_rows(&rows, &setup, &spec.numerics, &capture);
-            let n = chunk.len() as f64;
-            let result = be
-                .run_observed(&batch, o.precision, &|f| progress(done as f64 + f * n), obs)
-                .map_err(|e| {
-                    e.context(format!(
-                        "instances {}..={}",
-                        chunk[0],
-                        chunk[chunk.len() - 1]
-                    ))
-                })?;
-            // Trajectories first: a chunk counts as done only once its part file exists.
-            for (slot, &k) in capture.iter().enumerate() {
-                let id = chunk[k];
-                let p = dir.join("trajectories").join(format!("instance-{id}.csv"));
-                write_atomic(&p, &trajectory_csv(&result.trajectories[slot]))
-                    .map_err(Error::io("write", &p))?;
-            }
-            // Rows formatted in parallel (shortest round-trip floats are most of a part's cost),
-            // joined in order.
-            let lines: Vec<String> = chunk
-                .par_iter()
-                .enumerate()
-                .map(|(k, &id)| {
-                    let mut fields = vec![id.to_string()];
-                    fields.extend(spec.preset_fields(id));
-                    fields.extend(keys::columns(&built[k]));
-                    fields.extend(result.metrics[k].fields());
-                    csv_line(&fields)
-                })
-                .collect();
-            let text = lines.concat();
-            let name = PartName {
-                a,
-                b,
-                plan: plan_hash,
-                sum: fnv1a(text.as_bytes()),
-            };
-            let part = parts.join(name.file());
-            write_atomic(&part, text.as_bytes()).map_err(Error::io("write", &part))?;
-            done += chunk.len();
-            ran += 1;
-            progress(done as f64);
-            // Next chunk: about CHECKPOINT_S of work at the rate just measured.
-            let rate = n / t_chunk.elapsed().as_secs_f64().max(1e-3);
-            chunk_len = ((rate * CHECKPOINT_S) as usize).clamp(1, spec.batch_size.max(1));
-            a = b;
-        }
-    }
-    if !o.quiet {
-        obs.progress_finish();
-    }
-    if interrupted {
-        return Ok(RunReport {
-            instances: ids.len(),
-            saved: done,
-            interrupted: true,
-            batches_run: ran,
-            batches_skipped: skipped,
-            wall_s: started.elapsed().as_secs_f64(),
-            backend: be.name().into(),
-        });
-    }
+    missing
+}
 
-    // Assemble metrics.csv from the parts, in position (= instance id) order, streamed part by
-    // part to disk (the file of a large sweep is GBs; memory holds one part's copy buffer).
-    let parts_now = usable_parts(&parts, plan_hash, ids, &spec.trajectories, obs)?;
+/// What every chunk of a run is run with.
+struct ChunkRun<'a> {
+    /// The sweep.
+    spec: &'a SweepSpec,
+    /// The run's options (its folder, precision).
+    o: &'a RunOptions,
+    /// The backend.
+    be: &'a Backend,
+    /// Where progress goes.
+    obs: &'a dyn Observer,
+    /// The folder of the part files.
+    parts: &'a Path,
+    /// The plan's hash, in every part's name.
+    plan_hash: u64,
+    /// The sweep's step plan.
+    setup: &'a crate::scheme::BatchSetup,
+}
+
+/// Runs the instances `chunk` (positions `[a, b)`) and writes their trajectories, then their
+/// part file: a chunk counts as done only once its part file exists.
+fn run_chunk(
+    cx: &ChunkRun,
+    (a, b): (usize, usize),
+    chunk: &[usize],
+    progress: &(dyn Fn(f64) + Sync),
+) -> Result<()> {
+    let (spec, dir) = (cx.spec, &cx.o.out);
+    let built = super::table::instances_of(&spec.table, chunk);
+    let rows: Vec<(u32, crate::params::Instance)> = chunk
+        .iter()
+        .zip(&built)
+        .map(|(&i, inst)| (i as u32, *inst))
+        .collect();
+    let capture: Vec<usize> = chunk
+        .iter()
+        .enumerate()
+        .filter(|(_, i)| spec.trajectories.binary_search(i).is_ok())
+        .map(|(k, _)| k)
+        .collect();
+    let batch = prepare_rows(&rows, cx.setup, &spec.numerics, &capture);
+    let result = cx
+        .be
+        .run_observed(&batch, cx.o.precision, progress, cx.obs)
+        .map_err(|e| {
+            e.context(format!(
+                "instances {}..={}",
+                chunk[0],
+                chunk[chunk.len() - 1]
+            ))
+        })?;
+    // Trajectories first: a chunk counts as done only once its part file exists.
+    for (slot, &k) in capture.iter().enumerate() {
+        let id = chunk[k];
+        let p = dir.join("trajectories").join(format!("instance-{id}.csv"));
+        write_atomic(&p, &trajectory_csv(&result.trajectories[slot]))
+            .map_err(Error::io("write", &p))?;
+    }
+    // Rows formatted in parallel (shortest round-trip floats are most of a part's cost),
+    // joined in order.
+    let lines: Vec<String> = chunk
+        .par_iter()
+        .enumerate()
+        .map(|(k, &id)| {
+            let mut fields = vec![id.to_string()];
+            fields.extend(spec.preset_fields(id));
+            fields.extend(keys::columns(&built[k]));
+            fields.extend(result.metrics[k].fields());
+            csv_line(&fields)
+        })
+        .collect();
+    let text = lines.concat();
+    let name = PartName {
+        a,
+        b,
+        plan: cx.plan_hash,
+        sum: fnv1a(text.as_bytes()),
+    };
+    let part = cx.parts.join(name.file());
+    write_atomic(&part, text.as_bytes()).map_err(Error::io("write", &part))
+}
+
+/// Refuses parts that leave a gap in positions `0..len` (the run must be resumed).
+fn require_parts_cover(
+    parts: &Path,
+    parts_now: &[PartName],
+    len: usize,
+    plan_hash: u64,
+) -> Result<()> {
     let mut next = 0;
     for n in parts_now.iter().chain([&PartName {
-        a: ids.len(),
-        b: ids.len(),
+        a: len,
+        b: len,
         plan: plan_hash,
         sum: 0,
     }]) {
         if n.a != next {
             return Err(Error::Content {
-                path: parts.clone(),
+                path: parts.to_path_buf(),
                 line: None,
                 message: format!(
                     "no results for instance positions {next}..{}; run again with --resume",
@@ -790,33 +914,7 @@ pub fn run_sweep(spec: &SweepSpec, o: &RunOptions, obs: &dyn Observer) -> Result
         }
         next = n.b;
     }
-    assemble_metrics(dir, spec, &parts, &parts_now, ids.len())?;
-    let wall = started.elapsed().as_secs_f64();
-    let context = format!(
-        "backend {} ({}), precision {}; step {:.4e} s x {} steps, {}; shard {}/{}; wall time of this session {:.2} s ({} chunks run, {} resumed from disk)",
-        be.name(),
-        be.describe(),
-        o.precision.name(),
-        setup.dt,
-        setup.steps,
-        setup.describe(),
-        o.shard.index + 1,
-        o.shard.count,
-        wall,
-        ran,
-        skipped
-    );
-    write_summary(dir, &spec.name, &dir.join("metrics.csv"), &context)?;
-    write_run_record(dir, spec, o, &be, &setup, wall)?;
-    Ok(RunReport {
-        instances: ids.len(),
-        saved: ids.len(),
-        interrupted: false,
-        batches_run: ran,
-        batches_skipped: skipped,
-        wall_s: wall,
-        backend: be.name().into(),
-    })
+    Ok(())
 }
 
 /// `DIR/metrics.csv` from the checked parts, in position (= instance id) order, streamed part by
@@ -961,8 +1059,7 @@ pub fn merge(dirs: &[PathBuf], out: &Path, overwrite: bool) -> Result<usize> {
     for d in dirs {
         crate::output::refuse_out_into_input(out, d, "one of the shard folders being merged")?;
     }
-    let read = |p: &Path| crate::input::read_regular_to_string(p).map_err(Error::io("read", &p));
-    let sweep0 = read(&dirs[0].join("sweep.toml"))?;
+    let sweep0 = read_text(&dirs[0].join("sweep.toml"))?;
     // The header this version writes for that sweep file; where the copy cannot be parsed on its
     // own (an instance CSV it names is not beside it), the first shard's header.
     let spec0 = crate::sweep::spec::parse(&sweep0, &dirs[0].join("sweep.toml")).ok();
@@ -970,122 +1067,35 @@ pub fn merge(dirs: &[PathBuf], out: &Path, overwrite: bool) -> Result<usize> {
         Some(sp) => csv_line(&header(sp)),
         None => first_line(&dirs[0].join("metrics.csv"))?,
     };
-    let mut shards_seen = Vec::new();
-    let mut plan0: Option<(String, PathBuf)> = None;
-    // Trajectory files to copy, once every shard has been checked: a refused merge writes nothing.
-    let mut trajectory_files: Vec<(PathBuf, std::ffi::OsString)> = Vec::new();
+    let mut checks = ShardChecks {
+        first: &dirs[0],
+        sweep0: &sweep0,
+        head: &head,
+        shards_seen: Vec::new(),
+        plan0: None,
+        trajectory_files: Vec::new(),
+    };
     for d in dirs {
-        if read(&d.join("sweep.toml"))? != sweep0 {
-            return Err(Error::refused(
-                d,
-                format!(
-                    "{} was run from a different sweep file than {}",
-                    d.display(),
-                    dirs[0].display()
-                ),
-            ));
-        }
-        let plan = read(&d.join("plan.txt"))?;
-        let shard = plan
-            .lines()
-            .find_map(|l| l.strip_prefix("shard "))
-            .unwrap_or("?")
-            .to_string();
-        if shards_seen.contains(&shard) {
-            return Err(Error::refused(
-                d,
-                format!("shard {shard} given twice ({})", d.display()),
-            ));
-        }
-        // One plan: everything but the shard line must match the first folder's.
-        let rest: String = plan
-            .lines()
-            .filter(|l| !l.starts_with("shard "))
-            .map(|l| format!("{l}\n"))
-            .collect();
-        match &plan0 {
-            None => plan0 = Some((rest, d.clone())),
-            Some((p0, d0)) if *p0 != rest => {
-                return Err(Error::refused(d, format!("{} and {} were run with different plans (sweep, version, backend or precision):\n{}:\n{p0}{}:\n{rest}", d0.display(), d.display(), d0.display(), d.display())))
-            }
-            _ => {}
-        }
-        require_shard_bound(&shard, d)?;
-        shards_seen.push(shard);
-        if plan_rows(&plan).is_none() {
-            return Err(Error::Content {
-                path: d.join("plan.txt"),
-                line: None,
-                message: "expected `instances N` and `shard K/N` lines".into(),
-            });
-        }
-        if first_line(&d.join("metrics.csv"))? != head {
-            return Err(Error::refused(
-                d,
-                format!(
-                    "{}: metrics.csv header differs from this version's",
-                    d.display()
-                ),
-            ));
-        }
-        if let Ok(entries) = std::fs::read_dir(d.join("trajectories")) {
-            for e in entries.flatten() {
-                // Checked here, before the output folder is claimed: a FIFO would block the
-                // copy, a device grow it.
-                crate::input::require_regular(&e.path()).map_err(Error::io("read", e.path()))?;
-                trajectory_files.push((e.path(), e.file_name()));
-            }
-        }
+        checks.check(d)?;
     }
+    let (shards_seen, trajectory_files) = (checks.shards_seen, checks.trajectory_files);
     require_every_shard(&shards_seen, &dirs[0])?;
     // The check pass: the whole merge, written nowhere.
     let rows = merge_rows(dirs, &mut std::io::sink())?;
-    let version0 = read(&dirs[0].join("version.txt"))?;
+    let version0 = read_text(&dirs[0].join("version.txt"))?;
     let claim = crate::output::claim_out_dir(out, "merge", overwrite)?;
     if claim.ours {
         clear_merge(out)?;
     }
-    if !trajectory_files.is_empty() {
-        std::fs::create_dir_all(out.join("trajectories"))
-            .map_err(Error::io("create", &out.join("trajectories")))?;
-    }
-    for (from, file) in &trajectory_files {
-        let to = out.join("trajectories").join(file);
-        crate::input::require_regular(from)
-            .and_then(|_| std::fs::copy(from, &to))
-            .map_err(|source| Error::Copy {
-                from: from.clone(),
-                to: to.clone(),
-                source,
-            })?;
-    }
+    copy_trajectories(out, &trajectory_files)?;
     let metrics_path = out.join("metrics.csv");
-    let mut failed: Option<Error> = None;
-    let mut sum = Fnv::new();
-    write_atomic_with(&metrics_path, |w| {
-        let mut w = Summing {
-            inner: w,
-            sum: Fnv::new(),
-        };
-        w.write_all(head.as_bytes())?;
-        let merged = merge_rows(dirs, &mut w).map(|_| ()).map_err(|e| {
-            failed = Some(e);
-            std::io::Error::other("merge failed")
-        });
-        sum = w.sum;
-        merged
-    })
-    .map_err(|e| {
-        failed
-            .take()
-            .unwrap_or_else(|| Error::io("write", &metrics_path)(e))
-    })?;
+    let sum = write_merged_metrics(&metrics_path, &head, dirs)?;
     write_atomic(&out.join("sweep.toml"), sweep0.as_bytes())
         .map_err(Error::io("write", &out.join("sweep.toml")))?;
     write_atomic(&out.join("version.txt"), version0.as_bytes())
         .map_err(Error::io("write", &out.join("version.txt")))?;
     // The plan of the unsharded run this merge stands for.
-    let plan: String = read(&dirs[0].join("plan.txt"))?
+    let plan: String = read_text(&dirs[0].join("plan.txt"))?
         .lines()
         .map(|l| match l.starts_with("shard ") {
             true => "shard 1/1\n".to_string(),
@@ -1109,9 +1119,145 @@ pub fn merge(dirs: &[PathBuf], out: &Path, overwrite: bool) -> Result<usize> {
         ),
     )?;
     let checksum = out.join(CHECKSUM);
-    write_atomic(&checksum, checksum_text(rows, sum.0).as_bytes())
+    write_atomic(&checksum, checksum_text(rows, sum).as_bytes())
         .map_err(Error::io("write", &checksum))?;
     Ok(rows)
+}
+
+/// Reads a regular file's text, naming it in the error.
+fn read_text(p: &Path) -> Result<String> {
+    crate::input::read_regular_to_string(p).map_err(Error::io("read", &p))
+}
+
+/// The merge's check of its shard folders, one by one, against the first; what it gathers.
+struct ShardChecks<'a> {
+    /// The first shard folder.
+    first: &'a Path,
+    /// The first folder's sweep.toml.
+    sweep0: &'a str,
+    /// The metrics.csv header every shard must have.
+    head: &'a str,
+    /// The shards seen so far (`K/N`).
+    shards_seen: Vec<String>,
+    /// The first plan without its shard line, and its folder.
+    plan0: Option<(String, PathBuf)>,
+    /// Trajectory files to copy, once every shard has been checked: a refused merge writes
+    /// nothing.
+    trajectory_files: Vec<(PathBuf, std::ffi::OsString)>,
+}
+
+impl ShardChecks<'_> {
+    /// Checks shard folder `d` (its sweep file, plan, shard, header and trajectories) and notes
+    /// its shard and trajectory files.
+    fn check(&mut self, d: &PathBuf) -> Result<()> {
+        if read_text(&d.join("sweep.toml"))? != self.sweep0 {
+            return Err(Error::refused(
+                d,
+                format!(
+                    "{} was run from a different sweep file than {}",
+                    d.display(),
+                    self.first.display()
+                ),
+            ));
+        }
+        let plan = read_text(&d.join("plan.txt"))?;
+        let shard = plan
+            .lines()
+            .find_map(|l| l.strip_prefix("shard "))
+            .unwrap_or("?")
+            .to_string();
+        if self.shards_seen.contains(&shard) {
+            return Err(Error::refused(
+                d,
+                format!("shard {shard} given twice ({})", d.display()),
+            ));
+        }
+        // One plan: everything but the shard line must match the first folder's.
+        let rest: String = plan
+            .lines()
+            .filter(|l| !l.starts_with("shard "))
+            .map(|l| format!("{l}\n"))
+            .collect();
+        match &self.plan0 {
+            None => self.plan0 = Some((rest, d.clone())),
+            Some((p0, d0)) if *p0 != rest => {
+                return Err(Error::refused(d, format!("{} and {} were run with different plans (sweep, version, backend or precision):\n{}:\n{p0}{}:\n{rest}", d0.display(), d.display(), d0.display(), d.display())))
+            }
+            _ => {}
+        }
+        require_shard_bound(&shard, d)?;
+        self.shards_seen.push(shard);
+        if plan_rows(&plan).is_none() {
+            return Err(Error::Content {
+                path: d.join("plan.txt"),
+                line: None,
+                message: "expected `instances N` and `shard K/N` lines".into(),
+            });
+        }
+        if first_line(&d.join("metrics.csv"))? != self.head {
+            return Err(Error::refused(
+                d,
+                format!(
+                    "{}: metrics.csv header differs from this version's",
+                    d.display()
+                ),
+            ));
+        }
+        if let Ok(entries) = std::fs::read_dir(d.join("trajectories")) {
+            for e in entries.flatten() {
+                // Checked here, before the output folder is claimed: a FIFO would block the
+                // copy, a device grow it.
+                crate::input::require_regular(&e.path()).map_err(Error::io("read", e.path()))?;
+                self.trajectory_files.push((e.path(), e.file_name()));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Copies the shards' trajectory files into `out/trajectories`.
+fn copy_trajectories(out: &Path, files: &[(PathBuf, std::ffi::OsString)]) -> Result<()> {
+    if !files.is_empty() {
+        std::fs::create_dir_all(out.join("trajectories"))
+            .map_err(Error::io("create", &out.join("trajectories")))?;
+    }
+    for (from, file) in files {
+        let to = out.join("trajectories").join(file);
+        crate::input::require_regular(from)
+            .and_then(|_| std::fs::copy(from, &to))
+            .map_err(|source| Error::Copy {
+                from: from.clone(),
+                to: to.clone(),
+                source,
+            })?;
+    }
+    Ok(())
+}
+
+/// Writes the merged metrics.csv (`head`, then the shards' rows in id order) at `metrics_path`;
+/// returns its checksum.
+fn write_merged_metrics(metrics_path: &Path, head: &str, dirs: &[PathBuf]) -> Result<u64> {
+    let mut failed: Option<Error> = None;
+    let mut sum = Fnv::new();
+    write_atomic_with(metrics_path, |w| {
+        let mut w = Summing {
+            inner: w,
+            sum: Fnv::new(),
+        };
+        w.write_all(head.as_bytes())?;
+        let merged = merge_rows(dirs, &mut w).map(|_| ()).map_err(|e| {
+            failed = Some(e);
+            std::io::Error::other("merge failed")
+        });
+        sum = w.sum;
+        merged
+    })
+    .map_err(|e| {
+        failed
+            .take()
+            .unwrap_or_else(|| Error::io("write", metrics_path)(e))
+    })?;
+    Ok(sum.0)
 }
 
 /// What an earlier merge wrote in `out` goes, its checksum first (a folder without one is not a
