@@ -181,29 +181,11 @@ pub fn load_falsify_sections(path: &Path, extra: &[&str]) -> Result<FalsifySpec,
         key: None,
         msg: format!("not valid TOML: {}", e.message()),
     })?;
-    let sections: Vec<&str> = ["falsify", "base", "box", "numerics"]
-        .into_iter()
-        .chain(extra.iter().copied())
-        .collect();
-    for k in doc.keys() {
-        if !sections.contains(&k.as_str()) {
-            let names: Vec<String> = sections.iter().map(|s| format!("[{s}]")).collect();
-            let msg = format!("unknown section; expected {}", names.join(", "));
-            return Err(cx.err("", Some(k), msg));
-        }
-    }
+    check_falsify_sections(&cx, &doc, extra)?;
     let table = |name: &str| match doc.get(name) {
         None => Ok(toml::Table::new()),
         Some(toml::Value::Table(t)) => Ok(t.clone()),
         Some(_) => Err(cx.err("", Some(name), format!("expected a table [{name}]"))),
-    };
-    let int = |k: &str, v: &toml::Value, lo: i64, hi: i64| match v {
-        toml::Value::Integer(i) if *i >= lo && *i <= hi => Ok(*i),
-        _ => Err(cx.err(
-            "falsify",
-            Some(k),
-            format!("expected an integer in {lo}..={hi}"),
-        )),
     };
     let mut spec = FalsifySpec {
         path: path.to_path_buf(),
@@ -222,7 +204,70 @@ pub fn load_falsify_sections(path: &Path, extra: &[&str]) -> Result<FalsifySpec,
         numerics: Numerics::default(),
         verify_truth: true,
     };
-    for (k, v) in &table("falsify")? {
+    parse_falsify_section(&cx, &table("falsify")?, &mut spec)?;
+    spec.base = parse_base(&cx, &table("base")?)?;
+    // The nominal instance: the base values, for the relative bounds.
+    let nominal_assign: Vec<(&str, &str, Value)> = spec
+        .base
+        .iter()
+        .map(|(k, v)| ("base", k.as_str(), v.clone()))
+        .collect();
+    let nominal = build_instance(&cx, &nominal_assign, 0, spec.seed)?;
+    for (k, v) in &table("box")? {
+        let axis = parse_box_axis(&cx, k, v, &spec.base, &nominal)?;
+        spec.axes.push(axis);
+    }
+    if spec.axes.is_empty() {
+        return Err(cx.err(
+            "box",
+            None,
+            "an empty box: add e.g. \"plant.l\" = { rel = 0.2 }",
+        ));
+    }
+    spec.numerics = parse_numerics(&cx, &table("numerics")?)?;
+    // The box must plan, and every vertex make a valid instance (checked now, not mid-run).
+    spec.setup().map_err(|e| in_box(&cx, e, ""))?;
+    for mask in 0..(1usize << spec.axes.len().min(12)) {
+        let u: Vec<f64> = (0..spec.axes.len())
+            .map(|i| if mask >> i & 1 == 1 { 1.0 } else { 0.0 })
+            .collect();
+        spec.instance(&u)
+            .map_err(|e| in_box(&cx, e, "at a vertex of the box: "))?;
+    }
+    Ok(spec)
+}
+
+/// Refuses a section that is none of `[falsify]`, `[base]`, `[box]`, `[numerics]` and `extra`.
+fn check_falsify_sections(cx: &Ctx, doc: &toml::Table, extra: &[&str]) -> Result<(), SweepError> {
+    let sections: Vec<&str> = ["falsify", "base", "box", "numerics"]
+        .into_iter()
+        .chain(extra.iter().copied())
+        .collect();
+    for k in doc.keys() {
+        if !sections.contains(&k.as_str()) {
+            let names: Vec<String> = sections.iter().map(|s| format!("[{s}]")).collect();
+            let msg = format!("unknown section; expected {}", names.join(", "));
+            return Err(cx.err("", Some(k), msg));
+        }
+    }
+    Ok(())
+}
+
+/// Parses `[falsify]` into `spec` (its defaults already there).
+fn parse_falsify_section(
+    cx: &Ctx,
+    t: &toml::Table,
+    spec: &mut FalsifySpec,
+) -> Result<(), SweepError> {
+    let int = |k: &str, v: &toml::Value, lo: i64, hi: i64| match v {
+        toml::Value::Integer(i) if *i >= lo && *i <= hi => Ok(*i),
+        _ => Err(cx.err(
+            "falsify",
+            Some(k),
+            format!("expected an integer in {lo}..={hi}"),
+        )),
+    };
+    for (k, v) in t {
         match k.as_str() {
             "name" => spec.name = cx.name("falsify", v)?,
             "seed" => spec.seed = int(k, v, 0, i64::MAX)? as u64,
@@ -244,85 +289,73 @@ pub fn load_falsify_sections(path: &Path, extra: &[&str]) -> Result<FalsifySpec,
             _ => return Err(cx.err("falsify", Some(k), "unknown key; expected name, seed, budget, population, elite_fraction, mc_factor, mc_seeds, stop_at_violation or objective")),
         }
     }
-    spec.base = parse_base(&cx, &table("base")?)?;
-    // The nominal instance: the base values, for the relative bounds.
-    let nominal_assign: Vec<(&str, &str, Value)> = spec
-        .base
-        .iter()
-        .map(|(k, v)| ("base", k.as_str(), v.clone()))
-        .collect();
-    let nominal = build_instance(&cx, &nominal_assign, 0, spec.seed)?;
-    for (k, v) in &table("box")? {
-        if !BOX_KEYS.contains(&k.as_str()) {
-            return Err(cx.err(
-                "box",
-                Some(k),
-                format!("expected one of {}", BOX_KEYS.join(", ")),
-            ));
-        }
-        let relative = matches!(v, toml::Value::Table(_));
-        if !relative && spec.base.iter().any(|(b, _)| b == k) {
-            return Err(cx.err(
-                "box",
-                Some(k),
-                "already set in [base]: a range [lo, hi] replaces it; remove one, or use { rel = r } (+-r around the base value)",
-            ));
-        }
-        let bad = || {
-            cx.err("box", Some(k), "expected [lo, hi] with lo < hi, or { rel = r } (+-r around the base value, 0 < r < 1)")
-        };
-        let (lo, hi) = match v {
-            toml::Value::Array(a) if a.len() == 2 => (
-                number(&a[0]).ok_or_else(bad)?,
-                number(&a[1]).ok_or_else(bad)?,
-            ),
-            toml::Value::Table(t) if t.len() == 1 && t.contains_key("rel") => {
-                let r = number(&t["rel"])
-                    .filter(|r| *r > 0.0 && *r < 1.0)
-                    .ok_or_else(bad)?;
-                let c = keys::get(&nominal, k).ok_or_else(bad)?;
-                (c * (1.0 - r), c * (1.0 + r))
-            }
-            _ => return Err(bad()),
-        };
-        if !(lo < hi && lo.is_finite() && hi.is_finite()) {
-            return Err(bad());
-        }
-        let axis = BoxAxis {
-            key: k.clone(),
-            lo,
-            hi,
-        };
-        if k == "und.noise_seed" {
-            let (first, last) = axis.integer_bounds();
-            if first > last {
-                return Err(cx.err(
-                    "box",
-                    Some(k),
-                    format!("[{lo}, {hi}] holds no integer seed"),
-                ));
-            }
-        }
-        spec.axes.push(axis);
-    }
-    if spec.axes.is_empty() {
+    Ok(())
+}
+
+/// One axis of `[box]`: key `k` over `[lo, hi]` or `{ rel = r }` about its value in `nominal`
+/// (the instance of `base`); a range may not replace a `base` value.
+fn parse_box_axis(
+    cx: &Ctx,
+    k: &str,
+    v: &toml::Value,
+    base: &[(String, Value)],
+    nominal: &Instance,
+) -> Result<BoxAxis, SweepError> {
+    if !BOX_KEYS.contains(&k) {
         return Err(cx.err(
             "box",
-            None,
-            "an empty box: add e.g. \"plant.l\" = { rel = 0.2 }",
+            Some(k),
+            format!("expected one of {}", BOX_KEYS.join(", ")),
         ));
     }
-    spec.numerics = parse_numerics(&cx, &table("numerics")?)?;
-    // The box must plan, and every vertex make a valid instance (checked now, not mid-run).
-    spec.setup().map_err(|e| in_box(&cx, e, ""))?;
-    for mask in 0..(1usize << spec.axes.len().min(12)) {
-        let u: Vec<f64> = (0..spec.axes.len())
-            .map(|i| if mask >> i & 1 == 1 { 1.0 } else { 0.0 })
-            .collect();
-        spec.instance(&u)
-            .map_err(|e| in_box(&cx, e, "at a vertex of the box: "))?;
+    let relative = matches!(v, toml::Value::Table(_));
+    if !relative && base.iter().any(|(b, _)| b == k) {
+        return Err(cx.err(
+            "box",
+            Some(k),
+            "already set in [base]: a range [lo, hi] replaces it; remove one, or use { rel = r } (+-r around the base value)",
+        ));
     }
-    Ok(spec)
+    let bad = || {
+        cx.err(
+            "box",
+            Some(k),
+            "expected [lo, hi] with lo < hi, or { rel = r } (+-r around the base value, 0 < r < 1)",
+        )
+    };
+    let (lo, hi) = match v {
+        toml::Value::Array(a) if a.len() == 2 => (
+            number(&a[0]).ok_or_else(bad)?,
+            number(&a[1]).ok_or_else(bad)?,
+        ),
+        toml::Value::Table(t) if t.len() == 1 && t.contains_key("rel") => {
+            let r = number(&t["rel"])
+                .filter(|r| *r > 0.0 && *r < 1.0)
+                .ok_or_else(bad)?;
+            let c = keys::get(nominal, k).ok_or_else(bad)?;
+            (c * (1.0 - r), c * (1.0 + r))
+        }
+        _ => return Err(bad()),
+    };
+    if !(lo < hi && lo.is_finite() && hi.is_finite()) {
+        return Err(bad());
+    }
+    let axis = BoxAxis {
+        key: k.to_string(),
+        lo,
+        hi,
+    };
+    if k == "und.noise_seed" {
+        let (first, last) = axis.integer_bounds();
+        if first > last {
+            return Err(cx.err(
+                "box",
+                Some(k),
+                format!("[{lo}, {hi}] holds no integer seed"),
+            ));
+        }
+    }
+    Ok(axis)
 }
 
 /// An error of the box's instances as a file error: one that already names its place in the
@@ -595,172 +628,23 @@ pub fn run_falsify_warm(
         obs,
     };
     let d = spec.axes.len();
-    let obj = spec.objective;
-    let mut evals: Vec<Evaluation> = Vec::new();
-    let mut runs = 0usize;
+    let mut fs = Falsification {
+        evals: Vec::new(),
+        runs: 0,
+        stop,
+    };
     let refine_budget = ((spec.budget as f64 * REFINE_FRACTION) as usize)
         .max(2 * d)
         .min(spec.budget / 2);
     let search_budget = spec.budget - refine_budget;
-    let violated = |evals: &[Evaluation]| {
-        evals
-            .iter()
-            .any(|e| e.method == "falsify" && stop(e.objective))
-    };
-    let push = |evals: &mut Vec<Evaluation>,
-                runs: &mut usize,
-                us: &[Vec<f64>],
-                res: Vec<(Vec<f64>, Metrics)>| {
-        for (u, (point, m)) in us.iter().zip(res) {
-            *runs += 1;
-            evals.push(Evaluation {
-                method: "falsify",
-                run: *runs,
-                u: u.clone(),
-                point,
-                objective: obj.of(&m),
-                metrics: m,
-            });
-        }
-    };
-    // 1. Generation 0: vertices (when they fit) and a Latin hypercube.
-    let mut restart = 0u64;
-    let mut gen: Vec<Vec<f64>> = start.iter().take(spec.population).cloned().collect();
-    if d <= 12 && (1usize << d) * 2 <= spec.population {
-        for mask in 0..(1usize << d) {
-            gen.push(
-                (0..d)
-                    .map(|i| if mask >> i & 1 == 1 { 1.0 } else { 0.0 })
-                    .collect(),
-            );
-        }
-    }
-    gen.truncate(spec.population);
-    gen.extend(lhs(d, spec.population - gen.len(), spec.seed));
-    let mut restart_start = 0usize;
-    let elite_n = ((spec.population as f64 * spec.elite_fraction).ceil() as usize).max(2);
-    let mut rng_gen = 0u64;
-    // 2. Cross-entropy with restarts.
-    while runs < search_budget && !violated(&evals) {
-        gen.truncate(search_budget - runs);
-        let res = ev.run(&gen)?;
-        push(&mut evals, &mut runs, &gen, res);
-        let mut mine: Vec<&Evaluation> = evals[restart_start..].iter().collect();
-        mine.sort_by(|a, b| b.objective.total_cmp(&a.objective));
-        let elite: Vec<&Evaluation> = mine.into_iter().take(elite_n).collect();
-        let mean: Vec<f64> = (0..d)
-            .map(|k| elite.iter().map(|e| e.u[k]).sum::<f64>() / elite.len() as f64)
-            .collect();
-        let std: Vec<f64> = (0..d)
-            .map(|k| {
-                (elite
-                    .iter()
-                    .map(|e| (e.u[k] - mean[k]).powi(2))
-                    .sum::<f64>()
-                    / elite.len() as f64)
-                    .sqrt()
-            })
-            .collect();
-        rng_gen += 1;
-        if std.iter().all(|s| *s < COLLAPSED_STD) {
-            restart += 1;
-            restart_start = evals.len();
-            gen = lhs(d, spec.population, spec.seed.wrapping_add(7919 * restart));
-        } else {
-            let dists: Vec<Distribution> = mean
-                .iter()
-                .zip(&std)
-                .map(|(m, s)| Distribution::Normal {
-                    mean: *m,
-                    std: s.max(COLLAPSED_STD),
-                })
-                .collect();
-            gen = draw(
-                &dists,
-                spec.population,
-                Method::MonteCarlo,
-                spec.seed.wrapping_add(1000 * rng_gen),
-            )
-            .into_iter()
-            .map(|u| u.into_iter().map(|x| x.clamp(0.0, 1.0)).collect())
-            .collect();
-        }
-    }
-    // 3. Compass search around the worst case.
-    let worst_idx = |evals: &[Evaluation]| {
-        (0..evals.len())
-            .filter(|&i| evals[i].method == "falsify")
-            .max_by(|&a, &b| {
-                evals[a]
-                    .objective
-                    .total_cmp(&evals[b].objective)
-                    .then(b.cmp(&a))
-            })
-    };
-    let mut step = 0.1;
-    while runs + 2 * d <= spec.budget && step > 1e-3 && !violated(&evals) {
-        let Some(w) = worst_idx(&evals) else { break };
-        let (center, best) = (evals[w].u.clone(), evals[w].objective);
-        let mut trial = Vec::new();
-        for k in 0..d {
-            for s in [-step, step] {
-                let mut u = center.clone();
-                u[k] = (u[k] + s).clamp(0.0, 1.0);
-                if u != center {
-                    trial.push(u);
-                }
-            }
-        }
-        if trial.is_empty() {
-            break;
-        }
-        let res = ev.run(&trial)?;
-        push(&mut evals, &mut runs, &trial, res);
-        let improved = evals[evals.len() - trial.len()..]
-            .iter()
-            .any(|e| e.objective > best);
-        if !improved {
-            step /= 2.0;
-        }
-    }
-    let falsify_runs = runs;
-    let worst = worst_idx(&evals)
+    cross_entropy(&ev, &mut fs, start, search_budget)?;
+    compass_refine(&ev, &mut fs)?;
+    let falsify_runs = fs.runs;
+    let mut evals = fs.evals;
+    let worst = worst_of(&evals, "falsify")
         .ok_or_else(|| Error::Invalid("the falsification evaluated nothing".into()))?;
-
-    // Monte Carlo with mc_factor times the budget, uniform over the box, in batches; once per
-    // seed (the first seed's draws are those of a single-seed run).
-    let mc_total = spec.mc_factor * falsify_runs;
-    let mut mc_runs = 0usize;
-    for (k, method) in MC_METHODS.iter().enumerate().take(spec.mc_seeds) {
-        let mut rng = SplitMix64::new(spec.seed ^ 0x5851_f42d_4c95_7f2d ^ ((k as u64) << 40));
-        mc_runs = 0;
-        while mc_runs < mc_total {
-            let n = (mc_total - mc_runs).min(4096);
-            let us: Vec<Vec<f64>> = (0..n)
-                .map(|_| (0..d).map(|_| rng.uniform(0.0, 1.0)).collect())
-                .collect();
-            let res = ev.run(&us)?;
-            for (u, (point, m)) in us.into_iter().zip(res) {
-                mc_runs += 1;
-                evals.push(Evaluation {
-                    method,
-                    run: mc_runs,
-                    u,
-                    point,
-                    objective: obj.of(&m),
-                    metrics: m,
-                });
-            }
-        }
-    }
-    let worst_mc = (0..evals.len())
-        .filter(|&i| evals[i].method == "monte_carlo")
-        .max_by(|&a, &b| {
-            evals[a]
-                .objective
-                .total_cmp(&evals[b].objective)
-                .then(b.cmp(&a))
-        });
+    let mc_runs = monte_carlo(&ev, &mut evals, spec.mc_factor * falsify_runs)?;
+    let worst_mc = worst_of(&evals, "monte_carlo");
 
     // The witness on the truth tier.
     let inst = spec.instance(&evals[worst].u)?;
@@ -782,6 +666,195 @@ pub fn run_falsify_warm(
     })
 }
 
+/// The falsification's evaluations so far, its instance-runs, and when it stops.
+struct Falsification<'a> {
+    /// Every evaluation, in order.
+    evals: Vec<Evaluation>,
+    /// The falsification's instance-runs so far.
+    runs: usize,
+    /// Stops the search after a batch with an objective value for which this holds.
+    stop: &'a dyn Fn(f64) -> bool,
+}
+
+impl Falsification<'_> {
+    /// Whether a falsification evaluation met the stop condition.
+    fn violated(&self) -> bool {
+        self.evals
+            .iter()
+            .any(|e| e.method == "falsify" && (self.stop)(e.objective))
+    }
+
+    /// Records the falsification's evaluations of the points `us` (results `res`, in order).
+    fn push(&mut self, obj: Objective, us: &[Vec<f64>], res: Vec<(Vec<f64>, Metrics)>) {
+        for (u, (point, m)) in us.iter().zip(res) {
+            self.runs += 1;
+            self.evals.push(Evaluation {
+                method: "falsify",
+                run: self.runs,
+                u: u.clone(),
+                point,
+                objective: obj.of(&m),
+                metrics: m,
+            });
+        }
+    }
+}
+
+/// The index of the worst (largest objective; ties: the earliest) evaluation of `method`.
+fn worst_of(evals: &[Evaluation], method: &str) -> Option<usize> {
+    (0..evals.len())
+        .filter(|&i| evals[i].method == method)
+        .max_by(|&a, &b| {
+            evals[a]
+                .objective
+                .total_cmp(&evals[b].objective)
+                .then(b.cmp(&a))
+        })
+}
+
+/// Generation 0 (the `start` points, the vertices when they fit, a Latin hypercube), then
+/// cross-entropy with restarts, until `search_budget` instance-runs or the stop condition.
+fn cross_entropy(
+    ev: &Evaluator,
+    fs: &mut Falsification,
+    start: &[Vec<f64>],
+    search_budget: usize,
+) -> Result<()> {
+    let spec = ev.spec;
+    let d = spec.axes.len();
+    // 1. Generation 0: vertices (when they fit) and a Latin hypercube.
+    let mut restart = 0u64;
+    let mut gen: Vec<Vec<f64>> = start.iter().take(spec.population).cloned().collect();
+    if d <= 12 && (1usize << d) * 2 <= spec.population {
+        for mask in 0..(1usize << d) {
+            gen.push(
+                (0..d)
+                    .map(|i| if mask >> i & 1 == 1 { 1.0 } else { 0.0 })
+                    .collect(),
+            );
+        }
+    }
+    gen.truncate(spec.population);
+    gen.extend(lhs(d, spec.population - gen.len(), spec.seed));
+    let mut restart_start = 0usize;
+    let elite_n = ((spec.population as f64 * spec.elite_fraction).ceil() as usize).max(2);
+    let mut rng_gen = 0u64;
+    // 2. Cross-entropy with restarts.
+    while fs.runs < search_budget && !fs.violated() {
+        gen.truncate(search_budget - fs.runs);
+        let res = ev.run(&gen)?;
+        fs.push(spec.objective, &gen, res);
+        let mut mine: Vec<&Evaluation> = fs.evals[restart_start..].iter().collect();
+        mine.sort_by(|a, b| b.objective.total_cmp(&a.objective));
+        let elite: Vec<&Evaluation> = mine.into_iter().take(elite_n).collect();
+        let mean: Vec<f64> = (0..d)
+            .map(|k| elite.iter().map(|e| e.u[k]).sum::<f64>() / elite.len() as f64)
+            .collect();
+        let std: Vec<f64> = (0..d)
+            .map(|k| {
+                (elite
+                    .iter()
+                    .map(|e| (e.u[k] - mean[k]).powi(2))
+                    .sum::<f64>()
+                    / elite.len() as f64)
+                    .sqrt()
+            })
+            .collect();
+        rng_gen += 1;
+        if std.iter().all(|s| *s < COLLAPSED_STD) {
+            restart += 1;
+            restart_start = fs.evals.len();
+            gen = lhs(d, spec.population, spec.seed.wrapping_add(7919 * restart));
+        } else {
+            let dists: Vec<Distribution> = mean
+                .iter()
+                .zip(&std)
+                .map(|(m, s)| Distribution::Normal {
+                    mean: *m,
+                    std: s.max(COLLAPSED_STD),
+                })
+                .collect();
+            gen = draw(
+                &dists,
+                spec.population,
+                Method::MonteCarlo,
+                spec.seed.wrapping_add(1000 * rng_gen),
+            )
+            .into_iter()
+            .map(|u| u.into_iter().map(|x| x.clamp(0.0, 1.0)).collect())
+            .collect();
+        }
+    }
+    Ok(())
+}
+
+/// Compass search around the worst case (the falsification's third stage): steps of 0.1 on each
+/// axis, halved when nothing improves, within the budget and until the stop condition.
+fn compass_refine(ev: &Evaluator, fs: &mut Falsification) -> Result<()> {
+    let spec = ev.spec;
+    let d = spec.axes.len();
+    let mut step = 0.1;
+    while fs.runs + 2 * d <= spec.budget && step > 1e-3 && !fs.violated() {
+        let Some(w) = worst_of(&fs.evals, "falsify") else {
+            break;
+        };
+        let (center, best) = (fs.evals[w].u.clone(), fs.evals[w].objective);
+        let mut trial = Vec::new();
+        for k in 0..d {
+            for s in [-step, step] {
+                let mut u = center.clone();
+                u[k] = (u[k] + s).clamp(0.0, 1.0);
+                if u != center {
+                    trial.push(u);
+                }
+            }
+        }
+        if trial.is_empty() {
+            break;
+        }
+        let res = ev.run(&trial)?;
+        fs.push(spec.objective, &trial, res);
+        let improved = fs.evals[fs.evals.len() - trial.len()..]
+            .iter()
+            .any(|e| e.objective > best);
+        if !improved {
+            step /= 2.0;
+        }
+    }
+    Ok(())
+}
+
+/// Monte Carlo with `mc_total` instance-runs, uniform over the box, in batches; once per seed
+/// (the first seed's draws are those of a single-seed run). Returns the runs of one seed.
+fn monte_carlo(ev: &Evaluator, evals: &mut Vec<Evaluation>, mc_total: usize) -> Result<usize> {
+    let spec = ev.spec;
+    let d = spec.axes.len();
+    let mut mc_runs = 0usize;
+    for (k, method) in MC_METHODS.iter().enumerate().take(spec.mc_seeds) {
+        let mut rng = SplitMix64::new(spec.seed ^ 0x5851_f42d_4c95_7f2d ^ ((k as u64) << 40));
+        mc_runs = 0;
+        while mc_runs < mc_total {
+            let n = (mc_total - mc_runs).min(4096);
+            let us: Vec<Vec<f64>> = (0..n)
+                .map(|_| (0..d).map(|_| rng.uniform(0.0, 1.0)).collect())
+                .collect();
+            let res = ev.run(&us)?;
+            for (u, (point, m)) in us.into_iter().zip(res) {
+                mc_runs += 1;
+                evals.push(Evaluation {
+                    method,
+                    run: mc_runs,
+                    u,
+                    point,
+                    objective: spec.objective.of(&m),
+                    metrics: m,
+                });
+            }
+        }
+    }
+    Ok(mc_runs)
+}
+
 /// Runs the falsification and writes `DIR/falsify.md`, `DIR/worst.toml`, `DIR/evaluations.csv`,
 /// `DIR/witness/` (the worst case on the truth tier: trajectory, metrics, figure) and
 /// `DIR/figures/convergence.png` (worst objective against instance-runs, both methods).
@@ -799,14 +872,31 @@ pub fn falsify_to(
     let start = std::time::Instant::now();
     let be = Backend::open_for(backend, precision, false, obs)?;
     let r = run_falsify_observed(spec, &be, precision, obs)?;
-    let plain = crate::sweep::summary::plain;
-    let obj = spec.objective;
 
-    // evaluations.csv
+    let p = out.join("evaluations.csv");
+    write_atomic(&p, &evaluations_csv(spec, &r, &p)?).map_err(Error::io("write", &p))?;
+    let wst = &r.evaluations[r.worst];
+    let p = out.join("worst.toml");
+    write_atomic(&p, worst_toml(spec, &r)?.as_bytes()).map_err(Error::io("write", &p))?;
+    // The witness on the truth tier, with its figure.
+    write_truth_witness(spec, &spec.instance(&wst.u)?, &out.join("witness"))?;
+    // The convergence figure.
+    draw_convergence(spec, out, &r)?;
+    let s = falsify_md(spec, &r, &be, start.elapsed().as_secs_f64());
+    let p = out.join("falsify.md");
+    write_atomic(&p, s.as_bytes()).map_err(Error::io("write", &p))?;
+    write_atomic(&out.join("falsify.toml"), spec.text.as_bytes())
+        .map_err(Error::io("write", out))?;
+    Ok(r)
+}
+
+/// evaluations.csv: every evaluation of both methods (method, run, point, objective, metrics);
+/// `p` names the file in an error.
+fn evaluations_csv(spec: &FalsifySpec, r: &FalsifyReport, p: &Path) -> Result<Vec<u8>> {
     let mut w = csv::Writer::from_writer(Vec::new());
     let mut head: Vec<String> = vec!["method".into(), "run".into()];
     head.extend(spec.axes.iter().map(|a| a.key.clone()));
-    head.push(format!("objective_{}", obj.name()));
+    head.push(format!("objective_{}", spec.objective.name()));
     head.extend(Metrics::HEADER.iter().map(|s| s.to_string()));
     w.write_record(&head).map_err(Error::CsvText)?;
     for e in &r.evaluations {
@@ -816,17 +906,14 @@ pub fn falsify_to(
         row.extend(e.metrics.fields());
         w.write_record(&row).map_err(Error::CsvText)?;
     }
-    let p = out.join("evaluations.csv");
-    write_atomic(
-        &p,
-        &w.into_inner()
-            .map_err(|e| Error::io("write", &p)(e.into_error()))?,
-    )
-    .map_err(Error::io("write", &p))?;
+    w.into_inner()
+        .map_err(|e| Error::io("write", p)(e.into_error()))
+}
 
-    // worst.toml: the witness as a sweep file.
+/// worst.toml: the witness as a sweep file.
+fn worst_toml(spec: &FalsifySpec, r: &FalsifyReport) -> Result<String> {
     let wst = &r.evaluations[r.worst];
-    let t = witness_toml(
+    witness_toml(
         spec,
         &r.setup,
         &wst.point,
@@ -836,38 +923,79 @@ pub fn falsify_to(
                 .file_name()
                 .map(|f| f.to_string_lossy().to_string())
                 .unwrap_or_default(),
-            obj.name(),
-            plain(wst.objective)
+            spec.objective.name(),
+            crate::sweep::summary::plain(wst.objective)
         ),
         "worst",
-    )?;
-    let p = out.join("worst.toml");
-    write_atomic(&p, t.as_bytes()).map_err(Error::io("write", &p))?;
+    )
+}
 
-    // The witness on the truth tier, with its figure.
-    write_truth_witness(spec, &spec.instance(&wst.u)?, &out.join("witness"))?;
+/// An objective's value in falsify.md: plain, or "diverged" when infinite.
+fn fmt_objective(v: f64) -> String {
+    if v.is_infinite() {
+        "diverged".to_string()
+    } else {
+        crate::sweep::summary::plain(v)
+    }
+}
 
-    // The convergence figure.
-    draw_convergence(spec, out, &r)?;
+/// falsify.md's margin after a max |e|/ρ value (` (margin 1 - max |e|/ρ = ...)`), empty for
+/// other objectives.
+fn margin_md(obj: Objective, v: f64) -> String {
+    if obj == Objective::MaxEOverRho {
+        format!(" (margin 1 - max |e|/ρ = {})", fmt_objective(1.0 - v))
+    } else {
+        String::new()
+    }
+}
 
-    // falsify.md
-    let fmt_obj = |v: f64| {
-        if v.is_infinite() {
-            "diverged".to_string()
-        } else {
-            plain(v)
-        }
-    };
-    let margin = |v: f64| {
-        if obj == Objective::MaxEOverRho {
-            format!(" (margin 1 - max |e|/ρ = {})", fmt_obj(1.0 - v))
-        } else {
-            String::new()
-        }
-    };
+/// falsify.md: what was maximised, the worst cases of both methods, the comparison with Monte
+/// Carlo, the vertices and the truth tier's verdict; `wall` seconds so far.
+fn falsify_md(spec: &FalsifySpec, r: &FalsifyReport, be: &Backend, wall: f64) -> String {
+    let plain = crate::sweep::summary::plain;
+    let obj = spec.objective;
+    let fmt_obj = fmt_objective;
+    let wst = &r.evaluations[r.worst];
     let mut s = format!("# Falsification `{}`\n\n", spec.name);
-    s.push_str(&format!("Maximised: `{}` over the box below; {} instance-runs of falsification (cross-entropy from the box's vertices and a Latin hypercube, restarts, compass refinement), and plain Monte Carlo with {} instance-runs ({}x) beside it in the same run; {}; step {} s x {} steps, {}. Wall time {:.1} s.\n\n", obj.name(), r.falsify_runs, r.mc_runs, spec.mc_factor, be.describe(), plain(r.setup.dt), r.setup.steps, r.setup.describe(), start.elapsed().as_secs_f64()));
-    s.push_str("| parameter | box | worst case (falsification) | worst case (Monte Carlo) |\n|---|---|---:|---:|\n");
+    s.push_str(&format!("Maximised: `{}` over the box below; {} instance-runs of falsification (cross-entropy from the box's vertices and a Latin hypercube, restarts, compass refinement), and plain Monte Carlo with {} instance-runs ({}x) beside it in the same run; {}; step {} s x {} steps, {}. Wall time {:.1} s.\n\n", obj.name(), r.falsify_runs, r.mc_runs, spec.mc_factor, be.describe(), plain(r.setup.dt), r.setup.steps, r.setup.describe(), wall));
+    s.push_str(&worst_case_table(spec, r));
+    s.push_str(&format!(
+        "**Worst case found**: {} = {}{}, after {} of {} instance-runs.\n\n",
+        obj.name(),
+        fmt_obj(wst.objective),
+        margin_md(obj, wst.objective),
+        wst.run,
+        r.falsify_runs
+    ));
+    s.push_str(&monte_carlo_md(spec, r));
+    s.push_str(&vertices_md(spec, r, &fmt_obj));
+    match &r.truth {
+        Some(m) => {
+            let tv = obj.of(m);
+            let left = |v: f64| v >= 1.0;
+            let agree = obj != Objective::MaxEOverRho || left(tv) == left(wst.objective);
+            s.push_str(&format!(
+                "**On the truth tier** (Hermite FEM + error-controlled RK4, the converged reference): {} = {}{}; the kernel's value was {} ({}). Trajectory and figure: `witness/`.\n\n",
+                obj.name(),
+                fmt_obj(tv),
+                margin_md(obj, tv),
+                fmt_obj(wst.objective),
+                if agree { "the verdict is confirmed" } else { "the verdicts differ" }
+            ));
+        }
+        None => s.push_str("The truth tier could not run the witness.\n\n"),
+    }
+    s.push_str("![worst objective against instance-runs](figures/convergence.png)\n\nFiles: `worst.toml` (a sweep file reproducing the witness), `evaluations.csv` (every evaluation of both methods), `witness/` (the witness on the truth tier).\n");
+    s
+}
+
+/// falsify.md's table: each parameter's box and its value at both methods' worst cases, then
+/// their objectives and when they were found.
+fn worst_case_table(spec: &FalsifySpec, r: &FalsifyReport) -> String {
+    let plain = crate::sweep::summary::plain;
+    let fmt_obj = fmt_objective;
+    let wst = &r.evaluations[r.worst];
+    let mut s = String::from("| parameter | box | worst case (falsification) | worst case (Monte Carlo) |\n|---|---|---:|---:|\n");
     for (i, a) in spec.axes.iter().enumerate() {
         let mc = r
             .worst_mc
@@ -884,7 +1012,7 @@ pub fn falsify_to(
     }
     s.push_str(&format!(
         "| **{}** | | **{}** | {} |\n",
-        obj.name(),
+        spec.objective.name(),
         fmt_obj(wst.objective),
         r.worst_mc
             .map(|j| fmt_obj(r.evaluations[j].objective))
@@ -897,14 +1025,15 @@ pub fn falsify_to(
             .map(|j| r.evaluations[j].run.to_string())
             .unwrap_or_else(|| "-".into())
     ));
-    s.push_str(&format!(
-        "**Worst case found**: {} = {}{}, after {} of {} instance-runs.\n\n",
-        obj.name(),
-        fmt_obj(wst.objective),
-        margin(wst.objective),
-        wst.run,
-        r.falsify_runs
-    ));
+    s
+}
+
+/// falsify.md's comparison with Monte Carlo: at the same budget (its first draws), then with
+/// its whole budget and the spread of its worst.
+fn monte_carlo_md(spec: &FalsifySpec, r: &FalsifyReport) -> String {
+    let (obj, fmt_obj) = (spec.objective, fmt_objective);
+    let wst = &r.evaluations[r.worst];
+    let mut s = String::new();
     // Monte Carlo at the same budget: its first `falsify_runs` draws.
     let mc_same = r
         .evaluations
@@ -913,7 +1042,7 @@ pub fn falsify_to(
         .map(|e| e.objective)
         .fold(f64::NEG_INFINITY, f64::max);
     if mc_same.is_finite() || mc_same == f64::INFINITY {
-        s.push_str(&format!("**Against Monte Carlo at the same budget** ({} instance-runs, its first draws): worst {}{}.\n\n", r.falsify_runs, fmt_obj(mc_same), margin(mc_same)));
+        s.push_str(&format!("**Against Monte Carlo at the same budget** ({} instance-runs, its first draws): worst {}{}.\n\n", r.falsify_runs, fmt_obj(mc_same), margin_md(obj, mc_same)));
     }
     if let Some(j) = r.worst_mc {
         let mc = r.evaluations[j].objective;
@@ -924,32 +1053,10 @@ pub fn falsify_to(
         } else {
             "not as bad as"
         };
-        s.push_str(&format!("**Against Monte Carlo**: with {} instance-runs ({}x the budget), Monte Carlo's worst is {}{}: the falsification's witness is {verdict} it.\n\n", r.mc_runs, spec.mc_factor, fmt_obj(mc), margin(mc)));
-        s.push_str(&mc_spread_md(spec, &r, &fmt_obj));
+        s.push_str(&format!("**Against Monte Carlo**: with {} instance-runs ({}x the budget), Monte Carlo's worst is {}{}: the falsification's witness is {verdict} it.\n\n", r.mc_runs, spec.mc_factor, fmt_obj(mc), margin_md(obj, mc)));
+        s.push_str(&mc_spread_md(spec, r, &fmt_obj));
     }
-    s.push_str(&vertices_md(spec, &r, &fmt_obj));
-    match &r.truth {
-        Some(m) => {
-            let tv = obj.of(m);
-            let left = |v: f64| v >= 1.0;
-            let agree = obj != Objective::MaxEOverRho || left(tv) == left(wst.objective);
-            s.push_str(&format!(
-                "**On the truth tier** (Hermite FEM + error-controlled RK4, the converged reference): {} = {}{}; the kernel's value was {} ({}). Trajectory and figure: `witness/`.\n\n",
-                obj.name(),
-                fmt_obj(tv),
-                margin(tv),
-                fmt_obj(wst.objective),
-                if agree { "the verdict is confirmed" } else { "the verdicts differ" }
-            ));
-        }
-        None => s.push_str("The truth tier could not run the witness.\n\n"),
-    }
-    s.push_str("![worst objective against instance-runs](figures/convergence.png)\n\nFiles: `worst.toml` (a sweep file reproducing the witness), `evaluations.csv` (every evaluation of both methods), `witness/` (the witness on the truth tier).\n");
-    let p = out.join("falsify.md");
-    write_atomic(&p, s.as_bytes()).map_err(Error::io("write", &p))?;
-    write_atomic(&out.join("falsify.toml"), spec.text.as_bytes())
-        .map_err(Error::io("write", out))?;
-    Ok(r)
+    s
 }
 
 /// falsify.md's paragraph on the box's vertices: how many the falsification evaluated, and the
