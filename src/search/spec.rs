@@ -100,8 +100,8 @@ pub const MAX_OBJECTIVE_WEIGHT: f64 = 1e12;
 pub const DEFAULT_VERIFY_SAMPLES: usize = 60;
 
 /// Worst-case metric names an objective may weight: the metrics marked `objective` in the metric
-/// registry ([`crate::metrics::METRICS`], in column order), then the search's own
-/// [`TIP_PEAK`].
+/// registry ([`crate::metrics::METRICS`], in column order), then the search's own `tip_peak_m`
+/// (max |w(l)|).
 pub const OBJECTIVE_METRICS: [&str; OBJECTIVE_COUNT + 1] = {
     let mut out = [TIP_PEAK; OBJECTIVE_COUNT + 1];
     let (mut i, mut n) = (0, 0);
