@@ -309,15 +309,16 @@ fn to_column(cells: &[&[u8]]) -> Column {
     if let Some(v) = nums {
         return Column::Numbers(v);
     }
+    // Codes in order of first appearance; a map, so that many distinct values stay linear.
+    let mut index: std::collections::HashMap<&[u8], i32> = std::collections::HashMap::new();
     let mut cats: Vec<String> = Vec::new();
     let codes = cells
         .iter()
-        .map(|c| match cats.iter().position(|x| x.as_bytes() == *c) {
-            Some(k) => k as i32,
-            None => {
+        .map(|c| {
+            *index.entry(c).or_insert_with(|| {
                 cats.push(text(c).to_string());
                 (cats.len() - 1) as i32
-            }
+            })
         })
         .collect();
     Column::Text(codes, cats)
