@@ -125,6 +125,8 @@ fn propagate(sub: bool, delayed: bool, tau_weight: real, tau_start: real, f_star
     for (var k = 0u; k < MODE_SLOTS; k = k + 1u) {
         let b = k * MC;
         let c = select(mc[b + C_C], mc[b + C_CS], sub);
+        // The velocity's own factor: C undamped, apart from it with damping.
+        let cv = select(mc[b + C_CV], mc[b + C_CVS], sub);
         let sw = select(mc[b + C_SW], mc[b + C_SWS], sub);
         let ws = select(mc[b + C_WS], mc[b + C_WSS], sub);
         let p0 = select(mc[b + C_P0], mc[b + C_P0S], sub);
@@ -133,7 +135,7 @@ fn propagate(sub: bool, delayed: bool, tau_weight: real, tau_start: real, f_star
         let v1 = select(mc[b + C_V1], mc[b + C_V1S], sub);
         let u0 = tau_weight * mc[b + C_GT] * tau_start + mc[b + C_GF] * f_start;
         var xn = c * x[k] + sw * v[k] + p0 * u0;
-        var vn = c * v[k] - ws * x[k] + v0 * u0;
+        var vn = cv * v[k] - ws * x[k] + v0 * u0;
         // The known end torque and the switch-on tail exist only with a delay.
         if (delayed) {
             let u1 = mc[b + C_GT] * tau_end_known;

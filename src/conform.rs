@@ -38,6 +38,12 @@ pub fn conformance_instances(count: usize, seed: u64) -> Vec<(Kind, Instance)> {
                 ei: rng.uniform(60.0, 300.0),
                 rho_m: rng.uniform(10.0, 30.0),
                 ih: rng.uniform(100.0, 800.0),
+                // Structural damping on half of them (0-3 %: the damped propagation path).
+                zeta: if rng.chance(0.5) {
+                    rng.uniform(0.0, 0.03)
+                } else {
+                    0.0
+                },
             };
             let rho_0 = rng.uniform(0.55, 0.8);
             let envelope = Envelope {
@@ -126,6 +132,7 @@ pub fn random_plant(rng: &mut SplitMix64) -> Plant {
         ei: t.ei * rng.uniform(0.8, 1.2),
         rho_m: t.rho_m * rng.uniform(0.8, 1.2),
         ih: t.ih * rng.uniform(0.8, 1.2),
+        zeta: 0.0,
     }
 }
 
@@ -379,13 +386,22 @@ pub fn refuse_beyond_memory(count: usize, scheme: KernelScheme, horizon_s: f64) 
         scheme,
         ..Numerics::default()
     };
-    let probe = prepare_batch(&[(0, conformance_instances(1, 1)[0].1)], &numerics, &[])?;
+    let first = for_scheme(conformance_instances(1, 1)[0].1, scheme);
+    let probe = prepare_batch(&[(0, first)], &numerics, &[])?;
     let raw_slots = 24 + 16 + crate::metrics::slot::COUNT as u64 * 8;
     let per_result = std::mem::size_of::<Metrics>() as u64 + raw_slots;
     let per_instance = 2 * std::mem::size_of::<(Kind, Instance)>() as u64
         + 4 * probe.setup.instance_bytes(8)
         + 5 * per_result;
     crate::memory::refuse_beyond_memory("--instances", count, per_instance)
+}
+
+/// `inst` without what `scheme` does not model: the fd scheme has no structural damping.
+fn for_scheme(mut inst: Instance, scheme: KernelScheme) -> Instance {
+    if scheme == KernelScheme::Fd {
+        inst.plant.zeta = 0.0;
+    }
+    inst
 }
 
 /// Runs `count` conformance instances on `gpu` and on the CPU mirror in `precision`, over
@@ -404,7 +420,7 @@ pub fn run_conformance(
     let instances: Vec<(u32, Instance)> = set
         .iter()
         .enumerate()
-        .map(|(i, (_, inst))| (i as u32, *inst))
+        .map(|(i, (_, inst))| (i as u32, for_scheme(*inst, scheme)))
         .collect();
     let numerics = Numerics {
         horizon_s,

@@ -142,12 +142,13 @@ pub struct FalsifySpec {
 }
 
 /// Keys a box may span (plant, noise, delay, desired angle).
-const BOX_KEYS: [&str; 11] = [
+const BOX_KEYS: [&str; 12] = [
     "plant.l",
     "plant.r",
     "plant.ei",
     "plant.rho_m",
     "plant.ih",
+    "plant.zeta",
     "envelope.theta_d",
     "und.noise_sine_amp",
     "und.noise_sine_freq",

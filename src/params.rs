@@ -69,6 +69,9 @@ pub const PLANT_RANGES: [(f64, f64); 5] = [
     (1e-6, 1e6),
     (0.0, 1e12),
 ];
+/// Largest modal damping ratio accepted (`plant.zeta`): the modal propagation is written for
+/// underdamped modes, and structural damping of appendages is far below it (0.1-2 %).
+pub const MAX_ZETA: f64 = 0.5;
 /// Largest gain accepted, in its own units: a torque of `gain x barrier` stays finite in f64.
 pub const MAX_GAIN: f64 = 1e12;
 /// Largest noise amplitude or standard deviation, rad (beyond it the angle measurement means nothing).
@@ -94,6 +97,10 @@ pub struct Plant {
     pub rho_m: f64,
     /// Hub moment of inertia about its axis `Ih`, kg m^2 (Table 1: 400).
     pub ih: f64,
+    /// Modal damping ratio of every elastic mode, dimensionless (default 0: the paper's undamped
+    /// beams; flexible appendages are typically specified at 0.001-0.02). The rigid mode is
+    /// undamped. See `docs/damping.md` for why a modal ratio rather than Kelvin-Voigt.
+    pub zeta: f64,
 }
 
 impl Plant {
@@ -105,6 +112,7 @@ impl Plant {
             ei: 120.0,
             rho_m: 20.0,
             ih: 400.0,
+            zeta: 0.0,
         }
     }
 
@@ -145,6 +153,8 @@ impl Plant {
         ] {
             within(field, value, lo, hi)?;
         }
+        non_negative("plant.zeta", self.zeta)?;
+        within("plant.zeta", self.zeta, 0.0, MAX_ZETA)?;
         Ok(())
     }
 

@@ -460,6 +460,7 @@ fn plants() -> Vec<Plant> {
             rho_m: 5.0,
             ih: 10.0,
             r: 1.0,
+            zeta: 0.0,
         },
         Plant {
             l: 10.0,
@@ -467,6 +468,7 @@ fn plants() -> Vec<Plant> {
             rho_m: 50.0,
             ih: 1000.0,
             r: 0.0,
+            zeta: 0.0,
         },
         Plant {
             l: 2.0,
@@ -474,6 +476,7 @@ fn plants() -> Vec<Plant> {
             rho_m: 50.0,
             ih: 1000.0,
             r: 0.0,
+            zeta: 0.0,
         },
         Plant {
             l: 10.0,
@@ -481,6 +484,7 @@ fn plants() -> Vec<Plant> {
             rho_m: 5.0,
             ih: 10.0,
             r: 1.0,
+            zeta: 0.0,
         },
         Plant {
             l: 2.0,
@@ -488,6 +492,7 @@ fn plants() -> Vec<Plant> {
             rho_m: 50.0,
             ih: 10.0,
             r: 1.0,
+            zeta: 0.0,
         },
     ];
     let mut g = SplitMix64::new(0x5eed_1234);
@@ -498,6 +503,7 @@ fn plants() -> Vec<Plant> {
             rho_m: g.uniform(5.0, 50.0),
             ih: g.uniform(10.0, 1000.0),
             r: g.uniform(0.0, 1.0),
+            zeta: 0.0,
         });
     }
     v

@@ -250,6 +250,7 @@ fn tight_instance(rng: &mut SplitMix64) -> Instance {
         ei: s(t1.ei),
         rho_m: s(t1.rho_m),
         ih: s(t1.ih),
+        zeta: 0.0,
     };
     let mut g = |x: f64| x * rng.uniform(0.5, 2.0);
     let law = Law::Ppc(PpcGains {

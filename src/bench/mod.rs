@@ -32,6 +32,7 @@ pub fn bench_instances(n: usize) -> Vec<(u32, Instance)> {
                 rho_m: base.rho_m * rng.uniform(0.8, 1.2),
                 ih: base.ih * rng.uniform(0.8, 1.2),
                 r: base.r,
+                zeta: 0.0,
             };
             if i % 2 == 1 {
                 inst.und = Und::paper();

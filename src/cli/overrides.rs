@@ -181,15 +181,13 @@ mod tests {
             "noise-random-std",
             "noise-random-interval-s",
             "torque-delay-s",
+            "seed",
         ];
-        assert_eq!(flags[..pinned.len()], pinned);
-        assert_eq!(
-            flags[pinned.len()..],
-            ["seed"],
-            "the integer row keeps `--seed`"
-        );
+        assert_eq!(flags[..pinned.len()], pinned, "existing flags are kept");
+        // Rows added later (issue 25) come after the old ones.
+        assert_eq!(flags[pinned.len()..], ["zeta"]);
         let plant: Vec<&str> = PlantOverrides::rows().map(|d| d.flag).collect();
-        assert_eq!(plant, ["l", "r", "ei", "rho-m", "ih"]);
+        assert_eq!(plant, ["l", "r", "ei", "rho-m", "ih", "zeta"]);
     }
 
     /// Every numeric and integer registry row has its flag, with the row's label in its help, and

@@ -173,9 +173,11 @@ pub fn propagate<R: Real>(
     for k in 0..slots {
         let b = p::MODE0 + k * p::MC;
         let c = pr[b + p::C + off];
+        // The velocity's own factor: cos, as C, undamped; apart from C with damping.
+        let cv = pr[b + if sub { p::CVS } else { p::CV }];
         let u0 = tau_weight * pr[b + p::GT] * tau_start + pr[b + p::GF] * f_start;
         let mut xn = c * x[k] + pr[b + p::SW + off] * v[k] + pr[b + p::P0 + off] * u0;
-        let mut vn = c * v[k] - pr[b + p::WS + off] * x[k] + pr[b + p::V0 + off] * u0;
+        let mut vn = cv * v[k] - pr[b + p::WS + off] * x[k] + pr[b + p::V0 + off] * u0;
         // The known end torque and the switch-on tail exist only with a delay (undelayed, they
         // are zero: the end torque is solved for afterwards).
         if delayed {

@@ -53,6 +53,16 @@ pub enum SchemeError {
     /// The set has no instance.
     #[error("an empty batch")]
     Empty,
+    /// FD: an instance sets a parameter that only the modal kernel models.
+    #[error("instance {instance}: {key} = {value} is modelled by the modal kernel only; the fd scheme (numerics.scheme = \"fd\") does not have it: use the default modal scheme, or set {key} = 0")]
+    FdUnsupported {
+        /// The first such instance (its id in the planned set).
+        instance: usize,
+        /// The parameter's key.
+        key: &'static str,
+        /// Its value.
+        value: f64,
+    },
 }
 
 /// The most steps one instance may take, in either kernel scheme: 1e8 (200 s at 2e-6 s). One such
@@ -293,6 +303,8 @@ pub struct PlanFacts {
     omega_worst: Option<(usize, Plant)>,
     /// FD: the first instance without hub inertia.
     no_hub_inertia: Option<usize>,
+    /// FD: the first instance with a parameter only the modal kernel models (id, key, value).
+    fd_unsupported: Option<(usize, &'static str, f64)>,
     /// Modal: the smallest step the instances' bandwidth and noise ask for (infinite: none), s.
     dt_cap: f64,
     /// The key that asks for `dt_cap` (for an error naming it).
@@ -314,6 +326,7 @@ impl PlanFacts {
             omega_max: 0.0,
             omega_worst: None,
             no_hub_inertia: None,
+            fd_unsupported: None,
             dt_cap: f64::INFINITY,
             dt_cap_by: "",
             first_delay: None,
@@ -330,6 +343,10 @@ impl PlanFacts {
             KernelScheme::Fd => {
                 if hub_inertia(&inst.plant, self.nodes) <= 0.0 {
                     self.no_hub_inertia.get_or_insert(id);
+                }
+                if inst.plant.zeta > 0.0 {
+                    self.fd_unsupported
+                        .get_or_insert((id, "plant.zeta", inst.plant.zeta));
                 }
                 let w = omega_bound(&inst.plant, self.nodes, law.k_p);
                 if w > self.omega_max {
@@ -399,6 +416,7 @@ impl PlanFacts {
             omega_max,
             omega_worst,
             no_hub_inertia: self.no_hub_inertia.or(later.no_hub_inertia),
+            fd_unsupported: self.fd_unsupported.or(later.fd_unsupported),
             dt_cap: self.dt_cap.min(later.dt_cap),
             dt_cap_by: if later.dt_cap < self.dt_cap {
                 later.dt_cap_by
@@ -447,6 +465,13 @@ fn plan_fd(facts: &PlanFacts, numerics: &Numerics) -> Result<BatchSetup, SchemeE
     let nodes = numerics.elements;
     if let Some(instance) = facts.no_hub_inertia {
         return Err(SchemeError::NoHubInertia { instance });
+    }
+    if let Some((instance, key, value)) = facts.fd_unsupported {
+        return Err(SchemeError::FdUnsupported {
+            instance,
+            key,
+            value,
+        });
     }
     // The stability-safe step: the smallest over the batch.
     let omega_max = facts.omega_max;

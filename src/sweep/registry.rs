@@ -431,6 +431,20 @@ pub const PARAMS: &[ParamDef] = &[
             true
         },
     },
+    ParamDef {
+        key: "plant.zeta",
+        flag: "zeta",
+        kind: ParamKind::Number,
+        unit: "1",
+        label: "modal damping ratio zeta",
+        symbol: "zeta",
+        law: None,
+        get: |i| Some(i.plant.zeta),
+        set: |i, x| {
+            i.plant.zeta = x;
+            true
+        },
+    },
 ];
 
 /// The gain keys of `law` (its tagged rows), in registry order.

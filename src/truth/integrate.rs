@@ -186,6 +186,8 @@ struct System {
     n: usize,
     /// -M^-1 K, row-major n x n.
     neg_minv_k: Vec<f64>,
+    /// -M^-1 C, row-major n x n: the modal damping of `plant.zeta` (empty when undamped).
+    neg_minv_c: Vec<f64>,
     minv_btau: Vec<f64>,
     minv_bf: Vec<f64>,
     tip: usize,
@@ -201,16 +203,17 @@ impl System {
             .cholesky()
             .expect("FEM mass matrix is SPD")
             .inverse();
-        let a: DMatrix<f64> = -(&minv * &fem.stiffness);
-        let mut neg_minv_k = vec![0.0; n * n];
-        for i in 0..n {
-            for j in 0..n {
-                neg_minv_k[i * n + j] = a[(i, j)];
-            }
-        }
+        let row_major =
+            |a: &DMatrix<f64>| -> Vec<f64> { (0..n * n).map(|ij| a[(ij / n, ij % n)]).collect() };
+        let neg_minv_k = row_major(&-(&minv * &fem.stiffness));
+        let neg_minv_c = fem
+            .modal_damping(fem.plant.zeta)
+            .map(|c| row_major(&-(&minv * c)))
+            .unwrap_or_default();
         Self {
             n,
             neg_minv_k,
+            neg_minv_c,
             minv_btau: (&minv * &fem.b_tau).iter().copied().collect(),
             minv_bf: (&minv * &fem.b_f).iter().copied().collect(),
             tip: fem.tip_w_index(),
@@ -263,6 +266,12 @@ fn rhs(sys: &System, lp: &Loop, y: &[f64], t: f64, tau: f64, f: f64, out: &mut [
         let mut acc = sys.minv_btau[i] * tau + sys.minv_bf[i] * f;
         for j in 0..n {
             acc += row[j] * y[j];
+        }
+        if !sys.neg_minv_c.is_empty() {
+            let damp = &sys.neg_minv_c[i * n..(i + 1) * n];
+            for j in 0..n {
+                acc += damp[j] * y[n + j];
+            }
         }
         out[n + i] = acc;
     }

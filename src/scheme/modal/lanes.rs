@@ -76,6 +76,7 @@ fn propagate_lanes<R: Real, const W: usize>(
     for k in 0..slots {
         let b = k * p::MC;
         let (c, sw, ws) = (&coef[b + p::C], &coef[b + p::SW], &coef[b + p::WS]);
+        let cv = &coef[b + p::CV];
         let (p0, p1, v0, v1) = (
             &coef[b + p::P0],
             &coef[b + p::P1],
@@ -99,7 +100,7 @@ fn propagate_lanes<R: Real, const W: usize>(
         for l in 0..W {
             let u0 = one * gt[l] * tau_start[l] + gf[l] * f_start[l];
             let mut xn = c[l] * xk[l] + sw[l] * vk[l] + p0[l] * u0;
-            let mut vn = c[l] * vk[l] - ws[l] * xk[l] + v0[l] * u0;
+            let mut vn = cv[l] * vk[l] - ws[l] * xk[l] + v0[l] * u0;
             if any_delayed {
                 let u1 = gt[l] * tau_end_known[l];
                 let ut0 = gt[l] * tail0[l];

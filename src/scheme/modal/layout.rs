@@ -128,7 +128,7 @@ pub mod p {
     pub const SET_BLEND: usize = AFFINE0 + 4 * AFFINE_WIDTH;
 
     /// Per-mode coefficients.
-    pub const MC: usize = 25;
+    pub const MC: usize = 27;
     /// Input gains: torque, tip force (modal force per N m, per N).
     pub const GT: usize = 0;
     /// Tip force input gain (modal force per N).
@@ -139,11 +139,14 @@ pub mod p {
     pub const OZ: usize = 3;
     /// Output gain of the tip deflection w(l) per modal coordinate.
     pub const OW: usize = 4;
-    /// Free propagation over h: cos(omega h), sin(omega h) / omega, omega sin(omega h).
+    /// Free propagation over h, `x1 = C x0 + SW v0`, `v1 = CV v0 - WS x0`: undamped
+    /// cos(omega h), sin(omega h) / omega, omega sin(omega h) (and `CV` = `C`); with the modal
+    /// damping ratio zeta, `exp(-zeta omega h)` times the damped oscillator's factors (see
+    /// `prepare::damped_oscillator_coefficients`).
     pub const C: usize = 5;
-    /// sin(omega h) / omega, s.
+    /// sin(omega h) / omega, s (damped: `exp(-zeta omega h) sin(omega_d h) / omega_d`).
     pub const SW: usize = 6;
-    /// omega sin(omega h), 1/s.
+    /// omega sin(omega h), 1/s (damped: `omega^2 SW`).
     pub const WS: usize = 7;
     /// Input response over h for a first-order hold: position from the start and end values, velocity likewise.
     pub const P0: usize = 8;
@@ -183,6 +186,11 @@ pub mod p {
     pub const PH: usize = 23;
     /// Hat response: velocity, s.
     pub const VH: usize = 24;
+    /// The velocity's own factor over h, `v1 = CV v0 - WS x0`: cos(omega h) undamped (equal to
+    /// [`C`]), `exp(-zeta omega h) (cos(omega_d h) - zeta omega sin(omega_d h) / omega_d)` damped.
+    pub const CV: usize = 25;
+    /// [`CV`] over h_s.
+    pub const CVS: usize = 26;
 }
 
 /// u32 table.
@@ -320,6 +328,8 @@ pub fn wgsl_constants(slots: usize) -> String {
         ("C_VT1", p::VT1),
         ("C_PH", p::PH),
         ("C_VH", p::VH),
+        ("C_CV", p::CV),
+        ("C_CVS", p::CVS),
         ("P_COUNT", p::count(slots)),
         ("U_NOISE_KEY", u::NOISE_KEY),
         ("U_RANDOM_ON", u::RANDOM_ON),

@@ -468,6 +468,7 @@ mod tests {
                 ei: 10.0 + 1e4 * rnd(),
                 rho_m,
                 ih: beams * 10f64.powf(6.0 * rnd() - 3.0),
+                zeta: 0.0,
             };
             let (mu, rho_r) = dimensionless(&plant);
             for (k, &sigma) in elastic_roots(MAX_MODES, mu, rho_r).iter().enumerate() {

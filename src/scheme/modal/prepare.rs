@@ -137,16 +137,79 @@ pub fn oscillator_coefficients(omega: f64, h: f64) -> [f64; 7] {
     [cs, sw, ws, pz - p1, p1, sw - v1, v1]
 }
 
-/// Response (position, velocity) at the step's end of `x'' + omega^2 x = g(t)` from rest, `g` the
+/// Exact propagation of the damped mode `x'' + 2 zeta omega x' + omega^2 x = u` over `h`:
+/// `[C, SW, WS, P0, P1, V0, V1, CV]` with `x1 = C x0 + SW v0 + P0 u0 + P1 u1` and
+/// `v1 = CV v0 - WS x0 + V0 u0 + V1 u1` (input linear from u_0 to u_1; see `layout::p`). At
+/// `zeta = 0` it is [`oscillator_coefficients`] bit for bit, with `CV = C`.
+///
+/// All entries come from the impulse response `g` (`g(0) = 0`, `g'(0) = 1`): `SW = g(h)`,
+/// `CV = g'(h)`, `C = 1 - omega^2 xs`, `WS = omega^2 g(h)`, with the step response
+/// `xs = int_0^h g` and the ramp response `xr = int_0^h xs`: `P1 = xr / h`, `V1 = xs / h`,
+/// `P0 = xs - P1`, `V0 = g(h) - V1`. Where `omega h < 1` they are summed as Taylor series of `g`
+/// (no cancellation); above, in closed form with `xr = (h - g(h) - 2 zeta omega xs) / omega^2`
+/// (the mode's equation integrated over the step).
+pub fn damped_oscillator_coefficients(omega: f64, zeta: f64, h: f64) -> [f64; 8] {
+    if zeta == 0.0 {
+        let c = oscillator_coefficients(omega, h);
+        return [c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[0]];
+    }
+    let sigma = zeta * omega;
+    let w2 = omega * omega;
+    let (g, dg, xs, xr) = if omega * h < 1.0 {
+        damped_series(sigma, w2, h)
+    } else {
+        let wd = omega * (1.0 - zeta * zeta).sqrt();
+        let decay = (-sigma * h).exp();
+        let (sn, cs) = (wd * h).sin_cos();
+        let g = decay * sn / wd;
+        let c = decay * (cs + sigma * sn / wd);
+        let xs = (1.0 - c) / w2;
+        (
+            g,
+            decay * (cs - sigma * sn / wd),
+            xs,
+            (h - g - 2.0 * sigma * xs) / w2,
+        )
+    };
+    let (p1, v1) = (xr / h, xs / h);
+    [1.0 - w2 * xs, g, w2 * g, xs - p1, p1, g - v1, v1, dg]
+}
+
+/// `(g(h), g'(h), int_0^h g, int_0^h int_0^s g)` of the impulse response of
+/// `x'' + 2 sigma x' + w2 x = 0` as Taylor series: `g = sum a_k t^k / k!` with `a_0 = 0`,
+/// `a_1 = 1`, `a_{k+2} = -2 sigma a_{k+1} - w2 a_k`. For `omega h < 1` the terms fall like
+/// `(omega h)^k / k!`: 40 of them reach f64 round-off with a wide margin.
+fn damped_series(sigma: f64, w2: f64, h: f64) -> (f64, f64, f64, f64) {
+    let (mut a0, mut a1) = (0.0f64, 1.0f64); // a_k, a_{k+1}
+    let mut hk = 1.0; // h^k / k!
+    let (mut g, mut dg, mut xs, mut xr) = (0.0, 0.0, 0.0, 0.0);
+    for k in 0..40 {
+        let kf = k as f64;
+        g += a0 * hk;
+        dg += a1 * hk;
+        xs += a0 * hk * h / (kf + 1.0);
+        xr += a0 * hk * h * h / ((kf + 1.0) * (kf + 2.0));
+        let a2 = -2.0 * sigma * a1 - w2 * a0;
+        (a0, a1) = (a1, a2);
+        hk *= h / (kf + 1.0);
+    }
+    (g, dg, xs, xr)
+}
+
+/// Response (position, velocity) at the step's end of `x'' + 2 zeta omega x' + omega^2 x = g(t)`
+/// from rest, `g` the
 /// unit hat: linear from 0 to 1 over the first `rise` seconds, then back to 0 over the tail, whose
-/// coefficients `tail` are [`oscillator_coefficients`] over it. The rise's end state (its end-value
+/// coefficients `tail` are [`damped_oscillator_coefficients`] over it. The rise's end state (its end-value
 /// coefficients P1, V1) propagates freely over the tail, and the fall adds the tail's start-value
 /// response (P0, V0).
-fn hat_response(omega: f64, rise: f64, tail: &[f64; 7]) -> (f64, f64) {
-    let [c, sw, ws, p0, _, v0, _] = *tail;
-    let r = oscillator_coefficients(omega, rise);
+fn hat_response(omega: f64, zeta: f64, rise: f64, tail: &[f64; 8]) -> (f64, f64) {
+    let [c, sw, ws, p0, _, v0, _, cv] = *tail;
+    let r = damped_oscillator_coefficients(omega, zeta, rise);
     let (x_rise, v_rise) = (r[4], r[6]);
-    (c * x_rise + sw * v_rise + p0, c * v_rise - ws * x_rise + v0)
+    (
+        c * x_rise + sw * v_rise + p0,
+        cv * v_rise - ws * x_rise + v0,
+    )
 }
 
 /// Per-mode gains: (GT, GF, OE, OZ, OW). The rigid mode's coordinate is in units of e.
@@ -300,17 +363,23 @@ pub fn modal_row(inst: &Instance, setup: &BatchSetup, numerics: &Numerics) -> Ve
         let b = p::MODE0 + k * p::MC;
         let g = mode_gains(mode, k, j_total, pl.l + pl.r);
         row[b..b + 5].copy_from_slice(&g);
-        row[b + p::C..b + p::C + 7].copy_from_slice(&oscillator_coefficients(mode.omega, dt));
-        row[b + p::CS..b + p::CS + 7].copy_from_slice(&oscillator_coefficients(mode.omega, hs));
+        // The rigid mode (k = 0) is undamped.
+        let zeta = if k == 0 { 0.0 } else { pl.zeta };
+        let ch = damped_oscillator_coefficients(mode.omega, zeta, dt);
+        let chs = damped_oscillator_coefficients(mode.omega, zeta, hs);
+        row[b + p::C..b + p::C + 7].copy_from_slice(&ch[..7]);
+        row[b + p::CS..b + p::CS + 7].copy_from_slice(&chs[..7]);
+        row[b + p::CV] = ch[7];
+        row[b + p::CVS] = chs[7];
         if delay > 0.0 && tail > 0.0 {
             // The tail is an input linear over the last `tail` seconds: the FOH response over it.
-            let c = oscillator_coefficients(mode.omega, tail);
+            let c = damped_oscillator_coefficients(mode.omega, zeta, tail);
             row[b + p::PT0] = c[3];
             row[b + p::PT1] = c[4];
             row[b + p::VT0] = c[5];
             row[b + p::VT1] = c[6];
             if tail < dt {
-                let (ph, vh) = hat_response(mode.omega, dt - tail, &c);
+                let (ph, vh) = hat_response(mode.omega, zeta, dt - tail, &c);
                 row[b + p::PH] = ph;
                 row[b + p::VH] = vh;
             }
@@ -389,5 +458,84 @@ pub fn modal_rows(
         uparams,
         theta_d,
         traj_count: capture.len(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `(x, v)` at `h` of `x'' + 2 zeta omega x' + omega^2 x = u(t)`, by RK4 with `n` steps.
+    fn rk4(omega: f64, zeta: f64, h: f64, x0: f64, v0: f64, u: impl Fn(f64) -> f64) -> (f64, f64) {
+        let n = 20_000;
+        let dt = h / n as f64;
+        let f = |t: f64, x: f64, v: f64| (v, u(t) - 2.0 * zeta * omega * v - omega * omega * x);
+        let (mut x, mut v) = (x0, v0);
+        for i in 0..n {
+            let t = i as f64 * dt;
+            let (a1, b1) = f(t, x, v);
+            let (a2, b2) = f(t + 0.5 * dt, x + 0.5 * dt * a1, v + 0.5 * dt * b1);
+            let (a3, b3) = f(t + 0.5 * dt, x + 0.5 * dt * a2, v + 0.5 * dt * b2);
+            let (a4, b4) = f(t + dt, x + dt * a3, v + dt * b3);
+            x += dt / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4);
+            v += dt / 6.0 * (b1 + 2.0 * b2 + 2.0 * b3 + b4);
+        }
+        (x, v)
+    }
+
+    /// The damped coefficients against a fine RK4 of the mode's equation (an independent
+    /// solution), on both sides of the series/closed-form switch at `omega h = 1` and far from
+    /// it. Tolerance 1e-9 relative: RK4 at 20,000 steps of `omega h / 20000 <= 2e-3` has a
+    /// truncation error ~1e-13 and a round-off ~1e-12; a wrong sign or factor is O(zeta).
+    #[test]
+    fn damped_coefficients_match_the_modes_equation() {
+        for &(omega, zeta, h) in &[
+            (3.0, 0.02, 0.0025),
+            (3.0, 0.02, 0.04),
+            (24.9, 0.01, 0.04),
+            (25.1, 0.01, 0.04),
+            (400.0, 0.02, 0.04),
+            (2.0, 0.3, 0.4),
+        ] {
+            let [c, sw, ws, p0, p1, v0, v1, cv] = damped_oscillator_coefficients(omega, zeta, h);
+            let checks = [
+                ("C, WS", rk4(omega, zeta, h, 1.0, 0.0, |_| 0.0), (c, -ws)),
+                ("SW, CV", rk4(omega, zeta, h, 0.0, 1.0, |_| 0.0), (sw, cv)),
+                (
+                    "P0, V0",
+                    rk4(omega, zeta, h, 0.0, 0.0, |t| 1.0 - t / h),
+                    (p0, v0),
+                ),
+                ("P1, V1", rk4(omega, zeta, h, 0.0, 0.0, |t| t / h), (p1, v1)),
+            ];
+            for (name, (x, v), (cx, cv_)) in checks {
+                let close = |a: f64, b: f64| (a - b).abs() <= 1e-9 * a.abs().max(b.abs()) + 1e-300;
+                assert!(
+                    close(x, cx) && close(v, cv_),
+                    "omega {omega} zeta {zeta} h {h} {name}: rk4 ({x:e}, {v:e}) vs ({cx:e}, {cv_:e})"
+                );
+            }
+        }
+    }
+
+    /// Undamped, the damped form is the undamped one bit for bit (the paper's sweeps unchanged),
+    /// and across the switch at `omega h = 1` the two forms agree to round-off.
+    #[test]
+    fn damped_coefficients_reduce_to_the_undamped_and_are_continuous() {
+        for &(omega, h) in &[(0.0, 0.04), (3.0, 0.0025), (300.0, 0.04)] {
+            let u = oscillator_coefficients(omega, h);
+            let d = damped_oscillator_coefficients(omega, 0.0, h);
+            assert_eq!(d[..7], u[..]);
+            assert_eq!(d[7], u[0]);
+        }
+        let h = 0.04;
+        let below = damped_oscillator_coefficients((1.0 - 1e-12) / h, 0.02, h);
+        let above = damped_oscillator_coefficients((1.0 + 1e-12) / h, 0.02, h);
+        for (a, b) in below.iter().zip(&above) {
+            assert!(
+                (a - b).abs() <= 1e-11 * a.abs().max(b.abs()),
+                "{below:?} vs {above:?}"
+            );
+        }
     }
 }

@@ -41,11 +41,13 @@
 //! # Files
 //!
 //! The model's data flow: `element` (the closed-form Hermite element matrices), `assembly` (the
-//! global `M`, `K`, `b_tau`, `b_f` from the element matrices, and the dof indices), `modes` (the
+//! global `M`, `K`, `b_tau`, `b_f` from the element matrices, and the dof indices), `damping` (the
+//! modal damping matrix of `plant.zeta`), `modes` (the
 //! flexible-mode eigen-solution: natural frequencies and mode shapes) and `quantities` (angular
 //! momentum, energy and tip velocity of a state).
 
 mod assembly;
+mod damping;
 mod element;
 mod modes;
 mod quantities;

@@ -240,3 +240,56 @@ fn flexible_modes_are_orthonormal_and_match_frequencies() {
         assert!((wmax - top).abs() < 1e-12 * wmax, "{wmax} vs {top}");
     }
 }
+
+/// Theory of modal damping: the first-order system `[[0, I], [-M^-1 K, -M^-1 C]]` with the
+/// modal damping matrix has, for every elastic mode, the eigenvalue pair
+/// `omega (-zeta +- i sqrt(1 - zeta^2))`, and the rigid mode's double zero; found here by the
+/// general (non-symmetric) eigen solver, not by the modes `C` was built from.
+#[test]
+fn modal_damping_gives_each_elastic_mode_its_ratio_and_the_rigid_mode_none() {
+    let zeta = 0.02;
+    let f = FemModel::assemble(&Plant::table1(), 4);
+    assert!(f.modal_damping(0.0).is_none());
+    let c = f.modal_damping(zeta).unwrap();
+    let n = f.dofs();
+    // The rigid rotation is undamped: C e_theta = 0 (to round-off of C's scale).
+    let scale = c.abs().max();
+    for i in 0..n {
+        assert!(
+            c[(i, 0)].abs() < 1e-12 * scale,
+            "C[{i}, theta] = {}",
+            c[(i, 0)]
+        );
+    }
+    let minv = f.mass.clone().try_inverse().unwrap();
+    let mut a = DMatrix::<f64>::zeros(2 * n, 2 * n);
+    a.view_mut((0, n), (n, n))
+        .copy_from(&DMatrix::identity(n, n));
+    a.view_mut((n, 0), (n, n))
+        .copy_from(&-(&minv * &f.stiffness));
+    a.view_mut((n, n), (n, n)).copy_from(&-(&minv * &c));
+    let mut eig: Vec<_> = a.complex_eigenvalues().iter().copied().collect();
+    eig.sort_by(|x, y| x.norm().total_cmp(&y.norm()));
+    let omega = f.natural_frequencies();
+    // Round-off of the non-symmetric solver: about eps ||A|| ~ eps omega_max^2 absolute.
+    let tol = 1e-13 * omega[omega.len() - 1].powi(2);
+    assert!(
+        eig[0].norm() < tol && eig[1].norm() < tol,
+        "rigid pair {:?}",
+        &eig[..2]
+    );
+    for (k, w) in omega.iter().enumerate() {
+        for lam in &eig[2 + 2 * k..4 + 2 * k] {
+            let ratio = -lam.re / lam.norm();
+            assert!(
+                (lam.norm() - w).abs() < tol + 1e-9 * w,
+                "mode {k}: |lambda| {} vs {w}",
+                lam.norm()
+            );
+            assert!(
+                (ratio - zeta).abs() < tol / w + 1e-9,
+                "mode {k}: ratio {ratio}"
+            );
+        }
+    }
+}
