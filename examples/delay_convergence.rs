@@ -51,6 +51,7 @@ fn delayed_instance(rng: &mut SplitMix64) -> Instance {
         },
         law,
         und,
+        act: Default::default(),
     }
 }
 

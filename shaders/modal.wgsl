@@ -54,6 +54,7 @@ const PATH_EACH: u32 = 2u;
 override DELAY_PATH: u32 = PATH_EACH;
 override RANDOM_NOISE_PATH: u32 = PATH_EACH;
 override BARRIER_PATH: u32 = PATH_EACH;
+override LIMIT_PATH: u32 = PATH_EACH;
 
 // Stiff steps (redone in sub-steps, see advance_step): STIFF_STEPS_RUN (the default) runs them.
 // STIFF_STEPS_STALL leaves their code out: an instance stops before its first stiff step of the
@@ -201,6 +202,33 @@ struct Solved {
     k_law: real,
     anchor_u: real,
     anchor_at: real,
+    limited: bool,
+}
+
+struct Limited {
+    tau: real,
+    limited: bool,
+}
+
+// The actuator's limits on `tau` following `prev` after `hh` s (see the mirror).
+fn limit_torque(tau: real, prev: real, hh: real) -> Limited {
+    if (!path_taken(LIMIT_PATH, pr[P_TAU_LIMITED] != real(0.0))) {
+        return Limited(tau, false);
+    }
+    let rate = pr[P_TAU_RATE_MAX];
+    var reach = real(NO_LIMIT);
+    if (rate > real(0.0)) {
+        reach = rate * hh;
+    }
+    let t_max = pr[P_TAU_MAX];
+    let hi = min(t_max, prev + reach);
+    let lo = max(-t_max, prev - reach);
+    if (tau > hi) {
+        return Limited(hi, true);
+    } else if (tau < lo) {
+        return Limited(lo, true);
+    }
+    return Limited(tau, false);
 }
 
 // One affine set (see src/scheme/modal/layout.rs), loaded with constant indices.
@@ -334,9 +362,14 @@ fn solve_torque(aff: Affine, pred: vec3<real>, rho: real, nu: real, integral: re
     } else {
         tau = -offset / slope;
     }
+    let lim = limit_torque(tau, tau_start, hh);
+    tau = lim.tau;
+    if (lim.limited) {
+        k_law = real(0.0);
+    }
     let e_m = em_free + e1 * tau;
     let f = -(aff.kappa * zs) - aff.kappa_azt * tau;
-    return Solved(tau, f, e_m, clamped, k_law, anchor_u, anchor_at);
+    return Solved(tau, f, e_m, clamped, k_law, anchor_u, anchor_at, lim.limited);
 }
 
 struct Command {
@@ -391,6 +424,7 @@ struct StepOut {
     tau_left: real,
     f: real,
     clamped: bool,
+    limited: bool,
     rho: real,
     // outputs() at the sample: (e, e_t, z_t(l), w(l)).
     o: vec4<real>,
@@ -449,10 +483,10 @@ fn advance_step(n: u32) -> StepOut {
         st[S_RHO_P] = rec0.x;
         st[S_SINE_C] = rec0.y;
         st[S_SINE_S] = rec0.z;
-        return StepOut(true, real(0.0), tau_start, tau_start, st[S_F], false, rho1, vec4<real>());
+        return StepOut(true, real(0.0), tau_start, tau_start, st[S_F], false, false, rho1, vec4<real>());
     }
     var sub = stiff_at_start && STIFF_STEPS == STIFF_STEPS_RUN;
-    var out = StepOut(false, real(0.0), tau_start, tau_start, st[S_F], false, rho1, vec4<real>());
+    var out = StepOut(false, real(0.0), tau_start, tau_start, st[S_F], false, false, rho1, vec4<real>());
     var em_s = st[S_EM_PREV];
     var k_s = st[S_K_LAW];
     var int_s = st[S_INTEGRAL];
@@ -472,7 +506,7 @@ fn advance_step(n: u32) -> StepOut {
             hh = pr[P_H_SUB];
         }
         var rec = rec0;
-        out = StepOut(false, real(0.0), tau_start, tau_start, st[S_F], false, rho1, vec4<real>());
+        out = StepOut(false, real(0.0), tau_start, tau_start, st[S_F], false, false, rho1, vec4<real>());
         em_s = st[S_EM_PREV];
         k_s = st[S_K_LAW];
         int_s = st[S_INTEGRAL];
@@ -499,9 +533,12 @@ fn advance_step(n: u32) -> StepOut {
                 let em1 = o.x + nu1;
                 int_s = int_s + hh * half * (em_s + em1);
                 let c = explicit_command(em1, rho1, int_s, o.y);
-                ring[((n + 1u) & (dispatch.ring_slots - 1u)) * dispatch.n_instances + inst] = c.cmd;
+                // The actuator limits the delayed command: limits commute with a delay.
+                let prev = ring[(n & (dispatch.ring_slots - 1u)) * dispatch.n_instances + inst];
+                let lc = limit_torque(c.cmd, prev, hh);
+                ring[((n + 1u) & (dispatch.ring_slots - 1u)) * dispatch.n_instances + inst] = lc.tau;
                 let lr = torque_at_end;
-                out = StepOut(false, real(0.0), lr.y, lr.x, f1, c.clamped, rho1, o);
+                out = StepOut(false, real(0.0), lr.y, lr.x, f1, c.clamped, lc.limited, rho1, o);
                 em_s = em1;
             } else {
                 // A delay shorter than the step has its kink inside the full step (the blend set).
@@ -539,7 +576,7 @@ fn advance_step(n: u32) -> StepOut {
                 if (sub) {
                     peak = rmax(out.sub_peak, abs(sv.e_m - nu_j) / rho_j);
                 }
-                out = StepOut(false, peak, tau_end, tau_end, f_end, out.clamped || sv.clamped, rho1, o);
+                out = StepOut(false, peak, tau_end, tau_end, f_end, out.clamped || sv.clamped, sv.limited, rho1, o);
                 cmd_s = sv.tau;
                 em_s = sv.e_m;
                 k_s = sv.k_law;
@@ -558,7 +595,7 @@ fn advance_step(n: u32) -> StepOut {
             st[S_RHO_P] = rec0.x;
             st[S_SINE_C] = rec0.y;
             st[S_SINE_S] = rec0.z;
-            return StepOut(true, real(0.0), tau_start, tau_start, st[S_F], false, rho1, vec4<real>());
+            return StepOut(true, real(0.0), tau_start, tau_start, st[S_F], false, false, rho1, vec4<real>());
         }
         sub = true;
     }
@@ -580,7 +617,10 @@ fn initial_sample() -> StepOut {
     let nu0 = measured_noise(tf0.y, 0u, real(0.0));
     let o = outputs();
     let em0 = o.x + nu0;
-    let c = explicit_command(em0, tf0.x, real(0.0), o.y);
+    let c0 = explicit_command(em0, tf0.x, real(0.0), o.y);
+    // The actuator starts from rest: under a slew limit the first torque is 0.
+    let lc = limit_torque(c0.cmd, real(0.0), real(0.0));
+    let c = Command(lc.tau, c0.clamped);
     let f0 = -(pr[P_K_TIP] * o.z);
     var tau = c.cmd;
     if (is_delayed()) {
@@ -592,7 +632,7 @@ fn initial_sample() -> StepOut {
     // The law's stiffness at the start: its proportional part (see the mirror).
     st[S_K_LAW] = pr[P_K_P];
     st[S_EM_PREV] = em0;
-    return StepOut(false, real(0.0), tau, tau, f0, c.clamped, tf0.x, o);
+    return StepOut(false, real(0.0), tau, tau, f0, c.clamped, lc.limited, tf0.x, o);
 }
 
 // Samples n0..n1; returns the next sample to fold: n1, a stalled step's end, or past the last
@@ -616,13 +656,17 @@ fn run_steps(n0: u32, n1: u32) -> u32 {
         let e = o.x;
         let w_tip = o.w;
         let t = real(n) * pr[P_DT];
-        let sample = Sample(n, t, e, out.rho, w_tip, out.tau, out.tau_left, out.f, out.clamped);
+        let sample = Sample(n, t, e, out.rho, w_tip, out.tau, out.tau_left, out.f, out.clamped, out.limited);
         // Peaks between samples (stiff sub-steps) count too; metrics_update keeps the verdict rule.
         if (n > 0u) {
             m[M_MAX_E_OVER_RHO] = rmax(m[M_MAX_E_OVER_RHO], out.sub_peak);
         }
         if (!metrics_update(&m, sample, cfg)) {
             return dispatch.last_step + 1u;
+        }
+        // A saturated torque peaks at the limit (the mirror's `cap_torque_peak`).
+        if (path_taken(LIMIT_PATH, pr[P_TAU_LIMITED] != real(0.0))) {
+            m[M_TAU_MAX] = rmin(m[M_TAU_MAX], pr[P_TAU_MAX]);
         }
         // A delayed torque's switch-on value (the mirror's `fold_switch_on_peak`).
         if (n == 0u && is_delayed() && ur[U_DELAY_M] < dispatch.last_step) {

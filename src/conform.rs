@@ -8,7 +8,8 @@ use crate::error::Result;
 use crate::metrics::Metrics;
 use crate::observe::Observer;
 use crate::params::{
-    Envelope, Instance, KernelScheme, Law, LawKind, Noise, Numerics, PidGains, Plant, PpcGains, Und,
+    Actuator, Envelope, Instance, KernelScheme, Law, LawKind, Noise, Numerics, PidGains, Plant,
+    PpcGains, Und,
 };
 use crate::sampling::SplitMix64;
 use crate::scheme::layout::TRAJ_COLUMNS;
@@ -89,6 +90,19 @@ pub fn conformance_instances(count: usize, seed: u64) -> Vec<(Kind, Instance)> {
             } else {
                 0.0
             };
+            // Actuator limits on some (the saturated and the slew-limited paths).
+            let act = Actuator {
+                tau_max_nm: if rng.chance(0.25) {
+                    rng.uniform(2.0, 50.0)
+                } else {
+                    f64::INFINITY
+                },
+                tau_rate_max_nm_s: if rng.chance(0.15) {
+                    rng.uniform(5.0, 200.0)
+                } else {
+                    f64::INFINITY
+                },
+            };
             let mut inst = Instance {
                 plant,
                 envelope,
@@ -97,6 +111,7 @@ pub fn conformance_instances(count: usize, seed: u64) -> Vec<(Kind, Instance)> {
                     noise,
                     torque_delay_s,
                 },
+                act,
             };
             let kind = if i % 16 == 5 {
                 inst.law = Law::Pid(PidGains {
@@ -191,6 +206,7 @@ pub fn random_instance(rng: &mut SplitMix64, tight: bool) -> Instance {
         },
         law,
         und,
+        act: Actuator::default(),
     }
 }
 
@@ -396,10 +412,12 @@ pub fn refuse_beyond_memory(count: usize, scheme: KernelScheme, horizon_s: f64) 
     crate::memory::refuse_beyond_memory("--instances", count, per_instance)
 }
 
-/// `inst` without what `scheme` does not model: the fd scheme has no structural damping.
+/// `inst` without what `scheme` does not model: the fd scheme has no structural damping and no
+/// actuator limits.
 fn for_scheme(mut inst: Instance, scheme: KernelScheme) -> Instance {
     if scheme == KernelScheme::Fd {
         inst.plant.zeta = 0.0;
+        inst.act = Actuator::default();
     }
     inst
 }

@@ -142,7 +142,7 @@ pub struct FalsifySpec {
 }
 
 /// Keys a box may span (plant, noise, delay, desired angle).
-const BOX_KEYS: [&str; 12] = [
+const BOX_KEYS: [&str; 14] = [
     "plant.l",
     "plant.r",
     "plant.ei",
@@ -155,6 +155,8 @@ const BOX_KEYS: [&str; 12] = [
     "und.noise_random_std",
     "und.torque_delay_s",
     "und.noise_seed",
+    "act.tau_max_nm",
+    "act.tau_rate_max_nm_s",
 ];
 
 /// Reads a falsification file (sections `[falsify]`, `[base]`, `[box]`, `[numerics]`).

@@ -78,8 +78,11 @@ pub mod slot {
         /// Internal: the two previous values of each peak-tracked quantity, for the parabolic peak
         /// refinement (see [`crate::kernels::shared::metrics::refine_peak`]), two slots per quantity in [`super::PEAKS`] order.
         PEAK_PREV = 19;
+        /// Time the actuator limited the applied torque (magnitude or slew rate), s (trapezoid
+        /// weights on the sample grid, as `VIOLATION_TIME`).
+        TAU_SATURATED = PEAK_PREV + 2 * 7;
         /// Number of slots.
-        COUNT = PEAK_PREV + 2 * 7;
+        COUNT = TAU_SATURATED + 1;
     }
 }
 
@@ -146,6 +149,9 @@ pub struct Metrics {
     pub effort_tau: f64,
     /// Tip-force effort int f^2 dt, N^2 s.
     pub effort_f: f64,
+    /// Time the actuator limited the applied torque (`act.*`: magnitude or slew rate), s; 0
+    /// without limits.
+    pub tau_saturated_s: f64,
 }
 
 /// The unit of every metric column (`DIR/run.toml`'s `[units]`; "1": dimensionless, "flag": 0/1,
@@ -197,6 +203,7 @@ impl Metrics {
             diverged_at_s: opt(g(DIVERGED_AT)),
             effort_tau: g(EFFORT_TAU),
             effort_f: g(EFFORT_F),
+            tau_saturated_s: g(TAU_SATURATED),
         }
     }
 
@@ -211,6 +218,7 @@ impl Metrics {
         r.violation_time_s = within(r.violation_time_s);
         r.settling_time_s = within(r.settling_time_s);
         r.diverged_at_s = r.diverged_at_s.map(within);
+        r.tau_saturated_s = within(r.tau_saturated_s);
         r
     }
 

@@ -508,6 +508,53 @@ impl Und {
     }
 }
 
+/// The hub actuator's limits (issue 25). Default: unlimited, the paper's ideal actuator. The
+/// limits act on the applied torque: the command (delayed, if `und.torque_delay_s` is set) is
+/// saturated and slew-rate limited by the actuator, `tau = RL(sat(tau_cmd))`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Actuator {
+    /// Largest |torque| the actuator gives, N m (default `inf`: no limit; a reaction wheel gives
+    /// 0.1-1 N m, a control-moment gyro some 100 N m).
+    pub tau_max_nm: f64,
+    /// Largest |d tau / dt|, N m/s (default `inf`: no limit). With a finite rate the actuator
+    /// starts from 0 N m at t = 0 and slews.
+    pub tau_rate_max_nm_s: f64,
+}
+
+impl Default for Actuator {
+    fn default() -> Self {
+        Self {
+            tau_max_nm: f64::INFINITY,
+            tau_rate_max_nm_s: f64::INFINITY,
+        }
+    }
+}
+
+impl Actuator {
+    /// Whether any limit is set.
+    pub fn limited(&self) -> bool {
+        self.tau_max_nm.is_finite() || self.tau_rate_max_nm_s.is_finite()
+    }
+
+    /// Valid limits: each > 0 (`inf`: none).
+    pub fn validate(&self) -> Result<(), ParamError> {
+        for (field, v) in [
+            ("act.tau_max_nm", self.tau_max_nm),
+            ("act.tau_rate_max_nm_s", self.tau_rate_max_nm_s),
+        ] {
+            // `inf` is the default (no limit), so not `check`, which wants finite values.
+            if !(v > 0.0) {
+                return Err(ParamError {
+                    field: field.to_string(),
+                    value: v,
+                    why: "must be > 0 (inf: no limit)".to_string(),
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
 /// The kernel tier's discretisation.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
 pub enum KernelScheme {
@@ -653,6 +700,8 @@ pub struct Instance {
     pub law: Law,
     /// Sensor noise and torque delay (the UND runs; default none).
     pub und: Und,
+    /// Actuator limits (default none).
+    pub act: Actuator,
 }
 
 impl Instance {
@@ -669,6 +718,7 @@ impl Instance {
             envelope: Envelope::default(),
             law: law.preset(case)?,
             und: if und { Und::paper() } else { Und::default() },
+            act: Actuator::default(),
         })
     }
 
@@ -677,7 +727,8 @@ impl Instance {
         self.plant.validate()?;
         self.envelope.validate()?;
         self.law.validate()?;
-        self.und.validate()
+        self.und.validate()?;
+        self.act.validate()
     }
 }
 

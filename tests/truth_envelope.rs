@@ -270,6 +270,7 @@ fn tight_instance(rng: &mut SplitMix64) -> Instance {
         envelope,
         law,
         und: flexsweep::params::Und::default(),
+        act: Default::default(),
     }
 }
 

@@ -37,6 +37,7 @@ struct Sample {
     tau_left: real,
     f: real,
     clamped: bool,
+    limited: bool,
 }
 
 // Run-wide constants the accumulator needs.
@@ -109,6 +110,9 @@ fn metrics_update(m: ptr<private, array<real, M_COUNT>>, s: Sample, c: MetricCon
     }
     if (violation_gap >= zero) {
         (*m)[M_VIOLATION_TIME] = (*m)[M_VIOLATION_TIME] + weight;
+    }
+    if (s.limited) {
+        (*m)[M_TAU_SATURATED] = (*m)[M_TAU_SATURATED] + weight;
     }
     (*m)[M_E_FINAL] = s.e;
     if (s.clamped) {

@@ -185,7 +185,10 @@ mod tests {
         ];
         assert_eq!(flags[..pinned.len()], pinned, "existing flags are kept");
         // Rows added later (issue 25) come after the old ones.
-        assert_eq!(flags[pinned.len()..], ["zeta"]);
+        assert_eq!(
+            flags[pinned.len()..],
+            ["zeta", "tau-max-nm", "tau-rate-max-nm-s"]
+        );
         let plant: Vec<&str> = PlantOverrides::rows().map(|d| d.flag).collect();
         assert_eq!(plant, ["l", "r", "ei", "rho-m", "ih", "zeta"]);
     }
@@ -221,6 +224,9 @@ mod tests {
                     v0 + 76.0
                 } else if v0 == 0.0 {
                     0.001
+                } else if v0.is_infinite() {
+                    // An absent actuator limit.
+                    10.0
                 } else {
                     v0 * 0.9
                 };

@@ -64,6 +64,7 @@ use crate::real::{Precision, Real};
 use crate::scheme::layout::{NO_TRAJECTORY, TRAJ_COLUMNS};
 use crate::scheme::mirror::InstanceState;
 use crate::scheme::modal::layout::{p, s, u};
+use crate::scheme::modal::prepare::NO_LIMIT;
 use crate::scheme::modal::ModalSetup;
 
 /// Largest mode slot count (rigid + elastic) the kernels support.
@@ -263,10 +264,13 @@ pub struct Solved<R> {
     pub e_m: R,
     /// Whether the barrier clamp decided the torque (the root lay beyond +-(1 - delta)).
     pub clamped: bool,
-    /// Law stiffness at the end, N m/rad.
+    /// Law stiffness at the end, N m/rad (0 where the actuator limits the torque: it no longer
+    /// depends on the error).
     pub k_law: R,
     /// The warm-started atanh's anchor after the solve (the state's next one).
     pub anchor: AtanhAnchor<R>,
+    /// Whether the actuator limit decided the torque ([`limit_torque`]).
+    pub limited: bool,
 }
 
 /// One affine set of the parameter table (see `layout::p::AFFINE_WIDTH`).
@@ -444,6 +448,10 @@ pub fn solve_torque<R: Real>(
     } else {
         tau = -offset / slope;
     }
+    let (tau, limited) = limit_torque(pr, tau, tau_start, hh);
+    if limited {
+        k_law = R::zero();
+    }
     let e_m = em_free + e1 * tau;
     let f = -(aff.kappa * zs) - aff.kappa_azt * tau;
     Solved {
@@ -453,6 +461,39 @@ pub fn solve_torque<R: Real>(
         clamped,
         k_law,
         anchor,
+        limited,
+    }
+}
+
+/// The actuator's limits on a torque (or command) `tau` that follows `prev` after `hh` seconds:
+/// `|tau| <= TAU_MAX` and `|tau - prev| <= TAU_RATE_MAX hh` (a rate of 0: no slew limit). Returns
+/// the limited value and whether a limit decided it. Without limits (`p::TAU_LIMITED` = 0) it is
+/// `tau` itself.
+///
+/// In the implicit solve this is exact for the saturated law: the end-of-step residual is
+/// strictly increasing in the end torque and the law decreasing, so the root of the limited law
+/// `T = clamp(L(T), lo, hi)` is the unlimited root clamped to `[lo, hi]` (no second solve, and
+/// the kink needs no iteration).
+#[inline]
+pub fn limit_torque<R: Real>(pr: &[R], tau: R, prev: R, hh: R) -> (R, bool) {
+    if pr[p::TAU_LIMITED] == R::zero() {
+        return (tau, false);
+    }
+    let rate = pr[p::TAU_RATE_MAX];
+    let reach = if rate > R::zero() {
+        rate * hh
+    } else {
+        R::from_f64(NO_LIMIT)
+    };
+    let t_max = pr[p::TAU_MAX];
+    let hi = t_max.min(prev + reach);
+    let lo = (-t_max).max(prev - reach);
+    if tau > hi {
+        (hi, true)
+    } else if tau < lo {
+        (lo, true)
+    } else {
+        (tau, false)
     }
 }
 
@@ -537,6 +578,8 @@ pub struct StepOut<R> {
     /// Whether the barrier clamp decided the law's output in the step (delayed: the command at
     /// t_{n+1}).
     pub clamped: bool,
+    /// Whether the actuator limited the torque at t_{n+1} (delayed: the command that sets it).
+    pub limited: bool,
     /// The envelope rho at t_{n+1}, rad.
     pub rho: R,
 }
@@ -684,6 +727,7 @@ pub fn advance_step_from<R: Real>(
         tau_left: tau_start,
         f: st[s::F],
         clamped: false,
+        limited: false,
         rho: rho1,
     };
     let (mut em_s, mut k_s, mut int_s) = (st[s::EM_PREV], st[s::K_LAW], st[s::INTEGRAL]);
@@ -702,6 +746,7 @@ pub fn advance_step_from<R: Real>(
             tau_left: tau_start,
             f: st[s::F],
             clamped: false,
+            limited: false,
             rho: rho1,
         };
         em_s = st[s::EM_PREV];
@@ -761,6 +806,8 @@ pub fn advance_step_from<R: Real>(
                 let em1 = e1 + nu1;
                 int_s = int_s + hh * half * (em_s + em1);
                 let (cmd, clamped) = explicit_command(pr, em1, rho1, int_s, edot1);
+                // The actuator limits the delayed command: limits commute with a delay.
+                let (cmd, limited) = limit_torque(pr, cmd, ring[(n % rs) as usize], hh);
                 ring[((n + 1) % rs) as usize] = cmd;
                 let (tau_left, tau_right) = delayed_torque(pr, ur, ring, n + 1);
                 out = StepOut {
@@ -769,6 +816,7 @@ pub fn advance_step_from<R: Real>(
                     tau_left,
                     f: f1,
                     clamped,
+                    limited,
                     rho: rho1,
                 };
                 em_s = em1;
@@ -834,6 +882,7 @@ pub fn advance_step_from<R: Real>(
                     tau_left: tau_end,
                     f: f_end,
                     clamped: out.clamped || sv.clamped,
+                    limited: sv.limited,
                     rho: rho1,
                 };
                 cmd_s = sv.tau;
@@ -893,6 +942,8 @@ pub fn initial_sample<R: Real>(
     };
     let em0 = e0 + nu0;
     let (cmd, clamped) = explicit_command(pr, em0, rho0, R::zero(), edot0);
+    // The actuator starts from rest: under a slew limit the first torque is 0.
+    let (cmd, limited) = limit_torque(pr, cmd, R::zero(), R::zero());
     let f0 = -(pr[p::K_TIP] * z0);
     let tau = if ur[u::DELAY_ON] != 0 {
         ring[0] = cmd;
@@ -912,6 +963,7 @@ pub fn initial_sample<R: Real>(
         tau_left: tau,
         f: f0,
         clamped,
+        limited,
         rho: rho0,
     }
 }
@@ -971,6 +1023,7 @@ pub fn record_sample<R: Real>(
         tau_left: out.tau_left,
         f: out.f,
         clamped: out.clamped,
+        limited: out.limited,
     };
     // Peaks between samples (stiff sub-steps) count too; metrics_update keeps the verdict rule.
     if n > 0 {
@@ -979,8 +1032,18 @@ pub fn record_sample<R: Real>(
     if !metrics_update(metrics, &sample, cfg) {
         return false;
     }
+    cap_torque_peak(pr, metrics);
     record_trajectory(pr, ur, decimate, n, out, o, traj);
     true
+}
+
+/// A saturated torque peaks at the actuator's limit: the parabolic refinement of a flat top's
+/// edge must not put the peak above it (`TAU_MAX` capped at `p::TAU_MAX` where limited).
+#[inline]
+pub fn cap_torque_peak<R: Real>(pr: &[R], metrics: &mut [R; slot::COUNT]) {
+    if pr[p::TAU_LIMITED] != R::zero() {
+        metrics[slot::TAU_MAX] = metrics[slot::TAU_MAX].min(pr[p::TAU_MAX]);
+    }
 }
 
 /// The trajectory part of [`record_sample`]: the row of sample `n` where it is captured.

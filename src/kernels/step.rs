@@ -266,6 +266,8 @@ pub fn run_steps<R: Real>(
             tau_left: ev.tau_left,
             f: ev.f,
             clamped: ev.clamped,
+            // The fd scheme has no actuator limits (refused at planning).
+            limited: false,
         };
         if !metrics_update(&mut st.metrics, &sample, &cfg) {
             return;

@@ -28,6 +28,8 @@ pub struct SampleLanes<R, const W: usize> {
     pub f: [R; W],
     /// Whether the controller's barrier clamp was active at this sample.
     pub clamped: [bool; W],
+    /// Whether the actuator limited the applied torque at this sample.
+    pub limited: [bool; W],
 }
 
 /// The per-lane part of [`crate::kernels::shared::metrics::MetricConfig`] (the sample counts are the group's).
@@ -212,6 +214,13 @@ pub fn metrics_update_lanes<R: Real, const W: usize>(
             upd[l] & (violation_gap[l] >= zero),
             m[VIOLATION_TIME][l] + weight[l],
             m[VIOLATION_TIME][l],
+        )
+    });
+    m[TAU_SATURATED] = lanes(|l| {
+        sel(
+            upd[l] & s.limited[l],
+            m[TAU_SATURATED][l] + weight[l],
+            m[TAU_SATURATED][l],
         )
     });
     m[E_FINAL] = lanes(|l| sel(upd[l], e[l], m[E_FINAL][l]));

@@ -339,6 +339,17 @@ pub const METRICS: &[MetricDef] = &[
         format: Format::Integer,
         value: |m| Some(m.peaks_unresolved() as u8 as f64),
     },
+    MetricDef {
+        key: "tau_saturated_s",
+        unit: "s",
+        label: "time the actuator limited the torque (s)",
+        ranked: None,
+        objective: true,
+        tol_f64: F64_TIME,
+        tol_f32: F32_TIME,
+        format: Format::Real,
+        value: |m| Some(m.tau_saturated_s),
+    },
 ];
 
 /// Number of metrics (columns).

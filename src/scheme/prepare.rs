@@ -348,6 +348,15 @@ impl PlanFacts {
                     self.fd_unsupported
                         .get_or_insert((id, "plant.zeta", inst.plant.zeta));
                 }
+                if inst.act.tau_max_nm.is_finite() {
+                    self.fd_unsupported
+                        .get_or_insert((id, "act.tau_max_nm", inst.act.tau_max_nm));
+                }
+                if inst.act.tau_rate_max_nm_s.is_finite() {
+                    let v = inst.act.tau_rate_max_nm_s;
+                    self.fd_unsupported
+                        .get_or_insert((id, "act.tau_rate_max_nm_s", v));
+                }
                 let w = omega_bound(&inst.plant, self.nodes, law.k_p);
                 if w > self.omega_max {
                     self.omega_max = w;
@@ -370,6 +379,12 @@ impl PlanFacts {
                 }
                 if nz.sine_amp != 0.0 && nz.sine_freq > 0.0 {
                     self.cap(0.2 / nz.sine_freq, "und.noise_sine_freq");
+                }
+                if inst.act.tau_rate_max_nm_s.is_finite() {
+                    self.cap(
+                        super::modal::prepare::RATE_LIMIT_DT,
+                        "act.tau_rate_max_nm_s",
+                    );
                 }
             }
         }

@@ -445,6 +445,34 @@ pub const PARAMS: &[ParamDef] = &[
             true
         },
     },
+    ParamDef {
+        key: "act.tau_max_nm",
+        flag: "tau-max-nm",
+        kind: ParamKind::Number,
+        unit: "N m",
+        label: "actuator torque limit (N m; inf: none)",
+        symbol: "tau_max",
+        law: None,
+        get: |i| Some(i.act.tau_max_nm),
+        set: |i, x| {
+            i.act.tau_max_nm = x;
+            true
+        },
+    },
+    ParamDef {
+        key: "act.tau_rate_max_nm_s",
+        flag: "tau-rate-max-nm-s",
+        kind: ParamKind::Number,
+        unit: "N m/s",
+        label: "actuator torque slew-rate limit (N m/s; inf: none)",
+        symbol: "tau_rate_max",
+        law: None,
+        get: |i| Some(i.act.tau_rate_max_nm_s),
+        set: |i, x| {
+            i.act.tau_rate_max_nm_s = x;
+            true
+        },
+    },
 ];
 
 /// The gain keys of `law` (its tagged rows), in registry order.

@@ -228,9 +228,34 @@ struct Loop {
     inst: Instance,
     delta: f64,
     key: u32,
+    /// The slew-rate limiter's tracking gain, 1/s (see [`Loop::actuate`]); 0 without a rate limit.
+    rate_gain: f64,
 }
 
+/// The truth's slew-rate limiter tracks its input at the gain `RATE_TRACKING / h_max`: 2 keeps
+/// RK4 stable on the real axis (its limit is 2.78) and the tracking lag `h_max / 2` a small
+/// fraction of a sub-step; the limiter tends to the ideal one as the step is refined.
+const RATE_TRACKING: f64 = 2.0;
+
 impl Loop {
+    /// The actuator (`act.*`) on a command `cmd`, N m: the applied torque, whether a limit decided
+    /// it, and the slew-rate limiter state's derivative. Saturation is `clamp(cmd, -T, T)`; a rate
+    /// limit makes the applied torque a state `tau_a` (last entry of y) with
+    /// `tau_a' = clamp(K (sat(cmd) - tau_a), -R, R)`, starting at rest, 0 N m. Written here apart
+    /// from the kernel's `limit_torque` (which clamps the end-of-step torque of its implicit solve).
+    fn actuate(&self, cmd: f64, y: &[f64]) -> (f64, bool, f64) {
+        let act = &self.inst.act;
+        let t_max = act.tau_max_nm;
+        let sat = cmd.clamp(-t_max, t_max);
+        let saturated = cmd.abs() > t_max;
+        if self.rate_gain == 0.0 {
+            return (sat, saturated, 0.0);
+        }
+        let tau_a = y[y.len() - 1];
+        let slew = self.rate_gain * (sat - tau_a);
+        let r = act.tau_rate_max_nm_s;
+        (tau_a, saturated || slew.abs() > r, slew.clamp(-r, r))
+    }
     fn noise(&self, t: f64) -> f64 {
         let nz = &self.inst.und.noise;
         nz.sine_amp * (nz.sine_freq * t).sin()
@@ -535,6 +560,7 @@ pub fn simulate_truth_observed(
         inst: *inst,
         delta: numerics.clamp_delta,
         key: noise_key(inst.und.noise.seed, instance_id),
+        rate_gain: 0.0,
     };
     let (dt, steps, delay_steps, h_max) =
         grid(inst, numerics, opts.omega_dt / fem.max_frequency())?;
@@ -546,9 +572,16 @@ pub fn simulate_truth_observed(
     let vanishing = delayed && delay_steps == 0;
     let on_grid = delayed && !vanishing;
     let switch_time = if vanishing { delay } else { f64::INFINITY };
-    let rule = !delayed && lp.law.k_b > 0.0;
+    // An actuator limit can let the law out of the envelope: no barrier rule then either.
+    let rule = !delayed && lp.law.k_b > 0.0 && !inst.act.limited();
     let n = sys.n;
-    let dim = 2 * n + 1;
+    // [q, q_t, I] and, under a slew-rate limit, the applied torque.
+    let rated = inst.act.tau_rate_max_nm_s.is_finite();
+    let dim = 2 * n + 1 + rated as usize;
+    let lp = Loop {
+        rate_gain: if rated { RATE_TRACKING / h_max } else { 0.0 },
+        ..lp
+    };
     // theta = 0 at rest and undeformed: all zero.
     let mut y = vec![0.0; dim];
     let cfg = MetricConfig {
@@ -573,6 +606,7 @@ pub fn simulate_truth_observed(
     // grid step `step`; a vanishing delay's: 0 before the switch-on, else the law at the state at
     // `t - d`, `end` the current sub-step's provisional end), tip force, dy/dt into `out`; returns
     // (tau, f, clamped).
+    let last_limited = std::cell::Cell::new(false);
     let stage = |yy: &[f64],
                  step: u32,
                  off: f64,
@@ -598,8 +632,13 @@ pub fn simulate_truth_observed(
         } else {
             lp.command(&sys, yy, ts)
         };
+        let (tau, limited, slew) = lp.actuate(tau, yy);
+        last_limited.set(limited);
         let f = tip_force(&lp.law, lp.tip_velocity(&sys, yy));
         rhs(&sys, &lp, yy, ts, tau, f, out);
+        if rated {
+            out[dim - 1] = slew;
+        }
         (tau, f, clamped)
     };
 
@@ -614,6 +653,8 @@ pub fn simulate_truth_observed(
     let mut y_new = vec![0.0; dim];
     // First stage at t = 0; later first stages are the last stage of the sub-step before (FSAL).
     let (mut tau1, mut f1, mut clamped1) = stage(&y, 0, 0.0, &hist, (&recent, None, true), &mut k1);
+    // Whether the actuator limited `tau1` (set by each stage: read after the stage of `tau1`).
+    let mut limited1 = last_limited.get();
     if vanishing {
         recent.push(&sys, 0.0, &y, &k1, &k1);
     }
@@ -630,6 +671,7 @@ pub fn simulate_truth_observed(
         if on_grid && step as usize == delay_steps && step > 0 {
             // The delayed torque switches on here: the first stage takes its right limit cmd(0).
             (tau1, f1, _) = stage(&y, step, 0.0, &hist, (&recent, None, false), &mut k1);
+            limited1 = last_limited.get();
         }
         // The sample. Without delay the command of the first stage is the law at this state; with a
         // delay the clamp flag is the law's at this state (the command entering the delay line).
@@ -650,10 +692,13 @@ pub fn simulate_truth_observed(
             tau_left,
             f: f1,
             clamped,
+            limited: limited1,
         };
         if !metrics_update(&mut metrics, &sample, &cfg) {
             break;
         }
+        // A saturated torque peaks at the limit (the peak's parabola may overshoot a flat top).
+        metrics[slot::TAU_MAX] = metrics[slot::TAU_MAX].min(inst.act.tau_max_nm);
         observer(
             &fem,
             &TruthSample {
@@ -726,6 +771,7 @@ pub fn simulate_truth_observed(
             }
             let mut fixed_point = !iterate;
             let mut outcome = (0.0, 0.0, false, false, false);
+            let mut limited5 = false;
             for _ in 0..if iterate { VANISHING_ITERATIONS } else { 1 } {
                 let vanish = (&recent, iterate.then_some(&prov), pre);
                 for i in 0..dim {
@@ -744,6 +790,7 @@ pub fn simulate_truth_observed(
                     y_new[i] = y[i] + hh / 6.0 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]);
                 }
                 let (tau5, f5, c5) = stage(&y_new, step, end, &hist, vanish, &mut k5);
+                limited5 = last_limited.get();
                 outcome = (tau5, f5, c5, c2 || c3 || c4, c2 && c3 && c4);
                 if iterate {
                     let (v, d) = (History::pick(&sys, &y_new), History::pick(&sys, &k5));
@@ -803,6 +850,7 @@ pub fn simulate_truth_observed(
             std::mem::swap(&mut k1, &mut k5);
             (tau_left, f1, clamped1) = (tau5, f5, c5);
             tau1 = tau5;
+            limited1 = limited5;
             s = end;
             if on_grid {
                 hist.push(&sys, step as i64, end, &y, &k1, &k1);
@@ -812,6 +860,7 @@ pub fn simulate_truth_observed(
                 let k_left = k1.clone();
                 switched = true;
                 (tau1, f1, clamped1) = stage(&y, step, end, &hist, (&recent, None, false), &mut k1);
+                limited1 = last_limited.get();
                 // The torque peak counts the switch-on value, which no sample holds.
                 metrics[slot::TAU_MAX] = metrics[slot::TAU_MAX].max(tau1.abs());
                 recent.push(&sys, t_end, &y, &k_left, &k1);

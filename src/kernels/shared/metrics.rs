@@ -56,6 +56,8 @@ pub struct Sample<R> {
     pub f: R,
     /// Whether the controller's barrier clamp was active at this sample.
     pub clamped: bool,
+    /// Whether the actuator limited the applied torque at this sample (`act.*`).
+    pub limited: bool,
 }
 
 /// Run-wide constants the accumulator needs.
@@ -181,6 +183,9 @@ pub fn metrics_update<R: Real>(
     if violation_gap >= zero {
         m[VIOLATION_TIME] += weight;
     }
+    if s.limited {
+        m[TAU_SATURATED] += weight;
+    }
     m[E_FINAL] = s.e;
     if s.clamped {
         m[CLAMPED] += R::one();
@@ -240,6 +245,7 @@ mod tests {
                 tau_left: 1.0,
                 f: 0.0,
                 clamped: false,
+                limited: false,
             };
             assert!(metrics_update(&mut m, &s, &c));
         }
@@ -265,6 +271,7 @@ mod tests {
             tau_left: 1.0,
             f: 0.0,
             clamped: false,
+            limited: false,
         };
         assert!(metrics_update(&mut m, &s, &c));
         let s = Sample {

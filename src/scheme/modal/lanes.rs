@@ -336,9 +336,11 @@ fn run_group<R: Real, const W: usize, I: MetricsIsa>(
             }
             let kn = step_knowns(&lane.pr, lane.ur, &mut lane.st.state, &lane.st.ring, step);
             // The switch-on of a delay shorter than the step (its tail) runs the mirror's step, as
-            // a stiff step does.
+            // a stiff step does; so does every step of an instance with actuator limits (not
+            // vectorised: the limits are a per-instance option, off in the plain sweeps).
             let switch = step == lane.ur[u::SWITCH_STEP];
-            pass[l] = if kn.sub || (kn.short && switch) {
+            let limited = lane.pr[p::TAU_LIMITED] != R::zero();
+            pass[l] = if kn.sub || (kn.short && switch) || limited {
                 Pass::Stiff
             } else if kn.short {
                 Pass::Blend
@@ -467,6 +469,7 @@ fn run_group<R: Real, const W: usize, I: MetricsIsa>(
             tau_left: R::zero(),
             f: R::zero(),
             clamped: false,
+            limited: false,
             rho: R::one(),
         }; W];
         let mut live = [false; W];
@@ -494,6 +497,7 @@ fn run_group<R: Real, const W: usize, I: MetricsIsa>(
                         tau_left,
                         f: f_end[l],
                         clamped,
+                        limited: false,
                         rho: kn.rho1,
                     }
                 }
@@ -521,6 +525,7 @@ fn run_group<R: Real, const W: usize, I: MetricsIsa>(
                         tau_left: tau,
                         f,
                         clamped: sv.clamped[l],
+                        limited: false,
                         rho: kn.rho1,
                     }
                 }
@@ -545,8 +550,15 @@ fn run_group<R: Real, const W: usize, I: MetricsIsa>(
             tau_left: std::array::from_fn(|l| outs[l].tau_left),
             f: std::array::from_fn(|l| outs[l].f),
             clamped: std::array::from_fn(|l| outs[l].clamped),
+            limited: std::array::from_fn(|l| outs[l].limited),
         };
         let still = I::update(&mut mets, &sample, &metric_cfg, n, live);
+        for (l, lane) in lanes.iter().enumerate() {
+            if still[l] && lane.pr[p::TAU_LIMITED] != R::zero() {
+                // The mirror's `cap_torque_peak`.
+                mets[slot::TAU_MAX][l] = mets[slot::TAU_MAX][l].min(lane.pr[p::TAU_MAX]);
+            }
+        }
         for (l, lane) in lanes.iter_mut().enumerate() {
             if !live[l] {
                 continue;

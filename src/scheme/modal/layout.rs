@@ -86,9 +86,16 @@ pub mod p {
     /// grid step's); 0 where sub-steps do not blend: undelayed, or a delay of at least h_s, whose
     /// steps are never sub-divided (as every delayed step).
     pub const BLEND_SUB: usize = 35;
+    /// 1 when the actuator limits the torque (`act.*` finite), else 0: the solve and the delayed
+    /// command then clamp the torque to [`TAU_MAX`] and the slew rate [`TAU_RATE_MAX`].
+    pub const TAU_LIMITED: usize = 36;
+    /// Actuator torque limit, N m (a large finite stand-in, 1e30, when only the rate is limited).
+    pub const TAU_MAX: usize = 37;
+    /// Actuator slew-rate limit, N m/s (0 when only the magnitude is limited).
+    pub const TAU_RATE_MAX: usize = 38;
     /// First of the five affine sets (FOH at h, FOH at h_s, ZOH-torque at h_s, the switch-on tail of
     /// a delay shorter than the step, the blended step of such a delay), [`AFFINE_WIDTH`] each.
-    pub const AFFINE0: usize = 36;
+    pub const AFFINE0: usize = 39;
     /// First per-mode coefficient: mode k's coefficient c lives at `MODE0 + k * MC + c`.
     pub const MODE0: usize = AFFINE0 + 5 * AFFINE_WIDTH;
     /// Parameter count for `slots` modes (rigid + elastic).
@@ -290,6 +297,9 @@ pub fn wgsl_constants(slots: usize) -> String {
         ("P_DELAY_PHI", p::DELAY_PHI),
         ("P_DBARRIER_AT_CLAMP", p::DBARRIER_AT_CLAMP),
         ("P_BLEND_SUB", p::BLEND_SUB),
+        ("P_TAU_LIMITED", p::TAU_LIMITED),
+        ("P_TAU_MAX", p::TAU_MAX),
+        ("P_TAU_RATE_MAX", p::TAU_RATE_MAX),
         ("P_SET_FOH", p::SET_FOH),
         ("P_SET_FOH_SUB", p::SET_FOH_SUB),
         ("P_SET_ZOH_SUB", p::SET_ZOH_SUB),
@@ -354,6 +364,10 @@ pub fn wgsl_constants(slots: usize) -> String {
     ] {
         c(name, v);
     }
+    out.push_str(&format!(
+        "const NO_LIMIT: f32 = {:?};\n",
+        super::prepare::NO_LIMIT as f32
+    ));
     out.push_str(&crate::scheme::layout::shared_wgsl_constants());
     out
 }
@@ -373,6 +387,8 @@ pub struct PathClass {
     pub random_noise: bool,
     /// The law has a barrier term, k_b > 0 (`BARRIER_PATH`).
     pub barrier: bool,
+    /// The actuator limits the torque (`LIMIT_PATH`).
+    pub limited: bool,
 }
 
 impl PathClass {
@@ -382,16 +398,18 @@ impl PathClass {
             delayed: uparams_row[u::DELAY_ON] != 0,
             random_noise: uparams_row[u::RANDOM_ON] != 0,
             barrier: params_row[p::K_B] > 0.0,
+            limited: params_row[p::TAU_LIMITED] != 0.0,
         }
     }
 
     /// The pipeline constants (`PATH_ALL` = 1 or `PATH_NONE` = 0 in the shader).
-    pub fn overrides(&self) -> [(&'static str, f64); 3] {
+    pub fn overrides(&self) -> [(&'static str, f64); 4] {
         let path = |taken: bool| if taken { 1.0 } else { 0.0 };
         [
             ("DELAY_PATH", path(self.delayed)),
             ("RANDOM_NOISE_PATH", path(self.random_noise)),
             ("BARRIER_PATH", path(self.barrier)),
+            ("LIMIT_PATH", path(self.limited)),
         ]
     }
 
@@ -401,6 +419,7 @@ impl PathClass {
             (self.delayed, "delay"),
             (self.random_noise, "random-noise"),
             (self.barrier, "barrier"),
+            (self.limited, "limits"),
         ]
         .iter()
         .filter(|(on, _)| *on)

@@ -44,6 +44,14 @@ pub const H_SUB_MAX: f64 = 0.0025;
 /// `K h^2 / J` above which the law is stiff for a (sub-)step (the FOH is unstable past 12; measured:
 /// 0.25 / 0.05 / 0.01 leave 7e-4 / 2e-4 / 7e-5 on the peak of |e|/rho of tight envelopes at h = 0.04 s).
 pub const Z_STIFF: f64 = 0.01;
+/// Largest automatic step of a batch with a slew-rate limit (`act.tau_rate_max_nm_s`), s. Where
+/// the command's rate chatters against the limit (noise, the elastic modes in `k3 e_t`) the
+/// limiter switches inside steps, and the end-of-step clamp is first order there (measured,
+/// docs/actuator.md: tips 0.54 %, theta_max 0.23 %, time in saturation 0.78 s off at 0.04 s;
+/// 0.049 %, 0.048 %, 0.065 s at 0.0025 s, within the accuracy targets).
+pub const RATE_LIMIT_DT: f64 = 0.0025;
+/// The kernel's stand-in for an absent actuator limit (N m, N m/s): finite in f32.
+pub const NO_LIMIT: f64 = 1e30;
 /// At most this many instances are sampled to choose the batch's mode count.
 const MODE_COUNT_SAMPLES: usize = 256;
 
@@ -348,6 +356,15 @@ pub fn modal_row(inst: &Instance, setup: &BatchSetup, numerics: &Numerics) -> Ve
     row[p::TIP_BOUND] = DIVERGED_TIP_PER_L * pl.l;
     row[p::K_STIFF] = Z_STIFF * j_total / (dt * dt);
     row[p::K_STIFF_SUB] = Z_STIFF * j_total / (hs * hs);
+    if inst.act.limited() {
+        // Finite stand-ins for an absent limit (every precision holds 1e30; WGSL may assume
+        // finite values).
+        row[p::TAU_LIMITED] = 1.0;
+        row[p::TAU_MAX] = inst.act.tau_max_nm.min(NO_LIMIT);
+        // 0: no slew-rate limit (`kernels::modal::limit_torque`).
+        let rate = inst.act.tau_rate_max_nm_s;
+        row[p::TAU_RATE_MAX] = if rate.is_finite() { rate } else { 0.0 };
+    }
     let delay = inst.und.torque_delay_s;
     let mut tail = 0.0;
     if delay > 0.0 {

@@ -1,0 +1,179 @@
+//! Issue 25 item 1: actuator limits, `act.tau_max_nm` (saturation) and `act.tau_rate_max_nm_s`
+//! (slew rate). The kernel clamps the end-of-step torque of its implicit solve
+//! (`kernels::modal::limit_torque`: exact for the saturated law, whose limited root is the
+//! clamped unlimited one); the truth tier saturates the command at every stage and carries the
+//! slew-limited torque as a state (`truth::integrate`, `Loop::actuate`), written apart.
+
+mod common;
+
+use common::stamp;
+use flexsweep::metrics::Metrics;
+use flexsweep::params::*;
+
+const HORIZON_S: f64 = 30.0;
+
+/// Instances like those of the sweeps with a torque limit over [5, 50] N m, a slew-rate limit
+/// over [2, 50] N m/s on every third: plants +-20 %, both laws with random gains, angle noise on
+/// half, a torque delay over [0, 0.3] s on a third.
+fn limited_instances(count: usize, seed: u64) -> Vec<Instance> {
+    let mut rng = flexsweep::sampling::SplitMix64::new(seed);
+    (0..count)
+        .map(|k| {
+            let mut inst = Instance::paper(1, "ppc", false).expect("paper preset");
+            inst.plant = flexsweep::conform::random_plant(&mut rng);
+            let law = LawKind::random(&mut rng);
+            inst.law = flexsweep::conform::random_law(&mut rng, law);
+            inst.envelope.rho_inf = rng.uniform(0.01, 0.05);
+            inst.envelope.beta = rng.uniform(0.02, 0.08);
+            if rng.chance(0.5) {
+                inst.und.noise.sine_amp = rng.uniform(0.0, 0.002);
+                inst.und.noise.sine_freq = rng.uniform(0.05, 0.5);
+                inst.und.noise.random_std = rng.uniform(0.0, 0.001);
+            }
+            if rng.chance(0.33) {
+                inst.und.torque_delay_s = rng.uniform(0.0, 0.3);
+            }
+            inst.act.tau_max_nm = rng.uniform(5.0, 50.0);
+            if k % 3 == 2 {
+                inst.act.tau_rate_max_nm_s = rng.uniform(2.0, 50.0);
+            }
+            inst
+        })
+        .collect()
+}
+
+/// The 16-element truth (as the delay and damping tests) on [`limited_instances`], once.
+fn limited_truth() -> &'static (Vec<Instance>, Vec<Metrics>) {
+    static TRUTH: std::sync::OnceLock<(Vec<Instance>, Vec<Metrics>)> = std::sync::OnceLock::new();
+    TRUTH.get_or_init(|| {
+        use rayon::prelude::*;
+        let insts = limited_instances(9, 2513);
+        let num = Numerics {
+            horizon_s: HORIZON_S,
+            ..Numerics::default()
+        };
+        let opts = flexsweep::truth::TruthOptions {
+            elements: 16,
+            ..Default::default()
+        };
+        let truth = insts
+            .par_iter()
+            .enumerate()
+            .map(|(k, i)| {
+                flexsweep::truth::simulate_truth(i, &num, &opts, k as u32)
+                    .expect("truth run")
+                    .metrics
+            })
+            .collect();
+        (insts, truth)
+    })
+}
+
+stamp! {
+    /// The default kernel (automatic step: 2.5 ms, as the batch has slew-rate limits) against
+    /// the converged truth on limited instances: no verdict differs, and the issue's targets
+    /// hold (max |e|/rho and theta_max 0.15 %, tips 0.3 % where larger than 1 mm, first violation
+    /// 0.09 s, settling 0.3 s, time in saturation 0.1 s). Measured on the 48 instances of
+    /// `examples/actuator_convergence.rs`: at most a third of each (docs/actuator.md).
+    fn the_default_kernel_matches_the_truth_with_actuator_limits(backend, precision) for cpu_f64, gpu_f64, gpu_f32 {
+        let (insts, truth) = limited_truth();
+        let rows: Vec<(u32, Instance)> = insts.iter().enumerate().map(|(k, i)| (k as u32, *i)).collect();
+        let num = Numerics { horizon_s: HORIZON_S, ..Numerics::default() };
+        let batch = flexsweep::scheme::prepare_batch(&rows, &num, &[]).expect("batch");
+        assert_eq!(batch.setup.dt, flexsweep::scheme::modal::prepare::RATE_LIMIT_DT);
+        let kernel = backend.run(&batch, precision, &|_| {}).expect("kernel run").metrics;
+        let _ = precision;
+        let rel = |x: f64, y: f64| (x - y).abs() / y.abs().max(1e-12);
+        for (k, (t, m)) in truth.iter().zip(&kernel).enumerate() {
+            assert!(t.tau_saturated_s > 0.0 || k % 3 != 2, "instance {k}: its limits never bind");
+            for (name, x, y, tol) in [
+                ("max_e_over_rho", m.max_e_over_rho, t.max_e_over_rho, 1.5e-3),
+                ("tip_max_m", m.tip_max_m, t.tip_max_m, 3e-3),
+                ("tip_min_m", m.tip_min_m, t.tip_min_m, 3e-3),
+                ("theta_max_rad", m.theta_max_rad, t.theta_max_rad, 1.5e-3),
+            ] {
+                if name.starts_with("tip") && y.abs() <= 1e-3 {
+                    continue;
+                }
+                assert!(rel(x, y) <= tol, "instance {k}: {name} {x} against {y} (rel {:.2e})", rel(x, y));
+            }
+            assert_eq!(t.first_violation_s.is_some(), m.first_violation_s.is_some(), "instance {k}: verdicts differ");
+            if let (Some(a), Some(b)) = (t.first_violation_s, m.first_violation_s) {
+                assert!((a - b).abs() < 0.09, "instance {k}: first violation {a} vs {b}");
+            }
+            assert!((t.settling_time_s - m.settling_time_s).abs() < 0.3, "instance {k}: settling {} vs {}", t.settling_time_s, m.settling_time_s);
+            assert!((t.tau_saturated_s - m.tau_saturated_s).abs() < 0.1, "instance {k}: saturated {} vs {}", t.tau_saturated_s, m.tau_saturated_s);
+        }
+    }
+}
+
+/// What the limits promise, on the paper's Case 1 (its unlimited command starts at 10.65 N m):
+/// with 8 N m and 2 N m/s the applied torque never exceeds 8 N m, never slews faster than
+/// 2 N m/s between samples, starts from rest (0 N m), and its recorded peak is the limit itself.
+/// Regression: the parabolic peak refinement put the peak of the flat top at 8.0075 N m.
+#[test]
+fn the_applied_torque_keeps_its_limits_and_its_peak_is_the_limit() {
+    let mut inst = Instance::paper(1, "ppc", false).expect("paper preset");
+    inst.act = Actuator {
+        tau_max_nm: 8.0,
+        tau_rate_max_nm_s: 2.0,
+    };
+    let num = Numerics {
+        horizon_s: 20.0,
+        sample_interval_s: 0.01,
+        ..Numerics::default()
+    };
+    let (m, traj, _) =
+        flexsweep::engine::simulate_kernel(&inst, &num, "cpu", "f64").expect("kernel run");
+    let tau = 6; // TRAJ_COLUMNS: t, theta, omega, e, rho, w_tip, tau, f
+    assert_eq!(traj[0][tau], 0.0, "the actuator starts from rest");
+    for w in traj.windows(2) {
+        let dt = w[1][0] - w[0][0];
+        assert!(w[1][tau].abs() <= 8.0, "|tau| {} above 8 N m", w[1][tau]);
+        // Round-off of a sum of slews: 1e-9 N m.
+        assert!(
+            (w[1][tau] - w[0][tau]).abs() <= 2.0 * dt + 1e-9,
+            "slew at t = {}",
+            w[1][0]
+        );
+    }
+    assert_eq!(m.tau_max_nm, 8.0, "the peak of a saturated torque");
+    assert!(
+        m.tau_saturated_s > 5.0,
+        "limited for {} s",
+        m.tau_saturated_s
+    );
+    let t = flexsweep::truth::simulate_truth(&inst, &num, &Default::default(), 0)
+        .expect("truth run")
+        .metrics;
+    assert_eq!(t.tau_max_nm, 8.0, "the truth's peak of a saturated torque");
+}
+
+/// Without limits (the default, `inf`) nothing changes; a zero, negative or NaN limit is an
+/// input error naming the field; the fd scheme refuses limits by name.
+#[test]
+fn limits_are_validated_and_the_fd_scheme_refuses_them() {
+    assert!(!Actuator::default().limited());
+    for (tau, rate, field) in [
+        (0.0, f64::INFINITY, "act.tau_max_nm"),
+        (-1.0, f64::INFINITY, "act.tau_max_nm"),
+        (f64::INFINITY, f64::NAN, "act.tau_rate_max_nm_s"),
+    ] {
+        let mut inst = Instance::paper(1, "ppc", false).expect("paper preset");
+        inst.act = Actuator {
+            tau_max_nm: tau,
+            tau_rate_max_nm_s: rate,
+        };
+        let err = inst.validate().expect_err("bad limit");
+        assert!(err.to_string().contains(field), "{err}");
+    }
+    let mut inst = Instance::paper(1, "ppc", false).expect("paper preset");
+    inst.act.tau_max_nm = 10.0;
+    let num = Numerics {
+        scheme: flexsweep::scheme::KernelScheme::Fd,
+        horizon_s: 1.0,
+        ..Numerics::default()
+    };
+    let err = flexsweep::scheme::plan_setup(&[inst], &num).expect_err("fd with limits");
+    assert!(err.to_string().contains("act.tau_max_nm"), "{err}");
+}
