@@ -4,7 +4,8 @@
 // as it goes and decimated trajectory samples for the instances that have a trajectory slot.
 //
 // CPU mirror: src/kernels/modal.rs (src/kernels/shared/modal_time.rs for modal_time_*.wgsl). Same
-// functions in the same order: grid_time_functions (modal_time_*.wgsl), sub_time_functions (modal_time_*.wgsl), measured_noise, outputs, propagate, finish,
+// functions in the same order: grid_time_functions (modal_time_*.wgsl), sub_time_functions (modal_time_*.wgsl), measured_noise,
+// rate_offset, measured_rate, law_predictions, outputs, propagate, finish,
 // law_stiffness, affine_at, affine_sub, solve_torque, explicit_command, delayed_torque, advance_step, initial_sample,
 // run_steps. GPU only: the pipeline constants below (path classes, stalling at stiff steps) and
 // their helpers path_taken and is_delayed, which select code, never change a result.
@@ -54,6 +55,7 @@ const PATH_EACH: u32 = 2u;
 override DELAY_PATH: u32 = PATH_EACH;
 override RANDOM_NOISE_PATH: u32 = PATH_EACH;
 override BARRIER_PATH: u32 = PATH_EACH;
+override RATE_PATH: u32 = PATH_EACH;
 
 // Stiff steps (redone in sub-steps, see advance_step): STIFF_STEPS_RUN (the default) runs them.
 // STIFF_STEPS_STALL leaves their code out: an instance stops before its first stiff step of the
@@ -99,6 +101,29 @@ fn measured_noise(sine: real, n: u32, frac_steps: real) -> real {
         noise = noise + random_noise(ur[U_NOISE_KEY], u32(kf), xk - kf, pr[P_RANDOM_SCALE]);
     }
     return noise;
+}
+
+// The rate sensor's error (bias + random rate noise) at n + frac_steps steps; 0 without one.
+fn rate_offset(n: u32, frac_steps: real) -> real {
+    if (!path_taken(RATE_PATH, ur[U_RATE_ON] != 0u)) {
+        return real(0.0);
+    }
+    let xk = (real(n) + frac_steps) * pr[P_STEP_IN_KNOTS];
+    let kf = floor(xk);
+    return pr[P_RATE_BIAS] + random_noise(ur[U_RATE_KEY], u32(kf), xk - kf, pr[P_RATE_SCALE]);
+}
+
+// The rate the law reads: e_t plus the sensor's error where the rate is measured with one.
+fn measured_rate(edot: real, offset: real) -> real {
+    if (path_taken(RATE_PATH, ur[U_RATE_ON] != 0u)) {
+        return edot + offset;
+    }
+    return edot;
+}
+
+// The predictions as the law reads them (the mirror's law_predictions): e_t* measured.
+fn law_predictions(pred: vec3<real>, offset: real) -> vec3<real> {
+    return vec3<real>(pred.x, measured_rate(pred.y, offset), pred.z);
 }
 
 // (e, e_t, z_t(l), w(l)) of the modal state.
@@ -404,6 +429,7 @@ fn advance_step(n: u32) -> StepOut {
     let rho1 = tf1.x;
     let sine1 = tf1.y;
     let nu1 = measured_noise(sine1, n + 1u, real(0.0));
+    let rate1 = rate_offset(n + 1u, real(0.0));
     let delayed = is_delayed();
     // A delay shorter than the step is solved for, blended; a longer one is explicit.
     let short_delay = delayed && ur[U_DELAY_M] == 0u;
@@ -483,10 +509,13 @@ fn advance_step(n: u32) -> StepOut {
         for (var j = 0u; j < nsub; j = j + 1u) {
             var rho_j = rho1;
             var nu_j = nu1;
+            var rate_j = rate1;
             if (j + 1u < nsub) {
                 let tfj = sub_time_functions(&pr, &rec, n, j);
+                let frac = real(j + 1u) * pr[P_INV_SUBSTEPS];
                 rho_j = tfj.x;
-                nu_j = measured_noise(tfj.y, n, real(j + 1u) * pr[P_INV_SUBSTEPS]);
+                nu_j = measured_noise(tfj.y, n, frac);
+                rate_j = rate_offset(n, frac);
             }
             let zoh = sub && k_s > pr[P_K_STIFF_SUB];
             let w = select(real(1.0), real(0.0), zoh);
@@ -496,7 +525,7 @@ fn advance_step(n: u32) -> StepOut {
                 let o = finish(false, false, false, real(0.0), real(0.0), f1);
                 let em1 = o.x + nu1;
                 int_s = int_s + hh * half * (em_s + em1);
-                let c = explicit_command(em1, rho1, int_s, o.y);
+                let c = explicit_command(em1, rho1, int_s, measured_rate(o.y, rate1));
                 ring[((n + 1u) & (dispatch.ring_slots - 1u)) * dispatch.n_instances + inst] = c.cmd;
                 let lr = torque_at_end;
                 out = StepOut(false, real(0.0), lr.y, lr.x, f1, c.clamped, rho1, o);
@@ -516,9 +545,9 @@ fn advance_step(n: u32) -> StepOut {
                 var sv: Solved;
                 if (short_delay) {
                     let bl = blend_inputs(aff, pred, blend, cmd_s);
-                    sv = solve_torque(bl.aff, bl.pred, rho_j, nu_j, int_s, em_s, hh, cmd_s, anchor_u_s, anchor_at_s);
+                    sv = solve_torque(bl.aff, law_predictions(bl.pred, rate_j), rho_j, nu_j, int_s, em_s, hh, cmd_s, anchor_u_s, anchor_at_s);
                 } else {
-                    sv = solve_torque(aff, pred, rho_j, nu_j, int_s, em_s, hh, out.tau, anchor_u_s, anchor_at_s);
+                    sv = solve_torque(aff, law_predictions(pred, rate_j), rho_j, nu_j, int_s, em_s, hh, out.tau, anchor_u_s, anchor_at_s);
                 }
                 if (!sub && sub_ok && sv.k_law > pr[P_K_STIFF]) {
                     redo = true;
@@ -578,7 +607,7 @@ fn initial_sample() -> StepOut {
     let nu0 = measured_noise(tf0.y, 0u, real(0.0));
     let o = outputs();
     let em0 = o.x + nu0;
-    let c = explicit_command(em0, tf0.x, real(0.0), o.y);
+    let c = explicit_command(em0, tf0.x, real(0.0), measured_rate(o.y, rate_offset(0u, real(0.0))));
     let f0 = -(pr[P_K_TIP] * o.z);
     var tau = c.cmd;
     if (is_delayed()) {

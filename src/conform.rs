@@ -30,6 +30,9 @@ pub enum Kind {
 /// every 16th (offset 5) diverges.
 pub fn conformance_instances(count: usize, seed: u64) -> Vec<(Kind, Instance)> {
     let mut rng = SplitMix64::new(seed);
+    // The rate sensor draws from a stream of its own, so that everything else about an instance
+    // is what it was before the rate sensor existed.
+    let mut rate_rng = SplitMix64::new(seed ^ RATE_DRAWS);
     (0..count)
         .map(|i| {
             let plant = Plant {
@@ -90,6 +93,7 @@ pub fn conformance_instances(count: usize, seed: u64) -> Vec<(Kind, Instance)> {
                 und: Und {
                     noise,
                     torque_delay_s,
+                    ..random_rate_sensor(&mut rate_rng)
                 },
             };
             let kind = if i % 16 == 5 {
@@ -114,6 +118,36 @@ pub fn conformance_instances(count: usize, seed: u64) -> Vec<(Kind, Instance)> {
             (kind, inst)
         })
         .collect()
+}
+
+/// [`conformance_instances`] for `scheme`: on the FD scheme, which models no rate sensor (and
+/// refuses one), without it; the rest of each instance as drawn.
+pub fn conformance_set(count: usize, seed: u64, scheme: KernelScheme) -> Vec<(Kind, Instance)> {
+    let mut set = conformance_instances(count, seed);
+    if scheme == KernelScheme::Fd {
+        for (_, inst) in &mut set {
+            (inst.und.rate_bias, inst.und.rate_noise_std) = (0.0, 0.0);
+        }
+    }
+    set
+}
+
+/// Seed offset of [`conformance_instances`]' rate-sensor draws.
+const RATE_DRAWS: u64 = 0x5241_5445_5241_5445;
+
+/// A rate sensor for a conformance instance (the rest of `Und` at its defaults): a bias uniform
+/// over +-5e-4 rad/s on 30 % of the instances and noise of std uniform over [0, 5e-4] rad/s on 30 %,
+/// independently (both on 9 %, alone or with the angle noise and the delays). At the paper's rate
+/// gains the bias shifts the error by `k3 b / k1`, up to 0.03 rad: some instances leave the envelope.
+fn random_rate_sensor(rng: &mut SplitMix64) -> Und {
+    let mut und = Und::default();
+    if rng.chance(0.3) {
+        und.rate_bias = rng.uniform(-5e-4, 5e-4);
+    }
+    if rng.chance(0.3) {
+        und.rate_noise_std = rng.uniform(0.0, 5e-4);
+    }
+    und
 }
 
 /// A plant within +-20 % of Table 1 in every parameter (the seeded instance family of the modal
@@ -278,6 +312,8 @@ pub struct ConformanceReport {
     pub delayed: usize,
     /// Instances with sine or random sensor noise.
     pub noisy: usize,
+    /// Instances with a rate-sensor bias or noise (none on the FD scheme, which models neither).
+    pub rate_sensing: usize,
     /// One report per metric, then per trajectory column.
     pub quantities: Vec<QuantityReport>,
 }
@@ -379,7 +415,7 @@ pub fn refuse_beyond_memory(count: usize, scheme: KernelScheme, horizon_s: f64) 
         scheme,
         ..Numerics::default()
     };
-    let probe = prepare_batch(&[(0, conformance_instances(1, 1)[0].1)], &numerics, &[])?;
+    let probe = prepare_batch(&[(0, conformance_set(1, 1, scheme)[0].1)], &numerics, &[])?;
     let raw_slots = 24 + 16 + crate::metrics::slot::COUNT as u64 * 8;
     let per_result = std::mem::size_of::<Metrics>() as u64 + raw_slots;
     let per_instance = 2 * std::mem::size_of::<(Kind, Instance)>() as u64
@@ -400,7 +436,7 @@ pub fn run_conformance(
     horizon_s: f64,
     obs: &dyn Observer,
 ) -> Result<ConformanceReport> {
-    let set = conformance_instances(count, seed);
+    let set = conformance_set(count, seed, scheme);
     let instances: Vec<(u32, Instance)> = set
         .iter()
         .enumerate()
@@ -528,6 +564,7 @@ pub fn run_conformance(
             .iter()
             .filter(|(_, i)| i.und.noise.sine_amp > 0.0 || i.und.noise.random_std > 0.0)
             .count(),
+        rate_sensing: set.iter().filter(|(_, i)| i.und.rate_sensing()).count(),
         quantities,
     })
 }
@@ -572,8 +609,8 @@ fn compare_trajectories(
 /// The printed table of a report.
 pub fn format_report(r: &ConformanceReport, adapter: &str) -> String {
     let mut s = format!(
-        "kernel {}, precision {}: {} instances ({} random, {} forced out of the envelope, {} forced to diverge; {} with torque delay, {} with noise), {} steps of {:.4e} s, on {}\n",
-        r.kernel, r.precision.name(), r.instances, r.kinds[0], r.kinds[1], r.kinds[2], r.delayed, r.noisy, r.steps, r.dt, adapter
+        "kernel {}, precision {}: {} instances ({} random, {} forced out of the envelope, {} forced to diverge; {} with torque delay, {} with noise, {} with a rate sensor), {} steps of {:.4e} s, on {}\n",
+        r.kernel, r.precision.name(), r.instances, r.kinds[0], r.kinds[1], r.kinds[2], r.delayed, r.noisy, r.rate_sensing, r.steps, r.dt, adapter
     );
     s.push_str(&format!(
         "  mirror outcome: {} left the envelope, {} diverged\n",

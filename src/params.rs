@@ -73,6 +73,10 @@ pub const PLANT_RANGES: [(f64, f64); 5] = [
 pub const MAX_GAIN: f64 = 1e12;
 /// Largest noise amplitude or standard deviation, rad (beyond it the angle measurement means nothing).
 pub const MAX_NOISE_RAD: f64 = 10.0;
+/// Largest rate-sensor bias magnitude or rate-noise standard deviation, rad/s: 0.1 rad/s is 5.7
+/// deg/s, four orders above a poor gyro's bias (1e-5 rad/s, DESIGN.md §8) and above the slew rates
+/// of the paper's runs (< 0.05 rad/s): beyond it the measured rate means nothing.
+pub const MAX_RATE_RAD_S: f64 = 0.1;
 /// Longest horizon, s (one simulated year).
 pub const MAX_HORIZON_S: f64 = 3.2e7;
 
@@ -396,8 +400,8 @@ impl Default for Law {
 }
 
 /// Sensor noise added to the measured angle: `theta_meas = theta + n(t)`, with
-/// `n(t) = sine_amp sin(sine_freq t) + random(t)`. The rate `theta_t` is measured without noise
-/// (a rate gyro), and the tip velocity too.
+/// `n(t) = sine_amp sin(sine_freq t) + random(t)`. The rate `theta_t` has its own bias and noise
+/// ([`Und::rate_bias`], [`Und::rate_noise_std`]); the tip velocity is measured exactly.
 ///
 /// `random(t)` is seeded and deterministic: at the knots `t_k = k random_interval_s` it takes
 /// independent zero-mean values of standard deviation `random_std` (Irwin-Hall sum of four
@@ -473,6 +477,14 @@ pub struct Und {
     /// Hub torque delay, s (paper UND: 0.1; default 0): `tau_applied(t) = 0` for `t < delay`,
     /// `tau_cmd(t - delay)` after. The tip force is not delayed.
     pub torque_delay_s: f64,
+    /// Rate-sensor bias `b`, rad/s (default 0): the law's rate term uses the measured rate
+    /// `e_t + b + r(t)` (the proposed law's `k3`, PID's `kd`); the tip force law is unchanged.
+    pub rate_bias: f64,
+    /// Standard deviation of the rate-sensor noise `r(t)` at its knots, rad/s (default 0: off).
+    /// The same model as the angle's random noise ([`Noise`]: Irwin-Hall knots every
+    /// `noise.random_interval_s`, linear in between) from an independent stream: the key is
+    /// `rate_noise_key(noise_key(seed, instance))` (`kernels::shared::noise`).
+    pub rate_noise_std: f64,
 }
 
 impl Und {
@@ -481,12 +493,32 @@ impl Und {
         Self {
             noise: Noise::paper(),
             torque_delay_s: 0.1,
+            ..Self::default()
         }
     }
 
-    /// Valid noise and a torque delay in 0..=60 s.
+    /// Whether the law's rate is measured with a bias or noise (else it is the true `e_t`).
+    pub fn rate_sensing(&self) -> bool {
+        self.rate_bias != 0.0 || self.rate_noise_std != 0.0
+    }
+
+    /// Valid noise, a torque delay in 0..=60 s, a rate bias with `|b|` and a rate-noise standard
+    /// deviation in 0..=[`MAX_RATE_RAD_S`].
     pub fn validate(&self) -> Result<(), ParamError> {
         self.noise.validate()?;
+        within(
+            "und.rate_bias",
+            self.rate_bias,
+            -MAX_RATE_RAD_S,
+            MAX_RATE_RAD_S,
+        )?;
+        non_negative("und.rate_noise_std", self.rate_noise_std)?;
+        within(
+            "und.rate_noise_std",
+            self.rate_noise_std,
+            0.0,
+            MAX_RATE_RAD_S,
+        )?;
         non_negative("und.torque_delay_s", self.torque_delay_s)?;
         check(
             "und.torque_delay_s",
@@ -688,6 +720,40 @@ mod tests {
             }
         }
         Numerics::default().validate().unwrap();
+    }
+
+    /// The rate sensor's parameters: a negative std and values beyond [`MAX_RATE_RAD_S`] are
+    /// refused, naming the field; a negative bias within the bound is fine.
+    #[test]
+    fn rate_bias_and_noise_are_validated() {
+        let mut und = Und {
+            rate_bias: -0.05,
+            rate_noise_std: 0.01,
+            ..Und::default()
+        };
+        und.validate().unwrap();
+        assert!(und.rate_sensing() && !Und::default().rate_sensing());
+        for (bias, std, field) in [
+            (0.0, -1e-6, "und.rate_noise_std"),
+            (0.0, 0.2, "und.rate_noise_std"),
+            (0.11, 0.0, "und.rate_bias"),
+            (-0.11, 0.0, "und.rate_bias"),
+            (f64::NAN, 0.0, "und.rate_bias"),
+        ] {
+            und.rate_bias = bias;
+            und.rate_noise_std = std;
+            assert_eq!(und.validate().unwrap_err().field, field, "{bias} {std}");
+        }
+        let e = Und {
+            rate_bias: 0.5,
+            ..Und::default()
+        }
+        .validate()
+        .unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "invalid parameter `und.rate_bias` = 0.5: must be in [-0.1, 0.1]"
+        );
     }
 
     #[test]

@@ -42,10 +42,12 @@ stamp! {
     fn conformance_on_the_adapter(g, p) for gpu_f64, gpu_f32 {
         for scheme in [KernelScheme::Modal, KernelScheme::Fd] {
             assert!(g.supports(p), "{} lacks {}: lavapipe has SHADER_F64", g.describe(), p.name());
-            // 256 instances over 10 s: every path (delay, noise, envelope exits, divergence) occurs.
+            // 256 instances over 10 s: every path (delay, noise, rate sensor on the modal scheme,
+            // envelope exits, divergence) occurs.
             let r = run_conformance(&g, scheme, 256, 7, p, 10.0, &flexsweep::observe::Silent).unwrap();
             eprint!("{}", flexsweep::conform::format_report(&r, &g.describe()));
             assert!(r.left_envelope > 0 && r.diverged > 0 && r.delayed > 0 && r.noisy > 0, "{scheme:?}: the set must exercise every path");
+            assert_eq!(r.rate_sensing > 0, scheme == KernelScheme::Modal, "{scheme:?}: the rate sensor is the modal scheme's");
             assert!(r.passed(), "{scheme:?} {} conformance failed: {} comparisons out of tolerance", p.name(), r.failures());
             // The ill-conditioned exclusion may not swallow the comparison.
             for q in &r.quantities {

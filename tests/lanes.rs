@@ -2,9 +2,10 @@
 //! (`kernels/modal.rs`): the same operations in the same order, so every raw metric slot and
 //! every trajectory sample must be bit-identical, in f64 and in f32. The instance set takes every
 //! path of the step: the conformance set (random gains and plants, noise, common and differing
-//! delays, instances that leave the envelope and instances that diverge) plus tight envelopes
-//! whose barrier turns stiff (the lanes' fallback to the mirror's sub-steps), in batches whose size
-//! is not a multiple of the lane width (padding lanes).
+//! delays, rate-sensor bias and noise, instances that leave the envelope and instances that
+//! diverge) plus tight envelopes, half of them with a rate sensor, whose barrier turns stiff (the
+//! lanes' fallback to the mirror's sub-steps), in batches whose size is not a multiple of the
+//! lane width (padding lanes).
 
 mod common;
 
@@ -31,6 +32,16 @@ fn tight_instances(n: usize, seed: u64) -> Vec<Instance> {
                 k3: rng.uniform(150.0, 500.0),
                 k4: rng.uniform(0.3, 3.0),
             });
+            inst
+        })
+        .enumerate()
+        .map(|(k, mut inst)| {
+            // A rate sensor on every other instance (no draw: the others stay as they were), so
+            // that the sub-steps of stiff barriers read the measured rate too.
+            if k % 2 == 1 {
+                inst.und.rate_bias = if k % 4 == 1 { 3e-4 } else { -2e-4 };
+                inst.und.rate_noise_std = 4e-4;
+            }
             inst
         })
         .collect()

@@ -185,8 +185,8 @@ mod tests {
         assert_eq!(flags[..pinned.len()], pinned);
         assert_eq!(
             flags[pinned.len()..],
-            ["seed"],
-            "the integer row keeps `--seed`"
+            ["seed", "rate-bias", "rate-noise-std"],
+            "the integer row keeps `--seed`; rows added since follow it"
         );
         let plant: Vec<&str> = PlantOverrides::rows().map(|d| d.flag).collect();
         assert_eq!(plant, ["l", "r", "ei", "rho-m", "ih"]);

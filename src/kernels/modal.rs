@@ -1,6 +1,7 @@
 //! CPU mirror of `shaders/modal.wgsl`: one instance, the same functions in the same order
 //! (`grid_time_functions`, `advance_grid_time_functions`, `sub_time_functions` in
-//! `shared/modal_time.rs`, the mirror of `shaders/shared/modal_time_f*.wgsl`, `measured_noise`, `outputs`, `propagate`, `finish`,
+//! `shared/modal_time.rs`, the mirror of `shaders/shared/modal_time_f*.wgsl`, `measured_noise`,
+//! `rate_offset`, `measured_rate`, `law_predictions`, `outputs`, `propagate`, `finish`,
 //! `law_stiffness`, `affine_at`, `affine_sub`, `solve_torque`, `explicit_command`, `delayed_torque`, `advance_step` (here split into
 //! `step_knowns` and `advance_step_from`), `initial_sample`,
 //! `run_steps`), generic over the precision.
@@ -129,6 +130,45 @@ pub fn measured_noise<R: Real>(pr: &[R], ur: &[u32], sine: R, n: u32, frac_steps
             );
     }
     noise
+}
+
+/// The rate sensor's error at `n + frac_steps` steps (0 <= frac_steps <= 1), rad/s: the bias plus
+/// the random rate noise, a function of time on the angle noise's knots (`p::STEP_IN_KNOTS`) from
+/// its own key (`u::RATE_KEY`). Zero where `u::RATE_ON` is 0 (then never added, see
+/// [`measured_rate`]).
+#[inline(always)]
+pub fn rate_offset<R: Real>(pr: &[R], ur: &[u32], n: u32, frac_steps: R) -> R {
+    if ur[u::RATE_ON] == 0 {
+        return R::zero();
+    }
+    let x = (R::from_f64(n as f64) + frac_steps) * pr[p::STEP_IN_KNOTS];
+    let kf = x.floor();
+    pr[p::RATE_BIAS]
+        + random_noise(
+            ur[u::RATE_KEY],
+            kf.to_f64() as u32,
+            x - kf,
+            pr[p::RATE_SCALE],
+        )
+}
+
+/// The rate the law reads, rad/s: `e_t + offset` ([`rate_offset`]) where the rate is measured with
+/// a bias or noise, else `e_t` itself (bit for bit as before the rate sensor existed).
+#[inline(always)]
+pub fn measured_rate<R: Real>(ur: &[u32], edot: R, offset: R) -> R {
+    if ur[u::RATE_ON] != 0 {
+        edot + offset
+    } else {
+        edot
+    }
+}
+
+/// The predictions `(e*, e_t*, z*)` as the law reads them: the rate's sensor error added to e_t*
+/// (the solve's `D0`), so that the solved torque is the law on the measured rate. The tip force
+/// reads z* alone, and the end state is untouched.
+#[inline(always)]
+pub fn law_predictions<R: Real>(ur: &[u32], pred: (R, R, R), offset: R) -> (R, R, R) {
+    (pred.0, measured_rate(ur, pred.1, offset), pred.2)
 }
 
 /// Outputs of the modal state: (e, e_t, z_t(l), w(l)).
@@ -549,6 +589,8 @@ pub struct Knowns<R> {
     pub rho1: R,
     /// The measured-error noise at t_{n+1}, rad.
     pub nu1: R,
+    /// The rate sensor's error at t_{n+1} ([`rate_offset`]), rad/s.
+    pub rate1: R,
     /// Whether the torque is delayed (`u::DELAY_ON`).
     pub delayed: bool,
     /// Whether the delay is shorter than the step (`u::DELAY_M` = 0): the step is solved for the
@@ -582,6 +624,7 @@ pub fn step_knowns<R: Real>(pr: &[R], ur: &[u32], st: &mut [R], ring: &[R], n: u
     advance_grid_time_functions(pr, st, n);
     let (rho1, sine1) = grid_time_functions(pr, st, n + 1);
     let nu1 = measured_noise(pr, ur, sine1, n + 1, R::zero());
+    let rate1 = rate_offset(pr, ur, n + 1, R::zero());
     let delayed = ur[u::DELAY_ON] != 0;
     let short = delayed && ur[u::DELAY_M] == 0;
     let switch = delayed && n == ur[u::SWITCH_STEP];
@@ -615,6 +658,7 @@ pub fn step_knowns<R: Real>(pr: &[R], ur: &[u32], st: &mut [R], ring: &[R], n: u
         rec0,
         rho1,
         nu1,
+        rate1,
         delayed,
         short,
         tau_start,
@@ -659,6 +703,7 @@ pub fn advance_step_from<R: Real>(
         rec0,
         rho1,
         nu1,
+        rate1,
         delayed,
         short,
         tau_start,
@@ -712,17 +757,13 @@ pub fn advance_step_from<R: Real>(
         let mut redo = false;
         for j in 0..nsub {
             // The last (or only) sub-step ends on the grid: the sample's own time functions.
-            let (mut rho_j, mut nu_j) = (rho1, nu1);
+            let (mut rho_j, mut nu_j, mut rate_j) = (rho1, nu1, rate1);
             if j + 1 < nsub {
                 let (r, sine_j) = sub_time_functions(pr, &mut rec, n, j);
+                let frac = R::from_f64((j + 1) as f64) * pr[p::INV_SUBSTEPS];
                 rho_j = r;
-                nu_j = measured_noise(
-                    pr,
-                    ur,
-                    sine_j,
-                    n,
-                    R::from_f64((j + 1) as f64) * pr[p::INV_SUBSTEPS],
-                );
+                nu_j = measured_noise(pr, ur, sine_j, n, frac);
+                rate_j = rate_offset(pr, ur, n, frac);
             }
             let zoh = sub && k_s > pr[p::K_STIFF_SUB];
             let w = if zoh { R::zero() } else { R::one() };
@@ -758,7 +799,8 @@ pub fn advance_step_from<R: Real>(
                 let (e1, edot1, _, _) = outputs(pr, &x[..slots], &v[..slots], slots);
                 let em1 = e1 + nu1;
                 int_s = int_s + hh * half * (em_s + em1);
-                let (cmd, clamped) = explicit_command(pr, em1, rho1, int_s, edot1);
+                let rate_m = measured_rate(ur, edot1, rate1);
+                let (cmd, clamped) = explicit_command(pr, em1, rho1, int_s, rate_m);
                 ring[((n + 1) % rs) as usize] = cmd;
                 let (tau_left, tau_right) = delayed_torque(pr, ur, ring, n + 1);
                 out = StepOut {
@@ -789,12 +831,14 @@ pub fn advance_step_from<R: Real>(
                 };
                 let sv = if short {
                     let (aff_c, pred_c) = blend_inputs(aff, pred, blend, cmd_s);
+                    let pred_m = law_predictions(ur, pred_c, rate_j);
                     solve_torque(
-                        pr, aff_c, pred_c, rho_j, nu_j, int_s, em_s, hh, cmd_s, anchor_s,
+                        pr, aff_c, pred_m, rho_j, nu_j, int_s, em_s, hh, cmd_s, anchor_s,
                     )
                 } else {
+                    let pred_m = law_predictions(ur, pred, rate_j);
                     solve_torque(
-                        pr, aff, pred, rho_j, nu_j, int_s, em_s, hh, out.tau, anchor_s,
+                        pr, aff, pred_m, rho_j, nu_j, int_s, em_s, hh, out.tau, anchor_s,
                     )
                 };
                 if !sub && sub_ok && sv.k_law > pr[p::K_STIFF] {
@@ -890,7 +934,8 @@ pub fn initial_sample<R: Real>(
         outputs(pr, x, &rest[..slots], slots)
     };
     let em0 = e0 + nu0;
-    let (cmd, clamped) = explicit_command(pr, em0, rho0, R::zero(), edot0);
+    let rate0 = measured_rate(ur, edot0, rate_offset(pr, ur, 0, R::zero()));
+    let (cmd, clamped) = explicit_command(pr, em0, rho0, R::zero(), rate0);
     let f0 = -(pr[p::K_TIP] * z0);
     let tau = if ur[u::DELAY_ON] != 0 {
         ring[0] = cmd;

@@ -38,6 +38,12 @@ pub enum SchemeError {
         /// The first such instance (its id in the planned set).
         instance: usize,
     },
+    /// FD: an instance measures its rate with a bias or noise, which only the modal scheme models.
+    #[error("instance {instance}: und.rate_bias or und.rate_noise_std is non-zero, which the fd kernel scheme does not model: use the modal scheme (the default: numerics.scheme = \"modal\", --scheme modal)")]
+    FdRateSensing {
+        /// The first such instance (its id in the planned set).
+        instance: usize,
+    },
     /// The horizon needs more than [`MAX_STEPS`] steps per instance.
     #[error("the run needs {steps:.3e} steps of {dt:.3e} s over numerics.horizon_s = {horizon} s, more than the {MAX_STEPS:.0e} steps per instance a run may take (hours of work); the step is set by {cause}: change that, or shorten numerics.horizon_s")]
     TooManySteps {
@@ -293,6 +299,8 @@ pub struct PlanFacts {
     omega_worst: Option<(usize, Plant)>,
     /// FD: the first instance without hub inertia.
     no_hub_inertia: Option<usize>,
+    /// FD: the first instance with a rate-sensor bias or noise (the FD kernel has neither).
+    rate_sensing: Option<usize>,
     /// Modal: the smallest step the instances' bandwidth and noise ask for (infinite: none), s.
     dt_cap: f64,
     /// The key that asks for `dt_cap` (for an error naming it).
@@ -314,6 +322,7 @@ impl PlanFacts {
             omega_max: 0.0,
             omega_worst: None,
             no_hub_inertia: None,
+            rate_sensing: None,
             dt_cap: f64::INFINITY,
             dt_cap_by: "",
             first_delay: None,
@@ -331,6 +340,9 @@ impl PlanFacts {
                 if hub_inertia(&inst.plant, self.nodes) <= 0.0 {
                     self.no_hub_inertia.get_or_insert(id);
                 }
+                if inst.und.rate_sensing() {
+                    self.rate_sensing.get_or_insert(id);
+                }
                 let w = omega_bound(&inst.plant, self.nodes, law.k_p);
                 if w > self.omega_max {
                     self.omega_max = w;
@@ -347,7 +359,7 @@ impl PlanFacts {
                     self.cap(super::modal::prepare::BANDWIDTH_DT / wc, LAW_GAINS);
                 }
                 let nz = &inst.und.noise;
-                if nz.random_std > 0.0 {
+                if nz.random_std > 0.0 || inst.und.rate_noise_std > 0.0 {
                     // Resolve the noise's kinks: at least two steps per knot interval.
                     self.cap(0.5 * nz.random_interval_s, "und.noise_random_interval_s");
                 }
@@ -399,6 +411,7 @@ impl PlanFacts {
             omega_max,
             omega_worst,
             no_hub_inertia: self.no_hub_inertia.or(later.no_hub_inertia),
+            rate_sensing: self.rate_sensing.or(later.rate_sensing),
             dt_cap: self.dt_cap.min(later.dt_cap),
             dt_cap_by: if later.dt_cap < self.dt_cap {
                 later.dt_cap_by
@@ -447,6 +460,9 @@ fn plan_fd(facts: &PlanFacts, numerics: &Numerics) -> Result<BatchSetup, SchemeE
     let nodes = numerics.elements;
     if let Some(instance) = facts.no_hub_inertia {
         return Err(SchemeError::NoHubInertia { instance });
+    }
+    if let Some(instance) = facts.rate_sensing {
+        return Err(SchemeError::FdRateSensing { instance });
     }
     // The stability-safe step: the smallest over the batch.
     let omega_max = facts.omega_max;

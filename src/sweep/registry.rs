@@ -46,7 +46,9 @@ pub struct ParamDef {
 }
 
 /// Every parameter, in the order of `run.toml`'s `[units]`: the presets, then the numeric keys in
-/// the column order of `metrics.csv`, then the integer key.
+/// the column order of `metrics.csv`, then the integer key, then rows added since (appended, so
+/// every older row keeps its place; their numeric columns follow the older numeric ones in
+/// `metrics.csv`, before the seed's, see [`super::keys::columns`]).
 pub const PARAMS: &[ParamDef] = &[
     ParamDef {
         key: "case",
@@ -431,6 +433,35 @@ pub const PARAMS: &[ParamDef] = &[
             true
         },
     },
+    // Rows added after the ones above, so that the columns before them keep their order.
+    ParamDef {
+        key: "und.rate_bias",
+        flag: "rate-bias",
+        kind: ParamKind::Number,
+        unit: "rad/s",
+        label: "rate sensor bias (rad/s)",
+        symbol: "rate bias",
+        law: None,
+        get: |i| Some(i.und.rate_bias),
+        set: |i, x| {
+            i.und.rate_bias = x;
+            true
+        },
+    },
+    ParamDef {
+        key: "und.rate_noise_std",
+        flag: "rate-noise-std",
+        kind: ParamKind::Number,
+        unit: "rad/s",
+        label: "rate noise std (rad/s)",
+        symbol: "rate noise std",
+        law: None,
+        get: |i| Some(i.und.rate_noise_std),
+        set: |i, x| {
+            i.und.rate_noise_std = x;
+            true
+        },
+    },
 ];
 
 /// The gain keys of `law` (its tagged rows), in registry order.
@@ -509,6 +540,8 @@ mod tests {
             "und.noise_random_std",
             "und.noise_random_interval_s",
             "und.torque_delay_s",
+            "und.rate_bias",
+            "und.rate_noise_std",
         ];
         assert_eq!(
             keys::NUMERIC_KEYS[..pinned.len()],

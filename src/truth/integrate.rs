@@ -91,7 +91,7 @@ use super::fem::FemModel;
 use crate::kernels::shared::control::{tip_force, torque_cmd, AffineLaw};
 use crate::kernels::shared::envelope::rho;
 use crate::kernels::shared::metrics::{metrics_init, metrics_update, MetricConfig, Sample};
-use crate::kernels::shared::noise::{noise_key, random_noise_at};
+use crate::kernels::shared::noise::{noise_key, random_noise_at, rate_noise_key};
 use crate::metrics::{slot, Metrics, DIVERGED_TIP_PER_L};
 use crate::params::{Instance, Numerics, ParamError};
 use nalgebra::DMatrix;
@@ -225,6 +225,8 @@ struct Loop {
     inst: Instance,
     delta: f64,
     key: u32,
+    /// The rate-sensor noise's key (`rate_noise_key` of `key`).
+    rate_key: u32,
 }
 
 impl Loop {
@@ -233,13 +235,28 @@ impl Loop {
         nz.sine_amp * (nz.sine_freq * t).sin()
             + random_noise_at(self.key, t, nz.random_interval_s, nz.random_std)
     }
+    /// The rate the law reads at time t, rad/s: `theta_t + b + r(t)` with the rate sensor's bias
+    /// and noise (the angle noise's model on its own key), `theta_t` itself without a rate sensor.
+    fn measured_rate(&self, theta_t: f64, t: f64) -> f64 {
+        let und = &self.inst.und;
+        if !und.rate_sensing() {
+            return theta_t;
+        }
+        let r = random_noise_at(
+            self.rate_key,
+            t,
+            und.noise.random_interval_s,
+            und.rate_noise_std,
+        );
+        theta_t + (und.rate_bias + r)
+    }
     /// Commanded torque at time t from (theta, theta_t, I); and whether it was clamped.
     fn command_of(&self, theta: f64, theta_t: f64, integral: f64, t: f64) -> (f64, bool) {
         let e_m = theta - self.inst.envelope.theta_d + self.noise(t);
         torque_cmd(
             &self.law,
             e_m,
-            theta_t,
+            self.measured_rate(theta_t, t),
             rho(&self.inst.envelope, t),
             integral,
             self.delta,
@@ -526,6 +543,7 @@ pub fn simulate_truth_observed(
         inst: *inst,
         delta: numerics.clamp_delta,
         key: noise_key(inst.und.noise.seed, instance_id),
+        rate_key: rate_noise_key(noise_key(inst.und.noise.seed, instance_id)),
     };
     let (dt, steps, delay_steps, h_max) =
         grid(inst, numerics, opts.omega_dt / fem.max_frequency())?;

@@ -24,6 +24,17 @@ pub fn noise_key(seed: u32, instance: u32) -> u32 {
     hash_u32(hash_u32(seed) ^ instance.wrapping_mul(0x9e37_79b9))
 }
 
+/// The constant that sets the rate sensor's noise stream apart from the angle's ("RATE" in ASCII).
+pub const RATE_STREAM: u32 = 0x5241_5445;
+
+/// The per-instance key of the rate-sensor noise (`und.rate_noise_std`) from the angle noise's
+/// key [`noise_key`]: that key xor [`RATE_STREAM`], hashed. Same seed and instance, an independent
+/// stream (the knots of both are [`knot_value`] of their own key).
+#[inline]
+pub fn rate_noise_key(key: u32) -> u32 {
+    hash_u32(key ^ RATE_STREAM)
+}
+
 /// Uniform in [0, 1) with 24 bits: exact in f32 and f64.
 #[inline]
 pub fn uniform24<R: Real>(h: u32) -> R {
@@ -83,6 +94,32 @@ mod tests {
         // less for the lighter-tailed Irwin-Hall law): 5 standard errors.
         assert!(mean.abs() < 0.011, "mean {mean}");
         assert!((var - 1.0).abs() < 0.016, "var {var}");
+    }
+
+    /// The rate stream is another stream: its key differs from the angle key, and over 200,000
+    /// knots the two are uncorrelated (standard error of the correlation 1/sqrt(n) = 0.0022: 5 of
+    /// them) while each keeps unit variance.
+    #[test]
+    fn the_rate_stream_is_independent_of_the_angle_stream() {
+        let key = noise_key(7, 3);
+        let rate = rate_noise_key(key);
+        assert_ne!(rate, key);
+        assert_ne!(rate_noise_key(noise_key(7, 4)), rate);
+        let n = 200_000u32;
+        let (mut sab, mut sbb) = (0.0, 0.0);
+        for k in 0..n {
+            let a: f64 = knot_value(key, k, 3f64.sqrt());
+            let b: f64 = knot_value(rate, k, 3f64.sqrt());
+            sab += a * b;
+            sbb += b * b;
+        }
+        let corr = sab / n as f64;
+        assert!(corr.abs() < 0.011, "correlation {corr}");
+        assert!(
+            (sbb / n as f64 - 1.0).abs() < 0.016,
+            "var {}",
+            sbb / n as f64
+        );
     }
 
     /// The exact value of a knot (scale 1), from the integer parts of the four uniforms:

@@ -28,8 +28,8 @@ use super::layout::{p, s, u};
 use super::ModalSetup;
 use crate::kernels::modal::{
     advance_step_from, delayed_torque, explicit_command, fold_switch_on_peak, initial_sample,
-    metric_config, outputs, record_sample, record_trajectory, step_knowns, Knowns, StepOut,
-    MAX_SLOTS,
+    measured_rate, metric_config, outputs, record_sample, record_trajectory, step_knowns, Knowns,
+    StepOut, MAX_SLOTS,
 };
 use crate::kernels::shared::metrics::MetricConfig;
 #[cfg(target_arch = "x86_64")]
@@ -401,6 +401,8 @@ fn run_group<R: Real, const W: usize, I: MetricsIsa>(
                     inp.edot_pred[l] = ped[l] + pr[p::SET_BLEND + p::A_D1] * known;
                     inp.tau_start[l] = cmd[l];
                 }
+                // The law reads the measured rate (`law_predictions`, after the blend's shift).
+                inp.edot_pred[l] = measured_rate(lane.ur, inp.edot_pred[l], kn.rate1);
             }
         }
         let sv = solve_torque_lanes(&solve_k, &inp);
@@ -478,7 +480,8 @@ fn run_group<R: Real, const W: usize, I: MetricsIsa>(
                 Pass::Delayed => {
                     let em1 = oe[l] + kn.nu1;
                     let int_s = st[s::INTEGRAL] + pr[p::DT] * half * (st[s::EM_PREV] + em1);
-                    let (cmd, clamped) = explicit_command(pr, em1, kn.rho1, int_s, oed[l]);
+                    let rate_m = measured_rate(lane.ur, oed[l], kn.rate1);
+                    let (cmd, clamped) = explicit_command(pr, em1, kn.rho1, int_s, rate_m);
                     let ring = &mut lane.st.ring;
                     let rs = ring.len() as u32;
                     ring[(n % rs) as usize] = cmd;

@@ -86,9 +86,15 @@ pub mod p {
     /// grid step's); 0 where sub-steps do not blend: undelayed, or a delay of at least h_s, whose
     /// steps are never sub-divided (as every delayed step).
     pub const BLEND_SUB: usize = 35;
+    /// Rate-sensor bias, rad/s: the law's rate term reads `e_t + RATE_BIAS + r(t)` where
+    /// `u::RATE_ON`.
+    pub const RATE_BIAS: usize = 36;
+    /// Rate-sensor noise: rate_noise_std * sqrt(3), rad/s (knots as the angle's random noise,
+    /// [`STEP_IN_KNOTS`]).
+    pub const RATE_SCALE: usize = 37;
     /// First of the five affine sets (FOH at h, FOH at h_s, ZOH-torque at h_s, the switch-on tail of
     /// a delay shorter than the step, the blended step of such a delay), [`AFFINE_WIDTH`] each.
-    pub const AFFINE0: usize = 36;
+    pub const AFFINE0: usize = 38;
     /// First per-mode coefficient: mode k's coefficient c lives at `MODE0 + k * MC + c`.
     pub const MODE0: usize = AFFINE0 + 5 * AFFINE_WIDTH;
     /// Parameter count for `slots` modes (rigid + elastic).
@@ -203,8 +209,13 @@ pub mod u {
     /// The step n whose interval (t_n, t_{n+1}) holds the delayed torque's switch-on (delay not on the
     /// grid), else u32::MAX.
     pub const SWITCH_STEP: usize = 6;
+    /// Rate-sensor noise hash key (`noise::rate_noise_key` of [`NOISE_KEY`]).
+    pub const RATE_KEY: usize = 7;
+    /// 1 when the law's rate is measured with a bias or noise (`und.rate_bias`,
+    /// `und.rate_noise_std`), else 0: the rate is the true e_t, bit for bit.
+    pub const RATE_ON: usize = 8;
     /// Entries of the u32 table.
-    pub const COUNT: usize = 7;
+    pub const COUNT: usize = 9;
 }
 
 /// State (kernel precision), at sample n.
@@ -282,6 +293,8 @@ pub fn wgsl_constants(slots: usize) -> String {
         ("P_DELAY_PHI", p::DELAY_PHI),
         ("P_DBARRIER_AT_CLAMP", p::DBARRIER_AT_CLAMP),
         ("P_BLEND_SUB", p::BLEND_SUB),
+        ("P_RATE_BIAS", p::RATE_BIAS),
+        ("P_RATE_SCALE", p::RATE_SCALE),
         ("P_SET_FOH", p::SET_FOH),
         ("P_SET_FOH_SUB", p::SET_FOH_SUB),
         ("P_SET_ZOH_SUB", p::SET_ZOH_SUB),
@@ -328,6 +341,8 @@ pub fn wgsl_constants(slots: usize) -> String {
         ("U_TRAJ_SLOT", u::TRAJ_SLOT),
         ("U_SUBSTEPS", u::SUBSTEPS),
         ("U_SWITCH_STEP", u::SWITCH_STEP),
+        ("U_RATE_KEY", u::RATE_KEY),
+        ("U_RATE_ON", u::RATE_ON),
         ("U_COUNT", u::COUNT),
         ("S_INTEGRAL", s::INTEGRAL),
         ("S_EM_PREV", s::EM_PREV),
@@ -349,9 +364,9 @@ pub fn wgsl_constants(slots: usize) -> String {
 }
 
 /// Which optional paths of `shaders/modal.wgsl` every instance of a dispatch takes: the torque
-/// delay, random sensor noise, the barrier term (k_b > 0). The GPU runs each class as its own
-/// dispatches, with these as the pipeline-overridable constants `DELAY_PATH`,
-/// `RANDOM_NOISE_PATH` and `BARRIER_PATH` (all or none), so the driver drops the code the class
+/// delay, random sensor noise, the barrier term (k_b > 0), the measured rate (bias or noise). The
+/// GPU runs each class as its own dispatches, with these as the pipeline-overridable constants
+/// `DELAY_PATH`, `RANDOM_NOISE_PATH`, `BARRIER_PATH` and `RATE_PATH` (all or none), so the driver drops the code the class
 /// never takes: lavapipe runs both sides of every branch under a mask, and a GPU warp that mixes
 /// delayed and undelayed instances runs both sides too. The results are those of the mirror,
 /// which decides per instance; without constants the shader decides per instance as well.
@@ -363,6 +378,8 @@ pub struct PathClass {
     pub random_noise: bool,
     /// The law has a barrier term, k_b > 0 (`BARRIER_PATH`).
     pub barrier: bool,
+    /// The law's rate is measured with a bias or noise (`RATE_PATH`).
+    pub rate: bool,
 }
 
 impl PathClass {
@@ -372,16 +389,18 @@ impl PathClass {
             delayed: uparams_row[u::DELAY_ON] != 0,
             random_noise: uparams_row[u::RANDOM_ON] != 0,
             barrier: params_row[p::K_B] > 0.0,
+            rate: uparams_row[u::RATE_ON] != 0,
         }
     }
 
     /// The pipeline constants (`PATH_ALL` = 1 or `PATH_NONE` = 0 in the shader).
-    pub fn overrides(&self) -> [(&'static str, f64); 3] {
+    pub fn overrides(&self) -> [(&'static str, f64); 4] {
         let path = |taken: bool| if taken { 1.0 } else { 0.0 };
         [
             ("DELAY_PATH", path(self.delayed)),
             ("RANDOM_NOISE_PATH", path(self.random_noise)),
             ("BARRIER_PATH", path(self.barrier)),
+            ("RATE_PATH", path(self.rate)),
         ]
     }
 
@@ -391,6 +410,7 @@ impl PathClass {
             (self.delayed, "delay"),
             (self.random_noise, "random-noise"),
             (self.barrier, "barrier"),
+            (self.rate, "rate"),
         ]
         .iter()
         .filter(|(on, _)| *on)

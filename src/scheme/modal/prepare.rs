@@ -5,7 +5,7 @@
 //! ## The step, chosen from accuracy
 //! The modes are propagated exactly, so the beam sets no stability limit; the step only has to
 //! resolve the inputs, which are held linear (torque, tip force) over it:
-//! `h = min(DT_MAX, BANDWIDTH_DT / omega_c, interval/2 of the random noise, 0.2 / omega_noise)`
+//! `h = min(DT_MAX, BANDWIDTH_DT / omega_c, interval/2 of the random noise (angle or rate), 0.2 / omega_noise)`
 //! over the batch, with `omega_c = max(sqrt(k_p / J), k_rate / J, (k_i / J)^(1/3))` the rigid loop's
 //! fastest rate (`J` the whole craft's inertia). The step never depends on how short a delay is:
 //! a delay of at least one step makes the applied torque known history; a shorter one, `d = phi h`,
@@ -18,7 +18,7 @@ use super::layout::{p, u};
 use super::modes::{modes, modes_for_target, Mode};
 use crate::kernels::shared::control::AffineLaw;
 use crate::kernels::shared::envelope::atanh;
-use crate::kernels::shared::noise::noise_key;
+use crate::kernels::shared::noise::{noise_key, rate_noise_key};
 use crate::metrics::DIVERGED_TIP_PER_L;
 use crate::params::{Instance, Numerics, Plant};
 use crate::scheme::layout::NO_TRAJECTORY;
@@ -280,6 +280,8 @@ pub fn modal_row(inst: &Instance, setup: &BatchSetup, numerics: &Numerics) -> Ve
     row[p::SINE_W_H_SUB] = noise.sine_freq * hs;
     row[p::RANDOM_SCALE] = noise.random_std * 3f64.sqrt();
     row[p::STEP_IN_KNOTS] = dt / noise.random_interval_s;
+    row[p::RATE_BIAS] = inst.und.rate_bias;
+    row[p::RATE_SCALE] = inst.und.rate_noise_std * 3f64.sqrt();
     row[p::INV_SUBSTEPS] = 1.0 / setup.substeps as f64;
     row[p::SETTLE_TOL] = numerics.settle_tol_rad;
     row[p::TIP_BOUND] = DIVERGED_TIP_PER_L * pl.l;
@@ -367,6 +369,8 @@ pub fn modal_rows(
         let urow = &mut uparams[k * u::COUNT..(k + 1) * u::COUNT];
         urow[u::NOISE_KEY] = noise_key(noise.seed, *id);
         urow[u::RANDOM_ON] = (noise.random_std > 0.0) as u32;
+        urow[u::RATE_KEY] = rate_noise_key(urow[u::NOISE_KEY]);
+        urow[u::RATE_ON] = inst.und.rate_sensing() as u32;
         urow[u::SUBSTEPS] = setup.substeps;
         urow[u::SWITCH_STEP] = u32::MAX;
         if delay > 0.0 {
