@@ -141,8 +141,8 @@ pub struct FalsifySpec {
     pub verify_truth: bool,
 }
 
-/// Keys a box may span (plant, noise, delay, desired angle).
-const BOX_KEYS: [&str; 11] = [
+/// Keys a box may span (plant, noise, delay, rate sensor, desired angle).
+const BOX_KEYS: [&str; 13] = [
     "plant.l",
     "plant.r",
     "plant.ei",
@@ -153,6 +153,8 @@ const BOX_KEYS: [&str; 11] = [
     "und.noise_sine_freq",
     "und.noise_random_std",
     "und.torque_delay_s",
+    "und.rate_bias",
+    "und.rate_noise_std",
     "und.noise_seed",
 ];
 

@@ -184,6 +184,12 @@ const PARAMS: &[(&str, Option<&str>, Kind)] = &[
         Some("--torque-delay-s"),
         Kind::Real(0.1),
     ),
+    ("und.rate_bias", Some("--rate-bias"), Kind::Real(1e-4)),
+    (
+        "und.rate_noise_std",
+        Some("--rate-noise-std"),
+        Kind::Real(1e-4),
+    ),
     ("case", Some("--case"), Kind::Int(0, 3)),
     ("law", Some("--law"), Kind::Choice(&["ppc", "pid", "lqr"])),
     ("und", None, Kind::Choice(&["true", "false"])),

@@ -12,6 +12,13 @@
 //! the full one that continues it (`STIFF_STEPS` in the shader). This mirror is the full pipeline:
 //! it decides every path per instance and runs every step.
 //!
+//! ## The measured rate
+//! The law's rate term reads `e_t + b + r(t)` where the instance has a rate sensor (`u::RATE_ON`:
+//! bias `p::RATE_BIAS`, noise [`rate_offset`] on the angle noise's knots from its own key): the
+//! sensor's error at the (sub-)step's end is added to the predicted `e_t*` before the implicit
+//! solve ([`law_predictions`]), whose affine relations are in `e_t` itself, and to the rate of the
+//! explicit laws ([`measured_rate`]). Without a sensor nothing is added: the same bits as before.
+//!
 //! ## One grid step, t_n -> t_{n+1}
 //! Every mode is propagated exactly over the step for inputs that are linear in time over it (a
 //! first-order hold, FOH) or held at their end value (ZOH): `x_{n+1} = C x + SW v + P0 u_n + P1 u_{n+1}`,
