@@ -623,7 +623,7 @@ pub struct Knowns<R> {
 
 /// The first part of [`advance_step`]: advances the f64 grid recurrences and returns what the
 /// step knows before it propagates.
-// Always inlined: the lane engine calls it per lane and step, and a call returns the 80-byte
+// Always inlined: the lane engine calls it per lane and step, and a call returns the 96-byte (f64)
 // `Knowns` through memory that the caller then copies (a store-forwarding stall, 5 % of a sweep).
 #[inline(always)]
 pub fn step_knowns<R: Real>(pr: &[R], ur: &[u32], st: &mut [R], ring: &[R], n: u32) -> Knowns<R> {
