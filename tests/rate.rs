@@ -135,10 +135,11 @@ fn kernel(
 stamp! {
     /// The default kernel against the converged truth tier on [`random_rate_instances`]: every
     /// metric within the targets (max |e|/rho and theta_max 0.15 %, tips 0.3 % where larger
-    /// than 1 mm; the kernel's accuracy targets of docs/convergence.md) and no verdict differs.
+    /// than 1 mm; the kernel's accuracy targets of docs/convergence.md) and no verdict differs, in
+    /// f64 and in f32 (measured, both: max |e|/rho within 1e-5, tips within 0.09 of their target).
     /// The rate sensor matters at these targets: the kernel without it misses them on most
     /// instances (else this test could not see a kernel that ignored the measured rate).
-    fn the_default_kernel_matches_the_truth_with_a_rate_sensor(backend, precision) for cpu_f64, gpu_f64 {
+    fn the_default_kernel_matches_the_truth_with_a_rate_sensor(backend, precision) for cpu_f64, cpu_f32, gpu_f64, gpu_f32 {
         let (insts, truth) = random_rate_truth();
         let with = kernel(insts, &backend, precision);
         let exact: Vec<Instance> = insts
