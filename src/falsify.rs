@@ -141,8 +141,8 @@ pub struct FalsifySpec {
     pub verify_truth: bool,
 }
 
-/// Keys a box may span (plant, noise, delay, desired angle).
-const BOX_KEYS: [&str; 14] = [
+/// Keys a box may span (plant, noise, delay, rate sensor, actuator, desired angle).
+const BOX_KEYS: [&str; 16] = [
     "plant.l",
     "plant.r",
     "plant.ei",
@@ -154,6 +154,8 @@ const BOX_KEYS: [&str; 14] = [
     "und.noise_sine_freq",
     "und.noise_random_std",
     "und.torque_delay_s",
+    "und.rate_bias",
+    "und.rate_noise_std",
     "und.noise_seed",
     "act.tau_max_nm",
     "act.tau_rate_max_nm_s",

@@ -187,7 +187,14 @@ mod tests {
         // Rows added later (issue 25) come after the old ones.
         assert_eq!(
             flags[pinned.len()..],
-            ["zeta", "tau-max-nm", "tau-rate-max-nm-s"]
+            [
+                "zeta",
+                "tau-max-nm",
+                "tau-rate-max-nm-s",
+                "rate-bias",
+                "rate-noise-std"
+            ],
+            "rows added since follow the old ones"
         );
         let plant: Vec<&str> = PlantOverrides::rows().map(|d| d.flag).collect();
         assert_eq!(plant, ["l", "r", "ei", "rho-m", "ih", "zeta"]);

@@ -357,6 +357,14 @@ impl PlanFacts {
                     self.fd_unsupported
                         .get_or_insert((id, "act.tau_rate_max_nm_s", v));
                 }
+                if inst.und.rate_sensing() {
+                    let (key, v) = if inst.und.rate_bias != 0.0 {
+                        ("und.rate_bias", inst.und.rate_bias)
+                    } else {
+                        ("und.rate_noise_std", inst.und.rate_noise_std)
+                    };
+                    self.fd_unsupported.get_or_insert((id, key, v));
+                }
                 let w = omega_bound(&inst.plant, self.nodes, law.k_p);
                 if w > self.omega_max {
                     self.omega_max = w;
@@ -373,7 +381,7 @@ impl PlanFacts {
                     self.cap(super::modal::prepare::BANDWIDTH_DT / wc, LAW_GAINS);
                 }
                 let nz = &inst.und.noise;
-                if nz.random_std > 0.0 {
+                if nz.random_std > 0.0 || inst.und.rate_noise_std > 0.0 {
                     // Resolve the noise's kinks: at least two steps per knot interval.
                     self.cap(0.5 * nz.random_interval_s, "und.noise_random_interval_s");
                 }

@@ -91,7 +91,7 @@ use super::fem::FemModel;
 use crate::kernels::shared::control::{tip_force, torque_cmd, AffineLaw};
 use crate::kernels::shared::envelope::rho;
 use crate::kernels::shared::metrics::{metrics_init, metrics_update, MetricConfig, Sample};
-use crate::kernels::shared::noise::{noise_key, random_noise_at};
+use crate::kernels::shared::noise::{noise_key, random_noise_at, rate_noise_key};
 use crate::metrics::{slot, Metrics, DIVERGED_TIP_PER_L};
 use crate::params::{Instance, Numerics, ParamError};
 use nalgebra::DMatrix;
@@ -230,6 +230,8 @@ struct Loop {
     key: u32,
     /// The slew-rate limiter's tracking gain, 1/s (see [`Loop::actuate`]); 0 without a rate limit.
     rate_gain: f64,
+    /// The rate-sensor noise's key (`rate_noise_key` of `key`).
+    rate_key: u32,
 }
 
 /// The truth's slew-rate limiter tracks its input at the gain `RATE_TRACKING / h_max`: 2 keeps
@@ -261,13 +263,28 @@ impl Loop {
         nz.sine_amp * (nz.sine_freq * t).sin()
             + random_noise_at(self.key, t, nz.random_interval_s, nz.random_std)
     }
+    /// The rate the law reads at time t, rad/s: `theta_t + b + r(t)` with the rate sensor's bias
+    /// and noise (the angle noise's model on its own key), `theta_t` itself without a rate sensor.
+    fn measured_rate(&self, theta_t: f64, t: f64) -> f64 {
+        let und = &self.inst.und;
+        if !und.rate_sensing() {
+            return theta_t;
+        }
+        let r = random_noise_at(
+            self.rate_key,
+            t,
+            und.noise.random_interval_s,
+            und.rate_noise_std,
+        );
+        theta_t + (und.rate_bias + r)
+    }
     /// Commanded torque at time t from (theta, theta_t, I); and whether it was clamped.
     fn command_of(&self, theta: f64, theta_t: f64, integral: f64, t: f64) -> (f64, bool) {
         let e_m = theta - self.inst.envelope.theta_d + self.noise(t);
         torque_cmd(
             &self.law,
             e_m,
-            theta_t,
+            self.measured_rate(theta_t, t),
             rho(&self.inst.envelope, t),
             integral,
             self.delta,
@@ -561,6 +578,7 @@ pub fn simulate_truth_observed(
         delta: numerics.clamp_delta,
         key: noise_key(inst.und.noise.seed, instance_id),
         rate_gain: 0.0,
+        rate_key: rate_noise_key(noise_key(inst.und.noise.seed, instance_id)),
     };
     let (dt, steps, delay_steps, h_max) =
         grid(inst, numerics, opts.omega_dt / fem.max_frequency())?;
