@@ -177,3 +177,96 @@ fn limits_are_validated_and_the_fd_scheme_refuses_them() {
     let err = flexsweep::scheme::plan_setup(&[inst], &num).expect_err("fd with limits");
     assert!(err.to_string().contains("act.tau_max_nm"), "{err}");
 }
+
+/// `sweeps/actuator_sizing.toml` answers "the smallest torque limit that keeps every plant
+/// inside" (its `summary.md`, "By `act.tau_max_nm`"), and the truth tier confirms the answer on
+/// the instances that decide it: the worst plant at that limit stays inside, the worst at the
+/// limit below it leaves.
+#[test]
+fn the_actuator_sizing_answer_holds_on_the_truth_tier() {
+    let bin = env!("CARGO_BIN_EXE_flexsweep");
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("sizing");
+    let file = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("sweeps/actuator_sizing.toml");
+    let run = |args: &[&std::ffi::OsStr]| {
+        let o = std::process::Command::new(bin).args(args).output().unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    };
+    run(&[
+        "run".as_ref(),
+        file.as_os_str(),
+        "--backend".as_ref(),
+        "cpu".as_ref(),
+        "--out".as_ref(),
+        out.as_os_str(),
+    ]);
+    let mut rdr = csv::Reader::from_path(out.join("metrics.csv")).unwrap();
+    let h = rdr.headers().unwrap().clone();
+    let col = |n: &str| h.iter().position(|x| x == n).unwrap();
+    let (ci, ct, cm, cf) = (
+        col("instance"),
+        col("act.tau_max_nm"),
+        col("max_e_over_rho"),
+        col("first_violation_s"),
+    );
+    // Per limit: (all inside, worst max |e|/rho, its instance).
+    let mut by: Vec<(f64, bool, f64, String)> = Vec::new();
+    for r in rdr.records() {
+        let r = r.unwrap();
+        let (t, m) = (r[ct].parse::<f64>().unwrap(), r[cm].parse::<f64>().unwrap());
+        let k = match by.iter().position(|b| b.0 == t) {
+            Some(k) => k,
+            None => {
+                by.push((t, true, f64::NEG_INFINITY, String::new()));
+                by.len() - 1
+            }
+        };
+        by[k].1 &= r[cf].is_empty();
+        if m > by[k].2 {
+            (by[k].2, by[k].3) = (m, r[ci].to_string());
+        }
+    }
+    by.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let at = by
+        .iter()
+        .position(|b| b.1)
+        .expect("some limit keeps every plant inside");
+    assert!(
+        at > 0,
+        "even the smallest limit keeps every plant inside: the axis shows nothing"
+    );
+    let summary = std::fs::read_to_string(out.join("summary.md")).unwrap();
+    assert!(
+        summary.contains(&format!(
+            "the first such value in the table: **{}**",
+            by[at].0
+        )),
+        "{summary}"
+    );
+    let truth_leaves = |id: &str| {
+        let dir = d.path().join(format!("truth-{id}"));
+        run(&[
+            "simulate".as_ref(),
+            "--from".as_ref(),
+            out.as_os_str(),
+            "--instance".as_ref(),
+            id.as_ref(),
+            "--out".as_ref(),
+            dir.as_os_str(),
+        ]);
+        let mut r = csv::Reader::from_path(dir.join("metrics.csv")).unwrap();
+        let h = r.headers().unwrap().clone();
+        let c = h.iter().position(|x| x == "first_violation_s").unwrap();
+        !r.records().next().unwrap().unwrap()[c].is_empty()
+    };
+    assert!(
+        !truth_leaves(&by[at].3),
+        "the worst plant at {} N m leaves on the truth tier",
+        by[at].0
+    );
+    assert!(
+        truth_leaves(&by[at - 1].3),
+        "the worst plant at {} N m stays inside on the truth tier",
+        by[at - 1].0
+    );
+}

@@ -317,6 +317,18 @@ pub fn plot_results_with(o: &PlotOptions, overwrite: bool) -> Result<PlotReport>
         report
             .figures
             .push(scatter(&table, &random, by).save(&out, "scatter")?);
+        if let Some((key, _)) = axes.first() {
+            // The metrics against the first axis itself: where every draw stays inside (dots)
+            // and where some leave (crosses), e.g. the smallest actuator limit that holds them all.
+            let name = format!("scatter-{key}");
+            report
+                .figures
+                .push(scatter(&table, &[*key], None).save(&out, &name)?);
+            report.notes.push(format!(
+                "{name}: {} against {key}",
+                SCATTER_METRICS.join(", ")
+            ));
+        }
         report.notes.push(format!(
             "scatter: {} against {}",
             SCATTER_METRICS.join(", "),

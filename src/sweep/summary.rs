@@ -104,6 +104,7 @@ pub fn render_summary_from(
     let describe = |r: &csv::StringRecord| describe_row(&cols, &varying, r);
 
     let mut s = counts_section(name, context, &t, &cols, &varying);
+    s.push_str(&by_value_section(&t, &cols, &varying, &describe));
     s.push_str(&left_section(&t, &cols, &describe));
     s.push_str(&extremes_section(&ranked_defs, &t.extremes, &describe));
     s.push_str("All rows: `metrics.csv` (one per instance: its parameters, then the metrics; columns in `sweeps/README.md`).\n");
@@ -191,6 +192,24 @@ struct Tally {
     extremes: Vec<Extremes>,
     /// The ranked metrics' columns, when there.
     ranked: Vec<Option<usize>>,
+    /// Per parameter column, the tally of each of its values while it has at most
+    /// [`MAX_BY_VALUE`] distinct ones (`None` beyond: a drawn parameter, not an axis).
+    by_value: Vec<Option<Vec<ValueTally>>>,
+}
+
+/// Most distinct values of a parameter for the "by value" table (an axis beside the draws).
+const MAX_BY_VALUE: usize = 24;
+
+/// The rows with one value of a parameter: how many, how many inside, the worst of them.
+struct ValueTally {
+    /// The value as written in metrics.csv.
+    value: String,
+    /// Rows with it.
+    n: usize,
+    /// Of them, inside the envelope throughout.
+    inside: usize,
+    /// The largest max |e|/rho among them (diverged: infinite), and its row.
+    worst: Option<(f64, csv::StringRecord)>,
 }
 
 /// A ranked metric's definition: column, label, unit, which rows.
@@ -217,6 +236,45 @@ impl Tally {
                 })
                 .collect(),
             ranked: defs.iter().map(|(m, ..)| cols.col(m)).collect(),
+            by_value: (0..cols.first_metric).map(|_| Some(Vec::new())).collect(),
+        }
+    }
+
+    /// Counts row `r` (inside: `inside`) under its value of every parameter still tallied.
+    fn add_by_value(&mut self, cols: &Columns, r: &csv::StringRecord, inside: bool, div: bool) {
+        let m = if div {
+            f64::INFINITY
+        } else {
+            cols.max_e
+                .and_then(|c| r[c].parse::<f64>().ok())
+                .unwrap_or(f64::NAN)
+        };
+        for c in cols.id + 1..cols.first_metric {
+            let Some(list) = &mut self.by_value[c] else {
+                continue;
+            };
+            let at = match list.iter().position(|v| v.value == r[c]) {
+                Some(at) => at,
+                None if list.len() >= MAX_BY_VALUE => {
+                    self.by_value[c] = None;
+                    continue;
+                }
+                None => {
+                    list.push(ValueTally {
+                        value: r[c].to_string(),
+                        n: 0,
+                        inside: 0,
+                        worst: None,
+                    });
+                    list.len() - 1
+                }
+            };
+            let v = &mut list[at];
+            v.n += 1;
+            v.inside += inside as usize;
+            if v.worst.as_ref().is_none_or(|(w, _)| m > *w) {
+                v.worst = Some((m, r.clone()));
+            }
         }
     }
 
@@ -230,6 +288,7 @@ impl Tally {
         self.settled += (&r[c_set] == "1") as usize;
         self.riders +=
             (r[c_fv].is_empty() && !div && cols.peaks.is_some_and(|c| &r[c] == "1")) as usize;
+        self.add_by_value(cols, &r, r[c_fv].is_empty() && !div, div);
         match &self.first {
             None => self.first = Some(r.clone()),
             Some(f0) => {
@@ -338,6 +397,71 @@ fn counts_section(
                 .collect::<Vec<_>>()
                 .join(", ")
         ));
+    }
+    s
+}
+
+/// Per value of a parameter that takes few values while others vary too (an axis beside random
+/// draws, e.g. an actuator limit over random plants): how many of its instances stay inside, the
+/// worst, and the values at which every one does.
+fn by_value_section(
+    t: &Tally,
+    cols: &Columns,
+    varying: &[usize],
+    describe: &dyn Fn(&csv::StringRecord) -> String,
+) -> String {
+    let mut s = String::new();
+    if varying.len() < 2 {
+        return s;
+    }
+    for &c in varying {
+        let Some(list) = &t.by_value[c] else { continue };
+        if list.len() < 2 || list.iter().all(|v| v.n == 1) {
+            continue;
+        }
+        let key = &cols.header[c];
+        let mut rows: Vec<&ValueTally> = list.iter().collect();
+        rows.sort_by(
+            |a, b| match (a.value.parse::<f64>(), b.value.parse::<f64>()) {
+                (Ok(x), Ok(y)) => x.total_cmp(&y),
+                _ => a.value.cmp(&b.value),
+            },
+        );
+        s.push_str(&format!(
+            "## By `{key}`
+
+| `{key}` | instances | inside | worst max \\|e\\|/ρ | instance |
+|---:|---:|---:|---:|---|
+"
+        ));
+        for v in &rows {
+            let (m, row) = v.worst.as_ref().expect("a value has a row");
+            let shown = if m.is_infinite() {
+                "diverged".to_string()
+            } else {
+                plain(*m)
+            };
+            s.push_str(&format!(
+                "| {} | {} | {} | {shown} | {} |
+",
+                v.value,
+                v.n,
+                v.inside,
+                describe(row)
+            ));
+        }
+        let all: Vec<&str> = rows
+            .iter()
+            .filter(|v| v.inside == v.n)
+            .map(|v| v.value.as_str())
+            .collect();
+        if all.is_empty() {
+            s.push_str(&format!(
+                "\nAt no value of `{key}` do all its instances stay inside.\n\n"
+            ));
+        } else {
+            s.push_str(&format!("\nEvery instance stays inside at `{key}` = {}; the first such value in the table: **{}**.\n\n", all.join(", "), all[0]));
+        }
     }
     s
 }
@@ -496,6 +620,38 @@ mod tests {
             "no run settled, so no settling time is ranked:\n{s}"
         );
         assert!(s.contains("| #0 (plant.l 5) |"), "{s}");
+    }
+
+    /// Issue 25 (actuator sizing): an axis beside random draws gets a table per value, and the
+    /// values at which every instance stays inside; a drawn parameter (all values distinct) none.
+    #[test]
+    fn an_axis_beside_draws_is_tallied_per_value() {
+        let head = format!(
+            "instance,act.tau_max_nm,plant.l,{}",
+            crate::metrics::Metrics::HEADER.join(",")
+        );
+        // max |e|/rho, first violation: inside when `fv` is empty.
+        let row = |id: u32, t: f64, l: f64, m: f64, fv: &str| {
+            format!("{id},{t},{l},{m},{fv},0,40,1,0.01,0.6,-0.1,0.1,0.01,5,0,0,0,,100,0,1,0\n")
+        };
+        let text = format!(
+            "{head}\n{}{}{}{}{}{}",
+            row(0, 5.0, 5.1, 1.2, "3"),
+            row(1, 5.0, 5.2, 0.9, ""),
+            row(2, 10.0, 5.3, 0.95, ""),
+            row(3, 10.0, 5.4, 0.97, ""),
+            row(4, 20.0, 5.5, 0.9, ""),
+            row(5, 20.0, 5.6, 0.91, ""),
+        );
+        let s = render_summary("t", &text, "test").unwrap();
+        assert!(s.contains("## By `act.tau_max_nm`"), "{s}");
+        assert!(!s.contains("## By `plant.l`"), "{s}");
+        assert!(s.contains("| 5 | 2 | 1 | 1.2 | #0 "), "{s}");
+        assert!(s.contains("| 10 | 2 | 2 | 0.97 | #3 "), "{s}");
+        assert!(
+            s.contains("at `act.tau_max_nm` = 10, 20; the first such value in the table: **10**"),
+            "{s}"
+        );
     }
 
     /// The streamed summary picks the rows a whole-table sort would: the 10 worst leavers by

@@ -55,7 +55,7 @@ type Modal<R, const W: usize> = [[R; W]; MAX_SLOTS];
 /// x, v with the predictions and returns (e*, e_t*, z*) per lane.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn propagate_lanes<R: Real, const W: usize>(
+fn propagate_lanes<R: Real, const W: usize, const DAMPED: bool>(
     coef: &Coef<R, W>,
     x: &mut Modal<R, W>,
     v: &mut Modal<R, W>,
@@ -76,7 +76,10 @@ fn propagate_lanes<R: Real, const W: usize>(
     for k in 0..slots {
         let b = k * p::MC;
         let (c, sw, ws) = (&coef[b + p::C], &coef[b + p::SW], &coef[b + p::WS]);
-        let cv = &coef[b + p::CV];
+        // Undamped groups (DAMPED = false) read C for the velocity too (it equals CV there): one
+        // load fewer in the hottest loop, which then compiles as before damping existed (measured:
+        // the extra load cost the plain sweeps 45 %).
+        let cv = if DAMPED { &coef[b + p::CV] } else { c };
         let (p0, p1, v0, v1) = (
             &coef[b + p::P0],
             &coef[b + p::P1],
@@ -242,6 +245,8 @@ fn run_group<R: Real, const W: usize, I: MetricsIsa>(
             row[l] = lane.pr[p::MODE0 + c];
         }
     }
+    // Whether any lane's modes are damped (their velocity factor CV differs from C).
+    let damped = (0..slots).any(|k| coef[k * p::MC + p::CV] != coef[k * p::MC + p::C]);
     let cfgs: Vec<_> = lanes
         .iter()
         .map(|lane| metric_config(&lane.pr, &setup))
@@ -360,19 +365,35 @@ fn run_group<R: Real, const W: usize, I: MetricsIsa>(
         let (x_save, v_save) = (x, v);
         let delayed: [bool; W] =
             std::array::from_fn(|l| matches!(pass[l], Pass::Delayed | Pass::Blend));
-        let (pe, ped, pz) = propagate_lanes(
-            &coef,
-            &mut x,
-            &mut v,
-            slots,
-            &delayed,
-            &tau_start,
-            &f_start,
-            &tau_end_known,
-            &tail0,
-            &tail1,
-            &hat,
-        );
+        let (pe, ped, pz) = if damped {
+            propagate_lanes::<R, W, true>(
+                &coef,
+                &mut x,
+                &mut v,
+                slots,
+                &delayed,
+                &tau_start,
+                &f_start,
+                &tau_end_known,
+                &tail0,
+                &tail1,
+                &hat,
+            )
+        } else {
+            propagate_lanes::<R, W, false>(
+                &coef,
+                &mut x,
+                &mut v,
+                slots,
+                &delayed,
+                &tau_start,
+                &f_start,
+                &tau_end_known,
+                &tail0,
+                &tail1,
+                &hat,
+            )
+        };
 
         // End values: the implicit solve across the lanes (`lanes_solve`), or the delayed tip force.
         let mut inp = SolveInputs {
