@@ -30,9 +30,10 @@ impl Backend {
     /// `auto` chooses by expected speed: a hardware adapter (discrete, integrated or virtual GPU)
     /// when there is one; otherwise the CPU backend. A software adapter (device type `Cpu`, such
     /// as Mesa's lavapipe) runs the kernel on the same cores as the CPU backend, through a shader
-    /// compiler that executes every branch of the kernel under a mask: measured on a 2-core
-    /// machine, the CPU backend ran the benchmark's large modal sweep 1.1-1.2x faster (README,
-    /// benchmark), and 8 instances 10x faster (no pipeline compile). `--backend gpu` still runs on it.
+    /// compiler that executes every branch of the kernel under a mask: measured on 2-core
+    /// machines, the CPU backend ran the benchmark's large modal sweep 2.4-2.6x faster on an AVX2
+    /// one and 1.1-1.2x on an AVX-512 one (README, "Performance"), and 8 instances 10x faster (no
+    /// pipeline compile). `--backend gpu` still runs on it.
     pub fn open(choice: &str) -> Result<(Backend, Option<String>)> {
         match choice {
             "cpu" => Ok((Backend::Cpu, None)),
@@ -41,7 +42,7 @@ impl Backend {
             "auto" => match GpuContext::new() {
                 Ok(c) if c.is_software() => Ok((
                     Backend::Cpu,
-                    Some(format!("the only GPU adapter, {}, is a software renderer on the same CPU cores as the CPU backend, which needs no Vulkan driver, so auto uses the CPU backend (--backend gpu runs on the adapter; in the README benchmark the CPU backend ran large modal sweeps 1.1-1.2x faster)", c.describe())),
+                    Some(format!("the only GPU adapter, {}, is a software renderer on the same CPU cores as the CPU backend, which needs no Vulkan driver, so auto uses the CPU backend (--backend gpu runs on the adapter; in the README benchmark the CPU backend ran large modal sweeps 2.4-2.6x faster on an AVX2 machine, 1.1-1.2x on an AVX-512 one)", c.describe())),
                 )),
                 Ok(c) => {
                     let why = format!("auto chose the hardware adapter {}", c.describe());

@@ -224,7 +224,12 @@ mod tests {
             );
             for law in LawKind::ALL {
                 let base = Instance::paper_law(1, law, false).unwrap();
-                let Some(v0) = (d.get)(&base) else { continue };
+                // An absent actuator limit has no value (`inf`); another law's gain is skipped.
+                let v0 = match (d.get)(&base) {
+                    Some(v) => v,
+                    None if d.key.starts_with("act.") => f64::INFINITY,
+                    None => continue,
+                };
                 // A value unlike the preset's and inside every validation range (the noise, delay
                 // and seed presets are 0 or 1).
                 let x = if d.kind == ParamKind::Integer {

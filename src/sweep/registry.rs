@@ -455,7 +455,8 @@ pub const PARAMS: &[ParamDef] = &[
         label: "actuator torque limit (N m; inf: none)",
         symbol: "tau_max",
         law: None,
-        get: |i| Some(i.act.tau_max_nm),
+        // No limit (`inf`, the default) is an empty cell: metrics.csv holds finite numbers only.
+        get: |i| i.act.tau_max_nm.is_finite().then_some(i.act.tau_max_nm),
         set: |i, x| {
             i.act.tau_max_nm = x;
             true
@@ -469,7 +470,10 @@ pub const PARAMS: &[ParamDef] = &[
         label: "actuator torque slew-rate limit (N m/s; inf: none)",
         symbol: "tau_rate_max",
         law: None,
-        get: |i| Some(i.act.tau_rate_max_nm_s),
+        get: |i| {
+            let r = i.act.tau_rate_max_nm_s;
+            r.is_finite().then_some(r)
+        },
         set: |i, x| {
             i.act.tau_rate_max_nm_s = x;
             true
@@ -636,8 +640,10 @@ mod tests {
                 .enumerate()
             {
                 let x = 1.25 + k as f64;
-                let has = (d.get)(&inst).is_some();
-                assert_eq!(has, d.law.is_none_or(|l| l == law), "{law} {}", d.key);
+                let has = d.law.is_none_or(|l| l == law);
+                // An absent actuator limit (`inf`) has no value, and is settable.
+                let absent = d.key.starts_with("act.");
+                assert_eq!((d.get)(&inst).is_some() || absent, has, "{law} {}", d.key);
                 assert_eq!(
                     keys::set(&mut inst, d.key, &keys::Value::Number(x)).is_ok(),
                     has,
