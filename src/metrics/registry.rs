@@ -344,7 +344,7 @@ pub const METRICS: &[MetricDef] = &[
         unit: "s",
         label: "time the actuator limited the torque (s)",
         ranked: None,
-        objective: true,
+        objective: false,
         tol_f64: F64_TIME,
         tol_f32: F32_TIME,
         format: Format::Real,
