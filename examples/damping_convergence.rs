@@ -11,7 +11,7 @@
 
 mod support;
 
-use flexsweep::conform::{random_law, random_plant};
+use flexsweep::conform::{draw_law_envelope_noise, random_plant};
 use flexsweep::params::*;
 use flexsweep::sampling::SplitMix64;
 use flexsweep::truth::TruthOptions;
@@ -26,15 +26,7 @@ fn damped_instance(rng: &mut SplitMix64, zeta_max: f64) -> Instance {
     let mut inst = Instance::paper(1, "ppc", false).expect("paper preset");
     inst.plant = random_plant(rng);
     inst.plant.zeta = rng.uniform(0.0, zeta_max);
-    let kind = LawKind::random(rng);
-    inst.law = random_law(rng, kind);
-    inst.envelope.rho_inf = rng.uniform(0.01, 0.05);
-    inst.envelope.beta = rng.uniform(0.02, 0.08);
-    if rng.chance(0.5) {
-        inst.und.noise.sine_amp = rng.uniform(0.0, 0.002);
-        inst.und.noise.sine_freq = rng.uniform(0.05, 0.5);
-        inst.und.noise.random_std = rng.uniform(0.0, 0.001);
-    }
+    draw_law_envelope_noise(rng, &mut inst);
     if rng.chance(0.33) {
         inst.und.torque_delay_s = rng.uniform(0.0, 0.3);
     }

@@ -187,6 +187,22 @@ pub fn random_plant(rng: &mut SplitMix64) -> Plant {
     }
 }
 
+/// Draws, in this order, a law with random gains, the envelope's rho_inf over [0.01, 0.05] and
+/// beta over [0.02, 0.08], and angle noise on half (sine and random) into `inst`: the part every
+/// sweep-like instance family shares (the plant before it and the rest after are the caller's:
+/// the delay, damping and actuator tests and convergence examples).
+pub fn draw_law_envelope_noise(rng: &mut SplitMix64, inst: &mut Instance) {
+    let law = LawKind::random(rng);
+    inst.law = random_law(rng, law);
+    inst.envelope.rho_inf = rng.uniform(0.01, 0.05);
+    inst.envelope.beta = rng.uniform(0.02, 0.08);
+    if rng.chance(0.5) {
+        inst.und.noise.sine_amp = rng.uniform(0.0, 0.002);
+        inst.und.noise.sine_freq = rng.uniform(0.05, 0.5);
+        inst.und.noise.random_std = rng.uniform(0.0, 0.001);
+    }
+}
+
 /// Random gains of `law` like the sweeps'.
 pub fn random_law(rng: &mut SplitMix64, law: LawKind) -> Law {
     match law {

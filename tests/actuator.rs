@@ -7,6 +7,8 @@
 mod common;
 
 use common::stamp;
+use common::targets::{truth16, within_targets};
+use flexsweep::conform::draw_law_envelope_noise;
 use flexsweep::metrics::Metrics;
 use flexsweep::params::*;
 
@@ -21,15 +23,7 @@ fn limited_instances(count: usize, seed: u64) -> Vec<Instance> {
         .map(|k| {
             let mut inst = Instance::paper(1, "ppc", false).expect("paper preset");
             inst.plant = flexsweep::conform::random_plant(&mut rng);
-            let law = LawKind::random(&mut rng);
-            inst.law = flexsweep::conform::random_law(&mut rng, law);
-            inst.envelope.rho_inf = rng.uniform(0.01, 0.05);
-            inst.envelope.beta = rng.uniform(0.02, 0.08);
-            if rng.chance(0.5) {
-                inst.und.noise.sine_amp = rng.uniform(0.0, 0.002);
-                inst.und.noise.sine_freq = rng.uniform(0.05, 0.5);
-                inst.und.noise.random_std = rng.uniform(0.0, 0.001);
-            }
+            draw_law_envelope_noise(&mut rng, &mut inst);
             if rng.chance(0.33) {
                 inst.und.torque_delay_s = rng.uniform(0.0, 0.3);
             }
@@ -46,25 +40,8 @@ fn limited_instances(count: usize, seed: u64) -> Vec<Instance> {
 fn limited_truth() -> &'static (Vec<Instance>, Vec<Metrics>) {
     static TRUTH: std::sync::OnceLock<(Vec<Instance>, Vec<Metrics>)> = std::sync::OnceLock::new();
     TRUTH.get_or_init(|| {
-        use rayon::prelude::*;
         let insts = limited_instances(9, 2513);
-        let num = Numerics {
-            horizon_s: HORIZON_S,
-            ..Numerics::default()
-        };
-        let opts = flexsweep::truth::TruthOptions {
-            elements: 16,
-            ..Default::default()
-        };
-        let truth = insts
-            .par_iter()
-            .enumerate()
-            .map(|(k, i)| {
-                flexsweep::truth::simulate_truth(i, &num, &opts, k as u32)
-                    .expect("truth run")
-                    .metrics
-            })
-            .collect();
+        let truth = truth16(&insts, HORIZON_S);
         (insts, truth)
     })
 }
@@ -82,21 +59,9 @@ stamp! {
         let batch = flexsweep::scheme::prepare_batch(&rows, &num, &[]).expect("batch");
         assert_eq!(batch.setup.dt, flexsweep::scheme::modal::prepare::RATE_LIMIT_DT);
         let kernel = backend.run(&batch, precision, &|_| {}).expect("kernel run").metrics;
-        let _ = precision;
-        let rel = |x: f64, y: f64| (x - y).abs() / y.abs().max(1e-12);
         for (k, (t, m)) in truth.iter().zip(&kernel).enumerate() {
             assert!(t.tau_saturated_s > 0.0 || k % 3 != 2, "instance {k}: its limits never bind");
-            for (name, x, y, tol) in [
-                ("max_e_over_rho", m.max_e_over_rho, t.max_e_over_rho, 1.5e-3),
-                ("tip_max_m", m.tip_max_m, t.tip_max_m, 3e-3),
-                ("tip_min_m", m.tip_min_m, t.tip_min_m, 3e-3),
-                ("theta_max_rad", m.theta_max_rad, t.theta_max_rad, 1.5e-3),
-            ] {
-                if name.starts_with("tip") && y.abs() <= 1e-3 {
-                    continue;
-                }
-                assert!(rel(x, y) <= tol, "instance {k}: {name} {x} against {y} (rel {:.2e})", rel(x, y));
-            }
+            within_targets(m, t, 1.0).unwrap_or_else(|e| panic!("instance {k}: {e}"));
             assert_eq!(t.first_violation_s.is_some(), m.first_violation_s.is_some(), "instance {k}: verdicts differ");
             if let (Some(a), Some(b)) = (t.first_violation_s, m.first_violation_s) {
                 assert!((a - b).abs() < 0.09, "instance {k}: first violation {a} vs {b}");

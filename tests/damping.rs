@@ -7,6 +7,8 @@
 mod common;
 
 use common::stamp;
+use common::targets::{truth16, within_targets};
+use flexsweep::conform::draw_law_envelope_noise;
 use flexsweep::metrics::Metrics;
 use flexsweep::params::*;
 
@@ -26,15 +28,7 @@ fn random_damped_instances(count: usize, seed: u64) -> Vec<Instance> {
             } else {
                 rng.uniform(0.0, 0.02)
             };
-            let law = LawKind::random(&mut rng);
-            inst.law = flexsweep::conform::random_law(&mut rng, law);
-            inst.envelope.rho_inf = rng.uniform(0.01, 0.05);
-            inst.envelope.beta = rng.uniform(0.02, 0.08);
-            if rng.chance(0.5) {
-                inst.und.noise.sine_amp = rng.uniform(0.0, 0.002);
-                inst.und.noise.sine_freq = rng.uniform(0.05, 0.5);
-                inst.und.noise.random_std = rng.uniform(0.0, 0.001);
-            }
+            draw_law_envelope_noise(&mut rng, &mut inst);
             if rng.chance(0.33) {
                 inst.und.torque_delay_s = rng.uniform(0.0, 0.3);
             }
@@ -48,47 +42,10 @@ fn random_damped_instances(count: usize, seed: u64) -> Vec<Instance> {
 fn random_damped_truth() -> &'static (Vec<Instance>, Vec<Metrics>) {
     static TRUTH: std::sync::OnceLock<(Vec<Instance>, Vec<Metrics>)> = std::sync::OnceLock::new();
     TRUTH.get_or_init(|| {
-        use rayon::prelude::*;
         let insts = random_damped_instances(10, 2512);
-        let num = Numerics {
-            horizon_s: HORIZON_S,
-            ..Numerics::default()
-        };
-        let opts = flexsweep::truth::TruthOptions {
-            elements: 16,
-            ..Default::default()
-        };
-        let truth = insts
-            .par_iter()
-            .enumerate()
-            .map(|(k, i)| {
-                flexsweep::truth::simulate_truth(i, &num, &opts, k as u32)
-                    .expect("truth run")
-                    .metrics
-            })
-            .collect();
+        let truth = truth16(&insts, HORIZON_S);
         (insts, truth)
     })
-}
-
-/// Relative deviations over the accuracy targets (max |e|/rho 0.15 %, tips 0.3 % where
-/// the reference's is larger than 1 mm, theta_max 0.15 %), times `scale`.
-fn within_targets(a: &Metrics, b: &Metrics, scale: f64) -> Result<(), String> {
-    let rel = |x: f64, y: f64| (x - y).abs() / y.abs().max(1e-12);
-    for (name, x, y, tol) in [
-        ("max_e_over_rho", a.max_e_over_rho, b.max_e_over_rho, 1.5e-3),
-        ("tip_max_m", a.tip_max_m, b.tip_max_m, 3e-3),
-        ("tip_min_m", a.tip_min_m, b.tip_min_m, 3e-3),
-        ("theta_max_rad", a.theta_max_rad, b.theta_max_rad, 1.5e-3),
-    ] {
-        if name.starts_with("tip") && y.abs() <= 1e-3 {
-            continue;
-        }
-        if rel(x, y) > tol * scale {
-            return Err(format!("{name}: {x} against {y} (rel {:.2e})", rel(x, y)));
-        }
-    }
-    Ok(())
 }
 
 stamp! {
@@ -103,15 +60,14 @@ stamp! {
         let num = Numerics { horizon_s: HORIZON_S, ..Numerics::default() };
         let batch = flexsweep::scheme::prepare_batch(&rows, &num, &[]).expect("batch");
         let kernel = backend.run(&batch, precision, &|_| {}).expect("kernel run").metrics;
-        let scale = 1.0;
         for (k, (t, m)) in truth.iter().zip(&kernel).enumerate() {
             let z = insts[k].plant.zeta;
-            within_targets(m, t, scale).unwrap_or_else(|e| panic!("instance {k} (zeta {z:.4}): {e}"));
+            within_targets(m, t, 1.0).unwrap_or_else(|e| panic!("instance {k} (zeta {z:.4}): {e}"));
             assert_eq!(t.first_violation_s.is_some(), m.first_violation_s.is_some(), "instance {k}: verdicts differ");
             if let (Some(a), Some(b)) = (t.first_violation_s, m.first_violation_s) {
-                assert!((a - b).abs() < 0.09 * scale, "instance {k}: first violation {a} vs {b}");
+                assert!((a - b).abs() < 0.09, "instance {k}: first violation {a} vs {b}");
             }
-            assert!((t.settling_time_s - m.settling_time_s).abs() < 0.3 * scale, "instance {k}: settling {} vs {}", t.settling_time_s, m.settling_time_s);
+            assert!((t.settling_time_s - m.settling_time_s).abs() < 0.3, "instance {k}: settling {} vs {}", t.settling_time_s, m.settling_time_s);
         }
     }
 }

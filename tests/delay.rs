@@ -6,6 +6,8 @@
 mod common;
 
 use common::stamp;
+use common::targets::{truth16, within_targets};
+use flexsweep::conform::draw_law_envelope_noise;
 use flexsweep::engine::simulate_kernel;
 use flexsweep::metrics::Metrics;
 use flexsweep::params::*;
@@ -34,27 +36,6 @@ fn run(inst: &Instance, backend: &str, precision: &str) -> (Metrics, f64) {
         .map(|(_, v)| v.parse().expect("dt_s is a number"))
         .expect("dt_s in the context");
     (m, dt)
-}
-
-/// The accuracy targets of the issue, relative: max |e|/rho 0.15 %, tips 0.3 % (where the
-/// reference `b`'s is larger than 1 mm: a tip that never swings to one side has an extreme of
-/// round-off size), theta_max 0.15 %.
-fn within_targets(a: &Metrics, b: &Metrics, scale: f64) -> Result<(), String> {
-    let rel = |x: f64, y: f64| (x - y).abs() / y.abs().max(1e-12);
-    for (name, x, y, tol) in [
-        ("max_e_over_rho", a.max_e_over_rho, b.max_e_over_rho, 1.5e-3),
-        ("tip_max_m", a.tip_max_m, b.tip_max_m, 3e-3),
-        ("tip_min_m", a.tip_min_m, b.tip_min_m, 3e-3),
-        ("theta_max_rad", a.theta_max_rad, b.theta_max_rad, 1.5e-3),
-    ] {
-        if name.starts_with("tip") && y.abs() <= 1e-3 {
-            continue;
-        }
-        if rel(x, y) > tol * scale {
-            return Err(format!("{name}: {x} against {y} (rel {:.2e})", rel(x, y)));
-        }
-    }
-    Ok(())
 }
 
 stamp! {
@@ -127,15 +108,7 @@ fn random_delayed_instances(count: usize, seed: u64) -> Vec<Instance> {
             ] {
                 *x *= rng.uniform(0.8, 1.2);
             }
-            let law = flexsweep::params::LawKind::random(&mut rng);
-            inst.law = flexsweep::conform::random_law(&mut rng, law);
-            inst.envelope.rho_inf = rng.uniform(0.01, 0.05);
-            inst.envelope.beta = rng.uniform(0.02, 0.08);
-            if rng.chance(0.5) {
-                inst.und.noise.sine_amp = rng.uniform(0.0, 0.002);
-                inst.und.noise.sine_freq = rng.uniform(0.05, 0.5);
-                inst.und.noise.random_std = rng.uniform(0.0, 0.001);
-            }
+            draw_law_envelope_noise(&mut rng, &mut inst);
             inst.und.torque_delay_s = if rng.chance(0.2) {
                 rng.uniform(1e-9f64.ln(), 1e-3f64.ln()).exp()
             } else {
@@ -153,25 +126,8 @@ const RANDOM_HORIZON_S: f64 = 30.0;
 fn random_delayed_truth() -> &'static (Vec<Instance>, Vec<Metrics>) {
     static TRUTH: std::sync::OnceLock<(Vec<Instance>, Vec<Metrics>)> = std::sync::OnceLock::new();
     TRUTH.get_or_init(|| {
-        use rayon::prelude::*;
         let insts = random_delayed_instances(10, 2325);
-        let num = Numerics {
-            horizon_s: RANDOM_HORIZON_S,
-            ..Numerics::default()
-        };
-        let opts = flexsweep::truth::TruthOptions {
-            elements: 16,
-            ..Default::default()
-        };
-        let truth = insts
-            .par_iter()
-            .enumerate()
-            .map(|(k, i)| {
-                flexsweep::truth::simulate_truth(i, &num, &opts, k as u32)
-                    .expect("truth run")
-                    .metrics
-            })
-            .collect();
+        let truth = truth16(&insts, RANDOM_HORIZON_S);
         (insts, truth)
     })
 }

@@ -7,6 +7,7 @@
 
 #![allow(dead_code, unused_macros, unused_imports)]
 
+pub mod targets;
 pub mod truth;
 
 use flexsweep::engine::Backend;
