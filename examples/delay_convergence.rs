@@ -52,6 +52,7 @@ fn delayed_instance(rng: &mut SplitMix64) -> Instance {
         law,
         und,
         act: Default::default(),
+        control: Default::default(),
     }
 }
 

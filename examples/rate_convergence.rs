@@ -55,6 +55,7 @@ fn rate_instance(rng: &mut SplitMix64, k: usize) -> Instance {
         law,
         und,
         act: Actuator::default(),
+        control: Default::default(),
     }
 }
 

@@ -57,6 +57,7 @@ override RANDOM_NOISE_PATH: u32 = PATH_EACH;
 override BARRIER_PATH: u32 = PATH_EACH;
 override LIMIT_PATH: u32 = PATH_EACH;
 override RATE_PATH: u32 = PATH_EACH;
+override SAMPLED_PATH: u32 = PATH_EACH;
 
 // Stiff steps (redone in sub-steps, see advance_step): STIFF_STEPS_RUN (the default) runs them.
 // STIFF_STEPS_STALL leaves their code out: an instance stops before its first stiff step of the
@@ -673,8 +674,19 @@ fn run_steps(n0: u32, n1: u32) -> u32 {
             return dispatch.last_step + 1u;
         }
         var out: StepOut;
+        let sampled = is_sampled();
+        let peaks_before = vec2<real>(m[M_TAU_MAX], m[M_F_MAX]);
+        var held = vec2<real>(real(0.0), real(0.0));
         if (n == 0u) {
-            out = initial_sample();
+            if (sampled) {
+                out = first_sampled_sample();
+            } else {
+                out = initial_sample();
+            }
+        } else if (sampled) {
+            let ss = advance_sampled_step(n - 1u);
+            out = ss.out;
+            held = ss.peaks;
         } else {
             out = advance_step(n - 1u);
             if (out.stalled) {
@@ -692,6 +704,11 @@ fn run_steps(n0: u32, n1: u32) -> u32 {
         }
         if (!metrics_update(&m, sample, cfg)) {
             return dispatch.last_step + 1u;
+        }
+        // A held input's peaks: the largest held values (the mirror's `fold_held_peaks`).
+        if (sampled && n > 0u) {
+            m[M_TAU_MAX] = max(peaks_before.x, held.x);
+            m[M_F_MAX] = max(peaks_before.y, held.y);
         }
         // A saturated torque peaks at the limit (the mirror's `cap_torque_peak`).
         if (path_taken(LIMIT_PATH, pr[P_TAU_LIMITED] != real(0.0))) {

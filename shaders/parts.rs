@@ -6,24 +6,26 @@
 //! resolves module-scope names in any order; the order is for the reader, and keeps the source
 //! stable):
 //! 1. the precision prelude: `alias real`, `ONE_BELOW`, `finite`, the FD time functions
-//!    (`prelude_f64.wgsl`, or `prelude_f32.wgsl` followed by `portable.wgsl`, the exp/sin its
-//!    time functions call);
+//!    (`prelude_f64.wgsl` or `prelude_f32.wgsl`, with `pow2i`, then `portable.wgsl`, the exp/sin
+//!    the f32 time functions and the sampled step call);
 //! 2. modal kernel only: its time functions (`modal_time_f64.wgsl` / `modal_time_f32.wgsl`,
 //!    which call the prelude's, and the portable exp/sin in f32);
 //! 3. the shared functions: `noise.wgsl`, `envelope.wgsl`, `control.wgsl` (calls envelope's
 //!    `transform`), `metrics.wgsl` (uses `finite`, `ONE_BELOW`);
 //! 4. the kernel file: `step.wgsl` (FD) or `modal.wgsl`, which declares the buffers, the private
 //!    tables (`pr`, `st`, `m`, ...) and the `Params` / `State` aliases the shared parts' pointer
-//!    arguments name.
+//!    arguments name; the modal kernel's digital-controller step, `sampled.wgsl`, follows it.
 
 use crate::real::Precision;
 
-/// f64 precision prelude: `alias real = f64`, `ONE_BELOW`, time functions by recurrence.
+/// f64 precision prelude: `alias real = f64`, `ONE_BELOW`, time functions by recurrence, `pow2i`.
 pub const PRELUDE_F64: &str = include_str!("shared/prelude_f64.wgsl");
-/// f32 precision prelude: `alias real = f32`, `ONE_BELOW`, time functions afresh each step.
+/// f32 precision prelude: `alias real = f32`, `ONE_BELOW`, time functions afresh each step, `pow2i`.
 pub const PRELUDE_F32: &str = include_str!("shared/prelude_f32.wgsl");
-/// Portable exp/sin from +, -, *, /, floor and exponent bits (f32 kernels only).
+/// Portable exp/sin from +, -, *, /, floor and `pow2i` (the f32 kernels' time functions, and
+/// both precisions' digital-controller step).
 pub const PORTABLE: &str = include_str!("shared/portable.wgsl");
+
 /// Modal kernel's f64 time functions (rho(t), noise sine) by recurrences.
 pub const MODAL_TIME_F64: &str = include_str!("shared/modal_time_f64.wgsl");
 /// Modal kernel's f32 time functions: grid recurrences resynchronised afresh, sub-steps afresh.
@@ -40,11 +42,13 @@ pub const METRICS: &str = include_str!("shared/metrics.wgsl");
 pub const STEP: &str = include_str!("step.wgsl");
 /// The modal kernel file: buffers, private tables and the exact modal step.
 pub const MODAL: &str = include_str!("modal.wgsl");
+/// The modal kernel's digital-controller step (after `modal.wgsl`, whose tables it uses).
+pub const SAMPLED: &str = include_str!("sampled.wgsl");
 
 /// The precision prelude (step 1): f64, or f32 with the portable exp/sin.
 pub fn prelude(precision: Precision) -> &'static [&'static str] {
     match precision {
-        Precision::F64 => &[PRELUDE_F64],
+        Precision::F64 => &[PRELUDE_F64, PORTABLE],
         Precision::F32 => &[PRELUDE_F32, PORTABLE],
     }
 }
@@ -63,5 +67,5 @@ pub fn modal_parts(precision: Precision) -> Vec<&'static str> {
         Precision::F64 => MODAL_TIME_F64,
         Precision::F32 => MODAL_TIME_F32,
     };
-    [prelude(precision), &[time], &SHARED, &[MODAL]].concat()
+    [prelude(precision), &[time], &SHARED, &[MODAL, SAMPLED]].concat()
 }

@@ -8,8 +8,8 @@ use crate::error::Result;
 use crate::metrics::Metrics;
 use crate::observe::Observer;
 use crate::params::{
-    Actuator, Envelope, Instance, KernelScheme, Law, LawKind, Noise, Numerics, PidGains, Plant,
-    PpcGains, Und,
+    Actuator, Control, Envelope, Instance, KernelScheme, Law, LawKind, Noise, Numerics, PidGains,
+    Plant, PpcGains, Und,
 };
 use crate::sampling::SplitMix64;
 use crate::scheme::layout::TRAJ_COLUMNS;
@@ -34,6 +34,7 @@ pub fn conformance_instances(count: usize, seed: u64) -> Vec<(Kind, Instance)> {
     // The rate sensor draws from a stream of its own, so that everything else about an instance
     // is what it was before the rate sensor existed.
     let mut rate_rng = SplitMix64::new(seed ^ RATE_DRAWS);
+    let mut control_rng = SplitMix64::new(seed ^ CONTROL_DRAWS);
     (0..count)
         .map(|i| {
             let plant = Plant {
@@ -116,6 +117,7 @@ pub fn conformance_instances(count: usize, seed: u64) -> Vec<(Kind, Instance)> {
                     ..random_rate_sensor(&mut rate_rng)
                 },
                 act,
+                control: random_control(&mut control_rng),
             };
             let kind = if i % 16 == 5 {
                 inst.law = Law::Pid(PidGains {
@@ -150,6 +152,7 @@ pub fn conformance_set(count: usize, seed: u64, scheme: KernelScheme) -> Vec<(Ki
             (inst.und.rate_bias, inst.und.rate_noise_std) = (0.0, 0.0);
             inst.plant.zeta = 0.0;
             inst.act = Actuator::default();
+            inst.control = Control::default();
         }
     }
     set
@@ -157,6 +160,20 @@ pub fn conformance_set(count: usize, seed: u64, scheme: KernelScheme) -> Vec<(Ki
 
 /// Seed offset of [`conformance_instances`]' rate-sensor draws.
 const RATE_DRAWS: u64 = 0x5241_5445_5241_5445;
+
+/// Seed offset of [`conformance_instances`]' controller draws.
+const CONTROL_DRAWS: u64 = 0x5341_4d50_4c45_4421;
+
+/// A controller for a conformance instance: digital on 25 % of the instances, its sample period
+/// log-uniform over [0.005, 0.1] s (the range: from several samples per modal step to
+/// one every few steps), alone or with the delays, limits and noise drawn beside it.
+fn random_control(rng: &mut SplitMix64) -> Control {
+    let sampled = rng.chance(0.25);
+    let period = 10f64.powf(rng.uniform(0.005f64.log10(), -1.0));
+    Control {
+        sample_period_s: if sampled { period } else { 0.0 },
+    }
+}
 
 /// A rate sensor for a conformance instance (the rest of `Und` at its defaults): a bias uniform
 /// over +-5e-4 rad/s on 30 % of the instances and noise of std uniform over [0, 5e-4] rad/s on 30 %,
@@ -259,6 +276,7 @@ pub fn random_instance(rng: &mut SplitMix64, tight: bool) -> Instance {
         law,
         und,
         act: Actuator::default(),
+        control: Control::default(),
     }
 }
 

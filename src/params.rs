@@ -587,6 +587,46 @@ impl Actuator {
     }
 }
 
+/// Shortest sample period of a digital controller, s: 2e6 samples over a 200 s horizon (each
+/// sample is one evaluation of the law and one more sub-interval of exact propagation).
+pub const MIN_SAMPLE_PERIOD_S: f64 = 1e-4;
+/// Longest sample period of a digital controller, s.
+pub const MAX_SAMPLE_PERIOD_S: f64 = 10.0;
+
+/// The controller's implementation (issue 25). Default: continuous time, the paper's law.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Control {
+    /// Sample period of a digital controller, s (default 0: continuous). With a period `T` the law
+    /// is evaluated on the measured signals at `t_k = k T` (k = 0, 1, ...) and both its outputs,
+    /// the torque command and the tip force, are held (zero-order hold) until the next sample; the
+    /// PID's integral is the exact integral of the held measured error, the sampled sum
+    /// `I_k = T (e_0 + ... + e_{k-1})`; a torque delay shifts the held command by the delay. In
+    /// [`MIN_SAMPLE_PERIOD_S`, `MAX_SAMPLE_PERIOD_S`] when set.
+    pub sample_period_s: f64,
+}
+
+impl Control {
+    /// Whether the controller is digital (sampled).
+    pub fn sampled(&self) -> bool {
+        self.sample_period_s > 0.0
+    }
+
+    /// Valid: 0 (continuous) or a period in [`MIN_SAMPLE_PERIOD_S`, `MAX_SAMPLE_PERIOD_S`].
+    pub fn validate(&self) -> Result<(), ParamError> {
+        let t = self.sample_period_s;
+        if t == 0.0 || (MIN_SAMPLE_PERIOD_S..=MAX_SAMPLE_PERIOD_S).contains(&t) {
+            return Ok(());
+        }
+        Err(ParamError {
+            field: "control.sample_period_s".to_string(),
+            value: t,
+            why: format!(
+                "must be 0 (continuous) or in [{MIN_SAMPLE_PERIOD_S:e}, {MAX_SAMPLE_PERIOD_S}] s"
+            ),
+        })
+    }
+}
+
 /// The kernel tier's discretisation.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
 pub enum KernelScheme {
@@ -734,6 +774,8 @@ pub struct Instance {
     pub und: Und,
     /// Actuator limits (default none).
     pub act: Actuator,
+    /// The controller's implementation (default continuous).
+    pub control: Control,
 }
 
 impl Instance {
@@ -751,6 +793,7 @@ impl Instance {
             law: law.preset(case)?,
             und: if und { Und::paper() } else { Und::default() },
             act: Actuator::default(),
+            control: Control::default(),
         })
     }
 
@@ -760,7 +803,8 @@ impl Instance {
         self.envelope.validate()?;
         self.law.validate()?;
         self.und.validate()?;
-        self.act.validate()
+        self.act.validate()?;
+        self.control.validate()
     }
 }
 

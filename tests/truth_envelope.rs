@@ -271,6 +271,7 @@ fn tight_instance(rng: &mut SplitMix64) -> Instance {
         law,
         und: flexsweep::params::Und::default(),
         act: Default::default(),
+        control: Default::default(),
     }
 }
 

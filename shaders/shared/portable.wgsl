@@ -1,9 +1,10 @@
-// exp and sin from +, -, *, /, floor and exponent bits (f32 kernels). Mirror: src/kernels/shared/portable.rs.
+// exp and sin from +, -, *, /, floor and exponent bits (pow2i and MIN_EXP2 come from the
+// precision prelude). Mirror: src/kernels/shared/portable.rs.
 
 fn exp_portable(x: real) -> real {
     let kf = floor(x * real(1.4426950408889634) + real(0.5));
     let k = i32(kf);
-    if (k < -126) {
+    if (k < MIN_EXP2) {
         return real(0.0);
     }
     let r = (x - kf * real(0.693145751953125)) - kf * real(1.4286068203094173e-6);
@@ -13,7 +14,7 @@ fn exp_portable(x: real) -> real {
     for (var i = 0u; i < 9u; i = i + 1u) {
         p = p * r + c[i];
     }
-    return p * bitcast<f32>(u32(k + 127) << 23u);
+    return p * pow2i(k);
 }
 
 fn sin_portable(x: real) -> real {

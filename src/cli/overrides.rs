@@ -192,7 +192,8 @@ mod tests {
                 "tau-max-nm",
                 "tau-rate-max-nm-s",
                 "rate-bias",
-                "rate-noise-std"
+                "rate-noise-std",
+                "sample-period-s"
             ],
             "rows added since follow the old ones"
         );

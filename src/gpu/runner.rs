@@ -361,7 +361,8 @@ fn run_batch_with<R: Real>(
     // Undelayed modal classes run each dispatch as a pair: the stalling pipeline without the
     // stiff sub-step code, then the full one for the instances it stopped (see `STIFF_STEPS`).
     // Delayed steps are never sub-stepped, so their pipeline has no such code to leave out.
-    let paired = setup.scheme == KernelScheme::Modal && class.is_some_and(|c| !c.delayed);
+    let paired =
+        setup.scheme == KernelScheme::Modal && class.is_some_and(|c| !c.delayed && !c.sampled);
     let stall_pipe = if paired {
         Some(pipeline(
             ctx,

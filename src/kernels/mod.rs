@@ -41,6 +41,7 @@ use crate::real::{Precision, Real};
 pub mod modal;
 #[path = "../../shaders/parts.rs"]
 pub mod parts;
+pub mod sampled;
 pub mod shared;
 pub mod step;
 

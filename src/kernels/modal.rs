@@ -60,6 +60,7 @@
 //! switch-on step (the first) has its torque zero before `d` and linear from `c_0` to `T` after it:
 //! its end torque acts through the tail's coefficients (`p::SET_TAIL`).
 
+use super::sampled::{advance_sampled_step, first_sampled_sample, fold_held_peaks, is_sampled};
 use super::shared::control::torque_rest;
 use super::shared::envelope::{atanh_anchored, AtanhAnchor};
 use super::shared::metrics::{metrics_update, MetricConfig, Sample};
@@ -1144,14 +1145,30 @@ pub fn run_steps<R: Real>(
 ) {
     let cfg = metric_config(pr, setup);
     let slots = setup.slots;
+    let sampled = is_sampled(ur);
     for n in n0..n1 {
         if ms.metrics[slot::DIVERGED] > R::zero() {
             return;
         }
-        let out = if n == 0 {
-            initial_sample(pr, ur, &mut ms.state, &mut ms.ring, slots)
-        } else {
-            advance_step(pr, ur, &mut ms.state, &mut ms.ring, slots, n - 1)
+        let before = (ms.metrics[slot::TAU_MAX], ms.metrics[slot::F_MAX]);
+        let (out, held) = match (n, sampled) {
+            (0, false) => (
+                initial_sample(pr, ur, &mut ms.state, &mut ms.ring, slots),
+                None,
+            ),
+            (0, true) => (
+                first_sampled_sample(pr, ur, &mut ms.state, &mut ms.ring, slots),
+                None,
+            ),
+            (_, false) => (
+                advance_step(pr, ur, &mut ms.state, &mut ms.ring, slots, n - 1),
+                None,
+            ),
+            (_, true) => {
+                let (out, held) =
+                    advance_sampled_step(pr, ur, &mut ms.state, &mut ms.ring, slots, n - 1);
+                (out, Some(held))
+            }
         };
         let (e, edot, _, w_tip) = {
             let (x, rest) = ms.state[s::X0..].split_at(slots);
@@ -1169,6 +1186,9 @@ pub fn run_steps<R: Real>(
             traj.as_deref_mut(),
         ) {
             return;
+        }
+        if let Some(held) = held {
+            fold_held_peaks(&mut ms.metrics, before, held);
         }
         if n == 0 {
             fold_switch_on_peak(ur, &mut ms.metrics, &ms.ring, setup.steps);

@@ -130,8 +130,19 @@ fn run_lanes<R: Real, const W: usize>(
         let ur = &batch.uparams[k * uw..(k + 1) * uw];
         (ur[modal_u::DELAY_ON], ur[modal_u::DELAY_M] == 0)
     };
-    let mut ks: Vec<usize> = (0..batch.len()).collect();
+    // A digital controller's instances run the scalar mirror (their event-cut steps have no
+    // lane form); the rest in lane groups.
+    let (sampled, mut ks): (Vec<usize>, Vec<usize>) =
+        (0..batch.len()).partition(|&k| batch.uparams[k * uw + modal_u::SAMPLED] != 0);
     ks.sort_by_key(|&k| kind(k));
+    let sampled_results: Vec<LaneResult<R>> = sampled
+        .par_iter()
+        .map(|&k| {
+            let r = run_instance::<R>(batch, k, samples);
+            done.fetch_add(1, Ordering::Relaxed);
+            r
+        })
+        .collect();
     let per_group: Vec<Vec<LaneResult<R>>> = ks
         .par_chunks(W)
         .map(|group| {
@@ -146,6 +157,9 @@ fn run_lanes<R: Real, const W: usize>(
     progress(batch.len() as u64);
     let mut ordered: Vec<Option<LaneResult<R>>> = (0..batch.len()).map(|_| None).collect();
     for (&k, r) in ks.iter().zip(per_group.into_iter().flatten()) {
+        ordered[k] = Some(r);
+    }
+    for (&k, r) in sampled.iter().zip(sampled_results) {
         ordered[k] = Some(r);
     }
     collect_results(

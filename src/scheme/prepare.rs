@@ -314,6 +314,9 @@ pub struct PlanFacts {
     delays_agree: bool,
     /// The longest torque delay (0 without delays), s: it sizes the delay ring.
     d_max: f64,
+    /// Ring slots a delayed digital controller needs: its commands pending at once (`floor(d / T)
+    /// + 2`), twice (the commands and their limit flags; 0 without one).
+    sampled_ring: u32,
 }
 
 impl PlanFacts {
@@ -332,6 +335,7 @@ impl PlanFacts {
             first_delay: None,
             delays_agree: true,
             d_max: 0.0,
+            sampled_ring: 0,
         }
     }
 
@@ -356,6 +360,11 @@ impl PlanFacts {
                     let v = inst.act.tau_rate_max_nm_s;
                     self.fd_unsupported
                         .get_or_insert((id, "act.tau_rate_max_nm_s", v));
+                }
+                if inst.control.sampled() {
+                    let v = inst.control.sample_period_s;
+                    self.fd_unsupported
+                        .get_or_insert((id, "control.sample_period_s", v));
                 }
                 if inst.und.rate_sensing() {
                     let (key, v) = if inst.und.rate_bias != 0.0 {
@@ -388,7 +397,8 @@ impl PlanFacts {
                 if nz.sine_amp != 0.0 && nz.sine_freq > 0.0 {
                     self.cap(0.2 / nz.sine_freq, "und.noise_sine_freq");
                 }
-                if inst.act.tau_rate_max_nm_s.is_finite() {
+                // A digital controller's slew limit acts per sample, exactly: no step cap.
+                if inst.act.tau_rate_max_nm_s.is_finite() && !inst.control.sampled() {
                     self.cap(
                         super::modal::prepare::RATE_LIMIT_DT,
                         "act.tau_rate_max_nm_s",
@@ -397,6 +407,10 @@ impl PlanFacts {
             }
         }
         let d = inst.und.torque_delay_s;
+        if d > 0.0 && inst.control.sampled() {
+            let pending = (d / inst.control.sample_period_s + 1e-9).floor() as u32 + 2;
+            self.sampled_ring = self.sampled_ring.max(2 * pending);
+        }
         if d > 0.0 {
             match self.first_delay {
                 None => self.first_delay = Some(d),
@@ -449,6 +463,7 @@ impl PlanFacts {
             first_delay: self.first_delay.or(later.first_delay),
             delays_agree: self.delays_agree && later.delays_agree && !both,
             d_max: self.d_max.max(later.d_max),
+            sampled_ring: self.sampled_ring.max(later.sampled_ring),
         }
     }
 
@@ -587,7 +602,9 @@ pub(crate) fn grid_derived(
     let decimate = ((numerics.sample_interval_s / dt).round() as u32).max(1);
     // The slot count grows with the delay, so the longest delay sets it.
     let ring_slots = if facts.any_delay() {
-        ((facts.d_max / dt + 1e-9).floor() as u32 + 2).next_power_of_two()
+        ((facts.d_max / dt + 1e-9).floor() as u32 + 2)
+            .max(facts.sampled_ring)
+            .next_power_of_two()
     } else {
         0
     };

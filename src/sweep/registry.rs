@@ -508,6 +508,20 @@ pub const PARAMS: &[ParamDef] = &[
             true
         },
     },
+    ParamDef {
+        key: "control.sample_period_s",
+        flag: "sample-period-s",
+        kind: ParamKind::Number,
+        unit: "s",
+        label: "controller sample period (s; 0: continuous)",
+        symbol: "T_s",
+        law: None,
+        get: |i| Some(i.control.sample_period_s),
+        set: |i, x| {
+            i.control.sample_period_s = x;
+            true
+        },
+    },
 ];
 
 /// The gain keys of `law` (its tagged rows), in registry order.
@@ -592,6 +606,7 @@ mod tests {
             "act.tau_rate_max_nm_s",
             "und.rate_bias",
             "und.rate_noise_std",
+            "control.sample_period_s",
         ];
         assert_eq!(
             keys::NUMERIC_KEYS[..pinned.len()],

@@ -182,20 +182,20 @@ impl Default for TruthOptions {
 }
 
 /// The dense first-order system, precomputed.
-struct System {
-    n: usize,
+pub(super) struct System {
+    pub(super) n: usize,
     /// -M^-1 K, row-major n x n.
     neg_minv_k: Vec<f64>,
     /// -M^-1 C, row-major n x n: the modal damping of `plant.zeta` (empty when undamped).
     neg_minv_c: Vec<f64>,
     minv_btau: Vec<f64>,
     minv_bf: Vec<f64>,
-    tip: usize,
+    pub(super) tip: usize,
     l_plus_r: f64,
 }
 
 impl System {
-    fn new(fem: &FemModel) -> Self {
+    pub(super) fn new(fem: &FemModel) -> Self {
         let n = fem.dofs();
         let minv = fem
             .mass
@@ -223,9 +223,9 @@ impl System {
 }
 
 /// Controller-side quantities of one instance.
-struct Loop {
-    law: AffineLaw,
-    inst: Instance,
+pub(super) struct Loop {
+    pub(super) law: AffineLaw,
+    pub(super) inst: Instance,
     delta: f64,
     key: u32,
     /// The slew-rate limiter's tracking gain, 1/s (see [`Loop::actuate`]); 0 without a rate limit.
@@ -258,7 +258,7 @@ impl Loop {
         let r = act.tau_rate_max_nm_s;
         (tau_a, saturated || slew.abs() > r, slew.clamp(-r, r))
     }
-    fn noise(&self, t: f64) -> f64 {
+    pub(super) fn noise(&self, t: f64) -> f64 {
         let nz = &self.inst.und.noise;
         nz.sine_amp * (nz.sine_freq * t).sin()
             + random_noise_at(self.key, t, nz.random_interval_s, nz.random_std)
@@ -279,7 +279,13 @@ impl Loop {
         theta_t + (und.rate_bias + r)
     }
     /// Commanded torque at time t from (theta, theta_t, I); and whether it was clamped.
-    fn command_of(&self, theta: f64, theta_t: f64, integral: f64, t: f64) -> (f64, bool) {
+    pub(super) fn command_of(
+        &self,
+        theta: f64,
+        theta_t: f64,
+        integral: f64,
+        t: f64,
+    ) -> (f64, bool) {
         let e_m = theta - self.inst.envelope.theta_d + self.noise(t);
         torque_cmd(
             &self.law,
@@ -294,13 +300,13 @@ impl Loop {
     fn command(&self, sys: &System, y: &[f64], t: f64) -> (f64, bool) {
         self.command_of(y[0], y[sys.n], y[2 * sys.n], t)
     }
-    fn tip_velocity(&self, sys: &System, y: &[f64]) -> f64 {
+    pub(super) fn tip_velocity(&self, sys: &System, y: &[f64]) -> f64 {
         sys.l_plus_r * y[sys.n] + y[sys.n + sys.tip]
     }
 }
 
 /// dy/dt for applied torque `tau` and tip force `f`; writes into `out`.
-fn rhs(sys: &System, lp: &Loop, y: &[f64], t: f64, tau: f64, f: f64, out: &mut [f64]) {
+pub(super) fn rhs(sys: &System, lp: &Loop, y: &[f64], t: f64, tau: f64, f: f64, out: &mut [f64]) {
     let n = sys.n;
     out[..n].copy_from_slice(&y[n..2 * n]);
     for i in 0..n {
@@ -482,7 +488,7 @@ pub fn simulate_truth(
 /// grid step, rounded so that the horizon is a whole number of steps or, with a delay at least as
 /// long as the step, down onto the delay grid (`dt = d / m`, the horizon then rounded to a whole
 /// number of steps). A shorter delay has m = 0 and the undelayed grid (a vanishing delay).
-fn grid(
+pub(super) fn grid(
     inst: &Instance,
     numerics: &Numerics,
     h_cap: f64,
@@ -580,8 +586,19 @@ pub fn simulate_truth_observed(
         rate_gain: 0.0,
         rate_key: rate_noise_key(noise_key(inst.und.noise.seed, instance_id)),
     };
-    let (dt, steps, delay_steps, h_max) =
-        grid(inst, numerics, opts.omega_dt / fem.max_frequency())?;
+    let h_cap = opts.omega_dt / fem.max_frequency();
+    if inst.control.sampled() {
+        return super::sampled::simulate_sampled(
+            inst,
+            numerics,
+            &fem,
+            &lp,
+            h_cap,
+            opts.elements,
+            observer,
+        );
+    }
+    let (dt, steps, delay_steps, h_max) = grid(inst, numerics, h_cap)?;
     let tol = numerics.truth_tol;
     let h_floor = h_max * SUBSTEP_FLOOR_REL;
     let delay = inst.und.torque_delay_s;

@@ -10,6 +10,7 @@ pub use frequency::{
     frequency_determinant, modes_table, ModeRow,
 };
 pub mod integrate;
+mod sampled;
 pub use integrate::{
     simulate_truth, simulate_truth_observed, TruthOptions, TruthRun, TruthSample, TRUTH_ELEMENTS,
     TRUTH_OMEGA_DT,

@@ -99,9 +99,13 @@ pub mod p {
     pub const TAU_MAX: usize = 39;
     /// Actuator slew-rate limit, N m/s (0 when only the magnitude is limited).
     pub const TAU_RATE_MAX: usize = 40;
+    /// A digital controller's sample period in grid steps, `T / h` (0: continuous; `u::SAMPLED`).
+    pub const SAMPLE_STEPS: usize = 41;
+    /// A digital controller's torque delay in grid steps, `d / h` (0: undelayed).
+    pub const SAMPLE_DELAY_STEPS: usize = 42;
     /// First of the five affine sets (FOH at h, FOH at h_s, ZOH-torque at h_s, the switch-on tail of
     /// a delay shorter than the step, the blended step of such a delay), [`AFFINE_WIDTH`] each.
-    pub const AFFINE0: usize = 41;
+    pub const AFFINE0: usize = 43;
     /// First per-mode coefficient: mode k's coefficient c lives at `MODE0 + k * MC + c`.
     pub const MODE0: usize = AFFINE0 + 5 * AFFINE_WIDTH;
     /// Parameter count for `slots` modes (rigid + elastic).
@@ -204,6 +208,12 @@ pub mod p {
     pub const CV: usize = 25;
     /// [`CV`] over h_s.
     pub const CVS: usize = 26;
+    /// A digital controller's instance (`u::SAMPLED`) propagates over sub-intervals of any
+    /// length, with coefficients computed as it goes, and has no switch-on tail: it keeps the
+    /// mode's natural frequency (rad/s) in the tail's first column ...
+    pub const OMEGA: usize = PT0;
+    /// ... and its damping ratio (0 for the rigid mode) in the second.
+    pub const ZETA: usize = PT1;
 }
 
 /// u32 table.
@@ -229,8 +239,11 @@ pub mod u {
     /// 1 when the law's rate is measured with a bias or noise (`und.rate_bias`,
     /// `und.rate_noise_std`), else 0: the rate is the true e_t, bit for bit.
     pub const RATE_ON: usize = 8;
+    /// 1 for a digital controller (`control.sample_period_s`), else 0: the step is the sampled
+    /// one (`kernels::sampled`), and [`DELAY_ON`] is 0 (its delay is `p::SAMPLE_DELAY_STEPS`).
+    pub const SAMPLED: usize = 9;
     /// Entries of the u32 table.
-    pub const COUNT: usize = 9;
+    pub const COUNT: usize = 10;
 }
 
 /// State (kernel precision), at sample n.
@@ -263,6 +276,14 @@ pub mod s {
     pub const fn count(slots: usize) -> usize {
         X0 + 2 * slots
     }
+    /// A digital controller (`u::SAMPLED`) has no stiff steps, no implicit solve and a sampled
+    /// integral: it keeps the index k of its next sample, at `t = k T`, in the law's stiffness ...
+    pub const SAMPLE_NEXT: usize = K_LAW;
+    /// ... the index j of the next command to apply (at `t = j T + d`, delayed) in the previous
+    /// measured error ...
+    pub const APPLY_NEXT: usize = EM_PREV;
+    /// ... and 1 where the actuator limited the held torque (else 0) in the atanh anchor.
+    pub const HELD_LIMITED: usize = ATANH_U;
 }
 
 /// The layout as WGSL `const` declarations.
@@ -313,6 +334,8 @@ pub fn wgsl_constants(slots: usize) -> String {
         ("P_TAU_LIMITED", p::TAU_LIMITED),
         ("P_TAU_MAX", p::TAU_MAX),
         ("P_TAU_RATE_MAX", p::TAU_RATE_MAX),
+        ("P_SAMPLE_STEPS", p::SAMPLE_STEPS),
+        ("P_SAMPLE_DELAY_STEPS", p::SAMPLE_DELAY_STEPS),
         ("P_SET_FOH", p::SET_FOH),
         ("P_SET_FOH_SUB", p::SET_FOH_SUB),
         ("P_SET_ZOH_SUB", p::SET_ZOH_SUB),
@@ -353,7 +376,13 @@ pub fn wgsl_constants(slots: usize) -> String {
         ("C_VH", p::VH),
         ("C_CV", p::CV),
         ("C_CVS", p::CVS),
+        ("C_OMEGA", p::OMEGA),
+        ("C_ZETA", p::ZETA),
         ("P_COUNT", p::count(slots)),
+        (
+            "HELD_SERIES_TERMS",
+            crate::kernels::sampled::HELD_SERIES_TERMS as usize,
+        ),
         ("U_NOISE_KEY", u::NOISE_KEY),
         ("U_RANDOM_ON", u::RANDOM_ON),
         ("U_DELAY_M", u::DELAY_M),
@@ -363,6 +392,7 @@ pub fn wgsl_constants(slots: usize) -> String {
         ("U_SWITCH_STEP", u::SWITCH_STEP),
         ("U_RATE_KEY", u::RATE_KEY),
         ("U_RATE_ON", u::RATE_ON),
+        ("U_SAMPLED", u::SAMPLED),
         ("U_COUNT", u::COUNT),
         ("S_INTEGRAL", s::INTEGRAL),
         ("S_EM_PREV", s::EM_PREV),
@@ -374,6 +404,9 @@ pub fn wgsl_constants(slots: usize) -> String {
         ("S_SINE_S", s::SINE_S),
         ("S_ATANH_U", s::ATANH_U),
         ("S_ATANH_AT", s::ATANH_AT),
+        ("S_SAMPLE_NEXT", s::SAMPLE_NEXT),
+        ("S_APPLY_NEXT", s::APPLY_NEXT),
+        ("S_HELD_LIMITED", s::HELD_LIMITED),
         ("S_X0", s::X0),
         ("MODE_SLOTS", slots),
     ] {
@@ -406,6 +439,8 @@ pub struct PathClass {
     pub rate: bool,
     /// The actuator limits the torque (`LIMIT_PATH`).
     pub limited: bool,
+    /// A digital controller (`SAMPLED_PATH`): the sampled step, no stiff steps.
+    pub sampled: bool,
 }
 
 impl PathClass {
@@ -417,11 +452,12 @@ impl PathClass {
             barrier: params_row[p::K_B] > 0.0,
             rate: uparams_row[u::RATE_ON] != 0,
             limited: params_row[p::TAU_LIMITED] != 0.0,
+            sampled: uparams_row[u::SAMPLED] != 0,
         }
     }
 
     /// The pipeline constants (`PATH_ALL` = 1 or `PATH_NONE` = 0 in the shader).
-    pub fn overrides(&self) -> [(&'static str, f64); 5] {
+    pub fn overrides(&self) -> [(&'static str, f64); 6] {
         let path = |taken: bool| if taken { 1.0 } else { 0.0 };
         [
             ("DELAY_PATH", path(self.delayed)),
@@ -429,6 +465,7 @@ impl PathClass {
             ("BARRIER_PATH", path(self.barrier)),
             ("RATE_PATH", path(self.rate)),
             ("LIMIT_PATH", path(self.limited)),
+            ("SAMPLED_PATH", path(self.sampled)),
         ]
     }
 
@@ -440,6 +477,7 @@ impl PathClass {
             (self.barrier, "barrier"),
             (self.rate, "rate"),
             (self.limited, "limits"),
+            (self.sampled, "sampled"),
         ]
         .iter()
         .filter(|(on, _)| *on)

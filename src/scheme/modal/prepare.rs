@@ -367,7 +367,18 @@ pub fn modal_row(inst: &Instance, setup: &BatchSetup, numerics: &Numerics) -> Ve
         let rate = inst.act.tau_rate_max_nm_s;
         row[p::TAU_RATE_MAX] = if rate.is_finite() { rate } else { 0.0 };
     }
-    let delay = inst.und.torque_delay_s;
+    // A digital controller holds its outputs between samples: its delay shifts the held command,
+    // and none of the continuous delay's coefficients (tail, hat, blend) apply.
+    let sampled = inst.control.sampled();
+    if sampled {
+        row[p::SAMPLE_STEPS] = inst.control.sample_period_s / dt;
+        row[p::SAMPLE_DELAY_STEPS] = inst.und.torque_delay_s / dt;
+    }
+    let delay = if sampled {
+        0.0
+    } else {
+        inst.und.torque_delay_s
+    };
     let mut tail = 0.0;
     if delay > 0.0 {
         let (_, phi) = delay_split(delay, dt);
@@ -390,6 +401,10 @@ pub fn modal_row(inst: &Instance, setup: &BatchSetup, numerics: &Numerics) -> Ve
         row[b + p::CS..b + p::CS + 7].copy_from_slice(&chs[..7]);
         row[b + p::CV] = ch[7];
         row[b + p::CVS] = chs[7];
+        if sampled {
+            row[b + p::OMEGA] = mode.omega;
+            row[b + p::ZETA] = zeta;
+        }
         if delay > 0.0 && tail > 0.0 {
             // The tail is an input linear over the last `tail` seconds: the FOH response over it.
             let c = damped_oscillator_coefficients(mode.omega, zeta, tail);
@@ -459,7 +474,8 @@ pub fn modal_rows(
         urow[u::RATE_ON] = inst.und.rate_sensing() as u32;
         urow[u::SUBSTEPS] = setup.substeps;
         urow[u::SWITCH_STEP] = u32::MAX;
-        if delay > 0.0 {
+        urow[u::SAMPLED] = inst.control.sampled() as u32;
+        if delay > 0.0 && !inst.control.sampled() {
             let (m, _) = delay_split(delay, setup.dt);
             urow[u::DELAY_M] = m;
             urow[u::DELAY_ON] = 1;

@@ -1,0 +1,192 @@
+// The modal kernel's digital controller (control.sample_period_s): each grid step cut at the
+// sample and application instants, every mode propagated exactly between them with the inputs
+// held. Joined after shaders/modal.wgsl, whose buffers, private tables (pr, mc, st, x, v, ur) and
+// functions (outputs, measured_noise, rate_offset, measured_rate, explicit_command, limit_torque,
+// StepOut) it uses; modal.wgsl's run_steps calls it and folds the held peaks.
+// CPU mirror: src/kernels/sampled.rs, the same functions in the same order: is_sampled,
+// held_response, hold, sample_time_functions, sample_law, first_sampled_sample,
+// advance_sampled_step.
+
+fn is_sampled() -> bool {
+    return path_taken(SAMPLED_PATH, ur[U_SAMPLED] != 0u);
+}
+
+// [c, g, gd, xs] of a mode held over tau seconds (see the mirror).
+fn held_response(omega: real, zeta: real, tau: real) -> vec4<real> {
+    let w2 = omega * omega;
+    let sigma = zeta * omega;
+    if (omega * tau < real(1.0)) {
+        var a0 = real(0.0);
+        var a1 = real(1.0);
+        var tk = real(1.0);
+        var g = real(0.0);
+        var gd = real(0.0);
+        var xs = real(0.0);
+        for (var k = 0u; k < HELD_SERIES_TERMS; k = k + 1u) {
+            let k1 = real(k + 1u);
+            g = g + a0 * tk;
+            gd = gd + a1 * tk;
+            xs = xs + a0 * tk * tau / k1;
+            let a2 = -(real(2.0) * sigma * a1) - w2 * a0;
+            a0 = a1;
+            a1 = a2;
+            tk = tk * tau / k1;
+        }
+        return vec4<real>(real(1.0) - w2 * xs, g, gd, xs);
+    }
+    let wd = omega * sqrt(real(1.0) - zeta * zeta);
+    let decay = exp_portable(-(sigma * tau));
+    let sn = sin_reduced(wd * tau);
+    let cs = sin_reduced(wd * tau + real(1.5707963267948966));
+    let g = decay * sn / wd;
+    let c = decay * (cs + sigma * sn / wd);
+    return vec4<real>(c, g, decay * (cs - sigma * sn / wd), (real(1.0) - c) / w2);
+}
+
+fn hold(dur: real, tau: real, f: real) {
+    if (dur <= real(0.0)) {
+        return;
+    }
+    for (var k = 0u; k < MODE_SLOTS; k = k + 1u) {
+        let b = k * MC;
+        let omega = mc[b + C_OMEGA];
+        let r = held_response(omega, mc[b + C_ZETA], dur);
+        let uk = mc[b + C_GT] * tau + mc[b + C_GF] * f;
+        let x0 = x[k];
+        let v0 = v[k];
+        x[k] = r.x * x0 + r.y * v0 + r.w * uk;
+        v[k] = r.z * v0 - omega * omega * r.y * x0 + r.y * uk;
+    }
+}
+
+// (rho, angle noise, rate sensor error) at t_steps grid steps, frac into step n.
+fn sample_time_functions(t_steps: real, n: u32, frac: real) -> vec3<real> {
+    let rho = pr[P_RHO_INF] + pr[P_RHO_SPAN] * exp_portable(pr[P_NEG_BETA_DT] * t_steps);
+    let sine = pr[P_SINE_AMP] * sin_reduced(pr[P_SINE_W_DT] * t_steps);
+    return vec3<real>(rho, measured_noise(sine, n, frac), rate_offset(n, frac));
+}
+
+struct SampledLaw {
+    cmd: real,
+    f: real,
+    clamped: bool,
+    limited: bool,
+    e_m: real,
+    e_over_rho: real,
+}
+
+fn sample_law(t_steps: real, n: u32, frac: real, integral: real, prev: real) -> SampledLaw {
+    let tf = sample_time_functions(t_steps, n, frac);
+    let o = outputs();
+    let e_m = o.x + tf.y;
+    let c = explicit_command(e_m, tf.x, integral, measured_rate(o.y, tf.z));
+    let period = pr[P_SAMPLE_STEPS] * pr[P_DT];
+    let lc = limit_torque(c.cmd, prev, period);
+    return SampledLaw(lc.tau, -(pr[P_K_TIP] * o.z), c.clamped, lc.limited, e_m, abs(o.x) / tf.x);
+}
+
+fn ring_set(k: u32, value: real) {
+    ring[k * dispatch.n_instances + inst] = value;
+}
+
+fn ring_get(k: u32) -> real {
+    return ring[k * dispatch.n_instances + inst];
+}
+
+fn first_sampled_sample() -> StepOut {
+    let law = sample_law(real(0.0), 0u, real(0.0), real(0.0), real(0.0));
+    let delayed = pr[P_SAMPLE_DELAY_STEPS] > real(0.0);
+    var tau = law.cmd;
+    if (delayed) {
+        tau = real(0.0);
+        ring_set(0u, law.cmd);
+        ring_set(dispatch.ring_slots / 2u, select(real(0.0), real(1.0), law.limited));
+    }
+    let limited = law.limited && !delayed;
+    st[S_TAU] = tau;
+    st[S_F] = law.f;
+    st[S_INTEGRAL] = pr[P_SAMPLE_STEPS] * pr[P_DT] * law.e_m;
+    st[S_SAMPLE_NEXT] = real(1.0);
+    st[S_APPLY_NEXT] = real(0.0);
+    st[S_HELD_LIMITED] = select(real(0.0), real(1.0), limited);
+    return StepOut(false, real(0.0), tau, tau, law.f, law.clamped, limited, pr[P_RHO_INF] + pr[P_RHO_SPAN], outputs());
+}
+
+struct SampledStep {
+    out: StepOut,
+    peaks: vec2<real>,
+}
+
+fn advance_sampled_step(n: u32) -> SampledStep {
+    advance_grid_time_functions(&pr, &st, n);
+    let rho1 = grid_time_functions(&pr, &st, n + 1u).x;
+    let period = pr[P_SAMPLE_STEPS];
+    let lag = pr[P_SAMPLE_DELAY_STEPS];
+    let delayed = lag > real(0.0);
+    let dt = pr[P_DT];
+    let nf = real(n);
+    let half = max(dispatch.ring_slots / 2u, 1u);
+    var tau = st[S_TAU];
+    var f = st[S_F];
+    var k = st[S_SAMPLE_NEXT];
+    var j = st[S_APPLY_NEXT];
+    var integral = st[S_INTEGRAL];
+    var limited = st[S_HELD_LIMITED] != real(0.0);
+    var peaks = vec2<real>(abs(tau), abs(f));
+    var sub_peak = real(0.0);
+    var clamped = false;
+    var pos = real(0.0);
+    loop {
+        let at_sample = k * period - nf;
+        var at_apply = real(4.0);
+        if (delayed && j < k) {
+            at_apply = j * period + lag - nf;
+        }
+        let next0 = min(at_sample, at_apply);
+        if (next0 > real(1.0)) {
+            break;
+        }
+        let next = max(next0, pos);
+        hold((next - pos) * dt, tau, f);
+        pos = next;
+        let ki = u32(k);
+        if (at_apply <= at_sample) {
+            let slot = u32(j) % half;
+            tau = ring_get(slot);
+            limited = ring_get(half + slot) != real(0.0);
+            j = j + real(1.0);
+            peaks.x = max(peaks.x, abs(tau));
+            continue;
+        }
+        var prev = tau;
+        if (delayed) {
+            prev = ring_get((ki - 1u) % half);
+        }
+        let law = sample_law(k * period, n, pos, integral, prev);
+        integral = integral + period * dt * law.e_m;
+        f = law.f;
+        peaks.y = max(peaks.y, abs(f));
+        clamped = clamped || law.clamped;
+        sub_peak = max(sub_peak, law.e_over_rho);
+        if (delayed) {
+            let slot = ki % half;
+            ring_set(slot, law.cmd);
+            ring_set(half + slot, select(real(0.0), real(1.0), law.limited));
+        } else {
+            tau = law.cmd;
+            limited = law.limited;
+            peaks.x = max(peaks.x, abs(tau));
+        }
+        k = k + real(1.0);
+    }
+    hold((real(1.0) - pos) * dt, tau, f);
+    st[S_TAU] = tau;
+    st[S_F] = f;
+    st[S_INTEGRAL] = integral;
+    st[S_SAMPLE_NEXT] = k;
+    st[S_APPLY_NEXT] = j;
+    st[S_HELD_LIMITED] = select(real(0.0), real(1.0), limited);
+    let out = StepOut(false, sub_peak, tau, tau, f, clamped, limited, rho1, outputs());
+    return SampledStep(out, peaks);
+}
+

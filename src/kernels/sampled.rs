@@ -1,0 +1,346 @@
+//! CPU mirror of `shaders/sampled.wgsl`, the modal kernel's digital-controller step
+//! (`control.sample_period_s`, issue 25): `is_sampled`, `held_response`, `hold`,
+//! `sample_time_functions`, `sample_law`, `first_sampled_sample`, `advance_sampled_step`, generic
+//! over the precision, in the shader's order; `fold_held_peaks` is `shaders/modal.wgsl`'s
+//! `run_steps` part.
+//!
+//! ## The sampled loop, exactly
+//! A digital controller evaluates the law at the sample instants `t_k = k T` on the measured
+//! signals there (angle noise, rate bias and noise at `t_k`) and holds both outputs, the torque
+//! command and the tip force, until the next sample (zero-order hold). A torque delay `d` applies
+//! command k at `t_k + d` (the tip force is not delayed, as in the paper). Between two events
+//! (a sample, an application) every input is constant, and each mode `x'' + 2 zeta omega x' +
+//! omega^2 x = u` is propagated exactly over the sub-interval ([`held_response`]): the grid step
+//! is cut at every event inside it, so the result does not depend on the grid step (only the
+//! metrics' samples do). The grid step `h` and the sample period are unrelated: a step may hold
+//! several samples, or none.
+//!
+//! The PID's integral is the exact integral of the held measured error, the sampled sum
+//! `I_k = T (e_m(t_0) + ... + e_m(t_{k-1}))`, read by the law at `t_k`. Actuator limits act on
+//! each command: saturation `|c_k| <= tau_max`, and a slew-rate limit `|c_k - c_{k-1}| <= R T`
+//! (a digital rate limiter, the held torque moving by at most `R T` per sample; `c_{-1} = 0`).
+//!
+//! Event positions are in grid steps from the step's start (`k T / h - n`), computed afresh from
+//! the sample index each time, so that no error accumulates over the run.
+
+use super::modal::{explicit_command, limit_torque, measured_noise, measured_rate, outputs};
+use super::modal::{rate_offset, StepOut, MAX_SLOTS};
+use super::shared::portable::{exp_portable, sin_reduced};
+use crate::metrics::slot;
+use crate::real::Real;
+use crate::scheme::modal::layout::{p, s, u};
+
+/// Terms of [`held_response`]'s series (`omega tau < 1`): its terms fall like `(1.5 omega tau)^k
+/// / k!` at damping ratios up to 0.5, below f64 round-off from the 22nd on.
+pub const HELD_SERIES_TERMS: u32 = 22;
+
+/// Whether the instance runs the digital controller's step.
+#[inline]
+pub fn is_sampled(ur: &[u32]) -> bool {
+    ur[u::SAMPLED] != 0
+}
+
+/// Response over `tau` seconds of a mode `x'' + 2 zeta omega x' + omega^2 x = u` with `u` held:
+/// `[c, g, gd, xs]` with `x(tau) = c x0 + g v0 + xs u`, `v(tau) = -omega^2 g x0 + gd v0 + g u`
+/// (`g` the impulse response, `gd` its derivative, `xs` its integral, `c = 1 - omega^2 xs`).
+/// A Taylor series below `omega tau = 1` (no cancellation in `1 - c`; the rigid mode, omega = 0,
+/// is `[1, tau, 1, tau^2 / 2]` exactly), the closed form above.
+#[inline]
+pub fn held_response<R: Real>(omega: R, zeta: R, tau: R) -> [R; 4] {
+    let w2 = omega * omega;
+    let sigma = zeta * omega;
+    let two = R::from_f64(2.0);
+    if omega * tau < R::one() {
+        let (mut a0, mut a1) = (R::zero(), R::one());
+        let mut tk = R::one();
+        let (mut g, mut gd, mut xs) = (R::zero(), R::zero(), R::zero());
+        for k in 0..HELD_SERIES_TERMS {
+            let k1 = R::from_f64((k + 1) as f64);
+            g = g + a0 * tk;
+            gd = gd + a1 * tk;
+            xs = xs + a0 * tk * tau / k1;
+            let a2 = -(two * sigma * a1) - w2 * a0;
+            a0 = a1;
+            a1 = a2;
+            tk = tk * tau / k1;
+        }
+        return [R::one() - w2 * xs, g, gd, xs];
+    }
+    let wd = omega * (R::one() - zeta * zeta).sqrt();
+    let decay = exp_portable(-(sigma * tau));
+    let sn = sin_reduced(wd * tau);
+    let cs = sin_reduced(wd * tau + R::from_f64(std::f64::consts::FRAC_PI_2));
+    let g = decay * sn / wd;
+    let c = decay * (cs + sigma * sn / wd);
+    [c, g, decay * (cs - sigma * sn / wd), (R::one() - c) / w2]
+}
+
+/// Propagates every mode over `dur` seconds with the torque `tau` and the tip force `f` held
+/// (nothing to do over an empty interval).
+#[inline]
+pub fn hold<R: Real>(pr: &[R], x: &mut [R], v: &mut [R], slots: usize, dur: R, tau: R, f: R) {
+    if dur <= R::zero() {
+        return;
+    }
+    for k in 0..slots {
+        let b = p::MODE0 + k * p::MC;
+        let omega = pr[b + p::OMEGA];
+        let [c, g, gd, xs] = held_response(omega, pr[b + p::ZETA], dur);
+        let uk = pr[b + p::GT] * tau + pr[b + p::GF] * f;
+        let (x0, v0) = (x[k], v[k]);
+        x[k] = c * x0 + g * v0 + xs * uk;
+        v[k] = gd * v0 - omega * omega * g * x0 + g * uk;
+    }
+}
+
+/// At `t_steps` grid steps from the start, the fraction `frac` into step n: (rho, the angle noise,
+/// the rate sensor's error), from the time itself (the sample instants are off the grid's
+/// recurrences).
+#[inline]
+pub fn sample_time_functions<R: Real>(
+    pr: &[R],
+    ur: &[u32],
+    t_steps: R,
+    n: u32,
+    frac: R,
+) -> (R, R, R) {
+    let rho = pr[p::RHO_INF] + pr[p::RHO_SPAN] * exp_portable(pr[p::NEG_BETA_DT] * t_steps);
+    let sine = pr[p::SINE_AMP] * sin_reduced(pr[p::SINE_W_DT] * t_steps);
+    (
+        rho,
+        measured_noise(pr, ur, sine, n, frac),
+        rate_offset(pr, ur, n, frac),
+    )
+}
+
+/// One sample of the digital controller.
+#[derive(Debug, Clone, Copy)]
+pub struct SampledLaw<R> {
+    /// The (limited) torque command, N m.
+    pub cmd: R,
+    /// The tip force, held from this sample on, N.
+    pub f: R,
+    /// Whether the barrier clamp decided the command.
+    pub clamped: bool,
+    /// Whether the actuator limited it.
+    pub limited: bool,
+    /// The measured error, rad (its period times it joins the integral after the sample).
+    pub e_m: R,
+    /// |e| / rho of the true error at the sample.
+    pub e_over_rho: R,
+}
+
+/// The law at sample k, `frac` into step n (`t_steps = k T / h`), on the state (x, v), with the
+/// integral `integral` of the held measured error and the previous command `prev` (the slew
+/// limit's reference).
+#[allow(clippy::too_many_arguments)]
+#[inline]
+pub fn sample_law<R: Real>(
+    pr: &[R],
+    ur: &[u32],
+    x: &[R],
+    v: &[R],
+    slots: usize,
+    t_steps: R,
+    n: u32,
+    frac: R,
+    integral: R,
+    prev: R,
+) -> SampledLaw<R> {
+    let (rho, nu, rate) = sample_time_functions(pr, ur, t_steps, n, frac);
+    let (e, edot, z, _) = outputs(pr, x, v, slots);
+    let e_m = e + nu;
+    let (cmd, clamped) = explicit_command(pr, e_m, rho, integral, measured_rate(ur, edot, rate));
+    let period = pr[p::SAMPLE_STEPS] * pr[p::DT];
+    let (cmd, limited) = limit_torque(pr, cmd, prev, period);
+    SampledLaw {
+        cmd,
+        f: -(pr[p::K_TIP] * z),
+        clamped,
+        limited,
+        e_m,
+        e_over_rho: e.abs() / rho,
+    }
+}
+
+/// The first sample (k = 0, t = 0): the law at rest. Undelayed its command is applied at once;
+/// delayed it waits in the ring (slot 0) and the torque is 0 until `d`.
+pub fn first_sampled_sample<R: Real>(
+    pr: &[R],
+    ur: &[u32],
+    st: &mut [R],
+    ring: &mut [R],
+    slots: usize,
+) -> StepOut<R> {
+    let (x, rest) = st[s::X0..].split_at(slots);
+    let law = sample_law(
+        pr,
+        ur,
+        x,
+        &rest[..slots],
+        slots,
+        R::zero(),
+        0,
+        R::zero(),
+        R::zero(),
+        R::zero(),
+    );
+    let delayed = pr[p::SAMPLE_DELAY_STEPS] > R::zero();
+    let tau = if delayed { R::zero() } else { law.cmd };
+    if delayed {
+        ring[0] = law.cmd;
+        ring[ring.len() / 2] = if law.limited { R::one() } else { R::zero() };
+    }
+    let limited = law.limited && !delayed;
+    st[s::TAU] = tau;
+    st[s::F] = law.f;
+    st[s::INTEGRAL] = pr[p::SAMPLE_STEPS] * pr[p::DT] * law.e_m;
+    st[s::SAMPLE_NEXT] = R::one();
+    st[s::APPLY_NEXT] = R::zero();
+    st[s::HELD_LIMITED] = if limited { R::one() } else { R::zero() };
+    StepOut {
+        sub_peak: R::zero(),
+        tau,
+        tau_left: tau,
+        f: law.f,
+        clamped: law.clamped,
+        limited,
+        rho: pr[p::RHO_INF] + pr[p::RHO_SPAN],
+    }
+}
+
+/// One grid step n -> n+1 of a digital controller: the step cut at every event in (t_n, t_{n+1}]
+/// (an application before a sample at the same instant), exact propagation between them. Returns
+/// the sample at t_{n+1} and the largest |torque| and |tip force| held inside the step (the
+/// metrics' peaks: a held input has flat tops that no parabola may refine, [`fold_held_peaks`]).
+pub fn advance_sampled_step<R: Real>(
+    pr: &[R],
+    ur: &[u32],
+    st: &mut [R],
+    ring: &mut [R],
+    slots: usize,
+    n: u32,
+) -> (StepOut<R>, (R, R)) {
+    super::modal::advance_grid_time_functions(pr, st, n);
+    let (rho1, _) = super::modal::grid_time_functions(pr, st, n + 1);
+    let mut x = [R::zero(); MAX_SLOTS];
+    let mut v = [R::zero(); MAX_SLOTS];
+    x[..slots].copy_from_slice(&st[s::X0..s::X0 + slots]);
+    v[..slots].copy_from_slice(&st[s::X0 + slots..s::X0 + 2 * slots]);
+    let period = pr[p::SAMPLE_STEPS];
+    let lag = pr[p::SAMPLE_DELAY_STEPS];
+    let delayed = lag > R::zero();
+    let dt = pr[p::DT];
+    let nf = R::from_f64(n as f64);
+    // A delayed controller's ring: commands in its first half, their limit flags in the second.
+    let half = (ring.len() / 2).max(1) as u32;
+    let (mut tau, mut f) = (st[s::TAU], st[s::F]);
+    let (mut k, mut j) = (st[s::SAMPLE_NEXT], st[s::APPLY_NEXT]);
+    let mut integral = st[s::INTEGRAL];
+    let mut limited = st[s::HELD_LIMITED] != R::zero();
+    let mut peak = (tau.abs(), f.abs());
+    let (mut sub_peak, mut clamped) = (R::zero(), false);
+    let mut pos = R::zero();
+    let far = R::from_f64(4.0);
+    loop {
+        let at_sample = k * period - nf;
+        let at_apply = if delayed && j < k {
+            j * period + lag - nf
+        } else {
+            far
+        };
+        let next = at_sample.min(at_apply);
+        if next > R::one() {
+            break;
+        }
+        let next = next.max(pos);
+        hold(
+            pr,
+            &mut x[..slots],
+            &mut v[..slots],
+            slots,
+            (next - pos) * dt,
+            tau,
+            f,
+        );
+        pos = next;
+        let ki = k.to_f64() as u32;
+        if at_apply <= at_sample {
+            let slot = (j.to_f64() as u32 % half) as usize;
+            tau = ring[slot];
+            limited = ring[half as usize + slot] != R::zero();
+            j = j + R::one();
+            peak.0 = peak.0.max(tau.abs());
+            continue;
+        }
+        // The slew limit's reference: the last command (k >= 1 here: sample 0 is the first).
+        let prev = if delayed {
+            ring[((ki - 1) % half) as usize]
+        } else {
+            tau
+        };
+        let law = sample_law(
+            pr,
+            ur,
+            &x[..slots],
+            &v[..slots],
+            slots,
+            k * period,
+            n,
+            pos,
+            integral,
+            prev,
+        );
+        integral = integral + period * dt * law.e_m;
+        f = law.f;
+        peak.1 = peak.1.max(f.abs());
+        clamped = clamped || law.clamped;
+        sub_peak = sub_peak.max(law.e_over_rho);
+        if delayed {
+            let slot = (ki % half) as usize;
+            ring[slot] = law.cmd;
+            ring[half as usize + slot] = if law.limited { R::one() } else { R::zero() };
+        } else {
+            tau = law.cmd;
+            limited = law.limited;
+            peak.0 = peak.0.max(tau.abs());
+        }
+        k = k + R::one();
+    }
+    hold(
+        pr,
+        &mut x[..slots],
+        &mut v[..slots],
+        slots,
+        (R::one() - pos) * dt,
+        tau,
+        f,
+    );
+    st[s::X0..s::X0 + slots].copy_from_slice(&x[..slots]);
+    st[s::X0 + slots..s::X0 + 2 * slots].copy_from_slice(&v[..slots]);
+    st[s::TAU] = tau;
+    st[s::F] = f;
+    st[s::INTEGRAL] = integral;
+    st[s::SAMPLE_NEXT] = k;
+    st[s::APPLY_NEXT] = j;
+    st[s::HELD_LIMITED] = if limited { R::one() } else { R::zero() };
+    let out = StepOut {
+        sub_peak,
+        tau,
+        tau_left: tau,
+        f,
+        clamped,
+        limited,
+        rho: rho1,
+    };
+    (out, peak)
+}
+
+/// After a sampled step's sample is folded: the torque and tip-force peaks are the largest held
+/// values (`held`, from [`advance_sampled_step`]) and the peaks before the sample (`before`), not
+/// the accumulator's parabolic refinement, which would overshoot a held input's flat top.
+#[inline]
+pub fn fold_held_peaks<R: Real>(metrics: &mut [R; slot::COUNT], before: (R, R), held: (R, R)) {
+    metrics[slot::TAU_MAX] = before.0.max(held.0);
+    metrics[slot::F_MAX] = before.1.max(held.1);
+}
