@@ -22,13 +22,19 @@ const COUNT: usize = 24;
 const HORIZON: f64 = 40.0;
 
 /// An instance with actuator limits, like those of the sweeps: a torque limit, and a slew-rate
-/// limit too where `rated`.
-pub fn limited_instance(rng: &mut SplitMix64, rated: bool) -> Instance {
+/// limit too where `rated`; with `forced`, a tip-force limit over [0.02, 0.5] N instead of the
+/// torque's (the proposed law only: PID has no tip force; its unlimited peaks are 0.1-1 N).
+pub fn limited_instance(rng: &mut SplitMix64, rated: bool, forced: bool) -> Instance {
     let mut inst = Instance::paper(1, "ppc", false).expect("paper preset");
     inst.plant = random_plant(rng);
     draw_law_envelope_noise(rng, &mut inst);
     if rng.chance(0.33) {
         inst.und.torque_delay_s = rng.uniform(0.0, 0.3);
+    }
+    if forced {
+        inst.law = flexsweep::conform::random_law(rng, LawKind::Ppc);
+        inst.act.f_max_n = rng.uniform(0.02, 0.5);
+        return inst;
     }
     inst.act.tau_max_nm = rng.uniform(5.0, 50.0);
     if rated {
@@ -49,10 +55,10 @@ fn main() {
     );
     println!("|---|---|---|{DEV_RULE}|---|---|");
     let mut worst = Vec::new();
-    for (seed, rated) in [(91u64, false), (92, true)] {
+    for (seed, rated, forced) in [(91u64, false, false), (92, true, false), (93, false, true)] {
         let mut rng = SplitMix64::new(seed);
         let insts: Vec<Instance> = (0..COUNT)
-            .map(|_| limited_instance(&mut rng, rated))
+            .map(|_| limited_instance(&mut rng, rated, forced))
             .collect();
         let truth = truth_runs(&insts, &ids, &horizon(HORIZON), &opts);
         for dt in [None, Some(0.01), Some(0.0025)] {
@@ -65,12 +71,24 @@ fn main() {
             let sat = truth
                 .iter()
                 .zip(&kernel)
-                .map(|(t, k)| (t.tau_saturated_s - k.tau_saturated_s).abs())
+                .map(|(t, k)| {
+                    (t.tau_saturated_s - k.tau_saturated_s)
+                        .abs()
+                        .max((t.f_saturated_s - k.f_saturated_s).abs())
+                })
                 .fold(0.0, f64::max);
-            let mean = truth.iter().map(|t| t.tau_saturated_s).sum::<f64>() / COUNT as f64;
+            let mean = truth
+                .iter()
+                .map(|t| t.tau_saturated_s + t.f_saturated_s)
+                .sum::<f64>()
+                / COUNT as f64;
             let name = format!(
                 "seed {seed}, {}",
-                if rated { "torque + rate" } else { "torque" }
+                match (rated, forced) {
+                    (_, true) => "tip force",
+                    (true, _) => "torque + rate",
+                    _ => "torque",
+                }
             );
             println!(
                 "| {name} | {dt:.4e} | {modes} | {} | {sat:.1e} | {mean:.2} |",

@@ -229,6 +229,7 @@ struct Solved {
     anchor_u: real,
     anchor_at: real,
     limited: bool,
+    f_limited: bool,
 }
 
 struct Limited {
@@ -265,10 +266,16 @@ struct Affine {
     kappa_aef: real,
     kappa_adf: real,
     kappa_azt: real,
+    et: real,
+    ef: real,
+    dt: real,
+    df: real,
+    zt: real,
 }
 
 fn affine_at(a0: u32) -> Affine {
-    return Affine(pr[a0 + A_E1], pr[a0 + A_D1], pr[a0 + A_KAPPA], pr[a0 + A_KAPPA_AEF], pr[a0 + A_KAPPA_ADF], pr[a0 + A_KAPPA_AZT]);
+    return Affine(pr[a0 + A_E1], pr[a0 + A_D1], pr[a0 + A_KAPPA], pr[a0 + A_KAPPA_AEF], pr[a0 + A_KAPPA_ADF], pr[a0 + A_KAPPA_AZT],
+                  pr[a0 + A_ET], pr[a0 + A_EF], pr[a0 + A_DT], pr[a0 + A_DF], pr[a0 + A_ZT]);
 }
 
 // The sub-step set: ZOH of the torque where `zoh`, else FOH.
@@ -276,7 +283,8 @@ fn affine_sub(zoh: bool) -> Affine {
     let f = affine_at(P_SET_FOH_SUB);
     let z = affine_at(P_SET_ZOH_SUB);
     return Affine(select(f.e1, z.e1, zoh), select(f.d1, z.d1, zoh), select(f.kappa, z.kappa, zoh),
-                  select(f.kappa_aef, z.kappa_aef, zoh), select(f.kappa_adf, z.kappa_adf, zoh), select(f.kappa_azt, z.kappa_azt, zoh));
+                  select(f.kappa_aef, z.kappa_aef, zoh), select(f.kappa_adf, z.kappa_adf, zoh), select(f.kappa_azt, z.kappa_azt, zoh),
+                  select(f.et, z.et, zoh), select(f.ef, z.ef, zoh), select(f.dt, z.dt, zoh), select(f.df, z.df, zoh), select(f.zt, z.zt, zoh));
 }
 
 // The solve's inputs for a delay shorter than the (sub-)step: the set with the end torque's
@@ -287,23 +295,83 @@ struct Blended {
     pred: vec3<real>,
 }
 
-fn blend_inputs(aff: Affine, pred: vec3<real>, blend: real, c_prev: real) -> Blended {
+fn blend_inputs(aff: Affine, pred: vec3<real>, blend: real, c_prev: real, raw: bool) -> Blended {
     let keep = real(1.0) - blend;
     let known = blend * c_prev;
-    let scaled = Affine(keep * aff.e1, keep * aff.d1, aff.kappa, aff.kappa_aef, aff.kappa_adf, aff.kappa_azt);
+    if (raw) {
+        let scaled = Affine(keep * aff.e1, keep * aff.d1, aff.kappa, aff.kappa_aef, aff.kappa_adf, keep * aff.kappa_azt,
+                            keep * aff.et, aff.ef, keep * aff.dt, aff.df, keep * aff.zt);
+        return Blended(scaled, vec3<real>(pred.x + aff.et * known, pred.y + aff.dt * known, pred.z + aff.zt * known));
+    }
+    let scaled = Affine(keep * aff.e1, keep * aff.d1, aff.kappa, aff.kappa_aef, aff.kappa_adf, aff.kappa_azt,
+                        aff.et, aff.ef, aff.dt, aff.df, aff.zt);
     return Blended(scaled, vec3<real>(pred.x + aff.e1 * known, pred.y + aff.d1 * known, pred.z));
 }
 
+// Whether the tip force is limited (see the mirror: half the stand-in for none).
+fn force_limited() -> bool {
+    return path_taken(LIMIT_PATH, pr[P_TAU_LIMITED] != real(0.0)) && pr[P_F_MAX] < real(0.5) * real(NO_LIMIT);
+}
+
+struct ForceLimited {
+    f: real,
+    limited: bool,
+}
+
+// The thrusters' limit on a tip force (see the mirror).
+fn limit_force(f: real) -> ForceLimited {
+    let f_max = pr[P_F_MAX];
+    if (f > f_max) {
+        return ForceLimited(f_max, true);
+    } else if (f < -f_max) {
+        return ForceLimited(-f_max, true);
+    }
+    return ForceLimited(f, false);
+}
+
+// The law's root for end relations (E1, D1, E0, D0) (see the mirror's solve_law).
+struct LawRoot {
+    tau: real,
+    clamped: bool,
+    k_law: real,
+    anchor_u: real,
+    anchor_at: real,
+}
+
 fn solve_torque(aff: Affine, pred: vec3<real>, rho: real, nu: real, integral: real, em_prev: real, hh: real, tau_start: real, anchor_u0: real, anchor_at0: real) -> Solved {
-    let one = real(1.0);
-    let half = real(0.5);
     let es = pred.x;
     let eds = pred.y;
     let zs = pred.z;
-    let e1 = aff.e1;
-    let d1 = aff.d1;
     let e0 = es - aff.kappa_aef * zs;
     let d0 = eds - aff.kappa_adf * zs;
+    var root = solve_law(aff.e1, aff.d1, e0, d0, rho, nu, integral, em_prev, hh, tau_start, anchor_u0, anchor_at0);
+    let limit_f = force_limited();
+    if (limit_f) {
+        let f_lin = -(aff.kappa * zs) - aff.kappa_azt * root.tau;
+        if (abs(f_lin) > pr[P_F_MAX]) {
+            let fs = limit_force(f_lin).f;
+            root = solve_law(aff.et, aff.dt, es + aff.ef * fs, eds + aff.df * fs, rho, nu, integral, em_prev, hh, tau_start, root.anchor_u, root.anchor_at);
+        }
+    }
+    let lim = limit_torque(root.tau, tau_start, hh);
+    let tau = lim.tau;
+    var k_law = root.k_law;
+    if (lim.limited) {
+        k_law = real(0.0);
+    }
+    if (limit_f) {
+        let fl = limit_force(-(aff.kappa * zs) - aff.kappa_azt * tau);
+        let e_m = es + nu + aff.et * tau + aff.ef * fl.f;
+        return Solved(tau, fl.f, e_m, root.clamped, k_law, root.anchor_u, root.anchor_at, lim.limited, fl.limited);
+    }
+    let e_m = e0 + nu + aff.e1 * tau;
+    let f = -(aff.kappa * zs) - aff.kappa_azt * tau;
+    return Solved(tau, f, e_m, root.clamped, k_law, root.anchor_u, root.anchor_at, lim.limited, false);
+}
+
+fn solve_law(e1: real, d1: real, e0: real, d0: real, rho: real, nu: real, integral: real, em_prev: real, hh: real, tau_start: real, anchor_u0: real, anchor_at0: real) -> LawRoot {
+    let one = real(1.0);
+    let half = real(0.5);
     let kp = pr[P_K_P];
     let kb = pr[P_K_B];
     let kr = pr[P_K_RATE];
@@ -388,14 +456,7 @@ fn solve_torque(aff: Affine, pred: vec3<real>, rho: real, nu: real, integral: re
     } else {
         tau = -offset / slope;
     }
-    let lim = limit_torque(tau, tau_start, hh);
-    tau = lim.tau;
-    if (lim.limited) {
-        k_law = real(0.0);
-    }
-    let e_m = em_free + e1 * tau;
-    let f = -(aff.kappa * zs) - aff.kappa_azt * tau;
-    return Solved(tau, f, e_m, clamped, k_law, anchor_u, anchor_at, lim.limited);
+    return LawRoot(tau, clamped, k_law, anchor_u, anchor_at);
 }
 
 struct Command {
@@ -451,6 +512,7 @@ struct StepOut {
     f: real,
     clamped: bool,
     limited: bool,
+    f_limited: bool,
     rho: real,
     // outputs() at the sample: (e, e_t, z_t(l), w(l)).
     o: vec4<real>,
@@ -510,10 +572,10 @@ fn advance_step(n: u32) -> StepOut {
         st[S_RHO_P] = rec0.x;
         st[S_SINE_C] = rec0.y;
         st[S_SINE_S] = rec0.z;
-        return StepOut(true, real(0.0), tau_start, tau_start, st[S_F], false, false, rho1, vec4<real>());
+        return StepOut(true, real(0.0), tau_start, tau_start, st[S_F], false, false, false, rho1, vec4<real>());
     }
     var sub = stiff_at_start && STIFF_STEPS == STIFF_STEPS_RUN;
-    var out = StepOut(false, real(0.0), tau_start, tau_start, st[S_F], false, false, rho1, vec4<real>());
+    var out = StepOut(false, real(0.0), tau_start, tau_start, st[S_F], false, false, false, rho1, vec4<real>());
     var em_s = st[S_EM_PREV];
     var k_s = st[S_K_LAW];
     var int_s = st[S_INTEGRAL];
@@ -533,7 +595,7 @@ fn advance_step(n: u32) -> StepOut {
             hh = pr[P_H_SUB];
         }
         var rec = rec0;
-        out = StepOut(false, real(0.0), tau_start, tau_start, st[S_F], false, false, rho1, vec4<real>());
+        out = StepOut(false, real(0.0), tau_start, tau_start, st[S_F], false, false, false, rho1, vec4<real>());
         em_s = st[S_EM_PREV];
         k_s = st[S_K_LAW];
         int_s = st[S_INTEGRAL];
@@ -558,7 +620,12 @@ fn advance_step(n: u32) -> StepOut {
             let w = select(real(1.0), real(0.0), zoh);
             let pred = propagate(sub, delayed, w, out.tau, out.f, tau_end_known, tail0, tail1, select(hat, real(0.0), sub));
             if (explicit_delay) {
-                let f1 = -(pr[P_SET_FOH + A_KAPPA] * pred.z);
+                // The end torque is known: the eliminated tip force, clamped where limited.
+                var fl1 = ForceLimited(-(pr[P_SET_FOH + A_KAPPA] * pred.z), false);
+                if (force_limited()) {
+                    fl1 = limit_force(fl1.f);
+                }
+                let f1 = fl1.f;
                 let o = finish(false, false, false, real(0.0), real(0.0), f1);
                 let em1 = o.x + nu1;
                 int_s = int_s + hh * half * (em_s + em1);
@@ -568,7 +635,7 @@ fn advance_step(n: u32) -> StepOut {
                 let lc = limit_torque(c.cmd, prev, hh);
                 ring[((n + 1u) & (dispatch.ring_slots - 1u)) * dispatch.n_instances + inst] = lc.tau;
                 let lr = torque_at_end;
-                out = StepOut(false, real(0.0), lr.y, lr.x, f1, c.clamped, lc.limited, rho1, o);
+                out = StepOut(false, real(0.0), lr.y, lr.x, f1, c.clamped, lc.limited, fl1.limited, rho1, o);
                 em_s = em1;
             } else {
                 // A delay shorter than the step has its kink inside the full step (the blend set).
@@ -584,7 +651,7 @@ fn advance_step(n: u32) -> StepOut {
                 let blend = select(pr[P_DELAY_PHI], pr[P_BLEND_SUB], sub);
                 var sv: Solved;
                 if (short_delay) {
-                    let bl = blend_inputs(aff, pred, blend, cmd_s);
+                    let bl = blend_inputs(aff, pred, blend, cmd_s, force_limited());
                     sv = solve_torque(bl.aff, law_predictions(bl.pred, rate_j), rho_j, nu_j, int_s, em_s, hh, cmd_s, anchor_u_s, anchor_at_s);
                 } else {
                     sv = solve_torque(aff, law_predictions(pred, rate_j), rho_j, nu_j, int_s, em_s, hh, out.tau, anchor_u_s, anchor_at_s);
@@ -598,7 +665,10 @@ fn advance_step(n: u32) -> StepOut {
                 var f_end = sv.f;
                 if (short_delay) {
                     tau_end = blend * cmd_s + (real(1.0) - blend) * sv.tau;
-                    f_end = -(aff.kappa * pred.z) - aff.kappa_azt * tau_end;
+                    // (A limited tip force's solve has the blend's relations: its force is the end's.)
+                    if (!force_limited()) {
+                        f_end = -(aff.kappa * pred.z) - aff.kappa_azt * tau_end;
+                    }
                 }
                 let o = finish(sub, zoh, tail_step, select(real(0.0), blend, kinked), tau_end, f_end);
                 int_s = int_s + hh * half * (em_s + sv.e_m);
@@ -606,7 +676,7 @@ fn advance_step(n: u32) -> StepOut {
                 if (sub) {
                     peak = rmax(out.sub_peak, abs(sv.e_m - nu_j) / rho_j);
                 }
-                out = StepOut(false, peak, tau_end, tau_end, f_end, out.clamped || sv.clamped, sv.limited, rho1, o);
+                out = StepOut(false, peak, tau_end, tau_end, f_end, out.clamped || sv.clamped, sv.limited, sv.f_limited, rho1, o);
                 cmd_s = sv.tau;
                 em_s = sv.e_m;
                 k_s = sv.k_law;
@@ -625,7 +695,7 @@ fn advance_step(n: u32) -> StepOut {
             st[S_RHO_P] = rec0.x;
             st[S_SINE_C] = rec0.y;
             st[S_SINE_S] = rec0.z;
-            return StepOut(true, real(0.0), tau_start, tau_start, st[S_F], false, false, rho1, vec4<real>());
+            return StepOut(true, real(0.0), tau_start, tau_start, st[S_F], false, false, false, rho1, vec4<real>());
         }
         sub = true;
     }
@@ -662,7 +732,7 @@ fn initial_sample() -> StepOut {
     // The law's stiffness at the start: its proportional part (see the mirror).
     st[S_K_LAW] = pr[P_K_P];
     st[S_EM_PREV] = em0;
-    return StepOut(false, real(0.0), tau, tau, f0, c.clamped, lc.limited, tf0.x, o);
+    return StepOut(false, real(0.0), tau, tau, f0, c.clamped, lc.limited, false, tf0.x, o);
 }
 
 // Samples n0..n1; returns the next sample to fold: n1, a stalled step's end, or past the last
@@ -697,7 +767,7 @@ fn run_steps(n0: u32, n1: u32) -> u32 {
         let e = o.x;
         let w_tip = o.w;
         let t = real(n) * pr[P_DT];
-        let sample = Sample(n, t, e, out.rho, w_tip, out.tau, out.tau_left, out.f, out.clamped, out.limited);
+        let sample = Sample(n, t, e, out.rho, w_tip, out.tau, out.tau_left, out.f, out.clamped, out.limited, out.f_limited);
         // Peaks between samples (stiff sub-steps) count too; metrics_update keeps the verdict rule.
         if (n > 0u) {
             m[M_MAX_E_OVER_RHO] = rmax(m[M_MAX_E_OVER_RHO], out.sub_peak);
@@ -713,6 +783,7 @@ fn run_steps(n0: u32, n1: u32) -> u32 {
         // A saturated torque peaks at the limit (the mirror's `cap_torque_peak`).
         if (path_taken(LIMIT_PATH, pr[P_TAU_LIMITED] != real(0.0))) {
             m[M_TAU_MAX] = rmin(m[M_TAU_MAX], pr[P_TAU_MAX]);
+            m[M_F_MAX] = rmin(m[M_F_MAX], pr[P_F_MAX]);
         }
         // A delayed torque's switch-on value (the mirror's `fold_switch_on_peak`).
         if (n == 0u && is_delayed() && ur[U_DELAY_M] < dispatch.last_step) {

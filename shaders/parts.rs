@@ -6,8 +6,9 @@
 //! resolves module-scope names in any order; the order is for the reader, and keeps the source
 //! stable):
 //! 1. the precision prelude: `alias real`, `ONE_BELOW`, `finite`, the FD time functions
-//!    (`prelude_f64.wgsl` or `prelude_f32.wgsl`, with `pow2i`, then `portable.wgsl`, the exp/sin
-//!    the f32 time functions and the sampled step call);
+//!    (`prelude_f64.wgsl` or `prelude_f32.wgsl`, then the precision's `pow2_f64.wgsl` or
+//!    `pow2_f32.wgsl` and `portable.wgsl`, the exp/sin the f32 time functions and the sampled step
+//!    call);
 //! 2. modal kernel only: its time functions (`modal_time_f64.wgsl` / `modal_time_f32.wgsl`,
 //!    which call the prelude's, and the portable exp/sin in f32);
 //! 3. the shared functions: `noise.wgsl`, `envelope.wgsl`, `control.wgsl` (calls envelope's
@@ -18,9 +19,9 @@
 
 use crate::real::Precision;
 
-/// f64 precision prelude: `alias real = f64`, `ONE_BELOW`, time functions by recurrence, `pow2i`.
+/// f64 precision prelude: `alias real = f64`, `ONE_BELOW`, time functions by recurrence.
 pub const PRELUDE_F64: &str = include_str!("shared/prelude_f64.wgsl");
-/// f32 precision prelude: `alias real = f32`, `ONE_BELOW`, time functions afresh each step, `pow2i`.
+/// f32 precision prelude: `alias real = f32`, `ONE_BELOW`, time functions afresh each step.
 pub const PRELUDE_F32: &str = include_str!("shared/prelude_f32.wgsl");
 /// Portable exp/sin from +, -, *, /, floor and `pow2i` (the f32 kernels' time functions, and
 /// both precisions' digital-controller step).
@@ -40,6 +41,10 @@ pub const CONTROL: &str = include_str!("shared/control.wgsl");
 pub const METRICS: &str = include_str!("shared/metrics.wgsl");
 /// The FD kernel file: buffers, private tables and the FD + velocity Verlet step.
 pub const STEP: &str = include_str!("step.wgsl");
+/// `pow2i` and `MIN_EXP2` for f32 (exponent bits), before `PORTABLE`.
+pub const POW2_F32: &str = include_str!("shared/pow2_f32.wgsl");
+/// `pow2i` and `MIN_EXP2` for f64 (binary powering), before `PORTABLE`.
+pub const POW2_F64: &str = include_str!("shared/pow2_f64.wgsl");
 /// The modal kernel file: buffers, private tables and the exact modal step.
 pub const MODAL: &str = include_str!("modal.wgsl");
 /// The modal kernel's digital-controller step (after `modal.wgsl`, whose tables it uses).
@@ -48,8 +53,8 @@ pub const SAMPLED: &str = include_str!("sampled.wgsl");
 /// The precision prelude (step 1): f64, or f32 with the portable exp/sin.
 pub fn prelude(precision: Precision) -> &'static [&'static str] {
     match precision {
-        Precision::F64 => &[PRELUDE_F64, PORTABLE],
-        Precision::F32 => &[PRELUDE_F32, PORTABLE],
+        Precision::F64 => &[PRELUDE_F64, POW2_F64, PORTABLE],
+        Precision::F32 => &[PRELUDE_F32, POW2_F32, PORTABLE],
     }
 }
 

@@ -69,6 +69,7 @@ fn sample_time_functions(t_steps: real, n: u32, frac: real) -> vec3<real> {
 struct SampledLaw {
     cmd: real,
     f: real,
+    f_limited: bool,
     clamped: bool,
     limited: bool,
     e_m: real,
@@ -82,7 +83,11 @@ fn sample_law(t_steps: real, n: u32, frac: real, integral: real, prev: real) -> 
     let c = explicit_command(e_m, tf.x, integral, measured_rate(o.y, tf.z));
     let period = pr[P_SAMPLE_STEPS] * pr[P_DT];
     let lc = limit_torque(c.cmd, prev, period);
-    return SampledLaw(lc.tau, -(pr[P_K_TIP] * o.z), c.clamped, lc.limited, e_m, abs(o.x) / tf.x);
+    var fl = ForceLimited(-(pr[P_K_TIP] * o.z), false);
+    if (force_limited()) {
+        fl = limit_force(fl.f);
+    }
+    return SampledLaw(lc.tau, fl.f, fl.limited, c.clamped, lc.limited, e_m, abs(o.x) / tf.x);
 }
 
 fn ring_set(k: u32, value: real) {
@@ -109,7 +114,8 @@ fn first_sampled_sample() -> StepOut {
     st[S_SAMPLE_NEXT] = real(1.0);
     st[S_APPLY_NEXT] = real(0.0);
     st[S_HELD_LIMITED] = select(real(0.0), real(1.0), limited);
-    return StepOut(false, real(0.0), tau, tau, law.f, law.clamped, limited, pr[P_RHO_INF] + pr[P_RHO_SPAN], outputs());
+    st[S_HELD_F_LIMITED] = select(real(0.0), real(1.0), law.f_limited);
+    return StepOut(false, real(0.0), tau, tau, law.f, law.clamped, limited, law.f_limited, pr[P_RHO_INF] + pr[P_RHO_SPAN], outputs());
 }
 
 struct SampledStep {
@@ -132,6 +138,7 @@ fn advance_sampled_step(n: u32) -> SampledStep {
     var j = st[S_APPLY_NEXT];
     var integral = st[S_INTEGRAL];
     var limited = st[S_HELD_LIMITED] != real(0.0);
+    var f_limited = st[S_HELD_F_LIMITED] != real(0.0);
     var peaks = vec2<real>(abs(tau), abs(f));
     var sub_peak = real(0.0);
     var clamped = false;
@@ -165,6 +172,7 @@ fn advance_sampled_step(n: u32) -> SampledStep {
         let law = sample_law(k * period, n, pos, integral, prev);
         integral = integral + period * dt * law.e_m;
         f = law.f;
+        f_limited = law.f_limited;
         peaks.y = max(peaks.y, abs(f));
         clamped = clamped || law.clamped;
         sub_peak = max(sub_peak, law.e_over_rho);
@@ -186,7 +194,8 @@ fn advance_sampled_step(n: u32) -> SampledStep {
     st[S_SAMPLE_NEXT] = k;
     st[S_APPLY_NEXT] = j;
     st[S_HELD_LIMITED] = select(real(0.0), real(1.0), limited);
-    let out = StepOut(false, sub_peak, tau, tau, f, clamped, limited, rho1, outputs());
+    st[S_HELD_F_LIMITED] = select(real(0.0), real(1.0), f_limited);
+    let out = StepOut(false, sub_peak, tau, tau, f, clamped, limited, f_limited, rho1, outputs());
     return SampledStep(out, peaks);
 }
 

@@ -205,7 +205,7 @@ fn run_steps(n0: u32, n1: u32) {
         let ev = evaluate(n);
         let e = st[S_E];
         let w_tip = w[NODES - 1u];
-        let sample = Sample(n, ev.t, e, ev.rho, w_tip, ev.tau, ev.tau_left, ev.f, ev.clamped, false);
+        let sample = Sample(n, ev.t, e, ev.rho, w_tip, ev.tau, ev.tau_left, ev.f, ev.clamped, false, false);
         if (!metrics_update(&m, sample, cfg)) {
             return;
         }

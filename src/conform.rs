@@ -106,6 +106,7 @@ pub fn conformance_instances(count: usize, seed: u64) -> Vec<(Kind, Instance)> {
                 } else {
                     f64::INFINITY
                 },
+                f_max_n: random_force_limit(&mut control_rng),
             };
             let mut inst = Instance {
                 plant,
@@ -172,6 +173,19 @@ fn random_control(rng: &mut SplitMix64) -> Control {
     let period = 10f64.powf(rng.uniform(0.005f64.log10(), -1.0));
     Control {
         sample_period_s: if sampled { period } else { 0.0 },
+    }
+}
+
+/// A tip-force limit for a conformance instance (its own stream, so the other draws keep their
+/// values): on 25 % of the instances, uniform over [0.5, 5] N (the range; the laws' k4
+/// up to 5 N s/m asks for several N in the first seconds).
+fn random_force_limit(rng: &mut SplitMix64) -> f64 {
+    let limited = rng.chance(0.25);
+    let f = rng.uniform(0.5, 5.0);
+    if limited {
+        f
+    } else {
+        f64::INFINITY
     }
 }
 

@@ -142,7 +142,7 @@ pub struct FalsifySpec {
 }
 
 /// Keys a box may span (plant, noise, delay, rate sensor, actuator, desired angle).
-const BOX_KEYS: [&str; 17] = [
+const BOX_KEYS: [&str; 18] = [
     "plant.l",
     "plant.r",
     "plant.ei",
@@ -159,6 +159,7 @@ const BOX_KEYS: [&str; 17] = [
     "und.noise_seed",
     "act.tau_max_nm",
     "act.tau_rate_max_nm_s",
+    "act.f_max_n",
     "control.sample_period_s",
 ];
 

@@ -81,8 +81,10 @@ pub mod slot {
         /// Time the actuator limited the applied torque (magnitude or slew rate), s (trapezoid
         /// weights on the sample grid, as `VIOLATION_TIME`).
         TAU_SATURATED = PEAK_PREV + 2 * 7;
+        /// Time the thrusters' limit decided the tip force, s (as `TAU_SATURATED`).
+        F_SATURATED = TAU_SATURATED + 1;
         /// Number of slots.
-        COUNT = TAU_SATURATED + 1;
+        COUNT = F_SATURATED + 1;
     }
 }
 
@@ -152,6 +154,8 @@ pub struct Metrics {
     /// Time the actuator limited the applied torque (`act.*`: magnitude or slew rate), s; 0
     /// without limits.
     pub tau_saturated_s: f64,
+    /// Time the tip thrusters' limit (`act.f_max_n`) decided the tip force, s; 0 without it.
+    pub f_saturated_s: f64,
 }
 
 /// The unit of every metric column (`DIR/run.toml`'s `[units]`; "1": dimensionless, "flag": 0/1,
@@ -204,6 +208,7 @@ impl Metrics {
             effort_tau: g(EFFORT_TAU),
             effort_f: g(EFFORT_F),
             tau_saturated_s: g(TAU_SATURATED),
+            f_saturated_s: g(F_SATURATED),
         }
     }
 
@@ -219,6 +224,7 @@ impl Metrics {
         r.settling_time_s = within(r.settling_time_s);
         r.diverged_at_s = r.diverged_at_s.map(within);
         r.tau_saturated_s = within(r.tau_saturated_s);
+        r.f_saturated_s = within(r.f_saturated_s);
         r
     }
 

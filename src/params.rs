@@ -540,9 +540,10 @@ impl Und {
     }
 }
 
-/// The hub actuator's limits (issue 25). Default: unlimited, the paper's ideal actuator. The
+/// The actuators' limits (issue 25). Default: unlimited, the paper's ideal actuators. The torque
 /// limits act on the applied torque: the command (delayed, if `und.torque_delay_s` is set) is
-/// saturated and slew-rate limited by the actuator, `tau = RL(sat(tau_cmd))`.
+/// saturated and slew-rate limited by the actuator, `tau = RL(sat(tau_cmd))`; the force limit
+/// saturates each tip force, `f = sat(f_cmd)`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Actuator {
     /// Largest |torque| the actuator gives, N m (default `inf`: no limit; a reaction wheel gives
@@ -551,6 +552,9 @@ pub struct Actuator {
     /// Largest |d tau / dt|, N m/s (default `inf`: no limit). With a finite rate the actuator
     /// starts from 0 N m at t = 0 and slews.
     pub tau_rate_max_nm_s: f64,
+    /// Largest |tip force| each tip thruster gives, N (default `inf`: no limit; cold-gas
+    /// thrusters give 0.01-10 N): the applied force is `clamp(f_cmd, -F, F)`.
+    pub f_max_n: f64,
 }
 
 impl Default for Actuator {
@@ -558,6 +562,7 @@ impl Default for Actuator {
         Self {
             tau_max_nm: f64::INFINITY,
             tau_rate_max_nm_s: f64::INFINITY,
+            f_max_n: f64::INFINITY,
         }
     }
 }
@@ -565,6 +570,11 @@ impl Default for Actuator {
 impl Actuator {
     /// Whether any limit is set.
     pub fn limited(&self) -> bool {
+        self.tau_limited() || self.f_max_n.is_finite()
+    }
+
+    /// Whether the hub torque is limited (magnitude or slew rate).
+    pub fn tau_limited(&self) -> bool {
         self.tau_max_nm.is_finite() || self.tau_rate_max_nm_s.is_finite()
     }
 
@@ -573,6 +583,7 @@ impl Actuator {
         for (field, v) in [
             ("act.tau_max_nm", self.tau_max_nm),
             ("act.tau_rate_max_nm_s", self.tau_rate_max_nm_s),
+            ("act.f_max_n", self.f_max_n),
         ] {
             // `inf` is the default (no limit), so not `check`, which wants finite values.
             if !(v > 0.0) {

@@ -82,6 +82,7 @@ fn the_applied_torque_keeps_its_limits_and_its_peak_is_the_limit() {
     inst.act = Actuator {
         tau_max_nm: 8.0,
         tau_rate_max_nm_s: 2.0,
+        ..Actuator::default()
     };
     let num = Numerics {
         horizon_s: 20.0,
@@ -128,6 +129,7 @@ fn limits_are_validated_and_the_fd_scheme_refuses_them() {
         inst.act = Actuator {
             tau_max_nm: tau,
             tau_rate_max_nm_s: rate,
+            ..Actuator::default()
         };
         let err = inst.validate().expect_err("bad limit");
         assert!(err.to_string().contains(field), "{err}");
@@ -141,6 +143,90 @@ fn limits_are_validated_and_the_fd_scheme_refuses_them() {
     };
     let err = flexsweep::scheme::plan_setup(&[inst], &num).expect_err("fd with limits");
     assert!(err.to_string().contains("act.tau_max_nm"), "{err}");
+    let mut inst = Instance::paper(1, "ppc", false).expect("paper preset");
+    inst.act.f_max_n = 0.1;
+    let err = flexsweep::scheme::plan_setup(&[inst], &num).expect_err("fd with a force limit");
+    assert!(err.to_string().contains("act.f_max_n"), "{err}");
+    inst.act.f_max_n = -0.1;
+    assert!(inst
+        .validate()
+        .unwrap_err()
+        .to_string()
+        .contains("act.f_max_n"));
+}
+
+/// Proposed-law instances like those of the sweeps (plants +-20 %, random gains, angle noise on
+/// half, a torque delay over [0, 0.3] s on a third) with a tip-force limit over [0.02, 0.5] N:
+/// their unlimited tip forces peak at 0.1-1 N, so half of them or more saturate.
+fn force_limited_instances(count: usize, seed: u64) -> Vec<Instance> {
+    let mut rng = flexsweep::sampling::SplitMix64::new(seed);
+    (0..count)
+        .map(|_| {
+            let mut inst = Instance::paper(1, "ppc", false).expect("paper preset");
+            inst.plant = flexsweep::conform::random_plant(&mut rng);
+            draw_law_envelope_noise(&mut rng, &mut inst);
+            inst.law = flexsweep::conform::random_law(&mut rng, LawKind::Ppc);
+            if rng.chance(0.33) {
+                inst.und.torque_delay_s = rng.uniform(0.0, 0.3);
+            }
+            inst.act.f_max_n = rng.uniform(0.02, 0.5);
+            inst
+        })
+        .collect()
+}
+
+stamp! {
+    /// The default kernel (automatic step: 0.01 s, as the batch has tip-force limits) against
+    /// the converged truth with tip-force limits: no verdict differs, the issue's targets hold,
+    /// and the time in saturation of the tip force is within 0.1 s (measured on the 24 instances
+    /// of `examples/actuator_convergence.rs`, seed 93: tips 5.7e-4, 0.039 s). Half of the
+    /// instances or more saturate for over 0.5 s, so a kernel that ignored the limit is seen.
+    fn the_default_kernel_matches_the_truth_with_a_tip_force_limit(backend, precision) for cpu_f64, gpu_f64, gpu_f32 {
+        let insts = force_limited_instances(8, 2531);
+        let truth = truth16(&insts, HORIZON_S);
+        let rows: Vec<(u32, Instance)> = insts.iter().enumerate().map(|(k, i)| (k as u32, *i)).collect();
+        let num = Numerics { horizon_s: HORIZON_S, ..Numerics::default() };
+        let batch = flexsweep::scheme::prepare_batch(&rows, &num, &[]).expect("batch");
+        assert_eq!(batch.setup.dt, flexsweep::scheme::modal::prepare::FORCE_LIMIT_DT);
+        let kernel = backend.run(&batch, precision, &|_| {}).expect("kernel run").metrics;
+        let mut saturated = 0;
+        for (k, (t, m)) in truth.iter().zip(&kernel).enumerate() {
+            within_targets(m, t, 1.0).unwrap_or_else(|e| panic!("instance {k}: {e}"));
+            assert_eq!(t.first_violation_s.is_some(), m.first_violation_s.is_some(), "instance {k}: verdicts differ");
+            assert!((t.f_saturated_s - m.f_saturated_s).abs() < 0.1, "instance {k}: saturated {} vs {}", t.f_saturated_s, m.f_saturated_s);
+            // (The limit as the kernel's precision holds it: f32 rounds it by up to 6e-8.)
+            assert!(m.f_max_n <= insts[k].act.f_max_n * (1.0 + 1e-7), "instance {k}: f_max {} above its limit", m.f_max_n);
+            eprintln!("instance {k}: limit {:.3} N, saturated {:.2} s", insts[k].act.f_max_n, t.f_saturated_s);
+            saturated += (t.f_saturated_s > 0.5) as usize;
+        }
+        assert!(saturated * 2 >= insts.len(), "only {saturated} instances saturate");
+    }
+}
+
+/// What the tip-force limit promises, on the paper's Case 1 (its unlimited tip force peaks at
+/// 0.17 N): with 0.05 N the applied force never exceeds it, its recorded peak is the limit
+/// itself on both tiers, and it saturates for a while. Regression: the parabolic refinement put
+/// the flat top's peak at 1.0005 times a 0.01 N limit.
+#[test]
+fn the_tip_force_keeps_its_limit_and_its_peak_is_the_limit() {
+    let mut inst = Instance::paper(1, "ppc", false).expect("paper preset");
+    inst.act.f_max_n = 0.05;
+    let num = Numerics {
+        horizon_s: 20.0,
+        sample_interval_s: 0.01,
+        ..Numerics::default()
+    };
+    let (m, traj, _) =
+        flexsweep::engine::simulate_kernel(&inst, &num, "cpu", "f64").expect("kernel run");
+    let f = 7; // TRAJ_COLUMNS: t, theta, omega, e, rho, w_tip, tau, f
+    assert!(traj.iter().all(|r| r[f].abs() <= 0.05), "|f| above 0.05 N");
+    assert_eq!(m.f_max_n, 0.05, "the peak of a saturated tip force");
+    assert!(m.f_saturated_s > 1.0, "limited for {} s", m.f_saturated_s);
+    let t = flexsweep::truth::simulate_truth(&inst, &num, &Default::default(), 0)
+        .expect("truth run")
+        .metrics;
+    assert_eq!(t.f_max_n, 0.05, "the truth's peak of a saturated tip force");
+    assert!((t.f_saturated_s - m.f_saturated_s).abs() < 0.1);
 }
 
 /// `sweeps/actuator_sizing.toml` answers "the smallest torque limit that keeps every plant

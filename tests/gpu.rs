@@ -257,7 +257,11 @@ fn shared_functions_agree_with_the_mirror_over_their_ranges() {
         );
     }
     // Portable exp and sin (f32 time functions) over their ranges.
-    let portable = flexsweep::kernels::parts::PORTABLE;
+    let portable = &format!(
+        "{}\n{}",
+        flexsweep::kernels::parts::POW2_F32,
+        flexsweep::kernels::parts::PORTABLE
+    );
     let xe: Vec<f32> = (0..4000).map(|i| -100.0 + i as f32 * 0.025).collect();
     let ye = eval_functions(&ctx, &xe, "ys[i] = exp_portable(x);", portable);
     for (x, y) in xe.iter().zip(&ye) {
@@ -277,6 +281,25 @@ fn shared_functions_agree_with_the_mirror_over_their_ranges() {
             (y - m).abs() <= 4.0 * f32::EPSILON,
             "sin({x}): gpu {y} mirror {m}"
         );
+    }
+    // The same in f64 (the digital controller's step, `kernels::sampled`): bit-identical, as
+    // +, -, *, /, floor and the exact 2^k are correctly rounded in both.
+    let portable64 = &format!(
+        "{}\n{}",
+        flexsweep::kernels::parts::POW2_F64,
+        flexsweep::kernels::parts::PORTABLE
+    );
+    let xe64: Vec<f64> = (0..4000).map(|i| -700.0 + i as f64 * 0.2).collect();
+    let ye64 = eval_functions(&ctx, &xe64, "ys[i] = exp_portable(x);", portable64);
+    for (x, y) in xe64.iter().zip(&ye64) {
+        let m = flexsweep::kernels::shared::portable::exp_portable(*x);
+        assert_eq!(*y, m, "f64 exp({x})");
+    }
+    let xs64: Vec<f64> = (0..4000).map(|i| -60.0 + i as f64 * 0.03).collect();
+    let ys64 = eval_functions(&ctx, &xs64, "ys[i] = sin_reduced(x);", portable64);
+    for (x, y) in xs64.iter().zip(&ys64) {
+        let m = flexsweep::kernels::shared::portable::sin_reduced(*x);
+        assert_eq!(*y, m, "f64 sin({x})");
     }
     // The noise hash: integer arithmetic, bit-identical.
     let ks: Vec<f64> = (0..5000).map(|k| k as f64).collect();

@@ -38,6 +38,7 @@ struct Sample {
     f: real,
     clamped: bool,
     limited: bool,
+    f_limited: bool,
 }
 
 // Run-wide constants the accumulator needs.
@@ -113,6 +114,9 @@ fn metrics_update(m: ptr<private, array<real, M_COUNT>>, s: Sample, c: MetricCon
     }
     if (s.limited) {
         (*m)[M_TAU_SATURATED] = (*m)[M_TAU_SATURATED] + weight;
+    }
+    if (s.f_limited) {
+        (*m)[M_F_SATURATED] = (*m)[M_F_SATURATED] + weight;
     }
     (*m)[M_E_FINAL] = s.e;
     if (s.clamped) {

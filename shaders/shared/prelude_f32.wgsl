@@ -17,10 +17,3 @@ fn advance_time_functions(pr: ptr<private, Params>, st: ptr<private, State>) {}
 fn finite(x: real) -> bool {
     return (bitcast<u32>(x) & 0x7f800000u) != 0x7f800000u;
 }
-
-// 2^k from the exponent bits, f32 (exact). Mirror: `Real::pow2i`, `Real::MIN_EXP2` for f32.
-const MIN_EXP2: i32 = -126;
-
-fn pow2i(k: i32) -> real {
-    return bitcast<f32>(u32(k + 127) << 23u);
-}

@@ -22,27 +22,3 @@ fn advance_time_functions(pr: ptr<private, Params>, st: ptr<private, State>) {
 fn finite(x: real) -> bool {
     return abs(x) <= real(1.7976931348623157e308);
 }
-
-// 2^k, f64, by binary powering (WGSL has no 64-bit integers to build the exponent bits): every
-// product is a power of two, so the result is exact, the bits of `Real::pow2i` for f64.
-const MIN_EXP2: i32 = -1022;
-
-fn pow2i(k: i32) -> real {
-    var b = real(2.0);
-    if (k < 0) {
-        b = real(0.5);
-    }
-    var e = u32(abs(k));
-    var r = real(1.0);
-    loop {
-        if (e == 0u) {
-            break;
-        }
-        if ((e & 1u) != 0u) {
-            r = r * b;
-        }
-        b = b * b;
-        e = e >> 1u;
-    }
-    return r;
-}

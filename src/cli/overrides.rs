@@ -193,6 +193,7 @@ mod tests {
                 "tau-rate-max-nm-s",
                 "rate-bias",
                 "rate-noise-std",
+                "f-max-n",
                 "sample-period-s"
             ],
             "rows added since follow the old ones"

@@ -319,6 +319,8 @@ pub struct Solved<R> {
     pub anchor: AtanhAnchor<R>,
     /// Whether the actuator limit decided the torque ([`limit_torque`]).
     pub limited: bool,
+    /// Whether the thrusters' limit decided the tip force ([`limit_force`]).
+    pub f_limited: bool,
 }
 
 /// One affine set of the parameter table (see `layout::p::AFFINE_WIDTH`).
@@ -336,6 +338,16 @@ pub struct Affine<R> {
     pub kappa_adf: R,
     /// KAPPA_AZT: the tip force's response to the end torque (`f = ... - KAPPA_AZT tau`), 1/m.
     pub kappa_azt: R,
+    /// ET, EF: e's raw responses to the end torque and tip force (`e = e* + ET tau + EF f`).
+    pub et: R,
+    /// EF, rad/N.
+    pub ef: R,
+    /// DT, DF: e_t's raw responses.
+    pub dt: R,
+    /// DF, rad/(s N).
+    pub df: R,
+    /// ZT: z_t(l)'s raw response to the end torque.
+    pub zt: R,
 }
 
 /// The affine set starting at `a0`.
@@ -348,6 +360,11 @@ pub fn affine_at<R: Real>(pr: &[R], a0: usize) -> Affine<R> {
         kappa_aef: pr[a0 + p::A_KAPPA_AEF],
         kappa_adf: pr[a0 + p::A_KAPPA_ADF],
         kappa_azt: pr[a0 + p::A_KAPPA_AZT],
+        et: pr[a0 + p::A_ET],
+        ef: pr[a0 + p::A_EF],
+        dt: pr[a0 + p::A_DT],
+        df: pr[a0 + p::A_DF],
+        zt: pr[a0 + p::A_ZT],
     }
 }
 
@@ -362,15 +379,36 @@ pub fn affine_sub<R: Real>(pr: &[R], zoh: bool) -> Affine<R> {
 /// affine in `c` with the responses `(1 - blend) E1`, `(1 - blend) D1` and the predictions shifted
 /// by `blend c_prev` times `E1`, `D1` (the tip force's elimination is linear in T, so it carries
 /// over). Returns the set and the predictions for [`solve_torque`], whose `tau` is then `c`.
+/// Where the tip force is limited (`raw`) the known part shifts the raw predictions (e*, e_t*, z*)
+/// by the raw responses instead, and every torque response is scaled: the same relations, and
+/// the solve's saturated-force branch ([`limit_force`]) reads them too.
 #[inline]
 pub fn blend_inputs<R: Real>(
     aff: Affine<R>,
     pred: (R, R, R),
     blend: R,
     c_prev: R,
+    raw: bool,
 ) -> (Affine<R>, (R, R, R)) {
     let keep = R::one() - blend;
     let known = blend * c_prev;
+    if raw {
+        let scaled = Affine {
+            e1: keep * aff.e1,
+            d1: keep * aff.d1,
+            kappa_azt: keep * aff.kappa_azt,
+            et: keep * aff.et,
+            dt: keep * aff.dt,
+            zt: keep * aff.zt,
+            ..aff
+        };
+        let shifted = (
+            pred.0 + aff.et * known,
+            pred.1 + aff.dt * known,
+            pred.2 + aff.zt * known,
+        );
+        return (scaled, shifted);
+    }
     let scaled = Affine {
         e1: keep * aff.e1,
         d1: keep * aff.d1,
@@ -380,6 +418,32 @@ pub fn blend_inputs<R: Real>(
         scaled,
         (pred.0 + aff.e1 * known, pred.1 + aff.d1 * known, pred.2),
     )
+}
+
+/// Whether the instance's tip force is limited (`p::F_MAX` below the stand-in for none: half of
+/// it, as f32's rounding of 1e30 lies above f64's).
+#[inline]
+pub fn force_limited<R: Real>(pr: &[R]) -> bool {
+    pr[p::F_MAX] < R::from_f64(0.5 * NO_LIMIT)
+}
+
+/// The thrusters' limit on a tip force: `clamp(f, -F_MAX, F_MAX)` and whether it decided it.
+///
+/// In the implicit solve the eliminated force `f(tau) = -KAPPA z* - KAPPA_AZT tau` is the root of
+/// `f = -k_tip z_t(l)(tau, f)`, whose right side decreases in f; so the root of the saturated law
+/// `f = clamp(-k_tip z_t(l), -F, F)` is the eliminated one clamped (as the torque's,
+/// [`limit_torque`]), and where it saturates, e and e_t are affine in tau through the raw
+/// responses with f fixed at +-F ([`solve_torque`]).
+#[inline]
+pub fn limit_force<R: Real>(pr: &[R], f: R) -> (R, bool) {
+    let f_max = pr[p::F_MAX];
+    if f > f_max {
+        (f_max, true)
+    } else if f < -f_max {
+        (-f_max, true)
+    } else {
+        (f, false)
+    }
 }
 
 /// Solves the end-of-step torque of an undelayed step from the predictions (e*, e_t*, z*), the
@@ -407,13 +471,64 @@ pub fn solve_torque<R: Real>(
     tau_start: R,
     anchor: AtanhAnchor<R>,
 ) -> Solved<R> {
-    let one = R::one();
-    let half = R::from_f64(0.5);
     let (es, eds, zs) = pred;
-    let e1 = aff.e1;
-    let d1 = aff.d1;
     let e0 = es - aff.kappa_aef * zs;
     let d0 = eds - aff.kappa_adf * zs;
+    let lin = (aff.e1, aff.d1, e0, d0);
+    let run = (rho, nu, integral, em_prev, hh, tau_start);
+    let (mut tau, mut clamped, mut k_law, mut anchor) = solve_law(pr, lin, run, anchor);
+    let limit_f = force_limited(pr);
+    if limit_f {
+        let f_lin = -(aff.kappa * zs) - aff.kappa_azt * tau;
+        if f_lin.abs() > pr[p::F_MAX] {
+            // The tip force saturates at this root, so the limited law's root has it at +-F:
+            // e and e_t are then affine in tau through the raw responses.
+            let fs = limit_force(pr, f_lin).0;
+            let lin_sat = (aff.et, aff.dt, es + aff.ef * fs, eds + aff.df * fs);
+            (tau, clamped, k_law, anchor) = solve_law(pr, lin_sat, run, anchor);
+        }
+    }
+    let (tau, limited) = limit_torque(pr, tau, tau_start, hh);
+    if limited {
+        k_law = R::zero();
+    }
+    let (e_m, f, f_limited) = if limit_f {
+        let (f, f_limited) = limit_force(pr, -(aff.kappa * zs) - aff.kappa_azt * tau);
+        (es + nu + aff.et * tau + aff.ef * f, f, f_limited)
+    } else {
+        (
+            e0 + nu + aff.e1 * tau,
+            -(aff.kappa * zs) - aff.kappa_azt * tau,
+            false,
+        )
+    };
+    Solved {
+        tau,
+        f,
+        e_m,
+        clamped,
+        k_law,
+        anchor,
+        limited,
+        f_limited,
+    }
+}
+
+/// The law's root for end relations `lin = (E1, D1, E0, D0)` (`e = E0 + E1 tau`, `e_t = D0 + D1
+/// tau`) and the step's `run = (rho, nu, integral, em_prev, hh, tau_start)`: (tau, clamped, the
+/// law's stiffness, the atanh anchor), the actuator's limits not yet applied (see
+/// [`solve_torque`]).
+#[inline]
+pub fn solve_law<R: Real>(
+    pr: &[R],
+    lin: (R, R, R, R),
+    run: (R, R, R, R, R, R),
+    anchor: AtanhAnchor<R>,
+) -> (R, bool, R, AtanhAnchor<R>) {
+    let one = R::one();
+    let half = R::from_f64(0.5);
+    let (e1, d1, e0, d0) = lin;
+    let (rho, nu, integral, em_prev, hh, tau_start) = run;
     let (kp, kb, kr, ki) = (pr[p::K_P], pr[p::K_B], pr[p::K_RATE], pr[p::K_I]);
     let g = one + kr * d1;
     let k1 = kp + ki * hh * half;
@@ -496,21 +611,7 @@ pub fn solve_torque<R: Real>(
     } else {
         tau = -offset / slope;
     }
-    let (tau, limited) = limit_torque(pr, tau, tau_start, hh);
-    if limited {
-        k_law = R::zero();
-    }
-    let e_m = em_free + e1 * tau;
-    let f = -(aff.kappa * zs) - aff.kappa_azt * tau;
-    Solved {
-        tau,
-        f,
-        e_m,
-        clamped,
-        k_law,
-        anchor,
-        limited,
-    }
+    (tau, clamped, k_law, anchor)
 }
 
 /// The actuator's limits on a torque (or command) `tau` that follows `prev` after `hh` seconds:
@@ -628,6 +729,8 @@ pub struct StepOut<R> {
     pub clamped: bool,
     /// Whether the actuator limited the torque at t_{n+1} (delayed: the command that sets it).
     pub limited: bool,
+    /// Whether the thrusters' limit decided the tip force at t_{n+1}.
+    pub f_limited: bool,
     /// The envelope rho at t_{n+1}, rad.
     pub rho: R,
 }
@@ -781,6 +884,7 @@ pub fn advance_step_from<R: Real>(
         f: st[s::F],
         clamped: false,
         limited: false,
+        f_limited: false,
         rho: rho1,
     };
     let (mut em_s, mut k_s, mut int_s) = (st[s::EM_PREV], st[s::K_LAW], st[s::INTEGRAL]);
@@ -800,6 +904,7 @@ pub fn advance_step_from<R: Real>(
             f: st[s::F],
             clamped: false,
             limited: false,
+            f_limited: false,
             rho: rho1,
         };
         em_s = st[s::EM_PREV];
@@ -838,7 +943,12 @@ pub fn advance_step_from<R: Real>(
                 if sub { R::zero() } else { hat },
             );
             if explicit {
-                let f1 = -(pr[p::SET_FOH + p::A_KAPPA] * pred.2);
+                // The end torque is known: the eliminated tip force, clamped where limited.
+                let (f1, f_limited) = if force_limited(pr) {
+                    limit_force(pr, -(pr[p::SET_FOH + p::A_KAPPA] * pred.2))
+                } else {
+                    (-(pr[p::SET_FOH + p::A_KAPPA] * pred.2), false)
+                };
                 finish(
                     pr,
                     &mut x[..slots],
@@ -867,6 +977,7 @@ pub fn advance_step_from<R: Real>(
                     f: f1,
                     clamped,
                     limited,
+                    f_limited,
                     rho: rho1,
                 };
                 em_s = em1;
@@ -888,7 +999,7 @@ pub fn advance_step_from<R: Real>(
                     pr[p::DELAY_PHI]
                 };
                 let sv = if short {
-                    let (aff_c, pred_c) = blend_inputs(aff, pred, blend, cmd_s);
+                    let (aff_c, pred_c) = blend_inputs(aff, pred, blend, cmd_s, force_limited(pr));
                     let pred_m = law_predictions(ur, pred_c, rate_j);
                     solve_torque(
                         pr, aff_c, pred_m, rho_j, nu_j, int_s, em_s, hh, cmd_s, anchor_s,
@@ -904,9 +1015,12 @@ pub fn advance_step_from<R: Real>(
                     break;
                 }
                 // The applied end torque and the tip force: the solved ones, or from the blend.
-                let (tau_end, f_end) = if short {
+                // (A limited tip force's solve has the blend's relations: its force is the end's.)
+                let (tau_end, f_end) = if short && !force_limited(pr) {
                     let t = blend * cmd_s + (R::one() - blend) * sv.tau;
                     (t, -(aff.kappa * pred.2) - aff.kappa_azt * t)
+                } else if short {
+                    (blend * cmd_s + (R::one() - blend) * sv.tau, sv.f)
                 } else {
                     (sv.tau, sv.f)
                 };
@@ -935,6 +1049,7 @@ pub fn advance_step_from<R: Real>(
                     f: f_end,
                     clamped: out.clamped || sv.clamped,
                     limited: sv.limited,
+                    f_limited: sv.f_limited,
                     rho: rho1,
                 };
                 cmd_s = sv.tau;
@@ -1017,6 +1132,8 @@ pub fn initial_sample<R: Real>(
         f: f0,
         clamped,
         limited,
+        // At rest the tip force is 0: within any limit.
+        f_limited: false,
         rho: rho0,
     }
 }
@@ -1077,6 +1194,7 @@ pub fn record_sample<R: Real>(
         f: out.f,
         clamped: out.clamped,
         limited: out.limited,
+        f_limited: out.f_limited,
     };
     // Peaks between samples (stiff sub-steps) count too; metrics_update keeps the verdict rule.
     if n > 0 {
@@ -1090,12 +1208,14 @@ pub fn record_sample<R: Real>(
     true
 }
 
-/// A saturated torque peaks at the actuator's limit: the parabolic refinement of a flat top's
-/// edge must not put the peak above it (`TAU_MAX` capped at `p::TAU_MAX` where limited).
+/// A saturated torque (tip force) peaks at the actuator's limit: the parabolic refinement of a
+/// flat top's edge must not put the peak above it (`TAU_MAX` capped at `p::TAU_MAX`, `F_MAX` at
+/// `p::F_MAX`, where limited; an absent limit is the stand-in 1e30).
 #[inline]
 pub fn cap_torque_peak<R: Real>(pr: &[R], metrics: &mut [R; slot::COUNT]) {
     if pr[p::TAU_LIMITED] != R::zero() {
         metrics[slot::TAU_MAX] = metrics[slot::TAU_MAX].min(pr[p::TAU_MAX]);
+        metrics[slot::F_MAX] = metrics[slot::F_MAX].min(pr[p::F_MAX]);
     }
 }
 

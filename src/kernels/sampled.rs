@@ -24,7 +24,7 @@
 //! the sample index each time, so that no error accumulates over the run.
 
 use super::modal::{explicit_command, limit_torque, measured_noise, measured_rate, outputs};
-use super::modal::{rate_offset, StepOut, MAX_SLOTS};
+use super::modal::{force_limited, limit_force, rate_offset, StepOut, MAX_SLOTS};
 use super::shared::portable::{exp_portable, sin_reduced};
 use crate::metrics::slot;
 use crate::real::Real;
@@ -118,8 +118,10 @@ pub fn sample_time_functions<R: Real>(
 pub struct SampledLaw<R> {
     /// The (limited) torque command, N m.
     pub cmd: R,
-    /// The tip force, held from this sample on, N.
+    /// The tip force, held from this sample on (limited where `act.f_max_n` is set), N.
     pub f: R,
+    /// Whether the thrusters' limit decided it.
+    pub f_limited: bool,
     /// Whether the barrier clamp decided the command.
     pub clamped: bool,
     /// Whether the actuator limited it.
@@ -153,9 +155,15 @@ pub fn sample_law<R: Real>(
     let (cmd, clamped) = explicit_command(pr, e_m, rho, integral, measured_rate(ur, edot, rate));
     let period = pr[p::SAMPLE_STEPS] * pr[p::DT];
     let (cmd, limited) = limit_torque(pr, cmd, prev, period);
+    let (f, f_limited) = if force_limited(pr) {
+        limit_force(pr, -(pr[p::K_TIP] * z))
+    } else {
+        (-(pr[p::K_TIP] * z), false)
+    };
     SampledLaw {
         cmd,
-        f: -(pr[p::K_TIP] * z),
+        f,
+        f_limited,
         clamped,
         limited,
         e_m,
@@ -198,6 +206,7 @@ pub fn first_sampled_sample<R: Real>(
     st[s::SAMPLE_NEXT] = R::one();
     st[s::APPLY_NEXT] = R::zero();
     st[s::HELD_LIMITED] = if limited { R::one() } else { R::zero() };
+    st[s::HELD_F_LIMITED] = if law.f_limited { R::one() } else { R::zero() };
     StepOut {
         sub_peak: R::zero(),
         tau,
@@ -205,6 +214,7 @@ pub fn first_sampled_sample<R: Real>(
         f: law.f,
         clamped: law.clamped,
         limited,
+        f_limited: law.f_limited,
         rho: pr[p::RHO_INF] + pr[p::RHO_SPAN],
     }
 }
@@ -238,6 +248,7 @@ pub fn advance_sampled_step<R: Real>(
     let (mut k, mut j) = (st[s::SAMPLE_NEXT], st[s::APPLY_NEXT]);
     let mut integral = st[s::INTEGRAL];
     let mut limited = st[s::HELD_LIMITED] != R::zero();
+    let mut f_limited = st[s::HELD_F_LIMITED] != R::zero();
     let mut peak = (tau.abs(), f.abs());
     let (mut sub_peak, mut clamped) = (R::zero(), false);
     let mut pos = R::zero();
@@ -293,6 +304,7 @@ pub fn advance_sampled_step<R: Real>(
         );
         integral = integral + period * dt * law.e_m;
         f = law.f;
+        f_limited = law.f_limited;
         peak.1 = peak.1.max(f.abs());
         clamped = clamped || law.clamped;
         sub_peak = sub_peak.max(law.e_over_rho);
@@ -324,6 +336,7 @@ pub fn advance_sampled_step<R: Real>(
     st[s::SAMPLE_NEXT] = k;
     st[s::APPLY_NEXT] = j;
     st[s::HELD_LIMITED] = if limited { R::one() } else { R::zero() };
+    st[s::HELD_F_LIMITED] = if f_limited { R::one() } else { R::zero() };
     let out = StepOut {
         sub_peak,
         tau,
@@ -331,6 +344,7 @@ pub fn advance_sampled_step<R: Real>(
         f,
         clamped,
         limited,
+        f_limited,
         rho: rho1,
     };
     (out, peak)

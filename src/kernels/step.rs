@@ -268,6 +268,7 @@ pub fn run_steps<R: Real>(
             clamped: ev.clamped,
             // The fd scheme has no actuator limits (refused at planning).
             limited: false,
+            f_limited: false,
         };
         if !metrics_update(&mut st.metrics, &sample, &cfg) {
             return;

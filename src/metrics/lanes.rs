@@ -30,6 +30,8 @@ pub struct SampleLanes<R, const W: usize> {
     pub clamped: [bool; W],
     /// Whether the actuator limited the applied torque at this sample.
     pub limited: [bool; W],
+    /// Whether the thrusters' limit decided the tip force at this sample.
+    pub f_limited: [bool; W],
 }
 
 /// The per-lane part of [`crate::kernels::shared::metrics::MetricConfig`] (the sample counts are the group's).
@@ -221,6 +223,13 @@ pub fn metrics_update_lanes<R: Real, const W: usize>(
             upd[l] & s.limited[l],
             m[TAU_SATURATED][l] + weight[l],
             m[TAU_SATURATED][l],
+        )
+    });
+    m[F_SATURATED] = lanes(|l| {
+        sel(
+            upd[l] & s.f_limited[l],
+            m[F_SATURATED][l] + weight[l],
+            m[F_SATURATED][l],
         )
     });
     m[E_FINAL] = lanes(|l| sel(upd[l], e[l], m[E_FINAL][l]));

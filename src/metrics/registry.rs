@@ -350,6 +350,17 @@ pub const METRICS: &[MetricDef] = &[
         format: Format::Real,
         value: |m| Some(m.tau_saturated_s),
     },
+    MetricDef {
+        key: "f_saturated_s",
+        unit: "s",
+        label: "time the thrusters limited the tip force (s)",
+        ranked: None,
+        objective: false,
+        tol_f64: F64_TIME,
+        tol_f32: F32_TIME,
+        format: Format::Real,
+        value: |m| Some(m.f_saturated_s),
+    },
 ];
 
 /// Number of metrics (columns).

@@ -361,6 +361,10 @@ impl PlanFacts {
                     self.fd_unsupported
                         .get_or_insert((id, "act.tau_rate_max_nm_s", v));
                 }
+                if inst.act.f_max_n.is_finite() {
+                    self.fd_unsupported
+                        .get_or_insert((id, "act.f_max_n", inst.act.f_max_n));
+                }
                 if inst.control.sampled() {
                     let v = inst.control.sample_period_s;
                     self.fd_unsupported
@@ -397,7 +401,10 @@ impl PlanFacts {
                 if nz.sine_amp != 0.0 && nz.sine_freq > 0.0 {
                     self.cap(0.2 / nz.sine_freq, "und.noise_sine_freq");
                 }
-                // A digital controller's slew limit acts per sample, exactly: no step cap.
+                // A digital controller's limits act per sample, exactly: no step cap.
+                if inst.act.f_max_n.is_finite() && !inst.control.sampled() {
+                    self.cap(super::modal::prepare::FORCE_LIMIT_DT, "act.f_max_n");
+                }
                 if inst.act.tau_rate_max_nm_s.is_finite() && !inst.control.sampled() {
                     self.cap(
                         super::modal::prepare::RATE_LIMIT_DT,

@@ -509,6 +509,20 @@ pub const PARAMS: &[ParamDef] = &[
         },
     },
     ParamDef {
+        key: "act.f_max_n",
+        flag: "f-max-n",
+        kind: ParamKind::Number,
+        unit: "N",
+        label: "tip-force limit (N; inf: none)",
+        symbol: "f_max",
+        law: None,
+        get: |i| i.act.f_max_n.is_finite().then_some(i.act.f_max_n),
+        set: |i, x| {
+            i.act.f_max_n = x;
+            true
+        },
+    },
+    ParamDef {
         key: "control.sample_period_s",
         flag: "sample-period-s",
         kind: ParamKind::Number,
@@ -606,6 +620,7 @@ mod tests {
             "act.tau_rate_max_nm_s",
             "und.rate_bias",
             "und.rate_noise_std",
+            "act.f_max_n",
             "control.sample_period_s",
         ];
         assert_eq!(

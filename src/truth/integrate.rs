@@ -258,6 +258,12 @@ impl Loop {
         let r = act.tau_rate_max_nm_s;
         (tau_a, saturated || slew.abs() > r, slew.clamp(-r, r))
     }
+    /// The thrusters (`act.f_max_n`) on a tip-force command, N: `clamp(f, -F, F)` and whether the
+    /// limit decided it (written apart from the kernel's `limit_force`).
+    pub(super) fn thrust(&self, f: f64) -> (f64, bool) {
+        let f_max = self.inst.act.f_max_n;
+        (f.clamp(-f_max, f_max), f.abs() > f_max)
+    }
     pub(super) fn noise(&self, t: f64) -> f64 {
         let nz = &self.inst.und.noise;
         nz.sine_amp * (nz.sine_freq * t).sin()
@@ -608,7 +614,7 @@ pub fn simulate_truth_observed(
     let on_grid = delayed && !vanishing;
     let switch_time = if vanishing { delay } else { f64::INFINITY };
     // An actuator limit can let the law out of the envelope: no barrier rule then either.
-    let rule = !delayed && lp.law.k_b > 0.0 && !inst.act.limited();
+    let rule = !delayed && lp.law.k_b > 0.0 && !inst.act.tau_limited();
     let n = sys.n;
     // [q, q_t, I] and, under a slew-rate limit, the applied torque.
     let rated = inst.act.tau_rate_max_nm_s.is_finite();
@@ -642,6 +648,7 @@ pub fn simulate_truth_observed(
     // `t - d`, `end` the current sub-step's provisional end), tip force, dy/dt into `out`; returns
     // (tau, f, clamped).
     let last_limited = std::cell::Cell::new(false);
+    let last_f_limited = std::cell::Cell::new(false);
     let stage = |yy: &[f64],
                  step: u32,
                  off: f64,
@@ -669,7 +676,8 @@ pub fn simulate_truth_observed(
         };
         let (tau, limited, slew) = lp.actuate(tau, yy);
         last_limited.set(limited);
-        let f = tip_force(&lp.law, lp.tip_velocity(&sys, yy));
+        let (f, f_limited) = lp.thrust(tip_force(&lp.law, lp.tip_velocity(&sys, yy)));
+        last_f_limited.set(f_limited);
         rhs(&sys, &lp, yy, ts, tau, f, out);
         if rated {
             out[dim - 1] = slew;
@@ -690,6 +698,7 @@ pub fn simulate_truth_observed(
     let (mut tau1, mut f1, mut clamped1) = stage(&y, 0, 0.0, &hist, (&recent, None, true), &mut k1);
     // Whether the actuator limited `tau1` (set by each stage: read after the stage of `tau1`).
     let mut limited1 = last_limited.get();
+    let mut f_limited1 = last_f_limited.get();
     if vanishing {
         recent.push(&sys, 0.0, &y, &k1, &k1);
     }
@@ -707,6 +716,7 @@ pub fn simulate_truth_observed(
             // The delayed torque switches on here: the first stage takes its right limit cmd(0).
             (tau1, f1, _) = stage(&y, step, 0.0, &hist, (&recent, None, false), &mut k1);
             limited1 = last_limited.get();
+            f_limited1 = last_f_limited.get();
         }
         // The sample. Without delay the command of the first stage is the law at this state; with a
         // delay the clamp flag is the law's at this state (the command entering the delay line).
@@ -728,12 +738,14 @@ pub fn simulate_truth_observed(
             f: f1,
             clamped,
             limited: limited1,
+            f_limited: f_limited1,
         };
         if !metrics_update(&mut metrics, &sample, &cfg) {
             break;
         }
         // A saturated torque peaks at the limit (the peak's parabola may overshoot a flat top).
         metrics[slot::TAU_MAX] = metrics[slot::TAU_MAX].min(inst.act.tau_max_nm);
+        metrics[slot::F_MAX] = metrics[slot::F_MAX].min(inst.act.f_max_n);
         observer(
             &fem,
             &TruthSample {
@@ -807,6 +819,7 @@ pub fn simulate_truth_observed(
             let mut fixed_point = !iterate;
             let mut outcome = (0.0, 0.0, false, false, false);
             let mut limited5 = false;
+            let mut f_limited5 = false;
             for _ in 0..if iterate { VANISHING_ITERATIONS } else { 1 } {
                 let vanish = (&recent, iterate.then_some(&prov), pre);
                 for i in 0..dim {
@@ -826,6 +839,7 @@ pub fn simulate_truth_observed(
                 }
                 let (tau5, f5, c5) = stage(&y_new, step, end, &hist, vanish, &mut k5);
                 limited5 = last_limited.get();
+                f_limited5 = last_f_limited.get();
                 outcome = (tau5, f5, c5, c2 || c3 || c4, c2 && c3 && c4);
                 if iterate {
                     let (v, d) = (History::pick(&sys, &y_new), History::pick(&sys, &k5));
@@ -886,6 +900,7 @@ pub fn simulate_truth_observed(
             (tau_left, f1, clamped1) = (tau5, f5, c5);
             tau1 = tau5;
             limited1 = limited5;
+            f_limited1 = f_limited5;
             s = end;
             if on_grid {
                 hist.push(&sys, step as i64, end, &y, &k1, &k1);
@@ -896,6 +911,7 @@ pub fn simulate_truth_observed(
                 switched = true;
                 (tau1, f1, clamped1) = stage(&y, step, end, &hist, (&recent, None, false), &mut k1);
                 limited1 = last_limited.get();
+                f_limited1 = last_f_limited.get();
                 // The torque peak counts the switch-on value, which no sample holds.
                 metrics[slot::TAU_MAX] = metrics[slot::TAU_MAX].max(tau1.abs());
                 recent.push(&sys, t_end, &y, &k_left, &k1);

@@ -26,8 +26,9 @@ struct Held {
     /// Applied torque, N m, and whether a limit decided it.
     tau: f64,
     limited: bool,
-    /// Tip force, N.
+    /// Tip force, N, and whether the thrusters' limit decided it.
     f: f64,
+    f_limited: bool,
     /// Sampled integral of the measured error, rad s.
     integral: f64,
     /// The last command (the slew limit's reference), N m.
@@ -73,7 +74,7 @@ impl Held {
         };
         self.last_cmd = cmd;
         self.clamped |= clamped;
-        self.f = tip_force(&lp.law, lp.tip_velocity(sys, y));
+        (self.f, self.f_limited) = lp.thrust(tip_force(&lp.law, lp.tip_velocity(sys, y)));
         self.peaks.1 = self.peaks.1.max(self.f.abs());
         if delay > 0.0 {
             self.pending.push_back((ts + delay, cmd, cmd != raw));
@@ -144,6 +145,7 @@ pub(super) fn simulate_sampled(
         tau: 0.0,
         limited: false,
         f: 0.0,
+        f_limited: false,
         integral: 0.0,
         last_cmd: 0.0,
         pending: VecDeque::new(),
@@ -172,6 +174,7 @@ pub(super) fn simulate_sampled(
             f: held.f,
             clamped: held.clamped,
             limited: held.limited,
+            f_limited: held.f_limited,
         };
         held.clamped = false;
         if !metrics_update(&mut metrics, &sample, &cfg) {

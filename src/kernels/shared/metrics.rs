@@ -58,6 +58,8 @@ pub struct Sample<R> {
     pub clamped: bool,
     /// Whether the actuator limited the applied torque at this sample (`act.*`).
     pub limited: bool,
+    /// Whether the thrusters' limit decided the tip force at this sample (`act.f_max_n`).
+    pub f_limited: bool,
 }
 
 /// Run-wide constants the accumulator needs.
@@ -186,6 +188,9 @@ pub fn metrics_update<R: Real>(
     if s.limited {
         m[TAU_SATURATED] += weight;
     }
+    if s.f_limited {
+        m[F_SATURATED] += weight;
+    }
     m[E_FINAL] = s.e;
     if s.clamped {
         m[CLAMPED] += R::one();
@@ -246,6 +251,7 @@ mod tests {
                 f: 0.0,
                 clamped: false,
                 limited: false,
+                f_limited: false,
             };
             assert!(metrics_update(&mut m, &s, &c));
         }
@@ -272,6 +278,7 @@ mod tests {
             f: 0.0,
             clamped: false,
             limited: false,
+            f_limited: false,
         };
         assert!(metrics_update(&mut m, &s, &c));
         let s = Sample {

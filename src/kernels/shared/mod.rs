@@ -8,4 +8,5 @@ pub mod metrics;
 pub mod modal_time;
 pub mod noise;
 pub mod portable;
+pub mod pow2;
 pub mod prelude;

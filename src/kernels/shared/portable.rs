@@ -4,6 +4,7 @@
 //! native `exp`/`sin` differ between GPU drivers and Rust's libm by an ulp or more, which chaotic
 //! instances amplify.
 
+use super::pow2::{min_exp2, pow2i};
 use crate::real::Real;
 
 const LOG2E: f64 = std::f64::consts::LOG2_E;
@@ -21,7 +22,7 @@ const PI_2_LO: f64 = 4.838_267_948_966_192e-4;
 pub fn exp_portable<R: Real>(x: R) -> R {
     let kf = (x * R::from_f64(LOG2E) + R::from_f64(0.5)).floor();
     let k = kf.to_f64() as i32;
-    if k < R::MIN_EXP2 {
+    if k < min_exp2::<R>() {
         return R::zero();
     }
     let r = (x - kf * R::from_f64(LN2_HI)) - kf * R::from_f64(LN2_LO);
@@ -39,7 +40,7 @@ pub fn exp_portable<R: Real>(x: R) -> R {
     ] {
         p = p * r + R::from_f64(c);
     }
-    p * R::pow2i(k)
+    p * pow2i::<R>(k)
 }
 
 /// sin(x) for any x: reduced to [-pi, pi] by whole turns, then [`sin_portable`]. Mirror:

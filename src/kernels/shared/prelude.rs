@@ -1,10 +1,7 @@
 //! CPU mirror of `shaders/shared/prelude_f64.wgsl` and `shaders/shared/prelude_f32.wgsl` (one Rust file for
 //! both: the precision is the type parameter): the FD kernel's time functions rho(t) and the
 //! noise sine. f64 carries them by recurrences in the state (`Real::TIME_FUNCTIONS_AFRESH =
-//! false`), f32 evaluates them afresh at every step with the portable exp/sin (`true`). The
-//! preludes' `pow2i` and `MIN_EXP2` (the portable exp's 2^k) mirror `Real::pow2i` and
-//! `Real::MIN_EXP2`: exponent bits in f32, binary powering in f64 (WGSL has no 64-bit integers),
-//! both exact.
+//! false`), f32 evaluates them afresh at every step with the portable exp/sin (`true`).
 //!
 //! The rest of each prelude, the scalar type `real`, `ONE_BELOW` and `finite`, is the precision
 //! itself: [`crate::real::Real`] (`R`, `1 - EPSILON / 2`, `is_finite`), which the whole crate uses

@@ -493,6 +493,7 @@ fn run_group<R: Real, const W: usize, I: MetricsIsa>(
             f: R::zero(),
             clamped: false,
             limited: false,
+            f_limited: false,
             rho: R::one(),
         }; W];
         let mut live = [false; W];
@@ -522,6 +523,7 @@ fn run_group<R: Real, const W: usize, I: MetricsIsa>(
                         f: f_end[l],
                         clamped,
                         limited: false,
+                        f_limited: false,
                         rho: kn.rho1,
                     }
                 }
@@ -550,6 +552,7 @@ fn run_group<R: Real, const W: usize, I: MetricsIsa>(
                         f,
                         clamped: sv.clamped[l],
                         limited: false,
+                        f_limited: false,
                         rho: kn.rho1,
                     }
                 }
@@ -575,12 +578,14 @@ fn run_group<R: Real, const W: usize, I: MetricsIsa>(
             f: std::array::from_fn(|l| outs[l].f),
             clamped: std::array::from_fn(|l| outs[l].clamped),
             limited: std::array::from_fn(|l| outs[l].limited),
+            f_limited: std::array::from_fn(|l| outs[l].f_limited),
         };
         let still = I::update(&mut mets, &sample, &metric_cfg, n, live);
         for (l, lane) in lanes.iter().enumerate() {
             if still[l] && lane.pr[p::TAU_LIMITED] != R::zero() {
                 // The mirror's `cap_torque_peak`.
                 mets[slot::TAU_MAX][l] = mets[slot::TAU_MAX][l].min(lane.pr[p::TAU_MAX]);
+                mets[slot::F_MAX][l] = mets[slot::F_MAX][l].min(lane.pr[p::F_MAX]);
             }
         }
         for (l, lane) in lanes.iter_mut().enumerate() {

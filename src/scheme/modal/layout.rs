@@ -103,9 +103,13 @@ pub mod p {
     pub const SAMPLE_STEPS: usize = 41;
     /// A digital controller's torque delay in grid steps, `d / h` (0: undelayed).
     pub const SAMPLE_DELAY_STEPS: usize = 42;
+    /// Tip-force limit, N (`act.f_max_n`; the finite stand-in [`NO_LIMIT`]
+    /// (`prepare::NO_LIMIT`), 1e30, when none). Where it is finite [`TAU_LIMITED`] is 1 too: the
+    /// limited instances take the limits' path.
+    pub const F_MAX: usize = 43;
     /// First of the five affine sets (FOH at h, FOH at h_s, ZOH-torque at h_s, the switch-on tail of
     /// a delay shorter than the step, the blended step of such a delay), [`AFFINE_WIDTH`] each.
-    pub const AFFINE0: usize = 43;
+    pub const AFFINE0: usize = 44;
     /// First per-mode coefficient: mode k's coefficient c lives at `MODE0 + k * MC + c`.
     pub const MODE0: usize = AFFINE0 + 5 * AFFINE_WIDTH;
     /// Parameter count for `slots` modes (rigid + elastic).
@@ -115,8 +119,9 @@ pub mod p {
 
     /// Entries of one affine set: `e = E0 + E1 tau`, `e_t = D0 + D1 tau` after the tip force
     /// `f = -KAPPA z* - KAPPA_AZT tau` is eliminated, with `E0 = e* - KAPPA_AEF z*`,
-    /// `D0 = e_t* - KAPPA_ADF z*` (see `step.rs`).
-    pub const AFFINE_WIDTH: usize = 6;
+    /// `D0 = e_t* - KAPPA_ADF z*` (see `step.rs`); then the raw responses to the end torque and
+    /// tip force (`e = e* + ET tau + EF f`, ...), which a saturated tip force needs (`A_ET` on).
+    pub const AFFINE_WIDTH: usize = 11;
     /// `E1`: e at the end per unit tau, f eliminated, rad/(N m).
     pub const A_E1: usize = 0;
     /// `D1`: e_t at the end per unit tau, f eliminated, rad/(s N m).
@@ -129,6 +134,16 @@ pub mod p {
     pub const A_KAPPA_ADF: usize = 4;
     /// `KAPPA_AZT`: KAPPA times z_t(l)'s response per unit tau, 1/m.
     pub const A_KAPPA_AZT: usize = 5;
+    /// `ET`: e at the end per unit end torque, the tip force held fixed, rad/(N m).
+    pub const A_ET: usize = 6;
+    /// `EF`: e at the end per unit end tip force, rad/N.
+    pub const A_EF: usize = 7;
+    /// `DT`: e_t at the end per unit end torque, the tip force held fixed, rad/(s N m).
+    pub const A_DT: usize = 8;
+    /// `DF`: e_t at the end per unit end tip force, rad/(s N).
+    pub const A_DF: usize = 9;
+    /// `ZT`: z_t(l) at the end per unit end torque, the tip force held fixed, m/(s N m).
+    pub const A_ZT: usize = 10;
     /// Affine set of a grid step h: torque and tip force both first-order hold.
     pub const SET_FOH: usize = AFFINE0;
     /// Affine set of a sub-step h_s: torque and tip force both first-order hold.
@@ -282,8 +297,10 @@ pub mod s {
     /// ... the index j of the next command to apply (at `t = j T + d`, delayed) in the previous
     /// measured error ...
     pub const APPLY_NEXT: usize = EM_PREV;
-    /// ... and 1 where the actuator limited the held torque (else 0) in the atanh anchor.
+    /// ... 1 where the actuator limited the held torque (else 0) in the atanh anchor ...
     pub const HELD_LIMITED: usize = ATANH_U;
+    /// ... and 1 where the thrusters' limit decided the held tip force in its atanh.
+    pub const HELD_F_LIMITED: usize = ATANH_AT;
 }
 
 /// The layout as WGSL `const` declarations.
@@ -336,6 +353,7 @@ pub fn wgsl_constants(slots: usize) -> String {
         ("P_TAU_RATE_MAX", p::TAU_RATE_MAX),
         ("P_SAMPLE_STEPS", p::SAMPLE_STEPS),
         ("P_SAMPLE_DELAY_STEPS", p::SAMPLE_DELAY_STEPS),
+        ("P_F_MAX", p::F_MAX),
         ("P_SET_FOH", p::SET_FOH),
         ("P_SET_FOH_SUB", p::SET_FOH_SUB),
         ("P_SET_ZOH_SUB", p::SET_ZOH_SUB),
@@ -347,6 +365,11 @@ pub fn wgsl_constants(slots: usize) -> String {
         ("A_KAPPA_AEF", p::A_KAPPA_AEF),
         ("A_KAPPA_ADF", p::A_KAPPA_ADF),
         ("A_KAPPA_AZT", p::A_KAPPA_AZT),
+        ("A_ET", p::A_ET),
+        ("A_EF", p::A_EF),
+        ("A_DT", p::A_DT),
+        ("A_DF", p::A_DF),
+        ("A_ZT", p::A_ZT),
         ("P_MODE0", p::MODE0),
         ("MC", p::MC),
         ("C_GT", p::GT),
@@ -407,6 +430,7 @@ pub fn wgsl_constants(slots: usize) -> String {
         ("S_SAMPLE_NEXT", s::SAMPLE_NEXT),
         ("S_APPLY_NEXT", s::APPLY_NEXT),
         ("S_HELD_LIMITED", s::HELD_LIMITED),
+        ("S_HELD_F_LIMITED", s::HELD_F_LIMITED),
         ("S_X0", s::X0),
         ("MODE_SLOTS", slots),
     ] {

@@ -50,6 +50,11 @@ pub const Z_STIFF: f64 = 0.01;
 /// docs/actuator.md: tips 0.54 %, theta_max 0.23 %, time in saturation 0.78 s off at 0.04 s;
 /// 0.049 %, 0.048 %, 0.065 s at 0.0025 s, within the accuracy targets).
 pub const RATE_LIMIT_DT: f64 = 0.0025;
+/// Largest automatic step of a batch with a tip-force limit (`act.f_max_n`), s. The saturated
+/// force switches inside steps, where its end-of-step clamp is first order (measured,
+/// docs/actuator.md: tips 0.21 %, time in saturation 0.084 s off at 0.04 s; 0.057 %, 0.039 s at
+/// 0.01 s, a fifth and two fifths of the accuracy targets).
+pub const FORCE_LIMIT_DT: f64 = 0.01;
 /// The kernel's stand-in for an absent actuator limit (N m, N m/s): finite in f32.
 pub const NO_LIMIT: f64 = 1e30;
 /// At most this many instances are sampled to choose the batch's mode count.
@@ -305,6 +310,11 @@ fn affine_set_with(row: &mut [f64], slots: usize, set: usize, base: usize, hold:
     row[set + p::A_KAPPA_AEF] = kappa * aef;
     row[set + p::A_KAPPA_ADF] = kappa * adf;
     row[set + p::A_KAPPA_AZT] = kappa * azt;
+    row[set + p::A_ET] = aet;
+    row[set + p::A_EF] = aef;
+    row[set + p::A_DT] = adt;
+    row[set + p::A_DF] = adf;
+    row[set + p::A_ZT] = azt;
 }
 
 /// One instance's parameter row (f64) for `setup`.
@@ -367,6 +377,7 @@ pub fn modal_row(inst: &Instance, setup: &BatchSetup, numerics: &Numerics) -> Ve
         let rate = inst.act.tau_rate_max_nm_s;
         row[p::TAU_RATE_MAX] = if rate.is_finite() { rate } else { 0.0 };
     }
+    row[p::F_MAX] = inst.act.f_max_n.min(NO_LIMIT);
     // A digital controller holds its outputs between samples: its delay shifts the held command,
     // and none of the continuous delay's coefficients (tail, hat, blend) apply.
     let sampled = inst.control.sampled();
