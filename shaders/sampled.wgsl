@@ -16,23 +16,26 @@ fn held_response(omega: real, zeta: real, tau: real) -> vec4<real> {
     let w2 = omega * omega;
     let sigma = zeta * omega;
     if (omega * tau < real(1.0)) {
-        var a0 = real(0.0);
-        var a1 = real(1.0);
-        var tk = real(1.0);
-        var g = real(0.0);
-        var gd = real(0.0);
-        var xs = real(0.0);
+        // The scaled series (see the mirror): d_k = a_k tau^(k-1) stays of order one.
+        let s = sigma * tau;
+        let w = (omega * tau) * (omega * tau);
+        var d0 = real(0.0);
+        var d1 = real(1.0);
+        var fk = real(1.0);
+        var sg = real(0.0);
+        var sgd = real(0.0);
+        var sxs = real(0.0);
         for (var k = 0u; k < HELD_SERIES_TERMS; k = k + 1u) {
-            let k1 = real(k + 1u);
-            g = g + a0 * tk;
-            gd = gd + a1 * tk;
-            xs = xs + a0 * tk * tau / k1;
-            let a2 = -(real(2.0) * sigma * a1) - w2 * a0;
-            a0 = a1;
-            a1 = a2;
-            tk = tk * tau / k1;
+            let fk1 = fk / real(k + 1u);
+            sg = sg + d0 * fk;
+            sgd = sgd + d1 * fk;
+            sxs = sxs + d0 * fk1;
+            let d2 = -(real(2.0) * s * d1) - w * d0;
+            d0 = d1;
+            d1 = d2;
+            fk = fk1;
         }
-        return vec4<real>(real(1.0) - w2 * xs, g, gd, xs);
+        return vec4<real>(real(1.0) - w * sxs, tau * sg, sgd, tau * tau * sxs);
     }
     let wd = omega * sqrt(real(1.0) - zeta * zeta);
     let decay = exp_portable(-(sigma * tau));

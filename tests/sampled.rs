@@ -205,3 +205,46 @@ fn the_fd_scheme_refuses_a_sample_period() {
         .to_string();
     assert!(err.contains("control.sample_period_s"), "{err}");
 }
+
+/// The truth tier's sampled loop converges in its step and its elements: on the first two
+/// instances of the mix, halving the RK4 sub-step cap (omega_dt 0.25 -> 0.125) moves
+/// max |e|/rho and theta_max by < 1e-7 relative (measured: 3e-10; RK4's fourth order between
+/// events, the tier's own claim for the continuous law is < 1e-6), and 16 -> 24 elements moves
+/// the tips by < 3e-4 (measured: 5e-6; a tenth of their target: the truth is converged well
+/// beyond what the kernel is held to).
+#[test]
+fn the_truth_tier_converges_in_step_and_elements_on_a_sampled_run() {
+    let (insts, _) = sampled_truth();
+    let num = Numerics {
+        horizon_s: 10.0,
+        ..Numerics::default()
+    };
+    let run = |inst: &Instance, elements: usize, omega_dt: f64| {
+        let opts = flexsweep::truth::TruthOptions { elements, omega_dt };
+        flexsweep::truth::simulate_truth(inst, &num, &opts, 0)
+            .expect("truth run")
+            .metrics
+    };
+    let rel = |x: f64, y: f64| (x - y).abs() / y.abs();
+    for inst in &insts[..2] {
+        let base = run(inst, 16, 0.25);
+        let fine = run(inst, 16, 0.125);
+        let more = run(inst, 24, 0.25);
+        assert!(
+            rel(base.max_e_over_rho, fine.max_e_over_rho) < 1e-7,
+            "{} vs {}",
+            base.max_e_over_rho,
+            fine.max_e_over_rho
+        );
+        assert!(rel(base.theta_max_rad, fine.theta_max_rad) < 1e-7);
+        for (a, b) in [
+            (base.tip_max_m, more.tip_max_m),
+            (base.tip_min_m, more.tip_min_m),
+        ] {
+            assert!(
+                b.abs() < 1e-3 || rel(a, b) < 3e-4,
+                "tips {a} vs {b} at 24 elements"
+            );
+        }
+    }
+}

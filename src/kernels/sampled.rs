@@ -44,27 +44,32 @@ pub fn is_sampled(ur: &[u32]) -> bool {
 /// `[c, g, gd, xs]` with `x(tau) = c x0 + g v0 + xs u`, `v(tau) = -omega^2 g x0 + gd v0 + g u`
 /// (`g` the impulse response, `gd` its derivative, `xs` its integral, `c = 1 - omega^2 xs`).
 /// A Taylor series below `omega tau = 1` (no cancellation in `1 - c`; the rigid mode, omega = 0,
-/// is `[1, tau, 1, tau^2 / 2]` exactly), the closed form above.
+/// is `[1, tau, 1, tau^2 / 2]` exactly), the closed form above. The series runs on the scaled
+/// coefficients `d_k = a_k tau^(k-1)` of `g = sum a_k t^k / k!` (`d_{k+2} = -2 s d_{k+1} - w d_k`
+/// with `s = zeta omega tau`, `w = (omega tau)^2`), which stay of order one: the raw `a_k` grow
+/// like `omega^k` and overflowed f32 for the upper modes (88 rad/s: NaN).
 #[inline]
 pub fn held_response<R: Real>(omega: R, zeta: R, tau: R) -> [R; 4] {
     let w2 = omega * omega;
     let sigma = zeta * omega;
     let two = R::from_f64(2.0);
     if omega * tau < R::one() {
-        let (mut a0, mut a1) = (R::zero(), R::one());
-        let mut tk = R::one();
-        let (mut g, mut gd, mut xs) = (R::zero(), R::zero(), R::zero());
+        let s = sigma * tau;
+        let w = (omega * tau) * (omega * tau);
+        let (mut d0, mut d1) = (R::zero(), R::one());
+        let mut fk = R::one();
+        let (mut sg, mut sgd, mut sxs) = (R::zero(), R::zero(), R::zero());
         for k in 0..HELD_SERIES_TERMS {
-            let k1 = R::from_f64((k + 1) as f64);
-            g = g + a0 * tk;
-            gd = gd + a1 * tk;
-            xs = xs + a0 * tk * tau / k1;
-            let a2 = -(two * sigma * a1) - w2 * a0;
-            a0 = a1;
-            a1 = a2;
-            tk = tk * tau / k1;
+            let fk1 = fk / R::from_f64((k + 1) as f64);
+            sg = sg + d0 * fk;
+            sgd = sgd + d1 * fk;
+            sxs = sxs + d0 * fk1;
+            let d2 = -(two * s * d1) - w * d0;
+            d0 = d1;
+            d1 = d2;
+            fk = fk1;
         }
-        return [R::one() - w2 * xs, g, gd, xs];
+        return [R::one() - w * sxs, tau * sg, sgd, tau * tau * sxs];
     }
     let wd = omega * (R::one() - zeta * zeta).sqrt();
     let decay = exp_portable(-(sigma * tau));
@@ -357,4 +362,51 @@ pub fn advance_sampled_step<R: Real>(
 pub fn fold_held_peaks<R: Real>(metrics: &mut [R; slot::COUNT], before: (R, R), held: (R, R)) {
     metrics[slot::TAU_MAX] = before.0.max(held.0);
     metrics[slot::F_MAX] = before.1.max(held.1);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::held_response;
+    use crate::scheme::modal::prepare::damped_oscillator_coefficients;
+
+    /// [`held_response`] against the host's own coefficients (`damped_oscillator_coefficients`,
+    /// written apart: a held input is the FOH with equal ends, `xs = P0 + P1`) over omega tau from
+    /// 1e-4 to 30, both sides of the series switch, damping 0-0.5: 5e-11 relative in f64 (the
+    /// portable exp and sin truncate at 7e-12), in f32 2e-5 (a few ulp times the conditioning of
+    /// `1 - c` near the switch) plus twice the phase's own round-off, `eps omega tau`.
+    /// Regression: the unscaled series overflowed f32 at 88 rad/s over 2.5 ms (NaN).
+    #[test]
+    fn held_response_matches_the_host_coefficients_in_both_precisions() {
+        for &omega in &[0.0, 0.3, 1.05, 9.9, 88.15, 400.0, 2500.0] {
+            for &zeta in &[0.0, 0.02, 0.5] {
+                for &tau in &[1e-6, 2.5e-3, 0.01, 0.04, 0.1] {
+                    let host = damped_oscillator_coefficients(omega, zeta, tau);
+                    let want = [host[0], host[1], host[7], host[3] + host[4]];
+                    let g64 = held_response::<f64>(omega, zeta, tau);
+                    let g32 = held_response::<f32>(omega as f32, zeta as f32, tau as f32);
+                    for i in 0..4 {
+                        let scale =
+                            want[i]
+                                .abs()
+                                .max(if i == 3 { tau * tau } else { tau.min(1.0) });
+                        let e64 = (g64[i] - want[i]).abs() / scale;
+                        let e32 = (g32[i] as f64 - want[i]).abs() / scale;
+                        assert!(
+                            e64 < 5e-11,
+                            "f64 [{i}] omega {omega} zeta {zeta} tau {tau}: {} vs {}",
+                            g64[i],
+                            want[i]
+                        );
+                        let phase = f32::EPSILON as f64 * omega * tau;
+                        assert!(
+                            e32 < 2e-5 + 2.0 * phase,
+                            "f32 [{i}] omega {omega} zeta {zeta} tau {tau}: {} vs {}",
+                            g32[i],
+                            want[i]
+                        );
+                    }
+                }
+            }
+        }
+    }
 }

@@ -610,7 +610,7 @@ mod tests {
         );
         // Two PID runs that leave and never settle: settling time = horizon (50 s) in both.
         let row = |id: u32, l: f64| {
-            format!("{id},pid,{l},2.5,10,40,50,0,0.1,0.6,-0.1,0.1,0.01,5,0,0,0,,100,0,1,0\n")
+            format!("{id},pid,{l},2.5,10,40,50,0,0.1,0.6,-0.1,0.1,0.01,5,0,0,0,,100,0,1,0,0\n")
         };
         let text = format!("{head}\n{}{}", row(0, 5.0), row(1, 6.0));
         let s = render_summary("t", &text, "test").unwrap();
@@ -632,7 +632,7 @@ mod tests {
         );
         // max |e|/rho, first violation: inside when `fv` is empty.
         let row = |id: u32, t: f64, l: f64, m: f64, fv: &str| {
-            format!("{id},{t},{l},{m},{fv},0,40,1,0.01,0.6,-0.1,0.1,0.01,5,0,0,0,,100,0,1,0\n")
+            format!("{id},{t},{l},{m},{fv},0,40,1,0.01,0.6,-0.1,0.1,0.01,5,0,0,0,,100,0,1,0,0\n")
         };
         let text = format!(
             "{head}\n{}{}{}{}{}{}",
@@ -674,7 +674,7 @@ mod tests {
         };
         let row = |id: u32| {
             format!(
-                "{id},pid,{},{},10,40,50,0,0.1,0.6,-0.1,{},0.01,5,0,0,0,,100,0,1,0\n",
+                "{id},pid,{},{},10,40,50,0,0.1,0.6,-0.1,{},0.01,5,0,0,0,,100,0,1,0,0\n",
                 5.0 + id as f64 * 0.01,
                 m_of(id),
                 tip_of(id)
@@ -711,7 +711,7 @@ mod tests {
         );
         // Columns as in `no_settling_row_when_nothing_settled`; the sixth metric is e_final_rad.
         let row = |id: u32, l: f64, e: f64| {
-            format!("{id},pid,{l},2.5,10,40,50,0,{e},0.6,-0.1,0.1,0.01,5,0,0,0,,100,0,1,0\n")
+            format!("{id},pid,{l},2.5,10,40,50,0,{e},0.6,-0.1,0.1,0.01,5,0,0,0,,100,0,1,0,0\n")
         };
         let text = format!("{head}\n{}{}", row(0, 5.0, -0.3), row(1, 6.0, 0.05));
         let s = render_summary("t", &text, "test").unwrap();
@@ -748,7 +748,7 @@ mod tests {
         let row = |id: u32, d: f64| {
             let k = id as f64;
             format!(
-                "{id},pid,{},{},{},{},{},{d},2.5,10,40,50,0,0.1,0.6,-0.1,0.1,0.01,5,0,0,0,,100,0,1,0\n",
+                "{id},pid,{},{},{},{},{},{d},2.5,10,40,50,0,0.1,0.6,-0.1,0.1,0.01,5,0,0,0,,100,0,1,0,0\n",
                 5.0 + k,
                 0.5 + k,
                 120.0 + k,

@@ -124,7 +124,16 @@ pub(super) fn simulate_sampled(
     observer: &mut dyn FnMut(&FemModel, &TruthSample),
 ) -> Result<TruthRun, ParamError> {
     let sys = System::new(fem);
-    let (dt, steps, _, h_max) = grid(inst, numerics, h_cap)?;
+    // The delay is an event here, not a grid point: the grid is the undelayed one (the horizon a
+    // whole number of steps exactly).
+    let undelayed = Instance {
+        und: crate::params::Und {
+            torque_delay_s: 0.0,
+            ..inst.und
+        },
+        ..*inst
+    };
+    let (dt, steps, _, h_max) = grid(&undelayed, numerics, h_cap)?;
     let period = inst.control.sample_period_s;
     let delay = inst.und.torque_delay_s;
     let n = sys.n;
