@@ -6,8 +6,9 @@
 // CPU mirror: src/kernels/modal.rs (src/kernels/shared/modal_time.rs for modal_time_*.wgsl). Same
 // functions in the same order: grid_time_functions (modal_time_*.wgsl), sub_time_functions (modal_time_*.wgsl), measured_noise,
 // rate_offset, measured_rate, law_predictions, outputs, propagate, finish,
-// law_stiffness, affine_at, affine_sub, solve_torque, explicit_command, delayed_torque, advance_step, initial_sample,
-// run_steps. GPU only: the pipeline constants below (path classes, stalling at stiff steps) and
+// law_stiffness, limit_torque, affine_at, affine_sub, blend_inputs, force_limited, limit_force,
+// solve_torque, solve_law, explicit_command, delayed_torque, advance_step, initial_sample,
+// run_steps (which calls shaders/sampled.wgsl's step for a digital controller). GPU only: the pipeline constants below (path classes, stalling at stiff steps) and
 // their helpers path_taken and is_delayed, which select code, never change a result.
 // The host prepends the generated layout constants (src/scheme/modal/layout.rs), the precision
 // prelude and the shared files (in the order of shaders/parts.rs; the shared functions take the

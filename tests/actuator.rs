@@ -321,3 +321,49 @@ fn the_actuator_sizing_answer_holds_on_the_truth_tier() {
         by[at - 1].0
     );
 }
+
+/// The truth tier converges in its step with saturated inputs (the clamps are kinks of its
+/// right-hand side, located by its error control): on Case 1 with a 0.05 N tip-force limit and a
+/// 10 N m torque limit, halving the sub-step cap (omega_dt 0.25 -> 0.125) moves max |e|/rho and
+/// theta_max by < 1e-6 relative, the tips by < 1e-5 and the times in saturation by < 1e-3 s, each
+/// far below what the kernel is held to (measured: 1e-11, 5e-10, 2e-4 s; the last is the sample
+/// grid's, which follows the cap).
+#[test]
+fn the_truth_tier_converges_in_its_step_with_saturated_inputs() {
+    let mut inst = Instance::paper(1, "ppc", false).expect("paper preset");
+    inst.act.f_max_n = 0.05;
+    inst.act.tau_max_nm = 10.0;
+    let num = Numerics {
+        horizon_s: 20.0,
+        ..Numerics::default()
+    };
+    let run = |omega_dt: f64| {
+        let opts = flexsweep::truth::TruthOptions {
+            omega_dt,
+            ..Default::default()
+        };
+        flexsweep::truth::simulate_truth(&inst, &num, &opts, 0)
+            .expect("truth run")
+            .metrics
+    };
+    let (a, b) = (run(0.25), run(0.125));
+    let rel = |x: f64, y: f64| (x - y).abs() / y.abs();
+    eprintln!(
+        "e/rho {:.1e} theta {:.1e} tips {:.1e} {:.1e} sat {:.1e} {:.1e}",
+        rel(a.max_e_over_rho, b.max_e_over_rho),
+        rel(a.theta_max_rad, b.theta_max_rad),
+        rel(a.tip_max_m, b.tip_max_m),
+        rel(a.tip_min_m, b.tip_min_m),
+        (a.tau_saturated_s - b.tau_saturated_s).abs(),
+        (a.f_saturated_s - b.f_saturated_s).abs()
+    );
+    assert!(
+        a.f_saturated_s > 1.0 && a.tau_saturated_s > 0.1,
+        "both limits bind"
+    );
+    assert!(rel(a.max_e_over_rho, b.max_e_over_rho) < 1e-6);
+    assert!(rel(a.theta_max_rad, b.theta_max_rad) < 1e-6);
+    assert!(rel(a.tip_max_m, b.tip_max_m) < 1e-5 && rel(a.tip_min_m, b.tip_min_m) < 1e-5);
+    assert!((a.tau_saturated_s - b.tau_saturated_s).abs() < 1e-3);
+    assert!((a.f_saturated_s - b.f_saturated_s).abs() < 1e-3);
+}

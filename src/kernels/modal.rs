@@ -2,9 +2,11 @@
 //! (`grid_time_functions`, `advance_grid_time_functions`, `sub_time_functions` in
 //! `shared/modal_time.rs`, the mirror of `shaders/shared/modal_time_f*.wgsl`, `measured_noise`,
 //! `rate_offset`, `measured_rate`, `law_predictions`, `outputs`, `propagate`, `finish`,
-//! `law_stiffness`, `affine_at`, `affine_sub`, `solve_torque`, `explicit_command`, `delayed_torque`, `advance_step` (here split into
-//! `step_knowns` and `advance_step_from`), `initial_sample`,
-//! `run_steps`), generic over the precision.
+//! `law_stiffness`, `limit_torque`, `affine_at`, `affine_sub`, `blend_inputs`, `force_limited`,
+//! `limit_force`, `solve_torque`, `solve_law`, `explicit_command`, `delayed_torque`,
+//! `advance_step` (here split into `step_knowns` and `advance_step_from`), `initial_sample`,
+//! `run_steps`), generic over the precision. A digital controller's instances take the sampled
+//! step instead (`kernels::sampled`, `shaders/sampled.wgsl`).
 //!
 //! The GPU specialises its pipelines without changing a result: per path class (delayed, random
 //! noise, barrier: `PathClass` in `layout.rs`), and for undelayed classes a pair per dispatch, a
