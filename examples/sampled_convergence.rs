@@ -14,7 +14,7 @@
 
 mod support;
 
-use flexsweep::conform::{draw_law_envelope_noise, random_plant};
+use flexsweep::conform::sampled_instance;
 use flexsweep::params::*;
 use flexsweep::sampling::SplitMix64;
 use flexsweep::truth::TruthOptions;
@@ -23,34 +23,6 @@ use support::*;
 
 const COUNT: usize = 24;
 const HORIZON: f64 = 40.0;
-
-/// An instance with a digital controller, like those of the sweeps; with the other issue-25
-/// parameters drawn too where `everything`.
-pub fn sampled_instance(rng: &mut SplitMix64, everything: bool) -> Instance {
-    let mut inst = Instance::paper(1, "ppc", false).expect("paper preset");
-    inst.plant = random_plant(rng);
-    draw_law_envelope_noise(rng, &mut inst);
-    inst.control.sample_period_s = 10f64.powf(rng.uniform(0.005f64.log10(), -1.0));
-    if rng.chance(0.33) {
-        inst.und.torque_delay_s = rng.uniform(0.0, 0.3);
-    }
-    if everything {
-        if rng.chance(0.5) {
-            inst.act.tau_max_nm = rng.uniform(5.0, 200.0);
-        }
-        if rng.chance(0.25) {
-            inst.act.tau_rate_max_nm_s = rng.uniform(20.0, 2000.0);
-        }
-        inst.plant.zeta = rng.uniform(0.0, 0.02);
-        if rng.chance(0.5) {
-            inst.und.rate_bias = rng.uniform(-1e-3, 1e-3);
-        }
-        if rng.chance(0.5) {
-            inst.und.rate_noise_std = rng.uniform(0.0, 5e-4);
-        }
-    }
-    inst
-}
 
 fn main() {
     let start = Instant::now();

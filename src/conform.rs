@@ -205,6 +205,37 @@ fn random_rate_sensor(rng: &mut SplitMix64) -> Und {
 }
 
 /// An instance like those of the sweeps (plants +-20 %, both laws with random gains, angle noise
+/// on half) with a digital controller, its period log-uniform over [0.005, 0.1] s, and a torque
+/// delay over [0, 0.3] s on a third; where `everything`, also a torque limit over [5, 200] N m
+/// (half), a slew limit over [20, 2000] N m/s (a quarter), damping over [0, 2] %, a rate bias and
+/// rate noise (half each). The sets of `tests/sampled.rs` and `examples/sampled_convergence.rs`.
+pub fn sampled_instance(rng: &mut SplitMix64, everything: bool) -> Instance {
+    let mut inst = Instance::paper(1, "ppc", false).expect("paper preset");
+    inst.plant = random_plant(rng);
+    draw_law_envelope_noise(rng, &mut inst);
+    inst.control.sample_period_s = 10f64.powf(rng.uniform(0.005f64.log10(), -1.0));
+    if rng.chance(0.33) {
+        inst.und.torque_delay_s = rng.uniform(0.0, 0.3);
+    }
+    if everything {
+        if rng.chance(0.5) {
+            inst.act.tau_max_nm = rng.uniform(5.0, 200.0);
+        }
+        if rng.chance(0.25) {
+            inst.act.tau_rate_max_nm_s = rng.uniform(20.0, 2000.0);
+        }
+        inst.plant.zeta = rng.uniform(0.0, 0.02);
+        if rng.chance(0.5) {
+            inst.und.rate_bias = rng.uniform(-1e-3, 1e-3);
+        }
+        if rng.chance(0.5) {
+            inst.und.rate_noise_std = rng.uniform(0.0, 5e-4);
+        }
+    }
+    inst
+}
+
+/// An instance like those of the sweeps (plants +-20 %, both laws with random gains, angle noise
 /// on half) with each parameter of issue 25 drawn independently at the issue's ranges: a torque
 /// limit over [5, 200] N m (half), a tip-force limit over [0.5, 5] N (half), a slew-rate limit
 /// over [20, 2000] N m/s (a quarter), a digital controller with its period log-uniform over

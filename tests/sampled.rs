@@ -12,42 +12,17 @@ mod common;
 
 use common::stamp;
 use common::targets::{truth16, within_targets};
-use flexsweep::conform::draw_law_envelope_noise;
 use flexsweep::metrics::Metrics;
 use flexsweep::params::*;
 
 const HORIZON_S: f64 = 30.0;
 
-/// Instances like those of the sweeps (plants +-20 %, both laws with random gains, angle noise
-/// on half) with a sample period log-uniform over [0.005, 0.1] s, and beside it on some: a torque
-/// delay over [0, 0.3] s (a third), a torque limit over [5, 200] N m (half), a slew limit over
-/// [20, 2000] N m/s (a quarter), damping over [0, 2] %, a rate bias and rate noise (half each).
+/// `count` instances of [`flexsweep::conform::sampled_instance`] with everything drawn beside the
+/// sampling (torque and slew limits, damping, rate bias and noise, delays).
 fn sampled_instances(count: usize, seed: u64) -> Vec<Instance> {
     let mut rng = flexsweep::sampling::SplitMix64::new(seed);
     (0..count)
-        .map(|_| {
-            let mut inst = Instance::paper(1, "ppc", false).expect("paper preset");
-            inst.plant = flexsweep::conform::random_plant(&mut rng);
-            draw_law_envelope_noise(&mut rng, &mut inst);
-            inst.control.sample_period_s = 10f64.powf(rng.uniform(0.005f64.log10(), -1.0));
-            if rng.chance(0.33) {
-                inst.und.torque_delay_s = rng.uniform(0.0, 0.3);
-            }
-            if rng.chance(0.5) {
-                inst.act.tau_max_nm = rng.uniform(5.0, 200.0);
-            }
-            if rng.chance(0.25) {
-                inst.act.tau_rate_max_nm_s = rng.uniform(20.0, 2000.0);
-            }
-            inst.plant.zeta = rng.uniform(0.0, 0.02);
-            if rng.chance(0.5) {
-                inst.und.rate_bias = rng.uniform(-1e-3, 1e-3);
-            }
-            if rng.chance(0.5) {
-                inst.und.rate_noise_std = rng.uniform(0.0, 5e-4);
-            }
-            inst
-        })
+        .map(|_| flexsweep::conform::sampled_instance(&mut rng, true))
         .collect()
 }
 

@@ -572,6 +572,28 @@ fn stiff_beam(inst: &Instance, horizon: f64, steps: f64, h_cap: f64) -> ParamErr
     }
 }
 
+/// The metric configuration of a run on the grid (`dt`, `steps`) and the trajectory's decimation
+/// (every `sample_interval_s`).
+pub(super) fn sample_grid(
+    inst: &Instance,
+    numerics: &Numerics,
+    dt: f64,
+    steps: u32,
+) -> (MetricConfig<f64>, u32) {
+    let cfg = MetricConfig {
+        dt,
+        last_step: steps,
+        residual_start: (0.8 * steps as f64).ceil() as u32,
+        settle_tol: numerics.settle_tol_rad,
+        theta_d: inst.envelope.theta_d,
+        tip_bound: DIVERGED_TIP_PER_L * inst.plant.l,
+    };
+    (
+        cfg,
+        ((numerics.sample_interval_s / dt).round() as u32).max(1),
+    )
+}
+
 /// [`simulate_truth`] with an observer called at every sample (balance-law tests use it).
 pub fn simulate_truth_observed(
     inst: &Instance,
@@ -625,15 +647,7 @@ pub fn simulate_truth_observed(
     };
     // theta = 0 at rest and undeformed: all zero.
     let mut y = vec![0.0; dim];
-    let cfg = MetricConfig {
-        dt,
-        last_step: steps,
-        residual_start: (0.8 * steps as f64).ceil() as u32,
-        settle_tol: numerics.settle_tol_rad,
-        theta_d: inst.envelope.theta_d,
-        tip_bound: DIVERGED_TIP_PER_L * inst.plant.l,
-    };
-    let decimate = ((numerics.sample_interval_s / dt).round() as u32).max(1);
+    let (cfg, decimate) = sample_grid(inst, numerics, dt, steps);
     let mut metrics = metrics_init::<f64>();
     let mut trajectory = Vec::with_capacity((steps / decimate + 1) as usize);
     let mut hist = History {

@@ -12,12 +12,12 @@
 //! The torque and tip-force peaks are the largest held values: the accumulator's parabola would
 //! overshoot a held input's flat top at its edges.
 
-use super::integrate::{grid, rhs, Loop, System, TruthRun, TruthSample};
+use super::integrate::{grid, rhs, sample_grid, Loop, System, TruthRun, TruthSample};
 use super::FemModel;
 use crate::kernels::shared::control::tip_force;
 use crate::kernels::shared::envelope::rho;
-use crate::kernels::shared::metrics::{metrics_init, metrics_update, MetricConfig, Sample};
-use crate::metrics::{slot, Metrics, DIVERGED_TIP_PER_L};
+use crate::kernels::shared::metrics::{metrics_init, metrics_update, Sample};
+use crate::metrics::{slot, Metrics};
 use crate::params::{Instance, Numerics, ParamError};
 use std::collections::VecDeque;
 
@@ -139,15 +139,7 @@ pub(super) fn simulate_sampled(
     let n = sys.n;
     let mut y = vec![0.0; 2 * n + 1];
     let mut k = std::array::from_fn(|_| vec![0.0; y.len()]);
-    let cfg = MetricConfig {
-        dt,
-        last_step: steps,
-        residual_start: (0.8 * steps as f64).ceil() as u32,
-        settle_tol: numerics.settle_tol_rad,
-        theta_d: inst.envelope.theta_d,
-        tip_bound: DIVERGED_TIP_PER_L * inst.plant.l,
-    };
-    let decimate = ((numerics.sample_interval_s / dt).round() as u32).max(1);
+    let (cfg, decimate) = sample_grid(inst, numerics, dt, steps);
     let mut metrics = metrics_init::<f64>();
     let mut trajectory = Vec::with_capacity((steps / decimate + 1) as usize);
     let mut held = Held {
