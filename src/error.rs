@@ -158,7 +158,5 @@ impl Error {
     }
 }
 
-/// A value that cannot be used, and why; the caller adds where it was written (file, line, key).
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("{0}")]
-pub struct InvalidValue(pub String);
+/// A value that cannot be used, and why (defined beside the parameters, which use it).
+pub use crate::params::InvalidValue;

@@ -6,7 +6,6 @@
 //! bytes and never knows what a beam is.
 
 pub mod bench;
-pub mod cli;
 pub mod conform;
 pub mod engine;
 pub mod error;

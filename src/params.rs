@@ -6,6 +6,15 @@
 
 use thiserror::Error;
 
+/// Largest number of elastic modes a modal instance may carry (`numerics.modes` in
+/// `1..=MAX_MODES`); the modal kernels size their per-mode tables by it.
+pub const MAX_MODES: usize = 12;
+
+/// A value that cannot be used, and why; the caller adds where it was written (file, line, key).
+#[derive(Debug, Clone, PartialEq, Eq, Error)]
+#[error("{0}")]
+pub struct InvalidValue(pub String);
+
 /// A value as a user would write it: plain for ordinary magnitudes, scientific otherwise.
 pub(crate) fn shown(v: f64) -> String {
     if v != 0.0 && v.is_finite() && !(1e-4..1e9).contains(&v.abs()) {
@@ -257,8 +266,8 @@ pub struct PidGains {
 /// The kind of a control law, without its gains. Every list of laws is derived from
 /// [`LawKind::ALL`]: the command line's `--law` values, the sweep files' and instance lists'
 /// `law` values (and the messages that list them), each law's gain keys (the registry rows
-/// tagged with their law, [`crate::sweep::registry::ParamDef::law`]) and the random laws of
-/// [`crate::conform`].
+/// tagged with their law in the sweep registry) and the random laws of the conformance
+/// draws.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
 pub enum LawKind {
     /// The proposed prescribed-performance boundary controller, `ppc` (the default).
@@ -337,16 +346,14 @@ impl std::fmt::Display for LawKind {
 }
 
 impl std::str::FromStr for LawKind {
-    type Err = crate::error::InvalidValue;
+    type Err = InvalidValue;
 
     /// A law by its name; else `expected "ppc" or "pid", found "{s}"`.
     fn from_str(s: &str) -> Result<Self, Self::Err> {
         Self::ALL
             .into_iter()
             .find(|k| k.name() == s)
-            .ok_or_else(|| {
-                crate::error::InvalidValue(format!("expected {}, found \"{s}\"", Self::expected()))
-            })
+            .ok_or_else(|| InvalidValue(format!("expected {}, found \"{s}\"", Self::expected())))
     }
 }
 
@@ -758,7 +765,7 @@ impl Numerics {
             check(
                 "numerics.modes",
                 m as f64,
-                (1..=crate::scheme::modal::MAX_MODES).contains(&m),
+                (1..=MAX_MODES).contains(&m),
                 "must be an integer in 1..=12",
             )?;
         }

@@ -5,6 +5,7 @@
 pub mod console;
 pub mod bench;
 pub mod check;
+pub mod cli;
 pub mod conform;
 pub mod devices;
 pub mod falsify;

@@ -10,7 +10,7 @@ pub struct ModesArgs {
     plant: String,
     /// One flag per plant parameter of the registry (`--l`, `--ei`, ...).
     #[command(flatten)]
-    plant_overrides: flexsweep::cli::PlantOverrides,
+    plant_overrides: super::cli::PlantOverrides,
     /// Number of flexible modes.
     #[arg(long, default_value_t = 5)]
     count: usize,

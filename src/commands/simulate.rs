@@ -1,8 +1,8 @@
 //! `flexsweep simulate`: one run of one instance (or, with --from, one instance of a sweep re-run).
 
+use super::cli::{InstanceArgs, NumericsArgs};
 use super::plot::{cmd_plot, PlotArgs};
 use super::BackendArgs;
-use flexsweep::cli::{InstanceArgs, NumericsArgs};
 use flexsweep::output::{metrics_csv, trajectory_csv, write_atomic};
 use flexsweep::truth::{simulate_truth, TruthOptions, TruthRun};
 use std::path::PathBuf;

@@ -4,7 +4,7 @@
 //! `run.toml` ([`super::keys::UNITS`]), [`super::keys::get`] and [`super::keys::set`] (so the
 //! columns of `metrics.csv` and every sweep-file, search-file and instance-list key), and the plot
 //! labels and title symbols (`crate::plot::labels::parameter`, `crate::plot::labels::symbol`),
-//! the command line's override flags ([`crate::cli::ParamOverrides`]), and each law's gain keys
+//! the command line's override flags (`ParamOverrides` in the binary's `commands/cli`), and each law's gain keys
 //! ([`gains_of`], [`gain_keys`]: the rows tagged with their [`crate::params::LawKind`]).
 
 use crate::params::{Instance, Law, LawKind};

@@ -34,8 +34,8 @@
 
 use crate::params::Plant;
 
-/// Largest number of elastic modes the kernels carry.
-pub const MAX_MODES: usize = 12;
+/// Largest number of elastic modes the kernels carry (defined with the parameter it bounds).
+pub use crate::params::MAX_MODES;
 
 /// Roots `beta_k` of `1 + cosh(beta) cos(beta) = 0` (clamped-free beam), k = 1..=MAX_MODES + 1,
 /// refined by Newton from the asymptote `(k - 1/2) pi` (to round-off).

@@ -5,18 +5,17 @@ mod overrides;
 
 pub use overrides::{ParamOverrides, PlantOverrides};
 
-use crate::error::{Error, Result};
-use crate::params::{Instance, LawKind, Numerics, Plant};
 use clap::Args;
+use flexsweep::error::{Error, Result};
+use flexsweep::params::{Instance, LawKind, Numerics, Plant};
 
-/// `--law`'s values: [`LawKind::ALL`] by name.
-impl clap::ValueEnum for LawKind {
-    fn value_variants<'a>() -> &'a [Self] {
-        &Self::ALL
-    }
-    fn to_possible_value(&self) -> Option<clap::builder::PossibleValue> {
-        Some(clap::builder::PossibleValue::new(self.name()))
-    }
+/// `--law`'s parser: one of [`LawKind::ALL`] by name (listed in `--help`).
+fn law_parser() -> impl clap::builder::TypedValueParser<Value = LawKind> {
+    use clap::builder::TypedValueParser;
+    clap::builder::PossibleValuesParser::new(LawKind::ALL.map(LawKind::name)).map(|name| {
+        name.parse::<LawKind>()
+            .expect("the possible values are LawKind::ALL's names")
+    })
 }
 
 /// One instance: the paper's case and law, optionally UND, then any field overridden.
@@ -28,7 +27,7 @@ pub struct InstanceArgs {
     pub case: Option<u32>,
     /// Control law: `ppc` (default: the proposed boundary controller) or `pid` (torque-only
     /// baseline).
-    #[arg(long)]
+    #[arg(long, value_parser = law_parser())]
     pub law: Option<LawKind>,
     /// The paper's UND run: "true" plant (l = 6 m, EI = 144 N m^2, Ih = 320 kg m^2), angle noise
     /// 0.001 sin(0.1 t) rad and 0.1 s torque delay.
@@ -124,7 +123,9 @@ impl NumericsArgs {
 
     /// Hermite elements of the truth tier: --truth-elements, else the default, checked.
     pub fn truth_elements(&self) -> Result<usize> {
-        let te = self.truth_elements.unwrap_or(crate::truth::TRUTH_ELEMENTS);
+        let te = self
+            .truth_elements
+            .unwrap_or(flexsweep::truth::TRUTH_ELEMENTS);
         if !(1..=64).contains(&te) {
             return Err(Error::Invalid(format!(
                 "invalid parameter `numerics.truth_elements` = {te}: must be an integer in 1..=64"
@@ -152,7 +153,7 @@ impl NumericsArgs {
             n.sample_interval_s = v;
         }
         if let Some(v) = &self.scheme {
-            n.scheme = crate::params::KernelScheme::parse(v).ok_or_else(|| Error::Unknown {
+            n.scheme = flexsweep::params::KernelScheme::parse(v).ok_or_else(|| Error::Unknown {
                 what: "scheme",
                 value: v.clone(),
                 expected: "modal or fd",

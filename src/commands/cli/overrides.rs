@@ -2,10 +2,10 @@
 //! numeric and integer row of [`PARAMS`], named by the row's `flag`, its help text built from the
 //! row's label and the presets' values. A new registry row gives a new flag with no other edit.
 
-use crate::error::{Error, Result};
-use crate::params::{Instance, LawKind};
-use crate::sweep::registry::{ParamDef, ParamKind, PARAMS};
 use clap::{Arg, ArgAction, ArgMatches, Command};
+use flexsweep::error::{Error, Result};
+use flexsweep::params::{Instance, LawKind};
+use flexsweep::sweep::registry::{ParamDef, ParamKind, PARAMS};
 
 /// Overrides of registry parameters given on the command line: (registry key, value) for each flag
 /// given, in registry order. With `PLANT_ONLY`, only the plant's rows have flags (`modes`).
@@ -30,7 +30,7 @@ impl<const PLANT_ONLY: bool> ParamOverrides<PLANT_ONLY> {
     /// flag and the law it belongs to.
     pub fn apply(&self, inst: &mut Instance) -> Result<()> {
         for &(key, x) in &self.values {
-            let d = crate::sweep::registry::param(key).expect("overrides hold registry keys");
+            let d = flexsweep::sweep::registry::param(key).expect("overrides hold registry keys");
             if !(d.set)(inst, x) {
                 let owner = d.law.map_or("?", LawKind::name);
                 return Err(Error::Invalid(format!(
