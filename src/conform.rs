@@ -8,8 +8,8 @@ use crate::error::Result;
 use crate::metrics::Metrics;
 use crate::observe::Observer;
 use crate::params::{
-    Actuator, Control, Envelope, Instance, KernelScheme, Law, LawKind, Noise, Numerics, PidGains,
-    Plant, PpcGains, Und,
+    Actuator, Control, Envelope, GainRanges, Instance, KernelScheme, Law, LawKind, Noise, Numerics,
+    PidGains, Plant, PpcGains, Und,
 };
 use crate::sampling::SplitMix64;
 use crate::scheme::layout::TRAJ_COLUMNS;
@@ -57,19 +57,7 @@ pub fn conformance_instances(count: usize, seed: u64) -> Vec<(Kind, Instance)> {
                 beta: rng.uniform(0.02, 0.2),
                 theta_d: rng.uniform(0.2, 0.5),
             };
-            let law = match LawKind::random(&mut rng) {
-                LawKind::Ppc => Law::Ppc(PpcGains {
-                    k1: rng.uniform(5.0, 40.0),
-                    k2: rng.uniform(0.01, 0.5),
-                    k3: rng.uniform(100.0, 600.0),
-                    k4: rng.uniform(0.0, 5.0),
-                }),
-                LawKind::Pid => Law::Pid(PidGains {
-                    kp: rng.uniform(5.0, 40.0),
-                    kd: rng.uniform(50.0, 800.0),
-                    ki: rng.uniform(0.0, 2.0),
-                }),
-            };
+            let law = LawKind::random(&mut rng).random_gains(&mut rng, GainRanges::Conformance);
             let noise = Noise {
                 sine_amp: if rng.chance(0.5) {
                     rng.uniform(0.0, 0.002)
@@ -303,19 +291,7 @@ pub fn draw_law_envelope_noise(rng: &mut SplitMix64, inst: &mut Instance) {
 
 /// Random gains of `law` like the sweeps'.
 pub fn random_law(rng: &mut SplitMix64, law: LawKind) -> Law {
-    match law {
-        LawKind::Ppc => Law::Ppc(PpcGains {
-            k1: rng.uniform(10.0, 40.0),
-            k2: rng.uniform(0.05, 0.3),
-            k3: rng.uniform(150.0, 500.0),
-            k4: rng.uniform(0.3, 3.0),
-        }),
-        LawKind::Pid => Law::Pid(PidGains {
-            kp: rng.uniform(15.0, 40.0),
-            kd: rng.uniform(80.0, 800.0),
-            ki: rng.uniform(0.2, 1.5),
-        }),
-    }
+    law.random_gains(rng, GainRanges::SweepLike)
 }
 
 /// A random instance like the sweeps' ([`random_plant`], [`random_law`] of a

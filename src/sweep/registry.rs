@@ -7,7 +7,7 @@
 //! the command line's override flags (`ParamOverrides` in the binary's `commands/cli`), and each law's gain keys
 //! ([`gains_of`], [`gain_keys`]: the rows tagged with their [`crate::params::LawKind`]).
 
-use crate::params::{Instance, Law, LawKind};
+use crate::params::{Instance, LawKind};
 
 /// What kind of value a parameter takes.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -217,17 +217,8 @@ pub const PARAMS: &[ParamDef] = &[
         label: "k1 (N m/rad)",
         symbol: "k1",
         law: Some(LawKind::Ppc),
-        get: |i| match i.law {
-            Law::Ppc(g) => Some(g.k1),
-            _ => None,
-        },
-        set: |i, x| match &mut i.law {
-            Law::Ppc(g) => {
-                g.k1 = x;
-                true
-            }
-            _ => false,
-        },
+        get: |i| i.law.gain("law.k1"),
+        set: |i, x| i.law.set_gain("law.k1", x),
     },
     ParamDef {
         key: "law.k2",
@@ -237,17 +228,8 @@ pub const PARAMS: &[ParamDef] = &[
         label: "k2 (N m rad)",
         symbol: "k2",
         law: Some(LawKind::Ppc),
-        get: |i| match i.law {
-            Law::Ppc(g) => Some(g.k2),
-            _ => None,
-        },
-        set: |i, x| match &mut i.law {
-            Law::Ppc(g) => {
-                g.k2 = x;
-                true
-            }
-            _ => false,
-        },
+        get: |i| i.law.gain("law.k2"),
+        set: |i, x| i.law.set_gain("law.k2", x),
     },
     ParamDef {
         key: "law.k3",
@@ -257,17 +239,8 @@ pub const PARAMS: &[ParamDef] = &[
         label: "k3 (N m s/rad)",
         symbol: "k3",
         law: Some(LawKind::Ppc),
-        get: |i| match i.law {
-            Law::Ppc(g) => Some(g.k3),
-            _ => None,
-        },
-        set: |i, x| match &mut i.law {
-            Law::Ppc(g) => {
-                g.k3 = x;
-                true
-            }
-            _ => false,
-        },
+        get: |i| i.law.gain("law.k3"),
+        set: |i, x| i.law.set_gain("law.k3", x),
     },
     ParamDef {
         key: "law.k4",
@@ -277,17 +250,8 @@ pub const PARAMS: &[ParamDef] = &[
         label: "k4 (N s/m)",
         symbol: "k4",
         law: Some(LawKind::Ppc),
-        get: |i| match i.law {
-            Law::Ppc(g) => Some(g.k4),
-            _ => None,
-        },
-        set: |i, x| match &mut i.law {
-            Law::Ppc(g) => {
-                g.k4 = x;
-                true
-            }
-            _ => false,
-        },
+        get: |i| i.law.gain("law.k4"),
+        set: |i, x| i.law.set_gain("law.k4", x),
     },
     ParamDef {
         key: "law.kp",
@@ -297,17 +261,8 @@ pub const PARAMS: &[ParamDef] = &[
         label: "kp (N m/rad)",
         symbol: "kp",
         law: Some(LawKind::Pid),
-        get: |i| match i.law {
-            Law::Pid(g) => Some(g.kp),
-            _ => None,
-        },
-        set: |i, x| match &mut i.law {
-            Law::Pid(g) => {
-                g.kp = x;
-                true
-            }
-            _ => false,
-        },
+        get: |i| i.law.gain("law.kp"),
+        set: |i, x| i.law.set_gain("law.kp", x),
     },
     ParamDef {
         key: "law.kd",
@@ -317,17 +272,8 @@ pub const PARAMS: &[ParamDef] = &[
         label: "kd (N m s/rad)",
         symbol: "kd",
         law: Some(LawKind::Pid),
-        get: |i| match i.law {
-            Law::Pid(g) => Some(g.kd),
-            _ => None,
-        },
-        set: |i, x| match &mut i.law {
-            Law::Pid(g) => {
-                g.kd = x;
-                true
-            }
-            _ => false,
-        },
+        get: |i| i.law.gain("law.kd"),
+        set: |i, x| i.law.set_gain("law.kd", x),
     },
     ParamDef {
         key: "law.ki",
@@ -337,17 +283,8 @@ pub const PARAMS: &[ParamDef] = &[
         label: "ki (N m/(rad s))",
         symbol: "ki",
         law: Some(LawKind::Pid),
-        get: |i| match i.law {
-            Law::Pid(g) => Some(g.ki),
-            _ => None,
-        },
-        set: |i, x| match &mut i.law {
-            Law::Pid(g) => {
-                g.ki = x;
-                true
-            }
-            _ => false,
-        },
+        get: |i| i.law.gain("law.ki"),
+        set: |i, x| i.law.set_gain("law.ki", x),
     },
     ParamDef {
         key: "und.noise_sine_amp",
@@ -684,6 +621,14 @@ mod tests {
                     assert_eq!(keys::get(&inst, d.key), Some(x), "{law} {}", d.key);
                 }
             }
+            // A law's gains (the laws' table, `params::laws`) are exactly its gain rows, in order:
+            // a new law, or a new gain, fails here until both are written.
+            let table: Vec<&str> = inst.law.gains().into_iter().map(|(k, _)| k).collect();
+            let rows: Vec<&str> = gains_of(law).collect();
+            assert_eq!(
+                table, rows,
+                "{law}: the table's gains vs the registry's gain rows"
+            );
             keys::set(&mut inst, "und.noise_seed", &keys::Value::Integer(77)).unwrap();
             assert_eq!(inst.und.noise.seed, 77);
             assert_eq!(keys::columns(&inst).len(), keys::column_names().len());
