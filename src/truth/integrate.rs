@@ -40,20 +40,20 @@
 //!
 //! Near `|e| = rho` the barrier `-k2 rho eps / (rho^2 - e^2)` is stiff like
 //! `k2 / (J rho^2 (1 - u^2)^2)` (`u = e_m / rho`, `J` the hub's total inertia); an explicit step
-//! can jump over the pole, where the clamp of `torque_cmd` turns the infinite barrier into a finite
-//! one. Without a torque delay the continuous law never leaves the envelope (DESIGN.md §7), so for
-//! such an instance with a barrier (`k_b > 0`) a sub-step that starts unclamped and has any stage
-//! (including `k5`) with a clamped command is rejected and halved, down to the floor `h_max` x
-//! [`SUBSTEP_FLOOR_REL`]. At the floor the sub-step is accepted (counted in
-//! [`TruthRun::floor_accepts`]) and its clamped stage marks the grid sample that ends it as
-//! clamped, so the clamp count records it: the trajectory of the *clamped* law really reaches
+//! can jump over the pole, where the clamp of the law ([`super::law::TruthLaw::torque`]) turns the
+//! infinite barrier into a finite one. Without a torque delay the continuous law never leaves the
+//! envelope (DESIGN.md §7), so for such an instance with a barrier (`k2 > 0`) a sub-step that
+//! starts unclamped and has any stage (including `k5`) with a clamped command is rejected and
+//! halved, down to the floor `h_max` x [`SUBSTEP_FLOOR_REL`]. At the floor the sub-step is accepted
+//! (counted in [`TruthRun::floor_accepts`]) and its clamped stage marks the grid sample that ends
+//! it as clamped, so the clamp count records it: the trajectory of the *clamped* law really reaches
 //! `|u| = 1 - delta` there (measured: one of 48 tight 80 s envelopes, at t = 0.84 s, where the
-//! envelope overtakes the still slow hub), which the unclamped law of the theorem may also do.
-//! The same rule rejects a sub-step that starts clamped and has an unclamped stage: the clamp's
-//! switch (a kink of the torque, invisible to the error estimate) is located to the floor in both
-//! directions. Without it the clamped run above moved max |e|/rho by 1e-5 between tolerances
-//! 1e-9 and 1e-11; with it by 5e-9. A sub-step whose five evaluations are all clamped (a law too
-//! weak to hold the envelope rides the clamp) is accepted on its error alone.
+//! envelope overtakes the still slow hub), which the unclamped law of the theorem may also do. The
+//! same rule rejects a sub-step that starts clamped and has an unclamped stage: the clamp's switch
+//! (a kink of the torque, invisible to the error estimate) is located to the floor in both
+//! directions. Without it the clamped run above moved max |e|/rho by 1e-5 between tolerances 1e-9
+//! and 1e-11; with it by 5e-9. A sub-step whose five evaluations are all clamped (a law too weak to
+//! hold the envelope rides the clamp) is accepted on its error alone.
 //!
 //! # Torque delay
 //!
@@ -87,12 +87,13 @@
 //! metrics by < 1e-6 relative, and that halving the tolerance on tight envelopes moves max |e|/rho
 //! by a measured, bounded amount.
 
+use super::continuous::{simulate_continuous, Plan};
+use super::envelope::rho;
 use super::fem::FemModel;
-use crate::kernels::shared::control::{tip_force, torque_cmd, AffineLaw};
-use crate::kernels::shared::envelope::rho;
-use crate::kernels::shared::metrics::{metrics_init, metrics_update, MetricConfig, Sample};
-use crate::kernels::shared::noise::{noise_key, random_noise_at, rate_noise_key};
-use crate::metrics::{slot, Metrics, DIVERGED_TIP_PER_L};
+use super::law::{Measured, TruthLaw};
+use super::metrics::MetricGrid;
+use super::noise;
+use crate::metrics::{Metrics, DIVERGED_TIP_PER_L};
 use crate::params::{Instance, Numerics, ParamError};
 use nalgebra::DMatrix;
 use std::collections::VecDeque;
@@ -122,11 +123,11 @@ const STIFF_BEAM_CAP_S: f64 = 1e-5;
 /// pass maps the provisional end state through the interpolant back to itself with a contraction
 /// of about `h` times the loop's rates (1e-5 at the truth's sub-steps), so 2 passes settle it; one
 /// that has not settled after this many is rejected and halved.
-const VANISHING_ITERATIONS: usize = 6;
+pub(super) const VANISHING_ITERATIONS: usize = 6;
 
 /// A fixed-point pass has settled when the end state it reads moved by at most this fraction of
 /// the local error tolerance (the error it leaves is far below the one the step accepts).
-const VANISHING_SETTLED: f64 = 1e-3;
+pub(super) const VANISHING_SETTLED: f64 = 1e-3;
 
 /// The smallest sub-step, relative to the cap `h_max` (2^-24: ~4e-11 s at the default cap, far
 /// below the ~1e-6 s the barrier needs at the clamp, |u| = 1 - 1e-6, with rho = 0.004).
@@ -224,13 +225,13 @@ impl System {
 
 /// Controller-side quantities of one instance.
 pub(super) struct Loop {
-    pub(super) law: AffineLaw,
+    pub(super) law: TruthLaw,
     pub(super) inst: Instance,
     delta: f64,
     key: u32,
     /// The slew-rate limiter's tracking gain, 1/s (see [`Loop::actuate`]); 0 without a rate limit.
     rate_gain: f64,
-    /// The rate-sensor noise's key (`rate_noise_key` of `key`).
+    /// The rate-sensor noise's key ([`noise::rate_key`] of `key`).
     rate_key: u32,
 }
 
@@ -245,7 +246,7 @@ impl Loop {
     /// limit makes the applied torque a state `tau_a` (last entry of y) with
     /// `tau_a' = clamp(K (sat(cmd) - tau_a), -R, R)`, starting at rest, 0 N m. Written here apart
     /// from the kernel's `limit_torque` (which clamps the end-of-step torque of its implicit solve).
-    fn actuate(&self, cmd: f64, y: &[f64]) -> (f64, bool, f64) {
+    pub(super) fn actuate(&self, cmd: f64, y: &[f64]) -> (f64, bool, f64) {
         let act = &self.inst.act;
         let t_max = act.tau_max_nm;
         let sat = cmd.clamp(-t_max, t_max);
@@ -267,7 +268,7 @@ impl Loop {
     pub(super) fn noise(&self, t: f64) -> f64 {
         let nz = &self.inst.und.noise;
         nz.sine_amp * (nz.sine_freq * t).sin()
-            + random_noise_at(self.key, t, nz.random_interval_s, nz.random_std)
+            + noise::random(self.key, t, nz.random_interval_s, nz.random_std)
     }
     /// The rate the law reads at time t, rad/s: `theta_t + b + r(t)` with the rate sensor's bias
     /// and noise (the angle noise's model on its own key), `theta_t` itself without a rate sensor.
@@ -276,7 +277,7 @@ impl Loop {
         if !und.rate_sensing() {
             return theta_t;
         }
-        let r = random_noise_at(
+        let r = noise::random(
             self.rate_key,
             t,
             und.noise.random_interval_s,
@@ -292,18 +293,16 @@ impl Loop {
         integral: f64,
         t: f64,
     ) -> (f64, bool) {
-        let e_m = theta - self.inst.envelope.theta_d + self.noise(t);
-        torque_cmd(
-            &self.law,
-            e_m,
-            self.measured_rate(theta_t, t),
-            rho(&self.inst.envelope, t),
+        let measured = Measured {
+            error: theta - self.inst.envelope.theta_d + self.noise(t),
+            rate: self.measured_rate(theta_t, t),
             integral,
-            self.delta,
-        )
+            rho: rho(&self.inst.envelope, t),
+        };
+        self.law.torque(&measured, self.delta)
     }
     /// Commanded torque at time t from the state y = [q, qd, I]; and whether it was clamped.
-    fn command(&self, sys: &System, y: &[f64], t: f64) -> (f64, bool) {
+    pub(super) fn command(&self, sys: &System, y: &[f64], t: f64) -> (f64, bool) {
         self.command_of(y[0], y[sys.n], y[2 * sys.n], t)
     }
     pub(super) fn tip_velocity(&self, sys: &System, y: &[f64]) -> f64 {
@@ -334,24 +333,32 @@ pub(super) fn rhs(sys: &System, lp: &Loop, y: &[f64], t: f64, tau: f64, f: f64, 
 
 /// A node of the delay line: the end (or start) of an accepted sub-step at offset `off` inside grid
 /// step `k`, with (theta, theta_t, I) and their time derivatives, left and right limits.
-struct Node {
-    k: i64,
-    off: f64,
-    v: [f64; 3],
-    d_left: [f64; 3],
-    d_right: [f64; 3],
+pub(super) struct Node {
+    pub(super) k: i64,
+    pub(super) off: f64,
+    pub(super) v: [f64; 3],
+    pub(super) d_left: [f64; 3],
+    pub(super) d_right: [f64; 3],
 }
 
 /// The delay line: nodes of the last `m + 1` grid steps, in time order.
-struct History {
-    nodes: VecDeque<Node>,
+pub(super) struct History {
+    pub(super) nodes: VecDeque<Node>,
 }
 
 impl History {
-    fn pick(sys: &System, y: &[f64]) -> [f64; 3] {
+    pub(super) fn pick(sys: &System, y: &[f64]) -> [f64; 3] {
         [y[0], y[sys.n], y[2 * sys.n]]
     }
-    fn push(&mut self, sys: &System, k: i64, off: f64, y: &[f64], d_left: &[f64], d_right: &[f64]) {
+    pub(super) fn push(
+        &mut self,
+        sys: &System,
+        k: i64,
+        off: f64,
+        y: &[f64],
+        d_left: &[f64],
+        d_right: &[f64],
+    ) {
         self.nodes.push_back(Node {
             k,
             off,
@@ -361,7 +368,7 @@ impl History {
         });
     }
     /// Drops the nodes of grid steps before `k`.
-    fn prune(&mut self, k: i64) {
+    pub(super) fn prune(&mut self, k: i64) {
         while self.nodes.front().is_some_and(|nd| nd.k < k) {
             self.nodes.pop_front();
         }
@@ -369,7 +376,7 @@ impl History {
     /// The command at offset `off` in past grid step `k` (time `k dt + off`); 0 before t = 0. The
     /// offset `dt` of step `k` is the left limit at `t_{k+1}`, offset 0 of step `k + 1` the right
     /// limit.
-    fn command(&self, lp: &Loop, k: i64, off: f64, dt: f64) -> f64 {
+    pub(super) fn command(&self, lp: &Loop, k: i64, off: f64, dt: f64) -> f64 {
         if k < 0 {
             return 0.0;
         }
@@ -416,12 +423,19 @@ fn hermite(a: &Node, b: &Node, h: f64, s: f64) -> [f64; 3] {
 /// interpolated state at `t - d`, which for a sub-step longer than `d` lies inside the sub-step
 /// itself: there the interpolant runs from the sub-step's start to a provisional end, and the
 /// sub-step is iterated to a fixed point (see [`VANISHING_ITERATIONS`]).
-struct RecentHistory {
-    nodes: VecDeque<Node>,
+pub(super) struct RecentHistory {
+    pub(super) nodes: VecDeque<Node>,
 }
 
 impl RecentHistory {
-    fn push(&mut self, sys: &System, t: f64, y: &[f64], d_left: &[f64], d_right: &[f64]) {
+    pub(super) fn push(
+        &mut self,
+        sys: &System,
+        t: f64,
+        y: &[f64],
+        d_left: &[f64],
+        d_right: &[f64],
+    ) {
         self.nodes.push_back(Node {
             k: 0,
             off: t,
@@ -431,14 +445,14 @@ impl RecentHistory {
         });
     }
     /// Drops the nodes before the last one at or before `t` (the queries go back to `t`).
-    fn prune(&mut self, t: f64) {
+    pub(super) fn prune(&mut self, t: f64) {
         while self.nodes.len() > 1 && self.nodes[1].off <= t {
             self.nodes.pop_front();
         }
     }
     /// The law's state at time `q` (>= 0): from the accepted nodes, or past the last of them from
     /// the interpolant to the current sub-step's provisional end `end`.
-    fn state_at(&self, q: f64, end: Option<&Node>) -> [f64; 3] {
+    pub(super) fn state_at(&self, q: f64, end: Option<&Node>) -> [f64; 3] {
         let last = self.nodes.back().expect("the delay line starts with t = 0");
         if q >= last.off {
             return match end {
@@ -579,10 +593,10 @@ pub(super) fn sample_grid(
     numerics: &Numerics,
     dt: f64,
     steps: u32,
-) -> (MetricConfig<f64>, u32) {
-    let cfg = MetricConfig {
+) -> (MetricGrid, u32) {
+    let cfg = MetricGrid {
         dt,
-        last_step: steps,
+        last: steps,
         residual_start: (0.8 * steps as f64).ceil() as u32,
         settle_tol: numerics.settle_tol_rad,
         theta_d: inst.envelope.theta_d,
@@ -606,13 +620,14 @@ pub fn simulate_truth_observed(
     numerics.validate()?;
     let fem = FemModel::assemble(&inst.plant, opts.elements);
     let sys = System::new(&fem);
+    let key = noise::instance_key(inst.und.noise.seed, instance_id);
     let lp = Loop {
-        law: AffineLaw::from(&inst.law),
+        law: TruthLaw::from(&inst.law),
         inst: *inst,
         delta: numerics.clamp_delta,
-        key: noise_key(inst.und.noise.seed, instance_id),
+        key,
         rate_gain: 0.0,
-        rate_key: rate_noise_key(noise_key(inst.und.noise.seed, instance_id)),
+        rate_key: noise::rate_key(key),
     };
     let h_cap = opts.omega_dt / fem.max_frequency();
     if inst.control.sampled() {
@@ -626,347 +641,14 @@ pub fn simulate_truth_observed(
             observer,
         );
     }
-    let (dt, steps, delay_steps, h_max) = grid(inst, numerics, h_cap)?;
-    let tol = numerics.truth_tol;
-    let h_floor = h_max * SUBSTEP_FLOOR_REL;
-    let delay = inst.und.torque_delay_s;
-    let delayed = delay > 0.0;
-    // A delay shorter than the grid step: its own delay line, and a sub-step cut at the switch-on.
-    let vanishing = delayed && delay_steps == 0;
-    let on_grid = delayed && !vanishing;
-    let switch_time = if vanishing { delay } else { f64::INFINITY };
-    // An actuator limit can let the law out of the envelope: no barrier rule then either.
-    let rule = !delayed && lp.law.k_b > 0.0 && !inst.act.tau_limited();
-    let n = sys.n;
-    // [q, q_t, I] and, under a slew-rate limit, the applied torque.
-    let rated = inst.act.tau_rate_max_nm_s.is_finite();
-    let dim = 2 * n + 1 + rated as usize;
+    let plan = Plan::new(inst, numerics, h_cap, &sys, &lp)?;
     let lp = Loop {
-        rate_gain: if rated { RATE_TRACKING / h_max } else { 0.0 },
+        rate_gain: if plan.rated {
+            RATE_TRACKING / plan.h_max
+        } else {
+            0.0
+        },
         ..lp
     };
-    // theta = 0 at rest and undeformed: all zero.
-    let mut y = vec![0.0; dim];
-    let (cfg, decimate) = sample_grid(inst, numerics, dt, steps);
-    let mut metrics = metrics_init::<f64>();
-    let mut trajectory = Vec::with_capacity((steps / decimate + 1) as usize);
-    let mut hist = History {
-        nodes: VecDeque::new(),
-    };
-    let mut recent = RecentHistory {
-        nodes: VecDeque::new(),
-    };
-
-    // One stage: applied torque (the law at the stage state, or the delay line at offset `off` of
-    // grid step `step`; a vanishing delay's: 0 before the switch-on, else the law at the state at
-    // `t - d`, `end` the current sub-step's provisional end), tip force, dy/dt into `out`; returns
-    // (tau, f, clamped).
-    let last_limited = std::cell::Cell::new(false);
-    let last_f_limited = std::cell::Cell::new(false);
-    let stage = |yy: &[f64],
-                 step: u32,
-                 off: f64,
-                 hist: &History,
-                 vanish: (&RecentHistory, Option<&Node>, bool),
-                 out: &mut [f64]|
-     -> (f64, f64, bool) {
-        let ts = step as f64 * dt + off;
-        let (tau, clamped) = if vanishing {
-            let (recent, end, pre_switch) = vanish;
-            if pre_switch {
-                (0.0, false)
-            } else {
-                let q = (ts - delay).max(0.0);
-                let x = recent.state_at(q, end);
-                (lp.command_of(x[0], x[1], x[2], q).0, false)
-            }
-        } else if delayed {
-            (
-                hist.command(&lp, step as i64 - delay_steps as i64, off, dt),
-                false,
-            )
-        } else {
-            lp.command(&sys, yy, ts)
-        };
-        let (tau, limited, slew) = lp.actuate(tau, yy);
-        last_limited.set(limited);
-        let (f, f_limited) = lp.thrust(tip_force(&lp.law, lp.tip_velocity(&sys, yy)));
-        last_f_limited.set(f_limited);
-        rhs(&sys, &lp, yy, ts, tau, f, out);
-        if rated {
-            out[dim - 1] = slew;
-        }
-        (tau, f, clamped)
-    };
-
-    let (mut k1, mut k2, mut k3, mut k4, mut k5) = (
-        vec![0.0; dim],
-        vec![0.0; dim],
-        vec![0.0; dim],
-        vec![0.0; dim],
-        vec![0.0; dim],
-    );
-    let mut tmp = vec![0.0; dim];
-    let mut y_new = vec![0.0; dim];
-    // First stage at t = 0; later first stages are the last stage of the sub-step before (FSAL).
-    let (mut tau1, mut f1, mut clamped1) = stage(&y, 0, 0.0, &hist, (&recent, None, true), &mut k1);
-    // Whether the actuator limited `tau1` (set by each stage: read after the stage of `tau1`).
-    let mut limited1 = last_limited.get();
-    let mut f_limited1 = last_f_limited.get();
-    if vanishing {
-        recent.push(&sys, 0.0, &y, &k1, &k1);
-    }
-    // Whether a vanishing delay's torque has switched on (its sub-step cut at t = d was taken).
-    let mut switched = false;
-    let mut tau_left = tau1;
-    let mut clamped_in_step = false;
-    let mut h = h_max;
-    let (mut substeps, mut rejected, mut rejected_clamp, mut floor_accepts) =
-        (0u64, 0u64, 0u64, 0u64);
-    let mut min_substep = f64::INFINITY;
-    for step in 0..=steps {
-        let t = step as f64 * dt;
-        if on_grid && step as usize == delay_steps && step > 0 {
-            // The delayed torque switches on here: the first stage takes its right limit cmd(0).
-            (tau1, f1, _) = stage(&y, step, 0.0, &hist, (&recent, None, false), &mut k1);
-            limited1 = last_limited.get();
-            f_limited1 = last_f_limited.get();
-        }
-        // The sample. Without delay the command of the first stage is the law at this state; with a
-        // delay the clamp flag is the law's at this state (the command entering the delay line).
-        let clamped = if delayed {
-            lp.command(&sys, &y, t).1
-        } else {
-            clamped1 || clamped_in_step
-        };
-        let e = y[0] - inst.envelope.theta_d;
-        let w_tip = y[sys.tip];
-        let sample = Sample {
-            n: step,
-            t,
-            e,
-            rho: rho(&inst.envelope, t),
-            w_tip,
-            tau: tau1,
-            tau_left,
-            f: f1,
-            clamped,
-            limited: limited1,
-            f_limited: f_limited1,
-        };
-        if !metrics_update(&mut metrics, &sample, &cfg) {
-            break;
-        }
-        // A saturated torque peaks at the limit (the peak's parabola may overshoot a flat top).
-        metrics[slot::TAU_MAX] = metrics[slot::TAU_MAX].min(inst.act.tau_max_nm);
-        metrics[slot::F_MAX] = metrics[slot::F_MAX].min(inst.act.f_max_n);
-        observer(
-            &fem,
-            &TruthSample {
-                t,
-                y: &y,
-                tau: tau1,
-                f: f1,
-            },
-        );
-        if step % decimate == 0 {
-            trajectory.push([t, y[0], y[n], e, sample.rho, w_tip, tau1, f1]);
-        }
-        if step == steps {
-            break;
-        }
-        if on_grid {
-            hist.prune(step as i64 - delay_steps as i64);
-            hist.push(&sys, step as i64, 0.0, &y, &k1, &k1);
-        }
-        // Grid step [t_n, t_n + dt] by adaptive sub-steps.
-        clamped_in_step = false;
-        let mut s = 0.0;
-        loop {
-            let rem = dt - s;
-            let (mut hh, mut last) = if h >= rem * (1.0 - 1e-12) {
-                (rem, true)
-            } else if 2.0 * h > rem {
-                (0.5 * rem, false)
-            } else {
-                (h, false)
-            };
-            // A vanishing delay's switch-on: the sub-step that reaches it ends there; one closer
-            // than the floor sub-step is taken where this sub-step starts (its error, the torque
-            // over less than the floor, is far below the tolerance).
-            if vanishing && !switched && switch_time - (t + s) <= h_floor {
-                switched = true;
-                (tau1, _, clamped1) = stage(&y, step, s, &hist, (&recent, None, false), &mut k1);
-                metrics[slot::TAU_MAX] = metrics[slot::TAU_MAX].max(tau1.abs());
-                let node = recent
-                    .nodes
-                    .back_mut()
-                    .expect("the delay line starts with t = 0");
-                node.d_right = History::pick(&sys, &k1);
-            }
-            let pre = vanishing && !switched;
-            let cut = pre && t + s + hh >= switch_time - 1e-12 * dt;
-            if cut {
-                hh = (switch_time - (t + s)).max(0.0);
-                last = hh >= rem * (1.0 - 1e-12);
-            }
-            let end = if last { dt } else { s + hh };
-            // A sub-step longer than a vanishing delay reads its own interior: iterated from the
-            // explicit Euler guess of its end to a fixed point.
-            let t_end = step as f64 * dt + end;
-            let mut prov = Node {
-                k: 0,
-                off: t_end,
-                v: [0.0; 3],
-                d_left: [0.0; 3],
-                d_right: [0.0; 3],
-            };
-            let iterate = vanishing && !pre && hh > delay;
-            if iterate {
-                for i in 0..dim {
-                    y_new[i] = y[i] + hh * k1[i];
-                }
-                prov.v = History::pick(&sys, &y_new);
-                prov.d_left = History::pick(&sys, &k1);
-                prov.d_right = prov.d_left;
-            }
-            let mut fixed_point = !iterate;
-            let mut outcome = (0.0, 0.0, false, false, false);
-            let mut limited5 = false;
-            let mut f_limited5 = false;
-            for _ in 0..if iterate { VANISHING_ITERATIONS } else { 1 } {
-                let vanish = (&recent, iterate.then_some(&prov), pre);
-                for i in 0..dim {
-                    tmp[i] = y[i] + 0.5 * hh * k1[i];
-                }
-                let (_, _, c2) = stage(&tmp, step, s + 0.5 * hh, &hist, vanish, &mut k2);
-                for i in 0..dim {
-                    tmp[i] = y[i] + 0.5 * hh * k2[i];
-                }
-                let (_, _, c3) = stage(&tmp, step, s + 0.5 * hh, &hist, vanish, &mut k3);
-                for i in 0..dim {
-                    tmp[i] = y[i] + hh * k3[i];
-                }
-                let (_, _, c4) = stage(&tmp, step, end, &hist, vanish, &mut k4);
-                for i in 0..dim {
-                    y_new[i] = y[i] + hh / 6.0 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]);
-                }
-                let (tau5, f5, c5) = stage(&y_new, step, end, &hist, vanish, &mut k5);
-                limited5 = last_limited.get();
-                f_limited5 = last_f_limited.get();
-                outcome = (tau5, f5, c5, c2 || c3 || c4, c2 && c3 && c4);
-                if iterate {
-                    let (v, d) = (History::pick(&sys, &y_new), History::pick(&sys, &k5));
-                    let moved = (0..3)
-                        .map(|i| {
-                            let scale = tol * (1.0 + v[i].abs());
-                            ((v[i] - prov.v[i]).abs() + hh * (d[i] - prov.d_left[i]).abs()) / scale
-                        })
-                        .fold(0.0, f64::max);
-                    (prov.v, prov.d_left, prov.d_right) = (v, d, d);
-                    if moved <= VANISHING_SETTLED {
-                        fixed_point = true;
-                        break;
-                    }
-                }
-            }
-            let (tau5, f5, c5, any234, all234) = outcome;
-            let mut err: f64 = if fixed_point { 0.0 } else { f64::INFINITY };
-            for i in 0..dim {
-                let sc = tol * (1.0 + y[i].abs().max(y_new[i].abs()));
-                let ei = (hh / 6.0 * (k4[i] - k5[i])).abs() / sc;
-                err = if ei.is_nan() {
-                    f64::INFINITY
-                } else {
-                    err.max(ei)
-                };
-            }
-            let stage_clamped = any234 || c5;
-            // The barrier rule: all five evaluations on the same side of the clamp.
-            let clamp_hit = rule && (clamped1 || stage_clamped) && !(clamped1 && all234 && c5);
-            let ok = !clamp_hit && err <= 1.0;
-            if !ok && hh > h_floor {
-                rejected += 1;
-                if clamp_hit {
-                    rejected_clamp += 1;
-                    h = 0.5 * hh;
-                } else {
-                    h = hh * (0.9 * err.powf(-0.25)).max(0.2);
-                }
-                h = h.max(h_floor);
-                if (substeps + rejected) as f64 > MAX_SUBSTEPS {
-                    return Err(ParamError {
-                        field: "numerics.truth_tol".to_string(),
-                        value: tol,
-                        why: format!("the truth run needed more than {MAX_SUBSTEPS:e} sub-steps (stopped at t = {:.6} s)", t + s),
-                    });
-                }
-                continue;
-            }
-            if !ok {
-                floor_accepts += 1;
-            }
-            substeps += 1;
-            min_substep = min_substep.min(hh);
-            clamped_in_step |= stage_clamped;
-            std::mem::swap(&mut y, &mut y_new);
-            std::mem::swap(&mut k1, &mut k5);
-            (tau_left, f1, clamped1) = (tau5, f5, c5);
-            tau1 = tau5;
-            limited1 = limited5;
-            f_limited1 = f_limited5;
-            s = end;
-            if on_grid {
-                hist.push(&sys, step as i64, end, &y, &k1, &k1);
-            }
-            if vanishing && cut {
-                // The switch-on: the next first stage takes the right limit, the law at t = 0.
-                let k_left = k1.clone();
-                switched = true;
-                (tau1, f1, clamped1) = stage(&y, step, end, &hist, (&recent, None, false), &mut k1);
-                limited1 = last_limited.get();
-                f_limited1 = last_f_limited.get();
-                // The torque peak counts the switch-on value, which no sample holds.
-                metrics[slot::TAU_MAX] = metrics[slot::TAU_MAX].max(tau1.abs());
-                recent.push(&sys, t_end, &y, &k_left, &k1);
-            } else if vanishing {
-                recent.push(&sys, t_end, &y, &k1, &k1);
-            }
-            if vanishing {
-                recent.prune(t_end - delay);
-            }
-            // Next sub-step size; a cut last sub-step does not shrink it.
-            let fac = if err > 0.0 {
-                (0.9 * err.powf(-0.25)).min(4.0)
-            } else {
-                4.0
-            };
-            let proposed = if ok { hh * fac } else { hh };
-            h = if hh < h && fac >= 1.0 {
-                h.max(proposed)
-            } else {
-                proposed
-            }
-            .clamp(h_floor, h_max);
-            if last || !err.is_finite() {
-                // (A non-finite state, accepted at the floor, ends the grid step: its sample
-                // flags the divergence.)
-                break;
-            }
-        }
-    }
-    Ok(TruthRun {
-        metrics: Metrics::from_slots(&metrics),
-        trajectory,
-        dt,
-        steps,
-        elements: opts.elements,
-        tol,
-        max_substep: h_max,
-        substeps,
-        rejected,
-        rejected_clamp,
-        min_substep,
-        floor_accepts,
-    })
+    simulate_continuous(&fem, &sys, &lp, &plan, numerics, opts.elements, observer)
 }

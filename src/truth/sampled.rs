@@ -12,12 +12,10 @@
 //! The torque and tip-force peaks are the largest held values: the accumulator's parabola would
 //! overshoot a held input's flat top at its edges.
 
+use super::envelope::rho;
 use super::integrate::{grid, rhs, sample_grid, Loop, System, TruthRun, TruthSample};
+use super::metrics::{TruthMetrics, TruthSampleMetrics};
 use super::FemModel;
-use crate::kernels::shared::control::tip_force;
-use crate::kernels::shared::envelope::rho;
-use crate::kernels::shared::metrics::{metrics_init, metrics_update, Sample};
-use crate::metrics::{slot, Metrics};
 use crate::params::{Instance, Numerics, ParamError};
 use std::collections::VecDeque;
 
@@ -74,7 +72,7 @@ impl Held {
         };
         self.last_cmd = cmd;
         self.clamped |= clamped;
-        (self.f, self.f_limited) = lp.thrust(tip_force(&lp.law, lp.tip_velocity(sys, y)));
+        (self.f, self.f_limited) = lp.thrust(lp.law.tip_force(lp.tip_velocity(sys, y)));
         self.peaks.1 = self.peaks.1.max(self.f.abs());
         if delay > 0.0 {
             self.pending.push_back((ts + delay, cmd, cmd != raw));
@@ -113,6 +111,28 @@ fn rk4(sys: &System, lp: &Loop, y: &mut [f64], t: f64, h: f64, held: &Held, k: &
     }
 }
 
+/// The state of a sampled run between grid points.
+struct SampledRun<'a> {
+    sys: System,
+    lp: &'a Loop,
+    /// Sample period and torque delay, s.
+    period: f64,
+    delay: f64,
+    /// Grid step, s, and sub-step cap, s.
+    dt: f64,
+    h_max: f64,
+    /// Events within this of a grid point belong to the step ending there, s.
+    slack: f64,
+    y: Vec<f64>,
+    k: [Vec<f64>; 5],
+    held: Held,
+    metrics: TruthMetrics,
+    trajectory: Vec<[f64; 8]>,
+    decimate: u32,
+    substeps: u64,
+    min_substep: f64,
+}
+
 /// Runs a digital-controller instance on the truth tier (called by `simulate_truth_observed`).
 pub(super) fn simulate_sampled(
     inst: &Instance,
@@ -123,7 +143,6 @@ pub(super) fn simulate_sampled(
     elements: usize,
     observer: &mut dyn FnMut(&FemModel, &TruthSample),
 ) -> Result<TruthRun, ParamError> {
-    let sys = System::new(fem);
     // The delay is an event here, not a grid point: the grid is the undelayed one (the horizon a
     // whole number of steps exactly).
     let undelayed = Instance {
@@ -134,42 +153,98 @@ pub(super) fn simulate_sampled(
         ..*inst
     };
     let (dt, steps, _, h_max) = grid(&undelayed, numerics, h_cap)?;
-    let period = inst.control.sample_period_s;
-    let delay = inst.und.torque_delay_s;
-    let n = sys.n;
-    let mut y = vec![0.0; 2 * n + 1];
-    let mut k = std::array::from_fn(|_| vec![0.0; y.len()]);
-    let (cfg, decimate) = sample_grid(inst, numerics, dt, steps);
-    let mut metrics = metrics_init::<f64>();
-    let mut trajectory = Vec::with_capacity((steps / decimate + 1) as usize);
-    let mut held = Held {
-        tau: 0.0,
-        limited: false,
-        f: 0.0,
-        f_limited: false,
-        integral: 0.0,
-        last_cmd: 0.0,
-        pending: VecDeque::new(),
-        next_sample: 0,
-        clamped: false,
-        peaks: (0.0, 0.0),
-    };
-    // Events within this fraction of the grid step of a grid point belong to the step ending there.
-    let slack = 1e-12 * dt;
-    let mut substeps = 0u64;
-    let mut min_substep = f64::INFINITY;
+    let mut run = SampledRun::start(fem, lp, numerics, dt, steps, h_max);
     for step in 0..=steps {
-        let t = step as f64 * dt;
-        while held.next_event(period) <= t + slack {
-            held.process(lp, &sys, &y, period, delay);
+        if !run.sample(step, fem, observer) || step == steps {
+            break;
         }
-        let e = y[0] - inst.envelope.theta_d;
-        let sample = Sample {
+        run.advance(step as f64 * dt);
+    }
+    Ok(TruthRun {
+        metrics: run.metrics.finish(),
+        trajectory: run.trajectory,
+        dt,
+        steps,
+        elements,
+        tol: numerics.truth_tol,
+        max_substep: h_max,
+        substeps: run.substeps,
+        rejected: 0,
+        rejected_clamp: 0,
+        min_substep: run.min_substep,
+        floor_accepts: 0,
+    })
+}
+
+impl<'a> SampledRun<'a> {
+    /// The run at rest at t = 0, nothing held yet.
+    fn start(
+        fem: &FemModel,
+        lp: &'a Loop,
+        numerics: &Numerics,
+        dt: f64,
+        steps: u32,
+        h_max: f64,
+    ) -> Self {
+        let sys = System::new(fem);
+        let dim = 2 * sys.n + 1;
+        let (metric_grid, decimate) = sample_grid(&lp.inst, numerics, dt, steps);
+        SampledRun {
+            sys,
+            lp,
+            period: lp.inst.control.sample_period_s,
+            delay: lp.inst.und.torque_delay_s,
+            dt,
+            h_max,
+            slack: 1e-12 * dt,
+            y: vec![0.0; dim],
+            k: std::array::from_fn(|_| vec![0.0; dim]),
+            held: Held {
+                tau: 0.0,
+                limited: false,
+                f: 0.0,
+                f_limited: false,
+                integral: 0.0,
+                last_cmd: 0.0,
+                pending: VecDeque::new(),
+                next_sample: 0,
+                clamped: false,
+                peaks: (0.0, 0.0),
+            },
+            metrics: TruthMetrics::new(metric_grid),
+            trajectory: Vec::with_capacity((steps / decimate + 1) as usize),
+            decimate,
+            substeps: 0,
+            min_substep: f64::INFINITY,
+        }
+    }
+
+    /// Processes every event up to time `t` (and within the slack after it).
+    fn process_events(&mut self, t: f64) {
+        while self.held.next_event(self.period) <= t + self.slack {
+            self.held
+                .process(self.lp, &self.sys, &self.y, self.period, self.delay);
+        }
+    }
+
+    /// The sample at grid point `step` (after the events there): metrics, observer, trajectory.
+    /// False when it diverged.
+    fn sample(
+        &mut self,
+        step: u32,
+        fem: &FemModel,
+        observer: &mut dyn FnMut(&FemModel, &TruthSample),
+    ) -> bool {
+        let t = step as f64 * self.dt;
+        self.process_events(t);
+        let env = &self.lp.inst.envelope;
+        let (y, held) = (&self.y, &self.held);
+        let sample = TruthSampleMetrics {
             n: step,
             t,
-            e,
-            rho: rho(&inst.envelope, t),
-            w_tip: y[sys.tip],
+            e: y[0] - env.theta_d,
+            rho: rho(env, t),
+            w_tip: y[self.sys.tip],
             tau: held.tau,
             tau_left: held.tau,
             f: held.f,
@@ -177,64 +252,62 @@ pub(super) fn simulate_sampled(
             limited: held.limited,
             f_limited: held.f_limited,
         };
-        held.clamped = false;
-        if !metrics_update(&mut metrics, &sample, &cfg) {
-            break;
+        self.held.clamped = false;
+        if !self.metrics.push(&sample) {
+            return false;
         }
-        metrics[slot::TAU_MAX] = held.peaks.0;
-        metrics[slot::F_MAX] = held.peaks.1;
-        observer(
-            fem,
-            &TruthSample {
+        let (tau, f) = (self.held.tau, self.held.f);
+        self.metrics
+            .set_input_peaks(self.held.peaks.0, self.held.peaks.1);
+        let y = &self.y;
+        observer(fem, &TruthSample { t, y, tau, f });
+        if step.is_multiple_of(self.decimate) {
+            let row = [
                 t,
-                y: &y,
-                tau: held.tau,
-                f: held.f,
-            },
-        );
-        if step % decimate == 0 {
-            let row = [t, y[0], y[n], e, sample.rho, sample.w_tip, held.tau, held.f];
-            trajectory.push(row);
+                y[0],
+                y[self.sys.n],
+                sample.e,
+                sample.rho,
+                sample.w_tip,
+                tau,
+                f,
+            ];
+            self.trajectory.push(row);
         }
-        if step == steps {
-            break;
-        }
-        // [t, t + dt], cut at every event inside it (those at its end are the next sample's).
-        let end = t + dt;
+        true
+    }
+
+    /// Grid step `[t, t + dt]`, cut at every event inside it (those at its end are the next
+    /// sample's), each piece by equal RK4 sub-steps of at most `h_max`.
+    fn advance(&mut self, t: f64) {
+        let end = t + self.dt;
         let mut s = t;
         loop {
-            let ev = held.next_event(period);
-            let target = if ev < end - slack { ev } else { end };
-            let pieces = ((target - s) / h_max * (1.0 - 1e-12)).ceil().max(1.0);
+            let ev = self.held.next_event(self.period);
+            let target = if ev < end - self.slack { ev } else { end };
+            let pieces = ((target - s) / self.h_max * (1.0 - 1e-12)).ceil().max(1.0);
             let h = (target - s) / pieces;
             if h > 0.0 {
                 for i in 0..pieces as u64 {
-                    rk4(&sys, lp, &mut y, s + i as f64 * h, h, &held, &mut k);
+                    let ti = s + i as f64 * h;
+                    rk4(
+                        &self.sys,
+                        self.lp,
+                        &mut self.y,
+                        ti,
+                        h,
+                        &self.held,
+                        &mut self.k,
+                    );
                 }
-                substeps += pieces as u64;
-                min_substep = min_substep.min(h);
+                self.substeps += pieces as u64;
+                self.min_substep = self.min_substep.min(h);
             }
             s = target;
             if target >= end {
-                break;
+                return;
             }
-            while held.next_event(period) <= s + slack {
-                held.process(lp, &sys, &y, period, delay);
-            }
+            self.process_events(s);
         }
     }
-    Ok(TruthRun {
-        metrics: Metrics::from_slots(&metrics),
-        trajectory,
-        dt,
-        steps,
-        elements,
-        tol: numerics.truth_tol,
-        max_substep: h_max,
-        substeps,
-        rejected: 0,
-        rejected_clamp: 0,
-        min_substep,
-        floor_accepts: 0,
-    })
 }
