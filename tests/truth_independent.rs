@@ -7,8 +7,9 @@
 //! shows up in the truth-vs-kernel comparisons of `tests/truth.rs` and the others. Tolerances:
 //! exact where the definition is discrete (flags, counts, the noise's integer hash and its knots,
 //! which are exact in f64); otherwise the round-off of a few operations, derived at each check.
-//! Each comparison is also run against a deliberately wrong partner (a sign flip, an off-by-one
-//! sample, another noise stream) and must then fail, so the checks can fail.
+//! The law, noise and metric comparisons are also run against a deliberately wrong partner (a
+//! sign-flipped rate gain, the neighbouring instance's noise stream, every sample one step late)
+//! and must then fail, so the checks can fail.
 
 use flexsweep::kernels::shared::control::{tip_force, torque_cmd, AffineLaw};
 use flexsweep::kernels::shared::envelope as k_env;
