@@ -3,7 +3,7 @@
 //! it is drawn, not dropped).
 
 use super::line::{widen, Legend, Series};
-use super::{color, draw_legend, err, fmt_tick, font};
+use super::{color, draw_grid, draw_legend, err, fmt_tick, font, xy_chart, XyChart};
 use plotters::coord::Shift;
 use plotters::element::DashedPathElement;
 use plotters::prelude::*;
@@ -79,105 +79,109 @@ impl BrokenChart {
         area: &DrawingArea<DB, Shift>,
     ) -> Result<(), String> {
         let ((x0, x1), r) = self.layout();
-        let row = r.row;
-        let mut chart = ChartBuilder::on(area)
-            .caption(&self.title, font(21.0))
-            .margin(10)
-            .margin_right(26)
-            .x_label_area_size(54)
-            .y_label_area_size(86)
+        let mut chart = xy_chart(area, &self.title, 86)
             .build_cartesian_2d(x0..x1, r.lo..r.top)
             .map_err(err)?;
-        chart
-            .configure_mesh()
-            .x_desc(self.x_label.as_str())
-            .y_desc(self.y_label.as_str())
-            .label_style(font(16.0))
-            .axis_desc_style(font(17.0))
-            .x_label_formatter(&|v| fmt_tick(*v))
-            // No ticks above the break: the row is labelled `diverged` below.
-            .y_label_formatter(&|v| {
-                if *v <= r.hi {
-                    fmt_tick(*v)
-                } else {
-                    String::new()
-                }
-            })
-            .x_labels(10)
-            .y_labels(8)
-            .bold_line_style(RGBColor(218, 218, 218))
-            .light_line_style(TRANSPARENT)
-            .draw()
-            .map_err(err)?;
-        // The break: a white band with dashed edges between the finite range and the row.
-        let span = r.hi - r.lo;
-        let (b0, b1) = (r.hi + 0.035 * span, r.hi + 0.075 * span);
-        chart
-            .draw_series([Rectangle::new([(x0, b0), (x1, b1)], WHITE.filled())])
-            .map_err(err)?;
-        for y in [b0, b1] {
-            chart
-                .draw_series([DashedPathElement::new(
-                    vec![(x0, y), (x1, y)],
-                    5,
-                    4,
-                    color::GRAY.stroke_width(1),
-                )])
-                .map_err(err)?;
-        }
-        // The row's label, right-aligned in the y label area like a tick label.
-        let (px, py) = chart.backend_coord(&(x0, row));
-        let (bx, by) = area.get_base_pixel();
-        let style = font(16.0).pos(plotters::style::text_anchor::Pos::new(
-            plotters::style::text_anchor::HPos::Right,
-            plotters::style::text_anchor::VPos::Center,
-        ));
-        area.draw_text("diverged", &style, (px - bx - 8, py - by))
-            .map_err(err)?;
-        chart
-            .draw_series([PathElement::new(
-                vec![(x0, row), (x1, row)],
-                RGBColor(218, 218, 218),
-            )])
-            .map_err(err)?;
-        for s in &self.series {
-            let pts: Vec<(f64, f64)> = s
-                .points
-                .iter()
-                .filter(|(x, y)| x.is_finite() && !y.is_nan() && *y != f64::NEG_INFINITY)
-                .map(|&(x, y)| (x, if y.is_infinite() { row } else { y }))
-                .collect();
-            let style = s.color.stroke_width(s.width);
-            let drawn = if s.markers {
-                chart.draw_series(pts.into_iter().map(|p| Circle::new(p, 4, s.color.filled())))
-            } else if s.dashed {
-                chart.draw_series(DashedLineSeries::new(pts, 9, 6, style))
+        // No ticks above the break: the row is labelled `diverged` below.
+        let y_tick = |v: &f64| {
+            if *v <= r.hi {
+                fmt_tick(*v)
             } else {
-                chart.draw_series(LineSeries::new(pts, style))
+                String::new()
             }
-            .map_err(err)?;
-            if let Some(l) = &s.label {
-                let (c, markers, dashed) = (s.color, s.markers, s.dashed);
-                drawn.label(l.as_str()).legend(
-                    move |(x, y)| -> DynElement<'static, DB, (i32, i32)> {
-                        if markers {
-                            Circle::new((x + 13, y), 4, c.filled()).into_dyn()
-                        } else {
-                            let gap = if dashed { 4 } else { 0 };
-                            DashedPathElement::new(vec![(x, y), (x + 26, y)], 7, gap, style)
-                                .into_dyn()
-                        }
-                    },
-                );
-            }
+        };
+        draw_grid(
+            &mut chart,
+            (&self.x_label, &self.y_label),
+            &|v| fmt_tick(*v),
+            &y_tick,
+        )?;
+        draw_break(&mut chart, area, (x0, x1), &r)?;
+        for s in &self.series {
+            draw_curve(&mut chart, s, r.row)?;
         }
-        let pos = match self.legend {
-            Legend::UpperRight => SeriesLabelPosition::UpperRight,
-            Legend::LowerRight => SeriesLabelPosition::LowerRight,
-            Legend::UpperLeft => SeriesLabelPosition::UpperLeft,
-            Legend::LowerLeft => SeriesLabelPosition::LowerLeft,
-            Legend::None => return Ok(()),
+        let Some(pos) = self.legend.position() else {
+            return Ok(());
         };
         draw_legend(&mut chart, pos)
     }
+}
+
+/// The break over x range `(x0, x1)`: a white band with dashed edges between the finite range
+/// and the row, the row's label (right-aligned in the y label area of `area`, like a tick
+/// label) and its grid line.
+fn draw_break<'a, DB: DrawingBackend + 'a>(
+    chart: &mut XyChart<'a, DB>,
+    area: &DrawingArea<DB, Shift>,
+    (x0, x1): (f64, f64),
+    r: &Rows,
+) -> Result<(), String> {
+    let row = r.row;
+    let span = r.hi - r.lo;
+    let (b0, b1) = (r.hi + 0.035 * span, r.hi + 0.075 * span);
+    chart
+        .draw_series([Rectangle::new([(x0, b0), (x1, b1)], WHITE.filled())])
+        .map_err(err)?;
+    for y in [b0, b1] {
+        chart
+            .draw_series([DashedPathElement::new(
+                vec![(x0, y), (x1, y)],
+                5,
+                4,
+                color::GRAY.stroke_width(1),
+            )])
+            .map_err(err)?;
+    }
+    let (px, py) = chart.backend_coord(&(x0, row));
+    let (bx, by) = area.get_base_pixel();
+    let style = font(16.0).pos(plotters::style::text_anchor::Pos::new(
+        plotters::style::text_anchor::HPos::Right,
+        plotters::style::text_anchor::VPos::Center,
+    ));
+    area.draw_text("diverged", &style, (px - bx - 8, py - by))
+        .map_err(err)?;
+    chart
+        .draw_series([PathElement::new(
+            vec![(x0, row), (x1, row)],
+            RGBColor(218, 218, 218),
+        )])
+        .map_err(err)?;
+    Ok(())
+}
+
+/// Curve `s` with its legend entry, its +inf points on the `diverged` row at y = `row`.
+fn draw_curve<'a, DB: DrawingBackend + 'a>(
+    chart: &mut XyChart<'a, DB>,
+    s: &Series,
+    row: f64,
+) -> Result<(), String> {
+    let pts: Vec<(f64, f64)> = s
+        .points
+        .iter()
+        .filter(|(x, y)| x.is_finite() && !y.is_nan() && *y != f64::NEG_INFINITY)
+        .map(|&(x, y)| (x, if y.is_infinite() { row } else { y }))
+        .collect();
+    let style = s.color.stroke_width(s.width);
+    let drawn = if s.markers {
+        chart.draw_series(pts.into_iter().map(|p| Circle::new(p, 4, s.color.filled())))
+    } else if s.dashed {
+        chart.draw_series(DashedLineSeries::new(pts, 9, 6, style))
+    } else {
+        chart.draw_series(LineSeries::new(pts, style))
+    }
+    .map_err(err)?;
+    if let Some(l) = &s.label {
+        let (c, markers, dashed) = (s.color, s.markers, s.dashed);
+        drawn
+            .label(l.as_str())
+            .legend(move |(x, y)| -> DynElement<'static, DB, (i32, i32)> {
+                if markers {
+                    Circle::new((x + 13, y), 4, c.filled()).into_dyn()
+                } else {
+                    let gap = if dashed { 4 } else { 0 };
+                    DashedPathElement::new(vec![(x, y), (x + 26, y)], 7, gap, style).into_dyn()
+                }
+            });
+    }
+    Ok(())
 }

@@ -204,6 +204,39 @@ struct Frame {
 /// Width of the colour-bar strip, px.
 const BAR_WIDTH: u32 = 140;
 
+/// The explicit ticks of `frame` (x along the bottom edge, y along the left edge of `main`'s
+/// plotting area): a 5 px tick and its value.
+fn draw_explicit_ticks<DB: DrawingBackend>(
+    main: &DrawingArea<DB, Shift>,
+    frame: &Frame,
+) -> Result<(), String> {
+    let (bx, by) = main.get_base_pixel();
+    let tick = color::BLACK.stroke_width(1);
+    for &((px, py), v) in &frame.x_ticks {
+        let (x, y) = (px - bx, py - by);
+        main.draw(&PathElement::new(vec![(x, y), (x, y + 5)], tick))
+            .map_err(err)?;
+        main.draw_text(
+            &fmt_tick(v),
+            &font(16.0).pos(Pos::new(HPos::Center, VPos::Top)),
+            (x, y + 8),
+        )
+        .map_err(err)?;
+    }
+    for &((px, py), v) in &frame.y_ticks {
+        let (x, y) = (px - bx, py - by);
+        main.draw(&PathElement::new(vec![(x - 5, y), (x, y)], tick))
+            .map_err(err)?;
+        main.draw_text(
+            &fmt_tick(v),
+            &font(16.0).pos(Pos::new(HPos::Right, VPos::Center)),
+            (x - 8, y),
+        )
+        .map_err(err)?;
+    }
+    Ok(())
+}
+
 impl HeatMap {
     /// The colour range used.
     pub fn z_limits(&self) -> (f64, f64) {
@@ -261,8 +294,20 @@ impl HeatMap {
         } else {
             (main.clone(), main.clone())
         };
+        let frame = self.draw_chart(&main)?;
+        self.draw_notes(&note)?;
+        draw_explicit_ticks(&main, &frame)?;
+        let base = bar.get_base_pixel().1;
+        self.draw_bar(&bar, frame.top - base, frame.foot - base)
+    }
+
+    /// The chart in `main` on the axes' scales: its axes, cells, annotations, outline and marks;
+    /// returns where it ended up.
+    fn draw_chart<DB: DrawingBackend>(
+        &self,
+        main: &DrawingArea<DB, Shift>,
+    ) -> Result<Frame, String> {
         let bottom = 58;
-        // Room for the longest explicit y tick label (about 9 px a character at 16 px).
         let (x0, x1) = (self.x_edges[0], *self.x_edges.last().unwrap());
         let (y0, y1) = (self.y_edges[0], *self.y_edges.last().unwrap());
         let explicit = |given: &Option<Vec<f64>>, scale: Scale, lo: f64, hi: f64| {
@@ -272,6 +317,7 @@ impl HeatMap {
         };
         let xt = explicit(&self.x_ticks, self.x_scale, x0, x1);
         let yt = explicit(&self.y_ticks, self.y_scale, y0, y1);
+        // Room for the longest explicit y tick label (about 9 px a character at 16 px).
         let y_area = yt
             .as_deref()
             .map(|t| {
@@ -284,7 +330,7 @@ impl HeatMap {
             .unwrap_or(76);
         macro_rules! go {
             ($xr:expr, $yr:expr) => {{
-                let chart = ChartBuilder::on(&main)
+                let chart = ChartBuilder::on(main)
                     .caption(&self.title, font(21.0))
                     .margin(10)
                     .margin_right(14)
@@ -292,16 +338,20 @@ impl HeatMap {
                     .y_label_area_size(y_area)
                     .build_cartesian_2d($xr, $yr)
                     .map_err(err)?;
-                self.draw_cells(chart, xt.as_deref(), yt.as_deref())?
+                self.draw_cells(chart, xt.as_deref(), yt.as_deref())
             }};
         }
-        // The plotting area's vertical extent, absolute px: the colour bar spans the same.
-        let frame = match (self.x_scale, self.y_scale) {
+        match (self.x_scale, self.y_scale) {
             (Scale::Linear, Scale::Linear) => go!(x0..x1, y0..y1),
             (Scale::Log, Scale::Linear) => go!((x0..x1).log_scale(), y0..y1),
             (Scale::Linear, Scale::Log) => go!(x0..x1, (y0..y1).log_scale()),
             (Scale::Log, Scale::Log) => go!((x0..x1).log_scale(), (y0..y1).log_scale()),
-        };
+        }
+    }
+
+    /// The strip `note` under the chart: a sample of the outline beside what it means, then one
+    /// line per mark.
+    fn draw_notes<DB: DrawingBackend>(&self, note: &DrawingArea<DB, Shift>) -> Result<(), String> {
         let x = 90;
         let mut y = 14;
         if let Some(label) = &self.outline_label {
@@ -331,32 +381,7 @@ impl HeatMap {
             .map_err(err)?;
             y += NOTE_LINE_PX as i32;
         }
-        let (bx, by) = main.get_base_pixel();
-        let tick = color::BLACK.stroke_width(1);
-        for &((px, py), v) in &frame.x_ticks {
-            let (x, y) = (px - bx, py - by);
-            main.draw(&PathElement::new(vec![(x, y), (x, y + 5)], tick))
-                .map_err(err)?;
-            main.draw_text(
-                &fmt_tick(v),
-                &font(16.0).pos(Pos::new(HPos::Center, VPos::Top)),
-                (x, y + 8),
-            )
-            .map_err(err)?;
-        }
-        for &((px, py), v) in &frame.y_ticks {
-            let (x, y) = (px - bx, py - by);
-            main.draw(&PathElement::new(vec![(x - 5, y), (x, y)], tick))
-                .map_err(err)?;
-            main.draw_text(
-                &fmt_tick(v),
-                &font(16.0).pos(Pos::new(HPos::Right, VPos::Center)),
-                (x - 8, y),
-            )
-            .map_err(err)?;
-        }
-        let base = bar.get_base_pixel().1;
-        self.draw_bar(&bar, frame.top - base, frame.foot - base)
+        Ok(())
     }
 
     /// Draws axes, cells, annotations and the outline; returns the plotting area's top and bottom,
@@ -367,6 +392,78 @@ impl HeatMap {
         xt: Option<&[f64]>,
         yt: Option<&[f64]>,
     ) -> Result<Frame, String>
+    where
+        DB: DrawingBackend + 'a,
+        X: Ranged<ValueType = f64> + ValueFormatter<f64>,
+        Y: Ranged<ValueType = f64> + ValueFormatter<f64>,
+    {
+        self.draw_axes(&mut chart, xt, yt)?;
+        let (nx, ny) = (self.x_edges.len() - 1, self.y_edges.len() - 1);
+        let xe = &self.x_edges;
+        let ye = &self.y_edges;
+        let cells = (0..ny).flat_map(|iy| (0..nx).map(move |ix| (ix, iy)));
+        chart
+            .draw_series(cells.map(|(ix, iy)| {
+                let c = match self.value(ix, iy) {
+                    Some(v) if v.is_finite() => self.color_of(v),
+                    _ => color::MISSING,
+                };
+                Rectangle::new([(xe[ix], ye[iy]), (xe[ix + 1], ye[iy + 1])], c.filled())
+            }))
+            .map_err(err)?;
+        if self.annotate && nx > 0 && ny > 0 {
+            self.annotate_cells(&mut chart)?;
+        }
+        if let Some(inside) = &self.outline {
+            let style = color::BLACK.stroke_width(4);
+            chart
+                .draw_series(
+                    self.outline_segments(inside)
+                        .into_iter()
+                        .map(|s| PathElement::new(s, style)),
+                )
+                .map_err(err)?;
+        }
+        for m in &self.marks {
+            chart
+                .draw_series(mark_element((m.x, m.y), m.shape, 0))
+                .map_err(err)?;
+        }
+        let (_, ys) = chart.plotting_area().get_pixel_range();
+        let (x_lo, y_lo) = (xe[0], ye[0]);
+        let x_ticks = xt
+            .map(thin_ticks)
+            .unwrap_or_default()
+            .into_iter()
+            .map(|v| (chart.backend_coord(&(v, y_lo)), v))
+            .collect();
+        let y_ticks = yt
+            .map(thin_ticks)
+            .unwrap_or_default()
+            .into_iter()
+            .map(|v| (chart.backend_coord(&(x_lo, v)), v))
+            .collect();
+        Ok(Frame {
+            top: ys.start,
+            foot: ys.end,
+            x_ticks,
+            y_ticks,
+        })
+    }
+
+    /// The value of cell `(ix, iy)`, if it has one.
+    fn value(&self, ix: usize, iy: usize) -> Option<f64> {
+        self.z.get(iy).and_then(|r| r.get(ix)).copied().flatten()
+    }
+
+    /// The axes, their labels and (without explicit ticks `xt` / `yt`, which are drawn
+    /// afterwards) their round tick labels; no grid lines.
+    fn draw_axes<'a, DB, X, Y>(
+        &self,
+        chart: &mut ChartContext<'a, DB, Cartesian2d<X, Y>>,
+        xt: Option<&[f64]>,
+        yt: Option<&[f64]>,
+    ) -> Result<(), String>
     where
         DB: DrawingBackend + 'a,
         X: Ranged<ValueType = f64> + ValueFormatter<f64>,
@@ -396,113 +493,91 @@ impl HeatMap {
             .x_labels(if xt.is_some() { 0 } else { 10 })
             .y_labels(if yt.is_some() { 0 } else { 8 })
             .draw()
-            .map_err(err)?;
+            .map_err(err)
+    }
+
+    /// Each cell's value written at its centre, sized to the cell ("–" where it has none).
+    fn annotate_cells<'a, DB, X, Y>(
+        &self,
+        chart: &mut ChartContext<'a, DB, Cartesian2d<X, Y>>,
+    ) -> Result<(), String>
+    where
+        DB: DrawingBackend + 'a,
+        X: Ranged<ValueType = f64>,
+        Y: Ranged<ValueType = f64>,
+    {
         let (nx, ny) = (self.x_edges.len() - 1, self.y_edges.len() - 1);
         let xe = &self.x_edges;
         let ye = &self.y_edges;
-        let cells = (0..ny).flat_map(|iy| (0..nx).map(move |ix| (ix, iy)));
-        chart
-            .draw_series(cells.map(|(ix, iy)| {
-                let c = match self.z.get(iy).and_then(|r| r.get(ix)).copied().flatten() {
-                    Some(v) if v.is_finite() => self.color_of(v),
-                    _ => color::MISSING,
-                };
-                Rectangle::new([(xe[ix], ye[iy]), (xe[ix + 1], ye[iy + 1])], c.filled())
-            }))
-            .map_err(err)?;
         let center = |e: &[f64], i: usize, s: Scale| match s {
             Scale::Linear => 0.5 * (e[i] + e[i + 1]),
             Scale::Log => (e[i] * e[i + 1]).sqrt(),
         };
-        if self.annotate && nx > 0 && ny > 0 {
-            let p0 = chart.backend_coord(&(xe[0], ye[0]));
-            let p1 = chart.backend_coord(&(xe[nx], ye[ny]));
-            let cell_w = (p1.0 - p0.0).abs() as f64 / nx as f64;
-            let cell_h = (p1.1 - p0.1).abs() as f64 / ny as f64;
-            let size = (cell_w / 4.2).min(cell_h / 1.8).clamp(9.0, 16.0);
-            let mut texts = Vec::new();
-            for iy in 0..ny {
-                for ix in 0..nx {
-                    let v = self.z.get(iy).and_then(|r| r.get(ix)).copied().flatten();
-                    let (s, c) = match v {
-                        Some(v) if v.is_finite() => (short(v), color::text_on(self.color_of(v))),
-                        _ => ("–".to_string(), color::BLACK),
-                    };
-                    let mut style = font(size).pos(Pos::new(HPos::Center, VPos::Center));
-                    style.color = c.to_backend_color();
-                    texts.push(Text::new(
-                        s,
-                        (center(xe, ix, self.x_scale), center(ye, iy, self.y_scale)),
-                        style,
-                    ));
+        let p0 = chart.backend_coord(&(xe[0], ye[0]));
+        let p1 = chart.backend_coord(&(xe[nx], ye[ny]));
+        let cell_w = (p1.0 - p0.0).abs() as f64 / nx as f64;
+        let cell_h = (p1.1 - p0.1).abs() as f64 / ny as f64;
+        let size = (cell_w / 4.2).min(cell_h / 1.8).clamp(9.0, 16.0);
+        let mut texts = Vec::new();
+        for iy in 0..ny {
+            for ix in 0..nx {
+                let (s, c) = match self.value(ix, iy) {
+                    Some(v) if v.is_finite() => (short(v), color::text_on(self.color_of(v))),
+                    _ => ("–".to_string(), color::BLACK),
+                };
+                let mut style = font(size).pos(Pos::new(HPos::Center, VPos::Center));
+                style.color = c.to_backend_color();
+                texts.push(Text::new(
+                    s,
+                    (center(xe, ix, self.x_scale), center(ye, iy, self.y_scale)),
+                    style,
+                ));
+            }
+        }
+        chart.draw_series(texts).map_err(err)?;
+        Ok(())
+    }
+
+    /// The boundary of the region `inside` (`[iy][ix]`) as segments along cell edges, data units:
+    /// each side of an inside cell that borders a cell outside it (or the map's edge).
+    fn outline_segments(&self, inside: &[Vec<bool>]) -> Vec<Vec<(f64, f64)>> {
+        let (nx, ny) = (self.x_edges.len() - 1, self.y_edges.len() - 1);
+        let xe = &self.x_edges;
+        let ye = &self.y_edges;
+        let is_in = |ix: isize, iy: isize| -> bool {
+            ix >= 0
+                && iy >= 0
+                && (iy as usize) < ny
+                && (ix as usize) < nx
+                && inside
+                    .get(iy as usize)
+                    .and_then(|r| r.get(ix as usize))
+                    .copied()
+                    .unwrap_or(false)
+        };
+        let mut segs = Vec::new();
+        for iy in 0..ny as isize {
+            for ix in 0..nx as isize {
+                if !is_in(ix, iy) {
+                    continue;
+                }
+                let (xa, xb) = (xe[ix as usize], xe[ix as usize + 1]);
+                let (ya, yb) = (ye[iy as usize], ye[iy as usize + 1]);
+                if !is_in(ix - 1, iy) {
+                    segs.push(vec![(xa, ya), (xa, yb)]);
+                }
+                if !is_in(ix + 1, iy) {
+                    segs.push(vec![(xb, ya), (xb, yb)]);
+                }
+                if !is_in(ix, iy - 1) {
+                    segs.push(vec![(xa, ya), (xb, ya)]);
+                }
+                if !is_in(ix, iy + 1) {
+                    segs.push(vec![(xa, yb), (xb, yb)]);
                 }
             }
-            chart.draw_series(texts).map_err(err)?;
         }
-        if let Some(inside) = &self.outline {
-            let is_in = |ix: isize, iy: isize| -> bool {
-                ix >= 0
-                    && iy >= 0
-                    && (iy as usize) < ny
-                    && (ix as usize) < nx
-                    && inside
-                        .get(iy as usize)
-                        .and_then(|r| r.get(ix as usize))
-                        .copied()
-                        .unwrap_or(false)
-            };
-            let mut segs = Vec::new();
-            for iy in 0..ny as isize {
-                for ix in 0..nx as isize {
-                    if !is_in(ix, iy) {
-                        continue;
-                    }
-                    let (xa, xb) = (xe[ix as usize], xe[ix as usize + 1]);
-                    let (ya, yb) = (ye[iy as usize], ye[iy as usize + 1]);
-                    if !is_in(ix - 1, iy) {
-                        segs.push(vec![(xa, ya), (xa, yb)]);
-                    }
-                    if !is_in(ix + 1, iy) {
-                        segs.push(vec![(xb, ya), (xb, yb)]);
-                    }
-                    if !is_in(ix, iy - 1) {
-                        segs.push(vec![(xa, ya), (xb, ya)]);
-                    }
-                    if !is_in(ix, iy + 1) {
-                        segs.push(vec![(xa, yb), (xb, yb)]);
-                    }
-                }
-            }
-            let style = color::BLACK.stroke_width(4);
-            chart
-                .draw_series(segs.into_iter().map(|s| PathElement::new(s, style)))
-                .map_err(err)?;
-        }
-        for m in &self.marks {
-            chart
-                .draw_series(mark_element((m.x, m.y), m.shape, 0))
-                .map_err(err)?;
-        }
-        let (_, ys) = chart.plotting_area().get_pixel_range();
-        let (x_lo, y_lo) = (xe[0], ye[0]);
-        let x_ticks = xt
-            .map(thin_ticks)
-            .unwrap_or_default()
-            .into_iter()
-            .map(|v| (chart.backend_coord(&(v, y_lo)), v))
-            .collect();
-        let y_ticks = yt
-            .map(thin_ticks)
-            .unwrap_or_default()
-            .into_iter()
-            .map(|v| (chart.backend_coord(&(x_lo, v)), v))
-            .collect();
-        Ok(Frame {
-            top: ys.start,
-            foot: ys.end,
-            x_ticks,
-            y_ticks,
-        })
+        segs
     }
 
     /// The colour bar in its strip `bar`, from `top` to `foot` (px within the strip): the colours,

@@ -1,7 +1,7 @@
 //! Histograms of a sample (e.g. a metric over Monte Carlo instances), with marker lines.
 
 use super::heatmap::Scale;
-use super::{color, err, fmt_tick, font};
+use super::{color, err, fmt_tick};
 use plotters::coord::ranged1d::{Ranged, ValueFormatter};
 use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
@@ -147,12 +147,7 @@ impl Histogram {
         let y1 = counts.iter().copied().max().unwrap_or(1).max(1) as f64 * 1.3;
         macro_rules! chart {
             ($xr:expr) => {
-                ChartBuilder::on(area)
-                    .caption(&self.title, font(21.0))
-                    .margin(10)
-                    .margin_right(26)
-                    .x_label_area_size(54)
-                    .y_label_area_size(76)
+                super::xy_chart(area, &self.title, 76)
                     .build_cartesian_2d($xr, 0.0..y1)
                     .map_err(err)?
             };
@@ -173,26 +168,20 @@ impl Histogram {
         DB: DrawingBackend + 'a,
         X: Ranged<ValueType = f64> + ValueFormatter<f64>,
     {
-        chart
-            .configure_mesh()
-            .x_desc(self.x_label.as_str())
-            .y_desc("instances")
-            .label_style(font(16.0))
-            .axis_desc_style(font(17.0))
-            .x_label_formatter(&|v| fmt_tick(*v))
-            .y_label_formatter(&|v| {
-                if (v - v.round()).abs() < 1e-9 {
-                    format!("{}", v.round())
-                } else {
-                    String::new()
-                }
-            })
-            .x_labels(10)
-            .y_labels(8)
-            .bold_line_style(RGBColor(218, 218, 218))
-            .light_line_style(TRANSPARENT)
-            .draw()
-            .map_err(err)?;
+        // Counts are whole: no labels between them.
+        let y_tick = |v: &f64| {
+            if (v - v.round()).abs() < 1e-9 {
+                format!("{}", v.round())
+            } else {
+                String::new()
+            }
+        };
+        super::draw_grid(
+            &mut chart,
+            (&self.x_label, "instances"),
+            &|v| fmt_tick(*v),
+            &y_tick,
+        )?;
         let fill = self.color.mix(0.75).filled();
         let edge = self.color.stroke_width(1);
         let bars = counts.iter().enumerate().filter(|(_, &c)| c > 0);

@@ -1,7 +1,7 @@
 //! Line charts: several series over one x axis, optional shaded bands (the `±rho(t)` envelope),
 //! a legend.
 
-use super::{color, err, fmt_tick, font};
+use super::{color, err, fmt_tick, XyChart};
 use plotters::coord::Shift;
 use plotters::element::DashedPathElement;
 use plotters::prelude::*;
@@ -250,116 +250,24 @@ impl LineChart {
         area: &DrawingArea<DB, Shift>,
     ) -> Result<(), String> {
         let ((x0, x1), (y0, y1)) = self.ranges();
-        // Points beyond the y range are drawn at its edge (a diverging run's 1e30 would otherwise
-        // leave the drawing); vertical lines span it.
-        let clip = |(x, y): (f64, f64)| (x, y.clamp(y0, y1));
         let x_desc = if self.note.is_empty() {
             self.x_label.clone()
         } else {
             format!("{}; {}", self.x_label, self.note)
         };
-        let mut chart = ChartBuilder::on(area)
-            .caption(&self.title, font(21.0))
-            .margin(10)
-            .margin_right(26)
-            .x_label_area_size(54)
-            .y_label_area_size(76)
+        let mut chart = super::xy_chart(area, &self.title, 76)
             .build_cartesian_2d(x0..x1, y0..y1)
             .map_err(err)?;
-        chart
-            .configure_mesh()
-            .x_desc(x_desc.as_str())
-            .y_desc(self.y_label.as_str())
-            .label_style(font(16.0))
-            .axis_desc_style(font(17.0))
-            .x_label_formatter(&|v| fmt_tick(*v))
-            .y_label_formatter(&|v| fmt_tick(*v))
-            .x_labels(10)
-            .y_labels(8)
-            .bold_line_style(RGBColor(218, 218, 218))
-            .light_line_style(TRANSPARENT)
-            .draw()
-            .map_err(err)?;
+        let tick = |v: &f64| fmt_tick(*v);
+        super::draw_grid(&mut chart, (&x_desc, &self.y_label), &tick, &tick)?;
         for b in &self.bands {
-            let pts: Vec<(f64, f64, f64)> = thin(&b.points)
-                .into_iter()
-                .map(|(x, lo, hi)| (x, lo.clamp(y0, y1), hi.clamp(y0, y1)))
-                .collect();
-            let mut poly: Vec<(f64, f64)> = pts.iter().map(|&(x, _, hi)| (x, hi)).collect();
-            poly.extend(pts.iter().rev().map(|&(x, lo, _)| (x, lo)));
-            chart
-                .draw_series(std::iter::once(Polygon::new(
-                    poly,
-                    b.color.mix(0.10).filled(),
-                )))
-                .map_err(err)?;
-            let style = b.color.stroke_width(2);
-            for (k, edge) in [
-                pts.iter().map(|&(x, _, hi)| (x, hi)).collect::<Vec<_>>(),
-                pts.iter().map(|&(x, lo, _)| (x, lo)).collect(),
-            ]
-            .into_iter()
-            .enumerate()
-            {
-                let drawn = chart
-                    .draw_series(DashedLineSeries::new(edge, 9, 6, style))
-                    .map_err(err)?;
-                if k == 0 {
-                    if let Some(l) = &b.label {
-                        drawn.label(l.as_str()).legend(move |(x, y)| {
-                            DashedPathElement::new(vec![(x, y), (x + 26, y)], 7, 4, style)
-                        });
-                    }
-                }
-            }
+            draw_band(&mut chart, b, (y0, y1))?;
         }
         for s in &self.series {
-            let vertical = s.points.len() == 2 && s.points.iter().all(|p| p.1.is_infinite());
-            let pts: Vec<(f64, f64)> = thin(&s.points)
-                .into_iter()
-                .filter(|(x, y)| x.is_finite() && (y.is_finite() || vertical))
-                .map(clip)
-                .collect();
-            let style = s.color.stroke_width(s.width);
-            let drawn = if s.markers {
-                let c = s.color;
-                let shape = s.shape;
-                chart
-                    .draw_series(pts.into_iter().map(move |p| marker(p, shape, c)))
-                    .map_err(err)?
-            } else if s.dashed {
-                chart
-                    .draw_series(DashedLineSeries::new(pts, 9, 6, style))
-                    .map_err(err)?
-            } else {
-                chart
-                    .draw_series(LineSeries::new(pts, style))
-                    .map_err(err)?
-            };
-            if let (Some(l), true) = (&s.label, s.markers) {
-                // A scatter's legend entry is its marker, not a line.
-                let (c, shape) = (s.color, s.shape);
-                drawn
-                    .label(l.as_str())
-                    .legend(move |(x, y)| marker((x + 13, y), shape, c));
-            } else if let Some(l) = &s.label {
-                let dashed = s.dashed;
-                drawn.label(l.as_str()).legend(move |(x, y)| {
-                    let pts = vec![(x, y), (x + 26, y)];
-                    if dashed {
-                        DashedPathElement::new(pts, 7, 4, style)
-                    } else {
-                        DashedPathElement::new(pts, 26, 0, style)
-                    }
-                });
-            }
+            draw_curve(&mut chart, s, (y0, y1))?;
         }
-        let pos = match self.legend {
-            Legend::UpperRight => SeriesLabelPosition::UpperRight,
-            Legend::LowerRight => SeriesLabelPosition::LowerRight,
-            Legend::UpperLeft => SeriesLabelPosition::UpperLeft,
-            Legend::LowerLeft => SeriesLabelPosition::LowerLeft,
-            Legend::None => return Ok(()),
+        let Some(pos) = self.legend.position() else {
+            return Ok(());
         };
         let any_label = self.series.iter().any(|s| s.label.is_some())
             || self.bands.iter().any(|b| b.label.is_some());
@@ -367,6 +275,111 @@ impl LineChart {
             super::draw_legend(&mut chart, pos)?;
         }
         Ok(())
+    }
+}
+
+/// Band `b` clipped to the y range `(y0, y1)`: its fill, then its edges dashed (the upper one
+/// carries the legend entry).
+fn draw_band<'a, DB: DrawingBackend + 'a>(
+    chart: &mut XyChart<'a, DB>,
+    b: &Band,
+    (y0, y1): (f64, f64),
+) -> Result<(), String> {
+    let pts: Vec<(f64, f64, f64)> = thin(&b.points)
+        .into_iter()
+        .map(|(x, lo, hi)| (x, lo.clamp(y0, y1), hi.clamp(y0, y1)))
+        .collect();
+    let mut poly: Vec<(f64, f64)> = pts.iter().map(|&(x, _, hi)| (x, hi)).collect();
+    poly.extend(pts.iter().rev().map(|&(x, lo, _)| (x, lo)));
+    chart
+        .draw_series(std::iter::once(Polygon::new(
+            poly,
+            b.color.mix(0.10).filled(),
+        )))
+        .map_err(err)?;
+    let style = b.color.stroke_width(2);
+    for (k, edge) in [
+        pts.iter().map(|&(x, _, hi)| (x, hi)).collect::<Vec<_>>(),
+        pts.iter().map(|&(x, lo, _)| (x, lo)).collect(),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let drawn = chart
+            .draw_series(DashedLineSeries::new(edge, 9, 6, style))
+            .map_err(err)?;
+        if k == 0 {
+            if let Some(l) = &b.label {
+                drawn.label(l.as_str()).legend(move |(x, y)| {
+                    DashedPathElement::new(vec![(x, y), (x + 26, y)], 7, 4, style)
+                });
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Curve `s` (markers, a dashed or a solid line) with its legend entry. Points beyond the y range
+/// `(y0, y1)` are drawn at its edge (a diverging run's 1e30 would otherwise leave the drawing);
+/// vertical lines span it.
+fn draw_curve<'a, DB: DrawingBackend + 'a>(
+    chart: &mut XyChart<'a, DB>,
+    s: &Series,
+    (y0, y1): (f64, f64),
+) -> Result<(), String> {
+    let clip = |(x, y): (f64, f64)| (x, y.clamp(y0, y1));
+    let vertical = s.points.len() == 2 && s.points.iter().all(|p| p.1.is_infinite());
+    let pts: Vec<(f64, f64)> = thin(&s.points)
+        .into_iter()
+        .filter(|(x, y)| x.is_finite() && (y.is_finite() || vertical))
+        .map(clip)
+        .collect();
+    let style = s.color.stroke_width(s.width);
+    let drawn = if s.markers {
+        let c = s.color;
+        let shape = s.shape;
+        chart
+            .draw_series(pts.into_iter().map(move |p| marker(p, shape, c)))
+            .map_err(err)?
+    } else if s.dashed {
+        chart
+            .draw_series(DashedLineSeries::new(pts, 9, 6, style))
+            .map_err(err)?
+    } else {
+        chart
+            .draw_series(LineSeries::new(pts, style))
+            .map_err(err)?
+    };
+    if let (Some(l), true) = (&s.label, s.markers) {
+        // A scatter's legend entry is its marker, not a line.
+        let (c, shape) = (s.color, s.shape);
+        drawn
+            .label(l.as_str())
+            .legend(move |(x, y)| marker((x + 13, y), shape, c));
+    } else if let Some(l) = &s.label {
+        let dashed = s.dashed;
+        drawn.label(l.as_str()).legend(move |(x, y)| {
+            let pts = vec![(x, y), (x + 26, y)];
+            if dashed {
+                DashedPathElement::new(pts, 7, 4, style)
+            } else {
+                DashedPathElement::new(pts, 26, 0, style)
+            }
+        });
+    }
+    Ok(())
+}
+
+impl Legend {
+    /// Where plotters puts the legend box (`None`: no legend).
+    pub(crate) fn position(self) -> Option<SeriesLabelPosition> {
+        match self {
+            Legend::UpperRight => Some(SeriesLabelPosition::UpperRight),
+            Legend::LowerRight => Some(SeriesLabelPosition::LowerRight),
+            Legend::UpperLeft => Some(SeriesLabelPosition::UpperLeft),
+            Legend::LowerLeft => Some(SeriesLabelPosition::LowerLeft),
+            Legend::None => None,
+        }
     }
 }
 

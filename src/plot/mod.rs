@@ -36,6 +36,7 @@ pub use line::{Band, Legend, LineChart, Series, Shape};
 pub use results::{plot_results, PlotOptions, PlotReport};
 
 use crate::error::{Error, Result};
+use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::{Path, PathBuf};
@@ -112,6 +113,57 @@ where
         .label_font(font(15.0))
         .background_style(WHITE.mix(0.88))
         .border_style(RGBColor(170, 170, 170))
+        .draw()
+        .map_err(err)
+}
+
+/// A chart in data units on two linear axes.
+pub(crate) type XyChart<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
+/// The builder of an x-y panel (line, broken-axis and histogram charts): the title above, the
+/// margins, 54 px of x labels and `y_label_area` px of y labels.
+pub(crate) fn xy_chart<'a, 'b, DB: DrawingBackend>(
+    area: &'a DrawingArea<DB, Shift>,
+    title: &str,
+    y_label_area: u32,
+) -> ChartBuilder<'a, 'b, DB> {
+    let mut builder = ChartBuilder::on(area);
+    builder
+        .caption(title, font(21.0))
+        .margin(10)
+        .margin_right(26)
+        .x_label_area_size(54)
+        .y_label_area_size(y_label_area);
+    builder
+}
+
+/// The axes of an x-y panel with their descriptions and tick labels (`x_tick` and `y_tick` write
+/// one), over light grey grid lines at the labelled ticks only.
+pub(crate) fn draw_grid<'a, DB, X, Y>(
+    chart: &mut ChartContext<'a, DB, Cartesian2d<X, Y>>,
+    (x_desc, y_desc): (&str, &str),
+    x_tick: &dyn Fn(&f64) -> String,
+    y_tick: &dyn Fn(&f64) -> String,
+) -> Result<(), String>
+where
+    DB: DrawingBackend + 'a,
+    X: plotters::coord::ranged1d::Ranged<ValueType = f64>
+        + plotters::coord::ranged1d::ValueFormatter<f64>,
+    Y: plotters::coord::ranged1d::Ranged<ValueType = f64>
+        + plotters::coord::ranged1d::ValueFormatter<f64>,
+{
+    chart
+        .configure_mesh()
+        .x_desc(x_desc)
+        .y_desc(y_desc)
+        .label_style(font(16.0))
+        .axis_desc_style(font(17.0))
+        .x_label_formatter(x_tick)
+        .y_label_formatter(y_tick)
+        .x_labels(10)
+        .y_labels(8)
+        .bold_line_style(RGBColor(218, 218, 218))
+        .light_line_style(TRANSPARENT)
         .draw()
         .map_err(err)
 }

@@ -20,6 +20,7 @@ use super::heatmap::{
     edges_from_centers, evenly_spaced, log_evenly_spaced, ColorMap, HeatMap, Mark, MarkShape, Scale,
 };
 use super::histogram::Histogram;
+use super::line::{LineChart, Series, Shape};
 use super::trajectory::read_trajectory;
 use super::{color, labels, Figure, Panel, Written};
 use crate::error::{Error, Result};
@@ -204,34 +205,82 @@ pub fn plot_results_with(o: &PlotOptions, overwrite: bool) -> Result<PlotReport>
         figures: Vec::new(),
         notes: Vec::new(),
     };
-    let n = table.rows.len();
     report.notes.push(format!(
-        "{n} instances in {}",
+        "{} instances in {}",
+        table.rows.len(),
         o.dir.join("metrics.csv").display()
     ));
+    let varying = Varying::of(&table, sweep_axes(&o.dir)?);
+    draw_heat_maps(&table, &varying, &o.metric, &mut report)?;
+    draw_random_draws(&table, &varying, &mut report)?;
+    draw_trajectories(&table, o, &mut report)?;
+    write_index(&out, &report)?;
+    Ok(report)
+}
 
-    // Which numeric parameters vary, and how. A sweep's own file says which are grid axes: the
-    // others vary per instance (random draws, [instances] rows), even where an axis repeats
-    // their values (axes x random). Without the file, the values tell.
-    let file_axes = sweep_axes(&o.dir)?;
-    let mut axes: Vec<(&str, Vec<f64>)> = Vec::new();
-    let mut random: Vec<&str> = Vec::new();
-    for key in ["case", "und"].into_iter().chain(keys::NUMERIC_KEYS) {
-        let Some(c) = table.col(key) else { continue };
-        let vals: Option<Vec<f64>> = (0..n).map(|r| table.num(r, c)).collect();
-        let Some(vals) = vals else { continue }; // empty for some rows (gains of the other law)
-        let on_grid = file_axes.as_ref().map(|a| a.iter().any(|k| k == key));
-        match (classify(&vals), on_grid) {
-            (None, _) => {}
-            (Some(_), Some(true)) => axes.push((key, distinct(&vals))),
-            (Some(_), Some(false)) | (Some(Variation::Random), None) => random.push(key),
-            (Some(Variation::Axis(d)), None) => axes.push((key, d)),
+/// A grid axis: its parameter key and its sorted distinct values.
+type Axis = (&'static str, Vec<f64>);
+
+/// Which numeric parameters of a table vary, and how.
+struct Varying {
+    /// Grid axes, in the order of the sweep file's `[axes]` (the first across, the second up),
+    /// others after.
+    axes: Vec<Axis>,
+    /// Parameters that vary per instance (random draws, `[instances]` rows).
+    random: Vec<&'static str>,
+}
+
+impl Varying {
+    /// A sweep's own file says which are grid axes (`file_axes`, the keys of its `[axes]`): the
+    /// others vary per instance (random draws, [instances] rows), even where an axis repeats
+    /// their values (axes x random). Without the file (`None`), the values tell.
+    fn of(table: &Table, file_axes: Option<Vec<String>>) -> Self {
+        let n = table.rows.len();
+        let mut axes: Vec<Axis> = Vec::new();
+        let mut random: Vec<&'static str> = Vec::new();
+        for key in ["case", "und"].into_iter().chain(keys::NUMERIC_KEYS) {
+            let Some(c) = table.col(key) else { continue };
+            let vals: Option<Vec<f64>> = (0..n).map(|r| table.num(r, c)).collect();
+            let Some(vals) = vals else { continue }; // empty for some rows (gains of the other law)
+            let on_grid = file_axes.as_ref().map(|a| a.iter().any(|k| k == key));
+            match (classify(&vals), on_grid) {
+                (None, _) => {}
+                (Some(_), Some(true)) => axes.push((key, distinct(&vals))),
+                (Some(_), Some(false)) | (Some(Variation::Random), None) => random.push(key),
+                (Some(Variation::Axis(d)), None) => axes.push((key, d)),
+            }
         }
+        let order = file_axes.unwrap_or_default();
+        axes.sort_by_key(|(k, _)| order.iter().position(|o| o == k).unwrap_or(usize::MAX));
+        Self { axes, random }
     }
-    // Axes in the order of the sweep file's [axes] (the first across, the second up), others after.
-    let order = file_axes.unwrap_or_default();
-    axes.sort_by_key(|(k, _)| order.iter().position(|o| o == k).unwrap_or(usize::MAX));
-    let laws: Vec<String> = match table.col("law") {
+
+    /// The first pair of axes (indices into `axes`) whose value pairs form a full grid over the
+    /// rows of `table`.
+    fn full_grid(&self, table: &Table) -> Option<(usize, usize)> {
+        let axes = &self.axes;
+        (0..axes.len())
+            .flat_map(|i| (i + 1..axes.len()).map(move |j| (i, j)))
+            .find(|&(i, j)| {
+                let (ci, cj) = (table.col(axes[i].0).unwrap(), table.col(axes[j].0).unwrap());
+                let mut pairs: Vec<(u64, u64)> = (0..table.rows.len())
+                    .map(|r| {
+                        (
+                            table.num(r, ci).unwrap().to_bits(),
+                            table.num(r, cj).unwrap().to_bits(),
+                        )
+                    })
+                    .collect();
+                pairs.sort();
+                pairs.dedup();
+                pairs.len() == axes[i].1.len() * axes[j].1.len()
+            })
+    }
+}
+
+/// The distinct laws of `table`, sorted (one empty name without a `law` column).
+fn laws(table: &Table) -> Vec<String> {
+    match table.col("law") {
         Some(c) => {
             let mut l: Vec<String> = table.rows.iter().map(|r| r[c].clone()).collect();
             l.sort();
@@ -239,35 +288,37 @@ pub fn plot_results_with(o: &PlotOptions, overwrite: bool) -> Result<PlotReport>
             l
         }
         None => vec![String::new()],
-    };
+    }
+}
 
-    // Heat map over the first pair of axes that forms a full grid.
-    let grid = (0..axes.len())
-        .flat_map(|i| (i + 1..axes.len()).map(move |j| (i, j)))
-        .find(|&(i, j)| {
-            let (ci, cj) = (table.col(axes[i].0).unwrap(), table.col(axes[j].0).unwrap());
-            let mut pairs: Vec<(u64, u64)> = (0..n)
-                .map(|r| {
-                    (
-                        table.num(r, ci).unwrap().to_bits(),
-                        table.num(r, cj).unwrap().to_bits(),
-                    )
-                })
-                .collect();
-            pairs.sort();
-            pairs.dedup();
-            pairs.len() == axes[i].1.len() * axes[j].1.len()
-        });
-    match grid {
+/// The heat map of `metric` over the first pair of axes that forms a full grid (one per law when
+/// the law varies), or a note saying why there is none.
+fn draw_heat_maps(
+    table: &Table,
+    varying: &Varying,
+    metric: &str,
+    report: &mut PlotReport,
+) -> Result<()> {
+    let axes = &varying.axes;
+    let laws = laws(table);
+    match varying.full_grid(table) {
         Some((i, j)) => {
             for law in &laws {
-                let fig = heat_map(&table, &axes[i], &axes[j], &o.metric, law, laws.len() > 1)?;
-                let name = if laws.len() > 1 {
-                    format!("heatmap-{}-{law}", o.metric)
-                } else {
-                    format!("heatmap-{}", o.metric)
+                let shown = HeatQuery {
+                    a: &axes[i],
+                    b: &axes[j],
+                    metric,
+                    law,
+                    per_law: laws.len() > 1,
                 };
-                report.figures.push(fig.save(&out, &name)?);
+                let fig = heat_map(table, &shown)?;
+                let name = if laws.len() > 1 {
+                    format!("heatmap-{metric}-{law}")
+                } else {
+                    format!("heatmap-{metric}")
+                };
+                let written = fig.save(&report.out, &name)?;
+                report.figures.push(written);
             }
             report.notes.push(format!(
                 "grid: {} x {} ({} x {} values): heat map of {}",
@@ -275,7 +326,7 @@ pub fn plot_results_with(o: &PlotOptions, overwrite: bool) -> Result<PlotReport>
                 axes[j].0,
                 axes[i].1.len(),
                 axes[j].1.len(),
-                o.metric
+                metric
             ));
         }
         None => report.notes.push(format!(
@@ -287,57 +338,88 @@ pub fn plot_results_with(o: &PlotOptions, overwrite: bool) -> Result<PlotReport>
             }
         )),
     }
+    Ok(())
+}
 
-    // Histograms over random draws, and each main metric against each drawn parameter; with a
-    // grid axis beside the draws (axes x random), histograms per value of the first axis too and
-    // the scatter coloured by it.
+/// Histograms over random draws, and each main metric against each drawn parameter; with a grid
+/// axis beside the draws (axes x random), histograms per value of the first axis too and the
+/// scatter coloured by it. Nothing without random draws.
+fn draw_random_draws(table: &Table, varying: &Varying, report: &mut PlotReport) -> Result<()> {
+    let (axes, random) = (&varying.axes, &varying.random);
+    if random.is_empty() {
+        return Ok(());
+    }
     let by = axes.iter().find(|a| a.1.len() <= MAX_SPLIT_VALUES);
-    if !random.is_empty() {
-        report
-            .figures
-            .push(histograms(&table, &random)?.save(&out, "histograms")?);
-        report.notes.push(format!(
-            "random draws in {}: histograms of the main metrics",
-            random.join(", ")
-        ));
-        if let Some((key, values)) = by {
-            for &v in values {
-                let mut fig = histograms(&table.with_value(key, v), &random)?;
-                fig.title = fig
-                    .title
-                    .map(|t| format!("{t}; {}", super::trajectory::with_unit(key, v)));
-                let name = format!("histograms-{key}-{}", super::fmt_tick(v));
-                report.figures.push(fig.save(&out, &name)?);
-            }
-            report.notes.push(format!(
-                "axis {key} beside the draws: histograms per value ({}), the scatter coloured by it",
-                values.len()
-            ));
-        }
-        report
-            .figures
-            .push(scatter(&table, &random, by).save(&out, "scatter")?);
-        if let Some((key, _)) = axes.first() {
-            // The metrics against the first axis itself: where every draw stays inside (dots)
-            // and where some leave (crosses), e.g. the smallest actuator limit that holds them all.
-            let name = format!("scatter-{key}");
-            report
-                .figures
-                .push(scatter(&table, &[*key], None).save(&out, &name)?);
-            report.notes.push(format!(
-                "{name}: {} against {key}",
-                SCATTER_METRICS.join(", ")
-            ));
+    let written = histograms(table, random)?.save(&report.out, "histograms")?;
+    report.figures.push(written);
+    report.notes.push(format!(
+        "random draws in {}: histograms of the main metrics",
+        random.join(", ")
+    ));
+    if let Some((key, values)) = by {
+        for &v in values {
+            let mut fig = histograms(&table.with_value(key, v), random)?;
+            fig.title = fig
+                .title
+                .map(|t| format!("{t}; {}", super::trajectory::with_unit(key, v)));
+            let name = format!("histograms-{key}-{}", super::fmt_tick(v));
+            let written = fig.save(&report.out, &name)?;
+            report.figures.push(written);
         }
         report.notes.push(format!(
-            "scatter: {} against {}",
-            SCATTER_METRICS.join(", "),
-            random.join(", ")
+            "axis {key} beside the draws: histograms per value ({}), the scatter coloured by it",
+            values.len()
         ));
     }
+    let written = scatter(table, random, by).save(&report.out, "scatter")?;
+    report.figures.push(written);
+    if let Some((key, _)) = axes.first() {
+        // The metrics against the first axis itself: where every draw stays inside (dots)
+        // and where some leave (crosses), e.g. the smallest actuator limit that holds them all.
+        let name = format!("scatter-{key}");
+        let written = scatter(table, &[*key], None).save(&report.out, &name)?;
+        report.figures.push(written);
+        report.notes.push(format!(
+            "{name}: {} against {key}",
+            SCATTER_METRICS.join(", ")
+        ));
+    }
+    report.notes.push(format!(
+        "scatter: {} against {}",
+        SCATTER_METRICS.join(", "),
+        random.join(", ")
+    ));
+    Ok(())
+}
 
-    // Trajectories.
-    let mut trajs: Vec<(usize, PathBuf)> = std::fs::read_dir(o.dir.join("trajectories"))
+/// The trajectory figures of `o.dir/trajectories/instance-N.csv`, in instance order, up to
+/// `o.max_trajectories`.
+fn draw_trajectories(table: &Table, o: &PlotOptions, report: &mut PlotReport) -> Result<()> {
+    let trajs = trajectory_files(&o.dir.join("trajectories"));
+    let total = trajs.len();
+    for (id, path) in trajs.iter().take(o.max_trajectories) {
+        let traj = read_trajectory(path)?;
+        let row = table
+            .col("instance")
+            .and_then(|c| table.rows.iter().position(|r| r[c] == id.to_string()));
+        let fig = trajectory_figure(table, row, Some(*id), &traj, Some(sweep_tier(&o.dir)));
+        let written = fig.save(&report.out, &format!("trajectory-instance-{id}"))?;
+        report.figures.push(written);
+    }
+    if total > 0 {
+        report.notes.push(format!(
+            "trajectories: {} of {} drawn",
+            total.min(o.max_trajectories),
+            total
+        ));
+    }
+    Ok(())
+}
+
+/// The `instance-N.csv` files of folder `dir` with their instance ids, sorted by id (none when
+/// the folder cannot be read).
+fn trajectory_files(dir: &Path) -> Vec<(usize, PathBuf)> {
+    let mut trajs: Vec<(usize, PathBuf)> = std::fs::read_dir(dir)
         .map(|rd| {
             rd.flatten()
                 .filter_map(|e| {
@@ -353,26 +435,7 @@ pub fn plot_results_with(o: &PlotOptions, overwrite: bool) -> Result<PlotReport>
         })
         .unwrap_or_default();
     trajs.sort();
-    let total = trajs.len();
-    for (id, path) in trajs.iter().take(o.max_trajectories) {
-        let traj = read_trajectory(path)?;
-        let row = table
-            .col("instance")
-            .and_then(|c| table.rows.iter().position(|r| r[c] == id.to_string()));
-        let fig = trajectory_figure(&table, row, Some(*id), &traj, Some(sweep_tier(&o.dir)));
-        report
-            .figures
-            .push(fig.save(&out, &format!("trajectory-instance-{id}"))?);
-    }
-    if total > 0 {
-        report.notes.push(format!(
-            "trajectories: {} of {} drawn",
-            total.min(o.max_trajectories),
-            total
-        ));
-    }
-    write_index(&out, &report)?;
-    Ok(report)
+    trajs
 }
 
 /// A `simulate` folder (`trajectory.csv`, a one-row `metrics.csv` with the instance's
@@ -460,89 +523,163 @@ fn sweep_axes(dir: &Path) -> Result<Option<Vec<String>>> {
     }))
 }
 
-fn heat_map(
-    table: &Table,
-    a: &(&str, Vec<f64>),
-    b: &(&str, Vec<f64>),
-    metric: &str,
-    law: &str,
+/// What one heat map shows: `metric` over axes `a` (across) × `b` (up), of the rows of law `law`
+/// when `per_law` (else of every row; `law` then names the table's one law, or is empty).
+struct HeatQuery<'a> {
+    a: &'a Axis,
+    b: &'a Axis,
+    metric: &'a str,
+    law: &'a str,
     per_law: bool,
-) -> Result<Figure> {
-    let (ca, cb, cm) = (
-        table.col(a.0).unwrap(),
-        table.col(b.0).unwrap(),
-        table.col(metric).unwrap(),
-    );
-    let c_law = table.col("law");
-    let (nx, ny) = (a.1.len(), b.1.len());
-    let mut z = vec![vec![None::<f64>; nx]; ny];
-    let mut inside = vec![vec![true; nx]; ny];
-    let mut count = vec![vec![0usize; nx]; ny];
-    // Cells holding a diverged run (their values are left out of the colour scale) or, for the
-    // settling time, a run that never settled (no value: "–").
-    let mut div = vec![vec![false; nx]; ny];
-    let mut unsettled = vec![vec![false; nx]; ny];
-    for r in 0..table.rows.len() {
-        if per_law && c_law.map(|c| table.rows[r][c] != law).unwrap_or(false) {
-            continue;
+}
+
+/// A heat map's cells, each `[iy][ix]`, from the rows that fall in them.
+struct HeatCells {
+    /// The largest value of the metric in the cell (`None`: no value, or a run that never
+    /// settled for the settling time).
+    z: Vec<Vec<Option<f64>>>,
+    /// Every run of the cell stayed inside the envelope and did not diverge (and there is one).
+    inside: Vec<Vec<bool>>,
+    /// Runs in the cell.
+    count: Vec<Vec<usize>>,
+    /// The cell holds a diverged run (its value is left out of the colour scale).
+    div: Vec<Vec<bool>>,
+    /// For the settling time, the cell holds a run that never settled (no value: "–").
+    unsettled: Vec<Vec<bool>>,
+}
+
+impl HeatCells {
+    /// The cells of `q` over the rows of `table`.
+    fn of(table: &Table, q: &HeatQuery) -> Self {
+        let (a, b, metric) = (q.a, q.b, q.metric);
+        let (ca, cb, cm) = (
+            table.col(a.0).unwrap(),
+            table.col(b.0).unwrap(),
+            table.col(metric).unwrap(),
+        );
+        let c_law = table.col("law");
+        let (nx, ny) = (a.1.len(), b.1.len());
+        let mut z = vec![vec![None::<f64>; nx]; ny];
+        let mut inside = vec![vec![true; nx]; ny];
+        let mut count = vec![vec![0usize; nx]; ny];
+        let mut div = vec![vec![false; nx]; ny];
+        let mut unsettled = vec![vec![false; nx]; ny];
+        for r in 0..table.rows.len() {
+            if q.per_law && c_law.map(|c| table.rows[r][c] != q.law).unwrap_or(false) {
+                continue;
+            }
+            let ix =
+                a.1.iter()
+                    .position(|&v| v == table.num(r, ca).unwrap())
+                    .unwrap();
+            let iy =
+                b.1.iter()
+                    .position(|&v| v == table.num(r, cb).unwrap())
+                    .unwrap();
+            count[iy][ix] += 1;
+            if let Some(v) = table.num(r, cm) {
+                z[iy][ix] = Some(z[iy][ix].map_or(v, |old: f64| old.max(v)));
+            }
+            inside[iy][ix] &= table.inside(r);
+            div[iy][ix] |= table.diverged(r);
+            unsettled[iy][ix] |=
+                metric == "settling_time_s" && !table.settled(r) && !table.diverged(r);
         }
-        let ix =
-            a.1.iter()
-                .position(|&v| v == table.num(r, ca).unwrap())
-                .unwrap();
-        let iy =
-            b.1.iter()
-                .position(|&v| v == table.num(r, cb).unwrap())
-                .unwrap();
-        count[iy][ix] += 1;
-        if let Some(v) = table.num(r, cm) {
-            z[iy][ix] = Some(z[iy][ix].map_or(v, |old: f64| old.max(v)));
-        }
-        inside[iy][ix] &= table.inside(r);
-        div[iy][ix] |= table.diverged(r);
-        unsettled[iy][ix] |= metric == "settling_time_s" && !table.settled(r) && !table.diverged(r);
-    }
-    let not_settled = unsettled.iter().flatten().filter(|&&u| u).count();
-    for (zr, ur) in z.iter_mut().zip(&unsettled) {
-        for (zc, &u) in zr.iter_mut().zip(ur) {
-            if u {
-                *zc = None;
+        for (zr, ur) in z.iter_mut().zip(&unsettled) {
+            for (zc, &u) in zr.iter_mut().zip(ur) {
+                if u {
+                    *zc = None;
+                }
             }
         }
-    }
-    for iy in 0..ny {
-        for ix in 0..nx {
-            inside[iy][ix] &= count[iy][ix] > 0;
+        for iy in 0..ny {
+            for ix in 0..nx {
+                inside[iy][ix] &= count[iy][ix] > 0;
+            }
+        }
+        Self {
+            z,
+            inside,
+            count,
+            div,
+            unsettled,
         }
     }
-    let per_cell = count.iter().flatten().copied().max().unwrap_or(0);
-    // The colour scale spans the cells that did not diverge: a diverged cell's ~4000 would
-    // otherwise flatten feasible cells' 0.84-0.93 into one colour.
-    let vals: Vec<f64> = z
-        .iter()
-        .flatten()
-        .zip(div.iter().flatten())
-        .filter_map(|(v, &d)| v.filter(|v| v.is_finite() && !d))
-        .collect();
-    let clipped = z
-        .iter()
-        .flatten()
-        .zip(div.iter().flatten())
-        .filter(|(v, &d)| d && v.is_some())
-        .count();
-    let positive = !vals.is_empty() && vals.iter().all(|&v| v > 0.0);
-    let (lo, hi) = vals
-        .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &v| {
-            (l.min(v), h.max(v))
-        });
-    let z_scale = if positive && hi / lo > 20.0 {
-        Scale::Log
-    } else {
-        Scale::Linear
-    };
+}
+
+/// The colour scale of a heat map's cells: it spans the cells that did not diverge, since a
+/// diverged cell's ~4000 would otherwise flatten feasible cells' 0.84-0.93 into one colour.
+struct ZScale {
+    /// Some cell that did not diverge has a finite value.
+    any: bool,
+    /// Cells that diverged with a value (they take the top colour).
+    clipped: usize,
+    /// The smallest and largest value of the cells that did not diverge.
+    lo: f64,
+    /// See `lo`.
+    hi: f64,
+    /// Logarithmic when the values are positive and span more than a factor 20.
+    scale: Scale,
+}
+
+impl ZScale {
+    fn of(cells: &HeatCells) -> Self {
+        let (z, div) = (&cells.z, &cells.div);
+        let vals: Vec<f64> = z
+            .iter()
+            .flatten()
+            .zip(div.iter().flatten())
+            .filter_map(|(v, &d)| v.filter(|v| v.is_finite() && !d))
+            .collect();
+        let clipped = z
+            .iter()
+            .flatten()
+            .zip(div.iter().flatten())
+            .filter(|(v, &d)| d && v.is_some())
+            .count();
+        let positive = !vals.is_empty() && vals.iter().all(|&v| v > 0.0);
+        let (lo, hi) = vals
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &v| {
+                (l.min(v), h.max(v))
+            });
+        let scale = if positive && hi / lo > 20.0 {
+            Scale::Log
+        } else {
+            Scale::Linear
+        };
+        Self {
+            any: !vals.is_empty(),
+            clipped,
+            lo,
+            hi,
+            scale,
+        }
+    }
+}
+
+/// What the outline of a heat map means, with the counts that qualify it.
+fn outline_label(cells: &HeatCells, zs: &ZScale) -> String {
+    let cell_count = cells.z.len() * cells.z.first().map_or(0, Vec::len);
+    let feasible = cells.inside.iter().flatten().filter(|&&x| x).count();
+    let per_cell = cells.count.iter().flatten().copied().max().unwrap_or(0);
+    let not_settled = cells.unsettled.iter().flatten().filter(|&&u| u).count();
+    let clipped = zs.clipped;
+    format!(
+        "outlined: inside the envelope |e| < ρ(t) throughout, not diverged ({feasible} of {} cells){}{}{}",
+        cell_count,
+        if per_cell > 1 { format!("; worst of {per_cell} instances per cell") } else { String::new() },
+        if clipped > 0 && zs.any { format!("; {clipped} diverged cells take the top colour") } else { String::new() },
+        if not_settled > 0 { format!("; –: not settled ({not_settled} of {} cells)", cell_count) } else { String::new() },
+    )
+}
+
+fn heat_map(table: &Table, q: &HeatQuery) -> Result<Figure> {
+    let (a, b, metric, law) = (q.a, q.b, q.metric, q.law);
+    let cells = HeatCells::of(table, q);
+    let zs = ZScale::of(&cells);
+    let (nx, ny) = (a.1.len(), b.1.len());
     let (xs, ys) = (Scale::detect(&a.1), Scale::detect(&b.1));
-    let feasible = inside.iter().flatten().filter(|&&x| x).count();
     let law_txt = if law.is_empty() {
         String::new()
     } else {
@@ -554,7 +691,8 @@ fn heat_map(
         labels::symbol(a.0),
         labels::symbol(b.0)
     );
-    let marks = heat_marks(table, a, b, metric, law, &z, &inside);
+    let marks = heat_marks(table, q, &cells.z, &cells.inside);
+    let outline_label = outline_label(&cells, &zs);
     let map = HeatMap {
         title,
         x_label: labels::parameter(a.0),
@@ -564,19 +702,13 @@ fn heat_map(
         y_edges: edges_from_centers(&b.1, ys),
         x_scale: xs,
         y_scale: ys,
-        z,
+        z: cells.z,
         color_map: ColorMap::Viridis,
-        z_scale,
+        z_scale: zs.scale,
         // Only a scale with diverged cells beyond it is fixed (to the others'); else the data's.
-        z_range: (clipped > 0 && lo < hi).then_some((lo, hi)),
-        outline: Some(inside),
-        outline_label: Some(format!(
-            "outlined: inside the envelope |e| < ρ(t) throughout, not diverged ({feasible} of {} cells){}{}{}",
-            nx * ny,
-            if per_cell > 1 { format!("; worst of {per_cell} instances per cell") } else { String::new() },
-            if clipped > 0 && !vals.is_empty() { format!("; {clipped} diverged cells take the top colour") } else { String::new() },
-            if not_settled > 0 { format!("; –: not settled ({not_settled} of {} cells)", nx * ny) } else { String::new() },
-        )),
+        z_range: (zs.clipped > 0 && zs.lo < zs.hi).then_some((zs.lo, zs.hi)),
+        outline: Some(cells.inside),
+        outline_label: Some(outline_label),
         annotate: nx * ny <= 160,
         x_ticks: Some(a.1.clone()),
         y_ticks: Some(b.1.clone()),
@@ -587,18 +719,16 @@ fn heat_map(
     Ok(fig)
 }
 
-/// The marks of a heat map over axes `a` × `b`: the best feasible cell (smallest `metric` among
-/// the outlined ones) and the case's own values of the two parameters (the preset of the table's
-/// `case`, `law` and `und`), when they lie on the map.
+/// The marks of heat map `q` (cells `z`, the outlined ones `inside`): the best feasible cell
+/// (smallest metric among the outlined ones) and the case's own values of the two parameters
+/// (the preset of the table's `case`, `law` and `und`), when they lie on the map.
 fn heat_marks(
     table: &Table,
-    a: &(&str, Vec<f64>),
-    b: &(&str, Vec<f64>),
-    metric: &str,
-    law: &str,
+    q: &HeatQuery,
     z: &[Vec<Option<f64>>],
     inside: &[Vec<bool>],
 ) -> Vec<Mark> {
+    let (a, b, metric, law) = (q.a, q.b, q.metric, q.law);
     let pair = |x: f64, y: f64| {
         format!(
             "{}, {}",
@@ -729,106 +859,22 @@ const SCATTER_METRICS: [&str; 3] = ["max_e_over_rho", "settling_time_s", "tau_ma
 /// parameters). Instances inside the envelope are blue dots, those that leave it red crosses;
 /// diverged runs (no metric value worth a scale) and, for the settling time, runs that never
 /// settled (their value is the horizon, not a time) are triangles along the top of the panel.
-fn scatter(table: &Table, random: &[&str], by: Option<&(&str, Vec<f64>)>) -> Figure {
-    use super::line::{LineChart, Series, Shape};
+fn scatter(table: &Table, random: &[&str], by: Option<&Axis>) -> Figure {
     let n = table.rows.len();
-    let diverged: Vec<usize> = (0..n).filter(|&r| table.diverged(r)).collect();
+    let rows = ScatterRows {
+        table,
+        by,
+        diverged: (0..n).filter(|&r| table.diverged(r)).collect(),
+    };
     let shown: Vec<&str> = random.iter().take(4).copied().collect();
     let mut panels = Vec::new();
     for m in SCATTER_METRICS {
         let Some(cm) = table.col(m) else { continue };
-        // Rows drawn at their value; the others go along the top.
-        let valued = |r: usize| !table.diverged(r) && (m != "settling_time_s" || table.settled(r));
-        let unsettled: Vec<usize> = (0..n)
-            .filter(|&r| !table.diverged(r) && !valued(r))
-            .collect();
         for &p in &shown {
-            let cp = table.col(p).expect("a random parameter is a column");
-            let pts = |inside: bool| -> Vec<(f64, f64)> {
-                (0..n)
-                    .filter(|&r| valued(r) && table.inside(r) == inside)
-                    .filter_map(|r| Some((table.num(r, cp)?, table.num(r, cm)?)))
-                    .collect()
-            };
-            let (inside, leaves) = (pts(true), pts(false));
-            // Colouring by an axis: one colour per value (dots inside, crosses leaving).
-            let colour_of = |r: usize| -> Option<usize> {
-                let (key, values) = by?;
-                let v = table.num(r, table.col(key)?)?;
-                values.iter().position(|&x| x == v)
-            };
-            let by_value = |inside: bool, k: usize| -> Vec<(f64, f64)> {
-                (0..n)
-                    .filter(|&r| valued(r) && table.inside(r) == inside && colour_of(r) == Some(k))
-                    .filter_map(|r| Some((table.num(r, cp)?, table.num(r, cm)?)))
-                    .collect()
-            };
-            let ys = inside.iter().chain(&leaves).map(|p| p.1);
-            let (lo, hi) = ys.fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), y| {
-                (l.min(y), h.max(y))
-            });
-            // The top row of markers: a little above the highest value drawn.
-            let top = if lo <= hi {
-                hi + 0.08 * (hi - lo).max(hi.abs() * 0.1).max(1e-9)
-            } else {
-                1.0
-            };
-            let at_top = |rows: &[usize]| -> Vec<(f64, f64)> {
-                rows.iter()
-                    .filter_map(|&r| Some((table.num(r, cp)?, top)))
-                    .collect()
-            };
-            let mut chart = LineChart::new(
-                &format!("{} vs {}", labels::metric_title(m), labels::symbol(p)),
-                &labels::parameter(p),
-                &labels::metric(m),
-            );
-            match by {
-                None => {
-                    chart = chart
-                        .with_series(Series::dots("inside the envelope", inside, color::BLUE))
-                        .with_series(Series::marks("leaves it", leaves, color::RED, Shape::Cross));
-                }
-                Some((key, values)) => {
-                    for (k, &v) in values.iter().enumerate() {
-                        let c = color::PALETTE[k % color::PALETTE.len()];
-                        let label = super::trajectory::with_unit(key, v);
-                        chart = chart
-                            .with_series(Series::dots(&label, by_value(true, k), c))
-                            .with_series(Series {
-                                label: None,
-                                ..Series::marks("", by_value(false, k), c, Shape::Cross)
-                            });
-                    }
-                }
-            }
-            if !unsettled.is_empty() {
-                chart = chart.with_series(Series::marks(
-                    &format!("not settled ({}), drawn at the top", unsettled.len()),
-                    at_top(&unsettled),
-                    color::RED, // not a palette colour: those may mean an axis value
-                    Shape::Triangle,
-                ));
-            }
-            if !diverged.is_empty() {
-                chart = chart.with_series(Series::marks(
-                    &format!("diverged ({}), drawn at the top", diverged.len()),
-                    at_top(&diverged),
-                    color::BLACK,
-                    Shape::Triangle,
-                ));
-            }
-            if m == "max_e_over_rho" {
-                let (xr, _) = chart.ranges();
-                chart = chart.with_series(Series::dashed(
-                    "|e| = ρ",
-                    vec![(xr.0, 1.0), (xr.1, 1.0)],
-                    color::BLACK,
-                ));
-            }
-            panels.push(Panel::Line(chart));
+            panels.push(Panel::Line(rows.panel(m, cm, p)));
         }
     }
+    let diverged = &rows.diverged;
     let title = format!(
         "Metrics against the drawn parameters ({n} instances{}{}{})",
         by.map(|(key, _)| format!(
@@ -848,6 +894,111 @@ fn scatter(table: &Table, random: &[&str], by: Option<&(&str, Vec<f64>)>) -> Fig
         }
     );
     Figure::grid(&title, shown.len().max(1), panels)
+}
+
+/// What every panel of the scatter figure draws from: the table, the axis the points are
+/// coloured by (if any), and the rows that diverged.
+struct ScatterRows<'a> {
+    table: &'a Table,
+    by: Option<&'a Axis>,
+    diverged: Vec<usize>,
+}
+
+impl ScatterRows<'_> {
+    /// Metric `m` (column `cm`) against parameter `p`.
+    fn panel(&self, m: &str, cm: usize, p: &str) -> LineChart {
+        let (table, by, diverged) = (self.table, self.by, &self.diverged);
+        let n = table.rows.len();
+        // Rows drawn at their value; the others go along the top.
+        let valued = |r: usize| !table.diverged(r) && (m != "settling_time_s" || table.settled(r));
+        let unsettled: Vec<usize> = (0..n)
+            .filter(|&r| !table.diverged(r) && !valued(r))
+            .collect();
+        let cp = table.col(p).expect("a random parameter is a column");
+        let pts = |inside: bool| -> Vec<(f64, f64)> {
+            (0..n)
+                .filter(|&r| valued(r) && table.inside(r) == inside)
+                .filter_map(|r| Some((table.num(r, cp)?, table.num(r, cm)?)))
+                .collect()
+        };
+        let (inside, leaves) = (pts(true), pts(false));
+        // Colouring by an axis: one colour per value (dots inside, crosses leaving).
+        let colour_of = |r: usize| -> Option<usize> {
+            let (key, values) = by?;
+            let v = table.num(r, table.col(key)?)?;
+            values.iter().position(|&x| x == v)
+        };
+        let by_value = |inside: bool, k: usize| -> Vec<(f64, f64)> {
+            (0..n)
+                .filter(|&r| valued(r) && table.inside(r) == inside && colour_of(r) == Some(k))
+                .filter_map(|r| Some((table.num(r, cp)?, table.num(r, cm)?)))
+                .collect()
+        };
+        let ys = inside.iter().chain(&leaves).map(|p| p.1);
+        let (lo, hi) = ys.fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), y| {
+            (l.min(y), h.max(y))
+        });
+        // The top row of markers: a little above the highest value drawn.
+        let top = if lo <= hi {
+            hi + 0.08 * (hi - lo).max(hi.abs() * 0.1).max(1e-9)
+        } else {
+            1.0
+        };
+        let at_top = |rows: &[usize]| -> Vec<(f64, f64)> {
+            rows.iter()
+                .filter_map(|&r| Some((table.num(r, cp)?, top)))
+                .collect()
+        };
+        let mut chart = LineChart::new(
+            &format!("{} vs {}", labels::metric_title(m), labels::symbol(p)),
+            &labels::parameter(p),
+            &labels::metric(m),
+        );
+        match by {
+            None => {
+                chart = chart
+                    .with_series(Series::dots("inside the envelope", inside, color::BLUE))
+                    .with_series(Series::marks("leaves it", leaves, color::RED, Shape::Cross));
+            }
+            Some((key, values)) => {
+                for (k, &v) in values.iter().enumerate() {
+                    let c = color::PALETTE[k % color::PALETTE.len()];
+                    let label = super::trajectory::with_unit(key, v);
+                    chart = chart
+                        .with_series(Series::dots(&label, by_value(true, k), c))
+                        .with_series(Series {
+                            label: None,
+                            ..Series::marks("", by_value(false, k), c, Shape::Cross)
+                        });
+                }
+            }
+        }
+        if !unsettled.is_empty() {
+            chart = chart.with_series(Series::marks(
+                &format!("not settled ({}), drawn at the top", unsettled.len()),
+                at_top(&unsettled),
+                color::RED, // not a palette colour: those may mean an axis value
+                Shape::Triangle,
+            ));
+        }
+        if !diverged.is_empty() {
+            chart = chart.with_series(Series::marks(
+                &format!("diverged ({}), drawn at the top", diverged.len()),
+                at_top(diverged),
+                color::BLACK,
+                Shape::Triangle,
+            ));
+        }
+        if m == "max_e_over_rho" {
+            let (xr, _) = chart.ranges();
+            chart = chart.with_series(Series::dashed(
+                "|e| = ρ",
+                vec![(xr.0, 1.0), (xr.1, 1.0)],
+                color::BLACK,
+            ));
+        }
+        chart
+    }
 }
 
 /// The trajectory figure of instance `id` (its row `row` of `table`, when it has one), the tier
