@@ -76,6 +76,94 @@ fn is_parameter(name: &str) -> bool {
 /// The table of `csv` (a metrics.csv-like file with a `max_e_over_rho` column, or a search's
 /// candidates with `worst_max_e_over_rho`), or `None` when it has neither.
 pub fn table(csv: &Path, source: Source) -> Result<Option<InstanceTable>> {
+    let (mut reader, header) = open_csv(csv)?;
+    let col = |k: &str| header.iter().position(|h| h == k);
+    let Some(obj) = col("max_e_over_rho").or_else(|| col("worst_max_e_over_rho")) else {
+        return Ok(None);
+    };
+    let rows = Records {
+        records: read_records(&mut reader, csv)?,
+        header,
+    };
+    let (header, records) = (&rows.header, &rows.records);
+    let id_col = rows.col("instance").or_else(|| rows.col("run"));
+    // Parameters that vary over the rows (all of them when there is one row).
+    let params: Vec<usize> = (0..header.len())
+        .filter(|&c| is_parameter(&header[c]))
+        .filter(|&c| records.len() < 2 || records.iter().any(|r| r[c] != records[0][c]))
+        .collect();
+    let order = rows.worst_first(obj);
+    let n_left = records.iter().filter(|r| rows.left(r)).count();
+    let shown = order.len().min(MAX_ROWS);
+    let mut head = vec!["row".to_string()];
+    if let Some(c) = id_col {
+        head[0] = header[c].clone();
+    }
+    head.extend(params.iter().map(|&c| header[c].clone()));
+    let metric_cols: Vec<usize> = METRICS.iter().filter_map(|m| rows.col(m)).collect();
+    head.extend(metric_cols.iter().map(|&c| header[c].clone()));
+    head.push("status".into());
+    let with_command = !matches!(source, Source::Plain(_));
+    if with_command {
+        head.push("reproduce".into());
+    }
+    let short = |v: &str| match v.parse::<f64>() {
+        Ok(x) if v.contains('e') || v.len() > 8 => crate::sweep::summary::plain(x),
+        _ => v.to_string(),
+    };
+    let mut body = Vec::new();
+    for &i in order.iter().take(shown) {
+        let r = &records[i];
+        let id = id_col.map_or_else(|| i.to_string(), |c| r[c].clone());
+        let mut row = vec![id.clone()];
+        row.extend(params.iter().map(|&c| short(&r[c])));
+        row.extend(metric_cols.iter().map(|&c| short(&r[c])));
+        let status = if rows.diverged(r) {
+            "diverged"
+        } else if rows.left(r) {
+            "left"
+        } else {
+            "inside"
+        };
+        row.push(status.into());
+        row.extend(rows.reproduce(&source, r, &id));
+        body.push(row);
+    }
+    let what = match &source {
+        Source::Plain(w) => format!("; {w}"),
+        _ => String::new(),
+    };
+    let note = format!(
+        "{n_left} of {} rows left the envelope or diverged; listed: {} ({}the worst by max |e|/ρ first{what}). Click a column's heading to sort by it.",
+        records.len(),
+        body.len(),
+        if body.len() < records.len() { "" } else { "all, " },
+    );
+    Ok(Some(InstanceTable {
+        header: head,
+        rows: body,
+        note,
+    }))
+}
+
+/// The metric columns of the table, in this order, where the file has them.
+const METRICS: [&str; 12] = [
+    "max_e_over_rho",
+    "first_violation_s",
+    "violation_time_s",
+    "settling_time_s",
+    "tip_max_m",
+    "tau_max_nm",
+    "worst_max_e_over_rho",
+    "worst_samples_violating",
+    "worst_settling_time_s",
+    "worst_tip_peak_m",
+    "worst_tau_max_nm",
+    "objective",
+];
+
+/// A reader of `csv` and its header.
+fn open_csv(csv: &Path) -> Result<(csv::Reader<std::fs::File>, Vec<String>)> {
     let mut reader = csv::Reader::from_path(csv).map_err(|e| Error::CsvOpen {
         path: csv.into(),
         source: e,
@@ -89,10 +177,11 @@ pub fn table(csv: &Path, source: Source) -> Result<Option<InstanceTable>> {
         .iter()
         .map(String::from)
         .collect();
-    let col = |k: &str| header.iter().position(|h| h == k);
-    let Some(obj) = col("max_e_over_rho").or_else(|| col("worst_max_e_over_rho")) else {
-        return Ok(None);
-    };
+    Ok((reader, header))
+}
+
+/// The records of `reader` (of file `csv`), all cells as text.
+fn read_records(reader: &mut csv::Reader<std::fs::File>, csv: &Path) -> Result<Vec<Vec<String>>> {
     let mut records = Vec::new();
     for r in reader.records() {
         let r = r.map_err(|e| Error::Csv {
@@ -101,85 +190,68 @@ pub fn table(csv: &Path, source: Source) -> Result<Option<InstanceTable>> {
         })?;
         records.push(r.iter().map(String::from).collect::<Vec<_>>());
     }
-    let id_col = col("instance").or_else(|| col("run"));
-    // Parameters that vary over the rows (all of them when there is one row).
-    let params: Vec<usize> = (0..header.len())
-        .filter(|&c| is_parameter(&header[c]))
-        .filter(|&c| records.len() < 2 || records.iter().any(|r| r[c] != records[0][c]))
-        .collect();
-    let num = |r: &[String], c: Option<usize>| c.and_then(|c| r[c].parse::<f64>().ok());
-    let positive = |r: &[String], k: &str| num(r, col(k)).is_some_and(|d| d > 0.0);
-    let diverged = |r: &[String]| positive(r, "diverged") || positive(r, "worst_samples_diverged");
-    let left = |r: &[String]| {
-        col("first_violation_s").is_some_and(|c| !r[c].is_empty())
-            || diverged(r)
-            || positive(r, "worst_samples_violating")
-    };
-    // Worst first: diverged and left ones before the others, then by max |e|/rho.
-    let mut order: Vec<usize> = (0..records.len()).collect();
-    let key = |r: &[String]| num(r, Some(obj)).unwrap_or(f64::INFINITY);
-    order.sort_by(|&a, &b| {
-        let (ra, rb) = (&records[a], &records[b]);
-        left(rb)
-            .cmp(&left(ra))
-            .then(key(rb).total_cmp(&key(ra)))
-            .then(a.cmp(&b))
-    });
-    let n_left = records.iter().filter(|r| left(r)).count();
-    let shown = order.len().min(MAX_ROWS);
-    let mut head = vec!["row".to_string()];
-    if let Some(c) = id_col {
-        head[0] = header[c].clone();
+    Ok(records)
+}
+
+/// The rows of a csv file by the names of its columns.
+struct Records {
+    header: Vec<String>,
+    records: Vec<Vec<String>>,
+}
+
+impl Records {
+    /// The index of column `k`.
+    fn col(&self, k: &str) -> Option<usize> {
+        self.header.iter().position(|h| h == k)
     }
-    head.extend(params.iter().map(|&c| header[c].clone()));
-    let metrics = [
-        "max_e_over_rho",
-        "first_violation_s",
-        "violation_time_s",
-        "settling_time_s",
-        "tip_max_m",
-        "tau_max_nm",
-        "worst_max_e_over_rho",
-        "worst_samples_violating",
-        "worst_settling_time_s",
-        "worst_tip_peak_m",
-        "worst_tau_max_nm",
-        "objective",
-    ];
-    let metric_cols: Vec<usize> = metrics.iter().filter_map(|m| col(m)).collect();
-    head.extend(metric_cols.iter().map(|&c| header[c].clone()));
-    head.push("status".into());
-    let with_command = !matches!(source, Source::Plain(_));
-    if with_command {
-        head.push("reproduce".into());
+
+    /// Row `r`'s cell `k` is a positive number.
+    fn positive(&self, r: &[String], k: &str) -> bool {
+        self.col(k)
+            .and_then(|c| r[c].parse::<f64>().ok())
+            .is_some_and(|d| d > 0.0)
     }
-    let short = |v: &str| match v.parse::<f64>() {
-        Ok(x) if v.contains('e') || v.len() > 8 => crate::sweep::summary::plain(x),
-        _ => v.to_string(),
-    };
-    let mut rows = Vec::new();
-    for &i in order.iter().take(shown) {
-        let r = &records[i];
-        let id = id_col.map_or_else(|| i.to_string(), |c| r[c].clone());
-        let mut row = vec![id.clone()];
-        row.extend(params.iter().map(|&c| short(&r[c])));
-        row.extend(metric_cols.iter().map(|&c| short(&r[c])));
-        let status = if diverged(r) {
-            "diverged"
-        } else if left(r) {
-            "left"
-        } else {
-            "inside"
-        };
-        row.push(status.into());
-        match &source {
-            Source::Run(dir) => row.push(format!(
+
+    /// Row `r` diverged (or, for a search candidate, some of its samples did).
+    fn diverged(&self, r: &[String]) -> bool {
+        self.positive(r, "diverged") || self.positive(r, "worst_samples_diverged")
+    }
+
+    /// Row `r` left the envelope or diverged.
+    fn left(&self, r: &[String]) -> bool {
+        self.col("first_violation_s")
+            .is_some_and(|c| !r[c].is_empty())
+            || self.diverged(r)
+            || self.positive(r, "worst_samples_violating")
+    }
+
+    /// The rows' indices worst first: diverged and left ones before the others, then by max
+    /// |e|/rho (column `obj`; no number counts as the worst), then in file order.
+    fn worst_first(&self, obj: usize) -> Vec<usize> {
+        let records = &self.records;
+        let mut order: Vec<usize> = (0..records.len()).collect();
+        let key = |r: &[String]| r[obj].parse::<f64>().ok().unwrap_or(f64::INFINITY);
+        order.sort_by(|&a, &b| {
+            let (ra, rb) = (&records[a], &records[b]);
+            self.left(rb)
+                .cmp(&self.left(ra))
+                .then(key(rb).total_cmp(&key(ra)))
+                .then(a.cmp(&b))
+        });
+        order
+    }
+
+    /// The command that reproduces row `r` (named `id`) of a folder of `source`; `None` for
+    /// [`Source::Plain`].
+    fn reproduce(&self, source: &Source, r: &[String], id: &str) -> Option<String> {
+        match source {
+            Source::Run(dir) => Some(format!(
                 "flexsweep simulate --from {dir} --instance {id} --tier kernel --out instance-{id}"
             )),
             Source::Paper => {
-                let g = |k: &str| col(k).map(|c| r[c].as_str()).unwrap_or("");
+                let g = |k: &str| self.col(k).map(|c| r[c].as_str()).unwrap_or("");
                 let und = g("und") == "true";
-                row.push(format!(
+                Some(format!(
                     "flexsweep simulate --case {} --law {}{} --tier kernel --out case{}-{}{}",
                     g("case"),
                     g("law"),
@@ -187,36 +259,20 @@ pub fn table(csv: &Path, source: Source) -> Result<Option<InstanceTable>> {
                     g("case"),
                     g("law"),
                     if und { "-und" } else { "" }
-                ));
+                ))
             }
             Source::Falsify { base, numerics } => {
                 let mut cmd = vec!["flexsweep simulate".to_string()];
                 for (k, v) in base {
-                    let v = col(k).map_or(v.as_str(), |c| r[c].as_str());
+                    let v = self.col(k).map_or(v.as_str(), |c| r[c].as_str());
                     cmd.extend(simulate_flag(k, v).filter(|f| !f.is_empty()));
                 }
                 cmd.extend(numerics.iter().cloned());
-                let method = col("method").map_or("evaluation", |c| r[c].as_str());
+                let method = self.col("method").map_or("evaluation", |c| r[c].as_str());
                 cmd.push(format!("--tier kernel --out {method}-{id}"));
-                row.push(cmd.join(" "));
+                Some(cmd.join(" "))
             }
-            Source::Plain(_) => {}
+            Source::Plain(_) => None,
         }
-        rows.push(row);
     }
-    let what = match &source {
-        Source::Plain(w) => format!("; {w}"),
-        _ => String::new(),
-    };
-    let note = format!(
-        "{n_left} of {} rows left the envelope or diverged; listed: {} ({}the worst by max |e|/ρ first{what}). Click a column's heading to sort by it.",
-        records.len(),
-        rows.len(),
-        if rows.len() < records.len() { "" } else { "all, " },
-    );
-    Ok(Some(InstanceTable {
-        header: head,
-        rows,
-        note,
-    }))
 }

@@ -89,8 +89,9 @@ const RECORD_FILES: [&str; 8] = [
     "best.toml",
 ];
 
-/// Context columns of a metrics.csv listed in the run record (their distinct values).
-const CONTEXT_COLUMNS: [&str; 8] = [
+/// Context columns of a metrics.csv (how its rows were computed: the tier, the backend and
+/// precision, the discretisation, the step), listed in the run record (their distinct values).
+pub const CONTEXT_COLUMNS: [&str; 8] = [
     "tier",
     "backend",
     "precision",
@@ -117,15 +118,12 @@ pub struct Report {
 /// (as the user gave it, so that they can be pasted where the report was asked for).
 pub fn write_report(dir: &Path, dir_label: &str) -> Result<Report> {
     let (kind, summary) = Kind::of(dir)?;
-    let read = |p: &Path| {
-        std::fs::read_to_string(p).map_err(|e| Error::Io {
-            action: "read",
-            path: p.into(),
-            source: e,
-        })
-    };
-    let md = read(&summary)?;
-    let mut svgs = find_svgs(dir)?;
+    let md = std::fs::read_to_string(&summary).map_err(|e| Error::Io {
+        action: "read",
+        path: summary.clone(),
+        source: e,
+    })?;
+    let svgs = find_svgs(dir)?;
     let mut used = vec![false; svgs.len()];
 
     // Markdown images become the figure's SVG where the folder has one beside the PNG.
@@ -147,73 +145,17 @@ pub fn write_report(dir: &Path, dir_label: &str) -> Result<Report> {
         .unwrap_or("flexsweep results")
         .replace('`', "");
 
-    let mut page = String::new();
-    page.push_str(&format!(
-        "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<title>{}</title>\n<style>{STYLE}</style>\n</head>\n<body>\n",
-        escape(&title)
-    ));
-    page.push_str(&format!(
-        "<section id=\"verdict\" class=\"verdict\">\n<h2>Verdict</h2>\n{verdict}</section>\n"
-    ));
-
-    // The instance table.
-    let table = match kind {
-        Kind::Run => instances_of(dir, "metrics.csv", instances::Source::Run(dir_label))?,
-        Kind::Paper => instances_of(dir, "metrics.csv", instances::Source::Paper)?,
-        Kind::Falsify => instances_of(dir, "evaluations.csv", falsify_source(dir, dir_label))?,
-        Kind::Search => instances_of(
-            dir,
-            "candidates.csv",
-            instances::Source::Plain(format!(
-                "worst case over the uncertainty set per candidate; the chosen gains are in `{dir_label}/best.toml`"
-            )),
-        )?,
-        Kind::Margin => None,
-    };
-    let rows = table.as_ref().map_or(0, |t| t.rows.len());
-
+    let mut page = page_head(&title, &verdict);
+    let table = instance_table(kind, dir, dir_label)?;
     page.push_str(&format!(
         "<section id=\"summary\">\n<p class=\"kind\">flexsweep {} folder <code>{}</code></p>\n{body}</section>\n",
         kind.command(),
         escape(dir_label)
     ));
     if let Some(t) = &table {
-        page.push_str("<section id=\"instances\">\n<h2>Instances that left the envelope, and the worst ones</h2>\n");
-        page.push_str(&format!(
-            "<p>{}</p>\n",
-            markdown::inline(&t.note, &mut |a, _| escape(a))
-        ));
-        page.push_str("<table class=\"sortable\" id=\"instance-table\">\n<thead><tr>");
-        for h in &t.header {
-            page.push_str(&format!("<th>{}</th>", escape(h)));
-        }
-        page.push_str("</tr></thead>\n<tbody>\n");
-        for r in &t.rows {
-            page.push_str("<tr>");
-            for (k, c) in r.iter().enumerate() {
-                if t.header[k] == "reproduce" {
-                    page.push_str(&format!("<td><code>{}</code></td>", escape(c)));
-                } else {
-                    page.push_str(&format!("<td>{}</td>", escape(c)));
-                }
-            }
-            page.push_str("</tr>\n");
-        }
-        page.push_str("</tbody></table>\n</section>\n");
+        page.push_str(&instances_section(t));
     }
-
-    // Figures the Markdown did not show.
-    let rest: Vec<usize> = (0..svgs.len()).filter(|&k| !used[k]).collect();
-    if !rest.is_empty() {
-        page.push_str("<section id=\"figures\">\n<h2>Figures</h2>\n");
-        for k in rest {
-            page.push_str(&figure(&svgs[k].0, &svgs[k].1, ""));
-        }
-        page.push_str("</section>\n");
-    }
-    let figures = svgs.len();
-    svgs.clear();
-
+    page.push_str(&other_figures(&svgs, &used));
     page.push_str(&run_record(dir)?);
     page.push_str(&format!(
         "<footer>Written by flexsweep {} (<code>flexsweep report</code>) from the files of this folder; self-contained, no network.</footer>\n<script>{SCRIPT}</script>\n</body>\n</html>\n",
@@ -228,9 +170,87 @@ pub fn write_report(dir: &Path, dir_label: &str) -> Result<Report> {
     Ok(Report {
         kind,
         path,
-        figures,
-        instances: rows,
+        figures: svgs.len(),
+        instances: table.as_ref().map_or(0, |t| t.rows.len()),
     })
+}
+
+/// The page up to its verdict: the head (title, style sheet) and the verdict's section.
+fn page_head(title: &str, verdict: &str) -> String {
+    let mut page = format!(
+        "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<title>{}</title>\n<style>{STYLE}</style>\n</head>\n<body>\n",
+        escape(title)
+    );
+    page.push_str(&format!(
+        "<section id=\"verdict\" class=\"verdict\">\n<h2>Verdict</h2>\n{verdict}</section>\n"
+    ));
+    page
+}
+
+/// The instance table of a folder of `kind` (none for a margin folder).
+fn instance_table(
+    kind: Kind,
+    dir: &Path,
+    dir_label: &str,
+) -> Result<Option<instances::InstanceTable>> {
+    match kind {
+        Kind::Run => instances_of(dir, "metrics.csv", instances::Source::Run(dir_label)),
+        Kind::Paper => instances_of(dir, "metrics.csv", instances::Source::Paper),
+        Kind::Falsify => instances_of(dir, "evaluations.csv", falsify_source(dir, dir_label)),
+        Kind::Search => instances_of(
+            dir,
+            "candidates.csv",
+            instances::Source::Plain(format!(
+                "worst case over the uncertainty set per candidate; the chosen gains are in `{dir_label}/best.toml`"
+            )),
+        ),
+        Kind::Margin => Ok(None),
+    }
+}
+
+/// The section of the instance table: its note, then the sortable table (the reproducing
+/// commands as code).
+fn instances_section(t: &instances::InstanceTable) -> String {
+    let mut page = String::from(
+        "<section id=\"instances\">\n<h2>Instances that left the envelope, and the worst ones</h2>\n",
+    );
+    page.push_str(&format!(
+        "<p>{}</p>\n",
+        markdown::inline(&t.note, &mut |a, _| escape(a))
+    ));
+    page.push_str("<table class=\"sortable\" id=\"instance-table\">\n<thead><tr>");
+    for h in &t.header {
+        page.push_str(&format!("<th>{}</th>", escape(h)));
+    }
+    page.push_str("</tr></thead>\n<tbody>\n");
+    for r in &t.rows {
+        page.push_str("<tr>");
+        for (k, c) in r.iter().enumerate() {
+            if t.header[k] == "reproduce" {
+                page.push_str(&format!("<td><code>{}</code></td>", escape(c)));
+            } else {
+                page.push_str(&format!("<td>{}</td>", escape(c)));
+            }
+        }
+        page.push_str("</tr>\n");
+    }
+    page.push_str("</tbody></table>\n</section>\n");
+    page
+}
+
+/// The section of the figures the Markdown did not show (`used[k]` false for `svgs[k]`); empty
+/// when it showed them all.
+fn other_figures(svgs: &[(PathBuf, String)], used: &[bool]) -> String {
+    let rest: Vec<usize> = (0..svgs.len()).filter(|&k| !used[k]).collect();
+    if rest.is_empty() {
+        return String::new();
+    }
+    let mut page = String::from("<section id=\"figures\">\n<h2>Figures</h2>\n");
+    for k in rest {
+        page.push_str(&figure(&svgs[k].0, &svgs[k].1, ""));
+    }
+    page.push_str("</section>\n");
+    page
 }
 
 /// The instance table of `dir/file`, `None` when the folder has no such file.
