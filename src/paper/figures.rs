@@ -33,8 +33,6 @@ pub fn figure_list() -> Vec<(u32, String, String)> {
 }
 
 pub(super) fn paper_figures(run: &PaperRun, dir: &Path) -> Result<Vec<Written>> {
-    let idx = |case: u32, law: &str, und: bool| PaperCase::index(case, law, und);
-    let tr = |k: usize| valid(&run.trajectories[k]);
     let mut out = Vec::new();
     let list = figure_list();
     for case in [1u32, 2] {
@@ -42,92 +40,111 @@ pub(super) fn paper_figures(run: &PaperRun, dir: &Path) -> Result<Vec<Written>> 
             .iter()
             .filter(|f| f.1.contains(&format!("-case{case}-")))
             .collect();
-        let pair = |und: bool| (idx(case, "ppc", und), idx(case, "pid", und));
-        let sub = |und: bool| {
-            if und {
-                "(b) with UND"
-            } else {
-                "(a) without UND"
-            }
+        let c = CaseFigures { run, case };
+        let save = |(_, stem, caption): &(u32, String, String), panels: Vec<Panel>| {
+            Figure::row(caption, panels).save(dir, stem)
         };
-        let t_end = run.numerics.horizon_s;
         // Figs. 3/8: angle.
-        let panels = [false, true]
-            .map(|und| {
-                let (p, q) = pair(und);
-                let td = run.cases[p].instance().envelope.theta_d;
-                Panel::Line(
-                    LineChart::new(sub(und), labels::TIME, labels::THETA)
-                        .with_series(Series::dashed(
-                            "θ_d",
-                            vec![(0.0, td), (t_end, td)],
-                            color::BLACK,
-                        ))
-                        .with_series(Series::line(
-                            "θ (proposed)",
-                            series(tr(p), col::THETA),
-                            color::BLUE,
-                        ))
-                        .with_series(Series::line(
-                            "θ (PID)",
-                            series(tr(q), col::THETA),
-                            color::ORANGE,
-                        ))
-                        .with_legend(Legend::LowerRight),
-                )
-            })
-            .to_vec();
-        out.push(Figure::row(&figs[0].2, panels).save(dir, &figs[0].1)?);
+        out.push(save(figs[0], c.both(|und| c.angle(und)))?);
         // Figs. 4/9, 5/10: angular velocity, tip deflection.
-        for (f, c, sym, ylabel) in [
-            (figs[1], col::OMEGA, "θ_t", labels::OMEGA),
-            (figs[2], col::W_TIP, "w(l, t)", labels::TIP),
-        ] {
-            let panels = [false, true]
-                .map(|und| {
-                    let (p, q) = pair(und);
-                    Panel::Line(
-                        LineChart::new(sub(und), labels::TIME, ylabel)
-                            .with_series(Series::line(
-                                &format!("{sym} (proposed)"),
-                                series(tr(p), c),
-                                color::BLUE,
-                            ))
-                            .with_series(Series::line(
-                                &format!("{sym} (PID)"),
-                                series(tr(q), c),
-                                color::ORANGE,
-                            )),
-                    )
-                })
-                .to_vec();
-            out.push(Figure::row(&f.2, panels).save(dir, &f.1)?);
-        }
+        out.push(save(
+            figs[1],
+            c.both(|und| c.comparison(c.chart(und, labels::OMEGA), und, (col::OMEGA, "θ_t"))),
+        )?);
+        out.push(save(
+            figs[2],
+            c.both(|und| c.comparison(c.chart(und, labels::TIP), und, (col::W_TIP, "w(l, t)"))),
+        )?);
         // Figs. 6/11: e(t) between ±rho(t).
-        let panels = [false, true]
-            .map(|und| {
-                let (p, q) = pair(und);
-                Panel::Line(
-                    LineChart::new(sub(und), labels::TIME, labels::ERROR)
-                        .with_envelope(&series(tr(p), col::RHO))
-                        .with_series(Series::line(
-                            "e(t) (proposed)",
-                            series(tr(p), col::E),
-                            color::BLUE,
-                        ))
-                        .with_series(Series::line(
-                            "e(t) (PID)",
-                            series(tr(q), col::E),
-                            color::ORANGE,
-                        )),
-                )
-            })
-            .to_vec();
-        out.push(Figure::row(&figs[3].2, panels).save(dir, &figs[3].1)?);
-        // Figs. 7/12: w(x, t), PID then proposed, one colour range for both.
+        out.push(save(figs[3], c.both(|und| c.tracking_error(und)))?);
+        // Figs. 7/12: w(x, t), PID then proposed.
+        out.push(save(figs[4], c.deformation())?);
+    }
+    Ok(out)
+}
+
+/// The figures of one case of the paper's runs: each a row of two panels, (a) without and
+/// (b) with UND, the proposed law beside PID in each.
+struct CaseFigures<'a> {
+    run: &'a PaperRun,
+    case: u32,
+}
+
+impl CaseFigures<'_> {
+    /// The panels of `panel(und)`, without UND then with it.
+    fn both(&self, panel: impl Fn(bool) -> LineChart) -> Vec<Panel> {
+        [false, true].map(|und| Panel::Line(panel(und))).to_vec()
+    }
+
+    /// The indices of the proposed law's run and PID's.
+    fn pair(&self, und: bool) -> (usize, usize) {
+        (
+            PaperCase::index(self.case, "ppc", und),
+            PaperCase::index(self.case, "pid", und),
+        )
+    }
+
+    /// The valid part of run `k`'s trajectory.
+    fn tr(&self, k: usize) -> &[[f64; 8]] {
+        valid(&self.run.trajectories[k])
+    }
+
+    /// An empty panel against time, titled by its UND setting.
+    fn chart(&self, und: bool, y_label: &str) -> LineChart {
+        let sub = if und {
+            "(b) with UND"
+        } else {
+            "(a) without UND"
+        };
+        LineChart::new(sub, labels::TIME, y_label)
+    }
+
+    /// `chart` with column `c` (named `sym`) of the proposed law's run and of PID's.
+    fn comparison(&self, chart: LineChart, und: bool, (c, sym): (usize, &str)) -> LineChart {
+        let (p, q) = self.pair(und);
+        chart
+            .with_series(Series::line(
+                &format!("{sym} (proposed)"),
+                series(self.tr(p), c),
+                color::BLUE,
+            ))
+            .with_series(Series::line(
+                &format!("{sym} (PID)"),
+                series(self.tr(q), c),
+                color::ORANGE,
+            ))
+    }
+
+    /// θ(t) of both laws beside θ_d.
+    fn angle(&self, und: bool) -> LineChart {
+        let (p, _) = self.pair(und);
+        let td = self.run.cases[p].instance().envelope.theta_d;
+        let t_end = self.run.numerics.horizon_s;
+        let chart = self.chart(und, labels::THETA).with_series(Series::dashed(
+            "θ_d",
+            vec![(0.0, td), (t_end, td)],
+            color::BLACK,
+        ));
+        self.comparison(chart, und, (col::THETA, "θ"))
+            .with_legend(Legend::LowerRight)
+    }
+
+    /// e(t) of both laws between the proposed law's ±ρ(t).
+    fn tracking_error(&self, und: bool) -> LineChart {
+        let (p, _) = self.pair(und);
+        let chart = self
+            .chart(und, labels::ERROR)
+            .with_envelope(&series(self.tr(p), col::RHO));
+        self.comparison(chart, und, (col::E, "e(t)"))
+    }
+
+    /// w(x, t) of the runs without UND, PID then proposed, one colour range for both.
+    fn deformation(&self) -> Vec<Panel> {
         let field = |law: &str| {
-            let k = idx(case, law, false);
-            &run.fields
+            let k = PaperCase::index(self.case, law, false);
+            &self
+                .run
+                .fields
                 .iter()
                 .find(|(i, _)| *i == k)
                 .expect("fields of the runs without UND")
@@ -135,12 +152,10 @@ pub(super) fn paper_figures(run: &PaperRun, dir: &Path) -> Result<Vec<Written>> 
         };
         let (fp, fq) = (field("pid"), field("ppc"));
         let m = fp.max_abs().max(fq.max_abs()).max(1e-12);
-        let panels = [("(a) PID", fp), ("(b) proposed law", fq)]
+        [("(a) PID", fp), ("(b) proposed law", fq)]
             .map(|(title, f)| Panel::Heat(deformation_map(title, f, m)))
-            .to_vec();
-        out.push(Figure::row(&figs[4].2, panels).save(dir, &figs[4].1)?);
+            .to_vec()
     }
-    Ok(out)
 }
 
 /// Heat map of `w(x, t)`: time across, position along the beam up, colour range `±m` m.

@@ -56,20 +56,12 @@ pub struct PaperOutcome {
     pub report: PathBuf,
 }
 
-/// Column names of the paper's `metrics.csv`.
+/// Column names of the paper's `metrics.csv`: the case, the metrics, then the context columns
+/// of a metrics.csv ([`crate::report::CONTEXT_COLUMNS`]).
 pub fn metrics_header() -> Vec<&'static str> {
     let mut h = vec!["case", "law", "und"];
     h.extend(Metrics::HEADER);
-    h.extend([
-        "tier",
-        "backend",
-        "precision",
-        "scheme",
-        "modes",
-        "elements",
-        "dt_s",
-        "steps",
-    ]);
+    h.extend(crate::report::CONTEXT_COLUMNS);
     h
 }
 

@@ -68,7 +68,26 @@ fn number(v: f64) -> String {
 
 pub(super) fn report_markdown(run: &PaperRun, claims: &[Claim], figures: &[Written]) -> String {
     let mut s = String::from("# The paper's claims, recomputed\n\n");
-    s.push_str(&format!(
+    s.push_str(&introduction(run));
+    s.push_str(&verdicts(claims));
+    for c in claims {
+        s.push_str(&claim_section(c));
+    }
+    s.push_str(&sanity_checks(run));
+    s.push_str(&runs_table(run));
+    s.push_str("## Figures\n\n");
+    for ((_, stem, caption), w) in figure_list().iter().zip(figures) {
+        let file = w.png.file_name().and_then(|f| f.to_str()).unwrap_or(stem);
+        s.push_str(&format!(
+            "### {caption}\n\n![{caption}](figures/{file})\n\n"
+        ));
+    }
+    s
+}
+
+/// What was computed, how and where, and where each number comes from.
+fn introduction(run: &PaperRun) -> String {
+    let mut s = format!(
         "Ma, Wen & Jin (2019), \"PDE model-based boundary control of a spacecraft with double flexible appendages under prescribed performance\": \
          the eight runs of DESIGN.md §3 (cases 1 and 2 × proposed law and PID × without and with UND), horizon {} s, \
          computed by flexsweep {} through the kernel tier ({}, dt = {:.4e} s, {} steps) \
@@ -82,50 +101,68 @@ pub(super) fn report_markdown(run: &PaperRun, claims: &[Claim], figures: &[Writt
         run.adapter,
         run.precision.name(),
         run.wall_s
-    ));
+    );
     s.push_str(
         "The deformation fields w(x, t) of Figs. 7 and 12 are not among the kernels' outputs: they come from the **CPU mirror of the kernel scheme** \
          (the same scheme and step, f64), run again for the four runs without UND.\n\n",
     );
     s.push_str("Every verdict below follows from the numbers printed next to it; `claims.csv` holds the same checks, `metrics.csv` the runs' metrics, `trajectories/` and `fields/` the data of the figures.\n\n");
-    s.push_str("## Verdicts\n\n| claim | verdict | statement |\n|---|---|---|\n");
+    s
+}
+
+/// `text` for a Markdown table cell (its `|` escaped).
+fn cell(text: &str) -> String {
+    text.replace('|', "\\|")
+}
+
+/// The table of the claims' verdicts.
+fn verdicts(claims: &[Claim]) -> String {
+    let mut s = String::from("## Verdicts\n\n| claim | verdict | statement |\n|---|---|---|\n");
     for c in claims {
         s.push_str(&format!(
             "| {} | **{}** | {} |\n",
             c.number,
             verdict(c.pass),
-            c.statement.replace('|', "\\|")
+            cell(c.statement)
         ));
     }
     s.push('\n');
-    for c in claims {
+    s
+}
+
+/// One claim: its statement, its criterion and the table of its checks.
+fn claim_section(c: &Claim) -> String {
+    let mut s = format!(
+        "## Claim {}: {}\n\n> {}\n\n",
+        c.number,
+        verdict(c.pass),
+        c.statement
+    );
+    s.push_str(&format!("Criterion: {}.\n\n", c.criterion));
+    s.push_str("| check | run | number | rule | verdict |\n|---|---|---:|---|---|\n");
+    for k in &c.checks {
+        let num = if k.unit.is_empty() {
+            number(k.value)
+        } else {
+            format!("{} {}", number(k.value), k.unit)
+        };
         s.push_str(&format!(
-            "## Claim {}: {}\n\n> {}\n\n",
-            c.number,
-            verdict(c.pass),
-            c.statement
+            "| {} | {} | {} | {} | {} |\n",
+            cell(&k.what),
+            k.run,
+            cell(&num),
+            cell(&k.rule),
+            verdict(k.pass)
         ));
-        s.push_str(&format!("Criterion: {}.\n\n", c.criterion));
-        s.push_str("| check | run | number | rule | verdict |\n|---|---|---:|---|---|\n");
-        for k in &c.checks {
-            let num = if k.unit.is_empty() {
-                number(k.value)
-            } else {
-                format!("{} {}", number(k.value), k.unit)
-            };
-            s.push_str(&format!(
-                "| {} | {} | {} | {} | {} |\n",
-                k.what.replace('|', "\\|"),
-                k.run,
-                num.replace('|', "\\|"),
-                k.rule.replace('|', "\\|"),
-                verdict(k.pass)
-            ));
-        }
-        s.push('\n');
     }
-    // Sanity checks (not claims).
-    s.push_str("## Sanity checks\n\n| check | run | computed | expected | verdict |\n|---|---|---:|---:|---|\n");
+    s.push('\n');
+    s
+}
+
+/// Sanity checks (not claims): τ(0) against DESIGN.md's formula, and the CPU-mirror fields' tip
+/// against the backend's trajectories.
+fn sanity_checks(run: &PaperRun) -> String {
+    let mut s = String::from("## Sanity checks\n\n| check | run | computed | expected | verdict |\n|---|---|---:|---:|---|\n");
     for case in [1u32, 2] {
         let k = PaperCase::index(case, "ppc", false);
         let inst = run.cases[k].instance();
@@ -162,8 +199,12 @@ pub(super) fn report_markdown(run: &PaperRun, claims: &[Claim], figures: &[Writt
         ));
     }
     s.push('\n');
-    // Runs.
-    s.push_str("## The eight runs\n\n| run | max \\|e\\|/ρ | first violation, s | settling time, s | e(T), rad | tip min, m | tip max, m | tip residual, m | decay ratio | max \\|τ\\|, N m | max \\|f\\|, N |\n|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
+    s
+}
+
+/// The eight runs' metrics.
+fn runs_table(run: &PaperRun) -> String {
+    let mut s = String::from("## The eight runs\n\n| run | max \\|e\\|/ρ | first violation, s | settling time, s | e(T), rad | tip min, m | tip max, m | tip residual, m | decay ratio | max \\|τ\\|, N m | max \\|f\\|, N |\n|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
     for (c, m) in run.cases.iter().zip(&run.metrics) {
         s.push_str(&format!(
             "| {} | {:.4} | {} | {:.2} | {:.3e} | {:.4} | {:.4} | {:.3e} | {:.4} | {:.3} | {:.4} |\n",
@@ -181,12 +222,5 @@ pub(super) fn report_markdown(run: &PaperRun, claims: &[Claim], figures: &[Writt
         ));
     }
     s.push_str("\n(decay ratio: tip residual / max |w(l)|; settling tolerance 0.01 rad; the clamp count and efforts are in `metrics.csv`.)\n\n");
-    s.push_str("## Figures\n\n");
-    for ((_, stem, caption), w) in figure_list().iter().zip(figures) {
-        let file = w.png.file_name().and_then(|f| f.to_str()).unwrap_or(stem);
-        s.push_str(&format!(
-            "### {caption}\n\n![{caption}](figures/{file})\n\n"
-        ));
-    }
     s
 }
