@@ -162,8 +162,8 @@ const METRICS: [&str; 12] = [
     "objective",
 ];
 
-/// A reader of `csv` and its header.
-fn open_csv(csv: &Path) -> Result<(csv::Reader<std::fs::File>, Vec<String>)> {
+/// A reader of `csv` and its header (the records not read yet).
+pub(super) fn open_csv(csv: &Path) -> Result<(csv::Reader<std::fs::File>, Vec<String>)> {
     let mut reader = csv::Reader::from_path(csv).map_err(|e| Error::CsvOpen {
         path: csv.into(),
         source: e,
@@ -181,7 +181,10 @@ fn open_csv(csv: &Path) -> Result<(csv::Reader<std::fs::File>, Vec<String>)> {
 }
 
 /// The records of `reader` (of file `csv`), all cells as text.
-fn read_records(reader: &mut csv::Reader<std::fs::File>, csv: &Path) -> Result<Vec<Vec<String>>> {
+pub(super) fn read_records(
+    reader: &mut csv::Reader<std::fs::File>,
+    csv: &Path,
+) -> Result<Vec<Vec<String>>> {
     let mut records = Vec::new();
     for r in reader.records() {
         let r = r.map_err(|e| Error::Csv {

@@ -400,30 +400,16 @@ fn run_record(dir: &Path) -> Result<String> {
     let mut s = String::from("<section id=\"record\">\n<h2>Run record</h2>\n");
     let metrics = dir.join("metrics.csv");
     if metrics.is_file() {
-        let mut reader = csv::Reader::from_path(&metrics).map_err(|e| Error::CsvOpen {
-            path: metrics.clone(),
-            source: e,
-        })?;
-        let header = reader
-            .headers()
-            .map_err(|e| Error::Csv {
-                path: metrics.clone(),
-                source: e,
-            })?
-            .clone();
+        let (mut reader, header) = instances::open_csv(&metrics)?;
         let cols: Vec<(usize, &str)> = CONTEXT_COLUMNS
             .iter()
             .filter_map(|&c| header.iter().position(|h| h == c).map(|i| (i, c)))
             .collect();
         if !cols.is_empty() {
             let mut values: Vec<Vec<String>> = vec![Vec::new(); cols.len()];
-            for r in reader.records() {
-                let r = r.map_err(|e| Error::Csv {
-                    path: metrics.clone(),
-                    source: e,
-                })?;
+            for r in instances::read_records(&mut reader, &metrics)? {
                 for (k, &(i, _)) in cols.iter().enumerate() {
-                    let v = r.get(i).unwrap_or("").to_string();
+                    let v = r.get(i).map_or("", String::as_str).to_string();
                     if !v.is_empty() && !values[k].contains(&v) {
                         values[k].push(v);
                     }
