@@ -10,6 +10,7 @@ use crate::params::{Instance, Numerics};
 pub use crate::real::Precision;
 use crate::real::Real;
 use crate::scheme::mirror::{run_cpu, run_mirror, BatchResult};
+use crate::scheme::modal::plan::{largest_row_bytes, DispatchPlan};
 use crate::scheme::{prepare_batch, KernelBatch};
 
 /// Where kernels run.
@@ -173,7 +174,7 @@ impl Backend {
 
 /// Largest number of instances per GPU batch on `ctx` for this setup.
 pub fn gpu_batch_capacity<R: Real>(ctx: &GpuContext, batch: &KernelBatch) -> usize {
-    let row = gpu::largest_row_bytes::<R>(&batch.setup);
+    let row = largest_row_bytes::<R>(&batch.setup);
     let by_binding = ctx.limits.max_storage_buffer_binding_size / row;
     let by_dispatch =
         ctx.limits.max_compute_workgroups_per_dimension as u64 * gpu::WORKGROUP_SIZE as u64;
@@ -209,10 +210,9 @@ fn run_gpu<R: Real>(
             };
             let done_before = done as f64 / n as f64;
             let frac = chunk.len() as f64 / n as f64;
-            let r = gpu::run_batch::<R>(
+            let r = gpu::run_batch(
                 ctx,
-                sub,
-                class,
+                &DispatchPlan::<R>::new(sub, class),
                 index,
                 &|f| progress(done_before + f * frac),
                 obs,

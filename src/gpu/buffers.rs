@@ -2,25 +2,7 @@
 //! buffer sizes, and one batch's buffers and bind groups, kept on the context for reuse.
 
 use super::context::{GpuContext, GpuError};
-use super::runner::StepUniforms;
-use crate::metrics::slot;
-use crate::real::Real;
-use crate::scheme::BatchSetup;
-
-/// Bytes per instance of the largest per-instance buffer, for batch sizing.
-pub(crate) fn largest_row_bytes<R: Real>(setup: &BatchSetup) -> u64 {
-    let b = R::BYTES as u64;
-    [
-        setup.param_count() as u64 * b,
-        setup.uparam_count() as u64 * 4,
-        setup.state_count() as u64 * b,
-        slot::COUNT as u64 * b,
-        setup.ring_slots as u64 * b,
-    ]
-    .into_iter()
-    .max()
-    .unwrap()
-}
+use crate::scheme::modal::plan::StepUniforms;
 
 /// What decides whether a batch can reuse the previous batch's buffers: they must be at least
 /// this large (the kernel indexes them with the batch's own instance count, so a larger buffer

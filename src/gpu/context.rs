@@ -154,7 +154,7 @@ pub struct GpuContext {
     /// The adapter's device type (decides `auto` and the dispatch sizing).
     pub device_type: wgpu::DeviceType,
     /// How batches are cut into dispatches and submissions on this adapter.
-    pub dispatch_plan: super::runner::DispatchPlan,
+    pub dispatch_budget: super::runner::DispatchBudget,
     /// Batches that came back incomplete and were run again with short dispatches (each is also
     /// warned about on screen). 0 is expected: a retry means a dispatch budget is wrong.
     pub retried_batches: std::sync::atomic::AtomicUsize,
@@ -166,7 +166,8 @@ pub struct GpuContext {
     /// that one set of bind groups serves every pipeline.
     pub(crate) bind_layout: wgpu::BindGroupLayout,
     pub(crate) pipeline_layout: wgpu::PipelineLayout,
-    /// Compiled pipelines by (scheme, precision, path class; nodes or mode slots): built once per sweep.
+    /// Compiled pipelines by (kernel, precision, node or mode-slot count; specialisation): built once
+    /// per sweep.
     pub(crate) pipelines:
         Mutex<std::collections::HashMap<super::runner::PipelineKey, wgpu::ComputePipeline>>,
 }
@@ -217,7 +218,7 @@ impl GpuContext {
         device.set_device_lost_callback(move |reason, msg| {
             *lost_cb.lock().unwrap() = Some(format!("{reason:?}: {msg}"));
         });
-        let dispatch_plan = super::runner::DispatchPlan::for_adapter(
+        let dispatch_budget = super::runner::DispatchBudget::for_adapter(
             &summary.name,
             device_type == wgpu::DeviceType::Cpu,
         );
@@ -229,7 +230,7 @@ impl GpuContext {
             shader_f64,
             limits,
             device_type,
-            dispatch_plan,
+            dispatch_budget,
             buffers: Mutex::new(None),
             retried_batches: Default::default(),
             bind_layout,

@@ -1,24 +1,23 @@
-//! One batch on the GPU: pipeline (built once per precision and node count), the
-//! struct-of-arrays uploads, the time loop chunked over dispatches and submissions (see
-//! [`DispatchPlan`]), readback of metrics and of the captured trajectories only.
+//! One batch on the GPU, executing the [`DispatchPlan`] its scheme built: the pipelines it names
+//! (compiled once per kernel, precision and specialisation, kept on the context), its uploads into
+//! the context's buffers, its time loop chunked over dispatches and submissions (sized by the
+//! adapter's [`DispatchBudget`]), and its read-backs. What the kernels need (which pipelines in
+//! which order, which buffers, how many steps per dispatch, what the read-back words mean) is the
+//! plan's: this module only uploads, dispatches and reads back.
 
-use super::buffers::{largest_row_bytes, BatchBuffers, BufferSizes};
+use super::buffers::{BatchBuffers, BufferSizes};
 use super::context::{GpuContext, GpuError, GpuSource};
-use super::source::batch_kernel;
-use crate::metrics::slot;
-use crate::metrics::Metrics;
 use crate::real::{Precision, Real};
-use crate::scheme::layout::TRAJ_COLUMNS;
 use crate::scheme::mirror::BatchResult;
-use crate::scheme::modal::layout::PathClass;
-use crate::scheme::prepare::DeviceTables;
-use crate::scheme::{BatchSetup, KernelBatch, KernelScheme};
+use crate::scheme::modal::plan::{DispatchPlan, Schedule, StepBudget, Uploads};
+use std::time::Instant;
 
 /// Threads per workgroup (`@workgroup_size` in the shader).
 pub const WORKGROUP_SIZE: u32 = 64;
+
 /// How a batch's time loop is cut into dispatches and submissions on an adapter.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct DispatchPlan {
+pub struct DispatchBudget {
     /// Instance-steps per dispatch: enough to amortise the state's load and store per dispatch.
     pub instance_steps_per_dispatch: u64,
     /// Upper bound of steps per dispatch (each thread loops over them).
@@ -32,8 +31,8 @@ pub struct DispatchPlan {
     pub submit_target_s: f64,
 }
 
-impl DispatchPlan {
-    /// The plan for an adapter. lavapipe (Mesa's llvmpipe, matched by name) keeps the workaround
+impl DispatchBudget {
+    /// The budget of an adapter. lavapipe (Mesa's llvmpipe, matched by name) keeps the workaround
     /// it needs; a hardware adapter gets long dispatches and long submissions.
     ///
     /// lavapipe, seen with Mesa 22.3: dispatches of 12543-20001 steps per thread silently did not
@@ -67,251 +66,338 @@ impl DispatchPlan {
             }
         }
     }
-}
 
-/// The kernel's uniform block (`struct Dispatch` in `shaders/step.wgsl`); layout checked against
-/// the WGSL by naga reflection in `tests/gpu_layout.rs`.
-#[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Eq, bytemuck::Pod, bytemuck::Zeroable)]
-pub struct StepUniforms {
-    /// Instances in the batch: the stride of every struct-of-arrays buffer.
-    pub n_instances: u32,
-    /// First sample n this dispatch runs.
-    pub step0: u32,
-    /// Samples this dispatch runs from `step0` (cut at `last_step`).
-    pub step_count: u32,
-    /// The run's last sample, [`BatchSetup::steps`] (n = 0..=last_step).
-    pub last_step: u32,
-    /// First sample of the tip-residual window (the last 20 % of the horizon).
-    pub residual_start: u32,
-    /// Trajectory decimation: every `decimate`-th sample is captured.
-    pub decimate: u32,
-    /// Captured samples per trajectory (the stride of a slot in the trajectory buffer).
-    pub traj_samples: u32,
-    /// Slots of each instance's delayed-torque ring (0 when no instance is delayed).
-    pub ring_slots: u32,
-    /// Modal kernel: 0, or each dispatch is a pair, the stalling pipeline then the full one
-    /// (`STIFF_STEPS` in `shaders/modal.wgsl`), both continuing each instance from `resume`, the
-    /// stalling one for up to `step_count` steps, the full one for up to `pair_budget` short of
-    /// the pair's frontier `step0 + step_count`.
-    pub pair_budget: u32,
-}
-
-/// One specialisation of a kernel's pipeline: the modal path class, if any, and whether it is the
-/// stalling half of a pair (`STIFF_STEPS` in `shaders/modal.wgsl`).
-#[derive(Debug, Clone, Copy, PartialEq)]
-struct Variant {
-    class: Option<PathClass>,
-    stall: bool,
-}
-
-impl Variant {
-    /// The pipeline-overridable constants it sets.
-    fn constants(&self) -> Vec<(&'static str, f64)> {
-        let mut c: Vec<(&'static str, f64)> = self
-            .class
-            .map(|c| c.overrides().to_vec())
-            .unwrap_or_default();
-        if self.stall {
-            c.push(("STIFF_STEPS", 1.0));
+    /// What one dispatch may take, with at most `max_steps_per_dispatch` steps: the plan's
+    /// schedule sizes its dispatches to it.
+    fn step_budget(&self, max_steps_per_dispatch: u32) -> StepBudget {
+        StepBudget {
+            instance_steps_per_dispatch: self.instance_steps_per_dispatch,
+            max_steps_per_dispatch,
         }
-        c
     }
 }
 
-/// The key a pipeline is cached under: scheme, precision and variant, and its node or mode-slot count.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+/// The key a pipeline is cached under: the kernel (entry point, precision, node or mode-slot
+/// count) and the pipeline-overridable constants it is specialised by (values as bits).
+#[derive(Debug, Clone, PartialEq, Eq, Hash)]
 pub(crate) struct PipelineKey {
-    scheme: KernelScheme,
+    entry: &'static str,
     precision: Precision,
-    class: Option<PathClass>,
-    stall: bool,
     size: usize,
+    constants: Vec<(&'static str, u64)>,
 }
 
-impl PipelineKey {
-    fn new(setup: &BatchSetup, precision: Precision, variant: Variant) -> Self {
-        Self {
-            scheme: setup.scheme,
-            precision,
-            class: variant.class,
-            stall: variant.stall,
-            size: setup.nodes.max(setup.slots),
+/// One batch's run on a context, by the names its errors give: the kernel's entry point and the
+/// batch's index in the run.
+struct Job<'a> {
+    ctx: &'a GpuContext,
+    kernel: &'static str,
+    batch: usize,
+}
+
+impl Job<'_> {
+    /// A [`GpuError::Kernel`] of this batch.
+    fn error(&self, why: String, source: Option<GpuSource>) -> GpuError {
+        GpuError::Kernel {
+            kernel: self.kernel.into(),
+            batch: self.batch,
+            why,
+            source,
         }
     }
-}
 
-fn pipeline(
-    ctx: &GpuContext,
-    setup: &BatchSetup,
-    precision: Precision,
-    variant: Variant,
-    source: &str,
-    entry: &'static str,
-    batch: usize,
-) -> Result<wgpu::ComputePipeline, GpuError> {
-    let key = PipelineKey::new(setup, precision, variant);
-    if let Some(p) = ctx.pipelines.lock().unwrap().get(&key) {
-        return Ok(p.clone());
+    /// Fails when a buffer of the batch exceeds the adapter's binding limit, or its dispatches
+    /// the workgroup limit.
+    fn check_limits(&self, n: usize, bytes: &[&[u8]], groups: u32) -> Result<(), GpuError> {
+        let limit = self.ctx.limits.max_storage_buffer_binding_size;
+        let largest = bytes.iter().map(|b| b.len() as u64).max().unwrap_or(0);
+        if largest > limit {
+            return Err(self.error(
+                format!("batch of {n} instances needs {largest} bytes in one binding, above the adapter's {limit}"),
+                None,
+            ));
+        }
+        if groups > self.ctx.limits.max_compute_workgroups_per_dimension {
+            return Err(self.error(
+                format!("{groups} workgroups exceed the adapter's per-dimension limit"),
+                None,
+            ));
+        }
+        Ok(())
     }
-    let scope = ctx.device.push_error_scope(wgpu::ErrorFilter::Validation);
-    let module = ctx
-        .device
-        .create_shader_module(wgpu::ShaderModuleDescriptor {
-            label: Some(entry),
-            source: wgpu::ShaderSource::Wgsl(source.into()),
+
+    /// Waits for submission `index` (every submission when `None`); fails when the device was
+    /// lost or the poll failed.
+    fn wait(&self, index: Option<wgpu::SubmissionIndex>) -> Result<(), GpuError> {
+        let r = self.ctx.device.poll(wgpu::PollType::Wait {
+            submission_index: index,
+            timeout: None,
         });
-    let constants = variant.constants();
-    let pipe = ctx
-        .device
-        .create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-            label: Some(entry),
-            layout: Some(&ctx.pipeline_layout),
+        if let Some(why) = self.ctx.lost.lock().unwrap().clone() {
+            return Err(GpuError::DeviceLost {
+                kernel: self.kernel.into(),
+                batch: self.batch,
+                why,
+            });
+        }
+        r.map_err(|e| self.error(format!("device poll failed: {e}"), Some(Box::new(e))))?;
+        Ok(())
+    }
+
+    /// The first `bytes` bytes of `src`, through a staging buffer.
+    fn read_back(&self, src: &wgpu::Buffer, bytes: u64) -> Result<Vec<u8>, GpuError> {
+        let (dev, queue) = (&self.ctx.device, &self.ctx.queue);
+        let staging = dev.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("readback"),
+            size: bytes,
+            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let mut enc = dev.create_command_encoder(&Default::default());
+        enc.copy_buffer_to_buffer(src, 0, &staging, 0, bytes);
+        queue.submit([enc.finish()]);
+        let (tx, rx) = std::sync::mpsc::channel();
+        staging.map_async(wgpu::MapMode::Read, .., move |r| {
+            let _ = tx.send(r);
+        });
+        self.wait(None)?;
+        let failed = |what: &str, e: GpuSource| self.error(format!("{what}: {e}"), Some(e));
+        rx.recv()
+            .map_err(|e| failed("readback never completed", Box::new(e)))?
+            .map_err(|e| failed("readback failed", Box::new(e)))?;
+        let view = staging
+            .get_mapped_range(..)
+            .map_err(|e| failed("readback mapping failed", Box::new(e)))?;
+        let out = view.to_vec();
+        drop(view);
+        staging.unmap();
+        Ok(out)
+    }
+
+    /// The plan's pipeline with `constants`, from the context's cache or compiled (the source is
+    /// generated only then).
+    fn pipeline<R: Real>(
+        &self,
+        plan: &DispatchPlan<R>,
+        constants: &[(&'static str, f64)],
+    ) -> Result<wgpu::ComputePipeline, GpuError> {
+        let key = PipelineKey {
+            entry: plan.entry(),
+            precision: R::PRECISION,
+            size: plan.source_size(),
+            constants: constants.iter().map(|&(k, v)| (k, v.to_bits())).collect(),
+        };
+        if let Some(p) = self.ctx.pipelines.lock().unwrap().get(&key) {
+            return Ok(p.clone());
+        }
+        let dev = &self.ctx.device;
+        let scope = dev.push_error_scope(wgpu::ErrorFilter::Validation);
+        let module = dev.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some(self.kernel),
+            source: wgpu::ShaderSource::Wgsl(plan.source().into()),
+        });
+        let pipe = dev.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+            label: Some(self.kernel),
+            layout: Some(&self.ctx.pipeline_layout),
             module: &module,
-            entry_point: Some(entry),
+            entry_point: Some(self.kernel),
             compilation_options: wgpu::PipelineCompilationOptions {
-                constants: &constants,
+                constants,
                 ..Default::default()
             },
             cache: None,
         });
-    if let Some(err) = pollster::block_on(scope.pop()) {
-        return Err(GpuError::Kernel {
-            kernel: entry.into(),
-            batch,
-            why: format!("pipeline creation failed: {err}"),
-            source: Some(Box::new(err)),
-        });
+        if let Some(err) = pollster::block_on(scope.pop()) {
+            return Err(self.error(
+                format!("pipeline creation failed: {err}"),
+                Some(Box::new(err)),
+            ));
+        }
+        self.ctx.pipelines.lock().unwrap().insert(key, pipe.clone());
+        Ok(pipe)
     }
-    ctx.pipelines.lock().unwrap().insert(key, pipe.clone());
-    Ok(pipe)
-}
 
-fn read_back<T: bytemuck::Pod>(
-    ctx: &GpuContext,
-    src: &wgpu::Buffer,
-    bytes: u64,
-    kernel: &str,
-    batch: usize,
-) -> Result<Vec<T>, GpuError> {
-    let staging = ctx.device.create_buffer(&wgpu::BufferDescriptor {
-        label: Some("readback"),
-        size: bytes,
-        usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-        mapped_at_creation: false,
-    });
-    let mut enc = ctx.device.create_command_encoder(&Default::default());
-    enc.copy_buffer_to_buffer(src, 0, &staging, 0, bytes);
-    ctx.queue.submit([enc.finish()]);
-    let (tx, rx) = std::sync::mpsc::channel();
-    staging.map_async(wgpu::MapMode::Read, .., move |r| {
-        let _ = tx.send(r);
-    });
-    wait(ctx, kernel, batch)?;
-    let kernel_err = |what: &str, e: GpuSource| GpuError::Kernel {
-        kernel: kernel.into(),
-        batch,
-        why: format!("{what}: {e}"),
-        source: Some(e),
-    };
-    rx.recv()
-        .map_err(|e| kernel_err("readback never completed", Box::new(e)))?
-        .map_err(|e| kernel_err("readback failed", Box::new(e)))?;
-    let view = staging
-        .get_mapped_range(..)
-        .map_err(|e| kernel_err("readback mapping failed", Box::new(e)))?;
-    let out = bytemuck::cast_slice::<u8, T>(&view).to_vec();
-    drop(view);
-    staging.unmap();
-    Ok(out)
-}
-
-fn wait(ctx: &GpuContext, kernel: &str, batch: usize) -> Result<(), GpuError> {
-    wait_until(ctx, None, kernel, batch)
-}
-
-fn wait_for(
-    ctx: &GpuContext,
-    index: wgpu::SubmissionIndex,
-    kernel: &str,
-    batch: usize,
-) -> Result<(), GpuError> {
-    wait_until(ctx, Some(index), kernel, batch)
-}
-
-fn wait_until(
-    ctx: &GpuContext,
-    index: Option<wgpu::SubmissionIndex>,
-    kernel: &str,
-    batch: usize,
-) -> Result<(), GpuError> {
-    let r = ctx.device.poll(wgpu::PollType::Wait {
-        submission_index: index,
-        timeout: None,
-    });
-    if let Some(why) = ctx.lost.lock().unwrap().clone() {
-        return Err(GpuError::DeviceLost {
-            kernel: kernel.into(),
-            batch,
-            why,
-        });
+    /// Writes `uploads` into the context's buffers: the previous batch's when they are large
+    /// enough (every batch of a sweep after its first, path classes included: only contents are
+    /// written), else a new set.
+    fn upload<'c, R: Real>(
+        &self,
+        cache: &'c mut Option<BatchBuffers>,
+        uploads: &Uploads<R>,
+    ) -> Result<&'c BatchBuffers, GpuError> {
+        let bytes = uploads.bytes();
+        let sizes = BufferSizes {
+            bytes: bytes.map(|b| b.len() as u64),
+            uniform_slots: self.ctx.dispatch_budget.max_dispatches_per_submit.max(1) as u64,
+        };
+        if !cache.as_ref().is_some_and(|b| b.sizes.holds(&sizes)) {
+            *cache = None; // free the old set before allocating the new one
+            *cache = Some(BatchBuffers::new(self.ctx, sizes, self.kernel, self.batch)?);
+        }
+        let bufs = cache.as_ref().expect("buffers were just made");
+        for (buffer, b) in bufs.storage.iter().zip(bytes) {
+            self.ctx.queue.write_buffer(buffer, 0, b);
+        }
+        Ok(bufs)
     }
-    r.map_err(|e| GpuError::Kernel {
-        kernel: kernel.into(),
-        batch,
-        why: format!("device poll failed: {e}"),
-        source: Some(Box::new(e)),
-    })?;
-    Ok(())
 }
 
-/// Runs one prepared batch (already sized to the adapter's limits) in precision `R`, with the
-/// pipeline specialised to `class` where every instance of the batch is of that modal path class
-/// (see [`KernelBatch::path_classes`]; `None`: the kernel decides per instance).
-/// `batch_index` names the batch in errors; `progress` gets the fraction of steps done; `obs` is
-/// warned when the batch is retried with shorter dispatches.
+/// The device side of a batch's time loop: its compiled pipelines (in dispatch order), its
+/// buffers, and the workgroups of each dispatch.
+struct Dispatcher<'a> {
+    job: &'a Job<'a>,
+    bufs: &'a BatchBuffers,
+    pipelines: &'a [wgpu::ComputePipeline],
+    groups: u32,
+}
+
+impl Dispatcher<'_> {
+    /// Runs every round of `sched`: submissions of dispatches, the next recorded while the one
+    /// before runs; `progress` gets the fraction of samples each finished submission covered.
+    fn run(&self, sched: &mut Schedule, progress: &dyn Fn(f64)) -> Result<(), GpuError> {
+        let budget = self.job.ctx.dispatch_budget;
+        let mut dispatches_left = sched.first_round();
+        // Dispatches per submission: starts at 1 and grows toward `submit_target_s` from the
+        // measured time of the submissions so far; at most two submissions are in flight.
+        let mut per_submit = 1u32;
+        let mut in_flight: Option<(wgpu::SubmissionIndex, f64, Instant)> = None;
+        loop {
+            let mut next = None;
+            if dispatches_left > 0 {
+                let (index, recorded) =
+                    self.submit(sched, dispatches_left.min(per_submit as u64))?;
+                dispatches_left -= recorded;
+                next = Some((index, sched.done_fraction(), Instant::now()));
+            }
+            // Wait for the older submission (the new one keeps the device busy meanwhile).
+            if let Some((index, done, started)) = in_flight.take() {
+                self.job.wait(Some(index))?;
+                let took = started.elapsed().as_secs_f64();
+                progress(done);
+                if took < budget.submit_target_s / 2.0 {
+                    per_submit = (per_submit * 2).min(budget.max_dispatches_per_submit);
+                }
+            }
+            in_flight = next;
+            if dispatches_left == 0 {
+                // The round's last submission: wait for it here.
+                if let Some((index, done, _)) = in_flight.take() {
+                    self.job.wait(Some(index))?;
+                    progress(done);
+                }
+                // A catch-up round, if the plan asks for one, runs as one submission.
+                let Some(round) = self.catch_up(sched)? else {
+                    break;
+                };
+                dispatches_left = round.min(budget.max_dispatches_per_submit as u64);
+                per_submit = budget.max_dispatches_per_submit;
+            }
+        }
+        Ok(())
+    }
+
+    /// Records and submits up to `count` dispatches of `sched` (at most one per uniform slot),
+    /// each running the pipelines in order; returns the submission and the dispatches recorded.
+    fn submit(
+        &self,
+        sched: &mut Schedule,
+        count: u64,
+    ) -> Result<(wgpu::SubmissionIndex, u64), GpuError> {
+        let (ctx, bufs) = (self.job.ctx, self.bufs);
+        let scope = ctx.device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let first = sched.frontier();
+        let mut enc = ctx
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("step chunks"),
+            });
+        let mut recorded = 0;
+        {
+            let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                label: Some(self.job.kernel),
+                timestamp_writes: None,
+            });
+            for (k, bind) in bufs.binds.iter().enumerate().take(count as usize) {
+                let uni = sched.next_dispatch();
+                ctx.queue.write_buffer(
+                    &bufs.uniform,
+                    k as u64 * bufs.align,
+                    bytemuck::bytes_of(&uni),
+                );
+                pass.set_bind_group(0, bind, &[]);
+                for pipe in self.pipelines {
+                    pass.set_pipeline(pipe);
+                    pass.dispatch_workgroups(self.groups, 1, 1);
+                }
+                recorded += 1;
+            }
+        }
+        let index = ctx.queue.submit([enc.finish()]);
+        if let Some(err) = pollster::block_on(scope.pop()) {
+            return Err(self.job.error(
+                format!("dispatches from step {first} failed validation: {err}"),
+                Some(Box::new(err)),
+            ));
+        }
+        Ok((index, recorded))
+    }
+
+    /// After a round: the dispatches of the next one, from the buffer the schedule reads back to
+    /// decide (none when it needs none).
+    fn catch_up(&self, sched: &mut Schedule) -> Result<Option<u64>, GpuError> {
+        let Some(read) = sched.catch_up_read() else {
+            return Ok(None);
+        };
+        let words = self
+            .job
+            .read_back(&self.bufs.storage[read.buffer], read.bytes)?;
+        Ok(sched.next_round(&words))
+    }
+}
+
+/// Runs one batch's plan in precision `R`. `batch_index` names the batch in errors; `progress`
+/// gets the fraction of steps done; `obs` is warned when the batch came back incomplete and is
+/// retried once with shorter dispatches ([`DispatchBudget::retry_steps_per_dispatch`]).
 pub fn run_batch<R: Real>(
     ctx: &GpuContext,
-    batch: &KernelBatch,
-    class: Option<PathClass>,
+    plan: &DispatchPlan<R>,
     batch_index: usize,
     progress: &dyn Fn(f64),
     obs: &dyn crate::observe::Observer,
 ) -> Result<BatchResult, GpuError> {
-    let plan = ctx.dispatch_plan;
-    match run_batch_with::<R>(
+    let budget = ctx.dispatch_budget;
+    match run_attempt(
         ctx,
-        batch,
-        class,
+        plan,
         batch_index,
         progress,
-        plan.max_steps_per_dispatch,
+        budget.max_steps_per_dispatch,
     ) {
         Err(GpuError::Incomplete { why, .. }) => {
             ctx.retried_batches
                 .fetch_add(1, std::sync::atomic::Ordering::Relaxed);
             obs.warn(&format!(
                 "kernel `{}`, batch {batch_index}: {why}; retrying with {} steps per dispatch",
-                batch_kernel::<R>(&batch.setup).1,
-                plan.retry_steps_per_dispatch
+                plan.entry(),
+                budget.retry_steps_per_dispatch
             ));
-            run_batch_with::<R>(
+            run_attempt(
                 ctx,
-                batch,
-                class,
+                plan,
                 batch_index,
                 progress,
-                plan.retry_steps_per_dispatch,
+                budget.retry_steps_per_dispatch,
             )
         }
         other => other,
     }
 }
 
-fn run_batch_with<R: Real>(
+/// One run of `plan` with at most `max_steps_per_dispatch` steps per dispatch: upload, dispatch
+/// every round of its schedule, read back, and the plan's interpretation of the words.
+fn run_attempt<R: Real>(
     ctx: &GpuContext,
-    batch: &KernelBatch,
-    class: Option<PathClass>,
+    plan: &DispatchPlan<R>,
     batch_index: usize,
     progress: &dyn Fn(f64),
     max_steps_per_dispatch: u32,
@@ -319,296 +405,38 @@ fn run_batch_with<R: Real>(
     if R::PRECISION == Precision::F64 && !ctx.shader_f64 {
         return Err(GpuError::NoF64(ctx.adapter.name.clone()));
     }
-    let setup = batch.setup;
-    let n = batch.len();
-    let (source, entry) = batch_kernel::<R>(&setup);
-    let limit = ctx.limits.max_storage_buffer_binding_size;
-    let row = largest_row_bytes::<R>(&setup);
-    let traj_len =
-        (batch.traj_count.max(1) * setup.traj_samples as usize * TRAJ_COLUMNS.len()) as u64;
-    if row * n as u64 > limit || traj_len * R::BYTES as u64 > limit {
-        return Err(GpuError::Kernel {
-            kernel: entry.into(),
-            batch: batch_index,
-            why: format!(
-                "batch of {n} instances needs {} bytes in one binding, above the adapter's {limit}",
-                (row * n as u64).max(traj_len * R::BYTES as u64)
-            ),
-            source: None,
-        });
-    }
-    let groups = (n as u32).div_ceil(WORKGROUP_SIZE);
-    if groups > ctx.limits.max_compute_workgroups_per_dimension {
-        return Err(GpuError::Kernel {
-            kernel: entry.into(),
-            batch: batch_index,
-            why: format!("{groups} workgroups exceed the adapter's per-dimension limit"),
-            source: None,
-        });
-    }
-    let pipe = pipeline(
+    let job = Job {
         ctx,
-        &setup,
-        R::PRECISION,
-        Variant {
-            class,
-            stall: false,
-        },
-        &source,
-        entry,
-        batch_index,
-    )?;
-    // Undelayed modal classes run each dispatch as a pair: the stalling pipeline without the
-    // stiff sub-step code, then the full one for the instances it stopped (see `STIFF_STEPS`).
-    // Delayed steps are never sub-stepped, so their pipeline has no such code to leave out.
-    let paired =
-        setup.scheme == KernelScheme::Modal && class.is_some_and(|c| !c.delayed && !c.sampled);
-    let stall_pipe = if paired {
-        Some(pipeline(
-            ctx,
-            &setup,
-            R::PRECISION,
-            Variant { class, stall: true },
-            &source,
-            entry,
-            batch_index,
-        )?)
-    } else {
-        None
+        kernel: plan.entry(),
+        batch: batch_index,
     };
-
-    // The scheme's tables, ready to upload (struct-of-arrays, kernel precision, initial state).
-    let DeviceTables {
-        params,
-        uparams,
-        state,
-        metrics,
-        ring,
-    } = batch.device_tables::<R>();
-    let resume = vec![0u32; n];
-    let traj = vec![R::zero(); traj_len as usize];
-
-    let dev = &ctx.device;
-    let plan = ctx.dispatch_plan;
-    let sizes = BufferSizes {
-        bytes: [
-            params.len() * R::BYTES,
-            uparams.len() * 4,
-            state.len() * R::BYTES,
-            metrics.len() * R::BYTES,
-            ring.len() * R::BYTES,
-            traj.len() * R::BYTES,
-            resume.len() * 4,
-        ]
-        .map(|b| b as u64),
-        uniform_slots: plan.max_dispatches_per_submit.max(1) as u64,
-    };
-    // The buffers and bind groups of the previous batch are reused when they are large enough
-    // (every batch of a sweep after its first, path classes included): only contents are written.
-    let mut cache = ctx.buffers.lock().unwrap();
-    let reuse = cache.as_ref().is_some_and(|b| b.sizes.holds(&sizes));
-    if !reuse {
-        *cache = None; // free the old set before allocating the new one
-        *cache = Some(BatchBuffers::new(ctx, sizes, entry, batch_index)?);
-    }
-    let bufs = cache.as_ref().expect("buffers were just made");
-    for (buffer, bytes) in bufs.storage.iter().zip([
-        bytemuck::cast_slice::<R, u8>(&params),
-        bytemuck::cast_slice(&uparams),
-        bytemuck::cast_slice(&state),
-        bytemuck::cast_slice(&metrics),
-        bytemuck::cast_slice(&ring),
-        bytemuck::cast_slice(&traj),
-        bytemuck::cast_slice(&resume),
-    ]) {
-        ctx.queue.write_buffer(buffer, 0, bytes);
-    }
-    drop((params, uparams, state, metrics, ring, traj, resume));
-    let [_, _, _, b_metrics, _, b_traj, b_resume] = &bufs.storage;
-    let (b_uniform, binds, align) = (&bufs.uniform, &bufs.binds, bufs.align);
-
-    let total = setup.steps as u64 + 1; // samples n = 0..=steps
-                                        // A modal step may run `substeps` sub-steps where the barrier is stiff: a pipeline that runs
-                                        // them gets a budget for them (seen on lavapipe: 512 instances x 1024 modal steps of 3
-                                        // sub-steps came back incomplete). A class's pipelines do not: delayed steps are never
-                                        // sub-stepped, and an undelayed class runs as pairs, whose full pipeline has its own budget
-                                        // (`pair_budget`). On lavapipe, 1024 steps per dispatch instead of 64 made the modal kernel
-                                        // ~1.2x faster: each dispatch reloads every instance's tables.
-    let per_step = if class.is_some() {
-        1
-    } else {
-        setup.substeps.max(1)
-    };
-    let cap = (max_steps_per_dispatch / per_step)
-        .max(16)
-        .min(max_steps_per_dispatch);
-    let chunk = ((plan.instance_steps_per_dispatch / (n as u64 * per_step as u64)).clamp(1, total)
-        as u32)
-        .min(cap);
-    // A pair's full pipeline runs at most this many steps per dispatch, each possibly sub-stepped:
-    // the budget of the pipelines without classes. Instances a stiff stretch left behind the
-    // pairs' frontier then advance at their own pace (`resume`) and are caught up at the end
-    // (pairs whose frontier is the last sample).
-    let pair_budget = if paired {
-        (max_steps_per_dispatch / setup.substeps.max(1)).clamp(1, chunk)
-    } else {
-        0
-    };
-    let mut step0 = 0u32;
-    let mut dispatches_left = total.div_ceil(chunk as u64);
-    // Catch-up rounds so far, and the most there can be: every round advances each instance not
-    // done by at least one step (an incomplete batch is reported, and retried, past that).
-    let mut catch_up_rounds = 0u64;
-    // Dispatches per submission: starts at 1 and grows toward `submit_target_s` from the measured
-    // time of the submissions so far; at most two submissions are in flight.
-    let mut per_submit = 1u32;
-    let mut in_flight: Option<(wgpu::SubmissionIndex, u32, std::time::Instant)> = None;
-    loop {
-        let mut next = None;
-        if dispatches_left > 0 {
-            let scope = dev.push_error_scope(wgpu::ErrorFilter::Validation);
-            let first = step0;
-            let mut enc = dev.create_command_encoder(&wgpu::CommandEncoderDescriptor {
-                label: Some("step chunks"),
-            });
-            {
-                let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
-                    label: Some(entry),
-                    timestamp_writes: None,
-                });
-                pass.set_pipeline(&pipe);
-                for (k, bind) in binds.iter().enumerate().take(per_submit as usize) {
-                    if dispatches_left == 0 {
-                        break;
-                    }
-                    // A pair's step count is each instance's budget from its own resume point.
-                    let count = if paired {
-                        chunk
-                    } else {
-                        chunk.min((total - step0 as u64) as u32)
-                    };
-                    let uni = StepUniforms {
-                        n_instances: n as u32,
-                        step0,
-                        step_count: count,
-                        last_step: setup.steps,
-                        residual_start: setup.residual_start,
-                        decimate: setup.decimate,
-                        traj_samples: setup.traj_samples,
-                        ring_slots: setup.ring_slots,
-                        pair_budget,
-                    };
-                    ctx.queue
-                        .write_buffer(b_uniform, k as u64 * align, bytemuck::bytes_of(&uni));
-                    pass.set_bind_group(0, bind, &[]);
-                    if let Some(stall) = &stall_pipe {
-                        pass.set_pipeline(stall);
-                        pass.dispatch_workgroups(groups, 1, 1);
-                        pass.set_pipeline(&pipe);
-                    }
-                    pass.dispatch_workgroups(groups, 1, 1);
-                    step0 = (step0 as u64 + count as u64).min(total) as u32;
-                    dispatches_left -= 1;
-                }
-            }
-            let index = ctx.queue.submit([enc.finish()]);
-            if let Some(err) = pollster::block_on(scope.pop()) {
-                return Err(GpuError::Kernel {
-                    kernel: entry.into(),
-                    batch: batch_index,
-                    why: format!("dispatches from step {first} failed validation: {err}"),
-                    source: Some(Box::new(err)),
-                });
-            }
-            next = Some((index, step0, std::time::Instant::now()));
-        }
-        // Wait for the older submission (the new one keeps the device busy meanwhile).
-        if let Some((index, done, started)) = in_flight.take() {
-            wait_for(ctx, index, entry, batch_index)?;
-            let took = started.elapsed().as_secs_f64();
-            progress(done as f64 / total as f64);
-            if took < plan.submit_target_s / 2.0 {
-                per_submit = (per_submit * 2).min(plan.max_dispatches_per_submit);
-            }
-        }
-        in_flight = next;
-        if dispatches_left == 0 {
-            // The last submission: wait for it here.
-            if let Some((index, done, _)) = in_flight.take() {
-                wait_for(ctx, index, entry, batch_index)?;
-                progress(done as f64 / total as f64);
-            }
-            if !paired {
-                break;
-            }
-            // Pairs: the instances a stiff stretch held back get more pairs, as many at once as
-            // the slowest needs if every step left were stiff (done instances run zero steps).
-            let resume: Vec<u32> = read_back(ctx, b_resume, (n * 4) as u64, entry, batch_index)?;
-            let behind = total
-                - resume
-                    .iter()
-                    .map(|&r| r as u64)
-                    .min()
-                    .unwrap_or(total)
-                    .min(total);
-            if behind == 0 {
-                break;
-            }
-            catch_up_rounds += 1;
-            if catch_up_rounds > total {
-                break; // the completion check below reports it
-            }
-            dispatches_left = behind
-                .div_ceil(pair_budget as u64)
-                .min(plan.max_dispatches_per_submit as u64);
-            per_submit = plan.max_dispatches_per_submit;
-        }
-    }
-
-    let raw: Vec<R> = read_back(
-        ctx,
-        b_metrics,
-        (slot::COUNT * n * R::BYTES) as u64,
-        entry,
-        batch_index,
-    )?;
-    let mut raw_metrics = Vec::with_capacity(n);
-    for i in 0..n {
-        let m: Vec<f64> = (0..slot::COUNT).map(|k| raw[k * n + i].to_f64()).collect();
-        // A finished instance has folded steps + 1 samples; a diverged one stopped early. Anything
-        // else (zeros read back, a dispatch that never ran) is an engine failure, not a result.
-        let samples = m[slot::SAMPLES];
-        let diverged = m[slot::DIVERGED] > 0.5;
-        if !(samples == total as f64 || (diverged && samples < total as f64)) {
-            return Err(GpuError::Incomplete {
-                kernel: entry.into(),
-                batch: batch_index,
-                why: format!("instance {i} of the batch folded {samples} of {total} samples and is not flagged diverged: the kernel did not run to completion"),
-            });
-        }
-        raw_metrics.push(m);
-    }
-    let mut trajectories = Vec::new();
-    if batch.traj_count > 0 {
-        let t: Vec<R> = read_back(ctx, b_traj, traj_len * R::BYTES as u64, entry, batch_index)?;
-        let per = setup.traj_samples as usize * TRAJ_COLUMNS.len();
-        for slot_i in 0..batch.traj_count {
-            trajectories.push(
-                t[slot_i * per..(slot_i + 1) * per]
-                    .chunks_exact(TRAJ_COLUMNS.len())
-                    .map(|c| std::array::from_fn(|k| c[k].to_f64()))
-                    .collect(),
-            );
-        }
-    }
-    let horizon_s = setup.steps as f64 * setup.dt;
-    let metrics = raw_metrics
+    let groups = plan.workgroups();
+    let uploads = plan.uploads();
+    job.check_limits(plan.instances(), &uploads.bytes(), groups)?;
+    let pipelines = plan
+        .pipelines()
         .iter()
-        .map(|m| Metrics::from_kernel_slots(m, horizon_s))
-        .collect();
-    Ok(BatchResult {
-        metrics,
-        raw_metrics,
-        trajectories,
+        .map(|constants| job.pipeline(plan, constants))
+        .collect::<Result<Vec<_>, _>>()?;
+    let mut cache = ctx.buffers.lock().unwrap();
+    let bufs = job.upload(&mut cache, &uploads)?;
+    drop(uploads);
+    let mut sched = plan.schedule(ctx.dispatch_budget.step_budget(max_steps_per_dispatch));
+    let dispatcher = Dispatcher {
+        job: &job,
+        bufs,
+        pipelines: &pipelines,
+        groups,
+    };
+    dispatcher.run(&mut sched, progress)?;
+    let words = plan
+        .read_backs()
+        .iter()
+        .map(|r| job.read_back(&bufs.storage[r.buffer], r.bytes))
+        .collect::<Result<Vec<_>, _>>()?;
+    plan.interpret(&words).map_err(|why| GpuError::Incomplete {
+        kernel: job.kernel.into(),
+        batch: batch_index,
+        why,
     })
 }

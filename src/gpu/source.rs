@@ -86,12 +86,21 @@ fn unroll_loops_with(src: &str, bound_value: &dyn Fn(&str) -> Option<usize>) -> 
     out
 }
 
+/// The entry point of a scheme's kernel.
+pub fn entry_point(scheme: KernelScheme) -> &'static str {
+    match scheme {
+        KernelScheme::Fd => KERNEL_NAME,
+        KernelScheme::Modal => MODAL_KERNEL_NAME,
+    }
+}
+
 /// Kernel source and entry point for a batch's scheme.
 pub fn batch_kernel<R: Real>(setup: &BatchSetup) -> (String, &'static str) {
-    match setup.scheme {
-        KernelScheme::Fd => (kernel_source::<R>(setup.nodes), KERNEL_NAME),
-        KernelScheme::Modal => (modal_kernel_source::<R>(setup.slots), MODAL_KERNEL_NAME),
-    }
+    let source = match setup.scheme {
+        KernelScheme::Fd => kernel_source::<R>(setup.nodes),
+        KernelScheme::Modal => modal_kernel_source::<R>(setup.slots),
+    };
+    (source, entry_point(setup.scheme))
 }
 
 #[cfg(test)]

@@ -13,6 +13,7 @@ pub mod lanes;
 pub mod lanes_solve;
 pub mod layout;
 pub mod modes;
+pub mod plan;
 pub mod prepare;
 
 pub use modes::MAX_MODES;
