@@ -321,7 +321,7 @@ fn shared_functions_agree_with_the_mirror_over_their_ranges() {
 
 /// Regression: lavapipe silently dropped single dispatches of ~0.5 s (64 instances x 20001 steps
 /// came back with no sample folded). Dispatches now have a step budget per adapter
-/// (`DispatchPlan`: at most 1024 steps on lavapipe); the run must complete and agree with the
+/// (`DispatchBudget`: at most 1024 steps on lavapipe); the run must complete and agree with the
 /// mirror.
 #[test]
 #[cfg_attr(skip_gpu_tests, ignore = "FLEXSWEEP_SKIP_GPU_TESTS=1")]
