@@ -308,8 +308,37 @@ pub fn wgsl_constants(slots: usize) -> String {
     let mut out = String::from(
         "// Generated from src/scheme/modal/layout.rs and src/metrics.rs: do not edit.\n",
     );
-    let mut c = |name: &str, v: usize| out.push_str(&format!("const {name}: u32 = {v}u;\n"));
-    for (name, v) in [
+    let counts = [
+        ("P_COUNT", p::count(slots)),
+        (
+            "HELD_SERIES_TERMS",
+            crate::kernels::sampled::HELD_SERIES_TERMS as usize,
+        ),
+    ];
+    let sizes = [("MODE_SLOTS", slots)];
+    let groups: [&[(&str, usize)]; 7] = [
+        &wgsl_parameter_slots(),
+        &wgsl_affine_set_slots(),
+        &wgsl_mode_slots(),
+        &counts,
+        &wgsl_flag_slots(),
+        &wgsl_state_slots(),
+        &sizes,
+    ];
+    for (name, v) in groups.into_iter().flatten() {
+        out.push_str(&format!("const {name}: u32 = {v}u;\n"));
+    }
+    out.push_str(&format!(
+        "const NO_LIMIT: f32 = {:?};\n",
+        super::prepare::NO_LIMIT as f32
+    ));
+    out.push_str(&crate::scheme::layout::shared_wgsl_constants());
+    out
+}
+
+/// The WGSL names of the per-instance parameter slots (`p`): step, envelope, law, noise, limits.
+fn wgsl_parameter_slots() -> [(&'static str, usize); 49] {
+    [
         ("P_DT", p::DT),
         ("P_HALF_DT", p::HALF_DT),
         ("P_H_SUB", p::H_SUB),
@@ -359,6 +388,12 @@ pub fn wgsl_constants(slots: usize) -> String {
         ("P_SET_ZOH_SUB", p::SET_ZOH_SUB),
         ("P_SET_TAIL", p::SET_TAIL),
         ("P_SET_BLEND", p::SET_BLEND),
+    ]
+}
+
+/// The WGSL names of the offsets within one affine set (`p::A_*`).
+fn wgsl_affine_set_slots() -> [(&'static str, usize); 11] {
+    [
         ("A_E1", p::A_E1),
         ("A_D1", p::A_D1),
         ("A_KAPPA", p::A_KAPPA),
@@ -370,6 +405,13 @@ pub fn wgsl_constants(slots: usize) -> String {
         ("A_DT", p::A_DT),
         ("A_DF", p::A_DF),
         ("A_ZT", p::A_ZT),
+    ]
+}
+
+/// The WGSL names of the per-mode slots: the first mode's offset, a mode's width and each
+/// coefficient's offset within it (`p::GT` .. `p::ZETA`).
+fn wgsl_mode_slots() -> [(&'static str, usize); 31] {
+    [
         ("P_MODE0", p::MODE0),
         ("MC", p::MC),
         ("C_GT", p::GT),
@@ -401,11 +443,12 @@ pub fn wgsl_constants(slots: usize) -> String {
         ("C_CVS", p::CVS),
         ("C_OMEGA", p::OMEGA),
         ("C_ZETA", p::ZETA),
-        ("P_COUNT", p::count(slots)),
-        (
-            "HELD_SERIES_TERMS",
-            crate::kernels::sampled::HELD_SERIES_TERMS as usize,
-        ),
+    ]
+}
+
+/// The WGSL names of the per-instance integer slots (`u`).
+fn wgsl_flag_slots() -> [(&'static str, usize); 11] {
+    [
         ("U_NOISE_KEY", u::NOISE_KEY),
         ("U_RANDOM_ON", u::RANDOM_ON),
         ("U_DELAY_M", u::DELAY_M),
@@ -417,6 +460,12 @@ pub fn wgsl_constants(slots: usize) -> String {
         ("U_RATE_ON", u::RATE_ON),
         ("U_SAMPLED", u::SAMPLED),
         ("U_COUNT", u::COUNT),
+    ]
+}
+
+/// The WGSL names of the state slots (`s`).
+fn wgsl_state_slots() -> [(&'static str, usize); 15] {
+    [
         ("S_INTEGRAL", s::INTEGRAL),
         ("S_EM_PREV", s::EM_PREV),
         ("S_TAU", s::TAU),
@@ -432,16 +481,7 @@ pub fn wgsl_constants(slots: usize) -> String {
         ("S_HELD_LIMITED", s::HELD_LIMITED),
         ("S_HELD_F_LIMITED", s::HELD_F_LIMITED),
         ("S_X0", s::X0),
-        ("MODE_SLOTS", slots),
-    ] {
-        c(name, v);
-    }
-    out.push_str(&format!(
-        "const NO_LIMIT: f32 = {:?};\n",
-        super::prepare::NO_LIMIT as f32
-    ));
-    out.push_str(&crate::scheme::layout::shared_wgsl_constants());
-    out
+    ]
 }
 
 /// Which optional paths of `shaders/modal.wgsl` every instance of a dispatch takes: the torque

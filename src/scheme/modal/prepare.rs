@@ -20,7 +20,7 @@ use crate::kernels::shared::control::AffineLaw;
 use crate::kernels::shared::envelope::atanh;
 use crate::kernels::shared::noise::{noise_key, rate_noise_key};
 use crate::metrics::DIVERGED_TIP_PER_L;
-use crate::params::{Instance, Numerics, Plant};
+use crate::params::{Envelope, Instance, Numerics, Plant};
 use crate::scheme::layout::NO_TRAJECTORY;
 use crate::scheme::prepare::{
     common_delay_grid, grid_derived, BatchSetup, GridDerived, KernelBatch, PlanFacts, SchemeError,
@@ -317,19 +317,56 @@ fn affine_set_with(row: &mut [f64], slots: usize, set: usize, base: usize, hold:
     row[set + p::A_ZT] = azt;
 }
 
+/// The step sizes a parameter row is built for: the batch step and its substep, s, and the
+/// batch's mode slots (rigid + elastic).
+#[derive(Debug, Clone, Copy)]
+struct RowSteps {
+    /// The batch step, s.
+    dt: f64,
+    /// The substep `dt / substeps`, s.
+    hs: f64,
+    /// Mode slots of the batch (the rigid mode and the elastic ones).
+    slots: usize,
+}
+
+/// How the torque delay enters the row: a digital controller (`sampled`) holds its delayed
+/// outputs itself; otherwise `delay` is the continuous delay, s, and `tail` the part of the last
+/// step the delayed input covers, s (0 without a delay).
+#[derive(Debug, Clone, Copy)]
+struct RowDelay {
+    sampled: bool,
+    delay: f64,
+    tail: f64,
+}
+
 /// One instance's parameter row (f64) for `setup`.
 pub fn modal_row(inst: &Instance, setup: &BatchSetup, numerics: &Numerics) -> Vec<f64> {
     let slots = setup.slots;
     let dt = setup.dt;
     let hs = dt / setup.substeps as f64;
+    let steps = RowSteps { dt, hs, slots };
     let mut row = vec![0.0; p::count(slots)];
-    let pl = &inst.plant;
     let j_total = total_inertia(inst);
     let law = AffineLaw::from(&inst.law);
-    let env = &inst.envelope;
-    let noise = &inst.und.noise;
-    let delta = numerics.clamp_delta;
-    let ul = 1.0 - delta;
+    row_steps_and_envelope(&mut row, steps, &inst.envelope);
+    row_law_and_barrier(&mut row, &law, numerics.clamp_delta);
+    row_sensors(&mut row, steps, inst);
+    row_bounds_and_limits(&mut row, steps, inst, setup, numerics, j_total);
+    let delay = row_delay(&mut row, steps, inst);
+    row_mode_coefficients(&mut row, steps, inst, j_total, delay);
+    affine_set(&mut row, slots, p::SET_FOH, p::C, false, law.k_tip);
+    affine_set(&mut row, slots, p::SET_FOH_SUB, p::CS, false, law.k_tip);
+    affine_set(&mut row, slots, p::SET_ZOH_SUB, p::CS, true, law.k_tip);
+    if delay.delay > 0.0 && delay.delay < dt {
+        affine_set_with(&mut row, slots, p::SET_TAIL, p::C, Hold::Tail, law.k_tip);
+        affine_set_with(&mut row, slots, p::SET_BLEND, p::C, Hold::Blend, law.k_tip);
+    }
+    row
+}
+
+/// The step, the substep and the envelope's per-step decay.
+fn row_steps_and_envelope(row: &mut [f64], steps: RowSteps, env: &Envelope) {
+    let RowSteps { dt, hs, .. } = steps;
     row[p::DT] = dt;
     row[p::HALF_DT] = 0.5 * dt;
     row[p::H_SUB] = hs;
@@ -341,6 +378,11 @@ pub fn modal_row(inst: &Instance, setup: &BatchSetup, numerics: &Numerics) -> Ve
     row[p::NEG_BETA_DT] = -env.beta * dt;
     row[p::RHO_Q_SUB] = (-env.beta * hs).exp();
     row[p::NEG_BETA_H_SUB] = -env.beta * hs;
+}
+
+/// The law's gains and the barrier's clamp `1 - delta` with its value and slope there.
+fn row_law_and_barrier(row: &mut [f64], law: &AffineLaw, delta: f64) {
+    let ul = 1.0 - delta;
     row[p::K_P] = law.k_p;
     row[p::K_B] = law.k_b;
     row[p::K_RATE] = law.k_rate;
@@ -352,6 +394,12 @@ pub fn modal_row(inst: &Instance, setup: &BatchSetup, numerics: &Numerics) -> Ve
     let q = delta * (2.0 - delta);
     row[p::BARRIER_AT_CLAMP] = at / q;
     row[p::DBARRIER_AT_CLAMP] = (1.0 + 2.0 * ul * at) / (q * q);
+}
+
+/// The sensor noise (sine rotation per step and substep, random knots) and the rate sensor.
+fn row_sensors(row: &mut [f64], steps: RowSteps, inst: &Instance) {
+    let RowSteps { dt, hs, .. } = steps;
+    let noise = &inst.und.noise;
     row[p::SINE_AMP] = noise.sine_amp;
     row[p::SINE_CD] = (noise.sine_freq * dt).cos();
     row[p::SINE_SD] = (noise.sine_freq * dt).sin();
@@ -363,9 +411,21 @@ pub fn modal_row(inst: &Instance, setup: &BatchSetup, numerics: &Numerics) -> Ve
     row[p::STEP_IN_KNOTS] = dt / noise.random_interval_s;
     row[p::RATE_BIAS] = inst.und.rate_bias;
     row[p::RATE_SCALE] = inst.und.rate_noise_std * 3f64.sqrt();
+}
+
+/// The settling and divergence bounds, the clamped-state stiffness and the actuator limits.
+fn row_bounds_and_limits(
+    row: &mut [f64],
+    steps: RowSteps,
+    inst: &Instance,
+    setup: &BatchSetup,
+    numerics: &Numerics,
+    j_total: f64,
+) {
+    let RowSteps { dt, hs, .. } = steps;
     row[p::INV_SUBSTEPS] = 1.0 / setup.substeps as f64;
     row[p::SETTLE_TOL] = numerics.settle_tol_rad;
-    row[p::TIP_BOUND] = DIVERGED_TIP_PER_L * pl.l;
+    row[p::TIP_BOUND] = DIVERGED_TIP_PER_L * inst.plant.l;
     row[p::K_STIFF] = Z_STIFF * j_total / (dt * dt);
     row[p::K_STIFF_SUB] = Z_STIFF * j_total / (hs * hs);
     if inst.act.limited() {
@@ -378,6 +438,12 @@ pub fn modal_row(inst: &Instance, setup: &BatchSetup, numerics: &Numerics) -> Ve
         row[p::TAU_RATE_MAX] = if rate.is_finite() { rate } else { 0.0 };
     }
     row[p::F_MAX] = inst.act.f_max_n.min(NO_LIMIT);
+}
+
+/// The controller's sample timing or the continuous delay's split of the step; returns how the
+/// delay enters the mode coefficients.
+fn row_delay(row: &mut [f64], steps: RowSteps, inst: &Instance) -> RowDelay {
+    let RowSteps { dt, hs, .. } = steps;
     // A digital controller holds its outputs between samples: its delay shifts the held command,
     // and none of the continuous delay's coefficients (tail, hat, blend) apply.
     let sampled = inst.control.sampled();
@@ -399,6 +465,29 @@ pub fn modal_row(inst: &Instance, setup: &BatchSetup, numerics: &Numerics) -> Ve
             row[p::BLEND_SUB] = delay / hs;
         }
     }
+    RowDelay {
+        sampled,
+        delay,
+        tail,
+    }
+}
+
+/// Per mode: its gains, its propagation over a step and a substep, and (with a delay) its
+/// response over the delayed tail of the step.
+fn row_mode_coefficients(
+    row: &mut [f64],
+    steps: RowSteps,
+    inst: &Instance,
+    j_total: f64,
+    delay: RowDelay,
+) {
+    let RowSteps { dt, hs, slots } = steps;
+    let pl = &inst.plant;
+    let RowDelay {
+        sampled,
+        delay,
+        tail,
+    } = delay;
     let ms = modes(pl, slots - 1);
     for (k, mode) in ms.iter().enumerate() {
         let b = p::MODE0 + k * p::MC;
@@ -430,14 +519,6 @@ pub fn modal_row(inst: &Instance, setup: &BatchSetup, numerics: &Numerics) -> Ve
             }
         }
     }
-    affine_set(&mut row, slots, p::SET_FOH, p::C, false, law.k_tip);
-    affine_set(&mut row, slots, p::SET_FOH_SUB, p::CS, false, law.k_tip);
-    affine_set(&mut row, slots, p::SET_ZOH_SUB, p::CS, true, law.k_tip);
-    if delay > 0.0 && delay < dt {
-        affine_set_with(&mut row, slots, p::SET_TAIL, p::C, Hold::Tail, law.k_tip);
-        affine_set_with(&mut row, slots, p::SET_BLEND, p::C, Hold::Blend, law.k_tip);
-    }
-    row
 }
 
 /// A delay `d = (m + phi) h` split into its whole steps m and the fraction phi of a step (0 when
