@@ -14,7 +14,7 @@ use crate::params::{
 use crate::sampling::SplitMix64;
 use crate::scheme::layout::TRAJ_COLUMNS;
 use crate::scheme::mirror::BatchResult;
-use crate::scheme::{prepare_batch, prepare_rows};
+use crate::scheme::{prepare_batch, prepare_rows, KernelBatch};
 
 /// What kind of instance a conformance instance is (so reports can say which paths were hit).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -37,78 +37,14 @@ pub fn conformance_instances(count: usize, seed: u64) -> Vec<(Kind, Instance)> {
     let mut control_rng = SplitMix64::new(seed ^ CONTROL_DRAWS);
     (0..count)
         .map(|i| {
-            let plant = Plant {
-                l: rng.uniform(3.0, 8.0),
-                r: rng.uniform(0.2, 1.0),
-                ei: rng.uniform(60.0, 300.0),
-                rho_m: rng.uniform(10.0, 30.0),
-                ih: rng.uniform(100.0, 800.0),
-                // Structural damping on half of them (0-3 %: the damped propagation path).
-                zeta: if rng.chance(0.5) {
-                    rng.uniform(0.0, 0.03)
-                } else {
-                    0.0
-                },
-            };
-            let rho_0 = rng.uniform(0.55, 0.8);
-            let envelope = Envelope {
-                rho_0,
-                rho_inf: rng.uniform(0.01, 0.05),
-                beta: rng.uniform(0.02, 0.2),
-                theta_d: rng.uniform(0.2, 0.5),
-            };
-            let law = match LawKind::random(&mut rng) {
-                LawKind::Ppc => Law::Ppc(PpcGains {
-                    k1: rng.uniform(5.0, 40.0),
-                    k2: rng.uniform(0.01, 0.5),
-                    k3: rng.uniform(100.0, 600.0),
-                    k4: rng.uniform(0.0, 5.0),
-                }),
-                LawKind::Pid => Law::Pid(PidGains {
-                    kp: rng.uniform(5.0, 40.0),
-                    kd: rng.uniform(50.0, 800.0),
-                    ki: rng.uniform(0.0, 2.0),
-                }),
-            };
-            let noise = Noise {
-                sine_amp: if rng.chance(0.5) {
-                    rng.uniform(0.0, 0.002)
-                } else {
-                    0.0
-                },
-                sine_freq: rng.uniform(0.05, 1.0),
-                random_std: if rng.chance(0.3) {
-                    rng.uniform(0.0, 0.002)
-                } else {
-                    0.0
-                },
-                random_interval_s: rng.uniform(0.05, 0.3),
-                seed: (rng.next_u64() >> 40) as u32,
-            };
-            // Delays over [0, 0.3] s: 15 % log-uniform over [1e-9, 0.04] s (shorter than the modal
-            // step, tiny ones included), a quarter of the rest uniform over [0, 0.3] s.
-            let torque_delay_s = if rng.chance(0.15) {
-                10f64.powf(rng.uniform(-9.0, -1.4))
-            } else if rng.chance(0.3) {
-                rng.uniform(0.0, 0.3)
-            } else {
-                0.0
-            };
-            // Actuator limits on some (the saturated and the slew-limited paths).
-            let act = Actuator {
-                tau_max_nm: if rng.chance(0.25) {
-                    rng.uniform(2.0, 50.0)
-                } else {
-                    f64::INFINITY
-                },
-                tau_rate_max_nm_s: if rng.chance(0.15) {
-                    rng.uniform(5.0, 200.0)
-                } else {
-                    f64::INFINITY
-                },
-                f_max_n: random_force_limit(&mut control_rng),
-            };
-            let mut inst = Instance {
+            // The draws in this order: plant, envelope, law, noise, delay, actuator.
+            let plant = conformance_plant(&mut rng);
+            let envelope = conformance_envelope(&mut rng);
+            let law = conformance_law(&mut rng);
+            let noise = conformance_noise(&mut rng);
+            let torque_delay_s = conformance_delay(&mut rng);
+            let act = conformance_actuator(&mut rng, &mut control_rng);
+            let inst = Instance {
                 plant,
                 envelope,
                 law,
@@ -120,28 +56,129 @@ pub fn conformance_instances(count: usize, seed: u64) -> Vec<(Kind, Instance)> {
                 act,
                 control: random_control(&mut control_rng),
             };
-            let kind = if i % 16 == 5 {
-                inst.law = Law::Pid(PidGains {
-                    kp: 1e5,
-                    kd: 0.0,
-                    ki: 0.0,
-                });
-                inst.und.torque_delay_s = 0.3;
-                Kind::Diverges
-            } else if i % 8 == 3 {
-                inst.law = Law::Ppc(PpcGains {
-                    k1: 1e-3,
-                    k2: 1e-7,
-                    k3: 1.0,
-                    k4: 0.0,
-                });
-                Kind::LeavesEnvelope
-            } else {
-                Kind::Random
-            };
-            (kind, inst)
+            forced_kind(i, inst)
         })
         .collect()
+}
+
+/// A conformance plant: wide ranges around Table 1, structural damping on half of them.
+fn conformance_plant(rng: &mut SplitMix64) -> Plant {
+    Plant {
+        l: rng.uniform(3.0, 8.0),
+        r: rng.uniform(0.2, 1.0),
+        ei: rng.uniform(60.0, 300.0),
+        rho_m: rng.uniform(10.0, 30.0),
+        ih: rng.uniform(100.0, 800.0),
+        // Structural damping on half of them (0-3 %: the damped propagation path).
+        zeta: if rng.chance(0.5) {
+            rng.uniform(0.0, 0.03)
+        } else {
+            0.0
+        },
+    }
+}
+
+/// A conformance envelope: rho_0 in [0.55, 0.8], rho_inf, beta (1/s) and theta_d (rad) drawn.
+fn conformance_envelope(rng: &mut SplitMix64) -> Envelope {
+    let rho_0 = rng.uniform(0.55, 0.8);
+    Envelope {
+        rho_0,
+        rho_inf: rng.uniform(0.01, 0.05),
+        beta: rng.uniform(0.02, 0.2),
+        theta_d: rng.uniform(0.2, 0.5),
+    }
+}
+
+/// A conformance law: the proposed law or PID, gains drawn over wide ranges.
+fn conformance_law(rng: &mut SplitMix64) -> Law {
+    match LawKind::random(rng) {
+        LawKind::Ppc => Law::Ppc(PpcGains {
+            k1: rng.uniform(5.0, 40.0),
+            k2: rng.uniform(0.01, 0.5),
+            k3: rng.uniform(100.0, 600.0),
+            k4: rng.uniform(0.0, 5.0),
+        }),
+        LawKind::Pid => Law::Pid(PidGains {
+            kp: rng.uniform(5.0, 40.0),
+            kd: rng.uniform(50.0, 800.0),
+            ki: rng.uniform(0.0, 2.0),
+        }),
+    }
+}
+
+/// Conformance sensor noise: sine on half, random on 30 % (amplitudes rad).
+fn conformance_noise(rng: &mut SplitMix64) -> Noise {
+    Noise {
+        sine_amp: if rng.chance(0.5) {
+            rng.uniform(0.0, 0.002)
+        } else {
+            0.0
+        },
+        sine_freq: rng.uniform(0.05, 1.0),
+        random_std: if rng.chance(0.3) {
+            rng.uniform(0.0, 0.002)
+        } else {
+            0.0
+        },
+        random_interval_s: rng.uniform(0.05, 0.3),
+        seed: (rng.next_u64() >> 40) as u32,
+    }
+}
+
+/// A conformance torque delay, s: over [0, 0.3] s, 15 % log-uniform over [1e-9, 0.04] s
+/// (shorter than the modal step, tiny ones included), a quarter of the rest uniform over
+/// [0, 0.3] s.
+fn conformance_delay(rng: &mut SplitMix64) -> f64 {
+    if rng.chance(0.15) {
+        10f64.powf(rng.uniform(-9.0, -1.4))
+    } else if rng.chance(0.3) {
+        rng.uniform(0.0, 0.3)
+    } else {
+        0.0
+    }
+}
+
+/// Conformance actuator limits on some (the saturated and the slew-limited paths); the force
+/// limit from the control stream.
+fn conformance_actuator(rng: &mut SplitMix64, control_rng: &mut SplitMix64) -> Actuator {
+    Actuator {
+        tau_max_nm: if rng.chance(0.25) {
+            rng.uniform(2.0, 50.0)
+        } else {
+            f64::INFINITY
+        },
+        tau_rate_max_nm_s: if rng.chance(0.15) {
+            rng.uniform(5.0, 200.0)
+        } else {
+            f64::INFINITY
+        },
+        f_max_n: random_force_limit(control_rng),
+    }
+}
+
+/// Instance `i` of the set as its [`Kind`] makes it: every 16th (offset 5) a stiff PID behind a
+/// 0.3 s delay, every 8th (offset 3) gains too small to follow the envelope, the rest as drawn.
+fn forced_kind(i: usize, mut inst: Instance) -> (Kind, Instance) {
+    let kind = if i % 16 == 5 {
+        inst.law = Law::Pid(PidGains {
+            kp: 1e5,
+            kd: 0.0,
+            ki: 0.0,
+        });
+        inst.und.torque_delay_s = 0.3;
+        Kind::Diverges
+    } else if i % 8 == 3 {
+        inst.law = Law::Ppc(PpcGains {
+            k1: 1e-3,
+            k2: 1e-7,
+            k3: 1.0,
+            k4: 0.0,
+        });
+        Kind::LeavesEnvelope
+    } else {
+        Kind::Random
+    };
+    (kind, inst)
 }
 
 /// [`conformance_instances`] for `scheme`: on the FD scheme, which models no rate sensor (and
@@ -587,7 +624,24 @@ pub fn run_conformance(
         scheme,
         ..Numerics::default()
     };
-    // Capture trajectories of the first instance of each kind and a few random ones.
+    let capture = captured_instances(&set, count);
+    let batch = prepare_batch(&instances, &numerics, &capture)?;
+    let g = gpu.run_observed(&batch, precision, &|_| {}, obs)?;
+    let mirror = mirror_runs(&batch, &instances, &numerics, &capture, precision)?;
+    let mut quantities = compare_metrics(&g, &mirror, count, precision);
+    quantities.extend(compare_trajectories(
+        &g,
+        &mirror.c,
+        &mirror.c64,
+        &[&mirror.perturbed, &mirror.perturbed_params],
+        precision,
+    ));
+    Ok(summarise(&set, &batch, &mirror.c, precision, quantities))
+}
+
+/// The instances whose trajectories are captured: the first four, and the first of each forced
+/// [`Kind`].
+fn captured_instances(set: &[(Kind, Instance)], count: usize) -> Vec<usize> {
     let mut capture: Vec<usize> = (0..count.min(4)).collect();
     for want in [Kind::LeavesEnvelope, Kind::Diverges] {
         if let Some(k) = set.iter().position(|(kind, _)| *kind == want) {
@@ -596,12 +650,31 @@ pub fn run_conformance(
             }
         }
     }
-    let batch = prepare_batch(&instances, &numerics, &capture)?;
-    let g = gpu.run_observed(&batch, precision, &|_| {}, obs)?;
-    let c = Backend::CpuMirror.run(&batch, precision, &|_| {})?;
+    capture
+}
+
+/// The mirror's runs a GPU run is compared with: `c` in the same precision; for f32 also `c64`
+/// in f64 and the two perturbed f32 runs that measure each value's sensitivity (in f64 all
+/// four are `c`).
+struct MirrorRuns {
+    c: BatchResult,
+    c64: BatchResult,
+    perturbed: BatchResult,
+    perturbed_params: BatchResult,
+}
+
+/// Runs the CPU mirror on `batch` in `precision`, and for f32 the f64 and perturbed runs.
+fn mirror_runs(
+    batch: &KernelBatch,
+    instances: &[(u32, Instance)],
+    numerics: &Numerics,
+    capture: &[usize],
+    precision: Precision,
+) -> Result<MirrorRuns> {
+    let c = Backend::CpuMirror.run(batch, precision, &|_| {})?;
     let skip = precision == Precision::F32;
     let c64 = if skip {
-        Backend::CpuMirror.run(&batch, Precision::F64, &|_| {})?
+        Backend::CpuMirror.run(batch, Precision::F64, &|_| {})?
     } else {
         c.clone()
     };
@@ -620,7 +693,7 @@ pub fn run_conformance(
             .iter()
             .map(|&(id, inst)| (id, nudge_parameters(inst)))
             .collect();
-        let bp = prepare_rows(&moved, &batch.setup, &numerics, &capture);
+        let bp = prepare_rows(&moved, &batch.setup, numerics, capture);
         (
             Backend::CpuMirror.run(&b, precision, &|_| {})?,
             Backend::CpuMirror.run(&bp, precision, &|_| {})?,
@@ -628,21 +701,43 @@ pub fn run_conformance(
     } else {
         (c.clone(), c.clone())
     };
-    // Sensitivity of one value: max(|f32 - f64| / factor, |f32 - f32 perturbed| for each
-    // perturbation); None when one of them is absent while the f32 value is present.
-    let sens =
-        |a: Option<f64>, b64: Option<f64>, bp: Option<f64>, bq: Option<f64>| -> Option<f64> {
-            match (a, b64, bp, bq) {
-                (Some(a), Some(b), Some(p), Some(q)) => Some(
-                    ((a - b).abs() / ILL_CONDITIONED_FACTOR)
-                        .max((a - p).abs())
-                        .max((a - q).abs()),
-                ),
-                (None, None, None, None) => None,
-                (Some(_), _, _, _) => Some(f64::INFINITY),
-                _ => None,
-            }
-        };
+    Ok(MirrorRuns {
+        c,
+        c64,
+        perturbed,
+        perturbed_params,
+    })
+}
+
+/// Sensitivity of one value: max(|f32 - f64| / factor, |f32 - f32 perturbed| for each
+/// perturbation); None when one of them is absent while the f32 value is present.
+fn sensitivity(a: Option<f64>, b64: Option<f64>, bp: Option<f64>, bq: Option<f64>) -> Option<f64> {
+    match (a, b64, bp, bq) {
+        (Some(a), Some(b), Some(p), Some(q)) => Some(
+            ((a - b).abs() / ILL_CONDITIONED_FACTOR)
+                .max((a - p).abs())
+                .max((a - q).abs()),
+        ),
+        (None, None, None, None) => None,
+        (Some(_), _, _, _) => Some(f64::INFINITY),
+        _ => None,
+    }
+}
+
+/// Compares every metric of the GPU run `g` with the mirror's, over the `count` instances.
+fn compare_metrics(
+    g: &BatchResult,
+    mirror: &MirrorRuns,
+    count: usize,
+    precision: Precision,
+) -> Vec<QuantityReport> {
+    let skip = precision == Precision::F32;
+    let MirrorRuns {
+        c,
+        c64,
+        perturbed,
+        perturbed_params,
+    } = mirror;
     let mut quantities = Vec::new();
     // In f32, the magnitudes reached by a run that blows up are amplified round-off: for runs the
     // mirror flags diverged only the outcome (flag, divergence and violation times) is compared.
@@ -653,7 +748,7 @@ pub fn run_conformance(
             let s = if skip && c.metrics[i].diverged && !outcome.contains(&name) {
                 Some(f64::INFINITY)
             } else {
-                sens(
+                sensitivity(
                     cv,
                     c64.metrics[i].value(name),
                     perturbed.metrics[i].value(name),
@@ -670,23 +765,28 @@ pub fn run_conformance(
             skip,
         ));
     }
-    quantities.extend(compare_trajectories(
-        &g,
-        &c,
-        &c64,
-        &[&perturbed, &perturbed_params],
-        precision,
-    ));
+    quantities
+}
+
+/// The report of a comparison: what the set and the mirror's run `c` of `batch` hold, and the
+/// per-quantity `quantities`.
+fn summarise(
+    set: &[(Kind, Instance)],
+    batch: &KernelBatch,
+    c: &BatchResult,
+    precision: Precision,
+    quantities: Vec<QuantityReport>,
+) -> ConformanceReport {
     let kinds = [Kind::Random, Kind::LeavesEnvelope, Kind::Diverges]
         .map(|k| set.iter().filter(|(kind, _)| *kind == k).count());
-    Ok(ConformanceReport {
+    ConformanceReport {
         kernel: format!(
             "{} ({})",
             crate::gpu::batch_kernel::<f32>(&batch.setup).1,
             batch.setup.describe()
         ),
         precision,
-        instances: count,
+        instances: set.len(),
         steps: batch.setup.steps,
         dt: batch.setup.dt,
         kinds,
@@ -706,7 +806,7 @@ pub fn run_conformance(
             .count(),
         rate_sensing: set.iter().filter(|(_, i)| i.und.rate_sensing()).count(),
         quantities,
-    })
+    }
 }
 
 fn compare_trajectories(
