@@ -168,118 +168,152 @@ pub(super) fn parse_random(
     combine: Combine,
     seen: &mut Vec<(String, &'static str)>,
 ) -> Result<RandomSection, SweepError> {
-    let mut random_keys: Vec<String> = Vec::new();
-    let mut relative: Vec<bool> = Vec::new();
-    let mut draws = None;
-    if !random_t.is_empty() {
-        let mut samples: Option<usize> = None;
-        let mut method = Method::MonteCarlo;
-        let mut rseed = seed;
-        let mut dists = Vec::new();
-        for (k, v) in random_t {
-            match k.as_str() {
-                "samples" => match v {
-                    toml::Value::Integer(i) if *i >= 1 && *i <= MAX_INSTANCES as i64 => {
-                        samples = Some(*i as usize)
-                    }
-                    _ => {
-                        return Err(cx.err(
-                            "random",
-                            Some(k),
-                            format!("expected an integer in 1..={MAX_INSTANCES}"),
-                        ))
-                    }
-                },
-                "method" => match v.as_str() {
-                    Some("monte_carlo") => method = Method::MonteCarlo,
-                    Some("latin_hypercube") => method = Method::LatinHypercube,
-                    _ => {
-                        return Err(cx.err(
-                            "random",
-                            Some(k),
-                            "expected \"monte_carlo\" or \"latin_hypercube\"",
-                        ))
-                    }
-                },
-                "seed" => match v {
-                    toml::Value::Integer(i) if *i >= 0 => rseed = *i as u64,
-                    _ => return Err(cx.err("random", Some(k), "expected a non-negative integer")),
-                },
-                _ => {
-                    if let Some(sub) = unquoted(k, v) {
-                        return Err(cx.err(
-                            "random",
-                            Some(k),
-                            format!("`{sub}` must be quoted in TOML: write \"{sub}\" = {{ ... }}"),
-                        ));
-                    }
-                    if !keys::NUMERIC_KEYS.contains(&k.as_str()) {
-                        return Err(cx.err(
-                            "random",
-                            Some(k),
-                            format!(
-                                "expected samples, method, seed, or a numeric parameter key ({})",
-                                keys::NUMERIC_KEYS.join(", ")
-                            ),
-                        ));
-                    }
-                    if let Some((_, s)) = seen.iter().find(|(s, _)| s == k) {
-                        return Err(cx.err(
-                            "random",
-                            Some(k),
-                            format!("already set in [{s}]; a key may be given in one place only"),
-                        ));
-                    }
-                    seen.push((k.clone(), "random"));
-                    // `{ rel_uniform = r }`: uniform within +-r (a fraction, 0 < r < 1) of the
-                    // value the instance has without the draw (its preset, [base] or axis value).
-                    let rel = v
-                        .as_table()
-                        .filter(|t| t.len() == 1)
-                        .and_then(|t| t.get("rel_uniform"));
-                    let d = match rel {
-                        Some(r) => match number(r) {
-                            Some(r) if r > 0.0 && r < 1.0 => {
-                                relative.push(true);
-                                Distribution::Uniform { min: -r, max: r }
-                            }
-                            _ => return Err(cx.err("random", Some(k), format!("rel_uniform = r: r must be a fraction in (0, 1) (0.2 for +-20 %), found {r}"))),
-                        },
-                        None => {
-                            relative.push(false);
-                            distribution(cx, "random", k, v)?
-                        }
-                    };
-                    random_keys.push(k.clone());
-                    dists.push(d);
-                }
-            }
-        }
-        let samples = samples
-            .ok_or_else(|| cx.err("random", None, "needs `samples = N` (the number of draws)"))?;
-        if dists.is_empty() {
-            return Err(cx.err(
-                "random",
-                Some("samples"),
-                "no parameter to draw: add e.g. \"plant.l\" = { uniform = [4.5, 5.5] }",
-            ));
-        }
-        // Refuse before drawing: axes x samples already bounds the table from below.
-        let with_axes = axes_total(axes, combine).and_then(|a| a.checked_mul(samples));
-        if with_axes.is_none_or(|t| t > MAX_INSTANCES) {
-            return Err(cx.err(
-                "random",
-                Some("samples"),
-                too_many(with_axes, "the axes x samples"),
-            ));
-        }
-        draws = Some((Draws::new(&dists, samples, method, rseed), samples));
+    let mut section = RandomSection {
+        keys: Vec::new(),
+        relative: Vec::new(),
+        draws: None,
+    };
+    if random_t.is_empty() {
+        return Ok(section);
     }
-    Ok(RandomSection {
-        keys: random_keys,
-        relative,
-        draws,
-    })
+    let mut settings = RandomSettings {
+        samples: None,
+        method: Method::MonteCarlo,
+        seed,
+    };
+    let mut dists = Vec::new();
+    for (k, v) in random_t {
+        if !settings.set(cx, k, v)? {
+            let (relative, d) = random_key(cx, k, v, seen)?;
+            section.relative.push(relative);
+            section.keys.push(k.clone());
+            dists.push(d);
+        }
+    }
+    let samples = settings
+        .samples
+        .ok_or_else(|| cx.err("random", None, "needs `samples = N` (the number of draws)"))?;
+    if dists.is_empty() {
+        return Err(cx.err(
+            "random",
+            Some("samples"),
+            "no parameter to draw: add e.g. \"plant.l\" = { uniform = [4.5, 5.5] }",
+        ));
+    }
+    // Refuse before drawing: axes x samples already bounds the table from below.
+    let with_axes = axes_total(axes, combine).and_then(|a| a.checked_mul(samples));
+    if with_axes.is_none_or(|t| t > MAX_INSTANCES) {
+        return Err(cx.err(
+            "random",
+            Some("samples"),
+            too_many(with_axes, "the axes x samples"),
+        ));
+    }
+    section.draws = Some((
+        Draws::new(&dists, samples, settings.method, settings.seed),
+        samples,
+    ));
+    Ok(section)
+}
+
+/// The settings of `[random]` (its keys other than the drawn parameters): the sample count, the
+/// sampling method and the draw seed (default the sweep seed).
+struct RandomSettings {
+    samples: Option<usize>,
+    method: Method,
+    seed: u64,
+}
+
+impl RandomSettings {
+    /// Takes `k = v` when `k` is a setting (`samples`, `method`, `seed`): true when it was one,
+    /// false for a parameter key; an error for a setting's bad value.
+    fn set(&mut self, cx: &Ctx, k: &str, v: &toml::Value) -> Result<bool, SweepError> {
+        match k {
+            "samples" => match v {
+                toml::Value::Integer(i) if *i >= 1 && *i <= MAX_INSTANCES as i64 => {
+                    self.samples = Some(*i as usize)
+                }
+                _ => {
+                    return Err(cx.err(
+                        "random",
+                        Some(k),
+                        format!("expected an integer in 1..={MAX_INSTANCES}"),
+                    ))
+                }
+            },
+            "method" => match v.as_str() {
+                Some("monte_carlo") => self.method = Method::MonteCarlo,
+                Some("latin_hypercube") => self.method = Method::LatinHypercube,
+                _ => {
+                    return Err(cx.err(
+                        "random",
+                        Some(k),
+                        "expected \"monte_carlo\" or \"latin_hypercube\"",
+                    ))
+                }
+            },
+            "seed" => match v {
+                toml::Value::Integer(i) if *i >= 0 => self.seed = *i as u64,
+                _ => return Err(cx.err("random", Some(k), "expected a non-negative integer")),
+            },
+            _ => return Ok(false),
+        }
+        Ok(true)
+    }
+}
+
+/// A drawn parameter `k = v` of `[random]` (recorded in `seen`): whether it is relative
+/// (`rel_uniform`) and its distribution.
+fn random_key(
+    cx: &Ctx,
+    k: &str,
+    v: &toml::Value,
+    seen: &mut Vec<(String, &'static str)>,
+) -> Result<(bool, Distribution), SweepError> {
+    if let Some(sub) = unquoted(k, v) {
+        return Err(cx.err(
+            "random",
+            Some(k),
+            format!("`{sub}` must be quoted in TOML: write \"{sub}\" = {{ ... }}"),
+        ));
+    }
+    if !keys::NUMERIC_KEYS.contains(&k) {
+        return Err(cx.err(
+            "random",
+            Some(k),
+            format!(
+                "expected samples, method, seed, or a numeric parameter key ({})",
+                keys::NUMERIC_KEYS.join(", ")
+            ),
+        ));
+    }
+    if let Some((_, s)) = seen.iter().find(|(s, _)| s == k) {
+        return Err(cx.err(
+            "random",
+            Some(k),
+            format!("already set in [{s}]; a key may be given in one place only"),
+        ));
+    }
+    seen.push((k.to_string(), "random"));
+    // `{ rel_uniform = r }`: uniform within +-r (a fraction, 0 < r < 1) of the value the
+    // instance has without the draw (its preset, [base] or axis value).
+    let rel = v
+        .as_table()
+        .filter(|t| t.len() == 1)
+        .and_then(|t| t.get("rel_uniform"));
+    match rel {
+        Some(r) => match number(r) {
+            Some(r) if r > 0.0 && r < 1.0 => Ok((true, Distribution::Uniform { min: -r, max: r })),
+            _ => Err(cx.err(
+                "random",
+                Some(k),
+                format!(
+                    "rel_uniform = r: r must be a fraction in (0, 1) (0.2 for +-20 %), found {r}"
+                ),
+            )),
+        },
+        None => Ok((false, distribution(cx, "random", k, v)?)),
+    }
 }
 
 /// What `[instances]` gives: the CSV columns, the FNV-1a of its bytes and its rows (all empty
@@ -581,40 +615,21 @@ fn read_instance_csv(p: &Path) -> Result<(Vec<String>, Vec<Vec<Value>>), SweepEr
         .iter()
         .map(String::from)
         .collect();
-    for (k, h) in header.iter().enumerate() {
-        if !is_known(h) {
-            return Err(e(
-                Some(1),
-                Some(h.clone()),
-                format!("unknown column; {}", unknown_key_msg()),
-            ));
-        }
-        if header[..k].contains(h) {
-            return Err(e(
-                Some(1),
-                Some(h.clone()),
-                format!("column `{h}` appears twice in the header; give each parameter once"),
-            ));
-        }
+    if let Some((key, msg)) = csv_header_fault(&header) {
+        return Err(e(Some(1), Some(key), msg));
     }
     // Line numbers from the bytes: the reader skips blank lines, and the position it gives (in
     // errors too) is where it started reading, before the blank lines it then skipped. The
     // newlines are found once; counting them again for each row was quadratic in the rows.
-    let newlines: Vec<usize> = offsets_of(b'\n', &bytes);
+    let lines = CsvLines {
+        bytes: &bytes,
+        newlines: offsets_of(b'\n', &bytes),
+    };
     if let Some(line) = unclosed_quote_line(&bytes) {
         // The reader would take the rest of the file as one field (`"5.0` read as 5.0).
         let msg = "a quote (\") that is never closed".to_string();
         return Err(e(Some(line), None, msg));
     }
-    let line_at = |pos: Option<&csv::Position>| {
-        pos.map(|pos| {
-            let mut b = (pos.byte() as usize).min(bytes.len());
-            while b < bytes.len() && (bytes[b] == b'\n' || bytes[b] == b'\r') {
-                b += 1;
-            }
-            newlines.partition_point(|&at| at < b) + 1
-        })
-    };
     let mut rows = Vec::new();
     for rec in rdr.records() {
         let rec = rec.map_err(|x| {
@@ -624,42 +639,12 @@ fn read_instance_csv(p: &Path) -> Result<(Vec<String>, Vec<Vec<Value>>), SweepEr
                 } => format!("{len} fields, but the header has {expected_len}"),
                 _ => x.to_string(),
             };
-            e(line_at(x.position()), None, msg)
+            e(lines.line_at(x.position()), None, msg)
         })?;
-        let line = line_at(rec.position()).unwrap_or(0);
+        let line = lines.line_at(rec.position()).unwrap_or(0);
         let mut row = Vec::with_capacity(header.len());
         for (h, field) in header.iter().zip(rec.iter()) {
-            let v = if h == "law" {
-                Value::Text(field.to_string())
-            } else if h == "und" {
-                match field {
-                    "true" | "1" => Value::Bool(true),
-                    "false" | "0" => Value::Bool(false),
-                    _ => {
-                        return Err(e(
-                            Some(line),
-                            Some(h.clone()),
-                            format!("expected true or false, found `{field}`"),
-                        ))
-                    }
-                }
-            } else if h == "case" || keys::INTEGER_KEYS.contains(&h.as_str()) {
-                Value::Integer(field.parse().map_err(|_| {
-                    e(
-                        Some(line),
-                        Some(h.clone()),
-                        format!("expected an integer, found `{field}`"),
-                    )
-                })?)
-            } else {
-                Value::Number(field.parse().map_err(|_| {
-                    e(
-                        Some(line),
-                        Some(h.clone()),
-                        format!("expected a number, found `{field}`"),
-                    )
-                })?)
-            };
+            let v = csv_field(h, field).map_err(|msg| e(Some(line), Some(h.clone()), msg))?;
             row.push(v);
         }
         rows.push(row);
@@ -668,4 +653,69 @@ fn read_instance_csv(p: &Path) -> Result<(Vec<String>, Vec<Vec<Value>>), SweepEr
         return Err(e(Some(1), None, "no instance rows after the header".into()));
     }
     Ok((header, rows))
+}
+
+/// The first fault of a CSV header, as its column and what is wrong: a column that is no
+/// parameter key, or one that repeats.
+fn csv_header_fault(header: &[String]) -> Option<(String, String)> {
+    for (k, h) in header.iter().enumerate() {
+        if !is_known(h) {
+            return Some((h.clone(), format!("unknown column; {}", unknown_key_msg())));
+        }
+        if header[..k].contains(h) {
+            return Some((
+                h.clone(),
+                format!("column `{h}` appears twice in the header; give each parameter once"),
+            ));
+        }
+    }
+    None
+}
+
+/// The bytes of a CSV and the offsets of its newlines, for the 1-based line of a record.
+struct CsvLines<'a> {
+    bytes: &'a [u8],
+    newlines: Vec<usize>,
+}
+
+impl CsvLines<'_> {
+    /// The line of the record that starts at `pos`: the first line at or after it that is not
+    /// blank (the reader's position is before the blank lines it skipped).
+    fn line_at(&self, pos: Option<&csv::Position>) -> Option<usize> {
+        let bytes = self.bytes;
+        pos.map(|pos| {
+            let mut b = (pos.byte() as usize).min(bytes.len());
+            while b < bytes.len() && (bytes[b] == b'\n' || bytes[b] == b'\r') {
+                b += 1;
+            }
+            self.newlines.partition_point(|&at| at < b) + 1
+        })
+    }
+}
+
+/// The value of one CSV field in column `h`: `law` as text, `und` as a boolean (`true`/`1`,
+/// `false`/`0`), `case` and the integer keys as integers, the rest as numbers; else what was
+/// expected.
+fn csv_field(h: &str, field: &str) -> Result<Value, String> {
+    Ok(if h == "law" {
+        Value::Text(field.to_string())
+    } else if h == "und" {
+        match field {
+            "true" | "1" => Value::Bool(true),
+            "false" | "0" => Value::Bool(false),
+            _ => return Err(format!("expected true or false, found `{field}`")),
+        }
+    } else if h == "case" || keys::INTEGER_KEYS.contains(&h) {
+        Value::Integer(
+            field
+                .parse()
+                .map_err(|_| format!("expected an integer, found `{field}`"))?,
+        )
+    } else {
+        Value::Number(
+            field
+                .parse()
+                .map_err(|_| format!("expected a number, found `{field}`"))?,
+        )
+    })
 }

@@ -294,6 +294,48 @@ pub fn parse(text: &str, path: &Path) -> Result<SweepSpec, SweepError> {
         file: path.display().to_string(),
         text,
     };
+    let doc = parse_document(&cx)?;
+    let Sections {
+        sweep,
+        numerics,
+        table,
+        csv_hash,
+    } = parse_sections(&cx, &doc, path)?;
+    let planned = table.checked_len();
+    if planned.is_none_or(|t| t > MAX_INSTANCES) {
+        return Err(cx.err(
+            "axes",
+            None,
+            too_many(planned, "the axes x random samples x CSV rows"),
+        ));
+    }
+    // Every instance is built and validated once, and what the step depends on gathered, in
+    // parallel over id ranges; the first invalid instance (lowest id) is the one reported.
+    let facts = validate_and_gather(&cx, &table, &numerics)?;
+    let trajectories = parse_trajectories(&cx, sweep.traj_spec, table.len())?;
+    // The step must be stable for every instance: check now, before anything runs.
+    let setup = crate::scheme::plan_from_facts(&facts, &numerics, &|id| table.instance(id).plant)
+        .map_err(|e| step_error(&cx, e))?;
+
+    Ok(SweepSpec {
+        path: path.to_path_buf(),
+        text: text.to_string(),
+        name: sweep.name,
+        seed: sweep.seed,
+        batch_size: sweep.batch_size,
+        trajectories,
+        numerics,
+        preset_columns: table.preset_columns.clone(),
+        table,
+        setup,
+        facts,
+        csv_hash,
+    })
+}
+
+/// The text as a TOML table whose sections are all known ones.
+fn parse_document(cx: &Ctx) -> Result<toml::Table, SweepError> {
+    let text = cx.text;
     let doc: toml::Table = text.parse().map_err(|e: toml::de::Error| {
         let line = e.span().map(|s| crate::sweep::spec::line_of(text, s.start));
         SweepError {
@@ -315,44 +357,58 @@ pub fn parse(text: &str, path: &Path) -> Result<SweepSpec, SweepError> {
             ));
         }
     }
-    let table = |name: &str| -> Result<toml::Table, SweepError> {
-        match doc.get(name) {
-            None => Ok(toml::Table::new()),
-            Some(toml::Value::Table(t)) => Ok(t.clone()),
-            Some(_) => Err(cx.err(
-                "",
-                Some(name),
-                "expected a table, e.g. [".to_string() + name + "]",
-            )),
-        }
-    };
+    Ok(doc)
+}
+
+/// Section `name` of `doc` (empty when absent); refused when it is not a table.
+fn section_table(cx: &Ctx, doc: &toml::Table, name: &str) -> Result<toml::Table, SweepError> {
+    match doc.get(name) {
+        None => Ok(toml::Table::new()),
+        Some(toml::Value::Table(t)) => Ok(t.clone()),
+        Some(_) => Err(cx.err(
+            "",
+            Some(name),
+            "expected a table, e.g. [".to_string() + name + "]",
+        )),
+    }
+}
+
+/// What the sections of a sweep file give before the instances are checked: `[sweep]`,
+/// `[numerics]`, the instance table of `[base]`, `[axes]`, `[random]` and `[instances]`, and
+/// the FNV-1a of the CSV (if any).
+struct Sections {
+    sweep: SweepSection,
+    numerics: Numerics,
+    table: InstanceTable,
+    csv_hash: Option<u64>,
+}
+
+/// Parses the sections in their order ([`super::sections`]) into the instance table (not yet
+/// counted or checked).
+fn parse_sections(cx: &Ctx, doc: &toml::Table, path: &Path) -> Result<Sections, SweepError> {
+    let table = |name: &str| section_table(cx, doc, name);
 
     // [sweep]
-    let SweepSection {
-        name,
-        seed,
-        combine,
-        batch_size,
-        traj_spec,
-    } = parse_sweep_section(&cx, &table("sweep")?, path)?;
+    let sweep = parse_sweep_section(cx, &table("sweep")?, path)?;
+    let (seed, combine) = (sweep.seed, sweep.combine);
 
     // [numerics]
-    let numerics = parse_numerics(&cx, &table("numerics")?)?;
+    let numerics = parse_numerics(cx, &table("numerics")?)?;
 
     // [base]: fixed values.
-    let base = parse_base(&cx, &table("base")?)?;
+    let base = parse_base(cx, &table("base")?)?;
 
     // [axes]: lists of values.
     let mut seen: Vec<(String, &'static str)> =
         base.iter().map(|(k, _)| (k.clone(), "base")).collect();
-    let axes = parse_axes(&cx, &table("axes")?, combine, &mut seen)?;
+    let axes = parse_axes(cx, &table("axes")?, combine, &mut seen)?;
 
     // [random]: jointly drawn samples.
     let RandomSection {
         keys: random_keys,
         relative,
         draws,
-    } = parse_random(&cx, &table("random")?, seed, &axes, combine, &mut seen)?;
+    } = parse_random(cx, &table("random")?, seed, &axes, combine, &mut seen)?;
 
     // [instances]: a CSV instance list.
     let InstancesSection {
@@ -360,7 +416,7 @@ pub fn parse(text: &str, path: &Path) -> Result<SweepSpec, SweepError> {
         hash: csv_hash,
         rows: csv_rows,
     } = parse_instances(
-        &cx,
+        cx,
         doc.contains_key("instances")
             .then(|| table("instances"))
             .transpose()?
@@ -369,14 +425,7 @@ pub fn parse(text: &str, path: &Path) -> Result<SweepSpec, SweepError> {
         &seen,
     )?;
 
-    // `case` and `und` become columns where the file sets them (in [base], [axes] or the CSV).
-    let sets = |key: &str| {
-        base.iter().any(|(k, _)| k == key)
-            || axes.iter().any(|(k, _)| k == key)
-            || csv_keys.iter().any(|k| k == key)
-    };
-    let preset_columns: Vec<&'static str> =
-        ["case", "und"].into_iter().filter(|k| sets(k)).collect();
+    let preset_columns = preset_columns(&base, &axes, &csv_keys);
     // Expand: axes (product or zip) x random samples x CSV rows, counted before anything is built.
     let table = InstanceTable {
         base,
@@ -388,38 +437,28 @@ pub fn parse(text: &str, path: &Path) -> Result<SweepSpec, SweepError> {
         csv_keys,
         csv_rows,
         seed,
-        preset_columns: preset_columns.clone(),
+        preset_columns,
     };
-    let planned = table.checked_len();
-    if planned.is_none_or(|t| t > MAX_INSTANCES) {
-        return Err(cx.err(
-            "axes",
-            None,
-            too_many(planned, "the axes x random samples x CSV rows"),
-        ));
-    }
-    // Every instance is built and validated once, and what the step depends on gathered, in
-    // parallel over id ranges; the first invalid instance (lowest id) is the one reported.
-    let facts = validate_and_gather(&cx, &table, &numerics)?;
-    let trajectories = parse_trajectories(&cx, traj_spec, table.len())?;
-    // The step must be stable for every instance: check now, before anything runs.
-    let setup = crate::scheme::plan_from_facts(&facts, &numerics, &|id| table.instance(id).plant)
-        .map_err(|e| step_error(&cx, e))?;
-
-    Ok(SweepSpec {
-        path: path.to_path_buf(),
-        text: text.to_string(),
-        name,
-        seed,
-        batch_size,
-        trajectories,
+    Ok(Sections {
+        sweep,
         numerics,
         table,
-        setup,
-        facts,
-        preset_columns,
         csv_hash,
     })
+}
+
+/// `case` and `und` become columns where the file sets them (in [base], [axes] or the CSV).
+fn preset_columns(
+    base: &[(String, Value)],
+    axes: &[(String, Vec<Value>)],
+    csv_keys: &[String],
+) -> Vec<&'static str> {
+    let sets = |key: &str| {
+        base.iter().any(|(k, _)| k == key)
+            || axes.iter().any(|(k, _)| k == key)
+            || csv_keys.iter().any(|k| k == key)
+    };
+    ["case", "und"].into_iter().filter(|k| sets(k)).collect()
 }
 
 /// Builds and validates every instance of `table` once and gathers the planner's facts, in
