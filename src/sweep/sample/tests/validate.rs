@@ -1,9 +1,27 @@
-//! Distribution::validate: accepted parameters and the messages of refused ones.
+//! Distribution::validate: accepted parameters and the messages of refused ones, one test per
+//! family.
 
 use super::*;
 
+/// Asserts that `d` is refused with a message that names its `family` first and contains
+/// `phrase` (what was expected of the parameters).
+fn assert_refused(d: &Distribution, family: &str, phrase: &str) {
+    let err = d
+        .validate()
+        .expect_err(&format!("{d:?} should be refused"))
+        .0;
+    assert!(
+        err.contains(phrase),
+        "{d:?}: message {err:?} lacks {phrase:?}"
+    );
+    assert!(
+        err.starts_with(family),
+        "{d:?}: {err:?} is not {family:?}'s"
+    );
+}
+
 #[test]
-fn validate_accepts_good_and_refuses_bad() {
+fn validate_accepts_extreme_but_well_posed_parameters() {
     let good = [
         Distribution::Uniform {
             min: -1.0,
@@ -27,7 +45,11 @@ fn validate_accepts_good_and_refuses_bad() {
     for d in &good {
         assert_eq!(d.validate(), Ok(()), "{d:?}");
     }
-    let bad: [(Distribution, &str); 13] = [
+}
+
+#[test]
+fn validate_refuses_empty_or_non_finite_uniform_ranges() {
+    let bad = [
         (Distribution::Uniform { min: 1.0, max: 1.0 }, "min < max"),
         (Distribution::Uniform { min: 2.0, max: 1.0 }, "min < max"),
         (
@@ -51,6 +73,15 @@ fn validate_accepts_good_and_refuses_bad() {
             },
             "finite width",
         ),
+    ];
+    for (d, phrase) in &bad {
+        assert_refused(d, "uniform", phrase);
+    }
+}
+
+#[test]
+fn validate_refuses_normal_without_positive_std_or_finite_mean() {
+    let bad = [
         (
             Distribution::Normal {
                 mean: 0.0,
@@ -72,6 +103,15 @@ fn validate_accepts_good_and_refuses_bad() {
             },
             "finite mean",
         ),
+    ];
+    for (d, phrase) in &bad {
+        assert_refused(d, "normal", phrase);
+    }
+}
+
+#[test]
+fn validate_refuses_log_uniform_reaching_zero_or_empty() {
+    let bad = [
         (Distribution::LogUniform { min: 0.0, max: 1.0 }, "min > 0"),
         (
             Distribution::LogUniform {
@@ -81,7 +121,17 @@ fn validate_accepts_good_and_refuses_bad() {
             "min > 0",
         ),
         (Distribution::LogUniform { min: 3.0, max: 2.0 }, "min < max"),
+    ];
+    for (d, phrase) in &bad {
+        assert_refused(d, "log-uniform", phrase);
+    }
+}
+
+#[test]
+fn validate_refuses_truncated_normal_without_probability_or_bad_parameters() {
+    let bad = [
         (
+            // Far in the tail: [10, 11] standard deviations from the mean.
             Distribution::TruncatedNormal {
                 mean: 0.0,
                 std: 1.0,
@@ -99,18 +149,6 @@ fn validate_accepts_good_and_refuses_bad() {
             },
             "finite std",
         ),
-    ];
-    for (d, phrase) in &bad {
-        let err = d
-            .validate()
-            .expect_err(&format!("{d:?} should be refused"))
-            .0;
-        assert!(
-            err.contains(phrase),
-            "{d:?}: message {err:?} lacks {phrase:?}"
-        );
-    }
-    let more_bad = [
         (
             Distribution::TruncatedNormal {
                 mean: 0.0,
@@ -140,15 +178,7 @@ fn validate_accepts_good_and_refuses_bad() {
             "probability",
         ),
     ];
-    for (d, phrase) in &more_bad {
-        let err = d
-            .validate()
-            .expect_err(&format!("{d:?} should be refused"))
-            .0;
-        assert!(
-            err.contains(phrase),
-            "{d:?}: message {err:?} lacks {phrase:?}"
-        );
-        assert!(err.starts_with("truncated normal"), "{err}");
+    for (d, phrase) in &bad {
+        assert_refused(d, "truncated normal", phrase);
     }
 }
