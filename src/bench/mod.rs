@@ -217,25 +217,60 @@ pub fn run_bench_table(
     let t = Instant::now();
     let truth = truth_sample(&base);
     obs.result(&format!("  accuracy: the first {ACCURACY_SAMPLE} instances against the truth tier (16 Hermite elements, {:.1} s)", t.elapsed().as_secs_f64()));
+    let bench = Bench {
+        backends: &opened,
+        precisions: &precisions,
+        cpu_max_instances,
+        repeat,
+        truth: &truth,
+        obs,
+    };
     let mut rows = Vec::new();
     for &scheme in schemes {
         let numerics = Numerics { scheme, ..base };
-        // Warm-up: compile each GPU pipeline on a small batch.
-        for be in &opened {
+        bench.warm_up(scheme, &numerics)?;
+        let flops = bench.count_flops(&numerics)?;
+        for &n in counts {
+            rows.extend(bench.measure_count(scheme, &numerics, &flops, n)?);
+        }
+    }
+    report_table(&rows, obs);
+    report_flop_notes(obs);
+    Ok(())
+}
+
+/// What every measurement of a bench run shares: the opened backends, the precisions, the CPU
+/// extrapolation bound, the repeat count, the truth's accuracy sample and the observer.
+struct Bench<'a> {
+    backends: &'a [Backend],
+    precisions: &'a [Precision],
+    /// Larger CPU batches are timed on this many instances and scaled (0: never).
+    cpu_max_instances: usize,
+    /// Runs per timing (the fastest counts).
+    repeat: usize,
+    /// Truth-tier metrics of the accuracy sample ([`truth_sample`]).
+    truth: &'a [Metrics],
+    obs: &'a dyn Observer,
+}
+
+impl Bench<'_> {
+    /// Compiles each GPU pipeline of `scheme` on a small batch, reporting the time it took.
+    fn warm_up(&self, scheme: KernelScheme, numerics: &Numerics) -> Result<()> {
+        for be in self.backends {
             if let Backend::Gpu(_) = be {
-                for &p in &precisions {
+                for &p in self.precisions {
                     if be.supports(p) {
                         let warm = prepare_batch(
                             &bench_instances(64),
                             &Numerics {
                                 horizon_s: 0.05,
-                                ..numerics
+                                ..*numerics
                             },
                             &[],
                         )?;
                         let t = Instant::now();
-                        be.run_observed(&warm, p, &|_| {}, obs)?;
-                        obs.result(&format!(
+                        be.run_observed(&warm, p, &|_| {}, self.obs)?;
+                        self.obs.result(&format!(
                             "  {} {} pipeline compile + warm-up ({}): {:.2} s",
                             scheme.name(),
                             p.name(),
@@ -246,76 +281,128 @@ pub fn run_bench_table(
                 }
             }
         }
-        // Operations per step, counted on the CPU mirror (the same operations on every backend).
+        Ok(())
+    }
+
+    /// Operations per step of each precision, counted on the CPU mirror (the same operations on
+    /// every backend).
+    fn count_flops(&self, numerics: &Numerics) -> Result<Vec<FlopCount>> {
         let mut counted = Vec::new();
-        for &p in &precisions {
-            let probe = prepare_batch(&bench_instances(FLOP_COUNT_INSTANCES), &numerics, &[])?;
+        for &p in self.precisions {
+            let probe = prepare_batch(&bench_instances(FLOP_COUNT_INSTANCES), numerics, &[])?;
             counted.push(match p {
                 Precision::F64 => count_flops::<f64>(&probe),
                 Precision::F32 => count_flops::<f32>(&probe),
             });
         }
-        for &n in counts {
-            // The setup (plan and tables of every plant), timed as the runs are: the fastest of `repeat`.
-            let instances = bench_instances(n);
-            let mut setup_s = f64::INFINITY;
-            let mut prepared = None;
-            for _ in 0..repeat.max(1) {
-                let t = Instant::now();
-                let batch = prepare_batch(&instances, &numerics, &[])?;
-                setup_s = setup_s.min(t.elapsed().as_secs_f64());
-                prepared = Some(batch);
-            }
-            let batch = prepared.expect("at least one setup run");
-            for (pi, &p) in precisions.iter().enumerate() {
-                for be in &opened {
-                    if !be.supports(p) {
-                        continue;
-                    }
-                    let (wall, setup, extrapolated, metrics) = match be {
-                        Backend::Cpu | Backend::CpuMirror
-                            if cpu_max_instances > 0 && n > cpu_max_instances =>
-                        {
-                            // Time a smaller batch and scale by instance-steps.
-                            let t = Instant::now();
-                            let small =
-                                prepare_batch(&bench_instances(cpu_max_instances), &numerics, &[])?;
-                            let small_setup = t.elapsed().as_secs_f64();
-                            let work =
-                                |b: &KernelBatch| b.len() as f64 * (b.setup.steps as f64 + 1.0);
-                            let (w, m) = time_run(be, &small, p, repeat, obs)?;
-                            let scale = work(&batch) / work(&small);
-                            (w * scale, small_setup * scale, true, m)
-                        }
-                        _ => {
-                            let (w, m) = time_run(be, &batch, p, repeat, obs)?;
-                            (w, setup_s, false, m)
-                        }
-                    };
-                    let (err_e_over_rho, err_tip) =
-                        deviation(&metrics[..ACCURACY_SAMPLE.min(metrics.len())], &truth);
-                    rows.push(BenchRow {
-                        scheme,
-                        discretisation: batch.setup.describe(),
-                        backend: be.name().into(),
-                        adapter: be.describe(),
-                        precision: p,
-                        instances: n,
-                        steps: batch.setup.steps,
-                        dt: batch.setup.dt,
-                        wall_s: wall,
-                        setup_s: setup,
-                        extrapolated,
-                        flops: counted[pi],
-                        on_host_cpu: be.on_host_cpu(),
-                        err_e_over_rho,
-                        err_tip,
-                    });
+        Ok(counted)
+    }
+
+    /// The rows of `n` instances: the setup timed once, then every precision on every backend
+    /// that supports it.
+    fn measure_count(
+        &self,
+        scheme: KernelScheme,
+        numerics: &Numerics,
+        flops: &[FlopCount],
+        n: usize,
+    ) -> Result<Vec<BenchRow>> {
+        // The setup (plan and tables of every plant), timed as the runs are: the fastest of `repeat`.
+        let instances = bench_instances(n);
+        let mut setup_s = f64::INFINITY;
+        let mut prepared = None;
+        for _ in 0..self.repeat.max(1) {
+            let t = Instant::now();
+            let batch = prepare_batch(&instances, numerics, &[])?;
+            setup_s = setup_s.min(t.elapsed().as_secs_f64());
+            prepared = Some(batch);
+        }
+        let batch = prepared.expect("at least one setup run");
+        let mut rows = Vec::new();
+        for (pi, &p) in self.precisions.iter().enumerate() {
+            for be in self.backends {
+                if !be.supports(p) {
+                    continue;
                 }
+                let timed = self.time_backend(be, p, numerics, (&batch, n), setup_s)?;
+                let (err_e_over_rho, err_tip) = deviation(
+                    &timed.metrics[..ACCURACY_SAMPLE.min(timed.metrics.len())],
+                    self.truth,
+                );
+                rows.push(BenchRow {
+                    scheme,
+                    discretisation: batch.setup.describe(),
+                    backend: be.name().into(),
+                    adapter: be.describe(),
+                    precision: p,
+                    instances: n,
+                    steps: batch.setup.steps,
+                    dt: batch.setup.dt,
+                    wall_s: timed.wall_s,
+                    setup_s: timed.setup_s,
+                    extrapolated: timed.extrapolated,
+                    flops: flops[pi],
+                    on_host_cpu: be.on_host_cpu(),
+                    err_e_over_rho,
+                    err_tip,
+                });
             }
         }
+        Ok(rows)
     }
-    report_table(&rows, obs);
+
+    /// Times `batch` (of `n` instances, prepared in `setup_s`) on `be` in `p`; a CPU batch over
+    /// `cpu_max_instances` is timed on that many instances and scaled by instance-steps.
+    fn time_backend(
+        &self,
+        be: &Backend,
+        p: Precision,
+        numerics: &Numerics,
+        (batch, n): (&KernelBatch, usize),
+        setup_s: f64,
+    ) -> Result<Timed> {
+        Ok(match be {
+            Backend::Cpu | Backend::CpuMirror
+                if self.cpu_max_instances > 0 && n > self.cpu_max_instances =>
+            {
+                // Time a smaller batch and scale by instance-steps.
+                let t = Instant::now();
+                let small = prepare_batch(&bench_instances(self.cpu_max_instances), numerics, &[])?;
+                let small_setup = t.elapsed().as_secs_f64();
+                let work = |b: &KernelBatch| b.len() as f64 * (b.setup.steps as f64 + 1.0);
+                let (w, m) = time_run(be, &small, p, self.repeat, self.obs)?;
+                let scale = work(batch) / work(&small);
+                Timed {
+                    wall_s: w * scale,
+                    setup_s: small_setup * scale,
+                    extrapolated: true,
+                    metrics: m,
+                }
+            }
+            _ => {
+                let (w, m) = time_run(be, batch, p, self.repeat, self.obs)?;
+                Timed {
+                    wall_s: w,
+                    setup_s,
+                    extrapolated: false,
+                    metrics: m,
+                }
+            }
+        })
+    }
+}
+
+/// One backend's timing of a batch: run and setup, s, whether scaled from a smaller batch, and
+/// the metrics of the run.
+struct Timed {
+    wall_s: f64,
+    setup_s: f64,
+    extrapolated: bool,
+    metrics: Vec<Metrics>,
+}
+
+/// The notes under the table: how flops/step were counted and what % peak is of.
+fn report_flop_notes(obs: &dyn Observer) {
     let threads = rayon::current_num_threads();
     match f64_peak_gflops(threads) {
         Some((peak, how)) => {
@@ -325,7 +412,6 @@ pub fn run_bench_table(
         }
         None => obs.result("flops/step: counted on the CPU mirror; this machine's f64 peak is unknown (no /proc/cpuinfo)."),
     }
-    Ok(())
 }
 
 /// Reports rows to `obs` (result lines) with the speed-up over the FD scheme on the same backend,

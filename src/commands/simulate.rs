@@ -170,95 +170,31 @@ fn plot_run(a: &SimulateArgs) -> super::CmdResult {
 /// `simulate --from DIR --instance ID`: one instance of a sweep's results, re-run exactly, or
 /// with parameter and numerics flags a what-if of it.
 pub fn cmd_simulate_from(a: &SimulateArgs, dir: &std::path::Path, id: usize) -> super::CmdResult {
-    use flexsweep::engine::{Backend, Precision};
     use flexsweep::sweep::keys;
-    let presets = a.instance.presets_given();
-    if !presets.is_empty() {
-        return Err(format!(
-            "{} with --from: the instance is the sweep's; change its values with parameter flags (--k1, --torque-delay-s, ...) instead",
-            presets.join(", ")
-        )
-        .into());
-    }
-    let spec = flexsweep::sweep::load(&dir.join("sweep.toml")).map_err(|e| e.to_string())?;
-    if id >= spec.len() {
-        return Err(format!(
-            "--instance {id}: {} has instances 0..{}",
-            dir.join("sweep.toml").display(),
-            spec.len()
-        )
-        .into());
-    }
-    let swept = spec.instance(id);
-    let mut inst = swept;
-    a.instance.overrides.apply(&mut inst)?;
-    inst.validate()?;
-    let mut numerics = spec.numerics;
-    a.numerics.apply(&mut numerics)?;
-    numerics.validate()?;
-    let changes = what_if_changes(&swept, &inst, &spec.numerics, &numerics);
-    flexsweep::sweep::check_plan(dir, &spec)?;
-    flexsweep::output::refuse_out_into_input(&a.out, dir, "the --from results folder")?;
-    let plan = flexsweep::input::read_regular_to_string(&dir.join("plan.txt")).unwrap_or_default();
-    let planned = |key: &str| {
-        plan.lines()
-            .find_map(|l| l.strip_prefix(key).map(|v| v.trim().to_string()))
-    };
-    // The row compared with at the end must be readable: a FIFO is refused before --out is claimed.
-    let sweep_metrics = dir.join("metrics.csv");
-    flexsweep::input::require_regular(&sweep_metrics)
-        .map_err(|e| format!("cannot read {}: {e}", sweep_metrics.display()))?;
+    let from = FromRun::load(a, dir, id)?;
     let claim = flexsweep::output::claim_out_dir(&a.out, "simulate", a.overwrite)?;
     let start = std::time::Instant::now();
     let mut context: Vec<(&str, String)> = vec![
         ("from", dir.display().to_string()),
         ("from_instance", id.to_string()),
-        ("what_if", changes.join("; ")),
+        ("what_if", from.changes.join("; ")),
     ];
     let (metrics, trajectory) = if a.tier == "truth" {
         let opts = TruthOptions {
             elements: a.numerics.truth_elements()?,
             ..Default::default()
         };
-        let run = simulate_truth(&inst, &numerics, &opts, id as u32).map_err(|e| e.to_string())?;
+        let run = simulate_truth(&from.inst, &from.numerics, &opts, id as u32)
+            .map_err(|e| e.to_string())?;
         context.extend(truth_context(&run));
         (run.metrics, run.trajectory)
     } else {
-        // The sweep's own step and mode count (planned over all its instances), its noise key.
-        let backend = a
-            .exec
-            .backend
-            .clone()
-            .or_else(|| planned("backend "))
-            .unwrap_or_else(|| "auto".into());
-        let precision = match &a.exec.precision {
-            Some(p) => Precision::parse(p)?,
-            None => planned("precision ").map_or(Ok(Precision::F64), |p| Precision::parse(&p))?,
-        };
-        let setup = if changes.is_empty() {
-            spec.setup
-        } else {
-            what_if_setup(&spec, &inst, &numerics)?
-        };
-        let batch = flexsweep::scheme::prepare_rows(&[(id as u32, inst)], &setup, &numerics, &[0]);
-        let be = Backend::open_for(&backend, precision, false, &super::STDERR)?;
-        let r = be.run_observed(&batch, precision, &|_| {}, &super::STDERR)?;
-        context.extend([
-            ("tier", "kernel".to_string()),
-            ("backend", be.name().to_string()),
-            ("precision", precision.name().to_string()),
-        ]);
-        context.extend(setup.discretisation_columns());
-        context.extend([
-            ("dt_s", format!("{:e}", setup.dt)),
-            ("steps", setup.steps.to_string()),
-        ]);
-        (
-            r.metrics[0],
-            r.trajectories.into_iter().next().unwrap_or_default(),
-        )
+        from.run_kernel(a, id, &mut context)?
     };
-    for (k, v) in keys::column_names().into_iter().zip(keys::columns(&inst)) {
+    for (k, v) in keys::column_names()
+        .into_iter()
+        .zip(keys::columns(&from.inst))
+    {
         context.push((k, v));
     }
     clear_earlier_run(&a.out, claim.ours)?;
@@ -271,6 +207,7 @@ pub fn cmd_simulate_from(a: &SimulateArgs, dir: &std::path::Path, id: usize) -> 
         start.elapsed().as_secs_f64(),
         a.out.display()
     );
+    let changes = &from.changes;
     if changes.is_empty() {
         compare_with_row(a, dir, id, &metrics)?;
     } else {
@@ -283,6 +220,129 @@ pub fn cmd_simulate_from(a: &SimulateArgs, dir: &std::path::Path, id: usize) -> 
         outln!("  (not a reproduction of the sweep's row: its metrics are this run's own)");
     }
     plot_run(a)
+}
+
+/// A kernel-tier run of one instance: its metrics and its trajectory samples.
+type KernelRun = (flexsweep::metrics::Metrics, Vec<[f64; 8]>);
+
+/// What `simulate --from` re-runs: the sweep, its instance and numerics with the flags'
+/// changes applied, those changes in words, and the sweep run's `plan.txt` (empty if absent).
+struct FromRun {
+    spec: flexsweep::sweep::SweepSpec,
+    inst: flexsweep::params::Instance,
+    numerics: flexsweep::params::Numerics,
+    changes: Vec<String>,
+    plan: String,
+}
+
+impl FromRun {
+    /// Loads instance `id` of the sweep in `dir` and applies the flags of `a`; refuses, before
+    /// `--out` is claimed, what cannot run: preset flags, an unknown id, a plan that changed, an
+    /// `--out` inside `dir`, an unreadable `metrics.csv`.
+    fn load(
+        a: &SimulateArgs,
+        dir: &std::path::Path,
+        id: usize,
+    ) -> Result<Self, Box<dyn std::error::Error>> {
+        let presets = a.instance.presets_given();
+        if !presets.is_empty() {
+            return Err(format!(
+                "{} with --from: the instance is the sweep's; change its values with parameter flags (--k1, --torque-delay-s, ...) instead",
+                presets.join(", ")
+            )
+            .into());
+        }
+        let spec = flexsweep::sweep::load(&dir.join("sweep.toml")).map_err(|e| e.to_string())?;
+        if id >= spec.len() {
+            return Err(format!(
+                "--instance {id}: {} has instances 0..{}",
+                dir.join("sweep.toml").display(),
+                spec.len()
+            )
+            .into());
+        }
+        let swept = spec.instance(id);
+        let mut inst = swept;
+        a.instance.overrides.apply(&mut inst)?;
+        inst.validate()?;
+        let mut numerics = spec.numerics;
+        a.numerics.apply(&mut numerics)?;
+        numerics.validate()?;
+        let changes = what_if_changes(&swept, &inst, &spec.numerics, &numerics);
+        flexsweep::sweep::check_plan(dir, &spec)?;
+        flexsweep::output::refuse_out_into_input(&a.out, dir, "the --from results folder")?;
+        let plan =
+            flexsweep::input::read_regular_to_string(&dir.join("plan.txt")).unwrap_or_default();
+        // The row compared with at the end must be readable: a FIFO is refused before --out is claimed.
+        let sweep_metrics = dir.join("metrics.csv");
+        flexsweep::input::require_regular(&sweep_metrics)
+            .map_err(|e| format!("cannot read {}: {e}", sweep_metrics.display()))?;
+        Ok(FromRun {
+            spec,
+            inst,
+            numerics,
+            changes,
+            plan,
+        })
+    }
+
+    /// The value of `key` in the sweep run's `plan.txt` (a line `key value`).
+    fn planned(&self, key: &str) -> Option<String> {
+        self.plan
+            .lines()
+            .find_map(|l| l.strip_prefix(key).map(|v| v.trim().to_string()))
+    }
+
+    /// The kernel-tier run: the sweep's own step and mode count (planned over all its
+    /// instances; re-planned for a what-if), its noise key, and its backend and precision unless
+    /// the flags say otherwise; what ran goes into `context`.
+    fn run_kernel(
+        &self,
+        a: &SimulateArgs,
+        id: usize,
+        context: &mut Vec<(&str, String)>,
+    ) -> Result<KernelRun, Box<dyn std::error::Error>> {
+        use flexsweep::engine::{Backend, Precision};
+        let backend = a
+            .exec
+            .backend
+            .clone()
+            .or_else(|| self.planned("backend "))
+            .unwrap_or_else(|| "auto".into());
+        let precision = match &a.exec.precision {
+            Some(p) => Precision::parse(p)?,
+            None => self
+                .planned("precision ")
+                .map_or(Ok(Precision::F64), |p| Precision::parse(&p))?,
+        };
+        let setup = if self.changes.is_empty() {
+            self.spec.setup
+        } else {
+            what_if_setup(&self.spec, &self.inst, &self.numerics)?
+        };
+        let batch = flexsweep::scheme::prepare_rows(
+            &[(id as u32, self.inst)],
+            &setup,
+            &self.numerics,
+            &[0],
+        );
+        let be = Backend::open_for(&backend, precision, false, &super::STDERR)?;
+        let r = be.run_observed(&batch, precision, &|_| {}, &super::STDERR)?;
+        context.extend([
+            ("tier", "kernel".to_string()),
+            ("backend", be.name().to_string()),
+            ("precision", precision.name().to_string()),
+        ]);
+        context.extend(setup.discretisation_columns());
+        context.extend([
+            ("dt_s", format!("{:e}", setup.dt)),
+            ("steps", setup.steps.to_string()),
+        ]);
+        Ok((
+            r.metrics[0],
+            r.trajectories.into_iter().next().unwrap_or_default(),
+        ))
+    }
 }
 
 /// What a what-if changes from the sweep's instance `swept` and numerics: `key old -> new` for
