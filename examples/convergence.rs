@@ -105,8 +105,49 @@ fn main() {
         rayon::current_num_threads()
     );
     println!();
+    let t16 = TruthOptions {
+        elements: 16,
+        ..Default::default()
+    };
+    let (set, floor) = truth_floor(random_set(), &t16, t_all);
+    mode_count_table(&set);
+    section("A", t_all);
+    step_tables(&set, &floor);
+    section("B", t_all);
+    smooth_order_table();
+    section("C", t_all);
+    tight_envelope_table(&t16, t_all);
+    section("D", t_all);
+    speed_table(&set);
+    section("E", t_all);
+    fd_table(&t16);
+    section("F", t_all);
+    println!("Total wall time: {:.0} s.", t_all.elapsed().as_secs_f64());
+}
 
-    // The random instances (seed 42: the first 14 are those of tests/modal.rs).
+/// The random instances with their ids (noise keys) and numerics, and (once run) their truths
+/// at 16 and 24 elements.
+struct RandomSet {
+    insts: Vec<Instance>,
+    ids: Vec<u32>,
+    num: Numerics,
+    /// The reference: truth at 16 elements, tol 1e-9.
+    truth: Vec<Metrics>,
+    /// Truth at 24 elements.
+    truth24: Vec<Metrics>,
+}
+
+/// The truth's floor: per metric the larger deviation of the two finer truths from the
+/// reference (relative for the first four, s for the first violation and the settling time).
+struct Floor {
+    rel: Vec<f64>,
+    first_violation: f64,
+    settling: f64,
+}
+
+/// The random instances (seed 42: the first 14 are those of tests/modal.rs), printed as a
+/// table; their truths are not run yet.
+fn random_set() -> RandomSet {
     let mut rng = SplitMix64::new(42);
     let insts: Vec<Instance> = (0..RANDOM_COUNT)
         .map(|_| random_instance(&mut rng, false))
@@ -136,12 +177,21 @@ fn main() {
         );
     }
     println!();
+    RandomSet {
+        insts,
+        ids,
+        num,
+        truth: Vec::new(),
+        truth24: Vec::new(),
+    }
+}
 
-    let t16 = TruthOptions {
-        elements: 16,
-        ..Default::default()
-    };
-    let truth = truth_runs(&insts, &ids, &num, &t16);
+/// Runs the truths of `set` (16 and 24 elements, tol 1e-10) and prints the truth-floor table.
+fn truth_floor(set: RandomSet, t16: &TruthOptions, t_all: Instant) -> (RandomSet, Floor) {
+    let RandomSet {
+        insts, ids, num, ..
+    } = set;
+    let truth = truth_runs(&insts, &ids, &num, t16);
     section("truth, 16 elements", t_all);
     let truth24 = truth_runs(
         &insts,
@@ -160,7 +210,7 @@ fn main() {
             truth_tol: 1e-10,
             ..num
         },
-        &t16,
+        t16,
     );
     section("truth, tol 1e-10", t_all);
     let f_el = deviation(&truth24, &truth);
@@ -181,11 +231,31 @@ fn main() {
     println!();
     println!("{}", worst_line("16 vs 24 elements", &f_el, &ids));
     println!();
-    let floor_rel: Vec<f64> = (0..4).map(|j| f_el.rel[j].max(f_tol.rel[j])).collect();
-    let floor_fv = f_el.first_violation.max(f_tol.first_violation).max(1e-6);
-    let floor_st = f_el.settling.max(f_tol.settling).max(1e-6);
+    let floor = Floor {
+        rel: (0..4).map(|j| f_el.rel[j].max(f_tol.rel[j])).collect(),
+        first_violation: f_el.first_violation.max(f_tol.first_violation).max(1e-6),
+        settling: f_el.settling.max(f_tol.settling).max(1e-6),
+    };
+    let set = RandomSet {
+        insts,
+        ids,
+        num,
+        truth,
+        truth24,
+    };
+    (set, floor)
+}
 
-    // ---------------- A: mode count ----------------
+/// A: each instance at its own automatic step, over the elastic mode counts.
+fn mode_count_table(set: &RandomSet) {
+    let RandomSet {
+        insts,
+        ids,
+        num,
+        truth,
+        truth24,
+    } = set;
+    let num = *num;
     println!("## A. Elastic mode count, automatic step (each instance its own batch), vs truth (16 elements)");
     println!();
     println!("| elastic modes | dt (s) | {DEV_HEADER} |");
@@ -201,8 +271,8 @@ fn main() {
         Some(12),
         None,
     ] {
-        let (k, dtr, mr) = kernel_each(&insts, &ids, &Numerics { modes: m, ..num });
-        let d = deviation(&truth, &k);
+        let (k, dtr, mr) = kernel_each(insts, ids, &Numerics { modes: m, ..num });
+        let d = deviation(truth, &k);
         let label = match m {
             Some(m) => m.to_string(),
             None => format!("auto ({}-{})", mr.0, mr.1),
@@ -213,31 +283,37 @@ fn main() {
             dtr.1,
             dev_cells(&d)
         );
-        notes.push(worst_line(&label, &d, &ids));
+        notes.push(worst_line(&label, &d, ids));
         if m.is_none() {
-            let d24 = deviation(&truth24, &k);
+            let d24 = deviation(truth24, &k);
             println!(
                 "| auto, vs truth 24 el. | {:.4}-{:.4} | {} |",
                 dtr.0,
                 dtr.1,
                 dev_cells(&d24)
             );
-            notes.push(worst_line("auto vs truth 24 el.", &d24, &ids));
+            notes.push(worst_line("auto vs truth 24 el.", &d24, ids));
         }
     }
     // The whole set as one batch: one step and one mode count for all (as a sweep plans).
-    let (kb, dtb, mb) = kernel_batch(&insts, &ids, &num);
-    let d = deviation(&truth, &kb);
+    let (kb, dtb, mb) = kernel_batch(insts, ids, &num);
+    let d = deviation(truth, &kb);
     println!("| auto, one batch ({mb}) | {dtb:.4} | {} |", dev_cells(&d));
-    notes.push(worst_line("one batch", &d, &ids));
+    notes.push(worst_line("one batch", &d, ids));
     println!();
     for n in notes {
         println!("{n}");
     }
     println!();
-    section("A", t_all);
+}
 
-    // ---------------- B: step ----------------
+/// B: the instances whose delay is zero or >= 0.08 s as one batch over the steps, their
+/// observed orders against the truth floor, and the kernel's successive differences.
+fn step_tables(set: &RandomSet, floor: &Floor) {
+    let RandomSet {
+        insts, ids, truth, ..
+    } = set;
+    let num = set.num;
     let sel: Vec<usize> = (0..RANDOM_COUNT)
         .filter(|&k| insts[k].und.torque_delay_s == 0.0 || insts[k].und.torque_delay_s >= 0.08)
         .collect();
@@ -299,6 +375,13 @@ fn main() {
         println!("{n}");
     }
     println!();
+    step_order_table(&dts, &devs, floor);
+    step_self_table(&dts, &runs, &st);
+}
+
+/// B's observed orders: log2 of successive worst deviations from the truth.
+fn step_order_table(dts: &[f64], devs: &[Dev], floor: &Floor) {
+    let (floor_rel, floor_fv, floor_st) = (&floor.rel, floor.first_violation, floor.settling);
     println!("Observed order log2(err(dt) / err(dt/2)) of the worst deviations above; `floor` where either is below 3x the truth floor (the larger of the two rows of the truth-floor table):");
     println!();
     println!("| dt -> dt/2 | max_e_over_rho | tip_min_m | tip_max_m | theta_max_rad | first_violation_s | settling_time_s |");
@@ -313,12 +396,16 @@ fn main() {
         println!("| {} -> {} | {} |", dts[w], dts[w + 1], cells.join(" | "));
     }
     println!();
+}
+
+/// B's kernel against itself: successive differences over the steps and their ratios.
+fn step_self_table(dts: &[f64], runs: &[Vec<Metrics>], st: &[Metrics]) {
     println!("The kernel against itself: worst over the instances of |k(dt) - k(dt/2)| (relative; absolute in s for the last two), no truth involved:");
     println!();
     println!("| dt -> dt/2 | {DEV_HEADER} |");
     println!("|---|{DEV_RULE}|");
     let selfd: Vec<Dev> = (0..dts.len() - 1)
-        .map(|w| deviation_masked(&runs[w + 1], &runs[w], &st))
+        .map(|w| deviation_masked(&runs[w + 1], &runs[w], st))
         .collect();
     for w in 0..dts.len() - 1 {
         println!(
@@ -348,9 +435,10 @@ fn main() {
         );
     }
     println!();
-    section("B", t_all);
+}
 
-    // ---------------- C: order where the law is smooth ----------------
+/// C: order in time where the law is smooth (paper cases, no UND, 40 s, 5 modes).
+fn smooth_order_table() {
     println!("## C. Order in time where the law is smooth (no UND, 40 s, 5 elastic modes)");
     println!();
     let cdts = [0.08, 0.04, 0.02, 0.01, 0.005];
@@ -399,90 +487,114 @@ fn main() {
         }
     }
     println!();
-    section("C", t_all);
+}
 
-    // ---------------- D: tight envelopes ----------------
-    let mut rng = SplitMix64::new(77);
-    let tight: Vec<Instance> = (0..TIGHT_COUNT)
-        .map(|_| random_instance(&mut rng, true))
-        .collect();
-    let tids: Vec<u32> = (0..TIGHT_COUNT as u32).collect();
-    let tnum = horizon(TIGHT_HORIZON);
-    let tt = truth_runs(&tight, &tids, &tnum, &TruthOptions::default());
+/// The truths of the tight set: at default options, tol 1e-10, 16 elements, and 16 elements
+/// with clamp_delta 1e-9.
+struct TightTruths {
+    default: Vec<Metrics>,
+    tol: Vec<Metrics>,
+    elements16: Vec<Metrics>,
+    elements16_clamp: Vec<Metrics>,
+}
+
+/// D's truth runs on `tight` (ids `tids`, numerics `tnum`).
+fn tight_truths(
+    tight: &[Instance],
+    tids: &[u32],
+    tnum: Numerics,
+    t16: &TruthOptions,
+) -> TightTruths {
+    let tt = truth_runs(tight, tids, &tnum, &TruthOptions::default());
     let tt_tol = truth_runs(
-        &tight,
-        &tids,
+        tight,
+        tids,
         &Numerics {
             truth_tol: 1e-10,
             ..tnum
         },
         &TruthOptions::default(),
     );
-    let tt16 = truth_runs(&tight, &tids, &tnum, &t16);
+    let tt16 = truth_runs(tight, tids, &tnum, t16);
     let tt16d = truth_runs(
-        &tight,
-        &tids,
+        tight,
+        tids,
         &Numerics {
             clamp_delta: 1e-9,
             ..tnum
         },
-        &t16,
+        t16,
     );
+    TightTruths {
+        default: tt,
+        tol: tt_tol,
+        elements16: tt16,
+        elements16_clamp: tt16d,
+    }
+}
+
+/// D's outcome cells of a run: the instances that leave (first violation), those with clamped
+/// samples (count), how many come within 1 % of the envelope, and the largest max_e_over_rho.
+fn outcome_cells(ms: &[Metrics]) -> String {
+    let leave: Vec<String> = ms
+        .iter()
+        .enumerate()
+        .filter(|(_, m)| !m.inside_envelope())
+        .map(|(k, m)| format!("#{k} at {:.3} s", m.first_violation_s.unwrap_or(f64::NAN)))
+        .collect();
+    let clamped: Vec<String> = ms
+        .iter()
+        .enumerate()
+        .filter(|(_, m)| m.clamped_steps > 0)
+        .map(|(k, m)| format!("#{k}: {}", m.clamped_steps))
+        .collect();
+    let listed = |l: Vec<String>| {
+        if l.is_empty() {
+            "0".to_string()
+        } else {
+            format!("{} ({})", l.len(), l.join(", "))
+        }
+    };
+    let close = ms.iter().filter(|m| m.max_e_over_rho > 0.99).count();
+    let peak = ms.iter().map(|m| m.max_e_over_rho).fold(0.0, f64::max);
+    format!(
+        "{} | {} | {close} | {peak:.7}",
+        listed(leave),
+        listed(clamped)
+    )
+}
+
+/// D: tight envelopes, the truth at finer options and the kernel down to 0.31 ms.
+fn tight_envelope_table(t16: &TruthOptions, t_all: Instant) {
+    let mut rng = SplitMix64::new(77);
+    let tight: Vec<Instance> = (0..TIGHT_COUNT)
+        .map(|_| random_instance(&mut rng, true))
+        .collect();
+    let tids: Vec<u32> = (0..TIGHT_COUNT as u32).collect();
+    let tnum = horizon(TIGHT_HORIZON);
+    let truths = tight_truths(&tight, &tids, tnum, t16);
+    let tt = &truths.default;
     section("truth, tight", t_all);
     println!("## D. Tight envelopes ({TIGHT_COUNT} instances, seed 77, `flexsweep::conform::random_instance(rng, true)`, {TIGHT_HORIZON} s)");
     println!();
     println!("Deviations against the truth at default options (8 elements, tol 1e-9, clamp_delta 1e-6); its own rows: the finer truths against it.");
     println!();
-    let leave = |ms: &[Metrics]| -> String {
-        let l: Vec<String> = ms
-            .iter()
-            .enumerate()
-            .filter(|(_, m)| !m.inside_envelope())
-            .map(|(k, m)| format!("#{k} at {:.3} s", m.first_violation_s.unwrap_or(f64::NAN)))
-            .collect();
-        if l.is_empty() {
-            "0".to_string()
-        } else {
-            format!("{} ({})", l.len(), l.join(", "))
-        }
-    };
-    let clamped = |ms: &[Metrics]| -> String {
-        let l: Vec<String> = ms
-            .iter()
-            .enumerate()
-            .filter(|(_, m)| m.clamped_steps > 0)
-            .map(|(k, m)| format!("#{k}: {}", m.clamped_steps))
-            .collect();
-        if l.is_empty() {
-            "0".to_string()
-        } else {
-            format!("{} ({})", l.len(), l.join(", "))
-        }
-    };
-    let close = |ms: &[Metrics]| ms.iter().filter(|m| m.max_e_over_rho > 0.99).count();
-    let peak = |ms: &[Metrics]| ms.iter().map(|m| m.max_e_over_rho).fold(0.0, f64::max);
     println!("| run | dt (s) | modes | leave (first violation) | with clamped samples (count) | max_e_over_rho > 0.99 | largest max_e_over_rho | {DEV_HEADER} |");
     println!("|---|---|---|---|---|---|---|{DEV_RULE}|");
     println!(
-        "| truth, default | - | - | {} | {} | {} | {:.7} | - | - | - | - | - | - | - |",
-        leave(&tt),
-        clamped(&tt),
-        close(&tt),
-        peak(&tt)
+        "| truth, default | - | - | {} | - | - | - | - | - | - | - |",
+        outcome_cells(tt)
     );
     let mut notes = Vec::new();
     for (label, ms) in [
-        ("truth, tol 1e-10", &tt_tol),
-        ("truth, 16 el.", &tt16),
-        ("truth, 16 el., clamp_delta 1e-9", &tt16d),
+        ("truth, tol 1e-10", &truths.tol),
+        ("truth, 16 el.", &truths.elements16),
+        ("truth, 16 el., clamp_delta 1e-9", &truths.elements16_clamp),
     ] {
-        let d = deviation(&tt, ms);
+        let d = deviation(tt, ms);
         println!(
-            "| {label} | - | - | {} | {} | {} | {:.7} | {} |",
-            leave(ms),
-            clamped(ms),
-            close(ms),
-            peak(ms),
+            "| {label} | - | - | {} | {} |",
+            outcome_cells(ms),
             dev_cells(&d)
         );
         notes.push(worst_line(label, &d, &tids));
@@ -495,18 +607,15 @@ fn main() {
         Some(0.0003125),
     ] {
         let (k, dtu, m) = kernel_batch(&tight, &tids, &Numerics { dt, ..tnum });
-        let d = deviation(&tt, &k);
+        let d = deviation(tt, &k);
         let label = if dt.is_none() {
             "kernel, default"
         } else {
             "kernel"
         };
         println!(
-            "| {label} | {dtu:.4e} | {m} | {} | {} | {} | {:.7} | {} |",
-            leave(&k),
-            clamped(&k),
-            close(&k),
-            peak(&k),
+            "| {label} | {dtu:.4e} | {m} | {} | {} |",
+            outcome_cells(&k),
             dev_cells(&d)
         );
         notes.push(worst_line(&format!("kernel dt {dtu:.4e}"), &d, &tids));
@@ -516,14 +625,16 @@ fn main() {
         println!("{n}");
     }
     println!();
-    section("D", t_all);
+}
 
-    // ---------------- E: speed ----------------
+/// E: wall time of the batch, modal against fd, 20 and 200 instances.
+fn speed_table(set: &RandomSet) {
+    let (insts, ids, num) = (&set.insts, &set.ids, set.num);
     println!("## E. Wall time of the batch, {RANDOM_HORIZON} s, CPU backend, f64 (prepare + run, best of 5)");
     println!();
     println!("| scheme | instances | dt (s) | steps | wall (s) |");
     println!("|---|---|---|---|---|");
-    let rows: Vec<(u32, Instance)> = ids.iter().zip(&insts).map(|(&id, i)| (id, *i)).collect();
+    let rows: Vec<(u32, Instance)> = ids.iter().zip(insts).map(|(&id, i)| (id, *i)).collect();
     let rows10: Vec<(u32, Instance)> = (0..10u32)
         .flat_map(|r| {
             rows.iter()
@@ -570,14 +681,15 @@ fn main() {
         );
     }
     println!();
-    section("E", t_all);
+}
 
-    // ---------------- F: the fd scheme ----------------
+/// F: the fd scheme against the truth over N, and its time error at N = 8.
+fn fd_table(t16: &TruthOptions) {
     println!("## F. fd scheme vs truth (16 elements), paper Case 1 ppc, 40 s, automatic step");
     println!();
     let inst = Instance::paper(1, "ppc", false).unwrap();
     let n40 = horizon(40.0);
-    let tr16 = simulate_truth(&inst, &n40, &t16, 0).unwrap().metrics;
+    let tr16 = simulate_truth(&inst, &n40, t16, 0).unwrap().metrics;
     let tr8 = simulate_truth(&inst, &n40, &TruthOptions::default(), 0)
         .unwrap()
         .metrics;
@@ -651,10 +763,15 @@ fn main() {
         );
     }
     println!();
-    // The fd time error at N = 8: the automatic step against a quarter of it.
-    let dt8: f64 = fd[0].1.parse().unwrap();
+    fd_time_error(&inst, n40, &fd[0]);
+}
+
+/// F's time error of the fd scheme at N = 8: the automatic step (`fd8`, with its step in
+/// words) against a quarter of it.
+fn fd_time_error(inst: &Instance, n40: Numerics, fd8: &(Metrics, String)) {
+    let dt8: f64 = fd8.1.parse().unwrap();
     let q = simulate_kernel(
-        &inst,
+        inst,
         &Numerics {
             scheme: KernelScheme::Fd,
             elements: 8,
@@ -676,7 +793,7 @@ fn main() {
     .iter()
     .map(|n| {
         let a = q.value(n).unwrap();
-        format!("{n} {:.1e}", ((fd[0].0.value(n).unwrap() - a) / a).abs())
+        format!("{n} {:.1e}", ((fd8.0.value(n).unwrap() - a) / a).abs())
     })
     .collect();
     println!(
@@ -684,6 +801,4 @@ fn main() {
         cells.join(", ")
     );
     println!();
-    section("F", t_all);
-    println!("Total wall time: {:.0} s.", t_all.elapsed().as_secs_f64());
 }
