@@ -597,7 +597,11 @@ mod tests {
             assert_eq!(crate::plot::labels::symbol(d.key), d.symbol);
             assert!(keys::is_known(d.key));
         }
-        // get and set agree on every numeric key of both laws; the other law's gains are refused.
+    }
+
+    /// get and set agree on every numeric key of every law; the other laws' gains are refused.
+    #[test]
+    fn every_row_reads_and_writes_its_field_for_every_law() {
         // A row tagged with a law is a gain of that law only; an untagged one every law has.
         for law in LawKind::ALL {
             let mut inst = Instance::paper_law(1, law, false).unwrap();
