@@ -7,9 +7,12 @@
 // functions in the same order: grid_time_functions (modal_time_*.wgsl), sub_time_functions (modal_time_*.wgsl), measured_noise,
 // rate_offset, measured_rate, law_predictions, outputs, propagate, finish,
 // law_stiffness, limit_torque, affine_at, affine_sub, blend_inputs, force_limited, limit_force,
-// solve_torque, solve_law, explicit_command, delayed_torque, advance_step, initial_sample,
-// run_steps (which calls shaders/sampled.wgsl's step for a digital controller). GPU only: the pipeline constants below (path classes, stalling at stiff steps) and
-// their helpers path_taken and is_delayed, which select code, never change a result.
+// solve_torque, solve_law, explicit_command, delayed_torque, step_knowns, advance_step,
+// advance_step_from and its steps (start_pass, run_pass, explicit_sub_step, end_affine, solve_end,
+// solved_sub_step, write_step_state), initial_sample, run_steps (which calls
+// shaders/sampled.wgsl's step for a digital controller). GPU only: the pipeline constants below
+// (path classes, stalling at stiff steps) and their helpers path_taken, is_delayed and
+// stalled_step, which select code, never change a result.
 // The host prepends the generated layout constants (src/scheme/modal/layout.rs), the precision
 // prelude and the shared files (in the order of shaders/parts.rs; the shared functions take the
 // tables they use as arguments), and unrolls every `for (var k = 0u; k < BOUND; k = k + 1u)` loop
@@ -519,10 +522,30 @@ struct StepOut {
     o: vec4<real>,
 }
 
-// One grid step n -> n+1, every kind in one loop (one copy of the propagation and the solve keeps
-// the kernel small): a first pass over the whole step, redone in sub-steps where stiff.
-fn advance_step(n: u32) -> StepOut {
-    let half = real(0.5);
+// What a step knows before it propagates (the mirror's Knowns): the time functions and noise at
+// its end, the known torques, whether it runs as sub-steps. GPU only: torque_at_end.
+struct Knowns {
+    rec0: vec3<real>,
+    rho1: real,
+    nu1: real,
+    rate1: real,
+    delayed: bool,
+    // A delay shorter than the step is solved for, blended; a longer one is explicit.
+    short_delay: bool,
+    tau_start: real,
+    tau_end_known: real,
+    tail0: real,
+    tail1: real,
+    hat: real,
+    // The delayed torque at t_{n+1} (left and right limits): history only (the delay spans at
+    // least one step), so the command this step writes is not among it and it is read once.
+    torque_at_end: vec2<real>,
+    // Stiff at the start: sub-steps (STIFF_STEPS_STALL stops there instead).
+    sub: bool,
+    sub_ok: bool,
+}
+
+fn step_knowns(n: u32) -> Knowns {
     let rec0 = vec3<real>(st[S_RHO_P], st[S_SINE_C], st[S_SINE_S]);
     advance_grid_time_functions(&pr, &st, n);
     let tf1 = grid_time_functions(&pr, &st, n + 1u);
@@ -531,7 +554,6 @@ fn advance_step(n: u32) -> StepOut {
     let nu1 = measured_noise(sine1, n + 1u, real(0.0));
     let rate1 = rate_offset(n + 1u, real(0.0));
     let delayed = is_delayed();
-    // A delay shorter than the step is solved for, blended; a longer one is explicit.
     let short_delay = delayed && ur[U_DELAY_M] == 0u;
     let explicit_delay = delayed && !short_delay;
     let switch_on = delayed && n == ur[U_SWITCH_STEP];
@@ -540,8 +562,6 @@ fn advance_step(n: u32) -> StepOut {
     var tail0 = real(0.0);
     var tail1 = real(0.0);
     var hat = real(0.0);
-    // The delayed torque at t_{n+1} (left and right limits): history only (the delay spans at
-    // least one step), so the command this step writes is not among it and it is read once.
     var torque_at_end = vec2<real>(real(0.0), real(0.0));
     if (explicit_delay) {
         torque_at_end = delayed_torque(n + 1u);
@@ -560,132 +580,49 @@ fn advance_step(n: u32) -> StepOut {
     } else if (short_delay) {
         hat = delayed_kink(n, tau_start, real(0.0));
     }
-    let tail_step = short_delay && switch_on;
+    let sub_ok = !delayed || (short_delay && pr[P_BLEND_SUB] > real(0.0) && !switch_on);
+    let stiff_at_start = sub_ok && st[S_K_LAW] > pr[P_K_STIFF];
+    return Knowns(rec0, rho1, nu1, rate1, delayed, short_delay, tau_start, tau_end_known, tail0, tail1, hat, torque_at_end, stiff_at_start, sub_ok);
+}
+
+// One grid step n -> n+1, every kind in one loop (one copy of the propagation and the solve keeps
+// the kernel small): a first pass over the whole step, redone in sub-steps where stiff.
+fn advance_step(n: u32) -> StepOut {
+    let kn = step_knowns(n);
+    if (STIFF_STEPS == STIFF_STEPS_STALL && kn.sub) {
+        return stalled_step(kn);
+    }
+    return advance_step_from(n, kn);
+}
+
+// GPU only: STIFF_STEPS_STALL met a stiff step: the grid recurrences back at the step's start, the
+// state otherwise untouched.
+fn stalled_step(kn: Knowns) -> StepOut {
+    st[S_RHO_P] = kn.rec0.x;
+    st[S_SINE_C] = kn.rec0.y;
+    st[S_SINE_S] = kn.rec0.z;
+    return StepOut(true, real(0.0), kn.tau_start, kn.tau_start, st[S_F], false, false, false, kn.rho1, vec4<real>());
+}
+
+// The passes over the step (run_pass, each from the state at the step's start), then the state
+// written back (write_step_state).
+fn advance_step_from(n: u32, kn: Knowns) -> StepOut {
     var x_save: array<real, MODE_SLOTS>;
     var v_save: array<real, MODE_SLOTS>;
     for (var k = 0u; k < MODE_SLOTS; k = k + 1u) {
         x_save[k] = x[k];
         v_save[k] = v[k];
     }
-    let sub_ok = !delayed || (short_delay && pr[P_BLEND_SUB] > real(0.0) && !switch_on);
-    let stiff_at_start = sub_ok && st[S_K_LAW] > pr[P_K_STIFF];
-    if (STIFF_STEPS == STIFF_STEPS_STALL && stiff_at_start) {
-        st[S_RHO_P] = rec0.x;
-        st[S_SINE_C] = rec0.y;
-        st[S_SINE_S] = rec0.z;
-        return StepOut(true, real(0.0), tau_start, tau_start, st[S_F], false, false, false, rho1, vec4<real>());
-    }
-    var sub = stiff_at_start && STIFF_STEPS == STIFF_STEPS_RUN;
-    var out = StepOut(false, real(0.0), tau_start, tau_start, st[S_F], false, false, false, rho1, vec4<real>());
-    var em_s = st[S_EM_PREV];
-    var k_s = st[S_K_LAW];
-    var int_s = st[S_INTEGRAL];
-    var anchor_u_s = st[S_ATANH_U];
-    var anchor_at_s = st[S_ATANH_AT];
-    // The last command (a delay shorter than the step blends it into the end torque).
-    var cmd_s = real(0.0);
+    var sub = kn.sub && STIFF_STEPS == STIFF_STEPS_RUN;
+    var run: StepRun;
     for (var attempt = 0u; attempt < 2u; attempt = attempt + 1u) {
         for (var k = 0u; k < MODE_SLOTS; k = k + 1u) {
             x[k] = x_save[k];
             v[k] = v_save[k];
         }
-        var nsub = 1u;
-        var hh = pr[P_DT];
-        if (sub) {
-            nsub = ur[U_SUBSTEPS];
-            hh = pr[P_H_SUB];
-        }
-        var rec = rec0;
-        out = StepOut(false, real(0.0), tau_start, tau_start, st[S_F], false, false, false, rho1, vec4<real>());
-        em_s = st[S_EM_PREV];
-        k_s = st[S_K_LAW];
-        int_s = st[S_INTEGRAL];
-        anchor_u_s = st[S_ATANH_U];
-        anchor_at_s = st[S_ATANH_AT];
-        if (short_delay) {
-            cmd_s = ring_at(n);
-        }
-        var redo = false;
-        for (var j = 0u; j < nsub; j = j + 1u) {
-            var rho_j = rho1;
-            var nu_j = nu1;
-            var rate_j = rate1;
-            if (j + 1u < nsub) {
-                let tfj = sub_time_functions(&pr, &rec, n, j);
-                let frac = real(j + 1u) * pr[P_INV_SUBSTEPS];
-                rho_j = tfj.x;
-                nu_j = measured_noise(tfj.y, n, frac);
-                rate_j = rate_offset(n, frac);
-            }
-            let zoh = sub && k_s > pr[P_K_STIFF_SUB];
-            let w = select(real(1.0), real(0.0), zoh);
-            let pred = propagate(sub, delayed, w, out.tau, out.f, tau_end_known, tail0, tail1, select(hat, real(0.0), sub));
-            if (explicit_delay) {
-                // The end torque is known: the eliminated tip force, clamped where limited.
-                var fl1 = ForceLimited(-(pr[P_SET_FOH + A_KAPPA] * pred.z), false);
-                if (force_limited()) {
-                    fl1 = limit_force(fl1.f);
-                }
-                let f1 = fl1.f;
-                let o = finish(false, false, false, real(0.0), real(0.0), f1);
-                let em1 = o.x + nu1;
-                int_s = int_s + hh * half * (em_s + em1);
-                let c = explicit_command(em1, rho1, int_s, measured_rate(o.y, rate1));
-                // The actuator limits the delayed command: limits commute with a delay.
-                let prev = ring[(n & (dispatch.ring_slots - 1u)) * dispatch.n_instances + inst];
-                let lc = limit_torque(c.cmd, prev, hh);
-                ring[((n + 1u) & (dispatch.ring_slots - 1u)) * dispatch.n_instances + inst] = lc.tau;
-                let lr = torque_at_end;
-                out = StepOut(false, real(0.0), lr.y, lr.x, f1, c.clamped, lc.limited, fl1.limited, rho1, o);
-                em_s = em1;
-            } else {
-                // A delay shorter than the step has its kink inside the full step (the blend set).
-                let kinked = short_delay && !sub && !switch_on;
-                var aff = affine_at(P_SET_FOH);
-                if (tail_step) {
-                    aff = affine_at(P_SET_TAIL);
-                } else if (sub) {
-                    aff = affine_sub(zoh);
-                } else if (kinked) {
-                    aff = affine_at(P_SET_BLEND);
-                }
-                let blend = select(pr[P_DELAY_PHI], pr[P_BLEND_SUB], sub);
-                var sv: Solved;
-                if (short_delay) {
-                    let bl = blend_inputs(aff, pred, blend, cmd_s, force_limited());
-                    sv = solve_torque(bl.aff, law_predictions(bl.pred, rate_j), rho_j, nu_j, int_s, em_s, hh, cmd_s, anchor_u_s, anchor_at_s);
-                } else {
-                    sv = solve_torque(aff, law_predictions(pred, rate_j), rho_j, nu_j, int_s, em_s, hh, out.tau, anchor_u_s, anchor_at_s);
-                }
-                if (!sub && sub_ok && sv.k_law > pr[P_K_STIFF]) {
-                    redo = true;
-                    break;
-                }
-                // The applied end torque and the tip force: the solved ones, or from the blend.
-                var tau_end = sv.tau;
-                var f_end = sv.f;
-                if (short_delay) {
-                    tau_end = blend * cmd_s + (real(1.0) - blend) * sv.tau;
-                    // (A limited tip force's solve has the blend's relations: its force is the end's.)
-                    if (!force_limited()) {
-                        f_end = -(aff.kappa * pred.z) - aff.kappa_azt * tau_end;
-                    }
-                }
-                let o = finish(sub, zoh, tail_step, select(real(0.0), blend, kinked), tau_end, f_end);
-                int_s = int_s + hh * half * (em_s + sv.e_m);
-                var peak = out.sub_peak;
-                if (sub) {
-                    peak = rmax(out.sub_peak, abs(sv.e_m - nu_j) / rho_j);
-                }
-                out = StepOut(false, peak, tau_end, tau_end, f_end, out.clamped || sv.clamped, sv.limited, sv.f_limited, rho1, o);
-                cmd_s = sv.tau;
-                em_s = sv.e_m;
-                k_s = sv.k_law;
-                anchor_u_s = sv.anchor_u;
-                anchor_at_s = sv.anchor_at;
-            }
-        }
-        if (!redo) {
+        let done = run_pass(n, kn, sub, start_pass(n, kn));
+        run = done.run;
+        if (!done.redo) {
             break;
         }
         if (STIFF_STEPS == STIFF_STEPS_STALL) {
@@ -693,24 +630,183 @@ fn advance_step(n: u32) -> StepOut {
                 x[k] = x_save[k];
                 v[k] = v_save[k];
             }
-            st[S_RHO_P] = rec0.x;
-            st[S_SINE_C] = rec0.y;
-            st[S_SINE_S] = rec0.z;
-            return StepOut(true, real(0.0), tau_start, tau_start, st[S_F], false, false, false, rho1, vec4<real>());
+            return stalled_step(kn);
         }
         sub = true;
     }
-    if (short_delay) {
-        ring[((n + 1u) & (dispatch.ring_slots - 1u)) * dispatch.n_instances + inst] = cmd_s;
+    write_step_state(n, kn, run);
+    return run.out;
+}
+
+// The running values of a pass over the step at the end of its last (sub-)step (the mirror's
+// StepRun): the sample so far, the measured error, the law's stiffness, the integral, the atanh
+// anchor and the last command (a delay shorter than the step blends it into the end torque).
+struct StepRun {
+    out: StepOut,
+    em: real,
+    k_law: real,
+    integral: real,
+    anchor_u: real,
+    anchor_at: real,
+    cmd: real,
+}
+
+// One (sub-)step of a pass (the mirror's SubStep): sub-stepped, ZOH of the end torque, its length,
+// the blend's share, and rho, the noise and the rate sensor's error at its end.
+struct SubStep {
+    sub: bool,
+    zoh: bool,
+    hh: real,
+    blend: real,
+    rho: real,
+    nu: real,
+    rate: real,
+}
+
+// A pass and whether it must be redone in sub-steps.
+struct PassOut {
+    run: StepRun,
+    redo: bool,
+}
+
+fn start_pass(n: u32, kn: Knowns) -> StepRun {
+    var cmd = real(0.0);
+    if (kn.short_delay) {
+        cmd = ring_at(n);
     }
-    st[S_TAU] = out.tau;
-    st[S_F] = out.f;
-    st[S_K_LAW] = k_s;
-    st[S_INTEGRAL] = int_s;
-    st[S_EM_PREV] = em_s;
-    st[S_ATANH_U] = anchor_u_s;
-    st[S_ATANH_AT] = anchor_at_s;
-    return out;
+    let out = StepOut(false, real(0.0), kn.tau_start, kn.tau_start, st[S_F], false, false, false, kn.rho1, vec4<real>());
+    return StepRun(out, st[S_EM_PREV], st[S_K_LAW], st[S_INTEGRAL], st[S_ATANH_U], st[S_ATANH_AT], cmd);
+}
+
+fn run_pass(n: u32, kn: Knowns, sub: bool, run0: StepRun) -> PassOut {
+    var run = run0;
+    let explicit_delay = kn.delayed && !kn.short_delay;
+    var nsub = 1u;
+    var hh = pr[P_DT];
+    if (sub) {
+        nsub = ur[U_SUBSTEPS];
+        hh = pr[P_H_SUB];
+    }
+    let blend = select(pr[P_DELAY_PHI], pr[P_BLEND_SUB], sub);
+    var rec = kn.rec0;
+    for (var j = 0u; j < nsub; j = j + 1u) {
+        var rho_j = kn.rho1;
+        var nu_j = kn.nu1;
+        var rate_j = kn.rate1;
+        if (j + 1u < nsub) {
+            let tfj = sub_time_functions(&pr, &rec, n, j);
+            let frac = real(j + 1u) * pr[P_INV_SUBSTEPS];
+            rho_j = tfj.x;
+            nu_j = measured_noise(tfj.y, n, frac);
+            rate_j = rate_offset(n, frac);
+        }
+        let zoh = sub && run.k_law > pr[P_K_STIFF_SUB];
+        let w = select(real(1.0), real(0.0), zoh);
+        let pred = propagate(sub, kn.delayed, w, run.out.tau, run.out.f, kn.tau_end_known, kn.tail0, kn.tail1, select(kn.hat, real(0.0), sub));
+        let ss = SubStep(sub, zoh, hh, blend, rho_j, nu_j, rate_j);
+        if (explicit_delay) {
+            run = explicit_sub_step(n, kn, run, ss, pred);
+        } else {
+            let solved = solved_sub_step(n, kn, run, ss, pred);
+            if (solved.redo) {
+                return solved;
+            }
+            run = solved.run;
+        }
+    }
+    return PassOut(run, false);
+}
+
+fn explicit_sub_step(n: u32, kn: Knowns, run0: StepRun, ss: SubStep, pred: vec3<real>) -> StepRun {
+    let half = real(0.5);
+    var run = run0;
+    // The end torque is known: the eliminated tip force, clamped where limited.
+    var fl1 = ForceLimited(-(pr[P_SET_FOH + A_KAPPA] * pred.z), false);
+    if (force_limited()) {
+        fl1 = limit_force(fl1.f);
+    }
+    let f1 = fl1.f;
+    let o = finish(false, false, false, real(0.0), real(0.0), f1);
+    let em1 = o.x + kn.nu1;
+    run.integral = run.integral + ss.hh * half * (run.em + em1);
+    let c = explicit_command(em1, kn.rho1, run.integral, measured_rate(o.y, kn.rate1));
+    // The actuator limits the delayed command: limits commute with a delay.
+    let prev = ring[(n & (dispatch.ring_slots - 1u)) * dispatch.n_instances + inst];
+    let lc = limit_torque(c.cmd, prev, ss.hh);
+    ring[((n + 1u) & (dispatch.ring_slots - 1u)) * dispatch.n_instances + inst] = lc.tau;
+    let lr = kn.torque_at_end;
+    run.out = StepOut(false, real(0.0), lr.y, lr.x, f1, c.clamped, lc.limited, fl1.limited, kn.rho1, o);
+    run.em = em1;
+    return run;
+}
+
+fn end_affine(tail_step: bool, ss: SubStep, kinked: bool) -> Affine {
+    var aff = affine_at(P_SET_FOH);
+    if (tail_step) {
+        aff = affine_at(P_SET_TAIL);
+    } else if (ss.sub) {
+        aff = affine_sub(ss.zoh);
+    } else if (kinked) {
+        aff = affine_at(P_SET_BLEND);
+    }
+    return aff;
+}
+
+fn solve_end(run: StepRun, kn: Knowns, ss: SubStep, aff: Affine, pred: vec3<real>) -> Solved {
+    if (kn.short_delay) {
+        let bl = blend_inputs(aff, pred, ss.blend, run.cmd, force_limited());
+        return solve_torque(bl.aff, law_predictions(bl.pred, ss.rate), ss.rho, ss.nu, run.integral, run.em, ss.hh, run.cmd, run.anchor_u, run.anchor_at);
+    }
+    return solve_torque(aff, law_predictions(pred, ss.rate), ss.rho, ss.nu, run.integral, run.em, ss.hh, run.out.tau, run.anchor_u, run.anchor_at);
+}
+
+fn solved_sub_step(n: u32, kn: Knowns, run0: StepRun, ss: SubStep, pred: vec3<real>) -> PassOut {
+    let half = real(0.5);
+    var run = run0;
+    let tail_step = kn.short_delay && n == ur[U_SWITCH_STEP];
+    // A delay shorter than the step has its kink inside the full step (the blend set).
+    let kinked = kn.short_delay && !ss.sub && !tail_step;
+    let aff = end_affine(tail_step, ss, kinked);
+    let sv = solve_end(run, kn, ss, aff, pred);
+    if (!ss.sub && kn.sub_ok && sv.k_law > pr[P_K_STIFF]) {
+        return PassOut(run, true);
+    }
+    // The applied end torque and the tip force: the solved ones, or from the blend.
+    var tau_end = sv.tau;
+    var f_end = sv.f;
+    if (kn.short_delay) {
+        tau_end = ss.blend * run.cmd + (real(1.0) - ss.blend) * sv.tau;
+        // (A limited tip force's solve has the blend's relations: its force is the end's.)
+        if (!force_limited()) {
+            f_end = -(aff.kappa * pred.z) - aff.kappa_azt * tau_end;
+        }
+    }
+    let o = finish(ss.sub, ss.zoh, tail_step, select(real(0.0), ss.blend, kinked), tau_end, f_end);
+    run.integral = run.integral + ss.hh * half * (run.em + sv.e_m);
+    var peak = run.out.sub_peak;
+    if (ss.sub) {
+        peak = rmax(run.out.sub_peak, abs(sv.e_m - ss.nu) / ss.rho);
+    }
+    run.out = StepOut(false, peak, tau_end, tau_end, f_end, run.out.clamped || sv.clamped, sv.limited, sv.f_limited, kn.rho1, o);
+    run.cmd = sv.tau;
+    run.em = sv.e_m;
+    run.k_law = sv.k_law;
+    run.anchor_u = sv.anchor_u;
+    run.anchor_at = sv.anchor_at;
+    return PassOut(run, false);
+}
+
+fn write_step_state(n: u32, kn: Knowns, run: StepRun) {
+    if (kn.short_delay) {
+        ring[((n + 1u) & (dispatch.ring_slots - 1u)) * dispatch.n_instances + inst] = run.cmd;
+    }
+    st[S_TAU] = run.out.tau;
+    st[S_F] = run.out.f;
+    st[S_K_LAW] = run.k_law;
+    st[S_INTEGRAL] = run.integral;
+    st[S_EM_PREV] = run.em;
+    st[S_ATANH_U] = run.anchor_u;
+    st[S_ATANH_AT] = run.anchor_at;
 }
 
 fn initial_sample() -> StepOut {

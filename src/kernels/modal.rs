@@ -4,9 +4,10 @@
 //! `rate_offset`, `measured_rate`, `law_predictions`, `outputs`, `propagate`, `finish`,
 //! `law_stiffness`, `limit_torque`, `affine_at`, `affine_sub`, `blend_inputs`, `force_limited`,
 //! `limit_force`, `solve_torque`, `solve_law`, `explicit_command`, `delayed_torque`,
-//! `advance_step` (here split into `step_knowns` and `advance_step_from`), `initial_sample`,
-//! `run_steps`), generic over the precision. A digital controller's instances take the sampled
-//! step instead (`kernels::sampled`, `shaders/sampled.wgsl`).
+//! `step_knowns`, `advance_step`, `advance_step_from` and its steps (`start_pass`, `run_pass`,
+//! `explicit_sub_step`, `end_affine`, `solve_end`, `solved_sub_step`, `write_step_state`),
+//! `initial_sample`, `run_steps`), generic over the precision. A digital controller's instances
+//! take the sampled step instead (`kernels::sampled`, `shaders/sampled.wgsl`).
 //!
 //! The GPU specialises its pipelines without changing a result: per path class (delayed, random
 //! noise, barrier: `PathClass` in `layout.rs`), and for undelayed classes a pair per dispatch, a
@@ -846,7 +847,8 @@ pub fn advance_step<R: Real>(
 }
 
 /// The rest of [`advance_step`], from the step's knowns (the CPU lane engine calls it for a lane
-/// whose step runs as sub-steps).
+/// whose step runs as sub-steps): the passes over the step (`run_pass`, each from the state at
+/// the step's start), then the state written back (`write_step_state`).
 pub fn advance_step_from<R: Real>(
     pr: &[R],
     ur: &[u32],
@@ -856,227 +858,382 @@ pub fn advance_step_from<R: Real>(
     n: u32,
     kn: &Knowns<R>,
 ) -> StepOut<R> {
-    let half = R::from_f64(0.5);
-    let Knowns {
-        rec0,
-        rho1,
-        nu1,
-        rate1,
-        delayed,
-        short,
-        tau_start,
-        tau_end_known,
-        tail0,
-        tail1,
-        hat,
-        sub,
-        sub_ok,
-    } = *kn;
-    // The explicit path: a delay of at least one step. A shorter one is solved, blended.
-    let explicit = delayed && !short;
-    let switch = short && n == ur[u::SWITCH_STEP];
-    let rs = ring.len() as u32;
-    let mut sub = sub;
-    let mut x = [R::zero(); MAX_SLOTS];
-    let mut v = [R::zero(); MAX_SLOTS];
-    let mut out = StepOut {
-        sub_peak: R::zero(),
-        tau: tau_start,
-        tau_left: tau_start,
-        f: st[s::F],
-        clamped: false,
-        limited: false,
-        f_limited: false,
-        rho: rho1,
+    let mut t = StepTables {
+        pr,
+        ur,
+        ring,
+        slots,
+        x: [R::zero(); MAX_SLOTS],
+        v: [R::zero(); MAX_SLOTS],
     };
-    let (mut em_s, mut k_s, mut int_s) = (st[s::EM_PREV], st[s::K_LAW], st[s::INTEGRAL]);
-    let mut anchor_s = state_anchor(st);
-    // The last command (a delay shorter than the step blends it into the end torque).
-    let mut cmd_s = R::zero();
-    for _attempt in 0..2 {
-        x[..slots].copy_from_slice(&st[s::X0..s::X0 + slots]);
-        v[..slots].copy_from_slice(&st[s::X0 + slots..s::X0 + 2 * slots]);
-        let nsub = if sub { ur[u::SUBSTEPS] } else { 1 };
-        let hh = if sub { pr[p::H_SUB] } else { pr[p::DT] };
-        let mut rec = rec0;
-        out = StepOut {
+    let mut sub = kn.sub;
+    // At most two passes: a whole step that turns out stiff at its end is redone in sub-steps
+    // (a sub-stepped pass is never redone).
+    let run = loop {
+        t.x[..slots].copy_from_slice(&st[s::X0..s::X0 + slots]);
+        t.v[..slots].copy_from_slice(&st[s::X0 + slots..s::X0 + 2 * slots]);
+        let mut run = start_pass(st, t.ring, n, kn);
+        let redo = run_pass(&mut t, &mut run, n, kn, sub);
+        if !redo || sub {
+            break run;
+        }
+        sub = true;
+    };
+    write_step_state(st, &mut t, n, kn, &run);
+    run.out
+}
+
+/// The tables a step's pass reads and writes (the shader's private tables and `ring` buffer): the
+/// parameter rows, the command ring, the mode slot count, the modal coordinates x and rates v.
+struct StepTables<'a, R> {
+    /// The instance's real parameter row.
+    pr: &'a [R],
+    /// The instance's integer parameter row.
+    ur: &'a [u32],
+    /// The delayed commands (`ring.len()` slots).
+    ring: &'a mut [R],
+    /// Mode slots in use (rigid + elastic).
+    slots: usize,
+    /// Modal coordinates.
+    x: [R; MAX_SLOTS],
+    /// Modal rates.
+    v: [R; MAX_SLOTS],
+}
+
+/// The running values of a pass over the step, at the end of its last (sub-)step.
+#[derive(Debug, Clone, Copy)]
+struct StepRun<R> {
+    /// The sample so far (at the step's start: the start torque and tip force).
+    out: StepOut<R>,
+    /// Measured error, rad.
+    em: R,
+    /// Law stiffness, N m/rad.
+    k_law: R,
+    /// Error integral, rad s.
+    integral: R,
+    /// The warm-started atanh's anchor.
+    anchor: AtanhAnchor<R>,
+    /// The last command, N m (a delay shorter than the step blends it into the end torque).
+    cmd: R,
+}
+
+/// One (sub-)step of a pass: how it runs and the time functions at its end.
+#[derive(Debug, Clone, Copy)]
+struct SubStep<R> {
+    /// Whether the pass runs in sub-steps.
+    sub: bool,
+    /// Whether the end torque is held (ZOH: even the sub-step is stiff).
+    zoh: bool,
+    /// Its length, s.
+    hh: R,
+    /// The share of the last command in the end torque of a delay shorter than the (sub-)step.
+    blend: R,
+    /// rho at its end, rad.
+    rho: R,
+    /// The measured-error noise at its end, rad.
+    nu: R,
+    /// The rate sensor's error at its end, rad/s.
+    rate: R,
+}
+
+/// A pass's running values at the step's start, from the state row (and the last command).
+#[inline(always)]
+fn start_pass<R: Real>(st: &[R], ring: &[R], n: u32, kn: &Knowns<R>) -> StepRun<R> {
+    let rs = ring.len() as u32;
+    StepRun {
+        out: StepOut {
             sub_peak: R::zero(),
-            tau: tau_start,
-            tau_left: tau_start,
+            tau: kn.tau_start,
+            tau_left: kn.tau_start,
             f: st[s::F],
             clamped: false,
             limited: false,
             f_limited: false,
-            rho: rho1,
+            rho: kn.rho1,
+        },
+        em: st[s::EM_PREV],
+        k_law: st[s::K_LAW],
+        integral: st[s::INTEGRAL],
+        anchor: state_anchor(st),
+        cmd: if kn.short {
+            ring[(n % rs) as usize]
+        } else {
+            R::zero()
+        },
+    }
+}
+
+/// One pass over the step, whole or in `substeps` sub-steps (`sub`): each propagated, then its end
+/// values, explicit ([`explicit_sub_step`]) or solved ([`solved_sub_step`]). Returns whether the
+/// pass must be redone in sub-steps (a whole step stiff at its end).
+#[inline(always)]
+fn run_pass<R: Real>(
+    t: &mut StepTables<R>,
+    run: &mut StepRun<R>,
+    n: u32,
+    kn: &Knowns<R>,
+    sub: bool,
+) -> bool {
+    let (pr, ur, slots) = (t.pr, t.ur, t.slots);
+    // The explicit path: a delay of at least one step. A shorter one is solved, blended.
+    let explicit = kn.delayed && !kn.short;
+    let nsub = if sub { ur[u::SUBSTEPS] } else { 1 };
+    let hh = if sub { pr[p::H_SUB] } else { pr[p::DT] };
+    let blend = if sub {
+        pr[p::BLEND_SUB]
+    } else {
+        pr[p::DELAY_PHI]
+    };
+    let mut rec = kn.rec0;
+    for j in 0..nsub {
+        // The last (or only) sub-step ends on the grid: the sample's own time functions.
+        let (mut rho_j, mut nu_j, mut rate_j) = (kn.rho1, kn.nu1, kn.rate1);
+        if j + 1 < nsub {
+            let (r, sine_j) = sub_time_functions(pr, &mut rec, n, j);
+            let frac = R::from_f64((j + 1) as f64) * pr[p::INV_SUBSTEPS];
+            rho_j = r;
+            nu_j = measured_noise(pr, ur, sine_j, n, frac);
+            rate_j = rate_offset(pr, ur, n, frac);
+        }
+        let zoh = sub && run.k_law > pr[p::K_STIFF_SUB];
+        let w = if zoh { R::zero() } else { R::one() };
+        let pred = propagate(
+            pr,
+            &mut t.x[..slots],
+            &mut t.v[..slots],
+            slots,
+            sub,
+            kn.delayed,
+            w,
+            run.out.tau,
+            run.out.f,
+            kn.tau_end_known,
+            kn.tail0,
+            kn.tail1,
+            if sub { R::zero() } else { kn.hat },
+        );
+        let ss = SubStep {
+            sub,
+            zoh,
+            hh,
+            blend,
+            rho: rho_j,
+            nu: nu_j,
+            rate: rate_j,
         };
-        em_s = st[s::EM_PREV];
-        k_s = st[s::K_LAW];
-        int_s = st[s::INTEGRAL];
-        anchor_s = state_anchor(st);
-        if short {
-            cmd_s = ring[(n % rs) as usize];
+        if explicit {
+            explicit_sub_step(t, run, n, kn, &ss, pred);
+        } else if solved_sub_step(t, run, n, kn, &ss, pred) {
+            return true;
         }
-        let mut redo = false;
-        for j in 0..nsub {
-            // The last (or only) sub-step ends on the grid: the sample's own time functions.
-            let (mut rho_j, mut nu_j, mut rate_j) = (rho1, nu1, rate1);
-            if j + 1 < nsub {
-                let (r, sine_j) = sub_time_functions(pr, &mut rec, n, j);
-                let frac = R::from_f64((j + 1) as f64) * pr[p::INV_SUBSTEPS];
-                rho_j = r;
-                nu_j = measured_noise(pr, ur, sine_j, n, frac);
-                rate_j = rate_offset(pr, ur, n, frac);
-            }
-            let zoh = sub && k_s > pr[p::K_STIFF_SUB];
-            let w = if zoh { R::zero() } else { R::one() };
-            let pred = propagate(
-                pr,
-                &mut x[..slots],
-                &mut v[..slots],
-                slots,
-                sub,
-                kn.delayed,
-                w,
-                out.tau,
-                out.f,
-                tau_end_known,
-                tail0,
-                tail1,
-                if sub { R::zero() } else { hat },
-            );
-            if explicit {
-                // The end torque is known: the eliminated tip force, clamped where limited.
-                let (f1, f_limited) = if force_limited(pr) {
-                    limit_force(pr, -(pr[p::SET_FOH + p::A_KAPPA] * pred.2))
-                } else {
-                    (-(pr[p::SET_FOH + p::A_KAPPA] * pred.2), false)
-                };
-                finish(
-                    pr,
-                    &mut x[..slots],
-                    &mut v[..slots],
-                    slots,
-                    false,
-                    false,
-                    false,
-                    R::zero(),
-                    R::zero(),
-                    f1,
-                );
-                let (e1, edot1, _, _) = outputs(pr, &x[..slots], &v[..slots], slots);
-                let em1 = e1 + nu1;
-                int_s = int_s + hh * half * (em_s + em1);
-                let rate_m = measured_rate(ur, edot1, rate1);
-                let (cmd, clamped) = explicit_command(pr, em1, rho1, int_s, rate_m);
-                // The actuator limits the delayed command: limits commute with a delay.
-                let (cmd, limited) = limit_torque(pr, cmd, ring[(n % rs) as usize], hh);
-                ring[((n + 1) % rs) as usize] = cmd;
-                let (tau_left, tau_right) = delayed_torque(pr, ur, ring, n + 1);
-                out = StepOut {
-                    sub_peak: R::zero(),
-                    tau: tau_right,
-                    tau_left,
-                    f: f1,
-                    clamped,
-                    limited,
-                    f_limited,
-                    rho: rho1,
-                };
-                em_s = em1;
-            } else {
-                // A delay shorter than the step has its kink inside the full step (the blend set).
-                let kinked = short && !sub && !switch;
-                let aff = if switch {
-                    affine_at(pr, p::SET_TAIL)
-                } else if sub {
-                    affine_sub(pr, zoh)
-                } else if kinked {
-                    affine_at(pr, p::SET_BLEND)
-                } else {
-                    affine_at(pr, p::SET_FOH)
-                };
-                let blend = if sub {
-                    pr[p::BLEND_SUB]
-                } else {
-                    pr[p::DELAY_PHI]
-                };
-                let sv = if short {
-                    let (aff_c, pred_c) = blend_inputs(aff, pred, blend, cmd_s, force_limited(pr));
-                    let pred_m = law_predictions(ur, pred_c, rate_j);
-                    solve_torque(
-                        pr, aff_c, pred_m, rho_j, nu_j, int_s, em_s, hh, cmd_s, anchor_s,
-                    )
-                } else {
-                    let pred_m = law_predictions(ur, pred, rate_j);
-                    solve_torque(
-                        pr, aff, pred_m, rho_j, nu_j, int_s, em_s, hh, out.tau, anchor_s,
-                    )
-                };
-                if !sub && sub_ok && sv.k_law > pr[p::K_STIFF] {
-                    redo = true;
-                    break;
-                }
-                // The applied end torque and the tip force: the solved ones, or from the blend.
-                // (A limited tip force's solve has the blend's relations: its force is the end's.)
-                let (tau_end, f_end) = if short && !force_limited(pr) {
-                    let t = blend * cmd_s + (R::one() - blend) * sv.tau;
-                    (t, -(aff.kappa * pred.2) - aff.kappa_azt * t)
-                } else if short {
-                    (blend * cmd_s + (R::one() - blend) * sv.tau, sv.f)
-                } else {
-                    (sv.tau, sv.f)
-                };
-                finish(
-                    pr,
-                    &mut x[..slots],
-                    &mut v[..slots],
-                    slots,
-                    sub,
-                    zoh,
-                    switch,
-                    if kinked { blend } else { R::zero() },
-                    tau_end,
-                    f_end,
-                );
-                int_s = int_s + hh * half * (em_s + sv.e_m);
-                let peak = if sub {
-                    out.sub_peak.max((sv.e_m - nu_j).abs() / rho_j)
-                } else {
-                    out.sub_peak
-                };
-                out = StepOut {
-                    sub_peak: peak,
-                    tau: tau_end,
-                    tau_left: tau_end,
-                    f: f_end,
-                    clamped: out.clamped || sv.clamped,
-                    limited: sv.limited,
-                    f_limited: sv.f_limited,
-                    rho: rho1,
-                };
-                cmd_s = sv.tau;
-                em_s = sv.e_m;
-                k_s = sv.k_law;
-                anchor_s = sv.anchor;
-            }
-        }
-        if !redo {
-            break;
-        }
-        sub = true;
     }
-    if short {
-        ring[((n + 1) % rs) as usize] = cmd_s;
+    false
+}
+
+/// The end of a delayed step (a delay of at least one step: never sub-divided): the end torque is
+/// known, so the tip force, the explicit law at the new state and its command into the ring.
+#[inline(always)]
+fn explicit_sub_step<R: Real>(
+    t: &mut StepTables<R>,
+    run: &mut StepRun<R>,
+    n: u32,
+    kn: &Knowns<R>,
+    ss: &SubStep<R>,
+    pred: (R, R, R),
+) {
+    let (pr, ur, slots) = (t.pr, t.ur, t.slots);
+    let half = R::from_f64(0.5);
+    let rs = t.ring.len() as u32;
+    // The end torque is known: the eliminated tip force, clamped where limited.
+    let (f1, f_limited) = if force_limited(pr) {
+        limit_force(pr, -(pr[p::SET_FOH + p::A_KAPPA] * pred.2))
+    } else {
+        (-(pr[p::SET_FOH + p::A_KAPPA] * pred.2), false)
+    };
+    finish(
+        pr,
+        &mut t.x[..slots],
+        &mut t.v[..slots],
+        slots,
+        false,
+        false,
+        false,
+        R::zero(),
+        R::zero(),
+        f1,
+    );
+    let (e1, edot1, _, _) = outputs(pr, &t.x[..slots], &t.v[..slots], slots);
+    let em1 = e1 + kn.nu1;
+    run.integral = run.integral + ss.hh * half * (run.em + em1);
+    let rate_m = measured_rate(ur, edot1, kn.rate1);
+    let (cmd, clamped) = explicit_command(pr, em1, kn.rho1, run.integral, rate_m);
+    // The actuator limits the delayed command: limits commute with a delay.
+    let (cmd, limited) = limit_torque(pr, cmd, t.ring[(n % rs) as usize], ss.hh);
+    t.ring[((n + 1) % rs) as usize] = cmd;
+    let (tau_left, tau_right) = delayed_torque(pr, ur, t.ring, n + 1);
+    run.out = StepOut {
+        sub_peak: R::zero(),
+        tau: tau_right,
+        tau_left,
+        f: f1,
+        clamped,
+        limited,
+        f_limited,
+        rho: kn.rho1,
+    };
+    run.em = em1;
+}
+
+/// The affine set of a solved (sub-)step: the switch-on tail's (`tail`), the sub-step's, the
+/// blend's (`kinked`: a delay shorter than the step, its kink inside the whole step), else FOH.
+#[inline(always)]
+fn end_affine<R: Real>(pr: &[R], tail: bool, ss: &SubStep<R>, kinked: bool) -> Affine<R> {
+    if tail {
+        affine_at(pr, p::SET_TAIL)
+    } else if ss.sub {
+        affine_sub(pr, ss.zoh)
+    } else if kinked {
+        affine_at(pr, p::SET_BLEND)
+    } else {
+        affine_at(pr, p::SET_FOH)
     }
-    st[s::X0..s::X0 + slots].copy_from_slice(&x[..slots]);
-    st[s::X0 + slots..s::X0 + 2 * slots].copy_from_slice(&v[..slots]);
-    st[s::TAU] = out.tau;
-    st[s::F] = out.f;
-    st[s::K_LAW] = k_s;
-    st[s::INTEGRAL] = int_s;
-    st[s::EM_PREV] = em_s;
-    set_state_anchor(st, anchor_s);
-    out
+}
+
+/// The end-of-(sub-)step solve on the measured predictions: for the command, blended
+/// ([`blend_inputs`]), where the delay is shorter than the step, else for the end torque.
+#[inline(always)]
+fn solve_end<R: Real>(
+    t: &StepTables<R>,
+    run: &StepRun<R>,
+    kn: &Knowns<R>,
+    ss: &SubStep<R>,
+    aff: Affine<R>,
+    pred: (R, R, R),
+) -> Solved<R> {
+    let (pr, ur) = (t.pr, t.ur);
+    if kn.short {
+        let (aff_c, pred_c) = blend_inputs(aff, pred, ss.blend, run.cmd, force_limited(pr));
+        let pred_m = law_predictions(ur, pred_c, ss.rate);
+        solve_torque(
+            pr,
+            aff_c,
+            pred_m,
+            ss.rho,
+            ss.nu,
+            run.integral,
+            run.em,
+            ss.hh,
+            run.cmd,
+            run.anchor,
+        )
+    } else {
+        let pred_m = law_predictions(ur, pred, ss.rate);
+        solve_torque(
+            pr,
+            aff,
+            pred_m,
+            ss.rho,
+            ss.nu,
+            run.integral,
+            run.em,
+            ss.hh,
+            run.out.tau,
+            run.anchor,
+        )
+    }
+}
+
+/// The end of an undelayed (sub-)step or of a delay shorter than the step: the solve
+/// ([`solve_end`]), then the applied end torque and tip force into the modes. Returns whether the
+/// law is stiff at the end of a whole step that may run as sub-steps (the pass is redone; nothing
+/// is updated).
+#[inline(always)]
+fn solved_sub_step<R: Real>(
+    t: &mut StepTables<R>,
+    run: &mut StepRun<R>,
+    n: u32,
+    kn: &Knowns<R>,
+    ss: &SubStep<R>,
+    pred: (R, R, R),
+) -> bool {
+    let (pr, slots) = (t.pr, t.slots);
+    let half = R::from_f64(0.5);
+    let tail = kn.short && n == t.ur[u::SWITCH_STEP];
+    // A delay shorter than the step has its kink inside the full step (the blend set).
+    let kinked = kn.short && !ss.sub && !tail;
+    let aff = end_affine(pr, tail, ss, kinked);
+    let sv = solve_end(t, run, kn, ss, aff, pred);
+    if !ss.sub && kn.sub_ok && sv.k_law > pr[p::K_STIFF] {
+        return true;
+    }
+    // The applied end torque and the tip force: the solved ones, or from the blend.
+    // (A limited tip force's solve has the blend's relations: its force is the end's.)
+    let (tau_end, f_end) = if kn.short && !force_limited(pr) {
+        let te = ss.blend * run.cmd + (R::one() - ss.blend) * sv.tau;
+        (te, -(aff.kappa * pred.2) - aff.kappa_azt * te)
+    } else if kn.short {
+        (ss.blend * run.cmd + (R::one() - ss.blend) * sv.tau, sv.f)
+    } else {
+        (sv.tau, sv.f)
+    };
+    finish(
+        pr,
+        &mut t.x[..slots],
+        &mut t.v[..slots],
+        slots,
+        ss.sub,
+        ss.zoh,
+        tail,
+        if kinked { ss.blend } else { R::zero() },
+        tau_end,
+        f_end,
+    );
+    run.integral = run.integral + ss.hh * half * (run.em + sv.e_m);
+    let peak = if ss.sub {
+        run.out.sub_peak.max((sv.e_m - ss.nu).abs() / ss.rho)
+    } else {
+        run.out.sub_peak
+    };
+    run.out = StepOut {
+        sub_peak: peak,
+        tau: tau_end,
+        tau_left: tau_end,
+        f: f_end,
+        clamped: run.out.clamped || sv.clamped,
+        limited: sv.limited,
+        f_limited: sv.f_limited,
+        rho: kn.rho1,
+    };
+    run.cmd = sv.tau;
+    run.em = sv.e_m;
+    run.k_law = sv.k_law;
+    run.anchor = sv.anchor;
+    false
+}
+
+/// The step's results into the state row (and, for a delay shorter than the step, its command
+/// into the ring).
+#[inline(always)]
+fn write_step_state<R: Real>(
+    st: &mut [R],
+    t: &mut StepTables<R>,
+    n: u32,
+    kn: &Knowns<R>,
+    run: &StepRun<R>,
+) {
+    let slots = t.slots;
+    if kn.short {
+        let rs = t.ring.len() as u32;
+        t.ring[((n + 1) % rs) as usize] = run.cmd;
+    }
+    st[s::X0..s::X0 + slots].copy_from_slice(&t.x[..slots]);
+    st[s::X0 + slots..s::X0 + 2 * slots].copy_from_slice(&t.v[..slots]);
+    st[s::TAU] = run.out.tau;
+    st[s::F] = run.out.f;
+    st[s::K_LAW] = run.k_law;
+    st[s::INTEGRAL] = run.integral;
+    st[s::EM_PREV] = run.em;
+    set_state_anchor(st, run.anchor);
 }
 
 /// The warm-started atanh's anchor held in a state row.
