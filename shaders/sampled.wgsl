@@ -4,8 +4,8 @@
 // functions (outputs, measured_noise, rate_offset, measured_rate, explicit_command, limit_torque,
 // StepOut) it uses; modal.wgsl's run_steps calls it and folds the held peaks.
 // CPU mirror: src/kernels/sampled.rs, the same functions in the same order: is_sampled,
-// held_response, hold, sample_time_functions, sample_law, first_sampled_sample,
-// advance_sampled_step.
+// held_response, hold, sample_time_functions, sample_law, first_sampled_sample, sampling,
+// held_step, apply_held_command, fold_held_law, store_held_step, advance_sampled_step.
 
 fn is_sampled() -> bool {
     return path_taken(SAMPLED_PATH, ur[U_SAMPLED] != 0u);
@@ -126,79 +126,122 @@ struct SampledStep {
     peaks: vec2<real>,
 }
 
+// The step's clock and ring (the mirror's Sampling): the sample period and the torque delay in grid
+// steps, whether delayed, the grid step, the ring's half (commands, then their limit flags).
+struct Sampling {
+    period: real,
+    lag: real,
+    delayed: bool,
+    dt: real,
+    half: u32,
+}
+
+fn sampling() -> Sampling {
+    let lag = pr[P_SAMPLE_DELAY_STEPS];
+    return Sampling(pr[P_SAMPLE_STEPS], lag, lag > real(0.0), pr[P_DT], max(dispatch.ring_slots / 2u, 1u));
+}
+
+// The held inputs and the controller's counters through a step (the mirror's HeldStep): torque,
+// tip force, next sample, next application, integral, limit flags, held peaks (|tau|, |f|), the
+// samples' peak |e| / rho, clamped, and where the step stands (grid steps from its start).
+struct HeldStep {
+    tau: real,
+    f: real,
+    k: real,
+    j: real,
+    integral: real,
+    limited: bool,
+    f_limited: bool,
+    peaks: vec2<real>,
+    sub_peak: real,
+    clamped: bool,
+    pos: real,
+}
+
+fn held_step() -> HeldStep {
+    let tau = st[S_TAU];
+    let f = st[S_F];
+    return HeldStep(tau, f, st[S_SAMPLE_NEXT], st[S_APPLY_NEXT], st[S_INTEGRAL], st[S_HELD_LIMITED] != real(0.0),
+                    st[S_HELD_F_LIMITED] != real(0.0), vec2<real>(abs(tau), abs(f)), real(0.0), false, real(0.0));
+}
+
+// An application instant: the next delayed command and its limit flag are held.
+fn apply_held_command(hs0: HeldStep, sc: Sampling) -> HeldStep {
+    var hs = hs0;
+    let slot = u32(hs.j) % sc.half;
+    hs.tau = ring_get(slot);
+    hs.limited = ring_get(sc.half + slot) != real(0.0);
+    hs.j = hs.j + real(1.0);
+    hs.peaks.x = max(hs.peaks.x, abs(hs.tau));
+    return hs;
+}
+
+// A sample instant: the law of sample ki joins the integral; its tip force is held, its command
+// held (undelayed) or stored in the ring (delayed).
+fn fold_held_law(hs0: HeldStep, sc: Sampling, ki: u32, law: SampledLaw) -> HeldStep {
+    var hs = hs0;
+    hs.integral = hs.integral + sc.period * sc.dt * law.e_m;
+    hs.f = law.f;
+    hs.f_limited = law.f_limited;
+    hs.peaks.y = max(hs.peaks.y, abs(hs.f));
+    hs.clamped = hs.clamped || law.clamped;
+    hs.sub_peak = max(hs.sub_peak, law.e_over_rho);
+    if (sc.delayed) {
+        let slot = ki % sc.half;
+        ring_set(slot, law.cmd);
+        ring_set(sc.half + slot, select(real(0.0), real(1.0), law.limited));
+    } else {
+        hs.tau = law.cmd;
+        hs.limited = law.limited;
+        hs.peaks.x = max(hs.peaks.x, abs(hs.tau));
+    }
+    hs.k = hs.k + real(1.0);
+    return hs;
+}
+
+fn store_held_step(hs: HeldStep) {
+    st[S_TAU] = hs.tau;
+    st[S_F] = hs.f;
+    st[S_INTEGRAL] = hs.integral;
+    st[S_SAMPLE_NEXT] = hs.k;
+    st[S_APPLY_NEXT] = hs.j;
+    st[S_HELD_LIMITED] = select(real(0.0), real(1.0), hs.limited);
+    st[S_HELD_F_LIMITED] = select(real(0.0), real(1.0), hs.f_limited);
+}
+
 fn advance_sampled_step(n: u32) -> SampledStep {
     advance_grid_time_functions(&pr, &st, n);
     let rho1 = grid_time_functions(&pr, &st, n + 1u).x;
-    let period = pr[P_SAMPLE_STEPS];
-    let lag = pr[P_SAMPLE_DELAY_STEPS];
-    let delayed = lag > real(0.0);
-    let dt = pr[P_DT];
+    let sc = sampling();
     let nf = real(n);
-    let half = max(dispatch.ring_slots / 2u, 1u);
-    var tau = st[S_TAU];
-    var f = st[S_F];
-    var k = st[S_SAMPLE_NEXT];
-    var j = st[S_APPLY_NEXT];
-    var integral = st[S_INTEGRAL];
-    var limited = st[S_HELD_LIMITED] != real(0.0);
-    var f_limited = st[S_HELD_F_LIMITED] != real(0.0);
-    var peaks = vec2<real>(abs(tau), abs(f));
-    var sub_peak = real(0.0);
-    var clamped = false;
-    var pos = real(0.0);
+    var hs = held_step();
     loop {
-        let at_sample = k * period - nf;
+        let at_sample = hs.k * sc.period - nf;
         var at_apply = real(4.0);
-        if (delayed && j < k) {
-            at_apply = j * period + lag - nf;
+        if (sc.delayed && hs.j < hs.k) {
+            at_apply = hs.j * sc.period + sc.lag - nf;
         }
         let next0 = min(at_sample, at_apply);
         if (next0 > real(1.0)) {
             break;
         }
-        let next = max(next0, pos);
-        hold((next - pos) * dt, tau, f);
-        pos = next;
-        let ki = u32(k);
+        let next = max(next0, hs.pos);
+        hold((next - hs.pos) * sc.dt, hs.tau, hs.f);
+        hs.pos = next;
+        let ki = u32(hs.k);
         if (at_apply <= at_sample) {
-            let slot = u32(j) % half;
-            tau = ring_get(slot);
-            limited = ring_get(half + slot) != real(0.0);
-            j = j + real(1.0);
-            peaks.x = max(peaks.x, abs(tau));
+            hs = apply_held_command(hs, sc);
             continue;
         }
-        var prev = tau;
-        if (delayed) {
-            prev = ring_get((ki - 1u) % half);
+        var prev = hs.tau;
+        if (sc.delayed) {
+            prev = ring_get((ki - 1u) % sc.half);
         }
-        let law = sample_law(k * period, n, pos, integral, prev);
-        integral = integral + period * dt * law.e_m;
-        f = law.f;
-        f_limited = law.f_limited;
-        peaks.y = max(peaks.y, abs(f));
-        clamped = clamped || law.clamped;
-        sub_peak = max(sub_peak, law.e_over_rho);
-        if (delayed) {
-            let slot = ki % half;
-            ring_set(slot, law.cmd);
-            ring_set(half + slot, select(real(0.0), real(1.0), law.limited));
-        } else {
-            tau = law.cmd;
-            limited = law.limited;
-            peaks.x = max(peaks.x, abs(tau));
-        }
-        k = k + real(1.0);
+        let law = sample_law(hs.k * sc.period, n, hs.pos, hs.integral, prev);
+        hs = fold_held_law(hs, sc, ki, law);
     }
-    hold((real(1.0) - pos) * dt, tau, f);
-    st[S_TAU] = tau;
-    st[S_F] = f;
-    st[S_INTEGRAL] = integral;
-    st[S_SAMPLE_NEXT] = k;
-    st[S_APPLY_NEXT] = j;
-    st[S_HELD_LIMITED] = select(real(0.0), real(1.0), limited);
-    st[S_HELD_F_LIMITED] = select(real(0.0), real(1.0), f_limited);
-    let out = StepOut(false, sub_peak, tau, tau, f, clamped, limited, f_limited, rho1, outputs());
-    return SampledStep(out, peaks);
+    hold((real(1.0) - hs.pos) * sc.dt, hs.tau, hs.f);
+    store_held_step(hs);
+    let out = StepOut(false, hs.sub_peak, hs.tau, hs.tau, hs.f, hs.clamped, hs.limited, hs.f_limited, rho1, outputs());
+    return SampledStep(out, hs.peaks);
 }
-

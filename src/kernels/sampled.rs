@@ -1,8 +1,9 @@
 //! CPU mirror of `shaders/sampled.wgsl`, the modal kernel's digital-controller step
 //! (`control.sample_period_s`, issue 25): `is_sampled`, `held_response`, `hold`,
-//! `sample_time_functions`, `sample_law`, `first_sampled_sample`, `advance_sampled_step`, generic
-//! over the precision, in the shader's order; `fold_held_peaks` is `shaders/modal.wgsl`'s
-//! `run_steps` part.
+//! `sample_time_functions`, `sample_law`, `first_sampled_sample`, `sampling`, `held_step`,
+//! `apply_held_command`, `fold_held_law`, `store_held_step`, `advance_sampled_step`, generic over
+//! the precision, in the shader's order; `fold_held_peaks` is `shaders/modal.wgsl`'s `run_steps`
+//! part.
 //!
 //! ## The sampled loop, exactly
 //! A digital controller evaluates the law at the sample instants `t_k = k T` on the measured
@@ -224,6 +225,132 @@ pub fn first_sampled_sample<R: Real>(
     }
 }
 
+/// A sampled step's clock and ring: the sample period and the torque delay in grid steps, whether
+/// the torque is delayed, the grid step (s), and the ring's half (commands in its first half, their
+/// limit flags in the second).
+#[derive(Debug, Clone, Copy)]
+struct Sampling<R> {
+    /// Sample period, grid steps.
+    period: R,
+    /// Torque delay, grid steps.
+    lag: R,
+    /// Whether the torque is delayed (`lag` > 0).
+    delayed: bool,
+    /// Grid step, s.
+    dt: R,
+    /// Slots of the ring's first half (at least 1).
+    half: u32,
+}
+
+/// The instance's [`Sampling`].
+#[inline]
+fn sampling<R: Real>(pr: &[R], ring: &[R]) -> Sampling<R> {
+    let lag = pr[p::SAMPLE_DELAY_STEPS];
+    Sampling {
+        period: pr[p::SAMPLE_STEPS],
+        lag,
+        delayed: lag > R::zero(),
+        dt: pr[p::DT],
+        half: (ring.len() / 2).max(1) as u32,
+    }
+}
+
+/// The held inputs and the controller's counters through a sampled step.
+#[derive(Debug, Clone, Copy)]
+struct HeldStep<R> {
+    /// The held (applied) torque, N m.
+    tau: R,
+    /// The held tip force, N.
+    f: R,
+    /// The next sample's index.
+    k: R,
+    /// The next delayed command's index to apply.
+    j: R,
+    /// The sampled integral of the measured error, rad s.
+    integral: R,
+    /// Whether the actuator limited the held torque.
+    limited: bool,
+    /// Whether the thrusters' limit decided the held tip force.
+    f_limited: bool,
+    /// The largest |torque| and |tip force| held in the step.
+    peak: (R, R),
+    /// The largest |e| / rho at the step's samples.
+    sub_peak: R,
+    /// Whether the barrier clamp decided a command of the step.
+    clamped: bool,
+    /// Where the step stands, grid steps from its start.
+    pos: R,
+}
+
+/// The held inputs and counters at the step's start, from the state row.
+#[inline]
+fn held_step<R: Real>(st: &[R]) -> HeldStep<R> {
+    let (tau, f) = (st[s::TAU], st[s::F]);
+    HeldStep {
+        tau,
+        f,
+        k: st[s::SAMPLE_NEXT],
+        j: st[s::APPLY_NEXT],
+        integral: st[s::INTEGRAL],
+        limited: st[s::HELD_LIMITED] != R::zero(),
+        f_limited: st[s::HELD_F_LIMITED] != R::zero(),
+        peak: (tau.abs(), f.abs()),
+        sub_peak: R::zero(),
+        clamped: false,
+        pos: R::zero(),
+    }
+}
+
+/// An application instant: the next delayed command (and its limit flag) from the ring is held.
+#[inline]
+fn apply_held_command<R: Real>(hs: &mut HeldStep<R>, ring: &[R], sc: &Sampling<R>) {
+    let slot = (hs.j.to_f64() as u32 % sc.half) as usize;
+    hs.tau = ring[slot];
+    hs.limited = ring[sc.half as usize + slot] != R::zero();
+    hs.j = hs.j + R::one();
+    hs.peak.0 = hs.peak.0.max(hs.tau.abs());
+}
+
+/// A sample instant: sample `ki`'s law joins the integral, its tip force is held, and its command
+/// is held (undelayed) or waits in the ring (delayed).
+#[inline]
+fn fold_held_law<R: Real>(
+    hs: &mut HeldStep<R>,
+    ring: &mut [R],
+    sc: &Sampling<R>,
+    ki: u32,
+    law: SampledLaw<R>,
+) {
+    hs.integral = hs.integral + sc.period * sc.dt * law.e_m;
+    hs.f = law.f;
+    hs.f_limited = law.f_limited;
+    hs.peak.1 = hs.peak.1.max(hs.f.abs());
+    hs.clamped = hs.clamped || law.clamped;
+    hs.sub_peak = hs.sub_peak.max(law.e_over_rho);
+    if sc.delayed {
+        let slot = (ki % sc.half) as usize;
+        ring[slot] = law.cmd;
+        ring[sc.half as usize + slot] = if law.limited { R::one() } else { R::zero() };
+    } else {
+        hs.tau = law.cmd;
+        hs.limited = law.limited;
+        hs.peak.0 = hs.peak.0.max(hs.tau.abs());
+    }
+    hs.k = hs.k + R::one();
+}
+
+/// The held inputs and counters at the step's end into the state row.
+#[inline]
+fn store_held_step<R: Real>(st: &mut [R], hs: &HeldStep<R>) {
+    st[s::TAU] = hs.tau;
+    st[s::F] = hs.f;
+    st[s::INTEGRAL] = hs.integral;
+    st[s::SAMPLE_NEXT] = hs.k;
+    st[s::APPLY_NEXT] = hs.j;
+    st[s::HELD_LIMITED] = if hs.limited { R::one() } else { R::zero() };
+    st[s::HELD_F_LIMITED] = if hs.f_limited { R::one() } else { R::zero() };
+}
+
 /// One grid step n -> n+1 of a digital controller: the step cut at every event in (t_n, t_{n+1}]
 /// (an application before a sample at the same instant), exact propagation between them. Returns
 /// the sample at t_{n+1} and the largest |torque| and |tip force| held inside the step (the
@@ -242,26 +369,14 @@ pub fn advance_sampled_step<R: Real>(
     let mut v = [R::zero(); MAX_SLOTS];
     x[..slots].copy_from_slice(&st[s::X0..s::X0 + slots]);
     v[..slots].copy_from_slice(&st[s::X0 + slots..s::X0 + 2 * slots]);
-    let period = pr[p::SAMPLE_STEPS];
-    let lag = pr[p::SAMPLE_DELAY_STEPS];
-    let delayed = lag > R::zero();
-    let dt = pr[p::DT];
+    let sc = sampling(pr, ring);
     let nf = R::from_f64(n as f64);
-    // A delayed controller's ring: commands in its first half, their limit flags in the second.
-    let half = (ring.len() / 2).max(1) as u32;
-    let (mut tau, mut f) = (st[s::TAU], st[s::F]);
-    let (mut k, mut j) = (st[s::SAMPLE_NEXT], st[s::APPLY_NEXT]);
-    let mut integral = st[s::INTEGRAL];
-    let mut limited = st[s::HELD_LIMITED] != R::zero();
-    let mut f_limited = st[s::HELD_F_LIMITED] != R::zero();
-    let mut peak = (tau.abs(), f.abs());
-    let (mut sub_peak, mut clamped) = (R::zero(), false);
-    let mut pos = R::zero();
+    let mut hs = held_step(st);
     let far = R::from_f64(4.0);
     loop {
-        let at_sample = k * period - nf;
-        let at_apply = if delayed && j < k {
-            j * period + lag - nf
+        let at_sample = hs.k * sc.period - nf;
+        let at_apply = if sc.delayed && hs.j < hs.k {
+            hs.j * sc.period + sc.lag - nf
         } else {
             far
         };
@@ -269,90 +384,58 @@ pub fn advance_sampled_step<R: Real>(
         if next > R::one() {
             break;
         }
-        let next = next.max(pos);
+        let next = next.max(hs.pos);
+        let dur = (next - hs.pos) * sc.dt;
         hold(
             pr,
             &mut x[..slots],
             &mut v[..slots],
             slots,
-            (next - pos) * dt,
-            tau,
-            f,
+            dur,
+            hs.tau,
+            hs.f,
         );
-        pos = next;
-        let ki = k.to_f64() as u32;
+        hs.pos = next;
+        let ki = hs.k.to_f64() as u32;
         if at_apply <= at_sample {
-            let slot = (j.to_f64() as u32 % half) as usize;
-            tau = ring[slot];
-            limited = ring[half as usize + slot] != R::zero();
-            j = j + R::one();
-            peak.0 = peak.0.max(tau.abs());
+            apply_held_command(&mut hs, ring, &sc);
             continue;
         }
         // The slew limit's reference: the last command (k >= 1 here: sample 0 is the first).
-        let prev = if delayed {
-            ring[((ki - 1) % half) as usize]
+        let prev = if sc.delayed {
+            ring[((ki - 1) % sc.half) as usize]
         } else {
-            tau
+            hs.tau
         };
-        let law = sample_law(
-            pr,
-            ur,
-            &x[..slots],
-            &v[..slots],
-            slots,
-            k * period,
-            n,
-            pos,
-            integral,
-            prev,
-        );
-        integral = integral + period * dt * law.e_m;
-        f = law.f;
-        f_limited = law.f_limited;
-        peak.1 = peak.1.max(f.abs());
-        clamped = clamped || law.clamped;
-        sub_peak = sub_peak.max(law.e_over_rho);
-        if delayed {
-            let slot = (ki % half) as usize;
-            ring[slot] = law.cmd;
-            ring[half as usize + slot] = if law.limited { R::one() } else { R::zero() };
-        } else {
-            tau = law.cmd;
-            limited = law.limited;
-            peak.0 = peak.0.max(tau.abs());
-        }
-        k = k + R::one();
+        let (xs, vs) = (&x[..slots], &v[..slots]);
+        let t_steps = hs.k * sc.period;
+        let law = sample_law(pr, ur, xs, vs, slots, t_steps, n, hs.pos, hs.integral, prev);
+        fold_held_law(&mut hs, ring, &sc, ki, law);
     }
+    let dur = (R::one() - hs.pos) * sc.dt;
     hold(
         pr,
         &mut x[..slots],
         &mut v[..slots],
         slots,
-        (R::one() - pos) * dt,
-        tau,
-        f,
+        dur,
+        hs.tau,
+        hs.f,
     );
     st[s::X0..s::X0 + slots].copy_from_slice(&x[..slots]);
     st[s::X0 + slots..s::X0 + 2 * slots].copy_from_slice(&v[..slots]);
-    st[s::TAU] = tau;
-    st[s::F] = f;
-    st[s::INTEGRAL] = integral;
-    st[s::SAMPLE_NEXT] = k;
-    st[s::APPLY_NEXT] = j;
-    st[s::HELD_LIMITED] = if limited { R::one() } else { R::zero() };
-    st[s::HELD_F_LIMITED] = if f_limited { R::one() } else { R::zero() };
+    store_held_step(st, &hs);
     let out = StepOut {
-        sub_peak,
-        tau,
-        tau_left: tau,
-        f,
-        clamped,
-        limited,
-        f_limited,
+        sub_peak: hs.sub_peak,
+        tau: hs.tau,
+        tau_left: hs.tau,
+        f: hs.f,
+        clamped: hs.clamped,
+        limited: hs.limited,
+        f_limited: hs.f_limited,
         rho: rho1,
     };
-    (out, peak)
+    (out, hs.peak)
 }
 
 /// After a sampled step's sample is folded: the torque and tip-force peaks are the largest held
