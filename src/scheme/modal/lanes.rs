@@ -23,7 +23,7 @@
 //! the known torque and the explicit law after it; a delay shorter than the step: the blended
 //! solve, whose constants `SolveConstants` gathers per lane), in the same order.
 
-use super::lanes_solve::{solve_torque_lanes, SolveConstants, SolveInputs};
+use super::lanes_solve::{solve_torque_lanes, SolveConstants, SolveInputs, SolvedLanes};
 use super::layout::{p, s, u};
 use super::ModalSetup;
 use crate::kernels::modal::{
@@ -213,19 +213,41 @@ enum Pass {
 /// Results of one instance: raw metric slots and, when captured, (slot, trajectory).
 pub type LaneResult<R> = ([R; slot::COUNT], Option<(usize, Vec<R>)>);
 
-/// Runs the instances `ks` (at most `W`) of the batch in lockstep, samples 0..=steps.
+/// Runs the instances `ks` (at most `W`) of the batch in lockstep, samples 0..=steps: the mirror's
+/// initial sample lane by lane, then every step across the lanes ([`lane_step`]).
 #[inline(always)]
 fn run_group<R: Real, const W: usize, I: MetricsIsa>(
     batch: &KernelBatch,
     ks: &[usize],
     samples: usize,
 ) -> Vec<LaneResult<R>> {
-    let setup: ModalSetup = batch.setup;
-    let slots = setup.slots;
+    let mut lanes = group_lanes(batch, ks, samples);
+    let group = Group::<R, W>::gather(batch.setup, &lanes);
+    let mut gs = GroupState {
+        x: [[R::zero(); W]; MAX_SLOTS],
+        v: [[R::zero(); W]; MAX_SLOTS],
+        mets: [[R::zero(); W]; slot::COUNT],
+    };
+    initial_samples(&group, &mut lanes, &mut gs);
+    for n in 1..=group.setup.steps {
+        if !lanes.iter().any(|lane| lane.active) {
+            break;
+        }
+        lane_step::<R, W, I>(&group, &mut lanes, &mut gs, n);
+    }
+    lane_results(lanes, &gs.mets)
+}
+
+/// The lanes of the instances `ks`: parameter rows, initial states, trajectories where captured.
+#[inline(always)]
+fn group_lanes<'a, R: Real>(
+    batch: &'a KernelBatch,
+    ks: &[usize],
+    samples: usize,
+) -> Vec<Lane<'a, R>> {
+    let setup = batch.setup;
     let uw = setup.uparam_count();
-    let half = R::from_f64(0.5);
-    let mut lanes: Vec<Lane<R>> = ks
-        .iter()
+    ks.iter()
         .map(|&k| {
             let ur = &batch.uparams[k * uw..(k + 1) * uw];
             let traj_slot = ur[setup.traj_slot_index()];
@@ -238,31 +260,93 @@ fn run_group<R: Real, const W: usize, I: MetricsIsa>(
                 active: true,
             }
         })
-        .collect();
-    let mut coef: Coef<R, W> = vec![[R::zero(); W]; slots * p::MC];
-    for (l, lane) in lanes.iter().enumerate() {
-        for (c, row) in coef.iter_mut().enumerate() {
-            row[l] = lane.pr[p::MODE0 + c];
+        .collect()
+}
+
+/// A group's constants, gathered once from its lanes' parameter rows.
+struct Group<R, const W: usize> {
+    /// The batch's setup.
+    setup: ModalSetup,
+    /// Mode slots in use.
+    slots: usize,
+    /// The per-mode coefficients, lane-minor.
+    coef: Coef<R, W>,
+    /// Whether any lane's modes are damped (their velocity factor CV differs from C).
+    damped: bool,
+    /// Each lane's metric configuration.
+    cfgs: Vec<MetricConfig<R>>,
+    /// The implicit solve's constants.
+    solve_k: SolveConstants<R, W>,
+    /// The metric configurations, lane-minor (missing lanes: ones).
+    metric_cfg: ConfigLanes<R, W>,
+}
+
+impl<R: Real, const W: usize> Group<R, W> {
+    /// The constants of the group `lanes` of a batch with `setup`.
+    #[inline(always)]
+    fn gather(setup: ModalSetup, lanes: &[Lane<R>]) -> Self {
+        let slots = setup.slots;
+        let mut coef: Coef<R, W> = vec![[R::zero(); W]; slots * p::MC];
+        for (l, lane) in lanes.iter().enumerate() {
+            for (c, row) in coef.iter_mut().enumerate() {
+                row[l] = lane.pr[p::MODE0 + c];
+            }
+        }
+        let damped = (0..slots).any(|k| coef[k * p::MC + p::CV] != coef[k * p::MC + p::C]);
+        let cfgs: Vec<_> = lanes
+            .iter()
+            .map(|lane| metric_config(&lane.pr, &setup))
+            .collect();
+        let blended: Vec<bool> = lanes
+            .iter()
+            .map(|lane| lane.ur[u::DELAY_ON] != 0 && lane.ur[u::DELAY_M] == 0)
+            .collect();
+        let solve_k = SolveConstants::<R, W>::gather(
+            &lanes.iter().map(|lane| &lane.pr[..]).collect::<Vec<_>>(),
+            &blended,
+        );
+        let lane_col = |f: &dyn Fn(&MetricConfig<R>) -> R| -> [R; W] {
+            std::array::from_fn(|l| cfgs.get(l).map_or(R::one(), f))
+        };
+        let metric_cfg = ConfigLanes {
+            dt: lane_col(&|c| c.dt),
+            settle_tol: lane_col(&|c| c.settle_tol),
+            theta_d: lane_col(&|c| c.theta_d),
+            tip_bound: lane_col(&|c| c.tip_bound),
+            last_step: setup.steps,
+            residual_start: setup.residual_start,
+        };
+        Group {
+            setup,
+            slots,
+            coef,
+            damped,
+            cfgs,
+            solve_k,
+            metric_cfg,
         }
     }
-    // Whether any lane's modes are damped (their velocity factor CV differs from C).
-    let damped = (0..slots).any(|k| coef[k * p::MC + p::CV] != coef[k * p::MC + p::C]);
-    let cfgs: Vec<_> = lanes
-        .iter()
-        .map(|lane| metric_config(&lane.pr, &setup))
-        .collect();
-    let blended: Vec<bool> = lanes
-        .iter()
-        .map(|lane| lane.ur[u::DELAY_ON] != 0 && lane.ur[u::DELAY_M] == 0)
-        .collect();
-    let solve_k = SolveConstants::<R, W>::gather(
-        &lanes.iter().map(|lane| &lane.pr[..]).collect::<Vec<_>>(),
-        &blended,
-    );
-    let mut x: Modal<R, W> = [[R::zero(); W]; MAX_SLOTS];
-    let mut v: Modal<R, W> = [[R::zero(); W]; MAX_SLOTS];
+}
 
-    // Sample 0: the mirror's initial sample, lane by lane; then the modal state into the lanes.
+/// A group's running state across the lanes: the modal coordinates and rates, the metrics.
+struct GroupState<R, const W: usize> {
+    /// Modal coordinates.
+    x: Modal<R, W>,
+    /// Modal rates.
+    v: Modal<R, W>,
+    /// The metric slots.
+    mets: MetricLanes<R, W>,
+}
+
+/// Sample 0: the mirror's initial sample, lane by lane; then the modal state and the metrics into
+/// the lanes.
+#[inline(always)]
+fn initial_samples<R: Real, const W: usize>(
+    group: &Group<R, W>,
+    lanes: &mut [Lane<R>],
+    gs: &mut GroupState<R, W>,
+) {
+    let (setup, slots) = (&group.setup, group.slots);
     for (l, lane) in lanes.iter_mut().enumerate() {
         let out = initial_sample(
             &lane.pr,
@@ -279,7 +363,7 @@ fn run_group<R: Real, const W: usize, I: MetricsIsa>(
             &lane.pr,
             lane.ur,
             &mut lane.st.metrics,
-            &cfgs[l],
+            &group.cfgs[l],
             setup.decimate,
             0,
             &out,
@@ -290,34 +374,177 @@ fn run_group<R: Real, const W: usize, I: MetricsIsa>(
             fold_switch_on_peak(lane.ur, &mut lane.st.metrics, &lane.st.ring, setup.steps);
         }
         for k in 0..slots {
-            x[k][l] = lane.st.state[s::X0 + k];
-            v[k][l] = lane.st.state[s::X0 + slots + k];
+            gs.x[k][l] = lane.st.state[s::X0 + k];
+            gs.v[k][l] = lane.st.state[s::X0 + slots + k];
         }
     }
-
-    let mut mets: MetricLanes<R, W> = [[R::zero(); W]; slot::COUNT];
     for (l, lane) in lanes.iter().enumerate() {
-        for (k, row) in mets.iter_mut().enumerate() {
+        for (k, row) in gs.mets.iter_mut().enumerate() {
             row[l] = lane.st.metrics[k];
         }
     }
-    let lane_col = |f: &dyn Fn(&MetricConfig<R>) -> R| -> [R; W] {
-        std::array::from_fn(|l| cfgs.get(l).map_or(R::one(), f))
-    };
-    let metric_cfg = ConfigLanes {
-        dt: lane_col(&|c| c.dt),
-        settle_tol: lane_col(&|c| c.settle_tol),
-        theta_d: lane_col(&|c| c.theta_d),
-        tip_bound: lane_col(&|c| c.tip_bound),
-        last_step: setup.steps,
-        residual_start: setup.residual_start,
-    };
+}
+
+/// Sample n: the step from n - 1 across the lanes. Each lane's knowns and pass, the propagation,
+/// the implicit solve and the end values, the mirror's step for the stiff lanes, then the sample
+/// into the metrics and trajectories.
+#[inline(always)]
+fn lane_step<R: Real, const W: usize, I: MetricsIsa>(
+    group: &Group<R, W>,
+    lanes: &mut [Lane<R>],
+    gs: &mut GroupState<R, W>,
+    n: u32,
+) {
+    let (coef, slots) = (&group.coef, group.slots);
+    let step = n - 1;
+    let mut starts = step_starts(lanes, step);
+    let (x_save, v_save) = (gs.x, gs.v);
+    let pred = propagate_group(group, gs, &starts);
+    // End values: the implicit solve across the lanes (`lanes_solve`), or the delayed tip force.
+    let (inp, cmd) = solve_inputs(lanes, &starts, pred, step);
+    let sv = solve_torque_lanes(&group.solve_k, &inp);
+    let ends = end_values(lanes, &mut starts, &sv, &cmd, &pred.2);
+    let (x, v) = (&mut gs.x, &mut gs.v);
+    finish_lanes(
+        coef,
+        x,
+        v,
+        slots,
+        &ends.tau_end,
+        &ends.f_end,
+        &ends.hat_weight,
+    );
+    let stiff_out = stiff_lanes(lanes, &starts, (&x_save, &v_save), gs, slots, step);
+    let o = outputs_lanes(coef, &gs.x, &gs.v, slots);
+    let (outs, live) = lane_outs(lanes, &starts, &sv, &ends, &stiff_out, &o, n);
+    record_lanes::<R, W, I>(group, lanes, gs, &outs, live, &o, n);
+}
+
+/// What each lane does in a step and its known inputs (the mirror's `Knowns`, lane-minor where
+/// the propagation reads them).
+struct StepStarts<R, const W: usize> {
+    /// Each lane's pass.
+    pass: [Pass; W],
+    /// Each active lane's knowns.
+    kns: [Option<Knowns<R>>; W],
+    /// Applied torque at the start, N m.
+    tau_start: [R; W],
+    /// Tip force at the start, N.
+    f_start: [R; W],
+    /// Known end torque (delayed), N m.
+    tau_end_known: [R; W],
+    /// The switch-on tail's torques, N m.
+    tail0: [R; W],
+    /// The switch-on tail's end torque, N m.
+    tail1: [R; W],
+    /// The hat's height at the delayed torque's kink, N m.
+    hat: [R; W],
+}
+
+/// Each active lane's knowns (`step_knowns`, which advances its grid recurrences) and its pass.
+#[inline(always)]
+fn step_starts<R: Real, const W: usize>(lanes: &mut [Lane<R>], step: u32) -> StepStarts<R, W> {
     let zero_w = [R::zero(); W];
-    let solve_zero = SolveInputs {
-        solve: [false; W],
-        e_pred: zero_w,
-        edot_pred: zero_w,
-        z_pred: zero_w,
+    let mut starts = StepStarts {
+        pass: [Pass::Idle; W],
+        kns: [None; W],
+        tau_start: zero_w,
+        f_start: zero_w,
+        tau_end_known: zero_w,
+        tail0: zero_w,
+        tail1: zero_w,
+        hat: zero_w,
+    };
+    for (l, lane) in lanes.iter_mut().enumerate() {
+        if !lane.active {
+            continue;
+        }
+        let kn = step_knowns(&lane.pr, lane.ur, &mut lane.st.state, &lane.st.ring, step);
+        // The switch-on of a delay shorter than the step (its tail) runs the mirror's step, as
+        // a stiff step does; so does every step of an instance with actuator limits (not
+        // vectorised: the limits are a per-instance option, off in the plain sweeps).
+        let switch = step == lane.ur[u::SWITCH_STEP];
+        let limited = lane.pr[p::TAU_LIMITED] != R::zero();
+        starts.pass[l] = if kn.sub || (kn.short && switch) || limited {
+            Pass::Stiff
+        } else if kn.short {
+            Pass::Blend
+        } else if kn.delayed {
+            Pass::Delayed
+        } else {
+            Pass::Solve
+        };
+        starts.tau_start[l] = kn.tau_start;
+        starts.f_start[l] = lane.st.state[s::F];
+        starts.tau_end_known[l] = kn.tau_end_known;
+        starts.tail0[l] = kn.tail0;
+        starts.tail1[l] = kn.tail1;
+        starts.hat[l] = kn.hat;
+        starts.kns[l] = Some(kn);
+    }
+    starts
+}
+
+/// The predictions across the lanes (e*, e_t*, z*) ([`propagate_lanes`], damped or not).
+#[inline(always)]
+fn propagate_group<R: Real, const W: usize>(
+    group: &Group<R, W>,
+    gs: &mut GroupState<R, W>,
+    starts: &StepStarts<R, W>,
+) -> ([R; W], [R; W], [R; W]) {
+    let (coef, slots) = (&group.coef, group.slots);
+    let delayed: [bool; W] =
+        std::array::from_fn(|l| matches!(starts.pass[l], Pass::Delayed | Pass::Blend));
+    let (x, v) = (&mut gs.x, &mut gs.v);
+    let st = starts;
+    if group.damped {
+        propagate_lanes::<R, W, true>(
+            coef,
+            x,
+            v,
+            slots,
+            &delayed,
+            &st.tau_start,
+            &st.f_start,
+            &st.tau_end_known,
+            &st.tail0,
+            &st.tail1,
+            &st.hat,
+        )
+    } else {
+        propagate_lanes::<R, W, false>(
+            coef,
+            x,
+            v,
+            slots,
+            &delayed,
+            &st.tau_start,
+            &st.f_start,
+            &st.tau_end_known,
+            &st.tail0,
+            &st.tail1,
+            &st.hat,
+        )
+    }
+}
+
+/// The solve's inputs of the solved lanes (undelayed, and blended: the predictions shifted by phi
+/// c_n times the responses, as `blend_inputs` shifts them) and each blended lane's last command.
+#[inline(always)]
+fn solve_inputs<R: Real, const W: usize>(
+    lanes: &[Lane<R>],
+    starts: &StepStarts<R, W>,
+    pred: ([R; W], [R; W], [R; W]),
+    step: u32,
+) -> (SolveInputs<R, W>, [R; W]) {
+    let zero_w = [R::zero(); W];
+    let (pe, ped, pz) = pred;
+    let pass = &starts.pass;
+    let mut inp = SolveInputs {
+        solve: std::array::from_fn(|l| matches!(pass[l], Pass::Solve | Pass::Blend)),
+        e_pred: pe,
+        edot_pred: ped,
+        z_pred: pz,
         rho: zero_w,
         nu: zero_w,
         integral: zero_w,
@@ -326,302 +553,328 @@ fn run_group<R: Real, const W: usize, I: MetricsIsa>(
         anchor_u: zero_w,
         anchor_at: zero_w,
     };
-    for n in 1..=setup.steps {
-        if !lanes.iter().any(|lane| lane.active) {
-            break;
-        }
-        let step = n - 1;
-        let mut pass = [Pass::Idle; W];
-        let mut kns: [Option<Knowns<R>>; W] = [None; W];
-        let (mut tau_start, mut f_start, mut tau_end_known, mut tail0, mut tail1, mut hat) =
-            (zero_w, zero_w, zero_w, zero_w, zero_w, zero_w);
-        for (l, lane) in lanes.iter_mut().enumerate() {
-            if !lane.active {
-                continue;
+    // The last command, which a delay shorter than the step blends into the end torque.
+    let mut cmd = zero_w;
+    for (l, lane) in lanes.iter().enumerate() {
+        if let (Some(kn), true) = (starts.kns[l], inp.solve[l]) {
+            let st = &lane.st.state;
+            inp.rho[l] = kn.rho1;
+            inp.nu[l] = kn.nu1;
+            inp.integral[l] = st[s::INTEGRAL];
+            inp.em_prev[l] = st[s::EM_PREV];
+            inp.tau_start[l] = kn.tau_start;
+            inp.anchor_u[l] = st[s::ATANH_U];
+            inp.anchor_at[l] = st[s::ATANH_AT];
+            if pass[l] == Pass::Blend {
+                // `blend_inputs`: the predictions shifted by phi c_n times the responses.
+                let pr = &lane.pr;
+                let ring = &lane.st.ring;
+                cmd[l] = ring[(step % ring.len() as u32) as usize];
+                let known = pr[p::DELAY_PHI] * cmd[l];
+                inp.e_pred[l] = pe[l] + pr[p::SET_BLEND + p::A_E1] * known;
+                inp.edot_pred[l] = ped[l] + pr[p::SET_BLEND + p::A_D1] * known;
+                inp.tau_start[l] = cmd[l];
             }
-            let kn = step_knowns(&lane.pr, lane.ur, &mut lane.st.state, &lane.st.ring, step);
-            // The switch-on of a delay shorter than the step (its tail) runs the mirror's step, as
-            // a stiff step does; so does every step of an instance with actuator limits (not
-            // vectorised: the limits are a per-instance option, off in the plain sweeps).
-            let switch = step == lane.ur[u::SWITCH_STEP];
-            let limited = lane.pr[p::TAU_LIMITED] != R::zero();
-            pass[l] = if kn.sub || (kn.short && switch) || limited {
-                Pass::Stiff
-            } else if kn.short {
-                Pass::Blend
-            } else if kn.delayed {
-                Pass::Delayed
-            } else {
-                Pass::Solve
-            };
-            tau_start[l] = kn.tau_start;
-            f_start[l] = lane.st.state[s::F];
-            tau_end_known[l] = kn.tau_end_known;
-            tail0[l] = kn.tail0;
-            tail1[l] = kn.tail1;
-            hat[l] = kn.hat;
-            kns[l] = Some(kn);
+            // The law reads the measured rate (`law_predictions`, after the blend's shift).
+            inp.edot_pred[l] = measured_rate(lane.ur, inp.edot_pred[l], kn.rate1);
         }
-        let (x_save, v_save) = (x, v);
-        let delayed: [bool; W] =
-            std::array::from_fn(|l| matches!(pass[l], Pass::Delayed | Pass::Blend));
-        let (pe, ped, pz) = if damped {
-            propagate_lanes::<R, W, true>(
-                &coef,
-                &mut x,
-                &mut v,
-                slots,
-                &delayed,
-                &tau_start,
-                &f_start,
-                &tau_end_known,
-                &tail0,
-                &tail1,
-                &hat,
-            )
-        } else {
-            propagate_lanes::<R, W, false>(
-                &coef,
-                &mut x,
-                &mut v,
-                slots,
-                &delayed,
-                &tau_start,
-                &f_start,
-                &tau_end_known,
-                &tail0,
-                &tail1,
-                &hat,
-            )
-        };
+    }
+    (inp, cmd)
+}
 
-        // End values: the implicit solve across the lanes (`lanes_solve`), or the delayed tip force.
-        let mut inp = SolveInputs {
-            solve: std::array::from_fn(|l| matches!(pass[l], Pass::Solve | Pass::Blend)),
-            e_pred: pe,
-            edot_pred: ped,
-            z_pred: pz,
-            ..solve_zero
-        };
-        // The last command, which a delay shorter than the step blends into the end torque.
-        let mut cmd = zero_w;
-        for (l, lane) in lanes.iter().enumerate() {
-            if let (Some(kn), true) = (kns[l], inp.solve[l]) {
-                let st = &lane.st.state;
-                inp.rho[l] = kn.rho1;
-                inp.nu[l] = kn.nu1;
-                inp.integral[l] = st[s::INTEGRAL];
-                inp.em_prev[l] = st[s::EM_PREV];
-                inp.tau_start[l] = kn.tau_start;
-                inp.anchor_u[l] = st[s::ATANH_U];
-                inp.anchor_at[l] = st[s::ATANH_AT];
-                if pass[l] == Pass::Blend {
-                    // `blend_inputs`: the predictions shifted by phi c_n times the responses.
-                    let pr = &lane.pr;
-                    let ring = &lane.st.ring;
-                    cmd[l] = ring[(step % ring.len() as u32) as usize];
-                    let known = pr[p::DELAY_PHI] * cmd[l];
-                    inp.e_pred[l] = pe[l] + pr[p::SET_BLEND + p::A_E1] * known;
-                    inp.edot_pred[l] = ped[l] + pr[p::SET_BLEND + p::A_D1] * known;
-                    inp.tau_start[l] = cmd[l];
-                }
-                // The law reads the measured rate (`law_predictions`, after the blend's shift).
-                inp.edot_pred[l] = measured_rate(lane.ur, inp.edot_pred[l], kn.rate1);
-            }
-        }
-        let sv = solve_torque_lanes(&solve_k, &inp);
-        let (mut tau_end, mut f_end, mut hat_weight) = (zero_w, zero_w, zero_w);
-        for (l, lane) in lanes.iter().enumerate() {
-            let pr = &lane.pr;
-            // Stiff at the end (where the step may be sub-divided): redone in sub-steps.
-            let stiff_end = sv.k_law[l] > pr[p::K_STIFF];
-            match pass[l] {
-                Pass::Delayed => f_end[l] = -(pr[p::SET_FOH + p::A_KAPPA] * pz[l]),
-                Pass::Solve if stiff_end => pass[l] = Pass::Stiff,
-                Pass::Solve => {
-                    tau_end[l] = sv.tau[l];
-                    f_end[l] = sv.f[l];
-                }
-                Pass::Blend if stiff_end && kns[l].is_some_and(|kn| kn.sub_ok) => {
-                    pass[l] = Pass::Stiff
-                }
-                Pass::Blend => {
-                    let phi = pr[p::DELAY_PHI];
-                    let t = phi * cmd[l] + (R::one() - phi) * sv.tau[l];
-                    tau_end[l] = t;
-                    f_end[l] = -(pr[p::SET_BLEND + p::A_KAPPA] * pz[l])
-                        - pr[p::SET_BLEND + p::A_KAPPA_AZT] * t;
-                    hat_weight[l] = phi;
-                }
-                Pass::Stiff | Pass::Idle => {}
-            }
-        }
-        finish_lanes(&coef, &mut x, &mut v, slots, &tau_end, &f_end, &hat_weight);
+/// The end values [`finish_lanes`] adds, per lane.
+struct EndValues<R, const W: usize> {
+    /// The applied end torque, N m.
+    tau_end: [R; W],
+    /// The end tip force, N.
+    f_end: [R; W],
+    /// The hat's weight in the end torque's response (phi where blended, else 0).
+    hat_weight: [R; W],
+}
 
-        // Stiff lanes: the mirror's sub-steps from the saved state.
-        let mut stiff_out: [Option<StepOut<R>>; W] = [None; W];
-        for (l, lane) in lanes.iter_mut().enumerate() {
-            if pass[l] != Pass::Stiff {
-                continue;
+/// Each lane's end values from the solve (or the delayed tip force); a lane stiff at the end
+/// (where its step may be sub-divided) turns `Stiff`, to be redone in sub-steps.
+#[inline(always)]
+fn end_values<R: Real, const W: usize>(
+    lanes: &[Lane<R>],
+    starts: &mut StepStarts<R, W>,
+    sv: &SolvedLanes<R, W>,
+    cmd: &[R; W],
+    pz: &[R; W],
+) -> EndValues<R, W> {
+    let zero_w = [R::zero(); W];
+    let (mut tau_end, mut f_end, mut hat_weight) = (zero_w, zero_w, zero_w);
+    let pass = &mut starts.pass;
+    for (l, lane) in lanes.iter().enumerate() {
+        let pr = &lane.pr;
+        // Stiff at the end (where the step may be sub-divided): redone in sub-steps.
+        let stiff_end = sv.k_law[l] > pr[p::K_STIFF];
+        match pass[l] {
+            Pass::Delayed => f_end[l] = -(pr[p::SET_FOH + p::A_KAPPA] * pz[l]),
+            Pass::Solve if stiff_end => pass[l] = Pass::Stiff,
+            Pass::Solve => {
+                tau_end[l] = sv.tau[l];
+                f_end[l] = sv.f[l];
             }
-            let st = &mut lane.st.state;
-            for k in 0..slots {
-                st[s::X0 + k] = x_save[k][l];
-                st[s::X0 + slots + k] = v_save[k][l];
+            Pass::Blend if stiff_end && starts.kns[l].is_some_and(|kn| kn.sub_ok) => {
+                pass[l] = Pass::Stiff
             }
-            let kn = kns[l].expect("a stiff lane has its knowns");
-            stiff_out[l] = Some(advance_step_from(
-                &lane.pr,
-                lane.ur,
-                st,
-                &mut lane.st.ring,
-                slots,
-                step,
-                &kn,
-            ));
-            for k in 0..slots {
-                x[k][l] = st[s::X0 + k];
-                v[k][l] = st[s::X0 + slots + k];
+            Pass::Blend => {
+                let phi = pr[p::DELAY_PHI];
+                let t = phi * cmd[l] + (R::one() - phi) * sv.tau[l];
+                tau_end[l] = t;
+                f_end[l] = -(pr[p::SET_BLEND + p::A_KAPPA] * pz[l])
+                    - pr[p::SET_BLEND + p::A_KAPPA_AZT] * t;
+                hat_weight[l] = phi;
             }
+            Pass::Stiff | Pass::Idle => {}
         }
+    }
+    EndValues {
+        tau_end,
+        f_end,
+        hat_weight,
+    }
+}
 
-        let (oe, oed, ow) = outputs_lanes(&coef, &x, &v, slots);
-        let mut outs = [StepOut {
-            sub_peak: R::zero(),
-            tau: R::zero(),
-            tau_left: R::zero(),
-            f: R::zero(),
-            clamped: false,
-            limited: false,
-            f_limited: false,
-            rho: R::one(),
-        }; W];
-        let mut live = [false; W];
-        for (l, lane) in lanes.iter_mut().enumerate() {
-            let Some(kn) = kns[l] else { continue };
-            let pr = &lane.pr;
-            let st = &mut lane.st.state;
-            outs[l] = match pass[l] {
-                Pass::Stiff => stiff_out[l].expect("a stiff lane ran the mirror"),
-                Pass::Delayed => {
-                    let em1 = oe[l] + kn.nu1;
-                    let int_s = st[s::INTEGRAL] + pr[p::DT] * half * (st[s::EM_PREV] + em1);
-                    let rate_m = measured_rate(lane.ur, oed[l], kn.rate1);
-                    let (cmd, clamped) = explicit_command(pr, em1, kn.rho1, int_s, rate_m);
-                    let ring = &mut lane.st.ring;
-                    let rs = ring.len() as u32;
-                    ring[(n % rs) as usize] = cmd;
-                    let (tau_left, tau_right) = delayed_torque(pr, lane.ur, ring, n);
-                    st[s::TAU] = tau_right;
-                    st[s::F] = f_end[l];
-                    st[s::INTEGRAL] = int_s;
-                    st[s::EM_PREV] = em1;
-                    StepOut {
-                        sub_peak: R::zero(),
-                        tau: tau_right,
-                        tau_left,
-                        f: f_end[l],
-                        clamped,
-                        limited: false,
-                        f_limited: false,
-                        rho: kn.rho1,
-                    }
-                }
-                Pass::Solve | Pass::Blend => {
-                    let int_s = st[s::INTEGRAL] + pr[p::DT] * half * (st[s::EM_PREV] + sv.e_m[l]);
-                    // The applied end torque and tip force: the solved ones, or from the blend.
-                    let (tau, f) = if pass[l] == Pass::Blend {
-                        let ring = &mut lane.st.ring;
-                        let rs = ring.len() as u32;
-                        ring[(n % rs) as usize] = sv.tau[l];
-                        (tau_end[l], f_end[l])
-                    } else {
-                        (sv.tau[l], sv.f[l])
-                    };
-                    st[s::TAU] = tau;
-                    st[s::F] = f;
-                    st[s::K_LAW] = sv.k_law[l];
-                    st[s::INTEGRAL] = int_s;
-                    st[s::EM_PREV] = sv.e_m[l];
-                    st[s::ATANH_U] = sv.anchor_u[l];
-                    st[s::ATANH_AT] = sv.anchor_at[l];
-                    StepOut {
-                        sub_peak: R::zero(),
-                        tau,
-                        tau_left: tau,
-                        f,
-                        clamped: sv.clamped[l],
-                        limited: false,
-                        f_limited: false,
-                        rho: kn.rho1,
-                    }
-                }
-                Pass::Idle => continue,
-            };
-            live[l] = true;
+/// Stiff lanes: the mirror's step (`advance_step_from`, its sub-steps) from the saved modal
+/// state, whose end state then replaces the lanes' own.
+#[inline(always)]
+fn stiff_lanes<R: Real, const W: usize>(
+    lanes: &mut [Lane<R>],
+    starts: &StepStarts<R, W>,
+    saved: (&Modal<R, W>, &Modal<R, W>),
+    gs: &mut GroupState<R, W>,
+    slots: usize,
+    step: u32,
+) -> [Option<StepOut<R>>; W] {
+    let (x_save, v_save) = saved;
+    let mut stiff_out: [Option<StepOut<R>>; W] = [None; W];
+    for (l, lane) in lanes.iter_mut().enumerate() {
+        if starts.pass[l] != Pass::Stiff {
+            continue;
         }
-        // The mirror's record_sample across the lanes: sub-step peaks, the accumulator, then the
-        // captured trajectories lane by lane.
-        for l in 0..W {
-            if live[l] {
-                mets[slot::MAX_E_OVER_RHO][l] = mets[slot::MAX_E_OVER_RHO][l].max(outs[l].sub_peak);
-            }
+        let st = &mut lane.st.state;
+        for k in 0..slots {
+            st[s::X0 + k] = x_save[k][l];
+            st[s::X0 + slots + k] = v_save[k][l];
         }
-        let t_n: [R; W] = std::array::from_fn(|l| R::from_f64(n as f64) * metric_cfg.dt[l]);
-        let sample = SampleLanes {
-            t: t_n,
-            e: oe,
-            rho: std::array::from_fn(|l| outs[l].rho),
-            w_tip: ow,
-            tau: std::array::from_fn(|l| outs[l].tau),
-            tau_left: std::array::from_fn(|l| outs[l].tau_left),
-            f: std::array::from_fn(|l| outs[l].f),
-            clamped: std::array::from_fn(|l| outs[l].clamped),
-            limited: std::array::from_fn(|l| outs[l].limited),
-            f_limited: std::array::from_fn(|l| outs[l].f_limited),
+        let kn = starts.kns[l].expect("a stiff lane has its knowns");
+        stiff_out[l] = Some(advance_step_from(
+            &lane.pr,
+            lane.ur,
+            st,
+            &mut lane.st.ring,
+            slots,
+            step,
+            &kn,
+        ));
+        for k in 0..slots {
+            gs.x[k][l] = st[s::X0 + k];
+            gs.v[k][l] = st[s::X0 + slots + k];
+        }
+    }
+    stiff_out
+}
+
+/// Each live lane's sample at t_n and its state written back: the stiff lanes' from the mirror,
+/// the delayed ones' ([`delayed_lane_out`]) and the solved ones' ([`solved_lane_out`]). Returns
+/// the samples and which lanes are live (active this step).
+#[inline(always)]
+fn lane_outs<R: Real, const W: usize>(
+    lanes: &mut [Lane<R>],
+    starts: &StepStarts<R, W>,
+    sv: &SolvedLanes<R, W>,
+    ends: &EndValues<R, W>,
+    stiff_out: &[Option<StepOut<R>>; W],
+    o: &([R; W], [R; W], [R; W]),
+    n: u32,
+) -> ([StepOut<R>; W], [bool; W]) {
+    let (oe, oed, _) = o;
+    let mut outs = [StepOut {
+        sub_peak: R::zero(),
+        tau: R::zero(),
+        tau_left: R::zero(),
+        f: R::zero(),
+        clamped: false,
+        limited: false,
+        f_limited: false,
+        rho: R::one(),
+    }; W];
+    let mut live = [false; W];
+    for (l, lane) in lanes.iter_mut().enumerate() {
+        let Some(kn) = starts.kns[l] else { continue };
+        outs[l] = match starts.pass[l] {
+            Pass::Stiff => stiff_out[l].expect("a stiff lane ran the mirror"),
+            Pass::Delayed => delayed_lane_out(lane, &kn, (oe[l], oed[l]), ends.f_end[l], n),
+            pass @ (Pass::Solve | Pass::Blend) => solved_lane_out(lane, &kn, pass, sv, ends, l, n),
+            Pass::Idle => continue,
         };
-        let still = I::update(&mut mets, &sample, &metric_cfg, n, live);
-        for (l, lane) in lanes.iter().enumerate() {
-            if still[l] && lane.pr[p::TAU_LIMITED] != R::zero() {
-                // The mirror's `cap_torque_peak`.
-                mets[slot::TAU_MAX][l] = mets[slot::TAU_MAX][l].min(lane.pr[p::TAU_MAX]);
-                mets[slot::F_MAX][l] = mets[slot::F_MAX][l].min(lane.pr[p::F_MAX]);
-            }
+        live[l] = true;
+    }
+    (outs, live)
+}
+
+/// A delayed lane's end of step (the mirror's explicit path): the law at the new state, its
+/// command into the ring, the delayed torque at t_n, the state row.
+#[inline(always)]
+fn delayed_lane_out<R: Real>(
+    lane: &mut Lane<R>,
+    kn: &Knowns<R>,
+    o: (R, R),
+    f_end: R,
+    n: u32,
+) -> StepOut<R> {
+    let half = R::from_f64(0.5);
+    let pr = &lane.pr;
+    let st = &mut lane.st.state;
+    let em1 = o.0 + kn.nu1;
+    let int_s = st[s::INTEGRAL] + pr[p::DT] * half * (st[s::EM_PREV] + em1);
+    let rate_m = measured_rate(lane.ur, o.1, kn.rate1);
+    let (cmd, clamped) = explicit_command(pr, em1, kn.rho1, int_s, rate_m);
+    let ring = &mut lane.st.ring;
+    let rs = ring.len() as u32;
+    ring[(n % rs) as usize] = cmd;
+    let (tau_left, tau_right) = delayed_torque(pr, lane.ur, ring, n);
+    st[s::TAU] = tau_right;
+    st[s::F] = f_end;
+    st[s::INTEGRAL] = int_s;
+    st[s::EM_PREV] = em1;
+    StepOut {
+        sub_peak: R::zero(),
+        tau: tau_right,
+        tau_left,
+        f: f_end,
+        clamped,
+        limited: false,
+        f_limited: false,
+        rho: kn.rho1,
+    }
+}
+
+/// A solved lane's end of step (undelayed, or blended: its command into the ring): the state row.
+#[inline(always)]
+fn solved_lane_out<R: Real, const W: usize>(
+    lane: &mut Lane<R>,
+    kn: &Knowns<R>,
+    pass: Pass,
+    sv: &SolvedLanes<R, W>,
+    ends: &EndValues<R, W>,
+    l: usize,
+    n: u32,
+) -> StepOut<R> {
+    let half = R::from_f64(0.5);
+    let pr = &lane.pr;
+    let st = &mut lane.st.state;
+    let int_s = st[s::INTEGRAL] + pr[p::DT] * half * (st[s::EM_PREV] + sv.e_m[l]);
+    // The applied end torque and tip force: the solved ones, or from the blend.
+    let (tau, f) = if pass == Pass::Blend {
+        let ring = &mut lane.st.ring;
+        let rs = ring.len() as u32;
+        ring[(n % rs) as usize] = sv.tau[l];
+        (ends.tau_end[l], ends.f_end[l])
+    } else {
+        (sv.tau[l], sv.f[l])
+    };
+    st[s::TAU] = tau;
+    st[s::F] = f;
+    st[s::K_LAW] = sv.k_law[l];
+    st[s::INTEGRAL] = int_s;
+    st[s::EM_PREV] = sv.e_m[l];
+    st[s::ATANH_U] = sv.anchor_u[l];
+    st[s::ATANH_AT] = sv.anchor_at[l];
+    StepOut {
+        sub_peak: R::zero(),
+        tau,
+        tau_left: tau,
+        f,
+        clamped: sv.clamped[l],
+        limited: false,
+        f_limited: false,
+        rho: kn.rho1,
+    }
+}
+
+/// The mirror's `record_sample` across the lanes: sub-step peaks, the accumulator, the actuator's
+/// caps, then the captured trajectories lane by lane; a lane that diverged is frozen.
+#[inline(always)]
+fn record_lanes<R: Real, const W: usize, I: MetricsIsa>(
+    group: &Group<R, W>,
+    lanes: &mut [Lane<R>],
+    gs: &mut GroupState<R, W>,
+    outs: &[StepOut<R>; W],
+    live: [bool; W],
+    o: &([R; W], [R; W], [R; W]),
+    n: u32,
+) {
+    let (oe, oed, ow) = o;
+    let (metric_cfg, mets) = (&group.metric_cfg, &mut gs.mets);
+    for l in 0..W {
+        if live[l] {
+            mets[slot::MAX_E_OVER_RHO][l] = mets[slot::MAX_E_OVER_RHO][l].max(outs[l].sub_peak);
         }
-        for (l, lane) in lanes.iter_mut().enumerate() {
-            if !live[l] {
-                continue;
-            }
-            lane.active = still[l];
-            if still[l] {
-                if lane.traj.is_some() {
-                    record_trajectory(
-                        &lane.pr,
-                        lane.ur,
-                        setup.decimate,
-                        n,
-                        &outs[l],
-                        (oe[l], oed[l], ow[l]),
-                        lane.traj.as_deref_mut(),
-                    );
-                }
-            } else {
-                // Frozen (diverged): keep its lanes finite for the rest of the group.
-                for k in 0..slots {
-                    x[k][l] = R::zero();
-                    v[k][l] = R::zero();
-                }
-            }
+    }
+    let t_n: [R; W] = std::array::from_fn(|l| R::from_f64(n as f64) * metric_cfg.dt[l]);
+    let sample = SampleLanes {
+        t: t_n,
+        e: *oe,
+        rho: std::array::from_fn(|l| outs[l].rho),
+        w_tip: *ow,
+        tau: std::array::from_fn(|l| outs[l].tau),
+        tau_left: std::array::from_fn(|l| outs[l].tau_left),
+        f: std::array::from_fn(|l| outs[l].f),
+        clamped: std::array::from_fn(|l| outs[l].clamped),
+        limited: std::array::from_fn(|l| outs[l].limited),
+        f_limited: std::array::from_fn(|l| outs[l].f_limited),
+    };
+    let still = I::update(mets, &sample, metric_cfg, n, live);
+    for (l, lane) in lanes.iter().enumerate() {
+        if still[l] && lane.pr[p::TAU_LIMITED] != R::zero() {
+            // The mirror's `cap_torque_peak`.
+            mets[slot::TAU_MAX][l] = mets[slot::TAU_MAX][l].min(lane.pr[p::TAU_MAX]);
+            mets[slot::F_MAX][l] = mets[slot::F_MAX][l].min(lane.pr[p::F_MAX]);
         }
     }
     for (l, lane) in lanes.iter_mut().enumerate() {
-        for (k, row) in mets.iter().enumerate() {
-            lane.st.metrics[k] = row[l];
+        if !live[l] {
+            continue;
+        }
+        lane.active = still[l];
+        if still[l] {
+            if lane.traj.is_some() {
+                record_trajectory(
+                    &lane.pr,
+                    lane.ur,
+                    group.setup.decimate,
+                    n,
+                    &outs[l],
+                    (oe[l], oed[l], ow[l]),
+                    lane.traj.as_deref_mut(),
+                );
+            }
+        } else {
+            // Frozen (diverged): keep its lanes finite for the rest of the group.
+            for k in 0..group.slots {
+                gs.x[k][l] = R::zero();
+                gs.v[k][l] = R::zero();
+            }
         }
     }
+}
+
+/// Each lane's raw metric slots and, where captured, its trajectory.
+#[inline(always)]
+fn lane_results<R: Real, const W: usize>(
+    lanes: Vec<Lane<R>>,
+    mets: &MetricLanes<R, W>,
+) -> Vec<LaneResult<R>> {
     lanes
         .into_iter()
-        .map(|lane| {
+        .enumerate()
+        .map(|(l, mut lane)| {
+            for (k, row) in mets.iter().enumerate() {
+                lane.st.metrics[k] = row[l];
+            }
             (
                 lane.st.metrics,
                 lane.traj.map(|t| (lane.traj_slot as usize, t)),

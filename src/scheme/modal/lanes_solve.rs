@@ -126,21 +126,72 @@ pub struct SolvedLanes<R, const W: usize> {
 }
 
 /// `solve_torque(pr, affine_at(pr, p::SET_FOH), pred, rho, nu, integral, em_prev, pr[p::DT],
-/// tau_start, anchor)` for every lane where `inp.solve`.
+/// tau_start, anchor)` for every lane where `inp.solve`: the linear part and the clamp
+/// (`solve_setup_lanes`), Newton's iterations while a lane runs (`anchored_atanh_lanes`,
+/// `newton_step_lanes`), then the results (`solve_results_lanes`).
 #[inline(always)]
 pub fn solve_torque_lanes<R: Real, const W: usize>(
     k: &SolveConstants<R, W>,
     inp: &SolveInputs<R, W>,
 ) -> SolvedLanes<R, W> {
+    let (mut out, mut nl) = solve_setup_lanes(k, inp);
+    for _ in 0..NEWTON_MAX_ITER {
+        if !nl.running.iter().any(|&r| r) {
+            break;
+        }
+        let (uu, at) = anchored_atanh_lanes(k, inp, &nl, &mut out);
+        newton_step_lanes(k, inp, &mut nl, &uu, &at);
+    }
+    solve_results_lanes(k, inp, &nl, &mut out);
+    out
+}
+
+/// The Newton iteration's state per lane: the law's linear part `slope tau + offset` on the free
+/// measured error, the barrier's weight `gamma = k_b / rho`, the bracket `[lo, hi]`, the iterate,
+/// the barrier's derivative there, and whether the lane still runs.
+struct NewtonLanes<R, const W: usize> {
+    /// `E0 + nu`, rad.
+    em_free: [R; W],
+    /// The linear part's slope.
+    slope: [R; W],
+    /// The linear part's offset.
+    offset: [R; W],
+    /// `k_b / rho`.
+    gamma: [R; W],
+    /// The bracket's lower end, N m.
+    lo: [R; W],
+    /// The bracket's upper end, N m.
+    hi: [R; W],
+    /// The iterate, N m.
+    t: [R; W],
+    /// The barrier function's derivative at the iterate.
+    d_barrier: [R; W],
+    /// Whether the lane is still iterating.
+    running: [bool; W],
+}
+
+/// Per lane: the linear part, the barrier's bracket and clamp (a clamped or barrier-free lane's
+/// torque is decided here), and the first iterate (the start torque in the bracket).
+#[inline(always)]
+fn solve_setup_lanes<R: Real, const W: usize>(
+    k: &SolveConstants<R, W>,
+    inp: &SolveInputs<R, W>,
+) -> (SolvedLanes<R, W>, NewtonLanes<R, W>) {
     let one = R::one();
     let zero = R::zero();
     let half = R::from_f64(0.5);
-    let (two, three, six) = (R::from_f64(2.0), R::from_f64(3.0), R::from_f64(6.0));
-    let (tol_quadratic, tol_cubic, tol_abs) = newton_tolerances::<R>();
-    let reach = R::from_f64(SERIES_REACH);
     let zw = [zero; W];
-    let (mut em_free, mut slope, mut offset, mut gamma) = (zw, zw, zw, zw);
-    let (mut lo, mut hi, mut t, mut d_barrier) = (zw, zw, zw, zw);
+    let mut nl = NewtonLanes {
+        em_free: zw,
+        slope: zw,
+        offset: zw,
+        gamma: zw,
+        lo: zw,
+        hi: zw,
+        t: zw,
+        d_barrier: zw,
+        running: [false; W],
+    };
     let mut out = SolvedLanes {
         tau: zw,
         f: zw,
@@ -150,7 +201,6 @@ pub fn solve_torque_lanes<R: Real, const W: usize>(
         anchor_u: inp.anchor_u,
         anchor_at: inp.anchor_at,
     };
-    let mut running = [false; W];
     for l in 0..W {
         let (es, eds, zs) = (inp.e_pred[l], inp.edot_pred[l], inp.z_pred[l]);
         let (e1, d1, rho, hh) = (k.e1[l], k.d1[l], inp.rho[l], k.hh[l]);
@@ -180,86 +230,122 @@ pub fn solve_torque_lanes<R: Real, const W: usize>(
         out.tau[l] = sel(barrier, sel(clamp_hi, tau_clamp_hi, tau_clamp_lo), tau_free);
         out.clamped[l] = clamp_hi || clamp_lo;
         out.k_law[l] = sel(clamp_hi || clamp_lo, k_clamp, kp);
-        running[l] = inp.solve[l] && barrier && !clamp_hi && !clamp_lo;
-        em_free[l] = ef;
-        slope[l] = sl;
-        offset[l] = of;
-        gamma[l] = gm;
-        lo[l] = tau_lo;
-        hi[l] = tau_hi;
-        t[l] = inp.tau_start[l].max(tau_lo).min(tau_hi);
+        nl.running[l] = inp.solve[l] && barrier && !clamp_hi && !clamp_lo;
+        nl.em_free[l] = ef;
+        nl.slope[l] = sl;
+        nl.offset[l] = of;
+        nl.gamma[l] = gm;
+        nl.lo[l] = tau_lo;
+        nl.hi[l] = tau_hi;
+        nl.t[l] = inp.tau_start[l].max(tau_lo).min(tau_hi);
     }
-    for _ in 0..NEWTON_MAX_ITER {
-        if !running.iter().any(|&r| r) {
-            break;
-        }
-        // The warm atanh in every lane, then the full one where a running lane's ratio is beyond
-        // the series' reach from its anchor (the mirror's `atanh_anchored`, split in two).
-        let mut uu = zw;
-        let mut at = zw;
-        let mut far = [false; W];
-        for l in 0..W {
-            let u = (em_free[l] + k.e1[l] * t[l]) / inp.rho[l];
-            let w = anchor_step(u, out.anchor_u[l]);
-            uu[l] = u;
-            at[l] = out.anchor_at[l] + atanh_series(w);
-            far[l] = !(w.abs() < reach);
-        }
-        for l in 0..W {
-            if running[l] && far[l] {
-                at[l] = atanh(uu[l]);
-                out.anchor_u[l] = uu[l];
-                out.anchor_at[l] = at[l];
-            }
-        }
-        for l in 0..W {
-            // Every input loaded first and every condition a plain (non-short-circuit) mask, so
-            // that the loop stays one straight run of selects that LLVM vectorises.
-            let (u, a, tl, lol, hil, run) = (uu[l], at[l], t[l], lo[l], hi[l], running[l]);
-            let (e1, rho, sl, gm) = (k.e1[l], inp.rho[l], slope[l], gamma[l]);
-            let inv_q = one / ((one - u) * (one + u));
-            let db = (one + two * u * a) * inv_q * inv_q;
-            let r = sl * tl + offset[l] + gm * a * inv_q;
-            let r_zero = r == zero;
-            let r_pos = r > zero;
-            let hi1 = sel(r_pos, tl, hil);
-            let lo1 = sel(r_pos, lol, tl);
-            let du_dt = e1 / rho;
-            let rp = sl + gm * db * du_dt;
-            let g2 = ((a + a) * (one + three * u * u) + six * u) * inv_q * inv_q * inv_q;
-            let rpp = gm * g2 * du_dt * du_dt;
-            let newton_den = two * rp * rp;
-            let halley_den = newton_den - r * rpp;
-            let cubic0 = halley_den > rp * rp;
-            let den = sel(cubic0, halley_den, newton_den);
-            let tn0 = tl - two * r * rp / den;
-            let inside = (tn0 >= lo1) & (tn0 <= hi1);
-            let tn = sel(inside, tn0, half * (lo1 + hi1));
-            let cubic = cubic0 & inside;
-            let step = (tn - tl).abs();
-            let du = step * du_dt;
-            let tol = sel(cubic, tol_cubic, tol_quadratic);
-            let converged = (du <= tol * (one - ((em_free[l] + e1 * tn) / rho).abs()))
-                | (step <= tol_abs * tn.abs());
-            // A running lane takes this iteration's values (r == 0: it stops where it stands).
-            d_barrier[l] = sel(run, db, d_barrier[l]);
-            t[l] = sel(run & !r_zero, tn, tl);
-            lo[l] = sel(run, lo1, lol);
-            hi[l] = sel(run, hi1, hil);
-            running[l] = run & !r_zero & !converged;
+    (out, nl)
+}
+
+/// The ratio `u` at each lane's iterate and its atanh: the warm one in every lane, then the full
+/// one where a running lane's ratio is beyond the series' reach from its anchor (the mirror's
+/// `atanh_anchored`, split in two; the anchor moves there).
+#[inline(always)]
+fn anchored_atanh_lanes<R: Real, const W: usize>(
+    k: &SolveConstants<R, W>,
+    inp: &SolveInputs<R, W>,
+    nl: &NewtonLanes<R, W>,
+    out: &mut SolvedLanes<R, W>,
+) -> ([R; W], [R; W]) {
+    let reach = R::from_f64(SERIES_REACH);
+    let mut uu = [R::zero(); W];
+    let mut at = [R::zero(); W];
+    let mut far = [false; W];
+    for l in 0..W {
+        let u = (nl.em_free[l] + k.e1[l] * nl.t[l]) / inp.rho[l];
+        let w = anchor_step(u, out.anchor_u[l]);
+        uu[l] = u;
+        at[l] = out.anchor_at[l] + atanh_series(w);
+        far[l] = !(w.abs() < reach);
+    }
+    for l in 0..W {
+        if nl.running[l] && far[l] {
+            at[l] = atanh(uu[l]);
+            out.anchor_u[l] = uu[l];
+            out.anchor_at[l] = at[l];
         }
     }
+    (uu, at)
+}
+
+/// One safeguarded Halley (Newton) step in every running lane, from the ratio `uu` and its atanh
+/// `at` at the iterate (see the mirror's `solve_law`).
+#[inline(always)]
+fn newton_step_lanes<R: Real, const W: usize>(
+    k: &SolveConstants<R, W>,
+    inp: &SolveInputs<R, W>,
+    nl: &mut NewtonLanes<R, W>,
+    uu: &[R; W],
+    at: &[R; W],
+) {
+    let one = R::one();
+    let zero = R::zero();
+    let half = R::from_f64(0.5);
+    let (two, three, six) = (R::from_f64(2.0), R::from_f64(3.0), R::from_f64(6.0));
+    let (tol_quadratic, tol_cubic, tol_abs) = newton_tolerances::<R>();
+    for l in 0..W {
+        // Every input loaded first and every condition a plain (non-short-circuit) mask, so
+        // that the loop stays one straight run of selects that LLVM vectorises.
+        let (u, a, tl, lol, hil, run) = (uu[l], at[l], nl.t[l], nl.lo[l], nl.hi[l], nl.running[l]);
+        let (e1, rho, sl, gm) = (k.e1[l], inp.rho[l], nl.slope[l], nl.gamma[l]);
+        let inv_q = one / ((one - u) * (one + u));
+        let db = (one + two * u * a) * inv_q * inv_q;
+        let r = sl * tl + nl.offset[l] + gm * a * inv_q;
+        let r_zero = r == zero;
+        let r_pos = r > zero;
+        let hi1 = sel(r_pos, tl, hil);
+        let lo1 = sel(r_pos, lol, tl);
+        let du_dt = e1 / rho;
+        let rp = sl + gm * db * du_dt;
+        let g2 = ((a + a) * (one + three * u * u) + six * u) * inv_q * inv_q * inv_q;
+        let rpp = gm * g2 * du_dt * du_dt;
+        let newton_den = two * rp * rp;
+        let halley_den = newton_den - r * rpp;
+        let cubic0 = halley_den > rp * rp;
+        let den = sel(cubic0, halley_den, newton_den);
+        let tn0 = tl - two * r * rp / den;
+        let inside = (tn0 >= lo1) & (tn0 <= hi1);
+        let tn = sel(inside, tn0, half * (lo1 + hi1));
+        let cubic = cubic0 & inside;
+        let step = (tn - tl).abs();
+        let du = step * du_dt;
+        let tol = sel(cubic, tol_cubic, tol_quadratic);
+        let converged = (du <= tol * (one - ((nl.em_free[l] + e1 * tn) / rho).abs()))
+            | (step <= tol_abs * tn.abs());
+        // A running lane takes this iteration's values (r == 0: it stops where it stands).
+        nl.d_barrier[l] = sel(run, db, nl.d_barrier[l]);
+        nl.t[l] = sel(run & !r_zero, tn, tl);
+        nl.lo[l] = sel(run, lo1, lol);
+        nl.hi[l] = sel(run, hi1, hil);
+        nl.running[l] = run & !r_zero & !converged;
+    }
+}
+
+/// Per lane: the iterated torque and the law's stiffness where Newton ran, then the measured error
+/// and the tip force at the torque.
+#[inline(always)]
+fn solve_results_lanes<R: Real, const W: usize>(
+    k: &SolveConstants<R, W>,
+    inp: &SolveInputs<R, W>,
+    nl: &NewtonLanes<R, W>,
+    out: &mut SolvedLanes<R, W>,
+) {
+    let zero = R::zero();
     for l in 0..W {
         let newton = inp.solve[l] && k.kb[l] > zero && !out.clamped[l];
         let rho = inp.rho[l];
-        out.tau[l] = sel(newton, t[l], out.tau[l]);
+        out.tau[l] = sel(newton, nl.t[l], out.tau[l]);
         out.k_law[l] = sel(
             newton,
-            k.kp[l] + k.kb[l] * d_barrier[l] / (rho * rho),
+            k.kp[l] + k.kb[l] * nl.d_barrier[l] / (rho * rho),
             out.k_law[l],
         );
-        out.e_m[l] = em_free[l] + k.e1[l] * out.tau[l];
+        out.e_m[l] = nl.em_free[l] + k.e1[l] * out.tau[l];
         out.f[l] = -(k.kappa[l] * inp.z_pred[l]) - k.kappa_azt[l] * out.tau[l];
     }
-    out
 }
