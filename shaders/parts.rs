@@ -12,7 +12,8 @@
 //! 2. modal kernel only: its time functions (`modal_time_f64.wgsl` / `modal_time_f32.wgsl`,
 //!    which call the prelude's, and the portable exp/sin in f32);
 //! 3. the shared functions: `noise.wgsl`, `envelope.wgsl`, `control.wgsl` (calls envelope's
-//!    `transform`), `metrics.wgsl` (uses `finite`, `ONE_BELOW`);
+//!    `transform`), `metrics.wgsl` (uses `finite`, `ONE_BELOW`, and the `struct Sample` and
+//!    `peak_slots()` generated with the slot constants, `crate::scheme::layout`);
 //! 4. the kernel file: `step.wgsl` (FD) or `modal.wgsl`, which declares the buffers, the private
 //!    tables (`pr`, `st`, `m`, ...) and the `Params` / `State` aliases the shared parts' pointer
 //!    arguments name; the modal kernel's digital-controller step, `sampled.wgsl`, follows it.

@@ -6,11 +6,14 @@
 //! Metrics are accumulated sample by sample as the run goes, never from stored trajectories. A
 //! sample is taken at every step `t_n = n dt`, `n = 0..=steps`. The accumulator is a flat array of
 //! scalars with named slots so that it maps one-to-one onto the GPU's struct-of-arrays buffer.
+//! The peak-tracked maxima among them are declared once in `peaks!` ([`peak`], [`PEAKS`]), the
+//! fields of a sample in [`sample`] (docs/adding-a-metric.md).
 
 use crate::real::Real;
 
 pub mod lanes;
 pub mod registry;
+pub mod sample;
 pub use registry::{metric, Format, MetricDef, Over, Ranked, Tolerance, METRICS, METRIC_COUNT};
 
 /// The closest approach to the envelope, `1 - max |e|/rho`, below which a run's torque and force
@@ -76,11 +79,12 @@ pub mod slot {
         /// host tell a completed GPU run from zeros read back.
         SAMPLES = 18;
         /// Internal: the two previous values of each peak-tracked quantity, for the parabolic peak
-        /// refinement (see [`crate::kernels::shared::metrics::refine_peak`]), two slots per quantity in [`super::PEAKS`] order.
+        /// refinement (see [`crate::kernels::shared::metrics::refine_peak`]), two slots per quantity in
+        /// [`super::peak`] order ([`super::peak_prev`]).
         PEAK_PREV = 19;
         /// Time the actuator limited the applied torque (magnitude or slew rate), s (trapezoid
         /// weights on the sample grid, as `VIOLATION_TIME`).
-        TAU_SATURATED = PEAK_PREV + 2 * 7;
+        TAU_SATURATED = PEAK_PREV + 2 * super::peak::COUNT;
         /// Time the thrusters' limit decided the tip force, s (as `TAU_SATURATED`).
         F_SATURATED = TAU_SATURATED + 1;
         /// Number of slots.
@@ -97,22 +101,86 @@ pub const DIVERGED_TIP_PER_L: f64 = 100.0;
 /// long run. A power of two, exact in f32 and f64, so both kernels compare the same bound.
 pub const DIVERGED_INPUT: f64 = 1125899906842624.0;
 
-/// The position of |tau| in [`PEAKS`]: its parabola is not refined from a sample where the applied
-/// torque is exactly 0 (a delayed torque before its switch-on: the parabola would span the jump;
-/// `crate::kernels::shared::metrics::metrics_update`).
-pub const TAU_PEAK: usize = 4;
+/// When a peak-tracked quantity is sampled.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum PeakWindow {
+    /// Every sample of the run (a quantity of [`crate::kernels::shared::metrics::peak_values`]).
+    EverySample,
+    /// The samples with n >= residual_start (the last 20 % of the horizon), refined once both
+    /// earlier samples of the parabola are inside the window.
+    Residual,
+}
 
-/// Peak-tracked maxima, in the order of their `PEAK_PREV` slot pairs: |e|/rho, theta, w(l), -w(l),
-/// |tau|, |f|, |w(l)| in the residual window.
-pub const PEAKS: [usize; 7] = [
-    slot::MAX_E_OVER_RHO,
-    slot::THETA_MAX,
-    slot::TIP_MAX,
-    slot::TIP_MIN,
-    slot::TAU_MAX,
-    slot::F_MAX,
-    slot::TIP_RESIDUAL,
-];
+/// Declares the peak-tracked maxima: their indices [`peak`], the slots they track [`PEAKS`],
+/// their windows and names; every row's maximum is the slot of the same name in [`slot`].
+macro_rules! peaks {
+    ($( $(#[$doc:meta])* $name:ident: $window:ident; )*) => {
+        #[allow(non_camel_case_types, clippy::upper_case_acronyms)]
+        #[repr(usize)]
+        enum PeakIndex { $($name),* }
+
+        /// The peak-tracked maxima, numbered in declaration order: peak `k` keeps its running
+        /// maximum in slot `PEAKS[k]` and its two previous values in `peak_prev(k)` and the slot
+        /// after it (also emitted as WGSL constants `M_PEAK_<NAME>`).
+        pub mod peak {
+            $( $(#[$doc])* pub const $name: usize = super::PeakIndex::$name as usize; )*
+            /// Number of peak-tracked maxima.
+            pub const COUNT: usize = [$($name),*].len();
+            /// Number of them tracked at every sample (the first ones, see
+            /// [`super::PeakWindow::EverySample`]).
+            pub const EVERY_SAMPLE: usize = super::every_sample_count(&super::PEAK_WINDOWS);
+        }
+
+        /// The slot of each peak-tracked maximum, in [`peak`] order.
+        pub const PEAKS: [usize; peak::COUNT] = [$(slot::$name),*];
+        /// When each peak is sampled, in [`peak`] order.
+        pub const PEAK_WINDOWS: [PeakWindow; peak::COUNT] = [$(PeakWindow::$window),*];
+        /// Every peak by name, in [`peak`] order (emitted as WGSL constants `M_PEAK_<NAME>`).
+        pub const PEAK_NAMED: [(&str, usize); peak::COUNT] = [$((stringify!($name), peak::$name)),*];
+    };
+}
+
+peaks! {
+    /// |e| / rho.
+    MAX_E_OVER_RHO: EverySample;
+    /// theta.
+    THETA_MAX: EverySample;
+    /// w(l).
+    TIP_MAX: EverySample;
+    /// -w(l).
+    TIP_MIN: EverySample;
+    /// |tau|: its parabola is not refined from a sample where the applied torque is exactly 0 (a
+    /// delayed torque before its switch-on: the parabola would span the jump;
+    /// `crate::kernels::shared::metrics::metrics_update`).
+    TAU_MAX: EverySample;
+    /// |f|.
+    F_MAX: EverySample;
+    /// |w(l)| in the residual window.
+    TIP_RESIDUAL: Residual;
+}
+
+/// The number of leading [`PeakWindow::EverySample`] rows; compilation fails where one follows a
+/// windowed row (the every-sample peaks are folded by one loop over `0..EVERY_SAMPLE`).
+const fn every_sample_count(windows: &[PeakWindow]) -> usize {
+    let mut n = 0;
+    while n < windows.len() && matches!(windows[n], PeakWindow::EverySample) {
+        n += 1;
+    }
+    let mut k = n;
+    while k < windows.len() {
+        assert!(
+            !matches!(windows[k], PeakWindow::EverySample),
+            "every-sample peaks come first"
+        );
+        k += 1;
+    }
+    n
+}
+
+/// The first of peak `k`'s two `PEAK_PREV` slots (its values at the two previous samples).
+pub const fn peak_prev(k: usize) -> usize {
+    slot::PEAK_PREV + 2 * k
+}
 
 /// Finished metrics of one run, in SI units, as written to `metrics.csv`.
 #[derive(Debug, Clone, Copy, PartialEq)]

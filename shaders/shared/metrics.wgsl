@@ -1,7 +1,9 @@
 // The per-instance metric accumulator. Mirror: src/kernels/shared/metrics.rs (`refine_peak`,
-// `MetricConfig`, `sample_diverged`, `metrics_update`). As there, everything is an argument: `m`
-// points to the instance's accumulator (the kernel's private array, loaded and stored by the
-// kernel), `c` holds the run-wide constants.
+// `MetricConfig`, `sample_diverged`, `peak_values`, `start_peaks`, `refine_peaks`,
+// `metric_crossings`, `metric_totals`, `envelope_verdict`, `metrics_update`). As there,
+// everything is an argument: `m` points to the instance's accumulator (the kernel's private
+// array, loaded and stored by the kernel), `c` holds the run-wide constants. `peak_slots()` (the
+// mirror's `PEAKS`) is generated with the slot constants from src/metrics.rs.
 
 fn rmax(a: real, b: real) -> real {
     return select(a, b, b > a);
@@ -27,19 +29,7 @@ fn refine_peak(m: ptr<private, array<real, M_COUNT>>, max_slot: u32, prev: u32, 
     (*m)[prev] = x;
 }
 
-struct Sample {
-    n: u32,
-    t: real,
-    e: real,
-    rho: real,
-    w_tip: real,
-    tau: real,
-    tau_left: real,
-    f: real,
-    clamped: bool,
-    limited: bool,
-    f_limited: bool,
-}
+// `struct Sample` is generated from src/metrics/sample.rs and prepended with the slot constants.
 
 // Run-wide constants the accumulator needs.
 struct MetricConfig {
@@ -58,56 +48,58 @@ fn sample_diverged(s: Sample, tip_bound: real) -> bool {
     return !(e_ok && w_ok && u_ok);
 }
 
-// Returns false when the sample diverged (the accumulator then holds the flag and time).
-fn metrics_update(m: ptr<private, array<real, M_COUNT>>, s: Sample, c: MetricConfig) -> bool {
+// Every-sample peak quantities, in peak order (`M_PEAK_*`): one line per peak. The loops over
+// them count with `q`, which the modal source's unroller leaves rolled (as they always were).
+fn peak_values(s: Sample, c: MetricConfig) -> array<real, M_PEAK_EVERY_SAMPLE> {
+    return array<real, M_PEAK_EVERY_SAMPLE>(
+        abs(s.e) / s.rho, // MAX_E_OVER_RHO
+        s.e + c.theta_d, // THETA_MAX
+        s.w_tip, // TIP_MAX
+        -s.w_tip, // TIP_MIN
+        abs(s.tau), // TAU_MAX
+        abs(s.f), // F_MAX
+    );
+}
+
+fn start_peaks(m: ptr<private, array<real, M_COUNT>>, now: array<real, M_PEAK_EVERY_SAMPLE>) {
+    let peaks = peak_slots();
+    for (var q = 0u; q < M_PEAK_EVERY_SAMPLE; q = q + 1u) {
+        (*m)[peaks[q]] = now[q];
+        (*m)[M_PEAK_PREV + 2u * q] = now[q];
+        (*m)[M_PEAK_PREV + 2u * q + 1u] = now[q];
+    }
+}
+
+fn refine_peaks(m: ptr<private, array<real, M_COUNT>>, now: array<real, M_PEAK_EVERY_SAMPLE>, n: u32) {
+    let peaks = peak_slots();
+    for (var q = 0u; q < M_PEAK_EVERY_SAMPLE; q = q + 1u) {
+        // The torque's parabola must not start before a delayed torque's switch-on.
+        let refine = q != M_PEAK_TAU_MAX || (*m)[M_PEAK_PREV + 2u * q + 1u] != real(0.0);
+        refine_peak(m, peaks[q], M_PEAK_PREV + 2u * q, now[q], n, refine);
+    }
+}
+
+fn metric_crossings(m: ptr<private, array<real, M_COUNT>>, s: Sample, c: MetricConfig, violation_gap: real, settle_gap: real) {
     let zero = real(0.0);
     let dt = c.dt;
-    if (sample_diverged(s, c.tip_bound)) {
-        (*m)[M_DIVERGED] = real(1.0);
-        (*m)[M_DIVERGED_AT] = s.t;
-        return false;
+    let prev_v = (*m)[M_PREV_VIOLATION_GAP];
+    if ((*m)[M_FIRST_VIOLATION] < zero && violation_gap >= zero) {
+        (*m)[M_FIRST_VIOLATION] = s.t - dt + dt * (-prev_v) / (violation_gap - prev_v);
     }
-    let abs_e = abs(s.e);
-    let violation_gap = abs_e - s.rho;
-    let settle_gap = abs_e - c.settle_tol;
-    let theta = s.e + c.theta_d;
+    let prev_s = (*m)[M_PREV_SETTLE_GAP];
+    if (settle_gap > zero) {
+        (*m)[M_SETTLING_TIME] = s.t;
+    } else if (prev_s > zero) {
+        (*m)[M_SETTLING_TIME] = s.t - dt + dt * prev_s / (prev_s - settle_gap);
+    }
+}
+
+fn metric_totals(m: ptr<private, array<real, M_COUNT>>, s: Sample, c: MetricConfig, violation_gap: real) {
+    let zero = real(0.0);
+    let dt = c.dt;
     var weight = dt;
     if (s.n == 0u || s.n == c.last_step) {
         weight = dt * real(0.5);
-    }
-    var now = array<real, 6>(abs_e / s.rho, theta, s.w_tip, -s.w_tip, abs(s.tau), abs(s.f));
-    let peaks = array<u32, 6>(M_MAX_E_OVER_RHO, M_THETA_MAX, M_TIP_MAX, M_TIP_MIN, M_TAU_MAX, M_F_MAX);
-    if (s.n == 0u) {
-        for (var k = 0u; k < 6u; k = k + 1u) {
-            (*m)[peaks[k]] = now[k];
-            (*m)[M_PEAK_PREV + 2u * k] = now[k];
-            (*m)[M_PEAK_PREV + 2u * k + 1u] = now[k];
-        }
-        if (violation_gap >= zero) {
-            (*m)[M_FIRST_VIOLATION] = zero;
-        }
-    } else {
-        for (var k = 0u; k < 6u; k = k + 1u) {
-            // The torque's parabola must not start before a delayed torque's switch-on.
-            let refine = k != M_TAU_PEAK || (*m)[M_PEAK_PREV + 2u * k + 1u] != zero;
-            refine_peak(m, peaks[k], M_PEAK_PREV + 2u * k, now[k], s.n, refine);
-        }
-        let prev_v = (*m)[M_PREV_VIOLATION_GAP];
-        if ((*m)[M_FIRST_VIOLATION] < zero && violation_gap >= zero) {
-            (*m)[M_FIRST_VIOLATION] = s.t - dt + dt * (-prev_v) / (violation_gap - prev_v);
-        }
-        let prev_s = (*m)[M_PREV_SETTLE_GAP];
-        if (settle_gap > zero) {
-            (*m)[M_SETTLING_TIME] = s.t;
-        } else if (prev_s > zero) {
-            (*m)[M_SETTLING_TIME] = s.t - dt + dt * prev_s / (prev_s - settle_gap);
-        }
-    }
-    if (s.n >= c.residual_start) {
-        refine_peak(m, M_TIP_RESIDUAL, M_PEAK_PREV + 12u, abs(s.w_tip), s.n, s.n >= c.residual_start + 2u);
-    }
-    if (s.n == 0u && settle_gap > zero) {
-        (*m)[M_SETTLING_TIME] = zero;
     }
     if (violation_gap >= zero) {
         (*m)[M_VIOLATION_TIME] = (*m)[M_VIOLATION_TIME] + weight;
@@ -133,12 +125,46 @@ fn metrics_update(m: ptr<private, array<real, M_COUNT>>, s: Sample, c: MetricCon
     }
     (*m)[M_EFFORT_TAU] = (*m)[M_EFFORT_TAU] + (w_before * s.tau_left * s.tau_left + w_after * s.tau * s.tau);
     (*m)[M_EFFORT_F] = (*m)[M_EFFORT_F] + weight * s.f * s.f;
-    // One verdict: max |e|/rho >= 1 exactly when a violation was recorded (see the mirror).
-    if ((*m)[M_FIRST_VIOLATION] >= zero) {
+}
+
+// One verdict: max |e|/rho >= 1 exactly when a violation was recorded (see the mirror).
+fn envelope_verdict(m: ptr<private, array<real, M_COUNT>>) {
+    if ((*m)[M_FIRST_VIOLATION] >= real(0.0)) {
         (*m)[M_MAX_E_OVER_RHO] = rmax((*m)[M_MAX_E_OVER_RHO], real(1.0));
     } else {
         (*m)[M_MAX_E_OVER_RHO] = rmin((*m)[M_MAX_E_OVER_RHO], ONE_BELOW);
     }
+}
+
+// Returns false when the sample diverged (the accumulator then holds the flag and time).
+fn metrics_update(m: ptr<private, array<real, M_COUNT>>, s: Sample, c: MetricConfig) -> bool {
+    let zero = real(0.0);
+    if (sample_diverged(s, c.tip_bound)) {
+        (*m)[M_DIVERGED] = real(1.0);
+        (*m)[M_DIVERGED_AT] = s.t;
+        return false;
+    }
+    let abs_e = abs(s.e);
+    let violation_gap = abs_e - s.rho;
+    let settle_gap = abs_e - c.settle_tol;
+    let now = peak_values(s, c);
+    if (s.n == 0u) {
+        start_peaks(m, now);
+        if (violation_gap >= zero) {
+            (*m)[M_FIRST_VIOLATION] = zero;
+        }
+    } else {
+        refine_peaks(m, now, s.n);
+        metric_crossings(m, s, c, violation_gap, settle_gap);
+    }
+    if (s.n >= c.residual_start) {
+        refine_peak(m, M_TIP_RESIDUAL, M_PEAK_PREV + 2u * M_PEAK_TIP_RESIDUAL, abs(s.w_tip), s.n, s.n >= c.residual_start + 2u);
+    }
+    if (s.n == 0u && settle_gap > zero) {
+        (*m)[M_SETTLING_TIME] = zero;
+    }
+    metric_totals(m, s, c, violation_gap);
+    envelope_verdict(m);
     (*m)[M_PREV_VIOLATION_GAP] = violation_gap;
     (*m)[M_PREV_SETTLE_GAP] = settle_gap;
     (*m)[M_SAMPLES] = (*m)[M_SAMPLES] + real(1.0);

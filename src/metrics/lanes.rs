@@ -4,35 +4,24 @@
 //! The sample index is the group's own (the lanes step in lockstep), so the branches on it stay
 //! branches.
 
-use super::{slot, DIVERGED_E_RAD, DIVERGED_INPUT, PEAKS, TAU_PEAK};
+use super::{peak, peak_prev, slot, DIVERGED_E_RAD, DIVERGED_INPUT, PEAKS};
 use crate::real::Real;
 
 /// A group's accumulators, slot-major: `m[slot][lane]`.
 pub type MetricLanes<R, const W: usize> = [[R; W]; slot::COUNT];
 
-/// One sample of every lane (the fields of [`crate::kernels::shared::metrics::Sample`] but `n`, lane-minor).
-pub struct SampleLanes<R, const W: usize> {
-    /// Time, s.
-    pub t: [R; W],
-    /// True attitude error e = theta - theta_d, rad.
-    pub e: [R; W],
-    /// Envelope rho(t), rad.
-    pub rho: [R; W],
-    /// Tip deflection w(l, t), m.
-    pub w_tip: [R; W],
-    /// Applied hub torque (right limit at t), N m.
-    pub tau: [R; W],
-    /// Applied torque's left limit at t, N m.
-    pub tau_left: [R; W],
-    /// Applied tip force, N.
-    pub f: [R; W],
-    /// Whether the controller's barrier clamp was active at this sample.
-    pub clamped: [bool; W],
-    /// Whether the actuator limited the applied torque at this sample.
-    pub limited: [bool; W],
-    /// Whether the thrusters' limit decided the tip force at this sample.
-    pub f_limited: [bool; W],
+/// Declares [`SampleLanes`] from the one list of a sample's fields,
+/// [`super::sample::with_sample_fields`]: every field but `n` (the group's), one value per lane.
+macro_rules! sample_lanes_struct {
+    ($(#[$n_doc:meta])* n: u32; $( $(#[$doc:meta])* $name:ident: $ty:ident; )*) => {
+        /// One sample of every lane (the fields of
+        /// [`crate::kernels::shared::metrics::Sample`] but `n`, lane-minor).
+        pub struct SampleLanes<R, const W: usize> {
+            $( $(#[$doc])* pub $name: [$ty; W], )*
+        }
+    };
 }
+super::sample::with_sample_fields!(sample_lanes_struct);
 
 /// The per-lane part of [`crate::kernels::shared::metrics::MetricConfig`] (the sample counts are the group's).
 pub struct ConfigLanes<R, const W: usize> {
@@ -99,85 +88,74 @@ fn refine_peak_lanes<R: Real, const W: usize>(
     m[prev] = lanes(|l| sel(upd[l], x[l], p1[l]));
 }
 
-/// Folds sample `n >= 1` into the lanes where `live`; returns, per lane, whether it is still live
-/// (false where it was not, or where this sample diverged: that lane's accumulator then holds the
-/// divergence flag and time, as [`crate::kernels::shared::metrics::metrics_update`] leaves it).
+/// [`crate::kernels::shared::metrics::sample_diverged`] per lane.
 #[inline(always)]
-pub fn metrics_update_lanes<R: Real, const W: usize>(
-    m: &mut MetricLanes<R, W>,
+fn sample_diverged_lanes<R: Real, const W: usize>(
     s: &SampleLanes<R, W>,
     c: &ConfigLanes<R, W>,
-    n: u32,
-    live: [bool; W],
 ) -> [bool; W] {
-    use slot::*;
-    debug_assert!(n >= 1, "the first sample goes through metrics_update");
-    let zero = R::zero();
-    let one = R::one();
-    let half_w = R::from_f64(0.5);
     let bound = R::from_f64(DIVERGED_INPUT);
     let e_bound = R::from_f64(DIVERGED_E_RAD);
-    let one_below = R::one() - R::from_f64(0.5 * R::EPSILON);
-    let last = n == c.last_step;
-    let (e, rho, w, tau, f, t, dt) = (&s.e, &s.rho, &s.w_tip, &s.tau, &s.f, &s.t, &c.dt);
-    // sample_diverged
-    let diverged: [bool; W] = lanes(|l| {
+    let (e, w, tau, f) = (&s.e, &s.w_tip, &s.tau, &s.f);
+    lanes(|l| {
         let e_ok = e[l].abs() < e_bound;
         let w_ok = w[l].abs() < c.tip_bound[l];
         let u_ok =
             tau[l].is_finite() & f[l].is_finite() & (tau[l].abs() < bound) & (f[l].abs() < bound);
         !(e_ok & w_ok & u_ok)
-    });
-    let upd: [bool; W] = lanes(|l| live[l] & !diverged[l]);
-    let all = [true; W];
-    let newly: [bool; W] = lanes(|l| live[l] & diverged[l]);
-    m[DIVERGED] = lanes(|l| sel(newly[l], one, m[DIVERGED][l]));
-    m[DIVERGED_AT] = lanes(|l| sel(newly[l], t[l], m[DIVERGED_AT][l]));
+    })
+}
 
-    let abs_e: [R; W] = lanes(|l| e[l].abs());
-    let violation_gap: [R; W] = lanes(|l| abs_e[l] - rho[l]);
-    let settle_gap: [R; W] = lanes(|l| abs_e[l] - c.settle_tol[l]);
-    let weight: [R; W] = lanes(|l| if last { dt[l] * half_w } else { dt[l] });
-    refine_peak_lanes(
-        m,
-        PEAKS[0],
-        PEAK_PREV,
-        &lanes(|l| abs_e[l] / rho[l]),
-        n,
-        &upd,
-        &all,
-    );
-    refine_peak_lanes(
-        m,
-        PEAKS[1],
-        PEAK_PREV + 2,
-        &lanes(|l| e[l] + c.theta_d[l]),
-        n,
-        &upd,
-        &all,
-    );
-    refine_peak_lanes(m, PEAKS[2], PEAK_PREV + 4, w, n, &upd, &all);
-    refine_peak_lanes(m, PEAKS[3], PEAK_PREV + 6, &lanes(|l| -w[l]), n, &upd, &all);
-    // The torque's parabola must not start before a delayed torque's switch-on (the mirror's rule).
-    let tau_prev2 = m[PEAK_PREV + 2 * TAU_PEAK + 1];
-    refine_peak_lanes(
-        m,
-        PEAKS[TAU_PEAK],
-        PEAK_PREV + 2 * TAU_PEAK,
-        &lanes(|l| tau[l].abs()),
-        n,
-        &upd,
-        &lanes(|l| tau_prev2[l] != R::zero()),
-    );
-    refine_peak_lanes(
-        m,
-        PEAKS[5],
-        PEAK_PREV + 10,
-        &lanes(|l| f[l].abs()),
-        n,
-        &upd,
-        &all,
-    );
+/// [`crate::kernels::shared::metrics::peak_values`] per lane: one line per peak.
+#[inline(always)]
+fn peak_values_lanes<R: Real, const W: usize>(
+    s: &SampleLanes<R, W>,
+    c: &ConfigLanes<R, W>,
+) -> [[R; W]; peak::EVERY_SAMPLE] {
+    let (e, w) = (&s.e, &s.w_tip);
+    [
+        lanes(|l| e[l].abs() / s.rho[l]), // MAX_E_OVER_RHO
+        lanes(|l| e[l] + c.theta_d[l]),   // THETA_MAX
+        *w,                               // TIP_MAX
+        lanes(|l| -w[l]),                 // TIP_MIN
+        lanes(|l| s.tau[l].abs()),        // TAU_MAX
+        lanes(|l| s.f[l].abs()),          // F_MAX
+    ]
+}
+
+/// [`crate::kernels::shared::metrics::refine_peaks`] across the lanes, written back where `upd`.
+#[inline(always)]
+fn refine_peaks_lanes<R: Real, const W: usize>(
+    m: &mut MetricLanes<R, W>,
+    now: &[[R; W]; peak::EVERY_SAMPLE],
+    n: u32,
+    upd: &[bool; W],
+) {
+    for (k, x) in now.iter().enumerate() {
+        // The torque's parabola must not start before a delayed torque's switch-on (the mirror's rule).
+        let refine = if k == peak::TAU_MAX {
+            let prev2 = m[peak_prev(k) + 1];
+            lanes(|l| prev2[l] != R::zero())
+        } else {
+            [true; W]
+        };
+        refine_peak_lanes(m, PEAKS[k], peak_prev(k), x, n, upd, &refine);
+    }
+}
+
+/// [`crate::kernels::shared::metrics::metric_crossings`] across the lanes, where `upd`.
+#[inline(always)]
+fn metric_crossings_lanes<R: Real, const W: usize>(
+    m: &mut MetricLanes<R, W>,
+    s: &SampleLanes<R, W>,
+    c: &ConfigLanes<R, W>,
+    upd: &[bool; W],
+    violation_gap: &[R; W],
+    settle_gap: &[R; W],
+) {
+    use slot::*;
+    let zero = R::zero();
+    let (t, dt) = (&s.t, &c.dt);
     let (prev_v, first) = (m[PREV_VIOLATION_GAP], m[FIRST_VIOLATION]);
     m[FIRST_VIOLATION] = lanes(|l| {
         let crossing = t[l] - dt[l] + dt[l] * (-prev_v[l]) / (violation_gap[l] - prev_v[l]);
@@ -200,17 +178,26 @@ pub fn metrics_update_lanes<R: Real, const W: usize>(
             settling[l],
         )
     });
-    if n >= c.residual_start {
-        refine_peak_lanes(
-            m,
-            TIP_RESIDUAL,
-            PEAK_PREV + 12,
-            &lanes(|l| w[l].abs()),
-            n,
-            &upd,
-            &[n >= c.residual_start + 2; W],
-        );
-    }
+}
+
+/// [`crate::kernels::shared::metrics::metric_totals`] across the lanes (sample `n >= 1`), where
+/// `upd`.
+#[inline(always)]
+fn metric_totals_lanes<R: Real, const W: usize>(
+    m: &mut MetricLanes<R, W>,
+    s: &SampleLanes<R, W>,
+    c: &ConfigLanes<R, W>,
+    n: u32,
+    upd: &[bool; W],
+    violation_gap: &[R; W],
+) {
+    use slot::*;
+    let zero = R::zero();
+    let one = R::one();
+    let half_w = R::from_f64(0.5);
+    let last = n == c.last_step;
+    let (tau, f, dt) = (&s.tau, &s.f, &c.dt);
+    let weight: [R; W] = lanes(|l| if last { dt[l] * half_w } else { dt[l] });
     m[VIOLATION_TIME] = lanes(|l| {
         sel(
             upd[l] & (violation_gap[l] >= zero),
@@ -232,7 +219,7 @@ pub fn metrics_update_lanes<R: Real, const W: usize>(
             m[F_SATURATED][l],
         )
     });
-    m[E_FINAL] = lanes(|l| sel(upd[l], e[l], m[E_FINAL][l]));
+    m[E_FINAL] = lanes(|l| sel(upd[l], s.e[l], m[E_FINAL][l]));
     m[CLAMPED] = lanes(|l| sel(upd[l] & s.clamped[l], m[CLAMPED][l] + one, m[CLAMPED][l]));
     let w_after = if last { zero } else { half_w };
     m[EFFORT_TAU] = lanes(|l| {
@@ -252,6 +239,15 @@ pub fn metrics_update_lanes<R: Real, const W: usize>(
             m[EFFORT_F][l],
         )
     });
+}
+
+/// [`crate::kernels::shared::metrics::envelope_verdict`] across the lanes, where `upd`.
+#[inline(always)]
+fn envelope_verdict_lanes<R: Real, const W: usize>(m: &mut MetricLanes<R, W>, upd: &[bool; W]) {
+    use slot::*;
+    let zero = R::zero();
+    let one = R::one();
+    let one_below = R::one() - R::from_f64(0.5 * R::EPSILON);
     m[MAX_E_OVER_RHO] = lanes(|l| {
         let mx = m[MAX_E_OVER_RHO][l];
         sel(
@@ -264,6 +260,48 @@ pub fn metrics_update_lanes<R: Real, const W: usize>(
             mx,
         )
     });
+}
+
+/// Folds sample `n >= 1` into the lanes where `live`; returns, per lane, whether it is still live
+/// (false where it was not, or where this sample diverged: that lane's accumulator then holds the
+/// divergence flag and time, as [`crate::kernels::shared::metrics::metrics_update`] leaves it).
+/// The steps are the mirror's, in its order.
+#[inline(always)]
+pub fn metrics_update_lanes<R: Real, const W: usize>(
+    m: &mut MetricLanes<R, W>,
+    s: &SampleLanes<R, W>,
+    c: &ConfigLanes<R, W>,
+    n: u32,
+    live: [bool; W],
+) -> [bool; W] {
+    use slot::*;
+    debug_assert!(n >= 1, "the first sample goes through metrics_update");
+    let one = R::one();
+    let diverged = sample_diverged_lanes(s, c);
+    let upd: [bool; W] = lanes(|l| live[l] & !diverged[l]);
+    let newly: [bool; W] = lanes(|l| live[l] & diverged[l]);
+    m[DIVERGED] = lanes(|l| sel(newly[l], one, m[DIVERGED][l]));
+    m[DIVERGED_AT] = lanes(|l| sel(newly[l], s.t[l], m[DIVERGED_AT][l]));
+
+    let abs_e: [R; W] = lanes(|l| s.e[l].abs());
+    let violation_gap: [R; W] = lanes(|l| abs_e[l] - s.rho[l]);
+    let settle_gap: [R; W] = lanes(|l| abs_e[l] - c.settle_tol[l]);
+    refine_peaks_lanes(m, &peak_values_lanes(s, c), n, &upd);
+    let (prev_v, prev_s) = (m[PREV_VIOLATION_GAP], m[PREV_SETTLE_GAP]);
+    metric_crossings_lanes(m, s, c, &upd, &violation_gap, &settle_gap);
+    if n >= c.residual_start {
+        refine_peak_lanes(
+            m,
+            TIP_RESIDUAL,
+            peak_prev(peak::TIP_RESIDUAL),
+            &lanes(|l| s.w_tip[l].abs()),
+            n,
+            &upd,
+            &[n >= c.residual_start + 2; W],
+        );
+    }
+    metric_totals_lanes(m, s, c, n, &upd, &violation_gap);
+    envelope_verdict_lanes(m, &upd);
     m[PREV_VIOLATION_GAP] = lanes(|l| sel(upd[l], violation_gap[l], prev_v[l]));
     m[PREV_SETTLE_GAP] = lanes(|l| sel(upd[l], settle_gap[l], prev_s[l]));
     m[SAMPLES] = lanes(|l| sel(upd[l], m[SAMPLES][l] + one, m[SAMPLES][l]));

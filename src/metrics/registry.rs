@@ -9,7 +9,9 @@
 //! Adding a metric (see docs/conformance.md, "Adding a metric"): the accumulator (a slot in
 //! [`super::slot`], its update in [`crate::kernels::shared::metrics::metrics_update`] and, line for line, in
 //! `shaders/shared/metrics.wgsl`, a field of [`super::Metrics`] read in
-//! [`super::Metrics::from_slots`]) and one row here.
+//! [`super::Metrics::from_slots`]) and one row here. A peak metric is a row of `peaks!` in
+//! [`super`] plus one line per executor's `peak_values`; a new per-sample quantity a row of
+//! [`super::sample`] (docs/adding-a-metric.md).
 
 use super::Metrics;
 

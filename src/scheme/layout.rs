@@ -210,7 +210,8 @@ pub fn wgsl_constants() -> String {
     out
 }
 
-/// The constants every kernel shares (metric slots, trajectory columns, markers), as WGSL.
+/// The constants every kernel shares (metric slots, peaks, trajectory columns, markers) and the
+/// `struct Sample` the metric accumulator takes, as WGSL.
 pub fn shared_wgsl_constants() -> String {
     let mut out = String::new();
     // The metric slots, as declared in `crate::metrics::slot` (COUNT last).
@@ -222,9 +223,22 @@ pub fn shared_wgsl_constants() -> String {
         TRAJ_COLUMNS.len()
     ));
     out.push_str(&format!("const NO_TRAJECTORY: u32 = {}u;\n", NO_TRAJECTORY));
+    // The peak-tracked maxima, as declared in `crate::metrics` (`peaks!`).
+    for (name, k) in crate::metrics::PEAK_NAMED {
+        out.push_str(&format!("const M_PEAK_{name}: u32 = {k}u;\n"));
+    }
     out.push_str(&format!(
-        "const M_TAU_PEAK: u32 = {}u;\n",
-        crate::metrics::TAU_PEAK
+        "const M_PEAK_COUNT: u32 = {}u;\nconst M_PEAK_EVERY_SAMPLE: u32 = {}u;\n",
+        crate::metrics::peak::COUNT,
+        crate::metrics::peak::EVERY_SAMPLE
+    ));
+    let slots: Vec<String> = crate::metrics::PEAK_NAMED
+        .iter()
+        .map(|(name, _)| format!("M_{name}"))
+        .collect();
+    out.push_str(&format!(
+        "fn peak_slots() -> array<u32, M_PEAK_COUNT> {{\n    return array<u32, M_PEAK_COUNT>({});\n}}\n",
+        slots.join(", ")
     ));
     out.push_str(&format!(
         "const DIVERGED_E_RAD: f32 = {:?};\n",
@@ -234,6 +248,8 @@ pub fn shared_wgsl_constants() -> String {
         "const DIVERGED_INPUT: f32 = {:?};\n",
         crate::metrics::DIVERGED_INPUT as f32
     ));
+    // The per-sample quantities the accumulator takes, as declared in `crate::metrics::sample`.
+    out.push_str(&crate::metrics::sample::wgsl_struct());
     out
 }
 

@@ -1,8 +1,10 @@
 //! CPU mirror of `shaders/shared/metrics.wgsl`: the per-instance metric accumulator every backend
-//! shares (truth tier, CPU mirror, GPU), the same operations in the same order. Its slots, the
-//! divergence bounds and the finished [`crate::metrics::Metrics`] are in [`crate::metrics`].
+//! shares (truth tier, CPU mirror, GPU), the same functions with the same operations in the same
+//! order. Its slots, peaks, the divergence bounds and the finished [`crate::metrics::Metrics`] are
+//! in [`crate::metrics`]; the fields of its [`Sample`] in [`crate::metrics::sample`].
 
-use crate::metrics::{slot, DIVERGED_E_RAD, DIVERGED_INPUT, PEAKS, TAU_PEAK};
+use crate::metrics::sample::with_sample_fields;
+use crate::metrics::{peak, peak_prev, slot, DIVERGED_E_RAD, DIVERGED_INPUT, PEAKS};
 use crate::real::Real;
 
 /// Folds `x` (the value at sample n) into the running maximum `m[max_slot]`, refining an interior
@@ -34,33 +36,18 @@ pub fn refine_peak<R: Real>(
     m[prev] = x;
 }
 
-/// One sample of the run, as every backend produces it.
-#[derive(Debug, Clone, Copy)]
-pub struct Sample<R> {
-    /// Step index n (t = n dt).
-    pub n: u32,
-    /// Time, s.
-    pub t: R,
-    /// True attitude error e = theta - theta_d, rad (the envelope is judged on the true error).
-    pub e: R,
-    /// Envelope rho(t), rad.
-    pub rho: R,
-    /// Tip deflection w(l, t), m.
-    pub w_tip: R,
-    /// Applied hub torque, N m (right limit at t); tip force, N.
-    pub tau: R,
-    /// Applied torque's left limit at t (differs from `tau` only where the delayed torque switches
-    /// on), N m: the effort integral takes the half interval before t with it.
-    pub tau_left: R,
-    /// Applied tip force (the boundary control at w(l)), N; 0 under PID.
-    pub f: R,
-    /// Whether the controller's barrier clamp was active at this sample.
-    pub clamped: bool,
-    /// Whether the actuator limited the applied torque at this sample (`act.*`).
-    pub limited: bool,
-    /// Whether the thrusters' limit decided the tip force at this sample (`act.f_max_n`).
-    pub f_limited: bool,
+/// Declares [`Sample`] from the one list of its fields, [`with_sample_fields`].
+macro_rules! sample_struct {
+    ($( $(#[$doc:meta])* $name:ident: $ty:ident; )*) => {
+        /// One sample of the run, as every backend produces it (its fields are declared in
+        /// `crate::metrics::sample`, which also generates the WGSL `struct Sample`).
+        #[derive(Debug, Clone, Copy)]
+        pub struct Sample<R> {
+            $( $(#[$doc])* pub $name: $ty, )*
+        }
+    };
 }
+with_sample_fields!(sample_struct);
 
 /// Run-wide constants the accumulator needs.
 #[derive(Debug, Clone, Copy)]
@@ -97,91 +84,82 @@ pub fn sample_diverged<R: Real>(s: &Sample<R>, tip_bound: R) -> bool {
     !(e_ok && w_ok && u_ok)
 }
 
-/// Folds one sample into the accumulator. Returns false when the sample diverged (the accumulator
-/// then holds the divergence flag and time, and the caller stops stepping this instance).
-/// Operation order is mirrored in `shaders/shared/metrics.wgsl`.
-pub fn metrics_update<R: Real>(
+/// The quantities of sample `s` whose maxima are tracked at every sample, in [`peak`] order (the
+/// residual window's |w(l)| is [`metrics_update`]'s): one line per peak.
+#[inline]
+pub fn peak_values<R: Real>(s: &Sample<R>, c: &MetricConfig<R>) -> [R; peak::EVERY_SAMPLE] {
+    [
+        s.e.abs() / s.rho, // MAX_E_OVER_RHO
+        s.e + c.theta_d,   // THETA_MAX
+        s.w_tip,           // TIP_MAX
+        -s.w_tip,          // TIP_MIN (kept as max of -w)
+        s.tau.abs(),       // TAU_MAX
+        s.f.abs(),         // F_MAX
+    ]
+}
+
+/// The first sample: every running maximum and both previous values start at it.
+#[inline]
+pub fn start_peaks<R: Real>(m: &mut [R; slot::COUNT], now: &[R; peak::EVERY_SAMPLE]) {
+    for (k, &x) in now.iter().enumerate() {
+        m[PEAKS[k]] = x;
+        m[peak_prev(k)] = x;
+        m[peak_prev(k) + 1] = x;
+    }
+}
+
+/// A later sample `n`: every running maximum refined ([`refine_peak`]).
+#[inline]
+pub fn refine_peaks<R: Real>(m: &mut [R; slot::COUNT], now: &[R; peak::EVERY_SAMPLE], n: u32) {
+    for (k, &x) in now.iter().enumerate() {
+        // The torque's parabola must not start before a delayed torque's switch-on (exactly 0
+        // there): it would span the jump (1.6 N m too high for Case 1 at any small delay).
+        let refine = k != peak::TAU_MAX || m[peak_prev(k) + 1] != R::zero();
+        refine_peak(m, PEAKS[k], peak_prev(k), x, n, refine);
+    }
+}
+
+/// A later sample: the first violation and the settling time, each interpolated linearly between
+/// the previous sample and this one.
+#[inline]
+pub fn metric_crossings<R: Real>(
     m: &mut [R; slot::COUNT],
     s: &Sample<R>,
     c: &MetricConfig<R>,
-) -> bool {
+    violation_gap: R,
+    settle_gap: R,
+) {
     use slot::*;
     let zero = R::zero();
-    if sample_diverged(s, c.tip_bound) {
-        m[DIVERGED] = R::one();
-        m[DIVERGED_AT] = s.t;
-        return false;
+    let prev_v = m[PREV_VIOLATION_GAP];
+    if m[FIRST_VIOLATION] < zero && violation_gap >= zero {
+        // prev_v < 0 here: the crossing lies inside (t - dt, t].
+        m[FIRST_VIOLATION] = s.t - c.dt + c.dt * (-prev_v) / (violation_gap - prev_v);
     }
-    let abs_e = s.e.abs();
-    let violation_gap = abs_e - s.rho;
-    let settle_gap = abs_e - c.settle_tol;
-    let theta = s.e + c.theta_d;
+    let prev_s = m[PREV_SETTLE_GAP];
+    if settle_gap > zero {
+        m[SETTLING_TIME] = s.t;
+    } else if prev_s > zero {
+        m[SETTLING_TIME] = s.t - c.dt + c.dt * prev_s / (prev_s - settle_gap);
+    }
+}
+
+/// The time integrals (trapezoid weights on the sample grid 0..=last_step) and the counts.
+#[inline]
+pub fn metric_totals<R: Real>(
+    m: &mut [R; slot::COUNT],
+    s: &Sample<R>,
+    c: &MetricConfig<R>,
+    violation_gap: R,
+) {
+    use slot::*;
+    let zero = R::zero();
     // Trapezoid weight of this sample on the grid 0..=last_step.
     let weight = if s.n == 0 || s.n == c.last_step {
         c.dt * R::from_f64(0.5)
     } else {
         c.dt
     };
-
-    if s.n == 0 {
-        // Every running maximum starts at the first sample (TIP_MIN is kept as max of -w).
-        let first = [
-            abs_e / s.rho,
-            theta,
-            s.w_tip,
-            -s.w_tip,
-            s.tau.abs(),
-            s.f.abs(),
-        ];
-        for (k, &x) in first.iter().enumerate() {
-            m[PEAKS[k]] = x;
-            m[PEAK_PREV + 2 * k] = x;
-            m[PEAK_PREV + 2 * k + 1] = x;
-        }
-        if violation_gap >= zero {
-            m[FIRST_VIOLATION] = zero;
-        }
-    } else {
-        let now = [
-            abs_e / s.rho,
-            theta,
-            s.w_tip,
-            -s.w_tip,
-            s.tau.abs(),
-            s.f.abs(),
-        ];
-        for (k, &x) in now.iter().enumerate() {
-            // The torque's parabola must not start before a delayed torque's switch-on (exactly 0
-            // there): it would span the jump (1.6 N m too high for Case 1 at any small delay).
-            let refine = k != TAU_PEAK || m[PEAK_PREV + 2 * k + 1] != zero;
-            refine_peak(m, PEAKS[k], PEAK_PREV + 2 * k, x, s.n, refine);
-        }
-        let prev_v = m[PREV_VIOLATION_GAP];
-        if m[FIRST_VIOLATION] < zero && violation_gap >= zero {
-            // prev_v < 0 here: the crossing lies inside (t - dt, t].
-            m[FIRST_VIOLATION] = s.t - c.dt + c.dt * (-prev_v) / (violation_gap - prev_v);
-        }
-        let prev_s = m[PREV_SETTLE_GAP];
-        if settle_gap > zero {
-            m[SETTLING_TIME] = s.t;
-        } else if prev_s > zero {
-            m[SETTLING_TIME] = s.t - c.dt + c.dt * prev_s / (prev_s - settle_gap);
-        }
-    }
-    if s.n >= c.residual_start {
-        // Refine only once both earlier samples of the parabola are inside the window.
-        refine_peak(
-            m,
-            TIP_RESIDUAL,
-            PEAK_PREV + 12,
-            s.w_tip.abs(),
-            s.n,
-            s.n >= c.residual_start + 2,
-        );
-    }
-    if s.n == 0 && settle_gap > zero {
-        m[SETTLING_TIME] = zero;
-    }
     if violation_gap >= zero {
         m[VIOLATION_TIME] += weight;
     }
@@ -202,15 +180,66 @@ pub fn metrics_update<R: Real>(
     let w_after = if s.n == c.last_step { zero } else { half };
     m[EFFORT_TAU] += w_before * s.tau_left * s.tau_left + w_after * s.tau * s.tau;
     m[EFFORT_F] += weight * s.f * s.f;
-    // One verdict: max |e|/rho >= 1 exactly when a violation was recorded. The parabola through
-    // three samples inside the envelope may overshoot 1 (it is an estimate between samples), and a
-    // ratio at a violating sample may round below 1; neither may contradict the samples' verdict.
+}
+
+/// One verdict: max |e|/rho >= 1 exactly when a violation was recorded. The parabola through
+/// three samples inside the envelope may overshoot 1 (it is an estimate between samples), and a
+/// ratio at a violating sample may round below 1; neither may contradict the samples' verdict.
+#[inline]
+pub fn envelope_verdict<R: Real>(m: &mut [R; slot::COUNT]) {
+    use slot::*;
     let one_below = R::one() - R::from_f64(0.5 * R::EPSILON);
-    if m[FIRST_VIOLATION] >= zero {
+    if m[FIRST_VIOLATION] >= R::zero() {
         m[MAX_E_OVER_RHO] = m[MAX_E_OVER_RHO].max(R::one());
     } else {
         m[MAX_E_OVER_RHO] = m[MAX_E_OVER_RHO].min(one_below);
     }
+}
+
+/// Folds one sample into the accumulator. Returns false when the sample diverged (the accumulator
+/// then holds the divergence flag and time, and the caller stops stepping this instance).
+/// Operation order is mirrored in `shaders/shared/metrics.wgsl`, step for step.
+pub fn metrics_update<R: Real>(
+    m: &mut [R; slot::COUNT],
+    s: &Sample<R>,
+    c: &MetricConfig<R>,
+) -> bool {
+    use slot::*;
+    let zero = R::zero();
+    if sample_diverged(s, c.tip_bound) {
+        m[DIVERGED] = R::one();
+        m[DIVERGED_AT] = s.t;
+        return false;
+    }
+    let abs_e = s.e.abs();
+    let violation_gap = abs_e - s.rho;
+    let settle_gap = abs_e - c.settle_tol;
+    let now = peak_values(s, c);
+    if s.n == 0 {
+        start_peaks(m, &now);
+        if violation_gap >= zero {
+            m[FIRST_VIOLATION] = zero;
+        }
+    } else {
+        refine_peaks(m, &now, s.n);
+        metric_crossings(m, s, c, violation_gap, settle_gap);
+    }
+    if s.n >= c.residual_start {
+        // Refine only once both earlier samples of the parabola are inside the window.
+        refine_peak(
+            m,
+            TIP_RESIDUAL,
+            peak_prev(peak::TIP_RESIDUAL),
+            s.w_tip.abs(),
+            s.n,
+            s.n >= c.residual_start + 2,
+        );
+    }
+    if s.n == 0 && settle_gap > zero {
+        m[SETTLING_TIME] = zero;
+    }
+    metric_totals(m, s, c, violation_gap);
+    envelope_verdict(m);
     m[PREV_VIOLATION_GAP] = violation_gap;
     m[PREV_SETTLE_GAP] = settle_gap;
     m[SAMPLES] += R::one();
