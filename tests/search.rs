@@ -552,7 +552,7 @@ fn search_constraints_include_the_tip_peak_and_report_their_margins() {
         .best
         .as_ref()
         .expect("a feasible best under a 0.6 m tip limit");
-    assert!(b.worst.tip_peak_m <= 0.6 && b.worst.settling_time_s <= 60.0);
+    assert!(b.worst.tip_peak_m <= 0.6 && b.worst.metric("settling_time_s") <= 60.0);
     assert!(
         md.contains("max |w(l)| <= 0.6 m, max |τ| <= 40 N m, settling time <= 60 s"),
         "{md}"

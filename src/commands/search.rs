@@ -66,7 +66,7 @@ pub fn cmd_search(a: SearchArgs) -> super::CmdResult {
                 .map(|(g, x)| format!("{} = {x:.5}", g.key))
                 .collect::<Vec<_>>()
                 .join(", "),
-            b.worst.max_e_over_rho,
+            b.worst.max_e_over_rho(),
             r.instance_runs,
             a.out.join("search.md").display()
         ),

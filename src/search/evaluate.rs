@@ -9,55 +9,69 @@ use crate::observe::Observer;
 use crate::scheme::{prepare_rows, BatchSetup};
 use crate::sweep::keys::Value;
 
-/// Worst case of one candidate over the set.
+/// Worst case of one candidate over the set: the counts, the search's own tip peak, and the
+/// maximum of every registry metric ([`METRICS`]).
 #[derive(Debug, Clone, Copy, Default)]
 pub struct WorstCase {
-    /// max over samples of max |e|/rho.
-    pub max_e_over_rho: f64,
     /// Samples that left the envelope / diverged.
     pub violations: usize,
     /// Samples that diverged.
     pub diverged: usize,
-    /// max over samples of the settling time, s.
-    pub settling_time_s: f64,
-    /// max over samples of max |w(l)|, m.
+    /// max over samples of max |w(l)| = max(|tip_max_m|, |tip_min_m|), m ([`TIP_PEAK`]).
     pub tip_peak_m: f64,
-    /// max over samples of max |tau|, N m.
-    pub tau_max_nm: f64,
-    /// max over samples of max |f|, N.
-    pub f_max_n: f64,
-    /// max over samples of the torque effort int tau^2 dt, N^2 m^2 s.
-    pub effort_tau_n2m2s: f64,
-    /// max over samples of the tip-force effort int f^2 dt, N^2 s.
-    pub effort_f_n2s: f64,
-    /// The maximum over samples of every metric the registry marks `objective` (0 for the others),
-    /// in [`METRICS`] order: what [`Self::get`] answers.
+    /// The maximum over samples (and 0) of every metric, in [`METRICS`] order, in its unit;
+    /// absent values are skipped. Read by [`Self::metric`] and, for objectives, [`Self::get`].
     pub by_metric: [f64; METRIC_COUNT],
 }
+
+/// The worst-case columns of candidates.csv and pareto.csv as the files have always had them, in
+/// their order (a contract of the files, as `metrics.csv`'s first columns); every other objective
+/// metric of the registry follows them ([`WorstCase::columns`]).
+const PINNED_COLUMNS: [&str; 9] = [
+    "max_e_over_rho",
+    SAMPLES_VIOLATING,
+    SAMPLES_DIVERGED,
+    "settling_time_s",
+    TIP_PEAK,
+    "tau_max_nm",
+    "f_max_n",
+    "effort_tau_n2m2s",
+    "effort_f_n2s",
+];
+/// The column of [`WorstCase::violations`].
+const SAMPLES_VIOLATING: &str = "samples_violating";
+/// The column of [`WorstCase::diverged`].
+const SAMPLES_DIVERGED: &str = "samples_diverged";
 
 impl WorstCase {
     /// The worst case over the metrics `ms` of one candidate's samples.
     pub fn of(ms: &[Metrics]) -> Self {
         let mut w = WorstCase::default();
         for m in ms {
-            w.max_e_over_rho = w.max_e_over_rho.max(m.max_e_over_rho);
             w.violations += m.first_violation_s.is_some() as usize;
             w.diverged += m.diverged as usize;
-            w.settling_time_s = w.settling_time_s.max(m.settling_time_s);
             w.tip_peak_m = w.tip_peak_m.max(m.tip_max_m.abs().max(m.tip_min_m.abs()));
-            w.tau_max_nm = w.tau_max_nm.max(m.tau_max_nm);
-            w.f_max_n = w.f_max_n.max(m.f_max_n);
-            w.effort_tau_n2m2s = w.effort_tau_n2m2s.max(m.effort_tau);
-            w.effort_f_n2s = w.effort_f_n2s.max(m.effort_f);
             for (k, d) in METRICS.iter().enumerate() {
-                if d.objective {
-                    if let Some(x) = (d.value)(m) {
-                        w.by_metric[k] = w.by_metric[k].max(x);
-                    }
+                if let Some(x) = (d.value)(m) {
+                    w.by_metric[k] = w.by_metric[k].max(x);
                 }
             }
         }
         w
+    }
+
+    /// The maximum over the samples of registry metric `key` (a programming error for any other
+    /// name).
+    pub fn metric(&self, key: &str) -> f64 {
+        match METRICS.iter().position(|d| d.key == key) {
+            Some(k) => self.by_metric[k],
+            None => panic!("`{key}` is no metric of the registry"),
+        }
+    }
+
+    /// The maximum over the samples of max |e|/rho.
+    pub fn max_e_over_rho(&self) -> f64 {
+        self.metric("max_e_over_rho")
     }
 
     /// The worst case of objective metric `name` (one of [`super::OBJECTIVE_METRICS`]; any other
@@ -68,8 +82,33 @@ impl WorstCase {
         }
         match METRICS.iter().position(|d| d.objective && d.key == name) {
             Some(k) => self.by_metric[k],
-            None => self.max_e_over_rho,
+            None => self.max_e_over_rho(),
         }
+    }
+
+    /// The names of the worst-case columns of candidates.csv: the pinned ones, then every other
+    /// objective of the registry, in its order.
+    pub fn column_names() -> Vec<&'static str> {
+        let mut names = PINNED_COLUMNS.to_vec();
+        for key in super::OBJECTIVE_METRICS {
+            if !names.contains(&key) {
+                names.push(key);
+            }
+        }
+        names
+    }
+
+    /// The values of [`Self::column_names`], in that order.
+    pub fn columns(&self) -> Vec<f64> {
+        Self::column_names()
+            .into_iter()
+            .map(|name| match name {
+                SAMPLES_VIOLATING => self.violations as f64,
+                SAMPLES_DIVERGED => self.diverged as f64,
+                TIP_PEAK => self.tip_peak_m,
+                key => self.metric(key),
+            })
+            .collect()
     }
 }
 
@@ -98,7 +137,7 @@ pub struct Candidate {
 
 pub(super) fn judge(spec: &SearchSpec, w: &WorstCase, n: usize) -> (bool, f64, f64) {
     let c = &spec.constraints;
-    let mut v = (w.max_e_over_rho - 1.0).max(0.0)
+    let mut v = (w.max_e_over_rho() - 1.0).max(0.0)
         + w.violations as f64 / n as f64
         + 10.0 * w.diverged as f64 / n as f64;
     v += c
@@ -280,4 +319,34 @@ pub struct Verification {
 pub fn fresh_seed(spec: &SearchSpec) -> u64 {
     // Kept below 2^63 so that best.toml can state it (TOML integers are i64).
     (spec.uncertainty_seed ^ 0x9e37_79b9_7f4a_7c15) & (i64::MAX as u64)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::kernels::shared::metrics::metrics_init;
+
+    /// The worst case is the maximum over the samples, metric by metric, and candidates.csv keeps
+    /// its columns, with every objective among them.
+    #[test]
+    fn worst_case_is_the_maximum_of_each_metric() {
+        let mut a = Metrics::from_slots(&metrics_init::<f64>());
+        let mut b = a;
+        (a.settling_time_s, b.settling_time_s) = (3.0, 7.0);
+        (a.effort_tau, b.effort_tau) = (5.0, 2.0);
+        (a.tip_max_m, b.tip_min_m) = (0.25, -0.5);
+        b.first_violation_s = Some(1.0);
+        let w = WorstCase::of(&[a, b]);
+        assert_eq!(w.metric("settling_time_s"), 7.0);
+        assert_eq!(w.get("effort_tau_n2m2s"), 5.0);
+        assert_eq!(w.get(TIP_PEAK), 0.5);
+        assert_eq!((w.violations, w.diverged), (1, 0));
+        let names = WorstCase::column_names();
+        assert_eq!(names[..PINNED_COLUMNS.len()], PINNED_COLUMNS);
+        for key in super::super::OBJECTIVE_METRICS {
+            assert!(names.contains(&key), "`{key}` has no column");
+        }
+        assert_eq!(w.columns().len(), names.len());
+        assert_eq!(w.columns()[3], 7.0, "worst_settling_time_s");
+    }
 }

@@ -499,7 +499,7 @@ fn feasibility_map(
     let mut map_rows = Vec::new();
     for (g, w) in grid.iter().zip(worst) {
         let (feasible, objective, _) = judge(spec, &w, n);
-        map_rows.push((g[ia], g[ib], w.max_e_over_rho, feasible, objective));
+        map_rows.push((g[ia], g[ib], w.max_e_over_rho(), feasible, objective));
     }
     Ok(map_rows)
 }
@@ -556,7 +556,7 @@ fn verify_on_truth(spec: &SearchSpec, b: &Candidate) -> Result<Verification> {
     Ok(Verification {
         samples: ms.len(),
         inside: ms.iter().filter(|m| m.inside_envelope()).count(),
-        worst_max_e_over_rho: w.max_e_over_rho,
-        worst_settling_time_s: w.settling_time_s,
+        worst_max_e_over_rho: w.max_e_over_rho(),
+        worst_settling_time_s: w.metric("settling_time_s"),
     })
 }

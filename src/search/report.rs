@@ -1,7 +1,7 @@
 //! The search's outputs: candidates.csv, pareto.csv, feasible_region.csv, search.toml, best.toml,
 //! search.md and the figures.
 
-use super::evaluate::{fresh_seed, Candidate, Verification, Witness};
+use super::evaluate::{fresh_seed, Candidate, Verification, Witness, WorstCase};
 use super::spec::{dist_toml, GainAxis, SearchSpec};
 use super::MapRow;
 use crate::engine::Backend;
@@ -27,17 +27,20 @@ pub fn pareto(cands: &[Candidate]) -> Vec<&Candidate> {
         .iter()
         .filter(|c| {
             !f.iter().any(|o| {
-                let (a, b) = (
-                    (o.worst.settling_time_s, o.worst.effort_tau_n2m2s),
-                    (c.worst.settling_time_s, c.worst.effort_tau_n2m2s),
-                );
+                let (a, b) = (pareto_axes(&o.worst), pareto_axes(&c.worst));
                 a.0 <= b.0 && a.1 <= b.1 && (a.0 < b.0 || a.1 < b.1)
             })
         })
         .copied()
         .collect();
-    front.sort_by(|a, b| a.worst.settling_time_s.total_cmp(&b.worst.settling_time_s));
+    front.sort_by(|a, b| pareto_axes(&a.worst).0.total_cmp(&pareto_axes(&b.worst).0));
     front
+}
+
+/// The two axes of the Pareto front: worst settling time (s) and worst torque effort
+/// (N^2 m^2 s).
+fn pareto_axes(w: &WorstCase) -> (f64, f64) {
+    (w.metric("settling_time_s"), w.metric("effort_tau_n2m2s"))
 }
 
 /// What a finished search hands to [`write_outputs`]: everything its files report.
@@ -124,21 +127,14 @@ pub(super) fn write_outputs(spec: &SearchSpec, out: &Path, o: &SearchOutcome) ->
 /// The header of candidates.csv and pareto.csv: id, generation, gains, feasible, worst metrics,
 /// objective, violation.
 fn candidate_header(spec: &SearchSpec) -> Vec<String> {
-    let worst_cols = [
-        "max_e_over_rho",
-        "samples_violating",
-        "samples_diverged",
-        "settling_time_s",
-        "tip_peak_m",
-        "tau_max_nm",
-        "f_max_n",
-        "effort_tau_n2m2s",
-        "effort_f_n2s",
-    ];
     let mut header: Vec<String> = vec!["candidate".into(), "generation".into()];
     header.extend(spec.gains.iter().map(|g| g.key.clone()));
     header.push("feasible".into());
-    header.extend(worst_cols.iter().map(|c| format!("worst_{c}")));
+    header.extend(
+        WorstCase::column_names()
+            .iter()
+            .map(|c| format!("worst_{c}")),
+    );
     header.extend(["objective".into(), "violation".into()]);
     header
 }
@@ -149,21 +145,7 @@ fn candidate_row(c: &Candidate) -> Vec<String> {
     let mut r = vec![c.id.to_string(), c.generation.to_string()];
     r.extend(c.gains.iter().map(|x| format!("{x}")));
     r.push((c.feasible as u8).to_string());
-    r.extend(
-        [
-            w.max_e_over_rho,
-            w.violations as f64,
-            w.diverged as f64,
-            w.settling_time_s,
-            w.tip_peak_m,
-            w.tau_max_nm,
-            w.f_max_n,
-            w.effort_tau_n2m2s,
-            w.effort_f_n2s,
-        ]
-        .iter()
-        .map(|x| format!("{x}")),
-    );
+    r.extend(w.columns().iter().map(|x| format!("{x}")));
     r.extend([format!("{}", c.objective), format!("{}", c.violation)]);
     r
 }
@@ -391,12 +373,12 @@ fn result_section(
                 "Best: {} — objective {:.6e}; worst case over the set: max |e|/rho = {:.4}, settling time {:.2} s, tip peak {:.4} m, max |tau| {:.3} N m, max |f| {:.4} N, int tau^2 dt {:.4e}. Written to `best.toml`.\n\n",
                 spec.gains.iter().zip(&b.gains).map(|(g, x)| format!("`{}` = {x:.6}", g.key)).collect::<Vec<_>>().join(", "),
                 b.objective,
-                b.worst.max_e_over_rho,
-                b.worst.settling_time_s,
+                b.worst.max_e_over_rho(),
+                b.worst.metric("settling_time_s"),
                 b.worst.tip_peak_m,
-                b.worst.tau_max_nm,
-                b.worst.f_max_n,
-                b.worst.effort_tau_n2m2s
+                b.worst.metric("tau_max_nm"),
+                b.worst.metric("f_max_n"),
+                b.worst.metric("effort_tau_n2m2s")
             ));
             s.push_str(&format!(
                 "Constraint margins of the chosen gains (worst case over the {} plants): {}.\n\n",
@@ -506,8 +488,8 @@ fn falsified_worst_section(w: Option<&Witness>, at: &dyn Fn(&[f64]) -> String) -
 fn constraint_margins(spec: &SearchSpec, c: &Candidate) -> Vec<String> {
     let mut out = vec![format!(
         "envelope max |e|/ρ {} of 1 (margin {})",
-        plain(c.worst.max_e_over_rho),
-        plain(1.0 - c.worst.max_e_over_rho)
+        plain(c.worst.max_e_over_rho()),
+        plain(1.0 - c.worst.max_e_over_rho())
     )];
     out.extend(spec.constraints.limits().iter().map(|l| {
         let v = c.worst.get(l.metric);
@@ -542,7 +524,7 @@ fn tightest_margin(spec: &SearchSpec, c: &Candidate) -> (f64, &'static str) {
         .limits()
         .iter()
         .map(|l| ((l.limit - c.worst.get(l.metric)) / l.limit, l.label))
-        .chain([(1.0 - c.worst.max_e_over_rho, "the envelope")])
+        .chain([(1.0 - c.worst.max_e_over_rho(), "the envelope")])
         .min_by(|a, b| a.0.total_cmp(&b.0))
         .expect("the envelope is always there")
 }
@@ -584,15 +566,12 @@ fn pareto_chart(
     let feasible: Vec<(f64, f64)> = all
         .iter()
         .filter(|c| c.feasible)
-        .map(|c| (c.worst.settling_time_s, c.worst.effort_tau_n2m2s))
+        .map(|c| pareto_axes(&c.worst))
         .collect();
     if feasible.is_empty() {
         return None;
     }
-    let mut front_pts: Vec<(f64, f64)> = front
-        .iter()
-        .map(|c| (c.worst.settling_time_s, c.worst.effort_tau_n2m2s))
-        .collect();
+    let mut front_pts: Vec<(f64, f64)> = front.iter().map(|c| pareto_axes(&c.worst)).collect();
     front_pts.sort_by(|a, b| a.0.total_cmp(&b.0));
     let (x_range, y_range, hidden) = pareto_view(&feasible, &front_pts);
     let title = format!(
