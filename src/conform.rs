@@ -12,8 +12,8 @@ use crate::params::{
     PidGains, Plant, PpcGains, Und,
 };
 use crate::sampling::SplitMix64;
+use crate::scheme::batch::BatchResult;
 use crate::scheme::layout::TRAJ_COLUMNS;
-use crate::scheme::mirror::BatchResult;
 use crate::scheme::{prepare_batch, prepare_rows, KernelBatch};
 
 /// What kind of instance a conformance instance is (so reports can say which paths were hit).

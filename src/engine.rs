@@ -2,6 +2,7 @@
 //! or the scalar CPU mirror. `auto` takes a hardware GPU when there is one and the CPU backend
 //! otherwise (also over a software adapter such as lavapipe); an observer is told which one ran.
 
+use crate::cpu::{run_cpu, run_mirror};
 use crate::error::{Error, Result};
 use crate::gpu::{self, GpuContext};
 use crate::metrics::Metrics;
@@ -9,7 +10,7 @@ use crate::observe::{Observer, Silent};
 use crate::params::{Instance, Numerics};
 pub use crate::real::Precision;
 use crate::real::Real;
-use crate::scheme::mirror::{run_cpu, run_mirror, BatchResult};
+use crate::scheme::batch::BatchResult;
 use crate::scheme::modal::plan::{largest_row_bytes, DispatchPlan};
 use crate::scheme::{prepare_batch, KernelBatch};
 
@@ -106,7 +107,7 @@ impl Backend {
             Backend::Cpu => format!(
                 "CPU, {} threads, modal kernel in {} lanes, FD scalar",
                 rayon::current_num_threads(),
-                crate::scheme::modal::lanes::lane_isa()
+                crate::cpu::lanes::lane_isa()
             ),
             Backend::CpuMirror => format!(
                 "CPU mirror (scalar), {} threads",

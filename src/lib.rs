@@ -7,6 +7,7 @@
 
 pub mod bench;
 pub mod conform;
+pub mod cpu;
 pub mod engine;
 pub mod error;
 pub mod falsify;

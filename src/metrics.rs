@@ -1,7 +1,7 @@
 //! The per-instance metrics: the accumulator's slots, the divergence bounds, the finished
-//! [`Metrics`] of a run and their columns. The accumulator itself, shared by every backend (truth
-//! tier, CPU mirror, and, line for line, `shaders/shared/metrics.wgsl`), is
-//! [`crate::kernels::shared::metrics`]; [`lanes`] runs it across lanes.
+//! [`Metrics`] of a run and their columns. The kernels' accumulator (the CPU mirror and, line for
+//! line, `shaders/shared/metrics.wgsl`) is [`crate::kernels::shared::metrics`]; the truth tier
+//! has its own (`truth::metrics`, checked against it by `tests/truth_independent.rs`); [`crate::cpu::lanes_metrics`] runs it across lanes.
 //!
 //! Metrics are accumulated sample by sample as the run goes, never from stored trajectories. A
 //! sample is taken at every step `t_n = n dt`, `n = 0..=steps`. The accumulator is a flat array of
@@ -11,7 +11,6 @@
 
 use crate::real::Real;
 
-pub mod lanes;
 pub mod registry;
 pub mod sample;
 pub use registry::{metric, Format, MetricDef, Over, Ranked, Tolerance, METRICS, METRIC_COUNT};

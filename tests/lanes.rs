@@ -1,4 +1,4 @@
-//! The CPU lane engine (`scheme/modal/lanes.rs`) against the scalar CPU mirror
+//! The CPU lane engine (`cpu/lanes.rs`) against the scalar CPU mirror
 //! (`kernels/modal.rs`): the same operations in the same order, so every raw metric slot and
 //! every trajectory sample must be bit-identical, in f64 and in f32. The instance set takes every
 //! path of the step: the conformance set (random gains and plants, noise, common and differing
@@ -14,7 +14,7 @@ use flexsweep::conform::conformance_instances;
 use flexsweep::engine::{Backend, Precision};
 use flexsweep::params::*;
 use flexsweep::sampling::SplitMix64;
-use flexsweep::scheme::mirror::BatchResult;
+use flexsweep::scheme::batch::BatchResult;
 use flexsweep::scheme::prepare_batch;
 
 fn tight_instances(n: usize, seed: u64) -> Vec<Instance> {

@@ -98,7 +98,7 @@ fn every_executor_has_one_producer_line_per_peak() {
     for (file, function) in [
         ("src/kernels/shared/metrics.rs", "peak_values"),
         ("shaders/shared/metrics.wgsl", "peak_values"),
-        ("src/metrics/lanes.rs", "peak_values_lanes"),
+        ("src/cpu/lanes_metrics.rs", "peak_values_lanes"),
     ] {
         let text = std::fs::read_to_string(root.join(file)).unwrap();
         assert_eq!(

@@ -6,6 +6,7 @@
 //!
 //! Regenerate the convergence table: `cargo test --release --test scheme -- --nocapture`.
 
+use flexsweep::cpu::run_mirror;
 use flexsweep::engine::simulate_kernel;
 use flexsweep::kernels::step::{
     advance, elastic_forces, energy_and_power, evaluate, momentum_and_moment, Evaluated,
@@ -14,8 +15,8 @@ use flexsweep::kernels::step::{
 use flexsweep::metrics::Metrics;
 use flexsweep::params::{Instance, KernelScheme, Law, Numerics, PidGains, Plant, PpcGains};
 use flexsweep::sampling::SplitMix64;
+use flexsweep::scheme::batch::param_row;
 use flexsweep::scheme::layout::{p, s, u};
-use flexsweep::scheme::mirror::{param_row, run_mirror};
 use flexsweep::scheme::{omega_bound, prepare_batch, KernelBatch, SchemeError};
 use flexsweep::truth::{simulate_truth, TruthOptions};
 use nalgebra::DMatrix;

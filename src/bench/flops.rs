@@ -8,8 +8,8 @@
 //! The mirror performs the same operations in the same order as the WGSL kernels (that is what
 //! makes f64 conformance exact), so these counts hold for every backend.
 
+use crate::cpu::run_mirror;
 use crate::real::{Precision, Real};
-use crate::scheme::mirror::run_mirror;
 use crate::scheme::KernelBatch;
 use std::ops::{Add, AddAssign, Div, Mul, MulAssign, Neg, Sub, SubAssign};
 use std::sync::atomic::{AtomicU64, Ordering::Relaxed};

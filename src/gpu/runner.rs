@@ -8,7 +8,7 @@
 use super::buffers::{BatchBuffers, BufferSizes};
 use super::context::{GpuContext, GpuError, GpuSource};
 use crate::real::{Precision, Real};
-use crate::scheme::mirror::BatchResult;
+use crate::scheme::batch::BatchResult;
 use crate::scheme::modal::plan::{DispatchPlan, Schedule, StepBudget, Uploads};
 use std::time::Instant;
 

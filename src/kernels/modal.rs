@@ -73,8 +73,8 @@ pub use super::shared::modal_time::{
 use super::shared::noise::random_noise;
 use crate::metrics::slot;
 use crate::real::{Precision, Real};
+use crate::scheme::batch::InstanceState;
 use crate::scheme::layout::{NO_TRAJECTORY, TRAJ_COLUMNS};
-use crate::scheme::mirror::InstanceState;
 use crate::scheme::modal::layout::{p, s, u};
 use crate::scheme::modal::prepare::NO_LIMIT;
 use crate::scheme::modal::ModalSetup;

@@ -18,7 +18,7 @@ use crate::scheme::prepare::BatchSetup;
 /// Largest N the kernels support (private arrays are sized by it).
 pub const MAX_NODES: usize = 64;
 
-pub use crate::scheme::mirror::InstanceState;
+pub use crate::scheme::batch::InstanceState;
 
 /// What one evaluation at `t_n` produces: the sample and the accelerations for the kicks.
 #[derive(Debug, Clone, Copy)]

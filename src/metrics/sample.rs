@@ -1,7 +1,7 @@
 //! The per-sample quantities, declared once: every backend hands the accumulator one
 //! [`crate::kernels::shared::metrics::Sample`] per step, and [`with_sample_fields`] is the one list
 //! of its fields. Generated from it: the Rust `Sample<R>`, the lane groups' `SampleLanes<R, W>`
-//! ([`crate::metrics::lanes`]), the WGSL `struct Sample` ([`wgsl_struct`], prepended to every
+//! ([`crate::cpu::lanes_metrics`]), the WGSL `struct Sample` ([`wgsl_struct`], prepended to every
 //! kernel with the slot constants) and so the order of the WGSL constructor `Sample(...)`, which
 //! is the declaration's order. `tests/sample_layout.rs` compares the WGSL struct naga parses with
 //! [`SAMPLE_FIELDS`]. Adding a field: docs/adding-a-metric.md.

@@ -6,8 +6,8 @@
 //! instance through the mirror's [`run_steps`] (f64, the same scheme, step
 //! and operation order as the kernels) and records `w` at every node every `every` steps.
 
+use super::batch::param_row;
 use super::layout::{p, s, u};
-use super::mirror::param_row;
 use super::prepare::KernelBatch;
 use super::KernelScheme;
 use crate::kernels::step::{run_steps, InstanceState};

@@ -42,9 +42,9 @@
 //! The CPU mirror of `shaders/step.wgsl` (same names, same operation order) is
 //! [`crate::kernels::step`].
 
+pub mod batch;
 pub mod field;
 pub mod layout;
-pub mod mirror;
 pub mod modal;
 pub mod prepare;
 

@@ -1,5 +1,5 @@
-//! CPU mirror of `shaders/shared/metrics.wgsl`: the per-instance metric accumulator every backend
-//! shares (truth tier, CPU mirror, GPU), the same functions with the same operations in the same
+//! CPU mirror of `shaders/shared/metrics.wgsl`: the kernels' per-instance metric accumulator (the
+//! CPU mirror and the GPU; the truth tier has its own, `truth::metrics`), the same functions with the same operations in the same
 //! order. Its slots, peaks, the divergence bounds and the finished [`crate::metrics::Metrics`] are
 //! in [`crate::metrics`]; the fields of its [`Sample`] in [`crate::metrics::sample`].
 

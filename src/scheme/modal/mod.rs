@@ -7,10 +7,8 @@
 //!
 //! The CPU mirror of `shaders/modal.wgsl` (same names, same operation order) is
 //! [`crate::kernels::modal`].
-//! `lanes.rs` runs the same operations on many instances per core at once (the CPU backend).
+//! [`crate::cpu::lanes`] runs the same operations on many instances per core at once (the CPU backend).
 
-pub mod lanes;
-pub mod lanes_solve;
 pub mod layout;
 pub mod modes;
 pub mod plan;

@@ -13,8 +13,8 @@
 use super::layout::PathClass;
 use crate::metrics::{slot, Metrics};
 use crate::real::Real;
+use crate::scheme::batch::BatchResult;
 use crate::scheme::layout::TRAJ_COLUMNS;
-use crate::scheme::mirror::BatchResult;
 use crate::scheme::prepare::DeviceTables;
 use crate::scheme::{BatchSetup, KernelBatch, KernelScheme};
 

@@ -23,22 +23,22 @@
 //! the known torque and the explicit law after it; a delay shorter than the step: the blended
 //! solve, whose constants `SolveConstants` gathers per lane), in the same order.
 
+#[cfg(target_arch = "x86_64")]
+use super::lanes_metrics::{Avx2, Avx512};
+use super::lanes_metrics::{Baseline, ConfigLanes, MetricLanes, MetricsIsa, SampleLanes};
 use super::lanes_solve::{solve_torque_lanes, SolveConstants, SolveInputs, SolvedLanes};
-use super::layout::{p, s, u};
-use super::ModalSetup;
 use crate::kernels::modal::{
     advance_step_from, delayed_torque, explicit_command, fold_switch_on_peak, initial_sample,
     measured_rate, metric_config, outputs, record_sample, record_trajectory, step_knowns, Knowns,
     StepOut, MAX_SLOTS,
 };
 use crate::kernels::shared::metrics::MetricConfig;
-#[cfg(target_arch = "x86_64")]
-use crate::metrics::lanes::{Avx2, Avx512};
-use crate::metrics::lanes::{Baseline, ConfigLanes, MetricLanes, MetricsIsa, SampleLanes};
 use crate::metrics::slot;
 use crate::real::Real;
+use crate::scheme::batch::{param_row, InstanceState};
 use crate::scheme::layout::NO_TRAJECTORY;
-use crate::scheme::mirror::{param_row, InstanceState};
+use crate::scheme::modal::layout::{p, s, u};
+use crate::scheme::modal::ModalSetup;
 use crate::scheme::KernelBatch;
 
 /// Lanes per group for a scalar of `bytes` bytes: one 512-bit register (8 f64, 16 f32).

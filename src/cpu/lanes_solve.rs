@@ -10,11 +10,11 @@
 //! roots and divisions, a different count in each lane) made a masked solve no faster than the
 //! scalar one.
 
-use super::layout::p;
+use super::lanes_metrics::sel;
 use crate::kernels::modal::{newton_tolerances, NEWTON_MAX_ITER};
 use crate::kernels::shared::envelope::{anchor_step, atanh, atanh_series, SERIES_REACH};
-use crate::metrics::lanes::sel;
 use crate::real::Real;
+use crate::scheme::modal::layout::p;
 
 /// A group's constant inputs of the solve, lane-minor: the gains, the barrier's clamp data and the
 /// whole-step affine set, gathered once per group from the parameter rows: the FOH set

@@ -1,69 +1,26 @@
-//! The CPU backend: runs a [`KernelBatch`] on a rayon pool. [`run_mirror`] is the scalar mirror of
-//! the kernels, one instance per task: the reference the GPU is checked against. [`run_cpu`] is
-//! the CPU backend users run: the modal scheme through the lane engine (`modal/lanes.rs`, the same
-//! operations on 8 f64 or 16 f32 instances at once, bit-identical to the mirror), the FD scheme
-//! through the scalar mirror.
+//! The CPU executors, beside [`crate::gpu`]: they run a [`KernelBatch`] on a rayon pool.
+//! [`run_mirror`] is the scalar mirror of the kernels ([`crate::kernels`]), one instance per
+//! task: the reference the GPU is checked against. [`run_cpu`] is the CPU backend users run: the
+//! modal scheme through the lane engine ([`lanes`], the same operations on 8 f64 or 16 f32
+//! instances at once, bit-identical to the mirror; its torque solve in [`lanes_solve`], its metric
+//! accumulator in [`lanes_metrics`]), the FD scheme through the scalar mirror.
 
-use super::layout::TRAJ_COLUMNS;
-use super::modal::lanes::{lanes_for, run_lane_group, LaneResult};
-use super::modal::layout::u as modal_u;
-use super::prepare::KernelBatch;
-use super::KernelScheme;
+pub mod lanes;
+pub mod lanes_metrics;
+pub mod lanes_solve;
+
 use crate::kernels::modal::run_steps as modal_run_steps;
 use crate::kernels::step::run_steps;
 use crate::metrics::Metrics;
 use crate::real::{Precision, Real};
+use crate::scheme::batch::{param_row, BatchResult, InstanceState};
+use crate::scheme::layout::TRAJ_COLUMNS;
+use crate::scheme::modal::layout::u as modal_u;
+use crate::scheme::prepare::KernelBatch;
+use crate::scheme::KernelScheme;
+use lanes::{lanes_for, run_lane_group, LaneResult};
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicU64, Ordering};
-
-/// The per-instance state a kernel keeps between chunks, whichever scheme (the GPU keeps the same
-/// in its struct-of-arrays buffers).
-#[derive(Debug, Clone)]
-pub struct InstanceState<R> {
-    /// `setup.state_count()` slots, laid out by the scheme's `layout::s`.
-    pub state: Vec<R>,
-    /// Metric accumulator.
-    pub metrics: [R; crate::metrics::slot::COUNT],
-    /// Delayed-command ring buffer (`ring_slots` entries).
-    pub ring: Vec<R>,
-}
-
-impl<R: Real> InstanceState<R> {
-    /// At rest, undeformed, theta = 0: e(0) = -theta_d (the scheme's own initial state).
-    pub fn initial(setup: &super::BatchSetup, theta_d: f64) -> Self {
-        let state = setup
-            .initial_state(theta_d)
-            .into_iter()
-            .map(R::from_f64)
-            .collect();
-        Self {
-            state,
-            metrics: crate::kernels::shared::metrics::metrics_init(),
-            ring: vec![R::zero(); setup.ring_slots as usize],
-        }
-    }
-}
-
-/// Results of one batch, whichever backend ran it.
-#[derive(Debug, Clone)]
-pub struct BatchResult {
-    /// Per instance, in batch order.
-    pub metrics: Vec<Metrics>,
-    /// Raw accumulator slots per instance (for conformance checks), `metrics::slot::COUNT` each.
-    pub raw_metrics: Vec<Vec<f64>>,
-    /// Captured trajectories, in capture-slot order: `traj_samples` rows of
-    /// [`TRAJ_COLUMNS`] each (rows past a divergence stay zero).
-    pub trajectories: Vec<Vec<[f64; 8]>>,
-}
-
-/// Casts one instance's parameter row to the kernel precision, as the GPU upload does.
-pub fn param_row<R: Real>(batch: &KernelBatch, k: usize) -> Vec<R> {
-    let w = batch.setup.param_count();
-    batch.params[k * w..(k + 1) * w]
-        .iter()
-        .map(|&x| R::from_f64(x))
-        .collect()
-}
 
 /// Runs one instance of the batch through its scheme's mirror: (raw metrics, trajectory).
 fn run_instance<R: Real>(
@@ -76,7 +33,7 @@ fn run_instance<R: Real>(
     let uw = setup.uparam_count();
     let ur = &batch.uparams[k * uw..(k + 1) * uw];
     let slot = ur[setup.traj_slot_index()];
-    let mut traj = (slot != super::layout::NO_TRAJECTORY).then(|| vec![R::zero(); samples]);
+    let mut traj = (slot != crate::scheme::layout::NO_TRAJECTORY).then(|| vec![R::zero(); samples]);
     let mut st = InstanceState::<R>::initial(&setup, batch.theta_d[k]);
     match setup.scheme {
         KernelScheme::Fd => run_steps(

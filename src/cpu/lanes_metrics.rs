@@ -1,17 +1,17 @@
-//! [`crate::kernels::shared::metrics::metrics_update`] across the lanes of a CPU lane group (`scheme::modal::lanes`), for the
+//! [`crate::kernels::shared::metrics::metrics_update`] across the lanes of a CPU lane group ([`super::lanes`]), for the
 //! samples after the first: the same operations in the same order per lane, every per-lane branch a
 //! select, so that it vectorises and stays bit for bit the scalar accumulator (`tests/lanes.rs`).
 //! The sample index is the group's own (the lanes step in lockstep), so the branches on it stay
 //! branches.
 
-use super::{peak, peak_prev, slot, DIVERGED_E_RAD, DIVERGED_INPUT, PEAKS};
+use crate::metrics::{peak, peak_prev, slot, DIVERGED_E_RAD, DIVERGED_INPUT, PEAKS};
 use crate::real::Real;
 
 /// A group's accumulators, slot-major: `m[slot][lane]`.
 pub type MetricLanes<R, const W: usize> = [[R; W]; slot::COUNT];
 
 /// Declares [`SampleLanes`] from the one list of a sample's fields,
-/// [`super::sample::with_sample_fields`]: every field but `n` (the group's), one value per lane.
+/// [`crate::metrics::sample::with_sample_fields`]: every field but `n` (the group's), one value per lane.
 macro_rules! sample_lanes_struct {
     ($(#[$n_doc:meta])* n: u32; $( $(#[$doc:meta])* $name:ident: $ty:ident; )*) => {
         /// One sample of every lane (the fields of
@@ -21,7 +21,7 @@ macro_rules! sample_lanes_struct {
         }
     };
 }
-super::sample::with_sample_fields!(sample_lanes_struct);
+crate::metrics::sample::with_sample_fields!(sample_lanes_struct);
 
 /// The per-lane part of [`crate::kernels::shared::metrics::MetricConfig`] (the sample counts are the group's).
 pub struct ConfigLanes<R, const W: usize> {
