@@ -864,7 +864,20 @@ fn run_steps(n0: u32, n1: u32) -> u32 {
         let e = o.x;
         let w_tip = o.w;
         let t = real(n) * pr[P_DT];
-        let sample = Sample(n, t, e, out.rho, w_tip, out.tau, out.tau_left, out.f, out.clamped, out.limited, out.f_limited);
+        // Named, field by field (the struct is generated from src/metrics/sample.rs; a field
+        // left out would read 0: tests/sample_layout.rs checks that every one is set).
+        var sample: Sample;
+        sample.n = n;
+        sample.t = t;
+        sample.e = e;
+        sample.rho = out.rho;
+        sample.w_tip = w_tip;
+        sample.tau = out.tau;
+        sample.tau_left = out.tau_left;
+        sample.f = out.f;
+        sample.clamped = out.clamped;
+        sample.limited = out.limited;
+        sample.f_limited = out.f_limited;
         // Peaks between samples (stiff sub-steps) count too; metrics_update keeps the verdict rule.
         if (n > 0u) {
             m[M_MAX_E_OVER_RHO] = rmax(m[M_MAX_E_OVER_RHO], out.sub_peak);

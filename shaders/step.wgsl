@@ -205,7 +205,20 @@ fn run_steps(n0: u32, n1: u32) {
         let ev = evaluate(n);
         let e = st[S_E];
         let w_tip = w[NODES - 1u];
-        let sample = Sample(n, ev.t, e, ev.rho, w_tip, ev.tau, ev.tau_left, ev.f, ev.clamped, false, false);
+        // Named, field by field (the struct is generated from src/metrics/sample.rs; a field
+        // left out would read 0: tests/sample_layout.rs checks that every one is set).
+        var sample: Sample;
+        sample.n = n;
+        sample.t = ev.t;
+        sample.e = e;
+        sample.rho = ev.rho;
+        sample.w_tip = w_tip;
+        sample.tau = ev.tau;
+        sample.tau_left = ev.tau_left;
+        sample.f = ev.f;
+        sample.clamped = ev.clamped;
+        sample.limited = false;
+        sample.f_limited = false;
         if (!metrics_update(&m, sample, cfg)) {
             return;
         }

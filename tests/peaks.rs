@@ -3,7 +3,7 @@
 //! `peaks_unresolved`: there the unsaturated barrier law's spike is set by the closest approach,
 //! which neither tier resolves. Elsewhere the kernel's peaks match the truth tier's.
 
-use flexsweep::metrics::{Metrics, PEAK_RESOLVED_MARGIN};
+use flexsweep::metrics::{peaks_unresolved as unresolved, Metrics, PEAK_RESOLVED_MARGIN};
 use flexsweep::params::{Instance, Numerics};
 use flexsweep::truth::{simulate_truth, TruthOptions};
 use std::path::Path;
@@ -46,7 +46,7 @@ fn peaks_of_a_run_clear_of_the_envelope_are_resolved_and_match_the_truth() {
         "{}",
         t.max_e_over_rho
     );
-    assert!(!k.peaks_unresolved() && !t.peaks_unresolved());
+    assert!(!k.peaks_unresolved && !t.peaks_unresolved);
     assert!(
         rel(k.tau_max_nm, t.tau_max_nm) < 1.2e-2,
         "tau {} vs {}",
@@ -75,7 +75,7 @@ fn barrier_rider_torque_peak_is_flagged_unresolved_in_both_tiers() {
     let (k, t) = both_tiers(&inst, &numerics);
     assert!(k.inside_envelope() && t.inside_envelope());
     assert!(1.0 - t.max_e_over_rho < PEAK_RESOLVED_MARGIN);
-    assert!(k.peaks_unresolved() && t.peaks_unresolved());
+    assert!(k.peaks_unresolved && t.peaks_unresolved);
     assert!(
         t.tau_max_nm > 2.0 * k.tau_max_nm,
         "tau {} vs {}",
@@ -92,19 +92,18 @@ fn barrier_rider_torque_peak_is_flagged_unresolved_in_both_tiers() {
 #[test]
 fn peaks_unresolved_rule_at_the_margin_and_for_left_or_diverged_runs() {
     let (inst, numerics) = tight(5.0, 120.0, 0.02, 0.05);
-    let mut m = flexsweep::engine::simulate_kernel(&inst, &numerics, "cpu", "f64")
+    let m = flexsweep::engine::simulate_kernel(&inst, &numerics, "cpu", "f64")
         .unwrap()
         .0;
-    m.diverged = false;
-    m.max_e_over_rho = 1.0 - PEAK_RESOLVED_MARGIN;
-    assert!(!m.peaks_unresolved());
-    m.max_e_over_rho = 1.0 - 0.99 * PEAK_RESOLVED_MARGIN;
-    assert!(m.peaks_unresolved());
-    m.max_e_over_rho = 1.2;
-    assert!(m.peaks_unresolved());
-    m.max_e_over_rho = f64::NAN;
-    assert!(m.peaks_unresolved());
-    m.max_e_over_rho = 0.5;
-    m.diverged = true;
-    assert!(m.peaks_unresolved());
+    assert_eq!(
+        m.peaks_unresolved,
+        unresolved(m.max_e_over_rho, m.diverged),
+        "the column is the rule"
+    );
+    assert!(!unresolved(1.0 - PEAK_RESOLVED_MARGIN, false));
+    assert!(unresolved(1.0 - 0.99 * PEAK_RESOLVED_MARGIN, false));
+    assert!(unresolved(1.2, false));
+    assert!(unresolved(f64::NAN, false));
+    assert!(unresolved(0.5, true));
+    assert!(!unresolved(0.5, false));
 }

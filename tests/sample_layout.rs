@@ -1,12 +1,13 @@
-//! The per-sample quantities and the peaks, declared once (`src/metrics/sample.rs`,
-//! `peaks!` in `src/metrics.rs`), checked where the executors use them: the WGSL `struct Sample`
-//! of every assembled kernel, parsed by naga (no adapter needed), has the Rust declaration's
-//! fields in its order with the kernel precision's types; and every executor (the CPU mirror, the
-//! WGSL kernels, the CPU lanes) has one producer line per every-sample peak, in peak order.
+//! The per-sample quantities and the peaks, declared once (`src/metrics/sample.rs`, and the
+//! `[peak ...]` rows of the metric registry, `src/metrics/registry.rs`), checked where the
+//! executors use them: the WGSL `struct Sample` of every assembled kernel, parsed by naga (no
+//! adapter needed), has the Rust declaration's fields in its order with the kernel precision's
+//! types; every WGSL producer sets each field by name; and every executor (the CPU mirror, the
+//! WGSL kernels, the CPU lanes) has one producer line per peak, in peak order.
 
 use flexsweep::gpu::{kernel_source, modal_kernel_source};
 use flexsweep::metrics::sample::SAMPLE_FIELDS;
-use flexsweep::metrics::{peak, PEAKS, PEAK_NAMED, PEAK_WINDOWS};
+use flexsweep::metrics::{PEAKS, PEAK_NAMED};
 use std::path::Path;
 
 fn module(src: &str) -> naga::Module {
@@ -85,16 +86,13 @@ fn producer_lines(text: &str, name: &str) -> Vec<String> {
         .collect()
 }
 
-/// A new every-sample peak is one row of `peaks!` plus one producer line per executor: this fails
-/// until each executor has it (the arrays' lengths, `peak::EVERY_SAMPLE`, fail to compile in Rust
+/// A new peak is one registry row marked `[peak ...]` plus one producer line per executor: this
+/// fails until each executor has it (the arrays' lengths, `peak::COUNT`, fail to compile in Rust
 /// and to validate in WGSL before that; this names the executor and the order).
 #[test]
 fn every_executor_has_one_producer_line_per_peak() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let want: Vec<String> = PEAK_NAMED[..peak::EVERY_SAMPLE]
-        .iter()
-        .map(|(n, _)| n.to_string())
-        .collect();
+    let want: Vec<String> = PEAK_NAMED.iter().map(|(n, _)| n.to_string()).collect();
     for (file, function) in [
         ("src/kernels/shared/metrics.rs", "peak_values"),
         ("shaders/shared/metrics.wgsl", "peak_values"),
@@ -104,16 +102,60 @@ fn every_executor_has_one_producer_line_per_peak() {
         assert_eq!(
             producer_lines(&text, function),
             want,
-            "{file} `{function}`: one line per every-sample peak, in peak order"
+            "{file} `{function}`: one line per peak, in peak order"
         );
     }
-    // The peak table itself: distinct slots, every-sample peaks first, the windowed ones after.
     for (k, s) in PEAKS.iter().enumerate() {
         assert!(!PEAKS[..k].contains(s), "peak {k} tracks a slot twice");
     }
-    assert!(PEAK_WINDOWS[..peak::EVERY_SAMPLE]
-        .iter()
-        .all(|w| *w == flexsweep::metrics::PeakWindow::EverySample));
+}
+
+/// The WGSL kernels build their `Sample` by name, never positionally (naga would not catch two
+/// swapped reals): each producer declares `var sample: Sample;` once and then sets every declared
+/// field exactly once (a field left out would silently read 0). Fails until a new field is set in
+/// each kernel.
+#[test]
+fn wgsl_producers_set_every_sample_field_by_name() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    for file in ["shaders/step.wgsl", "shaders/modal.wgsl"] {
+        let text = std::fs::read_to_string(root.join(file)).unwrap();
+        assert_eq!(
+            text.matches("var sample: Sample;").count(),
+            1,
+            "{file}: one named `Sample`"
+        );
+        assert!(
+            !text.contains("Sample("),
+            "{file}: a positional `Sample(...)`"
+        );
+        for (name, _) in SAMPLE_FIELDS {
+            let set = text.matches(&format!("sample.{name} = ")).count();
+            assert_eq!(set, 1, "{file}: `sample.{name}` set {set} times");
+        }
+        for line in text.lines().map(str::trim) {
+            if let Some((field, _)) = line
+                .strip_prefix("sample.")
+                .and_then(|r| r.split_once(" = "))
+            {
+                assert!(
+                    SAMPLE_FIELDS.iter().any(|(n, _)| *n == field),
+                    "{file}: `sample.{field}` is not a declared field"
+                );
+            }
+        }
+    }
+    for dir in ["shaders", "shaders/shared"] {
+        for entry in std::fs::read_dir(root.join(dir)).unwrap() {
+            let path = entry.unwrap().path();
+            if path.extension().is_some_and(|e| e == "wgsl") {
+                let text = std::fs::read_to_string(&path).unwrap();
+                assert!(
+                    !text.contains("Sample("),
+                    "{path:?}: a positional `Sample(...)`"
+                );
+            }
+        }
+    }
 }
 
 /// Every peak-tracked maximum reaches `metrics.csv`: a marker in its slot comes out as the value

@@ -1,5 +1,5 @@
 // The per-instance metric accumulator. Mirror: src/kernels/shared/metrics.rs (`refine_peak`,
-// `MetricConfig`, `sample_diverged`, `peak_values`, `start_peaks`, `refine_peaks`,
+// `MetricConfig`, `sample_diverged`, `peak_values`, `peak_window_start`, `fold_peaks`,
 // `metric_crossings`, `metric_totals`, `envelope_verdict`, `metrics_update`). As there,
 // everything is an argument: `m` points to the instance's accumulator (the kernel's private
 // array, loaded and stored by the kernel), `c` holds the run-wide constants. `peak_slots()` (the
@@ -48,34 +48,41 @@ fn sample_diverged(s: Sample, tip_bound: real) -> bool {
     return !(e_ok && w_ok && u_ok);
 }
 
-// Every-sample peak quantities, in peak order (`M_PEAK_*`): one line per peak. The loops over
-// them count with `q`, which the modal source's unroller leaves rolled (as they always were).
-fn peak_values(s: Sample, c: MetricConfig) -> array<real, M_PEAK_EVERY_SAMPLE> {
-    return array<real, M_PEAK_EVERY_SAMPLE>(
+// The peak-tracked quantities, in peak order (`M_PEAK_*`, the registry's column order): one line
+// per peak. The loop over them counts with `q`, which the modal source's unroller leaves rolled.
+fn peak_values(s: Sample, c: MetricConfig) -> array<real, M_PEAK_COUNT> {
+    return array<real, M_PEAK_COUNT>(
         abs(s.e) / s.rho, // MAX_E_OVER_RHO
         s.e + c.theta_d, // THETA_MAX
-        s.w_tip, // TIP_MAX
         -s.w_tip, // TIP_MIN
+        s.w_tip, // TIP_MAX
+        abs(s.w_tip), // TIP_RESIDUAL
         abs(s.tau), // TAU_MAX
         abs(s.f), // F_MAX
     );
 }
 
-fn start_peaks(m: ptr<private, array<real, M_COUNT>>, now: array<real, M_PEAK_EVERY_SAMPLE>) {
-    let peaks = peak_slots();
-    for (var q = 0u; q < M_PEAK_EVERY_SAMPLE; q = q + 1u) {
-        (*m)[peaks[q]] = now[q];
-        (*m)[M_PEAK_PREV + 2u * q] = now[q];
-        (*m)[M_PEAK_PREV + 2u * q + 1u] = now[q];
+fn peak_window_start(q: u32, c: MetricConfig) -> u32 {
+    if (peak_in_residual()[q]) {
+        return c.residual_start;
     }
+    return 0u;
 }
 
-fn refine_peaks(m: ptr<private, array<real, M_COUNT>>, now: array<real, M_PEAK_EVERY_SAMPLE>, n: u32) {
+fn fold_peaks(m: ptr<private, array<real, M_COUNT>>, now: array<real, M_PEAK_COUNT>, c: MetricConfig, n: u32) {
     let peaks = peak_slots();
-    for (var q = 0u; q < M_PEAK_EVERY_SAMPLE; q = q + 1u) {
-        // The torque's parabola must not start before a delayed torque's switch-on.
-        let refine = q != M_PEAK_TAU_MAX || (*m)[M_PEAK_PREV + 2u * q + 1u] != real(0.0);
-        refine_peak(m, peaks[q], M_PEAK_PREV + 2u * q, now[q], n, refine);
+    for (var q = 0u; q < M_PEAK_COUNT; q = q + 1u) {
+        let start = peak_window_start(q, c);
+        let prev = M_PEAK_PREV + 2u * q;
+        if (n == start) {
+            (*m)[peaks[q]] = now[q];
+            (*m)[prev] = now[q];
+            (*m)[prev + 1u] = now[q];
+        } else if (n > start) {
+            // The torque's parabola must not start before a delayed torque's switch-on.
+            let tau_on = q != M_PEAK_TAU_MAX || (*m)[prev + 1u] != real(0.0);
+            refine_peak(m, peaks[q], prev, now[q], n, n >= start + 2u && tau_on);
+        }
     }
 }
 
@@ -147,18 +154,13 @@ fn metrics_update(m: ptr<private, array<real, M_COUNT>>, s: Sample, c: MetricCon
     let abs_e = abs(s.e);
     let violation_gap = abs_e - s.rho;
     let settle_gap = abs_e - c.settle_tol;
-    let now = peak_values(s, c);
+    fold_peaks(m, peak_values(s, c), c, s.n);
     if (s.n == 0u) {
-        start_peaks(m, now);
         if (violation_gap >= zero) {
             (*m)[M_FIRST_VIOLATION] = zero;
         }
     } else {
-        refine_peaks(m, now, s.n);
         metric_crossings(m, s, c, violation_gap, settle_gap);
-    }
-    if (s.n >= c.residual_start) {
-        refine_peak(m, M_TIP_RESIDUAL, M_PEAK_PREV + 2u * M_PEAK_TIP_RESIDUAL, abs(s.w_tip), s.n, s.n >= c.residual_start + 2u);
     }
     if (s.n == 0u && settle_gap > zero) {
         (*m)[M_SETTLING_TIME] = zero;

@@ -4,7 +4,9 @@
 //! The sample index is the group's own (the lanes step in lockstep), so the branches on it stay
 //! branches.
 
-use crate::metrics::{peak, peak_prev, slot, DIVERGED_E_RAD, DIVERGED_INPUT, PEAKS};
+use crate::metrics::{
+    peak, peak_prev, slot, DIVERGED_E_RAD, DIVERGED_INPUT, PEAKS, PEAK_IN_RESIDUAL,
+};
 use crate::real::Real;
 
 /// A group's accumulators, slot-major: `m[slot][lane]`.
@@ -111,35 +113,50 @@ fn sample_diverged_lanes<R: Real, const W: usize>(
 fn peak_values_lanes<R: Real, const W: usize>(
     s: &SampleLanes<R, W>,
     c: &ConfigLanes<R, W>,
-) -> [[R; W]; peak::EVERY_SAMPLE] {
+) -> [[R; W]; peak::COUNT] {
     let (e, w) = (&s.e, &s.w_tip);
     [
         lanes(|l| e[l].abs() / s.rho[l]), // MAX_E_OVER_RHO
         lanes(|l| e[l] + c.theta_d[l]),   // THETA_MAX
-        *w,                               // TIP_MAX
         lanes(|l| -w[l]),                 // TIP_MIN
+        *w,                               // TIP_MAX
+        lanes(|l| w[l].abs()),            // TIP_RESIDUAL
         lanes(|l| s.tau[l].abs()),        // TAU_MAX
         lanes(|l| s.f[l].abs()),          // F_MAX
     ]
 }
 
-/// [`crate::kernels::shared::metrics::refine_peaks`] across the lanes, written back where `upd`.
+/// [`crate::kernels::shared::metrics::fold_peaks`] across the lanes (sample `n >= 1`), written
+/// back where `upd`.
 #[inline(always)]
-fn refine_peaks_lanes<R: Real, const W: usize>(
+fn fold_peaks_lanes<R: Real, const W: usize>(
     m: &mut MetricLanes<R, W>,
-    now: &[[R; W]; peak::EVERY_SAMPLE],
+    now: &[[R; W]; peak::COUNT],
+    c: &ConfigLanes<R, W>,
     n: u32,
     upd: &[bool; W],
 ) {
     for (k, x) in now.iter().enumerate() {
-        // The torque's parabola must not start before a delayed torque's switch-on (the mirror's rule).
-        let refine = if k == peak::TAU_MAX {
-            let prev2 = m[peak_prev(k) + 1];
-            lanes(|l| prev2[l] != R::zero())
+        let start = if PEAK_IN_RESIDUAL[k] {
+            c.residual_start
         } else {
-            [true; W]
+            0
         };
-        refine_peak_lanes(m, PEAKS[k], peak_prev(k), x, n, upd, &refine);
+        let (mx, p1, p2) = (m[PEAKS[k]], m[peak_prev(k)], m[peak_prev(k) + 1]);
+        if n == start {
+            m[PEAKS[k]] = lanes(|l| sel(upd[l], x[l], mx[l]));
+            m[peak_prev(k)] = lanes(|l| sel(upd[l], x[l], p1[l]));
+            m[peak_prev(k) + 1] = lanes(|l| sel(upd[l], x[l], p2[l]));
+        } else if n > start {
+            // The torque's parabola must not start before a delayed torque's switch-on (the mirror's rule).
+            let inside = n >= start + 2;
+            let refine = if k == peak::TAU_MAX {
+                lanes(|l| inside & (p2[l] != R::zero()))
+            } else {
+                [inside; W]
+            };
+            refine_peak_lanes(m, PEAKS[k], peak_prev(k), x, n, upd, &refine);
+        }
     }
 }
 
@@ -286,20 +303,9 @@ pub fn metrics_update_lanes<R: Real, const W: usize>(
     let abs_e: [R; W] = lanes(|l| s.e[l].abs());
     let violation_gap: [R; W] = lanes(|l| abs_e[l] - s.rho[l]);
     let settle_gap: [R; W] = lanes(|l| abs_e[l] - c.settle_tol[l]);
-    refine_peaks_lanes(m, &peak_values_lanes(s, c), n, &upd);
+    fold_peaks_lanes(m, &peak_values_lanes(s, c), c, n, &upd);
     let (prev_v, prev_s) = (m[PREV_VIOLATION_GAP], m[PREV_SETTLE_GAP]);
     metric_crossings_lanes(m, s, c, &upd, &violation_gap, &settle_gap);
-    if n >= c.residual_start {
-        refine_peak_lanes(
-            m,
-            TIP_RESIDUAL,
-            peak_prev(peak::TIP_RESIDUAL),
-            &lanes(|l| s.w_tip[l].abs()),
-            n,
-            &upd,
-            &[n >= c.residual_start + 2; W],
-        );
-    }
     metric_totals_lanes(m, s, c, n, &upd, &violation_gap);
     envelope_verdict_lanes(m, &upd);
     m[PREV_VIOLATION_GAP] = lanes(|l| sel(upd[l], violation_gap[l], prev_v[l]));

@@ -6,14 +6,15 @@
 //! objectives (`crate::search::OBJECTIVE_METRICS`) and the conformance tolerances
 //! (`crate::conform::tolerance`). The WGSL slot constants come from [`super::slot::NAMED`].
 //!
-//! Adding a metric (see docs/conformance.md, "Adding a metric"): the accumulator (a slot in
-//! [`super::slot`], its update in [`crate::kernels::shared::metrics::metrics_update`] and, line for line, in
-//! `shaders/shared/metrics.wgsl`, a field of [`super::Metrics`] read in
-//! [`super::Metrics::from_slots`]) and one row here. A peak metric is a row of `peaks!` in
-//! [`super`] plus one line per executor's `peak_values`; a new per-sample quantity a row of
+//! Adding a metric (see docs/conformance.md, "Adding a metric"): one row of the `metrics!` table
+//! (which generates the field of [`Metrics`] and its reading of the accumulator), plus, when it
+//! needs one, a slot in [`super::slot`] and its update in
+//! [`crate::kernels::shared::metrics::metrics_update`] and, line for line, in
+//! `shaders/shared/metrics.wgsl` and the lanes. A peak metric is its row, marked `[peak NAME:
+//! Window]`, plus one line per executor's `peak_values`; a new per-sample quantity a row of
 //! [`super::sample`] (docs/adding-a-metric.md).
 
-use super::Metrics;
+use super::{slot, PeakWindow};
 
 /// Tolerance of one compared quantity: `|gpu - cpu| <= abs + rel * |cpu|`.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -136,10 +137,136 @@ const fn ranked(label: &'static str, unit: &'static str, over: Over) -> Option<R
     Some(Ranked { label, unit, over })
 }
 
-/// Every metric, in the column order of `metrics.csv` (the first fifteen are the contract of
-/// `simulate`; append new metrics at the end).
-pub const METRICS: &[MetricDef] = &[
-    MetricDef {
+/// A metric field's value as the registry's `value` gives it (None: absent).
+pub trait MetricValue {
+    /// The value, as f64 (a flag is 0 or 1).
+    fn metric_value(&self) -> Option<f64>;
+}
+
+impl MetricValue for f64 {
+    fn metric_value(&self) -> Option<f64> {
+        Some(*self)
+    }
+}
+
+impl MetricValue for Option<f64> {
+    fn metric_value(&self) -> Option<f64> {
+        *self
+    }
+}
+
+impl MetricValue for bool {
+    fn metric_value(&self) -> Option<f64> {
+        Some(*self as u8 as f64)
+    }
+}
+
+impl MetricValue for u64 {
+    fn metric_value(&self) -> Option<f64> {
+        Some(*self as f64)
+    }
+}
+
+/// A 0/1 flag slot, read as a bool.
+fn flag(x: f64) -> bool {
+    x > 0.5
+}
+
+/// A time slot that holds -1 while the event has not happened.
+fn time(x: f64) -> Option<f64> {
+    if x >= 0.0 {
+        Some(x)
+    } else {
+        None
+    }
+}
+
+/// Applies a row's read to a finished accumulator (`g(slot)`: the slot's value as f64).
+fn read_slots<T>(g: &dyn Fn(usize) -> f64, read: impl FnOnce(&dyn Fn(usize) -> f64) -> T) -> T {
+    read(g)
+}
+
+/// Declares the metrics from their rows: the [`Metrics`] struct and
+/// [`Metrics::from_slots`], [`METRICS`], and from the rows marked `[peak SLOT: Window]` the
+/// peak-tracked maxima (`super::peak`: their indices and count, [`PEAKS`], [`PEAK_WINDOWS`],
+/// [`PEAK_NAMED`], and the slots of their maxima, [`peak_slot`], re-exported in `super::slot`).
+macro_rules! metrics {
+    ($(
+        $(#[$doc:meta])*
+        $name:ident: $ty:ty $([peak $peak:ident: $window:ident])? = $read:expr => { $($def:tt)* };
+    )*) => {
+        /// Finished metrics of one run, in SI units, as written to `metrics.csv` (one field per
+        /// column, declared with it in [`METRICS`]).
+        #[derive(Debug, Clone, Copy, PartialEq)]
+        pub struct Metrics {
+            $( $(#[$doc])* pub $name: $ty, )*
+        }
+
+        impl Metrics {
+            /// Reads a finished accumulator (each field as its row in [`METRICS`] reads it).
+            pub fn from_slots<R: crate::real::Real>(m: &[R]) -> Self {
+                let g = |k: usize| m[k].to_f64();
+                Self { $( $name: read_slots(&g, $read), )* }
+            }
+        }
+
+        /// Every metric, in the column order of `metrics.csv`.
+        pub const METRICS: &[MetricDef] = &[$(
+            MetricDef {
+                $($def)*
+                value: {
+                    fn value(m: &Metrics) -> Option<f64> {
+                        <$ty as MetricValue>::metric_value(&m.$name)
+                    }
+                    value
+                },
+            },
+        )*];
+
+        #[allow(non_camel_case_types, clippy::upper_case_acronyms)]
+        #[repr(usize)]
+        enum PeakIndex { $($( $peak, )?)* }
+
+        /// The peak-tracked maxima, numbered in column order: peak `k` keeps its running maximum in
+        /// slot `PEAKS[k]` (`slot::<NAME>`) and its two previous values in `peak_prev(k)` and the
+        /// slot after it (also emitted as WGSL constants `M_PEAK_<NAME>`).
+        pub mod peak {
+            $($(
+                /// Index of this peak-tracked maximum (its metric's row says what it holds).
+                pub const $peak: usize = super::PeakIndex::$peak as usize;
+            )?)*
+            /// Number of peak-tracked maxima.
+            pub const COUNT: usize = [$($( $peak, )?)*].len();
+        }
+
+        /// The slot of each peak-tracked maximum (after the fixed slots, in [`peak`] order),
+        /// re-exported in `crate::metrics::slot`.
+        pub mod peak_slot {
+            $($(
+                /// Slot of this peak-tracked maximum.
+                pub const $peak: usize = crate::metrics::slot::PEAK_MAX + super::peak::$peak;
+            )?)*
+        }
+
+        /// The slot of each peak-tracked maximum, in [`peak`] order.
+        pub const PEAKS: [usize; peak::COUNT] = [$($( peak_slot::$peak, )?)*];
+        /// When each peak is sampled, in [`peak`] order.
+        pub const PEAK_WINDOWS: [PeakWindow; peak::COUNT] = [$($( PeakWindow::$window, )?)*];
+        /// Every peak by name, in [`peak`] order (emitted as WGSL constants `M_PEAK_<NAME>`, and
+        /// its slot as `M_<NAME>`).
+        pub const PEAK_NAMED: [(&str, usize); peak::COUNT] =
+            [$($( (stringify!($peak), peak::$peak), )?)*];
+    };
+}
+
+// Every metric, in the column order of `metrics.csv` (the first fifteen are the contract of
+// `simulate`; append new metrics at the end). Each row: the doc, field and type of
+// [`Metrics`], a peak-tracked maximum's declaration (`[peak SLOT: Window]`, see [`super::peak`]),
+// how the field reads a finished accumulator (`g(slot)`: the slot's value as f64), and the
+// column's [`MetricDef`] without its `value` (which reads the field).
+metrics! {
+    /// max over samples of |e| / rho (dimensionless).
+    max_e_over_rho: f64 [peak MAX_E_OVER_RHO: EverySample] = |g| g(slot::MAX_E_OVER_RHO) => {
         key: "max_e_over_rho",
         unit: "1",
         label: "max |e|/ρ (–)",
@@ -148,9 +275,9 @@ pub const METRICS: &[MetricDef] = &[
         tol_f64: F64_VALUE,
         tol_f32: F32_VALUE,
         format: Format::Ratio,
-        value: |m| Some(m.max_e_over_rho),
-    },
-    MetricDef {
+    };
+    /// First time |e| >= rho, s; None when |e| < rho throughout.
+    first_violation_s: Option<f64> = |g| time(g(slot::FIRST_VIOLATION)) => {
         key: "first_violation_s",
         unit: "s",
         label: "first envelope violation (s)",
@@ -159,9 +286,9 @@ pub const METRICS: &[MetricDef] = &[
         tol_f64: F64_TIME,
         tol_f32: F32_TIME,
         format: Format::Optional,
-        value: |m| m.first_violation_s,
-    },
-    MetricDef {
+    };
+    /// Total time with |e| >= rho, s.
+    violation_time_s: f64 = |g| g(slot::VIOLATION_TIME) => {
         key: "violation_time_s",
         unit: "s",
         label: "time outside the envelope (s)",
@@ -170,9 +297,9 @@ pub const METRICS: &[MetricDef] = &[
         tol_f64: F64_TIME,
         tol_f32: F32_TIME,
         format: Format::Real,
-        value: |m| Some(m.violation_time_s),
-    },
-    MetricDef {
+    };
+    /// Last time |e| > settle_tol, s (0 when never above; the last sample's time when still above).
+    settling_time_s: f64 = |g| g(slot::SETTLING_TIME) => {
         key: "settling_time_s",
         unit: "s",
         label: "settling time, |e| ≤ tol (s)",
@@ -181,9 +308,9 @@ pub const METRICS: &[MetricDef] = &[
         tol_f64: F64_TIME,
         tol_f32: F32_TIME,
         format: Format::Real,
-        value: |m| Some(m.settling_time_s),
-    },
-    MetricDef {
+    };
+    /// Whether |e| <= settle_tol at the end of the run.
+    settled: bool = |g| !flag(g(slot::DIVERGED)) && g(slot::PREV_SETTLE_GAP) <= 0.0 => {
         key: "settled",
         unit: "flag",
         label: "settled at the horizon (0/1)",
@@ -192,9 +319,9 @@ pub const METRICS: &[MetricDef] = &[
         tol_f64: COUNT_EXACT,
         tol_f32: COUNT_EXACT,
         format: Format::Integer,
-        value: |m| Some(m.settled as u8 as f64),
-    },
-    MetricDef {
+    };
+    /// e at the last finite sample, rad.
+    e_final_rad: f64 = |g| g(slot::E_FINAL) => {
         key: "e_final_rad",
         unit: "rad",
         label: "e at the horizon (rad)",
@@ -203,9 +330,9 @@ pub const METRICS: &[MetricDef] = &[
         tol_f64: F64_ANGLE_TIP,
         tol_f32: F32_ANGLE_TIP,
         format: Format::Real,
-        value: |m| Some(m.e_final_rad),
-    },
-    MetricDef {
+    };
+    /// max theta, rad.
+    theta_max_rad: f64 [peak THETA_MAX: EverySample] = |g| g(slot::THETA_MAX) => {
         key: "theta_max_rad",
         unit: "rad",
         label: "max θ (rad)",
@@ -214,9 +341,9 @@ pub const METRICS: &[MetricDef] = &[
         tol_f64: F64_VALUE,
         tol_f32: F32_VALUE,
         format: Format::Real,
-        value: |m| Some(m.theta_max_rad),
-    },
-    MetricDef {
+    };
+    /// min of the tip deflection w(l, t), m (the accumulator keeps the maximum of -w).
+    tip_min_m: f64 [peak TIP_MIN: EverySample] = |g| -g(slot::TIP_MIN) => {
         key: "tip_min_m",
         unit: "m",
         label: "min tip deflection w(l) (m)",
@@ -225,9 +352,9 @@ pub const METRICS: &[MetricDef] = &[
         tol_f64: F64_ANGLE_TIP,
         tol_f32: F32_ANGLE_TIP,
         format: Format::Real,
-        value: |m| Some(m.tip_min_m),
-    },
-    MetricDef {
+    };
+    /// max of the tip deflection w(l, t), m.
+    tip_max_m: f64 [peak TIP_MAX: EverySample] = |g| g(slot::TIP_MAX) => {
         key: "tip_max_m",
         unit: "m",
         label: "max tip deflection w(l) (m)",
@@ -236,9 +363,9 @@ pub const METRICS: &[MetricDef] = &[
         tol_f64: F64_ANGLE_TIP,
         tol_f32: F32_ANGLE_TIP,
         format: Format::Real,
-        value: |m| Some(m.tip_max_m),
-    },
-    MetricDef {
+    };
+    /// max |w(l, t)| over the last 20 % of the horizon, m (residual vibration).
+    tip_residual_m: f64 [peak TIP_RESIDUAL: Residual] = |g| g(slot::TIP_RESIDUAL) => {
         key: "tip_residual_m",
         unit: "m",
         label: "residual tip vibration, last 20 % (m)",
@@ -247,9 +374,9 @@ pub const METRICS: &[MetricDef] = &[
         tol_f64: F64_ANGLE_TIP,
         tol_f32: F32_ANGLE_TIP,
         format: Format::Real,
-        value: |m| Some(m.tip_residual_m),
-    },
-    MetricDef {
+    };
+    /// max |tau| applied, N m.
+    tau_max_nm: f64 [peak TAU_MAX: EverySample] = |g| g(slot::TAU_MAX) => {
         key: "tau_max_nm",
         unit: "N m",
         label: "max |τ| (N m)",
@@ -258,9 +385,9 @@ pub const METRICS: &[MetricDef] = &[
         tol_f64: F64_VALUE,
         tol_f32: tol(1e-3, 1e-3),
         format: Format::Real,
-        value: |m| Some(m.tau_max_nm),
-    },
-    MetricDef {
+    };
+    /// max |f| applied, N.
+    f_max_n: f64 [peak F_MAX: EverySample] = |g| g(slot::F_MAX) => {
         key: "f_max_n",
         unit: "N",
         label: "max |f| (N)",
@@ -273,9 +400,9 @@ pub const METRICS: &[MetricDef] = &[
         tol_f64: F64_VALUE,
         tol_f32: tol(1e-4, 1e-3),
         format: Format::Real,
-        value: |m| Some(m.f_max_n),
-    },
-    MetricDef {
+    };
+    /// Number of samples at which the barrier clamp was active.
+    clamped_steps: u64 = |g| g(slot::CLAMPED).round() as u64 => {
         key: "clamped_steps",
         unit: "count",
         label: "clamped samples (–)",
@@ -284,9 +411,9 @@ pub const METRICS: &[MetricDef] = &[
         tol_f64: COUNT_EXACT,
         tol_f32: tol(3.0, 1e-3),
         format: Format::Integer,
-        value: |m| Some(m.clamped_steps as f64),
-    },
-    MetricDef {
+    };
+    /// Whether the state left the finite range (see [`super::DIVERGED_E_RAD`] and the bounds after it).
+    diverged: bool = |g| flag(g(slot::DIVERGED)) => {
         key: "diverged",
         unit: "flag",
         label: "diverged (0/1)",
@@ -295,9 +422,9 @@ pub const METRICS: &[MetricDef] = &[
         tol_f64: COUNT_EXACT,
         tol_f32: COUNT_EXACT,
         format: Format::Integer,
-        value: |m| Some(m.diverged as u8 as f64),
-    },
-    MetricDef {
+    };
+    /// Time of divergence, s; None when the run did not diverge.
+    diverged_at_s: Option<f64> = |g| time(g(slot::DIVERGED_AT)) => {
         key: "diverged_at_s",
         unit: "s",
         label: "divergence time (s)",
@@ -306,9 +433,9 @@ pub const METRICS: &[MetricDef] = &[
         tol_f64: F64_TIME,
         tol_f32: F32_TIME,
         format: Format::Optional,
-        value: |m| m.diverged_at_s,
-    },
-    MetricDef {
+    };
+    /// Torque effort int tau^2 dt, N^2 m^2 s.
+    effort_tau: f64 = |g| g(slot::EFFORT_TAU) => {
         key: "effort_tau_n2m2s",
         unit: "N^2 m^2 s",
         label: "torque effort ∫τ² dt (N² m² s)",
@@ -317,9 +444,9 @@ pub const METRICS: &[MetricDef] = &[
         tol_f64: F64_VALUE,
         tol_f32: F32_VALUE,
         format: Format::Real,
-        value: |m| Some(m.effort_tau),
-    },
-    MetricDef {
+    };
+    /// Tip-force effort int f^2 dt, N^2 s.
+    effort_f: f64 = |g| g(slot::EFFORT_F) => {
         key: "effort_f_n2s",
         unit: "N^2 s",
         label: "tip-force effort ∫f² dt (N² s)",
@@ -328,9 +455,9 @@ pub const METRICS: &[MetricDef] = &[
         tol_f64: F64_VALUE,
         tol_f32: F32_VALUE,
         format: Format::Real,
-        value: |m| Some(m.effort_f),
-    },
-    MetricDef {
+    };
+    /// Whether `tau_max_nm` and `f_max_n` are not resolved by either tier ([`super::peaks_unresolved`]).
+    peaks_unresolved: bool = |g| super::peaks_unresolved(g(slot::MAX_E_OVER_RHO), flag(g(slot::DIVERGED))) => {
         key: "peaks_unresolved",
         unit: "flag",
         label: "torque and force peaks unresolved (0/1)",
@@ -339,9 +466,10 @@ pub const METRICS: &[MetricDef] = &[
         tol_f64: COUNT_EXACT,
         tol_f32: COUNT_EXACT,
         format: Format::Integer,
-        value: |m| Some(m.peaks_unresolved() as u8 as f64),
-    },
-    MetricDef {
+    };
+    /// Time the actuator limited the applied torque (`act.*`: magnitude or slew rate), s; 0
+    /// without limits.
+    tau_saturated_s: f64 = |g| g(slot::TAU_SATURATED) => {
         key: "tau_saturated_s",
         unit: "s",
         label: "time the actuator limited the torque (s)",
@@ -350,9 +478,9 @@ pub const METRICS: &[MetricDef] = &[
         tol_f64: F64_TIME,
         tol_f32: F32_TIME,
         format: Format::Real,
-        value: |m| Some(m.tau_saturated_s),
-    },
-    MetricDef {
+    };
+    /// Time the tip thrusters' limit (`act.f_max_n`) decided the tip force, s; 0 without it.
+    f_saturated_s: f64 = |g| g(slot::F_SATURATED) => {
         key: "f_saturated_s",
         unit: "s",
         label: "time the thrusters limited the tip force (s)",
@@ -361,9 +489,8 @@ pub const METRICS: &[MetricDef] = &[
         tol_f64: F64_TIME,
         tol_f32: F32_TIME,
         format: Format::Real,
-        value: |m| Some(m.f_saturated_s),
-    },
-];
+    };
+}
 
 /// Number of metrics (columns).
 pub const METRIC_COUNT: usize = METRICS.len();
@@ -377,7 +504,7 @@ pub fn metric(key: &str) -> Option<&'static MetricDef> {
 mod tests {
     use super::*;
     use crate::kernels::shared::metrics::metrics_init;
-    use crate::metrics::{slot, COLUMN_UNITS};
+    use crate::metrics::COLUMN_UNITS;
 
     /// Issue 24, item 9: 0.999999999996 rounds to 1.0000000000e0 at 11 digits, which claims a
     /// violation in the file; it prints below 1, and everything else prints as before.
@@ -471,5 +598,15 @@ mod tests {
             );
         }
         assert_eq!(slot::NAMED.last(), Some(&("COUNT", slot::COUNT)));
+        // Every peak's slot too, after the fixed slots, distinct and inside the accumulator.
+        for (k, (name, _)) in crate::metrics::PEAK_NAMED.iter().enumerate() {
+            let v = crate::metrics::PEAKS[k];
+            assert!(
+                wgsl.contains(&format!("const M_{name}: u32 = {v}u;\n")),
+                "M_{name}"
+            );
+            assert!((slot::PEAK_MAX..slot::PEAK_PREV).contains(&v));
+            assert!(slot::NAMED.iter().all(|(n, _)| n != name), "`{name}` twice");
+        }
     }
 }

@@ -2,9 +2,9 @@
 //! [`crate::kernels::shared::metrics::Sample`] per step, and [`with_sample_fields`] is the one list
 //! of its fields. Generated from it: the Rust `Sample<R>`, the lane groups' `SampleLanes<R, W>`
 //! ([`crate::cpu::lanes_metrics`]), the WGSL `struct Sample` ([`wgsl_struct`], prepended to every
-//! kernel with the slot constants) and so the order of the WGSL constructor `Sample(...)`, which
-//! is the declaration's order. `tests/sample_layout.rs` compares the WGSL struct naga parses with
-//! [`SAMPLE_FIELDS`]. Adding a field: docs/adding-a-metric.md.
+//! kernel with the slot constants), which the WGSL producers set field by field, by name.
+//! `tests/sample_layout.rs` compares the WGSL struct naga parses with [`SAMPLE_FIELDS`] and checks
+//! that every producer sets each field once. Adding a field: docs/adding-a-metric.md.
 
 /// Calls `$then!` with the fields of a sample, in order: `n: u32` first (the step index, which a
 /// lane group shares), then `name: Type;` with `Type` one of `R` (a real: WGSL `real`), `bool`.
@@ -63,7 +63,7 @@ pub fn wgsl_type(rust: &str) -> &'static str {
 /// The WGSL `struct Sample`, field for field [`SAMPLE_FIELDS`].
 pub fn wgsl_struct() -> String {
     let mut out = String::from(
-        "// Generated from src/metrics/sample.rs: do not edit. Constructed positionally, in this order.\nstruct Sample {\n",
+        "// Generated from src/metrics/sample.rs: do not edit. Producers set it field by field, by name.\nstruct Sample {\n",
     );
     for (name, ty) in SAMPLE_FIELDS {
         out.push_str(&format!("    {name}: {},\n", wgsl_type(ty)));

@@ -223,14 +223,18 @@ pub fn shared_wgsl_constants() -> String {
         TRAJ_COLUMNS.len()
     ));
     out.push_str(&format!("const NO_TRAJECTORY: u32 = {}u;\n", NO_TRAJECTORY));
-    // The peak-tracked maxima, as declared in `crate::metrics` (`peaks!`).
+    // The peak-tracked maxima, as declared with their metrics (`crate::metrics::registry`): each
+    // one's index `M_PEAK_<NAME>` and slot `M_<NAME>`, their slots and windows in peak order.
     for (name, k) in crate::metrics::PEAK_NAMED {
         out.push_str(&format!("const M_PEAK_{name}: u32 = {k}u;\n"));
+        out.push_str(&format!(
+            "const M_{name}: u32 = {}u;\n",
+            crate::metrics::PEAKS[k]
+        ));
     }
     out.push_str(&format!(
-        "const M_PEAK_COUNT: u32 = {}u;\nconst M_PEAK_EVERY_SAMPLE: u32 = {}u;\n",
-        crate::metrics::peak::COUNT,
-        crate::metrics::peak::EVERY_SAMPLE
+        "const M_PEAK_COUNT: u32 = {}u;\n",
+        crate::metrics::peak::COUNT
     ));
     let slots: Vec<String> = crate::metrics::PEAK_NAMED
         .iter()
@@ -239,6 +243,14 @@ pub fn shared_wgsl_constants() -> String {
     out.push_str(&format!(
         "fn peak_slots() -> array<u32, M_PEAK_COUNT> {{\n    return array<u32, M_PEAK_COUNT>({});\n}}\n",
         slots.join(", ")
+    ));
+    let residual: Vec<String> = crate::metrics::PEAK_IN_RESIDUAL
+        .iter()
+        .map(|r| r.to_string())
+        .collect();
+    out.push_str(&format!(
+        "fn peak_in_residual() -> array<bool, M_PEAK_COUNT> {{\n    return array<bool, M_PEAK_COUNT>({});\n}}\n",
+        residual.join(", ")
     ));
     out.push_str(&format!(
         "const DIVERGED_E_RAD: f32 = {:?};\n",

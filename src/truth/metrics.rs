@@ -303,6 +303,7 @@ impl TruthMetrics {
             diverged_at_s: self.diverged_at,
             effort_tau: self.effort_tau,
             effort_f: self.effort_f,
+            peaks_unresolved: crate::metrics::peaks_unresolved(max_e_over_rho, diverged),
             tau_saturated_s: self.tau_saturated,
             f_saturated_s: self.f_saturated,
         }

@@ -4,7 +4,9 @@
 //! in [`crate::metrics`]; the fields of its [`Sample`] in [`crate::metrics::sample`].
 
 use crate::metrics::sample::with_sample_fields;
-use crate::metrics::{peak, peak_prev, slot, DIVERGED_E_RAD, DIVERGED_INPUT, PEAKS};
+use crate::metrics::{
+    peak, peak_prev, slot, DIVERGED_E_RAD, DIVERGED_INPUT, PEAKS, PEAK_IN_RESIDUAL,
+};
 use crate::real::Real;
 
 /// Folds `x` (the value at sample n) into the running maximum `m[max_slot]`, refining an interior
@@ -84,38 +86,53 @@ pub fn sample_diverged<R: Real>(s: &Sample<R>, tip_bound: R) -> bool {
     !(e_ok && w_ok && u_ok)
 }
 
-/// The quantities of sample `s` whose maxima are tracked at every sample, in [`peak`] order (the
-/// residual window's |w(l)| is [`metrics_update`]'s): one line per peak.
+/// The peak-tracked quantities of sample `s`, in [`peak`] order (the registry's `[peak ...]`
+/// rows, column order): one line per peak.
 #[inline]
-pub fn peak_values<R: Real>(s: &Sample<R>, c: &MetricConfig<R>) -> [R; peak::EVERY_SAMPLE] {
+pub fn peak_values<R: Real>(s: &Sample<R>, c: &MetricConfig<R>) -> [R; peak::COUNT] {
     [
         s.e.abs() / s.rho, // MAX_E_OVER_RHO
         s.e + c.theta_d,   // THETA_MAX
-        s.w_tip,           // TIP_MAX
         -s.w_tip,          // TIP_MIN (kept as max of -w)
+        s.w_tip,           // TIP_MAX
+        s.w_tip.abs(),     // TIP_RESIDUAL
         s.tau.abs(),       // TAU_MAX
         s.f.abs(),         // F_MAX
     ]
 }
 
-/// The first sample: every running maximum and both previous values start at it.
+/// The first sample of peak `k`'s window ([`crate::metrics::PeakWindow`]).
 #[inline]
-pub fn start_peaks<R: Real>(m: &mut [R; slot::COUNT], now: &[R; peak::EVERY_SAMPLE]) {
-    for (k, &x) in now.iter().enumerate() {
-        m[PEAKS[k]] = x;
-        m[peak_prev(k)] = x;
-        m[peak_prev(k) + 1] = x;
+pub fn peak_window_start<R: Real>(k: usize, c: &MetricConfig<R>) -> u32 {
+    if PEAK_IN_RESIDUAL[k] {
+        c.residual_start
+    } else {
+        0
     }
 }
 
-/// A later sample `n`: every running maximum refined ([`refine_peak`]).
+/// Folds sample `n` into every running maximum inside its window: the window's first sample
+/// starts the maximum and both previous values, a later one refines it ([`refine_peak`]) once
+/// both earlier samples of the parabola are inside the window.
 #[inline]
-pub fn refine_peaks<R: Real>(m: &mut [R; slot::COUNT], now: &[R; peak::EVERY_SAMPLE], n: u32) {
+pub fn fold_peaks<R: Real>(
+    m: &mut [R; slot::COUNT],
+    now: &[R; peak::COUNT],
+    c: &MetricConfig<R>,
+    n: u32,
+) {
     for (k, &x) in now.iter().enumerate() {
-        // The torque's parabola must not start before a delayed torque's switch-on (exactly 0
-        // there): it would span the jump (1.6 N m too high for Case 1 at any small delay).
-        let refine = k != peak::TAU_MAX || m[peak_prev(k) + 1] != R::zero();
-        refine_peak(m, PEAKS[k], peak_prev(k), x, n, refine);
+        let start = peak_window_start(k, c);
+        if n == start {
+            m[PEAKS[k]] = x;
+            m[peak_prev(k)] = x;
+            m[peak_prev(k) + 1] = x;
+        } else if n > start {
+            // The torque's parabola must not start before a delayed torque's switch-on (exactly 0
+            // there): it would span the jump (1.6 N m too high for Case 1 at any small delay).
+            let tau_on = k != peak::TAU_MAX || m[peak_prev(k) + 1] != R::zero();
+            refine_peak(m, PEAKS[k], peak_prev(k), x, n, n >= start + 2 && tau_on);
+        }
     }
 }
 
@@ -214,26 +231,13 @@ pub fn metrics_update<R: Real>(
     let abs_e = s.e.abs();
     let violation_gap = abs_e - s.rho;
     let settle_gap = abs_e - c.settle_tol;
-    let now = peak_values(s, c);
+    fold_peaks(m, &peak_values(s, c), c, s.n);
     if s.n == 0 {
-        start_peaks(m, &now);
         if violation_gap >= zero {
             m[FIRST_VIOLATION] = zero;
         }
     } else {
-        refine_peaks(m, &now, s.n);
         metric_crossings(m, s, c, violation_gap, settle_gap);
-    }
-    if s.n >= c.residual_start {
-        // Refine only once both earlier samples of the parabola are inside the window.
-        refine_peak(
-            m,
-            TIP_RESIDUAL,
-            peak_prev(peak::TIP_RESIDUAL),
-            s.w_tip.abs(),
-            s.n,
-            s.n >= c.residual_start + 2,
-        );
     }
     if s.n == 0 && settle_gap > zero {
         m[SETTLING_TIME] = zero;
