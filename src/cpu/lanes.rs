@@ -53,7 +53,6 @@ type Modal<R, const W: usize> = [[R; W]; MAX_SLOTS];
 
 /// [`crate::kernels::modal::propagate`] of a whole step (`sub = false`, FOH weight 1) across lanes: overwrites
 /// x, v with the predictions and returns (e*, e_t*, z*) per lane.
-#[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn propagate_lanes<R: Real, const W: usize, const DAMPED: bool>(
     coef: &Coef<R, W>,
@@ -61,13 +60,11 @@ fn propagate_lanes<R: Real, const W: usize, const DAMPED: bool>(
     v: &mut Modal<R, W>,
     slots: usize,
     delayed: &[bool; W],
-    tau_start: &[R; W],
-    f_start: &[R; W],
-    tau_end_known: &[R; W],
-    tail0: &[R; W],
-    tail1: &[R; W],
-    hat: &[R; W],
+    starts: &StepStarts<R, W>,
 ) -> ([R; W], [R; W], [R; W]) {
+    let (tau_start, f_start) = (&starts.tau_start, &starts.f_start);
+    let (tau_end_known, hat) = (&starts.tau_end_known, &starts.hat);
+    let (tail0, tail1) = (&starts.tail0, &starts.tail1);
     // Groups without a delayed lane (most sweeps) skip the known-input terms, as the mirror does
     // per instance; mixed groups compute both and select per lane.
     let any_delayed = delayed.iter().any(|&d| d);
@@ -496,35 +493,10 @@ fn propagate_group<R: Real, const W: usize>(
     let delayed: [bool; W] =
         std::array::from_fn(|l| matches!(starts.pass[l], Pass::Delayed | Pass::Blend));
     let (x, v) = (&mut gs.x, &mut gs.v);
-    let st = starts;
     if group.damped {
-        propagate_lanes::<R, W, true>(
-            coef,
-            x,
-            v,
-            slots,
-            &delayed,
-            &st.tau_start,
-            &st.f_start,
-            &st.tau_end_known,
-            &st.tail0,
-            &st.tail1,
-            &st.hat,
-        )
+        propagate_lanes::<R, W, true>(coef, x, v, slots, &delayed, starts)
     } else {
-        propagate_lanes::<R, W, false>(
-            coef,
-            x,
-            v,
-            slots,
-            &delayed,
-            &st.tau_start,
-            &st.f_start,
-            &st.tau_end_known,
-            &st.tail0,
-            &st.tail1,
-            &st.hat,
-        )
+        propagate_lanes::<R, W, false>(coef, x, v, slots, &delayed, starts)
     }
 }
 
