@@ -1,5 +1,5 @@
 //! The per-sample quantities, declared once: every backend hands the accumulator one
-//! [`crate::kernels::shared::metrics::Sample`] per step, and [`with_sample_fields`] is the one list
+//! [`crate::kernels::shared::metrics::Sample`] per step, and `with_sample_fields!` is the one list
 //! of its fields. Generated from it: the Rust `Sample<R>`, the lane groups' `SampleLanes<R, W>`
 //! ([`crate::cpu::lanes_metrics`]), the WGSL `struct Sample` ([`wgsl_struct`], prepended to every
 //! kernel with the slot constants), which the WGSL producers set field by field, by name.

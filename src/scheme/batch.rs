@@ -42,7 +42,7 @@ pub struct BatchResult {
     /// Raw accumulator slots per instance (for conformance checks), `metrics::slot::COUNT` each.
     pub raw_metrics: Vec<Vec<f64>>,
     /// Captured trajectories, in capture-slot order: `traj_samples` rows of
-    /// [`TRAJ_COLUMNS`] each (rows past a divergence stay zero).
+    /// [`crate::scheme::layout::TRAJ_COLUMNS`] each (rows past a divergence stay zero).
     pub trajectories: Vec<Vec<[f64; 8]>>,
 }
 

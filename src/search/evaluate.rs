@@ -17,7 +17,7 @@ pub struct WorstCase {
     pub violations: usize,
     /// Samples that diverged.
     pub diverged: usize,
-    /// max over samples of max |w(l)| = max(|tip_max_m|, |tip_min_m|), m ([`TIP_PEAK`]).
+    /// max over samples of max |w(l)| = max(|tip_max_m|, |tip_min_m|), m (`TIP_PEAK`).
     pub tip_peak_m: f64,
     /// The maximum over samples (and 0) of every metric, in [`METRICS`] order, in its unit;
     /// absent values are skipped. Read by [`Self::metric`] and, for objectives, [`Self::get`].

@@ -7,7 +7,7 @@
 //!
 //! - peaks (|e|/rho, theta, w(l), -w(l), |tau|, |f|, and |w(l)| over the last 20 %) are the
 //!   largest sample, raised to the vertex of the parabola through samples `n-2, n-1, n` where the
-//!   middle one is a strict-curvature interior maximum ([`Peak`]); the torque's parabola is not
+//!   middle one is a strict-curvature interior maximum (`Peak`); the torque's parabola is not
 //!   used when its oldest sample is exactly 0 N m (a delayed torque before its switch-on), the
 //!   residual one only once all three samples lie in the window;
 //! - the first violation is the first sample with `|e| >= rho`, its time interpolated linearly

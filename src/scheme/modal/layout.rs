@@ -103,7 +103,7 @@ pub mod p {
     pub const SAMPLE_STEPS: usize = 41;
     /// A digital controller's torque delay in grid steps, `d / h` (0: undelayed).
     pub const SAMPLE_DELAY_STEPS: usize = 42;
-    /// Tip-force limit, N (`act.f_max_n`; the finite stand-in [`NO_LIMIT`]
+    /// Tip-force limit, N (`act.f_max_n`; the finite stand-in [`crate::scheme::modal::prepare::NO_LIMIT`]
     /// (`prepare::NO_LIMIT`), 1e30, when none). Where it is finite [`TAU_LIMITED`] is 1 too: the
     /// limited instances take the limits' path.
     pub const F_MAX: usize = 43;
